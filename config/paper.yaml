@@ -1,0 +1,1 @@
+../ros2_ws/src/cpf_mission/cpf_mission/scenarios/paper.yaml

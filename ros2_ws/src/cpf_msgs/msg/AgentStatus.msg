@@ -1,0 +1,23 @@
+# Diagnostics of agent i, published once per answered step.
+
+uint8 STATE_WAITING_FOR_MISSION = 0
+uint8 STATE_RUNNING = 1
+uint8 STATE_FINISHED = 2
+
+std_msgs/Header header
+uint32 uav_id
+uint64 step                                # state step answered
+uint8 state                                # STATE_*
+
+float64 path_error                         # ||z1|| = ||p - p_d(gamma)|| [m]
+float64 yaw_error                          # z_psi [rad]
+float64 gamma                              # [m]
+float64 gamma_dot                          # [m/s]
+float64 eta                                # along-track speed error gamma_dot - v_L(gamma) [m/s]
+float64 v_tilde                            # coordination input [m/s^2]
+
+uint32[] neighbors                         # ids of the neighbours in the graph in force
+float64[] neighbor_gamma_age               # age of each neighbour's last gamma [s, sim time]; -1 if never heard
+bool[] neighbor_stale                      # true if that neighbour's gamma for this step timed out
+uint32 stale_steps                         # steps computed with at least one stale neighbour [count]
+uint32 ignored_gammas                      # malformed/NaN/foreign gammas ignored [count]

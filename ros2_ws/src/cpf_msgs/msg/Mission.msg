@@ -1,0 +1,35 @@
+# The mission: load path, speed profile, formation and gains. Published transient_local.
+# Each agent derives its own path p_d,i(gamma) from this (paper Sec. VI-VII).
+
+uint8 PATH_CIRCLE = 0                      # origin = centre, radius, heading = start angle, direction
+uint8 PATH_LINE = 1                        # origin = start, heading = direction [rad from north], length
+uint8 PATH_LEMNISCATE = 2                  # origin = centre, radius = half-width a, heading = rotation
+uint8 PATH_SPLINE = 3                      # waypoints (C2 spline, arc-length parameterised)
+
+std_msgs/Header header                     # frame_id "ned"
+string name                                # scenario name
+uint32 revision                            # increases on every republish with changed content
+
+# Load path p_L(s), s = arc length [m]
+uint8 path_kind                            # PATH_*
+geometry_msgs/Point path_origin            # [m, ned]
+float64 path_radius                        # [m]
+float64 path_heading                       # [rad]
+float64 path_length                        # [m], PATH_LINE only
+int8 path_direction                        # +1 clockwise seen from above (NED: towards east from north), -1 counter-clockwise
+geometry_msgs/Point[] path_waypoints       # [m, ned], PATH_SPLINE only
+
+SpeedPhase[] profile                       # phases in increasing gamma
+float64 gamma_end                          # mission ends when the formation's gamma reaches this [m]
+
+FormationSlot[] formation                  # one per UAV, ordered by id
+bool tilt_enabled                          # load-frame tilt of Sec. VI (eqs. 54-55); true by default
+float64 gravity                            # g [m/s^2]
+
+# Gains (paper Sec. VIII defaults)
+float64 kp                                 # K_p = kp I [1/s]
+float64 kd                                 # K_d = kd I [N s/m]
+float64 k_psi                              # [1/s]
+float64 k_eta                              # [1/s]
+float64 k1                                 # K1 = k1 I coordination gain
+float64 k2                                 # K2 = k2 I coordination gain

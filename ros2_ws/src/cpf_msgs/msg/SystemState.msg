@@ -1,0 +1,19 @@
+# One consistent snapshot of the simulated UAV-wire-load system, published once per physics step.
+# header.stamp is the simulated time of this state; header.frame_id is "ned".
+
+uint8 MODE_LOCKSTEP = 0
+uint8 MODE_REALTIME = 1
+
+std_msgs/Header header
+uint64 step                                # physics step index k: this is the state after k steps
+float64 dt                                 # physics step [s]
+uint8 mode                                 # MODE_*
+
+UavState[] uavs                            # one per UAV, ordered by id (uavs[i].id == i + 1)
+LoadState load
+
+uint32 slack_transitions                   # total taut <-> slack transitions so far [count]
+uint32 rejected_commands                   # total commands rejected so far (NaN/inf, unknown id, wrong step) [count]
+uint32 saturated_commands                  # total commands saturated so far [count]
+uint32 stale_commands                      # total (uav, step) pairs integrated with a held stale command [count]
+float64 max_constraint_residual            # max over wires of | ||p_i - p_l|| - L_i | at this step [m]
