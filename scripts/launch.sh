@@ -1,0 +1,227 @@
+#!/usr/bin/env bash
+# Start the cooperative path-following system: the sim, the mission and one agent per UAV,
+# each as its own process with its own log file. Ctrl-C, the end of the mission, or the death
+# of any node stops them all; no process is left behind.
+#
+# Usage: scripts/launch.sh [options]
+#   --uavs N             number of UAVs (default: as in the scenario, 3 for the paper's)
+#   --graph G            initial communication graph: complete|line|ring|star|FILE.yaml
+#                        (default: as in the scenario)
+#   --duration S         simulated seconds to run (default: the scenario's duration; 0 = until Ctrl-C)
+#   --realtime           pace the sim by the wall clock at 100 Hz (default: lockstep, as fast as
+#                        the machine allows, and deterministic)
+#   --record DIR         record every topic of the contract into a rosbag2 (MCAP) at DIR
+#   --config FILE.yaml   scenario file (masses, wire lengths, gains, path, profile, formation);
+#                        default config/paper.yaml (the paper's Sec. VIII)
+#   --nodes LIST         start only these: comma-separated from sim, mission, agents, uav<i>
+#                        (default: sim,mission,agents)
+#   --log-dir DIR        where the node logs go (default: runs/<date-time>/)
+#   --quiet              no live progress line
+#   -h, --help           this help
+#
+# Environment: ROS_DOMAIN_ID (default 0) is used as given; ROS_AUTOMATIC_DISCOVERY_RANGE
+# defaults to LOCALHOST (set it to SUBNET to spread the nodes over machines).
+# Exit code: 0 at the end of the mission, 130 on Ctrl-C, 1 when a node died (its name is printed),
+# 2 for a bad option or scenario.
+set -uo pipefail
+
+usage() { sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; }
+die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+UAVS=""
+GRAPH=""
+DURATION=""
+REALTIME=false
+RECORD=""
+CONFIG="$ROOT/config/paper.yaml"
+NODES="sim,mission,agents"
+LOGDIR=""
+QUIET=false
+
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        -h|--help) usage; exit 0 ;;
+        --uavs) [[ $# -ge 2 ]] || die "--uavs needs a number"; UAVS="$2"; shift 2 ;;
+        --graph) [[ $# -ge 2 ]] || die "--graph needs complete|line|ring|star|FILE.yaml"; GRAPH="$2"; shift 2 ;;
+        --duration) [[ $# -ge 2 ]] || die "--duration needs seconds"; DURATION="$2"; shift 2 ;;
+        --realtime) REALTIME=true; shift ;;
+        --record) [[ $# -ge 2 ]] || die "--record needs a directory"; RECORD="$2"; shift 2 ;;
+        --config) [[ $# -ge 2 ]] || die "--config needs a YAML file"; CONFIG="$2"; shift 2 ;;
+        --nodes) [[ $# -ge 2 ]] || die "--nodes needs a list"; NODES="$2"; shift 2 ;;
+        --log-dir) [[ $# -ge 2 ]] || die "--log-dir needs a directory"; LOGDIR="$2"; shift 2 ;;
+        --quiet) QUIET=true; shift ;;
+        *) die "unknown option '$1' (see --help)" ;;
+    esac
+done
+
+# ------------------------------------------------------------------ validate the options
+if [[ -n "$UAVS" ]] && ! [[ "$UAVS" =~ ^[0-9]+$ && "$UAVS" -ge 1 && "$UAVS" -le 64 ]]; then
+    die "--uavs must be an integer from 1 to 64, got '$UAVS'"
+fi
+if [[ -n "$DURATION" ]] && ! [[ "$DURATION" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+    die "--duration must be a non-negative number of seconds, got '$DURATION'"
+fi
+case "$GRAPH" in
+    ""|complete|line|ring|star) ;;
+    *) [[ -f "$GRAPH" ]] || die "--graph: '$GRAPH' is neither complete|line|ring|star nor an existing YAML file"
+       GRAPH="$(cd "$(dirname "$GRAPH")" && pwd)/$(basename "$GRAPH")" ;;
+esac
+[[ -f "$CONFIG" ]] || die "--config: no such file '$CONFIG'"
+CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"
+if [[ -n "$RECORD" && -e "$RECORD" ]]; then die "--record: '$RECORD' already exists (rosbag2 wants a new directory)"; fi
+
+# ------------------------------------------------------------------ environment
+bash "$ROOT/scripts/setup.sh" || die "setup failed (see above)"
+set +u
+# shellcheck disable=SC1091
+source "$ROOT/scripts/env.sh"
+set -u
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
+export PYTHONUNBUFFERED=1 RCUTILS_COLORIZED_OUTPUT=0
+
+# The number of UAVs as the scenario (rescaled by --uavs) has it.
+N="$(python3 - "$CONFIG" "${UAVS:-0}" <<'EOF'
+import sys
+from cpf_mission.scenario import ScenarioError, load_scenario
+try:
+    s = load_scenario(sys.argv[1], uav_count=int(sys.argv[2]) or None)
+except ScenarioError as e:
+    print(f"launch.sh: invalid scenario {sys.argv[1]}: {e}", file=sys.stderr)
+    sys.exit(1)
+print(s.n)
+EOF
+)" || exit 2
+
+# Which nodes to start.
+want_sim=false; want_mission=false; agents=()
+IFS=',' read -r -a parts <<<"$NODES"
+for p in "${parts[@]}"; do
+    case "$p" in
+        sim) want_sim=true ;;
+        mission) want_mission=true ;;
+        agents) for ((i = 1; i <= N; i++)); do agents+=("$i"); done ;;
+        uav[0-9]*) i="${p#uav}"; [[ "$i" =~ ^[0-9]+$ && "$i" -ge 1 && "$i" -le "$N" ]] || die "--nodes: '$p' is not a UAV of this scenario (1..$N)"; agents+=("$i") ;;
+        "") ;;
+        *) die "--nodes: unknown node '$p' (use sim, mission, agents, uav<i>)" ;;
+    esac
+done
+if ! $want_sim && ! $want_mission && [[ ${#agents[@]} -eq 0 ]]; then die "--nodes: nothing to start"; fi
+
+LOGDIR="${LOGDIR:-$ROOT/runs/$(date +%Y%m%d-%H%M%S)}"
+mkdir -p "$LOGDIR" || die "cannot create the log directory $LOGDIR"
+INSTALL="$ROOT/ros2_ws/install"
+
+# ------------------------------------------------------------------ process management
+declare -A NAME_OF=()
+PIDS=()
+MONITOR_PID=""
+RECORD_PID=""
+SIM_PID=""
+
+start() {  # name logfile cmd...
+    local name="$1" log="$2"; shift 2
+    setsid "$@" >"$log" 2>&1 </dev/null &
+    local pid=$!
+    NAME_OF[$pid]="$name"
+    PIDS+=("$pid")
+    LAST_PID=$pid
+}
+
+stop_pid() {  # pid [grace seconds]
+    local pid="$1" grace="${2:-5}"
+    kill -0 "$pid" 2>/dev/null || return 0
+    kill -INT -- "-$pid" 2>/dev/null || kill -INT "$pid" 2>/dev/null
+    local t=0
+    while kill -0 "$pid" 2>/dev/null && (( t < grace * 10 )); do sleep 0.1; t=$((t + 1)); done
+    if kill -0 "$pid" 2>/dev/null; then
+        kill -KILL -- "-$pid" 2>/dev/null || kill -KILL "$pid" 2>/dev/null
+    fi
+    wait "$pid" 2>/dev/null || true
+}
+
+STOPPED=false
+stop_all() {
+    $STOPPED && return 0
+    STOPPED=true
+    # the monitor first, so that it prints its summary, then the nodes, the recorder last
+    [[ -n "$MONITOR_PID" ]] && stop_pid "$MONITOR_PID" 5
+    for pid in "${PIDS[@]}"; do
+        [[ "$pid" == "$RECORD_PID" || "$pid" == "$MONITOR_PID" ]] && continue
+        kill -INT -- "-$pid" 2>/dev/null || true
+    done
+    for pid in "${PIDS[@]}"; do
+        [[ "$pid" == "$RECORD_PID" || "$pid" == "$MONITOR_PID" ]] && continue
+        stop_pid "$pid" 5
+    done
+    [[ -n "$RECORD_PID" ]] && stop_pid "$RECORD_PID" 15
+    return 0
+}
+on_signal() {
+    echo "" >&2
+    echo "launch.sh: interrupted, stopping all nodes" >&2
+    stop_all
+    exit 130
+}
+trap on_signal INT TERM
+trap stop_all EXIT
+
+# ------------------------------------------------------------------ start
+echo "launch.sh: $N UAVs, scenario $CONFIG, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOGDIR"
+mode_args=(-p "realtime:=$REALTIME")
+
+if [[ -n "$RECORD" ]]; then
+    start recorder "$LOGDIR/recorder.log" bash "$ROOT/scripts/record.sh" "$RECORD"; RECORD_PID=$LAST_PID
+    echo "launch.sh: recording to $RECORD"
+fi
+common=(-p "scenario:=$CONFIG")
+[[ -n "$UAVS" ]] && common+=(-p "uav_count:=$UAVS")
+
+if $want_mission; then
+    margs=("${common[@]}" -p use_sim_time:=true)
+    [[ -n "$GRAPH" ]] && margs+=(-p "graph:=$GRAPH")
+    start mission "$LOGDIR/mission.log" "$INSTALL/cpf_mission/lib/cpf_mission/mission" --ros-args "${margs[@]}"
+fi
+for i in "${agents[@]}"; do
+    start "uav$i/agent" "$LOGDIR/agent$i.log" "$INSTALL/cpf_agent/lib/cpf_agent/agent" --ros-args \
+        -p "uav_id:=$i" -p use_sim_time:=true
+done
+if $want_sim; then
+    sargs=("${common[@]}" "${mode_args[@]}")
+    [[ -n "$DURATION" ]] && sargs+=(-p "duration:=$DURATION")
+    start sim "$LOGDIR/sim.log" "$INSTALL/cpf_sim/lib/cpf_sim/sim" --ros-args "${sargs[@]}"; SIM_PID=$LAST_PID
+fi
+if $want_sim || [[ ${#agents[@]} -gt 0 ]]; then
+    margs=(--uavs "$N" --summary "$LOGDIR/summary.txt")
+    $QUIET && margs+=(--quiet)
+    # the monitor is not a node of the system; its death is not fatal
+    setsid python3 "$ROOT/scripts/monitor.py" "${margs[@]}" </dev/null &
+    MONITOR_PID=$!
+fi
+
+# ------------------------------------------------------------------ wait
+rc=0
+while :; do
+    dead=""
+    wait -n -p dead "${PIDS[@]}" 2>/dev/null
+    code=$?
+    [[ -z "$dead" ]] && break
+    name="${NAME_OF[$dead]}"
+    if [[ "$dead" == "$SIM_PID" && $code -eq 0 ]]; then
+        echo "launch.sh: mission complete (sim finished)"
+        break
+    fi
+    if [[ "$dead" == "$RECORD_PID" ]]; then
+        echo "launch.sh: the recorder stopped unexpectedly (exit $code); see $LOGDIR/recorder.log" >&2
+    else
+        echo "launch.sh: node '$name' died unexpectedly (exit $code); see its log in $LOGDIR" >&2
+    fi
+    tail -n 15 "$LOGDIR"/*.log 2>/dev/null | grep -v '^$' | tail -n 20 >&2
+    rc=1
+    break
+done
+stop_all
+[[ -f "$LOGDIR/summary.txt" ]] && cat "$LOGDIR/summary.txt"
+[[ -n "$RECORD" ]] && echo "launch.sh: bag written to $RECORD"
+exit $rc

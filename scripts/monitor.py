@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""Live progress and a one-screen summary of a running CPF system (used by scripts/launch.sh).
+
+It listens (best effort, so it never slows the lockstep) to /cpf/state, /cpf/mission and every
+/uav<i>/gamma and /uav<i>/status, prints a progress line about once a second, and on SIGINT or
+SIGTERM writes the summary to --summary (and stdout).
+"""
+import argparse
+import math
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from cpf_msgs.msg import AgentStatus, Mission, PathParameter, SystemState
+
+SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
+
+
+class Monitor(Node):
+    def __init__(self, n, quiet):
+        super().__init__('cpf_monitor')
+        self.n = n
+        self.quiet = quiet
+        be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(SystemState, '/cpf/state', self.on_state, be)
+        self.create_subscription(Mission, '/cpf/mission', self.on_mission, latched)
+        self.gamma = {}
+        self.path_err = {}
+        for i in range(1, n + 1):
+            self.create_subscription(PathParameter, f'/uav{i}/gamma', self.on_gamma, be)
+            self.create_subscription(AgentStatus, f'/uav{i}/status', self.on_status, be)
+        self.gamma_end = math.nan
+        self.t_sim = 0.0
+        self.t0_wall = None
+        self.t0_sim = None
+        self.last_state = None
+        self.steps = 0
+        self.worst_coord = 0.0
+        self.worst_path = 0.0
+        self.max_residual = 0.0
+        self.tension_sum = 0.0
+        self.tension_n = 0
+        self.last_print = 0.0
+        self.create_timer(1.0, self.progress, clock=rclpy.clock.Clock())  # wall clock
+
+    def on_mission(self, msg):
+        self.gamma_end = msg.gamma_end
+
+    def on_gamma(self, msg):
+        if math.isfinite(msg.gamma):
+            self.gamma[msg.uav_id] = msg.gamma
+
+    def on_status(self, msg):
+        self.path_err[msg.uav_id] = msg.path_error
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if t >= SETTLE and math.isfinite(msg.path_error):
+            self.worst_path = max(self.worst_path, msg.path_error)
+
+    def coord_error(self):
+        if len(self.gamma) < 2:
+            return math.nan
+        g = list(self.gamma.values())
+        return max(g) - min(g)
+
+    def on_state(self, msg):
+        now = time.monotonic()
+        self.t_sim = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if self.t0_wall is None and msg.step > 0:
+            self.t0_wall, self.t0_sim = now, self.t_sim
+        self.last_state = msg
+        self.steps += 1
+        self.max_residual = max(self.max_residual, msg.max_constraint_residual)
+        if self.t_sim >= SETTLE:
+            e = self.coord_error()
+            if math.isfinite(e):
+                self.worst_coord = max(self.worst_coord, e)
+        for u in msg.uavs:
+            self.tension_sum += u.tension
+            self.tension_n += 1
+
+    def rtf(self):
+        if self.t0_wall is None:
+            return math.nan
+        wall = time.monotonic() - self.t0_wall
+        return (self.t_sim - self.t0_sim) / wall if wall > 0 else math.nan
+
+    def progress(self):
+        if self.quiet or self.last_state is None:
+            return
+        g = self.gamma.values()
+        gm = sum(g) / len(g) if g else math.nan
+        pct = 100.0 * gm / self.gamma_end if self.gamma_end and math.isfinite(self.gamma_end) else math.nan
+        pe = max(self.path_err.values()) if self.path_err else math.nan
+        print(f'[monitor] t={self.t_sim:7.2f} s  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
+              f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
+              f'{self.worst_coord:.2e})  path err={pe:.3f} m', flush=True)
+
+    def summary(self):
+        s = self.last_state
+        lines = ['', '==== CPF run summary ====']
+        if s is None:
+            lines.append('no state received from /cpf/sim')
+            return '\n'.join(lines) + '\n'
+        lines += [
+            f'simulated time           {self.t_sim:.2f} s ({s.step} steps, {len(s.uavs)} UAVs)',
+            f'real-time factor         {self.rtf():.1f}x',
+            f'mission progress (gamma) {sum(self.gamma.values()) / max(len(self.gamma), 1):.2f} / {self.gamma_end:.2f} m',
+            f'coordination error       now {self.coord_error():.2e} m, worst after {SETTLE:.0f} s {self.worst_coord:.2e} m',
+            f'path-following error     worst after {SETTLE:.0f} s {self.worst_path:.4f} m',
+            f'load speed (last)        {math.sqrt(s.load.velocity.x ** 2 + s.load.velocity.y ** 2 + s.load.velocity.z ** 2):.3f} m/s',
+            f'mean wire tension        {self.tension_sum / max(self.tension_n, 1):.3f} N',
+            f'max wire residual        {self.max_residual:.2e} m',
+            f'slack transitions        {s.slack_transitions}',
+            f'commands rejected/saturated/stale  {s.rejected_commands} / {s.saturated_commands} / {s.stale_commands}',
+        ]
+        return '\n'.join(lines) + '\n'
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--uavs', type=int, required=True, help='number of UAVs to listen to')
+    ap.add_argument('--summary', help='write the summary to this file at the end')
+    ap.add_argument('--quiet', action='store_true', help='no progress lines')
+    args = ap.parse_args()
+    rclpy.init()
+    node = Monitor(args.uavs, args.quiet)
+
+    def finish(*_):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, finish)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        text = node.summary()
+        if args.summary:
+            with open(args.summary, 'w') as f:
+                f.write(text)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
