@@ -1,0 +1,61 @@
+"""The user-facing scripts: --help everywhere, clear rejection of bad options, docs in step."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPTS = ['setup.sh', 'launch.sh', 'test.sh', 'record.sh', 'set_graph.sh', 'plot.py']
+
+
+def run(args, timeout=120):
+    return subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize('script', SCRIPTS)
+def test_help(script):
+    path = os.path.join(ROOT, 'scripts', script)
+    cmd = [sys.executable, path, '--help'] if script.endswith('.py') else ['bash', path, '--help']
+    r = run(cmd)
+    assert r.returncode == 0, r.stderr
+    assert len(r.stdout.strip().splitlines()) >= 2
+    assert 'usage' in r.stdout.lower() or script in r.stdout
+
+
+def test_launch_help_lists_contract_options():
+    r = run(['bash', 'scripts/launch.sh', '--help'])
+    for opt in ['--uavs', '--graph', '--duration', '--realtime', '--record', '--config', '--nodes']:
+        assert opt in r.stdout, opt
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--uavs', 'three'], '--uavs must be an integer'),
+    (['--uavs', '0'], '--uavs must be an integer'),
+    (['--duration', '-3'], '--duration must be a non-negative number'),
+    (['--graph', 'hexagon'], "neither complete|line|ring|star nor an existing YAML file"),
+    (['--config', '/nonexistent.yaml'], 'no such file'),
+    (['--bogus'], "unknown option '--bogus'"),
+])
+def test_launch_rejects_bad_options(args, message):
+    r = run(['bash', 'scripts/launch.sh'] + args)
+    assert r.returncode == 2
+    assert message in r.stderr
+
+
+def test_launch_rejects_invalid_scenario(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(open(os.path.join(ROOT, 'config', 'paper.yaml')).read().replace('mass: 4.0', 'mass: -4.0'))
+    r = run(['bash', 'scripts/launch.sh', '--config', str(bad)])
+    assert r.returncode == 2
+    assert 'invalid scenario' in r.stderr and 'mass' in r.stderr
+
+
+def test_interfaces_doc_in_step_with_contract():
+    contract = os.path.join(ROOT, '..', 'shared', 'CONTRACT.md')
+    if not os.path.exists(contract):
+        pytest.skip('no ../shared/CONTRACT.md beside this checkout')
+    body = open(contract).read().split('\n', 1)[1]
+    doc = open(os.path.join(ROOT, 'docs', 'interfaces.md')).read()
+    assert body.strip() in doc
