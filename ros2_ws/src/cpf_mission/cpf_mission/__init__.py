@@ -1,0 +1,1 @@
+"""Load paths, Bernstein speed profile, formation paths and the communication graph (mission node)."""

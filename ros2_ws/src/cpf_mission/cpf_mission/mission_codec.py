@@ -1,0 +1,130 @@
+"""Conversions between the pure mission objects and cpf_msgs (needs the generated messages).
+
+    msg = mission_to_msg(scenario_or_spec, revision=1)      # -> cpf_msgs/Mission
+    spec = mission_from_msg(msg)                            # -> MissionSpec (pure)
+    gmsg = graph_to_msg(comm_graph, revision=1)             # -> cpf_msgs/CommGraph
+    graph = graph_from_msg(gmsg)                            # -> CommGraph (validated)
+
+The agent builds its path with ``formation_paths(mission_from_msg(msg))``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from cpf_msgs.msg import CommGraph as CommGraphMsg
+from cpf_msgs.msg import FormationSlot, Mission, SpeedPhase
+from geometry_msgs.msg import Point, Vector3
+
+from .graph import CommGraph, GraphError
+from .mission_spec import MissionSpec, MissionSpecError
+
+__all__ = ['mission_to_msg', 'mission_from_msg', 'graph_to_msg', 'graph_from_msg',
+           'KIND_TO_MSG', 'MSG_TO_KIND']
+
+KIND_TO_MSG = {'circle': Mission.PATH_CIRCLE, 'line': Mission.PATH_LINE,
+               'lemniscate': Mission.PATH_LEMNISCATE, 'spline': Mission.PATH_SPLINE}
+MSG_TO_KIND = {v: k for k, v in KIND_TO_MSG.items()}
+
+
+def _point(v) -> Point:
+    return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def _xyz(p) -> list:
+    return [float(p.x), float(p.y), float(p.z)]
+
+
+def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
+    """cpf_msgs/Mission from a Scenario or a MissionSpec."""
+    spec = src if isinstance(src, MissionSpec) else MissionSpec.from_scenario(src, revision)
+    m = Mission()
+    m.header.frame_id = 'ned'
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.name = spec.name
+    m.revision = int(revision)
+    p = spec.path
+    kind = p['kind']
+    m.path_kind = KIND_TO_MSG[kind]
+    m.path_direction = 1
+    if kind == 'circle':
+        m.path_origin = _point(p['center'])
+        m.path_radius = float(p['radius'])
+        m.path_heading = float(p['start_angle'])
+        m.path_direction = int(p['direction'])
+    elif kind == 'line':
+        m.path_origin = _point(p['start'])
+        m.path_heading = float(p['heading'])
+        m.path_length = float(p.get('length', math.inf))
+    elif kind == 'lemniscate':
+        m.path_origin = _point(p['center'])
+        m.path_radius = float(p['a'])
+        m.path_heading = float(p['heading'])
+    elif kind == 'spline':
+        m.path_waypoints = [_point(w) for w in p['waypoints']]
+    m.profile = [SpeedPhase(gamma_start=float(a), gamma_end=float(b), v_start=float(c), v_end=float(d))
+                 for (a, b, c, d) in spec.profile]
+    m.gamma_end = float(spec.gamma_end)
+    m.formation = [FormationSlot(uav_id=int(spec.ids[k]), mu=float(spec.mu[k]), l=float(spec.l[k]),
+                                 wire_length=float(spec.wire_lengths[k]), mass=float(spec.masses[k]),
+                                 drag=Vector3(x=float(spec.drags[k][0]), y=float(spec.drags[k][1]),
+                                              z=float(spec.drags[k][2])),
+                                 gamma0=float(spec.gamma0[k]))
+                   for k in range(spec.n)]
+    m.tilt_enabled = bool(spec.tilt)
+    m.gravity = float(spec.gravity)
+    g = spec.gains
+    m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
+                                                float(g['k_eta']), float(g['k1']), float(g['k2']))
+    return m
+
+
+def mission_from_msg(m: Mission) -> MissionSpec:
+    """MissionSpec from a cpf_msgs/Mission; raises MissionSpecError if it cannot be flown."""
+    kind = MSG_TO_KIND.get(int(m.path_kind))
+    if kind is None:
+        raise MissionSpecError(f'unknown path_kind {m.path_kind}')
+    if kind == 'circle':
+        path = {'kind': kind, 'center': _xyz(m.path_origin), 'radius': float(m.path_radius),
+                'start_angle': float(m.path_heading), 'direction': int(m.path_direction)}
+    elif kind == 'line':
+        ln = float(m.path_length)
+        path = {'kind': kind, 'start': _xyz(m.path_origin), 'heading': float(m.path_heading),
+                'length': ln if ln > 0 else math.inf}
+    elif kind == 'lemniscate':
+        path = {'kind': kind, 'center': _xyz(m.path_origin), 'a': float(m.path_radius),
+                'heading': float(m.path_heading)}
+    else:
+        path = {'kind': kind, 'waypoints': [_xyz(w) for w in m.path_waypoints]}
+    slots = sorted(m.formation, key=lambda s: s.uav_id)
+    return MissionSpec.create(
+        name=m.name, path=path,
+        profile=tuple((p.gamma_start, p.gamma_end, p.v_start, p.v_end) for p in m.profile),
+        gamma_end=float(m.gamma_end), ids=tuple(int(s.uav_id) for s in slots),
+        mu=[s.mu for s in slots], l=[s.l for s in slots], wire_lengths=[s.wire_length for s in slots],
+        masses=[s.mass for s in slots], drags=[[s.drag.x, s.drag.y, s.drag.z] for s in slots],
+        gamma0=[s.gamma0 for s in slots], tilt=bool(m.tilt_enabled), gravity=float(m.gravity),
+        gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
+        revision=int(m.revision))
+
+
+def graph_to_msg(g: CommGraph, revision: int = 0, stamp=None) -> CommGraphMsg:
+    msg = CommGraphMsg()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.revision = int(revision)
+    msg.name = g.name
+    msg.ids = [int(i) for i in g.ids]
+    msg.edges_from = [int(a) for a, _ in g.edges]
+    msg.edges_to = [int(b) for _, b in g.edges]
+    msg.algebraic_connectivity = float(g.algebraic_connectivity)
+    return msg
+
+
+def graph_from_msg(msg: CommGraphMsg) -> CommGraph:
+    """CommGraph from a cpf_msgs/CommGraph (raises GraphError if invalid)."""
+    if len(msg.edges_from) != len(msg.edges_to):
+        raise GraphError(f'edges_from and edges_to differ in length ({len(msg.edges_from)} vs '
+                         f'{len(msg.edges_to)})')
+    return CommGraph(list(msg.ids), list(zip(msg.edges_from, msg.edges_to)), name=msg.name)

@@ -1,0 +1,176 @@
+"""The ``/cpf/mission`` node: broadcasts the mission and the communication graph, swaps the graph.
+
+Parameters (read-only, set at start):
+  scenario   (string) scenario YAML file; empty: the built-in paper scenario
+  uav_count  (int, 0..64) rescale the scenario to this many UAVs; 0: as in the file
+
+Publishes /cpf/mission (cpf_msgs/Mission) and /cpf/comm_graph (cpf_msgs/CommGraph), both
+reliable + transient_local with depth 1, so that a late or restarted agent gets both at once.
+Serves /cpf/set_comm_graph (cpf_msgs/srv/SetCommGraph): a valid graph is republished (revision
++1) and the swap is logged with the old and new lambda_2; an invalid one is answered with the
+reason and the graph in force stays as it was.
+
+An invalid scenario ends the process with exit code 2 and the reason on stderr.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import rclpy
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from cpf_msgs.msg import CommGraph as CommGraphMsg
+from cpf_msgs.msg import Mission
+from cpf_msgs.srv import SetCommGraph
+
+from .graph import CommGraph, GraphError, graph_from_spec
+from .mission_codec import graph_to_msg, mission_to_msg
+from .scenario import MAX_UAVS, ScenarioError, load_scenario
+
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+_READ_ONLY = ('scenario', 'uav_count', 'graph')
+
+
+def resolve_graph_request(req, ids) -> CommGraph:
+    """The graph a SetCommGraph request asks for (raises GraphError with the reason)."""
+    preset = (req.preset or '').strip()
+    text = req.yaml or ''
+    has_edges = len(req.edges_from) > 0 or len(req.edges_to) > 0
+    given = [name for name, ok in (('preset', bool(preset)), ('yaml', bool(text.strip())),
+                                   ('edges', has_edges)) if ok]
+    if not given:
+        raise GraphError('empty request: give a preset, a YAML graph, or edges_from/edges_to')
+    if len(given) > 1:
+        raise GraphError(f'give only one of preset, yaml, edges (got {", ".join(given)})')
+    if preset:
+        return graph_from_spec(preset, ids, allow_files=False)
+    if text.strip():
+        return graph_from_spec(text, ids, name='yaml', allow_files=False)
+    if len(req.edges_from) != len(req.edges_to):
+        raise GraphError(f'edges_from and edges_to differ in length '
+                         f'({len(req.edges_from)} vs {len(req.edges_to)})')
+    return CommGraph(list(ids), list(zip(req.edges_from, req.edges_to)), name='edges')
+
+
+class MissionNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('mission', namespace='/cpf', **kwargs)
+        self.declare_parameter('scenario', '', ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            description='scenario YAML file; empty: the built-in paper scenario (Sec. VIII)'))
+        self.declare_parameter('uav_count', 0, ParameterDescriptor(
+            type=ParameterType.PARAMETER_INTEGER, read_only=True,
+            description='number of UAVs (rescales the scenario to a symmetric formation); 0: as in the file',
+            integer_range=[IntegerRange(from_value=0, to_value=MAX_UAVS, step=1)]))
+        self.declare_parameter('graph', '', ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING, read_only=True,
+            description='initial graph: complete|line|ring|star or a YAML file {ids, edges}; '
+                        'empty: as in the scenario. Swap it at runtime with /cpf/set_comm_graph'))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        path = self.get_parameter('scenario').get_parameter_value().string_value
+        count = self.get_parameter('uav_count').get_parameter_value().integer_value
+        graph_override = self.get_parameter('graph').get_parameter_value().string_value.strip()
+        # raises ScenarioError: main() reports it and exits non-zero
+        self.scenario = load_scenario(path or None, uav_count=count or None)
+        scn = self.scenario
+        spec = graph_override or scn.graph
+        self.graph = graph_from_spec(spec, scn.ids)
+        if isinstance(spec, str) and spec.lower() in ('complete', 'line', 'ring', 'star'):
+            self.graph.name = spec.lower()
+        self.graph_revision = 1
+        self.mission_revision = 1
+        self._mission_pub = self.create_publisher(Mission, 'mission', LATCHED_QOS)
+        self._graph_pub = self.create_publisher(CommGraphMsg, 'comm_graph', LATCHED_QOS)
+        self._srv = self.create_service(SetCommGraph, 'set_comm_graph', self._on_set_graph)
+        self._mission_msg = mission_to_msg(scn, revision=self.mission_revision)
+        self._mission_msg.header.stamp = self.get_clock().now().to_msg()
+        self._mission_pub.publish(self._mission_msg)
+        self._graph_msg = self._make_graph_msg()
+        self._graph_pub.publish(self._graph_msg)
+        self.get_logger().info(
+            f'mission {scn.name!r}: {scn.n} UAVs, {scn.path["kind"]} path, gamma_end '
+            f'{scn.gamma_end:.3f} m, tilt {"on" if scn.tilt else "off"}; graph {self._describe(self.graph)}'
+            f' (scenario {scn.source or "built-in"})')
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _describe(g: CommGraph) -> str:
+        edges = ', '.join(f'{a}-{b}' for a, b in g.edges)
+        return f'{g.name or "custom"!r} [{edges}] lambda_2 = {g.algebraic_connectivity:.4f}'
+
+    def _make_graph_msg(self) -> CommGraphMsg:
+        return graph_to_msg(self.graph, revision=self.graph_revision,
+                            stamp=self.get_clock().now().to_msg())
+
+    def _on_set_parameters(self, params):
+        for p in params:
+            if p.name in _READ_ONLY:
+                return SetParametersResult(successful=False,
+                                           reason=f'{p.name} is read-only: restart the mission node to change it')
+        return SetParametersResult(successful=True, reason='')
+
+    # ------------------------------------------------------------------ service
+    def _on_set_graph(self, req, resp):
+        try:
+            new = resolve_graph_request(req, self.scenario.ids)
+        except GraphError as e:
+            resp.accepted = False
+            resp.reason = str(e)
+            resp.graph = self._graph_msg
+            self.get_logger().warning(f'rejected graph swap: {e}; keeping {self._describe(self.graph)}')
+            return resp
+        old = self.graph
+        self.graph = new
+        self.graph_revision += 1
+        self._graph_msg = self._make_graph_msg()
+        self._graph_pub.publish(self._graph_msg)
+        self.get_logger().info(
+            f'comm graph swapped (revision {self.graph_revision}): {self._describe(old)} -> '
+            f'{self._describe(new)}')
+        resp.accepted = True
+        resp.reason = 'accepted'
+        resp.graph = self._graph_msg
+        return resp
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = MissionNode()
+    except (ScenarioError, GraphError) as e:
+        print(f'[cpf mission] invalid scenario: {e}', file=sys.stderr, flush=True)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
+    # Not the EventsExecutor: with the rclpy 7.1.x wheels its service callbacks never run (the
+    # request is never taken, the client times out), and it busy-spins at ~14 % CPU when idle.
+    # This node only publishes twice and serves rare graph swaps, so speed does not matter here.
+    # CPF_MISSION_EXECUTOR=events selects it anyway (to re-check a newer rclpy).
+    if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'events':
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

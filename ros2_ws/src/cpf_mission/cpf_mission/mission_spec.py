@@ -1,0 +1,145 @@
+"""MissionSpec: what an agent knows of the mission, as carried by cpf_msgs/Mission (pure module).
+
+The agent only has the Mission message; ``cpf_mission.mission_codec.mission_from_msg`` turns it
+into a MissionSpec, from which ``cpf_mission.formation.formation_paths(spec)`` builds the
+formation paths exactly as the mission node does from the Scenario:
+
+    spec = MissionSpec.from_scenario(load_scenario())
+    fp = formation_paths(spec)[spec.index(uav_id)]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ['MissionSpec', 'MissionSpecError']
+
+
+class MissionSpecError(ValueError):
+    """A mission (message) that cannot be flown; the message says why."""
+
+
+def _ro(a, shape=None):
+    a = np.array(a, dtype=float)
+    if shape is not None:
+        a = a.reshape(shape)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    name: str
+    path: dict                    # {'kind': ..., params in SI/rad}, as Scenario.path
+    profile: tuple                # ((gamma_start, gamma_end, v_start, v_end), ...)
+    gamma_end: float              # [m] the mission ends when gamma reaches this
+    ids: tuple                    # UAV ids, ordered
+    mu: np.ndarray                # (N,) [rad]
+    l: np.ndarray                 # (N,) [rad]
+    wire_lengths: np.ndarray      # (N,) [m]
+    masses: np.ndarray            # (N,) [kg]
+    drags: np.ndarray             # (N, 3) [N s/m]
+    gamma0: np.ndarray            # (N,) [m]
+    tilt: bool
+    gravity: float
+    gains: dict                   # kp, kd, k_psi, k_eta, k1, k2
+    revision: int = field(default=0, compare=False)
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    def index(self, uav_id: int) -> int:
+        try:
+            return self.ids.index(int(uav_id))
+        except ValueError:
+            raise MissionSpecError(f'UAV id {uav_id} is not in the mission (ids: '
+                                   f'{", ".join(map(str, self.ids))})') from None
+
+    @classmethod
+    def from_scenario(cls, scn, revision: int = 0) -> 'MissionSpec':
+        return cls.create(name=scn.name, path=dict(scn.path), profile=tuple(scn.profile),
+                          gamma_end=float(scn.profile[-1][1]), ids=tuple(u.id for u in scn.uavs),
+                          mu=scn.mu, l=scn.l, wire_lengths=scn.wire_lengths,
+                          masses=[u.mass for u in scn.uavs], drags=[u.drag for u in scn.uavs],
+                          gamma0=scn.gamma0, tilt=bool(scn.tilt), gravity=float(scn.gravity),
+                          gains=dict(scn.gains), revision=revision)
+
+    @classmethod
+    def create(cls, **kw) -> 'MissionSpec':
+        """Build and validate (raises MissionSpecError with the reason)."""
+        n = len(kw['ids'])
+        if n == 0:
+            raise MissionSpecError('the mission has no formation slots (no UAVs)')
+        ids = tuple(int(i) for i in kw['ids'])
+        if len(set(ids)) != n:
+            raise MissionSpecError(f'the mission lists a UAV id twice: {list(ids)}')
+        arrays = {}
+        for key in ('mu', 'l', 'wire_lengths', 'masses', 'gamma0'):
+            a = np.asarray(kw[key], dtype=float).reshape(-1)
+            if a.shape != (n,):
+                raise MissionSpecError(f'{key} must have {n} entries, got {a.shape[0]}')
+            if not np.all(np.isfinite(a)):
+                raise MissionSpecError(f'{key} has a non-finite value: {a.tolist()}')
+            arrays[key] = _ro(a)
+        drags = np.asarray(kw['drags'], dtype=float).reshape(-1, 3) if n else np.zeros((0, 3))
+        if drags.shape != (n, 3) or not np.all(np.isfinite(drags)):
+            raise MissionSpecError(f'drags must be {n} finite 3-vectors')
+        if np.any(arrays['wire_lengths'] <= 0):
+            raise MissionSpecError(f'wire lengths must be > 0, got {arrays["wire_lengths"].tolist()}')
+        if np.any(arrays['masses'] <= 0):
+            raise MissionSpecError(f'UAV masses must be > 0, got {arrays["masses"].tolist()}')
+        g = float(kw['gravity'])
+        if not (math.isfinite(g) and g > 0):
+            raise MissionSpecError(f'gravity must be > 0, got {kw["gravity"]!r}')
+        gains = {k: float(v) for k, v in dict(kw['gains']).items()}
+        for k, v in gains.items():
+            if not math.isfinite(v) or v < 0:
+                raise MissionSpecError(f'gain {k} must be finite and >= 0, got {v!r}')
+        # the path and profile must build
+        from .paths import make_path
+        from .profile import SpeedProfile
+        try:
+            make_path(kw['path'])
+        except ValueError as e:
+            raise MissionSpecError(f'bad load path: {e}') from None
+        try:
+            prof = SpeedProfile(kw['profile'])
+        except ValueError as e:
+            raise MissionSpecError(f'bad speed profile: {e}') from None
+        gamma_end = float(kw.get('gamma_end', prof.gamma_end))
+        if not math.isfinite(gamma_end):
+            raise MissionSpecError(f'gamma_end must be finite, got {gamma_end!r}')
+        return cls(name=str(kw['name']), path=dict(kw['path']), profile=tuple(prof.phases),
+                   gamma_end=gamma_end, ids=ids, mu=arrays['mu'], l=arrays['l'],
+                   wire_lengths=arrays['wire_lengths'], masses=arrays['masses'],
+                   drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
+                   gravity=g, gains=gains, revision=int(kw.get('revision', 0)))
+
+    def same_content(self, other: 'MissionSpec') -> bool:
+        """Equal up to the revision number (floating tolerance 1e-12)."""
+        if not isinstance(other, MissionSpec):
+            return False
+        if (self.name, self.ids, self.tilt, self.path.get('kind')) != \
+                (other.name, other.ids, other.tilt, other.path.get('kind')):
+            return False
+        for key in ('mu', 'l', 'wire_lengths', 'masses', 'drags', 'gamma0'):
+            if not np.allclose(getattr(self, key), getattr(other, key), rtol=0, atol=1e-12):
+                return False
+        if not np.allclose(np.array(self.profile), np.array(other.profile), rtol=0, atol=1e-12):
+            return False
+        if set(self.gains) != set(other.gains) or any(
+                abs(self.gains[k] - other.gains[k]) > 1e-12 for k in self.gains):
+            return False
+        for k in set(self.path) | set(other.path):
+            a, b = self.path.get(k), other.path.get(k)
+            if k == 'kind':
+                continue
+            if a is None or b is None:
+                return False
+            if not np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=0, atol=1e-12):
+                return False
+        return abs(self.gravity - other.gravity) < 1e-12 and abs(self.gamma_end - other.gamma_end) < 1e-12

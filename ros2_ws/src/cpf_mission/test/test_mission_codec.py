@@ -1,0 +1,93 @@
+"""Scenario -> cpf_msgs/Mission -> MissionSpec round trip (needs the generated messages)."""
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+pytest.importorskip('cpf_msgs')
+
+from cpf_mission.formation import formation_paths  # noqa: E402
+from cpf_mission.graph import GraphError, preset  # noqa: E402
+from cpf_mission.mission_codec import (graph_from_msg, graph_to_msg, mission_from_msg,  # noqa: E402
+                                       mission_to_msg)
+from cpf_mission.mission_spec import MissionSpec, MissionSpecError  # noqa: E402
+from cpf_mission.scenario import load_scenario, scenario_from_dict  # noqa: E402
+from cpf_msgs.msg import Mission  # noqa: E402
+
+PROFILE = [{'gamma_start': 0.0, 'gamma_end': 10.0, 'v_start': 0.5, 'v_end': 2.0},
+           {'gamma_start': 10.0, 'gamma_end': 20.0, 'v_start': 2.0, 'v_end': 0.0}]
+SCENARIOS = {
+    'paper': lambda: load_scenario(),
+    'paper6': lambda: load_scenario(None, uav_count=6),
+    'line': lambda: scenario_from_dict({'path': {'kind': 'line', 'start': [1, 2, -3], 'heading_deg': 30},
+                                        'profile': PROFILE}),
+    'line_bounded': lambda: scenario_from_dict({'path': {'kind': 'line', 'length': 25.0}, 'profile': PROFILE}),
+    'lemniscate': lambda: scenario_from_dict({'path': {'kind': 'lemniscate', 'a': 8.0, 'heading_deg': 10},
+                                              'profile': PROFILE}),
+    'spline': lambda: scenario_from_dict({'path': {'kind': 'spline', 'waypoints': [[0, 0, -5], [10, 4, -6],
+                                                                                  [20, 0, -5], [30, 3, -5]]},
+                                          'profile': PROFILE, 'formation': {'tilt': False}}),
+}
+
+
+@pytest.mark.parametrize('name', sorted(SCENARIOS))
+def test_round_trip(name):
+    scn = SCENARIOS[name]()
+    msg = mission_to_msg(scn, revision=3)
+    assert isinstance(msg, Mission) and msg.revision == 3 and msg.header.frame_id == 'ned'
+    assert len(msg.formation) == scn.n and [s.uav_id for s in msg.formation] == list(scn.ids)
+    spec = mission_from_msg(msg)
+    assert spec.same_content(MissionSpec.from_scenario(scn))
+    assert spec.revision == 3 and spec.tilt == scn.tilt and spec.gains == scn.gains
+    a, b = formation_paths(scn), formation_paths(spec)
+    for g in np.linspace(0.0, scn.gamma_end, 9):
+        for fa, fb in zip(a, b):
+            ra, rb = fa.eval(g), fb.eval(g)
+            assert np.allclose(ra.p, rb.p, atol=1e-12) and np.allclose(ra.ddp, rb.ddp, atol=1e-12)
+            assert ra.psi == pytest.approx(rb.psi, abs=1e-12)
+
+
+def test_paper_fields():
+    msg = mission_to_msg(load_scenario())
+    assert msg.path_kind == Mission.PATH_CIRCLE and msg.path_radius == 10.0 and msg.path_direction == 1
+    assert (msg.path_origin.x, msg.path_origin.y, msg.path_origin.z) == (0.0, 0.0, -10.0)
+    assert len(msg.profile) == 3 and msg.profile[0].v_start == 0.5 and msg.gamma_end == pytest.approx(62.831853)
+    s = msg.formation[1]
+    assert s.mu == pytest.approx(math.radians(60)) and s.l == pytest.approx(math.radians(120))
+    assert (s.wire_length, s.mass, s.drag.x, s.gamma0) == (3.0, 4.0, 0.3, 0.5)
+    assert msg.tilt_enabled and msg.gravity == 9.81 and (msg.kp, msg.k1) == (5.0, 30.0)
+
+
+def test_unbounded_line_survives_the_wire():
+    msg = mission_to_msg(SCENARIOS['line']())
+    assert msg.path_length == math.inf
+    assert mission_from_msg(msg).path['length'] == math.inf
+
+
+@pytest.mark.parametrize('mutate, match', [
+    (lambda m: setattr(m, 'path_kind', 9), 'unknown path_kind'),
+    (lambda m: setattr(m, 'formation', []), 'no formation slots'),
+    (lambda m: setattr(m, 'profile', []), 'bad speed profile'),
+    (lambda m: setattr(m, 'path_radius', 0.0), 'bad load path'),
+    (lambda m: setattr(m.formation[0], 'wire_length', -1.0), 'wire lengths must be > 0'),
+    (lambda m: setattr(m.formation[1], 'uav_id', 1), 'twice'),
+    (lambda m: setattr(m.formation[0], 'mu', float('nan')), 'non-finite'),
+    (lambda m: setattr(m, 'gravity', 0.0), 'gravity'),
+])
+def test_bad_mission_messages(mutate, match):
+    msg = mission_to_msg(load_scenario())
+    mutate(msg)
+    with pytest.raises(MissionSpecError, match=match):
+        mission_from_msg(msg)
+
+
+def test_graph_round_trip():
+    g = preset('ring', [1, 2, 3, 4, 5])
+    msg = graph_to_msg(g, revision=7)
+    assert msg.revision == 7 and msg.name == 'ring' and list(msg.ids) == [1, 2, 3, 4, 5]
+    assert msg.algebraic_connectivity == pytest.approx(g.algebraic_connectivity)
+    assert graph_from_msg(msg) == g
+    msg.edges_to = msg.edges_to[:-1]
+    with pytest.raises(GraphError, match='differ in length'):
+        graph_from_msg(msg)
