@@ -172,7 +172,18 @@ echo "launch.sh: $N UAVs, scenario $CONFIG, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs i
 mode_args=(-p "realtime:=$REALTIME")
 
 if [[ -n "$RECORD" ]]; then
-    start recorder "$LOGDIR/recorder.log" bash "$ROOT/scripts/record.sh" "$RECORD"; RECORD_PID=$LAST_PID
+    start recorder "$LOGDIR/recorder.log" bash "$ROOT/scripts/record.sh" "$RECORD" --uavs "$N"; RECORD_PID=$LAST_PID
+    # wait until it listens, so that no step is lost (a deadline, not a guess)
+    for ((k = 0; k < 600; k++)); do
+        grep -q '\[record\] ready' "$LOGDIR/recorder.log" 2>/dev/null && break
+        kill -0 "$RECORD_PID" 2>/dev/null || break
+        sleep 0.1
+    done
+    if ! grep -q '\[record\] ready' "$LOGDIR/recorder.log" 2>/dev/null; then
+        echo "launch.sh: the recorder did not come up; see $LOGDIR/recorder.log" >&2
+        tail -n 20 "$LOGDIR/recorder.log" >&2
+        exit 1
+    fi
     echo "launch.sh: recording to $RECORD"
 fi
 common=(-p "scenario:=$CONFIG")

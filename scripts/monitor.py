@@ -31,7 +31,9 @@ class Monitor(Node):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(SystemState, '/cpf/state', self.on_state, be)
         self.create_subscription(Mission, '/cpf/mission', self.on_mission, latched)
-        self.gamma = {}
+        self.gamma = {}          # id -> newest gamma
+        self.by_step = {}        # step -> {id: gamma}, until every UAV's gamma for it is in
+        self.coord_now = math.nan
         self.path_err = {}
         for i in range(1, n + 1):
             self.create_subscription(PathParameter, f'/uav{i}/gamma', self.on_gamma, be)
@@ -54,8 +56,22 @@ class Monitor(Node):
         self.gamma_end = msg.gamma_end
 
     def on_gamma(self, msg):
-        if math.isfinite(msg.gamma):
-            self.gamma[msg.uav_id] = msg.gamma
+        if not math.isfinite(msg.gamma):
+            return
+        self.gamma[msg.uav_id] = msg.gamma
+        row = self.by_step.setdefault(msg.step, {})
+        row[msg.uav_id] = msg.gamma
+        if len(row) == self.n:  # compare gammas of one and the same step
+            g = row.values()
+            self.coord_now = max(g) - min(g)
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            if t >= SETTLE:
+                self.worst_coord = max(self.worst_coord, self.coord_now)
+            for k in [k for k in self.by_step if k <= msg.step]:
+                del self.by_step[k]
+        if len(self.by_step) > 1000:  # a silent UAV: do not grow without bound
+            for k in sorted(self.by_step)[:500]:
+                del self.by_step[k]
 
     def on_status(self, msg):
         self.path_err[msg.uav_id] = msg.path_error
@@ -64,10 +80,7 @@ class Monitor(Node):
             self.worst_path = max(self.worst_path, msg.path_error)
 
     def coord_error(self):
-        if len(self.gamma) < 2:
-            return math.nan
-        g = list(self.gamma.values())
-        return max(g) - min(g)
+        return self.coord_now
 
     def on_state(self, msg):
         now = time.monotonic()
@@ -77,10 +90,6 @@ class Monitor(Node):
         self.last_state = msg
         self.steps += 1
         self.max_residual = max(self.max_residual, msg.max_constraint_residual)
-        if self.t_sim >= SETTLE:
-            e = self.coord_error()
-            if math.isfinite(e):
-                self.worst_coord = max(self.worst_coord, e)
         for u in msg.uavs:
             self.tension_sum += u.tension
             self.tension_n += 1
