@@ -1,0 +1,504 @@
+"""ROS 2 node ``/cpf/sim``: the physics of the UAV-wire-load system and the owner of sim time.
+
+A thin wrapper: the physics is ``cpf_sim.dynamics`` (pure numpy), the command validation and
+holding is ``cpf_sim.commands.CommandGate``; this node converts messages to arrays and back and
+decides when to step.
+
+Parameters
+  scenario          (string, read-only)  scenario YAML; empty: the built-in paper scenario
+  uav_count         (int 0..64, read-only) rescale the scenario to N UAVs; 0: as in the file
+  realtime          (bool, read-only)   100 Hz wall-clock pacing instead of lockstep
+  duration          (double, s)         simulated time to run; < 0: the scenario's; 0: forever
+  lockstep_timeout  (double, s wall)    per step, before a silent UAV's last command is held
+                                        (marked stale); < 0: the scenario's (sim.lockstep_timeout)
+  startup_timeout   (double, s wall)    to wait for every UAV's first command; < 0: the scenario's
+  publish_markers   (bool)              publish /cpf/markers
+  marker_rate       (double, Hz wall)   at most this many marker arrays per second
+  (use_sim_time is the standard one; the sim's own timers run on the steady clock.)
+
+Topics
+  publishes  /clock (rosgraph_msgs/Clock) and /cpf/state (cpf_msgs/SystemState) every step,
+             /cpf/markers (visualization_msgs/MarkerArray, frame ``enu``, see cpf_sim.viz:
+             x_enu = y_ned, y_enu = x_ned, z_enu = -z_ned): UAVs, wires coloured by tension
+             (blue 0 N, green at the static hover tension, red at twice that; grey: slack), the
+             load and its trail (one point per 0.1 s of sim time, the last 60 s).
+  subscribes /uav<i>/cmd (cpf_msgs/ForceCommand), i = 1..N.
+  QoS: reliable, keep_last 10 (markers: keep_last 1).
+
+Lockstep protocol (docs/architecture.md): the state of step k is published with /clock; until
+every UAV has answered once, step 0 is republished every 0.5 s (startup_timeout after which the
+silent UAVs are held stale and the run starts anyway). Step k -> k+1 is integrated as soon as a
+command answering step k has arrived from every UAV, or after lockstep_timeout, holding the last
+command of each silent UAV (UavState.command_stale, SystemState.stale_commands; one warning
+per UAV per episode of silence). The published state k+1 carries the commanded force, thrust,
+stale and saturation flags of the command that produced it. At the end of ``duration`` the last
+state is published and the node exits with 0.
+
+Realtime: a 100 Hz steady-clock timer steps with the latest command of each UAV (a UAV whose
+last accepted command is older than lockstep_timeout is marked stale).
+
+Bad commands (NaN/inf, malformed, unknown uav_id or one that does not match the topic, wrong
+step, duplicates) are rejected: logged with the reason (at most once per 2 s per reason, with a
+count), counted in SystemState.rejected_commands, never integrated. Commands above max_thrust
+(or max yaw rate) are saturated, tilt-limited ones flagged; both count in saturated_commands.
+
+An invalid scenario (including an initial state violating a wire constraint by more than 1 mm)
+ends the process at start-up with exit code 2 and the reason on stderr.
+"""
+from __future__ import annotations
+
+import collections
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.exceptions import InvalidParameterTypeException, ParameterException
+from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
+
+from cpf_mission.formation import formation_paths
+from cpf_mission.scenario import MAX_UAVS, ScenarioError, load_scenario
+
+from .commands import CommandGate
+from .dynamics import Dynamics, SimParams, hover_state, make_state, rotation_to_quaternion, static_tensions
+from .viz import ned_to_enu, tension_colors
+
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication
+LOG_THROTTLE = 2.0            # [s wall] per rejection reason / per kind of event
+HOUSEKEEPING_PERIOD = 0.02    # [s wall]
+TRAIL_PERIOD = 0.1            # [s sim]
+TRAIL_LENGTH = 600
+LINGER = 0.5                  # [s wall] after the last state, so that it is delivered
+MAX_IMBALANCE = 0.02          # [fraction of m_l g] unbalanced start accepted (see initial_state)
+_READ_ONLY = ('scenario', 'uav_count', 'realtime')
+
+
+class SetupError(ValueError):
+    """The scenario cannot be simulated (reason in the message)."""
+
+
+def initial_state(scn):
+    """(SimParams, SimState, hover forces (N,3), imbalance [N]) for a Scenario: at rest in the
+    formation's first pose (or the scenario's uav_positions/load_position), wires at their static
+    tensions, each UAV's thrust axis along its hover force, yaw = the formation's psi_d(0).
+    Where the wires cannot balance the load exactly at rest (e.g. two UAVs whose wires are not
+    in a vertical plane because the first pose is tilted for the start of the path), the
+    least-squares tensions are used if the unbalanced force is below MAX_IMBALANCE m_l g, and
+    ``imbalance`` says how much is left."""
+    try:
+        params = SimParams.from_scenario(scn)
+        paths = formation_paths(scn)
+        refs = [fp.eval(0.0) for fp in paths]
+        yaw = np.array([r.psi for r in refs])
+        if scn.uav_positions is not None:
+            p = np.asarray(scn.uav_positions, dtype=float)
+            pl = np.asarray(scn.load_position, dtype=float)
+            make_state(params, p, pl, tol=1e-3)        # > 1 mm off a wire constraint: reject
+        else:
+            p = np.array([r.p for r in refs])
+            pl = paths[0].load_position(0.0)
+        _, imbalance = static_tensions(params, p, pl, max_imbalance=MAX_IMBALANCE, return_residual=True)
+        state, hover = hover_state(params, p, pl, yaw=yaw, max_imbalance=MAX_IMBALANCE)
+    except ScenarioError:
+        raise
+    except ValueError as e:
+        raise SetupError(str(e)) from None
+    return params, state, hover, imbalance
+
+
+def _time_msg(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _v3(v) -> Vector3:
+    return Vector3(x=v[0], y=v[1], z=v[2])
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('sim', namespace='/cpf', **kwargs)
+        fr = FloatingPointRange
+        self.declare_parameter('scenario', '', ParameterDescriptor(
+            description='scenario YAML file; empty: the built-in paper scenario (Sec. VIII)', read_only=True))
+        self.declare_parameter('uav_count', 0, ParameterDescriptor(
+            description='number of UAVs (rescales the scenario to a symmetric formation); 0: as in the file',
+            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=MAX_UAVS, step=1)]))
+        self.declare_parameter('realtime', False, ParameterDescriptor(
+            description='wall-clock pacing at the physics rate, latest command held (default: lockstep)',
+            read_only=True))
+        self.declare_parameter('duration', -1.0, ParameterDescriptor(
+            description='simulated time to run [s]; < 0: the scenario\'s duration; 0: forever',
+            dynamic_typing=True,
+            floating_point_range=[fr(from_value=-1e7, to_value=1e7, step=0.0)]))
+        self.declare_parameter('lockstep_timeout', -1.0, ParameterDescriptor(
+            description='[s wall] per step before a silent UAV\'s last command is held (stale); '
+                        '< 0: the scenario\'s sim.lockstep_timeout', dynamic_typing=True,
+            floating_point_range=[fr(from_value=-1.0, to_value=3600.0, step=0.0)]))
+        self.declare_parameter('startup_timeout', -1.0, ParameterDescriptor(
+            description='[s wall] to wait for every UAV\'s first command before starting anyway; '
+                        '< 0: the scenario\'s sim.startup_timeout', dynamic_typing=True,
+            floating_point_range=[fr(from_value=-1.0, to_value=86400.0, step=0.0)]))
+        self.declare_parameter('publish_markers', True, ParameterDescriptor(
+            description='publish /cpf/markers (visualization_msgs/MarkerArray, frame enu)'))
+        self.declare_parameter('marker_rate', 10.0, ParameterDescriptor(
+            description='[Hz wall] maximum rate of /cpf/markers', dynamic_typing=True,
+            floating_point_range=[fr(from_value=0.1, to_value=100.0, step=0.0)]))
+
+        gp = self.get_parameter
+        path = gp('scenario').value
+        count = int(gp('uav_count').value)
+        self.realtime = bool(gp('realtime').value)
+        # raise ScenarioError / SetupError: main() reports them and exits with 2
+        self.scenario = scn = load_scenario(path or None, uav_count=count or None)
+        self.params, state, hover, imbalance = initial_state(scn)
+        if imbalance > 1e-9:
+            self.get_logger().warning(
+                f'the first pose cannot hold the load exactly at rest: {imbalance:.3g} N unbalanced '
+                f'(least-squares tensions); the load starts with {imbalance / scn.load_mass:.3g} m/s^2')
+        P = self.params
+        self.n = n = P.n_uav
+        self.dyn = Dynamics(P)
+        self.gate = CommandGate(n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover,
+                                realtime=self.realtime)
+        self.state = state
+        self.info = self.dyn.evaluate(state, self.gate.commands())
+        self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
+        self.dt_ns = int(round(P.dt * 1e9))
+        self._apply_settings({p: gp(p).value for p in ('duration', 'lockstep_timeout', 'startup_timeout',
+                                                       'publish_markers', 'marker_rate')})
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        # per-step flags of the command that produced the current state
+        self.stale = np.zeros(n, dtype=bool)
+        self.stale_warned = np.zeros(n, dtype=bool)
+        self.stale_commands = 0
+        self.started = False
+        self.done = False
+        self.exit_code = 0
+        self._log_last = {}
+        self._log_count = collections.Counter()
+        self.trail = collections.deque(maxlen=TRAIL_LENGTH)
+        self._trail_every = max(1, int(round(TRAIL_PERIOD / P.dt)))
+        self._marker_last = -math.inf
+
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', STATE_QOS)
+        self.pub_state = self.create_publisher(SystemState, '/cpf/state', STATE_QOS)
+        self.pub_markers = self.create_publisher(MarkerArray, '/cpf/markers', MARKER_QOS)
+        self.subs = [self.create_subscription(ForceCommand, f'/uav{i}/cmd',
+                                              lambda msg, i=i: self._on_cmd(msg, i), STATE_QOS)
+                     for i in range(1, n + 1)]
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.t_start = time.monotonic()
+        self.t_published = self.t_start
+        self.housekeeping = self.create_timer(HOUSEKEEPING_PERIOD, self._on_housekeeping, clock=self.wall)
+        self.rt_timer = None
+        self.get_logger().info(
+            f'sim {scn.name!r}: {n} UAVs, dt {P.dt:g} s, {"realtime" if self.realtime else "lockstep"}, '
+            f'duration {self._duration_text()}, lockstep_timeout {self.lockstep_timeout:g} s; hover tensions '
+            f'{np.round(self.info.tension, 4).tolist()} N (scenario {scn.source or "built-in"})')
+        self._publish()
+
+    # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _number(name, v, lo, hi):
+        """Integers are accepted for the double parameters (``-p duration:=10``)."""
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f'{name} must be a number, got {v!r}')
+        v = float(v)
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f'{name} must be in [{lo:g}, {hi:g}], got {v!r}')
+        return v
+
+    def _resolved(self, values):
+        scn = self.scenario
+        dur = self._number('duration', values['duration'], -1e7, 1e7)
+        lto = self._number('lockstep_timeout', values['lockstep_timeout'], -1.0, 3600.0)
+        sto = self._number('startup_timeout', values['startup_timeout'], -1.0, 86400.0)
+        rate = self._number('marker_rate', values['marker_rate'], 0.1, 100.0)
+        if lto == 0 or sto == 0:
+            raise ValueError('lockstep_timeout and startup_timeout must be > 0 s (or < 0: from the scenario)')
+        if not isinstance(values['publish_markers'], bool):
+            raise ValueError(f'publish_markers must be true or false, got {values["publish_markers"]!r}')
+        return dict(duration=scn.duration if dur < 0 else dur,
+                    lockstep_timeout=scn.lockstep_timeout if lto < 0 else lto,
+                    startup_timeout=scn.startup_timeout if sto < 0 else sto,
+                    publish_markers=values['publish_markers'], marker_rate=rate)
+
+    def _apply_settings(self, values):
+        r = self._resolved(values)
+        self.duration = r['duration']
+        self.end_step = 0 if self.duration == 0 else max(1, int(math.ceil(self.duration / self.params.dt - 1e-9)))
+        self.lockstep_timeout = r['lockstep_timeout']
+        self.startup_timeout = r['startup_timeout']
+        self.publish_markers = r['publish_markers']
+        self.marker_period = 1.0 / r['marker_rate']
+        self._values = dict(values)
+
+    def _duration_text(self):
+        return 'forever' if self.end_step == 0 else f'{self.duration:g} s ({self.end_step} steps)'
+
+    def _on_set_parameters(self, params):
+        values = dict(self._values)
+        for p in params:
+            if p.name in _READ_ONLY:
+                return SetParametersResult(successful=False,
+                                           reason=f'{p.name} is read-only: restart the sim to change it')
+            if p.name in values:
+                values[p.name] = p.value
+        try:
+            self._resolved(values)
+        except (TypeError, ValueError) as e:
+            return SetParametersResult(successful=False, reason=str(e))
+        self._apply_settings(values)
+        self.get_logger().info(f'settings: duration {self._duration_text()}, lockstep_timeout '
+                               f'{self.lockstep_timeout:g} s, markers {"on" if self.publish_markers else "off"}')
+        return SetParametersResult(successful=True, reason='accepted')
+
+    # ------------------------------------------------------------------ logging
+    def _log_throttled(self, key, text, level='warning'):
+        """At most one line per LOG_THROTTLE s per key, with the number of suppressed ones."""
+        now = time.monotonic()
+        self._log_count[key] += 1
+        if now - self._log_last.get(key, -math.inf) >= LOG_THROTTLE:
+            extra = self._log_count[key] - 1
+            more = f' (+{extra} more since the last report)' if extra > 0 else ''
+            getattr(self.get_logger(), level)(text + more)
+            self._log_last[key] = now
+            self._log_count[key] = 0
+
+    # ------------------------------------------------------------------ commands
+    def _on_cmd(self, msg: ForceCommand, topic_id: int):
+        if self.done:
+            return
+        uid = int(msg.uav_id)
+        if uid != topic_id:
+            reason = 'unknown uav_id' if not 1 <= uid <= self.n else 'uav_id mismatch'
+            self.gate.reject(reason)
+            self._log_throttled(('reject', reason),
+                                f'rejected command on /uav{topic_id}/cmd (uav_id {uid}, step {msg.step}): {reason}')
+            return
+        f = msg.force
+        v = self.gate.offer(uid, msg.step, (f.x, f.y, f.z), msg.yaw_rate)
+        if not v.accepted:
+            self._log_throttled(('reject', v.reason),
+                                f'rejected command of UAV {uid} for step {msg.step} (waiting for step '
+                                f'{self.gate.expected_step}): {v.reason}')
+            return
+        if v.saturated:
+            self._log_throttled(('saturated', uid), f'command of UAV {uid} saturated (thrust, yaw-rate or tilt '
+                                                    f'limit): {f.x:.3g}, {f.y:.3g}, {f.z:.3g} N, r {msg.yaw_rate:.3g}',
+                                level='info')
+        if not self.started:
+            if self.gate.all_ever():
+                self._start()
+        elif not self.realtime and self.gate.all_answered():
+            self._advance()
+
+    # ------------------------------------------------------------------ stepping
+    def _start(self, timed_out=False):
+        self.started = True
+        if timed_out:
+            missing = [int(i) + 1 for i in np.nonzero(~self.gate.ever)[0]]
+            self.get_logger().warning(f'start-up: no command from UAV(s) {missing} within '
+                                      f'{self.startup_timeout:g} s; starting with their hover command held')
+        else:
+            self.get_logger().info(f'every UAV has answered: running ({self._duration_text()})')
+        if self.realtime:
+            self.rt_timer = self.create_timer(self.params.dt, self._on_realtime_tick, clock=self.wall)
+        elif timed_out or self.gate.all_answered():
+            self._advance()
+
+    def _advance(self):
+        """Integrate one step with the commands in force and publish the new state."""
+        gate = self.gate
+        if self.realtime:
+            lag = max(1, int(round(self.lockstep_timeout / self.params.dt)))
+            stale = ~gate.ever | ((self.state.step - gate.last_step) > lag)
+        else:
+            stale = ~gate.answered
+        self._mark_stale(stale, self.startup_timeout if self.state.step == 0 else self.lockstep_timeout)
+        try:
+            self.state, self.info = self.dyn.step(self.state, gate.commands())
+        except ValueError as e:                     # cannot happen: the gate checked every command
+            self.get_logger().error(f'step {self.state.step} failed: {e}; holding the previous commands')
+            return
+        if not np.all(np.isfinite(self.state.x)):
+            self.get_logger().fatal(f'the physics diverged at step {self.state.step} (non-finite state); stopping')
+            self.exit_code = 3
+            self.done = True
+            return
+        for (t, i, taut) in self.info.transitions:
+            self._log_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
+                                             f't = {t:.4f} s (transitions so far: {self.state.slack_transitions})',
+                                level='info')
+        gate.advance(self.state.step)
+        self._publish()
+        if self.end_step and self.state.step >= self.end_step:
+            self.get_logger().info(f'end of the run at t = {self.state.t:.3f} s (step {self.state.step}); '
+                                   f'rejected {gate.rejected} {dict(gate.by_reason)}, saturated {gate.saturated}, '
+                                   f'stale {self.stale_commands}, slack transitions {self.state.slack_transitions}')
+            self.done = True
+
+    def _mark_stale(self, stale, timeout):
+        self.stale = np.asarray(stale, dtype=bool).copy()
+        k = int(np.count_nonzero(self.stale))
+        self.stale_commands += k
+        if k:
+            for i in np.nonzero(self.stale & ~self.stale_warned)[0]:
+                self.get_logger().warning(
+                    f'UAV {i + 1}: no command for step {self.state.step} within {timeout:g} s; '
+                    f'holding its last command (marked stale until it answers again)')
+            self.stale_warned |= self.stale
+        for i in np.nonzero(self.stale_warned & ~self.stale)[0]:
+            self.stale_warned[i] = False
+            self.get_logger().info(f'UAV {i + 1} answers again (step {self.state.step})')
+
+    def _on_housekeeping(self):
+        if self.done or self.realtime and self.started:
+            return
+        now = time.monotonic()
+        if not self.started:
+            if now - self.t_start > self.startup_timeout:
+                self._start(timed_out=True)
+            elif now - self.t_published >= STARTUP_REPUBLISH:
+                self._publish(markers=False)
+            return
+        if now - self.t_published > self.lockstep_timeout and not self.gate.all_answered():
+            self._advance()
+
+    def _on_realtime_tick(self):
+        if not self.done:
+            self._advance()
+
+    # ------------------------------------------------------------------ messages
+    def _publish(self, markers=True):
+        s, info, gate = self.state, self.info, self.gate
+        stamp = _time_msg(s.step * self.dt_ns)
+        self.pub_clock.publish(ClockMsg(clock=stamp))
+        self.pub_state.publish(self.state_msg(stamp))
+        self.t_published = time.monotonic()
+        if s.step % self._trail_every == 0 and (not self.trail or self.trail[-1][0] != s.step):
+            self.trail.append((s.step, s.pl.copy()))
+        if markers and self.publish_markers and self.t_published - self._marker_last >= self.marker_period:
+            self._marker_last = self.t_published
+            self.pub_markers.publish(self.marker_msg(stamp))
+
+    def state_msg(self, stamp) -> SystemState:
+        s, info, gate = self.state, self.info, self.gate
+        n = self.n
+        p, v, w = s.p.tolist(), s.v.tolist(), s.w.tolist()
+        q = rotation_to_quaternion(s.R).tolist()
+        cf = info.cable_force.tolist()
+        cmd = info.commanded_force.tolist()
+        tension, taut, res, thrust = (info.tension.tolist(), info.taut.tolist(), info.residual.tolist(),
+                                      info.thrust.tolist())
+        sat = (info.saturated | gate.saturated_now).tolist()
+        stale = self.stale.tolist()
+        uavs = []
+        for i in range(n):
+            pi, qi = p[i], q[i]
+            uavs.append(UavState(
+                id=i + 1,
+                pose=Pose(position=Point(x=pi[0], y=pi[1], z=pi[2]),
+                          orientation=Quaternion(x=qi[0], y=qi[1], z=qi[2], w=qi[3])),
+                velocity=_v3(v[i]), angular_velocity=_v3(w[i]), cable_force=_v3(cf[i]),
+                tension=tension[i], taut=taut[i], constraint_residual=res[i], thrust=thrust[i],
+                commanded_force=_v3(cmd[i]), command_stale=stale[i], command_saturated=sat[i]))
+        pl, vl, al = s.pl.tolist(), s.vl.tolist(), info.load_acceleration.tolist()
+        return SystemState(
+            header=Header(stamp=stamp, frame_id='ned'), step=s.step, dt=self.params.dt,
+            mode=SystemState.MODE_REALTIME if self.realtime else SystemState.MODE_LOCKSTEP,
+            uavs=uavs,
+            load=LoadState(position=Point(x=pl[0], y=pl[1], z=pl[2]), velocity=_v3(vl), acceleration=_v3(al)),
+            slack_transitions=min(s.slack_transitions, 2 ** 32 - 1),
+            rejected_commands=min(gate.rejected, 2 ** 32 - 1),
+            saturated_commands=min(gate.saturated, 2 ** 32 - 1),
+            stale_commands=min(self.stale_commands, 2 ** 32 - 1),
+            max_constraint_residual=info.max_residual)
+
+    def marker_msg(self, stamp) -> MarkerArray:
+        s, info = self.state, self.info
+        header = Header(stamp=stamp, frame_id='enu')
+        uav = ned_to_enu(s.p).tolist()
+        load = ned_to_enu(s.pl).tolist()
+
+        def marker(mid, kind, ns, scale, rgba, points=(), colors=()):
+            m = Marker(header=header, ns=ns, id=mid, type=kind, action=Marker.ADD)
+            m.pose.orientation.w = 1.0
+            m.scale = Vector3(x=scale, y=scale, z=scale)
+            m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+            m.points = [Point(x=a[0], y=a[1], z=a[2]) for a in points]
+            m.colors = [ColorRGBA(r=c[0], g=c[1], b=c[2], a=c[3]) for c in colors]
+            return m
+
+        rgba = tension_colors(info.tension, info.taut, self.nominal_tension).tolist()
+        wire_pts, wire_cols = [], []
+        for i in range(self.n):
+            wire_pts += [uav[i], load]
+            wire_cols += [rgba[i], rgba[i]]
+        trail = ned_to_enu(np.array([pt for _, pt in self.trail])).tolist() if len(self.trail) > 1 else []
+        ms = [marker(0, Marker.SPHERE_LIST, 'uavs', 0.5, (0.1, 0.3, 0.9, 1.0), uav),
+              marker(1, Marker.LINE_LIST, 'wires', 0.03, (1.0, 1.0, 1.0, 1.0), wire_pts, wire_cols),
+              marker(2, Marker.SPHERE, 'load', 0.3, (0.9, 0.5, 0.1, 1.0))]
+        ms[2].pose.position = Point(x=load[0], y=load[1], z=load[2])
+        if trail:
+            ms.append(marker(3, Marker.LINE_STRIP, 'trail', 0.02, (0.9, 0.5, 0.1, 0.6), trail))
+        return MarkerArray(markers=ms)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+    except (ScenarioError, SetupError) as e:
+        print(f'[cpf sim] invalid scenario: {e}', file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 2
+    except (ParameterException, InvalidParameterTypeException) as e:
+        print(f'[cpf sim] invalid parameter: {e}', file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 2
+    except ValueError as e:
+        print(f'[cpf sim] invalid settings: {e}', file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 2
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor()
+    executor.add_node(node)
+    code = 0
+    try:
+        # EventsExecutor.spin() does not run callbacks with the rclpy 7.1.x wheels; spin_once() does.
+        while rclpy.ok(context=node.context) and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+        if node.done:
+            code = node.exit_code
+            t_end = time.monotonic() + LINGER      # let the reliable last state reach everyone
+            while rclpy.ok(context=node.context) and time.monotonic() < t_end:
+                executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

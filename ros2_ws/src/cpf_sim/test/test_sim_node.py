@@ -1,0 +1,329 @@
+"""Node tests of /cpf/sim with real processes: the sim runs as its console script, a scripted
+commander in this process answers every /cpf/state step on /uav<i>/cmd.
+
+Honours ROS_DOMAIN_ID from the environment; DDS stays on localhost."""
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+from cpf_msgs.msg import ForceCommand, SystemState  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+WS = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
+SIM_EXE = os.path.join(WS, 'install', 'cpf_sim', 'lib', 'cpf_sim', 'sim')
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+G = 9.81
+N = 3
+DEADLINE = 120.0      # [s wall] upper bound for one run on a loaded machine
+
+
+def sim_command(*params):
+    exe = [SIM_EXE] if os.access(SIM_EXE, os.X_OK) else [sys.executable, '-m', 'cpf_sim.sim_node']
+    args = ['--ros-args', '-p', 'publish_markers:=false']
+    for p in params:
+        args += ['-p', p]
+    return exe + args
+
+
+class SimProcess:
+    """The sim as a child process in its own session; always killed (process group) on exit."""
+
+    def __init__(self, tmp_path, *params, name='sim'):
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        self.log_path = tmp_path / f'{name}.log'
+        self.log = open(self.log_path, 'w')
+        self.proc = subprocess.Popen(sim_command(*params), stdout=self.log, stderr=subprocess.STDOUT,
+                                     start_new_session=True, env=dict(os.environ))
+
+    def wait(self, timeout):
+        return self.proc.wait(timeout=timeout)
+
+    def output(self):
+        self.log.flush()
+        return self.log_path.read_text()
+
+    def close(self):
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGINT)
+                self.proc.wait(timeout=5)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                pass
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            self.proc.wait(timeout=5)
+        self.log.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def decode(msg):
+    """A ROS message as nested plain Python values (fields, not bytes)."""
+    if hasattr(msg, 'get_fields_and_field_types'):
+        return {k: decode(getattr(msg, k)) for k in msg.get_fields_and_field_types()}
+    if isinstance(msg, (list, tuple)) or type(msg).__name__ == 'array':
+        return [decode(x) for x in msg]
+    if isinstance(msg, np.ndarray):
+        return msg.tolist()
+    return msg
+
+
+class Commander(Node):
+    """Answers every new step of /cpf/state for each UAV with a formation-keeping force that
+    cancels the measured cable force and tracks a slow circle (deterministic given the state).
+
+    silent: {uav_id: step} stop answering for that UAV from that step on.
+    bad: callable(step) -> list of (topic_id, ForceCommand) published before the good answers."""
+
+    def __init__(self, context, silent=None, bad=None):
+        super().__init__('scripted_commander', context=context)
+        self.silent = silent or {}
+        self.bad = bad
+        self.pubs = {i: self.create_publisher(ForceCommand, f'/uav{i}/cmd', QOS) for i in range(1, N + 1)}
+        self.create_subscription(SystemState, '/cpf/state', self.on_state, QOS)
+        self.states = {}                   # step -> decoded state (first copy)
+        self.repeats = []                  # decoded republications of a step already seen
+        self.answered = -1
+        self.p0 = None
+        self.bad_sent = 0
+
+    def on_state(self, msg):
+        d = decode(msg)
+        k = d['step']
+        if k in self.states:
+            self.repeats.append(d)
+            return
+        self.states[k] = d
+        if k <= self.answered:
+            return
+        self.answered = k
+        p = np.array([[u['pose']['position'][c] for c in 'xyz'] for u in d['uavs']])
+        v = np.array([[u['velocity'][c] for c in 'xyz'] for u in d['uavs']])
+        cf = np.array([[u['cable_force'][c] for c in 'xyz'] for u in d['uavs']])
+        if self.p0 is None:
+            self.p0 = p.copy()
+        t = k * d['dt']
+        off = np.array([0.5 * (math.cos(0.5 * t) - 1.0), 0.5 * math.sin(0.5 * t), 0.0])
+        voff = np.array([-0.25 * math.sin(0.5 * t), 0.25 * math.cos(0.5 * t), 0.0])
+        m = 4.0
+        f = m * np.array([0.0, 0.0, -G]) - cf + m * (4.0 * (self.p0 + off - p) + 4.0 * (voff - v))
+        if self.bad:
+            for topic_id, bad in self.bad(k):
+                self.pubs[topic_id].publish(bad)
+                self.bad_sent += 1
+        for i in range(1, N + 1):
+            if i in self.silent and k >= self.silent[i]:
+                continue
+            c = ForceCommand()
+            c.header.stamp = msg.header.stamp
+            c.header.frame_id = 'ned'
+            c.uav_id = i
+            c.step = k
+            c.force.x, c.force.y, c.force.z = (float(x) for x in f[i - 1])
+            c.yaw_rate = 0.1
+            self.pubs[i].publish(c)
+
+
+@pytest.fixture(scope='module')
+def ros():
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def run(ros, tmp_path, params, name, commander_kw=None, last_step=None, expect_rc=0):
+    """Run the sim against a Commander until it exits; returns (commander, sim output)."""
+    node = Commander(ros, **(commander_kw or {}))
+    ex = SingleThreadedExecutor(context=ros)
+    ex.add_node(node)
+    try:
+        with SimProcess(tmp_path, *params, name=name) as sim:
+            t_end = time.monotonic() + DEADLINE
+            while time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+                if sim.proc.poll() is not None:
+                    # exited: what it published is delivered within its linger time
+                    t_end = min(t_end, time.monotonic() + 3.0)
+                    if last_step is None or last_step in node.states:
+                        break
+            for _ in range(10):                     # drain what is still queued
+                ex.spin_once(timeout_sec=0.02)
+            rc = sim.proc.poll()
+            out = sim.output()
+            assert rc == expect_rc, f'sim exited with {rc}, expected {expect_rc}:\n{out[-3000:]}'
+    finally:
+        ex.remove_node(node)
+        node.destroy_node()
+        ex.shutdown()
+    return node, out
+
+
+STEPS = 200
+
+
+@pytest.fixture(scope='module')
+def reference_run(ros, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp('ref')
+    return run(ros, tmp, [f'duration:={STEPS * 0.01}', 'lockstep_timeout:=30.0'], 'ref', last_step=STEPS)
+
+
+def test_lockstep_is_deterministic(ros, tmp_path, reference_run):
+    ref, out = reference_run
+    again, _ = run(ros, tmp_path, [f'duration:={STEPS * 0.01}', 'lockstep_timeout:=30.0'], 'again',
+                   last_step=STEPS)
+    assert sorted(ref.states) == list(range(STEPS + 1))
+    assert sorted(again.states) == list(range(STEPS + 1))
+    for k in range(STEPS + 1):
+        assert ref.states[k] == again.states[k], f'step {k} differs'
+    for d in ref.repeats:                            # republished step 0 is the same state
+        assert d == ref.states[d['step']]
+    last = ref.states[STEPS]
+    assert last['header']['stamp'] == {'sec': 2, 'nanosec': 0} and last['header']['frame_id'] == 'ned'
+    assert last['mode'] == SystemState.MODE_LOCKSTEP and last['dt'] == 0.01
+    assert last['rejected_commands'] == 0 and last['stale_commands'] == 0
+    assert [u['id'] for u in last['uavs']] == [1, 2, 3]
+    assert all(u['taut'] for u in last['uavs']) and last['max_constraint_residual'] < 1e-6
+    # it flew: the commander moved the formation along its circle
+    moved = last['load']['position']['y'] - ref.states[0]['load']['position']['y']
+    assert moved > 0.3
+    assert 'end of the run' in out
+
+
+def test_silent_commander_goes_stale_and_sim_carries_on(ros, tmp_path):
+    # lockstep_timeout: long enough that the answering UAVs are never late on a loaded machine
+    steps, stop = 45, 40
+    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=1.0'], 'stale',
+                    commander_kw=dict(silent={2: stop}), last_step=steps)
+    assert sorted(node.states) == list(range(steps + 1))
+    for k in range(1, steps + 1):
+        flags = [u['command_stale'] for u in node.states[k]['uavs']]
+        assert flags == [False, k > stop, False], k
+        assert node.states[k]['stale_commands'] == max(0, k - stop)
+    assert out.count('UAV 2: no command for step') == 1      # warned once per episode
+    # the held command keeps UAV 2 flying: still taut, nothing blew up
+    assert all(u['taut'] for u in node.states[steps]['uavs'])
+
+
+def test_realtime_mode_runs_with_latest_commands(ros, tmp_path):
+    steps = 50
+    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'realtime:=true', 'lockstep_timeout:=1.0'],
+                    'realtime', last_step=steps)
+    # paced by the wall clock: a loaded test process may miss a state, so no "every step" check
+    assert steps in node.states and len(node.states) > steps // 2
+    assert all(d['mode'] == SystemState.MODE_REALTIME for d in node.states.values())
+    last = node.states[steps]
+    assert last['rejected_commands'] == 0 and all(u['taut'] for u in last['uavs'])
+    # the commander's forces were applied (the formation moved along its circle)
+    assert last['load']['position']['y'] - node.states[0]['load']['position']['y'] > 0.01
+
+
+def _cmd(uav_id, step, force, yaw_rate=0.0):
+    c = ForceCommand()
+    c.uav_id = uav_id
+    c.step = step
+    c.force.x, c.force.y, c.force.z = force
+    c.yaw_rate = yaw_rate
+    return c
+
+
+def test_bad_commands_rejected_counted_not_integrated(ros, tmp_path, reference_run):
+    ref, _ = reference_run
+    steps = 60
+
+    def bad(k):
+        if k % 10 != 3:
+            return []
+        return [(1, _cmd(1, k, (math.nan, 0.0, -40.0))),               # NaN
+                (2, _cmd(2, k, (0.0, 0.0, -40.0), math.inf)),          # inf yaw rate
+                (1, _cmd(9, k, (0.0, 0.0, -40.0))),                    # unknown uav_id
+                (3, _cmd(2, k, (0.0, 0.0, -40.0))),                    # id of another topic
+                (3, _cmd(3, k + 5, (0.0, 0.0, -40.0))),                # future step
+                (2, _cmd(2, max(0, k - 1), (0.0, 0.0, -40.0)))]        # late (older step)
+    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=30.0'], 'bad',
+                    commander_kw=dict(bad=bad), last_step=steps)
+    assert node.bad_sent == 6 * 6
+    last = node.states[steps]
+    assert last['rejected_commands'] == node.bad_sent
+    assert last['stale_commands'] == 0
+    for k in range(steps + 1):       # never integrated: the same states as the clean run
+        a, b = dict(node.states[k]), dict(ref.states[k])
+        a.pop('rejected_commands')
+        b.pop('rejected_commands')
+        assert a == b, f'step {k} differs'
+    for reason in ('non-finite', 'unknown uav_id', 'uav_id mismatch', 'future step', 'late'):
+        assert reason in out
+
+
+BAD_SCENARIOS = {
+    'stretched_initial_state': (
+        'initial:\n  uav_positions: [[1.5, 0.0, -12.598], [-0.75, 1.299, -12.598], [-0.75, -1.299, -12.598]]\n'
+        '  load_position: [0.0, 0.0, -9.99]\n', 'violation|stretched'),
+    'unknown_key': ('uavs:\n  count: 3\n  colour: red\n', 'unknown key'),
+    'negative_mass': ('uavs:\n  mass: -4.0\n', 'mass'),
+    'wrong_array_size': ('uavs:\n  count: 3\nwires:\n  length: [3.0, 3.0]\n', 'wires.length'),
+    'zero_wire_length': ('wires:\n  length: 0.0\n', 'wires.length'),
+}
+
+
+@pytest.mark.parametrize('case', sorted(BAD_SCENARIOS))
+def test_invalid_scenario_exits_nonzero_with_reason(tmp_path, case):
+    text, reason = BAD_SCENARIOS[case]
+    f = tmp_path / f'{case}.yaml'
+    f.write_text(text)
+    with SimProcess(tmp_path, f'scenario:={f}') as sim:
+        rc = sim.wait(timeout=60)
+        out = sim.output()
+    assert rc != 0
+    assert 'invalid scenario' in out
+    assert re.search(reason, out), out
+
+
+def test_missing_scenario_file(tmp_path):
+    with SimProcess(tmp_path, f'scenario:={tmp_path / "nope.yaml"}') as sim:
+        rc = sim.wait(timeout=60)
+        out = sim.output()
+    assert rc != 0 and 'does not exist' in out
+
+
+def test_parameters_validated_on_set(ros):
+    from rclpy.parameter import Parameter
+
+    from cpf_sim.sim_node import SimNode
+    node = SimNode(context=ros, parameter_overrides=[Parameter('duration', value=3)])   # int accepted
+    try:
+        assert node.end_step == 300
+        res = node.set_parameters([Parameter('realtime', value=True)])[0]
+        assert not res.successful and 'read-only' in res.reason
+        res = node.set_parameters([Parameter('lockstep_timeout', value=0.0)])[0]
+        assert not res.successful and 'lockstep_timeout' in res.reason
+        res = node.set_parameters([Parameter('marker_rate', value=500.0)])[0]
+        assert not res.successful
+        res = node.set_parameters([Parameter('lockstep_timeout', value=0.25), Parameter('duration', value=0.0)])
+        assert all(r.successful for r in res)
+        assert node.lockstep_timeout == 0.25 and node.end_step == 0
+        res = node.set_parameters([Parameter('duration', value=-1.0)])[0]       # back to the scenario's
+        assert res.successful and node.duration == node.scenario.duration
+    finally:
+        node.destroy_node()
