@@ -30,7 +30,8 @@ every UAV has answered once, step 0 is republished every 0.5 s (startup_timeout 
 silent UAVs are held stale and the run starts anyway). Step k -> k+1 is integrated as soon as a
 command answering step k has arrived from every UAV, or after lockstep_timeout, holding the last
 command of each silent UAV (UavState.command_stale, SystemState.stale_commands; one warning
-per UAV per episode of silence). The published state k+1 carries the commanded force, thrust,
+per UAV per episode of silence; during an episode the silent UAV is not waited for again, so
+the others go on at full speed until it answers). The published state k+1 carries the commanded force, thrust,
 stale and saturation flags of the command that produced it. At the end of ``duration`` the last
 state is published and the node exits with 0.
 
@@ -307,7 +308,8 @@ class SimNode(Node):
         if not self.started:
             if self.gate.all_ever():
                 self._start()
-        elif not self.realtime and self.gate.all_answered():
+        elif not self.realtime and bool((self.gate.answered | self.stale).all()):
+            # a UAV already in a stale episode is not waited for again: one timeout per episode
             self._advance()
 
     # ------------------------------------------------------------------ stepping

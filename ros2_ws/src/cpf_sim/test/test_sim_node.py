@@ -213,7 +213,8 @@ def test_lockstep_is_deterministic(ros, tmp_path, reference_run):
 
 def test_silent_commander_goes_stale_and_sim_carries_on(ros, tmp_path):
     # lockstep_timeout: long enough that the answering UAVs are never late on a loaded machine
-    steps, stop = 45, 40
+    # 210 silent steps: the sim waits one timeout for the episode, not one per step (else > DEADLINE)
+    steps, stop = 250, 40
     node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=1.0'], 'stale',
                     commander_kw=dict(silent={2: stop}), last_step=steps)
     assert sorted(node.states) == list(range(steps + 1))
