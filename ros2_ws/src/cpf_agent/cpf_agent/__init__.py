@@ -1,0 +1,1 @@
+"""Per-UAV backstepping path following and gamma coordination over a communication graph."""

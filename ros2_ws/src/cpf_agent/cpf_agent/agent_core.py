@@ -1,0 +1,132 @@
+"""One agent's per-step computation, independent of ROS (pure numpy).
+
+`AgentCore.step` is everything agent i does for one state step k:
+  1. predict each neighbour's gamma_j to the time of step k (first order, bounded horizon);
+  2. evaluate the formation reference at its own gamma_k, the coordination input v_tilde_i (50)
+     and the path-following control law (39), (31), (44);
+  3. propagate its own (gamma, gamma_dot) exactly over dt (coordination.propagate_gamma), so that
+     it holds gamma_{k+1}, which the node publishes before the command.
+The node (agent_node.py) only converts messages and decides when to call `step`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .controller import ControlOutput, Gains, PathFollower
+from .coordination import propagate_gamma, v_tilde_row
+
+# A neighbour's gamma is extrapolated with its gamma_dot by at most this long [s] past its own
+# time stamp, so that a dead neighbour is held at a bounded guess instead of being dead-reckoned
+# for ever.
+MAX_EXTRAPOLATION = 0.5
+GAMMA_HISTORY = 16          # steps of gamma kept per neighbour
+
+
+@dataclass(frozen=True)
+class NeighborGamma:
+    """The last gamma received from a neighbour: value [m], rate [m/s], sim time t [s] it holds at, step."""
+
+    gamma: float
+    gamma_dot: float
+    t: float
+    step: int
+
+
+@dataclass
+class NeighborBuffer:
+    """gamma received from one neighbour, by step (the most recent GAMMA_HISTORY steps)."""
+    by_step: dict = field(default_factory=dict)
+    newest: NeighborGamma | None = None
+
+    def add(self, nb: NeighborGamma) -> None:
+        self.by_step[nb.step] = nb
+        if len(self.by_step) > GAMMA_HISTORY:
+            for s in sorted(self.by_step)[:-GAMMA_HISTORY]:
+                del self.by_step[s]
+        if self.newest is None or nb.step >= self.newest.step:
+            self.newest = nb
+
+    def best_for(self, step: int) -> NeighborGamma | None:
+        """The newest gamma with a step <= `step`, else the newest of all."""
+        older = [s for s in self.by_step if s <= step]
+        if older:
+            return self.by_step[max(older)]
+        return self.newest
+
+
+@dataclass(frozen=True)
+class StepResult:
+    output: ControlOutput
+    v_tilde: float
+    gamma: float          # gamma_k used for the command
+    gamma_dot: float
+    gamma_next: float     # gamma_{k+1}
+    gamma_dot_next: float
+
+
+def predict_neighbor(nb: NeighborGamma, t: float, horizon: float = MAX_EXTRAPOLATION) -> tuple[float, float]:
+    """(gamma_j, gamma_dot_j) predicted at time t: gamma_j + gamma_dot_j * clamp(t - t_j, 0, horizon)."""
+    lag = min(max(float(t) - nb.t, 0.0), horizon)
+    return nb.gamma + nb.gamma_dot * lag, nb.gamma_dot
+
+
+def valid_gamma(gamma: Any, gamma_dot: Any) -> bool:
+    try:
+        return math.isfinite(float(gamma)) and math.isfinite(float(gamma_dot))
+    except (TypeError, ValueError):
+        return False
+
+
+class AgentCore:
+    """State and per-step logic of one agent.
+
+    ref_fn(gamma) -> FormationRef of this UAV (fields p, dp, ddp, psi, dpsi, v, dv).
+    gamma_dot0 defaults to v_L(gamma0), i.e. eta(0) = 0.
+    """
+
+    def __init__(self, ref_fn: Callable[[float], Any], mass: float, drag: Any, gains: Gains,
+                 gravity: float, gamma0: float, gamma_dot0: float | None = None):
+        if not math.isfinite(float(gamma0)):
+            raise ValueError(f'gamma0 must be finite, got {gamma0!r}')
+        self.ref_fn = ref_fn
+        self.gains = gains
+        self.follower = PathFollower(mass, drag, gains, gravity)
+        self.gamma = float(gamma0)
+        self.gamma_dot = float(ref_fn(self.gamma).v) if gamma_dot0 is None else float(gamma_dot0)
+        if not math.isfinite(self.gamma_dot):
+            raise ValueError(f'gamma_dot0 must be finite, got {self.gamma_dot!r}')
+
+    def step(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any,
+             neighbors: Mapping[int, NeighborGamma]) -> StepResult:
+        """Compute the command for the state at time t and advance gamma by dt.
+
+        Raises ValueError (leaving the state unchanged) if the inputs or the result are not finite.
+        """
+        p = np.asarray(p, dtype=float)
+        v = np.asarray(v, dtype=float)
+        tau_L = np.asarray(tau_L, dtype=float)
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.all(np.isfinite(tau_L))
+                and math.isfinite(float(psi))):
+            raise ValueError('UAV state or cable force is not finite')
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f'dt must be finite and > 0 s, got {dt!r}')
+        preds = [predict_neighbor(nb, t) for nb in neighbors.values()]
+        ng = [g for g, _ in preds]
+        ngd = [gd for _, gd in preds]
+        ref = self.ref_fn(self.gamma)
+        g = self.gains
+        vt = v_tilde_row(self.gamma, self.gamma_dot, float(ref.v), ng, g.k1, g.k2)
+        out = self.follower.compute(p, v, psi, tau_L, self.gamma, self.gamma_dot, ref, vt)
+        g_next, gd_next = propagate_gamma(self.gamma, self.gamma_dot, dt, float(ref.v), float(ref.dv),
+                                          out.h3, ng, ngd, g)
+        if not (np.all(np.isfinite(out.force)) and math.isfinite(out.yaw_rate)
+                and math.isfinite(g_next) and math.isfinite(gd_next)):
+            raise ValueError('control output is not finite (reference or state out of range)')
+        res = StepResult(output=out, v_tilde=vt, gamma=self.gamma, gamma_dot=self.gamma_dot,
+                         gamma_next=g_next, gamma_dot_next=gd_next)
+        self.gamma, self.gamma_dot = g_next, gd_next
+        return res

@@ -1,0 +1,470 @@
+"""ROS 2 node `/uav<i>/agent`: path following and coordination of UAV i (thin wrapper).
+
+All math is in the pure modules (agent_core, controller, coordination); this node converts
+messages, keeps the per-neighbour gamma buffers and follows the LOCKSTEP PROTOCOL of
+docs/architecture.md:
+
+* it answers each /cpf/state step once: steps <= the last answered one, and repeats of the
+  pending one, are ignored (a start-up republish of step 0 only makes it republish gamma tagged 0
+  while step 0 is still unanswered);
+* for step k it needs each current neighbour's gamma tagged k. If some are missing it keeps the
+  step pending and returns; the step completes in the gamma callback that brings the last one,
+  or in a one-shot steady-clock timer after `gamma_timeout` (`startup_gamma_timeout` for the
+  first step it answers), which uses the newest gamma it holds and flags those neighbours stale.
+  Nothing sleeps in a callback;
+* it publishes /uav<i>/gamma tagged k + 1, then /uav<i>/cmd tagged k, then /uav<i>/status.
+In realtime mode (SystemState.mode == MODE_REALTIME) it uses the newest gamma without waiting.
+Before the mission and the graph are known it answers nothing, keeps the newest state pending and
+logs why (throttled); it answers it as soon as both have arrived.
+
+QoS of /uav<i>/gamma (publisher): reliable, transient_local, keep_last 2.
+* transient_local: a neighbour that subscribes after a graph swap, a restart or a slow discovery
+  gets the latest gammas at once instead of timing out;
+* keep_last 2: that late joiner gets gamma k and k + 1 (a neighbour can be one step ahead, so
+  both can be needed), and a retransmission under loss is never a longer burst than 2;
+* every subscriber QoS is compatible with it (best-effort or reliable, volatile or
+  transient_local), so a recorder or monitor can subscribe.
+The agent's own gamma subscriptions are reliable + transient_local with keep_last 10, so that a
+gamma k + 1 arriving before gamma k is taken does not push it out of the reader's queue. A
+publisher to /uav<j>/gamma must be transient_local to reach the agents (a volatile writer does
+not match a transient_local reader).
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import replace
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
+
+from .agent_core import AgentCore, NeighborBuffer, NeighborGamma, valid_gamma
+from .mission_model import MissionModelError, build_mission_model
+
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+GAMMA_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+GAMMA_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+LOG_THROTTLE = 5.0          # [s wall]
+
+
+def gamma_topic(uav_id: int) -> str:
+    return f'/uav{uav_id}/gamma'
+
+
+def yaw_of(q) -> float:
+    """Yaw of a body->world quaternion (geometry_msgs order x, y, z, w), ZYX convention."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def stamp_to_sec(stamp) -> float:
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+class AgentNode(Node):
+    """Node `agent`; give namespace=f'/uav{i}' (main() does) so that it is /uav<i>/agent."""
+
+    def __init__(self, namespace: str | None = None):
+        super().__init__('agent', namespace=namespace)
+        self.declare_parameter('uav_id', 0, ParameterDescriptor(
+            description='Id of the UAV this agent controls (1..N). Required.', read_only=True,
+            integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
+        self.declare_parameter('gamma_timeout', 1.0, ParameterDescriptor(
+            description='Lockstep: wall-clock time [s] to wait for the neighbours\' gamma of a step '
+                        'before using the newest one held and flagging it stale.',
+            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=600.0, step=0.0)]))
+        self.declare_parameter('startup_gamma_timeout', 10.0, ParameterDescriptor(
+            description='Lockstep: as gamma_timeout, for the first step the agent answers (discovery '
+                        'between the agent processes can take seconds on a loaded machine).',
+            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=600.0, step=0.0)]))
+        self.declare_parameter('scenario', '', ParameterDescriptor(
+            description='Accepted for uniformity with the other nodes and ignored: the agent takes '
+                        'everything from the /cpf/mission broadcast.', read_only=True))
+        self.uav_id = int(self.get_parameter('uav_id').value)
+        if self.uav_id < 1:
+            raise ValueError('parameter uav_id is required and must be an integer >= 1 '
+                             '(e.g. --ros-args -p uav_id:=2)')
+        self.timeouts = {name: float(self.get_parameter(name).value)
+                         for name in ('gamma_timeout', 'startup_gamma_timeout')}
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        i = self.uav_id
+        self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STATE_QOS)
+        self.pub_gamma = self.create_publisher(PathParameter, gamma_topic(i), GAMMA_PUB_QOS)
+        self.pub_status = self.create_publisher(AgentStatus, f'/uav{i}/status', STATE_QOS)
+        self.create_subscription(SystemState, '/cpf/state', self._on_state, STATE_QOS)
+        self.create_subscription(Mission, '/cpf/mission', self._on_mission, LATCHED_QOS)
+        self.create_subscription(CommGraph, '/cpf/comm_graph', self._on_graph, LATCHED_QOS)
+
+        self.model = None            # MissionModel
+        self.core: AgentCore | None = None
+        self.graph_ok = False
+        self.neighbors: list[int] = []
+        self.nb_subs = {}            # j -> Subscription
+        self.buffers: dict[int, NeighborBuffer] = {}
+        self.own_step = 0            # step index the agent's gamma belongs to
+        self.last_answered = -1
+        self.pending: SystemState | None = None
+        self.last_state: SystemState | None = None
+        self.stale_steps = 0
+        self.ignored_gammas = 0
+        self.rejected_states = 0
+        self.wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.armed = None
+        self.timers_ = {}
+        for name in self.timeouts:
+            self._make_timer(name)
+        self.get_logger().info(f'agent of UAV {i} up; waiting for /cpf/mission and /cpf/comm_graph')
+
+    # ------------------------------------------------------------------ parameters
+    def _make_timer(self, name: str) -> None:
+        """One-shot wall-clock (steady) timers: created stopped, armed with reset(), cancelled when fired."""
+        old = self.timers_.pop(name, None)
+        if old is not None:
+            old.cancel()
+            self.destroy_timer(old)
+        self.timers_[name] = self.create_timer(self.timeouts[name], self._on_timeout, clock=self.wall,
+                                               autostart=False)
+
+    def _arm_timeout(self) -> None:
+        self._disarm_timeout()
+        name = 'startup_gamma_timeout' if self.last_answered < 0 else 'gamma_timeout'
+        self.armed = name
+        self.timers_[name].reset()
+
+    def _disarm_timeout(self) -> None:
+        for t in self.timers_.values():
+            t.cancel()
+        self.armed = None
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name in ('gamma_timeout', 'startup_gamma_timeout'):
+                try:
+                    v = float(p.value)
+                except (TypeError, ValueError):
+                    return SetParametersResult(successful=False, reason=f'{p.name} must be a number [s]')
+                if not (math.isfinite(v) and v > 0.0):
+                    return SetParametersResult(successful=False, reason=f'{p.name} must be finite and > 0 s')
+        for p in params:
+            if p.name in self.timeouts:
+                self.timeouts[p.name] = float(p.value)
+                self._make_timer(p.name)
+        if self.pending is not None and self.armed is not None:
+            self._arm_timeout()                      # restart the wait with the new timeout
+        return SetParametersResult(successful=True, reason='accepted')
+
+    # ------------------------------------------------------------------ mission and graph
+    def _on_mission(self, msg: Mission) -> None:
+        try:
+            model = build_mission_model(msg, self.uav_id)
+        except MissionModelError as e:
+            self.get_logger().error(f'mission "{msg.name}" rev {msg.revision} unusable, ignored: {e}')
+            return
+        if model.same_content(self.model):
+            return                                   # e.g. a restarted mission node republished it
+        self.model = model
+        if self.core is None or self.last_answered < 0:
+            self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity,
+                                  model.gamma0)
+            self.own_step = 0
+            self.get_logger().info(f'mission "{msg.name}" rev {msg.revision}: gamma0 = {model.gamma0:.3f} m, '
+                                   f'{model.n} UAVs')
+            self._publish_gamma()
+        else:
+            # mission content changed while running: new reference and model, continuous gamma
+            g, gd = self.core.gamma, self.core.gamma_dot
+            self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity, g, gd)
+            self.get_logger().warn(f'mission changed while running (now "{msg.name}" rev {msg.revision}); '
+                                   f'keeping gamma = {g:.3f} m')
+        self._try_pending()
+
+    def _on_graph(self, msg: CommGraph) -> None:
+        ids = [int(x) for x in msg.ids]
+        if len(msg.edges_from) != len(msg.edges_to):
+            self.get_logger().error('comm graph with edges_from/edges_to of different lengths ignored')
+            return
+        edges = list(zip((int(a) for a in msg.edges_from), (int(b) for b in msg.edges_to)))
+        if self.uav_id not in ids:
+            self.get_logger().error(f'comm graph "{msg.name}" rev {msg.revision} does not contain UAV '
+                                    f'{self.uav_id}; ignored')
+            return
+        nbrs = sorted({b if a == self.uav_id else a for a, b in edges
+                       if (a == self.uav_id) != (b == self.uav_id)})
+        self.graph_ok = True
+        if nbrs != self.neighbors:
+            self._set_neighbors(nbrs)
+            self.get_logger().info(f'comm graph "{msg.name}" rev {msg.revision}: neighbours {nbrs}')
+        self._try_pending()
+
+    def _set_neighbors(self, nbrs: list[int]) -> None:
+        """Destroy the subscriptions of former neighbours, then create those of new ones."""
+        for j in [j for j in self.nb_subs if j not in nbrs]:
+            self.destroy_subscription(self.nb_subs.pop(j))
+            self.buffers.pop(j, None)
+        for j in nbrs:
+            if j not in self.nb_subs:
+                self.buffers[j] = NeighborBuffer()
+                self.nb_subs[j] = self.create_subscription(
+                    PathParameter, gamma_topic(j), lambda m, j=j: self._on_gamma(j, m), GAMMA_SUB_QOS)
+        self.neighbors = list(nbrs)
+
+    # ------------------------------------------------------------------ neighbours' gamma
+    def _on_gamma(self, j: int, msg: PathParameter) -> None:
+        if j not in self.buffers:
+            return                                   # late delivery on a destroyed subscription
+        if int(msg.uav_id) != j or not valid_gamma(msg.gamma, msg.gamma_dot):
+            self.ignored_gammas += 1
+            self.get_logger().warn(
+                f'ignored gamma on {gamma_topic(j)} (uav_id {msg.uav_id}, gamma {msg.gamma}, '
+                f'gamma_dot {msg.gamma_dot}); {self.ignored_gammas} ignored so far',
+                throttle_duration_sec=LOG_THROTTLE)
+            return
+        self.buffers[j].add(NeighborGamma(float(msg.gamma), float(msg.gamma_dot),
+                                          stamp_to_sec(msg.header.stamp), int(msg.step)))
+        if self._ready() and not self._missing(int(self.pending.step)):
+            self._complete(self.pending, stale=[])
+
+    def _ready(self) -> bool:
+        """A step is pending and only waits for neighbours' gamma (mission and graph are known)."""
+        return self.pending is not None and self.core is not None and self.graph_ok
+
+    def _missing(self, step: int) -> list[int]:
+        return [j for j in self.neighbors if step not in self.buffers[j].by_step]
+
+    # ------------------------------------------------------------------ state steps
+    def _on_state(self, msg: SystemState) -> None:
+        k = int(msg.step)
+        if k == 0 and self.own_step == 0 and self.pending is not None:
+            self._publish_gamma()                    # start-up republish of step 0: gamma tagged 0 again
+        if k <= self.last_answered:
+            return                                   # answered already (or older)
+        if self.pending is not None and k <= int(self.pending.step):
+            return                                   # the same step again while it is pending
+        problem = self._check_state(msg)
+        if problem:
+            self.rejected_states += 1
+            self.get_logger().error(f'step {k} not answered: {problem}', throttle_duration_sec=LOG_THROTTLE)
+            return
+        if self.pending is not None and self.core is not None and self.graph_ok:
+            self.get_logger().warn(f'step {self.pending.step} superseded by step {k} before it was answered')
+        self._disarm_timeout()
+        self.pending = None
+        self.last_state = msg
+        if self.core is None or not self.graph_ok:
+            what = ' and '.join(w for w, ok in (('/cpf/mission', self.core is not None),
+                                                ('/cpf/comm_graph', self.graph_ok)) if not ok)
+            self.get_logger().info(f'step {k} not answered yet: waiting for {what}',
+                                   throttle_duration_sec=LOG_THROTTLE)
+            self.pending = msg                       # answered as soon as both have arrived
+            return
+        self._begin(msg)
+
+    def _check_state(self, msg: SystemState) -> str:
+        if not any(int(u.id) == self.uav_id for u in msg.uavs):
+            return f'/cpf/state has no UAV {self.uav_id}'
+        if not (math.isfinite(msg.dt) and msg.dt > 0.0):
+            return f'/cpf/state has a bad dt ({msg.dt})'
+        return ''
+
+    def _try_pending(self) -> None:
+        if self._ready():
+            msg, self.pending = self.pending, None
+            self._begin(msg)
+
+    def _begin(self, msg: SystemState) -> None:
+        k = int(msg.step)
+        if k != self.own_step:
+            # first state seen is not step 0 (late start), or steps were skipped: dead-reckon gamma
+            gap = k - self.own_step
+            if self.last_answered >= 0 and gap > 0 and math.isfinite(msg.dt) and msg.dt > 0:
+                self.core.gamma += self.core.gamma_dot * gap * msg.dt
+            self.get_logger().warn(f'own gamma was at step {self.own_step}, state is step {k}: re-tagged')
+            self.own_step = k
+            self._publish_gamma()
+        elif k == 0:
+            self._publish_gamma()                    # gamma tagged 0 again for late subscribers
+        if msg.mode == SystemState.MODE_REALTIME:
+            self._complete(msg, stale=[j for j in self.neighbors if self.buffers[j].newest is None])
+            return
+        if not self._missing(k):
+            self._complete(msg, stale=[])
+            return
+        self.pending = msg
+        self._arm_timeout()
+
+    def _on_timeout(self) -> None:
+        name = self.armed
+        self._disarm_timeout()
+        if self.pending is None or name is None:
+            return
+        msg = self.pending
+        missing = self._missing(int(msg.step))
+        self.get_logger().warn(f'step {msg.step}: no gamma tagged {msg.step} from {missing} within '
+                               f'{self.timeouts[name]:.3f} s ({name}); using the newest held (stale)',
+                               throttle_duration_sec=LOG_THROTTLE)
+        self._complete(msg, stale=missing)
+
+    def _complete(self, msg: SystemState, stale: list[int]) -> None:
+        self._disarm_timeout()
+        self.pending = None
+        k = int(msg.step)
+        t = stamp_to_sec(msg.header.stamp)
+        realtime = msg.mode == SystemState.MODE_REALTIME
+        me = next(u for u in msg.uavs if int(u.id) == self.uav_id)     # checked in _on_state
+        nbs = {}
+        for j in self.neighbors:
+            buf = self.buffers[j]
+            if realtime:
+                nb = buf.newest
+            elif k in buf.by_step:
+                nb = replace(buf.by_step[k], t=t)    # the value at step k by definition: no extrapolation
+            else:
+                nb = buf.best_for(k)
+            if nb is not None:
+                nbs[j] = nb
+        p = me.pose.position
+        v = me.velocity
+        f = me.cable_force
+        try:
+            res = self.core.step(t, float(msg.dt), [p.x, p.y, p.z], [v.x, v.y, v.z], yaw_of(me.pose.orientation),
+                                 [f.x, f.y, f.z], nbs)
+        except ValueError as e:
+            self.rejected_states += 1
+            self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)
+            return
+        self.last_answered = k
+        self.own_step = k + 1
+        if stale:
+            self.stale_steps += 1
+        stamp_next = _add_sec(msg.header.stamp, float(msg.dt))
+        self._publish_gamma(stamp=stamp_next)
+        cmd = ForceCommand()
+        cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = 'ned'
+        cmd.uav_id = self.uav_id
+        cmd.step = k
+        cmd.force.x, cmd.force.y, cmd.force.z = (float(x) for x in res.output.force)
+        cmd.yaw_rate = float(res.output.yaw_rate)
+        self.pub_cmd.publish(cmd)
+        self._publish_status(msg, res, t, stale)
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_gamma(self, stamp=None) -> None:
+        if self.core is None:
+            return
+        m = PathParameter()
+        if stamp is not None:
+            m.header.stamp = stamp
+        elif self.last_state is not None:
+            m.header.stamp = self.last_state.header.stamp
+        m.header.frame_id = 'ned'
+        m.uav_id = self.uav_id
+        m.step = self.own_step
+        m.gamma = float(self.core.gamma)
+        m.gamma_dot = float(self.core.gamma_dot)
+        self.pub_gamma.publish(m)
+
+    def _publish_status(self, msg: SystemState, res, t: float, stale: list[int]) -> None:
+        s = AgentStatus()
+        s.header.stamp = msg.header.stamp
+        s.header.frame_id = 'ned'
+        s.uav_id = self.uav_id
+        s.step = int(msg.step)
+        finished = self.model is not None and res.gamma >= self.model.gamma_end
+        s.state = AgentStatus.STATE_FINISHED if finished else AgentStatus.STATE_RUNNING
+        out = res.output
+        s.path_error = float(np.linalg.norm(out.z1))
+        s.yaw_error = float(out.z_psi)
+        s.gamma = float(res.gamma)
+        s.gamma_dot = float(res.gamma_dot)
+        s.eta = float(out.eta)
+        s.v_tilde = float(res.v_tilde)
+        s.neighbors = [int(j) for j in self.neighbors]
+        ages = []
+        for j in self.neighbors:
+            nb = self.buffers[j].newest
+            ages.append(-1.0 if nb is None else max(0.0, t - nb.t))
+        s.neighbor_gamma_age = ages
+        s.neighbor_stale = [j in stale for j in self.neighbors]
+        s.stale_steps = self.stale_steps
+        s.ignored_gammas = self.ignored_gammas
+        self.pub_status.publish(s)
+
+
+def _add_sec(stamp, dt: float):
+    out = type(stamp)()
+    ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec) + int(round(dt * 1e9))
+    out.sec, out.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return out
+
+
+def uav_id_from_argv(argv) -> int | None:
+    """uav_id from `--ros-args ... -p uav_id:=N` on the command line, if given there."""
+    in_ros = False
+    for a, b in zip(argv, list(argv[1:]) + ['']):
+        if a == '--ros-args':
+            in_ros = True
+        elif a == '--':
+            in_ros = False
+        elif in_ros and a in ('-p', '--param') and b.startswith('uav_id:='):
+            try:
+                return int(b.split(':=', 1)[1])
+            except ValueError:
+                return None
+    return None
+
+
+def main(args=None):
+    argv = sys.argv if args is None else args
+    rclpy.init(args=args)
+    node = None
+    try:
+        uid = uav_id_from_argv(argv)
+        if uid is None:
+            # uav_id from a params file: read it at the root namespace, then move to /uav<i>
+            probe = AgentNode()
+            uid = probe.uav_id
+            probe.destroy_node()
+        node = AgentNode(namespace=f'/uav{uid}' if uid and uid >= 1 else None)
+    except (ValueError, rclpy.exceptions.ParameterException) as e:
+        print(f'agent: {e}', file=sys.stderr)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        sys.exit(2)
+    if os.environ.get('CPF_AGENT_EXECUTOR', 'events') == 'single':
+        executor = SingleThreadedExecutor()
+    else:
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        # With the rclpy 7.1.x wheels, EventsExecutor.spin() never runs a callback (it holds the
+        # GIL and busy-waits); spin_once() works, including subscriptions created and destroyed
+        # at runtime and steady-clock timers.
+        while rclpy.ok(context=node.context):
+            executor.spin_once(timeout_sec=0.5)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,183 @@
+"""Backstepping path-following controller of one UAV (paper Sec. IV, eqs. 19-45, with the ERRATA).
+
+Pure numpy, no rclpy. Everything is in the WORLD frame (NED, z down, gravity +m g e3): the plant
+the controller is designed for is eqs. (16)-(18) with the world velocity v,
+
+    p_dot = v,    psi_dot = r,    M v_dot = tau + tau_L - D v + m g e3,
+
+with M = m I and D = diag(drag). The paper's yaw-rotated body frame R(psi) drops out (R = I), so
+the split of alpha_dot is the world-frame one of ERRATA (37)-(38). With ' = d/dgamma:
+
+    z1     = p - p_d(gamma)                       z_psi = wrap(psi - psi_d(gamma))
+    eta    = gamma_dot - v_L(gamma)
+    alpha  = -Kp z1 + p_d' v_L                    z2    = v - alpha
+    r      = -k_psi z_psi + psi_d' v_L                                        (31)
+    alpha_dot     = alpha_hat_dot + h2 eta                                    (36)
+    alpha_hat_dot = -Kp z2 + Kp^2 z1 + (p_d'' v_L + p_d' v_L') v_L            (37) errata
+    h2            = Kp p_d' + p_d'' v_L + p_d' v_L'                           (38) errata
+    h1  = -z1^T p_d' - z_psi psi_d'                                           (33)
+    h3  = h1 - z2^T M h2                                                      (41)
+    tau = -tau_L - z1 + D alpha - m g e3 + M alpha_hat_dot - Kd z2            (39)
+    gamma_ddot = -k_eta eta - h3 + v_L' gamma_dot + v_tilde                   (44) errata: -h3
+    V3  = 1/2 |z1|^2 + 1/2 z_psi^2 + 1/2 z2^T M z2 + 1/2 eta^2                (42)
+    V3_dot = -z1^T Kp z1 - k_psi z_psi^2 - z2^T (Kd + D) z2 - k_eta eta^2 + eta v_tilde   (45)
+
+Derivation check (world frame): z1_dot = v - p_d' gamma_dot = z2 - Kp z1 - p_d' eta, so
+V1_dot = -z1'Kp z1 - k_psi z_psi^2 + z1'z2 + h1 eta; then with (39)
+M z2_dot = -z1 - (Kd + D) z2 - M h2 eta, giving V2_dot = ... - z2'(Kd + D) z2 + h3 eta; finally
+eta_dot = gamma_ddot - v_L' gamma_dot and (44) give (45). The unit tests check this numerically.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+E3 = np.array([0.0, 0.0, 1.0])
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller and coordination gains; defaults are the paper's Sec. VIII values.
+
+    kp: K_p = kp I [1/s]; kd: K_d = kd I [N s/m]; k_psi [1/s]; k_eta [1/s];
+    k1, k2: coordination gains K1 = k1 I, K2 = k2 I of eq. (50).
+    """
+
+    kp: float = 5.0
+    kd: float = 5.0
+    k_psi: float = 1.0
+    k_eta: float = 20.0
+    k1: float = 30.0
+    k2: float = 30.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'gain {f.name} must be a number, got {value!r}')
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f'gain {f.name} must be finite and > 0, got {value!r}')
+
+    @classmethod
+    def from_mapping(cls, mapping: Any) -> 'Gains':
+        """Build from an object or dict with attributes/keys kp, kd, k_psi, k_eta, k1, k2."""
+        values = {}
+        for f in fields(cls):
+            if isinstance(mapping, dict):
+                values[f.name] = float(mapping[f.name])
+            else:
+                values[f.name] = float(getattr(mapping, f.name))
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of one controller evaluation.
+
+    force: desired control force tau [N, world] (3,); yaw_rate: r [rad/s];
+    gamma_ddot: second derivative of the path parameter [m/s^2], eq. (44) with -h3;
+    z1 (3,) [m], z_psi [rad], z2 (3,) [m/s], eta [m/s], h3, V3: backstepping errors and Lyapunov value.
+    alpha (3,) [m/s], alpha_hat_dot (3,) [m/s^2], h2 (3,) [m/s^2 per m/s]: intermediate terms, so that
+    alpha_dot = alpha_hat_dot + h2 * eta.
+    """
+
+    force: np.ndarray
+    yaw_rate: float
+    gamma_ddot: float
+    z1: np.ndarray
+    z_psi: float
+    z2: np.ndarray
+    eta: float
+    h3: float
+    V3: float
+    alpha: np.ndarray
+    alpha_hat_dot: np.ndarray
+    h2: np.ndarray
+    v_tilde: float
+
+    def v3_dot(self, gains: Gains, drag: np.ndarray) -> float:
+        """The closed-loop V3_dot of eq. (45) (ERRATA), evaluated at this point."""
+        d = np.asarray(drag, dtype=float)
+        return float(-gains.kp * self.z1 @ self.z1 - gains.k_psi * self.z_psi ** 2
+                     - self.z2 @ ((gains.kd + d) * self.z2) - gains.k_eta * self.eta ** 2
+                     + self.eta * self.v_tilde)
+
+
+def _vec3(name: str, value: Any) -> np.ndarray:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (3,):
+        raise ValueError(f'{name} must have 3 components, got shape {np.shape(value)}')
+    return arr
+
+
+class PathFollower:
+    """World-frame backstepping path follower of one UAV with mass m and diagonal drag D.
+
+    `compute` is a pure function of its arguments; the object only holds the model and gains.
+    """
+
+    def __init__(self, mass: float, drag: Any, gains: Gains | None = None, gravity: float = 9.81):
+        if isinstance(mass, bool) or not isinstance(mass, (int, float)) or not math.isfinite(mass) \
+                or mass <= 0.0:
+            raise ValueError(f'mass must be finite and > 0 kg, got {mass!r}')
+        d = _vec3('drag', drag)
+        if not np.all(np.isfinite(d)) or np.any(d < 0.0):
+            raise ValueError(f'drag must be finite and >= 0 N s/m, got {d.tolist()}')
+        if not math.isfinite(gravity) or gravity < 0.0:
+            raise ValueError(f'gravity must be finite and >= 0 m/s^2, got {gravity!r}')
+        self.mass = float(mass)
+        self.drag = d
+        self.gains = gains if gains is not None else Gains()
+        if not isinstance(self.gains, Gains):
+            raise ValueError(f'gains must be a Gains instance, got {type(self.gains).__name__}')
+        self.gravity = float(gravity)
+
+    def compute(self, p: Any, v: Any, psi: float, tau_L: Any, gamma: float, gamma_dot: float,
+                ref: Any, v_tilde: float = 0.0) -> ControlOutput:
+        """Evaluate the control law.
+
+        p, v: UAV position [m] and velocity [m/s], world (NED); psi: yaw [rad];
+        tau_L: measured cable force on the UAV [N, world]; gamma, gamma_dot: the agent's path
+        parameter state; ref: FormationRef at gamma (fields p, dp, ddp, psi, dpsi, v, dv);
+        v_tilde: coordination input of eq. (50) [m/s^2].
+        """
+        g = self.gains
+        m = self.mass
+        kp = g.kp
+        p = np.asarray(p, dtype=float)
+        v = np.asarray(v, dtype=float)
+        tau_L = np.asarray(tau_L, dtype=float)
+        pd = np.asarray(ref.p, dtype=float)
+        dp = np.asarray(ref.dp, dtype=float)
+        ddp = np.asarray(ref.ddp, dtype=float)
+        vl = float(ref.v)
+        dvl = float(ref.dv)
+        dpsi = float(ref.dpsi)
+
+        z1 = p - pd
+        z_psi = wrap_angle(float(psi) - float(ref.psi))
+        eta = float(gamma_dot) - vl
+        alpha = -kp * z1 + dp * vl
+        z2 = v - alpha
+        yaw_rate = -g.k_psi * z_psi + dpsi * vl
+        curv = ddp * vl + dp * dvl                      # d/dgamma (p_d' v_L)
+        alpha_hat_dot = -kp * z2 + kp * kp * z1 + curv * vl
+        h2 = kp * dp + curv
+        h1 = -float(z1 @ dp) - z_psi * dpsi
+        h3 = h1 - m * float(z2 @ h2)
+        force = (-tau_L - z1 + self.drag * alpha - m * self.gravity * E3
+                 + m * alpha_hat_dot - g.kd * z2)
+        gamma_ddot = -g.k_eta * eta - h3 + dvl * float(gamma_dot) + float(v_tilde)
+        V3 = 0.5 * float(z1 @ z1) + 0.5 * z_psi * z_psi + 0.5 * m * float(z2 @ z2) + 0.5 * eta * eta
+        return ControlOutput(force=force, yaw_rate=float(yaw_rate), gamma_ddot=float(gamma_ddot),
+                             z1=z1, z_psi=float(z_psi), z2=z2, eta=float(eta), h3=float(h3),
+                             V3=float(V3), alpha=alpha, alpha_hat_dot=alpha_hat_dot, h2=h2,
+                             v_tilde=float(v_tilde))

@@ -1,0 +1,218 @@
+"""Coordination of the path parameters over the communication graph (paper Sec. V, eq. 50).
+
+Pure numpy, no rclpy. ERRATA (50): the law uses gamma, not gamma_dot,
+
+    v_tilde = -K1 L gamma - K2 (gamma_dot - v_L 1 + K1 L gamma),
+
+and agent i evaluates its row from its own gamma_i and its neighbours' gamma_j:
+
+    (L gamma)_i = sum_{j in N_i} (gamma_i - gamma_j),
+    v_tilde_i   = -k1 (L gamma)_i - k2 (eta_i + k1 (L gamma)_i),   eta_i = gamma_dot_i - v_L(gamma_i).
+
+Integration of the agent's own (gamma, gamma_dot) over one node step (`propagate_gamma`)
+-------------------------------------------------------------------------------------------
+The gamma dynamics (44) with (50) are stiff: about s^2 + (k_eta + k2) s + k1 (1 + k2) deg_i = 0,
+|s| ~ 100 rad/s for 12 UAVs on the complete graph, so explicit Euler at 10 ms diverges. Over the
+step [t_k, t_k + dt] the agent therefore solves its own gamma ODE EXACTLY (matrix exponential of
+a 4x4 affine system) with:
+  * the plant state held: h3 of the controller evaluated at step k and held (it is O(|z|), smooth);
+  * v_L linearised at gamma_k: v_L(gamma) = v_L(gamma_k) + v_L'(gamma_k) (gamma - gamma_k);
+  * the neighbours predicted to first order from what they published at step k,
+    gamma_j(t_k + s) = gamma_j + gamma_dot_j s  (a zero-order hold of gamma_j would bias every
+    agent backwards by deg_i gamma_dot dt / 2 in (L gamma)_i: at 3 m/s that is an eta offset
+    of about -0.5 m/s; the first-order hold has an O(gamma_ddot dt^2) error that cancels once
+    the agents are synchronised).
+The resulting distributed map is stable on every graph (its spectrum matches exp(s dt) of the
+continuous coupled system, see the tests for the complete graph of 12).
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+
+from .controller import Gains
+
+
+def laplacian_row_sum(gamma_i: float, neighbor_gammas: Iterable[float]) -> float:
+    """(L gamma)_i = sum over neighbours j of (gamma_i - gamma_j)."""
+    return float(sum(gamma_i - float(g) for g in neighbor_gammas))
+
+
+def v_tilde_row(gamma_i: float, gamma_dot_i: float, v_L_i: float,
+                neighbor_gammas: Iterable[float], k1: float, k2: float) -> float:
+    """Coordination input of agent i, eq. (50) in the gamma form (ERRATA) [m/s^2]."""
+    lg = laplacian_row_sum(gamma_i, neighbor_gammas)
+    eta = float(gamma_dot_i) - float(v_L_i)
+    return -k1 * lg - k2 * (eta + k1 * lg)
+
+
+def laplacian(ids: Sequence[int], edges: Iterable[tuple[int, int]]) -> np.ndarray:
+    """Graph Laplacian L = D - A of an undirected graph on `ids` (rows/cols in that order)."""
+    index = {int(i): n for n, i in enumerate(ids)}
+    lap = np.zeros((len(index), len(index)))
+    for a, b in edges:
+        if int(a) not in index or int(b) not in index:
+            raise ValueError(f'edge ({a}, {b}) names an id not in {list(ids)}')
+        ia, ib = index[int(a)], index[int(b)]
+        if ia == ib:
+            raise ValueError(f'self-loop on id {a}')
+        if lap[ia, ib] != 0.0:
+            continue
+        lap[ia, ib] = lap[ib, ia] = -1.0
+        lap[ia, ia] += 1.0
+        lap[ib, ib] += 1.0
+    return lap
+
+
+def neighbors_of(uav_id: int, edges: Iterable[tuple[int, int]]) -> list[int]:
+    """Sorted ids adjacent to `uav_id` in an undirected edge list."""
+    out = set()
+    for a, b in edges:
+        a, b = int(a), int(b)
+        if a == uav_id and b != uav_id:
+            out.add(b)
+        elif b == uav_id and a != uav_id:
+            out.add(a)
+    return sorted(out)
+
+
+def line_edges(n: int) -> list[tuple[int, int]]:
+    return [(i, i + 1) for i in range(1, n)]
+
+
+def complete_edges(n: int) -> list[tuple[int, int]]:
+    return [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1)]
+
+
+# ---------------------------------------------------------------------------------------------
+# Vectorised consensus-only model (no plant: h3 = 0), for analysis and tests.
+
+ProfileFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def constant_profile(speed: float) -> ProfileFn:
+    def f(gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g = np.asarray(gamma, dtype=float)
+        return np.full_like(g, speed), np.zeros_like(g)
+    return f
+
+
+def consensus_rhs(gamma: np.ndarray, gamma_dot: np.ndarray, lap: np.ndarray, profile: ProfileFn,
+                  gains: Gains) -> tuple[np.ndarray, np.ndarray]:
+    """Time derivative of (gamma, gamma_dot) of all agents for (44) with h3 = 0 and (50)."""
+    vl, dvl = profile(gamma)
+    lg = lap @ gamma
+    eta = gamma_dot - vl
+    v_tilde = -gains.k1 * lg - gains.k2 * (eta + gains.k1 * lg)
+    return gamma_dot, -gains.k_eta * eta + dvl * gamma_dot + v_tilde
+
+
+def simulate_consensus(gamma0: Sequence[float], lap: np.ndarray, profile: ProfileFn,
+                       gains: Gains | None = None, t_end: float = 5.0, dt: float = 1e-3,
+                       gamma_dot0: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous-time consensus-only model integrated by RK4. Returns (t, gamma[k, i], gamma_dot[k, i])."""
+    gains = gains or Gains()
+    g = np.asarray(gamma0, dtype=float).copy()
+    gd = profile(g)[0].copy() if gamma_dot0 is None else np.asarray(gamma_dot0, dtype=float).copy()
+    n = int(round(t_end / dt))
+    ts = np.arange(n + 1) * dt
+    G = np.empty((n + 1, g.size))
+    GD = np.empty((n + 1, g.size))
+    G[0], GD[0] = g, gd
+    for k in range(n):
+        a1, b1 = consensus_rhs(g, gd, lap, profile, gains)
+        a2, b2 = consensus_rhs(g + 0.5 * dt * a1, gd + 0.5 * dt * b1, lap, profile, gains)
+        a3, b3 = consensus_rhs(g + 0.5 * dt * a2, gd + 0.5 * dt * b2, lap, profile, gains)
+        a4, b4 = consensus_rhs(g + dt * a3, gd + dt * b3, lap, profile, gains)
+        g = g + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        gd = gd + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+        G[k + 1], GD[k + 1] = g, gd
+    return ts, G, GD
+
+
+# ---------------------------------------------------------------------------------------------
+# The agent's own gamma integration over one node step.
+
+def expm_small(z: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a small matrix: scaling and squaring with a degree-12 Taylor series.
+
+    After scaling, ||z / 2^s||_inf <= 0.25, so the truncation error is below 1e-16 relative;
+    numpy only (no scipy import, no threaded BLAS call for a 4x4).
+    """
+    z = np.asarray(z, dtype=float)
+    norm = float(np.max(np.sum(np.abs(z), axis=1))) if z.size else 0.0
+    s = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    zs = z / (2.0 ** s)
+    eye = np.eye(z.shape[0])
+    term = eye.copy()
+    out = eye.copy()
+    for k in range(1, 13):
+        term = term @ zs / k
+        out = out + term
+    for _ in range(s):
+        out = out @ out
+    return out
+
+
+def propagate_gamma(gamma: float, gamma_dot: float, dt: float, v_L: float, dv_L: float, h3: float,
+                    neighbor_gammas: Sequence[float], neighbor_gamma_dots: Sequence[float],
+                    gains: Gains) -> tuple[float, float]:
+    """Exact solution over `dt` of gamma_ddot = -k_eta eta - h3 + v_L' gamma_dot + v_tilde_i.
+
+    v_L(gamma) is linearised at `gamma` (v_L, dv_L = its value and d/dgamma there), h3 is held,
+    and neighbour j follows gamma_j + gamma_dot_j s over the step (s in [0, dt]). With
+    neighbor_gamma_dots all zero this is a zero-order hold of the neighbours.
+    Returns (gamma, gamma_dot) at the end of the step.
+    """
+    if not (dt > 0.0 and math.isfinite(dt)):
+        raise ValueError(f'dt must be finite and > 0 s, got {dt!r}')
+    ng = np.asarray(neighbor_gammas, dtype=float).reshape(-1)
+    ngd = np.asarray(neighbor_gamma_dots, dtype=float).reshape(-1)
+    if ng.shape != ngd.shape:
+        raise ValueError('neighbor_gammas and neighbor_gamma_dots must have the same length')
+    deg = float(ng.size)
+    c = gains.k1 * (1.0 + gains.k2)
+    d = gains.k_eta + gains.k2
+    lg0 = float(np.sum(gamma - ng))            # (L gamma)_i at the start of the step
+    s1 = float(np.sum(ngd))                    # rate of the neighbours' sum
+    # state w = [x, y, s, 1]; x = gamma - gamma_k, y = gamma_dot, s = time in the step
+    a = np.zeros((4, 4))
+    a[0, 1] = 1.0
+    a[1, 0] = d * dv_L - c * deg
+    a[1, 1] = -d + dv_L
+    a[1, 2] = c * s1
+    a[1, 3] = d * v_L - h3 - c * lg0
+    a[2, 3] = 1.0
+    w = expm_small(a * dt) @ np.array([0.0, float(gamma_dot), 0.0, 1.0])
+    return float(gamma) + float(w[0]), float(w[1])
+
+
+def simulate_distributed(gamma0: Sequence[float], lap: np.ndarray, profile: ProfileFn,
+                         gains: Gains | None = None, t_end: float = 5.0, dt: float = 0.01,
+                         first_order_hold: bool = True,
+                         gamma_dot0: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The node's discrete scheme for all agents at once (h3 = 0): each agent propagates its own
+    gamma exactly over dt with `propagate_gamma`, its neighbours' (gamma_j, gamma_dot_j) of step k
+    held (first-order hold, or zero-order if first_order_hold is False). Returns (t, gamma, gamma_dot)."""
+    gains = gains or Gains()
+    g = np.asarray(gamma0, dtype=float).copy()
+    gd = profile(g)[0].copy() if gamma_dot0 is None else np.asarray(gamma_dot0, dtype=float).copy()
+    n_agents = g.size
+    nbrs = [[j for j in range(n_agents) if j != i and lap[i, j] != 0.0] for i in range(n_agents)]
+    n = int(round(t_end / dt))
+    G = np.empty((n + 1, n_agents))
+    GD = np.empty((n + 1, n_agents))
+    G[0], GD[0] = g, gd
+    for k in range(n):
+        vl, dvl = profile(g)
+        new_g = np.empty_like(g)
+        new_gd = np.empty_like(gd)
+        for i in range(n_agents):
+            rates = gd[nbrs[i]] if first_order_hold else np.zeros(len(nbrs[i]))
+            new_g[i], new_gd[i] = propagate_gamma(g[i], gd[i], dt, vl[i], dvl[i], 0.0,
+                                                  g[nbrs[i]], rates, gains)
+        g, gd = new_g, new_gd
+        G[k + 1], GD[k + 1] = g, gd
+    return np.arange(n + 1) * dt, G, GD

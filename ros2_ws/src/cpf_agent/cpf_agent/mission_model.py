@@ -1,0 +1,78 @@
+"""What one agent needs from a cpf_msgs/Mission message (no rclpy; the message is duck-typed).
+
+The Mission is decoded by cpf_mission.mission_codec into a MissionSpec, and the agent's own
+path p_d,i(gamma) is cpf_mission.formation's FormationPath for its slot (formation_paths(spec)).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .controller import Gains
+
+
+class MissionModelError(ValueError):
+    """The mission cannot be used by this agent (the message says why)."""
+
+
+@dataclass(frozen=True)
+class MissionModel:
+    uav_id: int
+    ids: tuple
+    ref_fn: Callable[[float], Any]   # gamma -> cpf_mission.formation.FormationRef of this UAV
+    mass: float
+    drag: np.ndarray
+    gains: Gains
+    gravity: float
+    gamma0: float
+    gamma_end: float
+    spec: Any = None                 # the cpf_mission MissionSpec it was built from
+
+    def same_content(self, other: 'MissionModel | None') -> bool:
+        return other is not None and self.uav_id == other.uav_id and self.spec.same_content(other.spec)
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+
+def build_mission_model(msg: Any, uav_id: int) -> MissionModel:
+    """Build the agent's model from a Mission message; raises MissionModelError with the reason."""
+    try:
+        from cpf_mission import mission_codec
+        from cpf_mission.formation import formation_paths
+    except ImportError as e:            # pragma: no cover - packaging error
+        raise MissionModelError(f'cpf_mission is not importable: {e}') from None
+    try:
+        spec = mission_codec.mission_from_msg(msg)
+    except (ValueError, TypeError, KeyError, AttributeError) as e:
+        raise MissionModelError(f'cannot decode the mission: {e}') from None
+    ids = tuple(int(i) for i in spec.ids)
+    if uav_id not in ids:
+        raise MissionModelError(f'UAV {uav_id} has no formation slot (slots: {list(ids)})')
+    k = ids.index(uav_id)
+    try:
+        fpath = formation_paths(spec)[k]
+        gains = Gains.from_mapping(spec.gains)
+        ref0 = fpath.eval(float(spec.gamma0[k]))
+    except (ValueError, TypeError, KeyError, AttributeError) as e:
+        raise MissionModelError(f'cannot build the formation path of UAV {uav_id}: {e}') from None
+    mass = float(spec.masses[k])
+    drag = np.asarray(spec.drags[k], dtype=float).reshape(3)
+    gamma0 = float(spec.gamma0[k])
+    gravity = float(spec.gravity)
+    gamma_end = float(spec.gamma_end)
+    for name, x in (('mass', mass), ('gravity', gravity), ('gamma0', gamma0)):
+        if not math.isfinite(x):
+            raise MissionModelError(f'{name} of UAV {uav_id} is not finite: {x!r}')
+    if not (mass > 0.0):
+        raise MissionModelError(f'mass of UAV {uav_id} must be > 0 kg, got {mass!r}')
+    if not (np.all(np.isfinite(drag)) and np.all(drag >= 0.0)):
+        raise MissionModelError(f'drag of UAV {uav_id} must be finite and >= 0, got {drag.tolist()}')
+    if not all(math.isfinite(float(x)) for x in (ref0.v, ref0.dv, ref0.psi, *ref0.p)):
+        raise MissionModelError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
+    return MissionModel(uav_id=uav_id, ids=ids, ref_fn=fpath.eval, mass=mass, drag=drag, gains=gains,
+                        gravity=gravity, gamma0=gamma0, gamma_end=gamma_end, spec=spec)
