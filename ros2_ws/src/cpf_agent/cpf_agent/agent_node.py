@@ -48,7 +48,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
 from .agent_core import AgentCore, NeighborBuffer, NeighborGamma, valid_gamma
-from .mission_model import MissionModelError, build_mission_model
+from .mission_model import DDP_WINDOW, MissionModelError, build_mission_model
 
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
@@ -91,6 +91,11 @@ class AgentNode(Node):
             description='Lockstep: as gamma_timeout, for the first step the agent answers (discovery '
                         'between the agent processes can take seconds on a loaded machine).',
             floating_point_range=[FloatingPointRange(from_value=0.001, to_value=600.0, step=0.0)]))
+        self.declare_parameter('reference_window', DDP_WINDOW, ParameterDescriptor(
+            description="Half-width [m of gamma] of the window over which p_d'' is averaged, so that the "
+                        "commanded force stays continuous where the C2 speed profile changes phase; "
+                        "0 = the exact p_d''. Read when a mission arrives.",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
         self.declare_parameter('scenario', '', ParameterDescriptor(
             description='Accepted for uniformity with the other nodes and ignored: the agent takes '
                         'everything from the /cpf/mission broadcast.', read_only=True))
@@ -171,7 +176,8 @@ class AgentNode(Node):
     # ------------------------------------------------------------------ mission and graph
     def _on_mission(self, msg: Mission) -> None:
         try:
-            model = build_mission_model(msg, self.uav_id)
+            model = build_mission_model(msg, self.uav_id,
+                                        float(self.get_parameter('reference_window').value))
         except MissionModelError as e:
             self.get_logger().error(f'mission "{msg.name}" rev {msg.revision} unusable, ignored: {e}')
             return

@@ -6,12 +6,41 @@ path p_d,i(gamma) is cpf_mission.formation's FormationPath for its slot (formati
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable
 
 import numpy as np
 
 from .controller import Gains
+
+
+# Half-width [m of gamma] of the window over which p_d'' is averaged (see smoothed_reference).
+DDP_WINDOW = 1.0
+
+
+def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callable[[float], Any]:
+    """The reference with p_d'' averaged over [gamma - w, gamma + w]: (p_d'(g + w) - p_d'(g - w)) / 2w.
+
+    The paper's speed profile (57) is only C2, so v_L''' jumps at every phase boundary; with the
+    load-frame tilt (54)-(55), which depends on v_L v_L', p_d'' jumps there too, and so does the
+    feed-forward force M alpha_hat_dot. The low-level controller cannot turn the thrust instantly,
+    and the jump shows up as a tension spike: 5.5 % spread on the Sec. VIII mission. Averaging
+    p_d'' over +-1 m (0.7 s at 3 m/s) makes the commanded force continuous (1.6 % spread) and
+    leaves p_d'' unchanged elsewhere to O(w^2 p_d''''): 1.7e-3 relative on the R = 10 m circle.
+    This is the kind of practical simplification of the second derivatives that the paper's
+    Remark 1 allows. window = 0 returns eval_fn itself.
+    """
+    w = float(window)
+    if not (math.isfinite(w) and w >= 0.0):
+        raise ValueError(f'window must be finite and >= 0 m, got {window!r}')
+    if w == 0.0:
+        return eval_fn
+
+    def ref(gamma: float):
+        r = eval_fn(gamma)
+        ddp = (eval_fn(gamma + w).dp - eval_fn(gamma - w).dp) / (2.0 * w)
+        return r._replace(ddp=ddp) if hasattr(r, '_replace') else replace(r, ddp=ddp)
+    return ref
 
 
 class MissionModelError(ValueError):
@@ -39,8 +68,10 @@ class MissionModel:
         return len(self.ids)
 
 
-def build_mission_model(msg: Any, uav_id: int) -> MissionModel:
-    """Build the agent's model from a Mission message; raises MissionModelError with the reason."""
+def build_mission_model(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -> MissionModel:
+    """Build the agent's model from a Mission message; raises MissionModelError with the reason.
+
+    ddp_window: half-width [m] of the p_d'' averaging window (smoothed_reference); 0 = exact."""
     try:
         from cpf_mission import mission_codec
         from cpf_mission.formation import formation_paths
@@ -74,5 +105,5 @@ def build_mission_model(msg: Any, uav_id: int) -> MissionModel:
         raise MissionModelError(f'drag of UAV {uav_id} must be finite and >= 0, got {drag.tolist()}')
     if not all(math.isfinite(float(x)) for x in (ref0.v, ref0.dv, ref0.psi, *ref0.p)):
         raise MissionModelError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
-    return MissionModel(uav_id=uav_id, ids=ids, ref_fn=fpath.eval, mass=mass, drag=drag, gains=gains,
+    return MissionModel(uav_id=uav_id, ids=ids, ref_fn=smoothed_reference(fpath.eval, ddp_window), mass=mass, drag=drag, gains=gains,
                         gravity=gravity, gamma0=gamma0, gamma_end=gamma_end, spec=spec)
