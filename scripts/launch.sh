@@ -201,6 +201,9 @@ done
 if $want_sim; then
     sargs=("${common[@]}" "${mode_args[@]}")
     [[ -n "$DURATION" ]] && sargs+=(-p "duration:=$DURATION")
+    # with a recording, the sim leaves step 0 only once the recorder (and the agents and the
+    # monitor) subscribe to /cpf/state, so that the bag holds every step
+    [[ -n "$RECORD" ]] && sargs+=(-p "min_subscribers:=$(( ${#agents[@]} + 2 ))")
     start sim "$LOGDIR/sim.log" "$INSTALL/cpf_sim/lib/cpf_sim/sim" --ros-args "${sargs[@]}"; SIM_PID=$LAST_PID
 fi
 if $want_sim || [[ ${#agents[@]} -gt 0 ]]; then

@@ -161,7 +161,14 @@ class SimNode(Node):
             description='[Hz wall] maximum rate of /cpf/markers', dynamic_typing=True,
             floating_point_range=[fr(from_value=0.1, to_value=100.0, step=0.0)]))
 
+        self.declare_parameter('min_subscribers', 0, ParameterDescriptor(
+            description='lockstep: do not leave step 0 before /cpf/state has this many matched '
+                        'subscriptions (launch.sh --record sets agents + monitor + recorder, so that '
+                        'the bag holds every step); bounded by startup_timeout',
+            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=10000, step=1)]))
+
         gp = self.get_parameter
+        self.min_subscribers = int(gp('min_subscribers').value)
         path = gp('scenario').value
         count = int(gp('uav_count').value)
         self.realtime = bool(gp('realtime').value)
@@ -306,13 +313,16 @@ class SimNode(Node):
                                                     f'limit): {f.x:.3g}, {f.y:.3g}, {f.z:.3g} N, r {msg.yaw_rate:.3g}',
                                 level='info')
         if not self.started:
-            if self.gate.all_ever():
+            if self.gate.all_ever() and self._subscribers_ready():
                 self._start()
         elif not self.realtime and bool((self.gate.answered | self.stale).all()):
             # a UAV already in a stale episode is not waited for again: one timeout per episode
             self._advance()
 
     # ------------------------------------------------------------------ stepping
+    def _subscribers_ready(self) -> bool:
+        return self.min_subscribers <= 0 or self.pub_state.get_subscription_count() >= self.min_subscribers
+
     def _start(self, timed_out=False):
         self.started = True
         if timed_out:
@@ -376,8 +386,16 @@ class SimNode(Node):
             return
         now = time.monotonic()
         if not self.started:
-            if now - self.t_start > self.startup_timeout:
-                self._start(timed_out=True)
+            if self.gate.all_ever() and self._subscribers_ready():
+                self._start()
+            elif now - self.t_start > self.startup_timeout:
+                if self.gate.all_ever():
+                    self.get_logger().warning(
+                        f'start-up: /cpf/state has {self.pub_state.get_subscription_count()} subscriptions, '
+                        f'fewer than min_subscribers = {self.min_subscribers}; starting anyway')
+                    self._start()
+                else:
+                    self._start(timed_out=True)
             elif now - self.t_published >= STARTUP_REPUBLISH:
                 self._publish(markers=False)
             return

@@ -328,3 +328,21 @@ def test_parameters_validated_on_set(ros):
         assert res.successful and node.duration == node.scenario.duration
     finally:
         node.destroy_node()
+
+
+def test_min_subscribers_holds_step_zero_until_timeout(ros, tmp_path):
+    """With more subscribers required than exist, step 0 is held until startup_timeout, then the
+    run goes on (with a warning) and completes every step."""
+    steps = 10
+    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'min_subscribers:=50',
+                                    'startup_timeout:=2.0'], 'minsubs', last_step=steps)
+    assert 'fewer than min_subscribers = 50; starting anyway' in out
+    assert sorted(node.states) == list(range(steps + 1))
+
+
+def test_min_subscribers_met_starts_at_once(ros, tmp_path):
+    steps = 10
+    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'min_subscribers:=1',
+                                    'startup_timeout:=60.0'], 'minsubs1', last_step=steps)
+    assert 'starting anyway' not in out
+    assert sorted(node.states) == list(range(steps + 1))
