@@ -121,12 +121,17 @@ def to_rosbags_qos(profile):
     )
 
 
+# A recorder that falls behind for a moment (a loaded machine, the start-up burst) must not lose
+# messages from its reader history: a reliable writer does not wait for a slow KEEP_LAST reader.
+RECORD_DEPTH = 2000
+
+
 def subscription_qos(offered):
     """A QoS compatible with every offered profile (rosbag2's adaptation of the request)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
     latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    depth = max([10] + [int(p.depth) for p in offered if p.depth and p.depth < 10000])
+    depth = max([RECORD_DEPTH] + [int(p.depth) for p in offered if p.depth and p.depth < 10000])
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
@@ -204,7 +209,7 @@ class Recorder:
         from rclpy.qos import DurabilityPolicy, QoSProfile
         for topic, (msgtype, latched) in contract_topics(uavs).items():
             if self.wanted(topic) and topic not in self.subs:
-                qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                qos = QoSProfile(depth=RECORD_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                                  else DurabilityPolicy.VOLATILE)
                 self.subscribe(topic, msgtype, qos, quiet=True)
 

@@ -159,7 +159,8 @@ def test_graph_swap_during_run(tmp_path):
     assert len(graphs) >= 2, graphs
     line = graphs[-1]
     assert sorted(map(sorted, line['edges'])) == [[1, 2], [2, 3]]
-    assert 10.0 <= line['t_recv'] < 12.0
+    # t_recv is the newest sim time the recorder had seen when the swap arrived: it may trail a step
+    assert 9.9 <= line['t_recv'] < 12.0
     m = bagmetrics.compute_metrics(data)
     assert m['coordination_error_max'] < 0.01
     assert m['path_error_max'] < 0.05
