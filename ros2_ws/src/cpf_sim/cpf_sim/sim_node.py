@@ -331,6 +331,10 @@ class SimNode(Node):
                                       f'{self.startup_timeout:g} s; starting with their hover command held')
         else:
             self.get_logger().info(f'every UAV has answered: running ({self._duration_text()})')
+        if self.min_subscribers > 0:
+            # once more, for subscribers matched since the last republish (the recorder): the bag
+            # then holds step 0; agents ignore a step they have answered
+            self._publish(markers=False)
         if self.realtime:
             self.rt_timer = self.create_timer(self.params.dt, self._on_realtime_tick, clock=self.wall)
         elif timed_out or self.gate.all_answered():
