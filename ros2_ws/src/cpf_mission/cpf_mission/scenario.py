@@ -487,7 +487,10 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     init = _mapping(d, 'initial', '', _INIT)
     g0_raw = init.get('gamma', None)
     if g0_raw is None or (rescale and isinstance(g0_raw, (list, tuple)) and len(g0_raw) != n):
-        gamma0 = [0.5 * k for k in range(n)]      # spread, so that coordination has work
+        # 0, 0.25, 0, 0.25, ...: enough for coordination to have work, and small: with more than
+        # three wires each carries less of the load, and a spread that grew with N would start a
+        # large team metres off its path, jerking the wires slack
+        gamma0 = [0.25 * (k % 2) for k in range(n)]
     else:
         gamma0 = scalars(g0_raw, 'initial.gamma', 0.0)
     uav_pos = init.get('uav_positions', None)

@@ -68,7 +68,7 @@ def test_uav_count_rescales_to_a_symmetric_formation(n):
     assert scn.n == n and scn.ids == tuple(range(1, n + 1))
     assert np.allclose(scn.l, [2 * math.pi * k / n for k in range(n)])
     assert np.allclose(scn.mu, math.radians(60.0) if n > 1 else math.pi / 2)
-    assert np.allclose(scn.gamma0, [0.5 * k for k in range(n)])
+    assert np.allclose(scn.gamma0, [0.25 * (k % 2) for k in range(n)])   # 0.25 m spread, any N
     assert np.allclose(scn.wire_lengths, 3.0)
     assert all(u.mass == 4.0 for u in scn.uavs)
     assert scn.graph == 'complete'
