@@ -42,6 +42,7 @@ class Monitor(Node):
         self.t_sim = 0.0
         self.t0_wall = None
         self.t0_sim = None
+        self.t_last_wall = None
         self.last_state = None
         self.steps = 0
         self.worst_coord = 0.0
@@ -88,6 +89,7 @@ class Monitor(Node):
         if self.t0_wall is None and msg.step > 0:
             self.t0_wall, self.t0_sim = now, self.t_sim
         self.last_state = msg
+        self.t_last_wall = now
         self.steps += 1
         self.max_residual = max(self.max_residual, msg.max_constraint_residual)
         for u in msg.uavs:
@@ -97,7 +99,8 @@ class Monitor(Node):
     def rtf(self):
         if self.t0_wall is None:
             return math.nan
-        wall = time.monotonic() - self.t0_wall
+        # up to the arrival of the newest state, not to now: the summary is written after the end
+        wall = self.t_last_wall - self.t0_wall
         return (self.t_sim - self.t0_sim) / wall if wall > 0 else math.nan
 
     def progress(self):

@@ -1,0 +1,235 @@
+#!/usr/bin/env python3
+"""Lockstep real-time factor of the whole multi-process system against N, beside the
+single-process baseline, plus the cost of recording.
+
+    python bench/lockstep.py [--quick] [--sizes 3,6,12,24] [--durations 45,10,4,2]
+                             [--repeats 2,2,2,1] [--record-duration 45] [--no-record]
+
+Each run is ``scripts/launch.sh --uavs N --duration D --quiet --log-dir ...`` (sim, mission and
+N agent processes, plus launch.sh's monitor), with bench/probe.py listening to /cpf/state (raw,
+best effort) and a /proc sampler on launch.sh's process tree. The RTF of a run is measured three
+ways:
+  * probe  (reported): simulated-time span of the states it received (stamps) over their
+           receive-time span; it excludes start-up and shutdown;
+  * simlog : the sim's own log stamps of 'every UAV has answered: running' -> 'end of the run';
+  * summary: what launch.sh's summary prints (scripts/monitor.py).
+The baseline is bench/single_process.py's closed loop for the same N and duration, run right
+after each distributed run; overhead = baseline RTF / distributed RTF (best of each).
+CPU per process is over the stepping phase only. Prints tables and writes
+bench/results/lockstep.json. Asserts nothing.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+import _common
+from _common import verdict
+from _system import probe_rtf, run_system
+from single_process import run_baseline
+
+FULL = {'sizes': '3,6,12,24', 'durations': '45,3,2,1', 'repeats': '2,2,2,1', 'record_duration': 45.0}
+QUICK = {'sizes': '3,6,12,24', 'durations': '10,2,1,1', 'repeats': '1,1,1,1', 'record_duration': 10.0}
+
+
+def _ints(s):
+    return [int(x) for x in str(s).split(',') if x]
+
+
+def _floats(s):
+    return [float(x) for x in str(s).split(',') if x]
+
+
+def summarize_run(r):
+    """The numbers of one distributed run."""
+    pr = probe_rtf(r['probe']['states']) if r.get('probe') else {'rtf': None}
+    procs = r['procs']
+    agents = [p for p in procs if p['name'].endswith('/agent')]
+    sim = next((p for p in procs if p['name'] == 'sim'), None)
+    rec = [p for p in procs if p['name'].startswith('recorder')]
+    summ = r['summary']['text']
+
+    def field(label):
+        for line in summ.splitlines():
+            if line.startswith(label):
+                return line[len(label):].strip()
+        return None
+    rtf, src = pr['rtf'], 'probe'
+    if not rtf and r['sim_log'].get('rtf'):  # the probe matched too late (very short run): sim log
+        rtf, src = r['sim_log']['rtf'], 'simlog'
+    return {
+        'rc': r['rc'], 'rtf_probe': rtf, 'rtf_source': src, 'rtf_simlog': r['sim_log'].get('rtf'),
+        'rtf_summary': r['summary']['rtf'], 'ms_per_step_median': pr.get('ms_per_step_median'),
+        'ms_per_step_p90': pr.get('ms_per_step_p90'), 'states_received': pr.get('states_received'),
+        'startup_s': r['startup_s'], 'wall_total_s': r['wall_total_s'],
+        'cpu_sim_percent': sim['cpu_percent'] if sim else None,
+        'cpu_agent_mean_percent': round(statistics.mean(a['cpu_percent'] for a in agents if a['cpu_percent'] is not None), 1)
+        if agents and any(a['cpu_percent'] is not None for a in agents) else None,
+        'cpu_total_percent': round(sum(p['cpu_percent'] or 0 for p in procs), 1),
+        'rss_agent_max_mb': max((a['peak_rss_mb'] for a in agents), default=None),
+        'rss_sim_mb': sim['peak_rss_mb'] if sim else None,
+        'cpu_recorder_percent': round(sum(p['cpu_percent'] or 0 for p in rec), 1) if rec else None,
+        'bag_mb': r.get('bag_mb'),
+        'coord_error': field('coordination error'), 'path_error': field('path-following error'),
+        'progress': field('mission progress (gamma)'),
+        'commands': field('commands rejected/saturated/stale'),
+        'slack_transitions': field('slack transitions'),
+        'cpu_ms_per_step': _common.cpu_ms_per_step(procs, rtf),
+        'machine_cpu': r.get('machine_cpu'),
+        'procs': procs, 'log_dir': r['log_dir'],
+    }
+
+
+def bench(sizes, durations, repeats, record_duration, do_record, log=print, budget=None):
+    """``budget`` [s wall]: repetitions after the first of each N are skipped once it is spent."""
+    rows = []
+    t_start = time.monotonic()
+    for n, d, rep in zip(sizes, durations, repeats):
+        runs, bases = [], []
+        for k in range(rep):
+            if k > 0 and budget is not None and time.monotonic() - t_start > budget:
+                log(f'[lockstep] N={n}: repetition {k + 1} skipped (time budget of {budget:g} s spent)')
+                break
+            log(f'[lockstep] N={n} D={d:g} s run {k + 1}/{rep} (load {_common.loadavg()})')
+            r = summarize_run(run_system(n, d, f'lockstep_n{n}_{k}'))
+            r['load_average'] = _common.loadavg()
+            runs.append(r)
+            log(f'[lockstep]   distributed RTF {r["rtf_probe"]} (simlog {r["rtf_simlog"]}, summary '
+                f'{r["rtf_summary"]}), start-up {r["startup_s"]} s, rc {r["rc"]}')
+            if k == 0 or n == 3:          # the baseline is deterministic; its RTF noise matters most for N=3
+                b = run_baseline(n, d, 1)
+                bases.append(b)
+                log(f'[lockstep]   baseline RTF {b["rtf"]}')
+        rtfs = [r['rtf_probe'] for r in runs if r['rtf_probe']]
+        brt = [b['rtf'] for b in bases]
+        best, med = _common.best_median(rtfs)
+        bbest, bmed = _common.best_median(brt)
+        rows.append({'n': n, 'duration': d, 'repeats': len(runs), 'rtf_best': best, 'rtf_median': med,
+                     'rtf_simlog': [r['rtf_simlog'] for r in runs], 'rtf_summary': [r['rtf_summary'] for r in runs],
+                     'baseline_rtf_best': bbest, 'baseline_rtf_median': bmed,
+                     'overhead_ratio': (bbest / best) if best and bbest else None,
+                     'baseline_closed_loop': bases[-1]['closed_loop'],
+                     'baseline_ms_per_step_physics': bases[-1]['ms_per_step_physics'],
+                     'baseline_ms_per_step_agents': bases[-1]['ms_per_step_agents'],
+                     'baseline_ms_per_step': min(b['ms_per_step'] for b in bases),
+                     'runs': runs})
+    record = None
+    if do_record:
+        n = 3
+        log(f'[lockstep] N=3 D={record_duration:g} s with --record (load {_common.loadavg()})')
+        r = summarize_run(run_system(n, record_duration, 'lockstep_record', record=True))
+        r['load_average'] = _common.loadavg()
+        log(f'[lockstep]   recording RTF {r["rtf_probe"]} (bag {r["bag_mb"]} MB)')
+        same = next((x for x in rows if x['n'] == 3 and abs(x['duration'] - record_duration) < 1e-9), None)
+        record = {'n': n, 'duration': record_duration, 'run': r, 'rtf': r['rtf_probe'],
+                  'rtf_without_record_best': same['rtf_best'] if same else None}
+        if record['rtf'] and record['rtf_without_record_best']:
+            record['slowdown'] = record['rtf_without_record_best'] / record['rtf']
+    return rows, record
+
+
+def targets(rows, record):
+    by = {r['n']: r for r in rows}
+    out = {}
+    if 3 in by:
+        out['lockstep_rtf_n3 >= 10x'] = verdict(by[3]['rtf_best'], 10.0, 'min')
+        if by[3]['overhead_ratio']:
+            out['distributed >= 0.5 x baseline (N=3)'] = verdict(1.0 / by[3]['overhead_ratio'], 0.5, 'min')
+    if 12 in by:
+        out['lockstep_rtf_n12 >= 2x'] = verdict(by[12]['rtf_best'], 2.0, 'min')
+    if record:
+        out['recording on, default mission >= 5x (issue 6)'] = verdict(record['rtf'], 5.0, 'min')
+    rss = [r['rss_agent_max_mb'] for row in rows for r in row['runs'] if r['rss_agent_max_mb']]
+    if rss:
+        out['RSS per agent < 120 MB (lockstep)'] = verdict(max(rss), 120.0, 'max')
+    return out
+
+
+def tables(rows, record, tg):
+    def f(x, fmt='{:.2f}'):
+        return '-' if x is None else fmt.format(x)
+    t1 = _common.table(
+        ['N', 'sim s', 'runs', 'RTF best', 'RTF median', 'RTF simlog', 'RTF summary', 'ms/step', 'baseline RTF best',
+         'baseline median', 'overhead (base/dist)', 'CPU ms/step dist.', 'CPU ms/step base', 'start-up s',
+         'CPU sim %', 'CPU agent %', 'CPU total %', 'RSS agent MB', 'steal %', 'load avg'],
+        [[r['n'], f'{r["duration"]:g}', r['repeats'], f(r['rtf_best']), f(r['rtf_median']),
+          '/'.join(f(x) for x in r['rtf_simlog']), '/'.join(f(x, '{:.1f}') for x in r['rtf_summary']),
+          f(r['runs'][0]['ms_per_step_median'], '{:.1f}'), f(r['baseline_rtf_best']), f(r['baseline_rtf_median']),
+          f(r['overhead_ratio']), f(r['runs'][0]['cpu_ms_per_step'].get('total'), '{:.1f}'),
+          f(r['baseline_ms_per_step'], '{:.1f}'),
+          '/'.join(f(x, '{:.0f}') for x in (x['startup_s'] for x in r['runs'])),
+          f(r['runs'][0]['cpu_sim_percent'], '{:.0f}'), f(r['runs'][0]['cpu_agent_mean_percent'], '{:.0f}'),
+          f(r['runs'][0]['cpu_total_percent'], '{:.0f}'), f(r['runs'][0]['rss_agent_max_mb'], '{:.0f}'),
+          f((r['runs'][0].get('machine_cpu') or {}).get('steal_percent'), '{:.0f}'),
+          ' '.join(f'{x:.1f}' for x in r['runs'][-1]['load_average'])] for r in rows])
+    t2 = _common.table(
+        ['N', 'distributed: gamma', 'distributed: coord err', 'distributed: path err', 'distributed: rej/sat/stale',
+         'slack', 'baseline: gamma', 'baseline: coord err now', 'baseline: coord err worst >5 s',
+         'baseline: path err worst >5 s', 'baseline: saturated', 'baseline: slack', 'baseline physics ms/step'],
+        [[r['n'], (r['runs'][0].get('progress') or '').split(' /')[0], r['runs'][0]['coord_error'],
+          r['runs'][0]['path_error'], r['runs'][0]['commands'], r['runs'][0]['slack_transitions'],
+          f'{r["baseline_closed_loop"]["gamma_mean"]:.2f}', f'{r["baseline_closed_loop"]["coord_error_now"]:.2e}',
+          f'{r["baseline_closed_loop"]["coord_error_worst_after_5s"]:.2e}',
+          f'{r["baseline_closed_loop"]["path_error_worst_after_5s"]:.4f}',
+          r['baseline_closed_loop']['saturated_commands'], r['baseline_closed_loop']['slack_transitions'],
+          f(r['baseline_ms_per_step_physics'])] for r in rows])
+    t3 = ''
+    if record:
+        rr = record['run']
+        t3 = _common.table(['N', 'sim s', 'RTF with --record', 'RTF without (best)', 'slowdown', 'recorder CPU %',
+                            'bag MB', 'load avg'],
+                           [[3, f'{record["duration"]:g}', f(record['rtf']), f(record['rtf_without_record_best']),
+                             f(record.get('slowdown')), f(rr['cpu_recorder_percent'], '{:.0f}'), f(rr['bag_mb'], '{:.1f}'),
+                             ' '.join(f'{x:.1f}' for x in rr['load_average'])]])
+    t4 = _common.table(['target', 'measured', 'result'],
+                       [[k, '-' if v['value'] is None else f'{v["value"]:.3g}', v['text']] for k, v in tg.items()])
+    return t1, t2, t3, t4
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--quick', action='store_true', help='short runs, one each (about 2-3 min)')
+    ap.add_argument('--sizes')
+    ap.add_argument('--durations', help='simulated seconds per N (comma-separated, same order as --sizes)')
+    ap.add_argument('--repeats', help='runs per N (comma-separated)')
+    ap.add_argument('--record-duration', type=float)
+    ap.add_argument('--no-record', action='store_true')
+    ap.add_argument('--budget', type=float, default=None,
+                    help='wall seconds after which further repetitions are skipped (run_all.sh sets it)')
+    ap.add_argument('--out', default='lockstep.json')
+    a = ap.parse_args(argv)
+    d = QUICK if a.quick else FULL
+    sizes = _ints(a.sizes or d['sizes'])
+    durs = _floats(a.durations or d['durations'])
+    reps = _ints(a.repeats or d['repeats'])
+    if len(durs) < len(sizes):
+        durs += [durs[-1]] * (len(sizes) - len(durs))
+    if len(reps) < len(sizes):
+        reps += [reps[-1]] * (len(sizes) - len(reps))
+    rec_d = a.record_duration if a.record_duration is not None else d['record_duration']
+    info_before = _common.machine_info()
+    rows, record = bench(sizes, durs, reps, rec_d, not a.no_record,
+                         log=lambda m: print(m, file=sys.stderr, flush=True), budget=a.budget)
+    tg = targets(rows, record)
+    t1, t2, t3, t4 = tables(rows, record, tg)
+    info = _common.machine_info()
+    info['load_average_before'] = info_before['load_average']
+    print('Lockstep RTF (probe) and single-process baseline\n' + t1)
+    print('\nSame closed loop? (launch summary vs baseline)\n' + t2)
+    if t3:
+        print('\nRecording cost\n' + t3)
+    print('\nTargets\n' + t4)
+    print(f'\nload average {info["load_average"]} (before: {info["load_average_before"]}); nproc {info["nproc"]}; '
+          f'{info["cpu_model"]}; ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}')
+    path = _common.write_json(a.out, {'benchmark': 'lockstep RTF of the multi-process system vs single process',
+                                      'quick': a.quick, 'machine': info, 'rows': rows, 'record': record,
+                                      'targets': tg, 'tables': {'rtf': t1, 'closed_loop': t2, 'record': t3,
+                                                                'targets': t4}})
+    print(f'wrote {path}')
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,163 @@
+#!/usr/bin/env python3
+"""Regenerate bench/README.md from bench/results/*.json (run by bench/run_all.sh)."""
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import _common
+from _common import HERE, read_json, table, verdict
+
+HOW = """\
+# Benchmarks (issue 7)
+
+Everything here is measured on the machine named below; it is shared with other engineers' test
+runs (a VM with CPU steal), so every table carries the load average and runs are repeated where
+the budget allows (best and median). No benchmark asserts anything, and no timing enters the
+test suite. Design notes and profiles: [profile_notes.md](profile_notes.md).
+
+## How to run
+
+```bash
+bench/run_all.sh            # everything, about 12 minutes (12.0 measured at load 3-12); rewrites results/*.json and this README
+bench/run_all.sh --quick    # short runs, one repetition each (about 6-8 minutes)
+bench/run_all.sh --help
+```
+
+Single benchmarks (each prints its table and writes `results/<name>.json`; `--help` for options):
+
+| script | measures |
+|---|---|
+| `bench_physics.py` | cost of one 10 ms physics step (pure `cpf_sim.dynamics`), N = 1..48 (owned by the sim engineer) |
+| `single_process.py` | the launch.sh closed loop (sim + N agents, pure modules) in one process, no ROS: the baseline |
+| `lockstep.py` | lockstep RTF of the multi-process system (`scripts/launch.sh`) for N = 3, 6, 12, 24 beside the baseline; recording cost |
+| `realtime.py` | `launch.sh --realtime`: state -> command latency p50/p99/max, stale steps, CPU and RSS per process |
+| `variants.py` | design experiments: monitor, markers, agent executor, agents composed in one process |
+| `ros_costs.py` | rclpy costs: building/serialising/deserialising SystemState vs N, round trips by executor and QoS |
+| `profile.py` | py-spy profile of the sim and one agent during a lockstep run (needs `py-spy` in the venv) |
+
+Run them from the repository root or from `bench/`, with the project's environment for the ROS
+ones (`run_all.sh` sources `scripts/env.sh`). They use `ROS_DOMAIN_ID` from the environment, and
+`CPF_BENCH_WORKDIR` (default `/tmp/cpf_bench`) for logs and probe data. The pure-module test of the
+baseline's closed loop: `python3 -m pytest bench/test_single_process.py`.
+
+RTF = simulated seconds per wall second. The lockstep RTF is measured by `probe.py` (stamps of
+`/cpf/state` over their receive times, start-up and shutdown excluded); the sim's own log stamps
+('simlog') and launch.sh's summary are shown beside it. 'CPU ms/step' is the CPU time all the
+system's processes spend per simulated step (CPU share x wall time per step): it depends much
+less on the machine's load than the RTF does.
+"""
+
+
+def fmt(x, f='{:.3g}'):
+    return '-' if x is None else f.format(x)
+
+
+def main():
+    phys = read_json('physics.json')
+    sp = read_json('single_process.json')
+    ls = read_json('lockstep.json')
+    rt = read_json('realtime.json')
+    var = read_json('variants.json')
+    prof = read_json('profile.json')
+    costs = read_json('ros_costs.json')
+    out = [HOW]
+    m = (ls or sp or {}).get('machine') or _common.machine_info()
+    out.append('## Machine\n')
+    out.append(f'`nproc` = {m.get("nproc")}, CPU: {m.get("cpu_model")}, Python {m.get("python")}; '
+               f'generated {time.strftime("%Y-%m-%d %H:%M %Z")}.\n')
+    # -------------------------------------------------------------- targets
+    tg = {}
+    if phys and phys.get('target', {}).get('n3_ms_per_step') is not None:
+        tg['physics step N=3 <= 0.3 ms'] = verdict(phys['target']['n3_ms_per_step'], 0.3, 'max')
+    if ls:
+        tg.update(ls.get('targets', {}))
+    if rt:
+        tg.update(rt.get('targets', {}))
+    rss = [v['value'] for k, v in tg.items() if k.startswith('RSS per agent') and v['value'] is not None]
+    if rss:
+        for k in [k for k in tg if k.startswith('RSS per agent')]:
+            del tg[k]
+        tg['RSS per agent < 120 MB (all runs)'] = verdict(max(rss), 120.0, 'max')
+    out.append('## Targets (issue 7)\n')
+    out.append(table(['target', 'measured', 'result'],
+                     [[k, fmt(v['value']), v['text']] for k, v in tg.items()]) + '\n')
+    out.append('Misses are explained, with measurements, in [profile_notes.md](profile_notes.md).\n')
+    # -------------------------------------------------------------- physics
+    if phys:
+        out.append('## Physics step (bench_physics.py)\n')
+        out.append(table(['N', 'ms/step best', 'ms/step median', 'x real time'],
+                         [[r['n'], r['ms_per_step_best'], r['ms_per_step_median'], r['realtime_factor']]
+                          for r in phys['results']]))
+        out.append(f'\nload average {phys.get("load_average")}, {phys.get("time")}. Taut wires, hover '
+                   f'forces plus noise (the production path of `Dynamics.step`).\n')
+    # -------------------------------------------------------------- single process
+    if sp:
+        out.append('## Single-process baseline (single_process.py)\n')
+        out.append(sp['table'])
+        out.append(f'\nload average {sp["machine"]["load_average"]}, {sp["machine"]["time"]}. The N >= 6 '
+                   'scenarios (launch.sh --uavs N: spread initial gammas 0.5 (i-1) m) start with large path '
+                   'errors: saturated commands and slack wires, whose event handling makes the physics '
+                   'step (column "physics ms") far dearer than in the taut regime above.\n')
+    # -------------------------------------------------------------- lockstep
+    if ls:
+        t = ls['tables']
+        out.append('## Lockstep, multi-process (lockstep.py)\n')
+        out.append(t['rtf'])
+        out.append('\nSame closed loop (launch summary vs the baseline):\n')
+        out.append(t['closed_loop'])
+        out.append('\nN = 3 agrees closely (the monitor judges from the best-effort gammas and statuses it happens '
+                   'to receive, the baseline from every step). For N >= 6 the runs are shorter than the 5 s settling time, so "worst after '
+                   '5 s" is empty; the loops have the same saturated commands and the same first slack events, then '
+                   'the slack-wire cascade amplifies last-bit differences (the transition counts differ).\n')
+        if t.get('record'):
+            out.append('\nRecording (`--record`, default mission):\n')
+            out.append(t['record'])
+        mc = ls['machine']
+        out.append(f'\nload average {mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}'
+                   f'{" (quick run)" if ls.get("quick") else ""}.\n')
+    # -------------------------------------------------------------- realtime
+    if rt:
+        out.append('## Realtime mode (realtime.py)\n')
+        out.append(rt['tables']['latency'])
+        out.append('\nCPU and memory per process during the run:\n')
+        out.append(rt['tables']['procs'])
+        mc = rt['machine']
+        out.append(f'\nload average {mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}'
+                   f'{" (quick run)" if rt.get("quick") else ""}. Latency: reception (DDS timestamp, in the probe '
+                   'process) of the command for step k minus that of state k, which approximates the sim\'s view; '
+                   '"from write": minus the state\'s DDS source timestamp (the sim\'s write call) instead; '
+                   '"callback": the probe\'s callback times. Stale: UavState.command_stale (in realtime the sim '
+                   'flags a command stale only after lockstep_timeout, 2 s); missed ticks: the command for step k '
+                   'arrived after state k+1 was published, so the sim integrated an older command.\n')
+    if var:
+        out.append('## Design variants (variants.py)\n')
+        out.append(var['table'])
+        mc = var['machine']
+        out.append(f'\nload average {mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}'
+                   f'{" (quick run)" if var.get("quick") else ""}.\n')
+    if costs:
+        out.append('## rclpy message costs (ros_costs.py)\n')
+        out.append(costs['tables']['messages'])
+        out.append('\nRound trip between two processes:\n')
+        out.append(costs['tables']['round_trips'])
+        if costs['tables'].get('fanout'):
+            out.append('\nPublish cost against the number of subscriber processes:\n')
+            out.append(costs['tables']['fanout'])
+        out.append(f'\nload average {costs["machine"]["load_average"]}, {costs["machine"]["time"]}.\n')
+    if prof:
+        out.append('## Profile (profile.py, py-spy)\n')
+        out.append(prof['table'])
+        out.append(f'\nlockstep N={prof["uavs"]}, {prof["seconds"]} s sampled at {prof["rate"]} Hz; '
+                   f'load average {prof["machine"]["load_average"]}, {prof["machine"]["time"]}.\n')
+    path = os.path.join(HERE, 'README.md')
+    with open(path, 'w') as f:
+        f.write('\n'.join(out))
+    print(f'wrote {path}')
+    print('\n'.join(out[2:4]))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,48 @@
+"""Behaviour of bench/single_process.py's closed loop (no timing is asserted: machines are shared).
+
+It must be the same closed loop as launch.sh's: for the paper's scenario (N = 3) the agents'
+gammas, which start spread over 1 m, reach consensus and the UAVs follow their paths.
+Pure: needs numpy, scipy, yaml (no rclpy)."""
+import os
+import sys
+
+import pytest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import single_process  # noqa: E402
+
+
+@pytest.fixture(scope='module')
+def paper_run():
+    loop = single_process.ClosedLoop(3)
+    res = loop.run(10.0)
+    return loop, res
+
+
+def test_starts_spread_and_coordinates(paper_run):
+    loop, res = paper_run
+    c = res['closed_loop']
+    assert list(loop.scn.gamma0) == pytest.approx([0.0, 0.5, 1.0])
+    assert res['steps'] == 1000
+    assert c['coord_error_worst_after_5s'] < 1e-3
+    assert c['path_error_worst_after_5s'] < 0.01
+
+
+def test_the_formation_moves_along_the_path_with_taut_wires(paper_run):
+    loop, res = paper_run
+    c = res['closed_loop']
+    assert 3.0 < c['gamma_mean'] < 12.0            # 0.5 m/s rising to 3 m/s over the first third
+    assert c['slack_transitions'] == 0
+    assert c['rejected_commands'] == 0
+    assert bool(loop.state.taut.all())
+    assert c['mean_tension'] == pytest.approx(3.78, rel=0.1)   # (m_L g / 3) / sin(60 deg) = 3.78 N
+
+
+@pytest.mark.parametrize('n', [1, 2, 4])
+def test_other_team_sizes_run_and_stay_finite(n):
+    loop = single_process.ClosedLoop(n)
+    res = loop.run(0.5)
+    assert res['n'] == n and res['steps'] == 50
+    assert all(abs(a.gamma) < 1e3 for a in loop.agents)
+    assert bool((abs(loop.state.x) < 1e6).all())
