@@ -97,7 +97,7 @@ def main():
         out.append('## Single-process baseline (single_process.py)\n')
         out.append(sp['table'])
         out.append(f'\nload average {sp["machine"]["load_average"]}, {sp["machine"]["time"]}. The N >= 6 '
-                   'scenarios (launch.sh --uavs N: spread initial gammas 0.5 (i-1) m) start with large path '
+                   'scenarios (launch.sh --uavs N; measured with initial gammas 0.5 (i-1) m, now 0.25 m apart) start with large path '
                    'errors: saturated commands and slack wires, whose event handling makes the physics '
                    'step (column "physics ms") far dearer than in the taut regime above.\n')
     # -------------------------------------------------------------- lockstep
