@@ -162,6 +162,8 @@ on_signal() {
     echo "" >&2
     echo "launch.sh: interrupted, stopping all nodes" >&2
     stop_all
+    [[ -f "$LOGDIR/summary.txt" ]] && cat "$LOGDIR/summary.txt"
+    [[ -n "$RECORD" ]] && echo "launch.sh: bag written to $RECORD"
     exit 130
 }
 trap on_signal INT TERM

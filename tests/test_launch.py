@@ -1,0 +1,86 @@
+"""launch.sh as a user runs it: Ctrl-C stops everything, a dying node stops everything with its
+name and a non-zero exit, and no process is left behind either way."""
+import os
+import signal
+import subprocess
+import time
+import uuid
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from cpf_testutil import ROOT, wait_until  # noqa: E402
+
+
+def _procs_with(marker):
+    """PIDs (other than ours) whose environment holds CPF_TEST_MARKER=marker."""
+    found = []
+    for d in os.listdir('/proc'):
+        if not d.isdigit() or int(d) == os.getpid():
+            continue
+        try:
+            with open(f'/proc/{d}/environ', 'rb') as f:
+                env = f.read()
+            with open(f'/proc/{d}/cmdline', 'rb') as f:
+                cmd = f.read().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:
+            continue
+        if f'CPF_TEST_MARKER={marker}'.encode() in env.split(b'\0'):
+            found.append((int(d), cmd))
+    return found
+
+
+@pytest.fixture
+def launch(tmp_path):
+    marker = uuid.uuid4().hex
+    out = open(tmp_path / 'launch.log', 'w')
+    env = dict(os.environ, CPF_TEST_MARKER=marker)
+    p = subprocess.Popen(['bash', 'scripts/launch.sh', '--duration', '0', '--log-dir', str(tmp_path / 'logs')],
+                         cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+    p.marker, p.out_path = marker, out.name
+    try:
+        yield p
+    finally:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        for pid, _ in _procs_with(marker):   # whatever a failed test left
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        out.close()
+
+
+def _running(p):
+    """Wait until the mission is flying: the sim logs that every UAV answered."""
+    log = os.path.join(os.path.dirname(p.out_path), 'logs', 'sim.log')
+    ok = wait_until(lambda: os.path.exists(log) and 'running' in open(log).read(), 120)
+    assert ok, open(p.out_path).read()[-2000:]
+
+
+def test_ctrl_c_stops_everything(launch):
+    _running(launch)
+    names = ' '.join(cmd for _, cmd in _procs_with(launch.marker))
+    for exe in ('cpf_sim/sim', 'cpf_mission/mission', 'uav_id:=1', 'uav_id:=2', 'uav_id:=3'):
+        assert exe in names, exe
+    launch.send_signal(signal.SIGINT)
+    assert launch.wait(60) == 130
+    assert wait_until(lambda: not _procs_with(launch.marker), 10), _procs_with(launch.marker)
+    assert 'CPF run summary' in open(launch.out_path).read()
+
+
+def test_a_dying_node_stops_everything_with_its_name(launch):
+    _running(launch)
+    agent2 = [pid for pid, cmd in _procs_with(launch.marker) if 'uav_id:=2' in cmd and 'agent' in cmd]
+    assert agent2
+    for pid in agent2:
+        os.kill(pid, signal.SIGKILL)
+    assert launch.wait(60) == 1
+    text = open(launch.out_path).read()
+    assert "node 'uav2/agent' died unexpectedly" in text
+    assert wait_until(lambda: not _procs_with(launch.marker), 10), _procs_with(launch.marker)
