@@ -22,7 +22,6 @@ import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import Mission
@@ -30,11 +29,9 @@ from cpf_msgs.srv import SetCommGraph
 
 from .graph import CommGraph, GraphError, graph_from_spec
 from .mission_codec import graph_to_msg, mission_to_msg
+from .qos import LATCHED_QOS
 from .scenario import MAX_UAVS, ScenarioError, load_scenario
 
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 _READ_ONLY = ('scenario', 'uav_count', 'graph')
 

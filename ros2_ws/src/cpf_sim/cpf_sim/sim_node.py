@@ -62,13 +62,13 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
 
+from cpf_mission.qos import MARKER_QOS, STATE_QOS
 from cpf_mission.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
@@ -76,10 +76,6 @@ from .dynamics import Dynamics, rotation_to_quaternion
 from .initial import SetupError, initial_state  # noqa: F401 (re-exported)
 from .viz import ned_to_enu, tension_colors
 
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
 STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication
 LOG_THROTTLE = 2.0            # [s wall] per rejection reason / per kind of event
 HOUSEKEEPING_PERIOD = 0.02    # [s wall]
@@ -378,7 +374,7 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ messages
     def _publish(self, markers=True):
-        s, info, gate = self.state, self.info, self.gate
+        s = self.state
         stamp = _time_msg(s.step * self.dt_ns)
         self.pub_clock.publish(ClockMsg(clock=stamp))
         self.pub_state.publish(self.state_msg(stamp))

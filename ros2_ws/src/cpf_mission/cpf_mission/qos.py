@@ -1,0 +1,21 @@
+"""QoS of the system's topics, in one place for every node (docs/interfaces.md, "QoS").
+
+A ROS-side module (imports rclpy); the pure modules of cpf_mission do not import it.
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+
+def _qos(depth, durability):
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=durability)
+
+
+# /cpf/state, /clock, /uav<i>/cmd, /uav<i>/status
+STATE_QOS = _qos(10, DurabilityPolicy.VOLATILE)
+# /cpf/mission, /cpf/comm_graph: a late joiner gets the one in force
+LATCHED_QOS = _qos(1, DurabilityPolicy.TRANSIENT_LOCAL)
+# /uav<i>/gamma: a neighbour that subscribes late gets gamma k and k + 1 at once
+GAMMA_PUB_QOS = _qos(2, DurabilityPolicy.TRANSIENT_LOCAL)
+GAMMA_SUB_QOS = _qos(10, DurabilityPolicy.TRANSIENT_LOCAL)
+# /cpf/markers: only the newest matters
+MARKER_QOS = _qos(1, DurabilityPolicy.VOLATILE)
