@@ -44,7 +44,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from cpf_mission.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS
+from cpf_mission.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
 from .agent_core import AgentCore, NeighborBuffer, NeighborGamma, valid_gamma
@@ -100,9 +100,9 @@ class AgentNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         i = self.uav_id
-        self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STATE_QOS)
+        self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STREAM_PUB_QOS)
         self.pub_gamma = self.create_publisher(PathParameter, gamma_topic(i), GAMMA_PUB_QOS)
-        self.pub_status = self.create_publisher(AgentStatus, f'/uav{i}/status', STATE_QOS)
+        self.pub_status = self.create_publisher(AgentStatus, f'/uav{i}/status', STREAM_PUB_QOS)
         self.create_subscription(SystemState, '/cpf/state', self._on_state, STATE_QOS)
         self.create_subscription(Mission, '/cpf/mission', self._on_mission, LATCHED_QOS)
         self.create_subscription(CommGraph, '/cpf/comm_graph', self._on_graph, LATCHED_QOS)

@@ -10,8 +10,12 @@ def _qos(depth, durability):
                       durability=durability)
 
 
-# /cpf/state, /clock, /uav<i>/cmd, /uav<i>/status
+# /cpf/state, /clock, /uav<i>/cmd, /uav<i>/status: subscribers (a slow one keeps the newest 10)
 STATE_QOS = _qos(10, DurabilityPolicy.VOLATILE)
+# ... and their publishers: a reliable KEEP_LAST writer drops samples a slow reader has not yet
+# acknowledged once `depth` newer ones are written, so a recorder that falls 10 steps behind for a
+# moment would lose states; 1000 steps (10 s) of history keep every one for it
+STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
 # /cpf/mission, /cpf/comm_graph: a late joiner gets the one in force
 LATCHED_QOS = _qos(1, DurabilityPolicy.TRANSIENT_LOCAL)
 # /uav<i>/gamma: a neighbour that subscribes late gets gamma k and k + 1 at once

@@ -68,7 +68,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
 
-from cpf_mission.qos import MARKER_QOS, STATE_QOS
+from cpf_mission.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_mission.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
@@ -167,8 +167,8 @@ class SimNode(Node):
         self._trail_every = max(1, int(round(TRAIL_PERIOD / P.dt)))
         self._marker_last = -math.inf
 
-        self.pub_clock = self.create_publisher(ClockMsg, '/clock', STATE_QOS)
-        self.pub_state = self.create_publisher(SystemState, '/cpf/state', STATE_QOS)
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', STREAM_PUB_QOS)
+        self.pub_state = self.create_publisher(SystemState, '/cpf/state', STREAM_PUB_QOS)
         self.pub_markers = self.create_publisher(MarkerArray, '/cpf/markers', MARKER_QOS)
         self.subs = [self.create_subscription(ForceCommand, f'/uav{i}/cmd',
                                               lambda msg, i=i: self._on_cmd(msg, i), STATE_QOS)
