@@ -23,7 +23,11 @@ Topics
              (blue 0 N, green at the static hover tension, red at twice that; grey: slack), the
              load and its trail (one point per 0.1 s of sim time, the last 60 s).
   subscribes /uav<i>/cmd (cpf_msgs/ForceCommand), i = 1..N.
-  QoS: reliable, keep_last 10 (markers: keep_last 1).
+  QoS: cpf_mission.qos (reliable; markers: keep_last 1).
+  /clock, /cpf/state and the commands go through cpf_mission.cdr: the state is written as CDR
+  bytes straight from the arrays and published with Publisher.publish(bytes), the commands are
+  taken raw and decoded with struct, so no rclpy message object is built per step (issue 7). On
+  the wire they are the standard messages.
 
 Lockstep protocol (docs/architecture.md): the state of step k is published with /clock; until
 every UAV has answered once, step 0 is republished every 0.5 s (startup_timeout after which the
@@ -68,6 +72,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
 
+from cpf_mission import cdr
 from cpf_mission.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_mission.scenario import MAX_UAVS, ScenarioError, load_scenario
 
@@ -170,8 +175,10 @@ class SimNode(Node):
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', STREAM_PUB_QOS)
         self.pub_state = self.create_publisher(SystemState, '/cpf/state', STREAM_PUB_QOS)
         self.pub_markers = self.create_publisher(MarkerArray, '/cpf/markers', MARKER_QOS)
+        self.state_codec = cdr.SystemStateCodec()
+        self.ids = np.arange(1, n + 1)
         self.subs = [self.create_subscription(ForceCommand, f'/uav{i}/cmd',
-                                              lambda msg, i=i: self._on_cmd(msg, i), STATE_QOS)
+                                              lambda raw, i=i: self._on_cmd(raw, i), STATE_QOS, raw=True)
                      for i in range(1, n + 1)]
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.t_start = time.monotonic()
@@ -253,26 +260,31 @@ class SimNode(Node):
             self._log_count[key] = 0
 
     # ------------------------------------------------------------------ commands
-    def _on_cmd(self, msg: ForceCommand, topic_id: int):
+    def _on_cmd(self, raw: bytes, topic_id: int):
+        """A serialised ForceCommand from /uav<topic_id>/cmd (raw subscription)."""
         if self.done:
             return
-        uid = int(msg.uav_id)
+        try:
+            _, (_, _, uid, step, fx, fy, fz, yaw_rate) = cdr.FORCE_COMMAND_CODEC.decode(raw)
+        except cdr.CdrError as e:
+            self.gate.reject('malformed')
+            self._log_throttled(('reject', 'malformed'), f'rejected command on /uav{topic_id}/cmd: {e}')
+            return
         if uid != topic_id:
             reason = 'unknown uav_id' if not 1 <= uid <= self.n else 'uav_id mismatch'
             self.gate.reject(reason)
             self._log_throttled(('reject', reason),
-                                f'rejected command on /uav{topic_id}/cmd (uav_id {uid}, step {msg.step}): {reason}')
+                                f'rejected command on /uav{topic_id}/cmd (uav_id {uid}, step {step}): {reason}')
             return
-        f = msg.force
-        v = self.gate.offer(uid, msg.step, (f.x, f.y, f.z), msg.yaw_rate)
+        v = self.gate.offer(uid, step, (fx, fy, fz), yaw_rate)
         if not v.accepted:
             self._log_throttled(('reject', v.reason),
-                                f'rejected command of UAV {uid} for step {msg.step} (waiting for step '
+                                f'rejected command of UAV {uid} for step {step} (waiting for step '
                                 f'{self.gate.expected_step}): {v.reason}')
             return
         if v.saturated:
             self._log_throttled(('saturated', uid), f'command of UAV {uid} saturated (thrust, yaw-rate or tilt '
-                                                    f'limit): {f.x:.3g}, {f.y:.3g}, {f.z:.3g} N, r {msg.yaw_rate:.3g}',
+                                                    f'limit): {fx:.3g}, {fy:.3g}, {fz:.3g} N, r {yaw_rate:.3g}',
                                 level='info')
         if not self.started:
             if self.gate.all_ever() and self._subscribers_ready():
@@ -375,17 +387,33 @@ class SimNode(Node):
     # ------------------------------------------------------------------ messages
     def _publish(self, markers=True):
         s = self.state
-        stamp = _time_msg(s.step * self.dt_ns)
-        self.pub_clock.publish(ClockMsg(clock=stamp))
-        self.pub_state.publish(self.state_msg(stamp))
+        ns = s.step * self.dt_ns
+        self.pub_clock.publish(cdr.encode_clock(ns))
+        self.pub_state.publish(self.state_bytes(ns))
         self.t_published = time.monotonic()
         if s.step % self._trail_every == 0 and (not self.trail or self.trail[-1][0] != s.step):
             self.trail.append((s.step, s.pl.copy()))
         if markers and self.publish_markers and self.t_published - self._marker_last >= self.marker_period:
             self._marker_last = self.t_published
-            self.pub_markers.publish(self.marker_msg(stamp))
+            self.pub_markers.publish(self.marker_msg(_time_msg(ns)))
+
+    def state_bytes(self, stamp_ns: int) -> bytes:
+        """The serialised SystemState of the current state (cpf_mission.cdr; see state_msg)."""
+        s, info, gate = self.state, self.info, self.gate
+        return self.state_codec.encode(
+            stamp_ns=stamp_ns, step=s.step, dt=self.params.dt,
+            mode=SystemState.MODE_REALTIME if self.realtime else SystemState.MODE_LOCKSTEP,
+            ids=self.ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,
+            tension=info.tension, residual=info.residual, thrust=info.thrust,
+            commanded_force=info.commanded_force, taut=info.taut, stale=self.stale,
+            saturated=info.saturated | gate.saturated_now, load_p=s.pl, load_v=s.vl,
+            load_a=info.load_acceleration,
+            counters=(s.slack_transitions, gate.rejected, gate.saturated, self.stale_commands),
+            max_residual=info.max_residual)
 
     def state_msg(self, stamp) -> SystemState:
+        """The current state as an rclpy message object (the same content as state_bytes; kept for
+        tools and tests that want the object: bench/ros_costs.py compares the two)."""
         s, info, gate = self.state, self.info, self.gate
         n = self.n
         p, v, w = s.p.tolist(), s.v.tolist(), s.w.tolist()

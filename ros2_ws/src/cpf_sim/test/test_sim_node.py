@@ -18,6 +18,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from cpf_msgs.msg import ForceCommand, SystemState  # noqa: E402
 
@@ -261,10 +262,11 @@ def test_bad_commands_rejected_counted_not_integrated(ros, tmp_path, reference_r
                 (1, _cmd(9, k, (0.0, 0.0, -40.0))),                    # unknown uav_id
                 (3, _cmd(2, k, (0.0, 0.0, -40.0))),                    # id of another topic
                 (3, _cmd(3, k + 5, (0.0, 0.0, -40.0))),                # future step
-                (2, _cmd(2, max(0, k - 1), (0.0, 0.0, -40.0)))]        # late (older step)
+                (2, _cmd(2, max(0, k - 1), (0.0, 0.0, -40.0))),         # late (older step)
+                (1, serialize_message(_cmd(1, k, (0.0, 0.0, -40.0)))[:40])]   # truncated bytes
     node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=30.0'], 'bad',
                     commander_kw=dict(bad=bad), last_step=steps)
-    assert node.bad_sent == 6 * 6
+    assert node.bad_sent == 7 * 6
     last = node.states[steps]
     assert last['rejected_commands'] == node.bad_sent
     assert last['stale_commands'] == 0
@@ -273,7 +275,7 @@ def test_bad_commands_rejected_counted_not_integrated(ros, tmp_path, reference_r
         a.pop('rejected_commands')
         b.pop('rejected_commands')
         assert a == b, f'step {k} differs'
-    for reason in ('non-finite', 'unknown uav_id', 'uav_id mismatch', 'future step', 'late'):
+    for reason in ('non-finite', 'unknown uav_id', 'uav_id mismatch', 'future step', 'late', 'malformed'):
         assert reason in out
 
 
@@ -326,6 +328,26 @@ def test_parameters_validated_on_set(ros):
         assert node.lockstep_timeout == 0.25 and node.end_step == 0
         res = node.set_parameters([Parameter('duration', value=-1.0)])[0]       # back to the scenario's
         assert res.successful and node.duration == node.scenario.duration
+    finally:
+        node.destroy_node()
+
+
+def test_state_bytes_are_the_state_message(ros):
+    """What the sim publishes (cpf_mission.cdr bytes) deserialises to the message object it
+    describes, field by field, also with saturated and slack wires after a few steps."""
+    from cpf_sim.sim_node import SimNode, _time_msg
+    node = SimNode(context=ros)
+    try:
+        rng = np.random.default_rng(5)
+        for k in range(40):
+            for i in range(1, node.n + 1):
+                f = (60.0, 0.0, -300.0) if k > 30 and i == 2 else rng.normal(size=3) * 3 + (0.0, 0.0, -45.0)
+                assert node.gate.offer(i, k, f, 0.1).accepted
+            node._advance()
+            ns = node.state.step * node.dt_ns
+            raw = node.state_bytes(ns)
+            assert deserialize_message(raw, SystemState) == node.state_msg(_time_msg(ns)), f'step {k + 1}'
+        assert node.gate.saturated > 0
     finally:
         node.destroy_node()
 

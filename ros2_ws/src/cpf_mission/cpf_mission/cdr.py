@@ -1,0 +1,327 @@
+"""Fast CDR encoding and decoding of the streamed messages, without building rclpy message objects.
+
+Why: rclpy turns a nested message into one Python object per sub-message. For
+``cpf_msgs/SystemState`` with N = 3 that is about 30 objects, and building, serialising and
+deserialising them costs 0.2-0.6 ms per message on the benchmark machine, against about 15 us
+for the same 75 doubles laid out flat (bench/profile_notes.md). Every agent reads the whole
+state every 10 ms step, so this cost bounded the lockstep speed (issue 7).
+
+This module writes and reads the bytes that the RMW would produce: plain CDR (XCDR1) with the
+4-byte encapsulation header, primitives aligned to their size relative to the end of that
+header. ``rclpy.Publisher.publish(bytes)`` sends such bytes as they are, and a subscription
+created with ``raw=True`` hands them over undecoded. The bytes are the standard serialisation of
+the standard types: every ordinary subscriber (``ros2 topic echo``, rosbag2, a typed rclpy
+subscription) sees normal messages. tests/test_cdr.py checks this module against
+``rclpy.serialization`` byte for byte and field by field.
+
+Pure Python + numpy (no rclpy), so that the nodes stay thin wrappers.
+
+Layouts are computed from a schema that mirrors the .msg files (a test keeps them in step) and
+cached per (frame_id length, sequence length, byte order): a SystemState of N UAVs is decoded
+with one numpy gather per primitive type, whatever N.
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+# primitive -> (size and alignment [bytes], struct code)
+_PRIM = {'bool': (1, '?'), 'u8': (1, 'B'), 'i32': (4, 'i'), 'u32': (4, 'I'), 'u64': (8, 'Q'),
+         'f64': (8, 'd')}
+ENCAPSULATION_LE = b'\x00\x01\x00\x00'     # CDR_LE
+_ENCAPSULATIONS = {b'\x00\x01': '<'}   # CDR_LE (what every RMW on x86/ARM writes); CDR_BE is refused
+
+
+class CdrError(ValueError):
+    """The bytes are not a serialised message of the expected type (the text says why)."""
+
+
+def _vec(prefix: str, axes: str = 'xyz') -> list:
+    return [(f'{prefix}.{a}', 'f64') for a in axes]
+
+
+HEADER = [('header.stamp.sec', 'i32'), ('header.stamp.nanosec', 'u32'), ('header.frame_id', 'string')]
+
+# cpf_msgs/UavState, field order of UavState.msg
+UAV_STATE = ([('id', 'u32')] + _vec('pose.position') + _vec('pose.orientation', 'xyzw')
+             + _vec('velocity') + _vec('angular_velocity') + _vec('cable_force')
+             + [('tension', 'f64'), ('taut', 'bool'), ('constraint_residual', 'f64'), ('thrust', 'f64')]
+             + _vec('commanded_force') + [('command_stale', 'bool'), ('command_saturated', 'bool')])
+
+# cpf_msgs/SystemState (the sequence of UavState is expanded to the count given to the layout)
+SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs', ('seq', UAV_STATE))]
+                + _vec('load.position') + _vec('load.velocity') + _vec('load.acceleration')
+                + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
+                   ('saturated_commands', 'u32'), ('stale_commands', 'u32'),
+                   ('max_constraint_residual', 'f64')])
+
+FORCE_COMMAND = HEADER + [('uav_id', 'u32'), ('step', 'u64')] + _vec('force') + [('yaw_rate', 'f64')]
+PATH_PARAMETER = HEADER + [('uav_id', 'u32'), ('step', 'u64'), ('gamma', 'f64'), ('gamma_dot', 'f64')]
+CLOCK = [('clock.sec', 'i32'), ('clock.nanosec', 'u32')]
+
+
+def layout(schema, frame_id_len: int = 0, count: int = 0):
+    """[(name, primitive, payload offset)] and the payload size of one message.
+
+    frame_id_len: bytes of header.frame_id without the NUL; count: length of the (one) sequence.
+    A 'string' entry stands for its uint32 length (offset) followed by the characters; a
+    sequence for its uint32 count ('<name>.size') followed by its elements ('<name>[i].<field>').
+    """
+    out = []
+    pos = 0
+
+    def walk(fields, prefix):
+        nonlocal pos
+        for name, kind in fields:
+            if kind == 'string':
+                pos += (-pos) % 4
+                out.append((prefix + name, 'string', pos))
+                pos += 4 + frame_id_len + 1
+            elif isinstance(kind, tuple):
+                pos += (-pos) % 4
+                out.append((prefix + name + '.size', 'u32', pos))
+                pos += 4
+                for i in range(count):
+                    walk(kind[1], f'{prefix}{name}[{i}].')
+            else:
+                size = _PRIM[kind][0]
+                pos += (-pos) % size
+                out.append((prefix + name, kind, pos))
+                pos += size
+    walk(schema, '')
+    return out, pos
+
+
+def _split(raw) -> tuple[str, int, bytes]:
+    """(byte order, frame_id length, frame_id) of a message that starts with std_msgs/Header."""
+    if len(raw) < 16:
+        raise CdrError(f'{len(raw)} bytes: too short for a message with a header')
+    e = _ENCAPSULATIONS.get(bytes(raw[0:2]))
+    if e is None:
+        raise CdrError(f'unsupported CDR encapsulation {bytes(raw[0:4]).hex()}')
+    (slen,) = struct.unpack_from(e + 'I', raw, 12)
+    if slen < 1 or 16 + slen > len(raw) or raw[15 + slen] != 0:
+        raise CdrError('malformed header.frame_id')
+    return e, slen - 1, bytes(raw[16:15 + slen])
+
+
+class MessageCodec:
+    """struct-based codec of a message with a header and no sequence (ForceCommand, PathParameter).
+
+    decode(raw) -> (frame_id, values): the values in schema order, the frame_id excluded.
+    encode(values, frame_id) -> bytes, the inverse."""
+
+    def __init__(self, schema, name: str):
+        self.schema = schema
+        self.name = name
+        self.names = [n for n, k in schema if k != 'string']
+        self._structs = {}
+
+    def _struct(self, e: str, flen: int) -> struct.Struct:
+        key = (e, flen)
+        s = self._structs.get(key)
+        if s is None:
+            entries, size = layout(self.schema, flen)
+            fmt, pos = [e, '4x'], 0
+            for _, kind, off in entries:
+                if off > pos:
+                    fmt.append(f'{off - pos}x')
+                if kind == 'string':
+                    fmt.append(f'I{flen + 1}s')
+                    pos = off + 4 + flen + 1
+                else:
+                    fmt.append(_PRIM[kind][1])
+                    pos = off + _PRIM[kind][0]
+            s = self._structs[key] = struct.Struct(''.join(fmt))
+        return s
+
+    def decode(self, raw) -> tuple[str, tuple]:
+        e, flen, frame = _split(raw)
+        s = self._struct(e, flen)
+        if len(raw) < s.size:
+            raise CdrError(f'{self.name}: {len(raw)} bytes, expected at least {s.size}')
+        v = s.unpack_from(raw)
+        # v = sec, nanosec, strlen, frame bytes, rest...
+        return frame.decode('utf-8', 'replace'), (v[0], v[1]) + v[4:]
+
+    def encode(self, values, frame_id: str = 'ned') -> bytes:
+        f = frame_id.encode()
+        s = self._struct('<', len(f))
+        return ENCAPSULATION_LE + s.pack(values[0], values[1], len(f) + 1, f + b'\0', *values[2:])[4:]
+
+
+FORCE_COMMAND_CODEC = MessageCodec(FORCE_COMMAND, 'ForceCommand')
+PATH_PARAMETER_CODEC = MessageCodec(PATH_PARAMETER, 'PathParameter')
+_CLOCK = struct.Struct('<4siI')
+
+
+def encode_clock(ns: int) -> bytes:
+    """rosgraph_msgs/Clock for a time of ns nanoseconds."""
+    return _CLOCK.pack(ENCAPSULATION_LE, ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def stamp_ns(sec: int, nanosec: int) -> int:
+    return int(sec) * 1_000_000_000 + int(nanosec)
+
+
+# ---------------------------------------------------------------------------- SystemState
+# per-UAV columns of StateArrays, in the order of UAV_F64_FIELDS
+UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 22 doubles
+UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated
+LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.')]
+COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands']
+
+
+@dataclass
+class StateArrays:
+    """A cpf_msgs/SystemState as arrays (units and frames as in SystemState.msg / UavState.msg)."""
+    stamp_ns: int                 # header.stamp [ns of sim time]
+    frame_id: str
+    step: int
+    dt: float                     # [s]
+    mode: int                     # SystemState.MODE_*
+    ids: np.ndarray               # (N,) uint32
+    p: np.ndarray                 # (N, 3) position [m, ned]
+    q: np.ndarray                 # (N, 4) orientation body(FRD) -> ned, x y z w
+    v: np.ndarray                 # (N, 3) [m/s, ned]
+    w: np.ndarray                 # (N, 3) body rates [rad/s, FRD]
+    cable_force: np.ndarray       # (N, 3) [N, ned]
+    tension: np.ndarray           # (N,) [N]
+    residual: np.ndarray          # (N,) [m]
+    thrust: np.ndarray            # (N,) [N]
+    commanded_force: np.ndarray   # (N, 3) [N, ned]
+    taut: np.ndarray              # (N,) bool
+    stale: np.ndarray             # (N,) bool
+    saturated: np.ndarray         # (N,) bool
+    load_p: np.ndarray            # (3,) [m, ned]
+    load_v: np.ndarray            # (3,) [m/s, ned]
+    load_a: np.ndarray            # (3,) [m/s^2, ned]
+    counters: tuple               # slack_transitions, rejected, saturated, stale [count]
+    max_residual: float           # [m]
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    @property
+    def stamp(self) -> float:
+        """header.stamp [s]."""
+        return self.stamp_ns * 1e-9
+
+    def index_of(self, uav_id: int) -> int:
+        """Row of UAV uav_id, or -1."""
+        hit = np.nonzero(self.ids == uav_id)[0]
+        return int(hit[0]) if len(hit) else -1
+
+
+class _StateLayout:
+    def __init__(self, flen: int, n: int, e: str):
+        entries, self.size = layout(SYSTEM_STATE, flen, n)
+        off = {name: o for name, _, o in entries}
+        self.e, self.n, self.flen = e, n, flen
+        self.f64 = np.array([[off[f'uavs[{i}].{f}'] // 8 for f in UAV_F64_FIELDS] for i in range(n)],
+                            dtype=np.intp).reshape(n, len(UAV_F64_FIELDS))
+        self.bools = np.array([[off[f'uavs[{i}].{f}'] + 4 for f in UAV_BOOL_FIELDS] for i in range(n)],
+                              dtype=np.intp).reshape(n, len(UAV_BOOL_FIELDS))
+        self.ids = np.array([off[f'uavs[{i}].id'] // 4 for i in range(n)], dtype=np.intp)
+        self.load = np.array([off[f] // 8 for f in LOAD_FIELDS], dtype=np.intp)
+        self.counters = np.array([off[f] // 4 for f in COUNTER_FIELDS], dtype=np.intp)
+        self.step = off['step'] // 8
+        self.dt = off['dt'] // 8
+        self.mode = off['mode'] + 4
+        self.max_res = off['max_constraint_residual'] // 8
+        self.count_at = off['uavs.size'] + 4
+        for name, kind, o in entries:      # the layout's premise: every primitive is aligned
+            assert kind == 'string' or o % _PRIM[kind][0] == 0, name
+        # the words of the padded buffer (payload + padding to a multiple of 8)
+        self.words = (self.size + 7) // 8
+        self._template = None
+
+    def template(self, frame: bytes, ids) -> np.ndarray:
+        if self._template is None or self._template_key != (frame, tuple(ids)):
+            buf = np.zeros(4 + 8 * self.words, dtype=np.uint8)
+            buf[:4] = np.frombuffer(ENCAPSULATION_LE, np.uint8)
+            struct.pack_into('<I', buf, 12, len(frame) + 1)
+            buf[16:16 + len(frame)] = np.frombuffer(frame, np.uint8)
+            struct.pack_into('<I', buf, self.count_at, self.n)
+            buf[4:].view('<u4')[self.ids] = np.asarray(ids, dtype=np.uint32)
+            self._template, self._template_key = buf, (frame, tuple(ids))
+        return self._template
+
+
+class SystemStateCodec:
+    """cpf_msgs/SystemState <-> bytes, with layouts cached per (frame_id length, N, byte order)."""
+
+    def __init__(self):
+        self._layouts = {}
+
+    def _layout(self, flen: int, n: int, e: str = '<') -> _StateLayout:
+        key = (flen, n, e)
+        lay = self._layouts.get(key)
+        if lay is None:
+            if len(self._layouts) > 64:
+                self._layouts.clear()
+            lay = self._layouts[key] = _StateLayout(flen, n, e)
+        return lay
+
+    def encode(self, *, stamp_ns: int, step: int, dt: float, mode: int, ids, p, q, v, w, cable_force,
+               tension, residual, thrust, commanded_force, taut, stale, saturated, load_p, load_v,
+               load_a, counters, max_residual: float, frame_id: str = 'ned') -> bytes:
+        """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to uint32."""
+        n = len(ids)
+        frame = frame_id.encode()
+        lay = self._layout(len(frame), n)
+        buf = lay.template(frame, ids).copy()
+        struct.pack_into('<iI', buf, 4, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        body = buf[4:]
+        f64 = body.view('<f8')
+        if n:
+            f64[lay.f64] = np.column_stack((p, q, v, w, cable_force, tension, residual, thrust, commanded_force))
+            buf[lay.bools] = np.column_stack((taut, stale, saturated))
+        f64[lay.load] = np.concatenate((load_p, load_v, load_a))
+        f64[lay.dt] = dt
+        f64[lay.max_res] = max_residual
+        body.view('<u8')[lay.step] = step
+        buf[lay.mode] = mode
+        body.view('<u4')[lay.counters] = [min(int(c), 0xFFFFFFFF) for c in counters]
+        return buf[:4 + lay.size].tobytes()
+
+    def decode(self, raw) -> StateArrays:
+        """StateArrays of a serialised SystemState; CdrError if the bytes cannot be one."""
+        e, flen, frame = _split(raw)
+        pre = self._layout(flen, 0, e)
+        if len(raw) < pre.count_at + 4:
+            raise CdrError(f'SystemState: {len(raw)} bytes, truncated before the UAV count')
+        (n,) = struct.unpack_from(e + 'I', raw, pre.count_at)
+        if 4 + pre.size + n * 150 > len(raw) + 8:       # cheap bound (a UavState is >= 190 bytes)
+            raise CdrError(f'SystemState: {len(raw)} bytes cannot hold {n} UAVs')
+        lay = self._layout(flen, n, e)
+        if len(raw) < 4 + lay.size:
+            raise CdrError(f'SystemState: {len(raw)} bytes, expected {4 + lay.size} for {n} UAVs')
+        words = (len(raw) - 4) // 8
+        f64 = np.frombuffer(raw, dtype=e + 'f8', count=words, offset=4)
+        u4 = np.frombuffer(raw, dtype=e + 'u4', count=(len(raw) - 4) // 4, offset=4)
+        u1 = np.frombuffer(raw, dtype=np.uint8)
+        cols = f64[lay.f64]
+        flags = u1[lay.bools] != 0
+        sec, nsec = struct.unpack_from(e + 'iI', raw, 4)
+        (step,) = struct.unpack_from(e + 'Q', raw, 4 + 8 * lay.step)
+        load = f64[lay.load]
+        return StateArrays(
+            stamp_ns=sec * 1_000_000_000 + nsec, frame_id=frame.decode('utf-8', 'replace'), step=step,
+            dt=float(f64[lay.dt]), mode=int(u1[lay.mode]), ids=u4[lay.ids].astype(np.uint32),
+            p=cols[:, 0:3], q=cols[:, 3:7], v=cols[:, 7:10], w=cols[:, 10:13], cable_force=cols[:, 13:16],
+            tension=cols[:, 16], residual=cols[:, 17], thrust=cols[:, 18], commanded_force=cols[:, 19:22],
+            taut=flags[:, 0], stale=flags[:, 1], saturated=flags[:, 2],
+            load_p=load[0:3], load_v=load[3:6], load_a=load[6:9],
+            counters=tuple(int(c) for c in u4[lay.counters]), max_residual=float(f64[lay.max_res]))
+
+    def peek(self, raw) -> tuple[int, int]:
+        """(stamp_ns, step) only, for observers that sample the stream."""
+        e, flen, _ = _split(raw)
+        lay = self._layout(flen, 0, e)
+        sec, nsec = struct.unpack_from(e + 'iI', raw, 4)
+        (step,) = struct.unpack_from(e + 'Q', raw, 4 + 8 * lay.step)
+        return sec * 1_000_000_000 + nsec, step
