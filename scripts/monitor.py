@@ -4,6 +4,10 @@
 It listens (best effort, so it never slows the lockstep) to /cpf/state, /cpf/mission and every
 /uav<i>/gamma and /uav<i>/status, prints a progress line about once a second, and on SIGINT or
 SIGTERM writes the summary to --summary (and stdout).
+
+The state and gamma streams (one message per step each) are taken raw and decoded with
+cpf_mission.cdr, which costs a tenth of rclpy's message objects (issue 7: the monitor had cost
+more CPU per step than the sim).
 """
 import argparse
 import math
@@ -16,6 +20,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from cpf_mission import cdr
 from cpf_msgs.msg import AgentStatus, Mission, PathParameter, SystemState
 
 SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
@@ -29,14 +34,15 @@ class Monitor(Node):
         be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(SystemState, '/cpf/state', self.on_state, be)
+        self.codec = cdr.SystemStateCodec()
+        self.create_subscription(SystemState, '/cpf/state', self.on_state, be, raw=True)
         self.create_subscription(Mission, '/cpf/mission', self.on_mission, latched)
         self.gamma = {}          # id -> newest gamma
         self.by_step = {}        # step -> {id: gamma}, until every UAV's gamma for it is in
         self.coord_now = math.nan
         self.path_err = {}
         for i in range(1, n + 1):
-            self.create_subscription(PathParameter, f'/uav{i}/gamma', self.on_gamma, be)
+            self.create_subscription(PathParameter, f'/uav{i}/gamma', self.on_gamma, be, raw=True)
             self.create_subscription(AgentStatus, f'/uav{i}/status', self.on_status, be)
         self.gamma_end = math.nan
         self.t_sim = 0.0
@@ -56,19 +62,22 @@ class Monitor(Node):
     def on_mission(self, msg):
         self.gamma_end = msg.gamma_end
 
-    def on_gamma(self, msg):
-        if not math.isfinite(msg.gamma):
+    def on_gamma(self, raw):
+        try:
+            _, (sec, nsec, uid, step, gamma, _) = cdr.PATH_PARAMETER_CODEC.decode(raw)
+        except cdr.CdrError:
             return
-        self.gamma[msg.uav_id] = msg.gamma
-        row = self.by_step.setdefault(msg.step, {})
-        row[msg.uav_id] = msg.gamma
+        if not math.isfinite(gamma):
+            return
+        self.gamma[uid] = gamma
+        row = self.by_step.setdefault(step, {})
+        row[uid] = gamma
         if len(row) == self.n:  # compare gammas of one and the same step
             g = row.values()
             self.coord_now = max(g) - min(g)
-            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-            if t >= SETTLE:
+            if sec + 1e-9 * nsec >= SETTLE:
                 self.worst_coord = max(self.worst_coord, self.coord_now)
-            for k in [k for k in self.by_step if k <= msg.step]:
+            for k in [k for k in self.by_step if k <= step]:
                 del self.by_step[k]
         if len(self.by_step) > 1000:  # a silent UAV: do not grow without bound
             for k in sorted(self.by_step)[:500]:
@@ -83,18 +92,21 @@ class Monitor(Node):
     def coord_error(self):
         return self.coord_now
 
-    def on_state(self, msg):
+    def on_state(self, raw):
         now = time.monotonic()
-        self.t_sim = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        try:
+            msg = self.codec.decode(raw)
+        except cdr.CdrError:
+            return
+        self.t_sim = msg.stamp
         if self.t0_wall is None and msg.step > 0:
             self.t0_wall, self.t0_sim = now, self.t_sim
         self.last_state = msg
         self.t_last_wall = now
         self.steps += 1
-        self.max_residual = max(self.max_residual, msg.max_constraint_residual)
-        for u in msg.uavs:
-            self.tension_sum += u.tension
-            self.tension_n += 1
+        self.max_residual = max(self.max_residual, msg.max_residual)
+        self.tension_sum += float(msg.tension.sum())
+        self.tension_n += msg.n
 
     def rtf(self):
         if self.t0_wall is None:
@@ -121,16 +133,16 @@ class Monitor(Node):
             lines.append('no state received from /cpf/sim')
             return '\n'.join(lines) + '\n'
         lines += [
-            f'simulated time           {self.t_sim:.2f} s ({s.step} steps, {len(s.uavs)} UAVs)',
+            f'simulated time           {self.t_sim:.2f} s ({s.step} steps, {s.n} UAVs)',
             f'real-time factor         {self.rtf():.1f}x',
             f'mission progress (gamma) {sum(self.gamma.values()) / max(len(self.gamma), 1):.2f} / {self.gamma_end:.2f} m',
             f'coordination error       now {self.coord_error():.2e} m, worst after {SETTLE:.0f} s {self.worst_coord:.2e} m',
             f'path-following error     worst after {SETTLE:.0f} s {self.worst_path:.4f} m',
-            f'load speed (last)        {math.sqrt(s.load.velocity.x ** 2 + s.load.velocity.y ** 2 + s.load.velocity.z ** 2):.3f} m/s',
+            f'load speed (last)        {math.sqrt(sum(float(c) ** 2 for c in s.load_v)):.3f} m/s',
             f'mean wire tension        {self.tension_sum / max(self.tension_n, 1):.3f} N',
             f'max wire residual        {self.max_residual:.2e} m',
-            f'slack transitions        {s.slack_transitions}',
-            f'commands rejected/saturated/stale  {s.rejected_commands} / {s.saturated_commands} / {s.stale_commands}',
+            f'slack transitions        {s.counters[0]}',
+            f'commands rejected/saturated/stale  {s.counters[1]} / {s.counters[2]} / {s.counters[3]}',
         ]
         return '\n'.join(lines) + '\n'
 
@@ -147,8 +159,13 @@ def main():
     def finish(*_):
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, finish)
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        # EventsExecutor.spin() runs no callbacks with the rclpy 7.1 wheels; spin_once() does
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

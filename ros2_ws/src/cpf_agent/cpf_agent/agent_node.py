@@ -12,8 +12,14 @@ docs/architecture.md:
   or in a one-shot steady-clock timer after `gamma_timeout` (`startup_gamma_timeout` for the
   first step it answers), which uses the newest gamma it holds and flags those neighbours stale.
   Nothing sleeps in a callback;
-* it publishes /uav<i>/gamma tagged k + 1, then /uav<i>/cmd tagged k, then /uav<i>/status.
+* it publishes /uav<i>/gamma tagged k + 1, then /uav<i>/cmd tagged k, then /uav<i>/status
+  (status every `status_period` s of sim time, and on every step with a stale neighbour).
 In realtime mode (SystemState.mode == MODE_REALTIME) it uses the newest gamma without waiting.
+
+The per-step messages (/cpf/state, the neighbours' gamma, its own gamma and cmd) are taken raw
+and published as bytes through cpf_mission.cdr: no rclpy message object is built per step, which
+made the lockstep several times faster (issue 7, bench/profile_notes.md). On the wire they are
+the standard cpf_msgs types. Undecodable bytes are counted and logged like other bad input.
 Before the mission and the graph are known it answers nothing, keeps the newest state pending and
 logs why (throttled); it answers it as soon as both have arrived.
 
@@ -44,6 +50,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from cpf_mission import cdr
 from cpf_mission.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
@@ -52,6 +59,7 @@ from .mission_model import DDP_WINDOW, MissionModelError, build_mission_model
 
 
 LOG_THROTTLE = 5.0          # [s wall]
+STATUS_PERIOD = 0.1         # [s sim] default period of /uav<i>/status
 
 
 def gamma_topic(uav_id: int) -> str:
@@ -59,12 +67,17 @@ def gamma_topic(uav_id: int) -> str:
 
 
 def yaw_of(q) -> float:
-    """Yaw of a body->world quaternion (geometry_msgs order x, y, z, w), ZYX convention."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    """Yaw of a body->world quaternion (x, y, z, w: geometry_msgs order), ZYX convention."""
+    x, y, z, w = (float(c) for c in q)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def stamp_to_sec(stamp) -> float:
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def _split_ns(ns: int) -> tuple[int, int]:
+    return ns // 1_000_000_000, ns % 1_000_000_000
 
 
 class AgentNode(Node):
@@ -88,6 +101,10 @@ class AgentNode(Node):
                         "commanded force stays continuous where the C2 speed profile changes phase; "
                         "0 = the exact p_d''. Read when a mission arrives.",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
+        self.declare_parameter('status_period', STATUS_PERIOD, ParameterDescriptor(
+            description='[s sim] period of /uav<i>/status (it is also published on every step with a '
+                        'stale neighbour); 0 = every answered step.',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0, step=0.0)]))
         self.declare_parameter('scenario', '', ParameterDescriptor(
             description='Accepted for uniformity with the other nodes and ignored: the agent takes '
                         'everything from the /cpf/mission broadcast.', read_only=True))
@@ -97,13 +114,16 @@ class AgentNode(Node):
                              '(e.g. --ros-args -p uav_id:=2)')
         self.timeouts = {name: float(self.get_parameter(name).value)
                          for name in ('gamma_timeout', 'startup_gamma_timeout')}
+        self.status_period = float(self.get_parameter('status_period').value)
+        self.last_status_ns = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         i = self.uav_id
         self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STREAM_PUB_QOS)
         self.pub_gamma = self.create_publisher(PathParameter, gamma_topic(i), GAMMA_PUB_QOS)
         self.pub_status = self.create_publisher(AgentStatus, f'/uav{i}/status', STREAM_PUB_QOS)
-        self.create_subscription(SystemState, '/cpf/state', self._on_state, STATE_QOS)
+        self.state_codec = cdr.SystemStateCodec()
+        self.create_subscription(SystemState, '/cpf/state', self._on_state_raw, STATE_QOS, raw=True)
         self.create_subscription(Mission, '/cpf/mission', self._on_mission, LATCHED_QOS)
         self.create_subscription(CommGraph, '/cpf/comm_graph', self._on_graph, LATCHED_QOS)
 
@@ -115,8 +135,8 @@ class AgentNode(Node):
         self.buffers: dict[int, NeighborBuffer] = {}
         self.own_step = 0            # step index the agent's gamma belongs to
         self.last_answered = -1
-        self.pending: SystemState | None = None
-        self.last_state: SystemState | None = None
+        self.pending: cdr.StateArrays | None = None
+        self.last_state: cdr.StateArrays | None = None
         self.stale_steps = 0
         self.ignored_gammas = 0
         self.rejected_states = 0
@@ -150,6 +170,13 @@ class AgentNode(Node):
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
+            if p.name == 'status_period':
+                try:
+                    v = float(p.value)
+                except (TypeError, ValueError):
+                    return SetParametersResult(successful=False, reason='status_period must be a number [s]')
+                if not (math.isfinite(v) and v >= 0.0):
+                    return SetParametersResult(successful=False, reason='status_period must be finite and >= 0 s')
             if p.name in ('gamma_timeout', 'startup_gamma_timeout'):
                 try:
                     v = float(p.value)
@@ -158,6 +185,8 @@ class AgentNode(Node):
                 if not (math.isfinite(v) and v > 0.0):
                     return SetParametersResult(successful=False, reason=f'{p.name} must be finite and > 0 s')
         for p in params:
+            if p.name == 'status_period':
+                self.status_period = float(p.value)
             if p.name in self.timeouts:
                 self.timeouts[p.name] = float(p.value)
                 self._make_timer(p.name)
@@ -218,23 +247,30 @@ class AgentNode(Node):
             if j not in self.nb_subs:
                 self.buffers[j] = NeighborBuffer()
                 self.nb_subs[j] = self.create_subscription(
-                    PathParameter, gamma_topic(j), lambda m, j=j: self._on_gamma(j, m), GAMMA_SUB_QOS)
+                    PathParameter, gamma_topic(j), lambda m, j=j: self._on_gamma(j, m), GAMMA_SUB_QOS, raw=True)
         self.neighbors = list(nbrs)
 
     # ------------------------------------------------------------------ neighbours' gamma
-    def _on_gamma(self, j: int, msg: PathParameter) -> None:
+    def _on_gamma(self, j: int, raw: bytes) -> None:
+        """A serialised PathParameter from neighbour j (raw subscription)."""
         if j not in self.buffers:
             return                                   # late delivery on a destroyed subscription
-        if int(msg.uav_id) != j or not valid_gamma(msg.gamma, msg.gamma_dot):
+        try:
+            _, (sec, nsec, uid, step, gamma, gamma_dot) = cdr.PATH_PARAMETER_CODEC.decode(raw)
+        except cdr.CdrError as e:
+            self.ignored_gammas += 1
+            self.get_logger().warn(f'ignored gamma on {gamma_topic(j)}: {e}; {self.ignored_gammas} ignored so far',
+                                   throttle_duration_sec=LOG_THROTTLE)
+            return
+        if uid != j or not valid_gamma(gamma, gamma_dot):
             self.ignored_gammas += 1
             self.get_logger().warn(
-                f'ignored gamma on {gamma_topic(j)} (uav_id {msg.uav_id}, gamma {msg.gamma}, '
-                f'gamma_dot {msg.gamma_dot}); {self.ignored_gammas} ignored so far',
+                f'ignored gamma on {gamma_topic(j)} (uav_id {uid}, gamma {gamma}, '
+                f'gamma_dot {gamma_dot}); {self.ignored_gammas} ignored so far',
                 throttle_duration_sec=LOG_THROTTLE)
             return
-        self.buffers[j].add(NeighborGamma(float(msg.gamma), float(msg.gamma_dot),
-                                          stamp_to_sec(msg.header.stamp), int(msg.step)))
-        if self._ready() and not self._missing(int(self.pending.step)):
+        self.buffers[j].add(NeighborGamma(gamma, gamma_dot, sec + 1e-9 * nsec, step))
+        if self._ready() and not self._missing(self.pending.step):
             self._complete(self.pending, stale=[])
 
     def _ready(self) -> bool:
@@ -245,13 +281,23 @@ class AgentNode(Node):
         return [j for j in self.neighbors if step not in self.buffers[j].by_step]
 
     # ------------------------------------------------------------------ state steps
-    def _on_state(self, msg: SystemState) -> None:
-        k = int(msg.step)
+    def _on_state_raw(self, raw: bytes) -> None:
+        """A serialised SystemState (raw subscription): decoded by cpf_mission.cdr."""
+        try:
+            msg = self.state_codec.decode(raw)
+        except cdr.CdrError as e:
+            self.rejected_states += 1
+            self.get_logger().error(f'undecodable /cpf/state ignored: {e}', throttle_duration_sec=LOG_THROTTLE)
+            return
+        self._on_state(msg)
+
+    def _on_state(self, msg: cdr.StateArrays) -> None:
+        k = msg.step
         if k == 0 and self.own_step == 0 and self.pending is not None:
             self._publish_gamma()                    # start-up republish of step 0: gamma tagged 0 again
         if k <= self.last_answered:
             return                                   # answered already (or older)
-        if self.pending is not None and k <= int(self.pending.step):
+        if self.pending is not None and k <= self.pending.step:
             return                                   # the same step again while it is pending
         problem = self._check_state(msg)
         if problem:
@@ -272,8 +318,8 @@ class AgentNode(Node):
             return
         self._begin(msg)
 
-    def _check_state(self, msg: SystemState) -> str:
-        if not any(int(u.id) == self.uav_id for u in msg.uavs):
+    def _check_state(self, msg: cdr.StateArrays) -> str:
+        if msg.index_of(self.uav_id) < 0:
             return f'/cpf/state has no UAV {self.uav_id}'
         if not (math.isfinite(msg.dt) and msg.dt > 0.0):
             return f'/cpf/state has a bad dt ({msg.dt})'
@@ -284,8 +330,8 @@ class AgentNode(Node):
             msg, self.pending = self.pending, None
             self._begin(msg)
 
-    def _begin(self, msg: SystemState) -> None:
-        k = int(msg.step)
+    def _begin(self, msg: cdr.StateArrays) -> None:
+        k = msg.step
         if k != self.own_step:
             # first state seen is not step 0 (late start), or steps were skipped: dead-reckon gamma
             gap = k - self.own_step
@@ -311,19 +357,19 @@ class AgentNode(Node):
         if self.pending is None or name is None:
             return
         msg = self.pending
-        missing = self._missing(int(msg.step))
+        missing = self._missing(msg.step)
         self.get_logger().warn(f'step {msg.step}: no gamma tagged {msg.step} from {missing} within '
                                f'{self.timeouts[name]:.3f} s ({name}); using the newest held (stale)',
                                throttle_duration_sec=LOG_THROTTLE)
         self._complete(msg, stale=missing)
 
-    def _complete(self, msg: SystemState, stale: list[int]) -> None:
+    def _complete(self, msg: cdr.StateArrays, stale: list[int]) -> None:
         self._disarm_timeout()
         self.pending = None
-        k = int(msg.step)
-        t = stamp_to_sec(msg.header.stamp)
+        k = msg.step
+        t = msg.stamp
         realtime = msg.mode == SystemState.MODE_REALTIME
-        me = next(u for u in msg.uavs if int(u.id) == self.uav_id)     # checked in _on_state
+        me = msg.index_of(self.uav_id)                # checked in _on_state
         nbs = {}
         for j in self.neighbors:
             buf = self.buffers[j]
@@ -335,12 +381,8 @@ class AgentNode(Node):
                 nb = buf.best_for(k)
             if nb is not None:
                 nbs[j] = nb
-        p = me.pose.position
-        v = me.velocity
-        f = me.cable_force
         try:
-            res = self.core.step(t, float(msg.dt), [p.x, p.y, p.z], [v.x, v.y, v.z], yaw_of(me.pose.orientation),
-                                 [f.x, f.y, f.z], nbs)
+            res = self.core.step(t, msg.dt, msg.p[me], msg.v[me], yaw_of(msg.q[me]), msg.cable_force[me], nbs)
         except ValueError as e:
             self.rejected_states += 1
             self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)
@@ -349,40 +391,33 @@ class AgentNode(Node):
         self.own_step = k + 1
         if stale:
             self.stale_steps += 1
-        stamp_next = _add_sec(msg.header.stamp, float(msg.dt))
-        self._publish_gamma(stamp=stamp_next)
-        cmd = ForceCommand()
-        cmd.header.stamp = msg.header.stamp
-        cmd.header.frame_id = 'ned'
-        cmd.uav_id = self.uav_id
-        cmd.step = k
-        cmd.force.x, cmd.force.y, cmd.force.z = (float(x) for x in res.output.force)
-        cmd.yaw_rate = float(res.output.yaw_rate)
-        self.pub_cmd.publish(cmd)
-        self._publish_status(msg, res, t, stale)
+        self._publish_gamma(stamp_ns=msg.stamp_ns + int(round(msg.dt * 1e9)))
+        fx, fy, fz = (float(x) for x in res.output.force)
+        self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
+            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, float(res.output.yaw_rate))))
+        due = (self.last_status_ns is None or self.status_period <= 0.0
+               or msg.stamp_ns - self.last_status_ns >= int(round(self.status_period * 1e9)) - 1000
+               or msg.stamp_ns < self.last_status_ns)
+        if due or stale:
+            self.last_status_ns = msg.stamp_ns
+            self._publish_status(msg, res, t, stale)
 
     # ------------------------------------------------------------------ publishing
-    def _publish_gamma(self, stamp=None) -> None:
+    def _publish_gamma(self, stamp_ns: int | None = None) -> None:
         if self.core is None:
             return
-        m = PathParameter()
-        if stamp is not None:
-            m.header.stamp = stamp
-        elif self.last_state is not None:
-            m.header.stamp = self.last_state.header.stamp
-        m.header.frame_id = 'ned'
-        m.uav_id = self.uav_id
-        m.step = self.own_step
-        m.gamma = float(self.core.gamma)
-        m.gamma_dot = float(self.core.gamma_dot)
-        self.pub_gamma.publish(m)
+        if stamp_ns is None:
+            stamp_ns = self.last_state.stamp_ns if self.last_state is not None else 0
+        self.pub_gamma.publish(cdr.PATH_PARAMETER_CODEC.encode(
+            (*_split_ns(stamp_ns), self.uav_id, self.own_step, float(self.core.gamma),
+             float(self.core.gamma_dot))))
 
-    def _publish_status(self, msg: SystemState, res, t: float, stale: list[int]) -> None:
+    def _publish_status(self, msg: cdr.StateArrays, res, t: float, stale: list[int]) -> None:
         s = AgentStatus()
-        s.header.stamp = msg.header.stamp
+        s.header.stamp.sec, s.header.stamp.nanosec = _split_ns(msg.stamp_ns)
         s.header.frame_id = 'ned'
         s.uav_id = self.uav_id
-        s.step = int(msg.step)
+        s.step = msg.step
         finished = self.model is not None and res.gamma >= self.model.gamma_end
         s.state = AgentStatus.STATE_FINISHED if finished else AgentStatus.STATE_RUNNING
         out = res.output
@@ -402,13 +437,6 @@ class AgentNode(Node):
         s.stale_steps = self.stale_steps
         s.ignored_gammas = self.ignored_gammas
         self.pub_status.publish(s)
-
-
-def _add_sec(stamp, dt: float):
-    out = type(stamp)()
-    ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec) + int(round(dt * 1e9))
-    out.sec, out.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
-    return out
 
 
 def uav_id_from_argv(argv) -> int | None:

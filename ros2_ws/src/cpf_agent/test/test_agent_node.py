@@ -43,7 +43,7 @@ def agent_command(uav_id):
                        'cpf_agent', 'agent')
     base = [exe] if os.access(exe, os.X_OK) else [sys.executable, '-m', 'cpf_agent.agent_node']
     return base + ['--ros-args', '-p', f'uav_id:={uav_id}', '-p', 'use_sim_time:=true',
-                   '-p', f'gamma_timeout:={GAMMA_TIMEOUT}']
+                   '-p', f'gamma_timeout:={GAMMA_TIMEOUT}', '-p', 'status_period:=0.0']
 
 
 def stop(proc):
