@@ -149,18 +149,25 @@ def main(args=None):
             node.destroy_node()
         rclpy.try_shutdown()
         return 2
-    # Not the EventsExecutor: with the rclpy 7.1.x wheels its service callbacks never run (the
-    # request is never taken, the client times out), and it busy-spins at ~14 % CPU when idle.
-    # This node only publishes twice and serves rare graph swaps, so speed does not matter here.
-    # CPF_MISSION_EXECUTOR=events selects it anyway (to re-check a newer rclpy).
-    if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'events':
+    # The EventsExecutor, spun with spin_once(): with the rclpy 7.1.x wheels its spin() runs no
+    # callback at all (services included: the request is never taken), but spin_once() runs
+    # subscriptions, timers and services. The node takes /clock (use_sim_time) every physics
+    # step, and the wait-set SingleThreadedExecutor spent 0.55 ms of CPU per step on that, a
+    # tenth of the whole lockstep system's CPU (issue 7); the EventsExecutor about a fifth of it.
+    # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor.
+    single = os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single'
+    if single:
+        executor = SingleThreadedExecutor()
+    else:
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
-    else:
-        executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
+        if single:
+            executor.spin()
+        else:
+            while rclpy.ok(context=node.context):
+                executor.spin_once(timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
