@@ -395,10 +395,7 @@ class AgentNode(Node):
         fx, fy, fz = (float(x) for x in res.output.force)
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
             (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, float(res.output.yaw_rate))))
-        due = (self.last_status_ns is None or self.status_period <= 0.0
-               or msg.stamp_ns - self.last_status_ns >= int(round(self.status_period * 1e9)) - 1000
-               or msg.stamp_ns < self.last_status_ns)
-        if due or stale:
+        if stale or status_due(self.last_status_ns, msg.stamp_ns, self.status_period):
             self.last_status_ns = msg.stamp_ns
             self._publish_status(msg, res, t, stale)
 
@@ -437,6 +434,15 @@ class AgentNode(Node):
         s.stale_steps = self.stale_steps
         s.ignored_gammas = self.ignored_gammas
         self.pub_status.publish(s)
+
+
+def status_due(last_ns: int | None, now_ns: int, period: float) -> bool:
+    """Whether /uav<i>/status is due at sim time now_ns [ns], the last one having been published
+    at last_ns (None: never); period [s sim], 0 = every step. A clock that went back (a restarted
+    sim) makes it due at once. 1 us of slack absorbs the rounding of stamps."""
+    if last_ns is None or period <= 0.0 or now_ns < last_ns:
+        return True
+    return now_ns - last_ns >= int(round(period * 1e9)) - 1000
 
 
 def uav_id_from_argv(argv) -> int | None:
