@@ -2,12 +2,14 @@
 """Live progress and a one-screen summary of a running CPF system (used by scripts/launch.sh).
 
 It listens (best effort, so it never slows the lockstep) to /cpf/state, /cpf/mission and every
-/uav<i>/gamma and /uav<i>/status, prints a progress line about once a second, and on SIGINT or
-SIGTERM writes the summary to --summary (and stdout).
+/uav<i>/status, prints a progress line about once a second, and on SIGINT or SIGTERM writes the
+summary to --summary (and stdout).
 
-The state and gamma streams (one message per step each) are taken raw and decoded with
-cpf_mission.cdr, which costs a tenth of rclpy's message objects (issue 7: the monitor had cost
-more CPU per step than the sim).
+The coordination error is judged from the gammas in the agents' statuses, compared step by step
+(the agents publish them every 0.1 s of sim time, at the same steps); the per-step gammas are
+in /uav<i>/gamma and in a recorded bag (scripts/bagmetrics.py judges from every step). The
+state (one message per step) is taken raw and decoded with cpf_mission.cdr, which costs a tenth
+of rclpy's message objects (issue 7: the monitor had cost more CPU per step than the sim).
 """
 import argparse
 import math
@@ -21,7 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_mission import cdr
-from cpf_msgs.msg import AgentStatus, Mission, PathParameter, SystemState
+from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
 SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
 
@@ -42,7 +44,6 @@ class Monitor(Node):
         self.coord_now = math.nan
         self.path_err = {}
         for i in range(1, n + 1):
-            self.create_subscription(PathParameter, f'/uav{i}/gamma', self.on_gamma, be, raw=True)
             self.create_subscription(AgentStatus, f'/uav{i}/status', self.on_status, be)
         self.gamma_end = math.nan
         self.t_sim = 0.0
@@ -62,11 +63,8 @@ class Monitor(Node):
     def on_mission(self, msg):
         self.gamma_end = msg.gamma_end
 
-    def on_gamma(self, raw):
-        try:
-            _, (sec, nsec, uid, step, gamma, _) = cdr.PATH_PARAMETER_CODEC.decode(raw)
-        except cdr.CdrError:
-            return
+    def on_gamma(self, uid, step, t, gamma):
+        """gamma [m] of UAV uid at step (sim time t [s])."""
         if not math.isfinite(gamma):
             return
         self.gamma[uid] = gamma
@@ -75,7 +73,7 @@ class Monitor(Node):
         if len(row) == self.n:  # compare gammas of one and the same step
             g = row.values()
             self.coord_now = max(g) - min(g)
-            if sec + 1e-9 * nsec >= SETTLE:
+            if t >= SETTLE:
                 self.worst_coord = max(self.worst_coord, self.coord_now)
             for k in [k for k in self.by_step if k <= step]:
                 del self.by_step[k]
@@ -88,6 +86,7 @@ class Monitor(Node):
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         if t >= SETTLE and math.isfinite(msg.path_error):
             self.worst_path = max(self.worst_path, msg.path_error)
+        self.on_gamma(msg.uav_id, msg.step, t, msg.gamma)
 
     def coord_error(self):
         return self.coord_now

@@ -1,4 +1,5 @@
-# Diagnostics of agent i, published once per answered step.
+# Diagnostics of agent i, published every status_period of sim time (agent parameter, default
+# 0.1 s; 0 = every answered step) and on every step computed with a stale neighbour.
 
 uint8 STATE_WAITING_FOR_MISSION = 0
 uint8 STATE_RUNNING = 1
