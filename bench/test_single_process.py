@@ -46,3 +46,16 @@ def test_other_team_sizes_run_and_stay_finite(n):
     assert res['n'] == n and res['steps'] == 50
     assert all(abs(a.gamma) < 1e3 for a in loop.agents)
     assert bool((abs(loop.state.x) < 1e6).all())
+
+
+@pytest.mark.parametrize('n', [6, 12])
+def test_larger_rescaled_teams_keep_every_wire_taut(n):
+    """launch.sh --uavs N: the rescaled formation with its small initial gamma spread keeps every
+    wire taut (a spread of 0.25 m made them go slack hundreds of times for N >= 6)."""
+    loop = single_process.ClosedLoop(n)
+    res = loop.run(1.5)
+    c = res['closed_loop']
+    assert c['slack_transitions'] == 0 and bool(loop.state.taut.all())
+    assert c['saturated_commands'] == 0
+    assert c['path_error_now'] < 0.01
+    assert c['mean_tension'] == pytest.approx(3 * 3.78 / n, rel=0.1)   # the load shared by N wires

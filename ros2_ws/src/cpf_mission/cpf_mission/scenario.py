@@ -30,6 +30,11 @@ __all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_
 
 PATH_KINDS = ('circle', 'line', 'lemniscate', 'spline')
 MAX_UAVS = 64
+# [m] initial gammas of a rescaled team (uav_count given, the file's gammas of another length):
+# 0, s, 0, s, ... Measured in one process (bench/single_process.py, 3 s): with 0.25 m the wires
+# of N = 6, 12 went slack and taut again hundreds of times; with 0.05 m every wire stays taut for
+# N = 4 to 24 (0.1 m still does up to N = 12).
+RESCALED_GAMMA_SPREAD = 0.05
 
 
 class ScenarioError(ValueError):
@@ -487,10 +492,10 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     init = _mapping(d, 'initial', '', _INIT)
     g0_raw = init.get('gamma', None)
     if g0_raw is None or (rescale and isinstance(g0_raw, (list, tuple)) and len(g0_raw) != n):
-        # 0, 0.25, 0, 0.25, ...: enough for coordination to have work, and small: with more than
-        # three wires each carries less of the load, and a spread that grew with N would start a
-        # large team metres off its path, jerking the wires slack
-        gamma0 = [0.25 * (k % 2) for k in range(n)]
+        # 0, s, 0, s, ... (s = RESCALED_GAMMA_SPREAD): enough for coordination to have work, and
+        # small, because from four wires on the formation over-constrains the load: UAVs that
+        # start at the slots of different gammas cannot all be one wire length from it
+        gamma0 = [RESCALED_GAMMA_SPREAD * (k % 2) for k in range(n)]
     else:
         gamma0 = scalars(g0_raw, 'initial.gamma', 0.0)
     uav_pos = init.get('uav_positions', None)

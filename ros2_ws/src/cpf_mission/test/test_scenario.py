@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cpf_mission.scenario import (ScenarioError, builtin_scenario_path, check_initial_state,
+from cpf_mission.scenario import (RESCALED_GAMMA_SPREAD, ScenarioError, builtin_scenario_path, check_initial_state,
                                   load_scenario, scenario_from_dict)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -68,7 +68,8 @@ def test_uav_count_rescales_to_a_symmetric_formation(n):
     assert scn.n == n and scn.ids == tuple(range(1, n + 1))
     assert np.allclose(scn.l, [2 * math.pi * k / n for k in range(n)])
     assert np.allclose(scn.mu, math.radians(60.0) if n > 1 else math.pi / 2)
-    assert np.allclose(scn.gamma0, [0.25 * (k % 2) for k in range(n)])   # 0.25 m spread, any N
+    assert np.allclose(scn.gamma0, [RESCALED_GAMMA_SPREAD * (k % 2) for k in range(n)])   # any N
+    assert RESCALED_GAMMA_SPREAD == 0.05
     assert np.allclose(scn.wire_lengths, 3.0)
     assert all(u.mass == 4.0 for u in scn.uavs)
     assert scn.graph == 'complete'
