@@ -16,6 +16,9 @@
 #   --nodes LIST         start only these: comma-separated from sim, mission, agents, uav<i>
 #                        (default: sim,mission,agents)
 #   --log-dir DIR        where the node logs go (default: runs/<date-time>/)
+#   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step);
+#                        10 makes a lockstep run about 15 % faster (bench/README.md), the
+#                        nodes' ROS time then advances in 0.1 s ticks
 #   --quiet              no live progress line
 #   -h, --help           this help
 #
@@ -25,7 +28,7 @@
 # 2 for a bad option or scenario.
 set -uo pipefail
 
-usage() { sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -38,6 +41,7 @@ CONFIG="$ROOT/config/paper.yaml"
 NODES="sim,mission,agents"
 LOGDIR=""
 QUIET=false
+CLOCK_RATE=""
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -51,6 +55,7 @@ while [[ $# -gt 0 ]]; do
         --nodes) [[ $# -ge 2 ]] || die "--nodes needs a list"; NODES="$2"; shift 2 ;;
         --log-dir) [[ $# -ge 2 ]] || die "--log-dir needs a directory"; LOGDIR="$2"; shift 2 ;;
         --quiet) QUIET=true; shift ;;
+        --clock-rate) [[ $# -ge 2 ]] || die "--clock-rate needs a rate in Hz"; CLOCK_RATE="$2"; shift 2 ;;
         *) die "unknown option '$1' (see --help)" ;;
     esac
 done
@@ -61,6 +66,9 @@ if [[ -n "$UAVS" ]] && ! [[ "$UAVS" =~ ^[0-9]+$ && "$UAVS" -ge 1 && "$UAVS" -le 
 fi
 if [[ -n "$DURATION" ]] && ! [[ "$DURATION" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
     die "--duration must be a non-negative number of seconds, got '$DURATION'"
+fi
+if [[ -n "$CLOCK_RATE" ]] && ! [[ "$CLOCK_RATE" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+    die "--clock-rate must be a non-negative number of Hz, got '$CLOCK_RATE'"
 fi
 case "$GRAPH" in
     ""|complete|line|ring|star) ;;
@@ -203,6 +211,7 @@ done
 if $want_sim; then
     sargs=("${common[@]}" "${mode_args[@]}")
     [[ -n "$DURATION" ]] && sargs+=(-p "duration:=$DURATION")
+    [[ -n "$CLOCK_RATE" ]] && sargs+=(-p "clock_rate:=$CLOCK_RATE")
     # with a recording, the sim leaves step 0 only once the recorder (and the agents and the
     # monitor) subscribe to /cpf/state, so that the bag holds every step
     [[ -n "$RECORD" ]] && sargs+=(-p "min_subscribers:=$(( ${#agents[@]} + 2 ))")
@@ -211,8 +220,10 @@ fi
 if $want_sim || [[ ${#agents[@]} -gt 0 ]]; then
     margs=(--uavs "$N" --summary "$LOGDIR/summary.txt")
     $QUIET && margs+=(--quiet)
-    # the monitor is not a node of the system; its death is not fatal
-    setsid python3 "$ROOT/scripts/monitor.py" "${margs[@]}" </dev/null &
+    # the monitor is not a node of the system; its death is not fatal. It runs at a lower CPU
+    # priority (nice 10): it wakes on every state, and on a small machine it would otherwise
+    # compete with the agents for the cores while they answer the step
+    setsid nice -n 10 python3 "$ROOT/scripts/monitor.py" "${margs[@]}" </dev/null &
     MONITOR_PID=$!
 fi
 

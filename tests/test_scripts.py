@@ -26,7 +26,8 @@ def test_help(script):
 
 def test_launch_help_lists_contract_options():
     r = run(['bash', 'scripts/launch.sh', '--help'])
-    for opt in ['--uavs', '--graph', '--duration', '--realtime', '--record', '--config', '--nodes']:
+    for opt in ['--uavs', '--graph', '--duration', '--realtime', '--record', '--config', '--nodes',
+                '--clock-rate']:
         assert opt in r.stdout, opt
 
 
@@ -37,6 +38,8 @@ def test_launch_help_lists_contract_options():
     (['--graph', 'hexagon'], "neither complete|line|ring|star nor an existing YAML file"),
     (['--config', '/nonexistent.yaml'], 'no such file'),
     (['--bogus'], "unknown option '--bogus'"),
+    (['--clock-rate', 'fast'], '--clock-rate must be a non-negative number'),
+    (['--clock-rate'], '--clock-rate needs a rate'),
 ])
 def test_launch_rejects_bad_options(args, message):
     r = run(['bash', 'scripts/launch.sh'] + args)

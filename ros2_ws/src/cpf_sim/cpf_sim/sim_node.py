@@ -14,10 +14,17 @@ Parameters
   startup_timeout   (double, s wall)    to wait for every UAV's first command; < 0: the scenario's
   publish_markers   (bool)              publish /cpf/markers
   marker_rate       (double, Hz wall)   at most this many marker arrays per second
+  clock_rate        (double, Hz sim)    rate of /clock in simulated time; 0: every physics step
+                                        (the default). Every node with use_sim_time takes each
+                                        /clock message; 10 Hz saves about a sixth of the lockstep
+                                        system's CPU (bench/README.md), at the cost of the nodes'
+                                        ROS time advancing in 0.1 s ticks. Step 0 and the last
+                                        step are always published.
   (use_sim_time is the standard one; the sim's own timers run on the steady clock.)
 
 Topics
-  publishes  /clock (rosgraph_msgs/Clock) and /cpf/state (cpf_msgs/SystemState) every step,
+  publishes  /cpf/state (cpf_msgs/SystemState) and /clock (rosgraph_msgs/Clock) every step
+             (/clock: see clock_rate),
              /cpf/markers (visualization_msgs/MarkerArray, frame ``enu``, see cpf_sim.viz:
              x_enu = y_ned, y_enu = x_ned, z_enu = -z_ned): UAVs, wires coloured by tension
              (blue 0 N, green at the static hover tension, red at twice that; grey: slack), the
@@ -128,6 +135,10 @@ class SimNode(Node):
             description='[Hz wall] maximum rate of /cpf/markers', dynamic_typing=True,
             floating_point_range=[fr(from_value=0.1, to_value=100.0, step=0.0)]))
 
+        self.declare_parameter('clock_rate', 0.0, ParameterDescriptor(
+            description='[Hz of sim time] rate of /clock; 0: every physics step. Lower rates cost '
+                        'every use_sim_time node less, and make their ROS time advance in ticks',
+            dynamic_typing=True, floating_point_range=[fr(from_value=0.0, to_value=1e6, step=0.0)]))
         self.declare_parameter('min_subscribers', 0, ParameterDescriptor(
             description='lockstep: do not leave step 0 before /cpf/state has this many matched '
                         'subscriptions (launch.sh --record sets agents + monitor + recorder, so that '
@@ -156,7 +167,7 @@ class SimNode(Node):
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
         self.dt_ns = int(round(P.dt * 1e9))
         self._apply_settings({p: gp(p).value for p in ('duration', 'lockstep_timeout', 'startup_timeout',
-                                                       'publish_markers', 'marker_rate')})
+                                                       'publish_markers', 'marker_rate', 'clock_rate')})
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         # per-step flags of the command that produced the current state
@@ -208,6 +219,7 @@ class SimNode(Node):
         lto = self._number('lockstep_timeout', values['lockstep_timeout'], -1.0, 3600.0)
         sto = self._number('startup_timeout', values['startup_timeout'], -1.0, 86400.0)
         rate = self._number('marker_rate', values['marker_rate'], 0.1, 100.0)
+        clock_rate = self._number('clock_rate', values['clock_rate'], 0.0, 1e6)
         if lto == 0 or sto == 0:
             raise ValueError('lockstep_timeout and startup_timeout must be > 0 s (or < 0: from the scenario)')
         if not isinstance(values['publish_markers'], bool):
@@ -215,7 +227,7 @@ class SimNode(Node):
         return dict(duration=scn.duration if dur < 0 else dur,
                     lockstep_timeout=scn.lockstep_timeout if lto < 0 else lto,
                     startup_timeout=scn.startup_timeout if sto < 0 else sto,
-                    publish_markers=values['publish_markers'], marker_rate=rate)
+                    publish_markers=values['publish_markers'], marker_rate=rate, clock_rate=clock_rate)
 
     def _apply_settings(self, values):
         r = self._resolved(values)
@@ -225,6 +237,9 @@ class SimNode(Node):
         self.startup_timeout = r['startup_timeout']
         self.publish_markers = r['publish_markers']
         self.marker_period = 1.0 / r['marker_rate']
+        # /clock on every clock_every-th step (a rate above the physics rate: every step)
+        cr = r['clock_rate']
+        self.clock_every = 1 if cr <= 0.0 else max(1, int(round(1.0 / (cr * self.params.dt))))
         self._values = dict(values)
 
     def _duration_text(self):
@@ -388,8 +403,9 @@ class SimNode(Node):
     def _publish(self, markers=True):
         s = self.state
         ns = s.step * self.dt_ns
-        self.pub_clock.publish(cdr.encode_clock(ns))
         self.pub_state.publish(self.state_bytes(ns))
+        if s.step % self.clock_every == 0 or not self.started or (self.end_step and s.step >= self.end_step):
+            self.pub_clock.publish(cdr.encode_clock(ns))
         self.t_published = time.monotonic()
         if s.step % self._trail_every == 0 and (not self.trail or self.trail[-1][0] != s.step):
             self.trail.append((s.step, s.pl.copy()))

@@ -21,6 +21,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from cpf_msgs.msg import ForceCommand, SystemState  # noqa: E402
+from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 WS = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
@@ -102,6 +103,9 @@ class Commander(Node):
         self.bad = bad
         self.pubs = {i: self.create_publisher(ForceCommand, f'/uav{i}/cmd', QOS) for i in range(1, N + 1)}
         self.create_subscription(SystemState, '/cpf/state', self.on_state, QOS)
+        self.clocks = []                   # /clock times [ns]
+        self.create_subscription(ClockMsg, '/clock', lambda m: self.clocks.append(
+            m.clock.sec * 1_000_000_000 + m.clock.nanosec), QOS)
         self.states = {}                   # step -> decoded state (first copy)
         self.repeats = []                  # decoded republications of a step already seen
         self.answered = -1
@@ -188,6 +192,22 @@ STEPS = 200
 def reference_run(ros, tmp_path_factory):
     tmp = tmp_path_factory.mktemp('ref')
     return run(ros, tmp, [f'duration:={STEPS * 0.01}', 'lockstep_timeout:=30.0'], 'ref', last_step=STEPS)
+
+
+def test_clock_every_step_by_default(reference_run):
+    node, _ = reference_run
+    ticks = sorted(set(node.clocks))
+    assert ticks == [k * 10_000_000 for k in range(STEPS + 1)]
+
+
+def test_clock_rate_decimates_clock(ros, tmp_path):
+    steps = 95
+    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=30.0', 'clock_rate:=10.0'],
+                    'clock10', last_step=steps)
+    ticks = sorted(set(node.clocks))
+    # every 10th step (100 ms of sim time), step 0, and the last step
+    assert ticks == [k * 10_000_000 for k in list(range(0, steps, 10)) + [steps]]
+    assert sorted(node.states) == list(range(steps + 1))       # the state still comes every step
 
 
 def test_lockstep_is_deterministic(ros, tmp_path, reference_run):
@@ -323,6 +343,12 @@ def test_parameters_validated_on_set(ros):
         assert not res.successful and 'lockstep_timeout' in res.reason
         res = node.set_parameters([Parameter('marker_rate', value=500.0)])[0]
         assert not res.successful
+        res = node.set_parameters([Parameter('clock_rate', value=-1.0)])[0]
+        assert not res.successful and 'clock_rate' in res.reason
+        res = node.set_parameters([Parameter('clock_rate', value=10)])[0]         # int accepted
+        assert res.successful and node.clock_every == 10
+        res = node.set_parameters([Parameter('clock_rate', value=1000.0)])[0]     # above 100 Hz: every step
+        assert res.successful and node.clock_every == 1
         res = node.set_parameters([Parameter('lockstep_timeout', value=0.25), Parameter('duration', value=0.0)])
         assert all(r.successful for r in res)
         assert node.lockstep_timeout == 0.25 and node.end_step == 0
