@@ -2,7 +2,7 @@
 """Lockstep real-time factor of the whole multi-process system against N, beside the
 single-process baseline, plus the cost of recording.
 
-    python bench/lockstep.py [--quick] [--sizes 3,6,12,24] [--durations 45,10,4,2]
+    python bench/lockstep.py [--quick] [--sizes 3,6,12,24] [--durations 45,10,6,3]
                              [--repeats 2,2,2,1] [--record-duration 45] [--no-record]
 
 Each run is ``scripts/launch.sh --uavs N --duration D --quiet --log-dir ...`` (sim, mission and
@@ -31,7 +31,7 @@ from _common import verdict
 from _system import probe_rtf, run_system
 from single_process import run_baseline
 
-FULL = {'sizes': '3,6,12,24', 'durations': '45,3,2,1', 'repeats': '2,2,2,1', 'record_duration': 45.0}
+FULL = {'sizes': '3,6,12,24', 'durations': '45,10,6,3', 'repeats': '2,2,2,1', 'record_duration': 45.0}
 QUICK = {'sizes': '3,6,12,24', 'durations': '10,2,1,1', 'repeats': '1,1,1,1', 'record_duration': 10.0}
 
 

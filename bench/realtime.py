@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Realtime mode (``launch.sh --realtime``): control-loop latency, stale steps, CPU and memory.
 
-    python bench/realtime.py [--quick] [--sizes 3,12] [--durations 45,20]
+    python bench/realtime.py [--quick] [--sizes 3,12] [--durations 45,10]
 
 Per run, bench/probe.py subscribes (raw, best effort) to /cpf/state and every /uav<i>/cmd in one
 process and takes receive times there, so that
@@ -36,7 +36,7 @@ import _common
 from _common import verdict
 from _system import run_system
 
-FULL = {'sizes': '3,12', 'durations': '45,4'}
+FULL = {'sizes': '3,12', 'durations': '45,10'}
 QUICK = {'sizes': '3,12', 'durations': '10,2'}
 
 

@@ -10,6 +10,11 @@
    node republishes it, time until it is back; for the executor (EventsExecutor or
    SingleThreadedExecutor, both sides, spin_once loops as the nodes use), the QoS (reliable or
    best effort, keep_last 10) and the message (PathParameter, SystemState N=3, N=24).
+3. The CPU that one received message costs a subscriber process (raw PathParameter at 1 kHz,
+   EventsExecutor, time.process_time of the receiving process per message), and what
+   Publisher.publish costs the sender: every message a node takes or sends per step is paid at
+   this price.
+Part 1 also times cpf_mission.cdr, the byte codec the nodes use instead of message objects.
 Prints tables, writes bench/results/ros_costs.json. Asserts nothing.
 """
 from __future__ import annotations
@@ -29,6 +34,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
 
+from cpf_mission import cdr
 from cpf_msgs.msg import LoadState, PathParameter, SystemState, UavState
 
 
@@ -56,6 +62,19 @@ def build_state(n, k=0):
                                       acceleration=v3([0.0, 0.0, 0.0])))
 
 
+def cdr_state_kwargs(n):
+    """The arguments of cpf_mission.cdr.SystemStateCodec.encode for N UAVs (as the sim passes them)."""
+    import numpy as np
+    z = np.zeros((n, 3))
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    return dict(stamp_ns=123_450_000_000, step=12345, dt=0.01, mode=0, ids=np.arange(1, n + 1),
+                p=z + 1.0, q=q, v=z + 0.1, w=z, cable_force=z + 2.0, tension=np.full(n, 3.7),
+                residual=np.full(n, 1e-10), thrust=np.full(n, 40.0), commanded_force=z - 40.0,
+                taut=np.ones(n, bool), stale=np.zeros(n, bool), saturated=np.zeros(n, bool),
+                load_p=np.zeros(3), load_v=np.zeros(3), load_a=np.zeros(3), counters=(0, 0, 0, 0),
+                max_residual=1e-10)
+
+
 def timeit(fn, reps):
     best = []
     for _ in range(5):
@@ -75,8 +94,14 @@ def part1(sizes):
         raw = serialize_message(m)
         s = timeit(lambda: serialize_message(m), reps)
         d = timeit(lambda: deserialize_message(raw, SystemState), reps)
+        kw = cdr_state_kwargs(n)
+        codec = cdr.SystemStateCodec()
+        raw_c = codec.encode(**kw)
+        assert deserialize_message(raw_c, SystemState).step == kw['step']
         rows.append({'n': n, 'bytes': len(raw), 'build_us': b[0], 'serialize_us': s[0], 'deserialize_us': d[0],
-                     'all_agents_deserialize_ms': n * d[0] / 1e3})
+                     'all_agents_deserialize_ms': n * d[0] / 1e3,
+                     'cdr_encode_us': timeit(lambda: codec.encode(**kw), reps)[0],
+                     'cdr_decode_us': timeit(lambda: codec.decode(raw_c), reps)[0]})
     # the same numbers as one flat float64[] (std_msgs/Float64MultiArray): 25 doubles per UAV
     from std_msgs.msg import Float64MultiArray
     flat = []
@@ -126,6 +151,64 @@ def sink_main():
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def counter_main(count: int):
+    """Subscriber child of receive_cost(): raw PathParameter on /cpf_bench/rx (reliable), decoded
+    with cpf_mission.cdr as an agent does; prints its CPU time per message once `count` arrived."""
+    rclpy.init()
+    node = rclpy.create_node('cpf_bench_rx')
+    got = []
+    t = {}
+
+    def cb(raw):
+        cdr.PATH_PARAMETER_CODEC.decode(raw)
+        if not got:
+            t['cpu0'] = time.process_time()
+        got.append(1)
+    node.create_subscription(PathParameter, '/cpf_bench/rx', cb, qos(True), raw=True)
+    from rclpy.experimental import EventsExecutor
+    ex = EventsExecutor()
+    ex.add_node(node)
+    print('ready', flush=True)
+    deadline = time.monotonic() + 120
+    try:
+        while rclpy.ok() and len(got) < count and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        n = len(got) - 1
+        print(f'cpu_us_per_msg {1e6 * (time.process_time() - t["cpu0"]) / max(n, 1):.1f} {n}', flush=True)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def receive_cost(count=5000, period=0.001):
+    """CPU per received message in a subscriber process, and Publisher.publish time in this one."""
+    child = subprocess.Popen([sys.executable, __file__, '--counter', str(count)], stdout=subprocess.PIPE, text=True)
+    node = rclpy.create_node('cpf_bench_tx')
+    pub = node.create_publisher(PathParameter, '/cpf_bench/rx', qos(True))
+    try:
+        assert child.stdout.readline().strip() == 'ready'
+        t0 = time.monotonic()
+        while pub.get_subscription_count() < 1 and time.monotonic() - t0 < 30:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        raw = cdr.PATH_PARAMETER_CODEC.encode((1, 0, 1, 0, 0.0, 0.0))
+        pubs = []
+        for k in range(count + 50):
+            t = time.perf_counter()
+            pub.publish(raw)
+            pubs.append(time.perf_counter() - t)
+            time.sleep(period)
+        line = child.communicate(timeout=60)[0].split()
+        pubs.sort()
+        return {'messages': int(line[2]), 'rx_cpu_us_per_msg': float(line[1]), 'rate_hz': 1.0 / period,
+                'publish_median_us': 1e6 * pubs[len(pubs) // 2], 'publish_p90_us': 1e6 * pubs[int(0.9 * len(pubs))]}
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+        node.destroy_node()
 
 
 def publish_fanout(counts=(0, 1, 4), n=3, reps=300):
@@ -239,6 +322,7 @@ def main(argv=None):
     ap.add_argument('--sizes', default='3,12,24')
     ap.add_argument('--echo', help=argparse.SUPPRESS)
     ap.add_argument('--sink', action='store_true', help=argparse.SUPPRESS)
+    ap.add_argument('--counter', type=int, help=argparse.SUPPRESS)
     ap.add_argument('--reliable', default='1', help=argparse.SUPPRESS)
     ap.add_argument('--msg', default='path', help=argparse.SUPPRESS)
     ap.add_argument('--out', default='ros_costs.json')
@@ -247,17 +331,20 @@ def main(argv=None):
         return echo_main(a.echo, a.reliable == '1', a.msg)
     if a.sink:
         return sink_main()
+    if a.counter:
+        return counter_main(a.counter)
     before = _common.loadavg()
     rclpy.init()
     sizes = [int(x) for x in a.sizes.split(',')]
     rows, us, ps = part1(sizes)
     t1 = _common.table(['N', 'SystemState bytes', 'build (Python) us', 'serialize us', 'deserialize us',
                         'N agents x deserialize ms', 'flat float64[] bytes', 'flat: build us', 'flat: serialize us',
-                        'flat: deserialize us'],
+                        'flat: deserialize us', 'cdr encode us', 'cdr decode us'],
                        [[r['n'], r['bytes'], f'{r["build_us"]:.0f}', f'{r["serialize_us"]:.0f}',
                          f'{r["deserialize_us"]:.0f}', f'{r["all_agents_deserialize_ms"]:.2f}', r['flat']['bytes'],
                          f'{r["flat"]["build_us"]:.0f}', f'{r["flat"]["serialize_us"]:.0f}',
-                         f'{r["flat"]["deserialize_us"]:.0f}'] for r in rows])
+                         f'{r["flat"]["deserialize_us"]:.0f}', f'{r["cdr_encode_us"]:.0f}',
+                         f'{r["cdr_decode_us"]:.0f}'] for r in rows])
     t1 += (f'\n\nOne UavState (a per-UAV topic): {us["bytes"]} bytes, serialize {us["serialize_us"]:.0f} us, '
            f'deserialize {us["deserialize_us"]:.0f} us. PathParameter: {ps["bytes"]} bytes, serialize '
            f'{ps["serialize_us"]:.0f} us, deserialize {ps["deserialize_us"]:.0f} us.')
@@ -277,17 +364,23 @@ def main(argv=None):
     fan = publish_fanout()
     t3 = _common.table(['subscriber processes', 'publish SystemState N=3: median us', 'p90 us'],
                        [[r['subscribers'], f'{r["median_us"]:.0f}', f'{r["p90_us"]:.0f}'] for r in fan])
+    rx = receive_cost()
+    t4 = _common.table(['messages', 'rate Hz', 'receiver CPU us per message', 'publish median us', 'publish p90 us'],
+                       [[rx['messages'], f'{rx["rate_hz"]:.0f}', f'{rx["rx_cpu_us_per_msg"]:.0f}',
+                         f'{rx["publish_median_us"]:.0f}', f'{rx["publish_p90_us"]:.0f}']])
     rclpy.try_shutdown()
     info = _common.machine_info()
     info['load_average_before'] = before
     print('Message costs in one process (best of 5 blocks)\n' + t1)
     print('\nRound trip between two processes (publish -> echo -> back)\n' + t2)
     print('\nPublish cost against the number of subscribers (reliable; raw subscribers)\n' + t3)
+    print('\nCPU of one received message (raw PathParameter, EventsExecutor, another process)\n' + t4)
     print(f'\nload average {info["load_average"]} (before {before})')
     print('wrote', _common.write_json(a.out, {'benchmark': 'rclpy message costs and round trips', 'machine': info,
                                               'messages': rows, 'uav_state': us, 'path_parameter': ps,
-                                              'round_trips': rts, 'publish_fanout': fan,
-                                              'tables': {'messages': t1, 'round_trips': t2, 'fanout': t3}}))
+                                              'round_trips': rts, 'publish_fanout': fan, 'receive': rx,
+                                              'tables': {'messages': t1, 'round_trips': t2, 'fanout': t3,
+                                                         'receive': t4}}))
     return 0
 
 

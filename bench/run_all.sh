@@ -70,11 +70,11 @@ if $QUICK; then
     PROFILE_ARGS=(--duration 15 --seconds 4)
 else
     want physics && stage physics python "$HERE/bench_physics.py"
-    want single && stage single python "$HERE/single_process.py" --duration 10,2,1,1 --repeats 2,1,1,1
+    want single && stage single python "$HERE/single_process.py" --duration 10,4,3,2 --repeats 2,1,1,1
     want costs && stage costs python "$HERE/ros_costs.py"
     want lockstep && stage lockstep python "$HERE/lockstep.py" --budget 240
     want realtime && stage realtime python "$HERE/realtime.py"
-    want variants && stage variants python "$HERE/variants.py" --budget 90
+    want variants && stage variants python "$HERE/variants.py" --durations 10,4 --budget 90
     PROFILE_ARGS=(--duration 30 --seconds 8)
 fi
 if want profile && $PROFILE; then

@@ -39,12 +39,18 @@ EXE = {'sim': f'{INSTALL}/cpf_sim/lib/cpf_sim/sim', 'mission': f'{INSTALL}/cpf_m
 MONITOR = os.path.join(ROOT, 'scripts', 'monitor.py')
 COMPOSED = os.path.join(_common.HERE, 'composed_agents.py')
 
+_BASE = dict(monitor=False, markers=False, executor='events', composed=False, clock_rate=0.0, graph='')
 VARIANTS = {
-    'launch.sh-like': dict(monitor=True, markers=True, executor='events', composed=False),
-    'no monitor': dict(monitor=False, markers=True, executor='events', composed=False),
-    'no monitor/markers': dict(monitor=False, markers=False, executor='events', composed=False),
-    'agents: single': dict(monitor=False, markers=False, executor='single', composed=False),
-    'composed agents': dict(monitor=False, markers=False, executor='events', composed=True),
+    'launch.sh-like': dict(_BASE, monitor=True, markers=True),
+    'no monitor': dict(_BASE, markers=True),
+    'no monitor/markers': dict(_BASE),
+    'agents: single': dict(_BASE, executor='single'),
+    'composed agents': dict(_BASE, composed=True),
+    # launch.sh --clock-rate 10: /clock every 10th step
+    'clock 10 Hz': dict(_BASE, clock_rate=10.0),
+    # a sparse graph: N(N-1) gamma deliveries per step on the complete graph, 2N on the ring
+    'ring graph': dict(_BASE, graph='ring'),
+    'ring graph + clock 10 Hz': dict(_BASE, graph='ring', clock_rate=10.0),
 }
 
 
@@ -71,7 +77,8 @@ def run_variant(n, duration, name, tag, timeout=600.0):
         while time.monotonic() < deadline and '[probe] ready' not in open(os.path.join(base, 'probe.log')).read():
             time.sleep(0.1)
         common = ['-p', f'scenario:={PAPER}', '-p', f'uav_count:={n}']
-        start('mission', [EXE['mission'], '--ros-args'] + common + ['-p', 'use_sim_time:=true'])
+        start('mission', [EXE['mission'], '--ros-args'] + common + ['-p', 'use_sim_time:=true']
+              + (['-p', f'graph:={v["graph"]}'] if v['graph'] else []))
         if v['composed']:
             start('composed', ['python', COMPOSED, '--uavs', str(n), '--executor', v['executor']])
         else:
@@ -79,7 +86,8 @@ def run_variant(n, duration, name, tag, timeout=600.0):
                 start(f'agent{i}', [EXE['agent'], '--ros-args', '-p', f'uav_id:={i}', '-p', 'use_sim_time:=true'])
         start('sim', [EXE['sim'], '--ros-args'] + common +
               ['-p', 'realtime:=false', '-p', f'duration:={duration:g}',
-               '-p', f'publish_markers:={"true" if v["markers"] else "false"}'])
+               '-p', f'publish_markers:={"true" if v["markers"] else "false"}',
+               '-p', f'clock_rate:={v["clock_rate"]:g}'])
         if v['monitor']:
             start('monitor', ['python', MONITOR, '--uavs', str(n), '--quiet', '--summary', os.path.join(base, 'summary.txt')])
         try:
@@ -142,7 +150,8 @@ def main(argv=None):
     def names_for(n):
         # large N: only the launch.sh-like system, the lean one and the composed agents (time budget)
         return names if n <= 6 or a.variants != ','.join(VARIANTS) else \
-            [x for x in names if x in ('launch.sh-like', 'no monitor/markers', 'composed agents')]
+            [x for x in names if x in ('launch.sh-like', 'no monitor/markers', 'composed agents', 'clock 10 Hz',
+                                       'ring graph', 'ring graph + clock 10 Hz')]
     for x in names:
         if x not in VARIANTS:
             ap.error(f'unknown variant {x!r} (known: {", ".join(VARIANTS)})')
