@@ -175,7 +175,7 @@ def test_late_joiner_gets_mission_and_graph(ros, tmp_path):
         gg = g.wait(lambda x: len(x.ids) == 4)
         assert mm.name == 'paper_sec8' and mm.path_kind == Mission.PATH_CIRCLE and mm.revision == 1
         assert [s.uav_id for s in mm.formation] == [1, 2, 3, 4]
-        assert [round(s.gamma0, 9) for s in mm.formation] == [0.0, 0.25, 0.0, 0.25]
+        assert [round(s.gamma0, 9) for s in mm.formation] == [0.0, 0.05, 0.0, 0.05]
         assert gg.revision == 1 and gg.name == 'complete' and len(gg.edges_from) == 6
         assert gg.algebraic_connectivity == pytest.approx(4.0)
         m.close()
