@@ -1,4 +1,4 @@
-"""One agent's per-step computation, independent of ROS (pure numpy).
+"""One agent's per-step computation, independent of ROS (pure Python and numpy).
 
 `AgentCore.step` is everything agent i does for one state step k:
   1. predict each neighbour's gamma_j to the time of step k (first order, bounded horizon);
@@ -14,9 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
-import numpy as np
-
-from .controller import ControlOutput, Gains, PathFollower
+from .controller import ControlOutput, Gains, PathFollower, xyz
 from .coordination import propagate_gamma, v_tilde_row
 
 # A neighbour's gamma is extrapolated with its gamma_dot by at most this long [s] past its own
@@ -106,27 +104,30 @@ class AgentCore:
 
         Raises ValueError (leaving the state unchanged) if the inputs or the result are not finite.
         """
-        p = np.asarray(p, dtype=float)
-        v = np.asarray(v, dtype=float)
-        tau_L = np.asarray(tau_L, dtype=float)
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.all(np.isfinite(tau_L))
-                and math.isfinite(float(psi))):
+        p = xyz(p)
+        v = xyz(v)
+        tau_L = xyz(tau_L)
+        psi = float(psi)
+        if not all(map(math.isfinite, (*p, *v, *tau_L, psi))):
             raise ValueError('UAV state or cable force is not finite')
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f'dt must be finite and > 0 s, got {dt!r}')
-        preds = [predict_neighbor(nb, t) for nb in neighbors.values()]
-        ng = [g for g, _ in preds]
-        ngd = [gd for _, gd in preds]
-        ref = self.ref_fn(self.gamma)
+        ng, ngd = [], []
+        for nb in neighbors.values():
+            g_j, gd_j = predict_neighbor(nb, t)
+            ng.append(g_j)
+            ngd.append(gd_j)
+        gamma, gamma_dot = self.gamma, self.gamma_dot
+        ref = self.ref_fn(gamma)
+        vl, dvl = float(ref.v), float(ref.dv)
         g = self.gains
-        vt = v_tilde_row(self.gamma, self.gamma_dot, float(ref.v), ng, g.k1, g.k2)
-        out = self.follower.compute(p, v, psi, tau_L, self.gamma, self.gamma_dot, ref, vt)
-        g_next, gd_next = propagate_gamma(self.gamma, self.gamma_dot, dt, float(ref.v), float(ref.dv),
-                                          out.h3, ng, ngd, g)
-        if not (np.all(np.isfinite(out.force)) and math.isfinite(out.yaw_rate)
+        vt = v_tilde_row(gamma, gamma_dot, vl, ng, g.k1, g.k2)
+        out = self.follower.compute(p, v, psi, tau_L, gamma, gamma_dot, ref, vt)
+        g_next, gd_next = propagate_gamma(gamma, gamma_dot, dt, vl, dvl, out.h3, ng, ngd, g)
+        if not (all(map(math.isfinite, out.force.tolist())) and math.isfinite(out.yaw_rate)
                 and math.isfinite(g_next) and math.isfinite(gd_next)):
             raise ValueError('control output is not finite (reference or state out of range)')
-        res = StepResult(output=out, v_tilde=vt, gamma=self.gamma, gamma_dot=self.gamma_dot,
+        res = StepResult(output=out, v_tilde=vt, gamma=gamma, gamma_dot=gamma_dot,
                          gamma_next=g_next, gamma_dot_next=gd_next)
         self.gamma, self.gamma_dot = g_next, gd_next
         return res

@@ -118,6 +118,20 @@ def _vec3(name: str, value: Any) -> np.ndarray:
     return arr
 
 
+def xyz(value: Any) -> tuple[float, float, float]:
+    """A 3-vector (array of shape (3,), list or tuple of 3 numbers) as 3 Python floats.
+
+    The per-step code works on floats: numpy's per-call overhead dominates for 3-vectors."""
+    if type(value) is np.ndarray and value.shape == (3,):
+        x, y, z = value.tolist()
+        return float(x), float(y), float(z)
+    if isinstance(value, (list, tuple)) and len(value) == 3:
+        x, y, z = value
+        return float(x), float(y), float(z)
+    x, y, z = np.asarray(value, dtype=float).reshape(3).tolist()
+    return x, y, z
+
+
 class PathFollower:
     """World-frame backstepping path follower of one UAV with mass m and diagonal drag D.
 
@@ -139,6 +153,8 @@ class PathFollower:
         if not isinstance(self.gains, Gains):
             raise ValueError(f'gains must be a Gains instance, got {type(self.gains).__name__}')
         self.gravity = float(gravity)
+        self._drag = tuple(d.tolist())         # per-step constants, as floats
+        self._mg = self.mass * self.gravity
 
     def compute(self, p: Any, v: Any, psi: float, tau_L: Any, gamma: float, gamma_dot: float,
                 ref: Any, v_tilde: float = 0.0) -> ControlOutput:
@@ -152,32 +168,44 @@ class PathFollower:
         g = self.gains
         m = self.mass
         kp = g.kp
-        p = np.asarray(p, dtype=float)
-        v = np.asarray(v, dtype=float)
-        tau_L = np.asarray(tau_L, dtype=float)
-        pd = np.asarray(ref.p, dtype=float)
-        dp = np.asarray(ref.dp, dtype=float)
-        ddp = np.asarray(ref.ddp, dtype=float)
+        px, py, pz = xyz(p)
+        vx, vy, vz = xyz(v)
+        tx, ty, tz = xyz(tau_L)
+        pdx, pdy, pdz = xyz(ref.p)
+        dpx, dpy, dpz = xyz(ref.dp)
+        ddx, ddy, ddz = xyz(ref.ddp)
         vl = float(ref.v)
         dvl = float(ref.dv)
         dpsi = float(ref.dpsi)
-
-        z1 = p - pd
+        gamma_dot = float(gamma_dot)
+        v_tilde = float(v_tilde)
+        # The formulas of the module docstring, one component at a time (Python floats: numpy's
+        # per-call cost dominates for 3-vectors), in numpy's order of operations; the dot
+        # products are summed x + y + z (numpy's BLAS dot may round the last bit differently).
+        z1x, z1y, z1z = px - pdx, py - pdy, pz - pdz
         z_psi = wrap_angle(float(psi) - float(ref.psi))
-        eta = float(gamma_dot) - vl
-        alpha = -kp * z1 + dp * vl
-        z2 = v - alpha
-        yaw_rate = -g.k_psi * z_psi + dpsi * vl
-        curv = ddp * vl + dp * dvl                      # d/dgamma (p_d' v_L)
-        alpha_hat_dot = -kp * z2 + kp * kp * z1 + curv * vl
-        h2 = kp * dp + curv
-        h1 = -float(z1 @ dp) - z_psi * dpsi
-        h3 = h1 - m * float(z2 @ h2)
-        force = (-tau_L - z1 + self.drag * alpha - m * self.gravity * E3
-                 + m * alpha_hat_dot - g.kd * z2)
-        gamma_ddot = -g.k_eta * eta - h3 + dvl * float(gamma_dot) + float(v_tilde)
-        V3 = 0.5 * float(z1 @ z1) + 0.5 * z_psi * z_psi + 0.5 * m * float(z2 @ z2) + 0.5 * eta * eta
-        return ControlOutput(force=force, yaw_rate=float(yaw_rate), gamma_ddot=float(gamma_ddot),
-                             z1=z1, z_psi=float(z_psi), z2=z2, eta=float(eta), h3=float(h3),
-                             V3=float(V3), alpha=alpha, alpha_hat_dot=alpha_hat_dot, h2=h2,
-                             v_tilde=float(v_tilde))
+        eta = gamma_dot - vl
+        ax, ay, az = -kp * z1x + dpx * vl, -kp * z1y + dpy * vl, -kp * z1z + dpz * vl     # alpha
+        z2x, z2y, z2z = vx - ax, vy - ay, vz - az
+        yaw_rate = -g.k_psi * z_psi + dpsi * vl                                       # (31)
+        cx, cy, cz = ddx * vl + dpx * dvl, ddy * vl + dpy * dvl, ddz * vl + dpz * dvl  # (p_d' v_L)'
+        kp2 = kp * kp
+        hx = -kp * z2x + kp2 * z1x + cx * vl                                          # alpha_hat_dot (37)
+        hy = -kp * z2y + kp2 * z1y + cy * vl
+        hz = -kp * z2z + kp2 * z1z + cz * vl
+        h2x, h2y, h2z = kp * dpx + cx, kp * dpy + cy, kp * dpz + cz                     # h2 (38)
+        h1 = -(z1x * dpx + z1y * dpy + z1z * dpz) - z_psi * dpsi                      # (33)
+        h3 = h1 - m * (z2x * h2x + z2y * h2y + z2z * h2z)                             # (41)
+        dx, dy, dz = self._drag
+        kd = g.kd
+        force = np.array((-tx - z1x + dx * ax + m * hx - kd * z2x,                    # (39); e3 = z
+                          -ty - z1y + dy * ay + m * hy - kd * z2y,
+                          -tz - z1z + dz * az - self._mg + m * hz - kd * z2z))
+        gamma_ddot = -g.k_eta * eta - h3 + dvl * gamma_dot + v_tilde                 # (44)
+        V3 = (0.5 * (z1x * z1x + z1y * z1y + z1z * z1z) + 0.5 * z_psi * z_psi         # (42)
+              + 0.5 * m * (z2x * z2x + z2y * z2y + z2z * z2z) + 0.5 * eta * eta)
+        return ControlOutput(force=force, yaw_rate=yaw_rate, gamma_ddot=gamma_ddot,
+                             z1=np.array((z1x, z1y, z1z)), z_psi=z_psi, z2=np.array((z2x, z2y, z2z)),
+                             eta=eta, h3=h3, V3=V3, alpha=np.array((ax, ay, az)),
+                             alpha_hat_dot=np.array((hx, hy, hz)), h2=np.array((h2x, h2y, h2z)),
+                             v_tilde=v_tilde)

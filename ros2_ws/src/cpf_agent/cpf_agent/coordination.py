@@ -156,6 +156,53 @@ def expm_small(z: np.ndarray) -> np.ndarray:
     return out
 
 
+def _expm_step_matrix(z10: float, z11: float, z12: float, z13: float,
+                      dt: float) -> tuple[float, float, float, float]:
+    """Entries (0, 1), (0, 3), (1, 1), (1, 3) of expm_small(z) for the matrix of propagate_gamma,
+
+        z = [[0, dt, 0, 0], [z10, z11, z12, z13], [0, 0, 0, dt], [0, 0, 0, 0]],
+
+    by the same algorithm as expm_small (same norm, scaling, degree-12 Taylor series and
+    squarings), written out for this sparsity on Python floats: only rows 0 and 1 are carried
+    (rows 2 and 3 of every term and power are known: the exponential's are [0, 0, 1, b] and
+    [0, 0, 0, 1], b = dt / 2^s doubled at every squaring). A product of known zeros is skipped,
+    which leaves every other sum as it is, so the result equals expm_small's up to the order of
+    rounding inside numpy's 4x4 matmul (last bits).
+    """
+    norm = max(abs(dt), abs(z10) + abs(z11) + abs(z12) + abs(z13))    # inf-norm (rows 0, 1 and 2)
+    s = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    scale = 2.0 ** s
+    z01 = z23 = dt / scale                      # zs = z / 2^s
+    z10, z11, z12, z13 = z10 / scale, z11 / scale, z12 / scale, z13 / scale
+    # term_k = term_{k-1} zs / k, rows 0 and 1 (a0..a3, b0..b3); out = sum of the terms
+    a0, a1, a2, a3 = 1.0, 0.0, 0.0, 0.0
+    b0, b1, b2, b3 = 0.0, 1.0, 0.0, 0.0
+    e00, e01, e02, e03 = a0, a1, a2, a3
+    e10, e11, e12, e13 = b0, b1, b2, b3
+    for k in range(1, 13):
+        a0, a1, a2, a3 = (a1 * z10 / k, (a0 * z01 + a1 * z11) / k, a1 * z12 / k,
+                          (a1 * z13 + a2 * z23) / k)
+        b0, b1, b2, b3 = (b1 * z10 / k, (b0 * z01 + b1 * z11) / k, b1 * z12 / k,
+                          (b1 * z13 + b2 * z23) / k)
+        e00, e01, e02, e03 = e00 + a0, e01 + a1, e02 + a2, e03 + a3
+        e10, e11, e12, e13 = e10 + b0, e11 + b1, e12 + b2, e13 + b3
+    b = z23                                     # entry (2, 3) of the series: dt / 2^s
+    for _ in range(s):                          # out = out @ out
+        e00, e01, e02, e03, e10, e11, e12, e13 = (
+            e00 * e00 + e01 * e10, e00 * e01 + e01 * e11,
+            e00 * e02 + e01 * e12 + e02, e00 * e03 + e01 * e13 + e02 * b + e03,
+            e10 * e00 + e11 * e10, e10 * e01 + e11 * e11,
+            e10 * e02 + e11 * e12 + e12, e10 * e03 + e11 * e13 + e12 * b + e13)
+        b = b + b
+    return e01, e03, e11, e13
+
+
+def _floats(values) -> list:
+    if isinstance(values, (list, tuple)):
+        return [float(x) for x in values]
+    return np.asarray(values, dtype=float).reshape(-1).tolist()
+
+
 def propagate_gamma(gamma: float, gamma_dot: float, dt: float, v_L: float, dv_L: float, h3: float,
                     neighbor_gammas: Sequence[float], neighbor_gamma_dots: Sequence[float],
                     gains: Gains) -> tuple[float, float]:
@@ -165,28 +212,31 @@ def propagate_gamma(gamma: float, gamma_dot: float, dt: float, v_L: float, dv_L:
     and neighbour j follows gamma_j + gamma_dot_j s over the step (s in [0, dt]). With
     neighbor_gamma_dots all zero this is a zero-order hold of the neighbours.
     Returns (gamma, gamma_dot) at the end of the step.
+
+    The state w = [x, y, s, 1] (x = gamma - gamma_k, y = gamma_dot, s = time in the step) obeys
+    w_dot = A w with the 4x4 A below; w(dt) = expm(A dt) w(0), computed on floats by
+    _expm_step_matrix (the algorithm of expm_small).
     """
     if not (dt > 0.0 and math.isfinite(dt)):
         raise ValueError(f'dt must be finite and > 0 s, got {dt!r}')
-    ng = np.asarray(neighbor_gammas, dtype=float).reshape(-1)
-    ngd = np.asarray(neighbor_gamma_dots, dtype=float).reshape(-1)
-    if ng.shape != ngd.shape:
+    ng = _floats(neighbor_gammas)
+    ngd = _floats(neighbor_gamma_dots)
+    if len(ng) != len(ngd):
         raise ValueError('neighbor_gammas and neighbor_gamma_dots must have the same length')
-    deg = float(ng.size)
+    gamma, gamma_dot = float(gamma), float(gamma_dot)
+    deg = float(len(ng))
     c = gains.k1 * (1.0 + gains.k2)
     d = gains.k_eta + gains.k2
-    lg0 = float(np.sum(gamma - ng))            # (L gamma)_i at the start of the step
-    s1 = float(np.sum(ngd))                    # rate of the neighbours' sum
-    # state w = [x, y, s, 1]; x = gamma - gamma_k, y = gamma_dot, s = time in the step
-    a = np.zeros((4, 4))
-    a[0, 1] = 1.0
-    a[1, 0] = d * dv_L - c * deg
-    a[1, 1] = -d + dv_L
-    a[1, 2] = c * s1
-    a[1, 3] = d * v_L - h3 - c * lg0
-    a[2, 3] = 1.0
-    w = expm_small(a * dt) @ np.array([0.0, float(gamma_dot), 0.0, 1.0])
-    return float(gamma) + float(w[0]), float(w[1])
+    lg0 = sum(gamma - g for g in ng)            # (L gamma)_i at the start of the step
+    s1 = sum(ngd)                               # rate of the neighbours' sum
+    # A = [[0, 1, 0, 0], [a10, a11, a12, a13], [0, 0, 0, 1], [0, 0, 0, 0]]
+    a10 = d * dv_L - c * deg
+    a11 = -d + dv_L
+    a12 = c * s1
+    a13 = d * v_L - h3 - c * lg0
+    e01, e03, e11, e13 = _expm_step_matrix(a10 * dt, a11 * dt, a12 * dt, a13 * dt, 1.0 * dt)
+    # w(dt) = E [0, gamma_dot, 0, 1]
+    return gamma + (e01 * gamma_dot + e03), e11 * gamma_dot + e13
 
 
 def simulate_distributed(gamma0: Sequence[float], lap: np.ndarray, profile: ProfileFn,

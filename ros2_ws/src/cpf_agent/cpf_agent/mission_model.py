@@ -29,16 +29,32 @@ def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callab
     leaves p_d'' unchanged elsewhere to O(w^2 p_d''''): 1.7e-3 relative on the R = 10 m circle.
     This is the kind of practical simplification of the second derivatives that the paper's
     Remark 1 allows. window = 0 returns eval_fn itself.
+
+    When eval_fn is the ``eval`` method of an object that also has ``eval_dp(gamma)`` (p_d' alone
+    as 3 floats: cpf_mission.formation.FormationPath), the two side points use eval_dp instead
+    of a full evaluation; the numbers are the same.
     """
     w = float(window)
     if not (math.isfinite(w) and w >= 0.0):
         raise ValueError(f'window must be finite and >= 0 m, got {window!r}')
     if w == 0.0:
         return eval_fn
+    two_w = 2.0 * w
+    owner = getattr(eval_fn, '__self__', None)
+    dp_fn = getattr(owner, 'eval_dp', None)
+    if dp_fn is not None and getattr(eval_fn, '__func__', None) is getattr(type(owner), 'eval', None):
+
+        def ref_dp(gamma: float):
+            r = eval_fn(gamma)
+            ax, ay, az = dp_fn(gamma + w)
+            bx, by, bz = dp_fn(gamma - w)
+            ddp = np.array(((ax - bx) / two_w, (ay - by) / two_w, (az - bz) / two_w))
+            return r._replace(ddp=ddp)
+        return ref_dp
 
     def ref(gamma: float):
         r = eval_fn(gamma)
-        ddp = (eval_fn(gamma + w).dp - eval_fn(gamma - w).dp) / (2.0 * w)
+        ddp = (eval_fn(gamma + w).dp - eval_fn(gamma - w).dp) / two_w
         return r._replace(ddp=ddp) if hasattr(r, '_replace') else replace(r, ddp=ddp)
     return ref
 

@@ -20,7 +20,9 @@ and both reduce to the paper's (54)-(55) with (55)'s missing v_L restored. With 
 phi_L = theta_L = 0 (a level, yaw-following frame).
 
 Derivatives with respect to gamma are exact (chain rule through atan2, with p_L up to its fourth
-derivative and v_L up to its third); ``eval`` costs a few tens of microseconds.
+derivative and v_L up to its third). Everything is computed on Python floats (numpy's per-call
+cost dominates for 3-vectors): ``eval`` costs about 8 microseconds on a circle, ``eval_dp``
+(p_d' alone, which needs p_L only to its third derivative) about half of that.
 """
 
 from __future__ import annotations
@@ -66,11 +68,17 @@ def _atan2_jet(Y, Y1, Y2, X, X1, X2):
     return math.atan2(Y, X), d1, d2
 
 
+def _atan2_jet1(Y, Y1, X, X1):
+    """atan2(Y, X) and its first derivative (the same arithmetic as _atan2_jet)."""
+    return math.atan2(Y, X), (X * Y1 - Y * X1) / (X * X + Y * Y)
+
+
 class LoadFrame:
     """The load path, speed profile and tilted load frame shared by all UAVs of a formation.
 
     ``state(gamma)`` caches the last gamma it was asked for, so N formation paths evaluated at
-    the same gamma compute the frame once.
+    the same gamma compute the frame once. ``state1(gamma)`` is its first-order part only (what
+    p_d,i' needs), without the fourth path derivative and the second derivatives of the angles.
     """
 
     def __init__(self, path, profile, gravity: float = 9.81, tilt: bool = True):
@@ -85,54 +93,86 @@ class LoadFrame:
         self._last = None
 
     def state(self, gamma: float):
+        """(P, (v, v1, v2, v3), (psi, psi1, psi2), (phi, phi1, phi2), (th, th1, th2)) at gamma.
+
+        P: p_L and its first four derivatives (5 lists [x, y, z]); v..v3: v_L and its first three
+        gamma-derivatives; psi, phi, th: the angles psi_L, phi_L, theta_L of R_l^n (52), each
+        with its first two gamma-derivatives."""
         gamma = float(gamma)
         if gamma == self._last_gamma:
             return self._last
-        P = self.path.jet_list(gamma)
+        st = self._state(gamma, True)
+        self._last_gamma, self._last = gamma, st
+        return st
+
+    def state1(self, gamma: float):
+        """The first-order part of ``state``: (P, (v, v1, v2), (psi, psi1), (phi, phi1), (th, th1)),
+        P holding p_L to its third derivative; the same numbers as state's (not cached)."""
+        return self._state(float(gamma), False)
+
+    def _state(self, gamma: float, second: bool):
+        if second:
+            P = self.path.jet_list(gamma)
+        else:
+            P = self.path.jet3_list(gamma)
         v, v1, v2, v3 = self.profile.eval3(gamma)
-        p1, p2, p3, p4 = P[1], P[2], P[3], P[4]
+        p1x, p1y, p1z = P[1]
+        p2x, p2y, p2z = P[2]
+        p3x, p3y, p3z = P[3]
         # psi_L = atan2(p'_y, p'_x) and its derivatives (53)
-        if p1[0] * p1[0] + p1[1] * p1[1] < 1e-12:
+        if p1x * p1x + p1y * p1y < 1e-12:
             raise ValueError(f'the load path is vertical at gamma = {gamma:g}: its heading is undefined')
-        psi, psi1, psi2 = _atan2_jet(p1[1], p2[1], p3[1], p1[0], p2[0], p3[0])
+        if second:
+            psi, psi1, psi2 = _atan2_jet(p1y, p2y, p3y, p1x, p2x, p3x)
+        else:
+            psi, psi1 = _atan2_jet1(p1y, p2y, p1x, p2x)
         if self.tilt:
             g = self.gravity
-            # load acceleration a = p'' v^2 + p' v v' and its gamma-derivatives
+            # load acceleration a = p'' v^2 + p' v v' and its gamma-derivatives a1 (and a2)
             vv, vv1 = v * v, v * v1
             k1 = v1 * v1 + v * v2
-            k2 = 3.0 * v1 * v2 + v * v3
-            a0 = [p2[i] * vv + p1[i] * vv1 for i in range(3)]
-            a1 = [p3[i] * vv + 3.0 * p2[i] * vv1 + p1[i] * k1 for i in range(3)]
-            a2 = [p4[i] * vv + 5.0 * p3[i] * vv1 + 4.0 * p2[i] * k1 + p1[i] * k2 for i in range(3)]
+            a0x, a0y, a0z = p2x * vv + p1x * vv1, p2y * vv + p1y * vv1, p2z * vv + p1z * vv1
+            a1x = p3x * vv + 3.0 * p2x * vv1 + p1x * k1
+            a1y = p3y * vv + 3.0 * p2y * vv1 + p1y * k1
+            a1z = p3z * vv + 3.0 * p2z * vv1 + p1z * k1
             # w = g e3 - a in the tangent frame Rz(psi)
             c, s = math.cos(psi), math.sin(psi)
-            WX, WY, WZ = -a0[0], -a0[1], g - a0[2]
+            WX, WY, WZ = -a0x, -a0y, g - a0z
             wx = c * WX + s * WY
             wy = -s * WX + c * WY
             wz = WZ
-            u1x = -(c * a1[0] + s * a1[1])
-            u1y = -(-s * a1[0] + c * a1[1])
-            u2x = -(c * a2[0] + s * a2[1])
-            u2y = -(-s * a2[0] + c * a2[1])
+            u1x = -(c * a1x + s * a1y)
+            u1y = -(-s * a1x + c * a1y)
             wx1 = u1x + psi1 * wy
             wy1 = u1y - psi1 * wx
-            wx2 = u2x + psi1 * u1y + psi2 * wy + psi1 * wy1
-            wy2 = u2y - psi1 * u1x - psi2 * wx - psi1 * wx1
-            wz1 = -a1[2]
-            wz2 = -a2[2]
+            wz1 = -a1z
             if wz <= 0.0:
                 raise ValueError(f'at gamma = {gamma:g} the load would need a downward acceleration '
                                  f'beyond g: the wires cannot carry it')
-            phi, phi1, phi2 = _atan2_jet(-wy, -wy1, -wy2, wz, wz1, wz2)
             h = math.sqrt(wy * wy + wz * wz)
             h1 = (wy * wy1 + wz * wz1) / h
-            h2 = (wy1 * wy1 + wy * wy2 + wz1 * wz1 + wz * wz2 - h1 * h1) / h
-            th, th1, th2 = _atan2_jet(wx, wx1, wx2, h, h1, h2)
+            if second:
+                p4x, p4y, p4z = P[4]
+                k2 = 3.0 * v1 * v2 + v * v3
+                a2x = p4x * vv + 5.0 * p3x * vv1 + 4.0 * p2x * k1 + p1x * k2
+                a2y = p4y * vv + 5.0 * p3y * vv1 + 4.0 * p2y * k1 + p1y * k2
+                a2z = p4z * vv + 5.0 * p3z * vv1 + 4.0 * p2z * k1 + p1z * k2
+                u2x = -(c * a2x + s * a2y)
+                u2y = -(-s * a2x + c * a2y)
+                wx2 = u2x + psi1 * u1y + psi2 * wy + psi1 * wy1
+                wy2 = u2y - psi1 * u1x - psi2 * wx - psi1 * wx1
+                wz2 = -a2z
+                phi, phi1, phi2 = _atan2_jet(-wy, -wy1, -wy2, wz, wz1, wz2)
+                h2 = (wy1 * wy1 + wy * wy2 + wz1 * wz1 + wz * wz2 - h1 * h1) / h
+                th, th1, th2 = _atan2_jet(wx, wx1, wx2, h, h1, h2)
+            else:
+                phi, phi1 = _atan2_jet1(-wy, -wy1, wz, wz1)
+                th, th1 = _atan2_jet1(wx, wx1, h, h1)
         else:
             phi = phi1 = phi2 = th = th1 = th2 = 0.0
-        st = (P, (v, v1, v2, v3), (psi, psi1, psi2), (phi, phi1, phi2), (th, th1, th2))
-        self._last_gamma, self._last = gamma, st
-        return st
+        if second:
+            return P, (v, v1, v2, v3), (psi, psi1, psi2), (phi, phi1, phi2), (th, th1, th2)
+        return P, (v, v1, v2), (psi, psi1), (phi, phi1), (th, th1)
 
     def matrix(self, gamma: float) -> np.ndarray:
         """R_l^n(gamma) = Rz(psi_L) Rx(phi_L) Ry(theta_L) (52)."""
@@ -192,38 +232,61 @@ class FormationPath:
         return self.frame.tilt
 
     def eval(self, gamma: float) -> FormationRef:
+        """p_d,i, its first two gamma-derivatives, psi_d, v_L (and derivatives) at gamma [m]."""
         P, (v, v1, v2, _), (psi, s1, s2), (phi, f1, f2), (th, t1, t2) = self.frame.state(gamma)
         qx, qy, qz = self._rho
         # y = Rz(psi) Rx(phi) Ry(theta) rho and its gamma-derivatives, one rotation at a time:
         # (R(a) x)' = R(a) (x' + a' K x), (R(a) x)'' = R(a) (x'' + 2 a' K x' + a'' K x + a'^2 K K x)
-        # --- Ry(theta), K_y u = (u_z, 0, -u_x); x = rho is constant
+        # --- Ry(theta), K_y u = (u_z, 0, -u_x); x = rho is constant; c0, c1, c2 = Ry (rho, ', '')
         cy, sy = math.cos(th), math.sin(th)
         ux, uz = t1 * qz, -t1 * qx                            # theta' K rho
         wx, wz = t2 * qz - t1 * t1 * qx, -t2 * qx - t1 * t1 * qz  # theta'' K rho + theta'^2 K K rho
-        c0 = (cy * qx + sy * qz, qy, -sy * qx + cy * qz)
-        c1 = (cy * ux + sy * uz, 0.0, -sy * ux + cy * uz)
-        c2 = (cy * wx + sy * wz, 0.0, -sy * wx + cy * wz)
-        # --- Rx(phi), K_x u = (0, -u_z, u_y), K_x K_x u = (0, -u_y, -u_z)
+        c0x, c0y, c0z = cy * qx + sy * qz, qy, -sy * qx + cy * qz
+        c1x, c1y, c1z = cy * ux + sy * uz, 0.0, -sy * ux + cy * uz
+        c2x, c2y, c2z = cy * wx + sy * wz, 0.0, -sy * wx + cy * wz
+        # --- Rx(phi), K_x u = (0, -u_z, u_y), K_x K_x u = (0, -u_y, -u_z); b0, b1, b2
         cx, sx = math.cos(phi), math.sin(phi)
-        y1 = c1[1] - f1 * c0[2]
-        z1 = c1[2] + f1 * c0[1]
-        y2 = c2[1] - 2.0 * f1 * c1[2] - f2 * c0[2] - f1 * f1 * c0[1]
-        z2 = c2[2] + 2.0 * f1 * c1[1] + f2 * c0[1] - f1 * f1 * c0[2]
-        b0 = (c0[0], cx * c0[1] - sx * c0[2], sx * c0[1] + cx * c0[2])
-        b1 = (c1[0], cx * y1 - sx * z1, sx * y1 + cx * z1)
-        b2 = (c2[0], cx * y2 - sx * z2, sx * y2 + cx * z2)
+        y1 = c1y - f1 * c0z
+        z1 = c1z + f1 * c0y
+        y2 = c2y - 2.0 * f1 * c1z - f2 * c0z - f1 * f1 * c0y
+        z2 = c2z + 2.0 * f1 * c1y + f2 * c0y - f1 * f1 * c0z
+        b0x, b0y, b0z = c0x, cx * c0y - sx * c0z, sx * c0y + cx * c0z
+        b1x, b1y, b1z = c1x, cx * y1 - sx * z1, sx * y1 + cx * z1
+        b2x, b2y, b2z = c2x, cx * y2 - sx * z2, sx * y2 + cx * z2
         # --- Rz(psi), K_z u = (-u_y, u_x, 0), K_z K_z u = (-u_x, -u_y, 0)
         cz, sz = math.cos(psi), math.sin(psi)
-        x1 = b1[0] - s1 * b0[1]
-        y1 = b1[1] + s1 * b0[0]
-        x2 = b2[0] - 2.0 * s1 * b1[1] - s2 * b0[1] - s1 * s1 * b0[0]
-        y2 = b2[1] + 2.0 * s1 * b1[0] + s2 * b0[0] - s1 * s1 * b0[1]
-        p0, p1, p2 = P[0], P[1], P[2]
+        x1 = b1x - s1 * b0y
+        y1 = b1y + s1 * b0x
+        x2 = b2x - 2.0 * s1 * b1y - s2 * b0y - s1 * s1 * b0x
+        y2 = b2y + 2.0 * s1 * b1x + s2 * b0x - s1 * s1 * b0y
+        (p0x, p0y, p0z), (p1x, p1y, p1z), (p2x, p2y, p2z) = P[0], P[1], P[2]
         return FormationRef(
-            np.array((p0[0] + cz * b0[0] - sz * b0[1], p0[1] + sz * b0[0] + cz * b0[1], p0[2] + b0[2])),
-            np.array((p1[0] + cz * x1 - sz * y1, p1[1] + sz * x1 + cz * y1, p1[2] + b1[2])),
-            np.array((p2[0] + cz * x2 - sz * y2, p2[1] + sz * x2 + cz * y2, p2[2] + b2[2])),
+            np.array((p0x + cz * b0x - sz * b0y, p0y + sz * b0x + cz * b0y, p0z + b0z)),
+            np.array((p1x + cz * x1 - sz * y1, p1y + sz * x1 + cz * y1, p1z + b1z)),
+            np.array((p2x + cz * x2 - sz * y2, p2y + sz * x2 + cz * y2, p2z + b2z)),
             psi, s1, v, v1, s2, v2)
+
+    def eval_dp(self, gamma: float) -> tuple[float, float, float]:
+        """p_d,i'(gamma) only, as 3 floats: the dp of ``eval`` (the same operations on the same
+        numbers, so equal to it), from the first-order frame (LoadFrame.state1) at about half
+        the cost. For the p_d'' averaging of cpf_agent.mission_model.smoothed_reference."""
+        P, _, (psi, s1), (phi, f1), (th, t1) = self.frame.state1(gamma)
+        qx, qy, qz = self._rho
+        # the first-derivative lines of eval
+        cy, sy = math.cos(th), math.sin(th)
+        ux, uz = t1 * qz, -t1 * qx
+        c0x, c0y, c0z = cy * qx + sy * qz, qy, -sy * qx + cy * qz
+        c1x, c1y, c1z = cy * ux + sy * uz, 0.0, -sy * ux + cy * uz
+        cx, sx = math.cos(phi), math.sin(phi)
+        y1 = c1y - f1 * c0z
+        z1 = c1z + f1 * c0y
+        b0x, b0y = c0x, cx * c0y - sx * c0z
+        b1x, b1y, b1z = c1x, cx * y1 - sx * z1, sx * y1 + cx * z1
+        cz, sz = math.cos(psi), math.sin(psi)
+        x1 = b1x - s1 * b0y
+        y1 = b1y + s1 * b0x
+        p1x, p1y, p1z = P[1]
+        return p1x + cz * x1 - sz * y1, p1y + sz * x1 + cz * y1, p1z + b1z
 
     def __call__(self, gamma: float) -> FormationRef:
         return self.eval(gamma)

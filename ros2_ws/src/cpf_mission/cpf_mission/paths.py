@@ -7,6 +7,7 @@ formation path of Sec. VI needs p_L'''' for its own second derivative):
                       'start_angle': 0.0, 'direction': 1})
     p, dp, ddp = path.eval(s)      # ||dp|| = 1
     path.d3(s), path.d4(s), path.jet(s)  # jet: (5, 3) array [p, p', p'', p''', p'''']
+    path.jet_list(s), path.jet3_list(s)  # the same as lists of floats (fast); jet3: up to p'''
     path.curvature(s)              # signed horizontal curvature [1/m]
     path.tangent_angle(s)          # atan2(p'_y, p'_x) [rad]
 
@@ -17,7 +18,7 @@ Kinds: :class:`Circle`, :class:`Line`, :class:`Lemniscate` (Bernoulli, numerical
 by arc length), :class:`Spline` (quintic interpolating spline through waypoints, C^4, so C^2 as
 asked and smooth enough for the tilted formation; re-parameterised by arc length).
 A new kind is one small class: either a closed form in s (subclass :class:`Path`, implement
-``jet``) or any regular curve r(t) (subclass :class:`ReparamCurve`, implement ``_rjet`` and
+``jet_list``) or any regular curve r(t) (subclass :class:`ReparamCurve`, implement ``_rjet`` and
 ``_rt``) and register it in :data:`PATH_CLASSES`.
 """
 
@@ -35,7 +36,7 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
 class Path:
-    """Base class: subclasses implement ``jet(s)`` and set ``length`` and ``periodic``."""
+    """Base class: subclasses implement ``jet_list(s)`` and set ``length`` and ``periodic``."""
 
     length: float = math.inf
     periodic: bool = False
@@ -44,6 +45,11 @@ class Path:
     def jet_list(self, s: float) -> list:  # pragma: no cover - abstract
         """p_L(s) and its first four s-derivatives as 5 lists [x, y, z] of floats (fast path)."""
         raise NotImplementedError
+
+    def jet3_list(self, s: float) -> list:
+        """p_L(s) and at least its first three s-derivatives (the first 4 lists of jet_list, same
+        numbers); a kind whose fourth derivative is costly skips it here."""
+        return self.jet_list(s)
 
     def jet(self, s: float) -> np.ndarray:
         """(5, 3) array: p_L(s) and its first four derivatives with respect to s."""
@@ -127,17 +133,14 @@ class Circle(Path):
         th = self.start_angle + d * float(s) / R
         # p^(k) = R (d/R)^k [cos(th + k pi/2), sin(th + k pi/2), 0]
         c, sn = math.cos(th), math.sin(th)
-        cs = ((c, sn), (-sn, c), (-c, -sn), (sn, -c), (c, sn))
-        f = R
-        out = []
-        for k in range(5):
-            out.append([f * cs[k][0], f * cs[k][1], 0.0])
-            f *= d / R
+        q = d / R
+        f1 = R * q
+        f2 = f1 * q
+        f3 = f2 * q
+        f4 = f3 * q
         cx, cy, cz = self._c
-        out[0][0] += cx
-        out[0][1] += cy
-        out[0][2] = cz
-        return out
+        return [[R * c + cx, R * sn + cy, cz], [f1 * -sn, f1 * c, 0.0], [f2 * -c, f2 * -sn, 0.0],
+                [f3 * sn, f3 * -c, 0.0], [f4 * c, f4 * sn, 0.0]]
 
 
 class Line(Path):
@@ -170,8 +173,13 @@ class Line(Path):
 # --------------------------------------------------------------------- re-parameterised curves
 def _smul(a: list, b: list) -> list:
     """Product of two truncated Taylor series (coefficient lists of equal length)."""
-    n = len(a)
-    return [sum(a[j] * b[k - j] for j in range(k + 1)) for k in range(n)]
+    out = []
+    for k in range(len(a)):
+        acc = 0.0
+        for j in range(k + 1):
+            acc += a[j] * b[k - j]
+        out.append(acc)
+    return out
 
 
 def _sdiv(a: list, b: list) -> list:
@@ -195,7 +203,8 @@ def _dot(a, b) -> float:
 class ReparamCurve(Path):
     """A regular curve r(t), re-parameterised by arc length numerically.
 
-    Subclasses give ``_rjet(t)`` (r and its first four t-derivatives, 5 lists [x, y, z]) and a
+    Subclasses give ``_rjet(t)`` (r and its first four t-derivatives, 5 lists [x, y, z]; optionally
+    ``_rjet3(t)``, the first four of them only, when that is cheaper) and a
     vectorised ``_rt(ts)`` ((M, 3) first derivatives), then call ``_build(t_nodes)`` with table
     nodes that include every point where r is not smooth. s(t) is tabulated with 8-point
     Gauss-Legendre per table segment; t(s) is a cubic Hermite interpolant (slopes 1/|r'|), the
@@ -274,51 +283,71 @@ class ReparamCurve(Path):
                 t = min(max(t - f / math.sqrt(_dot(r1, r1)), t0), t1)
         return t
 
-    def _jet_at_t(self, t: float) -> list:
-        r0, r1, r2, r3, r4 = self._rjet(t)
+    def _rjet3(self, t: float) -> list:
+        """r(t) and (at least) its first three t-derivatives; default: _rjet."""
+        return self._rjet(t)
+
+    def _jet_at_t(self, t: float, fourth: bool = True) -> list:
+        """p_L and its s-derivatives at curve parameter t (the fourth only if ``fourth``)."""
+        r = self._rjet(t) if fourth else self._rjet3(t)
+        r0, r1, r2, r3 = r[0], r[1], r[2], r[3]
         q = _dot(r1, r1)
         q1 = 2.0 * _dot(r1, r2)
         q2 = 2.0 * (_dot(r2, r2) + _dot(r1, r3))
-        q3 = 2.0 * (3.0 * _dot(r2, r3) + _dot(r1, r4))
         # f = 1/sigma = q^-1/2 and its t-derivatives
         f = 1.0 / math.sqrt(q)
         f3q = f / q                      # q^-3/2
         f5q = f3q / q                    # q^-5/2
         f1 = -0.5 * f3q * q1
         f2 = 0.75 * f5q * q1 * q1 - 0.5 * f3q * q2
-        f3 = -1.875 * f5q / q * q1 ** 3 + 2.25 * f5q * q1 * q2 - 0.5 * f3q * q3
         # derivatives of t(s): t' = f, t'' = f1 f, ...
         T1 = f
         T2 = f1 * f
         T3 = f2 * f * f + f1 * f1 * f
-        T4 = f3 * f ** 3 + 4.0 * f2 * f1 * f * f + f1 ** 3 * f
         T11 = T1 * T1
         a3, b3 = T11 * T1, 3.0 * T1 * T2
-        a4, b4, c4 = T11 * T11, 6.0 * T11 * T2, 3.0 * T2 * T2 + 4.0 * T1 * T3
-        return [list(r0),
-                [r1[i] * T1 for i in range(3)],
-                [r2[i] * T11 + r1[i] * T2 for i in range(3)],
-                [r3[i] * a3 + r2[i] * b3 + r1[i] * T3 for i in range(3)],
-                [r4[i] * a4 + r3[i] * b4 + r2[i] * c4 + r1[i] * T4 for i in range(3)]]
+        x1, y1, z1 = r1
+        x2, y2, z2 = r2
+        x3, y3, z3 = r3
+        out = [list(r0),
+               [x1 * T1, y1 * T1, z1 * T1],
+               [x2 * T11 + x1 * T2, y2 * T11 + y1 * T2, z2 * T11 + z1 * T2],
+               [x3 * a3 + x2 * b3 + x1 * T3, y3 * a3 + y2 * b3 + y1 * T3, z3 * a3 + z2 * b3 + z1 * T3]]
+        if fourth:
+            r4 = r[4]
+            q3 = 2.0 * (3.0 * _dot(r2, r3) + _dot(r1, r4))
+            f3 = -1.875 * f5q / q * q1 ** 3 + 2.25 * f5q * q1 * q2 - 0.5 * f3q * q3
+            T4 = f3 * f ** 3 + 4.0 * f2 * f1 * f * f + f1 ** 3 * f
+            a4, b4, c4 = T11 * T11, 6.0 * T11 * T2, 3.0 * T2 * T2 + 4.0 * T1 * T3
+            x4, y4, z4 = r4
+            out.append([x4 * a4 + x3 * b4 + x2 * c4 + x1 * T4, y4 * a4 + y3 * b4 + y2 * c4 + y1 * T4,
+                        z4 * a4 + z3 * b4 + z2 * c4 + z1 * T4])
+        return out
 
     def _straight(self, t_end: float, ds: float) -> list:
         j = self._jet_at_t(t_end)
         return [[j[0][i] + ds * j[1][i] for i in range(3)], j[1],
                 [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
 
-    def jet_list(self, s: float) -> list:
+    def _jet_s(self, s: float, fourth: bool) -> list:
         s = float(s)
         L = self.length
         if self.periodic:
             s_in = s - L * math.floor(s / L)
             if s_in >= L:
                 s_in = 0.0
-            return self._jet_at_t(self.t_of_s(s_in))
+            return self._jet_at_t(self.t_of_s(s_in), fourth)
         if s < 0.0:
             return self._straight(self._tl[0], s)
         if s > L:
             return self._straight(self._tl[-1], s - L)
-        return self._jet_at_t(self.t_of_s(s))
+        return self._jet_at_t(self.t_of_s(s), fourth)
+
+    def jet_list(self, s: float) -> list:
+        return self._jet_s(s, True)
+
+    def jet3_list(self, s: float) -> list:
+        return self._jet_s(s, False)
 
 
 class Lemniscate(ReparamCurve):
@@ -354,9 +383,17 @@ class Lemniscate(ReparamCurve):
         return local @ self._R.T
 
     def _rjet(self, t: float) -> list:
+        return self._rjet_n(t, 5)
+
+    def _rjet3(self, t: float) -> list:
+        return self._rjet_n(t, 4)
+
+    def _rjet_n(self, t: float, n: int) -> list:
+        """r(t) and its first n - 1 t-derivatives, from Taylor series truncated to n terms (the
+        first coefficients of a truncated product or quotient do not depend on the truncation)."""
         st, ct = math.sin(t), math.cos(t)
-        S = [st, ct, -st / 2.0, -ct / 6.0, st / 24.0]     # Taylor coefficients of sin(t + e)
-        C = [ct, -st, -ct / 2.0, st / 6.0, ct / 24.0]     # and of cos(t + e)
+        S = [st, ct, -st / 2.0, -ct / 6.0, st / 24.0][:n]     # Taylor coefficients of sin(t + e)
+        C = [ct, -st, -ct / 2.0, st / 6.0, ct / 24.0][:n]     # and of cos(t + e)
         D = _smul(S, S)
         D[0] += 1.0
         a = self.a
@@ -364,7 +401,7 @@ class Lemniscate(ReparamCurve):
         Y = _sdiv([a * x for x in _smul(S, C)], D)
         ch, sh = self._ch, self._sh
         out = []
-        for k in range(5):
+        for k in range(n):
             x, y = X[k] * _FACT[k], Y[k] * _FACT[k]
             out.append([ch * x - sh * y, sh * x + ch * y, 0.0])
         c = self._cl

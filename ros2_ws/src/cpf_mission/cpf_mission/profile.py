@@ -85,6 +85,10 @@ class SpeedProfile:
                                      f'v_end ({ph[k - 1][3]:g}); the speed must be continuous')
         self.phases = tuple(ph)
         self._starts = [p[0] for p in ph]
+        # per phase, for eval3: (gamma_a, gamma_b, V0, Vf, T, 5/T dV, 20/T^2 dV, 60/T^3 dV)
+        self._coef = tuple((ga, gb, va, vb, gb - ga, 5.0 / (gb - ga) * (vb - va),
+                            20.0 / (gb - ga) ** 2 * (vb - va), 60.0 / (gb - ga) ** 3 * (vb - va))
+                           for ga, gb, va, vb in ph)
         self.gamma_end = ph[-1][1]
         self.v_max = max(max(p[2], p[3]) for p in ph)
 
@@ -104,21 +108,21 @@ class SpeedProfile:
     def eval3(self, gamma: float):
         """(v, v', v'', v''') at gamma (derivatives with respect to gamma)."""
         gamma = float(gamma)
-        ph, hold = self._locate(gamma)
-        if ph is None:
-            return hold, 0.0, 0.0, 0.0
-        ga, gb, v0, vf = ph
-        T = gb - ga
+        k = bisect.bisect_right(self._starts, gamma) - 1          # as _locate
+        if k < 0:
+            return self.phases[0][2], 0.0, 0.0, 0.0
+        ga, gb, v0, vf, T, c1, c2, c3 = self._coef[k]
+        if not gamma <= gb:                                       # held after the phase
+            return vf, 0.0, 0.0, 0.0
         tau = (gamma - ga) / T
-        dv = vf - v0
         t, u = tau, 1.0 - tau
         t2, u2 = t * t, u * u
         # (57): b_0^5 + b_1^5 + b_2^5 = u^5 + 5 u^4 t + 10 u^3 t^2, and the rest sums to 1 minus it
         low = u2 * u * (u2 + 5.0 * u * t + 10.0 * t2)
         v = v0 * low + vf * (1.0 - low)
-        v1 = 5.0 / T * dv * (6.0 * u2 * t2)                                 # (59): b_2^4
-        v2 = 20.0 / T ** 2 * dv * (3.0 * u2 * t - 3.0 * u * t2)             # (60): b_1^3 - b_2^3
-        v3 = 60.0 / T ** 3 * dv * (1.0 - 6.0 * t + 6.0 * t2)               # d/dgamma of (60)
+        v1 = c1 * (6.0 * u2 * t2)                           # (59): 5/T dV b_2^4
+        v2 = c2 * (3.0 * u2 * t - 3.0 * u * t2)             # (60): 20/T^2 dV (b_1^3 - b_2^3)
+        v3 = c3 * (1.0 - 6.0 * t + 6.0 * t2)               # d/dgamma of (60): 60/T^3 dV (...)
         return v, v1, v2, v3
 
     def eval(self, gamma: float):
