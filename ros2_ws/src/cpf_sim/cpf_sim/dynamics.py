@@ -443,7 +443,7 @@ def limit_forces(params: SimParams, force: np.ndarray):
         mag_sat = n2 > params._max_thrust2
         tilt_lim = h2 > (up * up) * params._tan_tilt2
     tilt_lim |= up <= 0.0
-    if not (mag_sat.any() or tilt_lim.any()):           # fast path: feasible as it is
+    if not np.count_nonzero(mag_sat | tilt_lim):        # fast path: feasible as it is
         return f.copy(), f / -np.sqrt(n2)[:, None], mag_sat, tilt_lim
     hn = np.hypot(f[:, 0], f[:, 1])                     # overflow-safe for absurd values
     norm = np.hypot(hn, f[:, 2])
@@ -675,6 +675,7 @@ class Dynamics:
         self._kWI = self._kWc * np.eye(3)
         self._kW = 2.0 * P.att_damping_ratio * P.att_natural_frequency
         self._ones31 = np.ones((3, 1))
+        self._z31 = np.zeros((3, 1))                     # work buffer of _woodbury (3 x 3 solve)
         self._X0 = _Buf(n)
         self._XS = _Buf(n)
         self._K = [_Buf(n) for _ in range(4)]
@@ -705,9 +706,11 @@ class Dynamics:
         A23 = b * c - a * e
         A33 = a * d - b * b
         inv = 1.0 / (a * A11 + b * A12 + c * A13)
-        y -= UD @ np.array([[(A11 * r0 + A12 * r1 + A13 * r2) * inv],
-                            [(A12 * r0 + A22 * r1 + A23 * r2) * inv],
-                            [(A13 * r0 + A23 * r1 + A33 * r2) * inv]])
+        z = self._z31                                    # (m_l I + U^T D^-1 U)^-1 U^T D^-1 rhs
+        z[0, 0] = (A11 * r0 + A12 * r1 + A13 * r2) * inv
+        z[1, 0] = (A12 * r0 + A22 * r1 + A23 * r2) * inv
+        z[2, 0] = (A13 * r0 + A23 * r1 + A33 * r2) * inv
+        y -= UD @ z
         return y
 
     def _wires(self, X, flm, mact):
@@ -733,9 +736,9 @@ class Dynamics:
 
     # -- right-hand side -----------------------------------------------------------------
     def _rhs(self, X, K, flm, mact, RdT, Mt):
-        """dx/dt at buffer X into buffer K. Returns (mu, L2) as (N,1).
+        """dx/dt at buffer X into buffer K. Returns the wire multipliers mu (N,1) (a new array).
         RdT: R_d^T (N,3,3); Mt (N,3,9): Mt @ vec(R_d^T R) = -kR e_R + kW R^T R_d w_d."""
-        a_c, mu, Lv, L2, _ = self._wires(X, flm, mact)
+        a_c, mu, Lv, _, _ = self._wires(X, flm, mact)
         np.copyto(K.pos, X.vel)
         vel = K.vel
         np.matmul(self._gsum, mu * Lv, out=vel)          # wire forces on UAVs and load
@@ -752,7 +755,7 @@ class Dynamics:
         Gw = S3 * self._JJ                               # J^-1 S(w) J: w x Jw / J = Gw w
         Gw += self._kWI
         np.subtract(tq, np.matmul(Gw, X.wc), out=K.wc)
-        return mu, L2
+        return mu
 
     def _stage_targets(self, b3d, yaw0, r, h):
         """R_d^T (3,N,3,3) and the attitude-error matrices Mt (3,N,3,9) at the three RK4 stage
@@ -781,15 +784,14 @@ class Dynamics:
 
     def _rk4(self, x, act, fl, b3d, yaw0, r, h):
         """One RK4 step of length h from flat x with a fixed constraint set.
-        Returns (x_new (new array), mu (N,) and |L|^2 (N,) at x)."""
+        Returns (x_new (new array), mu (N,1) at x: the wire multipliers of the first stage)."""
         RdT, Mt = self._stage_targets(b3d, yaw0, r, h)
         mact = self._m_col * act[:, None]
         fl = fl * self._inv_m_col
         X0, XS = self._X0, self._XS
         K1, K2, K3, K4 = self._K
         np.copyto(X0.a, x)
-        mu, L2 = self._rhs(X0, K1, fl, mact, RdT[0], Mt[0])
-        mu, L2 = mu[:, 0].copy(), L2[:, 0].copy()
+        mu = self._rhs(X0, K1, fl, mact, RdT[0], Mt[0])
         np.multiply(K1.a, 0.5 * h, out=XS.a)
         XS.a += X0.a
         self._rhs(XS, K2, fl, mact, RdT[1], Mt[1])
@@ -811,7 +813,7 @@ class Dynamics:
         R *= 1.5
         R2 *= 0.5
         R -= R2
-        return xn, mu, L2
+        return xn, mu
 
     def _tensions_at(self, x, fl, act):
         """(mu, tension, Lv, thrust) at flat x (translational part of the RHS only)."""
@@ -905,17 +907,16 @@ class Dynamics:
         act = taut
         for _ in range(2 * self.n + 4):
             prev = act
-            slack = ~act
-            any_slack = slack.any()
+            any_slack = np.count_nonzero(act) != self.n
             if any_slack:   # slack wires at full length, not approaching, are candidates
-                join = slack & (self._distances(x) >= Lw - RETAUT_TOL) & (self._rel_speed(x) >= -1e-6)
+                join = ~act & (self._distances(x) >= Lw - RETAUT_TOL) & (self._rel_speed(x) >= -1e-6)
                 if join.any():
                     act = self._release_pushing(x, fl, act | join)
             # optimistic: integrate, then check the pull/push sign of k1 (same set, same x)
-            x1, mu0, L20 = self._rk4(x, act, fl, b3d, yaw, r, remaining)
-            if (mu0 > self._mu_tol[:, 0]).any():
-                act = self._release_pushing(x, fl, act, mu0)
-                x1, _, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
+            x1, mu0 = self._rk4(x, act, fl, b3d, yaw, r, remaining)
+            if np.count_nonzero(mu0 > self._mu_tol):
+                act = self._release_pushing(x, fl, act, mu0[:, 0])
+                x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
                 any_slack = True
             if not any_slack:
                 return x1, yaw + r * remaining, act, t + remaining
@@ -956,7 +957,7 @@ class Dynamics:
             if remaining <= 1e-12:
                 return x, yaw, act, t
         # fall-back after too many events: finish the sub-step with the current set
-        x1, _, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
+        x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
         over = ~act & (self._distances(x1) > Lw)
         if over.any():
             after = self._jerk(x1, act | over)
@@ -972,7 +973,7 @@ class Dynamics:
         if f.shape != (self.n, 3) or r.shape != (self.n,):
             raise ValueError(f'commands: expected force ({self.n}, 3) and yaw_rate ({self.n},), '
                              f'got {f.shape} and {r.shape}')
-        if not (np.isfinite(f).all() and np.isfinite(r).all()):
+        if np.count_nonzero(np.isfinite(f)) + np.count_nonzero(np.isfinite(r)) != 4 * self.n:
             raise ValueError('commands: non-finite value')
         return f, r
 
@@ -988,8 +989,9 @@ class Dynamics:
             raise ValueError(f'dt: must be positive and finite, got {dt}')
         fl, b3d, mag, tilt = limit_forces(self.params, f)
         ymax = self.params.max_yaw_rate
-        if (np.abs(r) > ymax).any():
-            mag = mag | (np.abs(r) > ymax)
+        over = np.abs(r) > ymax
+        if np.count_nonzero(over):
+            mag = mag | over
             r = np.clip(r, -ymax, ymax)
         x, yaw, taut, t = state.x, state.yaw_sp, state.taut, state.t
         events = []
