@@ -12,7 +12,8 @@ docs/architecture.md:
   or in a one-shot steady-clock timer after `gamma_timeout` (`startup_gamma_timeout` for the
   first step it answers), which uses the newest gamma it holds and flags those neighbours stale.
   Nothing sleeps in a callback;
-* it publishes /uav<i>/gamma tagged k + 1, then /uav<i>/cmd tagged k, then /uav<i>/status
+* it publishes /uav<i>/cmd tagged k (first: the sim waits for it), then /uav<i>/gamma tagged
+  k + 1, then /uav<i>/status
   (status every `status_period` s of sim time, and on every step with a stale neighbour).
 In realtime mode (SystemState.mode == MODE_REALTIME) it uses the newest gamma without waiting.
 
@@ -391,10 +392,10 @@ class AgentNode(Node):
         self.own_step = k + 1
         if stale:
             self.stale_steps += 1
-        self._publish_gamma(stamp_ns=msg.stamp_ns + int(round(msg.dt * 1e9)))
         fx, fy, fz = (float(x) for x in res.output.force)
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
             (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, float(res.output.yaw_rate))))
+        self._publish_gamma(stamp_ns=msg.stamp_ns + int(round(msg.dt * 1e9)))
         if stale or status_due(self.last_status_ns, msg.stamp_ns, self.status_period):
             self.last_status_ns = msg.stamp_ns
             self._publish_status(msg, res, t, stale)
