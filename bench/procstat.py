@@ -98,7 +98,7 @@ def proc_name(pid):
         return 'recorder' if 'record.py' in joined else 'recorder.sh'
     if 'probe.py' in joined:
         return 'probe'
-    if 'composed_agents.py' in joined:
+    if any(a.endswith('/agents') for a in args[:2]) and '--ids' in args:
         return 'composed_agents'
     m = re.search(r'uav_id:=(\d+)', joined)
     if m and ('agent' in base or any(a.endswith('/agent') for a in args[:2])):

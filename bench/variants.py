@@ -11,7 +11,9 @@ so that things launch.sh does not expose can be varied without touching the pack
   no monitor/markers also the sim's -p publish_markers:=false
   agents: single     ... and the agents with CPF_AGENT_EXECUTOR=single (SingleThreadedExecutor)
   composed agents    ... the N agents as nodes of ONE process, one EventsExecutor
-                     (bench/composed_agents.py; unchanged AgentNode, same topics)
+                     (cpf_agent's `agents`, launch.sh --compose-agents; same nodes and topics)
+  clock 10 Hz        no monitor/markers, and /clock every 10th step (launch.sh --clock-rate 10)
+  ring graph         no monitor/markers, on the ring graph (2N gamma messages per step, not N(N-1))
 
 RTF from bench/probe.py (stamps of /cpf/state over their receive times). CPU over the stepping
 phase from /proc. Prints a table, writes bench/results/variants.json. Asserts nothing.
@@ -35,9 +37,8 @@ from procstat import TreeSampler
 
 INSTALL = os.path.join(ROOT, 'ros2_ws', 'install')
 EXE = {'sim': f'{INSTALL}/cpf_sim/lib/cpf_sim/sim', 'mission': f'{INSTALL}/cpf_mission/lib/cpf_mission/mission',
-       'agent': f'{INSTALL}/cpf_agent/lib/cpf_agent/agent'}
+       'agent': f'{INSTALL}/cpf_agent/lib/cpf_agent/agent', 'agents': f'{INSTALL}/cpf_agent/lib/cpf_agent/agents'}
 MONITOR = os.path.join(ROOT, 'scripts', 'monitor.py')
-COMPOSED = os.path.join(_common.HERE, 'composed_agents.py')
 
 _BASE = dict(monitor=False, markers=False, executor='events', composed=False, clock_rate=0.0, graph='')
 VARIANTS = {
@@ -51,6 +52,7 @@ VARIANTS = {
     # a sparse graph: N(N-1) gamma deliveries per step on the complete graph, 2N on the ring
     'ring graph': dict(_BASE, graph='ring'),
     'ring graph + clock 10 Hz': dict(_BASE, graph='ring', clock_rate=10.0),
+    'composed + ring + clock 10 Hz': dict(_BASE, composed=True, graph='ring', clock_rate=10.0),
 }
 
 
@@ -80,7 +82,7 @@ def run_variant(n, duration, name, tag, timeout=600.0):
         start('mission', [EXE['mission'], '--ros-args'] + common + ['-p', 'use_sim_time:=true']
               + (['-p', f'graph:={v["graph"]}'] if v['graph'] else []))
         if v['composed']:
-            start('composed', ['python', COMPOSED, '--uavs', str(n), '--executor', v['executor']])
+            start('composed', [EXE['agents'], '--ids', f'1-{n}', '--ros-args', '-p', 'use_sim_time:=true'])
         else:
             for i in range(1, n + 1):
                 start(f'agent{i}', [EXE['agent'], '--ros-args', '-p', f'uav_id:={i}', '-p', 'use_sim_time:=true'])
@@ -151,7 +153,7 @@ def main(argv=None):
         # large N: only the launch.sh-like system, the lean one and the composed agents (time budget)
         return names if n <= 6 or a.variants != ','.join(VARIANTS) else \
             [x for x in names if x in ('launch.sh-like', 'no monitor/markers', 'composed agents', 'clock 10 Hz',
-                                       'ring graph', 'ring graph + clock 10 Hz')]
+                                       'ring graph', 'ring graph + clock 10 Hz', 'composed + ring + clock 10 Hz')]
     for x in names:
         if x not in VARIANTS:
             ap.error(f'unknown variant {x!r} (known: {", ".join(VARIANTS)})')

@@ -16,6 +16,9 @@
 #   --nodes LIST         start only these: comma-separated from sim, mission, agents, uav<i>
 #                        (default: sim,mission,agents)
 #   --log-dir DIR        where the node logs go (default: runs/<date-time>/)
+#   --compose-agents     run the agents in ONE process (cpf_agent's `agents`, one executor) instead
+#                        of one process each: less memory and CPU on one machine, and faster
+#                        for large teams; the nodes and topics are the same
 #   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step);
 #                        10 makes a lockstep run about 15 % faster (bench/README.md), the
 #                        nodes' ROS time then advances in 0.1 s ticks
@@ -28,7 +31,7 @@
 # 2 for a bad option or scenario.
 set -uo pipefail
 
-usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,31p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -42,6 +45,7 @@ NODES="sim,mission,agents"
 LOGDIR=""
 QUIET=false
 CLOCK_RATE=""
+COMPOSE=false
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -55,6 +59,7 @@ while [[ $# -gt 0 ]]; do
         --nodes) [[ $# -ge 2 ]] || die "--nodes needs a list"; NODES="$2"; shift 2 ;;
         --log-dir) [[ $# -ge 2 ]] || die "--log-dir needs a directory"; LOGDIR="$2"; shift 2 ;;
         --quiet) QUIET=true; shift ;;
+        --compose-agents) COMPOSE=true; shift ;;
         --clock-rate) [[ $# -ge 2 ]] || die "--clock-rate needs a rate in Hz"; CLOCK_RATE="$2"; shift 2 ;;
         *) die "unknown option '$1' (see --help)" ;;
     esac
@@ -204,10 +209,16 @@ if $want_mission; then
     [[ -n "$GRAPH" ]] && margs+=(-p "graph:=$GRAPH")
     start mission "$LOGDIR/mission.log" "$INSTALL/cpf_mission/lib/cpf_mission/mission" --ros-args "${margs[@]}"
 fi
-for i in "${agents[@]}"; do
-    start "uav$i/agent" "$LOGDIR/agent$i.log" "$INSTALL/cpf_agent/lib/cpf_agent/agent" --ros-args \
-        -p "uav_id:=$i" -p use_sim_time:=true
-done
+if $COMPOSE && [[ ${#agents[@]} -gt 0 ]]; then
+    ids="$(IFS=,; echo "${agents[*]}")"
+    start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/agents" --ids "$ids" \
+        --ros-args -p use_sim_time:=true
+else
+    for i in "${agents[@]}"; do
+        start "uav$i/agent" "$LOGDIR/agent$i.log" "$INSTALL/cpf_agent/lib/cpf_agent/agent" --ros-args \
+            -p "uav_id:=$i" -p use_sim_time:=true
+    done
+fi
 if $want_sim; then
     sargs=("${common[@]}" "${mode_args[@]}")
     [[ -n "$DURATION" ]] && sargs+=(-p "duration:=$DURATION")

@@ -84,3 +84,33 @@ def test_a_dying_node_stops_everything_with_its_name(launch):
     text = open(launch.out_path).read()
     assert "node 'uav2/agent' died unexpectedly" in text
     assert wait_until(lambda: not _procs_with(launch.marker), 10), _procs_with(launch.marker)
+
+
+def test_compose_agents_runs_the_same_mission_in_one_agent_process(tmp_path):
+    """--compose-agents: one `agents` process hosts /uav1..3/agent; the mission runs as usual."""
+    marker = uuid.uuid4().hex
+    env = dict(os.environ, CPF_TEST_MARKER=marker)
+    logs = tmp_path / 'logs'
+    p = subprocess.Popen(['bash', 'scripts/launch.sh', '--compose-agents', '--duration', '7', '--quiet',
+                          '--log-dir', str(logs)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         stdin=subprocess.DEVNULL, env=env, text=True)
+    seen = set()
+    try:
+        deadline = time.monotonic() + 240
+        while p.poll() is None and time.monotonic() < deadline:
+            seen |= {cmd.split(' --ros-args')[0] for _, cmd in _procs_with(marker) if 'cpf_agent' in cmd}
+            time.sleep(0.5)
+        out = p.communicate(timeout=60)[0]
+    finally:
+        if p.poll() is None:
+            p.kill()
+        for pid, _ in _procs_with(marker):
+            os.kill(pid, signal.SIGKILL)
+    assert p.returncode == 0, out[-3000:]
+    assert len(seen) == 1 and 'cpf_agent/agents --ids 1,2,3' in seen.pop()
+    assert '3 agents in one process: UAVs [1, 2, 3]' in (logs / 'agents.log').read_text()
+    assert not (logs / 'agent1.log').exists()
+    summary = (logs / 'summary.txt').read_text()
+    worst = float(summary.split('worst after 5 s')[1].split()[0])
+    assert worst < 1e-3, summary
+    assert 'rejected/saturated/stale  0 / 12 / 0' in summary

@@ -84,8 +84,8 @@ def _split_ns(ns: int) -> tuple[int, int]:
 class AgentNode(Node):
     """Node `agent`; give namespace=f'/uav{i}' (main() does) so that it is /uav<i>/agent."""
 
-    def __init__(self, namespace: str | None = None):
-        super().__init__('agent', namespace=namespace)
+    def __init__(self, namespace: str | None = None, **kwargs):
+        super().__init__('agent', namespace=namespace, **kwargs)
         self.declare_parameter('uav_id', 0, ParameterDescriptor(
             description='Id of the UAV this agent controls (1..N). Required.', read_only=True,
             integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))

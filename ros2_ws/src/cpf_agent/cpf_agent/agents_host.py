@@ -1,0 +1,93 @@
+"""Process `agents`: the agent nodes of several UAVs in ONE process, on one executor.
+
+    ros2 run cpf_agent agents --ids 1,2,3 [--ros-args -p use_sim_time:=true ...]
+    ros2 run cpf_agent agents --ids 1-12  (ranges allowed)
+
+Each UAV still gets its own, unchanged node /uav<i>/agent (cpf_agent.agent_node.AgentNode) with
+its own topics and parameters, so the sim, the mission and `ros2 node list` see the same system
+as with one process per agent (the default of scripts/launch.sh, and the deployment model: agents
+on separate computers). Only the process boundary goes: on one machine this saves memory (one
+Python process instead of N, about 75 MB each) and the CPU of the wake-ups, since every message
+a process receives costs about 0.1 ms of CPU on the benchmark machine, and the neighbours'
+gammas of a complete graph are N(N-1) messages per step (bench/README.md, "composed agents").
+The agents then run one after the other on one core.
+
+Parameters given with --ros-args apply to every hosted node (use_sim_time, gamma_timeout, ...);
+uav_id is set per node from --ids. Like the `agent` process, it exits with 2 on bad arguments.
+This is the pattern of ros2/examples' executors/composed.py: several nodes, one executor.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
+
+from .agent_node import AgentNode
+
+
+def parse_ids(text: str) -> list[int]:
+    """'1,2,5-7' -> [1, 2, 5, 6, 7]; ValueError with the reason for anything else."""
+    ids: list[int] = []
+    for part in (p.strip() for p in str(text).split(',')):
+        if not part:
+            raise ValueError(f'empty entry in --ids {text!r}')
+        lo, sep, hi = part.partition('-')
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise ValueError(f'--ids entry {part!r} is not an id or a range a-b of ids') from None
+        if a < 1 or b < a:
+            raise ValueError(f'--ids entry {part!r}: ids are integers >= 1 and a range is a-b with a <= b')
+        ids.extend(range(a, b + 1))
+    if len(set(ids)) != len(ids):
+        raise ValueError(f'--ids {text!r} lists an id twice')
+    return ids
+
+
+def main(args=None):
+    argv = list(sys.argv if args is None else args)
+    ros_at = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    ap = argparse.ArgumentParser(prog='agents', description=__doc__.splitlines()[0])
+    ap.add_argument('--ids', required=True, help="UAV ids, comma-separated, ranges allowed: '1,2,3' or '1-12'")
+    try:
+        a = ap.parse_args(argv[1:ros_at])
+        ids = parse_ids(a.ids)
+    except ValueError as e:
+        print(f'agents: {e}', file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
+    nodes = []
+    try:
+        for i in ids:
+            nodes.append(AgentNode(namespace=f'/uav{i}', parameter_overrides=[Parameter('uav_id', value=i)]))
+    except (ValueError, rclpy.exceptions.ParameterException) as e:
+        print(f'agents: {e}', file=sys.stderr)
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+        return 2
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor()
+    for n in nodes:
+        executor.add_node(n)
+    nodes[0].get_logger().info(f'{len(nodes)} agents in one process: UAVs {ids}')
+    try:
+        # as agent_node.main(): spin_once, since EventsExecutor.spin() runs no callback with the
+        # rclpy 7.1 wheels
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.5)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
