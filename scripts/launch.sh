@@ -219,6 +219,16 @@ else
             -p "uav_id:=$i" -p use_sim_time:=true
     done
 fi
+if $want_sim && [[ -n "$RECORD" ]] && { $want_mission || [[ ${#agents[@]} -gt 0 ]]; }; then
+    # the sim last, once the recorder has discovered the mission's and the agents' publishers:
+    # otherwise a slow discovery loses their first messages from the bag (a deadline, not a guess)
+    for ((k = 0; k < 600; k++)); do
+        grep -q '\[record\] matched' "$LOGDIR/recorder.log" 2>/dev/null && break
+        sleep 0.1
+    done
+    grep -q '\[record\] matched' "$LOGDIR/recorder.log" 2>/dev/null || \
+        echo "launch.sh: warning: the recorder has not discovered every agent within 60 s; starting the sim anyway" >&2
+fi
 if $want_sim; then
     sargs=("${common[@]}" "${mode_args[@]}")
     [[ -n "$DURATION" ]] && sargs+=(-p "duration:=$DURATION")

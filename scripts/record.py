@@ -14,7 +14,9 @@ from the start with the architecture's QoS, so that a fast lockstep run loses no
 discovery; a publisher offering an incompatible QoS gets a re-adapted subscription.
 Timestamps are receive times (wall clock, ns), as rosbag2's. SIGINT/SIGTERM (or --duration, wall
 seconds) stop it cleanly and close the bag. Progress goes to stderr; "[record] ready" once it
-listens (start the nodes after that line to lose nothing). The output directory must not exist.
+listens (start the nodes after that line to lose nothing), "[record] matched" once the publishers
+of the mission and of the --uavs agents are discovered (start the sim after that line: launch.sh
+does). The output directory must not exist.
 It spins an rclpy EventsExecutor (CPF_RECORD_EXECUTOR=single: the SingleThreadedExecutor, which
 costs about 2.5 times more CPU per message).
 """
@@ -163,12 +165,20 @@ CONTRACT_UAV_TOPICS = {
 
 
 def contract_topics(uavs=0):
-    """{topic: (msgtype, transient_local)} of the contract, for UAV ids 1..uavs."""
+    """{topic: (msgtype, transient_local)} of the contract, for UAV ids 1..uavs. The gammas are
+    transient_local (cpf_mission.qos): subscribed so, a recorder that matches an agent late still
+    gets its gammas from the writer's history."""
     out = dict(CONTRACT_TOPICS)
     for i in range(1, uavs + 1):
         for kind, mt in CONTRACT_UAV_TOPICS.items():
-            out[f'/uav{i}/{kind}'] = (mt, False)
+            out[f'/uav{i}/{kind}'] = (mt, kind == 'gamma')
     return out
+
+
+def agent_side_topics(uavs):
+    """The contract's topics whose publishers exist before the sim starts (mission, agents)."""
+    return ['/cpf/mission', '/cpf/comm_graph'] + [f'/uav{i}/{k}' for i in range(1, uavs + 1)
+                                                  for k in CONTRACT_UAV_TOPICS]
 
 
 def incompatible(sub_qos, offered):
@@ -212,6 +222,19 @@ class Recorder:
                 qos = QoSProfile(depth=RECORD_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                                  else DurabilityPolicy.VOLATILE)
                 self.subscribe(topic, msgtype, qos, quiet=True)
+
+    def unmatched(self, topics):
+        """The topics among `topics` that are wanted and have no publisher in this node's graph yet."""
+        out = []
+        for t in topics:
+            if not self.wanted(t) or t in self.skipped:
+                continue
+            try:
+                if self.node.count_publishers(t) == 0:
+                    out.append(t)
+            except Exception:  # noqa: BLE001 (context shutting down)
+                return []
+        return out
 
     def discover(self):
         try:
@@ -381,6 +404,19 @@ def main(argv=None):
     rec_error = []
     log(f'writing {a.dir} (mcap); topics: {" ".join(a.topics) if a.topics else "discovered: " + " ".join(DEFAULT_PATTERNS)}')
     log('ready')
+    # "[record] matched" once the mission's and the agents' publishers are all discovered:
+    # launch.sh --record starts the sim only then, so that no agent's first messages are lost to
+    # a slow discovery (on a loaded machine it took over a second for some agents)
+    waiting = {'topics': agent_side_topics(a.uavs), 'done': a.uavs <= 0}
+
+    def check_matched():
+        if waiting['done']:
+            return
+        waiting['topics'] = rec.unmatched(waiting['topics'])
+        if not waiting['topics']:
+            waiting['done'] = True
+            log(f'matched: the publishers of the mission and of UAVs 1..{a.uavs} are discovered')
+    node.create_timer(0.1, check_matched)
     t0 = time.monotonic()
     next_progress = t0 + a.progress_interval
     rc = 0

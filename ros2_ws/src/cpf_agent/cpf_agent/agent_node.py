@@ -24,11 +24,13 @@ the standard cpf_msgs types. Undecodable bytes are counted and logged like other
 Before the mission and the graph are known it answers nothing, keeps the newest state pending and
 logs why (throttled); it answers it as soon as both have arrived.
 
-QoS of /uav<i>/gamma (publisher): reliable, transient_local, keep_last 2.
+QoS of /uav<i>/gamma (publisher): reliable, transient_local, keep_last 1000.
 * transient_local: a neighbour that subscribes after a graph swap, a restart or a slow discovery
   gets the latest gammas at once instead of timing out;
-* keep_last 2: that late joiner gets gamma k and k + 1 (a neighbour can be one step ahead, so
-  both can be needed), and a retransmission under loss is never a longer burst than 2;
+* keep_last 1000 (10 s of steps, as the other streams): that late joiner keeps the newest 10,
+  which hold gamma k and k + 1 (a neighbour can be one step ahead, so both can be needed), and a
+  recorder that falls behind or joins late loses no gamma (with keep_last 2 a bag of a run at 3x
+  real time lost some);
 * every subscriber QoS is compatible with it (best-effort or reliable, volatile or
   transient_local), so a recorder or monitor can subscribe.
 The agent's own gamma subscriptions are reliable + transient_local with keep_last 10, so that a

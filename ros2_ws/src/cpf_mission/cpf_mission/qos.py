@@ -18,8 +18,10 @@ STATE_QOS = _qos(10, DurabilityPolicy.VOLATILE)
 STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
 # /cpf/mission, /cpf/comm_graph: a late joiner gets the one in force
 LATCHED_QOS = _qos(1, DurabilityPolicy.TRANSIENT_LOCAL)
-# /uav<i>/gamma: a neighbour that subscribes late gets gamma k and k + 1 at once
-GAMMA_PUB_QOS = _qos(2, DurabilityPolicy.TRANSIENT_LOCAL)
+# /uav<i>/gamma: a neighbour or recorder that subscribes late gets the gammas it missed at once
+# (transient_local); the history is as deep as the other streams' so that a recorder that falls
+# behind loses none (with 2, a lockstep run at 3x real time lost gammas in the bag)
+GAMMA_PUB_QOS = _qos(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 GAMMA_SUB_QOS = _qos(10, DurabilityPolicy.TRANSIENT_LOCAL)
 # /cpf/markers: only the newest matters
 MARKER_QOS = _qos(1, DurabilityPolicy.VOLATILE)
