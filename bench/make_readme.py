@@ -20,7 +20,7 @@ test suite. Design notes and profiles: [profile_notes.md](profile_notes.md).
 ## How to run
 
 ```bash
-bench/run_all.sh            # everything, about 12 minutes (12.0 measured at load 3-12); rewrites results/*.json and this README
+bench/run_all.sh            # everything, about 12-15 minutes; rewrites results/*.json and this README
 bench/run_all.sh --quick    # short runs, one repetition each (about 6-8 minutes)
 bench/run_all.sh --help
 ```
@@ -32,9 +32,10 @@ Single benchmarks (each prints its table and writes `results/<name>.json`; `--he
 | `bench_physics.py` | cost of one 10 ms physics step (pure `cpf_sim.dynamics`), N = 1..48 (owned by the sim engineer) |
 | `single_process.py` | the launch.sh closed loop (sim + N agents, pure modules) in one process, no ROS: the baseline |
 | `lockstep.py` | lockstep RTF of the multi-process system (`scripts/launch.sh`) for N = 3, 6, 12, 24 beside the baseline; recording cost |
+| `critical_path.py` | the lockstep step's chain sim -> agents -> sim from DDS write times (state -> first/last command -> next state), N = 3 |
 | `realtime.py` | `launch.sh --realtime`: state -> command latency p50/p99/max, stale steps, CPU and RSS per process |
-| `variants.py` | design experiments: monitor, markers, agent executor, agents composed in one process |
-| `ros_costs.py` | rclpy costs: building/serialising/deserialising SystemState vs N, round trips by executor and QoS |
+| `variants.py` | design experiments: monitor, markers, agent executor, agents composed in one process (`--compose-agents`), /clock at 10 Hz (`--clock-rate 10`), the ring graph |
+| `ros_costs.py` | rclpy costs: building/serialising/deserialising SystemState vs N against the byte codec `cpf_mission.cdr`, round trips by executor and QoS, publish fan-out, the CPU of one received message |
 | `profile.py` | py-spy profile of the sim and one agent during a lockstep run (needs `py-spy` in the venv) |
 
 Run them from the repository root or from `bench/`, with the project's environment for the ROS
@@ -62,6 +63,7 @@ def main():
     var = read_json('variants.json')
     prof = read_json('profile.json')
     costs = read_json('ros_costs.json')
+    crit = read_json('critical_path.json')
     out = [HOW]
     m = (ls or sp or {}).get('machine') or _common.machine_info()
     out.append('## Machine\n')
@@ -75,6 +77,11 @@ def main():
         tg.update(ls.get('targets', {}))
     if rt:
         tg.update(rt.get('targets', {}))
+    fast = next((r for r in (var or {}).get('rows', []) if r['n'] == 12
+                 and r['variant'] == 'composed + ring + clock 10 Hz'), None)
+    if fast:
+        tg['lockstep N=12 >= 2x, fastest options (variants: --compose-agents, ring, --clock-rate 10)'] = \
+            verdict(fast['rtf_best'], 2.0, 'min')
     rss = [v['value'] for k, v in tg.items() if k.startswith('RSS per agent') and v['value'] is not None]
     if rss:
         for k in [k for k in tg if k.startswith('RSS per agent')]:
@@ -96,10 +103,9 @@ def main():
     if sp:
         out.append('## Single-process baseline (single_process.py)\n')
         out.append(sp['table'])
-        out.append(f'\nload average {sp["machine"]["load_average"]}, {sp["machine"]["time"]}. The N >= 6 '
-                   'scenarios (launch.sh --uavs N; measured with initial gammas 0.5 (i-1) m, now 0.25 m apart) start with large path '
-                   'errors: saturated commands and slack wires, whose event handling makes the physics '
-                   'step (column "physics ms") far dearer than in the taut regime above.\n')
+        out.append(f'\nload average {sp["machine"]["load_average"]}, {sp["machine"]["time"]}. The N > 3 '
+                   'scenarios are launch.sh --uavs N: the rescaled formation, initial gammas 0.05 m apart, every '
+                   'wire taut (bench/test_single_process.py checks N = 6 and 12).\n')
     # -------------------------------------------------------------- lockstep
     if ls:
         t = ls['tables']
@@ -107,16 +113,22 @@ def main():
         out.append(t['rtf'])
         out.append('\nSame closed loop (launch summary vs the baseline):\n')
         out.append(t['closed_loop'])
-        out.append('\nN = 3 agrees closely (the monitor judges from the best-effort gammas and statuses it happens '
-                   'to receive, the baseline from every step). For N >= 6 the runs are shorter than the 5 s settling time, so "worst after '
-                   '5 s" is empty; the loops have the same saturated commands and the same first slack events, then '
-                   'the slack-wire cascade amplifies last-bit differences (the transition counts differ).\n')
+        out.append('\nThe distributed and the single-process loops agree (the monitor judges the coordination '
+                   'from the statuses, every 0.1 s, the baseline from every step; runs shorter than the 5 s '
+                   'settling time leave "worst after 5 s" empty).\n')
         if t.get('record'):
             out.append('\nRecording (`--record`, default mission):\n')
             out.append(t['record'])
         mc = ls['machine']
         out.append(f'\nload average {mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}'
                    f'{" (quick run)" if ls.get("quick") else ""}.\n')
+    if crit:
+        out.append('## Lockstep critical path (critical_path.py)\n')
+        out.append(crit['table'])
+        mc = crit['machine']
+        out.append(f'\nlaunch.sh N={crit["uavs"]} {(crit.get("extra") or "") + " " if crit.get("extra") else ""}with the probe on /cpf/state and every '
+                   f'/uav<i>/cmd; times between DDS write timestamps, medians over the steps. Load average '
+                   f'{mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}.\n')
     # -------------------------------------------------------------- realtime
     if rt:
         out.append('## Realtime mode (realtime.py)\n')
@@ -145,6 +157,10 @@ def main():
         if costs['tables'].get('fanout'):
             out.append('\nPublish cost against the number of subscriber processes:\n')
             out.append(costs['tables']['fanout'])
+        if costs['tables'].get('receive'):
+            out.append('\nCPU of one received message in the receiving process (raw PathParameter at 1 kHz, '
+                       'EventsExecutor), and the sender\'s publish time:\n')
+            out.append(costs['tables']['receive'])
         out.append(f'\nload average {costs["machine"]["load_average"]}, {costs["machine"]["time"]}.\n')
     if prof:
         out.append('## Profile (profile.py, py-spy)\n')

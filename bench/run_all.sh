@@ -4,7 +4,7 @@
 # Usage: bench/run_all.sh [--quick] [--no-profile] [--only LIST]
 #   --quick        short runs, one repetition each (about 6-8 minutes instead of about 12)
 #   --no-profile   skip the py-spy profile (otherwise py-spy is pip-installed into .venv if missing)
-#   --only LIST    comma-separated subset of: physics,single,costs,lockstep,realtime,variants,profile
+#   --only LIST    comma-separated subset of: physics,single,costs,lockstep,critical,realtime,variants,profile
 #                  (README.md is regenerated from whatever results exist)
 #   -h, --help     this help
 #
@@ -16,7 +16,7 @@ set -uo pipefail
 usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
 QUICK=false
 PROFILE=true
-ONLY="physics,single,costs,lockstep,realtime,variants,profile"
+ONLY="physics,single,costs,lockstep,critical,realtime,variants,profile"
 while [[ $# -gt 0 ]]; do
     case "$1" in
         -h|--help) usage; exit 0 ;;
@@ -65,6 +65,7 @@ if $QUICK; then
     want single && stage single python "$HERE/single_process.py" --duration 5,1,1,1 --repeats 1
     want costs && stage costs python "$HERE/ros_costs.py" --round-trips 150
     want lockstep && stage lockstep python "$HERE/lockstep.py" --quick --budget 120
+    want critical && stage critical python "$HERE/critical_path.py" --duration 8 --repeats 1
     want realtime && stage realtime python "$HERE/realtime.py" --quick
     want variants && stage variants python "$HERE/variants.py" --quick --budget 40
     PROFILE_ARGS=(--duration 15 --seconds 4)
@@ -73,6 +74,7 @@ else
     want single && stage single python "$HERE/single_process.py" --duration 10,4,3,2 --repeats 2,1,1,1
     want costs && stage costs python "$HERE/ros_costs.py"
     want lockstep && stage lockstep python "$HERE/lockstep.py" --budget 240
+    want critical && stage critical python "$HERE/critical_path.py" --duration 15 --repeats 2
     want realtime && stage realtime python "$HERE/realtime.py"
     want variants && stage variants python "$HERE/variants.py" --durations 10,4 --budget 90
     PROFILE_ARGS=(--duration 30 --seconds 8)
