@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -119,6 +120,7 @@ class AgentNode(Node):
                          for name in ('gamma_timeout', 'startup_gamma_timeout')}
         self.status_period = float(self.get_parameter('status_period').value)
         self.last_status_ns = None
+        self._waiting_status_wall = -math.inf
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         i = self.uav_id
@@ -318,6 +320,7 @@ class AgentNode(Node):
             self.get_logger().info(f'step {k} not answered yet: waiting for {what}',
                                    throttle_duration_sec=LOG_THROTTLE)
             self.pending = msg                       # answered as soon as both have arrived
+            self._publish_waiting_status(msg)
             return
         self._begin(msg)
 
@@ -411,6 +414,32 @@ class AgentNode(Node):
         self.pub_gamma.publish(cdr.PATH_PARAMETER_CODEC.encode(
             (*_split_ns(stamp_ns), self.uav_id, self.own_step, float(self.core.gamma),
              float(self.core.gamma_dot))))
+
+    def _publish_waiting_status(self, msg: cdr.StateArrays) -> None:
+        """STATE_WAITING_FOR_MISSION while a state waits for /cpf/mission or /cpf/comm_graph: at
+        most once per second of wall time (the sim republishes step 0 every 0.5 s at start-up).
+        Errors and rates are NaN; gamma is the agent's own once it has the mission."""
+        now = time.monotonic()
+        if now - self._waiting_status_wall < 1.0:
+            return
+        self._waiting_status_wall = now
+        s = AgentStatus()
+        s.header.stamp.sec, s.header.stamp.nanosec = _split_ns(msg.stamp_ns)
+        s.header.frame_id = 'ned'
+        s.uav_id = self.uav_id
+        s.step = msg.step
+        s.state = AgentStatus.STATE_WAITING_FOR_MISSION
+        nan = float('nan')
+        s.path_error = s.yaw_error = s.eta = s.v_tilde = nan
+        s.gamma = float(self.core.gamma) if self.core is not None else nan
+        s.gamma_dot = float(self.core.gamma_dot) if self.core is not None else nan
+        s.neighbors = [int(j) for j in self.neighbors]
+        s.neighbor_gamma_age = [-1.0 if self.buffers[j].newest is None else
+                                max(0.0, msg.stamp - self.buffers[j].newest.t) for j in self.neighbors]
+        s.neighbor_stale = [False] * len(self.neighbors)
+        s.stale_steps = self.stale_steps
+        s.ignored_gammas = self.ignored_gammas
+        self.pub_status.publish(s)
 
     def _publish_status(self, msg: cdr.StateArrays, res, t: float, stale: list[int]) -> None:
         s = AgentStatus()

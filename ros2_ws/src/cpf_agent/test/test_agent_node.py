@@ -195,6 +195,12 @@ def test_waits_for_mission_then_answers_step0_once(rig):
         sim.spin_for(0.2)
     assert all(sim.cmds[i] == [] for i in IDS)
     assert all(p.poll() is None for p in procs.values())
+    # ... and say so on /uav<i>/status
+    sim.spin_until(lambda: all(0 in sim.status[i] for i in IDS), what='the waiting statuses')
+    for i in IDS:
+        s = sim.status[i][0]
+        assert s.state == AgentStatus.STATE_WAITING_FOR_MISSION and s.uav_id == i
+        assert math.isnan(s.path_error) and math.isnan(s.gamma)
     sim.publish_mission()
     sim.publish_graph('line')
     # like the sim at start-up: republish step 0 every 0.5 s until every UAV has answered

@@ -1,5 +1,6 @@
 # Diagnostics of agent i, published every status_period of sim time (agent parameter, default
-# 0.1 s; 0 = every answered step) and on every step computed with a stale neighbour.
+# 0.1 s; 0 = every answered step) and on every step computed with a stale neighbour; while a
+# state waits for the mission or the graph, STATE_WAITING_FOR_MISSION at most once a second.
 
 uint8 STATE_WAITING_FOR_MISSION = 0
 uint8 STATE_RUNNING = 1
