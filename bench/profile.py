@@ -70,9 +70,9 @@ def categorize(stacks, cats):
     leaves = collections.Counter()
     for frames, c in stacks:
         joined = ';'.join(frames)
-        if frames[-1].startswith('main ('):
-            # the leaf is the spin_once line of main(): time inside the C++ executor (rmw take,
-            # deserialisation, dispatch); its idle waiting is not sampled
+        if frames[-1].startswith('main (') or frames[-1].startswith('spin (') and 'spin.py' in frames[-1]:
+            # the leaf is the spin_once line of main() or of cpf_mission.spin.spin(): time inside
+            # the C++ executor (rmw take, deserialisation, dispatch); idle waiting is not sampled
             out['executor (C++: take, deserialize, dispatch)'] += c
             leaves[frames[-1]] += c
             continue

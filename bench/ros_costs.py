@@ -35,6 +35,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
 
 from cpf_mission import cdr
+from cpf_mission.spin import make_executor, spin
 from cpf_msgs.msg import LoadState, PathParameter, SystemState, UavState
 
 
@@ -126,38 +127,32 @@ def part1(sizes):
     return rows, us, ps
 
 
-def make_executor(kind):
-    if kind == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
-    from rclpy.executors import SingleThreadedExecutor
-    return SingleThreadedExecutor()
-
-
-def sink_main():
-    """A subscriber that only counts: raw SystemState on /cpf_bench/fan (reliable, keep_last 10)."""
+def subscriber_child(name, msg_cls, topic, callback, until=lambda: False):
+    """The body of a subscriber child process: one raw subscription (reliable, keep_last 10) on
+    an EventsExecutor; prints 'ready', then spins until until() or the parent stops it."""
     rclpy.init()
-    node = rclpy.create_node('cpf_bench_sink')
-    node.create_subscription(SystemState, '/cpf_bench/fan', lambda m: None, qos(True), raw=True)
-    from rclpy.experimental import EventsExecutor
-    ex = EventsExecutor()
+    node = rclpy.create_node(name)
+    node.create_subscription(msg_cls, topic, callback, qos(True), raw=True)
+    ex = make_executor('events')
     ex.add_node(node)
     print('ready', flush=True)
     try:
-        while rclpy.ok():
-            ex.spin_once(timeout_sec=0.1)
-    except Exception:
+        spin(ex, until=until, timeout=0.1)
+    except (KeyboardInterrupt, Exception):  # noqa: BLE001 (the parent stops it; exit quietly)
         pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
 
 
+def sink_main():
+    """A subscriber that only counts: raw SystemState on /cpf_bench/fan."""
+    subscriber_child('cpf_bench_sink', SystemState, '/cpf_bench/fan', lambda m: None)
+
+
 def counter_main(count: int):
-    """Subscriber child of receive_cost(): raw PathParameter on /cpf_bench/rx (reliable), decoded
-    with cpf_mission.cdr as an agent does; prints its CPU time per message once `count` arrived."""
-    rclpy.init()
-    node = rclpy.create_node('cpf_bench_rx')
+    """Subscriber child of receive_cost(): raw PathParameter on /cpf_bench/rx, decoded with
+    cpf_mission.cdr as an agent does; prints its CPU time per message once `count` arrived."""
     got = []
     t = {}
 
@@ -166,20 +161,12 @@ def counter_main(count: int):
         if not got:
             t['cpu0'] = time.process_time()
         got.append(1)
-    node.create_subscription(PathParameter, '/cpf_bench/rx', cb, qos(True), raw=True)
-    from rclpy.experimental import EventsExecutor
-    ex = EventsExecutor()
-    ex.add_node(node)
-    print('ready', flush=True)
     deadline = time.monotonic() + 120
-    try:
-        while rclpy.ok() and len(got) < count and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.1)
-        n = len(got) - 1
-        print(f'cpu_us_per_msg {1e6 * (time.process_time() - t["cpu0"]) / max(n, 1):.1f} {n}', flush=True)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    subscriber_child('cpf_bench_rx', PathParameter, '/cpf_bench/rx', cb,
+                     until=lambda: len(got) >= count or time.monotonic() > deadline)
+    n = len(got) - 1
+    cpu = time.process_time() - t['cpu0'] if got else 0.0
+    print(f'cpu_us_per_msg {1e6 * cpu / max(n, 1):.1f} {n}', flush=True)
 
 
 def receive_cost(count=5000, period=0.001):

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_mission import cdr
+from cpf_mission.spin import make_executor, spin
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
 SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
@@ -63,7 +64,7 @@ class Monitor(Node):
     def on_mission(self, msg):
         self.gamma_end = msg.gamma_end
 
-    def on_gamma(self, uid, step, t, gamma):
+    def note_gamma(self, uid, step, t, gamma):
         """gamma [m] of UAV uid at step (sim time t [s])."""
         if not math.isfinite(gamma):
             return
@@ -86,7 +87,7 @@ class Monitor(Node):
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         if t >= SETTLE and math.isfinite(msg.path_error):
             self.worst_path = max(self.worst_path, msg.path_error)
-        self.on_gamma(msg.uav_id, msg.step, t, msg.gamma)
+        self.note_gamma(msg.uav_id, msg.step, t, msg.gamma)
 
     def coord_error(self):
         return self.coord_now
@@ -158,13 +159,10 @@ def main():
     def finish(*_):
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, finish)
-    from rclpy.experimental import EventsExecutor
-    executor = EventsExecutor()
+    executor = make_executor()
     executor.add_node(node)
     try:
-        # EventsExecutor.spin() runs no callbacks with the rclpy 7.1 wheels; spin_once() does
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -25,6 +25,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
+from cpf_mission.spin import make_executor, spin
+
 from .agent_node import AgentNode
 
 
@@ -70,16 +72,12 @@ def main(args=None):
             n.destroy_node()
         rclpy.try_shutdown()
         return 2
-    from rclpy.experimental import EventsExecutor
-    executor = EventsExecutor()
+    executor = make_executor()
     for n in nodes:
         executor.add_node(n)
     nodes[0].get_logger().info(f'{len(nodes)} agents in one process: UAVs {ids}')
     try:
-        # as agent_node.main(): spin_once, since EventsExecutor.spin() runs no callback with the
-        # rclpy 7.1 wheels
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
+        spin(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -20,7 +20,7 @@ import sys
 
 import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from cpf_msgs.msg import CommGraph as CommGraphMsg
@@ -31,6 +31,7 @@ from .graph import CommGraph, GraphError, graph_from_spec
 from .mission_codec import graph_to_msg, mission_to_msg
 from .qos import LATCHED_QOS
 from .scenario import MAX_UAVS, ScenarioError, load_scenario
+from .spin import make_executor, spin
 
 
 _READ_ONLY = ('scenario', 'uav_count', 'graph')
@@ -149,25 +150,14 @@ def main(args=None):
             node.destroy_node()
         rclpy.try_shutdown()
         return 2
-    # The EventsExecutor, spun with spin_once(): with the rclpy 7.1.x wheels its spin() runs no
-    # callback at all (services included: the request is never taken), but spin_once() runs
-    # subscriptions, timers and services. The node takes /clock (use_sim_time) every physics
-    # step, and the wait-set SingleThreadedExecutor spent 0.55 ms of CPU per step on that, a
-    # tenth of the whole lockstep system's CPU (issue 7); the EventsExecutor about a fifth of it.
+    # The EventsExecutor (cpf_mission.spin): its services work under spin_once. The node takes
+    # /clock (use_sim_time) every physics step, which cost 0.55-0.74 ms of CPU per step with the
+    # wait-set SingleThreadedExecutor and 0.15-0.17 ms with this one (issue 7).
     # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor.
-    single = os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single'
-    if single:
-        executor = SingleThreadedExecutor()
-    else:
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor()
+    executor = make_executor('single' if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single' else 'events')
     executor.add_node(node)
     try:
-        if single:
-            executor.spin()
-        else:
-            while rclpy.ok(context=node.context):
-                executor.spin_once(timeout_sec=0.5)
+        spin(executor, node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -81,6 +81,7 @@ from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
 
 from cpf_mission import cdr
 from cpf_mission.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_mission.spin import make_executor, spin
 from cpf_mission.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
@@ -509,19 +510,15 @@ def main(args=None):
         print(f'[cpf sim] invalid settings: {e}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 2
-    from rclpy.experimental import EventsExecutor
-    executor = EventsExecutor()
+    executor = make_executor()
     executor.add_node(node)
     code = 0
     try:
-        # EventsExecutor.spin() does not run callbacks with the rclpy 7.1.x wheels; spin_once() does.
-        while rclpy.ok(context=node.context) and not node.done:
-            executor.spin_once(timeout_sec=0.1)
+        spin(executor, node.context, until=lambda: node.done, timeout=0.1)
         if node.done:
             code = node.exit_code
             t_end = time.monotonic() + LINGER      # let the reliable last state reach everyone
-            while rclpy.ok(context=node.context) and time.monotonic() < t_end:
-                executor.spin_once(timeout_sec=0.05)
+            spin(executor, node.context, until=lambda: time.monotonic() >= t_end, timeout=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
