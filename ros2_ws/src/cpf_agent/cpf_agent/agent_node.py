@@ -50,12 +50,13 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from cpf_mission import cdr
 from cpf_mission.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_mission.spin import make_executor, spin
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
 from .agent_core import AgentCore, NeighborBuffer, NeighborGamma, valid_gamma
@@ -74,10 +75,6 @@ def yaw_of(q) -> float:
     """Yaw of a body->world quaternion (x, y, z, w: geometry_msgs order), ZYX convention."""
     x, y, z, w = (float(c) for c in q)
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def stamp_to_sec(stamp) -> float:
-    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
 def _split_ns(ns: int) -> tuple[int, int]:
@@ -403,7 +400,7 @@ class AgentNode(Node):
         self._publish_gamma(stamp_ns=msg.stamp_ns + int(round(msg.dt * 1e9)))
         if stale or status_due(self.last_status_ns, msg.stamp_ns, self.status_period):
             self.last_status_ns = msg.stamp_ns
-            self._publish_status(msg, res, t, stale)
+            self._publish_status(msg, res, stale)
 
     # ------------------------------------------------------------------ publishing
     def _publish_gamma(self, stamp_ns: int | None = None) -> None:
@@ -415,6 +412,23 @@ class AgentNode(Node):
             (*_split_ns(stamp_ns), self.uav_id, self.own_step, float(self.core.gamma),
              float(self.core.gamma_dot))))
 
+    def _status(self, msg: cdr.StateArrays, state: int, stale: list[int]) -> AgentStatus:
+        """The fields every /uav<i>/status carries: header, ids, state, neighbours (with the age
+        of their newest gamma at the state's time, and their stale flags) and the counters."""
+        s = AgentStatus()
+        s.header.stamp.sec, s.header.stamp.nanosec = _split_ns(msg.stamp_ns)
+        s.header.frame_id = 'ned'
+        s.uav_id = self.uav_id
+        s.step = msg.step
+        s.state = state
+        s.neighbors = [int(j) for j in self.neighbors]
+        s.neighbor_gamma_age = [-1.0 if self.buffers[j].newest is None else
+                                max(0.0, msg.stamp - self.buffers[j].newest.t) for j in self.neighbors]
+        s.neighbor_stale = [j in stale for j in self.neighbors]
+        s.stale_steps = self.stale_steps
+        s.ignored_gammas = self.ignored_gammas
+        return s
+
     def _publish_waiting_status(self, msg: cdr.StateArrays) -> None:
         """STATE_WAITING_FOR_MISSION while a state waits for /cpf/mission or /cpf/comm_graph: at
         most once per second of wall time (the sim republishes step 0 every 0.5 s at start-up).
@@ -423,32 +437,16 @@ class AgentNode(Node):
         if now - self._waiting_status_wall < 1.0:
             return
         self._waiting_status_wall = now
-        s = AgentStatus()
-        s.header.stamp.sec, s.header.stamp.nanosec = _split_ns(msg.stamp_ns)
-        s.header.frame_id = 'ned'
-        s.uav_id = self.uav_id
-        s.step = msg.step
-        s.state = AgentStatus.STATE_WAITING_FOR_MISSION
+        s = self._status(msg, AgentStatus.STATE_WAITING_FOR_MISSION, stale=[])
         nan = float('nan')
         s.path_error = s.yaw_error = s.eta = s.v_tilde = nan
         s.gamma = float(self.core.gamma) if self.core is not None else nan
         s.gamma_dot = float(self.core.gamma_dot) if self.core is not None else nan
-        s.neighbors = [int(j) for j in self.neighbors]
-        s.neighbor_gamma_age = [-1.0 if self.buffers[j].newest is None else
-                                max(0.0, msg.stamp - self.buffers[j].newest.t) for j in self.neighbors]
-        s.neighbor_stale = [False] * len(self.neighbors)
-        s.stale_steps = self.stale_steps
-        s.ignored_gammas = self.ignored_gammas
         self.pub_status.publish(s)
 
-    def _publish_status(self, msg: cdr.StateArrays, res, t: float, stale: list[int]) -> None:
-        s = AgentStatus()
-        s.header.stamp.sec, s.header.stamp.nanosec = _split_ns(msg.stamp_ns)
-        s.header.frame_id = 'ned'
-        s.uav_id = self.uav_id
-        s.step = msg.step
+    def _publish_status(self, msg: cdr.StateArrays, res, stale: list[int]) -> None:
         finished = self.model is not None and res.gamma >= self.model.gamma_end
-        s.state = AgentStatus.STATE_FINISHED if finished else AgentStatus.STATE_RUNNING
+        s = self._status(msg, AgentStatus.STATE_FINISHED if finished else AgentStatus.STATE_RUNNING, stale)
         out = res.output
         s.path_error = float(np.linalg.norm(out.z1))
         s.yaw_error = float(out.z_psi)
@@ -456,15 +454,6 @@ class AgentNode(Node):
         s.gamma_dot = float(res.gamma_dot)
         s.eta = float(out.eta)
         s.v_tilde = float(res.v_tilde)
-        s.neighbors = [int(j) for j in self.neighbors]
-        ages = []
-        for j in self.neighbors:
-            nb = self.buffers[j].newest
-            ages.append(-1.0 if nb is None else max(0.0, t - nb.t))
-        s.neighbor_gamma_age = ages
-        s.neighbor_stale = [j in stale for j in self.neighbors]
-        s.stale_steps = self.stale_steps
-        s.ignored_gammas = self.ignored_gammas
         self.pub_status.publish(s)
 
 
@@ -511,18 +500,10 @@ def main(args=None):
             node.destroy_node()
         rclpy.try_shutdown()
         sys.exit(2)
-    if os.environ.get('CPF_AGENT_EXECUTOR', 'events') == 'single':
-        executor = SingleThreadedExecutor()
-    else:
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor()
+    executor = make_executor(os.environ.get('CPF_AGENT_EXECUTOR', 'events'))
     executor.add_node(node)
     try:
-        # With the rclpy 7.1.x wheels, EventsExecutor.spin() never runs a callback (it holds the
-        # GIL and busy-waits); spin_once() works, including subscriptions created and destroyed
-        # at runtime and steady-clock timers.
-        while rclpy.ok(context=node.context):
-            executor.spin_once(timeout_sec=0.5)
+        spin(executor, node.context)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
