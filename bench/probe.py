@@ -24,47 +24,30 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from cpf_mission import cdr
+from cpf_mission.spin import make_executor, spin
 from cpf_msgs.msg import ForceCommand, SystemState
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
                  durability=DurabilityPolicy.VOLATILE)
 
 
-def parse_header(raw: bytes):
-    """(stamp_ns, offset after header) of a CDR (XCDR1, little or big endian) message that starts
-    with std_msgs/Header; offsets are relative to the 4-byte encapsulation header."""
-    le = raw[1] in (0x01, 0x03)
-    e = '<' if le else '>'
-    sec, nsec, slen = struct.unpack_from(e + 'iII', raw, 4)
-    pos = 16 + slen                      # absolute offset after frame_id (incl. its NUL)
-    return sec * 1_000_000_000 + nsec, pos, e
-
-
-def _align(pos: int, n: int) -> int:
-    rel = pos - 4
-    return pos + ((-rel) % n)
+_STATE = cdr.SystemStateCodec()
 
 
 def parse_state(raw: bytes):
-    """(stamp_ns, step) of a serialised cpf_msgs/SystemState."""
-    stamp, pos, e = parse_header(raw)
-    pos = _align(pos, 8)
-    (step,) = struct.unpack_from(e + 'Q', raw, pos)
-    return stamp, step
+    """(stamp_ns, step) of a serialised cpf_msgs/SystemState (cpf_mission.cdr, fixed offsets)."""
+    return _STATE.peek(raw)
 
 
 def parse_cmd(raw: bytes):
     """(stamp_ns, uav_id, step) of a serialised cpf_msgs/ForceCommand."""
-    stamp, pos, e = parse_header(raw)
-    pos = _align(pos, 4)
-    (uid,) = struct.unpack_from(e + 'I', raw, pos)
-    pos = _align(pos + 4, 8)
-    (step,) = struct.unpack_from(e + 'Q', raw, pos)
-    return stamp, uid, step
+    _, (sec, nsec, uid, step, *_) = cdr.FORCE_COMMAND_CODEC.decode(raw)
+    return cdr.stamp_ns(sec, nsec), uid, step
 
 
 def _ts(info, key):
@@ -91,7 +74,7 @@ class Probe(Node):
         now = time.monotonic_ns()
         try:
             stamp, step = parse_state(raw)
-        except struct.error:
+        except (cdr.CdrError, struct.error):
             self.errors += 1
             return
         self.states.append((now, stamp, step, _ts(info, 'source_timestamp'), _ts(info, 'received_timestamp')))
@@ -102,7 +85,7 @@ class Probe(Node):
         now = time.monotonic_ns()
         try:
             stamp, uid, step = parse_cmd(raw)
-        except struct.error:
+        except (cdr.CdrError, struct.error):
             self.errors += 1
             return
         self.cmds.append((now, stamp, uid, step, _ts(info, 'source_timestamp'), _ts(info, 'received_timestamp')))
@@ -146,16 +129,11 @@ def main():
         stop['flag'] = True
     signal.signal(signal.SIGTERM, finish)
     signal.signal(signal.SIGINT, finish)
-    if a.executor == 'events':
-        from rclpy.experimental import EventsExecutor
-        ex = EventsExecutor()
-    else:
-        ex = SingleThreadedExecutor()
+    ex = make_executor(a.executor)
     ex.add_node(node)
     print('[probe] ready', flush=True)
     try:
-        while not stop['flag'] and rclpy.ok():
-            ex.spin_once(timeout_sec=0.1)
+        spin(ex, until=lambda: stop['flag'], timeout=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
