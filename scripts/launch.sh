@@ -186,15 +186,20 @@ trap stop_all EXIT
 echo "launch.sh: $N UAVs, scenario $CONFIG, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOGDIR"
 mode_args=(-p "realtime:=$REALTIME")
 
-if [[ -n "$RECORD" ]]; then
-    start recorder "$LOGDIR/recorder.log" bash "$ROOT/scripts/record.sh" "$RECORD" --uavs "$N"; RECORD_PID=$LAST_PID
-    # wait until it listens, so that no step is lost (a deadline, not a guess)
+recorder_says() {  # WORD: wait up to 60 s for "[record] WORD" in the recorder's log (0: seen)
+    local k
     for ((k = 0; k < 600; k++)); do
-        grep -q '\[record\] ready' "$LOGDIR/recorder.log" 2>/dev/null && break
+        grep -q "\[record\] $1" "$LOGDIR/recorder.log" 2>/dev/null && return 0
         kill -0 "$RECORD_PID" 2>/dev/null || break
         sleep 0.1
     done
-    if ! grep -q '\[record\] ready' "$LOGDIR/recorder.log" 2>/dev/null; then
+    grep -q "\[record\] $1" "$LOGDIR/recorder.log" 2>/dev/null
+}
+
+if [[ -n "$RECORD" ]]; then
+    start recorder "$LOGDIR/recorder.log" bash "$ROOT/scripts/record.sh" "$RECORD" --uavs "$N"; RECORD_PID=$LAST_PID
+    # wait until it listens, so that no step is lost (a deadline, not a guess)
+    if ! recorder_says ready; then
         echo "launch.sh: the recorder did not come up; see $LOGDIR/recorder.log" >&2
         tail -n 20 "$LOGDIR/recorder.log" >&2
         exit 1
@@ -222,11 +227,7 @@ fi
 if $want_sim && [[ -n "$RECORD" ]] && { $want_mission || [[ ${#agents[@]} -gt 0 ]]; }; then
     # the sim last, once the recorder has discovered the mission's and the agents' publishers:
     # otherwise a slow discovery loses their first messages from the bag (a deadline, not a guess)
-    for ((k = 0; k < 600; k++)); do
-        grep -q '\[record\] matched' "$LOGDIR/recorder.log" 2>/dev/null && break
-        sleep 0.1
-    done
-    grep -q '\[record\] matched' "$LOGDIR/recorder.log" 2>/dev/null || \
+    recorder_says matched || \
         echo "launch.sh: warning: the recorder has not discovered every agent within 60 s; starting the sim anyway" >&2
 fi
 if $want_sim; then
