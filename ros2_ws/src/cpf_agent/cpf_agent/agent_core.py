@@ -72,13 +72,6 @@ def predict_neighbor(nb: NeighborGamma, t: float, horizon: float = MAX_EXTRAPOLA
     return nb.gamma + nb.gamma_dot * lag, nb.gamma_dot
 
 
-def valid_gamma(gamma: Any, gamma_dot: Any) -> bool:
-    try:
-        return math.isfinite(float(gamma)) and math.isfinite(float(gamma_dot))
-    except (TypeError, ValueError):
-        return False
-
-
 class AgentCore:
     """State and per-step logic of one agent.
 
@@ -97,6 +90,10 @@ class AgentCore:
         self.gamma_dot = float(ref_fn(self.gamma).v) if gamma_dot0 is None else float(gamma_dot0)
         if not math.isfinite(self.gamma_dot):
             raise ValueError(f'gamma_dot0 must be finite, got {self.gamma_dot!r}')
+
+    def coast(self, duration: float) -> None:
+        """Dead-reckon gamma over ``duration`` [s] of skipped steps: gamma += gamma_dot * duration."""
+        self.gamma += self.gamma_dot * float(duration)
 
     def step(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any,
              neighbors: Mapping[int, NeighborGamma]) -> StepResult:

@@ -1,42 +1,14 @@
-"""ROS 2 node `/uav<i>/agent`: path following and coordination of UAV i (thin wrapper).
+"""ROS 2 node `/uav<i>/agent`: path following and coordination of UAV i.
 
-All math is in the pure modules (agent_core, controller, coordination); this node converts
-messages, keeps the per-neighbour gamma buffers and follows the LOCKSTEP PROTOCOL of
-docs/architecture.md:
+An I/O wrapper: the control law is cpf_agent.agent_core (AgentCore.step), the lockstep protocol
+(which state to answer, which neighbours' gamma to wait for, timeouts, restarts) is the pure
+state machine cpf_agent.protocol, and the per-step messages are read and written as CDR bytes
+by cpf_mission.cdr. The protocol and the QoS are explained in docs/architecture.md; the
+parameters and topics are listed in cpf_agent/README.md.
 
-* it answers each /cpf/state step once: steps <= the last answered one, and repeats of the
-  pending one, are ignored (a start-up republish of step 0 only makes it republish gamma tagged 0
-  while step 0 is still unanswered);
-* for step k it needs each current neighbour's gamma tagged k. If some are missing it keeps the
-  step pending and returns; the step completes in the gamma callback that brings the last one,
-  or in a one-shot steady-clock timer after `gamma_timeout` (`startup_gamma_timeout` for the
-  first step it answers), which uses the newest gamma it holds and flags those neighbours stale.
-  Nothing sleeps in a callback;
-* it publishes /uav<i>/cmd tagged k (first: the sim waits for it), then /uav<i>/gamma tagged
-  k + 1, then /uav<i>/status
-  (status every `status_period` s of sim time, and on every step with a stale neighbour).
-In realtime mode (SystemState.mode == MODE_REALTIME) it uses the newest gamma without waiting.
-
-The per-step messages (/cpf/state, the neighbours' gamma, its own gamma and cmd) are taken raw
-and published as bytes through cpf_mission.cdr: no rclpy message object is built per step, which
-made the lockstep several times faster (issue 7, bench/profile_notes.md). On the wire they are
-the standard cpf_msgs types. Undecodable bytes are counted and logged like other bad input.
-Before the mission and the graph are known it answers nothing, keeps the newest state pending and
-logs why (throttled); it answers it as soon as both have arrived.
-
-QoS of /uav<i>/gamma (publisher): reliable, transient_local, keep_last 1000.
-* transient_local: a neighbour that subscribes after a graph swap, a restart or a slow discovery
-  gets the latest gammas at once instead of timing out;
-* keep_last 1000 (10 s of steps, as the other streams): that late joiner keeps the newest 10,
-  which hold gamma k and k + 1 (a neighbour can be one step ahead, so both can be needed), and a
-  recorder that falls behind or joins late loses no gamma (with keep_last 2 a bag of a run at 3x
-  real time lost some);
-* every subscriber QoS is compatible with it (best-effort or reliable, volatile or
-  transient_local), so a recorder or monitor can subscribe.
-The agent's own gamma subscriptions are reliable + transient_local with keep_last 10, so that a
-gamma k + 1 arriving before gamma k is taken does not push it out of the reader's queue. A
-publisher to /uav<j>/gamma must be transient_local to reach the agents (a volatile writer does
-not match a transient_local reader).
+Every input it cannot use (an undecodable or foreign state, a bad gamma, a Mission or CommGraph
+that does not validate) is logged with the reason (throttled), counted in /uav<i>/status, and
+changes nothing: the mission and the graph in force stay.
 """
 from __future__ import annotations
 
@@ -44,7 +16,6 @@ import math
 import os
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 import rclpy
@@ -56,10 +27,14 @@ from rclpy.parameter import Parameter
 
 from cpf_mission import cdr
 from cpf_mission.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
-from cpf_mission.spin import make_executor, spin
+from cpf_mission.spin import exit_with_parent, make_executor, spin
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
-from .agent_core import AgentCore, NeighborBuffer, NeighborGamma, valid_gamma
+from cpf_mission.geometry import yaw_from_quaternion
+from cpf_mission.graph import GraphError
+
+from .agent_core import AgentCore
+from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors
 from .mission_model import DDP_WINDOW, MissionModelError, build_mission_model
 
 
@@ -69,12 +44,6 @@ STATUS_PERIOD = 0.1         # [s sim] default period of /uav<i>/status
 
 def gamma_topic(uav_id: int) -> str:
     return f'/uav{uav_id}/gamma'
-
-
-def yaw_of(q) -> float:
-    """Yaw of a body->world quaternion (x, y, z, w: geometry_msgs order), ZYX convention."""
-    x, y, z, w = (float(c) for c in q)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _split_ns(ns: int) -> tuple[int, int]:
@@ -131,17 +100,13 @@ class AgentNode(Node):
 
         self.model = None            # MissionModel
         self.core: AgentCore | None = None
+        self.proto = AgentProtocol(i)
         self.graph_ok = False
-        self.neighbors: list[int] = []
-        self.nb_subs = {}            # j -> Subscription
-        self.buffers: dict[int, NeighborBuffer] = {}
-        self.own_step = 0            # step index the agent's gamma belongs to
-        self.last_answered = -1
-        self.pending: cdr.StateArrays | None = None
+        self.nb_subs = {}            # j -> Subscription of /uav<j>/gamma
         self.last_state: cdr.StateArrays | None = None
-        self.stale_steps = 0
-        self.ignored_gammas = 0
-        self.rejected_states = 0
+        self.rejected_states = 0     # states it could not answer (undecodable, no row for it, ...)
+        self.rejected_missions = 0
+        self.rejected_graphs = 0
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.armed = None
         self.timers_ = {}
@@ -159,9 +124,8 @@ class AgentNode(Node):
         self.timers_[name] = self.create_timer(self.timeouts[name], self._on_timeout, clock=self.wall,
                                                autostart=False)
 
-    def _arm_timeout(self) -> None:
+    def _arm_timeout(self, name: str) -> None:
         self._disarm_timeout()
-        name = 'startup_gamma_timeout' if self.last_answered < 0 else 'gamma_timeout'
         self.armed = name
         self.timers_[name].reset()
 
@@ -192,8 +156,8 @@ class AgentNode(Node):
             if p.name in self.timeouts:
                 self.timeouts[p.name] = float(p.value)
                 self._make_timer(p.name)
-        if self.pending is not None and self.armed is not None:
-            self._arm_timeout()                      # restart the wait with the new timeout
+        if self.armed is not None:
+            self._arm_timeout(self.armed)            # restart the wait with the new timeout
         return SetParametersResult(successful=True, reason='accepted')
 
     # ------------------------------------------------------------------ mission and graph
@@ -202,15 +166,19 @@ class AgentNode(Node):
             model = build_mission_model(msg, self.uav_id,
                                         float(self.get_parameter('reference_window').value))
         except MissionModelError as e:
-            self.get_logger().error(f'mission "{msg.name}" rev {msg.revision} unusable, ignored: {e}')
+            self.rejected_missions += 1
+            self.get_logger().error(
+                f'mission "{msg.name}" rev {msg.revision} rejected, keeping '
+                f'{"the one in force" if self.model else "none"}: {e} ({self.rejected_missions} rejected so far)',
+                throttle_duration_sec=LOG_THROTTLE)
             return
         if model.same_content(self.model):
             return                                   # e.g. a restarted mission node republished it
         self.model = model
-        if self.core is None or self.last_answered < 0:
+        if self.core is None or self.proto.last_answered < 0:
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity,
                                   model.gamma0)
-            self.own_step = 0
+            self.proto.own_step = 0
             self.get_logger().info(f'mission "{msg.name}" rev {msg.revision}: gamma0 = {model.gamma0:.3f} m, '
                                    f'{model.n} UAVs')
             self._publish_gamma()
@@ -218,71 +186,51 @@ class AgentNode(Node):
             # mission content changed while running: new reference and model, continuous gamma
             g, gd = self.core.gamma, self.core.gamma_dot
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity, g, gd)
-            self.get_logger().warn(f'mission changed while running (now "{msg.name}" rev {msg.revision}); '
-                                   f'keeping gamma = {g:.3f} m')
-        self._try_pending()
+            self.get_logger().warning(f'mission changed while running (now "{msg.name}" rev {msg.revision}); '
+                                      f'keeping gamma = {g:.3f} m')
+        self._act(self.proto.set_ready(self.graph_ok))
 
     def _on_graph(self, msg: CommGraph) -> None:
-        ids = [int(x) for x in msg.ids]
-        if len(msg.edges_from) != len(msg.edges_to):
-            self.get_logger().error('comm graph with edges_from/edges_to of different lengths ignored')
+        try:
+            nbrs = graph_neighbors(self.uav_id, msg.ids, msg.edges_from, msg.edges_to,
+                                   self.model.ids if self.model is not None else None)
+        except GraphError as e:
+            self.rejected_graphs += 1
+            self.get_logger().error(
+                f'comm graph "{msg.name}" rev {msg.revision} rejected, keeping '
+                f'{"neighbours " + str(self.proto.neighbors) if self.graph_ok else "none"}: {e} '
+                f'({self.rejected_graphs} rejected so far)', throttle_duration_sec=LOG_THROTTLE)
             return
-        edges = list(zip((int(a) for a in msg.edges_from), (int(b) for b in msg.edges_to)))
-        if self.uav_id not in ids:
-            self.get_logger().error(f'comm graph "{msg.name}" rev {msg.revision} does not contain UAV '
-                                    f'{self.uav_id}; ignored')
-            return
-        nbrs = sorted({b if a == self.uav_id else a for a, b in edges
-                       if (a == self.uav_id) != (b == self.uav_id)})
         self.graph_ok = True
-        if nbrs != self.neighbors:
-            self._set_neighbors(nbrs)
-            self.get_logger().info(f'comm graph "{msg.name}" rev {msg.revision}: neighbours {nbrs}')
-        self._try_pending()
-
-    def _set_neighbors(self, nbrs: list[int]) -> None:
-        """Destroy the subscriptions of former neighbours, then create those of new ones."""
-        for j in [j for j in self.nb_subs if j not in nbrs]:
-            self.destroy_subscription(self.nb_subs.pop(j))
-            self.buffers.pop(j, None)
-        for j in nbrs:
-            if j not in self.nb_subs:
-                self.buffers[j] = NeighborBuffer()
+        if nbrs != self.proto.neighbors:
+            removed, added = self.proto.set_neighbors(nbrs)
+            for j in removed:
+                self.destroy_subscription(self.nb_subs.pop(j))
+            for j in added:
                 self.nb_subs[j] = self.create_subscription(
                     PathParameter, gamma_topic(j), lambda m, j=j: self._on_gamma(j, m), GAMMA_SUB_QOS, raw=True)
-        self.neighbors = list(nbrs)
+            self.get_logger().info(f'comm graph "{msg.name}" rev {msg.revision}: neighbours {nbrs}')
+        self._act(self.proto.set_ready(self.model is not None))
 
-    # ------------------------------------------------------------------ neighbours' gamma
+    # ------------------------------------------------------------------ inputs of the protocol
     def _on_gamma(self, j: int, raw: bytes) -> None:
         """A serialised PathParameter from neighbour j (raw subscription)."""
-        if j not in self.buffers:
-            return                                   # late delivery on a destroyed subscription
         try:
             _, (sec, nsec, uid, step, gamma, gamma_dot) = cdr.PATH_PARAMETER_CODEC.decode(raw)
         except cdr.CdrError as e:
-            self.ignored_gammas += 1
-            self.get_logger().warn(f'ignored gamma on {gamma_topic(j)}: {e}; {self.ignored_gammas} ignored so far',
-                                   throttle_duration_sec=LOG_THROTTLE)
+            if j in self.nb_subs:
+                self.proto.ignored_gammas += 1
+                self.get_logger().warning(f'ignored gamma on {gamma_topic(j)}: {e}; '
+                                          f'{self.proto.ignored_gammas} ignored so far',
+                                          throttle_duration_sec=LOG_THROTTLE)
             return
-        if uid != j or not valid_gamma(gamma, gamma_dot):
-            self.ignored_gammas += 1
-            self.get_logger().warn(
-                f'ignored gamma on {gamma_topic(j)} (uav_id {uid}, gamma {gamma}, '
-                f'gamma_dot {gamma_dot}); {self.ignored_gammas} ignored so far',
-                throttle_duration_sec=LOG_THROTTLE)
-            return
-        self.buffers[j].add(NeighborGamma(gamma, gamma_dot, sec + 1e-9 * nsec, step))
-        if self._ready() and not self._missing(self.pending.step):
-            self._complete(self.pending, stale=[])
+        reason, decision = self.proto.offer_gamma(j, uid, step, gamma, gamma_dot, sec + 1e-9 * nsec)
+        if reason:
+            self.get_logger().warning(f'ignored gamma on {gamma_topic(j)} (step {step}): {reason}; '
+                                      f'{self.proto.ignored_gammas} ignored so far',
+                                      throttle_duration_sec=LOG_THROTTLE)
+        self._act(decision)
 
-    def _ready(self) -> bool:
-        """A step is pending and only waits for neighbours' gamma (mission and graph are known)."""
-        return self.pending is not None and self.core is not None and self.graph_ok
-
-    def _missing(self, step: int) -> list[int]:
-        return [j for j in self.neighbors if step not in self.buffers[j].by_step]
-
-    # ------------------------------------------------------------------ state steps
     def _on_state_raw(self, raw: bytes) -> None:
         """A serialised SystemState (raw subscription): decoded by cpf_mission.cdr."""
         try:
@@ -291,35 +239,29 @@ class AgentNode(Node):
             self.rejected_states += 1
             self.get_logger().error(f'undecodable /cpf/state ignored: {e}', throttle_duration_sec=LOG_THROTTLE)
             return
-        self._on_state(msg)
-
-    def _on_state(self, msg: cdr.StateArrays) -> None:
-        k = msg.step
-        if k == 0 and self.own_step == 0 and self.pending is not None:
-            self._publish_gamma()                    # start-up republish of step 0: gamma tagged 0 again
-        if k <= self.last_answered:
-            return                                   # answered already (or older)
-        if self.pending is not None and k <= self.pending.step:
-            return                                   # the same step again while it is pending
         problem = self._check_state(msg)
         if problem:
-            self.rejected_states += 1
-            self.get_logger().error(f'step {k} not answered: {problem}', throttle_duration_sec=LOG_THROTTLE)
+            if msg.step > self.proto.last_answered:
+                self.rejected_states += 1
+                self.get_logger().error(f'step {msg.step} not answered: {problem}',
+                                        throttle_duration_sec=LOG_THROTTLE)
             return
-        if self.pending is not None and self.core is not None and self.graph_ok:
-            self.get_logger().warn(f'step {self.pending.step} superseded by step {k} before it was answered')
-        self._disarm_timeout()
-        self.pending = None
         self.last_state = msg
-        if self.core is None or not self.graph_ok:
-            what = ' and '.join(w for w, ok in (('/cpf/mission', self.core is not None),
-                                                ('/cpf/comm_graph', self.graph_ok)) if not ok)
-            self.get_logger().info(f'step {k} not answered yet: waiting for {what}',
-                                   throttle_duration_sec=LOG_THROTTLE)
-            self.pending = msg                       # answered as soon as both have arrived
-            self._publish_waiting_status(msg)
+        self._act(self.proto.offer_state(msg))
+
+    def _on_timeout(self) -> None:
+        name = self.armed
+        self._disarm_timeout()
+        if name is None:
             return
-        self._begin(msg)
+        pending = self.proto.pending
+        decision = self.proto.timeout()
+        if decision.action == ANSWER:
+            self.get_logger().warning(
+                f'step {pending.step}: no gamma tagged {pending.step} from {list(decision.stale)} within '
+                f'{self.timeouts[name]:.3f} s ({name}); using the newest held (stale), and not waiting '
+                f'for them again until they are heard', throttle_duration_sec=LOG_THROTTLE)
+        self._act(decision)
 
     def _check_state(self, msg: cdr.StateArrays) -> str:
         if msg.index_of(self.uav_id) < 0:
@@ -328,72 +270,47 @@ class AgentNode(Node):
             return f'/cpf/state has a bad dt ({msg.dt})'
         return ''
 
-    def _try_pending(self) -> None:
-        if self._ready():
-            msg, self.pending = self.pending, None
-            self._begin(msg)
-
-    def _begin(self, msg: cdr.StateArrays) -> None:
-        k = msg.step
-        if k != self.own_step:
-            # first state seen is not step 0 (late start), or steps were skipped: dead-reckon gamma
-            gap = k - self.own_step
-            if self.last_answered >= 0 and gap > 0 and math.isfinite(msg.dt) and msg.dt > 0:
-                self.core.gamma += self.core.gamma_dot * gap * msg.dt
-            self.get_logger().warn(f'own gamma was at step {self.own_step}, state is step {k}: re-tagged')
-            self.own_step = k
+    # ------------------------------------------------------------------ what the protocol decided
+    def _act(self, d: Decision) -> None:
+        if d.superseded >= 0:
+            self.get_logger().warning(f'step {d.superseded} superseded by step {d.state.step} before it was answered')
+        if d.action == WAIT_MISSION:
+            self._disarm_timeout()
+            what = ' and '.join(w for w, ok in (('/cpf/mission', self.model is not None),
+                                                ('/cpf/comm_graph', self.graph_ok)) if not ok)
+            self.get_logger().info(f'step {d.state.step} not answered yet: waiting for {what}',
+                                   throttle_duration_sec=LOG_THROTTLE)
+            self._publish_waiting_status(d.state)
+        if d.retagged_from >= 0:
+            gap = d.state.step - d.retagged_from
+            if self.proto.last_answered >= 0 and gap > 0:
+                self.core.coast(gap * d.state.dt)   # steps were skipped: dead-reckon gamma
+            self.get_logger().warning(f'own gamma was at step {d.retagged_from}, state is step '
+                                      f'{d.state.step}: re-tagged')
+        if d.republish:
             self._publish_gamma()
-        elif k == 0:
-            self._publish_gamma()                    # gamma tagged 0 again for late subscribers
-        if msg.mode == SystemState.MODE_REALTIME:
-            self._complete(msg, stale=[j for j in self.neighbors if self.buffers[j].newest is None])
-            return
-        if not self._missing(k):
-            self._complete(msg, stale=[])
-            return
-        self.pending = msg
-        self._arm_timeout()
+        if d.action == WAIT:
+            self._arm_timeout(d.timeout)
+        elif d.action == ANSWER:
+            self._disarm_timeout()
+            self._answer(d.state, d.stale)
 
-    def _on_timeout(self) -> None:
-        name = self.armed
-        self._disarm_timeout()
-        if self.pending is None or name is None:
-            return
-        msg = self.pending
-        missing = self._missing(msg.step)
-        self.get_logger().warn(f'step {msg.step}: no gamma tagged {msg.step} from {missing} within '
-                               f'{self.timeouts[name]:.3f} s ({name}); using the newest held (stale)',
-                               throttle_duration_sec=LOG_THROTTLE)
-        self._complete(msg, stale=missing)
-
-    def _complete(self, msg: cdr.StateArrays, stale: list[int]) -> None:
-        self._disarm_timeout()
-        self.pending = None
+    def _answer(self, msg: cdr.StateArrays, stale) -> None:
         k = msg.step
-        t = msg.stamp
-        realtime = msg.mode == SystemState.MODE_REALTIME
-        me = msg.index_of(self.uav_id)                # checked in _on_state
-        nbs = {}
-        for j in self.neighbors:
-            buf = self.buffers[j]
-            if realtime:
-                nb = buf.newest
-            elif k in buf.by_step:
-                nb = replace(buf.by_step[k], t=t)    # the value at step k by definition: no extrapolation
-            else:
-                nb = buf.best_for(k)
-            if nb is not None:
-                nbs[j] = nb
+        rejoin = self.proto.rejoin_gamma(msg)
+        if rejoin is not None:
+            self.core.gamma, self.core.gamma_dot = rejoin
+            self.get_logger().info(f'joining a run in progress at step {k}: gamma = {rejoin[0]:.3f} m, '
+                                   f'gamma_dot = {rejoin[1]:.3f} m/s (the neighbours\' mean)')
+        me = msg.index_of(self.uav_id)                # checked in _on_state_raw
         try:
-            res = self.core.step(t, msg.dt, msg.p[me], msg.v[me], yaw_of(msg.q[me]), msg.cable_force[me], nbs)
+            res = self.core.step(msg.stamp, msg.dt, msg.p[me], msg.v[me], yaw_from_quaternion(msg.q[me]),
+                                 msg.cable_force[me], self.proto.neighbor_gammas(msg))
         except ValueError as e:
             self.rejected_states += 1
             self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)
             return
-        self.last_answered = k
-        self.own_step = k + 1
-        if stale:
-            self.stale_steps += 1
+        self.proto.answered(k, stale)
         fx, fy, fz = (float(x) for x in res.output.force)
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
             (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, float(res.output.yaw_rate))))
@@ -409,10 +326,10 @@ class AgentNode(Node):
         if stamp_ns is None:
             stamp_ns = self.last_state.stamp_ns if self.last_state is not None else 0
         self.pub_gamma.publish(cdr.PATH_PARAMETER_CODEC.encode(
-            (*_split_ns(stamp_ns), self.uav_id, self.own_step, float(self.core.gamma),
+            (*_split_ns(stamp_ns), self.uav_id, self.proto.own_step, float(self.core.gamma),
              float(self.core.gamma_dot))))
 
-    def _status(self, msg: cdr.StateArrays, state: int, stale: list[int]) -> AgentStatus:
+    def _status(self, msg: cdr.StateArrays, state: int, stale) -> AgentStatus:
         """The fields every /uav<i>/status carries: header, ids, state, neighbours (with the age
         of their newest gamma at the state's time, and their stale flags) and the counters."""
         s = AgentStatus()
@@ -421,12 +338,16 @@ class AgentNode(Node):
         s.uav_id = self.uav_id
         s.step = msg.step
         s.state = state
-        s.neighbors = [int(j) for j in self.neighbors]
-        s.neighbor_gamma_age = [-1.0 if self.buffers[j].newest is None else
-                                max(0.0, msg.stamp - self.buffers[j].newest.t) for j in self.neighbors]
-        s.neighbor_stale = [j in stale for j in self.neighbors]
-        s.stale_steps = self.stale_steps
-        s.ignored_gammas = self.ignored_gammas
+        nbrs = self.proto.neighbors
+        s.neighbors = [int(j) for j in nbrs]
+        newest = [self.proto.buffers[j].newest for j in nbrs]
+        s.neighbor_gamma_age = [-1.0 if nb is None else max(0.0, msg.stamp - nb.t) for nb in newest]
+        s.neighbor_stale = [j in stale for j in nbrs]
+        s.stale_steps = _u32(self.proto.stale_steps)
+        s.ignored_gammas = _u32(self.proto.ignored_gammas)
+        s.rejected_missions = _u32(self.rejected_missions)
+        s.rejected_graphs = _u32(self.rejected_graphs)
+        s.rejected_states = _u32(self.rejected_states)
         return s
 
     def _publish_waiting_status(self, msg: cdr.StateArrays) -> None:
@@ -437,14 +358,14 @@ class AgentNode(Node):
         if now - self._waiting_status_wall < 1.0:
             return
         self._waiting_status_wall = now
-        s = self._status(msg, AgentStatus.STATE_WAITING_FOR_MISSION, stale=[])
+        s = self._status(msg, AgentStatus.STATE_WAITING_FOR_MISSION, stale=())
         nan = float('nan')
         s.path_error = s.yaw_error = s.eta = s.v_tilde = nan
         s.gamma = float(self.core.gamma) if self.core is not None else nan
         s.gamma_dot = float(self.core.gamma_dot) if self.core is not None else nan
         self.pub_status.publish(s)
 
-    def _publish_status(self, msg: cdr.StateArrays, res, stale: list[int]) -> None:
+    def _publish_status(self, msg: cdr.StateArrays, res, stale) -> None:
         finished = self.model is not None and res.gamma >= self.model.gamma_end
         s = self._status(msg, AgentStatus.STATE_FINISHED if finished else AgentStatus.STATE_RUNNING, stale)
         out = res.output
@@ -455,6 +376,10 @@ class AgentNode(Node):
         s.eta = float(out.eta)
         s.v_tilde = float(res.v_tilde)
         self.pub_status.publish(s)
+
+
+def _u32(n: int) -> int:
+    return min(int(n), 2 ** 32 - 1)
 
 
 def status_due(last_ns: int | None, now_ns: int, period: float) -> bool:
@@ -483,6 +408,7 @@ def uav_id_from_argv(argv) -> int | None:
 
 
 def main(args=None):
+    exit_with_parent()
     argv = sys.argv if args is None else args
     rclpy.init(args=args)
     node = None

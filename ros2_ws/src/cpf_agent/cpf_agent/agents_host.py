@@ -25,7 +25,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from cpf_mission.spin import make_executor, spin
+from cpf_mission.spin import exit_with_parent, make_executor, spin
 
 from .agent_node import AgentNode
 
@@ -51,6 +51,7 @@ def parse_ids(text: str) -> list[int]:
 
 
 def main(args=None):
+    exit_with_parent()
     argv = list(sys.argv if args is None else args)
     ros_at = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     ap = argparse.ArgumentParser(prog='agents', description=__doc__.splitlines()[0])

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from cpf_agent.agent_core import (GAMMA_HISTORY, MAX_EXTRAPOLATION, AgentCore, NeighborBuffer,
-                                  NeighborGamma, predict_neighbor, valid_gamma)
+                                  NeighborGamma, predict_neighbor)
 from cpf_agent.controller import Gains
 
 from agent_refs import circle_ref
@@ -32,12 +32,6 @@ def test_predict_neighbor(t, expected):
     g, gd = predict_neighbor(NeighborGamma(2.0, 3.0, 1.0, 100), t)
     assert g == pytest.approx(expected)
     assert gd == 3.0
-
-
-@pytest.mark.parametrize('g, gd, ok', [(1.0, 2.0, True), (math.nan, 1.0, False), (1.0, math.inf, False),
-                                       ('x', 1.0, False), (None, 1.0, False)])
-def test_valid_gamma(g, gd, ok):
-    assert valid_gamma(g, gd) is ok
 
 
 def test_step_advances_gamma_and_matches_the_controller():

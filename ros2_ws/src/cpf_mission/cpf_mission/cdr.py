@@ -171,6 +171,7 @@ def stamp_ns(sec: int, nanosec: int) -> int:
 UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 22 doubles
 UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated
 LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.')]
+MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
 COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands']
 
 
@@ -209,6 +210,11 @@ class StateArrays:
     def stamp(self) -> float:
         """header.stamp [s]."""
         return self.stamp_ns * 1e-9
+
+    @property
+    def realtime(self) -> bool:
+        """mode == SystemState.MODE_REALTIME (1); else lockstep (0)."""
+        return self.mode == MODE_REALTIME
 
     def index_of(self, uav_id: int) -> int:
         """Row of UAV uav_id, or -1."""

@@ -31,7 +31,7 @@ from .graph import CommGraph, GraphError, graph_from_spec
 from .mission_codec import graph_to_msg, mission_to_msg
 from .qos import LATCHED_QOS
 from .scenario import MAX_UAVS, ScenarioError, load_scenario
-from .spin import make_executor, spin
+from .spin import exit_with_parent, make_executor, spin
 
 
 _READ_ONLY = ('scenario', 'uav_count', 'graph')
@@ -140,6 +140,7 @@ class MissionNode(Node):
 
 
 def main(args=None):
+    exit_with_parent()
     rclpy.init(args=args)
     node = None
     try:

@@ -28,3 +28,46 @@ def spin(executor: Executor, context=None, until: Callable[[], bool] = lambda: F
     ExternalShutdownException reach the caller, whose main() handles them."""
     while rclpy.ok(context=context) and not until():
         executor.spin_once(timeout_sec=timeout)
+
+
+PARENT_PID_ENV = 'CPF_PARENT_PID'
+
+
+def exit_with_parent() -> bool:
+    """Exit (SIGTERM to this process) when the process named by $CPF_PARENT_PID dies.
+
+    launch.sh sets CPF_PARENT_PID to its own pid before it starts the nodes, each in a session of
+    its own, so that no node outlives it, even when it is killed with SIGKILL. On Linux this is
+    prctl(PR_SET_PDEATHSIG, SIGTERM); elsewhere a daemon thread polls the parent pid. rclpy's
+    SIGTERM handler then shuts the node down as Ctrl-C would. Without the variable it does nothing
+    (a node started by hand or by `ros2 run` lives as before). Returns whether it is armed."""
+    import os
+    import signal
+    value = os.environ.get(PARENT_PID_ENV, '')
+    try:
+        parent = int(value)
+    except ValueError:
+        return False
+    if parent <= 1:
+        return False
+    armed = False
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        armed = libc.prctl(1, int(signal.SIGTERM), 0, 0, 0) == 0      # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        armed = False
+    if os.getppid() != parent:
+        # the parent died before the death signal was armed (or this process is not its child)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return True
+    if not armed:
+        import threading
+        import time
+
+        def watch():
+            while os.getppid() == parent:
+                time.sleep(0.5)
+            os.kill(os.getpid(), signal.SIGTERM)
+        threading.Thread(target=watch, name='exit_with_parent', daemon=True).start()
+    return True

@@ -22,4 +22,7 @@ uint32[] neighbors                         # ids of the neighbours in the graph 
 float64[] neighbor_gamma_age               # age of each neighbour's last gamma [s, sim time]; -1 if never heard
 bool[] neighbor_stale                      # true if that neighbour's gamma for this step timed out
 uint32 stale_steps                         # steps computed with at least one stale neighbour [count]
-uint32 ignored_gammas                      # malformed/NaN/foreign gammas ignored [count]
+uint32 ignored_gammas                      # gammas ignored: undecodable, NaN/inf, wrong sender id, implausible value, future step [count]
+uint32 rejected_missions                   # /cpf/mission messages rejected (the mission in force is kept) [count]
+uint32 rejected_graphs                     # /cpf/comm_graph messages rejected (the graph in force is kept) [count]
+uint32 rejected_states                     # /cpf/state messages it could not answer (undecodable, no row for it, bad dt, non-finite) [count]

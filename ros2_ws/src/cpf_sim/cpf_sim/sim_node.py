@@ -81,7 +81,8 @@ from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
 
 from cpf_mission import cdr
 from cpf_mission.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
-from cpf_mission.spin import make_executor, spin
+from cpf_mission.spin import exit_with_parent, make_executor, spin
+from cpf_mission.throttle import Throttle
 from cpf_mission.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
@@ -178,8 +179,7 @@ class SimNode(Node):
         self.started = False
         self.done = False
         self.exit_code = 0
-        self._log_last = {}
-        self._log_count = collections.Counter()
+        self.throttle = Throttle(LOG_THROTTLE)
         self.trail = collections.deque(maxlen=TRAIL_LENGTH)
         self._trail_every = max(1, int(round(TRAIL_PERIOD / P.dt)))
         self._marker_last = -math.inf
@@ -264,16 +264,16 @@ class SimNode(Node):
         return SetParametersResult(successful=True, reason='accepted')
 
     # ------------------------------------------------------------------ logging
-    def _log_throttled(self, key, text, level='warning'):
-        """At most one line per LOG_THROTTLE s per key, with the number of suppressed ones."""
-        now = time.monotonic()
-        self._log_count[key] += 1
-        if now - self._log_last.get(key, -math.inf) >= LOG_THROTTLE:
-            extra = self._log_count[key] - 1
-            more = f' (+{extra} more since the last report)' if extra > 0 else ''
-            getattr(self.get_logger(), level)(text + more)
-            self._log_last[key] = now
-            self._log_count[key] = 0
+    # One severity per call site (rclpy's rule); cpf_mission.throttle decides what to log.
+    def _warn_throttled(self, key, text):
+        line = self.throttle(key, text)
+        if line:
+            self.get_logger().warning(line)
+
+    def _info_throttled(self, key, text):
+        line = self.throttle(key, text)
+        if line:
+            self.get_logger().info(line)
 
     # ------------------------------------------------------------------ commands
     def _on_cmd(self, raw: bytes, topic_id: int):
@@ -284,24 +284,23 @@ class SimNode(Node):
             _, (_, _, uid, step, fx, fy, fz, yaw_rate) = cdr.FORCE_COMMAND_CODEC.decode(raw)
         except cdr.CdrError as e:
             self.gate.reject('malformed')
-            self._log_throttled(('reject', 'malformed'), f'rejected command on /uav{topic_id}/cmd: {e}')
+            self._warn_throttled(('reject', 'malformed'), f'rejected command on /uav{topic_id}/cmd: {e}')
             return
         if uid != topic_id:
             reason = 'unknown uav_id' if not 1 <= uid <= self.n else 'uav_id mismatch'
             self.gate.reject(reason)
-            self._log_throttled(('reject', reason),
+            self._warn_throttled(('reject', reason),
                                 f'rejected command on /uav{topic_id}/cmd (uav_id {uid}, step {step}): {reason}')
             return
         v = self.gate.offer(uid, step, (fx, fy, fz), yaw_rate)
         if not v.accepted:
-            self._log_throttled(('reject', v.reason),
+            self._warn_throttled(('reject', v.reason),
                                 f'rejected command of UAV {uid} for step {step} (waiting for step '
                                 f'{self.gate.expected_step}): {v.reason}')
             return
         if v.saturated:
-            self._log_throttled(('saturated', uid), f'command of UAV {uid} saturated (thrust, yaw-rate or tilt '
-                                                    f'limit): {fx:.3g}, {fy:.3g}, {fz:.3g} N, r {yaw_rate:.3g}',
-                                level='info')
+            self._info_throttled(('saturated', uid), f'command of UAV {uid} saturated (thrust, yaw-rate or tilt '
+                                                     f'limit): {fx:.3g}, {fy:.3g}, {fz:.3g} N, r {yaw_rate:.3g}')
         if not self.started:
             if self.gate.all_ever() and self._subscribers_ready():
                 self._start()
@@ -350,9 +349,8 @@ class SimNode(Node):
             self.done = True
             return
         for (t, i, taut) in self.info.transitions:
-            self._log_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
-                                             f't = {t:.4f} s (transitions so far: {self.state.slack_transitions})',
-                                level='info')
+            self._info_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
+                                              f't = {t:.4f} s (transitions so far: {self.state.slack_transitions})')
         gate.advance(self.state.step)
         self._publish()
         if self.end_step and self.state.step >= self.end_step:
@@ -494,6 +492,7 @@ class SimNode(Node):
 
 
 def main(args=None):
+    exit_with_parent()
     rclpy.init(args=args)
     node = None
     try:

@@ -1,0 +1,244 @@
+"""The agent's side of the lockstep protocol, as a pure state machine (no rclpy, no DDS).
+
+The protocol is described in docs/architecture.md ("Lockstep protocol"). This module decides,
+for every input the node receives, what the node must do; the node (agent_node.py) only
+decodes messages, calls these methods, runs the one-shot timer they ask for, computes the
+command with AgentCore and publishes. So every case (a missing neighbour, a late gamma, a
+superseded step, a timeout, a restart) is testable in one process.
+
+Inputs and what they return:
+
+* ``offer_state(state)`` -> :class:`Decision`: ``IGNORE`` (answered already, or the pending step
+  again), ``WAIT_MISSION`` (kept pending until the mission and the graph are known), ``WAIT``
+  (kept pending: arm the timer ``timeout``), or ``ANSWER`` (compute now, ``stale`` lists the
+  neighbours whose gamma for the step is missing). ``republish`` asks the node to publish its
+  gamma again (start-up republish of step 0, or a re-tag after a gap).
+* ``offer_gamma(j, uid, step, gamma, gamma_dot, t)`` -> ``(reason, decision)``: reason '' if the
+  gamma was taken, else why it was ignored (counted in ``ignored_gammas``); decision ANSWER if
+  it completed the pending step.
+* ``timeout()`` -> ANSWER with the missing neighbours stale. Those neighbours are then *silent*:
+  they are not waited for again until a gamma of theirs arrives, so a dead agent costs its
+  neighbours one timeout, not one per step; it stays flagged stale on every step it misses.
+* ``answered(step)``: the node computed and published the command of ``step``.
+
+A gamma is ignored (and counted) if it is not finite, names another sender than the topic's,
+has an implausible value (|gamma| > GAMMA_LIMIT or |gamma_dot| > GAMMA_DOT_LIMIT), or is tagged
+a step that cannot exist yet (more than ``future_margin`` steps after the newest state seen).
+A gamma of an older step is harmless (a late joiner's transient_local history) and is kept.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from cpf_mission.graph import CommGraph, GraphError
+
+from .agent_core import NeighborBuffer, NeighborGamma, predict_neighbor
+
+GAMMA_LIMIT = 1e6          # [m] |gamma| beyond this is no path parameter of any mission
+GAMMA_DOT_LIMIT = 1e3      # [m/s]
+FUTURE_MARGIN_LOCKSTEP = 2  # [steps] a neighbour's gamma k+1 may arrive before state k
+FUTURE_MARGIN_REALTIME = 10
+
+IGNORE = 'ignore'
+WAIT_MISSION = 'wait_mission'
+WAIT = 'wait'
+ANSWER = 'answer'
+
+
+@dataclass(frozen=True)
+class Decision:
+    action: str                      # IGNORE, WAIT_MISSION, WAIT or ANSWER
+    state: Any = None                # the state to answer (ANSWER) or kept pending
+    stale: tuple = ()                # ANSWER: neighbours whose gamma for the step is missing
+    timeout: str = ''                # WAIT: 'startup_gamma_timeout' or 'gamma_timeout'
+    republish: bool = False          # publish the own gamma (tagged own_step) now
+    superseded: int = -1             # a pending step that this state replaced, else -1
+    retagged_from: int = -1          # own_step before a re-tag (late start or skipped steps)
+
+
+@dataclass
+class AgentProtocol:
+    """Bookkeeping of one agent. ``state`` objects need ``step`` (int), ``stamp`` [s] and
+    ``realtime`` (bool), as cpf_mission.cdr.StateArrays has."""
+
+    uav_id: int
+    last_answered: int = -1          # newest step answered
+    own_step: int = 0                # step the agent's own gamma belongs to
+    newest_state: int = -1           # newest state step seen (for the future-step check)
+    pending: Any = None
+    ready: bool = False              # mission and graph known
+    neighbors: list = field(default_factory=list)
+    buffers: dict = field(default_factory=dict)
+    silent: set = field(default_factory=set)
+    ignored_gammas: int = 0
+    stale_steps: int = 0
+    waiting_for_gamma: bool = False  # the pending state waits for neighbours' gamma (timer armed)
+    realtime: bool = False           # mode of the newest state begun
+
+    # ------------------------------------------------------------------ configuration
+    def set_ready(self, ready: bool) -> Decision:
+        """Mission and graph known (or not); answers a state kept pending meanwhile."""
+        self.ready = bool(ready)
+        if self.ready and self.pending is not None:
+            state, self.pending = self.pending, None
+            self.waiting_for_gamma = False
+            return self._begin(state)
+        return Decision(IGNORE)
+
+    def set_neighbors(self, nbrs) -> tuple[list, list]:
+        """The graph's neighbours of this agent; returns (removed, added) for the subscriptions."""
+        nbrs = sorted(int(j) for j in nbrs)
+        removed = [j for j in self.neighbors if j not in nbrs]
+        added = [j for j in nbrs if j not in self.neighbors]
+        for j in removed:
+            self.buffers.pop(j, None)
+            self.silent.discard(j)
+        for j in added:
+            self.buffers[j] = NeighborBuffer()
+        self.neighbors = nbrs
+        return removed, added
+
+    # ------------------------------------------------------------------ inputs
+    def offer_state(self, state) -> Decision:
+        k = int(state.step)
+        self.newest_state = max(self.newest_state, k)
+        republish = k == 0 and self.own_step == 0 and self.pending is not None
+        if k <= self.last_answered:
+            return Decision(IGNORE, republish=republish)
+        if self.pending is not None and k <= self.pending.step:
+            return Decision(IGNORE, republish=republish)
+        superseded = self.pending.step if (self.pending is not None and self.ready) else -1
+        self.pending = None
+        self.waiting_for_gamma = False
+        if not self.ready:
+            self.pending = state
+            return Decision(WAIT_MISSION, state=state, superseded=superseded)
+        d = self._begin(state)
+        return replace(d, superseded=superseded) if superseded >= 0 else d
+
+    def offer_gamma(self, j: int, uid: int, step: int, gamma: float, gamma_dot: float,
+                    t: float) -> tuple[str, Decision]:
+        if j not in self.buffers:
+            return '', Decision(IGNORE)          # a late delivery on a dropped subscription
+        reason = self.check_gamma(j, uid, step, gamma, gamma_dot)
+        if reason:
+            self.ignored_gammas += 1
+            return reason, Decision(IGNORE)
+        self.buffers[j].add(NeighborGamma(float(gamma), float(gamma_dot), float(t), int(step)))
+        self.silent.discard(j)
+        if self.pending is not None and self.ready and self.waiting_for_gamma \
+                and not self.missing(self.pending.step):
+            return '', self._answer(self.pending, self.lacking(self.pending.step))
+        return '', Decision(IGNORE)
+
+    def timeout(self) -> Decision:
+        if self.pending is None or not self.waiting_for_gamma:
+            return Decision(IGNORE)
+        self.silent.update(self.missing(self.pending.step))
+        return self._answer(self.pending, self.lacking(self.pending.step))
+
+    def answered(self, step: int, stale) -> None:
+        self.last_answered = int(step)
+        self.own_step = int(step) + 1
+        if stale:
+            self.stale_steps += 1
+
+    # ------------------------------------------------------------------ queries
+    def check_gamma(self, j: int, uid: int, step: int, gamma: float, gamma_dot: float) -> str:
+        """Why a gamma from neighbour j's topic cannot be used ('' if it can)."""
+        if uid != j:
+            return f'sender uav_id {uid} on the topic of UAV {j}'
+        try:
+            g, gd = float(gamma), float(gamma_dot)
+        except (TypeError, ValueError):
+            return 'not a number'
+        if not (math.isfinite(g) and math.isfinite(gd)):
+            return f'non-finite gamma {g} or gamma_dot {gd}'
+        if abs(g) > GAMMA_LIMIT or abs(gd) > GAMMA_DOT_LIMIT:
+            return f'implausible gamma {g:.6g} m or gamma_dot {gd:.6g} m/s'
+        if self.newest_state >= 0:
+            margin = FUTURE_MARGIN_REALTIME if self.realtime else FUTURE_MARGIN_LOCKSTEP
+            if step > self.newest_state + margin:
+                return f'step {step} cannot exist yet (newest state: step {self.newest_state})'
+        return ''
+
+    def missing(self, step: int) -> list:
+        """Neighbours (not silent) whose gamma tagged ``step`` has not arrived."""
+        return [j for j in self.neighbors if j not in self.silent and step not in self.buffers[j].by_step]
+
+    def lacking(self, step: int) -> tuple:
+        """Neighbours, silent ones included, whose gamma tagged ``step`` is not held: their newest
+        gamma stands in for it, and they are flagged stale for the step."""
+        return tuple(j for j in self.neighbors if step not in self.buffers[j].by_step)
+
+    def neighbor_gammas(self, state) -> dict:
+        """The neighbours' gamma used to answer ``state``: in lockstep the one tagged its step
+        (the value at that step by definition, re-timed to it), else the newest one held at or
+        before it; in realtime the newest."""
+        k, t = int(state.step), float(state.stamp)
+        out = {}
+        for j in self.neighbors:
+            buf = self.buffers[j]
+            if state.realtime:
+                nb = buf.newest
+            elif k in buf.by_step:
+                nb = replace(buf.by_step[k], t=t)
+            else:
+                nb = buf.best_for(k)
+            if nb is not None:
+                out[j] = nb
+        return out
+
+    def rejoin_gamma(self, state) -> tuple[float, float] | None:
+        """For an agent that (re)starts in the middle of a run (its first answered state is not
+        step 0): the mean of its neighbours' gamma and gamma_dot predicted to the state's time,
+        so that it joins the team where the team is instead of pulling it back to gamma0.
+        None if it holds no neighbour gamma, or the run is at its start."""
+        if self.last_answered >= 0 or int(state.step) == 0:
+            return None
+        nbs = [b.newest for b in self.buffers.values() if b.newest is not None]
+        if not nbs:
+            return None
+        pred = [predict_neighbor(nb, float(state.stamp)) for nb in nbs]
+        return sum(g for g, _ in pred) / len(pred), sum(gd for _, gd in pred) / len(pred)
+
+    # ------------------------------------------------------------------ internals
+    def _begin(self, state) -> Decision:
+        k = int(state.step)
+        self.realtime = bool(state.realtime)
+        retagged_from = -1
+        if k != self.own_step:
+            retagged_from = self.own_step
+            self.own_step = k
+        republish = retagged_from >= 0 or k == 0
+        if state.realtime:
+            stale = tuple(j for j in self.neighbors if self.buffers[j].newest is None)
+            return replace(self._answer(state, stale), republish=republish, retagged_from=retagged_from)
+        if not self.missing(k):
+            return replace(self._answer(state, self.lacking(k)), republish=republish, retagged_from=retagged_from)
+        self.pending = state
+        self.waiting_for_gamma = True
+        name = 'startup_gamma_timeout' if self.last_answered < 0 else 'gamma_timeout'
+        return Decision(WAIT, state=state, timeout=name, republish=republish, retagged_from=retagged_from)
+
+    def _answer(self, state, stale) -> Decision:
+        self.pending = None
+        self.waiting_for_gamma = False
+        return Decision(ANSWER, state=state, stale=tuple(stale))
+
+
+def graph_neighbors(uav_id: int, ids, edges_from, edges_to, mission_ids=None) -> list:
+    """This agent's neighbours in a received CommGraph; raises cpf_mission.graph.GraphError if
+    the graph cannot be used: edge lists of different lengths, not connected, a self-loop, an
+    edge naming an id that is not a vertex, no vertex for this UAV, or (mission_ids given) ids
+    other than the mission's."""
+    if len(edges_from) != len(edges_to):
+        raise GraphError(f'edges_from and edges_to differ in length ({len(edges_from)} vs {len(edges_to)})')
+    g = CommGraph([int(x) for x in ids], list(zip((int(a) for a in edges_from), (int(b) for b in edges_to))))
+    if uav_id not in g.ids:
+        raise GraphError(f'the graph has no vertex for UAV {uav_id} (ids {list(g.ids)})')
+    if mission_ids is not None and sorted(g.ids) != sorted(int(i) for i in mission_ids):
+        raise GraphError(f'the graph\'s ids {sorted(g.ids)} are not the mission\'s {sorted(mission_ids)}')
+    return sorted(int(j) for j in g.neighbors(uav_id))

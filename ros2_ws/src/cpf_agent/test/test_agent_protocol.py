@@ -1,0 +1,218 @@
+"""The agent's lockstep protocol (cpf_agent.protocol), in one process: no rclpy, no DDS."""
+import math
+from types import SimpleNamespace
+
+import pytest
+
+from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, WAIT, WAIT_MISSION,
+                                AgentProtocol, graph_neighbors)
+from cpf_mission.graph import GraphError
+
+DT = 0.01
+
+
+def state(k, realtime=False):
+    return SimpleNamespace(step=k, stamp=k * DT, realtime=realtime, dt=DT)
+
+
+def ready_agent(nbrs=(2, 3)):
+    p = AgentProtocol(uav_id=1)
+    p.set_neighbors(nbrs)
+    p.set_ready(True)
+    return p
+
+
+def gamma(p, j, k, g=0.0, gd=1.0, uid=None):
+    return p.offer_gamma(j, j if uid is None else uid, k, g, gd, k * DT)
+
+
+def answer(p, k, stale=()):
+    p.answered(k, stale)
+
+
+def test_answers_at_once_when_every_neighbour_gamma_is_there():
+    p = ready_agent()
+    gamma(p, 2, 0)
+    gamma(p, 3, 0)
+    d = p.offer_state(state(0))
+    assert d.action == ANSWER and d.stale == () and d.republish     # gamma tagged 0 again at start
+    answer(p, 0)
+    assert (p.last_answered, p.own_step) == (0, 1)
+
+
+def test_missing_neighbour_keeps_the_step_pending_until_its_gamma_arrives():
+    p = ready_agent()
+    answer(p, 0)
+    gamma(p, 2, 1)
+    d = p.offer_state(state(1))
+    assert d.action == WAIT and d.timeout == 'gamma_timeout'
+    assert p.missing(1) == [3]
+    reason, d = gamma(p, 3, 1)                   # the late gamma completes the step
+    assert reason == '' and d.action == ANSWER and d.state.step == 1 and d.stale == ()
+
+
+def test_first_step_waits_with_the_startup_timeout():
+    p = ready_agent()
+    d = p.offer_state(state(0))
+    assert d.action == WAIT and d.timeout == 'startup_gamma_timeout'
+
+
+def test_timeout_answers_with_the_missing_neighbours_stale_and_then_does_not_wait_for_them():
+    p = ready_agent()
+    answer(p, 0)
+    gamma(p, 2, 1)
+    assert p.offer_state(state(1)).action == WAIT
+    d = p.timeout()
+    assert d.action == ANSWER and d.stale == (3,)
+    answer(p, 1, d.stale)
+    assert p.stale_steps == 1
+    # neighbour 3 is silent now: step 2 waits only for neighbour 2, and 3 is flagged stale
+    gamma(p, 2, 2)
+    d = p.offer_state(state(2))
+    assert d.action == ANSWER and d.stale == (3,)
+    answer(p, 2)
+    # once 3 is heard again it is waited for again
+    gamma(p, 3, 3)
+    assert p.offer_state(state(3)).action == WAIT and p.missing(3) == [2]
+
+
+def test_timeout_without_a_pending_step_does_nothing():
+    p = ready_agent()
+    assert p.timeout().action == IGNORE
+
+
+def test_a_newer_state_supersedes_the_pending_one():
+    p = ready_agent()
+    answer(p, 4)
+    assert p.offer_state(state(5)).action == WAIT
+    gamma(p, 2, 6)
+    gamma(p, 3, 6)
+    d = p.offer_state(state(6))
+    assert d.action == ANSWER and d.superseded == 5 and d.state.step == 6
+
+
+def test_repeats_and_old_states_are_ignored():
+    p = ready_agent()
+    answer(p, 7)
+    assert p.offer_state(state(7)).action == IGNORE
+    assert p.offer_state(state(3)).action == IGNORE
+    assert p.offer_state(state(8)).action == WAIT
+    assert p.offer_state(state(8)).action == IGNORE       # the pending step again
+
+
+def test_startup_republish_of_step_0_asks_for_the_gamma_again():
+    p = ready_agent()
+    assert p.offer_state(state(0)).action == WAIT
+    d = p.offer_state(state(0))                          # the sim republishes step 0 every 0.5 s
+    assert d.action == IGNORE and d.republish
+
+
+def test_a_state_before_the_mission_waits_and_is_answered_when_ready():
+    p = AgentProtocol(uav_id=1)
+    p.set_neighbors([2])
+    d = p.offer_state(state(0))
+    assert d.action == WAIT_MISSION
+    gamma(p, 2, 0)
+    d = p.set_ready(True)
+    assert d.action == ANSWER and d.state.step == 0
+
+
+def test_a_late_start_is_retagged():
+    p = ready_agent(nbrs=[2])
+    gamma(p, 2, 500, g=5.0, gd=2.0)
+    d = p.offer_state(state(500))
+    assert d.action == ANSWER and d.retagged_from == 0 and d.republish
+    assert p.own_step == 500
+
+
+def test_realtime_never_waits():
+    p = ready_agent()
+    answer(p, 0)
+    d = p.offer_state(state(1, realtime=True))
+    assert d.action == ANSWER and d.stale == (2, 3)      # never heard: flagged stale
+    gamma(p, 2, 1, g=1.0)
+    nbs = p.neighbor_gammas(state(5, realtime=True))
+    assert list(nbs) == [2] and nbs[2].gamma == 1.0
+
+
+def test_lockstep_uses_the_gamma_of_the_step_retimed_to_it():
+    p = ready_agent(nbrs=[2])
+    gamma(p, 2, 3, g=3.0)
+    gamma(p, 2, 4, g=4.0)
+    nb = p.neighbor_gammas(state(3))[2]
+    assert (nb.gamma, nb.t) == (3.0, 3 * DT)
+    assert p.neighbor_gammas(state(10))[2].gamma == 4.0    # none of step 10: the newest before it
+
+
+@pytest.mark.parametrize('uid, k, g, gd, match', [
+    (3, 1, 0.0, 1.0, 'sender uav_id 3'),
+    (2, 1, math.nan, 1.0, 'non-finite'),
+    (2, 1, 0.0, math.inf, 'non-finite'),
+    (2, 1, 2 * GAMMA_LIMIT, 1.0, 'implausible'),
+    (2, 1, 0.0, -1e9, 'implausible'),
+    (2, 10 + FUTURE_MARGIN_LOCKSTEP + 1, 0.0, 1.0, 'cannot exist yet'),
+])
+def test_bad_gammas_are_ignored_and_counted(uid, k, g, gd, match):
+    p = ready_agent(nbrs=[2])
+    answer(p, 9)
+    p.offer_state(state(10))
+    reason, d = p.offer_gamma(2, uid, k, g, gd, 0.1)
+    assert match in reason and d.action == IGNORE
+    assert p.ignored_gammas == 1
+    assert p.buffers[2].newest is None
+
+
+def test_a_gamma_of_an_old_step_is_kept_and_not_counted():
+    p = ready_agent(nbrs=[2])
+    answer(p, 99)
+    reason, _ = gamma(p, 2, 3)
+    assert reason == '' and p.ignored_gammas == 0
+
+
+def test_gamma_of_a_former_neighbour_is_dropped_silently():
+    p = ready_agent(nbrs=[2, 3])
+    removed, added = p.set_neighbors([2])
+    assert (removed, added) == ([3], [])
+    reason, d = gamma(p, 3, 0)
+    assert reason == '' and d.action == IGNORE and p.ignored_gammas == 0
+
+
+def test_graph_swap_while_waiting_reevaluates_the_pending_step():
+    p = ready_agent(nbrs=[2, 3])
+    answer(p, 0)
+    gamma(p, 2, 1)
+    assert p.offer_state(state(1)).action == WAIT
+    p.set_neighbors([2])
+    d = p.set_ready(True)
+    assert d.action == ANSWER and d.state.step == 1
+
+
+def test_a_restarted_agent_joins_at_its_neighbours_mean_gamma():
+    p = ready_agent(nbrs=[2, 3])
+    gamma(p, 2, 1000, g=30.0, gd=3.0)
+    gamma(p, 3, 1000, g=31.0, gd=2.0)
+    g, gd = p.rejoin_gamma(state(1000))
+    assert g == pytest.approx(30.5) and gd == pytest.approx(2.5)
+    g, _ = p.rejoin_gamma(state(1010))                   # predicted 0.1 s on
+    assert g == pytest.approx(30.5 + 0.1 * 2.5)
+    answer(p, 1000)
+    assert p.rejoin_gamma(state(1001)) is None           # only for the first answered step
+    assert AgentProtocol(uav_id=1).rejoin_gamma(state(0)) is None
+
+
+@pytest.mark.parametrize('ids, a, b, mission, match', [
+    ([1, 2, 3], [1], [2], None, 'not connected'),
+    ([1, 2, 3], [1, 2], [2, 7], None, 'unknown UAV id 7'),
+    ([1, 2, 3], [1, 2], [2], None, 'differ in length'),
+    ([2, 3], [2], [3], None, 'no vertex for UAV 1'),
+    ([1, 2], [1], [2], [1, 2, 3], "not the mission's"),
+    ([1, 2, 3], [1, 2], [1, 3], None, 'self-loop'),
+])
+def test_graph_neighbors_rejects_unusable_graphs(ids, a, b, mission, match):
+    with pytest.raises(GraphError, match=match):
+        graph_neighbors(1, ids, a, b, mission)
+
+
+def test_graph_neighbors_of_a_line():
+    assert graph_neighbors(2, [1, 2, 3], [1, 2], [2, 3], [1, 2, 3]) == [1, 3]
+    assert graph_neighbors(1, [1, 2, 3], [1, 2], [2, 3]) == [2]
