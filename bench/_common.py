@@ -1,48 +1,18 @@
-"""Helpers shared by the benchmarks (no rclpy here): paths, machine info, tables, JSON, targets."""
+"""Helpers shared by the benchmarks (no rclpy here): paths, tables, JSON, targets. Machine info
+and tables come from cpf_tools.report (also used by cpf_tools.single_process)."""
 from __future__ import annotations
 
 import json
 import os
-import platform
 import statistics
-import sys
-import time
+
+from cpf_tools.report import loadavg, machine_info, table  # noqa: F401 (used as _common.table etc.)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 RESULTS = os.path.join(HERE, 'results')
-SRC = os.path.join(ROOT, 'ros2_ws', 'src')
 LAUNCH = os.path.join(ROOT, 'scripts', 'launch.sh')
 PAPER = os.path.join(ROOT, 'config', 'paper.yaml')
-
-
-def add_src_paths():
-    """Make the pure modules importable without the colcon install (as the package tests do)."""
-    for pkg in ('cpf_mission', 'cpf_agent', 'cpf_sim'):
-        p = os.path.join(SRC, pkg)
-        if p not in sys.path:
-            sys.path.insert(0, p)
-
-
-def cpu_model() -> str:
-    try:
-        with open('/proc/cpuinfo') as f:
-            for line in f:
-                if line.startswith('model name'):
-                    return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or 'unknown'
-
-
-def loadavg():
-    return [round(x, 2) for x in os.getloadavg()]
-
-
-def machine_info() -> dict:
-    return {'nproc': os.cpu_count(), 'cpu_model': cpu_model(), 'machine': platform.machine(),
-            'python': platform.python_version(), 'load_average': loadavg(),
-            'time': time.strftime('%Y-%m-%dT%H:%M:%S%z')}
 
 
 def best_median(values, higher_is_better=True):
@@ -51,20 +21,6 @@ def best_median(values, higher_is_better=True):
     if not v:
         return None, None
     return (max(v) if higher_is_better else min(v)), statistics.median(v)
-
-
-def table(headers, rows, floatfmt='{:.3g}') -> str:
-    """A GitHub-markdown table (also readable on a terminal)."""
-    def cell(x):
-        if isinstance(x, float):
-            return floatfmt.format(x)
-        return '' if x is None else str(x)
-    body = [[cell(x) for x in r] for r in rows]
-    w = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(headers)]
-    line = lambda cells: '| ' + ' | '.join(c.rjust(w[i]) for i, c in enumerate(cells)) + ' |'  # noqa: E731
-    out = [line(headers), '|' + '|'.join('-' * (x + 2) for x in w) + '|']
-    out += [line(r) for r in body]
-    return '\n'.join(out)
 
 
 def verdict(value, target, kind) -> dict:

@@ -12,8 +12,8 @@ ways:
   * probe  (reported): simulated-time span of the states it received (stamps) over their
            receive-time span; it excludes start-up and shutdown;
   * simlog : the sim's own log stamps of 'every UAV has answered: running' -> 'end of the run';
-  * summary: what launch.sh's summary prints (scripts/monitor.py).
-The baseline is bench/single_process.py's closed loop for the same N and duration, run right
+  * summary: what launch.sh's summary prints (cpf_tools.monitor).
+The baseline is cpf_tools.single_process's closed loop for the same N and duration, run right
 after each distributed run; overhead = baseline RTF / distributed RTF (best of each).
 CPU per process is over the stepping phase only. Prints tables and writes
 bench/results/lockstep.json. Asserts nothing.
@@ -29,7 +29,7 @@ import time
 import _common
 from _common import verdict
 from _system import probe_rtf, run_system
-from single_process import run_baseline
+from cpf_tools.single_process import run_baseline
 
 FULL = {'sizes': '3,6,12,24', 'durations': '45,10,6,3', 'repeats': '2,2,2,1', 'record_duration': 45.0}
 QUICK = {'sizes': '3,6,12,24', 'durations': '10,2,1,1', 'repeats': '1,1,1,1', 'record_duration': 10.0}

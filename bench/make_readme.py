@@ -30,7 +30,7 @@ Single benchmarks (each prints its table and writes `results/<name>.json`; `--he
 | script | measures |
 |---|---|
 | `bench_physics.py` | cost of one 10 ms physics step (pure `cpf_sim.dynamics`), N = 1..48 (owned by the sim engineer) |
-| `single_process.py` | the launch.sh closed loop (sim + N agents, pure modules) in one process, no ROS: the baseline |
+| `single_process` (console script of `cpf_tools`; `run_all.sh` runs `python -m cpf_tools.single_process --out results/single_process.json`) | the launch.sh closed loop (sim + N agents, pure modules) in one process, no ROS: the baseline |
 | `lockstep.py` | lockstep RTF of the multi-process system (`scripts/launch.sh`) for N = 3, 6, 12, 24 beside the baseline; recording cost |
 | `critical_path.py` | the lockstep step's chain sim -> agents -> sim from DDS write times (state -> first/last command -> next state), N = 3 |
 | `realtime.py` | `launch.sh --realtime`: state -> command latency p50/p99/max, stale steps, CPU and RSS per process |
@@ -41,7 +41,7 @@ Single benchmarks (each prints its table and writes `results/<name>.json`; `--he
 Run them from the repository root or from `bench/`, with the project's environment for the ROS
 ones (`run_all.sh` sources `scripts/env.sh`). They use `ROS_DOMAIN_ID` from the environment, and
 `CPF_BENCH_WORKDIR` (default `/tmp/cpf_bench`) for logs and probe data. The pure-module test of the
-baseline's closed loop: `python3 -m pytest bench/test_single_process.py`.
+baseline's closed loop: `scripts/test.sh bench/test_single_process.py`.
 
 RTF = simulated seconds per wall second. The lockstep RTF is measured by `probe.py` (stamps of
 `/cpf/state` over their receive times, start-up and shutdown excluded); the sim's own log stamps
@@ -101,7 +101,7 @@ def main():
                    f'forces plus noise (the production path of `Dynamics.step`).\n')
     # -------------------------------------------------------------- single process
     if sp:
-        out.append('## Single-process baseline (single_process.py)\n')
+        out.append('## Single-process baseline (cpf_tools.single_process)\n')
         out.append(sp['table'])
         out.append(f'\nload average {sp["machine"]["load_average"]}, {sp["machine"]["time"]}. The N > 3 '
                    'scenarios are launch.sh --uavs N: the rescaled formation, initial gammas 0.05 m apart, every '

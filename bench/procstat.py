@@ -83,6 +83,19 @@ def mem_kb(pid):
     return rss, hwm
 
 
+def _cpf_tool(args):
+    """The cpf_tools tool a command line runs: its console script (lib/cpf_tools/NAME),
+    python -m cpf_tools.NAME, or the scripts/monitor.py wrapper; None otherwise."""
+    for a in args[:3]:
+        if a.startswith('cpf_tools.'):
+            return a.split('.', 1)[1]
+        if '/lib/cpf_tools/' in a:
+            return os.path.basename(a)
+        if a.endswith('scripts/monitor.py'):
+            return 'monitor'
+    return None
+
+
 def proc_name(pid):
     raw = _read(f'/proc/{pid}/cmdline')
     if not raw:
@@ -92,10 +105,13 @@ def proc_name(pid):
         return None
     joined = ' '.join(args)
     base = [os.path.basename(a) for a in args[:3]]
-    if 'monitor.py' in joined:
+    tool = _cpf_tool(args)
+    if tool == 'monitor':
         return 'monitor'
-    if 'record' in joined and ('record.py' in joined or 'record.sh' in joined):
-        return 'recorder' if 'record.py' in joined else 'recorder.sh'
+    if tool == 'record':
+        return 'recorder'
+    if any(a.endswith('record.sh') for a in args[:2]):
+        return 'recorder.sh'
     if 'probe.py' in joined:
         return 'probe'
     if any(a.endswith('/agents') for a in args[:2]) and '--ids' in args:

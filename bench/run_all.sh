@@ -62,7 +62,7 @@ stage() {  # name cmd...
 
 if $QUICK; then
     want physics && stage physics python "$HERE/bench_physics.py" --repeats 5
-    want single && stage single python "$HERE/single_process.py" --duration 5,1,1,1 --repeats 1
+    want single && stage single python -m cpf_tools.single_process --duration 5,1,1,1 --repeats 1 --out "$HERE/results/single_process.json"
     want costs && stage costs python "$HERE/ros_costs.py" --round-trips 150
     want lockstep && stage lockstep python "$HERE/lockstep.py" --quick --budget 120
     want critical && stage critical python "$HERE/critical_path.py" --duration 8 --repeats 1
@@ -71,7 +71,7 @@ if $QUICK; then
     PROFILE_ARGS=(--duration 15 --seconds 4)
 else
     want physics && stage physics python "$HERE/bench_physics.py"
-    want single && stage single python "$HERE/single_process.py" --duration 10,4,3,2 --repeats 2,1,1,1
+    want single && stage single python -m cpf_tools.single_process --duration 10,4,3,2 --repeats 2,1,1,1 --out "$HERE/results/single_process.json"
     want costs && stage costs python "$HERE/ros_costs.py"
     want lockstep && stage lockstep python "$HERE/lockstep.py" --budget 240
     want critical && stage critical python "$HERE/critical_path.py" --duration 15 --repeats 2

@@ -1,16 +1,12 @@
-"""Behaviour of bench/single_process.py's closed loop (no timing is asserted: machines are shared).
+"""Behaviour of the single-process closed loop, cpf_tools.single_process (no timing is asserted:
+machines are shared).
 
 It must be the same closed loop as launch.sh's: for the paper's scenario (N = 3) the agents'
 gammas, which start spread over 1 m, reach consensus and the UAVs follow their paths.
 Pure: needs numpy, scipy, yaml (no rclpy)."""
-import os
-import sys
-
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-import single_process  # noqa: E402
+from cpf_tools import single_process
 
 
 @pytest.fixture(scope='module')

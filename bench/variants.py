@@ -6,7 +6,7 @@
 The nodes are started here directly (the same executables and parameters as scripts/launch.sh),
 so that things launch.sh does not expose can be varied without touching the packages:
 
-  launch.sh-like     sim + mission + N agent processes + scripts/monitor.py (what launch.sh runs)
+  launch.sh-like     sim + mission + N agent processes + the monitor (what launch.sh runs)
   no monitor         the same without the monitor (it subscribes to every topic, best effort)
   no monitor/markers also the sim's -p publish_markers:=false
   agents: single     ... and the agents with CPF_AGENT_EXECUTOR=single (SingleThreadedExecutor)
@@ -37,8 +37,8 @@ from procstat import TreeSampler
 
 INSTALL = os.path.join(ROOT, 'ros2_ws', 'install')
 EXE = {'sim': f'{INSTALL}/cpf_sim/lib/cpf_sim/sim', 'mission': f'{INSTALL}/cpf_mission/lib/cpf_mission/mission',
-       'agent': f'{INSTALL}/cpf_agent/lib/cpf_agent/agent', 'agents': f'{INSTALL}/cpf_agent/lib/cpf_agent/agents'}
-MONITOR = os.path.join(ROOT, 'scripts', 'monitor.py')
+       'agent': f'{INSTALL}/cpf_agent/lib/cpf_agent/agent', 'agents': f'{INSTALL}/cpf_agent/lib/cpf_agent/agents',
+       'monitor': f'{INSTALL}/cpf_tools/lib/cpf_tools/monitor'}
 
 _BASE = dict(monitor=False, markers=False, executor='events', composed=False, clock_rate=0.0, graph='')
 VARIANTS = {
@@ -91,7 +91,7 @@ def run_variant(n, duration, name, tag, timeout=600.0):
                '-p', f'publish_markers:={"true" if v["markers"] else "false"}',
                '-p', f'clock_rate:={v["clock_rate"]:g}'])
         if v['monitor']:
-            start('monitor', ['python', MONITOR, '--uavs', str(n), '--quiet', '--summary', os.path.join(base, 'summary.txt')])
+            start('monitor', [EXE['monitor'], '--uavs', str(n), '--quiet', '--summary', os.path.join(base, 'summary.txt')])
         try:
             rc = procs['sim'].wait(timeout=timeout)
         except subprocess.TimeoutExpired:

@@ -12,12 +12,13 @@
 #   --uavs N        (own recorder) listen to /uav1..N from the start, before they appear (default 3)
 #
 # Where the `ros2` command exists (full ROS 2 install) this runs `ros2 bag record -s mcap`;
-# otherwise scripts/record.py (rclpy raw subscriptions + rosbags). CPF_RECORDER=python forces
+# otherwise the `record` tool of cpf_tools (rclpy raw subscriptions + rosbags; python -m
+# cpf_tools.record, `ros2 run cpf_tools record` alike). CPF_RECORDER=python forces
 # the latter. Progress (messages per topic) goes to stderr; the own recorder prints
 # "[record] ready" once it listens.
 set -euo pipefail
 
-usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf '[record] ERROR: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -87,4 +88,4 @@ args=("$DIR")
 [[ ${#TOPICS[@]} -gt 0 ]] && args+=(--topics "${TOPICS[@]}")
 [[ -n "$DURATION" ]] && args+=(--duration "$DURATION")
 [[ -n "$UAVS" ]] && args+=(--uavs "$UAVS")
-exec python "$ROOT/scripts/record.py" "${args[@]}"
+exec python -m cpf_tools.record "${args[@]}"

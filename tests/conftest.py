@@ -1,11 +1,7 @@
-"""Fixtures for the system tests. Helpers live in cpf_testutil (importable: this folder is put on sys.path)."""
-import os
-import sys
-
+"""Fixtures for the system tests. Helpers live in cpf_testutil (on the import path: pytest.ini)."""
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cpf_testutil import Procs  # noqa: E402
+from cpf_testutil import Procs
 
 
 @pytest.fixture

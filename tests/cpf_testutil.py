@@ -1,4 +1,6 @@
-"""Helpers for the system tests: processes that are always stopped, deadline loops."""
+"""Helpers for the tests: processes that are always stopped, deadline loops, the installed tools.
+
+Importable from every test folder: pytest.ini puts this folder on the import path (`pythonpath`)."""
 import os
 import signal
 import subprocess
@@ -60,3 +62,16 @@ def wait_until(pred, timeout, step=0.05):
         time.sleep(step)
         val = pred()
     return val
+
+
+def tool(name, package='cpf_tools'):
+    """Path of an installed console script, <prefix>/lib/<package>/<name> on AMENT_PREFIX_PATH, as
+    `ros2 run <package> <name>` finds it. A missing one fails the test (the workspace is not built
+    or the environment is not entered), it is not skipped."""
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    for prefix in prefixes:
+        path = os.path.join(prefix, 'lib', package, name)
+        if os.access(path, os.X_OK):
+            return path
+    raise FileNotFoundError(f'no executable lib/{package}/{name} under AMENT_PREFIX_PATH={prefixes} '
+                            '(run scripts/setup.sh and source scripts/env.sh)')

@@ -1,5 +1,6 @@
-"""scripts/bagmetrics.py and scripts/plot.py on a synthetic bag written with rosbags: known gammas,
-tensions, speeds and errors give known metrics (no ROS needed, only rosbags and numpy)."""
+"""cpf_tools.bagmetrics and cpf_tools.plot (its console script and scripts/plot.py) on a synthetic
+bag written with rosbags: known gammas, tensions, speeds and errors give known metrics (no rclpy
+needed, only rosbags, numpy and matplotlib)."""
 import glob
 import json
 import math
@@ -9,16 +10,13 @@ import sys
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Nodetype
 
-pytest.importorskip('rosbags')
-from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
-from rosbags.typesys import Stores, get_typestore  # noqa: E402
-from rosbags.typesys.store import Nodetype  # noqa: E402
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-import bagmetrics  # noqa: E402
-import record  # noqa: E402  (its typestore helpers need no rclpy)
+from cpf_testutil import ROOT, tool
+from cpf_tools import bagmetrics
+from cpf_tools import record  # its typestore helpers need no rclpy
 
 DT = 0.02             # [s] physics step of the synthetic run
 DT_NS = 20_000_000
@@ -189,31 +187,23 @@ def metrics(data):
 
 
 # ------------------------------------------------------------------ profile
-@pytest.mark.parametrize('v0,vf', [(0.5, 3.0), (3.0, 0.0), (2.0, 2.0)])
-def test_profile_ends_midpoint_and_derivative(v0, vf):
-    ph = [(10.0, 30.0, v0, vf)]
-    v, dv = bagmetrics.profile_speed(ph, [10.0, 20.0, 30.0, 5.0, 35.0])
-    assert v == pytest.approx([v0, (v0 + vf) / 2, vf, v0, vf], abs=1e-12)
-    g = np.linspace(10.5, 29.5, 39)
-    h = 1e-6
-    vp, _ = bagmetrics.profile_speed(ph, g + h)
-    vm, _ = bagmetrics.profile_speed(ph, g - h)
-    _, dv = bagmetrics.profile_speed(ph, g)
-    assert dv == pytest.approx((vp - vm) / (2 * h), abs=1e-6)
-    # (59): v' = 5/T (Vf - V0) b_2^4(tau); and it vanishes at both ends (C^1 across phases)
-    tau = (g - 10.0) / 20.0
-    assert dv == pytest.approx(5 / 20.0 * (vf - v0) * 6 * tau ** 2 * (1 - tau) ** 2, abs=1e-12)
-    assert bagmetrics.profile_speed(ph, [10.0, 30.0])[1] == pytest.approx([0.0, 0.0], abs=1e-15)
+def _quintic(tau):
+    """The blend of eq. (57), sum_{k>=3} b_k^5(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5."""
+    return 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
 
 
-def test_profile_matches_cpf_mission_if_available():
-    prof = pytest.importorskip('cpf_mission.profile')
-    sp = prof.SpeedProfile(PHASES)
-    g = np.linspace(-1.0, 65.0, 331)
-    v, dv = bagmetrics.profile_speed(PHASES, g)
-    ref = np.array([sp.eval(x)[:2] for x in g])
-    assert v == pytest.approx(ref[:, 0], abs=1e-12)
-    assert dv == pytest.approx(ref[:, 1], abs=1e-12)
+def test_reference_speed_is_the_missions_profile_at_the_load_gamma(metrics):
+    """The load speed is judged against v_L(gamma) of the mission in the bag (PHASES: 0.5 -> 3 m/s
+    over 0..20 m, cruise, 3 -> 0 m/s over 40..60 m), at the load's gamma = mean agent gamma."""
+    s = metrics['series']
+    g = s['load_gamma']
+    assert g == pytest.approx(V_MEAN * s['t'], abs=1e-9)
+    expect = np.where(g <= 20.0, 0.5 + 2.5 * _quintic(np.clip(g / 20.0, 0.0, 1.0)),
+                      np.where(g <= 40.0, 3.0, 3.0 - 3.0 * _quintic(np.clip((g - 40.0) / 20.0, 0.0, 1.0))))
+    assert s['load_speed_profile'] == pytest.approx(expect, abs=1e-12)
+    after = s['t'] >= metrics['t_settle']
+    assert metrics['load_speed_profile_error_max'] == pytest.approx(
+        np.max(np.abs(s['load_speed'] - expect)[after]), abs=1e-12)
 
 
 @pytest.mark.parametrize('gamma,expect', [(-1.0, -1), (0.0, 0), (19.9, 0), (25.0, 1), (59.0, 2), (61.0, 3)])
@@ -328,17 +318,17 @@ def test_jsonable_and_cli(bag, metrics, tmp_path):
     text = json.dumps(j, allow_nan=False)
     assert json.loads(text)['graph_swaps'] == 1
     out = tmp_path / 'm.json'
-    r = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'bagmetrics.py'), str(bag), '--json', str(out)],
+    r = subprocess.run([tool('bagmetrics'), str(bag), '--json', str(out)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert json.loads(out.read_text())['tension_spread_cruise_max'] == pytest.approx(0.01)
-    r = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'bagmetrics.py'), str(tmp_path / 'nope')],
+    r = subprocess.run([tool('bagmetrics'), str(tmp_path / 'nope')],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and 'no such bag' in r.stderr
 
 
 def test_plot_writes_figures_and_summary(bag):
-    pytest.importorskip('matplotlib')
+    """scripts/plot.py BAG, the command README gives: it enters the environment and runs cpf_tools.plot."""
     out = bag.parent / 'figures'  # the default: BAG/../figures
     r = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'plot.py'), str(bag),
                         '--dpi', '40', '--snapshots', '3'], capture_output=True, text=True, timeout=300)
@@ -355,10 +345,8 @@ def test_plot_writes_figures_and_summary(bag):
 
 
 def test_plot_errors_and_help(tmp_path):
-    pytest.importorskip('matplotlib')
-    r = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'plot.py'), str(tmp_path / 'run' / 'bag')],
+    r = subprocess.run([tool('plot'), str(tmp_path / 'run' / 'bag')],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and 'no such bag' in r.stderr
-    r = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'plot.py'), '--help'],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run([tool('plot'), '--help'], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and 'BAG/../figures' in r.stdout

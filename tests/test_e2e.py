@@ -9,16 +9,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
-pytest.importorskip('rclpy')
+from cpf_tools import bagmetrics
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, 'scripts'))
-import bagmetrics  # noqa: E402
 
 DURATION = 45.0  # [s] the paper mission: accelerate, cruise, decelerate
 RUN_TIMEOUT = 900.0  # [s wall] far above a normal run; a deadline, not a timing assertion

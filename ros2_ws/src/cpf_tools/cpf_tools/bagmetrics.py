@@ -1,14 +1,14 @@
-#!/usr/bin/env python3
 """Time series and metrics of a recorded run, from the bag alone.
 
 The bag is read with ``rosbags.highlevel.AnyReader``; message types come from the definitions
-embedded in the bag, so neither cpf_msgs nor ROS is needed (only numpy and rosbags).
+embedded in the bag, so neither cpf_msgs nor rclpy is needed (numpy, rosbags and the pure
+``cpf_mission.profile``).
 
-    python scripts/bagmetrics.py BAG [--settle S] [--trim S] [--json FILE]
+    bagmetrics BAG [--settle S] [--trim S] [--json FILE]      (or: ros2 run cpf_tools bagmetrics BAG)
 
 As a module::
 
-    import bagmetrics
+    from cpf_tools import bagmetrics
     data = bagmetrics.load_bag('runs/paper/bag')
     m = bagmetrics.compute_metrics(data)           # scalars + m['series'] (numpy arrays)
     bagmetrics.to_jsonable(m)                      # without the series, NaN -> None
@@ -36,10 +36,11 @@ import json
 import math
 import re
 import sys
-from math import comb
 from pathlib import Path
 
 import numpy as np
+
+from cpf_mission.profile import SpeedProfile
 
 # Acceptance bounds of issue 6 (measured from the bag).
 ACCEPTANCE = {
@@ -59,36 +60,7 @@ class BagError(RuntimeError):
     """The bag is missing, unreadable or lacks what is needed."""
 
 
-# ------------------------------------------------------------------ speed profile (eq. 57)
-def bernstein(k, n, tau):
-    """b_k^n(tau) = C(n, k) (1 - tau)^(n - k) tau^k, eq. (58)."""
-    return comb(n, k) * (1.0 - tau) ** (n - k) * tau ** k
-
-
-def profile_speed(phases, gamma):
-    """v_L(gamma) and dv_L/dgamma of the piecewise quintic Bernstein profile (57), (59).
-
-    On [g_a, g_b]: v = V0 sum_{k<=2} b_k^5(tau) + Vf sum_{k>=3} b_k^5(tau), tau = (g - g_a)/(g_b - g_a).
-    Before the first phase the first V0 holds, after a phase its Vf (the stop phase when 0).
-    """
-    g = np.asarray(gamma, dtype=float)
-    if not phases:
-        return np.full(g.shape, np.nan), np.zeros(g.shape)
-    v = np.full(g.shape, float(phases[0][2]))
-    dv = np.zeros(g.shape)
-    for k, (ga, gb, v0, vf) in enumerate(phases):
-        nxt = phases[k + 1][0] if k + 1 < len(phases) else np.inf
-        v = np.where((g > gb) & (g < nxt), vf, v)
-        m = (g >= ga) & (g <= gb)
-        if not np.any(m):
-            continue
-        T = gb - ga
-        tau = (g[m] - ga) / T
-        v[m] = v0 * sum(bernstein(j, 5, tau) for j in range(3)) + vf * sum(bernstein(j, 5, tau) for j in range(3, 6))
-        dv[m] = 5.0 / T * (vf - v0) * bernstein(2, 4, tau)
-    return v, dv
-
-
+# ------------------------------------------------------------------ speed profile phases
 def phase_index(phases, gamma):
     """Index of the phase containing each gamma; -1 before the first, len(phases) after the last
     (the stop phase), -2 in a gap between two phases."""
@@ -413,7 +385,7 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     m['tension_max'] = _max(data['tension'])
     lg = load_gamma(data)
     if data.get('mission') and data['mission']['phases']:
-        v_ref, _ = profile_speed(data['mission']['phases'], lg)
+        v_ref = SpeedProfile(data['mission']['phases']).eval_array(lg)[0]
         m['load_speed_profile_error_max'] = _max(np.abs(speed - v_ref)[t >= t_settle])
     else:
         v_ref = np.full(len(t), np.nan)
@@ -484,7 +456,7 @@ def to_jsonable(obj):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog='bagmetrics.py', description='Metrics of a recorded run, from the bag alone.')
+    ap = argparse.ArgumentParser(prog='bagmetrics', description='Metrics of a recorded run, from the bag alone.')
     ap.add_argument('bag', help='rosbag2 directory')
     ap.add_argument('--settle', type=float, default=5.0, metavar='S', help='t_settle [s] (default 5)')
     ap.add_argument('--trim', type=float, default=1.0, metavar='S', help='cruise trim at both ends [s] (default 1)')

@@ -1,12 +1,12 @@
-#!/usr/bin/env python3
 """Single-process baseline: the launch.sh closed loop (sim + N agents) in ONE process, no ROS.
 
-    python3 bench/single_process.py [--sizes 3,6,12,24] [--duration 10] [--repeats 2]
+    single_process [--sizes 3,6,12,24] [--duration 10] [--repeats 2] [--out FILE.json]
 
-The same scenario as ``scripts/launch.sh --uavs N`` (config/paper.yaml rescaled with
-``load_scenario(path, uav_count=N)``), built from the pure modules exactly as the nodes build it:
+The same scenario as ``scripts/launch.sh --uavs N`` (the built-in paper scenario, identical to
+config/paper.yaml, rescaled with ``load_scenario(path, uav_count=N)``), built from the pure
+modules exactly as the nodes build it:
 
-* sim (sim_node.py): ``SimParams.from_scenario``, the initial state of ``sim_node.initial_state``
+* sim (sim_node.py): ``SimParams.from_scenario``, the initial state of ``cpf_sim.initial``
   (at rest in the formation's first pose, static tensions, hover forces), ``CommandGate`` (the
   command validation/saturation the sim applies) and ``Dynamics.step``;
 * agents (agent_node.py + mission_model.py): per UAV its own ``formation_paths(MissionSpec)``
@@ -18,36 +18,34 @@ The same scenario as ``scripts/launch.sh --uavs N`` (config/paper.yaml rescaled 
 
 It reports wall time per simulated second, the real-time factor (RTF = simulated s / wall s)
 and how the time splits (physics, agents, glue), plus the closed loop's final numbers in the
-same form as the launch summary (scripts/monitor.py), so that a real run can be compared.
-Prints a table and writes bench/results/single_process.json. Asserts nothing.
+same form as the launch summary (cpf_tools.monitor), so that a real run can be compared.
+Prints a table and, with --out, writes it and the results as JSON (bench/run_all.sh writes
+bench/results/single_process.json). Asserts nothing; bench/test_single_process.py tests the loop.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import statistics
 import sys
 import time
 
-import _common
-from _common import PAPER
+import numpy as np
 
-_common.add_src_paths()
+from cpf_agent.agent_core import AgentCore, NeighborGamma
+from cpf_agent.controller import Gains
+from cpf_agent.mission_model import DDP_WINDOW, smoothed_reference
+from cpf_mission.formation import formation_paths
+from cpf_mission.graph import graph_from_spec
+from cpf_mission.mission_spec import MissionSpec
+from cpf_mission.scenario import load_scenario
+from cpf_sim.commands import CommandGate
+from cpf_sim.dynamics import Dynamics, rotation_to_quaternion
+from cpf_sim.initial import initial_state as _initial_state
+from cpf_tools import report
 
-import numpy as np  # noqa: E402
-
-from cpf_agent.agent_core import AgentCore, NeighborGamma  # noqa: E402
-from cpf_agent.controller import Gains  # noqa: E402
-from cpf_mission.formation import formation_paths  # noqa: E402
-from cpf_agent.mission_model import DDP_WINDOW, smoothed_reference  # noqa: E402
-from cpf_mission.graph import graph_from_spec  # noqa: E402
-from cpf_mission.mission_spec import MissionSpec  # noqa: E402
-from cpf_mission.scenario import load_scenario  # noqa: E402
-from cpf_sim.commands import CommandGate  # noqa: E402
-from cpf_sim.initial import initial_state as _initial_state  # noqa: E402
-from cpf_sim.dynamics import Dynamics, rotation_to_quaternion  # noqa: E402
-
-SETTLE = 5.0          # [s] as scripts/monitor.py: worst errors are taken from this sim time on
+SETTLE = 5.0          # [s] as cpf_tools.monitor: worst errors are taken from this sim time on
 
 
 def initial_state(scn):
@@ -65,7 +63,7 @@ def _yaw_of_quaternion(q):
 class ClosedLoop:
     """Sim + N agents in one process, stepping in lockstep."""
 
-    def __init__(self, n: int | None = None, scenario: str = PAPER):
+    def __init__(self, n: int | None = None, scenario: str | None = None):
         scn = load_scenario(scenario, uav_count=n)
         self.scn = scn
         self.params, self.state, hover = initial_state(scn)
@@ -89,7 +87,7 @@ class ClosedLoop:
                                          float(spec.gravity), float(spec.gamma0[k])))
         self.gamma_end = float(spec.gamma_end)
         self.dt_ns = int(round(self.dt * 1e9))
-        # metrics, as scripts/monitor.py computes them
+        # metrics, as cpf_tools.monitor computes them
         self.coord_now = math.nan
         self.worst_coord = 0.0
         self.worst_path = 0.0
@@ -165,7 +163,7 @@ class ClosedLoop:
                 'saturated_commands': int(self.gate.saturated), 'rejected_commands': int(self.gate.rejected)}
 
 
-def run_baseline(n: int, duration: float, repeats: int = 1, scenario: str = PAPER) -> dict:
+def run_baseline(n: int, duration: float, repeats: int = 1, scenario: str | None = None) -> dict:
     """Best and median RTF over ``repeats`` fresh runs (the closed-loop numbers are the last run's:
     the loop is deterministic)."""
     runs = [ClosedLoop(n, scenario).run(duration) for _ in range(repeats)]
@@ -178,22 +176,22 @@ def run_baseline(n: int, duration: float, repeats: int = 1, scenario: str = PAPE
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog='single_process', description=__doc__.splitlines()[0])
     ap.add_argument('--sizes', default='3,6,12,24', help='comma-separated N (default 3,6,12,24)')
     ap.add_argument('--duration', default='10,3,2,2',
-                    help='simulated seconds per run: one value, or one per N (default 10,3,2,2: the N >= 6 '
-                         'scenarios are in the slack-wire regime, whose physics is slow)')
+                    help='simulated seconds per run: one value, or one per N (default 10,3,2,2)')
     ap.add_argument('--repeats', default='2,1,1,1',
                     help='runs per N: one value or one per N (default 2,1,1,1); best and median are reported')
-    ap.add_argument('--scenario', default=PAPER)
-    ap.add_argument('--out', default='single_process.json', help='file name under bench/results/')
+    ap.add_argument('--scenario', default=None,
+                    help='scenario YAML file (default: the built-in paper scenario)')
+    ap.add_argument('--out', metavar='FILE', help='also write the table and the results to FILE (JSON)')
     a = ap.parse_args(argv)
     sizes = [int(x) for x in a.sizes.split(',') if x]
     durs = [float(x) for x in str(a.duration).split(',') if x]
     durs += [durs[-1]] * (len(sizes) - len(durs))
     reps = [int(x) for x in str(a.repeats).split(',') if x]
     reps += [reps[-1]] * (len(sizes) - len(reps))
-    load_before = _common.loadavg()
+    load_before = report.loadavg()
     rows, results = [], []
     for n, dur, rep in zip(sizes, durs, reps):
         r = run_baseline(n, dur, rep, a.scenario)
@@ -207,16 +205,20 @@ def main(argv=None):
     headers = ['N', 'sim s', 'RTF best', 'RTF median', 'wall s / sim s', 'ms/step', 'physics ms',
                'agent ms (each)', 'glue ms', 'coord err (worst >5 s) m', 'path err (worst >5 s) m',
                'gamma mean m', 'saturated', 'slack transitions']
-    tab = _common.table(headers, rows)
-    info = _common.machine_info()
+    tab = report.table(headers, rows)
+    info = report.machine_info()
     info['load_average_before'] = load_before
     print(tab)
     print(f'load average {info["load_average"]} (before: {load_before}); nproc {info["nproc"]}; {info["cpu_model"]}')
-    path = _common.write_json(a.out, {
-        'benchmark': 'single-process closed loop (pure modules, no ROS): sim + N agents in lockstep',
-        'scenario': a.scenario, 'machine': info, 'results': results, 'table': tab})
-    print(f'wrote {path}')
+    if a.out:
+        with open(a.out, 'w') as f:
+            json.dump({'benchmark': 'single-process closed loop (pure modules, no ROS): sim + N agents in lockstep',
+                       'scenario': a.scenario or 'built-in paper', 'machine': info, 'results': results,
+                       'table': tab}, f, indent=2, default=float)
+            f.write('\n')
+        print(f'wrote {a.out}')
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -1,8 +1,9 @@
-#!/usr/bin/env python3
 """Record the project's topics into a standard rosbag2 (MCAP storage, embedded message definitions)
 without rosbag2: rclpy raw subscriptions (CDR bytes, never decoded) written by `rosbags`.
 
-    python scripts/record.py DIR [--topics T ...] [--duration S] [--uavs N] [--progress-interval S]
+    record DIR [--topics T ...] [--duration S] [--uavs N] [--progress-interval S]
+
+(scripts/record.sh runs it where `ros2 bag record` is missing; `ros2 run cpf_tools record DIR`.)
 
 Topics are discovered while recording (agents appear late): by default every topic of the
 contract, /clock, /cpf/{state,mission,comm_graph,markers}, /uav<i>/{cmd,gamma,status}. Each topic
@@ -325,7 +326,7 @@ class Recorder:
 
 def parse_args(argv):
     ap = argparse.ArgumentParser(
-        prog='record.py', description=__doc__.split('\n\n')[0],
+        prog='record', description=__doc__.split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog='Default topics (regular expressions): ' + ' '.join(DEFAULT_PATTERNS))
     ap.add_argument('dir', help='output bag directory (must not exist)')
@@ -368,6 +369,8 @@ def main(argv=None):
         import rclpy
         from rclpy.signals import SignalHandlerOptions
         from rosbags.rosbag2 import StoragePlugin, Writer
+
+        from cpf_mission.spin import exit_with_parent, make_executor, spin
     except ImportError as exc:
         log(f'ERROR: {exc}. Run `bash scripts/setup.sh && source scripts/env.sh` first.')
         return 2
@@ -379,6 +382,7 @@ def main(argv=None):
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    exit_with_parent()  # SIGTERM (a clean close of the bag) when launch.sh dies
 
     typestore = make_typestore()
     if 'cpf_msgs/msg/SystemState' not in typestore.fielddefs:
@@ -389,14 +393,7 @@ def main(argv=None):
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f'cpf_recorder_{os.getpid()}')
     rec = Recorder(node, writer, typestore, topics=a.topics)
-    try:
-        if os.environ.get('CPF_RECORD_EXECUTOR') == 'single':
-            raise ImportError('SingleThreadedExecutor requested')
-        from rclpy.experimental import EventsExecutor
-        executor = EventsExecutor()
-    except Exception:  # noqa: BLE001 (older rclpy)
-        from rclpy.executors import SingleThreadedExecutor
-        executor = SingleThreadedExecutor()
+    executor = make_executor('single' if os.environ.get('CPF_RECORD_EXECUTOR') == 'single' else 'events')
     executor.add_node(node)
     rec.presubscribe(a.uavs)
     rec.discover()
@@ -418,21 +415,21 @@ def main(argv=None):
             log(f'matched: the publishers of the mission and of UAVs 1..{a.uavs} are discovered')
     node.create_timer(0.1, check_matched)
     t0 = time.monotonic()
-    next_progress = t0 + a.progress_interval
+    next_progress = [t0 + a.progress_interval]
     rc = 0
+
+    def done():
+        """Between two spin_once calls: progress lines; true once stopped or --duration is over."""
+        now = time.monotonic()
+        if now >= next_progress[0]:
+            log(f'{now - t0:6.1f} s  {rec.progress()}')
+            next_progress[0] += a.progress_interval
+        return stop.is_set() or (a.duration is not None and now - t0 >= a.duration)
+
     try:
-        # spin_once with a timeout, in the main thread: with the EventsExecutor of the Jazzy
-        # wheels, spin() and spin_once() without a timeout run no callback at all here, nor does
-        # spin() from another thread. The Python signal handlers run between two calls, so
-        # SIGINT/SIGTERM stop it within 0.1 s.
-        while not stop.is_set() and rclpy.ok():
-            now = time.monotonic()
-            if a.duration is not None and now - t0 >= a.duration:
-                break
-            if now >= next_progress:
-                log(f'{now - t0:6.1f} s  {rec.progress()}')
-                next_progress += a.progress_interval
-            executor.spin_once(timeout_sec=0.1)
+        # spin_once(0.1) in the main thread (cpf_mission.spin): the Python signal handlers run
+        # between two calls, so SIGINT/SIGTERM stop it within 0.1 s.
+        spin(executor, until=done, timeout=0.1)
     except Exception as exc:  # noqa: BLE001 (reported below; the bag is closed anyway)
         rec_error.append(exc)
     finally:

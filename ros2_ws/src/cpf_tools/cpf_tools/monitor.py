@@ -1,0 +1,181 @@
+"""Live progress and a one-screen summary of a running CPF system (used by scripts/launch.sh).
+
+    monitor --uavs N [--summary FILE] [--quiet]        (or: ros2 run cpf_tools monitor --uavs N)
+
+It listens (best effort, so it never slows the lockstep) to /cpf/state, /cpf/mission and every
+/uav<i>/status, prints a progress line about once a second, and on SIGINT or SIGTERM writes the
+summary to --summary (and stdout).
+
+The coordination error is judged from the gammas in the agents' statuses, compared step by step
+(the agents publish them every 0.1 s of sim time, at the same steps); the per-step gammas are
+in /uav<i>/gamma and in a recorded bag (cpf_tools.bagmetrics judges from every step). The
+state (one message per step) is taken raw and decoded with cpf_mission.cdr, which costs a tenth
+of rclpy's message objects (issue 7: the monitor had cost more CPU per step than the sim).
+"""
+import argparse
+import math
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from cpf_mission import cdr
+from cpf_mission.spin import exit_with_parent, make_executor, spin
+from cpf_msgs.msg import AgentStatus, Mission, SystemState
+
+SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
+
+
+class Monitor(Node):
+    def __init__(self, n, quiet):
+        super().__init__('cpf_monitor')
+        self.n = n
+        self.quiet = quiet
+        be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.codec = cdr.SystemStateCodec()
+        self.create_subscription(SystemState, '/cpf/state', self.on_state, be, raw=True)
+        self.create_subscription(Mission, '/cpf/mission', self.on_mission, latched)
+        self.gamma = {}          # id -> newest gamma
+        self.by_step = {}        # step -> {id: gamma}, until every UAV's gamma for it is in
+        self.coord_now = math.nan
+        self.path_err = {}
+        for i in range(1, n + 1):
+            self.create_subscription(AgentStatus, f'/uav{i}/status', self.on_status, be)
+        self.gamma_end = math.nan
+        self.t_sim = 0.0
+        self.t0_wall = None
+        self.t0_sim = None
+        self.t_last_wall = None
+        self.last_state = None
+        self.steps = 0
+        self.worst_coord = 0.0
+        self.worst_path = 0.0
+        self.max_residual = 0.0
+        self.tension_sum = 0.0
+        self.tension_n = 0
+        self.last_print = 0.0
+        self.create_timer(1.0, self.progress, clock=rclpy.clock.Clock())  # wall clock
+
+    def on_mission(self, msg):
+        self.gamma_end = msg.gamma_end
+
+    def note_gamma(self, uid, step, t, gamma):
+        """gamma [m] of UAV uid at step (sim time t [s])."""
+        if not math.isfinite(gamma):
+            return
+        self.gamma[uid] = gamma
+        row = self.by_step.setdefault(step, {})
+        row[uid] = gamma
+        if len(row) == self.n:  # compare gammas of one and the same step
+            g = row.values()
+            self.coord_now = max(g) - min(g)
+            if t >= SETTLE:
+                self.worst_coord = max(self.worst_coord, self.coord_now)
+            for k in [k for k in self.by_step if k <= step]:
+                del self.by_step[k]
+        if len(self.by_step) > 1000:  # a silent UAV: do not grow without bound
+            for k in sorted(self.by_step)[:500]:
+                del self.by_step[k]
+
+    def on_status(self, msg):
+        self.path_err[msg.uav_id] = msg.path_error
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if t >= SETTLE and math.isfinite(msg.path_error):
+            self.worst_path = max(self.worst_path, msg.path_error)
+        self.note_gamma(msg.uav_id, msg.step, t, msg.gamma)
+
+    def coord_error(self):
+        return self.coord_now
+
+    def on_state(self, raw):
+        now = time.monotonic()
+        try:
+            msg = self.codec.decode(raw)
+        except cdr.CdrError:
+            return
+        self.t_sim = msg.stamp
+        if self.t0_wall is None and msg.step > 0:
+            self.t0_wall, self.t0_sim = now, self.t_sim
+        self.last_state = msg
+        self.t_last_wall = now
+        self.steps += 1
+        self.max_residual = max(self.max_residual, msg.max_residual)
+        self.tension_sum += float(msg.tension.sum())
+        self.tension_n += msg.n
+
+    def rtf(self):
+        if self.t0_wall is None:
+            return math.nan
+        # up to the arrival of the newest state, not to now: the summary is written after the end
+        wall = self.t_last_wall - self.t0_wall
+        return (self.t_sim - self.t0_sim) / wall if wall > 0 else math.nan
+
+    def progress(self):
+        if self.quiet or self.last_state is None:
+            return
+        g = self.gamma.values()
+        gm = sum(g) / len(g) if g else math.nan
+        pct = 100.0 * gm / self.gamma_end if self.gamma_end and math.isfinite(self.gamma_end) else math.nan
+        pe = max(self.path_err.values()) if self.path_err else math.nan
+        print(f'[monitor] t={self.t_sim:7.2f} s  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
+              f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
+              f'{self.worst_coord:.2e})  path err={pe:.3f} m', flush=True)
+
+    def summary(self):
+        s = self.last_state
+        lines = ['', '==== CPF run summary ====']
+        if s is None:
+            lines.append('no state received from /cpf/sim')
+            return '\n'.join(lines) + '\n'
+        lines += [
+            f'simulated time           {self.t_sim:.2f} s ({s.step} steps, {s.n} UAVs)',
+            f'real-time factor         {self.rtf():.1f}x',
+            f'mission progress (gamma) {sum(self.gamma.values()) / max(len(self.gamma), 1):.2f} / {self.gamma_end:.2f} m',
+            f'coordination error       now {self.coord_error():.2e} m, worst after {SETTLE:.0f} s {self.worst_coord:.2e} m',
+            f'path-following error     worst after {SETTLE:.0f} s {self.worst_path:.4f} m',
+            f'load speed (last)        {math.sqrt(sum(float(c) ** 2 for c in s.load_v)):.3f} m/s',
+            f'mean wire tension        {self.tension_sum / max(self.tension_n, 1):.3f} N',
+            f'max wire residual        {self.max_residual:.2e} m',
+            f'slack transitions        {s.counters[0]}',
+            f'commands rejected/saturated/stale  {s.counters[1]} / {s.counters[2]} / {s.counters[3]}',
+        ]
+        return '\n'.join(lines) + '\n'
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='monitor', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--uavs', type=int, required=True, help='number of UAVs to listen to')
+    ap.add_argument('--summary', help='write the summary to this file at the end')
+    ap.add_argument('--quiet', action='store_true', help='no progress lines')
+    args = ap.parse_args(argv)
+    rclpy.init()
+    node = Monitor(args.uavs, args.quiet)
+
+    def finish(*_):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, finish)
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        exit_with_parent()  # SIGTERM, hence the summary, when launch.sh dies
+        spin(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        text = node.summary()
+        if args.summary:
+            with open(args.summary, 'w') as f:
+                f.write(text)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,365 @@
+"""Figures of a recorded run in the manner of the paper's Figs. 5-9, plus metrics.json and
+summary.md, from the bag alone (rosbags + numpy + matplotlib; no rclpy needed).
+
+    plot BAG [--out DIR] [--settle S] [--snapshots K] [--dpi D]
+    (or: ros2 run cpf_tools plot BAG; scripts/plot.py BAG enters the environment first)
+
+Writes into DIR (default: BAG/../figures):
+  coordination_error.png   max_ij |gamma_i - gamma_j| (Fig. 5), linear and log scale
+  path_error.png           ||p_i - p_d,i|| per UAV (Fig. 6)
+  tension.png              wire tension per UAV, and the spread (max-min)/mean (Fig. 7)
+  load_speed.png           |v_load| against the profile v_L(gamma) (Fig. 8)
+  formation_3d.png         formation snapshots in 3-D, wires drawn (Fig. 9)
+  formation_top.png        the same from above
+  gamma.png                gamma_i and gamma_dot_i per UAV
+  metrics.json, summary.md
+Plots use east/north/up axes (up = -z_ned). Progress lines go to stderr.
+"""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cpf_tools import bagmetrics
+
+COLORS = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown',
+          'tab:pink', 'tab:gray', 'tab:olive', 'tab:cyan']
+
+
+def log(msg):
+    print(f'[plot] {msg}', file=sys.stderr, flush=True)
+
+
+def _color(k):
+    return COLORS[k % len(COLORS)]
+
+
+def _mark_events(ax, data, metrics):
+    """Vertical lines at t_settle and at graph swaps."""
+    ax.axvline(metrics['t_settle'], color='0.6', lw=0.8, ls=':')
+    for g in data['graphs'][1:]:
+        ax.axvline(g['t_recv'], color='tab:red', lw=0.8, ls='--')
+        ax.text(g['t_recv'], 1.0, f" graph: {g['name']}", transform=ax.get_xaxis_transform(),
+                va='top', ha='left', fontsize=7, color='tab:red')
+
+
+def _shade_phases(ax, metrics):
+    s = metrics['series']
+    t = s['t']
+    for mask, color, label in ((s['accel'], '#fde7c8', 'accel./decel.'), (s['cruise'], '#d9f0d9', 'cruise (trimmed)')):
+        first = True
+        for a, b in bagmetrics._segments(mask):
+            ax.axvspan(t[a], t[b - 1], color=color, lw=0, zorder=0, label=label if first else None)
+            first = False
+
+
+def fig_coordination(plt, data, m, out):
+    s = m['series']
+    t, e = s['t_coord'], s['coordination_error']
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    if e.size:
+        a1.plot(t, e, color='tab:blue', lw=1.2)
+        pos = e > 0
+        a2.semilogy(t[pos], e[pos], color='tab:blue', lw=1.2)
+    a2.axhline(bagmetrics.ACCEPTANCE['coordination_error_max'][1], color='k', lw=0.8, ls='--', label='0.01 m bound')
+    for ax in (a1, a2):
+        _mark_events(ax, data, m)
+        ax.grid(True, alpha=0.3)
+    a1.set_ylabel(r'max$_{ij}|\gamma_i-\gamma_j|$ [m]')
+    a2.set_ylabel('log scale [m]')
+    a2.set_xlabel('t [s]')
+    a2.legend(loc='upper right', fontsize=8)
+    a1.set_title(f"Coordination error (max after t = {m['t_settle']:g} s: {_fmt(m['coordination_error_max'])} m)")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def fig_path_error(plt, data, m, out):
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for k, (i, s) in enumerate(sorted(data['status'].items())):
+        a1.plot(s['t'], s['path_error'], color=_color(k), lw=1.0, label=f'UAV {i}')
+        pos = s['path_error'] > 0
+        a2.semilogy(s['t'][pos], s['path_error'][pos], color=_color(k), lw=1.0)
+    a2.axhline(bagmetrics.ACCEPTANCE['path_error_max'][1], color='k', lw=0.8, ls='--', label='0.05 m bound')
+    for ax in (a1, a2):
+        _mark_events(ax, data, m)
+        ax.grid(True, alpha=0.3)
+    a1.set_ylabel(r'$\|p_i - p_{d,i}\|$ [m]')
+    a2.set_ylabel('log scale [m]')
+    a2.set_xlabel('t [s]')
+    a1.legend(loc='upper right', fontsize=8)
+    a2.legend(loc='upper right', fontsize=8)
+    a1.set_title(f"Path-following error (max after t = {m['t_settle']:g} s: {_fmt(m['path_error_max'])} m)")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def fig_tension(plt, data, m, out):
+    t = data['t']
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, gridspec_kw={'height_ratios': [2, 1]})
+    _shade_phases(a1, m)
+    for k, i in enumerate(data['ids']):
+        a1.plot(t, data['tension'][:, k], color=_color(k), lw=1.0, label=f'UAV {i}')
+    a1.set_ylabel('wire tension [N]')
+    a1.legend(loc='upper right', fontsize=8, ncol=2)
+    # zoom on the steady part: the start-up transient would flatten everything else
+    steady = data['tension'][t >= m['t_settle']]
+    if steady.size:
+        lo, hi = float(steady.min()), float(steady.max())
+        pad = max(0.05 * (hi - lo), 0.02 * max(abs(hi), 1e-3))
+        a1.set_ylim(lo - pad, hi + pad)
+    _shade_phases(a2, m)
+    sp = m['series']['tension_spread'] * 100.0
+    a2.plot(t, sp, color='k', lw=1.0)
+    a2.axhline(2.0, color='tab:green', lw=0.8, ls='--')
+    a2.axhline(5.0, color='tab:orange', lw=0.8, ls='--')
+    finite = sp[(t >= m['t_settle']) & (sp == sp)]
+    if finite.size:
+        a2.set_ylim(0, max(6.0, 1.1 * float(finite.max())))
+    a2.set_ylabel('spread [%]')
+    a2.set_xlabel('t [s]')
+    for ax in (a1, a2):
+        _mark_events(ax, data, m)
+        ax.grid(True, alpha=0.3)
+    a1.set_title(f"Wire tensions (spread: cruise {_fmt(m['tension_spread_cruise_max'], '.3%')}, "
+                 f"accel./decel. {_fmt(m['tension_spread_accel_max'], '.3%')})")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def fig_speed(plt, data, m, out):
+    s = m['series']
+    fig, ax = plt.subplots(figsize=(7, 4))
+    _shade_phases(ax, m)
+    ax.plot(s['t'], s['load_speed'], color='tab:blue', lw=1.2, label=r'load speed $\|v_L\|$')
+    ax.plot(s['t'], s['load_speed_profile'], color='k', lw=1.0, ls='--', label=r'profile $v_L(\gamma)$')
+    _mark_events(ax, data, m)
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('speed [m/s]')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='lower center', fontsize=8)
+    ax.set_title(f"Load speed (cruise: {_fmt(m['load_speed_cruise_min'], '.4g')} .. "
+                 f"{_fmt(m['load_speed_cruise_max'], '.4g')} m/s)")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def fig_gamma(plt, data, m, out):
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for k, (i, g) in enumerate(sorted(data['gamma'].items())):
+        a1.plot(g['t'], g['gamma'], color=_color(k), lw=1.0, label=f'UAV {i}')
+        a2.plot(g['t'], g['gamma_dot'], color=_color(k), lw=1.0)
+    a1.set_ylabel(r'$\gamma_i$ [m]')
+    a2.set_ylabel(r'$\dot\gamma_i$ [m/s]')
+    a2.set_xlabel('t [s]')
+    for ax in (a1, a2):
+        _mark_events(ax, data, m)
+        ax.grid(True, alpha=0.3)
+    a1.legend(loc='upper left', fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def _enu(p):
+    """ned (..., 3) -> east, north, up."""
+    return p[..., 1], p[..., 0], -p[..., 2]
+
+
+def _snapshot_indices(t, k):
+    if len(t) == 0:
+        return []
+    times = [t[0] + (t[-1] - t[0]) * j / max(k - 1, 1) for j in range(k)]
+    return sorted({int(min(len(t) - 1, max(0, t.searchsorted(x)))) for x in times})
+
+
+def _reference_path(data):
+    import numpy as np
+    mi = data.get('mission')
+    if not mi:
+        return None
+    p = mi['path']
+    o = np.array(p['origin'], dtype=float)
+    if mi['path_kind'] == 0 and p['radius'] > 0:  # circle
+        a = np.linspace(0, 2 * np.pi, 361)
+        return np.column_stack([o[0] + p['radius'] * np.cos(a), o[1] + p['radius'] * np.sin(a), np.full_like(a, o[2])])
+    if mi['path_kind'] == 3 and p['waypoints']:
+        return np.array(p['waypoints'], dtype=float)
+    return None
+
+
+def fig_formation(plt, data, m, out3d, outtop, k_snap):
+    import numpy as np
+    t = data['t']
+    idx = _snapshot_indices(t, k_snap)
+    P, L = data['uav_pos'], data['load_pos']
+    ref = _reference_path(data)
+
+    fig = plt.figure(figsize=(8, 6.5))
+    ax = fig.add_subplot(111, projection='3d')
+    if ref is not None:
+        e, n, u = _enu(ref)
+        ax.plot(e, n, u, color='0.7', lw=0.8, ls='--', label='load path')
+    e, n, u = _enu(L)
+    ax.plot(e, n, u, color='k', lw=0.6, alpha=0.6, label='load')
+    for k, i in enumerate(data['ids']):
+        e, n, u = _enu(P[:, k])
+        ax.plot(e, n, u, color=_color(k), lw=0.5, alpha=0.5, label=f'UAV {i}')
+    for j in idx:
+        le, ln, lu = _enu(L[j])
+        ax.scatter([le], [ln], [lu], color='k', s=12, depthshade=False)
+        for k in range(data['n_uavs']):
+            pe, pn, pu = _enu(P[j, k])
+            ax.plot([pe, le], [pn, ln], [pu, lu], color='0.3', lw=0.8)
+            ax.scatter([pe], [pn], [pu], color=_color(k), s=18, depthshade=False)
+        ax.text(le, ln, lu - 0.6, f't={t[j]:.0f}s', fontsize=7, ha='center')
+    ax.set_xlabel('east [m]')
+    ax.set_ylabel('north [m]')
+    ax.set_zlabel('up [m]')
+    from matplotlib.ticker import MaxNLocator
+    ax.zaxis.set_major_locator(MaxNLocator(4))
+    allp = np.concatenate([P.reshape(-1, 3), L])
+    e, n, u = _enu(allp)
+    span = max(np.ptp(e), np.ptp(n), 1.0) / 2
+    ce, cn = (e.max() + e.min()) / 2, (n.max() + n.min()) / 2
+    ax.set_xlim(ce - span, ce + span)
+    ax.set_ylim(cn - span, cn + span)
+    try:
+        ax.set_box_aspect((1, 1, max(0.35, min(1.0, np.ptp(u) / (2 * span)))))
+    except AttributeError:  # pragma: no cover (old matplotlib)
+        pass
+    ax.legend(loc='upper left', fontsize=7)
+    ax.set_title('Formation snapshots (wires drawn)')
+    fig.tight_layout()
+    fig.savefig(out3d)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    if ref is not None:
+        e, n, _ = _enu(ref)
+        ax.plot(e, n, color='0.7', lw=0.8, ls='--', label='load path')
+    e, n, _ = _enu(L)
+    ax.plot(e, n, color='k', lw=0.6, alpha=0.6, label='load')
+    for k, i in enumerate(data['ids']):
+        e, n, _ = _enu(P[:, k])
+        ax.plot(e, n, color=_color(k), lw=0.5, alpha=0.5, label=f'UAV {i}')
+    for j in idx:
+        le, ln, _ = _enu(L[j])
+        ax.plot([le], [ln], 'ko', ms=3)
+        for k in range(data['n_uavs']):
+            pe, pn, _ = _enu(P[j, k])
+            ax.plot([pe, le], [pn, ln], color='0.3', lw=0.8)
+            ax.plot([pe], [pn], 'o', color=_color(k), ms=4)
+        ax.annotate(f't={t[j]:.0f}s', (le, ln), fontsize=7, xytext=(3, 3), textcoords='offset points')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_xlabel('east [m]')
+    ax.set_ylabel('north [m]')
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='upper right', fontsize=7)
+    ax.set_title('Formation snapshots, top view')
+    fig.tight_layout()
+    fig.savefig(outtop)
+    plt.close(fig)
+
+
+def _fmt(v, spec='.3g'):
+    if v is None or v != v:
+        return 'n/a'
+    return format(v, spec)
+
+
+def summary_markdown(m, bag):
+    rows = [
+        ('coordination error max\\|γi−γj\\| after t_settle [m]', 'coordination_error_max', '.3g'),
+        ('path-following error max after t_settle [m]', 'path_error_max', '.3g'),
+        ('load speed in cruise min [m/s]', 'load_speed_cruise_min', '.4f'),
+        ('load speed in cruise max [m/s]', 'load_speed_cruise_max', '.4f'),
+        ('load speed in cruise mean [m/s]', 'load_speed_cruise_mean', '.4f'),
+        ('tension spread in cruise (max−min)/mean', 'tension_spread_cruise_max', '.3%'),
+        ('tension spread in accel./decel. after t_settle', 'tension_spread_accel_max', '.3%'),
+        ('mean tension in cruise [N]', 'tension_mean_cruise', '.4f'),
+        ('wire-constraint residual max [m]', 'wire_residual_max', '.3g'),
+        ('slack transitions', 'slack_transitions', 'd'),
+        ('stale / rejected / saturated commands', None, None),
+        ('graph swaps', 'graph_swaps', 'd'),
+        ('real-time factor (sim / wall)', 'real_time_factor', '.2f'),
+    ]
+    bounds = {k: (op, b) for k, (op, b, _) in bagmetrics.ACCEPTANCE.items()}
+    lines = [f"# Run summary: {m.get('mission') or 'unknown mission'}", '',
+             f"Bag `{bag}`: {m['n_uavs']} UAVs, {m['steps']} steps, t = {m['t_start']:.2f} .. {m['t_end']:.2f} s, "
+             f"t_settle = {m['t_settle']:g} s.", '',
+             '| metric | value | bound | ok |', '|---|---|---|---|']
+    for label, key, spec in rows:
+        if key is None:
+            val = f"{m['stale_commands']} / {m['rejected_commands']} / {m['saturated_commands']}"
+            lines.append(f'| {label} | {val} | | |')
+            continue
+        v = m.get(key)
+        if isinstance(v, float) and spec == 'd':
+            spec = '.0f'
+        val = _fmt(v, spec) if isinstance(v, (int, float)) else 'n/a'
+        if key in bounds:
+            op, b = bounds[key]
+            ok = v is not None and v == v and (v < b if op == '<' else v > b)
+            lines.append(f"| {label} | {val} | {op} {_fmt(b, spec if '%' in spec else 'g')} | {'yes' if ok else '**no**'} |")
+        else:
+            lines.append(f'| {label} | {val} | | |')
+    if m.get('graphs'):
+        lines += ['', 'Graphs in force: ' + ', '.join(
+            f"{g['name']} (rev {g['revision']}, t = {g['t']:.2f} s)" for g in m['graphs']) + '.']
+    return '\n'.join(lines) + '\n'
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog='plot', description=__doc__.split('\n\n')[0],
+                                 epilog=__doc__.split('\n\n', 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('bag', help='rosbag2 directory')
+    ap.add_argument('--out', metavar='DIR', help='output directory (default: BAG/../figures)')
+    ap.add_argument('--settle', type=float, default=5.0, metavar='S', help='t_settle [s] for the metrics (default 5)')
+    ap.add_argument('--snapshots', type=int, default=6, metavar='K', help='formation snapshots (default 6)')
+    ap.add_argument('--dpi', type=int, default=110, help='PNG resolution (default 110)')
+    a = ap.parse_args(argv)
+    if a.snapshots < 1 or a.dpi < 20:
+        ap.error('--snapshots must be >= 1 and --dpi >= 20')
+    bag = Path(a.bag)
+    out = Path(a.out) if a.out else bag.resolve().parent / 'figures'
+
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    plt.rcParams['savefig.dpi'] = a.dpi
+
+    log(f'reading {bag}')
+    try:
+        data = bagmetrics.load_bag(bag)
+    except bagmetrics.BagError as exc:
+        log(f'ERROR: {exc}')
+        return 2
+    log(f"{len(data['t'])} states, {data['n_uavs']} UAVs, t = {data['t'][0]:.2f} .. {data['t'][-1]:.2f} s")
+    m = bagmetrics.compute_metrics(data, t_settle=a.settle)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [
+        ('coordination_error.png', lambda p: fig_coordination(plt, data, m, p)),
+        ('path_error.png', lambda p: fig_path_error(plt, data, m, p)),
+        ('tension.png', lambda p: fig_tension(plt, data, m, p)),
+        ('load_speed.png', lambda p: fig_speed(plt, data, m, p)),
+        ('gamma.png', lambda p: fig_gamma(plt, data, m, p)),
+    ]
+    for name, fn in jobs:
+        fn(out / name)
+        log(f'wrote {out / name}')
+    fig_formation(plt, data, m, out / 'formation_3d.png', out / 'formation_top.png', a.snapshots)
+    log(f"wrote {out / 'formation_3d.png'}, {out / 'formation_top.png'}")
+    (out / 'metrics.json').write_text(json.dumps(bagmetrics.to_jsonable(m), indent=2, ensure_ascii=False) + '\n',
+                                      encoding='utf-8')
+    (out / 'summary.md').write_text(summary_markdown(bagmetrics.to_jsonable(m), bag), encoding='utf-8')
+    log(f"wrote {out / 'metrics.json'}, {out / 'summary.md'}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
