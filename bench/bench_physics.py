@@ -19,15 +19,13 @@ import math
 import os
 import platform
 import statistics
-import sys
 import time
 
+import numpy as np
+
+from cpf_sim.dynamics import Dynamics, SimParams, formation_offsets, hover_state
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, '..', 'ros2_ws', 'src', 'cpf_sim'))
-
-import numpy as np  # noqa: E402
-
-from cpf_sim.dynamics import Dynamics, SimParams, formation_offsets, hover_state  # noqa: E402
 
 
 def setup(n):
