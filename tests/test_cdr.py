@@ -6,7 +6,6 @@ import struct
 import numpy as np
 import pytest
 
-rclpy_serialization = pytest.importorskip('rclpy.serialization')
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from cpf_mission import cdr  # noqa: E402

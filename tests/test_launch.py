@@ -8,8 +8,6 @@ import uuid
 
 import pytest
 
-pytest.importorskip('rclpy')
-
 from cpf_testutil import ROOT, wait_until  # noqa: E402
 
 

@@ -7,7 +7,7 @@ import textwrap
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy')
+import rclpy
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from cpf_testutil import wait_until  # noqa: E402

@@ -10,8 +10,7 @@ import textwrap
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy')
-pytest.importorskip('rosbags')
+import rclpy
 
 from cpf_testutil import ROOT, wait_until  # noqa: E402
 

@@ -48,9 +48,9 @@ def run(edges, refs, gamma0, t_end):
 
 def mission_refs():
     """cpf_mission's formation paths of the paper scenario (tilted load frame), as the node uses."""
-    formation = pytest.importorskip('cpf_mission.formation')
-    spec_mod = pytest.importorskip('cpf_mission.mission_spec')
-    scenario = pytest.importorskip('cpf_mission.scenario')
+    import cpf_mission.formation as formation
+    import cpf_mission.mission_spec as spec_mod
+    import cpf_mission.scenario as scenario
     spec = spec_mod.MissionSpec.from_scenario(scenario.load_scenario())
     return [f.eval for f in formation.formation_paths(spec)]
 

@@ -172,7 +172,7 @@ def test_propagate_gamma_matches_fine_integration():
 
 @pytest.mark.parametrize('scale', [0.0, 1e-3, 0.3, 5.0, 150.0])
 def test_expm_small_matches_scipy(scale):
-    linalg = pytest.importorskip('scipy.linalg')
+    import scipy.linalg as linalg
     rng = np.random.default_rng(11)
     z = rng.normal(size=(4, 4)) * scale
     np.testing.assert_allclose(expm_small(z), linalg.expm(z), rtol=1e-11, atol=1e-13)

@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy')
+import rclpy
 
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402

@@ -1,8 +1,6 @@
 """cpf_agent.agents_host: the --ids syntax and its rejection of bad input."""
 import pytest
 
-pytest.importorskip('rclpy')
-
 from cpf_agent.agents_host import main, parse_ids  # noqa: E402
 
 

@@ -4,9 +4,6 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip('rclpy')
-pytest.importorskip('cpf_msgs')
-
 from cpf_mission.formation import formation_paths  # noqa: E402
 from cpf_mission.graph import GraphError, preset  # noqa: E402
 from cpf_mission.mission_codec import (graph_from_msg, graph_to_msg, mission_from_msg,  # noqa: E402

@@ -8,8 +8,7 @@ import time
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy')
-pytest.importorskip('cpf_msgs')
+import rclpy
 
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
