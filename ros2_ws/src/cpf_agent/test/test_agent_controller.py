@@ -1,10 +1,11 @@
 """Unit tests of the backstepping path follower (pure numpy, no rclpy)."""
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from cpf_agent.controller import E3, ControlOutput, Gains, PathFollower, wrap_angle
+from cpf_agent.controller import E3, Gains, PathFollower, wrap_angle
 
 from agent_refs import circle_ref, helix_ref, line_ref, paper_formation_ref
 
@@ -114,15 +115,75 @@ def test_v3_dot_with_coordination_input(name):
     np.testing.assert_allclose(fd, formula[2:-2], atol=1e-5 * np.abs(formula).max())
 
 
-def test_printed_plus_h3_breaks_the_lyapunov_identity():
-    """With +h3 as printed in (44), dV3/dt differs from (45) by 2 eta h3 (why the ERRATA matters)."""
-    ref = REFS['helix']
+class PrintedPlusH3:
+    """The controller with (44) as printed in the paper: gamma_ddot = -k_eta eta + h3 + v_L' gamma_dot
+    + v_tilde (ERRATA: the cancelling choice has -h3). Everything else is PathFollower's."""
+
+    def __init__(self, ctrl, gains):
+        self.ctrl, self.gains = ctrl, gains
+        self.mass, self.drag, self.gravity = ctrl.mass, ctrl.drag, ctrl.gravity
+
+    def compute(self, p, v, psi, tau_l, gamma, gamma_dot, ref, v_tilde=0.0):
+        out = self.ctrl.compute(p, v, psi, tau_l, gamma, gamma_dot, ref, v_tilde)
+        printed = -self.gains.k_eta * out.eta + out.h3 + ref.dv * gamma_dot + v_tilde
+        return dataclasses.replace(out, gamma_ddot=printed)
+
+
+def v3_dot_eq43(out, gains, gamma_dot, ref):
+    """dV3/dt of (43) for whatever gamma_ddot the output holds:
+    -z1'Kp z1 - k_psi z_psi^2 - z2'(Kd + D) z2 + eta (gamma_ddot - v_L' gamma_dot + h3)."""
+    return (-gains.kp * out.z1 @ out.z1 - gains.k_psi * out.z_psi ** 2 - out.z2 @ ((gains.kd + DRAG) * out.z2)
+            + out.eta * (out.gamma_ddot - ref.dv * gamma_dot + out.h3))
+
+
+def test_controller_implements_the_errata_law_minus_h3():
+    """PathFollower's gamma_ddot is -k_eta eta - h3 + v_L' gamma_dot + v_tilde (ERRATA (44)), not the
+    printed +h3, at states where h3, v_L' and v_tilde are all far from zero."""
+    ref = REFS['line_bernstein']
     gains = Gains()
     ctrl = PathFollower(MASS, DRAG, gains, G)
-    x = perturbed_start(ref)
-    out = ctrl.compute(x[0:3], x[3:6], x[6], cable_force(0.0), x[7], x[8], ref(x[7]))
-    # V3_dot = (45) + eta * (gamma_ddot_used - gamma_ddot_errata); with +h3 the difference is 2 h3
-    assert abs(2 * out.eta * out.h3) > 0.1
+    x = perturbed_start(ref, gamma0=1.5)                  # v_L' != 0 inside the acceleration phase
+    for t, v_tilde in ((0.0, 0.0), (0.4, 0.7), (1.1, -1.3)):
+        r = ref(x[7])
+        out = ctrl.compute(x[0:3], x[3:6], x[6], cable_force(t), x[7], x[8], r, v_tilde)
+        assert abs(out.h3) > 1.0 and abs(r.dv) > 0.01
+        errata = -gains.k_eta * out.eta - out.h3 + r.dv * x[8] + v_tilde
+        assert out.gamma_ddot == pytest.approx(errata, rel=1e-12, abs=1e-12)
+        # with it, (43) collapses to (45): the h3 terms cancel
+        assert v3_dot_eq43(out, gains, x[8], r) == pytest.approx(out.v3_dot(gains, DRAG), rel=1e-12, abs=1e-9)
+        x = x + np.array([0.1, -0.2, 0.05, 0.3, 0.1, -0.2, 0.2, 0.4, -0.3])
+
+
+@pytest.mark.parametrize('name', ['helix', 'paper_uav2'])
+def test_printed_plus_h3_diverges_where_the_errata_law_converges(name):
+    """The same start, v_tilde = 0, the two forms of (44). With -h3 (ERRATA) V3 never increases and
+    eta and the path error converge. With +h3 as printed, dV3/dt (measured along the trajectory)
+    equals (45) + 2 eta h3, which is positive over much of the run: V3 grows, eta does not
+    converge and the UAV leaves its path."""
+    ref = REFS[name]
+    gains = Gains()
+    ctrl = PathFollower(MASS, DRAG, gains, G)
+    dt = 2e-3
+    x0 = perturbed_start(ref)
+
+    _, outs, _ = simulate(ref, ctrl, x0, t_end=3.0, dt=dt)
+    v3 = np.array([o.V3 for o in outs])
+    assert np.all(np.diff(v3) <= 1e-12 * v3[0])
+    assert v3[-1] < 1e-3 * v3[0]
+    assert abs(outs[-1].eta) < 0.01 and np.linalg.norm(outs[-1].z1) < 0.05
+
+    _, outs, xs = simulate(ref, PrintedPlusH3(ctrl, gains), x0, t_end=3.0, dt=dt)
+    v3 = np.array([o.V3 for o in outs])
+    eq45 = np.array([o.v3_dot(gains, DRAG) for o in outs])
+    extra = np.array([2.0 * o.eta * o.h3 for o in outs])
+    eq43 = np.array([v3_dot_eq43(o, gains, x[8], ref(x[7])) for o, x in zip(outs, xs)])
+    np.testing.assert_allclose(eq43, eq45 + extra, rtol=1e-9, atol=1e-9 * np.abs(eq43).max())
+    fd = ddt(v3, dt)
+    np.testing.assert_allclose(fd, eq43[2:-2], atol=1e-4 * np.abs(eq43).max())
+    assert np.mean(fd > 0) > 0.2                          # V3 rises over much of the run
+    assert v3[-1] > 3 * v3[0]
+    assert abs(outs[-1].eta) > 1.0                        # gamma_dot never settles on v_L
+    assert np.linalg.norm(outs[-1].z1) > 1.0              # metres off the path
 
 
 @pytest.mark.parametrize('name', sorted(REFS))
