@@ -53,47 +53,43 @@ def _shade_phases(ax, metrics):
             first = False
 
 
+def _fig_linear_and_log(plt, data, m, out, curves, bound_key, bound_label, ylabel, title):
+    """An error on a linear (top) and a log scale (bottom), with its issue-6 bound and the events.
+    curves: [(t, values, color, label or None)]; an unlabelled curve is drawn a little thicker."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    for t, e, color, label in curves:
+        a1.plot(t, e, color=color, lw=1.2 if label is None else 1.0, label=label)
+        pos = e > 0
+        a2.semilogy(t[pos], e[pos], color=color, lw=1.2 if label is None else 1.0)
+    a2.axhline(bagmetrics.ACCEPTANCE[bound_key][1], color='k', lw=0.8, ls='--', label=bound_label)
+    for ax in (a1, a2):
+        _mark_events(ax, data, m)
+        ax.grid(True, alpha=0.3)
+    a1.set_ylabel(ylabel)
+    a2.set_ylabel('log scale [m]')
+    a2.set_xlabel('t [s]')
+    if any(label is not None for *_, label in curves):
+        a1.legend(loc='upper right', fontsize=8)
+    a2.legend(loc='upper right', fontsize=8)
+    a1.set_title(f"{title} (max after t = {m['t_settle']:g} s: {_fmt(m[bound_key])} m)")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
 def fig_coordination(plt, data, m, out):
     s = m['series']
     t, e = s['t_coord'], s['coordination_error']
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    if e.size:
-        a1.plot(t, e, color='tab:blue', lw=1.2)
-        pos = e > 0
-        a2.semilogy(t[pos], e[pos], color='tab:blue', lw=1.2)
-    a2.axhline(bagmetrics.ACCEPTANCE['coordination_error_max'][1], color='k', lw=0.8, ls='--', label='0.01 m bound')
-    for ax in (a1, a2):
-        _mark_events(ax, data, m)
-        ax.grid(True, alpha=0.3)
-    a1.set_ylabel(r'max$_{ij}|\gamma_i-\gamma_j|$ [m]')
-    a2.set_ylabel('log scale [m]')
-    a2.set_xlabel('t [s]')
-    a2.legend(loc='upper right', fontsize=8)
-    a1.set_title(f"Coordination error (max after t = {m['t_settle']:g} s: {_fmt(m['coordination_error_max'])} m)")
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    curves = [(t, e, 'tab:blue', None)] if e.size else []
+    _fig_linear_and_log(plt, data, m, out, curves, 'coordination_error_max', '0.01 m bound',
+                        r'max$_{ij}|\gamma_i-\gamma_j|$ [m]', 'Coordination error')
 
 
 def fig_path_error(plt, data, m, out):
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    for k, (i, s) in enumerate(sorted(data['status'].items())):
-        a1.plot(s['t'], s['path_error'], color=_color(k), lw=1.0, label=f'UAV {i}')
-        pos = s['path_error'] > 0
-        a2.semilogy(s['t'][pos], s['path_error'][pos], color=_color(k), lw=1.0)
-    a2.axhline(bagmetrics.ACCEPTANCE['path_error_max'][1], color='k', lw=0.8, ls='--', label='0.05 m bound')
-    for ax in (a1, a2):
-        _mark_events(ax, data, m)
-        ax.grid(True, alpha=0.3)
-    a1.set_ylabel(r'$\|p_i - p_{d,i}\|$ [m]')
-    a2.set_ylabel('log scale [m]')
-    a2.set_xlabel('t [s]')
-    a1.legend(loc='upper right', fontsize=8)
-    a2.legend(loc='upper right', fontsize=8)
-    a1.set_title(f"Path-following error (max after t = {m['t_settle']:g} s: {_fmt(m['path_error_max'])} m)")
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    curves = [(s['t'], s['path_error'], _color(k), f'UAV {i}')
+              for k, (i, s) in enumerate(sorted(data['status'].items()))]
+    _fig_linear_and_log(plt, data, m, out, curves, 'path_error_max', '0.05 m bound',
+                        r'$\|p_i - p_{d,i}\|$ [m]', 'Path-following error')
 
 
 def fig_tension(plt, data, m, out):
