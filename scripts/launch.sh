@@ -22,16 +22,24 @@
 #   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step);
 #                        10 makes a lockstep run about 15 % faster (bench/README.md), the
 #                        nodes' ROS time then advances in 0.1 s ticks
+#   --keep-going         the death of an agent does not end the run: the rest of the team flies on
+#                        and the sim holds that UAV's last command, flagged stale (a restarted
+#                        agent rejoins). Without it the death of any node stops them all
 #   --quiet              no live progress line
 #   -h, --help           this help
 #
+# Stopping: Ctrl-C, or SIGTERM, SIGINT or SIGHUP to launch.sh, stops every node and prints the
+# summary. A run started in the background from a script (`scripts/launch.sh &`) has SIGINT
+# ignored by bash's rules: stop it with `kill -TERM <pid>` (or `kill %1`). If launch.sh itself
+# is killed (even with SIGKILL), every node it started exits within a second: they are started
+# with CPF_PARENT_PID and exit when it dies.
 # Environment: ROS_DOMAIN_ID (default 0) is used as given; ROS_AUTOMATIC_DISCOVERY_RANGE
 # defaults to LOCALHOST (set it to SUBNET to spread the nodes over machines).
-# Exit code: 0 at the end of the mission, 130 on Ctrl-C, 1 when a node died (its name is printed),
-# 2 for a bad option or scenario.
+# Exit code: 0 at the end of the mission, 130 on SIGINT (Ctrl-C), 143 on SIGTERM, 129 on SIGHUP,
+# 1 when a node died (its name is printed), 2 for a bad option or scenario.
 set -uo pipefail
 
-usage() { sed -n '2,31p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,39p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -46,6 +54,7 @@ LOGDIR=""
 QUIET=false
 CLOCK_RATE=""
 COMPOSE=false
+KEEP_GOING=false
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -60,6 +69,7 @@ while [[ $# -gt 0 ]]; do
         --log-dir) [[ $# -ge 2 ]] || die "--log-dir needs a directory"; LOGDIR="$2"; shift 2 ;;
         --quiet) QUIET=true; shift ;;
         --compose-agents) COMPOSE=true; shift ;;
+        --keep-going) KEEP_GOING=true; shift ;;
         --clock-rate) [[ $# -ge 2 ]] || die "--clock-rate needs a rate in Hz"; CLOCK_RATE="$2"; shift 2 ;;
         *) die "unknown option '$1' (see --help)" ;;
     esac
@@ -128,6 +138,7 @@ INSTALL="$ROOT/ros2_ws/install"
 
 # ------------------------------------------------------------------ process management
 declare -A NAME_OF=()
+declare -A IS_AGENT=()
 PIDS=()
 MONITOR_PID=""
 RECORD_PID=""
@@ -171,16 +182,21 @@ stop_all() {
     [[ -n "$RECORD_PID" ]] && stop_pid "$RECORD_PID" 15
     return 0
 }
-on_signal() {
+on_signal() {  # NAME CODE
     echo "" >&2
-    echo "launch.sh: interrupted, stopping all nodes" >&2
+    echo "launch.sh: $1, stopping all nodes" >&2
+    trap '' INT TERM HUP        # a second signal does not cut the clean stop short
     stop_all
     [[ -f "$LOGDIR/summary.txt" ]] && cat "$LOGDIR/summary.txt"
     [[ -n "$RECORD" ]] && echo "launch.sh: bag written to $RECORD"
-    exit 130
+    exit "$2"
 }
-trap on_signal INT TERM
+trap 'on_signal SIGINT 130' INT
+trap 'on_signal SIGTERM 143' TERM
+trap 'on_signal SIGHUP 129' HUP
 trap stop_all EXIT
+# Every node started below exits when this shell dies, however it dies (cpf_mission.spin.exit_with_parent).
+export CPF_PARENT_PID=$$
 
 # ------------------------------------------------------------------ start
 echo "launch.sh: $N UAVs, scenario $CONFIG, ROS_DOMAIN_ID=$ROS_DOMAIN_ID, logs in $LOGDIR"
@@ -218,10 +234,12 @@ if $COMPOSE && [[ ${#agents[@]} -gt 0 ]]; then
     ids="$(IFS=,; echo "${agents[*]}")"
     start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/agents" --ids "$ids" \
         --ros-args -p use_sim_time:=true
+    IS_AGENT[$LAST_PID]=1
 else
     for i in "${agents[@]}"; do
         start "uav$i/agent" "$LOGDIR/agent$i.log" "$INSTALL/cpf_agent/lib/cpf_agent/agent" --ros-args \
             -p "uav_id:=$i" -p use_sim_time:=true
+        IS_AGENT[$LAST_PID]=1
     done
 fi
 if $want_sim && [[ -n "$RECORD" ]] && { $want_mission || [[ ${#agents[@]} -gt 0 ]]; }; then
@@ -259,6 +277,14 @@ while :; do
     name="${NAME_OF[$dead]}"
     if [[ "$dead" == "$SIM_PID" && $code -eq 0 ]]; then
         echo "launch.sh: mission complete (sim finished)"
+        break
+    fi
+    if $KEEP_GOING && [[ -n "${IS_AGENT[$dead]:-}" ]]; then
+        echo "launch.sh: node '$name' died (exit $code); --keep-going: the rest of the team flies on, the sim holds its last command (stale)" >&2
+        alive=()
+        for pid in "${PIDS[@]}"; do [[ "$pid" != "$dead" ]] && alive+=("$pid"); done
+        PIDS=("${alive[@]}")
+        [[ ${#PIDS[@]} -gt 0 ]] && continue
         break
     fi
     if [[ "$dead" == "$RECORD_PID" ]]; then

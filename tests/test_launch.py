@@ -9,24 +9,7 @@ import uuid
 import pytest
 
 from cpf_testutil import ROOT, wait_until  # noqa: E402
-
-
-def _procs_with(marker):
-    """PIDs (other than ours) whose environment holds CPF_TEST_MARKER=marker."""
-    found = []
-    for d in os.listdir('/proc'):
-        if not d.isdigit() or int(d) == os.getpid():
-            continue
-        try:
-            with open(f'/proc/{d}/environ', 'rb') as f:
-                env = f.read()
-            with open(f'/proc/{d}/cmdline', 'rb') as f:
-                cmd = f.read().replace(b'\0', b' ').decode(errors='replace')
-        except OSError:
-            continue
-        if f'CPF_TEST_MARKER={marker}'.encode() in env.split(b'\0'):
-            found.append((int(d), cmd))
-    return found
+from launchutil import procs_with as _procs_with  # noqa: E402
 
 
 @pytest.fixture

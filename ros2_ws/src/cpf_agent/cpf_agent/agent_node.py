@@ -32,6 +32,7 @@ from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathPara
 
 from cpf_mission.geometry import yaw_from_quaternion
 from cpf_mission.graph import GraphError
+from cpf_mission.mission_codec import graph_from_msg
 
 from .agent_core import AgentCore
 from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors
@@ -192,7 +193,7 @@ class AgentNode(Node):
 
     def _on_graph(self, msg: CommGraph) -> None:
         try:
-            nbrs = graph_neighbors(self.uav_id, msg.ids, msg.edges_from, msg.edges_to,
+            nbrs = graph_neighbors(self.uav_id, graph_from_msg(msg),
                                    self.model.ids if self.model is not None else None)
         except GraphError as e:
             self.rejected_graphs += 1

@@ -229,16 +229,12 @@ class AgentProtocol:
         return Decision(ANSWER, state=state, stale=tuple(stale))
 
 
-def graph_neighbors(uav_id: int, ids, edges_from, edges_to, mission_ids=None) -> list:
-    """This agent's neighbours in a received CommGraph; raises cpf_mission.graph.GraphError if
-    the graph cannot be used: edge lists of different lengths, not connected, a self-loop, an
-    edge naming an id that is not a vertex, no vertex for this UAV, or (mission_ids given) ids
-    other than the mission's."""
-    if len(edges_from) != len(edges_to):
-        raise GraphError(f'edges_from and edges_to differ in length ({len(edges_from)} vs {len(edges_to)})')
-    g = CommGraph([int(x) for x in ids], list(zip((int(a) for a in edges_from), (int(b) for b in edges_to))))
-    if uav_id not in g.ids:
-        raise GraphError(f'the graph has no vertex for UAV {uav_id} (ids {list(g.ids)})')
-    if mission_ids is not None and sorted(g.ids) != sorted(int(i) for i in mission_ids):
-        raise GraphError(f'the graph\'s ids {sorted(g.ids)} are not the mission\'s {sorted(mission_ids)}')
-    return sorted(int(j) for j in g.neighbors(uav_id))
+def graph_neighbors(uav_id: int, graph: CommGraph, mission_ids=None) -> list:
+    """This agent's neighbours in a received, validated graph (cpf_mission.mission_codec.
+    graph_from_msg has checked it is connected, simple and names only its own vertices); raises
+    GraphError if it has no vertex for this UAV or (mission_ids given) other ids than the mission's."""
+    if uav_id not in graph.ids:
+        raise GraphError(f'the graph has no vertex for UAV {uav_id} (ids {list(graph.ids)})')
+    if mission_ids is not None and sorted(graph.ids) != sorted(int(i) for i in mission_ids):
+        raise GraphError(f'the graph\'s ids {sorted(graph.ids)} are not the mission\'s {sorted(mission_ids)}')
+    return sorted(int(j) for j in graph.neighbors(uav_id))

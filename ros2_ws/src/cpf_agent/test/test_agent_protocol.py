@@ -6,7 +6,8 @@ import pytest
 
 from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, WAIT, WAIT_MISSION,
                                 AgentProtocol, graph_neighbors)
-from cpf_mission.graph import GraphError
+from cpf_mission.graph import CommGraph, GraphError
+from cpf_mission.mission_codec import graph_from_msg
 
 DT = 0.01
 
@@ -208,11 +209,13 @@ def test_a_restarted_agent_joins_at_its_neighbours_mean_gamma():
     ([1, 2], [1], [2], [1, 2, 3], "not the mission's"),
     ([1, 2, 3], [1, 2], [1, 3], None, 'self-loop'),
 ])
-def test_graph_neighbors_rejects_unusable_graphs(ids, a, b, mission, match):
+def test_unusable_graphs_are_rejected(ids, a, b, mission, match):
+    msg = SimpleNamespace(ids=ids, edges_from=a, edges_to=b, name='rogue')
     with pytest.raises(GraphError, match=match):
-        graph_neighbors(1, ids, a, b, mission)
+        graph_neighbors(1, graph_from_msg(msg), mission)
 
 
 def test_graph_neighbors_of_a_line():
-    assert graph_neighbors(2, [1, 2, 3], [1, 2], [2, 3], [1, 2, 3]) == [1, 3]
-    assert graph_neighbors(1, [1, 2, 3], [1, 2], [2, 3]) == [2]
+    line = CommGraph([1, 2, 3], [(1, 2), (2, 3)])
+    assert graph_neighbors(2, line, [1, 2, 3]) == [1, 3]
+    assert graph_neighbors(1, line) == [2]

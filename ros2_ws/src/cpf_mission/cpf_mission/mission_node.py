@@ -84,6 +84,7 @@ class MissionNode(Node):
         if isinstance(spec, str) and spec.lower() in ('complete', 'line', 'ring', 'star'):
             self.graph.name = spec.lower()
         self.graph_revision = 1
+        self.rejected_requests = 0   # /cpf/set_comm_graph requests rejected
         self.mission_revision = 1
         self._mission_pub = self.create_publisher(Mission, 'mission', LATCHED_QOS)
         self._graph_pub = self.create_publisher(CommGraphMsg, 'comm_graph', LATCHED_QOS)
@@ -120,10 +121,13 @@ class MissionNode(Node):
         try:
             new = resolve_graph_request(req, self.scenario.ids)
         except GraphError as e:
+            self.rejected_requests += 1
             resp.accepted = False
             resp.reason = str(e)
             resp.graph = self._graph_msg
-            self.get_logger().warning(f'rejected graph swap: {e}; keeping {self._describe(self.graph)}')
+            resp.rejected_requests = min(self.rejected_requests, 2 ** 32 - 1)
+            self.get_logger().warning(f'rejected graph swap ({self.rejected_requests} so far): {e}; '
+                                      f'keeping {self._describe(self.graph)}')
             return resp
         old = self.graph
         self.graph = new
@@ -136,6 +140,7 @@ class MissionNode(Node):
         resp.accepted = True
         resp.reason = 'accepted'
         resp.graph = self._graph_msg
+        resp.rejected_requests = min(self.rejected_requests, 2 ** 32 - 1)
         return resp
 
 
@@ -151,9 +156,7 @@ def main(args=None):
             node.destroy_node()
         rclpy.try_shutdown()
         return 2
-    # The EventsExecutor (cpf_mission.spin): its services work under spin_once. The node takes
-    # /clock (use_sim_time) every physics step, which cost 0.55-0.74 ms of CPU per step with the
-    # wait-set SingleThreadedExecutor and 0.15-0.17 ms with this one (issue 7).
+    # The EventsExecutor (cpf_mission.spin; docs/architecture.md, "Executors").
     # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor.
     executor = make_executor('single' if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single' else 'events')
     executor.add_node(node)

@@ -10,8 +10,13 @@ from __future__ import annotations
 
 from typing import Callable
 
+import sys
+import traceback
+
 import rclpy
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+
+from .throttle import Throttle
 
 
 def make_executor(kind: str = 'events') -> Executor:
@@ -25,9 +30,31 @@ def make_executor(kind: str = 'events') -> Executor:
 def spin(executor: Executor, context=None, until: Callable[[], bool] = lambda: False,
          timeout: float = 0.5) -> None:
     """spin_once(timeout) until rclpy shuts down or until() is true. KeyboardInterrupt and
-    ExternalShutdownException reach the caller, whose main() handles them."""
+    ExternalShutdownException reach the caller, whose main() handles them.
+
+    The last line of defence of "no input stops a node": an exception that escapes a callback
+    (a bug that some input reaches) is printed with its traceback on stderr, at most once per
+    LOG_THROTTLE s per place, counted in ``callback_errors``, and the node goes on."""
+    throttle = Throttle(ERROR_THROTTLE)
     while rclpy.ok(context=context) and not until():
-        executor.spin_once(timeout_sec=timeout)
+        try:
+            executor.spin_once(timeout_sec=timeout)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as e:                      # noqa: BLE001 - see the docstring
+            global callback_errors
+            callback_errors += 1
+            tb = traceback.extract_tb(e.__traceback__)
+            where = f'{tb[-1].filename}:{tb[-1].lineno}' if tb else '?'
+            line = throttle((type(e).__name__, where),
+                            f'[cpf] error in a callback, ignored ({callback_errors} so far): '
+                            f'{type(e).__name__}: {e}\n{"".join(traceback.format_tb(e.__traceback__))}')
+            if line:
+                print(line, file=sys.stderr, flush=True)
+
+
+ERROR_THROTTLE = 2.0        # [s wall]
+callback_errors = 0         # exceptions spin() caught in this process
 
 
 PARENT_PID_ENV = 'CPF_PARENT_PID'
