@@ -38,8 +38,8 @@ Single benchmarks (each prints its table and writes `results/<name>.json`; `--he
 | `ros_costs.py` | rclpy costs: building/serialising/deserialising SystemState vs N against the byte codec `cpf_mission.cdr`, round trips by executor and QoS, publish fan-out, the CPU of one received message |
 | `profile.py` | py-spy profile of the sim and one agent during a lockstep run (needs `py-spy` in the venv) |
 
-Run them from the repository root or from `bench/`, with the project's environment for the ROS
-ones (`run_all.sh` sources `scripts/env.sh`). They use `ROS_DOMAIN_ID` from the environment, and
+Run them from the repository root or from `bench/`, in the project's environment (`source
+scripts/env.sh`, which `run_all.sh` does: they import the installed packages). They use `ROS_DOMAIN_ID` from the environment, and
 `CPF_BENCH_WORKDIR` (default `/tmp/cpf_bench`) for logs and probe data. The pure-module test of the
 baseline's closed loop: `scripts/test.sh bench/test_single_process.py`.
 
