@@ -85,14 +85,12 @@ def mem_kb(pid):
 
 def _cpf_tool(args):
     """The cpf_tools tool a command line runs: its console script (lib/cpf_tools/NAME),
-    python -m cpf_tools.NAME, or the scripts/monitor.py wrapper; None otherwise."""
+    or python -m cpf_tools.NAME; None otherwise."""
     for a in args[:3]:
         if a.startswith('cpf_tools.'):
             return a.split('.', 1)[1]
         if '/lib/cpf_tools/' in a:
             return os.path.basename(a)
-        if a.endswith('scripts/monitor.py'):
-            return 'monitor'
     return None
 
 

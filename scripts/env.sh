@@ -17,6 +17,9 @@ fi
 if [[ -f "$_cpf_root/ros2_ws/install/setup.bash" ]]; then
     # shellcheck disable=SC1091
     source "$_cpf_root/ros2_ws/install/setup.bash" 2>/dev/null
+    # the tools' console scripts (plot, record, monitor, ...) as commands; appended, so that a
+    # system command of the same name wins
+    export PATH="$PATH:$_cpf_root/ros2_ws/install/cpf_tools/lib/cpf_tools"
 fi
 # Keep DDS on this machine unless the user chose otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

@@ -230,15 +230,15 @@ if $want_mission; then
     [[ -n "$GRAPH" ]] && margs+=(-p "graph:=$GRAPH")
     start mission "$LOGDIR/mission.log" "$INSTALL/cpf_mission/lib/cpf_mission/mission" --ros-args "${margs[@]}"
 fi
+# The agents are clocked by /cpf/state and stamp with its sim time: they take no /clock.
 if $COMPOSE && [[ ${#agents[@]} -gt 0 ]]; then
     ids="$(IFS=,; echo "${agents[*]}")"
-    start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/agents" --ids "$ids" \
-        --ros-args -p use_sim_time:=true
+    start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/agents" --ids "$ids"
     IS_AGENT[$LAST_PID]=1
 else
     for i in "${agents[@]}"; do
         start "uav$i/agent" "$LOGDIR/agent$i.log" "$INSTALL/cpf_agent/lib/cpf_agent/agent" --ros-args \
-            -p "uav_id:=$i" -p use_sim_time:=true
+            -p "uav_id:=$i"
         IS_AGENT[$LAST_PID]=1
     done
 fi
@@ -263,7 +263,7 @@ if $want_sim || [[ ${#agents[@]} -gt 0 ]]; then
     # the monitor is not a node of the system; its death is not fatal. It runs at a lower CPU
     # priority (nice 10): it wakes on every state, and on a small machine it would otherwise
     # compete with the agents for the cores while they answer the step
-    setsid nice -n 10 python3 "$ROOT/scripts/monitor.py" "${margs[@]}" </dev/null &
+    setsid nice -n 10 "$INSTALL/cpf_tools/lib/cpf_tools/monitor" "${margs[@]}" </dev/null &
     MONITOR_PID=$!
 fi
 

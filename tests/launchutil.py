@@ -101,7 +101,7 @@ class Launch:
 def agent_command(uav_id):
     """The command line launch.sh starts agent uav_id with (to restart one by hand)."""
     return [os.path.join(INSTALL, 'cpf_agent', 'lib', 'cpf_agent', 'agent'), '--ros-args',
-            '-p', f'uav_id:={uav_id}', '-p', 'use_sim_time:=true']
+            '-p', f'uav_id:={uav_id}']
 
 
 class Listener:
@@ -125,6 +125,7 @@ class Listener:
         self.codec = cdr.SystemStateCodec()
         self.state = None
         self.states = 0
+        self.nonfinite = 0              # states with a non-finite position or velocity
         self.status = {i: {} for i in range(1, n + 1)}
         self.node.create_subscription(SystemState, '/cpf/state', self._on_state, STATE_QOS, raw=True)
         for i in range(1, n + 1):
@@ -132,8 +133,11 @@ class Listener:
                                           lambda m, i=i: self.status[i].__setitem__(m.step, m), 100)
 
     def _on_state(self, raw):
-        self.state = self.codec.decode(raw)
+        import numpy as np
+        self.state = s = self.codec.decode(raw)
         self.states += 1
+        if not (np.isfinite(s.p).all() and np.isfinite(s.v).all() and np.isfinite(s.load_p).all()):
+            self.nonfinite += 1
 
     def spin_until(self, pred, timeout, what=''):
         import time
@@ -156,15 +160,21 @@ class Listener:
     def newest_status(self, i):
         return self.status[i][max(self.status[i])] if self.status[i] else None
 
-    def coordination_error(self, since_step):
-        """max |gamma_i - gamma_j| over the steps >= since_step at which every agent reported."""
+    def coordination_errors(self, since_step):
+        """{step: max_ij |gamma_i - gamma_j|} over the steps >= since_step at which every agent reported."""
         common = set.intersection(*(set(s) for s in self.status.values()))
-        worst = 0.0
-        for k in common:
+        out = {}
+        for k in sorted(common):
             if k >= since_step:
                 g = [self.status[i][k].gamma for i in self.status]
-                worst = max(worst, max(g) - min(g))
-        return worst, len([k for k in common if k >= since_step])
+                out[k] = max(g) - min(g)
+        return out
+
+    def coordination_error(self, since_step):
+        """(max |gamma_i - gamma_j|, number of steps) over the steps >= since_step at which every
+        agent reported."""
+        errs = self.coordination_errors(since_step)
+        return max(errs.values(), default=0.0), len(errs)
 
     def path_error(self, since_step, ids=None):
         return max((s.path_error for i in (ids or self.status) for k, s in self.status[i].items()

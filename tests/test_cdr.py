@@ -6,11 +6,11 @@ import struct
 import numpy as np
 import pytest
 
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message
 
-from cpf_mission import cdr  # noqa: E402
-from cpf_msgs.msg import ForceCommand, PathParameter, SystemState, UavState  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
+from cpf_mission import cdr
+from cpf_msgs.msg import ForceCommand, PathParameter, SystemState, UavState
+from rosgraph_msgs.msg import Clock
 
 _KIND = {'uint32': 'u32', 'int32': 'i32', 'uint64': 'u64', 'double': 'f64', 'uint8': 'u8',
          'boolean': 'bool', 'string': 'string'}

@@ -1,7 +1,7 @@
 """The paper's Sec. VIII scenario end to end, measured from recorded bags (issue 6).
 
 Each run is the real multi-process system started by scripts/launch.sh (sim, mission, 3 agents,
-recorder), in lockstep. The metrics come from the bag alone (scripts/bagmetrics.py reads it with
+recorder), in lockstep. The metrics come from the bag alone (cpf_tools.bagmetrics reads it with
 rosbags, given only the bag).
 """
 import json

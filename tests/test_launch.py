@@ -8,8 +8,8 @@ import uuid
 
 import pytest
 
-from cpf_testutil import ROOT, wait_until  # noqa: E402
-from launchutil import procs_with as _procs_with  # noqa: E402
+from cpf_testutil import ROOT, wait_until
+from launchutil import procs_with as _procs_with
 
 
 @pytest.fixture

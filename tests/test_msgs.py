@@ -8,9 +8,9 @@ import textwrap
 import pytest
 
 import rclpy
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message
 
-from cpf_testutil import wait_until  # noqa: E402
+from cpf_testutil import wait_until
 
 MSG_TYPES = ['SystemState', 'UavState', 'LoadState', 'ForceCommand', 'PathParameter',
              'AgentStatus', 'Mission', 'CommGraph', 'SpeedPhase', 'FormationSlot']

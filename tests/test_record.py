@@ -12,7 +12,7 @@ import pytest
 
 import rclpy
 
-from cpf_testutil import ROOT, wait_until  # noqa: E402
+from cpf_testutil import ROOT, wait_until
 
 pytestmark = pytest.mark.system
 

@@ -36,7 +36,7 @@ from cpf_mission.mission_codec import graph_from_msg
 
 from .agent_core import AgentCore
 from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors
-from .mission_model import DDP_WINDOW, MissionModelError, build_mission_model
+from .mission_model import DDP_WINDOW, MissionModelError, build_mission_model, replacement_problem
 
 
 LOG_THROTTLE = 5.0          # [s wall]
@@ -166,6 +166,9 @@ class AgentNode(Node):
         try:
             model = build_mission_model(msg, self.uav_id,
                                         float(self.get_parameter('reference_window').value))
+            problem = replacement_problem(self.model, model)
+            if problem:
+                raise MissionModelError(problem)
         except MissionModelError as e:
             self.rejected_missions += 1
             self.get_logger().error(
@@ -273,6 +276,9 @@ class AgentNode(Node):
 
     # ------------------------------------------------------------------ what the protocol decided
     def _act(self, d: Decision) -> None:
+        if d.joining:
+            self.get_logger().info(f'step {d.state.step}: a run in progress; waiting for a neighbour\'s '
+                                   f'gamma to join it', throttle_duration_sec=LOG_THROTTLE)
         if d.superseded >= 0:
             self.get_logger().warning(f'step {d.superseded} superseded by step {d.state.step} before it was answered')
         if d.action == WAIT_MISSION:

@@ -123,3 +123,12 @@ def build_mission_model(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -
         raise MissionModelError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
     return MissionModel(uav_id=uav_id, ids=ids, ref_fn=smoothed_reference(fpath.eval, ddp_window), mass=mass, drag=drag, gains=gains,
                         gravity=gravity, gamma0=gamma0, gamma_end=gamma_end, spec=spec)
+
+
+def replacement_problem(current: MissionModel | None, new: MissionModel) -> str:
+    """Why ``new`` cannot replace the mission in force (``current``; None: none yet), '' if it can.
+    The team is fixed for a run: a mission that names other UAV ids (a slot lost or added) is
+    rejected, and the one in force stays."""
+    if current is not None and tuple(sorted(new.ids)) != tuple(sorted(current.ids)):
+        return f'the mission names UAVs {sorted(new.ids)}, the one in force {sorted(current.ids)}'
+    return ''

@@ -11,7 +11,8 @@ Inputs and what they return:
 * ``offer_state(state)`` -> :class:`Decision`: ``IGNORE`` (answered already, or the pending step
   again), ``WAIT_MISSION`` (kept pending until the mission and the graph are known), ``WAIT``
   (kept pending: arm the timer ``timeout``), or ``ANSWER`` (compute now, ``stale`` lists the
-  neighbours whose gamma for the step is missing). ``republish`` asks the node to publish its
+  neighbours whose gamma for the step is missing; ``joining``: a realtime late joiner waits for a
+  neighbour's gamma first, see ``_join_waits``). ``republish`` asks the node to publish its
   gamma again (start-up republish of step 0, or a re-tag after a gap).
 * ``offer_gamma(j, uid, step, gamma, gamma_dot, t)`` -> ``(reason, decision)``: reason '' if the
   gamma was taken, else why it was ignored (counted in ``ignored_gammas``); decision ANSWER if
@@ -40,6 +41,7 @@ GAMMA_LIMIT = 1e6          # [m] |gamma| beyond this is no path parameter of any
 GAMMA_DOT_LIMIT = 1e3      # [m/s]
 FUTURE_MARGIN_LOCKSTEP = 2  # [steps] a neighbour's gamma k+1 may arrive before state k
 FUTURE_MARGIN_REALTIME = 10
+JOIN_WAIT = 2.0            # [s sim] realtime: how long a (re)started agent waits for a neighbour's gamma
 
 IGNORE = 'ignore'
 WAIT_MISSION = 'wait_mission'
@@ -56,6 +58,7 @@ class Decision:
     republish: bool = False          # publish the own gamma (tagged own_step) now
     superseded: int = -1             # a pending step that this state replaced, else -1
     retagged_from: int = -1          # own_step before a re-tag (late start or skipped steps)
+    joining: bool = False            # IGNORE: a late joiner waits for a neighbour's gamma
 
 
 @dataclass
@@ -76,6 +79,7 @@ class AgentProtocol:
     stale_steps: int = 0
     waiting_for_gamma: bool = False  # the pending state waits for neighbours' gamma (timer armed)
     realtime: bool = False           # mode of the newest state begun
+    join_wait_since: float | None = None  # realtime: sim time [s] a late joiner began to wait
 
     # ------------------------------------------------------------------ configuration
     def set_ready(self, ready: bool) -> Decision:
@@ -208,6 +212,8 @@ class AgentProtocol:
     def _begin(self, state) -> Decision:
         k = int(state.step)
         self.realtime = bool(state.realtime)
+        if self._join_waits(state):
+            return Decision(IGNORE, state=state, joining=True)
         retagged_from = -1
         if k != self.own_step:
             retagged_from = self.own_step
@@ -222,6 +228,18 @@ class AgentProtocol:
         self.waiting_for_gamma = True
         name = 'startup_gamma_timeout' if self.last_answered < 0 else 'gamma_timeout'
         return Decision(WAIT, state=state, timeout=name, republish=republish, retagged_from=retagged_from)
+
+    def _join_waits(self, state) -> bool:
+        """Realtime: an agent that (re)starts in a run in progress holds its first answer, for at
+        most JOIN_WAIT s of sim time, until a neighbour's gamma arrives, so that it can join at the
+        team's gamma (rejoin_gamma). Lockstep needs no such wait: it waits for the gamma of the step."""
+        if not state.realtime or self.last_answered >= 0 or int(state.step) == 0 or not self.neighbors:
+            return False
+        if any(self.buffers[j].newest is not None for j in self.neighbors):
+            return False
+        if self.join_wait_since is None:
+            self.join_wait_since = float(state.stamp)
+        return float(state.stamp) - self.join_wait_since < JOIN_WAIT
 
     def _answer(self, state, stale) -> Decision:
         self.pending = None

@@ -16,14 +16,14 @@ import pytest
 
 import rclpy
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from cpf_msgs.msg import AgentStatus, ForceCommand, PathParameter, SystemState, UavState  # noqa: E402
-from cpf_mission.formation import formation_paths  # noqa: E402
-from cpf_mission.graph import preset  # noqa: E402
-from cpf_mission.mission_codec import graph_to_msg, mission_from_msg, mission_to_msg  # noqa: E402
-from cpf_mission.scenario import load_scenario  # noqa: E402
+from cpf_msgs.msg import AgentStatus, ForceCommand, PathParameter, SystemState, UavState
+from cpf_mission.formation import formation_paths
+from cpf_mission.graph import preset
+from cpf_mission.mission_codec import graph_to_msg, mission_from_msg, mission_to_msg
+from cpf_mission.scenario import load_scenario
 
 IDS = [1, 2, 3]
 DT = 0.01

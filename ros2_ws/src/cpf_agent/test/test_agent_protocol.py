@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, WAIT, WAIT_MISSION,
+from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, JOIN_WAIT, WAIT, WAIT_MISSION,
                                 AgentProtocol, graph_neighbors)
 from cpf_mission.graph import CommGraph, GraphError
 from cpf_mission.mission_codec import graph_from_msg
@@ -219,3 +219,21 @@ def test_graph_neighbors_of_a_line():
     line = CommGraph([1, 2, 3], [(1, 2), (2, 3)])
     assert graph_neighbors(2, line, [1, 2, 3]) == [1, 3]
     assert graph_neighbors(1, line) == [2]
+
+
+def test_realtime_late_joiner_waits_for_a_neighbour_gamma_at_most_join_wait():
+    p = ready_agent(nbrs=[2, 3])
+    d = p.offer_state(state(1000, realtime=True))
+    assert d.action == IGNORE and d.joining
+    gamma(p, 2, 1001, g=30.0, gd=3.0)
+    d = p.offer_state(state(1002, realtime=True))
+    assert d.action == ANSWER and d.stale == (3,)
+    assert p.rejoin_gamma(d.state)[0] == pytest.approx(30.0 + 0.01 * 3.0)
+    # with no neighbour heard: it waits JOIN_WAIT s of sim time, then starts from its own gamma
+    q = ready_agent(nbrs=[2])
+    assert q.offer_state(state(500, realtime=True)).joining
+    assert q.offer_state(state(500 + int(JOIN_WAIT / DT) - 1, realtime=True)).joining
+    d = q.offer_state(state(500 + int(JOIN_WAIT / DT), realtime=True))
+    assert d.action == ANSWER and q.rejoin_gamma(d.state) is None
+    # at the start of a run (step 0) nobody waits
+    assert ready_agent().offer_state(state(0, realtime=True)).action == ANSWER

@@ -1,7 +1,7 @@
 """cpf_agent.agents_host: the --ids syntax and its rejection of bad input."""
 import pytest
 
-from cpf_agent.agents_host import main, parse_ids  # noqa: E402
+from cpf_agent.agents_host import main, parse_ids
 
 
 @pytest.mark.parametrize('text, ids', [('1', [1]), ('1,2,3', [1, 2, 3]), ('1-4', [1, 2, 3, 4]),

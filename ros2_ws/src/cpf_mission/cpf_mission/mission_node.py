@@ -126,8 +126,8 @@ class MissionNode(Node):
             resp.reason = str(e)
             resp.graph = self._graph_msg
             resp.rejected_requests = min(self.rejected_requests, 2 ** 32 - 1)
-            self.get_logger().warning(f'rejected graph swap ({self.rejected_requests} so far): {e}; '
-                                      f'keeping {self._describe(self.graph)}')
+            self.get_logger().warning(f'rejected graph swap: {e}; keeping {self._describe(self.graph)} '
+                                      f'({self.rejected_requests} rejected so far)')
             return resp
         old = self.graph
         self.graph = new

@@ -31,9 +31,7 @@ __all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_
 PATH_KINDS = ('circle', 'line', 'lemniscate', 'spline')
 MAX_UAVS = 64
 # [m] initial gammas of a rescaled team (uav_count given, the file's gammas of another length):
-# 0, s, 0, s, ... Measured in one process (bench/single_process.py, 3 s): with 0.25 m the wires
-# of N = 6, 12 went slack and taut again hundreds of times; with 0.05 m every wire stays taut for
-# N = 4 to 24 (0.1 m still does up to N = 12).
+# 0, s, 0, s, ... small enough that every wire of a large team stays taut (README, "Larger teams").
 RESCALED_GAMMA_SPREAD = 0.05
 
 

@@ -10,11 +10,11 @@ import pytest
 
 import rclpy
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from cpf_msgs.msg import CommGraph, Mission  # noqa: E402
-from cpf_msgs.srv import SetCommGraph  # noqa: E402
+from cpf_msgs.msg import CommGraph, Mission
+from cpf_msgs.srv import SetCommGraph
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 WS = os.path.abspath(os.path.join(HERE, '..', '..', '..'))

@@ -41,8 +41,7 @@ def test_python_m_runs_the_same_main(name):
     assert r.stdout.startswith(f'usage: {name} ')
 
 
-@pytest.mark.parametrize('wrapper, name', [(['python', 'scripts/monitor.py'], 'monitor'),
-                                           (['python', 'scripts/plot.py'], 'plot'),
+@pytest.mark.parametrize('wrapper, name', [(['python', 'scripts/plot.py'], 'plot'),
                                            (['bash', 'scripts/plot.sh'], 'plot')])
 def test_scripts_wrappers(wrapper, name):
     cmd = [sys.executable if wrapper[0] == 'python' else wrapper[0], os.path.join(ROOT, wrapper[1])]
