@@ -15,13 +15,13 @@ import pytest
 
 import rclpy
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
 
-from cpf_msgs.msg import ForceCommand, SystemState  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
+from cpf_msgs.msg import ForceCommand, SystemState
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 WS = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
