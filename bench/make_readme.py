@@ -35,7 +35,7 @@ Single benchmarks (each prints its table and writes `results/<name>.json`; `--he
 | `critical_path.py` | the lockstep step's chain sim -> agents -> sim from DDS write times (state -> first/last command -> next state), N = 3 |
 | `realtime.py` | `launch.sh --realtime`: state -> command latency p50/p99/max, stale steps, CPU and RSS per process |
 | `variants.py` | design experiments: monitor, markers, agent executor, agents composed in one process (`--compose-agents`), /clock at 10 Hz (`--clock-rate 10`), the ring graph |
-| `ros_costs.py` | rclpy costs: building/serialising/deserialising SystemState vs N against the byte codec `cpf_mission.cdr`, round trips by executor and QoS, publish fan-out, the CPU of one received message |
+| `ros_costs.py` | rclpy costs: building/serialising/deserialising SystemState vs N against the byte codec `cpf_core.cdr`, round trips by executor and QoS, publish fan-out, the CPU of one received message |
 | `profile.py` | py-spy profile of the sim and one agent during a lockstep run (needs `py-spy` in the venv) |
 
 Run them from the repository root or from `bench/`, in the project's environment (`source

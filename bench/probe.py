@@ -28,8 +28,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from cpf_mission import cdr
-from cpf_mission.spin import make_executor, spin
+from cpf_core import cdr
+from cpf_core.ros.spin import make_executor, spin
 from cpf_msgs.msg import ForceCommand, SystemState
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -40,7 +40,7 @@ _STATE = cdr.SystemStateCodec()
 
 
 def parse_state(raw: bytes):
-    """(stamp_ns, step) of a serialised cpf_msgs/SystemState (cpf_mission.cdr, fixed offsets)."""
+    """(stamp_ns, step) of a serialised cpf_msgs/SystemState (cpf_core.cdr, fixed offsets)."""
     return _STATE.peek(raw)
 
 

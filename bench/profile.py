@@ -71,7 +71,7 @@ def categorize(stacks, cats):
     for frames, c in stacks:
         joined = ';'.join(frames)
         if frames[-1].startswith('main (') or frames[-1].startswith('spin (') and 'spin.py' in frames[-1]:
-            # the leaf is the spin_once line of main() or of cpf_mission.spin.spin(): time inside
+            # the leaf is the spin_once line of main() or of cpf_core.ros.spin.spin(): time inside
             # the C++ executor (rmw take, deserialisation, dispatch); idle waiting is not sampled
             out['executor (C++: take, deserialize, dispatch)'] += c
             leaves[frames[-1]] += c

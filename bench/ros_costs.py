@@ -14,7 +14,7 @@
    EventsExecutor, time.process_time of the receiving process per message), and what
    Publisher.publish costs the sender: every message a node takes or sends per step is paid at
    this price.
-Part 1 also times cpf_mission.cdr, the byte codec the nodes use instead of message objects.
+Part 1 also times cpf_core.cdr, the byte codec the nodes use instead of message objects.
 Prints tables, writes bench/results/ros_costs.json. Asserts nothing.
 """
 from __future__ import annotations
@@ -34,8 +34,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
 
-from cpf_mission import cdr
-from cpf_mission.spin import make_executor, spin
+from cpf_core import cdr
+from cpf_core.ros.spin import make_executor, spin
 from cpf_msgs.msg import LoadState, PathParameter, SystemState, UavState
 
 
@@ -64,7 +64,7 @@ def build_state(n, k=0):
 
 
 def cdr_state_kwargs(n):
-    """The arguments of cpf_mission.cdr.SystemStateCodec.encode for N UAVs (as the sim passes them)."""
+    """The arguments of cpf_core.cdr.SystemStateCodec.encode for N UAVs (as the sim passes them)."""
     import numpy as np
     z = np.zeros((n, 3))
     q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
@@ -152,7 +152,7 @@ def sink_main():
 
 def counter_main(count: int):
     """Subscriber child of receive_cost(): raw PathParameter on /cpf_bench/rx, decoded with
-    cpf_mission.cdr as an agent does; prints its CPU time per message once `count` arrived."""
+    cpf_core.cdr as an agent does; prints its CPU time per message once `count` arrived."""
     got = []
     t = {}
 

@@ -11,7 +11,7 @@ so that things launch.sh does not expose can be varied without touching the pack
   no monitor/markers also the sim's -p publish_markers:=false
   agents: single     ... and the agents with CPF_AGENT_EXECUTOR=single (SingleThreadedExecutor)
   composed agents    ... the N agents as nodes of ONE process, one EventsExecutor
-                     (cpf_agent's `agents`, launch.sh --compose-agents; same nodes and topics)
+                     (cpf_agent's `composed_agents`, launch.sh --compose-agents; same nodes and topics)
   clock 10 Hz        no monitor/markers, and /clock every 10th step (launch.sh --clock-rate 10)
   ring graph         no monitor/markers, on the ring graph (2N gamma messages per step, not N(N-1))
 
@@ -37,7 +37,7 @@ from procstat import TreeSampler
 
 INSTALL = os.path.join(ROOT, 'ros2_ws', 'install')
 EXE = {'sim': f'{INSTALL}/cpf_sim/lib/cpf_sim/sim', 'mission': f'{INSTALL}/cpf_mission/lib/cpf_mission/mission',
-       'agent': f'{INSTALL}/cpf_agent/lib/cpf_agent/agent', 'agents': f'{INSTALL}/cpf_agent/lib/cpf_agent/agents',
+       'agent': f'{INSTALL}/cpf_agent/lib/cpf_agent/agent', 'agents': f'{INSTALL}/cpf_agent/lib/cpf_agent/composed_agents',
        'monitor': f'{INSTALL}/cpf_tools/lib/cpf_tools/monitor'}
 
 _BASE = dict(monitor=False, markers=False, executor='events', composed=False, clock_rate=0.0, graph='')
@@ -82,10 +82,10 @@ def run_variant(n, duration, name, tag, timeout=600.0):
         start('mission', [EXE['mission'], '--ros-args'] + common + ['-p', 'use_sim_time:=true']
               + (['-p', f'graph:={v["graph"]}'] if v['graph'] else []))
         if v['composed']:
-            start('composed', [EXE['agents'], '--ids', f'1-{n}', '--ros-args', '-p', 'use_sim_time:=true'])
+            start('composed', [EXE['agents'], '--ids', f'1-{n}'])
         else:
             for i in range(1, n + 1):
-                start(f'agent{i}', [EXE['agent'], '--ros-args', '-p', f'uav_id:={i}', '-p', 'use_sim_time:=true'])
+                start(f'agent{i}', [EXE['agent'], '--ros-args', '-p', f'uav_id:={i}'])
         start('sim', [EXE['sim'], '--ros-args'] + common +
               ['-p', 'realtime:=false', '-p', f'duration:={duration:g}',
                '-p', f'publish_markers:={"true" if v["markers"] else "false"}',

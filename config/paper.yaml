@@ -1,1 +1,1 @@
-../ros2_ws/src/cpf_mission/cpf_mission/scenarios/paper.yaml
+../ros2_ws/src/cpf_core/cpf_core/scenarios/paper.yaml

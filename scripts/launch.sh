@@ -16,7 +16,7 @@
 #   --nodes LIST         start only these: comma-separated from sim, mission, agents, uav<i>
 #                        (default: sim,mission,agents)
 #   --log-dir DIR        where the node logs go (default: runs/<date-time>/)
-#   --compose-agents     run the agents in ONE process (cpf_agent's `agents`, one executor) instead
+#   --compose-agents     run the agents in ONE process (cpf_agent's `composed_agents`, one executor) instead
 #                        of one process each: less memory and CPU on one machine, and faster
 #                        for large teams; the nodes and topics are the same
 #   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step);
@@ -107,7 +107,7 @@ export PYTHONUNBUFFERED=1 RCUTILS_COLORIZED_OUTPUT=0
 # The number of UAVs as the scenario (rescaled by --uavs) has it.
 N="$(python3 - "$CONFIG" "${UAVS:-0}" <<'EOF'
 import sys
-from cpf_mission.scenario import ScenarioError, load_scenario
+from cpf_core.scenario import ScenarioError, load_scenario
 try:
     s = load_scenario(sys.argv[1], uav_count=int(sys.argv[2]) or None)
 except ScenarioError as e:
@@ -195,7 +195,7 @@ trap 'on_signal SIGINT 130' INT
 trap 'on_signal SIGTERM 143' TERM
 trap 'on_signal SIGHUP 129' HUP
 trap stop_all EXIT
-# Every node started below exits when this shell dies, however it dies (cpf_mission.spin.exit_with_parent).
+# Every node started below exits when this shell dies, however it dies (cpf_core.ros.spin.exit_with_parent).
 export CPF_PARENT_PID=$$
 
 # ------------------------------------------------------------------ start
@@ -233,7 +233,7 @@ fi
 # The agents are clocked by /cpf/state and stamp with its sim time: they take no /clock.
 if $COMPOSE && [[ ${#agents[@]} -gt 0 ]]; then
     ids="$(IFS=,; echo "${agents[*]}")"
-    start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/agents" --ids "$ids"
+    start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/composed_agents" --ids "$ids"
     IS_AGENT[$LAST_PID]=1
 else
     for i in "${agents[@]}"; do

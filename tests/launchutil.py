@@ -106,15 +106,15 @@ def agent_command(uav_id):
 
 class Listener:
     """An rclpy node of the test's own (own context) that follows a running system: the newest
-    /cpf/state (decoded by cpf_mission.cdr) and every /uav<i>/status, by UAV and step.
+    /cpf/state (decoded by cpf_core.cdr) and every /uav<i>/status, by UAV and step.
     Spun only from the test's thread, inside spin_until."""
 
     def __init__(self, n=3, name='cpf_test_listener'):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        from cpf_mission import cdr
-        from cpf_mission.qos import STATE_QOS
+        from cpf_core import cdr
+        from cpf_core.ros.qos import STATE_QOS
         from cpf_msgs.msg import AgentStatus, SystemState
         self.rclpy = rclpy
         self.ctx = rclpy.Context()

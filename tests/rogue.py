@@ -6,7 +6,7 @@ node that receives it, which carries on)."""
 import copy
 import math
 
-from cpf_mission import cdr
+from cpf_core import cdr
 
 
 def bad_missions(good):

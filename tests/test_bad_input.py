@@ -12,9 +12,9 @@ import os
 import numpy as np
 import pytest
 
-from cpf_mission.mission_codec import mission_to_msg
-from cpf_mission.qos import GAMMA_PUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
-from cpf_mission.scenario import load_scenario
+from cpf_core.ros.convert import mission_to_msg
+from cpf_core.ros.qos import GAMMA_PUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_core.scenario import load_scenario
 from cpf_msgs.msg import CommGraph, ForceCommand, Mission, PathParameter
 from cpf_msgs.srv import SetCommGraph
 from cpf_testutil import ROOT

@@ -1,4 +1,4 @@
-"""cpf_mission.cdr against rclpy's own serialisation: byte for byte, field by field."""
+"""cpf_core.cdr against rclpy's own serialisation: byte for byte, field by field."""
 from __future__ import annotations
 
 import struct
@@ -8,7 +8,7 @@ import pytest
 
 from rclpy.serialization import deserialize_message, serialize_message
 
-from cpf_mission import cdr
+from cpf_core import cdr
 from cpf_msgs.msg import ForceCommand, PathParameter, SystemState, UavState
 from rosgraph_msgs.msg import Clock
 

@@ -68,7 +68,7 @@ def test_a_dying_node_stops_everything_with_its_name(launch):
 
 
 def test_compose_agents_runs_the_same_mission_in_one_agent_process(tmp_path):
-    """--compose-agents: one `agents` process hosts /uav1..3/agent; the mission runs as usual."""
+    """--compose-agents: one `composed_agents` process hosts /uav1..3/agent; the mission runs as usual."""
     marker = uuid.uuid4().hex
     env = dict(os.environ, CPF_TEST_MARKER=marker)
     logs = tmp_path / 'logs'
@@ -88,7 +88,7 @@ def test_compose_agents_runs_the_same_mission_in_one_agent_process(tmp_path):
         for pid, _ in _procs_with(marker):
             os.kill(pid, signal.SIGKILL)
     assert p.returncode == 0, out[-3000:]
-    assert len(seen) == 1 and 'cpf_agent/agents --ids 1,2,3' in seen.pop()
+    assert len(seen) == 1 and 'cpf_agent/composed_agents --ids 1,2,3' in seen.pop()
     assert '3 agents in one process: UAVs [1, 2, 3]' in (logs / 'agents.log').read_text()
     assert not (logs / 'agent1.log').exists()
     summary = (logs / 'summary.txt').read_text()

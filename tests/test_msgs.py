@@ -1,8 +1,6 @@
 """cpf_msgs: every type round-trips, resolves by its type-name string across processes, and the
 service works between two processes."""
 import importlib
-import os
-import sys
 import textwrap
 
 import pytest

@@ -20,7 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'agent = cpf_agent.agent_node:main',
-            'agents = cpf_agent.agents_host:main',
+            'composed_agents = cpf_agent.agents_host:main',
         ],
     },
 )

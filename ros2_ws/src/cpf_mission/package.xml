@@ -3,7 +3,7 @@
 <package format="3">
   <name>cpf_mission</name>
   <version>0.1.0</version>
-  <description>Load paths, Bernstein speed profile, formation paths and the communication graph (mission node).</description>
+  <description>The mission node (/cpf/mission: mission, graph, graph-swap service) and the graph-swap client.</description>
   <maintainer email="cpf-maintainers@example.com">CPF maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>cpf_msgs</exec_depend>
+  <exec_depend>cpf_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -14,7 +14,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>cpf_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>cpf_mission</exec_depend>
+  <exec_depend>cpf_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

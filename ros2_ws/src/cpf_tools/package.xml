@@ -10,7 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>cpf_msgs</exec_depend>
-  <exec_depend>cpf_mission</exec_depend>
+  <exec_depend>cpf_core</exec_depend>
   <exec_depend>cpf_sim</exec_depend>
   <exec_depend>cpf_agent</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -3,7 +3,7 @@
 An I/O wrapper: the control law is cpf_agent.agent_core (AgentCore.step), the lockstep protocol
 (which state to answer, which neighbours' gamma to wait for, timeouts, restarts) is the pure
 state machine cpf_agent.protocol, and the per-step messages are read and written as CDR bytes
-by cpf_mission.cdr. The protocol and the QoS are explained in docs/architecture.md; the
+by cpf_core.cdr. The protocol and the QoS are explained in docs/architecture.md; the
 parameters and topics are listed in cpf_agent/README.md.
 
 Every input it cannot use (an undecodable or foreign state, a bad gamma, a Mission or CommGraph
@@ -18,25 +18,23 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from cpf_mission import cdr
-from cpf_mission.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
-from cpf_mission.spin import exit_with_parent, make_executor, spin
+from cpf_core import cdr
+from cpf_core.ros.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_core.ros.spin import run_node
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
-from cpf_mission.geometry import yaw_from_quaternion
-from cpf_mission.graph import GraphError
-from cpf_mission.mission_codec import graph_from_msg
+from cpf_core.geometry import yaw_from_quaternion
+from cpf_core.graph import GraphError
+from cpf_core.ros.convert import graph_from_msg
 
 from .agent_core import AgentCore
 from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors
-from .mission_model import DDP_WINDOW, MissionModelError, build_mission_model, replacement_problem
+from .agent_mission import DDP_WINDOW, AgentMissionError, build_agent_mission, replacement_problem
 
 
 LOG_THROTTLE = 5.0          # [s wall]
@@ -99,7 +97,7 @@ class AgentNode(Node):
         self.create_subscription(Mission, '/cpf/mission', self._on_mission, LATCHED_QOS)
         self.create_subscription(CommGraph, '/cpf/comm_graph', self._on_graph, LATCHED_QOS)
 
-        self.model = None            # MissionModel
+        self.model = None            # AgentMission
         self.core: AgentCore | None = None
         self.proto = AgentProtocol(i)
         self.graph_ok = False
@@ -164,12 +162,12 @@ class AgentNode(Node):
     # ------------------------------------------------------------------ mission and graph
     def _on_mission(self, msg: Mission) -> None:
         try:
-            model = build_mission_model(msg, self.uav_id,
+            model = build_agent_mission(msg, self.uav_id,
                                         float(self.get_parameter('reference_window').value))
             problem = replacement_problem(self.model, model)
             if problem:
-                raise MissionModelError(problem)
-        except MissionModelError as e:
+                raise AgentMissionError(problem)
+        except AgentMissionError as e:
             self.rejected_missions += 1
             self.get_logger().error(
                 f'mission "{msg.name}" rev {msg.revision} rejected, keeping '
@@ -236,7 +234,7 @@ class AgentNode(Node):
         self._act(decision)
 
     def _on_state_raw(self, raw: bytes) -> None:
-        """A serialised SystemState (raw subscription): decoded by cpf_mission.cdr."""
+        """A serialised SystemState (raw subscription): decoded by cpf_core.cdr."""
         try:
             msg = self.state_codec.decode(raw)
         except cdr.CdrError as e:
@@ -414,35 +412,20 @@ def uav_id_from_argv(argv) -> int | None:
     return None
 
 
-def main(args=None):
-    exit_with_parent()
-    argv = sys.argv if args is None else args
-    rclpy.init(args=args)
-    node = None
-    try:
-        uid = uav_id_from_argv(argv)
-        if uid is None:
-            # uav_id from a params file: read it at the root namespace, then move to /uav<i>
-            probe = AgentNode()
-            uid = probe.uav_id
-            probe.destroy_node()
-        node = AgentNode(namespace=f'/uav{uid}' if uid and uid >= 1 else None)
-    except (ValueError, rclpy.exceptions.ParameterException) as e:
-        print(f'agent: {e}', file=sys.stderr)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        sys.exit(2)
-    executor = make_executor(os.environ.get('CPF_AGENT_EXECUTOR', 'events'))
-    executor.add_node(node)
-    try:
-        spin(executor, node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+def _make_agent(argv):
+    uid = uav_id_from_argv(argv)
+    if uid is None:
+        # uav_id from a params file: read it at the root namespace, then move to /uav<i>
+        probe = AgentNode()
+        uid = probe.uav_id
+        probe.destroy_node()
+    return AgentNode(namespace=f'/uav{uid}' if uid and uid >= 1 else None)
 
+
+def main(args=None):
+    argv = sys.argv if args is None else args
+    return run_node(lambda: _make_agent(argv), 'agent', {ValueError: 'invalid settings'}, args=args,
+                    executor=os.environ.get('CPF_AGENT_EXECUTOR', 'events'))
 
 if __name__ == '__main__':
     main()

@@ -1,7 +1,7 @@
-"""Process `agents`: the agent nodes of several UAVs in ONE process, on one executor.
+"""Process `composed_agents`: the agent nodes of several UAVs in ONE process, on one executor.
 
-    ros2 run cpf_agent agents --ids 1,2,3 [--ros-args -p use_sim_time:=true ...]
-    ros2 run cpf_agent agents --ids 1-12  (ranges allowed)
+    ros2 run cpf_agent composed_agents --ids 1,2,3 [--ros-args -p gamma_timeout:=2.0 ...]
+    ros2 run cpf_agent composed_agents --ids 1-12  (ranges allowed)
 
 Each UAV still gets its own, unchanged node /uav<i>/agent (cpf_agent.agent_node.AgentNode) with
 its own topics and parameters, so the sim, the mission and `ros2 node list` see the same system
@@ -21,11 +21,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 
-from cpf_mission.spin import exit_with_parent, make_executor, spin
+from cpf_core.ros.spin import run_node
 
 from .agent_node import AgentNode
 
@@ -51,42 +49,29 @@ def parse_ids(text: str) -> list[int]:
 
 
 def main(args=None):
-    exit_with_parent()
     argv = list(sys.argv if args is None else args)
     ros_at = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
-    ap = argparse.ArgumentParser(prog='agents', description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog='composed_agents', description=__doc__.splitlines()[0])
     ap.add_argument('--ids', required=True, help="UAV ids, comma-separated, ranges allowed: '1,2,3' or '1-12'")
     try:
         a = ap.parse_args(argv[1:ros_at])
         ids = parse_ids(a.ids)
     except ValueError as e:
-        print(f'agents: {e}', file=sys.stderr)
+        print(f'composed_agents: {e}', file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
-    nodes = []
-    try:
-        for i in ids:
-            nodes.append(AgentNode(namespace=f'/uav{i}', parameter_overrides=[Parameter('uav_id', value=i)]))
-    except (ValueError, rclpy.exceptions.ParameterException) as e:
-        print(f'agents: {e}', file=sys.stderr)
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown()
-        return 2
-    executor = make_executor()
-    for n in nodes:
-        executor.add_node(n)
-    nodes[0].get_logger().info(f'{len(nodes)} agents in one process: UAVs {ids}')
-    try:
-        spin(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown()
-    return 0
 
+    def make():
+        nodes = []
+        try:
+            for i in ids:
+                nodes.append(AgentNode(namespace=f'/uav{i}', parameter_overrides=[Parameter('uav_id', value=i)]))
+        except Exception:
+            for n in nodes:
+                n.destroy_node()
+            raise
+        nodes[0].get_logger().info(f'{len(nodes)} agents in one process: UAVs {ids}')
+        return nodes
+    return run_node(make, 'composed_agents', {ValueError: 'invalid settings'}, args=argv)
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -33,7 +33,7 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from cpf_mission.graph import CommGraph, GraphError
+from cpf_core.graph import CommGraph, GraphError
 
 from .agent_core import NeighborBuffer, NeighborGamma, predict_neighbor
 
@@ -64,7 +64,7 @@ class Decision:
 @dataclass
 class AgentProtocol:
     """Bookkeeping of one agent. ``state`` objects need ``step`` (int), ``stamp`` [s] and
-    ``realtime`` (bool), as cpf_mission.cdr.StateArrays has."""
+    ``realtime`` (bool), as cpf_core.cdr.StateArrays has."""
 
     uav_id: int
     last_answered: int = -1          # newest step answered
@@ -248,7 +248,7 @@ class AgentProtocol:
 
 
 def graph_neighbors(uav_id: int, graph: CommGraph, mission_ids=None) -> list:
-    """This agent's neighbours in a received, validated graph (cpf_mission.mission_codec.
+    """This agent's neighbours in a received, validated graph (cpf_core.ros.convert.
     graph_from_msg has checked it is connected, simple and names only its own vertices); raises
     GraphError if it has no vertex for this UAV or (mission_ids given) other ids than the mission's."""
     if uav_id not in graph.ids:

@@ -1,6 +1,6 @@
-"""Small analytic references for the cpf_agent unit tests (independent of cpf_mission).
+"""Small analytic references for the cpf_agent unit tests (independent of cpf_core).
 
-Each reference is a callable gamma -> Ref with the fields of cpf_mission.formation.FormationRef:
+Each reference is a callable gamma -> Ref with the fields of cpf_core.formation.FormationRef:
 p, dp, ddp (p_d and its first/second gamma-derivatives), psi, dpsi (psi_d and d/dgamma), v, dv
 (v_L and dv_L/dgamma).
 """

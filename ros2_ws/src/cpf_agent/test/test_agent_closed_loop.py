@@ -1,6 +1,5 @@
 """Closed loop of 3 ideal-plant UAVs (no wires) with AgentCore, i.e. exactly the node's per-step
 computation: path following + coordination over a graph on the paper's circle (no rclpy)."""
-import math
 
 import numpy as np
 import pytest
@@ -47,16 +46,16 @@ def run(edges, refs, gamma0, t_end):
 
 
 def mission_refs():
-    """cpf_mission's formation paths of the paper scenario (tilted load frame), as the node uses."""
-    import cpf_mission.formation as formation
-    import cpf_mission.mission_spec as spec_mod
-    import cpf_mission.scenario as scenario
+    """cpf_core's formation paths of the paper scenario (tilted load frame), as the node uses."""
+    import cpf_core.formation as formation
+    import cpf_core.mission as spec_mod
+    import cpf_core.scenario as scenario
     spec = spec_mod.MissionSpec.from_scenario(scenario.load_scenario())
     return [f.eval for f in formation.formation_paths(spec)]
 
 
 @pytest.mark.parametrize('graph, source', [('complete', 'local'), ('line', 'local'),
-                                           ('complete', 'cpf_mission'), ('line', 'cpf_mission')])
+                                           ('complete', 'cpf_core'), ('line', 'cpf_core')])
 def test_three_uavs_coordinate_on_the_papers_circle(graph, source):
     edges = complete_edges(3) if graph == 'complete' else line_edges(3)
     refs = [paper_formation_ref(i) for i in range(3)] if source == 'local' else mission_refs()

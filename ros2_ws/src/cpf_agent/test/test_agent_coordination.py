@@ -1,5 +1,4 @@
 """Unit tests of the coordination law (50, gamma form) and the agent's gamma integration (no rclpy)."""
-import math
 
 import numpy as np
 import pytest

@@ -13,9 +13,9 @@ import pytest
 from cpf_agent.agent_core import AgentCore, NeighborGamma
 from cpf_agent.controller import E3, Gains, PathFollower, wrap_angle
 from cpf_agent.coordination import _expm_step_matrix, expm_small, propagate_gamma
-from cpf_agent.mission_model import DDP_WINDOW, smoothed_reference
-from cpf_mission.formation import formation_paths
-from cpf_mission.scenario import load_scenario, scenario_from_dict
+from cpf_agent.agent_mission import DDP_WINDOW, smoothed_reference
+from cpf_core.formation import formation_paths
+from cpf_core.scenario import load_scenario, scenario_from_dict
 
 PATH_SPECS = {
     'paper_circle': None,

@@ -2,32 +2,32 @@
 its reason, whichever UAV receives it; the mission node rejects every bad graph request."""
 import pytest
 
-from cpf_agent.mission_model import MissionModelError, build_mission_model, replacement_problem
+from cpf_agent.agent_mission import AgentMissionError, build_agent_mission, replacement_problem
 from cpf_agent.protocol import graph_neighbors
-from cpf_mission.graph import GraphError
-from cpf_mission.mission_codec import graph_from_msg, mission_to_msg
+from cpf_core.graph import GraphError
+from cpf_core.ros.convert import graph_from_msg, mission_to_msg
 from cpf_mission.mission_node import resolve_graph_request
-from cpf_mission.scenario import load_scenario
+from cpf_core.scenario import load_scenario
 
 import rogue
 
 SCN = load_scenario(None)
 GOOD = mission_to_msg(SCN, revision=1)
-IN_FORCE = {i: build_mission_model(GOOD, i) for i in SCN.ids}
+IN_FORCE = {i: build_agent_mission(GOOD, i) for i in SCN.ids}
 
 
 def _use_mission(msg, uav_id):
-    model = build_mission_model(msg, uav_id)
+    model = build_agent_mission(msg, uav_id)
     problem = replacement_problem(IN_FORCE[uav_id], model)
     if problem:
-        raise MissionModelError(problem)
+        raise AgentMissionError(problem)
     return model
 
 
 @pytest.mark.parametrize('uav_id', SCN.ids)
 @pytest.mark.parametrize('name, msg', rogue.bad_missions(GOOD), ids=[n for n, _ in rogue.bad_missions(GOOD)])
 def test_every_bad_mission_is_rejected(name, msg, uav_id):
-    with pytest.raises(MissionModelError):
+    with pytest.raises(AgentMissionError):
         _use_mission(msg, uav_id)
 
 

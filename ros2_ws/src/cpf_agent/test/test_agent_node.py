@@ -1,7 +1,7 @@
 """Node tests with real processes: 3 agent processes, driven by a scripted sim in this process.
 
 The test publishes /cpf/mission and /cpf/comm_graph itself (transient_local, built from the
-built-in paper scenario with cpf_mission.mission_codec), publishes /cpf/state steps like the sim
+built-in paper scenario with cpf_core.ros.convert), publishes /cpf/state steps like the sim
 does in lockstep, and collects /uav<i>/cmd and /uav<i>/status. The tests run in file order on
 one set of agents (module fixture); the last one kills agent 3.
 """
@@ -20,10 +20,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_msgs.msg import AgentStatus, ForceCommand, PathParameter, SystemState, UavState
-from cpf_mission.formation import formation_paths
-from cpf_mission.graph import preset
-from cpf_mission.mission_codec import graph_to_msg, mission_from_msg, mission_to_msg
-from cpf_mission.scenario import load_scenario
+from cpf_core.formation import formation_paths
+from cpf_core.graph import preset
+from cpf_core.ros.convert import graph_to_msg, mission_from_msg, mission_to_msg
+from cpf_core.scenario import load_scenario
 
 IDS = [1, 2, 3]
 DT = 0.01

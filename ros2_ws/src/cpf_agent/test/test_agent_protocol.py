@@ -6,8 +6,8 @@ import pytest
 
 from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, JOIN_WAIT, WAIT, WAIT_MISSION,
                                 AgentProtocol, graph_neighbors)
-from cpf_mission.graph import CommGraph, GraphError
-from cpf_mission.mission_codec import graph_from_msg
+from cpf_core.graph import CommGraph, GraphError
+from cpf_core.ros.convert import graph_from_msg
 
 DT = 0.01
 

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from cpf_agent.mission_model import DDP_WINDOW, smoothed_reference
-from cpf_mission.formation import formation_paths
-from cpf_mission.scenario import load_scenario
+from cpf_agent.agent_mission import DDP_WINDOW, smoothed_reference
+from cpf_core.formation import formation_paths
+from cpf_core.scenario import load_scenario
 
 R = 10.0
 GAMMA_B = 2 * math.pi * R / 3        # end of the acceleration phase (v''' jumps here)

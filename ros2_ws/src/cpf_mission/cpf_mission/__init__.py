@@ -1,1 +1,1 @@
-"""Load paths, Bernstein speed profile, formation paths and the communication graph (mission node)."""
+"""The mission node /cpf/mission and the graph-swap client (scripts/set_graph.sh)."""

@@ -18,20 +18,18 @@ from __future__ import annotations
 import os
 import sys
 
-import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import Mission
 from cpf_msgs.srv import SetCommGraph
 
-from .graph import CommGraph, GraphError, graph_from_spec
-from .mission_codec import graph_to_msg, mission_to_msg
-from .qos import LATCHED_QOS
-from .scenario import MAX_UAVS, ScenarioError, load_scenario
-from .spin import exit_with_parent, make_executor, spin
+from cpf_core.graph import CommGraph, GraphError, graph_from_spec
+from cpf_core.ros.convert import graph_to_msg, mission_to_msg
+from cpf_core.ros.qos import LATCHED_QOS
+from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
+from cpf_core.ros.spin import run_node
 
 
 _READ_ONLY = ('scenario', 'uav_count', 'graph')
@@ -145,30 +143,9 @@ class MissionNode(Node):
 
 
 def main(args=None):
-    exit_with_parent()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MissionNode()
-    except (ScenarioError, GraphError) as e:
-        print(f'[cpf mission] invalid scenario: {e}', file=sys.stderr, flush=True)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        return 2
-    # The EventsExecutor (cpf_mission.spin; docs/architecture.md, "Executors").
-    # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor.
-    executor = make_executor('single' if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single' else 'events')
-    executor.add_node(node)
-    try:
-        spin(executor, node.context)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
+    # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor (docs/architecture.md, "Executors")
+    return run_node(MissionNode, 'mission', {(ScenarioError, GraphError): 'invalid scenario'}, args=args,
+                    executor='single' if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single' else 'events')
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -180,8 +180,8 @@ def test_late_joiner_gets_mission_and_graph(ros, tmp_path):
         m.close()
         g.close()
         # the agent's view: a MissionSpec whose formation paths work
-        from cpf_mission.formation import formation_paths
-        from cpf_mission.mission_codec import mission_from_msg
+        from cpf_core.formation import formation_paths
+        from cpf_core.ros.convert import mission_from_msg
         fps = formation_paths(mission_from_msg(mm))
         assert len(fps) == 4 and fps[3].eval(1.5).p.shape == (3,)
     finally:

@@ -249,7 +249,7 @@ class SimParams:
 
     @classmethod
     def from_scenario(cls, scenario, **overrides) -> 'SimParams':
-        """Build from a ``cpf_mission.scenario.Scenario`` (duck-typed: uavs[i].mass, .inertia,
+        """Build from a ``cpf_core.scenario.Scenario`` (duck-typed: uavs[i].mass, .inertia,
         .drag, .max_tilt, .max_thrust, .att_natural_frequency, .att_damping_ratio; load_mass,
         wire_lengths, rate, gravity, baumgarte_omega, baumgarte_zeta)."""
         uavs = list(scenario.uavs)

@@ -2,8 +2,8 @@
 node and by the single-process baseline in bench/."""
 import numpy as np
 
-from cpf_mission.formation import formation_paths
-from cpf_mission.scenario import ScenarioError
+from cpf_core.formation import formation_paths
+from cpf_core.scenario import ScenarioError
 
 from .dynamics import SimParams, hover_state, make_state, static_tensions
 

@@ -1,61 +1,15 @@
 """ROS 2 node ``/cpf/sim``: the physics of the UAV-wire-load system and the owner of sim time.
 
-A thin wrapper: the physics is ``cpf_sim.dynamics`` (pure numpy), the command validation and
-holding is ``cpf_sim.commands.CommandGate``; this node converts messages to arrays and back and
-decides when to step.
+An I/O wrapper: the physics is ``cpf_sim.dynamics`` (pure numpy), the validation and holding of
+the commands is ``cpf_sim.commands.CommandGate``, and when to start and to step (the lockstep
+protocol: start-up, advance, stale commands) is the pure state machine ``cpf_sim.protocol``.
+The per-step messages are written and read as CDR bytes by ``cpf_core.cdr``. The protocol and
+the QoS are explained in docs/architecture.md; parameters, topics and the rejection reasons of
+commands are listed in cpf_sim/README.md.
 
-Parameters
-  scenario          (string, read-only)  scenario YAML; empty: the built-in paper scenario
-  uav_count         (int 0..64, read-only) rescale the scenario to N UAVs; 0: as in the file
-  realtime          (bool, read-only)   100 Hz wall-clock pacing instead of lockstep
-  duration          (double, s)         simulated time to run; < 0: the scenario's; 0: forever
-  lockstep_timeout  (double, s wall)    per step, before a silent UAV's last command is held
-                                        (marked stale); < 0: the scenario's (sim.lockstep_timeout)
-  startup_timeout   (double, s wall)    to wait for every UAV's first command; < 0: the scenario's
-  publish_markers   (bool)              publish /cpf/markers
-  marker_rate       (double, Hz wall)   at most this many marker arrays per second
-  clock_rate        (double, Hz sim)    rate of /clock in simulated time; 0: every physics step
-                                        (the default). Every node with use_sim_time takes each
-                                        /clock message; 10 Hz saves about a sixth of the lockstep
-                                        system's CPU (bench/README.md), at the cost of the nodes'
-                                        ROS time advancing in 0.1 s ticks. Step 0 and the last
-                                        step are always published.
-  (use_sim_time is the standard one; the sim's own timers run on the steady clock.)
-
-Topics
-  publishes  /cpf/state (cpf_msgs/SystemState) and /clock (rosgraph_msgs/Clock) every step
-             (/clock: see clock_rate),
-             /cpf/markers (visualization_msgs/MarkerArray, frame ``enu``, see cpf_sim.viz:
-             x_enu = y_ned, y_enu = x_ned, z_enu = -z_ned): UAVs, wires coloured by tension
-             (blue 0 N, green at the static hover tension, red at twice that; grey: slack), the
-             load and its trail (one point per 0.1 s of sim time, the last 60 s).
-  subscribes /uav<i>/cmd (cpf_msgs/ForceCommand), i = 1..N.
-  QoS: cpf_mission.qos (reliable; markers: keep_last 1).
-  /clock, /cpf/state and the commands go through cpf_mission.cdr: the state is written as CDR
-  bytes straight from the arrays and published with Publisher.publish(bytes), the commands are
-  taken raw and decoded with struct, so no rclpy message object is built per step (issue 7). On
-  the wire they are the standard messages.
-
-Lockstep protocol (docs/architecture.md): the state of step k is published with /clock; until
-every UAV has answered once, step 0 is republished every 0.5 s (startup_timeout after which the
-silent UAVs are held stale and the run starts anyway). Step k -> k+1 is integrated as soon as a
-command answering step k has arrived from every UAV, or after lockstep_timeout, holding the last
-command of each silent UAV (UavState.command_stale, SystemState.stale_commands; one warning
-per UAV per episode of silence; during an episode the silent UAV is not waited for again, so
-the others go on at full speed until it answers). The published state k+1 carries the commanded force, thrust,
-stale and saturation flags of the command that produced it. At the end of ``duration`` the last
-state is published and the node exits with 0.
-
-Realtime: a 100 Hz steady-clock timer steps with the latest command of each UAV (a UAV whose
-last accepted command is older than lockstep_timeout is marked stale).
-
-Bad commands (NaN/inf, malformed, unknown uav_id or one that does not match the topic, wrong
-step, duplicates) are rejected: logged with the reason (at most once per 2 s per reason, with a
-count), counted in SystemState.rejected_commands, never integrated. Commands above max_thrust
-(or max yaw rate) are saturated, tilt-limited ones flagged; both count in saturated_commands.
-
-An invalid scenario (including an initial state violating a wire constraint by more than 1 mm)
-ends the process at start-up with exit code 2 and the reason on stderr.
+Every command it cannot use is rejected with a reason, logged (throttled), counted in
+SystemState.rejected_commands and never integrated. An invalid scenario ends the process at
+start-up with exit code 2 and the reason on stderr; a diverged state with exit code 3.
 """
 from __future__ import annotations
 
@@ -65,13 +19,10 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import ColorRGBA, Header
@@ -79,18 +30,18 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
 
-from cpf_mission import cdr
-from cpf_mission.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
-from cpf_mission.spin import exit_with_parent, make_executor, spin
-from cpf_mission.throttle import Throttle
-from cpf_mission.scenario import MAX_UAVS, ScenarioError, load_scenario
+from cpf_core import cdr
+from cpf_core.ros.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_core.ros.spin import run_node
+from cpf_core.throttle import Throttle
+from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
+from .protocol import ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, SimProtocol
 from .dynamics import Dynamics, rotation_to_quaternion
 from .initial import SetupError, initial_state  # noqa: F401 (re-exported)
 from .viz import ned_to_enu, tension_colors
 
-STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication
 LOG_THROTTLE = 2.0            # [s wall] per rejection reason / per kind of event
 HOUSEKEEPING_PERIOD = 0.02    # [s wall]
 TRAIL_PERIOD = 0.1            # [s sim]
@@ -164,6 +115,8 @@ class SimNode(Node):
         self.dyn = Dynamics(P)
         self.gate = CommandGate(n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover,
                                 realtime=self.realtime)
+        self.proto = SimProtocol(n, self.realtime, P.dt, startup_timeout=0.0, lockstep_timeout=0.0,
+                                 min_subscribers=self.min_subscribers, t_start=time.monotonic())
         self.state = state
         self.info = self.dyn.evaluate(state, self.gate.commands())
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
@@ -172,11 +125,6 @@ class SimNode(Node):
                                                        'publish_markers', 'marker_rate', 'clock_rate')})
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        # per-step flags of the command that produced the current state
-        self.stale = np.zeros(n, dtype=bool)
-        self.stale_warned = np.zeros(n, dtype=bool)
-        self.stale_commands = 0
-        self.started = False
         self.done = False
         self.exit_code = 0
         self.throttle = Throttle(LOG_THROTTLE)
@@ -193,8 +141,7 @@ class SimNode(Node):
                                               lambda raw, i=i: self._on_cmd(raw, i), STATE_QOS, raw=True)
                      for i in range(1, n + 1)]
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.t_start = time.monotonic()
-        self.t_published = self.t_start
+        self.t_published = self.proto.t_start
         self.housekeeping = self.create_timer(HOUSEKEEPING_PERIOD, self._on_housekeeping, clock=self.wall)
         self.rt_timer = None
         self.get_logger().info(
@@ -234,8 +181,8 @@ class SimNode(Node):
         r = self._resolved(values)
         self.duration = r['duration']
         self.end_step = 0 if self.duration == 0 else max(1, int(math.ceil(self.duration / self.params.dt - 1e-9)))
-        self.lockstep_timeout = r['lockstep_timeout']
-        self.startup_timeout = r['startup_timeout']
+        self.lockstep_timeout = self.proto.lockstep_timeout = r['lockstep_timeout']
+        self.startup_timeout = self.proto.startup_timeout = r['startup_timeout']
         self.publish_markers = r['publish_markers']
         self.marker_period = 1.0 / r['marker_rate']
         # /clock on every clock_every-th step (a rate above the physics rate: every step)
@@ -264,7 +211,7 @@ class SimNode(Node):
         return SetParametersResult(successful=True, reason='accepted')
 
     # ------------------------------------------------------------------ logging
-    # One severity per call site (rclpy's rule); cpf_mission.throttle decides what to log.
+    # One severity per call site (rclpy's rule); cpf_core.throttle decides what to log.
     def _warn_throttled(self, key, text):
         line = self.throttle(key, text)
         if line:
@@ -301,43 +248,50 @@ class SimNode(Node):
         if v.saturated:
             self._info_throttled(('saturated', uid), f'command of UAV {uid} saturated (thrust, yaw-rate or tilt '
                                                      f'limit): {fx:.3g}, {fy:.3g}, {fz:.3g} N, r {yaw_rate:.3g}')
-        if not self.started:
-            if self.gate.all_ever() and self._subscribers_ready():
-                self._start()
-        elif not self.realtime and bool((self.gate.answered | self.stale).all()):
-            # a UAV already in a stale episode is not waited for again: one timeout per episode
-            self._advance()
+        self._do(self.proto.on_command(self.gate, self.pub_state.get_subscription_count()))
 
     # ------------------------------------------------------------------ stepping
-    def _subscribers_ready(self) -> bool:
-        return self.min_subscribers <= 0 or self.pub_state.get_subscription_count() >= self.min_subscribers
+    def _do(self, action: str) -> None:
+        """Carry out what the protocol (cpf_sim.protocol) decided."""
+        if action == ADVANCE:
+            self._advance()
+        elif action == REPUBLISH:
+            self._publish(markers=False)
+        elif action in (START, START_TIMED_OUT, START_UNSUBSCRIBED):
+            self._start(action)
 
-    def _start(self, timed_out=False):
-        self.started = True
+    def _start(self, how: str):
+        timed_out = how == START_TIMED_OUT
         if timed_out:
             missing = [int(i) + 1 for i in np.nonzero(~self.gate.ever)[0]]
             self.get_logger().warning(f'start-up: no command from UAV(s) {missing} within '
                                       f'{self.startup_timeout:g} s; starting with their hover command held')
+        elif how == START_UNSUBSCRIBED:
+            self.get_logger().warning(
+                f'start-up: /cpf/state has {self.pub_state.get_subscription_count()} subscriptions, '
+                f'fewer than min_subscribers = {self.min_subscribers}; starting anyway')
         else:
             self.get_logger().info(f'every UAV has answered: running ({self._duration_text()})')
+        advance_now = self.proto.start(self.gate, timed_out)
         if self.min_subscribers > 0:
             # once more, for subscribers matched since the last republish (the recorder): the bag
             # then holds step 0; agents ignore a step they have answered
             self._publish(markers=False)
         if self.realtime:
             self.rt_timer = self.create_timer(self.params.dt, self._on_realtime_tick, clock=self.wall)
-        elif timed_out or self.gate.all_answered():
+        elif advance_now:
             self._advance()
 
     def _advance(self):
         """Integrate one step with the commands in force and publish the new state."""
         gate = self.gate
-        if self.realtime:
-            lag = max(1, int(round(self.lockstep_timeout / self.params.dt)))
-            stale = ~gate.ever | ((self.state.step - gate.last_step) > lag)
-        else:
-            stale = ~gate.answered
-        self._mark_stale(stale, self.startup_timeout if self.state.step == 0 else self.lockstep_timeout)
+        begins, ends = self.proto.mark_stale(self.proto.stale_for_step(gate, self.state.step))
+        for i in begins:
+            self.get_logger().warning(
+                f'UAV {i}: no command for step {self.state.step} within {self.proto.timeout_of(self.state.step):g} s; '
+                f'holding its last command (marked stale until it answers again)')
+        for i in ends:
+            self.get_logger().info(f'UAV {i} answers again (step {self.state.step})')
         try:
             self.state, self.info = self.dyn.step(self.state, gate.commands())
         except ValueError as e:                     # cannot happen: the gate checked every command
@@ -356,43 +310,13 @@ class SimNode(Node):
         if self.end_step and self.state.step >= self.end_step:
             self.get_logger().info(f'end of the run at t = {self.state.t:.3f} s (step {self.state.step}); '
                                    f'rejected {gate.rejected} {dict(gate.by_reason)}, saturated {gate.saturated}, '
-                                   f'stale {self.stale_commands}, slack transitions {self.state.slack_transitions}')
+                                   f'stale {self.proto.stale_commands}, slack transitions {self.state.slack_transitions}')
             self.done = True
 
-    def _mark_stale(self, stale, timeout):
-        self.stale = np.asarray(stale, dtype=bool).copy()
-        k = int(np.count_nonzero(self.stale))
-        self.stale_commands += k
-        if k:
-            for i in np.nonzero(self.stale & ~self.stale_warned)[0]:
-                self.get_logger().warning(
-                    f'UAV {i + 1}: no command for step {self.state.step} within {timeout:g} s; '
-                    f'holding its last command (marked stale until it answers again)')
-            self.stale_warned |= self.stale
-        for i in np.nonzero(self.stale_warned & ~self.stale)[0]:
-            self.stale_warned[i] = False
-            self.get_logger().info(f'UAV {i + 1} answers again (step {self.state.step})')
-
     def _on_housekeeping(self):
-        if self.done or self.realtime and self.started:
-            return
-        now = time.monotonic()
-        if not self.started:
-            if self.gate.all_ever() and self._subscribers_ready():
-                self._start()
-            elif now - self.t_start > self.startup_timeout:
-                if self.gate.all_ever():
-                    self.get_logger().warning(
-                        f'start-up: /cpf/state has {self.pub_state.get_subscription_count()} subscriptions, '
-                        f'fewer than min_subscribers = {self.min_subscribers}; starting anyway')
-                    self._start()
-                else:
-                    self._start(timed_out=True)
-            elif now - self.t_published >= STARTUP_REPUBLISH:
-                self._publish(markers=False)
-            return
-        if now - self.t_published > self.lockstep_timeout and not self.gate.all_answered():
-            self._advance()
+        if not self.done:
+            self._do(self.proto.on_tick(self.gate, time.monotonic(), self.t_published,
+                                        self.pub_state.get_subscription_count()))
 
     def _on_realtime_tick(self):
         if not self.done:
@@ -403,7 +327,7 @@ class SimNode(Node):
         s = self.state
         ns = s.step * self.dt_ns
         self.pub_state.publish(self.state_bytes(ns))
-        if s.step % self.clock_every == 0 or not self.started or (self.end_step and s.step >= self.end_step):
+        if s.step % self.clock_every == 0 or not self.proto.started or (self.end_step and s.step >= self.end_step):
             self.pub_clock.publish(cdr.encode_clock(ns))
         self.t_published = time.monotonic()
         if s.step % self._trail_every == 0 and (not self.trail or self.trail[-1][0] != s.step):
@@ -413,17 +337,17 @@ class SimNode(Node):
             self.pub_markers.publish(self.marker_msg(_time_msg(ns)))
 
     def state_bytes(self, stamp_ns: int) -> bytes:
-        """The serialised SystemState of the current state (cpf_mission.cdr; see state_msg)."""
+        """The serialised SystemState of the current state (cpf_core.cdr; see state_msg)."""
         s, info, gate = self.state, self.info, self.gate
         return self.state_codec.encode(
             stamp_ns=stamp_ns, step=s.step, dt=self.params.dt,
             mode=SystemState.MODE_REALTIME if self.realtime else SystemState.MODE_LOCKSTEP,
             ids=self.ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,
             tension=info.tension, residual=info.residual, thrust=info.thrust,
-            commanded_force=info.commanded_force, taut=info.taut, stale=self.stale,
+            commanded_force=info.commanded_force, taut=info.taut, stale=self.proto.stale,
             saturated=info.saturated | gate.saturated_now, load_p=s.pl, load_v=s.vl,
             load_a=info.load_acceleration,
-            counters=(s.slack_transitions, gate.rejected, gate.saturated, self.stale_commands),
+            counters=(s.slack_transitions, gate.rejected, gate.saturated, self.proto.stale_commands),
             max_residual=info.max_residual)
 
     def state_msg(self, stamp) -> SystemState:
@@ -438,7 +362,7 @@ class SimNode(Node):
         tension, taut, res, thrust = (info.tension.tolist(), info.taut.tolist(), info.residual.tolist(),
                                       info.thrust.tolist())
         sat = (info.saturated | gate.saturated_now).tolist()
-        stale = self.stale.tolist()
+        stale = self.proto.stale.tolist()
         uavs = []
         for i in range(n):
             pi, qi = p[i], q[i]
@@ -458,7 +382,7 @@ class SimNode(Node):
             slack_transitions=min(s.slack_transitions, 2 ** 32 - 1),
             rejected_commands=min(gate.rejected, 2 ** 32 - 1),
             saturated_commands=min(gate.saturated, 2 ** 32 - 1),
-            stale_commands=min(self.stale_commands, 2 ** 32 - 1),
+            stale_commands=min(self.proto.stale_commands, 2 ** 32 - 1),
             max_constraint_residual=info.max_residual)
 
     def marker_msg(self, stamp) -> MarkerArray:
@@ -492,39 +416,8 @@ class SimNode(Node):
 
 
 def main(args=None):
-    exit_with_parent()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-    except (ScenarioError, SetupError) as e:
-        print(f'[cpf sim] invalid scenario: {e}', file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        return 2
-    except (ParameterException, InvalidParameterTypeException) as e:
-        print(f'[cpf sim] invalid parameter: {e}', file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        return 2
-    except ValueError as e:
-        print(f'[cpf sim] invalid settings: {e}', file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        return 2
-    executor = make_executor()
-    executor.add_node(node)
-    code = 0
-    try:
-        spin(executor, node.context, until=lambda: node.done, timeout=0.1)
-        if node.done:
-            code = node.exit_code
-            t_end = time.monotonic() + LINGER      # let the reliable last state reach everyone
-            spin(executor, node.context, until=lambda: time.monotonic() >= t_end, timeout=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return code
-
+    return run_node(SimNode, 'sim', {(ScenarioError, SetupError): 'invalid scenario', ValueError: 'invalid settings'},
+                    args=args, linger=LINGER)
 
 if __name__ == '__main__':
     sys.exit(main())

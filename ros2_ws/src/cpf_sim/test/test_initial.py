@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from cpf_mission.formation import formation_paths
-from cpf_mission.scenario import load_scenario
+from cpf_core.formation import formation_paths
+from cpf_core.scenario import load_scenario
 from cpf_sim.dynamics import Dynamics
 from cpf_sim.initial import SetupError, initial_state
 

@@ -359,7 +359,7 @@ def test_parameters_validated_on_set(ros):
 
 
 def test_state_bytes_are_the_state_message(ros):
-    """What the sim publishes (cpf_mission.cdr bytes) deserialises to the message object it
+    """What the sim publishes (cpf_core.cdr bytes) deserialises to the message object it
     describes, field by field, also with saturated and slack wires after a few steps."""
     from cpf_sim.sim_node import SimNode, _time_msg
     node = SimNode(context=ros)

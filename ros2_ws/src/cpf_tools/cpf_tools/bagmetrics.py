@@ -2,7 +2,7 @@
 
 The bag is read with ``rosbags.highlevel.AnyReader``; message types come from the definitions
 embedded in the bag, so neither cpf_msgs nor rclpy is needed (numpy, rosbags and the pure
-``cpf_mission.profile``).
+``cpf_core.profile``).
 
     bagmetrics BAG [--settle S] [--trim S] [--json FILE]      (or: ros2 run cpf_tools bagmetrics BAG)
 
@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpf_mission.profile import SpeedProfile
+from cpf_core.profile import SpeedProfile
 
 # Acceptance bounds of issue 6 (measured from the bag).
 ACCEPTANCE = {

@@ -9,7 +9,7 @@ summary to --summary (and stdout).
 The coordination error is judged from the gammas in the agents' statuses, compared step by step
 (the agents publish them every 0.1 s of sim time, at the same steps); the per-step gammas are
 in /uav<i>/gamma and in a recorded bag (cpf_tools.bagmetrics judges from every step). The
-state (one message per step) is taken raw and decoded with cpf_mission.cdr, which costs a tenth
+state (one message per step) is taken raw and decoded with cpf_core.cdr, which costs a tenth
 of rclpy's message objects (issue 7: the monitor had cost more CPU per step than the sim).
 """
 import argparse
@@ -23,8 +23,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from cpf_mission import cdr
-from cpf_mission.spin import exit_with_parent, make_executor, spin
+from cpf_core import cdr
+from cpf_core.ros.spin import exit_with_parent, make_executor, spin
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
 SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on

@@ -167,7 +167,7 @@ CONTRACT_UAV_TOPICS = {
 
 def contract_topics(uavs=0):
     """{topic: (msgtype, transient_local)} of the contract, for UAV ids 1..uavs. The gammas are
-    transient_local (cpf_mission.qos): subscribed so, a recorder that matches an agent late still
+    transient_local (cpf_core.ros.qos): subscribed so, a recorder that matches an agent late still
     gets its gammas from the writer's history."""
     out = dict(CONTRACT_TOPICS)
     for i in range(1, uavs + 1):
@@ -370,7 +370,7 @@ def main(argv=None):
         from rclpy.signals import SignalHandlerOptions
         from rosbags.rosbag2 import StoragePlugin, Writer
 
-        from cpf_mission.spin import exit_with_parent, make_executor, spin
+        from cpf_core.ros.spin import exit_with_parent, make_executor, spin
     except ImportError as exc:
         log(f'ERROR: {exc}. Run `bash scripts/setup.sh && source scripts/env.sh` first.')
         return 2
@@ -427,7 +427,7 @@ def main(argv=None):
         return stop.is_set() or (a.duration is not None and now - t0 >= a.duration)
 
     try:
-        # spin_once(0.1) in the main thread (cpf_mission.spin): the Python signal handlers run
+        # spin_once(0.1) in the main thread (cpf_core.ros.spin): the Python signal handlers run
         # between two calls, so SIGINT/SIGTERM stop it within 0.1 s.
         spin(executor, until=done, timeout=0.1)
     except Exception as exc:  # noqa: BLE001 (reported below; the bag is closed anyway)

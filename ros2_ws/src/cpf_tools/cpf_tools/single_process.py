@@ -9,7 +9,7 @@ modules exactly as the nodes build it:
 * sim (sim_node.py): ``SimParams.from_scenario``, the initial state of ``cpf_sim.initial``
   (at rest in the formation's first pose, static tensions, hover forces), ``CommandGate`` (the
   command validation/saturation the sim applies) and ``Dynamics.step``;
-* agents (agent_node.py + mission_model.py): per UAV its own ``formation_paths(MissionSpec)``
+* agents (agent_node.py + agent_mission.py): per UAV its own ``formation_paths(MissionSpec)``
   path, ``AgentCore`` with the mission's gains, mass, drag, gamma0; for step k each agent uses the
   state of step k (position, velocity, yaw of the quaternion, cable force) and its neighbours'
   (graph of the scenario) gamma tagged k, time-stamped with the state's time; ``AgentCore.step``
@@ -35,11 +35,11 @@ import numpy as np
 
 from cpf_agent.agent_core import AgentCore, NeighborGamma
 from cpf_agent.controller import Gains
-from cpf_agent.mission_model import DDP_WINDOW, smoothed_reference
-from cpf_mission.formation import formation_paths
-from cpf_mission.graph import graph_from_spec
-from cpf_mission.mission_spec import MissionSpec
-from cpf_mission.scenario import load_scenario
+from cpf_agent.agent_mission import DDP_WINDOW, smoothed_reference
+from cpf_core.formation import formation_paths
+from cpf_core.graph import graph_from_spec
+from cpf_core.mission import MissionSpec
+from cpf_core.scenario import load_scenario
 from cpf_sim.commands import CommandGate
 from cpf_sim.dynamics import Dynamics, rotation_to_quaternion
 from cpf_sim.initial import initial_state as _initial_state
@@ -80,7 +80,7 @@ class ClosedLoop:
         gains = Gains.from_mapping(spec.gains)
         self.agents = []
         for k, uid in enumerate(self.ids):
-            fpath = formation_paths(spec)[k]           # each agent builds its own (mission_model.py)
+            fpath = formation_paths(spec)[k]           # each agent builds its own (agent_mission.py)
             ref = smoothed_reference(fpath.eval, DDP_WINDOW)   # as the node (reference_window)
             self.agents.append(AgentCore(ref, float(spec.masses[k]),
                                          np.asarray(spec.drags[k], dtype=float).reshape(3), gains,

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from cpf_mission.profile import SpeedProfile, bernstein
-from cpf_mission.scenario import load_scenario
+from cpf_core.profile import SpeedProfile, bernstein
+from cpf_core.scenario import load_scenario
 
 FIG4 = [(0.0, 3.0, 1.0, 4.0), (3.0, 7.0, 4.0, 4.0), (7.0, 10.0, 4.0, 0.0)]
 R = 10.0

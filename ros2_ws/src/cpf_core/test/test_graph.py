@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from cpf_mission.graph import CommGraph, GraphError, graph_from_spec, preset
+from cpf_core.graph import CommGraph, GraphError, graph_from_spec, preset
 
 LAMBDA2 = {
     'complete': lambda n: float(n),

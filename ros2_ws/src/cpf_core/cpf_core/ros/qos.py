@@ -1,6 +1,6 @@
 """QoS of the system's topics, in one place for every node (docs/interfaces.md, "QoS").
 
-A ROS-side module (imports rclpy); the pure modules of cpf_mission do not import it.
+A ROS-side module (imports rclpy); the pure modules of cpf_core do not import it.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 

@@ -1,7 +1,7 @@
 """Scenario files: loading and validation (pure module, no rclpy).
 
 A scenario YAML (``config/paper.yaml`` is the paper's Sec. VIII, installed as
-``cpf_mission/scenarios/paper.yaml``) describes the team, the load, the wires, the formation,
+``cpf_core/scenarios/paper.yaml``) describes the team, the load, the wires, the formation,
 the load path, the speed profile, the gains, the initial graph and the simulation settings.
 
     scn = load_scenario()                       # built-in paper scenario

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cpf_mission.scenario import (RESCALED_GAMMA_SPREAD, ScenarioError, builtin_scenario_path, check_initial_state,
+from cpf_core.scenario import (RESCALED_GAMMA_SPREAD, ScenarioError, builtin_scenario_path, check_initial_state,
                                   load_scenario, scenario_from_dict)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -47,11 +47,11 @@ def test_builtin_is_the_paper_scenario():
         assert scn.gamma_end == pytest.approx(62.831853)
 
 
-def test_repo_config_matches_the_packaged_copy():
-    if not os.path.isfile(REPO_CONFIG):
-        pytest.skip('config/paper.yaml not found next to the workspace')
-    with open(REPO_CONFIG) as a, open(builtin_scenario_path()) as b:
-        assert a.read() == b.read(), 'config/paper.yaml and cpf_mission/scenarios/paper.yaml differ'
+def test_repo_config_is_the_packaged_scenario():
+    """config/paper.yaml, the file users edit a copy of, is the packaged scenario itself (a link):
+    one copy of the paper's scenario."""
+    assert os.path.samefile(REPO_CONFIG, os.path.join(os.path.dirname(REPO_CONFIG), '..', 'ros2_ws', 'src',
+                                                      'cpf_core', 'cpf_core', 'scenarios', 'paper.yaml'))
 
 
 def test_frozen_and_read_only():

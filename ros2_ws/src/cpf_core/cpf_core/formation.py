@@ -269,7 +269,7 @@ class FormationPath:
     def eval_dp(self, gamma: float) -> tuple[float, float, float]:
         """p_d,i'(gamma) only, as 3 floats: the dp of ``eval`` (the same operations on the same
         numbers, so equal to it), from the first-order frame (LoadFrame.state1) at about half
-        the cost. For the p_d'' averaging of cpf_agent.mission_model.smoothed_reference."""
+        the cost. For the p_d'' averaging of cpf_agent.agent_mission.smoothed_reference."""
         P, _, (psi, s1), (phi, f1), (th, t1) = self.frame.state1(gamma)
         qx, qy, qz = self._rho
         # the first-derivative lines of eval

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from cpf_mission.paths import Circle, Lemniscate, Line, Spline, make_path
+from cpf_core.paths import Circle, Lemniscate, Line, Spline, make_path
 
 WAYPOINTS = [[0, 0, -10], [10, 5, -12], [20, -5, -10], [30, 0, -11], [35, 10, -10], [25, 20, -10]]
 # half the lemniscate constant: one loop of Bernoulli's lemniscate of half-width a is 4 a * this

@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from cpf_mission.formation import formation_paths
-from cpf_mission.scenario import load_scenario, scenario_from_dict
+from cpf_core.formation import formation_paths
+from cpf_core.scenario import load_scenario, scenario_from_dict
 
 PATH_SPECS = {
     'paper_circle': None,

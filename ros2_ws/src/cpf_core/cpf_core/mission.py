@@ -1,7 +1,7 @@
 """MissionSpec: what an agent knows of the mission, as carried by cpf_msgs/Mission (pure module).
 
-The agent only has the Mission message; ``cpf_mission.mission_codec.mission_from_msg`` turns it
-into a MissionSpec, from which ``cpf_mission.formation.formation_paths(spec)`` builds the
+The agent only has the Mission message; ``cpf_core.ros.convert.mission_from_msg`` turns it
+into a MissionSpec, from which ``cpf_core.formation.formation_paths(spec)`` builds the
 formation paths exactly as the mission node does from the Scenario:
 
     spec = MissionSpec.from_scenario(load_scenario())

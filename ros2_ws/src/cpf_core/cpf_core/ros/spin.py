@@ -16,7 +16,7 @@ import traceback
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 
-from .throttle import Throttle
+from ..throttle import Throttle
 
 
 def make_executor(kind: str = 'events') -> Executor:
@@ -98,3 +98,48 @@ def exit_with_parent() -> bool:
             os.kill(os.getpid(), signal.SIGTERM)
         threading.Thread(target=watch, name='exit_with_parent', daemon=True).start()
     return True
+
+
+def run_node(factory: Callable[[], object], name: str, errors: dict | None = None, args=None,
+             executor: str = 'events', linger: float = 0.0) -> int:
+    """The body of every node's main(): the Jazzy pattern (rclpy.init, build, spin, destroy,
+    try_shutdown) once, for every entry point.
+
+    factory() builds the node, or a list of nodes on one executor. ``errors`` maps exception
+    types the factory may raise (an invalid scenario, a bad parameter) to the words that
+    introduce the reason on stderr; any of them gives exit code 2. A node with a ``done``
+    attribute is spun until it is true, then for ``linger`` s more (so that its last reliable
+    messages are delivered), and its ``exit_code`` (default 0) is returned. The process exits
+    with launch.sh (exit_with_parent)."""
+    from rclpy.exceptions import InvalidParameterTypeException, ParameterException
+    exit_with_parent()
+    known = dict(errors or {})
+    known.setdefault((ParameterException, InvalidParameterTypeException), 'invalid parameter')
+    rclpy.init(args=args)
+    try:
+        made = factory()
+    except tuple(t for types in known for t in (types if isinstance(types, tuple) else (types,))) as e:
+        label = next(v for k, v in known.items() if isinstance(e, k))
+        print(f'[cpf {name}] {label}: {e}', file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return 2
+    nodes = list(made) if isinstance(made, (list, tuple)) else [made]
+    ex = make_executor(executor)
+    for n in nodes:
+        ex.add_node(n)
+    code = 0
+    done = lambda: any(getattr(n, 'done', False) for n in nodes)  # noqa: E731
+    try:
+        spin(ex, nodes[0].context, until=done, timeout=0.1)
+        if done():
+            code = max(int(getattr(n, 'exit_code', 0)) for n in nodes)
+            import time
+            t_end = time.monotonic() + linger
+            spin(ex, nodes[0].context, until=lambda: time.monotonic() >= t_end, timeout=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+    return code

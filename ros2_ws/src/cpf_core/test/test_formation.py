@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from cpf_mission.formation import (FormationPath, LoadFrame, formation_offset, formation_paths,
+from cpf_core.formation import (FormationPath, LoadFrame, formation_offset, formation_paths,
                                    static_tensions, tension_spread)
-from cpf_mission.mission_spec import MissionSpec
-from cpf_mission.scenario import load_scenario, scenario_from_dict
+from cpf_core.mission import MissionSpec
+from cpf_core.scenario import load_scenario, scenario_from_dict
 
 G = 9.81
 

@@ -16,8 +16,8 @@ from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import FormationSlot, Mission, SpeedPhase
 from geometry_msgs.msg import Point, Vector3
 
-from .graph import CommGraph, GraphError
-from .mission_spec import MissionSpec, MissionSpecError
+from ..graph import CommGraph, GraphError
+from ..mission import MissionSpec, MissionSpecError
 
 __all__ = ['mission_to_msg', 'mission_from_msg', 'graph_to_msg', 'graph_from_msg',
            'KIND_TO_MSG', 'MSG_TO_KIND']

@@ -4,12 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from cpf_mission.formation import formation_paths
-from cpf_mission.graph import GraphError, preset
-from cpf_mission.mission_codec import (graph_from_msg, graph_to_msg, mission_from_msg,
+from cpf_core.formation import formation_paths
+from cpf_core.graph import GraphError, preset
+from cpf_core.ros.convert import (graph_from_msg, graph_to_msg, mission_from_msg,
                                        mission_to_msg)
-from cpf_mission.mission_spec import MissionSpec, MissionSpecError
-from cpf_mission.scenario import load_scenario, scenario_from_dict
+from cpf_core.mission import MissionSpec, MissionSpecError
+from cpf_core.scenario import load_scenario, scenario_from_dict
 from cpf_msgs.msg import Mission
 
 PROFILE = [{'gamma_start': 0.0, 'gamma_end': 10.0, 'v_start': 0.5, 'v_end': 2.0},

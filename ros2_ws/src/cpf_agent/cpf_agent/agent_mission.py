@@ -1,7 +1,7 @@
 """What one agent needs from a cpf_msgs/Mission message (no rclpy; the message is duck-typed).
 
-The Mission is decoded by cpf_mission.mission_codec into a MissionSpec, and the agent's own
-path p_d,i(gamma) is cpf_mission.formation's FormationPath for its slot (formation_paths(spec)).
+The Mission is decoded by cpf_core.ros.convert into a MissionSpec, and the agent's own
+path p_d,i(gamma) is cpf_core.formation's FormationPath for its slot (formation_paths(spec)).
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callab
     Remark 1 allows. window = 0 returns eval_fn itself.
 
     When eval_fn is the ``eval`` method of an object that also has ``eval_dp(gamma)`` (p_d' alone
-    as 3 floats: cpf_mission.formation.FormationPath), the two side points use eval_dp instead
+    as 3 floats: cpf_core.formation.FormationPath), the two side points use eval_dp instead
     of a full evaluation; the numbers are the same.
     """
     w = float(window)
@@ -59,24 +59,24 @@ def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callab
     return ref
 
 
-class MissionModelError(ValueError):
+class AgentMissionError(ValueError):
     """The mission cannot be used by this agent (the message says why)."""
 
 
 @dataclass(frozen=True)
-class MissionModel:
+class AgentMission:
     uav_id: int
     ids: tuple
-    ref_fn: Callable[[float], Any]   # gamma -> cpf_mission.formation.FormationRef of this UAV
+    ref_fn: Callable[[float], Any]   # gamma -> cpf_core.formation.FormationRef of this UAV
     mass: float
     drag: np.ndarray
     gains: Gains
     gravity: float
     gamma0: float
     gamma_end: float
-    spec: Any = None                 # the cpf_mission MissionSpec it was built from
+    spec: Any = None                 # the cpf_core.mission.MissionSpec it was built from
 
-    def same_content(self, other: 'MissionModel | None') -> bool:
+    def same_content(self, other: 'AgentMission | None') -> bool:
         return other is not None and self.uav_id == other.uav_id and self.spec.same_content(other.spec)
 
     @property
@@ -84,29 +84,29 @@ class MissionModel:
         return len(self.ids)
 
 
-def build_mission_model(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -> MissionModel:
-    """Build the agent's model from a Mission message; raises MissionModelError with the reason.
+def build_agent_mission(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -> AgentMission:
+    """Build the agent's model from a Mission message; raises AgentMissionError with the reason.
 
     ddp_window: half-width [m] of the p_d'' averaging window (smoothed_reference); 0 = exact."""
     try:
-        from cpf_mission import mission_codec
-        from cpf_mission.formation import formation_paths
+        from cpf_core.ros import convert
+        from cpf_core.formation import formation_paths
     except ImportError as e:            # pragma: no cover - packaging error
-        raise MissionModelError(f'cpf_mission is not importable: {e}') from None
+        raise AgentMissionError(f'cpf_core is not importable: {e}') from None
     try:
-        spec = mission_codec.mission_from_msg(msg)
+        spec = convert.mission_from_msg(msg)
     except (ValueError, TypeError, KeyError, AttributeError) as e:
-        raise MissionModelError(f'cannot decode the mission: {e}') from None
+        raise AgentMissionError(f'cannot decode the mission: {e}') from None
     ids = tuple(int(i) for i in spec.ids)
     if uav_id not in ids:
-        raise MissionModelError(f'UAV {uav_id} has no formation slot (slots: {list(ids)})')
+        raise AgentMissionError(f'UAV {uav_id} has no formation slot (slots: {list(ids)})')
     k = ids.index(uav_id)
     try:
         fpath = formation_paths(spec)[k]
         gains = Gains.from_mapping(spec.gains)
         ref0 = fpath.eval(float(spec.gamma0[k]))
     except (ValueError, TypeError, KeyError, AttributeError) as e:
-        raise MissionModelError(f'cannot build the formation path of UAV {uav_id}: {e}') from None
+        raise AgentMissionError(f'cannot build the formation path of UAV {uav_id}: {e}') from None
     mass = float(spec.masses[k])
     drag = np.asarray(spec.drags[k], dtype=float).reshape(3)
     gamma0 = float(spec.gamma0[k])
@@ -114,18 +114,18 @@ def build_mission_model(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -
     gamma_end = float(spec.gamma_end)
     for name, x in (('mass', mass), ('gravity', gravity), ('gamma0', gamma0)):
         if not math.isfinite(x):
-            raise MissionModelError(f'{name} of UAV {uav_id} is not finite: {x!r}')
+            raise AgentMissionError(f'{name} of UAV {uav_id} is not finite: {x!r}')
     if not (mass > 0.0):
-        raise MissionModelError(f'mass of UAV {uav_id} must be > 0 kg, got {mass!r}')
+        raise AgentMissionError(f'mass of UAV {uav_id} must be > 0 kg, got {mass!r}')
     if not (np.all(np.isfinite(drag)) and np.all(drag >= 0.0)):
-        raise MissionModelError(f'drag of UAV {uav_id} must be finite and >= 0, got {drag.tolist()}')
+        raise AgentMissionError(f'drag of UAV {uav_id} must be finite and >= 0, got {drag.tolist()}')
     if not all(math.isfinite(float(x)) for x in (ref0.v, ref0.dv, ref0.psi, *ref0.p)):
-        raise MissionModelError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
-    return MissionModel(uav_id=uav_id, ids=ids, ref_fn=smoothed_reference(fpath.eval, ddp_window), mass=mass, drag=drag, gains=gains,
+        raise AgentMissionError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
+    return AgentMission(uav_id=uav_id, ids=ids, ref_fn=smoothed_reference(fpath.eval, ddp_window), mass=mass, drag=drag, gains=gains,
                         gravity=gravity, gamma0=gamma0, gamma_end=gamma_end, spec=spec)
 
 
-def replacement_problem(current: MissionModel | None, new: MissionModel) -> str:
+def replacement_problem(current: AgentMission | None, new: AgentMission) -> str:
     """Why ``new`` cannot replace the mission in force (``current``; None: none yet), '' if it can.
     The team is fixed for a run: a mission that names other UAV ids (a slot lost or added) is
     rejected, and the one in force stays."""

@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>cpf_core</name>
+  <version>0.1.0</version>
+  <description>Core library: scenario, paths, speed profile, formation, graph, geometry and the CDR codec (pure numpy); QoS, spin and message conversions in cpf_core.ros.</description>
+  <maintainer email="cpf-maintainers@example.com">CPF maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- cpf_core.ros only -->
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>cpf_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,110 @@
+"""The sim's side of the lockstep protocol, as a pure state machine (no rclpy, no DDS).
+
+The protocol is described in docs/architecture.md ("Lockstep protocol"). The node
+(sim_node.py) feeds it the events it sees (a command accepted by the CommandGate, a
+housekeeping tick with the wall time) and does what it answers:
+
+* ``START``: every UAV has answered step 0 once (and, with ``min_subscribers``, /cpf/state has
+  that many subscriptions): leave step 0. ``START_TIMED_OUT``: startup_timeout passed first;
+  the silent UAVs are held with their hover command. ``START_UNSUBSCRIBED``: every UAV answered
+  but the subscriptions did not come within startup_timeout; start anyway.
+* ``REPUBLISH``: before the start, republish step 0 every STARTUP_REPUBLISH s, so that a node
+  that missed it (late discovery) gets it.
+* ``ADVANCE``: integrate one step with the commands in force. In lockstep, as soon as every
+  UAV has answered the step (a UAV already in a stale episode is not waited for again), or when
+  lockstep_timeout has passed since the step was published; in realtime the node's 100 Hz
+  timer advances and the protocol only says which commands are stale.
+
+``stale_for_step`` is the set of UAVs whose command is held for the step (lockstep: not
+answered; realtime: none accepted within lockstep_timeout); ``mark_stale`` books it and says
+whose episode of silence begins or ends, for the node's one warning per episode.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication
+
+NOTHING = ''
+START = 'start'
+START_TIMED_OUT = 'start_timed_out'
+START_UNSUBSCRIBED = 'start_unsubscribed'
+REPUBLISH = 'republish'
+ADVANCE = 'advance'
+
+
+@dataclass
+class SimProtocol:
+    n: int
+    realtime: bool
+    dt: float                        # [s sim] physics step
+    startup_timeout: float           # [s wall]
+    lockstep_timeout: float          # [s wall]
+    min_subscribers: int = 0
+    t_start: float = 0.0             # [s wall] when the node came up
+    started: bool = False
+    stale: np.ndarray = None         # (N,) bool: the command in force for the current step is held
+    stale_warned: np.ndarray = None  # (N,) bool: in an episode of silence (warned once)
+    stale_commands: int = 0          # [count] UAV-steps integrated with a held command
+
+    def __post_init__(self):
+        self.stale = np.zeros(self.n, dtype=bool) if self.stale is None else self.stale
+        self.stale_warned = np.zeros(self.n, dtype=bool) if self.stale_warned is None else self.stale_warned
+
+    def _subscribed(self, subscriptions: int) -> bool:
+        return self.min_subscribers <= 0 or subscriptions >= self.min_subscribers
+
+    # ------------------------------------------------------------------ events
+    def on_command(self, gate, subscriptions: int) -> str:
+        """After the gate accepted a command: START, ADVANCE or NOTHING."""
+        if not self.started:
+            return START if gate.all_ever() and self._subscribed(subscriptions) else NOTHING
+        if not self.realtime and bool((gate.answered | self.stale).all()):
+            return ADVANCE
+        return NOTHING
+
+    def on_tick(self, gate, now: float, t_published: float, subscriptions: int) -> str:
+        """A housekeeping tick at wall time ``now``; the current state was published at t_published."""
+        if self.started and self.realtime:
+            return NOTHING
+        if not self.started:
+            if gate.all_ever() and self._subscribed(subscriptions):
+                return START
+            if now - self.t_start > self.startup_timeout:
+                return START_UNSUBSCRIBED if gate.all_ever() else START_TIMED_OUT
+            if now - t_published >= STARTUP_REPUBLISH:
+                return REPUBLISH
+            return NOTHING
+        if now - t_published > self.lockstep_timeout and not gate.all_answered():
+            return ADVANCE
+        return NOTHING
+
+    def start(self, gate, timed_out: bool) -> bool:
+        """The node starts the run; returns whether it advances at once (lockstep, with every
+        UAV's answer to step 0 in, or after the start-up timeout)."""
+        self.started = True
+        return not self.realtime and (timed_out or gate.all_answered())
+
+    # ------------------------------------------------------------------ stale commands
+    def stale_for_step(self, gate, step: int) -> np.ndarray:
+        if self.realtime:
+            lag = max(1, int(round(self.lockstep_timeout / self.dt)))
+            return ~gate.ever | ((step - gate.last_step) > lag)
+        return ~gate.answered
+
+    def mark_stale(self, stale) -> tuple[list, list]:
+        """Book the held commands of the step; returns (ids whose episode of silence begins,
+        ids that answer again), ids 1..N."""
+        self.stale = np.asarray(stale, dtype=bool).copy()
+        self.stale_commands += int(np.count_nonzero(self.stale))
+        begins = [int(i) + 1 for i in np.nonzero(self.stale & ~self.stale_warned)[0]]
+        self.stale_warned |= self.stale
+        ends = [int(i) + 1 for i in np.nonzero(self.stale_warned & ~self.stale)[0]]
+        self.stale_warned &= self.stale
+        return begins, ends
+
+    def timeout_of(self, step: int) -> float:
+        """[s wall] the timeout after which a command for ``step`` is held."""
+        return self.startup_timeout if step == 0 else self.lockstep_timeout

@@ -1,0 +1,110 @@
+"""The sim's lockstep protocol (cpf_sim.protocol) with a real CommandGate, in one process."""
+import numpy as np
+
+from cpf_sim.commands import CommandGate
+from cpf_sim.protocol import (ADVANCE, NOTHING, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED,
+                              STARTUP_REPUBLISH, SimProtocol)
+
+HOVER = (0.0, 0.0, -40.0)
+
+
+def rig(n=3, realtime=False, min_subscribers=0):
+    gate = CommandGate(n, 100.0, np.radians(30), 2.0, realtime=realtime)
+    proto = SimProtocol(n, realtime, dt=0.01, startup_timeout=60.0, lockstep_timeout=2.0,
+                        min_subscribers=min_subscribers, t_start=0.0)
+    return gate, proto
+
+
+def answer(gate, proto, uav, step, subs=0):
+    v = gate.offer(uav, step, HOVER, 0.0)
+    assert v.accepted, v.reason
+    return proto.on_command(gate, subs)
+
+
+def advance(gate, proto, step):
+    """What the node does on ADVANCE: book the held commands, step, wait for the next step."""
+    begins, ends = proto.mark_stale(proto.stale_for_step(gate, step))
+    gate.advance(step + 1)
+    return begins, ends
+
+
+def test_starts_once_every_uav_has_answered_step_0_and_advances_at_once():
+    gate, proto = rig()
+    assert answer(gate, proto, 1, 0) == NOTHING
+    assert answer(gate, proto, 2, 0) == NOTHING
+    assert answer(gate, proto, 3, 0) == START
+    assert proto.start(gate, timed_out=False) is True
+
+
+def test_startup_republishes_step_0_until_everyone_answers():
+    gate, proto = rig()
+    answer(gate, proto, 1, 0)
+    assert proto.on_tick(gate, now=0.1, t_published=0.0, subscriptions=0) == NOTHING
+    assert proto.on_tick(gate, now=STARTUP_REPUBLISH, t_published=0.0, subscriptions=0) == REPUBLISH
+    assert proto.on_tick(gate, now=61.0, t_published=60.9, subscriptions=0) == START_TIMED_OUT
+    assert proto.start(gate, timed_out=True) is True
+    assert advance(gate, proto, 0) == ([2, 3], [])     # the silent UAVs are held (stale)
+
+
+def test_min_subscribers_holds_step_0_until_the_recorder_listens():
+    gate, proto = rig(min_subscribers=5)
+    for i in (1, 2):
+        answer(gate, proto, i, 0, subs=4)
+    assert answer(gate, proto, 3, 0, subs=4) == NOTHING
+    assert proto.on_tick(gate, 1.0, 0.9, subscriptions=5) == START
+    gate2, proto2 = rig(min_subscribers=5)
+    for i in (1, 2, 3):
+        answer(gate2, proto2, i, 0, subs=1)
+    assert proto2.on_tick(gate2, 61.0, 60.9, subscriptions=1) == START_UNSUBSCRIBED
+
+
+def test_lockstep_advances_when_every_uav_answered_and_a_duplicate_changes_nothing():
+    gate, proto = rig()
+    for i in (1, 2, 3):
+        answer(gate, proto, i, 0)
+    proto.start(gate, False)
+    advance(gate, proto, 0)
+    assert answer(gate, proto, 1, 1) == NOTHING
+    assert not gate.offer(1, 1, HOVER, 0.0).accepted              # duplicate: rejected, no advance
+    assert gate.by_reason['duplicate'] == 1
+    assert answer(gate, proto, 2, 1) == NOTHING
+    assert answer(gate, proto, 3, 1) == ADVANCE
+
+
+def test_a_silent_uav_is_waited_for_once_per_episode_then_held_stale():
+    gate, proto = rig()
+    for i in (1, 2, 3):
+        answer(gate, proto, i, 0)
+    proto.start(gate, False)
+    advance(gate, proto, 0)
+    answer(gate, proto, 1, 1)
+    answer(gate, proto, 2, 1)
+    # UAV 3 silent: the step goes on after lockstep_timeout
+    assert proto.on_tick(gate, now=10.0, t_published=9.0, subscriptions=0) == NOTHING
+    assert proto.on_tick(gate, now=11.1, t_published=9.0, subscriptions=0) == ADVANCE
+    assert advance(gate, proto, 1) == ([3], [])
+    assert proto.stale.tolist() == [False, False, True] and proto.stale_commands == 1
+    # the next step is not waited for: the answers of 1 and 2 advance it
+    answer(gate, proto, 1, 2)
+    assert answer(gate, proto, 2, 2) == ADVANCE
+    assert advance(gate, proto, 2) == ([], [])
+    assert proto.stale_commands == 2
+    # UAV 3 answers again: its episode ends, and it is waited for again
+    answer(gate, proto, 3, 3)
+    answer(gate, proto, 1, 3)
+    assert answer(gate, proto, 2, 3) == ADVANCE
+    assert advance(gate, proto, 3) == ([], [3])
+    answer(gate, proto, 1, 4)
+    assert answer(gate, proto, 2, 4) == NOTHING
+
+
+def test_realtime_holds_a_command_older_than_lockstep_timeout_as_stale():
+    gate, proto = rig(realtime=True)
+    for i in (1, 2, 3):
+        gate.offer(i, 0, HOVER, 0.0)
+    proto.start(gate, False)
+    assert proto.on_tick(gate, 5.0, 0.0, 0) == NOTHING          # the 100 Hz timer steps, not the ticks
+    gate.advance(250)
+    for i in (1, 2):
+        gate.offer(i, 250, HOVER, 0.0)
+    assert proto.stale_for_step(gate, 250).tolist() == [False, False, True]   # 250 steps = 2.5 s > 2 s
