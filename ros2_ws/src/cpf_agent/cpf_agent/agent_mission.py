@@ -24,9 +24,10 @@ def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callab
     The paper's speed profile (57) is only C2, so v_L''' jumps at every phase boundary; with the
     load-frame tilt (54)-(55), which depends on v_L v_L', p_d'' jumps there too, and so does the
     feed-forward force M alpha_hat_dot. The low-level controller cannot turn the thrust instantly,
-    and the jump shows up as a tension spike: 5.5 % spread on the Sec. VIII mission. Averaging
-    p_d'' over +-1 m (0.7 s at 3 m/s) makes the commanded force continuous (1.6 % spread) and
-    leaves p_d'' unchanged elsewhere to O(w^2 p_d''''): 1.7e-3 relative on the R = 10 m circle.
+    and the jump shows up as a tension spike (README.md, "Where the paper needed correcting", has
+    the spreads with and without the window). Averaging p_d'' over +-1 m (0.7 s at 3 m/s) makes
+    the commanded force continuous and leaves p_d'' unchanged elsewhere to O(w^2 p_d''''):
+    about w^2 / (6 R^2) = 1.7e-3 relative on the R = 10 m circle (test_agent_reference.py bounds it).
     This is the kind of practical simplification of the second derivatives that the paper's
     Remark 1 allows. window = 0 returns eval_fn itself.
 

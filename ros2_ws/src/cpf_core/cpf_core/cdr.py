@@ -1,10 +1,10 @@
 """Fast CDR encoding and decoding of the streamed messages, without building rclpy message objects.
 
-Why: rclpy turns a nested message into one Python object per sub-message. For
-``cpf_msgs/SystemState`` with N = 3 that is about 30 objects, and building, serialising and
-deserialising them costs 0.2-0.6 ms per message on the benchmark machine, against about 15 us
-for the same 75 doubles laid out flat (bench/profile_notes.md). Every agent reads the whole
-state every 10 ms step, so this cost bounded the lockstep speed (issue 7).
+Why: rclpy turns a nested message into one Python object per sub-message (one per UAV, pose,
+vector, ... of a ``cpf_msgs/SystemState``), and every agent reads the whole state every step, so
+building, serialising and deserialising those objects bounded the lockstep speed
+(docs/architecture.md, "The per-step messages as bytes"; the costs are in bench/README.md,
+"rclpy message costs").
 
 This module writes and reads the bytes that the RMW would produce: plain CDR (XCDR1) with the
 4-byte encapsulation header, primitives aligned to their size relative to the end of that

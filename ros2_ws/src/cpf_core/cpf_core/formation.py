@@ -21,8 +21,8 @@ phi_L = theta_L = 0 (a level, yaw-following frame).
 
 Derivatives with respect to gamma are exact (chain rule through atan2, with p_L up to its fourth
 derivative and v_L up to its third). Everything is computed on Python floats (numpy's per-call
-cost dominates for 3-vectors): ``eval`` costs about 8 microseconds on a circle, ``eval_dp``
-(p_d' alone, which needs p_L only to its third derivative) about half of that.
+cost dominates for 3-vectors); ``eval_dp`` (p_d' alone) needs p_L only to its third derivative
+and is cheaper than ``eval``.
 """
 
 from __future__ import annotations

@@ -42,7 +42,7 @@ import numpy as np
 
 from cpf_core.profile import SpeedProfile
 
-# Acceptance bounds of issue 6 (measured from the bag).
+# Acceptance bounds of a run, judged from the bag alone (README.md, "The paper's scenario").
 ACCEPTANCE = {
     'coordination_error_max': ('<', 0.01, 'coordination error max|γi−γj| after t_settle [m]'),
     'path_error_max': ('<', 0.05, 'path-following error max‖p_i−p_d,i‖ after t_settle [m]'),

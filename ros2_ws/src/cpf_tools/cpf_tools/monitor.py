@@ -9,8 +9,8 @@ summary to --summary (and stdout).
 The coordination error is judged from the gammas in the agents' statuses, compared step by step
 (the agents publish them every 0.1 s of sim time, at the same steps); the per-step gammas are
 in /uav<i>/gamma and in a recorded bag (cpf_tools.bagmetrics judges from every step). The
-state (one message per step) is taken raw and decoded with cpf_core.cdr, which costs a tenth
-of rclpy's message objects (issue 7: the monitor had cost more CPU per step than the sim).
+state (one message per step) is taken raw and decoded with cpf_core.cdr, much cheaper than
+rclpy's message objects (bench/README.md, "rclpy message costs").
 """
 import argparse
 import math

@@ -19,7 +19,7 @@ listens (start the nodes after that line to lose nothing), "[record] matched" on
 of the mission and of the --uavs agents are discovered (start the sim after that line: launch.sh
 does). The output directory must not exist.
 It spins an rclpy EventsExecutor (CPF_RECORD_EXECUTOR=single: the SingleThreadedExecutor, which
-costs about 2.5 times more CPU per message).
+costs more CPU per message: bench/profile_notes.md, "Executor").
 """
 import argparse
 import glob

@@ -1,4 +1,5 @@
-"""QoS of the system's topics, in one place for every node (docs/interfaces.md, "QoS").
+"""QoS of the system's topics, in one place for every node: the table is in docs/interfaces.md
+("QoS"), the reasons in docs/architecture.md ("QoS").
 
 A ROS-side module (imports rclpy); the pure modules of cpf_core do not import it.
 """
@@ -10,18 +11,14 @@ def _qos(depth, durability):
                       durability=durability)
 
 
-# /cpf/state, /clock, /uav<i>/cmd, /uav<i>/status: subscribers (a slow one keeps the newest 10)
+# /cpf/state, /clock, /uav<i>/cmd, /uav<i>/status: subscribers
 STATE_QOS = _qos(10, DurabilityPolicy.VOLATILE)
-# ... and their publishers: a reliable KEEP_LAST writer drops samples a slow reader has not yet
-# acknowledged once `depth` newer ones are written, so a recorder that falls 10 steps behind for a
-# moment would lose states; 1000 steps (10 s) of history keep every one for it
+# ... and their publishers (deep, for a slow recorder)
 STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
-# /cpf/mission, /cpf/comm_graph: a late joiner gets the one in force
+# /cpf/mission, /cpf/comm_graph
 LATCHED_QOS = _qos(1, DurabilityPolicy.TRANSIENT_LOCAL)
-# /uav<i>/gamma: a neighbour or recorder that subscribes late gets the gammas it missed at once
-# (transient_local); the history is as deep as the other streams' so that a recorder that falls
-# behind loses none (with 2, a lockstep run at 3x real time lost gammas in the bag)
+# /uav<i>/gamma: publisher and the agents' subscriptions
 GAMMA_PUB_QOS = _qos(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 GAMMA_SUB_QOS = _qos(10, DurabilityPolicy.TRANSIENT_LOCAL)
-# /cpf/markers: only the newest matters
+# /cpf/markers
 MARKER_QOS = _qos(1, DurabilityPolicy.VOLATILE)

@@ -1,10 +1,10 @@
 """The executor and spin loop every process of the system uses (a ROS-side module: imports rclpy).
 
-The EventsExecutor makes a lockstep step about three times cheaper than rclpy's wait-set
-SingleThreadedExecutor (bench/profile_notes.md). With the rclpy 7.1.x wheels its spin() runs no
-callback at all (subscriptions, timers and services alike); spin_once(timeout) runs them all,
-including subscriptions created and destroyed at runtime and steady-clock timers. So every node
-loops on spin_once here.
+The EventsExecutor makes a lockstep step much cheaper than rclpy's wait-set
+SingleThreadedExecutor (docs/architecture.md, "Executors"; bench/profile_notes.md, "Executor").
+With the rclpy 7.1.x wheels its spin() runs no callback at all (subscriptions, timers and
+services alike); spin_once(timeout) runs them all, including subscriptions created and destroyed
+at runtime and steady-clock timers. So every node loops on spin_once here.
 """
 from __future__ import annotations
 
