@@ -67,8 +67,11 @@ class StepResult:
 
 
 def predict_neighbor(nb: NeighborGamma, t: float, horizon: float = MAX_EXTRAPOLATION) -> tuple[float, float]:
-    """(gamma_j, gamma_dot_j) predicted at time t: gamma_j + gamma_dot_j * clamp(t - t_j, 0, horizon)."""
-    lag = min(max(float(t) - nb.t, 0.0), horizon)
+    """(gamma_j, gamma_dot_j) predicted at time t: gamma_j + gamma_dot_j * clamp(t - t_j, -horizon, horizon).
+
+    A gamma stamped after t (realtime: a neighbour that has already answered the next state) is
+    carried back to t, an older one forward; lockstep re-times the gamma of the step to t."""
+    lag = min(max(float(t) - nb.t, -horizon), horizon)
     return nb.gamma + nb.gamma_dot * lag, nb.gamma_dot
 
 

@@ -26,8 +26,10 @@ def test_neighbor_buffer_keeps_steps_and_newest():
     assert min(buf.by_step) == 4 + GAMMA_HISTORY
 
 
-@pytest.mark.parametrize('t, expected', [(1.0, 2.0), (1.2, 2.0 + 0.2 * 3.0), (0.5, 2.0),
-                                         (100.0, 2.0 + MAX_EXTRAPOLATION * 3.0)])
+@pytest.mark.parametrize('t, expected', [(1.0, 2.0), (1.2, 2.0 + 0.2 * 3.0),
+                                         (0.9, 2.0 - 0.1 * 3.0),       # stamped after t: carried back
+                                         (100.0, 2.0 + MAX_EXTRAPOLATION * 3.0),
+                                         (-100.0, 2.0 - MAX_EXTRAPOLATION * 3.0)])
 def test_predict_neighbor(t, expected):
     g, gd = predict_neighbor(NeighborGamma(2.0, 3.0, 1.0, 100), t)
     assert g == pytest.approx(expected)
