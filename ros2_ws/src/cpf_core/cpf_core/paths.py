@@ -420,7 +420,6 @@ class Spline(ReparamCurve):
     kind = 'spline'
 
     def __init__(self, waypoints):
-        from scipy.interpolate import make_interp_spline
         try:
             pts = np.asarray(waypoints, dtype=float)
         except (TypeError, ValueError):
@@ -433,6 +432,9 @@ class Spline(ReparamCurve):
         if np.any(d < 1e-6):
             k = int(np.argmin(d)) + 1
             raise ValueError(f'spline waypoint {k} repeats the previous one')
+        # scipy only for a valid spline: its first import is slow, and an agent that rejects a
+        # bad Mission must not stop answering states meanwhile (realtime)
+        from scipy.interpolate import make_interp_spline
         self.waypoints = pts
         knots = np.concatenate([[0.0], np.cumsum(d)])
         z = np.zeros(3)
