@@ -48,44 +48,6 @@ def v_tilde_row(gamma_i: float, gamma_dot_i: float, v_L_i: float,
     return -k1 * lg - k2 * (eta + k1 * lg)
 
 
-def laplacian(ids: Sequence[int], edges: Iterable[tuple[int, int]]) -> np.ndarray:
-    """Graph Laplacian L = D - A of an undirected graph on `ids` (rows/cols in that order)."""
-    index = {int(i): n for n, i in enumerate(ids)}
-    lap = np.zeros((len(index), len(index)))
-    for a, b in edges:
-        if int(a) not in index or int(b) not in index:
-            raise ValueError(f'edge ({a}, {b}) names an id not in {list(ids)}')
-        ia, ib = index[int(a)], index[int(b)]
-        if ia == ib:
-            raise ValueError(f'self-loop on id {a}')
-        if lap[ia, ib] != 0.0:
-            continue
-        lap[ia, ib] = lap[ib, ia] = -1.0
-        lap[ia, ia] += 1.0
-        lap[ib, ib] += 1.0
-    return lap
-
-
-def neighbors_of(uav_id: int, edges: Iterable[tuple[int, int]]) -> list[int]:
-    """Sorted ids adjacent to `uav_id` in an undirected edge list."""
-    out = set()
-    for a, b in edges:
-        a, b = int(a), int(b)
-        if a == uav_id and b != uav_id:
-            out.add(b)
-        elif b == uav_id and a != uav_id:
-            out.add(a)
-    return sorted(out)
-
-
-def line_edges(n: int) -> list[tuple[int, int]]:
-    return [(i, i + 1) for i in range(1, n)]
-
-
-def complete_edges(n: int) -> list[tuple[int, int]]:
-    return [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1)]
-
-
 # ---------------------------------------------------------------------------------------------
 # Vectorised consensus-only model (no plant: h3 = 0), for analysis and tests.
 

@@ -6,14 +6,14 @@ import pytest
 
 from cpf_agent.agent_core import AgentCore, NeighborGamma
 from cpf_agent.controller import E3, Gains
-from cpf_agent.coordination import complete_edges, line_edges, neighbors_of
+from cpf_core.graph import preset
 
 from agent_refs import paper_formation_ref
 
 MASS, DRAG, G, DT = 4.0, np.array([0.3, 0.3, 0.3]), 9.81, 0.01
 
 
-def run(edges, refs, gamma0, t_end):
+def run(graph, refs, gamma0, t_end):
     n = len(refs)
     agents = [AgentCore(refs[i], MASS, DRAG, Gains(), G, gamma0[i]) for i in range(n)]
     # start at rest in the formation's pose at gamma = 0 (as the sim does)
@@ -26,7 +26,7 @@ def run(edges, refs, gamma0, t_end):
         published = {i + 1: NeighborGamma(a.gamma, a.gamma_dot, t, k) for i, a in enumerate(agents)}
         cmds = []
         for i, a in enumerate(agents):
-            nbs = {j: published[j] for j in neighbors_of(i + 1, edges)}
+            nbs = {j: published[j] for j in graph.neighbors(i + 1)}
             gam[k, i] = a.gamma
             res = a.step(t, DT, x[i][0:3], x[i][3:6], x[i][6], np.zeros(3), nbs)
             perr[k, i] = np.linalg.norm(res.output.z1)
@@ -57,9 +57,8 @@ def mission_refs():
 @pytest.mark.parametrize('graph, source', [('complete', 'local'), ('line', 'local'),
                                            ('complete', 'cpf_core'), ('line', 'cpf_core')])
 def test_three_uavs_coordinate_on_the_papers_circle(graph, source):
-    edges = complete_edges(3) if graph == 'complete' else line_edges(3)
     refs = [paper_formation_ref(i) for i in range(3)] if source == 'local' else mission_refs()
-    t, gam, perr = run(edges, refs, [0.0, 0.5, 1.0], t_end=6.0)
+    t, gam, perr = run(preset(graph, [1, 2, 3]), refs, [0.0, 0.5, 1.0], t_end=6.0)
     coord = gam.max(axis=1) - gam.min(axis=1)
     late = t >= 5.0
     assert coord[0] == pytest.approx(1.0)

@@ -4,15 +4,15 @@ import numpy as np
 import pytest
 
 from cpf_agent.controller import Gains
-from cpf_agent.coordination import (complete_edges, consensus_rhs, constant_profile, expm_small, laplacian,
-                                    laplacian_row_sum, line_edges, neighbors_of, propagate_gamma,
-                                    simulate_consensus, simulate_distributed, v_tilde_row)
+from cpf_agent.coordination import (consensus_rhs, constant_profile, expm_small, laplacian_row_sum,
+                                    propagate_gamma, simulate_consensus, simulate_distributed, v_tilde_row)
+from cpf_core.graph import CommGraph, preset
 
 from agent_refs import PAPER_PROFILE
 
 GRAPHS = {
-    'complete3': (3, complete_edges(3)),
-    'line123': (3, line_edges(3)),
+    'complete3': (3, preset('complete', [1, 2, 3]).edges),
+    'line123': (3, preset('line', [1, 2, 3]).edges),
 }
 PROFILES = {
     'constant': constant_profile(2.0),
@@ -30,8 +30,8 @@ def test_v_tilde_row_analytic():
 
 def test_rows_agree_with_the_laplacian():
     rng = np.random.default_rng(7)
-    edges = [(1, 2), (2, 3), (3, 4), (4, 1), (1, 3)]
-    lap = laplacian([1, 2, 3, 4], edges)
+    graph = CommGraph([1, 2, 3, 4], [(1, 2), (2, 3), (3, 4), (4, 1), (1, 3)])
+    lap = graph.laplacian
     np.testing.assert_allclose(lap.sum(axis=1), 0.0)
     gam = rng.normal(size=4)
     gd = rng.normal(size=4)
@@ -39,25 +39,10 @@ def test_rows_agree_with_the_laplacian():
     gains = Gains()
     _, acc = consensus_rhs(gam, gd, lap, lambda g: (vl, np.zeros(4)), gains)
     for i in range(4):
-        nb = neighbors_of(i + 1, edges)
+        nb = graph.neighbors(i + 1)
         row = v_tilde_row(gam[i], gd[i], vl[i], [gam[j - 1] for j in nb], gains.k1, gains.k2)
         assert laplacian_row_sum(gam[i], [gam[j - 1] for j in nb]) == pytest.approx((lap @ gam)[i])
         assert acc[i] == pytest.approx(-gains.k_eta * (gd[i] - vl[i]) + row)
-
-
-@pytest.mark.parametrize('edges, match', [
-    ([(1, 1)], 'self-loop on id 1'),
-    ([(1, 5)], r'edge \(1, 5\) names an id not in'),
-])
-def test_bad_graph_rejected(edges, match):
-    with pytest.raises(ValueError, match=match):
-        laplacian([1, 2, 3], edges)
-
-
-def test_neighbors_of():
-    assert neighbors_of(1, line_edges(3)) == [2]
-    assert neighbors_of(2, line_edges(3)) == [1, 3]
-    assert neighbors_of(1, complete_edges(3)) == [2, 3]
 
 
 @pytest.mark.parametrize('graph', sorted(GRAPHS))
@@ -65,7 +50,7 @@ def test_neighbors_of():
 def test_consensus_model_removes_the_spread(graph, profile):
     """ERRATA (50): the gamma form drives an initial spread of 1 m below 1e-6 (ideal, continuous)."""
     n, edges = GRAPHS[graph]
-    lap = laplacian(list(range(1, n + 1)), edges)
+    lap = CommGraph(range(1, n + 1), edges).laplacian
     t, gam, gd = simulate_consensus([0.0, 0.5, 1.0], lap, PROFILES[profile], Gains(), t_end=5.0, dt=2e-3)
     spread = gam.max(axis=1) - gam.min(axis=1)
     assert spread[0] == pytest.approx(1.0)
@@ -75,7 +60,7 @@ def test_consensus_model_removes_the_spread(graph, profile):
 
 def test_printed_gamma_dot_form_does_not_synchronise():
     """With L gamma_dot as printed in (50), only the speeds agree: the spread stays."""
-    lap = laplacian([1, 2, 3], complete_edges(3))
+    lap = preset('complete', [1, 2, 3]).laplacian
     g, gd = np.array([0.0, 0.5, 1.0]), np.full(3, 2.0)
     gains = Gains()
     dt = 1e-3
@@ -90,8 +75,7 @@ def test_printed_gamma_dot_form_does_not_synchronise():
 def test_distributed_scheme_is_stable_and_converges(kind, n):
     """The node's per-agent exact propagation with neighbours held over the 10 ms step: stable
     even for the complete graph of 12 (lambda_max = 12), where explicit Euler diverges."""
-    edges = complete_edges(n) if kind == 'complete' else line_edges(n)
-    lap = laplacian(list(range(1, n + 1)), edges)
+    lap = preset(kind, range(1, n + 1)).laplacian
     rng = np.random.default_rng(n)
     g0 = rng.uniform(0.0, 1.0, size=n)
     t, gam, gd = simulate_distributed(g0, lap, constant_profile(2.0), Gains(), t_end=5.0, dt=0.01)
@@ -104,7 +88,7 @@ def test_distributed_scheme_is_stable_and_converges(kind, n):
 def test_explicit_euler_at_the_node_rate_diverges_on_complete_12():
     """Why propagate_gamma is exact: explicit Euler at dt = 10 ms is unstable for this stiffness."""
     n = 12
-    lap = laplacian(list(range(1, n + 1)), complete_edges(n))
+    lap = preset('complete', range(1, n + 1)).laplacian
     rng = np.random.default_rng(3)
     g = rng.uniform(0.0, 1.0, size=n)
     gd = np.full(n, 2.0)
@@ -118,7 +102,7 @@ def test_explicit_euler_at_the_node_rate_diverges_on_complete_12():
 def test_distributed_scheme_tracks_the_continuous_model():
     """On the paper's profile (accelerating), the node scheme stays within 1e-4 m of the
     continuous consensus model, and synchronised agents keep eta = 0 (no hold bias)."""
-    lap = laplacian([1, 2, 3], line_edges(3))
+    lap = preset('line', [1, 2, 3]).laplacian
     g0 = [0.0, 0.5, 1.0]
     _, gc, _ = simulate_consensus(g0, lap, PAPER_PROFILE.vectorised, Gains(), t_end=6.0, dt=1e-3)
     _, gdist, _ = simulate_distributed(g0, lap, PAPER_PROFILE.vectorised, Gains(), t_end=6.0, dt=0.01)
@@ -129,7 +113,7 @@ def test_distributed_scheme_tracks_the_continuous_model():
 def test_neighbour_hold_bias(foh, max_eta):
     """Synchronised agents at 3 m/s: the first-order hold keeps eta = 0; a zero-order hold of
     the neighbours would slow every agent (eta about -k1 (1+k2) deg v dt / 2 / (k_eta + k2))."""
-    lap = laplacian([1, 2, 3], complete_edges(3))
+    lap = preset('complete', [1, 2, 3]).laplacian
     _, gam, gd = simulate_distributed([1.0, 1.0, 1.0], lap, constant_profile(3.0), Gains(),
                                       t_end=1.0, dt=0.01, first_order_hold=foh)
     eta = gd[-1] - 3.0

@@ -32,11 +32,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .geometry import formation_offsets
 from .paths import Path, make_path
 from .profile import SpeedProfile
 
-__all__ = ['FormationRef', 'FormationPath', 'LoadFrame', 'formation_paths', 'formation_offset',
-           'static_tensions', 'tension_spread']
+__all__ = ['FormationRef', 'FormationPath', 'LoadFrame', 'formation_paths',
+           'tensions_along_path', 'tension_spread']
 
 
 class FormationRef(NamedTuple):
@@ -49,12 +50,6 @@ class FormationRef(NamedTuple):
     dv: float            # v_L'(gamma) [1/s]
     ddpsi: float = 0.0   # psi_d''(gamma)
     ddv: float = 0.0     # v_L''(gamma)
-
-
-def formation_offset(mu: float, l: float, wire_length: float) -> np.ndarray:
-    """rho_i^l = Rz(l) Ry(mu) [L, 0, 0] = L [cos mu cos l, cos mu sin l, -sin mu] (51)."""
-    cm = math.cos(mu)
-    return wire_length * np.array([cm * math.cos(l), cm * math.sin(l), -math.sin(mu)])
 
 
 def _atan2_jet(Y, Y1, Y2, X, X1, X2):
@@ -77,7 +72,7 @@ class LoadFrame:
     """The load path, speed profile and tilted load frame shared by all UAVs of a formation.
 
     ``state(gamma)`` caches the last gamma it was asked for, so N formation paths evaluated at
-    the same gamma compute the frame once. ``state1(gamma)`` is its first-order part only (what
+    the same gamma compute the frame once. ``first_order_state(gamma)`` is its first-order part only (what
     p_d,i' needs), without the fourth path derivative and the second derivatives of the angles.
     """
 
@@ -105,7 +100,7 @@ class LoadFrame:
         self._last_gamma, self._last = gamma, st
         return st
 
-    def state1(self, gamma: float):
+    def first_order_state(self, gamma: float):
         """The first-order part of ``state``: (P, (v, v1, v2), (psi, psi1), (phi, phi1), (th, th1)),
         P holding p_L to its third derivative; the same numbers as state's (not cached)."""
         return self._state(float(gamma), False)
@@ -114,8 +109,8 @@ class LoadFrame:
         if second:
             P = self.path.jet_list(gamma)
         else:
-            P = self.path.jet3_list(gamma)
-        v, v1, v2, v3 = self.profile.eval3(gamma)
+            P = self.path.jet_list_third_order(gamma)
+        v, v1, v2, v3 = self.profile.eval_third_order(gamma)
         p1x, p1y, p1z = P[1]
         p2x, p2y, p2z = P[2]
         p3x, p3y, p3z = P[3]
@@ -212,7 +207,7 @@ class FormationPath:
                 raise ValueError(f'{name} must be finite, got {x!r}')
         if not self.wire_length > 0:
             raise ValueError(f'wire_length must be > 0, got {self.wire_length!r}')
-        self.rho = formation_offset(self.mu, self.l, self.wire_length)
+        self.rho = formation_offsets(self.mu, self.l, self.wire_length)[0]
         self._rho = self.rho.tolist()
 
     @property
@@ -268,9 +263,9 @@ class FormationPath:
 
     def eval_dp(self, gamma: float) -> tuple[float, float, float]:
         """p_d,i'(gamma) only, as 3 floats: the dp of ``eval`` (the same operations on the same
-        numbers, so equal to it), from the first-order frame (LoadFrame.state1) at about half
+        numbers, so equal to it), from the first-order frame (LoadFrame.first_order_state) at about half
         the cost. For the p_d'' averaging of cpf_agent.agent_mission.smoothed_reference."""
-        P, _, (psi, s1), (phi, f1), (th, t1) = self.frame.state1(gamma)
+        P, _, (psi, s1), (phi, f1), (th, t1) = self.frame.first_order_state(gamma)
         qx, qy, qz = self._rho
         # the first-derivative lines of eval
         cy, sy = math.cos(th), math.sin(th)
@@ -330,7 +325,7 @@ def formation_paths(scenario_or_spec, tilt: bool | None = None) -> list:
     return [FormationPath(None, None, mu[k], ll[k], L[k], frame=frame) for k in range(len(mu))]
 
 
-def static_tensions(fpaths, gamma: float, load_mass: float, gravity: float | None = None,
+def tensions_along_path(fpaths, gamma: float, load_mass: float, gravity: float | None = None,
                     positions=None) -> np.ndarray:
     """Wire tensions T_i [N] that carry the load while it follows p_L at speed v_L.
 

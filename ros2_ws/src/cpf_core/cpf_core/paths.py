@@ -7,7 +7,7 @@ formation path of Sec. VI needs p_L'''' for its own second derivative):
                       'start_angle': 0.0, 'direction': 1})
     p, dp, ddp = path.eval(s)      # ||dp|| = 1
     path.d3(s), path.d4(s), path.jet(s)  # jet: (5, 3) array [p, p', p'', p''', p'''']
-    path.jet_list(s), path.jet3_list(s)  # the same as lists of floats (fast); jet3: up to p'''
+    path.jet_list(s), path.jet_list_third_order(s)  # the same as lists of floats (fast); jet3: up to p'''
     path.curvature(s)              # signed horizontal curvature [1/m]
     path.tangent_angle(s)          # atan2(p'_y, p'_x) [rad]
 
@@ -46,7 +46,7 @@ class Path:
         """p_L(s) and its first four s-derivatives as 5 lists [x, y, z] of floats (fast path)."""
         raise NotImplementedError
 
-    def jet3_list(self, s: float) -> list:
+    def jet_list_third_order(self, s: float) -> list:
         """p_L(s) and at least its first three s-derivatives (the first 4 lists of jet_list, same
         numbers); a kind whose fourth derivative is costly skips it here."""
         return self.jet_list(s)
@@ -346,7 +346,7 @@ class ReparamCurve(Path):
     def jet_list(self, s: float) -> list:
         return self._jet_s(s, True)
 
-    def jet3_list(self, s: float) -> list:
+    def jet_list_third_order(self, s: float) -> list:
         return self._jet_s(s, False)
 
 

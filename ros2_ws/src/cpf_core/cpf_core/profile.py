@@ -12,7 +12,7 @@ T = gamma_b - gamma_a, with the derivatives (59) and (60) (with respect to gamma
 Acceleration, cruise (V0 = Vf) and deceleration phases are the same polynomial. Before the first
 phase v_L is the first V0; after the last it is the last Vf (the stop phase when that is 0); in
 a gap between phases it holds the previous Vf. v_L' and v_L'' vanish at both ends of every phase,
-so the profile is C^2. ``eval3`` also gives v_L''' (needed for the exact second derivative of
+so the profile is C^2. ``eval_third_order`` also gives v_L''' (needed for the exact second derivative of
 the tilted formation path).
 """
 
@@ -85,7 +85,7 @@ class SpeedProfile:
                                      f'v_end ({ph[k - 1][3]:g}); the speed must be continuous')
         self.phases = tuple(ph)
         self._starts = [p[0] for p in ph]
-        # per phase, for eval3: (gamma_a, gamma_b, V0, Vf, T, 5/T dV, 20/T^2 dV, 60/T^3 dV)
+        # per phase, for eval_third_order: (gamma_a, gamma_b, V0, Vf, T, 5/T dV, 20/T^2 dV, 60/T^3 dV)
         self._coef = tuple((ga, gb, va, vb, gb - ga, 5.0 / (gb - ga) * (vb - va),
                             20.0 / (gb - ga) ** 2 * (vb - va), 60.0 / (gb - ga) ** 3 * (vb - va))
                            for ga, gb, va, vb in ph)
@@ -105,7 +105,7 @@ class SpeedProfile:
             return self.phases[k], None
         return None, vb
 
-    def eval3(self, gamma: float):
+    def eval_third_order(self, gamma: float):
         """(v, v', v'', v''') at gamma (derivatives with respect to gamma)."""
         gamma = float(gamma)
         k = bisect.bisect_right(self._starts, gamma) - 1          # as _locate
@@ -127,11 +127,11 @@ class SpeedProfile:
 
     def eval(self, gamma: float):
         """(v_L, dv_L/dgamma, d2v_L/dgamma2) at gamma."""
-        v, v1, v2, _ = self.eval3(gamma)
+        v, v1, v2, _ = self.eval_third_order(gamma)
         return v, v1, v2
 
     def __call__(self, gamma: float) -> float:
-        return self.eval3(gamma)[0]
+        return self.eval_third_order(gamma)[0]
 
     def eval_array(self, gammas):
         """Vectorised eval: three arrays shaped like ``gammas``."""

@@ -4,8 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from cpf_core.formation import (FormationPath, LoadFrame, formation_offset, formation_paths,
-                                   static_tensions, tension_spread)
+from cpf_core.geometry import formation_offsets
+from cpf_core.formation import (FormationPath, LoadFrame, formation_paths,
+                                   tensions_along_path, tension_spread)
 from cpf_core.mission import MissionSpec
 from cpf_core.scenario import load_scenario, scenario_from_dict
 
@@ -20,7 +21,7 @@ def _mission_gammas(scn, n=500):
 
 
 def _max_spread(fps, scn, gammas):
-    return max(tension_spread(static_tensions(fps, g, scn.load_mass)) for g in gammas)
+    return max(tension_spread(tensions_along_path(fps, g, scn.load_mass)) for g in gammas)
 
 
 @pytest.mark.parametrize('n_uavs', [3, 4, 6])
@@ -43,7 +44,7 @@ def test_tilt_disabled_shows_the_spread_it_removes():
     assert without > 1e6 * with_tilt
     # in cruise, analytically: a level frame sees the centripetal 0.9 m/s^2 only through the wires
     cruise = 0.5 * (scn.profile[1][0] + scn.profile[1][1])
-    T = static_tensions(formation_paths(scn, tilt=False), cruise, scn.load_mass)
+    T = tensions_along_path(formation_paths(scn, tilt=False), cruise, scn.load_mass)
     assert tension_spread(T) == pytest.approx(0.5504587, abs=1e-6)
 
 
@@ -58,7 +59,7 @@ def test_cruise_tension_matches_the_analytic_value():
     scn = load_scenario()
     fps = formation_paths(scn)
     cruise = 0.5 * (scn.profile[1][0] + scn.profile[1][1])
-    T = static_tensions(fps, cruise, scn.load_mass)
+    T = tensions_along_path(fps, cruise, scn.load_mass)
     expected = scn.load_mass * math.hypot(G, 3.0 ** 2 / 10.0) / (3 * math.sin(math.radians(60)))
     assert T == pytest.approx([expected] * 3, rel=1e-12)
     assert expected == pytest.approx(3.79, abs=0.005)    # ERRATA's reference figure
@@ -90,7 +91,7 @@ def test_tilt_angles_and_signs():
 def test_wire_geometry_and_slot():
     scn = load_scenario()
     fps = formation_paths(scn)
-    rho = formation_offset(math.radians(60), 0.0, 3.0)
+    rho = formation_offsets(math.radians(60), 0.0, 3.0)[0]
     assert np.allclose(rho, [1.5, 0.0, -3.0 * math.sin(math.radians(60))])   # (51), above the load
     for g in np.linspace(0.0, scn.gamma_end, 37):
         pl = fps[0].load_position(g)

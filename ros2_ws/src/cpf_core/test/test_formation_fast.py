@@ -1,7 +1,7 @@
 """The fast evaluation paths of the formation reference against the straightforward formulas.
 
 FormationPath.eval works on Python floats, one rotation at a time; eval_dp (p_d' alone, used at
-gamma +- w by the p_d'' averaging of the agent) and LoadFrame.state1 skip everything p_d' does
+gamma +- w by the p_d'' averaging of the agent) and LoadFrame.first_order_state skip everything p_d' does
 not need. Here, at many gammas on every path kind, with and without the tilt:
   * the first-order frame and eval_dp give exactly the numbers of the full evaluation;
   * eval gives p_L + R rho, p_L' + R' rho, p_L'' + R'' rho with R = Rz(psi) Rx(phi) Ry(theta) (52)
@@ -61,9 +61,9 @@ def test_first_order_frame_is_the_first_order_part_of_the_full_frame(case):
     frame = fps[0].frame
     for g in _gammas(scn):
         P, v, psi, phi, th = frame._state(g, True)          # uncached
-        P1, v1, psi1, phi1, th1 = frame.state1(g)
+        P1, v1, psi1, phi1, th1 = frame.first_order_state(g)
         assert P1[:4] == P[:4], g
-        assert frame.path.jet3_list(g)[:4] == frame.path.jet_list(g)[:4], g
+        assert frame.path.jet_list_third_order(g)[:4] == frame.path.jet_list(g)[:4], g
         assert v1 == v[:3] and psi1 == psi[:2] and phi1 == phi[:2] and th1 == th[:2], g
 
 

@@ -59,7 +59,7 @@ def test_continuous_across_boundaries(name):
     bounds = sorted({b for ph in PROFILES[name] for b in ph[:2]})
     eps = 1e-9
     for b in bounds:
-        lo, hi = p.eval3(b - eps), p.eval3(b + eps)
+        lo, hi = p.eval_third_order(b - eps), p.eval_third_order(b + eps)
         for k in range(3):                                  # v, v', v''
             assert hi[k] == pytest.approx(lo[k], abs=1e-6), (b, k)
         # and the derivatives vanish there: C^2 joins
@@ -74,8 +74,8 @@ def test_derivatives_match_finite_differences(name):
     rng = np.random.default_rng(4)
     h = 1e-5
     for g in rng.uniform(-0.5, gmax, 200):
-        v, v1, v2, v3 = p.eval3(g)
-        fp, fm = p.eval3(g + h), p.eval3(g - h)
+        v, v1, v2, v3 = p.eval_third_order(g)
+        fp, fm = p.eval_third_order(g + h), p.eval_third_order(g - h)
         assert (fp[0] - fm[0]) / (2 * h) == pytest.approx(v1, abs=1e-6)     # (59)
         assert (fp[1] - fm[1]) / (2 * h) == pytest.approx(v2, abs=1e-6)     # (60)
         assert (fp[2] - fm[2]) / (2 * h) == pytest.approx(v3, abs=1e-4 * max(1, abs(v3)))

@@ -40,7 +40,7 @@ Model
   exerts no force; the two bodies fly free. When its length reaches d_i again, the time of
   the event is located inside the step (secant on the distance), an inelastic, momentum
   conserving impulse along the wire(s) is applied (the relative velocity along every taut wire
-  becomes zero; see ``_jerk``), the positions are projected back onto the constraints (centre
+  becomes zero; see ``_retighten``), the positions are projected back onto the constraints (centre
   of mass preserved), and the integration continues for the rest of the step. Each taut <-> slack
   change is reported in ``StepInfo.transitions`` and counted in ``SimState.slack_transitions``.
   A pull/push decision is taken at (sub-)step starts only: a wire can push for at most one
@@ -112,11 +112,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from cpf_core.geometry import formation_offsets, yaw_from_rotation  # noqa: F401 (part of this module's API)
+
 __all__ = [
     'SimParams', 'SimState', 'StepInfo', 'Commands', 'Dynamics',
-    'make_state', 'hover_state', 'static_tensions', 'formation_offsets',
+    'make_state', 'hover_state', 'tensions_at_rest', 'formation_offsets',
     'limit_forces', 'desired_attitude', 'rotation_to_quaternion', 'quaternion_to_rotation',
-    'yaw_of', 'state_size', 'TENSION_TOL',
+    'yaw_from_rotation', 'state_size', 'TENSION_TOL',
 ]
 
 E3 = np.array([0.0, 0.0, 1.0])
@@ -417,19 +419,6 @@ def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
     return R[0] if single else R
 
 
-def yaw_of(R: np.ndarray) -> np.ndarray:
-    """ZYX yaw [rad] of body->world rotation(s), about NED z (north -> east positive)."""
-    R = np.asarray(R)
-    return np.arctan2(R[..., 1, 0], R[..., 0, 0])
-
-
-def formation_offsets(mu, l, lengths) -> np.ndarray:
-    """rho_i = Rz(l_i) Ry(mu_i) [L_i, 0, 0] (paper eq. 51, untilted load frame = NED): (N,3)."""
-    mu, l, lengths = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (mu, l, lengths))
-    return np.stack([lengths * np.cos(mu) * np.cos(l), lengths * np.cos(mu) * np.sin(l),
-                     -lengths * np.sin(mu)], axis=1)
-
-
 def limit_forces(params: SimParams, force: np.ndarray):
     """Low-level controller steps 1-2 (module docstring): desired forces (N,3) ->
     (f_lim (N,3), b3_d (N,3) desired body z axis, magnitude_saturated (N,), tilt_limited (N,)).
@@ -511,12 +500,12 @@ def _desired_rows(b3d, yaw):
 def desired_attitude(b3d: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """Desired rotation R_d (..., N, 3, 3) with body z axis b3_d (..., N, 3) and ZYX (Euler) yaw
     ``yaw`` (..., N): b1_d is the unit vector orthogonal to b3_d in the vertical plane of the
-    heading [cos yaw, sin yaw, 0], so that yaw_of(R_d) == yaw exactly. (Lee et al. project the
+    heading [cos yaw, sin yaw, 0], so that yaw_from_rotation(R_d) == yaw exactly. (Lee et al. project the
     heading onto the plane orthogonal to b3_d instead; that yaw differs at second order in the tilt.)"""
     return np.swapaxes(_desired_rows(b3d, yaw), -1, -2)
 
 
-def static_tensions(params: SimParams, uav_positions, load_position, max_imbalance=1e-9,
+def tensions_at_rest(params: SimParams, uav_positions, load_position, max_imbalance=1e-9,
                     return_residual=False):
     """Wire tensions [N] holding the load at rest (min-norm least squares for N != 3).
 
@@ -528,18 +517,18 @@ def static_tensions(params: SimParams, uav_positions, load_position, max_imbalan
     L = p - pl
     d = np.linalg.norm(L, axis=1)
     if np.any(d < 1e-6):
-        raise ValueError('static_tensions: a UAV sits on the load')
+        raise ValueError('tensions_at_rest: a UAV sits on the load')
     U = (L / d[:, None]).T                       # (3, N) unit vectors load -> UAV
     weight = params.load_mass * params.gravity
     target = -weight * E3
     T, *_ = np.linalg.lstsq(U, target, rcond=None)
     res = float(np.linalg.norm(U @ T - target))
     if res > max(max_imbalance, 1e-12) * weight:
-        raise ValueError(f'static_tensions: the wires cannot hold the load at rest in this '
+        raise ValueError(f'tensions_at_rest: the wires cannot hold the load at rest in this '
                          f'formation (force balance residual {res:.3g} N)')
     if np.any(T < -1e-9):
         bad = [int(i) + 1 for i in np.nonzero(T < -1e-9)[0]]
-        raise ValueError(f'static_tensions: wire(s) of UAV {bad} would have to push to hold '
+        raise ValueError(f'tensions_at_rest: wire(s) of UAV {bad} would have to push to hold '
                          f'the load at rest (tensions {np.round(T, 4).tolist()} N)')
     T = np.maximum(T, 0.0)
     return (T, res) if return_residual else T
@@ -587,14 +576,14 @@ def hover_state(params: SimParams, uav_positions, load_position, yaw=0.0, max_im
     Returns (state, hover_forces (N,3) [N, world]): f_i = -m_i g e3 + T_i u_i with the static
     tensions T_i and u_i the unit vector load -> UAV i; each UAV's thrust axis is aligned with f_i
     (so the thrust reproduces f_i exactly) and its yaw is ``yaw``. Raises ValueError if the
-    formation cannot hold the load (within ``max_imbalance`` of m_l g, see static_tensions; the
+    formation cannot hold the load (within ``max_imbalance`` of m_l g, see tensions_at_rest; the
     least-squares tensions are used, so the load may start with a small acceleration), or if
     hovering exceeds max_thrust or max_tilt."""
     n = params.n_uav
     p = _per_uav('uav_positions', uav_positions, n, (3,))
     pl = np.asarray(load_position, dtype=float).reshape(3)
     yaw = _per_uav('yaw', yaw, n)
-    T = static_tensions(params, p, pl, max_imbalance=max_imbalance)
+    T = tensions_at_rest(params, p, pl, max_imbalance=max_imbalance)
     L = p - pl
     u = L / np.linalg.norm(L, axis=1, keepdims=True)
     f = -params.mass[:, None] * params.gravity * E3 + T[:, None] * u
@@ -609,7 +598,7 @@ def hover_state(params: SimParams, uav_positions, load_position, yaw=0.0, max_im
 
 
 # ----------------------------------------------------------------------------- dynamics
-class _Buf:
+class _StateViews:
     """A flat state vector with precomputed views (see the layout in the module docstring)."""
     __slots__ = ('a', 'p', 'v', 'R', 'w', 'pl', 'vl', 'b3', 'wc', 'pos', 'vel', 'PVu', 'PVl', 'velu')
 
@@ -676,10 +665,10 @@ class Dynamics:
         self._kW = 2.0 * P.att_damping_ratio * P.att_natural_frequency
         self._ones31 = np.ones((3, 1))
         self._z31 = np.zeros((3, 1))                     # work buffer of _woodbury (3 x 3 solve)
-        self._X0 = _Buf(n)
-        self._XS = _Buf(n)
-        self._K = [_Buf(n) for _ in range(4)]
-        self._XE = _Buf(n)
+        self._X0 = _StateViews(n)
+        self._XS = _StateViews(n)
+        self._K = [_StateViews(n) for _ in range(4)]
+        self._XE = _StateViews(n)
 
     # -- wire forces -------------------------------------------------------------------
     def _woodbury(self, Lv, L2, rhs, mact):
@@ -854,7 +843,7 @@ class Dynamics:
             mu = None
         return act
 
-    def _jerk(self, x, act):
+    def _retighten(self, x, act):
         """Re-tightening: first the positions are projected onto the constraints of ``act``
         (mass-weighted Gauss-Newton; the centre of mass does not move), then an inelastic
         impulse along the wires makes L_i . (v_i - v_l) = 0 on every wire of the returned
@@ -947,7 +936,7 @@ class Dynamics:
             newly = slack & (self._distances(xs) >= Lw - RETAUT_TOL)
             newly[j] = True
             ts = t + s * remaining
-            after = self._jerk(xs, act | newly)
+            after = self._retighten(xs, act | newly)
             self._events(ts, act, after, events)
             act = after
             x = xs
@@ -960,7 +949,7 @@ class Dynamics:
         x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
         over = ~act & (self._distances(x1) > Lw)
         if over.any():
-            after = self._jerk(x1, act | over)
+            after = self._retighten(x1, act | over)
             self._events(t + remaining, act, after, events)
             act = after
         return x1, yaw + r * remaining, act, t + remaining

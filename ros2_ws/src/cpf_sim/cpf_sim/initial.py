@@ -5,7 +5,7 @@ import numpy as np
 from cpf_core.formation import formation_paths
 from cpf_core.scenario import ScenarioError
 
-from .dynamics import SimParams, hover_state, make_state, static_tensions
+from .dynamics import SimParams, hover_state, make_state, tensions_at_rest
 
 MAX_IMBALANCE = 0.02          # [fraction of m_l g] unbalanced start accepted (see initial_state)
 
@@ -34,7 +34,7 @@ def initial_state(scn):
         else:
             p = np.array([r.p for r in refs])
             pl = paths[0].load_position(0.0)
-        _, imbalance = static_tensions(params, p, pl, max_imbalance=MAX_IMBALANCE, return_residual=True)
+        _, imbalance = tensions_at_rest(params, p, pl, max_imbalance=MAX_IMBALANCE, return_residual=True)
         state, hover = hover_state(params, p, pl, yaw=yaw, max_imbalance=MAX_IMBALANCE)
     except ScenarioError:
         raise

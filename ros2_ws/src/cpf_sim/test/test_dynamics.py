@@ -6,7 +6,7 @@ import pytest
 
 from cpf_sim.dynamics import (Dynamics, SimParams, desired_attitude, formation_offsets,
                               hover_state, limit_forces, make_state, quaternion_to_rotation,
-                              rotation_to_quaternion, static_tensions, yaw_of)
+                              rotation_to_quaternion, tensions_at_rest, yaw_from_rotation)
 
 G = 9.81
 E3 = np.array([0.0, 0.0, 1.0])
@@ -80,7 +80,7 @@ def test_hover_tension_paper_formation(drag, yaw):
     # the static thrust balances gravity and the wire: thrust force = hover command
     thrust_vec = -info.thrust[:, None] * s.R[:, :, 2]
     np.testing.assert_allclose(thrust_vec, f, atol=1e-6)
-    np.testing.assert_allclose(yaw_of(s.R), yaw, atol=1e-9)
+    np.testing.assert_allclose(yaw_from_rotation(s.R), yaw, atol=1e-9)
 
 
 @pytest.mark.parametrize('n', [1, 4, 6, 12])
@@ -97,7 +97,7 @@ def test_static_tensions_reject_pushing_formation():
     # two UAVs on the same side of the load, one below it: cannot hold the load
     p = np.array([[3.0, 0.0, 0.0], [0.0, 0.0, 3.0]]) + LOAD0
     with pytest.raises(ValueError, match='push|cannot hold'):
-        static_tensions(P, p, LOAD0)
+        tensions_at_rest(P, p, LOAD0)
 
 
 # --------------------------------------------------------------------------- 2. residual
@@ -228,7 +228,7 @@ def test_retightening_conserves_momentum(m_uav, m_load, vl0):
     assert s.distances()[0] == pytest.approx(L, abs=1e-8)     # Baumgarte-stabilised drift
 
 
-def test_jerk_loses_energy_and_rejoins_constraint_set():
+def test_retightening_loses_energy_and_rejoins_constraint_set():
     """Drop the load into a 3-wire formation: each re-tightening is inelastic."""
     P, rho = paper_formation(3, drag=0.0)
     base, f = hover_state(P, LOAD0 + rho, LOAD0)
@@ -330,7 +330,7 @@ def test_yaw_rate_tracking():
         s, info = dyn.step(s, (f, r))
     expected = (0.5 + r * 3.0 + np.pi) % (2 * np.pi) - np.pi
     np.testing.assert_allclose(s.yaw_sp, expected, atol=1e-12)
-    err = (yaw_of(s.R) - expected + np.pi) % (2 * np.pi) - np.pi
+    err = (yaw_from_rotation(s.R) - expected + np.pi) % (2 * np.pi) - np.pi
     assert np.all(np.abs(err) < 2e-3)
 
 
@@ -368,7 +368,7 @@ def test_desired_attitude_is_rotation_with_yaw():
     R = desired_attitude(b3, np.array([0.7, -2.0]))
     np.testing.assert_allclose(np.linalg.det(R), 1.0)
     np.testing.assert_allclose(R[:, :, 2], b3)
-    assert yaw_of(R[0]) == pytest.approx(0.7)
+    assert yaw_from_rotation(R[0]) == pytest.approx(0.7)
     # level: exactly Rz(psi)
     assert R[0, 0, 0] == pytest.approx(math.cos(0.7)) and R[0, 1, 0] == pytest.approx(math.sin(0.7))
 
@@ -407,7 +407,7 @@ def test_hover_imbalance_tolerated_only_when_asked():
     with pytest.raises(ValueError, match='cannot hold the load at rest'):
         hover_state(P, LOAD0 + rho, LOAD0)
     state, f = hover_state(P, LOAD0 + rho, LOAD0, max_imbalance=0.02)
-    T, res = static_tensions(P, LOAD0 + rho, LOAD0, max_imbalance=0.02, return_residual=True)
+    T, res = tensions_at_rest(P, LOAD0 + rho, LOAD0, max_imbalance=0.02, return_residual=True)
     assert 0 < res < 0.02 * G
     info = Dynamics(P).evaluate(state, (f, np.zeros(2)))
     assert np.linalg.norm(info.load_acceleration) == pytest.approx(res / P.load_mass, rel=1e-6)

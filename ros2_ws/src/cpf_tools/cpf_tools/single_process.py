@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 
+from cpf_core.geometry import yaw_from_quaternion
 from cpf_agent.agent_core import AgentCore, NeighborGamma
 from cpf_agent.controller import Gains
 from cpf_agent.agent_mission import DDP_WINDOW, smoothed_reference
@@ -52,12 +53,6 @@ def initial_state(scn):
     """The sim node's initial state (cpf_sim.initial), without the hover imbalance."""
     params, state, hover, _ = _initial_state(scn)
     return params, state, hover
-
-
-def _yaw_of_quaternion(q):
-    """The agent's yaw of the message's quaternion (agent_node.yaw_of), x, y, z, w."""
-    x, y, z, w = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 class ClosedLoop:
@@ -105,7 +100,7 @@ class ClosedLoop:
         # gamma tagged k of every agent (published after answering k - 1, or at start-up)
         published = {uid: NeighborGamma(a.gamma, a.gamma_dot, t, k) for uid, a in zip(self.ids, self.agents)}
         p, v, cf = s.p.tolist(), s.v.tolist(), info.cable_force.tolist()
-        yaw = [_yaw_of_quaternion(q) for q in rotation_to_quaternion(s.R).tolist()]
+        yaw = [yaw_from_quaternion(q) for q in rotation_to_quaternion(s.R).tolist()]
         t0 = time.perf_counter()
         path_err = 0.0
         for idx, (uid, a) in enumerate(zip(self.ids, self.agents)):
