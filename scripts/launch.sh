@@ -19,9 +19,9 @@
 #   --compose-agents     run the agents in ONE process (cpf_agent's `composed_agents`, one executor) instead
 #                        of one process each: less memory and CPU on one machine, and faster
 #                        for large teams; the nodes and topics are the same
-#   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step);
-#                        10 makes a lockstep run about 15 % faster (bench/README.md), the
-#                        nodes' ROS time then advances in 0.1 s ticks
+#   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step):
+#                        cheaper for every use_sim_time node (bench/profile_notes.md), whose
+#                        ROS time then advances in ticks
 #   --keep-going         the death of an agent does not end the run: the rest of the team flies on
 #                        and the sim holds that UAV's last command, flagged stale (a restarted
 #                        agent rejoins). Without it the death of any node stops them all

@@ -6,13 +6,12 @@
 Each UAV still gets its own, unchanged node /uav<i>/agent (cpf_agent.agent_node.AgentNode) with
 its own topics and parameters, so the sim, the mission and `ros2 node list` see the same system
 as with one process per agent (the default of scripts/launch.sh, and the deployment model: agents
-on separate computers). Only the process boundary goes: on one machine this saves memory (one
-Python process instead of N, about 75 MB each) and the CPU of the wake-ups, since every message
-a process receives costs about 0.1 ms of CPU on the benchmark machine, and the neighbours'
-gammas of a complete graph are N(N-1) messages per step (bench/README.md, "composed agents").
-The agents then run one after the other on one core.
+on separate computers). Only the process boundary goes: on one machine this saves the memory of
+N - 1 processes and the CPU of the wake-ups (every message a process receives costs CPU, and the
+neighbours' gammas of a complete graph are N(N-1) messages per step; bench/profile_notes.md,
+"Composing agents in one process"). The agents then run one after the other on one core.
 
-Parameters given with --ros-args apply to every hosted node (use_sim_time, gamma_timeout, ...);
+Parameters given with --ros-args apply to every hosted node (gamma_timeout, status_period, ...);
 uav_id is set per node from --ids. Like the `agent` process, it exits with 2 on bad arguments.
 This is the pattern of ros2/examples' executors/composed.py: several nodes, one executor.
 """

@@ -1,8 +1,6 @@
 """The ``/cpf/mission`` node: broadcasts the mission and the communication graph, swaps the graph.
 
-Parameters (read-only, set at start):
-  scenario   (string) scenario YAML file; empty: the built-in paper scenario
-  uav_count  (int, 0..64) rescale the scenario to this many UAVs; 0: as in the file
+Parameters: cpf_mission/README.md (a test keeps it equal to the declared ones).
 
 Publishes /cpf/mission (cpf_msgs/Mission) and /cpf/comm_graph (cpf_msgs/CommGraph), both
 reliable + transient_local with depth 1, so that a late or restarted agent gets both at once.
