@@ -15,6 +15,16 @@ def rig(n=3, realtime=False, min_subscribers=0):
     return gate, proto
 
 
+def running(n=3):
+    """A lockstep rig past step 0: every UAV answered it, the run started and step 1 is awaited."""
+    gate, proto = rig(n)
+    for i in range(1, n + 1):
+        answer(gate, proto, i, 0)
+    proto.start(gate, False)
+    advance(gate, proto, 0)
+    return gate, proto
+
+
 def answer(gate, proto, uav, step, subs=0):
     v = gate.offer(uav, step, HOVER, 0.0)
     assert v.accepted, v.reason
@@ -59,11 +69,7 @@ def test_min_subscribers_holds_step_0_until_the_recorder_listens():
 
 
 def test_lockstep_advances_when_every_uav_answered_and_a_duplicate_changes_nothing():
-    gate, proto = rig()
-    for i in (1, 2, 3):
-        answer(gate, proto, i, 0)
-    proto.start(gate, False)
-    advance(gate, proto, 0)
+    gate, proto = running()
     assert answer(gate, proto, 1, 1) == NOTHING
     assert not gate.offer(1, 1, HOVER, 0.0).accepted              # duplicate: rejected, no advance
     assert gate.by_reason['duplicate'] == 1
@@ -72,11 +78,7 @@ def test_lockstep_advances_when_every_uav_answered_and_a_duplicate_changes_nothi
 
 
 def test_a_silent_uav_is_waited_for_once_per_episode_then_held_stale():
-    gate, proto = rig()
-    for i in (1, 2, 3):
-        answer(gate, proto, i, 0)
-    proto.start(gate, False)
-    advance(gate, proto, 0)
+    gate, proto = running()
     answer(gate, proto, 1, 1)
     answer(gate, proto, 2, 1)
     # UAV 3 silent: the step goes on after lockstep_timeout
