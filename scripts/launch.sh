@@ -279,6 +279,19 @@ while :; do
         echo "launch.sh: mission complete (sim finished)"
         break
     fi
+    if ! $want_sim && [[ -n "${IS_AGENT[$dead]:-}" && $code -eq 0 ]]; then
+        # agents started without the sim (on another machine) exit 0 when the sim announces the end
+        alive=()
+        for pid in "${PIDS[@]}"; do [[ "$pid" != "$dead" ]] && alive+=("$pid"); done
+        PIDS=("${alive[@]}")
+        still=0
+        for pid in "${PIDS[@]}"; do [[ -n "${IS_AGENT[$pid]:-}" ]] && still=$((still + 1)); done
+        if (( still == 0 )); then
+            echo "launch.sh: mission complete (the sim announced the end; every agent finished)"
+            break
+        fi
+        continue
+    fi
     if $KEEP_GOING && [[ -n "${IS_AGENT[$dead]:-}" ]]; then
         echo "launch.sh: node '$name' died (exit $code); --keep-going: the rest of the team flies on, the sim holds its last command (stale)" >&2
         alive=()

@@ -72,13 +72,15 @@ def bad_commands(uav_id, step, n=3, last_raw=None):
     copies is rejected)."""
     enc = cdr.FORCE_COMMAND_CODEC.encode
     hover = (0.0, 0.0, -40.0)
-    out = [('NaN force', enc((0, 0, uav_id, step, math.nan, 0.0, -40.0, 0.0)), 'non-finite'),
-           ('inf force', enc((0, 0, uav_id, step, 0.0, math.inf, -40.0, 0.0)), 'non-finite'),
-           ('NaN yaw rate', enc((0, 0, uav_id, step, *hover, math.nan)), 'non-finite'),
-           ('unknown uav_id', enc((0, 0, 99, step, *hover, 0.0)), 'unknown uav_id'),
-           ('uav_id of another UAV', enc((0, 0, uav_id % n + 1, step, *hover, 0.0)), 'uav_id mismatch'),
-           ('future step', enc((0, 0, uav_id, step + 100_000, *hover, 0.0)), 'future step'),
-           ('past step', enc((0, 0, uav_id, 0, *hover, 0.0)), 'late')]
+    g = step + 1                # the gamma tag a real agent sends with its answer to step
+    out = [('NaN force', enc((0, 0, uav_id, step, math.nan, 0.0, -40.0, 0.0, g)), 'non-finite'),
+           ('inf force', enc((0, 0, uav_id, step, 0.0, math.inf, -40.0, 0.0, g)), 'non-finite'),
+           ('NaN yaw rate', enc((0, 0, uav_id, step, *hover, math.nan, g)), 'non-finite'),
+           ('unknown uav_id', enc((0, 0, 99, step, *hover, 0.0, g)), 'unknown uav_id'),
+           ('uav_id of another UAV', enc((0, 0, uav_id % n + 1, step, *hover, 0.0, g)), 'uav_id mismatch'),
+           ('future step', enc((0, 0, uav_id, step + 100_000, *hover, 0.0, g)), 'future step'),
+           ('past step', enc((0, 0, uav_id, 0, *hover, 0.0, g)), 'late'),
+           ('gamma_step from the future', enc((0, 0, uav_id, step, *hover, 0.0, step + 100_000)), 'bad gamma_step')]
     if last_raw is not None:
         out.append(('replayed duplicate', bytes(last_raw), 'duplicate or late'))
     return out

@@ -71,6 +71,8 @@ def _random_state(rng, n, frame='ned'):
               stale=rng.random(n) < 0.5, saturated=rng.random(n) < 0.5, load_p=rng.normal(size=3),
               load_v=rng.normal(size=3), load_a=rng.normal(size=3),
               counters=tuple(int(c) for c in rng.integers(0, 2 ** 32, 4)), max_residual=float(rng.random()),
+              external_force=rng.normal(size=(n, 3)), load_external_force=rng.normal(size=3),
+              gamma_step=rng.integers(0, 2 ** 62, n).astype(np.uint64), finished=bool(rng.random() < 0.5),
               frame_id=frame)
     m = SystemState()
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(kw['stamp_ns'], 1_000_000_000)
@@ -82,17 +84,20 @@ def _random_state(rng, n, frame='ned'):
         pos.x, pos.y, pos.z = kw['p'][i]
         ori.x, ori.y, ori.z, ori.w = kw['q'][i]
         for name, key in (('velocity', 'v'), ('angular_velocity', 'w'), ('cable_force', 'cable_force'),
-                          ('commanded_force', 'commanded_force')):
+                          ('commanded_force', 'commanded_force'), ('external_force', 'external_force')):
             vec = getattr(u, name)
             vec.x, vec.y, vec.z = kw[key][i]
         u.tension, u.constraint_residual, u.thrust = (float(kw[k][i]) for k in ('tension', 'residual', 'thrust'))
         u.taut, u.command_stale, u.command_saturated = (bool(kw[k][i]) for k in ('taut', 'stale', 'saturated'))
+        u.gamma_step = int(kw['gamma_step'][i])
         m.uavs.append(u)
-    for name, key in (('position', 'load_p'), ('velocity', 'load_v'), ('acceleration', 'load_a')):
+    for name, key in (('position', 'load_p'), ('velocity', 'load_v'), ('acceleration', 'load_a'),
+                      ('external_force', 'load_external_force')):
         vec = getattr(m.load, name)
         vec.x, vec.y, vec.z = kw[key]
     (m.slack_transitions, m.rejected_commands, m.saturated_commands, m.stale_commands) = kw['counters']
     m.max_constraint_residual = kw['max_residual']
+    m.finished = kw['finished']
     return kw, m
 
 
@@ -117,10 +122,12 @@ def test_system_state_decode_matches_rclpy(n, frame):
     assert (s.stamp_ns, s.frame_id, s.step, s.dt, s.mode, s.n) == (
         kw['stamp_ns'], frame, kw['step'], kw['dt'], kw['mode'], n)
     for key in ('ids', 'p', 'q', 'v', 'w', 'cable_force', 'tension', 'residual', 'thrust',
-                'commanded_force', 'taut', 'stale', 'saturated', 'load_p', 'load_v', 'load_a'):
+                'commanded_force', 'taut', 'stale', 'saturated', 'load_p', 'load_v', 'load_a',
+                'external_force', 'load_external_force', 'gamma_step'):
         np.testing.assert_array_equal(getattr(s, key), np.asarray(kw[key]).reshape(getattr(s, key).shape),
                                       err_msg=key)
     assert s.counters == kw['counters'] and s.max_residual == kw['max_residual']
+    assert s.finished == kw['finished']
     assert codec.peek(serialize_message(m)) == (kw['stamp_ns'], kw['step'])
     if n:
         assert s.index_of(n) == n - 1 and s.index_of(n + 1) == -1
@@ -149,10 +156,10 @@ def test_system_state_decode_rejects_bad_bytes():
 def test_small_messages_match_rclpy(frame):
     rng = np.random.default_rng(len(frame))
     f = rng.normal(size=3)
-    cmd = ForceCommand(uav_id=7, step=2 ** 40 + 3, yaw_rate=-0.25)
+    cmd = ForceCommand(uav_id=7, step=2 ** 40 + 3, yaw_rate=-0.25, gamma_step=2 ** 40 + 4)
     cmd.header.stamp.sec, cmd.header.stamp.nanosec, cmd.header.frame_id = 12, 345, frame
     cmd.force.x, cmd.force.y, cmd.force.z = f
-    vals = (12, 345, 7, 2 ** 40 + 3, *f, -0.25)
+    vals = (12, 345, 7, 2 ** 40 + 3, *f, -0.25, 2 ** 40 + 4)
     raw = cdr.FORCE_COMMAND_CODEC.encode(vals, frame)
     _same_bytes(raw, serialize_message(cmd), cdr.FORCE_COMMAND, frame)
     assert deserialize_message(raw, ForceCommand) == cmd
@@ -167,7 +174,7 @@ def test_small_messages_match_rclpy(frame):
 
 
 def test_small_message_rejects_truncated():
-    raw = cdr.FORCE_COMMAND_CODEC.encode((1, 2, 3, 4, 0.0, 0.0, 0.0, 0.0))
+    raw = cdr.FORCE_COMMAND_CODEC.encode((1, 2, 3, 4, 0.0, 0.0, 0.0, 0.0, 4))
     with pytest.raises(cdr.CdrError, match='ForceCommand: .* expected at least'):
         cdr.FORCE_COMMAND_CODEC.decode(raw[:-8])
 

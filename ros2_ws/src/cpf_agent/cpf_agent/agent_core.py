@@ -75,6 +75,14 @@ def predict_neighbor(nb: NeighborGamma, t: float, horizon: float = MAX_EXTRAPOLA
     return nb.gamma + nb.gamma_dot * lag, nb.gamma_dot
 
 
+def hover_force(mass: float, gravity: float, tau_L: Any) -> tuple:
+    """The force [N, ned] that holds a UAV of ``mass`` [kg] still against gravity and the cable
+    force tau_L [N, ned] acting on it: -m g e3 - tau_L (what an agent commands once the mission
+    has ended)."""
+    fx, fy, fz = xyz(tau_L)
+    return (-fx, -fy, -float(mass) * float(gravity) - fz)
+
+
 class AgentCore:
     """State and per-step logic of one agent.
 

@@ -32,12 +32,13 @@ from cpf_core.geometry import yaw_from_quaternion
 from cpf_core.graph import GraphError
 from cpf_core.ros.convert import graph_from_msg
 
-from .agent_core import AgentCore
+from .agent_core import AgentCore, hover_force
 from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors
 from .agent_mission import DDP_WINDOW, AgentMissionError, build_agent_mission, replacement_problem
 
 
 LOG_THROTTLE = 5.0          # [s wall]
+LINGER = 0.5                # [s wall] after the last answer, so that it is delivered
 STATUS_PERIOD = 0.1         # [s sim] default period of /uav<i>/status
 
 
@@ -106,6 +107,7 @@ class AgentNode(Node):
         self.rejected_states = 0     # states it could not answer (undecodable, no row for it, ...)
         self.rejected_missions = 0
         self.rejected_graphs = 0
+        self.done = False            # the run has ended (SystemState.finished): run_node stops
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.armed = None
         self.timers_ = {}
@@ -316,13 +318,22 @@ class AgentNode(Node):
             self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)
             return
         self.proto.answered(k, stale)
-        fx, fy, fz = (float(x) for x in res.output.force)
+        if msg.finished:
+            # the mission has ended: hold hover, report it, and stop (run_node exits with 0)
+            fx, fy, fz = hover_force(self.model.mass, self.model.gravity, msg.cable_force[me])
+            yaw_rate = 0.0
+        else:
+            fx, fy, fz = (float(x) for x in res.output.force)
+            yaw_rate = float(res.output.yaw_rate)
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
-            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, float(res.output.yaw_rate))))
+            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, yaw_rate, self.proto.own_step)))
         self._publish_gamma(stamp_ns=msg.stamp_ns + int(round(msg.dt * 1e9)))
-        if stale or status_due(self.last_status_ns, msg.stamp_ns, self.status_period):
+        if msg.finished or stale or status_due(self.last_status_ns, msg.stamp_ns, self.status_period):
             self.last_status_ns = msg.stamp_ns
             self._publish_status(msg, res, stale)
+        if msg.finished:
+            self.get_logger().info(f'the run ended at step {k} (t = {msg.stamp:.3f} s): holding hover, exiting')
+            self.done = True
 
     # ------------------------------------------------------------------ publishing
     def _publish_gamma(self, stamp_ns: int | None = None) -> None:
@@ -371,7 +382,7 @@ class AgentNode(Node):
         self.pub_status.publish(s)
 
     def _publish_status(self, msg: cdr.StateArrays, res, stale) -> None:
-        finished = self.model is not None and res.gamma >= self.model.gamma_end
+        finished = msg.finished or (self.model is not None and res.gamma >= self.model.gamma_end)
         s = self._status(msg, AgentStatus.STATE_FINISHED if finished else AgentStatus.STATE_RUNNING, stale)
         out = res.output
         s.path_error = float(np.linalg.norm(out.z1))
@@ -425,7 +436,7 @@ def _make_agent(argv):
 def main(args=None):
     argv = sys.argv if args is None else args
     return run_node(lambda: _make_agent(argv), 'agent', {ValueError: 'invalid settings'}, args=args,
-                    executor=os.environ.get('CPF_AGENT_EXECUTOR', 'events'))
+                    executor=os.environ.get('CPF_AGENT_EXECUTOR', 'events'), linger=LINGER)
 
 if __name__ == '__main__':
     main()

@@ -24,7 +24,7 @@ from rclpy.parameter import Parameter
 
 from cpf_core.ros.spin import run_node
 
-from .agent_node import AgentNode
+from .agent_node import LINGER, AgentNode
 
 
 def parse_ids(text: str) -> list[int]:
@@ -70,7 +70,7 @@ def main(args=None):
             raise
         nodes[0].get_logger().info(f'{len(nodes)} agents in one process: UAVs {ids}')
         return nodes
-    return run_node(make, 'composed_agents', {ValueError: 'invalid settings'}, args=argv)
+    return run_node(make, 'composed_agents', {ValueError: 'invalid settings'}, args=argv, linger=LINGER)
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -48,16 +48,19 @@ HEADER = [('header.stamp.sec', 'i32'), ('header.stamp.nanosec', 'u32'), ('header
 UAV_STATE = ([('id', 'u32')] + _vec('pose.position') + _vec('pose.orientation', 'xyzw')
              + _vec('velocity') + _vec('angular_velocity') + _vec('cable_force')
              + [('tension', 'f64'), ('taut', 'bool'), ('constraint_residual', 'f64'), ('thrust', 'f64')]
-             + _vec('commanded_force') + [('command_stale', 'bool'), ('command_saturated', 'bool')])
+             + _vec('commanded_force') + [('command_stale', 'bool'), ('command_saturated', 'bool')]
+             + _vec('external_force') + [('gamma_step', 'u64')])
 
 # cpf_msgs/SystemState (the sequence of UavState is expanded to the count given to the layout)
 SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs', ('seq', UAV_STATE))]
                 + _vec('load.position') + _vec('load.velocity') + _vec('load.acceleration')
+                + _vec('load.external_force')
                 + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
                    ('saturated_commands', 'u32'), ('stale_commands', 'u32'),
-                   ('max_constraint_residual', 'f64')])
+                   ('max_constraint_residual', 'f64'), ('finished', 'bool')])
 
-FORCE_COMMAND = HEADER + [('uav_id', 'u32'), ('step', 'u64')] + _vec('force') + [('yaw_rate', 'f64')]
+FORCE_COMMAND = (HEADER + [('uav_id', 'u32'), ('step', 'u64')] + _vec('force')
+                 + [('yaw_rate', 'f64'), ('gamma_step', 'u64')])
 PATH_PARAMETER = HEADER + [('uav_id', 'u32'), ('step', 'u64'), ('gamma', 'f64'), ('gamma_dot', 'f64')]
 CLOCK = [('clock.sec', 'i32'), ('clock.nanosec', 'u32')]
 
@@ -168,7 +171,7 @@ def stamp_ns(sec: int, nanosec: int) -> int:
 
 # ---------------------------------------------------------------------------- SystemState
 # per-UAV columns of StateArrays, in the order of UAV_F64_FIELDS
-UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 22 doubles
+UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 25 doubles
 UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated
 LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.')]
 MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
@@ -201,6 +204,10 @@ class StateArrays:
     load_a: np.ndarray            # (3,) [m/s^2, ned]
     counters: tuple               # slack_transitions, rejected, saturated, stale [count]
     max_residual: float           # [m]
+    external_force: np.ndarray = None       # (N, 3) disturbance on each UAV [N, ned]
+    load_external_force: np.ndarray = None  # (3,) disturbance on the load [N, ned]
+    gamma_step: np.ndarray = None           # (N,) uint64: newest gamma tag of each UAV
+    finished: bool = False                  # the last state of the run
 
     @property
     def n(self) -> int:
@@ -238,6 +245,8 @@ class _StateLayout:
         self.dt = off['dt'] // 8
         self.mode = off['mode'] + 4
         self.max_res = off['max_constraint_residual'] // 8
+        self.finished = off['finished'] + 4
+        self.gamma_step = np.array([off[f'uavs[{i}].gamma_step'] // 8 for i in range(n)], dtype=np.intp)
         self.count_at = off['uavs.size'] + 4
         for name, kind, o in entries:      # the layout's premise: every primitive is aligned
             assert kind == 'string' or o % _PRIM[kind][0] == 0, name
@@ -274,8 +283,10 @@ class SystemStateCodec:
 
     def encode(self, *, stamp_ns: int, step: int, dt: float, mode: int, ids, p, q, v, w, cable_force,
                tension, residual, thrust, commanded_force, taut, stale, saturated, load_p, load_v,
-               load_a, counters, max_residual: float, frame_id: str = 'ned') -> bytes:
-        """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to uint32."""
+               load_a, counters, max_residual: float, external_force=None, load_external_force=None,
+               gamma_step=None, finished: bool = False, frame_id: str = 'ned') -> bytes:
+        """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to
+        uint32; the disturbance forces default to zero, gamma_step to 0."""
         n = len(ids)
         frame = frame_id.encode()
         lay = self._layout(len(frame), n)
@@ -284,9 +295,15 @@ class SystemStateCodec:
         body = buf[4:]
         f64 = body.view('<f8')
         if n:
-            f64[lay.f64] = np.column_stack((p, q, v, w, cable_force, tension, residual, thrust, commanded_force))
+            ext = np.zeros((n, 3)) if external_force is None else external_force
+            f64[lay.f64] = np.column_stack((p, q, v, w, cable_force, tension, residual, thrust, commanded_force,
+                                            ext))
             buf[lay.bools] = np.column_stack((taut, stale, saturated))
-        f64[lay.load] = np.concatenate((load_p, load_v, load_a))
+            if gamma_step is not None:
+                body.view('<u8')[lay.gamma_step] = gamma_step
+        f64[lay.load] = np.concatenate((load_p, load_v, load_a,
+                                        np.zeros(3) if load_external_force is None else load_external_force))
+        buf[lay.finished] = bool(finished)
         f64[lay.dt] = dt
         f64[lay.max_res] = max_residual
         body.view('<u8')[lay.step] = step
@@ -301,7 +318,7 @@ class SystemStateCodec:
         if len(raw) < pre.count_at + 4:
             raise CdrError(f'SystemState: {len(raw)} bytes, truncated before the UAV count')
         (n,) = struct.unpack_from(e + 'I', raw, pre.count_at)
-        if 4 + pre.size + n * 150 > len(raw) + 8:       # cheap bound (a UavState is >= 190 bytes)
+        if 4 + pre.size + n * 150 > len(raw) + 8:       # cheap bound (a UavState is >= 220 bytes)
             raise CdrError(f'SystemState: {len(raw)} bytes cannot hold {n} UAVs')
         lay = self._layout(flen, n, e)
         if len(raw) < 4 + lay.size:
@@ -322,7 +339,10 @@ class SystemStateCodec:
             tension=cols[:, 16], residual=cols[:, 17], thrust=cols[:, 18], commanded_force=cols[:, 19:22],
             taut=flags[:, 0], stale=flags[:, 1], saturated=flags[:, 2],
             load_p=load[0:3], load_v=load[3:6], load_a=load[6:9],
-            counters=tuple(int(c) for c in u4[lay.counters]), max_residual=float(f64[lay.max_res]))
+            counters=tuple(int(c) for c in u4[lay.counters]), max_residual=float(f64[lay.max_res]),
+            external_force=cols[:, 22:25], load_external_force=load[9:12],
+            gamma_step=np.frombuffer(raw, dtype=e + 'u8', count=words, offset=4)[lay.gamma_step].astype(np.uint64),
+            finished=bool(u1[lay.finished]))
 
     def peek(self, raw) -> tuple[int, int]:
         """(stamp_ns, step) only, for observers that sample the stream."""

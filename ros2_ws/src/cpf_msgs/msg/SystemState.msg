@@ -17,3 +17,4 @@ uint32 rejected_commands                   # total commands rejected so far (NaN
 uint32 saturated_commands                  # total commands saturated so far [count]
 uint32 stale_commands                      # total (uav, step) pairs integrated with a held stale command [count]
 float64 max_constraint_residual            # max over wires of | ||p_i - p_l|| - L_i | at this step [m]
+bool finished                              # true on the last state of the run: the sim stops after publishing it

@@ -16,3 +16,5 @@ float64 thrust                             # applied collective thrust [N], alon
 geometry_msgs/Vector3 commanded_force      # desired force being applied [N, ned], after saturation
 bool command_stale                         # true if the command for this step timed out (last one held)
 bool command_saturated                     # true if the command was saturated (thrust or tilt limit)
+geometry_msgs/Vector3 external_force       # disturbance force acting on this UAV at this step (wind, gust) [N, ned]; the controller does not see it
+uint64 gamma_step                          # gamma_step of the command in force (ForceCommand.gamma_step): the newest gamma of this UAV that exists

@@ -13,6 +13,8 @@ the bookkeeping of the lockstep protocol (docs/architecture.md):
     same step is a duplicate (``duplicate``), the first one stands;
   - realtime: it answers a step newer than the last published one (``future step``) or not newer
     than the UAV's last accepted command (``late``);
+  - its gamma_step (the tag of the newest gamma the agent has broadcast) is newer than the step
+    after the one it answers, or older than the UAV's gamma_step in force (``bad gamma_step``);
 * an accepted command whose force exceeds max_thrust is scaled down to max_thrust, one whose
   yaw rate exceeds max_yaw_rate is clipped; a force the tilt limit will cap (or that has no upward
   component) is also flagged. Each such command counts once in ``saturated``.
@@ -27,7 +29,8 @@ import numpy as np
 
 __all__ = ['CommandGate', 'Verdict', 'REASONS']
 
-REASONS = ('non-finite', 'malformed', 'unknown uav_id', 'uav_id mismatch', 'late', 'future step', 'duplicate')
+REASONS = ('non-finite', 'malformed', 'unknown uav_id', 'uav_id mismatch', 'late', 'future step', 'duplicate',
+           'bad gamma_step')
 
 
 class Verdict(NamedTuple):
@@ -58,6 +61,7 @@ class CommandGate:
         self.answered = np.zeros(self.n, dtype=bool)       # answered the step being waited for
         self.ever = np.zeros(self.n, dtype=bool)           # answered at least once
         self.last_step = np.full(self.n, -1, dtype=np.int64)
+        self.gamma_step = np.zeros(self.n, dtype=np.uint64)   # of the command in force
         self.rejected = 0
         self.saturated = 0
         self.by_reason = Counter()
@@ -93,13 +97,16 @@ class CommandGate:
         self.by_reason[reason] += 1
         return Verdict(False, reason, False)
 
-    def offer(self, uav_id, step, force, yaw_rate) -> Verdict:
-        """Validate one command; if accepted it replaces that UAV's command in force."""
+    def offer(self, uav_id, step, force, yaw_rate, gamma_step=None) -> Verdict:
+        """Validate one command; if accepted it replaces that UAV's command in force.
+        gamma_step: ForceCommand.gamma_step (None: step + 1, the tag an agent that broadcasts on
+        every step has sent)."""
         try:
             f = np.array(force, dtype=float).reshape(3)
             r = float(yaw_rate)
             uid = int(uav_id)
             k = int(step)
+            gs = k + 1 if gamma_step is None else int(gamma_step)
         except (TypeError, ValueError, OverflowError):
             return self._reject('malformed')
         if not (np.isfinite(f).all() and math.isfinite(r)):
@@ -119,6 +126,8 @@ class CommandGate:
                 return self._reject('future step')
             if self.answered[i]:
                 return self._reject('duplicate')
+        if gs > k + 1 or (self.ever[i] and gs < int(self.gamma_step[i])):
+            return self._reject('bad gamma_step')
         sat = False
         norm = math.hypot(f[0], f[1], f[2])               # no overflow for huge values
         if norm > self.max_thrust[i]:
@@ -136,6 +145,7 @@ class CommandGate:
         self.answered[i] = True
         self.ever[i] = True
         self.last_step[i] = k
+        self.gamma_step[i] = gs
         if sat:
             self.saturated += 1
         return Verdict(True, '', sat)

@@ -126,6 +126,7 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.done = False
+        self.finished = False        # the current state is the last of the run (SystemState.finished)
         self.exit_code = 0
         self.throttle = Throttle(LOG_THROTTLE)
         self.trail = collections.deque(maxlen=TRAIL_LENGTH)
@@ -228,7 +229,7 @@ class SimNode(Node):
         if self.done:
             return
         try:
-            _, (_, _, uid, step, fx, fy, fz, yaw_rate) = cdr.FORCE_COMMAND_CODEC.decode(raw)
+            _, (_, _, uid, step, fx, fy, fz, yaw_rate, gamma_step) = cdr.FORCE_COMMAND_CODEC.decode(raw)
         except cdr.CdrError as e:
             self.gate.reject('malformed')
             self._warn_throttled(('reject', 'malformed'), f'rejected command on /uav{topic_id}/cmd: {e}')
@@ -239,7 +240,7 @@ class SimNode(Node):
             self._warn_throttled(('reject', reason),
                                 f'rejected command on /uav{topic_id}/cmd (uav_id {uid}, step {step}): {reason}')
             return
-        v = self.gate.offer(uid, step, (fx, fy, fz), yaw_rate)
+        v = self.gate.offer(uid, step, (fx, fy, fz), yaw_rate, gamma_step)
         if not v.accepted:
             self._warn_throttled(('reject', v.reason),
                                 f'rejected command of UAV {uid} for step {step} (waiting for step '
@@ -306,8 +307,9 @@ class SimNode(Node):
             self._info_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
                                               f't = {t:.4f} s (transitions so far: {self.state.slack_transitions})')
         gate.advance(self.state.step)
+        self.finished = bool(self.end_step and self.state.step >= self.end_step)
         self._publish()
-        if self.end_step and self.state.step >= self.end_step:
+        if self.finished:
             self.get_logger().info(f'end of the run at t = {self.state.t:.3f} s (step {self.state.step}); '
                                    f'rejected {gate.rejected} {dict(gate.by_reason)}, saturated {gate.saturated}, '
                                    f'stale {self.proto.stale_commands}, slack transitions {self.state.slack_transitions}')
@@ -348,7 +350,7 @@ class SimNode(Node):
             saturated=info.saturated | gate.saturated_now, load_p=s.pl, load_v=s.vl,
             load_a=info.load_acceleration,
             counters=(s.slack_transitions, gate.rejected, gate.saturated, self.proto.stale_commands),
-            max_residual=info.max_residual)
+            max_residual=info.max_residual, gamma_step=gate.gamma_step, finished=self.finished)
 
     def state_msg(self, stamp) -> SystemState:
         """The current state as an rclpy message object (the same content as state_bytes; kept for
@@ -372,7 +374,8 @@ class SimNode(Node):
                           orientation=Quaternion(x=qi[0], y=qi[1], z=qi[2], w=qi[3])),
                 velocity=_v3(v[i]), angular_velocity=_v3(w[i]), cable_force=_v3(cf[i]),
                 tension=tension[i], taut=taut[i], constraint_residual=res[i], thrust=thrust[i],
-                commanded_force=_v3(cmd[i]), command_stale=stale[i], command_saturated=sat[i]))
+                commanded_force=_v3(cmd[i]), command_stale=stale[i], command_saturated=sat[i],
+                gamma_step=int(gate.gamma_step[i])))
         pl, vl, al = s.pl.tolist(), s.vl.tolist(), info.load_acceleration.tolist()
         return SystemState(
             header=Header(stamp=stamp, frame_id='ned'), step=s.step, dt=self.params.dt,
@@ -383,7 +386,7 @@ class SimNode(Node):
             rejected_commands=min(gate.rejected, 2 ** 32 - 1),
             saturated_commands=min(gate.saturated, 2 ** 32 - 1),
             stale_commands=min(self.proto.stale_commands, 2 ** 32 - 1),
-            max_constraint_residual=info.max_residual)
+            max_constraint_residual=info.max_residual, finished=self.finished)
 
     def marker_msg(self, stamp) -> MarkerArray:
         s, info = self.state, self.info

@@ -109,3 +109,20 @@ def test_feasible_command_not_saturated():
     P, state, f, gate = setup()
     v = gate.offer(1, 0, GOOD, 0.3)
     assert v.accepted and not v.saturated and gate.saturated == 0
+
+
+def test_gamma_step_is_held_and_checked():
+    """ForceCommand.gamma_step: the newest gamma the agent has broadcast. It can be at most the
+    step after the one answered, never older than the one in force; it is copied to the state."""
+    gate = CommandGate(2, 100.0, math.radians(30), 2.0)
+    assert gate.offer(1, 0, (0, 0, -40), 0.0, gamma_step=1).accepted
+    assert gate.offer(2, 0, (0, 0, -40), 0.0).accepted            # default: step + 1
+    assert gate.gamma_step.tolist() == [1, 1]
+    gate.advance(1)
+    v = gate.offer(1, 1, (0, 0, -40), 0.0, gamma_step=5)
+    assert (v.accepted, v.reason) == (False, 'bad gamma_step')
+    assert gate.offer(1, 1, (0, 0, -40), 0.0, gamma_step=1).accepted   # event-triggered: unchanged tag
+    gate.advance(2)
+    v = gate.offer(1, 2, (0, 0, -40), 0.0, gamma_step=0)
+    assert (v.accepted, v.reason) == (False, 'bad gamma_step')
+    assert gate.by_reason['bad gamma_step'] == 2 and gate.rejected == 2

@@ -292,8 +292,9 @@ def test_bad_commands_rejected_counted_not_integrated(ros, tmp_path, reference_r
     assert last['stale_commands'] == 0
     for k in range(steps + 1):       # never integrated: the same states as the clean run
         a, b = dict(node.states[k]), dict(ref.states[k])
-        a.pop('rejected_commands')
-        b.pop('rejected_commands')
+        for d in (a, b):             # the counter differs, and the runs end at different steps
+            d.pop('rejected_commands')
+            d.pop('finished')
         assert a == b, f'step {k} differs'
     for reason in ('non-finite', 'unknown uav_id', 'uav_id mismatch', 'future step', 'late', 'malformed'):
         assert reason in out

@@ -108,7 +108,7 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
     factory() builds the node, or a list of nodes on one executor. ``errors`` maps exception
     types the factory may raise (an invalid scenario, a bad parameter) to the words that
     introduce the reason on stderr; any of them gives exit code 2. A node with a ``done``
-    attribute is spun until it is true, then for ``linger`` s more (so that its last reliable
+    attribute is spun until it is true (every node's, for several), then for ``linger`` s more (so that its last reliable
     messages are delivered), and its ``exit_code`` (default 0) is returned. The process exits
     with launch.sh (exit_with_parent)."""
     from rclpy.exceptions import InvalidParameterTypeException, ParameterException
@@ -128,7 +128,7 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
     for n in nodes:
         ex.add_node(n)
     code = 0
-    done = lambda: any(getattr(n, 'done', False) for n in nodes)  # noqa: E731
+    done = lambda: all(getattr(n, 'done', False) for n in nodes)  # noqa: E731
     try:
         spin(ex, nodes[0].context, until=done, timeout=0.1)
         if done():
