@@ -14,8 +14,8 @@ setup(
     zip_safe=True,
     maintainer='CPF maintainers',
     maintainer_email='cpf-maintainers@example.com',
-    description='Tools around a CPF run: recorder, live monitor, bag metrics and figures, and the '
-                'single-process closed loop (no ROS).',
+    description='Tools around a CPF run: recorder, live monitor, topic echo and list, bag metrics and '
+                'figures, and the single-process closed loop (no ROS).',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
@@ -25,6 +25,8 @@ setup(
             'bagmetrics = cpf_tools.bagmetrics:main',
             'plot = cpf_tools.plot:main',
             'single_process = cpf_tools.single_process:main',
+            'echo = cpf_tools.echo:main',
+            'topics = cpf_tools.topics:main',
         ],
     },
 )

@@ -22,7 +22,8 @@ def test_the_declared_tools():
     assert console_scripts() == {
         'record': 'cpf_tools.record:main', 'monitor': 'cpf_tools.monitor:main',
         'bagmetrics': 'cpf_tools.bagmetrics:main', 'plot': 'cpf_tools.plot:main',
-        'single_process': 'cpf_tools.single_process:main'}
+        'single_process': 'cpf_tools.single_process:main', 'echo': 'cpf_tools.echo:main',
+        'topics': 'cpf_tools.topics:main'}
 
 
 @pytest.mark.parametrize('name', sorted(console_scripts()))
@@ -42,7 +43,9 @@ def test_python_m_runs_the_same_main(name):
 
 
 @pytest.mark.parametrize('wrapper, name', [(['python', 'scripts/plot.py'], 'plot'),
-                                           (['bash', 'scripts/plot.sh'], 'plot')])
+                                           (['bash', 'scripts/plot.sh'], 'plot'),
+                                           (['bash', 'scripts/echo.sh'], 'echo'),
+                                           (['bash', 'scripts/topics.sh'], 'topics')])
 def test_scripts_wrappers(wrapper, name):
     cmd = [sys.executable if wrapper[0] == 'python' else wrapper[0], os.path.join(ROOT, wrapper[1])]
     r = subprocess.run(cmd + ['--help'], capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
