@@ -5,7 +5,7 @@
 #   scripts/record.sh DIR [--topics T ...] [--duration S] [--uavs N]
 #   scripts/record.sh --help
 #
-#   DIR             output bag directory; it must not exist yet
+#   DIR             output bag directory; it must not exist yet (missing parents are created)
 #   --topics T ...  record exactly these topics (default: /clock, /cpf/{state,mission,comm_graph,
 #                   markers}, /uav<i>/{cmd,gamma,status} for every i that appears while recording)
 #   --duration S    stop after S wall-clock seconds (default: until Ctrl-C / SIGINT / SIGTERM)
@@ -50,6 +50,7 @@ while [[ $# -gt 0 ]]; do
 done
 [[ -n "$DIR" ]] || { usage >&2; die "missing the output directory DIR"; }
 [[ ! -e "$DIR" ]] || die "$DIR exists already; rosbag2 output directories must be new"
+mkdir -p -- "$(dirname -- "$DIR")" || die "cannot create the parent directory of $DIR"
 if [[ -n "$DURATION" ]]; then
     [[ "$DURATION" =~ ^[0-9]+([.][0-9]+)?$ ]] && awk "BEGIN{exit !($DURATION > 0)}" \
         || die "--duration must be a positive number of seconds, got '$DURATION'"

@@ -17,7 +17,7 @@ Timestamps are receive times (wall clock, ns), as rosbag2's. SIGINT/SIGTERM (or 
 seconds) stop it cleanly and close the bag. Progress goes to stderr; "[record] ready" once it
 listens (start the nodes after that line to lose nothing), "[record] matched" once the publishers
 of the mission and of the --uavs agents are discovered (start the sim after that line: launch.sh
-does). The output directory must not exist.
+does). The output directory must not exist; its missing parent directories are created.
 It spins an rclpy EventsExecutor (CPF_RECORD_EXECUTOR=single: the SingleThreadedExecutor, which
 costs more CPU per message: bench/profile_notes.md, "Executor").
 """
@@ -362,8 +362,10 @@ def main(argv=None):
         log(f'ERROR: {a.dir} exists already; rosbag2 output directories must be new')
         return 2
     parent = os.path.dirname(os.path.abspath(a.dir))
-    if not os.path.isdir(parent):
-        log(f'ERROR: the parent directory {parent} does not exist')
+    try:
+        os.makedirs(parent, exist_ok=True)      # the bag directory itself must be new (rosbag2)
+    except OSError as exc:
+        log(f'ERROR: cannot create the parent directory {parent}: {exc.strerror or exc}')
         return 2
     try:
         import rclpy
