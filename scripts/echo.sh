@@ -23,4 +23,8 @@ set +u
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 set -u
-exec python -m cpf_tools.echo "$@"
+# scripts/topics.sh runs this script with CPF_INSPECT_TOOL=topics: one copy of the set-up above
+tool="${CPF_INSPECT_TOOL:-echo}"
+unset CPF_INSPECT_TOOL
+[[ "$tool" == echo || "$tool" == topics ]] || { echo "echo.sh: CPF_INSPECT_TOOL must be echo or topics, got '$tool'" >&2; exit 2; }
+exec python -m "cpf_tools.$tool" "$@"

@@ -10,16 +10,8 @@
 #            scripts/topics.sh -v /uav3/gamma      who publishes it, which agents listen to it
 #            scripts/topics.sh /cpf/state          type and publisher / subscription counts
 # It waits --wait seconds (default 2) for discovery. Run it with the system's ROS_DOMAIN_ID.
-# Exit status: 0, 1 unknown TOPIC, 2 bad arguments. It runs `python -m cpf_tools.topics`.
+# Exit status: 0, 1 unknown TOPIC, 2 bad arguments. It runs `python -m cpf_tools.topics`
+# (through scripts/echo.sh, which enters the environment).
 set -euo pipefail
-
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-# The environment: set up on a fresh machine, then enter it (harmless if already entered).
-if ! command -v ros2 >/dev/null 2>&1 && [[ ! -f "$ROOT/ros2_ws/install/setup.bash" ]]; then
-    bash "$ROOT/scripts/setup.sh" >&2
-fi
-set +u
-# shellcheck disable=SC1091
-source "$ROOT/scripts/env.sh"
-set -u
-exec python -m cpf_tools.topics "$@"
+# the environment is set up and entered by scripts/echo.sh, which then runs cpf_tools.topics
+CPF_INSPECT_TOOL=topics exec bash "$(dirname "${BASH_SOURCE[0]}")/echo.sh" "$@"
