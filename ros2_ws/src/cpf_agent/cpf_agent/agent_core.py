@@ -130,6 +130,7 @@ class AgentCore:
         vl, dvl = float(ref.v), float(ref.dv)
         g = self.gains
         vt = v_tilde_row(gamma, gamma_dot, vl, ng, g.k1, g.k2)
+        self.follower.observe_load(tau_L, self.ref_fn)
         out = self.follower.compute(p, v, psi, tau_L, gamma, gamma_dot, ref, vt)
         g_next, gd_next = propagate_gamma(gamma, gamma_dot, dt, vl, dvl, out.h3, ng, ngd, g)
         if not (all(map(math.isfinite, out.force.tolist())) and math.isfinite(out.yaw_rate)

@@ -60,6 +60,21 @@ def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callab
     return ref
 
 
+def agent_reference(fpath: Any, window: float = DDP_WINDOW, load_mass: float | None = None):
+    """The agent's reference function gamma -> FormationRef for its FormationPath: p_d'' averaged
+    (smoothed_reference), with what the controller needs to cancel the designed cable force
+    (docs/tension_sharing.md) as attributes: ``load_mass`` [kg] (None: the mission does not say)
+    and ``start_tension_per_kg`` [N/kg], the slot's tension per kg of load at rest in the start
+    pose (gamma = 0, cpf_sim.initial)."""
+    base = smoothed_reference(fpath.eval, window)
+
+    def ref(gamma: float):
+        return base(gamma)
+    ref.load_mass = None if load_mass is None else float(load_mass)
+    ref.start_tension_per_kg = fpath.rest_tension_per_kg(0.0)
+    return ref
+
+
 class AgentMissionError(ValueError):
     """The mission cannot be used by this agent (the message says why)."""
 
@@ -122,7 +137,7 @@ def build_agent_mission(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -
         raise AgentMissionError(f'drag of UAV {uav_id} must be finite and >= 0, got {drag.tolist()}')
     if not all(math.isfinite(float(x)) for x in (ref0.v, ref0.dv, ref0.psi, *ref0.p)):
         raise AgentMissionError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
-    return AgentMission(uav_id=uav_id, ids=ids, ref_fn=smoothed_reference(fpath.eval, ddp_window), mass=mass, drag=drag, gains=gains,
+    return AgentMission(uav_id=uav_id, ids=ids, ref_fn=agent_reference(fpath, ddp_window, getattr(spec, 'load_mass', None)), mass=mass, drag=drag, gains=gains,
                         gravity=gravity, gamma0=gamma0, gamma_end=gamma_end, spec=spec)
 
 

@@ -132,6 +132,13 @@ def xyz(value: Any) -> tuple[float, float, float]:
     return x, y, z
 
 
+# Tension sharing (docs/tension_sharing.md): the controller cancels the designed cable force of its
+# slot, tau_L,d = -T_i u_i, plus TENSION_YIELD times the measured excess tension along its wire:
+#     tau_c = tau_L,d - TENSION_YIELD (T_meas - T_i) u_i      (dimensionless gain, >= 0)
+# 0: pure feed-forward; > 0: the UAV yields more along its wire to an excess tension.
+TENSION_YIELD = 0.5
+
+
 class PathFollower:
     """World-frame backstepping path follower of one UAV with mass m and diagonal drag D.
 
@@ -155,6 +162,33 @@ class PathFollower:
         self.gravity = float(gravity)
         self._drag = tuple(d.tolist())         # per-step constants, as floats
         self._mg = self.mass * self.gravity
+        # [kg] the load's mass for the designed cable force (docs/tension_sharing.md); None:
+        # identified from the first taut measurement by observe_load()
+        self.load_mass: float | None = None
+        self.tension_yield = TENSION_YIELD
+
+    def observe_load(self, tau_L: Any, model: Any) -> None:
+        """Learn the load's mass [kg] once, for the designed cable force (docs/tension_sharing.md).
+
+        ``model`` is the agent's reference function (agent_mission.agent_reference) with the
+        attributes ``load_mass`` (from the mission, or None) and ``start_tension_per_kg`` (the
+        slot's tension per kg of load with the load at rest in the start pose). Without a mission
+        value, m_l = |tau_L| / start_tension_per_kg from the first measurement of a taut wire: a run
+        starts with the load at rest in the formation's first pose (cpf_sim.initial). No-op once
+        known, or when the model has neither."""
+        if self.load_mass is not None:
+            return
+        m = getattr(model, 'load_mass', None)
+        if m is not None:
+            self.load_mass = float(m)
+            return
+        s = getattr(model, 'start_tension_per_kg', None)
+        if s is None or not s > 0.0:
+            return
+        tx, ty, tz = xyz(tau_L)
+        t = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if t > 0.0 and math.isfinite(t):
+            self.load_mass = t / float(s)
 
     def compute(self, p: Any, v: Any, psi: float, tau_L: Any, gamma: float, gamma_dot: float,
                 ref: Any, v_tilde: float = 0.0) -> ControlOutput:
@@ -171,6 +205,16 @@ class PathFollower:
         px, py, pz = xyz(p)
         vx, vy, vz = xyz(v)
         tx, ty, tz = xyz(tau_L)
+        s_d = getattr(ref, 'tension_per_kg', None)
+        if s_d is not None and self.load_mass is not None:
+            # the designed cable force of the slot instead of the measured one (tension sharing)
+            ux, uy, uz = ref.wire_dir
+            t_d = self.load_mass * s_d
+            ky = self.tension_yield
+            if ky:
+                t_m = -(tx * ux + ty * uy + tz * uz)            # measured tension along u_i
+                t_d -= ky * (t_m - t_d)
+            tx, ty, tz = -t_d * ux, -t_d * uy, -t_d * uz
         pdx, pdy, pdz = xyz(ref.p)
         dpx, dpy, dpz = xyz(ref.dp)
         ddx, ddy, ddz = xyz(ref.ddp)

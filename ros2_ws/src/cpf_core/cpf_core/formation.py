@@ -36,7 +36,7 @@ from .geometry import formation_offsets
 from .paths import Path, make_path
 from .profile import SpeedProfile
 
-__all__ = ['FormationRef', 'FormationPath', 'LoadFrame', 'formation_paths',
+__all__ = ['FormationRef', 'FormationPath', 'LoadFrame', 'formation_paths', 'set_tension_shares',
            'tensions_along_path', 'tension_spread']
 
 
@@ -50,6 +50,9 @@ class FormationRef(NamedTuple):
     dv: float            # v_L'(gamma) [1/s]
     ddpsi: float = 0.0   # psi_d''(gamma)
     ddv: float = 0.0     # v_L''(gamma)
+    # the designed wire of this slot (formation_paths sets the shares; None for a lone path):
+    wire_dir: tuple | None = None          # u_i, unit vector from the load to UAV i at p_d,i [ned]
+    tension_per_kg: float | None = None    # designed tension T_i / m_l [N/kg] (docs/tension_sharing.md)
 
 
 def _atan2_jet(Y, Y1, Y2, X, X1, X2):
@@ -209,6 +212,9 @@ class FormationPath:
             raise ValueError(f'wire_length must be > 0, got {self.wire_length!r}')
         self.rho = formation_offsets(self.mu, self.l, self.wire_length)[0]
         self._rho = self.rho.tolist()
+        # k_i: row i of -C^+ (C = [rho_1/L_1 .. rho_N/L_N], load frame), so that the designed
+        # tension is T_i = m_l k_i . (R_l^n^T w); None until formation_paths sets it
+        self.share: tuple | None = None
 
     @property
     def path(self) -> Path:
@@ -255,11 +261,26 @@ class FormationPath:
         x2 = b2x - 2.0 * s1 * b1y - s2 * b0y - s1 * s1 * b0x
         y2 = b2y + 2.0 * s1 * b1x + s2 * b0x - s1 * s1 * b0y
         (p0x, p0y, p0z), (p1x, p1y, p1z), (p2x, p2y, p2z) = P[0], P[1], P[2]
+        ox, oy = cz * b0x - sz * b0y, sz * b0x + cz * b0y          # R_l^n rho
+        wire_dir = tension = None
+        k = self.share
+        if k is not None:
+            # designed tension T_i / m_l = k_i . (R_l^n^T w), w = g e3 - a_load (docs/tension_sharing.md)
+            vv, vv1 = v * v, v * v1
+            Wx = -(p2x * vv + p1x * vv1)
+            Wy = -(p2y * vv + p1y * vv1)
+            Wz = self.frame.gravity - (p2z * vv + p1z * vv1)
+            tx, ty = cz * Wx + sz * Wy, -sz * Wx + cz * Wy                 # Rz^T w
+            ty, tz = cx * ty + sx * Wz, -sx * ty + cx * Wz                  # Rx^T
+            tx, tz = cy * tx - sy * tz, sy * tx + cy * tz                   # Ry^T
+            tension = k[0] * tx + k[1] * ty + k[2] * tz
+            il = 1.0 / self.wire_length
+            wire_dir = (ox * il, oy * il, b0z * il)
         return FormationRef(
-            np.array((p0x + cz * b0x - sz * b0y, p0y + sz * b0x + cz * b0y, p0z + b0z)),
+            np.array((p0x + ox, p0y + oy, p0z + b0z)),
             np.array((p1x + cz * x1 - sz * y1, p1y + sz * x1 + cz * y1, p1z + b1z)),
             np.array((p2x + cz * x2 - sz * y2, p2y + sz * x2 + cz * y2, p2z + b2z)),
-            psi, s1, v, v1, s2, v2)
+            psi, s1, v, v1, s2, v2, wire_dir, tension)
 
     def eval_dp(self, gamma: float) -> tuple[float, float, float]:
         """p_d,i'(gamma) only, as 3 floats: the dp of ``eval`` (the same operations on the same
@@ -282,6 +303,14 @@ class FormationPath:
         y1 = b1y + s1 * b0x
         p1x, p1y, p1z = P[1]
         return p1x + cz * x1 - sz * y1, p1y + sz * x1 + cz * y1, p1z + b1z
+
+    def rest_tension_per_kg(self, gamma: float) -> float | None:
+        """T_i / m_l [N/kg] with the load hanging at rest in the pose of ``gamma`` (w = g e3):
+        the minimum-norm tensions of that pose, as cpf_sim's tensions_at_rest gives them."""
+        if self.share is None:
+            return None
+        r3 = self.frame.matrix(gamma)[2]                      # R_l^n^T e3
+        return float(self.frame.gravity * np.dot(self.share, r3))
 
     def __call__(self, gamma: float) -> FormationRef:
         return self.eval(gamma)
@@ -322,7 +351,19 @@ def formation_paths(scenario_or_spec, tilt: bool | None = None) -> list:
     g = float(_get(s, 'gravity'))
     t = bool(_get(s, 'tilt')) if tilt is None else bool(tilt)
     frame = LoadFrame(path, profile, g, t)
-    return [FormationPath(None, None, mu[k], ll[k], L[k], frame=frame) for k in range(len(mu))]
+    fpaths = [FormationPath(None, None, mu[k], ll[k], L[k], frame=frame) for k in range(len(mu))]
+    set_tension_shares(fpaths)
+    return fpaths
+
+
+def set_tension_shares(fpaths) -> None:
+    """Give each path its share k_i of the load (docs/tension_sharing.md): with C the 3 x N matrix
+    of the unit wire directions rho_i / L_i in the load frame, the designed tensions are the
+    minimum-norm solution of R_l^n C T = -m_l w, T = -m_l C^+ R_l^n^T w, so k_i = -(C^+)_i."""
+    C = np.array([f.rho / f.wire_length for f in fpaths]).T
+    K = -np.linalg.pinv(C)
+    for f, k in zip(fpaths, K):
+        f.share = tuple(float(x) for x in k)
 
 
 def tensions_along_path(fpaths, gamma: float, load_mass: float, gravity: float | None = None,

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .disturbance import DisturbanceError, disturbance_from_dict
 from .graph import GraphError, graph_from_spec
 
 __all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_from_dict',
@@ -31,8 +32,9 @@ __all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_
 PATH_KINDS = ('circle', 'line', 'lemniscate', 'spline')
 MAX_UAVS = 64
 # [m] initial gammas of a rescaled team (uav_count given, the file's gammas of another length):
-# 0, s, 0, s, ... small enough that every wire of a large team stays taut (README, "Larger teams").
-RESCALED_GAMMA_SPREAD = 0.05
+# 0, s, 0, s, ... (README, "Larger teams and disturbances": the tension sharing of
+# docs/tension_sharing.md keeps every wire taut after the start with this spread).
+RESCALED_GAMMA_SPREAD = 0.25
 
 
 class ScenarioError(ValueError):
@@ -74,6 +76,9 @@ class Scenario:
     baumgarte_zeta: float
     lockstep_timeout: float
     startup_timeout: float
+    disturbance: Any = None           # cpf_core.disturbance.Disturbance (the ``disturbance:`` section)
+    uav_velocities: np.ndarray | None = None  # (N, 3) [m/s, ned] or None (at rest)
+    load_velocity: np.ndarray | None = None   # (3,) [m/s, ned] or None (at rest)
     source: str = field(default='', compare=False)
 
     @property
@@ -148,6 +153,13 @@ def _mapping(d: dict, key: str, prefix: str, allowed: set) -> dict:
     return v
 
 
+def _disturbance(section, n: int):
+    try:
+        return disturbance_from_dict(section, n)
+    except DisturbanceError as e:
+        raise ScenarioError(str(e)) from None
+
+
 def _no_unknown(d: dict, allowed: set, prefix: str):
     for k in d:
         if not isinstance(k, str):
@@ -209,7 +221,7 @@ def _per_uav_angle(d: dict, base: str, prefix: str, n: int, rescale: bool):
 
 # ---------------------------------------------------------------------------- schema
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
-        'graph', 'initial', 'sim'}
+        'graph', 'initial', 'sim', 'disturbance'}
 _UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'attitude'}
 _ATT = {'natural_frequency', 'damping_ratio'}
 _LOAD = {'mass'}
@@ -217,7 +229,7 @@ _WIRES = {'length'}
 _FORM = {'mu_deg', 'mu', 'l_deg', 'l', 'tilt'}
 _PHASE = {'gamma_start', 'gamma_end', 'v_start', 'v_end'}
 _GAINS = {'kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2'}
-_INIT = {'gamma', 'uav_positions', 'load_position'}
+_INIT = {'gamma', 'uav_positions', 'load_position', 'uav_velocities', 'load_velocity'}
 _SIM = {'rate', 'gravity', 'baumgarte_omega', 'baumgarte_zeta', 'lockstep_timeout', 'startup_timeout'}
 _PATH = {
     'circle': {'kind', 'center', 'radius', 'start_angle_deg', 'start_angle', 'direction'},
@@ -510,6 +522,13 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
             uav_pos = np.array([_vec(p, f'initial.uav_positions[{k}]') for k, p in enumerate(uav_pos)])
     if load_pos is not None:
         load_pos = _vec(load_pos, 'initial.load_position')
+    uav_vel, load_vel = init.get('uav_velocities', None), init.get('load_velocity', None)
+    if uav_vel is not None:
+        if not isinstance(uav_vel, (list, tuple)) or len(uav_vel) != n:
+            raise _err('initial.uav_velocities', f'must be a list of {n} [vx, vy, vz] velocities, got {uav_vel!r}')
+        uav_vel = np.array([_vec(v, f'initial.uav_velocities[{k}]') for k, v in enumerate(uav_vel)])
+    if load_vel is not None:
+        load_vel = _vec(load_vel, 'initial.load_velocity')
 
     sim = _mapping(d, 'sim', '', _SIM)
     rate = _num(sim, 'rate', 'sim.', 100.0, positive=True)
@@ -547,7 +566,10 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
                    uav_positions=None if uav_pos is None else ro(uav_pos),
                    load_position=None if load_pos is None else ro(load_pos),
                    rate=rate, gravity=gravity, baumgarte_omega=b_om, baumgarte_zeta=b_ze,
-                   lockstep_timeout=lto, startup_timeout=sto, source=source)
+                   lockstep_timeout=lto, startup_timeout=sto,
+                   disturbance=_disturbance(d.get('disturbance'), n),
+                   uav_velocities=None if uav_vel is None else ro(uav_vel),
+                   load_velocity=None if load_vel is None else ro(load_vel), source=source)
 
     # geometric checks that need the path object
     try:

@@ -192,3 +192,23 @@ def test_rejects_bad_inputs():
     with pytest.raises(ValueError, match='one entry per UAV'):
         formation_paths({'path': scn.path, 'profile': scn.profile, 'mu': [1.0, 1.0], 'l': [0.0],
                          'wire_lengths': [3.0], 'gravity': 9.81, 'tilt': True})
+
+
+# --------------------------------------------------------------- designed tensions (tension sharing)
+@pytest.mark.parametrize('n', [1, 2, 3, 4, 6, 12])
+def test_designed_tension_of_each_slot_is_tensions_along_path(n):
+    from cpf_core.formation import formation_paths, tensions_along_path
+    from cpf_core.scenario import load_scenario
+    scn = load_scenario(None, uav_count=n)
+    fps = formation_paths(scn)
+    for gamma in (0.0, 7.0, 21.0, 30.0, 50.0):
+        refs = [f.eval(gamma) for f in fps]
+        T = scn.load_mass * np.array([r.tension_per_kg for r in refs])
+        assert T == pytest.approx(tensions_along_path(fps, gamma, scn.load_mass), rel=1e-10, abs=1e-12)
+        U = (np.array([r.p for r in refs]) - fps[0].load_position(gamma)) / scn.wire_lengths[:, None]
+        assert np.array([r.wire_dir for r in refs]) == pytest.approx(U, abs=1e-12)
+    # cruise: m_l |g e3 - a| / (N sin mu) on every wire (the paper's 3.79 N for N = 3)
+    if n >= 3:
+        w = np.linalg.norm(np.array([0, 0, scn.gravity]) - fps[0].load_acceleration(30.0))
+        assert fps[0].eval(30.0).tension_per_kg == pytest.approx(w / (n * math.sin(scn.mu[0])), rel=1e-12)
+

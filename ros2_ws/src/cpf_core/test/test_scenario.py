@@ -69,7 +69,7 @@ def test_uav_count_rescales_to_a_symmetric_formation(n):
     assert np.allclose(scn.l, [2 * math.pi * k / n for k in range(n)])
     assert np.allclose(scn.mu, math.radians(60.0) if n > 1 else math.pi / 2)
     assert np.allclose(scn.gamma0, [RESCALED_GAMMA_SPREAD * (k % 2) for k in range(n)])   # any N
-    assert RESCALED_GAMMA_SPREAD == 0.05
+    assert RESCALED_GAMMA_SPREAD == 0.25
     assert np.allclose(scn.wire_lengths, 3.0)
     assert all(u.mass == 4.0 for u in scn.uavs)
     assert scn.graph == 'complete'

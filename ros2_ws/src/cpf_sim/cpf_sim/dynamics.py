@@ -669,6 +669,8 @@ class Dynamics:
         self._XS = _StateViews(n)
         self._K = [_StateViews(n) for _ in range(4)]
         self._XE = _StateViews(n)
+        self._ext_u = None        # external forces / mass of the step in progress (N,3) [m/s^2]
+        self._ext_l = None        # the same for the load (3,) [m/s^2]; None: no external force
 
     # -- wire forces -------------------------------------------------------------------
     def _woodbury(self, Lv, L2, rhs, mact):
@@ -713,11 +715,16 @@ class Dynamics:
         np.minimum(Tm, 0.0, out=Tm)                      # -T/m (T = max(0, -f_lim . b3))
         a_c = Tm * b3
         a_c -= self._Dm * X.v
+        ext_u = self._ext_u
+        if ext_u is not None:
+            a_c += ext_u                                 # external force on the UAVs
         Lv, Ld = X.PVu - X.PVl                           # L, L'
         L2 = (Lv * Lv) @ ones
         # (b - A a_u)/2 = -|L'|^2 - 2 zeta w L.L' - w^2/2 (|L|^2 - d^2) - L.(a_u - g e3)
         t = self._c1 * Ld
         t += a_c
+        if ext_u is not None:
+            t -= self._ext_l                             # external force on the load
         t *= Lv
         t += Ld * Ld
         rhs = self._c0L2 - self._c0 * L2 - t @ ones
@@ -734,6 +741,8 @@ class Dynamics:
         vel *= self._inv_mall
         vel += self._ge3
         K.velu += a_c
+        if self._ext_l is not None:
+            K.vl += self._ext_l
         # attitude: PD on SO(3); J w' = -w x J w + tau_M, tau_M = J (-kR e_R - kW e_w)
         n = self.n
         R = X.R
@@ -966,12 +975,28 @@ class Dynamics:
             raise ValueError('commands: non-finite value')
         return f, r
 
-    def step(self, state: SimState, commands, dt: float | None = None):
+    def _set_external(self, external) -> None:
+        """Hold the external forces (uav_forces (N,3), load_force (3,)) [N, world] (None: none)."""
+        if external is None:
+            self._ext_u = self._ext_l = None
+            return
+        fu, fl = external
+        fu = np.asarray(fu, dtype=float).reshape(self.n, 3)
+        fl = np.asarray(fl, dtype=float).reshape(3)
+        if not (np.all(np.isfinite(fu)) and np.all(np.isfinite(fl))):
+            raise ValueError('external forces: non-finite value')
+        self._ext_u = fu * self._inv_m_col
+        self._ext_l = fl * self._inv_ml
+
+    def step(self, state: SimState, commands, dt: float | None = None, external=None):
         """Integrate ``dt`` (default params.dt) with the commands held. Returns (new state, info).
 
         ``commands`` is (force (N,3) [N, world], yaw_rate (N,) [rad/s]); raises ValueError on
-        wrong shapes or non-finite values (nothing is integrated then). ``state`` is not modified."""
+        wrong shapes or non-finite values (nothing is integrated then). ``state`` is not modified.
+        ``external``: (uav_forces (N,3), load_force (3,)) [N, world], external forces (wind, gusts)
+        held over the step, or None; ``info`` is evaluated with them."""
         f, r = self._check_commands(commands)
+        self._set_external(external)
         if dt is None:
             dt = self.params.dt
         elif not (dt > 0 and math.isfinite(dt)):
@@ -993,9 +1018,11 @@ class Dynamics:
                        slack_transitions=state.slack_transitions + len(events))
         return new, self._info(new, fl, mag, tilt, events)
 
-    def evaluate(self, state: SimState, commands) -> StepInfo:
-        """StepInfo at ``state`` with ``commands`` applied (no integration), e.g. for step 0."""
+    def evaluate(self, state: SimState, commands, external=None) -> StepInfo:
+        """StepInfo at ``state`` with ``commands`` (and ``external`` forces, as in ``step``)
+        applied (no integration), e.g. for step 0."""
         f, _ = self._check_commands(commands)
+        self._set_external(external)
         fl, _, mag, tilt = limit_forces(self.params, f)
         return self._info(state, fl, mag, tilt, [])
 
@@ -1012,5 +1039,6 @@ class Dynamics:
             cable_force=tau, tension=tension, taut=state.taut.copy(),
             residual=np.abs(d - self.params.wire_length), thrust=-Tm[:, 0] * self._m,
             commanded_force=fl, saturated=mag | tilt, magnitude_saturated=mag, tilt_limited=tilt,
-            load_force=load_force, load_acceleration=self._ge3 + load_force * self._inv_ml,
+            load_force=load_force, load_acceleration=self._ge3 + load_force * self._inv_ml
+            + (0.0 if self._ext_l is None else self._ext_l),
             transitions=events)

@@ -34,6 +34,7 @@ from cpf_core import cdr
 from cpf_core.ros.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
 from cpf_core.throttle import Throttle
+from cpf_core.disturbance import no_disturbance
 from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
@@ -118,7 +119,10 @@ class SimNode(Node):
         self.proto = SimProtocol(n, self.realtime, P.dt, startup_timeout=0.0, lockstep_timeout=0.0,
                                  min_subscribers=self.min_subscribers, t_start=time.monotonic())
         self.state = state
-        self.info = self.dyn.evaluate(state, self.gate.commands())
+        # external forces (the scenario's disturbance: section), held over each step from its start
+        self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(n)
+        self.external = self.disturbance.forces(state.t)
+        self.info = self.dyn.evaluate(state, self.gate.commands(), self.external)
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
         self.dt_ns = int(round(P.dt * 1e9))
         self._apply_settings({p: gp(p).value for p in ('duration', 'lockstep_timeout', 'startup_timeout',
@@ -294,7 +298,8 @@ class SimNode(Node):
         for i in ends:
             self.get_logger().info(f'UAV {i} answers again (step {self.state.step})')
         try:
-            self.state, self.info = self.dyn.step(self.state, gate.commands())
+            self.state, self.info = self.dyn.step(self.state, gate.commands(), external=self.external)
+            self.external = self.disturbance.forces(self.state.t)
         except ValueError as e:                     # cannot happen: the gate checked every command
             self.get_logger().error(f'step {self.state.step} failed: {e}; holding the previous commands')
             return
@@ -350,7 +355,8 @@ class SimNode(Node):
             saturated=info.saturated | gate.saturated_now, load_p=s.pl, load_v=s.vl,
             load_a=info.load_acceleration,
             counters=(s.slack_transitions, gate.rejected, gate.saturated, self.proto.stale_commands),
-            max_residual=info.max_residual, gamma_step=gate.gamma_step, finished=self.finished)
+            max_residual=info.max_residual, gamma_step=gate.gamma_step, finished=self.finished,
+            external_force=self.external[0], load_external_force=self.external[1])
 
     def state_msg(self, stamp) -> SystemState:
         """The current state as an rclpy message object (the same content as state_bytes; kept for
@@ -365,6 +371,7 @@ class SimNode(Node):
                                       info.thrust.tolist())
         sat = (info.saturated | gate.saturated_now).tolist()
         stale = self.proto.stale.tolist()
+        ext = self.external[0].tolist()
         uavs = []
         for i in range(n):
             pi, qi = p[i], q[i]
@@ -375,13 +382,14 @@ class SimNode(Node):
                 velocity=_v3(v[i]), angular_velocity=_v3(w[i]), cable_force=_v3(cf[i]),
                 tension=tension[i], taut=taut[i], constraint_residual=res[i], thrust=thrust[i],
                 commanded_force=_v3(cmd[i]), command_stale=stale[i], command_saturated=sat[i],
-                gamma_step=int(gate.gamma_step[i])))
+                gamma_step=int(gate.gamma_step[i]), external_force=_v3(ext[i])))
         pl, vl, al = s.pl.tolist(), s.vl.tolist(), info.load_acceleration.tolist()
         return SystemState(
             header=Header(stamp=stamp, frame_id='ned'), step=s.step, dt=self.params.dt,
             mode=SystemState.MODE_REALTIME if self.realtime else SystemState.MODE_LOCKSTEP,
             uavs=uavs,
-            load=LoadState(position=Point(x=pl[0], y=pl[1], z=pl[2]), velocity=_v3(vl), acceleration=_v3(al)),
+            load=LoadState(position=Point(x=pl[0], y=pl[1], z=pl[2]), velocity=_v3(vl), acceleration=_v3(al),
+                           external_force=_v3(self.external[1].tolist())),
             slack_transitions=min(s.slack_transitions, 2 ** 32 - 1),
             rejected_commands=min(gate.rejected, 2 ** 32 - 1),
             saturated_commands=min(gate.saturated, 2 ** 32 - 1),

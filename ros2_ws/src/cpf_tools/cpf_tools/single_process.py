@@ -36,7 +36,8 @@ import numpy as np
 from cpf_core.geometry import yaw_from_quaternion
 from cpf_agent.agent_core import AgentCore, NeighborGamma
 from cpf_agent.controller import Gains
-from cpf_agent.agent_mission import DDP_WINDOW, smoothed_reference
+from cpf_agent.agent_mission import DDP_WINDOW, agent_reference
+from cpf_core.disturbance import no_disturbance
 from cpf_core.formation import formation_paths
 from cpf_core.graph import graph_from_spec
 from cpf_core.mission import MissionSpec
@@ -67,7 +68,10 @@ class ClosedLoop:
         self.dt = P.dt
         self.dyn = Dynamics(P)
         self.gate = CommandGate(self.n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover)
-        self.info = self.dyn.evaluate(self.state, self.gate.commands())
+        # external forces of the scenario's disturbance: section, held over each step (as sim_node)
+        self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(self.n)
+        self.external = self.disturbance.forces(self.state.t)
+        self.info = self.dyn.evaluate(self.state, self.gate.commands(), self.external)
         spec = MissionSpec.from_scenario(scn)          # what the Mission message carries
         self.ids = [int(i) for i in spec.ids]
         graph = graph_from_spec(scn.graph, scn.ids)
@@ -76,7 +80,7 @@ class ClosedLoop:
         self.agents = []
         for k, uid in enumerate(self.ids):
             fpath = formation_paths(spec)[k]           # each agent builds its own (agent_mission.py)
-            ref = smoothed_reference(fpath.eval, DDP_WINDOW)   # as the node (reference_window)
+            ref = agent_reference(fpath, DDP_WINDOW, getattr(spec, 'load_mass', None))   # as the node
             self.agents.append(AgentCore(ref, float(spec.masses[k]),
                                          np.asarray(spec.drags[k], dtype=float).reshape(3), gains,
                                          float(spec.gravity), float(spec.gamma0[k])))
@@ -109,7 +113,8 @@ class ClosedLoop:
             path_err = max(path_err, float(np.linalg.norm(res.output.z1)))
             gate.offer(uid, k, res.output.force, res.output.yaw_rate)
         t1 = time.perf_counter()
-        self.state, self.info = self.dyn.step(s, gate.commands())
+        self.state, self.info = self.dyn.step(s, gate.commands(), external=self.external)
+        self.external = self.disturbance.forces(self.state.t)
         gate.advance(self.state.step)
         t2 = time.perf_counter()
         self.t_agents += t1 - t0
