@@ -22,6 +22,12 @@
 #   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step):
 #                        cheaper for every use_sim_time node (bench/profile_notes.md), whose
 #                        ROS time then advances in ticks
+#   --comm-threshold M   broadcast an agent's gamma when it drifts from its neighbours' estimate
+#                        by more than M metres (0: on every step, the paper's exchange)
+#   --comm-heartbeat S   ... and at least every S seconds of sim time
+#   --comm-delay S       delay of every link, in seconds of sim time
+#   --comm-loss P        loss probability of every link (0..1), deterministic given the seed
+#   --comm-seed N        seed of the loss draws (default: the scenario's comm: section for all five)
 #   --keep-going         the death of an agent does not end the run: the rest of the team flies on
 #                        and the sim holds that UAV's last command, flagged stale (a restarted
 #                        agent rejoins). Without it the death of any node stops them all
@@ -39,7 +45,7 @@
 # 1 when a node died (its name is printed), 2 for a bad option or scenario.
 set -uo pipefail
 
-usage() { sed -n '2,39p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,45p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -55,6 +61,7 @@ QUIET=false
 CLOCK_RATE=""
 COMPOSE=false
 KEEP_GOING=false
+COMM_ARGS=()
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -70,6 +77,10 @@ while [[ $# -gt 0 ]]; do
         --quiet) QUIET=true; shift ;;
         --compose-agents) COMPOSE=true; shift ;;
         --keep-going) KEEP_GOING=true; shift ;;
+        --comm-threshold|--comm-heartbeat|--comm-delay|--comm-loss|--comm-seed)
+            [[ $# -ge 2 ]] || die "$1 needs a value"
+            [[ "$2" =~ ^[0-9]+([.][0-9]+)?([eE][-+]?[0-9]+)?$ ]] || die "$1 must be a non-negative number, got '$2'"
+            key="${1#--comm-}"; COMM_ARGS+=(-p "comm_$key:=$2"); shift 2 ;;
         --clock-rate) [[ $# -ge 2 ]] || die "--clock-rate needs a rate in Hz"; CLOCK_RATE="$2"; shift 2 ;;
         *) die "unknown option '$1' (see --help)" ;;
     esac
@@ -226,7 +237,7 @@ common=(-p "scenario:=$CONFIG")
 [[ -n "$UAVS" ]] && common+=(-p "uav_count:=$UAVS")
 
 if $want_mission; then
-    margs=("${common[@]}" -p use_sim_time:=true)
+    margs=("${common[@]}" "${COMM_ARGS[@]+"${COMM_ARGS[@]}"}")
     [[ -n "$GRAPH" ]] && margs+=(-p "graph:=$GRAPH")
     start mission "$LOGDIR/mission.log" "$INSTALL/cpf_mission/lib/cpf_mission/mission" --ros-args "${margs[@]}"
 fi
@@ -279,18 +290,20 @@ while :; do
         echo "launch.sh: mission complete (sim finished)"
         break
     fi
-    if ! $want_sim && [[ -n "${IS_AGENT[$dead]:-}" && $code -eq 0 ]]; then
-        # agents started without the sim (on another machine) exit 0 when the sim announces the end
+    if [[ -n "${IS_AGENT[$dead]:-}" && $code -eq 0 ]]; then
+        # an agent exits 0 when the sim announces the end of the mission (SystemState.finished):
+        # the sim ends the run; agents started without it (on another machine) end it themselves
         alive=()
         for pid in "${PIDS[@]}"; do [[ "$pid" != "$dead" ]] && alive+=("$pid"); done
         PIDS=("${alive[@]}")
         still=0
         for pid in "${PIDS[@]}"; do [[ -n "${IS_AGENT[$pid]:-}" ]] && still=$((still + 1)); done
-        if (( still == 0 )); then
+        if (( still == 0 )) && ! $want_sim; then
             echo "launch.sh: mission complete (the sim announced the end; every agent finished)"
             break
         fi
-        continue
+        [[ ${#PIDS[@]} -gt 0 ]] && continue
+        break
     fi
     if $KEEP_GOING && [[ -n "${IS_AGENT[$dead]:-}" ]]; then
         echo "launch.sh: node '$name' died (exit $code); --keep-going: the rest of the team flies on, the sim holds its last command (stale)" >&2

@@ -107,7 +107,7 @@ class AgentCore:
         self.gamma += self.gamma_dot * float(duration)
 
     def step(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any,
-             neighbors: Mapping[int, NeighborGamma]) -> StepResult:
+             neighbors: Mapping[int, NeighborGamma], horizon: float = MAX_EXTRAPOLATION) -> StepResult:
         """Compute the command for the state at time t and advance gamma by dt.
 
         Raises ValueError (leaving the state unchanged) if the inputs or the result are not finite.
@@ -122,7 +122,7 @@ class AgentCore:
             raise ValueError(f'dt must be finite and > 0 s, got {dt!r}')
         ng, ngd = [], []
         for nb in neighbors.values():
-            g_j, gd_j = predict_neighbor(nb, t)
+            g_j, gd_j = predict_neighbor(nb, t, horizon)
             ng.append(g_j)
             ngd.append(gd_j)
         gamma, gamma_dot = self.gamma, self.gamma_dot

@@ -28,6 +28,7 @@ from cpf_core.ros.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QO
 from cpf_core.ros.spin import run_node
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
+from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError, CommSettings, apply_overrides
 from cpf_core.geometry import yaw_from_quaternion
 from cpf_core.graph import GraphError
 from cpf_core.ros.convert import graph_from_msg
@@ -38,6 +39,7 @@ from .agent_mission import DDP_WINDOW, AgentMissionError, build_agent_mission, r
 
 
 LOG_THROTTLE = 5.0          # [s wall]
+
 LINGER = 0.5                # [s wall] after the last answer, so that it is delivered
 STATUS_PERIOD = 0.1         # [s sim] default period of /uav<i>/status
 
@@ -75,6 +77,11 @@ class AgentNode(Node):
             description='[s sim] period of /uav<i>/status (it is also published on every step with a '
                         'stale neighbour); 0 = every answered step.',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0, step=0.0)]))
+        for key, unit, hi, what in COMM_PARAMETERS:
+            self.declare_parameter(f'comm_{key}', -1.0, ParameterDescriptor(
+                description=f'{what} [{unit}]; -1: as in the mission (the scenario\'s comm: section)',
+                dynamic_typing=True,
+                floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=hi, step=0.0)]))
         self.declare_parameter('scenario', '', ParameterDescriptor(
             description='Accepted for uniformity with the other nodes and ignored: the agent takes '
                         'everything from the /cpf/mission broadcast.', read_only=True))
@@ -87,6 +94,8 @@ class AgentNode(Node):
         self.status_period = float(self.get_parameter('status_period').value)
         self.last_status_ns = None
         self._waiting_status_wall = -math.inf
+        self._comm_overrides = {key: float(self.get_parameter(f'comm_{key}').value)
+                                for key, *_ in COMM_PARAMETERS}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         i = self.uav_id
@@ -151,6 +160,12 @@ class AgentNode(Node):
                     return SetParametersResult(successful=False, reason=f'{p.name} must be a number [s]')
                 if not (math.isfinite(v) and v > 0.0):
                     return SetParametersResult(successful=False, reason=f'{p.name} must be finite and > 0 s')
+        comm = {p.name[5:]: p.value for p in params if p.name.startswith('comm_')}
+        if comm:
+            try:
+                apply_overrides(CommSettings(), comm)
+            except CommError as e:
+                return SetParametersResult(successful=False, reason=str(e))
         for p in params:
             if p.name == 'status_period':
                 self.status_period = float(p.value)
@@ -159,7 +174,26 @@ class AgentNode(Node):
                 self._make_timer(p.name)
         if self.armed is not None:
             self._arm_timeout(self.armed)            # restart the wait with the new timeout
+        if comm:
+            self._comm_overrides.update(comm)
+            self._apply_comm()
         return SetParametersResult(successful=True, reason='accepted')
+
+    def _apply_comm(self) -> None:
+        """The communication settings in force: the mission's, with this agent's comm_* overrides."""
+        base = self.model.spec.comm if self.model is not None and self.model.spec is not None else CommSettings()
+        try:
+            comm = apply_overrides(base, self._comm_overrides)
+        except CommError as e:                     # cannot happen: checked when set
+            self.get_logger().error(f'communication settings not applied: {e}')
+            return
+        if comm != self.proto.comm:
+            self.proto.set_comm(comm)
+            self.get_logger().info(
+                f'gamma broadcast: threshold {comm.threshold:g} m, heartbeat {comm.heartbeat:g} s; links in: '
+                + ', '.join(f'{j}->{self.uav_id} delay {comm.link(j, self.uav_id).delay:g} s loss '
+                            f'{comm.link(j, self.uav_id).loss:g}' for j in self.proto.neighbors)
+                + f', seed {comm.seed}')
 
     # ------------------------------------------------------------------ mission and graph
     def _on_mission(self, msg: Mission) -> None:
@@ -179,6 +213,7 @@ class AgentNode(Node):
         if model.same_content(self.model):
             return                                   # e.g. a restarted mission node republished it
         self.model = model
+        self._apply_comm()
         if self.core is None or self.proto.last_answered < 0:
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity,
                                   model.gamma0)
@@ -262,7 +297,7 @@ class AgentNode(Node):
         decision = self.proto.timeout()
         if decision.action == ANSWER:
             self.get_logger().warning(
-                f'step {pending.step}: no gamma tagged {pending.step} from {list(decision.stale)} within '
+                f'step {pending.step}: no gamma that exists for it from {list(decision.stale)} within '
                 f'{self.timeouts[name]:.3f} s ({name}); using the newest held (stale), and not waiting '
                 f'for them again until they are heard', throttle_duration_sec=LOG_THROTTLE)
         self._act(decision)
@@ -312,7 +347,7 @@ class AgentNode(Node):
         me = msg.index_of(self.uav_id)                # checked in _on_state_raw
         try:
             res = self.core.step(msg.stamp, msg.dt, msg.p[me], msg.v[me], yaw_from_quaternion(msg.q[me]),
-                                 msg.cable_force[me], self.proto.neighbor_gammas(msg))
+                                 msg.cable_force[me], self.proto.neighbor_gammas(msg), self.proto.horizon)
         except ValueError as e:
             self.rejected_states += 1
             self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)
@@ -325,9 +360,13 @@ class AgentNode(Node):
         else:
             fx, fy, fz = (float(x) for x in res.output.force)
             yaw_rate = float(res.output.yaw_rate)
+        next_ns = msg.stamp_ns + int(round(msg.dt * 1e9))
+        send = msg.finished or bool(self.proto.broadcast_due(next_ns * 1e-9, self.core.gamma))
+        tag = self.proto.own_step if send else self.proto.gamma_step
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
-            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, yaw_rate, self.proto.own_step)))
-        self._publish_gamma(stamp_ns=msg.stamp_ns + int(round(msg.dt * 1e9)))
+            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, yaw_rate, tag)))
+        if send:                                  # after the command: the sim waits for it
+            self._publish_gamma(stamp_ns=next_ns)
         if msg.finished or stale or status_due(self.last_status_ns, msg.stamp_ns, self.status_period):
             self.last_status_ns = msg.stamp_ns
             self._publish_status(msg, res, stale)
@@ -341,9 +380,9 @@ class AgentNode(Node):
             return
         if stamp_ns is None:
             stamp_ns = self.last_state.stamp_ns if self.last_state is not None else 0
-        self.pub_gamma.publish(cdr.PATH_PARAMETER_CODEC.encode(
-            (*_split_ns(stamp_ns), self.uav_id, self.proto.own_step, float(self.core.gamma),
-             float(self.core.gamma_dot))))
+        g, gd, tag = float(self.core.gamma), float(self.core.gamma_dot), self.proto.own_step
+        self.pub_gamma.publish(cdr.PATH_PARAMETER_CODEC.encode((*_split_ns(stamp_ns), self.uav_id, tag, g, gd)))
+        self.proto.broadcast(stamp_ns * 1e-9, g, gd, tag)
 
     def _status(self, msg: cdr.StateArrays, state: int, stale) -> AgentStatus:
         """The fields every /uav<i>/status carries: header, ids, state, neighbours (with the age
@@ -364,6 +403,9 @@ class AgentNode(Node):
         s.rejected_missions = _u32(self.rejected_missions)
         s.rejected_graphs = _u32(self.rejected_graphs)
         s.rejected_states = _u32(self.rejected_states)
+        s.gammas_sent = _u32(self.proto.gammas_sent)
+        s.gammas_received = _u32(self.proto.gammas_received)
+        s.gammas_dropped = _u32(self.proto.gammas_dropped)
         return s
 
     def _publish_waiting_status(self, msg: cdr.StateArrays) -> None:

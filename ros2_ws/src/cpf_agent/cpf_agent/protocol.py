@@ -33,14 +33,18 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
+from cpf_core.comm import BroadcastTrigger, CommSettings, lost
 from cpf_core.graph import CommGraph, GraphError
 
-from .agent_core import NeighborBuffer, NeighborGamma, predict_neighbor
+from .agent_core import MAX_EXTRAPOLATION, NeighborBuffer, NeighborGamma, predict_neighbor
 
 GAMMA_LIMIT = 1e6          # [m] |gamma| beyond this is no path parameter of any mission
 GAMMA_DOT_LIMIT = 1e3      # [m/s]
 FUTURE_MARGIN_LOCKSTEP = 2  # [steps] a neighbour's gamma k+1 may arrive before state k
 FUTURE_MARGIN_REALTIME = 10
+TAG_HISTORY = 64           # broadcast tags remembered per neighbour
 JOIN_WAIT = 2.0            # [s sim] realtime: how long a (re)started agent waits for a neighbour's gamma
 
 IGNORE = 'ignore'
@@ -80,6 +84,71 @@ class AgentProtocol:
     waiting_for_gamma: bool = False  # the pending state waits for neighbours' gamma (timer armed)
     realtime: bool = False           # mode of the newest state begun
     join_wait_since: float | None = None  # realtime: sim time [s] a late joiner began to wait
+    comm: CommSettings = field(default_factory=CommSettings)   # the settings in force
+    trigger: BroadcastTrigger = field(default_factory=BroadcastTrigger)
+    dt: float = 0.01                 # [s sim] of the newest state
+    tags: dict = field(default_factory=dict)   # j -> sorted tags j has broadcast (from the states)
+    gammas_sent: int = 0
+    gammas_received: int = 0         # valid gammas the link model let through
+    gammas_dropped: int = 0          # valid gammas the link model dropped
+
+    # ------------------------------------------------------------------ communication
+    def set_comm(self, comm: CommSettings) -> None:
+        """The communication settings in force (from the mission, or the agent's parameters)."""
+        self.comm = comm
+        self.trigger.threshold, self.trigger.heartbeat = comm.threshold, comm.heartbeat
+
+    @property
+    def horizon(self) -> float:
+        """[s] how far a neighbour's gamma is carried with its rate: it must cover the heartbeat
+        and the link delay, so that a neighbour that broadcasts rarely is still predicted."""
+        return max(MAX_EXTRAPOLATION, self.comm.heartbeat + self.comm.max_delay + 2 * self.dt)
+
+    def broadcast_due(self, t: float, gamma: float) -> str:
+        """Why to broadcast the own gamma holding at sim time t ('': not now)."""
+        return self.trigger.reason(t, gamma)
+
+    def broadcast(self, t: float, gamma: float, gamma_dot: float, tag: int) -> None:
+        """The node broadcast its gamma tagged ``tag``."""
+        self.trigger.sent(t, gamma, gamma_dot, tag)
+        self.gammas_sent += 1
+
+    @property
+    def gamma_step(self) -> int:
+        """ForceCommand.gamma_step: the tag of the newest gamma broadcast (0 before any)."""
+        return max(self.trigger.tag, 0)
+
+    def _note_tags(self, state) -> None:
+        """Record which tags each neighbour has broadcast, from the state's gamma_step (a state
+        without it: every neighbour broadcasts on every step)."""
+        steps = getattr(state, 'gamma_step', None)
+        ids = getattr(state, 'ids', None)
+        for j in self.neighbors:
+            if steps is None or ids is None:
+                tag = int(state.step)
+            else:
+                hit = np.nonzero(ids == j)[0]
+                if not len(hit):
+                    continue
+                tag = int(steps[hit[0]])
+            known = self.tags.setdefault(j, [])
+            if not known or tag > known[-1]:
+                known.append(tag)
+                del known[:-TAG_HISTORY]
+
+    def required_tag(self, j: int, step: int) -> int | None:
+        """The tag of neighbour j's gamma that exists for ``step`` on the link j -> this agent:
+        the newest one j has broadcast whose delay has elapsed by then and that the link model
+        does not lose; None if there is none (yet)."""
+        link = self.comm.link(j, self.uav_id)
+        t = step * self.dt
+        for tag in reversed(self.tags.get(j, ())):
+            if tag * self.dt + link.delay > t + 1e-9:
+                continue
+            if lost(self.comm.seed, j, self.uav_id, tag, link.loss):
+                continue
+            return tag
+        return None
 
     # ------------------------------------------------------------------ configuration
     def set_ready(self, ready: bool) -> Decision:
@@ -92,15 +161,19 @@ class AgentProtocol:
         return Decision(IGNORE)
 
     def set_neighbors(self, nbrs) -> tuple[list, list]:
-        """The graph's neighbours of this agent; returns (removed, added) for the subscriptions."""
+        """The graph's neighbours of this agent; returns (removed, added) for the subscriptions.
+        A change of neighbours makes the agent broadcast its gamma at the next step."""
         nbrs = sorted(int(j) for j in nbrs)
         removed = [j for j in self.neighbors if j not in nbrs]
         added = [j for j in nbrs if j not in self.neighbors]
         for j in removed:
             self.buffers.pop(j, None)
             self.silent.discard(j)
+            self.tags.pop(j, None)
         for j in added:
             self.buffers[j] = NeighborBuffer()
+        if removed or added:
+            self.trigger.force = True
         self.neighbors = nbrs
         return removed, added
 
@@ -108,6 +181,8 @@ class AgentProtocol:
     def offer_state(self, state) -> Decision:
         k = int(state.step)
         self.newest_state = max(self.newest_state, k)
+        self.dt = float(getattr(state, 'dt', self.dt))
+        self._note_tags(state)
         republish = k == 0 and self.own_step == 0 and self.pending is not None
         if k <= self.last_answered:
             return Decision(IGNORE, republish=republish)
@@ -130,6 +205,10 @@ class AgentProtocol:
         if reason:
             self.ignored_gammas += 1
             return reason, Decision(IGNORE)
+        if lost(self.comm.seed, j, self.uav_id, int(step), self.comm.link(j, self.uav_id).loss):
+            self.gammas_dropped += 1             # the link model lost it: as if it never came
+            return '', Decision(IGNORE)
+        self.gammas_received += 1
         self.buffers[j].add(NeighborGamma(float(gamma), float(gamma_dot), float(t), int(step)))
         self.silent.discard(j)
         if self.pending is not None and self.ready and self.waiting_for_gamma \
@@ -168,29 +247,43 @@ class AgentProtocol:
                 return f'step {step} cannot exist yet (newest state: step {self.newest_state})'
         return ''
 
+    def _awaited(self, j: int, step: int) -> bool:
+        """Whether neighbour j's gamma that exists for ``step`` (required_tag) is yet to come:
+        not held, and newer than every one held (an older one may have left the history)."""
+        tag = self.required_tag(j, step)
+        held = self.buffers[j].by_step
+        return tag is not None and tag not in held and (not held or tag > max(held))
+
     def missing(self, step: int) -> list:
-        """Neighbours (not silent) whose gamma tagged ``step`` has not arrived."""
-        return [j for j in self.neighbors if j not in self.silent and step not in self.buffers[j].by_step]
+        """Neighbours (not silent) whose gamma that exists for ``step`` has not arrived yet."""
+        return [j for j in self.neighbors if j not in self.silent and self._awaited(j, step)]
 
     def lacking(self, step: int) -> tuple:
-        """Neighbours, silent ones included, whose gamma tagged ``step`` is not held: their newest
-        gamma stands in for it, and they are flagged stale for the step."""
-        return tuple(j for j in self.neighbors if step not in self.buffers[j].by_step)
+        """Neighbours, silent ones included, of which no gamma that exists for ``step`` is held:
+        the newest one held stands in for it, and they are flagged stale for the step."""
+        return tuple(j for j in self.neighbors if self._awaited(j, step))
 
     def neighbor_gammas(self, state) -> dict:
-        """The neighbours' gamma used to answer ``state``: in lockstep the one tagged its step
-        (the value at that step by definition, re-timed to it), else the newest one held at or
-        before it; in realtime the newest."""
+        """The neighbours' gamma used to answer ``state``. Lockstep: the one that exists for the
+        step (required_tag; the gamma of the step itself is re-timed to it), else the newest
+        held before it; realtime: the newest held whose link delay has elapsed. A gamma of an
+        earlier step is carried to the state's time by AgentCore (predict_neighbor)."""
         k, t = int(state.step), float(state.stamp)
         out = {}
         for j in self.neighbors:
             buf = self.buffers[j]
             if state.realtime:
-                nb = buf.newest
-            elif k in buf.by_step:
-                nb = replace(buf.by_step[k], t=t)
+                delay = self.comm.link(j, self.uav_id).delay
+                usable = [s for s, nb in buf.by_step.items() if nb.t + delay <= t + 1e-9]
+                nb = buf.by_step[max(usable)] if usable else None
             else:
-                nb = buf.best_for(k)
+                tag = self.required_tag(j, k)
+                if tag is not None and tag in buf.by_step:
+                    nb = buf.by_step[tag]
+                    if tag == k:
+                        nb = replace(nb, t=t)
+                else:
+                    nb = buf.best_for(k if tag is None else tag)
             if nb is not None:
                 out[j] = nb
         return out
@@ -244,7 +337,15 @@ class AgentProtocol:
     def _answer(self, state, stale) -> Decision:
         self.pending = None
         self.waiting_for_gamma = False
-        return Decision(ANSWER, state=state, stale=tuple(stale))
+        return Decision(ANSWER, state=state, stale=tuple(sorted(set(stale) | self._held_by_sim(state))))
+
+    def _held_by_sim(self, state) -> set:
+        """Neighbours whose command the sim holds (UavState.command_stale: a dead or silent
+        agent): its gamma is no longer being broadcast, so it is stale too."""
+        flags, ids = getattr(state, 'stale', None), getattr(state, 'ids', None)
+        if flags is None or ids is None:
+            return set()
+        return {int(ids[r]) for r in np.nonzero(flags)[0] if int(ids[r]) in self.neighbors}
 
 
 def graph_neighbors(uav_id: int, graph: CommGraph, mission_ids=None) -> list:

@@ -72,6 +72,7 @@ class ScriptedSim:
         self.ex.add_node(self.node)
         self.scn = load_scenario()
         self.mission = mission_to_msg(self.scn, revision=1)
+        self.mission.comm_threshold = 0.0       # these tests drive the protocol with a gamma on every step
         self.fpaths = formation_paths(mission_from_msg(self.mission))
         self.pub_state = self.node.create_publisher(SystemState, '/cpf/state', RELIABLE10)
         self.pub_mission = self.node.create_publisher(type(self.mission), '/cpf/mission', LATCHED)
@@ -131,6 +132,10 @@ class ScriptedSim:
             u.cable_force.z = 3.776
             u.tension = 3.776
             u.taut = True
+            # as the sim does: the gamma tag of the UAV's newest command, and its command held
+            # (stale) when it did not answer the previous step
+            u.gamma_step = max((c.gamma_step for c in self.cmds[i]), default=0)
+            u.command_stale = k > 0 and self.answered(i, k - 1) == 0 and bool(self.cmds[i])
             m.uavs.append(u)
         return m
 
@@ -330,7 +335,7 @@ def test_dead_neighbour_is_flagged_stale_and_the_agents_go_on(rig):
     k = sim.step(expect=[1, 2])                   # agent 3 had published gamma for this step
     assert not any(sim.status[1][k].neighbor_stale)
     for _ in range(3):
-        k = sim.step(expect=[1, 2])               # each waits gamma_timeout, then goes on
+        k = sim.step(expect=[1, 2])               # 3 is not waited for: its newest gamma is held
         for i in (1, 2):
             s = sim.status[i][k]
             assert dict(zip(s.neighbors, s.neighbor_stale))[3] is True
@@ -339,9 +344,11 @@ def test_dead_neighbour_is_flagged_stale_and_the_agents_go_on(rig):
     ages = dict(zip(sim.status[1][k].neighbors, sim.status[1][k].neighbor_gamma_age))
     assert ages[3] == pytest.approx(3 * DT, abs=1e-6)
     assert ages[2] == pytest.approx(0.0, abs=1e-6)
-    # realtime mode: no waiting, newest gamma used, nothing flagged stale (it was heard from)
+    # realtime mode: no waiting, the newest gamma used; agent 3 is flagged stale because the sim
+    # holds its command (UavState.command_stale), agent 2 is not
     k = sim.step(expect=[1, 2], mode=SystemState.MODE_REALTIME)
-    assert not any(sim.status[1][k].neighbor_stale)
+    s = sim.status[2][k]
+    assert dict(zip(s.neighbors, s.neighbor_stale)) == {1: False, 3: True}
 
 
 @pytest.mark.parametrize('period, every', [(0.1, 10), (0.05, 5), (0.0, 1), (0.01, 1), (0.033, 4)])

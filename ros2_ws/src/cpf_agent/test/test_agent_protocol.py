@@ -86,10 +86,22 @@ def test_a_newer_state_supersedes_the_pending_one():
     p = ready_agent()
     answer(p, 4)
     assert p.offer_state(state(5)).action == WAIT
+    d = p.offer_state(state(6))                  # the sim went on without this agent's answer
+    assert d.action == WAIT and d.superseded == 5
     gamma(p, 2, 6)
-    gamma(p, 3, 6)
-    d = p.offer_state(state(6))
-    assert d.action == ANSWER and d.superseded == 5 and d.state.step == 6
+    reason, d = gamma(p, 3, 6)
+    assert d.action == ANSWER and d.state.step == 6
+
+
+def test_a_gamma_newer_than_the_one_awaited_ends_the_wait():
+    """From one sender the gammas arrive in order, so a newer one held means the awaited one will
+    not come (lost, or gone from the history): the step does not wait for it."""
+    p = ready_agent(nbrs=[2])
+    answer(p, 4)
+    assert p.offer_state(state(5)).action == WAIT
+    reason, d = gamma(p, 2, 6, g=6.0)
+    assert d.action == ANSWER and d.state.step == 5
+    assert p.neighbor_gammas(state(5))[2].gamma == 6.0
 
 
 def test_repeats_and_old_states_are_ignored():
@@ -237,3 +249,84 @@ def test_realtime_late_joiner_waits_for_a_neighbour_gamma_at_most_join_wait():
     assert d.action == ANSWER and q.rejoin_gamma(d.state) is None
     # at the start of a run (step 0) nobody waits
     assert ready_agent().offer_state(state(0, realtime=True)).action == ANSWER
+
+
+def tagged_state(k, tags, realtime=False):
+    """A state whose gamma_step says which gamma each UAV (ids 1..3) has broadcast last."""
+    import numpy as np
+    s = state(k, realtime)
+    s.ids = np.array([1, 2, 3])
+    s.gamma_step = np.array([tags.get(i, 0) for i in (1, 2, 3)], dtype=np.uint64)
+    s.stale = np.zeros(3, dtype=bool)
+    return s
+
+
+def test_event_triggered_neighbours_are_waited_for_only_when_they_broadcast():
+    p = ready_agent(nbrs=[2, 3])
+    gamma(p, 2, 0)
+    gamma(p, 3, 0)
+    assert p.offer_state(tagged_state(0, {2: 0, 3: 0})).action == ANSWER
+    answer(p, 0)
+    # steps 1..9: nobody broadcast (the trigger held): no waiting, the gammas of step 0 are used
+    for k in range(1, 10):
+        d = p.offer_state(tagged_state(k, {2: 0, 3: 0}))
+        assert d.action == ANSWER and d.stale == ()
+        assert p.neighbor_gammas(d.state)[2].step == 0
+        answer(p, k)
+    # step 10: neighbour 3 broadcast the gamma of step 10: that one, and no other, is awaited
+    d = p.offer_state(tagged_state(10, {2: 0, 3: 10}))
+    assert d.action == WAIT and p.missing(10) == [3]
+    reason, d = gamma(p, 3, 10, g=5.0)
+    assert d.action == ANSWER and p.neighbor_gammas(d.state)[3].gamma == 5.0
+
+
+def test_a_delayed_link_makes_the_gamma_usable_only_after_its_delay():
+    from cpf_core.comm import make_settings
+    p = ready_agent(nbrs=[2])
+    p.set_comm(make_settings(threshold=1e-3, delay=0.05))
+    for tag in (0, 10, 20):
+        gamma(p, 2, tag, g=float(tag))
+    p.offer_state(tagged_state(20, {2: 20}))
+    p.tags[2] = [0, 10, 20]
+    assert p.required_tag(2, 14) == 0            # 0.10 + 0.05 > 0.14
+    assert p.required_tag(2, 15) == 10
+    assert p.required_tag(2, 24) == 10 and p.required_tag(2, 25) == 20
+    nb = p.neighbor_gammas(state(24))[2]
+    assert nb.step == 10                          # carried to t by AgentCore's prediction
+    assert p.horizon >= 0.5 + 0.05
+
+
+def test_a_lost_gamma_is_counted_and_not_waited_for():
+    from cpf_core.comm import lost, make_settings
+    p = ready_agent(nbrs=[2])
+    p.set_comm(make_settings(threshold=0.0, loss=0.5, seed=4))
+    lost_tags = {k for k in range(200) if lost(4, 2, 1, k, 0.5)}
+    assert 60 < len(lost_tags) < 140
+    for k in range(200):
+        gamma(p, 2, k)
+        d = p.offer_state(tagged_state(k, {2: k}))
+        assert d.action == ANSWER                # a lost tag is never awaited
+        expect = max((t for t in range(k + 1) if t not in lost_tags), default=None)
+        got = p.neighbor_gammas(d.state).get(2)
+        assert (got.step if got else None) == expect
+        answer(p, k)
+    assert (p.gammas_dropped, p.gammas_received) == (len(lost_tags), 200 - len(lost_tags))
+
+
+def test_the_sims_held_command_flags_a_neighbour_stale():
+    p = ready_agent(nbrs=[2, 3])
+    gamma(p, 2, 0)
+    gamma(p, 3, 0)
+    s = tagged_state(0, {2: 0, 3: 0})
+    s.stale[2] = True                              # UAV 3's command held by the sim
+    assert p.offer_state(s).stale == (3,)
+
+
+def test_a_graph_change_forces_a_broadcast():
+    p = ready_agent(nbrs=[2])
+    p.broadcast(0.0, 0.0, 1.0, 0)
+    p.set_comm(p.comm.replace(threshold=1.0))
+    assert p.broadcast_due(0.01, 0.01) == ''
+    p.set_neighbors([2, 3])
+    assert p.broadcast_due(0.01, 0.01) == 'forced'
+    assert p.gamma_step == 0 and p.gammas_sent == 1

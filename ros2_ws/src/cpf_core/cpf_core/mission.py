@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .comm import CommError, CommSettings, make_settings
+
 __all__ = ['MissionSpec', 'MissionSpecError']
 
 
@@ -46,6 +48,7 @@ class MissionSpec:
     tilt: bool
     gravity: float
     gains: dict                   # kp, kd, k_psi, k_eta, k1, k2
+    comm: CommSettings = CommSettings()   # how gamma crosses the network (cpf_core.comm)
     revision: int = field(default=0, compare=False)
 
     @property
@@ -66,7 +69,7 @@ class MissionSpec:
                           mu=scn.mu, l=scn.l, wire_lengths=scn.wire_lengths,
                           masses=[u.mass for u in scn.uavs], drags=[u.drag for u in scn.uavs],
                           gamma0=scn.gamma0, tilt=bool(scn.tilt), gravity=float(scn.gravity),
-                          gains=dict(scn.gains), revision=revision)
+                          gains=dict(scn.gains), comm=scn.comm, revision=revision)
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
@@ -113,11 +116,18 @@ class MissionSpec:
         gamma_end = float(kw.get('gamma_end', prof.gamma_end))
         if not math.isfinite(gamma_end):
             raise MissionSpecError(f'gamma_end must be finite, got {gamma_end!r}')
+        comm = kw.get('comm') or CommSettings()
+        try:
+            comm = make_settings(comm.threshold, comm.heartbeat, comm.delay, comm.loss, comm.seed, comm.links)
+        except CommError as e:
+            raise MissionSpecError(f'bad communication settings: {e}') from None
+        if any(a not in ids or b not in ids for a, b, _ in comm.links):
+            raise MissionSpecError(f'a comm link names a UAV that is not in the mission {list(ids)}')
         return cls(name=str(kw['name']), path=dict(kw['path']), profile=tuple(prof.phases),
                    gamma_end=gamma_end, ids=ids, mu=arrays['mu'], l=arrays['l'],
                    wire_lengths=arrays['wire_lengths'], masses=arrays['masses'],
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
-                   gravity=g, gains=gains, revision=int(kw.get('revision', 0)))
+                   gravity=g, gains=gains, comm=comm, revision=int(kw.get('revision', 0)))
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -133,6 +143,8 @@ class MissionSpec:
             return False
         if set(self.gains) != set(other.gains) or any(
                 abs(self.gains[k] - other.gains[k]) > 1e-12 for k in self.gains):
+            return False
+        if self.comm != other.comm:
             return False
         for k in set(self.path) | set(other.path):
             a, b = self.path.get(k), other.path.get(k)

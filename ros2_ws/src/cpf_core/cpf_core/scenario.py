@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
 from .graph import GraphError, graph_from_spec
 
@@ -76,6 +77,7 @@ class Scenario:
     baumgarte_zeta: float
     lockstep_timeout: float
     startup_timeout: float
+    comm: CommSettings = CommSettings()   # the ``comm:`` section (cpf_core.comm)
     disturbance: Any = None           # cpf_core.disturbance.Disturbance (the ``disturbance:`` section)
     uav_velocities: np.ndarray | None = None  # (N, 3) [m/s, ned] or None (at rest)
     load_velocity: np.ndarray | None = None   # (3,) [m/s, ned] or None (at rest)
@@ -153,6 +155,13 @@ def _mapping(d: dict, key: str, prefix: str, allowed: set) -> dict:
     return v
 
 
+def _comm(section, n: int) -> CommSettings:
+    try:
+        return comm_from_dict(section, ids=tuple(range(1, n + 1)))
+    except CommError as e:
+        raise ScenarioError(str(e)) from None
+
+
 def _disturbance(section, n: int):
     try:
         return disturbance_from_dict(section, n)
@@ -221,7 +230,7 @@ def _per_uav_angle(d: dict, base: str, prefix: str, n: int, rescale: bool):
 
 # ---------------------------------------------------------------------------- schema
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
-        'graph', 'initial', 'sim', 'disturbance'}
+        'graph', 'initial', 'sim', 'comm', 'disturbance'}
 _UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'attitude'}
 _ATT = {'natural_frequency', 'damping_ratio'}
 _LOAD = {'mass'}
@@ -566,7 +575,7 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
                    uav_positions=None if uav_pos is None else ro(uav_pos),
                    load_position=None if load_pos is None else ro(load_pos),
                    rate=rate, gravity=gravity, baumgarte_omega=b_om, baumgarte_zeta=b_ze,
-                   lockstep_timeout=lto, startup_timeout=sto,
+                   lockstep_timeout=lto, startup_timeout=sto, comm=_comm(d.get('comm'), n),
                    disturbance=_disturbance(d.get('disturbance'), n),
                    uav_velocities=None if uav_vel is None else ro(uav_vel),
                    load_velocity=None if load_vel is None else ro(load_vel), source=source)

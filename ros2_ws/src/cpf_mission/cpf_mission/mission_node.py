@@ -15,22 +15,25 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 
 from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import Mission
 from cpf_msgs.srv import SetCommGraph
 
+from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError, apply_overrides
 from cpf_core.graph import CommGraph, GraphError, graph_from_spec
+from cpf_core.mission import MissionSpec
 from cpf_core.ros.convert import graph_to_msg, mission_to_msg
 from cpf_core.ros.qos import LATCHED_QOS
 from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 from cpf_core.ros.spin import run_node
 
 
-_READ_ONLY = ('scenario', 'uav_count', 'graph')
+_READ_ONLY = ('scenario', 'uav_count', 'graph') + tuple(f'comm_{key}' for key, *_ in COMM_PARAMETERS)
 
 
 def resolve_graph_request(req, ids) -> CommGraph:
@@ -68,6 +71,11 @@ class MissionNode(Node):
             type=ParameterType.PARAMETER_STRING, read_only=True,
             description='initial graph: complete|line|ring|star or a YAML file {ids, edges}; '
                         'empty: as in the scenario. Swap it at runtime with /cpf/set_comm_graph'))
+        for key, unit, hi, what in COMM_PARAMETERS:
+            self.declare_parameter(f'comm_{key}', -1.0, ParameterDescriptor(
+                description=f'{what} [{unit}], broadcast in the mission to every agent; -1: as in the '
+                            f'scenario\'s comm: section', read_only=True, dynamic_typing=True,
+                floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=hi, step=0.0)]))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         path = self.get_parameter('scenario').get_parameter_value().string_value
         count = self.get_parameter('uav_count').get_parameter_value().integer_value
@@ -85,7 +93,10 @@ class MissionNode(Node):
         self._mission_pub = self.create_publisher(Mission, 'mission', LATCHED_QOS)
         self._graph_pub = self.create_publisher(CommGraphMsg, 'comm_graph', LATCHED_QOS)
         self._srv = self.create_service(SetCommGraph, 'set_comm_graph', self._on_set_graph)
-        self._mission_msg = mission_to_msg(scn, revision=self.mission_revision)
+        comm = apply_overrides(scn.comm, {key: float(self.get_parameter(f'comm_{key}').value)
+                                          for key, *_ in COMM_PARAMETERS})     # CommError: exit 2
+        self.mission = replace(MissionSpec.from_scenario(scn, self.mission_revision), comm=comm)
+        self._mission_msg = mission_to_msg(self.mission, revision=self.mission_revision)
         self._mission_msg.header.stamp = self.get_clock().now().to_msg()
         self._mission_pub.publish(self._mission_msg)
         self._graph_msg = self._make_graph_msg()
@@ -93,6 +104,8 @@ class MissionNode(Node):
         self.get_logger().info(
             f'mission {scn.name!r}: {scn.n} UAVs, {scn.path["kind"]} path, gamma_end '
             f'{scn.gamma_end:.3f} m, tilt {"on" if scn.tilt else "off"}; graph {self._describe(self.graph)}'
+            f'; gamma broadcast threshold {comm.threshold:g} m, heartbeat {comm.heartbeat:g} s, delay '
+            f'{comm.delay:g} s, loss {comm.loss:g}, seed {comm.seed}, {len(comm.links)} own links'
             f' (scenario {scn.source or "built-in"})')
 
     # ------------------------------------------------------------------ helpers
@@ -142,7 +155,7 @@ class MissionNode(Node):
 
 def main(args=None):
     # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor (docs/architecture.md, "Executors")
-    return run_node(MissionNode, 'mission', {(ScenarioError, GraphError): 'invalid scenario'}, args=args,
+    return run_node(MissionNode, 'mission', {(ScenarioError, GraphError, CommError): 'invalid scenario'}, args=args,
                     executor='single' if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single' else 'events')
 
 if __name__ == '__main__':

@@ -13,6 +13,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from cpf_core.scenario import RESCALED_GAMMA_SPREAD
 from cpf_msgs.msg import CommGraph, Mission
 from cpf_msgs.srv import SetCommGraph
 
@@ -174,7 +175,8 @@ def test_late_joiner_gets_mission_and_graph(ros, tmp_path):
         gg = g.wait(lambda x: len(x.ids) == 4)
         assert mm.name == 'paper_sec8' and mm.path_kind == Mission.PATH_CIRCLE and mm.revision == 1
         assert [s.uav_id for s in mm.formation] == [1, 2, 3, 4]
-        assert [round(s.gamma0, 9) for s in mm.formation] == [0.0, 0.05, 0.0, 0.05]
+        s = RESCALED_GAMMA_SPREAD
+        assert [round(sl.gamma0, 9) for sl in mm.formation] == [0.0, s, 0.0, s]
         assert gg.revision == 1 and gg.name == 'complete' and len(gg.edges_from) == 6
         assert gg.algebraic_connectivity == pytest.approx(4.0)
         m.close()

@@ -26,3 +26,6 @@ uint32 ignored_gammas                      # gammas ignored: undecodable, NaN/in
 uint32 rejected_missions                   # /cpf/mission messages rejected (the mission in force is kept) [count]
 uint32 rejected_graphs                     # /cpf/comm_graph messages rejected (the graph in force is kept) [count]
 uint32 rejected_states                     # /cpf/state messages it could not answer (undecodable, no row for it, bad dt, non-finite) [count]
+uint32 gammas_sent                         # gammas this agent has broadcast on /uav<i>/gamma [count]
+uint32 gammas_received                     # valid neighbour gammas the link model let through [count]
+uint32 gammas_dropped                      # valid neighbour gammas the link model dropped (loss) [count]

@@ -33,3 +33,14 @@ float64 k_psi                              # [1/s]
 float64 k_eta                              # [1/s]
 float64 k1                                 # K1 = k1 I coordination gain
 float64 k2                                 # K2 = k2 I coordination gain
+
+# How gamma crosses the network (cpf_core.comm): event-triggered broadcast and the link model
+float64 comm_threshold                     # [m] broadcast when |gamma - gamma_hat| > this; 0: on every step
+float64 comm_heartbeat                     # [s sim] broadcast at least this often
+float64 comm_delay                         # [s sim] delay of every link without its own
+float64 comm_loss                          # [0..1] loss probability of every link without its own
+uint32 comm_seed                           # seed of the deterministic loss draws
+uint32[] comm_link_from                    # link k: from this sender ...
+uint32[] comm_link_to                      # ... to this receiver (directed)
+float64[] comm_link_delay                  # [s sim]
+float64[] comm_link_loss                   # [0..1]

@@ -169,7 +169,8 @@ def _read(reader, read_commands):
         elif kind == 'status':
             stat.setdefault(uid, {})[int(msg.step)] = (
                 _stamp(msg.header), msg.path_error, msg.yaw_error, msg.eta, msg.v_tilde,
-                msg.stale_steps, msg.ignored_gammas, msg.state)
+                msg.stale_steps, msg.ignored_gammas, msg.state, msg.gamma,
+                getattr(msg, 'gammas_sent', 0), getattr(msg, 'gammas_received', 0), getattr(msg, 'gammas_dropped', 0))
         else:
             cmds.setdefault(uid, {}).setdefault(int(msg.step), (
                 _stamp(msg.header), msg.force.x, msg.force.y, msg.force.z, msg.yaw_rate))
@@ -208,7 +209,9 @@ def _read(reader, read_commands):
 
     data['gamma'] = {i: series(d, ['t', 'gamma', 'gamma_dot']) for i, d in sorted(gam.items())}
     data['status'] = {i: series(d, ['t', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
-                                    'ignored_gammas', 'state']) for i, d in sorted(stat.items())}
+                                    'ignored_gammas', 'state', 'gamma', 'gammas_sent', 'gammas_received',
+                                    'gammas_dropped'])
+                      for i, d in sorted(stat.items())}
     if read_commands:
         data['cmd'] = {i: series(d, ['t', 'fx', 'fy', 'fz', 'yaw_rate']) for i, d in sorted(cmds.items())}
 
@@ -244,13 +247,21 @@ def gamma_matrix(data):
     """(steps, t, G) with G (M, N) the agents' gammas at the steps every agent published.
     Falls back to interpolation in time onto the first agent's samples when the agents' steps
     hardly overlap (realtime mode)."""
-    g = data.get('gamma') or {}
-    if not g:
+    def common_steps(src):
+        ids = sorted(src)
+        c = src[ids[0]]['step']
+        for i in ids[1:]:
+            c = np.intersect1d(c, src[i]['step'])
+        return c
+    # the gammas as broadcast, or the agents' own gamma in their statuses (the same steps for
+    # every agent): whichever has more steps in common. With event-triggered broadcasting the
+    # gammas are sparse, and a broadcast gamma is not the agent's gamma in between.
+    sources = [s for s in (data.get('gamma') or {}, data.get('status') or {}) if s]
+    if not sources:
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 0))
+    g = max(sources, key=lambda s: len(common_steps(s)))
     ids = sorted(g)
-    common = g[ids[0]]['step']
-    for i in ids[1:]:
-        common = np.intersect1d(common, g[i]['step'])
+    common = common_steps(g)
     longest = max(len(g[i]['step']) for i in ids)
     if len(common) >= 0.5 * longest:
         cols = [g[i]['gamma'][np.searchsorted(g[i]['step'], common)] for i in ids]
@@ -383,6 +394,13 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     m['accel_samples'] = int((accel & (t >= t_settle)).sum())
     m['tension_mean_cruise'] = _mean(data['tension'][cruise].mean(axis=1)) if cruise.any() else float('nan')
     m['tension_max'] = _max(data['tension'])
+    if cruise.any():
+        t0c, t1c = float(t[cruise][0]), float(t[cruise][-1])
+        m['gamma_messages_per_s_cruise'] = {
+            int(i): (float(np.count_nonzero((g['t'] >= t0c) & (g['t'] <= t1c))) / (t1c - t0c)
+                     if t1c > t0c else float('nan')) for i, g in (data.get('gamma') or {}).items()}
+    else:
+        m['gamma_messages_per_s_cruise'] = {}
     lg = load_gamma(data)
     if data.get('mission') and data['mission']['phases']:
         v_ref = SpeedProfile(data['mission']['phases']).eval_array(lg)[0]
@@ -404,6 +422,13 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     st = data.get('status') or {}
     m['agent_stale_steps'] = {int(i): int(s['stale_steps'][-1]) for i, s in st.items() if len(s['step'])}
     m['agent_ignored_gammas'] = {int(i): int(s['ignored_gammas'][-1]) for i, s in st.items() if len(s['step'])}
+    m['agent_gammas_dropped'] = {int(i): int(s['gammas_dropped'][-1]) for i, s in st.items() if len(s['step'])}
+    m['agent_gammas_received'] = {int(i): int(s['gammas_received'][-1]) for i, s in st.items() if len(s['step'])}
+    # gamma messages per second per agent, over the run and in cruise (from the bag's /uav<i>/gamma)
+    span = float(t[-1] - t[0])
+    gam = data.get('gamma') or {}
+    m['gamma_messages_per_s'] = {int(i): (len(g['step']) / span if span > 0 else float('nan'))
+                                 for i, g in gam.items()}
 
     # graphs
     graphs = data.get('graphs') or []

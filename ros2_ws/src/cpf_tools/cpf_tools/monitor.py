@@ -45,6 +45,7 @@ class Monitor(Node):
         self.by_step = {}        # step -> {id: gamma}, until every UAV's gamma for it is in
         self.coord_now = math.nan
         self.path_err = {}
+        self.last_status = {}    # id -> newest AgentStatus (its gamma counters)
         for i in range(1, n + 1):
             self.create_subscription(AgentStatus, f'/uav{i}/status', self.on_status, be)
         self.gamma_end = math.nan
@@ -85,6 +86,7 @@ class Monitor(Node):
 
     def on_status(self, msg):
         self.path_err[msg.uav_id] = msg.path_error
+        self.last_status[msg.uav_id] = msg
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         if t >= SETTLE and math.isfinite(msg.path_error):
             self.worst_path = max(self.worst_path, msg.path_error)
@@ -145,6 +147,12 @@ class Monitor(Node):
             f'slack transitions        {s.counters[0]}',
             f'commands rejected/saturated/stale  {s.counters[1]} / {s.counters[2]} / {s.counters[3]}',
         ]
+        if self.last_status and self.t_sim > 0:
+            st = [self.last_status[i] for i in sorted(self.last_status)]
+            rates = ', '.join(f'{m.uav_id}: {m.gammas_sent / self.t_sim:.1f}' for m in st)
+            lines += [f'gamma messages per s     sent per agent {rates}',
+                      f'gamma received/dropped   {sum(m.gammas_received for m in st)} / '
+                      f'{sum(m.gammas_dropped for m in st)} (dropped by the link model)']
         return '\n'.join(lines) + '\n'
 
 

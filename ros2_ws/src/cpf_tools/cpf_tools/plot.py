@@ -304,6 +304,11 @@ def summary_markdown(m, bag):
             lines.append(f"| {label} | {val} | {op} {_fmt(b, spec if '%' in spec else 'g')} | {'yes' if ok else '**no**'} |")
         else:
             lines.append(f'| {label} | {val} | | |')
+    rates = m.get('gamma_messages_per_s') or {}
+    if rates:
+        cruise = m.get('gamma_messages_per_s_cruise') or {}
+        lines += ['', 'γ messages per second per agent (whole run; in cruise): ' + ', '.join(
+            f"UAV {i}: {rates[i]:.1f}; {cruise.get(i, float('nan')):.1f}" for i in sorted(rates)) + '.']
     if m.get('graphs'):
         lines += ['', 'Graphs in force: ' + ', '.join(
             f"{g['name']} (rev {g['revision']}, t = {g['t']:.2f} s)" for g in m['graphs']) + '.']

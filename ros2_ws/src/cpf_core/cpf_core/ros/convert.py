@@ -16,6 +16,7 @@ from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import FormationSlot, Mission, SpeedPhase
 from geometry_msgs.msg import Point, Vector3
 
+from ..comm import CommError, Link, make_settings
 from ..graph import CommGraph, GraphError
 from ..mission import MissionSpec, MissionSpecError
 
@@ -77,6 +78,13 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
     g = spec.gains
     m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
                                                 float(g['k_eta']), float(g['k1']), float(g['k2']))
+    c = spec.comm
+    m.comm_threshold, m.comm_heartbeat, m.comm_delay, m.comm_loss, m.comm_seed = (
+        float(c.threshold), float(c.heartbeat), float(c.delay), float(c.loss), int(c.seed))
+    m.comm_link_from = [int(a) for a, _, _ in c.links]
+    m.comm_link_to = [int(b) for _, b, _ in c.links]
+    m.comm_link_delay = [float(lk.delay) for _, _, lk in c.links]
+    m.comm_link_loss = [float(lk.loss) for _, _, lk in c.links]
     return m
 
 
@@ -98,6 +106,16 @@ def mission_from_msg(m: Mission) -> MissionSpec:
     else:
         path = {'kind': kind, 'waypoints': [_xyz(w) for w in m.path_waypoints]}
     slots = sorted(m.formation, key=lambda s: s.uav_id)
+    n_links = len(m.comm_link_from)
+    if not (len(m.comm_link_to) == len(m.comm_link_delay) == len(m.comm_link_loss) == n_links):
+        raise MissionSpecError('the comm_link_* arrays differ in length')
+    try:
+        comm = make_settings(float(m.comm_threshold), float(m.comm_heartbeat), float(m.comm_delay),
+                             float(m.comm_loss), int(m.comm_seed),
+                             [(int(a), int(b), Link(float(d), float(p))) for a, b, d, p in
+                              zip(m.comm_link_from, m.comm_link_to, m.comm_link_delay, m.comm_link_loss)])
+    except CommError as e:
+        raise MissionSpecError(f'bad communication settings: {e}') from None
     return MissionSpec.create(
         name=m.name, path=path,
         profile=tuple((p.gamma_start, p.gamma_end, p.v_start, p.v_end) for p in m.profile),
@@ -106,7 +124,7 @@ def mission_from_msg(m: Mission) -> MissionSpec:
         masses=[s.mass for s in slots], drags=[[s.drag.x, s.drag.y, s.drag.z] for s in slots],
         gamma0=[s.gamma0 for s in slots], tilt=bool(m.tilt_enabled), gravity=float(m.gravity),
         gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
-        revision=int(m.revision))
+        comm=comm, revision=int(m.revision))
 
 
 def graph_to_msg(g: CommGraph, revision: int = 0, stamp=None) -> CommGraphMsg:

@@ -48,6 +48,14 @@ gains:                      # paper Sec. VIII
 
 graph: complete             # complete | line | ring | star | {ids: [...], edges: [[i, j], ...]}
 
+comm:                       # how gamma crosses the network (cpf_core.comm; README "Communication")
+  threshold: 1.0e-3         # [m] an agent broadcasts gamma when it drifts this far from the estimate
+                            # its neighbours hold (gamma_b + gamma_dot_b (t - t_b)); 0: every step
+  heartbeat: 0.5            # [s] ... and at least this often
+  delay: 0.0                # [s] sim time from a broadcast to its use (per link: links: [...])
+  loss: 0.0                 # [0..1] probability that a broadcast is lost on a link (deterministic)
+  seed: 1                   # of the loss draws
+
 initial:
   gamma: [0.0, 0.5, 1.0]    # [m] initial path parameter per agent; spread so coordination has work
   # Without 'uav_positions', the system starts at rest in the formation's pose at gamma = 0.
