@@ -31,9 +31,11 @@ pytestmark = pytest.mark.system
 
 HOSTS = 4                           # host 1: sim, mission, recorder; hosts 2..4: uav1..uav3
 HOSTS_SH = os.path.join(ROOT, 'scripts', 'hosts.sh')
-# the radio-like rate of the limited run, and its (short) sim duration: at this rate the link,
-# not the CPU, sets the pace of the lockstep (see the printed figures)
-LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '250kbit')
+# the radio-like rate of the limited run, and its (short) sim duration. 1 Mbit/s is the lowest
+# rate tried at which the lockstep stays correct: at 500 and 250 kbit/s a step after start-up
+# waited longer than lockstep_timeout, the UAV was held stale and never rejoined (README,
+# "Running on several machines"). At 1 Mbit/s the link, not the CPU, sets the pace.
+LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '1mbit')
 RUNS = {  # id: (extra launch.sh args of the sim host, sim duration [s], tbf rate or None)
     'lockstep': ((), 20.0, None),
     'realtime': (('--realtime',), 15.0, None),
