@@ -17,7 +17,7 @@ from cpf_tools import bagmetrics
 from launchutil import Launch
 
 pytestmark = pytest.mark.system
-DURATION = '20'          # [s sim]: start-up, acceleration and cruise (from t = 12 s)
+DURATION = '30'          # [s sim]: start-up, acceleration (to t = 18 s) and 10 s of cruise
 
 
 def _run(tmp_path, name, args):

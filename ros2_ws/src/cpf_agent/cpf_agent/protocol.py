@@ -88,9 +88,12 @@ class AgentProtocol:
     trigger: BroadcastTrigger = field(default_factory=BroadcastTrigger)
     dt: float = 0.01                 # [s sim] of the newest state
     tags: dict = field(default_factory=dict)   # j -> sorted tags j has broadcast (from the states)
-    gammas_sent: int = 0
-    gammas_received: int = 0         # valid gammas the link model let through
-    gammas_dropped: int = 0          # valid gammas the link model dropped
+    gammas_sent: int = 0             # distinct gammas broadcast (a republished tag counts once)
+    gammas_received: int = 0         # neighbours' gammas the link model let through (_book)
+    gammas_dropped: int = 0          # neighbours' gammas the link model dropped (_book)
+    seen: dict = field(default_factory=dict)   # j -> newest tag received from j
+    unbooked: dict = field(default_factory=dict)   # j -> received tags not counted yet (_book)
+    booked_lost: dict = field(default_factory=dict)  # j -> newest tag of j checked for a loss
 
     # ------------------------------------------------------------------ communication
     def set_comm(self, comm: CommSettings) -> None:
@@ -110,8 +113,8 @@ class AgentProtocol:
 
     def broadcast(self, t: float, gamma: float, gamma_dot: float, tag: int) -> None:
         """The node broadcast its gamma tagged ``tag``."""
+        self.gammas_sent += int(tag) > self.trigger.tag
         self.trigger.sent(t, gamma, gamma_dot, tag)
-        self.gammas_sent += 1
 
     @property
     def gamma_step(self) -> int:
@@ -170,6 +173,9 @@ class AgentProtocol:
             self.buffers.pop(j, None)
             self.silent.discard(j)
             self.tags.pop(j, None)
+            self.unbooked.pop(j, None)
+            self.booked_lost.pop(j, None)
+            self.seen.pop(j, None)
         for j in added:
             self.buffers[j] = NeighborBuffer()
         if removed or added:
@@ -206,9 +212,10 @@ class AgentProtocol:
             self.ignored_gammas += 1
             return reason, Decision(IGNORE)
         if lost(self.comm.seed, j, self.uav_id, int(step), self.comm.link(j, self.uav_id).loss):
-            self.gammas_dropped += 1             # the link model lost it: as if it never came
-            return '', Decision(IGNORE)
-        self.gammas_received += 1
+            return '', Decision(IGNORE)          # the link model lost it: as if it never came
+        if int(step) > self.seen.get(j, -1):     # a republished or replayed gamma is not a new one
+            self.seen[j] = int(step)
+            self.unbooked.setdefault(j, []).append(int(step))
         self.buffers[j].add(NeighborGamma(float(gamma), float(gamma_dot), float(t), int(step)))
         self.silent.discard(j)
         if self.pending is not None and self.ready and self.waiting_for_gamma \
@@ -227,6 +234,27 @@ class AgentProtocol:
         self.own_step = int(step) + 1
         if stale:
             self.stale_steps += 1
+        self._book(int(step))
+
+    def _book(self, step: int) -> None:
+        """Count the neighbours' gammas that exist for ``step`` (their link delay elapsed):
+        received, or dropped by the link model. Counting by the step they belong to, not by
+        the moment DDS delivers them, keeps the counters of a lockstep run reproducible: every
+        one of them has arrived once the gamma the step waited for has (one writer delivers in
+        order), and the dropped ones are known from the senders' tags and the link model."""
+        t = step * self.dt
+        for j in self.neighbors:
+            link = self.comm.link(j, self.uav_id)
+            due = lambda tag: tag * self.dt + link.delay <= t + 1e-9  # noqa: E731
+            pending = self.unbooked.get(j, [])
+            n = sum(1 for tag in pending if due(tag))
+            self.gammas_received += n
+            del pending[:n]
+            last = self.booked_lost.get(j, -1)
+            for tag in self.tags.get(j, ()):
+                if tag > last and due(tag):
+                    self.gammas_dropped += lost(self.comm.seed, j, self.uav_id, tag, link.loss)
+                    self.booked_lost[j] = tag
 
     # ------------------------------------------------------------------ queries
     def check_gamma(self, j: int, uid: int, step: int, gamma: float, gamma_dot: float) -> str:

@@ -123,6 +123,10 @@ class SimNode(Node):
         self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(n)
         self.external = self.disturbance.forces(state.t)
         self.info = self.dyn.evaluate(state, self.gate.commands(), self.external)
+        # saturation flags of the command that produced the current state (none for step 0), so
+        # that a republished state is the same message whatever commands came in meanwhile
+        self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
+        self.counted = (0, 0)        # (rejected, saturated) commands when the current state was made
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
         self.dt_ns = int(round(P.dt * 1e9))
         self._apply_settings({p: gp(p).value for p in ('duration', 'lockstep_timeout', 'startup_timeout',
@@ -299,6 +303,8 @@ class SimNode(Node):
             self.get_logger().info(f'UAV {i} answers again (step {self.state.step})')
         try:
             self.state, self.info = self.dyn.step(self.state, gate.commands(), external=self.external)
+            self.saturated = self.info.saturated | gate.saturated_now
+            self.counted = (gate.rejected, gate.saturated)
             self.external = self.disturbance.forces(self.state.t)
         except ValueError as e:                     # cannot happen: the gate checked every command
             self.get_logger().error(f'step {self.state.step} failed: {e}; holding the previous commands')
@@ -352,9 +358,9 @@ class SimNode(Node):
             ids=self.ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,
             tension=info.tension, residual=info.residual, thrust=info.thrust,
             commanded_force=info.commanded_force, taut=info.taut, stale=self.proto.stale,
-            saturated=info.saturated | gate.saturated_now, load_p=s.pl, load_v=s.vl,
+            saturated=self.saturated, load_p=s.pl, load_v=s.vl,
             load_a=info.load_acceleration,
-            counters=(s.slack_transitions, gate.rejected, gate.saturated, self.proto.stale_commands),
+            counters=(s.slack_transitions, *self.counted, self.proto.stale_commands),
             max_residual=info.max_residual, gamma_step=gate.gamma_step, finished=self.finished,
             external_force=self.external[0], load_external_force=self.external[1])
 
@@ -369,7 +375,7 @@ class SimNode(Node):
         cmd = info.commanded_force.tolist()
         tension, taut, res, thrust = (info.tension.tolist(), info.taut.tolist(), info.residual.tolist(),
                                       info.thrust.tolist())
-        sat = (info.saturated | gate.saturated_now).tolist()
+        sat = self.saturated.tolist()
         stale = self.proto.stale.tolist()
         ext = self.external[0].tolist()
         uavs = []
@@ -391,8 +397,8 @@ class SimNode(Node):
             load=LoadState(position=Point(x=pl[0], y=pl[1], z=pl[2]), velocity=_v3(vl), acceleration=_v3(al),
                            external_force=_v3(self.external[1].tolist())),
             slack_transitions=min(s.slack_transitions, 2 ** 32 - 1),
-            rejected_commands=min(gate.rejected, 2 ** 32 - 1),
-            saturated_commands=min(gate.saturated, 2 ** 32 - 1),
+            rejected_commands=min(self.counted[0], 2 ** 32 - 1),
+            saturated_commands=min(self.counted[1], 2 ** 32 - 1),
             stale_commands=min(self.proto.stale_commands, 2 ** 32 - 1),
             max_constraint_residual=info.max_residual, finished=self.finished)
 
