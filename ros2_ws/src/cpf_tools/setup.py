@@ -27,6 +27,7 @@ setup(
             'single_process = cpf_tools.single_process:main',
             'echo = cpf_tools.echo:main',
             'topics = cpf_tools.topics:main',
+            'gust = cpf_tools.gust:main',
         ],
     },
 )

@@ -18,6 +18,8 @@ the split of alpha_dot is the world-frame one of ERRATA (37)-(38). With ' = d/dg
     h1  = -z1^T p_d' - z_psi psi_d'                                           (33)
     h3  = h1 - z2^T M h2                                                      (41)
     tau = -tau_L - z1 + D alpha - m g e3 + M alpha_hat_dot - Kd z2            (39)
+          with tau_L the designed cable force of the slot instead of the measured one when the
+          reference carries it (tension sharing, see TENSION_YIELD and docs/tension_sharing.md)
     gamma_ddot = -k_eta eta - h3 + v_L' gamma_dot + v_tilde                   (44) errata: -h3
     V3  = 1/2 |z1|^2 + 1/2 z_psi^2 + 1/2 z2^T M z2 + 1/2 eta^2                (42)
     V3_dot = -z1^T Kp z1 - k_psi z_psi^2 - z2^T (Kd + D) z2 - k_eta eta^2 + eta v_tilde   (45)

@@ -23,6 +23,9 @@ Model
   M v' = R (M v_b' + S(w) M v_b) = R (forces in the body frame): the same dynamics, and the
   world form needs no rotation per RHS evaluation.
 * Load (eq. 6): m_l p_l'' = m_l g e3 + tau_l, tau_l = -sum_i tau_L,i. No aerodynamic drag.
+* External forces (``step(..., external=(F_uav (N,3), F_load (3,)))``, the scenario's
+  ``disturbance:`` section, cpf_core.disturbance): added to the right-hand sides of the UAVs and
+  the load (and so to the wires' unconstrained accelerations), held over the step.
 * Wires (eqs. 8-15): g_i = ||L_i||^2 - d_i^2 = 0 with L_i = p_i - p_l. The constraint forces are
   the Udwadia-Kalaba forces ``tau = A^T (A M^-1 A^T)^-1 (b - A a_u)`` (ERRATA, the cheap exact
   form of (15); A has full row rank while every L_i != 0), with Baumgarte drift

@@ -44,8 +44,8 @@ def test_pendulum_period_is_two_pi_sqrt_l_over_g():
     period = float(np.mean(np.diff(tc)))
     expected = 2 * math.pi * math.sqrt(3.0 / G) * (1 + theta0 ** 2 / 16)     # finite-amplitude correction
     assert len(tc) >= 3
-    assert period == pytest.approx(expected, rel=2e-3)
-    assert np.max(np.abs(e - e[0])) < 1e-4 * G * 3.0                          # energy is kept
+    assert period == pytest.approx(expected, rel=1e-5)
+    assert np.max(np.abs(e - e[0])) < 1e-6 * G * 3.0                          # energy is kept
     assert st.slack_transitions == 0
 
 
