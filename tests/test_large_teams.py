@@ -7,39 +7,27 @@ window is trimmed by 1 s at both ends). The metrics come from the bag alone (cpf
 """
 import math
 import os
-import signal
-import subprocess
 
-import numpy as np
 import pytest
 
 from cpf_core.scenario import RESCALED_GAMMA_SPREAD
 from cpf_tools import bagmetrics
+from launchutil import Launch
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DURATION = 21.0       # [s] acceleration after 5 s and 1 s of cruise (after the trim)
 RUN_TIMEOUT = 900.0   # [s wall] a deadline, not a timing assertion
 
 
 def _launch(tmp, n):
+    """Run launch.sh to its end (tests/launchutil.Launch: every process of the run is cleaned up)."""
     bag = os.path.join(tmp, f'n{n}_bag')
-    args = ['bash', 'scripts/launch.sh', '--uavs', str(n), '--graph', 'ring', '--record', bag,
-            '--log-dir', os.path.join(tmp, f'n{n}_logs'), '--duration', str(DURATION), '--compose-agents']
-    with open(os.path.join(tmp, f'n{n}_launch.log'), 'w') as out:
-        p = subprocess.Popen(args, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                             start_new_session=True)
-        try:
-            p.wait(RUN_TIMEOUT)
-        finally:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-                try:
-                    p.wait(30)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait(10)
-    log = open(out.name).read()
-    assert p.returncode == 0, f'launch.sh exited {p.returncode}:\n{log[-3000:]}'
+    run = Launch(os.path.join(tmp, f'n{n}'), ['--uavs', str(n), '--graph', 'ring', '--record', bag,
+                                              '--duration', str(DURATION), '--compose-agents'])
+    try:
+        rc = run.wait(RUN_TIMEOUT)
+    finally:
+        run.close()
+    assert rc == 0, f'launch.sh exited {rc}:\n{run.output()[-3000:]}'
     return bag
 
 
