@@ -268,7 +268,7 @@ if $want_sim; then
     [[ -n "$RECORD" ]] && sargs+=(-p "min_subscribers:=$(( ${#agents[@]} + 2 ))")
     start sim "$LOGDIR/sim.log" "$INSTALL/cpf_sim/lib/cpf_sim/sim" --ros-args "${sargs[@]}"; SIM_PID=$LAST_PID
 fi
-if $want_sim || [[ ${#agents[@]} -gt 0 ]]; then
+if $want_sim; then   # the monitor follows /cpf/state: only where the sim runs (not on agent-only hosts)
     margs=(--uavs "$N" --summary "$LOGDIR/summary.txt")
     $QUIET && margs+=(--quiet)
     # the monitor is not a node of the system; its death is not fatal. It runs at a lower CPU

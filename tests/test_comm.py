@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from cpf_tools import bagmetrics
+from cpf_testutil import ROOT
 from launchutil import Launch
 
 pytestmark = pytest.mark.system
@@ -70,3 +71,13 @@ def test_link_loss_drops_gammas_at_the_loss_rate(tmp_path):
         assert abs(dropped - loss * n) < 4 * math.sqrt(n * loss * (1 - loss)), (i, dropped, n)
     assert m['coordination_error_max'] < 0.01, m['coordination_error_max']
     assert m['wire_residual_max'] < 1e-6
+
+
+def test_delay_and_loss_with_the_delay_tolerant_gains(tmp_path):
+    """0.1 s of delay and 30 % loss on every link: with the paper's K1 = K2 = 30 the consensus
+    is unstable beyond ~0.05 s (bench/comm_theory.py); config/lossy_radio.yaml's K1 = 2,
+    K2 = 10 keep the coordination error after 5 s under 0.01 m."""
+    _, m = _run(tmp_path, 'radio', ['--config', os.path.join(ROOT, 'config', 'lossy_radio.yaml')])
+    assert m['coordination_error_max'] < 0.01, m['coordination_error_max']
+    assert m['path_error_max'] < 0.05 and m['wire_residual_max'] < 1e-6
+    assert sum(m['agent_gammas_dropped'].values()) > 0

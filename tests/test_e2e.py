@@ -135,7 +135,7 @@ def test_bag_decodes_without_msg_files(paper_runs):
     assert topics['/cpf/state'] >= int(DURATION * 100)
     for i in (1, 2, 3):     # nothing of the agents is lost either (the recorder matches them first)
         assert topics[f'/uav{i}/cmd'] >= int(DURATION * 100), i
-        assert topics[f'/uav{i}/gamma'] >= int(DURATION * 100) + 1, i
+        assert topics[f'/uav{i}/gamma'] >= int(DURATION * 2), i     # event-triggered: at least every heartbeat (0.5 s)
         assert int(DURATION * 10) <= topics[f'/uav{i}/status'] <= int(DURATION * 10) + 5, i   # every 0.1 s
 
 

@@ -137,7 +137,7 @@ def build_agent_mission(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -
         raise AgentMissionError(f'drag of UAV {uav_id} must be finite and >= 0, got {drag.tolist()}')
     if not all(math.isfinite(float(x)) for x in (ref0.v, ref0.dv, ref0.psi, *ref0.p)):
         raise AgentMissionError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
-    return AgentMission(uav_id=uav_id, ids=ids, ref_fn=agent_reference(fpath, ddp_window, getattr(spec, 'load_mass', None)), mass=mass, drag=drag, gains=gains,
+    return AgentMission(uav_id=uav_id, ids=ids, ref_fn=agent_reference(fpath, ddp_window, getattr(spec, 'load_mass', 0.0) or None), mass=mass, drag=drag, gains=gains,
                         gravity=gravity, gamma0=gamma0, gamma_end=gamma_end, spec=spec)
 
 

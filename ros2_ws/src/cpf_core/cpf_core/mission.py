@@ -49,6 +49,7 @@ class MissionSpec:
     gravity: float
     gains: dict                   # kp, kd, k_psi, k_eta, k1, k2
     comm: CommSettings = CommSettings()   # how gamma crosses the network (cpf_core.comm)
+    load_mass: float = 0.0        # [kg] m_l; 0: not given (an agent then learns it)
     revision: int = field(default=0, compare=False)
 
     @property
@@ -69,7 +70,8 @@ class MissionSpec:
                           mu=scn.mu, l=scn.l, wire_lengths=scn.wire_lengths,
                           masses=[u.mass for u in scn.uavs], drags=[u.drag for u in scn.uavs],
                           gamma0=scn.gamma0, tilt=bool(scn.tilt), gravity=float(scn.gravity),
-                          gains=dict(scn.gains), comm=scn.comm, revision=revision)
+                          gains=dict(scn.gains), comm=scn.comm, load_mass=float(scn.load_mass),
+                          revision=revision)
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
@@ -116,6 +118,9 @@ class MissionSpec:
         gamma_end = float(kw.get('gamma_end', prof.gamma_end))
         if not math.isfinite(gamma_end):
             raise MissionSpecError(f'gamma_end must be finite, got {gamma_end!r}')
+        load_mass = float(kw.get('load_mass', 0.0))
+        if not (math.isfinite(load_mass) and load_mass >= 0.0):
+            raise MissionSpecError(f'load_mass must be finite and >= 0 kg (0: not given), got {load_mass!r}')
         comm = kw.get('comm') or CommSettings()
         try:
             comm = make_settings(comm.threshold, comm.heartbeat, comm.delay, comm.loss, comm.seed, comm.links)
@@ -127,7 +132,7 @@ class MissionSpec:
                    gamma_end=gamma_end, ids=ids, mu=arrays['mu'], l=arrays['l'],
                    wire_lengths=arrays['wire_lengths'], masses=arrays['masses'],
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
-                   gravity=g, gains=gains, comm=comm, revision=int(kw.get('revision', 0)))
+                   gravity=g, gains=gains, comm=comm, load_mass=load_mass, revision=int(kw.get('revision', 0)))
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -144,7 +149,7 @@ class MissionSpec:
         if set(self.gains) != set(other.gains) or any(
                 abs(self.gains[k] - other.gains[k]) > 1e-12 for k in self.gains):
             return False
-        if self.comm != other.comm:
+        if self.comm != other.comm or abs(self.load_mass - other.load_mass) > 1e-12:
             return False
         for k in set(self.path) | set(other.path):
             a, b = self.path.get(k), other.path.get(k)

@@ -97,9 +97,10 @@ class MissionNode(Node):
                                           for key, *_ in COMM_PARAMETERS})     # CommError: exit 2
         self.mission = replace(MissionSpec.from_scenario(scn, self.mission_revision), comm=comm)
         self._mission_msg = mission_to_msg(self.mission, revision=self.mission_revision)
-        self._mission_msg.header.stamp = self.get_clock().now().to_msg()
+        # the mission and the first graph hold from the start of the run: stamped t = 0 (the node
+        # takes no /clock; docs/interfaces.md), so that two lockstep runs record the same messages
         self._mission_pub.publish(self._mission_msg)
-        self._graph_msg = self._make_graph_msg()
+        self._graph_msg = self._make_graph_msg(initial=True)
         self._graph_pub.publish(self._graph_msg)
         self.get_logger().info(
             f'mission {scn.name!r}: {scn.n} UAVs, {scn.path["kind"]} path, gamma_end '
@@ -114,9 +115,11 @@ class MissionNode(Node):
         edges = ', '.join(f'{a}-{b}' for a, b in g.edges)
         return f'{g.name or "custom"!r} [{edges}] lambda_2 = {g.algebraic_connectivity:.4f}'
 
-    def _make_graph_msg(self) -> CommGraphMsg:
+    def _make_graph_msg(self, initial: bool = False) -> CommGraphMsg:
+        """The graph in force as a message; a swapped one is stamped with the node's ROS time
+        (wall clock, or sim time when started with use_sim_time)."""
         return graph_to_msg(self.graph, revision=self.graph_revision,
-                            stamp=self.get_clock().now().to_msg())
+                            stamp=None if initial else self.get_clock().now().to_msg())
 
     def _on_set_parameters(self, params):
         for p in params:

@@ -24,6 +24,7 @@ float64 gamma_end                          # mission ends when the formation's g
 
 FormationSlot[] formation                  # one per UAV, ordered by id
 bool tilt_enabled                          # load-frame tilt of Sec. VI (eqs. 54-55); true by default
+float64 load_mass                          # m_l [kg] of the payload (the designed wire tensions, docs/tension_sharing.md); 0: unknown
 float64 gravity                            # g [m/s^2]
 
 # Gains (paper Sec. VIII defaults)

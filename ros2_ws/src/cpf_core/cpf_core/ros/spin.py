@@ -139,7 +139,39 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        _teardown(ex, nodes, code)
+    return code
+
+
+TEARDOWN_LIMIT = 5.0        # [s wall]
+
+
+def _teardown(ex: Executor, nodes, code: int) -> None:
+    """Remove the nodes from the executor, destroy them and shut rclpy down. rclpy's teardown
+    has been seen to spin for minutes in EventHandler.__exit__ after a run (EventsExecutor): a
+    watchdog ends the process with ``code`` if it takes longer than TEARDOWN_LIMIT, so that a
+    finished node always exits."""
+    import os
+    import threading
+
+    def watchdog():
+        print(f'[cpf] teardown did not finish within {TEARDOWN_LIMIT:g} s; exiting', file=sys.stderr, flush=True)
+        os._exit(code)
+    timer = threading.Timer(TEARDOWN_LIMIT, watchdog)
+    timer.daemon = True
+    timer.start()
+    try:
+        for n in nodes:
+            try:
+                ex.remove_node(n)
+            except Exception:                       # noqa: BLE001 - teardown goes on
+                pass
+        try:
+            ex.shutdown(timeout_sec=1.0)
+        except Exception:                           # noqa: BLE001
+            pass
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown()
-    return code
+    finally:
+        timer.cancel()
