@@ -125,14 +125,14 @@ def analyse(n, probe):
     return out
 
 
-def bench(sizes, durations, log=print):
+def bench(sizes, durations, log=print, extra_args=()):
     rows = []
     for n, d in zip(sizes, durations):
-        log(f'[realtime] N={n} D={d:g} s (load {_common.loadavg()})')
+        log(f'[realtime] N={n} D={d:g} s {" ".join(extra_args)} (load {_common.loadavg()})')
         r = run_system(n, d, f'realtime_n{n}', realtime=True, cmds=True, keep_states=True,
-                       timeout=max(120.0, 4 * d + 120.0))
+                       timeout=max(120.0, 4 * d + 120.0), extra_args=extra_args)
         a = analyse(n, r['probe']) if r.get('probe') else {}
-        a.update({'n': n, 'duration': d, 'rc': r['rc'], 'procs': r['procs'], 'startup_s': r['startup_s'],
+        a.update({'n': n, 'duration': d, 'extra_args': list(extra_args), 'rc': r['rc'], 'procs': r['procs'], 'startup_s': r['startup_s'],
                   'summary': r['summary']['text'], 'load_average': _common.loadavg(), 'log_dir': r['log_dir']})
         log(f'[realtime]   p50/p99/max {a.get("latency_ms")}, stale {a.get("stale_fraction")}, '
             f'missed ticks {a.get("missed_tick_fraction")}')
@@ -188,6 +188,7 @@ def main(argv=None):
     ap.add_argument('--sizes')
     ap.add_argument('--durations', help='seconds per N (comma-separated)')
     ap.add_argument('--out', default='realtime.json')
+    ap.add_argument('--launch-args', default='', help="extra launch.sh options, e.g. '--compose-agents'")
     a = ap.parse_args(argv)
     d = QUICK if a.quick else FULL
     sizes = [int(x) for x in (a.sizes or d['sizes']).split(',') if x]
@@ -195,7 +196,8 @@ def main(argv=None):
     if len(durs) < len(sizes):
         durs += [durs[-1]] * (len(sizes) - len(durs))
     before = _common.loadavg()
-    rows = bench(sizes, durs, log=lambda m: print(m, file=sys.stderr, flush=True))
+    rows = bench(sizes, durs, log=lambda m: print(m, file=sys.stderr, flush=True),
+                 extra_args=a.launch_args.split())
     tg = targets(rows)
     t1, t2, t3 = tables(rows, tg)
     info = _common.machine_info()
