@@ -7,7 +7,7 @@ import sys
 import time
 
 import _common
-from _common import HERE, read_json, table, verdict
+from _common import HERE, RESULTS, read_json, table, verdict
 
 HOW = """\
 # Benchmarks (issue 7)
@@ -104,7 +104,7 @@ def main():
         out.append('## Single-process baseline (cpf_tools.single_process)\n')
         out.append(sp['table'])
         out.append(f'\nload average {sp["machine"]["load_average"]}, {sp["machine"]["time"]}. The N > 3 '
-                   'scenarios are launch.sh --uavs N: the rescaled formation, initial gammas 0.05 m apart, every '
+                   'scenarios are launch.sh --uavs N: the rescaled formation, initial gammas 0.05 m apart at the time of these results (0.25 m since the tension sharing), every '
                    'wire taut (bench/test_single_process.py checks N = 6 and 12).\n')
     # -------------------------------------------------------------- lockstep
     if ls:
@@ -167,6 +167,56 @@ def main():
         out.append(prof['table'])
         out.append(f'\nlockstep N={prof["uavs"]}, {prof["seconds"]} s sampled at {prof["rate"]} Hz; '
                    f'load average {prof["machine"]["load_average"]}, {prof["machine"]["time"]}.\n')
+    # -------------------------------------------------------------- communication (issue 10)
+    msgs = read_json('messages.json')
+    rt12 = read_json('realtime_n12_composed.json')
+    sweep_md = os.path.join(RESULTS, 'comm_sweep.md')
+    if msgs or rt12 or os.path.exists(sweep_md):
+        out.append('## Communication: messages per step, speed with recording, event-triggered γ\n')
+        ctg = {}
+        by = {r['label']: r for r in msgs or []}
+        for label, key, target in (('N=3 complete, default (event-triggered)', 'N = 3 receives <= 8 messages per lockstep step in cruise', 8.0),):
+            if label in by:
+                ctg[key] = verdict(by[label]['receptions_per_step_cruise'], target, 'max')
+        for label, key, target in (('N=3 complete, default (event-triggered)', 'lockstep N=3, defaults, recording on >= 6x', 6.0),
+                                   ('N=12 complete, default', 'lockstep N=12 complete, recording on >= 1.5x', 1.5),
+                                   ('N=12 ring, default', 'lockstep N=12 ring, recording on >= 2x', 2.0)):
+            if label in by:
+                ctg[key] = verdict(by[label]['real_time_factor_recording'], target, 'min')
+        if rt12 and rt12.get('rows'):
+            r = rt12['rows'][0]
+            ctg['realtime N=12 (--compose-agents): sim RTF >= 0.95'] = verdict(r.get('rtf'), 0.95, 'min')
+            ctg['realtime N=12 (--compose-agents): p99 state -> command < 10 ms'] = \
+                verdict((r.get('latency_ms') or {}).get('p99'), 10.0, 'max')
+        if ctg:
+            out.append(table(['target', 'measured', 'result'],
+                             [[k, fmt(v['value']), v['text']] for k, v in ctg.items()]) + '\n')
+        out.append('What bounds the misses: with recording on, the recorder receives every topic too (a state, '
+                   'N commands, /clock and the statuses per step: about 5 more receptions per step for N = 3), '
+                   'so the N = 3 lockstep step costs about 13 receptions of about 0.15 ms of CPU each '
+                   '(ros_costs.py) besides the physics and the control law, on 2 cores. Realtime N = 12 keeps '
+                   'real time only with `--compose-agents` (the 12 agents in one process); its p99 latency is '
+                   'at the 10 ms target.\n')
+        if msgs:
+            out.append('Receptions per step = the messages of each topic in the bag times the subscriptions of '
+                       'the system\'s own nodes to it (read from the live ROS graph; the recorder excluded), over '
+                       'the steps (`messages.py`). "Before": the every-step run plus one /clock per step for each '
+                       'agent and the mission node, which took /clock before they were clocked by /cpf/state. '
+                       'RTF from the bag\'s receive times, recording on.\n')
+            out.append(table(['case', 'receptions/step', 'in cruise', 'before', 'RTF recording', 'coordination err. [m]',
+                              'slack'],
+                             [[r['label'], r['receptions_per_step'], r['receptions_per_step_cruise'],
+                               '' if r.get('before_per_step') is None else r['before_per_step'],
+                               r['real_time_factor_recording'], r['coordination_error_max'], r['slack_transitions']]
+                              for r in msgs]) + '\n')
+        if rt12 and rt12.get('tables'):
+            out.append('Realtime N = 12 with `--compose-agents` (`realtime.py --sizes 12 --launch-args=--compose-agents`):\n')
+            out.append(rt12['tables']['latency'] + '\n')
+        if os.path.exists(sweep_md):
+            out.append('Coordination against the broadcast threshold, the link delay and the loss, paper scenario, '
+                       'lockstep, from bags (`comm_sweep.py`; the figure is `results/comm_sweep.png`; the delay '
+                       'margin from theory: `comm_theory.py`):\n')
+            out.append(open(sweep_md).read())
     path = os.path.join(HERE, 'README.md')
     with open(path, 'w') as f:
         f.write('\n'.join(out))

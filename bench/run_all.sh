@@ -4,7 +4,8 @@
 # Usage: bench/run_all.sh [--quick] [--no-profile] [--only LIST]
 #   --quick        short runs, one repetition each (about 6-8 minutes instead of about 12)
 #   --no-profile   skip the py-spy profile (otherwise py-spy is pip-installed into .venv if missing)
-#   --only LIST    comma-separated subset of: physics,single,costs,lockstep,critical,realtime,variants,profile
+#   --only LIST    comma-separated subset of: physics,single,costs,lockstep,critical,realtime,variants,
+#                  comm,messages,realtime12,profile
 #                  (README.md is regenerated from whatever results exist)
 #   -h, --help     this help
 #
@@ -16,7 +17,7 @@ set -uo pipefail
 usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
 QUICK=false
 PROFILE=true
-ONLY="physics,single,costs,lockstep,critical,realtime,variants,profile"
+ONLY="physics,single,costs,lockstep,critical,realtime,variants,comm,messages,realtime12,profile"
 while [[ $# -gt 0 ]]; do
     case "$1" in
         -h|--help) usage; exit 0 ;;
@@ -68,6 +69,8 @@ if $QUICK; then
     want critical && stage critical python "$HERE/critical_path.py" --duration 8 --repeats 1
     want realtime && stage realtime python "$HERE/realtime.py" --quick
     want variants && stage variants python "$HERE/variants.py" --quick --budget 40
+    want comm && stage comm python "$HERE/comm_sweep.py" --quick --out "$HERE/results"
+    want messages && stage messages python "$HERE/messages.py" --quick --out "$HERE/results"
     PROFILE_ARGS=(--duration 15 --seconds 4)
 else
     want physics && stage physics python "$HERE/bench_physics.py"
@@ -77,6 +80,10 @@ else
     want critical && stage critical python "$HERE/critical_path.py" --duration 15 --repeats 2
     want realtime && stage realtime python "$HERE/realtime.py"
     want variants && stage variants python "$HERE/variants.py" --durations 10,4 --budget 90
+    want comm && stage comm python "$HERE/comm_sweep.py" --out "$HERE/results"
+    want messages && stage messages python "$HERE/messages.py" --out "$HERE/results"
+    want realtime12 && stage realtime12 python "$HERE/realtime.py" --sizes 12 --durations 20 \
+        --launch-args=--compose-agents --out realtime_n12_composed.json
     PROFILE_ARGS=(--duration 30 --seconds 8)
 fi
 if want profile && $PROFILE; then
