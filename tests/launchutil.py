@@ -31,6 +31,15 @@ def procs_with(marker):
     return found
 
 
+def kill_marked(marker):
+    """SIGKILL every process left with CPF_TEST_MARKER=marker (what a failed test left)."""
+    for pid, _ in procs_with(marker):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
 class Launch:
     """One scripts/launch.sh run with its own marker, log dir and output file.
 
@@ -87,11 +96,7 @@ class Launch:
                 self.shell.wait(30)
             except (ProcessLookupError, subprocess.TimeoutExpired):
                 pass
-        for pid, _ in procs_with(self.marker):
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        kill_marked(self.marker)
         if self.shell.poll() is None:
             self.shell.kill()
             self.shell.wait(10)

@@ -25,7 +25,7 @@ import pytest
 
 from cpf_testutil import ROOT
 from cpf_tools import bagmetrics
-from launchutil import procs_with
+from launchutil import kill_marked
 
 pytestmark = pytest.mark.system
 
@@ -141,11 +141,7 @@ class HostLaunch:
                 self.p.wait(30)
             except subprocess.TimeoutExpired:
                 pass
-        for pid, _ in procs_with(self.marker):
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        kill_marked(self.marker)
         if self.p.poll() is None:
             self.p.kill()
             self.p.wait(10)
