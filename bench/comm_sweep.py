@@ -110,7 +110,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix='cpf-comm-sweep-') as work:
         for key, values in sweeps.items():
             for v in values:
-                args = extra + ([f'--comm-threshold', f'{v:g}'] if key == 'threshold' else
+                args = extra + (['--comm-threshold', f'{v:g}'] if key == 'threshold' else
                                 [f'--comm-{key}', f'{v:g}', '--comm-threshold', f'{default:g}'])
                 res[key].append((v, run_one(args, work, f'{key}-{v:g}')))
     os.makedirs(a.out, exist_ok=True)

@@ -1,5 +1,4 @@
 """cpf_core.disturbance: the scenario's disturbance: section (wind, 1 - cos gusts, seeded turbulence)."""
-import math
 
 import numpy as np
 import pytest
