@@ -24,7 +24,9 @@ def test_agents_started_alone_finish_with_the_mission(tmp_path):
                                  STATE_QOS, raw=True)
     core = None
     try:
-        lis.spin_for(1.0)
+        # the sim is started once this listener hears the agents (a short run: discovery first)
+        lis.spin_until(lambda: all(lis.node.count_publishers(f'/uav{i}/status') >= 1 for i in (1, 2, 3))
+                       and lis.node.count_publishers('/uav1/cmd') >= 1, 120, 'the agents to be discovered')
         core = Launch(tmp_path / 'core', ['--nodes', 'sim,mission', '--duration', '6'])
         lis.spin_until(lambda: agents.shell.poll() is not None, 180, 'the agents-only launch to exit')
         assert agents.wait(10) == 0, agents.output()[-3000:]

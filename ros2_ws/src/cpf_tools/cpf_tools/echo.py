@@ -311,7 +311,7 @@ def main(argv=None):
         from rclpy.executors import ExternalShutdownException
         from rclpy.signals import SignalHandlerOptions
 
-        from cpf_core.ros.spin import make_executor, spin
+        from cpf_core.ros.spin import make_executor, spin, teardown
     except ImportError as exc:
         log(f'ERROR: {exc}. Run `bash scripts/setup.sh && source scripts/env.sh` first.')
         return EXIT_USAGE
@@ -443,9 +443,7 @@ def main(argv=None):
         except BrokenPipeError:
             # nobody reads any more (echo ... | head): let the interpreter exit quietly
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        teardown(executor, [node])
 
 
 if __name__ == '__main__':

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_core import cdr
-from cpf_core.ros.spin import exit_with_parent, make_executor, spin
+from cpf_core.ros.spin import exit_with_parent, make_executor, spin, teardown
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
 SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
@@ -181,8 +181,7 @@ def main(argv=None):
         if args.summary:
             with open(args.summary, 'w') as f:
                 f.write(text)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        teardown(executor, [node])
 
 
 if __name__ == '__main__':

@@ -87,9 +87,10 @@ def graph_snapshot(node):
                   for n, t in node.get_topic_names_and_types())
 
 
-def wait_for_discovery(node, executor, spin, wait):
+def wait_for_discovery(node, executor, spin, wait, topic=None):
     """Spin for `wait` s, then on while the graph changed within the last wait / 2 s (1 s at most:
-    a loaded machine discovers in bursts), 3 * wait at most."""
+    a loaded machine discovers in bursts), 3 * wait at most; with `topic`, on until that topic is
+    known, 5 * wait at most."""
     t0 = time.monotonic()
     settle = min(1.0, wait / 2)
     seen = {'graph': None, 'changed': t0, 'next': t0}
@@ -101,6 +102,9 @@ def wait_for_discovery(node, executor, spin, wait):
             graph = graph_snapshot(node)
             if graph != seen['graph']:
                 seen['graph'], seen['changed'] = graph, now
+        if topic is not None and now - t0 < 5 * wait and \
+                topic not in (n for n, _ in node.get_topic_names_and_types()):
+            return False
         return now - t0 >= 3 * wait or (now - t0 >= wait and now - seen['changed'] >= settle)
 
     spin(executor, until=settled, timeout=0.05)
@@ -138,7 +142,7 @@ def main(argv=None):
         import rclpy
         from rclpy.executors import ExternalShutdownException
 
-        from cpf_core.ros.spin import make_executor, spin
+        from cpf_core.ros.spin import make_executor, spin, teardown
     except ImportError as exc:
         print(f'topics: error: {exc}. Run `bash scripts/setup.sh && source scripts/env.sh` first.',
               file=sys.stderr)
@@ -149,7 +153,7 @@ def main(argv=None):
     executor = make_executor()
     executor.add_node(node)
     try:
-        wait_for_discovery(node, executor, spin, a.wait)
+        wait_for_discovery(node, executor, spin, a.wait, a.topic)
         names_and_types = sorted(node.get_topic_names_and_types())
         if a.topic is None and not a.include_hidden_topics:
             names_and_types = [(n, t) for n, t in names_and_types if not is_hidden(n)]
@@ -180,9 +184,7 @@ def main(argv=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         return EXIT_OK
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        teardown(executor, [node])
 
 
 if __name__ == '__main__':

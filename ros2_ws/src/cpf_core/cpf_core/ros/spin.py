@@ -139,14 +139,14 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        _teardown(ex, nodes, code)
+        teardown(ex, nodes, code)
     return code
 
 
 TEARDOWN_LIMIT = 5.0        # [s wall]
 
 
-def _teardown(ex: Executor, nodes, code: int) -> None:
+def teardown(ex: Executor, nodes, code: int = 0) -> None:
     """Remove the nodes from the executor, destroy them and shut rclpy down. rclpy's teardown
     has been seen to spin for minutes in EventHandler.__exit__ after a run (EventsExecutor): a
     watchdog ends the process with ``code`` if it takes longer than TEARDOWN_LIMIT, so that a
