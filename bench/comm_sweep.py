@@ -19,10 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
-import tempfile
 import time
+
+from _system import WORK, run_system
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 THRESHOLDS = (0.0, 1e-4, 1e-3, 1e-2, 0.05)
@@ -31,23 +31,20 @@ LOSSES = (0.0, 0.1, 0.3, 0.5)
 BOUND = 0.01
 
 
-def run_one(args: list, workdir: str, label: str) -> dict:
-    """One lockstep run with launch.sh args; the bag's metrics."""
+def run_one(args: list, duration: float, label: str) -> dict:
+    """One recorded lockstep run of the paper scenario with launch.sh args; the bag's metrics."""
     from cpf_tools import bagmetrics
-    bag = os.path.join(workdir, label, 'bag')
-    t0 = time.monotonic()
-    p = subprocess.run(['bash', os.path.join(ROOT, 'scripts', 'launch.sh'), '--quiet', '--record', bag,
-                        '--log-dir', os.path.join(workdir, label, 'logs'), *args],
-                       capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL)
-    if p.returncode != 0:
-        raise RuntimeError(f'{label}: launch.sh exited {p.returncode}\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}')
-    m = bagmetrics.compute_metrics(bagmetrics.load_bag(bag))
+    tag = f'comm_sweep_{label}'
+    r = run_system(3, duration, tag, record=True, probe=False, extra_args=args, timeout=900.0)
+    if r['rc'] != 0:
+        raise RuntimeError(f'{label}: launch.sh exited {r["rc"]}; logs in {r["log_dir"]}')
+    m = bagmetrics.compute_metrics(bagmetrics.load_bag(os.path.join(WORK, tag, 'bag')))
     rates = m.get('gamma_messages_per_s') or {}
     out = {'args': args, 'coordination_error_max': m['coordination_error_max'],
            'path_error_max': m['path_error_max'], 'wire_residual_max': m['wire_residual_max'],
            'gamma_messages_per_s': sum(rates.values()) / max(len(rates), 1),
            'gammas_dropped': sum((m.get('agent_gammas_dropped') or {}).values()),
-           'real_time_factor': m['real_time_factor'], 'wall': time.monotonic() - t0}
+           'real_time_factor': m['real_time_factor'], 'wall': r['wall_total_s']}
     print(f'[comm_sweep] {label:28s} coord {out["coordination_error_max"]:.3g} m, path '
           f'{out["path_error_max"]:.3g} m, {out["gamma_messages_per_s"]:.1f} gamma/s per agent, '
           f'{out["wall"]:.0f} s wall', file=sys.stderr, flush=True)
@@ -100,19 +97,19 @@ def main(argv=None) -> int:
     ap.add_argument('--duration', type=float, default=0.0, help='sim seconds per run (0: the scenario\'s)')
     a = ap.parse_args(argv)
     from cpf_core.scenario import load_scenario
-    default = load_scenario(os.path.join(ROOT, 'config', 'paper.yaml')).comm.threshold
-    extra = ['--duration', f'{a.duration:g}'] if a.duration > 0 else []
+    paper = load_scenario(os.path.join(ROOT, 'config', 'paper.yaml'))
+    default = paper.comm.threshold
+    duration = a.duration if a.duration > 0 else paper.duration
     sweeps = {'threshold': THRESHOLDS, 'delay': DELAYS, 'loss': LOSSES}
     if a.quick:
         sweeps = {'threshold': (THRESHOLDS[2],), 'delay': (0.1,), 'loss': (0.3,)}
     res = {k: [] for k in sweeps}
     t0 = time.monotonic()
-    with tempfile.TemporaryDirectory(prefix='cpf-comm-sweep-') as work:
-        for key, values in sweeps.items():
-            for v in values:
-                args = extra + (['--comm-threshold', f'{v:g}'] if key == 'threshold' else
-                                [f'--comm-{key}', f'{v:g}', '--comm-threshold', f'{default:g}'])
-                res[key].append((v, run_one(args, work, f'{key}-{v:g}')))
+    for key, values in sweeps.items():
+        for v in values:
+            args = (['--comm-threshold', f'{v:g}'] if key == 'threshold' else
+                    [f'--comm-{key}', f'{v:g}', '--comm-threshold', f'{default:g}'])
+            res[key].append((v, run_one(args, duration, f'{key}-{v:g}')))
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, 'comm_sweep.json'), 'w') as f:
         json.dump({'default_threshold': default, 'bound': BOUND, 'wall': time.monotonic() - t0,

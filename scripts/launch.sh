@@ -279,6 +279,11 @@ if $want_sim; then   # the monitor follows /cpf/state: only where the sim runs (
 fi
 
 # ------------------------------------------------------------------ wait
+forget() {  # PID: no longer waited for (it ended as it may)
+    local keep=() pid
+    for pid in "${PIDS[@]}"; do [[ "$pid" != "$1" ]] && keep+=("$pid"); done
+    PIDS=("${keep[@]+"${keep[@]}"}")
+}
 rc=0
 while :; do
     dead=""
@@ -293,9 +298,7 @@ while :; do
     if [[ -n "${IS_AGENT[$dead]:-}" && $code -eq 0 ]]; then
         # an agent exits 0 when the sim announces the end of the mission (SystemState.finished):
         # the sim ends the run; agents started without it (on another machine) end it themselves
-        alive=()
-        for pid in "${PIDS[@]}"; do [[ "$pid" != "$dead" ]] && alive+=("$pid"); done
-        PIDS=("${alive[@]}")
+        forget "$dead"
         still=0
         for pid in "${PIDS[@]}"; do [[ -n "${IS_AGENT[$pid]:-}" ]] && still=$((still + 1)); done
         if (( still == 0 )) && ! $want_sim; then
@@ -307,9 +310,7 @@ while :; do
     fi
     if $KEEP_GOING && [[ -n "${IS_AGENT[$dead]:-}" ]]; then
         echo "launch.sh: node '$name' died (exit $code); --keep-going: the rest of the team flies on, the sim holds its last command (stale)" >&2
-        alive=()
-        for pid in "${PIDS[@]}"; do [[ "$pid" != "$dead" ]] && alive+=("$pid"); done
-        PIDS=("${alive[@]}")
+        forget "$dead"
         [[ ${#PIDS[@]} -gt 0 ]] && continue
         break
     fi

@@ -29,6 +29,7 @@ A gamma of an older step is harmless (a late joiner's transient_local history) a
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -126,14 +127,11 @@ class AgentProtocol:
         without it: every neighbour broadcasts on every step)."""
         steps = getattr(state, 'gamma_step', None)
         ids = getattr(state, 'ids', None)
+        by_id = None if steps is None or ids is None else dict(zip(ids.tolist(), steps.tolist()))
         for j in self.neighbors:
-            if steps is None or ids is None:
-                tag = int(state.step)
-            else:
-                hit = np.nonzero(ids == j)[0]
-                if not len(hit):
-                    continue
-                tag = int(steps[hit[0]])
+            tag = int(state.step) if by_id is None else by_id.get(j)
+            if tag is None:
+                continue
             known = self.tags.setdefault(j, [])
             if not known or tag > known[-1]:
                 known.append(tag)
@@ -250,11 +248,12 @@ class AgentProtocol:
             n = sum(1 for tag in pending if due(tag))
             self.gammas_received += n
             del pending[:n]
-            last = self.booked_lost.get(j, -1)
-            for tag in self.tags.get(j, ()):
-                if tag > last and due(tag):
-                    self.gammas_dropped += lost(self.comm.seed, j, self.uav_id, tag, link.loss)
-                    self.booked_lost[j] = tag
+            tags = self.tags.get(j, [])              # sorted: only the ones not checked yet
+            for tag in tags[bisect.bisect_right(tags, self.booked_lost.get(j, -1)):]:
+                if not due(tag):
+                    break
+                self.gammas_dropped += lost(self.comm.seed, j, self.uav_id, tag, link.loss)
+                self.booked_lost[j] = tag
 
     # ------------------------------------------------------------------ queries
     def check_gamma(self, j: int, uid: int, step: int, gamma: float, gamma_dot: float) -> str:

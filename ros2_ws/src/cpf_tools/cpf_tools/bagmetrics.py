@@ -259,9 +259,8 @@ def gamma_matrix(data):
     sources = [s for s in (data.get('gamma') or {}, data.get('status') or {}) if s]
     if not sources:
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 0))
-    g = max(sources, key=lambda s: len(common_steps(s)))
+    common, g = max(((common_steps(s), s) for s in sources), key=lambda cs: len(cs[0]))
     ids = sorted(g)
-    common = common_steps(g)
     longest = max(len(g[i]['step']) for i in ids)
     if len(common) >= 0.5 * longest:
         cols = [g[i]['gamma'][np.searchsorted(g[i]['step'], common)] for i in ids]
