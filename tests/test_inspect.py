@@ -132,9 +132,13 @@ def test_topics_with_types(system):
         seen['out'] = r.stdout
         return all(w in r.stdout.splitlines() for w in wanted)
     assert retry(listing, 60), seen['out']
-    r = script('topics.sh', '/cpf/state')
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith('Type: cpf_msgs/msg/SystemState\nPublisher count: 1\nSubscription count: ')
+
+    def info():                     # a fresh process discovers the endpoints one by one
+        r = script('topics.sh', '/cpf/state')
+        assert r.returncode == 0, r.stderr
+        seen['info'] = r.stdout
+        return r.stdout.startswith('Type: cpf_msgs/msg/SystemState\nPublisher count: 1\nSubscription count: ')
+    assert retry(info, 60), seen['info']
 
 
 def endpoints_of(topic):
