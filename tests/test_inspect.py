@@ -159,22 +159,24 @@ def endpoints_of(topic):
     return out
 
 
-def listeners(topic):
-    return set(endpoints_of(topic)['subscribers'])
-
-
 def test_topics_show_which_agent_listens_to_which_gamma_across_a_graph_swap(system):
+    # Each topics.sh is a fresh process that discovers the endpoints one by one: every check is a
+    # deadline loop on the whole expected picture.
+    def shows(topic, publisher, listening, not_listening=()):
+        e = endpoints_of(topic)
+        return (e['publishers'] == [publisher] and set(listening) <= set(e['subscribers'])
+                and not set(not_listening) & set(e['subscribers']))
+
     # the complete graph: agents 1 and 3 listen to /uav2/gamma, 1 and 2 to /uav3/gamma
-    assert retry(lambda: {'/uav1/agent', '/uav3/agent'} <= listeners('/uav2/gamma'), 60), \
+    assert retry(lambda: shows('/uav2/gamma', '/uav2/agent', {'/uav1/agent', '/uav3/agent'}), 60), \
         endpoints_of('/uav2/gamma')
-    assert endpoints_of('/uav2/gamma')['publishers'] == ['/uav2/agent']
-    assert retry(lambda: {'/uav1/agent', '/uav2/agent'} <= listeners('/uav3/gamma'), 60), \
+    assert retry(lambda: shows('/uav3/gamma', '/uav3/agent', {'/uav1/agent', '/uav2/agent'}), 60), \
         endpoints_of('/uav3/gamma')
 
     r = script('set_graph.sh', 'line', timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
     # line 1-2-3: UAV 1 is no longer a neighbour of 3, so agent 1 unsubscribes /uav3/gamma
-    assert retry(lambda: '/uav1/agent' not in listeners('/uav3/gamma'), 60), endpoints_of('/uav3/gamma')
-    after = endpoints_of('/uav3/gamma')
-    assert '/uav2/agent' in after['subscribers'] and after['publishers'] == ['/uav3/agent']
-    assert {'/uav1/agent', '/uav3/agent'} <= listeners('/uav2/gamma')
+    assert retry(lambda: shows('/uav3/gamma', '/uav3/agent', {'/uav2/agent'}, {'/uav1/agent'}), 60), \
+        endpoints_of('/uav3/gamma')
+    assert retry(lambda: shows('/uav2/gamma', '/uav2/agent', {'/uav1/agent', '/uav3/agent'}), 60), \
+        endpoints_of('/uav2/gamma')
