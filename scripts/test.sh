@@ -25,5 +25,5 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 export ROS_DOMAIN_ID="${CPF_TEST_DOMAIN_ID:-$(( 20 + $$ % 80 ))}"
 export PYTHONDONTWRITEBYTECODE=1
 echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
-mapfile -t dirs < <(ls -d ros2_ws/src/*/test tests bench 2>/dev/null)
+mapfile -t dirs < <(ls -d ros2_ws/src/*/test tests bench analysis 2>/dev/null)
 exec python -m pytest -p no:cacheprovider --import-mode=importlib -q -rfEs "${dirs[@]}" "$@"

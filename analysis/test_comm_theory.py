@@ -1,4 +1,4 @@
-"""bench/comm_theory.py: the delay margin of the coordination law against known cases."""
+"""analysis/comm_theory.py: the delay margin of the coordination law against known cases."""
 import importlib.util
 import os
 

@@ -1,6 +1,6 @@
 """The largest link delay the coordination law (50) tolerates, from its characteristic equation.
 
-    python bench/comm_theory.py [--k1 K1 --k2 K2 --k-eta K]
+    python analysis/comm_theory.py [--k1 K1 --k2 K2 --k-eta K]
 
 Linearised about coordination, the gamma dynamics of the agents are (Sec. V, with the erratum's
 gamma form of (50)) gamma_i'' = -(k_eta + K2) eta_i - K1 (1 + K2) (L gamma)_i. A disagreement
