@@ -1,113 +1,217 @@
-"""cpf_tools.echo and cpf_tools.topics without a running system: the YAML layout of ros2 topic echo
-(message_to_yaml of rosidl_runtime_py: fields in definition order, nested messages indented by 2,
-sequences as '- ' items at their key's indentation, '...' after --truncate-length items, '---'
-after each message), --field, the QoS choice and the rate report of --hz."""
+"""cpf_tools.echo and cpf_tools.topics without a running system: the YAML text of ros2 topic echo,
+--field, the QoS choice and the rate report of --hz.
+
+The text is compared with golden files beside this test (echo_golden/<case>.yaml), written once in
+the layout of rosidl_runtime_py's message_to_yaml, which ros2 topic echo prints followed by a line
+'---': fields in definition order, nested messages indented by 2 spaces, sequences as '- ' items
+at their key's indentation, sequences and strings longer than --truncate-length (128) cut with
+'...', --no-arr / --no-str summaries. Every golden file is also read back as YAML and checked
+against the message it was made from, field by field in definition order, so a golden file
+cannot hold a wrong layout. Where rosidl_runtime_py is installed (a full ROS 2 install) its
+message_to_yaml must give the same text too.
+
+After a change to a message definition, rewrite the golden files and read the diff:
+    python ros2_ws/src/cpf_tools/test/test_echo_format.py --regenerate
+"""
 import array
+import math
+import pathlib
+import sys
 
 import pytest
+import yaml
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_tools import echo, topics
 
-
-def own_yaml(msg, **kw):
-    return echo._own_message_to_yaml(msg, **kw)
+GOLDEN = pathlib.Path(__file__).resolve().parent / 'echo_golden'
 
 
-def test_nested_message_indented_by_two_in_definition_order():
+# ------------------------------------------------------------------ the cases
+def _pose():
     from geometry_msgs.msg import Pose
     m = Pose()
     m.position.x, m.position.z = 1.5, -10.0
-    assert own_yaml(m) == ('position:\n  x: 1.5\n  y: 0.0\n  z: -10.0\n'
-                           'orientation:\n  x: 0.0\n  y: 0.0\n  z: 0.0\n  w: 1.0\n')
+    return m
 
 
-def test_standard_types_clock_and_string():
+def _clock():
     from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import String
     c = Clock()
     c.clock.sec, c.clock.nanosec = 12, 500000000
-    assert echo.format_message(c) == 'clock:\n  sec: 12\n  nanosec: 500000000\n---\n'
-    assert echo.format_message(String(data='hello')) == 'data: hello\n---\n'
+    return c
 
 
-def test_sequences_are_dash_items_and_messages_in_them_are_mappings():
+def _string(text='hello'):
+    from std_msgs.msg import String
+    return String(data=text)
+
+
+def _multiarray():
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
     m = Float64MultiArray()
     m.layout.dim = [MultiArrayDimension(label='x', size=3, stride=3)]
     m.data = [1.0, 2.5]
-    assert own_yaml(m) == ('layout:\n  dim:\n  - label: x\n    size: 3\n    stride: 3\n  data_offset: 0\n'
-                           'data:\n- 1.0\n- 2.5\n')
-    assert own_yaml(Float64MultiArray()) == 'layout:\n  dim: []\n  data_offset: 0\ndata: []\n'
+    return m
 
 
-def test_cpf_message_with_header_strings_and_uint_sequences():
+def _long_array():
+    from std_msgs.msg import Float64MultiArray
+    return Float64MultiArray(data=[float(i) for i in range(130)])
+
+
+def _uint32_array():
+    from std_msgs.msg import UInt32MultiArray
+    return UInt32MultiArray(data=array.array('I', [4, 5]))
+
+
+def _comm_graph():
     from cpf_msgs.msg import CommGraph
     g = CommGraph(revision=2, name='line', ids=[1, 2, 3], edges_from=[1, 2], edges_to=[2, 3],
                   algebraic_connectivity=1.0)
     g.header.frame_id = 'ned'
-    assert echo.format_message(g) == (
-        'header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: ned\nrevision: 2\nname: line\n'
-        'ids:\n- 1\n- 2\n- 3\nedges_from:\n- 1\n- 2\nedges_to:\n- 2\n- 3\nalgebraic_connectivity: 1.0\n---\n')
+    return g
 
 
-def test_system_state_rows_as_ros2_topic_echo_prints_them():
+def _system_state():
     from cpf_msgs.msg import SystemState, UavState
-    s = SystemState(step=7)
-    s.uavs = [UavState(id=1), UavState(id=2)]
-    text = echo.format_message(s)
-    lines = text.splitlines()
-    assert lines[0] == 'header:' and 'step: 7' in lines and 'uavs:' in lines
-    assert lines.count('- id: 1') == 1 and lines.count('- id: 2') == 1
-    i = lines.index('- id: 1')
-    assert lines[i + 1] == '  pose:' and lines[i + 2] == '    position:' and lines[i + 3] == '      x: 0.0'
-    assert text.endswith('\nfinished: false\n---\n')
+    s = SystemState(step=7, dt=0.01, max_constraint_residual=5.8e-9)
+    s.header.stamp.sec, s.header.frame_id = 3, 'ned'
+    s.uavs = [UavState(id=1, tension=3.79, taut=True, gamma_step=7), UavState(id=2)]
+    s.uavs[0].pose.position.z = -12.6
+    s.load.position.z = -10.0
+    return s
 
 
-def test_truncation_after_128_items_and_full_length():
-    from std_msgs.msg import Float64MultiArray, String
-    m = Float64MultiArray(data=[float(i) for i in range(130)])
-    cut = echo.format_message(m, truncate_length=128)
-    assert cut.count('\n- ') == 129 and "\n- 127.0\n- '...'\n---\n" in cut
-    assert '- 128.0' not in cut
-    full = echo.format_message(m, truncate_length=None)
-    assert '- 129.0\n---\n' in full and "'...'" not in full
-    assert echo.format_message(String(data='abcdef'), truncate_length=3) == 'data: abc...\n---\n'
-    assert echo.format_message(String(data='abcdef'), no_str=True) == 'data: '"'<string length: <6>>'"'\n---\n'
+def _mission():
+    from cpf_msgs.msg import FormationSlot, Mission, SpeedPhase
+    m = Mission(name='paper', revision=1, path_radius=10.0, path_direction=1, gamma_end=94.2,
+                load_mass=1.0, gravity=9.81, k1=30.0, k2=30.0, comm_threshold=1e-3)
+    m.profile = [SpeedPhase()]
+    m.formation = [FormationSlot(), FormationSlot()]
+    return m
 
 
-def test_no_arr_prints_type_and_length():
-    from cpf_msgs.msg import CommGraph
-    text = echo.format_message(CommGraph(ids=[1, 2, 3]), no_arr=True)
-    assert "ids: '<sequence type: uint32, length: 3>'" in text
+def _path_parameter():
+    from cpf_msgs.msg import PathParameter
+    return PathParameter(uav_id=2, step=41, gamma=12.25, gamma_dot=3.0)
 
 
-def test_numpy_arrays_and_array_array_become_plain_items():
-    import numpy as np
-    from std_msgs.msg import UInt32MultiArray
+def _force_command():
+    from cpf_msgs.msg import ForceCommand
+    c = ForceCommand(uav_id=3, step=41, yaw_rate=-0.125, gamma_step=40)
+    c.force.z = -50.5
+    return c
+
+
+def _agent_status():
+    from cpf_msgs.msg import AgentStatus
+    return AgentStatus()
+
+
+def _marker():
     from visualization_msgs.msg import Marker
-    d = echo._own_message_to_ordereddict(Marker())
-    assert list(d)[:5] == ['header', 'ns', 'id', 'type', 'action']
-    assert own_yaml(UInt32MultiArray(data=array.array('I', [4, 5]))).endswith('data:\n- 4\n- 5\n')
-    assert echo._plain(np.array([0.5, 1.0])) == [0.5, 1.0]
-    assert type(echo._plain(np.array([0.5]))[0]) is float
+    return Marker()
 
 
-def test_same_text_as_rosidl_runtime_py_where_installed():
-    """On a full ROS 2 install echo uses rosidl_runtime_py itself; the own conversion must give
-    the same text. Without it (the PyPI wheels) the own one is in use."""
-    from cpf_msgs.msg import CommGraph, SystemState, UavState
-    from geometry_msgs.msg import Pose
+# name: (message factory, format_message keywords); the default truncation is echo's (128)
+CASES = {
+    'pose': (_pose, {}),
+    'clock': (_clock, {}),
+    'string': (_string, {}),
+    'multiarray': (_multiarray, {}),
+    'multiarray_empty': (lambda: _multiarray().__class__(), {}),
+    'long_array_truncated': (_long_array, {}),
+    'long_array_full_length': (_long_array, {'truncate_length': None}),
+    'string_truncated': (lambda: _string('abcdef'), {'truncate_length': 3}),
+    'string_no_str': (lambda: _string('abcdef'), {'no_str': True}),
+    'uint32_array': (_uint32_array, {}),
+    'comm_graph': (_comm_graph, {}),
+    'comm_graph_no_arr': (_comm_graph, {'no_arr': True}),
+    'system_state': (_system_state, {}),
+    'system_state_no_arr': (_system_state, {'no_arr': True}),
+    'mission': (_mission, {}),
+    'path_parameter': (_path_parameter, {}),
+    'force_command': (_force_command, {}),
+    'agent_status': (_agent_status, {}),
+    'marker': (_marker, {}),
+}
+
+
+def golden_text(name):
+    return (GOLDEN / f'{name}.yaml').read_text(encoding='utf-8')
+
+
+def regenerate():
+    GOLDEN.mkdir(exist_ok=True)
+    for name, (make, kw) in CASES.items():
+        (GOLDEN / f'{name}.yaml').write_text(echo.format_message(make(), **kw), encoding='utf-8')
+    print(f'wrote {len(CASES)} files into {GOLDEN}')
+
+
+def _check_against_message(msg, loaded, where):
+    """The YAML read back holds the message's fields in definition order with its values."""
+    if hasattr(msg, 'get_fields_and_field_types'):
+        assert isinstance(loaded, dict), where
+        assert list(loaded) == list(msg.get_fields_and_field_types()), where
+        for name in loaded:
+            _check_against_message(getattr(msg, name), loaded[name], f'{where}.{name}')
+    elif isinstance(msg, (list, tuple, array.array)) or hasattr(msg, 'tolist'):
+        assert isinstance(loaded, list) and len(loaded) == len(msg), where
+        for k, (m, v) in enumerate(zip(msg, loaded)):
+            _check_against_message(m, v, f'{where}[{k}]')
+    elif isinstance(msg, float):
+        assert isinstance(loaded, float) and (loaded == msg or math.isnan(msg) and math.isnan(loaded)), where
+    else:
+        assert loaded == msg and type(loaded) is type(msg), where
+
+
+# ------------------------------------------------------------------ the YAML text
+def test_every_case_has_its_golden_file_and_no_other_file_is_there():
+    assert sorted(p.stem for p in GOLDEN.glob('*.yaml')) == sorted(CASES)
+
+
+@pytest.mark.parametrize('name', sorted(CASES))
+def test_echo_prints_the_golden_text(name):
+    make, kw = CASES[name]
+    expected = golden_text(name)
+    assert echo.format_message(make(), **kw) == expected
     try:
         from rosidl_runtime_py.convert import message_to_yaml
-    except ImportError:
+    except ImportError:                  # the PyPI wheels: echo's own conversion is the one in use
         assert echo.message_to_yaml is echo._own_message_to_yaml
-        return
-    s = SystemState(step=3)
-    s.uavs = [UavState(id=1)]
-    for m in (Pose(), CommGraph(ids=[1, 2], name='x'), s):
-        for kw in ({}, {'truncate_length': 1}, {'no_arr': True}):
-            assert own_yaml(m, **kw) == message_to_yaml(m, **kw)
+    else:                                # a full ROS 2 install: ros2 topic echo's own text
+        kw = dict(kw, truncate_length=kw.get('truncate_length', echo.DEFAULT_TRUNCATE_LENGTH))
+        assert message_to_yaml(make(), **kw) + '---\n' == expected
+
+
+@pytest.mark.parametrize('name', sorted(n for n, (_, kw) in CASES.items() if not kw and n != 'long_array_truncated'))
+def test_golden_file_reads_back_as_the_message(name):
+    make, _ = CASES[name]
+    text = golden_text(name)
+    assert text.endswith('\n---\n') and text.count('---\n') == 1, 'one message, then the --- line'
+    _check_against_message(make(), yaml.safe_load(text[:-len('---\n')]), name)
+
+
+def test_golden_layout_rules():
+    # nested messages indented by 2, sequence items at their key's indentation, the cut marker
+    assert 'position:\n  x: 1.5\n' in golden_text('pose')
+    assert 'layout:\n  dim:\n  - label: x\n    size: 3\n' in golden_text('multiarray')
+    cut = golden_text('long_array_truncated')
+    assert cut.count('\n- ') == 129 and "\n- 127.0\n- '...'\n---\n" in cut
+    assert "ids: '<sequence type: uint32, length: 3>'" in golden_text('comm_graph_no_arr')
+    assert golden_text('string_truncated') == 'data: abc...\n---\n'
+    state = golden_text('system_state').splitlines()
+    i = state.index('- id: 1')
+    assert state[i + 1:i + 4] == ['  pose:', '    position:', '      x: 0.0']
+
+
+def test_numpy_values_become_plain_items():
+    import numpy as np
+    from visualization_msgs.msg import Marker
+    assert list(echo._own_message_to_ordereddict(Marker()))[:5] == ['header', 'ns', 'id', 'type', 'action']
+    assert echo._plain(np.array([0.5, 1.0])) == [0.5, 1.0]
+    assert type(echo._plain(np.array([0.5]))[0]) is float
 
 
 def test_field_selection():
@@ -183,3 +287,9 @@ def test_topics_formatting():
                     '    /cpf_x       BEST_EFFORT VOLATILE\n    /uav1/agent  RELIABLE TRANSIENT_LOCAL\n')
     assert topics.format_info(['a/msg/B'], 1, 2) == 'Type: a/msg/B\nPublisher count: 1\nSubscription count: 2\n'
     assert topics.describe_qos(QoSProfile(depth=7)).endswith('KEEP_LAST (7)')
+
+
+if __name__ == '__main__':
+    if sys.argv[1:] != ['--regenerate']:
+        sys.exit(__doc__)
+    regenerate()

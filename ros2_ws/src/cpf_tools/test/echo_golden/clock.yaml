@@ -1,0 +1,4 @@
+clock:
+  sec: 12
+  nanosec: 500000000
+---

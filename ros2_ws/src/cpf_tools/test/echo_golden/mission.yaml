@@ -1,0 +1,63 @@
+header:
+  stamp:
+    sec: 0
+    nanosec: 0
+  frame_id: ''
+name: paper
+revision: 1
+path_kind: 0
+path_origin:
+  x: 0.0
+  y: 0.0
+  z: 0.0
+path_radius: 10.0
+path_heading: 0.0
+path_length: 0.0
+path_direction: 1
+path_waypoints: []
+profile:
+- gamma_start: 0.0
+  gamma_end: 0.0
+  v_start: 0.0
+  v_end: 0.0
+gamma_end: 94.2
+formation:
+- uav_id: 0
+  mu: 0.0
+  l: 0.0
+  wire_length: 0.0
+  mass: 0.0
+  drag:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  gamma0: 0.0
+- uav_id: 0
+  mu: 0.0
+  l: 0.0
+  wire_length: 0.0
+  mass: 0.0
+  drag:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  gamma0: 0.0
+tilt_enabled: false
+load_mass: 1.0
+gravity: 9.81
+kp: 0.0
+kd: 0.0
+k_psi: 0.0
+k_eta: 0.0
+k1: 30.0
+k2: 30.0
+comm_threshold: 0.001
+comm_heartbeat: 0.0
+comm_delay: 0.0
+comm_loss: 0.0
+comm_seed: 0
+comm_link_from: []
+comm_link_to: []
+comm_link_delay: []
+comm_link_loss: []
+---

@@ -1,0 +1,5 @@
+layout:
+  dim: []
+  data_offset: 0
+data: []
+---

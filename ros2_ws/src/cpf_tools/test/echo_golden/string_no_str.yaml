@@ -1,0 +1,2 @@
+data: '<string length: <6>>'
+---

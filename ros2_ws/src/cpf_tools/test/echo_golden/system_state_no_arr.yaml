@@ -1,0 +1,33 @@
+header:
+  stamp:
+    sec: 3
+    nanosec: 0
+  frame_id: ned
+step: 7
+dt: 0.01
+mode: 0
+uavs: '<sequence type: cpf_msgs/msg/UavState, length: 2>'
+load:
+  position:
+    x: 0.0
+    y: 0.0
+    z: -10.0
+  velocity:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  acceleration:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  external_force:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+slack_transitions: 0
+rejected_commands: 0
+saturated_commands: 0
+stale_commands: 0
+max_constraint_residual: 5.8e-09
+finished: false
+---

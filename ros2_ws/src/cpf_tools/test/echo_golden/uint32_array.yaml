@@ -1,0 +1,7 @@
+layout:
+  dim: []
+  data_offset: 0
+data:
+- 4
+- 5
+---
