@@ -60,14 +60,22 @@ callback_errors = 0         # exceptions spin() caught in this process
 PARENT_PID_ENV = 'CPF_PARENT_PID'
 
 
+PARENT_GRACE = 5.0          # [s wall] after launch.sh dies, before the guardian SIGKILLs a node
+
+
 def exit_with_parent() -> bool:
-    """Exit (SIGTERM to this process) when the process named by $CPF_PARENT_PID dies.
+    """Exit when the process named by $CPF_PARENT_PID dies.
 
     launch.sh sets CPF_PARENT_PID to its own pid before it starts the nodes, each in a session of
-    its own, so that no node outlives it, even when it is killed with SIGKILL. On Linux this is
-    prctl(PR_SET_PDEATHSIG, SIGTERM); elsewhere a daemon thread polls the parent pid. rclpy's
-    SIGTERM handler then shuts the node down as Ctrl-C would. Without the variable it does nothing
-    (a node started by hand or by `ros2 run` lives as before). Returns whether it is armed."""
+    its own, so that no node outlives it, even when it is killed with SIGKILL:
+      * prctl(PR_SET_PDEATHSIG, SIGTERM) (Linux; elsewhere a daemon thread polls the parent pid):
+        rclpy's SIGTERM handler then shuts the node down as Ctrl-C would;
+      * a guardian process (``sh``, no Python) waits for the parent to die and, if this process
+        is still alive PARENT_GRACE s later, sends it SIGKILL. A Python signal handler or
+        watchdog thread needs the GIL, and a node hung inside rclpy's C teardown holding it has
+        been seen to ignore SIGTERM for half an hour; the guardian does not depend on either.
+    Without the variable it does nothing (a node started by hand or by `ros2 run` lives as
+    before). Returns whether it is armed."""
     import os
     import signal
     value = os.environ.get(PARENT_PID_ENV, '')
@@ -88,6 +96,7 @@ def exit_with_parent() -> bool:
         # the parent died before the death signal was armed (or this process is not its child)
         os.kill(os.getpid(), signal.SIGTERM)
         return True
+    start_guardian(parent, os.getpid(), PARENT_GRACE)
     if not armed:
         import threading
         import time
@@ -98,6 +107,26 @@ def exit_with_parent() -> bool:
             os.kill(os.getpid(), signal.SIGTERM)
         threading.Thread(target=watch, name='exit_with_parent', daemon=True).start()
     return True
+
+
+GUARDIAN_SH = (
+    'p=$1; c=$2; g=$3; '
+    'while kill -0 "$p" 2>/dev/null && kill -0 "$c" 2>/dev/null; do sleep 0.5; done; '
+    'kill -0 "$c" 2>/dev/null || exit 0; '
+    'i=0; while kill -0 "$c" 2>/dev/null && [ "$i" -lt "$((g * 10))" ]; do sleep 0.1; i=$((i + 1)); done; '
+    'kill -KILL "$c" 2>/dev/null; exit 0')
+
+
+def start_guardian(parent: int, child: int, grace: float) -> int:
+    """Start the guardian of ``child``: a detached ``sh`` that exits with the child, and SIGKILLs
+    it ``grace`` s [wall, rounded up to whole seconds] after ``parent`` dies. Returns its pid."""
+    import math
+    import subprocess
+    proc = subprocess.Popen(['sh', '-c', GUARDIAN_SH, 'cpf-guardian', str(int(parent)), str(int(child)),
+                             str(max(1, math.ceil(grace)))],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True, close_fds=True)
+    return proc.pid
 
 
 def run_node(factory: Callable[[], object], name: str, errors: dict | None = None, args=None,
@@ -146,20 +175,27 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
 TEARDOWN_LIMIT = 5.0        # [s wall]
 
 
-def teardown(ex: Executor, nodes, code: int = 0) -> None:
+def teardown(ex: Executor, nodes, code: int = 0, limit: float | None = None) -> None:
     """Remove the nodes from the executor, destroy them and shut rclpy down. rclpy's teardown
-    has been seen to spin for minutes in EventHandler.__exit__ after a run (EventsExecutor): a
-    watchdog ends the process with ``code`` if it takes longer than TEARDOWN_LIMIT, so that a
-    finished node always exits."""
+    has been seen to spin for minutes (EventHandler.__exit__, Node.destroy_node) holding the
+    GIL, where no Python thread or signal handler runs. So the watchdog is faulthandler's, a C
+    thread that needs no GIL: if teardown takes longer than ``limit`` (TEARDOWN_LIMIT) s it dumps
+    the stuck thread's traceback to stderr and ends the process with exit code 1 (a Python
+    timer, which can keep ``code``, is tried first, a second earlier, for a teardown that only
+    waits with the GIL released)."""
+    import faulthandler
     import os
     import threading
 
+    limit = TEARDOWN_LIMIT if limit is None else float(limit)
+
     def watchdog():
-        print(f'[cpf] teardown did not finish within {TEARDOWN_LIMIT:g} s; exiting', file=sys.stderr, flush=True)
+        print(f'[cpf] teardown did not finish within {limit:g} s; exiting', file=sys.stderr, flush=True)
         os._exit(code)
-    timer = threading.Timer(TEARDOWN_LIMIT, watchdog)
+    timer = threading.Timer(max(limit - 1.0, 0.5 * limit), watchdog)
     timer.daemon = True
     timer.start()
+    faulthandler.dump_traceback_later(limit, exit=True)
     try:
         for n in nodes:
             try:
@@ -175,3 +211,4 @@ def teardown(ex: Executor, nodes, code: int = 0) -> None:
         rclpy.try_shutdown()
     finally:
         timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
