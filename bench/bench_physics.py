@@ -14,22 +14,24 @@ Target (issue 3): <= 0.3 ms per step for N = 3, growing no worse than linearly i
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
 import platform
 import statistics
 import time
 
 import numpy as np
 
-from cpf_sim.dynamics import Dynamics, SimParams, formation_offsets, hover_state
+import _common
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+from cpf_core.geometry import formation_offsets
+from cpf_core.scenario import load_scenario
+from cpf_sim.dynamics import Dynamics
+from cpf_sim.initial import hover_state
+from cpf_sim.params import SimParams
 
 
 def setup(n):
-    P = SimParams(n_uav=n)
+    P = SimParams.from_scenario(load_scenario(uav_count=n))
     mu = np.full(n, math.radians(60.0)) if n > 1 else np.array([math.pi / 2])
     rho = formation_offsets(mu, 2 * np.pi * np.arange(n) / n, P.wire_length)
     load = np.array([0.0, 0.0, -10.0])
@@ -81,8 +83,9 @@ def main(argv=None):
     ap.add_argument('--steps', type=int, default=100)
     ap.add_argument('--repeats', type=int, default=15)
     ap.add_argument('--sizes', default='1,3,6,12,24,48')
-    ap.add_argument('--out', default=os.path.join(HERE, 'results', 'physics.json'))
+    ap.add_argument('--out', default='physics.json', help='file name in bench/results (or a path)')
     a = ap.parse_args(argv)
+    run = _common.run_info(a)
     sizes = [int(x) for x in a.sizes.split(',')]
     rows = []
     res = bench_all(sizes, a.steps, a.repeats)
@@ -96,21 +99,15 @@ def main(argv=None):
     result = {
         'benchmark': 'cpf_sim.dynamics.Dynamics.step, one 10 ms step (RK4 at 100 Hz, taut wires, incl. StepInfo)',
         'steps_per_block': a.steps, 'repeats': a.repeats,
-        'python': platform.python_version(), 'numpy': np.__version__,
-        'machine': platform.machine(), 'cpus': os.cpu_count(),
-        'load_average': [round(x, 2) for x in os.getloadavg()],
-        'time': time.strftime('%Y-%m-%dT%H:%M:%S%z'),
+        'numpy': np.__version__, 'arch': platform.machine(),
         'results': rows,
         'target': {'n3_ms_per_step_max': 0.3,
                    'n3_ms_per_step': by_n.get(3),
                    'n24_over_n3': round(by_n[24] / by_n[3], 2) if 3 in by_n and 24 in by_n else None,
                    'linear_bound_n24_over_n3': 8.0},
     }
-    os.makedirs(os.path.dirname(a.out), exist_ok=True)
-    with open(a.out, 'w') as fh:
-        json.dump(result, fh, indent=2)
-        fh.write('\n')
-    print(f'load average {result["load_average"]}; wrote {a.out}')
+    path = _common.write_json(a.out, result, run)
+    print(f'load average {_common.loadavg()} (at the start {run["load_start"]}); wrote {path}')
 
 
 if __name__ == '__main__':

@@ -57,7 +57,7 @@ def main(argv=None):
     ap.add_argument('--extra', default='', help='more launch.sh options, e.g. "--compose-agents"')
     ap.add_argument('--out', default='critical_path.json')
     a = ap.parse_args(argv)
-    before = _common.loadavg()
+    run = _common.run_info(a)
     runs = []
     for rep in range(a.repeats):
         print(f'[critical_path] N={a.uavs} {a.extra} run {rep + 1}/{a.repeats}', file=sys.stderr, flush=True)
@@ -80,12 +80,10 @@ def main(argv=None):
                         [[i + 1, b['steps'], f(b['rtf']), f(b['first_cmd']['median']), f(b['median_cmd']['median']),
                           f(b['last_cmd']['median']), f(b['sim_part']['median']), f(b['step']['median']),
                           f(b['step']['p90'])] for i, b in enumerate(runs)])
-    info = _common.machine_info()
-    info['load_average_before'] = before
     print(f'Lockstep critical path, N={a.uavs} {a.extra} (medians over steps; DDS write times)\n' + tab)
-    print(f'\nload average {info["load_average"]} (before {before}); nproc {info["nproc"]}')
+    print(f'\nload average {_common.loadavg()} (at the start {run["load_start"]})')
     print('wrote', _common.write_json(a.out, {'benchmark': 'lockstep critical path', 'uavs': a.uavs,
-                                              'extra': a.extra, 'machine': info, 'runs': runs, 'table': tab}))
+                                              'extra': a.extra, 'runs': runs, 'table': tab}, run))
     return 0
 
 

@@ -3,7 +3,7 @@
 single-process baseline, plus the cost of recording.
 
     python bench/lockstep.py [--quick] [--sizes 3,6,12,24] [--durations 45,10,6,3]
-                             [--repeats 2,2,2,1] [--record-duration 45] [--no-record]
+                             [--repeats 2,2,2,1] [--record-durations 45,10] [--no-record]
 
 Each run is ``scripts/launch.sh --uavs N --duration D --quiet --log-dir ...`` (sim, mission and
 N agent processes, plus launch.sh's monitor), with bench/probe.py listening to /cpf/state (raw,
@@ -15,6 +15,11 @@ ways:
   * summary: what launch.sh's summary prints (cpf_tools.monitor).
 The baseline is cpf_tools.single_process's closed loop for the same N and duration, run right
 after each distributed run; overhead = baseline RTF / distributed RTF (best of each).
+
+Recording on (``launch.sh --record``): the cases of RECORD_CASES (N = 3 with the defaults; N = 12
+with the defaults, with --compose-agents, and on the ring graph with --compose-agents), each
+followed by the baseline for the same N, graph and duration. The ratio distributed / baseline
+with recording on, N = 3 and N = 12, is the report's headline (bench/make_readme.py).
 CPU per process is over the stepping phase only. Prints tables and writes
 bench/results/lockstep.json. Asserts nothing.
 """
@@ -27,12 +32,17 @@ import sys
 import time
 
 import _common
-from _common import verdict
 from _system import probe_rtf, run_system
 from cpf_tools.single_process import run_baseline
 
-FULL = {'sizes': '3,6,12,24', 'durations': '45,10,6,3', 'repeats': '2,2,2,1', 'record_duration': 45.0}
-QUICK = {'sizes': '3,6,12,24', 'durations': '10,2,1,1', 'repeats': '1,1,1,1', 'record_duration': 10.0}
+FULL = {'sizes': '3,6,12,24', 'durations': '45,10,6,3', 'repeats': '2,2,2,1', 'record_durations': '45,10'}
+QUICK = {'sizes': '3,6,12,24', 'durations': '10,2,1,1', 'repeats': '1,1,1,1', 'record_durations': '10,2'}
+# (key, N, launch.sh options, graph of the baseline); the duration is --record-durations' value
+# for N = 3 (first) or N = 12 (second)
+RECORD_CASES = [('n3', 3, [], None),
+                ('n12', 12, [], None),
+                ('n12_composed', 12, ['--compose-agents'], None),
+                ('n12_ring_composed', 12, ['--compose-agents', '--graph', 'ring'], 'ring')]
 
 
 def _ints(s):
@@ -83,7 +93,23 @@ def summarize_run(r):
     }
 
 
-def bench(sizes, durations, repeats, record_duration, do_record, log=print, budget=None):
+def baseline_scenario(graph):
+    """None (the built-in paper scenario), or a temporary copy of it on another graph."""
+    if not graph:
+        return None
+    import tempfile
+    import yaml
+    from cpf_core.scenario import builtin_scenario_path
+    with open(builtin_scenario_path('paper')) as f:
+        doc = yaml.safe_load(f)
+    doc['graph'] = graph
+    fd, path = tempfile.mkstemp(prefix=f'cpf-bench-{graph}-', suffix='.yaml')
+    with os.fdopen(fd, 'w') as f:
+        yaml.safe_dump(doc, f)
+    return path
+
+
+def bench(sizes, durations, repeats, record_durations, do_record, log=print, budget=None):
     """``budget`` [s wall]: repetitions after the first of each N are skipped once it is spent."""
     rows = []
     t_start = time.monotonic()
@@ -116,39 +142,27 @@ def bench(sizes, durations, repeats, record_duration, do_record, log=print, budg
                      'baseline_ms_per_step_agents': bases[-1]['ms_per_step_agents'],
                      'baseline_ms_per_step': min(b['ms_per_step'] for b in bases),
                      'runs': runs})
-    record = None
-    if do_record:
-        n = 3
-        log(f'[lockstep] N=3 D={record_duration:g} s with --record (load {_common.loadavg()})')
-        r = summarize_run(run_system(n, record_duration, 'lockstep_record', record=True))
+    record = []
+    for key, n, args, graph in (RECORD_CASES if do_record else []):
+        d = record_durations[0] if n == 3 else record_durations[-1]
+        log(f'[lockstep] record {key}: N={n} D={d:g} s --record {" ".join(args)} (load {_common.loadavg()})')
+        r = summarize_run(run_system(n, d, f'lockstep_record_{key}', record=True, extra_args=args))
         r['load_average'] = _common.loadavg()
-        log(f'[lockstep]   recording RTF {r["rtf_probe"]} (bag {r["bag_mb"]} MB)')
-        same = next((x for x in rows if x['n'] == 3 and abs(x['duration'] - record_duration) < 1e-9), None)
-        record = {'n': n, 'duration': record_duration, 'run': r, 'rtf': r['rtf_probe'],
-                  'rtf_without_record_best': same['rtf_best'] if same else None}
-        if record['rtf'] and record['rtf_without_record_best']:
-            record['slowdown'] = record['rtf_without_record_best'] / record['rtf']
+        b = run_baseline(n, d, 2 if n == 3 else 1, baseline_scenario(graph))
+        log(f'[lockstep]   recording RTF {r["rtf_probe"]} (bag {r["bag_mb"]} MB); baseline RTF {b["rtf_best"]}')
+        same = next((x for x in rows if x['n'] == n and not args), None)
+        rec = {'case': key, 'n': n, 'duration': d, 'launch_args': args, 'graph': graph or 'complete',
+               'run': r, 'rtf': r['rtf_probe'], 'baseline_rtf': b['rtf_best'],
+               'baseline_rtf_all': b['rtf_all'], 'baseline_closed_loop': b['closed_loop'],
+               'ratio': (r['rtf_probe'] / b['rtf_best']) if r['rtf_probe'] and b['rtf_best'] else None,
+               'rtf_without_record_best': same['rtf_best'] if same else None}
+        if rec['rtf'] and rec['rtf_without_record_best']:
+            rec['slowdown'] = rec['rtf_without_record_best'] / rec['rtf']
+        record.append(rec)
     return rows, record
 
 
-def targets(rows, record):
-    by = {r['n']: r for r in rows}
-    out = {}
-    if 3 in by:
-        out['lockstep_rtf_n3 >= 10x'] = verdict(by[3]['rtf_best'], 10.0, 'min')
-        if by[3]['overhead_ratio']:
-            out['distributed >= 0.5 x baseline (N=3)'] = verdict(1.0 / by[3]['overhead_ratio'], 0.5, 'min')
-    if 12 in by:
-        out['lockstep_rtf_n12 >= 2x'] = verdict(by[12]['rtf_best'], 2.0, 'min')
-    if record:
-        out['recording on, default mission >= 5x (issue 6)'] = verdict(record['rtf'], 5.0, 'min')
-    rss = [r['rss_agent_max_mb'] for row in rows for r in row['runs'] if r['rss_agent_max_mb']]
-    if rss:
-        out['RSS per agent < 120 MB (lockstep)'] = verdict(max(rss), 120.0, 'max')
-    return out
-
-
-def tables(rows, record, tg):
+def tables(rows, record):
     def f(x, fmt='{:.2f}'):
         return '-' if x is None else fmt.format(x)
     t1 = _common.table(
@@ -178,15 +192,15 @@ def tables(rows, record, tg):
           f(r['baseline_ms_per_step_physics'])] for r in rows])
     t3 = ''
     if record:
-        rr = record['run']
-        t3 = _common.table(['N', 'sim s', 'RTF with --record', 'RTF without (best)', 'slowdown', 'recorder CPU %',
+        t3 = _common.table(['N', 'launch.sh options', 'graph', 'sim s', 'RTF with --record', 'baseline RTF (same run)',
+                            'distributed / baseline', 'RTF without --record (best)', 'slowdown', 'recorder CPU %',
                             'bag MB', 'load avg'],
-                           [[3, f'{record["duration"]:g}', f(record['rtf']), f(record['rtf_without_record_best']),
-                             f(record.get('slowdown')), f(rr['cpu_recorder_percent'], '{:.0f}'), f(rr['bag_mb'], '{:.1f}'),
-                             ' '.join(f'{x:.1f}' for x in rr['load_average'])]])
-    t4 = _common.table(['target', 'measured', 'result'],
-                       [[k, '-' if v['value'] is None else f'{v["value"]:.3g}', v['text']] for k, v in tg.items()])
-    return t1, t2, t3, t4
+                           [[x['n'], ' '.join(x['launch_args']) or '(defaults)', x['graph'], f'{x["duration"]:g}',
+                             f(x['rtf']), f(x['baseline_rtf']), f(x['ratio'], '{:.3f}'), f(x['rtf_without_record_best']),
+                             f(x.get('slowdown')), f(x['run']['cpu_recorder_percent'], '{:.0f}'),
+                             f(x['run']['bag_mb'], '{:.1f}'), ' '.join(f'{v:.1f}' for v in x['run']['load_average'])]
+                            for x in record])
+    return t1, t2, t3
 
 
 def main(argv=None):
@@ -195,12 +209,13 @@ def main(argv=None):
     ap.add_argument('--sizes')
     ap.add_argument('--durations', help='simulated seconds per N (comma-separated, same order as --sizes)')
     ap.add_argument('--repeats', help='runs per N (comma-separated)')
-    ap.add_argument('--record-duration', type=float)
+    ap.add_argument('--record-durations', help='simulated seconds of the recording runs: N = 3, N = 12')
     ap.add_argument('--no-record', action='store_true')
     ap.add_argument('--budget', type=float, default=None,
                     help='wall seconds after which further repetitions are skipped (run_all.sh sets it)')
     ap.add_argument('--out', default='lockstep.json')
     a = ap.parse_args(argv)
+    run = _common.run_info(a)
     d = QUICK if a.quick else FULL
     sizes = _ints(a.sizes or d['sizes'])
     durs = _floats(a.durations or d['durations'])
@@ -209,25 +224,19 @@ def main(argv=None):
         durs += [durs[-1]] * (len(sizes) - len(durs))
     if len(reps) < len(sizes):
         reps += [reps[-1]] * (len(sizes) - len(reps))
-    rec_d = a.record_duration if a.record_duration is not None else d['record_duration']
-    info_before = _common.machine_info()
+    rec_d = _floats(a.record_durations or d['record_durations'])
     rows, record = bench(sizes, durs, reps, rec_d, not a.no_record,
                          log=lambda m: print(m, file=sys.stderr, flush=True), budget=a.budget)
-    tg = targets(rows, record)
-    t1, t2, t3, t4 = tables(rows, record, tg)
-    info = _common.machine_info()
-    info['load_average_before'] = info_before['load_average']
+    t1, t2, t3 = tables(rows, record)
     print('Lockstep RTF (probe) and single-process baseline\n' + t1)
     print('\nSame closed loop? (launch summary vs baseline)\n' + t2)
     if t3:
-        print('\nRecording cost\n' + t3)
-    print('\nTargets\n' + t4)
-    print(f'\nload average {info["load_average"]} (before: {info["load_average_before"]}); nproc {info["nproc"]}; '
-          f'{info["cpu_model"]}; ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}')
+        print('\nRecording on, against the baseline of the same run\n' + t3)
+    print(f'\nload average {_common.loadavg()} (at the start: {run["load_start"]}); commit {run["commit"]}'
+          f'{" (dirty tree)" if run["dirty"] else ""}; ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}')
     path = _common.write_json(a.out, {'benchmark': 'lockstep RTF of the multi-process system vs single process',
-                                      'quick': a.quick, 'machine': info, 'rows': rows, 'record': record,
-                                      'targets': tg, 'tables': {'rtf': t1, 'closed_loop': t2, 'record': t3,
-                                                                'targets': t4}})
+                                      'quick': a.quick, 'rows': rows, 'record': record,
+                                      'tables': {'rtf': t1, 'closed_loop': t2, 'record': t3}}, run)
     print(f'wrote {path}')
 
 

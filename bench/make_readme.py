@@ -1,227 +1,405 @@
 #!/usr/bin/env python3
-"""Regenerate bench/README.md from bench/results/*.json (run by bench/run_all.sh)."""
+"""Regenerate bench/README.md from bench/results/*.json (the last stage of bench/run_all.sh).
+
+    python bench/make_readme.py [--results DIR] [--out FILE] [--mark-stale] [--no-headline]
+
+Every results file carries its provenance ("run", written by bench/_common.run_info): the commit,
+whether the tree was dirty, the date, the machine, the load at the start and the settings. An
+input is CURRENT when it was measured on a clean tree whose commit has the same tree as HEAD
+outside bench/results and bench/README.md (committing the results makes a new commit, which
+changes nothing that was measured):
+
+    git diff --quiet <commit> HEAD -- . ':!bench/results' ':!bench/README.md'
+
+By default the script REFUSES (exit 2, naming each file and why) to write a report from any
+input that is not current: no provenance, a dirty tree, another tree, or an unknown commit.
+--mark-stale writes it anyway, with every stale table marked "NOT CURRENT" in red and the
+report titled a draft; run_all.sh --quick uses it for rehearsals, whose report goes to a scratch
+directory and is never committed. A file without provenance is never rendered, even then.
+Missing inputs are listed as not measured.
+
+Unless --no-headline (or --out is not bench/README.md), the block between the markers
+``<!-- bench:headline -->`` and ``<!-- /bench:headline -->`` in the repository's README.md is
+replaced by the headline figures, so that the README quotes the report, not a copy of it.
+"""
 from __future__ import annotations
 
+import argparse
 import os
 import sys
-import time
 
 import _common
-from _common import HERE, RESULTS, read_json, table, verdict
+from _common import HERE, ROOT, table, verdict
+
+FILES = ('physics.json', 'single_process.json', 'lockstep.json', 'critical_path.json', 'realtime.json',
+         'realtime_n12_composed.json', 'messages.json', 'profile.json', 'run_all.json')
+RED = '🔴'
+MARK = ('<!-- bench:headline -->', '<!-- /bench:headline -->')
 
 HOW = """\
-# Benchmarks (issue 7)
+# Benchmarks
 
-Everything here is measured on the machine named below; it is shared with other engineers' test
-runs (a VM with CPU steal), so every table carries the load average and runs are repeated where
-the budget allows (best and median). No benchmark asserts anything, and no timing enters the
-test suite. Design notes and profiles: [profile_notes.md](profile_notes.md).
+Measured on the machine named below, a 2-core VM shared with other engineers' jobs (with CPU
+steal): every table carries the commit, the date, the load at its start and its settings. Speeds
+are given beside a baseline measured in the same run (the same closed loop in one process without
+ROS) so that a ratio, which moves much less than the load, says how the system is doing. No
+benchmark asserts anything, and no timing enters the test suite. Where the time goes, as a dated
+log: [profile_notes.md](profile_notes.md).
 
-## How to run
+## How to regenerate
 
 ```bash
-bench/run_all.sh            # everything, about 12-15 minutes; rewrites results/*.json and this README
-bench/run_all.sh --quick    # short runs, one repetition each (about 6-8 minutes)
-bench/run_all.sh --help
+bash bench/run_all.sh            # every benchmark, then this README; refuses a dirty tree
+bash bench/run_all.sh --quick    # rehearsal: short runs into a scratch directory, nothing committed
+bash bench/run_all.sh --help
 ```
 
-Single benchmarks (each prints its table and writes `results/<name>.json`; `--help` for options):
+`run_all.sh` rewrites `results/*.json` and this file (`make_readme.py`); commit both. The report
+refuses any input that is not from the current commit (`make_readme.py --help`). The duration of
+the last full run is in "Run" below: the one place that states it.
 
 | script | measures |
 |---|---|
-| `bench_physics.py` | cost of one 10 ms physics step (pure `cpf_sim.dynamics`), N = 1..48 (owned by the sim engineer) |
-| `single_process` (console script of `cpf_tools`; `run_all.sh` runs `python -m cpf_tools.single_process --out results/single_process.json`) | the launch.sh closed loop (sim + N agents, pure modules) in one process, no ROS: the baseline |
-| `lockstep.py` | lockstep RTF of the multi-process system (`scripts/launch.sh`) for N = 3, 6, 12, 24 beside the baseline; recording cost |
-| `critical_path.py` | the lockstep step's chain sim -> agents -> sim from DDS write times (state -> first/last command -> next state), N = 3 |
-| `realtime.py` | `launch.sh --realtime`: state -> command latency p50/p99/max, stale steps, CPU and RSS per process |
-| `variants.py` | design experiments: monitor, markers, agent executor, agents composed in one process (`--compose-agents`), /clock at 10 Hz (`--clock-rate 10`), the ring graph |
-| `ros_costs.py` | rclpy costs: building/serialising/deserialising SystemState vs N against the byte codec `cpf_core.cdr`, round trips by executor and QoS, publish fan-out, the CPU of one received message |
-| `profile.py` | py-spy profile of the sim and one agent during a lockstep run (needs `py-spy` in the venv) |
+| `bench_physics.py` | cost of one 10 ms physics step (pure `cpf_sim`), N = 1..48 |
+| `baseline.py` | the closed loop of `launch.sh` (sim + N agents, pure modules) in one process without ROS (`cpf_tools.single_process`): the baseline |
+| `lockstep.py` | lockstep RTF of the multi-process system (`scripts/launch.sh`, through `_system.py`) for N = 3, 6, 12, 24, and with recording on, each beside the baseline run right after it |
+| `critical_path.py` | the lockstep step's chain sim -> agents -> sim from DDS write times, N = 3 |
+| `realtime.py` | `launch.sh --realtime`: state -> command latency p50/p99/max, stale steps, missed ticks, CPU and RSS per process |
+| `messages.py` | messages received per lockstep step (from the bag and the live ROS graph) |
+| `profile.py` | py-spy profile of the sim and one agent during a lockstep run |
 
-Run them from the repository root or from `bench/`, in the project's environment (`source
-scripts/env.sh`, which `run_all.sh` does: they import the installed packages). They use `ROS_DOMAIN_ID` from the environment, and
-`CPF_BENCH_WORKDIR` (default `/tmp/cpf_bench`) for logs and probe data. The pure-module test of the
-baseline's closed loop: `scripts/test.sh bench/test_single_process.py`.
+They run from the repository root or from `bench/`, in the project's environment (`source
+scripts/env.sh`); `ROS_DOMAIN_ID` from the environment, `CPF_BENCH_WORKDIR` (default
+`/tmp/cpf_bench`) for logs and probe data, `CPF_BENCH_RESULTS` (default `bench/results`) for the
+JSON. Analysis that is not a benchmark (the threshold, delay and loss sweep, the delay margin
+from theory) is in [analysis/](../analysis/).
 
 RTF = simulated seconds per wall second. The lockstep RTF is measured by `probe.py` (stamps of
 `/cpf/state` over their receive times, start-up and shutdown excluded); the sim's own log stamps
 ('simlog') and launch.sh's summary are shown beside it. 'CPU ms/step' is the CPU time all the
-system's processes spend per simulated step (CPU share x wall time per step): it depends much
-less on the machine's load than the RTF does.
+system's processes spend per simulated step (CPU share x wall time per step).
 """
 
 
+# ------------------------------------------------------------------ provenance
+def currency(data, head=None) -> tuple[bool, str]:
+    """(current?, why not) for one results file's data (see the module docstring)."""
+    run = (data or {}).get('run') if isinstance(data, dict) else None
+    if not run or not run.get('commit'):
+        return False, 'no provenance (no "run" with a commit: written before bench/_common.run_info)'
+    if run.get('dirty'):
+        files = ', '.join(run.get('dirty_files') or [])
+        return False, f'measured on a dirty tree ({files})' if files else 'measured on a dirty tree'
+    head = head or _common.head_commit()
+    r = _common.git('diff', '--quiet', run['commit'], head, *_common.PATHSPEC)
+    if r.returncode == 0:
+        return True, ''
+    if r.returncode == 1:
+        return False, f'measured on {run["commit"][:10]}, whose tree differs from HEAD {head[:10]} outside bench/results'
+    return False, f'commit {run["commit"][:10]} is unknown here ({r.stderr.strip().splitlines()[0] if r.stderr.strip() else "git diff failed"})'
+
+
+def load_inputs(results_dir, head=None):
+    """{file: data} of the results present, and {file: why not current} of the stale ones."""
+    data, stale = {}, {}
+    for name in FILES:
+        d = _read(os.path.join(results_dir, name))
+        if d is None:
+            continue
+        ok, why = currency(d, head)
+        if not ok:
+            stale[name] = why
+        if isinstance(d, dict) and (d.get('run') or {}).get('commit'):
+            data[name] = d          # without provenance: refused, and never rendered (an older schema)
+    return data, stale
+
+
+def _read(path):
+    import json
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def stamp(name, d, stale) -> str:
+    """The provenance line under a table: commit, date, load at the start and end, settings."""
+    run = d.get('run') or {}
+    c = (run.get('commit') or '?')[:10]
+    load = ' '.join(f'{x:.1f}' for x in run.get('load_start') or [])
+    load_end = ' '.join(f'{x:.1f}' for x in run.get('load_end') or [])
+    args = ' '.join(run.get('argv') or []) or '(defaults)'
+    text = (f'`{name}`: commit `{c}`{" (dirty)" if run.get("dirty") else ""}, {run.get("date", "?")}, '
+            f'load average {load or "?"} at the start, {load_end or "?"} at the end; '
+            f'`{run.get("script") or "?"} {args}`')
+    if name in stale:
+        text = f'{RED} **NOT CURRENT**: {stale[name]}. ' + text
+    return '\n' + text + '\n'
+
+
+def short(d):
+    return ((d or {}).get('run') or {}).get('commit', '?')[:7] if d else '-'
+
+
+# ------------------------------------------------------------------ targets
 def fmt(x, f='{:.3g}'):
     return '-' if x is None else f.format(x)
 
 
-def main():
-    phys = read_json('physics.json')
-    sp = read_json('single_process.json')
-    ls = read_json('lockstep.json')
-    rt = read_json('realtime.json')
-    var = read_json('variants.json')
-    prof = read_json('profile.json')
-    costs = read_json('ros_costs.json')
-    crit = read_json('critical_path.json')
+def _target_rows(D):
+    """The current targets, each with the distributed value, the baseline of the same run and their
+    ratio where a baseline applies (speeds); realtime is paced by the wall clock, which is its
+    baseline; counts and memory need none. Rows: (what, distributed, baseline, ratio, target,
+    result, source file)."""
+    rows, headline = [], []
+    ls = D.get('lockstep.json') or {}
+    rec = {r['case']: r for r in ls.get('record') or []}
+    for case, what, target in (('n3', 'lockstep N = 3, recording on, defaults', 6.0),
+                               ('n12', 'lockstep N = 12, recording on, defaults', None),
+                               ('n12_composed', 'lockstep N = 12, recording on, `--compose-agents`', 1.5),
+                               ('n12_ring_composed', 'lockstep N = 12 ring, recording on, `--compose-agents`', 2.0)):
+        r = rec.get(case)
+        v = verdict(r['rtf'] if r else None, target, 'min') if target else None
+        head = case in ('n3', 'n12')
+        row = [('**headline**: ' if head else '') + what, fmt(r and r['rtf']), fmt(r and r['baseline_rtf']),
+               ('**' + fmt(r and r['ratio']) + '**') if head else fmt(r and r['ratio']),
+               f'RTF ≥ {target:g}× (issue 13)' if target else '- (issue 13 grades N = 12 with `--compose-agents`)',
+               v['text'] if v else '-', 'lockstep.json']
+        rows.append(row)
+        if head:
+            headline.append((what, r))
+    by = {r['n']: r for r in ls.get('rows') or []}
+    if 3 in by or not ls:
+        r = by.get(3)
+        ratio = (1.0 / r['overhead_ratio']) if r and r.get('overhead_ratio') else None
+        v1, v2 = verdict(r and r['rtf_best'], 10.0, 'min'), verdict(ratio, 0.5, 'min')
+        rows.append(['lockstep N = 3, no recording', fmt(r and r['rtf_best']), fmt(r and r['baseline_rtf_best']),
+                     fmt(ratio), 'RTF ≥ 10×; ratio ≥ 0.5 (issue 7)', f'{v1["text"]}; ratio {v2["text"]}', 'lockstep.json'])
+    if 12 in by or not ls:
+        r = by.get(12)
+        ratio = (1.0 / r['overhead_ratio']) if r and r.get('overhead_ratio') else None
+        rows.append(['lockstep N = 12, no recording', fmt(r and r['rtf_best']), fmt(r and r['baseline_rtf_best']),
+                     fmt(ratio), 'RTF ≥ 2× (issue 7)', verdict(r and r['rtf_best'], 2.0, 'min')['text'], 'lockstep.json'])
+    msgs = {r['label']: r for r in (D.get('messages.json') or {}).get('rows') or []}
+    m = msgs.get('N=3 complete, default (event-triggered)')
+    rows.append(['receptions per lockstep step, N = 3, cruise', fmt(m and m['receptions_per_step_cruise']), '-', '-',
+                 '≤ 8 (issue 13)', verdict(m and m['receptions_per_step_cruise'], 8.0, 'max')['text'], 'messages.json'])
+    rt = {r['n']: r for r in (D.get('realtime.json') or {}).get('rows') or []}
+    r = rt.get(3)
+    p99 = ((r or {}).get('latency_ms') or {}).get('p99')
+    v = verdict(p99, 5.0, 'max')
+    stale = (r or {}).get('sim_stale_commands')
+    if r is not None:
+        ok = stale == 0 and not (r.get('stale_fraction') or 0)
+        v['text'] += '; ' + ('no stale step' if ok else f'MISS: {stale} stale (uav, step) pairs')
+    rows.append(['realtime N = 3: p99 state -> command; stale steps', fmt(p99), 'wall clock', '-',
+                 'p99 < 5 ms, no stale step (issue 7)', v['text'], 'realtime.json'])
+    r12 = ((D.get('realtime_n12_composed.json') or {}).get('rows') or [None])[0]
+    p99 = ((r12 or {}).get('latency_ms') or {}).get('p99')
+    v1, v2 = verdict((r12 or {}).get('rtf'), 0.95, 'min'), verdict(p99, 10.0, 'max')
+    rows.append(['realtime N = 12, `--compose-agents`: sim RTF; p99 state -> command',
+                 f'{fmt((r12 or {}).get("rtf"))}; {fmt(p99)} ms', 'wall clock', '-', 'RTF ≥ 0.95, p99 < 10 ms (issue 13)',
+                 f'{v1["text"]}; {v2["text"]}', 'realtime_n12_composed.json'])
+    ph = D.get('physics.json') or {}
+    sp = {r['n']: r for r in (D.get('single_process.json') or {}).get('results') or []}
+    v = (ph.get('target') or {}).get('n3_ms_per_step')
+    rows.append(['physics step, N = 3 [ms]', fmt(v), fmt((sp.get(3) or {}).get('ms_per_step_physics')) +
+                 ' (inside the baseline)', '-', '≤ 0.3 ms (issue 7)', verdict(v, 0.3, 'max')['text'], 'physics.json'])
+    rss = [p['peak_rss_mb'] for f in ('lockstep.json', 'realtime.json')
+           for p in _procs(D.get(f)) if p['name'].endswith('/agent')]
+    v = max(rss) if rss else None
+    rows.append(['RSS per agent process [MB], lockstep and realtime', fmt(v), '-', '-', '< 120 MB (issue 7)',
+                 verdict(v, 120.0, 'max')['text'], 'lockstep.json, realtime.json'])
+    return rows, headline
+
+
+def _procs(d):
+    if not d:
+        return []
+    out = []
+    for row in d.get('rows') or []:
+        out += row.get('procs') or []
+        for r in row.get('runs') or []:
+            out += r.get('procs') or []
+    return out
+
+
+# ------------------------------------------------------------------ the report
+def build(D, stale) -> tuple[str, list]:
     out = [HOW]
-    m = (ls or sp or {}).get('machine') or _common.machine_info()
-    out.append('## Machine\n')
-    out.append(f'`nproc` = {m.get("nproc")}, CPU: {m.get("cpu_model")}, Python {m.get("python")}; '
-               f'generated {time.strftime("%Y-%m-%d %H:%M %Z")}.\n')
-    # -------------------------------------------------------------- targets
-    tg = {}
-    if phys and phys.get('target', {}).get('n3_ms_per_step') is not None:
-        tg['physics step N=3 <= 0.3 ms'] = verdict(phys['target']['n3_ms_per_step'], 0.3, 'max')
-    if ls:
-        tg.update(ls.get('targets', {}))
-    if rt:
-        tg.update(rt.get('targets', {}))
-    fast = next((r for r in (var or {}).get('rows', []) if r['n'] == 12
-                 and r['variant'] == 'composed + ring + clock 10 Hz'), None)
-    if fast:
-        tg['lockstep N=12 >= 2x, fastest options (variants: --compose-agents, ring, --clock-rate 10)'] = \
-            verdict(fast['rtf_best'], 2.0, 'min')
-    rss = [v['value'] for k, v in tg.items() if k.startswith('RSS per agent') and v['value'] is not None]
-    if rss:
-        for k in [k for k in tg if k.startswith('RSS per agent')]:
-            del tg[k]
-        tg['RSS per agent < 120 MB (all runs)'] = verdict(max(rss), 120.0, 'max')
-    out.append('## Targets (issue 7)\n')
-    out.append(table(['target', 'measured', 'result'],
-                     [[k, fmt(v['value']), v['text']] for k, v in tg.items()]) + '\n')
-    out.append('Misses are explained, with measurements, in [profile_notes.md](profile_notes.md).\n')
-    # -------------------------------------------------------------- physics
-    if phys:
+    if stale:
+        out.insert(0, f'> {RED} **DRAFT, NOT CURRENT**: {len(stale)} input(s) are not from the current commit '
+                      f'(marked below). Regenerate with `bash bench/run_all.sh` before quoting any figure.\n')
+    # ---- run
+    ra = D.get('run_all.json')
+    out.append('## Run\n')
+    if ra:
+        run = ra['run']
+        mc = run.get('machine') or {}
+        t = ra.get('total_s')
+        out.append(f'Machine: {mc.get("cores")} cores, {mc.get("cpu_model")}, {mc.get("memory_gb")} GB, Python '
+                   f'{mc.get("python")}. `bash bench/run_all.sh {" ".join(run.get("argv") or [])}`'
+                   f'{" (quick rehearsal)" if ra.get("quick") else ""} took '
+                   f'**{int(t // 60)} min {int(t % 60)} s** ({t:.0f} s); stages: '
+                   + ', '.join(f'{k} {v:.0f} s' for k, v in (ra.get('stages') or {}).items())
+                   + (f'; failed: {", ".join(ra["failed"])}' if ra.get('failed') else '') + '.\n')
+        out.append(stamp('run_all.json', ra, stale))
+    else:
+        out.append('No run of `bench/run_all.sh` is recorded here (`results/run_all.json`): the duration of a '
+                   'full regeneration is not measured yet.\n')
+    # ---- targets
+    rows, headline = _target_rows(D)
+    out.append('## Current targets\n')
+    out.append('The headline is the ratio of the distributed system\'s RTF to the single-process loop\'s, '
+               'recording on (`launch.sh --record`), lockstep, N = 3 and N = 12, the baseline run right after '
+               'the distributed run for the same N, graph and duration. Realtime targets are paced by the wall '
+               'clock, which is their baseline; counts and memory need none.\n')
+    body = []
+    for r in rows:
+        files = [f.strip() for f in r[6].split(',')]
+        mark = ''.join(f' {RED}' for f in files if f in stale)
+        miss = any(f not in D for f in files)
+        body.append(r[:6] + [', '.join(short(D.get(f)) for f in files) + mark + (' (not measured)' if miss else '')])
+    out.append(table(['what', 'distributed', 'single process, same run', 'ratio', 'target', 'result', 'commit'],
+                     body) + '\n')
+    out.append('Retired: "recording on ≥ 5×" (issue 6; issue 13 set ≥ 6×), the N = 12 row with '
+               '`--clock-rate 10` (variants.py, retired with it) and the agent `/clock` profile row (the agents '
+               'take no `/clock`).\n')
+    # ---- sections
+    ph = D.get('physics.json')
+    if ph:
         out.append('## Physics step (bench_physics.py)\n')
         out.append(table(['N', 'ms/step best', 'ms/step median', 'x real time'],
                          [[r['n'], r['ms_per_step_best'], r['ms_per_step_median'], r['realtime_factor']]
-                          for r in phys['results']]))
-        out.append(f'\nload average {phys.get("load_average")}, {phys.get("time")}. Taut wires, hover '
-                   f'forces plus noise (the production path of `Dynamics.step`).\n')
-    # -------------------------------------------------------------- single process
+                          for r in ph['results']]))
+        out.append('\nTaut wires, hover forces plus noise (the production path of `Dynamics.step`).\n')
+        out.append(stamp('physics.json', ph, stale))
+    sp = D.get('single_process.json')
     if sp:
-        out.append('## Single-process baseline (cpf_tools.single_process)\n')
+        out.append('## Single-process baseline (baseline.py)\n')
         out.append(sp['table'])
-        out.append(f'\nload average {sp["machine"]["load_average"]}, {sp["machine"]["time"]}. The N > 3 '
-                   'scenarios are launch.sh --uavs N: the rescaled formation, initial gammas 0.05 m apart at the time of these results (0.25 m since the tension sharing), every '
-                   'wire taut (bench/test_single_process.py checks N = 6 and 12).\n')
-    # -------------------------------------------------------------- lockstep
+        out.append('\nThe N > 3 scenarios are `launch.sh --uavs N`: the rescaled formation, every wire taut '
+                   '(bench/test_single_process.py checks N = 6 and 12).\n')
+        out.append(stamp('single_process.json', sp, stale))
+    ls = D.get('lockstep.json')
     if ls:
         t = ls['tables']
         out.append('## Lockstep, multi-process (lockstep.py)\n')
         out.append(t['rtf'])
         out.append('\nSame closed loop (launch summary vs the baseline):\n')
         out.append(t['closed_loop'])
-        out.append('\nThe distributed and the single-process loops agree (the monitor judges the coordination '
-                   'from the statuses, every 0.1 s, the baseline from every step; runs shorter than the 5 s '
-                   'settling time leave "worst after 5 s" empty).\n')
+        out.append('\nThe monitor judges the coordination from the statuses, every 0.1 s, the baseline from every '
+                   'step; runs shorter than the 5 s settling time leave "worst after 5 s" empty.\n')
         if t.get('record'):
-            out.append('\nRecording (`--record`, default mission):\n')
+            out.append('\nRecording on (`--record`), each case beside the baseline run right after it:\n')
             out.append(t['record'])
-        mc = ls['machine']
-        out.append(f'\nload average {mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}'
-                   f'{" (quick run)" if ls.get("quick") else ""}.\n')
-    if crit:
+        out.append(stamp('lockstep.json', ls, stale))
+    cp = D.get('critical_path.json')
+    if cp:
         out.append('## Lockstep critical path (critical_path.py)\n')
-        out.append(crit['table'])
-        mc = crit['machine']
-        out.append(f'\nlaunch.sh N={crit["uavs"]} {(crit.get("extra") or "") + " " if crit.get("extra") else ""}with the probe on /cpf/state and every '
-                   f'/uav<i>/cmd; times between DDS write timestamps, medians over the steps. Load average '
-                   f'{mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}.\n')
-    # -------------------------------------------------------------- realtime
-    if rt:
-        out.append('## Realtime mode (realtime.py)\n')
+        out.append(cp['table'])
+        out.append(f'\nlaunch.sh N={cp["uavs"]} {cp.get("extra") or ""} with the probe on /cpf/state and every '
+                   '/uav<i>/cmd; times between DDS write timestamps, medians over the steps.\n')
+        out.append(stamp('critical_path.json', cp, stale))
+    for name, title in (('realtime.json', 'Realtime mode (realtime.py)'),
+                        ('realtime_n12_composed.json', 'Realtime N = 12 with `--compose-agents` (realtime.py)')):
+        rt = D.get(name)
+        if not rt:
+            continue
+        out.append(f'## {title}\n')
         out.append(rt['tables']['latency'])
         out.append('\nCPU and memory per process during the run:\n')
         out.append(rt['tables']['procs'])
-        mc = rt['machine']
-        out.append(f'\nload average {mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}'
-                   f'{" (quick run)" if rt.get("quick") else ""}. Latency: reception (DDS timestamp, in the probe '
-                   'process) of the command for step k minus that of state k, which approximates the sim\'s view; '
-                   '"from write": minus the state\'s DDS source timestamp (the sim\'s write call) instead; '
-                   '"callback": the probe\'s callback times. Stale: UavState.command_stale (in realtime the sim '
-                   'flags a command stale only after lockstep_timeout, 2 s); missed ticks: the command for step k '
-                   'arrived after state k+1 was published, so the sim integrated an older command.\n')
-    if var:
-        out.append('## Design variants (variants.py)\n')
-        out.append(var['table'])
-        mc = var['machine']
-        out.append(f'\nload average {mc["load_average"]} (before {mc.get("load_average_before")}), {mc["time"]}'
-                   f'{" (quick run)" if var.get("quick") else ""}.\n')
-    if costs:
-        out.append('## rclpy message costs (ros_costs.py)\n')
-        out.append(costs['tables']['messages'])
-        out.append('\nRound trip between two processes:\n')
-        out.append(costs['tables']['round_trips'])
-        if costs['tables'].get('fanout'):
-            out.append('\nPublish cost against the number of subscriber processes:\n')
-            out.append(costs['tables']['fanout'])
-        if costs['tables'].get('receive'):
-            out.append('\nCPU of one received message in the receiving process (raw PathParameter at 1 kHz, '
-                       'EventsExecutor), and the sender\'s publish time:\n')
-            out.append(costs['tables']['receive'])
-        out.append(f'\nload average {costs["machine"]["load_average"]}, {costs["machine"]["time"]}.\n')
+        out.append('\nLatency: reception (DDS timestamp, in the probe process) of the command for step k minus that '
+                   'of state k; "from write": minus the state\'s DDS source timestamp; "callback": the probe\'s '
+                   'callback times. Stale: UavState.command_stale; missed ticks: the command for step k arrived '
+                   'after state k+1 was published.\n')
+        out.append(stamp(name, rt, stale))
+    msgs = D.get('messages.json')
+    if msgs:
+        out.append('## Messages per lockstep step (messages.py)\n')
+        out.append(msgs['table'])
+        out.append('\nReceptions per step = the messages of each topic in the bag times the subscriptions of the '
+                   'system\'s own nodes to it (live ROS graph; the recorder excluded), over the steps. "Before": '
+                   'the every-step run plus one /clock per step for each agent and the mission node, as when they '
+                   'took /clock.\n')
+        out.append(stamp('messages.json', msgs, stale))
+    prof = D.get('profile.json')
     if prof:
         out.append('## Profile (profile.py, py-spy)\n')
         out.append(prof['table'])
-        out.append(f'\nlockstep N={prof["uavs"]}, {prof["seconds"]} s sampled at {prof["rate"]} Hz; '
-                   f'load average {prof["machine"]["load_average"]}, {prof["machine"]["time"]}.\n')
-    # -------------------------------------------------------------- communication (issue 10)
-    msgs = read_json('messages.json')
-    rt12 = read_json('realtime_n12_composed.json')
-    sweep_md = os.path.join(RESULTS, 'comm_sweep.md')
-    if msgs or rt12 or os.path.exists(sweep_md):
-        out.append('## Communication: messages per step, speed with recording, event-triggered γ\n')
-        ctg = {}
-        by = {r['label']: r for r in msgs or []}
-        for label, key, target in (('N=3 complete, default (event-triggered)', 'N = 3 receives <= 8 messages per lockstep step in cruise', 8.0),):
-            if label in by:
-                ctg[key] = verdict(by[label]['receptions_per_step_cruise'], target, 'max')
-        for label, key, target in (('N=3 complete, default (event-triggered)', 'lockstep N=3, defaults, recording on >= 6x', 6.0),
-                                   ('N=12 complete, default', 'lockstep N=12 complete, recording on >= 1.5x', 1.5),
-                                   ('N=12 ring, default', 'lockstep N=12 ring, recording on >= 2x', 2.0)):
-            if label in by:
-                ctg[key] = verdict(by[label]['real_time_factor_recording'], target, 'min')
-        if rt12 and rt12.get('rows'):
-            r = rt12['rows'][0]
-            ctg['realtime N=12 (--compose-agents): sim RTF >= 0.95'] = verdict(r.get('rtf'), 0.95, 'min')
-            ctg['realtime N=12 (--compose-agents): p99 state -> command < 10 ms'] = \
-                verdict((r.get('latency_ms') or {}).get('p99'), 10.0, 'max')
-        if ctg:
-            out.append(table(['target', 'measured', 'result'],
-                             [[k, fmt(v['value']), v['text']] for k, v in ctg.items()]) + '\n')
-        out.append('What bounds the misses: with recording on, the recorder receives every topic too (a state, '
-                   'N commands, /clock and the statuses per step: about 5 more receptions per step for N = 3), '
-                   'so the N = 3 lockstep step costs about 13 receptions of about 0.15 ms of CPU each '
-                   '(ros_costs.py) besides the physics and the control law, on 2 cores. Realtime N = 12 keeps '
-                   'real time only with `--compose-agents` (the 12 agents in one process); its p99 latency is '
-                   'at the 10 ms target.\n')
-        if msgs:
-            out.append('Receptions per step = the messages of each topic in the bag times the subscriptions of '
-                       'the system\'s own nodes to it (read from the live ROS graph; the recorder excluded), over '
-                       'the steps (`messages.py`). "Before": the every-step run plus one /clock per step for each '
-                       'agent and the mission node, which took /clock before they were clocked by /cpf/state. '
-                       'RTF from the bag\'s receive times, recording on.\n')
-            out.append(table(['case', 'receptions/step', 'in cruise', 'before', 'RTF recording', 'coordination err. [m]',
-                              'slack'],
-                             [[r['label'], r['receptions_per_step'], r['receptions_per_step_cruise'],
-                               '' if r.get('before_per_step') is None else r['before_per_step'],
-                               r['real_time_factor_recording'], r['coordination_error_max'], r['slack_transitions']]
-                              for r in msgs]) + '\n')
-        if rt12 and rt12.get('tables'):
-            out.append('Realtime N = 12 with `--compose-agents` (`realtime.py --sizes 12 --launch-args=--compose-agents`):\n')
-            out.append(rt12['tables']['latency'] + '\n')
-        if os.path.exists(sweep_md):
-            out.append('Coordination against the broadcast threshold, the link delay and the loss, paper scenario, '
-                       'lockstep, from bags (`comm_sweep.py`; the figure is `results/comm_sweep.png`; the delay '
-                       'margin from theory: `comm_theory.py`):\n')
-            out.append(open(sweep_md).read())
-    path = os.path.join(HERE, 'README.md')
-    with open(path, 'w') as f:
-        f.write('\n'.join(out))
-    print(f'wrote {path}')
-    print('\n'.join(out[2:4]))
+        out.append(f'\nlockstep N={prof["uavs"]}, {prof["seconds"]} s sampled at {prof["rate"]} Hz.\n')
+        out.append(stamp('profile.json', prof, stale))
+    missing = [f for f in FILES if f not in D]
+    if missing:
+        out.append('## Not measured\n')
+        out.append('No results file: ' + ', '.join(f'`{f}`' for f in missing) + '.\n')
+    return '\n'.join(out), headline
+
+
+def headline_block(D, stale, headline) -> str:
+    lines = [MARK[0]]
+    ra = D.get('run_all.json') or D.get('lockstep.json') or {}
+    c = short(ra)
+    date = ((ra.get('run') or {}).get('date') or '?')[:10]
+    for what, r in headline:
+        if r:
+            lines.append(f'- {what}: {r["rtf"]:.2f}× real time, **{r["ratio"]:.2f}** of the single-process '
+                         f'loop in the same run ({r["baseline_rtf"]:.2f}×).' if r['rtf'] and r['ratio'] else
+                         f'- {what}: not measured.')
+        else:
+            lines.append(f'- {what}: not measured.')
+    lines.append(f'\nMeasured on commit `{c}` ({date}) by `bash bench/run_all.sh`; every target, table and '
+                 f'the run\'s duration: [bench/README.md](bench/README.md).'
+                 + (f' {RED} Not current: regenerate.' if stale else ''))
+    lines.append(MARK[1])
+    return '\n'.join(lines)
+
+
+def update_headline(path, block) -> bool:
+    try:
+        with open(path) as f:
+            text = f.read()
+    except OSError:
+        return False
+    i, j = text.find(MARK[0]), text.find(MARK[1])
+    if i < 0 or j < i:
+        return False
+    new = text[:i] + block + text[j + len(MARK[1]):]
+    if new != text:
+        with open(path, 'w') as f:
+            f.write(new)
+    return True
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--results', default=None, help='results directory (default $CPF_BENCH_RESULTS or bench/results)')
+    ap.add_argument('--out', default=None, help='report file (default bench/README.md, or README.md in --results)')
+    ap.add_argument('--mark-stale', action='store_true',
+                    help='write the report even from inputs not from the current commit, marked NOT CURRENT in red')
+    ap.add_argument('--no-headline', action='store_true', help="leave README.md's headline block alone")
+    ap.add_argument('--head', default=None, help=argparse.SUPPRESS)   # tests: compare against this commit
+    a = ap.parse_args(argv)
+    results = a.results or _common.RESULTS
+    default_results = os.path.abspath(results) == os.path.abspath(os.path.join(HERE, 'results'))
+    out_path = a.out or (os.path.join(HERE, 'README.md') if default_results else os.path.join(results, 'README.md'))
+    D, stale = load_inputs(results, a.head)
+    if stale and not a.mark_stale:
+        print('make_readme.py: REFUSED: these inputs are not from the current commit '
+              f'(HEAD {(a.head or _common.head_commit() or "?")[:10]}); rerun their benchmarks on a clean tree '
+              '(bash bench/run_all.sh), or pass --mark-stale for a draft:', file=sys.stderr)
+        for k, v in stale.items():
+            print(f'  {os.path.join(results, k)}: {v}', file=sys.stderr)
+        return 2
+    text, headline = build(D, stale)
+    with open(out_path, 'w') as f:
+        f.write(text)
+    print(f'wrote {out_path}' + (f' ({len(stale)} input(s) marked NOT CURRENT)' if stale else ''))
+    if (not a.no_headline and os.path.abspath(out_path) == os.path.abspath(os.path.join(HERE, 'README.md'))
+            and update_headline(os.path.join(ROOT, 'README.md'), headline_block(D, stale, headline))):
+        print('updated the headline block of README.md')
     return 0
 
 

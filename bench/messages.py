@@ -8,8 +8,9 @@ probe excluded), counts each topic's messages in the bag, and reports
 
     receptions per step = sum over topics (messages in the bag x subscriptions) / steps,
 
-over the whole run and over cruise, with the real-time factor measured from the bag's receive
-times (recording on). Cases: N = 3 complete with the default event-triggered gamma and with
+over the whole run and over cruise. (The real-time factor of the same runs, from the bag's receive
+times, stays in the JSON as 'bag_rtf'; the report's RTF with recording on is lockstep.py's, beside
+its baseline.) Cases: N = 3 complete with the default event-triggered gamma and with
 gamma on every step (--comm-threshold 0); N = 12 complete and ring (--compose-agents). The
 "before" column adds what the agents and the mission node received before they stopped taking
 /clock (one /clock per step each), to the every-step run. Writes messages.json to --out.
@@ -17,14 +18,15 @@ gamma on every step (--comm-threshold 0); N = 12 complete and ring (--compose-ag
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+import _common
+
+ROOT = _common.ROOT
 CASES = [('N=3 complete, default (event-triggered)', 3, []),
          ('N=3 complete, gamma every step', 3, ['--comm-threshold', '0']),
          ('N=12 complete, default', 12, ['--compose-agents']),
@@ -80,7 +82,7 @@ def run_case(label, n, args, work, duration):
             'receptions_per_step': per_step, 'receptions_per_step_cruise': per_step_cruise,
             'before_per_step': (per_step + (n + 1) * counts.get('/clock', 0) / steps
                                 if args == ['--comm-threshold', '0'] else None),
-            'real_time_factor_recording': m['real_time_factor'],
+            'bag_rtf': m['real_time_factor'],
             'coordination_error_max': m['coordination_error_max'], 'path_error_max': m['path_error_max'],
             'slack_transitions': m['slack_transitions']}
 
@@ -108,10 +110,11 @@ def bag_counts(bag):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--out', default=os.path.join(ROOT, 'bench', 'results'))
+    ap.add_argument('--out', default='messages.json', help='file name in bench/results (or a path)')
     ap.add_argument('--quick', action='store_true', help='N = 3 only, 25 s')
     ap.add_argument('--duration', type=float, default=30.0, help='sim seconds per run (acceleration + cruise)')
     a = ap.parse_args(argv)
+    run = _common.run_info(a)
     cases = CASES[:2] if a.quick else CASES
     out = []
     with tempfile.TemporaryDirectory(prefix='cpf-messages-') as work:
@@ -120,19 +123,13 @@ def main(argv=None) -> int:
             out.append(r)
             cruise = r['receptions_per_step_cruise']
             print(f'[messages] {label}: {r["receptions_per_step"]:.2f} receptions per step '
-                  f'({cruise:.2f} in cruise), RTF {r["real_time_factor_recording"]:.2f}x with recording',
-                  file=sys.stderr, flush=True)
-    os.makedirs(a.out, exist_ok=True)
-    with open(os.path.join(a.out, 'messages.json'), 'w') as f:
-        json.dump(out, f, indent=1)
-    print('| case | receptions per step (run) | in cruise | before (agents, mission on /clock) '
-          '| lockstep RTF with recording | coordination error [m] | slack transitions |')
-    print('|---|---|---|---|---|---|---|')
-    for r in out:
-        b = r['before_per_step']
-        print(f'| {r["label"]} | {r["receptions_per_step"]:.2f} | {r["receptions_per_step_cruise"]:.2f} | '
-              f'{"" if b is None else f"{b:.2f}"} | {r["real_time_factor_recording"]:.2f}x | '
-              f'{r["coordination_error_max"]:.2g} | {r["slack_transitions"]} |')
+                  f'({cruise:.2f} in cruise)', file=sys.stderr, flush=True)
+    tab = _common.table(['case', 'receptions/step', 'in cruise', 'before', 'coordination err. [m]', 'slack'],
+                        [[r['label'], r['receptions_per_step'], r['receptions_per_step_cruise'],
+                          r['before_per_step'], r['coordination_error_max'], r['slack_transitions']] for r in out])
+    print(tab)
+    print('wrote', _common.write_json(a.out, {'benchmark': 'receptions per lockstep step', 'quick': a.quick,
+                                              'rows': out, 'table': tab}, run))
     return 0
 
 

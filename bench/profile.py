@@ -43,7 +43,6 @@ AGENT_CATS = [
     ('publish (serialize + DDS write)', ('Publisher.publish',)),
     ('build/read messages (msg classes)', ('/msg/_',)),
     ('gamma callback', ('_on_gamma',)),
-    ('/clock (sim time)', ('clock.py', 'time_source.py')),
     ('timers (arm/cancel)', ('timer.py',)),
     ('other node Python', ('agent_node.py',)),
     ('executor (Python part)', ('spin_once', 'executors.py')),
@@ -104,6 +103,7 @@ def main(argv=None):
     ap.add_argument('--agent', type=int, default=2)
     ap.add_argument('--out', default='profile.json')
     a = ap.parse_args(argv)
+    run = _common.run_info(a)
     pyspy = shutil.which('py-spy') or os.path.join(_common.ROOT, '.venv', 'bin', 'py-spy')
     if not os.path.exists(pyspy):
         print('profile.py: py-spy not found; install it into the venv: .venv/bin/pip install py-spy', file=sys.stderr)
@@ -112,7 +112,6 @@ def main(argv=None):
     shutil.rmtree(base, ignore_errors=True)
     os.makedirs(base)
     logdir = os.path.join(base, 'logs')
-    load_before = _common.loadavg()
     probe_out = os.path.join(base, 'probe.json')
     plog = os.path.join(base, 'probe.log')
     pr = subprocess.Popen(in_env(['python', PROBE, '--out', probe_out]), stdout=open(plog, 'w'),
@@ -189,8 +188,6 @@ def main(argv=None):
         info['top_leaves'] = [(k, v) for k, v in leaves.most_common(12)]
         rows.append([name, f'(active {info["active_percent"]} % of wall time)', '', ''])
     tab = _common.table(['process', 'category', '% of active samples', 'wall ms per step'], rows)
-    info = _common.machine_info()
-    info['load_average_before'] = load_before
     print(f'py-spy, lockstep N={a.uavs}, {a.seconds:g} s at {a.rate} Hz; RTF while sampling '
           f'{rtf if rtf is None else round(rtf, 2)}')
     print(tab)
@@ -199,9 +196,9 @@ def main(argv=None):
             print(f'\ntop leaf frames, {name}:')
             for k, v in pi['top_leaves'][:8]:
                 print(f'  {v:6d}  {k}')
-    print(f'\nload average {info["load_average"]} (before {load_before})')
-    result.update({'machine': info, 'table': tab, 'window_epoch': [t0, t1]})
-    print('wrote', _common.write_json(a.out, result))
+    print(f'\nload average {_common.loadavg()} (at the start {run["load_start"]})')
+    result.update({'table': tab, 'window_epoch': [t0, t1]})
+    print('wrote', _common.write_json(a.out, result, run))
     return 0
 
 

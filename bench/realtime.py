@@ -33,7 +33,6 @@ import statistics
 import sys
 
 import _common
-from _common import verdict
 from _system import run_system
 
 FULL = {'sizes': '3,12', 'durations': '45,10'}
@@ -140,25 +139,7 @@ def bench(sizes, durations, log=print, extra_args=()):
     return rows
 
 
-def targets(rows):
-    out = {}
-    by = {r['n']: r for r in rows}
-    if 3 in by and by[3].get('latency_ms', {}).get('p99') is not None:
-        out['realtime N=3: p99 loop latency < 5 ms'] = verdict(by[3]['latency_ms']['p99'], 5.0, 'max')
-        sf = by[3].get('stale_fraction')
-        stale = by[3].get('sim_stale_commands')
-        v = verdict(stale, 0.0, 'max') if stale is not None else verdict(None, 0, 'max')
-        if stale is not None:
-            v['pass'] = stale == 0 and (sf or 0) == 0
-            v['text'] = 'pass' if v['pass'] else f'MISS: {stale} stale (uav, step) pairs, {100 * (sf or 0):.2f} % of steps'
-        out['realtime N=3: no stale steps over the mission'] = v
-    rss = [p['peak_rss_mb'] for r in rows for p in r.get('procs', []) if p['name'].endswith('/agent')]
-    if rss:
-        out['RSS per agent < 120 MB (realtime)'] = verdict(max(rss), 120.0, 'max')
-    return out
-
-
-def tables(rows, tg):
+def tables(rows):
     def f(x, fmt='{:.2f}'):
         return '-' if x is None else fmt.format(x)
     t1 = _common.table(
@@ -177,9 +158,7 @@ def tables(rows, tg):
             prow.append([r['n'], p['name'], f(p['cpu_percent'], '{:.1f}'), f(p['rss_mb'], '{:.0f}'),
                          f(p['peak_rss_mb'], '{:.0f}')])
     t2 = _common.table(['N', 'process', 'CPU % (one core)', 'RSS MB', 'peak RSS MB'], prow)
-    t3 = _common.table(['target', 'measured', 'result'],
-                       [[k, '-' if v['value'] is None else f'{v["value"]:.3g}', v['text']] for k, v in tg.items()])
-    return t1, t2, t3
+    return t1, t2
 
 
 def main(argv=None):
@@ -190,26 +169,22 @@ def main(argv=None):
     ap.add_argument('--out', default='realtime.json')
     ap.add_argument('--launch-args', default='', help="extra launch.sh options, e.g. '--compose-agents'")
     a = ap.parse_args(argv)
+    run = _common.run_info(a)
     d = QUICK if a.quick else FULL
     sizes = [int(x) for x in (a.sizes or d['sizes']).split(',') if x]
     durs = [float(x) for x in (a.durations or d['durations']).split(',') if x]
     if len(durs) < len(sizes):
         durs += [durs[-1]] * (len(sizes) - len(durs))
-    before = _common.loadavg()
     rows = bench(sizes, durs, log=lambda m: print(m, file=sys.stderr, flush=True),
                  extra_args=a.launch_args.split())
-    tg = targets(rows)
-    t1, t2, t3 = tables(rows, tg)
-    info = _common.machine_info()
-    info['load_average_before'] = before
+    t1, t2 = tables(rows)
     print('Realtime mode: loop latency (state -> command, probe receive times) and stale steps\n' + t1)
     print('\nCPU and memory per process (stepping phase)\n' + t2)
-    print('\nTargets\n' + t3)
-    print(f'\nload average {info["load_average"]} (before: {before}); nproc {info["nproc"]}; {info["cpu_model"]}; '
-          f'ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}')
+    print(f'\nload average {_common.loadavg()} (at the start: {run["load_start"]}); commit {run["commit"]}'
+          f'{" (dirty tree)" if run["dirty"] else ""}; ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}')
     path = _common.write_json(a.out, {'benchmark': 'realtime mode: loop latency, stale steps, CPU/RSS per process',
-                                      'quick': a.quick, 'machine': info, 'rows': rows, 'targets': tg,
-                                      'tables': {'latency': t1, 'procs': t2, 'targets': t3}})
+                                      'quick': a.quick, 'launch_args': a.launch_args, 'rows': rows,
+                                      'tables': {'latency': t1, 'procs': t2}}, run)
     print(f'wrote {path}')
 
 

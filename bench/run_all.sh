@@ -1,23 +1,31 @@
 #!/usr/bin/env bash
-# Run every benchmark of issue 7, regenerate bench/results/*.json and bench/README.md.
+# Run every benchmark, write bench/results/*.json, then regenerate bench/README.md from them
+# (make_readme.py, which refuses any input not from the current commit). ONE command for the
+# whole report; its measured duration is stated in bench/README.md ("Run"), and only there.
 #
 # Usage: bench/run_all.sh [--quick] [--no-profile] [--only LIST]
-#   --quick        short runs, one repetition each (about 6-8 minutes instead of about 12)
+#   --quick        rehearsal: short runs, one repetition each, into a scratch directory
+#                  ($CPF_BENCH_WORKDIR/results-quick, with its own README.md, marked NOT CURRENT
+#                  where it is); bench/results and bench/README.md are left alone. A dirty tree is allowed.
 #   --no-profile   skip the py-spy profile (otherwise py-spy is pip-installed into .venv if missing)
-#   --only LIST    comma-separated subset of: physics,single,costs,lockstep,critical,realtime,variants,
-#                  comm,messages,realtime12,profile
-#                  (README.md is regenerated from whatever results exist)
+#   --only LIST    comma-separated subset of: physics,single,lockstep,critical,realtime,messages,
+#                  realtime12,profile (the report is regenerated from whatever results exist)
 #   -h, --help     this help
 #
+# A full run refuses to start on a dirty tree (changes outside bench/results and bench/README.md):
+# its results would belong to no commit. Commit first, run, then commit bench/results and
+# bench/README.md (and README.md, whose headline block make_readme.py rewrites).
 # Environment: ROS_DOMAIN_ID (default: 20 + PID % 80, like scripts/test.sh), CPF_BENCH_WORKDIR
-# (logs and probe data, default /tmp/cpf_bench). The machine is shared: the load average is
-# recorded beside every table. Exit code: 0 if every benchmark ran (targets may be missed), 1 if one failed.
+# (logs and probe data, default /tmp/cpf_bench). Exit code: 0 if every benchmark ran and the
+# report was written (targets may be missed), 1 otherwise, 2 on bad usage.
 set -uo pipefail
 
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
 QUICK=false
 PROFILE=true
-ONLY="physics,single,costs,lockstep,critical,realtime,variants,comm,messages,realtime12,profile"
+ALL="physics,single,lockstep,critical,realtime,messages,realtime12,profile"
+ONLY="$ALL"
+ARGS=("$@")
 while [[ $# -gt 0 ]]; do
     case "$1" in
         -h|--help) usage; exit 0 ;;
@@ -28,6 +36,9 @@ while [[ $# -gt 0 ]]; do
     esac
 done
 want() { [[ ",$ONLY," == *",$1,"* ]]; }
+for s in ${ONLY//,/ }; do
+    [[ ",$ALL," == *",$s,"* ]] || { echo "run_all.sh: unknown stage '$s' in --only (stages: $ALL)" >&2; exit 2; }
+done
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(cd "$HERE/.." && pwd)"
@@ -40,12 +51,29 @@ set -u
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 20 + $$ % 80 ))}"
 export PYTHONDONTWRITEBYTECODE=1
-mkdir -p "$HERE/results"
-LOG="$HERE/results/run_all.log"
+WORKDIR="${CPF_BENCH_WORKDIR:-/tmp/cpf_bench}"
+README_ARGS=()
+if $QUICK; then
+    export CPF_BENCH_RESULTS="$WORKDIR/results-quick"
+    rm -rf "$CPF_BENCH_RESULTS"
+    README_ARGS=(--mark-stale)
+else
+    export CPF_BENCH_RESULTS="$HERE/results"
+    python "$HERE/_common.py" --check-clean || {
+        echo "run_all.sh: refusing a full run on a dirty tree (commit first, or rehearse with --quick)" >&2; exit 1; }
+fi
+RES="$CPF_BENCH_RESULTS"
+mkdir -p "$RES" "$WORKDIR"
+# a whole run replaces every result (a benchmark skipped now must not leave an old file behind)
+[[ "$ONLY" == "$ALL" ]] && rm -f "$RES"/*.json
+LOG="$RES/run_all.log"
 : >"$LOG"
+STAGES="$WORKDIR/run_all.stages"
+: >"$STAGES"
 say() { echo "$*" | tee -a "$LOG"; }
+python "$HERE/_common.py" --start-run "$WORKDIR/run_all.start.json" -- "${ARGS[@]}" || exit 1
 
-say "[bench] $(date -Is) nproc $(nproc), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load $(cut -d' ' -f1-3 /proc/loadavg), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, quick=$QUICK"
+say "[bench] $(date -Is) nproc $(nproc), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load $(cut -d' ' -f1-3 /proc/loadavg), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, quick=$QUICK, results in $RES"
 T0=$(date +%s)
 FAILED=()
 stage() {  # name cmd...
@@ -55,33 +83,32 @@ stage() {  # name cmd...
     say "[bench] ===== $name: $* (load $(cut -d' ' -f1-3 /proc/loadavg))"
     if "$@" 2>&1 | tee -a "$LOG"; then
         say "[bench] $name done in $(( $(date +%s) - t )) s"
+        echo "$name $(( $(date +%s) - t )) ok" >>"$STAGES"
     else
         say "[bench] $name FAILED after $(( $(date +%s) - t )) s"
+        echo "$name $(( $(date +%s) - t )) failed" >>"$STAGES"
         FAILED+=("$name")
     fi
 }
 
 if $QUICK; then
-    want physics && stage physics python "$HERE/bench_physics.py" --repeats 5
-    want single && stage single python -m cpf_tools.single_process --duration 5,1,1,1 --repeats 1 --out "$HERE/results/single_process.json"
-    want costs && stage costs python "$HERE/ros_costs.py" --round-trips 150
-    want lockstep && stage lockstep python "$HERE/lockstep.py" --quick --budget 120
-    want critical && stage critical python "$HERE/critical_path.py" --duration 8 --repeats 1
-    want realtime && stage realtime python "$HERE/realtime.py" --quick
-    want variants && stage variants python "$HERE/variants.py" --quick --budget 40
-    want comm && stage comm python "$HERE/comm_sweep.py" --quick --out "$HERE/results"
-    want messages && stage messages python "$HERE/messages.py" --quick --out "$HERE/results"
-    PROFILE_ARGS=(--duration 15 --seconds 4)
+    want physics && stage physics python "$HERE/bench_physics.py" --repeats 3 --sizes 1,3,12
+    want single && stage single python "$HERE/baseline.py" --sizes 3,12 --duration 2,1 --repeats 1
+    want lockstep && stage lockstep python "$HERE/lockstep.py" --sizes 3,12 --durations 4,1 --repeats 1 \
+        --record-durations 4,1 --budget 60
+    want critical && stage critical python "$HERE/critical_path.py" --duration 4 --repeats 1
+    want realtime && stage realtime python "$HERE/realtime.py" --sizes 3 --durations 3
+    want messages && stage messages python "$HERE/messages.py" --quick
+    want realtime12 && stage realtime12 python "$HERE/realtime.py" --sizes 12 --durations 2 \
+        --launch-args=--compose-agents --out realtime_n12_composed.json
+    PROFILE_ARGS=(--duration 10 --seconds 2)
 else
     want physics && stage physics python "$HERE/bench_physics.py"
-    want single && stage single python -m cpf_tools.single_process --duration 10,4,3,2 --repeats 2,1,1,1 --out "$HERE/results/single_process.json"
-    want costs && stage costs python "$HERE/ros_costs.py"
+    want single && stage single python "$HERE/baseline.py" --duration 10,4,3,2 --repeats 2,1,1,1
     want lockstep && stage lockstep python "$HERE/lockstep.py" --budget 240
     want critical && stage critical python "$HERE/critical_path.py" --duration 15 --repeats 2
     want realtime && stage realtime python "$HERE/realtime.py"
-    want variants && stage variants python "$HERE/variants.py" --durations 10,4 --budget 90
-    want comm && stage comm python "$HERE/comm_sweep.py" --out "$HERE/results"
-    want messages && stage messages python "$HERE/messages.py" --out "$HERE/results"
+    want messages && stage messages python "$HERE/messages.py"
     want realtime12 && stage realtime12 python "$HERE/realtime.py" --sizes 12 --durations 20 \
         --launch-args=--compose-agents --out realtime_n12_composed.json
     PROFILE_ARGS=(--duration 30 --seconds 8)
@@ -97,9 +124,12 @@ if want profile && $PROFILE; then
         say "[bench] py-spy unavailable: profile skipped"
     fi
 fi
-stage readme python "$HERE/make_readme.py"
+TOTAL=$(( $(date +%s) - T0 ))
+python "$HERE/_common.py" --finish-run "$WORKDIR/run_all.start.json" --total "$TOTAL" --stages "$STAGES" \
+    --quick "$QUICK" || FAILED+=("run_all.json")
+stage readme python "$HERE/make_readme.py" "${README_ARGS[@]}"
 say ""
-say "[bench] total $(( $(date +%s) - T0 )) s; load $(cut -d' ' -f1-3 /proc/loadavg)"
+say "[bench] total $TOTAL s (the report included: $(( $(date +%s) - T0 )) s); load $(cut -d' ' -f1-3 /proc/loadavg)"
 if [[ ${#FAILED[@]} -gt 0 ]]; then
     say "[bench] failed: ${FAILED[*]}"
     exit 1

@@ -1,0 +1,122 @@
+"""make_readme.py's "current commit" check and the provenance every results file carries
+(bench/_common.run_info, write_json). Fake results files in a temporary directory; no benchmark
+runs and nothing is timed. Needs git and the repository's history (a commit is compared by tree)."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+import _common  # noqa: E402
+import make_readme  # noqa: E402
+
+HEAD = _common.head_commit()
+pytestmark = pytest.mark.skipif(HEAD is None, reason='not a git checkout')
+
+
+def fake_physics(commit, dirty=False):
+    return {'run': {'script': 'bench_physics.py', 'argv': ['--repeats', '1'], 'settings': {'repeats': 1},
+                    'commit': commit, 'dirty': dirty, 'dirty_files': ['x.py'] if dirty else [],
+                    'date': '2026-12-20T10:00:00Z', 'machine': {'cpu_model': 'fake', 'cores': 2, 'memory_gb': 4.0},
+                    'load_start': [0.5, 0.4, 0.3], 'load_end': [0.6, 0.5, 0.4]},
+            'results': [{'n': 3, 'ms_per_step_best': 0.25, 'ms_per_step_median': 0.3, 'realtime_factor': 40.0}],
+            'target': {'n3_ms_per_step': 0.25}}
+
+
+def write(tmp_path, name, data):
+    with open(tmp_path / name, 'w') as f:
+        json.dump(data, f)
+
+
+def other_tree_commit():
+    """An ancestor of HEAD whose tree differs from HEAD's outside bench/results and bench/README.md."""
+    revs = _common.git('rev-list', '--max-count=60', 'HEAD').stdout.split()[1:]
+    for c in revs:
+        if _common.git('diff', '--quiet', c, HEAD, *_common.PATHSPEC).returncode == 1:
+            return c
+    return None
+
+
+def test_head_on_a_clean_tree_is_current():
+    assert make_readme.currency(fake_physics(HEAD), HEAD) == (True, '')
+
+
+def test_a_dirty_tree_is_not_current_even_at_head():
+    ok, why = make_readme.currency(fake_physics(HEAD, dirty=True), HEAD)
+    assert not ok and 'dirty' in why and 'x.py' in why
+
+
+def test_an_unknown_commit_and_no_provenance_are_not_current():
+    ok, why = make_readme.currency(fake_physics('0' * 40), HEAD)
+    assert not ok and 'unknown' in why
+    ok, why = make_readme.currency({'results': []}, HEAD)
+    assert not ok and 'provenance' in why
+
+
+def test_a_commit_with_another_tree_is_not_current():
+    c = other_tree_commit()
+    if c is None:
+        pytest.skip('no ancestor with another tree in this (shallow?) clone')
+    ok, why = make_readme.currency(fake_physics(c), HEAD)
+    assert not ok and 'differs' in why and c[:10] in why
+
+
+def test_refuses_a_results_file_from_another_commit(tmp_path, capsys):
+    write(tmp_path, 'physics.json', fake_physics('0' * 40))
+    out = tmp_path / 'README.md'
+    rc = make_readme.main(['--results', str(tmp_path), '--out', str(out), '--head', HEAD])
+    assert rc == 2 and not out.exists()
+    err = capsys.readouterr().err
+    assert 'REFUSED' in err and 'physics.json' in err
+
+
+def test_mark_stale_writes_a_draft_with_the_stale_table_in_red(tmp_path):
+    write(tmp_path, 'physics.json', fake_physics(HEAD, dirty=True))
+    out = tmp_path / 'README.md'
+    assert make_readme.main(['--results', str(tmp_path), '--out', str(out), '--head', HEAD, '--mark-stale']) == 0
+    text = out.read_text()
+    assert 'DRAFT, NOT CURRENT' in text
+    assert f'{make_readme.RED} **NOT CURRENT**: measured on a dirty tree' in text
+    assert f'commit `{HEAD[:10]}` (dirty)' in text
+
+
+def test_a_current_report_carries_the_commit_under_every_table(tmp_path):
+    write(tmp_path, 'physics.json', fake_physics(HEAD))
+    out = tmp_path / 'README.md'
+    assert make_readme.main(['--results', str(tmp_path), '--out', str(out), '--head', HEAD]) == 0
+    text = out.read_text()
+    assert 'NOT CURRENT' not in text and make_readme.RED not in text
+    assert f'`physics.json`: commit `{HEAD[:10]}`, 2026-12-20T10:00:00Z' in text
+    assert 'load average 0.5 0.4 0.3 at the start' in text and '`bench_physics.py --repeats 1`' in text
+    row = next(line for line in text.splitlines() if line.startswith('|') and 'physics step, N = 3' in line)
+    assert HEAD[:7] in row and 'pass' in row
+
+
+def test_the_headline_block_of_a_readme_is_replaced_between_its_markers(tmp_path):
+    p = tmp_path / 'R.md'
+    p.write_text(f'before\n{make_readme.MARK[0]}\nold\n{make_readme.MARK[1]}\nafter\n')
+    assert make_readme.update_headline(str(p), f'{make_readme.MARK[0]}\nnew\n{make_readme.MARK[1]}')
+    assert p.read_text() == f'before\n{make_readme.MARK[0]}\nnew\n{make_readme.MARK[1]}\nafter\n'
+
+
+def test_results_files_carry_commit_date_machine_load_and_settings(tmp_path):
+    run = _common.run_info({'repeats': 3})
+    assert run['commit'] == HEAD and isinstance(run['dirty'], bool)
+    assert run['machine']['cores'] and run['machine']['cpu_model'] and 'memory_gb' in run['machine']
+    assert len(run['load_start']) == 3 and run['settings'] == {'repeats': 3} and run['date'].endswith('Z')
+    path = _common.write_json(str(tmp_path / 'x.json'), {'rows': [1]}, run)
+    with open(path) as f:
+        data = json.load(f)
+    assert list(data)[0] == 'run' and data['rows'] == [1] and len(data['run']['load_end']) == 3
+
+
+def test_run_all_help_and_bad_stage_need_no_environment():
+    sh = os.path.join(HERE, 'run_all.sh')
+    r = subprocess.run(['bash', sh, '--help'], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and 'make_readme.py' in r.stdout and 'minute' not in r.stdout
+    r = subprocess.run(['bash', sh, '--only', 'variants'], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and 'unknown stage' in r.stderr
