@@ -1,7 +1,9 @@
 """How gamma crosses the network: event-triggered broadcasting and a link model (pure module).
 
 The settings come from the scenario's ``comm:`` section, travel in cpf_msgs/Mission, and can be
-overridden per agent with its ``comm_*`` parameters:
+overridden per agent with its ``comm_*`` parameters. Their only defaults are the built-in paper
+scenario's (``cpf_core/scenarios/paper.yaml``, over which every scenario file is merged;
+``CommSettings.paper()``): this module holds validation limits, no default values.
 
     comm:
       threshold: 1.0e-3   # [m]   broadcast when |gamma - gamma_hat| exceeds this; 0: every step
@@ -38,18 +40,25 @@ class CommError(ValueError):
 
 @dataclass(frozen=True)
 class Link:
-    delay: float = 0.0      # [s sim]
-    loss: float = 0.0       # [0..1]
+    delay: float            # [s sim]
+    loss: float             # [0..1]
 
 
 @dataclass(frozen=True)
 class CommSettings:
-    threshold: float = 0.0          # [m]; 0: broadcast on every step (the paper's exchange)
-    heartbeat: float = 0.5          # [s sim]
-    delay: float = 0.0              # [s sim] on every link without its own
-    loss: float = 0.0               # [0..1] on every link without its own
-    seed: int = 1
-    links: tuple = field(default=())   # ((sender, receiver, Link), ...)
+    """The ``comm:`` section, validated (build it with make_settings or comm_from_dict)."""
+    threshold: float                # [m]; 0: broadcast on every step (the paper's exchange)
+    heartbeat: float                # [s sim]
+    delay: float                    # [s sim] on every link without its own
+    loss: float                     # [0..1] on every link without its own
+    seed: int
+    links: tuple = field(default=())   # ((sender, receiver, Link), ...); (): every link as above
+
+    @classmethod
+    def paper(cls) -> 'CommSettings':
+        """The built-in paper scenario's settings (its ``comm:`` section)."""
+        from .scenario import paper_scenario     # scenario imports this module
+        return paper_scenario().comm
 
     def link(self, sender: int, receiver: int) -> Link:
         for a, b, lk in self.links:
@@ -81,8 +90,9 @@ def _number(v, key, lo, hi):
     return x
 
 
-def make_settings(threshold=0.0, heartbeat=0.5, delay=0.0, loss=0.0, seed=1, links=()) -> CommSettings:
-    """Validated CommSettings (CommError with the key otherwise)."""
+def make_settings(threshold, heartbeat, delay, loss, seed, links=()) -> CommSettings:
+    """Validated CommSettings (CommError with the key otherwise); links: ((sender, receiver,
+    Link), ...), none by default (every link has the default delay and loss)."""
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
         raise CommError(f'comm.seed must be an integer in [0, 2^32), got {seed!r}')
     checked = []
@@ -97,16 +107,21 @@ def make_settings(threshold=0.0, heartbeat=0.5, delay=0.0, loss=0.0, seed=1, lin
                         seed=int(seed), links=tuple(checked))
 
 
+_KEYS = ('threshold', 'heartbeat', 'delay', 'loss', 'seed')
+
+
 def comm_from_dict(d, ids=None) -> CommSettings:
-    """The scenario's ``comm:`` mapping (None: the defaults); ids: the team's UAV ids, which the
-    per-link entries must name."""
-    if d is None:
-        return CommSettings()
+    """The scenario's ``comm:`` mapping, complete (the scenario parser merges the user's section over
+    the paper's, so every key of _KEYS is there; ``links`` is optional); ids: the team's UAV ids,
+    which the per-link entries must name. A link without its own delay or loss has the section's."""
     if not isinstance(d, dict):
         raise CommError(f'comm must be a mapping, got {d!r}')
-    unknown = set(d) - {'threshold', 'heartbeat', 'delay', 'loss', 'seed', 'links'}
+    unknown = set(d) - set(_KEYS) - {'links'}
     if unknown:
-        raise CommError(f'comm: unknown key(s) {sorted(unknown)} (threshold, heartbeat, delay, loss, seed, links)')
+        raise CommError(f'comm: unknown key(s) {sorted(unknown)} ({", ".join(_KEYS)}, links)')
+    for key in _KEYS:
+        if d.get(key) is None:
+            raise CommError(f'comm.{key} is required')
     links = []
     for k, e in enumerate(d.get('links') or []):
         if not isinstance(e, dict) or not {'from', 'to'} <= set(e) or set(e) - {'from', 'to', 'delay', 'loss'}:
@@ -115,10 +130,8 @@ def comm_from_dict(d, ids=None) -> CommSettings:
         for v in (a, b):
             if isinstance(v, bool) or not isinstance(v, int) or (ids is not None and v not in ids):
                 raise CommError(f'comm.links[{k}] names {v!r}, not a UAV id of the team')
-        links.append((a, b, Link(e.get('delay', d.get('delay', 0.0)), e.get('loss', d.get('loss', 0.0)))))
-    return make_settings(threshold=d.get('threshold', 0.0), heartbeat=d.get('heartbeat', 0.5),
-                         delay=d.get('delay', 0.0), loss=d.get('loss', 0.0), seed=d.get('seed', 1),
-                         links=links)
+        links.append((a, b, Link(e.get('delay', d['delay']), e.get('loss', d['loss']))))
+    return make_settings(*(d[key] for key in _KEYS), links=links)
 
 
 def lost(seed: int, sender: int, receiver: int, tag: int, loss: float) -> bool:

@@ -38,8 +38,10 @@ def test_loss_is_a_deterministic_function_of_seed_sender_receiver_tag():
     assert not any(lost(7, 1, 2, t, 0.0) for t in range(100)) and all(lost(7, 1, 2, t, 1.0) for t in range(100))
 
 
-def test_comm_section_defaults_links_and_errors():
-    assert comm_from_dict(None) == CommSettings()
+PAPER_COMM = {'threshold': 1e-3, 'heartbeat': 0.5, 'delay': 0.0, 'loss': 0.0, 'seed': 1}
+
+
+def test_comm_section_links_and_errors():
     c = comm_from_dict({'threshold': 1e-3, 'heartbeat': 0.25, 'delay': 0.02, 'loss': 0.1, 'seed': 3,
                         'links': [{'from': 1, 'to': 2, 'delay': 0.1}]}, ids=(1, 2, 3))
     assert c.link(1, 2) == Link(0.1, 0.1) and c.link(2, 1) == Link(0.02, 0.1)
@@ -47,13 +49,22 @@ def test_comm_section_defaults_links_and_errors():
     for bad, match in [({'threshold': -1}, 'comm.threshold'), ({'heartbeat': 0}, 'comm.heartbeat'),
                        ({'loss': 1.5}, 'comm.loss'), ({'seed': 1.5}, 'comm.seed'), ({'delay': math.nan}, 'comm.delay'),
                        ({'links': [{'from': 1, 'to': 9}]}, 'names 9'), ({'links': [{'from': 1, 'to': 1}]}, 'to itself'),
-                       ({'speed': 1}, 'unknown key')]:
+                       ({'speed': 1}, 'unknown key'), ({'seed': None}, 'comm.seed is required')]:
         with pytest.raises(CommError, match=match):
-            comm_from_dict(bad, ids=(1, 2, 3))
+            comm_from_dict(dict(PAPER_COMM, **bad), ids=(1, 2, 3))
+    with pytest.raises(CommError, match='comm must be a mapping'):
+        comm_from_dict(None)
+
+
+def test_the_settings_have_no_defaults_but_the_papers():
+    with pytest.raises(TypeError):
+        CommSettings()                                  # noqa: the paper's are CommSettings.paper()
+    assert CommSettings.paper() == comm_from_dict(PAPER_COMM) == load_scenario(None).comm
+    assert CommSettings.paper().threshold == 1e-3       # not 0: event-triggered, as paper.yaml says
 
 
 def test_overrides_keep_negative_values_and_replace_the_links():
-    c = comm_from_dict({'threshold': 1e-3, 'links': [{'from': 1, 'to': 2, 'delay': 0.1}]}, ids=(1, 2, 3))
+    c = comm_from_dict(dict(PAPER_COMM, links=[{'from': 1, 'to': 2, 'delay': 0.1}]), ids=(1, 2, 3))
     assert apply_overrides(c, {'threshold': -1.0, 'seed': -1.0}) is c
     d = apply_overrides(c, {'delay': 0.05, 'seed': 9.0})
     assert (d.threshold, d.delay, d.seed, d.links) == (1e-3, 0.05, 9, ())
@@ -66,3 +77,10 @@ def test_the_paper_scenario_carries_its_comm_section():
     assert scn.comm.threshold > 0 and scn.comm.delay == 0 and scn.comm.loss == 0
     with pytest.raises(ScenarioError, match='comm.loss'):
         scenario_from_dict({'comm': {'loss': 2}})
+
+
+def test_a_file_without_comm_gets_the_papers_event_trigger():
+    """A user's file without comm: (config/gust.yaml) used to send gamma on every step (threshold 0)."""
+    assert scenario_from_dict({'name': 'no_comm'}).comm == load_scenario(None).comm
+    lossy = scenario_from_dict({'comm': {'loss': 0.3}}).comm
+    assert (lossy.loss, lossy.threshold, lossy.heartbeat, lossy.seed) == (0.3, 1e-3, 0.5, 1)
