@@ -14,11 +14,15 @@ UAV and load dynamics, held over each step) and publishes them in the state
           direction: [0.0, 1.0, 0.0] # [ned], normalised
           start: 20.0                # [s]
           duration: 2.0              # [s]
-      turbulence:                    # optional, seeded: a sum of sinusoids per body and axis
+      turbulence:                    # seeded: a sum of sinusoids per body and axis
         target: all                  # load | uavs | all
-        intensity: 0.2               # [N] rms per axis
+        intensity: 0.2               # [N] rms per axis; 0: none
         seed: 1
         bandwidth: 1.0               # [Hz] highest component frequency
+
+In a scenario the section is merged over paper.yaml's (calm air: no wind, no gust, turbulence of
+intensity 0, with the seed, bandwidth and target a turbulence of the user's takes unless given);
+this module has no defaults: a left-out wind is zero, and a gust or a turbulence names all its keys.
 
 A gust adds F(t) = A/2 (1 - cos(2 pi (t - t0) / T)) d for t0 <= t <= t0 + T (zero outside; its
 peak A is at t0 + T/2). The turbulence is a pure function of t: for every body and axis,
@@ -26,7 +30,7 @@ sqrt(2/K) sigma sum_k cos(2 pi f_k t + phi_k), with K = TURBULENCE_COMPONENTS fr
 uniform in [0.05, bandwidth] Hz and phases phi_k uniform, both drawn once from numpy's PCG64
 generator with ``seed``; its rms over a long time is sigma.
 
-``disturbance_from_dict(d, n)`` validates the section and raises DisturbanceError naming the key;
+``disturbance_from_dict(d, n)`` validates the section (None: calm air) and raises DisturbanceError naming the key;
 ``Disturbance.forces(t)`` returns (uav_forces (N,3), load_force (3,)) [N, ned].
 """
 from __future__ import annotations
@@ -208,7 +212,7 @@ def disturbance_from_dict(d, n: int) -> Disturbance:
     for j, g in enumerate(gl):
         key = f'disturbance.gusts[{j}]'
         g = _mapping(g, key, _GUST)
-        for req in ('amplitude', 'direction', 'start', 'duration'):
+        for req in ('amplitude', 'direction', 'start', 'duration'):     # target: after the values
             if req not in g:
                 raise _err(f'{key}.{req}', 'is required')
         amp = _number(g['amplitude'], f'{key}.amplitude', nonneg=True)
@@ -216,28 +220,35 @@ def disturbance_from_dict(d, n: int) -> Disturbance:
         nd = float(np.linalg.norm(dv))
         if nd < 1e-12:
             raise _err(f'{key}.direction', 'must not be zero')
-        on_load, mask = _targets(g.get('target', 'load'), f'{key}.target', n, True)
-        gusts.append(Gust(amplitude=amp, direction=dv / nd, start=_number(g['start'], f'{key}.start', nonneg=True),
-                          duration=_number(g['duration'], f'{key}.duration', positive=True),
+        start = _number(g['start'], f'{key}.start', nonneg=True)
+        duration = _number(g['duration'], f'{key}.duration', positive=True)
+        if 'target' not in g:
+            raise _err(f'{key}.target', 'is required (load, uavs, all or a list of UAV ids)')
+        on_load, mask = _targets(g['target'], f'{key}.target', n, True)
+        gusts.append(Gust(amplitude=amp, direction=dv / nd, start=start, duration=duration,
                           on_load=on_load, uav_mask=mask))
     turb = None
     if d.get('turbulence') is not None:
         key = 'disturbance.turbulence'
         tb = _mapping(d['turbulence'], key, _TURB)
-        sigma = _number(tb.get('intensity', 0.0), f'{key}.intensity', nonneg=True)
-        seed = tb.get('seed', 0)
+        sigma = _number(tb.get('intensity'), f'{key}.intensity', nonneg=True)
+        for req in ('seed', 'bandwidth', 'target'):
+            if req not in tb:
+                raise _err(f'{key}.{req}', 'is required')
+        seed = tb['seed']
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise _err(f'{key}.seed', f'must be an integer >= 0, got {seed!r}')
-        bw = _number(tb.get('bandwidth', 1.0), f'{key}.bandwidth', positive=True)
+        bw = _number(tb['bandwidth'], f'{key}.bandwidth', positive=True)
         if bw <= _TURB_FMIN:
             raise _err(f'{key}.bandwidth', f'must be > {_TURB_FMIN} Hz, got {bw!r}')
-        on_load, mask = _targets(tb.get('target', 'all'), f'{key}.target', n, False)
+        on_load, mask = _targets(tb['target'], f'{key}.target', n, False)
         rng = np.random.Generator(np.random.PCG64(seed))
         shape = (n + 1, 3, TURBULENCE_COMPONENTS)
         freqs = rng.uniform(_TURB_FMIN, bw, size=shape)
         phases = rng.uniform(0.0, 2.0 * math.pi, size=shape)
-        turb = Turbulence(intensity=sigma, seed=seed, bandwidth=bw, on_load=on_load, on_uavs=bool(mask.any()),
-                          freqs=freqs, phases=phases)
+        if sigma > 0.0:                             # 0: none (calm air costs nothing per step)
+            turb = Turbulence(intensity=sigma, seed=seed, bandwidth=bw, on_load=on_load,
+                              on_uavs=bool(mask.any()), freqs=freqs, phases=phases)
     for a in (uav_wind, load_wind):
         a.setflags(write=False)
     return Disturbance(n=n, uav_wind=uav_wind, load_wind=load_wind, gusts=tuple(gusts), turbulence=turb)

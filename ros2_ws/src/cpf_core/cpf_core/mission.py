@@ -48,7 +48,7 @@ class MissionSpec:
     tilt: bool
     gravity: float
     gains: dict                   # kp, kd, k_psi, k_eta, k1, k2
-    comm: CommSettings = CommSettings()   # how gamma crosses the network (cpf_core.comm)
+    comm: CommSettings            # how gamma crosses the network (cpf_core.comm)
     load_mass: float = 0.0        # [kg] m_l; 0: not given (an agent then learns it)
     revision: int = field(default=0, compare=False)
 
@@ -75,7 +75,8 @@ class MissionSpec:
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
-        """Build and validate (raises MissionSpecError with the reason)."""
+        """Build and validate (raises MissionSpecError with the reason); every field but gamma_end
+        (default: the profile's end), load_mass (0: not given) and revision is required."""
         n = len(kw['ids'])
         if n == 0:
             raise MissionSpecError('the mission has no formation slots (no UAVs)')
@@ -121,7 +122,9 @@ class MissionSpec:
         load_mass = float(kw.get('load_mass', 0.0))
         if not (math.isfinite(load_mass) and load_mass >= 0.0):
             raise MissionSpecError(f'load_mass must be finite and >= 0 kg (0: not given), got {load_mass!r}')
-        comm = kw.get('comm') or CommSettings()
+        comm = kw['comm']
+        if not isinstance(comm, CommSettings):
+            raise MissionSpecError(f'comm must be CommSettings, got {type(comm).__name__}')
         try:
             comm = make_settings(comm.threshold, comm.heartbeat, comm.delay, comm.loss, comm.seed, comm.links)
         except CommError as e:

@@ -1,23 +1,48 @@
 """Scenario files: loading and validation (pure module, no rclpy).
 
-A scenario YAML (``config/paper.yaml`` is the paper's Sec. VIII, installed as
-``cpf_core/scenarios/paper.yaml``) describes the team, the load, the wires, the formation,
-the load path, the speed profile, the gains, the initial graph and the simulation settings.
+A scenario YAML describes the team, the load, the wires, the formation, the load path, the speed
+profile, the gains, the initial graph, the communication, the disturbances and the simulation
+settings. The built-in ``cpf_core/scenarios/paper.yaml`` (linked as ``config/paper.yaml``) is
+the paper's Sec. VIII and THE base: it lists every key with the paper's value, and this module
+holds no default of its own (only validation limits and the rules below).
 
     scn = load_scenario()                       # built-in paper scenario
-    scn = load_scenario('my.yaml', uav_count=6) # rescaled to 6 UAVs (symmetric formation)
+    scn = load_scenario('my.yaml', uav_count=6) # my.yaml over paper.yaml, rescaled to 6 UAVs
+
+Merging. A user's file is merged over paper.yaml key by key: mappings recursively (a nested key
+overrides that key and keeps its siblings: ``comm: {loss: 0.3}`` keeps the paper's threshold),
+lists and scalars replace the paper's whole (``profile:``, ``comm.links``, a per-UAV list). A key
+left out, set to null or an empty section takes the paper's value. A key and its ``_deg`` twin
+are one key (``formation: {mu: 1.0}`` replaces the paper's ``mu_deg``), and a ``path:`` of
+another ``kind`` replaces the paper's path whole, its ``start`` (line) or ``center``
+(lemniscate) being the paper's ``center`` unless given.
+
+Team size. N is ``uav_count`` if given (not 0), else the file's ``uavs.count``, else the length
+of the file's first per-UAV list (uavs.mass, wires.length, formation.mu/l, initial.gamma), else
+the paper's count. Per-UAV values are a scalar (same for all) or a list of N. A list of another
+length is an error in the user's file, unless ``uav_count`` rescales the team; a list of the
+paper's that does not fit N (it has 3 entries) is rescaled the same way:
+
+* a scalar per-UAV value (mass, inertia, drag, wire length) takes the list's first value;
+* the formation becomes symmetric: every mu the first mu, l_k = 2 pi k / N (the file's own mu
+  or l, if it fits, is kept; if the user's own list was cut by ``uav_count``, both are
+  symmetric); a single UAV hangs straight above the load (mu = 90 deg);
+* initial.gamma becomes 0, s, 0, s, ... with s = RESCALED_GAMMA_SPREAD;
+* initial.uav_positions (and load_position) are dropped: the team starts in the formation's pose;
+* a graph listing other ids is refused (use a preset).
 
 Angles are in degrees only in keys ending in ``_deg``; the same key without ``_deg`` is read in
-radians. Per-UAV values are a scalar (same for all) or a list of N. Everything invalid raises
-:class:`ScenarioError` whose message names the key (e.g. ``uavs.mass[2]``) and the reason.
-All sections are optional; what is left out takes the paper's value.
+radians. Everything invalid raises :class:`ScenarioError` whose message names the key (e.g.
+``uavs.mass[2]``) and the reason.
 """
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,14 +52,14 @@ from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
 from .graph import GraphError, graph_from_spec
 
-__all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_from_dict',
+__all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_from_dict', 'paper_scenario',
            'builtin_scenario_path', 'check_initial_state', 'PATH_KINDS', 'MAX_UAVS']
 
 PATH_KINDS = ('circle', 'line', 'lemniscate', 'spline')
 MAX_UAVS = 64
-# [m] initial gammas of a rescaled team (uav_count given, the file's gammas of another length):
-# 0, s, 0, s, ... (README, "Larger teams and disturbances": the tension sharing of
-# docs/tension_sharing.md keeps every wire taut after the start with this spread).
+# [m] initial gammas of a rescaled team (its initial.gamma list does not fit N): 0, s, 0, s, ...
+# (README, "Larger teams and disturbances": the tension sharing of docs/tension_sharing.md keeps
+# every wire taut after the start with this spread). A rule of rescaling, not a paper value.
 RESCALED_GAMMA_SPREAD = 0.25
 
 
@@ -69,7 +94,7 @@ class Scenario:
     gains: dict                      # kp, kd, k_psi, k_eta, k1, k2
     graph: Any                       # preset name (str) or {'ids': [...], 'edges': [[i, j], ...]}
     gamma0: np.ndarray               # (N,)
-    uav_positions: np.ndarray | None  # (N, 3) or None
+    uav_positions: np.ndarray | None  # (N, 3) or None (the formation's pose at gamma = 0)
     load_position: np.ndarray | None  # (3,) or None
     rate: float
     gravity: float
@@ -77,11 +102,11 @@ class Scenario:
     baumgarte_zeta: float
     lockstep_timeout: float
     startup_timeout: float
-    comm: CommSettings = CommSettings()   # the ``comm:`` section (cpf_core.comm)
-    disturbance: Any = None           # cpf_core.disturbance.Disturbance (the ``disturbance:`` section)
-    uav_velocities: np.ndarray | None = None  # (N, 3) [m/s, ned] or None (at rest)
-    load_velocity: np.ndarray | None = None   # (3,) [m/s, ned] or None (at rest)
-    source: str = field(default='', compare=False)
+    comm: CommSettings               # the ``comm:`` section (cpf_core.comm)
+    disturbance: Any                 # cpf_core.disturbance.Disturbance (the ``disturbance:`` section)
+    uav_velocities: np.ndarray | None  # (N, 3) [m/s, ned] or None (at rest)
+    load_velocity: np.ndarray | None   # (3,) [m/s, ned] or None (at rest)
+    source: str = field(default='', compare=False)   # the file's path ('': a mapping)
 
     @property
     def n(self) -> int:
@@ -100,11 +125,67 @@ class Scenario:
         return float(self.profile[-1][1])
 
 
-# ---------------------------------------------------------------------------- helpers
+# ---------------------------------------------------------------------------- the base and the merge
 def builtin_scenario_path(name: str = 'paper') -> str:
     return os.path.join(os.path.dirname(os.path.abspath(__file__)), 'scenarios', f'{name}.yaml')
 
 
+@functools.lru_cache(maxsize=1)
+def _paper_doc() -> dict:
+    with open(builtin_scenario_path('paper'), encoding='utf-8') as f:
+        return yaml.safe_load(f)
+
+
+def _twin(key) -> str | None:
+    """The other spelling of an angle key: mu <-> mu_deg."""
+    if not isinstance(key, str):
+        return None
+    return key[:-4] if key.endswith('_deg') else key + '_deg'
+
+
+def _merge(base, over):
+    """``over`` merged over ``base``: mappings key by key (recursively), anything else replaces;
+    None in ``over`` keeps the base. A key replaces its _deg twin in the base."""
+    if over is None:
+        return copy.deepcopy(base)
+    if not (isinstance(base, dict) and isinstance(over, dict)):
+        return copy.deepcopy(over)
+    out = {k: copy.deepcopy(v) for k, v in base.items() if not (_twin(k) in over and k not in over)}
+    for k, v in over.items():
+        out[k] = _merge(base.get(k), v) if k in base else copy.deepcopy(v)
+    return out
+
+
+def _merge_path(base: dict, over):
+    """A path of the base's kind (or without a kind) is merged; one of another kind replaces it,
+    with its position (line start, lemniscate center) the base's center unless given."""
+    if not isinstance(over, dict) or over.get('kind', base['kind']) == base['kind']:
+        return _merge(base, over)
+    out = copy.deepcopy(over)
+    position = {'line': 'start', 'lemniscate': 'center'}.get(over.get('kind'))
+    if position is not None and out.get(position) is None:
+        out[position] = copy.deepcopy(base['center'])
+    return out
+
+
+def _merged_over_paper(d: dict) -> dict:
+    paper = _paper_doc()
+    out = _merge(paper, {k: v for k, v in d.items() if k != 'path'})
+    out['path'] = _merge_path(paper['path'], d.get('path'))
+    return out
+
+
+def _given(d: dict) -> set:
+    """'section.key' of every per-section key the user's file gives (the _deg twins as one)."""
+    out = set()
+    for sec, v in d.items():
+        if isinstance(v, dict):
+            out.update(f'{sec}.{k[:-4] if isinstance(k, str) and k.endswith("_deg") else k}'
+                       for k, v2 in v.items() if v2 is not None)
+    return out
+
+
+# ---------------------------------------------------------------------------- value helpers
 def _err(key: str, msg: str) -> ScenarioError:
     return ScenarioError(f'{key}: {msg}' if key else msg)
 
@@ -118,20 +199,16 @@ def _number(v, key: str) -> float:
     return x
 
 
-def _check(x: float, key: str, positive=False, nonneg=False, lo=None, hi=None, lo_open=True, hi_open=True):
+def _check(x: float, key: str, positive=False, nonneg=False):
     if positive and not x > 0:
         raise _err(key, f'must be > 0, got {x:g}')
     if nonneg and not x >= 0:
         raise _err(key, f'must be >= 0, got {x:g}')
-    if lo is not None and (x <= lo if lo_open else x < lo):
-        raise _err(key, f'must be {">" if lo_open else ">="} {lo:g}, got {x:g}')
-    if hi is not None and (x >= hi if hi_open else x > hi):
-        raise _err(key, f'must be {"<" if hi_open else "<="} {hi:g}, got {x:g}')
     return x
 
 
-def _num(d: dict, key: str, prefix: str, default, **chk) -> float:
-    v = d.get(key, default)
+def _num(d: dict, key: str, prefix: str, **chk) -> float:
+    v = d.get(key)
     if v is None:
         raise _err(prefix + key, 'is required')
     return _check(_number(v, prefix + key), prefix + key, **chk)
@@ -145,30 +222,6 @@ def _vec(v, key: str, size: int = 3) -> np.ndarray:
     return np.array([_number(x, f'{key}[{k}]') for k, x in enumerate(v)])
 
 
-def _mapping(d: dict, key: str, prefix: str, allowed: set) -> dict:
-    v = d.get(key, None)
-    if v is None:
-        return {}
-    if not isinstance(v, dict):
-        raise _err(prefix + key, f'must be a mapping, got {type(v).__name__} {v!r}')
-    _no_unknown(v, allowed, prefix + key + '.')
-    return v
-
-
-def _comm(section, n: int) -> CommSettings:
-    try:
-        return comm_from_dict(section, ids=tuple(range(1, n + 1)))
-    except CommError as e:
-        raise ScenarioError(str(e)) from None
-
-
-def _disturbance(section, n: int):
-    try:
-        return disturbance_from_dict(section, n)
-    except DisturbanceError as e:
-        raise ScenarioError(str(e)) from None
-
-
 def _no_unknown(d: dict, allowed: set, prefix: str):
     for k in d:
         if not isinstance(k, str):
@@ -177,8 +230,16 @@ def _no_unknown(d: dict, allowed: set, prefix: str):
             raise _err(prefix + k, f'unknown key (allowed here: {", ".join(sorted(allowed))})')
 
 
-def _angle(d: dict, base: str, prefix: str, default_rad):
-    """Read base_deg (degrees) or base (radians); returns (value in rad, key used)."""
+def _mapping(d: dict, key: str, prefix: str, allowed: set) -> dict:
+    v = d.get(key)
+    if not isinstance(v, dict):
+        raise _err(prefix + key, f'must be a mapping, got {type(v).__name__} {v!r}')
+    _no_unknown(v, allowed, prefix + key + '.')
+    return v
+
+
+def _angle(d: dict, base: str, prefix: str):
+    """base_deg (degrees) or base (radians): (value in rad, key used)."""
     kd, kr = base + '_deg', base
     if kd in d and kr in d:
         raise _err(prefix + base, f'give either {kd} (degrees) or {kr} (radians), not both')
@@ -186,46 +247,76 @@ def _angle(d: dict, base: str, prefix: str, default_rad):
         return math.radians(_number(d[kd], prefix + kd)), prefix + kd
     if kr in d:
         return _number(d[kr], prefix + kr), prefix + kr
-    return default_rad, prefix + kd
+    raise _err(prefix + kd, 'is required')
 
 
-def _per_uav(v, key: str, n: int, rescale: bool, fill, default):
-    """Scalar or list of N. Returns (list of N floats-or-values, was_list_mismatch)."""
-    if v is None:
-        v = default
-    if isinstance(v, (list, tuple, np.ndarray)) and not isinstance(v, (str, bytes)):
-        if len(v) != n:
-            if rescale:
-                return fill(list(v)), True
-            raise _err(key, f'must be a scalar or a list of {n} (one per UAV), got a list of {len(v)}')
-        return list(v), False
-    return [v] * n, False
+class _Team:
+    """The team size N and which per-UAV lists of another length are rescaled."""
 
+    def __init__(self, n: int, rescale: bool, given: set):
+        self.n, self.rescale, self.given = n, rescale, given
 
-def _per_uav_angle(d: dict, base: str, prefix: str, n: int, rescale: bool):
-    """Per-UAV angle from base_deg (degrees) or base (radians).
+    def may_rescale(self, key: str) -> bool:
+        """A list of another length at ``key`` is rescaled: uav_count asks for it, or the list is
+        the paper's (the user's file does not give the key)."""
+        return self.rescale or key.removesuffix('_deg') not in self.given
 
-    Returns (list of N radians or None if absent, key, mismatch) where mismatch means a list of
-    another length under rescaling; then the list holds only the first value.
-    """
-    kd, kr = base + '_deg', base
-    if kd in d and kr in d:
-        raise _err(prefix + base, f'give either {kd} (degrees) or {kr} (radians), not both')
-    if kr in d:
-        key, v, scale = prefix + kr, d[kr], 1.0
-    elif kd in d:
-        key, v, scale = prefix + kd, d[kd], math.pi / 180.0
-    else:
-        return None, prefix + kd, False
-    if isinstance(v, (list, tuple)):
-        if len(v) == 0:
+    def misfit(self, v, key: str) -> bool:
+        """True if v is a list of another length than N that is to be rescaled (ScenarioError if
+        it may not be)."""
+        if not isinstance(v, (list, tuple)) or len(v) == self.n:
+            return False
+        if not v:
             raise _err(key, 'must not be an empty list')
-        if len(v) != n:
-            if rescale:
+        if self.may_rescale(key):
+            return True
+        raise _err(key, f'must be a scalar or a list of {self.n} (one per UAV), got a list of {len(v)}')
+
+    def scalars(self, v, key: str, **chk) -> list:
+        """A number for all, or a list of N (a misfit: its first value for all)."""
+        if isinstance(v, (list, tuple)):
+            items = [v[0]] * self.n if self.misfit(v, key) else v
+            return [_check(_number(x, f'{key}[{k}]'), f'{key}[{k}]', **chk) for k, x in enumerate(items)]
+        return [_check(_number(v, key), key, **chk)] * self.n
+
+    def vectors(self, v, key: str, **chk) -> list:
+        """A 3-vector for all, or a list of N 3-vectors (a misfit: its first for all)."""
+        if isinstance(v, (list, tuple)) and v and all(isinstance(x, (list, tuple)) for x in v):
+            if len(v) != self.n and not self.may_rescale(key):
+                raise _err(key, f'must be a 3-vector or a list of {self.n} 3-vectors (one per UAV), got {len(v)}')
+            items = [v[0]] * self.n if len(v) != self.n else v
+            keys = [f'{key}[{k}]' for k in range(self.n)]
+        else:
+            items, keys = [v] * self.n, [key] * self.n
+        out = []
+        for x, k in zip(items, keys):
+            vec = _vec(x, k)
+            for j in range(3):
+                _check(vec[j], f'{k}[{j}]', **chk)
+            out.append(vec)
+        return out
+
+    def angles(self, d: dict, base: str, prefix: str) -> tuple:
+        """Per-UAV angle from base_deg or base: (list of N radians, key, misfit); a misfit keeps
+        only the first value."""
+        kd, kr = base + '_deg', base
+        if kd in d and kr in d:
+            raise _err(prefix + base, f'give either {kd} (degrees) or {kr} (radians), not both')
+        key, scale = (prefix + kr, 1.0) if kr in d else (prefix + kd, math.pi / 180.0)
+        v = d.get(kr if kr in d else kd)
+        if v is None:
+            raise _err(prefix + kd, 'is required')
+        if isinstance(v, (list, tuple)):
+            if self.misfit(v, key):
                 return [_number(v[0], f'{key}[0]') * scale], key, True
-            raise _err(key, f'must be a scalar or a list of {n} (one per UAV), got a list of {len(v)}')
-        return [_number(x, f'{key}[{k}]') * scale for k, x in enumerate(v)], key, False
-    return [_number(v, key) * scale] * n, key, False
+            return [_number(x, f'{key}[{k}]') * scale for k, x in enumerate(v)], key, False
+        return [_number(v, key) * scale] * self.n, key, False
+
+
+def _ro(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
 
 
 # ---------------------------------------------------------------------------- schema
@@ -236,27 +327,116 @@ _ATT = {'natural_frequency', 'damping_ratio'}
 _LOAD = {'mass'}
 _WIRES = {'length'}
 _FORM = {'mu_deg', 'mu', 'l_deg', 'l', 'tilt'}
-_PHASE = {'gamma_start', 'gamma_end', 'v_start', 'v_end'}
-_GAINS = {'kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2'}
+_PHASE = ('gamma_start', 'gamma_end', 'v_start', 'v_end')
+_GAINS = ('kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2')
+_COORDINATION_GAINS = ('k1', 'k2')          # >= 0 (0: no coordination); the others > 0
 _INIT = {'gamma', 'uav_positions', 'load_position', 'uav_velocities', 'load_velocity'}
-_SIM = {'rate', 'gravity', 'baumgarte_omega', 'baumgarte_zeta', 'lockstep_timeout', 'startup_timeout'}
+_SIM = ('rate', 'gravity', 'baumgarte_omega', 'baumgarte_zeta', 'lockstep_timeout', 'startup_timeout')
+_SIM_NONNEG = ('baumgarte_omega', 'baumgarte_zeta')
 _PATH = {
     'circle': {'kind', 'center', 'radius', 'start_angle_deg', 'start_angle', 'direction'},
     'line': {'kind', 'start', 'heading_deg', 'heading', 'length'},
     'lemniscate': {'kind', 'center', 'a', 'heading_deg', 'heading'},
     'spline': {'kind', 'waypoints'},
 }
+# the per-UAV keys whose list gives the team size when uavs.count is absent
+_COUNT_PROBES = (('uavs', 'mass'), ('wires', 'length'), ('formation', 'mu_deg'), ('formation', 'mu'),
+                 ('formation', 'l_deg'), ('formation', 'l'), ('initial', 'gamma'))
 
-_PAPER_PROFILE = ((0.0, 20.943951, 0.5, 3.0), (20.943951, 41.887902, 3.0, 3.0),
-                  (41.887902, 62.831853, 3.0, 0.0))
+
+# ---------------------------------------------------------------------------- one parser per section
+def _parse_uav_count(uav_count) -> int | None:
+    """The caller's uav_count (None or 0: as in the file)."""
+    if uav_count is None:
+        return None
+    if isinstance(uav_count, bool) or not isinstance(uav_count, (int, np.integer)):
+        raise _err('uav_count', f'must be an integer, got {uav_count!r}')
+    if int(uav_count) == 0:
+        return None
+    if not 1 <= int(uav_count) <= MAX_UAVS:
+        raise _err('uav_count', f'must be in 1..{MAX_UAVS}, got {uav_count}')
+    return int(uav_count)
+
+
+def _parse_team(user: dict, uav_count: int | None) -> _Team:
+    """N from uav_count, the user's uavs.count, the user's first per-UAV list, the paper's count."""
+    uavs = user.get('uavs')
+    count = uavs.get('count') if isinstance(uavs, dict) else None
+    if count is not None:
+        if isinstance(count, bool) or not isinstance(count, int):
+            raise _err('uavs.count', f'must be an integer, got {count!r}')
+        if not 1 <= count <= MAX_UAVS:
+            raise _err('uavs.count', f'must be in 1..{MAX_UAVS}, got {count}')
+        file_n = count
+    else:
+        lists = [user[sec][key] for sec, key in _COUNT_PROBES if isinstance(user.get(sec), dict)
+                 and isinstance(user[sec].get(key), (list, tuple)) and user[sec][key]]
+        file_n = len(lists[0]) if lists else _paper_doc()['uavs']['count']
+    n = uav_count if uav_count is not None else file_n
+    return _Team(n, n != file_n, _given(user))
+
+
+def _parse_name(v) -> str:
+    if not isinstance(v, str) or not v.strip():
+        raise _err('name', f'must be a non-empty string, got {v!r}')
+    return v.strip()
+
+
+def _parse_uavs(d: dict, team: _Team) -> tuple:
+    uavs = _mapping(d, 'uavs', '', _UAVS)
+    masses = team.scalars(uavs.get('mass'), 'uavs.mass', positive=True)
+    inertias = team.vectors(uavs.get('inertia'), 'uavs.inertia', positive=True)
+    drags = team.vectors(uavs.get('drag'), 'uavs.drag', nonneg=True)
+    max_tilt, tkey = _angle(uavs, 'max_tilt', 'uavs.')
+    if not 0.0 < max_tilt < math.pi / 2:
+        raise _err(tkey, f'must be in (0, 90) degrees, got {math.degrees(max_tilt):g} deg')
+    max_thrust = _num(uavs, 'max_thrust', 'uavs.', positive=True)
+    att = _mapping(uavs, 'attitude', 'uavs.', _ATT)
+    wn = _num(att, 'natural_frequency', 'uavs.attitude.', positive=True)
+    zeta = _num(att, 'damping_ratio', 'uavs.attitude.', positive=True)
+    out = tuple(UavParams(id=k + 1, mass=masses[k], inertia=_ro(inertias[k]), drag=_ro(drags[k]),
+                          max_tilt=max_tilt, max_thrust=max_thrust, att_natural_frequency=wn,
+                          att_damping_ratio=zeta) for k in range(team.n))
+    return out
+
+
+def _parse_formation(d: dict, team: _Team, lengths: list) -> tuple:
+    """(mu, l, tilt) with distinct slots."""
+    form = _mapping(d, 'formation', '', _FORM)
+    n = team.n
+    mu, mukey, mu_misfit = team.angles(form, 'mu', 'formation.')
+    l_list, _, l_misfit = team.angles(form, 'l', 'formation.')
+    symmetric = [2.0 * math.pi * k / n for k in range(n)]
+    users_cut = (mu_misfit and 'formation.mu' in team.given) or (l_misfit and 'formation.l' in team.given)
+    if mu_misfit or users_cut:
+        mu = [mu[0]] * n
+    if l_misfit or users_cut:
+        l_list = symmetric
+    if n == 1 and (team.rescale or mu_misfit):
+        mu = [math.pi / 2]      # a single UAV must hang straight above the load
+    for k, m in enumerate(mu):
+        if not 0.0 < m <= math.pi / 2 + 1e-12:
+            raise _err(f'{mukey}[{k}]', f'elevation must be in (0, 90] degrees, got {math.degrees(m):g} deg '
+                       '(the UAVs fly above the load)')
+    tilt = form.get('tilt')
+    if not isinstance(tilt, bool):
+        raise _err('formation.tilt', f'must be true or false, got {tilt!r}')
+    # distinct slots: two UAVs in the same place would collide
+    slots = [(round(lengths[k] * math.cos(mu[k]), 9), round(mu[k], 9),
+              round(math.remainder(l_list[k], 2 * math.pi), 9) if mu[k] < math.pi / 2 - 1e-12 else 0.0,
+              round(lengths[k], 9)) for k in range(n)]
+    for a in range(n):
+        for b in range(a + 1, n):
+            if slots[a] == slots[b]:
+                raise _err('formation', f'UAV {a + 1} and UAV {b + 1} have the same formation slot '
+                           '(mu, l, wire length): they would collide')
+    return mu, l_list, tilt
 
 
 def _parse_path(p) -> dict:
-    if p is None:
-        p = {'kind': 'circle'}
     if not isinstance(p, dict):
         raise _err('path', f'must be a mapping with a "kind", got {type(p).__name__} {p!r}')
-    kind = p.get('kind', None)
+    kind = p.get('kind')
     if kind is None:
         raise _err('path.kind', f'is required (one of {", ".join(PATH_KINDS)})')
     if not isinstance(kind, str) or kind not in PATH_KINDS:
@@ -264,19 +444,19 @@ def _parse_path(p) -> dict:
     _no_unknown(p, _PATH[kind], 'path.')
     out: dict = {'kind': kind}
     if kind == 'circle':
-        out['center'] = _vec(p.get('center', [0.0, 0.0, -10.0]), 'path.center').tolist()
-        out['radius'] = _num(p, 'radius', 'path.', 10.0, positive=True)
-        out['start_angle'], _ = _angle(p, 'start_angle', 'path.', 0.0)
-        d = p.get('direction', 1)
+        out['center'] = _vec(p.get('center'), 'path.center').tolist()
+        out['radius'] = _num(p, 'radius', 'path.', positive=True)
+        out['start_angle'], _ = _angle(p, 'start_angle', 'path.')
+        d = p.get('direction')
         if isinstance(d, bool) or not isinstance(d, (int, float)) or d not in (1, -1):
             raise _err('path.direction', f'must be +1 or -1, got {d!r}')
         out['direction'] = int(d)
     elif kind == 'line':
-        out['start'] = _vec(p.get('start', [0.0, 0.0, -10.0]), 'path.start').tolist()
-        out['heading'], _ = _angle(p, 'heading', 'path.', 0.0)
-        ln = p.get('length', None)
+        out['start'] = _vec(p.get('start'), 'path.start').tolist()
+        out['heading'] = _heading(p)
+        ln = p.get('length')
         if ln is None or (isinstance(ln, str) and ln.strip().lower() in ('inf', '.inf', 'infinity')):
-            out['length'] = math.inf
+            out['length'] = math.inf            # omitted: unbounded
         else:
             if isinstance(ln, bool) or not isinstance(ln, (int, float)):
                 raise _err('path.length', f'must be a number or omitted (unbounded), got {ln!r}')
@@ -287,11 +467,11 @@ def _parse_path(p) -> dict:
                 raise _err('path.length', f'must be > 0, got {x:g}')
             out['length'] = x
     elif kind == 'lemniscate':
-        out['center'] = _vec(p.get('center', [0.0, 0.0, -10.0]), 'path.center').tolist()
-        out['a'] = _num(p, 'a', 'path.', None, positive=True)
-        out['heading'], _ = _angle(p, 'heading', 'path.', 0.0)
-    elif kind == 'spline':
-        wp = p.get('waypoints', None)
+        out['center'] = _vec(p.get('center'), 'path.center').tolist()
+        out['a'] = _num(p, 'a', 'path.', positive=True)
+        out['heading'] = _heading(p)
+    else:
+        wp = p.get('waypoints')
         if wp is None:
             raise _err('path.waypoints', 'is required for a spline')
         if not isinstance(wp, (list, tuple)):
@@ -307,9 +487,14 @@ def _parse_path(p) -> dict:
     return out
 
 
+def _heading(p: dict) -> float:
+    """[rad] of a line or a lemniscate; omitted: 0, north (the axis the angle is measured from)."""
+    if 'heading' not in p and 'heading_deg' not in p:
+        return 0.0
+    return _angle(p, 'heading', 'path.')[0]
+
+
 def _parse_profile(pr) -> tuple:
-    if pr is None:
-        return _PAPER_PROFILE
     if not isinstance(pr, (list, tuple)):
         raise _err('profile', f'must be a list of phases {{gamma_start, gamma_end, v_start, v_end}}, got {pr!r}')
     if not pr:
@@ -319,7 +504,7 @@ def _parse_profile(pr) -> tuple:
         key = f'profile[{k}]'
         if not isinstance(ph, dict):
             raise _err(key, f'must be a mapping {{gamma_start, gamma_end, v_start, v_end}}, got {ph!r}')
-        _no_unknown(ph, _PHASE, key + '.')
+        _no_unknown(ph, set(_PHASE), key + '.')
         for name in _PHASE:
             if name not in ph:
                 raise _err(f'{key}.{name}', 'is required')
@@ -330,7 +515,7 @@ def _parse_profile(pr) -> tuple:
         if not gb > ga:
             raise _err(key, f'phases must be increasing: gamma_end ({gb:g}) must be > gamma_start ({ga:g})')
         if phases:
-            pga, pgb, pva, pvb = phases[-1]
+            _, pgb, _, pvb = phases[-1]
             if ga < pgb - 1e-9:
                 raise _err(key, f'phases must be increasing: gamma_start ({ga:g}) is before the previous '
                            f'phase\'s gamma_end ({pgb:g})')
@@ -339,6 +524,109 @@ def _parse_profile(pr) -> tuple:
                            'the speed profile must be continuous')
         phases.append((ga, gb, va, vb))
     return tuple(phases)
+
+
+def _parse_gains(d: dict) -> dict:
+    gains = _mapping(d, 'gains', '', set(_GAINS))
+    return {k: _num(gains, k, 'gains.', nonneg=k in _COORDINATION_GAINS, positive=k not in _COORDINATION_GAINS)
+            for k in _GAINS}
+
+
+def _parse_graph(graph, team: _Team, source: str):
+    """A preset name, or the {ids, edges} mapping of a mapping or a YAML file (relative to source)."""
+    ids = list(range(1, team.n + 1))
+    try:
+        if isinstance(graph, str):
+            gs = graph.strip()
+            if gs.lower() in ('complete', 'line', 'ring', 'star'):
+                graph_from_spec(gs.lower(), ids)
+                return gs.lower()
+            gpath = gs if os.path.isabs(gs) or not source else os.path.join(os.path.dirname(source), gs)
+            if not (gs.endswith(('.yaml', '.yml')) or os.path.isfile(gpath)):
+                raise GraphError(f'unknown graph preset {gs!r}: use complete, line, ring, star, '
+                                 'a {ids, edges} mapping or a YAML file')
+            return graph_from_spec(gpath, ids).to_dict()
+        if isinstance(graph, dict):
+            if team.rescale and isinstance(graph.get('ids'), (list, tuple)) and len(graph['ids']) != team.n:
+                raise GraphError(f'it lists {len(graph["ids"])} ids but the team has {team.n} UAVs '
+                                 '(uav_count); use a preset')
+            return graph_from_spec(graph, ids).to_dict()
+        raise GraphError(f'must be a preset name or a {{ids, edges}} mapping, got {graph!r}')
+    except GraphError as e:
+        raise _err('graph', str(e)) from None
+
+
+def _parse_initial(d: dict, team: _Team) -> dict:
+    init = _mapping(d, 'initial', '', _INIT)
+    n = team.n
+    out = {}
+    g0 = init.get('gamma')
+    if isinstance(g0, (list, tuple)) and team.misfit(g0, 'initial.gamma'):
+        # 0, s, 0, s, ...: enough for coordination to have work, and small, because from four wires
+        # on the formation over-constrains the load: UAVs that start at the slots of different
+        # gammas cannot all be one wire length from it
+        out['gamma0'] = [RESCALED_GAMMA_SPREAD * (k % 2) for k in range(n)]
+    else:
+        out['gamma0'] = team.scalars(g0, 'initial.gamma')
+    uav_pos, load_pos = init.get('uav_positions'), init.get('load_position')
+    if uav_pos is not None:
+        if not isinstance(uav_pos, (list, tuple)):
+            raise _err('initial.uav_positions', f'must be a list of {n} [x, y, z] positions, got {uav_pos!r}')
+        if len(uav_pos) != n:
+            if not team.rescale:
+                raise _err('initial.uav_positions', f'must have {n} positions (one per UAV), got {len(uav_pos)}')
+            uav_pos, load_pos = None, None          # rescaled: the formation's pose
+        else:
+            uav_pos = np.array([_vec(p, f'initial.uav_positions[{k}]') for k, p in enumerate(uav_pos)])
+    if load_pos is not None:
+        load_pos = _vec(load_pos, 'initial.load_position')
+    if uav_pos is not None and load_pos is None:
+        raise _err('initial.load_position', 'is required when initial.uav_positions is given')
+    uav_vel, load_vel = init.get('uav_velocities'), init.get('load_velocity')
+    if uav_vel is not None:
+        if not isinstance(uav_vel, (list, tuple)) or len(uav_vel) != n:
+            raise _err('initial.uav_velocities', f'must be a list of {n} [vx, vy, vz] velocities, got {uav_vel!r}')
+        uav_vel = np.array([_vec(v, f'initial.uav_velocities[{k}]') for k, v in enumerate(uav_vel)])
+    if load_vel is not None:
+        load_vel = _vec(load_vel, 'initial.load_velocity')
+    out.update(uav_positions=uav_pos, load_position=load_pos, uav_velocities=uav_vel, load_velocity=load_vel)
+    return {k: v if v is None else _ro(v) for k, v in out.items()}
+
+
+def _parse_sim(d: dict) -> dict:
+    sim = _mapping(d, 'sim', '', set(_SIM))
+    return {k: _num(sim, k, 'sim.', nonneg=k in _SIM_NONNEG, positive=k not in _SIM_NONNEG) for k in _SIM}
+
+
+def _parse_comm(section, n: int) -> CommSettings:
+    try:
+        return comm_from_dict(section, ids=tuple(range(1, n + 1)))
+    except CommError as e:
+        raise ScenarioError(str(e)) from None
+
+
+def _parse_disturbance(section, n: int):
+    try:
+        return disturbance_from_dict(section, n)
+    except DisturbanceError as e:
+        raise ScenarioError(str(e)) from None
+
+
+def _check_path_fits(path: dict, profile: tuple, gamma0) -> None:
+    """The profile and the initial gammas stay on a bounded path."""
+    from .paths import make_path
+    try:
+        pth = make_path(path)
+    except ScenarioError:
+        raise
+    except ValueError as e:
+        raise _err('path', str(e)) from None
+    if math.isfinite(pth.length) and not pth.periodic:
+        if profile[-1][1] > pth.length + 1e-6:
+            raise _err('profile', f'the last phase ends at gamma = {profile[-1][1]:g} m, beyond the end of the '
+                       f'{path["kind"]} path (length {pth.length:g} m)')
+        if float(np.max(gamma0)) > pth.length:
+            raise _err('initial.gamma', f'starts beyond the end of the path (length {pth.length:g} m)')
 
 
 def check_initial_state(scn: 'Scenario', positions, load, tol: float = 1e-3) -> None:
@@ -355,252 +643,34 @@ def check_initial_state(scn: 'Scenario', positions, load, tol: float = 1e-3) -> 
                        f'(violation {abs(d - scn.wire_lengths[k]) * 1000:.1f} mm > {tol * 1000:.1f} mm)')
 
 
-def _infer_count(d: dict) -> int:
-    """Team size when uavs.count is absent: the length of the first per-UAV list, else 3."""
-    probes = [('uavs', 'mass'), ('wires', 'length'), ('formation', 'mu_deg'), ('formation', 'mu'),
-              ('formation', 'l_deg'), ('formation', 'l'), ('initial', 'gamma')]
-    for sec, key in probes:
-        v = d.get(sec, None)
-        if isinstance(v, dict) and isinstance(v.get(key, None), (list, tuple)) and v[key]:
-            return len(v[key])
-    return 3
-
-
+# ---------------------------------------------------------------------------- entry points
 def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Scenario:
-    """Validate a parsed scenario mapping; see the module doc. ``uav_count`` (None/0: as given)."""
+    """Merge a parsed scenario mapping over paper.yaml and validate it; see the module doc.
+    ``uav_count`` (None/0: as given) rescales the team; ``source``: the file (for a graph file)."""
     if d is None:
         d = {}
     if not isinstance(d, dict):
         raise ScenarioError(f'scenario must be a mapping of sections, got {type(d).__name__}')
     _no_unknown(d, _TOP, '')
-    if uav_count is not None and not isinstance(uav_count, bool) and isinstance(uav_count, (int, np.integer)) \
-            and int(uav_count) == 0:
-        uav_count = None
-    if uav_count is not None:
-        if isinstance(uav_count, bool) or not isinstance(uav_count, (int, np.integer)):
-            raise _err('uav_count', f'must be an integer, got {uav_count!r}')
-        if not 1 <= int(uav_count) <= MAX_UAVS:
-            raise _err('uav_count', f'must be in 1..{MAX_UAVS}, got {uav_count}')
-        uav_count = int(uav_count)
-
-    name = d.get('name', 'scenario')
-    if not isinstance(name, str) or not name.strip():
-        raise _err('name', f'must be a non-empty string, got {name!r}')
-    duration = _num(d, 'duration', '', 45.0, positive=True)
-
-    uavs = _mapping(d, 'uavs', '', _UAVS)
-    count_raw = uavs.get('count', None)
-    if count_raw is not None:
-        if isinstance(count_raw, bool) or not isinstance(count_raw, int):
-            raise _err('uavs.count', f'must be an integer, got {count_raw!r}')
-        if not 1 <= count_raw <= MAX_UAVS:
-            raise _err('uavs.count', f'must be in 1..{MAX_UAVS}, got {count_raw}')
-        file_n = count_raw
-    else:
-        file_n = _infer_count(d)
-    n = uav_count if uav_count is not None else file_n
-    rescale = uav_count is not None and uav_count != file_n
-    first = (lambda lst: [lst[0]] * n if lst else None)
-
-    def scalars(v, key, default, **chk):
-        if isinstance(v, (list, tuple)) and len(v) == 0:
-            raise _err(key, 'must not be an empty list')
-        vals, _ = _per_uav(v, key, n, rescale, first, default)
-        islist = isinstance(v, (list, tuple))
-        return [_check(_number(x, f'{key}[{k}]' if islist else key), f'{key}[{k}]' if islist else key, **chk)
-                for k, x in enumerate(vals)]
-
-    def vectors(v, key, default, **chk):
-        """A 3-vector shared by all, or a list of N 3-vectors."""
-        if v is None:
-            v = default
-        if isinstance(v, (list, tuple)) and v and all(isinstance(x, (list, tuple)) for x in v):
-            if len(v) != n:
-                if not rescale:
-                    raise _err(key, f'must be a 3-vector or a list of {n} 3-vectors (one per UAV), got {len(v)}')
-                v = [v[0]] * n
-            out = []
-            for k, x in enumerate(v):
-                vec = _vec(x, f'{key}[{k}]')
-                for j in range(3):
-                    _check(vec[j], f'{key}[{k}][{j}]', **chk)
-                out.append(vec)
-            return out
-        vec = _vec(v, key)
-        for j in range(3):
-            _check(vec[j], f'{key}[{j}]', **chk)
-        return [vec.copy() for _ in range(n)]
-
-    masses = scalars(uavs.get('mass'), 'uavs.mass', 4.0, positive=True)
-    inertias = vectors(uavs.get('inertia'), 'uavs.inertia', [0.08, 0.08, 0.14], positive=True)
-    drags = vectors(uavs.get('drag'), 'uavs.drag', [0.3, 0.3, 0.3], nonneg=True)
-    max_tilt, tkey = _angle(uavs, 'max_tilt', 'uavs.', math.radians(30.0))
-    if not 0.0 < max_tilt < math.pi / 2:
-        raise _err(tkey, f'must be in (0, 90) degrees, got {math.degrees(max_tilt):g} deg')
-    max_thrust = _num(uavs, 'max_thrust', 'uavs.', 120.0, positive=True)
-    att = _mapping(uavs, 'attitude', 'uavs.', _ATT)
-    wn = _num(att, 'natural_frequency', 'uavs.attitude.', 25.0, positive=True)
-    zeta = _num(att, 'damping_ratio', 'uavs.attitude.', 0.9, positive=True)
-
-    load = _mapping(d, 'load', '', _LOAD)
-    load_mass = _num(load, 'mass', 'load.', 1.0, positive=True)
-
-    wires = _mapping(d, 'wires', '', _WIRES)
-    lengths = scalars(wires.get('length'), 'wires.length', 3.0, positive=True)
-
-    form = _mapping(d, 'formation', '', _FORM)
-    sym_l = [2.0 * math.pi * k / n for k in range(n)]
-    mu, mukey, mu_mism = _per_uav_angle(form, 'mu', 'formation.', n, rescale)
-    l_list, lkey, l_mism = _per_uav_angle(form, 'l', 'formation.', n, rescale)
-    if mu is None:
-        mu = [math.radians(60.0)] * n
-    if l_list is None:
-        l_list = list(sym_l)
-    if mu_mism or l_mism:
-        # the file's formation does not fit N: symmetric formation on the first mu
-        mu = [mu[0]] * n
-        l_list = list(sym_l)
-    if rescale and n == 1:
-        mu = [math.pi / 2]      # a single UAV must hang straight above the load
-    for k, m in enumerate(mu):
-        if not 0.0 < m <= math.pi / 2 + 1e-12:
-            raise _err(f'{mukey}[{k}]', f'elevation must be in (0, 90] degrees, got {math.degrees(m):g} deg '
-                       '(the UAVs fly above the load)')
-    tilt = form.get('tilt', True)
-    if not isinstance(tilt, bool):
-        raise _err('formation.tilt', f'must be true or false, got {tilt!r}')
-
-    path = _parse_path(d.get('path', None))
-    profile = _parse_profile(d.get('profile', None))
-
-    gains_d = _mapping(d, 'gains', '', _GAINS)
-    defaults = {'kp': 5.0, 'kd': 5.0, 'k_psi': 1.0, 'k_eta': 20.0, 'k1': 30.0, 'k2': 30.0}
-    gains = {}
-    for k, dv in defaults.items():
-        if k in ('k1', 'k2'):
-            gains[k] = _num(gains_d, k, 'gains.', dv, nonneg=True)
-        else:
-            gains[k] = _num(gains_d, k, 'gains.', dv, positive=True)
-
-    ids = list(range(1, n + 1))
-    graph = d.get('graph', 'complete')
-    try:
-        if isinstance(graph, str):
-            gs = graph.strip()
-            if gs.lower() in ('complete', 'line', 'ring', 'star'):
-                graph_from_spec(gs.lower(), ids)
-                graph = gs.lower()
-            else:
-                gpath = gs if os.path.isabs(gs) or not source else os.path.join(os.path.dirname(source), gs)
-                if not (gs.endswith(('.yaml', '.yml')) or os.path.isfile(gpath)):
-                    raise GraphError(f'unknown graph preset {gs!r}: use complete, line, ring, star, '
-                                     'a {ids, edges} mapping or a YAML file')
-                g = graph_from_spec(gpath, ids)
-                graph = g.to_dict()
-        elif isinstance(graph, dict):
-            if rescale and 'ids' in graph and isinstance(graph['ids'], (list, tuple)) and len(graph['ids']) != n:
-                raise GraphError(f'it lists {len(graph["ids"])} ids but the team has {n} UAVs '
-                                 '(uav_count); use a preset')
-            g = graph_from_spec(graph, ids)
-            graph = g.to_dict()
-        else:
-            raise GraphError(f'must be a preset name or a {{ids, edges}} mapping, got {graph!r}')
-    except GraphError as e:
-        raise _err('graph', str(e)) from None
-
-    init = _mapping(d, 'initial', '', _INIT)
-    g0_raw = init.get('gamma', None)
-    if g0_raw is None or (rescale and isinstance(g0_raw, (list, tuple)) and len(g0_raw) != n):
-        # 0, s, 0, s, ... (s = RESCALED_GAMMA_SPREAD): enough for coordination to have work, and
-        # small, because from four wires on the formation over-constrains the load: UAVs that
-        # start at the slots of different gammas cannot all be one wire length from it
-        gamma0 = [RESCALED_GAMMA_SPREAD * (k % 2) for k in range(n)]
-    else:
-        gamma0 = scalars(g0_raw, 'initial.gamma', 0.0)
-    uav_pos = init.get('uav_positions', None)
-    load_pos = init.get('load_position', None)
-    if uav_pos is not None:
-        if not isinstance(uav_pos, (list, tuple)):
-            raise _err('initial.uav_positions', f'must be a list of {n} [x, y, z] positions, got {uav_pos!r}')
-        if len(uav_pos) != n:
-            if rescale:
-                uav_pos, load_pos = None, None
-            else:
-                raise _err('initial.uav_positions', f'must have {n} positions (one per UAV), got {len(uav_pos)}')
-        if uav_pos is not None:
-            uav_pos = np.array([_vec(p, f'initial.uav_positions[{k}]') for k, p in enumerate(uav_pos)])
-    if load_pos is not None:
-        load_pos = _vec(load_pos, 'initial.load_position')
-    uav_vel, load_vel = init.get('uav_velocities', None), init.get('load_velocity', None)
-    if uav_vel is not None:
-        if not isinstance(uav_vel, (list, tuple)) or len(uav_vel) != n:
-            raise _err('initial.uav_velocities', f'must be a list of {n} [vx, vy, vz] velocities, got {uav_vel!r}')
-        uav_vel = np.array([_vec(v, f'initial.uav_velocities[{k}]') for k, v in enumerate(uav_vel)])
-    if load_vel is not None:
-        load_vel = _vec(load_vel, 'initial.load_velocity')
-
-    sim = _mapping(d, 'sim', '', _SIM)
-    rate = _num(sim, 'rate', 'sim.', 100.0, positive=True)
-    gravity = _num(sim, 'gravity', 'sim.', 9.81, positive=True)
-    b_om = _num(sim, 'baumgarte_omega', 'sim.', 20.0, nonneg=True)
-    b_ze = _num(sim, 'baumgarte_zeta', 'sim.', 1.0, nonneg=True)
-    lto = _num(sim, 'lockstep_timeout', 'sim.', 2.0, positive=True)
-    sto = _num(sim, 'startup_timeout', 'sim.', 60.0, positive=True)
-
-    # distinct slots: two UAVs in the same place would collide
-    slots = [(round(lengths[k] * math.cos(mu[k]), 9), round(mu[k], 9),
-              round(math.remainder(l_list[k], 2 * math.pi), 9) if mu[k] < math.pi / 2 - 1e-12 else 0.0,
-              round(lengths[k], 9)) for k in range(n)]
-    for a in range(n):
-        for b in range(a + 1, n):
-            if slots[a] == slots[b]:
-                raise _err('formation', f'UAV {a + 1} and UAV {b + 1} have the same formation slot '
-                           '(mu, l, wire length): they would collide')
-
-    uav_params = tuple(UavParams(id=k + 1, mass=masses[k], inertia=inertias[k], drag=drags[k],
-                                 max_tilt=max_tilt, max_thrust=max_thrust,
-                                 att_natural_frequency=wn, att_damping_ratio=zeta) for k in range(n))
-    for u in uav_params:
-        u.inertia.setflags(write=False)
-        u.drag.setflags(write=False)
-
-    def ro(a):
-        a = np.array(a, dtype=float)
-        a.setflags(write=False)
-        return a
-
-    scn = Scenario(name=name.strip(), duration=duration, uavs=uav_params, load_mass=load_mass,
-                   wire_lengths=ro(lengths), mu=ro(mu), l=ro(l_list), tilt=tilt, path=path,
-                   profile=profile, gains=gains, graph=graph, gamma0=ro(gamma0),
-                   uav_positions=None if uav_pos is None else ro(uav_pos),
-                   load_position=None if load_pos is None else ro(load_pos),
-                   rate=rate, gravity=gravity, baumgarte_omega=b_om, baumgarte_zeta=b_ze,
-                   lockstep_timeout=lto, startup_timeout=sto, comm=_comm(d.get('comm'), n),
-                   disturbance=_disturbance(d.get('disturbance'), n),
-                   uav_velocities=None if uav_vel is None else ro(uav_vel),
-                   load_velocity=None if load_vel is None else ro(load_vel), source=source)
-
-    # geometric checks that need the path object
-    try:
-        from .paths import make_path
-        pth = make_path(path)
-    except ScenarioError:
-        raise
-    except ValueError as e:
-        raise _err('path', str(e)) from None
-    if math.isfinite(pth.length) and not pth.periodic:
-        if scn.gamma_end > pth.length + 1e-6:
-            raise _err('profile', f'the last phase ends at gamma = {scn.gamma_end:g} m, beyond the end of the '
-                       f'{path["kind"]} path (length {pth.length:g} m)')
-        if float(np.max(scn.gamma0)) > pth.length:
-            raise _err('initial.gamma', f'starts beyond the end of the path (length {pth.length:g} m)')
-    if uav_pos is not None and load_pos is None:
-        raise _err('initial.load_position', 'is required when initial.uav_positions is given')
-    return scn
+    team = _parse_team(d, _parse_uav_count(uav_count))
+    m = _merged_over_paper(d)
+    uavs = _parse_uavs(m, team)
+    lengths = team.scalars(_mapping(m, 'wires', '', _WIRES).get('length'), 'wires.length', positive=True)
+    mu, l_list, tilt = _parse_formation(m, team, lengths)
+    path, profile = _parse_path(m['path']), _parse_profile(m['profile'])
+    initial = _parse_initial(m, team)
+    _check_path_fits(path, profile, initial['gamma0'])
+    return Scenario(name=_parse_name(m['name']), duration=_num(m, 'duration', '', positive=True), uavs=uavs,
+                    load_mass=_num(_mapping(m, 'load', '', _LOAD), 'mass', 'load.', positive=True),
+                    wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,
+                    profile=profile, gains=_parse_gains(m), graph=_parse_graph(m['graph'], team, source),
+                    **initial, **_parse_sim(m), comm=_parse_comm(m['comm'], team.n),
+                    disturbance=_parse_disturbance(m['disturbance'], team.n), source=source)
 
 
 def load_scenario(path: str | None = None, uav_count: int | None = None) -> Scenario:
-    """Load and validate a scenario YAML file (None or '': the built-in paper scenario)."""
+    """Load a scenario YAML file merged over paper.yaml, and validate it (None or '': the built-in
+    paper scenario; a bare name: a built-in scenario of that name)."""
     if path is None or (isinstance(path, str) and not path.strip()):
         path = builtin_scenario_path('paper')
     path = os.path.expanduser(str(path).strip())
@@ -623,6 +693,7 @@ def load_scenario(path: str | None = None, uav_count: int | None = None) -> Scen
         raise ScenarioError(f'{os.path.basename(path)}: {e}') from None
 
 
-def rescaled(scn: Scenario, **changes) -> Scenario:
-    """dataclasses.replace for Scenario (convenience for tests)."""
-    return replace(scn, **changes)
+def paper_scenario(uav_count: int | None = None) -> Scenario:
+    """The built-in paper scenario (a new object each call): the one source of default values
+    (``Gains.paper()``, ``CommSettings.paper()``, the tests' paper values)."""
+    return load_scenario(None, uav_count=uav_count)

@@ -1,6 +1,8 @@
 # The paper's Sec. VIII scenario (Klausen et al.): 3 multirotors of 4 kg carry a 1 kg load
 # around a circle of radius 10 m, accelerating from 0.5 m/s to 3 m/s over the first third.
 # Units are SI, angles in degrees only where the key ends in _deg. World frame NED (z down).
+# This file is the base of every scenario: it lists every key with the paper's value, and a user's
+# file is merged over it key by key (cpf_core.scenario; README "Scenario files").
 name: paper_sec8
 duration: 45.0              # [s] simulated time of the mission
 
@@ -55,6 +57,17 @@ comm:                       # how gamma crosses the network (cpf_core.comm; READ
   delay: 0.0                # [s] sim time from a broadcast to its use (per link: links: [...])
   loss: 0.0                 # [0..1] probability that a broadcast is lost on a link (deterministic)
   seed: 1                   # of the loss draws
+
+disturbance:                # none in the paper: calm air (cpf_core.disturbance; config/gust.yaml has a gust)
+  wind:                     # constant forces [N, ned]
+    load: [0.0, 0.0, 0.0]
+    uavs: [0.0, 0.0, 0.0]   # one 3-vector for all UAVs, or a list of N
+  gusts: []                 # 1 - cos gusts: [{target, amplitude, direction, start, duration}, ...]
+  turbulence:               # seeded sum of sinusoids per body and axis
+    target: all             # load | uavs | all
+    intensity: 0.0          # [N] rms per axis; 0: none
+    seed: 0                 # of the component frequencies and phases
+    bandwidth: 1.0          # [Hz] highest component frequency
 
 initial:
   gamma: [0.0, 0.5, 1.0]    # [m] initial path parameter per agent; spread so coordination has work
