@@ -47,25 +47,30 @@ def wrap_angle(a: float) -> float:
 
 @dataclass(frozen=True)
 class Gains:
-    """Controller and coordination gains; defaults are the paper's Sec. VIII values.
+    """Controller and coordination gains, from the scenario's ``gains:`` section (no defaults here:
+    the paper's Sec. VIII values are paper.yaml's, ``Gains.paper()``).
 
     kp: K_p = kp I [1/s]; kd: K_d = kd I [N s/m]; k_psi [1/s]; k_eta [1/s];
-    k1, k2: coordination gains K1 = k1 I, K2 = k2 I of eq. (50).
+    k1, k2: coordination gains K1 = k1 I, K2 = k2 I of eq. (50) (>= 0, as the scenario allows:
+    0 turns that term of the coordination off; the others > 0).
     """
 
-    kp: float = 5.0
-    kd: float = 5.0
-    k_psi: float = 1.0
-    k_eta: float = 20.0
-    k1: float = 30.0
-    k2: float = 30.0
+    kp: float
+    kd: float
+    k_psi: float
+    k_eta: float
+    k1: float
+    k2: float
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f'gain {f.name} must be a number, got {value!r}')
-            if not math.isfinite(value) or value <= 0.0:
+            if f.name in ('k1', 'k2'):
+                if not math.isfinite(value) or value < 0.0:
+                    raise ValueError(f'gain {f.name} must be finite and >= 0, got {value!r}')
+            elif not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f'gain {f.name} must be finite and > 0, got {value!r}')
 
     @classmethod
@@ -78,6 +83,17 @@ class Gains:
             else:
                 values[f.name] = float(getattr(mapping, f.name))
         return cls(**values)
+
+    @classmethod
+    def from_scenario(cls, scn: Any) -> 'Gains':
+        """The gains of a cpf_core Scenario or MissionSpec (its ``gains`` mapping)."""
+        return cls.from_mapping(scn.gains)
+
+    @classmethod
+    def paper(cls) -> 'Gains':
+        """The paper's gains: the built-in scenario's (cpf_core/scenarios/paper.yaml)."""
+        from cpf_core.scenario import paper_scenario
+        return cls.from_scenario(paper_scenario())
 
 
 @dataclass(frozen=True)
@@ -147,18 +163,25 @@ class PathFollower:
     `compute` is a pure function of its arguments; the object only holds the model and gains.
     """
 
-    def __init__(self, mass: float, drag: Any, gains: Gains | None = None, gravity: float = 9.81):
+    def __init__(self, mass: float, drag: Any, gains: Gains | None = None, gravity: float | None = None):
+        """gains, gravity [m/s^2]: None takes the paper's (Gains.paper(), the built-in scenario's
+        sim.gravity); the agent passes its mission's."""
         if isinstance(mass, bool) or not isinstance(mass, (int, float)) or not math.isfinite(mass) \
                 or mass <= 0.0:
             raise ValueError(f'mass must be finite and > 0 kg, got {mass!r}')
         d = _vec3('drag', drag)
         if not np.all(np.isfinite(d)) or np.any(d < 0.0):
             raise ValueError(f'drag must be finite and >= 0 N s/m, got {d.tolist()}')
+        if gains is None or gravity is None:
+            from cpf_core.scenario import paper_scenario
+            paper = paper_scenario()
+            gains = Gains.from_scenario(paper) if gains is None else gains
+            gravity = paper.gravity if gravity is None else gravity
         if not math.isfinite(gravity) or gravity < 0.0:
             raise ValueError(f'gravity must be finite and >= 0 m/s^2, got {gravity!r}')
         self.mass = float(mass)
         self.drag = d
-        self.gains = gains if gains is not None else Gains()
+        self.gains = gains
         if not isinstance(self.gains, Gains):
             raise ValueError(f'gains must be a Gains instance, got {type(self.gains).__name__}')
         self.gravity = float(gravity)

@@ -75,7 +75,7 @@ def simulate_consensus(gamma0: Sequence[float], lap: np.ndarray, profile: Profil
                        gains: Gains | None = None, t_end: float = 5.0, dt: float = 1e-3,
                        gamma_dot0: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous-time consensus-only model integrated by RK4. Returns (t, gamma[k, i], gamma_dot[k, i])."""
-    gains = gains or Gains()
+    gains = gains if gains is not None else Gains.paper()
     g = np.asarray(gamma0, dtype=float).copy()
     gd = profile(g)[0].copy() if gamma_dot0 is None else np.asarray(gamma_dot0, dtype=float).copy()
     n = int(round(t_end / dt))
@@ -208,7 +208,7 @@ def simulate_distributed(gamma0: Sequence[float], lap: np.ndarray, profile: Prof
     """The node's discrete scheme for all agents at once (h3 = 0): each agent propagates its own
     gamma exactly over dt with `propagate_gamma`, its neighbours' (gamma_j, gamma_dot_j) of step k
     held (first-order hold, or zero-order if first_order_hold is False). Returns (t, gamma, gamma_dot)."""
-    gains = gains or Gains()
+    gains = gains if gains is not None else Gains.paper()
     g = np.asarray(gamma0, dtype=float).copy()
     gd = profile(g)[0].copy() if gamma_dot0 is None else np.asarray(gamma_dot0, dtype=float).copy()
     n_agents = g.size
