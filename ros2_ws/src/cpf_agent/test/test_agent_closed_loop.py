@@ -15,7 +15,7 @@ MASS, DRAG, G, DT = 4.0, np.array([0.3, 0.3, 0.3]), 9.81, 0.01
 
 def run(graph, refs, gamma0, t_end):
     n = len(refs)
-    agents = [AgentCore(refs[i], MASS, DRAG, Gains(), G, gamma0[i]) for i in range(n)]
+    agents = [AgentCore(refs[i], MASS, DRAG, Gains.paper(), G, gamma0[i]) for i in range(n)]
     # start at rest in the formation's pose at gamma = 0 (as the sim does)
     x = [np.concatenate([refs[i](0.0).p, np.zeros(3), [refs[i](0.0).psi]]) for i in range(n)]
     steps = int(round(t_end / DT))

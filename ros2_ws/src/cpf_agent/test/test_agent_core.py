@@ -38,7 +38,7 @@ def test_predict_neighbor(t, expected):
 
 def test_step_advances_gamma_and_matches_the_controller():
     ref = circle_ref(speed=2.0)
-    core = AgentCore(ref, 4.0, [0.3, 0.3, 0.3], Gains(), 9.81, gamma0=1.0)
+    core = AgentCore(ref, 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, gamma0=1.0)
     assert core.gamma_dot == 2.0                 # eta(0) = 0 by default
     r = ref(1.0)
     res = core.step(0.0, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8],
@@ -51,7 +51,7 @@ def test_step_advances_gamma_and_matches_the_controller():
 
 @pytest.mark.parametrize('p, match', [([math.nan, 0.0, 0.0], 'UAV state or cable force is not finite')])
 def test_step_rejects_non_finite_state_and_keeps_gamma(p, match):
-    core = AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], Gains(), 9.81, gamma0=1.0)
+    core = AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, gamma0=1.0)
     with pytest.raises(ValueError, match=match):
         core.step(0.0, 0.01, p, np.zeros(3), 0.0, np.zeros(3), {})
     assert core.gamma == 1.0
@@ -59,4 +59,4 @@ def test_step_rejects_non_finite_state_and_keeps_gamma(p, match):
 
 def test_bad_gamma0_rejected():
     with pytest.raises(ValueError, match='gamma0 must be finite'):
-        AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], Gains(), 9.81, gamma0=math.nan)
+        AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, gamma0=math.nan)

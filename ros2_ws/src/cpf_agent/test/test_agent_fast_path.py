@@ -129,7 +129,7 @@ def test_propagate_gamma_matches_the_matrix_form():
         g0 = float(rng.normal() * 10)
         args = (g0, float(rng.normal() * 3), 0.01, float(rng.uniform(0, 3)), float(rng.normal() * 0.3),
                 float(rng.normal() * 5), (g0 + rng.normal(size=n) * 0.5).tolist(),
-                (rng.normal(size=n) + 2).tolist(), Gains())
+                (rng.normal(size=n) + 2).tolist(), Gains.paper())
         g1, gd1 = propagate_gamma(*args)
         g2, gd2 = _propagate_numpy(*args)
         assert g1 - g0 == pytest.approx(g2 - g0, rel=1e-11, abs=1e-14)
@@ -164,7 +164,7 @@ def _compute_numpy(follower, p, v, psi, tau_L, gamma, gamma_dot, ref, v_tilde):
 def test_controller_matches_the_numpy_formula(kind):
     scn, fps = _paths(kind)
     ref_fn = smoothed_reference(fps[1].eval, DDP_WINDOW)
-    follower = PathFollower(4.0, [0.3, 0.2, 0.4], Gains(kp=4.0, kd=6.0, k_psi=1.5), 9.81)
+    follower = PathFollower(4.0, [0.3, 0.2, 0.4], Gains(**dict(vars(Gains.paper()), kp=4.0, kd=6.0, k_psi=1.5)), 9.81)
     rng = np.random.default_rng(11)
     for g in _gammas(scn, 100):
         ref = ref_fn(g)
@@ -188,11 +188,11 @@ def test_step_takes_arrays_lists_and_tuples_alike():
     nbs = {2: NeighborGamma(3.1, 1.0, 0.0, 0), 3: NeighborGamma(2.9, 1.2, 0.0, 0)}
     outs = []
     for conv in (np.asarray, list, tuple):
-        core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], Gains(), 9.81, 3.0)
+        core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, 3.0)
         res = core.step(0.01, 0.01, conv(r.p + 0.1), conv(r.dp), 0.2, conv([0.1, 0.0, -3.8]), nbs)
         outs.append((res.output.force.tolist(), res.output.yaw_rate, res.gamma_next, res.gamma_dot_next))
     assert outs[0] == outs[1] == outs[2]
-    core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], Gains(), 9.81, 3.0)
+    core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, 3.0)
     with pytest.raises(ValueError, match='not finite'):
         core.step(0.01, 0.01, [0.0, math.inf, 0.0], r.dp, 0.2, [0.0, 0.0, -3.8], nbs)
     with pytest.raises(ValueError):

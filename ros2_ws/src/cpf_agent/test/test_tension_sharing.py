@@ -19,7 +19,7 @@ def slot():
 
 
 def _follower():
-    return PathFollower(4.0, [0.3, 0.3, 0.3], Gains())
+    return PathFollower(4.0, [0.3, 0.3, 0.3], Gains.paper())
 
 
 def test_the_designed_force_replaces_the_measured_one(slot):
