@@ -1,65 +1,11 @@
 # The paper's Sec. VIII scenario (config/paper.yaml) with a gust on the load during cruise:
 # a 1 - cos gust of 2 N peak, sideways (east), from t = 19 s for 2 s (cpf_tools.gust plots it).
 # The controller does not know the disturbance.
-# Units are SI, angles in degrees only where the key ends in _deg. World frame NED (z down).
+# This file is merged over paper.yaml key by key (README "Scenario files"): it names only what
+# differs, everything else (team, load, path, profile, gains, comm, sim) is the paper's.
+# Units are SI. World frame NED (z down).
 name: paper_sec8_gust
 duration: 28.0              # [s] covers the gust and 7 s of recovery
-
-uavs:
-  count: 3
-  mass: 4.0                 # [kg] (scalar: same for all, or a list of N)
-  inertia: [0.08, 0.08, 0.14]   # diagonal [kg m^2], body FRD
-  drag: [0.3, 0.3, 0.3]     # diagonal of D [N s/m]; known to the controller, as in the paper
-  max_tilt_deg: 30.0        # roll/pitch limit of the low-level controller
-  max_thrust: 120.0         # [N] commands above this are saturated
-  attitude:
-    natural_frequency: 25.0 # [rad/s] of the PD attitude loop
-    damping_ratio: 0.9
-
-load:
-  mass: 1.0                 # [kg]
-
-wires:
-  length: 3.0               # [m] (scalar or list of N). The paper gives none; see README.
-
-formation:                  # paper eq. (51): rho_i = Rz(l_i) Ry(mu_i) [L_i, 0, 0]
-  mu_deg: [60.0, 60.0, 60.0]
-  l_deg: [0.0, 120.0, -120.0]
-  tilt: true                # load-frame tilt of Sec. VI (equal tensions)
-
-path:
-  kind: circle              # circle | line | lemniscate | spline
-  center: [0.0, 0.0, -10.0] # [m, ned]
-  radius: 10.0              # [m]
-  start_angle_deg: 0.0      # load starts at center + R (cos, sin) of this angle
-  direction: 1              # +1 north->east (clockwise seen from above), -1 the other way
-
-profile:                    # phases in gamma [m]; each is a quintic Bernstein blend (eq. 57)
-  - {gamma_start: 0.0,       gamma_end: 20.943951, v_start: 0.5, v_end: 3.0}
-  - {gamma_start: 20.943951, gamma_end: 41.887902, v_start: 3.0, v_end: 3.0}
-  - {gamma_start: 41.887902, gamma_end: 62.831853, v_start: 3.0, v_end: 0.0}
-
-gains:                      # paper Sec. VIII
-  kp: 5.0
-  kd: 5.0
-  k_psi: 1.0
-  k_eta: 20.0
-  k1: 30.0
-  k2: 30.0
-
-graph: complete             # complete | line | ring | star | {ids: [...], edges: [[i, j], ...]}
-
-initial:
-  gamma: [0.0, 0.5, 1.0]    # [m] initial path parameter per agent; spread so coordination has work
-  # Without 'uav_positions', the system starts at rest in the formation's pose at gamma = 0.
-
-sim:
-  rate: 100.0               # [Hz] RK4 physics rate
-  gravity: 9.81             # [m/s^2]
-  baumgarte_omega: 20.0     # [rad/s] constraint drift stabilisation
-  baumgarte_zeta: 1.0
-  lockstep_timeout: 2.0     # [s wall] per step, after start-up, before a missing command is held stale
-  startup_timeout: 60.0     # [s wall] to wait for the first command of every agent
 
 disturbance:
   gusts:
