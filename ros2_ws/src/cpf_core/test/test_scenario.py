@@ -1,5 +1,6 @@
 """Scenario loading and validation (pure, no rclpy)."""
 import copy
+import dataclasses
 import math
 import os
 
@@ -7,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from cpf_core.scenario import (RESCALED_GAMMA_SPREAD, ScenarioError, builtin_scenario_path, check_initial_state,
-                                  load_scenario, scenario_from_dict)
+from cpf_core.scenario import (RESCALED_GAMMA_SPREAD, Scenario, ScenarioError, builtin_scenario_path,
+                                  check_initial_state, load_scenario, paper_scenario, scenario_from_dict)
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO_CONFIG = os.path.join(HERE, '..', '..', '..', '..', 'config', 'paper.yaml')
@@ -102,11 +103,106 @@ def test_per_uav_lists_and_scalars(paper_dict):
     assert np.allclose(s6.l, [2 * math.pi * k / 6 for k in range(6)])
 
 
-def test_defaults_for_an_almost_empty_file():
+def _differences(a, b, where='scn') -> list:
+    """Where a and b differ, field by field: dataclasses by their fields (also Disturbance, which compares by
+    identity), numpy arrays, mappings and sequences element by element; the fields that take no
+    part in comparisons (Scenario.source, the file's path) are left out."""
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        if type(a) is not type(b):
+            return [f'{where}: {type(a).__name__} != {type(b).__name__}']
+        return [d for f in dataclasses.fields(a) if f.compare          # not Scenario.source
+                for d in _differences(getattr(a, f.name), getattr(b, f.name), f'{where}.{f.name}')]
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        ok = np.shape(a) == np.shape(b) and np.array_equal(a, b)
+        return [] if ok else [f'{where}: {a!r} != {b!r}']
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f'{where}: keys {sorted(a)} != {sorted(b)}']
+        return [d for k in a for d in _differences(a[k], b[k], f'{where}[{k!r}]')]
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            return [f'{where}: {len(a)} != {len(b)} entries']
+        return [d for k, (x, y) in enumerate(zip(a, b)) for d in _differences(x, y, f'{where}[{k}]')]
+    return [] if a == b and type(a) is type(b) else [f'{where}: {a!r} != {b!r}']
+
+
+def test_an_almost_empty_file_gets_the_papers_value_for_every_key(tmp_path):
+    """paper.yaml is the one source of defaults: every field of the Scenario (enumerated from the
+    dataclass, recursively through UavParams, CommSettings, Disturbance, ...) is the paper's."""
+    (tmp_path / 'tiny.yaml').write_text('name: tiny\n')
+    tiny, paper = load_scenario(str(tmp_path / 'tiny.yaml')), load_scenario(None)
+    assert tiny.name == 'tiny'
+    assert _differences(dataclasses.replace(tiny, name=paper.name), paper) == []
+    assert [f.name for f in dataclasses.fields(Scenario) if f.default is not dataclasses.MISSING] == ['source']
+    for empty in ({}, None, {'comm': None, 'uavs': {}}):          # null and empty sections: the paper's
+        assert _differences(scenario_from_dict(empty), paper) == []
+    assert _differences(paper_scenario(), paper) == []
+    # the paper's scenario parses to what paper.yaml says (a few keys the dataclass renames)
+    with open(builtin_scenario_path()) as f:
+        doc = yaml.safe_load(f)
+    assert paper.comm.threshold == doc['comm']['threshold'] == 1e-3
+    assert paper.gains == doc['gains'] and paper.rate == doc['sim']['rate'] and paper.n == doc['uavs']['count']
+
+
+def test_a_nested_override_keeps_its_siblings():
+    scn, paper = scenario_from_dict({'uavs': {'attitude': {'damping_ratio': 0.7}}, 'comm': {'loss': 0.2},
+                                     'gains': {'k1': 2.0}, 'sim': {'rate': 50.0}}), load_scenario(None)
+    u, p = scn.uavs[0], paper.uavs[0]
+    assert (u.att_damping_ratio, u.att_natural_frequency, u.mass, u.max_thrust) == \
+        (0.7, p.att_natural_frequency, p.mass, p.max_thrust)
+    assert (scn.comm.loss, scn.comm.threshold, scn.comm.heartbeat) == (0.2, paper.comm.threshold, paper.comm.heartbeat)
+    assert scn.gains == dict(paper.gains, k1=2.0)
+    assert (scn.rate, scn.gravity, scn.lockstep_timeout) == (50.0, paper.gravity, paper.lockstep_timeout)
+    assert _differences(dataclasses.replace(scn, uavs=paper.uavs, comm=paper.comm, gains=paper.gains, rate=paper.rate),
+                        paper) == []
+
+
+def test_lists_replace_and_a_deg_twin_is_one_key():
+    phase = {'gamma_start': 0.0, 'gamma_end': 10.0, 'v_start': 1.0, 'v_end': 1.0}
+    scn = scenario_from_dict({'profile': [phase], 'formation': {'mu': 1.0}, 'uavs': {'max_tilt': 0.4}})
+    assert scn.profile == ((0.0, 10.0, 1.0, 1.0),)              # the paper's three phases are gone
+    assert np.allclose(scn.mu, 1.0) and np.allclose(scn.l, np.radians([0.0, 120.0, -120.0]))
+    assert scn.uavs[0].max_tilt == 0.4
+    # a path of another kind replaces the paper's; its start is the paper's center
+    line = scenario_from_dict({'path': {'kind': 'line', 'length': 80.0}})
+    assert line.path == {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 80.0}
+    assert scenario_from_dict({'path': {'radius': 12.0}}).path == dict(load_scenario().path, radius=12.0)
+
+
+def test_team_size_and_the_papers_per_uav_lists():
     scn = scenario_from_dict({'name': 'tiny', 'uavs': {'count': 4}})
     assert scn.n == 4 and np.allclose(scn.l, [0, math.pi / 2, math.pi, 3 * math.pi / 2])
+    assert np.allclose(scn.mu, math.radians(60.0))                          # the paper's first mu
+    assert np.allclose(scn.gamma0, [0.0, RESCALED_GAMMA_SPREAD, 0.0, RESCALED_GAMMA_SPREAD])
     assert scn.path['kind'] == 'circle' and len(scn.profile) == 3
-    assert scenario_from_dict({'wires': {'length': [3, 3, 3, 3, 3]}}).n == 5
+    assert scenario_from_dict({'wires': {'length': [3, 3, 3, 3, 3]}}).n == 5   # N from the user's list
+    # the user's own list of N is kept, the paper's that does not fit is rescaled
+    own = scenario_from_dict({'uavs': {'count': 4}, 'formation': {'mu_deg': [50, 55, 60, 65]}})
+    assert np.allclose(own.mu, np.radians([50, 55, 60, 65])) and np.allclose(own.l, scn.l)
+    assert np.allclose(scenario_from_dict({'uavs': {'count': 3}}).gamma0, [0.0, 0.5, 1.0])  # the paper's N
+    one = scenario_from_dict({'uavs': {'count': 1}})
+    assert np.allclose(one.mu, math.pi / 2) and np.allclose(one.gamma0, 0.0)    # hangs above the load
+    with pytest.raises(ScenarioError, match=r'formation\.mu_deg: must be a scalar or a list of 4'):
+        scenario_from_dict({'uavs': {'count': 4}, 'formation': {'mu_deg': [60, 60, 60]}})
+
+
+@pytest.mark.parametrize('d, match', [
+    ({'uavs': {'attitude': {'damping_ratio': -1}}}, r'^uavs\.attitude\.damping_ratio: must be > 0'),
+    ({'comm': {'threshold': -1}}, r'^comm\.threshold must be in'),
+    ({'comm': {'links': [{'from': 1, 'to': 4}]}}, r'^comm\.links\[0\] names 4'),
+    ({'gains': {'k1': 'x'}}, r"^gains\.k1: must be a number, got str 'x'"),
+    ({'gains': {'kp': 0}}, r'^gains\.kp: must be > 0'),
+    ({'sim': {'gravity': -9.81}}, r'^sim\.gravity: must be > 0'),
+    ({'disturbance': {'turbulence': {'intensity': -0.1}}}, r'^disturbance\.turbulence\.intensity: must be >= 0'),
+    ({'disturbance': {'gusts': [{'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1}]}},
+     r'^disturbance\.gusts\[0\]\.target: is required'),
+    ({'path': {'kind': 'lemniscate'}}, r'^path\.a: is required'),
+    ({'formation': {'mu': 1.0, 'mu_deg': 60.0}}, r'^formation\.mu: give either'),
+    ({'load': 3.0}, r'^load: must be a mapping'),
+])
+def test_a_sparse_file_with_a_bad_value_names_the_key(d, match):
+    with pytest.raises(ScenarioError, match=match):
+        scenario_from_dict(d)
 
 
 def test_other_path_kinds_angles_in_radians():
