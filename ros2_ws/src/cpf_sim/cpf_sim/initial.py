@@ -1,12 +1,20 @@
-"""The simulator's initial state for a scenario (pure numpy, no rclpy): shared by the /cpf/sim
-node and by the single-process baseline in bench/."""
+"""The simulator's initial and rest states (pure numpy, no rclpy): shared by the /cpf/sim node and
+by the single-process baseline in bench/.
+
+``initial_state(scenario)``: the parameters, the first state and the hover commands of a scenario
+(at rest in the formation's first pose, or any state the wires allow: ``free_state``).
+``make_state`` assembles and checks a state, ``hover_state`` is the state at rest with the load
+hanging under static thrust, and ``tensions_at_rest`` its static wire tensions.
+"""
 import numpy as np
 
 from cpf_core.formation import formation_paths
 from cpf_core.scenario import ScenarioError
 
-from .dynamics import (Dynamics, E3, SimParams, desired_attitude, hover_state, limit_forces,
-                       make_state, tensions_at_rest)
+from .attitude import desired_attitude, limit_forces
+from .dynamics import Dynamics
+from .params import SimParams, per_uav
+from .state import E3, SimState, layout
 
 MAX_IMBALANCE = 0.02          # [fraction of m_l g] unbalanced start accepted (see initial_state)
 WIRE_TOL = 1e-3               # [m] a wire longer than its length by more than this cannot exist
@@ -77,7 +85,7 @@ def free_state(params: SimParams, uav_positions, load_position, uav_velocities=N
     d = st.distances()
     if np.any(d < 1e-6):
         raise ValueError('initial state: a UAV sits on the load')
-    taut = Dynamics(params)._retighten(st.x, st.taut)       # projection and consistent velocities
+    taut = Dynamics(params).retighten(st.x, st.taut)       # projection and consistent velocities
     p, pl = st.p.copy(), st.pl.copy()
     L = p - pl
     u = L / np.linalg.norm(L, axis=1, keepdims=True)
@@ -94,3 +102,95 @@ def free_state(params: SimParams, uav_positions, load_position, uav_velocities=N
                        tol=WIRE_TOL, allow_slack=True)
     state.taut = taut.copy()
     return state, fl, imbalance
+
+
+def tensions_at_rest(params: SimParams, uav_positions, load_position, max_imbalance=1e-9,
+                    return_residual=False):
+    """Wire tensions [N] holding the load at rest (min-norm least squares for N != 3).
+
+    Raises ValueError if a wire would have to push, or if the force balance on the load cannot
+    be met within ``max_imbalance`` [fraction of m_l g] (e.g. two wires not in a vertical plane).
+    ``return_residual``: also return the unbalanced force [N] on the load."""
+    p = np.asarray(uav_positions, dtype=float).reshape(params.n_uav, 3)
+    pl = np.asarray(load_position, dtype=float).reshape(3)
+    L = p - pl
+    d = np.linalg.norm(L, axis=1)
+    if np.any(d < 1e-6):
+        raise ValueError('tensions_at_rest: a UAV sits on the load')
+    U = (L / d[:, None]).T                       # (3, N) unit vectors load -> UAV
+    weight = params.load_mass * params.gravity
+    target = -weight * E3
+    T, *_ = np.linalg.lstsq(U, target, rcond=None)
+    res = float(np.linalg.norm(U @ T - target))
+    if res > max(max_imbalance, 1e-12) * weight:
+        raise ValueError(f'tensions_at_rest: the wires cannot hold the load at rest in this '
+                         f'formation (force balance residual {res:.3g} N)')
+    if np.any(T < -1e-9):
+        bad = [int(i) + 1 for i in np.nonzero(T < -1e-9)[0]]
+        raise ValueError(f'tensions_at_rest: wire(s) of UAV {bad} would have to push to hold '
+                         f'the load at rest (tensions {np.round(T, 4).tolist()} N)')
+    T = np.maximum(T, 0.0)
+    return (T, res) if return_residual else T
+
+
+def make_state(params: SimParams, uav_positions, load_position, *, uav_velocities=None,
+               load_velocity=None, rotations=None, body_rates=None, yaw_sp=None, t=0.0,
+               tol=1e-3, allow_slack=False) -> SimState:
+    """Assemble a state. Wire i is taut if | ||p_i - p_l|| - L_i | <= tol. A wire longer than
+    L_i + tol is always an error; a shorter one is an error unless ``allow_slack`` (then slack).
+    rotations default to level with yaw_sp (default 0)."""
+    n = params.n_uav
+    p = per_uav('uav_positions', uav_positions, n, (3,))
+    pl = np.array(load_position, dtype=float).reshape(-1)
+    if pl.shape != (3,) or not np.all(np.isfinite(pl)):
+        raise ValueError(f'load_position: expected 3 finite numbers, got {pl.tolist()}')
+    v = np.zeros((n, 3)) if uav_velocities is None else per_uav('uav_velocities', uav_velocities, n, (3,))
+    vl = np.zeros(3) if load_velocity is None else np.array(load_velocity, dtype=float).reshape(3)
+    w = np.zeros((n, 3)) if body_rates is None else per_uav('body_rates', body_rates, n, (3,))
+    yaw = np.zeros(n) if yaw_sp is None else per_uav('yaw_sp', yaw_sp, n)
+    if rotations is None:
+        R = desired_attitude(np.broadcast_to(E3, (n, 3)), yaw)
+    else:
+        R = np.array(rotations, dtype=float).reshape(n, 3, 3)
+        err = np.max(np.abs(np.einsum('nji,njk->nik', R, R) - np.eye(3)))
+        if err > 1e-6 or np.any(np.linalg.det(R) < 0):
+            raise ValueError(f'rotations: not rotation matrices (orthogonality error {err:.3g})')
+    d = np.linalg.norm(p - pl, axis=1)
+    err = d - params.wire_length
+    if np.any(err > tol):
+        i = int(np.argmax(err))
+        raise ValueError(f'initial state: wire of UAV {i + 1} is stretched by {err[i]:.6g} m '
+                         f'(distance {d[i]:.6g} m, length {params.wire_length[i]:.6g} m, tolerance {tol} m)')
+    if not allow_slack and np.any(err < -tol):
+        i = int(np.argmin(err))
+        raise ValueError(f'initial state: wire of UAV {i + 1} violates its constraint by {-err[i]:.6g} m '
+                         f'(distance {d[i]:.6g} m, length {params.wire_length[i]:.6g} m, tolerance {tol} m)')
+    x = layout(n).pack(p=p, pl=pl, v=v, vl=vl, R=R, w=w)
+    return SimState(x=x, yaw_sp=yaw.copy(), taut=np.abs(err) <= tol, t=float(t))
+
+
+def hover_state(params: SimParams, uav_positions, load_position, yaw=0.0, max_imbalance=1e-9):
+    """State at rest with the load hanging under static thrust, and the hover commands.
+
+    Returns (state, hover_forces (N,3) [N, world]): f_i = -m_i g e3 + T_i u_i with the static
+    tensions T_i and u_i the unit vector load -> UAV i; each UAV's thrust axis is aligned with f_i
+    (so the thrust reproduces f_i exactly) and its yaw is ``yaw``. Raises ValueError if the
+    formation cannot hold the load (within ``max_imbalance`` of m_l g, see tensions_at_rest; the
+    least-squares tensions are used, so the load may start with a small acceleration), or if
+    hovering exceeds max_thrust or max_tilt."""
+    n = params.n_uav
+    p = per_uav('uav_positions', uav_positions, n, (3,))
+    pl = np.asarray(load_position, dtype=float).reshape(3)
+    yaw = per_uav('yaw', yaw, n)
+    T = tensions_at_rest(params, p, pl, max_imbalance=max_imbalance)
+    L = p - pl
+    u = L / np.linalg.norm(L, axis=1, keepdims=True)
+    f = -params.mass[:, None] * params.gravity * E3 + T[:, None] * u
+    fl, b3d, mag, tilt = limit_forces(params, f)
+    if np.any(mag | tilt):
+        i = int(np.nonzero(mag | tilt)[0][0])
+        raise ValueError(f'initial state: UAV {i + 1} cannot hover here: hover force '
+                         f'{np.round(f[i], 4).tolist()} N exceeds max_thrust or max_tilt')
+    R = desired_attitude(b3d, yaw)
+    state = make_state(params, p, pl, rotations=R, yaw_sp=yaw)
+    return state, f

@@ -39,7 +39,8 @@ from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
 from .protocol import ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, SimProtocol
-from .dynamics import Dynamics, rotation_to_quaternion
+from .dynamics import Dynamics
+from .state import rotation_to_quaternion
 from .initial import SetupError, initial_state  # noqa: F401 (re-exported)
 from .viz import ned_to_enu, tension_colors
 

@@ -6,13 +6,16 @@ import numpy as np
 import pytest
 
 from cpf_sim.commands import CommandGate
-from cpf_sim.dynamics import Dynamics, SimParams, formation_offsets, hover_state
+from cpf_core.geometry import formation_offsets
+from cpf_sim.dynamics import Dynamics
+from cpf_sim.initial import hover_state
+from sim_testutil import paper_params
 
 LOAD0 = np.array([0.0, 0.0, -10.0])
 
 
 def setup(realtime=False):
-    P = SimParams(n_uav=3)
+    P = paper_params(3)
     rho = formation_offsets(np.radians([60.0] * 3), np.radians([0.0, 120.0, -120.0]), P.wire_length)
     state, f = hover_state(P, LOAD0 + rho, LOAD0)
     gate = CommandGate(3, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=f, realtime=realtime)

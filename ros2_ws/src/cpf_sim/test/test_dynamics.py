@@ -4,9 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from cpf_sim.dynamics import (Dynamics, SimParams, desired_attitude, formation_offsets,
-                              hover_state, limit_forces, make_state, quaternion_to_rotation,
-                              rotation_to_quaternion, tensions_at_rest, yaw_from_rotation)
+from cpf_core.geometry import formation_offsets, yaw_from_rotation
+from cpf_sim.attitude import desired_attitude, limit_forces
+from cpf_sim.dynamics import Dynamics
+from cpf_sim.initial import hover_state, make_state, tensions_at_rest
+from cpf_sim.state import rotation_to_quaternion
+from sim_testutil import paper_params
 
 G = 9.81
 E3 = np.array([0.0, 0.0, 1.0])
@@ -15,7 +18,7 @@ LOAD0 = np.array([0.0, 0.0, -10.0])
 
 def paper_formation(n=3, drag=0.3, **kw):
     """Paper's formation: mu = 60 deg, l = 0/120/-120 deg (or symmetric for n != 3), L = 3 m."""
-    P = SimParams(n_uav=n, drag=drag, **kw)
+    P = paper_params(n, drag=drag, **kw)
     ls = np.radians([0.0, 120.0, -120.0]) if n == 3 else 2 * np.pi * np.arange(n) / n
     mu = np.full(n, math.radians(60.0)) if n > 1 else np.array([math.pi / 2])
     rho = formation_offsets(mu, ls, P.wire_length)
@@ -93,7 +96,7 @@ def test_hover_tension_symmetric(n):
 
 
 def test_static_tensions_reject_pushing_formation():
-    P = SimParams(n_uav=2)
+    P = paper_params(2)
     # two UAVs on the same side of the load, one below it: cannot hold the load
     p = np.array([[3.0, 0.0, 0.0], [0.0, 0.0, 3.0]]) + LOAD0
     with pytest.raises(ValueError, match='push|cannot hold'):
@@ -192,7 +195,7 @@ def test_retightening_conserves_momentum(m_uav, m_load, vl0):
     kills the relative velocity along the wire and keeps the rest, and after it the dumbbell
     spins at constant rate about its free-falling centre of mass: all analytic."""
     L = 3.0
-    P = SimParams(n_uav=1, mass=m_uav, load_mass=m_load, drag=0.0, wire_length=L)
+    P = paper_params(1, mass=m_uav, load_mass=m_load, drag=0.0, wire_length=L)
     pu0 = np.array([0.0, 0.0, -13.0])
     pl0 = pu0 + np.array([0.0, 0.0, L - 0.5])
     vu0, vl0 = np.array([0.2, 0.0, 0.0]), np.asarray(vl0)
@@ -269,7 +272,7 @@ def test_step_rejects_bad_commands_and_leaves_state(bad):
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_limit_forces_tilt_and_magnitude(seed):
     rng = np.random.default_rng(seed)
-    P = SimParams(n_uav=50, max_thrust=100.0)
+    P = paper_params(50, max_thrust=100.0)
     f = rng.normal(0.0, 60.0, (50, 3))
     fl, b3d, mag, tilt = limit_forces(P, f)
     norm = np.linalg.norm(f, axis=1)
@@ -352,6 +355,15 @@ def test_determinism():
 
 
 # --------------------------------------------------------------------------- helpers
+def quaternion_to_rotation(q):
+    """(N,4) unit quaternions (x, y, z, w) -> (N,3,3) rotation matrices (the reference)."""
+    x, y, z, w = np.asarray(q, dtype=float).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
 @pytest.mark.parametrize('seed', [0, 1])
 def test_quaternion_roundtrip(seed):
     rng = np.random.default_rng(seed)
@@ -384,7 +396,7 @@ def test_desired_attitude_is_rotation_with_yaw():
 ])
 def test_params_validation(kw, match):
     with pytest.raises(ValueError, match=match):
-        SimParams(n_uav=3, **kw)
+        paper_params(3, **kw)
 
 
 def test_make_state_rejects_stretched_wire():
@@ -402,7 +414,7 @@ def test_make_state_rejects_stretched_wire():
 
 def test_hover_imbalance_tolerated_only_when_asked():
     """Two wires out of a vertical plane cannot hold the load at rest exactly."""
-    P = SimParams(n_uav=2)
+    P = paper_params(2)
     rho = formation_offsets(np.radians([60.0, 60.0]), np.radians([0.0, 179.0]), P.wire_length)
     with pytest.raises(ValueError, match='cannot hold the load at rest'):
         hover_state(P, LOAD0 + rho, LOAD0)

@@ -6,19 +6,21 @@ import pytest
 
 from cpf_core.formation import formation_paths
 from cpf_core.scenario import load_scenario, scenario_from_dict
-from cpf_sim.dynamics import Dynamics, SimParams, tensions_at_rest
-from cpf_sim.initial import SetupError, free_state, initial_state
+from cpf_sim.dynamics import Dynamics
+from cpf_sim.initial import SetupError, free_state, initial_state, tensions_at_rest
+from cpf_sim.params import SimParams
+from sim_testutil import paper_params
 
 G = 9.81
 
 
 def _single(m_uav=4.0, max_thrust=120.0):
-    return SimParams(n_uav=1, mass=m_uav, max_thrust=max_thrust, load_mass=1.0, wire_length=3.0, drag=0.0)
+    return paper_params(1, mass=m_uav, max_thrust=max_thrust, load_mass=1.0, wire_length=3.0, drag=0.0)
 
 
 def _pendulum_run(theta0, seconds, dt=0.01):
     """A UAV held still (mass 1e6 kg, thrust its weight) with the load released at theta0 [rad]."""
-    P = SimParams(n_uav=1, mass=1e6, max_thrust=3e7, load_mass=1.0, wire_length=3.0, drag=0.0, dt=dt)
+    P = paper_params(1, mass=1e6, max_thrust=3e7, load_mass=1.0, wire_length=3.0, drag=0.0, dt=dt)
     p = np.array([[0.0, 0.0, -10.0]])
     pl = p[0] + 3.0 * np.array([math.sin(theta0), 0.0, math.cos(theta0)])
     st, hover, _ = free_state(P, p, pl)

@@ -43,7 +43,8 @@ from cpf_core.graph import graph_from_spec
 from cpf_core.mission import MissionSpec
 from cpf_core.scenario import load_scenario
 from cpf_sim.commands import CommandGate
-from cpf_sim.dynamics import Dynamics, rotation_to_quaternion
+from cpf_sim.dynamics import Dynamics
+from cpf_sim.state import rotation_to_quaternion
 from cpf_sim.initial import initial_state as _initial_state
 from cpf_tools import report
 

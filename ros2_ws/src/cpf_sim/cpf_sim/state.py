@@ -1,0 +1,221 @@
+"""The simulator's state (pure numpy): the layout of the flat state vector, ``SimState`` and
+``StepInfo``, and the attitude as the messages' quaternion.
+
+Frames and units: SI and radians, world NED (``E3`` = down), body FRD; ``R`` maps body (FRD)
+vectors to the world (NED).
+
+Layout
+------
+``x`` is one flat float64 vector. ``BLOCKS`` is the one definition of its layout: the blocks in
+order, each per UAV (N rows) or of the load (one), with the shape of a row. For N UAVs that is
+(``layout(n)``, length 18 N + 6):
+
+========================  =======  ==================================================
+slice                     shape    meaning
+========================  =======  ==================================================
+x[0 : 3N]                 (N, 3)   p_i, UAV positions [m, world NED]
+x[3N : 3N+3]              (3,)     p_l, load position [m, world NED]
+x[3N+3 : 6N+3]            (N, 3)   v_i, UAV velocities [m/s, world NED]
+x[6N+3 : 6N+6]            (3,)     v_l, load velocity [m/s, world NED]
+x[6N+6 : 15N+6]           (N,3,3)  R_i, attitude body FRD -> world NED, row-major
+x[15N+6 : 18N+6]          (N, 3)   w_i, body rates p, q, r [rad/s, body FRD]
+========================  =======  ==================================================
+
+The integrator relies on the translational blocks coming first, in this order: then
+[p_1 .. p_N, p_l] and [v_1 .. v_N, v_l] are (N+1, 3) views, and both together a (2, N+1, 3) view
+(``Layout.pos``, ``Layout.vel``, ``Layout.trans``; checked when a layout is made).
+
+``SimState`` also holds ``yaw_sp`` (N,) [rad] (the low-level controller's yaw setpoints),
+``taut`` (N,) bool (wire in the constraint set), ``t`` [s], ``step`` (count) and
+``slack_transitions`` (count). Its properties ``p, pl, v, vl, R, w`` are views into ``x``.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ['BLOCKS', 'Layout', 'layout', 'SimState', 'StepInfo', 'StateViews', 'rotation_to_quaternion',
+           'E3', 'TINY']
+
+E3 = np.array([0.0, 0.0, 1.0])          # NED down
+TINY = 1e-12                            # guard of divisions by a norm that can vanish
+
+# (name, per UAV (N rows) or of the load (one row), shape of a row, meaning)
+BLOCKS = (
+    ('p', True, (3,), 'UAV positions (N,3) [m, world NED]'),
+    ('pl', False, (3,), 'load position (3,) [m, world NED]'),
+    ('v', True, (3,), 'UAV velocities (N,3) [m/s, world NED]'),
+    ('vl', False, (3,), 'load velocity (3,) [m/s, world NED]'),
+    ('R', True, (3, 3), 'UAV attitudes (N,3,3), body FRD -> world NED'),
+    ('w', True, (3,), 'UAV body rates p, q, r (N,3) [rad/s, body FRD]'),
+)
+
+
+class Layout:
+    """Where each block of ``BLOCKS`` lives in the flat state of n UAVs: a slice per block name
+    (``lay.p``), ``blocks[name]`` = (slice, shape), ``size``, and the joint translational slices
+    ``pos`` ([p; p_l]), ``vel`` ([v; v_l]) and ``trans`` (all four)."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.blocks = {}
+        off = 0
+        for name, per_uav, row, _ in BLOCKS:
+            shape = ((n,) if per_uav else ()) + row
+            size = math.prod(shape)
+            setattr(self, name, slice(off, off + size))
+            self.blocks[name] = (slice(off, off + size), shape)
+            off += size
+        self.size = off
+        if not (self.p.start == 0 and self.pl.start == self.p.stop and self.v.start == self.pl.stop
+                and self.vl.start == self.v.stop):
+            raise AssertionError('BLOCKS: the integrator needs p, pl, v, vl first and in this order')
+        self.pos = slice(self.p.start, self.pl.stop)
+        self.vel = slice(self.v.start, self.vl.stop)
+        self.trans = slice(self.p.start, self.vl.stop)
+
+    def view(self, x: np.ndarray, name: str) -> np.ndarray:
+        """Block ``name`` of the flat state ``x`` (a view)."""
+        sl, shape = self.blocks[name]
+        return x[sl].reshape(shape)
+
+    def pack(self, **blocks) -> np.ndarray:
+        """A new flat state from every block (arrays of the block's shape)."""
+        x = np.empty(self.size)
+        for name, (sl, _) in self.blocks.items():
+            x[sl] = np.asarray(blocks[name], dtype=float).reshape(-1)
+        return x
+
+
+@functools.lru_cache(maxsize=None)
+def layout(n: int) -> Layout:
+    """The Layout of the flat state of n UAVs (one shared, read-only instance per n)."""
+    return Layout(n)
+
+
+class StateViews:
+    """A flat state buffer ``a`` with its blocks as precomputed views: p, pl, v, vl, R, w
+    (BLOCKS), b3 (the body z axes, column 2 of R), wc (w as (N,3,1) columns), pos, vel, velu
+    (= v), PVu ([p; v] of the UAVs, (2,N,3)) and PVl ([p_l; v_l], (2,1,3)). The integrator's work
+    buffers."""
+    __slots__ = ('a', 'p', 'v', 'R', 'w', 'pl', 'vl', 'b3', 'wc', 'pos', 'vel', 'PVu', 'PVl', 'velu')
+
+    def __init__(self, n, a=None):
+        lay = layout(n)
+        self.a = a = np.zeros(lay.size) if a is None else a
+        self.pos = a[lay.pos].reshape(n + 1, 3)         # [p_1 .. p_N, p_l]
+        self.vel = a[lay.vel].reshape(n + 1, 3)         # [v_1 .. v_N, v_l]
+        self.p = self.pos[:n]
+        self.pl = lay.view(a, 'pl')
+        self.v = self.vel[:n]
+        self.velu = self.vel[:n]
+        self.vl = lay.view(a, 'vl')
+        self.R = lay.view(a, 'R')
+        self.w = lay.view(a, 'w')
+        self.wc = a[lay.w].reshape(n, 3, 1)
+        self.b3 = self.R[:, :, 2]
+        PV = a[lay.trans].reshape(2, n + 1, 3)
+        self.PVu = PV[:, :n]                             # [p; v] of the UAVs
+        self.PVl = PV[:, n:]                             # [p_l; v_l]
+
+
+@dataclass(eq=False)
+class SimState:
+    """Full state of the system; see the module docstring for the layout of ``x``. One property
+    per block of ``BLOCKS`` (``p, pl, v, vl, R, w``) is a view into ``x``."""
+    x: np.ndarray
+    yaw_sp: np.ndarray
+    taut: np.ndarray
+    t: float = 0.0
+    step: int = 0
+    slack_transitions: int = 0
+
+    @property
+    def n(self) -> int:
+        return self.yaw_sp.shape[0]
+
+    def copy(self) -> 'SimState':
+        return SimState(self.x.copy(), self.yaw_sp.copy(), self.taut.copy(), self.t, self.step,
+                        self.slack_transitions)
+
+    def distances(self) -> np.ndarray:
+        """||p_i - p_l|| [m], (N,)."""
+        d = self.p - self.pl
+        return np.sqrt(np.einsum('ij,ij->i', d, d))
+
+
+def _block_view(name, doc):
+    def get(self):
+        sl, shape = layout(self.yaw_sp.shape[0]).blocks[name]
+        return self.x[sl].reshape(shape)
+    return property(get, doc=f'{doc}, a view into x')
+
+
+for _name, _, _, _doc in BLOCKS:
+    setattr(SimState, _name, _block_view(_name, _doc))
+del _name, _doc
+
+
+@dataclass(eq=False)
+class StepInfo:
+    """Outputs of a step, evaluated at the new state with the command held during the step.
+
+    cable_force (N,3) [N, world NED]: force of wire i on UAV i (tau_L,i). tension (N,) [N] >= 0.
+    taut (N,) bool. residual (N,) [m]: | ||p_i - p_l|| - L_i |. thrust (N,) [N] along -b3.
+    commanded_force (N,3) [N, world]: f_lim after magnitude and tilt limits. saturated (N,) bool:
+    some limit active; magnitude_saturated (thrust magnitude or yaw rate), tilt_limited (N,)
+    bool separately.
+    load_force (3,) [N, world]: tau_l, the wires' force on the load. load_acceleration (3,) [m/s^2].
+    transitions: list of (t [s], uav index 0..N-1, taut_after: bool), in time order.
+    max_residual [m].
+    """
+    cable_force: np.ndarray
+    tension: np.ndarray
+    taut: np.ndarray
+    residual: np.ndarray
+    thrust: np.ndarray
+    commanded_force: np.ndarray
+    saturated: np.ndarray
+    magnitude_saturated: np.ndarray
+    tilt_limited: np.ndarray
+    load_force: np.ndarray
+    load_acceleration: np.ndarray
+    transitions: list = field(default_factory=list)
+
+    @property
+    def max_residual(self) -> float:
+        return float(np.max(self.residual)) if self.residual.size else 0.0
+
+
+def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
+    """(N,3,3) rotation matrices -> (N,4) unit quaternions (x, y, z, w), w >= 0 (vectorised)."""
+    R = np.asarray(R, dtype=float)
+    single = R.ndim == 2
+    R = R.reshape(-1, 3, 3)
+    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
+    # squared magnitudes of the four components (all >= 0 up to rounding)
+    q2 = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22,
+                   1 + m00 + m11 + m22], axis=1) / 4.0
+    k = np.argmax(q2, axis=1)
+    big = np.sqrt(np.maximum(q2[np.arange(len(k)), k], TINY))
+    # off-diagonal combinations
+    s21, s12 = R[:, 2, 1] - R[:, 1, 2], R[:, 2, 1] + R[:, 1, 2]
+    s02, s20 = R[:, 0, 2] - R[:, 2, 0], R[:, 0, 2] + R[:, 2, 0]
+    s10, s01 = R[:, 1, 0] - R[:, 0, 1], R[:, 1, 0] + R[:, 0, 1]
+    q = np.empty((len(k), 4))
+    f = 0.25 / big
+    cand = [
+        np.stack([big, s01 * f, s20 * f, s21 * f], 1),   # x largest
+        np.stack([s01 * f, big, s12 * f, s02 * f], 1),   # y largest
+        np.stack([s20 * f, s12 * f, big, s10 * f], 1),   # z largest
+        np.stack([s21 * f, s02 * f, s10 * f, big], 1),   # w largest
+    ]
+    for j in range(4):
+        sel = k == j
+        q[sel] = cand[j][sel]
+    q *= np.where(q[:, 3:4] < 0, -1.0, 1.0)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return q[0] if single else q
