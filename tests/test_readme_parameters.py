@@ -1,26 +1,24 @@
-"""Each node package README's "## Parameters" table against the parameters the node declares.
+"""Each node package README's parameter table is the rendering of the node's one parameter table.
 
-The node is built in-process (its own rclpy Context) and asked for its parameters and their
-descriptors; the README's table must list exactly those names (rclpy's own, such as
-use_sim_time, left out), with the declared type, default, range and read-only flag. So the
-tables cannot drift from the code.
+Every node declares its parameters once, as ``PARAMETERS`` (a cpf_core.params.ParamTable) in its
+module; the ROS descriptors, the validation and the README's "## Parameters" table come from it.
+This test checks that the README holds exactly ``PARAMETERS.markdown()``, and that the node, built
+in-process (its own rclpy Context), declares those parameters and no others (rclpy's own, such as
+use_sim_time, left out) with the table's type, default, range and read-only flag.
 
-Table rows look like
+Regenerate the three tables after changing a PARAMETERS table:
 
-    | `name` | type | default | range [unit] | read-only | meaning |
-
-where type is bool, integer, double or string; default is the literal in backticks (a cell
-without backticks, e.g. "required", only for a parameter the test overrides); range is
-"`lo` to `hi`" followed by the unit, or no backticks at all when the descriptor has no range;
-read-only is yes or no.
+    python tests/test_readme_parameters.py
 """
+import importlib
 import os
-import re
+import sys
 
 import pytest
 import rclpy
-import yaml
 from rclpy.parameter import Parameter
+
+from cpf_core.params import TYPE_NAMES, readme_table, update_readme
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -31,30 +29,22 @@ NODES = {
 }
 
 
-def readme_rows(package: str) -> dict:
-    """name -> list of the cells of its row in the package README's "## Parameters" table."""
-    path = os.path.join(ROOT, 'ros2_ws', 'src', package, 'README.md')
-    rows, inside = {}, False
-    with open(path) as f:
-        for line in f:
-            if line.startswith('## '):
-                inside = line.strip() == '## Parameters'
-                continue
-            if inside and line.startswith('| `'):
-                cells = [c.strip() for c in line.strip().strip('|').split('|')]
-                name = cells[0].strip('`')
-                assert name not in rows, f'{package}/README.md lists {name} twice'
-                rows[name] = cells
-    return rows
+def readme_path(package: str) -> str:
+    return os.path.join(ROOT, 'ros2_ws', 'src', package, 'README.md')
 
 
-def ticks(cell: str) -> list:
-    return re.findall(r'`([^`]*)`', cell)
+def table_of(package: str):
+    return importlib.import_module(NODES[package][0]).PARAMETERS
+
+
+def parameters_section(package: str) -> str:
+    with open(readme_path(package), encoding='utf-8') as f:
+        text = f.read()
+    return text.split('\n## Parameters\n', 1)[1].split('\n## ', 1)[0]
 
 
 def declared(module: str, cls: str, kwargs: dict, overrides: list) -> dict:
     """name -> (type name, value, read_only, (lo, hi) or None) of the node's own parameters."""
-    import importlib
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     nodes = []
@@ -80,33 +70,45 @@ def declared(module: str, cls: str, kwargs: dict, overrides: list) -> dict:
 
 
 @pytest.mark.parametrize('package', sorted(NODES))
-def test_readme_parameters_match_the_node(package):
+def test_readme_table_is_the_rendered_parameter_table(package):
+    section = parameters_section(package)
+    assert readme_table(section) == table_of(package).markdown(), (
+        f'{package}/README.md: the parameter table differs from {NODES[package][0]}.PARAMETERS; '
+        f'regenerate it with `python tests/test_readme_parameters.py`')
+
+
+@pytest.mark.parametrize('package', sorted(NODES))
+def test_the_node_declares_its_table(package):
     module, cls, kwargs, overrides = NODES[package]
+    table = table_of(package)
     params = declared(module, cls, kwargs, overrides)
-    rows = readme_rows(package)
-    assert set(rows) == set(params), (
-        f'{package}/README.md "## Parameters" lists {sorted(rows)}, the node declares {sorted(params)}')
-    overridden = {p.name for p in overrides}
-    for name, (typ, value, read_only, rng) in params.items():
-        cells = rows[name]
-        assert len(cells) >= 6, f'{package}/README.md, {name}: expected 6 columns, got {cells}'
-        r_type, r_default, r_range, r_ro = cells[1], cells[2], cells[3], cells[4]
-        assert r_type == typ, f'{name}: README type {r_type!r}, declared {typ!r}'
-        literal = ticks(r_default)
-        if literal:
-            doc = yaml.safe_load(literal[0]) if typ != 'string' else literal[0].strip("'\"")
-            if typ == 'double':
-                assert float(doc) == pytest.approx(value), f'{name}: README default {doc!r}, declared {value!r}'
-            else:
-                assert doc == value, f'{name}: README default {doc!r}, declared {value!r}'
-        else:
-            assert name in overridden, f'{name}: the README gives no default in backticks ({r_default!r})'
-        bounds = ticks(r_range)
-        if rng is None:
-            assert not bounds, f'{name}: README range {r_range!r}, but the node declares none'
-        else:
-            assert len(bounds) == 2, f'{name}: README range {r_range!r}, declared {rng}'
-            assert (float(bounds[0]), float(bounds[1])) == pytest.approx(rng), \
-                f'{name}: README range {bounds}, declared {rng}'
-        assert r_ro in ('yes', 'no'), f'{name}: read-only column must be yes or no, got {r_ro!r}'
-        assert (r_ro == 'yes') == read_only, f'{name}: README read-only {r_ro}, declared {read_only}'
+    assert set(params) == set(table.names)
+    given = {p.name: p.value for p in overrides}
+    for p in table:
+        typ, value, read_only, rng = params[p.name]
+        assert typ == TYPE_NAMES[p.type], p.name
+        assert value == given.get(p.name, p.default), p.name
+        assert read_only == p.read_only, p.name
+        assert rng == (None if p.range is None else pytest.approx(p.range)), p.name
+
+
+def test_the_rendering_reads_as_documented():
+    from cpf_core.params import Param, ParamTable
+    t = ParamTable(Param('rate', float, 10.0, 'maximum rate of `/x`', range=(0.1, 1e7), unit='Hz wall'),
+                   Param('name', str, '', 'a file', read_only=True),
+                   Param('id', int, 0, 'required', range=(0, 1000), doc_default='required', check=lambda v: ''))
+    assert t.markdown().splitlines()[2:] == [
+        '| `rate` | double | `10.0` | `0.1` to `1e7` [Hz wall] | no | maximum rate of `/x` |',
+        "| `name` | string | `''` | — | yes | a file |",
+        '| `id` | integer | required | `0` to `1000` | no | required |']
+
+
+def main() -> int:
+    for package in sorted(NODES):
+        changed = update_readme(readme_path(package), table_of(package))
+        print(f'{package}/README.md: {"updated" if changed else "unchanged"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,6 +1,6 @@
 """The ``/cpf/mission`` node: broadcasts the mission and the communication graph, swaps the graph.
 
-Parameters: cpf_mission/README.md (a test keeps it equal to the declared ones).
+Parameters: the table PARAMETERS below, rendered in cpf_mission/README.md.
 
 Publishes /cpf/mission (cpf_msgs/Mission) and /cpf/comm_graph (cpf_msgs/CommGraph), both
 reliable + transient_local with depth 1, so that a late or restarted agent gets both at once.
@@ -17,7 +17,6 @@ import os
 import sys
 from dataclasses import replace
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 
 from cpf_msgs.msg import CommGraph as CommGraphMsg
@@ -27,13 +26,26 @@ from cpf_msgs.srv import SetCommGraph
 from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError, apply_overrides
 from cpf_core.graph import CommGraph, GraphError, graph_from_spec
 from cpf_core.mission import MissionSpec
+from cpf_core.params import Param, ParameterError, ParamTable
 from cpf_core.ros.convert import graph_to_msg, mission_to_msg
+from cpf_core.ros.params import NodeParameters
 from cpf_core.ros.qos import LATCHED_QOS
 from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 from cpf_core.ros.spin import run_node
 
 
-_READ_ONLY = ('scenario', 'uav_count', 'graph') + tuple(f'comm_{key}' for key, *_ in COMM_PARAMETERS)
+# The node's parameters, once: descriptors, validation and cpf_mission/README.md's table come
+# from here. All read-only: restart the node to change them (swap the graph with /cpf/set_comm_graph).
+PARAMETERS = ParamTable(
+    Param('scenario', str, '', 'scenario YAML file; empty: the built-in paper scenario (`config/paper.yaml`)',
+          read_only=True),
+    Param('uav_count', int, 0, 'rescale the scenario to this many UAVs (symmetric formation); 0: as in the file',
+          range=(0, MAX_UAVS), unit='UAVs', read_only=True),
+    Param('graph', str, '', 'initial graph: `complete`, `line`, `ring`, `star` or a YAML file `{ids, edges}`; '
+          "empty: the scenario's. Swap it at runtime with `/cpf/set_comm_graph`", read_only=True),
+    *(Param(f'comm_{key}', float, -1.0, f"{what}; sent in the mission to every agent; -1: the scenario's "
+            f"`comm:`", range=(-1.0, hi), unit=unit, read_only=True) for key, unit, hi, what in COMM_PARAMETERS),
+)
 
 
 def resolve_graph_request(req, ids) -> CommGraph:
@@ -60,26 +72,8 @@ def resolve_graph_request(req, ids) -> CommGraph:
 class MissionNode(Node):
     def __init__(self, **kwargs):
         super().__init__('mission', namespace='/cpf', **kwargs)
-        self.declare_parameter('scenario', '', ParameterDescriptor(
-            type=ParameterType.PARAMETER_STRING, read_only=True,
-            description='scenario YAML file; empty: the built-in paper scenario (Sec. VIII)'))
-        self.declare_parameter('uav_count', 0, ParameterDescriptor(
-            type=ParameterType.PARAMETER_INTEGER, read_only=True,
-            description='number of UAVs (rescales the scenario to a symmetric formation); 0: as in the file',
-            integer_range=[IntegerRange(from_value=0, to_value=MAX_UAVS, step=1)]))
-        self.declare_parameter('graph', '', ParameterDescriptor(
-            type=ParameterType.PARAMETER_STRING, read_only=True,
-            description='initial graph: complete|line|ring|star or a YAML file {ids, edges}; '
-                        'empty: as in the scenario. Swap it at runtime with /cpf/set_comm_graph'))
-        for key, unit, hi, what in COMM_PARAMETERS:
-            self.declare_parameter(f'comm_{key}', -1.0, ParameterDescriptor(
-                description=f'{what} [{unit}], broadcast in the mission to every agent; -1: as in the '
-                            f'scenario\'s comm: section', read_only=True, dynamic_typing=True,
-                floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=hi, step=0.0)]))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        path = self.get_parameter('scenario').get_parameter_value().string_value
-        count = self.get_parameter('uav_count').get_parameter_value().integer_value
-        graph_override = self.get_parameter('graph').get_parameter_value().string_value.strip()
+        self.par = par = NodeParameters(self, PARAMETERS)
+        path, count, graph_override = par['scenario'], par['uav_count'], par['graph'].strip()
         # raises ScenarioError: main() reports it and exits non-zero
         self.scenario = load_scenario(path or None, uav_count=count or None)
         scn = self.scenario
@@ -93,8 +87,7 @@ class MissionNode(Node):
         self._mission_pub = self.create_publisher(Mission, 'mission', LATCHED_QOS)
         self._graph_pub = self.create_publisher(CommGraphMsg, 'comm_graph', LATCHED_QOS)
         self._srv = self.create_service(SetCommGraph, 'set_comm_graph', self._on_set_graph)
-        comm = apply_overrides(scn.comm, {key: float(self.get_parameter(f'comm_{key}').value)
-                                          for key, *_ in COMM_PARAMETERS})     # CommError: exit 2
+        comm = apply_overrides(scn.comm, {key: par[f'comm_{key}'] for key, *_ in COMM_PARAMETERS})  # CommError: exit 2
         self.mission = replace(MissionSpec.from_scenario(scn, self.mission_revision), comm=comm)
         self._mission_msg = mission_to_msg(self.mission, revision=self.mission_revision)
         # the mission and the first graph hold from the start of the run: stamped t = 0 (the node
@@ -120,13 +113,6 @@ class MissionNode(Node):
         (wall clock, or sim time when started with use_sim_time)."""
         return graph_to_msg(self.graph, revision=self.graph_revision,
                             stamp=None if initial else self.get_clock().now().to_msg())
-
-    def _on_set_parameters(self, params):
-        for p in params:
-            if p.name in _READ_ONLY:
-                return SetParametersResult(successful=False,
-                                           reason=f'{p.name} is read-only: restart the mission node to change it')
-        return SetParametersResult(successful=True, reason='')
 
     # ------------------------------------------------------------------ service
     def _on_set_graph(self, req, resp):
@@ -158,7 +144,8 @@ class MissionNode(Node):
 
 def main(args=None):
     # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor (docs/architecture.md, "Executors")
-    return run_node(MissionNode, 'mission', {(ScenarioError, GraphError, CommError): 'invalid scenario'}, args=args,
+    return run_node(MissionNode, 'mission', {(ScenarioError, GraphError, CommError): 'invalid scenario',
+                                                ParameterError: 'invalid parameter'}, args=args,
                     executor='single' if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single' else 'events')
 
 if __name__ == '__main__':

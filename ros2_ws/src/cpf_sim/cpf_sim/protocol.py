@@ -18,10 +18,17 @@ housekeeping tick with the wall time) and does what it answers:
 ``stale_for_step`` is the set of UAVs whose command is held for the step (lockstep: not
 answered; realtime: none accepted within lockstep_timeout); ``mark_stale`` books it and says
 whose episode of silence begins or ends, for the node's one warning per episode.
+
+The run's settings (``run_settings``: the node's parameters with the scenario's values where
+they say "< 0: the scenario's") decide when the run ends (``is_last``) and on which steps
+``/clock`` goes out (``clock_due``); ``command_topic_problem`` says why a command on
+``/uav<i>/cmd`` names another UAV.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import math
 
 import numpy as np
 
@@ -35,23 +42,68 @@ REPUBLISH = 'republish'
 ADVANCE = 'advance'
 
 
+@dataclass(frozen=True)
+class RunSettings:
+    duration: float                  # [s sim]; 0: forever
+    lockstep_timeout: float          # [s wall]
+    startup_timeout: float           # [s wall]
+    clock_rate: float                # [Hz of sim time]; 0: /clock on every step
+
+
+def run_settings(values: dict, duration: float, lockstep_timeout: float, startup_timeout: float) -> RunSettings:
+    """The sim's parameters (validated: cpf_sim.sim_node.PARAMETERS) with the scenario's
+    duration and timeouts where a parameter is < 0."""
+    def own(name, scenario):
+        return scenario if values[name] < 0 else float(values[name])
+    return RunSettings(duration=own('duration', duration),
+                       lockstep_timeout=own('lockstep_timeout', lockstep_timeout),
+                       startup_timeout=own('startup_timeout', startup_timeout),
+                       clock_rate=float(values['clock_rate']))
+
+
+def command_topic_problem(uid: int, topic_id: int, n: int) -> str:
+    """Why a command with uav_id ``uid`` on /uav<topic_id>/cmd is rejected ('' if it is not)."""
+    if uid == topic_id:
+        return ''
+    return 'unknown uav_id' if not 1 <= uid <= n else 'uav_id mismatch'
+
+
 @dataclass
 class SimProtocol:
     n: int
     realtime: bool
     dt: float                        # [s sim] physics step
-    startup_timeout: float           # [s wall]
-    lockstep_timeout: float          # [s wall]
+    startup_timeout: float = math.inf  # [s wall] (configure)
+    lockstep_timeout: float = math.inf  # [s wall] (configure)
     min_subscribers: int = 0
     t_start: float = 0.0             # [s wall] when the node came up
     started: bool = False
     stale: np.ndarray = None         # (N,) bool: the command in force for the current step is held
     stale_warned: np.ndarray = None  # (N,) bool: in an episode of silence (warned once)
     stale_commands: int = 0          # [count] UAV-steps integrated with a held command
+    duration: float = 0.0            # [s sim] of the run; 0: forever (configure)
+    end_step: int = 0                # the last step of the run; 0: none (configure)
+    clock_every: int = 1             # /clock on every clock_every-th step (configure)
 
     def __post_init__(self):
         self.stale = np.zeros(self.n, dtype=bool) if self.stale is None else self.stale
         self.stale_warned = np.zeros(self.n, dtype=bool) if self.stale_warned is None else self.stale_warned
+
+    def configure(self, r: RunSettings) -> None:
+        """The run's settings in force (at start, and whenever a parameter changes)."""
+        self.duration, self.lockstep_timeout, self.startup_timeout = r.duration, r.lockstep_timeout, r.startup_timeout
+        self.end_step = 0 if r.duration == 0 else max(1, int(math.ceil(r.duration / self.dt - 1e-9)))
+        # a rate above the physics rate: every step
+        self.clock_every = 1 if r.clock_rate <= 0.0 else max(1, int(round(1.0 / (r.clock_rate * self.dt))))
+
+    def is_last(self, step: int) -> bool:
+        """Whether ``step`` ends the run (SystemState.finished)."""
+        return bool(self.end_step) and step >= self.end_step
+
+    def clock_due(self, step: int) -> bool:
+        """Whether /clock goes out with the state of ``step``: every clock_every-th step, and
+        always before the start (step 0, republished) and on the last step."""
+        return step % self.clock_every == 0 or not self.started or self.is_last(step)
 
     def _subscribed(self, subscriptions: int) -> bool:
         return self.min_subscribers <= 0 or subscriptions >= self.min_subscribers

@@ -20,17 +20,18 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from geometry_msgs.msg import Point, Vector3
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from cpf_msgs.msg import ForceCommand, LoadState, SystemState, UavState
+from cpf_msgs.msg import ForceCommand, SystemState
 
 from cpf_core import cdr
+from cpf_core.params import Param, ParameterError, ParamTable
+from cpf_core.ros.params import NodeParameters
 from cpf_core.ros.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
 from cpf_core.throttle import Throttle
@@ -38,7 +39,8 @@ from cpf_core.disturbance import no_disturbance
 from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
-from .protocol import ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, SimProtocol
+from .protocol import (ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, SimProtocol,
+                       command_topic_problem, run_settings)
 from .dynamics import Dynamics
 from .state import rotation_to_quaternion
 from .initial import SetupError, initial_state  # noqa: F401 (re-exported)
@@ -49,64 +51,53 @@ HOUSEKEEPING_PERIOD = 0.02    # [s wall]
 TRAIL_PERIOD = 0.1            # [s sim]
 TRAIL_LENGTH = 600
 LINGER = 0.5                  # [s wall] after the last state, so that it is delivered
-_READ_ONLY = ('scenario', 'uav_count', 'realtime')
 
 
 def _time_msg(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def _v3(v) -> Vector3:
-    return Vector3(x=v[0], y=v[1], z=v[2])
+def _not_zero(name):
+    return lambda v: f'{name} must be > 0 s (or < 0: from the scenario), got 0' if v == 0 else ''
+
+
+# The node's parameters, once: descriptors, validation and cpf_sim/README.md's table come from here
+PARAMETERS = ParamTable(
+    Param('scenario', str, '', 'scenario YAML file; empty: the built-in paper scenario (`config/paper.yaml`)',
+          read_only=True),
+    Param('uav_count', int, 0, 'rescale the scenario to this many UAVs (symmetric formation); 0: as in the file',
+          range=(0, MAX_UAVS), unit='UAVs', read_only=True),
+    Param('realtime', bool, False, 'wall-clock pacing at the physics rate with the latest command held; '
+          'false: lockstep', read_only=True),
+    Param('duration', float, -1.0, "simulated time to run; < 0: the scenario's `sim.duration`; 0: forever",
+          range=(-1e7, 1e7), unit='s sim'),
+    Param('lockstep_timeout', float, -1.0, "per step, before a silent UAV's last command is held (stale); "
+          "< 0: the scenario's `sim.lockstep_timeout`; 0 is refused. Realtime: a command older than this is "
+          "stale", range=(-1.0, 3600.0), unit='s wall', check=_not_zero('lockstep_timeout')),
+    Param('startup_timeout', float, -1.0, "to wait for every UAV's first command (and `min_subscribers`) "
+          "before starting anyway; < 0: the scenario's `sim.startup_timeout`; 0 is refused",
+          range=(-1.0, 86400.0), unit='s wall', check=_not_zero('startup_timeout')),
+    Param('publish_markers', bool, True, 'publish `/cpf/markers`'),
+    Param('marker_rate', float, 10.0, 'maximum rate of `/cpf/markers`', range=(0.1, 100.0), unit='Hz wall'),
+    Param('clock_rate', float, 0.0, 'rate of `/clock`; 0: every physics step (step 0 and the last step '
+          'always). No node of the system takes `/clock` (the agents and the mission run on the time in '
+          '`/cpf/state`): it is for tools on sim time, the recorder (one message per step in the bag), '
+          'rviz2 or rqt with `use_sim_time`, `set_graph --at-time`. A lower rate costs them less, and '
+          'their ROS time then advances in ticks', range=(0.0, 1e6), unit='Hz of sim time'),
+    Param('min_subscribers', int, 0, 'lockstep: do not leave step 0 before `/cpf/state` has this many '
+          'matched subscriptions (launch.sh `--record` sets agents + monitor + recorder); bounded by '
+          '`startup_timeout`', range=(0, 10000), unit='subscriptions', read_only=True),
+)
 
 
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__('sim', namespace='/cpf', **kwargs)
-        fr = FloatingPointRange
-        self.declare_parameter('scenario', '', ParameterDescriptor(
-            description='scenario YAML file; empty: the built-in paper scenario (Sec. VIII)', read_only=True))
-        self.declare_parameter('uav_count', 0, ParameterDescriptor(
-            description='number of UAVs (rescales the scenario to a symmetric formation); 0: as in the file',
-            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=MAX_UAVS, step=1)]))
-        self.declare_parameter('realtime', False, ParameterDescriptor(
-            description='wall-clock pacing at the physics rate, latest command held (default: lockstep)',
-            read_only=True))
-        self.declare_parameter('duration', -1.0, ParameterDescriptor(
-            description='simulated time to run [s]; < 0: the scenario\'s duration; 0: forever',
-            dynamic_typing=True,
-            floating_point_range=[fr(from_value=-1e7, to_value=1e7, step=0.0)]))
-        self.declare_parameter('lockstep_timeout', -1.0, ParameterDescriptor(
-            description='[s wall] per step before a silent UAV\'s last command is held (stale); '
-                        '< 0: the scenario\'s sim.lockstep_timeout', dynamic_typing=True,
-            floating_point_range=[fr(from_value=-1.0, to_value=3600.0, step=0.0)]))
-        self.declare_parameter('startup_timeout', -1.0, ParameterDescriptor(
-            description='[s wall] to wait for every UAV\'s first command before starting anyway; '
-                        '< 0: the scenario\'s sim.startup_timeout', dynamic_typing=True,
-            floating_point_range=[fr(from_value=-1.0, to_value=86400.0, step=0.0)]))
-        self.declare_parameter('publish_markers', True, ParameterDescriptor(
-            description='publish /cpf/markers (visualization_msgs/MarkerArray, frame enu)'))
-        self.declare_parameter('marker_rate', 10.0, ParameterDescriptor(
-            description='[Hz wall] maximum rate of /cpf/markers', dynamic_typing=True,
-            floating_point_range=[fr(from_value=0.1, to_value=100.0, step=0.0)]))
-
-        self.declare_parameter('clock_rate', 0.0, ParameterDescriptor(
-            description='[Hz of sim time] rate of /clock; 0: every physics step. Lower rates cost '
-                        'every use_sim_time node less, and make their ROS time advance in ticks',
-            dynamic_typing=True, floating_point_range=[fr(from_value=0.0, to_value=1e6, step=0.0)]))
-        self.declare_parameter('min_subscribers', 0, ParameterDescriptor(
-            description='lockstep: do not leave step 0 before /cpf/state has this many matched '
-                        'subscriptions (launch.sh --record sets agents + monitor + recorder, so that '
-                        'the bag holds every step); bounded by startup_timeout',
-            read_only=True, integer_range=[IntegerRange(from_value=0, to_value=10000, step=1)]))
-
-        gp = self.get_parameter
-        self.min_subscribers = int(gp('min_subscribers').value)
-        path = gp('scenario').value
-        count = int(gp('uav_count').value)
-        self.realtime = bool(gp('realtime').value)
+        self.par = par = NodeParameters(self, PARAMETERS, on_change=self._on_change)
+        self.min_subscribers = par['min_subscribers']
+        self.realtime = par['realtime']
         # raise ScenarioError / SetupError: main() reports them and exits with 2
-        self.scenario = scn = load_scenario(path or None, uav_count=count or None)
+        self.scenario = scn = load_scenario(par['scenario'] or None, uav_count=par['uav_count'] or None)
         self.params, state, hover, imbalance = initial_state(scn)
         if imbalance > 1e-9:
             self.get_logger().warning(
@@ -117,7 +108,7 @@ class SimNode(Node):
         self.dyn = Dynamics(P)
         self.gate = CommandGate(n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover,
                                 realtime=self.realtime)
-        self.proto = SimProtocol(n, self.realtime, P.dt, startup_timeout=0.0, lockstep_timeout=0.0,
+        self.proto = SimProtocol(n, self.realtime, P.dt,
                                  min_subscribers=self.min_subscribers, t_start=time.monotonic())
         self.state = state
         # external forces (the scenario's disturbance: section), held over each step from its start
@@ -130,9 +121,7 @@ class SimNode(Node):
         self.counted = (0, 0)        # (rejected, saturated) commands when the current state was made
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
         self.dt_ns = int(round(P.dt * 1e9))
-        self._apply_settings({p: gp(p).value for p in ('duration', 'lockstep_timeout', 'startup_timeout',
-                                                       'publish_markers', 'marker_rate', 'clock_rate')})
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._apply_settings()
 
         self.done = False
         self.finished = False        # the current state is the last of the run (SystemState.finished)
@@ -156,69 +145,26 @@ class SimNode(Node):
         self.rt_timer = None
         self.get_logger().info(
             f'sim {scn.name!r}: {n} UAVs, dt {P.dt:g} s, {"realtime" if self.realtime else "lockstep"}, '
-            f'duration {self._duration_text()}, lockstep_timeout {self.lockstep_timeout:g} s; hover tensions '
+            f'duration {self._duration_text()}, lockstep_timeout {self.proto.lockstep_timeout:g} s; hover tensions '
             f'{np.round(self.info.tension, 4).tolist()} N (scenario {scn.source or "built-in"})')
         self._publish()
 
     # ------------------------------------------------------------------ parameters
-    @staticmethod
-    def _number(name, v, lo, hi):
-        """Integers are accepted for the double parameters (``-p duration:=10``)."""
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ValueError(f'{name} must be a number, got {v!r}')
-        v = float(v)
-        if not (math.isfinite(v) and lo <= v <= hi):
-            raise ValueError(f'{name} must be in [{lo:g}, {hi:g}], got {v!r}')
-        return v
+    def _apply_settings(self):
+        """The run's settings from the parameters in force (cpf_sim.protocol.run_settings)."""
+        par, scn = self.par, self.scenario
+        self.proto.configure(run_settings(par.values, scn.duration, scn.lockstep_timeout, scn.startup_timeout))
+        self.publish_markers = par['publish_markers']
+        self.marker_period = 1.0 / par['marker_rate']
 
-    def _resolved(self, values):
-        scn = self.scenario
-        dur = self._number('duration', values['duration'], -1e7, 1e7)
-        lto = self._number('lockstep_timeout', values['lockstep_timeout'], -1.0, 3600.0)
-        sto = self._number('startup_timeout', values['startup_timeout'], -1.0, 86400.0)
-        rate = self._number('marker_rate', values['marker_rate'], 0.1, 100.0)
-        clock_rate = self._number('clock_rate', values['clock_rate'], 0.0, 1e6)
-        if lto == 0 or sto == 0:
-            raise ValueError('lockstep_timeout and startup_timeout must be > 0 s (or < 0: from the scenario)')
-        if not isinstance(values['publish_markers'], bool):
-            raise ValueError(f'publish_markers must be true or false, got {values["publish_markers"]!r}')
-        return dict(duration=scn.duration if dur < 0 else dur,
-                    lockstep_timeout=scn.lockstep_timeout if lto < 0 else lto,
-                    startup_timeout=scn.startup_timeout if sto < 0 else sto,
-                    publish_markers=values['publish_markers'], marker_rate=rate, clock_rate=clock_rate)
-
-    def _apply_settings(self, values):
-        r = self._resolved(values)
-        self.duration = r['duration']
-        self.end_step = 0 if self.duration == 0 else max(1, int(math.ceil(self.duration / self.params.dt - 1e-9)))
-        self.lockstep_timeout = self.proto.lockstep_timeout = r['lockstep_timeout']
-        self.startup_timeout = self.proto.startup_timeout = r['startup_timeout']
-        self.publish_markers = r['publish_markers']
-        self.marker_period = 1.0 / r['marker_rate']
-        # /clock on every clock_every-th step (a rate above the physics rate: every step)
-        cr = r['clock_rate']
-        self.clock_every = 1 if cr <= 0.0 else max(1, int(round(1.0 / (cr * self.params.dt))))
-        self._values = dict(values)
+    def _on_change(self, changed):
+        self._apply_settings()
+        self.get_logger().info(f'settings: duration {self._duration_text()}, lockstep_timeout '
+                               f'{self.proto.lockstep_timeout:g} s, markers {"on" if self.publish_markers else "off"}')
 
     def _duration_text(self):
-        return 'forever' if self.end_step == 0 else f'{self.duration:g} s ({self.end_step} steps)'
-
-    def _on_set_parameters(self, params):
-        values = dict(self._values)
-        for p in params:
-            if p.name in _READ_ONLY:
-                return SetParametersResult(successful=False,
-                                           reason=f'{p.name} is read-only: restart the sim to change it')
-            if p.name in values:
-                values[p.name] = p.value
-        try:
-            self._resolved(values)
-        except (TypeError, ValueError) as e:
-            return SetParametersResult(successful=False, reason=str(e))
-        self._apply_settings(values)
-        self.get_logger().info(f'settings: duration {self._duration_text()}, lockstep_timeout '
-                               f'{self.lockstep_timeout:g} s, markers {"on" if self.publish_markers else "off"}')
-        return SetParametersResult(successful=True, reason='accepted')
+        p = self.proto
+        return 'forever' if p.end_step == 0 else f'{p.duration:g} s ({p.end_step} steps)'
 
     # ------------------------------------------------------------------ logging
     # One severity per call site (rclpy's rule); cpf_core.throttle decides what to log.
@@ -243,8 +189,8 @@ class SimNode(Node):
             self.gate.reject('malformed')
             self._warn_throttled(('reject', 'malformed'), f'rejected command on /uav{topic_id}/cmd: {e}')
             return
-        if uid != topic_id:
-            reason = 'unknown uav_id' if not 1 <= uid <= self.n else 'uav_id mismatch'
+        reason = command_topic_problem(uid, topic_id, self.n)
+        if reason:
             self.gate.reject(reason)
             self._warn_throttled(('reject', reason),
                                 f'rejected command on /uav{topic_id}/cmd (uav_id {uid}, step {step}): {reason}')
@@ -275,7 +221,7 @@ class SimNode(Node):
         if timed_out:
             missing = [int(i) + 1 for i in np.nonzero(~self.gate.ever)[0]]
             self.get_logger().warning(f'start-up: no command from UAV(s) {missing} within '
-                                      f'{self.startup_timeout:g} s; starting with their hover command held')
+                                      f'{self.proto.startup_timeout:g} s; starting with their hover command held')
         elif how == START_UNSUBSCRIBED:
             self.get_logger().warning(
                 f'start-up: /cpf/state has {self.pub_state.get_subscription_count()} subscriptions, '
@@ -319,7 +265,7 @@ class SimNode(Node):
             self._info_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
                                               f't = {t:.4f} s (transitions so far: {self.state.slack_transitions})')
         gate.advance(self.state.step)
-        self.finished = bool(self.end_step and self.state.step >= self.end_step)
+        self.finished = self.proto.is_last(self.state.step)
         self._publish()
         if self.finished:
             self.get_logger().info(f'end of the run at t = {self.state.t:.3f} s (step {self.state.step}); '
@@ -341,7 +287,7 @@ class SimNode(Node):
         s = self.state
         ns = s.step * self.dt_ns
         self.pub_state.publish(self.state_bytes(ns))
-        if s.step % self.clock_every == 0 or not self.proto.started or (self.end_step and s.step >= self.end_step):
+        if self.proto.clock_due(s.step):
             self.pub_clock.publish(cdr.encode_clock(ns))
         self.t_published = time.monotonic()
         if s.step % self._trail_every == 0 and (not self.trail or self.trail[-1][0] != s.step):
@@ -351,7 +297,7 @@ class SimNode(Node):
             self.pub_markers.publish(self.marker_msg(_time_msg(ns)))
 
     def state_bytes(self, stamp_ns: int) -> bytes:
-        """The serialised SystemState of the current state (cpf_core.cdr; see state_msg)."""
+        """The serialised SystemState of the current state (cpf_core.cdr)."""
         s, info, gate = self.state, self.info, self.gate
         return self.state_codec.encode(
             stamp_ns=stamp_ns, step=s.step, dt=self.params.dt,
@@ -364,44 +310,6 @@ class SimNode(Node):
             counters=(s.slack_transitions, *self.counted, self.proto.stale_commands),
             max_residual=info.max_residual, gamma_step=gate.gamma_step, finished=self.finished,
             external_force=self.external[0], load_external_force=self.external[1])
-
-    def state_msg(self, stamp) -> SystemState:
-        """The current state as an rclpy message object (the same content as state_bytes; kept for
-        tools and tests that want the object: bench/ros_costs.py compares the two)."""
-        s, info, gate = self.state, self.info, self.gate
-        n = self.n
-        p, v, w = s.p.tolist(), s.v.tolist(), s.w.tolist()
-        q = rotation_to_quaternion(s.R).tolist()
-        cf = info.cable_force.tolist()
-        cmd = info.commanded_force.tolist()
-        tension, taut, res, thrust = (info.tension.tolist(), info.taut.tolist(), info.residual.tolist(),
-                                      info.thrust.tolist())
-        sat = self.saturated.tolist()
-        stale = self.proto.stale.tolist()
-        ext = self.external[0].tolist()
-        uavs = []
-        for i in range(n):
-            pi, qi = p[i], q[i]
-            uavs.append(UavState(
-                id=i + 1,
-                pose=Pose(position=Point(x=pi[0], y=pi[1], z=pi[2]),
-                          orientation=Quaternion(x=qi[0], y=qi[1], z=qi[2], w=qi[3])),
-                velocity=_v3(v[i]), angular_velocity=_v3(w[i]), cable_force=_v3(cf[i]),
-                tension=tension[i], taut=taut[i], constraint_residual=res[i], thrust=thrust[i],
-                commanded_force=_v3(cmd[i]), command_stale=stale[i], command_saturated=sat[i],
-                gamma_step=int(gate.gamma_step[i]), external_force=_v3(ext[i])))
-        pl, vl, al = s.pl.tolist(), s.vl.tolist(), info.load_acceleration.tolist()
-        return SystemState(
-            header=Header(stamp=stamp, frame_id='ned'), step=s.step, dt=self.params.dt,
-            mode=SystemState.MODE_REALTIME if self.realtime else SystemState.MODE_LOCKSTEP,
-            uavs=uavs,
-            load=LoadState(position=Point(x=pl[0], y=pl[1], z=pl[2]), velocity=_v3(vl), acceleration=_v3(al),
-                           external_force=_v3(self.external[1].tolist())),
-            slack_transitions=min(s.slack_transitions, 2 ** 32 - 1),
-            rejected_commands=min(self.counted[0], 2 ** 32 - 1),
-            saturated_commands=min(self.counted[1], 2 ** 32 - 1),
-            stale_commands=min(self.proto.stale_commands, 2 ** 32 - 1),
-            max_constraint_residual=info.max_residual, finished=self.finished)
 
     def marker_msg(self, stamp) -> MarkerArray:
         s, info = self.state, self.info
@@ -434,7 +342,8 @@ class SimNode(Node):
 
 
 def main(args=None):
-    return run_node(SimNode, 'sim', {(ScenarioError, SetupError): 'invalid scenario', ValueError: 'invalid settings'},
+    return run_node(SimNode, 'sim', {(ScenarioError, SetupError): 'invalid scenario', ParameterError: 'invalid parameter',
+                                    ValueError: 'invalid settings'},
                     args=args, linger=LINGER)
 
 if __name__ == '__main__':

@@ -337,26 +337,63 @@ def test_parameters_validated_on_set(ros):
     from cpf_sim.sim_node import SimNode
     node = SimNode(context=ros, parameter_overrides=[Parameter('duration', value=3)])   # int accepted
     try:
-        assert node.end_step == 300
+        proto = node.proto
+        assert proto.end_step == 300
         res = node.set_parameters([Parameter('realtime', value=True)])[0]
         assert not res.successful and 'read-only' in res.reason
         res = node.set_parameters([Parameter('lockstep_timeout', value=0.0)])[0]
         assert not res.successful and 'lockstep_timeout' in res.reason
         res = node.set_parameters([Parameter('marker_rate', value=500.0)])[0]
         assert not res.successful
+        res = node.set_parameters([Parameter('marker_rate', value='fast')])[0]
+        assert not res.successful and 'marker_rate must be a number' in res.reason
         res = node.set_parameters([Parameter('clock_rate', value=-1.0)])[0]
         assert not res.successful and 'clock_rate' in res.reason
         res = node.set_parameters([Parameter('clock_rate', value=10)])[0]         # int accepted
-        assert res.successful and node.clock_every == 10
+        assert res.successful and proto.clock_every == 10
         res = node.set_parameters([Parameter('clock_rate', value=1000.0)])[0]     # above 100 Hz: every step
-        assert res.successful and node.clock_every == 1
+        assert res.successful and proto.clock_every == 1
         res = node.set_parameters([Parameter('lockstep_timeout', value=0.25), Parameter('duration', value=0.0)])
         assert all(r.successful for r in res)
-        assert node.lockstep_timeout == 0.25 and node.end_step == 0
+        assert proto.lockstep_timeout == 0.25 and proto.end_step == 0
         res = node.set_parameters([Parameter('duration', value=-1.0)])[0]       # back to the scenario's
-        assert res.successful and node.duration == node.scenario.duration
+        assert res.successful and proto.duration == node.scenario.duration
     finally:
         node.destroy_node()
+
+
+def state_msg(node, stamp) -> SystemState:
+    """The sim's current state as an rclpy message object, built field by field (the reference
+    its CDR bytes are checked against)."""
+    from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+    from std_msgs.msg import Header
+
+    from cpf_msgs.msg import LoadState, UavState
+    from cpf_sim.state import rotation_to_quaternion
+
+    def v3(v):
+        return Vector3(x=v[0], y=v[1], z=v[2])
+    s, info, gate = node.state, node.info, node.gate
+    q = rotation_to_quaternion(s.R).tolist()
+    uavs = [UavState(
+        id=i + 1,
+        pose=Pose(position=Point(x=s.p[i][0], y=s.p[i][1], z=s.p[i][2]),
+                  orientation=Quaternion(x=q[i][0], y=q[i][1], z=q[i][2], w=q[i][3])),
+        velocity=v3(s.v[i].tolist()), angular_velocity=v3(s.w[i].tolist()),
+        cable_force=v3(info.cable_force[i].tolist()), tension=float(info.tension[i]), taut=bool(info.taut[i]),
+        constraint_residual=float(info.residual[i]), thrust=float(info.thrust[i]),
+        commanded_force=v3(info.commanded_force[i].tolist()), command_stale=bool(node.proto.stale[i]),
+        command_saturated=bool(node.saturated[i]), gamma_step=int(gate.gamma_step[i]),
+        external_force=v3(node.external[0][i].tolist())) for i in range(node.n)]
+    return SystemState(
+        header=Header(stamp=stamp, frame_id='ned'), step=s.step, dt=node.params.dt,
+        mode=SystemState.MODE_REALTIME if node.realtime else SystemState.MODE_LOCKSTEP, uavs=uavs,
+        load=LoadState(position=Point(x=s.pl[0], y=s.pl[1], z=s.pl[2]), velocity=v3(s.vl.tolist()),
+                       acceleration=v3(info.load_acceleration.tolist()),
+                       external_force=v3(node.external[1].tolist())),
+        slack_transitions=s.slack_transitions, rejected_commands=node.counted[0],
+        saturated_commands=node.counted[1], stale_commands=node.proto.stale_commands,
+        max_constraint_residual=info.max_residual, finished=node.finished)
 
 
 def test_state_bytes_are_the_state_message(ros):
@@ -373,7 +410,7 @@ def test_state_bytes_are_the_state_message(ros):
             node._advance()
             ns = node.state.step * node.dt_ns
             raw = node.state_bytes(ns)
-            assert deserialize_message(raw, SystemState) == node.state_msg(_time_msg(ns)), f'step {k + 1}'
+            assert deserialize_message(raw, SystemState) == state_msg(node, _time_msg(ns)), f'step {k + 1}'
         assert node.gate.saturated > 0
     finally:
         node.destroy_node()

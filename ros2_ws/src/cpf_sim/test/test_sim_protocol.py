@@ -3,7 +3,8 @@ import numpy as np
 
 from cpf_sim.commands import CommandGate
 from cpf_sim.protocol import (ADVANCE, NOTHING, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED,
-                              STARTUP_REPUBLISH, SimProtocol)
+                              STARTUP_REPUBLISH, RunSettings, SimProtocol, command_topic_problem,
+                              run_settings)
 
 HOVER = (0.0, 0.0, -40.0)
 
@@ -110,3 +111,32 @@ def test_realtime_holds_a_command_older_than_lockstep_timeout_as_stale():
     for i in (1, 2):
         gate.offer(i, 250, HOVER, 0.0)
     assert proto.stale_for_step(gate, 250).tolist() == [False, False, True]   # 250 steps = 2.5 s > 2 s
+
+
+def test_run_settings_take_the_scenarios_values_where_a_parameter_is_negative():
+    values = dict(duration=-1.0, lockstep_timeout=0.5, startup_timeout=-1.0, clock_rate=10.0,
+                  publish_markers=True)
+    r = run_settings(values, duration=40.0, lockstep_timeout=2.0, startup_timeout=30.0)
+    assert r == RunSettings(duration=40.0, lockstep_timeout=0.5, startup_timeout=30.0, clock_rate=10.0)
+
+
+def test_configure_sets_the_last_step_and_the_clock_decimation():
+    _, proto = rig()
+    proto.configure(RunSettings(duration=0.05, lockstep_timeout=1.0, startup_timeout=5.0, clock_rate=20.0))
+    assert (proto.end_step, proto.clock_every, proto.lockstep_timeout, proto.timeout_of(0)) == (5, 5, 1.0, 5.0)
+    assert [k for k in range(8) if proto.is_last(k)] == [5, 6, 7]
+    assert all(proto.clock_due(k) for k in range(4))          # before the start: every republished step 0
+    proto.started = True
+    assert [k for k in range(12) if proto.clock_due(k)] == [0, 5, 6, 7, 8, 9, 10, 11]   # and from the last step on
+    proto.configure(RunSettings(duration=0.0, lockstep_timeout=1.0, startup_timeout=5.0, clock_rate=0.0))
+    assert proto.end_step == 0 and not proto.is_last(10 ** 6)   # forever
+    assert all(proto.clock_due(k) for k in range(12))          # 0: every step
+    proto.configure(RunSettings(duration=1e-4, lockstep_timeout=1.0, startup_timeout=5.0, clock_rate=1e6))
+    assert proto.end_step == 1 and proto.clock_every == 1      # at least one step; above 100 Hz: every step
+
+
+def test_a_command_on_another_uavs_topic_is_named_for_what_it_is():
+    assert command_topic_problem(2, 2, 3) == ''
+    assert command_topic_problem(3, 2, 3) == 'uav_id mismatch'
+    assert command_topic_problem(7, 2, 3) == 'unknown uav_id'
+    assert command_topic_problem(0, 1, 3) == 'unknown uav_id'
