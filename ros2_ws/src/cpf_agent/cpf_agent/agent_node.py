@@ -18,12 +18,12 @@ import sys
 import time
 
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from cpf_core import cdr
+from cpf_core.params import Param, ParamTable
+from cpf_core.ros.params import NodeParameters
 from cpf_core.ros.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
@@ -34,7 +34,7 @@ from cpf_core.graph import GraphError
 from cpf_core.ros.convert import graph_from_msg
 
 from .agent_core import AgentCore, hover_force
-from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors
+from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors, paper_comm
 from .agent_mission import DDP_WINDOW, AgentMissionError, build_agent_mission, replacement_problem
 
 
@@ -42,6 +42,7 @@ LOG_THROTTLE = 5.0          # [s wall]
 
 LINGER = 0.5                # [s wall] after the last answer, so that it is delivered
 STATUS_PERIOD = 0.1         # [s sim] default period of /uav<i>/status
+TIMEOUTS = ('gamma_timeout', 'startup_gamma_timeout')   # the one-shot waits for the neighbours' gamma
 
 
 def gamma_topic(uav_id: int) -> str:
@@ -52,51 +53,49 @@ def _split_ns(ns: int) -> tuple[int, int]:
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
+def _uav_id_given(v) -> str:
+    return '' if v >= 1 else 'parameter uav_id is required and must be an integer >= 1 (e.g. --ros-args -p uav_id:=2)'
+
+
+COMM_NOTES = {'threshold': ' than this; 0: every step', 'delay': ' (a gamma is used once it has elapsed)',
+              'loss': ' (deterministic in seed, sender, receiver and tag)'}
+
+# The node's parameters, once: descriptors, validation and cpf_agent/README.md's table come from here
+PARAMETERS = ParamTable(
+    Param('uav_id', int, 0, 'the UAV this agent controls (1..N); the node is `/uav<uav_id>/agent`',
+          range=(0, 1000), read_only=True, check=_uav_id_given, doc_default='required (declared 0, which is refused)'),
+    Param('gamma_timeout', float, 1.0, "lockstep: how long to wait for the neighbours' gamma of a step before "
+          "using the newest held (flagged stale; those neighbours are then not waited for until heard)",
+          range=(0.001, 600.0), unit='s wall'),
+    Param('startup_gamma_timeout', float, 10.0, 'the same, for the first step the agent answers (discovery '
+          'between processes can take seconds)', range=(0.001, 600.0), unit='s wall'),
+    Param('reference_window', float, DDP_WINDOW, "half-width of the window over which p_d'' is averaged, so that "
+          "the commanded force stays continuous where the C² speed profile changes phase; 0: the exact p_d''; "
+          "read when a mission arrives", range=(0.0, 10.0), unit='m of gamma',
+          see='../../../docs/architecture.md#the-references-second-derivative'),
+    Param('status_period', float, STATUS_PERIOD, 'period of `/uav<i>/status` (also published on every step '
+          'with a stale neighbour); 0: every answered step', range=(0.0, 3600.0), unit='s sim'),
+    Param('scenario', str, '', 'accepted for uniformity with the other nodes and ignored: everything comes '
+          'from `/cpf/mission`', read_only=True),
+    *(Param(f'comm_{key}', float, -1.0, f"{what}{COMM_NOTES.get(key, '')}; -1: as in the mission (the "
+            f"scenario's `comm:`)", range=(-1.0, hi), unit=unit) for key, unit, hi, what in COMM_PARAMETERS),
+)
+
+
+def comm_overrides(values: dict) -> dict:
+    """The comm_* parameters as cpf_core.comm.apply_overrides takes them."""
+    return {key: values[f'comm_{key}'] for key, *_ in COMM_PARAMETERS}
+
+
 class AgentNode(Node):
     """Node `agent`; give namespace=f'/uav{i}' (main() does) so that it is /uav<i>/agent."""
 
     def __init__(self, namespace: str | None = None, **kwargs):
         super().__init__('agent', namespace=namespace, **kwargs)
-        self.declare_parameter('uav_id', 0, ParameterDescriptor(
-            description='Id of the UAV this agent controls (1..N). Required.', read_only=True,
-            integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
-        self.declare_parameter('gamma_timeout', 1.0, ParameterDescriptor(
-            description='Lockstep: wall-clock time [s] to wait for the neighbours\' gamma of a step '
-                        'before using the newest one held and flagging it stale.',
-            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=600.0, step=0.0)]))
-        self.declare_parameter('startup_gamma_timeout', 10.0, ParameterDescriptor(
-            description='Lockstep: as gamma_timeout, for the first step the agent answers (discovery '
-                        'between the agent processes can take seconds on a loaded machine).',
-            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=600.0, step=0.0)]))
-        self.declare_parameter('reference_window', DDP_WINDOW, ParameterDescriptor(
-            description="Half-width [m of gamma] of the window over which p_d'' is averaged, so that the "
-                        "commanded force stays continuous where the C2 speed profile changes phase; "
-                        "0 = the exact p_d''. Read when a mission arrives.",
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0, step=0.0)]))
-        self.declare_parameter('status_period', STATUS_PERIOD, ParameterDescriptor(
-            description='[s sim] period of /uav<i>/status (it is also published on every step with a '
-                        'stale neighbour); 0 = every answered step.',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0, step=0.0)]))
-        for key, unit, hi, what in COMM_PARAMETERS:
-            self.declare_parameter(f'comm_{key}', -1.0, ParameterDescriptor(
-                description=f'{what} [{unit}]; -1: as in the mission (the scenario\'s comm: section)',
-                dynamic_typing=True,
-                floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=hi, step=0.0)]))
-        self.declare_parameter('scenario', '', ParameterDescriptor(
-            description='Accepted for uniformity with the other nodes and ignored: the agent takes '
-                        'everything from the /cpf/mission broadcast.', read_only=True))
-        self.uav_id = int(self.get_parameter('uav_id').value)
-        if self.uav_id < 1:
-            raise ValueError('parameter uav_id is required and must be an integer >= 1 '
-                             '(e.g. --ros-args -p uav_id:=2)')
-        self.timeouts = {name: float(self.get_parameter(name).value)
-                         for name in ('gamma_timeout', 'startup_gamma_timeout')}
-        self.status_period = float(self.get_parameter('status_period').value)
-        self.last_status_ns = None
+        self.model = None            # AgentMission
+        self.par = NodeParameters(self, PARAMETERS, on_change=self._on_change, check=self._check_comm)
+        self.uav_id = self.par['uav_id']
         self._waiting_status_wall = -math.inf
-        self._comm_overrides = {key: float(self.get_parameter(f'comm_{key}').value)
-                                for key, *_ in COMM_PARAMETERS}
-        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         i = self.uav_id
         self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STREAM_PUB_QOS)
@@ -107,20 +106,18 @@ class AgentNode(Node):
         self.create_subscription(Mission, '/cpf/mission', self._on_mission, LATCHED_QOS)
         self.create_subscription(CommGraph, '/cpf/comm_graph', self._on_graph, LATCHED_QOS)
 
-        self.model = None            # AgentMission
         self.core: AgentCore | None = None
-        self.proto = AgentProtocol(i)
+        self.proto = AgentProtocol(i, status_period=self.par['status_period'])
         self.graph_ok = False
         self.nb_subs = {}            # j -> Subscription of /uav<j>/gamma
         self.last_state: cdr.StateArrays | None = None
-        self.rejected_states = 0     # states it could not answer (undecodable, no row for it, ...)
         self.rejected_missions = 0
         self.rejected_graphs = 0
         self.done = False            # the run has ended (SystemState.finished): run_node stops
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.armed = None
         self.timers_ = {}
-        for name in self.timeouts:
+        for name in TIMEOUTS:
             self._make_timer(name)
         self.get_logger().info(f'agent of UAV {i} up; waiting for /cpf/mission and /cpf/comm_graph')
 
@@ -131,7 +128,7 @@ class AgentNode(Node):
         if old is not None:
             old.cancel()
             self.destroy_timer(old)
-        self.timers_[name] = self.create_timer(self.timeouts[name], self._on_timeout, clock=self.wall,
+        self.timers_[name] = self.create_timer(self.par[name], self._on_timeout, clock=self.wall,
                                                autostart=False)
 
     def _arm_timeout(self, name: str) -> None:
@@ -144,46 +141,32 @@ class AgentNode(Node):
             t.cancel()
         self.armed = None
 
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        for p in params:
-            if p.name == 'status_period':
-                try:
-                    v = float(p.value)
-                except (TypeError, ValueError):
-                    return SetParametersResult(successful=False, reason='status_period must be a number [s]')
-                if not (math.isfinite(v) and v >= 0.0):
-                    return SetParametersResult(successful=False, reason='status_period must be finite and >= 0 s')
-            if p.name in ('gamma_timeout', 'startup_gamma_timeout'):
-                try:
-                    v = float(p.value)
-                except (TypeError, ValueError):
-                    return SetParametersResult(successful=False, reason=f'{p.name} must be a number [s]')
-                if not (math.isfinite(v) and v > 0.0):
-                    return SetParametersResult(successful=False, reason=f'{p.name} must be finite and > 0 s')
-        comm = {p.name[5:]: p.value for p in params if p.name.startswith('comm_')}
-        if comm:
-            try:
-                apply_overrides(CommSettings(), comm)
-            except CommError as e:
-                return SetParametersResult(successful=False, reason=str(e))
-        for p in params:
-            if p.name == 'status_period':
-                self.status_period = float(p.value)
-            if p.name in self.timeouts:
-                self.timeouts[p.name] = float(p.value)
-                self._make_timer(p.name)
+    def _on_change(self, changed: dict) -> None:
+        """Parameters changed at runtime (validated against PARAMETERS and the comm settings)."""
+        if 'status_period' in changed:
+            self.proto.status_period = changed['status_period']
+        for name in TIMEOUTS:
+            if name in changed:
+                self._make_timer(name)
         if self.armed is not None:
             self._arm_timeout(self.armed)            # restart the wait with the new timeout
-        if comm:
-            self._comm_overrides.update(comm)
+        if any(name.startswith('comm_') for name in changed):
             self._apply_comm()
-        return SetParametersResult(successful=True, reason='accepted')
+
+    def _check_comm(self, values: dict) -> None:
+        """The comm_* values must make valid settings (CommError, a ValueError, otherwise)."""
+        overrides = comm_overrides(values)
+        if any(v >= 0 for v in overrides.values()):
+            apply_overrides(self._comm_base(), overrides)
+
+    def _comm_base(self) -> CommSettings:
+        """The mission's communication settings (the paper's before a mission arrives)."""
+        return self.model.spec.comm if self.model is not None and self.model.spec is not None else paper_comm()
 
     def _apply_comm(self) -> None:
         """The communication settings in force: the mission's, with this agent's comm_* overrides."""
-        base = self.model.spec.comm if self.model is not None and self.model.spec is not None else CommSettings()
         try:
-            comm = apply_overrides(base, self._comm_overrides)
+            comm = apply_overrides(self._comm_base(), comm_overrides(self.par.values))
         except CommError as e:                     # cannot happen: checked when set
             self.get_logger().error(f'communication settings not applied: {e}')
             return
@@ -275,15 +258,12 @@ class AgentNode(Node):
         try:
             msg = self.state_codec.decode(raw)
         except cdr.CdrError as e:
-            self.rejected_states += 1
+            self.proto.rejected_states += 1
             self.get_logger().error(f'undecodable /cpf/state ignored: {e}', throttle_duration_sec=LOG_THROTTLE)
             return
-        problem = self._check_state(msg)
+        problem = self.proto.check_state(msg)
         if problem:
-            if msg.step > self.proto.last_answered:
-                self.rejected_states += 1
-                self.get_logger().error(f'step {msg.step} not answered: {problem}',
-                                        throttle_duration_sec=LOG_THROTTLE)
+            self.get_logger().error(f'step {msg.step} not answered: {problem}', throttle_duration_sec=LOG_THROTTLE)
             return
         self.last_state = msg
         self._act(self.proto.offer_state(msg))
@@ -298,16 +278,9 @@ class AgentNode(Node):
         if decision.action == ANSWER:
             self.get_logger().warning(
                 f'step {pending.step}: no gamma that exists for it from {list(decision.stale)} within '
-                f'{self.timeouts[name]:.3f} s ({name}); using the newest held (stale), and not waiting '
+                f'{self.par[name]:.3f} s ({name}); using the newest held (stale), and not waiting '
                 f'for them again until they are heard', throttle_duration_sec=LOG_THROTTLE)
         self._act(decision)
-
-    def _check_state(self, msg: cdr.StateArrays) -> str:
-        if msg.index_of(self.uav_id) < 0:
-            return f'/cpf/state has no UAV {self.uav_id}'
-        if not (math.isfinite(msg.dt) and msg.dt > 0.0):
-            return f'/cpf/state has a bad dt ({msg.dt})'
-        return ''
 
     # ------------------------------------------------------------------ what the protocol decided
     def _act(self, d: Decision) -> None:
@@ -349,28 +322,23 @@ class AgentNode(Node):
             res = self.core.step(msg.stamp, msg.dt, msg.p[me], msg.v[me], yaw_from_quaternion(msg.q[me]),
                                  msg.cable_force[me], self.proto.neighbor_gammas(msg), self.proto.horizon)
         except ValueError as e:
-            self.rejected_states += 1
+            self.proto.rejected_states += 1
             self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)
             return
-        self.proto.answered(k, stale)
-        if msg.finished:
-            # the mission has ended: hold hover, report it, and stop (run_node exits with 0)
+        r = self.proto.reply(msg, stale, self.core.gamma)
+        if r.hover:
             fx, fy, fz = hover_force(self.model.mass, self.model.gravity, msg.cable_force[me])
             yaw_rate = 0.0
         else:
             fx, fy, fz = (float(x) for x in res.output.force)
             yaw_rate = float(res.output.yaw_rate)
-        next_ns = msg.stamp_ns + int(round(msg.dt * 1e9))
-        send = msg.finished or bool(self.proto.broadcast_due(next_ns * 1e-9, self.core.gamma))
-        tag = self.proto.own_step if send else self.proto.gamma_step
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
-            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, yaw_rate, tag)))
-        if send:                                  # after the command: the sim waits for it
-            self._publish_gamma(stamp_ns=next_ns)
-        if msg.finished or stale or status_due(self.last_status_ns, msg.stamp_ns, self.status_period):
-            self.last_status_ns = msg.stamp_ns
+            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, yaw_rate, r.gamma_tag)))
+        if r.broadcast:                           # after the command: the sim waits for it
+            self._publish_gamma(stamp_ns=r.next_ns)
+        if r.status:
             self._publish_status(msg, res, stale)
-        if msg.finished:
+        if r.done:
             self.get_logger().info(f'the run ended at step {k} (t = {msg.stamp:.3f} s): holding hover, exiting')
             self.done = True
 
@@ -402,7 +370,7 @@ class AgentNode(Node):
         s.ignored_gammas = _u32(self.proto.ignored_gammas)
         s.rejected_missions = _u32(self.rejected_missions)
         s.rejected_graphs = _u32(self.rejected_graphs)
-        s.rejected_states = _u32(self.rejected_states)
+        s.rejected_states = _u32(self.proto.rejected_states)
         s.gammas_sent = _u32(self.proto.gammas_sent)
         s.gammas_received = _u32(self.proto.gammas_received)
         s.gammas_dropped = _u32(self.proto.gammas_dropped)
@@ -438,15 +406,6 @@ class AgentNode(Node):
 
 def _u32(n: int) -> int:
     return min(int(n), 2 ** 32 - 1)
-
-
-def status_due(last_ns: int | None, now_ns: int, period: float) -> bool:
-    """Whether /uav<i>/status is due at sim time now_ns [ns], the last one having been published
-    at last_ns (None: never); period [s sim], 0 = every step. A clock that went back (a restarted
-    sim) makes it due at once. 1 us of slack absorbs the rounding of stamps."""
-    if last_ns is None or period <= 0.0 or now_ns < last_ns:
-        return True
-    return now_ns - last_ns >= int(round(period * 1e9)) - 1000
 
 
 def uav_id_from_argv(argv) -> int | None:

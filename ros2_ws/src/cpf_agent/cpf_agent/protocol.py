@@ -20,7 +20,12 @@ Inputs and what they return:
 * ``timeout()`` -> ANSWER with the missing neighbours stale. Those neighbours are then *silent*:
   they are not waited for again until a gamma of theirs arrives, so a dead agent costs its
   neighbours one timeout, not one per step; it stays flagged stale on every step it misses.
-* ``answered(step)``: the node computed and published the command of ``step``.
+* ``reply(state, stale, gamma)`` -> :class:`Reply`: the node computed the command of an
+  answered state; the protocol books it (``answered``) and says what to send: the control law's
+  force or, on the run's last state, hover; the command's gamma tag; whether to broadcast the
+  own gamma (the event trigger, and always on the last state) and to publish the status
+  (``status_due``); whether the run has ended.
+* ``check_state(state)``: why a state cannot be answered ('' if it can).
 
 A gamma is ignored (and counted) if it is not finite, names another sender than the topic's,
 has an implausible value (|gamma| > GAMMA_LIMIT or |gamma_dot| > GAMMA_DOT_LIMIT), or is tagged
@@ -30,6 +35,7 @@ A gamma of an older step is harmless (a late joiner's transient_local history) a
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -66,10 +72,38 @@ class Decision:
     joining: bool = False            # IGNORE: a late joiner waits for a neighbour's gamma
 
 
+@functools.lru_cache(maxsize=1)
+def paper_comm() -> CommSettings:
+    """The communication settings before a mission brings its own: the paper scenario's (loaded
+    once; CommSettings is frozen, so every agent of a process shares it)."""
+    return CommSettings.paper()
+
+
+@dataclass(frozen=True)
+class Reply:
+    """What the node sends for an answered state (AgentProtocol.reply)."""
+    hover: bool                      # the run has ended: command hover, not the control law's force
+    gamma_tag: int                   # ForceCommand.gamma_step
+    broadcast: bool                  # publish the own gamma (tagged own_step, stamped next_ns) after the command
+    next_ns: int                     # [ns sim] the next step's time: the stamp of the broadcast gamma
+    status: bool                     # publish /uav<i>/status
+    done: bool                       # the run has ended: stop after this answer
+
+
+def status_due(last_ns: int | None, now_ns: int, period: float) -> bool:
+    """Whether /uav<i>/status is due at sim time now_ns [ns], the last one having been published
+    at last_ns (None: never); period [s sim], 0 = every step. A clock that went back (a restarted
+    sim) makes it due at once. 1 us of slack absorbs the rounding of stamps."""
+    if last_ns is None or period <= 0.0 or now_ns < last_ns:
+        return True
+    return now_ns - last_ns >= int(round(period * 1e9)) - 1000
+
+
 @dataclass
 class AgentProtocol:
-    """Bookkeeping of one agent. ``state`` objects need ``step`` (int), ``stamp`` [s] and
-    ``realtime`` (bool), as cpf_core.cdr.StateArrays has."""
+    """Bookkeeping of one agent. ``state`` objects are cpf_core.cdr.StateArrays (``step``,
+    ``stamp``, ``stamp_ns``, ``dt``, ``realtime``, ``finished``, and per UAV ``ids``,
+    ``gamma_step`` and ``stale``)."""
 
     uav_id: int
     last_answered: int = -1          # newest step answered
@@ -85,7 +119,7 @@ class AgentProtocol:
     waiting_for_gamma: bool = False  # the pending state waits for neighbours' gamma (timer armed)
     realtime: bool = False           # mode of the newest state begun
     join_wait_since: float | None = None  # realtime: sim time [s] a late joiner began to wait
-    comm: CommSettings = field(default_factory=CommSettings)   # the settings in force
+    comm: CommSettings = field(default_factory=lambda: paper_comm())   # in force (the mission's, once known)
     trigger: BroadcastTrigger = field(default_factory=BroadcastTrigger)
     dt: float = 0.01                 # [s sim] of the newest state
     tags: dict = field(default_factory=dict)   # j -> sorted tags j has broadcast (from the states)
@@ -95,6 +129,9 @@ class AgentProtocol:
     seen: dict = field(default_factory=dict)   # j -> newest tag received from j
     unbooked: dict = field(default_factory=dict)   # j -> received tags not counted yet (_book)
     booked_lost: dict = field(default_factory=dict)  # j -> newest tag of j checked for a loss
+    status_period: float = 0.0       # [s sim] of /uav<i>/status; 0: every answered step
+    last_status_ns: int | None = None  # [ns sim] of the last status published
+    rejected_states: int = 0         # states it could not answer (undecodable, no row for it, ...)
 
     # ------------------------------------------------------------------ communication
     def set_comm(self, comm: CommSettings) -> None:
@@ -123,13 +160,10 @@ class AgentProtocol:
         return max(self.trigger.tag, 0)
 
     def _note_tags(self, state) -> None:
-        """Record which tags each neighbour has broadcast, from the state's gamma_step (a state
-        without it: every neighbour broadcasts on every step)."""
-        steps = getattr(state, 'gamma_step', None)
-        ids = getattr(state, 'ids', None)
-        by_id = None if steps is None or ids is None else dict(zip(ids.tolist(), steps.tolist()))
+        """Record which tags each neighbour has broadcast, from the state's gamma_step."""
+        by_id = dict(zip(state.ids.tolist(), state.gamma_step.tolist()))
         for j in self.neighbors:
-            tag = int(state.step) if by_id is None else by_id.get(j)
+            tag = by_id.get(j)
             if tag is None:
                 continue
             known = self.tags.setdefault(j, [])
@@ -185,7 +219,7 @@ class AgentProtocol:
     def offer_state(self, state) -> Decision:
         k = int(state.step)
         self.newest_state = max(self.newest_state, k)
-        self.dt = float(getattr(state, 'dt', self.dt))
+        self.dt = float(state.dt)
         self._note_tags(state)
         republish = k == 0 and self.own_step == 0 and self.pending is not None
         if k <= self.last_answered:
@@ -226,6 +260,32 @@ class AgentProtocol:
             return Decision(IGNORE)
         self.silent.update(self.missing(self.pending.step))
         return self._answer(self.pending, self.lacking(self.pending.step))
+
+    def check_state(self, state) -> str:
+        """Why ``state`` cannot be answered ('' if it can); counted in rejected_states if it is
+        newer than the last step answered (a repeat of an old one is not a new rejection)."""
+        if state.index_of(self.uav_id) < 0:
+            problem = f'/cpf/state has no UAV {self.uav_id}'
+        elif not (math.isfinite(state.dt) and state.dt > 0.0):
+            problem = f'/cpf/state has a bad dt ({state.dt})'
+        else:
+            return ''
+        if state.step > self.last_answered:
+            self.rejected_states += 1
+        return problem
+
+    def reply(self, state, stale, gamma: float) -> Reply:
+        """The node computed the command of ``state`` (own gamma ``gamma`` after the step): book
+        it and say what to send."""
+        self.answered(state.step, stale)
+        finished = bool(state.finished)
+        next_ns = int(state.stamp_ns) + int(round(state.dt * 1e9))
+        broadcast = finished or bool(self.broadcast_due(next_ns * 1e-9, gamma))
+        status = finished or bool(stale) or status_due(self.last_status_ns, state.stamp_ns, self.status_period)
+        if status:
+            self.last_status_ns = int(state.stamp_ns)
+        return Reply(hover=finished, gamma_tag=self.own_step if broadcast else self.gamma_step,
+                     broadcast=broadcast, next_ns=next_ns, status=status, done=finished)
 
     def answered(self, step: int, stale) -> None:
         self.last_answered = int(step)
@@ -369,10 +429,8 @@ class AgentProtocol:
     def _held_by_sim(self, state) -> set:
         """Neighbours whose command the sim holds (UavState.command_stale: a dead or silent
         agent): its gamma is no longer being broadcast, so it is stale too."""
-        flags, ids = getattr(state, 'stale', None), getattr(state, 'ids', None)
-        if flags is None or ids is None:
-            return set()
-        return {int(ids[r]) for r in np.nonzero(flags)[0] if int(ids[r]) in self.neighbors}
+        ids = state.ids
+        return {int(ids[r]) for r in np.nonzero(state.stale)[0] if int(ids[r]) in self.neighbors}
 
 
 def graph_neighbors(uav_id: int, graph: CommGraph, mission_ids=None) -> list:

@@ -349,18 +349,3 @@ def test_dead_neighbour_is_flagged_stale_and_the_agents_go_on(rig):
     k = sim.step(expect=[1, 2], mode=SystemState.MODE_REALTIME)
     s = sim.status[2][k]
     assert dict(zip(s.neighbors, s.neighbor_stale)) == {1: False, 3: True}
-
-
-@pytest.mark.parametrize('period, every', [(0.1, 10), (0.05, 5), (0.0, 1), (0.01, 1), (0.033, 4)])
-def test_status_due_decimates_by_sim_time(period, every):
-    """Over 1000 steps of 10 ms (stamps as the sim writes them) the status is due on every
-    `every`-th step, starting with the first."""
-    from cpf_agent.agent_node import status_due
-    last, due = None, []
-    for k in range(1000):
-        now = k * 10_000_000
-        if status_due(last, now, period):
-            last = now
-            due.append(k)
-    assert due == list(range(0, 1000, every))
-    assert status_due(5 * 10 ** 9, 10 ** 9, 0.1)          # the sim time went back: due at once

@@ -1,19 +1,38 @@
-"""The agent's lockstep protocol (cpf_agent.protocol), in one process: no rclpy, no DDS."""
+"""The agent's lockstep protocol (cpf_agent.protocol), in one process: no rclpy, no DDS.
+
+The states are cpf_core.cdr.StateArrays, as the node decodes them from /cpf/state: with the
+team's ids and each UAV's gamma_step (the tag of the newest gamma it has broadcast)."""
 import math
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, JOIN_WAIT, WAIT, WAIT_MISSION,
-                                AgentProtocol, graph_neighbors)
+                                AgentProtocol, Reply, graph_neighbors, status_due)
+from cpf_core.cdr import MODE_LOCKSTEP, MODE_REALTIME, StateArrays
 from cpf_core.graph import CommGraph, GraphError
 from cpf_core.ros.convert import graph_from_msg
 
 DT = 0.01
+DT_NS = 10_000_000
+IDS = (1, 2, 3)
 
 
-def state(k, realtime=False):
-    return SimpleNamespace(step=k, stamp=k * DT, realtime=realtime, dt=DT)
+def state(k, realtime=False, tags=None, ids=IDS, finished=False, dt=DT):
+    """State k as the sim publishes it. tags: UAV id -> gamma_step (the tag of the gamma it has
+    broadcast last); by default every UAV has broadcast the gamma of step k (every-step
+    broadcasting: the answer to state k-1 broadcasts the gamma tagged k)."""
+    n = len(ids)
+    z3, z = np.zeros((n, 3)), np.zeros(n)
+    tag = [k if tags is None else tags.get(i, 0) for i in ids]
+    return StateArrays(stamp_ns=k * DT_NS, frame_id='ned', step=k, dt=dt,
+                       mode=MODE_REALTIME if realtime else MODE_LOCKSTEP, ids=np.array(ids, dtype=np.uint32),
+                       p=z3, q=np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), v=z3, w=z3, cable_force=z3, tension=z,
+                       residual=z, thrust=z, commanded_force=z3, taut=np.ones(n, dtype=bool),
+                       stale=np.zeros(n, dtype=bool), saturated=np.zeros(n, dtype=bool), load_p=np.zeros(3),
+                       load_v=np.zeros(3), load_a=np.zeros(3), counters=(0, 0, 0, 0), max_residual=0.0,
+                       gamma_step=np.array(tag, dtype=np.uint64), finished=finished)
 
 
 def ready_agent(nbrs=(2, 3)):
@@ -253,12 +272,7 @@ def test_realtime_late_joiner_waits_for_a_neighbour_gamma_at_most_join_wait():
 
 def tagged_state(k, tags, realtime=False):
     """A state whose gamma_step says which gamma each UAV (ids 1..3) has broadcast last."""
-    import numpy as np
-    s = state(k, realtime)
-    s.ids = np.array([1, 2, 3])
-    s.gamma_step = np.array([tags.get(i, 0) for i in (1, 2, 3)], dtype=np.uint64)
-    s.stale = np.zeros(3, dtype=bool)
-    return s
+    return state(k, realtime, tags=tags)
 
 
 def test_event_triggered_neighbours_are_waited_for_only_when_they_broadcast():
@@ -281,9 +295,8 @@ def test_event_triggered_neighbours_are_waited_for_only_when_they_broadcast():
 
 
 def test_a_delayed_link_makes_the_gamma_usable_only_after_its_delay():
-    from cpf_core.comm import make_settings
     p = ready_agent(nbrs=[2])
-    p.set_comm(make_settings(threshold=1e-3, delay=0.05))
+    p.set_comm(p.comm.replace(threshold=1e-3, heartbeat=0.5, delay=0.05, loss=0.0))
     for tag in (0, 10, 20):
         gamma(p, 2, tag, g=float(tag))
     p.offer_state(tagged_state(20, {2: 20}))
@@ -297,9 +310,9 @@ def test_a_delayed_link_makes_the_gamma_usable_only_after_its_delay():
 
 
 def test_a_lost_gamma_is_counted_and_not_waited_for():
-    from cpf_core.comm import lost, make_settings
+    from cpf_core.comm import lost
     p = ready_agent(nbrs=[2])
-    p.set_comm(make_settings(threshold=0.0, loss=0.5, seed=4))
+    p.set_comm(p.comm.replace(threshold=0.0, delay=0.0, loss=0.5, seed=4))
     lost_tags = {k for k in range(200) if lost(4, 2, 1, k, 0.5)}
     assert 60 < len(lost_tags) < 140
     for k in range(200):
@@ -330,3 +343,56 @@ def test_a_graph_change_forces_a_broadcast():
     p.set_neighbors([2, 3])
     assert p.broadcast_due(0.01, 0.01) == 'forced'
     assert p.gamma_step == 0 and p.gammas_sent == 1
+
+
+@pytest.mark.parametrize('period, every', [(0.1, 10), (0.05, 5), (0.0, 1), (0.01, 1), (0.033, 4)])
+def test_status_due_decimates_by_sim_time(period, every):
+    """Over 1000 steps of 10 ms (stamps as the sim writes them) the status is due on every
+    `every`-th step, starting with the first."""
+    last, due = None, []
+    for k in range(1000):
+        now = k * 10_000_000
+        if status_due(last, now, period):
+            last = now
+            due.append(k)
+    assert due == list(range(0, 1000, every))
+    assert status_due(5 * 10 ** 9, 10 ** 9, 0.1)          # the sim time went back: due at once
+
+
+def test_reply_books_the_answer_and_says_what_to_send():
+    p = ready_agent(nbrs=[2])
+    p.set_comm(p.comm.replace(threshold=1.0, heartbeat=0.5))
+    p.status_period = 0.05
+    p.broadcast(0.0, 0.0, 1.0, 0)                 # the start-up broadcast of gamma tagged 0
+    r = p.reply(state(0), (), gamma=0.01)
+    assert r == Reply(hover=False, gamma_tag=0, broadcast=False, next_ns=DT_NS, status=True, done=False)
+    assert (p.last_answered, p.own_step) == (0, 1)
+    # within the threshold: no broadcast, the command names the gamma held (tag 0); no status yet
+    r = p.reply(state(1), (), gamma=0.02)
+    assert (r.broadcast, r.gamma_tag, r.status) == (False, 0, False)
+    # a stale neighbour: the status goes out at once
+    assert p.reply(state(2), (2,), gamma=0.03).status and p.stale_steps == 1
+    # drifted beyond the threshold: broadcast, tagged the next step, after the command
+    r = p.reply(state(3), (), gamma=5.0)
+    assert (r.broadcast, r.gamma_tag, r.next_ns) == (True, 4, 4 * DT_NS)
+
+
+def test_the_last_state_is_answered_with_hover_a_broadcast_and_a_status():
+    p = ready_agent(nbrs=[2])
+    p.set_comm(p.comm.replace(threshold=1.0, heartbeat=60.0))
+    p.status_period = 3600.0
+    p.broadcast(0.0, 0.0, 0.0, 0)
+    p.reply(state(0), (), gamma=0.0)
+    r = p.reply(state(1, finished=True), (), gamma=0.0)
+    assert r == Reply(hover=True, gamma_tag=2, broadcast=True, next_ns=2 * DT_NS, status=True, done=True)
+
+
+def test_a_state_without_this_uav_or_with_a_bad_dt_is_refused_and_counted_once_per_new_step():
+    p = ready_agent()
+    assert p.check_state(state(0)) == ''
+    assert 'no UAV 1' in p.check_state(state(1, ids=(2, 3)))
+    assert 'bad dt' in p.check_state(state(2, dt=math.nan))
+    assert p.rejected_states == 2
+    p.answered(5, ())
+    assert 'no UAV 1' in p.check_state(state(4, ids=(2, 3)))   # older than the last answered: not counted
+    assert p.rejected_states == 2
