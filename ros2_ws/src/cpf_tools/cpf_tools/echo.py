@@ -183,11 +183,11 @@ def format_message(msg, field=None, truncate_length=DEFAULT_TRUNCATE_LENGTH, no_
 
 def choose_qos(offered, reliability=None, durability=None, depth=None):
     """A subscription QoS every offered profile accepts (reliable unless one is best effort,
-    transient_local if all are: cpf_tools.record's rule, as ros2 topic echo's), depth 10;
+    transient_local if all are: cpf_core.ros.qos.subscription_qos, as ros2 topic echo's), depth 10;
     the given policies override the choice."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    from cpf_tools.record import subscription_qos
+    from cpf_core.ros.qos import subscription_qos
     adapted = subscription_qos(offered)
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,

@@ -129,20 +129,6 @@ def to_rosbags_qos(profile):
 RECORD_DEPTH = 2000
 
 
-def subscription_qos(offered):
-    """A QoS compatible with every offered profile (rosbag2's adaptation of the request)."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
-    latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-    depth = max([RECORD_DEPTH] + [int(p.depth) for p in offered if p.depth and p.depth < 10000])
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
-
-
 def import_msg_class(msgtype):
     pkg, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
@@ -242,6 +228,7 @@ class Recorder:
             names_types = self.node.get_topic_names_and_types()
         except Exception:  # noqa: BLE001 (context shutting down)
             return
+        from cpf_core.ros.qos import subscription_qos
         for topic, types in names_types:
             if topic in self.skipped or not self.wanted(topic):
                 continue
@@ -255,7 +242,7 @@ class Recorder:
                 continue  # only subscribers so far: wait for a publisher and its QoS
             offered = [p.qos_profile for p in pubs]
             if topic not in self.subs:
-                self.subscribe(topic, types[0], subscription_qos(offered), pubs=pubs)
+                self.subscribe(topic, types[0], subscription_qos(offered, RECORD_DEPTH), pubs=pubs)
                 continue
             _, qos, msgtype = self.subs[topic]
             if msgtype != types[0]:
@@ -264,7 +251,7 @@ class Recorder:
                 self.unsubscribe(topic)
             elif incompatible(qos, offered):
                 self.unsubscribe(topic)
-                self.subscribe(topic, msgtype, subscription_qos(offered), pubs=pubs, again=True)
+                self.subscribe(topic, msgtype, subscription_qos(offered, RECORD_DEPTH), pubs=pubs, again=True)
 
     def unsubscribe(self, topic):
         entry = self.subs.pop(topic, None)

@@ -22,3 +22,18 @@ GAMMA_PUB_QOS = _qos(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 GAMMA_SUB_QOS = _qos(10, DurabilityPolicy.TRANSIENT_LOCAL)
 # /cpf/markers
 MARKER_QOS = _qos(1, DurabilityPolicy.VOLATILE)
+
+
+def subscription_qos(offered, depth: int = 10):
+    """A subscription QoS compatible with every offered publisher profile (rosbag2's adaptation
+    of the request): best effort if any publisher is, transient_local if all are, and at least
+    ``depth`` deep (deeper if a publisher keeps more, up to 10000)."""
+    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)
+    latched = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    depth = max([depth] + [int(p.depth) for p in offered if p.depth and p.depth < 10000])
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
