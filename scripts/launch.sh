@@ -19,9 +19,11 @@
 #   --compose-agents     run the agents in ONE process (cpf_agent's `composed_agents`, one executor) instead
 #                        of one process each: less memory and CPU on one machine, and faster
 #                        for large teams; the nodes and topics are the same
-#   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step):
-#                        cheaper for every use_sim_time node (bench/profile_notes.md), whose
-#                        ROS time then advances in ticks
+#   --clock-rate HZ      publish /clock at HZ of simulated time (default: every physics step).
+#                        No node of the system takes /clock (they run on the time in /cpf/state);
+#                        it is for the recorder and tools on sim time (rviz2, rqt, set_graph
+#                        --at-time): a lower rate costs them less, and their ROS time then
+#                        advances in ticks
 #   --comm-threshold M   broadcast an agent's gamma when it drifts from its neighbours' estimate
 #                        by more than M metres (0: on every step, the paper's exchange)
 #   --comm-heartbeat S   ... and at least every S seconds of sim time

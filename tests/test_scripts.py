@@ -31,6 +31,18 @@ def test_launch_help_lists_contract_options():
         assert opt in r.stdout, opt
 
 
+def test_clock_rate_is_justified_by_the_tools_that_take_clock():
+    """No node of the system takes /clock (issue 18): --help and the sim's parameter say what
+    --clock-rate is for, the recorder and the tools on sim time, not "use_sim_time nodes"."""
+    from cpf_sim.sim_node import PARAMETERS
+    r = run(['bash', 'scripts/launch.sh', '--help'])
+    text = r.stdout[r.stdout.index('--clock-rate'):r.stdout.index('--comm-threshold')]
+    for doc in (text, PARAMETERS['clock_rate'].description):
+        assert 'No node of the system takes /clock' in doc.replace('`', '')
+        assert 'recorder' in doc and 'set_graph --at-time' in ' '.join(doc.replace('`', '').split())
+        assert 'use_sim_time node' not in doc
+
+
 @pytest.mark.parametrize('args, message', [
     (['--uavs', 'three'], '--uavs must be an integer'),
     (['--uavs', '0'], '--uavs must be an integer'),

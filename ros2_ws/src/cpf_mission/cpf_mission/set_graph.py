@@ -30,7 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--service', default='/cpf/set_comm_graph', help='service name (default %(default)s)')
     p.add_argument('--at-time', type=float, default=None, metavar='T',
                    help='wait until the simulated time on /clock reaches T seconds, then call '
-                        '(the service is found beforehand, so the swap lands within a few steps of T)')
+                        '(the service is found beforehand, so the swap lands within a few steps of T, '
+                        'or of the first /clock after T when the sim thins it with clock_rate)')
     return p
 
 
