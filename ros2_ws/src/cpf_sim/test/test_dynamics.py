@@ -11,7 +11,7 @@ from cpf_sim.initial import hover_state, make_state, tensions_at_rest
 from cpf_sim.state import rotation_to_quaternion
 from sim_testutil import paper_params
 
-G = 9.81
+G = paper_params().gravity          # [m/s^2] of the paper scenario
 E3 = np.array([0.0, 0.0, 1.0])
 LOAD0 = np.array([0.0, 0.0, -10.0])
 

@@ -11,7 +11,7 @@ from cpf_sim.initial import SetupError, free_state, initial_state, tensions_at_r
 from cpf_sim.params import SimParams
 from sim_testutil import paper_params
 
-G = 9.81
+G = paper_params().gravity          # [m/s^2] of the paper scenario
 
 
 def _single(m_uav=4.0, max_thrust=120.0):
