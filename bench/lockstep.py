@@ -148,14 +148,19 @@ def bench(sizes, durations, repeats, record_durations, do_record, log=print, bud
         log(f'[lockstep] record {key}: N={n} D={d:g} s --record {" ".join(args)} (load {_common.loadavg()})')
         r = summarize_run(run_system(n, d, f'lockstep_record_{key}', record=True, extra_args=args))
         r['load_average'] = _common.loadavg()
-        b = run_baseline(n, d, 2 if n == 3 else 1, baseline_scenario(graph))
-        log(f'[lockstep]   recording RTF {r["rtf_probe"]} (bag {r["bag_mb"]} MB); baseline RTF {b["rtf_best"]}')
+        try:
+            b = run_baseline(n, d, 2 if n == 3 else 1, baseline_scenario(graph))
+        except Exception as e:       # noqa: BLE001 (one failed case must not lose the others' results)
+            log(f'[lockstep]   baseline FAILED: {type(e).__name__}: {e}')
+            b = {'rtf_best': None, 'rtf_all': [], 'closed_loop': None, 'error': f'{type(e).__name__}: {e}'}
+        log(f'[lockstep]   recording RTF {r["rtf_probe"]} (bag {r["bag_mb"]} MB, rc {r["rc"]}); '
+            f'baseline RTF {b["rtf_best"]}')
         same = next((x for x in rows if x['n'] == n and not args), None)
         rec = {'case': key, 'n': n, 'duration': d, 'launch_args': args, 'graph': graph or 'complete',
                'run': r, 'rtf': r['rtf_probe'], 'baseline_rtf': b['rtf_best'],
                'baseline_rtf_all': b['rtf_all'], 'baseline_closed_loop': b['closed_loop'],
                'ratio': (r['rtf_probe'] / b['rtf_best']) if r['rtf_probe'] and b['rtf_best'] else None,
-               'rtf_without_record_best': same['rtf_best'] if same else None}
+               'rtf_without_record_best': same['rtf_best'] if same else None, 'baseline_error': b.get('error')}
         if rec['rtf'] and rec['rtf_without_record_best']:
             rec['slowdown'] = rec['rtf_without_record_best'] / rec['rtf']
         record.append(rec)
@@ -205,7 +210,7 @@ def tables(rows, record):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--quick', action='store_true', help='short runs, one each (about 2-3 min)')
+    ap.add_argument('--quick', action='store_true', help='short runs, one each')
     ap.add_argument('--sizes')
     ap.add_argument('--durations', help='simulated seconds per N (comma-separated, same order as --sizes)')
     ap.add_argument('--repeats', help='runs per N (comma-separated)')
@@ -238,7 +243,12 @@ def main(argv=None):
                                       'quick': a.quick, 'rows': rows, 'record': record,
                                       'tables': {'rtf': t1, 'closed_loop': t2, 'record': t3}}, run)
     print(f'wrote {path}')
+    failed = [x['case'] for x in record if x['run']['rc'] != 0 or x.get('baseline_error')]
+    failed += [f'N={r["n"]}' for r in rows for x in r['runs'] if x['rc'] != 0]
+    if failed:
+        print(f'lockstep.py: failed runs: {", ".join(failed)}', file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

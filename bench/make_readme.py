@@ -350,9 +350,13 @@ def headline_block(D, stale, headline) -> str:
                          f'- {what}: not measured.')
         else:
             lines.append(f'- {what}: not measured.')
-    lines.append(f'\nMeasured on commit `{c}` ({date}) by `bash bench/run_all.sh`; every target, table and '
-                 f'the run\'s duration: [bench/README.md](bench/README.md).'
-                 + (f' {RED} Not current: regenerate.' if stale else ''))
+    if ra:
+        lines.append(f'\nMeasured on commit `{c}` ({date}) by `bash bench/run_all.sh`; every target, table and '
+                     f'the run\'s duration: [bench/README.md](bench/README.md).'
+                     + (f' {RED} Not current: regenerate.' if stale else ''))
+    else:
+        lines.append('\nNot measured on the current code yet: `bash bench/run_all.sh` fills these lines in; '
+                     'the targets and every table: [bench/README.md](bench/README.md).')
     lines.append(MARK[1])
     return '\n'.join(lines)
 
