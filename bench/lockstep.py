@@ -109,7 +109,7 @@ def baseline_scenario(graph):
     return path
 
 
-def bench(sizes, durations, repeats, record_durations, do_record, log=print, budget=None):
+def bench(sizes, durations, repeats, record_durations, do_record, log=print, budget=None, record_cases=None):
     """``budget`` [s wall]: repetitions after the first of each N are skipped once it is spent."""
     rows = []
     t_start = time.monotonic()
@@ -144,6 +144,8 @@ def bench(sizes, durations, repeats, record_durations, do_record, log=print, bud
                      'runs': runs})
     record = []
     for key, n, args, graph in (RECORD_CASES if do_record else []):
+        if record_cases and key not in record_cases:
+            continue
         d = record_durations[0] if n == 3 else record_durations[-1]
         log(f'[lockstep] record {key}: N={n} D={d:g} s --record {" ".join(args)} (load {_common.loadavg()})')
         r = summarize_run(run_system(n, d, f'lockstep_record_{key}', record=True, extra_args=args))
@@ -216,6 +218,7 @@ def main(argv=None):
     ap.add_argument('--repeats', help='runs per N (comma-separated)')
     ap.add_argument('--record-durations', help='simulated seconds of the recording runs: N = 3, N = 12')
     ap.add_argument('--no-record', action='store_true')
+    ap.add_argument('--record-cases', help='comma-separated subset of ' + ','.join(c[0] for c in RECORD_CASES))
     ap.add_argument('--budget', type=float, default=None,
                     help='wall seconds after which further repetitions are skipped (run_all.sh sets it)')
     ap.add_argument('--out', default='lockstep.json')
@@ -231,7 +234,8 @@ def main(argv=None):
         reps += [reps[-1]] * (len(sizes) - len(reps))
     rec_d = _floats(a.record_durations or d['record_durations'])
     rows, record = bench(sizes, durs, reps, rec_d, not a.no_record,
-                         log=lambda m: print(m, file=sys.stderr, flush=True), budget=a.budget)
+                         log=lambda m: print(m, file=sys.stderr, flush=True), budget=a.budget,
+                         record_cases=a.record_cases.split(',') if a.record_cases else None)
     t1, t2, t3 = tables(rows, record)
     print('Lockstep RTF (probe) and single-process baseline\n' + t1)
     print('\nSame closed loop? (launch summary vs baseline)\n' + t2)

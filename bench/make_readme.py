@@ -88,7 +88,8 @@ def currency(data, head=None) -> tuple[bool, str]:
     if not run or not run.get('commit'):
         return False, 'no provenance (no "run" with a commit: written before bench/_common.run_info)'
     if run.get('dirty'):
-        files = ', '.join(run.get('dirty_files') or [])
+        df = run.get('dirty_files') or []
+        files = ', '.join(df[:4]) + (f' and {len(df) - 4} more' if len(df) > 4 else '')
         return False, f'measured on a dirty tree ({files})' if files else 'measured on a dirty tree'
     head = head or _common.head_commit()
     r = _common.git('diff', '--quiet', run['commit'], head, *_common.PATHSPEC)
