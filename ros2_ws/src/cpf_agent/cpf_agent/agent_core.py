@@ -1,7 +1,8 @@
 """One agent's per-step computation, independent of ROS (pure Python and numpy).
 
 `AgentCore.step` is everything agent i does for one state step k:
-  1. predict each neighbour's gamma_j to the time of step k (first order, bounded horizon);
+  1. take each neighbour's gamma_j at the time of step k, as AgentProtocol.neighbor_gammas
+     estimates it from the broadcasts that have reached the agent (cpf_agent.estimate);
   2. evaluate the formation reference at its own gamma_k, the coordination input v_tilde_i (50)
      and the path-following control law (39), (31), (44);
   3. propagate its own (gamma, gamma_dot) exactly over dt (coordination.propagate_gamma), so that
@@ -17,11 +18,7 @@ from typing import Any, Callable, Mapping
 from .controller import ControlOutput, Gains, PathFollower, xyz
 from .coordination import propagate_gamma, v_tilde_row
 
-# A neighbour's gamma is extrapolated with its gamma_dot by at most this long [s] past its own
-# time stamp, so that a dead neighbour is held at a bounded guess instead of being dead-reckoned
-# for ever.
-MAX_EXTRAPOLATION = 0.5
-GAMMA_HISTORY = 16          # steps of gamma kept per neighbour
+GAMMA_HISTORY = 16          # gammas kept per neighbour, at least (AgentProtocol keeps more for long delays)
 
 
 @dataclass(frozen=True)
@@ -36,14 +33,15 @@ class NeighborGamma:
 
 @dataclass
 class NeighborBuffer:
-    """gamma received from one neighbour, by step (the most recent GAMMA_HISTORY steps)."""
+    """gamma received from one neighbour, by step (the most recent ``keep``)."""
     by_step: dict = field(default_factory=dict)
     newest: NeighborGamma | None = None
+    keep: int = GAMMA_HISTORY
 
     def add(self, nb: NeighborGamma) -> None:
         self.by_step[nb.step] = nb
-        if len(self.by_step) > GAMMA_HISTORY:
-            for s in sorted(self.by_step)[:-GAMMA_HISTORY]:
+        if len(self.by_step) > self.keep:
+            for s in sorted(self.by_step)[:-self.keep]:
                 del self.by_step[s]
         if self.newest is None or nb.step >= self.newest.step:
             self.newest = nb
@@ -64,15 +62,6 @@ class StepResult:
     gamma_dot: float
     gamma_next: float     # gamma_{k+1}
     gamma_dot_next: float
-
-
-def predict_neighbor(nb: NeighborGamma, t: float, horizon: float = MAX_EXTRAPOLATION) -> tuple[float, float]:
-    """(gamma_j, gamma_dot_j) predicted at time t: gamma_j + gamma_dot_j * clamp(t - t_j, -horizon, horizon).
-
-    A gamma stamped after t (realtime: a neighbour that has already answered the next state) is
-    carried back to t, an older one forward; lockstep re-times the gamma of the step to t."""
-    lag = min(max(float(t) - nb.t, -horizon), horizon)
-    return nb.gamma + nb.gamma_dot * lag, nb.gamma_dot
 
 
 def hover_force(mass: float, gravity: float, tau_L: Any) -> tuple:
@@ -107,8 +96,10 @@ class AgentCore:
         self.gamma += self.gamma_dot * float(duration)
 
     def step(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any,
-             neighbors: Mapping[int, NeighborGamma], horizon: float = MAX_EXTRAPOLATION) -> StepResult:
-        """Compute the command for the state at time t and advance gamma by dt.
+             neighbors: Mapping[int, NeighborGamma]) -> StepResult:
+        """Compute the command for the state at time t and advance gamma by dt. ``neighbors``:
+        each neighbour's (gamma, gamma_dot) at time t (AgentProtocol.neighbor_gammas), held to
+        first order over the step.
 
         Raises ValueError (leaving the state unchanged) if the inputs or the result are not finite.
         """
@@ -120,11 +111,8 @@ class AgentCore:
             raise ValueError('UAV state or cable force is not finite')
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f'dt must be finite and > 0 s, got {dt!r}')
-        ng, ngd = [], []
-        for nb in neighbors.values():
-            g_j, gd_j = predict_neighbor(nb, t, horizon)
-            ng.append(g_j)
-            ngd.append(gd_j)
+        ng = [nb.gamma for nb in neighbors.values()]
+        ngd = [nb.gamma_dot for nb in neighbors.values()]
         gamma, gamma_dot = self.gamma, self.gamma_dot
         ref = self.ref_fn(gamma)
         vl, dvl = float(ref.v), float(ref.dv)

@@ -91,6 +91,7 @@ class AgentMission:
     gamma0: float
     gamma_end: float
     spec: Any = None                 # the cpf_core.mission.MissionSpec it was built from
+    speed: Any = None                # gamma -> v_L(gamma) [m/s], the mission's speed profile
 
     def same_content(self, other: 'AgentMission | None') -> bool:
         return other is not None and self.uav_id == other.uav_id and self.spec.same_content(other.spec)
@@ -106,13 +107,19 @@ def build_agent_mission(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -
     ddp_window: half-width [m] of the p_d'' averaging window (smoothed_reference); 0 = exact."""
     try:
         from cpf_core.ros import convert
-        from cpf_core.formation import formation_paths
     except ImportError as e:            # pragma: no cover - packaging error
         raise AgentMissionError(f'cpf_core is not importable: {e}') from None
     try:
         spec = convert.mission_from_msg(msg)
     except (ValueError, TypeError, KeyError, AttributeError) as e:
         raise AgentMissionError(f'cannot decode the mission: {e}') from None
+    return agent_mission_from_spec(spec, uav_id, ddp_window)
+
+
+def agent_mission_from_spec(spec: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -> AgentMission:
+    """The agent's model from a cpf_core.mission.MissionSpec (what the Mission message carries;
+    the no-ROS closed loop starts here); raises AgentMissionError with the reason."""
+    from cpf_core.formation import formation_paths
     ids = tuple(int(i) for i in spec.ids)
     if uav_id not in ids:
         raise AgentMissionError(f'UAV {uav_id} has no formation slot (slots: {list(ids)})')
@@ -137,8 +144,10 @@ def build_agent_mission(msg: Any, uav_id: int, ddp_window: float = DDP_WINDOW) -
         raise AgentMissionError(f'drag of UAV {uav_id} must be finite and >= 0, got {drag.tolist()}')
     if not all(math.isfinite(float(x)) for x in (ref0.v, ref0.dv, ref0.psi, *ref0.p)):
         raise AgentMissionError(f'the formation path of UAV {uav_id} is not finite at gamma0 = {gamma0}')
-    return AgentMission(uav_id=uav_id, ids=ids, ref_fn=agent_reference(fpath, ddp_window, getattr(spec, 'load_mass', 0.0) or None), mass=mass, drag=drag, gains=gains,
-                        gravity=gravity, gamma0=gamma0, gamma_end=gamma_end, spec=spec)
+    return AgentMission(uav_id=uav_id, ids=ids,
+                        ref_fn=agent_reference(fpath, ddp_window, getattr(spec, 'load_mass', 0.0) or None),
+                        mass=mass, drag=drag, gains=gains, gravity=gravity, gamma0=gamma0,
+                        gamma_end=gamma_end, spec=spec, speed=fpath.profile)
 
 
 def replacement_problem(current: AgentMission | None, new: AgentMission) -> str:

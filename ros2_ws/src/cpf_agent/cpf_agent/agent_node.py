@@ -197,6 +197,8 @@ class AgentNode(Node):
             return                                   # e.g. a restarted mission node republished it
         self.model = model
         self._apply_comm()
+        self.proto.set_model(model.speed, dict(zip(model.ids, (float(g) for g in model.spec.gamma0))),
+                             model.gains.k_eta, model.gains.k2)
         if self.core is None or self.proto.last_answered < 0:
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity,
                                   model.gamma0)
@@ -320,7 +322,7 @@ class AgentNode(Node):
         me = msg.index_of(self.uav_id)                # checked in _on_state_raw
         try:
             res = self.core.step(msg.stamp, msg.dt, msg.p[me], msg.v[me], yaw_from_quaternion(msg.q[me]),
-                                 msg.cable_force[me], self.proto.neighbor_gammas(msg), self.proto.horizon)
+                                 msg.cable_force[me], self.proto.neighbor_gammas(msg))
         except ValueError as e:
             self.proto.rejected_states += 1
             self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)

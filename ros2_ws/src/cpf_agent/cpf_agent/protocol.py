@@ -42,16 +42,18 @@ from typing import Any
 
 import numpy as np
 
-from cpf_core.comm import BroadcastTrigger, CommSettings, lost
+from cpf_core.comm import CommSettings
 from cpf_core.graph import CommGraph, GraphError
+from cpf_core.link import arrival, lost
 
-from .agent_core import MAX_EXTRAPOLATION, NeighborBuffer, NeighborGamma, predict_neighbor
+from .agent_core import NeighborBuffer, NeighborGamma
+from .estimate import FILTER_FACTOR, NeighborEstimate, Trigger
 
 GAMMA_LIMIT = 1e6          # [m] |gamma| beyond this is no path parameter of any mission
 GAMMA_DOT_LIMIT = 1e3      # [m/s]
 FUTURE_MARGIN_LOCKSTEP = 2  # [steps] a neighbour's gamma k+1 may arrive before state k
 FUTURE_MARGIN_REALTIME = 10
-TAG_HISTORY = 64           # broadcast tags remembered per neighbour
+TAG_HISTORY = 64           # broadcast tags remembered per neighbour, at least (history(): more for long delays)
 JOIN_WAIT = 2.0            # [s sim] realtime: how long a (re)started agent waits for a neighbour's gamma
 
 IGNORE = 'ignore'
@@ -120,8 +122,15 @@ class AgentProtocol:
     realtime: bool = False           # mode of the newest state begun
     join_wait_since: float | None = None  # realtime: sim time [s] a late joiner began to wait
     comm: CommSettings = field(default_factory=lambda: paper_comm())   # in force (the mission's, once known)
-    trigger: BroadcastTrigger = field(default_factory=BroadcastTrigger)
+    trigger: Trigger | None = None   # the own broadcasts (cpf_agent.estimate), once the mission is known
     dt: float = 0.01                 # [s sim] of the newest state
+    speed: Any = None                # gamma -> v_L(gamma), the mission's speed profile (set_model)
+    gamma0: dict = field(default_factory=dict)      # j -> the mission's gamma0 of neighbour j [m]
+    filter_T: float = 0.04           # [s] of the neighbour filter (set_model)
+    estimates: dict = field(default_factory=dict)   # j -> NeighborEstimate
+    broadcast_reason: str = ''       # why the last reply broadcast
+    _own_tag: int = -1               # tag of the newest own broadcast
+    _gains: tuple = (20.0, 30.0)     # (k_eta, K2) of the filter, from the mission (set_model)
     tags: dict = field(default_factory=dict)   # j -> sorted tags j has broadcast (from the states)
     gammas_sent: int = 0             # distinct gammas broadcast (a republished tag counts once)
     gammas_received: int = 0         # neighbours' gammas the link model let through (_book)
@@ -137,27 +146,55 @@ class AgentProtocol:
     def set_comm(self, comm: CommSettings) -> None:
         """The communication settings in force (from the mission, or the agent's parameters)."""
         self.comm = comm
-        self.trigger.threshold, self.trigger.heartbeat = comm.threshold, comm.heartbeat
+        if self.trigger is not None:
+            t = self.trigger
+            t.threshold, t.heartbeat, t.repeat, t.repeat_interval = (
+                comm.threshold, comm.heartbeat, comm.repeat, comm.repeat_interval)
 
-    @property
-    def horizon(self) -> float:
-        """[s] how far a neighbour's gamma is carried with its rate: it must cover the heartbeat
-        and the link delay, so that a neighbour that broadcasts rarely is still predicted."""
-        return max(MAX_EXTRAPOLATION, self.comm.heartbeat + self.comm.max_delay + 2 * self.dt)
+    def set_model(self, speed, gamma0: dict, k_eta: float, k2: float) -> None:
+        """What the mission says about every agent's gamma: its speed profile (gamma -> v_L), the
+        initial gamma of each UAV and the gains of the neighbour filter (T = FILTER_FACTOR /
+        (k_eta + K2)). A new one starts the estimates and the trigger afresh (on the step of the
+        states, ``dt``; a state with another dt starts them again)."""
+        self.speed, self.gamma0 = speed, {int(j): float(g) for j, g in gamma0.items()}
+        self._gains = (float(k_eta), float(k2))
+        self.filter_T = FILTER_FACTOR / (float(k_eta) + float(k2))
+        c = self.comm
+        force = self.trigger is None or self.trigger.force
+        self.trigger = Trigger(speed, self.dt, c.threshold, c.heartbeat, c.repeat, c.repeat_interval, force=force)
+        self.estimates = {}
 
     def broadcast_due(self, t: float, gamma: float) -> str:
         """Why to broadcast the own gamma holding at sim time t ('': not now)."""
-        return self.trigger.reason(t, gamma)
+        if self.trigger is None:
+            return 'forced'
+        return self.trigger.reason(self._step_of(t), gamma)
 
     def broadcast(self, t: float, gamma: float, gamma_dot: float, tag: int) -> None:
-        """The node broadcast its gamma tagged ``tag``."""
-        self.gammas_sent += int(tag) > self.trigger.tag
-        self.trigger.sent(t, gamma, gamma_dot, tag)
+        """The node broadcast its gamma tagged ``tag`` (gamma_dot travels in the message for the
+        tools; the receivers' estimate does not use it)."""
+        self.gammas_sent += int(tag) > self._own_tag
+        if self.trigger is not None:
+            self.trigger.sent(int(tag), gamma, self.broadcast_reason or 'forced')
+        self._own_tag = max(self._own_tag, int(tag))
+        self.broadcast_reason = ''
 
     @property
     def gamma_step(self) -> int:
         """ForceCommand.gamma_step: the tag of the newest gamma broadcast (0 before any)."""
-        return max(self.trigger.tag, 0)
+        return max(self._own_tag, 0)
+
+    @property
+    def history(self) -> int:
+        """Broadcasts (and their tags) kept per neighbour: enough to reach back over the longest
+        link delay when a neighbour broadcasts on every step."""
+        return max(TAG_HISTORY, int(math.ceil(self.comm.max_delay / self.dt)) + 8)
+
+    def _step_of(self, t: float) -> int:
+        return int(round(float(t) / self.dt))
+
+    def _link(self, j: int):
+        return self.comm.link(j, self.uav_id)
 
     def _note_tags(self, state) -> None:
         """Record which tags each neighbour has broadcast, from the state's gamma_step."""
@@ -169,20 +206,18 @@ class AgentProtocol:
             known = self.tags.setdefault(j, [])
             if not known or tag > known[-1]:
                 known.append(tag)
-                del known[:-TAG_HISTORY]
+                del known[:-self.history]
 
     def required_tag(self, j: int, step: int) -> int | None:
         """The tag of neighbour j's gamma that exists for ``step`` on the link j -> this agent:
         the newest one j has broadcast whose delay has elapsed by then and that the link model
         does not lose; None if there is none (yet)."""
-        link = self.comm.link(j, self.uav_id)
+        link = self._link(j)
         t = step * self.dt
         for tag in reversed(self.tags.get(j, ())):
-            if tag * self.dt + link.delay > t + 1e-9:
-                continue
-            if lost(self.comm.seed, j, self.uav_id, tag, link.loss):
-                continue
-            return tag
+            when = arrival(self.comm.seed, j, self.uav_id, tag, link, self.dt)
+            if when is not None and when <= t + 1e-9:
+                return tag
         return None
 
     # ------------------------------------------------------------------ configuration
@@ -203,14 +238,15 @@ class AgentProtocol:
         added = [j for j in nbrs if j not in self.neighbors]
         for j in removed:
             self.buffers.pop(j, None)
+            self.estimates.pop(j, None)
             self.silent.discard(j)
             self.tags.pop(j, None)
             self.unbooked.pop(j, None)
             self.booked_lost.pop(j, None)
             self.seen.pop(j, None)
         for j in added:
-            self.buffers[j] = NeighborBuffer()
-        if removed or added:
+            self.buffers[j] = NeighborBuffer(keep=self.history)
+        if (removed or added) and self.trigger is not None:
             self.trigger.force = True
         self.neighbors = nbrs
         return removed, added
@@ -219,7 +255,10 @@ class AgentProtocol:
     def offer_state(self, state) -> Decision:
         k = int(state.step)
         self.newest_state = max(self.newest_state, k)
-        self.dt = float(state.dt)
+        if float(state.dt) != self.dt:
+            self.dt = float(state.dt)
+            if self.speed is not None:
+                self.set_model(self.speed, self.gamma0, *self._gains)
         self._note_tags(state)
         republish = k == 0 and self.own_step == 0 and self.pending is not None
         if k <= self.last_answered:
@@ -243,7 +282,7 @@ class AgentProtocol:
         if reason:
             self.ignored_gammas += 1
             return reason, Decision(IGNORE)
-        if lost(self.comm.seed, j, self.uav_id, int(step), self.comm.link(j, self.uav_id).loss):
+        if lost(self.comm.seed, j, self.uav_id, int(step), self._link(j), self.dt):
             return '', Decision(IGNORE)          # the link model lost it: as if it never came
         if int(step) > self.seen.get(j, -1):     # a republished or replayed gamma is not a new one
             self.seen[j] = int(step)
@@ -280,7 +319,8 @@ class AgentProtocol:
         self.answered(state.step, stale)
         finished = bool(state.finished)
         next_ns = int(state.stamp_ns) + int(round(state.dt * 1e9))
-        broadcast = finished or bool(self.broadcast_due(next_ns * 1e-9, gamma))
+        self.broadcast_reason = 'forced' if finished else self.broadcast_due(next_ns * 1e-9, gamma)
+        broadcast = bool(self.broadcast_reason)
         status = finished or bool(stale) or status_due(self.last_status_ns, state.stamp_ns, self.status_period)
         if status:
             self.last_status_ns = int(state.stamp_ns)
@@ -302,7 +342,9 @@ class AgentProtocol:
         order), and the dropped ones are known from the senders' tags and the link model."""
         t = step * self.dt
         for j in self.neighbors:
-            link = self.comm.link(j, self.uav_id)
+            link = self._link(j)
+            # a tag is due once its least delay has elapsed (counted then, received or lost: with
+            # jitter a received one may still be on its way, but it is known to come)
             due = lambda tag: tag * self.dt + link.delay <= t + 1e-9  # noqa: E731
             pending = self.unbooked.get(j, [])
             n = sum(1 for tag in pending if due(tag))
@@ -312,7 +354,7 @@ class AgentProtocol:
             for tag in tags[bisect.bisect_right(tags, self.booked_lost.get(j, -1)):]:
                 if not due(tag):
                     break
-                self.gammas_dropped += lost(self.comm.seed, j, self.uav_id, tag, link.loss)
+                self.gammas_dropped += lost(self.comm.seed, j, self.uav_id, tag, link, self.dt)
                 self.booked_lost[j] = tag
 
     # ------------------------------------------------------------------ queries
@@ -350,43 +392,67 @@ class AgentProtocol:
         the newest one held stands in for it, and they are flagged stale for the step."""
         return tuple(j for j in self.neighbors if self._awaited(j, step))
 
+    def sample_in_force(self, j: int, state) -> tuple[int, float] | None:
+        """The broadcast (tag, gamma) of neighbour j that answers ``state``. Lockstep: the one that
+        exists for the step (required_tag), else (it never came: a timeout) the newest held
+        before it; before any of j's broadcasts can have arrived (the first steps of a delayed
+        link), j's initial gamma from the mission, which is what j broadcasts at step 0.
+        Realtime: the newest held that has arrived by the state's time by the link model."""
+        k = int(state.step)
+        buf = self.buffers[j]
+        buf.keep = self.history
+        if state.realtime:
+            link, t = self._link(j), k * self.dt
+            nb = None
+            for s in sorted(buf.by_step, reverse=True):       # the newest that has arrived
+                a = arrival(self.comm.seed, j, self.uav_id, s, link, self.dt)
+                if a is not None and a <= t + 1e-9:
+                    nb = buf.by_step[s]
+                    break
+        else:
+            tag = self.required_tag(j, k)
+            if tag is None and j in self.gamma0:
+                return 0, self.gamma0[j]
+            nb = buf.by_step.get(tag) if tag is not None else None
+            if nb is None:
+                nb = buf.best_for(k if tag is None else tag)
+        if nb is None:
+            return (0, self.gamma0[j]) if j in self.gamma0 and k * self.dt < self.comm.max_delay + 1e-9 else None
+        return nb.step, nb.gamma
+
     def neighbor_gammas(self, state) -> dict:
-        """The neighbours' gamma used to answer ``state``. Lockstep: the one that exists for the
-        step (required_tag; the gamma of the step itself is re-timed to it), else the newest
-        held before it; realtime: the newest held whose link delay has elapsed. A gamma of an
-        earlier step is carried to the state's time by AgentCore (predict_neighbor)."""
+        """The neighbours' gamma used to answer ``state``: per neighbour, the broadcast in force
+        (sample_in_force) carried along the speed profile and filtered (cpf_agent.estimate), as
+        a NeighborGamma at the state's own time. Called once per answered state: the filters
+        advance with it."""
         k, t = int(state.step), float(state.stamp)
         out = {}
         for j in self.neighbors:
-            buf = self.buffers[j]
-            if state.realtime:
-                delay = self.comm.link(j, self.uav_id).delay
-                usable = [s for s, nb in buf.by_step.items() if nb.t + delay <= t + 1e-9]
-                nb = buf.by_step[max(usable)] if usable else None
-            else:
-                tag = self.required_tag(j, k)
-                if tag is not None and tag in buf.by_step:
-                    nb = buf.by_step[tag]
-                    if tag == k:
-                        nb = replace(nb, t=t)
-                else:
-                    nb = buf.best_for(k if tag is None else tag)
-            if nb is not None:
-                out[j] = nb
+            sample = self.sample_in_force(j, state)
+            if sample is None or self.speed is None:
+                continue
+            est = self.estimates.get(j)
+            if est is None:
+                est = self.estimates[j] = NeighborEstimate(self.speed, self.dt, self.filter_T)
+            g, gd = est.at(k, *sample)
+            out[j] = NeighborGamma(g, gd, t, sample[0])     # at the state's time; step: the broadcast's tag
         return out
 
     def rejoin_gamma(self, state) -> tuple[float, float] | None:
         """For an agent that (re)starts in the middle of a run (its first answered state is not
-        step 0): the mean of its neighbours' gamma and gamma_dot predicted to the state's time,
-        so that it joins the team where the team is instead of pulling it back to gamma0.
-        None if it holds no neighbour gamma, or the run is at its start."""
-        if self.last_answered >= 0 or int(state.step) == 0:
+        step 0): the mean of its neighbours' newest broadcasts carried to the state's step along
+        the speed profile, and the profile's speed there, so that it joins the team where the
+        team is instead of pulling it back to gamma0. None if it holds no neighbour gamma, or
+        the run is at its start."""
+        if self.last_answered >= 0 or int(state.step) == 0 or self.speed is None:
             return None
         nbs = [b.newest for b in self.buffers.values() if b.newest is not None]
         if not nbs:
             return None
-        pred = [predict_neighbor(nb, float(state.stamp)) for nb in nbs]
-        return sum(g for g, _ in pred) / len(pred), sum(gd for _, gd in pred) / len(pred)
+        from .estimate import NominalTrack
+        k = int(state.step)
+        g = sum(NominalTrack(self.speed, self.dt, nb.step, nb.gamma).value(k) for nb in nbs) / len(nbs)
+        return g, float(self.speed(g))
 
     # ------------------------------------------------------------------ internals
     def _begin(self, state) -> Decision:

@@ -4,8 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from cpf_agent.agent_core import (GAMMA_HISTORY, MAX_EXTRAPOLATION, AgentCore, NeighborBuffer,
-                                  NeighborGamma, predict_neighbor)
+from cpf_agent.agent_core import GAMMA_HISTORY, AgentCore, NeighborBuffer, NeighborGamma
 from cpf_agent.controller import Gains
 
 from agent_refs import circle_ref
@@ -24,16 +23,6 @@ def test_neighbor_buffer_keeps_steps_and_newest():
         buf.add(NeighborGamma(float(k), 1.0, 0.01 * k, k))
     assert len(buf.by_step) == GAMMA_HISTORY
     assert min(buf.by_step) == 4 + GAMMA_HISTORY
-
-
-@pytest.mark.parametrize('t, expected', [(1.0, 2.0), (1.2, 2.0 + 0.2 * 3.0),
-                                         (0.9, 2.0 - 0.1 * 3.0),       # stamped after t: carried back
-                                         (100.0, 2.0 + MAX_EXTRAPOLATION * 3.0),
-                                         (-100.0, 2.0 - MAX_EXTRAPOLATION * 3.0)])
-def test_predict_neighbor(t, expected):
-    g, gd = predict_neighbor(NeighborGamma(2.0, 3.0, 1.0, 100), t)
-    assert g == pytest.approx(expected)
-    assert gd == 3.0
 
 
 def test_step_advances_gamma_and_matches_the_controller():

@@ -35,8 +35,12 @@ def state(k, realtime=False, tags=None, ids=IDS, finished=False, dt=DT):
                        gamma_step=np.array(tag, dtype=np.uint64), finished=finished)
 
 
+V = 1.0         # [m/s] the speed profile of these tests: constant
+
+
 def ready_agent(nbrs=(2, 3)):
     p = AgentProtocol(uav_id=1)
+    p.set_model(lambda g: V, {1: 0.0, 2: 0.0, 3: 0.0}, 20.0, 30.0)
     p.set_neighbors(nbrs)
     p.set_ready(True)
     return p
@@ -120,7 +124,8 @@ def test_a_gamma_newer_than_the_one_awaited_ends_the_wait():
     assert p.offer_state(state(5)).action == WAIT
     reason, d = gamma(p, 2, 6, g=6.0)
     assert d.action == ANSWER and d.state.step == 5
-    assert p.neighbor_gammas(state(5))[2].gamma == 6.0
+    nb = p.neighbor_gammas(d.state)[2]
+    assert nb.step == 6 and nb.gamma == pytest.approx(6.0 - V * DT, abs=1e-12)   # carried back a step
 
 
 def test_repeats_and_old_states_are_ignored():
@@ -164,16 +169,40 @@ def test_realtime_never_waits():
     assert d.action == ANSWER and d.stale == (2, 3)      # never heard: flagged stale
     gamma(p, 2, 1, g=1.0)
     nbs = p.neighbor_gammas(state(5, realtime=True))
-    assert list(nbs) == [2] and nbs[2].gamma == 1.0
+    assert list(nbs) == [2] and nbs[2].gamma == pytest.approx(1.0 + 4 * DT * V, abs=1e-12)
 
 
-def test_lockstep_uses_the_gamma_of_the_step_retimed_to_it():
+def test_lockstep_uses_the_broadcast_that_exists_for_the_step_carried_along_the_profile():
     p = ready_agent(nbrs=[2])
     gamma(p, 2, 3, g=3.0)
     gamma(p, 2, 4, g=4.0)
+    assert p.offer_state(tagged_state(3, {2: 3})).action == ANSWER
     nb = p.neighbor_gammas(state(3))[2]
-    assert (nb.gamma, nb.t) == (3.0, 3 * DT)
-    assert p.neighbor_gammas(state(10))[2].gamma == 4.0    # none of step 10: the newest before it
+    assert (nb.gamma, nb.gamma_dot, nb.step) == (3.0, V, 3) and nb.t == pytest.approx(3 * DT)
+    answer(p, 3)
+    # step 10: neighbour 2 broadcast last at step 4 (gamma_step 4): that one, carried 6 steps on
+    # at v_L, and filtered from where the estimate was (3.0 at step 3, on the nominal motion)
+    assert p.offer_state(tagged_state(10, {2: 4})).action == ANSWER
+    nb = p.neighbor_gammas(state(10))[2]
+    assert nb.step == 4
+    r10, z3 = 4.0 + 6 * DT * V, 3.0
+    alpha = 1.0 - math.exp(-DT / p.filter_T)
+    z = z3
+    for n in range(4, 11):
+        zp = z + V * DT
+        z = zp + alpha * ((4.0 + (n - 4) * DT * V) - zp)
+    assert nb.gamma == pytest.approx(z, abs=1e-12) and nb.gamma < r10
+    assert nb.gamma_dot == pytest.approx(V + (r10 - z) / p.filter_T, abs=1e-9)
+
+
+def test_before_any_broadcast_can_arrive_the_missions_gamma0_stands_in():
+    p = ready_agent(nbrs=[2])
+    p.gamma0[2] = 0.5
+    p.set_comm(p.comm.replace(delay=0.05))
+    d = p.offer_state(tagged_state(0, {2: 0}))
+    assert d.action == ANSWER                      # nothing can have arrived: no waiting
+    nb = p.neighbor_gammas(d.state)[2]
+    assert (nb.step, nb.gamma) == (0, 0.5)         # whatever DDS has delivered by now
 
 
 @pytest.mark.parametrize('uid, k, g, gd, match', [
@@ -224,9 +253,9 @@ def test_a_restarted_agent_joins_at_its_neighbours_mean_gamma():
     gamma(p, 2, 1000, g=30.0, gd=3.0)
     gamma(p, 3, 1000, g=31.0, gd=2.0)
     g, gd = p.rejoin_gamma(state(1000))
-    assert g == pytest.approx(30.5) and gd == pytest.approx(2.5)
-    g, _ = p.rejoin_gamma(state(1010))                   # predicted 0.1 s on
-    assert g == pytest.approx(30.5 + 0.1 * 2.5)
+    assert g == pytest.approx(30.5) and gd == V           # on the profile: v_L at the mean
+    g, _ = p.rejoin_gamma(state(1010))                   # carried 0.1 s on at v_L
+    assert g == pytest.approx(30.5 + 0.1 * V)
     answer(p, 1000)
     assert p.rejoin_gamma(state(1001)) is None           # only for the first answered step
     assert AgentProtocol(uav_id=1).rejoin_gamma(state(0)) is None
@@ -259,7 +288,7 @@ def test_realtime_late_joiner_waits_for_a_neighbour_gamma_at_most_join_wait():
     gamma(p, 2, 1001, g=30.0, gd=3.0)
     d = p.offer_state(state(1002, realtime=True))
     assert d.action == ANSWER and d.stale == (3,)
-    assert p.rejoin_gamma(d.state)[0] == pytest.approx(30.0 + 0.01 * 3.0)
+    assert p.rejoin_gamma(d.state)[0] == pytest.approx(30.0 + 0.01 * V)
     # with no neighbour heard: it waits JOIN_WAIT s of sim time, then starts from its own gamma
     q = ready_agent(nbrs=[2])
     assert q.offer_state(state(500, realtime=True)).joining
@@ -291,7 +320,8 @@ def test_event_triggered_neighbours_are_waited_for_only_when_they_broadcast():
     d = p.offer_state(tagged_state(10, {2: 0, 3: 10}))
     assert d.action == WAIT and p.missing(10) == [3]
     reason, d = gamma(p, 3, 10, g=5.0)
-    assert d.action == ANSWER and p.neighbor_gammas(d.state)[3].gamma == 5.0
+    nbs = p.neighbor_gammas(d.state)
+    assert d.action == ANSWER and nbs[3].step == 10 and nbs[2].step == 0
 
 
 def test_a_delayed_link_makes_the_gamma_usable_only_after_its_delay():
@@ -305,15 +335,14 @@ def test_a_delayed_link_makes_the_gamma_usable_only_after_its_delay():
     assert p.required_tag(2, 15) == 10
     assert p.required_tag(2, 24) == 10 and p.required_tag(2, 25) == 20
     nb = p.neighbor_gammas(state(24))[2]
-    assert nb.step == 10                          # carried to t by AgentCore's prediction
-    assert p.horizon >= 0.5 + 0.05
+    assert nb.step == 10 and nb.gamma == pytest.approx(10.0 + 14 * DT * V, abs=1e-12)   # carried to t
 
 
 def test_a_lost_gamma_is_counted_and_not_waited_for():
-    from cpf_core.comm import lost
+    from cpf_core.link import LinkModel, lost
     p = ready_agent(nbrs=[2])
     p.set_comm(p.comm.replace(threshold=0.0, delay=0.0, loss=0.5, seed=4))
-    lost_tags = {k for k in range(200) if lost(4, 2, 1, k, 0.5)}
+    lost_tags = {k for k in range(200) if lost(4, 2, 1, k, LinkModel(loss=0.5), DT)}
     assert 60 < len(lost_tags) < 140
     for k in range(200):
         gamma(p, 2, k)

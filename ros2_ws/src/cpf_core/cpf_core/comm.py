@@ -1,4 +1,4 @@
-"""How gamma crosses the network: event-triggered broadcasting and a link model (pure module).
+"""How gamma crosses the network: the ``comm:`` settings of the event trigger and the link model (pure module).
 
 The settings come from the scenario's ``comm:`` section, travel in cpf_msgs/Mission, and can be
 overridden per agent with its ``comm_*`` parameters. Their only defaults are the built-in paper
@@ -6,32 +6,39 @@ scenario's (``cpf_core/scenarios/paper.yaml``, over which every scenario file is
 ``CommSettings.paper()``): this module holds validation limits, no default values.
 
     comm:
-      threshold: 1.0e-3   # [m]   broadcast when |gamma - gamma_hat| exceeds this; 0: every step
+      threshold: 1.0e-3   # [m]   broadcast when gamma leaves the neighbours' estimate by more; 0: every step
       heartbeat: 0.5      # [s]   ... or when this much sim time has passed since the last one
-      delay: 0.0          # [s]   sim time from a broadcast to its use by a receiver
-      loss: 0.0           # [0..1] probability that a broadcast is lost on a link
-      seed: 1             # of the loss draws
+      repeat: 2           # fresh broadcasts after a threshold event ...
+      repeat_interval: 0.05  # [s] ... this far apart (a lost one is not the last word for a heartbeat)
+      delay: 0.0          # [s]   least sim time from a broadcast to its arrival
+      jitter: 0.0         # [s]   the delay is drawn per message in [delay, delay + jitter)
+      loss: 0.0           # [0..1] long-run probability that a broadcast is lost on a link
+      burst: 0.0          # [s]   mean length of a loss burst (Gilbert-Elliott); 0: independent losses
+      seed: 1             # of the draws
       links:              # optional, per directed edge: sender -> receiver
-        - {from: 1, to: 2, delay: 0.1, loss: 0.3}
+        - {from: 1, to: 2, delay: 0.1, jitter: 0.05, loss: 0.3, burst: 0.2}
+      outages:            # optional: links down for the broadcasts tagged in [start, end) s
+        - {uav: 2, start: 15.0, end: 20.0}          # every link from and to UAV 2
+        - {from: 1, to: 3, start: 5.0, end: 6.0}    # one directed link
 
-gamma_hat is the estimate every receiver holds of the sender's gamma from its last broadcast
-(t_b, gamma_b, gamma_dot_b): gamma_hat(t) = gamma_b + gamma_dot_b (t - t_b). The sender keeps
-the same estimate (``BroadcastTrigger``) and broadcasts when it has drifted.
-
-The loss of a broadcast is a deterministic function of (seed, sender, receiver, gamma tag)
-(``lost``), applied on reception: a lockstep run with loss is reproducible, and a receiver knows
-which of a sender's broadcasts it will never use, so it does not wait for them.
+What a receiver makes of the broadcasts (the estimate gamma_hat) and when a sender broadcasts
+are cpf_agent.estimate's; when a broadcast arrives, if it does, is cpf_core.link's, a
+deterministic function of (seed, sender, receiver, tag): a lockstep run with any of it is
+reproducible, and a receiver knows which of a sender's broadcasts it will never get and when the
+others arrive, so it waits for exactly the one that exists for a step.
 """
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass, field
 
-__all__ = ['CommError', 'Link', 'CommSettings', 'comm_from_dict', 'lost', 'BroadcastTrigger']
+from .link import LinkModel, Outage
+
+__all__ = ['CommError', 'Link', 'CommSettings', 'comm_from_dict', 'make_settings', 'Outage']
 
 MAX_HEARTBEAT = 60.0        # [s]
 MAX_DELAY = 10.0            # [s]
+MAX_REPEAT = 20
 
 
 class CommError(ValueError):
@@ -40,8 +47,11 @@ class CommError(ValueError):
 
 @dataclass(frozen=True)
 class Link:
+    """A directed link's own settings (comm.links[k])."""
     delay: float            # [s sim]
     loss: float             # [0..1]
+    jitter: float = 0.0     # [s sim]; these two are optional in the file: a link without its own
+    burst: float = 0.0      # [s sim]  takes the section's (comm_from_dict), never this literal
 
 
 @dataclass(frozen=True)
@@ -49,10 +59,15 @@ class CommSettings:
     """The ``comm:`` section, validated (build it with make_settings or comm_from_dict)."""
     threshold: float                # [m]; 0: broadcast on every step (the paper's exchange)
     heartbeat: float                # [s sim]
+    repeat: int                     # fresh broadcasts after a threshold event
+    repeat_interval: float          # [s sim] between them
     delay: float                    # [s sim] on every link without its own
-    loss: float                     # [0..1] on every link without its own
+    jitter: float                   # [s sim]
+    loss: float                     # [0..1]
+    burst: float                    # [s sim]
     seed: int
-    links: tuple = field(default=())   # ((sender, receiver, Link), ...); (): every link as above
+    links: tuple = field(default=())    # ((sender, receiver, Link), ...); (): every link as above
+    outages: tuple = field(default=())  # (Outage, ...)
 
     @classmethod
     def paper(cls) -> 'CommSettings':
@@ -60,23 +75,36 @@ class CommSettings:
         from .scenario import paper_scenario     # scenario imports this module
         return paper_scenario().comm
 
-    def link(self, sender: int, receiver: int) -> Link:
+    def own(self, sender: int, receiver: int) -> Link:
+        """The Link settings of sender -> receiver (its own entry, else the section's)."""
         for a, b, lk in self.links:
             if a == sender and b == receiver:
                 return lk
-        return Link(self.delay, self.loss)
+        return Link(self.delay, self.loss, self.jitter, self.burst)
+
+    def link(self, sender: int, receiver: int) -> LinkModel:
+        """The link model of sender -> receiver, with the outages that concern it."""
+        lk = self.own(sender, receiver)
+        outs = tuple(o for o in self.outages
+                     if (o.uav in (sender, receiver) if o.uav is not None
+                         else (o.sender, o.receiver) == (sender, receiver)))
+        return LinkModel(lk.delay, lk.jitter, lk.loss, lk.burst, outs)
 
     @property
     def max_delay(self) -> float:
-        return max([self.delay] + [lk.delay for _, _, lk in self.links])
+        return max([self.delay + self.jitter] + [lk.delay + lk.jitter for _, _, lk in self.links])
+
+    def as_dict(self) -> dict:
+        return dict(threshold=self.threshold, heartbeat=self.heartbeat, repeat=self.repeat,
+                    repeat_interval=self.repeat_interval, delay=self.delay, jitter=self.jitter,
+                    loss=self.loss, burst=self.burst, seed=self.seed, links=self.links, outages=self.outages)
 
     def replace(self, **kw) -> 'CommSettings':
-        """A copy with some of threshold, heartbeat, delay, loss, seed changed (validated); a
-        new default delay or loss applies to every link (the per-link ones are dropped)."""
-        d = dict(threshold=self.threshold, heartbeat=self.heartbeat, delay=self.delay, loss=self.loss,
-                 seed=self.seed, links=self.links)
+        """A copy with some settings changed (validated); a new section-wide delay, jitter, loss
+        or burst applies to every link (the per-link ones are dropped)."""
+        d = self.as_dict()
         d.update(kw)
-        if 'delay' in kw or 'loss' in kw:
+        if set(kw) & {'delay', 'jitter', 'loss', 'burst'}:
             d['links'] = ()
         return make_settings(**d)
 
@@ -90,102 +118,104 @@ def _number(v, key, lo, hi):
     return x
 
 
-def make_settings(threshold, heartbeat, delay, loss, seed, links=()) -> CommSettings:
+def _integer(v, key, lo, hi):
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise CommError(f'comm.{key} must be an integer in [{lo}, {hi}], got {v!r}')
+    return int(v)
+
+
+def _checked_link(lk: Link, key: str) -> Link:
+    return Link(delay=_number(lk.delay, f'{key}.delay', 0.0, MAX_DELAY), loss=_number(lk.loss, f'{key}.loss', 0.0, 1.0),
+                jitter=_number(lk.jitter, f'{key}.jitter', 0.0, MAX_DELAY),
+                burst=_number(lk.burst, f'{key}.burst', 0.0, MAX_HEARTBEAT))
+
+
+def make_settings(*, threshold, heartbeat, repeat, repeat_interval, delay, jitter, loss, burst, seed,
+                  links=(), outages=()) -> CommSettings:
     """Validated CommSettings (CommError with the key otherwise); links: ((sender, receiver,
-    Link), ...), none by default (every link has the default delay and loss)."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2 ** 32:
-        raise CommError(f'comm.seed must be an integer in [0, 2^32), got {seed!r}')
+    Link), ...), none by default (every link has the section's settings); outages: (Outage, ...)."""
+    seed = _integer(seed, 'seed', 0, 2 ** 32 - 1)
     checked = []
     for a, b, lk in links:
         if a == b:
             raise CommError(f'comm.links: a link from UAV {a} to itself')
-        checked.append((int(a), int(b), Link(_number(lk.delay, 'links.delay', 0.0, MAX_DELAY),
-                                             _number(lk.loss, 'links.loss', 0.0, 1.0))))
+        checked.append((int(a), int(b), _checked_link(lk, 'links')))
+    outs = []
+    for k, o in enumerate(outages):
+        t1 = _number(o.start, f'outages[{k}].start', 0.0, 1e9)
+        t2 = _number(o.end, f'outages[{k}].end', 0.0, 1e9)
+        if not t2 > t1:
+            raise CommError(f'comm.outages[{k}]: end ({t2:g} s) must be after start ({t1:g} s)')
+        if (o.uav is None) == (o.sender is None or o.receiver is None):
+            raise CommError(f'comm.outages[{k}] must name a uav, or a from and a to')
+        if o.uav is None and o.sender == o.receiver:
+            raise CommError(f'comm.outages[{k}]: a link from UAV {o.sender} to itself')
+        outs.append(Outage(t1, t2, o.uav, o.sender, o.receiver))
     return CommSettings(threshold=_number(threshold, 'threshold', 0.0, 1e6),
                         heartbeat=_number(heartbeat, 'heartbeat', 1e-3, MAX_HEARTBEAT),
-                        delay=_number(delay, 'delay', 0.0, MAX_DELAY), loss=_number(loss, 'loss', 0.0, 1.0),
-                        seed=int(seed), links=tuple(checked))
+                        repeat=_integer(repeat, 'repeat', 0, MAX_REPEAT),
+                        repeat_interval=_number(repeat_interval, 'repeat_interval', 0.0, MAX_HEARTBEAT),
+                        delay=_number(delay, 'delay', 0.0, MAX_DELAY), jitter=_number(jitter, 'jitter', 0.0, MAX_DELAY),
+                        loss=_number(loss, 'loss', 0.0, 1.0), burst=_number(burst, 'burst', 0.0, MAX_HEARTBEAT),
+                        seed=seed, links=tuple(checked), outages=tuple(outs))
 
 
-_KEYS = ('threshold', 'heartbeat', 'delay', 'loss', 'seed')
+_KEYS = ('threshold', 'heartbeat', 'repeat', 'repeat_interval', 'delay', 'jitter', 'loss', 'burst', 'seed')
+_LINK_KEYS = ('delay', 'jitter', 'loss', 'burst')
+
+
+def _uav_id(v, key, ids):
+    if isinstance(v, bool) or not isinstance(v, int) or (ids is not None and v not in ids):
+        raise CommError(f'comm.{key} names {v!r}, not a UAV id of the team')
+    return int(v)
 
 
 def comm_from_dict(d, ids=None) -> CommSettings:
     """The scenario's ``comm:`` mapping, complete (the scenario parser merges the user's section over
-    the paper's, so every key of _KEYS is there; ``links`` is optional); ids: the team's UAV ids,
-    which the per-link entries must name. A link without its own delay or loss has the section's."""
+    the paper's, so every key of _KEYS is there; ``links`` and ``outages`` are optional); ids: the
+    team's UAV ids, which the per-link and outage entries must name. A link without its own
+    delay, jitter, loss or burst has the section's."""
     if not isinstance(d, dict):
         raise CommError(f'comm must be a mapping, got {d!r}')
-    unknown = set(d) - set(_KEYS) - {'links'}
+    unknown = set(d) - set(_KEYS) - {'links', 'outages'}
     if unknown:
-        raise CommError(f'comm: unknown key(s) {sorted(unknown)} ({", ".join(_KEYS)}, links)')
+        raise CommError(f'comm: unknown key(s) {sorted(unknown)} ({", ".join(_KEYS)}, links, outages)')
     for key in _KEYS:
         if d.get(key) is None:
             raise CommError(f'comm.{key} is required')
     links = []
     for k, e in enumerate(d.get('links') or []):
-        if not isinstance(e, dict) or not {'from', 'to'} <= set(e) or set(e) - {'from', 'to', 'delay', 'loss'}:
-            raise CommError(f'comm.links[{k}] must be {{from: i, to: j, delay: s, loss: p}}, got {e!r}')
-        a, b = e['from'], e['to']
-        for v in (a, b):
-            if isinstance(v, bool) or not isinstance(v, int) or (ids is not None and v not in ids):
-                raise CommError(f'comm.links[{k}] names {v!r}, not a UAV id of the team')
-        links.append((a, b, Link(e.get('delay', d['delay']), e.get('loss', d['loss']))))
-    return make_settings(*(d[key] for key in _KEYS), links=links)
+        if not isinstance(e, dict) or not {'from', 'to'} <= set(e) or set(e) - {'from', 'to', *_LINK_KEYS}:
+            raise CommError(f'comm.links[{k}] must be {{from: i, to: j, delay: s, jitter: s, loss: p, burst: s}}, got {e!r}')
+        a, b = _uav_id(e['from'], f'links[{k}]', ids), _uav_id(e['to'], f'links[{k}]', ids)
+        links.append((a, b, Link(**{key: e.get(key, d[key]) for key in _LINK_KEYS})))
+    outages = []
+    for k, e in enumerate(d.get('outages') or []):
+        ok = isinstance(e, dict) and {'start', 'end'} <= set(e) and (
+            set(e) == {'uav', 'start', 'end'} or set(e) == {'from', 'to', 'start', 'end'})
+        if not ok:
+            raise CommError(f'comm.outages[{k}] must be {{uav: i, start: s, end: s}} or '
+                            f'{{from: i, to: j, start: s, end: s}}, got {e!r}')
+        if 'uav' in e:
+            outages.append(Outage(e['start'], e['end'], uav=_uav_id(e['uav'], f'outages[{k}]', ids)))
+        else:
+            outages.append(Outage(e['start'], e['end'], sender=_uav_id(e['from'], f'outages[{k}]', ids),
+                                  receiver=_uav_id(e['to'], f'outages[{k}]', ids)))
+    return make_settings(**{key: d[key] for key in _KEYS}, links=links, outages=outages)
 
 
-def lost(seed: int, sender: int, receiver: int, tag: int, loss: float) -> bool:
-    """Whether the broadcast of ``sender`` tagged ``tag`` is lost on its way to ``receiver``: a
-    uniform draw in [0, 1) from a hash of (seed, sender, receiver, tag), compared with loss."""
-    if loss <= 0.0:
-        return False
-    if loss >= 1.0:
-        return True
-    h = hashlib.blake2b(f'{seed}:{sender}:{receiver}:{tag}'.encode(), digest_size=8).digest()
-    return int.from_bytes(h, 'little') / 2.0 ** 64 < loss
-
-
-@dataclass
-class BroadcastTrigger:
-    """The sender's side of the event trigger: it keeps the estimate its neighbours hold of its
-    gamma from its last broadcast and says when to broadcast again."""
-
-    threshold: float = 0.0          # [m]
-    heartbeat: float = 0.5          # [s sim]
-    t_b: float | None = None        # [s sim] of the last broadcast (None: none yet)
-    gamma_b: float = 0.0
-    gamma_dot_b: float = 0.0
-    tag: int = -1                   # its step tag
-    force: bool = True              # broadcast at the next chance (start, restart, graph change)
-
-    def estimate(self, t: float) -> float:
-        """gamma_hat(t) [m], the receivers' first-order estimate."""
-        return self.gamma_b + self.gamma_dot_b * (t - self.t_b)
-
-    def reason(self, t: float, gamma: float) -> str:
-        """Why to broadcast gamma at sim time t ('' : not now)."""
-        if self.force or self.t_b is None:
-            return 'forced'
-        if self.threshold <= 0.0:
-            return 'every step'
-        if t - self.t_b >= self.heartbeat - 1e-9:
-            return 'heartbeat'
-        if abs(gamma - self.estimate(t)) > self.threshold:
-            return 'threshold'
-        return ''
-
-    def sent(self, t: float, gamma: float, gamma_dot: float, tag: int) -> None:
-        self.t_b, self.gamma_b, self.gamma_dot_b, self.tag = float(t), float(gamma), float(gamma_dot), int(tag)
-        self.force = False
-
-
-OVERRIDES = ('threshold', 'heartbeat', 'delay', 'loss', 'seed')
+OVERRIDES = ('threshold', 'heartbeat', 'repeat', 'repeat_interval', 'delay', 'jitter', 'loss', 'burst', 'seed')
+_INTEGERS = ('repeat', 'seed')
 # the nodes' comm_<key> parameters: (key, unit, maximum, meaning); -1 keeps the setting
-PARAMETERS = (('threshold', 'm', 1e6, "broadcast gamma when it drifts from its neighbours' estimate by more"),
+PARAMETERS = (('threshold', 'm', 1e6, "broadcast gamma when it leaves its neighbours' estimate by more"),
               ('heartbeat', 's sim', MAX_HEARTBEAT, 'broadcast gamma at least this often'),
-              ('delay', 's sim', MAX_DELAY, 'delay of the links into an agent'),
-              ('loss', '0..1', 1.0, 'loss probability of the links into an agent'),
-              ('seed', 'integer', 2.0 ** 32 - 1, 'seed of the loss draws'))
+              ('repeat', 'integer', float(MAX_REPEAT), 'fresh broadcasts after a threshold event'),
+              ('repeat_interval', 's sim', MAX_HEARTBEAT, 'between those repeats'),
+              ('delay', 's sim', MAX_DELAY, 'least delay of the links into an agent'),
+              ('jitter', 's sim', MAX_DELAY, 'the delay is drawn per message in [delay, delay + jitter)'),
+              ('loss', '0..1', 1.0, 'long-run loss probability of the links into an agent'),
+              ('burst', 's sim', MAX_HEARTBEAT, 'mean loss burst (Gilbert-Elliott); 0: independent losses'),
+              ('seed', 'integer', 2.0 ** 32 - 1, 'seed of the link draws'))
 
 
 def apply_overrides(settings: CommSettings, values: dict) -> CommSettings:
@@ -199,9 +229,9 @@ def apply_overrides(settings: CommSettings, values: dict) -> CommSettings:
             raise CommError(f'comm_{key} must be a finite number, got {v!r}')
         if v < 0:
             continue
-        if key == 'seed':
+        if key in _INTEGERS:
             if float(v) != int(v):
-                raise CommError(f'comm_seed must be an integer, got {v!r}')
+                raise CommError(f'comm_{key} must be an integer, got {v!r}')
             v = int(v)
         kw[key] = v
     return settings.replace(**kw) if kw else settings

@@ -126,11 +126,13 @@ class MissionSpec:
         if not isinstance(comm, CommSettings):
             raise MissionSpecError(f'comm must be CommSettings, got {type(comm).__name__}')
         try:
-            comm = make_settings(comm.threshold, comm.heartbeat, comm.delay, comm.loss, comm.seed, comm.links)
+            comm = make_settings(**comm.as_dict())
         except CommError as e:
             raise MissionSpecError(f'bad communication settings: {e}') from None
         if any(a not in ids or b not in ids for a, b, _ in comm.links):
             raise MissionSpecError(f'a comm link names a UAV that is not in the mission {list(ids)}')
+        if any(u is not None and u not in ids for o in comm.outages for u in (o.uav, o.sender, o.receiver)):
+            raise MissionSpecError(f'a comm outage names a UAV that is not in the mission {list(ids)}')
         return cls(name=str(kw['name']), path=dict(kw['path']), profile=tuple(prof.phases),
                    gamma_end=gamma_end, ids=ids, mu=arrays['mu'], l=arrays['l'],
                    wire_lengths=arrays['wire_lengths'], masses=arrays['masses'],

@@ -1,55 +1,38 @@
-"""cpf_core.comm: the event trigger, the deterministic link model and the comm: settings."""
+"""cpf_core.comm: the comm: settings (the trigger is cpf_agent.estimate's, the link model cpf_core.link's)."""
 import math
 
 import pytest
 
-from cpf_core.comm import (BroadcastTrigger, CommError, CommSettings, Link, apply_overrides, comm_from_dict,
-                           lost)
+from cpf_core.comm import CommError, CommSettings, Link, Outage, apply_overrides, comm_from_dict
+from cpf_core.link import LinkModel
 from cpf_core.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 
-def test_trigger_every_step_with_threshold_0():
-    tr = BroadcastTrigger(threshold=0.0, heartbeat=0.5)
-    assert tr.reason(0.0, 0.0) == 'forced'                 # the first broadcast
-    tr.sent(0.0, 0.0, 1.0, 0)
-    assert tr.reason(0.01, 0.01) == 'every step'
-
-
-def test_trigger_threshold_heartbeat_and_force():
-    tr = BroadcastTrigger(threshold=1e-3, heartbeat=0.5)
-    tr.sent(1.0, 2.0, 3.0, 100)
-    assert tr.estimate(1.2) == pytest.approx(2.6)          # gamma_b + gamma_dot_b (t - t_b)
-    assert tr.reason(1.2, 2.6 + 0.9e-3) == ''              # within the threshold
-    assert tr.reason(1.2, 2.6 + 1.1e-3) == 'threshold'
-    assert tr.reason(1.2, 2.6 - 1.1e-3) == 'threshold'
-    assert tr.reason(1.5, 2.0 + 3.0 * 0.5) == 'heartbeat'  # on the estimate, but 0.5 s old
-    tr.force = True                                        # graph change, restart
-    assert tr.reason(1.21, 2.63) == 'forced'
-
-
-def test_loss_is_a_deterministic_function_of_seed_sender_receiver_tag():
-    draws = [lost(7, 1, 2, tag, 0.3) for tag in range(20000)]
-    assert draws == [lost(7, 1, 2, tag, 0.3) for tag in range(20000)]
-    n, p = len(draws), 0.3
-    k = sum(draws)
-    assert abs(k - n * p) < 4 * math.sqrt(n * p * (1 - p))     # binomial, 4 sigma
-    assert draws != [lost(8, 1, 2, tag, 0.3) for tag in range(20000)]    # the seed matters
-    assert draws != [lost(7, 2, 1, tag, 0.3) for tag in range(20000)]    # so does the direction
-    assert not any(lost(7, 1, 2, t, 0.0) for t in range(100)) and all(lost(7, 1, 2, t, 1.0) for t in range(100))
-
-
-PAPER_COMM = {'threshold': 1e-3, 'heartbeat': 0.5, 'delay': 0.0, 'loss': 0.0, 'seed': 1}
+PAPER_COMM = {'threshold': 1e-3, 'heartbeat': 0.5, 'repeat': 2, 'repeat_interval': 0.05, 'delay': 0.0,
+              'jitter': 0.0, 'loss': 0.0, 'burst': 0.0, 'seed': 1}
 
 
 def test_comm_section_links_and_errors():
-    c = comm_from_dict({'threshold': 1e-3, 'heartbeat': 0.25, 'delay': 0.02, 'loss': 0.1, 'seed': 3,
-                        'links': [{'from': 1, 'to': 2, 'delay': 0.1}]}, ids=(1, 2, 3))
-    assert c.link(1, 2) == Link(0.1, 0.1) and c.link(2, 1) == Link(0.02, 0.1)
-    assert c.max_delay == 0.1
+    c = comm_from_dict(dict(PAPER_COMM, heartbeat=0.25, delay=0.02, loss=0.1, seed=3, jitter=0.01, burst=0.2,
+                            links=[{'from': 1, 'to': 2, 'delay': 0.1}],
+                            outages=[{'uav': 3, 'start': 1.0, 'end': 2.0}, {'from': 2, 'to': 1, 'start': 5.0, 'end': 6.0}]),
+                       ids=(1, 2, 3))
+    assert c.own(1, 2) == Link(0.1, 0.1, 0.01, 0.2) and c.own(2, 1) == Link(0.02, 0.1, 0.01, 0.2)
+    assert c.link(1, 2) == LinkModel(0.1, 0.01, 0.1, 0.2, ())
+    assert c.link(2, 1) == LinkModel(0.02, 0.01, 0.1, 0.2, (Outage(5.0, 6.0, sender=2, receiver=1),))
+    assert c.link(1, 3).outages == (Outage(1.0, 2.0, uav=3),) == c.link(3, 2).outages
+    assert c.max_delay == pytest.approx(0.11)
     for bad, match in [({'threshold': -1}, 'comm.threshold'), ({'heartbeat': 0}, 'comm.heartbeat'),
                        ({'loss': 1.5}, 'comm.loss'), ({'seed': 1.5}, 'comm.seed'), ({'delay': math.nan}, 'comm.delay'),
                        ({'links': [{'from': 1, 'to': 9}]}, 'names 9'), ({'links': [{'from': 1, 'to': 1}]}, 'to itself'),
-                       ({'speed': 1}, 'unknown key'), ({'seed': None}, 'comm.seed is required')]:
+                       ({'speed': 1}, 'unknown key'), ({'seed': None}, 'comm.seed is required'),
+                       ({'jitter': -0.1}, 'comm.jitter'), ({'burst': -1}, 'comm.burst'), ({'repeat': 1.5}, 'comm.repeat'),
+                       ({'repeat': -1}, 'comm.repeat'), ({'repeat_interval': -1}, 'comm.repeat_interval'),
+                       ({'outages': [{'uav': 9, 'start': 1, 'end': 2}]}, 'names 9'),
+                       ({'outages': [{'uav': 1, 'start': 2, 'end': 1}]}, 'must be after start'),
+                       ({'outages': [{'uav': 1, 'from': 2, 'start': 0, 'end': 1}]}, 'outages\\[0\\] must be'),
+                       ({'outages': [{'from': 2, 'to': 2, 'start': 0, 'end': 1}]}, 'to itself'),
+                       ({'links': [{'from': 1, 'to': 2, 'speed': 1}]}, 'links\\[0\\] must be')]:
         with pytest.raises(CommError, match=match):
             comm_from_dict(dict(PAPER_COMM, **bad), ids=(1, 2, 3))
     with pytest.raises(CommError, match='comm must be a mapping'):
@@ -68,6 +51,10 @@ def test_overrides_keep_negative_values_and_replace_the_links():
     assert apply_overrides(c, {'threshold': -1.0, 'seed': -1.0}) is c
     d = apply_overrides(c, {'delay': 0.05, 'seed': 9.0})
     assert (d.threshold, d.delay, d.seed, d.links) == (1e-3, 0.05, 9, ())
+    e = apply_overrides(c, {'jitter': 0.1, 'burst': 0.3, 'repeat': 3.0, 'repeat_interval': 0.02})
+    assert (e.jitter, e.burst, e.repeat, e.repeat_interval, e.links) == (0.1, 0.3, 3, 0.02, ())
+    with pytest.raises(CommError, match='comm_repeat must be an integer'):
+        apply_overrides(c, {'repeat': 2.5})
     with pytest.raises(CommError, match='comm_seed must be an integer'):
         apply_overrides(c, {'seed': 2.5})
 

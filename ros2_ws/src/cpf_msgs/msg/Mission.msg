@@ -45,3 +45,16 @@ uint32[] comm_link_from                    # link k: from this sender ...
 uint32[] comm_link_to                      # ... to this receiver (directed)
 float64[] comm_link_delay                  # [s sim]
 float64[] comm_link_loss                   # [0..1]
+float64[] comm_link_jitter                 # [s sim]
+float64[] comm_link_burst                  # [s sim]
+uint32 comm_repeat                         # fresh broadcasts after a threshold event ...
+float64 comm_repeat_interval               # [s sim] ... this far apart
+float64 comm_jitter                        # [s sim] the delay is drawn per message in [delay, delay + jitter)
+float64 comm_burst                         # [s sim] mean loss burst (Gilbert-Elliott); 0: independent losses
+# outage k: the broadcasts tagged in [start, end) are lost on every link of comm_outage_uav[k] (> 0),
+# or (comm_outage_uav[k] = 0) on the directed link comm_outage_from[k] -> comm_outage_to[k]
+uint32[] comm_outage_uav
+uint32[] comm_outage_from
+uint32[] comm_outage_to
+float64[] comm_outage_start                # [s sim]
+float64[] comm_outage_end                  # [s sim]

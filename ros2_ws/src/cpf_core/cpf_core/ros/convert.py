@@ -16,7 +16,7 @@ from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import FormationSlot, Mission, SpeedPhase
 from geometry_msgs.msg import Point, Vector3
 
-from ..comm import CommError, Link, make_settings
+from ..comm import CommError, Link, Outage, make_settings
 from ..graph import CommGraph, GraphError
 from ..mission import MissionSpec, MissionSpecError
 
@@ -86,6 +86,15 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
     m.comm_link_to = [int(b) for _, b, _ in c.links]
     m.comm_link_delay = [float(lk.delay) for _, _, lk in c.links]
     m.comm_link_loss = [float(lk.loss) for _, _, lk in c.links]
+    m.comm_link_jitter = [float(lk.jitter) for _, _, lk in c.links]
+    m.comm_link_burst = [float(lk.burst) for _, _, lk in c.links]
+    m.comm_repeat, m.comm_repeat_interval = int(c.repeat), float(c.repeat_interval)
+    m.comm_jitter, m.comm_burst = float(c.jitter), float(c.burst)
+    m.comm_outage_uav = [int(o.uav or 0) for o in c.outages]
+    m.comm_outage_from = [int(o.sender or 0) for o in c.outages]
+    m.comm_outage_to = [int(o.receiver or 0) for o in c.outages]
+    m.comm_outage_start = [float(o.start) for o in c.outages]
+    m.comm_outage_end = [float(o.end) for o in c.outages]
     return m
 
 
@@ -108,13 +117,25 @@ def mission_from_msg(m: Mission) -> MissionSpec:
         path = {'kind': kind, 'waypoints': [_xyz(w) for w in m.path_waypoints]}
     slots = sorted(m.formation, key=lambda s: s.uav_id)
     n_links = len(m.comm_link_from)
-    if not (len(m.comm_link_to) == len(m.comm_link_delay) == len(m.comm_link_loss) == n_links):
+    if not all(len(a) == n_links for a in (m.comm_link_to, m.comm_link_delay, m.comm_link_loss,
+                                             m.comm_link_jitter, m.comm_link_burst)):
         raise MissionSpecError('the comm_link_* arrays differ in length')
+    n_out = len(m.comm_outage_uav)
+    if not all(len(a) == n_out for a in (m.comm_outage_from, m.comm_outage_to, m.comm_outage_start,
+                                           m.comm_outage_end)):
+        raise MissionSpecError('the comm_outage_* arrays differ in length')
     try:
-        comm = make_settings(float(m.comm_threshold), float(m.comm_heartbeat), float(m.comm_delay),
-                             float(m.comm_loss), int(m.comm_seed),
-                             [(int(a), int(b), Link(float(d), float(p))) for a, b, d, p in
-                              zip(m.comm_link_from, m.comm_link_to, m.comm_link_delay, m.comm_link_loss)])
+        links = [(int(a), int(b), Link(delay=float(d), loss=float(p), jitter=float(j), burst=float(u)))
+                 for a, b, d, p, j, u in zip(m.comm_link_from, m.comm_link_to, m.comm_link_delay,
+                                             m.comm_link_loss, m.comm_link_jitter, m.comm_link_burst)]
+        outages = [Outage(float(t1), float(t2), uav=int(u)) if int(u) > 0 else
+                   Outage(float(t1), float(t2), sender=int(a), receiver=int(b))
+                   for u, a, b, t1, t2 in zip(m.comm_outage_uav, m.comm_outage_from, m.comm_outage_to,
+                                              m.comm_outage_start, m.comm_outage_end)]
+        comm = make_settings(threshold=float(m.comm_threshold), heartbeat=float(m.comm_heartbeat),
+                             repeat=int(m.comm_repeat), repeat_interval=float(m.comm_repeat_interval),
+                             delay=float(m.comm_delay), jitter=float(m.comm_jitter), loss=float(m.comm_loss),
+                             burst=float(m.comm_burst), seed=int(m.comm_seed), links=links, outages=outages)
     except CommError as e:
         raise MissionSpecError(f'bad communication settings: {e}') from None
     return MissionSpec.create(

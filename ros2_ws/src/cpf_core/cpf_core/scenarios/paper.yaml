@@ -51,12 +51,18 @@ gains:                      # paper Sec. VIII
 graph: complete             # complete | line | ring | star | {ids: [...], edges: [[i, j], ...]}
 
 comm:                       # how gamma crosses the network (cpf_core.comm; README "Communication")
-  threshold: 1.0e-3         # [m] an agent broadcasts gamma when it drifts this far from the estimate
-                            # its neighbours hold (gamma_b + gamma_dot_b (t - t_b)); 0: every step
+  threshold: 1.0e-3         # [m] an agent broadcasts gamma when it leaves the estimate its neighbours
+                            # hold (its last broadcast carried along the speed profile); 0: every step
   heartbeat: 0.5            # [s] ... and at least this often
-  delay: 0.0                # [s] sim time from a broadcast to its use (per link: links: [...])
-  loss: 0.0                 # [0..1] probability that a broadcast is lost on a link (deterministic)
-  seed: 1                   # of the loss draws
+  repeat: 2                 # after a threshold broadcast, this many fresh ones ...
+  repeat_interval: 0.05     # [s] ... this far apart (a lost broadcast is not the last word for a heartbeat)
+  delay: 0.0                # [s] least sim time from a broadcast to its arrival (per link: links: [...])
+  jitter: 0.0               # [s] the delay is drawn per message in [delay, delay + jitter)
+  loss: 0.0                 # [0..1] long-run probability that a broadcast is lost on a link (deterministic)
+  burst: 0.0                # [s] mean length of a loss burst (Gilbert-Elliott); 0: independent losses
+  seed: 1                   # of the link draws
+  links: []                 # per directed link: [{from: i, to: j, delay, jitter, loss, burst}, ...]
+  outages: []               # [{uav: i, start: s, end: s} or {from: i, to: j, start: s, end: s}, ...]
 
 disturbance:                # none in the paper: calm air (cpf_core.disturbance; config/gust.yaml has a gust)
   wind:                     # constant forces [N, ned]
