@@ -1,123 +1,210 @@
-"""How the coordination depends on how gamma crosses the network, on the paper's scenario.
+"""How the coordination depends on the radio: link delay x loss, and a jitter + burst + outage case.
 
-    python bench/comm_sweep.py [--quick] [--out bench/results]
+    python analysis/comm_sweep.py [--quick] [--duration S] [--out analysis/results]
 
-Runs the real multi-process system in lockstep (scripts/launch.sh --record, deterministic), once
-per setting, and reads each bag with cpf_tools.bagmetrics:
+Runs the real multi-process system in lockstep (scripts/launch.sh --record, deterministic) with
+the default scenario (config/paper.yaml: paper gains K1 = K2 = 30, the event trigger), once per
+point of the grid delay {0, 0.02, 0.05, 0.1, 0.2, 0.5} s x loss {0, 0.1, 0.3, 0.5}, plus the
+``radio`` case (RADIO below: jitter, Gilbert-Elliott bursts and an outage of UAV 2), and reads
+each bag with cpf_tools.bagmetrics. For each run:
 
-* against ``--comm-threshold`` 0, 1e-4, 1e-3, 1e-2 and 0.05 m (delay 0, no loss);
-* against ``--comm-delay`` 0 .. 0.5 s and ``--comm-loss`` 0 .. 0.5, at the default threshold.
+* the coordination error max|gamma_i - gamma_j| after 5 s (the radio case: also from 5 s after
+  its outage ends);
+* the path-following error max after 5 s;
+* the tension spread (max - min) / mean in cruise, at its maximum;
+* the gamma messages per second per agent, over the mission.
 
-For each run: the coordination error max|gamma_i - gamma_j| after 5 s, the path-following error
-after 5 s, the gamma messages per second per agent (mean over the agents, whole run), the wire
-residual, and whether the issue-6 coordination bound (< 0.01 m) holds. Writes
-``comm_sweep.json``, ``comm_sweep.md`` (the tables) and ``comm_sweep.png`` to --out.
-Progress goes to stderr. About 5 minutes on the project's 2-core machine (--quick: 3 runs).
+Writes ``comm_sweep.json``, ``comm_sweep.md`` (the tables, against the targets) and
+``comm_sweep.png`` (heat maps) to --out. Progress goes to stderr. About 25 minutes on the
+project's 2-core machine (--quick: the corners and the radio case).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import shutil
+import signal
+import subprocess
 import sys
 import time
 
-from _system import WORK, run_system
-
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-THRESHOLDS = (0.0, 1e-4, 1e-3, 1e-2, 0.05)
+LAUNCH = os.path.join(ROOT, 'scripts', 'launch.sh')
 DELAYS = (0.0, 0.02, 0.05, 0.1, 0.2, 0.5)
 LOSSES = (0.0, 0.1, 0.3, 0.5)
-BOUND = 0.01
+OUTAGE = (15.0, 20.0)                   # [s sim] UAV 2 cut off from its neighbours
+RADIO = ['--comm-delay', '0.05', '--comm-jitter', '0.15', '--comm-loss', '0.3', '--comm-burst', '0.2',
+         '--comm-outage', f'2:{OUTAGE[0]:g}:{OUTAGE[1]:g}']
+COORD_BOUND, PATH_BOUND, TIGHT_BOUND, SPREAD_BOUND, RATE_BOUND = 0.01, 0.05, 2e-3, 0.02, 10.0
+WORK = os.environ.get('CPF_ANALYSIS_WORKDIR', '/tmp/cpf_analysis')
 
 
-def run_one(args: list, duration: float, label: str) -> dict:
-    """One recorded lockstep run of the paper scenario with launch.sh args; the bag's metrics."""
+def launch(args: list, tag: str, duration: float, domain: int, timeout: float = 1800.0) -> str:
+    """One recorded lockstep run; returns the bag's path (RuntimeError if launch.sh failed)."""
+    base = os.path.join(WORK, tag)
+    shutil.rmtree(base, ignore_errors=True)
+    os.makedirs(base)
+    bag = os.path.join(base, 'bag')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    cmd = ['bash', LAUNCH, '--quiet', '--record', bag, '--log-dir', os.path.join(base, 'logs')]
+    if duration > 0:
+        cmd += ['--duration', f'{duration:g}']
+    with open(os.path.join(base, 'launch.log'), 'w') as log:
+        p = subprocess.Popen(cmd + list(args), stdout=log, stderr=subprocess.STDOUT, env=env,
+                             start_new_session=True)
+        try:
+            rc = p.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGTERM)
+            rc = p.wait(timeout=30)
+    if rc != 0:
+        raise RuntimeError(f'{tag}: launch.sh exited {rc}; see {base}/launch.log')
+    return bag
+
+
+def measure(bag: str, settle: float = 5.0) -> dict:
     from cpf_tools import bagmetrics
-    tag = f'comm_sweep_{label}'
-    r = run_system(3, duration, tag, record=True, probe=False, extra_args=args, timeout=900.0)
-    if r['rc'] != 0:
-        raise RuntimeError(f'{label}: launch.sh exited {r["rc"]}; logs in {r["log_dir"]}')
-    m = bagmetrics.compute_metrics(bagmetrics.load_bag(os.path.join(WORK, tag, 'bag')))
+    data = bagmetrics.load_bag(bag)
+    m = bagmetrics.compute_metrics(data, t_settle=settle)
     rates = m.get('gamma_messages_per_s') or {}
-    out = {'args': args, 'coordination_error_max': m['coordination_error_max'],
-           'path_error_max': m['path_error_max'], 'wire_residual_max': m['wire_residual_max'],
-           'gamma_messages_per_s': sum(rates.values()) / max(len(rates), 1),
-           'gammas_dropped': sum((m.get('agent_gammas_dropped') or {}).values()),
-           'real_time_factor': m['real_time_factor'], 'wall': r['wall_total_s']}
-    print(f'[comm_sweep] {label:28s} coord {out["coordination_error_max"]:.3g} m, path '
-          f'{out["path_error_max"]:.3g} m, {out["gamma_messages_per_s"]:.1f} gamma/s per agent, '
-          f'{out["wall"]:.0f} s wall', file=sys.stderr, flush=True)
+    return {'coordination_error_max': m['coordination_error_max'], 'path_error_max': m['path_error_max'],
+            'tension_spread_cruise_max': m['tension_spread_cruise_max'],
+            'gamma_messages_per_s': sum(rates.values()) / max(len(rates), 1),
+            'gammas_dropped': sum((m.get('agent_gammas_dropped') or {}).values()),
+            'wire_residual_max': m['wire_residual_max'], 'slack_transitions': m.get('slack_transitions'),
+            'real_time_factor': m['real_time_factor']}
+
+
+def run_point(label: str, args: list, duration: float, domain: int, extra_settle=None) -> dict:
+    t0 = time.monotonic()
+    bag = launch(args, f'comm_sweep_{label}', duration, domain)
+    out = {'args': args, **measure(bag)}
+    if extra_settle is not None:
+        out['after_outage'] = measure(bag, extra_settle)
+    out['wall'] = time.monotonic() - t0
+    print(f'[comm_sweep] {label:18s} coord {out["coordination_error_max"]:.3g} m, path '
+          f'{out["path_error_max"]:.3g} m, spread {out["tension_spread_cruise_max"]:.3g}, '
+          f'{out["gamma_messages_per_s"]:.1f} gamma/s per agent, {out["wall"]:.0f} s wall',
+          file=sys.stderr, flush=True)
     return out
 
 
-def markdown(res: dict, default_threshold: float) -> str:
-    def table(title, key, rows, unit):
-        lines = [f'**{title}**', '', f'| {key} [{unit}] | coordination error after 5 s [m] | path error after 5 s [m] '
-                 f'| γ messages / s per agent | γ dropped | < {BOUND} m |', '|---|---|---|---|---|---|']
-        for v, r in rows:
-            lines.append(f'| {v:g} | {r["coordination_error_max"]:.3g} | {r["path_error_max"]:.3g} | '
-                         f'{r["gamma_messages_per_s"]:.1f} | {r["gammas_dropped"]} | '
-                         f'{"yes" if r["coordination_error_max"] < BOUND else "**no**"} |')
-        return '\n'.join(lines) + '\n'
-    return '\n'.join([
-        table('Against the threshold (no delay, no loss)', 'threshold', res['threshold'], 'm'),
-        table(f'Against the link delay (threshold {default_threshold:g} m, no loss)', 'delay', res['delay'], 's'),
-        table(f'Against the loss (threshold {default_threshold:g} m, no delay)', 'loss', res['loss'], '0..1')])
+def ok(r: dict, delay: float, loss: float) -> bool:
+    tight = delay <= 0.1 + 1e-9 and loss <= 0.1 + 1e-9
+    return (r['coordination_error_max'] < (TIGHT_BOUND if tight else COORD_BOUND)
+            and r['path_error_max'] < PATH_BOUND)
 
 
-def plot(res: dict, path: str, default_threshold: float) -> None:
+def markdown(res: dict, meta: dict) -> str:
+    lines = [f'Default scenario (paper gains K1 = K2 = 30, threshold {meta["threshold"]:g} m, heartbeat '
+             f'{meta["heartbeat"]:g} s, {meta["repeat"]} repeats {meta["repeat_interval"]:g} s apart), lockstep, '
+             f'from bags; commit {meta["commit"]}, {meta["date"]}. Targets: coordination after 5 s < '
+             f'{COORD_BOUND:g} m everywhere and <= {TIGHT_BOUND:g} m where delay <= 0.1 s and loss <= 0.1; path '
+             f'error after 5 s < {PATH_BOUND:g} m; <= {RATE_BOUND:g} gamma messages / s per agent without loss.', '']
+    for key, title, fmt in (('coordination_error_max', 'Coordination error after 5 s [m]', '{:.2g}'),
+                            ('path_error_max', 'Path error after 5 s [m]', '{:.3f}'),
+                            ('tension_spread_cruise_max', 'Tension spread in cruise, max', '{:.2%}'),
+                            ('gamma_messages_per_s', 'γ messages / s per agent', '{:.1f}')):
+        lines += [f'**{title}**', '', '| delay [s] \\ loss | ' + ' | '.join(f'{p:g}' for p in LOSSES) + ' |',
+                  '|---|' + '---|' * len(LOSSES)]
+        for d in DELAYS:
+            cells = []
+            for p in LOSSES:
+                r = res['grid'].get(f'{d:g}/{p:g}')
+                if r is None:
+                    cells.append('')
+                    continue
+                cell = fmt.format(r[key])
+                if key in ('coordination_error_max', 'path_error_max') and not ok(r, d, p):
+                    cell = f'**{cell} ✗**'
+                cells.append(cell)
+            lines.append(f'| {d:g} | ' + ' | '.join(cells) + ' |')
+        lines.append('')
+    r = res.get('radio')
+    if r is not None:
+        a = r['after_outage']
+        lines += [f'**Radio case** (`{" ".join(RADIO)}`): coordination after 5 s {r["coordination_error_max"]:.2g} m, '
+                  f'from 5 s after the outage ends ({OUTAGE[1] + 5:g} s) {a["coordination_error_max"]:.2g} m; path error '
+                  f'{r["path_error_max"]:.3f} m ({a["path_error_max"]:.3f} m); tension spread in cruise '
+                  f'{r["tension_spread_cruise_max"]:.2%}; {r["gamma_messages_per_s"]:.1f} γ messages / s per agent.', '']
+    return '\n'.join(lines)
+
+
+def plot(res: dict, path: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    for ax, (key, label) in zip(axes, (('threshold', 'threshold [m]'), ('delay', 'link delay [s]'),
-                                       ('loss', 'loss probability'))):
-        xs = [v for v, _ in res[key]]
-        ax.semilogy(xs, [max(r['coordination_error_max'], 1e-9) for _, r in res[key]], 'o-', label='coordination error')
-        ax.axhline(BOUND, color='r', lw=0.8, ls='--', label=f'bound {BOUND} m')
-        ax.set_xlabel(label)
-        ax.set_ylabel('max |γi − γj| after 5 s [m]')
-        ax2 = ax.twinx()
-        ax2.plot(xs, [r['gamma_messages_per_s'] for _, r in res[key]], 's:', color='tab:green')
-        ax2.set_ylabel('γ messages / s per agent', color='tab:green')
-        if key == 'threshold':
-            ax.set_xscale('symlog', linthresh=1e-4)
-        ax.grid(True, which='both', alpha=0.3)
-    axes[0].legend(loc='upper left', fontsize=8)
-    fig.suptitle(f'Paper scenario, lockstep: event-triggered γ (delay and loss at threshold {default_threshold:g} m)')
+    import numpy as np
+    keys = (('coordination_error_max', 'coordination error after 5 s [m]', True),
+            ('path_error_max', 'path error after 5 s [m]', True),
+            ('gamma_messages_per_s', 'γ messages / s per agent', False))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    for ax, (key, title, log) in zip(axes, keys):
+        z = np.full((len(DELAYS), len(LOSSES)), np.nan)
+        for a, d in enumerate(DELAYS):
+            for b, p in enumerate(LOSSES):
+                r = res['grid'].get(f'{d:g}/{p:g}')
+                if r is not None:
+                    z[a, b] = r[key]
+        shown = np.log10(np.maximum(z, 1e-9)) if log else z
+        im = ax.imshow(shown, origin='lower', aspect='auto', cmap='viridis')
+        ax.set_xticks(range(len(LOSSES)), [f'{p:g}' for p in LOSSES])
+        ax.set_yticks(range(len(DELAYS)), [f'{d:g}' for d in DELAYS])
+        ax.set_xlabel('loss probability')
+        ax.set_ylabel('link delay [s]')
+        ax.set_title(title + (' (log10)' if log else ''))
+        for a in range(len(DELAYS)):
+            for b in range(len(LOSSES)):
+                if np.isfinite(z[a, b]):
+                    ax.text(b, a, f'{z[a, b]:.1g}' if log else f'{z[a, b]:.1f}', ha='center', va='center',
+                            color='w', fontsize=8)
+        fig.colorbar(im, ax=ax)
+    fig.suptitle('Default scenario, lockstep, from bags: coordination over a delayed, lossy radio')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
 
+def commit() -> str:
+    try:
+        c = subprocess.run(['git', '-C', ROOT, 'rev-parse', '--short', 'HEAD'], capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(['git', '-C', ROOT, 'status', '--porcelain', '--untracked-files=no'],
+                               capture_output=True, text=True).stdout.strip()
+        return c + (' (dirty tree)' if dirty else '')
+    except OSError:
+        return 'unknown'
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--out', default=os.path.join(ROOT, 'bench', 'results'))
-    ap.add_argument('--quick', action='store_true', help='one run per sweep (a smoke test)')
-    ap.add_argument('--duration', type=float, default=0.0, help='sim seconds per run (0: the scenario\'s)')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'))
+    ap.add_argument('--quick', action='store_true', help='the four corners of the grid and the radio case')
+    ap.add_argument('--duration', type=float, default=0.0, help="sim seconds per run (0: the scenario's)")
+    ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77') or 77))
     a = ap.parse_args(argv)
     from cpf_core.scenario import load_scenario
-    paper = load_scenario(os.path.join(ROOT, 'config', 'paper.yaml'))
-    default = paper.comm.threshold
-    duration = a.duration if a.duration > 0 else paper.duration
-    sweeps = {'threshold': THRESHOLDS, 'delay': DELAYS, 'loss': LOSSES}
+    comm = load_scenario(os.path.join(ROOT, 'config', 'paper.yaml')).comm
+    points = [(d, p) for d in DELAYS for p in LOSSES]
     if a.quick:
-        sweeps = {'threshold': (THRESHOLDS[2],), 'delay': (0.1,), 'loss': (0.3,)}
-    res = {k: [] for k in sweeps}
+        points = [(0.0, 0.0), (0.1, 0.3), (0.5, 0.5)]
     t0 = time.monotonic()
-    for key, values in sweeps.items():
-        for v in values:
-            args = (['--comm-threshold', f'{v:g}'] if key == 'threshold' else
-                    [f'--comm-{key}', f'{v:g}', '--comm-threshold', f'{default:g}'])
-            res[key].append((v, run_one(args, duration, f'{key}-{v:g}')))
+    res = {'grid': {}}
+    for d, p in points:
+        args = ['--comm-delay', f'{d:g}', '--comm-loss', f'{p:g}']
+        res['grid'][f'{d:g}/{p:g}'] = run_point(f'{d:g}-{p:g}', args, a.duration, a.domain)
+    res['radio'] = run_point('radio', RADIO, a.duration, a.domain, extra_settle=OUTAGE[1] + 5.0)
+    meta = {'threshold': comm.threshold, 'heartbeat': comm.heartbeat, 'repeat': comm.repeat,
+            'repeat_interval': comm.repeat_interval, 'commit': commit(),
+            'date': time.strftime('%Y-%m-%d %H:%M %Z'), 'wall': time.monotonic() - t0,
+            'load_average': os.getloadavg(), 'quick': a.quick}
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, 'comm_sweep.json'), 'w') as f:
-        json.dump({'default_threshold': default, 'bound': BOUND, 'wall': time.monotonic() - t0,
-                   **{k: [[v, r] for v, r in rows] for k, rows in res.items()}}, f, indent=1)
-    md = markdown(res, default)
+        json.dump({'meta': meta, **res}, f, indent=1)
+    md = markdown(res, meta)
     with open(os.path.join(a.out, 'comm_sweep.md'), 'w') as f:
         f.write(md)
-    plot(res, os.path.join(a.out, 'comm_sweep.png'), default)
+    plot(res, os.path.join(a.out, 'comm_sweep.png'))
     print(md)
     return 0
 

@@ -27,9 +27,18 @@
 #   --comm-threshold M   broadcast an agent's gamma when it drifts from its neighbours' estimate
 #                        by more than M metres (0: on every step, the paper's exchange)
 #   --comm-heartbeat S   ... and at least every S seconds of sim time
-#   --comm-delay S       delay of every link, in seconds of sim time
-#   --comm-loss P        loss probability of every link (0..1), deterministic given the seed
-#   --comm-seed N        seed of the loss draws (default: the scenario's comm: section for all five)
+#   --comm-repeat N      after a threshold broadcast, N fresh ones ...
+#   --comm-repeat-interval S   ... S seconds of sim time apart (a lost one is not the last word)
+#   --comm-delay S       least delay of every link, in seconds of sim time
+#   --comm-jitter S      the delay is drawn per message in [delay, delay + S): messages can
+#                        overtake one another; an agent uses the newest that has arrived
+#   --comm-loss P        long-run loss probability of every link (0..1), deterministic given the seed
+#   --comm-burst S       losses come in bursts of S seconds on average (Gilbert-Elliott: a link
+#                        loses everything in its bad state); 0: each message lost independently
+#   --comm-outage SPEC   links down for the broadcasts of [T1, T2) s of sim time: UAV:T1:T2 (every
+#                        link of that UAV) or FROM>TO:T1:T2 (one directed link); repeat the option
+#                        for several; 'none' drops the scenario's outages
+#   --comm-seed N        seed of the link draws (default: the scenario's comm: section for all)
 #   --keep-going         the death of an agent does not end the run: the rest of the team flies on
 #                        and the sim holds that UAV's last command, flagged stale (a restarted
 #                        agent rejoins). Without it the death of any node stops them all
@@ -47,7 +56,7 @@
 # 1 when a node died (its name is printed), 2 for a bad option or scenario.
 set -uo pipefail
 
-usage() { sed -n '2,45p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,56p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -64,6 +73,7 @@ CLOCK_RATE=""
 COMPOSE=false
 KEEP_GOING=false
 COMM_ARGS=()
+OUTAGES=""
 
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -79,10 +89,15 @@ while [[ $# -gt 0 ]]; do
         --quiet) QUIET=true; shift ;;
         --compose-agents) COMPOSE=true; shift ;;
         --keep-going) KEEP_GOING=true; shift ;;
-        --comm-threshold|--comm-heartbeat|--comm-delay|--comm-loss|--comm-seed)
+        --comm-threshold|--comm-heartbeat|--comm-repeat|--comm-repeat-interval|--comm-delay|--comm-jitter|--comm-loss|--comm-burst|--comm-seed)
             [[ $# -ge 2 ]] || die "$1 needs a value"
             [[ "$2" =~ ^[0-9]+([.][0-9]+)?([eE][-+]?[0-9]+)?$ ]] || die "$1 must be a non-negative number, got '$2'"
-            key="${1#--comm-}"; COMM_ARGS+=(-p "comm_$key:=$2"); shift 2 ;;
+            key="${1#--comm-}"; COMM_ARGS+=(-p "comm_${key//-/_}:=$2"); shift 2 ;;
+        --comm-outage)
+            [[ $# -ge 2 ]] || die "--comm-outage needs UAV:T1:T2 or FROM>TO:T1:T2"
+            [[ "$2" == none || "$2" =~ ^[0-9]+(\>[0-9]+)?:[0-9]+([.][0-9]+)?:[0-9]+([.][0-9]+)?$ ]] \
+                || die "--comm-outage must be UAV:T1:T2 or FROM>TO:T1:T2 (seconds of sim time), got '$2'"
+            OUTAGES="${OUTAGES:+$OUTAGES,}$2"; shift 2 ;;
         --clock-rate) [[ $# -ge 2 ]] || die "--clock-rate needs a rate in Hz"; CLOCK_RATE="$2"; shift 2 ;;
         *) die "unknown option '$1' (see --help)" ;;
     esac
@@ -241,6 +256,7 @@ common=(-p "scenario:=$CONFIG")
 if $want_mission; then
     margs=("${common[@]}" "${COMM_ARGS[@]+"${COMM_ARGS[@]}"}")
     [[ -n "$GRAPH" ]] && margs+=(-p "graph:=$GRAPH")
+    [[ -n "$OUTAGES" ]] && margs+=(-p "comm_outages:=$OUTAGES")
     start mission "$LOGDIR/mission.log" "$INSTALL/cpf_mission/lib/cpf_mission/mission" --ros-args "${margs[@]}"
 fi
 # The agents are clocked by /cpf/state and stamp with its sim time: they take no /clock.

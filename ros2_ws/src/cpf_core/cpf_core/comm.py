@@ -218,6 +218,31 @@ PARAMETERS = (('threshold', 'm', 1e6, "broadcast gamma when it leaves its neighb
               ('seed', 'integer', 2.0 ** 32 - 1, 'seed of the link draws'))
 
 
+def outages_from_text(text: str, ids=None) -> tuple:
+    """Outages written on one line, as launch.sh --comm-outage and the nodes' comm_outages take
+    them: comma-separated ``UAV:START:END`` (every link of that UAV) or ``FROM>TO:START:END`` (one
+    directed link), times in s of sim time; ``none``: no outage. CommError with the reason."""
+    text = (text or '').strip()
+    if text.lower() == 'none':
+        return ()
+    out = []
+    for k, item in enumerate(x.strip() for x in text.split(',')):
+        parts = item.split(':')
+        try:
+            if len(parts) != 3:
+                raise ValueError
+            who, t1, t2 = parts[0].strip(), float(parts[1]), float(parts[2])
+            if '>' in who:
+                a, b = (int(x) for x in who.split('>'))
+                o = Outage(t1, t2, sender=_uav_id(a, f'outages[{k}]', ids), receiver=_uav_id(b, f'outages[{k}]', ids))
+            else:
+                o = Outage(t1, t2, uav=_uav_id(int(who), f'outages[{k}]', ids))
+        except ValueError:
+            raise CommError(f'comm outage {item!r} must be UAV:START:END or FROM>TO:START:END (s of sim time)') from None
+        out.append(o)
+    return tuple(out)
+
+
 def apply_overrides(settings: CommSettings, values: dict) -> CommSettings:
     """settings with the given ones of OVERRIDES replaced; a negative value keeps the setting
     (the parameters' default -1: "as in the mission"). CommError if a value is invalid."""

@@ -23,7 +23,7 @@ from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import Mission
 from cpf_msgs.srv import SetCommGraph
 
-from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError, apply_overrides
+from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError, apply_overrides, outages_from_text
 from cpf_core.graph import CommGraph, GraphError, graph_from_spec
 from cpf_core.mission import MissionSpec
 from cpf_core.params import Param, ParameterError, ParamTable
@@ -45,6 +45,9 @@ PARAMETERS = ParamTable(
           "empty: the scenario's. Swap it at runtime with `/cpf/set_comm_graph`", read_only=True),
     *(Param(f'comm_{key}', float, -1.0, f"{what}; sent in the mission to every agent; -1: the scenario's "
             f"`comm:`", range=(-1.0, hi), unit=unit, read_only=True) for key, unit, hi, what in COMM_PARAMETERS),
+    Param('comm_outages', str, '', 'links down: comma-separated `UAV:START:END` (every link of that UAV) or '
+          '`FROM>TO:START:END` (one directed link), for the broadcasts tagged in [START, END) s of sim time; '
+          "`none`: no outage; empty: the scenario's `comm.outages`", read_only=True),
 )
 
 
@@ -88,6 +91,8 @@ class MissionNode(Node):
         self._graph_pub = self.create_publisher(CommGraphMsg, 'comm_graph', LATCHED_QOS)
         self._srv = self.create_service(SetCommGraph, 'set_comm_graph', self._on_set_graph)
         comm = apply_overrides(scn.comm, {key: par[f'comm_{key}'] for key, *_ in COMM_PARAMETERS})  # CommError: exit 2
+        if par['comm_outages'].strip():
+            comm = comm.replace(outages=outages_from_text(par['comm_outages'], scn.ids))
         self.mission = replace(MissionSpec.from_scenario(scn, self.mission_revision), comm=comm)
         self._mission_msg = mission_to_msg(self.mission, revision=self.mission_revision)
         # the mission and the first graph hold from the start of the run: stamped t = 0 (the node
@@ -98,8 +103,10 @@ class MissionNode(Node):
         self.get_logger().info(
             f'mission {scn.name!r}: {scn.n} UAVs, {scn.path["kind"]} path, gamma_end '
             f'{scn.gamma_end:.3f} m, tilt {"on" if scn.tilt else "off"}; graph {self._describe(self.graph)}'
-            f'; gamma broadcast threshold {comm.threshold:g} m, heartbeat {comm.heartbeat:g} s, delay '
-            f'{comm.delay:g} s, loss {comm.loss:g}, seed {comm.seed}, {len(comm.links)} own links'
+            f'; gamma broadcast threshold {comm.threshold:g} m, heartbeat {comm.heartbeat:g} s, repeat '
+            f'{comm.repeat} x {comm.repeat_interval:g} s; delay {comm.delay:g} s + jitter {comm.jitter:g} s, '
+            f'loss {comm.loss:g} (bursts {comm.burst:g} s), seed {comm.seed}, {len(comm.links)} own links, '
+            f'{len(comm.outages)} outages'
             f' (scenario {scn.source or "built-in"})')
 
     # ------------------------------------------------------------------ helpers
