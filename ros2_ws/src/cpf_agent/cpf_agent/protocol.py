@@ -94,11 +94,14 @@ class Reply:
 
 def status_due(last_ns: int | None, now_ns: int, period: float) -> bool:
     """Whether /uav<i>/status is due at sim time now_ns [ns], the last one having been published
-    at last_ns (None: never); period [s sim], 0 = every step. A clock that went back (a restarted
-    sim) makes it due at once. 1 us of slack absorbs the rounding of stamps."""
+    at last_ns (None: never); period [s sim], 0 = every step. Due on the first step at or after
+    each multiple of the period, so that every agent reports on the same steps, also after one of
+    them missed a step (realtime) or reported in between (a stale neighbour). A clock that went
+    back (a restarted sim) makes it due at once. 1 us of slack absorbs the rounding of stamps."""
     if last_ns is None or period <= 0.0 or now_ns < last_ns:
         return True
-    return now_ns - last_ns >= int(round(period * 1e9)) - 1000
+    p = int(round(period * 1e9))
+    return (now_ns + 1000) // p > (last_ns + 1000) // p
 
 
 @dataclass

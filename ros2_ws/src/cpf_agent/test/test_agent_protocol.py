@@ -374,7 +374,7 @@ def test_a_graph_change_forces_a_broadcast():
     assert p.gamma_step == 0 and p.gammas_sent == 1
 
 
-@pytest.mark.parametrize('period, every', [(0.1, 10), (0.05, 5), (0.0, 1), (0.01, 1), (0.033, 4)])
+@pytest.mark.parametrize('period, every', [(0.1, 10), (0.05, 5), (0.0, 1), (0.01, 1), (0.03, 3)])
 def test_status_due_decimates_by_sim_time(period, every):
     """Over 1000 steps of 10 ms (stamps as the sim writes them) the status is due on every
     `every`-th step, starting with the first."""
@@ -385,6 +385,23 @@ def test_status_due_decimates_by_sim_time(period, every):
             last = now
             due.append(k)
     assert due == list(range(0, 1000, every))
+
+
+def test_status_steps_stay_on_the_grid_of_the_period():
+    """The first step at or after each multiple of the period: the same steps for every agent,
+    also after a missed step or a report in between (a stale neighbour), and for a period that
+    is no multiple of the step (33 ms: steps 0, 4, 7, 10, 14, ...)."""
+    def run(steps, period, extra=()):
+        last, due = None, []
+        for k in steps:
+            if k in extra or status_due(last, k * 10_000_000, period):
+                last = k * 10_000_000
+                due.append(k)
+        return due
+    steps = list(range(100))
+    assert run(steps, 0.033)[:6] == [0, 4, 7, 10, 14, 17]
+    assert run([k for k in steps if k != 20], 0.1) == [0, 10, 21, 30, 40, 50, 60, 70, 80, 90]   # 20 missed
+    assert run(steps, 0.1, extra={25}) == [0, 10, 20, 25, 30, 40, 50, 60, 70, 80, 90]       # a stale step
     assert status_due(5 * 10 ** 9, 10 ** 9, 0.1)          # the sim time went back: due at once
 
 
