@@ -53,5 +53,7 @@ def test_larger_rescaled_teams_keep_every_wire_taut(n):
     c = res['closed_loop']
     assert c['slack_transitions'] == 0 and bool(loop.state.taut.all())
     assert c['saturated_commands'] == 0
-    assert c['path_error_now'] < 0.01
+    # still in the start transient at 1.5 s (the neighbour filter of cpf_agent.estimate slows it a
+    # little: 0.027 m for N = 6, 0.035 m for N = 12): within the issue-6 bound of 0.05 m
+    assert c['path_error_now'] < 0.05
     assert c['mean_tension'] == pytest.approx(3 * 3.78 / n, rel=0.1)   # the load shared by N wires

@@ -29,12 +29,11 @@ from cpf_core.ros.spin import run_node
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
 from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError, CommSettings, apply_overrides
-from cpf_core.geometry import yaw_from_quaternion
 from cpf_core.graph import GraphError
 from cpf_core.ros.convert import graph_from_msg
 
-from .agent_core import AgentCore, hover_force
-from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, graph_neighbors, paper_comm
+from .agent_core import AgentCore
+from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, answer, graph_neighbors, paper_comm
 from .agent_mission import DDP_WINDOW, AgentMissionError, build_agent_mission, replacement_problem
 
 
@@ -96,6 +95,7 @@ class AgentNode(Node):
         self.par = NodeParameters(self, PARAMETERS, on_change=self._on_change, check=self._check_comm)
         self.uav_id = self.par['uav_id']
         self._waiting_status_wall = -math.inf
+        self._join_republish = False   # a mid-run start's re-tagged gamma is published when it answers
 
         i = self.uav_id
         self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STREAM_PUB_QOS)
@@ -304,42 +304,49 @@ class AgentNode(Node):
                 self.core.coast(gap * d.state.dt)   # steps were skipped: dead-reckon gamma
             self.get_logger().warning(f'own gamma was at step {d.retagged_from}, state is step '
                                       f'{d.state.step}: re-tagged')
-        if d.republish:
-            self._publish_gamma()
+        if d.republish or (self._join_republish and d.action == ANSWER):
+            self._republish(d)
         if d.action == WAIT:
             self._arm_timeout(d.timeout)
         elif d.action == ANSWER:
             self._disarm_timeout()
             self._answer(d.state, d.stale)
 
+    def _republish(self, d: Decision) -> None:
+        """Publish the own gamma again (re-tagged to the state's step). A mid-run start publishes
+        the gamma it joins the team at (AgentProtocol.rejoin_gamma), when it answers, not the
+        mission's gamma0 it holds until then: in realtime the neighbours use the newest gamma
+        that has arrived, and gamma0 tagged with the join step would jerk them back by the whole
+        distance the team has flown (for about a filter time constant)."""
+        joining = self.proto.last_answered < 0 and d.state is not None and d.state.step > 0
+        if joining and d.action != ANSWER:
+            self._join_republish = True           # WAIT (lockstep) or superseded: when it answers
+            return
+        self._join_republish = False
+        if joining:
+            rejoin = self.proto.rejoin_gamma(d.state)    # the same that the answer then joins at
+            if rejoin is not None:
+                self.core.gamma, self.core.gamma_dot = rejoin
+        self._publish_gamma()
+
     def _answer(self, msg: cdr.StateArrays, stale) -> None:
         k = msg.step
-        rejoin = self.proto.rejoin_gamma(msg)
-        if rejoin is not None:
-            self.core.gamma, self.core.gamma_dot = rejoin
-            self.get_logger().info(f'joining a run in progress at step {k}: gamma = {rejoin[0]:.3f} m, '
-                                   f'gamma_dot = {rejoin[1]:.3f} m/s (the neighbours\' mean)')
-        me = msg.index_of(self.uav_id)                # checked in _on_state_raw
         try:
-            res = self.core.step(msg.stamp, msg.dt, msg.p[me], msg.v[me], yaw_from_quaternion(msg.q[me]),
-                                 msg.cable_force[me], self.proto.neighbor_gammas(msg))
+            a = answer(self.proto, self.core, self.model, msg, stale)
         except ValueError as e:
             self.proto.rejected_states += 1
             self.get_logger().error(f'step {k} not answered: {e}', throttle_duration_sec=LOG_THROTTLE)
             return
-        r = self.proto.reply(msg, stale, self.core.gamma)
-        if r.hover:
-            fx, fy, fz = hover_force(self.model.mass, self.model.gravity, msg.cable_force[me])
-            yaw_rate = 0.0
-        else:
-            fx, fy, fz = (float(x) for x in res.output.force)
-            yaw_rate = float(res.output.yaw_rate)
+        if a.rejoined is not None:
+            self.get_logger().info(f'joining a run in progress at step {k}: gamma = {a.rejoined[0]:.3f} m, '
+                                   f'gamma_dot = {a.rejoined[1]:.3f} m/s (the neighbours\' estimate)')
+        r = a.reply
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
-            (*_split_ns(msg.stamp_ns), self.uav_id, k, fx, fy, fz, yaw_rate, r.gamma_tag)))
+            (*_split_ns(msg.stamp_ns), self.uav_id, k, *a.force, a.yaw_rate, r.gamma_tag)))
         if r.broadcast:                           # after the command: the sim waits for it
             self._publish_gamma(stamp_ns=r.next_ns)
         if r.status:
-            self._publish_status(msg, res, stale)
+            self._publish_status(msg, a.result, stale)
         if r.done:
             self.get_logger().info(f'the run ended at step {k} (t = {msg.stamp:.3f} s): holding hover, exiting')
             self.done = True

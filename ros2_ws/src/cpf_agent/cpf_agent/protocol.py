@@ -46,7 +46,9 @@ from cpf_core.comm import CommSettings
 from cpf_core.graph import CommGraph, GraphError
 from cpf_core.link import arrival, lost
 
-from .agent_core import NeighborBuffer, NeighborGamma
+from cpf_core.geometry import yaw_from_quaternion
+
+from .agent_core import NeighborBuffer, NeighborGamma, hover_force
 from .estimate import FILTER_FACTOR, NeighborEstimate, Trigger
 
 GAMMA_LIMIT = 1e6          # [m] |gamma| beyond this is no path parameter of any mission
@@ -124,6 +126,8 @@ class AgentProtocol:
     waiting_for_gamma: bool = False  # the pending state waits for neighbours' gamma (timer armed)
     realtime: bool = False           # mode of the newest state begun
     join_wait_since: float | None = None  # realtime: sim time [s] a late joiner began to wait
+    join_blind: int | None = None    # a mid-run start first answered (step) holding no neighbour gamma
+    join_late: int | None = None     # ... and the step at which it then joined the team (rejoin_gamma)
     comm: CommSettings = field(default_factory=lambda: paper_comm())   # in force (the mission's, once known)
     trigger: Trigger | None = None   # the own broadcasts (cpf_agent.estimate), once the mission is known
     dt: float = 0.01                 # [s sim] of the newest state
@@ -210,6 +214,8 @@ class AgentProtocol:
             if not known or tag > known[-1]:
                 known.append(tag)
                 del known[:-self.history]
+            elif tag not in known and tag > known[0]:     # an older tag seen late (start-up states)
+                bisect.insort(known, tag)
 
     def required_tag(self, j: int, step: int) -> int | None:
         """The tag of neighbour j's gamma that exists for ``step`` on the link j -> this agent:
@@ -346,13 +352,16 @@ class AgentProtocol:
         t = step * self.dt
         for j in self.neighbors:
             link = self._link(j)
-            # a tag is due once its least delay has elapsed (counted then, received or lost: with
-            # jitter a received one may still be on its way, but it is known to come)
-            due = lambda tag: tag * self.dt + link.delay <= t + 1e-9  # noqa: E731
+            # a received tag is counted once it has arrived by the link model (then it is held: the
+            # step waited for the newest such one, and one writer delivers in order); a lost one
+            # once its least delay has elapsed
             pending = self.unbooked.get(j, [])
-            n = sum(1 for tag in pending if due(tag))
-            self.gammas_received += n
-            del pending[:n]
+            arrived = [tag for tag in pending
+                       if arrival(self.comm.seed, j, self.uav_id, tag, link, self.dt) <= t + 1e-9]
+            self.gammas_received += len(arrived)
+            if arrived:
+                self.unbooked[j] = [tag for tag in pending if tag not in set(arrived)]
+            due = lambda tag: tag * self.dt + link.delay <= t + 1e-9  # noqa: E731
             tags = self.tags.get(j, [])              # sorted: only the ones not checked yet
             for tag in tags[bisect.bisect_right(tags, self.booked_lost.get(j, -1)):]:
                 if not due(tag):
@@ -446,20 +455,39 @@ class AgentProtocol:
         step 0): the mean of its neighbours' newest broadcasts carried to the state's step along
         the speed profile, and the profile's speed there, so that it joins the team where the
         team is instead of pulling it back to gamma0. None if it holds no neighbour gamma, or
-        the run is at its start."""
-        if self.last_answered >= 0 or int(state.step) == 0 or self.speed is None:
+        the run is at its start.
+
+        An agent that had to answer its first state holding no neighbour gamma (JOIN_WAIT, or the
+        lockstep startup_gamma_timeout, ran out: it flies from its gamma0) joins at the first
+        answer at which it holds one (``join_blind``, ``join_late``). Repeated calls for the same
+        state give the same result (the node calls it before republishing its re-tagged gamma,
+        so that the neighbours get the team's gamma, not gamma0)."""
+        k = int(state.step)
+        if self.speed is None or (self.last_answered < 0 and k == 0):
             return None
+        if self.last_answered >= 0:
+            if self.join_blind is None:
+                return None                          # joined at its first answer (or at the start)
+            if self.join_late is not None and self.last_answered >= self.join_late:
+                self.join_blind = self.join_late = None  # the late join is answered: done
+                return None
         nbs = [b.newest for b in self.buffers.values() if b.newest is not None]
         if not nbs:
+            if self.last_answered < 0:
+                self.join_blind = k                  # answered blind: join when a neighbour is heard
             return None
+        if self.last_answered >= 0:
+            self.join_late = k
+        else:
+            self.join_blind = None                   # a blind state that was not answered after all
         from .estimate import NominalTrack
-        k = int(state.step)
         g = sum(NominalTrack(self.speed, self.dt, nb.step, nb.gamma).value(k) for nb in nbs) / len(nbs)
         return g, float(self.speed(g))
 
     # ------------------------------------------------------------------ internals
     def _begin(self, state) -> Decision:
         k = int(state.step)
+        self._note_tags(state)      # again: a state kept pending may have come before the graph named the neighbours
         self.realtime = bool(state.realtime)
         if self._join_waits(state):
             return Decision(IGNORE, state=state, joining=True)
@@ -500,6 +528,37 @@ class AgentProtocol:
         agent): its gamma is no longer being broadcast, so it is stale too."""
         ids = state.ids
         return {int(ids[r]) for r in np.nonzero(state.stale)[0] if int(ids[r]) in self.neighbors}
+
+
+@dataclass(frozen=True)
+class Answer:
+    """What an agent sends for a state it answers (``answer``)."""
+    result: Any                      # cpf_agent.agent_core.StepResult of the control law
+    reply: Reply                     # what to publish (AgentProtocol.reply)
+    force: tuple                     # [N, ned] of the command: the law's, or hover on the last state
+    yaw_rate: float                  # [rad/s]
+    rejoined: tuple | None           # (gamma [m], gamma_dot [m/s]) taken from the neighbours (a mid-run start)
+
+
+def answer(proto: AgentProtocol, core, model, state, stale) -> Answer:
+    """Agent ``proto.uav_id``'s answer to ``state`` (a cpf_core.cdr.StateArrays that the protocol
+    said to ANSWER, with the neighbours ``stale`` flagged): join the team's gamma on a mid-run
+    start, compute the control law with the neighbours' estimated gamma (AgentCore.step), book
+    the answer (AgentProtocol.reply) and choose the command. The node and the single-process
+    loop both answer through here. Raises ValueError (nothing booked) if the law cannot be
+    evaluated for this state."""
+    rejoined = proto.rejoin_gamma(state)
+    if rejoined is not None:
+        core.gamma, core.gamma_dot = rejoined
+    me = state.index_of(proto.uav_id)
+    res = core.step(state.stamp, state.dt, state.p[me], state.v[me], yaw_from_quaternion(state.q[me]),
+                    state.cable_force[me], proto.neighbor_gammas(state))
+    r = proto.reply(state, stale, core.gamma)
+    if r.hover:
+        force, yaw_rate = hover_force(model.mass, model.gravity, state.cable_force[me]), 0.0
+    else:
+        force, yaw_rate = tuple(float(x) for x in res.output.force), float(res.output.yaw_rate)
+    return Answer(result=res, reply=r, force=force, yaw_rate=yaw_rate, rejoined=rejoined)
 
 
 def graph_neighbors(uav_id: int, graph: CommGraph, mission_ids=None) -> list:

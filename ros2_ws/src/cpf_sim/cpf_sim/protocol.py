@@ -160,3 +160,24 @@ class SimProtocol:
     def timeout_of(self, step: int) -> float:
         """[s wall] the timeout after which a command for ``step`` is held."""
         return self.startup_timeout if step == 0 else self.lockstep_timeout
+
+
+def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, realtime: bool, ids, stale,
+                  saturated, counted, stale_commands: int, finished: bool, external) -> bytes:
+    """The serialised cpf_msgs/SystemState of a sim state (cpf_core.cdr.SystemStateCodec): what
+    the sim node publishes, and what the single-process loop hands its agents, byte for byte.
+    ``gamma_step`` and ``counted`` ((rejected, saturated) commands) are as they were when the state
+    was made, so that a republished state is the same message whatever commands came in since;
+    ``external``: the (UAV forces, load force) [N, ned] acting over the step from it."""
+    from cpf_core.cdr import MODE_LOCKSTEP, MODE_REALTIME
+    from .state import rotation_to_quaternion
+    s = state
+    return codec.encode(
+        stamp_ns=stamp_ns, step=s.step, dt=dt, mode=MODE_REALTIME if realtime else MODE_LOCKSTEP,
+        ids=ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,
+        tension=info.tension, residual=info.residual, thrust=info.thrust,
+        commanded_force=info.commanded_force, taut=info.taut, stale=stale, saturated=saturated,
+        load_p=s.pl, load_v=s.vl, load_a=info.load_acceleration,
+        counters=(s.slack_transitions, *counted, stale_commands), max_residual=info.max_residual,
+        gamma_step=gamma_step, finished=finished, external_force=external[0],
+        load_external_force=external[1])

@@ -39,10 +39,9 @@ from cpf_core.disturbance import no_disturbance
 from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
-from .protocol import (ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, SimProtocol,
+from .protocol import (ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, SimProtocol, state_message,
                        command_topic_problem, run_settings)
 from .dynamics import Dynamics
-from .state import rotation_to_quaternion
 from .initial import SetupError, initial_state  # noqa: F401 (re-exported)
 from .viz import ned_to_enu, tension_colors
 
@@ -119,6 +118,7 @@ class SimNode(Node):
         # that a republished state is the same message whatever commands came in meanwhile
         self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
         self.counted = (0, 0)        # (rejected, saturated) commands when the current state was made
+        self.gamma_step = self.gate.gamma_step.copy()   # each UAV's newest gamma tag when it was made
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
         self.dt_ns = int(round(P.dt * 1e9))
         self._apply_settings()
@@ -265,6 +265,7 @@ class SimNode(Node):
             self._info_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
                                               f't = {t:.4f} s (transitions so far: {self.state.slack_transitions})')
         gate.advance(self.state.step)
+        self.gamma_step = gate.gamma_step.copy()
         self.finished = self.proto.is_last(self.state.step)
         self._publish()
         if self.finished:
@@ -297,19 +298,12 @@ class SimNode(Node):
             self.pub_markers.publish(self.marker_msg(_time_msg(ns)))
 
     def state_bytes(self, stamp_ns: int) -> bytes:
-        """The serialised SystemState of the current state (cpf_core.cdr)."""
-        s, info, gate = self.state, self.info, self.gate
-        return self.state_codec.encode(
-            stamp_ns=stamp_ns, step=s.step, dt=self.params.dt,
-            mode=SystemState.MODE_REALTIME if self.realtime else SystemState.MODE_LOCKSTEP,
-            ids=self.ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,
-            tension=info.tension, residual=info.residual, thrust=info.thrust,
-            commanded_force=info.commanded_force, taut=info.taut, stale=self.proto.stale,
-            saturated=self.saturated, load_p=s.pl, load_v=s.vl,
-            load_a=info.load_acceleration,
-            counters=(s.slack_transitions, *self.counted, self.proto.stale_commands),
-            max_residual=info.max_residual, gamma_step=gate.gamma_step, finished=self.finished,
-            external_force=self.external[0], load_external_force=self.external[1])
+        """The serialised SystemState of the current state (cpf_sim.protocol.state_message)."""
+        return state_message(self.state_codec, stamp_ns=stamp_ns, state=self.state, info=self.info,
+                             gamma_step=self.gamma_step, dt=self.params.dt, realtime=self.realtime, ids=self.ids,
+                             stale=self.proto.stale, saturated=self.saturated, counted=self.counted,
+                             stale_commands=self.proto.stale_commands, finished=self.finished,
+                             external=self.external)
 
     def marker_msg(self, stamp) -> MarkerArray:
         s, info = self.state, self.info

@@ -2,24 +2,25 @@
 
     single_process [--sizes 3,6,12,24] [--duration 10] [--repeats 2] [--out FILE.json]
 
-The same scenario as ``scripts/launch.sh --uavs N`` (the built-in paper scenario, identical to
-config/paper.yaml, rescaled with ``load_scenario(path, uav_count=N)``), built from the pure
-modules exactly as the nodes build it:
+The same system as ``scripts/launch.sh --uavs N`` in lockstep, built from the same pure modules
+and run through the same protocol, so that it gives the same states, field by field
+(tests/test_single_process_equals_lockstep.py):
 
-* sim (sim_node.py): ``SimParams.from_scenario``, the initial state of ``cpf_sim.initial``
-  (at rest in the formation's first pose, static tensions, hover forces), ``CommandGate`` (the
-  command validation/saturation the sim applies) and ``Dynamics.step``;
-* agents (agent_node.py + agent_mission.py): per UAV its own ``formation_paths(MissionSpec)``
-  path, ``AgentCore`` with the mission's gains, mass, drag, gamma0; for step k each agent uses the
-  state of step k (position, velocity, yaw of the quaternion, cable force) and its neighbours'
-  (graph of the scenario) gamma tagged k, time-stamped with the state's time; ``AgentCore.step``
-  integrates its own (gamma, gamma_dot) over one step; the command answers step k;
+* sim (sim_node.py): ``SimParams.from_scenario`` and the initial state of ``cpf_sim.initial``,
+  ``CommandGate`` (validation, saturation, each UAV's gamma_step), ``Dynamics.step``, and each
+  state serialised as the node publishes it (``cpf_sim.protocol.state_message``);
+* agents (agent_node.py): each decodes that state (cpf_core.cdr), builds its model from the
+  ``MissionSpec`` (``agent_mission_from_spec``), and runs its own ``AgentProtocol`` (the
+  lockstep rules, the neighbours' estimated gamma of cpf_agent.estimate, the event trigger)
+  and answers through ``cpf_agent.protocol.answer``; a broadcast gamma is handed to the
+  neighbours' protocols at once, and the link model (delay, jitter, loss, bursts, outages of the
+  scenario's ``comm:``) decides, in their protocols, when each may use it;
 * lockstep: step k -> k+1 once every command for k is in.
 
 It reports wall time per simulated second, the real-time factor (RTF = simulated s / wall s)
 and how the time splits (physics, agents, glue), plus the closed loop's final numbers in the
 same form as the launch summary (cpf_tools.monitor), so that a real run can be compared.
-Prints a table and, with --out, writes it and the results as JSON (bench/run_all.sh writes
+Prints a table and, with --out, writes it and the results as JSON (bench/baseline.py writes
 bench/results/single_process.json). Asserts nothing; bench/test_single_process.py tests the loop.
 """
 from __future__ import annotations
@@ -33,22 +34,26 @@ import time
 
 import numpy as np
 
-from cpf_core.geometry import yaw_from_quaternion
-from cpf_agent.agent_core import AgentCore, NeighborGamma
-from cpf_agent.controller import Gains
-from cpf_agent.agent_mission import DDP_WINDOW, agent_reference
+from cpf_agent.agent_core import AgentCore
+from cpf_agent.agent_mission import DDP_WINDOW, agent_mission_from_spec
+from cpf_agent.protocol import ANSWER, AgentProtocol, answer
+from cpf_core import cdr
+from cpf_core.comm import apply_overrides, outages_from_text
 from cpf_core.disturbance import no_disturbance
-from cpf_core.formation import formation_paths
 from cpf_core.graph import graph_from_spec
 from cpf_core.mission import MissionSpec
 from cpf_core.scenario import load_scenario
 from cpf_sim.commands import CommandGate
 from cpf_sim.dynamics import Dynamics
-from cpf_sim.state import rotation_to_quaternion
 from cpf_sim.initial import initial_state as _initial_state
+from cpf_sim.protocol import state_message
 from cpf_tools import report
 
 SETTLE = 5.0          # [s] as cpf_tools.monitor: worst errors are taken from this sim time on
+
+
+class LoopError(RuntimeError):
+    """The in-process protocol did something the lockstep cannot (a wait, a rejected state)."""
 
 
 def initial_state(scn):
@@ -57,10 +62,39 @@ def initial_state(scn):
     return params, state, hover
 
 
-class ClosedLoop:
-    """Sim + N agents in one process, stepping in lockstep."""
+class Agent:
+    """One agent as agent_node.py holds it: its model, AgentCore and AgentProtocol."""
 
-    def __init__(self, n: int | None = None, scenario: str | None = None):
+    def __init__(self, spec, uid: int, comm, neighbors):
+        self.uid = uid
+        self.model = agent_mission_from_spec(spec, uid, DDP_WINDOW)
+        m = self.model
+        self.core = AgentCore(m.ref_fn, m.mass, m.drag, m.gains, m.gravity, m.gamma0)
+        self.proto = AgentProtocol(uav_id=uid)
+        self.proto.set_comm(comm)
+        self.proto.set_model(m.speed, dict(zip(m.ids, (float(g) for g in spec.gamma0))), m.gains.k_eta, m.gains.k2)
+        self.proto.set_neighbors(neighbors)
+        self.proto.set_ready(True)
+        self.last = None            # the last Answer
+
+    @property
+    def gamma(self) -> float:
+        return self.core.gamma
+
+    @property
+    def gamma_dot(self) -> float:
+        return self.core.gamma_dot
+
+
+class ClosedLoop:
+    """Sim + N agents in one process, stepping in lockstep. ``comm``: overrides of the scenario's
+    comm: settings (cpf_core.comm.apply_overrides, as launch.sh --comm-* gives the mission; key
+    ``outages``: the text of --comm-outage, cpf_core.comm.outages_from_text);
+    ``duration`` [s sim]: when the run ends (its last state is flagged finished, as the sim's
+    --duration; None: the scenario's)."""
+
+    def __init__(self, n: int | None = None, scenario: str | None = None, comm: dict | None = None,
+                 duration: float | None = None):
         scn = load_scenario(scenario, uav_count=n)
         self.scn = scn
         self.params, self.state, hover = initial_state(scn)
@@ -73,20 +107,28 @@ class ClosedLoop:
         self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(self.n)
         self.external = self.disturbance.forces(self.state.t)
         self.info = self.dyn.evaluate(self.state, self.gate.commands(), self.external)
+        self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
+        self.counted = (0, 0)
+        self.codec = cdr.SystemStateCodec()
+        self.ids = np.arange(1, self.n + 1)
+        dur = scn.duration if duration is None else float(duration)
+        self.end_step = max(1, int(math.ceil(dur / self.dt - 1e-9)))
         spec = MissionSpec.from_scenario(scn)          # what the Mission message carries
-        self.ids = [int(i) for i in spec.ids]
+        comm = dict(comm or {})
+        outages = comm.pop('outages', '')
+        self.comm = apply_overrides(spec.comm, comm)
+        if outages:
+            self.comm = self.comm.replace(outages=outages_from_text(outages, scn.ids))
         graph = graph_from_spec(scn.graph, scn.ids)
-        self.neighbors = {i: [int(j) for j in graph.neighbors(i)] for i in self.ids}
-        gains = Gains.from_mapping(spec.gains)
-        self.agents = []
-        for k, uid in enumerate(self.ids):
-            fpath = formation_paths(spec)[k]           # each agent builds its own (agent_mission.py)
-            ref = agent_reference(fpath, DDP_WINDOW, getattr(spec, 'load_mass', None))   # as the node
-            self.agents.append(AgentCore(ref, float(spec.masses[k]),
-                                         np.asarray(spec.drags[k], dtype=float).reshape(3), gains,
-                                         float(spec.gravity), float(spec.gamma0[k])))
+        self.neighbors = {int(i): [int(j) for j in graph.neighbors(i)] for i in spec.ids}
+        self.agents = [Agent(spec, int(uid), self.comm, self.neighbors[int(uid)]) for uid in spec.ids]
+        self.by_id = {a.uid: a for a in self.agents}
         self.gamma_end = float(spec.gamma_end)
         self.dt_ns = int(round(self.dt * 1e9))
+        self.broadcasts = {a.uid: {} for a in self.agents}   # uid -> {tag: (stamp_ns, gamma, gamma_dot)}
+        self.gammas_sent = 0
+        for a in self.agents:                         # on the mission: gamma0 tagged 0, stamped 0
+            self._broadcast(a, 0)
         # metrics, as cpf_tools.monitor computes them
         self.coord_now = math.nan
         self.worst_coord = 0.0
@@ -97,30 +139,70 @@ class ClosedLoop:
         self.max_residual = float(self.info.max_residual)
         self.t_phys = self.t_agents = 0.0
 
-    def step(self):
-        """One lockstep step k -> k + 1 (all agents answer step k, then the physics)."""
-        s, info, gate = self.state, self.info, self.gate
+    def _broadcast(self, a: Agent, stamp_ns: int) -> None:
+        """agent_node._publish_gamma: the own gamma tagged own_step, to every neighbour at once."""
+        g, gd, tag = float(a.core.gamma), float(a.core.gamma_dot), a.proto.own_step
+        a.proto.broadcast(stamp_ns * 1e-9, g, gd, tag)
+        self.broadcasts[a.uid].setdefault(tag, (stamp_ns, g, gd))
+        for j in self.neighbors[a.uid]:
+            reason, d = self.by_id[j].proto.offer_gamma(a.uid, a.uid, tag, g, gd, stamp_ns * 1e-9)
+            if reason or d.action == ANSWER:
+                raise LoopError(f'UAV {j} took the gamma of UAV {a.uid} tagged {tag} as {reason or d.action}')
+
+    def state_bytes(self) -> bytes:
+        s = self.state
+        return state_message(self.codec, stamp_ns=s.step * self.dt_ns, state=s, info=self.info,
+                             gamma_step=self.gate.gamma_step,
+                             dt=self.dt, realtime=False, ids=self.ids, stale=np.zeros(self.n, dtype=bool),
+                             saturated=self.saturated, counted=self.counted, stale_commands=0,
+                             finished=s.step >= self.end_step, external=self.external)
+
+    def answer_all(self) -> float:
+        """Every agent answers the current state (as its node would: check, offer, answer, command,
+        broadcast); returns the largest path-following error [m]."""
+        s, gate = self.state, self.gate
         k = s.step
-        t = (k * self.dt_ns) / 1e9                     # the state's header stamp
-        # gamma tagged k of every agent (published after answering k - 1, or at start-up)
-        published = {uid: NeighborGamma(a.gamma, a.gamma_dot, t, k) for uid, a in zip(self.ids, self.agents)}
-        p, v, cf = s.p.tolist(), s.v.tolist(), info.cable_force.tolist()
-        yaw = [yaw_from_quaternion(q) for q in rotation_to_quaternion(s.R).tolist()]
-        t0 = time.perf_counter()
+        msg = self.codec.decode(self.state_bytes())
         path_err = 0.0
-        for idx, (uid, a) in enumerate(zip(self.ids, self.agents)):
-            nbs = {j: published[j] for j in self.neighbors[uid]}
-            res = a.step(t, self.dt, p[idx], v[idx], float(yaw[idx]), cf[idx], nbs)
-            path_err = max(path_err, float(np.linalg.norm(res.output.z1)))
-            gate.offer(uid, k, res.output.force, res.output.yaw_rate)
+        for a in self.agents:
+            problem = a.proto.check_state(msg)
+            if problem:
+                raise LoopError(f'UAV {a.uid} rejected state {k}: {problem}')
+            d = a.proto.offer_state(msg)
+            if d.republish:
+                self._broadcast(a, msg.stamp_ns)
+            if d.action != ANSWER:
+                raise LoopError(f'UAV {a.uid} did not answer state {k} at once: {d.action}')
+            a.last = ans = answer(a.proto, a.core, a.model, msg, d.stale)
+            v = gate.offer(a.uid, k, ans.force, ans.yaw_rate, ans.reply.gamma_tag)
+            if not v.accepted:
+                raise LoopError(f'the gate rejected the command of UAV {a.uid} for step {k}: {v.reason}')
+            if ans.reply.broadcast:
+                self._broadcast(a, ans.reply.next_ns)
+            path_err = max(path_err, float(np.linalg.norm(ans.result.output.z1)))
+        return path_err
+
+    def finish(self) -> None:
+        """The agents answer the last state of the run (hover, a last broadcast), as the nodes do."""
+        self.answer_all()
+
+    def step(self):
+        """One lockstep step k -> k + 1: every agent answers the state of step k, then the physics."""
+        s, gate = self.state, self.gate
+        k = s.step
+        t0 = time.perf_counter()
+        path_err = self.answer_all()
         t1 = time.perf_counter()
         self.state, self.info = self.dyn.step(s, gate.commands(), external=self.external)
+        self.saturated = self.info.saturated | gate.saturated_now
+        self.counted = (gate.rejected, gate.saturated)
         self.external = self.disturbance.forces(self.state.t)
         gate.advance(self.state.step)
         t2 = time.perf_counter()
         self.t_agents += t1 - t0
         self.t_phys += t2 - t1
-        # metrics: gamma tagged k + 1 (stamp t + dt), status of step k (stamp t)
+        # metrics: gamma after the step (stamp t + dt), status of step k (stamp t)
+        t = k * self.dt
         g = [a.gamma for a in self.agents]
         self.coord_now = max(g) - min(g)
         if t + self.dt >= SETTLE:
@@ -147,6 +229,7 @@ class ClosedLoop:
             'ms_per_step_agents': round(1e3 * self.t_agents / steps, 4),
             'ms_per_step_agent_each': round(1e3 * self.t_agents / steps / self.n, 4),
             'ms_per_step_glue': round(1e3 * (wall - self.t_phys - self.t_agents) / steps, 4),
+            'gamma_messages_per_s': round(sum(len(b) for b in self.broadcasts.values()) / self.n / sim, 3),
             'closed_loop': self.summary(),
         }
 

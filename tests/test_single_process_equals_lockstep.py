@@ -1,0 +1,75 @@
+"""One protocol everywhere: the single-process loop (cpf_tools.single_process, no ROS) and a
+lockstep bag of the multi-process system give the same states, field by field.
+
+Both run the default scenario through the same AgentProtocol, trigger, neighbour estimate and
+link model; the loop hands its agents the very bytes the sim node publishes. Every physics field
+of every state, every commanded force and every broadcast gamma is compared exactly, with the
+defaults and with a delayed, jittered, lossy, bursty link with an outage.
+"""
+import numpy as np
+import pytest
+
+from cpf_sim.state import rotation_to_quaternion
+from cpf_tools import bagmetrics
+from cpf_tools.single_process import ClosedLoop
+from launchutil import Launch
+
+pytestmark = pytest.mark.system
+DURATION = 6.0          # [s sim]: the start, the transient of coordination, and past the 5 s mark
+FIELDS = ('uav_pos', 'uav_vel', 'cable_force', 'tension', 'commanded_force', 'load_pos', 'load_vel', 'taut',
+          'thrust', 'residual')
+RADIO = {'delay': 0.05, 'jitter': 0.1, 'loss': 0.3, 'burst': 0.1, 'seed': 5, 'outages': '2:3:4'}
+
+
+def _bag(tmp_path, name, comm):
+    args = []
+    for key, v in comm.items():
+        args += [f'--comm-{key[:-1] if key == "outages" else key}', f'{v}']
+    run = Launch(tmp_path / name, ['--duration', f'{DURATION:g}', '--record', str(tmp_path / name / 'bag'), *args])
+    try:
+        assert run.wait(300) == 0, run.output()[-3000:]
+    finally:
+        run.close()
+    return bagmetrics.load_bag(str(tmp_path / name / 'bag'), read_commands=True)
+
+
+def _loop(comm):
+    loop = ClosedLoop(comm=comm, duration=DURATION)
+    rows = []
+
+    def grab():
+        s, info = loop.state, loop.info
+        rows.append({'uav_pos': s.p.copy(), 'uav_vel': s.v.copy(), 'q': rotation_to_quaternion(s.R),
+                     'cable_force': info.cable_force.copy(), 'tension': info.tension.copy(),
+                     'commanded_force': info.commanded_force.copy(), 'load_pos': s.pl.copy(),
+                     'load_vel': s.vl.copy(), 'taut': info.taut.copy(), 'thrust': info.thrust.copy(),
+                     'residual': info.residual.copy()})
+    grab()
+    while loop.state.step < loop.end_step:
+        loop.step()
+        grab()
+    loop.finish()
+    return loop, {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+
+def _first(a, b):
+    bad = np.nonzero(~np.all(np.equal(a, b).reshape(len(a), -1), axis=1))[0]
+    return int(bad[0]) if len(bad) else None
+
+
+@pytest.mark.parametrize('name, comm', [('default', {}), ('radio', RADIO)])
+def test_the_single_process_loop_gives_the_lockstep_bags_states(tmp_path, name, comm):
+    data = _bag(tmp_path, name, comm)
+    loop, got = _loop(comm)
+    assert data['step'].tolist() == list(range(loop.end_step + 1))
+    for key in FIELDS:
+        assert data[key].shape == got[key].shape, key
+        assert np.array_equal(data[key], got[key]), f'{key} differs (first at step {_first(data[key], got[key])})'
+    for i in loop.by_id:
+        g, sent = data['gamma'][i], loop.broadcasts[i]
+        tags = sorted(sent)
+        assert g['step'].tolist() == tags, f'UAV {i} broadcast other tags'
+        assert np.array_equal(g['gamma'], [sent[t][1] for t in tags])
+        assert np.array_equal(g['gamma_dot'], [sent[t][2] for t in tags])
+        assert data['cmd'][i]['step'].tolist() == list(range(loop.end_step + 1))
+        assert len(tags) < loop.end_step / 2                   # event-triggered, not every step
