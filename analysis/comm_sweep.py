@@ -2,8 +2,8 @@
 
     python analysis/comm_sweep.py [--quick] [--duration S] [--out analysis/results]
 
-Runs the real multi-process system in lockstep (scripts/launch.sh --record, deterministic) with
-the default scenario (config/paper.yaml: paper gains K1 = K2 = 30, the event trigger), once per
+Runs the real multi-process system in lockstep (scripts/launch.sh --record, deterministic), for
+25 s of the mission (the start, the acceleration and 7 s of cruise; --duration), with the default scenario (config/paper.yaml: paper gains K1 = K2 = 30, the event trigger), once per
 point of the grid delay {0, 0.02, 0.05, 0.1, 0.2, 0.5} s x loss {0, 0.1, 0.3, 0.5}, plus the
 ``radio`` case (RADIO below: jitter, Gilbert-Elliott bursts and an outage of UAV 2), and reads
 each bag with cpf_tools.bagmetrics. For each run:
@@ -15,8 +15,8 @@ each bag with cpf_tools.bagmetrics. For each run:
 * the gamma messages per second per agent, over the mission.
 
 Writes ``comm_sweep.json``, ``comm_sweep.md`` (the tables, against the targets) and
-``comm_sweep.png`` (heat maps) to --out. Progress goes to stderr. About 25 minutes on the
-project's 2-core machine (--quick: the corners and the radio case).
+``comm_sweep.png`` (heat maps) to --out. Progress goes to stderr. About 40 minutes on the
+project's 2-core machine (--quick: three points and the radio case).
 """
 from __future__ import annotations
 
@@ -33,11 +33,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LAUNCH = os.path.join(ROOT, 'scripts', 'launch.sh')
 DELAYS = (0.0, 0.02, 0.05, 0.1, 0.2, 0.5)
 LOSSES = (0.0, 0.1, 0.3, 0.5)
-OUTAGE = (15.0, 20.0)                   # [s sim] UAV 2 cut off from its neighbours
+OUTAGE = (8.0, 12.0)                    # [s sim] UAV 2 cut off from its neighbours
 RADIO = ['--comm-delay', '0.05', '--comm-jitter', '0.15', '--comm-loss', '0.3', '--comm-burst', '0.2',
          '--comm-outage', f'2:{OUTAGE[0]:g}:{OUTAGE[1]:g}']
 COORD_BOUND, PATH_BOUND, TIGHT_BOUND, SPREAD_BOUND, RATE_BOUND = 0.01, 0.05, 2e-3, 0.02, 10.0
 WORK = os.environ.get('CPF_ANALYSIS_WORKDIR', '/tmp/cpf_analysis')
+DURATION = 25.0     # [s sim] per run: the start, the acceleration (to 18 s) and 7 s of cruise
 
 
 def launch(args: list, tag: str, duration: float, domain: int, timeout: float = 1800.0) -> str:
@@ -100,7 +101,7 @@ def ok(r: dict, delay: float, loss: float) -> bool:
 def markdown(res: dict, meta: dict) -> str:
     lines = [f'Default scenario (paper gains K1 = K2 = 30, threshold {meta["threshold"]:g} m, heartbeat '
              f'{meta["heartbeat"]:g} s, {meta["repeat"]} repeats {meta["repeat_interval"]:g} s apart), lockstep, '
-             f'from bags; commit {meta["commit"]}, {meta["date"]}. Targets: coordination after 5 s < '
+             f'from bags, {meta["duration"]:g} s of sim time per run; commit {meta["commit"]}, {meta["date"]}. Targets: coordination after 5 s < '
              f'{COORD_BOUND:g} m everywhere and <= {TIGHT_BOUND:g} m where delay <= 0.1 s and loss <= 0.1; path '
              f'error after 5 s < {PATH_BOUND:g} m; <= {RATE_BOUND:g} gamma messages / s per agent without loss.', '']
     for key, title, fmt in (('coordination_error_max', 'Coordination error after 5 s [m]', '{:.2g}'),
@@ -180,7 +181,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'))
     ap.add_argument('--quick', action='store_true', help='the four corners of the grid and the radio case')
-    ap.add_argument('--duration', type=float, default=0.0, help="sim seconds per run (0: the scenario's)")
+    ap.add_argument('--duration', type=float, default=DURATION,
+                    help=f"sim seconds per run (default {DURATION:g}; 0: the scenario's 45 s)")
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77') or 77))
     a = ap.parse_args(argv)
     from cpf_core.scenario import load_scenario
@@ -197,7 +199,7 @@ def main(argv=None) -> int:
     meta = {'threshold': comm.threshold, 'heartbeat': comm.heartbeat, 'repeat': comm.repeat,
             'repeat_interval': comm.repeat_interval, 'commit': commit(),
             'date': time.strftime('%Y-%m-%d %H:%M %Z'), 'wall': time.monotonic() - t0,
-            'load_average': os.getloadavg(), 'quick': a.quick}
+            'load_average': os.getloadavg(), 'quick': a.quick, 'duration': a.duration}
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, 'comm_sweep.json'), 'w') as f:
         json.dump({'meta': meta, **res}, f, indent=1)

@@ -48,10 +48,10 @@ class CommError(ValueError):
 @dataclass(frozen=True)
 class Link:
     """A directed link's own settings (comm.links[k])."""
-    delay: float            # [s sim]
-    loss: float             # [0..1]
-    jitter: float = 0.0     # [s sim]; these two are optional in the file: a link without its own
-    burst: float = 0.0      # [s sim]  takes the section's (comm_from_dict), never this literal
+    delay: float            # [s sim]  (a link without its own value in the file takes the
+    loss: float             # [0..1]    section's: comm_from_dict)
+    jitter: float           # [s sim]
+    burst: float            # [s sim]
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,7 @@ class LoadFrame:
     p_d,i' needs), without the fourth path derivative and the second derivatives of the angles.
     """
 
-    def __init__(self, path, profile, gravity: float = 9.81, tilt: bool = True):
+    def __init__(self, path, profile, gravity: float, tilt: bool = True):
         self.path: Path = make_path(path) if not isinstance(path, Path) else path
         self.profile: SpeedProfile = profile if isinstance(profile, SpeedProfile) else SpeedProfile(profile)
         g = float(gravity)
@@ -202,7 +202,9 @@ class FormationPath:
     """
 
     def __init__(self, path, profile, mu: float, l: float, wire_length: float,
-                 gravity: float = 9.81, tilt: bool = True, frame: LoadFrame | None = None):
+                 gravity: float | None = None, tilt: bool = True, frame: LoadFrame | None = None):
+        if frame is None and gravity is None:
+            raise ValueError('gravity [m/s^2] is required without a shared LoadFrame')
         self.frame = frame if frame is not None else LoadFrame(path, profile, gravity, tilt)
         self.mu, self.l, self.wire_length = float(mu), float(l), float(wire_length)
         for name, x in (('mu', self.mu), ('l', self.l), ('wire_length', self.wire_length)):

@@ -20,7 +20,6 @@ arrive, so that it waits for exactly the one that exists for a step:
 from __future__ import annotations
 
 import hashlib
-import math
 from dataclasses import dataclass, field
 
 __all__ = ['LinkModel', 'Outage', 'uniform', 'arrival', 'lost']
@@ -44,12 +43,13 @@ class Outage:
 
 @dataclass(frozen=True)
 class LinkModel:
-    """One directed link sender -> receiver."""
-    delay: float = 0.0      # [s sim] the least delay
-    jitter: float = 0.0     # [s sim] the delay is drawn in [delay, delay + jitter)
-    loss: float = 0.0       # [0..1] long-run probability that a broadcast is lost
-    burst: float = 0.0      # [s sim] mean length of a loss burst; 0: independent losses
-    outages: tuple = field(default=())   # (Outage, ...) that apply to this link
+    """One directed link sender -> receiver (cpf_core.comm.CommSettings.link builds it from the
+    scenario's comm: section)."""
+    delay: float            # [s sim] the least delay
+    jitter: float           # [s sim] the delay is drawn in [delay, delay + jitter)
+    loss: float             # [0..1] long-run probability that a broadcast is lost
+    burst: float            # [s sim] mean length of a loss burst; 0: independent losses
+    outages: tuple = field(default=())   # (Outage, ...) that apply to this link (none: no outage)
 
     @property
     def max_delay(self) -> float:
@@ -107,13 +107,3 @@ def arrival(seed: int, sender: int, receiver: int, tag: int, link: LinkModel, dt
     if link.jitter > 0.0:
         d += link.jitter * uniform(seed, sender, receiver, tag, 'delay')
     return tag * dt + d
-
-
-def check_number(v, key: str, lo: float, hi: float, error=ValueError) -> float:
-    """float(v) if it is a finite number in [lo, hi], else ``error`` naming ``key``."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise error(f'{key} must be a number, got {v!r}')
-    x = float(v)
-    if not (math.isfinite(x) and lo <= x <= hi):
-        raise error(f'{key} must be in [{lo:g}, {hi:g}], got {v!r}')
-    return x

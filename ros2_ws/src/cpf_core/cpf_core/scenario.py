@@ -77,6 +77,7 @@ class UavParams:
     max_thrust: float                # [N]
     att_natural_frequency: float     # [rad/s]
     att_damping_ratio: float
+    max_yaw_rate: float              # [rad/s] commanded yaw rates are clipped to it
 
 
 @dataclass(frozen=True)
@@ -322,7 +323,8 @@ def _ro(a) -> np.ndarray:
 # ---------------------------------------------------------------------------- schema
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
         'graph', 'initial', 'sim', 'comm', 'disturbance'}
-_UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'attitude'}
+_UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
+         'max_yaw_rate', 'attitude'}
 _ATT = {'natural_frequency', 'damping_ratio'}
 _LOAD = {'mass'}
 _WIRES = {'length'}
@@ -391,12 +393,15 @@ def _parse_uavs(d: dict, team: _Team) -> tuple:
     if not 0.0 < max_tilt < math.pi / 2:
         raise _err(tkey, f'must be in (0, 90) degrees, got {math.degrees(max_tilt):g} deg')
     max_thrust = _num(uavs, 'max_thrust', 'uavs.', positive=True)
+    max_yaw_rate, ykey = _angle(uavs, 'max_yaw_rate', 'uavs.')
+    if not max_yaw_rate > 0.0:
+        raise _err(ykey, f'must be > 0, got {max_yaw_rate!r}')
     att = _mapping(uavs, 'attitude', 'uavs.', _ATT)
     wn = _num(att, 'natural_frequency', 'uavs.attitude.', positive=True)
     zeta = _num(att, 'damping_ratio', 'uavs.attitude.', positive=True)
     out = tuple(UavParams(id=k + 1, mass=masses[k], inertia=_ro(inertias[k]), drag=_ro(drags[k]),
                           max_tilt=max_tilt, max_thrust=max_thrust, att_natural_frequency=wn,
-                          att_damping_ratio=zeta) for k in range(team.n))
+                          att_damping_ratio=zeta, max_yaw_rate=max_yaw_rate) for k in range(team.n))
     return out
 
 

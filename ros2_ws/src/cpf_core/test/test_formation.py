@@ -178,7 +178,7 @@ def test_formation_paths_from_mission_spec_equal_scenario():
 def test_no_tilt_at_rest():
     prof = [(0.0, 1.0, 0.0, 0.0)]
     fr = LoadFrame({'kind': 'circle', 'center': [0, 0, -10], 'radius': 10.0, 'start_angle': 0.0,
-                    'direction': 1}, prof, tilt=True)
+                    'direction': 1}, prof, 9.81, tilt=True)
     psi, phi, th = fr.angles(0.5)
     assert phi == 0.0 and th == 0.0
 
@@ -186,7 +186,9 @@ def test_no_tilt_at_rest():
 def test_rejects_bad_inputs():
     scn = load_scenario()
     with pytest.raises(ValueError, match='wire_length'):
-        FormationPath(scn.path, scn.profile, 1.0, 0.0, 0.0)
+        FormationPath(scn.path, scn.profile, 1.0, 0.0, 0.0, scn.gravity)
+    with pytest.raises(ValueError, match='gravity'):
+        FormationPath(scn.path, scn.profile, 1.0, 0.0, 3.0)
     with pytest.raises(ValueError, match='gravity'):
         FormationPath(scn.path, scn.profile, 1.0, 0.0, 3.0, gravity=-1.0)
     with pytest.raises(ValueError, match='one entry per UAV'):

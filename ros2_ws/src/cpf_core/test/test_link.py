@@ -13,13 +13,13 @@ def test_draws_are_a_function_of_seed_sender_receiver_tag():
 
 
 def test_fixed_delay_and_no_loss():
-    lk = LinkModel(delay=0.1)
+    lk = LinkModel(0.1, 0.0, 0.0, 0.0)
     assert arrival(1, 1, 2, 30, lk, DT) == pytest.approx(0.4)
     assert not any(lost(1, 1, 2, k, lk, DT) for k in range(1000))
 
 
 def test_jitter_stays_in_its_interval_and_lets_messages_overtake():
-    lk = LinkModel(delay=0.02, jitter=0.2)
+    lk = LinkModel(0.02, 0.2, 0.0, 0.0)
     arr = [arrival(3, 1, 2, k, lk, DT) for k in range(2000)]
     delays = [a - k * DT for k, a in enumerate(arr)]
     assert min(delays) >= 0.02 - 1e-12 and max(delays) < 0.22
@@ -30,7 +30,7 @@ def test_jitter_stays_in_its_interval_and_lets_messages_overtake():
 
 @pytest.mark.parametrize('loss', [0.1, 0.3, 0.5])
 def test_independent_loss_rate(loss):
-    lk = LinkModel(loss=loss)
+    lk = LinkModel(0.0, 0.0, loss, 0.0)
     n = 20000
     frac = sum(lost(5, 1, 2, k, lk, DT) for k in range(n)) / n
     assert frac == pytest.approx(loss, abs=0.015)
@@ -38,7 +38,7 @@ def test_independent_loss_rate(loss):
 
 @pytest.mark.parametrize('loss, burst', [(0.1, 0.2), (0.3, 0.1), (0.5, 0.5)])
 def test_gilbert_elliott_has_the_long_run_loss_and_the_mean_burst(loss, burst):
-    lk = LinkModel(loss=loss, burst=burst)
+    lk = LinkModel(0.0, 0.0, loss, burst)
     n = 100000
     seq = [lost(9, 1, 2, k, lk, DT) for k in range(n)]
     assert sum(seq) / n == pytest.approx(loss, rel=0.15)
@@ -56,7 +56,7 @@ def test_gilbert_elliott_has_the_long_run_loss_and_the_mean_burst(loss, burst):
 
 
 def test_the_chain_is_the_same_whatever_order_it_is_asked_in():
-    lk = LinkModel(loss=0.3, burst=0.2)
+    lk = LinkModel(0.0, 0.0, 0.3, 0.2)
     forward = [lost(11, 2, 3, k, lk, DT) for k in range(3000)]
     from cpf_core import link
     link._CHAINS.clear()
@@ -65,7 +65,7 @@ def test_the_chain_is_the_same_whatever_order_it_is_asked_in():
 
 
 def test_outages_of_a_link_and_of_a_uav():
-    lk = LinkModel(outages=(Outage(1.0, 2.0, sender=1, receiver=2), Outage(5.0, 6.0, uav=3)))
+    lk = LinkModel(0.0, 0.0, 0.0, 0.0, outages=(Outage(1.0, 2.0, sender=1, receiver=2), Outage(5.0, 6.0, uav=3)))
     assert not lost(1, 1, 2, 99, lk, DT) and lost(1, 1, 2, 100, lk, DT) and lost(1, 1, 2, 199, lk, DT)
     assert not lost(1, 1, 2, 200, lk, DT)
     assert not lost(1, 2, 1, 150, lk, DT)                      # the other direction is up

@@ -143,15 +143,19 @@ def test_make_path_from_scenario_dicts():
     assert isinstance(make_path({'kind': 'spline', 'waypoints': WAYPOINTS}), Spline)
 
 
+C = [0.0, 0.0, -10.0]    # [m, ned] (a path has no default: the scenario's paper.yaml gives it)
+
+
 @pytest.mark.parametrize('spec, match', [
     ({'kind': 'helix'}, 'unknown path kind'),
     ({'radius': 3.0}, 'kind'),
-    ({'kind': 'circle', 'radius': -1.0}, 'radius must be'),
-    ({'kind': 'circle', 'direction': 2}, 'direction must be'),
-    ({'kind': 'circle', 'center': [0, 0]}, 'center must be 3'),
-    ({'kind': 'circle', 'bogus': 1}, 'bad parameters'),
-    ({'kind': 'line', 'length': 0.0}, 'length must be'),
-    ({'kind': 'lemniscate', 'a': 0.0}, 'half-width'),
+    ({'kind': 'circle', 'center': C, 'radius': -1.0}, 'radius must be'),
+    ({'kind': 'circle', 'center': C, 'radius': 10.0, 'direction': 2}, 'direction must be'),
+    ({'kind': 'circle', 'center': [0, 0], 'radius': 10.0}, 'center must be 3'),
+    ({'kind': 'circle', 'center': C, 'radius': 10.0, 'bogus': 1}, 'bad parameters'),
+    ({'kind': 'circle', 'radius': 10.0}, "missing 1 required positional argument: 'center'"),
+    ({'kind': 'line', 'start': C, 'length': 0.0}, 'length must be'),
+    ({'kind': 'lemniscate', 'center': C, 'a': 0.0}, 'half-width'),
     ({'kind': 'spline', 'waypoints': [[0, 0, 0], [1, 0, 0]]}, 'at least 3 waypoints'),
     ({'kind': 'spline', 'waypoints': [[0, 0, 0], [1, 0, 0], [1, 0, 0]]}, 'repeats'),
 ])

@@ -15,10 +15,6 @@ __all__ = ['SimParams', 'per_uav', 'MAX_STEP_PHASE']
 
 # [rad] automatic sub-steps: enough that max(omega_n, omega_B) h <= MAX_STEP_PHASE (RK4 accuracy)
 MAX_STEP_PHASE = 0.5
-# [rad/s] The paper gives no yaw-rate limit, and the scenario has no key for one yet: used by
-# from_scenario until cpf_core.scenario.UavParams carries ``max_yaw_rate`` (then it goes).
-_MAX_YAW_RATE_FALLBACK = math.pi
-
 
 def per_uav(name, value, n, tail=()):
     """``value`` as a float array of shape (n,) + tail: a scalar or a ``tail`` is broadcast to
@@ -147,7 +143,7 @@ class SimParams:
             max_thrust=[u.max_thrust for u in uavs],
             att_natural_frequency=[u.att_natural_frequency for u in uavs],
             att_damping_ratio=[u.att_damping_ratio for u in uavs],
-            max_yaw_rate=[getattr(u, 'max_yaw_rate', _MAX_YAW_RATE_FALLBACK) for u in uavs],
+            max_yaw_rate=[u.max_yaw_rate for u in uavs],
             load_mass=scenario.load_mass,
             wire_length=list(scenario.wire_lengths),
             gravity=scenario.gravity,

@@ -13,6 +13,7 @@ uavs:
   drag: [0.3, 0.3, 0.3]     # diagonal of D [N s/m]; known to the controller, as in the paper
   max_tilt_deg: 30.0        # roll/pitch limit of the low-level controller
   max_thrust: 120.0         # [N] commands above this are saturated
+  max_yaw_rate_deg: 180.0   # [deg/s] commanded yaw rates are clipped to this (the paper gives none)
   attitude:
     natural_frequency: 25.0 # [rad/s] of the PD attitude loop
     damping_ratio: 0.9
