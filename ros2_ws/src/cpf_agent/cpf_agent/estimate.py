@@ -2,8 +2,8 @@
 
 The coordination law (50) couples an agent to its neighbours' gamma_j. Over a network the agent
 only holds the newest broadcast (tag b, gamma_b) that has reached it, and derives from it an
-estimate gamma_hat_j of gamma_j now, in two stages (docs/coordination_over_a_network.md derives
-them; analysis/comm_theory.py gives the delay margins):
+estimate gamma_hat_j of gamma_j now, in two stages (analysis/comm_theory.py derives the delay
+margins; README.md, "Communication", sums them up):
 
 1. **Nominal propagation** (``NominalTrack``): gamma_b is carried from its step to now along the
    mission's speed profile, r' = v_L(r), r(t_b) = gamma_b (RK4 on the step grid). It carries the
