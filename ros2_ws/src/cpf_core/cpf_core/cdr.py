@@ -3,8 +3,8 @@
 Why: rclpy turns a nested message into one Python object per sub-message (one per UAV, pose,
 vector, ... of a ``cpf_msgs/SystemState``), and every agent reads the whole state every step, so
 building, serialising and deserialising those objects bounded the lockstep speed
-(docs/architecture.md, "The per-step messages as bytes"; the costs are in bench/README.md,
-"rclpy message costs").
+(docs/architecture.md, "The per-step messages as bytes"; the measured costs are in
+bench/profile_notes.md, 2026-12-13).
 
 This module writes and reads the bytes that the RMW would produce: plain CDR (XCDR1) with the
 4-byte encapsulation header, primitives aligned to their size relative to the end of that

@@ -10,7 +10,7 @@ The coordination error is judged from the gammas in the agents' statuses, compar
 (the agents publish them every 0.1 s of sim time, at the same steps); the per-step gammas are
 in /uav<i>/gamma and in a recorded bag (cpf_tools.bagmetrics judges from every step). The
 state (one message per step) is taken raw and decoded with cpf_core.cdr, much cheaper than
-rclpy's message objects (bench/README.md, "rclpy message costs").
+rclpy's message objects (bench/profile_notes.md, 2026-12-13).
 """
 import argparse
 import math
