@@ -442,3 +442,45 @@ def test_a_state_without_this_uav_or_with_a_bad_dt_is_refused_and_counted_once_p
     p.answered(5, ())
     assert 'no UAV 1' in p.check_state(state(4, ids=(2, 3)))   # older than the last answered: not counted
     assert p.rejected_states == 2
+
+
+def test_a_blind_start_joins_the_team_at_the_first_answer_that_holds_a_neighbour_gamma():
+    """JOIN_WAIT ran out with no neighbour heard: the first answer flies from gamma0; the first
+    answer at which a neighbour's gamma is held joins the team (once), as a timely one would."""
+    p = ready_agent(nbrs=[2])
+    assert p.offer_state(state(500, realtime=True)).joining
+    k = 500 + int(JOIN_WAIT / DT)
+    d = p.offer_state(state(k, realtime=True))
+    assert d.action == ANSWER and d.stale == (2,)
+    assert p.rejoin_gamma(d.state) is None and p.rejoin_gamma(d.state) is None    # blind
+    answer(p, k, d.stale)
+    d = p.offer_state(state(k + 1, realtime=True))
+    assert p.rejoin_gamma(d.state) is None                # still nobody heard
+    answer(p, k + 1, d.stale)
+    gamma(p, 2, k + 1, g=40.0, gd=3.0)
+    d = p.offer_state(state(k + 2, realtime=True))
+    assert d.action == ANSWER and d.stale == ()
+    first = p.rejoin_gamma(d.state)
+    assert first == pytest.approx((40.0 + 0.01 * V, V))   # carried one step along the profile
+    assert p.rejoin_gamma(d.state) == first               # the node asks before republishing, then answers
+    answer(p, k + 2)
+    gamma(p, 2, k + 3, g=41.0, gd=3.0)
+    assert p.rejoin_gamma(state(k + 3, realtime=True)) is None     # joined once
+    assert (p.join_blind, p.join_late) == (None, None)
+
+
+def test_a_timely_join_is_repeatable_before_the_answer_and_never_after():
+    p = ready_agent(nbrs=[2])
+    gamma(p, 2, 999, g=30.0)
+    s = state(1000, realtime=True)
+    assert p.rejoin_gamma(s) == p.rejoin_gamma(s) == pytest.approx((30.0 + 0.01 * V, V))
+    answer(p, 1000)
+    assert p.rejoin_gamma(state(1001, realtime=True)) is None
+    assert p.join_blind is None
+    # a blind state that was not answered after all (the law refused it) does not make a late join
+    q = ready_agent(nbrs=[2])
+    assert q.rejoin_gamma(state(700)) is None and q.join_blind == 700
+    gamma(q, 2, 700, g=20.0)
+    assert q.rejoin_gamma(state(701)) is not None and q.join_blind is None
+    answer(q, 701)
+    assert q.rejoin_gamma(state(702)) is None
