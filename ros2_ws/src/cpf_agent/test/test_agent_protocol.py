@@ -342,7 +342,7 @@ def test_a_lost_gamma_is_counted_and_not_waited_for():
     from cpf_core.link import LinkModel, lost
     p = ready_agent(nbrs=[2])
     p.set_comm(p.comm.replace(threshold=0.0, delay=0.0, loss=0.5, seed=4))
-    lost_tags = {k for k in range(200) if lost(4, 2, 1, k, LinkModel(loss=0.5), DT)}
+    lost_tags = {k for k in range(200) if lost(4, 2, 1, k, LinkModel(0.0, 0.0, 0.5, 0.0), DT)}
     assert 60 < len(lost_tags) < 140
     for k in range(200):
         gamma(p, 2, k)

@@ -60,4 +60,15 @@ comm_link_from: []
 comm_link_to: []
 comm_link_delay: []
 comm_link_loss: []
+comm_link_jitter: []
+comm_link_burst: []
+comm_repeat: 0
+comm_repeat_interval: 0.0
+comm_jitter: 0.0
+comm_burst: 0.0
+comm_outage_uav: []
+comm_outage_from: []
+comm_outage_to: []
+comm_outage_start: []
+comm_outage_end: []
 ---
