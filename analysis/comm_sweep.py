@@ -138,11 +138,13 @@ def plot(res: dict, path: str) -> None:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     import numpy as np
-    keys = (('coordination_error_max', 'coordination error after 5 s [m]', True),
-            ('path_error_max', 'path error after 5 s [m]', True),
-            ('gamma_messages_per_s', 'γ messages / s per agent', False))
+    # (key, title, log scale, colour limits): the limits run up to the targets, so that a colour
+    # reads the same in every figure
+    keys = (('coordination_error_max', f'coordination error after 5 s [m] (bound {COORD_BOUND:g})', True, (1e-5, COORD_BOUND)),
+            ('path_error_max', f'path error after 5 s [m] (bound {PATH_BOUND:g})', True, (1e-3, PATH_BOUND)),
+            ('gamma_messages_per_s', 'γ messages / s per agent', False, (0.0, 2 * RATE_BOUND)))
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    for ax, (key, title, log) in zip(axes, keys):
+    for ax, (key, title, log, (lo, hi)) in zip(axes, keys):
         z = np.full((len(DELAYS), len(LOSSES)), np.nan)
         for a, d in enumerate(DELAYS):
             for b, p in enumerate(LOSSES):
@@ -150,7 +152,8 @@ def plot(res: dict, path: str) -> None:
                 if r is not None:
                     z[a, b] = r[key]
         shown = np.log10(np.maximum(z, 1e-9)) if log else z
-        im = ax.imshow(shown, origin='lower', aspect='auto', cmap='viridis')
+        im = ax.imshow(shown, origin='lower', aspect='auto', cmap='viridis',
+                       vmin=np.log10(lo) if log else lo, vmax=np.log10(hi) if log else hi)
         ax.set_xticks(range(len(LOSSES)), [f'{p:g}' for p in LOSSES])
         ax.set_yticks(range(len(DELAYS)), [f'{d:g}' for d in DELAYS])
         ax.set_xlabel('loss probability')
@@ -184,7 +187,16 @@ def main(argv=None) -> int:
     ap.add_argument('--duration', type=float, default=DURATION,
                     help=f"sim seconds per run (default {DURATION:g}; 0: the scenario's 45 s)")
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77') or 77))
+    ap.add_argument('--replot', action='store_true', help='only rewrite the tables and the figure from comm_sweep.json')
     a = ap.parse_args(argv)
+    if a.replot:
+        with open(os.path.join(a.out, 'comm_sweep.json')) as f:
+            saved = json.load(f)
+        meta = saved.pop('meta')
+        with open(os.path.join(a.out, 'comm_sweep.md'), 'w') as f:
+            f.write(markdown(saved, meta))
+        plot(saved, os.path.join(a.out, 'comm_sweep.png'))
+        return 0
     from cpf_core.scenario import load_scenario
     comm = load_scenario(os.path.join(ROOT, 'config', 'paper.yaml')).comm
     points = [(d, p) for d in DELAYS for p in LOSSES]

@@ -8,7 +8,7 @@ from cpf_core.link import LinkModel
 from cpf_core.scenario import ScenarioError, load_scenario, scenario_from_dict
 
 
-PAPER_COMM = {'threshold': 1e-3, 'heartbeat': 0.5, 'repeat': 2, 'repeat_interval': 0.05, 'delay': 0.0,
+PAPER_COMM = {'threshold': 1e-3, 'heartbeat': 0.5, 'repeat': 0, 'repeat_interval': 0.05, 'delay': 0.0,
               'jitter': 0.0, 'loss': 0.0, 'burst': 0.0, 'seed': 1}
 
 

@@ -55,7 +55,8 @@ comm:                       # how gamma crosses the network (cpf_core.comm; READ
   threshold: 1.0e-3         # [m] an agent broadcasts gamma when it leaves the estimate its neighbours
                             # hold (its last broadcast carried along the speed profile); 0: every step
   heartbeat: 0.5            # [s] ... and at least this often
-  repeat: 2                 # after a threshold broadcast, this many fresh ones ...
+  repeat: 0                 # after a threshold broadcast, this many fresh ones ... (0: measured to buy
+                            # no accuracy, the estimate of a lost one is already close: README, Communication)
   repeat_interval: 0.05     # [s] ... this far apart (a lost broadcast is not the last word for a heartbeat)
   delay: 0.0                # [s] least sim time from a broadcast to its arrival (per link: links: [...])
   jitter: 0.0               # [s] the delay is drawn per message in [delay, delay + jitter)
