@@ -11,12 +11,15 @@ margins; README.md, "Communication", sums them up):
    sender's own coordination correction: feeding that back over a delay tau is what destabilised
    the first-order prediction gamma_b + gamma_dot_b tau beyond tau = 0.05 s. Once the team is
    coordinated, gamma_dot_j = v_L(gamma_j), so r is exact and there is no gamma_dot tau lag.
-2. **A first-order filter** (``NeighborEstimate``): zeta' = v_L(zeta) + (r - zeta) / T, with
-   T = FILTER_FACTOR / (k_eta + K2). With T > 1 / (k_eta + K2) the delayed neighbours' term is
+2. **A first-order filter** (``NeighborEstimate``), on a link with a delay: zeta' = v_L(zeta) +
+   (r - zeta) / T, with T = FILTER_FACTOR / (k_eta + K2). With T > 1 / (k_eta + K2) the delayed neighbours' term is
    smaller than the agent's own undelayed one at every frequency, on every graph and for every
    K1, so the loop is stable for every constant delay (the agents' common mode included, which
    nominal propagation alone leaves unstable from 0.145 s on with the paper's gains). It adds no
-   steady-state lag: on the nominal motion r = zeta.
+   steady-state lag: on the nominal motion r = zeta. On a link without delay there is no delayed
+   loop to stabilise, and the filter is left out (T = 0: zeta = r): its lag would only take
+   damping from the fastest disagreement modes, which on a ring of 12 made the wires chatter
+   through the start transient.
 
 The sender (``Trigger``) keeps the same NominalTrack of its own last broadcast, the estimate its
 neighbours start from, and broadcasts again when its gamma has left it by more than
@@ -102,6 +105,10 @@ class NeighborEstimate:
     def at(self, step: int, tag: int, gamma: float) -> tuple[float, float]:
         step = int(step)
         tr = self._use(tag, gamma)
+        if self.T <= 0.0:                                # no filter: the broadcast carried nominally
+            self.step, self.zeta = step, tr.value(step)
+            self.rate = self.speed(self.zeta)
+            return self.zeta, self.rate
         if self.step is None or step < self.step:        # the first one (or a step back): no filter history
             self.step, self.zeta = step, tr.value(step)
         elif step > self.step:

@@ -443,9 +443,10 @@ class AgentProtocol:
             sample = self.sample_in_force(j, state)
             if sample is None or self.speed is None:
                 continue
+            T = self.filter_T if self._link(j).max_delay > 0.0 else 0.0    # filtered only over a delay
             est = self.estimates.get(j)
-            if est is None:
-                est = self.estimates[j] = NeighborEstimate(self.speed, self.dt, self.filter_T)
+            if est is None or est.T != T:
+                est = self.estimates[j] = NeighborEstimate(self.speed, self.dt, T)
             g, gd = est.at(k, *sample)
             out[j] = NeighborGamma(g, gd, t, sample[0])     # at the state's time; step: the broadcast's tag
         return out

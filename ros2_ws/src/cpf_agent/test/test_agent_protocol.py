@@ -181,18 +181,28 @@ def test_lockstep_uses_the_broadcast_that_exists_for_the_step_carried_along_the_
     assert (nb.gamma, nb.gamma_dot, nb.step) == (3.0, V, 3) and nb.t == pytest.approx(3 * DT)
     answer(p, 3)
     # step 10: neighbour 2 broadcast last at step 4 (gamma_step 4): that one, carried 6 steps on
-    # at v_L, and filtered from where the estimate was (3.0 at step 3, on the nominal motion)
+    # at v_L; the link has no delay, so no filter: exactly the broadcast carried nominally
     assert p.offer_state(tagged_state(10, {2: 4})).action == ANSWER
     nb = p.neighbor_gammas(state(10))[2]
     assert nb.step == 4
-    r10, z3 = 4.0 + 6 * DT * V, 3.0
+    assert nb.gamma == pytest.approx(4.0 + 6 * DT * V, abs=1e-12) and nb.gamma_dot == V
+    assert p.estimates[2].T == 0.0
+
+
+def test_a_delayed_link_is_filtered():
+    p = ready_agent(nbrs=[2])
+    p.set_comm(p.comm.replace(delay=0.02))
+    gamma(p, 2, 0, g=0.0)
+    gamma(p, 2, 1, g=0.11)                         # 0.1 m ahead of the nominal motion
+    assert p.offer_state(tagged_state(2, {2: 0})).action == ANSWER
+    assert p.neighbor_gammas(state(2))[2].gamma == pytest.approx(0.02, abs=1e-12)   # tag 0 carried 2 steps
+    answer(p, 2)
+    assert p.offer_state(tagged_state(3, {2: 1})).action == ANSWER
+    nb = p.neighbor_gammas(state(3))[2]                # tag 1 in force: the filter moves a fraction alpha
     alpha = 1.0 - math.exp(-DT / p.filter_T)
-    z = z3
-    for n in range(4, 11):
-        zp = z + V * DT
-        z = zp + alpha * ((4.0 + (n - 4) * DT * V) - zp)
-    assert nb.gamma == pytest.approx(z, abs=1e-12) and nb.gamma < r10
-    assert nb.gamma_dot == pytest.approx(V + (r10 - z) / p.filter_T, abs=1e-9)
+    zp = 0.02 + V * DT
+    assert p.estimates[2].T == p.filter_T == pytest.approx(0.04)
+    assert nb.gamma == pytest.approx(zp + alpha * ((0.11 + 2 * DT * V) - zp), abs=1e-12)
 
 
 def test_before_any_broadcast_can_arrive_the_missions_gamma0_stands_in():

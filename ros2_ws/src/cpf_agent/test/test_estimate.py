@@ -94,3 +94,14 @@ def test_nominal_step_is_rk4():
     # r' = r: one RK4 step is the 4th-order Taylor polynomial of e^h
     h = 0.1
     assert nominal_step(lambda g: g, 1.0, h) == pytest.approx(1 + h + h * h / 2 + h ** 3 / 6 + h ** 4 / 24, abs=1e-15)
+
+
+def test_without_a_filter_the_estimate_is_the_broadcast_carried_nominally():
+    est = NeighborEstimate(PAPER, DT, 0.0)
+    tr = NominalTrack(PAPER, DT, 3, 4.0)
+    est.at(3, 3, 4.0)
+    z, zd = est.at(40, 3, 4.0)
+    assert z == tr.value(40) and zd == PAPER(z)
+    z, _ = est.at(41, 41, 9.0)                  # a new broadcast is taken at once
+    assert z == 9.0
+
