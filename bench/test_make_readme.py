@@ -1,6 +1,7 @@
 """make_readme.py's "current commit" check and the provenance every results file carries
 (bench/_common.run_info, write_json). Fake results files in a temporary directory; no benchmark
 runs and nothing is timed. Needs git and the repository's history (a commit is compared by tree)."""
+import importlib.util
 import json
 import os
 import subprocess
@@ -9,10 +10,20 @@ import sys
 import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
 
-import _common  # noqa: E402
-import make_readme  # noqa: E402
+
+def _load(name):
+    """bench/<name>.py as module ``name`` (the bench scripts import one another by that name, as
+    they do when run as scripts from bench/), by file path."""
+    spec = importlib.util.spec_from_file_location(name, os.path.join(HERE, f'{name}.py'))
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+_common = _load('_common')
+make_readme = _load('make_readme')
 
 HEAD = _common.head_commit()
 pytestmark = pytest.mark.skipif(HEAD is None, reason='not a git checkout')
