@@ -49,7 +49,7 @@ from cpf_core.link import arrival, lost
 from cpf_core.geometry import yaw_from_quaternion
 
 from .agent_core import NeighborBuffer, NeighborGamma, hover_force
-from .estimate import FILTER_FACTOR, NeighborEstimate, Trigger
+from .estimate import FILTER_FACTOR, NeighborEstimate, NominalTrack, Trigger
 
 GAMMA_LIMIT = 1e6          # [m] |gamma| beyond this is no path parameter of any mission
 GAMMA_DOT_LIMIT = 1e3      # [m/s]
@@ -138,6 +138,8 @@ class AgentProtocol:
     broadcast_reason: str = ''       # why the last reply broadcast
     _own_tag: int = -1               # tag of the newest own broadcast
     _gains: tuple = (20.0, 30.0)     # (k_eta, K2) of the filter, from the mission (set_model)
+    _links_of: Any = None            # the CommSettings that _links was built from
+    _links: dict = field(default_factory=dict)   # j -> LinkModel j -> this agent
     tags: dict = field(default_factory=dict)   # j -> sorted tags j has broadcast (from the states)
     gammas_sent: int = 0             # distinct gammas broadcast (a republished tag counts once)
     gammas_received: int = 0         # neighbours' gammas the link model let through (_book)
@@ -201,7 +203,14 @@ class AgentProtocol:
         return int(round(float(t) / self.dt))
 
     def _link(self, j: int):
-        return self.comm.link(j, self.uav_id)
+        """The link model j -> this agent (built once per comm settings: it is asked for on
+        every step, per neighbour)."""
+        if self._links_of is not self.comm:
+            self._links_of, self._links = self.comm, {}
+        lk = self._links.get(j)
+        if lk is None:
+            lk = self._links[j] = self.comm.link(j, self.uav_id)
+        return lk
 
     def _note_tags(self, state) -> None:
         """Record which tags each neighbour has broadcast, from the state's gamma_step."""
@@ -481,7 +490,6 @@ class AgentProtocol:
             self.join_late = k
         else:
             self.join_blind = None                   # a blind state that was not answered after all
-        from .estimate import NominalTrack
         g = sum(NominalTrack(self.speed, self.dt, nb.step, nb.gamma).value(k) for nb in nbs) / len(nbs)
         return g, float(self.speed(g))
 
