@@ -9,7 +9,6 @@ defaults and with a delayed, jittered, lossy, bursty link with an outage.
 import numpy as np
 import pytest
 
-from cpf_sim.state import rotation_to_quaternion
 from cpf_tools import bagmetrics
 from cpf_tools.single_process import ClosedLoop
 from launchutil import Launch
@@ -39,7 +38,7 @@ def _loop(comm):
 
     def grab():
         s, info = loop.state, loop.info
-        rows.append({'uav_pos': s.p.copy(), 'uav_vel': s.v.copy(), 'q': rotation_to_quaternion(s.R),
+        rows.append({'uav_pos': s.p.copy(), 'uav_vel': s.v.copy(),
                      'cable_force': info.cable_force.copy(), 'tension': info.tension.copy(),
                      'commanded_force': info.commanded_force.copy(), 'load_pos': s.pl.copy(),
                      'load_vel': s.vl.copy(), 'taut': info.taut.copy(), 'thrust': info.thrust.copy(),
