@@ -70,9 +70,11 @@ def _random_state(rng, n, frame='ned'):
               commanded_force=rng.normal(size=(n, 3)), taut=rng.random(n) < 0.5,
               stale=rng.random(n) < 0.5, saturated=rng.random(n) < 0.5, load_p=rng.normal(size=3),
               load_v=rng.normal(size=3), load_a=rng.normal(size=3),
-              counters=tuple(int(c) for c in rng.integers(0, 2 ** 32, 4)), max_residual=float(rng.random()),
+              counters=tuple(int(c) for c in rng.integers(0, 2 ** 32, 6)), max_residual=float(rng.random()),
               external_force=rng.normal(size=(n, 3)), load_external_force=rng.normal(size=3),
-              gamma_step=rng.integers(0, 2 ** 62, n).astype(np.uint64), finished=bool(rng.random() < 0.5),
+              gamma_step=rng.integers(0, 2 ** 62, n).astype(np.uint64),
+              latency=rng.integers(0, 2 ** 32, n).astype(np.uint32), age=rng.integers(0, 2 ** 32, n).astype(np.uint32),
+              finished=bool(rng.random() < 0.5),
               frame_id=frame)
     m = SystemState()
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(kw['stamp_ns'], 1_000_000_000)
@@ -90,12 +92,14 @@ def _random_state(rng, n, frame='ned'):
         u.tension, u.constraint_residual, u.thrust = (float(kw[k][i]) for k in ('tension', 'residual', 'thrust'))
         u.taut, u.command_stale, u.command_saturated = (bool(kw[k][i]) for k in ('taut', 'stale', 'saturated'))
         u.gamma_step = int(kw['gamma_step'][i])
+        u.command_latency, u.command_age = int(kw['latency'][i]), int(kw['age'][i])
         m.uavs.append(u)
     for name, key in (('position', 'load_p'), ('velocity', 'load_v'), ('acceleration', 'load_a'),
                       ('external_force', 'load_external_force')):
         vec = getattr(m.load, name)
         vec.x, vec.y, vec.z = kw[key]
-    (m.slack_transitions, m.rejected_commands, m.saturated_commands, m.stale_commands) = kw['counters']
+    (m.slack_transitions, m.rejected_commands, m.saturated_commands, m.stale_commands, m.late_commands,
+     m.paced_steps) = kw['counters']
     m.max_constraint_residual = kw['max_residual']
     m.finished = kw['finished']
     return kw, m
@@ -123,7 +127,7 @@ def test_system_state_decode_matches_rclpy(n, frame):
         kw['stamp_ns'], frame, kw['step'], kw['dt'], kw['mode'], n)
     for key in ('ids', 'p', 'q', 'v', 'w', 'cable_force', 'tension', 'residual', 'thrust',
                 'commanded_force', 'taut', 'stale', 'saturated', 'load_p', 'load_v', 'load_a',
-                'external_force', 'load_external_force', 'gamma_step'):
+                'external_force', 'load_external_force', 'gamma_step', 'latency', 'age'):
         np.testing.assert_array_equal(getattr(s, key), np.asarray(kw[key]).reshape(getattr(s, key).shape),
                                       err_msg=key)
     assert s.counters == kw['counters'] and s.max_residual == kw['max_residual']

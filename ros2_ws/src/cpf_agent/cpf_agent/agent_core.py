@@ -7,6 +7,9 @@
      and the path-following control law (39), (31), (44);
   3. propagate its own (gamma, gamma_dot) exactly over dt (coordination.propagate_gamma), so that
      it holds gamma_{k+1}, which the node publishes before the command.
+With a state-to-command latency of d steps, step 2 is evaluated where the command will act: at the
+UAV's state predicted d steps ahead under the commands already sent, and at gamma carried d steps
+at its rate (cpf_agent.latency).
 The node (agent_node.py) only converts messages and decides when to call `step`.
 """
 from __future__ import annotations
@@ -17,6 +20,7 @@ from typing import Any, Callable, Mapping
 
 from .controller import ControlOutput, Gains, PathFollower, xyz
 from .coordination import propagate_gamma, v_tilde_row
+from .latency import SelfPredictor
 
 GAMMA_HISTORY = 16          # gammas kept per neighbour, at least (AgentProtocol keeps more for long delays)
 
@@ -90,16 +94,18 @@ class AgentCore:
         self.gamma_dot = float(ref_fn(self.gamma).v) if gamma_dot0 is None else float(gamma_dot0)
         if not math.isfinite(self.gamma_dot):
             raise ValueError(f'gamma_dot0 must be finite, got {self.gamma_dot!r}')
+        self.predictor = SelfPredictor(mass, self.follower.drag, self.follower.gravity)
 
     def coast(self, duration: float) -> None:
         """Dead-reckon gamma over ``duration`` [s] of skipped steps: gamma += gamma_dot * duration."""
         self.gamma += self.gamma_dot * float(duration)
 
     def step(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any,
-             neighbors: Mapping[int, NeighborGamma]) -> StepResult:
+             neighbors: Mapping[int, NeighborGamma], step: int = 0, latency: int = 0) -> StepResult:
         """Compute the command for the state at time t and advance gamma by dt. ``neighbors``:
         each neighbour's (gamma, gamma_dot) at time t (AgentProtocol.neighbor_gammas), held to
-        first order over the step.
+        first order over the step. ``latency`` [steps]: the command acts from step + latency, and
+        the law is evaluated there (module doc; the commands sent are ``record``-ed).
 
         Raises ValueError (leaving the state unchanged) if the inputs or the result are not finite.
         """
@@ -119,7 +125,12 @@ class AgentCore:
         g = self.gains
         vt = v_tilde_row(gamma, gamma_dot, vl, ng, g.k1, g.k2)
         self.follower.observe_load(tau_L, self.ref_fn)
-        out = self.follower.compute(p, v, psi, tau_L, gamma, gamma_dot, ref, vt)
+        if latency > 0:
+            p, v = self.predictor.predict(p, v, tau_L, dt, self.predictor.pending(step, latency))
+            gamma_c = gamma + gamma_dot * latency * dt
+            out = self.follower.compute(p, v, psi, tau_L, gamma_c, gamma_dot, self.ref_fn(gamma_c), vt)
+        else:
+            out = self.follower.compute(p, v, psi, tau_L, gamma, gamma_dot, ref, vt)
         g_next, gd_next = propagate_gamma(gamma, gamma_dot, dt, vl, dvl, out.h3, ng, ngd, g)
         if not (all(map(math.isfinite, out.force.tolist())) and math.isfinite(out.yaw_rate)
                 and math.isfinite(g_next) and math.isfinite(gd_next)):
@@ -128,3 +139,7 @@ class AgentCore:
                          gamma_next=g_next, gamma_dot_next=gd_next)
         self.gamma, self.gamma_dot = g_next, gd_next
         return res
+
+    def record(self, step: int, force) -> None:
+        """The command [N, ned] sent for state ``step`` (for the latency prediction)."""
+        self.predictor.record(step, force)

@@ -560,13 +560,16 @@ def answer(proto: AgentProtocol, core, model, state, stale) -> Answer:
     if rejoined is not None:
         core.gamma, core.gamma_dot = rejoined
     me = state.index_of(proto.uav_id)
+    latency = int(state.latency[me]) if state.latency is not None else 0
     res = core.step(state.stamp, state.dt, state.p[me], state.v[me], yaw_from_quaternion(state.q[me]),
-                    state.cable_force[me], proto.neighbor_gammas(state))
+                    state.cable_force[me], proto.neighbor_gammas(state), step=state.step, latency=latency)
     r = proto.reply(state, stale, core.gamma)
     if r.hover:
         force, yaw_rate = hover_force(model.mass, model.gravity, state.cable_force[me]), 0.0
     else:
         force, yaw_rate = tuple(float(x) for x in res.output.force), float(res.output.yaw_rate)
+    if latency > 0:
+        core.record(state.step, force)
     return Answer(result=res, reply=r, force=force, yaw_rate=yaw_rate, rejoined=rejoined)
 
 

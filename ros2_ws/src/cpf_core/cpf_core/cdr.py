@@ -49,15 +49,16 @@ UAV_STATE = ([('id', 'u32')] + _vec('pose.position') + _vec('pose.orientation', 
              + _vec('velocity') + _vec('angular_velocity') + _vec('cable_force')
              + [('tension', 'f64'), ('taut', 'bool'), ('constraint_residual', 'f64'), ('thrust', 'f64')]
              + _vec('commanded_force') + [('command_stale', 'bool'), ('command_saturated', 'bool')]
-             + _vec('external_force') + [('gamma_step', 'u64')])
+             + _vec('external_force') + [('gamma_step', 'u64'), ('command_latency', 'u32'),
+                                         ('command_age', 'u32')])
 
 # cpf_msgs/SystemState (the sequence of UavState is expanded to the count given to the layout)
 SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs', ('seq', UAV_STATE))]
                 + _vec('load.position') + _vec('load.velocity') + _vec('load.acceleration')
                 + _vec('load.external_force')
                 + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
-                   ('saturated_commands', 'u32'), ('stale_commands', 'u32'),
-                   ('max_constraint_residual', 'f64'), ('finished', 'bool')])
+                   ('saturated_commands', 'u32'), ('stale_commands', 'u32'), ('late_commands', 'u32'),
+                   ('paced_steps', 'u32'), ('max_constraint_residual', 'f64'), ('finished', 'bool')])
 
 FORCE_COMMAND = (HEADER + [('uav_id', 'u32'), ('step', 'u64')] + _vec('force')
                  + [('yaw_rate', 'f64'), ('gamma_step', 'u64')])
@@ -175,7 +176,8 @@ UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 25 doubles
 UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated
 LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.')]
 MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
-COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands']
+COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands',
+                  'late_commands', 'paced_steps']
 
 
 @dataclass
@@ -202,11 +204,13 @@ class StateArrays:
     load_p: np.ndarray            # (3,) [m, ned]
     load_v: np.ndarray            # (3,) [m/s, ned]
     load_a: np.ndarray            # (3,) [m/s^2, ned]
-    counters: tuple               # slack_transitions, rejected, saturated, stale [count]
+    counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced [count]
     max_residual: float           # [m]
     external_force: np.ndarray = None       # (N, 3) disturbance on each UAV [N, ned]
     load_external_force: np.ndarray = None  # (3,) disturbance on the load [N, ned]
     gamma_step: np.ndarray = None           # (N,) uint64: newest gamma tag of each UAV
+    latency: np.ndarray = None              # (N,) uint32 command_latency [steps]
+    age: np.ndarray = None                  # (N,) uint32 command_age [steps]
     finished: bool = False                  # the last state of the run
 
     @property
@@ -247,6 +251,8 @@ class _StateLayout:
         self.max_res = off['max_constraint_residual'] // 8
         self.finished = off['finished'] + 4
         self.gamma_step = np.array([off[f'uavs[{i}].gamma_step'] // 8 for i in range(n)], dtype=np.intp)
+        self.latency = np.array([off[f'uavs[{i}].command_latency'] // 4 for i in range(n)], dtype=np.intp)
+        self.age = np.array([off[f'uavs[{i}].command_age'] // 4 for i in range(n)], dtype=np.intp)
         self.count_at = off['uavs.size'] + 4
         for name, kind, o in entries:      # the layout's premise: every primitive is aligned
             assert kind == 'string' or o % _PRIM[kind][0] == 0, name
@@ -284,9 +290,10 @@ class SystemStateCodec:
     def encode(self, *, stamp_ns: int, step: int, dt: float, mode: int, ids, p, q, v, w, cable_force,
                tension, residual, thrust, commanded_force, taut, stale, saturated, load_p, load_v,
                load_a, counters, max_residual: float, external_force=None, load_external_force=None,
-               gamma_step=None, finished: bool = False, frame_id: str = 'ned') -> bytes:
+               gamma_step=None, latency=None, age=None, finished: bool = False, frame_id: str = 'ned') -> bytes:
         """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to
-        uint32; the disturbance forces default to zero, gamma_step to 0."""
+        uint32 (missing trailing ones: 0); the disturbance forces default to zero, gamma_step,
+        latency and age to 0."""
         n = len(ids)
         frame = frame_id.encode()
         lay = self._layout(len(frame), n)
@@ -301,6 +308,11 @@ class SystemStateCodec:
             buf[lay.bools] = np.column_stack((taut, stale, saturated))
             if gamma_step is not None:
                 body.view('<u8')[lay.gamma_step] = gamma_step
+            u4 = body.view('<u4')
+            if latency is not None:
+                u4[lay.latency] = latency
+            if age is not None:
+                u4[lay.age] = np.minimum(age, 0xFFFFFFFF)
         f64[lay.load] = np.concatenate((load_p, load_v, load_a,
                                         np.zeros(3) if load_external_force is None else load_external_force))
         buf[lay.finished] = bool(finished)
@@ -308,7 +320,8 @@ class SystemStateCodec:
         f64[lay.max_res] = max_residual
         body.view('<u8')[lay.step] = step
         buf[lay.mode] = mode
-        body.view('<u4')[lay.counters] = [min(int(c), 0xFFFFFFFF) for c in counters]
+        counts = [min(int(c), 0xFFFFFFFF) for c in counters]
+        body.view('<u4')[lay.counters] = counts + [0] * (len(COUNTER_FIELDS) - len(counts))
         return buf[:4 + lay.size].tobytes()
 
     def decode(self, raw) -> StateArrays:
@@ -342,6 +355,7 @@ class SystemStateCodec:
             counters=tuple(int(c) for c in u4[lay.counters]), max_residual=float(f64[lay.max_res]),
             external_force=cols[:, 22:25], load_external_force=load[9:12],
             gamma_step=np.frombuffer(raw, dtype=e + 'u8', count=words, offset=4)[lay.gamma_step].astype(np.uint64),
+            latency=u4[lay.latency].astype(np.uint32), age=u4[lay.age].astype(np.uint32),
             finished=bool(u1[lay.finished]))
 
     def peek(self, raw) -> tuple[int, int]:

@@ -78,6 +78,7 @@ class UavParams:
     att_natural_frequency: float     # [rad/s]
     att_damping_ratio: float
     max_yaw_rate: float              # [rad/s] commanded yaw rates are clipped to it
+    latency_steps: int               # [steps] state-to-command latency: a command for state k acts from k + d
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,11 @@ class Scenario:
     @property
     def dt(self) -> float:
         return 1.0 / self.rate
+
+    @property
+    def latency_steps(self) -> tuple:
+        """Each UAV's state-to-command latency [steps] (uavs.latency_steps)."""
+        return tuple(u.latency_steps for u in self.uavs)
 
     @property
     def gamma_end(self) -> float:
@@ -324,7 +330,8 @@ def _ro(a) -> np.ndarray:
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
         'graph', 'initial', 'sim', 'comm', 'disturbance'}
 _UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
-         'max_yaw_rate', 'attitude'}
+         'max_yaw_rate', 'attitude', 'latency_steps'}
+MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (README, Latency)
 _ATT = {'natural_frequency', 'damping_ratio'}
 _LOAD = {'mass'}
 _WIRES = {'length'}
@@ -399,10 +406,19 @@ def _parse_uavs(d: dict, team: _Team) -> tuple:
     att = _mapping(uavs, 'attitude', 'uavs.', _ATT)
     wn = _num(att, 'natural_frequency', 'uavs.attitude.', positive=True)
     zeta = _num(att, 'damping_ratio', 'uavs.attitude.', positive=True)
+    latency = [_latency(x, 'uavs.latency_steps') for x in team.scalars(uavs.get('latency_steps'),
+                                                                        'uavs.latency_steps', nonneg=True)]
     out = tuple(UavParams(id=k + 1, mass=masses[k], inertia=_ro(inertias[k]), drag=_ro(drags[k]),
                           max_tilt=max_tilt, max_thrust=max_thrust, att_natural_frequency=wn,
-                          att_damping_ratio=zeta, max_yaw_rate=max_yaw_rate) for k in range(team.n))
+                          att_damping_ratio=zeta, max_yaw_rate=max_yaw_rate, latency_steps=latency[k])
+                for k in range(team.n))
     return out
+
+
+def _latency(x: float, key: str) -> int:
+    if x != int(x) or x > MAX_LATENCY_STEPS:
+        raise _err(key, f'must be whole steps in 0..{MAX_LATENCY_STEPS}, got {x:g}')
+    return int(x)
 
 
 def _parse_formation(d: dict, team: _Team, lengths: list) -> tuple:

@@ -16,5 +16,7 @@ uint32 slack_transitions                   # total taut <-> slack transitions so
 uint32 rejected_commands                   # total commands rejected so far (NaN/inf, unknown id, wrong step) [count]
 uint32 saturated_commands                  # total commands saturated so far [count]
 uint32 stale_commands                      # total (uav, step) pairs integrated with a held stale command [count]
+uint32 late_commands                       # total (uav, step) pairs integrated with a command older than that UAV's command_latency (held, late or skipped) [count]
+uint32 paced_steps                         # realtime: steps the sim started late, waiting for a command due within its latency (the clock slowed) [count]
 float64 max_constraint_residual            # max over wires of | ||p_i - p_l|| - L_i | at this step [m]
 bool finished                              # true on the last state of the run: the sim stops after publishing it

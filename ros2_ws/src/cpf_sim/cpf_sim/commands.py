@@ -18,6 +18,12 @@ the bookkeeping of the lockstep protocol (docs/architecture.md):
 * an accepted command whose force exceeds max_thrust is scaled down to max_thrust, one whose
   yaw rate exceeds max_yaw_rate is clipped; a force the tilt limit will cap (or that has no upward
   component) is also flagged. Each such command counts once in ``saturated``.
+
+**Latency.** A UAV with a state-to-command latency of d steps (``latency``, scenario
+``uavs.latency_steps``) integrates over step k -> k + 1 the newest accepted command that answered a
+state <= k - d (``in_force``): the command computed for state k is applied from step k + d. Until a
+UAV has one, its initial (hover) command is held. ``age`` is how many steps old the state was that
+the command in force answered (d when on time, more while a command is held or late).
 """
 from __future__ import annotations
 
@@ -44,10 +50,11 @@ class CommandGate:
     are what the next step integrates.
 
     n: number of UAVs; max_thrust, max_tilt [rad], max_yaw_rate [rad/s]: scalars or (N,);
-    initial_force (N,3): held until a UAV first answers (e.g. the hover forces)."""
+    initial_force (N,3): held until a UAV first answers (e.g. the hover forces);
+    latency: the state-to-command latency [steps], a scalar or (N,) (module doc)."""
 
     def __init__(self, n: int, max_thrust, max_tilt, max_yaw_rate, initial_force=None,
-                 realtime: bool = False):
+                 realtime: bool = False, latency=0):
         self.n = int(n)
         self.max_thrust = np.broadcast_to(np.asarray(max_thrust, dtype=float), (self.n,)).copy()
         self.tan_tilt = np.tan(np.broadcast_to(np.asarray(max_tilt, dtype=float), (self.n,)))
@@ -65,6 +72,14 @@ class CommandGate:
         self.rejected = 0
         self.saturated = 0
         self.by_reason = Counter()
+        self.latency = np.broadcast_to(np.asarray(latency, dtype=np.int64), (self.n,)).copy()
+        if np.any(self.latency < 0):
+            raise ValueError(f'latency must be >= 0 steps, got {self.latency.tolist()}')
+        self.applied_step = np.full(self.n, -1, dtype=np.int64)   # the state the command in force answered
+        self.age = np.zeros(self.n, dtype=np.int64)               # [steps] of the command in force
+        self.late = 0              # [count] UAV-steps integrated with a command older than its latency
+        # accepted commands not yet in force, per UAV: [(step, force, yaw_rate, saturated)]
+        self._pending = [[] for _ in range(self.n)]
 
     # ------------------------------------------------------------------ queries
     def all_answered(self) -> bool:
@@ -80,6 +95,26 @@ class CommandGate:
     def commands(self):
         """(force (N,3), yaw_rate (N,)) in force (copies)."""
         return self.force.copy(), self.yaw_rate.copy()
+
+    def due(self, step: int) -> np.ndarray:
+        """(N,) bool: the UAV has answered a state >= step - latency, the one whose command the
+        step from ``step`` integrates (realtime pacing waits for it)."""
+        return self.last_step >= int(step) - self.latency
+
+    def in_force(self, step: int):
+        """The commands (force (N,3), yaw_rate (N,)) to integrate over ``step`` -> ``step`` + 1: each
+        UAV's newest accepted command for a state <= step - latency (module doc). Updates
+        ``saturated_now``, ``applied_step``, ``age`` and ``late``."""
+        k = int(step)
+        for i in range(self.n):
+            queue, last = self._pending[i], None
+            while queue and queue[0][0] <= k - self.latency[i]:
+                last = queue.pop(0)
+            if last is not None:
+                self.applied_step[i], self.force[i], self.yaw_rate[i], self.saturated_now[i] = last
+        self.age = np.where(self.applied_step >= 0, k - self.applied_step, self.latency)
+        self.late += int(np.count_nonzero(self.age > self.latency))
+        return self.commands()
 
     # ------------------------------------------------------------------ protocol
     def advance(self, step: int) -> None:
@@ -139,9 +174,7 @@ class CommandGate:
         up = -f[2]
         if math.hypot(f[0], f[1]) > max(up, 0.0) * self.tan_tilt[i] + 1e-12:
             sat = True
-        self.force[i] = f
-        self.yaw_rate[i] = r
-        self.saturated_now[i] = sat
+        self._pending[i].append((k, f, r, sat))
         self.answered[i] = True
         self.ever[i] = True
         self.last_step[i] = k

@@ -81,6 +81,7 @@ class SimProtocol:
     stale: np.ndarray = None         # (N,) bool: the command in force for the current step is held
     stale_warned: np.ndarray = None  # (N,) bool: in an episode of silence (warned once)
     stale_commands: int = 0          # [count] UAV-steps integrated with a held command
+    paced_steps: int = 0             # [count] realtime: steps started late, waiting for a due command
     duration: float = 0.0            # [s sim] of the run; 0: forever (configure)
     end_step: int = 0                # the last step of the run; 0: none (configure)
     clock_every: int = 1             # /clock on every clock_every-th step (configure)
@@ -163,11 +164,12 @@ class SimProtocol:
 
 
 def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, realtime: bool, ids, stale,
-                  saturated, counted, stale_commands: int, finished: bool, external) -> bytes:
+                  saturated, counted, stale_commands: int, finished: bool, external, latency, age,
+                  paced_steps: int = 0) -> bytes:
     """The serialised cpf_msgs/SystemState of a sim state (cpf_core.cdr.SystemStateCodec): what
     the sim node publishes, and what the single-process loop hands its agents, byte for byte.
-    ``gamma_step`` and ``counted`` ((rejected, saturated) commands) are as they were when the state
-    was made, so that a republished state is the same message whatever commands came in since;
+    ``gamma_step``, ``age`` (each UAV's command_age) and ``counted`` ((rejected, saturated, late)
+    commands) are as they were when the state was made, so that a republished state is the same message whatever commands came in since;
     ``external``: the (UAV forces, load force) [N, ned] acting over the step from it."""
     from cpf_core.cdr import MODE_LOCKSTEP, MODE_REALTIME
     from .state import rotation_to_quaternion
@@ -178,6 +180,6 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
         tension=info.tension, residual=info.residual, thrust=info.thrust,
         commanded_force=info.commanded_force, taut=info.taut, stale=stale, saturated=saturated,
         load_p=s.pl, load_v=s.vl, load_a=info.load_acceleration,
-        counters=(s.slack_transitions, *counted, stale_commands), max_residual=info.max_residual,
-        gamma_step=gamma_step, finished=finished, external_force=external[0],
+        counters=(s.slack_transitions, counted[0], counted[1], stale_commands, counted[2], paced_steps),
+        max_residual=info.max_residual, gamma_step=gamma_step, latency=latency, age=age, finished=finished, external_force=external[0],
         load_external_force=external[1])

@@ -106,7 +106,7 @@ class SimNode(Node):
         self.n = n = P.n_uav
         self.dyn = Dynamics(P)
         self.gate = CommandGate(n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover,
-                                realtime=self.realtime)
+                                realtime=self.realtime, latency=scn.latency_steps)
         self.proto = SimProtocol(n, self.realtime, P.dt,
                                  min_subscribers=self.min_subscribers, t_start=time.monotonic())
         self.state = state
@@ -117,7 +117,8 @@ class SimNode(Node):
         # saturation flags of the command that produced the current state (none for step 0), so
         # that a republished state is the same message whatever commands came in meanwhile
         self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
-        self.counted = (0, 0)        # (rejected, saturated) commands when the current state was made
+        self.counted = (0, 0, 0)     # (rejected, saturated, late) commands when the current state was made
+        self.age = self.gate.age.copy()   # [steps] command_age of the commands that made the current state
         self.gamma_step = self.gate.gamma_step.copy()   # each UAV's newest gamma tag when it was made
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
         self.dt_ns = int(round(P.dt * 1e9))
@@ -249,9 +250,10 @@ class SimNode(Node):
         for i in ends:
             self.get_logger().info(f'UAV {i} answers again (step {self.state.step})')
         try:
-            self.state, self.info = self.dyn.step(self.state, gate.commands(), external=self.external)
+            self.state, self.info = self.dyn.step(self.state, gate.in_force(self.state.step), external=self.external)
             self.saturated = self.info.saturated | gate.saturated_now
-            self.counted = (gate.rejected, gate.saturated)
+            self.counted = (gate.rejected, gate.saturated, gate.late)
+            self.age = gate.age.copy()
             self.external = self.disturbance.forces(self.state.t)
         except ValueError as e:                     # cannot happen: the gate checked every command
             self.get_logger().error(f'step {self.state.step} failed: {e}; holding the previous commands')
@@ -303,7 +305,8 @@ class SimNode(Node):
                              gamma_step=self.gamma_step, dt=self.params.dt, realtime=self.realtime, ids=self.ids,
                              stale=self.proto.stale, saturated=self.saturated, counted=self.counted,
                              stale_commands=self.proto.stale_commands, finished=self.finished,
-                             external=self.external)
+                             external=self.external, latency=self.gate.latency, age=self.age,
+                             paced_steps=self.proto.paced_steps)
 
     def marker_msg(self, stamp) -> MarkerArray:
         s, info = self.state, self.info

@@ -58,12 +58,14 @@ def test_late_and_duplicate_commands_rejected():
     assert gate.offer(1, 0, GOOD, 0.1).accepted
     v = gate.offer(1, 0, GOOD * 2, 0.5)                         # second answer to the same step
     assert not v.accepted and v.reason == 'duplicate'
+    gate.in_force(0)
     np.testing.assert_array_equal(gate.force[0], GOOD)
     assert gate.yaw_rate[0] == 0.1
     gate.advance(1)
     v = gate.offer(2, 0, GOOD, 0.0)                             # answers an older step
     assert not v.accepted and v.reason == 'late'
     assert gate.rejected == 2 and gate.by_reason == {'duplicate': 1, 'late': 1}
+    gate.in_force(1)
     np.testing.assert_array_equal(gate.force[1], f[1])         # still the held hover force
     assert gate.missing() == [1, 2, 3]
 
@@ -77,6 +79,7 @@ def test_lockstep_bookkeeping():
     assert gate.all_answered() and gate.all_ever()
     gate.advance(1)
     assert not gate.all_answered() and gate.all_ever()
+    gate.in_force(1)
     np.testing.assert_array_equal(gate.force, np.tile(GOOD, (3, 1)))   # held until replaced
 
 
@@ -102,6 +105,7 @@ def test_saturation_reported(force, yaw_rate, expect_force):
     P, state, f, gate = setup()
     v = gate.offer(2, 0, force, yaw_rate)
     assert v.accepted and v.saturated
+    gate.in_force(0)
     assert gate.saturated == 1 and gate.rejected == 0 and gate.saturated_now[1]
     np.testing.assert_allclose(gate.force[1], expect_force)
     assert abs(gate.yaw_rate[1]) <= math.pi
@@ -129,3 +133,31 @@ def test_gamma_step_is_held_and_checked():
     v = gate.offer(1, 2, (0, 0, -40), 0.0, gamma_step=0)
     assert (v.accepted, v.reason) == (False, 'bad gamma_step')
     assert gate.by_reason['bad gamma_step'] == 2 and gate.rejected == 2
+
+
+def test_latency_applies_the_command_of_state_k_from_step_k_plus_d():
+    """uavs.latency_steps: with d = 2 the step from k integrates the command that answered k - 2;
+    before there is one, the initial (hover) command; age is d on time, more while held."""
+    hover = np.tile([0.0, 0.0, -40.0], (2, 1))
+    gate = CommandGate(2, 100.0, math.radians(30), 2.0, initial_force=hover, latency=[2, 0])
+    cmd = {k: np.array([0.1 * (k + 1), 0.0, -41.0]) for k in range(6)}
+    applied, ages = [], []
+    for k in range(6):
+        if k != 3:                                  # UAV 1 does not answer state 3
+            assert gate.offer(1, k, cmd[k], 0.0).accepted
+        assert gate.offer(2, k, cmd[k], 0.0).accepted
+        force, _ = gate.in_force(k)
+        applied.append(force[0, 0])
+        ages.append(gate.age.tolist())
+        np.testing.assert_array_equal(force[1], cmd[k])          # latency 0: its own step
+        gate.advance(k + 1)
+    # UAV 1: hover for steps 0 and 1, then the commands of states 0, 1, 2, 2 (3 is missing: held)
+    np.testing.assert_allclose(applied, [0.0, 0.0, 0.1, 0.2, 0.3, 0.3])
+    assert [a[0] for a in ages] == [2, 2, 2, 2, 2, 3] and all(a[1] == 0 for a in ages)
+    assert gate.late == 1
+    assert gate.due(6).tolist() == [True, False]                  # UAV 2 owes state 6; UAV 1 state 4
+
+
+def test_latency_must_be_whole_nonnegative_steps():
+    with pytest.raises(ValueError, match='latency'):
+        CommandGate(2, 100.0, math.radians(30), 2.0, latency=-1)

@@ -102,13 +102,15 @@ class ClosedLoop:
         self.n = P.n_uav
         self.dt = P.dt
         self.dyn = Dynamics(P)
-        self.gate = CommandGate(self.n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover)
+        self.gate = CommandGate(self.n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover,
+                                latency=scn.latency_steps)
         # external forces of the scenario's disturbance: section, held over each step (as sim_node)
         self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(self.n)
         self.external = self.disturbance.forces(self.state.t)
         self.info = self.dyn.evaluate(self.state, self.gate.commands(), self.external)
         self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
-        self.counted = (0, 0)
+        self.counted = (0, 0, 0)
+        self.age = self.gate.age.copy()
         self.codec = cdr.SystemStateCodec()
         self.ids = np.arange(1, self.n + 1)
         dur = scn.duration if duration is None else float(duration)
@@ -155,7 +157,8 @@ class ClosedLoop:
                              gamma_step=self.gate.gamma_step,
                              dt=self.dt, realtime=False, ids=self.ids, stale=np.zeros(self.n, dtype=bool),
                              saturated=self.saturated, counted=self.counted, stale_commands=0,
-                             finished=s.step >= self.end_step, external=self.external)
+                             finished=s.step >= self.end_step, external=self.external,
+                             latency=self.gate.latency, age=self.age)
 
     def answer_all(self) -> float:
         """Every agent answers the current state (as its node would: check, offer, answer, command,
@@ -193,9 +196,10 @@ class ClosedLoop:
         t0 = time.perf_counter()
         path_err = self.answer_all()
         t1 = time.perf_counter()
-        self.state, self.info = self.dyn.step(s, gate.commands(), external=self.external)
+        self.state, self.info = self.dyn.step(s, gate.in_force(k), external=self.external)
         self.saturated = self.info.saturated | gate.saturated_now
-        self.counted = (gate.rejected, gate.saturated)
+        self.counted = (gate.rejected, gate.saturated, gate.late)
+        self.age = gate.age.copy()
         self.external = self.disturbance.forces(self.state.t)
         gate.advance(self.state.step)
         t2 = time.perf_counter()

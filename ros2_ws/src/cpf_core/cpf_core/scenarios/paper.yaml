@@ -14,6 +14,9 @@ uavs:
   max_tilt_deg: 30.0        # roll/pitch limit of the low-level controller
   max_thrust: 120.0         # [N] commands above this are saturated
   max_yaw_rate_deg: 180.0   # [deg/s] commanded yaw rates are clipped to this (the paper gives none)
+  latency_steps: 0          # [physics steps] from a state to its command acting (estimation, compute, link
+                            # to the autopilot; scalar or a list of N): the command for state k acts from
+                            # step k + latency_steps (README, Latency). The paper has none.
   attitude:
     natural_frequency: 25.0 # [rad/s] of the PD attitude loop
     damping_ratio: 0.9

@@ -45,6 +45,8 @@ uavs:
     y: 0.0
     z: 0.0
   gamma_step: 7
+  command_latency: 0
+  command_age: 0
 - id: 2
   pose:
     position:
@@ -83,6 +85,8 @@ uavs:
     y: 0.0
     z: 0.0
   gamma_step: 0
+  command_latency: 0
+  command_age: 0
 load:
   position:
     x: 0.0
@@ -104,6 +108,8 @@ slack_transitions: 0
 rejected_commands: 0
 saturated_commands: 0
 stale_commands: 0
+late_commands: 0
+paced_steps: 0
 max_constraint_residual: 5.8e-09
 finished: false
 ---

@@ -28,6 +28,8 @@ slack_transitions: 0
 rejected_commands: 0
 saturated_commands: 0
 stale_commands: 0
+late_commands: 0
+paced_steps: 0
 max_constraint_residual: 5.8e-09
 finished: false
 ---
