@@ -9,7 +9,16 @@
 #                        (default: as in the scenario)
 #   --duration S         simulated seconds to run (default: the scenario's duration; 0 = until Ctrl-C)
 #   --realtime           pace the sim by the wall clock at 100 Hz (default: lockstep, as fast as
-#                        the machine allows, and deterministic)
+#                        the machine allows, and deterministic). A command that has not arrived
+#                        when its step is due is waited for: the sim's clock slows (RTF < 1) and no
+#                        command acts later than its latency (--realtime-policy pace)
+#   --realtime-policy P  pace (default) | stop (end the run, exit code 4, at the first late
+#                        command) | hold (integrate the newest command however old: comparison only)
+#   --latency D          state-to-command latency in physics steps: the command for state k acts
+#                        from step k + D (estimation, compute and the link to the autopilot of a
+#                        real vehicle); D for every UAV or D1,D2,...,DN (default: the scenario's
+#                        uavs.latency_steps, 0). In realtime it is also the time an agent has to
+#                        answer: D steps let the agents compute while the sim steps
 #   --record DIR         record every topic of the contract into a rosbag2 (MCAP) at DIR
 #   --config FILE.yaml   scenario file (masses, wire lengths, gains, path, profile, formation);
 #                        default config/paper.yaml (the paper's Sec. VIII)
@@ -39,6 +48,8 @@
 #                        link of that UAV) or FROM>TO:T1:T2 (one directed link); repeat the option
 #                        for several; 'none' drops the scenario's outages
 #   --comm-seed N        seed of the link draws (default: the scenario's comm: section for all)
+#   --slow-agent I:S     agent I takes S more seconds (wall) for every answer: a slower onboard
+#                        computer, on purpose, to see what realtime does when one cannot keep up
 #   --keep-going         the death of an agent does not end the run: the rest of the team flies on
 #                        and the sim holds that UAV's last command, flagged stale (a restarted
 #                        agent rejoins). Without it the death of any node stops them all
@@ -53,10 +64,11 @@
 # Environment: ROS_DOMAIN_ID (default 0) is used as given; ROS_AUTOMATIC_DISCOVERY_RANGE
 # defaults to LOCALHOST (set it to SUBNET to spread the nodes over machines).
 # Exit code: 0 at the end of the mission, 130 on SIGINT (Ctrl-C), 143 on SIGTERM, 129 on SIGHUP,
-# 1 when a node died (its name is printed), 2 for a bad option or scenario.
+# 1 when a node died (its name is printed), 2 for a bad option or scenario, 4 when the sim stopped a
+# realtime run that fell behind (--realtime-policy stop).
 set -uo pipefail
 
-usage() { sed -n '2,56p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,68p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -70,6 +82,9 @@ NODES="sim,mission,agents"
 LOGDIR=""
 QUIET=false
 CLOCK_RATE=""
+LATENCY=""
+RT_POLICY=""
+SLOW=""
 COMPOSE=false
 KEEP_GOING=false
 COMM_ARGS=()
@@ -99,6 +114,15 @@ while [[ $# -gt 0 ]]; do
                 || die "--comm-outage must be UAV:T1:T2 or FROM>TO:T1:T2 (seconds of sim time), got '$2'"
             OUTAGES="${OUTAGES:+$OUTAGES,}$2"; shift 2 ;;
         --clock-rate) [[ $# -ge 2 ]] || die "--clock-rate needs a rate in Hz"; CLOCK_RATE="$2"; shift 2 ;;
+        --latency) [[ $# -ge 2 ]] || die "--latency needs steps (D or D1,...,DN)"
+            [[ "$2" =~ ^[0-9]+(,[0-9]+)*$ ]] || die "--latency must be whole steps, D or D1,...,DN, got '$2'"
+            LATENCY="$2"; shift 2 ;;
+        --slow-agent) [[ $# -ge 2 ]] || die "--slow-agent needs I:SECONDS"
+            [[ "$2" =~ ^[0-9]+:[0-9]+([.][0-9]+)?$ ]] || die "--slow-agent must be I:SECONDS, got '$2'"
+            SLOW="${SLOW:+$SLOW,}$2"; shift 2 ;;
+        --realtime-policy) [[ $# -ge 2 ]] || die "--realtime-policy needs pace|stop|hold"
+            [[ "$2" =~ ^(pace|stop|hold)$ ]] || die "--realtime-policy must be pace, stop or hold, got '$2'"
+            RT_POLICY="$2"; shift 2 ;;
         *) die "unknown option '$1' (see --help)" ;;
     esac
 done
@@ -262,12 +286,15 @@ fi
 # The agents are clocked by /cpf/state and stamp with its sim time: they take no /clock.
 if $COMPOSE && [[ ${#agents[@]} -gt 0 ]]; then
     ids="$(IFS=,; echo "${agents[*]}")"
-    start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/composed_agents" --ids "$ids"
+    start "agents (UAVs $ids)" "$LOGDIR/agents.log" "$INSTALL/cpf_agent/lib/cpf_agent/composed_agents" --ids "$ids" \
+        --slow "$SLOW"
     IS_AGENT[$LAST_PID]=1
 else
     for i in "${agents[@]}"; do
+        extra=()
+        for entry in ${SLOW//,/ }; do [[ "${entry%%:*}" == "$i" ]] && extra=(-p "extra_compute:=${entry#*:}"); done
         start "uav$i/agent" "$LOGDIR/agent$i.log" "$INSTALL/cpf_agent/lib/cpf_agent/agent" --ros-args \
-            -p "uav_id:=$i"
+            -p "uav_id:=$i" "${extra[@]+"${extra[@]}"}"
         IS_AGENT[$LAST_PID]=1
     done
 fi
@@ -281,6 +308,8 @@ if $want_sim; then
     sargs=("${common[@]}" "${mode_args[@]}")
     [[ -n "$DURATION" ]] && sargs+=(-p "duration:=$DURATION")
     [[ -n "$CLOCK_RATE" ]] && sargs+=(-p "clock_rate:=$CLOCK_RATE")
+    [[ -n "$LATENCY" ]] && sargs+=(-p "latency_steps:=\"$LATENCY\"")
+    [[ -n "$RT_POLICY" ]] && sargs+=(-p "realtime_policy:=$RT_POLICY")
     # with a recording, the sim leaves step 0 only once the recorder (and the agents and the
     # monitor) subscribe to /cpf/state, so that the bag holds every step
     [[ -n "$RECORD" ]] && sargs+=(-p "min_subscribers:=$(( ${#agents[@]} + 2 ))")
@@ -311,6 +340,12 @@ while :; do
     name="${NAME_OF[$dead]}"
     if [[ "$dead" == "$SIM_PID" && $code -eq 0 ]]; then
         echo "launch.sh: mission complete (sim finished)"
+        break
+    fi
+    if [[ "$dead" == "$SIM_PID" && $code -eq 4 ]]; then
+        echo "launch.sh: the sim ended the run: realtime could not keep up with the latency (--realtime-policy stop; the reason is in $LOGDIR/sim.log)" >&2
+        grep -h 'realtime is late' "$LOGDIR/sim.log" | tail -n 1 >&2
+        rc=4
         break
     fi
     if [[ -n "${IS_AGENT[$dead]:-}" && $code -eq 0 ]]; then

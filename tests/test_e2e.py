@@ -95,7 +95,7 @@ def test_lockstep_runs_are_deterministic(paper_runs):
     # loaded machine would see from a later first step. Everything judged after t_settle must agree.
     def physics(m):
         return {k: v for k, v in bagmetrics.to_jsonable(m).items()
-                if k not in ('real_time_factor', 'wall_duration') and not k.endswith('_all')}
+                if k not in bagmetrics.WALL_CLOCK_KEYS and not k.endswith('_all')}
     ja, jb = physics(ma), physics(mb)
     assert ja == jb
     # and not only the summary: the whole state trajectory, field by field after decoding, on the

@@ -74,6 +74,9 @@ PARAMETERS = ParamTable(
           see='../../../docs/architecture.md#the-references-second-derivative'),
     Param('status_period', float, STATUS_PERIOD, 'period of `/uav<i>/status` (also published on every step '
           'with a stale neighbour); 0: every answered step', range=(0.0, 3600.0), unit='s sim'),
+    Param('extra_compute', float, 0.0, 'added to the computation of every answer (a sleep): stands in for a '
+          'slower onboard computer, to try and test how realtime behaves when an agent cannot keep up',
+          range=(0.0, 10.0), unit='s wall'),
     Param('scenario', str, '', 'accepted for uniformity with the other nodes and ignored: everything comes '
           'from `/cpf/mission`', read_only=True),
     *(Param(f'comm_{key}', float, -1.0, f"{what}{COMM_NOTES.get(key, '')}; -1: as in the mission (the "
@@ -96,6 +99,7 @@ class AgentNode(Node):
         self.uav_id = self.par['uav_id']
         self._waiting_status_wall = -math.inf
         self._join_republish = False   # a mid-run start's re-tagged gamma is published when it answers
+        self.compute_time = 0.0        # [s wall] of the last answer (AgentStatus.compute_time)
 
         i = self.uav_id
         self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STREAM_PUB_QOS)
@@ -331,6 +335,10 @@ class AgentNode(Node):
 
     def _answer(self, msg: cdr.StateArrays, stale) -> None:
         k = msg.step
+        t0 = time.perf_counter()
+        extra = self.par['extra_compute']
+        if extra > 0.0:
+            time.sleep(extra)                     # a slower computer, on purpose (the parameter)
         try:
             a = answer(self.proto, self.core, self.model, msg, stale)
         except ValueError as e:
@@ -343,6 +351,7 @@ class AgentNode(Node):
         r = a.reply
         self.pub_cmd.publish(cdr.FORCE_COMMAND_CODEC.encode(
             (*_split_ns(msg.stamp_ns), self.uav_id, k, *a.force, a.yaw_rate, r.gamma_tag)))
+        self.compute_time = time.perf_counter() - t0
         if r.broadcast:                           # after the command: the sim waits for it
             self._publish_gamma(stamp_ns=r.next_ns)
         if r.status:
@@ -383,6 +392,11 @@ class AgentNode(Node):
         s.gammas_sent = _u32(self.proto.gammas_sent)
         s.gammas_received = _u32(self.proto.gammas_received)
         s.gammas_dropped = _u32(self.proto.gammas_dropped)
+        s.states_skipped = _u32(self.proto.states_skipped)
+        me = msg.index_of(self.uav_id)
+        if me >= 0 and msg.latency is not None:
+            s.command_latency, s.command_age = int(msg.latency[me]), int(msg.age[me])
+        s.compute_time = float(self.compute_time)
         return s
 
     def _publish_waiting_status(self, msg: cdr.StateArrays) -> None:

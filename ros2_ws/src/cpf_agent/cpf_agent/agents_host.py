@@ -47,14 +47,29 @@ def parse_ids(text: str) -> list[int]:
     return ids
 
 
+def parse_slow(text: str) -> dict:
+    """'2:0.03,5:0.01' -> {2: 0.03, 5: 0.01} (ValueError with the reason)."""
+    out = {}
+    for part in (p.strip() for p in (text or '').split(',') if p.strip()):
+        try:
+            i, sec = part.split(':')
+            out[int(i)] = float(sec)
+        except ValueError:
+            raise ValueError(f'--slow entry {part!r} is not I:SECONDS') from None
+    return out
+
+
 def main(args=None):
     argv = list(sys.argv if args is None else args)
     ros_at = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
     ap = argparse.ArgumentParser(prog='composed_agents', description=__doc__.splitlines()[0])
     ap.add_argument('--ids', required=True, help="UAV ids, comma-separated, ranges allowed: '1,2,3' or '1-12'")
+    ap.add_argument('--slow', default='', metavar='I:S,...',
+                    help="agent I's extra_compute parameter [s wall] (a slower computer, on purpose): '2:0.03'")
     try:
         a = ap.parse_args(argv[1:ros_at])
         ids = parse_ids(a.ids)
+        slow = parse_slow(a.slow)
     except ValueError as e:
         print(f'composed_agents: {e}', file=sys.stderr)
         return 2
@@ -63,7 +78,10 @@ def main(args=None):
         nodes = []
         try:
             for i in ids:
-                nodes.append(AgentNode(namespace=f'/uav{i}', parameter_overrides=[Parameter('uav_id', value=i)]))
+                over = [Parameter('uav_id', value=i)]
+                if i in slow:
+                    over.append(Parameter('extra_compute', value=slow[i]))
+                nodes.append(AgentNode(namespace=f'/uav{i}', parameter_overrides=over))
         except Exception:
             for n in nodes:
                 n.destroy_node()

@@ -144,6 +144,7 @@ class AgentProtocol:
     gammas_sent: int = 0             # distinct gammas broadcast (a republished tag counts once)
     gammas_received: int = 0         # neighbours' gammas the link model let through (_book)
     gammas_dropped: int = 0          # neighbours' gammas the link model dropped (_book)
+    states_skipped: int = 0          # realtime: states that passed by unanswered (the agent was behind)
     seen: dict = field(default_factory=dict)   # j -> newest tag received from j
     unbooked: dict = field(default_factory=dict)   # j -> received tags not counted yet (_book)
     booked_lost: dict = field(default_factory=dict)  # j -> newest tag of j checked for a loss
@@ -503,6 +504,8 @@ class AgentProtocol:
         retagged_from = -1
         if k != self.own_step:
             retagged_from = self.own_step
+            if self.last_answered >= 0 and k > self.own_step:
+                self.states_skipped += k - self.own_step
             self.own_step = k
         republish = retagged_from >= 0 or k == 0
         if state.realtime:

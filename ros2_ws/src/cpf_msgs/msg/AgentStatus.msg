@@ -29,3 +29,7 @@ uint32 rejected_states                     # /cpf/state messages it could not an
 uint32 gammas_sent                         # distinct gammas (tags) this agent has broadcast on /uav<i>/gamma [count]
 uint32 gammas_received                     # distinct valid neighbour gammas (sender, tag) the link model let through [count]
 uint32 gammas_dropped                      # distinct valid neighbour gammas the link model dropped (loss) [count]
+uint32 states_skipped                      # states that passed by unanswered because the agent was behind (realtime) [count]
+uint32 command_latency                     # this UAV's state-to-command latency the law compensates [steps] (UavState.command_latency)
+uint32 command_age                         # age of this UAV's command in force when the state was made [steps] (UavState.command_age): command_latency when on time
+float64 compute_time                       # wall time this agent took to answer the previous state it answered [s wall]

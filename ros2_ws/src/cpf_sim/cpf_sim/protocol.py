@@ -12,8 +12,21 @@ housekeeping tick with the wall time) and does what it answers:
   that missed it (late discovery) gets it.
 * ``ADVANCE``: integrate one step with the commands in force. In lockstep, as soon as every
   UAV has answered the step (a UAV already in a stale episode is not waited for again), or when
-  lockstep_timeout has passed since the step was published; in realtime the node's 100 Hz
-  timer advances and the protocol only says which commands are stale.
+  lockstep_timeout has passed since the step was published. In realtime the node's timer ticks
+  at the physics rate, and what a tick does when a command is late is the ``realtime_policy``:
+
+  - ``pace`` (the default): the step from k integrates each UAV's command for state k - d
+    (d: its ``command_latency``, cpf_sim.commands); a tick at which one of them has not
+    arrived waits for it (the step starts when it comes: the sim's clock slows, as simulators
+    run below real time), counted once per step in ``paced_steps``; after lockstep_timeout the
+    missing command is held (stale) and that UAV is not waited for again until it answers.
+    So no command ever acts later than its latency, whatever the machine: realtime then runs
+    the same control loop as lockstep, at RTF <= 1.
+  - ``stop``: the same, but the first late command ends the run (``STOP_LATE``; the node says
+    which UAV and by how much, and exits with code 4).
+  - ``hold``: every tick advances with the newest command of each UAV, however old (the
+    behaviour before pacing: for comparison only, it integrates stale commands); a command
+    older than lockstep_timeout is stale.
 
 ``stale_for_step`` is the set of UAVs whose command is held for the step (lockstep: not
 answered; realtime: none accepted within lockstep_timeout); ``mark_stale`` books it and says
@@ -40,6 +53,9 @@ START_TIMED_OUT = 'start_timed_out'
 START_UNSUBSCRIBED = 'start_unsubscribed'
 REPUBLISH = 'republish'
 ADVANCE = 'advance'
+STOP_LATE = 'stop_late'
+
+REALTIME_POLICIES = ('pace', 'stop', 'hold')
 
 
 @dataclass(frozen=True)
@@ -82,6 +98,8 @@ class SimProtocol:
     stale_warned: np.ndarray = None  # (N,) bool: in an episode of silence (warned once)
     stale_commands: int = 0          # [count] UAV-steps integrated with a held command
     paced_steps: int = 0             # [count] realtime: steps started late, waiting for a due command
+    policy: str = 'pace'             # realtime_policy (module doc)
+    waiting_since: float | None = None  # [s wall] realtime: the tick since which the step waits
     duration: float = 0.0            # [s sim] of the run; 0: forever (configure)
     end_step: int = 0                # the last step of the run; 0: none (configure)
     clock_every: int = 1             # /clock on every clock_every-th step (configure)
@@ -116,7 +134,30 @@ class SimProtocol:
             return START if gate.all_ever() and self._subscribed(subscriptions) else NOTHING
         if not self.realtime and bool((gate.answered | self.stale).all()):
             return ADVANCE
+        if self.realtime and self.waiting_since is not None and self._all_due(gate):
+            return ADVANCE                       # pace: the late command came; the step starts now
         return NOTHING
+
+    def _all_due(self, gate) -> bool:
+        """Realtime: every UAV's command for the current step has arrived (or it is in a stale
+        episode, and not waited for)."""
+        return bool((gate.due(gate.expected_step) | self.stale).all())
+
+    def on_realtime_tick(self, gate, now: float) -> str:
+        """A tick of the realtime timer at wall time ``now``: ADVANCE, STOP_LATE or NOTHING (wait)."""
+        if self.policy == 'hold' or self._all_due(gate):
+            return ADVANCE
+        if self.policy == 'stop':
+            return STOP_LATE
+        if self.waiting_since is None:
+            self.waiting_since = now
+            self.paced_steps += 1
+            return NOTHING
+        return ADVANCE if now - self.waiting_since > self.lockstep_timeout else NOTHING
+
+    def late_uavs(self, gate) -> list:
+        """Ids (1..N) whose command for the current step has not arrived."""
+        return [int(i) + 1 for i in np.nonzero(~(gate.due(gate.expected_step) | self.stale))[0]]
 
     def on_tick(self, gate, now: float, t_published: float, subscriptions: int) -> str:
         """A housekeeping tick at wall time ``now``; the current state was published at t_published."""
@@ -142,9 +183,13 @@ class SimProtocol:
 
     # ------------------------------------------------------------------ stale commands
     def stale_for_step(self, gate, step: int) -> np.ndarray:
-        if self.realtime:
+        """Which UAVs' commands are held for the step from ``step`` (and resets the pace wait)."""
+        self.waiting_since = None
+        if self.realtime and self.policy == 'hold':
             lag = max(1, int(round(self.lockstep_timeout / self.dt)))
             return ~gate.ever | ((step - gate.last_step) > lag)
+        if self.realtime:
+            return ~gate.due(step)
         return ~gate.answered
 
     def mark_stale(self, stale) -> tuple[list, list]:

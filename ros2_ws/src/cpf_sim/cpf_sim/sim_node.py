@@ -9,7 +9,8 @@ commands are listed in cpf_sim/README.md.
 
 Every command it cannot use is rejected with a reason, logged (throttled), counted in
 SystemState.rejected_commands and never integrated. An invalid scenario ends the process at
-start-up with exit code 2 and the reason on stderr; a diverged state with exit code 3.
+start-up with exit code 2 and the reason on stderr; a diverged state with exit code 3; a late
+command under ``realtime_policy: stop`` with exit code 4.
 """
 from __future__ import annotations
 
@@ -39,8 +40,8 @@ from cpf_core.disturbance import no_disturbance
 from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
-from .protocol import (ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, SimProtocol, state_message,
-                       command_topic_problem, run_settings)
+from .protocol import (ADVANCE, REALTIME_POLICIES, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
+                       SimProtocol, state_message, command_topic_problem, run_settings)
 from .dynamics import Dynamics
 from .initial import SetupError, initial_state  # noqa: F401 (re-exported)
 from .viz import ned_to_enu, tension_colors
@@ -68,6 +69,14 @@ PARAMETERS = ParamTable(
           range=(0, MAX_UAVS), unit='UAVs', read_only=True),
     Param('realtime', bool, False, 'wall-clock pacing at the physics rate with the latest command held; '
           'false: lockstep', read_only=True),
+    Param('realtime_policy', str, 'pace', 'realtime: what a tick does when a command due for the step (the one '
+          "for state k - latency) has not arrived. `pace`: wait for it (the sim's clock slows; RTF <= 1, no "
+          'command acts late); `stop`: end the run with the reason, exit code 4; `hold`: integrate the newest '
+          'command however old (comparison only). See cpf_sim/protocol.py', read_only=True,
+          check=lambda v: '' if v in REALTIME_POLICIES else
+          f'realtime_policy must be one of {", ".join(REALTIME_POLICIES)}, got {v!r}'),
+    Param('latency_steps', str, '', "state-to-command latency [steps]: one number for every UAV or N "
+          "comma-separated; empty: the scenario's `uavs.latency_steps`", read_only=True),
     Param('duration', float, -1.0, "simulated time to run; < 0: the scenario's `sim.duration`; 0: forever",
           range=(-1e7, 1e7), unit='s sim'),
     Param('lockstep_timeout', float, -1.0, "per step, before a silent UAV's last command is held (stale); "
@@ -106,9 +115,9 @@ class SimNode(Node):
         self.n = n = P.n_uav
         self.dyn = Dynamics(P)
         self.gate = CommandGate(n, P.max_thrust, P.max_tilt, P.max_yaw_rate, initial_force=hover,
-                                realtime=self.realtime, latency=scn.latency_steps)
-        self.proto = SimProtocol(n, self.realtime, P.dt,
-                                 min_subscribers=self.min_subscribers, t_start=time.monotonic())
+                                realtime=self.realtime, latency=latency_from_text(par['latency_steps'], scn))
+        self.proto = SimProtocol(n, self.realtime, P.dt, min_subscribers=self.min_subscribers,
+                                 t_start=time.monotonic(), policy=par['realtime_policy'])
         self.state = state
         # external forces (the scenario's disturbance: section), held over each step from its start
         self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(n)
@@ -216,6 +225,23 @@ class SimNode(Node):
             self._publish(markers=False)
         elif action in (START, START_TIMED_OUT, START_UNSUBSCRIBED):
             self._start(action)
+        elif action == STOP_LATE:
+            self._stop_late()
+
+    def _stop_late(self):
+        """realtime_policy stop: a command is late; end the run with the reason (exit code 4)."""
+        k, gate = self.state.step, self.gate
+        late = self.proto.late_uavs(gate)
+        owed = {i: k - int(gate.latency[i - 1]) for i in late}
+        self.get_logger().fatal(
+            f'realtime is late at step {k} (t = {self.state.t:.3f} s): no command yet from UAV(s) '
+            + ', '.join(f'{i} for state {owed[i]} (newest: state {int(gate.last_step[i - 1])})' for i in late)
+            + '; this machine cannot keep up with these latencies (realtime_policy stop). Ending the run: '
+            'use realtime_policy pace (the default) to slow the clock instead, or more latency_steps')
+        self.finished = True
+        self._publish(markers=False)
+        self.exit_code = 4
+        self.done = True
 
     def _start(self, how: str):
         timed_out = how == START_TIMED_OUT
@@ -242,6 +268,11 @@ class SimNode(Node):
     def _advance(self):
         """Integrate one step with the commands in force and publish the new state."""
         gate = self.gate
+        waited = self.proto.waiting_since
+        if waited is not None:
+            self._info_throttled('paced', f'step {self.state.step} started {1e3 * (time.monotonic() - waited):.0f} ms '
+                                          f'late, waiting for a command due for it: realtime is paced below 1x '
+                                          f'(paced steps so far: {self.proto.paced_steps})')
         begins, ends = self.proto.mark_stale(self.proto.stale_for_step(gate, self.state.step))
         for i in begins:
             self.get_logger().warning(
@@ -273,7 +304,8 @@ class SimNode(Node):
         if self.finished:
             self.get_logger().info(f'end of the run at t = {self.state.t:.3f} s (step {self.state.step}); '
                                    f'rejected {gate.rejected} {dict(gate.by_reason)}, saturated {gate.saturated}, '
-                                   f'stale {self.proto.stale_commands}, slack transitions {self.state.slack_transitions}')
+                                   f'stale {self.proto.stale_commands}, late {gate.late}, paced steps '
+                                   f'{self.proto.paced_steps}, slack transitions {self.state.slack_transitions}')
             self.done = True
 
     def _on_housekeeping(self):
@@ -283,7 +315,7 @@ class SimNode(Node):
 
     def _on_realtime_tick(self):
         if not self.done:
-            self._advance()
+            self._do(self.proto.on_realtime_tick(self.gate, time.monotonic()))
 
     # ------------------------------------------------------------------ messages
     def _publish(self, markers=True):
@@ -336,6 +368,24 @@ class SimNode(Node):
         if trail:
             ms.append(marker(3, Marker.LINE_STRIP, 'trail', 0.02, (0.9, 0.5, 0.1, 0.6), trail))
         return MarkerArray(markers=ms)
+
+
+def latency_from_text(text: str, scn) -> tuple:
+    """The latency_steps parameter: '' the scenario's; one number for all; N comma-separated.
+    ValueError with the reason otherwise."""
+    from cpf_core.scenario import MAX_LATENCY_STEPS
+    text = (text or '').strip()
+    if not text:
+        return scn.latency_steps
+    try:
+        values = [int(x) for x in text.split(',')]
+    except ValueError:
+        raise ValueError(f'latency_steps must be whole steps, one or {scn.n} comma-separated, got {text!r}') from None
+    if len(values) == 1:
+        values *= scn.n
+    if len(values) != scn.n or not all(0 <= v <= MAX_LATENCY_STEPS for v in values):
+        raise ValueError(f'latency_steps must be one or {scn.n} values in 0..{MAX_LATENCY_STEPS}, got {text!r}')
+    return tuple(values)
 
 
 def main(args=None):

@@ -149,7 +149,8 @@ def _read(reader, read_commands):
                 (msg.load.position.x, msg.load.position.y, msg.load.position.z),
                 _v3(msg.load.velocity), _v3(msg.load.acceleration),
                 msg.max_constraint_residual, msg.slack_transitions, msg.rejected_commands,
-                msg.saturated_commands, msg.stale_commands)
+                msg.saturated_commands, msg.stale_commands, msg.late_commands, msg.paced_steps,
+                [x.command_latency for x in u], [x.command_age for x in u])
             continue
         if topic == '/cpf/mission':
             missions.append(msg)
@@ -170,7 +171,8 @@ def _read(reader, read_commands):
             stat.setdefault(uid, {})[int(msg.step)] = (
                 _stamp(msg.header), msg.path_error, msg.yaw_error, msg.eta, msg.v_tilde,
                 msg.stale_steps, msg.ignored_gammas, msg.state, msg.gamma,
-                getattr(msg, 'gammas_sent', 0), getattr(msg, 'gammas_received', 0), getattr(msg, 'gammas_dropped', 0))
+                getattr(msg, 'gammas_sent', 0), getattr(msg, 'gammas_received', 0), getattr(msg, 'gammas_dropped', 0),
+                msg.states_skipped, msg.compute_time)
         else:
             cmds.setdefault(uid, {}).setdefault(int(msg.step), (
                 _stamp(msg.header), msg.force.x, msg.force.y, msg.force.z, msg.yaw_rate))
@@ -197,6 +199,8 @@ def _read(reader, read_commands):
         'load_pos': col(15).reshape(-1, 3), 'load_vel': col(16).reshape(-1, 3), 'load_acc': col(17).reshape(-1, 3),
         'max_residual': col(18), 'slack_transitions': col(19, np.int64), 'rejected_commands': col(20, np.int64),
         'saturated_commands': col(21, np.int64), 'stale_commands': col(22, np.int64),
+        'late_commands': col(23, np.int64), 'paced_steps': col(24, np.int64),
+        'command_latency': col(25, np.int64).reshape(-1, n), 'command_age': col(26, np.int64).reshape(-1, n),
         'topics': topics,
     }
 
@@ -210,7 +214,7 @@ def _read(reader, read_commands):
     data['gamma'] = {i: series(d, ['t', 'gamma', 'gamma_dot']) for i, d in sorted(gam.items())}
     data['status'] = {i: series(d, ['t', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
                                     'ignored_gammas', 'state', 'gamma', 'gammas_sent', 'gammas_received',
-                                    'gammas_dropped'])
+                                    'gammas_dropped', 'states_skipped', 'compute_time'])
                       for i, d in sorted(stat.items())}
     if read_commands:
         data['cmd'] = {i: series(d, ['t', 'fx', 'fy', 'fz', 'yaw_rate']) for i, d in sorted(cmds.items())}
@@ -343,16 +347,21 @@ def _mean(x):
     return float(x.mean()) if x.size else float('nan')
 
 
+# the metrics that depend on wall-clock time (all others are equal for two lockstep runs)
+WALL_CLOCK_KEYS = ('real_time_factor', 'wall_duration', 'agent_compute_time_max')
+
 def compute_metrics(data, t_settle=5.0, trim=1.0):
     """Scalar metrics of a run (keys below) plus 'series' (numpy arrays for the figures).
 
     coordination_error_max (after t_settle) / _all / _final; path_error_max (after t_settle, max
     over UAVs) / _all, path_error_max_per_uav; load_speed_cruise_min/max/mean, cruise_window;
     tension_spread_cruise_max, tension_spread_accel_max (after t_settle), tension_spread_accel_max_all,
-    tension_mean_cruise; wire_residual_max; slack_transitions, taut_changes; stale_commands,
-    rejected_commands, saturated_commands; agent_stale_steps, agent_ignored_gammas; graph_swaps,
-    graphs; load_speed_profile_error_max (after t_settle); real_time_factor and wall_duration (the
-    only keys that depend on wall-clock time).
+    tension_mean_cruise; wire_residual_max; slack_transitions, slack_transitions_after_2s,
+    taut_changes; stale_commands, rejected_commands, saturated_commands; late_commands,
+    paced_steps, command_latency (per UAV), command_age_max, agent_states_skipped,
+    agent_compute_time_max; agent_stale_steps, agent_ignored_gammas; graph_swaps,
+    graphs; load_speed_profile_error_max (after t_settle); real_time_factor, wall_duration and
+    agent_compute_time_max (WALL_CLOCK_KEYS: the only keys that depend on wall-clock time).
     """
     t = data['t']
     m = {'t_settle': float(t_settle), 'trim': float(trim), 'n_uavs': int(data['n_uavs']),
@@ -416,12 +425,19 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     m['slack_transitions'] = int(data['slack_transitions'][-1])
     m['taut_changes'] = int(np.abs(np.diff(data['taut'].astype(int), axis=0)).sum())
     m['taut_fraction'] = float(data['taut'].mean())
-    for key in ('stale_commands', 'rejected_commands', 'saturated_commands'):
+    before = data['slack_transitions'][t < 2.0]
+    m['slack_transitions_after_2s'] = m['slack_transitions'] - (int(before[-1]) if len(before) else 0)
+    for key in ('stale_commands', 'rejected_commands', 'saturated_commands', 'late_commands', 'paced_steps'):
         m[key] = int(data[key][-1])
+    m['command_latency'] = {int(i): int(x) for i, x in zip(data['ids'], data['command_latency'][-1])}
+    m['command_age_max'] = int(data['command_age'][1:].max()) if len(t) > 1 else 0
     st = data.get('status') or {}
     m['agent_stale_steps'] = {int(i): int(s['stale_steps'][-1]) for i, s in st.items() if len(s['step'])}
     m['agent_ignored_gammas'] = {int(i): int(s['ignored_gammas'][-1]) for i, s in st.items() if len(s['step'])}
     m['agent_gammas_dropped'] = {int(i): int(s['gammas_dropped'][-1]) for i, s in st.items() if len(s['step'])}
+    m['agent_states_skipped'] = {int(i): int(s['states_skipped'][-1]) for i, s in st.items() if len(s['step'])}
+    m['agent_compute_time_max'] = {int(i): float(np.max(s['compute_time'])) for i, s in st.items()
+                                   if len(s['step'])}
     m['agent_gammas_received'] = {int(i): int(s['gammas_received'][-1]) for i, s in st.items() if len(s['step'])}
     # gamma messages per second per agent, over the run and in cruise (from the bag's /uav<i>/gamma)
     span = float(t[-1] - t[0])

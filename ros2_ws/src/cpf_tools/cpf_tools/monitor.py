@@ -28,11 +28,13 @@ from cpf_core.ros.spin import exit_with_parent, make_executor, spin, teardown
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
 SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
+SLACK_SETTLE = 2.0  # [s] slack transitions from this sim time on are flagged on the live line (the start transient may have some)
 
 
 class Monitor(Node):
     def __init__(self, n, quiet):
         super().__init__('cpf_monitor')
+        self.slack_at_settle = None   # slack_transitions when sim time reached SLACK_SETTLE
         self.n = n
         self.quiet = quiet
         be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -105,6 +107,8 @@ class Monitor(Node):
         if self.t0_wall is None and msg.step > 0:
             self.t0_wall, self.t0_sim = now, self.t_sim
         self.last_state = msg
+        if self.slack_at_settle is None and msg.stamp >= SLACK_SETTLE:
+            self.slack_at_settle = msg.counters[0]
         self.t_last_wall = now
         self.steps += 1
         self.max_residual = max(self.max_residual, msg.max_residual)
@@ -127,7 +131,24 @@ class Monitor(Node):
         pe = max(self.path_err.values()) if self.path_err else math.nan
         print(f'[monitor] t={self.t_sim:7.2f} s  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
               f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
-              f'{self.worst_coord:.2e})  path err={pe:.3f} m', flush=True)
+              f'{self.worst_coord:.2e})  path err={pe:.3f} m{self.lateness()}', flush=True)
+
+    def lateness(self) -> str:
+        """The live warning part of the line: late commands, paced steps, skipped states, slack
+        (empty while none of them has happened)."""
+        s = self.last_state
+        if s is None:
+            return ''
+        slack, late, paced = s.counters[0], s.counters[4], s.counters[5]
+        skipped = sum(m.states_skipped for m in self.last_status.values()) if self.last_status else 0
+        parts = []
+        if late or paced or skipped:
+            age = int(s.age.max()) if s.age is not None and len(s.age) else 0
+            parts.append(f'LATE: {late} commands, {paced} paced steps, {skipped} states skipped, '
+                         f'command age {age} steps')
+        if self.slack_at_settle is not None and slack > self.slack_at_settle:
+            parts.append(f'SLACK: {slack - self.slack_at_settle} transitions after {SLACK_SETTLE:g} s')
+        return ('  ' + '  '.join(parts)) if parts else ''
 
     def summary(self):
         s = self.last_state
@@ -146,14 +167,24 @@ class Monitor(Node):
             f'max wire residual        {self.max_residual:.2e} m',
             f'slack transitions        {s.counters[0]}',
             f'commands rejected/saturated/stale  {s.counters[1]} / {s.counters[2]} / {s.counters[3]}',
+            f'latency                  {_latency_text(s)}; late commands {s.counters[4]}, '
+            f'paced steps {s.counters[5]}' + (' (realtime ran below 1x to keep every command on time)'
+                                              if s.counters[5] else ''),
         ]
         if self.last_status and self.t_sim > 0:
             st = [self.last_status[i] for i in sorted(self.last_status)]
+            lines.append(f'agents behind            states skipped {sum(m.states_skipped for m in st)}; slowest '
+                         f'answer {1e3 * max(m.compute_time for m in st):.1f} ms (of the last statuses)')
             rates = ', '.join(f'{m.uav_id}: {m.gammas_sent / self.t_sim:.1f}' for m in st)
             lines += [f'gamma messages per s     sent per agent {rates}',
                       f'gamma received/dropped   {sum(m.gammas_received for m in st)} / '
                       f'{sum(m.gammas_dropped for m in st)} (dropped by the link model)']
         return '\n'.join(lines) + '\n'
+
+
+def _latency_text(s) -> str:
+    lat = sorted(set(int(x) for x in s.latency)) if s.latency is not None and len(s.latency) else [0]
+    return f'{lat[0]} steps' if len(lat) == 1 else f'{lat[0]}..{lat[-1]} steps'
 
 
 def main(argv=None):

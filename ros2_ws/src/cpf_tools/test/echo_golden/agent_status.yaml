@@ -23,4 +23,8 @@ rejected_states: 0
 gammas_sent: 0
 gammas_received: 0
 gammas_dropped: 0
+states_skipped: 0
+command_latency: 0
+command_age: 0
+compute_time: 0.0
 ---
