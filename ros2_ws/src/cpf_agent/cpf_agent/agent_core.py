@@ -95,6 +95,7 @@ class AgentCore:
         if not math.isfinite(self.gamma_dot):
             raise ValueError(f'gamma_dot0 must be finite, got {self.gamma_dot!r}')
         self.predictor = SelfPredictor(mass, self.follower.drag, self.follower.gravity)
+        self.compensate = True     # False: the law at the state as measured, whatever the latency (analysis only)
 
     def coast(self, duration: float) -> None:
         """Dead-reckon gamma over ``duration`` [s] of skipped steps: gamma += gamma_dot * duration."""
@@ -125,7 +126,7 @@ class AgentCore:
         g = self.gains
         vt = v_tilde_row(gamma, gamma_dot, vl, ng, g.k1, g.k2)
         self.follower.observe_load(tau_L, self.ref_fn)
-        if latency > 0:
+        if latency > 0 and self.compensate:
             p, v = self.predictor.predict(p, v, tau_L, dt, self.predictor.pending(step, latency))
             gamma_c = gamma + gamma_dot * latency * dt
             out = self.follower.compute(p, v, psi, tau_L, gamma_c, gamma_dot, self.ref_fn(gamma_c), vt)

@@ -3,16 +3,16 @@ import numpy as np
 
 from cpf_sim.commands import CommandGate
 from cpf_sim.protocol import (ADVANCE, NOTHING, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED,
-                              STARTUP_REPUBLISH, RunSettings, SimProtocol, command_topic_problem,
+                              STARTUP_REPUBLISH, STOP_LATE, RunSettings, SimProtocol, command_topic_problem,
                               run_settings)
 
 HOVER = (0.0, 0.0, -40.0)
 
 
-def rig(n=3, realtime=False, min_subscribers=0):
-    gate = CommandGate(n, 100.0, np.radians(30), 2.0, realtime=realtime)
+def rig(n=3, realtime=False, min_subscribers=0, policy='pace', latency=0):
+    gate = CommandGate(n, 100.0, np.radians(30), 2.0, realtime=realtime, latency=latency)
     proto = SimProtocol(n, realtime, dt=0.01, startup_timeout=60.0, lockstep_timeout=2.0,
-                        min_subscribers=min_subscribers, t_start=0.0)
+                        min_subscribers=min_subscribers, t_start=0.0, policy=policy)
     return gate, proto
 
 
@@ -101,8 +101,8 @@ def test_a_silent_uav_is_waited_for_once_per_episode_then_held_stale():
     assert answer(gate, proto, 2, 4) == NOTHING
 
 
-def test_realtime_holds_a_command_older_than_lockstep_timeout_as_stale():
-    gate, proto = rig(realtime=True)
+def test_realtime_hold_policy_holds_a_command_older_than_lockstep_timeout_as_stale():
+    gate, proto = rig(realtime=True, policy='hold')
     for i in (1, 2, 3):
         gate.offer(i, 0, HOVER, 0.0)
     proto.start(gate, False)
@@ -111,6 +111,61 @@ def test_realtime_holds_a_command_older_than_lockstep_timeout_as_stale():
     for i in (1, 2):
         gate.offer(i, 250, HOVER, 0.0)
     assert proto.stale_for_step(gate, 250).tolist() == [False, False, True]   # 250 steps = 2.5 s > 2 s
+    assert proto.on_realtime_tick(gate, 5.0) == ADVANCE      # hold: every tick steps, however old
+
+
+def realtime_running(policy, latency=0):
+    gate, proto = rig(realtime=True, policy=policy, latency=latency)
+    for i in (1, 2, 3):
+        gate.offer(i, 0, HOVER, 0.0)
+    proto.start(gate, False)
+    return gate, proto
+
+
+def test_realtime_pace_waits_for_the_due_command_then_steps_at_its_arrival():
+    gate, proto = realtime_running('pace')
+    assert proto.on_realtime_tick(gate, 0.01) == ADVANCE      # every command for state 0 is in
+    advance(gate, proto, 0)
+    gate.offer(1, 1, HOVER, 0.0)
+    gate.offer(2, 1, HOVER, 0.0)
+    assert proto.on_realtime_tick(gate, 0.02) == NOTHING      # UAV 3 owes state 1: the step waits
+    assert proto.on_realtime_tick(gate, 0.03) == NOTHING
+    assert proto.paced_steps == 1                              # once per step, however many ticks
+    assert proto.late_uavs(gate) == [3]
+    assert gate.offer(3, 1, HOVER, 0.0).accepted
+    assert proto.on_command(gate, 0) == ADVANCE                # it came: the step starts at once
+    assert advance(gate, proto, 1) == ([], [])                 # and nothing was held
+    # a UAV silent beyond lockstep_timeout is held (stale) and no longer waited for
+    gate.offer(1, 2, HOVER, 0.0)
+    gate.offer(2, 2, HOVER, 0.0)
+    assert proto.on_realtime_tick(gate, 1.0) == NOTHING
+    assert proto.on_realtime_tick(gate, 3.1) == ADVANCE        # 2.1 s > lockstep_timeout
+    assert advance(gate, proto, 2) == ([3], [])
+    gate.offer(1, 3, HOVER, 0.0)
+    gate.offer(2, 3, HOVER, 0.0)
+    assert proto.on_realtime_tick(gate, 3.2) == ADVANCE        # UAV 3 is not waited for again
+    assert proto.paced_steps == 2
+
+
+def test_realtime_pace_with_latency_lets_the_sim_run_ahead_by_the_latency():
+    gate, proto = realtime_running('pace', latency=2)
+    for k in range(2):                  # states 1 and 2 may go out before any command for them
+        assert proto.on_realtime_tick(gate, 0.01 * (k + 1)) == ADVANCE
+        advance(gate, proto, k)
+    advance(gate, proto, 2)             # step from 2 needs state 0's commands: in
+    assert proto.on_realtime_tick(gate, 0.04) == NOTHING       # step from 3 needs state 1's
+    for i in (1, 2, 3):
+        gate.offer(i, 1, HOVER, 0.0)
+    assert proto.on_command(gate, 0) == ADVANCE
+
+
+def test_realtime_stop_ends_the_run_at_the_first_late_command():
+    gate, proto = realtime_running('stop')
+    assert proto.on_realtime_tick(gate, 0.01) == ADVANCE
+    advance(gate, proto, 0)
+    gate.offer(1, 1, HOVER, 0.0)
+    assert proto.on_realtime_tick(gate, 0.02) == STOP_LATE
+    assert proto.late_uavs(gate) == [2, 3]
 
 
 def test_run_settings_take_the_scenarios_values_where_a_parameter_is_negative():

@@ -35,6 +35,7 @@ class Monitor(Node):
     def __init__(self, n, quiet):
         super().__init__('cpf_monitor')
         self.slack_at_settle = None   # slack_transitions when sim time reached SLACK_SETTLE
+        self.warned = set()           # --quiet: the kinds of warning printed once (progress)
         self.n = n
         self.quiet = quiet
         be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -123,7 +124,15 @@ class Monitor(Node):
         return (self.t_sim - self.t0_sim) / wall if wall > 0 else math.nan
 
     def progress(self):
-        if self.quiet or self.last_state is None:
+        if self.last_state is None:
+            return
+        if self.quiet:
+            # the progress line is off, but a run that falls behind or chatters says so, once each
+            for kind in ('LATE', 'SLACK'):
+                part = next((p for p in self.lateness().split('  ') if p.startswith(kind)), '')
+                if part and kind not in self.warned:
+                    self.warned.add(kind)
+                    print(f'[monitor] WARNING at t = {self.t_sim:.2f} s: {part}', flush=True)
             return
         g = self.gamma.values()
         gm = sum(g) / len(g) if g else math.nan
@@ -192,7 +201,8 @@ def main(argv=None):
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--uavs', type=int, required=True, help='number of UAVs to listen to')
     ap.add_argument('--summary', help='write the summary to this file at the end')
-    ap.add_argument('--quiet', action='store_true', help='no progress lines')
+    ap.add_argument('--quiet', action='store_true', help='no progress lines (a run that falls behind or whose '
+                                                             'wires chatter is still reported, once)')
     args = ap.parse_args(argv)
     rclpy.init()
     node = Monitor(args.uavs, args.quiet)
