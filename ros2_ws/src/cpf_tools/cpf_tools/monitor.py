@@ -28,6 +28,8 @@ from cpf_core.ros.spin import exit_with_parent, make_executor, spin, teardown
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
 SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
+RESIDUAL_BOUND = 1e-6  # [m] a larger wire residual is not a state of the modelled system
+COORD_BOUND = 0.01  # [m] the paper scenario's coordination bound (tests/test_e2e.py)
 SLACK_SETTLE = 2.0  # [s] slack transitions from this sim time on are flagged on the live line (the start transient may have some)
 
 
@@ -128,7 +130,7 @@ class Monitor(Node):
             return
         if self.quiet:
             # the progress line is off, but a run that falls behind or chatters says so, once each
-            for kind in ('LATE', 'SLACK'):
+            for kind in ('LATE', 'SLACK', 'DIVERGED'):
                 part = next((p for p in self.lateness().split('  ') if p.startswith(kind)), '')
                 if part and kind not in self.warned:
                     self.warned.add(kind)
@@ -141,6 +143,15 @@ class Monitor(Node):
         print(f'[monitor] t={self.t_sim:7.2f} s  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
               f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
               f'{self.worst_coord:.2e})  path err={pe:.3f} m{self.lateness()}', flush=True)
+
+    def verdict(self) -> str:
+        """'ok' or the problems of the run so far (_problems)."""
+        s = self.last_state
+        slack_after = s.counters[0] - self.slack_at_settle if self.slack_at_settle is not None else 0
+        skipped = sum(m.states_skipped for m in self.last_status.values()) if self.last_status else 0
+        coord = self.worst_coord if math.isfinite(self.worst_coord) else math.inf
+        found = _problems(slack_after, self.max_residual, coord, s.counters[4], skipped)
+        return '; '.join(found) if found else 'ok (no chatter, residual and coordination within bounds, no late command)'
 
     def lateness(self) -> str:
         """The live warning part of the line: late commands, paced steps, skipped states, slack
@@ -157,6 +168,9 @@ class Monitor(Node):
                          f'command age {age} steps')
         if self.slack_at_settle is not None and slack > self.slack_at_settle:
             parts.append(f'SLACK: {slack - self.slack_at_settle} transitions after {SLACK_SETTLE:g} s')
+        if not self.worst_coord < COORD_BOUND or not self.max_residual < RESIDUAL_BOUND:
+            parts.append(f'DIVERGED: coordination error {self.worst_coord:.2g} m, wire residual '
+                         f'{self.max_residual:.2g} m')
         return ('  ' + '  '.join(parts)) if parts else ''
 
     def summary(self):
@@ -180,6 +194,7 @@ class Monitor(Node):
             f'paced steps {s.counters[5]}' + (' (realtime ran below 1x to keep every command on time)'
                                               if s.counters[5] else ''),
         ]
+        lines.append(f'verdict                  {self.verdict()}')
         if self.last_status and self.t_sim > 0:
             st = [self.last_status[i] for i in sorted(self.last_status)]
             lines.append(f'agents behind            states skipped {sum(m.states_skipped for m in st)}; slowest '
@@ -189,6 +204,22 @@ class Monitor(Node):
                       f'gamma received/dropped   {sum(m.gammas_received for m in st)} / '
                       f'{sum(m.gammas_dropped for m in st)} (dropped by the link model)']
         return '\n'.join(lines) + '\n'
+
+
+def _problems(slack_after: int, residual: float, coord: float, late: int, skipped: int) -> list:
+    """What a run's numbers say went wrong (empty: nothing)."""
+    out = []
+    if slack_after:
+        out.append(f'WIRES CHATTERED: {slack_after} slack transitions after {SLACK_SETTLE:g} s')
+    if not residual < RESIDUAL_BOUND:
+        out.append(f'PHYSICS LEFT ITS MODEL: wire residual {residual:.2g} m')
+    if not coord < COORD_BOUND:
+        out.append(f'DIVERGED: coordination error {coord:.2g} m after {SETTLE:g} s')
+    if late:
+        out.append(f'LATE: {late} commands acted later than their latency')
+    if skipped:
+        out.append(f'BEHIND: the agents skipped {skipped} states')
+    return out
 
 
 def _latency_text(s) -> str:
