@@ -57,10 +57,16 @@ def _stop(proc, sig=signal.SIGINT, grace=15.0):
     return proc.poll()
 
 
+_END_COUNTS = {'paced_steps': r'paced steps (\d+)', 'slack_transitions': r'slack transitions (\d+)',
+               'late': r'late (\d+)', 'stale': r'stale (\d+)', 'saturated': r'saturated (\d+)'}
+
+
 def parse_sim_log(path):
     """Wall-clock stamps [s, epoch] of the sim's 'running' and 'end of the run' lines, the sim
-    time at the end, and the warnings (stale etc.)."""
+    time at the end, the warnings (stale etc.), and the counts of the end line (paced_steps,
+    slack_transitions, late, stale, saturated; None where the line does not give them)."""
     out = {'t_running': None, 't_end': None, 'sim_end': None, 'steps_end': None, 'warnings': 0}
+    out.update({k: None for k in _END_COUNTS})
     try:
         with open(path, errors='replace') as f:
             lines = f.readlines()
@@ -81,6 +87,11 @@ def parse_sim_log(path):
             out['t_end'] = t
             out['sim_end'] = float(m2.group(1))
             out['steps_end'] = int(m2.group(2))
+            tail = text[m2.end():]
+            for key, rx in _END_COUNTS.items():
+                m3 = re.search(rx, tail)
+                if m3:
+                    out[key] = int(m3.group(1))
     if out['t_running'] and out['t_end'] and out['t_end'] > out['t_running']:
         out['rtf'] = out['sim_end'] / (out['t_end'] - out['t_running'])
     else:
@@ -115,8 +126,11 @@ def probe_rtf(states):
 
 
 def run_system(n, duration, tag, realtime=False, record=False, cmds=False, keep_states=False,
-               domain=None, timeout=600.0, sample_period=0.25, extra_args=(), probe=True):
-    """One launch.sh run. ``tag`` names the work directory (under $CPF_BENCH_WORKDIR)."""
+               domain=None, timeout=600.0, sample_period=0.25, extra_args=(), probe=True, latency=None):
+    """One launch.sh run. ``tag`` names the work directory (under $CPF_BENCH_WORKDIR);
+    ``latency``: launch.sh --latency (steps, or 'D1,...,DN'; None: the scenario's); ``extra_args``:
+    more launch.sh options; ``probe=False``: no probe process (the stepping window and the RTF
+    then come from the sim's log stamps)."""
     base = os.path.join(WORK, tag)
     shutil.rmtree(base, ignore_errors=True)
     os.makedirs(base)
@@ -151,6 +165,8 @@ def run_system(n, duration, tag, realtime=False, record=False, cmds=False, keep_
     if record:
         bag = os.path.join(base, 'bag')
         args += ['--record', bag]
+    if latency is not None:
+        args += ['--latency', str(latency)]
     args += list(extra_args)
     t0 = time.monotonic()
     with open(os.path.join(base, 'launch.out'), 'w') as lo:
@@ -184,6 +200,7 @@ def run_system(n, duration, tag, realtime=False, record=False, cmds=False, keep_
     if sim_log['t_running']:
         startup = round(sim_log['t_running'] - (t0 + time.time() - time.monotonic()), 2)
     res = {'n': n, 'duration': duration, 'realtime': realtime, 'record': record, 'rc': rc,
+           'latency': latency, 'extra_args': list(extra_args),
            'wall_total_s': round(wall, 2), 'startup_s': startup, 'log_dir': logdir,
            'procs': sampler.result(window), 'procs_whole_run': sampler.result(),
            'machine_cpu': sampler.system(window), 'window': window,

@@ -32,7 +32,7 @@ import _common
 from _common import HERE, ROOT, table, verdict
 
 FILES = ('physics.json', 'single_process.json', 'lockstep.json', 'critical_path.json', 'realtime.json',
-         'realtime_n12_composed.json', 'messages.json', 'profile.json', 'run_all.json')
+         'realtime_n12_composed.json', 'sizing.json', 'messages.json', 'profile.json', 'run_all.json')
 RED = '🔴'
 MARK = ('<!-- bench:headline -->', '<!-- /bench:headline -->')
 
@@ -65,6 +65,7 @@ the last full run is in "Run" below: the one place that states it.
 | `lockstep.py` | lockstep RTF of the multi-process system (`scripts/launch.sh`, through `_system.py`) for N = 3, 6, 12, 24, and with recording on, each beside the baseline run right after it |
 | `critical_path.py` | the lockstep step's chain sim -> agents -> sim from DDS write times, N = 3 |
 | `realtime.py` | `launch.sh --realtime`: state -> command latency p50/p99/max, stale steps, missed ticks, CPU and RSS per process |
+| `sizing.py` | `launch.sh --realtime` for N = 3, 6, 12, 24 with each launch option (one process per agent or `--compose-agents`, `--latency 0` or `3`): agent CPU per agent-step beside the single-process loop's, and the largest N that keeps realtime |
 | `messages.py` | messages received per lockstep step (from the bag and the live ROS graph) |
 | `profile.py` | py-spy profile of the sim and one agent during a lockstep run |
 
@@ -202,6 +203,16 @@ def _target_rows(D):
     rows.append(['realtime N = 12, `--compose-agents`: sim RTF; p99 state -> command',
                  f'{fmt((r12 or {}).get("rtf"))}; {fmt(p99)} ms', 'wall clock', '-', 'RTF ≥ 0.95, p99 < 10 ms (issue 13)',
                  f'{v1["text"]}; {v2["text"]}', 'realtime_n12_composed.json'])
+    sz = D.get('sizing.json') or {}
+    r = next((x for x in sz.get('rows') or [] if x['n'] == 12 and x['composed'] and x['latency'] == 3), None)
+    lg = sz.get('largest_realtime_n') or {}
+    largest = ', '.join(f'{kind} ' + ' / '.join(_largest_text(lg[f'{kind}, latency {d}']) if f'{kind}, latency {d}' in lg
+                                                  else '-' for d in (0, 3)) for kind in ('separate', 'composed'))
+    largest = (largest + ' (latency 0 / 3)') if lg else ''
+    rows.append(['realtime sizing, N = 12 ring, `--compose-agents --latency 3`: agent CPU per agent-step [ms]',
+                 fmt(r and r.get('agent_cpu_ms_per_agent_step')), fmt(r and r.get('baseline_ms')),
+                 fmt(r and r.get('ratio')), '- (issue 20: measured for sizing, no bound)',
+                 f'largest realtime N: {largest}' if largest else 'not measured', 'sizing.json'])
     ph = D.get('physics.json') or {}
     sp = {r['n']: r for r in (D.get('single_process.json') or {}).get('results') or []}
     v = (ph.get('target') or {}).get('n3_ms_per_step')
@@ -213,6 +224,41 @@ def _target_rows(D):
     rows.append(['RSS per agent process [MB], lockstep and realtime', fmt(v), '-', '-', '< 120 MB (issue 7)',
                  verdict(v, 120.0, 'max')['text'], 'lockstep.json, realtime.json'])
     return rows, headline
+
+
+def _largest_text(v):
+    """'6' / '< 3' (not even the smallest N measured kept realtime) from largest_realtime_n's entry."""
+    if v.get('n') is None:
+        return f'< {v["tested"][0]}' if v.get('tested') else '-'
+    return str(v['n'])
+
+
+def sizing_tables(sz) -> tuple[str, str]:
+    """The two tables of the sizing section, from sizing.json's rows and largest_realtime_n."""
+    def f(x, form='{:.2f}'):
+        return '-' if x is None else form.format(x)
+    runs = []
+    for r in sz.get('rows') or []:
+        cpu = r.get('cpu_ms_per_step') or {}
+        runs.append([r['n'], f'{"composed" if r["composed"] else "separate"}, latency {r["latency"]}',
+                     f'{r["duration"]:g}', f(r.get('rtf')),
+                     f'{r["paced_steps"]}/{r["steps"]}' if r.get('paced_steps') is not None else '-',
+                     '-' if r.get('slack_transitions') is None else r['slack_transitions'],
+                     '-' if r.get('baseline_slack_transitions') is None else r['baseline_slack_transitions'],
+                     f(r.get('agent_cpu_ms_per_agent_step')), f(r.get('baseline_ms')), f(r.get('ratio')),
+                     f(cpu.get('sim'), '{:.1f}'), f(cpu.get('total'), '{:.1f}'),
+                     f((r.get('machine_cpu') or {}).get('busy_percent'), '{:.0f}'),
+                     'yes' if r.get('keeps_realtime') else 'no'])
+    t1 = table(['N', 'option', 'sim s', 'RTF', 'paced steps', 'slack transitions', 'slack, single process',
+                'agent CPU per agent-step ms',
+                'single process ms, same run', 'ratio', 'sim CPU ms/step', 'total CPU ms/step', 'machine busy %',
+                'keeps realtime'], runs)
+    t2 = table(['option', 'largest N that keeps realtime', 'N measured', 'first N below realtime',
+                'ratio (median over N)'],
+               [[k, _largest_text(v), ', '.join(str(x) for x in v.get('tested') or []),
+                 '-' if v.get('first_miss') is None else v['first_miss'], f(v.get('ratio_median'))]
+                for k, v in (sz.get('largest_realtime_n') or {}).items()])
+    return t1, t2
 
 
 def _procs(d):
@@ -317,6 +363,32 @@ def build(D, stale) -> tuple[str, list]:
                    'callback times. Stale: UavState.command_stale; missed ticks: the command for step k arrived '
                    'after state k+1 was published.\n')
         out.append(stamp(name, rt, stale))
+    sz = D.get('sizing.json')
+    if sz:
+        crit = sz.get('criterion') or {}
+        t1, t2 = sizing_tables(sz)
+        out.append('## Sizing: CPU per agent per step and the largest realtime N (sizing.py)\n')
+        out.append(t1)
+        out.append(f'\nPer option, the largest N that keeps realtime (RTF ≥ {crit.get("rtf_min", 0.95):g}, at most '
+                   f'{100 * crit.get("paced_fraction_max", 0.05):g} % of the steps paced, a normal end), with every '
+                   'smaller N measured keeping it too:\n')
+        out.append(t2)
+        out.append('\nEach run is `launch.sh --realtime --latency D` (policy `pace`: a step whose command has not '
+                   'arrived waits for it, and counts as paced), the ring graph for N > 3, no probe. RTF: the sim\'s '
+                   'log stamps of the stepping phase. Agent CPU per agent-step: the CPU of the agent processes (or '
+                   'of the one `--compose-agents` process) over the stepping phase, per simulated step, over N; sim '
+                   'and total (sim, agents, mission, monitor) per step likewise. "Single process": '
+                   '`cpf_tools.single_process` for the same N, graph and latency, run right after that N\'s '
+                   'launches: its agent time per agent-step, scaled by its CPU time over its wall time; ratio = '
+                   'distributed / single process, what ROS adds to an agent\'s step. "Slack, single process": '
+                   'the slack transitions of that shorter single-process run (slack in both is the controller\'s '
+                   'with that latency, not realtime\'s).\n\n'
+                   'To size another computer: run `python -m cpf_tools.single_process --sizes N` there and '
+                   'multiply its "agent ms (each)" by the ratio: one agent\'s CPU per 10 ms step there. An onboard '
+                   'computer runs one agent: it needs that well under 10 ms (and an answer within the latency, '
+                   'D × 10 ms). A laptop that runs the whole team needs N × that plus the sim\'s CPU per step under '
+                   'cores × 10 ms, and with `--compose-agents` N × that under 10 ms (one process, one core).\n')
+        out.append(stamp('sizing.json', sz, stale))
     msgs = D.get('messages.json')
     if msgs:
         out.append('## Messages per lockstep step (messages.py)\n')

@@ -112,8 +112,8 @@ def proc_name(pid):
         return 'recorder.sh'
     if 'probe.py' in joined:
         return 'probe'
-    if any(a.endswith('/agents') for a in args[:2]) and '--ids' in args:
-        return 'composed_agents'
+    if any(os.path.basename(a) in ('composed_agents', 'agents') for a in args[:2]) and '--ids' in args:
+        return 'composed_agents'       # launch.sh --compose-agents (the executable was 'agents' before)
     m = re.search(r'uav_id:=(\d+)', joined)
     if m and ('agent' in base or any(a.endswith('/agent') for a in args[:2])):
         return f'uav{m.group(1)}/agent'

@@ -9,7 +9,7 @@
 #                  where it is); bench/results and bench/README.md are left alone. A dirty tree is allowed.
 #   --no-profile   skip the py-spy profile (otherwise py-spy is pip-installed into .venv if missing)
 #   --only LIST    comma-separated subset of: physics,single,lockstep,critical,realtime,messages,
-#                  realtime12,profile (the report is regenerated from whatever results exist)
+#                  realtime12,sizing,profile (the report is regenerated from whatever results exist)
 #   -h, --help     this help
 #
 # A full run refuses to start on a dirty tree (changes outside bench/results and bench/README.md):
@@ -20,10 +20,10 @@
 # report was written (targets may be missed), 1 otherwise, 2 on bad usage.
 set -uo pipefail
 
-usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 QUICK=false
 PROFILE=true
-ALL="physics,single,lockstep,critical,realtime,messages,realtime12,profile"
+ALL="physics,single,lockstep,critical,realtime,messages,realtime12,sizing,profile"
 ONLY="$ALL"
 ARGS=("$@")
 while [[ $# -gt 0 ]]; do
@@ -101,6 +101,7 @@ if $QUICK; then
     want messages && stage messages python "$HERE/messages.py" --quick
     want realtime12 && stage realtime12 python "$HERE/realtime.py" --sizes 12 --durations 2 \
         --launch-args=--compose-agents --out realtime_n12_composed.json
+    want sizing && stage sizing python "$HERE/sizing.py" --quick --out sizing.json
     PROFILE_ARGS=(--duration 10 --seconds 2)
 else
     want physics && stage physics python "$HERE/bench_physics.py"
@@ -111,6 +112,7 @@ else
     want messages && stage messages python "$HERE/messages.py"
     want realtime12 && stage realtime12 python "$HERE/realtime.py" --sizes 12 --durations 20 \
         --launch-args=--compose-agents --out realtime_n12_composed.json
+    want sizing && stage sizing python "$HERE/sizing.py" --out sizing.json
     PROFILE_ARGS=(--duration 30 --seconds 8)
 fi
 if want profile && $PROFILE; then

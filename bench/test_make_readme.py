@@ -131,3 +131,40 @@ def test_run_all_help_and_bad_stage_need_no_environment():
     assert r.returncode == 0 and 'make_readme.py' in r.stdout and 'minute' not in r.stdout
     r = subprocess.run(['bash', sh, '--only', 'variants'], capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and 'unknown stage' in r.stderr
+
+
+def fake_sizing(commit):
+    def row(n, composed, latency, rtf, keeps, agent_ms, base_ms):
+        return {'n': n, 'composed': composed, 'latency': latency, 'duration': 6.0, 'rtf': rtf, 'steps': 600,
+                'paced_steps': 2 if keeps else 300, 'slack_transitions': 0, 'agent_cpu_ms_per_agent_step': agent_ms,
+                'baseline_ms': base_ms, 'baseline_slack_transitions': 7, 'ratio': round(agent_ms / base_ms, 3),
+                'cpu_ms_per_step': {'sim': 3.0, 'total': 3.0 + n * agent_ms}, 'machine_cpu': {'busy_percent': 90.0},
+                'keeps_realtime': keeps}
+    rows = [row(3, False, 0, 0.99, True, 1.5, 1.0), row(6, False, 0, 0.6, False, 1.6, 1.0),
+            row(3, True, 3, 0.98, True, 1.2, 1.0), row(12, True, 3, 0.5, False, 1.25, 1.0)]
+    d = fake_physics(commit)
+    d['run'].update(script='sizing.py', argv=['--quick'])
+    return {'run': d['run'], 'rows': rows, 'criterion': {'rtf_min': 0.95, 'paced_fraction_max': 0.05, 'rc': 0},
+            'largest_realtime_n': {'separate, latency 0': {'n': 3, 'tested': [3, 6], 'first_miss': 6, 'ratio_median': 1.55},
+                                   'composed, latency 3': {'n': None, 'tested': [12], 'first_miss': 12,
+                                                           'ratio_median': 1.25}}}
+
+
+def test_the_sizing_section_and_its_target_row_come_from_sizing_json(tmp_path):
+    write(tmp_path, 'sizing.json', fake_sizing(HEAD))
+    out = tmp_path / 'README.md'
+    assert make_readme.main(['--results', str(tmp_path), '--out', str(out), '--head', HEAD]) == 0
+    text = out.read_text()
+    assert '## Sizing: CPU per agent per step and the largest realtime N (sizing.py)' in text
+    lines = text.splitlines()
+    run = next(line for line in lines if line.startswith('| 12 |') and 'composed, latency 3' in line)
+    cells = [c.strip() for c in run.strip('|').split('|')]
+    assert cells[3:10] == ['0.50', '300/600', '0', '7', '1.25', '1.00', '1.25'] and cells[-1] == 'no'
+    big = [line for line in lines if line.startswith('| separate, latency 0 |')]
+    assert any([c.strip() for c in b.strip('|').split('|')][1:4] == ['3', '3, 6', '6'] for b in big)
+    comp = next(line for line in lines if line.startswith('| composed, latency 3 |') and '< 12' in line)
+    assert '1.25' in comp
+    target = next(line for line in lines if line.startswith('| realtime sizing, N = 12'))
+    assert '1.25' in target and 'separate 3 / -, composed - / < 12' in target and HEAD[:7] in target
+    assert '`sizing.json`: commit' in text and '`sizing.py --quick`' in text
+    assert '`sizing.json`' not in text.split('## Not measured')[-1]
