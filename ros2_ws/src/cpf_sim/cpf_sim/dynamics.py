@@ -49,19 +49,64 @@ Model
   evaluated with the current constraint set; a wire that would push (tension < -1e-9 N) is
   dropped (one at a time, the most-pushing first, re-solving each time). A slack wire
   exerts no force; the two bodies fly free. When its length reaches d_i again, the time of
-  the event is located inside the step (secant on the distance), an inelastic, momentum
-  conserving impulse along the wire(s) is applied (the relative velocity along every taut wire
-  becomes zero; see ``retighten``), the positions are projected back onto the constraints (centre
-  of mass preserved), and the integration continues for the rest of the step. Each taut <-> slack
-  change is reported in ``StepInfo.transitions`` and counted in ``SimState.slack_transitions``.
-  A pull/push decision is taken at (sub-)step starts only: a wire can push for at most one
-  step (10 ms) before it is released.
+  the event is located inside the step (the wire's distance bracketed between a time before
+  and one after its upward crossing, quadratic guesses from the distance and its rate, with
+  bisection as safeguard, to an overshoot below 1e-7 m: a distance that first falls and then
+  rises within the step is followed to where it crosses), an inelastic, momentum conserving
+  impulse along the wire(s) is applied (the relative velocity along every taut wire becomes
+  zero; see ``retighten``), the positions are projected back onto the constraints (centre of
+  mass preserved; a slack wire that the projection would stretch joins them), and the
+  integration continues for the rest of the step. A slack wire found at its length at a
+  (sub-)step start joins by the sign of its force if its ends are at rest along it (within
+  1e-6 m/s), and through ``retighten`` (impulse and projection) if they move apart: never by
+  Baumgarte alone. A wire whose re-tightening impulse would push only slightly (by less than
+  1 mm/s) stays taut (resting contact) instead of starting a cascade of ever smaller impacts.
+  Each taut <-> slack change is reported in ``StepInfo.transitions`` and counted in
+  ``SimState.slack_transitions``. A pull/push decision is taken at (sub-)step starts only: a
+  wire can push for at most one step (10 ms) before it is released.
 * Integration: classical RK4 at ``dt`` (0.01 s) with the command held (zero-order hold).
   ``StepInfo`` (wire forces, tensions, thrust, ...) is evaluated at the new state with the
   command that was held during the step.
   Internal sub-steps: ``substeps`` (0 = automatic: enough that ``max(omega_n, omega_B) h <= 0.5``;
   with the paper's 25 rad/s and 20 rad/s that is 1). ``R`` is re-orthonormalised after every
   sub-step (one Newton step of the polar decomposition).
+  Error control on the wires: a sub-step that leaves a taut wire's residual above
+  ``RESIDUAL_TOL`` (1e-7 m) and above the residual it started with is also integrated as two
+  halves, and where the two differ by more than 1e-8 m each half is treated the same way (up to
+  2**6 pieces). RK4's error on the wires grows with their stiffness (tension / length over the
+  masses) and their turn rate: with hundreds of newtons in a wire or a wire turning at
+  5 rad/s, one 10 ms step leaves 1e-6 m, which Baumgarte cannot remove when every step renews it.
+  In the paper's scenario the residual stays far below the threshold, so these runs are
+  integrated exactly as without it.
+
+Residual
+--------
+``StepInfo.residual`` is how far the state violates a wire's constraint ||p_i - p_l|| <= d_i:
+| ||p_i - p_l|| - d_i | on a taut wire, max(0, ||p_i - p_l|| - d_i) on a slack one. A slack wire
+shorter than its length is a state of the model, not a violation: how slack it is is
+``StepInfo.slack`` (d_i - ||p_i - p_l|| on a slack wire). (Until the two were split, the
+residual of a slack wire was its slack: a UAV 0.27 m from the load on a 3 m wire showed a
+"residual" of 2.73 m.) With any admissible commands (thrust <= max_thrust, tilt <= max_tilt;
+held, jumping, late) the residual stays below 1e-6 m (``test_physics_property.py``), or the step
+reports why the model no longer applies:
+
+Where the model ends
+--------------------
+``StepInfo.model_break`` is '' while the new state is one of the modelled system, and otherwise
+the reason (several joined by '; '); ``SimState.model_breaks`` counts the steps that reported
+one. The reasons:
+
+* ``contact: ...``: a UAV is closer to the load than ``CONTACT_FRACTION`` (0.1) of its wire. The
+  bodies are points and do not collide: in the model a UAV flies through the load (harmless to
+  the numerics, since the wire of a UAV that close is slack, but not what a real vehicle does).
+* ``integration: ...``: the error control reached 2**6 pieces of a sub-step with a taut wire's
+  residual still growing above RESIDUAL_TOL (tensions or turn rates far beyond any in the
+  scenarios).
+* ``non-finite state``: a value of the state is NaN or infinite.
+
+Wires that would push are not a break (they go slack), and the constraint solve cannot be
+singular (every taut wire has length d_i > 0 and the 3 x 3 Woodbury system is positive definite).
+Collisions between UAVs are not checked.
 """
 from __future__ import annotations
 
@@ -73,10 +118,35 @@ from .attitude import AttitudeLoop, limit_forces
 from .params import SimParams
 from .state import E3, TINY, SimState, StateViews, StepInfo, layout
 
-__all__ = ['Dynamics', 'TENSION_TOL', 'RETAUT_TOL']
+__all__ = ['Dynamics', 'TENSION_TOL', 'RETAUT_TOL', 'RESIDUAL_TOL', 'CONTACT_FRACTION']
 
 TENSION_TOL = 1e-9          # [N] a wire whose tension is below -TENSION_TOL is pushing
 RETAUT_TOL = 1e-6           # [m] a slack wire within this of its length is a taut candidate
+REL_TOL = 1e-6              # [m/s] a wire at its length whose ends move apart or together slower
+                            # than this is at rest along the wire (joins by the force sign alone)
+REST_SPEED = 1e-3           # [m/s] re-tightening: a wire whose impulse would push is released only
+                            # if it would then approach faster than this (else resting contact)
+STRETCH_TOL = 1e-12         # [m] a slack wire longer than its length by more than this is taut
+LOCATE_TOL = 1e-7           # [m] re-tightening event: the wire's overshoot at the located time
+LOCATE_ITERS = 40           # iterations at most to locate one re-tightening
+RESIDUAL_TOL = 1e-7         # [m] a (sub-)step that leaves a taut wire's residual above this and
+                            # above the residual it started with is integrated again in halves
+MAX_REFINE = 6              # halvings at most (a sub-step in 2**6 pieces)
+CONTACT_FRACTION = 0.1      # a UAV closer to the load than this fraction of its wire is in contact
+
+
+def _first_crossing(g0, dg0, g1):
+    """Smallest s in (0, 1) where the quadratic through g(0) = g0 <= 0, g'(0) = dg0 and
+    g(1) = g1 > 0 crosses zero (the first guess of the re-tightening time)."""
+    c = g1 - g0 - dg0
+    if abs(c) <= 1e-12 * (abs(g1) + abs(g0) + abs(dg0)):
+        return -g0 / max(dg0, TINY) if dg0 > 0 else 0.5
+    disc = dg0 * dg0 - 4.0 * c * g0
+    if disc < 0.0:
+        return 0.5
+    q = math.sqrt(disc)
+    roots = [r for r in ((-dg0 - q) / (2.0 * c), (-dg0 + q) / (2.0 * c)) if 0.0 < r < 1.0]
+    return min(roots) if roots else 0.5
 
 
 class Dynamics:
@@ -113,6 +183,11 @@ class Dynamics:
         self._XE = StateViews(n)
         self._ext_u = None        # external forces / mass of the step in progress (N,3) [m/s^2]
         self._ext_l = None        # the same for the load (3,) [m/s^2]; None: no external force
+        self._refine_failed = 0.0  # residual left by a sub-step refined MAX_REFINE times (step)
+        self._last_d = (None, None)  # (flat x, its wire distances) last computed by _taut_residual
+        self._contact = CONTACT_FRACTION * P.wire_length
+        self._Lw = P.wire_length
+        self._n3 = 3 * n
 
     # -- wire forces -------------------------------------------------------------------
     def _woodbury(self, Lv, L2, rhs, mact):
@@ -230,9 +305,11 @@ class Dynamics:
         return mu, -mu * np.sqrt(L2[:, 0]), Lv.copy(), -Tm[:, 0] * self._m
 
     def _distances(self, x):
-        lay = self._lay
-        L = lay.view(x, 'p') - x[lay.pl]
-        return np.sqrt(np.einsum('ij,ij->i', L, L))
+        """||p_i - p_l|| (N,) at flat x."""
+        n3 = self._n3
+        L = x[:n3].reshape(self.n, 3) - x[n3:n3 + 3]
+        L *= L
+        return np.sqrt(L.sum(axis=1))
 
     def _rel_speed(self, x):
         """d/dt ||L_i|| (N,)."""
@@ -265,16 +342,23 @@ class Dynamics:
         (mass-weighted Gauss-Newton; the centre of mass does not move), then an inelastic
         impulse along the wires makes L_i . (v_i - v_l) = 0 on every wire of the returned
         constraint set; the impulses on the UAVs and on the load cancel, so the total momentum
-        is unchanged. A wire whose impulse would push is released (active-set loop,
-        most-pushing first). Modifies x in place; returns the constraint set."""
+        is unchanged. A wire that the projection leaves longer than its length (by STRETCH_TOL)
+        joins ``act``: the projection moves the load, and a slack wire cannot end up stretched.
+        A wire whose impulse would push is released (active-set loop, most-pushing first), unless
+        the push changes its relative speed by less than REST_SPEED: such a wire would come back
+        taut within a fraction of a millisecond, again and again (a Zeno cascade of impacts that
+        converges to the wire being taut), so it is kept taut (resting contact) and the force
+        decides at the next (sub-)step. Modifies x in place; returns the constraint set."""
         n = self.n
         lay = self._lay
         sp, sv, spl, svl = lay.p, lay.v, lay.pl, lay.vl
         act = act.copy()
-        for _ in range(4):   # position projection onto g_i = (|L|^2 - d^2)/2 = 0
+        Lstr2 = (self.params.wire_length + STRETCH_TOL) ** 2
+        for _ in range(8):   # position projection onto g_i = (|L|^2 - d^2)/2 = 0
             p = x[sp].reshape(n, 3)
             Lv = p - x[spl]
             L2 = np.einsum('ij,ij->i', Lv, Lv)
+            act |= L2 > Lstr2
             g = 0.5 * (L2 - self._L2) * act
             if np.max(np.abs(g)) < 1e-14:
                 break
@@ -288,12 +372,14 @@ class Dynamics:
         Ld = v - x[svl]
         L2 = np.einsum('ij,ij->i', Lv, Lv)
         rhs = -np.einsum('ij,ij->i', Lv, Ld)
+        # the push (mu > 0) that changes wire i's relative speed by REST_SPEED on its own
+        mu_tol = REST_SPEED / (np.sqrt(L2) * (1.0 / self._m + self._inv_ml))
         mu = np.zeros(n)
         while act.any():
             mu = self._woodbury(Lv, L2[:, None], rhs[:, None], self._m_col * act[:, None])[:, 0]
-            pushing = np.where(act, mu, -np.inf)
+            pushing = np.where(act, mu - mu_tol, -np.inf)
             i = int(np.argmax(pushing))
-            if pushing[i] <= 1e-12 * max(1.0, float(np.max(np.abs(mu)))):
+            if pushing[i] <= 0.0:
                 break
             act[i] = False
             mu = np.zeros(n)
@@ -307,17 +393,35 @@ class Dynamics:
         for i in np.nonzero(before != after)[0]:
             events.append((t, int(i), bool(after[i])))
 
+    def _slack_over(self, x, slack):
+        """max over the slack wires of ||L_i|| - L_i at flat x, and its wire."""
+        g = np.where(slack, self._distances(x) - self.params.wire_length, -np.inf)
+        j = int(np.argmax(g))
+        return float(g[j]), j
+
     def _substep(self, x, yaw, taut, t, h, fl, b3d, r, events):
-        """Advance one sub-step of length h, handling slack/taut events."""
+        """Advance one sub-step of length h, handling slack/taut events. ``x`` is not modified."""
         Lw = self.params.wire_length
         remaining = h
         act = taut
+        owned = False                                    # x is a new array (may be modified)
         for _ in range(2 * self.n + 4):
             prev = act
             any_slack = np.count_nonzero(act) != self.n
             if any_slack:   # slack wires at full length, not approaching, are candidates
-                join = ~act & (self._distances(x) >= Lw - RETAUT_TOL) & (self._rel_speed(x) >= -1e-6)
+                d = self._distances(x)
+                rs = self._rel_speed(x)
+                join = ~act & (d >= Lw - RETAUT_TOL) & (rs >= -REL_TOL)
                 if join.any():
+                    if np.count_nonzero(join & ((d > Lw + STRETCH_TOL) | (rs > REL_TOL))):
+                        # stretched or separating: an impact (projection and impulse), not a
+                        # gentle join, else only Baumgarte would pull the wire back
+                        if not owned:
+                            x, owned = x.copy(), True
+                        act = self.retighten(x, act | join)
+                        self._events(t, prev, act, events)
+                        prev = act
+                        join &= act
                     act = self._release_pushing(x, fl, act | join)
             # optimistic: integrate, then check the pull/push sign of k1 (same set, same x)
             x1, mu0 = self._rk4(x, act, fl, b3d, yaw, r, remaining)
@@ -329,35 +433,42 @@ class Dynamics:
                 return x1, yaw + r * remaining, act, t + remaining
             self._events(t, prev, act, events)
             slack = ~act
-            d1 = self._distances(x1)
-            over = slack & (d1 > Lw)
-            if not over.any():
+            g_hi, j = self._slack_over(x1, slack)
+            if not g_hi > STRETCH_TOL:
                 return x1, yaw + r * remaining, act, t + remaining
-            # locate the first re-tightening in (0, remaining]: secant on the distance
-            d0 = self._distances(x)
-            idx = np.nonzero(over)[0]
-            frac = np.clip((Lw[idx] - d0[idx]) / np.maximum(d1[idx] - d0[idx], TINY), 0.0, 1.0)
-            j = idx[int(np.argmin(frac))]
-            s_lo, g_lo = 0.0, d0[j] - Lw[j]
-            s_hi, g_hi = 1.0, d1[j] - Lw[j]
-            s = float(np.min(frac))
-            for it in range(3):
-                xs = x1 if s >= 1.0 else self._rk4(x, act, fl, b3d, yaw, r, s * remaining)[0]
-                gs = self._distances(xs)[j] - Lw[j]
-                if abs(gs) < 1e-7 or it == 2 or s >= 1.0:
+            # locate the first re-tightening in (0, remaining]: the largest overshoot g(s) of a
+            # slack wire, bracketed by g(s_lo) <= 0 < g(s_hi), so that a distance that first
+            # falls and then rises is followed to where it crosses upwards. Each guess is the
+            # crossing of the quadratic through g_j(s_lo), g_j'(s_lo) (the relative speed) and
+            # g_j(s_hi) of the wire over; bisection whenever the bracket did not halve in two.
+            s_lo, x_lo = 0.0, x
+            s_hi, x_hi = 1.0, x1
+            widths = [2.0, 2.0]
+            for _ in range(LOCATE_ITERS):
+                w = s_hi - s_lo
+                if g_hi <= LOCATE_TOL or w * remaining <= 1e-12:
                     break
-                if gs > 0:
-                    s_hi, g_hi = s, gs
+                if w > 0.5 * widths[-2]:
+                    s = s_lo + 0.5 * w
                 else:
-                    s_lo, g_lo = s, gs
-                s = min(1.0, s_lo + (s_hi - s_lo) * (-g_lo) / max(g_hi - g_lo, TINY))
+                    u = _first_crossing(min(self._distances(x_lo)[j] - Lw[j], 0.0),
+                                        self._rel_speed(x_lo)[j] * remaining * w, g_hi)
+                    s = s_lo + w * min(max(u, 1e-3), 1.0 - 1e-3)
+                widths.append(w)
+                xs = self._rk4(x, act, fl, b3d, yaw, r, s * remaining)[0]
+                gs, js = self._slack_over(xs, slack)
+                if gs > STRETCH_TOL:
+                    s_hi, x_hi, g_hi, j = s, xs, gs, js
+                else:
+                    s_lo, x_lo = s, xs
+            s, xs = s_hi, x_hi
             newly = slack & (self._distances(xs) >= Lw - RETAUT_TOL)
             newly[j] = True
             ts = t + s * remaining
             after = self.retighten(xs, act | newly)
             self._events(ts, act, after, events)
             act = after
-            x = xs
+            x, owned = xs, True
             yaw = yaw + r * (s * remaining)
             t = ts
             remaining = remaining * (1.0 - s)
@@ -365,12 +476,61 @@ class Dynamics:
                 return x, yaw, act, t
         # fall-back after too many events: finish the sub-step with the current set
         x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
-        over = ~act & (self._distances(x1) > Lw)
+        over = ~act & (self._distances(x1) > Lw + STRETCH_TOL)
         if over.any():
             after = self.retighten(x1, act | over)
             self._events(t + remaining, act, after, events)
             act = after
         return x1, yaw + r * remaining, act, t + remaining
+
+    def _taut_residual(self, x, taut):
+        """max over the taut wires of | ||L_i|| - L_i | at flat x (0 if none is taut). Keeps the
+        distances in ``self._last_d`` (for ``_model_break``)."""
+        d = self._distances(x)
+        self._last_d = (x, d)
+        d = d - self._Lw
+        np.abs(d, out=d)
+        return float(d.max(where=taut, initial=0.0))
+
+    def _advance(self, x, yaw, taut, t, h, fl, b3d, r, events, depth=0, first=None):
+        """One sub-step of length h (``_substep``) with error control on the wires: if it leaves a
+        taut wire's residual above RESIDUAL_TOL and above the residual it started with, the
+        sub-step is also integrated as two halves; where the two results differ on the wires'
+        lengths by more than RESIDUAL_TOL / 10 (or in their events), each half is treated the
+        same way (MAX_REFINE halvings at most), else the halves are kept. RK4's error grows with
+        the wires' stiffness (tension / length) and with the rate at which they turn, and
+        Baumgarte cannot remove a drift that every step renews. ``first``: the result of
+        ``_substep`` for these arguments, if known. Sets ``self._refine_failed`` (the residual)
+        when the limit is reached with the residual still growing above RESIDUAL_TOL."""
+        if first is None:
+            ev = []
+            out = self._substep(x, yaw, taut, t, h, fl, b3d, r, ev)
+        else:
+            out, ev = first
+        res1 = self._taut_residual(out[0], out[2])
+        if res1 > RESIDUAL_TOL:
+            res0 = self._taut_residual(x, taut)
+            if res1 > res0:
+                if depth >= MAX_REFINE:
+                    self._refine_failed = max(self._refine_failed, res1)
+                else:
+                    hh = 0.5 * h
+                    ev_a, ev_b = [], []
+                    mid = self._substep(x, yaw, taut, t, hh, fl, b3d, r, ev_a)
+                    end = self._substep(*mid, hh, fl, b3d, r, ev_b)
+                    err = np.inf
+                    if np.array_equal(end[2], out[2]) and not ev and not ev_a and not ev_b:
+                        err = float(np.max(np.abs(self._distances(end[0]) - self._distances(out[0]))[out[2]],
+                                           initial=0.0))
+                    if err > 0.1 * RESIDUAL_TOL:
+                        got = self._advance(x, yaw, taut, t, hh, fl, b3d, r, events, depth + 1, (mid, ev_a))
+                        return self._advance(*got, hh, fl, b3d, r, events, depth + 1,
+                                             (end, ev_b) if got is mid else None)
+                    events.extend(ev_a)
+                    events.extend(ev_b)
+                    return end
+        events.extend(ev)
+        return out
 
     # -- public API ----------------------------------------------------------------------
     def _check_commands(self, commands):
@@ -403,7 +563,9 @@ class Dynamics:
         ``commands`` is (force (N,3) [N, world], yaw_rate (N,) [rad/s]); raises ValueError on
         wrong shapes or non-finite values (nothing is integrated then). ``state`` is not modified.
         ``external``: (uav_forces (N,3), load_force (3,)) [N, world], external forces (wind, gusts)
-        held over the step, or None; ``info`` is evaluated with them."""
+        held over the step, or None; ``info`` is evaluated with them. ``info.model_break`` is ''
+        or why the new state is outside the model (module docstring, "Where the model ends");
+        the new state's ``model_breaks`` counts such steps."""
         f, r = self._check_commands(commands)
         self._set_external(external)
         if dt is None:
@@ -420,12 +582,40 @@ class Dynamics:
         events = []
         nsub = self.params.substeps
         h = dt / nsub
+        self._refine_failed = 0.0
         for _ in range(nsub):
-            x, yaw, taut, t = self._substep(x, yaw, taut, t, h, fl, b3d, r, events)
+            x, yaw, taut, t = self._advance(x, yaw, taut, t, h, fl, b3d, r, events)
         yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
+        why = self._model_break(x, taut)
         new = SimState(x=x, yaw_sp=yaw, taut=taut.copy(), t=state.t + dt, step=state.step + 1,
-                       slack_transitions=state.slack_transitions + len(events))
-        return new, self._info(new, fl, mag, tilt, events)
+                       slack_transitions=state.slack_transitions + len(events),
+                       model_breaks=state.model_breaks + bool(why))
+        info = self._info(new, fl, mag, tilt, events)
+        info.model_break = why
+        return new, info
+
+    def _model_break(self, x, taut) -> str:
+        """'' if the new state x is one of the modelled system, else the reason (module
+        docstring, "Where the model ends")."""
+        if not math.isfinite(float(x.sum())):
+            return 'non-finite state'
+        last_x, d = self._last_d
+        if last_x is not x:
+            d = self._distances(x)
+        Lw = self.params.wire_length
+        why = []
+        if np.count_nonzero(d < self._contact):
+            i = int(np.argmin(d / Lw))
+            why.append(f'contact: UAV {i + 1} is {d[i]:.3g} m from the load (less than '
+                       f'{CONTACT_FRACTION:g} of its {Lw[i]:.3g} m wire); bodies are points here '
+                       f'and do not collide')
+        if self._refine_failed > 0.0:
+            res = np.where(taut, np.abs(d - Lw), np.maximum(d - Lw, 0.0))
+            i = int(np.argmax(res))
+            why.append(f'integration: wire of UAV {i + 1} off its length by {res[i]:.3g} m after '
+                       f'{2 ** MAX_REFINE} sub-steps (tensions or turn rates beyond what RK4 '
+                       f'resolves)')
+        return '; '.join(why)
 
     def evaluate(self, state: SimState, commands, external=None) -> StepInfo:
         """StepInfo at ``state`` with ``commands`` (and ``external`` forces, as in ``step``)
@@ -444,9 +634,17 @@ class Dynamics:
         tension = -mu[:, 0] * d
         np.maximum(tension, 0.0, out=tension)
         load_force = -tau.sum(axis=0)
+        taut = state.taut
+        off = d - self.params.wire_length
+        residual = np.abs(off)
+        if np.count_nonzero(taut) != self.n:             # a slack wire violates d <= L only
+            residual = np.where(taut, residual, np.maximum(off, 0.0))
+            slack = np.where(taut, 0.0, np.maximum(-off, 0.0))
+        else:
+            slack = np.zeros(self.n)
         return StepInfo(
-            cable_force=tau, tension=tension, taut=state.taut.copy(),
-            residual=np.abs(d - self.params.wire_length), thrust=-Tm[:, 0] * self._m,
+            cable_force=tau, tension=tension, taut=taut.copy(), residual=residual, slack=slack,
+            thrust=-Tm[:, 0] * self._m,
             commanded_force=fl, saturated=mag | tilt, magnitude_saturated=mag, tilt_limited=tilt,
             load_force=load_force, load_acceleration=self._ge3 + load_force * self._inv_ml
             + (0.0 if self._ext_l is None else self._ext_l),

@@ -65,8 +65,8 @@ def free_state(params: SimParams, uav_positions, load_position, uav_velocities=N
 
     A wire within WIRE_TOL of its length is taut: the positions are projected onto its length and
     the velocities made consistent with it by the inelastic, momentum-conserving impulse of the
-    simulator's re-tightening (a taut wire whose ends approach each other goes slack instead). Each
-    UAV's initial command and thrust axis is its hover force -m_i g e3 + T_i u_i, with T_i the
+    simulator's re-tightening (a taut wire whose ends approach each other faster than
+    dynamics.REST_SPEED, 1 mm/s, goes slack instead). Each UAV's initial command and thrust axis is its hover force -m_i g e3 + T_i u_i, with T_i the
     least-squares tensions that would hold the load at rest (>= 0; 0 on a slack wire), limited
     as the low-level controller limits it; ``imbalance`` is the force those tensions leave on the
     load (the load starts to move). Raises ValueError for a non-finite value or a wire longer than

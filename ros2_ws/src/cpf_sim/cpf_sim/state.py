@@ -26,8 +26,9 @@ The integrator relies on the translational blocks coming first, in this order: t
 (``Layout.pos``, ``Layout.vel``, ``Layout.trans``; checked when a layout is made).
 
 ``SimState`` also holds ``yaw_sp`` (N,) [rad] (the low-level controller's yaw setpoints),
-``taut`` (N,) bool (wire in the constraint set), ``t`` [s], ``step`` (count) and
-``slack_transitions`` (count). Its properties ``p, pl, v, vl, R, w`` are views into ``x``.
+``taut`` (N,) bool (wire in the constraint set), ``t`` [s], ``step`` (count),
+``slack_transitions`` (count) and ``model_breaks`` (count of the steps at which ``Dynamics``
+reported that the model's assumptions broke, ``StepInfo.model_break``). Its properties ``p, pl, v, vl, R, w`` are views into ``x``.
 """
 from __future__ import annotations
 
@@ -132,6 +133,7 @@ class SimState:
     t: float = 0.0
     step: int = 0
     slack_transitions: int = 0
+    model_breaks: int = 0
 
     @property
     def n(self) -> int:
@@ -139,7 +141,7 @@ class SimState:
 
     def copy(self) -> 'SimState':
         return SimState(self.x.copy(), self.yaw_sp.copy(), self.taut.copy(), self.t, self.step,
-                        self.slack_transitions)
+                        self.slack_transitions, self.model_breaks)
 
     def distances(self) -> np.ndarray:
         """||p_i - p_l|| [m], (N,)."""
@@ -164,12 +166,18 @@ class StepInfo:
     """Outputs of a step, evaluated at the new state with the command held during the step.
 
     cable_force (N,3) [N, world NED]: force of wire i on UAV i (tau_L,i). tension (N,) [N] >= 0.
-    taut (N,) bool. residual (N,) [m]: | ||p_i - p_l|| - L_i |. thrust (N,) [N] along -b3.
+    taut (N,) bool. residual (N,) [m]: how far the state violates wire i's constraint
+    ||p_i - p_l|| <= L_i: | ||p_i - p_l|| - L_i | on a taut wire (its length is L_i), and
+    max(0, ||p_i - p_l|| - L_i) on a slack one (a slack wire shorter than its length is a state of
+    the model, not a violation). slack (N,) [m]: L_i - ||p_i - p_l|| on a slack wire, 0 on a taut
+    one. thrust (N,) [N] along -b3.
     commanded_force (N,3) [N, world]: f_lim after magnitude and tilt limits. saturated (N,) bool:
     some limit active; magnitude_saturated (thrust magnitude or yaw rate), tilt_limited (N,)
     bool separately.
     load_force (3,) [N, world]: tau_l, the wires' force on the load. load_acceleration (3,) [m/s^2].
     transitions: list of (t [s], uav index 0..N-1, taut_after: bool), in time order.
+    model_break: '' while the step is a state of the modelled system; otherwise the reason the
+    model's assumptions broke during the step (``cpf_sim.dynamics``, "Where the model ends").
     max_residual [m].
     """
     cable_force: np.ndarray
@@ -184,6 +192,8 @@ class StepInfo:
     load_force: np.ndarray
     load_acceleration: np.ndarray
     transitions: list = field(default_factory=list)
+    slack: np.ndarray | None = None
+    model_break: str = ''
 
     @property
     def max_residual(self) -> float:
