@@ -70,7 +70,7 @@ def _random_state(rng, n, frame='ned'):
               commanded_force=rng.normal(size=(n, 3)), taut=rng.random(n) < 0.5,
               stale=rng.random(n) < 0.5, saturated=rng.random(n) < 0.5, load_p=rng.normal(size=3),
               load_v=rng.normal(size=3), load_a=rng.normal(size=3),
-              counters=tuple(int(c) for c in rng.integers(0, 2 ** 32, 6)), max_residual=float(rng.random()),
+              counters=tuple(int(c) for c in rng.integers(0, 2 ** 32, 7)), max_residual=float(rng.random()),
               external_force=rng.normal(size=(n, 3)), load_external_force=rng.normal(size=3),
               gamma_step=rng.integers(0, 2 ** 62, n).astype(np.uint64),
               latency=rng.integers(0, 2 ** 32, n).astype(np.uint32), age=rng.integers(0, 2 ** 32, n).astype(np.uint32),
@@ -99,7 +99,7 @@ def _random_state(rng, n, frame='ned'):
         vec = getattr(m.load, name)
         vec.x, vec.y, vec.z = kw[key]
     (m.slack_transitions, m.rejected_commands, m.saturated_commands, m.stale_commands, m.late_commands,
-     m.paced_steps) = kw['counters']
+     m.paced_steps, m.model_breaks) = kw['counters']
     m.max_constraint_residual = kw['max_residual']
     m.finished = kw['finished']
     return kw, m

@@ -58,7 +58,8 @@ SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs
                 + _vec('load.external_force')
                 + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
                    ('saturated_commands', 'u32'), ('stale_commands', 'u32'), ('late_commands', 'u32'),
-                   ('paced_steps', 'u32'), ('max_constraint_residual', 'f64'), ('finished', 'bool')])
+                   ('paced_steps', 'u32'), ('model_breaks', 'u32'), ('max_constraint_residual', 'f64'),
+                   ('finished', 'bool')])
 
 FORCE_COMMAND = (HEADER + [('uav_id', 'u32'), ('step', 'u64')] + _vec('force')
                  + [('yaw_rate', 'f64'), ('gamma_step', 'u64')])
@@ -177,7 +178,7 @@ UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, comman
 LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.')]
 MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
 COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands',
-                  'late_commands', 'paced_steps']
+                  'late_commands', 'paced_steps', 'model_breaks']
 
 
 @dataclass
@@ -204,7 +205,7 @@ class StateArrays:
     load_p: np.ndarray            # (3,) [m, ned]
     load_v: np.ndarray            # (3,) [m/s, ned]
     load_a: np.ndarray            # (3,) [m/s^2, ned]
-    counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced [count]
+    counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced, model_breaks [count]
     max_residual: float           # [m]
     external_force: np.ndarray = None       # (N, 3) disturbance on each UAV [N, ned]
     load_external_force: np.ndarray = None  # (3,) disturbance on the load [N, ned]

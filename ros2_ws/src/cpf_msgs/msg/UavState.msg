@@ -10,7 +10,7 @@ geometry_msgs/Vector3 angular_velocity     # body rates p, q, r [rad/s, FRD body
 geometry_msgs/Vector3 cable_force          # force of the wire on this UAV [N, ned] (tau_L,i)
 float64 tension                            # wire tension [N], >= 0; 0 while slack
 bool taut                                  # true while the wire is in the constraint set (pulling)
-float64 constraint_residual                # | ||p_i - p_l|| - L_i | [m]
+float64 constraint_residual                # violation of ||p_i - p_l|| <= L_i [m]: | ||p_i - p_l|| - L_i | taut, max(0, ||p_i - p_l|| - L_i) slack
 
 float64 thrust                             # applied collective thrust [N], along body -z
 geometry_msgs/Vector3 commanded_force      # desired force being applied [N, ned], after saturation

@@ -225,6 +225,7 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
         tension=info.tension, residual=info.residual, thrust=info.thrust,
         commanded_force=info.commanded_force, taut=info.taut, stale=stale, saturated=saturated,
         load_p=s.pl, load_v=s.vl, load_a=info.load_acceleration,
-        counters=(s.slack_transitions, counted[0], counted[1], stale_commands, counted[2], paced_steps),
+        counters=(s.slack_transitions, counted[0], counted[1], stale_commands, counted[2], paced_steps,
+                  s.model_breaks),
         max_residual=info.max_residual, gamma_step=gamma_step, latency=latency, age=age, finished=finished, external_force=external[0],
         load_external_force=external[1])

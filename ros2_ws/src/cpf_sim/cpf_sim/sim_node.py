@@ -297,6 +297,10 @@ class SimNode(Node):
         for (t, i, taut) in self.info.transitions:
             self._info_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
                                               f't = {t:.4f} s (transitions so far: {self.state.slack_transitions})')
+        if self.info.model_break:
+            self._warn_throttled('model_break', f'step {self.state.step} (t = {self.state.t:.3f} s) is outside the '
+                                                f'model: {self.info.model_break} ({self.state.model_breaks} such '
+                                                f'steps so far; SystemState.model_breaks)')
         gate.advance(self.state.step)
         self.gamma_step = gate.gamma_step.copy()
         self.finished = self.proto.is_last(self.state.step)
@@ -305,7 +309,8 @@ class SimNode(Node):
             self.get_logger().info(f'end of the run at t = {self.state.t:.3f} s (step {self.state.step}); '
                                    f'rejected {gate.rejected} {dict(gate.by_reason)}, saturated {gate.saturated}, '
                                    f'stale {self.proto.stale_commands}, late {gate.late}, paced steps '
-                                   f'{self.proto.paced_steps}, slack transitions {self.state.slack_transitions}')
+                                   f'{self.proto.paced_steps}, slack transitions {self.state.slack_transitions}, '
+                                   f'model breaks {self.state.model_breaks}')
             self.done = True
 
     def _on_housekeeping(self):

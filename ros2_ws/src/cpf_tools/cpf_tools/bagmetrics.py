@@ -150,7 +150,7 @@ def _read(reader, read_commands):
                 _v3(msg.load.velocity), _v3(msg.load.acceleration),
                 msg.max_constraint_residual, msg.slack_transitions, msg.rejected_commands,
                 msg.saturated_commands, msg.stale_commands, msg.late_commands, msg.paced_steps,
-                [x.command_latency for x in u], [x.command_age for x in u])
+                [x.command_latency for x in u], [x.command_age for x in u], msg.model_breaks)
             continue
         if topic == '/cpf/mission':
             missions.append(msg)
@@ -201,6 +201,7 @@ def _read(reader, read_commands):
         'saturated_commands': col(21, np.int64), 'stale_commands': col(22, np.int64),
         'late_commands': col(23, np.int64), 'paced_steps': col(24, np.int64),
         'command_latency': col(25, np.int64).reshape(-1, n), 'command_age': col(26, np.int64).reshape(-1, n),
+        'model_breaks': col(27, np.int64),
         'topics': topics,
     }
 
@@ -358,7 +359,7 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     tension_spread_cruise_max, tension_spread_accel_max (after t_settle), tension_spread_accel_max_all,
     tension_mean_cruise; wire_residual_max; slack_transitions, slack_transitions_after_2s,
     taut_changes; stale_commands, rejected_commands, saturated_commands; late_commands,
-    paced_steps, command_latency (per UAV), command_age_max, agent_states_skipped,
+    paced_steps, model_breaks, command_latency (per UAV), command_age_max, agent_states_skipped,
     agent_compute_time_max; agent_stale_steps, agent_ignored_gammas; graph_swaps,
     graphs; load_speed_profile_error_max (after t_settle); real_time_factor, wall_duration and
     agent_compute_time_max (WALL_CLOCK_KEYS: the only keys that depend on wall-clock time).
@@ -427,7 +428,8 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     m['taut_fraction'] = float(data['taut'].mean())
     before = data['slack_transitions'][t < 2.0]
     m['slack_transitions_after_2s'] = m['slack_transitions'] - (int(before[-1]) if len(before) else 0)
-    for key in ('stale_commands', 'rejected_commands', 'saturated_commands', 'late_commands', 'paced_steps'):
+    for key in ('stale_commands', 'rejected_commands', 'saturated_commands', 'late_commands', 'paced_steps',
+                'model_breaks'):
         m[key] = int(data[key][-1])
     m['command_latency'] = {int(i): int(x) for i, x in zip(data['ids'], data['command_latency'][-1])}
     m['command_age_max'] = int(data['command_age'][1:].max()) if len(t) > 1 else 0

@@ -150,7 +150,7 @@ class Monitor(Node):
         slack_after = s.counters[0] - self.slack_at_settle if self.slack_at_settle is not None else 0
         skipped = sum(m.states_skipped for m in self.last_status.values()) if self.last_status else 0
         coord = self.worst_coord if math.isfinite(self.worst_coord) else math.inf
-        found = _problems(slack_after, self.max_residual, coord, s.counters[4], skipped)
+        found = _problems(slack_after, self.max_residual, coord, s.counters[4], skipped, s.counters[6])
         return '; '.join(found) if found else 'ok (no chatter, residual and coordination within bounds, no late command)'
 
     def lateness(self) -> str:
@@ -206,9 +206,11 @@ class Monitor(Node):
         return '\n'.join(lines) + '\n'
 
 
-def _problems(slack_after: int, residual: float, coord: float, late: int, skipped: int) -> list:
+def _problems(slack_after: int, residual: float, coord: float, late: int, skipped: int, breaks: int) -> list:
     """What a run's numbers say went wrong (empty: nothing)."""
     out = []
+    if breaks:
+        out.append(f'OUTSIDE THE MODEL at {breaks} steps (the reasons are in the sim log)')
     if slack_after:
         out.append(f'WIRES CHATTERED: {slack_after} slack transitions after {SLACK_SETTLE:g} s')
     if not residual < RESIDUAL_BOUND:

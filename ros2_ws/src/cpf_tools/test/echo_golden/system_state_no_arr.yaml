@@ -30,6 +30,7 @@ saturated_commands: 0
 stale_commands: 0
 late_commands: 0
 paced_steps: 0
+model_breaks: 0
 max_constraint_residual: 5.8e-09
 finished: false
 ---
