@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from cpf_tools import bagmetrics
+from cpf_testutil import assert_identical_runs as _identical
 from launchutil import Launch
 
 pytestmark = pytest.mark.system
@@ -31,27 +32,6 @@ def _run(tmp_path, name, args, duration=DURATION, settle=5.0):
         run.close()
     data = bagmetrics.load_bag(str(tmp_path / name / 'bag'), read_commands=True)
     return data, bagmetrics.compute_metrics(data, t_settle=settle)
-
-
-def _arrays(data, prefix=''):
-    """{name: array} of every field of a loaded bag (nested series included), for comparison."""
-    out = {}
-    for k, v in data.items():
-        if k in ('recv_ns', 'topics'):          # wall-clock receive times differ between runs
-            continue
-        if isinstance(v, dict):
-            out.update(_arrays(v, f'{prefix}{k}.'))
-        elif isinstance(v, np.ndarray):
-            out[prefix + k] = v
-    return out
-
-
-def _identical(a, b):
-    fa, fb = _arrays(a), _arrays(b)
-    assert fa.keys() == fb.keys()
-    assert len(fa) > 20
-    for k in fa:
-        assert np.array_equal(fa[k], fb[k], equal_nan=True), f'{k} differs between the two runs'
 
 
 def test_event_triggered_lockstep_is_deterministic_sparse_and_coordinated(tmp_path):

@@ -13,10 +13,10 @@
 """
 import re
 
-import numpy as np
 import pytest
 
 from cpf_tools import bagmetrics
+from cpf_testutil import assert_identical_runs
 from launchutil import Launch
 
 pytestmark = pytest.mark.system
@@ -37,25 +37,10 @@ def _run(tmp_path, name, args, duration, timeout=600):
     return data, bagmetrics.compute_metrics(data), run.output()
 
 
-def _fields(data, prefix=''):
-    out = {}
-    for k, v in data.items():
-        if k in ('recv_ns', 'topics', 'compute_time'):      # wall-clock quantities
-            continue
-        if isinstance(v, dict):
-            out.update(_fields(v, f'{prefix}{k}.'))
-        elif isinstance(v, np.ndarray):
-            out[prefix + k] = v
-    return out
-
-
 def test_three_steps_of_latency_n3_holds_the_paper_bounds_and_is_deterministic(tmp_path):
     a, m, _ = _run(tmp_path, 'a', ['--latency', LATENCY], DURATION)
     b, _, _ = _run(tmp_path, 'b', ['--latency', LATENCY], DURATION)
-    fa, fb = _fields(a), _fields(b)
-    assert fa.keys() == fb.keys() and len(fa) > 20
-    for k in fa:
-        assert np.array_equal(fa[k], fb[k], equal_nan=True), f'{k} differs between the two runs'
+    assert_identical_runs(a, b)
     assert m['command_latency'] == {1: 3, 2: 3, 3: 3}
     assert m['command_age_max'] == 3 and m['late_commands'] == 0
     assert m['coordination_error_max'] < 0.01

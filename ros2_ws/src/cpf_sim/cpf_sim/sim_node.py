@@ -67,8 +67,8 @@ PARAMETERS = ParamTable(
           read_only=True),
     Param('uav_count', int, 0, 'rescale the scenario to this many UAVs (symmetric formation); 0: as in the file',
           range=(0, MAX_UAVS), unit='UAVs', read_only=True),
-    Param('realtime', bool, False, 'wall-clock pacing at the physics rate with the latest command held; '
-          'false: lockstep', read_only=True),
+    Param('realtime', bool, False, 'wall-clock pacing at the physics rate (what a late command does: '
+          '`realtime_policy`); false: lockstep', read_only=True),
     Param('realtime_policy', str, 'pace', 'realtime: what a tick does when a command due for the step (the one '
           "for state k - latency) has not arrived. `pace`: wait for it (the sim's clock slows; RTF <= 1, no "
           'command acts late); `stop`: end the run with the reason, exit code 4; `hold`: integrate the newest '
@@ -80,8 +80,8 @@ PARAMETERS = ParamTable(
     Param('duration', float, -1.0, "simulated time to run; < 0: the scenario's `sim.duration`; 0: forever",
           range=(-1e7, 1e7), unit='s sim'),
     Param('lockstep_timeout', float, -1.0, "per step, before a silent UAV's last command is held (stale); "
-          "< 0: the scenario's `sim.lockstep_timeout`; 0 is refused. Realtime: a command older than this is "
-          "stale", range=(-1.0, 3600.0), unit='s wall', check=_not_zero('lockstep_timeout')),
+          "< 0: the scenario's `sim.lockstep_timeout`; 0 is refused. Realtime: how long a paced step waits for a "
+          "late command before holding the last one (stale); `hold`: a command older than this is stale", range=(-1.0, 3600.0), unit='s wall', check=_not_zero('lockstep_timeout')),
     Param('startup_timeout', float, -1.0, "to wait for every UAV's first command (and `min_subscribers`) "
           "before starting anyway; < 0: the scenario's `sim.startup_timeout`; 0 is refused",
           range=(-1.0, 86400.0), unit='s wall', check=_not_zero('startup_timeout')),
