@@ -1,0 +1,158 @@
+"""How the closed loop tolerates a state-to-command latency, with and without compensation.
+
+    python analysis/latency_sweep.py [--quick] [--out analysis/results]
+
+Runs the single-process loop (cpf_tools.single_process.ClosedLoop: the same protocol and
+modules as the nodes in lockstep, and the same states, field by field, as a recorded lockstep
+run: tests/test_single_process_equals_lockstep.py), with ``uavs.latency_steps: d`` on every UAV
+(the command for state k acts from step k + d, cpf_sim.commands), for
+
+* N = 3 (the paper's scenario, 25 s: the start, the acceleration and 7 s of cruise),
+* N = 6 and N = 12 on a ring (21 s, as tests/test_large_teams.py),
+
+each with the agents' latency compensation on (cpf_agent.latency: the law at the UAV's state
+predicted over d steps) and off (the law at the state as measured). Per run: slack transitions
+after 2 s, the largest wire residual, the coordination and path errors after 5 s, and the
+largest tension spread (max - min) / mean after 5 s. Writes ``latency_sweep.json`` and
+``latency_sweep.md`` to --out; progress on stderr. About 15 minutes on the project's 2-core
+machine with --jobs 2 (--quick: N = 3 and 6, d in {0, 3, 5}).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import yaml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CASES = ((3, 'complete', 25.0), (6, 'ring', 21.0), (12, 'ring', 21.0))
+LATENCIES = {3: (0, 1, 2, 3, 5, 8, 12, 16, 20, 30), 6: (0, 1, 2, 3, 5, 8, 12, 20, 30), 12: (0, 2, 3, 5, 8, 12, 20)}
+QUICK = {3: (0, 3, 5), 6: (0, 3, 5)}
+SLACK_AFTER, SETTLE = 2.0, 5.0      # [s sim]
+
+
+def run(n: int, graph: str, duration: float, d: int, compensate: bool) -> dict:
+    from cpf_tools.single_process import ClosedLoop
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        yaml.safe_dump({'uavs': {'latency_steps': d}, 'graph': graph}, f)
+    try:
+        loop = ClosedLoop(n, f.name, duration=duration)
+    finally:
+        os.unlink(f.name)
+    for a in loop.agents:
+        a.core.compensate = compensate
+    steps = int(round(duration / loop.dt))
+    slack_at, spread = None, 0.0
+    t0 = time.perf_counter()
+    for k in range(steps):
+        loop.step()
+        t = (k + 1) * loop.dt
+        if slack_at is None and t >= SLACK_AFTER:
+            slack_at = loop.state.slack_transitions
+        if t >= SETTLE:
+            T = loop.info.tension
+            spread = max(spread, float((T.max() - T.min()) / T.mean()) if T.mean() > 0 else float('inf'))
+    s = loop.summary()
+    return {'n': n, 'graph': graph, 'latency_steps': d, 'compensate': compensate, 'duration': duration,
+            'slack_after_2s': int(s['slack_transitions'] - slack_at), 'residual_max': s['max_residual'],
+            'coordination_error_after_5s': s['coord_error_worst_after_5s'],
+            'path_error_after_5s': s['path_error_worst_after_5s'], 'tension_spread_after_5s': spread,
+            'late_commands': int(loop.gate.late), 'wall_s': round(time.perf_counter() - t0, 1)}
+
+
+def _run_item(item) -> dict:
+    return run(*item)
+
+
+def holds(r: dict) -> bool:
+    """The issue-6 / issue-14 bounds: no slack after 2 s, residual < 1e-6 m, coordination < 0.01 m,
+    path < 0.05 m, spread < 5 % (acceleration) after 5 s."""
+    return (r['slack_after_2s'] == 0 and r['residual_max'] < 1e-6 and r['coordination_error_after_5s'] < 0.01
+            and r['path_error_after_5s'] < 0.05 and r['tension_spread_after_5s'] < 0.05)
+
+
+def table(rows: list) -> str:
+    out = ['| N | graph | latency [steps] | [ms] | compensation | slack after 2 s | residual max [m] | '
+           'coordination after 5 s [m] | path after 5 s [m] | tension spread after 5 s | bounds |',
+           '|---|---|---|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        out.append(f"| {r['n']} | {r['graph']} | {r['latency_steps']} | {10 * r['latency_steps']} | "
+                   f"{'on' if r['compensate'] else 'off'} | {r['slack_after_2s']} | {r['residual_max']:.2g} | "
+                   f"{r['coordination_error_after_5s']:.2g} | {r['path_error_after_5s']:.3f} | "
+                   f"{100 * r['tension_spread_after_5s']:.2f} % | {'hold' if holds(r) else '**missed**'} |")
+    return '\n'.join(out)
+
+
+def margins(rows: list) -> list:
+    """Per (N, compensation): the largest latency of the sweep up to which every run holds the bounds."""
+    out = []
+    for n, graph, _ in CASES:
+        for comp in (True, False):
+            rs = sorted((r for r in rows if r['n'] == n and r['compensate'] == comp), key=lambda r: r['latency_steps'])
+            if not rs:
+                continue
+            best = -1
+            for r in rs:
+                if not holds(r):
+                    break
+                best = r['latency_steps']
+            out.append({'n': n, 'graph': graph, 'compensate': comp, 'largest_latency_holding': best,
+                        'swept': [r['latency_steps'] for r in rs]})
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='latency_sweep', description=__doc__.splitlines()[0])
+    ap.add_argument('--quick', action='store_true', help='N = 3 and 6, latency 0, 3, 5 steps')
+    ap.add_argument('--jobs', type=int, default=2, help='runs in parallel (default 2: the project machine\'s cores)')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
+    a = ap.parse_args(argv)
+    plan = []
+    for n, graph, dur in CASES:
+        for d in (QUICK if a.quick else LATENCIES).get(n, ()):
+            for comp in ((True, False) if d > 0 else (True,)):
+                plan.append((n, graph, dur, d, comp))
+    rows = []
+    # the runs are independent and deterministic: one per core
+    plan.sort(key=lambda x: -x[0])                   # the long N = 12 runs first
+    with multiprocessing.Pool(a.jobs) as pool:
+        results = pool.imap_unordered(_run_item, plan)
+        for i, r in enumerate(results, 1):
+            rows.append(r)
+            n, d, comp = r['n'], r['latency_steps'], r['compensate']
+            print(f'[{i}/{len(plan)}] N={n} {r["graph"]} latency {d} compensation {"on" if comp else "off"}: '
+                  f'slack after 2 s {r["slack_after_2s"]}, residual {r["residual_max"]:.2g} m, coordination '
+                  f'{r["coordination_error_after_5s"]:.2g} m, path {r["path_error_after_5s"]:.3f} m '
+                  f'({r["wall_s"]:.0f} s)', file=sys.stderr, flush=True)
+    rows.sort(key=lambda r: (r['n'], r['latency_steps'], not r['compensate']))
+    from cpf_tools import report
+    info = report.machine_info()
+    m = margins(rows)
+    os.makedirs(a.out, exist_ok=True)
+    with open(os.path.join(a.out, 'latency_sweep.json'), 'w') as f:
+        json.dump({'analysis': 'latency sweep, single-process loop (= lockstep)', 'quick': a.quick, 'machine': info,
+                   'commit': subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=ROOT, capture_output=True,
+                                            text=True).stdout.strip(),
+                   'rows': rows, 'margins': m}, f, indent=2, default=float)
+        f.write('\n')
+    md = ['# Latency sweep (analysis/latency_sweep.py)', '',
+          f"Generated {time.strftime('%Y-%m-%d')}{' (--quick)' if a.quick else ''}; single-process loop, the same "
+          'states as lockstep. Bounds: no slack transition after 2 s, residual < 1e-6 m, coordination < 0.01 m, '
+          'path < 0.05 m and tension spread < 5 % after 5 s.', '', table(rows), '',
+          '| N | graph | compensation | largest latency holding the bounds [steps] |', '|---|---|---|---|']
+    md += [f"| {x['n']} | {x['graph']} | {'on' if x['compensate'] else 'off'} | {x['largest_latency_holding']} "
+           f"(swept {x['swept']}) |" for x in m]
+    with open(os.path.join(a.out, 'latency_sweep.md'), 'w') as f:
+        f.write('\n'.join(md) + '\n')
+    print('\n'.join(md))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
