@@ -50,6 +50,7 @@
 #   --comm-seed N        seed of the link draws (default: the scenario's comm: section for all)
 #   --slow-agent I:S     agent I takes S more seconds (wall) for every answer: a slower onboard
 #                        computer, on purpose, to see what realtime does when one cannot keep up
+#                        (with --compose-agents the whole process waits: one executor)
 #   --keep-going         the death of an agent does not end the run: the rest of the team flies on
 #                        and the sim holds that UAV's last command, flagged stale (a restarted
 #                        agent rejoins). Without it the death of any node stops them all
@@ -168,6 +169,13 @@ except ScenarioError as e:
 print(s.n)
 EOF
 )" || exit 2
+for entry in ${SLOW//,/ }; do
+    (( ${entry%%:*} >= 1 && ${entry%%:*} <= N )) || die "--slow-agent $entry: no UAV ${entry%%:*} (UAVs 1..$N)"
+done
+if [[ "$LATENCY" == *,* ]]; then
+    IFS=, read -ra lat <<< "$LATENCY"
+    (( ${#lat[@]} == N )) || die "--latency $LATENCY: give one value or $N (one per UAV), got ${#lat[@]}"
+fi
 
 # Which nodes to start.
 want_sim=false; want_mission=false; agents=()

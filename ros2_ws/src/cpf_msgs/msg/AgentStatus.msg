@@ -32,4 +32,4 @@ uint32 gammas_dropped                      # distinct valid neighbour gammas the
 uint32 states_skipped                      # states that passed by unanswered because the agent was behind (realtime) [count]
 uint32 command_latency                     # this UAV's state-to-command latency the law compensates [steps] (UavState.command_latency)
 uint32 command_age                         # age of this UAV's command in force when the state was made [steps] (UavState.command_age): command_latency when on time
-float64 compute_time                       # wall time this agent took to answer the previous state it answered [s wall]
+float64 compute_time                       # wall time this agent took to answer the state of this status [s wall] (statuses are samples: every status_period)

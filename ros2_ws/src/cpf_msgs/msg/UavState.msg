@@ -17,6 +17,6 @@ geometry_msgs/Vector3 commanded_force      # desired force being applied [N, ned
 bool command_stale                         # true if the command for this step timed out (last one held)
 bool command_saturated                     # true if the command was saturated (thrust or tilt limit)
 geometry_msgs/Vector3 external_force       # disturbance force acting on this UAV at this step (wind, gust) [N, ned]; the controller does not see it
-uint64 gamma_step                          # gamma_step of the command in force (ForceCommand.gamma_step): the newest gamma of this UAV that exists
+uint64 gamma_step                          # gamma_step of the newest accepted command (ForceCommand.gamma_step): the newest gamma of this UAV that exists
 uint32 command_latency                     # state-to-command latency [steps]: a command answering this state acts from step + command_latency (scenario uavs.latency_steps)
 uint32 command_age                         # [steps] from the state the command in force (the one that made this state) answered to the step it acted on: command_latency when on time, more while held or late

@@ -22,8 +22,11 @@ the bookkeeping of the lockstep protocol (docs/architecture.md):
 **Latency.** A UAV with a state-to-command latency of d steps (``latency``, scenario
 ``uavs.latency_steps``) integrates over step k -> k + 1 the newest accepted command that answered a
 state <= k - d (``in_force``): the command computed for state k is applied from step k + d. Until a
-UAV has one, its initial (hover) command is held. ``age`` is how many steps old the state was that
-the command in force answered (d when on time, more while a command is held or late).
+UAV has one, its initial (hover) command is held. A UAV that skipped state k - d (realtime: it
+was behind) but has answered a newer state has that command act instead, early rather than late,
+so that ``due`` (it has answered a state >= k - d) means no command acts later than d. ``age``
+is how many steps old the state was that the command in force answered (d when on time, more
+while a command is held or late, less when it acts early).
 """
 from __future__ import annotations
 
@@ -112,6 +115,10 @@ class CommandGate:
                 last = queue.pop(0)
             if last is not None:
                 self.applied_step[i], self.force[i], self.yaw_rate[i], self.saturated_now[i] = last
+            if self.applied_step[i] < k - self.latency[i] and queue:
+                # the UAV skipped state k - d (realtime: it was behind) but answered a newer one:
+                # that one acts now, a step or so early, rather than an older one late
+                self.applied_step[i], self.force[i], self.yaw_rate[i], self.saturated_now[i] = queue.pop(0)
         self.age = np.where(self.applied_step >= 0, k - self.applied_step, self.latency)
         self.late += int(np.count_nonzero(self.age > self.latency))
         return self.commands()

@@ -20,8 +20,9 @@ housekeeping tick with the wall time) and does what it answers:
     arrived waits for it (the step starts when it comes: the sim's clock slows, as simulators
     run below real time), counted once per step in ``paced_steps``; after lockstep_timeout the
     missing command is held (stale) and that UAV is not waited for again until it answers.
-    So no command ever acts later than its latency, whatever the machine: realtime then runs
-    the same control loop as lockstep, at RTF <= 1.
+    So no command ever acts later than its latency, whatever the machine (a UAV that skipped
+    a state has its newer command act early instead, cpf_sim.commands), at RTF <= 1. A UAV held
+    stale is waited for again as soon as it answers anything.
   - ``stop``: the same, but the first late command ends the run (``STOP_LATE``; the node says
     which UAV and by how much, and exits with code 4).
   - ``hold``: every tick advances with the newest command of each UAV, however old (the
@@ -100,6 +101,7 @@ class SimProtocol:
     paced_steps: int = 0             # [count] realtime: steps started late, waiting for a due command
     policy: str = 'pace'             # realtime_policy (module doc)
     waiting_since: float | None = None  # [s wall] realtime: the tick since which the step waits
+    silent_at: np.ndarray = None     # (N,) realtime: each UAV's newest answered state when its stale episode began
     duration: float = 0.0            # [s sim] of the run; 0: forever (configure)
     end_step: int = 0                # the last step of the run; 0: none (configure)
     clock_every: int = 1             # /clock on every clock_every-th step (configure)
@@ -107,6 +109,7 @@ class SimProtocol:
     def __post_init__(self):
         self.stale = np.zeros(self.n, dtype=bool) if self.stale is None else self.stale
         self.stale_warned = np.zeros(self.n, dtype=bool) if self.stale_warned is None else self.stale_warned
+        self.silent_at = np.full(self.n, -2, dtype=np.int64) if self.silent_at is None else self.silent_at
 
     def configure(self, r: RunSettings) -> None:
         """The run's settings in force (at start, and whenever a parameter changes)."""
@@ -138,10 +141,15 @@ class SimProtocol:
             return ADVANCE                       # pace: the late command came; the step starts now
         return NOTHING
 
+    def _excused(self, gate) -> np.ndarray:
+        """(N,) bool, realtime: in a stale episode and silent since it began (not waited for). A
+        UAV that answers anything again is waited for again: a slow agent is paced, not dropped."""
+        return self.stale & (gate.last_step <= self.silent_at)
+
     def _all_due(self, gate) -> bool:
-        """Realtime: every UAV's command for the current step has arrived (or it is in a stale
-        episode, and not waited for)."""
-        return bool((gate.due(gate.expected_step) | self.stale).all())
+        """Realtime: every UAV's command for the current step has arrived (or it is silent in a
+        stale episode, and not waited for)."""
+        return bool((gate.due(gate.expected_step) | self._excused(gate)).all())
 
     def on_realtime_tick(self, gate, now: float) -> str:
         """A tick of the realtime timer at wall time ``now``: ADVANCE, STOP_LATE or NOTHING (wait)."""
@@ -157,7 +165,7 @@ class SimProtocol:
 
     def late_uavs(self, gate) -> list:
         """Ids (1..N) whose command for the current step has not arrived."""
-        return [int(i) + 1 for i in np.nonzero(~(gate.due(gate.expected_step) | self.stale))[0]]
+        return [int(i) + 1 for i in np.nonzero(~(gate.due(gate.expected_step) | self._excused(gate)))[0]]
 
     def on_tick(self, gate, now: float, t_published: float, subscriptions: int) -> str:
         """A housekeeping tick at wall time ``now``; the current state was published at t_published."""
@@ -189,7 +197,10 @@ class SimProtocol:
             lag = max(1, int(round(self.lockstep_timeout / self.dt)))
             return ~gate.ever | ((step - gate.last_step) > lag)
         if self.realtime:
-            return ~gate.due(step)
+            stale = ~gate.due(step)
+            begins = stale & ~self.stale
+            self.silent_at[begins] = gate.last_step[begins]
+            return stale
         return ~gate.answered
 
     def mark_stale(self, stale) -> tuple[list, list]:

@@ -128,6 +128,7 @@ class SimNode(Node):
         self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
         self.counted = (0, 0, 0)     # (rejected, saturated, late) commands when the current state was made
         self.age = self.gate.age.copy()   # [steps] command_age of the commands that made the current state
+        self.paced = 0                    # paced_steps when the current state was made
         self.gamma_step = self.gate.gamma_step.copy()   # each UAV's newest gamma tag when it was made
         self.nominal_tension = float(np.mean(self.info.tension)) if n else 1.0
         self.dt_ns = int(round(P.dt * 1e9))
@@ -285,6 +286,7 @@ class SimNode(Node):
             self.saturated = self.info.saturated | gate.saturated_now
             self.counted = (gate.rejected, gate.saturated, gate.late)
             self.age = gate.age.copy()
+            self.paced = self.proto.paced_steps
             self.external = self.disturbance.forces(self.state.t)
         except ValueError as e:                     # cannot happen: the gate checked every command
             self.get_logger().error(f'step {self.state.step} failed: {e}; holding the previous commands')
@@ -343,7 +345,7 @@ class SimNode(Node):
                              stale=self.proto.stale, saturated=self.saturated, counted=self.counted,
                              stale_commands=self.proto.stale_commands, finished=self.finished,
                              external=self.external, latency=self.gate.latency, age=self.age,
-                             paced_steps=self.proto.paced_steps)
+                             paced_steps=self.paced)
 
     def marker_msg(self, stamp) -> MarkerArray:
         s, info = self.state, self.info

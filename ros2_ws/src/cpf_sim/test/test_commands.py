@@ -151,13 +151,37 @@ def test_latency_applies_the_command_of_state_k_from_step_k_plus_d():
         ages.append(gate.age.tolist())
         np.testing.assert_array_equal(force[1], cmd[k])          # latency 0: its own step
         gate.advance(k + 1)
-    # UAV 1: hover for steps 0 and 1, then the commands of states 0, 1, 2, 2 (3 is missing: held)
-    np.testing.assert_allclose(applied, [0.0, 0.0, 0.1, 0.2, 0.3, 0.3])
-    assert [a[0] for a in ages] == [2, 2, 2, 2, 2, 3] and all(a[1] == 0 for a in ages)
-    assert gate.late == 1
+    # UAV 1: hover for steps 0 and 1, then the commands of states 0, 1, 2, and at step 5, where
+    # state 3's is missing, state 4's (one step early rather than state 2's late)
+    np.testing.assert_allclose(applied, [0.0, 0.0, 0.1, 0.2, 0.3, 0.5])
+    assert [a[0] for a in ages] == [2, 2, 2, 2, 2, 1] and all(a[1] == 0 for a in ages)
+    assert gate.late == 0
     assert gate.due(6).tolist() == [True, False]                  # UAV 2 owes state 6; UAV 1 state 4
+    gate.in_force(6)
+    gate.advance(7)
+    gate.in_force(7)                                              # UAV 2 (latency 0) silent from state 6
+    assert gate.age.tolist() == [2, 2] and gate.late == 2         # held: late at steps 6 and 7
 
 
 def test_latency_must_be_whole_nonnegative_steps():
     with pytest.raises(ValueError, match='latency'):
         CommandGate(2, 100.0, math.radians(30), 2.0, latency=-1)
+
+
+def test_a_skipped_state_acts_early_not_late():
+    """Realtime: an agent behind skips states. With d = 2 and answers to states 0 and 4 only, the
+    command for state 4 acts from step 4 (two steps early) rather than state 0's late: once a UAV
+    has answered a state >= k - d (due), no command of it acts later than d."""
+    gate = CommandGate(1, 100.0, math.radians(30), 2.0, initial_force=[[0.0, 0.0, -40.0]], realtime=True,
+                       latency=2)
+    ages = []
+    for k in range(7):
+        if k in (0, 4):
+            assert gate.offer(1, k, [0.1 * (k + 1), 0.0, -41.0], 0.0).accepted
+        due = bool(gate.due(k)[0])
+        gate.in_force(k)
+        ages.append((due, int(gate.age[0])))
+        gate.advance(k + 1)
+    # steps 3 and 4: state 1 and 2 never answered, not due: state 0's command held (late)
+    assert ages == [(True, 2), (True, 2), (True, 2), (False, 3), (True, 0), (True, 1), (True, 2)]
+    assert all(age <= 2 for due, age in ages if due)

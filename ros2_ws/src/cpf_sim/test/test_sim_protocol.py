@@ -195,3 +195,24 @@ def test_a_command_on_another_uavs_topic_is_named_for_what_it_is():
     assert command_topic_problem(3, 2, 3) == 'uav_id mismatch'
     assert command_topic_problem(7, 2, 3) == 'unknown uav_id'
     assert command_topic_problem(0, 1, 3) == 'unknown uav_id'
+
+
+def test_realtime_pace_waits_again_for_a_stale_uav_once_it_answers():
+    """A UAV held after lockstep_timeout is not waited for while it stays silent; as soon as it
+    answers again (a slow agent, behind), it is waited for again: paced, not dropped."""
+    gate, proto = realtime_running('pace')
+    advance(gate, proto, 0)
+    gate.offer(1, 1, HOVER, 0.0)
+    gate.offer(2, 1, HOVER, 0.0)
+    proto.on_realtime_tick(gate, 1.0)
+    assert proto.on_realtime_tick(gate, 3.1) == ADVANCE          # UAV 3 timed out: held
+    assert advance(gate, proto, 1) == ([3], [])
+    for i in (1, 2):
+        gate.offer(i, 2, HOVER, 0.0)
+    assert proto.on_realtime_tick(gate, 3.2) == ADVANCE          # silent: not waited for
+    advance(gate, proto, 2)
+    for i in (1, 2):
+        gate.offer(i, 3, HOVER, 0.0)
+    assert gate.offer(3, 1, HOVER, 0.0).accepted                 # it answers again, behind
+    assert proto.on_realtime_tick(gate, 3.3) == NOTHING          # so it is waited for again
+    assert proto.late_uavs(gate) == [3]
