@@ -1,13 +1,16 @@
 """analysis/latency_theory.py against the continuous closed loop it discretises."""
+import importlib.util
 import math
 import os
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import latency_theory as lt  # noqa: E402
+# loaded by file path, as analysis/test_comm_theory.py loads comm_theory (analysis/ is not a package)
+_spec = importlib.util.spec_from_file_location('latency_theory',
+                                               os.path.join(os.path.dirname(__file__), 'latency_theory.py'))
+lt = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(lt)
 
 
 @pytest.fixture(scope='module')
