@@ -64,7 +64,10 @@ def _assert_admissible(P, f, r):
     assert np.all(np.abs(r) <= P.max_yaw_rate)
 
 
-class Held:
+class _Switching:
+    """Each UAV holds a command drawn by ``draw`` for a random number of steps in ``HOLD``."""
+    HOLD = (1, 2)
+
     def __init__(self, rng, P, hover):
         self.rng, self.P, self.n = rng, P, P.n_uav
         self.f, self.r = hover.copy(), np.zeros(self.n)
@@ -74,29 +77,28 @@ class Held:
         new = self.until <= k
         if new.any():
             m = int(np.count_nonzero(new))
-            self.f[new] = admissible(self.rng, self.P.max_thrust[new], self.P.max_tilt[new])
-            self.r[new] = self.rng.uniform(-1.0, 1.0, m) * self.P.max_yaw_rate[new]
-            self.until[new] = k + self.rng.integers(20, 201, m)
+            self.draw(new, m)
+            self.until[new] = k + self.rng.integers(*self.HOLD, m)
         return self.f, self.r
 
 
-class Jump:
-    def __init__(self, rng, P, hover):
-        self.rng, self.P, self.n = rng, P, P.n_uav
-        self.f, self.r = hover.copy(), np.zeros(self.n)
-        self.until = np.zeros(self.n, dtype=int)
+class Held(_Switching):
+    HOLD = (20, 201)
 
-    def __call__(self, k, hist):
-        new = self.until <= k
-        if new.any():
-            m = int(np.count_nonzero(new))
-            lim = self.P.max_thrust[new], self.P.max_tilt[new]
-            full = admissible(self.rng, *lim, thrust='full')
-            low = admissible(self.rng, *lim, thrust=self.rng.uniform(0.0, 1.0, m))
-            self.f[new] = np.where((self.rng.random(m) < 0.5)[:, None], full, low)
-            self.r[new] = self.rng.choice([-1.0, 0.0, 1.0], m) * self.P.max_yaw_rate[new]
-            self.until[new] = k + self.rng.integers(1, 11, m)
-        return self.f, self.r
+    def draw(self, new, m):
+        self.f[new] = admissible(self.rng, self.P.max_thrust[new], self.P.max_tilt[new])
+        self.r[new] = self.rng.uniform(-1.0, 1.0, m) * self.P.max_yaw_rate[new]
+
+
+class Jump(_Switching):
+    HOLD = (1, 11)
+
+    def draw(self, new, m):
+        lim = self.P.max_thrust[new], self.P.max_tilt[new]
+        full = admissible(self.rng, *lim, thrust='full')
+        low = admissible(self.rng, *lim, thrust=self.rng.uniform(0.0, 1.0, m))
+        self.f[new] = np.where((self.rng.random(m) < 0.5)[:, None], full, low)
+        self.r[new] = self.rng.choice([-1.0, 0.0, 1.0], m) * self.P.max_yaw_rate[new]
 
 
 class Replayed:
