@@ -64,6 +64,16 @@ Model
   Each taut <-> slack change is reported in ``StepInfo.transitions`` and counted in
   ``SimState.slack_transitions``. A pull/push decision is taken at (sub-)step starts only: a
   wire can push for at most one step (10 ms) before it is released.
+* Hook release (a vehicle failure): ``Dynamics.release(state, ids)`` detaches the wires of the
+  UAVs in rows ``ids`` (0-based) from the load for good (``SimState.released``; its taut flag is
+  cleared, positions and velocities are unchanged, and it is not a slack transition). A
+  released wire is no longer a wire: it never joins the constraint set again (neither at its
+  length, nor by a re-tightening event, nor by a projection that would stretch it), exerts no
+  force, and in ``StepInfo`` has tension 0, cable force 0, taut False, residual 0 and slack 0.
+  The released UAV is integrated as a free rigid body under its command (the caller chooses
+  it), and the load under the remaining wires. ``step`` carries ``released`` into the new state.
+  With nothing released every result is the same, bit for bit, as without the feature (the
+  masks are applied only when some hook is released).
 * Integration: classical RK4 at ``dt`` (0.01 s) with the command held (zero-order hold).
   ``StepInfo`` (wire forces, tensions, thrust, ...) is evaluated at the new state with the
   command that was held during the step.
@@ -99,6 +109,7 @@ one. The reasons:
 * ``contact: ...``: a UAV is closer to the load than ``CONTACT_FRACTION`` (0.1) of its wire. The
   bodies are points and do not collide: in the model a UAV flies through the load (harmless to
   the numerics, since the wire of a UAV that close is slack, but not what a real vehicle does).
+  A UAV whose hook has released is not checked (it no longer belongs to the load).
 * ``integration: ...``: the error control reached 2**6 pieces of a sub-step with a taut wire's
   residual still growing above RESIDUAL_TOL (tensions or turn rates far beyond any in the
   scenarios).
@@ -184,6 +195,8 @@ class Dynamics:
         self._ext_u = None        # external forces / mass of the step in progress (N,3) [m/s^2]
         self._ext_l = None        # the same for the load (3,) [m/s^2]; None: no external force
         self._refine_failed = 0.0  # residual left by a sub-step refined MAX_REFINE times (step)
+        self._rel = None          # released hooks (N,) bool of the step in progress; None: none
+        self._attached = None     # ~_rel (None: none released)
         self._last_d = (None, None)  # (flat x, its wire distances) last computed by _taut_residual
         self._contact = CONTACT_FRACTION * P.wire_length
         self._Lw = P.wire_length
@@ -337,7 +350,7 @@ class Dynamics:
             mu = None
         return act
 
-    def retighten(self, x, act):
+    def retighten(self, x, act, released=None):
         """Re-tightening: first the positions are projected onto the constraints of ``act``
         (mass-weighted Gauss-Newton; the centre of mass does not move), then an inelastic
         impulse along the wires makes L_i . (v_i - v_l) = 0 on every wire of the returned
@@ -348,17 +361,26 @@ class Dynamics:
         the push changes its relative speed by less than REST_SPEED: such a wire would come back
         taut within a fraction of a millisecond, again and again (a Zeno cascade of impacts that
         converges to the wire being taut), so it is kept taut (resting contact) and the force
-        decides at the next (sub-)step. Modifies x in place; returns the constraint set."""
+        decides at the next (sub-)step. ``released`` (N,) bool or None: wires whose hook has
+        released (``SimState.released``) never join. Modifies x in place; returns the
+        constraint set."""
         n = self.n
         lay = self._lay
         sp, sv, spl, svl = lay.p, lay.v, lay.pl, lay.vl
         act = act.copy()
+        attached = None
+        if released is not None and np.count_nonzero(released):
+            attached = ~np.asarray(released, dtype=bool)
+            act &= attached
         Lstr2 = (self.params.wire_length + STRETCH_TOL) ** 2
         for _ in range(8):   # position projection onto g_i = (|L|^2 - d^2)/2 = 0
             p = x[sp].reshape(n, 3)
             Lv = p - x[spl]
             L2 = np.einsum('ij,ij->i', Lv, Lv)
-            act |= L2 > Lstr2
+            if attached is None:
+                act |= L2 > Lstr2
+            else:
+                act |= (L2 > Lstr2) & attached
             g = 0.5 * (L2 - self._L2) * act
             if np.max(np.abs(g)) < 1e-14:
                 break
@@ -405,6 +427,7 @@ class Dynamics:
         remaining = h
         act = taut
         owned = False                                    # x is a new array (may be modified)
+        rel, attached = self._rel, self._attached         # released hooks (None: none)
         for _ in range(2 * self.n + 4):
             prev = act
             any_slack = np.count_nonzero(act) != self.n
@@ -412,13 +435,15 @@ class Dynamics:
                 d = self._distances(x)
                 rs = self._rel_speed(x)
                 join = ~act & (d >= Lw - RETAUT_TOL) & (rs >= -REL_TOL)
+                if attached is not None:
+                    join &= attached                     # a released wire never joins
                 if join.any():
                     if np.count_nonzero(join & ((d > Lw + STRETCH_TOL) | (rs > REL_TOL))):
                         # stretched or separating: an impact (projection and impulse), not a
                         # gentle join, else only Baumgarte would pull the wire back
                         if not owned:
                             x, owned = x.copy(), True
-                        act = self.retighten(x, act | join)
+                        act = self.retighten(x, act | join, rel)
                         self._events(t, prev, act, events)
                         prev = act
                         join &= act
@@ -433,6 +458,8 @@ class Dynamics:
                 return x1, yaw + r * remaining, act, t + remaining
             self._events(t, prev, act, events)
             slack = ~act
+            if attached is not None:
+                slack &= attached                        # released wires are no wires
             g_hi, j = self._slack_over(x1, slack)
             if not g_hi > STRETCH_TOL:
                 return x1, yaw + r * remaining, act, t + remaining
@@ -465,7 +492,7 @@ class Dynamics:
             newly = slack & (self._distances(xs) >= Lw - RETAUT_TOL)
             newly[j] = True
             ts = t + s * remaining
-            after = self.retighten(xs, act | newly)
+            after = self.retighten(xs, act | newly, rel)
             self._events(ts, act, after, events)
             act = after
             x, owned = xs, True
@@ -477,8 +504,10 @@ class Dynamics:
         # fall-back after too many events: finish the sub-step with the current set
         x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
         over = ~act & (self._distances(x1) > Lw + STRETCH_TOL)
+        if attached is not None:
+            over &= attached
         if over.any():
-            after = self.retighten(x1, act | over)
+            after = self.retighten(x1, act | over, rel)
             self._events(t + remaining, act, after, events)
             act = after
         return x1, yaw + r * remaining, act, t + remaining
@@ -533,6 +562,34 @@ class Dynamics:
         return out
 
     # -- public API ----------------------------------------------------------------------
+    def release(self, state: SimState, ids) -> SimState:
+        """Hook release (a vehicle failure): a new state equal to ``state`` with the wires of the
+        UAVs in ``ids`` detached from the load for good: ``released[i] = True`` and
+        ``taut[i] = False``. ``ids``: 0-based UAV rows (an int or a sequence of ints, 0..N-1),
+        or an (N,) bool mask. Positions, velocities and everything else are unchanged (the
+        UAV and the load keep their momenta; whatever force the wire exerted stops); it is not a
+        slack transition (``slack_transitions`` unchanged). Releasing a released hook again
+        changes nothing. ``state`` is not modified. Raises ValueError for a row outside 0..N-1
+        or a state of another N."""
+        if state.n != self.n:
+            raise ValueError(f'release: state of {state.n} UAVs, dynamics of {self.n}')
+        a = np.asarray(ids)
+        if a.dtype == bool:
+            if a.shape != (self.n,):
+                raise ValueError(f'release: a bool mask must have shape ({self.n},), got {a.shape}')
+            rows = np.nonzero(a)[0]
+        else:
+            rows = a.reshape(-1)
+            if rows.size and not np.issubdtype(rows.dtype, np.integer):
+                raise ValueError(f'release: ids must be integer rows, got {a.tolist()}')
+            rows = rows.astype(int)
+            if rows.size and (rows.min() < 0 or rows.max() >= self.n):
+                raise ValueError(f'release: rows must be in 0..{self.n - 1} (0-based), got {rows.tolist()}')
+        new = state.copy()
+        new.released[rows] = True
+        new.taut[rows] = False
+        return new
+
     def _check_commands(self, commands):
         force, yaw_rate = commands
         f = np.asarray(force, dtype=float)
@@ -565,7 +622,9 @@ class Dynamics:
         ``external``: (uav_forces (N,3), load_force (3,)) [N, world], external forces (wind, gusts)
         held over the step, or None; ``info`` is evaluated with them. ``info.model_break`` is ''
         or why the new state is outside the model (module docstring, "Where the model ends");
-        the new state's ``model_breaks`` counts such steps."""
+        the new state's ``model_breaks`` counts such steps. ``state.released``: hooks released
+        (``release``): their wires stay out of the constraint set and exert no force, their UAVs
+        fly free under their commands; carried into the new state."""
         f, r = self._check_commands(commands)
         self._set_external(external)
         if dt is None:
@@ -579,6 +638,14 @@ class Dynamics:
             mag = mag | over
             r = np.clip(r, -ymax, ymax)
         x, yaw, taut, t = state.x, state.yaw_sp, state.taut, state.t
+        released = state.released
+        if np.count_nonzero(released):
+            self._rel = released
+            self._attached = ~released
+            taut = taut & self._attached
+        else:
+            self._rel = self._attached = None
+            released = None
         events = []
         nsub = self.params.substeps
         h = dt / nsub
@@ -589,8 +656,9 @@ class Dynamics:
         why = self._model_break(x, taut)
         new = SimState(x=x, yaw_sp=yaw, taut=taut.copy(), t=state.t + dt, step=state.step + 1,
                        slack_transitions=state.slack_transitions + len(events),
-                       model_breaks=state.model_breaks + bool(why))
-        info = self._info(new, fl, mag, tilt, events)
+                       model_breaks=state.model_breaks + bool(why),
+                       released=None if released is None else released.copy())
+        info = self._info(new, fl, mag, tilt, events, released)
         info.model_break = why
         return new, info
 
@@ -604,13 +672,19 @@ class Dynamics:
             d = self._distances(x)
         Lw = self.params.wire_length
         why = []
-        if np.count_nonzero(d < self._contact):
-            i = int(np.argmin(d / Lw))
+        close = d < self._contact
+        attached = self._attached
+        if attached is not None:
+            close &= attached                            # a released UAV is not in contact
+        if np.count_nonzero(close):
+            i = int(np.argmin(d / Lw if attached is None else np.where(attached, d / Lw, np.inf)))
             why.append(f'contact: UAV {i + 1} is {d[i]:.3g} m from the load (less than '
                        f'{CONTACT_FRACTION:g} of its {Lw[i]:.3g} m wire); bodies are points here '
                        f'and do not collide')
         if self._refine_failed > 0.0:
             res = np.where(taut, np.abs(d - Lw), np.maximum(d - Lw, 0.0))
+            if attached is not None:
+                res = np.where(attached, res, 0.0)
             i = int(np.argmax(res))
             why.append(f'integration: wire of UAV {i + 1} off its length by {res[i]:.3g} m after '
                        f'{2 ** MAX_REFINE} sub-steps (tensions or turn rates beyond what RK4 '
@@ -619,27 +693,40 @@ class Dynamics:
 
     def evaluate(self, state: SimState, commands, external=None) -> StepInfo:
         """StepInfo at ``state`` with ``commands`` (and ``external`` forces, as in ``step``)
-        applied (no integration), e.g. for step 0."""
+        applied (no integration), e.g. for step 0. Released hooks (``state.released``) are
+        no wires: tension, cable force, residual and slack 0, not taut."""
         f, _ = self._check_commands(commands)
         self._set_external(external)
         fl, _, mag, tilt = limit_forces(self.params, f)
         return self._info(state, fl, mag, tilt, [])
 
-    def _info(self, state, fl, mag, tilt, events):
+    def _info(self, state, fl, mag, tilt, events, released=False):
+        """StepInfo at ``state``. ``released``: the state's released hooks if any is released,
+        None if none is (known to the caller), False: look at ``state.released``."""
         X = self._XE
         np.copyto(X.a, state.x)
-        _, mu, Lv, L2, Tm = self._wires(X, fl * self._inv_m_col, self._m_col * state.taut[:, None])
+        taut = state.taut
+        if released is False:
+            released = state.released if np.count_nonzero(state.released) else None
+        if released is not None:
+            taut = taut & ~released                      # a released wire is no wire
+        _, mu, Lv, L2, Tm = self._wires(X, fl * self._inv_m_col, self._m_col * taut[:, None])
         tau = mu * Lv
         d = np.sqrt(L2[:, 0])
         tension = -mu[:, 0] * d
         np.maximum(tension, 0.0, out=tension)
+        if released is not None:
+            tau[released] = 0.0
+            tension[released] = 0.0
         load_force = -tau.sum(axis=0)
-        taut = state.taut
         off = d - self.params.wire_length
         residual = np.abs(off)
         if np.count_nonzero(taut) != self.n:             # a slack wire violates d <= L only
             residual = np.where(taut, residual, np.maximum(off, 0.0))
             slack = np.where(taut, 0.0, np.maximum(-off, 0.0))
+            if released is not None:
+                residual[released] = 0.0
+                slack[released] = 0.0
         else:
             slack = np.zeros(self.n)
         return StepInfo(

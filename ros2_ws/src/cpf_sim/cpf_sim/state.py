@@ -27,8 +27,12 @@ The integrator relies on the translational blocks coming first, in this order: t
 
 ``SimState`` also holds ``yaw_sp`` (N,) [rad] (the low-level controller's yaw setpoints),
 ``taut`` (N,) bool (wire in the constraint set), ``t`` [s], ``step`` (count),
-``slack_transitions`` (count) and ``model_breaks`` (count of the steps at which ``Dynamics``
-reported that the model's assumptions broke, ``StepInfo.model_break``). Its properties ``p, pl, v, vl, R, w`` are views into ``x``.
+``slack_transitions`` (count), ``model_breaks`` (count of the steps at which ``Dynamics``
+reported that the model's assumptions broke, ``StepInfo.model_break``) and ``released`` (N,)
+bool: True for a UAV whose hook has released (a vehicle failure, ``Dynamics.release``): its wire
+is detached from the load for good, never taut again and exerts no force; the UAV flies on as a
+free rigid body. Optional (default all False). Its properties ``p, pl, v, vl, R, w`` are views
+into ``x``.
 """
 from __future__ import annotations
 
@@ -126,7 +130,10 @@ class StateViews:
 @dataclass(eq=False)
 class SimState:
     """Full state of the system; see the module docstring for the layout of ``x``. One property
-    per block of ``BLOCKS`` (``p, pl, v, vl, R, w``) is a view into ``x``."""
+    per block of ``BLOCKS`` (``p, pl, v, vl, R, w``) is a view into ``x``.
+
+    ``released`` (N,) bool: hooks released (wires detached from the load for good; module
+    docstring). None (the default) means none released: it becomes ``zeros(N, bool)``."""
     x: np.ndarray
     yaw_sp: np.ndarray
     taut: np.ndarray
@@ -134,6 +141,17 @@ class SimState:
     step: int = 0
     slack_transitions: int = 0
     model_breaks: int = 0
+    released: np.ndarray | None = None
+
+    def __post_init__(self):
+        r = self.released
+        if r is None:
+            self.released = np.zeros(self.yaw_sp.shape[0], dtype=bool)
+        elif not (type(r) is np.ndarray and r.dtype == bool and r.shape == self.yaw_sp.shape):
+            n = self.yaw_sp.shape[0]
+            self.released = r = np.asarray(r, dtype=bool)
+            if r.shape != (n,):
+                raise ValueError(f'released: expected shape ({n},), got {r.shape}')
 
     @property
     def n(self) -> int:
@@ -141,7 +159,7 @@ class SimState:
 
     def copy(self) -> 'SimState':
         return SimState(self.x.copy(), self.yaw_sp.copy(), self.taut.copy(), self.t, self.step,
-                        self.slack_transitions, self.model_breaks)
+                        self.slack_transitions, self.model_breaks, self.released.copy())
 
     def distances(self) -> np.ndarray:
         """||p_i - p_l|| [m], (N,)."""
