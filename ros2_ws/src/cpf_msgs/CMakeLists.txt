@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Mission.msg"
   "msg/CommGraph.msg"
   "srv/SetCommGraph.srv"
+  "srv/InjectFault.srv"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -50,7 +50,8 @@ UAV_STATE = ([('id', 'u32')] + _vec('pose.position') + _vec('pose.orientation', 
              + [('tension', 'f64'), ('taut', 'bool'), ('constraint_residual', 'f64'), ('thrust', 'f64')]
              + _vec('commanded_force') + [('command_stale', 'bool'), ('command_saturated', 'bool')]
              + _vec('external_force') + [('gamma_step', 'u64'), ('command_latency', 'u32'),
-                                         ('command_age', 'u32')])
+                                         ('command_age', 'u32'), ('fault', 'u8'), ('released', 'bool'),
+                                         ('released_at', 'f64')])
 
 # cpf_msgs/SystemState (the sequence of UavState is expanded to the count given to the layout)
 SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs', ('seq', UAV_STATE))]
@@ -58,7 +59,8 @@ SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs
                 + _vec('load.external_force')
                 + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
                    ('saturated_commands', 'u32'), ('stale_commands', 'u32'), ('late_commands', 'u32'),
-                   ('paced_steps', 'u32'), ('model_breaks', 'u32'), ('max_constraint_residual', 'f64'),
+                   ('paced_steps', 'u32'), ('model_breaks', 'u32'), ('rejected_faults', 'u32'),
+                   ('max_constraint_residual', 'f64'),
                    ('finished', 'bool')])
 
 FORCE_COMMAND = (HEADER + [('uav_id', 'u32'), ('step', 'u64')] + _vec('force')
@@ -173,12 +175,12 @@ def stamp_ns(sec: int, nanosec: int) -> int:
 
 # ---------------------------------------------------------------------------- SystemState
 # per-UAV columns of StateArrays, in the order of UAV_F64_FIELDS
-UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 25 doubles
-UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated
+UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 26 doubles
+UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated, released
 LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.')]
 MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
 COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands',
-                  'late_commands', 'paced_steps', 'model_breaks']
+                  'late_commands', 'paced_steps', 'model_breaks', 'rejected_faults']
 
 
 @dataclass
@@ -205,13 +207,16 @@ class StateArrays:
     load_p: np.ndarray            # (3,) [m, ned]
     load_v: np.ndarray            # (3,) [m/s, ned]
     load_a: np.ndarray            # (3,) [m/s^2, ned]
-    counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced, model_breaks [count]
+    counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced, model_breaks, rejected_faults [count]
     max_residual: float           # [m]
     external_force: np.ndarray = None       # (N, 3) disturbance on each UAV [N, ned]
     load_external_force: np.ndarray = None  # (3,) disturbance on the load [N, ned]
     gamma_step: np.ndarray = None           # (N,) uint64: newest gamma tag of each UAV
     latency: np.ndarray = None              # (N,) uint32 command_latency [steps]
     age: np.ndarray = None                  # (N,) uint32 command_age [steps]
+    fault: np.ndarray = None                # (N,) uint8 UavState.FAULT_*
+    released: np.ndarray = None             # (N,) bool: the hook has released
+    released_at: np.ndarray = None          # (N,) [s sim] when; -1 while attached
     finished: bool = False                  # the last state of the run
 
     @property
@@ -254,6 +259,7 @@ class _StateLayout:
         self.gamma_step = np.array([off[f'uavs[{i}].gamma_step'] // 8 for i in range(n)], dtype=np.intp)
         self.latency = np.array([off[f'uavs[{i}].command_latency'] // 4 for i in range(n)], dtype=np.intp)
         self.age = np.array([off[f'uavs[{i}].command_age'] // 4 for i in range(n)], dtype=np.intp)
+        self.fault = np.array([off[f'uavs[{i}].fault'] + 4 for i in range(n)], dtype=np.intp)
         self.count_at = off['uavs.size'] + 4
         for name, kind, o in entries:      # the layout's premise: every primitive is aligned
             assert kind == 'string' or o % _PRIM[kind][0] == 0, name
@@ -291,10 +297,11 @@ class SystemStateCodec:
     def encode(self, *, stamp_ns: int, step: int, dt: float, mode: int, ids, p, q, v, w, cable_force,
                tension, residual, thrust, commanded_force, taut, stale, saturated, load_p, load_v,
                load_a, counters, max_residual: float, external_force=None, load_external_force=None,
-               gamma_step=None, latency=None, age=None, finished: bool = False, frame_id: str = 'ned') -> bytes:
+               gamma_step=None, latency=None, age=None, fault=None, released=None, released_at=None,
+               finished: bool = False, frame_id: str = 'ned') -> bytes:
         """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to
         uint32 (missing trailing ones: 0); the disturbance forces default to zero, gamma_step,
-        latency and age to 0."""
+        latency, age and fault to 0, released to false and released_at to -1."""
         n = len(ids)
         frame = frame_id.encode()
         lay = self._layout(len(frame), n)
@@ -304,9 +311,13 @@ class SystemStateCodec:
         f64 = body.view('<f8')
         if n:
             ext = np.zeros((n, 3)) if external_force is None else external_force
+            rel_at = np.full(n, -1.0) if released_at is None else released_at
             f64[lay.f64] = np.column_stack((p, q, v, w, cable_force, tension, residual, thrust, commanded_force,
-                                            ext))
-            buf[lay.bools] = np.column_stack((taut, stale, saturated))
+                                            ext, rel_at))
+            buf[lay.bools] = np.column_stack((taut, stale, saturated,
+                                              np.zeros(n, dtype=bool) if released is None else released))
+            if fault is not None:
+                buf[lay.fault] = fault
             if gamma_step is not None:
                 body.view('<u8')[lay.gamma_step] = gamma_step
             u4 = body.view('<u4')
@@ -357,6 +368,7 @@ class SystemStateCodec:
             external_force=cols[:, 22:25], load_external_force=load[9:12],
             gamma_step=np.frombuffer(raw, dtype=e + 'u8', count=words, offset=4)[lay.gamma_step].astype(np.uint64),
             latency=u4[lay.latency].astype(np.uint32), age=u4[lay.age].astype(np.uint32),
+            fault=u1[lay.fault].copy(), released=flags[:, 3], released_at=cols[:, 25],
             finished=bool(u1[lay.finished]))
 
     def peek(self, raw) -> tuple[int, int]:

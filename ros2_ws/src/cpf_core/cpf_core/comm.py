@@ -36,6 +36,10 @@ from .link import LinkModel, Outage
 
 __all__ = ['CommError', 'Link', 'CommSettings', 'comm_from_dict', 'make_settings', 'Outage']
 
+# gammas a new subscription to /uav<j>/gamma gets at once from the publisher's transient_local history
+# (cpf_core.ros.qos.GAMMA_SUB_QOS; the single-process loop replays as many to a new neighbour)
+GAMMA_SUB_DEPTH = 10
+
 MAX_HEARTBEAT = 60.0        # [s]
 MAX_DELAY = 10.0            # [s]
 MAX_REPEAT = 20

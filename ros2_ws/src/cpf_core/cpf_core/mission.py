@@ -49,7 +49,9 @@ class MissionSpec:
     gravity: float
     gains: dict                   # kp, kd, k_psi, k_eta, k1, k2
     comm: CommSettings            # how gamma crosses the network (cpf_core.comm)
+    transition_time: float        # [s] after a loss, the survivors move to their re-planned slots over this time
     load_mass: float = 0.0        # [kg] m_l; 0: not given (an agent then learns it)
+    lost: tuple = ()              # ids of the UAVs lost so far, in the order lost (cpf_core.replan); () before any loss
     revision: int = field(default=0, compare=False)
 
     @property
@@ -71,12 +73,12 @@ class MissionSpec:
                           masses=[u.mass for u in scn.uavs], drags=[u.drag for u in scn.uavs],
                           gamma0=scn.gamma0, tilt=bool(scn.tilt), gravity=float(scn.gravity),
                           gains=dict(scn.gains), comm=scn.comm, load_mass=float(scn.load_mass),
-                          revision=revision)
+                          transition_time=float(scn.transition_time), revision=revision)
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
         """Build and validate (raises MissionSpecError with the reason); every field but gamma_end
-        (default: the profile's end), load_mass (0: not given) and revision is required."""
+        (default: the profile's end), load_mass (0: not given), lost (none) and revision is required."""
         n = len(kw['ids'])
         if n == 0:
             raise MissionSpecError('the mission has no formation slots (no UAVs)')
@@ -122,6 +124,12 @@ class MissionSpec:
         load_mass = float(kw.get('load_mass', 0.0))
         if not (math.isfinite(load_mass) and load_mass >= 0.0):
             raise MissionSpecError(f'load_mass must be finite and >= 0 kg (0: not given), got {load_mass!r}')
+        tt = float(kw['transition_time'])
+        if not (math.isfinite(tt) and tt > 0.0):
+            raise MissionSpecError(f'transition_time must be finite and > 0 s, got {kw["transition_time"]!r}')
+        lost = tuple(int(i) for i in kw.get('lost', ()))
+        if len(set(lost)) != len(lost) or any(i in ids or i < 1 for i in lost):
+            raise MissionSpecError(f'lost must list distinct UAV ids >= 1 that are not in the mission, got {list(lost)}')
         comm = kw['comm']
         if not isinstance(comm, CommSettings):
             raise MissionSpecError(f'comm must be CommSettings, got {type(comm).__name__}')
@@ -137,7 +145,8 @@ class MissionSpec:
                    gamma_end=gamma_end, ids=ids, mu=arrays['mu'], l=arrays['l'],
                    wire_lengths=arrays['wire_lengths'], masses=arrays['masses'],
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
-                   gravity=g, gains=gains, comm=comm, load_mass=load_mass, revision=int(kw.get('revision', 0)))
+                   gravity=g, gains=gains, comm=comm, load_mass=load_mass, transition_time=tt, lost=lost,
+                   revision=int(kw.get('revision', 0)))
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -154,7 +163,8 @@ class MissionSpec:
         if set(self.gains) != set(other.gains) or any(
                 abs(self.gains[k] - other.gains[k]) > 1e-12 for k in self.gains):
             return False
-        if self.comm != other.comm or abs(self.load_mass - other.load_mass) > 1e-12:
+        if self.comm != other.comm or abs(self.load_mass - other.load_mass) > 1e-12 or self.lost != other.lost \
+                or abs(self.transition_time - other.transition_time) > 1e-12:
             return False
         for k in set(self.path) | set(other.path):
             a, b = self.path.get(k), other.path.get(k)

@@ -50,6 +50,7 @@ import yaml
 
 from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
+from .faults import FaultError, faults_from_list
 from .graph import GraphError, graph_from_spec
 
 __all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_from_dict', 'paper_scenario',
@@ -79,6 +80,8 @@ class UavParams:
     att_damping_ratio: float
     max_yaw_rate: float              # [rad/s] commanded yaw rates are clipped to it
     latency_steps: int               # [steps] state-to-command latency: a command for state k acts from k + d
+    failsafe_timeout: float          # [s sim] the vehicle releases its hook once its command has been held this long; 0: never
+    failsafe_climb: float            # [m] a released vehicle holds the point this far above where it released
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,8 @@ class Scenario:
     disturbance: Any                 # cpf_core.disturbance.Disturbance (the ``disturbance:`` section)
     uav_velocities: np.ndarray | None  # (N, 3) [m/s, ned] or None (at rest)
     load_velocity: np.ndarray | None   # (3,) [m/s, ned] or None (at rest)
+    transition_time: float           # [s] formation.transition_time: the survivors' move to re-planned slots
+    faults: tuple                    # tuple[cpf_core.faults.Fault] of the ``faults:`` section, by time
     source: str = field(default='', compare=False)   # the file's path ('': a mapping)
 
     @property
@@ -328,14 +333,14 @@ def _ro(a) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- schema
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
-        'graph', 'initial', 'sim', 'comm', 'disturbance'}
+        'graph', 'initial', 'sim', 'comm', 'disturbance', 'faults'}
 _UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
-         'max_yaw_rate', 'attitude', 'latency_steps'}
+         'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
 MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (README, Latency)
 _ATT = {'natural_frequency', 'damping_ratio'}
 _LOAD = {'mass'}
 _WIRES = {'length'}
-_FORM = {'mu_deg', 'mu', 'l_deg', 'l', 'tilt'}
+_FORM = {'mu_deg', 'mu', 'l_deg', 'l', 'tilt', 'transition_time'}
 _PHASE = ('gamma_start', 'gamma_end', 'v_start', 'v_end')
 _GAINS = ('kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2')
 _COORDINATION_GAINS = ('k1', 'k2')          # >= 0 (0: no coordination); the others > 0
@@ -408,9 +413,12 @@ def _parse_uavs(d: dict, team: _Team) -> tuple:
     zeta = _num(att, 'damping_ratio', 'uavs.attitude.', positive=True)
     latency = [_latency(x, 'uavs.latency_steps') for x in team.scalars(uavs.get('latency_steps'),
                                                                         'uavs.latency_steps', nonneg=True)]
+    failsafe = _num(uavs, 'failsafe_timeout', 'uavs.', nonneg=True)
+    climb = _num(uavs, 'failsafe_climb', 'uavs.', nonneg=True)
     out = tuple(UavParams(id=k + 1, mass=masses[k], inertia=_ro(inertias[k]), drag=_ro(drags[k]),
                           max_tilt=max_tilt, max_thrust=max_thrust, att_natural_frequency=wn,
-                          att_damping_ratio=zeta, max_yaw_rate=max_yaw_rate, latency_steps=latency[k])
+                          att_damping_ratio=zeta, max_yaw_rate=max_yaw_rate, latency_steps=latency[k],
+                          failsafe_timeout=failsafe, failsafe_climb=climb)
                 for k in range(team.n))
     return out
 
@@ -626,6 +634,13 @@ def _parse_comm(section, n: int) -> CommSettings:
         raise ScenarioError(str(e)) from None
 
 
+def _parse_faults(section, n: int) -> tuple:
+    try:
+        return faults_from_list(section, n)
+    except FaultError as e:
+        raise ScenarioError(str(e)) from None
+
+
 def _parse_disturbance(section, n: int):
     try:
         return disturbance_from_dict(section, n)
@@ -686,7 +701,10 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
                     wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,
                     profile=profile, gains=_parse_gains(m), graph=_parse_graph(m['graph'], team, source),
                     **initial, **_parse_sim(m), comm=_parse_comm(m['comm'], team.n),
-                    disturbance=_parse_disturbance(m['disturbance'], team.n), source=source)
+                    disturbance=_parse_disturbance(m['disturbance'], team.n),
+                    transition_time=_num(_mapping(m, 'formation', '', _FORM), 'transition_time', 'formation.',
+                                         positive=True),
+                    faults=_parse_faults(m.get('faults'), team.n), source=source)
 
 
 def load_scenario(path: str | None = None, uav_count: int | None = None) -> Scenario:

@@ -5,6 +5,7 @@
 uint8 STATE_WAITING_FOR_MISSION = 0
 uint8 STATE_RUNNING = 1
 uint8 STATE_FINISHED = 2
+uint8 STATE_LEFT_TEAM = 3                  # its UAV's hook has released (UavState.released): it left the team and answers no more states
 
 std_msgs/Header header
 uint32 uav_id
@@ -33,3 +34,5 @@ uint32 states_skipped                      # states that passed by unanswered be
 uint32 command_latency                     # this UAV's state-to-command latency the law compensates [steps] (UavState.command_latency)
 uint32 command_age                         # age of this UAV's command in force when the state was made [steps] (UavState.command_age): command_latency when on time
 float64 compute_time                       # wall time this agent took to answer the state of this status [s wall] (statuses are samples: every status_period)
+uint32[] lost                              # ids of the UAVs the team has lost (UavState.released), in the order lost: the formation and graph in force are re-planned without them (cpf_core.replan)
+float64 transition                         # progress 0..1 of the move to the re-planned formation; 1 when none is in progress

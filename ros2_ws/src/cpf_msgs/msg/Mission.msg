@@ -27,6 +27,10 @@ bool tilt_enabled                          # load-frame tilt of Sec. VI (eqs. 54
 float64 load_mass                          # m_l [kg] of the payload (the designed wire tensions, docs/tension_sharing.md); 0: unknown
 float64 gravity                            # g [m/s^2]
 
+# Losing a vehicle (cpf_core.replan; README "Losing a vehicle")
+float64 transition_time                    # [s] after a loss the survivors move to their re-planned slots over this time (scenario formation.transition_time)
+uint32[] lost                              # UAVs lost so far (hooks released), in the order lost: this revision is the re-plan without them; empty before any loss
+
 # Gains (paper Sec. VIII defaults)
 float64 kp                                 # K_p = kp I [1/s]
 float64 kd                                 # K_d = kd I [N s/m]

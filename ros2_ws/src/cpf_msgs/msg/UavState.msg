@@ -1,6 +1,11 @@
 # State of one multirotor in a SystemState snapshot.
 # World frame is NED ("ned"), body frame is FRD. Quaternion: body -> world.
 
+uint8 FAULT_NONE = 0
+uint8 FAULT_RELEASE = 1                    # its hook was released on request (a `release` fault: scenario faults:, /cpf/inject_fault)
+uint8 FAULT_AGENT_DIES = 2                 # its agent was made to stop answering (an `agent_dies` fault); the hook holds until the failsafe releases it
+uint8 FAULT_FAILSAFE = 3                   # the vehicle's failsafe released its hook: its command had been held (stale) for failsafe_timeout
+
 uint32 id                                  # UAV id, 1..N
 
 geometry_msgs/Pose pose                    # position [m, ned]; orientation body(FRD) -> ned
@@ -20,3 +25,6 @@ geometry_msgs/Vector3 external_force       # disturbance force acting on this UA
 uint64 gamma_step                          # gamma_step of the newest accepted command (ForceCommand.gamma_step): the newest gamma of this UAV that exists
 uint32 command_latency                     # state-to-command latency [steps]: a command answering this state acts from step + command_latency (scenario uavs.latency_steps)
 uint32 command_age                         # [steps] from the state the command in force (the one that made this state) answered to the step it acted on: command_latency when on time, more while held or late
+uint8 fault                                # FAULT_*: the fault in force on this UAV (FAULT_NONE while healthy)
+bool released                              # its hook has released: the wire no longer holds the load (tension 0, taut false), the vehicle flies its failsafe hold clear of the team (cpf_sim.faults) and is no longer in the mission
+float64 released_at                        # [s sim] when its hook released; -1 while attached

@@ -75,6 +75,8 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
                    for k in range(spec.n)]
     m.tilt_enabled = bool(spec.tilt)
     m.load_mass = float(spec.load_mass)
+    m.transition_time = float(spec.transition_time)
+    m.lost = [int(i) for i in spec.lost]
     m.gravity = float(spec.gravity)
     g = spec.gains
     m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
@@ -146,7 +148,8 @@ def mission_from_msg(m: Mission) -> MissionSpec:
         masses=[s.mass for s in slots], drags=[[s.drag.x, s.drag.y, s.drag.z] for s in slots],
         gamma0=[s.gamma0 for s in slots], tilt=bool(m.tilt_enabled), gravity=float(m.gravity),
         gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
-        comm=comm, load_mass=float(m.load_mass), revision=int(m.revision))
+        comm=comm, load_mass=float(m.load_mass), transition_time=float(m.transition_time),
+        lost=tuple(int(i) for i in m.lost), revision=int(m.revision))
 
 
 def graph_to_msg(g: CommGraph, revision: int = 0, stamp=None) -> CommGraphMsg:

@@ -5,6 +5,8 @@ A ROS-side module (imports rclpy); the pure modules of cpf_core do not import it
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from cpf_core.comm import GAMMA_SUB_DEPTH
+
 
 def _qos(depth, durability):
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
@@ -19,7 +21,7 @@ STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
 LATCHED_QOS = _qos(1, DurabilityPolicy.TRANSIENT_LOCAL)
 # /uav<i>/gamma: publisher and the agents' subscriptions
 GAMMA_PUB_QOS = _qos(1000, DurabilityPolicy.TRANSIENT_LOCAL)
-GAMMA_SUB_QOS = _qos(10, DurabilityPolicy.TRANSIENT_LOCAL)
+GAMMA_SUB_QOS = _qos(GAMMA_SUB_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
 # /cpf/markers
 MARKER_QOS = _qos(1, DurabilityPolicy.VOLATILE)
 

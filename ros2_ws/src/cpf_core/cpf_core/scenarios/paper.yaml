@@ -17,6 +17,11 @@ uavs:
   latency_steps: 0          # [physics steps] from a state to its command acting (estimation, compute, link
                             # to the autopilot; scalar or a list of N): the command for state k acts from
                             # step k + latency_steps (README, Latency). The paper has none.
+  failsafe_timeout: 0.5     # [s sim] a vehicle whose command has been held (stale) this long releases its
+                            # hook, as a vehicle's failsafe would (README, Losing a vehicle); 0: never (a silent
+                            # vehicle holds its last command, so that a restarted agent can rejoin). The paper has no failures.
+  failsafe_climb: 2.0       # [m] a released vehicle flies its failsafe: it holds the point this far above
+                            # where it released, clear of the team (cpf_sim.faults)
   attitude:
     natural_frequency: 25.0 # [rad/s] of the PD attitude loop
     damping_ratio: 0.9
@@ -31,6 +36,8 @@ formation:                  # paper eq. (51): rho_i = Rz(l_i) Ry(mu_i) [L_i, 0, 
   mu_deg: [60.0, 60.0, 60.0]
   l_deg: [0.0, 120.0, -120.0]
   tilt: true                # load-frame tilt of Sec. VI (equal tensions)
+  transition_time: 6.0      # [s] after a loss the survivors move to their re-planned N - 1 slots over this
+                            # time, at the load's speed at the loss (cpf_core.replan; README, Losing a vehicle)
 
 path:
   kind: circle              # circle | line | lemniscate | spline
@@ -79,6 +86,9 @@ disturbance:                # none in the paper: calm air (cpf_core.disturbance;
     intensity: 0.0          # [N] rms per axis; 0: none
     seed: 0                 # of the component frequencies and phases
     bandwidth: 1.0          # [Hz] highest component frequency
+
+faults: []                  # vehicles that fail in flight: [{uav: k, at: t [s sim], kind: release | agent_dies}, ...]
+                            # (cpf_core.faults; README, Losing a vehicle). None in the paper.
 
 initial:
   gamma: [0.0, 0.5, 1.0]    # [m] initial path parameter per agent; spread so coordination has work

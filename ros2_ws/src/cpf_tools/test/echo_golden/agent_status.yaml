@@ -27,4 +27,6 @@ states_skipped: 0
 command_latency: 0
 command_age: 0
 compute_time: 0.0
+lost: []
+transition: 0.0
 ---

@@ -45,6 +45,8 @@ formation:
 tilt_enabled: false
 load_mass: 1.0
 gravity: 9.81
+transition_time: 0.0
+lost: []
 kp: 0.0
 kd: 0.0
 k_psi: 0.0

@@ -47,6 +47,9 @@ uavs:
   gamma_step: 7
   command_latency: 0
   command_age: 0
+  fault: 0
+  released: false
+  released_at: 0.0
 - id: 2
   pose:
     position:
@@ -87,6 +90,9 @@ uavs:
   gamma_step: 0
   command_latency: 0
   command_age: 0
+  fault: 0
+  released: false
+  released_at: 0.0
 load:
   position:
     x: 0.0
@@ -111,6 +117,7 @@ stale_commands: 0
 late_commands: 0
 paced_steps: 0
 model_breaks: 0
+rejected_faults: 0
 max_constraint_residual: 5.8e-09
 finished: false
 ---

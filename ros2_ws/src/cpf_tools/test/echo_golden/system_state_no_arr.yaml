@@ -31,6 +31,7 @@ stale_commands: 0
 late_commands: 0
 paced_steps: 0
 model_breaks: 0
+rejected_faults: 0
 max_constraint_residual: 5.8e-09
 finished: false
 ---
