@@ -20,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim = cpf_sim.sim_node:main',
+            'inject_fault = cpf_sim.inject_fault:main',
         ],
     },
 )

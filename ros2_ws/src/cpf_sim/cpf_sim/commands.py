@@ -81,19 +81,22 @@ class CommandGate:
         self.applied_step = np.full(self.n, -1, dtype=np.int64)   # the state the command in force answered
         self.age = np.zeros(self.n, dtype=np.int64)               # [steps] of the command in force
         self.late = 0              # [count] UAV-steps integrated with a command older than its latency
+        # hooks released (cpf_sim.faults): not waited for, never late; their commands are ignored
+        self.released = np.zeros(self.n, dtype=bool)
         # accepted commands not yet in force, per UAV: [(step, force, yaw_rate, saturated)]
         self._pending = [[] for _ in range(self.n)]
 
     # ------------------------------------------------------------------ queries
     def all_answered(self) -> bool:
-        return bool(self.answered.all())
+        """Every UAV still in the team (hook not released) has answered the step waited for."""
+        return bool((self.answered | self.released).all())
 
     def all_ever(self) -> bool:
         return bool(self.ever.all())
 
     def missing(self) -> list:
         """Ids (1..N) that have not answered the step being waited for."""
-        return [int(i) + 1 for i in np.nonzero(~self.answered)[0]]
+        return [int(i) + 1 for i in np.nonzero(~(self.answered | self.released))[0]]
 
     def commands(self):
         """(force (N,3), yaw_rate (N,)) in force (copies)."""
@@ -102,7 +105,7 @@ class CommandGate:
     def due(self, step: int) -> np.ndarray:
         """(N,) bool: the UAV has answered a state >= step - latency, the one whose command the
         step from ``step`` integrates (realtime pacing waits for it)."""
-        return self.last_step >= int(step) - self.latency
+        return (self.last_step >= int(step) - self.latency) | self.released
 
     def in_force(self, step: int):
         """The commands (force (N,3), yaw_rate (N,)) to integrate over ``step`` -> ``step`` + 1: each
@@ -120,7 +123,7 @@ class CommandGate:
                 # that one acts now, a step or so early, rather than an older one late
                 self.applied_step[i], self.force[i], self.yaw_rate[i], self.saturated_now[i] = queue.pop(0)
         self.age = np.where(self.applied_step >= 0, k - self.applied_step, self.latency)
-        self.late += int(np.count_nonzero(self.age > self.latency))
+        self.late += int(np.count_nonzero((self.age > self.latency) & ~self.released))
         return self.commands()
 
     # ------------------------------------------------------------------ protocol

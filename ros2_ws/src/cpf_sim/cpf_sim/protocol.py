@@ -135,7 +135,7 @@ class SimProtocol:
         """After the gate accepted a command: START, ADVANCE or NOTHING."""
         if not self.started:
             return START if gate.all_ever() and self._subscribed(subscriptions) else NOTHING
-        if not self.realtime and bool((gate.answered | self.stale).all()):
+        if not self.realtime and bool((gate.answered | self.stale | gate.released).all()):
             return ADVANCE
         if self.realtime and self.waiting_since is not None and self._all_due(gate):
             return ADVANCE                       # pace: the late command came; the step starts now
@@ -195,13 +195,13 @@ class SimProtocol:
         self.waiting_since = None
         if self.realtime and self.policy == 'hold':
             lag = max(1, int(round(self.lockstep_timeout / self.dt)))
-            return ~gate.ever | ((step - gate.last_step) > lag)
+            return (~gate.ever | ((step - gate.last_step) > lag)) & ~gate.released
         if self.realtime:
             stale = ~gate.due(step)
             begins = stale & ~self.stale
             self.silent_at[begins] = gate.last_step[begins]
             return stale
-        return ~gate.answered
+        return ~gate.answered & ~gate.released
 
     def mark_stale(self, stale) -> tuple[list, list]:
         """Book the held commands of the step; returns (ids whose episode of silence begins,
@@ -221,15 +221,17 @@ class SimProtocol:
 
 def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, realtime: bool, ids, stale,
                   saturated, counted, stale_commands: int, finished: bool, external, latency, age,
-                  paced_steps: int = 0) -> bytes:
+                  paced_steps: int = 0, faults=None, rejected_faults: int = 0) -> bytes:
     """The serialised cpf_msgs/SystemState of a sim state (cpf_core.cdr.SystemStateCodec): what
     the sim node publishes, and what the single-process loop hands its agents, byte for byte.
     ``gamma_step``, ``age`` (each UAV's command_age) and ``counted`` ((rejected, saturated, late)
     commands) are as they were when the state was made, so that a republished state is the same message whatever commands came in since;
-    ``external``: the (UAV forces, load force) [N, ned] acting over the step from it."""
+    ``external``: the (UAV forces, load force) [N, ned] acting over the step from it; ``faults``:
+    (fault, released, released_at) per UAV (cpf_sim.faults.FaultKeeper.fields), None: none."""
     from cpf_core.cdr import MODE_LOCKSTEP, MODE_REALTIME
     from .state import rotation_to_quaternion
     s = state
+    fault, released, released_at = faults if faults is not None else (None, None, None)
     return codec.encode(
         stamp_ns=stamp_ns, step=s.step, dt=dt, mode=MODE_REALTIME if realtime else MODE_LOCKSTEP,
         ids=ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,
@@ -237,6 +239,7 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
         commanded_force=info.commanded_force, taut=info.taut, stale=stale, saturated=saturated,
         load_p=s.pl, load_v=s.vl, load_a=info.load_acceleration,
         counters=(s.slack_transitions, counted[0], counted[1], stale_commands, counted[2], paced_steps,
-                  s.model_breaks),
-        max_residual=info.max_residual, gamma_step=gamma_step, latency=latency, age=age, finished=finished, external_force=external[0],
+                  s.model_breaks, rejected_faults),
+        max_residual=info.max_residual, gamma_step=gamma_step, latency=latency, age=age, fault=fault,
+        released=released, released_at=released_at, finished=finished, external_force=external[0],
         load_external_force=external[1])

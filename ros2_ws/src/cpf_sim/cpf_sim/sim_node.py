@@ -29,6 +29,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from cpf_msgs.msg import ForceCommand, SystemState
+from cpf_msgs.srv import InjectFault
 
 from cpf_core import cdr
 from cpf_core.params import Param, ParameterError, ParamTable
@@ -37,12 +38,14 @@ from cpf_core.ros.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
 from cpf_core.throttle import Throttle
 from cpf_core.disturbance import no_disturbance
+from cpf_core.faults import FaultError, faults_from_text
 from cpf_core.scenario import MAX_UAVS, ScenarioError, load_scenario
 
 from .commands import CommandGate
 from .protocol import (ADVANCE, REALTIME_POLICIES, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
                        SimProtocol, state_message, command_topic_problem, run_settings)
 from .dynamics import Dynamics
+from .faults import FaultKeeper
 from .initial import SetupError, initial_state  # noqa: F401 (re-exported)
 from .viz import ned_to_enu, tension_colors
 
@@ -55,6 +58,14 @@ LINGER = 0.5                  # [s wall] after the last state, so that it is del
 
 def _time_msg(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _faults_problem(text: str) -> str:
+    try:
+        faults_from_text(text, 10 ** 6)      # the syntax; the ids are checked against the team at start
+    except FaultError as e:
+        return str(e)
+    return ''
 
 
 def _not_zero(name):
@@ -77,6 +88,13 @@ PARAMETERS = ParamTable(
           f'realtime_policy must be one of {", ".join(REALTIME_POLICIES)}, got {v!r}'),
     Param('latency_steps', str, '', "state-to-command latency [steps]: one number for every UAV or N "
           "comma-separated; empty: the scenario's `uavs.latency_steps`", read_only=True),
+    Param('faults', str, '', "vehicle faults `UAV:KIND:TIME[,...]` (KIND `release` or `agent_dies`, TIME [s sim]), "
+          "e.g. `3:release:20`; empty: the scenario's `faults:`. More at runtime: the service `/cpf/inject_fault`",
+          read_only=True, check=lambda v: _faults_problem(v)),
+    Param('failsafe_timeout', float, -1.0, "a vehicle whose command has been held (stale) this long releases its "
+          "hook (its failsafe; the team re-plans without it); 0: never (a silent vehicle holds its last command, "
+          "and a restarted agent can rejoin); < 0: the scenario's `uavs.failsafe_timeout`", range=(-1.0, 1e6),
+          unit='s sim', read_only=True),
     Param('duration', float, -1.0, "simulated time to run; < 0: the scenario's `sim.duration`; 0: forever",
           range=(-1e7, 1e7), unit='s sim'),
     Param('lockstep_timeout', float, -1.0, "per step, before a silent UAV's last command is held (stale); "
@@ -118,11 +136,16 @@ class SimNode(Node):
                                 realtime=self.realtime, latency=latency_from_text(par['latency_steps'], scn))
         self.proto = SimProtocol(n, self.realtime, P.dt, min_subscribers=self.min_subscribers,
                                  t_start=time.monotonic(), policy=par['realtime_policy'])
+        failsafe = [u.failsafe_timeout for u in scn.uavs] if par['failsafe_timeout'] < 0 else par['failsafe_timeout']
+        self.faults = FaultKeeper(n, P.dt, failsafe, [u.failsafe_climb for u in scn.uavs],
+                                  P.mass, P.gravity, faults_from_text(par['faults'], n) if par['faults'] else scn.faults)
+        self.gate.released = self.faults.released      # released hooks: not waited for (cpf_sim.faults)
         self.state = state
         # external forces (the scenario's disturbance: section), held over each step from its start
         self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(n)
         self.external = self.disturbance.forces(state.t)
         self.info = self.dyn.evaluate(state, self.gate.commands(), self.external)
+        self.state, self.info = self.faults.apply(self.dyn, self.state, self.info, self.gate.commands(), self.external)
         # saturation flags of the command that produced the current state (none for step 0), so
         # that a republished state is the same message whatever commands came in meanwhile
         self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
@@ -150,6 +173,7 @@ class SimNode(Node):
         self.subs = [self.create_subscription(ForceCommand, f'/uav{i}/cmd',
                                               lambda raw, i=i: self._on_cmd(raw, i), STATE_QOS, raw=True)
                      for i in range(1, n + 1)]
+        self.srv_fault = self.create_service(InjectFault, '/cpf/inject_fault', self._on_inject_fault)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.t_published = self.proto.t_start
         self.housekeeping = self.create_timer(HOUSEKEEPING_PERIOD, self._on_housekeeping, clock=self.wall)
@@ -217,6 +241,25 @@ class SimNode(Node):
                                                      f'limit): {fx:.3g}, {fy:.3g}, {fz:.3g} N, r {yaw_rate:.3g}')
         self._do(self.proto.on_command(self.gate, self.pub_state.get_subscription_count()))
 
+    # ------------------------------------------------------------------ faults
+    def _on_inject_fault(self, req, resp):
+        """/cpf/inject_fault: schedule a fault (cpf_sim.faults), or refuse it with the reason (counted)."""
+        why = self.faults.request(req.uav_id, req.kind, req.at, self.state.t)
+        resp.accepted = not why
+        resp.reason = why or 'accepted'
+        resp.rejected_requests = min(self.faults.rejected, 2 ** 32 - 1)
+        if why:
+            self.get_logger().warning(f'fault request refused (UAV {req.uav_id}, {req.kind!r}, at {req.at:g} s): {why} '
+                                      f'({self.faults.rejected} refused so far)')
+        else:
+            f = [f for f in self.faults.scheduled if f.uav == req.uav_id][0]
+            self.get_logger().warning(f'fault scheduled: UAV {f.uav} {f.kind} at t = {f.at:g} s (now {self.state.t:.2f} s)')
+        return resp
+
+    def _log_faults(self):
+        for line in self.faults.take_log():
+            self.get_logger().error(line)
+
     # ------------------------------------------------------------------ stepping
     def _do(self, action: str) -> None:
         """Carry out what the protocol (cpf_sim.protocol) decided."""
@@ -274,7 +317,9 @@ class SimNode(Node):
             self._info_throttled('paced', f'step {self.state.step} started {1e3 * (time.monotonic() - waited):.0f} ms '
                                           f'late, waiting for a command due for it: realtime is paced below 1x '
                                           f'(paced steps so far: {self.proto.paced_steps})')
-        begins, ends = self.proto.mark_stale(self.proto.stale_for_step(gate, self.state.step))
+        stale = self.proto.stale_for_step(gate, self.state.step)
+        begins, ends = self.proto.mark_stale(stale)
+        self.faults.note_stale(stale)
         for i in begins:
             self.get_logger().warning(
                 f'UAV {i}: no command for step {self.state.step} within {self.proto.timeout_of(self.state.step):g} s; '
@@ -282,7 +327,9 @@ class SimNode(Node):
         for i in ends:
             self.get_logger().info(f'UAV {i} answers again (step {self.state.step})')
         try:
-            self.state, self.info = self.dyn.step(self.state, gate.in_force(self.state.step), external=self.external)
+            commands = self.faults.override(self.state, gate.in_force(self.state.step))
+            self.state, self.info = self.dyn.step(self.state, commands, external=self.external)
+            self.state, self.info = self.faults.apply(self.dyn, self.state, self.info, commands, self.external)
             self.saturated = self.info.saturated | gate.saturated_now
             self.counted = (gate.rejected, gate.saturated, gate.late)
             self.age = gate.age.copy()
@@ -303,6 +350,7 @@ class SimNode(Node):
             self._warn_throttled('model_break', f'step {self.state.step} (t = {self.state.t:.3f} s) is outside the '
                                                 f'model: {self.info.model_break} ({self.state.model_breaks} such '
                                                 f'steps so far; SystemState.model_breaks)')
+        self._log_faults()
         gate.advance(self.state.step)
         self.gamma_step = gate.gamma_step.copy()
         self.finished = self.proto.is_last(self.state.step)
@@ -312,7 +360,9 @@ class SimNode(Node):
                                    f'rejected {gate.rejected} {dict(gate.by_reason)}, saturated {gate.saturated}, '
                                    f'stale {self.proto.stale_commands}, late {gate.late}, paced steps '
                                    f'{self.proto.paced_steps}, slack transitions {self.state.slack_transitions}, '
-                                   f'model breaks {self.state.model_breaks}')
+                                   f'model breaks {self.state.model_breaks}, hooks released '
+                                   f'{[int(i) + 1 for i in np.nonzero(self.faults.released)[0]]}, fault requests refused '
+                                   f'{self.faults.rejected}')
             self.done = True
 
     def _on_housekeeping(self):
@@ -345,7 +395,7 @@ class SimNode(Node):
                              stale=self.proto.stale, saturated=self.saturated, counted=self.counted,
                              stale_commands=self.proto.stale_commands, finished=self.finished,
                              external=self.external, latency=self.gate.latency, age=self.age,
-                             paced_steps=self.paced)
+                             paced_steps=self.paced, faults=self.faults.fields(), rejected_faults=self.faults.rejected)
 
     def marker_msg(self, stamp) -> MarkerArray:
         s, info = self.state, self.info

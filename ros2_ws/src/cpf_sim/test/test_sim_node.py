@@ -236,7 +236,9 @@ def test_silent_commander_goes_stale_and_sim_carries_on(ros, tmp_path):
     # lockstep_timeout: long enough that the answering UAVs are never late on a loaded machine
     # 210 silent steps: the sim waits one timeout for the episode, not one per step (else > DEADLINE)
     steps, stop = 250, 40
-    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=1.0'], 'stale',
+    # failsafe_timeout 0: the silent UAV is held for ever (its hook would release after 0.5 s)
+    node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=1.0', 'failsafe_timeout:=0'],
+                    'stale',
                     commander_kw=dict(silent={2: stop}), last_step=steps)
     assert sorted(node.states) == list(range(steps + 1))
     for k in range(1, steps + 1):
@@ -384,7 +386,8 @@ def state_msg(node, stamp) -> SystemState:
         constraint_residual=float(info.residual[i]), thrust=float(info.thrust[i]),
         commanded_force=v3(info.commanded_force[i].tolist()), command_stale=bool(node.proto.stale[i]),
         command_saturated=bool(node.saturated[i]), gamma_step=int(gate.gamma_step[i]),
-        external_force=v3(node.external[0][i].tolist())) for i in range(node.n)]
+        external_force=v3(node.external[0][i].tolist()), fault=int(node.faults.fault[i]),
+        released=bool(node.faults.released[i]), released_at=float(node.faults.released_at[i])) for i in range(node.n)]
     return SystemState(
         header=Header(stamp=stamp, frame_id='ned'), step=s.step, dt=node.params.dt,
         mode=SystemState.MODE_REALTIME if node.realtime else SystemState.MODE_LOCKSTEP, uavs=uavs,
@@ -393,7 +396,7 @@ def state_msg(node, stamp) -> SystemState:
                        external_force=v3(node.external[1].tolist())),
         slack_transitions=s.slack_transitions, rejected_commands=node.counted[0],
         saturated_commands=node.counted[1], stale_commands=node.proto.stale_commands,
-        max_constraint_residual=info.max_residual, finished=node.finished)
+        rejected_faults=node.faults.rejected, max_constraint_residual=info.max_residual, finished=node.finished)
 
 
 def test_state_bytes_are_the_state_message(ros):
