@@ -35,6 +35,7 @@ from cpf_core.ros.convert import graph_from_msg
 from .agent_core import AgentCore
 from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, answer, graph_neighbors, paper_comm
 from .agent_mission import DDP_WINDOW, AgentMissionError, build_agent_mission, replacement_problem
+from .team import DIES, LEFT, REPLAN, TeamWatch
 
 
 LOG_THROTTLE = 5.0          # [s wall]
@@ -94,7 +95,9 @@ class AgentNode(Node):
 
     def __init__(self, namespace: str | None = None, **kwargs):
         super().__init__('agent', namespace=namespace, **kwargs)
-        self.model = None            # AgentMission
+        self.model = None            # AgentMission in force (the base re-planned for the losses so far)
+        self.base_model = None       # AgentMission of /cpf/mission as received
+        self.base_graph = None       # CommGraph of /cpf/comm_graph as received
         self.par = NodeParameters(self, PARAMETERS, on_change=self._on_change, check=self._check_comm)
         self.uav_id = self.par['uav_id']
         self._waiting_status_wall = -math.inf
@@ -112,6 +115,7 @@ class AgentNode(Node):
 
         self.core: AgentCore | None = None
         self.proto = AgentProtocol(i, status_period=self.par['status_period'])
+        self.team = TeamWatch(i, float(self.par['reference_window']))
         self.graph_ok = False
         self.nb_subs = {}            # j -> Subscription of /uav<j>/gamma
         self.last_state: cdr.StateArrays | None = None
@@ -187,7 +191,7 @@ class AgentNode(Node):
         try:
             model = build_agent_mission(msg, self.uav_id,
                                         float(self.get_parameter('reference_window').value))
-            problem = replacement_problem(self.model, model)
+            problem = replacement_problem(self.base_model, model)
             if problem:
                 raise AgentMissionError(problem)
         except AgentMissionError as e:
@@ -197,8 +201,10 @@ class AgentNode(Node):
                 f'{"the one in force" if self.model else "none"}: {e} ({self.rejected_missions} rejected so far)',
                 throttle_duration_sec=LOG_THROTTLE)
             return
-        if model.same_content(self.model):
+        if model.same_content(self.base_model):
             return                                   # e.g. a restarted mission node republished it
+        self.base_model = model
+        model = self.team.model(model)               # re-planned for the losses so far (cpf_agent.team)
         self.model = model
         self._apply_comm()
         self.proto.set_model(model.speed, dict(zip(model.ids, (float(g) for g in model.spec.gamma0))),
@@ -220,8 +226,10 @@ class AgentNode(Node):
 
     def _on_graph(self, msg: CommGraph) -> None:
         try:
-            nbrs = graph_neighbors(self.uav_id, graph_from_msg(msg),
-                                   self.model.ids if self.model is not None else None)
+            base = graph_from_msg(msg)
+            nbrs = graph_neighbors(self.uav_id, base, self.base_model.ids if self.base_model is not None else None)
+            self.base_graph = base
+            nbrs = sorted(int(j) for j in self.team.graph(base).neighbors(self.uav_id))   # without the lost
         except GraphError as e:
             self.rejected_graphs += 1
             self.get_logger().error(
@@ -231,18 +239,49 @@ class AgentNode(Node):
             return
         self.graph_ok = True
         if nbrs != self.proto.neighbors:
-            removed, added = self.proto.set_neighbors(nbrs)
-            for j in removed:
-                self.destroy_subscription(self.nb_subs.pop(j))
-            for j in added:
-                self.nb_subs[j] = self.create_subscription(
-                    PathParameter, gamma_topic(j), lambda m, j=j: self._on_gamma(j, m), GAMMA_SUB_QOS, raw=True)
+            self._set_neighbors(nbrs)
             self.get_logger().info(f'comm graph "{msg.name}" rev {msg.revision}: neighbours {nbrs}')
         self._act(self.proto.set_ready(self.model is not None))
+
+    def _set_neighbors(self, nbrs) -> None:
+        removed, added = self.proto.set_neighbors(nbrs)
+        for j in removed:
+            self.destroy_subscription(self.nb_subs.pop(j))
+        for j in added:
+            self.nb_subs[j] = self.create_subscription(
+                PathParameter, gamma_topic(j), lambda m, j=j: self._on_gamma(j, m), GAMMA_SUB_QOS, raw=True)
+
+    def _on_team(self, ev, msg) -> None:
+        """What the state said of the team (cpf_agent.team): a loss to re-plan for, or this agent's end."""
+        if ev.kind == DIES:
+            self._disarm_timeout()
+            self.get_logger().error(
+                f'fault agent_dies at t = {msg.stamp:.2f} s (step {msg.step}): this agent stops answering and '
+                f'broadcasting for good, as a crashed computer; the vehicle\'s failsafe releases its hook')
+        elif ev.kind == LEFT:
+            self._disarm_timeout()
+            self.get_logger().error(f'the hook of UAV {self.uav_id} has released at t = {msg.stamp:.2f} s (step '
+                                    f'{msg.step}): it has left the team; no more answers')
+            s = self._status(msg, AgentStatus.STATE_LEFT_TEAM, stale=())
+            nan = float('nan')
+            s.path_error = s.yaw_error = s.eta = s.v_tilde = nan
+            s.gamma, s.gamma_dot = float(self.core.gamma), float(self.core.gamma_dot)
+            self.pub_status.publish(s)
+        elif ev.kind == REPLAN:
+            self.model = ev.model
+            self.core.ref_fn = ev.model.ref_fn
+            if list(ev.neighbors) != self.proto.neighbors:
+                self._set_neighbors(list(ev.neighbors))
+            self.get_logger().error(
+                f'UAV(s) {list(ev.lost)} lost at t = {msg.stamp:.2f} s (step {msg.step}, hook released): re-planned '
+                f'for {ev.model.n} UAVs {list(ev.model.ids)}: moving to the new slot over '
+                f'{ev.model.spec.transition_time:g} s, neighbours now {list(ev.neighbors)}')
 
     # ------------------------------------------------------------------ inputs of the protocol
     def _on_gamma(self, j: int, raw: bytes) -> None:
         """A serialised PathParameter from neighbour j (raw subscription)."""
+        if self.team.gone:
+            return                                # dead, or left the team: listens no more
         try:
             _, (sec, nsec, uid, step, gamma, gamma_dot) = cdr.PATH_PARAMETER_CODEC.decode(raw)
         except cdr.CdrError as e:
@@ -272,6 +311,13 @@ class AgentNode(Node):
             self.get_logger().error(f'step {msg.step} not answered: {problem}', throttle_duration_sec=LOG_THROTTLE)
             return
         self.last_state = msg
+        if self.core is not None:
+            ev = self.team.check(msg, self.core.gamma, self.base_model, self.base_graph)
+            if ev is not None:
+                self._on_team(ev, msg)
+        if self.team.gone:                    # silent for good; ends with the run
+            self.done = bool(msg.finished)
+            return
         self._act(self.proto.offer_state(msg))
 
     def _on_timeout(self) -> None:
@@ -290,6 +336,8 @@ class AgentNode(Node):
 
     # ------------------------------------------------------------------ what the protocol decided
     def _act(self, d: Decision) -> None:
+        if self.team.gone:                    # left the team or dead: nothing more to do
+            return
         if d.joining:
             self.get_logger().info(f'step {d.state.step}: a run in progress; waiting for a neighbour\'s '
                                    f'gamma to join it', throttle_duration_sec=LOG_THROTTLE)
@@ -397,6 +445,8 @@ class AgentNode(Node):
         if me >= 0 and msg.latency is not None:
             s.command_latency, s.command_age = int(msg.latency[me]), int(msg.age[me])
         s.compute_time = float(self.compute_time)
+        s.lost = [int(j) for j in self.team.lost]
+        s.transition = self.team.progress(self.model, self.core.gamma) if self.core is not None else 1.0
         return s
 
     def _publish_waiting_status(self, msg: cdr.StateArrays) -> None:

@@ -253,7 +253,8 @@ class _Transition:
     """What the M survivors' TransitionPaths share: the slots, the blend s(gamma), the shares of
     the blended formation (cached per s) and the new formation's FormationPaths."""
 
-    def __init__(self, frame: LoadFrame, mu_a, l_a, mu_b, l_b, lengths, gamma_start, gamma_length):
+    def __init__(self, frame: LoadFrame, mu_a, l_a, mu_b, l_b, lengths, gamma_start, gamma_length,
+                 start_shares=None):
         arrs = [np.atleast_1d(np.asarray(a, dtype=float)) for a in (mu_a, l_a, mu_b, l_b, lengths)]
         m = len(arrs[0])
         if m == 0 or any(a.shape != (m,) for a in arrs):
@@ -275,6 +276,7 @@ class _Transition:
         self.targets = [FormationPath(None, None, self.mu_b[k], self.l_b[k], self.lengths[k], frame=frame)
                         for k in range(m)]
         set_tension_shares(self.targets)
+        self.start_shares = None if start_shares is None else np.asarray(start_shares, dtype=float).reshape(m, 3)
         self._s = None
         self._K = None
 
@@ -284,10 +286,15 @@ class _Transition:
         return s, s1 / self.gamma_length, s2 / (self.gamma_length * self.gamma_length)
 
     def shares(self, s: float) -> np.ndarray:
-        """(M, 3): k_j = -(C(s)^+)_j, C(s) the 3 x M unit wire directions of the slots blended with s."""
+        """(M, 3): k_j = -(C(s)^+)_j, C(s) the 3 x M unit wire directions of the slots blended with s;
+        with ``start_shares`` (the survivors' shares in the formation before the loss),
+        (1 - s) start_shares + s k_j(s): each survivor's designed tension is blended from the one it
+        had to the one of its new slot."""
         if s != self._s:
             rho = formation_offsets(self.mu_a + s * self.dmu, self.l_a + s * self.dl, self.lengths)
             self._K = -np.linalg.pinv((rho / self.lengths[:, None]).T)
+            if self.start_shares is not None:
+                self._K = (1.0 - s) * self.start_shares + s * self._K
             self._s = s
         return self._K
 
@@ -456,12 +463,13 @@ class TransitionPath:
 
 
 def transition_paths(frame: LoadFrame, old_slots, new_slots, lengths, gamma_start: float,
-                     gamma_length: float) -> list:
+                     gamma_length: float, start_shares=None) -> list:
     """The M survivors' TransitionPaths, sharing one blend: old_slots = (mu_a, l_a) and
     new_slots = (mu_b, l_b), each a pair of (M,) arrays [rad]; lengths (M,) [m] the wires;
-    gamma_start, gamma_length [m]."""
+    gamma_start, gamma_length [m]; start_shares (M, 3): the survivors' shares k_i before the loss
+    (None: the designed tension is the blended formation's minimum-norm one throughout)."""
     (mu_a, l_a), (mu_b, l_b) = old_slots, new_slots
-    tr = _Transition(frame, mu_a, l_a, mu_b, l_b, lengths, gamma_start, gamma_length)
+    tr = _Transition(frame, mu_a, l_a, mu_b, l_b, lengths, gamma_start, gamma_length, start_shares)
     return [TransitionPath._of(tr, k) for k in range(len(tr.targets))]
 
 
