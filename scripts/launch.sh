@@ -51,9 +51,19 @@
 #   --slow-agent I:S     agent I takes S more seconds (wall) for every answer: a slower onboard
 #                        computer, on purpose, to see what realtime does when one cannot keep up
 #                        (with --compose-agents the whole process waits: one executor)
+#   --fault K:KIND:T     vehicle K fails at T s of sim time; KIND release (its hook detaches from the
+#                        load) or agent_dies (its agent stops answering; the vehicle's failsafe
+#                        releases the hook after uavs.failsafe_timeout). The survivors re-plan for
+#                        N - 1 and carry on. Repeat for several (default: the scenario's faults:).
+#                        More while it runs: scripts/inject_fault.sh (README, Losing a vehicle)
+#   --failsafe-timeout S a vehicle whose command has been held S s of sim time releases its hook
+#                        (default: the scenario's uavs.failsafe_timeout, 0.5); 0: never, so that a
+#                        killed agent, restarted by hand, can rejoin (with --keep-going)
 #   --keep-going         the death of an agent does not end the run: the rest of the team flies on
-#                        and the sim holds that UAV's last command, flagged stale (a restarted
-#                        agent rejoins). Without it the death of any node stops them all
+#                        and the sim holds that UAV's last command, flagged stale, until its
+#                        failsafe releases the hook and the team re-plans without it (a restarted
+#                        agent rejoins if that has not happened: --failsafe-timeout 0 keeps it).
+#                        Without it the death of any node stops them all
 #   --quiet              no live progress line
 #   -h, --help           this help
 #
@@ -86,6 +96,8 @@ CLOCK_RATE=""
 LATENCY=""
 RT_POLICY=""
 SLOW=""
+FAULTS=""
+FAILSAFE=""
 COMPOSE=false
 KEEP_GOING=false
 COMM_ARGS=()
@@ -121,6 +133,13 @@ while [[ $# -gt 0 ]]; do
         --slow-agent) [[ $# -ge 2 ]] || die "--slow-agent needs I:SECONDS"
             [[ "$2" =~ ^[0-9]+:[0-9]+([.][0-9]+)?$ ]] || die "--slow-agent must be I:SECONDS, got '$2'"
             SLOW="${SLOW:+$SLOW,}$2"; shift 2 ;;
+        --fault) [[ $# -ge 2 ]] || die "--fault needs UAV:KIND:TIME"
+            [[ "$2" =~ ^[0-9]+:(release|agent_dies):[0-9]+([.][0-9]+)?$ ]] \
+                || die "--fault must be UAV:KIND:TIME with KIND release or agent_dies and TIME in seconds of sim time, got '$2'"
+            FAULTS="${FAULTS:+$FAULTS,}$2"; shift 2 ;;
+        --failsafe-timeout) [[ $# -ge 2 ]] || die "--failsafe-timeout needs seconds"
+            [[ "$2" =~ ^[0-9]+([.][0-9]+)?$ ]] || die "--failsafe-timeout must be seconds >= 0, got '$2'"
+            FAILSAFE="$2"; shift 2 ;;
         --realtime-policy) [[ $# -ge 2 ]] || die "--realtime-policy needs pace|stop|hold"
             [[ "$2" =~ ^(pace|stop|hold)$ ]] || die "--realtime-policy must be pace, stop or hold, got '$2'"
             RT_POLICY="$2"; shift 2 ;;
@@ -169,6 +188,9 @@ except ScenarioError as e:
 print(s.n)
 EOF
 )" || exit 2
+for entry in ${FAULTS//,/ }; do
+    (( ${entry%%:*} >= 1 && ${entry%%:*} <= N )) || die "--fault $entry: no UAV ${entry%%:*} (UAVs 1..$N)"
+done
 for entry in ${SLOW//,/ }; do
     (( ${entry%%:*} >= 1 && ${entry%%:*} <= N )) || die "--slow-agent $entry: no UAV ${entry%%:*} (UAVs 1..$N)"
 done
@@ -300,7 +322,10 @@ if $COMPOSE && [[ ${#agents[@]} -gt 0 ]]; then
 else
     for i in "${agents[@]}"; do
         extra=()
-        for entry in ${SLOW//,/ }; do [[ "${entry%%:*}" == "$i" ]] && extra=(-p "extra_compute:=${entry#*:}"); done
+        for entry in ${FAULTS//,/ }; do
+    (( ${entry%%:*} >= 1 && ${entry%%:*} <= N )) || die "--fault $entry: no UAV ${entry%%:*} (UAVs 1..$N)"
+done
+for entry in ${SLOW//,/ }; do [[ "${entry%%:*}" == "$i" ]] && extra=(-p "extra_compute:=${entry#*:}"); done
         start "uav$i/agent" "$LOGDIR/agent$i.log" "$INSTALL/cpf_agent/lib/cpf_agent/agent" --ros-args \
             -p "uav_id:=$i" "${extra[@]+"${extra[@]}"}"
         IS_AGENT[$LAST_PID]=1
@@ -318,6 +343,8 @@ if $want_sim; then
     [[ -n "$CLOCK_RATE" ]] && sargs+=(-p "clock_rate:=$CLOCK_RATE")
     [[ -n "$LATENCY" ]] && sargs+=(-p "latency_steps:=\"$LATENCY\"")
     [[ -n "$RT_POLICY" ]] && sargs+=(-p "realtime_policy:=$RT_POLICY")
+    [[ -n "$FAULTS" ]] && sargs+=(-p "faults:=\"$FAULTS\"")
+    [[ -n "$FAILSAFE" ]] && sargs+=(-p "failsafe_timeout:=$FAILSAFE")
     # with a recording, the sim leaves step 0 only once the recorder (and the agents and the
     # monitor) subscribe to /cpf/state, so that the bag holds every step
     [[ -n "$RECORD" ]] && sargs+=(-p "min_subscribers:=$(( ${#agents[@]} + 2 ))")
@@ -370,7 +397,7 @@ while :; do
         break
     fi
     if $KEEP_GOING && [[ -n "${IS_AGENT[$dead]:-}" ]]; then
-        echo "launch.sh: node '$name' died (exit $code); --keep-going: the rest of the team flies on, the sim holds its last command (stale)" >&2
+        echo "launch.sh: node '$name' died (exit $code); --keep-going: the rest of the team flies on, the sim holds its last command (stale) until its failsafe releases the hook (--failsafe-timeout; the team then re-plans without it)" >&2
         forget "$dead"
         [[ ${#PIDS[@]} -gt 0 ]] && continue
         break

@@ -80,7 +80,9 @@ def _run(tmp_path, realtime, duration):
     """One run: agent 3 killed at KILL_AT s, restarted RESTART_AFTER s (wall) later. Returns the
     restart time [s sim], the Listener (closed; its statuses), the restarted agent's broadcasts
     [(step, gamma)] and its log."""
-    args = ['--duration', f'{duration:g}', '--nodes', 'sim,mission,uav1,uav2']
+    # no failsafe: the silent vehicle holds its last command until its agent is back (it would
+    # release its hook after uavs.failsafe_timeout otherwise, and the team re-plan without it)
+    args = ['--duration', f'{duration:g}', '--nodes', 'sim,mission,uav1,uav2', '--failsafe-timeout', '0']
     run = Launch(tmp_path, (['--realtime'] if realtime else []) + args)
     lis = None
     agents = []

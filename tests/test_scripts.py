@@ -6,7 +6,7 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SCRIPTS = ['setup.sh', 'launch.sh', 'test.sh', 'record.sh', 'set_graph.sh', 'plot.py']
+SCRIPTS = ['setup.sh', 'launch.sh', 'test.sh', 'record.sh', 'set_graph.sh', 'inject_fault.sh', 'plot.py']
 
 
 def run(args, timeout=120):
@@ -52,6 +52,11 @@ def test_clock_rate_is_justified_by_the_tools_that_take_clock():
     (['--bogus'], "unknown option '--bogus'"),
     (['--clock-rate', 'fast'], '--clock-rate must be a non-negative number'),
     (['--clock-rate'], '--clock-rate needs a rate'),
+    (['--fault', '3:explode:20'], '--fault must be UAV:KIND:TIME with KIND release or agent_dies'),
+    (['--fault', '3:release'], '--fault must be UAV:KIND:TIME'),
+    (['--fault'], '--fault needs UAV:KIND:TIME'),
+    (['--fault', '9:release:20'], '--fault 9:release:20: no UAV 9 (UAVs 1..3)'),
+    (['--failsafe-timeout', '-1'], '--failsafe-timeout must be seconds >= 0'),
 ])
 def test_launch_rejects_bad_options(args, message):
     r = run(['bash', 'scripts/launch.sh'] + args)

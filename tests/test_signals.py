@@ -118,7 +118,7 @@ def _gap_to_neighbours(lis, i, since_step):
 
 
 def test_realtime_an_agent_killed_and_restarted_rejoins(runs, listener, tmp_path):
-    run = runs(['--realtime', '--keep-going', '--duration', '45'])
+    run = runs(['--realtime', '--keep-going', '--failsafe-timeout', '0', '--duration', '45'])
     run.wait_running()
     listener.spin_until(lambda: listener.t() >= 8.0, 60, 'sim time 8 s')
     _kill_agent(run, 3)
@@ -150,7 +150,7 @@ def test_realtime_an_agent_killed_and_restarted_rejoins(runs, listener, tmp_path
 
 
 def test_lockstep_holds_a_dead_agent_stale_goes_on_and_the_restarted_agent_rejoins(runs, listener, tmp_path):
-    run = runs(['--keep-going', '--duration', '40'])
+    run = runs(['--keep-going', '--failsafe-timeout', '0', '--duration', '40'])
     run.wait_running()
     listener.spin_until(lambda: listener.t() >= 6.0, 60, 'sim time 6 s')
     _kill_agent(run, 3)

@@ -36,7 +36,8 @@ import numpy as np
 
 from cpf_agent.agent_core import AgentCore
 from cpf_agent.agent_mission import DDP_WINDOW, agent_mission_from_spec
-from cpf_agent.protocol import ANSWER, AgentProtocol, answer
+from cpf_agent.protocol import ANSWER, WAIT, AgentProtocol, answer
+from cpf_agent.team import REPLAN, TeamWatch
 from cpf_core import cdr
 from cpf_core.comm import apply_overrides, outages_from_text
 from cpf_core.disturbance import no_disturbance
@@ -46,7 +47,8 @@ from cpf_core.scenario import load_scenario
 from cpf_sim.commands import CommandGate
 from cpf_sim.dynamics import Dynamics
 from cpf_sim.initial import initial_state as _initial_state
-from cpf_sim.protocol import state_message
+from cpf_sim.faults import FaultKeeper
+from cpf_sim.protocol import SimProtocol, state_message
 from cpf_tools import report
 
 SETTLE = 5.0          # [s] as cpf_tools.monitor: worst errors are taken from this sim time on
@@ -65,9 +67,11 @@ def initial_state(scn):
 class Agent:
     """One agent as agent_node.py holds it: its model, AgentCore and AgentProtocol."""
 
-    def __init__(self, spec, uid: int, comm, neighbors):
+    def __init__(self, spec, uid: int, comm, neighbors, graph):
         self.uid = uid
         self.model = agent_mission_from_spec(spec, uid, DDP_WINDOW)
+        self.base_model, self.base_graph = self.model, graph
+        self.team = TeamWatch(uid, DDP_WINDOW)
         m = self.model
         self.core = AgentCore(m.ref_fn, m.mass, m.drag, m.gains, m.gravity, m.gamma0)
         self.proto = AgentProtocol(uav_id=uid)
@@ -91,10 +95,11 @@ class ClosedLoop:
     comm: settings (cpf_core.comm.apply_overrides, as launch.sh --comm-* gives the mission; key
     ``outages``: the text of --comm-outage, cpf_core.comm.outages_from_text);
     ``duration`` [s sim]: when the run ends (its last state is flagged finished, as the sim's
-    --duration; None: the scenario's)."""
+    --duration; None: the scenario's); ``faults``: a tuple of cpf_core.faults.Fault instead of the
+    scenario's (as the sim's ``faults`` parameter)."""
 
     def __init__(self, n: int | None = None, scenario: str | None = None, comm: dict | None = None,
-                 duration: float | None = None):
+                 duration: float | None = None, faults=None):
         scn = load_scenario(scenario, uav_count=n)
         self.scn = scn
         self.params, self.state, hover = initial_state(scn)
@@ -123,7 +128,14 @@ class ClosedLoop:
             self.comm = self.comm.replace(outages=outages_from_text(outages, scn.ids))
         graph = graph_from_spec(scn.graph, scn.ids)
         self.neighbors = {int(i): [int(j) for j in graph.neighbors(i)] for i in spec.ids}
-        self.agents = [Agent(spec, int(uid), self.comm, self.neighbors[int(uid)]) for uid in spec.ids]
+        self.agents = [Agent(spec, int(uid), self.comm, self.neighbors[int(uid)], graph) for uid in spec.ids]
+        # vehicle faults (cpf_sim.faults), as sim_node; the sim's stale flags (cpf_sim.protocol, lockstep)
+        self.faults = FaultKeeper(self.n, self.dt, [u.failsafe_timeout for u in scn.uavs],
+                                  [u.failsafe_climb for u in scn.uavs], P.mass, P.gravity,
+                                  scn.faults if faults is None else faults)
+        self.gate.released = self.faults.released
+        self.proto = SimProtocol(self.n, False, self.dt)
+        self.state, self.info = self.faults.apply(self.dyn, self.state, self.info, self.gate.commands(), self.external)
         self.by_id = {a.uid: a for a in self.agents}
         self.gamma_end = float(spec.gamma_end)
         self.dt_ns = int(round(self.dt * 1e9))
@@ -146,19 +158,33 @@ class ClosedLoop:
         g, gd, tag = float(a.core.gamma), float(a.core.gamma_dot), a.proto.own_step
         a.proto.broadcast(stamp_ns * 1e-9, g, gd, tag)
         self.broadcasts[a.uid].setdefault(tag, (stamp_ns, g, gd))
-        for j in self.neighbors[a.uid]:
-            reason, d = self.by_id[j].proto.offer_gamma(a.uid, a.uid, tag, g, gd, stamp_ns * 1e-9)
-            if reason or d.action == ANSWER:
-                raise LoopError(f'UAV {j} took the gamma of UAV {a.uid} tagged {tag} as {reason or d.action}')
+        for j in a.proto.neighbors:
+            self._deliver(self.by_id[j], a.uid, tag, stamp_ns, g, gd)
+
+    def _deliver(self, b: Agent, uid: int, tag: int, stamp_ns: int, g: float, gd: float) -> None:
+        if b.team.gone:
+            return                        # agent_node._on_gamma: a dead or departed agent listens no more
+        reason, d = b.proto.offer_gamma(uid, uid, tag, g, gd, stamp_ns * 1e-9)
+        if reason or d.action == ANSWER:
+            raise LoopError(f'UAV {b.uid} took the gamma of UAV {uid} tagged {tag} as {reason or d.action}')
+
+    def _replay(self, b: Agent, j: int) -> None:
+        """A new neighbour j of agent b (a re-plan): b gets j's newest broadcasts, as DDS gives a new
+        subscription the transient_local history (cpf_core.ros.qos.GAMMA_SUB_QOS keeps 10)."""
+        from cpf_core.comm import GAMMA_SUB_DEPTH
+        sent = self.broadcasts[j]
+        for tag in sorted(sent)[-GAMMA_SUB_DEPTH:]:
+            self._deliver(b, j, tag, *sent[tag])
 
     def state_bytes(self) -> bytes:
         s = self.state
         return state_message(self.codec, stamp_ns=s.step * self.dt_ns, state=s, info=self.info,
                              gamma_step=self.gate.gamma_step,
-                             dt=self.dt, realtime=False, ids=self.ids, stale=np.zeros(self.n, dtype=bool),
-                             saturated=self.saturated, counted=self.counted, stale_commands=0,
+                             dt=self.dt, realtime=False, ids=self.ids, stale=self.proto.stale,
+                             saturated=self.saturated, counted=self.counted, stale_commands=self.proto.stale_commands,
                              finished=s.step >= self.end_step, external=self.external,
-                             latency=self.gate.latency, age=self.age)
+                             latency=self.gate.latency, age=self.age, faults=self.faults.fields(),
+                             rejected_faults=self.faults.rejected)
 
     def answer_all(self) -> float:
         """Every agent answers the current state (as its node would: check, offer, answer, command,
@@ -171,9 +197,13 @@ class ClosedLoop:
             problem = a.proto.check_state(msg)
             if problem:
                 raise LoopError(f'UAV {a.uid} rejected state {k}: {problem}')
+            if self._team(a, msg):
+                continue                  # dead, or left the team: silent (the sim does not wait)
             d = a.proto.offer_state(msg)
             if d.republish:
                 self._broadcast(a, msg.stamp_ns)
+            if d.action == WAIT:          # a gamma that will never come (all that exist have): the timeout
+                d = a.proto.timeout()
             if d.action != ANSWER:
                 raise LoopError(f'UAV {a.uid} did not answer state {k} at once: {d.action}')
             a.last = ans = answer(a.proto, a.core, a.model, msg, d.stale)
@@ -184,6 +214,17 @@ class ClosedLoop:
                 self._broadcast(a, ans.reply.next_ns)
             path_err = max(path_err, float(np.linalg.norm(ans.result.output.z1)))
         return path_err
+
+    def _team(self, a: Agent, msg) -> bool:
+        """agent_node._on_team: what the state says of the team; True if agent a is out of it."""
+        ev = a.team.check(msg, a.core.gamma, a.base_model, a.base_graph)
+        if ev is not None and ev.kind == REPLAN:
+            a.model = ev.model
+            a.core.ref_fn = ev.model.ref_fn
+            _, added = a.proto.set_neighbors(list(ev.neighbors))
+            for j in added:
+                self._replay(a, j)
+        return bool(a.team.gone)
 
     def finish(self) -> None:
         """The agents answer the last state of the run (hover, a last broadcast), as the nodes do."""
@@ -196,7 +237,13 @@ class ClosedLoop:
         t0 = time.perf_counter()
         path_err = self.answer_all()
         t1 = time.perf_counter()
-        self.state, self.info = self.dyn.step(s, gate.in_force(k), external=self.external)
+        stale = self.proto.stale_for_step(gate, k)        # as sim_node._advance
+        self.proto.mark_stale(stale)
+        self.faults.note_stale(stale)
+        commands = self.faults.override(s, gate.in_force(k))
+        self.state, self.info = self.dyn.step(s, commands, external=self.external)
+        self.state, self.info = self.faults.apply(self.dyn, self.state, self.info, commands, self.external)
+        self.faults.take_log()
         self.saturated = self.info.saturated | gate.saturated_now
         self.counted = (gate.rejected, gate.saturated, gate.late)
         self.age = gate.age.copy()
@@ -207,7 +254,7 @@ class ClosedLoop:
         self.t_phys += t2 - t1
         # metrics: gamma after the step (stamp t + dt), status of step k (stamp t)
         t = k * self.dt
-        g = [a.gamma for a in self.agents]
+        g = [a.gamma for a in self.agents if not a.team.gone]
         self.coord_now = max(g) - min(g)
         if t + self.dt >= SETTLE:
             self.worst_coord = max(self.worst_coord, self.coord_now)

@@ -1,0 +1,12 @@
+# Losing a vehicle (README, "Losing a vehicle"): the paper's three lose UAV 1 at t = 20 s (hook
+# release). Can two carry the load? The README's table says what happens, and why.
+name: fault_three
+faults:
+  - {uav: 1, at: 20.0, kind: release}
+# three laps of the paper's circle, so that the team cruises at 3 m/s for well over 10 s after the
+# loss (the paper's profile decelerates from 19 s on): accelerate as the paper, cruise, decelerate
+duration: 73.0
+profile:
+  - {gamma_start: 0.0,        gamma_end: 20.943951,  v_start: 0.5, v_end: 3.0}
+  - {gamma_start: 20.943951,  gamma_end: 167.551608, v_start: 3.0, v_end: 3.0}
+  - {gamma_start: 167.551608, gamma_end: 188.495559, v_start: 3.0, v_end: 0.0}
