@@ -1,17 +1,24 @@
 """cpf_tools.bagmetrics and cpf_tools.plot (its console script and scripts/plot.py) on a synthetic
 bag written with rosbags: known gammas, tensions, speeds and errors give known metrics (no rclpy
-needed, only rosbags, numpy and matplotlib)."""
+needed, only rosbags, numpy and matplotlib).
+
+Losing a vehicle: the same synthetic run with UAV 3's hook released at T_REL (its wire holds
+nothing, its agent stops), an old bag (written with the message definitions before the fault
+fields), and the metrics of a run without faults against those bagmetrics gave before the fault
+fields existed (ros2_ws/src/cpf_tools/test/bagmetrics_golden). A real fault run is in
+ros2_ws/src/cpf_tools/test/test_fault_metrics.py (system)."""
 import glob
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Nodetype
 
 from cpf_testutil import ROOT, tool
@@ -29,6 +36,12 @@ PHASES = [(0.0, 20.0, 0.5, 3.0), (20.0, 40.0, 3.0, 3.0), (40.0, 60.0, 3.0, 0.0)]
 T0 = 3.79             # [N] base tension
 PE_C = [0.001, 0.002, 0.003]   # path error = 0.5 exp(-t) + c_i
 T_SWAP = 10.0
+K_REL = 600           # the release variant: UAV 3's hook releases at step 600, t = 12 s
+T_REL = K_REL * DT
+GOLDEN = os.path.join(ROOT, 'ros2_ws', 'src', 'cpf_tools', 'test', 'bagmetrics_golden', 'synthetic_nofault.json')
+# the fields the fault feature added (a bag recorded before it has none of them)
+NEW_FIELDS = re.compile(r'^\s*(uint8 fault|bool released|float64 released_at|uint32 rejected_faults|'
+                        r'uint32\[\] lost|float64 transition|float64 transition_time)\s')
 
 # classification by the mean gamma 1.5 t: cruise is t in [13.34, 26.66] on the 0.02 s grid,
 # trimmed by 1 s: [14.34, 25.66]
@@ -73,11 +86,20 @@ def build(ts, typename, **kw):
     return ts.types[typename](**vals)
 
 
-def _typestore():
+def _typestore(old=False):
+    """The Jazzy typestore with cpf_msgs; old: without the fault fields (a bag from before them)."""
     ts = get_typestore(Stores.ROS2_JAZZY)
     files = sorted(glob.glob(os.path.join(ROOT, 'ros2_ws', 'src', 'cpf_msgs', 'msg', '*.msg')))
     assert files
-    record.register_msg_files(ts, 'cpf_msgs', files)
+    if not old:
+        record.register_msg_files(ts, 'cpf_msgs', files)
+        return ts
+    types = {}
+    for f in files:
+        with open(f, encoding='utf-8') as fh:
+            text = ''.join(line for line in fh if not NEW_FIELDS.match(line))
+        types.update(get_types_from_msg(text, f'cpf_msgs/msg/{os.path.splitext(os.path.basename(f))[0]}'))
+    ts.register(types)
     return ts
 
 
@@ -99,8 +121,12 @@ def _tension_amp(t, gamma_mean):
     return 0.2 if t < 5.0 else 0.015
 
 
-def write_synthetic_bag(path):
-    ts = _typestore()
+def write_synthetic_bag(path, release=False, old=False):
+    """release: UAV 3's hook releases at K_REL (tension 0, not taut, fault release; its agent
+    publishes one last status, STATE_LEFT_TEAM, with a path error of 99 m, then nothing; its command
+    ages); the others' statuses report the loss. old: written with the message definitions of before
+    the fault fields."""
+    ts = _typestore(old)
     w = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     w.open()
     c_state = w.add_connection('/cpf/state', 'cpf_msgs/msg/SystemState', typestore=ts)
@@ -120,9 +146,10 @@ def write_synthetic_bag(path):
     base = 1_700_000_000 * 10**9
     phases = [build(ts, 'cpf_msgs/msg/SpeedPhase', gamma_start=a, gamma_end=b, v_start=va, v_end=vb)
               for a, b, va, vb in PHASES]
+    extra = {'transition_time': 4.0} if release else {}
     mission = build(ts, 'cpf_msgs/msg/Mission', header=header(0), name='synthetic', revision=1, path_kind=0,
                     path_origin=build(ts, 'geometry_msgs/msg/Point', x=0.0, y=0.0, z=-10.0), path_radius=10.0,
-                    path_direction=1, profile=phases, gamma_end=60.0, gravity=9.81)
+                    path_direction=1, profile=phases, gamma_end=60.0, gravity=9.81, **extra)
     w.write(c_mission, base - 10, ser(mission))
 
     def graph(k, rev, name, edges):
@@ -139,10 +166,18 @@ def write_synthetic_bag(path):
         sp = _speed(t, edge)
         ang = t / 10.0
         uavs = []
+        gone = release and k >= K_REL
         for j, i in enumerate((1, 2, 3)):
             tension = T0 * (1.0, 1.0 + a, 1.0 - a)[j]
             taut = not (i == 2 and 100 <= k < 110)
+            fx = {}
+            if release and i == 3:
+                fx = dict(fault=1 if gone else 0, released=gone, released_at=T_REL if gone else -1.0,
+                          command_age=k - K_REL if gone else 0)
+                if gone:
+                    tension, taut = 0.0, False
             uavs.append(build(ts, 'cpf_msgs/msg/UavState', id=i, tension=tension, taut=taut, constraint_residual=1e-10,
+                              **fx,
                               pose=build(ts, 'geometry_msgs/msg/Pose',
                                          position=build(ts, 'geometry_msgs/msg/Point', x=10 * math.cos(ang) + j,
                                                         y=10 * math.sin(ang), z=-12.0),
@@ -150,19 +185,32 @@ def write_synthetic_bag(path):
         load = build(ts, 'cpf_msgs/msg/LoadState',
                      position=build(ts, 'geometry_msgs/msg/Point', x=10 * math.cos(ang), y=10 * math.sin(ang), z=-10.0),
                      velocity=build(ts, 'geometry_msgs/msg/Vector3', x=-sp * math.sin(ang), y=sp * math.cos(ang), z=0.0))
-        state = build(ts, 'cpf_msgs/msg/SystemState', header=header(k), step=k, dt=DT, uavs=uavs, load=load,
+        fx = dict(finished=k == K, rejected_faults=1 if k >= 700 else 0) if release else {}
+        state = build(ts, 'cpf_msgs/msg/SystemState', header=header(k), step=k, dt=DT, uavs=uavs, load=load, **fx,
                       slack_transitions=2 if k >= 110 else (1 if k >= 100 else 0),
                       rejected_commands=1 if k >= 500 else 0, stale_commands=4 if k >= 700 else 0,
                       max_constraint_residual=3e-9 if k == 1000 else 1e-9)
         w.write(c_state, recv, ser(state))
         for j, i in enumerate((1, 2, 3)):
             g = gm + OFFSETS[j] * math.exp(-t / TAU)  # spread max - min = exp(-t / TAU)
+            pe = 0.5 * math.exp(-t) + PE_C[j]
+            fx = {}
+            if release:
+                fx = dict(lost=[3] if gone else [], transition=min(1.0, (t - T_REL) / 4.0) if gone else 1.0,
+                          gamma=g)
+                if i == 3 and k > K_REL:
+                    continue                         # it left the team: it publishes nothing more
+                if i == 3 and gone:                  # its last status
+                    fx = dict(lost=[], transition=1.0)
+                    w.write(c_status[i], recv + 2, ser(build(ts, 'cpf_msgs/msg/AgentStatus', header=header(k),
+                                                             uav_id=i, step=k, state=3, path_error=99.0, gamma=g,
+                                                             stale_steps=j, ignored_gammas=2 * j, **fx)))
+                    continue
             w.write(c_gamma[i], recv + 1, ser(build(ts, 'cpf_msgs/msg/PathParameter', header=header(k), uav_id=i,
                                                     step=k, gamma=g, gamma_dot=V_MEAN)))
-            pe = 0.5 * math.exp(-t) + PE_C[j]
             w.write(c_status[i], recv + 2, ser(build(ts, 'cpf_msgs/msg/AgentStatus', header=header(k), uav_id=i,
                                                      step=k, state=1, path_error=pe, stale_steps=j,
-                                                     ignored_gammas=2 * j)))
+                                                     ignored_gammas=2 * j, **fx)))
         w.write(c_cmd, recv + 3, ser(build(ts, 'cpf_msgs/msg/ForceCommand', header=header(k), uav_id=1, step=k)))
         if abs(t - T_SWAP) < 1e-9:
             w.write(c_graph, recv + 4, ser(graph(k, 2, 'line', [(1, 2), (2, 3)])))
@@ -337,9 +385,12 @@ def test_plot_writes_figures_and_summary(bag):
     for name in ['coordination_error', 'path_error', 'tension', 'load_speed', 'gamma', 'formation_3d', 'formation_top']:
         png = out / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
+    assert not (out / 'fault.png').exists()          # only a run that lost a vehicle has one
     m = json.loads((out / 'metrics.json').read_text())
     assert m['coordination_error_max'] == pytest.approx(math.exp(-5.0))
+    assert 'fault' not in m
     summary = (out / 'summary.md').read_text()
+    assert 'Losing a vehicle' not in summary
     assert '| metric | value | bound | ok |' in summary and '**no**' not in summary
     assert 'line (rev 2' in summary
 
@@ -350,3 +401,184 @@ def test_plot_errors_and_help(tmp_path):
     assert r.returncode == 2 and 'no such bag' in r.stderr
     r = subprocess.run([tool('plot'), '--help'], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and 'BAG/../figures' in r.stdout
+
+
+# ------------------------------------------------------------------ no fault: the metrics of before
+def _same_tree(got, want, where='metrics'):
+    """Equal nested JSON values: keys, ints, bools, None exactly; floats to 1e-12 relative."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and sorted(got) == sorted(want), (where, sorted(got), sorted(want))
+        for k in want:
+            _same_tree(got[k], want[k], f'{where}.{k}')
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), where
+        for k, (g, w) in enumerate(zip(got, want)):
+            _same_tree(g, w, f'{where}[{k}]')
+    elif isinstance(want, float) and not isinstance(got, bool):
+        assert isinstance(got, (int, float)) and got == pytest.approx(want, rel=1e-12, abs=1e-300), where
+    else:
+        assert type(got) is type(want) and got == want, (where, got, want)
+
+
+def test_a_run_without_faults_gives_the_metrics_of_before(metrics):
+    """Every key and value of compute_metrics, and every series, as bagmetrics gave them before the
+    fault fields existed (the golden was written by that version on this synthetic bag)."""
+    with open(GOLDEN, encoding='utf-8') as f:
+        golden = json.load(f)
+    assert 'fault' not in metrics
+    _same_tree(json.loads(json.dumps(bagmetrics.to_jsonable(metrics))), golden['metrics'])
+    assert sorted(metrics['series']) == sorted(golden['series'])
+    for k, want in golden['series'].items():
+        a = np.asarray(metrics['series'][k])
+        got = {'dtype': a.dtype.str, 'shape': list(a.shape), 'nan': int(np.isnan(a.astype(float)).sum())}
+        assert got == {x: want[x] for x in ('dtype', 'shape', 'nan')}, k
+        assert float(np.nansum(a.astype(float))) == pytest.approx(want['sum'], rel=1e-12, abs=1e-12), k
+
+
+def test_an_old_bag_reads_with_the_defaults_and_gives_the_same_metrics(tmp_path, data, metrics):
+    """A bag recorded before the fault fields: no fault, attached, released_at -1, no rejected
+    fault, statuses with no loss and no move, transition_time 0; every metric as for the new bag."""
+    p = tmp_path / 'old'
+    write_synthetic_bag(p, old=True)
+    old = bagmetrics.load_bag(p)
+    k, n = len(old['t']), old['n_uavs']
+    assert old['fault'].dtype == np.uint8 and old['fault'].shape == (k, n) and not old['fault'].any()
+    assert old['released'].dtype == bool and not old['released'].any() and old['attached'].all()
+    assert (old['released_at'] == -1.0).all()     # the new bag's default would be 0.0: these are the reader's
+    assert old['rejected_faults'].shape == (k,) and not old['rejected_faults'].any() and not old['finished'].any()
+    for s in old['status'].values():
+        assert s['lost'] == [] and (s['transition'] == 1.0).all()
+    assert old['mission']['transition_time'] == 0.0 and old['mission']['lost'] == []
+    assert not bagmetrics.has_faults(old) and bagmetrics.fault_metrics(old) is None
+    m = bagmetrics.compute_metrics(old)
+    assert bagmetrics.to_jsonable(m) == bagmetrics.to_jsonable(metrics)
+    for key, v in metrics['series'].items():
+        assert np.array_equal(m['series'][key], v, equal_nan=True), key
+
+
+@pytest.mark.parametrize('kind,path,s,expect', [
+    (0, {'origin': (1.0, 2.0, -10.0), 'radius': 10.0, 'heading': 0.0, 'direction': 1}, 10.0 * math.pi / 2,
+     (1.0, 12.0, -10.0)),
+    (1, {'origin': (1.0, 2.0, -10.0), 'heading': math.pi / 2, 'length': 0.0}, 5.0, (1.0, 7.0, -10.0)),
+    (2, {'origin': (0.0, 0.0, -10.0), 'radius': 20.0, 'heading': 0.0}, 0.0, None),
+    (3, {'waypoints': [(0.0, 0.0, -10.0), (10.0, 0.0, -10.0), (20.0, 5.0, -10.0)]}, 0.0, (0.0, 0.0, -10.0)),
+])
+def test_load_path_from_the_mission_dict(kind, path, s, expect):
+    """The mission dict's path (Mission.PATH_*) maps to cpf_core.paths.make_path as
+    cpf_core.ros.convert.mission_from_msg maps the message."""
+    full = {'origin': (0.0, 0.0, 0.0), 'radius': 0.0, 'heading': 0.0, 'length': 0.0, 'direction': 1,
+            'waypoints': [], **path}
+    p = bagmetrics.load_path({'path_kind': kind, 'path': full})
+    assert p.kind == ('circle', 'line', 'lemniscate', 'spline')[kind]
+    if kind == 1:
+        assert p.length == math.inf               # 0 in the message: unbounded
+    pos = p.jet_list(s)[0]
+    if expect is not None:
+        assert pos == pytest.approx(expect, abs=1e-9)
+    assert bagmetrics.load_path(None) is None
+
+
+# ------------------------------------------------------------------ losing a vehicle (synthetic)
+@pytest.fixture(scope='module')
+def rel_bag(tmp_path_factory):
+    p = tmp_path_factory.mktemp('synthetic_release') / 'bag'
+    write_synthetic_bag(p, release=True)
+    return p
+
+
+@pytest.fixture(scope='module')
+def rel_data(rel_bag):
+    return bagmetrics.load_bag(rel_bag)
+
+
+@pytest.fixture(scope='module')
+def rel_metrics(rel_data):
+    return bagmetrics.compute_metrics(rel_data)
+
+
+def test_release_is_read_and_listed(rel_data, rel_metrics):
+    d, f = rel_data, rel_metrics['fault']
+    rel = d['t'] >= T_REL
+    assert (d['fault'][rel, 2] == 1).all() and not d['fault'][~rel].any() and not d['fault'][:, :2].any()
+    assert (d['released'][:, 2] == rel).all() and (d['released_at'][rel, 2] == T_REL).all()
+    assert (d['released_at'][~rel, 2] == -1.0).all() and not d['attached'][rel, 2].any()
+    assert d['status'][1]['lost'] == [3] and d['status'][3]['lost'] == []
+    assert d['status'][3]['state'][-1] == bagmetrics.STATE_LEFT_TEAM and d['status'][3]['step'][-1] == K_REL
+    assert d['mission']['transition_time'] == 4.0
+    assert bagmetrics.team_exits(d) == {3: (K_REL, T_REL)}
+    assert f['losses'] == [{'uav': 3, 't': T_REL, 'kind': 'release'}]
+    assert f['faults'] == f['losses'] and f['lost'] == [3] and f['loss_steps'] == [K_REL]
+    assert f['survivors'] == 2 and f['survivor_ids'] == [1, 2] and f['agents_lost'] == {1: [3], 2: [3]}
+    assert f['released_tension_max'] == 0.0 and f['attached_wires_final'] == 2
+    assert (f['series']['attached'] == np.where(rel, 2, 3)).all()
+    assert f['transition_time'] == 4.0 and f['transition_windows'] == [[T_REL, T_REL + 4.0]]
+    assert f['transition_observed'] == [[T_REL, pytest.approx(T_REL + 4.0 - DT)]]
+    assert f['slack_transitions_after_loss'] == 0 and f['slack_transitions_after_2s'] == 2
+    assert f['rejected_faults'] == 1
+    assert f['gamma_final'] == pytest.approx(60.0, abs=1e-12) and f['gamma_end'] == 60.0
+    assert f['completed'] is True
+
+
+def test_release_leaves_the_team_out_of_the_existing_metrics(rel_data, rel_metrics):
+    """UAV 3's frozen gamma, its last status (99 m) and its ageing command count no more; its
+    released wire (tension 0) is no part of the spread, the means or the taut changes."""
+    m, d = rel_metrics, rel_data
+    s = m['series']
+    tc, e = s['t_coord'], s['coordination_error']
+    assert tc[-1] == pytest.approx(40.0)                              # not cut at the loss
+    assert e == pytest.approx(np.where(tc >= T_REL, 0.5, 1.0) * np.exp(-tc / TAU), rel=1e-9, abs=1e-12)
+    assert m['coordination_error_final'] == pytest.approx(0.5 * math.exp(-40.0), rel=1e-6)
+    assert m['path_error_max_per_uav'][3] == pytest.approx(0.5 * math.exp(-5.0) + PE_C[2], rel=1e-12)
+    assert m['path_error_max_all'] == pytest.approx(0.5 + PE_C[2])
+    assert m['command_age_max'] == 0 and d['command_age'][-1, 2] == K - K_REL
+    t = d['t']
+    a = np.array([_tension_amp(x, V_MEAN * x) for x in t])
+    expect = np.where(t >= T_REL - 1e-9, a / (1.0 + a / 2.0), 2.0 * a)    # wires 1 and 2: T0 (1, 1 + a)
+    assert s['tension_spread'] == pytest.approx(expect, rel=1e-9)
+    assert m['tension_spread_cruise_max'] == pytest.approx(0.005 / 1.0025, rel=1e-9)
+    assert m['tension_spread_accel_max'] == pytest.approx(0.03, rel=1e-9)
+    assert m['tension_mean_cruise'] == pytest.approx(T0 * 1.0025, rel=1e-12)
+    assert m['taut_changes'] == 2                                   # the release is no slack change
+    assert m['taut_fraction'] == pytest.approx(1.0 - 10.0 / (2 * (K + 1) + K_REL), rel=1e-12)
+    assert s['load_gamma'] == pytest.approx(V_MEAN * t - np.where(t >= T_REL, 0.25 * np.exp(-t), 0.0), abs=1e-9)
+
+
+def test_fault_metrics_of_the_release(rel_data, rel_metrics):
+    f = rel_metrics['fault']
+    t = rel_data['t']
+    # load path error: the load runs at t/10 rad round the mission's circle, p_L(gamma) at gamma/10
+    lg = V_MEAN * t - np.where(t >= T_REL, 0.25 * np.exp(-t), 0.0)
+    lpe = 20.0 * np.abs(np.sin((lg - t) / 20.0))
+    assert f['series']['load_path_error'] == pytest.approx(lpe, abs=1e-9)
+    assert bagmetrics.load_path_error(rel_data) == pytest.approx(lpe, abs=1e-9)
+    before = (t >= 5.0) & (t < T_REL)
+    assert f['load_path_error_before'] == pytest.approx(lpe[before].max(), abs=1e-9)
+    assert f['load_path_error_peak'] == pytest.approx(lpe[t >= T_REL].max(), abs=1e-9)
+    assert f['load_path_error_after'] == pytest.approx(lpe[t >= T_REL + 10.0].max(), abs=1e-9)
+    assert f['coordination_error_before'] == pytest.approx(math.exp(-5.0), rel=1e-9)
+    assert f['coordination_error_peak'] == pytest.approx(0.5 * math.exp(-T_REL), rel=1e-9)
+    assert f['coordination_error_after'] == pytest.approx(0.5 * math.exp(-T_REL - 10.0), rel=1e-9)
+    assert f['path_error_after'] == pytest.approx(0.5 * math.exp(-T_REL - 10.0) + PE_C[1], rel=1e-9)
+    # cruise from 22 s on (trimmed end 25.66 s): wires 1 and 2 at T0 (1, 1.005)
+    assert f['tension_spread_cruise_after'] == pytest.approx(0.005 / 1.0025, rel=1e-9)
+    assert f['tension_share_after'] == pytest.approx(T0 * 1.0025, rel=1e-12)
+    # [12, 18] s holds the untrimmed cruise edge 13.34 .. 14.34 s: T0 (1, 1.1)
+    assert f['tension_peak_transition'] == pytest.approx(T0 * 1.1, rel=1e-12)
+    assert f['tension_peak_ratio'] == pytest.approx(1.1 / 1.0025, rel=1e-12)
+    assert f['load_speed_after_min'] == pytest.approx(2.98, abs=1e-3)
+    j = bagmetrics.to_jsonable(rel_metrics)
+    assert 'series' not in j['fault'] and json.loads(json.dumps(j, allow_nan=False))['fault']['survivors'] == 2
+    assert bagmetrics.fault_metrics(rel_data)['losses'] == f['losses']
+
+
+def test_plot_draws_the_fault_figure_after_a_loss(rel_bag, tmp_path):
+    from cpf_tools import plot
+    out = tmp_path / 'fig'
+    assert plot.main([str(rel_bag), '--out', str(out), '--dpi', '40', '--snapshots', '2']) == 0
+    png = (out / 'fault.png').read_bytes()
+    assert png[:8] == b'\x89PNG\r\n\x1a\n' and len(png) > 1000
+    m = json.loads((out / 'metrics.json').read_text())
+    assert m['fault']['losses'] == [{'uav': 3, 't': T_REL, 'kind': 'release'}]
+    summary = (out / 'summary.md').read_text()
+    assert '## Losing a vehicle' in summary and 'UAV 3 at t = 12 s (release)' in summary
+    assert '| survivors | 2 |' in summary

@@ -4,7 +4,8 @@ The bag is read with ``rosbags.highlevel.AnyReader``; message types come from th
 embedded in the bag, so neither cpf_msgs nor rclpy is needed (numpy, rosbags and the pure
 ``cpf_core.profile``).
 
-    bagmetrics BAG [--settle S] [--trim S] [--json FILE]      (or: ros2 run cpf_tools bagmetrics BAG)
+    bagmetrics BAG [--settle S] [--trim S] [--settle-after S] [--json FILE]
+    (or: ros2 run cpf_tools bagmetrics BAG)
 
 As a module::
 
@@ -12,6 +13,8 @@ As a module::
     data = bagmetrics.load_bag('runs/paper/bag')
     m = bagmetrics.compute_metrics(data)           # scalars + m['series'] (numpy arrays)
     bagmetrics.to_jsonable(m)                      # without the series, NaN -> None
+    m.get('fault')                                 # a run that lost a vehicle: fault_metrics(data)
+    bagmetrics.losses(data)                        # [{'uav', 't', 'kind'}] hooks released
 
 ``load_bag`` returns a dict of numpy arrays; K state samples (one per physics step, repeated
 steps dropped), N UAVs (ids ordered as in the state):
@@ -21,11 +24,19 @@ steps dropped), N UAVs (ids ordered as in the state):
   ``tension``, ``residual``, ``thrust`` (K, N); ``taut``, ``command_stale``, ``command_saturated`` (K, N) bool
 - ``load_pos``, ``load_vel``, ``load_acc`` (K, 3); ``max_residual``, ``slack_transitions``,
   ``rejected_commands``, ``saturated_commands``, ``stale_commands`` (K,); ``recv_ns`` (K,) bag time
+- losing a vehicle: ``fault`` (K, N) uint8 (UavState.FAULT_*: 0 none, 1 release, 2 agent_dies,
+  3 failsafe), ``released`` (K, N) bool (its hook has released: the wire holds nothing),
+  ``released_at`` (K, N) [s sim] (-1 while attached), ``attached`` (K, N) bool (= not released);
+  ``rejected_faults`` (K,) [count]; ``finished`` (K,) bool (the sim's last state of the run).
+  A bag recorded before these fields existed reads as: no fault, attached, -1, 0, False.
 - ``gamma``: {id: {'step', 't', 'gamma', 'gamma_dot'}} from /uav<i>/gamma, by step
 - ``status``: {id: {'step', 't', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
-  'ignored_gammas', 'state'}} from /uav<i>/status
+  'ignored_gammas', 'state' (AgentStatus.STATE_*, 3 = left the team), 'transition' (0..1, 1 when
+  no move to a re-planned formation is in progress), ..., 'lost' (a list: the ids lost, as in the
+  agent's last status)}} from /uav<i>/status
 - ``mission``: None or {'name', 'revision', 'phases' [(g_a, g_b, v_a, v_b)], 'gamma_end', 'path',
-  'formation', ...} (the last /cpf/mission)
+  'formation', 'transition_time' [s] (0 in an older bag), 'lost', ...} (the last /cpf/mission);
+  ``load_path(data['mission'])`` rebuilds its load path p_L(s) (cpf_core.paths)
 - ``graphs``: [{'t', 't_recv', 'revision', 'name', 'ids', 'edges', 'algebraic_connectivity'}],
   one per distinct revision of /cpf/comm_graph (``t`` header stamp, ``t_recv`` the sim time at
   which the recorder received it)
@@ -150,7 +161,11 @@ def _read(reader, read_commands):
                 _v3(msg.load.velocity), _v3(msg.load.acceleration),
                 msg.max_constraint_residual, msg.slack_transitions, msg.rejected_commands,
                 msg.saturated_commands, msg.stale_commands, msg.late_commands, msg.paced_steps,
-                [x.command_latency for x in u], [x.command_age for x in u], msg.model_breaks)
+                [x.command_latency for x in u], [x.command_age for x in u], msg.model_breaks,
+                # losing a vehicle (absent from older bags)
+                [getattr(x, 'fault', 0) for x in u], [getattr(x, 'released', False) for x in u],
+                [getattr(x, 'released_at', -1.0) for x in u], getattr(msg, 'rejected_faults', 0),
+                getattr(msg, 'finished', False))
             continue
         if topic == '/cpf/mission':
             missions.append(msg)
@@ -172,7 +187,8 @@ def _read(reader, read_commands):
                 _stamp(msg.header), msg.path_error, msg.yaw_error, msg.eta, msg.v_tilde,
                 msg.stale_steps, msg.ignored_gammas, msg.state, msg.gamma,
                 getattr(msg, 'gammas_sent', 0), getattr(msg, 'gammas_received', 0), getattr(msg, 'gammas_dropped', 0),
-                msg.states_skipped, msg.compute_time)
+                msg.states_skipped, msg.compute_time, getattr(msg, 'transition', 1.0),
+                [int(i) for i in getattr(msg, 'lost', ())])
         else:
             cmds.setdefault(uid, {}).setdefault(int(msg.step), (
                 _stamp(msg.header), msg.force.x, msg.force.y, msg.force.z, msg.yaw_rate))
@@ -202,8 +218,12 @@ def _read(reader, read_commands):
         'late_commands': col(23, np.int64), 'paced_steps': col(24, np.int64),
         'command_latency': col(25, np.int64).reshape(-1, n), 'command_age': col(26, np.int64).reshape(-1, n),
         'model_breaks': col(27, np.int64),
+        'fault': col(28, np.uint8).reshape(-1, n), 'released': col(29, bool).reshape(-1, n),
+        'released_at': col(30).reshape(-1, n), 'rejected_faults': col(31, np.int64),
+        'finished': col(32, bool),
         'topics': topics,
     }
+    data['attached'] = ~data['released']
 
     def series(d, names):
         ks = sorted(d)
@@ -215,8 +235,10 @@ def _read(reader, read_commands):
     data['gamma'] = {i: series(d, ['t', 'gamma', 'gamma_dot']) for i, d in sorted(gam.items())}
     data['status'] = {i: series(d, ['t', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
                                     'ignored_gammas', 'state', 'gamma', 'gammas_sent', 'gammas_received',
-                                    'gammas_dropped', 'states_skipped', 'compute_time'])
+                                    'gammas_dropped', 'states_skipped', 'compute_time', 'transition'])
                       for i, d in sorted(stat.items())}
+    for i, d in stat.items():  # the ids lost, as the agent's last status gives them
+        data['status'][i]['lost'] = list(d[max(d)][-1]) if d else []
     if read_commands:
         data['cmd'] = {i: series(d, ['t', 'fx', 'fy', 'fz', 'yaw_rate']) for i, d in sorted(cmds.items())}
 
@@ -244,14 +266,174 @@ def _mission(m):
                        'mass': f.mass, 'gamma0': f.gamma0} for f in m.formation],
         'gains': {k: getattr(m, k) for k in ('kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2')},
         'gravity': m.gravity, 'tilt_enabled': bool(m.tilt_enabled),
+        'load_mass': float(getattr(m, 'load_mass', 0.0)),
+        'transition_time': float(getattr(m, 'transition_time', 0.0)),
+        'lost': [int(i) for i in getattr(m, 'lost', ())],
     }
+
+
+_PATH_KINDS = {0: 'circle', 1: 'line', 2: 'lemniscate', 3: 'spline'}   # Mission.PATH_*
+
+
+def load_path_spec(mission):
+    """The cpf_core.paths.make_path dict of a mission dict's load path (the mapping of
+    cpf_core.ros.convert.mission_from_msg); None for an unknown kind."""
+    kind = _PATH_KINDS.get(int(mission['path_kind']))
+    p = mission['path']
+    o = [float(v) for v in p['origin']]
+    if kind == 'circle':
+        return {'kind': kind, 'center': o, 'radius': float(p['radius']), 'start_angle': float(p['heading']),
+                'direction': int(p['direction'])}
+    if kind == 'line':
+        ln = float(p['length'])
+        return {'kind': kind, 'start': o, 'heading': float(p['heading']), 'length': ln if ln > 0 else math.inf}
+    if kind == 'lemniscate':
+        return {'kind': kind, 'center': o, 'a': float(p['radius']), 'heading': float(p['heading'])}
+    if kind == 'spline':
+        return {'kind': kind, 'waypoints': [[float(v) for v in w] for w in p['waypoints']]}
+    return None
+
+
+def load_path(mission):
+    """The mission's load path p_L(s) (a cpf_core.paths.Path), or None without a mission."""
+    if not mission:
+        return None
+    spec = load_path_spec(mission)
+    if spec is None:
+        return None
+    from cpf_core.paths import make_path
+    return make_path(spec)
+
+
+# ------------------------------------------------------------------ losing a vehicle
+FAULT_NONE, FAULT_RELEASE, FAULT_AGENT_DIES, FAULT_FAILSAFE = 0, 1, 2, 3    # UavState.FAULT_*
+FAULT_KINDS = {FAULT_RELEASE: 'release', FAULT_AGENT_DIES: 'agent_dies', FAULT_FAILSAFE: 'failsafe'}
+STATE_RUNNING, STATE_FINISHED, STATE_LEFT_TEAM = 1, 2, 3                    # AgentStatus.STATE_*
+
+
+def has_faults(data):
+    """True when a UAV of the bag had a fault or a released hook: the team changed during the run
+    (otherwise every metric is computed exactly as for a bag without the fault fields)."""
+    f, r = data.get('fault'), data.get('released')
+    return bool((f is not None and np.any(f != FAULT_NONE)) or (r is not None and np.any(r)))
+
+
+def has_losses(data):
+    """True when a UAV's hook released during the run (a loss)."""
+    r = data.get('released')
+    return bool(r is not None and np.any(r))
+
+
+def team_exits(data):
+    """{id: (step, t)}: the first state at which UAV id was out of the team, for the UAVs that left
+    it: its hook released (``released``) or its agent was made to stop answering
+    (FAULT_AGENT_DIES: from then on it neither answers nor broadcasts; its hook releases later,
+    by the failsafe). t [s] is that state's time. An agent's gamma and status count from no
+    earlier state than this one on."""
+    out = {}
+    if not has_faults(data):
+        return out
+    gone = data['released'] | (data['fault'] == FAULT_AGENT_DIES)
+    for j, i in enumerate(data['ids']):
+        k = np.flatnonzero(gone[:, j])
+        if k.size:
+            out[int(i)] = (int(data['step'][k[0]]), float(data['t'][k[0]]))
+    return out
+
+
+def losses(data):
+    """The UAVs lost (hooks released) in the order lost: [{'uav', 't' [s sim] (its released_at, to
+    the nanosecond as a header stamp), 'kind' ('release': on request, 'failsafe': the vehicle's
+    failsafe after its commands stopped; UavState.fault at the first state that shows it
+    released)}]."""
+    out = []
+    if not has_losses(data):
+        return out
+    for j, i in enumerate(data['ids']):
+        k = np.flatnonzero(data['released'][:, j])
+        if not k.size:
+            continue
+        k0 = int(k[0])
+        at = float(data['released_at'][k0, j])
+        t = round(at, 9) if at >= 0 else float(data['t'][k0])
+        out.append({'uav': int(i), 't': t, 'kind': FAULT_KINDS.get(int(data['fault'][k0, j]), 'unknown')})
+    return sorted(out, key=lambda x: (x['t'], x['uav']))
+
+
+def fault_onsets(data):
+    """[{'uav', 't' [s sim], 'kind' ('release' | 'agent_dies' | 'failsafe')}]: the first
+    state at which each UAV's UavState.fault was not FAULT_NONE, with that code, in time order."""
+    out = []
+    if not has_faults(data):
+        return out
+    for j, i in enumerate(data['ids']):
+        k = np.flatnonzero(data['fault'][:, j] != FAULT_NONE)
+        if k.size:
+            k0 = int(k[0])
+            out.append({'uav': int(i), 't': float(data['t'][k0]),
+                        'kind': FAULT_KINDS.get(int(data['fault'][k0, j]), 'unknown')})
+    return sorted(out, key=lambda x: (x['t'], x['uav']))
+
+
+def in_team(data, uav_id, steps):
+    """Boolean mask over steps (of its gammas or statuses): True where agent uav_id was still in
+    the team (every step of a run without faults)."""
+    steps = np.asarray(steps)
+    ex = team_exits(data).get(int(uav_id))
+    return np.ones(steps.shape, bool) if ex is None else steps < ex[0]
+
+
+def _team_gamma_matrix(data, sources):
+    """gamma_matrix for a run whose team changed: NaN where an agent is out of the team. A step
+    counts when every agent in the team at that step has a gamma at it."""
+    exits = team_exits(data)
+    best = None
+    for src in sources:
+        ids = sorted(src)
+        allsteps = np.unique(np.concatenate([np.asarray(src[i]['step'], dtype=np.int64) for i in ids]))
+        G = np.full((len(allsteps), len(ids)), np.nan)
+        have = np.zeros(G.shape, bool)
+        member = np.ones(G.shape, bool)
+        for j, i in enumerate(ids):
+            st = np.asarray(src[i]['step'])
+            if st.size:
+                pos = np.minimum(np.searchsorted(st, allsteps), st.size - 1)
+                hit = st[pos] == allsteps
+                G[hit, j] = src[i]['gamma'][pos[hit]]
+                have[:, j] = hit
+            if int(i) in exits:
+                member[:, j] = allsteps < exits[int(i)][0]
+        G[~member] = np.nan
+        ok = member.any(axis=1) & np.all(have | ~member, axis=1)
+        longest = max(int(np.count_nonzero(have[:, j] & member[:, j])) for j in range(len(ids)))
+        cand = (int(ok.sum()), src, ids, allsteps, G, ok, longest)
+        if best is None or cand[0] > best[0]:
+            best = cand
+    n_ok, g, ids, allsteps, G, ok, longest = best
+    if n_ok >= 0.5 * longest:
+        steps = allsteps[ok]
+        return steps, np.interp(steps, data['step'], data['t']), G[ok]
+    # sparse and hardly overlapping: interpolate in time onto the samples of the survivor with the
+    # most of them, each agent only before it left the team
+    stay = [i for i in ids if int(i) not in exits] or ids
+    ref = g[max(stay, key=lambda i: len(g[i]['step']))]
+    t = ref['t']
+    cols = []
+    for i in ids:
+        c = np.interp(t, g[i]['t'], g[i]['gamma']) if len(g[i]['t']) else np.full(len(t), np.nan)
+        if int(i) in exits:
+            c = np.where(t < exits[int(i)][1], c, np.nan)
+        cols.append(c)
+    return ref['step'], t, np.column_stack(cols)
 
 
 # ------------------------------------------------------------------ derived series
 def gamma_matrix(data):
     """(steps, t, G) with G (M, N) the agents' gammas at the steps every agent published.
     Falls back to interpolation in time onto the first agent's samples when the agents' steps
-    hardly overlap (realtime mode)."""
+    hardly overlap (realtime mode). In a run whose team changed (has_faults), G is NaN where an
+    agent is out of the team (team_exits) and a step counts when every agent still in the team
+    published at it."""
     def common_steps(src):
         ids = sorted(src)
         c = src[ids[0]]['step']
@@ -264,6 +446,8 @@ def gamma_matrix(data):
     sources = [s for s in (data.get('gamma') or {}, data.get('status') or {}) if s]
     if not sources:
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 0))
+    if has_faults(data):
+        return _team_gamma_matrix(data, sources)
     common, g = max(((common_steps(s), s) for s in sources), key=lambda cs: len(cs[0]))
     ids = sorted(g)
     longest = max(len(g[i]['step']) for i in ids)
@@ -279,23 +463,58 @@ def gamma_matrix(data):
 
 
 def coordination_error(data):
-    """(t, e): e = max_ij |gamma_i - gamma_j| = max_i gamma_i - min_i gamma_i."""
+    """(t, e): e = max_ij |gamma_i - gamma_j| = max_i gamma_i - min_i gamma_i, over the agents in
+    the team at each step."""
     _, t, G = gamma_matrix(data)
     if G.size == 0:
         return t, np.zeros(0)
+    if np.isnan(G).any():
+        return t, np.nanmax(G, axis=1) - np.nanmin(G, axis=1)
     return t, G.max(axis=1) - G.min(axis=1)
 
 
 def load_gamma(data):
-    """The load's gamma at each state sample, approximated by the mean agent gamma (by step)."""
+    """The load's gamma at each state sample, approximated by the mean gamma of the agents in the
+    team (by step)."""
     steps, _, G = gamma_matrix(data)
     if G.size == 0:
         return np.full(len(data['t']), np.nan)
-    return np.interp(data['step'], steps, G.mean(axis=1))
+    mean = np.nanmean(G, axis=1) if np.isnan(G).any() else G.mean(axis=1)
+    return np.interp(data['step'], steps, mean)
+
+
+def attached_tension(data):
+    """(K, N) tensions [N] of the attached wires, NaN where a hook has released."""
+    att = data.get('attached')
+    if att is None or att.all():
+        return data['tension']
+    return np.where(att, data['tension'], np.nan)
+
+
+def load_path_error(data):
+    """(K,) ||p_load - p_L(gamma_load)|| [m]: the load's distance from the mission's load path at
+    the load gamma (load_gamma: the mean gamma of the agents in the team); NaN without a mission."""
+    path = load_path(data.get('mission'))
+    k = len(data['t'])
+    if path is None:
+        return np.full(k, np.nan)
+    lg = load_gamma(data)
+    ref = np.full((k, 3), np.nan)
+    for j, g in enumerate(lg):
+        if np.isfinite(g):
+            ref[j] = path.jet_list(float(g))[0]
+    return np.linalg.norm(data['load_pos'] - ref, axis=1)
 
 
 def tension_spread(data):
-    """(max_i T_i - min_i T_i) / mean_i T_i per state sample (NaN where the mean is 0)."""
+    """(max_i T_i - min_i T_i) / mean_i T_i per state sample over the attached wires (NaN where the
+    mean is 0). A released wire's tension is 0: it does not count."""
+    att = data.get('attached')
+    if att is not None and not att.all():
+        T = attached_tension(data)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            mean = np.nanmean(T, axis=1)
+            return np.where(mean > 0, (np.nanmax(T, axis=1) - np.nanmin(T, axis=1)) / mean, np.nan)
     T = data['tension']
     mean = T.mean(axis=1)
     with np.errstate(invalid='ignore', divide='ignore'):
@@ -351,7 +570,7 @@ def _mean(x):
 # the metrics that depend on wall-clock time (all others are equal for two lockstep runs)
 WALL_CLOCK_KEYS = ('real_time_factor', 'wall_duration', 'agent_compute_time_max')
 
-def compute_metrics(data, t_settle=5.0, trim=1.0):
+def compute_metrics(data, t_settle=5.0, trim=1.0, settle_after=10.0):
     """Scalar metrics of a run (keys below) plus 'series' (numpy arrays for the figures).
 
     coordination_error_max (after t_settle) / _all / _final; path_error_max (after t_settle, max
@@ -363,6 +582,13 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     agent_compute_time_max; agent_stale_steps, agent_ignored_gammas; graph_swaps,
     graphs; load_speed_profile_error_max (after t_settle); real_time_factor, wall_duration and
     agent_compute_time_max (WALL_CLOCK_KEYS: the only keys that depend on wall-clock time).
+
+    A run that lost a vehicle (a hook released, has_losses) also has 'fault': fault_metrics(data,
+    settle_after) (its keys there). In a run whose team changed, the metrics above count only
+    what is still in the team: the coordination error, the path error and the command age only
+    the agents before they left it (team_exits), the tensions, their spread and the taut
+    changes/fraction only the attached wires. A run without faults gives exactly the metrics it
+    gave before the fault fields existed.
     """
     t = data['t']
     m = {'t_settle': float(t_settle), 'trim': float(trim), 'n_uavs': int(data['n_uavs']),
@@ -381,8 +607,9 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     per = {}
     per_all = {}
     for i, s in (data.get('status') or {}).items():
-        per[int(i)] = _max(s['path_error'][s['t'] >= t_settle])
-        per_all[int(i)] = _max(s['path_error'])
+        team = in_team(data, i, s['step'])
+        per[int(i)] = _max(s['path_error'][(s['t'] >= t_settle) & team])
+        per_all[int(i)] = _max(s['path_error'][team])
     m['path_error_max_per_uav'] = per
     m['path_error_max'] = _max(list(per.values())) if per else float('nan')
     m['path_error_max_all'] = _max(list(per_all.values())) if per_all else float('nan')
@@ -401,8 +628,12 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     m['tension_spread_accel_max'] = _max(spread[accel & (t >= t_settle)])
     m['tension_spread_accel_max_all'] = _max(spread[accel])
     m['accel_samples'] = int((accel & (t >= t_settle)).sum())
-    m['tension_mean_cruise'] = _mean(data['tension'][cruise].mean(axis=1)) if cruise.any() else float('nan')
-    m['tension_max'] = _max(data['tension'])
+    tension = attached_tension(data)
+    if tension is data['tension']:
+        m['tension_mean_cruise'] = _mean(tension[cruise].mean(axis=1)) if cruise.any() else float('nan')
+    else:
+        m['tension_mean_cruise'] = _mean(np.nanmean(tension[cruise], axis=1)) if cruise.any() else float('nan')
+    m['tension_max'] = _max(tension)
     if cruise.any():
         t0c, t1c = float(t[cruise][0]), float(t[cruise][-1])
         m['gamma_messages_per_s_cruise'] = {
@@ -424,15 +655,25 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     # wires and counters
     m['wire_residual_max'] = max(_max(data['max_residual']), _max(data['residual']))
     m['slack_transitions'] = int(data['slack_transitions'][-1])
-    m['taut_changes'] = int(np.abs(np.diff(data['taut'].astype(int), axis=0)).sum())
-    m['taut_fraction'] = float(data['taut'].mean())
+    att = data.get('attached')
+    if att is None or att.all():
+        m['taut_changes'] = int(np.abs(np.diff(data['taut'].astype(int), axis=0)).sum())
+        m['taut_fraction'] = float(data['taut'].mean())
+    else:  # attached wires only: a release is no taut -> slack change
+        both = att[1:] & att[:-1]
+        m['taut_changes'] = int((np.abs(np.diff(data['taut'].astype(int), axis=0)) * both).sum())
+        m['taut_fraction'] = float(data['taut'][att].mean())
     before = data['slack_transitions'][t < 2.0]
     m['slack_transitions_after_2s'] = m['slack_transitions'] - (int(before[-1]) if len(before) else 0)
     for key in ('stale_commands', 'rejected_commands', 'saturated_commands', 'late_commands', 'paced_steps',
                 'model_breaks'):
         m[key] = int(data[key][-1])
     m['command_latency'] = {int(i): int(x) for i, x in zip(data['ids'], data['command_latency'][-1])}
-    m['command_age_max'] = int(data['command_age'][1:].max()) if len(t) > 1 else 0
+    if len(t) > 1 and has_faults(data):   # the UAVs in the team (a lost one's command ages for good)
+        team = np.column_stack([in_team(data, i, data['step']) for i in data['ids']])
+        m['command_age_max'] = int(np.where(team, data['command_age'], 0)[1:].max())
+    else:
+        m['command_age_max'] = int(data['command_age'][1:].max()) if len(t) > 1 else 0
     st = data.get('status') or {}
     m['agent_stale_steps'] = {int(i): int(s['stale_steps'][-1]) for i, s in st.items() if len(s['step'])}
     m['agent_ignored_gammas'] = {int(i): int(s['ignored_gammas'][-1]) for i, s in st.items() if len(s['step'])}
@@ -463,7 +704,135 @@ def compute_metrics(data, t_settle=5.0, trim=1.0):
     m['series'] = {'t_coord': tc, 'coordination_error': ec, 't': t, 'load_speed': speed,
                    'load_speed_profile': v_ref, 'load_gamma': lg, 'tension_spread': spread,
                    'cruise': cruise, 'accel': accel, 'phase': masks['phase']}
+    if has_losses(data):
+        m['fault'] = fault_metrics(data, settle_after=settle_after, t_settle=t_settle, trim=trim,
+                                   _base=(tc, ec, lg, spread, masks))
     return m
+
+
+def fault_metrics(data, settle_after=10.0, t_settle=5.0, trim=1.0, _base=None):
+    """Metrics of losing a vehicle, from the bag alone; None for a run without a loss (no hook
+    released). Times [s sim]; t_first / t_last: the first / last loss; T: the mission's
+    transition_time [s]; 'after': from t_last + settle_after on (the survivors have settled).
+
+    losses [{'uav', 't' [s], 'kind' ('release' | 'failsafe')}] (the function losses); loss_steps
+    [step] the first state showing each released; lost [ids] in the order lost; faults [{'uav',
+    't' [s], 'kind'}] when each UAV's fault
+    code first became non-zero (an agent_dies precedes its failsafe release; fault_onsets);
+    survivors [count] UAVs attached at the end; survivor_ids;
+    agents_lost {survivor id: [ids]} the lost ids as each survivor's last status gives them;
+    settle_after [s]; transition_time T [s]; transition_windows [[t_loss, t_loss + T]] per loss;
+    transition_observed [[t0, t1]] the stretches in which a survivor's status reported a move in
+    progress (transition < 1); released_tension_max [N] the largest tension of a released wire
+    after its release (0: it holds nothing); attached_wires_final [count];
+    load_path_error_before [m] max ||p_load - p_L(gamma_load)|| over [t_settle, t_first);
+    load_path_error_peak [m] its max from t_first on; load_path_error_after [m] its max after;
+    load_path_error_final [m]; slack_transitions_after_loss [count] the sim's counter from the
+    last state before t_first to the end; slack_transitions_after_2s [count] (as compute_metrics);
+    tension_spread_cruise_before / _after [1] max (max-min)/mean over the attached wires in the
+    cruise phase (phase_masks) before t_first / after; tension_spread_accel_after [1];
+    tension_peak_transition [N] max attached tension over [t_first, t_last + T + 2 s];
+    tension_share_before [N] mean attached tension in cruise (after t_settle) before t_first;
+    tension_share_after [N] the designed share of the N - 1 (evenly spread: all equal): the mean
+    attached tension in cruise after; tension_peak_ratio [1] tension_peak_transition /
+    tension_share_after; coordination_error_before [m] max over [t_settle, t_first);
+    coordination_error_peak [m] from t_first on; coordination_error_after [m] (agents in the team);
+    path_error_after [m] max over the survivors' statuses after; load_speed_after_min / _max [m/s]
+    in cruise after; gamma_final [m] the survivors' mean gamma at the end; gamma_end [m] the
+    mission's; completed (bool) the run's last state is the sim's last (finished), every survivor's
+    last status is RUNNING or FINISHED and no survivor's command is stale at the end;
+    rejected_faults [count] fault requests the sim refused; 'series' {'t', 'load_path_error' [m],
+    'attached' (K,) count of attached wires, 'in_team' (K, N) bool}.
+    A window with no sample gives NaN.
+    """
+    if not has_losses(data):
+        return None
+    t = data['t']
+    if _base is None:
+        tc, ec = coordination_error(data)
+        lg = load_gamma(data)
+        spread = tension_spread(data)
+        masks = phase_masks(data, trim)
+    else:
+        tc, ec, lg, spread, masks = _base
+    mission = data.get('mission') or {}
+    lo = losses(data)
+    t_first, t_last = lo[0]['t'], lo[-1]['t']
+    tt = float(mission.get('transition_time', 0.0) or 0.0)
+    t_after = t_last + settle_after
+    rel_step = {int(i): int(data['step'][np.argmax(data['released'][:, j])])
+                for j, i in enumerate(data['ids']) if data['released'][:, j].any()}
+    f = {'losses': lo, 'loss_steps': [rel_step[x['uav']] for x in lo], 'lost': [x['uav'] for x in lo],
+         'faults': fault_onsets(data)}
+    att = data['attached']
+    ids = [int(i) for i in data['ids']]
+    surv = [i for j, i in enumerate(ids) if att[-1, j]]
+    f['survivors'] = len(surv)
+    f['survivor_ids'] = surv
+    st = data.get('status') or {}
+    f['agents_lost'] = {i: list(st[i]['lost']) for i in surv if i in st}
+    f['settle_after'] = float(settle_after)
+    f['transition_time'] = tt
+    f['transition_windows'] = [[x['t'], x['t'] + tt] for x in lo]
+    obs = np.zeros(len(t), bool)
+    for i in surv:
+        s = st.get(i)
+        if s is not None and len(s['step']):
+            k = np.searchsorted(s['step'], data['step'], side='right') - 1   # its last status so far
+            obs |= (k >= 0) & (s['transition'][np.maximum(k, 0)] < 1.0)
+    f['transition_observed'] = [[float(t[a]), float(t[b - 1])] for a, b in _segments(obs)]
+    rel = np.where(~att, data['tension'], np.nan)
+    f['released_tension_max'] = _max(rel) if (~att).any() else float('nan')
+    f['attached_wires_final'] = int(att[-1].sum())
+
+    lpe = load_path_error(data)
+    before = (t >= t_settle) & (t < t_first)
+    f['load_path_error_before'] = _max(lpe[before])
+    f['load_path_error_peak'] = _max(lpe[t >= t_first])
+    f['load_path_error_after'] = _max(lpe[t >= t_after])
+    f['load_path_error_final'] = float(lpe[-1])
+
+    sl = data['slack_transitions']
+    pre = sl[t < t_first]
+    f['slack_transitions_after_loss'] = int(sl[-1]) - (int(pre[-1]) if len(pre) else 0)
+    pre2 = sl[t < 2.0]
+    f['slack_transitions_after_2s'] = int(sl[-1]) - (int(pre2[-1]) if len(pre2) else 0)
+
+    cruise, accel = masks['cruise'], masks['accel']
+    after = t >= t_after
+    f['tension_spread_cruise_before'] = _max(spread[cruise & before])
+    f['tension_spread_cruise_after'] = _max(spread[cruise & after])
+    f['tension_spread_accel_after'] = _max(spread[accel & after])
+    T = attached_tension(data)
+    with np.errstate(invalid='ignore'):
+        tmean = np.nanmean(T, axis=1) if T.size else np.zeros(0)
+    f['tension_peak_transition'] = _max(T[(t >= t_first) & (t <= t_last + tt + 2.0)])
+    f['tension_share_before'] = _mean(tmean[cruise & before])
+    f['tension_share_after'] = _mean(tmean[cruise & after])
+    share = f['tension_share_after']
+    f['tension_peak_ratio'] = (f['tension_peak_transition'] / share
+                               if share == share and share > 0 else float('nan'))
+
+    f['coordination_error_before'] = _max(ec[(tc >= t_settle) & (tc < t_first)])
+    f['coordination_error_peak'] = _max(ec[tc >= t_first])
+    f['coordination_error_after'] = _max(ec[tc >= t_after])
+    f['path_error_after'] = _max([_max(st[i]['path_error'][st[i]['t'] >= t_after]) for i in surv if i in st]) \
+        if surv else float('nan')
+    speed = np.linalg.norm(data['load_vel'], axis=1)
+    f['load_speed_after_min'] = _min(speed[cruise & after])
+    f['load_speed_after_max'] = _max(speed[cruise & after])
+
+    f['gamma_final'] = _mean(lg[-1:])
+    f['gamma_end'] = mission.get('gamma_end')
+    finished = bool(data['finished'][-1]) if 'finished' in data else False
+    states_ok = all(i in st and len(st[i]['state']) and int(st[i]['state'][-1]) in (STATE_RUNNING, STATE_FINISHED)
+                    for i in surv)
+    stale = any(bool(data['command_stale'][-1, j]) for j, i in enumerate(ids) if i in surv)
+    f['completed'] = bool(finished and states_ok and not stale and len(surv) > 0)
+    f['rejected_faults'] = int(data['rejected_faults'][-1]) if 'rejected_faults' in data else 0
+    team = np.column_stack([in_team(data, i, data['step']) for i in ids])
+    f['series'] = {'t': t, 'load_path_error': lpe, 'attached': att.sum(axis=1), 'in_team': team}
+    return f
 
 
 def acceptance_table(metrics):
@@ -502,6 +871,8 @@ def main(argv=None):
     ap.add_argument('bag', help='rosbag2 directory')
     ap.add_argument('--settle', type=float, default=5.0, metavar='S', help='t_settle [s] (default 5)')
     ap.add_argument('--trim', type=float, default=1.0, metavar='S', help='cruise trim at both ends [s] (default 1)')
+    ap.add_argument('--settle-after', type=float, default=10.0, metavar='S',
+                    help='after a loss: the fault metrics "after" count from the last loss + S [s] (default 10)')
     ap.add_argument('--json', metavar='FILE', help='also write the metrics to FILE')
     a = ap.parse_args(argv)
     try:
@@ -509,7 +880,7 @@ def main(argv=None):
     except BagError as exc:
         print(f'[bagmetrics] ERROR: {exc}', file=sys.stderr)
         return 2
-    m = to_jsonable(compute_metrics(data, a.settle, a.trim))
+    m = to_jsonable(compute_metrics(data, a.settle, a.trim, a.settle_after))
     text = json.dumps(m, indent=2, ensure_ascii=False)
     print(text)
     if a.json:

@@ -1,7 +1,7 @@
 """Figures of a recorded run in the manner of the paper's Figs. 5-9, plus metrics.json and
 summary.md, from the bag alone (rosbags + numpy + matplotlib; no rclpy needed).
 
-    plot BAG [--out DIR] [--settle S] [--snapshots K] [--dpi D]
+    plot BAG [--out DIR] [--settle S] [--settle-after S] [--snapshots K] [--dpi D]
     (or: ros2 run cpf_tools plot BAG; scripts/plot.py BAG enters the environment first)
 
 Writes into DIR (default: BAG/../figures):
@@ -12,7 +12,11 @@ Writes into DIR (default: BAG/../figures):
   formation_3d.png         formation snapshots in 3-D, wires drawn (Fig. 9)
   formation_top.png        the same from above
   gamma.png                gamma_i and gamma_dot_i per UAV
-  metrics.json, summary.md
+  fault.png                only for a run that lost a vehicle (a hook released): the attached
+                           wires' tensions, the load path error, the coordination error, and the
+                           formation from above in the path-tangent frame before, during and
+                           after the re-planned move
+  metrics.json, summary.md (with the fault metrics, metrics.json 'fault', after a loss)
 Plots use east/north/up axes (up = -z_ned). Progress lines go to stderr.
 """
 import argparse
@@ -35,12 +39,33 @@ def _color(k):
 
 
 def _mark_events(ax, data, metrics):
-    """Vertical lines at t_settle and at graph swaps."""
+    """Vertical lines at t_settle, at graph swaps and at the losses of vehicles."""
     ax.axvline(metrics['t_settle'], color='0.6', lw=0.8, ls=':')
     for g in data['graphs'][1:]:
         ax.axvline(g['t_recv'], color='tab:red', lw=0.8, ls='--')
         ax.text(g['t_recv'], 1.0, f" graph: {g['name']}", transform=ax.get_xaxis_transform(),
                 va='top', ha='left', fontsize=7, color='tab:red')
+    _mark_losses(ax, metrics)
+
+
+def _mark_losses(ax, metrics, label=False):
+    """A vertical line at each loss (a hook released), with the UAV's id."""
+    first = True
+    for x in (metrics.get('fault') or {}).get('losses', []):
+        ax.axvline(x['t'], color='tab:purple', lw=1.0, ls='-.',
+                   label='loss (hook released)' if label and first else None)
+        ax.text(x['t'], 0.98, f" UAV {x['uav']} lost ({x['kind']})", transform=ax.get_xaxis_transform(),
+                va='top', ha='left', fontsize=7, color='tab:purple')
+        first = False
+
+
+def _shade_transitions(ax, metrics, label=False):
+    """Shading over each move to a re-planned formation (as the survivors' statuses report it;
+    [t_loss, t_loss + transition_time] when they do not)."""
+    f = metrics.get('fault') or {}
+    spans = f.get('transition_observed') or f.get('transition_windows') or []
+    for k, (a, b) in enumerate(spans):
+        ax.axvspan(a, b, color='#e6dcf5', lw=0, zorder=0, label='re-planned move' if label and k == 0 else None)
 
 
 def _shade_phases(ax, metrics):
@@ -96,12 +121,14 @@ def fig_tension(plt, data, m, out):
     t = data['t']
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True, gridspec_kw={'height_ratios': [2, 1]})
     _shade_phases(a1, m)
+    tension = bagmetrics.attached_tension(data)   # a released wire (tension 0) is not drawn
     for k, i in enumerate(data['ids']):
-        a1.plot(t, data['tension'][:, k], color=_color(k), lw=1.0, label=f'UAV {i}')
+        a1.plot(t, tension[:, k], color=_color(k), lw=1.0, label=f'UAV {i}')
     a1.set_ylabel('wire tension [N]')
     a1.legend(loc='upper right', fontsize=8, ncol=2)
     # zoom on the steady part: the start-up transient would flatten everything else
-    steady = data['tension'][t >= m['t_settle']]
+    steady = tension[t >= m['t_settle']]
+    steady = steady[steady == steady]
     if steady.size:
         lo, hi = float(steady.min()), float(steady.max())
         pad = max(0.05 * (hi - lo), 0.02 * max(abs(hi), 1e-3))
@@ -188,6 +215,12 @@ def _reference_path(data):
     return None
 
 
+def _attached(data, j, k):
+    """The wire of UAV index k holds the load at state j (a released hook draws no wire)."""
+    att = data.get('attached')
+    return True if att is None else bool(att[j, k])
+
+
 def fig_formation(plt, data, m, out3d, outtop, k_snap):
     import numpy as np
     t = data['t']
@@ -210,7 +243,8 @@ def fig_formation(plt, data, m, out3d, outtop, k_snap):
         ax.scatter([le], [ln], [lu], color='k', s=12, depthshade=False)
         for k in range(data['n_uavs']):
             pe, pn, pu = _enu(P[j, k])
-            ax.plot([pe, le], [pn, ln], [pu, lu], color='0.3', lw=0.8)
+            if _attached(data, j, k):
+                ax.plot([pe, le], [pn, ln], [pu, lu], color='0.3', lw=0.8)
             ax.scatter([pe], [pn], [pu], color=_color(k), s=18, depthshade=False)
         ax.text(le, ln, lu - 0.6, f't={t[j]:.0f}s', fontsize=7, ha='center')
     ax.set_xlabel('east [m]')
@@ -248,7 +282,8 @@ def fig_formation(plt, data, m, out3d, outtop, k_snap):
         ax.plot([le], [ln], 'ko', ms=3)
         for k in range(data['n_uavs']):
             pe, pn, _ = _enu(P[j, k])
-            ax.plot([pe, le], [pn, ln], color='0.3', lw=0.8)
+            if _attached(data, j, k):
+                ax.plot([pe, le], [pn, ln], color='0.3', lw=0.8)
             ax.plot([pe], [pn], 'o', color=_color(k), ms=4)
         ax.annotate(f't={t[j]:.0f}s', (le, ln), fontsize=7, xytext=(3, 3), textcoords='offset points')
     ax.set_aspect('equal', adjustable='datalim')
@@ -259,6 +294,135 @@ def fig_formation(plt, data, m, out3d, outtop, k_snap):
     ax.set_title('Formation snapshots, top view')
     fig.tight_layout()
     fig.savefig(outtop)
+    plt.close(fig)
+
+
+def _tangent_frame(data, j, path=None, gamma=None):
+    """(R, psi): R (2, 2) maps a horizontal ned offset to the path-tangent frame at state j
+    (x along the track heading psi = direction of the load's horizontal velocity, y to its right);
+    at rest, psi is the load path's tangent at the load gamma."""
+    import math
+    import numpy as np
+    vx, vy = float(data['load_vel'][j, 0]), float(data['load_vel'][j, 1])
+    if math.hypot(vx, vy) > 1e-3 or path is None or gamma is None or gamma != gamma:
+        psi = math.atan2(vy, vx)
+    else:
+        psi = path.tangent_angle(float(gamma))
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, s], [-s, c]]), psi
+
+
+def fault_instants(data, m):
+    """[(label, state index)] of the formation panel: 1 s before the first loss, the middle of the
+    re-planned move, and settle_after after the last loss (or the end of the run)."""
+    import numpy as np
+    f = m['fault']
+    t = data['t']
+    t_first, t_last = f['losses'][0]['t'], f['losses'][-1]['t']
+    t_mid = 0.5 * (t_first + t_last + f['transition_time'])
+    t_after = t_last + f['settle_after']
+    out = []
+    for label, x in ((f'{t_first - 1.0:.1f} s: 1 s before the loss', t_first - 1.0),
+                     (f'{t_mid:.1f} s: mid-move', t_mid),
+                     (f'{min(t_after, float(t[-1])):.1f} s: ' + ('loss + %g s' % f['settle_after']
+                                                                if t_after <= t[-1] else 'end'), t_after)):
+        j = int(min(len(t) - 1, max(0, np.searchsorted(t, x))))
+        out.append((label, j))
+    return out
+
+
+def fig_fault(plt, data, m, out):
+    """The run that lost a vehicle: (a) attached wire tensions, (b) load path error, (c) coordination
+    error, (d) the formation from above in the path-tangent frame at three instants."""
+    import numpy as np
+    f = m['fault']
+    t = data['t']
+    fig, axs = plt.subplots(2, 2, figsize=(13, 8.5))
+    (a1, a2), (a3, a4) = axs
+    # (a) tensions of the attached wires
+    T = bagmetrics.attached_tension(data)
+    for k, i in enumerate(data['ids']):
+        a1.plot(t, T[:, k], color=_color(k), lw=1.0, label=f'UAV {i}' + (' (lost)' if int(i) in f['lost'] else ''))
+    steady = T[t >= m['t_settle']]
+    steady = steady[steady == steady]
+    if steady.size:
+        lo, hi = float(steady.min()), float(steady.max())
+        pad = max(0.05 * (hi - lo), 0.02 * max(abs(hi), 1e-3))
+        a1.set_ylim(lo - pad, hi + pad)
+    a1.set_ylabel('wire tension [N]')
+    a1.set_title(f"(a) attached wires: peak {_fmt(f['tension_peak_transition'], '.3g')} N in the move, "
+                 f"share after {_fmt(f['tension_share_after'], '.3g')} N", fontsize=9)
+    a1.legend(loc='lower left', fontsize=7, ncol=2)
+    # (b) load path error
+    e = f['series']['load_path_error']
+    pos = e > 0
+    a2.semilogy(t[pos], e[pos], color='k', lw=1.0)
+    a2.set_ylabel(r'load path error $\|p_L - p_L(\gamma_L)\|$ [m]')
+    a2.set_title(f"(b) load path error: before {_fmt(f['load_path_error_before'])} m, peak "
+                 f"{_fmt(f['load_path_error_peak'])} m, after {_fmt(f['load_path_error_after'])} m", fontsize=9)
+    # (c) coordination error
+    s = m['series']
+    tc, ec = s['t_coord'], s['coordination_error']
+    pos = ec > 0
+    a3.semilogy(tc[pos], ec[pos], color='tab:blue', lw=1.0)
+    a3.axhline(bagmetrics.ACCEPTANCE['coordination_error_max'][1], color='k', lw=0.8, ls='--', label='0.01 m bound')
+    a3.set_ylabel(r'max$_{ij}|\gamma_i-\gamma_j|$, team [m]')
+    a3.set_title(f"(c) coordination error: peak {_fmt(f['coordination_error_peak'])} m, after "
+                 f"{_fmt(f['coordination_error_after'])} m", fontsize=9)
+    for k, ax in enumerate((a1, a2, a3)):
+        _shade_transitions(ax, m, label=(k == 2))
+        _mark_losses(ax, m, label=(k == 2))
+        ax.axvline(m['t_settle'], color='0.6', lw=0.8, ls=':')
+        ax.set_xlabel('t [s]')
+        ax.grid(True, alpha=0.3)
+    a3.legend(loc='center right', fontsize=7)
+    # (d) the formation from above, path-tangent frame
+    P, L = data['uav_pos'], data['load_pos']
+    path = bagmetrics.load_path(data.get('mission'))
+    lg = s['load_gamma']
+    lost = set(f['lost'])
+    markers = ['o', 's', '^']
+    styles = [':', '--', '-']
+    frame = []
+    for n, (label, j) in enumerate(fault_instants(data, m)):
+        R, _ = _tangent_frame(data, j, path, lg[j])
+        rel = (P[j, :, :2] - L[j, :2]) @ R.T            # (N, 2): x along the track, y to its right
+        keep = [k for k in range(data['n_uavs']) if _attached(data, j, k)]
+        if keep:
+            ring = sorted(keep, key=lambda k: np.arctan2(rel[k, 1], rel[k, 0]))
+            ring.append(ring[0])
+            a4.plot(rel[ring, 1], rel[ring, 0], color='0.4', lw=0.8, ls=styles[n], marker=markers[n], ms=9,
+                    mfc='none', mec='0.4', label=label)
+            frame.extend(rel[keep])
+        for k, i in enumerate(data['ids']):
+            if _attached(data, j, k):
+                a4.plot(rel[k, 1], rel[k, 0], marker=markers[n], color=_color(k), ms=6, ls='none')
+                if n == 0:
+                    a4.annotate(f'{i}', (rel[k, 1], rel[k, 0]), fontsize=7, xytext=(4, 4), textcoords='offset points')
+            elif int(i) in lost:  # released: flies clear of the team (outside the frame, mostly)
+                a4.plot(rel[k, 1], rel[k, 0], marker='x', color='0.5', ms=7, mew=1.5, ls='none')
+            if n == 0 and int(i) in lost:
+                t_lost = next(x['t'] for x in f['losses'] if x['uav'] == int(i))
+                a4.plot(rel[k, 1], rel[k, 0], marker='x', color='tab:red', ms=12, mew=2.0, ls='none',
+                        label=f'UAV {i} (lost at {t_lost:g} s)')
+                frame.append(rel[k])
+    a4.plot(0, 0, marker='+', color='k', ms=10, mew=1.5, ls='none', label='load')
+    if frame:
+        fr = np.array(frame)
+        half = max(float(np.max(np.abs(fr))) + 1.0, 1.0)
+        a4.set_xlim(-half, half)
+        a4.set_ylim(-half, half)
+    a4.set_aspect('equal', adjustable='box')
+    a4.set_xlabel('y, right of the track [m]')
+    a4.set_ylabel('x, along the track heading [m]')
+    a4.grid(True, alpha=0.3)
+    a4.legend(loc='upper left', bbox_to_anchor=(1.02, 1.0), fontsize=7, borderaxespad=0.0)
+    a4.set_title('(d) formation from above, relative to the load (path-tangent frame)', fontsize=9)
+    who = ', '.join(f"UAV {x['uav']} at {x['t']:g} s ({x['kind']})" for x in f['losses'])
+    fig.suptitle(f"Losing a vehicle: {who}; {f['survivors']} survivors, re-planned move over "
+                 f"{f['transition_time']:g} s", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(out)
     plt.close(fig)
 
 
@@ -312,7 +476,47 @@ def summary_markdown(m, bag):
     if m.get('graphs'):
         lines += ['', 'Graphs in force: ' + ', '.join(
             f"{g['name']} (rev {g['revision']}, t = {g['t']:.2f} s)" for g in m['graphs']) + '.']
+    if m.get('fault'):
+        lines += fault_summary_lines(m['fault'])
     return '\n'.join(lines) + '\n'
+
+
+def fault_summary_lines(f):
+    """The summary.md section of a run that lost a vehicle (f: metrics['fault'], jsonable)."""
+    after = f"from the last loss + {f['settle_after']:g} s"
+    rows = [
+        ('survivors', 'survivors', 'd'),
+        ('re-planned move (transition_time) [s]', 'transition_time', 'g'),
+        ('released wire tension after its release, max [N]', 'released_tension_max', '.3g'),
+        ('load path error before the loss (from t_settle) [m]', 'load_path_error_before', '.3g'),
+        ('load path error peak from the loss on [m]', 'load_path_error_peak', '.3g'),
+        (f'load path error {after} [m]', 'load_path_error_after', '.3g'),
+        ('coordination error peak from the loss on [m]', 'coordination_error_peak', '.3g'),
+        (f'coordination error {after} [m]', 'coordination_error_after', '.3g'),
+        (f'path-following error {after} [m]', 'path_error_after', '.3g'),
+        (f'tension spread in cruise {after} (attached wires)', 'tension_spread_cruise_after', '.3%'),
+        ('wire tension peak in the move (to + 2 s) [N]', 'tension_peak_transition', '.4g'),
+        ('tension share before the loss, mean in cruise [N]', 'tension_share_before', '.4g'),
+        (f'tension share of the survivors {after}, mean in cruise [N]', 'tension_share_after', '.4g'),
+        ('peak / share', 'tension_peak_ratio', '.3f'),
+        ('slack transitions from the loss on', 'slack_transitions_after_loss', 'd'),
+        ('gamma at the end / gamma_end [m]', None, None),
+        ('completed (last state finished, every survivor running or finished, none stale)', 'completed', None),
+        ('rejected fault requests', 'rejected_faults', 'd'),
+    ]
+    lines = ['', '## Losing a vehicle', '',
+             'Lost: ' + ', '.join(f"UAV {x['uav']} at t = {x['t']:g} s ({x['kind']})" for x in f['losses']) + '.',
+             '', '| metric | value |', '|---|---|']
+    for label, key, spec in rows:
+        if key is None:
+            val = f"{_fmt(f.get('gamma_final'), '.2f')} / {_fmt(f.get('gamma_end'), '.2f')}"
+        elif spec is None:
+            val = 'yes' if f.get(key) else '**no**'
+        else:
+            v = f.get(key)
+            val = _fmt(v, spec) if isinstance(v, (int, float)) and not isinstance(v, bool) else 'n/a'
+        lines.append(f'| {label} | {val} |')
+    return lines
 
 
 def main(argv=None):
@@ -321,6 +525,8 @@ def main(argv=None):
     ap.add_argument('bag', help='rosbag2 directory')
     ap.add_argument('--out', metavar='DIR', help='output directory (default: BAG/../figures)')
     ap.add_argument('--settle', type=float, default=5.0, metavar='S', help='t_settle [s] for the metrics (default 5)')
+    ap.add_argument('--settle-after', type=float, default=10.0, metavar='S',
+                    help='after a loss: the fault metrics "after" count from the last loss + S [s] (default 10)')
     ap.add_argument('--snapshots', type=int, default=6, metavar='K', help='formation snapshots (default 6)')
     ap.add_argument('--dpi', type=int, default=110, help='PNG resolution (default 110)')
     a = ap.parse_args(argv)
@@ -341,7 +547,7 @@ def main(argv=None):
         log(f'ERROR: {exc}')
         return 2
     log(f"{len(data['t'])} states, {data['n_uavs']} UAVs, t = {data['t'][0]:.2f} .. {data['t'][-1]:.2f} s")
-    m = bagmetrics.compute_metrics(data, t_settle=a.settle)
+    m = bagmetrics.compute_metrics(data, t_settle=a.settle, settle_after=a.settle_after)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [
         ('coordination_error.png', lambda p: fig_coordination(plt, data, m, p)),
@@ -350,6 +556,8 @@ def main(argv=None):
         ('load_speed.png', lambda p: fig_speed(plt, data, m, p)),
         ('gamma.png', lambda p: fig_gamma(plt, data, m, p)),
     ]
+    if m.get('fault'):  # only a run that lost a vehicle
+        jobs.append(('fault.png', lambda p: fig_fault(plt, data, m, p)))
     for name, fn in jobs:
         fn(out / name)
         log(f'wrote {out / name}')
