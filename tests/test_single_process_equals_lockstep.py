@@ -4,7 +4,9 @@ lockstep bag of the multi-process system give the same states, field by field.
 Both run the default scenario through the same AgentProtocol, trigger, neighbour estimate and
 link model; the loop hands its agents the very bytes the sim node publishes. Every physics field
 of every state, every commanded force and every broadcast gamma is compared exactly, with the
-defaults and with a delayed, jittered, lossy, bursty link with an outage.
+defaults and with a delayed, jittered, lossy, bursty link with an outage; and through two vehicle
+faults (an agent that dies, whose failsafe then releases its hook, and a hook released on request),
+the re-plans that follow and the silent agents.
 """
 import numpy as np
 import pytest
@@ -20,8 +22,8 @@ FIELDS = ('uav_pos', 'uav_vel', 'cable_force', 'tension', 'commanded_force', 'lo
 RADIO = {'delay': 0.05, 'jitter': 0.1, 'loss': 0.3, 'burst': 0.1, 'seed': 5, 'outages': '2:3:4'}
 
 
-def _bag(tmp_path, name, comm):
-    args = []
+def _bag(tmp_path, name, comm, extra=()):
+    args = list(extra)
     for key, v in comm.items():
         args += [f'--comm-{key[:-1] if key == "outages" else key}', f'{v}']
     run = Launch(tmp_path / name, ['--duration', f'{DURATION:g}', '--record', str(tmp_path / name / 'bag'), *args])
@@ -32,8 +34,8 @@ def _bag(tmp_path, name, comm):
     return bagmetrics.load_bag(str(tmp_path / name / 'bag'), read_commands=True)
 
 
-def _loop(comm):
-    loop = ClosedLoop(comm=comm, duration=DURATION)
+def _loop(comm, **kw):
+    loop = ClosedLoop(comm=comm, duration=DURATION, **kw)
     rows = []
 
     def grab():
@@ -42,7 +44,8 @@ def _loop(comm):
                      'cable_force': info.cable_force.copy(), 'tension': info.tension.copy(),
                      'commanded_force': info.commanded_force.copy(), 'load_pos': s.pl.copy(),
                      'load_vel': s.vl.copy(), 'taut': info.taut.copy(), 'thrust': info.thrust.copy(),
-                     'residual': info.residual.copy()})
+                     'residual': info.residual.copy(), 'released': s.released.copy(),
+                     'fault': loop.faults.fault.copy()})
     grab()
     while loop.state.step < loop.end_step:
         loop.step()
@@ -72,3 +75,24 @@ def test_the_single_process_loop_gives_the_lockstep_bags_states(tmp_path, name, 
         assert np.array_equal(g['gamma_dot'], [sent[t][2] for t in tags])
         assert data['cmd'][i]['step'].tolist() == list(range(loop.end_step + 1))
         assert len(tags) < loop.end_step / 2                   # event-triggered, not every step
+
+
+def test_the_single_process_loop_gives_the_lockstep_bags_states_through_two_faults(tmp_path):
+    """N = 4, every UAV talking to every other: UAV 2's agent dies at 2 s (its failsafe releases the
+    hook 0.5 s later) and UAV 4's hook releases at 4 s; the survivors 1 and 3 re-plan twice."""
+    from cpf_core.faults import faults_from_text
+    text = '2:agent_dies:2,4:release:4'
+    data = _bag(tmp_path, 'faults', {}, ['--uavs', '4', '--graph', 'complete', '--fault', '2:agent_dies:2',
+                                         '--fault', '4:release:4'])
+    loop, got = _loop({}, n=4, faults=faults_from_text(text, 4))
+    assert loop.scn.graph == 'complete'
+    assert data['step'].tolist() == list(range(loop.end_step + 1))
+    for key in FIELDS + ('released', 'fault'):
+        assert data[key].shape == got[key].shape, key
+        assert np.array_equal(data[key], got[key]), f'{key} differs (first at step {_first(data[key], got[key])})'
+    assert got['released'][-1].tolist() == [False, True, False, True]
+    assert int(np.argmax(got['released'][:, 1])) == 250 and int(np.argmax(got['released'][:, 3])) == 400
+    for i in loop.by_id:
+        g, sent = data['gamma'][i], loop.broadcasts[i]
+        assert g['step'].tolist() == sorted(sent), f'UAV {i} broadcast other tags'
+        assert np.array_equal(g['gamma'], [sent[t][1] for t in sorted(sent)])

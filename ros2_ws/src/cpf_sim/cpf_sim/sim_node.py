@@ -415,10 +415,13 @@ class SimNode(Node):
         rgba = tension_colors(info.tension, info.taut, self.nominal_tension).tolist()
         wire_pts, wire_cols = [], []
         for i in range(self.n):
+            if self.faults.released[i]:
+                continue                       # a released hook: no wire
             wire_pts += [uav[i], load]
             wire_cols += [rgba[i], rgba[i]]
         trail = ned_to_enu(np.array([pt for _, pt in self.trail])).tolist() if len(self.trail) > 1 else []
-        ms = [marker(0, Marker.SPHERE_LIST, 'uavs', 0.5, (0.1, 0.3, 0.9, 1.0), uav),
+        lost = [(0.9, 0.1, 0.1, 1.0) if self.faults.released[i] else (0.1, 0.3, 0.9, 1.0) for i in range(self.n)]
+        ms = [marker(0, Marker.SPHERE_LIST, 'uavs', 0.5, (0.1, 0.3, 0.9, 1.0), uav, lost),
               marker(1, Marker.LINE_LIST, 'wires', 0.03, (1.0, 1.0, 1.0, 1.0), wire_pts, wire_cols),
               marker(2, Marker.SPHERE, 'load', 0.3, (0.9, 0.5, 0.1, 1.0))]
         ms[2].pose.position = Point(x=load[0], y=load[1], z=load[2])

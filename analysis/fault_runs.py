@@ -1,0 +1,131 @@
+"""Losing a vehicle in flight: the issue-21 cases, each a whole mission recorded from the real system.
+
+    python analysis/fault_runs.py [--cases ring6,complete4,ring12,three,ring6_realtime] [--out analysis/results]
+
+Runs ``scripts/launch.sh --config config/fault_<case>.yaml --compose-agents --record`` for each
+case (lockstep, and the ring of 6 again in realtime), reads each bag with cpf_tools.bagmetrics
+(``compute_metrics(...)['fault']``, the fault metrics: nothing but the bag), and draws its
+``fault`` figure (cpf_tools.plot). Writes ``fault_runs.json``, ``fault_runs.md`` (the README's
+table) and ``fault_<case>.png`` to --out; progress on stderr. Use a ROS_DOMAIN_ID of your own.
+About 10 minutes on the project's 2-core machine.
+
+The bounds checked (issue 21, and the one this project states for the tensions): load path error
+peak < 0.5 m and < 0.05 m from 10 s after the last loss; no slack transition; tension spread in
+cruise from 10 s after < 2 %; the mission completes with the survivors; no wire above
+TENSION_BOUND times its designed N - 1 share during the move.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CASES = {   # name: (config, extra launch.sh options, what the issue asks)
+    'ring6': ('fault_ring6', [], 'N = 6 ring, UAV 3 `release` at 20 s'),
+    'complete4': ('fault_complete4', [], 'N = 4 complete, UAV 2 `agent_dies` at 20 s'),
+    'ring12': ('fault_ring12', [], 'N = 12 ring, UAVs 4 and 9 `release` at 15 s and 25 s'),
+    'three': ('fault_three', [], 'N = 3 complete, UAV 1 `release` at 20 s'),
+    'ring6_realtime': ('fault_ring6', ['--realtime'], 'N = 6 ring, UAV 3 `release` at 20 s, **realtime**'),
+}
+TENSION_BOUND = 1.6     # [1] no wire above this times its designed N - 1 share during the move
+
+
+def run_case(name: str, work: str) -> dict:
+    cfg, extra, _ = CASES[name]
+    d = os.path.join(work, name)
+    cmd = ['bash', 'scripts/launch.sh', '--config', f'config/{cfg}.yaml', '--compose-agents', '--quiet',
+           '--record', os.path.join(d, 'bag'), '--log-dir', os.path.join(d, 'logs'), *extra]
+    t0 = time.monotonic()
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=3600)
+    if r.returncode != 0:
+        raise RuntimeError(f'{name}: launch.sh exited {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}')
+    from cpf_tools import bagmetrics
+    data = bagmetrics.load_bag(os.path.join(d, 'bag'))
+    m = bagmetrics.compute_metrics(data)
+    subprocess.run([sys.executable, '-m', 'cpf_tools.plot', os.path.join(d, 'bag'), '--out', os.path.join(d, 'fig')],
+                   cwd=ROOT, check=True, capture_output=True, stdin=subprocess.DEVNULL)
+    f = bagmetrics.to_jsonable(m['fault'])
+    f.pop('series', None)
+    out = {'case': name, 'wall_s': round(time.monotonic() - t0, 1), 'n': int(m['n_uavs']),
+           'real_time_factor': m['real_time_factor'], 'paced_steps': m['paced_steps'],
+           'slack_transitions': m['slack_transitions'], 'wire_residual_max': m['wire_residual_max'],
+           'model_breaks': m['model_breaks'], 'fault': f, 'figure': os.path.join(d, 'fig', 'fault.png')}
+    out['ok'] = verdict(out)
+    return out
+
+
+def verdict(r: dict) -> dict:
+    f = r['fault']
+    return {'peak < 0.5 m': f['load_path_error_peak'] < 0.5, 'after < 0.05 m': f['load_path_error_after'] < 0.05,
+            'no slack': r['slack_transitions'] == 0,
+            'spread < 2 %': (f['tension_spread_cruise_after'] or 1.0) < 0.02,
+            'completes': bool(f['completed']), f'tension < {TENSION_BOUND} share': f['tension_peak_ratio'] < TENSION_BOUND}
+
+
+def table(results: list) -> str:
+    rows = ['| case | load path error, peak | from 10 s after the last loss | slack transitions | cruise tension '
+            'spread from 10 s after | peak tension in the move / designed N − 1 share | coordination error after | '
+            'mission | bounds |',
+            '|---|---|---|---|---|---|---|---|---|']
+    for r in results:
+        f = r['fault']
+        bad = [k for k, ok in r['ok'].items() if not ok]
+        mission = (f'completes with {f["survivors"]}' if f['completed'] else f'does not complete ({f["survivors"]} left)')
+        rt = f' (RTF {r["real_time_factor"]:.2f}, {r["paced_steps"]} paced steps)' if r['case'].endswith('realtime') else ''
+        rows.append(f'| {CASES[r["case"]][2]}{rt} | {f["load_path_error_peak"]:.3f} m | '
+                    f'{f["load_path_error_after"]:.4f} m | {r["slack_transitions"]} | '
+                    f'{100 * f["tension_spread_cruise_after"]:.2f} % | {f["tension_peak_transition"]:.2f} N / '
+                    f'{f["tension_share_after"]:.2f} N = {f["tension_peak_ratio"]:.2f} | '
+                    f'{f["coordination_error_after"]:.1e} m | {mission} | '
+                    f'{"all hold" if not bad else "missed: " + ", ".join(bad)} |')
+    return '\n'.join(rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='fault_runs', description=__doc__.splitlines()[0])
+    ap.add_argument('--cases', default=','.join(CASES), help=f'comma-separated from {", ".join(CASES)} (default: all)')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
+    ap.add_argument('--keep', metavar='DIR', help='keep the bags and logs in DIR (default: a temporary directory)')
+    a = ap.parse_args(argv)
+    names = [c for c in a.cases.split(',') if c]
+    unknown = [c for c in names if c not in CASES]
+    if unknown:
+        ap.error(f'unknown case(s) {unknown}: choose from {", ".join(CASES)}')
+    work = a.keep or tempfile.mkdtemp(prefix='fault_runs_')
+    os.makedirs(a.out, exist_ok=True)
+    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    results = []
+    try:
+        for k, name in enumerate(names):
+            print(f'[fault_runs] {k + 1}/{len(names)} {name} ...', file=sys.stderr, flush=True)
+            r = run_case(name, work)
+            print(f'[fault_runs]   {r["wall_s"]:.0f} s wall: {r["ok"]}', file=sys.stderr, flush=True)
+            shutil.copy(r['figure'], os.path.join(a.out, f'fault_{name}.png'))
+            r['figure'] = f'fault_{name}.png'
+            results.append(r)
+    finally:
+        if not a.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    with open(os.path.join(a.out, 'fault_runs.json'), 'w') as f:
+        json.dump({'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'results': results}, f, indent=2)
+        f.write('\n')
+    md = [f'# Losing a vehicle: the issue-21 cases (commit {commit}, {time.strftime("%Y-%m-%d")})', '',
+          'Each row is one whole mission (73 s: three laps of the paper\'s circle, cruising at 3 m/s from 12 s '
+          'to 47 s), lockstep unless marked, recorded with `scripts/launch.sh --config config/fault_<case>.yaml '
+          '--compose-agents --record` and measured from its bag alone (cpf_tools.bagmetrics fault metrics); '
+          '`python analysis/fault_runs.py` makes them. The load path error is the load\'s distance from the '
+          'load path at the survivors\' mean gamma.', '', table(results), '']
+    with open(os.path.join(a.out, 'fault_runs.md'), 'w') as f:
+        f.write('\n'.join(md))
+    print(table(results))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
