@@ -11,13 +11,28 @@ The coordination error is judged from the gammas in the agents' statuses, compar
 in /uav<i>/gamma and in a recorded bag (cpf_tools.bagmetrics judges from every step). The
 state (one message per step) is taken raw and decoded with cpf_core.cdr, much cheaper than
 rclpy's message objects (bench/profile_notes.md, 2026-12-13).
+
+Losing a vehicle (README, "Losing a vehicle"): the moment a state says a UAV's hook has released
+(UavState.released) or its agent has been made to die (UavState.fault agent_dies), a warning
+line says so, once per event, with --quiet too. From its release on a UAV is out of the team:
+every number (coordination and path-following errors, the mean gamma, the mean wire tension, the
+verdict) is the survivors'; an agent known dead (agent_dies) is left out of the gamma
+comparisons from its death on, since it has no gamma any more. The late commands a lost
+vehicle's held command made before its failsafe released it are the loss's, reported with it,
+not the team's lateness. The summary's `vehicles lost` line lists the losses, the survivors and
+the refused fault requests; a run without any of them prints what it always did.
+
+RunWatch is the bookkeeping and the text, without ROS (ros2_ws/src/cpf_tools/test/test_monitor.py
+feeds it states and statuses); Monitor is the node around it.
 """
 import argparse
 import math
 import signal
 import sys
 import time
+from dataclasses import dataclass
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -31,28 +46,60 @@ SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
 RESIDUAL_BOUND = 1e-6  # [m] a larger wire residual is not a state of the modelled system
 COORD_BOUND = 0.01  # [m] the paper scenario's coordination bound (tests/test_e2e.py)
 SLACK_SETTLE = 2.0  # [s] slack transitions from this sim time on are flagged on the live line (the start transient may have some)
+FAULT_RELEASE, FAULT_AGENT_DIES, FAULT_FAILSAFE = 1, 2, 3   # UavState.FAULT_*
+_EPS = 1e-6  # [s] a status stamped at a release or a death is already the team's without it
 
 
-class Monitor(Node):
-    def __init__(self, n, quiet):
-        super().__init__('cpf_monitor')
+@dataclass
+class Loss:
+    """A UAV whose hook has released: out of the team from ``at`` on."""
+    uid: int
+    at: float            # [s sim] UavState.released_at
+    fault: int           # UavState.fault at the release (FAULT_*)
+    dies_at: float       # [s sim] when its agent was seen dead (agent_dies); nan if it was not
+    held: int            # [steps] its command had been held (late) when its hook released
+    dt: float            # [s] physics step
+
+    def kind(self) -> str:
+        """How it was lost (the summary's words)."""
+        if self.fault == FAULT_RELEASE:
+            return 'release'
+        if self.fault == FAULT_FAILSAFE:
+            if math.isfinite(self.dies_at):
+                return f'failsafe after agent_dies at {self.dies_at:.2f} s'
+            return f'failsafe after {self.held * self.dt:.2f} s of silence'
+        return f'fault {self.fault}'
+
+    def cause(self) -> str:
+        """What released its hook (the warning's words)."""
+        if self.fault == FAULT_RELEASE:
+            return 'release fault'
+        if self.fault == FAULT_FAILSAFE:
+            why = 'agent_dies' if math.isfinite(self.dies_at) else 'silence'
+            return f'failsafe after {why}, its command held {self.held * self.dt:.2f} s'
+        return f'fault {self.fault}'
+
+
+class RunWatch:
+    """What the monitor knows of a run and what it prints, without ROS.
+
+    n: UAVs listened to; quiet: no progress line (the warnings are still printed); emit(line):
+    where the lines go (default: stdout, flushed). Feed it on_mission_end(gamma_end),
+    on_state_raw(bytes, wall) or on_state(StateArrays, wall) and on_status(AgentStatus), in the
+    order they arrive; progress() prints the live line, summary() returns the summary text."""
+
+    def __init__(self, n, quiet, emit=None):
+        self.emit = emit if emit is not None else (lambda line: print(line, flush=True))
         self.slack_at_settle = None   # slack_transitions when sim time reached SLACK_SETTLE
         self.warned = set()           # --quiet: the kinds of warning printed once (progress)
         self.n = n
         self.quiet = quiet
-        be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.codec = cdr.SystemStateCodec()
-        self.create_subscription(SystemState, '/cpf/state', self.on_state, be, raw=True)
-        self.create_subscription(Mission, '/cpf/mission', self.on_mission, latched)
         self.gamma = {}          # id -> newest gamma
-        self.by_step = {}        # step -> {id: gamma}, until every UAV's gamma for it is in
+        self.by_step = {}        # step -> [t, {id: gamma}], until every member's gamma for it is in
         self.coord_now = math.nan
         self.path_err = {}
         self.last_status = {}    # id -> newest AgentStatus (its gamma counters)
-        for i in range(1, n + 1):
-            self.create_subscription(AgentStatus, f'/uav{i}/status', self.on_status, be)
         self.gamma_end = math.nan
         self.t_sim = 0.0
         self.t0_wall = None
@@ -65,34 +112,84 @@ class Monitor(Node):
         self.max_residual = 0.0
         self.tension_sum = 0.0
         self.tension_n = 0
-        self.last_print = 0.0
-        self.create_timer(1.0, self.progress, clock=rclpy.clock.Clock())  # wall clock
+        self.lost = {}           # id -> Loss, in the order lost
+        self.dead = {}           # id -> [s sim] its agent was first seen dead (UavState.fault agent_dies)
+        self.refused = 0         # fault requests refused (SystemState.rejected_faults) announced so far
 
-    def on_mission(self, msg):
-        self.gamma_end = msg.gamma_end
+    # ------------------------------------------------------------------ the team in force
+    @property
+    def faulted(self) -> bool:
+        """Some UAV has been lost or its agent is dead."""
+        return bool(self.lost or self.dead)
+
+    def answering(self, uid, t) -> bool:
+        """UAV uid is in the team at sim time t [s] and its agent has not died by then."""
+        loss = self.lost.get(uid)
+        if loss is not None and t >= loss.at - _EPS:
+            return False
+        d = self.dead.get(uid)
+        return d is None or t < d - _EPS
+
+    def _members(self, values: dict, t) -> list:
+        """values of the members answering at t (all of them while nothing has failed)."""
+        if not self.faulted:
+            return list(values.values())
+        return [v for uid, v in values.items() if self.answering(uid, t)]
+
+    def team_size(self) -> int:
+        """UAVs of the newest state whose hook holds."""
+        s = self.last_state
+        return (s.n if s is not None else self.n) - len(self.lost)
+
+    # ------------------------------------------------------------------ inputs
+    def on_mission_end(self, gamma_end):
+        self.gamma_end = gamma_end
 
     def note_gamma(self, uid, step, t, gamma):
         """gamma [m] of UAV uid at step (sim time t [s])."""
         if not math.isfinite(gamma):
             return
         self.gamma[uid] = gamma
-        row = self.by_step.setdefault(step, {})
-        row[uid] = gamma
-        if len(row) == self.n:  # compare gammas of one and the same step
-            g = row.values()
-            self.coord_now = max(g) - min(g)
-            if t >= SETTLE:
-                self.worst_coord = max(self.worst_coord, self.coord_now)
-            for k in [k for k in self.by_step if k <= step]:
-                del self.by_step[k]
+        entry = self.by_step.setdefault(step, [t, {}])
+        entry[1][uid] = gamma
+        self._judge(step)
         if len(self.by_step) > 1000:  # a silent UAV: do not grow without bound
             for k in sorted(self.by_step)[:500]:
                 del self.by_step[k]
 
+    def _judge(self, step) -> None:
+        """Compare the gammas of one and the same step once every member's is in."""
+        t, row = self.by_step[step]
+        if not self.faulted:
+            if len(row) != self.n:
+                return
+            g = row.values()
+        else:
+            expected = [uid for uid in range(1, self.n + 1) if self.answering(uid, t)]
+            if not expected or any(uid not in row for uid in expected):
+                return
+            g = [row[uid] for uid in expected]
+        self.coord_now = max(g) - min(g)
+        if t >= SETTLE:
+            self.worst_coord = max(self.worst_coord, self.coord_now)
+        for k in [k for k in self.by_step if k <= step]:
+            del self.by_step[k]
+
+    def _judge_waiting(self) -> None:
+        """The team changed: the steps that waited for a member it no longer expects."""
+        for k in sorted(self.by_step):
+            if k in self.by_step:
+                self._judge(k)
+
     def on_status(self, msg):
-        self.path_err[msg.uav_id] = msg.path_error
         self.last_status[msg.uav_id] = msg
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if msg.state == AgentStatus.STATE_LEFT_TEAM or not self.answering(msg.uav_id, t):
+            # its last word (gamma and status frozen): no longer one of the team's numbers
+            self.path_err.pop(msg.uav_id, None)
+            self.gamma.pop(msg.uav_id, None)
+            return
+        self.path_err[msg.uav_id] = msg.path_error
         if t >= SETTLE and math.isfinite(msg.path_error):
             self.worst_path = max(self.worst_path, msg.path_error)
         self.note_gamma(msg.uav_id, msg.step, t, msg.gamma)
@@ -100,12 +197,16 @@ class Monitor(Node):
     def coord_error(self):
         return self.coord_now
 
-    def on_state(self, raw):
-        now = time.monotonic()
+    def on_state_raw(self, raw, now):
+        """A serialised SystemState arrived at wall time now [s] (undecodable ones are ignored)."""
         try:
             msg = self.codec.decode(raw)
         except cdr.CdrError:
             return
+        self.on_state(msg, now)
+
+    def on_state(self, msg, now):
+        """A decoded SystemState (cdr.StateArrays) arrived at wall time now [s]."""
         self.t_sim = msg.stamp
         if self.t0_wall is None and msg.step > 0:
             self.t0_wall, self.t0_sim = now, self.t_sim
@@ -115,8 +216,65 @@ class Monitor(Node):
         self.t_last_wall = now
         self.steps += 1
         self.max_residual = max(self.max_residual, msg.max_residual)
-        self.tension_sum += float(msg.tension.sum())
-        self.tension_n += msg.n
+        released = msg.released
+        if released is not None and released.any():
+            attached = ~released          # a released wire is no wire: its zeros are not the team's
+            self.tension_sum += float(msg.tension[attached].sum())
+            self.tension_n += int(np.count_nonzero(attached))
+        else:
+            self.tension_sum += float(msg.tension.sum())
+            self.tension_n += msg.n
+        self._note_faults(msg)
+
+    def _warn(self, t, text) -> None:
+        self.emit(f'[monitor] WARNING at t = {t:.2f} s: {text}')
+
+    def _note_faults(self, s) -> None:
+        """Warn, at once and once each, of a death, a release and a refused fault request."""
+        refused = s.counters[7] if len(s.counters) > 7 else 0
+        if refused > self.refused:
+            self._warn(s.stamp, f'REFUSED: {refused - self.refused} fault request(s) refused ({refused} so far; '
+                                f'the sim log says why)')
+            self.refused = refused
+        if s.fault is None or not s.fault.any():
+            return
+        new, changed = [], False
+        for i in np.nonzero(s.fault)[0]:
+            uid, fault = int(s.ids[i]), int(s.fault[i])
+            if fault == FAULT_AGENT_DIES and uid not in self.dead and uid not in self.lost:
+                self.dead[uid] = s.stamp
+                changed = True
+                self._warn(s.stamp, f'UAV {uid}: agent not answering (agent_dies); the failsafe releases its hook '
+                                    f'after uavs.failsafe_timeout of held commands (never if 0)')
+            if s.released is not None and s.released[i] and uid not in self.lost:
+                at = float(s.released_at[i]) if s.released_at is not None and s.released_at[i] >= 0 else s.stamp
+                held = 0
+                if s.age is not None and s.dt > 0:
+                    # its command age grows by a step per step from the release on
+                    since = max(0, s.step - int(round(at / s.dt)))
+                    held = max(0, int(s.age[i]) - since - (int(s.latency[i]) if s.latency is not None else 0))
+                loss = Loss(uid, at, fault, self.dead.get(uid, math.nan), held, s.dt)
+                self.lost[uid] = loss
+                new.append(loss)
+        if new:
+            for loss in sorted(new, key=lambda x: (x.at, x.uid)):
+                self._warn(loss.at, f'LOST: UAV {loss.uid} (hook released: {loss.cause()}); the team re-plans for '
+                                    f'{self.team_size()}')
+            for uid in [uid for uid in self.gamma if uid in self.lost]:
+                del self.gamma[uid]
+                self.path_err.pop(uid, None)
+        if new or changed:
+            self._judge_waiting()
+
+    def explained_late(self, s) -> int:
+        """Late commands that are a failure's, not the team's lateness: what a lost vehicle's held
+        command made until its hook released, and a dead agent's held command so far."""
+        total = sum(loss.held for loss in self.lost.values())
+        for uid in self.dead:
+            i = s.index_of(uid) if uid not in self.lost else -1
+            if i >= 0 and s.age is not None:
+                total += max(0, int(s.age[i]) - (int(s.latency[i]) if s.latency is not None else 0))
+        return min(total, s.counters[4])
 
     def rtf(self):
         if self.t0_wall is None:
@@ -125,6 +283,7 @@ class Monitor(Node):
         wall = self.t_last_wall - self.t0_wall
         return (self.t_sim - self.t0_sim) / wall if wall > 0 else math.nan
 
+    # ------------------------------------------------------------------ text
     def progress(self):
         if self.last_state is None:
             return
@@ -134,24 +293,49 @@ class Monitor(Node):
                 part = next((p for p in self.lateness().split('  ') if p.startswith(kind)), '')
                 if part and kind not in self.warned:
                     self.warned.add(kind)
-                    print(f'[monitor] WARNING at t = {self.t_sim:.2f} s: {part}', flush=True)
+                    self._warn(self.t_sim, part)
             return
-        g = self.gamma.values()
+        g = self._members(self.gamma, self.t_sim)
         gm = sum(g) / len(g) if g else math.nan
         pct = 100.0 * gm / self.gamma_end if self.gamma_end and math.isfinite(self.gamma_end) else math.nan
-        pe = max(self.path_err.values()) if self.path_err else math.nan
-        print(f'[monitor] t={self.t_sim:7.2f} s  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
-              f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
-              f'{self.worst_coord:.2e})  path err={pe:.3f} m{self.lateness()}', flush=True)
+        pe = self._members(self.path_err, self.t_sim)
+        pe = max(pe) if pe else math.nan
+        self.emit(f'[monitor] t={self.t_sim:7.2f} s  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
+                  f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
+                  f'{self.worst_coord:.2e})  path err={pe:.3f} m{self.team_text()}{self.lateness()}')
+
+    def team_text(self) -> str:
+        """The live line's team in force ('' while nothing has failed)."""
+        if not self.faulted:
+            return ''
+        s = self.last_state
+        text = f'  team {self.team_size()}/{s.n}'
+        silent = sorted(uid for uid in self.dead if uid not in self.lost)
+        if silent:
+            text += f', UAV {", ".join(map(str, silent))} not answering'
+        moving = [getattr(m, 'transition', 1.0) for uid, m in self.last_status.items()
+                  if self.answering(uid, self.t_sim)]
+        moving = [x for x in moving if math.isfinite(x) and x < 1.0]
+        if moving:
+            text += f', re-forming {math.floor(100.0 * min(moving)):.0f}%'
+        return text
 
     def verdict(self) -> str:
-        """'ok' or the problems of the run so far (_problems)."""
+        """'ok' or the problems of the run so far (_problems), of the team in force."""
         s = self.last_state
         slack_after = s.counters[0] - self.slack_at_settle if self.slack_at_settle is not None else 0
         skipped = sum(m.states_skipped for m in self.last_status.values()) if self.last_status else 0
         coord = self.worst_coord if math.isfinite(self.worst_coord) else math.inf
-        found = _problems(slack_after, self.max_residual, coord, s.counters[4], skipped, s.counters[6])
-        return '; '.join(found) if found else 'ok (no chatter, residual and coordination within bounds, no late command)'
+        late = s.counters[4] - self.explained_late(s) if self.faulted else s.counters[4]
+        found = _problems(slack_after, self.max_residual, coord, late, skipped, s.counters[6])
+        found += [f'NOT ANSWERING: UAV {uid} since {t:.2f} s (agent_dies), its hook still attached'
+                  for uid, t in sorted(self.dead.items()) if uid not in self.lost]
+        if found:
+            return '; '.join(found)
+        if self.lost:
+            return (f'ok for the {self.team_size()} survivors (no chatter, residual and coordination within '
+                    f'bounds, no late command)')
+        return 'ok (no chatter, residual and coordination within bounds, no late command)'
 
     def lateness(self) -> str:
         """The live warning part of the line: late commands, paced steps, skipped states, slack
@@ -161,9 +345,14 @@ class Monitor(Node):
             return ''
         slack, late, paced = s.counters[0], s.counters[4], s.counters[5]
         skipped = sum(m.states_skipped for m in self.last_status.values()) if self.last_status else 0
+        ages = s.age
+        if self.faulted:
+            late -= self.explained_late(s)
+            if ages is not None:
+                ages = ages[[self.answering(int(uid), s.stamp) for uid in s.ids]]
         parts = []
         if late or paced or skipped:
-            age = int(s.age.max()) if s.age is not None and len(s.age) else 0
+            age = int(ages.max()) if ages is not None and len(ages) else 0
             parts.append(f'LATE: {late} commands, {paced} paced steps, {skipped} states skipped, '
                          f'command age {age} steps')
         if self.slack_at_settle is not None and slack > self.slack_at_settle:
@@ -173,24 +362,50 @@ class Monitor(Node):
                          f'{self.max_residual:.2g} m')
         return ('  ' + '  '.join(parts)) if parts else ''
 
+    def losses_text(self, s) -> str:
+        """The summary's `vehicles lost` line ('' if no vehicle failed and no request was refused)."""
+        refused = s.counters[7] if len(s.counters) > 7 else 0
+        if not self.faulted and not refused:
+            return ''
+        lost = sorted(self.lost.values(), key=lambda x: (x.at, x.uid))
+        text = ', '.join(f'UAV {x.uid} at {x.at:.2f} s ({x.kind()})' for x in lost) or 'none'
+        for uid, t in sorted(self.dead.items()):
+            if uid not in self.lost:
+                text += f'; UAV {uid} not answering since {t:.2f} s (agent_dies), its hook attached'
+        return (f'vehicles lost            {text}; survivors {self.team_size()} of {s.n}; '
+                f'fault requests refused {refused}')
+
     def summary(self):
         s = self.last_state
         lines = ['', '==== CPF run summary ====']
         if s is None:
             lines.append('no state received from /cpf/sim')
             return '\n'.join(lines) + '\n'
+        g = self._members(self.gamma, self.t_sim)
+        lost_line = self.losses_text(s)
+        silent = any(uid not in self.lost for uid in self.dead)
+        team = f' (mean of the {len(g)} {"answering" if silent else "in the team"})' if self.faulted else ''
+        attached = ' (attached wires only)' if self.lost else ''
+        explained = self.explained_late(s) if self.faulted else 0
+        held_by = ''
+        if explained:
+            who = sorted(set(self.lost) | set(self.dead))
+            held_by = (f' ({explained} of them held for the failed UAV{"s" if len(who) > 1 else ""} '
+                       f'{", ".join(map(str, who))})')
+        lines += [f'simulated time           {self.t_sim:.2f} s ({s.step} steps, {s.n} UAVs)']
+        if lost_line:
+            lines.append(lost_line)
         lines += [
-            f'simulated time           {self.t_sim:.2f} s ({s.step} steps, {s.n} UAVs)',
             f'real-time factor         {self.rtf():.1f}x',
-            f'mission progress (gamma) {sum(self.gamma.values()) / max(len(self.gamma), 1):.2f} / {self.gamma_end:.2f} m',
+            f'mission progress (gamma) {sum(g) / max(len(g), 1):.2f} / {self.gamma_end:.2f} m{team}',
             f'coordination error       now {self.coord_error():.2e} m, worst after {SETTLE:.0f} s {self.worst_coord:.2e} m',
             f'path-following error     worst after {SETTLE:.0f} s {self.worst_path:.4f} m',
             f'load speed (last)        {math.sqrt(sum(float(c) ** 2 for c in s.load_v)):.3f} m/s',
-            f'mean wire tension        {self.tension_sum / max(self.tension_n, 1):.3f} N',
+            f'mean wire tension        {self.tension_sum / max(self.tension_n, 1):.3f} N{attached}',
             f'max wire residual        {self.max_residual:.2e} m',
             f'slack transitions        {s.counters[0]}',
             f'commands rejected/saturated/stale  {s.counters[1]} / {s.counters[2]} / {s.counters[3]}',
-            f'latency                  {_latency_text(s)}; late commands {s.counters[4]}, '
+            f'latency                  {_latency_text(s)}; late commands {s.counters[4]}{held_by}, '
             f'paced steps {s.counters[5]}' + (' (realtime ran below 1x to keep every command on time)'
                                               if s.counters[5] else ''),
         ]
@@ -199,11 +414,44 @@ class Monitor(Node):
             st = [self.last_status[i] for i in sorted(self.last_status)]
             lines.append(f'agents behind            states skipped {sum(m.states_skipped for m in st)}; slowest '
                          f'answer {1e3 * max(m.compute_time for m in st):.1f} ms (of the last statuses)')
-            rates = ', '.join(f'{m.uav_id}: {m.gammas_sent / self.t_sim:.1f}' for m in st)
+            rates = ', '.join(f'{m.uav_id}: {m.gammas_sent / self._active_time(m):.1f}' for m in st)
             lines += [f'gamma messages per s     sent per agent {rates}',
                       f'gamma received/dropped   {sum(m.gammas_received for m in st)} / '
                       f'{sum(m.gammas_dropped for m in st)} (dropped by the link model)']
         return '\n'.join(lines) + '\n'
+
+    def _active_time(self, m) -> float:
+        """[s sim] agent m.uav_id was in the team: the run's, or up to its last status if it failed."""
+        if m.uav_id in self.lost or m.uav_id in self.dead:
+            t = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+            if t > 0:
+                return t
+        return self.t_sim
+
+
+class Monitor(Node):
+    """The node: subscriptions and the progress timer around a RunWatch."""
+
+    def __init__(self, n, quiet):
+        super().__init__('cpf_monitor')
+        self.watch = RunWatch(n, quiet)
+        be = QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(SystemState, '/cpf/state', self.on_state, be, raw=True)
+        self.create_subscription(Mission, '/cpf/mission', self.on_mission, latched)
+        for i in range(1, n + 1):
+            self.create_subscription(AgentStatus, f'/uav{i}/status', self.watch.on_status, be)
+        self.create_timer(1.0, self.watch.progress, clock=rclpy.clock.Clock())  # wall clock
+
+    def on_mission(self, msg):
+        self.watch.on_mission_end(msg.gamma_end)
+
+    def on_state(self, raw):
+        self.watch.on_state_raw(raw, time.monotonic())
+
+    def summary(self):
+        return self.watch.summary()
 
 
 def _problems(slack_after: int, residual: float, coord: float, late: int, skipped: int, breaks: int) -> list:
@@ -235,7 +483,8 @@ def main(argv=None):
     ap.add_argument('--uavs', type=int, required=True, help='number of UAVs to listen to')
     ap.add_argument('--summary', help='write the summary to this file at the end')
     ap.add_argument('--quiet', action='store_true', help='no progress lines (a run that falls behind or whose '
-                                                             'wires chatter is still reported, once)')
+                                                             'wires chatter is still reported, once; a lost '
+                                                             'vehicle at once)')
     args = ap.parse_args(argv)
     rclpy.init()
     node = Monitor(args.uavs, args.quiet)
