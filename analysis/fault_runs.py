@@ -12,7 +12,7 @@ About 10 minutes on the project's 2-core machine.
 The bounds checked (issue 21, and the one this project states for the tensions): load path error
 peak < 0.5 m and < 0.05 m from 10 s after the last loss; no slack transition; tension spread in
 cruise from 10 s after < 2 %; the mission completes with the survivors; no wire above
-TENSION_BOUND times its designed N - 1 share during the move.
+bagmetrics.FAULT_TENSION_BOUND times its designed N - 1 share during the move.
 """
 from __future__ import annotations
 
@@ -33,7 +33,6 @@ CASES = {   # name: (config, extra launch.sh options, what the issue asks)
     'three': ('fault_three', [], 'N = 3 complete, UAV 1 `release` at 20 s'),
     'ring6_realtime': ('fault_ring6', ['--realtime'], 'N = 6 ring, UAV 3 `release` at 20 s, **realtime**'),
 }
-TENSION_BOUND = 1.6     # [1] no wire above this times its designed N - 1 share during the move
 
 
 def run_case(name: str, work: str) -> dict:
@@ -61,6 +60,7 @@ def run_case(name: str, work: str) -> dict:
 
 
 def verdict(r: dict) -> dict:
+    from cpf_tools.bagmetrics import FAULT_TENSION_BOUND as TENSION_BOUND
     f = r['fault']
     return {'peak < 0.5 m': f['load_path_error_peak'] < 0.5, 'after < 0.05 m': f['load_path_error_after'] < 0.05,
             'no slack': r['slack_transitions'] == 0,

@@ -46,6 +46,7 @@ def _check_target(m, n, lost, kind, t_loss):
     assert f['slack_transitions_after_2s'] == 0 and m['slack_transitions'] == 0
     assert f['tension_spread_cruise_after'] < 0.02
     assert f['coordination_error_after'] < 0.01
+    assert f['tension_peak_ratio'] < bagmetrics.FAULT_TENSION_BOUND
     assert m['wire_residual_max'] < 1e-6 and m['model_breaks'] == 0
     assert m['rejected_commands'] == 0 and f['rejected_faults'] == 0
 

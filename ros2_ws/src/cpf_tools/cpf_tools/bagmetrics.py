@@ -53,6 +53,10 @@ import numpy as np
 
 from cpf_core.profile import SpeedProfile
 
+# After a loss (issue 21): no attached wire above this times its designed N - 1 share during the
+# re-planned move (fault_metrics' tension_peak_ratio); README, "Losing a vehicle in flight"
+FAULT_TENSION_BOUND = 1.6
+
 # Acceptance bounds of a run, judged from the bag alone (README.md, "The paper's scenario").
 ACCEPTANCE = {
     'coordination_error_max': ('<', 0.01, 'coordination error max|γi−γj| after t_settle [m]'),
