@@ -189,3 +189,17 @@ class Listener:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.ctx)
+
+
+def recorded_run(tmp_path, name, args, timeout=600):
+    """launch.sh with ``args``, recorded into tmp_path/name/bag; asserts exit 0 and returns
+    (data, metrics, output) of cpf_tools.bagmetrics. Every process is stopped, even on failure."""
+    from cpf_tools import bagmetrics
+    run = Launch(tmp_path / name, ['--record', str(tmp_path / name / 'bag'), *args])
+    try:
+        rc = run.wait(timeout)
+    finally:
+        run.close()
+    assert rc == 0, run.output()[-3000:]
+    data = bagmetrics.load_bag(str(tmp_path / name / 'bag'))
+    return data, bagmetrics.compute_metrics(data), run.output()

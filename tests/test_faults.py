@@ -17,20 +17,13 @@ import pytest
 
 from cpf_tools import bagmetrics
 from cpf_testutil import assert_identical_runs
-from launchutil import ROOT, Launch, Listener
+from launchutil import ROOT, Launch, Listener, recorded_run
 
 pytestmark = pytest.mark.system
 
 
 def _run(tmp_path, name, args, timeout=900):
-    run = Launch(tmp_path / name, ['--record', str(tmp_path / name / 'bag'), '--compose-agents', *args])
-    try:
-        rc = run.wait(timeout)
-    finally:
-        run.close()
-    assert rc == 0, run.output()[-3000:]
-    data = bagmetrics.load_bag(str(tmp_path / name / 'bag'))
-    return data, bagmetrics.compute_metrics(data), run.output()
+    return recorded_run(tmp_path, name, ['--compose-agents', *args], timeout)
 
 
 def _check_target(m, n, lost, kind, t_loss):

@@ -15,9 +15,8 @@ import re
 
 import pytest
 
-from cpf_tools import bagmetrics
 from cpf_testutil import assert_identical_runs
-from launchutil import Launch
+from launchutil import Launch, recorded_run
 
 pytestmark = pytest.mark.system
 LATENCY = '3'
@@ -27,14 +26,7 @@ SLOW = ['--slow-agent', '2:0.02']
 
 
 def _run(tmp_path, name, args, duration, timeout=600):
-    run = Launch(tmp_path / name, ['--duration', duration, '--record', str(tmp_path / name / 'bag'), *args])
-    try:
-        rc = run.wait(timeout)
-    finally:
-        run.close()
-    assert rc == 0, run.output()[-3000:]
-    data = bagmetrics.load_bag(str(tmp_path / name / 'bag'))
-    return data, bagmetrics.compute_metrics(data), run.output()
+    return recorded_run(tmp_path, name, ['--duration', duration, *args], timeout)
 
 
 def test_three_steps_of_latency_n3_holds_the_paper_bounds_and_is_deterministic(tmp_path):

@@ -96,29 +96,20 @@ def main(argv=None) -> int:
     rclpy.init(args=['set_graph'] + ros_args)
     node = rclpy.create_node('set_graph_client')
     try:
+        from cpf_core.ros.client import call, wait_ready
         cli = node.create_client(SetCommGraph, args.service)
         deadline = time.monotonic() + args.timeout
-        while not cli.service_is_ready():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                print(f'no service {args.service} within {args.timeout:g} s: is the mission node running '
-                      f'(same ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})?', file=sys.stderr)
-                return EXIT_NO_SERVICE
-            cli.wait_for_service(timeout_sec=min(0.2, left))
+        why = wait_ready(node, cli, args.service, deadline, 'the mission node')
+        if why:
+            print(f'{why} ({args.timeout:g} s)', file=sys.stderr)
+            return EXIT_NO_SERVICE
         if args.at_time is not None:
             if not _wait_for_sim_time(node, args.at_time, deadline):
                 print(f'/clock did not reach {args.at_time:g} s within {args.timeout:g} s', file=sys.stderr)
                 return EXIT_NO_SERVICE
-        future = cli.call_async(req)
-        while not future.done():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                print(f'no answer from {args.service} within {args.timeout:g} s', file=sys.stderr)
-                return EXIT_NO_SERVICE
-            rclpy.spin_until_future_complete(node, future, timeout_sec=min(0.2, left))
-        resp = future.result()
-        if resp is None:
-            print(f'no answer from {args.service}', file=sys.stderr)
+        resp, why = call(node, cli, req, args.service, deadline)
+        if why:
+            print(f'{why} ({args.timeout:g} s)', file=sys.stderr)
             return EXIT_NO_SERVICE
         if resp.accepted:
             print(f'accepted: {describe_graph(resp.graph)}')

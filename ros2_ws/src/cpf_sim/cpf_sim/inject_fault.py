@@ -10,7 +10,6 @@ reason is printed), 2 no service answered within the timeout.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 
@@ -52,25 +51,14 @@ def main(argv=None) -> int:
     rclpy.init(args=['inject_fault'] + ros_args)
     node = rclpy.create_node('inject_fault_client')
     try:
+        from cpf_core.ros.client import call, wait_ready
         cli = node.create_client(InjectFault, args.service)
         deadline = time.monotonic() + args.timeout
-        while not cli.service_is_ready():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                print(f'no service {args.service} within {args.timeout:g} s: is the sim running '
-                      f'(same ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})?', file=sys.stderr)
-                return EXIT_NO_SERVICE
-            cli.wait_for_service(timeout_sec=min(0.2, left))
-        future = cli.call_async(req)
-        while not future.done():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                print(f'no answer from {args.service} within {args.timeout:g} s', file=sys.stderr)
-                return EXIT_NO_SERVICE
-            rclpy.spin_until_future_complete(node, future, timeout_sec=min(0.2, left))
-        resp = future.result()
-        if resp is None:
-            print(f'no answer from {args.service}', file=sys.stderr)
+        why = wait_ready(node, cli, args.service, deadline, 'the sim')
+        if not why:
+            resp, why = call(node, cli, req, args.service, deadline)
+        if why:
+            print(f'{why} ({args.timeout:g} s)', file=sys.stderr)
             return EXIT_NO_SERVICE
         if resp.accepted:
             when = 'at the next step' if args.at < 0 else f'at t = {args.at:g} s'

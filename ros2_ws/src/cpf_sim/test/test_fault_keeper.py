@@ -26,15 +26,17 @@ def rig(n=3, faults=(), timeout=0.5, climb=2.0):
     return dyn, keeper, gate, state, hover
 
 
-def fly(dyn, keeper, gate, state, hover, steps, silent=()):
-    """Lockstep with hover commands from every UAV but the ``silent`` ones (as sim_node._advance)."""
+def fly(dyn, keeper, gate, state, hover, steps, silent=(), dead_agents=False):
+    """Lockstep with hover commands from every UAV but the ``silent`` ones (as sim_node._advance);
+    dead_agents: a UAV flagged with a fault stops answering too (its agent reads the flag)."""
     proto = SimProtocol(keeper.n, False, DT)
     info = dyn.evaluate(state, gate.commands())
     log = []
     for _ in range(steps):
         k = state.step
         for i in range(1, keeper.n + 1):
-            if i not in silent and not keeper.released[i - 1]:
+            quiet = i in silent or keeper.released[i - 1] or (dead_agents and keeper.fault[i - 1] != FAULT_NONE)
+            if not quiet:
                 assert gate.offer(i, k, hover[i - 1], 0.0).accepted
         stale = proto.stale_for_step(gate, k)
         proto.mark_stale(stale)
@@ -63,22 +65,8 @@ def test_a_release_is_due_on_the_state_stamped_at_its_time():
 def test_agent_dies_is_flagged_at_once_and_the_failsafe_releases_after_its_timeout():
     dyn, keeper, gate, state, hover = rig(faults=(Fault(3, 0.1, 'agent_dies'),), timeout=0.2)
     # the agent answers until it reads the flag (state 10), then is silent for good
-    proto = SimProtocol(3, False, DT)
-    info = dyn.evaluate(state, gate.commands())
-    seen = {}
-    for _ in range(60):
-        k = state.step
-        for i in (1, 2, 3):
-            if not (i == 3 and keeper.fault[2] != FAULT_NONE):
-                assert gate.offer(i, k, hover[i - 1], 0.0).accepted
-        stale = proto.stale_for_step(gate, k)
-        proto.mark_stale(stale)
-        keeper.note_stale(stale)
-        commands = keeper.override(state, gate.in_force(k))
-        state, info = dyn.step(state, commands)
-        state, info = keeper.apply(dyn, state, info, commands, None)
-        seen[state.step] = int(keeper.fault[2]), bool(keeper.released[2])
-        gate.advance(state.step)
+    state, info, log, proto = fly(dyn, keeper, gate, state, hover, 60, dead_agents=True)
+    seen = {step: (int(fault[2]), bool(rel[2])) for step, fault, rel, _, _ in log}
     assert seen[9] == (FAULT_NONE, False) and seen[10] == (FAULT_AGENT_DIES, False)
     # silent from state 10: held (stale) over steps 10..29 = 20 steps = 0.2 s; released on state 30
     assert seen[29] == (FAULT_AGENT_DIES, False) and seen[30] == (FAULT_FAILSAFE, True)
