@@ -83,13 +83,11 @@ def test_bad_fault_requests_are_refused_and_counted_and_a_good_one_is_carried_ou
         t_rel = float(int(lis.t()) + 20)                   # a whole number of steps ahead
         rc, text = _inject('2', 'release', '--at', f'{t_rel:g}')      # a good one first: each call takes seconds
         assert rc == 0 and 'accepted: UAV 2 release' in text, text
-        rc, text = _inject('3', 'agent_dies', '--at', '1000')
-        assert rc == 0, text
         refused = [(('7', 'release'), 'unknown UAV 7: the team has UAVs 1..3'),
                    (('1', 'explode'), "unknown kind 'explode': one of release, agent_dies"),
                    (('1', 'release', '--at', '0.5'), '0.5 s is in the past'),
                    (('2', 'agent_dies', '--at', '1000'), 'UAV 2 already has a fault: one per UAV'),
-                   (('1', 'release', '--at', '1000'), 'a fault on UAV 1 would leave no UAV to carry the load')]
+                   (('3', 'agent_dies', '--at', '1000'), 'a fault on UAV 3 would leave one UAV to carry the load')]
         for args, reason in refused:
             rc, text = _inject(*args)
             assert rc == 1 and f'refused: {reason}' in text, text

@@ -222,6 +222,11 @@ class AgentNode(Node):
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity, g, gd)
             self.get_logger().warning(f'mission changed while running (now "{msg.name}" rev {msg.revision}); '
                                       f'keeping gamma = {g:.3f} m')
+        held = self.proto.pending            # a state that waited for the mission: what it says of the team first
+        if held is not None:
+            ev = self.team.check(held, self.core.gamma, self.base_model, self.base_graph)
+            if ev is not None:
+                self._on_team(ev, held)
         self._act(self.proto.set_ready(self.graph_ok))
 
     def _on_graph(self, msg: CommGraph) -> None:
@@ -270,7 +275,7 @@ class AgentNode(Node):
         elif ev.kind == REPLAN:
             self.model = ev.model
             self.core.ref_fn = ev.model.ref_fn
-            if list(ev.neighbors) != self.proto.neighbors:
+            if ev.graph is not None and list(ev.neighbors) != self.proto.neighbors:
                 self._set_neighbors(list(ev.neighbors))
             self.get_logger().error(
                 f'UAV(s) {list(ev.lost)} lost at t = {msg.stamp:.2f} s (step {msg.step}, hook released): re-planned '

@@ -214,11 +214,12 @@ class AgentProtocol:
         return lk
 
     def _note_tags(self, state) -> None:
-        """Record which tags each neighbour has broadcast, from the state's gamma_step."""
-        by_id = dict(zip(state.ids.tolist(), state.gamma_step.tolist()))
-        for j in self.neighbors:
-            tag = by_id.get(j)
-            if tag is None:
+        """Record which tags every other UAV has broadcast, from the state's gamma_step: of the
+        neighbours, and of the others too, so that a UAV that becomes a neighbour (a graph swap, a
+        re-plan after a loss) has its history, and its gamma that exists for a step over a delayed
+        link is known at once (not its gamma0)."""
+        for j, tag in zip(state.ids.tolist(), state.gamma_step.tolist()):
+            if j == self.uav_id:
                 continue
             known = self.tags.setdefault(j, [])
             if not known or tag > known[-1]:
@@ -259,12 +260,13 @@ class AgentProtocol:
             self.buffers.pop(j, None)
             self.estimates.pop(j, None)
             self.silent.discard(j)
-            self.tags.pop(j, None)
             self.unbooked.pop(j, None)
             self.booked_lost.pop(j, None)
             self.seen.pop(j, None)
         for j in added:
             self.buffers[j] = NeighborBuffer(keep=self.history)
+            if self.last_answered >= 0 and self.tags.get(j):   # mid-run: its broadcasts from before
+                self.booked_lost[j] = self.tags[j][-1]              # are not this agent's to count
         if (removed or added) and self.trigger is not None:
             self.trigger.force = True
         self.neighbors = nbrs

@@ -19,9 +19,11 @@ it. It returns None (nothing new), or a ``TeamEvent``:
   the loss, cpf_core.replan.TransitionPath) and ``neighbors`` its neighbours in the re-planned graph.
 
 The mission and graph received from ``/cpf/mission`` and ``/cpf/comm_graph`` are the *base*; the
-plan in force is the base re-planned for every loss so far, one loss (or set of simultaneous
-losses) after the other. A graph swapped after a loss (``/cpf/set_comm_graph`` with every id) is
-re-planned the same way (``graph``), so that swaps keep working.
+plan in force is the base re-planned for every loss so far, one release time after the other
+(``UavState.released_at``). A graph swapped after a loss (``/cpf/set_comm_graph`` with every id) is
+re-planned the same way (``graph``), so that swaps keep working. An agent (re)started after a loss
+re-plans from the slots and gamma it has then: it ends on the team's slots, graph and shares, but
+its move starts where it joins, not where the team's did.
 """
 from __future__ import annotations
 
@@ -126,7 +128,8 @@ class TeamWatch:
             else:                     # ... or from where the last move has got to at this loss
                 at = np.array([paths[k].slot(gamma) for k in keep])
                 mu_a, l_a = at[:, 0], at[:, 1]
-                shares = [paths[k].share(gamma) for k in keep]
+                shares = start_shares([paths[k].share(gamma) for k in keep], mu_a, l_a,
+                                      np.asarray(spec.wire_lengths))
             frame = LoadFrame(spec.path, spec.profile, spec.gravity, spec.tilt)
             paths = transition_paths(frame, (mu_a, l_a), (np.asarray(spec.mu), np.asarray(spec.l)),
                                      np.asarray(spec.wire_lengths), gamma, transition_length(before, gamma),
@@ -155,12 +158,16 @@ class TeamWatch:
             return TeamEvent(DIES)
         if base is None:
             return None
-        gone = [int(state.ids[r]) for r in np.nonzero(state.released)[0]]
-        new = tuple(sorted(j for j in gone if j not in self.lost and j in base.ids))
+        gone = [(float(state.released_at[r]), int(state.ids[r])) for r in np.nonzero(state.released)[0]]
+        new = sorted((t, j) for t, j in gone if j not in self.lost and j in base.ids)
         if not new:
             return None
-        self.lost = self.lost + new
-        self.events.append((new, float(gamma)))
+        # one re-plan per release time, in time order (as an agent that saw each state would)
+        for t in sorted({t for t, _ in new}):
+            ids = tuple(j for tj, j in new if tj == t)
+            self.lost = self.lost + ids
+            self.events.append((ids, float(gamma)))
+        new = tuple(j for _, j in new)
         model = self.model(base)
         graph = self.graph(base_graph)
         nbrs = tuple(sorted(int(j) for j in graph.neighbors(self.uav_id))) if graph is not None else ()

@@ -106,3 +106,32 @@ def test_start_shares_carry_the_load_at_once_where_no_wire_is_left_without_tensi
     assert k_min[:, 2].min() == pytest.approx(0.0, abs=1e-12)                 # the opposite wire would carry nothing
     assert k[:, 2].min() == pytest.approx(TENSION_FLOOR * old[:, 2].min())    # the floor holds, and binds
     assert np.all(k[:, 2] >= TENSION_FLOOR * old[:, 2] - 1e-12)
+
+
+def test_after_a_second_loss_the_move_starts_from_shares_that_carry_the_load():
+    spec, g = team(12, 'ring')
+    ws = {i: TeamWatch(i) for i in spec.ids if i not in (4, 9)}
+    models = {}
+    for i, w in ws.items():
+        base = agent_mission_from_spec(spec, i)
+        w.check(state(1500, 12, released=[4]), 20.0, base, g)
+        models[i] = w.check(state(2500, 12, released=[4, 9]), 50.0, base, g).model
+    refs = [models[i].ref_fn(50.0) for i in sorted(models)]       # the start of the second move
+    f = sum(np.array(r.wire_dir) * r.tension_per_kg for r in refs)
+    fr = formation_paths(replan_spec(spec, [4]))[0].frame
+    w = np.array([0.0, 0.0, fr.gravity]) - fr.load_acceleration(50.0)
+    np.testing.assert_allclose(f, -w, rtol=0, atol=1e-9)
+
+
+def test_losses_seen_together_are_re_planned_one_release_time_after_the_other():
+    spec, g = team(12, 'ring')
+    base = agent_mission_from_spec(spec, 5)
+    seq = TeamWatch(5)
+    seq.check(state(1500, 12, released=[4]), 20.0, base, g)
+    a = seq.check(state(2500, 12, released=[4, 9]), 50.0, base, g).model
+    late = TeamWatch(5)                                        # (re)started after both losses
+    s = state(2600, 12, released=[4, 9])
+    s.released_at[3], s.released_at[8] = 15.0, 25.0
+    b = late.check(s, 50.0, base, g).model
+    assert late.lost == (4, 9) and len(late.events) == 2
+    assert b.spec.same_content(a.spec) and b.ids == a.ids

@@ -10,8 +10,9 @@ A fault is ``{uav: k, at: t, kind: ...}``: UAV k fails at sim time t [s]. The ki
 
 The same checks apply to a scenario's entries (``faults_from_list``: ScenarioError names the key)
 and to a request at runtime (``request_problem``: the reason, '' if it is accepted):
-an unknown UAV, an unknown kind, a time that is not finite or is in the past, a second fault on
-the same UAV, and a fault that would leave no UAV to carry the load.
+an unknown UAV, an unknown kind, a time that is not finite or is not after the state in force (a
+scenario's: after the start, t > 0), a second fault on the same UAV, and a fault that would leave
+fewer than two UAVs to carry the load.
 """
 from __future__ import annotations
 
@@ -35,8 +36,9 @@ class Fault(NamedTuple):
 
 def request_problem(uav, kind, at, n: int, now: float, faulted) -> str:
     """Why a fault of ``kind`` on UAV ``uav`` at sim time ``at`` cannot be taken ('' if it can).
-    n: UAVs in the team; now [s sim]: the time of the state in force; faulted: the ids that
-    already have a fault (scheduled or in force)."""
+    n: UAVs in the team; now [s sim]: the time of the state in force (published: a fault must come
+    after it; a scenario's after the start, now = 0); faulted: the ids that already have a fault
+    (scheduled or in force)."""
     return _problem(uav, kind, at, n, now, faulted)[1]
 
 
@@ -56,13 +58,15 @@ def _problem(uav, kind, at, n, now, faulted) -> tuple[str, str]:
         return 'at', f'must be a time [s sim], got {at!r}'
     if isinstance(at, bool) or not math.isfinite(t):
         return 'at', f'must be a finite time [s sim], got {at!r}'
-    if t < now - 1e-9:
-        return 'at', f'{t:g} s is in the past (the sim is at t = {now:g} s)'
+    if t <= now + 1e-9:
+        return 'at', f'{t:g} s is in the past (the sim is at t = {now:g} s; a fault comes after it)'
     faulted = set(int(i) for i in faulted)
     if uid in faulted:
         return 'uav', f'UAV {uid} already has a fault: one per UAV'
-    if len(faulted | {uid}) >= n:
-        return 'uav', f'a fault on UAV {uid} would leave no UAV to carry the load'
+    if len(faulted | {uid}) > n - 2:
+        left = n - len(faulted | {uid})
+        return 'uav', (f'a fault on UAV {uid} would leave {"no UAV" if left <= 0 else "one UAV"} to carry the load '
+                       f'(at least two must stay: one wire cannot hold the load in a formation)')
     return '', ''
 
 

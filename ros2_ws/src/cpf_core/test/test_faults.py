@@ -26,8 +26,10 @@ def test_entries_are_taken_and_ordered_by_time_then_uav():
     ([{'uav': 1, 'at': 1, 'kind': 'release', 'when': 2}], 3, 'faults[0].when: unknown key'),
     ([{'uav': 1, 'at': 1, 'kind': 'release'}, {'uav': 1, 'at': 2, 'kind': 'agent_dies'}], 3,
      'faults[1].uav: UAV 1 already has a fault: one per UAV'),
-    ([{'uav': 1, 'at': 1, 'kind': 'release'}, {'uav': 2, 'at': 2, 'kind': 'release'}], 2,
-     'faults[1].uav: a fault on UAV 2 would leave no UAV to carry the load'),
+    ([{'uav': 1, 'at': 1, 'kind': 'release'}, {'uav': 2, 'at': 2, 'kind': 'release'}], 3,
+     'faults[1].uav: a fault on UAV 2 would leave one UAV to carry the load (at least two must stay'),
+    ([{'uav': 1, 'at': 1, 'kind': 'release'}], 2, 'faults[0].uav: a fault on UAV 1 would leave one UAV'),
+    ([{'uav': 1, 'at': 0, 'kind': 'release'}], 3, 'faults[0].at: 0 s is in the past'),
     ('release', 3, 'faults: must be a list'),
     ([3], 3, 'faults[0]: must be a mapping'),
 ])
@@ -39,10 +41,14 @@ def test_bad_entries_are_refused_with_the_key_and_the_reason(entries, n, message
 
 def test_runtime_requests_are_checked_against_the_time_and_the_faults_in_force():
     assert request_problem(2, 'release', 10.0, 3, 9.99, set()) == ''
-    assert request_problem(2, 'release', 9.0, 3, 9.99, set()) == '9 s is in the past (the sim is at t = 9.99 s)'
+    assert request_problem(2, 'release', 9.0, 3, 9.99, set()) == \
+        '9 s is in the past (the sim is at t = 9.99 s; a fault comes after it)'
+    assert request_problem(2, 'release', 9.99, 3, 9.99, set()).startswith('9.99 s is in the past')
     assert request_problem(2, 'agent_dies', 12.0, 3, 0.0, {2}) == 'UAV 2 already has a fault: one per UAV'
-    assert request_problem(3, 'release', 12.0, 3, 0.0, {1, 2}) == \
-        'a fault on UAV 3 would leave no UAV to carry the load'
+    assert request_problem(3, 'release', 12.0, 4, 0.0, {1, 2}).startswith(
+        'a fault on UAV 3 would leave one UAV to carry the load')
+    assert request_problem(3, 'release', 12.0, 3, 0.0, {1, 2}).startswith(
+        'a fault on UAV 3 would leave no UAV to carry the load')
     assert request_problem(4, 'release', 12.0, 3, 0.0, set()) == 'unknown UAV 4: the team has UAVs 1..3'
 
 

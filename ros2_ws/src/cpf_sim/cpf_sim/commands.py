@@ -13,6 +13,7 @@ the bookkeeping of the lockstep protocol (docs/architecture.md):
     same step is a duplicate (``duplicate``), the first one stands;
   - realtime: it answers a step newer than the last published one (``future step``) or not newer
     than the UAV's last accepted command (``late``);
+  - its UAV's hook has released (``released``: cpf_sim.faults; its agent has left the team);
   - its gamma_step (the tag of the newest gamma the agent has broadcast) is newer than the step
     after the one it answers, or older than the UAV's gamma_step in force (``bad gamma_step``);
 * an accepted command whose force exceeds max_thrust is scaled down to max_thrust, one whose
@@ -39,7 +40,7 @@ import numpy as np
 __all__ = ['CommandGate', 'Verdict', 'REASONS']
 
 REASONS = ('non-finite', 'malformed', 'unknown uav_id', 'uav_id mismatch', 'late', 'future step', 'duplicate',
-           'bad gamma_step')
+           'bad gamma_step', 'released')
 
 
 class Verdict(NamedTuple):
@@ -92,7 +93,8 @@ class CommandGate:
         return bool((self.answered | self.released).all())
 
     def all_ever(self) -> bool:
-        return bool(self.ever.all())
+        """Every UAV still in the team has answered at least once."""
+        return bool((self.ever | self.released).all())
 
     def missing(self) -> list:
         """Ids (1..N) that have not answered the step being waited for."""
@@ -159,6 +161,8 @@ class CommandGate:
         if not 1 <= uid <= self.n:
             return self._reject('unknown uav_id')
         i = uid - 1
+        if self.released[i]:
+            return self._reject('released')       # its hook has released: it is out of the team
         if self.realtime:
             if k > self.expected_step:
                 return self._reject('future step')

@@ -18,10 +18,12 @@ the same points of every step, so that both give the same states:
      death, a killed process, a cut link). A timeout of 0 turns it off: a silent vehicle then holds
      its last command for ever, and a restarted agent can rejoin (tests/test_rejoin.py).
 
-A released vehicle leaves the load for good, and flies clear: the sim commands it to hold the
+A fault still scheduled for a vehicle that its failsafe has already released is dropped. A
+released vehicle leaves the load for good, and flies clear: the sim commands it to hold the
 point ``uavs.failsafe_climb`` above where it released (a PD on position, HOLD_KP and HOLD_KD, with
 gravity compensated), so that the team flies on without it. It stays in the state (its row, flagged
-``released``) and is integrated as before; its commands, if its agent still sends any, are ignored.
+``released``) and is integrated as before; a command its agent still sends is refused
+(cpf_sim.commands, reason ``released``).
 A real vehicle would then land; the ground is not modelled here.
 """
 from __future__ import annotations
@@ -67,7 +69,8 @@ class FaultKeeper:
 
     def request(self, uav, kind: str, at: float, now: float) -> str:
         """A runtime fault request (at < 0: at the next step, ``now + dt``); '' if it is scheduled,
-        else the reason (counted)."""
+        else the reason (counted). ``now`` is the time of the state in force, already published:
+        a fault at it or before is in the past."""
         try:
             at = float(at)
         except (TypeError, ValueError):
@@ -111,6 +114,8 @@ class FaultKeeper:
         while self.scheduled and self.scheduled[0].at <= t + _EPS:
             f = self.scheduled.pop(0)
             i = f.uav - 1
+            if self.released[i]:
+                continue               # its failsafe released it first: the hook is gone already
             if f.kind == 'release':
                 self.fault[i] = FAULT_RELEASE
                 rows.append(i)

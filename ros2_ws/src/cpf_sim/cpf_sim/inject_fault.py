@@ -20,7 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='inject_fault', description='Make a vehicle of a running CPF system fail, via /cpf/inject_fault.',
         epilog='Exit status: 0 accepted, 1 refused (the reason is printed: an unknown UAV or kind, a time in '
-               'the past, a second fault on the UAV, or the last UAV attached), 2 no service within the timeout.')
+               'the past, a second fault on the UAV, or fewer than two UAVs left attached), 2 no service within the timeout.')
     p.add_argument('uav', type=int, help='the UAV id (1..N)')
     p.add_argument('kind', help='release | agent_dies')
     p.add_argument('--at', type=float, default=-1.0, metavar='T',

@@ -82,18 +82,37 @@ def test_no_failsafe_with_a_timeout_of_zero():
 
 
 @pytest.mark.parametrize('uav, kind, at, reason', [
-    (4, 'release', 5.0, 'unknown UAV 4: the team has UAVs 1..3'),
+    (5, 'release', 5.0, 'unknown UAV 5: the team has UAVs 1..4'),
     (1, 'explode', 5.0, "unknown kind 'explode'"),
-    (1, 'release', 0.5, '0.5 s is in the past (the sim is at t = 1 s)'),
+    (1, 'release', 0.5, '0.5 s is in the past (the sim is at t = 1 s; a fault comes after it)'),
     (2, 'release', 5.0, 'UAV 2 already has a fault: one per UAV'),
 ])
 def test_bad_requests_are_refused_with_the_reason_and_counted(uav, kind, at, reason):
-    dyn, keeper, gate, state, hover = rig(faults=(Fault(2, 3.0, 'release'),))
+    dyn, keeper, gate, state, hover = rig(n=4, faults=(Fault(2, 3.0, 'release'),))
     assert keeper.request(uav, kind, at, now=1.0).startswith(reason)
     assert keeper.rejected == 1 and len(keeper.scheduled) == 1
     assert keeper.request(3, 'release', 4.0, now=1.0) == ''           # a good one is still taken
-    assert keeper.request(1, 'agent_dies', 4.0, now=1.0) == 'a fault on UAV 1 would leave no UAV to carry the load'
-    assert keeper.rejected == 2 and [f.uav for f in keeper.scheduled] == [2, 3]
+    assert keeper.request(1, 'agent_dies', 4.0, now=1.0).startswith(
+        'a fault on UAV 1 would leave one UAV to carry the load (at least two must stay')
+    assert keeper.request(4, 'release', 1.0, now=1.0).startswith('1 s is in the past')   # the state in force
+    assert keeper.rejected == 3 and [f.uav for f in keeper.scheduled] == [2, 3]
+
+
+def test_a_fault_scheduled_for_a_vehicle_its_failsafe_released_is_dropped():
+    dyn, keeper, gate, state, hover = rig(faults=(Fault(2, 0.5, 'release'),), timeout=0.2)
+    state, info, log, _ = fly(dyn, keeper, gate, state, hover, 60, silent={2})
+    assert keeper.fault[1] == FAULT_FAILSAFE and keeper.released_at[1] == pytest.approx(0.20)
+    assert keeper.scheduled == [] and sum('hook released' in line for line in keeper.take_log()) == 1
+
+
+def test_a_released_uavs_command_is_refused():
+    dyn, keeper, gate, state, hover = rig()
+    keeper.released[0] = True
+    assert gate.offer(1, 0, hover[0], 0.0).reason == 'released' and gate.by_reason['released'] == 1
+    assert gate.all_ever() is False
+    for i in (2, 3):
+        assert gate.offer(i, 0, hover[i - 1], 0.0).accepted
+    assert gate.all_ever() and gate.all_answered()                    # the sim starts without it
 
 
 def test_a_request_without_a_time_is_due_at_the_next_step():
