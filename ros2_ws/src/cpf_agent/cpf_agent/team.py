@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from cpf_core.graph import CommGraph
+from cpf_core.faults import FAULT_AGENT_DIES
 from cpf_core.formation import LoadFrame, formation_paths
 from cpf_core.replan import replan_graph, replan_spec, transition_paths
 
@@ -41,7 +42,6 @@ from .agent_mission import DDP_WINDOW, AgentMission, agent_mission_from_spec, ag
 DIES = 'dies'
 LEFT = 'left'
 REPLAN = 'replan'
-FAULT_AGENT_DIES = 2            # UavState.FAULT_AGENT_DIES
 
 
 @dataclass(frozen=True)

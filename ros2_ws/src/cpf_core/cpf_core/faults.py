@@ -19,9 +19,11 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-__all__ = ['Fault', 'KINDS', 'FaultError', 'faults_from_list', 'faults_from_text', 'request_problem']
+__all__ = ['Fault', 'KINDS', 'FAULT_NONE', 'FAULT_RELEASE', 'FAULT_AGENT_DIES', 'FAULT_FAILSAFE', 'FaultError', 'faults_from_list', 'faults_from_text', 'request_problem']
 
 KINDS = ('release', 'agent_dies')
+# UavState.FAULT_*: the fault in force on a UAV, as the sim publishes it (cpf_sim.faults)
+FAULT_NONE, FAULT_RELEASE, FAULT_AGENT_DIES, FAULT_FAILSAFE = 0, 1, 2, 3
 
 
 class FaultError(ValueError):

@@ -63,12 +63,8 @@ def _wait_for_sim_time(node, t_target: float, deadline: float) -> bool:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    # split off ROS arguments
-    ros_args = []
-    if '--ros-args' in argv:
-        k = argv.index('--ros-args')
-        argv, ros_args = argv[:k], argv[k:]
+    from cpf_core.ros.client import split_ros_args
+    argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     if not args.timeout > 0:
         print('error: --timeout must be > 0', file=sys.stderr)

@@ -32,11 +32,10 @@ from collections import Counter
 
 import numpy as np
 
-from cpf_core.faults import Fault, request_problem
+from cpf_core.faults import FAULT_AGENT_DIES, FAULT_FAILSAFE, FAULT_NONE, FAULT_RELEASE, Fault, request_problem
 
 __all__ = ['FaultKeeper', 'FAULT_NONE', 'FAULT_RELEASE', 'FAULT_AGENT_DIES', 'FAULT_FAILSAFE', 'HOLD_KP', 'HOLD_KD']
 
-FAULT_NONE, FAULT_RELEASE, FAULT_AGENT_DIES, FAULT_FAILSAFE = 0, 1, 2, 3   # UavState.FAULT_*
 HOLD_KP = 1.0       # [1/s^2] failsafe hold of a released vehicle: position gain (per kg)
 HOLD_KD = 2.0       # [1/s]   ... and velocity gain: critically damped at 1 rad/s
 _EPS = 1e-9         # [s] a fault at t is due on the state stamped t

@@ -31,11 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
-    ros_args = []
-    if '--ros-args' in argv:
-        k = argv.index('--ros-args')
-        argv, ros_args = argv[:k], argv[k:]
+    from cpf_core.ros.client import split_ros_args
+    argv, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     if not args.timeout > 0:
         print('error: --timeout must be > 0', file=sys.stderr)

@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from cpf_core.profile import SpeedProfile
+from cpf_core.faults import FAULT_AGENT_DIES, FAULT_FAILSAFE, FAULT_NONE, FAULT_RELEASE  # UavState.FAULT_*
 
 # After a loss (issue 21): no attached wire above this times its designed N - 1 share during the
 # re-planned move (fault_metrics' tension_peak_ratio); README, "Losing a vehicle in flight"
@@ -310,7 +311,6 @@ def load_path(mission):
 
 
 # ------------------------------------------------------------------ losing a vehicle
-FAULT_NONE, FAULT_RELEASE, FAULT_AGENT_DIES, FAULT_FAILSAFE = 0, 1, 2, 3    # UavState.FAULT_*
 FAULT_KINDS = {FAULT_RELEASE: 'release', FAULT_AGENT_DIES: 'agent_dies', FAULT_FAILSAFE: 'failsafe'}
 STATE_RUNNING, STATE_FINISHED, STATE_LEFT_TEAM = 1, 2, 3                    # AgentStatus.STATE_*
 

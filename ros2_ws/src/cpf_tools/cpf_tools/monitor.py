@@ -39,6 +39,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_core import cdr
+from cpf_core.faults import FAULT_AGENT_DIES, FAULT_FAILSAFE, FAULT_RELEASE  # UavState.FAULT_*
 from cpf_core.ros.spin import exit_with_parent, make_executor, spin, teardown
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
@@ -46,7 +47,6 @@ SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
 RESIDUAL_BOUND = 1e-6  # [m] a larger wire residual is not a state of the modelled system
 COORD_BOUND = 0.01  # [m] the paper scenario's coordination bound (tests/test_e2e.py)
 SLACK_SETTLE = 2.0  # [s] slack transitions from this sim time on are flagged on the live line (the start transient may have some)
-FAULT_RELEASE, FAULT_AGENT_DIES, FAULT_FAILSAFE = 1, 2, 3   # UavState.FAULT_*
 _EPS = 1e-6  # [s] a status stamped at a release or a death is already the team's without it
 
 

@@ -13,6 +13,15 @@ import os
 import time
 
 
+def split_ros_args(argv) -> tuple[list, list]:
+    """(the client's own arguments, the ROS arguments from ``--ros-args`` on)."""
+    argv = list(argv)
+    if '--ros-args' in argv:
+        k = argv.index('--ros-args')
+        return argv[:k], argv[k:]
+    return argv, []
+
+
 def wait_ready(node, cli, name: str, deadline: float, server: str = 'the node that serves it') -> str:
     """Wait until the service ``name`` is there; '' or why not (the deadline passed)."""
     while not cli.service_is_ready():
