@@ -70,12 +70,16 @@ def _random_state(rng, n, frame='ned'):
               commanded_force=rng.normal(size=(n, 3)), taut=rng.random(n) < 0.5,
               stale=rng.random(n) < 0.5, saturated=rng.random(n) < 0.5, load_p=rng.normal(size=3),
               load_v=rng.normal(size=3), load_a=rng.normal(size=3),
-              counters=tuple(int(c) for c in rng.integers(0, 2 ** 32, 8)), max_residual=float(rng.random()),
+              counters=tuple(int(c) for c in rng.integers(0, 2 ** 32, 9)), max_residual=float(rng.random()),
               external_force=rng.normal(size=(n, 3)), load_external_force=rng.normal(size=3),
               gamma_step=rng.integers(0, 2 ** 62, n).astype(np.uint64),
               latency=rng.integers(0, 2 ** 32, n).astype(np.uint32), age=rng.integers(0, 2 ** 32, n).astype(np.uint32),
               fault=rng.integers(0, 4, n).astype(np.uint8), released=rng.random(n) < 0.5,
               released_at=rng.uniform(-1, 100, n), finished=bool(rng.random() < 0.5),
+              on_ground=rng.random(n) < 0.5, normal_force=rng.uniform(0, 50, n),
+              contact_events=rng.integers(0, 2 ** 32, n).astype(np.uint32), load_on_ground=bool(rng.random() < 0.5),
+              load_sliding=bool(rng.random() < 0.5), load_normal_force=float(rng.uniform(0, 10)),
+              load_friction_force=rng.normal(size=3), load_contact_events=int(rng.integers(0, 2 ** 32)),
               frame_id=frame)
     m = SystemState()
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(kw['stamp_ns'], 1_000_000_000)
@@ -95,13 +99,19 @@ def _random_state(rng, n, frame='ned'):
         u.gamma_step = int(kw['gamma_step'][i])
         u.command_latency, u.command_age = int(kw['latency'][i]), int(kw['age'][i])
         u.fault, u.released, u.released_at = int(kw['fault'][i]), bool(kw['released'][i]), float(kw['released_at'][i])
+        u.on_ground, u.normal_force = bool(kw['on_ground'][i]), float(kw['normal_force'][i])
+        u.contact_events = int(kw['contact_events'][i])
         m.uavs.append(u)
     for name, key in (('position', 'load_p'), ('velocity', 'load_v'), ('acceleration', 'load_a'),
                       ('external_force', 'load_external_force')):
         vec = getattr(m.load, name)
         vec.x, vec.y, vec.z = kw[key]
+    m.load.on_ground, m.load.sliding = kw['load_on_ground'], kw['load_sliding']
+    m.load.normal_force, m.load.contact_events = kw['load_normal_force'], kw['load_contact_events']
+    f = m.load.friction_force
+    f.x, f.y, f.z = kw['load_friction_force']
     (m.slack_transitions, m.rejected_commands, m.saturated_commands, m.stale_commands, m.late_commands,
-     m.paced_steps, m.model_breaks, m.rejected_faults) = kw['counters']
+     m.paced_steps, m.model_breaks, m.rejected_faults, m.contact_events) = kw['counters']
     m.max_constraint_residual = kw['max_residual']
     m.finished = kw['finished']
     return kw, m
@@ -130,8 +140,9 @@ def test_system_state_decode_matches_rclpy(n, frame):
     for key in ('ids', 'p', 'q', 'v', 'w', 'cable_force', 'tension', 'residual', 'thrust',
                 'commanded_force', 'taut', 'stale', 'saturated', 'load_p', 'load_v', 'load_a',
                 'external_force', 'load_external_force', 'gamma_step', 'latency', 'age', 'fault', 'released',
-                'released_at'):
-        np.testing.assert_array_equal(getattr(s, key), np.asarray(kw[key]).reshape(getattr(s, key).shape),
+                'released_at', 'on_ground', 'normal_force', 'contact_events', 'load_on_ground', 'load_sliding',
+                'load_normal_force', 'load_friction_force', 'load_contact_events'):
+        np.testing.assert_array_equal(getattr(s, key), np.asarray(kw[key]).reshape(np.shape(getattr(s, key))),
                                       err_msg=key)
     assert s.counters == kw['counters'] and s.max_residual == kw['max_residual']
     assert s.finished == kw['finished']

@@ -51,16 +51,19 @@ UAV_STATE = ([('id', 'u32')] + _vec('pose.position') + _vec('pose.orientation', 
              + _vec('commanded_force') + [('command_stale', 'bool'), ('command_saturated', 'bool')]
              + _vec('external_force') + [('gamma_step', 'u64'), ('command_latency', 'u32'),
                                          ('command_age', 'u32'), ('fault', 'u8'), ('released', 'bool'),
-                                         ('released_at', 'f64')])
+                                         ('released_at', 'f64'), ('on_ground', 'bool'),
+                                         ('normal_force', 'f64'), ('contact_events', 'u32')])
 
 # cpf_msgs/SystemState (the sequence of UavState is expanded to the count given to the layout)
 SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs', ('seq', UAV_STATE))]
                 + _vec('load.position') + _vec('load.velocity') + _vec('load.acceleration')
                 + _vec('load.external_force')
+                + [('load.on_ground', 'bool'), ('load.sliding', 'bool'), ('load.normal_force', 'f64')]
+                + _vec('load.friction_force') + [('load.contact_events', 'u32')]
                 + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
                    ('saturated_commands', 'u32'), ('stale_commands', 'u32'), ('late_commands', 'u32'),
                    ('paced_steps', 'u32'), ('model_breaks', 'u32'), ('rejected_faults', 'u32'),
-                   ('max_constraint_residual', 'f64'),
+                   ('contact_events', 'u32'), ('max_constraint_residual', 'f64'),
                    ('finished', 'bool')])
 
 FORCE_COMMAND = (HEADER + [('uav_id', 'u32'), ('step', 'u64')] + _vec('force')
@@ -175,12 +178,12 @@ def stamp_ns(sec: int, nanosec: int) -> int:
 
 # ---------------------------------------------------------------------------- SystemState
 # per-UAV columns of StateArrays, in the order of UAV_F64_FIELDS
-UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 26 doubles
-UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated, released
-LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.')]
+UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 27 doubles
+UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated, released, on_ground
+LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.') and k == 'f64']
 MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
 COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands',
-                  'late_commands', 'paced_steps', 'model_breaks', 'rejected_faults']
+                  'late_commands', 'paced_steps', 'model_breaks', 'rejected_faults', 'contact_events']
 
 
 @dataclass
@@ -207,7 +210,7 @@ class StateArrays:
     load_p: np.ndarray            # (3,) [m, ned]
     load_v: np.ndarray            # (3,) [m/s, ned]
     load_a: np.ndarray            # (3,) [m/s^2, ned]
-    counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced, model_breaks, rejected_faults [count]
+    counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced, model_breaks, rejected_faults, contact_events [count]
     max_residual: float           # [m]
     external_force: np.ndarray = None       # (N, 3) disturbance on each UAV [N, ned]
     load_external_force: np.ndarray = None  # (3,) disturbance on the load [N, ned]
@@ -218,6 +221,14 @@ class StateArrays:
     released: np.ndarray = None             # (N,) bool: the hook has released
     released_at: np.ndarray = None          # (N,) [s sim] when; -1 while attached
     finished: bool = False                  # the last state of the run
+    on_ground: np.ndarray = None            # (N,) bool: the UAV rests on the ground
+    normal_force: np.ndarray = None         # (N,) [N] the ground's normal force on each UAV
+    contact_events: np.ndarray = None       # (N,) uint32 touchdowns and lift-offs of each UAV
+    load_on_ground: bool = False            # the load rests on the ground
+    load_sliding: bool = False              # ... and slides
+    load_normal_force: float = 0.0          # [N]
+    load_friction_force: np.ndarray = None  # (3,) [N, ned]
+    load_contact_events: int = 0            # touchdowns and lift-offs of the load
 
     @property
     def n(self) -> int:
@@ -260,6 +271,9 @@ class _StateLayout:
         self.latency = np.array([off[f'uavs[{i}].command_latency'] // 4 for i in range(n)], dtype=np.intp)
         self.age = np.array([off[f'uavs[{i}].command_age'] // 4 for i in range(n)], dtype=np.intp)
         self.fault = np.array([off[f'uavs[{i}].fault'] + 4 for i in range(n)], dtype=np.intp)
+        self.uav_events = np.array([off[f'uavs[{i}].contact_events'] // 4 for i in range(n)], dtype=np.intp)
+        self.load_flags = np.array([off['load.on_ground'] + 4, off['load.sliding'] + 4], dtype=np.intp)
+        self.load_events = off['load.contact_events'] // 4
         self.count_at = off['uavs.size'] + 4
         for name, kind, o in entries:      # the layout's premise: every primitive is aligned
             assert kind == 'string' or o % _PRIM[kind][0] == 0, name
@@ -298,10 +312,13 @@ class SystemStateCodec:
                tension, residual, thrust, commanded_force, taut, stale, saturated, load_p, load_v,
                load_a, counters, max_residual: float, external_force=None, load_external_force=None,
                gamma_step=None, latency=None, age=None, fault=None, released=None, released_at=None,
-               finished: bool = False, frame_id: str = 'ned') -> bytes:
+               finished: bool = False, frame_id: str = 'ned', on_ground=None, normal_force=None,
+               contact_events=None, load_on_ground: bool = False, load_sliding: bool = False,
+               load_normal_force: float = 0.0, load_friction_force=None, load_contact_events: int = 0) -> bytes:
         """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to
         uint32 (missing trailing ones: 0); the disturbance forces default to zero, gamma_step,
-        latency, age and fault to 0, released to false and released_at to -1."""
+        latency, age and fault to 0, released to false and released_at to -1, the ground contact
+        fields to false and 0."""
         n = len(ids)
         frame = frame_id.encode()
         lay = self._layout(len(frame), n)
@@ -313,9 +330,10 @@ class SystemStateCodec:
             ext = np.zeros((n, 3)) if external_force is None else external_force
             rel_at = np.full(n, -1.0) if released_at is None else released_at
             f64[lay.f64] = np.column_stack((p, q, v, w, cable_force, tension, residual, thrust, commanded_force,
-                                            ext, rel_at))
-            buf[lay.bools] = np.column_stack((taut, stale, saturated,
-                                              np.zeros(n, dtype=bool) if released is None else released))
+                                            ext, rel_at, np.zeros(n) if normal_force is None else normal_force))
+            no = np.zeros(n, dtype=bool)
+            buf[lay.bools] = np.column_stack((taut, stale, saturated, no if released is None else released,
+                                              no if on_ground is None else on_ground))
             if fault is not None:
                 buf[lay.fault] = fault
             if gamma_step is not None:
@@ -325,8 +343,14 @@ class SystemStateCodec:
                 u4[lay.latency] = latency
             if age is not None:
                 u4[lay.age] = np.minimum(age, 0xFFFFFFFF)
+            if contact_events is not None:
+                u4[lay.uav_events] = np.minimum(contact_events, 0xFFFFFFFF)
         f64[lay.load] = np.concatenate((load_p, load_v, load_a,
-                                        np.zeros(3) if load_external_force is None else load_external_force))
+                                        np.zeros(3) if load_external_force is None else load_external_force,
+                                        (float(load_normal_force),),
+                                        np.zeros(3) if load_friction_force is None else load_friction_force))
+        buf[lay.load_flags] = (bool(load_on_ground), bool(load_sliding))
+        body.view('<u4')[lay.load_events] = min(int(load_contact_events), 0xFFFFFFFF)
         buf[lay.finished] = bool(finished)
         f64[lay.dt] = dt
         f64[lay.max_res] = max_residual
@@ -369,7 +393,10 @@ class SystemStateCodec:
             gamma_step=np.frombuffer(raw, dtype=e + 'u8', count=words, offset=4)[lay.gamma_step].astype(np.uint64),
             latency=u4[lay.latency].astype(np.uint32), age=u4[lay.age].astype(np.uint32),
             fault=u1[lay.fault].copy(), released=flags[:, 3], released_at=cols[:, 25],
-            finished=bool(u1[lay.finished]))
+            finished=bool(u1[lay.finished]), on_ground=flags[:, 4], normal_force=cols[:, 26],
+            contact_events=u4[lay.uav_events].astype(np.uint32), load_on_ground=bool(u1[lay.load_flags[0]]),
+            load_sliding=bool(u1[lay.load_flags[1]]), load_normal_force=float(load[12]),
+            load_friction_force=load[13:16], load_contact_events=int(u4[lay.load_events]))
 
     def peek(self, raw) -> tuple[int, int]:
         """(stamp_ns, step) only, for observers that sample the stream."""

@@ -31,6 +31,24 @@ float64 gravity                            # g [m/s^2]
 float64 transition_time                    # [s] after a loss the survivors move to their re-planned slots over this time (scenario formation.transition_time)
 uint32[] lost                              # UAVs lost so far (hooks released), in the order lost: this revision is the re-plan without them; empty before any loss
 
+# From the ground and back (scenario ground: and phases:; cpf_core.phases; README "From the ground and back")
+bool ground                                # true: the mission starts with the load on the ground and ends with it set down, through the phases of AgentStatus.PHASE_*; false: the paper's mission in the air
+float64 ground_height                      # [m] height of the ground plane above the origin: the plane z = -ground_height [ned]
+float64 ground_friction                    # Coulomb coefficient of the ground [-] (the sim's; for the record)
+float64 pad_radius                         # [m] horizontal distance of each UAV's pad from the load, at its slot's azimuth
+float64 pickup_slack                       # [m] TAKEOFF ends this far inside each wire's length (wires slack)
+float64 takeoff_time                       # [s] nominal duration of TAKEOFF
+float64 pretension_time                    # [s] of PRETENSION: the wires tightened in the first half, the tensions ramped in the second
+float64 lift_time                          # [s] of LIFT
+float64 lower_time                         # [s] of LOWER
+float64 release_time                       # [s] of RELEASE (and of the tension ramp-down in HOLD)
+float64 land_time                          # [s] of LAND
+float64 rest_speed                         # [m/s] the load is at rest below this speed (the LIFT, TRANSPORT and LOWER gates)
+float64 touch_depth                        # [m] LOWER and LAND aim this far below the ground, so that the load and the UAVs touch down
+float64 lift_check                         # [m] LIFT holds if the load is still on the ground once the formation has risen this much
+float64 phase_timeout                      # [s] a phase whose gate is still closed this long after its nominal duration times out (PHASE_HOLD)
+geometry_msgs/Point set_down               # [m, ned] where the load is set down (z: the ground)
+
 # Gains (paper Sec. VIII defaults)
 float64 kp                                 # K_p = kp I [1/s]
 float64 kd                                 # K_d = kd I [N s/m]

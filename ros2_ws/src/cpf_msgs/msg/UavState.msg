@@ -28,3 +28,6 @@ uint32 command_age                         # [steps] from the state the command 
 uint8 fault                                # FAULT_*: the fault in force on this UAV (FAULT_NONE while healthy)
 bool released                              # its hook has released: the wire no longer holds the load (tension 0, taut false), the vehicle flies its failsafe hold clear of the team (cpf_sim.faults) and is no longer in the mission
 float64 released_at                        # [s sim] when its hook released; -1 while attached
+bool on_ground                             # resting on the ground (scenario ground:): in the contact constraint set; always false without a ground
+float64 normal_force                       # [N] the ground's normal force on it, >= 0; 0 off the ground
+uint32 contact_events                      # touchdowns and lift-offs of this UAV so far [count]

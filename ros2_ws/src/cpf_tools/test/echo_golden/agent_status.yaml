@@ -29,4 +29,7 @@ command_age: 0
 compute_time: 0.0
 lost: []
 transition: 0.0
+phase: 0
+phase_time: 0.0
+phase_reason: ''
 ---

@@ -47,6 +47,25 @@ load_mass: 1.0
 gravity: 9.81
 transition_time: 0.0
 lost: []
+ground: false
+ground_height: 0.0
+ground_friction: 0.0
+pad_radius: 0.0
+pickup_slack: 0.0
+takeoff_time: 0.0
+pretension_time: 0.0
+lift_time: 0.0
+lower_time: 0.0
+release_time: 0.0
+land_time: 0.0
+rest_speed: 0.0
+touch_depth: 0.0
+lift_check: 0.0
+phase_timeout: 0.0
+set_down:
+  x: 0.0
+  y: 0.0
+  z: 0.0
 kp: 0.0
 kd: 0.0
 k_psi: 0.0

@@ -50,6 +50,9 @@ uavs:
   fault: 0
   released: false
   released_at: 0.0
+  on_ground: false
+  normal_force: 0.0
+  contact_events: 0
 - id: 2
   pose:
     position:
@@ -93,6 +96,9 @@ uavs:
   fault: 0
   released: false
   released_at: 0.0
+  on_ground: false
+  normal_force: 0.0
+  contact_events: 0
 load:
   position:
     x: 0.0
@@ -110,6 +116,14 @@ load:
     x: 0.0
     y: 0.0
     z: 0.0
+  on_ground: false
+  sliding: false
+  normal_force: 0.0
+  friction_force:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  contact_events: 0
 slack_transitions: 0
 rejected_commands: 0
 saturated_commands: 0
@@ -118,6 +132,7 @@ late_commands: 0
 paced_steps: 0
 model_breaks: 0
 rejected_faults: 0
+contact_events: 0
 max_constraint_residual: 5.8e-09
 finished: false
 ---

@@ -24,6 +24,14 @@ load:
     x: 0.0
     y: 0.0
     z: 0.0
+  on_ground: false
+  sliding: false
+  normal_force: 0.0
+  friction_force:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  contact_events: 0
 slack_transitions: 0
 rejected_commands: 0
 saturated_commands: 0
@@ -32,6 +40,7 @@ late_commands: 0
 paced_steps: 0
 model_breaks: 0
 rejected_faults: 0
+contact_events: 0
 max_constraint_residual: 5.8e-09
 finished: false
 ---
