@@ -141,6 +141,29 @@ class AgentCore:
         self.gamma, self.gamma_dot = g_next, gd_next
         return res
 
+    def step_phase(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any, ref_at: Callable,
+                   step: int = 0, latency: int = 0) -> StepResult:
+        """The command for the state at time t in a phase outside TRANSPORT (cpf_core.phases):
+        the same law tracking ``ref_at(t)`` (a cpf_core.phases.PhaseRef: a reference in time,
+        v = 1), with gamma held (no coordination: the phase rule keeps the team together). With a
+        latency of d steps the law is evaluated at the state predicted d steps ahead and the
+        reference there (as ``step``). Raises ValueError (state unchanged) if not finite."""
+        p = xyz(p)
+        v = xyz(v)
+        tau_L = xyz(tau_L)
+        psi = float(psi)
+        if not all(map(math.isfinite, (*p, *v, *tau_L, psi))):
+            raise ValueError('UAV state or cable force is not finite')
+        self.follower.observe_load(tau_L, self.ref_fn)
+        if latency > 0 and self.compensate:
+            p, v = self.predictor.predict(p, v, tau_L, dt, self.predictor.pending(step, latency))
+            t = t + latency * dt
+        out = self.follower.compute(p, v, psi, tau_L, self.gamma, 1.0, ref_at(t), 0.0)
+        if not (all(map(math.isfinite, out.force.tolist())) and math.isfinite(out.yaw_rate)):
+            raise ValueError('control output is not finite (reference or state out of range)')
+        g, gd = self.gamma, self.gamma_dot
+        return StepResult(output=out, v_tilde=0.0, gamma=g, gamma_dot=gd, gamma_next=g, gamma_dot_next=gd)
+
     def record(self, step: int, force) -> None:
         """The command [N, ned] sent for state ``step`` (for the latency prediction)."""
         self.predictor.record(step, force)

@@ -33,7 +33,8 @@ from cpf_core.graph import GraphError
 from cpf_core.ros.convert import graph_from_msg
 
 from .agent_core import AgentCore
-from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, answer, graph_neighbors, paper_comm
+from .protocol import (ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, answer, graph_neighbors, paper_comm,
+                       phase_fields)
 from .agent_mission import DDP_WINDOW, AgentMissionError, build_agent_mission, replacement_problem
 from .team import DIES, LEFT, REPLAN, TeamWatch
 
@@ -452,6 +453,7 @@ class AgentNode(Node):
         s.compute_time = float(self.compute_time)
         s.lost = [int(j) for j in self.team.lost]
         s.transition = self.team.progress(self.model, self.core.gamma) if self.core is not None else 1.0
+        s.phase, s.phase_time, s.phase_reason = phase_fields(self.proto.phases, msg.stamp)
         return s
 
     def _publish_waiting_status(self, msg: cdr.StateArrays) -> None:

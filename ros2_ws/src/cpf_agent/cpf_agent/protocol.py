@@ -47,6 +47,7 @@ from cpf_core.graph import CommGraph, GraphError
 from cpf_core.link import arrival, lost
 
 from cpf_core.geometry import yaw_from_quaternion
+from cpf_core.phases import DONE, TRANSPORT
 
 from .agent_core import NeighborBuffer, NeighborGamma, hover_force
 from .estimate import FILTER_FACTOR, NeighborEstimate, NominalTrack, Trigger
@@ -151,6 +152,21 @@ class AgentProtocol:
     status_period: float = 0.0       # [s sim] of /uav<i>/status; 0: every answered step
     last_status_ns: int | None = None  # [ns sim] of the last status published
     rejected_states: int = 0         # states it could not answer (undecodable, no row for it, ...)
+    phases: Any = None               # cpf_core.phases.PhaseRunner of the mission with a ground (phase_runner)
+
+    # ------------------------------------------------------------------ phases
+    def phase_runner(self, model):
+        """The PhaseRunner of ``model`` (an AgentMission) if its mission starts on the ground, else
+        None; made on first use and kept while the mission's content is the same."""
+        spec = getattr(model, 'spec', None)
+        if spec is None or getattr(spec, 'ground', None) is None:
+            self.phases = None
+            return None
+        r = self.phases
+        if r is None or not r.spec.same_content(spec):
+            from cpf_core.phases import PhaseRunner
+            r = self.phases = PhaseRunner(spec, self.uav_id, spec.ground, spec.phases, model.speed)
+        return r
 
     # ------------------------------------------------------------------ communication
     def set_comm(self, comm: CommSettings) -> None:
@@ -561,21 +577,38 @@ def answer(proto: AgentProtocol, core, model, state, stale) -> Answer:
     the answer (AgentProtocol.reply) and choose the command. The node and the single-process
     loop both answer through here. Raises ValueError (nothing booked) if the law cannot be
     evaluated for this state."""
-    rejoined = proto.rejoin_gamma(state)
+    runner = proto.phase_runner(model)
+    phase = runner.update(state, lambda: core.ref_fn(core.gamma), core.gamma) if runner is not None else TRANSPORT
+    rejoined = proto.rejoin_gamma(state) if phase == TRANSPORT else None
     if rejoined is not None:
         core.gamma, core.gamma_dot = rejoined
     me = state.index_of(proto.uav_id)
     latency = int(state.latency[me]) if state.latency is not None else 0
-    res = core.step(state.stamp, state.dt, state.p[me], state.v[me], yaw_from_quaternion(state.q[me]),
-                    state.cable_force[me], proto.neighbor_gammas(state), step=state.step, latency=latency)
+    args = (state.stamp, state.dt, state.p[me], state.v[me], yaw_from_quaternion(state.q[me]), state.cable_force[me])
+    nbrs = proto.neighbor_gammas(state)         # every answered state: the neighbour filters advance
+    if phase == TRANSPORT:
+        res = core.step(*args, nbrs, step=state.step, latency=latency)
+    else:
+        res = core.step_phase(*args, runner.reference, step=state.step, latency=latency)
     r = proto.reply(state, stale, core.gamma)
-    if r.hover:
+    if phase == DONE:
+        force, yaw_rate = (0.0, 0.0, 0.0), 0.0              # landed: motors off
+    elif r.hover:
         force, yaw_rate = hover_force(model.mass, model.gravity, state.cable_force[me]), 0.0
     else:
         force, yaw_rate = tuple(float(x) for x in res.output.force), float(res.output.yaw_rate)
     if latency > 0:
         core.record(state.step, force)
     return Answer(result=res, reply=r, force=force, yaw_rate=yaw_rate, rejoined=rejoined)
+
+
+def phase_fields(runner, t: float) -> tuple:
+    """(AgentStatus.phase, phase_time [s], phase_reason) of an agent's PhaseRunner (None: a
+    mission in the air, TRANSPORT throughout) at sim time t [s]."""
+    if runner is None:
+        return TRANSPORT, float(t), ''
+    m = runner.machine
+    return int(m.phase), max(0.0, float(t) - m.since), m.reason
 
 
 def graph_neighbors(uav_id: int, graph: CommGraph, mission_ids=None) -> list:

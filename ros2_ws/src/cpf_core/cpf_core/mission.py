@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -52,6 +53,8 @@ class MissionSpec:
     transition_time: float        # [s] after a loss, the survivors move to their re-planned slots over this time
     load_mass: float = 0.0        # [kg] m_l; 0: not given (an agent then learns it)
     lost: tuple = ()              # ids of the UAVs lost so far, in the order lost (cpf_core.replan); () before any loss
+    ground: Any = None            # cpf_core.phases.Ground, or None: the mission is in the air (the paper's)
+    phases: Any = None            # cpf_core.phases.PhaseSettings (with a ground; set_down resolved to (x, y))
     revision: int = field(default=0, compare=False)
 
     @property
@@ -73,7 +76,8 @@ class MissionSpec:
                           masses=[u.mass for u in scn.uavs], drags=[u.drag for u in scn.uavs],
                           gamma0=scn.gamma0, tilt=bool(scn.tilt), gravity=float(scn.gravity),
                           gains=dict(scn.gains), comm=scn.comm, load_mass=float(scn.load_mass),
-                          transition_time=float(scn.transition_time), revision=revision)
+                          transition_time=float(scn.transition_time), revision=revision,
+                          ground=scn.ground, phases=_resolved_phases(scn))
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
@@ -141,12 +145,15 @@ class MissionSpec:
             raise MissionSpecError(f'a comm link names a UAV that is not in the mission {list(ids)}')
         if any(u is not None and u not in ids for o in comm.outages for u in (o.uav, o.sender, o.receiver)):
             raise MissionSpecError(f'a comm outage names a UAV that is not in the mission {list(ids)}')
+        ground, phases = kw.get('ground'), kw.get('phases')
+        if ground is not None and phases is None:
+            raise MissionSpecError('a mission with a ground needs its phase settings')
         return cls(name=str(kw['name']), path=dict(kw['path']), profile=tuple(prof.phases),
                    gamma_end=gamma_end, ids=ids, mu=arrays['mu'], l=arrays['l'],
                    wire_lengths=arrays['wire_lengths'], masses=arrays['masses'],
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
                    gravity=g, gains=gains, comm=comm, load_mass=load_mass, transition_time=tt, lost=lost,
-                   revision=int(kw.get('revision', 0)))
+                   revision=int(kw.get('revision', 0)), ground=ground, phases=phases if ground is not None else None)
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -174,4 +181,16 @@ class MissionSpec:
                 return False
             if not np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=0, atol=1e-12):
                 return False
+        if self.ground != other.ground or self.phases != other.phases:
+            return False
         return abs(self.gravity - other.gravity) < 1e-12 and abs(self.gamma_end - other.gamma_end) < 1e-12
+
+
+def _resolved_phases(scn):
+    """The scenario's phase settings with set_down resolved to (x, y) (None without a ground)."""
+    if scn.ground is None:
+        return None
+    from dataclasses import replace
+    from .phases import set_down_point
+    p = set_down_point(scn, scn.ground, scn.phases)
+    return replace(scn.phases, set_down=(float(p[0]), float(p[1])))

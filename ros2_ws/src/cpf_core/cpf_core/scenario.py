@@ -52,6 +52,7 @@ from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
 from .faults import FaultError, faults_from_list
 from .graph import GraphError, graph_from_spec
+from .phases import Ground, PhaseError, PhaseSettings, ground_from_dict, ground_problem, phases_from_dict
 
 __all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_from_dict', 'paper_scenario',
            'builtin_scenario_path', 'check_initial_state', 'PATH_KINDS', 'MAX_UAVS']
@@ -113,6 +114,8 @@ class Scenario:
     load_velocity: np.ndarray | None   # (3,) [m/s, ned] or None (at rest)
     transition_time: float           # [s] formation.transition_time: the survivors' move to re-planned slots
     faults: tuple                    # tuple[cpf_core.faults.Fault] of the ``faults:`` section, by time
+    ground: Ground | None = None     # the ``ground:`` section (cpf_core.phases); None: no ground (the paper's)
+    phases: PhaseSettings | None = None  # the ``phases:`` section (used with a ground only)
     source: str = field(default='', compare=False)   # the file's path ('': a mapping)
 
     @property
@@ -333,7 +336,7 @@ def _ro(a) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- schema
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
-        'graph', 'initial', 'sim', 'comm', 'disturbance', 'faults'}
+        'graph', 'initial', 'sim', 'comm', 'disturbance', 'faults', 'ground', 'phases'}
 _UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
          'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
 MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (README, Latency)
@@ -648,6 +651,13 @@ def _parse_disturbance(section, n: int):
         raise ScenarioError(str(e)) from None
 
 
+def _parse_ground(m: dict, lengths) -> tuple:
+    try:
+        return ground_from_dict(m.get('ground')), phases_from_dict(m.get('phases'), lengths)
+    except PhaseError as e:
+        raise ScenarioError(str(e)) from None
+
+
 def _check_path_fits(path: dict, profile: tuple, gamma0) -> None:
     """The profile and the initial gammas stay on a bounded path."""
     from .paths import make_path
@@ -696,7 +706,8 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     path, profile = _parse_path(m['path']), _parse_profile(m['profile'])
     initial = _parse_initial(m, team)
     _check_path_fits(path, profile, initial['gamma0'])
-    return Scenario(name=_parse_name(m['name']), duration=_num(m, 'duration', '', positive=True), uavs=uavs,
+    ground, phases = _parse_ground(m, lengths)
+    scn = Scenario(name=_parse_name(m['name']), duration=_num(m, 'duration', '', positive=True), uavs=uavs,
                     load_mass=_num(_mapping(m, 'load', '', _LOAD), 'mass', 'load.', positive=True),
                     wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,
                     profile=profile, gains=_parse_gains(m), graph=_parse_graph(m['graph'], team, source),
@@ -704,7 +715,12 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
                     disturbance=_parse_disturbance(m['disturbance'], team.n),
                     transition_time=_num(_mapping(m, 'formation', '', _FORM), 'transition_time', 'formation.',
                                          positive=True),
-                    faults=_parse_faults(m.get('faults'), team.n), source=source)
+                    faults=_parse_faults(m.get('faults'), team.n), ground=ground, phases=phases,
+                    source=source)
+    why = ground_problem(scn)
+    if why:
+        raise ScenarioError(why)
+    return scn
 
 
 def load_scenario(path: str | None = None, uav_count: int | None = None) -> Scenario:

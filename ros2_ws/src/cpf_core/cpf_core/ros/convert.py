@@ -19,6 +19,7 @@ from geometry_msgs.msg import Point, Vector3
 from ..comm import CommError, Link, Outage, make_settings
 from ..graph import CommGraph, GraphError
 from ..mission import MissionSpec, MissionSpecError
+from ..phases import PHASE_KEYS, PhaseError, ground_from_dict, phases_from_dict
 
 __all__ = ['mission_to_msg', 'mission_from_msg', 'graph_to_msg', 'graph_from_msg',
            'KIND_TO_MSG', 'MSG_TO_KIND']
@@ -78,6 +79,13 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
     m.transition_time = float(spec.transition_time)
     m.lost = [int(i) for i in spec.lost]
     m.gravity = float(spec.gravity)
+    m.ground = spec.ground is not None
+    if m.ground:
+        m.ground_height, m.ground_friction = float(spec.ground.height), float(spec.ground.friction)
+        ph = spec.phases
+        for k in PHASE_KEYS:
+            setattr(m, 'phase_timeout' if k == 'timeout' else k, float(getattr(ph, k)))
+        m.set_down = _point((ph.set_down[0], ph.set_down[1], spec.ground.z))
     g = spec.gains
     m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
                                                 float(g['k_eta']), float(g['k1']), float(g['k2']))
@@ -149,7 +157,22 @@ def mission_from_msg(m: Mission) -> MissionSpec:
         gamma0=[s.gamma0 for s in slots], tilt=bool(m.tilt_enabled), gravity=float(m.gravity),
         gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
         comm=comm, load_mass=float(m.load_mass), transition_time=float(m.transition_time),
-        lost=tuple(int(i) for i in m.lost), revision=int(m.revision))
+        lost=tuple(int(i) for i in m.lost), revision=int(m.revision), **_ground_from_msg(m))
+
+
+def _ground_from_msg(m: Mission) -> dict:
+    """The ground and phase settings of a Mission ({} for a mission in the air); raises
+    MissionSpecError for values the scenario would refuse."""
+    if not m.ground:
+        return {}
+    try:
+        ground = ground_from_dict({'height': float(m.ground_height), 'friction': float(m.ground_friction)})
+        d = {k: float(getattr(m, 'phase_timeout' if k == 'timeout' else k)) for k in PHASE_KEYS}
+        d['set_down'] = [float(m.set_down.x), float(m.set_down.y)]
+        phases = phases_from_dict(d, [s.wire_length for s in m.formation])
+    except PhaseError as e:
+        raise MissionSpecError(f'bad ground settings: {e}') from None
+    return {'ground': ground, 'phases': phases}
 
 
 def graph_to_msg(g: CommGraph, revision: int = 0, stamp=None) -> CommGraphMsg:

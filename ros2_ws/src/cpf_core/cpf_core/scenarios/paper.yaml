@@ -90,6 +90,25 @@ disturbance:                # none in the paper: calm air (cpf_core.disturbance;
 faults: []                  # vehicles that fail in flight: [{uav: k, at: t [s sim], kind: release | agent_dies}, ...]
                             # (cpf_core.faults; README, Losing a vehicle). None in the paper.
 
+ground: null                # no ground (the paper): the load starts in the air, in the formation's first pose,
+                            # and the mission ends in the air. A plane: {height: [m] above the origin (z = -height,
+                            # ned), friction: Coulomb coefficient [-]}; the mission then starts and ends on it
+                            # (phases:; cpf_sim.dynamics "Ground"; README, From the ground and back)
+phases:                     # the mission from the ground and back (with ground: only; cpf_core.phases)
+  pad_radius: 2.0           # [m] each UAV's pad: this far from the load, in its slot's direction (< the wire)
+  pickup_slack: 0.3         # [m] TAKEOFF ends this far inside each wire's length (wires slack)
+  takeoff_time: 6.0         # [s] TAKEOFF: pads -> pick-up pose
+  pretension_time: 6.0      # [s] PRETENSION: out to the wires' length (first half), tensions 0 -> shares (second)
+  lift_time: 14.0           # [s] LIFT: the load from the ground to the start of the path, rest to rest
+  lower_time: 14.0          # [s] LOWER: from where TRANSPORT ends to the set-down point
+  release_time: 4.0         # [s] RELEASE: tensions -> 0
+  land_time: 8.0            # [s] LAND: to the pads beside the load
+  rest_speed: 0.05          # [m/s] the load is at rest below this speed (the LIFT, TRANSPORT and LOWER gates)
+  touch_depth: 0.05         # [m] LOWER and LAND aim this far below the ground, so that load and UAVs touch down
+  lift_check: 0.5           # [m] LIFT holds if the load is still on the ground once the formation has risen this
+  timeout: 15.0             # [s] a gate still closed this long after its phase's nominal time: HOLD
+  set_down: null            # [x, y] [m, ned] where the load is set down; null: below the end of the path
+
 initial:
   gamma: [0.0, 0.5, 1.0]    # [m] initial path parameter per agent; spread so coordination has work
   # Without 'uav_positions', the system starts at rest in the formation's pose at gamma = 0.
