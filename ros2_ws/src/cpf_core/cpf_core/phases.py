@@ -129,8 +129,9 @@ def ground_from_dict(d) -> Ground | None:
     return Ground(height=_number(d['height'], 'ground.height'), friction=f)
 
 
-def phases_from_dict(d, wire_lengths) -> PhaseSettings:
-    """The ``phases:`` section (merged over paper.yaml's, so every key is there)."""
+def phases_from_dict(d, wire_lengths=None) -> PhaseSettings:
+    """The ``phases:`` section (merged over paper.yaml's, so every key is there); ``wire_lengths``
+    (N,) [m] of a mission with a ground: the settings must fit them (None: not checked)."""
     if not isinstance(d, dict):
         raise PhaseError(f'phases: must be a mapping, got {d!r}')
     for k in d:
@@ -146,7 +147,7 @@ def phases_from_dict(d, wire_lengths) -> PhaseSettings:
         if k not in _NONNEG and not x > 0.0:
             raise PhaseError(f'phases.{k}: must be > 0, got {x:g}')
         vals[k] = x
-    L = float(np.min(wire_lengths))
+    L = float(np.min(wire_lengths)) if wire_lengths is not None else math.inf
     if vals['pad_radius'] >= L:
         raise PhaseError(f'phases.pad_radius: {vals["pad_radius"]:g} m must be less than the shortest wire '
                          f'({L:g} m), so that the wires are slack on the pads')

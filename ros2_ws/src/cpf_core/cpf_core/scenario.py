@@ -114,8 +114,8 @@ class Scenario:
     load_velocity: np.ndarray | None   # (3,) [m/s, ned] or None (at rest)
     transition_time: float           # [s] formation.transition_time: the survivors' move to re-planned slots
     faults: tuple                    # tuple[cpf_core.faults.Fault] of the ``faults:`` section, by time
-    ground: Ground | None = None     # the ``ground:`` section (cpf_core.phases); None: no ground (the paper's)
-    phases: PhaseSettings | None = None  # the ``phases:`` section (used with a ground only)
+    ground: Ground | None            # the ``ground:`` section (cpf_core.phases); None: no ground (the paper's)
+    phases: PhaseSettings            # the ``phases:`` section (used with a ground only)
     source: str = field(default='', compare=False)   # the file's path ('': a mapping)
 
     @property
@@ -653,7 +653,8 @@ def _parse_disturbance(section, n: int):
 
 def _parse_ground(m: dict, lengths) -> tuple:
     try:
-        return ground_from_dict(m.get('ground')), phases_from_dict(m.get('phases'), lengths)
+        ground = ground_from_dict(m.get('ground'))
+        return ground, phases_from_dict(m.get('phases'), lengths if ground is not None else None)
     except PhaseError as e:
         raise ScenarioError(str(e)) from None
 

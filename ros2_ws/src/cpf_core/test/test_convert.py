@@ -22,6 +22,10 @@ SCENARIOS = {
     'line_bounded': lambda: scenario_from_dict({'path': {'kind': 'line', 'length': 25.0}, 'profile': PROFILE}),
     'lemniscate': lambda: scenario_from_dict({'path': {'kind': 'lemniscate', 'a': 8.0, 'heading_deg': 10},
                                               'profile': PROFILE}),
+    'pickup': lambda: scenario_from_dict({'ground': {'height': 0.0, 'friction': 0.5}, 'initial': {'gamma': 0.0}}),
+    'pickup_set_down': lambda: scenario_from_dict({'ground': {'height': -1.0, 'friction': 0.3},
+                                                   'phases': {'set_down': [3.0, -4.0], 'timeout': 7.5},
+                                                   'initial': {'gamma': 0.0}}),
     'spline': lambda: scenario_from_dict({'path': {'kind': 'spline', 'waypoints': [[0, 0, -5], [10, 4, -6],
                                                                                   [20, 0, -5], [30, 3, -5]]},
                                           'profile': PROFILE, 'formation': {'tilt': False}}),
@@ -43,6 +47,17 @@ def test_round_trip(name):
             ra, rb = fa.eval(g), fb.eval(g)
             assert np.allclose(ra.p, rb.p, atol=1e-12) and np.allclose(ra.ddp, rb.ddp, atol=1e-12)
             assert ra.psi == pytest.approx(rb.psi, abs=1e-12)
+
+
+def test_ground_fields():
+    msg = mission_to_msg(SCENARIOS['pickup_set_down']())
+    assert msg.ground and (msg.ground_height, msg.ground_friction) == (-1.0, 0.3)
+    assert (msg.set_down.x, msg.set_down.y, msg.set_down.z) == (3.0, -4.0, 1.0)
+    assert (msg.phase_timeout, msg.pad_radius, msg.lift_time) == (7.5, 2.0, 14.0)
+    spec = mission_from_msg(msg)
+    assert spec.ground.z == 1.0 and spec.phases.set_down == (3.0, -4.0)
+    paper = mission_to_msg(load_scenario())
+    assert not paper.ground and mission_from_msg(paper).ground is None
 
 
 def test_paper_fields():
@@ -71,6 +86,8 @@ def test_unbounded_line_survives_the_wire():
     (lambda m: setattr(m.formation[1], 'uav_id', 1), 'twice'),
     (lambda m: setattr(m.formation[0], 'mu', float('nan')), 'non-finite'),
     (lambda m: setattr(m, 'gravity', 0.0), 'gravity'),
+    (lambda m: (setattr(m, 'ground', True), setattr(m, 'ground_friction', -1.0)), 'ground.friction'),
+    (lambda m: (setattr(m, 'ground', True), setattr(m, 'pad_radius', 1.0)), 'phases.pickup_slack'),
 ])
 def test_bad_mission_messages(mutate, match):
     msg = mission_to_msg(load_scenario())

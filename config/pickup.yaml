@@ -1,0 +1,17 @@
+# From the ground and back (README, "From the ground and back"): the paper's team, load and circle,
+# but the load starts on the ground below the start of the circle with the UAVs on pads around it,
+# and the mission ends with the load set down at the circle's end (= its start) and the UAVs landed
+# beside it. TAKEOFF, PRETENSION, LIFT, TRANSPORT (the paper's mission), LOWER, RELEASE, LAND
+# (cpf_core.phases; the phase settings are paper.yaml's phases: section).
+#   scripts/launch.sh --config config/pickup.yaml --record runs/pickup            # N = 3
+#   scripts/launch.sh --config config/pickup.yaml --uavs 6 --record runs/pickup6  # N = 6, ring
+name: pickup
+# the nominal phases take 6 + 6 + 14 + 58 + 14 + 4 + 8 = 110 s; the measured gates (the load at
+# rest after LIFT and at the end of the path) add a few seconds
+duration: 125.0
+ground:
+  height: 0.0               # [m] the plane z = 0 (ned): the circle flies 10 m above it
+  friction: 0.5             # Coulomb coefficient: a payload of wood or cardboard on grass or dry soil
+graph: ring                 # for N = 3 the same as the paper's complete graph
+initial:
+  gamma: 0.0                # every agent starts at gamma = 0: the team lifts as one before the path
