@@ -1,10 +1,11 @@
 """Physics of N multirotors carrying a point-mass load on N wires (paper Sec. III), pure numpy:
-``Dynamics``, the Udwadia-Kalaba wires, slack and re-tightening, RK4.
+``Dynamics``, the Udwadia-Kalaba wires, slack and re-tightening, ground contact, RK4.
 
 The parts it is made of are modules of their own: the parameters (``cpf_sim.params.SimParams``),
 the state and the layout of its flat vector (``cpf_sim.state``: ``SimState``, ``StepInfo``), the
 low-level controller and attitude loop inside each UAV (``cpf_sim.attitude``), and the initial
-and rest states (``cpf_sim.initial``: ``make_state``, ``hover_state``, ``tensions_at_rest``).
+and rest states (``cpf_sim.initial``: ``make_state``, ``hover_state``, ``tensions_at_rest``,
+``ground_state``).
 
 Frames and units
 ----------------
@@ -89,6 +90,58 @@ Model
   In the paper's scenario the residual stays far below the threshold, so these runs are
   integrated exactly as without it.
 
+Ground
+------
+With ``SimParams.ground_z`` set, a horizontal plane z = ground_z (NED: a body is above it while
+z < ground_z) with Coulomb friction, coefficient ``friction`` (static = kinetic), under every
+body: UAVs and load alike, all points (``SimState.contact`` (N+1,), rows 0..N-1 the UAVs, row N
+the load). With ``ground_z`` None none of this runs and every result is the same, bit for bit,
+as without the feature; with a ground that no body touches, the free-flight results are also
+identical (only the checks for a touchdown are added).
+
+* Contact: a body on the ground is one more constraint row, z = ground_z, with the wires'
+  Baumgarte stabilisation (e3 . a = -2 zeta omega v_z - omega^2 (z - ground_z)); its multiplier
+  is the normal force (upward, reported >= 0, ``StepInfo.normal_force``). Whenever some body is
+  on the ground, the taut wires and the ground rows are solved together, Udwadia-Kalaba as for
+  the wires, by a dense least-squares solve (``_ground_solve``); with no body on the ground the
+  Woodbury path of the wires runs unchanged.
+* Lift-off: like a wire that would push, a contact whose normal force would be negative (the body
+  pulled up by its wires or lifted by its thrust) leaves the set; decided at (sub-)step starts,
+  together with the wires (the worst first, re-solving each time; ``_contact_set``). A body at
+  the plane (within 1e-6 m) and not moving into it joins by the sign of its force.
+* Touchdown: a body crossing the plane downwards is an event located inside the step like a
+  re-tightening (same bracket, quadratic guesses from z - ground_z and v_z, bisection), then an
+  inelastic impact solved together with the taut wires (``_impact``): positions projected onto
+  the plane and the wires' lengths, then the impulse that makes every contact body's normal
+  velocity and every taut wire's relative speed zero (a wire that would push goes slack, a
+  contact that would pull lifts off, as in ``retighten``). The impulse is frictionless: the
+  tangential velocity is kept through the impact (friction acts as a force only). It is the
+  mass-weighted projection of the velocities onto the constraints, so the kinetic energy never
+  grows. A body found below the plane, or at it and moving into it, at a (sub-)step start gets
+  the same impact.
+* Friction (Coulomb). Stick: a body in contact whose tangential speed is below STICK_SPEED
+  (1e-6 m/s) is also held tangentially (two rows, a_t = -omega v_t), if the tangential force this
+  needs is within friction * normal force. Slide: otherwise kinetic friction -friction N D, with
+  D the direction of the tangential velocity at the (sub-)step start (or, where a stuck body
+  breaks free, that of the force that drives it) and N the normal force of the same solve: for a
+  fixed D the friction is linear in the normal multiplier, so it is part of the same (now not
+  symmetric) linear system and exact. D is held over the (sub-)step (exact on a straight slide;
+  on a curved one the direction lags by one sub-step). Slide -> stick: the stop (v . D reaching 0)
+  is an event located inside the step (as a touchdown, a secant on v . D), where the velocity
+  along D is removed (it is below 1e-7 m/s by then); whether the body then sticks or slides on is
+  decided as at any (sub-)step start. Stick -> slide and lift-off are decided at (sub-)step starts.
+* Touchdowns and lift-offs are ``StepInfo.contact_transitions`` and ``SimState.contact_events``
+  (per body), not slack transitions. ``StepInfo`` reports normal_force, friction_force, contact
+  and sliding per body; load_acceleration includes the ground's force.
+* Not modelled: the ground acts on points. UAV attitude is not constrained by the ground (no legs,
+  no tipping, no ground effect on the rotors): a UAV on its pad is held by the ground's force on
+  its centre like the load, until its thrust lifts it. No rolling, no restitution (impacts are
+  perfectly inelastic), no difference of static and kinetic coefficient, no tangential impulse
+  at an impact. Why this model: Coulomb is the standard dry-friction model, and what the mission
+  needs from the ground is whether the load drags before it lifts off and whether it sticks once
+  set down, which it decides exactly (the stick test against friction * normal force, with the
+  normal force of the coupled solve).
+
 Residual
 --------
 ``StepInfo.residual`` is how far the state violates a wire's constraint ||p_i - p_l|| <= d_i:
@@ -116,7 +169,8 @@ one. The reasons:
 * ``non-finite state``: a value of the state is NaN or infinite.
 
 Wires that would push are not a break (they go slack), and the constraint solve cannot be
-singular (every taut wire has length d_i > 0 and the 3 x 3 Woodbury system is positive definite).
+singular (every taut wire has length d_i > 0 and the 3 x 3 Woodbury system is positive definite;
+with a body on the ground a redundant set is solved by least squares).
 Collisions between UAVs are not checked.
 """
 from __future__ import annotations
@@ -129,7 +183,7 @@ from .attitude import AttitudeLoop, limit_forces
 from .params import SimParams
 from .state import E3, TINY, SimState, StateViews, StepInfo, layout
 
-__all__ = ['Dynamics', 'TENSION_TOL', 'RETAUT_TOL', 'RESIDUAL_TOL', 'CONTACT_FRACTION']
+__all__ = ['Dynamics', 'TENSION_TOL', 'RETAUT_TOL', 'RESIDUAL_TOL', 'CONTACT_FRACTION', 'STICK_SPEED']
 
 TENSION_TOL = 1e-9          # [N] a wire whose tension is below -TENSION_TOL is pushing
 RETAUT_TOL = 1e-6           # [m] a slack wire within this of its length is a taut candidate
@@ -144,6 +198,8 @@ RESIDUAL_TOL = 1e-7         # [m] a (sub-)step that leaves a taut wire's residua
                             # above the residual it started with is integrated again in halves
 MAX_REFINE = 6              # halvings at most (a sub-step in 2**6 pieces)
 CONTACT_FRACTION = 0.1      # a UAV closer to the load than this fraction of its wire is in contact
+STICK_SPEED = 1e-6          # [m/s] a body on the ground slower than this (tangentially) may stick
+_GROUND = 'ground'          # marks a contact transition in the events list of a step in progress
 
 
 def _first_crossing(g0, dg0, g1):
@@ -201,6 +257,19 @@ class Dynamics:
         self._contact = CONTACT_FRACTION * P.wire_length
         self._Lw = P.wire_length
         self._n3 = 3 * n
+        # ground (None: none): the configuration of the piece being integrated, ``_gc``, is None
+        # while no body is on the ground (then nothing below runs), else (contact (N+1,),
+        # stick (N+1,), sliding directions D (N+1,3), sliding (N+1,)); the dense solve leaves the
+        # ground's forces in _Fc (N+1,3), normal forces in _nrm (N+1,) and stick forces in _tang
+        self._gz = P.ground_z
+        self._fric = P.friction
+        self._nb = nb = n + 1
+        self._minv3 = np.repeat(self._inv_mall[:, 0], 3)    # (3(N+1),) [1/kg]
+        self._w2 = P.baumgarte_omega ** 2
+        self._gc = None
+        self._Fc = self._nrm = self._tang = None
+        self._nostick = np.zeros(nb, dtype=bool)
+        self._max_events = 2 * n + 4 + (0 if P.ground_z is None else 3 * nb)
 
     # -- wire forces -------------------------------------------------------------------
     def _woodbury(self, Lv, L2, rhs, mact):
@@ -258,7 +327,68 @@ class Dynamics:
         t *= Lv
         t += Ld * Ld
         rhs = self._c0L2 - self._c0 * L2 - t @ ones
+        if self._gc is not None:                         # some body on the ground
+            return a_c, self._ground_solve(X, a_c, Lv, rhs, mact), Lv, L2, Tm
         return a_c, self._woodbury(Lv, L2, rhs, mact), Lv, L2, Tm
+
+    # -- ground ------------------------------------------------------------------------
+    def _rows(self, Lv, act, con, stick):
+        """Constraint rows A (m, 3(N+1)) on the bodies' accelerations (or velocities): one per taut
+        wire (L_i at UAV i, -L_i at the load), one normal row (e3) per body in ``con``, two
+        tangential rows (e1, e2) per body in ``stick``; and the rows' wires, contact bodies and
+        stick bodies (index arrays)."""
+        n, nb = self.n, self._nb
+        w, c, s = np.nonzero(act)[0], np.nonzero(con)[0], np.nonzero(stick)[0]
+        nw, nc, ns = len(w), len(c), len(s)
+        A = np.zeros((nw + nc + 2 * ns, nb, 3))
+        if nw:
+            rw = np.arange(nw)
+            A[rw, w] = Lv[w]
+            A[rw, n] = -Lv[w]
+        A[nw + np.arange(nc), c, 2] = 1.0
+        rs = nw + nc + 2 * np.arange(ns)
+        A[rs, s, 0] = 1.0
+        A[rs + 1, s, 1] = 1.0
+        return A.reshape(-1, 3 * nb), w, c, s
+
+    def _ground_solve(self, X, a_c, Lv, rhs, mact):
+        """Wire multipliers mu (N,1) with some body on the ground (``self._gc``): the taut wires,
+        the contact normals and the stick rows solved together (Udwadia-Kalaba, dense):
+        (A M^-1 G) lam = b - A a_u, constraint forces G lam. A: ``_rows``; G = A^T except that a
+        sliding body's normal column carries its kinetic friction, force lam (e3 + mu D_k) (normal
+        force n_k = -lam, friction -mu n_k D_k: linear in lam, so exact; G != A^T: the system is
+        not symmetric). Targets (Baumgarte): a normal row e3 . a_k = -2 zeta omega v_z -
+        omega^2 (z - ground_z), a stick row a_t = -omega v_t. Solved by least squares (a
+        redundant set, e.g. a taut wire between two sticking bodies, has many solutions: the
+        smallest is taken). Leaves the ground's forces in ``_Fc`` (N+1,3) [N], the normal forces
+        in ``_nrm`` (N+1,) [N] and the stick forces in ``_tang`` (N+1,2) [N]."""
+        n, nb = self.n, self._nb
+        con, stick, D, sliding = self._gc
+        A, w, c, s = self._rows(Lv, mact[:, 0] > 0.0, con, stick)
+        nw, nc = len(w), len(c)
+        G = A.T.copy()
+        if self._fric > 0.0 and np.count_nonzero(sliding):
+            j = np.nonzero(sliding[c])[0]                # the sliding bodies' normal columns
+            k = c[j]
+            G[3 * k, nw + j] += self._fric * D[k, 0]
+            G[3 * k + 1, nw + j] += self._fric * D[k, 1]
+        au = np.empty((nb, 3))                           # unconstrained accelerations
+        au[:n] = a_c
+        au[n] = 0.0 if self._ext_l is None else self._ext_l
+        au += self._ge3
+        pos, vel = X.pos, X.vel
+        b = np.concatenate([rhs[w, 0],
+                            -self._c1 * vel[c, 2] - self._w2 * (pos[c, 2] - self._gz) - au[c, 2],
+                            (-self.params.baumgarte_omega * vel[s, :2] - au[s, :2]).ravel()])
+        lam = np.linalg.lstsq(A @ (self._minv3[:, None] * G), b, rcond=None)[0]
+        mu = np.zeros((n, 1))
+        mu[w, 0] = lam[:nw]
+        self._Fc = (G[:, nw:] @ lam[nw:]).reshape(nb, 3)
+        self._nrm = nrm = np.zeros(nb)
+        nrm[c] = -lam[nw:nw + nc]
+        self._tang = tang = np.zeros((nb, 2))
+        tang[s] = lam[nw + nc:].reshape(-1, 2)
+        return mu
 
     # -- right-hand side -----------------------------------------------------------------
     def _rhs(self, X, K, flm, mact, RdT, Mt):
@@ -268,6 +398,8 @@ class Dynamics:
         np.copyto(K.pos, X.vel)
         vel = K.vel
         np.matmul(self._gsum, mu * Lv, out=vel)          # wire forces on UAVs and load
+        if self._gc is not None:
+            vel += self._Fc                              # the ground's forces
         vel *= self._inv_mall
         vel += self._ge3
         K.velu += a_c
@@ -410,6 +542,169 @@ class Dynamics:
         x[svl] = x[svl] - imp.sum(axis=0) / self._ml
         return act
 
+    def _contact_set(self, x, fl, act, con, drop=True):
+        """The constraint set at a (sub-)step start with some body on the ground (``con`` (N+1,)
+        bool): wires that would push (tension < -TENSION_TOL) and contacts that would pull (normal
+        force < -TENSION_TOL: lift-off) leave it, the worst first, re-solving each time (wires and
+        ground together); then stick or slide: a body in contact moving tangentially faster than
+        STICK_SPEED slides along its tangential velocity, the others stick, unless the stick force
+        they need exceeds friction * normal force (then they slide along the force that drives
+        them, the one exceeding it most first, re-solving each time). ``drop=False``: friction
+        only (the sets as given, for ``_info``). Sets ``self._gc`` (None if no body is left on the
+        ground); returns (act, con), new arrays."""
+        nb = self._nb
+        X = self._XE
+        np.copyto(X.a, x)
+        flm = fl * self._inv_m_col
+        act = act.copy()
+        con = con.copy()
+        vt = X.vel[:, :2]
+        sp = np.hypot(vt[:, 0], vt[:, 1])
+        D = np.zeros((nb, 3))
+        moving = con & (sp > STICK_SPEED)
+        D[moving, :2] = vt[moving] / sp[moving, None]
+        stick = con & ~moving
+        d = self._distances(x)
+        for _ in range(self.n + 3 * nb + 1):
+            self._gc = (con, stick, D, con & ~stick) if np.count_nonzero(con) else None
+            if self._gc is None and not drop:
+                break
+            mu = self._wires(X, flm, self._m_col * act[:, None])[1][:, 0]
+            if drop:
+                tension = np.where(act, -mu * d, np.inf)
+                i = int(np.argmin(tension))
+                nrm = np.where(con, self._nrm, np.inf) if self._gc is not None else np.full(nb, np.inf)
+                k = int(np.argmin(nrm))
+                if min(tension[i], nrm[k]) < -TENSION_TOL:
+                    if tension[i] <= nrm[k]:
+                        act[i] = False
+                    else:
+                        con[k] = stick[k] = False
+                        D[k] = 0.0
+                    continue
+                if self._gc is None:
+                    break
+            tang = self._tang
+            tn = np.hypot(tang[:, 0], tang[:, 1])
+            excess = np.where(stick, tn - self._fric * np.maximum(self._nrm, 0.0), -np.inf)
+            k = int(np.argmax(excess))
+            if not excess[k] > TENSION_TOL:
+                break
+            stick[k] = False                             # starts to slide, along the force
+            D[k, :2] = -tang[k] / tn[k]
+        self._gc = (con, stick, D, con & ~stick) if np.count_nonzero(con) else None
+        return act, con
+
+    def _impact(self, x, act, con, released=None):
+        """An impact with some body on the ground (``con``), the wires and the ground together
+        (dense; ``retighten`` is the same without the ground): the positions are projected onto
+        the taut wires' lengths and the contact bodies onto the plane (mass-weighted Gauss-Newton;
+        a slack wire left stretched joins ``act``, a body left below the plane joins ``con``), then
+        an inelastic, frictionless impulse makes the relative speed along every taut wire and the
+        normal velocity of every body in contact zero (tangential velocities are kept). Active
+        set, the worst first: a wire whose impulse would push it and a contact whose impulse would
+        pull its body down leave, unless that changes the speed by less than REST_SPEED (resting
+        contact, the force decides at the next (sub-)step). The velocity change is the
+        mass-weighted projection onto the constraints: the kinetic energy never grows. Released
+        hooks never join. Modifies x in place; returns (act, con), new arrays."""
+        n, nb = self.n, self._nb
+        lay = self._lay
+        act = act.copy()
+        con = con.copy()
+        attached = None
+        if released is not None and np.count_nonzero(released):
+            attached = ~np.asarray(released, dtype=bool)
+            act &= attached
+        gz, minv3 = self._gz, self._minv3
+        Lstr2 = (self.params.wire_length + STRETCH_TOL) ** 2
+        pos = x[lay.pos].reshape(nb, 3)                  # views into x
+        vel = x[lay.vel].reshape(nb, 3)
+        for _ in range(8):   # positions: (|L|^2 - d^2)/2 = 0 on the wires, z = ground_z in contact
+            Lv = pos[:n] - pos[n]
+            L2 = np.einsum('ij,ij->i', Lv, Lv)
+            over = L2 > Lstr2
+            if attached is not None:
+                over &= attached
+            act |= over
+            con |= pos[:, 2] > gz + STRETCH_TOL
+            g = np.concatenate([0.5 * (L2 - self._L2)[act], pos[con, 2] - gz])
+            if not g.size or np.max(np.abs(g)) < 1e-14:
+                break
+            A = self._rows(Lv, act, con, self._nostick)[0]
+            nu = np.linalg.lstsq((A * minv3) @ A.T, -g, rcond=None)[0]
+            pos += (minv3 * (nu @ A)).reshape(nb, 3)
+        Lv = pos[:n] - pos[n]
+        # speed change per unit impulse: along a wire, of a body along the normal
+        per_w = np.sqrt(np.einsum('ij,ij->i', Lv, Lv)) * (1.0 / self._m + self._inv_ml)
+        per_c = self._inv_mall[:, 0]
+        while np.count_nonzero(act) + np.count_nonzero(con):
+            A, w, c, _ = self._rows(Lv, act, con, self._nostick)
+            imp = np.linalg.lstsq((A * minv3) @ A.T, -(A @ vel.ravel()), rcond=None)[0]
+            nw = len(w)
+            bad = np.concatenate([imp[:nw] * per_w[w], imp[nw:] * per_c[c]]) - REST_SPEED
+            i = int(np.argmax(bad))
+            if bad[i] <= 0.0:
+                vel += (minv3 * (imp @ A)).reshape(nb, 3)
+                break
+            if i < nw:
+                act[w[i]] = False
+            else:
+                con[c[i - nw]] = False
+        return act, con
+
+    def _impulse(self, x, act, con, released=None):
+        """An impact: ``retighten`` while no body is on the ground (or without a ground; con is
+        None then), else ``_impact``. Modifies x in place; returns (act, con)."""
+        if con is None or not np.count_nonzero(con):
+            return self.retighten(x, act, released), con
+        return self._impact(x, act, con, released)
+
+    def _ground_over(self, x, con):
+        """The largest ground event measure at flat x and its item: z - ground_z of a body off the
+        ground (> 0: below the plane, a touchdown; item N + k for body k) and -(v_k . D_k) of a
+        sliding body ([m/s] > 0: it has stopped and turns back; item 2N + 1 + k)."""
+        n, nb = self.n, self._nb
+        g = x[2:3 * nb:3] - self._gz
+        g[con] = -np.inf
+        k = int(np.argmax(g))
+        best, item = float(g[k]), n + k
+        gc = self._gc
+        if gc is not None and np.count_nonzero(gc[3]):
+            v = x[self._lay.vel].reshape(nb, 3)
+            st = np.where(gc[3], -np.einsum('ij,ij->i', v, gc[2]), -np.inf)
+            k = int(np.argmax(st))
+            if st[k] > best:
+                best, item = float(st[k]), n + nb + k
+        return best, item
+
+    def _over(self, x, slack, con):
+        """The largest event measure at flat x and its item: a slack wire's overshoot (item i <
+        N, ``_slack_over``) or, with a ground, a ground event (``_ground_over``)."""
+        g, j = self._slack_over(x, slack)
+        if con is not None:
+            gg, k = self._ground_over(x, con)
+            if gg > g:
+                return gg, k
+        return g, j
+
+    def _measure(self, x, j):
+        """(value, rate or None) of event item j at flat x (items as in ``_over``)."""
+        n, nb = self.n, self._nb
+        if j < n:
+            return self._distances(x)[j] - self._Lw[j], self._rel_speed(x)[j]
+        k = j - n
+        if k < nb:
+            return x[3 * k + 2] - self._gz, x[self._lay.vel.start + 3 * k + 2]
+        k -= nb
+        v = x[self._lay.vel].reshape(nb, 3)[k]
+        return -float(v @ self._gc[2][k]), None
+
+    @staticmethod
+    def _cevents(t, before, after, events):
+        """Contact transitions (touchdowns, lift-offs) into ``events``, marked _GROUND."""
+        for k in np.nonzero(before != after)[0]:
+            events.append((t, int(k), bool(after[k]), _GROUND))
+
     @staticmethod
     def _events(t, before, after, events):
         for i in np.nonzero(before != after)[0]:
@@ -421,16 +716,19 @@ class Dynamics:
         j = int(np.argmax(g))
         return float(g[j]), j
 
-    def _substep(self, x, yaw, taut, t, h, fl, b3d, r, events):
-        """Advance one sub-step of length h, handling slack/taut events. ``x`` is not modified."""
+    def _substep(self, x, yaw, taut, t, con, h, fl, b3d, r, events):
+        """Advance one sub-step of length h, handling slack/taut and (with a ground, ``con`` (N+1,)
+        bool, else None) ground events. ``x`` is not modified. Returns (x, yaw, taut, t, con)."""
         Lw = self.params.wire_length
+        gz = self._gz
         remaining = h
         act = taut
         owned = False                                    # x is a new array (may be modified)
         rel, attached = self._rel, self._attached         # released hooks (None: none)
-        for _ in range(2 * self.n + 4):
-            prev = act
+        for _ in range(self._max_events):
+            prev, cprev = act, con
             any_slack = np.count_nonzero(act) != self.n
+            join = None
             if any_slack:   # slack wires at full length, not approaching, are candidates
                 d = self._distances(x)
                 rs = self._rel_speed(x)
@@ -443,31 +741,67 @@ class Dynamics:
                         # gentle join, else only Baumgarte would pull the wire back
                         if not owned:
                             x, owned = x.copy(), True
-                        act = self.retighten(x, act | join, rel)
+                        act, con = self._impulse(x, act | join, con, rel)
                         self._events(t, prev, act, events)
-                        prev = act
+                        if gz is not None:
+                            self._cevents(t, cprev, con, events)
+                        prev, cprev = act, con
                         join &= act
-                    act = self._release_pushing(x, fl, act | join)
-            # optimistic: integrate, then check the pull/push sign of k1 (same set, same x)
+                    join = act | join                    # the candidates: by the force sign
+                    if gz is None:
+                        act = self._release_pushing(x, fl, join)
+                else:
+                    join = None
+            if gz is not None:
+                # bodies at the plane join the contact set (by the sign of their force), those
+                # below it or moving into it: an impact; with some body on the ground, the wires
+                # and the ground decide together (``_contact_set``)
+                cand = act if join is None else join
+                z = x[2:self._n3 + 3:3]
+                near = ~con & (z >= gz - RETAUT_TOL)
+                if np.count_nonzero(near):
+                    vz = x[self._lay.vel.start + 2:self._lay.vel.stop:3]
+                    if np.count_nonzero(near & ((z > gz + STRETCH_TOL) | (vz > REL_TOL))):
+                        if not owned:
+                            x, owned = x.copy(), True
+                        cand, con = self._impact(x, cand, con | near, rel)
+                        self._events(t, prev, cand, events)
+                        self._cevents(t, cprev, con, events)
+                        prev, cprev = cand, con
+                    else:
+                        con = con | near
+                if np.count_nonzero(con):
+                    act, con = self._contact_set(x, fl, cand, con)
+                    any_slack = any_slack or np.count_nonzero(act) != self.n
+                else:
+                    self._gc = None
+                    if join is not None:
+                        act = self._release_pushing(x, fl, cand)
+            # optimistic: integrate, then check the pull/push sign of k1 (same set, same x; with
+            # a body on the ground the set was decided at x already)
             x1, mu0 = self._rk4(x, act, fl, b3d, yaw, r, remaining)
-            if np.count_nonzero(mu0 > self._mu_tol):
+            if self._gc is None and np.count_nonzero(mu0 > self._mu_tol):
                 act = self._release_pushing(x, fl, act, mu0[:, 0])
                 x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
                 any_slack = True
-            if not any_slack:
-                return x1, yaw + r * remaining, act, t + remaining
+            if gz is not None:
+                self._cevents(t, cprev, con, events)
+            if not any_slack and (gz is None or not self._ground_over(x1, con)[0] > STRETCH_TOL):
+                return x1, yaw + r * remaining, act, t + remaining, con
             self._events(t, prev, act, events)
             slack = ~act
             if attached is not None:
                 slack &= attached                        # released wires are no wires
-            g_hi, j = self._slack_over(x1, slack)
+            g_hi, j = self._over(x1, slack, con)
             if not g_hi > STRETCH_TOL:
-                return x1, yaw + r * remaining, act, t + remaining
-            # locate the first re-tightening in (0, remaining]: the largest overshoot g(s) of a
-            # slack wire, bracketed by g(s_lo) <= 0 < g(s_hi), so that a distance that first
-            # falls and then rises is followed to where it crosses upwards. Each guess is the
-            # crossing of the quadratic through g_j(s_lo), g_j'(s_lo) (the relative speed) and
-            # g_j(s_hi) of the wire over; bisection whenever the bracket did not halve in two.
+                return x1, yaw + r * remaining, act, t + remaining, con
+            # locate the first event in (0, remaining]: the largest overshoot g(s) (of a slack
+            # wire; with a ground also of a body below the plane or a sliding body turning back),
+            # bracketed by g(s_lo) <= 0 < g(s_hi), so that a distance that first falls and then
+            # rises is followed to where it crosses upwards. Each guess is the crossing of the
+            # quadratic through g_j(s_lo), g_j'(s_lo) (the relative speed; a secant for a sliding
+            # body) and g_j(s_hi) of the item over; bisection whenever the bracket did not halve
+            # in two.
             s_lo, x_lo = 0.0, x
             s_hi, x_hi = 1.0, x1
             widths = [2.0, 2.0]
@@ -477,40 +811,78 @@ class Dynamics:
                     break
                 if w > 0.5 * widths[-2]:
                     s = s_lo + 0.5 * w
-                else:
+                elif j < self.n:
                     u = _first_crossing(min(self._distances(x_lo)[j] - Lw[j], 0.0),
                                         self._rel_speed(x_lo)[j] * remaining * w, g_hi)
                     s = s_lo + w * min(max(u, 1e-3), 1.0 - 1e-3)
+                else:
+                    g_lo, rate = self._measure(x_lo, j)
+                    g_lo = min(g_lo, 0.0)
+                    u = _first_crossing(g_lo, g_hi - g_lo if rate is None else rate * remaining * w, g_hi)
+                    s = s_lo + w * min(max(u, 1e-3), 1.0 - 1e-3)
                 widths.append(w)
                 xs = self._rk4(x, act, fl, b3d, yaw, r, s * remaining)[0]
-                gs, js = self._slack_over(xs, slack)
+                gs, js = self._over(xs, slack, con)
                 if gs > STRETCH_TOL:
                     s_hi, x_hi, g_hi, j = s, xs, gs, js
                 else:
                     s_lo, x_lo = s, xs
             s, xs = s_hi, x_hi
             newly = slack & (self._distances(xs) >= Lw - RETAUT_TOL)
-            newly[j] = True
             ts = t + s * remaining
-            after = self.retighten(xs, act | newly, rel)
+            if gz is None:
+                newly[j] = True
+                after, cafter = self._impulse(xs, act | newly, con, rel)
+            else:
+                if j < self.n:
+                    newly[j] = True
+                newc = self._ground_event(xs, con, j)
+                if np.count_nonzero(newly) + np.count_nonzero(newc):
+                    after, cafter = self._impulse(xs, act | newly, con | newc, rel)
+                else:
+                    after, cafter = act, con
+                self._cevents(ts, con, cafter, events)
             self._events(ts, act, after, events)
-            act = after
+            act, con = after, cafter
             x, owned = xs, True
             yaw = yaw + r * (s * remaining)
             t = ts
             remaining = remaining * (1.0 - s)
             if remaining <= 1e-12:
-                return x, yaw, act, t
+                return x, yaw, act, t, con
         # fall-back after too many events: finish the sub-step with the current set
         x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
         over = ~act & (self._distances(x1) > Lw + STRETCH_TOL)
         if attached is not None:
             over &= attached
-        if over.any():
-            after = self.retighten(x1, act | over, rel)
+        below = None if gz is None else ~con & (x1[2:self._n3 + 3:3] > gz + STRETCH_TOL)
+        if over.any() or (below is not None and below.any()):
+            after, cafter = self._impulse(x1, act | over, con if below is None else con | below, rel)
             self._events(t + remaining, act, after, events)
-            act = after
-        return x1, yaw + r * remaining, act, t + remaining
+            if gz is not None:
+                self._cevents(t + remaining, con, cafter, events)
+            act, con = after, cafter
+        return x1, yaw + r * remaining, act, t + remaining, con
+
+    def _ground_event(self, xs, con, j):
+        """At a located event at flat xs (item j, ``_over``): the bodies off the ground now at the
+        plane (within RETAUT_TOL; body j - N if the event is its touchdown), returned as an (N+1,)
+        mask of touchdowns; a sliding body that stopped (v . D <= LOCATE_TOL, or the event's) loses
+        its velocity along its sliding direction (in place: the stop; it then sticks or slides
+        anew at the next (sub-)step start)."""
+        n, nb = self.n, self._nb
+        newc = ~con & (xs[2:self._n3 + 3:3] >= self._gz - RETAUT_TOL)
+        if n <= j < n + nb:
+            newc[j - n] = True
+        gc = self._gc
+        if gc is not None and np.count_nonzero(gc[3]):
+            v = xs[self._lay.vel].reshape(nb, 3)
+            along = np.einsum('ij,ij->i', v, gc[2])
+            stop = gc[3] & (along <= LOCATE_TOL)
+            if j >= n + nb:
+                stop[j - n - nb] = True
+            v[stop] -= along[stop, None] * gc[2][stop]
+        return newc
 
     def _taut_residual(self, x, taut):
         """max over the taut wires of | ||L_i|| - L_i | at flat x (0 if none is taut). Keeps the
@@ -521,7 +893,7 @@ class Dynamics:
         np.abs(d, out=d)
         return float(d.max(where=taut, initial=0.0))
 
-    def _advance(self, x, yaw, taut, t, h, fl, b3d, r, events, depth=0, first=None):
+    def _advance(self, x, yaw, taut, t, con, h, fl, b3d, r, events, depth=0, first=None):
         """One sub-step of length h (``_substep``) with error control on the wires: if it leaves a
         taut wire's residual above RESIDUAL_TOL and above the residual it started with, the
         sub-step is also integrated as two halves; where the two results differ on the wires'
@@ -530,10 +902,11 @@ class Dynamics:
         the wires' stiffness (tension / length) and with the rate at which they turn, and
         Baumgarte cannot remove a drift that every step renews. ``first``: the result of
         ``_substep`` for these arguments, if known. Sets ``self._refine_failed`` (the residual)
-        when the limit is reached with the residual still growing above RESIDUAL_TOL."""
+        when the limit is reached with the residual still growing above RESIDUAL_TOL. ``con``: the
+        contact set (N+1,) bool, None without a ground. Returns (x, yaw, taut, t, con)."""
         if first is None:
             ev = []
-            out = self._substep(x, yaw, taut, t, h, fl, b3d, r, ev)
+            out = self._substep(x, yaw, taut, t, con, h, fl, b3d, r, ev)
         else:
             out, ev = first
         res1 = self._taut_residual(out[0], out[2])
@@ -545,14 +918,16 @@ class Dynamics:
                 else:
                     hh = 0.5 * h
                     ev_a, ev_b = [], []
-                    mid = self._substep(x, yaw, taut, t, hh, fl, b3d, r, ev_a)
+                    mid = self._substep(x, yaw, taut, t, con, hh, fl, b3d, r, ev_a)
                     end = self._substep(*mid, hh, fl, b3d, r, ev_b)
                     err = np.inf
-                    if np.array_equal(end[2], out[2]) and not ev and not ev_a and not ev_b:
+                    if (np.array_equal(end[2], out[2]) and not ev and not ev_a and not ev_b
+                            and (con is None or np.array_equal(end[4], out[4]))):
                         err = float(np.max(np.abs(self._distances(end[0]) - self._distances(out[0]))[out[2]],
                                            initial=0.0))
                     if err > 0.1 * RESIDUAL_TOL:
-                        got = self._advance(x, yaw, taut, t, hh, fl, b3d, r, events, depth + 1, (mid, ev_a))
+                        got = self._advance(x, yaw, taut, t, con, hh, fl, b3d, r, events, depth + 1,
+                                            (mid, ev_a))
                         return self._advance(*got, hh, fl, b3d, r, events, depth + 1,
                                              (end, ev_b) if got is mid else None)
                     events.extend(ev_a)
@@ -624,7 +999,10 @@ class Dynamics:
         or why the new state is outside the model (module docstring, "Where the model ends");
         the new state's ``model_breaks`` counts such steps. ``state.released``: hooks released
         (``release``): their wires stay out of the constraint set and exert no force, their UAVs
-        fly free under their commands; carried into the new state."""
+        fly free under their commands; carried into the new state. With a ground
+        (``params.ground_z``): ``state.contact`` is the contact set at the start; the new state's
+        ``contact`` is the one at its end and ``contact_events`` counts the step's touchdowns and
+        lift-offs (``info.contact_transitions``; module docstring, "Ground")."""
         f, r = self._check_commands(commands)
         self._set_external(external)
         if dt is None:
@@ -650,15 +1028,26 @@ class Dynamics:
         nsub = self.params.substeps
         h = dt / nsub
         self._refine_failed = 0.0
+        self._gc = None
+        con = None if self._gz is None else state.contact
         for _ in range(nsub):
-            x, yaw, taut, t = self._advance(x, yaw, taut, t, h, fl, b3d, r, events)
+            x, yaw, taut, t, con = self._advance(x, yaw, taut, t, con, h, fl, b3d, r, events)
         yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
         why = self._model_break(x, taut)
+        if con is None:
+            cevents, cnt = [], state.contact_events.copy()
+        else:
+            cevents = [e[:3] for e in events if len(e) == 4]
+            if cevents:
+                events = [e for e in events if len(e) == 3]
+            cnt = state.contact_events + np.bincount([e[1] for e in cevents], minlength=self._nb)
+            con = con.copy()
         new = SimState(x=x, yaw_sp=yaw, taut=taut.copy(), t=state.t + dt, step=state.step + 1,
                        slack_transitions=state.slack_transitions + len(events),
                        model_breaks=state.model_breaks + bool(why),
-                       released=None if released is None else released.copy())
-        info = self._info(new, fl, mag, tilt, events, released)
+                       released=None if released is None else released.copy(),
+                       contact=con, contact_events=cnt)
+        info = self._info(new, fl, mag, tilt, events, released, cevents)
         info.model_break = why
         return new, info
 
@@ -694,23 +1083,40 @@ class Dynamics:
     def evaluate(self, state: SimState, commands, external=None) -> StepInfo:
         """StepInfo at ``state`` with ``commands`` (and ``external`` forces, as in ``step``)
         applied (no integration), e.g. for step 0. Released hooks (``state.released``) are
-        no wires: tension, cable force, residual and slack 0, not taut."""
+        no wires: tension, cable force, residual and slack 0, not taut. With a ground, the
+        ground's forces of the contact set ``state.contact`` (as it is: no lift-off decided here;
+        stick or slide decided as at a step start)."""
         f, _ = self._check_commands(commands)
         self._set_external(external)
         fl, _, mag, tilt = limit_forces(self.params, f)
         return self._info(state, fl, mag, tilt, [])
 
-    def _info(self, state, fl, mag, tilt, events, released=False):
+    def _info(self, state, fl, mag, tilt, events, released=False, cevents=()):
         """StepInfo at ``state``. ``released``: the state's released hooks if any is released,
-        None if none is (known to the caller), False: look at ``state.released``."""
+        None if none is (known to the caller), False: look at ``state.released``. ``cevents``:
+        the step's contact transitions."""
         X = self._XE
-        np.copyto(X.a, state.x)
         taut = state.taut
         if released is False:
             released = state.released if np.count_nonzero(state.released) else None
         if released is not None:
             taut = taut & ~released                      # a released wire is no wire
+        nb = self._nb
+        self._gc = None
+        con = state.contact if self._gz is not None else None
+        if con is not None and np.count_nonzero(con):
+            self._contact_set(state.x, fl, taut, con, drop=False)   # stick or slide
+        np.copyto(X.a, state.x)
         _, mu, Lv, L2, Tm = self._wires(X, fl * self._inv_m_col, self._m_col * taut[:, None])
+        gc = self._gc
+        self._gc = None
+        if gc is None:
+            normal, friction, sliding = np.zeros(nb), np.zeros((nb, 3)), np.zeros(nb, dtype=bool)
+        else:
+            normal = np.where(gc[0], np.maximum(self._nrm, 0.0), 0.0)
+            friction = self._Fc.copy()
+            friction[:, 2] = 0.0
+            sliding = gc[3].copy()
         tau = mu * Lv
         d = np.sqrt(L2[:, 0])
         tension = -mu[:, 0] * d
@@ -729,10 +1135,14 @@ class Dynamics:
                 slack[released] = 0.0
         else:
             slack = np.zeros(self.n)
+        acc = self._ge3 + load_force * self._inv_ml + (0.0 if self._ext_l is None else self._ext_l)
+        if gc is not None:
+            acc += self._Fc[self.n] * self._inv_ml      # the ground's force on the load
         return StepInfo(
             cable_force=tau, tension=tension, taut=taut.copy(), residual=residual, slack=slack,
             thrust=-Tm[:, 0] * self._m,
             commanded_force=fl, saturated=mag | tilt, magnitude_saturated=mag, tilt_limited=tilt,
-            load_force=load_force, load_acceleration=self._ge3 + load_force * self._inv_ml
-            + (0.0 if self._ext_l is None else self._ext_l),
-            transitions=events)
+            load_force=load_force, load_acceleration=acc,
+            transitions=events, normal_force=normal, friction_force=friction,
+            contact=np.zeros(nb, dtype=bool) if con is None else con.copy(), sliding=sliding,
+            contact_transitions=list(cevents))

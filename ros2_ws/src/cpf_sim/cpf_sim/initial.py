@@ -5,6 +5,8 @@ by the single-process baseline in bench/.
 (at rest in the formation's first pose, or any state the wires allow: ``free_state``).
 ``make_state`` assembles and checks a state, ``hover_state`` is the state at rest with the load
 hanging under static thrust, and ``tensions_at_rest`` its static wire tensions.
+``ground_state`` is the state at rest on the ground (``SimParams.ground_z``): bodies on the plane
+in contact, wires taut only where they are at their length.
 """
 import numpy as np
 
@@ -18,6 +20,8 @@ from .state import E3, SimState, layout
 
 MAX_IMBALANCE = 0.02          # [fraction of m_l g] unbalanced start accepted (see initial_state)
 WIRE_TOL = 1e-3               # [m] a wire longer than its length by more than this cannot exist
+GROUND_TOL = 1e-9             # [m] ground_state: a body this close to the plane is on it, a wire
+                              # this close to its length is taut
 
 
 class SetupError(ValueError):
@@ -194,3 +198,42 @@ def hover_state(params: SimParams, uav_positions, load_position, yaw=0.0, max_im
     R = desired_attitude(b3d, yaw)
     state = make_state(params, p, pl, rotations=R, yaw_sp=yaw)
     return state, f
+
+
+def ground_state(params: SimParams, uav_positions, load_position, yaw=0.0) -> SimState:
+    """State at rest with a ground (``params.ground_z``): every body at rest (zero velocities and
+    body rates), each UAV level with yaw ``yaw`` [rad] (scalar or (N,)), the bodies at the plane
+    (|z - ground_z| <= GROUND_TOL, snapped onto it) in contact (``SimState.contact``; rows 0..N-1
+    the UAVs, row N the load), the others in the air; a wire is taut if its length is within
+    GROUND_TOL of L_i, else slack. Positions [m, world NED]. Raises SetupError if the params have
+    no ground, a value is not finite, a body is below the ground, or a wire is stretched beyond
+    its length."""
+    gz = params.ground_z
+    if gz is None:
+        raise SetupError('ground_state: the parameters have no ground (ground_z is None)')
+    n = params.n_uav
+    try:
+        p = per_uav('uav_positions', uav_positions, n, (3,))
+        pl = np.array(load_position, dtype=float).reshape(-1)
+        yaw = per_uav('yaw', yaw, n)
+    except ValueError as e:
+        raise SetupError(f'ground_state: {e}') from None
+    if pl.shape != (3,) or not np.all(np.isfinite(pl)):
+        raise SetupError(f'ground_state: load_position must be 3 finite numbers, got {pl.tolist()}')
+    z = np.append(p[:, 2], pl[2])
+    below = z > gz + GROUND_TOL
+    if np.any(below):
+        k = int(np.argmax(z - gz))
+        who = 'the load' if k == n else f'UAV {k + 1}'
+        raise SetupError(f'ground_state: {who} is {z[k] - gz:.6g} m below the ground '
+                         f'(z = {z[k]:.6g} m, ground_z = {gz:.6g} m, NED: z down)')
+    on = np.abs(z - gz) <= GROUND_TOL
+    p[on[:n], 2] = gz
+    if on[n]:
+        pl[2] = gz
+    try:
+        state = make_state(params, p, pl, yaw_sp=yaw, tol=GROUND_TOL, allow_slack=True)
+    except ValueError as e:
+        raise SetupError(f'ground_state: {e}') from None
+    state.contact = on
+    return state

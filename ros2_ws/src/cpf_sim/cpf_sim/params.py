@@ -2,7 +2,9 @@
 
 No field has a default of a physical value: ``SimParams.from_scenario(scenario)`` takes every
 one from the scenario (``cpf_core.scenario``, whose base is ``config/paper.yaml``), and a direct
-construction names them all. Only ``substeps`` (a numerical setting) defaults, to 0: automatic.
+construction names them all. Only ``substeps`` (a numerical setting) defaults, to 0: automatic,
+and the ground: ``ground_z`` None (no ground, free flight everywhere) and ``friction`` 0.5 (only
+used with a ground).
 """
 from __future__ import annotations
 
@@ -55,6 +57,9 @@ class SimParams:
     load_mass [kg]. wire_length (N,) [m]. gravity [m/s^2]. dt [s], physics step.
     baumgarte_omega [rad/s], baumgarte_zeta [-]: constraint drift stabilisation.
     substeps: RK4 sub-steps per step, 0 = automatic (MAX_STEP_PHASE).
+    ground_z [m, world NED] or None: the horizontal ground plane z = ground_z (a body is above the
+    ground while z < ground_z; ``cpf_sim.dynamics``, "Ground"); None: no ground. friction [-]:
+    Coulomb coefficient of the ground (static = kinetic), finite and >= 0.
     """
     n_uav: int
     mass: np.ndarray
@@ -72,6 +77,8 @@ class SimParams:
     baumgarte_omega: float
     baumgarte_zeta: float
     substeps: int = 0
+    ground_z: float | None = None
+    friction: float = 0.5
 
     def __post_init__(self):
         n = self.n_uav
@@ -113,6 +120,22 @@ class SimParams:
         for name in ('gravity', 'baumgarte_omega', 'baumgarte_zeta'):
             if getattr(self, name) < 0:
                 raise ValueError(f'{name}: must be non-negative, got {getattr(self, name)}')
+        gz = self.ground_z
+        if gz is not None:
+            try:
+                gz = float(gz)
+            except (TypeError, ValueError):
+                raise ValueError(f'ground_z: must be a number or None, got {gz!r}') from None
+            if not math.isfinite(gz):
+                raise ValueError(f'ground_z: must be finite or None, got {gz}')
+            s(self, 'ground_z', gz)
+        try:
+            mu = float(self.friction)
+        except (TypeError, ValueError):
+            raise ValueError(f'friction: must be a number, got {self.friction!r}') from None
+        if not (math.isfinite(mu) and mu >= 0.0):
+            raise ValueError(f'friction: must be finite and non-negative, got {mu}')
+        s(self, 'friction', mu)
         sub = self.substeps
         if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 0:
             raise ValueError(f'substeps: must be an integer >= 0, got {sub!r}')
@@ -131,8 +154,10 @@ class SimParams:
     def from_scenario(cls, scenario, **overrides) -> 'SimParams':
         """Build from a ``cpf_core.scenario.Scenario`` (duck-typed: uavs[i].mass, .inertia,
         .drag, .max_tilt, .max_thrust, .att_natural_frequency, .att_damping_ratio,
-        .max_yaw_rate; load_mass, wire_lengths, rate, gravity, baumgarte_omega, baumgarte_zeta).
-        ``overrides``: fields to replace (e.g. ``mass=5.0`` in a test)."""
+        .max_yaw_rate; load_mass, wire_lengths, rate, gravity, baumgarte_omega, baumgarte_zeta;
+        optional ``ground``: None or an object with .height [m above the world origin, so
+        ground_z = -height] and .friction [-]). ``overrides``: fields to replace (e.g.
+        ``mass=5.0`` in a test)."""
         uavs = list(scenario.uavs)
         kw = dict(
             n_uav=len(uavs),
@@ -151,5 +176,9 @@ class SimParams:
             baumgarte_omega=scenario.baumgarte_omega,
             baumgarte_zeta=scenario.baumgarte_zeta,
         )
+        ground = getattr(scenario, 'ground', None)
+        if ground is not None:
+            kw['ground_z'] = -float(ground.height)
+            kw['friction'] = ground.friction
         kw.update(overrides)
         return cls(**kw)

@@ -31,7 +31,11 @@ The integrator relies on the translational blocks coming first, in this order: t
 reported that the model's assumptions broke, ``StepInfo.model_break``) and ``released`` (N,)
 bool: True for a UAV whose hook has released (a vehicle failure, ``Dynamics.release``): its wire
 is detached from the load for good, never taut again and exerts no force; the UAV flies on as a
-free rigid body. Optional (default all False). Its properties ``p, pl, v, vl, R, w`` are views
+free rigid body. Optional (default all False). With a ground (``SimParams.ground_z``):
+``contact`` (N+1,) bool, rows 0..N-1 the UAVs and row N the load: True while that body rests on
+the ground (it is in the contact constraint set), and ``contact_events`` (N+1,) int: per body,
+the touchdowns and lift-offs so far (``cpf_sim.dynamics``, "Ground"). Optional (default all
+False / 0). Its properties ``p, pl, v, vl, R, w`` are views
 into ``x``.
 """
 from __future__ import annotations
@@ -133,7 +137,9 @@ class SimState:
     per block of ``BLOCKS`` (``p, pl, v, vl, R, w``) is a view into ``x``.
 
     ``released`` (N,) bool: hooks released (wires detached from the load for good; module
-    docstring). None (the default) means none released: it becomes ``zeros(N, bool)``."""
+    docstring). None (the default) means none released: it becomes ``zeros(N, bool)``.
+    ``contact`` (N+1,) bool: bodies (UAVs 0..N-1, load N) resting on the ground; ``contact_events``
+    (N+1,) int: touchdowns + lift-offs per body. None (the default): zeros."""
     x: np.ndarray
     yaw_sp: np.ndarray
     taut: np.ndarray
@@ -142,8 +148,25 @@ class SimState:
     slack_transitions: int = 0
     model_breaks: int = 0
     released: np.ndarray | None = None
+    contact: np.ndarray | None = None
+    contact_events: np.ndarray | None = None
 
     def __post_init__(self):
+        nb = self.yaw_sp.shape[0] + 1
+        c = self.contact
+        if c is None:
+            self.contact = np.zeros(nb, dtype=bool)
+        elif not (type(c) is np.ndarray and c.dtype == bool and c.shape == (nb,)):
+            self.contact = c = np.asarray(c, dtype=bool)
+            if c.shape != (nb,):
+                raise ValueError(f'contact: expected shape ({nb},), got {c.shape}')
+        c = self.contact_events
+        if c is None:
+            self.contact_events = np.zeros(nb, dtype=int)
+        elif not (type(c) is np.ndarray and c.dtype.kind == 'i' and c.shape == (nb,)):
+            self.contact_events = c = np.asarray(c, dtype=int)
+            if c.shape != (nb,):
+                raise ValueError(f'contact_events: expected shape ({nb},), got {c.shape}')
         r = self.released
         if r is None:
             self.released = np.zeros(self.yaw_sp.shape[0], dtype=bool)
@@ -159,7 +182,8 @@ class SimState:
 
     def copy(self) -> 'SimState':
         return SimState(self.x.copy(), self.yaw_sp.copy(), self.taut.copy(), self.t, self.step,
-                        self.slack_transitions, self.model_breaks, self.released.copy())
+                        self.slack_transitions, self.model_breaks, self.released.copy(),
+                        self.contact.copy(), self.contact_events.copy())
 
     def distances(self) -> np.ndarray:
         """||p_i - p_l|| [m], (N,)."""
@@ -192,11 +216,19 @@ class StepInfo:
     commanded_force (N,3) [N, world]: f_lim after magnitude and tilt limits. saturated (N,) bool:
     some limit active; magnitude_saturated (thrust magnitude or yaw rate), tilt_limited (N,)
     bool separately.
-    load_force (3,) [N, world]: tau_l, the wires' force on the load. load_acceleration (3,) [m/s^2].
+    load_force (3,) [N, world]: tau_l, the wires' force on the load. load_acceleration (3,) [m/s^2]
+    (with every force on the load: gravity, wires, external, ground).
     transitions: list of (t [s], uav index 0..N-1, taut_after: bool), in time order.
     model_break: '' while the step is a state of the modelled system; otherwise the reason the
     model's assumptions broke during the step (``cpf_sim.dynamics``, "Where the model ends").
     max_residual [m].
+    Ground (``cpf_sim.dynamics``, "Ground"; rows 0..N-1 the UAVs, row N the load): normal_force
+    (N+1,) [N] >= 0, the ground's reaction along the plane's normal (up) on each body, 0 off the
+    ground; friction_force (N+1,3) [N, world NED], the ground's tangential force on each body;
+    contact (N+1,) bool, the body rests on the ground; sliding (N+1,) bool, in contact and
+    sliding (kinetic friction; a body in contact that does not slide sticks);
+    contact_transitions: list of (t [s], body row 0..N, touching_after: bool), in time order
+    (touchdowns and lift-offs; not slack transitions). Without a ground: zeros, False, [].
     """
     cable_force: np.ndarray
     tension: np.ndarray
@@ -212,6 +244,11 @@ class StepInfo:
     transitions: list = field(default_factory=list)
     slack: np.ndarray | None = None
     model_break: str = ''
+    normal_force: np.ndarray | None = None
+    friction_force: np.ndarray | None = None
+    contact: np.ndarray | None = None
+    sliding: np.ndarray | None = None
+    contact_transitions: list = field(default_factory=list)
 
     @property
     def max_residual(self) -> float:
