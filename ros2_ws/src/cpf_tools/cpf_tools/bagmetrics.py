@@ -14,6 +14,8 @@ As a module::
     m = bagmetrics.compute_metrics(data)           # scalars + m['series'] (numpy arrays)
     bagmetrics.to_jsonable(m)                      # without the series, NaN -> None
     m.get('fault')                                 # a run that lost a vehicle: fault_metrics(data)
+    m.get('ground')                                # a mission from the ground and back: ground_metrics(data)
+    bagmetrics.ground_acceptance_table(m)          # its targets (GROUND_TARGETS) and TRANSPORT's issue-6 bounds
     bagmetrics.losses(data)                        # [{'uav', 't', 'kind'}] hooks released
 
 ``load_bag`` returns a dict of numpy arrays; K state samples (one per physics step, repeated
@@ -29,13 +31,20 @@ steps dropped), N UAVs (ids ordered as in the state):
   ``released_at`` (K, N) [s sim] (-1 while attached), ``attached`` (K, N) bool (= not released);
   ``rejected_faults`` (K,) [count]; ``finished`` (K,) bool (the sim's last state of the run).
   A bag recorded before these fields existed reads as: no fault, attached, -1, 0, False.
+- ground contact (scenario ground:): ``uav_on_ground`` (K, N) bool, ``uav_normal_force`` (K, N) [N],
+  ``uav_contact_events`` (K, N) [count]; ``load_on_ground``, ``load_sliding`` (K,) bool,
+  ``load_normal_force`` (K,) [N], ``load_friction`` (K, 3) [N, ned], ``load_contact_events`` (K,);
+  ``contact_events`` (K,) [count] every body's, the sim's total. An older bag: False / 0.
 - ``gamma``: {id: {'step', 't', 'gamma', 'gamma_dot'}} from /uav<i>/gamma, by step
 - ``status``: {id: {'step', 't', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
   'ignored_gammas', 'state' (AgentStatus.STATE_*, 3 = left the team), 'transition' (0..1, 1 when
-  no move to a re-planned formation is in progress), ..., 'lost' (a list: the ids lost, as in the
-  agent's last status)}} from /uav<i>/status
+  no move to a re-planned formation is in progress), ..., 'phase' (int, AgentStatus.PHASE_*),
+  'phase_time' [s in the phase], 'phase_reason' (a list of str, one per status), 'lost' (a list:
+  the ids lost, as in the agent's last status)}} from /uav<i>/status (an older bag: TRANSPORT, 0, '')
 - ``mission``: None or {'name', 'revision', 'phases' [(g_a, g_b, v_a, v_b)], 'gamma_end', 'path',
-  'formation', 'transition_time' [s] (0 in an older bag), 'lost', ...} (the last /cpf/mission);
+  'formation', 'transition_time' [s] (0 in an older bag), 'lost', 'ground' (bool), 'ground_height'
+  [m], 'ground_friction', the phase settings (MISSION_PHASE_KEYS, [s], [m], [m/s]), 'set_down'
+  (x, y, z) [m, ned], ...} (the last /cpf/mission; an older bag: no ground, zeros);
   ``load_path(data['mission'])`` rebuilds its load path p_L(s) (cpf_core.paths)
 - ``graphs``: [{'t', 't_recv', 'revision', 'name', 'ids', 'edges', 'algebraic_connectivity'}],
   one per distinct revision of /cpf/comm_graph (``t`` header stamp, ``t_recv`` the sim time at
@@ -53,6 +62,9 @@ import numpy as np
 
 from cpf_core.profile import SpeedProfile
 from cpf_core.faults import FAULT_AGENT_DIES, FAULT_FAILSAFE, FAULT_NONE, FAULT_RELEASE  # UavState.FAULT_*
+from cpf_core.phases import (DONE as PHASE_DONE, HOLD as PHASE_HOLD, LAND as PHASE_LAND,  # AgentStatus.PHASE_*
+                             LIFT as PHASE_LIFT, LOWER as PHASE_LOWER, PHASE_NAMES, PRETENSION as PHASE_PRETENSION,
+                             RELEASE as PHASE_RELEASE, TAKEOFF as PHASE_TAKEOFF, TRANSPORT as PHASE_TRANSPORT)
 
 # After a loss (issue 21): no attached wire above this times its designed N - 1 share during the
 # re-planned move (fault_metrics' tension_peak_ratio); README, "Losing a vehicle in flight"
@@ -68,6 +80,10 @@ ACCEPTANCE = {
     'tension_spread_accel_max': ('<', 0.05, 'tension spread in acceleration/deceleration, after t_settle'),
     'wire_residual_max': ('<', 1e-6, 'wire-constraint residual, whole run [m]'),
 }
+
+# the phase settings of the Mission message (data['mission'][key], units in Mission.msg)
+MISSION_PHASE_KEYS = ('pad_radius', 'pickup_slack', 'takeoff_time', 'pretension_time', 'lift_time', 'lower_time',
+                      'release_time', 'land_time', 'rest_speed', 'touch_depth', 'lift_check', 'phase_timeout')
 
 _UAV_TOPIC = re.compile(r'^/uav([0-9]+)/(gamma|status|cmd)$')
 
@@ -170,7 +186,13 @@ def _read(reader, read_commands):
                 # losing a vehicle (absent from older bags)
                 [getattr(x, 'fault', 0) for x in u], [getattr(x, 'released', False) for x in u],
                 [getattr(x, 'released_at', -1.0) for x in u], getattr(msg, 'rejected_faults', 0),
-                getattr(msg, 'finished', False))
+                getattr(msg, 'finished', False),
+                # ground contact (absent from older bags)
+                [getattr(x, 'on_ground', False) for x in u], [getattr(x, 'normal_force', 0.0) for x in u],
+                [getattr(x, 'contact_events', 0) for x in u], getattr(msg.load, 'on_ground', False),
+                getattr(msg.load, 'sliding', False), getattr(msg.load, 'normal_force', 0.0),
+                _v3(msg.load.friction_force) if hasattr(msg.load, 'friction_force') else (0.0, 0.0, 0.0),
+                getattr(msg.load, 'contact_events', 0), getattr(msg, 'contact_events', 0))
             continue
         if topic == '/cpf/mission':
             missions.append(msg)
@@ -193,7 +215,8 @@ def _read(reader, read_commands):
                 msg.stale_steps, msg.ignored_gammas, msg.state, msg.gamma,
                 getattr(msg, 'gammas_sent', 0), getattr(msg, 'gammas_received', 0), getattr(msg, 'gammas_dropped', 0),
                 msg.states_skipped, msg.compute_time, getattr(msg, 'transition', 1.0),
-                [int(i) for i in getattr(msg, 'lost', ())])
+                getattr(msg, 'phase', PHASE_TRANSPORT), getattr(msg, 'phase_time', 0.0),
+                [int(i) for i in getattr(msg, 'lost', ())], str(getattr(msg, 'phase_reason', '')))
         else:
             cmds.setdefault(uid, {}).setdefault(int(msg.step), (
                 _stamp(msg.header), msg.force.x, msg.force.y, msg.force.z, msg.yaw_rate))
@@ -226,6 +249,10 @@ def _read(reader, read_commands):
         'fault': col(28, np.uint8).reshape(-1, n), 'released': col(29, bool).reshape(-1, n),
         'released_at': col(30).reshape(-1, n), 'rejected_faults': col(31, np.int64),
         'finished': col(32, bool),
+        'uav_on_ground': col(33, bool).reshape(-1, n), 'uav_normal_force': col(34).reshape(-1, n),
+        'uav_contact_events': col(35, np.int64).reshape(-1, n), 'load_on_ground': col(36, bool),
+        'load_sliding': col(37, bool), 'load_normal_force': col(38), 'load_friction': col(39).reshape(-1, 3),
+        'load_contact_events': col(40, np.int64), 'contact_events': col(41, np.int64),
         'topics': topics,
     }
     data['attached'] = ~data['released']
@@ -240,10 +267,13 @@ def _read(reader, read_commands):
     data['gamma'] = {i: series(d, ['t', 'gamma', 'gamma_dot']) for i, d in sorted(gam.items())}
     data['status'] = {i: series(d, ['t', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
                                     'ignored_gammas', 'state', 'gamma', 'gammas_sent', 'gammas_received',
-                                    'gammas_dropped', 'states_skipped', 'compute_time', 'transition'])
+                                    'gammas_dropped', 'states_skipped', 'compute_time', 'transition',
+                                    'phase', 'phase_time'])
                       for i, d in sorted(stat.items())}
     for i, d in stat.items():  # the ids lost, as the agent's last status gives them
-        data['status'][i]['lost'] = list(d[max(d)][-1]) if d else []
+        data['status'][i]['lost'] = list(d[max(d)][-2]) if d else []
+        data['status'][i]['phase'] = data['status'][i]['phase'].astype(int)
+        data['status'][i]['phase_reason'] = [d[k][-1] for k in sorted(d)]
     if read_commands:
         data['cmd'] = {i: series(d, ['t', 'fx', 'fy', 'fz', 'yaw_rate']) for i, d in sorted(cmds.items())}
 
@@ -268,12 +298,18 @@ def _mission(m):
         'phases': [(p.gamma_start, p.gamma_end, p.v_start, p.v_end) for p in m.profile],
         'gamma_end': m.gamma_end,
         'formation': [{'uav_id': int(f.uav_id), 'mu': f.mu, 'l': f.l, 'wire_length': f.wire_length,
-                       'mass': f.mass, 'gamma0': f.gamma0} for f in m.formation],
+                       'mass': f.mass, 'gamma0': f.gamma0, 'drag': _v3(f.drag)} for f in m.formation],
         'gains': {k: getattr(m, k) for k in ('kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2')},
         'gravity': m.gravity, 'tilt_enabled': bool(m.tilt_enabled),
         'load_mass': float(getattr(m, 'load_mass', 0.0)),
         'transition_time': float(getattr(m, 'transition_time', 0.0)),
         'lost': [int(i) for i in getattr(m, 'lost', ())],
+        # from the ground and back (absent from older bags: no ground)
+        'ground': bool(getattr(m, 'ground', False)),
+        'ground_height': float(getattr(m, 'ground_height', 0.0)),
+        'ground_friction': float(getattr(m, 'ground_friction', 0.0)),
+        **{k: float(getattr(m, k, 0.0)) for k in MISSION_PHASE_KEYS},
+        'set_down': _v3(m.set_down) if hasattr(m, 'set_down') else (0.0, 0.0, 0.0),
     }
 
 
@@ -711,6 +747,8 @@ def compute_metrics(data, t_settle=5.0, trim=1.0, settle_after=10.0):
     if has_losses(data):
         m['fault'] = fault_metrics(data, settle_after=settle_after, t_settle=t_settle, trim=trim,
                                    _base=(tc, ec, lg, spread, masks))
+    if has_ground(data):
+        m['ground'] = ground_metrics(data, t_settle=t_settle, trim=trim)
     return m
 
 
@@ -837,6 +875,429 @@ def fault_metrics(data, settle_after=10.0, t_settle=5.0, trim=1.0, _base=None):
     team = np.column_stack([in_team(data, i, data['step']) for i in ids])
     f['series'] = {'t': t, 'load_path_error': lpe, 'attached': att.sum(axis=1), 'in_team': team}
     return f
+
+
+# ------------------------------------------------------------------ from the ground and back
+# The targets of a mission from the ground and back (issue 22; README, "From the ground and back"),
+# judged from the bag: (key of ground_metrics, op, bound, description). ground_acceptance_table
+# adds the issue-6 bounds (ACCEPTANCE) of TRANSPORT, judged on its window alone ('transport.<key>').
+GROUND_TARGETS = (
+    ('snatch_ratio', '<=', 1.3, 'snatch: peak wire tension PRETENSION..LIFT / its designed share at hover'),
+    ('liftoff_drag', '<', 0.05, 'horizontal drag of the load from PRETENSION start to lift-off [m]'),
+    ('lift_swing_max_deg', '<', 5.0, 'swing of the load from the vertical of the UAVs\' centroid in LIFT [deg]'),
+    ('touchdown_speed', '<', 0.3, 'vertical speed of the load at touchdown in LOWER [m/s]'),
+    ('set_down_error', '<', 0.2, 'horizontal distance of the load from the set-down point after RELEASE [m]'),
+    ('uav_landing_speed_max', '<', 0.5, 'vertical speed of the UAVs at touchdown in LAND, max [m/s]'),
+    ('max_constraint_residual', '<', 1e-6, 'wire-constraint residual, whole run [m]'),
+    ('agents_agree', '==', True, 'every agent reported the same phases with the same start times'),
+    ('final_phase', '==', 'DONE', 'the mission ended landed (DONE), not in HOLD'),
+)
+_T_EPS = 1e-6        # [s] two phase start times are the same within this (a nanosecond stamp minus a float)
+
+
+def has_ground(data):
+    """True for a mission from the ground and back (Mission.ground); False for the paper's mission
+    in the air, an older bag, a bag without a mission, and a window cut by slice_window."""
+    mi = data.get('mission')
+    return bool(mi and mi.get('ground')) and data.get('window') is None
+
+
+def phase_name(phase):
+    """'LIFT' for PHASE_LIFT; 'phase 0' for a code that is not a phase."""
+    return PHASE_NAMES.get(int(phase), f'phase {int(phase)}')
+
+
+def agent_timelines(data):
+    """{uav id: [(t_start [s sim], phase, reason)]}: the phases each agent's statuses report, in step
+    order, t_start = header.stamp - phase_time (rounded to the nanosecond, as a stamp is); a new
+    entry where the phase or its start changes; reason: the phase's phase_reason ('' but in HOLD).
+    Statuses with no phase (0: waiting for the mission) are skipped."""
+    out = {}
+    for i, s in sorted((data.get('status') or {}).items()):
+        ph = s.get('phase')
+        if ph is None:
+            continue
+        reasons = s.get('phase_reason') or [''] * len(ph)
+        tl = []
+        for k in range(len(ph)):
+            p = int(ph[k])
+            if p not in PHASE_NAMES:
+                continue
+            t0 = round(float(s['t'][k]) - float(s['phase_time'][k]), 9)
+            if tl and tl[-1][1] == p and abs(tl[-1][0] - t0) <= _T_EPS:
+                if not tl[-1][2] and reasons[k]:
+                    tl[-1] = (tl[-1][0], p, str(reasons[k]))
+                continue
+            tl.append((t0, p, str(reasons[k])))
+        out[int(i)] = tl
+    return out
+
+
+def _same_timeline(a, b):
+    return len(a) == len(b) and all(x[1] == y[1] and abs(x[0] - y[0]) <= _T_EPS for x, y in zip(a, b))
+
+
+def phase_check(data):
+    """{'timeline': the team's [(t_start, phase, reason)], 'agree': bool, 'disagreeing': [uav ids],
+    'detail': ''}: the team's timeline is the one most agents report (ties: the lowest id's); an
+    agent disagrees if its sequence of phases or any start time differs (by more than 1 us), and
+    ``detail`` says how, for the first one. An agent that left the team (a loss) is compared on
+    the statuses it published: a prefix of the team's timeline agrees. Without a ground:
+    [(t0, TRANSPORT, '')], agree True."""
+    t0 = float(data['t'][0]) if len(data.get('t', ())) else 0.0
+    if not has_ground(data):
+        return {'timeline': [(t0, PHASE_TRANSPORT, '')], 'agree': True, 'disagreeing': [], 'detail': ''}
+    tls = {i: tl for i, tl in agent_timelines(data).items() if tl}
+    if not tls:
+        return {'timeline': [], 'agree': False, 'disagreeing': [], 'detail': 'no agent status reports a phase'}
+    ids = sorted(tls)
+    votes = {i: sum(_same_timeline(tls[i], tls[j]) for j in ids) for i in ids}
+    ref = max(ids, key=lambda i: (votes[i], -i))
+    team = tls[ref]
+    bad, detail = [], ''
+    for i in ids:
+        tl = tls[i]
+        if _same_timeline(tl, team):
+            continue
+        if i in team_exits(data) and len(tl) <= len(team) and _same_timeline(tl[:-1], team[:len(tl) - 1]) \
+                and tl[-1][1] == team[len(tl) - 1][1]:
+            continue
+        bad.append(i)
+        if not detail:
+            k = next((k for k, (x, y) in enumerate(zip(tl, team)) if x[1] != y[1] or abs(x[0] - y[0]) > _T_EPS),
+                     min(len(tl), len(team)))
+            mine = f'{phase_name(tl[k][1])} from {tl[k][0]:.3f} s' if k < len(tl) else 'nothing more'
+            theirs = f'{phase_name(team[k][1])} from {team[k][0]:.3f} s' if k < len(team) else 'nothing more'
+            detail = f'UAV {i} reports {mine} where UAV {ref} reports {theirs} (phase #{k + 1})'
+    return {'timeline': [(float(a), int(p), r) for a, p, r in team], 'agree': not bad, 'disagreeing': bad,
+            'detail': detail}
+
+
+def phase_timeline(data):
+    """The team's phases [(t_start [s sim], phase (PHASE_*), reason ('' but in HOLD))] from the
+    agents' statuses (t_start = stamp - phase_time); phase_check says whether every agent agrees.
+    A bag without a ground: [(t0, TRANSPORT, '')]."""
+    return phase_check(data)['timeline']
+
+
+def phase_series(data, timeline=None):
+    """(K,) int: the team's phase at each state sample (0 before the first phase starts)."""
+    tl = phase_timeline(data) if timeline is None else timeline
+    t = data['t']
+    out = np.zeros(len(t), dtype=int)
+    for t0, p, _ in tl:
+        out[t >= t0 - 1e-9] = p
+    return out
+
+
+def phase_windows(timeline, t_end):
+    """{phase: (t_start, t_next)}: each phase's first stretch, from its start to the next phase's
+    start (the end of the run, t_end, for the last: then inclusive)."""
+    out = {}
+    for k, (t0, p, _) in enumerate(timeline):
+        if p not in out:
+            out[p] = (t0, timeline[k + 1][0] if k + 1 < len(timeline) else float(t_end))
+    return out
+
+
+# the cumulative counters of a state and of a status: slice_window counts them from the window's start
+_STATE_COUNTERS = ('slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands', 'late_commands',
+                   'paced_steps', 'model_breaks', 'rejected_faults', 'contact_events', 'uav_contact_events',
+                   'load_contact_events')
+_STATUS_COUNTERS = ('stale_steps', 'ignored_gammas', 'gammas_sent', 'gammas_received', 'gammas_dropped',
+                    'states_skipped')
+_NOT_PER_STATE = ('ids',)
+
+
+def slice_window(data, t0, t1=None):
+    """The data of the states with t0 <= t < t1 (t1 None or inf: to the end), as load_bag gives a
+    bag, with the time rebased to 0 at t0, so that compute_metrics and acceptance_table judge the
+    window as a run of its own (t_settle counted from t0, the cruise and acceleration phases
+    classified by the agents' gammas as they are in the window):
+
+    - every per-state series (first dimension K) is cut to the window; the steps are kept (the
+      agents' statuses and gammas are matched to the states by step); ``t`` -= t0,
+      ``released_at`` -= t0 where >= 0;
+    - the cumulative counters (slack_transitions, the command counters, model_breaks, contact
+      events, ...) count from the window's start: the value at the last state before it is
+      subtracted, so an event at the window's first state counts;
+    - every agent's gamma, status and command series is cut to the same times (statuses:
+      phase_reason too; their counters stale_steps, ignored_gammas, gammas_*, states_skipped count
+      from the window's start as well), ``t`` rebased;
+    - graphs: the one in force at t0 (its t clipped to 0) and those that came after, before t1;
+    - ``window`` = (t0, t1) [s sim, of the bag]: a slice has no ground metrics of its own.
+    """
+    t = np.asarray(data['t'], dtype=float)
+    t1 = math.inf if t1 is None else float(t1)
+    t0 = float(t0)
+    k = len(t)
+    keep = (t >= t0 - 1e-9) & (t < t1 - 1e-9) if math.isfinite(t1) else (t >= t0 - 1e-9)
+    idx = np.flatnonzero(keep)
+    before = int(idx[0]) - 1 if idx.size else -1
+    out = {}
+    for key, v in data.items():
+        if isinstance(v, np.ndarray) and key not in _NOT_PER_STATE and v.ndim >= 1 and v.shape[0] == k:
+            w = v[keep].copy()
+            if key in _STATE_COUNTERS and before >= 0:
+                w = w - v[before]
+            out[key] = w
+        else:
+            out[key] = v
+    out['t'] = t[keep] - t0
+    if 'released_at' in out:
+        ra = out['released_at']
+        out['released_at'] = np.where(ra >= 0, ra - t0, ra)
+
+    def agents(series):
+        res = {}
+        for i, s in series.items():
+            st = np.asarray(s['t'], dtype=float)
+            m = (st >= t0 - 1e-9) & ((st < t1 - 1e-9) if math.isfinite(t1) else True)
+            first = int(np.argmax(m)) - 1 if m.any() else -1
+            d = {}
+            for name, v in s.items():
+                if isinstance(v, np.ndarray) and v.shape[:1] == st.shape:
+                    w = v[m].copy()
+                    if name in _STATUS_COUNTERS and first >= 0:
+                        w = w - v[first]
+                    d[name] = w
+                elif name == 'phase_reason':
+                    d[name] = [r for r, x in zip(v, m) if x]
+                else:
+                    d[name] = v
+            d['t'] = st[m] - t0
+            res[i] = d
+        return res
+
+    for key in ('gamma', 'status', 'cmd'):
+        if key in data and data[key] is not None:
+            out[key] = agents(data[key])
+    gl = sorted(data.get('graphs') or [], key=lambda g: g['revision'])
+    old = [g for g in gl if g.get('t_recv', g['t']) < t0]
+    new = [g for g in gl if t0 <= g.get('t_recv', g['t']) < t1]
+    out['graphs'] = [dict(g, t=max(0.0, g['t'] - t0), t_recv=max(0.0, g.get('t_recv', g['t']) - t0))
+                     for g in old[-1:] + new]
+    out['window'] = (t0, t1)
+    return out
+
+
+def swing_angle(data):
+    """(K,) [deg] the angle between the vertical (down, ned +z) and the vector from the centroid
+    of the UAVs whose hooks hold (attached) to the load: the load's swing under the formation."""
+    P = data['uav_pos']
+    att = data.get('attached')
+    if att is None or att.all():
+        c = P.mean(axis=1)
+    else:
+        w = att.astype(float)[:, :, None]
+        c = (P * w).sum(axis=1) / np.maximum(w.sum(axis=1), 1.0)
+    d = data['load_pos'] - c
+    h = np.hypot(d[:, 0], d[:, 1])
+    return np.degrees(np.arctan2(h, d[:, 2]))
+
+
+def hover_shares(data):
+    """{uav id: [N]} each wire's designed share of the load at hover: m_l * tension_per_kg of its
+    slot in the formation's first pose (cpf_core.formation, the formation paths rebuilt from the
+    bag's mission, evaluated at the slot's gamma0: what PRETENSION ramps each agent's designed
+    tension to, cpf_core.phases.pickup_poses). NaN for every wire when the mission gives no load
+    mass or no formation."""
+    mi = data.get('mission') or {}
+    ids = [int(i) for i in data['ids']]
+    nan = {i: float('nan') for i in ids}
+    slots = sorted(mi.get('formation') or [], key=lambda f: f['uav_id'])
+    mass = float(mi.get('load_mass', 0.0) or 0.0)
+    path = load_path_spec(mi) if mi else None
+    if not slots or mass <= 0 or path is None or not mi.get('phases'):
+        return nan
+    from cpf_core.formation import formation_paths
+    spec = {'path': path, 'profile': tuple(tuple(p) for p in mi['phases']), 'gravity': float(mi['gravity']),
+            'tilt': bool(mi['tilt_enabled']), 'mu': [f['mu'] for f in slots], 'l': [f['l'] for f in slots],
+            'wire_lengths': [f['wire_length'] for f in slots]}
+    try:
+        fps = formation_paths(spec)
+    except ValueError:
+        return nan
+    out = dict(nan)
+    for f, fp in zip(slots, fps):
+        tpk = fp.eval(float(f['gamma0'])).tension_per_kg
+        if tpk is not None and int(f['uav_id']) in out:
+            out[int(f['uav_id'])] = mass * float(tpk)
+    return out
+
+
+def _touchdown_speed(on, vz, phase, which):
+    """(index of the first state in phase ``which`` that is on the ground, |v_z| [m/s] in the state
+    before it) or (None, nan)."""
+    cand = np.flatnonzero((phase == which) & on)
+    if not cand.size:
+        return None, float('nan')
+    j = int(cand[0])
+    return j, (abs(float(vz[j - 1])) if j > 0 else float('nan'))
+
+
+def ground_metrics(data, t_settle=5.0, trim=1.0):
+    """Metrics of a mission from the ground and back, from the bag alone; None for a mission
+    without a ground (has_ground). Times [s sim] of the bag; a phase's window runs from its start
+    to the next phase's start (exclusive; the last one to the end of the run); the phase of a state
+    is the team's (phase_series). A metric with no sample (the phase never came) is NaN.
+
+    phases [(t_start [s], phase (PHASE_*), reason)]: the team's timeline (phase_timeline);
+    phase_names [names] the same in words; phase_durations {name: [s]} of each phase (the last
+    one to the end of the run); agents_agree (bool) every agent reports the same phases with the
+    same start times; disagreeing_agents [ids]; disagreement '' or how the first one differs;
+    final_phase name of the last phase ('DONE': landed); hold_reason '' or why the team holds;
+    hover_share {id: [N]} each wire's designed share of the load at hover (hover_shares);
+    snatch_peak {id: [N]} its peak tension from PRETENSION's start to LIFT's end;
+    snatch_ratio [1] max over wires of snatch_peak / hover_share (target <= 1.3);
+    liftoff_time [s] the first state in LIFT with the load off the ground after which it stays
+    off until LOWER; liftoff_drag [m] the largest horizontal displacement of the load from where it
+    was at PRETENSION's start, up to and with lift-off (target < 0.05);
+    lift_swing_max_deg [deg] max in LIFT of the angle between the vertical (down) and the vector
+    from the attached UAVs' centroid to the load (swing_angle; target < 5);
+    touchdown_time [s] the load's first state on the ground in LOWER; touchdown_speed [m/s] the
+    load's |v_z| in the state before it (target < 0.3); set_down [x, y, z] [m, ned] the mission's
+    set-down point; set_down_error [m] the load's horizontal distance from it at the end of
+    RELEASE (its last state), or at the end of the run when RELEASE did not end (target < 0.2);
+    uav_touchdown_time {id: [s]} each UAV's first state on the ground in LAND;
+    uav_landing_speed {id: [m/s]} its |v_z| in the state before (NaN: it did not touch down in
+    LAND); uav_landing_speed_max [m/s] their max (NaN if one did not land; target < 0.5);
+    transport_window [t0, t1] [s] TRANSPORT's start and the next phase's start (the end of the
+    run if none); transport: compute_metrics(slice_window(data, t0, t1), t_settle, trim): the
+    metrics of TRANSPORT alone, time counted from its start (judged by ACCEPTANCE, the issue-6
+    bounds, as an airborne run); None without TRANSPORT;
+    slack_transitions {phase name: [count]} taut <-> slack transitions in each phase;
+    contact_events [count] touchdowns and lift-offs of every body, whole run;
+    load_contact_events [count]; max_constraint_residual [m] max wire residual, whole run;
+    model_breaks [count] steps at which the physics left its model;
+    'series' {'t', 'phase' (K,) int, 'swing_deg' (K,)}.
+    """
+    if not has_ground(data):
+        return None
+    t = data['t']
+    k = len(t)
+    mi = data['mission']
+    chk = phase_check(data)
+    tl = chk['timeline']
+    ph = phase_series(data, tl)
+    t_end = float(t[-1]) if k else 0.0
+    win = phase_windows(tl, t_end)
+    g = {'phases': tl, 'phase_names': [phase_name(p) for _, p, _ in tl]}
+    dur = {}
+    for n, (t0, p, _) in enumerate(tl):
+        t1 = tl[n + 1][0] if n + 1 < len(tl) else t_end
+        dur[phase_name(p)] = dur.get(phase_name(p), 0.0) + (t1 - t0)
+    g['phase_durations'] = dur
+    g['agents_agree'] = bool(chk['agree'])
+    g['disagreeing_agents'] = list(chk['disagreeing'])
+    g['disagreement'] = chk['detail']
+    g['final_phase'] = phase_name(tl[-1][1]) if tl else 'none'
+    g['hold_reason'] = next((r for _, p, r in tl if p == PHASE_HOLD), '')
+    ids = [int(i) for i in data['ids']]
+
+    # the snatch
+    share = hover_shares(data)
+    g['hover_share'] = share
+    snatch = (ph == PHASE_PRETENSION) | (ph == PHASE_LIFT)
+    T = data['tension']
+    g['snatch_peak'] = {i: _max(T[snatch, j]) for j, i in enumerate(ids)}
+    ratios = [g['snatch_peak'][i] / share[i] for i in ids if share[i] == share[i] and share[i] > 0]
+    g['snatch_ratio'] = _max(ratios) if len(ratios) == len(ids) else float('nan')
+
+    # lift-off
+    on = data.get('load_on_ground', np.zeros(k, bool))
+    lp = data['load_pos']
+    g['liftoff_time'] = float('nan')
+    g['liftoff_drag'] = float('nan')
+    lift = np.flatnonzero(ph == PHASE_LIFT)
+    if lift.size:
+        stop = int(np.flatnonzero(ph == PHASE_LOWER)[0]) if (ph == PHASE_LOWER).any() else k
+        seg_on = np.flatnonzero(on[lift[0]:stop])
+        j = int(lift[0]) + (int(seg_on[-1]) + 1 if seg_on.size else 0)
+        if j < k and ph[j] == PHASE_LIFT and not on[j]:
+            g['liftoff_time'] = float(t[j])
+            pre = np.flatnonzero(ph == PHASE_PRETENSION)
+            a = int(pre[0]) if pre.size else int(lift[0])
+            d = np.hypot(lp[a:j + 1, 0] - lp[a, 0], lp[a:j + 1, 1] - lp[a, 1])
+            g['liftoff_drag'] = _max(d)
+    swing = swing_angle(data)
+    g['lift_swing_max_deg'] = _max(swing[ph == PHASE_LIFT])
+
+    # set-down
+    j, v = _touchdown_speed(on, data['load_vel'][:, 2], ph, PHASE_LOWER)
+    g['touchdown_time'] = float(t[j]) if j is not None else float('nan')
+    g['touchdown_speed'] = v
+    sd = tuple(float(x) for x in mi.get('set_down', (0.0, 0.0, 0.0)))
+    g['set_down'] = list(sd)
+    rel = np.flatnonzero(ph == PHASE_RELEASE)
+    end = int(rel[-1]) if rel.size and (rel[-1] + 1 < k) else k - 1
+    g['set_down_error'] = float(math.hypot(lp[end, 0] - sd[0], lp[end, 1] - sd[1])) if k else float('nan')
+
+    # landing
+    uon = data.get('uav_on_ground', np.zeros((k, len(ids)), bool))
+    g['uav_touchdown_time'], g['uav_landing_speed'] = {}, {}
+    for n, i in enumerate(ids):
+        j, v = _touchdown_speed(uon[:, n], data['uav_vel'][:, n, 2], ph, PHASE_LAND)
+        g['uav_touchdown_time'][i] = float(t[j]) if j is not None else float('nan')
+        g['uav_landing_speed'][i] = v
+    speeds = list(g['uav_landing_speed'].values())
+    g['uav_landing_speed_max'] = float(max(speeds)) if speeds and all(x == x for x in speeds) else float('nan')
+
+    # TRANSPORT, as a run of its own
+    if PHASE_TRANSPORT in win:
+        t0, t1 = win[PHASE_TRANSPORT]
+        last = tl[-1][1] == PHASE_TRANSPORT
+        g['transport_window'] = [float(t0), float(t1)]
+        part = slice_window(data, t0, None if last else t1)
+        g['transport'] = compute_metrics(part, t_settle=t_settle, trim=trim) if len(part['t']) else None
+    else:
+        g['transport_window'] = None
+        g['transport'] = None
+
+    # counters
+    sl = data['slack_transitions']
+    per = {}
+    for n, (t0, p, _) in enumerate(tl):
+        m = np.flatnonzero(ph == p)
+        if not m.size:
+            continue
+        base = int(sl[m[0] - 1]) if m[0] > 0 else 0
+        per[phase_name(p)] = int(sl[m[-1]]) - base
+    g['slack_transitions'] = per
+    g['contact_events'] = int(data['contact_events'][-1]) if 'contact_events' in data and k else 0
+    g['load_contact_events'] = int(data['load_contact_events'][-1]) if 'load_contact_events' in data and k else 0
+    g['max_constraint_residual'] = max(_max(data['max_residual']), _max(data['residual']))
+    g['model_breaks'] = int(data['model_breaks'][-1]) if k else 0
+    g['series'] = {'t': t, 'phase': ph, 'swing_deg': swing}
+    return g
+
+
+def ground_acceptance_table(metrics, transport=True):
+    """[(key, value, op, bound, ok, description)] for every GROUND_TARGETS row (NaN/None fails) and,
+    with transport, every issue-6 bound of TRANSPORT (key 'transport.<key>', acceptance_table of
+    metrics['transport']). metrics: ground_metrics(data) or compute_metrics(data) (its 'ground');
+    [] for a mission without a ground."""
+    g = metrics if 'snatch_ratio' in metrics else metrics.get('ground')
+    if not g:
+        return []
+    out = []
+    for key, op, bound, desc in GROUND_TARGETS:
+        v = g.get(key)
+        if op == '==':
+            ok = v == bound
+        else:
+            v = float('nan') if v is None else float(v)
+            ok = bool(v < bound) if op == '<' else bool(v <= bound) if op == '<=' else \
+                bool(v > bound) if op == '>' else bool(v >= bound)
+        out.append((key, v, op, bound, bool(ok), desc))
+    if transport:
+        tm = g.get('transport')
+        if tm:
+            out += [(f'transport.{k}', v, op, b, ok, f'TRANSPORT: {d}') for k, v, op, b, ok, d in acceptance_table(tm)]
+        else:
+            out += [(f'transport.{k}', float('nan'), op, b, False, f'TRANSPORT: {d} (no TRANSPORT)')
+                    for k, (op, b, d) in ACCEPTANCE.items()]
+    return out
 
 
 def acceptance_table(metrics):
