@@ -16,7 +16,13 @@ Writes into DIR (default: BAG/../figures):
                            wires' tensions, the load path error, the coordination error, and the
                            formation from above in the path-tangent frame before, during and
                            after the re-planned move
-  metrics.json, summary.md (with the fault metrics, metrics.json 'fault', after a loss)
+  phases.png               only for a mission from the ground and back (scenario ground:): the
+                           altitudes of the UAVs and the load over the ground, the wire tensions
+                           with each wire's hover share, the load's swing from the vertical of the
+                           UAVs' centroid, the ground's normal force on the load, the phases as
+                           shaded, labelled bands (HOLD with its reason in the title)
+  metrics.json, summary.md (with the fault metrics, metrics.json 'fault', after a loss; with the
+                           ground metrics and targets, metrics.json 'ground', for a ground mission)
 Plots use east/north/up axes (up = -z_ned). Progress lines go to stderr.
 """
 import argparse
@@ -426,6 +432,106 @@ def fig_fault(plt, data, m, out):
     plt.close(fig)
 
 
+# the phases' bands (AgentStatus.PHASE_*: TAKEOFF .. HOLD)
+PHASE_COLORS = {1: '#e8eef7', 2: '#fdf0d5', 3: '#fde2cf', 4: '#dff0df', 5: '#e6dcf5', 6: '#f5dcea', 7: '#dcecf5',
+                8: '#eeeeee', 9: '#f7c6c6'}
+
+
+def _shade_phase_bands(ax, timeline, t_end, labels=True):
+    """Each phase of the timeline [(t_start, phase, reason)] as a shaded band to the next one's start
+    (the last to t_end), labelled at the top of the axes with its name."""
+    for k, (t0, p, _) in enumerate(timeline):
+        t1 = timeline[k + 1][0] if k + 1 < len(timeline) else t_end
+        if t1 <= t0:
+            continue
+        ax.axvspan(t0, t1, color=PHASE_COLORS.get(p, '#eeeeee'), lw=0, zorder=0)
+        ax.axvline(t0, color='0.55', lw=0.6, ls=':', zorder=1)
+        if labels:
+            ax.text(0.5 * (t0 + t1), 0.98, bagmetrics.phase_name(p), transform=ax.get_xaxis_transform(),
+                    ha='center', va='top', fontsize=6.5, rotation=90 if t1 - t0 < 0.06 * max(t_end, 1e-9) else 0,
+                    color='0.25', zorder=5)
+
+
+def fig_phases(plt, data, m, out):
+    """A mission from the ground and back, over time: (a) the altitudes (-z) of every UAV and of the
+    load, with the ground; (b) the wire tensions, each wire's hover share dashed; (c) the load's
+    swing from the vertical of the UAVs' centroid [deg]; (d) the ground's normal force on the load;
+    the phases as shaded, labelled bands on every panel."""
+    import numpy as np
+    g = m['ground']
+    t = data['t']
+    tl = g['phases']
+    t_end = float(t[-1]) if len(t) else 0.0
+    fig, axs = plt.subplots(4, 1, figsize=(12, 10), sharex=True,
+                            gridspec_kw={'height_ratios': [2.2, 2.0, 1.3, 1.3]})
+    a1, a2, a3, a4 = axs
+    mi = data.get('mission') or {}
+    ground_up = float(mi.get('ground_height', 0.0))
+    for k, i in enumerate(data['ids']):
+        a1.plot(t, -data['uav_pos'][:, k, 2], color=_color(k), lw=1.0, label=f'UAV {i}')
+    a1.plot(t, -data['load_pos'][:, 2], color='k', lw=1.4, label='load')
+    a1.axhline(ground_up, color='saddlebrown', lw=1.2, label='ground')
+    a1.set_ylabel('altitude -z [m]')
+    a1.legend(loc='center left', bbox_to_anchor=(1.005, 0.5), fontsize=7)
+    T = bagmetrics.attached_tension(data)
+    share = g.get('hover_share') or {}
+    for k, i in enumerate(data['ids']):
+        a2.plot(t, T[:, k], color=_color(k), lw=1.0, label=f'UAV {i}')
+        sh = share.get(int(i), share.get(str(int(i))))
+        if sh is not None and sh == sh:
+            a2.axhline(sh, color=_color(k), lw=0.9, ls='--')
+    finite = [v for v in share.values() if v is not None and v == v]
+    if finite:
+        a2.axhline(1.3 * max(finite), color='tab:red', lw=0.8, ls=':', label='1.3 x hover share')
+    a2.set_ylabel('wire tension [N]')
+    a2.legend(loc='center left', bbox_to_anchor=(1.005, 0.5), fontsize=7)
+    a2.set_title(f"(b) wire tensions, hover shares dashed: snatch {_fmt(g.get('snatch_ratio'), '.3f')} x share",
+                 fontsize=9)
+    sw = g['series']['swing_deg']
+    a3.plot(t, sw, color='tab:purple', lw=1.0)
+    a3.axhline(5.0, color='k', lw=0.8, ls='--', label='5 deg (LIFT)')
+    ph = g['series']['phase']
+    lift = ph == bagmetrics.PHASE_LIFT
+    # the scale of the phases in which the wires carry the load (the swing means nothing once the
+    # UAVs land beside it)
+    carried = (ph >= bagmetrics.PHASE_PRETENSION) & (ph <= bagmetrics.PHASE_LOWER)
+    fin = sw[carried & np.isfinite(sw)]
+    if fin.size:
+        a3.set_ylim(0.0, max(6.0, min(float(fin.max()) * 1.1, 90.0)))
+    a3.set_ylabel('swing [deg]')
+    a3.legend(loc='center left', bbox_to_anchor=(1.005, 0.5), fontsize=7)
+    a3.set_title(f"(c) swing of the load from the vertical of the UAVs' centroid: max in LIFT "
+                 f"{_fmt(g.get('lift_swing_max_deg'), '.2f')} deg" + ('' if lift.any() else ' (no LIFT)'), fontsize=9)
+    nf = data.get('load_normal_force')
+    if nf is not None:
+        a4.plot(t, nf, color='saddlebrown', lw=1.0, label='normal force on the load')
+    ml, gr = float(mi.get('load_mass', 0.0) or 0.0), float(mi.get('gravity', 9.81) or 9.81)
+    if ml > 0:
+        a4.axhline(ml * gr, color='k', lw=0.8, ls='--', label='load weight')
+    a4.set_ylabel('normal force [N]')
+    a4.set_xlabel('t [s]')
+    a4.legend(loc='center left', bbox_to_anchor=(1.005, 0.5), fontsize=7)
+    a4.set_title(f"(d) ground on the load: lift-off at {_fmt(g.get('liftoff_time'), '.2f')} s (drag "
+                 f"{_fmt(g.get('liftoff_drag'))} m), touchdown at {_fmt(g.get('touchdown_time'), '.2f')} s, "
+                 f"{_fmt(g.get('touchdown_speed'))} m/s, {_fmt(g.get('set_down_error'))} m from the set-down point",
+                 fontsize=9)
+    a1.set_title(f"(a) altitudes: the UAVs land at {_fmt(g.get('uav_landing_speed_max'))} m/s (max)", fontsize=9)
+    for ax in axs:
+        _shade_phase_bands(ax, tl, t_end)
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(float(t[0]) if len(t) else 0.0, t_end)
+    title = f"From the ground and back: {m.get('mission') or 'mission'}, {data['n_uavs']} UAVs, final phase " \
+            f"{g['final_phase']}"
+    if g.get('hold_reason'):
+        title += f"\nHOLD: {g['hold_reason']}"
+    if not g.get('agents_agree', True):
+        title += f"\nthe agents disagree on the phases: {g.get('disagreement', '')}"
+    fig.suptitle(title, fontsize=11, color='tab:red' if g.get('hold_reason') else 'k')
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
 def _fmt(v, spec='.3g'):
     if v is None or v != v:
         return 'n/a'
@@ -478,7 +584,44 @@ def summary_markdown(m, bag):
             f"{g['name']} (rev {g['revision']}, t = {g['t']:.2f} s)" for g in m['graphs']) + '.']
     if m.get('fault'):
         lines += fault_summary_lines(m['fault'])
+    if m.get('ground'):
+        lines += ground_summary_lines(m['ground'])
     return '\n'.join(lines) + '\n'
+
+
+def ground_summary_lines(g):
+    """The summary.md section of a mission from the ground and back (g: metrics['ground'],
+    jsonable): the phases, the targets (GROUND_TARGETS) and TRANSPORT's issue-6 bounds."""
+    lines = ['', '## From the ground and back', '']
+    tl = g.get('phases') or []
+    dur = g.get('phase_durations') or {}
+    lines.append('Phases: ' + (', '.join(f"{bagmetrics.phase_name(p)} from {t0:.2f} s"
+                                         f" ({dur.get(bagmetrics.phase_name(p), float('nan')):.2f} s)"
+                                         for t0, p, _ in tl) or 'none') + '.')
+    lines.append(f"Final phase: {g.get('final_phase')}" + (f"; HOLD: {g['hold_reason']}" if g.get('hold_reason') else '')
+                 + '.')
+    if not g.get('agents_agree', True):
+        lines.append(f"**The agents disagree on the phases** (UAV {', '.join(map(str, g.get('disagreeing_agents') or []))}"
+                     f"): {g.get('disagreement', '')}.")
+    tw = g.get('transport_window')
+    if tw:
+        lines.append(f'TRANSPORT: t = {tw[0]:.2f} .. {tw[1]:.2f} s, judged as a run of its own (time from its start).')
+    lines += ['', '| target | value | bound | ok |', '|---|---|---|---|']
+    for key, v, op, b, ok, desc in bagmetrics.ground_acceptance_table(g):
+        if isinstance(v, bool) or isinstance(v, str) or v is None:
+            val = 'n/a' if v is None else str(v)
+            bound = f'{op} {b}'
+        else:
+            spec = '.3e' if abs(b) < 1e-3 else '.4g'
+            val = _fmt(v, spec)
+            bound = f'{op} {_fmt(b, "g")}'
+        lines.append(f"| {desc} | {val} | {bound} | {'yes' if ok else '**no**'} |")
+    per = g.get('slack_transitions') or {}
+    if per:
+        lines += ['', 'Slack transitions per phase: ' + ', '.join(f'{k} {v}' for k, v in per.items()) + '.']
+    lines.append(f"Contact events: {g.get('contact_events', 0)} (load {g.get('load_contact_events', 0)}); "
+                 f"model breaks: {g.get('model_breaks', 0)}.")
+    return lines
 
 
 def fault_summary_lines(f):
@@ -558,6 +701,8 @@ def main(argv=None):
     ]
     if m.get('fault'):  # only a run that lost a vehicle
         jobs.append(('fault.png', lambda p: fig_fault(plt, data, m, p)))
+    if m.get('ground'):  # only a mission from the ground and back
+        jobs.append(('phases.png', lambda p: fig_phases(plt, data, m, p)))
     for name, fn in jobs:
         fn(out / name)
         log(f'wrote {out / name}')

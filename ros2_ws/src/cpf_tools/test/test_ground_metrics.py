@@ -572,3 +572,49 @@ def test_an_old_bag_reads_with_the_defaults(tmp_path):
         assert s['phase_reason'] == [''] * k
     assert bagmetrics.ground_metrics(d) is None and 'ground' not in bagmetrics.compute_metrics(d)
     assert bagmetrics.phase_timeline(d) == [(0.0, bagmetrics.PHASE_TRANSPORT, '')]
+
+
+# ------------------------------------------------------------------ the phases figure and the summary
+def _plt():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+@pytest.mark.parametrize('variant', ['done', 'hold', 'disagree'])
+def test_the_phases_figure(tmp_path, variant):
+    from cpf_tools import plot
+    d = {'done': make_data, 'hold': lambda: make_data(hold=(5.5, 'LIFT stopped: heavy')),
+         'disagree': lambda: make_data(disagree=3)}[variant]()
+    m = bagmetrics.compute_metrics(d)
+    out = tmp_path / 'phases.png'
+    plot.fig_phases(_plt(), d, m, out)
+    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    text = plot.summary_markdown(bagmetrics.to_jsonable(m), 'bag')
+    assert '## From the ground and back' in text and 'Phases: TAKEOFF from 0.00 s (2.00 s)' in text
+    if variant == 'done':
+        assert 'Final phase: DONE.' in text and 'the load\'s swing' not in text
+        assert '| snatch: peak wire tension PRETENSION..LIFT / its designed share at hover | 1.2 | <= 1.3 | yes |' in text
+        assert 'TRANSPORT: t = 7.00 .. 17.00 s' in text
+        assert 'Slack transitions per phase: TAKEOFF 0, PRETENSION 3,' in text
+    elif variant == 'hold':
+        assert 'Final phase: HOLD; HOLD: LIFT stopped: heavy.' in text and '**no**' in text
+    else:
+        assert '**The agents disagree on the phases** (UAV 3)' in text
+
+
+def test_plot_main_writes_the_phases_figure_for_a_ground_bag_only(tmp_path):
+    from cpf_tools import plot
+    p = tmp_path / 'bag'
+    write_bag(p)
+    assert plot.main([str(p), '--out', str(tmp_path / 'fig'), '--dpi', '30', '--snapshots', '2']) == 0
+    assert (tmp_path / 'fig' / 'phases.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert '## From the ground and back' in (tmp_path / 'fig' / 'summary.md').read_text()
+    assert 'ground' in json.loads((tmp_path / 'fig' / 'metrics.json').read_text())
+    q = tmp_path / 'old'
+    write_bag(q, old=True)
+    assert plot.main([str(q), '--out', str(tmp_path / 'fig_old'), '--dpi', '30', '--snapshots', '2']) == 0
+    assert not (tmp_path / 'fig_old' / 'phases.png').exists()
+    assert 'From the ground' not in (tmp_path / 'fig_old' / 'summary.md').read_text()
+    assert 'ground' not in json.loads((tmp_path / 'fig_old' / 'metrics.json').read_text())
