@@ -22,6 +22,14 @@ vehicle's held command made before its failsafe released it are the loss's, repo
 not the team's lateness. The summary's `vehicles lost` line lists the losses, the survivors and
 the refused fault requests; a run without any of them prints what it always did.
 
+From the ground and back (README, "From the ground and back"; Mission.ground): the live line
+shows the team's phase and how long it has been in it (``LIFT 3.2 s``), a line is printed at each
+phase change (not with --quiet), a HOLD is warned of with its reason at once (also with --quiet)
+and is a problem of the verdict, and the summary has a ``phases`` line (each phase's duration) and
+a ``ground contacts`` line. The team's phase is the agents' (AgentStatus.phase; its start is
+header.stamp - phase_time, the same for every agent): a status of a phase that started later than
+the one in force is the change. A mission without a ground prints what it always did.
+
 RunWatch is the bookkeeping and the text, without ROS (ros2_ws/src/cpf_tools/test/test_monitor.py
 feeds it states and statuses); Monitor is the node around it.
 """
@@ -40,6 +48,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_core import cdr
 from cpf_core.faults import FAULT_AGENT_DIES, FAULT_FAILSAFE, FAULT_RELEASE  # UavState.FAULT_*
+from cpf_core.phases import DONE, HOLD, PHASE_NAMES, TRANSPORT  # AgentStatus.PHASE_*
 from cpf_core.ros.spin import exit_with_parent, make_executor, spin, teardown
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
 
@@ -115,6 +124,8 @@ class RunWatch:
         self.lost = {}           # id -> Loss, in the order lost
         self.dead = {}           # id -> [s sim] its agent was first seen dead (UavState.fault agent_dies)
         self.refused = 0         # fault requests refused (SystemState.rejected_faults) announced so far
+        self.ground = False      # a mission from the ground and back (Mission.ground, or a status in a phase but TRANSPORT)
+        self.phases = []         # the team's phases so far: [(t_start [s sim], phase, reason)]
 
     # ------------------------------------------------------------------ the team in force
     @property
@@ -144,6 +155,54 @@ class RunWatch:
     # ------------------------------------------------------------------ inputs
     def on_mission_end(self, gamma_end):
         self.gamma_end = gamma_end
+
+    def on_mission_ground(self, ground):
+        """Mission.ground: the mission runs the phases from the ground and back."""
+        self.ground = self.ground or bool(ground)
+
+    # ------------------------------------------------------------------ the phases
+    def _note_phase(self, msg, t) -> None:
+        """The team's phase from an agent's status: a phase that started later than the one in
+        force is the change (a lagging agent's status of the phase before is not)."""
+        phase = int(getattr(msg, 'phase', 0))
+        if phase not in PHASE_NAMES:
+            return
+        if phase != TRANSPORT:
+            self.ground = True
+        if not self.ground:
+            return
+        start = round(t - float(getattr(msg, 'phase_time', 0.0)), 9)
+        if self.phases and start <= self.phases[-1][0] + _EPS:
+            return
+        reason = str(getattr(msg, 'phase_reason', '') or '')
+        before = self.phases[-1] if self.phases else None
+        self.phases.append((start, phase, reason))
+        if phase == HOLD:
+            self._warn(start, f'HOLD: {reason or "(no reason given)"}')
+        elif not self.quiet:
+            after = f' (after {PHASE_NAMES[before[1]]} {start - before[0]:.2f} s)' if before else ''
+            self.emit(f'[monitor] t = {start:.2f} s: phase {PHASE_NAMES[phase]}{after}')
+
+    def phase_text(self) -> str:
+        """The live line's phase ('' without a ground): '  LIFT 3.2 s'."""
+        if not self.ground or not self.phases:
+            return ''
+        t0, phase, _ = self.phases[-1]
+        return f'  {PHASE_NAMES[phase]} {max(0.0, self.t_sim - t0):.1f} s'
+
+    def phases_text(self) -> str:
+        """The summary's phases: each finished phase with its duration, the last one from its start
+        ('TAKEOFF 6.0 s, PRETENSION 6.0 s, ..., DONE from 110.20 s')."""
+        parts = []
+        for k, (t0, phase, reason) in enumerate(self.phases):
+            name = PHASE_NAMES[phase]
+            if k + 1 < len(self.phases):
+                parts.append(f'{name} {self.phases[k + 1][0] - t0:.1f} s')
+            elif phase in (DONE, HOLD):
+                parts.append(f'{name} from {t0:.2f} s' + (f': {reason}' if phase == HOLD and reason else ''))
+            else:
+                parts.append(f'{name} {max(0.0, self.t_sim - t0):.1f} s (not finished)')
+        return ', '.join(parts) or 'none reported'
 
     def note_gamma(self, uid, step, t, gamma):
         """gamma [m] of UAV uid at step (sim time t [s])."""
@@ -184,6 +243,7 @@ class RunWatch:
     def on_status(self, msg):
         self.last_status[msg.uav_id] = msg
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self._note_phase(msg, t)
         if msg.state == AgentStatus.STATE_LEFT_TEAM or not self.answering(msg.uav_id, t):
             # its last word (gamma and status frozen): no longer one of the team's numbers
             self.path_err.pop(msg.uav_id, None)
@@ -300,7 +360,7 @@ class RunWatch:
         pct = 100.0 * gm / self.gamma_end if self.gamma_end and math.isfinite(self.gamma_end) else math.nan
         pe = self._members(self.path_err, self.t_sim)
         pe = max(pe) if pe else math.nan
-        self.emit(f'[monitor] t={self.t_sim:7.2f} s  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
+        self.emit(f'[monitor] t={self.t_sim:7.2f} s{self.phase_text()}  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
                   f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
                   f'{self.worst_coord:.2e})  path err={pe:.3f} m{self.team_text()}{self.lateness()}')
 
@@ -330,6 +390,8 @@ class RunWatch:
         found = _problems(slack_after, self.max_residual, coord, late, skipped, s.counters[6])
         found += [f'NOT ANSWERING: UAV {uid} since {t:.2f} s (agent_dies), its hook still attached'
                   for uid, t in sorted(self.dead.items()) if uid not in self.lost]
+        if self.ground and self.phases and self.phases[-1][1] == HOLD:
+            found.append(f'HOLD from {self.phases[-1][0]:.2f} s: {self.phases[-1][2] or "(no reason given)"}')
         if found:
             return '; '.join(found)
         if self.lost:
@@ -393,6 +455,13 @@ class RunWatch:
             held_by = (f' ({explained} of them held for the failed UAV{"s" if len(who) > 1 else ""} '
                        f'{", ".join(map(str, who))})')
         lines += [f'simulated time           {self.t_sim:.2f} s ({s.step} steps, {s.n} UAVs)']
+        if self.ground:
+            lines.append(f'phases                   {self.phases_text()}')
+            events = s.counters[8] if len(s.counters) > 8 else 0
+            lines.append(f'ground contacts          {events} events; the load '
+                         f'{"on" if getattr(s, "load_on_ground", False) else "off"} the ground, '
+                         f'{int(np.count_nonzero(s.on_ground)) if getattr(s, "on_ground", None) is not None else 0} '
+                         f'of {s.n} UAVs on it (last state)')
         if lost_line:
             lines.append(lost_line)
         lines += [
@@ -446,6 +515,7 @@ class Monitor(Node):
 
     def on_mission(self, msg):
         self.watch.on_mission_end(msg.gamma_end)
+        self.watch.on_mission_ground(getattr(msg, 'ground', False))
 
     def on_state(self, raw):
         self.watch.on_state_raw(raw, time.monotonic())
@@ -484,7 +554,7 @@ def main(argv=None):
     ap.add_argument('--summary', help='write the summary to this file at the end')
     ap.add_argument('--quiet', action='store_true', help='no progress lines (a run that falls behind or whose '
                                                              'wires chatter is still reported, once; a lost '
-                                                             'vehicle at once)')
+                                                             'vehicle and a HOLD of the phases at once)')
     args = ap.parse_args(argv)
     rclpy.init()
     node = Monitor(args.uavs, args.quiet)

@@ -618,3 +618,92 @@ def test_plot_main_writes_the_phases_figure_for_a_ground_bag_only(tmp_path):
     assert not (tmp_path / 'fig_old' / 'phases.png').exists()
     assert 'From the ground' not in (tmp_path / 'fig_old' / 'summary.md').read_text()
     assert 'ground' not in json.loads((tmp_path / 'fig_old' / 'metrics.json').read_text())
+
+
+# ------------------------------------------------------------------ the monitor's phase lines
+def _watch_run(quiet=False, ground=True, hold=None, mission_ground=True, n=3):
+    """(lines, summary) of a RunWatch fed 24 s of states (every 0.01 s) and the agents' statuses of
+    the synthetic timeline (every 0.1 s), progress() every 1 s; hold: (t, reason)."""
+    from cpf_core import cdr
+    from cpf_msgs.msg import AgentStatus
+    from cpf_tools import monitor
+    lines = []
+    w = monitor.RunWatch(n, quiet, emit=lines.append)
+    w.on_mission_end(60.0)
+    w.on_mission_ground(ground and mission_ground)
+    codec = cdr.SystemStateCodec()
+    ids = np.arange(1, n + 1, dtype=np.uint32)
+    z3 = np.zeros((n, 3))
+    tl = [(a, p, '') for a, p in T_PH] if ground else [(0.0, 4, '')]
+    if hold is not None:
+        tl = [x for x in tl if x[0] < hold[0] - 1e-9] + [(hold[0], 9, hold[1])]
+    for k in range(K + 1):
+        t = round(k * DT, 9)
+        raw = codec.encode(stamp_ns=int(round(t * 1e9)), step=k, dt=DT, mode=0, ids=ids, p=z3,
+                           q=np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), v=z3, w=z3, cable_force=z3, tension=np.full(n, 3.0),
+                           residual=np.full(n, 1e-9), thrust=np.full(n, 40.0), commanded_force=z3, taut=np.ones(n, bool),
+                           stale=np.zeros(n, bool), saturated=np.zeros(n, bool), load_p=np.zeros(3), load_v=np.zeros(3),
+                           load_a=np.zeros(3), counters=[0, 0, 0, 0, 0, 0, 0, 0, 2 if t >= 5.0 else 0],
+                           max_residual=1e-9, on_ground=np.full(n, t >= 22.5), load_on_ground=t < 5.0 or t >= 19.0)
+        w.on_state_raw(raw, 100.0 + t / 2.0)
+        if k % 10 == 0:
+            cur = [x for x in tl if x[0] <= t + 1e-9][-1]
+            for uid in range(1, n + 1):
+                m = AgentStatus()
+                ns = int(round(t * 1e9))
+                m.header.stamp.sec, m.header.stamp.nanosec = ns // 10**9, ns % 10**9
+                m.uav_id, m.step, m.state = uid, k, AgentStatus.STATE_RUNNING
+                m.gamma = 0.0 if t < 7.0 else 1.5 * (min(t, 17.0) - 7.0)
+                m.path_error = 0.001
+                m.phase, m.phase_time, m.phase_reason = cur[1], t - cur[0], cur[2]
+                w.on_status(m)
+        if k % 100 == 0:
+            w.progress()
+    return lines, w.summary()
+
+
+def test_monitor_prints_the_phases():
+    lines, summary = _watch_run()
+    changes = [ln for ln in lines if ': phase ' in ln]
+    assert changes == [
+        '[monitor] t = 0.00 s: phase TAKEOFF',
+        '[monitor] t = 2.00 s: phase PRETENSION (after TAKEOFF 2.00 s)',
+        '[monitor] t = 4.00 s: phase LIFT (after PRETENSION 2.00 s)',
+        '[monitor] t = 7.00 s: phase TRANSPORT (after LIFT 3.00 s)',
+        '[monitor] t = 17.00 s: phase LOWER (after TRANSPORT 10.00 s)',
+        '[monitor] t = 20.00 s: phase RELEASE (after LOWER 3.00 s)',
+        '[monitor] t = 21.00 s: phase LAND (after RELEASE 1.00 s)',
+        '[monitor] t = 23.00 s: phase DONE (after LAND 2.00 s)']
+    live = [ln for ln in lines if ln.startswith('[monitor] t=')]
+    assert live[5].startswith('[monitor] t=   5.00 s  LIFT 1.0 s  gamma=')
+    assert live[0].startswith('[monitor] t=   0.00 s  TAKEOFF 0.0 s  gamma=')
+    assert not any('WARNING' in ln for ln in lines)
+    assert ('phases                   TAKEOFF 2.0 s, PRETENSION 2.0 s, LIFT 3.0 s, TRANSPORT 10.0 s, LOWER 3.0 s, '
+            'RELEASE 1.0 s, LAND 2.0 s, DONE from 23.00 s') in summary
+    assert 'ground contacts          2 events; the load on the ground, 3 of 3 UAVs on it (last state)' in summary
+    assert 'verdict                  ok' in summary
+
+
+@pytest.mark.parametrize('quiet', [False, True])
+def test_monitor_warns_of_a_hold(quiet):
+    why = 'LIFT stopped: the load is still on the ground with the formation 0.50 m up'
+    lines, summary = _watch_run(quiet=quiet, hold=(5.5, why))
+    assert f'[monitor] WARNING at t = 5.50 s: HOLD: {why}' in lines
+    assert sum('HOLD' in ln for ln in lines if 'WARNING' in ln) == 1
+    assert (not any(': phase ' in ln for ln in lines)) if quiet else \
+        [ln for ln in lines if ': phase ' in ln][-1] == '[monitor] t = 4.00 s: phase LIFT (after PRETENSION 2.00 s)'
+    assert f'LIFT 1.5 s, HOLD from 5.50 s: {why}' in summary
+    assert f'HOLD from 5.50 s: {why}' in summary.split('verdict', 1)[1]
+
+
+def test_monitor_without_ground_prints_no_phase():
+    """Agents of a mission in the air report TRANSPORT throughout: nothing of the phases is printed."""
+    lines, summary = _watch_run(ground=False)
+    assert not any('phase' in ln or 'TRANSPORT' in ln for ln in lines)
+    assert 'phases ' not in summary and 'ground contacts' not in summary
+
+
+def test_monitor_finds_the_ground_from_the_statuses():
+    """The mission was not seen (the monitor started late): a status in TAKEOFF says it is a ground mission."""
+    lines, summary = _watch_run(mission_ground=False)
+    assert '[monitor] t = 0.00 s: phase TAKEOFF' in lines and 'phases                   TAKEOFF 2.0 s' in summary
