@@ -269,6 +269,8 @@ class Dynamics:
         self._gc = None
         self._Fc = self._nrm = self._tang = None
         self._nostick = np.zeros(nb, dtype=bool)
+        self._zL = np.zeros((n, 3))
+        self._gcache = None        # (gc, act, _ground_system(gc, act)) of the last dense solve
         self._max_events = 2 * n + 4 + (0 if P.ground_z is None else 3 * nb)
 
     # -- wire forces -------------------------------------------------------------------
@@ -351,6 +353,24 @@ class Dynamics:
         A[rs + 1, s, 1] = 1.0
         return A.reshape(-1, 3 * nb), w, c, s
 
+    def _ground_system(self, gc, act):
+        """The parts of ``_ground_solve``'s system fixed for one configuration (``gc``, the taut
+        wires ``act``): the row indices, A with its ground rows (the wire rows are filled per
+        call), the friction part of G (None: no body slides, or no friction), and whether to solve
+        by least squares (decided at the first solve: a redundant set, e.g. a taut wire between
+        two sticking bodies)."""
+        con, stick, D, sliding = gc
+        A, w, c, s = self._rows(self._zL, act, con, stick)
+        nw = len(w)
+        Gf = None
+        if self._fric > 0.0 and np.count_nonzero(sliding):
+            Gf = np.zeros(A.shape[::-1])
+            j = np.nonzero(sliding[c])[0]                # the sliding bodies' normal columns
+            k = c[j]
+            Gf[3 * k, nw + j] = self._fric * D[k, 0]
+            Gf[3 * k + 1, nw + j] = self._fric * D[k, 1]
+        return [w, c, s, np.arange(nw), A, Gf, None]
+
     def _ground_solve(self, X, a_c, Lv, rhs, mact):
         """Wire multipliers mu (N,1) with some body on the ground (``self._gc``): the taut wires,
         the contact normals and the stick rows solved together (Udwadia-Kalaba, dense):
@@ -358,20 +378,25 @@ class Dynamics:
         sliding body's normal column carries its kinetic friction, force lam (e3 + mu D_k) (normal
         force n_k = -lam, friction -mu n_k D_k: linear in lam, so exact; G != A^T: the system is
         not symmetric). Targets (Baumgarte): a normal row e3 . a_k = -2 zeta omega v_z -
-        omega^2 (z - ground_z), a stick row a_t = -omega v_t. Solved by least squares (a
-        redundant set, e.g. a taut wire between two sticking bodies, has many solutions: the
-        smallest is taken). Leaves the ground's forces in ``_Fc`` (N+1,3) [N], the normal forces
-        in ``_nrm`` (N+1,) [N] and the stick forces in ``_tang`` (N+1,2) [N]."""
+        omega^2 (z - ground_z), a stick row a_t = -omega v_t. A redundant set (many solutions,
+        e.g. a taut wire between two sticking bodies) is solved by least squares (the smallest
+        solution). Leaves the ground's forces in ``_Fc`` (N+1,3) [N], the normal forces in
+        ``_nrm`` (N+1,) [N] and the stick forces in ``_tang`` (N+1,2) [N]."""
         n, nb = self.n, self._nb
-        con, stick, D, sliding = self._gc
-        A, w, c, s = self._rows(Lv, mact[:, 0] > 0.0, con, stick)
+        gc = self._gc
+        act = mact[:, 0] > 0.0
+        cache = self._gcache
+        if cache is None or cache[0] is not gc or not np.array_equal(cache[1], act):
+            cache = self._gcache = (gc, act, self._ground_system(gc, act))
+        sysm = cache[2]
+        w, c, s, rw, A, Gf, lsq = sysm
         nw, nc = len(w), len(c)
-        G = A.T.copy()
-        if self._fric > 0.0 and np.count_nonzero(sliding):
-            j = np.nonzero(sliding[c])[0]                # the sliding bodies' normal columns
-            k = c[j]
-            G[3 * k, nw + j] += self._fric * D[k, 0]
-            G[3 * k + 1, nw + j] += self._fric * D[k, 1]
+        if nw:
+            A = A.copy()
+            A3 = A.reshape(-1, nb, 3)
+            A3[rw, w] = Lv[w]
+            A3[rw, n] = -Lv[w]
+        G = A.T if Gf is None else A.T + Gf
         au = np.empty((nb, 3))                           # unconstrained accelerations
         au[:n] = a_c
         au[n] = 0.0 if self._ext_l is None else self._ext_l
@@ -380,7 +405,10 @@ class Dynamics:
         b = np.concatenate([rhs[w, 0],
                             -self._c1 * vel[c, 2] - self._w2 * (pos[c, 2] - self._gz) - au[c, 2],
                             (-self.params.baumgarte_omega * vel[s, :2] - au[s, :2]).ravel()])
-        lam = np.linalg.lstsq(A @ (self._minv3[:, None] * G), b, rcond=None)[0]
+        S = A @ (self._minv3[:, None] * G)
+        if lsq is None:
+            sysm[6] = lsq = bool(np.linalg.cond(S) > 1e10)
+        lam = np.linalg.lstsq(S, b, rcond=None)[0] if lsq else np.linalg.solve(S, b)
         mu = np.zeros((n, 1))
         mu[w, 0] = lam[:nw]
         self._Fc = (G[:, nw:] @ lam[nw:]).reshape(nb, 3)
@@ -566,7 +594,7 @@ class Dynamics:
         stick = con & ~moving
         d = self._distances(x)
         for _ in range(self.n + 3 * nb + 1):
-            self._gc = (con, stick, D, con & ~stick) if np.count_nonzero(con) else None
+            self._gc = self._configuration(con, stick, D)
             if self._gc is None and not drop:
                 break
             mu = self._wires(X, flm, self._m_col * act[:, None])[1][:, 0]
@@ -592,8 +620,21 @@ class Dynamics:
                 break
             stick[k] = False                             # starts to slide, along the force
             D[k, :2] = -tang[k] / tn[k]
-        self._gc = (con, stick, D, con & ~stick) if np.count_nonzero(con) else None
+        self._gc = self._configuration(con, stick, D)
         return act, con
+
+    def _configuration(self, con, stick, D):
+        """``self._gc`` for these contact, stick and direction arrays (None if no body is on the
+        ground): the last one solved (``_gcache``) if it is the same, so that its system is
+        reused, else a new one (the arrays are then copied)."""
+        if not np.count_nonzero(con):
+            return None
+        cache = self._gcache
+        if cache is not None:
+            old = cache[0]
+            if np.array_equal(old[0], con) and np.array_equal(old[1], stick) and np.array_equal(old[2], D):
+                return old
+        return (con.copy(), stick.copy(), D.copy(), con & ~stick)
 
     def _impact(self, x, act, con, released=None):
         """An impact with some body on the ground (``con``), the wires and the ground together
@@ -665,11 +706,14 @@ class Dynamics:
         sliding body ([m/s] > 0: it has stopped and turns back; item 2N + 1 + k)."""
         n, nb = self.n, self._nb
         g = x[2:3 * nb:3] - self._gz
+        gc = self._gc
+        if gc is None:                                   # no body on the ground (the common case)
+            k = int(np.argmax(g))
+            return float(g[k]), n + k
         g[con] = -np.inf
         k = int(np.argmax(g))
         best, item = float(g[k]), n + k
-        gc = self._gc
-        if gc is not None and np.count_nonzero(gc[3]):
+        if np.count_nonzero(gc[3]):
             v = x[self._lay.vel].reshape(nb, 3)
             st = np.where(gc[3], -np.einsum('ij,ij->i', v, gc[2]), -np.inf)
             k = int(np.argmax(st))
@@ -784,7 +828,7 @@ class Dynamics:
                 act = self._release_pushing(x, fl, act, mu0[:, 0])
                 x1, _ = self._rk4(x, act, fl, b3d, yaw, r, remaining)
                 any_slack = True
-            if gz is not None:
+            if con is not cprev:
                 self._cevents(t, cprev, con, events)
             if not any_slack and (gz is None or not self._ground_over(x1, con)[0] > STRETCH_TOL):
                 return x1, yaw + r * remaining, act, t + remaining, con
@@ -1040,7 +1084,9 @@ class Dynamics:
             cevents = [e[:3] for e in events if len(e) == 4]
             if cevents:
                 events = [e for e in events if len(e) == 3]
-            cnt = state.contact_events + np.bincount([e[1] for e in cevents], minlength=self._nb)
+                cnt = state.contact_events + np.bincount([e[1] for e in cevents], minlength=self._nb)
+            else:
+                cnt = state.contact_events.copy()
             con = con.copy()
         new = SimState(x=x, yaw_sp=yaw, taut=taut.copy(), t=state.t + dt, step=state.step + 1,
                        slack_transitions=state.slack_transitions + len(events),
