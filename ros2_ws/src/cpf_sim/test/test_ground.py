@@ -416,3 +416,31 @@ def test_state_contact_fields_default_copy_and_validate():
     assert not np.shares_memory(c.contact_events, st.contact_events)
     with pytest.raises(ValueError, match='contact'):
         SimState(st.x.copy(), st.yaw_sp.copy(), st.taut.copy(), contact=[True])
+
+
+@pytest.mark.parametrize('n', [1, 3])
+def test_taut_wires_between_bodies_on_the_ground_are_a_redundant_set_that_still_solves(n):
+    """UAVs on their pads exactly a wire's length from the load, all on the ground: the wires are
+    taut and horizontal, so their rows repeat the ground's (a redundant set, least squares). Without
+    thrust nothing moves, each body's normal force is its weight and the wires carry nothing; with
+    a seeded random push on the load (below friction) still nothing moves."""
+    P = paper_params(n, ground_z=GZ)
+    ls = 2 * np.pi * np.arange(n) / n
+    pads = P.wire_length[:, None] * np.column_stack([np.cos(ls), np.sin(ls), np.zeros(n)])
+    st0 = ground_state(P, pads + [0.0, 0.0, GZ], [0.0, 0.0, GZ])
+    assert st0.taut.all() and st0.contact.all()
+    rng = np.random.default_rng(3)
+    push = np.append(rng.normal(size=2), 0.0)
+    push *= 0.5 * P.friction * P.load_mass * P.gravity / np.linalg.norm(push)
+    for ext in (None, (np.zeros((n, 3)), push)):
+        states, infos = hold(P, st0, np.zeros((n, 3)), 50, external=ext)
+        s, info = states[-1], infos[-1]
+        assert np.all(np.isfinite(s.x)) and info.model_break == ''
+        assert np.max(np.abs(s.x[layout(n).trans] - st0.x[layout(n).trans])) < 1e-9
+        np.testing.assert_allclose(info.normal_force, np.append(P.mass, P.load_mass) * P.gravity, rtol=1e-9)
+        assert not info.sliding.any() and s.contact.all() and s.contact_events.sum() == 0
+        assert info.max_residual < 1e-9
+        # the ground and the wires hold the push together: the horizontal forces on the load
+        # balance it (how they share it is not determined; the smallest solution is taken)
+        if ext is not None:
+            np.testing.assert_allclose(info.friction_force[n] + info.load_force, -push, atol=1e-9)
