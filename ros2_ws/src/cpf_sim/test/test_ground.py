@@ -292,6 +292,27 @@ def test_a_uav_on_its_pad_stays_without_thrust_and_lifts_off_with_thrust():
     assert all(i.normal_force[0] == 0.0 for i in infos)
 
 
+def test_a_uav_landing_on_its_pad_touches_down_at_the_analytic_time_and_is_held():
+    """Thrust 0.8 m g, 0.5 m/s down from 1 m above the ground (level, no drag, slack wire): it
+    lands at the root of 1 = v0 t + 0.1 g t^2, stops there (inelastic) and then rests with normal
+    force 0.2 m g."""
+    P = one_uav()
+    m, g, v0, h = P.mass[0], P.gravity, 0.5, 1.0
+    st = ground_state(P, [[2.0, 0.0, GZ - h]], [0.0, 0.0, GZ])
+    st.x[layout(1).v] = [0.0, 0.0, v0]
+    a = 0.2 * g
+    t_hit = (-v0 + math.sqrt(v0 * v0 + 2.0 * a * h)) / a
+    states, infos = hold(P, st, np.array([[0.0, 0.0, -0.8 * m * g]]), 100)
+    hits = [c for i in infos for c in i.contact_transitions]
+    assert len(hits) == 1 and hits[0][1:] == (0, True)
+    assert hits[0][0] == pytest.approx(t_hit, abs=1e-6)
+    s, info = states[-1], infos[-1]
+    assert s.contact.tolist() == [True, True] and s.contact_events.tolist() == [1, 0]
+    assert abs(s.p[0, 2] - GZ) < 1e-9 and np.max(np.abs(s.v)) < 1e-9
+    assert info.normal_force[0] == pytest.approx(0.2 * m * g, rel=1e-9)
+    assert s.p[0, 0] == 2.0                                          # no tangential motion
+
+
 # --------------------------------------------------------------------------- 6. taut wires
 def formation_on_ground(n, ground_z, share=0.5, seed=None):
     """n UAVs at the paper formation's offsets (60 deg elevation) above a load resting at the
