@@ -465,3 +465,33 @@ def test_taut_wires_between_bodies_on_the_ground_are_a_redundant_set_that_still_
         # balance it (how they share it is not determined; the smallest solution is taken)
         if ext is not None:
             np.testing.assert_allclose(info.friction_force[n] + info.load_force, -push, atol=1e-9)
+
+
+@pytest.mark.parametrize('n, seed', [(3, 0), (3, 3), (4, 1)])
+def test_random_commands_near_the_ground_keep_every_constraint(n, seed):
+    """The formation hovering with the load 0.3 m above the ground under seeded random commands
+    (held 0.25 s each; thrust and tilt limited by the simulated controller): touchdowns of the load
+    and of UAVs, lift-offs, slides, slack wires and re-tightenings. Throughout: no body below the
+    ground (1e-9 m), no negative normal force, the taut wires' residual below 1e-6 m, no model
+    break, and every contact transition counted."""
+    rng = np.random.default_rng(seed)
+    P = paper_params(n, ground_z=GZ)
+    ls = np.radians([0.0, 120.0, -120.0]) if n == 3 else 2 * np.pi * np.arange(n) / n
+    rho = formation_offsets(np.full(n, math.radians(60.0)), ls, P.wire_length)
+    pl0 = np.array([0.0, 0.0, GZ - 0.3])
+    st, f0 = hover_state(P, rho + pl0, pl0)
+    dyn = Dynamics(P)
+    counted = np.zeros(n + 1, dtype=int)
+    for k in range(400):
+        if k % 25 == 0:
+            f = f0 * rng.uniform(0.3, 1.4) + rng.normal(size=(n, 3)) * rng.uniform(0.0, 30.0)
+        st, info = dyn.step(st, (f, np.zeros(n)))
+        assert np.all(np.isfinite(st.x)) and info.model_break == ''
+        assert np.max(np.append(st.p[:, 2], st.pl[2])) <= GZ + 1e-9
+        assert np.all(info.normal_force >= 0.0) and np.all(info.normal_force[~st.contact] == 0.0)
+        assert info.max_residual < 1e-6
+        for t, row, after in info.contact_transitions:
+            counted[row] += 1
+            assert st.t - P.dt - 1e-12 <= t <= st.t + 1e-12
+    np.testing.assert_array_equal(st.contact_events, counted)
+    assert counted[n] > 0                                            # the load did touch down
