@@ -178,7 +178,7 @@ class SimParams:
         )
         ground = getattr(scenario, 'ground', None)
         if ground is not None:
-            kw['ground_z'] = -float(ground.height)
+            kw['ground_z'] = 0.0 - float(ground.height)      # (not -0.0 for a height of 0)
             kw['friction'] = ground.friction
         kw.update(overrides)
         return cls(**kw)

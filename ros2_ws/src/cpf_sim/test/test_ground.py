@@ -92,7 +92,7 @@ def test_a_ramped_tension_lifts_the_load_when_it_reaches_mlg():
     # analytic: the first step start t_k with T0 + k t_k > m_l g
     t_star = (ml * g - T0) / k
     t_k = math.ceil(t_star / dt - 1e-9) * dt
-    assert lift_t == pytest.approx(t_k, abs=1.01 * dt)
+    assert lift_t == pytest.approx(t_k, abs=1e-9)                   # at that very step
     assert st.contact_events.tolist() == [0, 1] and st.slack_transitions == 0
     assert st.pl[2] < GZ - 0.01 and st.taut[0]                      # climbing on the taut wire
     assert info.max_residual < 1e-6
