@@ -26,7 +26,9 @@ From the ground and back (README, "From the ground and back"; Mission.ground): t
 shows the team's phase and how long it has been in it (``LIFT 3.2 s``), a line is printed at each
 phase change (not with --quiet), a HOLD is warned of with its reason at once (also with --quiet)
 and is a problem of the verdict, and the summary has a ``phases`` line (each phase's duration) and
-a ``ground contacts`` line. The team's phase is the agents' (AgentStatus.phase; its start is
+a ``ground contacts`` line. The errors, the coordination verdict and the slack transitions are
+then judged in TRANSPORT only (from its start + 5 s, + 2 s for the slack): the other phases fly
+no path, and their wires go taut and slack by design. The team's phase is the agents' (AgentStatus.phase; its start is
 header.stamp - phase_time, the same for every agent): a status of a phase that started later than
 the one in force is the change. A mission without a ground prints what it always did.
 
@@ -126,6 +128,8 @@ class RunWatch:
         self.refused = 0         # fault requests refused (SystemState.rejected_faults) announced so far
         self.ground = False      # a mission from the ground and back (Mission.ground, or a status in a phase but TRANSPORT)
         self.phases = []         # the team's phases so far: [(t_start [s sim], phase, reason)]
+        self.slack_ground = 0    # with a ground: slack transitions in TRANSPORT from its start + SLACK_SETTLE on
+        self.slack_prev = None   # with a ground: slack_transitions of the previous state
 
     # ------------------------------------------------------------------ the team in force
     @property
@@ -183,6 +187,33 @@ class RunWatch:
             after = f' (after {PHASE_NAMES[before[1]]} {start - before[0]:.2f} s)' if before else ''
             self.emit(f'[monitor] t = {start:.2f} s: phase {PHASE_NAMES[phase]}{after}')
 
+    def _phase_at(self, t):
+        """(phase, t_start) of the team at sim time t [s] ((0, nan) before the first)."""
+        for t0, phase, _ in reversed(self.phases):
+            if t >= t0 - _EPS:
+                return phase, t0
+        return 0, math.nan
+
+    def judged(self, t, settle=SETTLE) -> bool:
+        """Sim time t [s] counts for the worst errors: from ``settle`` on; with a ground, in
+        TRANSPORT from its start + ``settle`` on (the other phases fly no path: the issue-6 bounds
+        are TRANSPORT's)."""
+        if not self.ground:
+            return t >= settle
+        phase, t0 = self._phase_at(t)
+        return phase == TRANSPORT and t >= t0 + settle - _EPS
+
+    def _after(self, settle=SETTLE, spec='.0f') -> str:
+        """'after 5 s', or with a ground 'in TRANSPORT after 5 s'."""
+        return f'{"in TRANSPORT " if self.ground else ""}after {format(settle, spec)} s'
+
+    def slack_after(self, s) -> int:
+        """Slack transitions the live line and the verdict flag: from SLACK_SETTLE on; with a
+        ground, in TRANSPORT only (the wires go taut and slack by design in the other phases)."""
+        if self.ground:
+            return self.slack_ground
+        return s.counters[0] - self.slack_at_settle if self.slack_at_settle is not None else 0
+
     def phase_text(self) -> str:
         """The live line's phase ('' without a ground): '  LIFT 3.2 s'."""
         if not self.ground or not self.phases:
@@ -229,7 +260,7 @@ class RunWatch:
                 return
             g = [row[uid] for uid in expected]
         self.coord_now = max(g) - min(g)
-        if t >= SETTLE:
+        if self.judged(t):
             self.worst_coord = max(self.worst_coord, self.coord_now)
         for k in [k for k in self.by_step if k <= step]:
             del self.by_step[k]
@@ -250,7 +281,7 @@ class RunWatch:
             self.gamma.pop(msg.uav_id, None)
             return
         self.path_err[msg.uav_id] = msg.path_error
-        if t >= SETTLE and math.isfinite(msg.path_error):
+        if self.judged(t) and math.isfinite(msg.path_error):
             self.worst_path = max(self.worst_path, msg.path_error)
         self.note_gamma(msg.uav_id, msg.step, t, msg.gamma)
 
@@ -273,6 +304,10 @@ class RunWatch:
         self.last_state = msg
         if self.slack_at_settle is None and msg.stamp >= SLACK_SETTLE:
             self.slack_at_settle = msg.counters[0]
+        if self.ground:
+            if self.slack_prev is not None and self.judged(msg.stamp, SLACK_SETTLE):
+                self.slack_ground += max(0, msg.counters[0] - self.slack_prev)
+            self.slack_prev = msg.counters[0]
         self.t_last_wall = now
         self.steps += 1
         self.max_residual = max(self.max_residual, msg.max_residual)
@@ -361,7 +396,7 @@ class RunWatch:
         pe = self._members(self.path_err, self.t_sim)
         pe = max(pe) if pe else math.nan
         self.emit(f'[monitor] t={self.t_sim:7.2f} s{self.phase_text()}  gamma={gm:7.2f}/{self.gamma_end:.2f} m ({pct:5.1f}%)  '
-                  f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst after {SETTLE:.0f} s '
+                  f'RTF={self.rtf():5.1f}x  coord err={self.coord_error():.2e} m (worst {self._after()} '
                   f'{self.worst_coord:.2e})  path err={pe:.3f} m{self.team_text()}{self.lateness()}')
 
     def team_text(self) -> str:
@@ -383,11 +418,12 @@ class RunWatch:
     def verdict(self) -> str:
         """'ok' or the problems of the run so far (_problems), of the team in force."""
         s = self.last_state
-        slack_after = s.counters[0] - self.slack_at_settle if self.slack_at_settle is not None else 0
+        slack_after = self.slack_after(s)
         skipped = sum(m.states_skipped for m in self.last_status.values()) if self.last_status else 0
         coord = self.worst_coord if math.isfinite(self.worst_coord) else math.inf
         late = s.counters[4] - self.explained_late(s) if self.faulted else s.counters[4]
-        found = _problems(slack_after, self.max_residual, coord, late, skipped, s.counters[6])
+        found = _problems(slack_after, self.max_residual, coord, late, skipped, s.counters[6],
+                          self._after(SLACK_SETTLE, 'g'), self._after(SETTLE, 'g'))
         found += [f'NOT ANSWERING: UAV {uid} since {t:.2f} s (agent_dies), its hook still attached'
                   for uid, t in sorted(self.dead.items()) if uid not in self.lost]
         if self.ground and self.phases and self.phases[-1][1] == HOLD:
@@ -417,7 +453,10 @@ class RunWatch:
             age = int(ages.max()) if ages is not None and len(ages) else 0
             parts.append(f'LATE: {late} commands, {paced} paced steps, {skipped} states skipped, '
                          f'command age {age} steps')
-        if self.slack_at_settle is not None and slack > self.slack_at_settle:
+        if self.ground:
+            if self.slack_ground:
+                parts.append(f'SLACK: {self.slack_ground} transitions {self._after(SLACK_SETTLE, "g")}')
+        elif self.slack_at_settle is not None and slack > self.slack_at_settle:
             parts.append(f'SLACK: {slack - self.slack_at_settle} transitions after {SLACK_SETTLE:g} s')
         if not self.worst_coord < COORD_BOUND or not self.max_residual < RESIDUAL_BOUND:
             parts.append(f'DIVERGED: coordination error {self.worst_coord:.2g} m, wire residual '
@@ -467,12 +506,13 @@ class RunWatch:
         lines += [
             f'real-time factor         {self.rtf():.1f}x',
             f'mission progress (gamma) {sum(g) / max(len(g), 1):.2f} / {self.gamma_end:.2f} m{team}',
-            f'coordination error       now {self.coord_error():.2e} m, worst after {SETTLE:.0f} s {self.worst_coord:.2e} m',
-            f'path-following error     worst after {SETTLE:.0f} s {self.worst_path:.4f} m',
+            f'coordination error       now {self.coord_error():.2e} m, worst {self._after()} {self.worst_coord:.2e} m',
+            f'path-following error     worst {self._after()} {self.worst_path:.4f} m',
             f'load speed (last)        {math.sqrt(sum(float(c) ** 2 for c in s.load_v)):.3f} m/s',
             f'mean wire tension        {self.tension_sum / max(self.tension_n, 1):.3f} N{attached}',
             f'max wire residual        {self.max_residual:.2e} m',
-            f'slack transitions        {s.counters[0]}',
+            f'slack transitions        {s.counters[0]}' + (f' ({self.slack_ground} in TRANSPORT after {SLACK_SETTLE:g} s)'
+                                                         if self.ground else ''),
             f'commands rejected/saturated/stale  {s.counters[1]} / {s.counters[2]} / {s.counters[3]}',
             f'latency                  {_latency_text(s)}; late commands {s.counters[4]}{held_by}, '
             f'paced steps {s.counters[5]}' + (' (realtime ran below 1x to keep every command on time)'
@@ -524,17 +564,19 @@ class Monitor(Node):
         return self.watch.summary()
 
 
-def _problems(slack_after: int, residual: float, coord: float, late: int, skipped: int, breaks: int) -> list:
-    """What a run's numbers say went wrong (empty: nothing)."""
+def _problems(slack_after: int, residual: float, coord: float, late: int, skipped: int, breaks: int,
+              slack_when: str = f'after {SLACK_SETTLE:g} s', coord_when: str = f'after {SETTLE:g} s') -> list:
+    """What a run's numbers say went wrong (empty: nothing); slack_when, coord_when: the windows
+    they were judged in (the words)."""
     out = []
     if breaks:
         out.append(f'OUTSIDE THE MODEL at {breaks} steps (the reasons are in the sim log)')
     if slack_after:
-        out.append(f'WIRES CHATTERED: {slack_after} slack transitions after {SLACK_SETTLE:g} s')
+        out.append(f'WIRES CHATTERED: {slack_after} slack transitions {slack_when}')
     if not residual < RESIDUAL_BOUND:
         out.append(f'PHYSICS LEFT ITS MODEL: wire residual {residual:.2g} m')
     if not coord < COORD_BOUND:
-        out.append(f'DIVERGED: coordination error {coord:.2g} m after {SETTLE:g} s')
+        out.append(f'DIVERGED: coordination error {coord:.2g} m {coord_when}')
     if late:
         out.append(f'LATE: {late} commands acted later than their latency')
     if skipped:

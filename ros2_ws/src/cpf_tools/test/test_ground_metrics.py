@@ -621,7 +621,13 @@ def test_plot_main_writes_the_phases_figure_for_a_ground_bag_only(tmp_path):
 
 
 # ------------------------------------------------------------------ the monitor's phase lines
-def _watch_run(quiet=False, ground=True, hold=None, mission_ground=True, n=3):
+def _slack_pickup(t):
+    """slack transitions: 3 in PRETENSION, 40 of a load chattering on the ground in LOWER and RELEASE."""
+    return (3 if t >= 3.0 else 0) + (min(40, int((t - 19.0) * 20)) if t >= 19.0 else 0)
+
+
+def _watch_run(quiet=False, ground=True, hold=None, mission_ground=True, n=3, slack=_slack_pickup,
+               path_error=lambda t: 0.001 if 7.0 <= t < 17.0 else 0.05):
     """(lines, summary) of a RunWatch fed 24 s of states (every 0.01 s) and the agents' statuses of
     the synthetic timeline (every 0.1 s), progress() every 1 s; hold: (t, reason)."""
     from cpf_core import cdr
@@ -643,7 +649,7 @@ def _watch_run(quiet=False, ground=True, hold=None, mission_ground=True, n=3):
                            q=np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), v=z3, w=z3, cable_force=z3, tension=np.full(n, 3.0),
                            residual=np.full(n, 1e-9), thrust=np.full(n, 40.0), commanded_force=z3, taut=np.ones(n, bool),
                            stale=np.zeros(n, bool), saturated=np.zeros(n, bool), load_p=np.zeros(3), load_v=np.zeros(3),
-                           load_a=np.zeros(3), counters=[0, 0, 0, 0, 0, 0, 0, 0, 2 if t >= 5.0 else 0],
+                           load_a=np.zeros(3), counters=[slack(t), 0, 0, 0, 0, 0, 0, 0, 2 if t >= 5.0 else 0],
                            max_residual=1e-9, on_ground=np.full(n, t >= 22.5), load_on_ground=t < 5.0 or t >= 19.0)
         w.on_state_raw(raw, 100.0 + t / 2.0)
         if k % 10 == 0:
@@ -654,7 +660,7 @@ def _watch_run(quiet=False, ground=True, hold=None, mission_ground=True, n=3):
                 m.header.stamp.sec, m.header.stamp.nanosec = ns // 10**9, ns % 10**9
                 m.uav_id, m.step, m.state = uid, k, AgentStatus.STATE_RUNNING
                 m.gamma = 0.0 if t < 7.0 else 1.5 * (min(t, 17.0) - 7.0)
-                m.path_error = 0.001
+                m.path_error = path_error(t)
                 m.phase, m.phase_time, m.phase_reason = cur[1], t - cur[0], cur[2]
                 w.on_status(m)
         if k % 100 == 0:
@@ -682,6 +688,18 @@ def test_monitor_prints_the_phases():
             'RELEASE 1.0 s, LAND 2.0 s, DONE from 23.00 s') in summary
     assert 'ground contacts          2 events; the load on the ground, 3 of 3 UAVs on it (last state)' in summary
     assert 'verdict                  ok' in summary
+    # judged in TRANSPORT only: the path errors of 0.05 m and the slack transitions of the other phases are not
+    assert 'path-following error     worst in TRANSPORT after 5 s 0.0010 m' in summary
+    assert 'slack transitions        43 (0 in TRANSPORT after 2 s)' in summary and not any('SLACK' in ln for ln in lines)
+
+
+def test_monitor_flags_slack_and_path_error_in_transport():
+    lines, summary = _watch_run(slack=lambda t: _slack_pickup(t) + (2 if t >= 12.0 else 0),
+                                path_error=lambda t: 0.07 if abs(t - 13.0) < 1e-9 else 0.001)
+    assert 'path-following error     worst in TRANSPORT after 5 s 0.0700 m' in summary
+    assert 'WIRES CHATTERED: 2 slack transitions in TRANSPORT after 2 s' in summary
+    live = [ln for ln in lines if ln.startswith('[monitor] t=  13.00 s')]
+    assert live and live[0].endswith('SLACK: 2 transitions in TRANSPORT after 2 s')
 
 
 @pytest.mark.parametrize('quiet', [False, True])
@@ -698,7 +716,7 @@ def test_monitor_warns_of_a_hold(quiet):
 
 def test_monitor_without_ground_prints_no_phase():
     """Agents of a mission in the air report TRANSPORT throughout: nothing of the phases is printed."""
-    lines, summary = _watch_run(ground=False)
+    lines, summary = _watch_run(ground=False, slack=lambda t: 0, path_error=lambda t: 0.001)
     assert not any('phase' in ln or 'TRANSPORT' in ln for ln in lines)
     assert 'phases ' not in summary and 'ground contacts' not in summary
 
