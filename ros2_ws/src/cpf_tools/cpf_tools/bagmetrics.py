@@ -1151,7 +1151,9 @@ def ground_metrics(data, t_settle=5.0, trim=1.0):
     snatch_peak {id: [N]} its peak tension from PRETENSION's start to LIFT's end;
     snatch_ratio [1] max over wires of snatch_peak / hover_share (target <= 1.3);
     liftoff_time [s] the first state in LIFT with the load off the ground after which it stays
-    off until LOWER; liftoff_drag [m] the largest horizontal displacement of the load from where it
+    off until LOWER; left_ground_time [s] the first state after the load's last state on the
+    ground before LOWER, whatever its phase, and left_ground_phase its phase's name (not 'LIFT':
+    the load left the ground earlier, e.g. in PRETENSION's tension ramp); liftoff_drag [m] the largest horizontal displacement of the load from where it
     was at PRETENSION's start, up to and with lift-off (target < 0.05);
     lift_swing_max_deg [deg] max in LIFT of the angle between the vertical (down) and the vector
     from the attached UAVs' centroid to the load (swing_angle; target < 5);
@@ -1209,6 +1211,12 @@ def ground_metrics(data, t_settle=5.0, trim=1.0):
     lp = data['load_pos']
     g['liftoff_time'] = float('nan')
     g['liftoff_drag'] = float('nan')
+    g['left_ground_time'], g['left_ground_phase'] = float('nan'), ''
+    lower = np.flatnonzero(ph == PHASE_LOWER)
+    was_on = np.flatnonzero(on[:int(lower[0]) if lower.size else k])
+    if was_on.size and was_on[-1] + 1 < (int(lower[0]) if lower.size else k):
+        j = int(was_on[-1]) + 1
+        g['left_ground_time'], g['left_ground_phase'] = float(t[j]), phase_name(ph[j])
     lift = np.flatnonzero(ph == PHASE_LIFT)
     if lift.size:
         stop = int(np.flatnonzero(ph == PHASE_LOWER)[0]) if (ph == PHASE_LOWER).any() else k

@@ -615,10 +615,13 @@ def ground_summary_lines(g):
             spec = '.3e' if abs(b) < 1e-3 else '.4g'
             val = _fmt(v, spec)
             bound = f'{op} {_fmt(b, "g")}'
-        lines.append(f"| {desc} | {val} | {bound} | {'yes' if ok else '**no**'} |")
+        lines.append(f"| {desc.replace('|', chr(92) + '|')} | {val} | {bound} | {'yes' if ok else '**no**'} |")
     per = g.get('slack_transitions') or {}
     if per:
         lines += ['', 'Slack transitions per phase: ' + ', '.join(f'{k} {v}' for k, v in per.items()) + '.']
+    if g.get('left_ground_phase') and g.get('left_ground_phase') != 'LIFT':
+        lines.append(f"The load left the ground for good in {g['left_ground_phase']}, at "
+                     f"{_fmt(g.get('left_ground_time'), '.2f')} s (lift-off is counted from LIFT's start).")
     lines.append(f"Contact events: {g.get('contact_events', 0)} (load {g.get('load_contact_events', 0)}); "
                  f"model breaks: {g.get('model_breaks', 0)}.")
     return lines

@@ -346,6 +346,21 @@ def test_no_load_mass_no_share(data):
 def test_liftoff_and_drag(gm):
     assert gm['liftoff_time'] == pytest.approx(T_LIFTOFF)
     assert gm['liftoff_drag'] == pytest.approx(DRAG, abs=1e-12)
+    assert gm['left_ground_time'] == pytest.approx(T_LIFTOFF) and gm['left_ground_phase'] == 'LIFT'
+
+
+def test_a_load_that_left_the_ground_in_pretension():
+    """It left at 3.5 s, in the tension ramp: lift-off counts from LIFT's first state, and the
+    summary says where it really left."""
+    from cpf_tools import plot
+    d = make_data()
+    d['load_on_ground'][350:] = False
+    g = bagmetrics.ground_metrics(d)
+    assert g['left_ground_time'] == pytest.approx(3.5) and g['left_ground_phase'] == 'PRETENSION'
+    assert g['liftoff_time'] == pytest.approx(4.0)
+    assert g['liftoff_drag'] == 0.0          # the drag starts at 4.5 s
+    text = '\n'.join(plot.ground_summary_lines(bagmetrics.to_jsonable(g)))
+    assert 'The load left the ground for good in PRETENSION, at 3.50 s' in text
 
 
 def test_liftoff_after_a_bounce():
@@ -596,7 +611,8 @@ def test_the_phases_figure(tmp_path, variant):
     if variant == 'done':
         assert 'Final phase: DONE.' in text and 'the load\'s swing' not in text
         assert '| snatch: peak wire tension PRETENSION..LIFT / its designed share at hover | 1.2 | <= 1.3 | yes |' in text
-        assert 'TRANSPORT: t = 7.00 .. 17.00 s' in text
+        assert 'TRANSPORT: t = 7.00 .. 17.00 s' in text and 'left the ground for good' not in text
+        assert '| TRANSPORT: coordination error max\\|γi−γj\\| after t_settle [m] |' in text
         assert 'Slack transitions per phase: TAKEOFF 0, PRETENSION 3,' in text
     elif variant == 'hold':
         assert 'Final phase: HOLD; HOLD: LIFT stopped: heavy.' in text and '**no**' in text
