@@ -121,15 +121,17 @@ identical (only the checks for a touchdown are added).
   the same impact.
 * Friction (Coulomb). Stick: a body in contact whose tangential speed is below STICK_SPEED
   (1e-6 m/s) is also held tangentially (two rows, a_t = -omega v_t), if the tangential force this
-  needs is within friction * normal force. Slide: otherwise kinetic friction -friction N D, with
-  D the direction of the tangential velocity at the (sub-)step start (or, where a stuck body
-  breaks free, that of the force that drives it) and N the normal force of the same solve: for a
-  fixed D the friction is linear in the normal multiplier, so it is part of the same (now not
-  symmetric) linear system and exact. D is held over the (sub-)step (exact on a straight slide;
-  on a curved one the direction lags by one sub-step). Slide -> stick: the stop (v . D reaching 0)
-  is an event located inside the step (as a touchdown, a secant on v . D), where the velocity
-  along D is removed (it is below 1e-7 m/s by then); whether the body then sticks or slides on is
-  decided as at any (sub-)step start. Stick -> slide and lift-off are decided at (sub-)step starts.
+  needs is within friction * normal force. Slide: otherwise kinetic friction -friction N d, with
+  d the direction of the tangential velocity (at every RK4 stage, so that a curved slide is
+  integrated to RK4's order) and N the normal force of the same solve: for a given d the friction
+  is linear in the normal multiplier, so it is part of the same (now not symmetric) linear system
+  and exact. Where a stuck body breaks free, d starts along the force that drives it. Slide ->
+  stick: the stop is an event located inside the step (as a touchdown, a secant on v . D with D
+  the sliding direction at the (sub-)step start; until the stop is located d stays D once the
+  velocity no longer points along it); where the tangential speed is then below STICK_SPEED it is
+  removed (the stop), otherwise the body has only turned and slides on. Whether a stopped body
+  sticks or slides on is decided as at any (sub-)step start. Stick -> slide and lift-off are
+  decided at (sub-)step starts.
 * Touchdowns and lift-offs are ``StepInfo.contact_transitions`` and ``SimState.contact_events``
   (per body), not slack transitions. ``StepInfo`` reports normal_force, friction_force, contact
   and sliding per body; load_acceleration includes the ground's force.
@@ -362,22 +364,21 @@ class Dynamics:
         con, stick, D, sliding = gc
         A, w, c, s = self._rows(self._zL, act, con, stick)
         nw = len(w)
-        Gf = None
+        slide = None
         if self._fric > 0.0 and np.count_nonzero(sliding):
-            Gf = np.zeros(A.shape[::-1])
             j = np.nonzero(sliding[c])[0]                # the sliding bodies' normal columns
-            k = c[j]
-            Gf[3 * k, nw + j] = self._fric * D[k, 0]
-            Gf[3 * k + 1, nw + j] = self._fric * D[k, 1]
-        return [w, c, s, np.arange(nw), A, Gf, None]
+            slide = (c[j], nw + j, D[c[j], :2])
+        return [w, c, s, np.arange(nw), A, slide, None]
 
     def _ground_solve(self, X, a_c, Lv, rhs, mact):
         """Wire multipliers mu (N,1) with some body on the ground (``self._gc``): the taut wires,
         the contact normals and the stick rows solved together (Udwadia-Kalaba, dense):
         (A M^-1 G) lam = b - A a_u, constraint forces G lam. A: ``_rows``; G = A^T except that a
-        sliding body's normal column carries its kinetic friction, force lam (e3 + mu D_k) (normal
-        force n_k = -lam, friction -mu n_k D_k: linear in lam, so exact; G != A^T: the system is
-        not symmetric). Targets (Baumgarte): a normal row e3 . a_k = -2 zeta omega v_z -
+        sliding body's normal column carries its kinetic friction, force lam (e3 + mu d_k) (normal
+        force n_k = -lam, friction -mu n_k d_k: linear in lam, so exact; G != A^T: the system is
+        not symmetric), d_k the direction of the body's tangential velocity at X (or D_k, the
+        sliding direction of the (sub-)step, while that velocity is below STICK_SPEED or does not
+        point along D_k, i.e. once the body has stopped). Targets (Baumgarte): a normal row e3 . a_k = -2 zeta omega v_z -
         omega^2 (z - ground_z), a stick row a_t = -omega v_t. A redundant set (many solutions,
         e.g. a taut wire between two sticking bodies) is solved by least squares (the smallest
         solution). Leaves the ground's forces in ``_Fc`` (N+1,3) [N], the normal forces in
@@ -389,19 +390,29 @@ class Dynamics:
         if cache is None or cache[0] is not gc or not np.array_equal(cache[1], act):
             cache = self._gcache = (gc, act, self._ground_system(gc, act))
         sysm = cache[2]
-        w, c, s, rw, A, Gf, lsq = sysm
+        w, c, s, rw, A, slide, lsq = sysm
         nw, nc = len(w), len(c)
         if nw:
             A = A.copy()
             A3 = A.reshape(-1, nb, 3)
             A3[rw, w] = Lv[w]
             A3[rw, n] = -Lv[w]
-        G = A.T if Gf is None else A.T + Gf
+        pos, vel = X.pos, X.vel
+        if slide is None:
+            G = A.T
+        else:   # kinetic friction against the tangential velocity here (D_k while it points back)
+            k, col, Dk = slide
+            vt = vel[k, :2]
+            sp = np.sqrt(np.einsum('ij,ij->i', vt, vt))
+            ok = (sp > STICK_SPEED) & (np.einsum('ij,ij->i', vt, Dk) > 0.0)
+            d = np.where(ok[:, None], vt / np.where(ok, sp, 1.0)[:, None], Dk)
+            G = A.T.copy()
+            G[3 * k, col] = self._fric * d[:, 0]
+            G[3 * k + 1, col] = self._fric * d[:, 1]
         au = np.empty((nb, 3))                           # unconstrained accelerations
         au[:n] = a_c
         au[n] = 0.0 if self._ext_l is None else self._ext_l
         au += self._ge3
-        pos, vel = X.pos, X.vel
         b = np.concatenate([rhs[w, 0],
                             -self._c1 * vel[c, 2] - self._w2 * (pos[c, 2] - self._gz) - au[c, 2],
                             (-self.params.baumgarte_omega * vel[s, :2] - au[s, :2]).ravel()])
@@ -911,9 +922,11 @@ class Dynamics:
     def _ground_event(self, xs, con, j):
         """At a located event at flat xs (item j, ``_over``): the bodies off the ground now at the
         plane (within RETAUT_TOL; body j - N if the event is its touchdown), returned as an (N+1,)
-        mask of touchdowns; a sliding body that stopped (v . D <= LOCATE_TOL, or the event's) loses
-        its velocity along its sliding direction (in place: the stop; it then sticks or slides
-        anew at the next (sub-)step start)."""
+        mask of touchdowns. A sliding body whose velocity no longer points along its sliding
+        direction D (v . D <= LOCATE_TOL, or the event's) has stopped if its tangential speed is
+        below STICK_SPEED: that is removed (in place; it then sticks or slides anew at the next
+        (sub-)step start); else it has turned by 90 degrees within the step, and the next piece
+        only starts with its new direction."""
         n, nb = self.n, self._nb
         newc = ~con & (xs[2:self._n3 + 3:3] >= self._gz - RETAUT_TOL)
         if n <= j < n + nb:
@@ -925,7 +938,8 @@ class Dynamics:
             stop = gc[3] & (along <= LOCATE_TOL)
             if j >= n + nb:
                 stop[j - n - nb] = True
-            v[stop] -= along[stop, None] * gc[2][stop]
+            stop &= np.hypot(v[:, 0], v[:, 1]) <= STICK_SPEED
+            v[stop, :2] = 0.0
         return newc
 
     def _taut_residual(self, x, taut):

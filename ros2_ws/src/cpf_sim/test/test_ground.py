@@ -495,3 +495,28 @@ def test_random_commands_near_the_ground_keep_every_constraint(n, seed):
             assert st.t - P.dt - 1e-12 <= t <= st.t + 1e-12
     np.testing.assert_array_equal(st.contact_events, counted)
     assert counted[n] > 0                                            # the load did touch down
+
+
+def test_a_curved_slide_follows_its_velocity_within_the_step():
+    """A load sliding north at 1 m/s under a constant eastward push of 0.3 m_l g (below friction:
+    it stops and sticks): friction follows the turning velocity at every RK4 stage, so the steps
+    of 10 ms and 1 ms stop it at the same point (a direction held over each step would be off by
+    millimetres); and the work-energy balance closes: 1/2 m v0^2 + F . (p_stop - p0) equals the
+    friction's work mu m g * (length of the path, from the 1 ms run)."""
+    mu, v0 = 0.5, 1.0
+    out = []
+    for dt in (0.01, 0.001):
+        P = one_uav(wire_length=20.0, friction=mu, dt=dt)
+        m, g = P.load_mass, P.gravity
+        st = ground_state(P, [[0.0, 0.0, -12.0]], [0.0, 0.0, GZ])
+        st.x[layout(1).vl] = [v0, 0.0, 0.0]
+        push = np.array([0.0, 0.3 * m * g, 0.0])
+        states, infos = hold(P, st, hover_force(P), int(round(0.6 / dt)), external=(np.zeros((1, 3)), push))
+        path = sum(np.linalg.norm(b.pl - a.pl) for a, b in zip(states, states[1:]))
+        out.append((states[-1], path))
+    (s10, _), (s1, path) = out
+    assert not s10.contact_events.any() and s10.contact[1]
+    np.testing.assert_array_equal(s10.vl, 0.0)                       # stopped, sticks
+    assert np.linalg.norm(s10.pl - s1.pl) < 1e-5
+    work_in = 0.5 * m * v0 ** 2 + float(push @ s1.pl)
+    assert work_in == pytest.approx(mu * m * g * path, rel=1e-4)
