@@ -16,6 +16,9 @@ As a module::
     m.get('fault')                                 # a run that lost a vehicle: fault_metrics(data)
     m.get('ground')                                # a mission from the ground and back: ground_metrics(data)
     bagmetrics.ground_acceptance_table(m)          # its targets (GROUND_TARGETS) and TRANSPORT's issue-6 bounds
+    bagmetrics.phase_timeline(data)                # [(t_start, phase, reason)] from the agents' statuses
+    bagmetrics.phase_check(data)                   # ... and whether every agent agrees (who does not)
+    bagmetrics.slice_window(data, t0, t1)          # a window as a run of its own (time from t0, counters too)
     bagmetrics.losses(data)                        # [{'uav', 't', 'kind'}] hooks released
 
 ``load_bag`` returns a dict of numpy arrays; K state samples (one per physics step, repeated

@@ -592,7 +592,9 @@ def summary_markdown(m, bag):
 def ground_summary_lines(g):
     """The summary.md section of a mission from the ground and back (g: metrics['ground'],
     jsonable): the phases, the targets (GROUND_TARGETS) and TRANSPORT's issue-6 bounds."""
-    lines = ['', '## From the ground and back', '']
+    lines = ['', '## From the ground and back', '',
+             'The table above judges the whole run, phases on the ground included; the issue-6 bounds are '
+             'TRANSPORT\'s, judged below on its window alone (time counted from its start).', '']
     tl = g.get('phases') or []
     dur = g.get('phase_durations') or {}
     lines.append('Phases: ' + (', '.join(f"{bagmetrics.phase_name(p)} from {t0:.2f} s"
