@@ -97,14 +97,16 @@ z < ground_z) with Coulomb friction, coefficient ``friction`` (static = kinetic)
 body: UAVs and load alike, all points (``SimState.contact`` (N+1,), rows 0..N-1 the UAVs, row N
 the load). With ``ground_z`` None none of this runs and every result is the same, bit for bit,
 as without the feature; with a ground that no body touches, the free-flight results are also
-identical (only the checks for a touchdown are added).
+identical, bit for bit (only the checks for a touchdown are added, about 4 % of a step).
 
 * Contact: a body on the ground is one more constraint row, z = ground_z, with the wires'
   Baumgarte stabilisation (e3 . a = -2 zeta omega v_z - omega^2 (z - ground_z)); its multiplier
   is the normal force (upward, reported >= 0, ``StepInfo.normal_force``). Whenever some body is
   on the ground, the taut wires and the ground rows are solved together, Udwadia-Kalaba as for
-  the wires, by a dense least-squares solve (``_ground_solve``); with no body on the ground the
-  Woodbury path of the wires runs unchanged.
+  the wires, by a dense solve (``_ground_solve``: LU, or least squares for a redundant set such
+  as a taut wire between two bodies that both stick); with no body on the ground the Woodbury
+  path of the wires runs unchanged. Cost: about 1.5 ms per step with the load on the ground on
+  three taut wires (free flight: unchanged).
 * Lift-off: like a wire that would push, a contact whose normal force would be negative (the body
   pulled up by its wires or lifted by its thrust) leaves the set; decided at (sub-)step starts,
   together with the wires (the worst first, re-solving each time; ``_contact_set``). A body at
