@@ -9,20 +9,26 @@ phase         what the team does                                        it ends 
 ============  =======================================================  =============================
 TAKEOFF       climb from the pads to the pick-up pose, wires slack      ``takeoff_time`` has passed
               (``pickup_slack`` inside each wire's length)              and no UAV is on the ground
-PRETENSION    first half: out to the wires' length; second half: the    ``pretension_time`` has passed
-              designed tensions ramp from 0 to the shares (load on      and every wire is taut
-              the ground)
+PRETENSION    first half: out to TIGHT_GAP inside the wires' length;    ``pretension_time`` has passed
+              second half: the designed tensions ramp from 0 to the     and every wire is taut
+              shares, pushing each UAV out until its wire is taut (load
+              on the ground)
 LIFT          the formation climbs until the load is at the start of    ``lift_time`` has passed, the
               the path (rest to rest)                                   load is off the ground and at
                                                                         rest (speed < ``rest_speed``)
 TRANSPORT     the paper's path-following mission                        the profile's nominal time to
                                                                         fall below ``rest_speed`` has
                                                                         passed and the load is at rest
-LOWER         descend to the set-down point (aiming ``touch_depth``     ``lower_time`` has passed, the
-              below the ground, so that the load touches down)          load is on the ground, at rest
-RELEASE       the designed tensions ramp to 0                           ``release_time`` has passed
-LAND          fly to the pads beside the load and touch down            ``land_time`` has passed and
-                                                                        every UAV is on the ground
+LOWER         descend to the set-down point: the formation's pose with  ``lower_time`` has passed, the
+              the load on the ground there (TIGHT_GAP inside), rest     load is at rest, on the ground
+              to rest
+                                                                        or less than ``touch_depth``
+                                                                        above it
+RELEASE       first half: the designed tensions ramp to 0 (the load     ``release_time`` has passed and
+              settles onto the ground as the UAVs yield); second half:  the load is on the ground
+              in to ``pickup_slack`` inside the wires' length (slack)
+LAND          fly to the pads beside the load, aiming ``touch_depth``   ``land_time`` has passed and
+              below the ground so that the UAVs touch down              every UAV is on the ground
 DONE          motors off (zero thrust)                                  (final)
 HOLD          a gate stayed closed ``timeout`` s past its phase's       (final)
               nominal time, or the load is still on the ground once
@@ -64,6 +70,11 @@ PHASE_KEYS = ('pad_radius', 'pickup_slack', 'takeoff_time', 'pretension_time', '
               'release_time', 'land_time', 'rest_speed', 'touch_depth', 'lift_check', 'timeout')
 _NONNEG = ('touch_depth',)
 _EPS_T = 1e-9                     # [s] a nominal time has passed when t >= T - this
+TIGHT_GAP = 0.001                 # [m] with the load on the ground (PRETENSION's and LOWER's end poses) each
+                                  # UAV's reference is this far inside its wire's length: the wire goes taut
+                                  # only when its designed tension pushes the UAV out (quasi-statically, at
+                                  # under 1 cm/s, so the load is not jerked off the ground), and slack again
+                                  # once the tension is ramped down, instead of chattering at zero tension
 
 
 class PhaseError(ValueError):
@@ -216,7 +227,8 @@ class PhaseRef:
 class Poses:
     """The poses of the phases before TRANSPORT, per UAV row (N, 3) [m, ned]: ``pads`` on the
     ground around the pick-up point, ``slack`` (TAKEOFF's end), ``taut`` (PRETENSION's end: the
-    formation's first pose lowered until the load is on the ground), ``start`` (LIFT's end: the
+    formation's first pose lowered until the load is on the ground, TIGHT_GAP inside each wire's
+    length), ``start`` (LIFT's end: the
     first pose); ``pickup`` (3,): the load on the ground below the start of the path; ``yaw`` (N,)
     [rad]; ``wire_dir`` (N, 3) and ``tension_per_kg`` (N,) of the first pose's slots."""
     pickup: np.ndarray
@@ -252,8 +264,8 @@ def pickup_poses(spec, ground: Ground, settings: PhaseSettings) -> Poses:
     load0 = np.asarray(fps[0].load_position(float(g0[0])), dtype=float)
     pickup = np.array([load0[0], load0[1], ground.z])
     off = start - load0
-    taut = pickup + off
     L = np.asarray(spec.wire_lengths, dtype=float)
+    taut = pickup + off * ((L - TIGHT_GAP) / L)[:, None]
     slack = pickup + off * ((L - settings.pickup_slack) / L)[:, None]
     pads = pads_around(pickup, off, settings.pad_radius, ground.z)
     wire = np.array([r.wire_dir if r.wire_dir is not None else (0.0, 0.0, -1.0) for r in refs], dtype=float)
@@ -312,20 +324,22 @@ def transport_time(speed, gamma0: float, gamma_end: float, rest_speed: float, sa
 @dataclass(frozen=True)
 class Sample:
     """What the phase rule reads of one state: t [s sim], uav_on_ground (N,) bool, taut (N,) bool,
-    load_on_ground, load_speed [m/s]."""
+    load_on_ground, load_speed [m/s], load_height [m] above the ground."""
     t: float
     uav_on_ground: tuple
     taut: tuple
     load_on_ground: bool
     load_speed: float
+    load_height: float = math.inf
 
     @classmethod
-    def of_state(cls, state) -> 'Sample':
-        """From a cpf_core.cdr.StateArrays."""
+    def of_state(cls, state, ground_z: float) -> 'Sample':
+        """From a cpf_core.cdr.StateArrays; ground_z [m, ned] of the plane."""
         v = state.load_v
         return cls(t=float(state.stamp), uav_on_ground=tuple(bool(x) for x in state.on_ground),
                    taut=tuple(bool(x) for x in state.taut), load_on_ground=bool(state.load_on_ground),
-                   load_speed=math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2))
+                   load_speed=math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2),
+                   load_height=float(ground_z) - float(state.load_p[2]))
 
 
 class PhaseMachine:
@@ -407,14 +421,17 @@ class PhaseMachine:
                 self._hold(x.t, f'the load did not come to rest at the end of the path '
                            f'({x.load_speed:.3f} m/s >= {s.rest_speed:g} m/s)')
         elif ph == LOWER:
-            if due and rest and x.load_on_ground:
+            near = x.load_on_ground or x.load_height < s.touch_depth
+            if due and rest and near:
                 self._go(x.t, RELEASE)
             elif late:
-                self._hold(x.t, 'the load did not come to rest on the ground' if x.load_on_ground
-                           else 'the load did not touch down')
+                self._hold(x.t, 'the load did not come to rest' if near else
+                           f'the load did not reach the ground ({x.load_height:.3f} m above it)')
         elif ph == RELEASE:
-            if due:
+            if due and x.load_on_ground:
                 self._go(x.t, LAND)
+            elif late:
+                self._hold(x.t, 'the load did not settle on the ground')
         elif ph == LAND:
             up = [self._uav(k) for k, g in enumerate(x.uav_on_ground) if not g]
             if due and not up:
@@ -497,7 +514,8 @@ class PhaseRunner:
             load = self._transport_load()
             off = p0 - load
             sd = self._set_down(load)
-            end = sd + off + np.array([0.0, 0.0, s.touch_depth])
+            L = float(np.linalg.norm(off))
+            end = sd + off * ((L - TIGHT_GAP) / L)
             self.lower_offset = off
             self.set_down = sd
             self.yaw = float(r.psi)
@@ -508,8 +526,11 @@ class PhaseRunner:
             self.move = Move(tuple(p0), tuple(end), t, s.lower_time)
             self.factor = (1.0, 1.0, t, 0.0)
         elif phase == RELEASE:
-            self.move = Move(tuple(ref_now), tuple(ref_now), t, math.inf)
-            self.factor = (1.0, 0.0, t, s.release_time)
+            half = 0.5 * s.release_time
+            L = float(np.linalg.norm(self.lower_offset))
+            inside = self.set_down + self.lower_offset * ((L - s.pickup_slack) / L)
+            self.move = Move(tuple(ref_now), tuple(inside), t + half, half)
+            self.factor = (f_now, 0.0, t, half)
         elif phase == LAND:
             pad = pads_around(self.set_down, self.lower_offset[None, :], s.pad_radius, self.ground.z)[0]
             self.move = Move(tuple(ref_now), tuple(pad + np.array([0.0, 0.0, s.touch_depth])), t, s.land_time)
@@ -532,7 +553,7 @@ class PhaseRunner:
         if k <= self.checked:
             return self.machine.phase
         self.checked = k
-        x = Sample.of_state(state)
+        x = Sample.of_state(state, self.ground.z)
         self._load_on_ground = x.load_on_ground
         self._gamma = gamma
         before = self.machine.phase

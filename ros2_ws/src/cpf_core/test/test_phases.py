@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cpf_core.phases import (DONE, HOLD, LAND, LIFT, LOWER, PHASE_NAMES, PRETENSION, RELEASE, TAKEOFF,
-                             TRANSPORT, Move, PhaseMachine, PhaseRunner, Sample, blend, machine_for,
+                             TIGHT_GAP, TRANSPORT, Move, PhaseMachine, PhaseRunner, Sample, blend, machine_for,
                              pickup_poses, set_down_point, transport_time)
 from cpf_core.mission import MissionSpec
 from cpf_core.profile import SpeedProfile
@@ -57,8 +57,9 @@ def test_the_poses_of_the_pick_up():
     assert np.allclose(np.linalg.norm(P.pads - P.pickup, axis=1), scn.phases.pad_radius)
     assert np.all(P.pads[:, 2] == 0.0)
     assert np.allclose(np.linalg.norm(P.slack - P.pickup, axis=1), L - scn.phases.pickup_slack)
-    assert np.allclose(np.linalg.norm(P.taut - P.pickup, axis=1), L)
-    assert np.allclose(P.start - P.taut, [0.0, 0.0, -10.0])     # LIFT: 10 m straight up
+    assert np.allclose(np.linalg.norm(P.taut - P.pickup, axis=1), L - TIGHT_GAP)
+    at_length = P.pickup + (P.taut - P.pickup) * (L / (L - TIGHT_GAP))[:, None]
+    assert np.allclose(P.start - at_length, [0.0, 0.0, -10.0])  # LIFT: 10 m straight up
     # each pad lies in its slot's direction from the load
     for k in range(scn.n):
         a, b = P.pads[k, :2] - P.pickup[:2], P.taut[k, :2] - P.pickup[:2]
@@ -111,8 +112,9 @@ def machine(transport=50.0, lift=10.0):
     return PhaseMachine(S, lift, transport, ids=(1, 2, 3))
 
 
-def sample(t, uav_down=(False,) * 3, taut=(True,) * 3, load_down=False, speed=0.0):
-    return Sample(t=t, uav_on_ground=tuple(uav_down), taut=tuple(taut), load_on_ground=load_down, load_speed=speed)
+def sample(t, uav_down=(False,) * 3, taut=(True,) * 3, load_down=False, speed=0.0, height=5.0):
+    return Sample(t=t, uav_on_ground=tuple(uav_down), taut=tuple(taut), load_on_ground=load_down, load_speed=speed,
+                  load_height=0.0 if load_down else height)
 
 
 def test_the_phases_in_order_each_on_the_state_that_opens_its_gate():
@@ -130,15 +132,17 @@ def test_the_phases_in_order_each_on_the_state_that_opens_its_gate():
     assert m.update(sample(76.6, speed=0.01)) == TRANSPORT          # 49.9 s < 50 s
     assert m.update(sample(76.7, speed=0.01)) == LOWER
     # LOWER: 14 s, the load on the ground and at rest
-    assert m.update(sample(90.7, speed=0.0)) == LOWER
-    assert m.update(sample(90.8, load_down=True, speed=0.01)) == RELEASE
-    assert m.update(sample(94.8, load_down=True, taut=(False,) * 3)) == LAND       # time only
-    assert m.update(sample(102.8, uav_down=(True, True, False), load_down=True)) == LAND
+    assert m.update(sample(90.7, speed=0.0)) == LOWER                   # 13.9 s < 14 s
+    assert m.update(sample(90.8, speed=0.01, height=0.06)) == LOWER      # 6 cm above: not yet
+    assert m.update(sample(90.9, speed=0.01, height=0.04)) == RELEASE    # 4 cm < touch_depth
+    assert m.update(sample(94.9, load_down=False, taut=(False,) * 3)) == RELEASE   # not settled yet
+    assert m.update(sample(95.0, load_down=True, taut=(False,) * 3)) == LAND
+    assert m.update(sample(102.9, uav_down=(True, True, False), load_down=True)) == LAND
     assert m.update(sample(103.0, uav_down=(True,) * 3, load_down=True)) == DONE
     assert m.update(sample(200.0, load_down=True)) == DONE
     assert [PHASE_NAMES[p] for _, p, _ in m.changes] == [
         'TAKEOFF', 'PRETENSION', 'LIFT', 'TRANSPORT', 'LOWER', 'RELEASE', 'LAND', 'DONE']
-    assert [t for t, _, _ in m.changes] == [0.0, 6.5, 12.6, 26.7, 76.7, 90.8, 94.8, 103.0]
+    assert [t for t, _, _ in m.changes] == [0.0, 6.5, 12.6, 26.7, 76.7, 90.9, 95.0, 103.0]
 
 
 def test_a_wire_that_never_goes_taut_holds_the_team_with_its_reason():

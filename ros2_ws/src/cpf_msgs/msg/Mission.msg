@@ -44,7 +44,7 @@ float64 lower_time                         # [s] of LOWER
 float64 release_time                       # [s] of RELEASE (and of the tension ramp-down in HOLD)
 float64 land_time                          # [s] of LAND
 float64 rest_speed                         # [m/s] the load is at rest below this speed (the LIFT, TRANSPORT and LOWER gates)
-float64 touch_depth                        # [m] LOWER and LAND aim this far below the ground, so that the load and the UAVs touch down
+float64 touch_depth                        # [m] LAND aims this far below the ground, so that the UAVs touch down; LOWER ends with the load at rest on the ground or less than this above it
 float64 lift_check                         # [m] LIFT holds if the load is still on the ground once the formation has risen this much
 float64 phase_timeout                      # [s] a phase whose gate is still closed this long after its nominal duration times out (PHASE_HOLD)
 geometry_msgs/Point set_down               # [m, ned] where the load is set down (z: the ground)

@@ -38,11 +38,20 @@ def initial_state(scn):
     tensions are used if the unbalanced force is below MAX_IMBALANCE m_l g, and ``imbalance`` says
     how much is left.
 
+    With a ground (scenario ``ground:``): the UAVs at rest on their pads and the load on the ground
+    below the start of the path (cpf_core.phases.pickup_poses), the wires slack, hover forces zero.
+
     With initial.uav_positions / load_position (and optionally uav_velocities / load_velocity):
     any state the wires allow (free_state). Only what cannot exist is rejected: a non-finite
     value, or a wire longer than its length by more than WIRE_TOL."""
     try:
         params = SimParams.from_scenario(scn)
+        if getattr(scn, 'ground', None) is not None:
+            # from the ground (cpf_core.phases): the UAVs on their pads, the load at the pick-up
+            # point, all at rest, motors idle (a zero command) until the agents take off
+            from cpf_core.phases import pickup_poses
+            P = pickup_poses(scn, scn.ground, scn.phases)
+            return params, ground_state(params, P.pads, P.pickup, yaw=P.yaw), np.zeros((params.n_uav, 3)), 0.0
         paths = formation_paths(scn)
         refs = [fp.eval(0.0) for fp in paths]
         yaw = np.array([r.psi for r in refs])

@@ -104,7 +104,8 @@ phases:                     # the mission from the ground and back (with ground:
   release_time: 4.0         # [s] RELEASE: tensions -> 0
   land_time: 8.0            # [s] LAND: to the pads beside the load
   rest_speed: 0.05          # [m/s] the load is at rest below this speed (the LIFT, TRANSPORT and LOWER gates)
-  touch_depth: 0.05         # [m] LOWER and LAND aim this far below the ground, so that load and UAVs touch down
+  touch_depth: 0.05         # [m] LAND aims this far below the ground, so that the UAVs touch down; LOWER ends
+                            # with the load at rest on the ground or less than this above it
   lift_check: 0.5           # [m] LIFT holds if the load is still on the ground once the formation has risen this
   timeout: 15.0             # [s] a gate still closed this long after its phase's nominal time: HOLD
   set_down: null            # [x, y] [m, ned] where the load is set down; null: below the end of the path
