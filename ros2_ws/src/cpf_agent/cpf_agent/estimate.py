@@ -147,14 +147,17 @@ class Trigger:
         starts from)."""
         return self.track.value(step)
 
-    def reason(self, step: int, gamma: float) -> str:
-        """Why to broadcast gamma at ``step`` ('': not now)."""
+    def reason(self, step: int, gamma: float, held: bool = False) -> str:
+        """Why to broadcast gamma at ``step`` ('': not now). ``held``: gamma is held (a phase
+        outside TRANSPORT, cpf_core.phases: nobody uses it), so only the heartbeat is due."""
         if self.force or self.track is None:
             return 'forced'
-        if self.threshold <= 0.0:
+        if self.threshold <= 0.0 and not held:
             return 'every step'
         if (step - self.track.tag) * self.dt >= self.heartbeat - 1e-9:
             return 'heartbeat'
+        if held:
+            return ''
         if abs(gamma - self.estimate(step)) > self.threshold:
             return 'threshold'
         if self.repeats_left > 0 and step >= self.next_repeat:

@@ -190,11 +190,12 @@ class AgentProtocol:
         self.trigger = Trigger(speed, self.dt, c.threshold, c.heartbeat, c.repeat, c.repeat_interval, force=force)
         self.estimates = {}
 
-    def broadcast_due(self, t: float, gamma: float) -> str:
-        """Why to broadcast the own gamma holding at sim time t ('': not now)."""
+    def broadcast_due(self, t: float, gamma: float, held: bool = False) -> str:
+        """Why to broadcast the own gamma holding at sim time t ('': not now); ``held``: gamma is
+        held by a phase outside TRANSPORT (heartbeats only)."""
         if self.trigger is None:
             return 'forced'
-        return self.trigger.reason(self._step_of(t), gamma)
+        return self.trigger.reason(self._step_of(t), gamma, held)
 
     def broadcast(self, t: float, gamma: float, gamma_dot: float, tag: int) -> None:
         """The node broadcast its gamma tagged ``tag`` (gamma_dot travels in the message for the
@@ -350,13 +351,14 @@ class AgentProtocol:
             self.rejected_states += 1
         return problem
 
-    def reply(self, state, stale, gamma: float) -> Reply:
+    def reply(self, state, stale, gamma: float, held: bool = False) -> Reply:
         """The node computed the command of ``state`` (own gamma ``gamma`` after the step): book
-        it and say what to send."""
+        it and say what to send. ``held``: gamma is held (a phase outside TRANSPORT): only
+        heartbeats are broadcast, since no neighbour uses it, and each costs every receiver."""
         self.answered(state.step, stale)
         finished = bool(state.finished)
         next_ns = int(state.stamp_ns) + int(round(state.dt * 1e9))
-        self.broadcast_reason = 'forced' if finished else self.broadcast_due(next_ns * 1e-9, gamma)
+        self.broadcast_reason = 'forced' if finished else self.broadcast_due(next_ns * 1e-9, gamma, held)
         broadcast = bool(self.broadcast_reason)
         status = finished or bool(stale) or status_due(self.last_status_ns, state.stamp_ns, self.status_period)
         if status:
@@ -590,7 +592,7 @@ def answer(proto: AgentProtocol, core, model, state, stale) -> Answer:
         res = core.step(*args, nbrs, step=state.step, latency=latency)
     else:
         res = core.step_phase(*args, runner.reference, step=state.step, latency=latency)
-    r = proto.reply(state, stale, core.gamma)
+    r = proto.reply(state, stale, core.gamma, held=phase != TRANSPORT)
     if phase == DONE:
         force, yaw_rate = (0.0, 0.0, 0.0), 0.0              # landed: motors off
     elif r.hover:
