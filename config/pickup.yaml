@@ -6,9 +6,9 @@
 #   scripts/launch.sh --config config/pickup.yaml --record runs/pickup            # N = 3
 #   scripts/launch.sh --config config/pickup.yaml --uavs 6 --record runs/pickup6  # N = 6, ring
 name: pickup
-# the nominal phases take 6 + 6 + 14 + 58 + 14 + 4 + 8 = 110 s; the measured gates (the load at
-# rest after LIFT and at the end of the path) add a few seconds
-duration: 125.0
+# the nominal phases take 6 + 6 + 14 + 58 + 14 + 4 + 8 = 110 s; the gates measured in lockstep
+# open within 0.1 s of them (DONE at 110.1 s), and the run ends 3 s after that
+duration: 113.0
 ground:
   height: 0.0               # [m] the plane z = 0 (ned): the circle flies 10 m above it
   friction: 0.5             # Coulomb coefficient: a payload of wood or cardboard on grass or dry soil

@@ -22,11 +22,11 @@ FIELDS = ('uav_pos', 'uav_vel', 'cable_force', 'tension', 'commanded_force', 'lo
 RADIO = {'delay': 0.05, 'jitter': 0.1, 'loss': 0.3, 'burst': 0.1, 'seed': 5, 'outages': '2:3:4'}
 
 
-def _bag(tmp_path, name, comm, extra=()):
+def _bag(tmp_path, name, comm, extra=(), duration=DURATION):
     args = list(extra)
     for key, v in comm.items():
         args += [f'--comm-{key[:-1] if key == "outages" else key}', f'{v}']
-    run = Launch(tmp_path / name, ['--duration', f'{DURATION:g}', '--record', str(tmp_path / name / 'bag'), *args])
+    run = Launch(tmp_path / name, ['--duration', f'{duration:g}', '--record', str(tmp_path / name / 'bag'), *args])
     try:
         assert run.wait(300) == 0, run.output()[-3000:]
     finally:
@@ -34,8 +34,8 @@ def _bag(tmp_path, name, comm, extra=()):
     return bagmetrics.load_bag(str(tmp_path / name / 'bag'), read_commands=True)
 
 
-def _loop(comm, **kw):
-    loop = ClosedLoop(comm=comm, duration=DURATION, **kw)
+def _loop(comm, duration=DURATION, **kw):
+    loop = ClosedLoop(comm=comm, duration=duration, **kw)
     rows = []
 
     def grab():
@@ -45,7 +45,8 @@ def _loop(comm, **kw):
                      'commanded_force': info.commanded_force.copy(), 'load_pos': s.pl.copy(),
                      'load_vel': s.vl.copy(), 'taut': info.taut.copy(), 'thrust': info.thrust.copy(),
                      'residual': info.residual.copy(), 'released': s.released.copy(),
-                     'fault': loop.faults.fault.copy()})
+                     'fault': loop.faults.fault.copy(), 'uav_on_ground': s.contact[:-1].copy(),
+                     'load_on_ground': s.contact[-1], 'load_normal_force': info.normal_force[-1]})
     grab()
     while loop.state.step < loop.end_step:
         loop.step()
@@ -96,3 +97,23 @@ def test_the_single_process_loop_gives_the_lockstep_bags_states_through_two_faul
         g, sent = data['gamma'][i], loop.broadcasts[i]
         assert g['step'].tolist() == sorted(sent), f'UAV {i} broadcast other tags'
         assert np.array_equal(g['gamma'], [sent[t][1] for t in sorted(sent)])
+
+
+def test_the_single_process_loop_gives_the_lockstep_bags_states_from_the_ground(tmp_path):
+    """config/pickup.yaml for 13 s: TAKEOFF from the pads, PRETENSION (the wires pushed taut one by
+    one, the load on the ground under a normal force), LIFT, the load leaving the ground at 12 s."""
+    data = _bag(tmp_path, 'pickup', {}, ['--config', 'config/pickup.yaml'], duration=13.0)
+    loop, got = _loop({}, duration=13.0, scenario='config/pickup.yaml')
+    assert data['step'].tolist() == list(range(loop.end_step + 1))
+    for key in FIELDS + ('uav_on_ground', 'load_on_ground', 'load_normal_force'):
+        assert data[key].shape == got[key].shape, key
+        assert np.array_equal(data[key], got[key]), f'{key} differs (first at step {_first(data[key], got[key])})'
+    assert got['uav_on_ground'][0].all() and not got['uav_on_ground'][-1].any()
+    assert got['load_on_ground'][0] and not got['load_on_ground'][-1]        # lifted off
+    assert got['load_normal_force'][0] == pytest.approx(9.81, rel=1e-12)
+    for i in loop.by_id:
+        g, sent = data['gamma'][i], loop.broadcasts[i]
+        assert g['step'].tolist() == sorted(sent), f'UAV {i} broadcast other tags'
+        assert np.array_equal(g['gamma'], [sent[t][1] for t in sorted(sent)])
+        assert data['cmd'][i]['step'].tolist() == list(range(loop.end_step + 1))
+        assert len(sent) <= 13.0 / 0.5 + 2                  # gamma is held: heartbeats only
