@@ -1129,10 +1129,16 @@ def hover_shares(data):
     return out
 
 
-def _touchdown_speed(on, vz, phase, which):
-    """(index of the first state in phase ``which`` that is on the ground, |v_z| [m/s] in the state
-    before it) or (None, nan)."""
-    cand = np.flatnonzero((phase == which) & on)
+def _touchdown_speed(on, events, vz, phase, which):
+    """(index of the first state in the phases ``which`` that is on the ground or whose step had a
+    contact event of the body (``events``: its contact_events counter; a touchdown and a lift-off
+    can both fall inside one 10 ms step, and the state after it shows the body off the ground at
+    rest), |v_z| [m/s] in the state before it) or (None, nan)."""
+    inside = np.isin(phase, which)
+    hit = np.asarray(on, dtype=bool).copy()
+    if events is not None and len(events) > 1:
+        hit[1:] |= np.diff(np.asarray(events, dtype=np.int64)) > 0
+    cand = np.flatnonzero(inside & hit & ~np.asarray(on, dtype=bool)[np.maximum(np.arange(len(hit)) - 1, 0)])
     if not cand.size:
         return None, float('nan')
     j = int(cand[0])
@@ -1160,11 +1166,13 @@ def ground_metrics(data, t_settle=5.0, trim=1.0):
     was at PRETENSION's start, up to and with lift-off (target < 0.05);
     lift_swing_max_deg [deg] max in LIFT of the angle between the vertical (down) and the vector
     from the attached UAVs' centroid to the load (swing_angle; target < 5);
-    touchdown_time [s] the load's first state on the ground in LOWER; touchdown_speed [m/s] the
-    load's |v_z| in the state before it (target < 0.3); set_down [x, y, z] [m, ned] the mission's
+    touchdown_time [s] the load's first touchdown in LOWER or RELEASE (LOWER may end with the load
+    just above the ground): the first state on the ground, or after a step with a contact event of
+    the load (_touchdown_speed); touchdown_speed [m/s] the load's |v_z| in the state before it
+    (target < 0.3); set_down [x, y, z] [m, ned] the mission's
     set-down point; set_down_error [m] the load's horizontal distance from it at the end of
     RELEASE (its last state), or at the end of the run when RELEASE did not end (target < 0.2);
-    uav_touchdown_time {id: [s]} each UAV's first state on the ground in LAND;
+    uav_touchdown_time {id: [s]} each UAV's first touchdown in LAND (as the load's);
     uav_landing_speed {id: [m/s]} its |v_z| in the state before (NaN: it did not touch down in
     LAND); uav_landing_speed_max [m/s] their max (NaN if one did not land; target < 0.5);
     transport_window [t0, t1] [s] TRANSPORT's start and the next phase's start (the end of the
@@ -1235,7 +1243,8 @@ def ground_metrics(data, t_settle=5.0, trim=1.0):
     g['lift_swing_max_deg'] = _max(swing[ph == PHASE_LIFT])
 
     # set-down
-    j, v = _touchdown_speed(on, data['load_vel'][:, 2], ph, PHASE_LOWER)
+    j, v = _touchdown_speed(on, data.get('load_contact_events'), data['load_vel'][:, 2], ph,
+                            (PHASE_LOWER, PHASE_RELEASE))
     g['touchdown_time'] = float(t[j]) if j is not None else float('nan')
     g['touchdown_speed'] = v
     sd = tuple(float(x) for x in mi.get('set_down', (0.0, 0.0, 0.0)))
@@ -1248,7 +1257,8 @@ def ground_metrics(data, t_settle=5.0, trim=1.0):
     uon = data.get('uav_on_ground', np.zeros((k, len(ids)), bool))
     g['uav_touchdown_time'], g['uav_landing_speed'] = {}, {}
     for n, i in enumerate(ids):
-        j, v = _touchdown_speed(uon[:, n], data['uav_vel'][:, n, 2], ph, PHASE_LAND)
+        ev = data['uav_contact_events'][:, n] if 'uav_contact_events' in data else None
+        j, v = _touchdown_speed(uon[:, n], ev, data['uav_vel'][:, n, 2], ph, (PHASE_LAND,))
         g['uav_touchdown_time'][i] = float(t[j]) if j is not None else float('nan')
         g['uav_landing_speed'][i] = v
     speeds = list(g['uav_landing_speed'].values())

@@ -395,6 +395,20 @@ def test_uav_landing(gm):
     assert gm['uav_landing_speed_max'] == pytest.approx(0.4)
 
 
+def test_a_touchdown_and_lift_off_inside_one_step_is_a_touchdown(data):
+    # a UAV that touches the pad at 0.13 m/s and leaves it again within one 10 ms step: the state
+    # after it shows it off the ground at rest; its contact_events counter says it touched
+    d = {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in data.items()}
+    k = int(round(21.5 / DT))                              # in LAND, before UAV 1's touchdown at 22 s
+    d['uav_vel'][k - 1, 0, 2] = 0.13
+    d['uav_vel'][k, 0, 2] = 0.0
+    d['uav_contact_events'][k:, 0] += 2                    # a touchdown and a lift-off in step k - 1 -> k
+    g = bagmetrics.ground_metrics(d)
+    assert g['uav_touchdown_time'][1] == pytest.approx(21.5)
+    assert g['uav_landing_speed'][1] == pytest.approx(0.13)
+    assert g['uav_landing_speed'][2] == pytest.approx(UAV_VZ[1])        # the others as before
+
+
 def test_counters_and_durations(data, gm):
     assert gm['slack_transitions'] == {'TAKEOFF': 0, 'PRETENSION': 3, 'LIFT': 0, 'TRANSPORT': 1, 'LOWER': 0,
                                        'RELEASE': 3, 'LAND': 0, 'DONE': 0}

@@ -1,0 +1,132 @@
+"""From the ground and back: the issue-22 cases, each a whole mission recorded from the real system.
+
+    python analysis/pickup_runs.py [--cases three,ring6] [--out analysis/results] [--keep DIR]
+
+Runs ``scripts/launch.sh --config config/pickup.yaml --compose-agents --record`` for each case
+(lockstep; ``ring6`` adds ``--uavs 6``: the rescaled team in a ring), reads each bag with
+cpf_tools.bagmetrics (``compute_metrics(...)['ground']``: nothing but the bag) and draws its
+``phases`` figure (cpf_tools.plot). Writes ``pickup_runs.json``, ``pickup_runs.md`` (the README's
+table) and ``pickup_<case>.png`` to --out; progress on stderr. Use a ROS_DOMAIN_ID of your own.
+About 4 minutes on the project's 2-core machine.
+
+The targets (issue 22; bagmetrics.GROUND_TARGETS): peak tension from PRETENSION to the end of LIFT
+<= 1.3 x the wire's designed share at hover; the load drags < 5 cm before lift-off; its swing in
+LIFT < 5 deg; it touches down at < 0.3 m/s within 0.2 m of the set-down point; the UAVs land at
+< 0.5 m/s; TRANSPORT meets the issue-6 bounds (N = 3) or the issue-14 bounds (N = 6).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CASES = {   # name: (extra launch.sh options, label)
+    'three': ([], 'N = 3 (the paper\'s team)'),
+    'ring6': (['--uavs', '6'], 'N = 6, ring'),
+}
+ISSUE14 = (('tension_spread_cruise_max', 0.02), ('tension_spread_accel_max', 0.05))
+
+
+def run_case(name: str, work: str) -> dict:
+    extra, _ = CASES[name]
+    d = os.path.join(work, name)
+    cmd = ['bash', 'scripts/launch.sh', '--config', 'config/pickup.yaml', '--compose-agents', '--quiet',
+           '--record', os.path.join(d, 'bag'), '--log-dir', os.path.join(d, 'logs'), *extra]
+    t0 = time.monotonic()
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=3600)
+    if r.returncode != 0:
+        raise RuntimeError(f'{name}: launch.sh exited {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}')
+    from cpf_tools import bagmetrics
+    data = bagmetrics.load_bag(os.path.join(d, 'bag'))
+    m = bagmetrics.compute_metrics(data)
+    subprocess.run([sys.executable, '-m', 'cpf_tools.plot', os.path.join(d, 'bag'), '--out', os.path.join(d, 'fig')],
+                   cwd=ROOT, check=True, capture_output=True, stdin=subprocess.DEVNULL)
+    g = m['ground']
+    tr = g['transport']
+    if int(m['n_uavs']) == 3:
+        transport_ok = not bagmetrics.check_acceptance(tr)
+        transport_text = 'issue-6 bounds hold' if transport_ok else 'issue-6 bounds missed: ' + ', '.join(
+            k for k, *_ in bagmetrics.check_acceptance(tr))
+    else:
+        transport_ok = all((tr.get(k) if tr.get(k) is not None else 1.0) < b for k, b in ISSUE14) \
+            and tr.get('slack_transitions_after_2s') == 0
+        transport_text = (f'spread {100 * tr["tension_spread_cruise_max"]:.2f} % cruise, '
+                          f'{100 * tr["tension_spread_accel_max"]:.2f} % accel., '
+                          f'{tr["slack_transitions_after_2s"]} slack after 2 s')
+    targets = {row[0]: bool(row[4]) for row in bagmetrics.ground_acceptance_table(g, transport=False)}
+    out = {'case': name, 'wall_s': round(time.monotonic() - t0, 1), 'n': int(m['n_uavs']),
+           'real_time_factor': m['real_time_factor'],
+           'ground': {k: v for k, v in bagmetrics.to_jsonable(g).items() if k != 'transport'},
+           'transport': {k: bagmetrics.to_jsonable(tr.get(k)) for k in (
+               'coordination_error_max', 'path_error_max', 'load_speed_cruise_min', 'load_speed_cruise_max',
+               'tension_spread_cruise_max', 'tension_spread_accel_max', 'slack_transitions_after_2s')},
+           'transport_text': transport_text, 'targets': targets,
+           'ok': transport_ok and all(targets.values()), 'figure': os.path.join(d, 'fig', 'phases.png')}
+    return out
+
+
+def table(results: list) -> str:
+    rows = ['| case | snatch: peak / hover share | drag before lift-off | swing in LIFT | touchdown | '
+            'set-down error | UAVs land at | TRANSPORT | slack transitions (PRETENSION, LOWER, RELEASE; '
+            'TRANSPORT) | ground contacts | mission |',
+            '|---|---|---|---|---|---|---|---|---|---|---|']
+    for r in results:
+        g = r['ground']
+        sl = g['slack_transitions']
+        mission = 'ends landed (DONE)' if g['final_phase'] == 'DONE' else f'{g["final_phase"]}: {g["hold_reason"]}'
+        rows.append(f'| {CASES[r["case"]][1]} | {g["snatch_ratio"]:.3f} | {1000 * g["liftoff_drag"]:.2g} mm | '
+                    f'{g["lift_swing_max_deg"]:.2f}° | {g["touchdown_speed"]:.3f} m/s | '
+                    f'{1000 * g["set_down_error"]:.2g} mm | {g["uav_landing_speed_max"]:.2g} m/s | '
+                    f'{r["transport_text"]} | {sl.get("PRETENSION", 0)}, {sl.get("LOWER", 0)}, '
+                    f'{sl.get("RELEASE", 0)}; {sl.get("TRANSPORT", 0)} | {g["contact_events"]} | {mission} |')
+    return '\n'.join(rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='pickup_runs', description=__doc__.splitlines()[0])
+    ap.add_argument('--cases', default=','.join(CASES), help=f'comma-separated from {", ".join(CASES)} (default: all)')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
+    ap.add_argument('--keep', metavar='DIR', help='keep the bags and logs in DIR (default: a temporary directory)')
+    a = ap.parse_args(argv)
+    names = [c for c in a.cases.split(',') if c]
+    unknown = [c for c in names if c not in CASES]
+    if unknown:
+        ap.error(f'unknown case(s) {unknown}: choose from {", ".join(CASES)}')
+    work = a.keep or tempfile.mkdtemp(prefix='pickup_runs_')
+    os.makedirs(a.out, exist_ok=True)
+    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    results = []
+    try:
+        for k, name in enumerate(names):
+            print(f'[pickup_runs] {k + 1}/{len(names)} {name} ...', file=sys.stderr, flush=True)
+            r = run_case(name, work)
+            print(f'[pickup_runs]   {r["wall_s"]:.0f} s wall: {"all targets hold" if r["ok"] else r["targets"]}',
+                  file=sys.stderr, flush=True)
+            shutil.copy(r['figure'], os.path.join(a.out, f'pickup_{name}.png'))
+            r['figure'] = f'pickup_{name}.png'
+            results.append(r)
+    finally:
+        if not a.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    with open(os.path.join(a.out, 'pickup_runs.json'), 'w') as f:
+        json.dump({'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'results': results}, f, indent=2)
+        f.write('\n')
+    md = [f'# From the ground and back: the issue-22 cases (commit {commit}, {time.strftime("%Y-%m-%d")})', '',
+          'Each row is one whole mission of config/pickup.yaml (113 s: the paper\'s circle from a load on the '
+          'ground to the load set down and the UAVs landed), lockstep, recorded with `scripts/launch.sh --config '
+          'config/pickup.yaml --compose-agents --record` and measured from its bag alone (cpf_tools.bagmetrics '
+          'ground metrics); `python analysis/pickup_runs.py` makes them.', '', table(results), '']
+    with open(os.path.join(a.out, 'pickup_runs.md'), 'w') as f:
+        f.write('\n'.join(md))
+    print(table(results))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
