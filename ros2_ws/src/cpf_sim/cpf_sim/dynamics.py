@@ -110,17 +110,36 @@ identical, bit for bit (only the checks for a touchdown are added, about 4 % of 
 * Lift-off: like a wire that would push, a contact whose normal force would be negative (the body
   pulled up by its wires or lifted by its thrust) leaves the set; decided at (sub-)step starts,
   together with the wires (the worst first, re-solving each time; ``_contact_set``). A body at
-  the plane (within 1e-6 m) and not moving into it joins by the sign of its force.
+  the plane (within 1e-6 m) and at rest along its normal (within 1e-6 m/s, REL_TOL, as a wire)
+  joins by the sign of its force; one leaving it faster is in flight. (Until this rule, a body at
+  the plane joined whatever its speed away from it, and the ground's Baumgarte row held a load
+  hopping up at 6 mm/s in contact while it rose, to be snapped back by the next impact.)
 * Touchdown: a body crossing the plane downwards is an event located inside the step like a
   re-tightening (same bracket, quadratic guesses from z - ground_z and v_z, bisection), then an
   inelastic impact solved together with the taut wires (``_impact``): positions projected onto
   the plane and the wires' lengths, then the impulse that makes every contact body's normal
   velocity and every taut wire's relative speed zero (a wire that would push goes slack, a
-  contact that would pull lifts off, as in ``retighten``). The impulse is frictionless: the
-  tangential velocity is kept through the impact (friction acts as a force only). It is the
-  mass-weighted projection of the velocities onto the constraints, so the kinetic energy never
-  grows. A body found below the plane, or at it and moving into it, at a (sub-)step start gets
-  the same impact.
+  contact that would pull lifts off, as in ``retighten``). It is the mass-weighted projection of
+  the velocities onto the constraints, so the kinetic energy never grows. A body found below the
+  plane, or at it and moving into it, at a (sub-)step start gets the same impact. A body at the
+  plane but leaving it, or a slack wire near its length whose ends approach, is not part of an
+  impact (the projection would snap it onto the plane or the length).
+* Resting contact at an impact (the ground's REST_SPEED rule): a body in contact is held through
+  an impact whose impulse on it is less than what its normal force N (the normal force of the
+  (sub-)step in progress: weight less the wires' lift; 0 for a body touching down) delivers over
+  the (sub-)step h: a pull off the plane below N h stays (REST_SPEED at least, as for a wire), and
+  a sticking body (tangential speed below STICK_SPEED) is also held tangentially if that impulse
+  is within friction * (N h + the impact's normal impulse) (Coulomb, with the same budget); else
+  it lifts off or slides through the impact, frictionless (its tangential velocity kept, friction
+  acting as a force only). The forces decide at the next (sub-)step start, as everywhere: the
+  impact stands in for the weight and friction acting during the wire's jerk, which a real
+  (elastic) wire spreads over milliseconds. Why: wires reaching their lengths at 8 mm/s around a
+  1 kg load resting on the ground (the pickup's PRETENSION, 4 kg UAVs) jerk the load with ~6 mm/s
+  up and sideways; a rigid, instantaneous, frictionless impact let it hop and slide, the next
+  wire's jerk made the first one push, and three wires and the ground cascaded through 47 taut
+  <-> slack transitions and 32 load touchdowns and lift-offs in 40 ms (66 and 32 for six UAVs).
+  Held, each wire's impact stops its own UAV along the wire: one transition per wire, the load
+  unmoved.
 * Friction (Coulomb). Stick: a body in contact whose tangential speed is below STICK_SPEED
   (1e-6 m/s) is also held tangentially (two rows, a_t = -omega v_t), if the tangential force this
   needs is within friction * normal force. Slide: otherwise kinetic friction -friction N d, with
@@ -141,10 +160,10 @@ identical, bit for bit (only the checks for a touchdown are added, about 4 % of 
   no tipping, no ground effect on the rotors): a UAV on its pad is held by the ground's force on
   its centre like the load, until its thrust lifts it. No rolling, no restitution (impacts are
   perfectly inelastic), no difference of static and kinetic coefficient, no tangential impulse
-  at an impact. Why this model: Coulomb is the standard dry-friction model, and what the mission
-  needs from the ground is whether the load drags before it lifts off and whether it sticks once
-  set down, which it decides exactly (the stick test against friction * normal force, with the
-  normal force of the coupled solve).
+  at an impact beyond resting contact. Why this model: Coulomb is the standard dry-friction
+  model, and what the mission needs from the ground is whether the load drags before it lifts
+  off and whether it sticks once set down, which it decides exactly (the stick test against
+  friction * normal force, with the normal force of the coupled solve).
 
 Residual
 --------
@@ -272,6 +291,7 @@ class Dynamics:
         self._w2 = P.baumgarte_omega ** 2
         self._gc = None
         self._Fc = self._nrm = self._tang = None
+        self._h = P.dt                 # the sub-step in progress (resting contact in _impact)
         self._nostick = np.zeros(nb, dtype=bool)
         self._zL = np.zeros((n, 3))
         self._gcache = None        # (gc, act, _ground_system(gc, act)) of the last dense solve
@@ -658,7 +678,11 @@ class Dynamics:
         normal velocity of every body in contact zero (tangential velocities are kept). Active
         set, the worst first: a wire whose impulse would push it and a contact whose impulse would
         pull its body down leave, unless that changes the speed by less than REST_SPEED (resting
-        contact, the force decides at the next (sub-)step). The velocity change is the
+        contact, the force decides at the next (sub-)step); for a contact the limit is the larger
+        of REST_SPEED and N h / m (its normal force over the sub-step), and a sticking body is
+        held tangentially too while the impulse that needs is within friction * (N h + its normal
+        impulse), else it slides through the impact (module docstring, "Resting contact at an
+        impact"). The velocity change is the
         mass-weighted projection onto the constraints: the kinetic energy never grows. Released
         hooks never join. Modifies x in place; returns (act, con), new arrays."""
         n, nb = self.n, self._nb
@@ -691,19 +715,39 @@ class Dynamics:
         # speed change per unit impulse: along a wire, of a body along the normal
         per_w = np.sqrt(np.einsum('ij,ij->i', Lv, Lv)) * (1.0 / self._m + self._inv_ml)
         per_c = self._inv_mall[:, 0]
+        # resting contact: the impulse the normal force of the bodies in contact delivers over
+        # the sub-step [N s] (the bodies' weight less the wires' lift; 0 for a touchdown)
+        hold = np.zeros(nb)
+        gc = self._gc
+        if gc is not None and self._nrm is not None:
+            hold = np.where(gc[0], np.maximum(self._nrm, 0.0), 0.0) * self._h
+        hold = np.maximum(hold * per_c, REST_SPEED)      # as a speed of the body [m/s]
+        stick = self._nostick
+        if self._fric > 0.0:                             # sticking bodies: held tangentially too
+            stick = con & (np.hypot(vel[:, 0], vel[:, 1]) <= STICK_SPEED)
         while np.count_nonzero(act) + np.count_nonzero(con):
-            A, w, c, _ = self._rows(Lv, act, con, self._nostick)
+            stick &= con
+            A, w, c, s = self._rows(Lv, act, con, stick)
             imp = np.linalg.lstsq((A * minv3) @ A.T, -(A @ vel.ravel()), rcond=None)[0]
-            nw = len(w)
-            bad = np.concatenate([imp[:nw] * per_w[w], imp[nw:] * per_c[c]]) - REST_SPEED
+            nw, nc = len(w), len(c)
+            dvn = imp[nw:nw + nc] * per_c[c]             # > 0: the ground pulls the body down
+            bad = [imp[:nw] * per_w[w] - REST_SPEED, dvn - hold[c]]
+            if len(s):
+                dvn_s = np.zeros(nb)
+                dvn_s[c] = dvn
+                dvt = np.hypot(*imp[nw + nc:].reshape(-1, 2).T) * per_c[s]
+                bad.append(dvt - self._fric * (hold[s] - dvn_s[s]))
+            bad = np.concatenate(bad)
             i = int(np.argmax(bad))
             if bad[i] <= 0.0:
                 vel += (minv3 * (imp @ A)).reshape(nb, 3)
                 break
             if i < nw:
                 act[w[i]] = False
-            else:
+            elif i < nw + nc:
                 con[c[i - nw]] = False
+            else:
+                stick[s[i - nw - nc]] = False
         return act, con
 
     def _impulse(self, x, act, con, released=None):
@@ -779,6 +823,7 @@ class Dynamics:
         Lw = self.params.wire_length
         gz = self._gz
         remaining = h
+        self._h = h
         act = taut
         owned = False                                    # x is a new array (may be modified)
         rel, attached = self._rel, self._attached         # released hooks (None: none)
@@ -818,6 +863,9 @@ class Dynamics:
                 near = ~con & (z >= gz - RETAUT_TOL)
                 if np.count_nonzero(near):
                     vz = x[self._lay.vel.start + 2:self._lay.vel.stop:3]
+                    # a body at the plane but leaving it (faster than REL_TOL, as a wire whose
+                    # ends approach) is in flight: joined, Baumgarte would hold it down
+                    near &= (z > gz + STRETCH_TOL) | (vz >= -REL_TOL)
                     if np.count_nonzero(near & ((z > gz + STRETCH_TOL) | (vz > REL_TOL))):
                         if not owned:
                             x, owned = x.copy(), True
@@ -891,9 +939,13 @@ class Dynamics:
                 newly[j] = True
                 after, cafter = self._impulse(xs, act | newly, con, rel)
             else:
+                newc = self._ground_event(xs, con, j)
+                if np.count_nonzero(con) or np.count_nonzero(newc):
+                    # with a body on the ground, a wire near its length whose ends approach
+                    # is not part of the impact (else the projection snaps it to its length)
+                    newly &= self._rel_speed(xs) >= -REL_TOL
                 if j < self.n:
                     newly[j] = True
-                newc = self._ground_event(xs, con, j)
                 if np.count_nonzero(newly) + np.count_nonzero(newc):
                     after, cafter = self._impulse(xs, act | newly, con | newc, rel)
                 else:
@@ -931,6 +983,7 @@ class Dynamics:
         only starts with its new direction."""
         n, nb = self.n, self._nb
         newc = ~con & (xs[2:self._n3 + 3:3] >= self._gz - RETAUT_TOL)
+        newc &= xs[self._lay.vel.start + 2:self._lay.vel.stop:3] >= -REL_TOL   # not leaving it
         if n <= j < n + nb:
             newc[j - n] = True
         gc = self._gc
