@@ -16,13 +16,9 @@ bagmetrics.FAULT_TENSION_BOUND times its designed N - 1 share during the move.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -88,43 +84,15 @@ def table(results: list) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='fault_runs', description=__doc__.splitlines()[0])
-    ap.add_argument('--cases', default=','.join(CASES), help=f'comma-separated from {", ".join(CASES)} (default: all)')
-    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
-    ap.add_argument('--keep', metavar='DIR', help='keep the bags and logs in DIR (default: a temporary directory)')
-    a = ap.parse_args(argv)
-    names = [c for c in a.cases.split(',') if c]
-    unknown = [c for c in names if c not in CASES]
-    if unknown:
-        ap.error(f'unknown case(s) {unknown}: choose from {", ".join(CASES)}')
-    work = a.keep or tempfile.mkdtemp(prefix='fault_runs_')
-    os.makedirs(a.out, exist_ok=True)
-    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    results = []
-    try:
-        for k, name in enumerate(names):
-            print(f'[fault_runs] {k + 1}/{len(names)} {name} ...', file=sys.stderr, flush=True)
-            r = run_case(name, work)
-            print(f'[fault_runs]   {r["wall_s"]:.0f} s wall: {r["ok"]}', file=sys.stderr, flush=True)
-            shutil.copy(r['figure'], os.path.join(a.out, f'fault_{name}.png'))
-            r['figure'] = f'fault_{name}.png'
-            results.append(r)
-    finally:
-        if not a.keep:
-            shutil.rmtree(work, ignore_errors=True)
-    with open(os.path.join(a.out, 'fault_runs.json'), 'w') as f:
-        json.dump({'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'results': results}, f, indent=2)
-        f.write('\n')
-    md = [f'# Losing a vehicle: the issue-21 cases (commit {commit}, {time.strftime("%Y-%m-%d")})', '',
-          'Each row is one whole mission (73 s: three laps of the paper\'s circle, cruising at 3 m/s from 12 s '
-          'to 47 s), lockstep unless marked, recorded with `scripts/launch.sh --config config/fault_<case>.yaml '
-          '--compose-agents --record` and measured from its bag alone (cpf_tools.bagmetrics fault metrics); '
-          '`python analysis/fault_runs.py` makes them. The load path error is the load\'s distance from the '
-          'load path at the survivors\' mean gamma.', '', table(results), '']
-    with open(os.path.join(a.out, 'fault_runs.md'), 'w') as f:
-        f.write('\n'.join(md))
-    print(table(results))
-    return 0
+    from _runs import main as run_main
+    return run_main(argv, name='fault_runs', doc=__doc__, cases=CASES, run_case=run_case, table=table,
+                    title='# Losing a vehicle: the issue-21 cases (commit {commit}, {date})',
+                    intro='Each row is one whole mission (73 s: three laps of the paper\'s circle, cruising at 3 m/s '
+                          'from 12 s to 47 s), lockstep unless marked, recorded with `scripts/launch.sh --config '
+                          'config/fault_<case>.yaml --compose-agents --record` and measured from its bag alone '
+                          '(cpf_tools.bagmetrics fault metrics); `python analysis/fault_runs.py` makes them. The load '
+                          'path error is the load\'s distance from the load path at the survivors\' mean gamma.',
+                    verdict=lambda r: str(r['ok']))
 
 
 if __name__ == '__main__':

@@ -16,13 +16,9 @@ LIFT < 5 deg; it touches down at < 0.3 m/s within 0.2 m of the set-down point; t
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -89,43 +85,15 @@ def table(results: list) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='pickup_runs', description=__doc__.splitlines()[0])
-    ap.add_argument('--cases', default=','.join(CASES), help=f'comma-separated from {", ".join(CASES)} (default: all)')
-    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
-    ap.add_argument('--keep', metavar='DIR', help='keep the bags and logs in DIR (default: a temporary directory)')
-    a = ap.parse_args(argv)
-    names = [c for c in a.cases.split(',') if c]
-    unknown = [c for c in names if c not in CASES]
-    if unknown:
-        ap.error(f'unknown case(s) {unknown}: choose from {", ".join(CASES)}')
-    work = a.keep or tempfile.mkdtemp(prefix='pickup_runs_')
-    os.makedirs(a.out, exist_ok=True)
-    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    results = []
-    try:
-        for k, name in enumerate(names):
-            print(f'[pickup_runs] {k + 1}/{len(names)} {name} ...', file=sys.stderr, flush=True)
-            r = run_case(name, work)
-            print(f'[pickup_runs]   {r["wall_s"]:.0f} s wall: {"all targets hold" if r["ok"] else r["targets"]}',
-                  file=sys.stderr, flush=True)
-            shutil.copy(r['figure'], os.path.join(a.out, f'pickup_{name}.png'))
-            r['figure'] = f'pickup_{name}.png'
-            results.append(r)
-    finally:
-        if not a.keep:
-            shutil.rmtree(work, ignore_errors=True)
-    with open(os.path.join(a.out, 'pickup_runs.json'), 'w') as f:
-        json.dump({'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'results': results}, f, indent=2)
-        f.write('\n')
-    md = [f'# From the ground and back: the issue-22 cases (commit {commit}, {time.strftime("%Y-%m-%d")})', '',
-          'Each row is one whole mission of config/pickup.yaml (113 s: the paper\'s circle from a load on the '
-          'ground to the load set down and the UAVs landed), lockstep, recorded with `scripts/launch.sh --config '
-          'config/pickup.yaml --compose-agents --record` and measured from its bag alone (cpf_tools.bagmetrics '
-          'ground metrics); `python analysis/pickup_runs.py` makes them.', '', table(results), '']
-    with open(os.path.join(a.out, 'pickup_runs.md'), 'w') as f:
-        f.write('\n'.join(md))
-    print(table(results))
-    return 0
+    from _runs import main as run_main
+    return run_main(argv, name='pickup_runs', doc=__doc__, cases=CASES, run_case=run_case, table=table,
+                    title='# From the ground and back: the issue-22 cases (commit {commit}, {date})',
+                    intro='Each row is one whole mission of config/pickup.yaml (113 s: the paper\'s circle from a load '
+                          'on the ground to the load set down and the UAVs landed), lockstep, recorded with '
+                          '`scripts/launch.sh --config config/pickup.yaml --compose-agents --record` and measured from '
+                          'its bag alone (cpf_tools.bagmetrics ground metrics); `python analysis/pickup_runs.py` makes '
+                          'them.',
+                    verdict=lambda r: 'all targets hold' if r['ok'] else str(r['targets']))
 
 
 if __name__ == '__main__':

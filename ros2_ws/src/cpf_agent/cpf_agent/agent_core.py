@@ -76,6 +76,15 @@ def hover_force(mass: float, gravity: float, tau_L: Any) -> tuple:
     return (-fx, -fy, -float(mass) * float(gravity) - fz)
 
 
+def _measured(p, v, tau_L, psi) -> tuple:
+    """The UAV's measured position, velocity, cable force (3 floats each) and yaw (a float);
+    ValueError if one is not finite."""
+    p, v, tau_L, psi = xyz(p), xyz(v), xyz(tau_L), float(psi)
+    if not all(map(math.isfinite, (*p, *v, *tau_L, psi))):
+        raise ValueError('UAV state or cable force is not finite')
+    return p, v, tau_L, psi
+
+
 class AgentCore:
     """State and per-step logic of one agent.
 
@@ -110,12 +119,7 @@ class AgentCore:
 
         Raises ValueError (leaving the state unchanged) if the inputs or the result are not finite.
         """
-        p = xyz(p)
-        v = xyz(v)
-        tau_L = xyz(tau_L)
-        psi = float(psi)
-        if not all(map(math.isfinite, (*p, *v, *tau_L, psi))):
-            raise ValueError('UAV state or cable force is not finite')
+        p, v, tau_L, psi = _measured(p, v, tau_L, psi)
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f'dt must be finite and > 0 s, got {dt!r}')
         ng = [nb.gamma for nb in neighbors.values()]
@@ -148,12 +152,7 @@ class AgentCore:
         v = 1), with gamma held (no coordination: the phase rule keeps the team together). With a
         latency of d steps the law is evaluated at the state predicted d steps ahead and the
         reference there (as ``step``). Raises ValueError (state unchanged) if not finite."""
-        p = xyz(p)
-        v = xyz(v)
-        tau_L = xyz(tau_L)
-        psi = float(psi)
-        if not all(map(math.isfinite, (*p, *v, *tau_L, psi))):
-            raise ValueError('UAV state or cable force is not finite')
+        p, v, tau_L, psi = _measured(p, v, tau_L, psi)
         self.follower.observe_load(tau_L, self.ref_fn)
         if latency > 0 and self.compensate:
             p, v = self.predictor.predict(p, v, tau_L, dt, self.predictor.pending(step, latency))

@@ -1,0 +1,56 @@
+"""The command line shared by the analysis scripts that record whole missions (fault_runs.py,
+pickup_runs.py): choose the cases, run each into a work directory with progress on stderr, copy
+its figure, and write ``<name>.json`` (commit, date, results) and ``<name>.md`` (a title, an intro
+and the table) to --out."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def main(argv, *, name: str, doc: str, cases, run_case, table, title: str, intro: str, verdict) -> int:
+    """``name``: of the results files (``name``.json, .md) and the progress lines; ``cases``: the
+    case names; ``run_case(case, work) -> dict`` with 'figure' (a path) and 'wall_s'; ``table(results)
+    -> str``; ``title`` with ``{commit}`` and ``{date}``; ``verdict(result) -> str`` for the progress
+    line. The figure of case c is copied to --out as ``<prefix>_c.png``, prefix = name's first word."""
+    prefix = name.split('_')[0]
+    ap = argparse.ArgumentParser(prog=name, description=doc.splitlines()[0])
+    ap.add_argument('--cases', default=','.join(cases), help=f'comma-separated from {", ".join(cases)} (default: all)')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
+    ap.add_argument('--keep', metavar='DIR', help='keep the bags and logs in DIR (default: a temporary directory)')
+    a = ap.parse_args(argv)
+    names = [c for c in a.cases.split(',') if c]
+    unknown = [c for c in names if c not in cases]
+    if unknown:
+        ap.error(f'unknown case(s) {unknown}: choose from {", ".join(cases)}')
+    work = a.keep or tempfile.mkdtemp(prefix=f'{name}_')
+    os.makedirs(a.out, exist_ok=True)
+    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    date = time.strftime('%Y-%m-%d')
+    results = []
+    try:
+        for k, case in enumerate(names):
+            print(f'[{name}] {k + 1}/{len(names)} {case} ...', file=sys.stderr, flush=True)
+            r = run_case(case, work)
+            print(f'[{name}]   {r["wall_s"]:.0f} s wall: {verdict(r)}', file=sys.stderr, flush=True)
+            shutil.copy(r['figure'], os.path.join(a.out, f'{prefix}_{case}.png'))
+            r['figure'] = f'{prefix}_{case}.png'
+            results.append(r)
+    finally:
+        if not a.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    with open(os.path.join(a.out, f'{name}.json'), 'w') as f:
+        json.dump({'commit': commit, 'date': date, 'results': results}, f, indent=2)
+        f.write('\n')
+    with open(os.path.join(a.out, f'{name}.md'), 'w') as f:
+        f.write('\n'.join([title.format(commit=commit, date=date), '', intro, '', table(results), '']))
+    print(table(results))
+    return 0
