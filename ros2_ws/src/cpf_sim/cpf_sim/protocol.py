@@ -233,18 +233,12 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
     s = state
     fault, released, released_at = faults if faults is not None else (None, None, None)
     n = len(ids)
-    contact = getattr(s, 'contact', None)                # (N+1,) bool: UAVs, then the load
-    events = getattr(s, 'contact_events', None)          # (N+1,) counts
-    normal = getattr(info, 'normal_force', None)         # (N+1,) [N]
-    friction = getattr(info, 'friction_force', None)     # (N+1, 3) [N, ned]
-    sliding = getattr(info, 'sliding', None)             # (N+1,) bool
-    ground = {}
-    if contact is not None and events is not None and normal is not None:
-        ground = dict(on_ground=contact[:n], normal_force=normal[:n], contact_events=events[:n],
-                      load_on_ground=bool(contact[n]), load_sliding=bool(sliding[n]) if sliding is not None else False,
-                      load_normal_force=float(normal[n]),
-                      load_friction_force=friction[n] if friction is not None else None,
-                      load_contact_events=int(events[n]))
+    # ground contact: rows 0..N-1 the UAVs, row N the load (all False / 0 without a ground)
+    events = s.contact_events
+    ground = dict(on_ground=s.contact[:n], normal_force=info.normal_force[:n], contact_events=events[:n],
+                  load_on_ground=bool(s.contact[n]), load_sliding=bool(info.sliding[n]),
+                  load_normal_force=float(info.normal_force[n]), load_friction_force=info.friction_force[n],
+                  load_contact_events=int(events[n]))
     return codec.encode(
         stamp_ns=stamp_ns, step=s.step, dt=dt, mode=MODE_REALTIME if realtime else MODE_LOCKSTEP,
         ids=ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,
@@ -252,7 +246,7 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
         commanded_force=info.commanded_force, taut=info.taut, stale=stale, saturated=saturated,
         load_p=s.pl, load_v=s.vl, load_a=info.load_acceleration,
         counters=(s.slack_transitions, counted[0], counted[1], stale_commands, counted[2], paced_steps,
-                  s.model_breaks, rejected_faults, int(events.sum()) if events is not None else 0),
+                  s.model_breaks, rejected_faults, int(events.sum())),
         max_residual=info.max_residual, gamma_step=gamma_step, latency=latency, age=age, fault=fault,
         released=released, released_at=released_at, finished=finished, external_force=external[0],
         load_external_force=external[1], **ground)
