@@ -236,7 +236,12 @@ class PathFollower:
             ux, uy, uz = ref.wire_dir
             t_d = self.load_mass * s_d
             ky = self.tension_yield
-            if ky:
+            if getattr(ref, 'capped', False):
+                # setting the load down (cpf_core.phases): never more than the wire carries, so that
+                # a wire that goes slack as the load touches the ground does not fling the UAV out
+                t_m = -(tx * ux + ty * uy + tz * uz)
+                t_d = min(t_d, max(t_m, 0.0))
+            elif ky:
                 t_m = -(tx * ux + ty * uy + tz * uz)            # measured tension along u_i
                 t_d -= ky * (t_m - t_d)
             tx, ty, tz = -t_d * ux, -t_d * uy, -t_d * uz

@@ -71,3 +71,29 @@ def test_the_load_mass_is_learned_from_the_first_taut_measurement(slot):
     g.observe_load([0.0, 0.0, -1.0], ref_fn2)
     assert g.load_mass == 2.5
     assert math.isfinite(s) and s > 0
+
+
+def test_a_capped_reference_cancels_no_more_than_the_wire_carries(slot):
+    """Setting a load down (cpf_core.phases.PhaseRef.capped): the feed-forward is the designed
+    tension while the wire carries at least that, the measured one when it carries less (a wire
+    that goes slack as the load touches the ground cancels nothing)."""
+    from cpf_core.phases import PhaseRef
+    scn, fp, ref_fn = slot
+    r = ref_fn(30.0)
+    f = _follower()
+    f.load_mass = scn.load_mass
+    u = np.array(r.wire_dir)
+    t_d = scn.load_mass * r.tension_per_kg
+    ref = PhaseRef(r.p, r.dp * r.v, np.zeros(3), r.psi, r.wire_dir, r.tension_per_kg, 1.0, capped=True)
+    p, v = r.p + [0.01, -0.02, 0.005], r.dp * r.v
+    no_wire = PhaseRef(r.p, r.dp * r.v, np.zeros(3), r.psi, None, None, 1.0)
+
+    def force(ref, tension):
+        return f.compute(p, v, r.psi, -tension * u, 0.0, 1.0, ref).force
+
+    # the paper's law (measured) when the wire carries less than the design ...
+    for t_m in (0.0, 0.4 * t_d):
+        assert force(ref, t_m) == pytest.approx(force(no_wire, t_m), abs=1e-12)
+    # ... and the design, without the yield, when it carries more: an excess tension changes nothing
+    assert force(ref, 1.3 * t_d) == pytest.approx(force(ref, t_d), abs=1e-12)
+    assert force(ref, t_d) == pytest.approx(force(no_wire, t_d), abs=1e-12)

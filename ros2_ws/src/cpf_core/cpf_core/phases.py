@@ -48,6 +48,13 @@ flags, the taut flags, the load's velocity, the sim time), so in lockstep they a
 step by construction, as they agree on a re-plan after a loss (docs/architecture.md). The sim only
 does physics; the mission node only publishes the plan (``Mission.ground`` and the phase settings).
 
+Setting down: from the second half of LOWER on, and in RELEASE, each agent's feed-forward of its
+designed tension is capped by the tension its wire carries (``PhaseRef.capped``,
+cpf_agent.controller). When the load touches the ground, its wires go slack; without the cap the
+UAVs, still cancelling a tension that was no longer there, were flung out, snatched the wires taut
+again and bounced the load for a second, at up to twice the shares (N = 3: 87 slack transitions
+and 8 load contact events after the touchdown; with the cap 13 and 1).
+
 Continuity: TRANSPORT starts from the pose LIFT ends in, which is the formation's first pose at
 each agent's gamma0 (TRANSPORT's reference there); LOWER starts from each agent's own TRANSPORT
 reference where it stopped. Every move is a quintic rest-to-rest blend (C2), so the commanded
@@ -212,9 +219,10 @@ class PhaseRef:
     backstepping law (cpf_agent.controller) tracks p(t) with its feed-forward of velocity and
     acceleration; psi [rad] held (dpsi = 0); the designed cable force ``tension_per_kg`` [N/kg]
     along ``wire_dir``, already scaled by the phase's tension factor."""
-    __slots__ = ('p', 'dp', 'ddp', 'psi', 'dpsi', 'v', 'dv', 'wire_dir', 'tension_per_kg', 'factor')
+    __slots__ = ('p', 'dp', 'ddp', 'psi', 'dpsi', 'v', 'dv', 'wire_dir', 'tension_per_kg', 'factor', 'capped')
 
-    def __init__(self, p, dp, ddp, psi, wire_dir, tension_per_kg, factor):
+    def __init__(self, p, dp, ddp, psi, wire_dir, tension_per_kg, factor, capped=False):
+        self.capped = bool(capped)
         self.p, self.dp, self.ddp, self.psi = p, dp, ddp, float(psi)
         self.dpsi, self.v, self.dv = 0.0, 1.0, 0.0
         self.wire_dir = wire_dir
@@ -571,7 +579,9 @@ class PhaseRunner:
     def reference(self, t: float) -> PhaseRef:
         """The reference [m, ned] to fly at sim time t outside TRANSPORT."""
         p, dp, ddp = self.move.at(t)
-        return PhaseRef(p, dp, ddp, self.yaw, self.wire, self.tpk, self._factor_at(t))
+        ph = self.machine.phase
+        capped = ph == RELEASE or (ph == LOWER and t >= self.move.t0 + 0.5 * self.move.T)
+        return PhaseRef(p, dp, ddp, self.yaw, self.wire, self.tpk, self._factor_at(t), capped)
 
     @property
     def motors_off(self) -> bool:

@@ -193,3 +193,19 @@ def test_the_agents_fly_continuous_references_through_the_phases():
     assert np.allclose(r.reference(26.0).p, P.start[1])
     from cpf_core.formation import formation_paths
     assert np.allclose(P.start[1], formation_paths(spec)[1].eval(0.0).p)     # TRANSPORT's first reference
+
+
+def test_the_feed_forward_is_capped_by_the_wire_while_the_load_is_set_down():
+    scn = pickup()
+    spec = MissionSpec.from_scenario(scn)
+    r = PhaseRunner(spec, 1, spec.ground, spec.phases, SpeedProfile(spec.profile))
+    assert not r.reference(0.0).capped                      # TAKEOFF
+    from cpf_core.formation import formation_paths
+    ref_at = formation_paths(spec)[0].eval
+    r._gamma = 60.0
+    r.machine._go(80.0, LOWER)
+    r._entered(LOWER, 80.0, lambda: ref_at(60.0))
+    assert not r.reference(86.9).capped and r.reference(87.0).capped      # LOWER's second half
+    r.machine._go(94.0, RELEASE)
+    r._entered(RELEASE, 94.0, None)
+    assert r.reference(95.0).capped and r.reference(95.0).factor < 1.0
