@@ -92,4 +92,6 @@ def test_a_load_too_heavy_to_lift_holds_the_team_with_the_reason(tmp_path):
     assert g['hold_reason'].startswith('LIFT stopped: the load is still on the ground')
     assert 'HOLD' in out
     assert bool(data['load_on_ground'][-1]) and not data['uav_on_ground'][-1].any()
-    assert m['model_breaks'] == 0
+    # the safe state: backed off to the pick-up pose, wires slack, hovering
+    assert not data['taut'][-1].any() and data['tension'][-1].max() == 0.0
+    assert abs(data['uav_vel'][-1]).max() < 0.01 and m['model_breaks'] == 0

@@ -35,7 +35,9 @@ HOLD          a gate stayed closed ``timeout`` s past its phase's       (final)
               the formation has risen ``lift_check``: every agent
               holds its reference where it was; if the load is on the
               ground, the designed tensions ramp to 0 over
-              ``release_time`` (``reason`` says why)
+              ``release_time``, and if it never left (PRETENSION,
+              LIFT) the team backs off to the pick-up pose, wires
+              slack (``reason`` says why)
 ============  =======================================================  =============================
 
 Which gates are measured, and who decides
@@ -543,6 +545,10 @@ class PhaseRunner:
             pad = pads_around(self.set_down, self.lower_offset[None, :], s.pad_radius, self.ground.z)[0]
             self.move = Move(tuple(ref_now), tuple(pad + np.array([0.0, 0.0, s.touch_depth])), t, s.land_time)
             self.factor = (0.0, 0.0, t, 0.0)
+        elif phase == HOLD and self._load_on_ground and self.machine.held_from in (PRETENSION, LIFT):
+            # the load never left: back off to the pick-up pose, wires slack, the tension ramped to 0
+            self.move = Move(tuple(ref_now), tuple(P.slack[k]), t, s.release_time)
+            self.factor = (f_now, 0.0, t, s.release_time)
         elif phase in (DONE, HOLD):
             self.move = Move(tuple(ref_now), tuple(ref_now), t, math.inf)
             if phase == HOLD and self._load_on_ground:
