@@ -17,6 +17,7 @@ alone (cpf_tools.bagmetrics.ground_metrics):
 A load too heavy to lift holds the team (PHASE_HOLD) with the reason, the tensions ramped to 0.
 """
 import os
+import subprocess
 
 import pytest
 
@@ -95,3 +96,16 @@ def test_a_load_too_heavy_to_lift_holds_the_team_with_the_reason(tmp_path):
     # the safe state: backed off to the pick-up pose, wires slack, hovering
     assert not data['taut'][-1].any() and data['tension'][-1].max() == 0.0
     assert abs(data['uav_vel'][-1]).max() < 0.01 and m['model_breaks'] == 0
+
+
+@pytest.mark.parametrize('text, message', [
+    ('ground: {height: 0.0}\n', 'ground.friction: is required (the ground has no default)'),
+    ('ground: {height: 0.0, friction: 0.5}\nphases: {lift_time: -2}\n', 'phases.lift_time: must be > 0, got -2'),
+])
+def test_a_bad_ground_or_phase_setting_is_refused_with_the_key(tmp_path, text, message):
+    cfg = tmp_path / 'bad.yaml'
+    cfg.write_text(text)
+    r = subprocess.run(['bash', 'scripts/launch.sh', '--config', str(cfg), '--duration', '1'], cwd=ROOT,
+                       capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+    assert r.returncode == 2, r.stdout[-2000:] + r.stderr[-2000:]
+    assert message in r.stderr
