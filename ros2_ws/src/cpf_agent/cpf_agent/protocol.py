@@ -153,19 +153,32 @@ class AgentProtocol:
     last_status_ns: int | None = None  # [ns sim] of the last status published
     rejected_states: int = 0         # states it could not answer (undecodable, no row for it, ...)
     phases: Any = None               # cpf_core.phases.PhaseRunner of the mission with a ground (phase_runner)
+    held_until: int | None = None    # every gamma is held up to this step (hold_gamma); None: never held
 
     # ------------------------------------------------------------------ phases
-    def phase_runner(self, model):
+    def phase_runner(self, model, state=None, transport_ref=None):
         """The PhaseRunner of ``model`` (an AgentMission) if its mission starts on the ground, else
-        None; made on first use and kept while the mission's content is the same."""
+        None; made on first use and kept while the mission's content is the same. A mission that
+        changes under a running ground mission because the team lost a vehicle (the re-plan,
+        cpf_agent.team) keeps the runner and holds the team (HOLD at ``state``): the phases are
+        not re-planned for N - 1. ``transport_ref()``: the agent's TRANSPORT reference where its
+        gamma stands."""
         spec = getattr(model, 'spec', None)
         if spec is None or getattr(spec, 'ground', None) is None:
             self.phases = None
             return None
         r = self.phases
-        if r is None or not r.spec.same_content(spec):
-            from cpf_core.phases import PhaseRunner
-            r = self.phases = PhaseRunner(spec, self.uav_id, spec.ground, spec.phases, model.speed)
+        if r is not None and (r.spec is spec or r.alias is spec):
+            return r
+        if r is not None and (r.spec.same_content(spec) or tuple(spec.lost) != tuple(r.spec.lost)):
+            r.alias = spec
+            if tuple(spec.lost) != tuple(r.spec.lost) and state is not None:
+                lost = ', '.join(str(i) for i in spec.lost)
+                r.hold(state, f'UAV {lost} lost: a mission from the ground is not re-planned for fewer UAVs',
+                       transport_ref)
+            return r
+        from cpf_core.phases import PhaseRunner
+        r = self.phases = PhaseRunner(spec, self.uav_id, spec.ground, spec.phases, model.speed)
         return r
 
     # ------------------------------------------------------------------ communication
@@ -462,6 +475,16 @@ class AgentProtocol:
             return (0, self.gamma0[j]) if j in self.gamma0 and k * self.dt < self.comm.max_delay + 1e-9 else None
         return nb.step, nb.gamma
 
+    def hold_gamma(self, step: int) -> None:
+        """Every agent's gamma is held up to ``step`` (a phase outside TRANSPORT, cpf_core.phases;
+        every agent knows it from the same rule): a neighbour's broadcast tagged before it is
+        carried along the speed profile from ``step`` on, not from its tag, and so is this agent's
+        own last broadcast in its trigger (what the neighbours hold of it)."""
+        self.held_until = int(step)
+        tr = self.trigger
+        if tr is not None and tr.track is not None and tr.track.tag < step:
+            tr.track = NominalTrack(tr.speed, tr.dt, int(step), tr.track.gamma)
+
     def neighbor_gammas(self, state) -> dict:
         """The neighbours' gamma used to answer ``state``: per neighbour, the broadcast in force
         (sample_in_force) carried along the speed profile and filtered (cpf_agent.estimate), as
@@ -473,6 +496,8 @@ class AgentProtocol:
             sample = self.sample_in_force(j, state)
             if sample is None or self.speed is None:
                 continue
+            if self.held_until is not None and sample[0] < self.held_until:
+                sample = (self.held_until, sample[1])          # held until then (hold_gamma)
             T = self.filter_T if self._link(j).max_delay > 0.0 else 0.0    # filtered only over a delay
             est = self.estimates.get(j)
             if est is None or est.T != T:
@@ -579,8 +604,12 @@ def answer(proto: AgentProtocol, core, model, state, stale) -> Answer:
     the answer (AgentProtocol.reply) and choose the command. The node and the single-process
     loop both answer through here. Raises ValueError (nothing booked) if the law cannot be
     evaluated for this state."""
-    runner = proto.phase_runner(model)
-    phase = runner.update(state, lambda: core.ref_fn(core.gamma), core.gamma) if runner is not None else TRANSPORT
+    def transport_ref():
+        return core.ref_fn(core.gamma)
+    runner = proto.phase_runner(model, state, transport_ref)
+    phase = runner.update(state, transport_ref, core.gamma) if runner is not None else TRANSPORT
+    if runner is not None and (phase != TRANSPORT or runner.machine.since >= state.stamp - 1e-9):
+        proto.hold_gamma(int(state.step))           # every gamma is held up to this step
     rejoined = proto.rejoin_gamma(state) if phase == TRANSPORT else None
     if rejoined is not None:
         core.gamma, core.gamma_dot = rejoined

@@ -135,3 +135,29 @@ def test_losses_seen_together_are_re_planned_one_release_time_after_the_other():
     b = late.check(s, 50.0, base, g).model
     assert late.lost == (4, 9) and len(late.events) == 2
     assert b.spec.same_content(a.spec) and b.ids == a.ids
+
+
+def test_a_loss_in_a_mission_from_the_ground_holds_the_team_with_the_reason():
+    """The phases are not re-planned for N - 1: the re-planned mission keeps the agent's
+    PhaseRunner, which holds (HOLD) where its UAV is, saying which UAV was lost."""
+    from types import SimpleNamespace
+    import numpy as np
+    from cpf_agent.agent_mission import agent_mission_from_spec
+    from cpf_agent.protocol import AgentProtocol, phase_fields
+    from cpf_core.mission import MissionSpec
+    from cpf_core.phases import HOLD, TAKEOFF
+    from cpf_core.replan import replan_spec
+    from cpf_core.scenario import scenario_from_dict
+    spec = MissionSpec.from_scenario(scenario_from_dict({'ground': {'height': 0.0, 'friction': 0.5},
+                                                         'initial': {'gamma': 0.0}, 'uavs': {'count': 4}}))
+    proto = AgentProtocol(uav_id=1)
+    base = agent_mission_from_spec(spec, 1)
+    runner = proto.phase_runner(base)
+    assert proto.phase_runner(base) is runner and phase_fields(runner, 3.0) == (TAKEOFF, 3.0, '')
+    lost = agent_mission_from_spec(replan_spec(spec, (3,)), 1)
+    p = np.array([[1.0, 2.0, -3.0]] * 4)
+    state = SimpleNamespace(step=900, stamp=9.0, p=p, index_of=lambda uid: uid - 1, load_on_ground=True)
+    assert proto.phase_runner(lost, state, lambda: base.ref_fn(0.0)) is runner
+    assert runner.phase == HOLD and phase_fields(runner, 10.0) == (
+        HOLD, 1.0, 'UAV 3 lost: a mission from the ground is not re-planned for fewer UAVs')
+    assert np.array_equal(runner.reference(10.0).p, [1.0, 2.0, -3.0])

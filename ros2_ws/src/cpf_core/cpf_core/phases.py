@@ -58,10 +58,13 @@ again and bounced the load for a second, at up to twice the shares (N = 3: 87 sl
 and 8 load contact events after the touchdown; with the cap 13 and 1).
 
 Continuity: TRANSPORT starts from the pose LIFT ends in, which is the formation's first pose at
-each agent's gamma0 (TRANSPORT's reference there); LOWER starts from each agent's own TRANSPORT
-reference where it stopped. Every move is a quintic rest-to-rest blend (C2), so the commanded
-force is continuous. In the phases the path parameter is held: gamma does not move before
-TRANSPORT, nor after it.
+each agent's gamma0 (TRANSPORT's reference there), at rest, as the paper's mission starts: its
+reference then moves off at v_L(gamma0) (0.5 m/s with the paper's profile), a step in the
+reference's velocity. LOWER starts from each agent's own TRANSPORT reference where it stopped,
+and HOLD from TRANSPORT holds it. Every move in the phases is a quintic rest-to-rest blend (C2).
+In the phases the path parameter is held: gamma does not move before TRANSPORT, nor after it, and
+every agent knows it, so it carries its neighbours' broadcasts along the speed profile only from
+TRANSPORT's first step on (AgentProtocol.hold_gamma), and broadcasts only heartbeats meanwhile.
 """
 from __future__ import annotations
 
@@ -84,6 +87,12 @@ TIGHT_GAP = 0.001                 # [m] with the load on the ground (PRETENSION'
                                   # only when its designed tension pushes the UAV out (quasi-statically, at
                                   # under 1 cm/s, so the load is not jerked off the ground), and slack again
                                   # once the tension is ramped down, instead of chattering at zero tension
+
+
+PAD_FRACTION = 0.2                # a pad is at least this fraction of the shortest wire from the load
+MIN_SLACK = 0.01                  # [m] pickup_slack at least (the slack pose is well inside TIGHT_GAP's)
+MAX_MOVE_SPEED = 3.0              # [m/s] LIFT and LOWER move the load no faster than this (the paper's cruise)
+BLEND_PEAK = 1.875                # the peak of blend'(tau): a move of d over T peaks at 1.875 d / T
 
 
 class PhaseError(ValueError):
@@ -297,8 +306,32 @@ def ground_problem(scn) -> str:
         return 'ground.height: a UAV slot is below the ground with the load on it (formation.mu)'
     if scn.faults:
         return 'faults: a vehicle loss with ground: is not supported yet (the re-plan covers TRANSPORT only)'
-    if scn.uav_positions is not None:
-        return 'initial.uav_positions: not with ground: (the UAVs start on their pads, phases.pad_radius)'
+    for key in ('uav_positions', 'load_position', 'uav_velocities', 'load_velocity'):
+        if getattr(scn, key, None) is not None:
+            return (f'initial.{key}: not with ground: (the team starts at rest, the UAVs on their pads '
+                    f'(phases.pad_radius) and the load below the start of the path)')
+    s, L = scn.phases, float(np.min(scn.wire_lengths))
+    if s.pad_radius < PAD_FRACTION * L:
+        return (f'phases.pad_radius: {s.pad_radius:g} m puts each UAV closer to the load than {PAD_FRACTION:g} of its '
+                f'wire ({PAD_FRACTION * L:g} m)')
+    if s.pickup_slack < MIN_SLACK:
+        return f'phases.pickup_slack: {s.pickup_slack:g} m is less than {MIN_SLACK:g} m: the wires would not be slack'
+    climb = float(P.pickup[2]) - _load_start_z(scn)
+    if s.lift_check >= climb:
+        return (f'phases.lift_check: {s.lift_check:g} m is not less than LIFT\'s climb ({climb:g} m, from the ground '
+                f'to the start of the path): a load too heavy to lift would not be caught')
+    v_lift = BLEND_PEAK * climb / s.lift_time
+    if v_lift > MAX_MOVE_SPEED:
+        return (f'phases.lift_time: {s.lift_time:g} s lifts the load {climb:g} m at up to {v_lift:.3g} m/s '
+                f'(more than {MAX_MOVE_SPEED:g} m/s)')
+    from .formation import formation_paths
+    end = np.asarray(formation_paths(scn)[0].load_position(_gamma_end(scn)), dtype=float)
+    drop = float(np.linalg.norm(set_down_point(scn, scn.ground, s) - end))
+    v_lower = BLEND_PEAK * drop / s.lower_time
+    if v_lower > MAX_MOVE_SPEED:
+        key = 'phases.set_down' if s.set_down is not None else 'phases.lower_time'
+        return (f'{key}: LOWER would move the load {drop:.4g} m from the end of the path to the set-down point in '
+                f'{s.lower_time:g} s, at up to {v_lower:.3g} m/s (more than {MAX_MOVE_SPEED:g} m/s)')
     return ''
 
 
@@ -490,6 +523,9 @@ class PhaseRunner:
         self.set_down_xy = settings.set_down
         self.spec = spec
         self.checked = -1
+        self.first = None                    # the first step this runner answered
+        self.alias = None                    # a mission of the same content (or this one re-planned) it also serves
+        self.uav_id = int(uav_id)
         self._load_on_ground = True
         self._gamma = None
         self.move = Move(tuple(P.pads[k]), tuple(P.slack[k]), 0.0, settings.takeoff_time)
@@ -504,10 +540,20 @@ class PhaseRunner:
         a, b, t0, T = self.factor
         return a + (b - a) * blend((t - t0) / T)[0] if T > 0 else b
 
-    def _entered(self, phase: int, t: float, transport_ref) -> None:
+    def _entered(self, phase: int, t: float, transport_ref, before: int = 0) -> None:
         s, P, k = self.s, self.P, self.k
         ref_now = self.move.at(t)[0] if self.move is not None else None
         f_now = self._factor_at(t)
+        if before == TRANSPORT and phase != LOWER:
+            # HOLD from TRANSPORT: hold where TRANSPORT's reference is, with its slot
+            r = transport_ref()
+            ref_now = np.asarray(r.p, dtype=float)
+            self.yaw = float(r.psi)
+            if r.wire_dir is not None:
+                self.wire = tuple(float(x) for x in r.wire_dir)
+            if r.tension_per_kg is not None:
+                self.tpk = float(r.tension_per_kg)
+            f_now = 1.0
         if phase == TAKEOFF:
             self.move = Move(tuple(P.pads[k]), tuple(P.slack[k]), t, s.takeoff_time)
             self.factor = (0.0, 0.0, t, 0.0)
@@ -570,11 +616,32 @@ class PhaseRunner:
         x = Sample.of_state(state, self.ground.z)
         self._load_on_ground = x.load_on_ground
         self._gamma = gamma
+        if self.first is None:
+            self.first = k
+            if k > 0:           # started in the middle of the run: the team's phase is not known
+                self.hold(state, 'this agent started in the middle of a mission from the ground: '
+                          'its phase is unknown (a restart is not supported there)', transport_ref)
+                return HOLD
         before = self.machine.phase
         after = self.machine.update(x)
         if after != before:
-            self._entered(after, self.machine.since, transport_ref)
+            self._entered(after, self.machine.since, transport_ref, before)
         return after
+
+    def hold(self, state, reason: str, transport_ref=None) -> None:
+        """Put this agent in HOLD at ``state`` for ``reason`` (a restart in the middle of the
+        mission, a vehicle lost: what the phase rule cannot continue from). It holds its UAV's
+        measured position, its designed tension ramped to 0 if the load is on the ground."""
+        if self.machine.phase == HOLD:
+            return
+        me = state.index_of(self.uav_id)
+        before = self.machine.phase
+        self.machine._go(float(state.stamp), HOLD, reason)
+        self._load_on_ground = bool(state.load_on_ground)
+        self._entered(HOLD, float(state.stamp), transport_ref, before if transport_ref is not None else 0)
+        if me >= 0:
+            p = tuple(float(x) for x in state.p[me])
+            self.move = Move(p, p, float(state.stamp), math.inf)
 
     def _transport_load(self) -> np.ndarray:
         """The load's reference at this agent's gamma (its formation path's load position)."""

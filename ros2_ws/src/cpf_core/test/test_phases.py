@@ -95,6 +95,13 @@ def test_transport_time_of_a_constant_speed():
     ({'faults': [{'uav': 1, 'at': 30.0, 'kind': 'release'}]}, 'faults: a vehicle loss with ground'),
     ({'initial': {'gamma': 0.0, 'uav_positions': [[0, 0, -3]] * 3, 'load_position': [0, 0, 0]}},
      'initial.uav_positions: not with ground'),
+    ({'initial': {'gamma': 0.0, 'load_velocity': [0, 0, 1]}}, 'initial.load_velocity: not with ground'),
+    ({'phases': {'pad_radius': 0.001}}, 'phases.pad_radius: 0.001 m puts each UAV closer to the load'),
+    ({'phases': {'pickup_slack': 0.0001}}, 'phases.pickup_slack: 0.0001 m is less than 0.01 m'),
+    ({'ground': {'height': 9.9, 'friction': 0.5}}, "phases.lift_check: 0.5 m is not less than LIFT's climb (0.1 m"),
+    ({'phases': {'lift_check': 50.0}}, "phases.lift_check: 50 m is not less than LIFT's climb (10 m"),
+    ({'phases': {'lift_time': 2.0}}, 'phases.lift_time: 2 s lifts the load 10 m at up to 9.38 m/s'),
+    ({'phases': {'set_down': [1e6, 0.0]}}, 'phases.set_down: LOWER would move the load'),
 ])
 def test_bad_ground_and_phase_settings_name_the_key(over, key):
     d = {'ground': dict(GROUND), 'initial': {'gamma': 0.0}}
@@ -209,3 +216,48 @@ def test_the_feed_forward_is_capped_by_the_wire_while_the_load_is_set_down():
     r.machine._go(94.0, RELEASE)
     r._entered(RELEASE, 94.0, None)
     assert r.reference(95.0).capped and r.reference(95.0).factor < 1.0
+
+
+class _State:
+    """The fields of a cpf_core.cdr.StateArrays the phase rule reads."""
+    def __init__(self, step, p, load_on_ground=True):
+        self.step, self.stamp = step, step * 0.01
+        self.p = np.asarray(p, dtype=float)
+        self.ids = np.arange(1, len(p) + 1)
+        self.on_ground = np.zeros(len(p), bool)
+        self.taut = np.zeros(len(p), bool)
+        self.load_on_ground = load_on_ground
+        self.load_v = np.zeros(3)
+        self.load_p = np.zeros(3)
+
+    def index_of(self, uid):
+        return int(uid) - 1
+
+
+def test_an_agent_started_in_the_middle_of_a_ground_mission_holds_where_its_uav_is():
+    scn = pickup()
+    spec = MissionSpec.from_scenario(scn)
+    r = PhaseRunner(spec, 2, spec.ground, spec.phases, SpeedProfile(spec.profile))
+    p = [[1.0, 2.0, -3.0], [4.0, 5.0, -6.0], [7.0, 8.0, -9.0]]
+    assert r.update(_State(5000, p), None) == HOLD
+    assert r.machine.reason.startswith('this agent started in the middle of a mission from the ground')
+    assert np.array_equal(r.reference(50.0).p, [4.0, 5.0, -6.0]) and not r.reference(50.0).dp.any()
+    assert r.update(_State(5001, p), None) == HOLD                     # for good
+    fresh = PhaseRunner(spec, 2, spec.ground, spec.phases, SpeedProfile(spec.profile))
+    assert fresh.update(_State(0, fresh.P.pads), None) == TAKEOFF      # a start at step 0 is a start
+
+
+def test_hold_from_transport_holds_transport_s_reference_not_lift_s():
+    scn = pickup()
+    spec = MissionSpec.from_scenario(scn)
+    r = PhaseRunner(spec, 1, spec.ground, spec.phases, SpeedProfile(spec.profile))
+    from cpf_core.formation import formation_paths
+    here = formation_paths(spec)[0].eval(40.0)
+    r.machine._go(26.0, TRANSPORT)
+    r._entered(TRANSPORT, 26.0, None, LIFT)
+    r.machine._go(90.0, HOLD, 'TRANSPORT timed out')
+    r._load_on_ground = False
+    r._entered(HOLD, 90.0, lambda: here, TRANSPORT)
+    ref = r.reference(95.0)
+    assert np.allclose(ref.p, here.p) and not ref.dp.any() and ref.factor == 1.0
+    assert ref.psi == pytest.approx(here.psi) and ref.tension_per_kg == pytest.approx(here.tension_per_kg)

@@ -3,8 +3,8 @@
 No field has a default of a physical value: ``SimParams.from_scenario(scenario)`` takes every
 one from the scenario (``cpf_core.scenario``, whose base is ``config/paper.yaml``), and a direct
 construction names them all. Only ``substeps`` (a numerical setting) defaults, to 0: automatic,
-and the ground: ``ground_z`` None (no ground, free flight everywhere) and ``friction`` 0.5 (only
-used with a ground).
+and the ground: ``ground_z`` None (no ground, free flight everywhere); ``friction`` is required
+with a ground (the scenario's ground.friction) and unused without one.
 """
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ class SimParams:
     substeps: RK4 sub-steps per step, 0 = automatic (MAX_STEP_PHASE).
     ground_z [m, world NED] or None: the horizontal ground plane z = ground_z (a body is above the
     ground while z < ground_z; ``cpf_sim.dynamics``, "Ground"); None: no ground. friction [-]:
-    Coulomb coefficient of the ground (static = kinetic), finite and >= 0.
+    Coulomb coefficient of the ground (static = kinetic), finite and >= 0; required with a ground.
     """
     n_uav: int
     mass: np.ndarray
@@ -78,7 +78,7 @@ class SimParams:
     baumgarte_zeta: float
     substeps: int = 0
     ground_z: float | None = None
-    friction: float = 0.5
+    friction: float | None = None
 
     def __post_init__(self):
         n = self.n_uav
@@ -129,13 +129,16 @@ class SimParams:
             if not math.isfinite(gz):
                 raise ValueError(f'ground_z: must be finite or None, got {gz}')
             s(self, 'ground_z', gz)
-        try:
-            mu = float(self.friction)
-        except (TypeError, ValueError):
-            raise ValueError(f'friction: must be a number, got {self.friction!r}') from None
-        if not (math.isfinite(mu) and mu >= 0.0):
-            raise ValueError(f'friction: must be finite and non-negative, got {mu}')
-        s(self, 'friction', mu)
+        if self.friction is None and self.ground_z is not None:
+            raise ValueError('friction: is required with a ground (ground_z)')
+        if self.friction is not None:
+            try:
+                mu = float(self.friction)
+            except (TypeError, ValueError):
+                raise ValueError(f'friction: must be a number, got {self.friction!r}') from None
+            if not (math.isfinite(mu) and mu >= 0.0):
+                raise ValueError(f'friction: must be finite and non-negative, got {mu}')
+            s(self, 'friction', mu)
         sub = self.substeps
         if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 0:
             raise ValueError(f'substeps: must be an integer >= 0, got {sub!r}')

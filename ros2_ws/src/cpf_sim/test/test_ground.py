@@ -406,7 +406,9 @@ def test_from_scenario_reads_the_ground_section():
     scn.ground = Ground()
     P = SimParams.from_scenario(scn)
     assert P.ground_z == -2.5 and P.friction == 0.7
-    assert paper_params(1).friction == 0.5 and paper_params(1).ground_z is None
+    assert paper_params(1).friction is None and paper_params(1).ground_z is None      # no default of its own
+    with pytest.raises(ValueError, match='friction: is required with a ground'):
+        SimParams.from_scenario(base, ground_z=0.0)
 
 
 def test_ground_state_rejects_what_cannot_exist():

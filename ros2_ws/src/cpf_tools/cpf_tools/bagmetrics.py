@@ -888,7 +888,7 @@ GROUND_TARGETS = (
     ('snatch_ratio', '<=', 1.3, 'snatch: peak wire tension PRETENSION..LIFT / its designed share at hover'),
     ('liftoff_drag', '<', 0.05, 'horizontal drag of the load from PRETENSION start to lift-off [m]'),
     ('lift_swing_max_deg', '<', 5.0, 'swing of the load from the vertical of the UAVs\' centroid in LIFT [deg]'),
-    ('touchdown_speed', '<', 0.3, 'vertical speed of the load at touchdown in LOWER [m/s]'),
+    ('touchdown_speed', '<', 0.3, 'vertical speed of the load at touchdown in LOWER or RELEASE [m/s]'),
     ('set_down_error', '<', 0.2, 'horizontal distance of the load from the set-down point after RELEASE [m]'),
     ('uav_landing_speed_max', '<', 0.5, 'vertical speed of the UAVs at touchdown in LAND, max [m/s]'),
     ('max_constraint_residual', '<', 1e-6, 'wire-constraint residual, whole run [m]'),
