@@ -69,7 +69,11 @@ def test_sigkill_of_launch_leaves_no_node_alive(runs, tmp_path):
     assert len(children) >= 6, run.alive()              # sim, mission, 3 agents, monitor
     os.kill(run.pid, signal.SIGKILL)
     survivors = lambda: [pid for pid in children if _alive(pid)]  # noqa: E731
-    assert wait_until(lambda: not survivors(), 5.0), [c for p, c in run.alive() if p in survivors()]
+    # each node's guardian SIGKILLs it PARENT_GRACE s after launch.sh died, and polls launch.sh every
+    # 0.5 s: a node slow to tear down (a loaded machine) may take that long, and no longer
+    from cpf_core.ros.spin import PARENT_GRACE
+    assert wait_until(lambda: not survivors(), PARENT_GRACE + 2.0), \
+        [c for p, c in run.alive() if p in survivors()]
 
 
 def test_a_backgrounded_launch_stops_on_sigterm(runs, tmp_path):
