@@ -16,6 +16,24 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
+def record(case: str, work: str, launch_args: list) -> tuple:
+    """Run ``scripts/launch.sh --compose-agents --quiet --record`` with ``launch_args`` into
+    work/case, read the bag (cpf_tools.bagmetrics) and draw its figures into work/case/fig.
+    Returns (metrics, figure directory, wall seconds); RuntimeError if launch.sh fails."""
+    d = os.path.join(work, case)
+    cmd = ['bash', 'scripts/launch.sh', *launch_args, '--compose-agents', '--quiet',
+           '--record', os.path.join(d, 'bag'), '--log-dir', os.path.join(d, 'logs')]
+    t0 = time.monotonic()
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=3600)
+    if r.returncode != 0:
+        raise RuntimeError(f'{case}: launch.sh exited {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}')
+    from cpf_tools import bagmetrics
+    m = bagmetrics.compute_metrics(bagmetrics.load_bag(os.path.join(d, 'bag')))
+    subprocess.run([sys.executable, '-m', 'cpf_tools.plot', os.path.join(d, 'bag'), '--out', os.path.join(d, 'fig')],
+                   cwd=ROOT, check=True, capture_output=True, stdin=subprocess.DEVNULL)
+    return m, os.path.join(d, 'fig'), round(time.monotonic() - t0, 1)
+
+
 def main(argv, *, name: str, doc: str, cases, run_case, table, title: str, intro: str, verdict) -> int:
     """``name``: of the results files (``name``.json, .md) and the progress lines; ``cases``: the
     case names; ``run_case(case, work) -> dict`` with 'figure' (a path) and 'wall_s'; ``table(results)

@@ -17,11 +17,8 @@ bagmetrics.FAULT_TENSION_BOUND times its designed N - 1 share during the move.
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
-import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CASES = {   # name: (config, extra launch.sh options, what the issue asks)
     'ring6': ('fault_ring6', [], 'N = 6 ring, UAV 3 `release` at 20 s'),
     'complete4': ('fault_complete4', [], 'N = 4 complete, UAV 2 `agent_dies` at 20 s'),
@@ -32,25 +29,16 @@ CASES = {   # name: (config, extra launch.sh options, what the issue asks)
 
 
 def run_case(name: str, work: str) -> dict:
-    cfg, extra, _ = CASES[name]
-    d = os.path.join(work, name)
-    cmd = ['bash', 'scripts/launch.sh', '--config', f'config/{cfg}.yaml', '--compose-agents', '--quiet',
-           '--record', os.path.join(d, 'bag'), '--log-dir', os.path.join(d, 'logs'), *extra]
-    t0 = time.monotonic()
-    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=3600)
-    if r.returncode != 0:
-        raise RuntimeError(f'{name}: launch.sh exited {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}')
+    from _runs import record
     from cpf_tools import bagmetrics
-    data = bagmetrics.load_bag(os.path.join(d, 'bag'))
-    m = bagmetrics.compute_metrics(data)
-    subprocess.run([sys.executable, '-m', 'cpf_tools.plot', os.path.join(d, 'bag'), '--out', os.path.join(d, 'fig')],
-                   cwd=ROOT, check=True, capture_output=True, stdin=subprocess.DEVNULL)
+    cfg, extra, _ = CASES[name]
+    m, fig, wall = record(name, work, ['--config', f'config/{cfg}.yaml', *extra])
     f = bagmetrics.to_jsonable(m['fault'])
     f.pop('series', None)
-    out = {'case': name, 'wall_s': round(time.monotonic() - t0, 1), 'n': int(m['n_uavs']),
+    out = {'case': name, 'wall_s': wall, 'n': int(m['n_uavs']),
            'real_time_factor': m['real_time_factor'], 'paced_steps': m['paced_steps'],
            'slack_transitions': m['slack_transitions'], 'wire_residual_max': m['wire_residual_max'],
-           'model_breaks': m['model_breaks'], 'fault': f, 'figure': os.path.join(d, 'fig', 'fault.png')}
+           'model_breaks': m['model_breaks'], 'fault': f, 'figure': os.path.join(fig, 'fault.png')}
     out['ok'] = verdict(out)
     return out
 

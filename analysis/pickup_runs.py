@@ -17,11 +17,8 @@ LIFT < 5 deg; it touches down at < 0.3 m/s within 0.2 m of the set-down point; t
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
-import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CASES = {   # name: (extra launch.sh options, label)
     'three': ([], 'N = 3 (the paper\'s team)'),
     'ring6': (['--uavs', '6'], 'N = 6, ring'),
@@ -30,19 +27,10 @@ ISSUE14 = (('tension_spread_cruise_max', 0.02), ('tension_spread_accel_max', 0.0
 
 
 def run_case(name: str, work: str) -> dict:
-    extra, _ = CASES[name]
-    d = os.path.join(work, name)
-    cmd = ['bash', 'scripts/launch.sh', '--config', 'config/pickup.yaml', '--compose-agents', '--quiet',
-           '--record', os.path.join(d, 'bag'), '--log-dir', os.path.join(d, 'logs'), *extra]
-    t0 = time.monotonic()
-    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=3600)
-    if r.returncode != 0:
-        raise RuntimeError(f'{name}: launch.sh exited {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}')
+    from _runs import record
     from cpf_tools import bagmetrics
-    data = bagmetrics.load_bag(os.path.join(d, 'bag'))
-    m = bagmetrics.compute_metrics(data)
-    subprocess.run([sys.executable, '-m', 'cpf_tools.plot', os.path.join(d, 'bag'), '--out', os.path.join(d, 'fig')],
-                   cwd=ROOT, check=True, capture_output=True, stdin=subprocess.DEVNULL)
+    extra, _ = CASES[name]
+    m, fig, wall = record(name, work, ['--config', 'config/pickup.yaml', *extra])
     g = m['ground']
     tr = g['transport']
     if int(m['n_uavs']) == 3:
@@ -56,14 +44,14 @@ def run_case(name: str, work: str) -> dict:
                           f'{100 * tr["tension_spread_accel_max"]:.2f} % accel., '
                           f'{tr["slack_transitions_after_2s"]} slack after 2 s')
     targets = {row[0]: bool(row[4]) for row in bagmetrics.ground_acceptance_table(g, transport=False)}
-    out = {'case': name, 'wall_s': round(time.monotonic() - t0, 1), 'n': int(m['n_uavs']),
+    out = {'case': name, 'wall_s': wall, 'n': int(m['n_uavs']),
            'real_time_factor': m['real_time_factor'],
            'ground': {k: v for k, v in bagmetrics.to_jsonable(g).items() if k != 'transport'},
            'transport': {k: bagmetrics.to_jsonable(tr.get(k)) for k in (
                'coordination_error_max', 'path_error_max', 'load_speed_cruise_min', 'load_speed_cruise_max',
                'tension_spread_cruise_max', 'tension_spread_accel_max', 'slack_transitions_after_2s')},
            'transport_text': transport_text, 'targets': targets,
-           'ok': transport_ok and all(targets.values()), 'figure': os.path.join(d, 'fig', 'phases.png')}
+           'ok': transport_ok and all(targets.values()), 'figure': os.path.join(fig, 'phases.png')}
     return out
 
 
