@@ -2,7 +2,8 @@
 
 Both cases hang on purpose inside a C loop that keeps the GIL and checks no signal (the builtin
 sum over a huge range), where no Python thread, timer or signal handler can run:
-* teardown: faulthandler's C watchdog ends the process after the limit, with the traceback;
+* teardown: faulthandler's C watchdog dumps the traceback after the limit, and a native timer
+  (exit_later) ends the process with the node's exit code;
 * a node whose launch.sh is SIGKILLed: PR_SET_PDEATHSIG's SIGTERM cannot be handled, and the
   guardian of exit_with_parent SIGKILLs it PARENT_GRACE s after the parent died.
 """
@@ -32,26 +33,56 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def test_a_teardown_that_hangs_holding_the_gil_ends_within_the_limit():
-    code = textwrap.dedent(f'''
+def _teardown_script(hang: bool, code: int, limit: float, after: str = '') -> str:
+    return textwrap.dedent(f'''
+        import time
         from cpf_core.ros.spin import teardown
         class Ex:
             def remove_node(self, n): pass
             def shutdown(self, timeout_sec=None): pass
         class Node:
             def destroy_node(self):
-                {HANG}
-        teardown(Ex(), [Node()], code=0, limit=2.0)
-        print('teardown returned')
+                {HANG if hang else 'pass'}
+        teardown(Ex(), [Node()], code={code}, limit={limit})
+        print('teardown returned', flush=True)
+        {after}
+    ''')
+
+
+def test_a_teardown_that_hangs_holding_the_gil_ends_within_the_limit_with_the_nodes_code():
+    t0 = time.monotonic()
+    p = subprocess.run([sys.executable, '-c', _teardown_script(True, 3, 2.0)], capture_output=True, text=True,
+                       timeout=60)
+    wall = time.monotonic() - t0
+    assert p.returncode == 3, (p.returncode, p.stderr[-2000:])        # the node's code, not 1
+    assert 'teardown returned' not in p.stdout
+    assert 'destroy_node' in p.stderr and 'Timeout' in p.stderr, p.stderr[-2000:]   # the traceback first
+    assert wall < 2.0 + spin_mod.NATIVE_EXIT_AFTER + 20.0               # not the minutes of the hang
+    assert 'did not finish' not in p.stderr                           # the Python timer never ran
+
+
+def test_a_teardown_that_finishes_disarms_its_watchdogs():
+    # the process lives on after teardown (tests tear down in-process): no late exit, no traceback
+    p = subprocess.run([sys.executable, '-c', _teardown_script(False, 3, 0.5, "time.sleep(2.0); print('alive')")],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, (p.returncode, p.stderr[-2000:])
+    assert p.stdout.split() == ['teardown', 'returned', 'alive'] and 'Timeout' not in p.stderr
+
+
+def test_exit_later_ends_the_process_with_its_code_and_can_be_disarmed():
+    code = textwrap.dedent('''
+        import time
+        from cpf_core.ros.spin import exit_later
+        exit_later(0.3, 0)()                  # disarmed at once: never fires
+        assert exit_later(0.5, 42) is not None
+        print('armed', flush=True)
+        time.sleep(30)
+        print('slept')
     ''')
     t0 = time.monotonic()
     p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
-    wall = time.monotonic() - t0
-    assert p.returncode == 1, (p.returncode, p.stderr[-2000:])        # faulthandler's exit
-    assert 'teardown returned' not in p.stdout
-    assert 'destroy_node' in p.stderr and 'Timeout' in p.stderr, p.stderr[-2000:]
-    assert wall < 2.0 + 20.0                                          # not the minutes of the hang
-    assert 'did not finish' not in p.stderr                           # the Python timer never ran
+    assert p.returncode == 42 and p.stdout.split() == ['armed'], (p.returncode, p.stdout, p.stderr[-2000:])
+    assert time.monotonic() - t0 < 20.0
 
 
 def test_a_node_that_hangs_after_its_launch_is_killed_is_gone_after_the_grace():

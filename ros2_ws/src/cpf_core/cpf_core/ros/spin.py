@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Callable
 
+import ctypes
 import sys
 import traceback
 
@@ -173,16 +174,57 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
 
 
 TEARDOWN_LIMIT = 5.0        # [s wall]
+NATIVE_EXIT_AFTER = 0.5     # [s wall] after the traceback: the native exit (exit_later)
+
+
+class _Sigevent(ctypes.Structure):
+    """glibc's struct sigevent (64 bytes) for SIGEV_THREAD: value, signo, notify, function, attributes."""
+    _fields_ = [('value', ctypes.c_void_p), ('signo', ctypes.c_int), ('notify', ctypes.c_int),
+                ('function', ctypes.c_void_p), ('attributes', ctypes.c_void_p),
+                ('pad', ctypes.c_int * 8)]
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [('sec', ctypes.c_long), ('nsec', ctypes.c_long)]
+
+
+class _Itimerspec(ctypes.Structure):
+    _fields_ = [('interval', _Timespec), ('value', _Timespec)]
+
+
+def exit_later(delay: float, code: int):
+    """Arm a POSIX timer (CLOCK_MONOTONIC, SIGEV_THREAD) whose expiry calls libc's _exit(code)
+    on a thread of glibc's: C from end to end, so it ends the process with ``code`` even while
+    another thread holds the GIL for ever. Returns a function that disarms it, or None where
+    the timer is not available (then the caller keeps faulthandler's exit, code 1)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        create, settime, delete, exit_fn = libc.timer_create, libc.timer_settime, libc.timer_delete, libc['_exit']
+    except (OSError, AttributeError):
+        return None
+    ev = _Sigevent(value=int(code) & 0xFF, notify=2,              # SIGEV_THREAD: function(value)
+                   function=ctypes.cast(exit_fn, ctypes.c_void_p).value)
+    timer = ctypes.c_void_p()
+    if create(1, ctypes.byref(ev), ctypes.byref(timer)) != 0:     # CLOCK_MONOTONIC
+        return None
+    sec = max(float(delay), 1e-3)
+    spec = _Itimerspec(value=_Timespec(int(sec), int((sec - int(sec)) * 1e9)))
+    if settime(timer, 0, ctypes.byref(spec), None) != 0:
+        delete(timer)
+        return None
+    return lambda: delete(timer)
 
 
 def teardown(ex: Executor, nodes, code: int = 0, limit: float | None = None) -> None:
     """Remove the nodes from the executor, destroy them and shut rclpy down. rclpy's teardown
-    has been seen to spin for minutes (EventHandler.__exit__, Node.destroy_node) holding the
-    GIL, where no Python thread or signal handler runs. So the watchdog is faulthandler's, a C
-    thread that needs no GIL: if teardown takes longer than ``limit`` (TEARDOWN_LIMIT) s it dumps
-    the stuck thread's traceback to stderr and ends the process with exit code 1 (a Python
-    timer, which can keep ``code``, is tried first, a second earlier, for a teardown that only
-    waits with the GIL released)."""
+    has been seen to hang (EventHandler.__exit__, Node.destroy_node, Service.destroy) holding
+    the GIL, where no Python thread or signal handler runs. The node's work is done by then, so
+    the process still ends with ``code``: if teardown takes longer than ``limit``
+    (TEARDOWN_LIMIT) s, faulthandler (a C thread that needs no GIL) dumps the stuck thread's
+    traceback to stderr, and NATIVE_EXIT_AFTER s later a native timer (exit_later) ends the
+    process with ``code``; where that timer is unavailable, faulthandler ends it, with exit
+    code 1. A Python timer is tried first, a second before the limit, for a teardown that only
+    waits with the GIL released."""
     import faulthandler
     import os
     import threading
@@ -195,7 +237,8 @@ def teardown(ex: Executor, nodes, code: int = 0, limit: float | None = None) -> 
     timer = threading.Timer(max(limit - 1.0, 0.5 * limit), watchdog)
     timer.daemon = True
     timer.start()
-    faulthandler.dump_traceback_later(limit, exit=True)
+    disarm = exit_later(limit + NATIVE_EXIT_AFTER, code)
+    faulthandler.dump_traceback_later(limit, exit=disarm is None)
     try:
         for n in nodes:
             try:
@@ -212,3 +255,5 @@ def teardown(ex: Executor, nodes, code: int = 0, limit: float | None = None) -> 
     finally:
         timer.cancel()
         faulthandler.cancel_dump_traceback_later()
+        if disarm is not None:
+            disarm()
