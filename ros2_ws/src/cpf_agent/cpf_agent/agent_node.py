@@ -209,7 +209,7 @@ class AgentNode(Node):
         self.model = model
         self._apply_comm()
         self.proto.set_model(model.speed, dict(zip(model.ids, (float(g) for g in model.spec.gamma0))),
-                             model.gains.k_eta, model.gains.k2)
+                             model.gains.k_eta, model.gains.k2, from_start=model.spec.ground is None)
         if self.core is None or self.proto.last_answered < 0:
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity,
                                   model.gamma0)

@@ -134,6 +134,7 @@ class AgentProtocol:
     dt: float = 0.01                 # [s sim] of the newest state
     speed: Any = None                # gamma -> v_L(gamma), the mission's speed profile (set_model)
     gamma0: dict = field(default_factory=dict)      # j -> the mission's gamma0 of neighbour j [m]
+    from_start: bool = True          # the team's gamma follows the profile from step 0 (no ground: set_model)
     filter_T: float = 0.04           # [s] of the neighbour filter (set_model)
     estimates: dict = field(default_factory=dict)   # j -> NeighborEstimate
     broadcast_reason: str = ''       # why the last reply broadcast
@@ -190,12 +191,15 @@ class AgentProtocol:
             t.threshold, t.heartbeat, t.repeat, t.repeat_interval = (
                 comm.threshold, comm.heartbeat, comm.repeat, comm.repeat_interval)
 
-    def set_model(self, speed, gamma0: dict, k_eta: float, k2: float) -> None:
+    def set_model(self, speed, gamma0: dict, k_eta: float, k2: float, *, from_start: bool) -> None:
         """What the mission says about every agent's gamma: its speed profile (gamma -> v_L), the
         initial gamma of each UAV and the gains of the neighbour filter (T = FILTER_FACTOR /
-        (k_eta + K2)). A new one starts the estimates and the trigger afresh (on the step of the
-        states, ``dt``; a state with another dt starts them again)."""
+        (k_eta + K2)); ``from_start``: gamma moves along the profile from step 0 (False for a
+        mission from the ground, whose gamma is held until TRANSPORT). A new one starts the
+        estimates and the trigger afresh (on the step of the states, ``dt``; a state with another
+        dt starts them again)."""
         self.speed, self.gamma0 = speed, {int(j): float(g) for j, g in gamma0.items()}
+        self.from_start = bool(from_start)
         self._gains = (float(k_eta), float(k2))
         self.filter_T = FILTER_FACTOR / (float(k_eta) + float(k2))
         c = self.comm
@@ -309,7 +313,7 @@ class AgentProtocol:
         if float(state.dt) != self.dt:
             self.dt = float(state.dt)
             if self.speed is not None:
-                self.set_model(self.speed, self.gamma0, *self._gains)
+                self.set_model(self.speed, self.gamma0, *self._gains, from_start=self.from_start)
         self._note_tags(state)
         republish = k == 0 and self.own_step == 0 and self.pending is not None
         if k <= self.last_answered:
@@ -510,14 +514,16 @@ class AgentProtocol:
         """For an agent that (re)starts in the middle of a run (its first answered state is not
         step 0): the mean of its neighbours' newest broadcasts carried to the state's step along
         the speed profile, and the profile's speed there, so that it joins the team where the
-        team is instead of pulling it back to gamma0. None if it holds no neighbour gamma, or
-        the run is at its start.
+        team is instead of pulling it back to gamma0. None if the run is at its start.
 
-        An agent that had to answer its first state holding no neighbour gamma (JOIN_WAIT, or the
-        lockstep startup_gamma_timeout, ran out: it flies from its gamma0) joins at the first
-        answer at which it holds one (``join_blind``, ``join_late``). Repeated calls for the same
-        state give the same result (the node calls it before republishing its re-tagged gamma,
-        so that the neighbours get the team's gamma, not gamma0)."""
+        An agent that must answer its first state holding no neighbour gamma (JOIN_WAIT, or the
+        lockstep startup_gamma_timeout, ran out: discovery of a new process can take seconds on
+        a loaded machine) joins blind at where the profile has carried its neighbours' gamma0
+        to the state's step (``blind_gamma``; None for a mission from the ground, whose gamma
+        is held), and again at the first answer at which it holds a neighbour gamma
+        (``join_blind``, ``join_late``). Repeated calls for the same state give the same result
+        (the node calls it before republishing its re-tagged gamma, so that the neighbours get
+        the team's gamma, not gamma0)."""
         k = int(state.step)
         if self.speed is None or (self.last_answered < 0 and k == 0):
             return None
@@ -531,12 +537,23 @@ class AgentProtocol:
         if not nbs:
             if self.last_answered < 0:
                 self.join_blind = k                  # answered blind: join when a neighbour is heard
+                return self.blind_gamma(k)
             return None
         if self.last_answered >= 0:
             self.join_late = k
         else:
             self.join_blind = None                   # a blind state that was not answered after all
         g = sum(NominalTrack(self.speed, self.dt, nb.step, nb.gamma).value(k) for nb in nbs) / len(nbs)
+        return g, float(self.speed(g))
+
+    def blind_gamma(self, k: int) -> tuple[float, float] | None:
+        """(gamma [m], gamma_dot [m/s]) at step k of a team that has followed the speed profile
+        from its gamma0 since step 0: the mean over the neighbours of their gamma0 carried to k.
+        None for a mission from the ground (``from_start`` False) or one without neighbours."""
+        g0 = [self.gamma0[j] for j in self.neighbors if j in self.gamma0]
+        if not self.from_start or not g0 or self.speed is None:
+            return None
+        g = sum(NominalTrack(self.speed, self.dt, 0, g).value(k) for g in g0) / len(g0)
         return g, float(self.speed(g))
 
     # ------------------------------------------------------------------ internals

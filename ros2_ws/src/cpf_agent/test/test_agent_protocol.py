@@ -40,7 +40,7 @@ V = 1.0         # [m/s] the speed profile of these tests: constant
 
 def ready_agent(nbrs=(2, 3)):
     p = AgentProtocol(uav_id=1)
-    p.set_model(lambda g: V, {1: 0.0, 2: 0.0, 3: 0.0}, 20.0, 30.0)
+    p.set_model(lambda g: V, {1: 0.0, 2: 0.0, 3: 0.0}, 20.0, 30.0, from_start=True)
     p.set_neighbors(nbrs)
     p.set_ready(True)
     return p
@@ -299,12 +299,14 @@ def test_realtime_late_joiner_waits_for_a_neighbour_gamma_at_most_join_wait():
     d = p.offer_state(state(1002, realtime=True))
     assert d.action == ANSWER and d.stale == (3,)
     assert p.rejoin_gamma(d.state)[0] == pytest.approx(30.0 + 0.01 * V)
-    # with no neighbour heard: it waits JOIN_WAIT s of sim time, then starts from its own gamma
+    # with no neighbour heard: it waits JOIN_WAIT s of sim time, then joins blind where the
+    # profile (1 m/s) has carried the neighbour's gamma0 (0 m) to the state's step
     q = ready_agent(nbrs=[2])
     assert q.offer_state(state(500, realtime=True)).joining
     assert q.offer_state(state(500 + int(JOIN_WAIT / DT) - 1, realtime=True)).joining
-    d = q.offer_state(state(500 + int(JOIN_WAIT / DT), realtime=True))
-    assert d.action == ANSWER and q.rejoin_gamma(d.state) is None
+    k = 500 + int(JOIN_WAIT / DT)
+    d = q.offer_state(state(k, realtime=True))
+    assert d.action == ANSWER and q.rejoin_gamma(d.state) == pytest.approx((k * DT * V, V))
     # at the start of a run (step 0) nobody waits
     assert ready_agent().offer_state(state(0, realtime=True)).action == ANSWER
 
@@ -455,14 +457,17 @@ def test_a_state_without_this_uav_or_with_a_bad_dt_is_refused_and_counted_once_p
 
 
 def test_a_blind_start_joins_the_team_at_the_first_answer_that_holds_a_neighbour_gamma():
-    """JOIN_WAIT ran out with no neighbour heard: the first answer flies from gamma0; the first
-    answer at which a neighbour's gamma is held joins the team (once), as a timely one would."""
+    """JOIN_WAIT ran out with no neighbour heard: the first answer joins blind, at the nominal
+    gamma (the neighbours' gamma0 carried along the profile from step 0, never gamma0 itself);
+    the first answer at which a neighbour's gamma is held joins the team (once), as a timely
+    one would."""
     p = ready_agent(nbrs=[2])
     assert p.offer_state(state(500, realtime=True)).joining
     k = 500 + int(JOIN_WAIT / DT)
     d = p.offer_state(state(k, realtime=True))
     assert d.action == ANSWER and d.stale == (2,)
-    assert p.rejoin_gamma(d.state) is None and p.rejoin_gamma(d.state) is None    # blind
+    blind = (k * DT * V, V)
+    assert p.rejoin_gamma(d.state) == pytest.approx(blind) and p.rejoin_gamma(d.state) == pytest.approx(blind)
     answer(p, k, d.stale)
     d = p.offer_state(state(k + 1, realtime=True))
     assert p.rejoin_gamma(d.state) is None                # still nobody heard
@@ -489,8 +494,25 @@ def test_a_timely_join_is_repeatable_before_the_answer_and_never_after():
     assert p.join_blind is None
     # a blind state that was not answered after all (the law refused it) does not make a late join
     q = ready_agent(nbrs=[2])
-    assert q.rejoin_gamma(state(700)) is None and q.join_blind == 700
+    assert q.rejoin_gamma(state(700)) == pytest.approx((7.0, V)) and q.join_blind == 700
     gamma(q, 2, 700, g=20.0)
     assert q.rejoin_gamma(state(701)) is not None and q.join_blind is None
     answer(q, 701)
     assert q.rejoin_gamma(state(702)) is None
+
+
+def test_a_blind_join_is_the_neighbours_mean_gamma0_carried_from_step_0_and_none_from_the_ground():
+    p = AgentProtocol(uav_id=1)
+    p.set_model(lambda g: 0.5 + 0.1 * g, {1: 0.0, 2: 2.0, 3: 4.0}, 20.0, 30.0, from_start=True)
+    p.set_neighbors([2, 3])
+    p.set_ready(True)
+    # dgamma/dt = 0.5 + 0.1 gamma: gamma(t) = (gamma0 + 5) e^(0.1 t) - 5; 10 s = 1000 steps
+    want = [(g0 + 5.0) * math.exp(0.1 * 10.0) - 5.0 for g0 in (2.0, 4.0)]
+    g, gd = p.blind_gamma(1000)
+    assert g == pytest.approx(sum(want) / 2, rel=1e-6) and gd == pytest.approx(0.5 + 0.1 * g)
+    assert p.rejoin_gamma(state(1000)) == (g, gd)          # own gamma0 (0 m) plays no part
+    q = AgentProtocol(uav_id=1)                              # a mission from the ground: gamma is held
+    q.set_model(lambda g: V, {1: 0.0, 2: 0.0}, 20.0, 30.0, from_start=False)
+    q.set_neighbors([2])
+    q.set_ready(True)
+    assert q.blind_gamma(1000) is None and q.rejoin_gamma(state(1000)) is None and q.join_blind == 1000

@@ -76,7 +76,8 @@ class Agent:
         self.core = AgentCore(m.ref_fn, m.mass, m.drag, m.gains, m.gravity, m.gamma0)
         self.proto = AgentProtocol(uav_id=uid)
         self.proto.set_comm(comm)
-        self.proto.set_model(m.speed, dict(zip(m.ids, (float(g) for g in spec.gamma0))), m.gains.k_eta, m.gains.k2)
+        self.proto.set_model(m.speed, dict(zip(m.ids, (float(g) for g in spec.gamma0))), m.gains.k_eta, m.gains.k2,
+                            from_start=spec.ground is None)
         self.proto.set_neighbors(neighbors)
         self.proto.set_ready(True)
         self.last = None            # the last Answer
