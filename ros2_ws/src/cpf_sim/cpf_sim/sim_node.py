@@ -34,7 +34,7 @@ from cpf_msgs.srv import InjectFault
 from cpf_core import cdr
 from cpf_core.params import Param, ParameterError, ParamTable
 from cpf_core.ros.params import NodeParameters
-from cpf_core.ros.qos import MARKER_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_core.ros.qos import CMD_SUB_QOS, MARKER_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
 from cpf_core.throttle import Throttle
 from cpf_core.disturbance import no_disturbance
@@ -171,7 +171,7 @@ class SimNode(Node):
         self.state_codec = cdr.SystemStateCodec()
         self.ids = np.arange(1, n + 1)
         self.subs = [self.create_subscription(ForceCommand, f'/uav{i}/cmd',
-                                              lambda raw, i=i: self._on_cmd(raw, i), STATE_QOS, raw=True)
+                                              lambda raw, i=i: self._on_cmd(raw, i), CMD_SUB_QOS, raw=True)
                      for i in range(1, n + 1)]
         self.srv_fault = self.create_service(InjectFault, '/cpf/inject_fault', self._on_inject_fault)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)

@@ -20,6 +20,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
+from cpf_core.ros.qos import CMD_SUB_DEPTH
 from cpf_msgs.msg import ForceCommand, SystemState
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -95,13 +96,15 @@ class Commander(Node):
     cancels the measured cable force and tracks a slow circle (deterministic given the state).
 
     silent: {uav_id: step} stop answering for that UAV from that step on.
-    bad: callable(step) -> list of (topic_id, ForceCommand) published before the good answers."""
+    bad: callable(step) -> list of (topic_id, ForceCommand) published before the good answers.
+    pub_depth: the history of the command publishers."""
 
-    def __init__(self, context, silent=None, bad=None):
+    def __init__(self, context, silent=None, bad=None, pub_depth=10):
         super().__init__('scripted_commander', context=context)
         self.silent = silent or {}
         self.bad = bad
-        self.pubs = {i: self.create_publisher(ForceCommand, f'/uav{i}/cmd', QOS) for i in range(1, N + 1)}
+        pub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=pub_depth, reliability=ReliabilityPolicy.RELIABLE)
+        self.pubs = {i: self.create_publisher(ForceCommand, f'/uav{i}/cmd', pub_qos) for i in range(1, N + 1)}
         self.create_subscription(SystemState, '/cpf/state', self.on_state, QOS)
         self.clocks = []                   # /clock times [ns]
         self.create_subscription(ClockMsg, '/clock', lambda m: self.clocks.append(
@@ -300,6 +303,21 @@ def test_bad_commands_rejected_counted_not_integrated(ros, tmp_path, reference_r
         assert a == b, f'step {k} differs'
     for reason in ('non-finite', 'unknown uav_id', 'uav_id mismatch', 'future step', 'late', 'malformed'):
         assert reason in out
+
+
+def test_a_burst_of_bad_commands_almost_as_deep_as_the_sims_history_is_counted_in_full(ros, tmp_path):
+    """A rogue's burst on one /uav<i>/cmd arrives faster than the sim checks it: every command of a
+    burst up to the subscription's depth is counted (a depth of 10 had lost one of a burst of 9 once,
+    in a realtime system test on a loaded machine), and the agent's own command after it stands."""
+    steps, burst = 10, CMD_SUB_DEPTH - 10
+
+    def bad(k):
+        return [(1, _cmd(1, k, (math.nan, 0.0, -40.0)))] * burst if k == 3 else []
+    node, _ = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=30.0'], 'burst',
+                  commander_kw=dict(bad=bad, pub_depth=1000), last_step=steps)
+    assert node.bad_sent == burst
+    assert node.states[steps]['rejected_commands'] == burst
+    assert node.states[steps]['stale_commands'] == 0
 
 
 BAD_SCENARIOS = {
