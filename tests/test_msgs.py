@@ -164,9 +164,16 @@ def test_service_between_processes(procs):
         cli = node.create_client(SetCommGraph, '/cpf/test_set_comm_graph')
         assert cli.wait_for_service(timeout_sec=20.0)
         for preset, ok in [('ring', True), ('bogus', False)]:
-            fut = cli.call_async(SetCommGraph.Request(preset=preset))
-            rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
-            assert fut.done()
+            # A reply is lost if the server answers before it has discovered this client's reply
+            # reader (ros2/rmw_fastrtps#842; a fresh-clone CI run of 89adb89 waited 10 s for one).
+            # This server has no state, so the request is simply sent again, up to 6 times.
+            for _ in range(6):
+                fut = cli.call_async(SetCommGraph.Request(preset=preset))
+                rclpy.spin_until_future_complete(node, fut, timeout_sec=5.0)
+                if fut.done():
+                    break
+                cli.remove_pending_request(fut)
+            assert fut.done(), f'no reply to {preset!r} in 6 requests of 5 s'
             res = fut.result()
             assert res.accepted is ok
             assert list(res.graph.ids) == [1, 2, 3]

@@ -40,7 +40,9 @@ def call(node, cli, request, name: str, deadline: float):
     while not future.done():
         left = deadline - time.monotonic()
         if left <= 0:
-            return None, f'no answer from {name} within the timeout'
+            return None, (f'no answer from {name} within the timeout; the request may still have been '
+                          'carried out (a reply is lost if the server answers before it has discovered '
+                          'this client, ros2/rmw_fastrtps#842): check before you send it again')
         rclpy.spin_until_future_complete(node, future, timeout_sec=min(0.2, left))
     resp = future.result()
     return (resp, '') if resp is not None else (None, f'no answer from {name}')
