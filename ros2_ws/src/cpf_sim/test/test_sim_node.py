@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
-from cpf_core.ros.qos import CMD_SUB_DEPTH
+from cpf_core.ros.qos import CMD_SUB_DEPTH, STREAM_PUB_QOS
 from cpf_msgs.msg import ForceCommand, SystemState
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -97,13 +97,12 @@ class Commander(Node):
 
     silent: {uav_id: step} stop answering for that UAV from that step on.
     bad: callable(step) -> list of (topic_id, ForceCommand) published before the good answers.
-    pub_depth: the history of the command publishers."""
+    pub_qos: the QoS of the command publishers."""
 
-    def __init__(self, context, silent=None, bad=None, pub_depth=10):
+    def __init__(self, context, silent=None, bad=None, pub_qos=QOS):
         super().__init__('scripted_commander', context=context)
         self.silent = silent or {}
         self.bad = bad
-        pub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=pub_depth, reliability=ReliabilityPolicy.RELIABLE)
         self.pubs = {i: self.create_publisher(ForceCommand, f'/uav{i}/cmd', pub_qos) for i in range(1, N + 1)}
         self.create_subscription(SystemState, '/cpf/state', self.on_state, QOS)
         self.clocks = []                   # /clock times [ns]
@@ -314,7 +313,7 @@ def test_a_burst_of_bad_commands_almost_as_deep_as_the_sims_history_is_counted_i
     def bad(k):
         return [(1, _cmd(1, k, (math.nan, 0.0, -40.0)))] * burst if k == 3 else []
     node, _ = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=30.0'], 'burst',
-                  commander_kw=dict(bad=bad, pub_depth=1000), last_step=steps)
+                  commander_kw=dict(bad=bad, pub_qos=STREAM_PUB_QOS), last_step=steps)
     assert node.bad_sent == burst
     assert node.states[steps]['rejected_commands'] == burst
     assert node.states[steps]['stale_commands'] == 0

@@ -15,12 +15,10 @@ def _qos(depth, durability):
 
 # /cpf/state, /clock, /uav<i>/status: subscribers
 STATE_QOS = _qos(10, DurabilityPolicy.VOLATILE)
-# /uav<i>/cmd: the sim's subscriptions. Every command is checked and counted, so none may be
-# pushed out of the reader's history: a burst of 9 bad commands during a 10 ms stall of a
-# realtime sim overflowed a depth of 10 once (one rejection not counted)
+# /uav<i>/cmd: the sim's subscriptions (deeper: every command is counted, none pushed out)
 CMD_SUB_DEPTH = 100
 CMD_SUB_QOS = _qos(CMD_SUB_DEPTH, DurabilityPolicy.VOLATILE)
-# ... and their publishers (deep, for a slow recorder)
+# the publishers of all these streams (deep, for a slow recorder)
 STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
 # /cpf/mission, /cpf/comm_graph
 LATCHED_QOS = _qos(1, DurabilityPolicy.TRANSIENT_LOCAL)
