@@ -108,7 +108,7 @@ EOF
     fi
     mkdir -p "$STAMPS"
     echo "$want_env" >"$STAMPS/env"
-    rm -f "$STAMPS/build"
+    rm -f "$WS/install/.cpf-build-stamp"
 fi
 
 # ---------------------------------------------------------------- step 2: colcon build
@@ -117,7 +117,9 @@ src_hash() {
         | sort -z | xargs -0 sha256sum) | sha256sum | cut -d' ' -f1
 }
 want_build="$(src_hash)"
-if [[ "$want_build" != "$(cat "$STAMPS/build" 2>/dev/null || true)" || ! -f "$WS/install/setup.bash" ]]; then
+# the build's stamp lives with the build (several checkouts may share one venv)
+BUILD_STAMP="$WS/install/.cpf-build-stamp"
+if [[ "$want_build" != "$(cat "$BUILD_STAMP" 2>/dev/null || true)" || ! -f "$WS/install/setup.bash" ]]; then
     log "building $WS with colcon (log: .cache/colcon.log)"
     set +u
     if [[ "$MODE" == system ]]; then
@@ -139,7 +141,7 @@ if [[ "$want_build" != "$(cat "$STAMPS/build" 2>/dev/null || true)" || ! -f "$WS
         grep -E -B2 -A12 'Error|error:|Failed' "$ROOT/.cache/colcon.log" | tail -n 60 >&2 || tail -n 40 "$ROOT/.cache/colcon.log" >&2
         fail "colcon" "colcon build failed; full log in .cache/colcon.log"
     fi
-    echo "$want_build" >"$STAMPS/build"
+    echo "$want_build" >"$BUILD_STAMP"
     log "build done"
 fi
 echo "$MODE" >"$STAMPS/mode"
