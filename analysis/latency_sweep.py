@@ -38,11 +38,11 @@ SLACK_AFTER, SETTLE = 2.0, 5.0      # [s sim]
 
 
 def run(n: int, graph: str, duration: float, d: int, compensate: bool) -> dict:
-    from cpf_tools.single_process import ClosedLoop
+    from cpf_tools.measured_loop import MeasuredLoop
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
         yaml.safe_dump({'uavs': {'latency_steps': d}, 'graph': graph}, f)
     try:
-        loop = ClosedLoop(n, f.name, duration=duration)
+        loop = MeasuredLoop(n, f.name, duration=duration)
     finally:
         os.unlink(f.name)
     for a in loop.agents:

@@ -5,7 +5,7 @@ provenance (bench/_common.run_info).
 
     python bench/baseline.py [--sizes 3,6,12,24] [--duration 10,4,3,2] [--repeats 2,1,1,1]
 
-The options are single_process's (``python -m cpf_tools.single_process --help``). Asserts nothing.
+The options are single_process's (``python -m cpf_tools.measured_loop --help``). Asserts nothing.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import sys
 import tempfile
 
 import _common
-from cpf_tools import single_process
+from cpf_tools import measured_loop
 
 
 def main(argv=None) -> int:
@@ -26,12 +26,12 @@ def main(argv=None) -> int:
     a, rest = ap.parse_known_args(argv)
     if '-h' in rest or '--help' in rest:
         print(__doc__)
-        return single_process.main(['--help'])
+        return measured_loop.main(['--help'])
     run = _common.run_info({'single_process_args': rest, 'out': a.out})
     fd, tmp = tempfile.mkstemp(prefix='cpf-baseline-', suffix='.json')
     os.close(fd)
     try:
-        rc = single_process.main(rest + ['--out', tmp])
+        rc = measured_loop.main(rest + ['--out', tmp])
         with open(tmp) as f:
             data = json.load(f)
     finally:

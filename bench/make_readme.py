@@ -383,7 +383,7 @@ def build(D, stale) -> tuple[str, list]:
                    'distributed / single process, what ROS adds to an agent\'s step. "Slack, single process": '
                    'the slack transitions of that shorter single-process run (slack in both is the controller\'s '
                    'with that latency, not realtime\'s).\n\n'
-                   'To size another computer: run `python -m cpf_tools.single_process --sizes N` there and '
+                   'To size another computer: run `python -m cpf_tools.measured_loop --sizes N` there and '
                    'multiply its "agent ms (each)" by the ratio: one agent\'s CPU per 10 ms step there. An onboard '
                    'computer runs one agent: it needs that well under 10 ms (and an answer within the latency, '
                    'D × 10 ms). A laptop that runs the whole team needs N × that plus the sim\'s CPU per step under '

@@ -28,7 +28,7 @@ the distributed system's CPU seconds do not); best of --repeats runs. ratio = di
 CPU per agent-step / baseline's: what ROS (serialisation, executor, DDS) adds to an agent's step.
 
 Per option, the largest N that keeps realtime (with every smaller N measured keeping it too).
-To size another computer: run the single-process loop there (``python -m cpf_tools.single_process
+To size another computer: run the single-process loop there (``python -m cpf_tools.measured_loop
 --sizes N``), multiply its 'agent ms (each)' by this ratio: that is one agent's CPU per 10 ms step
 there (an onboard computer runs one agent: it needs that well under 10 ms, and an answer within
 the latency); a laptop that runs the whole team needs about N x that + the sim's CPU per step
@@ -90,12 +90,12 @@ def scenario_file(graph, latency):
 def baseline(n, latency, duration, repeats):
     """The single-process loop for N, the graph of graph_for(N) and ``latency``: best (least agent
     CPU per agent-step) of ``repeats`` runs."""
-    from cpf_tools.single_process import ClosedLoop
+    from cpf_tools.measured_loop import MeasuredLoop
     path = scenario_file(graph_for(n), latency)
     runs = []
     try:
         for _ in range(repeats):
-            loop = ClosedLoop(n, path)
+            loop = MeasuredLoop(n, path)
             c0, w0 = time.process_time(), time.perf_counter()
             r = loop.run(duration)
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0

@@ -1,4 +1,5 @@
-"""Behaviour of the single-process closed loop, cpf_tools.single_process (no timing is asserted:
+"""Behaviour of the single-process closed loop, cpf_tools.single_process, measured by
+cpf_tools.measured_loop (no timing is asserted:
 machines are shared).
 
 It must be the same closed loop as launch.sh's: for the paper's scenario (N = 3) the agents'
@@ -6,12 +7,12 @@ gammas, which start spread over 1 m, reach consensus and the UAVs follow their p
 Pure: needs numpy, scipy, yaml (no rclpy)."""
 import pytest
 
-from cpf_tools import single_process
+from cpf_tools.measured_loop import MeasuredLoop
 
 
 @pytest.fixture(scope='module')
 def paper_run():
-    loop = single_process.ClosedLoop(3)
+    loop = MeasuredLoop(3)
     res = loop.run(10.0)
     return loop, res
 
@@ -37,7 +38,7 @@ def test_the_formation_moves_along_the_path_with_taut_wires(paper_run):
 
 @pytest.mark.parametrize('n', [1, 2, 4])
 def test_other_team_sizes_run_and_stay_finite(n):
-    loop = single_process.ClosedLoop(n)
+    loop = MeasuredLoop(n)
     res = loop.run(0.5)
     assert res['n'] == n and res['steps'] == 50
     assert all(abs(a.gamma) < 1e3 for a in loop.agents)
@@ -48,7 +49,7 @@ def test_other_team_sizes_run_and_stay_finite(n):
 def test_larger_rescaled_teams_keep_every_wire_taut(n):
     """launch.sh --uavs N: the rescaled formation with its small initial gamma spread keeps every
     wire taut (a spread of 0.25 m made them go slack hundreds of times for N >= 6)."""
-    loop = single_process.ClosedLoop(n)
+    loop = MeasuredLoop(n)
     res = loop.run(1.5)
     c = res['closed_loop']
     assert c['slack_transitions'] == 0 and bool(loop.state.taut.all())

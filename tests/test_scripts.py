@@ -34,7 +34,7 @@ def test_launch_help_lists_contract_options():
 def test_clock_rate_is_justified_by_the_tools_that_take_clock():
     """No node of the system takes /clock (issue 18): --help and the sim's parameter say what
     --clock-rate is for, the recorder and the tools on sim time, not "use_sim_time nodes"."""
-    from cpf_sim.sim_node import PARAMETERS
+    from cpf_sim.node_params import PARAMETERS
     r = run(['bash', 'scripts/launch.sh', '--help'])
     text = r.stdout[r.stdout.index('--clock-rate'):r.stdout.index('--comm-threshold')]
     for doc in (text, PARAMETERS['clock_rate'].description):

@@ -24,7 +24,7 @@ setup(
             'monitor = cpf_tools.monitor:main',
             'bagmetrics = cpf_tools.bagmetrics:main',
             'plot = cpf_tools.plot:main',
-            'single_process = cpf_tools.single_process:main',
+            'single_process = cpf_tools.measured_loop:main',
             'echo = cpf_tools.echo:main',
             'topics = cpf_tools.topics:main',
             'gust = cpf_tools.gust:main',

@@ -62,8 +62,9 @@ def test_the_core_is_pure_but_its_ros_side():
 
 def test_enumeration_sees_the_known_modules():
     # a guard against an enumeration that finds nothing: these exist and are pure
-    for m in ('cpf_core.comm', 'cpf_core.disturbance', 'cpf_core.scenario', 'cpf_agent.protocol',
-              'cpf_sim.protocol', 'cpf_tools.single_process'):
+    for m in ('cpf_core.comm', 'cpf_core.disturbance', 'cpf_core.scenario', 'cpf_agent.protocol', 'cpf_agent.runtime',
+              'cpf_agent.params', 'cpf_sim.protocol', 'cpf_sim.engine', 'cpf_tools.single_process',
+              'cpf_tools.measured_loop'):
         assert m in PURE, m
 
 

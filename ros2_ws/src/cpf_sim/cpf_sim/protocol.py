@@ -68,7 +68,7 @@ class RunSettings:
 
 
 def run_settings(values: dict, duration: float, lockstep_timeout: float, startup_timeout: float) -> RunSettings:
-    """The sim's parameters (validated: cpf_sim.sim_node.PARAMETERS) with the scenario's
+    """The sim's parameters (validated: cpf_sim.node_params.PARAMETERS) with the scenario's
     duration and timeouts where a parameter is < 0."""
     def own(name, scenario):
         return scenario if values[name] < 0 else float(values[name])

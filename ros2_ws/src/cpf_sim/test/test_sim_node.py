@@ -382,7 +382,7 @@ def test_parameters_validated_on_set(ros):
 
 
 def state_msg(node, stamp) -> SystemState:
-    """The sim's current state as an rclpy message object, built field by field (the reference
+    """The sim engine's current state as an rclpy message object, built field by field (the reference
     its CDR bytes are checked against)."""
     from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
     from std_msgs.msg import Header
@@ -428,9 +428,9 @@ def test_state_bytes_are_the_state_message(ros):
                 f = (60.0, 0.0, -300.0) if k > 30 and i == 2 else rng.normal(size=3) * 3 + (0.0, 0.0, -45.0)
                 assert node.gate.offer(i, k, f, 0.1).accepted
             node._advance()
-            ns = node.state.step * node.dt_ns
-            raw = node.state_bytes(ns)
-            assert deserialize_message(raw, SystemState) == state_msg(node, _time_msg(ns)), f'step {k + 1}'
+            eng = node.engine
+            raw = eng.state_bytes()
+            assert deserialize_message(raw, SystemState) == state_msg(eng, _time_msg(eng.stamp_ns)), f'step {k + 1}'
         assert node.gate.saturated > 0
     finally:
         node.destroy_node()

@@ -22,7 +22,7 @@ import sys
 
 import numpy as np
 
-from cpf_tools.single_process import ClosedLoop
+from cpf_tools.measured_loop import MeasuredLoop
 
 RECOVERED = 0.05      # [m] path error below which the formation counts as recovered
 
@@ -40,7 +40,7 @@ def default_scenario() -> str:
 
 def run(scenario: str, uavs: int | None = None, duration: float | None = None) -> dict:
     """Step the closed loop; returns time series t [s], path [m], coord [m], spread [-] and the gusts."""
-    loop = ClosedLoop(uavs, scenario)
+    loop = MeasuredLoop(uavs, scenario)
     dur = float(loop.scn.duration if duration is None else duration)
     steps = int(math.ceil(dur / loop.dt - 1e-9))
     t, path, coord, spread, resid, fl = [], [], [], [], [], []
@@ -52,8 +52,8 @@ def run(scenario: str, uavs: int | None = None, duration: float | None = None) -
         coord.append(loop.coord_now)
         spread.append(float((T.max() - T.min()) / T.mean()) if T.mean() > 0 else math.nan)
         resid.append(loop.info.max_residual)
-        fl.append(float(np.linalg.norm(loop.external[1])))
-    gusts = [(g.start, g.end, g.amplitude) for g in loop.disturbance.gusts]
+        fl.append(float(np.linalg.norm(loop.sim.external[1])))
+    gusts = [(g.start, g.end, g.amplitude) for g in loop.sim.disturbance.gusts]
     return {'t': np.array(t), 'path': np.array(path), 'coord': np.array(coord), 'spread': np.array(spread),
             'residual': np.array(resid), 'load_force': np.array(fl), 'gusts': gusts,
             'slack_transitions': int(loop.state.slack_transitions), 'n': loop.n, 'scenario': loop.scn.name}

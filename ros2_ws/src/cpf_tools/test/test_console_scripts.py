@@ -22,7 +22,7 @@ def test_the_declared_tools():
     assert console_scripts() == {
         'record': 'cpf_tools.record:main', 'monitor': 'cpf_tools.monitor:main',
         'bagmetrics': 'cpf_tools.bagmetrics:main', 'plot': 'cpf_tools.plot:main',
-        'single_process': 'cpf_tools.single_process:main', 'echo': 'cpf_tools.echo:main',
+        'single_process': 'cpf_tools.measured_loop:main', 'echo': 'cpf_tools.echo:main',
         'gust': 'cpf_tools.gust:main',
         'topics': 'cpf_tools.topics:main'}
 
