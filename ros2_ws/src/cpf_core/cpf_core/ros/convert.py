@@ -5,7 +5,8 @@
     gmsg = graph_to_msg(comm_graph, revision=1)             # -> cpf_msgs/CommGraph
     graph = graph_from_msg(gmsg)                            # -> CommGraph (validated)
 
-The agent builds its path with ``formation_paths(mission_from_msg(msg))``.
+The agent builds its path with ``formation_paths(mission_from_msg(msg))``; mission_from_msg is
+``cpf_core.mission_msg.spec_from_mission`` (pure, duck-typed: it reads a rosbags message too).
 """
 
 from __future__ import annotations
@@ -16,25 +17,22 @@ from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import FormationSlot, Mission, SpeedPhase
 from geometry_msgs.msg import Point, Vector3
 
-from ..comm import CommError, Link, Outage, make_settings
 from ..graph import CommGraph, GraphError
-from ..mission import MissionSpec, MissionSpecError
-from ..phases import PHASE_KEYS, PhaseError, ground_from_dict, phases_from_dict
+from ..mission import MissionSpec
+from ..mission_msg import PATH_KINDS, PHASE_FIELDS, spec_from_mission
 
 __all__ = ['mission_to_msg', 'mission_from_msg', 'graph_to_msg', 'graph_from_msg',
            'KIND_TO_MSG', 'MSG_TO_KIND']
 
-KIND_TO_MSG = {'circle': Mission.PATH_CIRCLE, 'line': Mission.PATH_LINE,
-               'lemniscate': Mission.PATH_LEMNISCATE, 'spline': Mission.PATH_SPLINE}
-MSG_TO_KIND = {v: k for k, v in KIND_TO_MSG.items()}
+MSG_TO_KIND = PATH_KINDS                                   # Mission.PATH_* -> kind
+KIND_TO_MSG = {v: k for k, v in MSG_TO_KIND.items()}
+# MissionSpec from a cpf_msgs/Mission (raises MissionSpecError if it cannot be flown): the pure,
+# duck-typed reader of cpf_core.mission_msg, which also reads the messages rosbags decodes
+mission_from_msg = spec_from_mission
 
 
 def _point(v) -> Point:
     return Point(x=float(v[0]), y=float(v[1]), z=float(v[2]))
-
-
-def _xyz(p) -> list:
-    return [float(p.x), float(p.y), float(p.z)]
 
 
 def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
@@ -83,8 +81,8 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
     if m.ground:
         m.ground_height, m.ground_friction = float(spec.ground.height), float(spec.ground.friction)
         ph = spec.phases
-        for k in PHASE_KEYS:
-            setattr(m, 'phase_timeout' if k == 'timeout' else k, float(getattr(ph, k)))
+        for k, field in PHASE_FIELDS.items():
+            setattr(m, field, float(getattr(ph, k)))
         m.set_down = _point((ph.set_down[0], ph.set_down[1], spec.ground.z))
     g = spec.gains
     m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
@@ -106,73 +104,6 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
     m.comm_outage_start = [float(o.start) for o in c.outages]
     m.comm_outage_end = [float(o.end) for o in c.outages]
     return m
-
-
-def mission_from_msg(m: Mission) -> MissionSpec:
-    """MissionSpec from a cpf_msgs/Mission; raises MissionSpecError if it cannot be flown."""
-    kind = MSG_TO_KIND.get(int(m.path_kind))
-    if kind is None:
-        raise MissionSpecError(f'unknown path_kind {m.path_kind}')
-    if kind == 'circle':
-        path = {'kind': kind, 'center': _xyz(m.path_origin), 'radius': float(m.path_radius),
-                'start_angle': float(m.path_heading), 'direction': int(m.path_direction)}
-    elif kind == 'line':
-        ln = float(m.path_length)
-        path = {'kind': kind, 'start': _xyz(m.path_origin), 'heading': float(m.path_heading),
-                'length': ln if ln > 0 else math.inf}
-    elif kind == 'lemniscate':
-        path = {'kind': kind, 'center': _xyz(m.path_origin), 'a': float(m.path_radius),
-                'heading': float(m.path_heading)}
-    else:
-        path = {'kind': kind, 'waypoints': [_xyz(w) for w in m.path_waypoints]}
-    slots = sorted(m.formation, key=lambda s: s.uav_id)
-    n_links = len(m.comm_link_from)
-    if not all(len(a) == n_links for a in (m.comm_link_to, m.comm_link_delay, m.comm_link_loss,
-                                             m.comm_link_jitter, m.comm_link_burst)):
-        raise MissionSpecError('the comm_link_* arrays differ in length')
-    n_out = len(m.comm_outage_uav)
-    if not all(len(a) == n_out for a in (m.comm_outage_from, m.comm_outage_to, m.comm_outage_start,
-                                           m.comm_outage_end)):
-        raise MissionSpecError('the comm_outage_* arrays differ in length')
-    try:
-        links = [(int(a), int(b), Link(delay=float(d), loss=float(p), jitter=float(j), burst=float(u)))
-                 for a, b, d, p, j, u in zip(m.comm_link_from, m.comm_link_to, m.comm_link_delay,
-                                             m.comm_link_loss, m.comm_link_jitter, m.comm_link_burst)]
-        outages = [Outage(float(t1), float(t2), uav=int(u)) if int(u) > 0 else
-                   Outage(float(t1), float(t2), sender=int(a), receiver=int(b))
-                   for u, a, b, t1, t2 in zip(m.comm_outage_uav, m.comm_outage_from, m.comm_outage_to,
-                                              m.comm_outage_start, m.comm_outage_end)]
-        comm = make_settings(threshold=float(m.comm_threshold), heartbeat=float(m.comm_heartbeat),
-                             repeat=int(m.comm_repeat), repeat_interval=float(m.comm_repeat_interval),
-                             delay=float(m.comm_delay), jitter=float(m.comm_jitter), loss=float(m.comm_loss),
-                             burst=float(m.comm_burst), seed=int(m.comm_seed), links=links, outages=outages)
-    except CommError as e:
-        raise MissionSpecError(f'bad communication settings: {e}') from None
-    return MissionSpec.create(
-        name=m.name, path=path,
-        profile=tuple((p.gamma_start, p.gamma_end, p.v_start, p.v_end) for p in m.profile),
-        gamma_end=float(m.gamma_end), ids=tuple(int(s.uav_id) for s in slots),
-        mu=[s.mu for s in slots], l=[s.l for s in slots], wire_lengths=[s.wire_length for s in slots],
-        masses=[s.mass for s in slots], drags=[[s.drag.x, s.drag.y, s.drag.z] for s in slots],
-        gamma0=[s.gamma0 for s in slots], tilt=bool(m.tilt_enabled), gravity=float(m.gravity),
-        gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
-        comm=comm, load_mass=float(m.load_mass), transition_time=float(m.transition_time),
-        lost=tuple(int(i) for i in m.lost), revision=int(m.revision), **_ground_from_msg(m))
-
-
-def _ground_from_msg(m: Mission) -> dict:
-    """The ground and phase settings of a Mission ({} for a mission in the air); raises
-    MissionSpecError for values the scenario would refuse."""
-    if not m.ground:
-        return {}
-    try:
-        ground = ground_from_dict({'height': float(m.ground_height), 'friction': float(m.ground_friction)})
-        d = {k: float(getattr(m, 'phase_timeout' if k == 'timeout' else k)) for k in PHASE_KEYS}
-        d['set_down'] = [float(m.set_down.x), float(m.set_down.y)]
-        phases = phases_from_dict(d, [s.wire_length for s in m.formation])
-    except PhaseError as e:
-        raise MissionSpecError(f'bad ground settings: {e}') from None
-    return {'ground': ground, 'phases': phases}
 
 
 def graph_to_msg(g: CommGraph, revision: int = 0, stamp=None) -> CommGraphMsg:
