@@ -1,0 +1,217 @@
+"""Every target a run is judged by, in one place and one format, and the one check() (pure module).
+
+A table is a tuple of Target(key, op, bound, description). ``key`` names a metric of
+``cpf_tools.bagmetrics.compute_metrics`` (the same keys as the in-process loop's metrics); a
+dotted key reaches into its sections: ``fault.tension_peak_ratio``, ``ground.snatch_ratio``,
+``ground.transport.path_error_max``. ``op`` is one of ``<``, ``<=``, ``>``, ``>=``, ``==``.
+
+    from cpf_tools import targets
+    assert targets.check(m, targets.PAPER) == []      # [] when every target holds, else one line each
+
+A target fails when its metric is missing (the line names it), None or NaN. A metric that is a
+dict ({uav id: value}) is judged entry by entry (``gamma_messages_per_s[2]``); an empty one
+is missing. The windows the metrics are judged in (T_SETTLE, ...) are here too: compute_metrics,
+the monitor and the command-line tools take their defaults from them.
+
+The tables, what judges them, and where each comes from (README / docs):
+
+- PAPER: the paper's Sec. VIII scenario, whole mission (issue 6); also TRANSPORT of a pickup;
+- COORDINATED: its coordination and path-following errors alone (a run too short to cruise);
+- LARGE_TEAM: the tensions of larger teams (issue 14); LARGE_TEAM_WINDOW: the 21 s run of
+  tests/test_large_teams.py covers the acceleration and a cruise;
+- LATENCY: a state-to-command latency in lockstep (issue 20); PACED: realtime with a slow agent
+  under the pace policy;
+- COMM: a radio (delay, loss, jitter, bursts, outages); COMM_EVENT: the default event-triggered
+  broadcast, tighter, with its message rate;
+- FAULT: losing a vehicle in flight (issue 21), on compute_metrics with its 'fault' section;
+- GROUND: a mission from the ground and back (issue 22), on its 'ground' section alone
+  (ground_metrics); PICKUP / PICKUP_LARGE: on compute_metrics, with TRANSPORT's bounds;
+- MONITOR: what the live monitor judges (cpf_tools.monitor).
+"""
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+# ------------------------------------------------------------------ the windows
+T_SETTLE = 5.0           # [s sim] the errors are judged from this time on (t_settle)
+SLACK_AFTER = 2.0        # [s sim] no wire goes slack from this time on (the start transient may have some)
+CRUISE_TRIM = 1.0        # [s] the cruise is judged trimmed by this at both ends of each stretch
+SETTLE_AFTER_LOSS = 10.0  # [s] after a loss, the "after" metrics count from the last loss + this
+
+
+class Target(NamedTuple):
+    key: str                 # the metric (dotted: into a section)
+    op: str                  # '<', '<=', '>', '>=', '=='
+    bound: Any
+    description: str
+
+
+class Outcome(NamedTuple):
+    key: str                 # the metric judged (with [id] for an entry of a dict)
+    value: Any               # float (NaN if missing or None) for a comparison; as given for '=='
+    op: str
+    bound: Any
+    ok: bool
+    description: str
+    missing: bool            # the metric is not in the metrics at all
+
+
+_OPS = {'<': lambda v, b: v < b, '<=': lambda v, b: v <= b, '>': lambda v, b: v > b,
+        '>=': lambda v, b: v >= b, '==': lambda v, b: v == b}
+_MISSING = object()
+
+
+def within(prefix: str, table) -> tuple:
+    """The table with its keys inside section ``prefix`` (``within('fault', T)``: 'fault.<key>')."""
+    return tuple(t._replace(key=f'{prefix}.{t.key}') for t in table)
+
+
+def merge(*tables) -> tuple:
+    """The targets of every table, in order, each once."""
+    out = []
+    for table in tables:
+        out += [t for t in table if t not in out]
+    return tuple(out)
+
+
+# ------------------------------------------------------------------ the tables
+# the paper's Sec. VIII scenario (issue 6; README, "The paper's scenario")
+COORDINATION = Target('coordination_error_max', '<', 0.01, 'coordination error max|γi−γj| after t_settle [m]')
+PATH_ERROR = Target('path_error_max', '<', 0.05, 'path-following error max‖p_i−p_d,i‖ after t_settle [m]')
+SPEED_MIN = Target('load_speed_cruise_min', '>', 2.95, 'load speed in cruise, min [m/s]')
+SPEED_MAX = Target('load_speed_cruise_max', '<', 3.05, 'load speed in cruise, max [m/s]')
+SPREAD_CRUISE = Target('tension_spread_cruise_max', '<', 0.02, 'tension spread (max−min)/mean in cruise')
+SPREAD_ACCEL = Target('tension_spread_accel_max', '<', 0.05,
+                      'tension spread in acceleration/deceleration, after t_settle')
+RESIDUAL = Target('wire_residual_max', '<', 1e-6, 'wire-constraint residual, whole run [m]')
+NO_SLACK = Target('slack_transitions_after_2s', '==', 0, 'slack transitions after 2 s')
+
+COORDINATED = (COORDINATION, PATH_ERROR)
+PAPER = COORDINATED + (SPEED_MIN, SPEED_MAX, SPREAD_CRUISE, SPREAD_ACCEL, RESIDUAL)
+
+# larger teams (issue 14; tests/test_large_teams.py, tests/test_latency.py)
+LARGE_TEAM = (SPREAD_CRUISE, SPREAD_ACCEL, NO_SLACK, RESIDUAL)
+LARGE_TEAM_WINDOW = (
+    Target('cruise_samples', '>', 50, 'states in the trimmed cruise (the run reaches it)'),
+    Target('accel_samples', '>', 500, 'states in the acceleration after t_settle'),
+)
+
+# a state-to-command latency in lockstep (issue 20)
+NO_LATE = Target('late_commands', '==', 0, 'commands that acted later than their latency')
+LATENCY = merge(COORDINATED, LARGE_TEAM, (NO_LATE,))
+# realtime with an agent slower than the physics step, under the pace policy: waited for, never late
+PACED = (NO_LATE,
+         Target('stale_commands', '==', 0, 'steps that held a stale command'),
+         Target('command_age_max', '==', 0, 'command age, max [steps]'),
+         Target('slack_transitions', '==', 0, 'slack transitions, whole run'),
+         RESIDUAL,
+         Target('real_time_factor', '<', 0.9, 'real-time factor: below 1x to keep every command on time'))
+
+# gamma over a radio (tests/test_comm.py)
+COMM = COORDINATED + (RESIDUAL,)
+COMM_EVENT = (Target('coordination_error_max', '<=', 2e-3,
+                     'coordination error after t_settle, event-triggered broadcast [m]'),
+              PATH_ERROR, RESIDUAL,
+              Target('gamma_messages_per_s_cruise', '<=', 10.0, 'gamma messages per agent per second in cruise'),
+              Target('gamma_messages_per_s', '<=', 10.0, 'gamma messages per agent per second, whole run'))
+
+# losing a vehicle in flight (issue 21; README, "Losing a vehicle in flight"): no attached wire above
+# FAULT_TENSION_BOUND times its designed N - 1 share during the re-planned move
+FAULT_TENSION_BOUND = 1.6
+FAULT = within('fault', (
+    Target('completed', '==', True, 'the survivors completed the mission'),
+    Target('load_path_error_peak', '<', 0.5, 'load path error from the loss on [m]'),
+    Target('load_path_error_after', '<', 0.05, 'load path error from 10 s after the last loss [m]'),
+    Target('slack_transitions_after_2s', '==', 0, 'slack transitions after 2 s'),
+    Target('tension_spread_cruise_after', '<', 0.02, 'tension spread in cruise from 10 s after the last loss'),
+    Target('coordination_error_after', '<', 0.01, 'coordination error from 10 s after the last loss [m]'),
+    Target('tension_peak_ratio', '<', FAULT_TENSION_BOUND,
+           'peak attached tension in the re-planned move / the designed N - 1 share'),
+    Target('rejected_faults', '==', 0, 'fault requests refused'),
+)) + (
+    Target('slack_transitions', '==', 0, 'slack transitions, whole run'),
+    RESIDUAL,
+    Target('model_breaks', '==', 0, 'steps at which the physics left its model'),
+    Target('rejected_commands', '==', 0, 'commands refused by the sim'),
+)
+
+# from the ground and back (issue 22; README, "From the ground and back"), on ground_metrics' section
+GROUND = (
+    Target('snatch_ratio', '<=', 1.3, 'snatch: peak wire tension PRETENSION..LIFT / its designed share at hover'),
+    Target('liftoff_drag', '<', 0.05, 'horizontal drag of the load from PRETENSION start to lift-off [m]'),
+    Target('lift_swing_max_deg', '<', 5.0, 'swing of the load from the vertical of the UAVs\' centroid in LIFT [deg]'),
+    Target('touchdown_speed', '<', 0.3, 'vertical speed of the load at touchdown in LOWER or RELEASE [m/s]'),
+    Target('set_down_error', '<', 0.2, 'horizontal distance of the load from the set-down point after RELEASE [m]'),
+    Target('uav_landing_speed_max', '<', 0.5, 'vertical speed of the UAVs at touchdown in LAND, max [m/s]'),
+    Target('max_constraint_residual', '<', 1e-6, 'wire-constraint residual, whole run [m]'),
+    Target('agents_agree', '==', True, 'every agent reported the same phases with the same start times'),
+    Target('final_phase', '==', 'DONE', 'the mission ended landed (DONE), not in HOLD'),
+)
+_PICKUP_RUN = (Target('hold_reason', '==', '', 'no HOLD'),
+               Target('model_breaks', '==', 0, 'steps at which the physics left its model'))
+_NO_REJECTED = Target('rejected_commands', '==', 0, 'commands refused by the sim')
+PICKUP = within('ground', GROUND + _PICKUP_RUN + within('transport', PAPER)) + (_NO_REJECTED,)
+PICKUP_LARGE = merge(PICKUP, within('ground.transport', LARGE_TEAM))
+
+# the live monitor's verdict (cpf_tools.monitor: DIVERGED, PHYSICS LEFT ITS MODEL)
+MONITOR = (COORDINATION, RESIDUAL)
+
+
+# ------------------------------------------------------------------ judging
+def _lookup(metrics, key):
+    v = metrics
+    for part in key.split('.'):
+        if not isinstance(v, dict) or part not in v:
+            return _MISSING
+        v = v[part]
+    return v
+
+
+def _judge(t: Target, key: str, v) -> Outcome:
+    missing = v is _MISSING
+    if t.op == '==':
+        v = None if missing else v
+    else:
+        try:
+            v = float('nan') if missing or v is None else float(v)
+        except (TypeError, ValueError):
+            v = float('nan')
+    return Outcome(key, v, t.op, t.bound, bool(not missing and _OPS[t.op](v, t.bound)), t.description, missing)
+
+
+def evaluate(metrics, table) -> list:
+    """[Outcome] for every target of the table (an entry of a dict metric each on its own)."""
+    out = []
+    for t in table:
+        v = _lookup(metrics, t.key)
+        if isinstance(v, dict):
+            if not v:
+                out.append(_judge(t, t.key, _MISSING))
+            out += [_judge(t, f'{t.key}[{k}]', x) for k, x in v.items()]
+        else:
+            out.append(_judge(t, t.key, v))
+    return out
+
+
+def _text(v) -> str:
+    if isinstance(v, float):
+        return f'{v:.6g}'
+    return repr(v)
+
+
+def line(o: Outcome) -> str:
+    """'key = value (target: op bound): description', or 'key: missing (...)'."""
+    got = 'missing' if o.missing else f'= {_text(o.value)}'
+    sep = ':' if o.missing else ''
+    return f'{o.key}{sep} {got} (target: {o.op} {_text(o.bound)}): {o.description}'
+
+
+def check(metrics, table) -> list:
+    """The targets of the table that the metrics miss, one readable line each (name, value, bound,
+    what it is); [] when every target holds."""
+    return [line(o) for o in evaluate(metrics, table) if not o.ok]
+
+
+def rows(metrics, table) -> list:
+    """[(key, value, op, bound, ok, description)] for every target: the tables' writers' form."""
+    return [tuple(o[:6]) for o in evaluate(metrics, table)]
