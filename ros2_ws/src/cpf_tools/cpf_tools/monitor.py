@@ -53,11 +53,10 @@ from cpf_core.faults import FAULT_AGENT_DIES, FAULT_FAILSAFE, FAULT_RELEASE  # U
 from cpf_core.phases import DONE, HOLD, PHASE_NAMES, TRANSPORT  # AgentStatus.PHASE_*
 from cpf_core.ros.spin import exit_with_parent, make_executor, spin, teardown
 from cpf_msgs.msg import AgentStatus, Mission, SystemState
+from cpf_tools import targets
 
-SETTLE = 5.0  # [s] coordination/path errors are judged from this sim time on
-RESIDUAL_BOUND = 1e-6  # [m] a larger wire residual is not a state of the modelled system
-COORD_BOUND = 0.01  # [m] the paper scenario's coordination bound (tests/test_e2e.py)
-SLACK_SETTLE = 2.0  # [s] slack transitions from this sim time on are flagged on the live line (the start transient may have some)
+SETTLE = targets.T_SETTLE  # [s] coordination/path errors are judged from this sim time on
+SLACK_SETTLE = targets.SLACK_AFTER  # [s] slack transitions from this sim time on are flagged on the live line (the start transient may have some)
 _EPS = 1e-6  # [s] a status stamped at a release or a death is already the team's without it
 
 
@@ -458,7 +457,7 @@ class RunWatch:
                 parts.append(f'SLACK: {self.slack_ground} transitions {self._after(SLACK_SETTLE, "g")}')
         elif self.slack_at_settle is not None and slack > self.slack_at_settle:
             parts.append(f'SLACK: {slack - self.slack_at_settle} transitions after {SLACK_SETTLE:g} s')
-        if not self.worst_coord < COORD_BOUND or not self.max_residual < RESIDUAL_BOUND:
+        if _missed(self.max_residual, self.worst_coord):
             parts.append(f'DIVERGED: coordination error {self.worst_coord:.2g} m, wire residual '
                          f'{self.max_residual:.2g} m')
         return ('  ' + '  '.join(parts)) if parts else ''
@@ -569,19 +568,27 @@ def _problems(slack_after: int, residual: float, coord: float, late: int, skippe
     """What a run's numbers say went wrong (empty: nothing); slack_when, coord_when: the windows
     they were judged in (the words)."""
     out = []
+    missed = _missed(residual, coord)
     if breaks:
         out.append(f'OUTSIDE THE MODEL at {breaks} steps (the reasons are in the sim log)')
     if slack_after:
         out.append(f'WIRES CHATTERED: {slack_after} slack transitions {slack_when}')
-    if not residual < RESIDUAL_BOUND:
+    if targets.RESIDUAL.key in missed:
         out.append(f'PHYSICS LEFT ITS MODEL: wire residual {residual:.2g} m')
-    if not coord < COORD_BOUND:
+    if targets.COORDINATION.key in missed:
         out.append(f'DIVERGED: coordination error {coord:.2g} m {coord_when}')
     if late:
         out.append(f'LATE: {late} commands acted later than their latency')
     if skipped:
         out.append(f'BEHIND: the agents skipped {skipped} states')
     return out
+
+
+def _missed(residual: float, coord: float) -> set:
+    """The keys of the monitor's targets (targets.MONITOR: the wire residual, a larger one is not a
+    state of the modelled system; the paper scenario's coordination bound) these numbers miss."""
+    return {o.key for o in targets.evaluate({targets.RESIDUAL.key: residual, targets.COORDINATION.key: coord},
+                                            targets.MONITOR) if not o.ok}
 
 
 def _latency_text(s) -> str:

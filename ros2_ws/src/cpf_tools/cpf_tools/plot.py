@@ -30,7 +30,7 @@ import json
 import sys
 from pathlib import Path
 
-from cpf_tools import bagmetrics
+from cpf_tools import bagmetrics, targets
 
 COLORS = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown',
           'tab:pink', 'tab:gray', 'tab:olive', 'tab:cyan']
@@ -672,9 +672,9 @@ def main(argv=None):
                                  epilog=__doc__.split('\n\n', 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('bag', help='rosbag2 directory')
     ap.add_argument('--out', metavar='DIR', help='output directory (default: BAG/../figures)')
-    ap.add_argument('--settle', type=float, default=5.0, metavar='S', help='t_settle [s] for the metrics (default 5)')
-    ap.add_argument('--settle-after', type=float, default=10.0, metavar='S',
-                    help='after a loss: the fault metrics "after" count from the last loss + S [s] (default 10)')
+    ap.add_argument('--settle', type=float, default=targets.T_SETTLE, metavar='S', help='t_settle [s] for the metrics (default %(default)g)')
+    ap.add_argument('--settle-after', type=float, default=targets.SETTLE_AFTER_LOSS, metavar='S',
+                    help='after a loss: the fault metrics "after" count from the last loss + S [s] (default %(default)g)')
     ap.add_argument('--snapshots', type=int, default=6, metavar='K', help='formation snapshots (default 6)')
     ap.add_argument('--dpi', type=int, default=110, help='PNG resolution (default 110)')
     a = ap.parse_args(argv)
