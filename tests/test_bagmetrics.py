@@ -24,6 +24,7 @@ from rosbags.typesys.store import Nodetype
 from cpf_testutil import ROOT, tool
 from cpf_tools import bagmetrics
 from cpf_tools import record  # its typestore helpers need no rclpy
+from cpf_tools import targets
 
 DT = 0.02             # [s] physics step of the synthetic run
 DT_NS = 20_000_000
@@ -350,14 +351,40 @@ def test_residual_slack_and_counters(metrics):
 
 
 def test_acceptance_check(metrics):
-    # synthetic: coordination exp(-5) = 6.7e-3 < 0.01, path error 6.4e-3, cruise speed 2.98..3.02,
-    # spreads 1 % and 3 %, residual 3e-9: all pass
+    # synthetic: coordination exp(-5) = 6.7e-3, path error 6.4e-3, cruise speed 2.98..3.02, spreads
+    # 1 % and 3 %, residual 3e-9: the paper's bounds all hold
+    assert targets.check(metrics, targets.PAPER) == []
     assert bagmetrics.check_acceptance(metrics) == []
     assert all(ok for *_, ok, _ in bagmetrics.acceptance_table(metrics))
-    bad = dict(metrics, tension_spread_cruise_max=0.021, path_error_max=float('nan'), load_speed_cruise_min=None)
+    assert [r[0] for r in bagmetrics.acceptance_table(metrics)] == [t.key for t in targets.PAPER]
+    spread = targets.SPREAD_CRUISE.bound
+    bad = dict(metrics, tension_spread_cruise_max=spread, path_error_max=float('nan'), load_speed_cruise_min=None)
     failed = bagmetrics.check_acceptance(bad)
     assert sorted(f[0] for f in failed) == ['load_speed_cruise_min', 'path_error_max', 'tension_spread_cruise_max']
-    assert ('tension_spread_cruise_max', 0.021, '<', 0.02) in [f[:4] for f in failed]
+    assert ('tension_spread_cruise_max', spread, '<', spread) in [f[:4] for f in failed]
+    lines = targets.check(bad, targets.PAPER)
+    assert [x.split(' ')[0] for x in lines] == ['path_error_max', 'load_speed_cruise_min', 'tension_spread_cruise_max']
+    assert lines[0].startswith('path_error_max = nan (target: < ') and lines[1].startswith('load_speed_cruise_min = nan')
+    # the legacy view of the same table
+    assert bagmetrics.ACCEPTANCE == {t.key: (t.op, t.bound, t.description) for t in targets.PAPER}
+
+
+# every name other code takes from cpf_tools.bagmetrics (grep ros2_ws/src tests analysis bench scripts)
+NAMES_IN_USE = (
+    'ACCEPTANCE', 'BagError', 'FAULT_RELEASE', 'FAULT_TENSION_BOUND', 'GROUND_TARGETS', 'MISSION_PHASE_KEYS',
+    'PHASE_LIFT', 'PHASE_LOWER', 'PHASE_PRETENSION', 'PHASE_TRANSPORT', 'STATE_LEFT_TEAM', 'WALL_CLOCK_KEYS',
+    '_segments', 'acceptance_table', 'agent_timelines', 'attached_tension', 'check_acceptance', 'compute_metrics',
+    'fault_metrics', 'gamma_matrix', 'ground_acceptance_table', 'ground_metrics', 'has_faults', 'has_ground',
+    'hover_shares', 'load_bag', 'load_path', 'load_path_error', 'load_path_spec', 'losses', 'main',
+    'phase_check', 'phase_index', 'phase_name', 'phase_series', 'phase_timeline', 'slice_window', 'swing_angle',
+    'team_exits', 'to_jsonable')
+
+
+def test_the_facade_keeps_every_name_in_use():
+    assert [n for n in NAMES_IN_USE if not hasattr(bagmetrics, n)] == []
+    assert [n for n in bagmetrics.__all__ if not hasattr(bagmetrics, n)] == []
+    assert set(NAMES_IN_USE) <= set(bagmetrics.__all__)
+    assert bagmetrics.FAULT_TENSION_BOUND is targets.FAULT_TENSION_BOUND and bagmetrics.GROUND_TARGETS is targets.GROUND
 
 
 def test_jsonable_and_cli(bag, metrics, tmp_path):

@@ -89,7 +89,7 @@ def test_the_lost_agent_counts_no_more_in_the_coordination_and_the_load_gamma(ru
     assert np.array_equal(ec, np.nanmax(G, axis=1) - np.nanmin(G, axis=1))
     st = data['status'][LOST]
     team = st['step'] < K_LOSS
-    assert m['path_error_max_per_uav'][LOST] == max(st['path_error'][team & (st['t'] >= 5.0)])
+    assert m['path_error_max_per_uav'][LOST] == max(st['path_error'][team & (st['t'] >= m['t_settle'])])
     lpe = m['fault']['series']['load_path_error']
     assert np.isfinite(lpe).all()
     assert m['fault']['load_path_error_peak'] == lpe[data['t'] >= T_LOSS].max()

@@ -15,7 +15,7 @@ import os
 import numpy as np
 import pytest
 
-from cpf_tools import bagmetrics
+from cpf_tools import bagmetrics, targets
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..', '..', '..'))
 DT = 0.01
@@ -425,10 +425,15 @@ def test_targets_table(gm):
     assert [r[0] for r in rows] == [r[0] for r in bagmetrics.GROUND_TARGETS]
     ok = {r[0]: r[4] for r in rows}
     assert all(ok.values()), rows
-    # a touchdown too fast fails; NaN fails
-    assert not bagmetrics.ground_acceptance_table(dict(gm, touchdown_speed=0.31), transport=False)[3][4]
+    assert targets.check(gm, targets.GROUND) == []
+    bound = {t.key: t.bound for t in targets.GROUND}
+    # a touchdown at the bound fails (<); NaN fails; a snatch at the bound holds (<=)
+    assert not bagmetrics.ground_acceptance_table(dict(gm, touchdown_speed=bound['touchdown_speed']),
+                                                  transport=False)[3][4]
     assert not bagmetrics.ground_acceptance_table(dict(gm, liftoff_drag=float('nan')), transport=False)[1][4]
-    assert bagmetrics.ground_acceptance_table(dict(gm, snatch_ratio=1.3), transport=False)[0][4]   # <= 1.3
+    assert bagmetrics.ground_acceptance_table(dict(gm, snatch_ratio=bound['snatch_ratio']), transport=False)[0][4]
+    assert [r[:5] for r in bagmetrics.ground_acceptance_table(gm, transport=False)] == [
+        r[:5] for r in targets.rows(gm, targets.GROUND)]
 
 
 def test_compute_metrics_has_the_ground_section(data, gm):

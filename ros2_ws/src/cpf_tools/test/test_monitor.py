@@ -385,3 +385,16 @@ def test_only_a_refused_request_still_gets_its_line():
                      'says why)']
     assert summary == SUMMARY_OK.replace(
         '3 UAVs)\n', '3 UAVs)\nvehicles lost            none; survivors 3 of 3; fault requests refused 1\n')
+
+
+# ------------------------------------------------------------------ its bounds: cpf_tools.targets.MONITOR
+def test_the_verdict_judges_the_residual_and_the_coordination_by_the_monitor_table():
+    from cpf_tools import targets
+    res, coord = targets.RESIDUAL.bound, targets.COORDINATION.bound
+    assert targets.MONITOR == (targets.COORDINATION, targets.RESIDUAL) and monitor.SETTLE == targets.T_SETTLE
+    below = (np.nextafter(res, 0.0), np.nextafter(coord, 0.0))
+    assert monitor._problems(0, *below, 0, 0, 0) == []
+    assert monitor._problems(0, res, below[1], 0, 0, 0) == [f'PHYSICS LEFT ITS MODEL: wire residual {res:.2g} m']
+    assert monitor._problems(0, below[0], coord, 0, 0, 0) == [
+        f'DIVERGED: coordination error {coord:.2g} m after {targets.T_SETTLE:g} s']
+    assert len(monitor._problems(0, float('nan'), float('nan'), 0, 0, 0)) == 2     # NaN misses both
