@@ -26,7 +26,8 @@ The tables, what judges them, and where each comes from (README / docs):
 - FAULT: losing a vehicle in flight (issue 21), on compute_metrics with its 'fault' section;
 - GROUND: a mission from the ground and back (issue 22), on its 'ground' section alone
   (ground_metrics); PICKUP / PICKUP_LARGE: on compute_metrics, with TRANSPORT's bounds;
-- MONITOR: what the live monitor judges (cpf_tools.monitor).
+- MONITOR: what the live monitor judges (cpf_tools.monitor);
+- tension_share(expected): the mean cruise tension against an analytic share the caller computes.
 """
 from __future__ import annotations
 
@@ -155,6 +156,17 @@ PICKUP_LARGE = merge(PICKUP, within('ground.transport', LARGE_TEAM))
 
 # the live monitor's verdict (cpf_tools.monitor: DIVERGED, PHYSICS LEFT ITS MODEL)
 MONITOR = (COORDINATION, RESIDUAL)
+
+# the mean wire tension in cruise against its analytic share (the caller's m_l |g e3 - a| / (N sin mu))
+TENSION_SHARE_REL = 0.01
+
+
+def tension_share(expected: float) -> tuple:
+    """The targets of a mean cruise tension within TENSION_SHARE_REL of ``expected`` [N] (bounds
+    included, as pytest.approx(expected, rel=TENSION_SHARE_REL))."""
+    d = f'mean wire tension in cruise, within {TENSION_SHARE_REL:.0%} of its analytic share {expected:.6g} N'
+    return (Target('tension_mean_cruise', '>=', expected * (1.0 - TENSION_SHARE_REL), d),
+            Target('tension_mean_cruise', '<=', expected * (1.0 + TENSION_SHARE_REL), d))
 
 
 # ------------------------------------------------------------------ judging

@@ -137,3 +137,16 @@ def test_within_and_merge_compose_tables_without_repeating_a_target():
 def test_the_windows_are_positive_times():
     for v in (targets.T_SETTLE, targets.SLACK_AFTER, targets.CRUISE_TRIM, targets.SETTLE_AFTER_LOSS):
         assert isinstance(v, float) and v > 0
+
+
+def test_the_mean_cruise_tension_against_its_analytic_share():
+    # three wires at mu = 60 deg under 1 kg on a 10 m circle at 3 m/s: 1 |g e3 - a| / (3 sin 60 deg)
+    share = math.hypot(9.81, 3.0 ** 2 / 10.0) / (3 * math.sin(math.radians(60.0)))
+    table = targets.tension_share(share)
+    rel = targets.TENSION_SHARE_REL
+    for v in (share, share * (1 - rel), share * (1 + rel)):
+        assert targets.check({'tension_mean_cruise': v}, table) == [], v
+    for v in (np.nextafter(share * (1 - rel), 0.0), np.nextafter(share * (1 + rel), math.inf), float('nan')):
+        assert len(targets.check({'tension_mean_cruise': v}, table)) >= 1, v
+    [low] = targets.check({'tension_mean_cruise': 0.5 * share}, table)
+    assert low.startswith('tension_mean_cruise = ') and f'{share:.6g} N' in low
