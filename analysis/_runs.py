@@ -1,7 +1,8 @@
 """The command line shared by the analysis scripts that record whole missions (fault_runs.py,
 pickup_runs.py): choose the cases, run each into a work directory with progress on stderr, copy
 its figure, and write ``<name>.json`` (commit, date, results) and ``<name>.md`` (a title, an intro
-and the table) to --out."""
+and the table) to --out; or, with --tables-only, only rewrite the script's blocks in README.md and
+docs/*.md from the committed ``<name>.json`` (analysis/_blocks.py)."""
 from __future__ import annotations
 
 import argparse
@@ -34,6 +35,21 @@ def record(case: str, work: str, launch_args: list) -> tuple:
     return m, os.path.join(d, 'fig'), round(time.monotonic() - t0, 1)
 
 
+def load(path: str) -> dict:
+    """A results file written by main(): {'commit', 'date', 'results'}."""
+    with open(path, encoding='utf-8') as f:
+        return json.load(f)
+
+
+def blocks(name: str, table, path: str | None = None) -> dict:
+    """{name: the provenance line and ``table(results)``}: the docs' block (analysis/_blocks.py) of the
+    results file ``path`` (default analysis/results/``name``.json), as main(--tables-only) writes it."""
+    saved = load(path or os.path.join(ROOT, 'analysis', 'results', f'{name}.json'))
+    return {name: (f'Measured on commit `{saved["commit"]}` ({saved["date"]}) by `python analysis/{name}.py` '
+                   f'(`analysis/results/{name}.json`, `.md`); this table is written by '
+                   f'`python analysis/{name}.py --tables-only`.\n\n' + table(saved['results']))}
+
+
 def main(argv, *, name: str, doc: str, cases, run_case, table, title: str, intro: str, verdict) -> int:
     """``name``: of the results files (``name``.json, .md) and the progress lines; ``cases``: the
     case names; ``run_case(case, work) -> dict`` with 'figure' (a path) and 'wall_s'; ``table(results)
@@ -44,7 +60,12 @@ def main(argv, *, name: str, doc: str, cases, run_case, table, title: str, intro
     ap.add_argument('--cases', default=','.join(cases), help=f'comma-separated from {", ".join(cases)} (default: all)')
     ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
     ap.add_argument('--keep', metavar='DIR', help='keep the bags and logs in DIR (default: a temporary directory)')
+    ap.add_argument('--tables-only', action='store_true',
+                    help=f'run nothing: rewrite the tables in README.md and docs/*.md from --out/{name}.json')
     a = ap.parse_args(argv)
+    if a.tables_only:
+        import _blocks
+        return _blocks.write_and_report(blocks(name, table, os.path.join(a.out, f'{name}.json')))
     names = [c for c in a.cases.split(',') if c]
     unknown = [c for c in names if c not in cases]
     if unknown:
@@ -71,4 +92,6 @@ def main(argv, *, name: str, doc: str, cases, run_case, table, title: str, intro
     with open(os.path.join(a.out, f'{name}.md'), 'w') as f:
         f.write('\n'.join([title.format(commit=commit, date=date), '', intro, '', table(results), '']))
     print(table(results))
+    import _blocks
+    _blocks.after_run(a.out, lambda path: blocks(name, table, path))
     return 0

@@ -16,7 +16,10 @@ each bag with cpf_tools.bagmetrics. For each run:
 
 Writes ``comm_sweep.json``, ``comm_sweep.md`` (the tables, against the targets) and
 ``comm_sweep.png`` (heat maps) to --out. Progress goes to stderr. About 40 minutes on the
-project's 2-core machine (--quick: three points and the radio case).
+project's 2-core machine (--quick: three points and the radio case). A run into the default --out
+also rewrites the block ``comm_sweep`` of docs/comm.md (analysis/_blocks.py); --tables-only does
+only that, from the committed comm_sweep.json, and --replot rewrites comm_sweep.md and the
+figure from it.
 """
 from __future__ import annotations
 
@@ -133,6 +136,21 @@ def markdown(res: dict, meta: dict) -> str:
     return '\n'.join(lines)
 
 
+def load(path: str) -> tuple:
+    """(results, meta) of a comm_sweep.json."""
+    with open(path) as f:
+        saved = json.load(f)
+    meta = saved.pop('meta')
+    return saved, meta
+
+
+def blocks(path: str | None = None) -> dict:
+    """The docs' block ``comm_sweep`` from the committed results (or ``path``): nothing is run."""
+    res, meta = load(path or os.path.join(ROOT, 'analysis', 'results', 'comm_sweep.json'))
+    return {'comm_sweep': markdown(res, meta).rstrip('\n') + '\n\nThis block is written by '
+            '`python analysis/comm_sweep.py --tables-only` from `analysis/results/comm_sweep.json`.'}
+
+
 def plot(res: dict, path: str) -> None:
     import matplotlib
     matplotlib.use('Agg')
@@ -188,11 +206,14 @@ def main(argv=None) -> int:
                     help=f"sim seconds per run (default {DURATION:g}; 0: the scenario's 45 s)")
     ap.add_argument('--domain', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', '77') or 77))
     ap.add_argument('--replot', action='store_true', help='only rewrite the tables and the figure from comm_sweep.json')
+    ap.add_argument('--tables-only', action='store_true',
+                    help="run nothing: rewrite the tables in README.md and docs/*.md from --out/comm_sweep.json")
     a = ap.parse_args(argv)
+    if a.tables_only:
+        import _blocks
+        return _blocks.write_and_report(blocks(os.path.join(a.out, 'comm_sweep.json')))
     if a.replot:
-        with open(os.path.join(a.out, 'comm_sweep.json')) as f:
-            saved = json.load(f)
-        meta = saved.pop('meta')
+        saved, meta = load(os.path.join(a.out, 'comm_sweep.json'))
         with open(os.path.join(a.out, 'comm_sweep.md'), 'w') as f:
             f.write(markdown(saved, meta))
         plot(saved, os.path.join(a.out, 'comm_sweep.png'))
@@ -220,6 +241,8 @@ def main(argv=None) -> int:
         f.write(md)
     plot(res, os.path.join(a.out, 'comm_sweep.png'))
     print(md)
+    import _blocks
+    _blocks.after_run(a.out, blocks)
     return 0
 
 

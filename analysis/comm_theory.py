@@ -1,7 +1,11 @@
 """The largest link delay the coordination law (50) tolerates, for each way of estimating a
 neighbour's gamma, from the characteristic equation of every mode of the graph.
 
-    python analysis/comm_theory.py [--k1 K1 --k2 K2 --k-eta K] [--factor F]
+    python analysis/comm_theory.py [--k1 K1 --k2 K2 --k-eta K] [--factor F] [--out DIR] [--tables-only]
+
+Prints the margins and writes them to --out/comm_theory.json (about a minute); into the default
+--out it also rewrites the block ``comm_theory`` of docs/comm.md (analysis/_blocks.py), which
+--tables-only does alone, from the committed comm_theory.json.
 
 Linearised about coordination (Sec. V, with the erratum's gamma form of (50), h3 = 0), with
 delta_i = gamma_i - (nominal motion), d = k_eta + K2 and c = K1 (1 + K2):
@@ -34,9 +38,13 @@ from __future__ import annotations
 
 import argparse
 import cmath
+import json
 import math
+import os
+import subprocess
 
 ESTIMATORS = ('first-order', 'hold', 'nominal', 'filtered')
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FACTOR = 2.0                # T = FACTOR / (k_eta + K2), as cpf_agent.estimate.FILTER_FACTOR
 TAU_MAX = 2.0               # [s] the largest delay searched
 
@@ -142,25 +150,61 @@ def delay_margin(estimator, k1, k2, k_eta=20.0, graph=('complete', 3), factor=FA
     return min(margins) if margins else None
 
 
+GRAPHS = (('complete', 3), ('ring', 6), ('ring', 12), ('complete', 12))
+
+
+def markdown(saved: dict) -> str:
+    """The margins of a comm_theory.json as the page shows them."""
+    p = saved['params']
+    lines = [f"Delay margin [s] of the coordination law, K1 = {p['k1']:g}, K2 = {p['k2']:g}, k_eta = {p['k_eta']:g} "
+             f"(filter T = {p['factor'] / (p['k_eta'] + p['k2']):.3g} s; \"any\": stable for every constant delay)", '',
+             '| graph | ' + ' | '.join(ESTIMATORS) + ' |', '|---|' + '---|' * len(ESTIMATORS)]
+    for g in saved['margins']:
+        lines.append(f"| {g['graph']} | " + ' | '.join(
+            'any' if g[est] is None else f'{g[est]:.3f}' for est in ESTIMATORS) + ' |')
+    lines += ['', 'Steady-state bias of gamma_hat_j: first-order 0, hold gamma_dot tau, nominal 0, filtered 0.']
+    return '\n'.join(lines)
+
+
+def blocks(path: str | None = None) -> dict:
+    """The docs' block ``comm_theory`` from the committed results (or ``path``): nothing is computed."""
+    with open(path or os.path.join(ROOT, 'analysis', 'results', 'comm_theory.json')) as f:
+        saved = json.load(f)
+    return {'comm_theory': markdown(saved) + '\n\nComputed on commit `' + saved['commit'] + '` by '
+            '`python analysis/comm_theory.py` (`analysis/results/comm_theory.json`); this block is written by '
+            '`python analysis/comm_theory.py --tables-only`.'}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--k1', type=float, default=30.0)
     ap.add_argument('--k2', type=float, default=30.0)
     ap.add_argument('--k-eta', type=float, default=20.0)
     ap.add_argument('--factor', type=float, default=FACTOR, help='T = factor / (k_eta + K2) of the filter')
+    ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'),
+                    help='where to write comm_theory.json (default analysis/results)')
+    ap.add_argument('--tables-only', action='store_true',
+                    help='compute nothing: rewrite the tables in README.md and docs/*.md from --out/comm_theory.json')
     a = ap.parse_args(argv)
-    graphs = (('complete', 3), ('ring', 6), ('ring', 12), ('complete', 12))
-    print(f'Delay margin [s] of the coordination law, K1 = {a.k1:g}, K2 = {a.k2:g}, k_eta = {a.k_eta:g} '
-          f'(filter T = {a.factor / (a.k_eta + a.k2):.3g} s; "any": stable for every constant delay)\n')
-    print('| graph | ' + ' | '.join(ESTIMATORS) + ' |')
-    print('|---|' + '---|' * len(ESTIMATORS))
-    for g in graphs:
-        cells = []
+    import _blocks
+    if a.tables_only:
+        return _blocks.write_and_report(blocks(os.path.join(a.out, 'comm_theory.json')))
+    margins = []
+    for g in GRAPHS:
+        row = {'graph': f'{g[0]} {g[1]}'}
         for est in ESTIMATORS:
-            m = delay_margin(est, a.k1, a.k2, a.k_eta, g, a.factor)
-            cells.append('any' if m is None else f'{m:.3f}')
-        print(f'| {g[0]} {g[1]} | ' + ' | '.join(cells) + ' |')
-    print('\nSteady-state bias of gamma_hat_j: first-order 0, hold gamma_dot tau, nominal 0, filtered 0.')
+            row[est] = delay_margin(est, a.k1, a.k2, a.k_eta, g, a.factor)
+        margins.append(row)
+    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    saved = {'commit': commit, 'params': {'k1': a.k1, 'k2': a.k2, 'k_eta': a.k_eta, 'factor': a.factor},
+             'margins': margins}
+    print(markdown(saved))
+    os.makedirs(a.out, exist_ok=True)
+    with open(os.path.join(a.out, 'comm_theory.json'), 'w') as f:
+        json.dump(saved, f, indent=1)
+        f.write('\n')
+    _blocks.after_run(a.out, blocks)
     return 0
 
 

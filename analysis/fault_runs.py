@@ -71,6 +71,12 @@ def table(results: list) -> str:
     return '\n'.join(rows)
 
 
+def blocks(path=None) -> dict:
+    """The docs' block ``fault_runs`` from the committed results (or ``path``): nothing is run."""
+    from _runs import blocks as results_blocks
+    return results_blocks('fault_runs', table, path)
+
+
 def main(argv=None) -> int:
     from _runs import main as run_main
     return run_main(argv, name='fault_runs', doc=__doc__, cases=CASES, run_case=run_case, table=table,

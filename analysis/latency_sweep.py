@@ -15,7 +15,10 @@ predicted over d steps) and off (the law at the state as measured). Per run: sla
 after 2 s, the largest wire residual, the coordination and path errors after 5 s, and the
 largest tension spread (max - min) / mean after 5 s. Writes ``latency_sweep.json`` and
 ``latency_sweep.md`` to --out; progress on stderr. About 15 minutes on the project's 2-core
-machine with --jobs 2 (--quick: N = 3 and 6, d in {0, 3, 5}).
+machine with --jobs 2 (--quick: N = 3 and 6, d in {0, 3, 5}). A run into the default --out also
+rewrites the block ``latency_margins`` of docs/latency.md (analysis/_blocks.py: the largest
+latency holding the bounds per team); --tables-only does only that, from the committed
+latency_sweep.json.
 """
 from __future__ import annotations
 
@@ -107,12 +110,61 @@ def margins(rows: list) -> list:
     return out
 
 
+def missed(r: dict) -> str:
+    """What a run that does not hold the bounds (holds) misses, in words."""
+    out = []
+    if r['slack_after_2s']:
+        out.append(f"{r['slack_after_2s']} slack transitions")
+    if r['residual_max'] >= 1e-6:
+        out.append(f"residual {r['residual_max']:.2g} m")
+    if r['coordination_error_after_5s'] >= 0.01:
+        out.append(f"coordination {r['coordination_error_after_5s']:.2g} m")
+    if r['path_error_after_5s'] >= 0.05:
+        out.append(f"path {r['path_error_after_5s']:.3g} m")
+    if not r['tension_spread_after_5s'] < 0.05:
+        out.append(f"spread {100 * r['tension_spread_after_5s']:.0f} %")
+    return ', '.join(out)
+
+
+def margin_table(rows: list, margins_: list) -> str:
+    """Per team: the largest latency of the sweep holding every bound, with the prediction and
+    without it, and what the next latency swept misses."""
+    def cell(n: int, comp: bool) -> str:
+        m = next((x for x in margins_ if x['n'] == n and x['compensate'] == comp), None)
+        if m is None:
+            return 'not swept'
+        best = m['largest_latency_holding']
+        later = sorted((r for r in rows if r['n'] == n and r['compensate'] == comp and r['latency_steps'] > best),
+                       key=lambda r: r['latency_steps'])
+        if not later:
+            return f'≥ {best} steps ({10 * best} ms), the largest swept'
+        return f"{best} steps ({10 * best} ms; at {later[0]['latency_steps']}: {missed(later[0])})"
+    out = ['| team | largest latency holding every bound, with the prediction | without it |', '|---|---|---|']
+    for n, graph, _ in CASES:
+        out.append(f"| N = {n} {graph} | {cell(n, True)} | {cell(n, False)} |")
+    return '\n'.join(out)
+
+
+def blocks(path: str | None = None) -> dict:
+    """The docs' block ``latency_margins`` from the committed results (or ``path``): nothing is run."""
+    with open(path or os.path.join(ROOT, 'analysis', 'results', 'latency_sweep.json')) as f:
+        saved = json.load(f)
+    return {'latency_margins': f"Swept on commit `{saved['commit'][:7]}` by `python analysis/latency_sweep.py` "
+            '(`analysis/results/latency_sweep.json`, `.md`: every run); this table is written by '
+            '`python analysis/latency_sweep.py --tables-only`.\n\n' + margin_table(saved['rows'], saved['margins'])}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='latency_sweep', description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='N = 3 and 6, latency 0, 3, 5 steps')
     ap.add_argument('--jobs', type=int, default=2, help='runs in parallel (default 2: the project machine\'s cores)')
     ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
+    ap.add_argument('--tables-only', action='store_true',
+                    help='run nothing: rewrite the tables in README.md and docs/*.md from --out/latency_sweep.json')
     a = ap.parse_args(argv)
+    if a.tables_only:
+        import _blocks
+        return _blocks.write_and_report(blocks(os.path.join(a.out, 'latency_sweep.json')))
     plan = []
     for n, graph, dur in CASES:
         for d in (QUICK if a.quick else LATENCIES).get(n, ()):
@@ -151,6 +203,8 @@ def main(argv=None) -> int:
     with open(os.path.join(a.out, 'latency_sweep.md'), 'w') as f:
         f.write('\n'.join(md) + '\n')
     print('\n'.join(md))
+    import _blocks
+    _blocks.after_run(a.out, blocks)
     return 0
 
 

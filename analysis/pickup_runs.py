@@ -72,6 +72,12 @@ def table(results: list) -> str:
     return '\n'.join(rows)
 
 
+def blocks(path=None) -> dict:
+    """The docs' block ``pickup_runs`` from the committed results (or ``path``): nothing is run."""
+    from _runs import blocks as results_blocks
+    return results_blocks('pickup_runs', table, path)
+
+
 def main(argv=None) -> int:
     from _runs import main as run_main
     return run_main(argv, name='pickup_runs', doc=__doc__, cases=CASES, run_case=run_case, table=table,

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerate bench/README.md from bench/results/*.json (the last stage of bench/run_all.sh).
 
-    python bench/make_readme.py [--results DIR] [--out FILE] [--mark-stale] [--no-headline]
+    python bench/make_readme.py [--results DIR] [--out FILE] [--mark-stale] [--no-headline] [--headline-only]
 
 Every results file carries its provenance ("run", written by bench/_common.run_info): the commit,
 whether the tree was dirty, the date, the machine, the load at the start and the settings. An
@@ -18,9 +18,11 @@ report titled a draft; run_all.sh --quick uses it for rehearsals, whose report g
 directory and is never committed. A file without provenance is never rendered, even then.
 Missing inputs are listed as not measured.
 
-Unless --no-headline (or --out is not bench/README.md), the block between the markers
-``<!-- bench:headline -->`` and ``<!-- /bench:headline -->`` in the repository's README.md is
-replaced by the headline figures, so that the README quotes the report, not a copy of it.
+Unless --no-headline (or --out is not bench/README.md, or an input is stale), the block
+``bench_headline`` of the pages (README.md, docs/*.md: docs/benchmarks.md holds it) is replaced by
+the headline figures, so that the pages quote the report, not a copy of it (the markers and the
+writing: analysis/_blocks.py). --headline-only rewrites only that block, from the results as they
+are (it names the commit they were measured on), and writes no report.
 """
 from __future__ import annotations
 
@@ -31,10 +33,13 @@ import sys
 import _common
 from _common import HERE, ROOT, table, verdict
 
+sys.path.insert(0, os.path.join(ROOT, 'analysis'))
+import _blocks  # noqa: E402 (analysis/_blocks.py: the pages' generated blocks)
+
 FILES = ('physics.json', 'single_process.json', 'lockstep.json', 'critical_path.json', 'realtime.json',
          'realtime_n12_composed.json', 'sizing.json', 'messages.json', 'profile.json', 'run_all.json')
 RED = '🔴'
-MARK = ('<!-- bench:headline -->', '<!-- /bench:headline -->')
+HEADLINE = 'bench_headline'        # the pages' block that quotes the headline
 
 HOW = """\
 # Benchmarks
@@ -411,8 +416,9 @@ def build(D, stale) -> tuple[str, list]:
     return '\n'.join(out), headline
 
 
-def headline_block(D, stale, headline) -> str:
-    lines = [MARK[0]]
+def headline_block(D, headline) -> str:
+    """The body of the block ``bench_headline``: the headline figures, their commit and date."""
+    lines = []
     ra = D.get('run_all.json') or D.get('lockstep.json') or {}
     c = short(ra)
     date = ((ra.get('run') or {}).get('date') or '?')[:10]
@@ -425,29 +431,20 @@ def headline_block(D, stale, headline) -> str:
             lines.append(f'- {what}: not measured.')
     if ra:
         lines.append(f'\nMeasured on commit `{c}` ({date}) by `bash bench/run_all.sh`; every target, table and '
-                     f'the run\'s duration: [bench/README.md](bench/README.md).'
-                     + (f' {RED} Not current: regenerate.' if stale else ''))
+                     'the run\'s duration: `bench/README.md`; this block is written by '
+                     '`python bench/make_readme.py` (`--headline-only`).')
     else:
         lines.append('\nNot measured on the current code yet: `bash bench/run_all.sh` fills these lines in; '
-                     'the targets and every table: [bench/README.md](bench/README.md).')
-    lines.append(MARK[1])
+                     'the targets and every table: `bench/README.md`.')
     return '\n'.join(lines)
 
 
-def update_headline(path, block) -> bool:
-    try:
-        with open(path) as f:
-            text = f.read()
-    except OSError:
-        return False
-    i, j = text.find(MARK[0]), text.find(MARK[1])
-    if i < 0 or j < i:
-        return False
-    new = text[:i] + block + text[j + len(MARK[1]):]
-    if new != text:
-        with open(path, 'w') as f:
-            f.write(new)
-    return True
+def blocks(results=None) -> dict:
+    """{'bench_headline': body} from the results in ``results`` (default bench/results) as they are:
+    what the pages quote (tests/test_doc_blocks.py). Nothing is measured and currency is not judged:
+    the block names the commit it was measured on."""
+    D, _ = load_inputs(results or os.path.join(HERE, 'results'), head='HEAD')
+    return {HEADLINE: headline_block(D, _target_rows(D)[1])}
 
 
 def main(argv=None) -> int:
@@ -456,12 +453,16 @@ def main(argv=None) -> int:
     ap.add_argument('--out', default=None, help='report file (default bench/README.md, or README.md in --results)')
     ap.add_argument('--mark-stale', action='store_true',
                     help='write the report even from inputs not from the current commit, marked NOT CURRENT in red')
-    ap.add_argument('--no-headline', action='store_true', help="leave README.md's headline block alone")
+    ap.add_argument('--no-headline', action='store_true', help="leave the pages' headline block alone")
+    ap.add_argument('--headline-only', action='store_true',
+                    help="write no report: rewrite only the pages' headline block from the results as they are")
     ap.add_argument('--head', default=None, help=argparse.SUPPRESS)   # tests: compare against this commit
     a = ap.parse_args(argv)
     results = a.results or _common.RESULTS
     default_results = os.path.abspath(results) == os.path.abspath(os.path.join(HERE, 'results'))
     out_path = a.out or (os.path.join(HERE, 'README.md') if default_results else os.path.join(results, 'README.md'))
+    if a.headline_only:
+        return _blocks.write_and_report(blocks(results))
     D, stale = load_inputs(results, a.head)
     if stale and not a.mark_stale:
         print('make_readme.py: REFUSED: these inputs are not from the current commit '
@@ -474,9 +475,8 @@ def main(argv=None) -> int:
     with open(out_path, 'w') as f:
         f.write(text)
     print(f'wrote {out_path}' + (f' ({len(stale)} input(s) marked NOT CURRENT)' if stale else ''))
-    if (not a.no_headline and os.path.abspath(out_path) == os.path.abspath(os.path.join(HERE, 'README.md'))
-            and update_headline(os.path.join(ROOT, 'README.md'), headline_block(D, stale, headline))):
-        print('updated the headline block of README.md')
+    if not a.no_headline and not stale and os.path.abspath(out_path) == os.path.abspath(os.path.join(HERE, 'README.md')):
+        _blocks.write_and_report({HEADLINE: headline_block(D, headline)})
     return 0
 
 

@@ -14,7 +14,7 @@
 #
 # A full run refuses to start on a dirty tree (changes outside bench/results and bench/README.md):
 # its results would belong to no commit. Commit first, run, then commit bench/results and
-# bench/README.md (and README.md, whose headline block make_readme.py rewrites).
+# bench/README.md (and docs/benchmarks.md, whose headline block make_readme.py rewrites).
 # Environment: ROS_DOMAIN_ID (default: 20 + PID % 80, like scripts/test.sh), CPF_BENCH_WORKDIR
 # (logs and probe data, default /tmp/cpf_bench). Exit code: 0 if every benchmark ran and the
 # report was written (targets may be missed), 1 otherwise, 2 on bad usage.

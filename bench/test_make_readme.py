@@ -107,11 +107,25 @@ def test_a_current_report_carries_the_commit_under_every_table(tmp_path):
     assert HEAD[:7] in row and 'pass' in row
 
 
-def test_the_headline_block_of_a_readme_is_replaced_between_its_markers(tmp_path):
+def test_the_headline_block_of_a_page_is_replaced_between_its_markers(tmp_path):
     p = tmp_path / 'R.md'
-    p.write_text(f'before\n{make_readme.MARK[0]}\nold\n{make_readme.MARK[1]}\nafter\n')
-    assert make_readme.update_headline(str(p), f'{make_readme.MARK[0]}\nnew\n{make_readme.MARK[1]}')
-    assert p.read_text() == f'before\n{make_readme.MARK[0]}\nnew\n{make_readme.MARK[1]}\nafter\n'
+    mark = make_readme.HEADLINE
+    p.write_text(f'before\n<!-- BEGIN {mark} -->\nold\n<!-- END {mark} -->\nafter\n')
+    assert make_readme._blocks.write({mark: 'new'}, [str(p)]) == {mark: [str(p)]}
+    assert p.read_text() == f'before\n<!-- BEGIN {mark} -->\nnew\n<!-- END {mark} -->\nafter\n'
+    assert make_readme._blocks.write({mark: 'new'}, [str(tmp_path / 'R.md')]) == {mark: [str(p)]}
+    q = tmp_path / 'Q.md'
+    q.write_text('no block\n')
+    assert make_readme._blocks.write({mark: 'x'}, [str(q)]) == {mark: []} and q.read_text() == 'no block\n'
+
+
+def test_the_headline_names_the_commit_it_was_measured_on(tmp_path):
+    d = fake_physics(HEAD)
+    d['run']['script'] = 'lockstep.py'
+    d['results'] = []
+    write(tmp_path, 'lockstep.json', d)
+    body = make_readme.blocks(str(tmp_path))[make_readme.HEADLINE]
+    assert f'Measured on commit `{HEAD[:7]}` (2026-12-20)' in body and '<!--' not in body
 
 
 def test_results_files_carry_commit_date_machine_load_and_settings(tmp_path):
