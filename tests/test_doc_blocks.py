@@ -1,0 +1,104 @@
+"""Every generated block in README.md and docs/*.md is what its script writes from the committed
+results (analysis/_blocks.py): no table is copied by hand, and none has drifted from its results.
+
+Pure and fast: each script's ``blocks()`` reads its results file (analysis/results/*.json,
+bench/results/*.json); nothing is simulated. A block that differs is fixed by the command its
+provenance line names, e.g. ``python analysis/fault_runs.py --tables-only``.
+"""
+import importlib.util
+import os
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# the scripts that write blocks, and the blocks each writes
+SCRIPTS = {
+    'analysis/fault_runs.py': ('fault_runs',),
+    'analysis/pickup_runs.py': ('pickup_runs',),
+    'analysis/comm_sweep.py': ('comm_sweep',),
+    'analysis/comm_theory.py': ('comm_theory',),
+    'analysis/latency_sweep.py': ('latency_margins',),
+    'bench/make_readme.py': ('bench_headline',),
+}
+
+
+def _load(rel: str):
+    """A script as a module, by path, as when it runs as a script: the analysis scripts import
+    _runs and _blocks from analysis/ (put on sys.path), the bench ones _common (loaded by path
+    into sys.modules, as bench/test_make_readme.py does: bench/ on sys.path would shadow the
+    standard library's ``profile`` with bench/profile.py)."""
+    if os.path.join(ROOT, 'analysis') not in sys.path:
+        sys.path.insert(0, os.path.join(ROOT, 'analysis'))
+    if rel.startswith('bench/') and rel != 'bench/_common.py' and '_common' not in sys.modules:
+        _load('bench/_common.py')
+    name = os.path.splitext(os.path.basename(rel))[0]
+    spec = importlib.util.spec_from_file_location(name, os.path.join(ROOT, rel))
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+blocks_mod = _load('analysis/_blocks.py')
+
+
+def page_blocks() -> dict:
+    """{name: [(page, body)]} of every block in README.md and docs/*.md."""
+    out = {}
+    for path in blocks_mod.pages(ROOT):
+        with open(path, encoding='utf-8') as f:
+            for name, body in blocks_mod.found(f.read()).items():
+                out.setdefault(name, []).append((os.path.relpath(path, ROOT), body))
+    return out
+
+
+@pytest.mark.parametrize('script', sorted(SCRIPTS))
+def test_each_block_in_the_pages_is_what_its_script_writes(script):
+    written = _load(script).blocks()
+    assert sorted(written) == sorted(SCRIPTS[script])
+    found = page_blocks()
+    for name, body in written.items():
+        assert name in found, f'no page has the block {name} of {script}'
+        assert len(found[name]) == 1, f'the block {name} is in more than one page: {found[name]}'
+        page, text = found[name][0]
+        assert text == body.strip('\n'), (f'{page}: the block {name} differs from what {script} writes from its '
+                                          f'committed results; run `python {script} --tables-only`'
+                                          if script.startswith('analysis') else
+                                          f'{page}: the block {name} differs; run `python {script} --headline-only`')
+
+
+def test_every_block_in_the_pages_has_a_script():
+    owned = {name for names in SCRIPTS.values() for name in names}
+    assert set(page_blocks()) <= owned, f'blocks no script writes: {sorted(set(page_blocks()) - owned)}'
+
+
+def test_a_stray_marker_is_no_block():
+    """A BEGIN without its END (or with another name's) is a mistake the pages must not hold."""
+    for path in blocks_mod.pages(ROOT):
+        with open(path, encoding='utf-8') as f:
+            text = f.read()
+        names = set(blocks_mod.found(text))
+        for line in text.splitlines():
+            for tag in ('<!-- BEGIN ', '<!-- END '):
+                if line.startswith(tag):
+                    assert line[len(tag):].removesuffix(' -->') in names, f'{path}: unmatched marker {line!r}'
+
+
+def test_replace_and_write_change_only_the_named_block(tmp_path):
+    p = tmp_path / 'page.md'
+    p.write_text('a\n<!-- BEGIN x -->\nold\n<!-- END x -->\nb\n<!-- BEGIN y -->\nkeep\n<!-- END y -->\n')
+    assert blocks_mod.write({'x': 'new\nlines\n', 'z': 'nowhere'}, [str(p)]) == {'x': [str(p)], 'z': []}
+    assert p.read_text() == 'a\n<!-- BEGIN x -->\nnew\nlines\n<!-- END x -->\nb\n<!-- BEGIN y -->\nkeep\n<!-- END y -->\n'
+    assert blocks_mod.found(p.read_text()) == {'x': 'new\nlines', 'y': 'keep'}
+    assert blocks_mod.replace('no blocks here\n', 'x', 'body') is None
+    assert blocks_mod.replace('<!-- BEGIN x -->\n<!-- END x -->\n', 'x', r'a \1 b') == '<!-- BEGIN x -->\na \\1 b\n<!-- END x -->\n'
+
+
+@pytest.mark.parametrize('script', sorted(SCRIPTS))
+def test_each_script_has_help_and_a_tables_only_mode(script):
+    import subprocess
+    r = subprocess.run([sys.executable, os.path.join(ROOT, script), '--help'], capture_output=True, text=True,
+                       timeout=60, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert ('--headline-only' if script.startswith('bench') else '--tables-only') in r.stdout
