@@ -5,8 +5,10 @@
 Runs ``scripts/launch.sh --config config/fault_<case>.yaml --compose-agents --record`` for each
 case (lockstep, and the ring of 6 again in realtime), reads each bag with cpf_tools.bagmetrics
 (``compute_metrics(...)['fault']``, the fault metrics: nothing but the bag), and draws its
-``fault`` figure (cpf_tools.plot). Writes ``fault_runs.json``, ``fault_runs.md`` (the README's
-table) and ``fault_<case>.png`` to --out; progress on stderr. Use a ROS_DOMAIN_ID of your own.
+``fault`` figure (cpf_tools.plot). Writes ``fault_runs.json``, ``fault_runs.md``
+(its table) and ``fault_<case>.png`` to --out; progress on stderr, and the
+table into docs/faults.md (block ``fault_runs``; ``--tables-only`` does only that, from the committed
+fault_runs.json, running nothing). Use a ROS_DOMAIN_ID of your own.
 About 10 minutes on the project's 2-core machine.
 
 The bounds checked (issue 21, and the one this project states for the tensions): load path error

@@ -25,7 +25,9 @@ Two agents: **measured**, the law at the state as measured; **compensated**
 (cpf_agent.latency), the law at the UAV's state predicted over the d pending commands by the
 point-mass model (no tilt lag) and at gamma + gamma_dot d dt. Prints, and writes to --out as
 ``latency_theory.md`` / ``.json``, rho and the decay rate per d, and the margin (the largest d
-with rho < 1) of each, with the paper's gains, with and without the tilt lag.
+with rho < 1) of each, with the paper's gains, with and without the tilt lag. Into the default
+--out it also rewrites the block ``latency_theory`` of docs/latency.md (analysis/_blocks.py),
+which --tables-only does alone, from the committed latency_theory.json.
 """
 from __future__ import annotations
 
@@ -132,10 +134,36 @@ def margin(rhos: dict) -> int:
     return best
 
 
+def margin_table(results: dict) -> str:
+    """The margin of each agent, with and without the tilt lag, from main's results
+    ({'<agent>_<tilt_lag|no_lag>': {'margin_steps': d, ...}})."""
+    lines = ['| agent | tilt lag | margin: largest latency with rho < 1 [steps] |', '|---|---|---|']
+    for key, r in results.items():
+        name, lag = key.split('_', 1)
+        mg = r['margin_steps']
+        lines.append(f"| {name} | {'yes' if lag == 'tilt_lag' else 'no'} | "
+                     f"{mg if mg < max(LATENCIES) else f'> {max(LATENCIES)}'} |")
+    return '\n'.join(lines)
+
+
+def blocks(path: str | None = None) -> dict:
+    """The docs' block ``latency_theory`` from the committed results (or ``path``): nothing is computed."""
+    with open(path or os.path.join(ROOT, 'analysis', 'results', 'latency_theory.json')) as f:
+        saved = json.load(f)
+    return {'latency_theory': margin_table(saved['results']) + '\n\nFrom `analysis/results/latency_theory.json` '
+            '(`.md` has the spectral radius at every latency); this table is written by '
+            '`python analysis/latency_theory.py --tables-only`.'}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='latency_theory', description=__doc__.splitlines()[0])
     ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
+    ap.add_argument('--tables-only', action='store_true',
+                    help='compute nothing: rewrite the tables in README.md and docs/*.md from --out/latency_theory.json')
     a = ap.parse_args(argv)
+    import _blocks
+    if a.tables_only:
+        return _blocks.write_and_report(blocks(os.path.join(a.out, 'latency_theory.json')))
     P = paper_values()
     res = {}
     for lag in (True, False):
@@ -154,14 +182,11 @@ def main(argv=None) -> int:
             r = res[key][d]
             cells.append(f'{r:.4f} ({-math.log(r) / dt:.1f})')
         lines.append(f'| {d} ({10 * d} ms) | ' + ' | '.join(cells) + ' |')
-    lines += ['', '| agent | tilt lag | margin: largest latency with rho < 1 [steps] |', '|---|---|---|']
     out = {}
     for (lag, comp), rhos in res.items():
-        mg = margin(rhos)
-        name = 'compensated' if comp else 'measured'
-        lines.append(f"| {name} | {'yes' if lag else 'no'} | {mg if mg < max(LATENCIES) else f'> {max(LATENCIES)}'} |")
-        out[f"{name}_{'tilt_lag' if lag else 'no_lag'}"] = {'margin_steps': mg, 'rho': rhos}
-    text = '\n'.join(lines)
+        out[f"{'compensated' if comp else 'measured'}_{'tilt_lag' if lag else 'no_lag'}"] = {
+            'margin_steps': margin(rhos), 'rho': rhos}
+    text = '\n'.join(lines + ['', margin_table(out)])
     print(text)
     os.makedirs(a.out, exist_ok=True)
     with open(os.path.join(a.out, 'latency_theory.md'), 'w') as f:
@@ -169,6 +194,7 @@ def main(argv=None) -> int:
     with open(os.path.join(a.out, 'latency_theory.json'), 'w') as f:
         json.dump({'parameters': P, 'results': out}, f, indent=2)
         f.write('\n')
+    _blocks.after_run(a.out, blocks)
     return 0
 
 

@@ -5,8 +5,10 @@
 Runs ``scripts/launch.sh --config config/pickup.yaml --compose-agents --record`` for each case
 (lockstep; ``ring6`` adds ``--uavs 6``: the rescaled team in a ring), reads each bag with
 cpf_tools.bagmetrics (``compute_metrics(...)['ground']``: nothing but the bag) and draws its
-``phases`` figure (cpf_tools.plot). Writes ``pickup_runs.json``, ``pickup_runs.md`` (the README's
-table) and ``pickup_<case>.png`` to --out; progress on stderr. Use a ROS_DOMAIN_ID of your own.
+``phases`` figure (cpf_tools.plot). Writes ``pickup_runs.json``, ``pickup_runs.md``
+(its table) and ``pickup_<case>.png`` to --out; progress on stderr, and the
+table into docs/pickup.md (block ``pickup_runs``; ``--tables-only`` does only that, from the committed
+pickup_runs.json, running nothing). Use a ROS_DOMAIN_ID of your own.
 About 4 minutes on the project's 2-core machine.
 
 The targets (issue 22; bagmetrics.GROUND_TARGETS): peak tension from PRETENSION to the end of LIFT

@@ -19,6 +19,7 @@ SCRIPTS = {
     'analysis/comm_sweep.py': ('comm_sweep',),
     'analysis/comm_theory.py': ('comm_theory',),
     'analysis/latency_sweep.py': ('latency_margins',),
+    'analysis/latency_theory.py': ('latency_theory',),
     'bench/make_readme.py': ('bench_headline',),
 }
 
