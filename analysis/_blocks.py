@@ -9,7 +9,8 @@ A table that a script computes is written by that script into the page that show
 never copied by hand. Each script that owns blocks has ``blocks() -> {name: body}``, built from
 its committed results alone (nothing is re-run), and a command that writes them
 (``python analysis/fault_runs.py --tables-only``, ``python bench/make_readme.py --headline-only``
-...); a full run into the default results directory writes them too (after_run). tests/test_doc_blocks.py checks that every block in the pages is what its script writes.
+...); a full run into the default results directory writes them too (after_run).
+tests/test_doc_blocks.py checks that every block in the pages is what its script writes.
 The analysis scripts import this module by name (they run from analysis/); bench/make_readme.py
 puts analysis/ on its path for it.
 """

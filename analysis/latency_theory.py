@@ -159,7 +159,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='latency_theory', description=__doc__.splitlines()[0])
     ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
     ap.add_argument('--tables-only', action='store_true',
-                    help='compute nothing: rewrite the tables in README.md and docs/*.md from --out/latency_theory.json')
+                    help='compute nothing: rewrite the tables in README.md and docs/*.md from '
+                         '--out/latency_theory.json')
     a = ap.parse_args(argv)
     import _blocks
     if a.tables_only:

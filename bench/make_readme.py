@@ -475,7 +475,8 @@ def main(argv=None) -> int:
     with open(out_path, 'w') as f:
         f.write(text)
     print(f'wrote {out_path}' + (f' ({len(stale)} input(s) marked NOT CURRENT)' if stale else ''))
-    if not a.no_headline and not stale and os.path.abspath(out_path) == os.path.abspath(os.path.join(HERE, 'README.md')):
+    report = os.path.abspath(out_path) == os.path.abspath(os.path.join(HERE, 'README.md'))
+    if report and not a.no_headline and not stale:
         _blocks.write_and_report({HEADLINE: headline_block(D, headline)})
     return 0
 

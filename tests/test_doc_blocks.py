@@ -90,10 +90,12 @@ def test_replace_and_write_change_only_the_named_block(tmp_path):
     p = tmp_path / 'page.md'
     p.write_text('a\n<!-- BEGIN x -->\nold\n<!-- END x -->\nb\n<!-- BEGIN y -->\nkeep\n<!-- END y -->\n')
     assert blocks_mod.write({'x': 'new\nlines\n', 'z': 'nowhere'}, [str(p)]) == {'x': [str(p)], 'z': []}
-    assert p.read_text() == 'a\n<!-- BEGIN x -->\nnew\nlines\n<!-- END x -->\nb\n<!-- BEGIN y -->\nkeep\n<!-- END y -->\n'
+    assert p.read_text() == ('a\n<!-- BEGIN x -->\nnew\nlines\n<!-- END x -->\n'
+                             'b\n<!-- BEGIN y -->\nkeep\n<!-- END y -->\n')
     assert blocks_mod.found(p.read_text()) == {'x': 'new\nlines', 'y': 'keep'}
     assert blocks_mod.replace('no blocks here\n', 'x', 'body') is None
-    assert blocks_mod.replace('<!-- BEGIN x -->\n<!-- END x -->\n', 'x', r'a \1 b') == '<!-- BEGIN x -->\na \\1 b\n<!-- END x -->\n'
+    empty = '<!-- BEGIN x -->\n<!-- END x -->\n'
+    assert blocks_mod.replace(empty, 'x', r'a \1 b') == '<!-- BEGIN x -->\na \\1 b\n<!-- END x -->\n'
 
 
 @pytest.mark.parametrize('script', sorted(SCRIPTS))
