@@ -5,8 +5,10 @@
 Runs ``scripts/launch.sh --config config/pickup.yaml --compose-agents --record`` for each case
 (lockstep; ``ring6`` adds ``--uavs 6``: the rescaled team in a ring), reads each bag with
 cpf_tools.bagmetrics (``compute_metrics(...)['ground']``: nothing but the bag) and draws its
-``phases`` figure (cpf_tools.plot). Writes ``pickup_runs.json``, ``pickup_runs.md`` (the README's
-table) and ``pickup_<case>.png`` to --out; progress on stderr. Use a ROS_DOMAIN_ID of your own.
+``phases`` figure (cpf_tools.plot). Writes ``pickup_runs.json``, ``pickup_runs.md``
+(its table) and ``pickup_<case>.png`` to --out; progress on stderr, and the
+table into docs/pickup.md (block ``pickup_runs``; ``--tables-only`` does only that, from the committed
+pickup_runs.json, running nothing). Use a ROS_DOMAIN_ID of your own.
 About 4 minutes on the project's 2-core machine.
 
 The targets (issue 22; bagmetrics.GROUND_TARGETS): peak tension from PRETENSION to the end of LIFT
@@ -70,6 +72,12 @@ def table(results: list) -> str:
                     f'{r["transport_text"]} | {sl.get("PRETENSION", 0)}, {sl.get("LOWER", 0)}, '
                     f'{sl.get("RELEASE", 0)}; {sl.get("TRANSPORT", 0)} | {g["contact_events"]} | {mission} |')
     return '\n'.join(rows)
+
+
+def blocks(path=None) -> dict:
+    """The docs' block ``pickup_runs`` from the committed results (or ``path``): nothing is run."""
+    from _runs import blocks as results_blocks
+    return results_blocks('pickup_runs', table, path)
 
 
 def main(argv=None) -> int:
