@@ -37,7 +37,8 @@ def test_help(name):
 
 @pytest.mark.parametrize('name', sorted(console_scripts()))
 def test_python_m_runs_the_same_main(name):
-    r = subprocess.run([sys.executable, '-m', f'cpf_tools.{name}', '--help'], capture_output=True, text=True,
+    module = console_scripts()[name].split(':')[0]
+    r = subprocess.run([sys.executable, '-m', module, '--help'], capture_output=True, text=True,
                        timeout=60, stdin=subprocess.DEVNULL)
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith(f'usage: {name} ')
