@@ -181,7 +181,7 @@ def test_a_load_landing_with_its_uav_on_a_taut_wire_loses_energy_and_the_wire_go
 
 @pytest.mark.parametrize('seed', range(6))
 def test_every_impact_with_the_ground_removes_energy_and_the_approach_speeds(seed):
-    """``Dynamics._impact`` (wires and ground together) on random states: kinetic energy never
+    """``Ground.impact`` (wires and ground together) on random states: kinetic energy never
     grows, the normal speed of each body left in contact and the relative speed along each taut
     wire left become zero (the frictionless, inelastic impulse), and nothing is left below the
     plane or beyond a wire's length."""
@@ -200,7 +200,7 @@ def test_every_impact_with_the_ground_removes_energy_and_the_approach_speeds(see
                   np.zeros(n), taut)
     con = np.append(p[:, 2] >= GZ - 1e-9, True) | (rng.random(n + 1) < 0.3)
     ke0 = kinetic(P, st)
-    act, con = dyn._impact(st.x, st.taut & (st.distances() >= P.wire_length - 1e-6), con)
+    act, con = dyn.ground.impact(st.x, st.taut & (st.distances() >= P.wire_length - 1e-6), con)
     assert kinetic(P, st) <= ke0 + 1e-12
     assert np.all(np.append(st.p[:, 2], st.pl[2]) <= GZ + 1e-9)
     assert np.all(st.distances() <= P.wire_length + 1e-9)
