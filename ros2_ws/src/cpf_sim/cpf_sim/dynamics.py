@@ -218,27 +218,21 @@ class Dynamics:
         prev, cprev = act, con
         any_slack = np.count_nonzero(act) != self.n
         join = None
-        if any_slack:   # slack wires at full length, not approaching, are candidates
-            d = self.wires.distances(x)
-            rs = self.wires.rel_speed(x)
-            join = ~act & (d >= self._Lw - RETAUT_TOL) & (rs >= -REL_TOL)
-            if held.attached is not None:
-                join &= held.attached                    # a released wire never joins
-            if join.any():
-                if np.count_nonzero(join & ((d > self._Lw + STRETCH_TOL) | (rs > REL_TOL))):
-                    if not owned:
-                        x, owned = x.copy(), True
-                    act, con = self._impulse(x, act | join, con, held.rel, resting, h)
-                    record(t, prev, act, WIRE, events)
-                    if self._gz is not None:
-                        record(t, cprev, con, GROUND, events)
-                    prev, cprev = act, con
-                    join &= act
+        if any_slack:
+            join, hit = self.wires.candidates(x, act, held.attached)
+            if hit:
+                if not owned:
+                    x, owned = x.copy(), True
+                act, con = self._impulse(x, act | join, con, held.rel, resting, h)
+                record(t, prev, act, WIRE, events)
+                if self._gz is not None:
+                    record(t, cprev, con, GROUND, events)
+                prev, cprev = act, con
+                join &= act
+            if join is not None:
                 join = act | join                        # the candidates: by the force sign
                 if self._gz is None:
                     act = self._release_pushing(x, join, held)
-            else:
-                join = None
         if self._gz is not None:
             cand = act if join is None else join
             near, hit = self.ground.near(x, con)
@@ -322,7 +316,7 @@ class Dynamics:
     def _substep(self, x, yaw, taut, t, con, h, held, events, resting):
         """Advance one sub-step of length h, handling slack/taut and (with a ground, ``con`` (N+1,)
         bool, else None) ground events: piece by piece, each from its start's constraint set
-        (``_piece_start``) to the first event in it (``events.locate``) and that event's impact
+        (``_piece_start``) to the first event in it (``cpf_sim.events.locate``) and its impact
         (``_at_event``). ``x`` is not modified; transitions go to ``events``. ``resting``: the
         ground's Resting carried from the previous piece. Returns ((x, yaw, taut, t, con),
         resting)."""
@@ -366,11 +360,12 @@ class Dynamics:
         return self._finish(x, yaw, act, t, con, remaining, h, held, events, resting)
 
     def _taut_residual(self, x, taut):
-        """max over the taut wires of | ||L_i|| - d_i | at flat x (0 if none is taut)."""
-        d = self.wires.distances(x)
-        d = d - self._Lw
+        """(max over the taut wires of | ||L_i|| - d_i | at flat x (0 if none is taut), the
+        distances ||L_i|| (N,))."""
+        dist = self.wires.distances(x)
+        d = dist - self._Lw
         np.abs(d, out=d)
-        return float(d.max(where=taut, initial=0.0))
+        return float(d.max(where=taut, initial=0.0)), dist
 
     def _advance(self, x, yaw, taut, t, con, h, held, events, failed, resting, depth=0, first=None):
         """One sub-step of length h (``_substep``) with error control on the wires: if it leaves a
@@ -383,15 +378,16 @@ class Dynamics:
         ``_substep`` for these arguments and its events, if known. Appends to ``failed`` the
         residual when the limit is reached with the residual still growing above RESIDUAL_TOL.
         ``con``: the contact set (N+1,) bool, None without a ground. ``resting``: the ground's
-        Resting of the latest sub-step computed. Returns ((x, yaw, taut, t, con), resting)."""
+        Resting of the latest sub-step computed. Returns ((x, yaw, taut, t, con), resting, the
+        wires' distances at x or None if they were not computed)."""
         if first is None:
             ev = []
             out, resting = self._substep(x, yaw, taut, t, con, h, held, ev, resting)
         else:
             out, ev = first
-        res1 = self._taut_residual(out[0], out[2])
+        res1, dist = self._taut_residual(out[0], out[2])
         if res1 > RESIDUAL_TOL:
-            res0 = self._taut_residual(x, taut)
+            res0 = self._taut_residual(x, taut)[0]
             if res1 > res0:
                 if depth >= MAX_REFINE:
                     failed.append(res1)
@@ -406,15 +402,15 @@ class Dynamics:
                         err = float(np.max(np.abs(self.wires.distances(end[0])
                                                   - self.wires.distances(out[0]))[out[2]], initial=0.0))
                     if err > 0.1 * RESIDUAL_TOL:
-                        got, resting = self._advance(x, yaw, taut, t, con, hh, held, events, failed,
-                                                     resting, depth + 1, (mid, ev_a))
+                        got, resting, _ = self._advance(x, yaw, taut, t, con, hh, held, events,
+                                                        failed, resting, depth + 1, (mid, ev_a))
                         return self._advance(*got, hh, held, events, failed, resting, depth + 1,
                                              (end, ev_b) if got is mid else None)
                     events.extend(ev_a)
                     events.extend(ev_b)
-                    return end, resting
+                    return end, resting, None
         events.extend(ev)
-        return out, resting
+        return out, resting, dist
 
     # -- public API ----------------------------------------------------------------------
     def release(self, state: SimState, ids) -> SimState:
@@ -510,10 +506,10 @@ class Dynamics:
         resting = Resting(None, None)
         con = None if self._gz is None else state.contact
         for _ in range(nsub):
-            (x, yaw, taut, t, con), resting = self._advance(x, yaw, taut, t, con, h, held, events,
-                                                            failed, resting)
+            (x, yaw, taut, t, con), resting, dist = self._advance(x, yaw, taut, t, con, h, held,
+                                                                  events, failed, resting)
         yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
-        why = self._model_break(x, taut, held.attached, bool(failed))
+        why = self._model_break(x, taut, held.attached, bool(failed), dist)
         wire = transitions(events, WIRE)
         if con is None:
             cevents, cnt = [], state.contact_events.copy()
@@ -533,13 +529,15 @@ class Dynamics:
         info.model_break = why
         return new, info
 
-    def _model_break(self, x, taut, attached, refine_failed) -> str:
+    def _model_break(self, x, taut, attached, refine_failed, d=None) -> str:
         """'' if the new state x is one of the modelled system, else the reason (docs/physics.md,
         "Where the model ends"). ``attached``: ~released (None: none released); ``refine_failed``:
-        the error control reached its limit in the step."""
+        the error control reached its limit in the step; ``d``: the wires' distances at x if
+        known."""
         if not math.isfinite(float(x.sum())):
             return 'non-finite state'
-        d = self.wires.distances(x)
+        if d is None:
+            d = self.wires.distances(x)
         Lw = self.params.wire_length
         why = []
         close = d < self._contact

@@ -121,6 +121,20 @@ class Wires:
         j = int(np.argmax(g))
         return float(g[j]), j
 
+    def candidates(self, x, act, attached=None):
+        """The slack wires at their length (within RETAUT_TOL) and not approaching at flat x, at a
+        piece's start: (those (N,) bool, whether some of them is stretched or separating: an
+        impact, else only Baumgarte would pull it back), or (None, False) if there is none.
+        ``attached``: ~released (None: none released; a released wire never joins)."""
+        d = self.distances(x)
+        rs = self.rel_speed(x)
+        join = ~act & (d >= self._Lw - RETAUT_TOL) & (rs >= -REL_TOL)
+        if attached is not None:
+            join &= attached
+        if not join.any():
+            return None, False
+        return join, bool(np.count_nonzero(join & ((d > self._Lw + STRETCH_TOL) | (rs > REL_TOL))))
+
     def release_pushing(self, x, act, mu_at, mu=None):
         """Drop pushing wires from the constraint set ``act``, most-pushing first, re-solving each
         time: ``mu_at(act)`` gives the multipliers (N,) at x for a set. ``mu``: multipliers

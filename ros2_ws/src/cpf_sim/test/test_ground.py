@@ -205,7 +205,7 @@ def test_every_impact_with_the_ground_removes_energy_and_the_approach_speeds(see
     assert np.all(np.append(st.p[:, 2], st.pl[2]) <= GZ + 1e-9)
     assert np.all(st.distances() <= P.wire_length + 1e-9)
     vz = np.append(st.v[:, 2], st.vl[2])
-    # left in contact: at rest along the normal (or pushed down by less than dynamics.REST_SPEED)
+    # left in contact: at rest along the normal (or pushed down by less than wires.REST_SPEED)
     assert np.all(np.abs(vz[con]) < 1.001e-3)
     L = st.p - st.pl
     rel = np.einsum('ij,ij->i', L, st.v - st.vl) / np.linalg.norm(L, axis=1)
