@@ -1,4 +1,4 @@
-# Losing a vehicle (README, "Losing a vehicle"): four UAVs, every one talking to every other;
+# Losing a vehicle (docs/faults.md): four UAVs, every one talking to every other;
 # UAV 2's agent stops answering at t = 20 s (a crashed computer). Its vehicle holds its last
 # command until its failsafe releases the hook (uavs.failsafe_timeout); then the three survivors re-plan.
 name: fault_complete4

@@ -1,4 +1,4 @@
-# Losing a vehicle (README, "Losing a vehicle"): twelve UAVs in a ring lose UAV 4 at t = 15 s and
+# Losing a vehicle (docs/faults.md): twelve UAVs in a ring lose UAV 4 at t = 15 s and
 # UAV 9 at t = 25 s (hook releases); the team re-plans after each loss and completes with ten.
 name: fault_ring12
 uavs:

@@ -1,4 +1,4 @@
-# Losing a vehicle (README, "Losing a vehicle"): six UAVs in a ring carry the paper's load round
+# Losing a vehicle (docs/faults.md): six UAVs in a ring carry the paper's load round
 # the paper's circle; UAV 3's hook releases at t = 20 s. The five survivors re-plan: evenly spread
 # slots, the designed tensions for five, the ring closed over the gap (cpf_core.replan).
 #   scripts/launch.sh --config config/fault_ring6.yaml --record runs/fault6

@@ -1,4 +1,4 @@
-# Losing a vehicle (README, "Losing a vehicle"): the paper's three lose UAV 1 at t = 20 s (hook
+# Losing a vehicle (docs/faults.md): the paper's three lose UAV 1 at t = 20 s (hook
 # release). Can two carry the load? The README's table says what happens, and why.
 name: fault_three
 faults:

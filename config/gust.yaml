@@ -1,7 +1,7 @@
 # The paper's Sec. VIII scenario (config/paper.yaml) with a gust on the load during cruise:
 # a 1 - cos gust of 2 N peak, sideways (east), from t = 19 s for 2 s (cpf_tools.gust plots it).
 # The controller does not know the disturbance.
-# This file is merged over paper.yaml key by key (README "Scenario files"): it names only what
+# This file is merged over paper.yaml key by key (docs/scenarios.md): it names only what
 # differs, everything else (team, load, path, profile, gains, comm, sim) is the paper's.
 # Units are SI. World frame NED (z down).
 name: paper_sec8_gust

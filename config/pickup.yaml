@@ -1,4 +1,4 @@
-# From the ground and back (README, "From the ground and back"): the paper's team, load and circle,
+# From the ground and back (docs/pickup.md): the paper's team, load and circle,
 # but the load starts on the ground below the start of the circle with the UAVs on pads around it,
 # and the mission ends with the load set down at the circle's end (= its start) and the UAVs landed
 # beside it. TAKEOFF, PRETENSION, LIFT, TRANSPORT (the paper's mission), LOWER, RELEASE, LAND

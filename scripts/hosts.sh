@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Emulated hosts on this machine: K network namespaces on one private bridge, to try the
-# multi-machine deployment (README, "Running on several machines") without several machines.
+# multi-machine deployment (docs/multi_host.md) without several machines.
 #
 # Usage: scripts/hosts.sh up K [--rate RATE] [--burst B] [--latency L]
 #        scripts/hosts.sh rate RATE|none [--burst B] [--latency L]

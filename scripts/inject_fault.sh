@@ -6,7 +6,7 @@
 #
 # release: the UAV's hook detaches from the load; agent_dies: its agent stops answering and the
 # vehicle's failsafe releases the hook after uavs.failsafe_timeout. T [s sim]: when (default: the
-# next step). The survivors re-plan for N - 1 (README, "Losing a vehicle"). It calls
+# next step). The survivors re-plan for N - 1 (docs/faults.md). It calls
 # /cpf/inject_fault (cpf_msgs/srv/InjectFault) with rclpy, so it needs no `ros2` CLI. Run it with
 # the same ROS_DOMAIN_ID as the system. Exit status: 0 accepted, 1 refused (the reason is
 # printed), 2 no service answered within the timeout (default 10 s).

@@ -55,7 +55,7 @@
 #                        load) or agent_dies (its agent stops answering; the vehicle's failsafe
 #                        releases the hook after uavs.failsafe_timeout). The survivors re-plan for
 #                        N - 1 and carry on. Repeat for several (default: the scenario's faults:).
-#                        More while it runs: scripts/inject_fault.sh (README, Losing a vehicle)
+#                        More while it runs: scripts/inject_fault.sh (docs/faults.md)
 #   --failsafe-timeout S a vehicle whose command has been held S s of sim time releases its hook
 #                        (default: the scenario's uavs.failsafe_timeout, 0.5); 0: never, so that a
 #                        killed agent, restarted by hand, can rejoin (with --keep-going)

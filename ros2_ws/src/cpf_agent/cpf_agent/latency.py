@@ -7,7 +7,7 @@ that loop is the agent's own path parameter: gamma_ddot (44) takes h3, which hol
 error z2 with the gain m K_p, and gamma moves the reference that the force tracks. With the
 paper's gains this loop is faster than 1 / (30 ms), and on a ring of 12 UAVs, whose wires each
 hold a twelfth of the load, 3 steps of latency made the wires chatter for the whole mission
-(README, "Latency").
+(docs/latency.md).
 
 The agent knows the commands it has sent and that have not acted yet: those for the states
 k - d .. k - 1, which act over the steps k .. k + d - 1. ``SelfPredictor`` integrates its
@@ -20,7 +20,7 @@ cable force held, and the agent evaluates the law at the predicted state, with i
 over the same d steps at its rate (gamma + gamma_dot d dt). This is a Smith predictor on the
 vehicle's own motion: it takes the latency out of the loop as far as the model holds (the
 attitude loop's lag and the cable force's change over d steps are what it leaves; they set the
-margin, README "Latency").
+margin, docs/latency.md).
 
 Pure Python; every quantity on the step grid, so two lockstep runs compute the same floats.
 """

@@ -60,7 +60,7 @@ __all__ = ['ScenarioError', 'UavParams', 'Scenario', 'load_scenario', 'scenario_
 PATH_KINDS = ('circle', 'line', 'lemniscate', 'spline')
 MAX_UAVS = 64
 # [m] initial gammas of a rescaled team (its initial.gamma list does not fit N): 0, s, 0, s, ...
-# (README, "Larger teams and disturbances": the tension sharing of docs/tension_sharing.md keeps
+# (docs/large_teams.md: the tension sharing of docs/tension_sharing.md keeps
 # every wire taut after the start with this spread). A rule of rescaling, not a paper value.
 RESCALED_GAMMA_SPREAD = 0.25
 
@@ -339,7 +339,7 @@ _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profi
         'graph', 'initial', 'sim', 'comm', 'disturbance', 'faults', 'ground', 'phases'}
 _UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
          'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
-MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (README, Latency)
+MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (docs/latency.md)
 _ATT = {'natural_frequency', 'damping_ratio'}
 _LOAD = {'mass'}
 _WIRES = {'length'}

@@ -58,7 +58,7 @@ class SimParams:
     baumgarte_omega [rad/s], baumgarte_zeta [-]: constraint drift stabilisation.
     substeps: RK4 sub-steps per step, 0 = automatic (MAX_STEP_PHASE).
     ground_z [m, world NED] or None: the horizontal ground plane z = ground_z (a body is above the
-    ground while z < ground_z; ``cpf_sim.dynamics``, "Ground"); None: no ground. friction [-]:
+    ground while z < ground_z; docs/physics.md, "Ground"); None: no ground. friction [-]:
     Coulomb coefficient of the ground (static = kinetic), finite and >= 0; required with a ground.
     """
     n_uav: int

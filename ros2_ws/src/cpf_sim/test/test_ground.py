@@ -1,4 +1,4 @@
-"""Ground contact (``SimParams.ground_z``, ``cpf_sim.dynamics`` "Ground"): a horizontal plane with
+"""Ground contact (``SimParams.ground_z``, docs/physics.md "Ground"): a horizontal plane with
 Coulomb friction under the UAVs and the load. Pure physics, no rclpy; each test against an
 analytic answer, every random generator seeded."""
 import math
@@ -181,7 +181,7 @@ def test_a_load_landing_with_its_uav_on_a_taut_wire_loses_energy_and_the_wire_go
 
 @pytest.mark.parametrize('seed', range(6))
 def test_every_impact_with_the_ground_removes_energy_and_the_approach_speeds(seed):
-    """``Dynamics._impact`` (wires and ground together) on random states: kinetic energy never
+    """``Ground.impact`` (wires and ground together) on random states: kinetic energy never
     grows, the normal speed of each body left in contact and the relative speed along each taut
     wire left become zero (the frictionless, inelastic impulse), and nothing is left below the
     plane or beyond a wire's length."""
@@ -200,12 +200,12 @@ def test_every_impact_with_the_ground_removes_energy_and_the_approach_speeds(see
                   np.zeros(n), taut)
     con = np.append(p[:, 2] >= GZ - 1e-9, True) | (rng.random(n + 1) < 0.3)
     ke0 = kinetic(P, st)
-    act, con = dyn._impact(st.x, st.taut & (st.distances() >= P.wire_length - 1e-6), con)
+    act, con = dyn.ground.impact(st.x, st.taut & (st.distances() >= P.wire_length - 1e-6), con)
     assert kinetic(P, st) <= ke0 + 1e-12
     assert np.all(np.append(st.p[:, 2], st.pl[2]) <= GZ + 1e-9)
     assert np.all(st.distances() <= P.wire_length + 1e-9)
     vz = np.append(st.v[:, 2], st.vl[2])
-    # left in contact: at rest along the normal (or pushed down by less than dynamics.REST_SPEED)
+    # left in contact: at rest along the normal (or pushed down by less than wires.REST_SPEED)
     assert np.all(np.abs(vz[con]) < 1.001e-3)
     L = st.p - st.pl
     rel = np.einsum('ij,ij->i', L, st.v - st.vl) / np.linalg.norm(L, axis=1)

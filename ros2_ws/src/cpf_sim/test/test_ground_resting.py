@@ -1,4 +1,4 @@
-"""Resting contact with the ground at an impact (``cpf_sim.dynamics``, "Ground"): wires that go taut
+"""Resting contact with the ground at an impact (docs/physics.md, "Ground"): wires that go taut
 on a load resting on the ground (the pickup's PRETENSION), and a body that leaves the plane. Pure
 physics, no rclpy; analytic or counted expectations, every random generator seeded."""
 import math

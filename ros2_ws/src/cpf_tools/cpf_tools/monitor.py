@@ -12,7 +12,7 @@ in /uav<i>/gamma and in a recorded bag (cpf_tools.bagmetrics judges from every s
 state (one message per step) is taken raw and decoded with cpf_core.cdr, much cheaper than
 rclpy's message objects (bench/profile_notes.md, 2026-12-13).
 
-Losing a vehicle (README, "Losing a vehicle"): the moment a state says a UAV's hook has released
+Losing a vehicle (docs/faults.md): the moment a state says a UAV's hook has released
 (UavState.released) or its agent has been made to die (UavState.fault agent_dies), a warning
 line says so, once per event, with --quiet too. From its release on a UAV is out of the team:
 every number (coordination and path-following errors, the mean gamma, the mean wire tension, the
@@ -22,7 +22,7 @@ vehicle's held command made before its failsafe released it are the loss's, repo
 not the team's lateness. The summary's `vehicles lost` line lists the losses, the survivors and
 the refused fault requests; a run without any of them prints what it always did.
 
-From the ground and back (README, "From the ground and back"; Mission.ground): the live line
+From the ground and back (docs/pickup.md; Mission.ground): the live line
 shows the team's phase and how long it has been in it (``LIFT 3.2 s``), a line is printed at each
 phase change (not with --quiet), a HOLD is warned of with its reason at once (also with --quiet)
 and is a problem of the verdict, and the summary has a ``phases`` line (each phase's duration) and

@@ -76,7 +76,7 @@ def merge(*tables) -> tuple:
 
 
 # ------------------------------------------------------------------ the tables
-# the paper's Sec. VIII scenario (issue 6; README, "The paper's scenario")
+# the paper's Sec. VIII scenario (issue 6; docs/paper_run.md)
 COORDINATION = Target('coordination_error_max', '<', 0.01, 'coordination error max|γi−γj| after t_settle [m]')
 PATH_ERROR = Target('path_error_max', '<', 0.05, 'path-following error max‖p_i−p_d,i‖ after t_settle [m]')
 SPEED_MIN = Target('load_speed_cruise_min', '>', 2.95, 'load speed in cruise, min [m/s]')
@@ -116,7 +116,7 @@ COMM_EVENT = (Target('coordination_error_max', '<=', 2e-3,
               Target('gamma_messages_per_s_cruise', '<=', 10.0, 'gamma messages per agent per second in cruise'),
               Target('gamma_messages_per_s', '<=', 10.0, 'gamma messages per agent per second, whole run'))
 
-# losing a vehicle in flight (issue 21; README, "Losing a vehicle in flight"): no attached wire above
+# losing a vehicle in flight (issue 21; docs/faults.md): no attached wire above
 # FAULT_TENSION_BOUND times its designed N - 1 share during the re-planned move
 FAULT_TENSION_BOUND = 1.6
 FAULT = within('fault', (
@@ -136,7 +136,7 @@ FAULT = within('fault', (
     Target('rejected_commands', '==', 0, 'commands refused by the sim'),
 )
 
-# from the ground and back (issue 22; README, "From the ground and back"), on ground_metrics' section
+# from the ground and back (issue 22; docs/pickup.md), on ground_metrics' section
 GROUND = (
     Target('snatch_ratio', '<=', 1.3, 'snatch: peak wire tension PRETENSION..LIFT / its designed share at hover'),
     Target('liftoff_drag', '<', 0.05, 'horizontal drag of the load from PRETENSION start to lift-off [m]'),

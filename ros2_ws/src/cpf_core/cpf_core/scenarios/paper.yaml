@@ -2,7 +2,7 @@
 # around a circle of radius 10 m, accelerating from 0.5 m/s to 3 m/s over the first third.
 # Units are SI, angles in degrees only where the key ends in _deg. World frame NED (z down).
 # This file is the base of every scenario: it lists every key with the paper's value, and a user's
-# file is merged over it key by key (cpf_core.scenario; README "Scenario files").
+# file is merged over it key by key (cpf_core.scenario; docs/scenarios.md).
 name: paper_sec8
 duration: 45.0              # [s] simulated time of the mission
 
@@ -16,9 +16,9 @@ uavs:
   max_yaw_rate_deg: 180.0   # [deg/s] commanded yaw rates are clipped to this (the paper gives none)
   latency_steps: 0          # [physics steps] from a state to its command acting (estimation, compute, link
                             # to the autopilot; scalar or a list of N): the command for state k acts from
-                            # step k + latency_steps (README, Latency). The paper has none.
+                            # step k + latency_steps (docs/latency.md). The paper has none.
   failsafe_timeout: 0.5     # [s sim] a vehicle whose command has been held (stale) this long releases its
-                            # hook, as a vehicle's failsafe would (README, Losing a vehicle); 0: never (a silent
+                            # hook, as a vehicle's failsafe would (docs/faults.md); 0: never (a silent
                             # vehicle holds its last command, so that a restarted agent can rejoin). The paper has no failures.
   failsafe_climb: 2.0       # [m] a released vehicle flies its failsafe: it holds the point this far above
                             # where it released, clear of the team (cpf_sim.faults)
@@ -37,7 +37,7 @@ formation:                  # paper eq. (51): rho_i = Rz(l_i) Ry(mu_i) [L_i, 0, 
   l_deg: [0.0, 120.0, -120.0]
   tilt: true                # load-frame tilt of Sec. VI (equal tensions)
   transition_time: 6.0      # [s] after a loss the survivors move to their re-planned N - 1 slots over this
-                            # time, at the load's speed at the loss (cpf_core.replan; README, Losing a vehicle)
+                            # time, at the load's speed at the loss (cpf_core.replan; docs/faults.md)
 
 path:
   kind: circle              # circle | line | lemniscate | spline
@@ -61,12 +61,12 @@ gains:                      # paper Sec. VIII
 
 graph: complete             # complete | line | ring | star | {ids: [...], edges: [[i, j], ...]}
 
-comm:                       # how gamma crosses the network (cpf_core.comm; README "Communication")
+comm:                       # how gamma crosses the network (cpf_core.comm; docs/comm.md)
   threshold: 1.0e-3         # [m] an agent broadcasts gamma when it leaves the estimate its neighbours
                             # hold (its last broadcast carried along the speed profile); 0: every step
   heartbeat: 0.5            # [s] ... and at least this often
   repeat: 0                 # after a threshold broadcast, this many fresh ones ... (0: measured to buy
-                            # no accuracy, the estimate of a lost one is already close: README, Communication)
+                            # no accuracy, the estimate of a lost one is already close: docs/comm.md)
   repeat_interval: 0.05     # [s] ... this far apart (a lost broadcast is not the last word for a heartbeat)
   delay: 0.0                # [s] least sim time from a broadcast to its arrival (per link: links: [...])
   jitter: 0.0               # [s] the delay is drawn per message in [delay, delay + jitter)
@@ -88,12 +88,12 @@ disturbance:                # none in the paper: calm air (cpf_core.disturbance;
     bandwidth: 1.0          # [Hz] highest component frequency
 
 faults: []                  # vehicles that fail in flight: [{uav: k, at: t [s sim], kind: release | agent_dies}, ...]
-                            # (cpf_core.faults; README, Losing a vehicle). None in the paper.
+                            # (cpf_core.faults; docs/faults.md). None in the paper.
 
 ground: null                # no ground (the paper): the load starts in the air, in the formation's first pose,
                             # and the mission ends in the air. A plane: {height: [m] above the origin (z = -height,
                             # ned), friction: Coulomb coefficient [-]}; the mission then starts and ends on it
-                            # (phases:; cpf_sim.dynamics "Ground"; README, From the ground and back)
+                            # (phases:; docs/physics.md "Ground"; docs/pickup.md)
 phases:                     # the mission from the ground and back (with ground: only; cpf_core.phases)
   pad_radius: 2.0           # [m] each UAV's pad: this far from the load, in its slot's direction (< the wire)
   pickup_slack: 0.3         # [m] TAKEOFF ends this far inside each wire's length (wires slack)
