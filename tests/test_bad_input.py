@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cpf_core.ros.convert import mission_to_msg
-from cpf_core.ros.qos import GAMMA_PUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_core.ros.qos import CMD_PUB_QOS, GAMMA_PUB_QOS, LATCHED_QOS, STATE_QOS
 from cpf_core.scenario import load_scenario
 from cpf_msgs.msg import CommGraph, ForceCommand, Mission, PathParameter
 from cpf_msgs.srv import SetCommGraph
@@ -70,7 +70,7 @@ def _attack_and_check(run, lis, realtime):
     attack_start = lis.state.step
 
     # ---- commands on /uav1/cmd
-    cmd_pub = node.create_publisher(ForceCommand, '/uav1/cmd', STREAM_PUB_QOS)
+    cmd_pub = node.create_publisher(ForceCommand, '/uav1/cmd', CMD_PUB_QOS)
     lis.spin_until(lambda: cmd_pub.get_subscription_count() >= 1, 10, 'the sim on /uav1/cmd')
     base = lis.state.counters[1]
     sent = 0

@@ -21,7 +21,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from cpf_core.ros.params import NodeParameters
-from cpf_core.ros.qos import GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
+from cpf_core.ros.qos import CMD_PUB_QOS, GAMMA_PUB_QOS, GAMMA_SUB_QOS, LATCHED_QOS, STATE_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
@@ -63,7 +63,7 @@ class AgentNode(Node):
                                comm_overrides=comm_overrides(self.par.values), before_answer=self._extra_compute)
         self.throttle = Throttle(LOG_THROTTLE)
         self._waiting_status_wall = -math.inf
-        self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', STREAM_PUB_QOS)
+        self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', CMD_PUB_QOS)
         self.pub_gamma = self.create_publisher(PathParameter, gamma_topic(i), GAMMA_PUB_QOS)
         self.pub_status = self.create_publisher(AgentStatus, f'/uav{i}/status', STREAM_PUB_QOS)
         self.create_subscription(SystemState, '/cpf/state', lambda raw: self._emit(self.rt.on_state(raw)),

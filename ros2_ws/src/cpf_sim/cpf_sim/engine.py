@@ -26,7 +26,7 @@ import numpy as np
 
 from cpf_core import cdr
 from cpf_core.disturbance import no_disturbance
-from cpf_core.faults import faults_from_text
+from cpf_core.faults import FAULT_AGENT_DIES, faults_from_text
 
 from .commands import CommandGate
 from .dynamics import Dynamics
@@ -177,6 +177,11 @@ class SimEngine:
                 f'{proto.paced_steps}, slack transitions {s.slack_transitions}, model breaks {s.model_breaks}, hooks '
                 f'released {[int(i) + 1 for i in np.nonzero(self.faults.released)[0]]}, fault requests refused '
                 f'{self.faults.rejected}')
+
+    def gone(self, alive) -> np.ndarray:
+        """(N,) bool: whose agent is gone, from whose command publisher is ``alive`` (N,) bool (DDS
+        liveliness, the node's) and the ``agent_dies`` faults (an agent that died answers no more)."""
+        return ~np.asarray(alive, dtype=bool) | (self.faults.fault == FAULT_AGENT_DIES)
 
     def finish_now(self) -> None:
         """The current state is the run's last (realtime_policy stop)."""

@@ -12,7 +12,12 @@ housekeeping tick with the wall time) and does what it answers:
   that missed it (late discovery) gets it.
 * ``ADVANCE``: integrate one step with the commands in force. In lockstep, as soon as every
   UAV has answered the step (a UAV already in a stale episode is not waited for again), or when
-  lockstep_timeout has passed since the step was published. In realtime the node's timer ticks
+  lockstep_timeout has passed since the step was published and every UAV still missing is
+  *gone*: its agent's process died or its node left (the node knows it from DDS liveliness,
+  cpf_core.ros.qos.LIVELINESS_LEASE), or its agent died by an ``agent_dies`` fault. A UAV that is
+  only late is waited for (``LATE``: the node warns, naming it), so a slow agent slows the
+  run and never changes it: the gate holds a command, and the failsafe counts, only for a gone
+  agent. In realtime the node's timer ticks
   at the physics rate, and what a tick does when a command is late is the ``realtime_policy``:
 
   - ``pace`` (the default): the step from k integrates each UAV's command for state k - d
@@ -55,6 +60,7 @@ START_UNSUBSCRIBED = 'start_unsubscribed'
 REPUBLISH = 'republish'
 ADVANCE = 'advance'
 STOP_LATE = 'stop_late'
+LATE = 'late'                 # lockstep: lockstep_timeout has passed, and a UAV that is not gone is still missing
 
 REALTIME_POLICIES = ('pace', 'stop', 'hold')
 
@@ -167,8 +173,16 @@ class SimProtocol:
         """Ids (1..N) whose command for the current step has not arrived."""
         return [int(i) + 1 for i in np.nonzero(~(gate.due(gate.expected_step) | self._excused(gate)))[0]]
 
-    def on_tick(self, gate, now: float, t_published: float, subscriptions: int) -> str:
-        """A housekeeping tick at wall time ``now``; the current state was published at t_published."""
+    def late_alive(self, gate, gone) -> list:
+        """Lockstep: ids (1..N) of the UAVs missing for the current step that are not gone."""
+        waiting = ~gate.answered & ~gate.released & ~self.stale
+        if gone is not None:
+            waiting &= ~np.asarray(gone, dtype=bool)
+        return [int(i) + 1 for i in np.nonzero(waiting)[0]]
+
+    def on_tick(self, gate, now: float, t_published: float, subscriptions: int, gone=None) -> str:
+        """A housekeeping tick at wall time ``now``; the current state was published at t_published.
+        ``gone`` (N,) bool: whose agent is gone (the module doc); None: every missing one is."""
         if self.started and self.realtime:
             return NOTHING
         if not self.started:
@@ -180,7 +194,7 @@ class SimProtocol:
                 return REPUBLISH
             return NOTHING
         if now - t_published > self.lockstep_timeout and not gate.all_answered():
-            return ADVANCE
+            return LATE if gone is not None and self.late_alive(gate, gone) else ADVANCE
         return NOTHING
 
     def start(self, gate, timed_out: bool) -> bool:

@@ -22,6 +22,7 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from visualization_msgs.msg import MarkerArray
@@ -38,7 +39,7 @@ from cpf_core.throttle import Throttle
 from cpf_core.scenario import ScenarioError, load_scenario
 
 from .engine import SimEngine
-from .protocol import (ADVANCE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
+from .protocol import (ADVANCE, LATE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
                        run_settings)
 from .initial import SetupError
 from .markers import marker_array
@@ -85,9 +86,15 @@ class SimNode(Node):
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', STREAM_PUB_QOS)
         self.pub_state = self.create_publisher(SystemState, '/cpf/state', STREAM_PUB_QOS)
         self.pub_markers = self.create_publisher(MarkerArray, '/cpf/markers', MARKER_QOS)
-        self.subs = [self.create_subscription(ForceCommand, f'/uav{i}/cmd',
-                                              lambda raw, i=i: self._on_cmd(raw, i), CMD_SUB_QOS, raw=True)
-                     for i in range(1, self.n + 1)]
+        self.alive = np.zeros(self.n, dtype=bool)       # an agent's command publisher is alive (DDS liveliness)
+        self.subs = [self.create_subscription(
+            ForceCommand, f'/uav{i}/cmd', lambda raw, i=i: self._on_cmd(raw, i), CMD_SUB_QOS, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(
+                liveliness=lambda info, i=i: self.alive.__setitem__(i - 1, info.alive_count > 0),
+                incompatible_qos=lambda info, i=i: self._warn_throttled(
+                    ('qos', i), f'a publisher on /uav{i}/cmd offers an incompatible QoS (policy {info.last_policy_kind}): '
+                                f'its commands cannot reach the sim; publish with cpf_core.ros.qos.CMD_PUB_QOS')))
+            for i in range(1, self.n + 1)]
         self.srv_fault = self.create_service(InjectFault, '/cpf/inject_fault', self._on_inject_fault)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.t_published = self.proto.t_start
@@ -171,6 +178,11 @@ class SimNode(Node):
             self._start(action)
         elif action == STOP_LATE:
             self._stop_late()
+        elif action == LATE:
+            k, late = self.engine.state.step, self.proto.late_alive(self.gate, self.engine.gone(self.alive))
+            self._warn_throttled('late', f'step {k}: no command yet from UAV(s) {late} after '
+                                         f'{time.monotonic() - self.t_published:.1f} s; waiting for them (their agents '
+                                         f'are alive: a late agent slows the run, it is never held)')
 
     def _stop_late(self):
         """realtime_policy stop: a command is late; end the run with the reason (exit code 4)."""
@@ -242,7 +254,7 @@ class SimNode(Node):
     def _on_housekeeping(self):
         if not self.done:
             self._do(self.proto.on_tick(self.gate, time.monotonic(), self.t_published,
-                                        self.pub_state.get_subscription_count()))
+                                        self.pub_state.get_subscription_count(), self.engine.gone(self.alive)))
 
     def _on_realtime_tick(self):
         if not self.done:

@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
-from cpf_core.ros.qos import CMD_SUB_DEPTH, STREAM_PUB_QOS
+from cpf_core.ros.qos import CMD_PUB_QOS, CMD_SUB_DEPTH
 from cpf_msgs.msg import ForceCommand, SystemState
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -96,12 +96,18 @@ class Commander(Node):
     cancels the measured cable force and tracks a slow circle (deterministic given the state).
 
     silent: {uav_id: step} stop answering for that UAV from that step on.
+    leave: {uav_id: step} the same, and that UAV's publisher leaves (as an agent whose process died).
+    late: {uav_id: (step, seconds)} that UAV answers that step ``seconds`` late (wall).
     bad: callable(step) -> list of (topic_id, ForceCommand) published before the good answers.
     pub_qos: the QoS of the command publishers."""
 
-    def __init__(self, context, silent=None, bad=None, pub_qos=QOS):
+    def __init__(self, context, silent=None, bad=None, pub_qos=CMD_PUB_QOS, leave=None, late=None):
         super().__init__('scripted_commander', context=context)
-        self.silent = silent or {}
+        self.silent = dict(silent or {})
+        self.leave = dict(leave or {})
+        self.silent.update(self.leave)
+        self.late = dict(late or {})
+        self.delayed = []                  # one-shot timers of late answers
         self.bad = bad
         self.pubs = {i: self.create_publisher(ForceCommand, f'/uav{i}/cmd', pub_qos) for i in range(1, N + 1)}
         self.create_subscription(SystemState, '/cpf/state', self.on_state, QOS)
@@ -139,6 +145,8 @@ class Commander(Node):
                 self.pubs[topic_id].publish(bad)
                 self.bad_sent += 1
         for i in range(1, N + 1):
+            if i in self.leave and k == self.leave[i]:
+                self.destroy_publisher(self.pubs.pop(i))
             if i in self.silent and k >= self.silent[i]:
                 continue
             c = ForceCommand()
@@ -148,7 +156,17 @@ class Commander(Node):
             c.step = k
             c.force.x, c.force.y, c.force.z = (float(x) for x in f[i - 1])
             c.yaw_rate = 0.1
+            if self.late.get(i, (None,))[0] == k:
+                self._publish_later(i, c, self.late[i][1])
+                continue
             self.pubs[i].publish(c)
+
+    def _publish_later(self, i, c, seconds):
+        def fire():
+            timer.cancel()
+            self.pubs[i].publish(c)
+        timer = self.create_timer(seconds, fire)
+        self.delayed.append(timer)
 
 
 @pytest.fixture(scope='module')
@@ -234,14 +252,16 @@ def test_lockstep_is_deterministic(ros, tmp_path, reference_run):
     assert 'end of the run' in out
 
 
-def test_silent_commander_goes_stale_and_sim_carries_on(ros, tmp_path):
+def test_a_gone_commander_goes_stale_and_sim_carries_on(ros, tmp_path):
+    # UAV 2's publisher leaves at step 40 (as an agent whose process died): once DDS liveliness
+    # says so (cpf_core.ros.qos.LIVELINESS_LEASE) and lockstep_timeout has passed, it is held.
     # lockstep_timeout: long enough that the answering UAVs are never late on a loaded machine
     # 210 silent steps: the sim waits one timeout for the episode, not one per step (else > DEADLINE)
     steps, stop = 250, 40
     # failsafe_timeout 0: the silent UAV is held for ever (its hook would release after 0.5 s)
     node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=1.0', 'failsafe_timeout:=0'],
                     'stale',
-                    commander_kw=dict(silent={2: stop}), last_step=steps)
+                    commander_kw=dict(leave={2: stop}), last_step=steps)
     assert sorted(node.states) == list(range(steps + 1))
     for k in range(1, steps + 1):
         flags = [u['command_stale'] for u in node.states[k]['uavs']]
@@ -250,6 +270,21 @@ def test_silent_commander_goes_stale_and_sim_carries_on(ros, tmp_path):
     assert out.count('UAV 2: no command for step') == 1      # warned once per episode
     # the held command keeps UAV 2 flying: still taut, nothing blew up
     assert all(u['taut'] for u in node.states[steps]['uavs'])
+
+
+def test_a_late_commander_that_is_alive_is_waited_for_and_changes_nothing(ros, tmp_path, reference_run):
+    """In lockstep a slow agent slows the run, never changes it: UAV 2 answers step 30 three
+    lockstep_timeouts late, and the sim waits (warning that names it) instead of holding its
+    command: every state is the reference run's."""
+    ref, _ = reference_run
+    node, out = run(ros, tmp_path, [f'duration:={STEPS * 0.01}', 'lockstep_timeout:=1.0'], 'late',
+                    commander_kw=dict(late={2: (30, 3.5)}), last_step=STEPS)
+    assert 'step 30: no command yet from UAV(s) [2]' in out and 'waiting for them' in out
+    assert 'holding its last command' not in out
+    assert node.states[STEPS]['stale_commands'] == 0
+    for k in range(STEPS + 1):
+        assert node.states[k]['uavs'] == ref.states[k]['uavs'], k
+        assert node.states[k]['load'] == ref.states[k]['load'], k
 
 
 def test_realtime_mode_runs_with_latest_commands(ros, tmp_path):
@@ -313,7 +348,7 @@ def test_a_burst_of_bad_commands_almost_as_deep_as_the_sims_history_is_counted_i
     def bad(k):
         return [(1, _cmd(1, k, (math.nan, 0.0, -40.0)))] * burst if k == 3 else []
     node, _ = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'lockstep_timeout:=30.0'], 'burst',
-                  commander_kw=dict(bad=bad, pub_qos=STREAM_PUB_QOS), last_step=steps)
+                  commander_kw=dict(bad=bad), last_step=steps)
     assert node.bad_sent == burst
     assert node.states[steps]['rejected_commands'] == burst
     assert node.states[steps]['stale_commands'] == 0

@@ -2,7 +2,7 @@
 import numpy as np
 
 from cpf_sim.commands import CommandGate
-from cpf_sim.protocol import (ADVANCE, NOTHING, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED,
+from cpf_sim.protocol import (ADVANCE, LATE, NOTHING, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED,
                               STARTUP_REPUBLISH, STOP_LATE, RunSettings, SimProtocol, command_topic_problem,
                               run_settings)
 
@@ -99,6 +99,32 @@ def test_a_silent_uav_is_waited_for_once_per_episode_then_held_stale():
     assert advance(gate, proto, 3) == ([], [3])
     answer(gate, proto, 1, 4)
     assert answer(gate, proto, 2, 4) == NOTHING
+
+
+def test_a_late_uav_whose_agent_is_alive_is_waited_for_and_a_gone_one_is_held():
+    """Lockstep: past lockstep_timeout a missing UAV is held only if its agent is gone (its process
+    died, its node left, an agent_dies fault); one that is only late is waited for (LATE), however
+    long, and its answer then advances the step with nothing held."""
+    gate, proto = running()
+    answer(gate, proto, 1, 1)
+    answer(gate, proto, 2, 1)
+    alive = np.array([False, False, False])          # gone: none (every agent alive)
+    assert proto.on_tick(gate, now=11.1, t_published=9.0, subscriptions=0, gone=alive) == LATE
+    assert proto.late_alive(gate, alive) == [3]
+    assert proto.on_tick(gate, now=500.0, t_published=9.0, subscriptions=0, gone=alive) == LATE
+    assert answer(gate, proto, 3, 1) == ADVANCE
+    assert advance(gate, proto, 1) == ([], []) and proto.stale_commands == 0
+    # step 2: UAV 3's agent is gone: held once lockstep_timeout has passed
+    answer(gate, proto, 1, 2)
+    answer(gate, proto, 2, 2)
+    gone = np.array([False, False, True])
+    assert proto.on_tick(gate, now=10.0, t_published=9.0, subscriptions=0, gone=gone) == NOTHING
+    assert proto.late_alive(gate, gone) == []
+    assert proto.on_tick(gate, now=11.1, t_published=9.0, subscriptions=0, gone=gone) == ADVANCE
+    assert advance(gate, proto, 2) == ([3], []) and proto.stale_commands == 1
+    # a UAV in a stale episode whose agent is back (a restart) is not waited for until it answers
+    answer(gate, proto, 1, 3)
+    assert answer(gate, proto, 2, 3) == ADVANCE
 
 
 def test_realtime_hold_policy_holds_a_command_older_than_lockstep_timeout_as_stale():

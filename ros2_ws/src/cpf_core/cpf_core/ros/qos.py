@@ -3,21 +3,32 @@
 
 A ROS-side module (imports rclpy); the pure modules of cpf_core do not import it.
 """
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from cpf_core.comm import GAMMA_SUB_DEPTH
 
 
-def _qos(depth, durability):
+def _qos(depth, durability, lease=None):
+    live = {} if lease is None else dict(liveliness=LivelinessPolicy.AUTOMATIC,
+                                         liveliness_lease_duration=Duration(seconds=lease))
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=durability)
+                      durability=durability, **live)
+
+
+# /uav<i>/cmd: an agent's publisher asserts its liveliness (DDS, automatic) within this lease, and
+# the sim's subscription asks for it, so that the sim knows a late agent (alive: waited for) from
+# a gone one (its process died or its node left: held after lockstep_timeout). A command publisher
+# must offer a lease at most this long (CMD_PUB_QOS), or it does not match the sim.
+LIVELINESS_LEASE = 2.0      # [s wall]
 
 
 # /cpf/state, /clock, /uav<i>/status: subscribers
 STATE_QOS = _qos(10, DurabilityPolicy.VOLATILE)
 # /uav<i>/cmd: the sim's subscriptions (deeper: every command is counted, none pushed out)
 CMD_SUB_DEPTH = 100
-CMD_SUB_QOS = _qos(CMD_SUB_DEPTH, DurabilityPolicy.VOLATILE)
+CMD_SUB_QOS = _qos(CMD_SUB_DEPTH, DurabilityPolicy.VOLATILE, LIVELINESS_LEASE)
+CMD_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE, LIVELINESS_LEASE)
 # the publishers of all these streams (deep, for a slow recorder)
 STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
 # /cpf/mission, /cpf/comm_graph
