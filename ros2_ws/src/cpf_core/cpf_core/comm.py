@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .builtin import paper_document
 from .link import LinkModel, Outage
 
 __all__ = ['CommError', 'Link', 'CommSettings', 'comm_from_dict', 'make_settings', 'Outage']
@@ -75,9 +76,9 @@ class CommSettings:
 
     @classmethod
     def paper(cls) -> 'CommSettings':
-        """The built-in paper scenario's settings (its ``comm:`` section)."""
-        from .scenario import paper_scenario     # scenario imports this module
-        return paper_scenario().comm
+        """The built-in paper scenario's settings (the ``comm:`` section of paper.yaml, which has
+        no per-link entries: they are the paper scenario's for any team)."""
+        return comm_from_dict(paper_document()['comm'])
 
     def own(self, sender: int, receiver: int) -> Link:
         """The Link settings of sender -> receiver (its own entry, else the section's)."""

@@ -39,7 +39,6 @@ radians. Everything invalid raises :class:`ScenarioError` whose message names th
 from __future__ import annotations
 
 import copy
-import functools
 import math
 import os
 from dataclasses import dataclass, field
@@ -48,6 +47,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .builtin import builtin_scenario_path, paper_document
 from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
 from .faults import FaultError, faults_from_list
@@ -141,16 +141,6 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------- the base and the merge
-def builtin_scenario_path(name: str = 'paper') -> str:
-    return os.path.join(os.path.dirname(os.path.abspath(__file__)), 'scenarios', f'{name}.yaml')
-
-
-@functools.lru_cache(maxsize=1)
-def _paper_doc() -> dict:
-    with open(builtin_scenario_path('paper'), encoding='utf-8') as f:
-        return yaml.safe_load(f)
-
-
 def _twin(key) -> str | None:
     """The other spelling of an angle key: mu <-> mu_deg."""
     if not isinstance(key, str):
@@ -184,7 +174,7 @@ def _merge_path(base: dict, over):
 
 
 def _merged_over_paper(d: dict) -> dict:
-    paper = _paper_doc()
+    paper = paper_document()
     out = _merge(paper, {k: v for k, v in d.items() if k != 'path'})
     out['path'] = _merge_path(paper['path'], d.get('path'))
     return out
@@ -388,7 +378,7 @@ def _parse_team(user: dict, uav_count: int | None) -> _Team:
     else:
         lists = [user[sec][key] for sec, key in _COUNT_PROBES if isinstance(user.get(sec), dict)
                  and isinstance(user[sec].get(key), (list, tuple)) and user[sec][key]]
-        file_n = len(lists[0]) if lists else _paper_doc()['uavs']['count']
+        file_n = len(lists[0]) if lists else paper_document()['uavs']['count']
     n = uav_count if uav_count is not None else file_n
     return _Team(n, n != file_n, _given(user))
 
@@ -750,6 +740,6 @@ def load_scenario(path: str | None = None, uav_count: int | None = None) -> Scen
 
 
 def paper_scenario(uav_count: int | None = None) -> Scenario:
-    """The built-in paper scenario (a new object each call): the one source of default values
-    (``Gains.paper()``, ``CommSettings.paper()``, the tests' paper values)."""
+    """The built-in paper scenario (a new object each call): paper.yaml, the one source of default
+    values (cpf_core.builtin reads the file)."""
     return load_scenario(None, uav_count=uav_count)
