@@ -111,11 +111,12 @@ class AgentCore:
         self.gamma += self.gamma_dot * float(duration)
 
     def step(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any,
-             neighbors: Mapping[int, NeighborGamma], step: int = 0, latency: int = 0) -> StepResult:
-        """Compute the command for the state at time t and advance gamma by dt. ``neighbors``:
+             neighbors: Mapping[int, NeighborGamma], *, step: int, latency: int) -> StepResult:
+        """Compute the command for the state ``step`` at time t and advance gamma by dt. ``neighbors``:
         each neighbour's (gamma, gamma_dot) at time t (AgentProtocol.neighbor_gammas), held to
-        first order over the step. ``latency`` [steps]: the command acts from step + latency, and
-        the law is evaluated there (module doc; the commands sent are ``record``-ed).
+        first order over the step. ``latency`` [steps] (the mission's uavs.latency_steps): the
+        command acts from step + latency, and the law is evaluated there (module doc; the commands
+        sent are ``record``-ed).
 
         Raises ValueError (leaving the state unchanged) if the inputs or the result are not finite.
         """
@@ -145,8 +146,8 @@ class AgentCore:
         self.gamma, self.gamma_dot = g_next, gd_next
         return res
 
-    def step_phase(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any, ref_at: Callable,
-                   step: int = 0, latency: int = 0) -> StepResult:
+    def step_phase(self, t: float, dt: float, p: Any, v: Any, psi: float, tau_L: Any, ref_at: Callable, *,
+                   step: int, latency: int) -> StepResult:
         """The command for the state at time t in a phase outside TRANSPORT (cpf_core.phases):
         the same law tracking ``ref_at(t)`` (a cpf_core.phases.PhaseRef: a reference in time,
         v = 1), with gamma held (no coordination: the phase rule keeps the team together). With a

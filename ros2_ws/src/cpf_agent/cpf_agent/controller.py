@@ -48,7 +48,7 @@ def wrap_angle(a: float) -> float:
 @dataclass(frozen=True)
 class Gains:
     """Controller and coordination gains, from the scenario's ``gains:`` section (no defaults here:
-    the paper's Sec. VIII values are paper.yaml's, ``Gains.paper()``).
+    the paper's Sec. VIII values are paper.yaml's, ``Gains.from_scenario(load_scenario(None))``).
 
     kp: K_p = kp I [1/s]; kd: K_d = kd I [N s/m]; k_psi [1/s]; k_eta [1/s];
     k1, k2: coordination gains K1 = k1 I, K2 = k2 I of eq. (50) (>= 0, as the scenario allows:
@@ -88,12 +88,6 @@ class Gains:
     def from_scenario(cls, scn: Any) -> 'Gains':
         """The gains of a cpf_core Scenario or MissionSpec (its ``gains`` mapping)."""
         return cls.from_mapping(scn.gains)
-
-    @classmethod
-    def paper(cls) -> 'Gains':
-        """The paper's gains: the built-in scenario's (cpf_core/scenarios/paper.yaml)."""
-        from cpf_core.scenario import paper_scenario
-        return cls.from_scenario(paper_scenario())
 
 
 @dataclass(frozen=True)
@@ -163,20 +157,15 @@ class PathFollower:
     `compute` is a pure function of its arguments; the object only holds the model and gains.
     """
 
-    def __init__(self, mass: float, drag: Any, gains: Gains | None = None, gravity: float | None = None):
-        """gains, gravity [m/s^2]: None takes the paper's (Gains.paper(), the built-in scenario's
-        sim.gravity); the agent passes its mission's."""
+    def __init__(self, mass: float, drag: Any, gains: Gains, gravity: float):
+        """mass [kg], drag: the diagonal of D [N s/m], gains, gravity [m/s^2]: the mission's (the
+        agent's model, cpf_agent.agent_mission); none has a default."""
         if isinstance(mass, bool) or not isinstance(mass, (int, float)) or not math.isfinite(mass) \
                 or mass <= 0.0:
             raise ValueError(f'mass must be finite and > 0 kg, got {mass!r}')
         d = _vec3('drag', drag)
         if not np.all(np.isfinite(d)) or np.any(d < 0.0):
             raise ValueError(f'drag must be finite and >= 0 N s/m, got {d.tolist()}')
-        if gains is None or gravity is None:
-            from cpf_core.scenario import paper_scenario
-            paper = paper_scenario()
-            gains = Gains.from_scenario(paper) if gains is None else gains
-            gravity = paper.gravity if gravity is None else gravity
         if not math.isfinite(gravity) or gravity < 0.0:
             raise ValueError(f'gravity must be finite and >= 0 m/s^2, got {gravity!r}')
         self.mass = float(mass)

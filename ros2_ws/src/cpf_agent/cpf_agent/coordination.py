@@ -71,11 +71,11 @@ def consensus_rhs(gamma: np.ndarray, gamma_dot: np.ndarray, lap: np.ndarray, pro
     return gamma_dot, -gains.k_eta * eta + dvl * gamma_dot + v_tilde
 
 
-def simulate_consensus(gamma0: Sequence[float], lap: np.ndarray, profile: ProfileFn,
-                       gains: Gains | None = None, t_end: float = 5.0, dt: float = 1e-3,
+def simulate_consensus(gamma0: Sequence[float], lap: np.ndarray, profile: ProfileFn, gains: Gains, *,
+                       t_end: float, dt: float,
                        gamma_dot0: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Continuous-time consensus-only model integrated by RK4. Returns (t, gamma[k, i], gamma_dot[k, i])."""
-    gains = gains if gains is not None else Gains.paper()
+    """Continuous-time consensus-only model integrated by RK4 with step dt [s] up to t_end [s];
+    gamma_dot0 defaults to v_L(gamma0). Returns (t, gamma[k, i], gamma_dot[k, i])."""
     g = np.asarray(gamma0, dtype=float).copy()
     gd = profile(g)[0].copy() if gamma_dot0 is None else np.asarray(gamma_dot0, dtype=float).copy()
     n = int(round(t_end / dt))
@@ -201,14 +201,13 @@ def propagate_gamma(gamma: float, gamma_dot: float, dt: float, v_L: float, dv_L:
     return gamma + (e01 * gamma_dot + e03), e11 * gamma_dot + e13
 
 
-def simulate_distributed(gamma0: Sequence[float], lap: np.ndarray, profile: ProfileFn,
-                         gains: Gains | None = None, t_end: float = 5.0, dt: float = 0.01,
-                         first_order_hold: bool = True,
+def simulate_distributed(gamma0: Sequence[float], lap: np.ndarray, profile: ProfileFn, gains: Gains, *,
+                         t_end: float, dt: float, first_order_hold: bool = True,
                          gamma_dot0: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The node's discrete scheme for all agents at once (h3 = 0): each agent propagates its own
-    gamma exactly over dt with `propagate_gamma`, its neighbours' (gamma_j, gamma_dot_j) of step k
-    held (first-order hold, or zero-order if first_order_hold is False). Returns (t, gamma, gamma_dot)."""
-    gains = gains if gains is not None else Gains.paper()
+    gamma exactly over the node's step dt [s] with `propagate_gamma`, its neighbours' (gamma_j,
+    gamma_dot_j) of step k held (first-order hold, or zero-order if first_order_hold is False), up
+    to t_end [s]; gamma_dot0 defaults to v_L(gamma0). Returns (t, gamma, gamma_dot)."""
     g = np.asarray(gamma0, dtype=float).copy()
     gd = profile(g)[0].copy() if gamma_dot0 is None else np.asarray(gamma_dot0, dtype=float).copy()
     n_agents = g.size

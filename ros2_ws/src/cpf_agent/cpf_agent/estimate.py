@@ -131,8 +131,8 @@ class Trigger:
     dt: float
     threshold: float                # [m]; 0: every step
     heartbeat: float                # [s sim]
-    repeat: int = 0                 # fresh broadcasts after a threshold event
-    repeat_interval: float = 0.0    # [s sim] between them
+    repeat: int                     # fresh broadcasts after a threshold event
+    repeat_interval: float          # [s sim] between them
     track: NominalTrack | None = None
     force: bool = True              # broadcast at the next chance (start, restart, graph change)
     repeats_left: int = 0

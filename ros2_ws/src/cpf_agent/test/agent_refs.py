@@ -1,4 +1,5 @@
-"""Small analytic references for the cpf_agent unit tests (independent of cpf_core).
+"""Small analytic references for the cpf_agent unit tests (independent of cpf_core), and the
+paper's gains (``paper_gains``: the built-in scenario's, cpf_core/scenarios/paper.yaml).
 
 Each reference is a callable gamma -> Ref with the fields of cpf_core.formation.FormationRef:
 p, dp, ddp (p_d and its first/second gamma-derivatives), psi, dpsi (psi_d and d/dgamma), v, dv
@@ -6,10 +7,19 @@ p, dp, ddp (p_d and its first/second gamma-derivatives), psi, dpsi (psi_d and d/
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
 import numpy as np
+
+
+@functools.lru_cache(maxsize=1)
+def paper_gains():
+    """The paper's Sec. VIII gains, as the agents of the paper scenario take them (Gains is frozen)."""
+    from cpf_agent.controller import Gains
+    from cpf_core.scenario import load_scenario
+    return Gains.from_scenario(load_scenario(None))
 
 
 class Ref(NamedTuple):

@@ -5,17 +5,17 @@ import numpy as np
 import pytest
 
 from cpf_agent.agent_core import AgentCore, NeighborGamma
-from cpf_agent.controller import E3, Gains
+from cpf_agent.controller import E3
 from cpf_core.graph import preset
 
-from agent_refs import paper_formation_ref
+from agent_refs import paper_formation_ref, paper_gains
 
 MASS, DRAG, G, DT = 4.0, np.array([0.3, 0.3, 0.3]), 9.81, 0.01
 
 
 def run(graph, refs, gamma0, t_end):
     n = len(refs)
-    agents = [AgentCore(refs[i], MASS, DRAG, Gains.paper(), G, gamma0[i]) for i in range(n)]
+    agents = [AgentCore(refs[i], MASS, DRAG, paper_gains(), G, gamma0[i]) for i in range(n)]
     # start at rest in the formation's pose at gamma = 0 (as the sim does)
     x = [np.concatenate([refs[i](0.0).p, np.zeros(3), [refs[i](0.0).psi]]) for i in range(n)]
     steps = int(round(t_end / DT))
@@ -28,7 +28,7 @@ def run(graph, refs, gamma0, t_end):
         for i, a in enumerate(agents):
             nbs = {j: published[j] for j in graph.neighbors(i + 1)}
             gam[k, i] = a.gamma
-            res = a.step(t, DT, x[i][0:3], x[i][3:6], x[i][6], np.zeros(3), nbs)
+            res = a.step(t, DT, x[i][0:3], x[i][3:6], x[i][6], np.zeros(3), nbs, step=k, latency=0)
             perr[k, i] = np.linalg.norm(res.output.z1)
             cmds.append((res.output.force, res.output.yaw_rate))
         for i in range(n):      # ideal plant (18), RK4 with the command held over the step

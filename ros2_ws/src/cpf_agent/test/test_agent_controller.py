@@ -7,7 +7,7 @@ import pytest
 
 from cpf_agent.controller import E3, Gains, PathFollower, wrap_angle
 
-from agent_refs import circle_ref, helix_ref, line_ref, paper_formation_ref
+from agent_refs import circle_ref, helix_ref, line_ref, paper_formation_ref, paper_gains
 
 MASS = 4.0
 DRAG = np.array([0.3, 0.3, 0.3])
@@ -84,7 +84,7 @@ def test_references_are_consistent(name):
 def test_v3_nonincreasing_and_matches_formula(name):
     """v_tilde = 0: V3 of (42) never increases and dV3/dt equals (45) (ERRATA)."""
     ref = REFS[name]
-    gains = Gains.paper()
+    gains = paper_gains()
     ctrl = PathFollower(MASS, DRAG, gains, G)
     dt = 2e-3
     ts, outs, xs = simulate(ref, ctrl, perturbed_start(ref), t_end=3.0, dt=dt)
@@ -103,7 +103,7 @@ def test_v3_nonincreasing_and_matches_formula(name):
 def test_v3_dot_with_coordination_input(name):
     """With v_tilde != 0, dV3/dt = (45) including the eta * v_tilde term."""
     ref = REFS[name]
-    gains = Gains.paper()
+    gains = paper_gains()
     ctrl = PathFollower(MASS, DRAG, gains, G)
     dt = 2e-3
     vt = lambda t: 2.0 * math.sin(3.0 * t)      # noqa: E731
@@ -140,7 +140,7 @@ def test_controller_implements_the_errata_law_minus_h3():
     """PathFollower's gamma_ddot is -k_eta eta - h3 + v_L' gamma_dot + v_tilde (ERRATA (44)), not the
     printed +h3, at states where h3, v_L' and v_tilde are all far from zero."""
     ref = REFS['line_bernstein']
-    gains = Gains.paper()
+    gains = paper_gains()
     ctrl = PathFollower(MASS, DRAG, gains, G)
     x = perturbed_start(ref, gamma0=1.5)                  # v_L' != 0 inside the acceleration phase
     for t, v_tilde in ((0.0, 0.0), (0.4, 0.7), (1.1, -1.3)):
@@ -161,7 +161,7 @@ def test_printed_plus_h3_diverges_where_the_errata_law_converges(name):
     equals (45) + 2 eta h3, which is positive over much of the run: V3 grows, eta does not
     converge and the UAV leaves its path."""
     ref = REFS[name]
-    gains = Gains.paper()
+    gains = paper_gains()
     ctrl = PathFollower(MASS, DRAG, gains, G)
     dt = 2e-3
     x0 = perturbed_start(ref)
@@ -190,7 +190,7 @@ def test_printed_plus_h3_diverges_where_the_errata_law_converges(name):
 def test_alpha_dot_formula_matches_finite_difference(name):
     """alpha_dot = alpha_hat_dot + h2 eta (ERRATA 37-38) equals d/dt of alpha along a trajectory."""
     ref = REFS[name]
-    ctrl = PathFollower(MASS, DRAG, Gains.paper(), G)
+    ctrl = PathFollower(MASS, DRAG, paper_gains(), G)
     dt = 2e-3
     ts, outs, xs = simulate(ref, ctrl, perturbed_start(ref), t_end=1.5, dt=dt,
                         v_tilde_fn=lambda t: 1.5 * math.cos(2.0 * t))
@@ -214,7 +214,7 @@ def test_on_path_equilibrium_analytic():
     ref = line_ref(profile=None)
     gamma = 12.0           # in the deceleration phase: v_L' != 0
     r = ref(gamma)
-    ctrl = PathFollower(MASS, DRAG, Gains.paper(), G)
+    ctrl = PathFollower(MASS, DRAG, paper_gains(), G)
     tau_L = np.array([0.5, -0.2, 3.7])
     v = r.dp * r.v
     out = ctrl.compute(r.p, v, r.psi, tau_L, gamma, r.v, r, 0.0)
@@ -232,7 +232,7 @@ def test_on_path_equilibrium_analytic():
 def test_yaw_error_is_wrapped():
     ref = circle_ref()
     r = ref(0.0)
-    ctrl = PathFollower(MASS, DRAG)
+    ctrl = PathFollower(MASS, DRAG, paper_gains(), G)
     out = ctrl.compute(r.p, r.dp * r.v, r.psi + 2 * math.pi + 0.1, np.zeros(3), 0.0, r.v, r)
     assert out.z_psi == pytest.approx(0.1, abs=1e-12)
     assert out.yaw_rate == pytest.approx(-0.1 + r.dpsi * r.v, abs=1e-12)
@@ -240,10 +240,14 @@ def test_yaw_error_is_wrapped():
     assert wrap_angle(-3 * math.pi / 2) == pytest.approx(math.pi / 2)
 
 
-def test_default_gains_are_the_papers():
-    g = Gains.paper()
+def test_the_gains_and_the_model_have_no_defaults():
+    g = paper_gains()
     assert (g.kp, g.kd, g.k_psi, g.k_eta, g.k1, g.k2) == (5.0, 5.0, 1.0, 20.0, 30.0, 30.0)
     assert Gains.from_mapping({'kp': 1, 'kd': 2, 'k_psi': 3, 'k_eta': 4, 'k1': 5, 'k2': 6}).k2 == 6.0
+    with pytest.raises(TypeError):
+        Gains()                                         # noqa: the paper's are paper.yaml's
+    with pytest.raises(TypeError):
+        PathFollower(MASS, DRAG)                        # noqa: gains and gravity are the mission's
 
 
 @pytest.mark.parametrize('kwargs, match', [
@@ -253,7 +257,7 @@ def test_default_gains_are_the_papers():
 ])
 def test_bad_gains_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        Gains(**dict(vars(Gains.paper()), **kwargs))
+        Gains(**dict(vars(paper_gains()), **kwargs))
 
 
 @pytest.mark.parametrize('mass, drag, match', [
@@ -264,4 +268,4 @@ def test_bad_gains_rejected(kwargs, match):
 ])
 def test_bad_model_rejected(mass, drag, match):
     with pytest.raises(ValueError, match=match):
-        PathFollower(mass, drag)
+        PathFollower(mass, drag, paper_gains(), G)

@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 
-from cpf_agent.controller import Gains
 from cpf_agent.coordination import (consensus_rhs, constant_profile, expm_small, laplacian_row_sum,
                                     propagate_gamma, simulate_consensus, simulate_distributed, v_tilde_row)
 from cpf_core.graph import CommGraph, preset
 
-from agent_refs import PAPER_PROFILE
+from agent_refs import PAPER_PROFILE, paper_gains
 
 GRAPHS = {
     'complete3': (3, preset('complete', [1, 2, 3]).edges),
@@ -36,7 +35,7 @@ def test_rows_agree_with_the_laplacian():
     gam = rng.normal(size=4)
     gd = rng.normal(size=4)
     vl = rng.normal(size=4)
-    gains = Gains.paper()
+    gains = paper_gains()
     _, acc = consensus_rhs(gam, gd, lap, lambda g: (vl, np.zeros(4)), gains)
     for i in range(4):
         nb = graph.neighbors(i + 1)
@@ -51,7 +50,7 @@ def test_consensus_model_removes_the_spread(graph, profile):
     """ERRATA (50): the gamma form drives an initial spread of 1 m below 1e-6 (ideal, continuous)."""
     n, edges = GRAPHS[graph]
     lap = CommGraph(range(1, n + 1), edges).laplacian
-    t, gam, gd = simulate_consensus([0.0, 0.5, 1.0], lap, PROFILES[profile], Gains.paper(), t_end=5.0, dt=2e-3)
+    t, gam, gd = simulate_consensus([0.0, 0.5, 1.0], lap, PROFILES[profile], paper_gains(), t_end=5.0, dt=2e-3)
     spread = gam.max(axis=1) - gam.min(axis=1)
     assert spread[0] == pytest.approx(1.0)
     assert spread[-1] < 1e-6
@@ -62,7 +61,7 @@ def test_printed_gamma_dot_form_does_not_synchronise():
     """With L gamma_dot as printed in (50), only the speeds agree: the spread stays."""
     lap = preset('complete', [1, 2, 3]).laplacian
     g, gd = np.array([0.0, 0.5, 1.0]), np.full(3, 2.0)
-    gains = Gains.paper()
+    gains = paper_gains()
     dt = 1e-3
     for _ in range(3000):
         lgd = lap @ gd
@@ -78,7 +77,7 @@ def test_distributed_scheme_is_stable_and_converges(kind, n):
     lap = preset(kind, range(1, n + 1)).laplacian
     rng = np.random.default_rng(n)
     g0 = rng.uniform(0.0, 1.0, size=n)
-    t, gam, gd = simulate_distributed(g0, lap, constant_profile(2.0), Gains.paper(), t_end=5.0, dt=0.01)
+    t, gam, gd = simulate_distributed(g0, lap, constant_profile(2.0), paper_gains(), t_end=5.0, dt=0.01)
     spread = gam.max(axis=1) - gam.min(axis=1)
     assert spread[-1] < 1e-6 * max(spread[0], 1.0)
     assert np.all(np.isfinite(gam))
@@ -94,7 +93,7 @@ def test_explicit_euler_at_the_node_rate_diverges_on_complete_12():
     gd = np.full(n, 2.0)
     prof = constant_profile(2.0)
     for _ in range(200):
-        a, b = consensus_rhs(g, gd, lap, prof, Gains.paper())
+        a, b = consensus_rhs(g, gd, lap, prof, paper_gains())
         g, gd = g + 0.01 * a, gd + 0.01 * b
     assert g.max() - g.min() > 1e3
 
@@ -104,8 +103,8 @@ def test_distributed_scheme_tracks_the_continuous_model():
     continuous consensus model, and synchronised agents keep eta = 0 (no hold bias)."""
     lap = preset('line', [1, 2, 3]).laplacian
     g0 = [0.0, 0.5, 1.0]
-    _, gc, _ = simulate_consensus(g0, lap, PAPER_PROFILE.vectorised, Gains.paper(), t_end=6.0, dt=1e-3)
-    _, gdist, _ = simulate_distributed(g0, lap, PAPER_PROFILE.vectorised, Gains.paper(), t_end=6.0, dt=0.01)
+    _, gc, _ = simulate_consensus(g0, lap, PAPER_PROFILE.vectorised, paper_gains(), t_end=6.0, dt=1e-3)
+    _, gdist, _ = simulate_distributed(g0, lap, PAPER_PROFILE.vectorised, paper_gains(), t_end=6.0, dt=0.01)
     np.testing.assert_allclose(gdist, gc[::10], atol=1e-4)
 
 
@@ -114,7 +113,7 @@ def test_neighbour_hold_bias(foh, max_eta):
     """Synchronised agents at 3 m/s: the first-order hold keeps eta = 0; a zero-order hold of
     the neighbours would slow every agent (eta about -k1 (1+k2) deg v dt / 2 / (k_eta + k2))."""
     lap = preset('complete', [1, 2, 3]).laplacian
-    _, gam, gd = simulate_distributed([1.0, 1.0, 1.0], lap, constant_profile(3.0), Gains.paper(),
+    _, gam, gd = simulate_distributed([1.0, 1.0, 1.0], lap, constant_profile(3.0), paper_gains(),
                                       t_end=1.0, dt=0.01, first_order_hold=foh)
     eta = gd[-1] - 3.0
     if foh:
@@ -125,7 +124,7 @@ def test_neighbour_hold_bias(foh, max_eta):
 
 def test_propagate_gamma_matches_fine_integration():
     """Exact step == a fine RK4 of the same held-neighbour ODE; initial slope == (44)+(50)."""
-    gains = Gains.paper()
+    gains = paper_gains()
     g0, gd0, vl, dvl, h3 = 2.0, 1.1, 1.5, 0.12, 0.3
     ng, ngd = np.array([1.7, 2.4, 2.05]), np.array([1.4, 1.6, 1.2])
     dt = 0.01
@@ -164,4 +163,4 @@ def test_expm_small_matches_scipy(scale):
 @pytest.mark.parametrize('dt', [0.0, -0.01, float('nan')])
 def test_propagate_gamma_rejects_bad_dt(dt):
     with pytest.raises(ValueError, match='dt must be finite and > 0'):
-        propagate_gamma(0.0, 1.0, dt, 1.0, 0.0, 0.0, [], [], Gains.paper())
+        propagate_gamma(0.0, 1.0, dt, 1.0, 0.0, 0.0, [], [], paper_gains())

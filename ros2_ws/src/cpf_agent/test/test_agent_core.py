@@ -5,9 +5,8 @@ import numpy as np
 import pytest
 
 from cpf_agent.agent_core import GAMMA_HISTORY, AgentCore, NeighborBuffer, NeighborGamma
-from cpf_agent.controller import Gains
 
-from agent_refs import circle_ref
+from agent_refs import circle_ref, paper_gains
 
 
 def test_neighbor_buffer_keeps_steps_and_newest():
@@ -27,11 +26,11 @@ def test_neighbor_buffer_keeps_steps_and_newest():
 
 def test_step_advances_gamma_and_matches_the_controller():
     ref = circle_ref(speed=2.0)
-    core = AgentCore(ref, 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, gamma0=1.0)
+    core = AgentCore(ref, 4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81, gamma0=1.0)
     assert core.gamma_dot == 2.0                 # eta(0) = 0 by default
     r = ref(1.0)
     res = core.step(0.0, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8],
-                    {2: NeighborGamma(1.0, 2.0, 0.0, 0)})
+                    {2: NeighborGamma(1.0, 2.0, 0.0, 0)}, step=0, latency=0)
     assert res.gamma == 1.0 and res.v_tilde == pytest.approx(0.0)
     assert res.output.gamma_ddot == pytest.approx(0.0, abs=1e-9)
     assert core.gamma == pytest.approx(1.02, abs=1e-9)       # on the path at v_L: exact advance
@@ -40,12 +39,12 @@ def test_step_advances_gamma_and_matches_the_controller():
 
 @pytest.mark.parametrize('p, match', [([math.nan, 0.0, 0.0], 'UAV state or cable force is not finite')])
 def test_step_rejects_non_finite_state_and_keeps_gamma(p, match):
-    core = AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, gamma0=1.0)
+    core = AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81, gamma0=1.0)
     with pytest.raises(ValueError, match=match):
-        core.step(0.0, 0.01, p, np.zeros(3), 0.0, np.zeros(3), {})
+        core.step(0.0, 0.01, p, np.zeros(3), 0.0, np.zeros(3), {}, step=0, latency=0)
     assert core.gamma == 1.0
 
 
 def test_bad_gamma0_rejected():
     with pytest.raises(ValueError, match='gamma0 must be finite'):
-        AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, gamma0=math.nan)
+        AgentCore(circle_ref(), 4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81, gamma0=math.nan)

@@ -17,6 +17,8 @@ from cpf_agent.agent_mission import DDP_WINDOW, smoothed_reference
 from cpf_core.formation import formation_paths
 from cpf_core.scenario import load_scenario, scenario_from_dict
 
+from agent_refs import paper_gains
+
 PATH_SPECS = {
     'paper_circle': None,
     'line': {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading_deg': 30.0},
@@ -129,7 +131,7 @@ def test_propagate_gamma_matches_the_matrix_form():
         g0 = float(rng.normal() * 10)
         args = (g0, float(rng.normal() * 3), 0.01, float(rng.uniform(0, 3)), float(rng.normal() * 0.3),
                 float(rng.normal() * 5), (g0 + rng.normal(size=n) * 0.5).tolist(),
-                (rng.normal(size=n) + 2).tolist(), Gains.paper())
+                (rng.normal(size=n) + 2).tolist(), paper_gains())
         g1, gd1 = propagate_gamma(*args)
         g2, gd2 = _propagate_numpy(*args)
         assert g1 - g0 == pytest.approx(g2 - g0, rel=1e-11, abs=1e-14)
@@ -164,7 +166,7 @@ def _compute_numpy(follower, p, v, psi, tau_L, gamma, gamma_dot, ref, v_tilde):
 def test_controller_matches_the_numpy_formula(kind):
     scn, fps = _paths(kind)
     ref_fn = smoothed_reference(fps[1].eval, DDP_WINDOW)
-    follower = PathFollower(4.0, [0.3, 0.2, 0.4], Gains(**dict(vars(Gains.paper()), kp=4.0, kd=6.0, k_psi=1.5)), 9.81)
+    follower = PathFollower(4.0, [0.3, 0.2, 0.4], Gains(**dict(vars(paper_gains()), kp=4.0, kd=6.0, k_psi=1.5)), 9.81)
     rng = np.random.default_rng(11)
     for g in _gammas(scn, 100):
         ref = ref_fn(g)
@@ -188,13 +190,14 @@ def test_step_takes_arrays_lists_and_tuples_alike():
     nbs = {2: NeighborGamma(3.1, 1.0, 0.0, 0), 3: NeighborGamma(2.9, 1.2, 0.0, 0)}
     outs = []
     for conv in (np.asarray, list, tuple):
-        core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, 3.0)
-        res = core.step(0.01, 0.01, conv(r.p + 0.1), conv(r.dp), 0.2, conv([0.1, 0.0, -3.8]), nbs)
+        core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81, 3.0)
+        res = core.step(0.01, 0.01, conv(r.p + 0.1), conv(r.dp), 0.2, conv([0.1, 0.0, -3.8]), nbs,
+                        step=1, latency=0)
         outs.append((res.output.force.tolist(), res.output.yaw_rate, res.gamma_next, res.gamma_dot_next))
     assert outs[0] == outs[1] == outs[2]
-    core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], Gains.paper(), 9.81, 3.0)
+    core = AgentCore(ref_fn, 4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81, 3.0)
     with pytest.raises(ValueError, match='not finite'):
-        core.step(0.01, 0.01, [0.0, math.inf, 0.0], r.dp, 0.2, [0.0, 0.0, -3.8], nbs)
+        core.step(0.01, 0.01, [0.0, math.inf, 0.0], r.dp, 0.2, [0.0, 0.0, -3.8], nbs, step=1, latency=0)
     with pytest.raises(ValueError):
-        core.step(0.01, 0.01, [0.0, 0.0], r.dp, 0.2, [0.0, 0.0, -3.8], nbs)       # not a 3-vector
+        core.step(0.01, 0.01, [0.0, 0.0], r.dp, 0.2, [0.0, 0.0, -3.8], nbs, step=1, latency=0)  # not a 3-vector
     assert core.gamma == 3.0

@@ -85,7 +85,7 @@ def test_trigger_threshold_heartbeat_and_repeats():
     assert tr.reason(66, 0.662) == 'heartbeat'
     tr.force = True
     assert tr.reason(67, 0.672) == 'forced'
-    every = Trigger(const(1.0), DT, threshold=0.0, heartbeat=0.5)
+    every = Trigger(const(1.0), DT, threshold=0.0, heartbeat=0.5, repeat=0, repeat_interval=0.0)
     every.sent(0, 0.0)
     assert every.reason(1, 0.01) == 'every step'
 

@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from cpf_agent.agent_mission import agent_reference
-from cpf_agent.controller import TENSION_YIELD, Gains, PathFollower
+from cpf_agent.controller import TENSION_YIELD, PathFollower
 from cpf_core.formation import formation_paths
 from cpf_core.scenario import load_scenario
+
+from agent_refs import paper_gains
 
 
 @pytest.fixture(scope='module')
@@ -19,7 +21,7 @@ def slot():
 
 
 def _follower():
-    return PathFollower(4.0, [0.3, 0.3, 0.3], Gains.paper())
+    return PathFollower(4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81)
 
 
 def test_the_designed_force_replaces_the_measured_one(slot):
