@@ -26,7 +26,7 @@ _common = _load('_common')
 make_readme = _load('make_readme')
 
 HEAD = _common.head_commit()
-pytestmark = pytest.mark.skipif(HEAD is None, reason='not a git checkout')
+pytestmark = [pytest.mark.system, pytest.mark.skipif(HEAD is None, reason='not a git checkout')]
 
 
 def fake_physics(commit, dirty=False):

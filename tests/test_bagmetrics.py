@@ -25,6 +25,8 @@ from cpf_testutil import ROOT, tool
 from cpf_tools import bagmetrics
 from cpf_tools import record  # its typestore helpers need no rclpy
 
+pytestmark = pytest.mark.system
+
 DT = 0.02             # [s] physics step of the synthetic run
 DT_NS = 20_000_000
 WALL_NS = 5_000_000   # the recorder sees a state every 5 ms: real-time factor 4

@@ -15,6 +15,8 @@ import pytest
 
 from cpf_tools import bagmetrics
 
+pytestmark = [pytest.mark.system, pytest.mark.slow]
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 DURATION = 45.0  # [s] the paper mission: accelerate, cruise, decelerate

@@ -6,8 +6,11 @@ lockstep), which is deterministic."""
 import os
 
 import numpy as np
+import pytest
 
 from cpf_tools import gust
+
+pytestmark = pytest.mark.slow
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -14,6 +14,8 @@ from cpf_core.scenario import RESCALED_GAMMA_SPREAD
 from cpf_tools import bagmetrics
 from launchutil import Launch
 
+pytestmark = pytest.mark.system
+
 DURATION = 21.0       # [s] acceleration after 5 s and 1 s of cruise (after the trim)
 RUN_TIMEOUT = 900.0   # [s wall] a deadline, not a timing assertion
 

@@ -11,6 +11,8 @@ import pytest
 from cpf_testutil import ROOT, wait_until
 from launchutil import procs_with as _procs_with
 
+pytestmark = pytest.mark.system
+
 
 @pytest.fixture
 def launch(tmp_path):

@@ -10,6 +10,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from cpf_testutil import wait_until
 
+pytestmark = pytest.mark.system
+
 MSG_TYPES = ['SystemState', 'UavState', 'LoadState', 'ForceCommand', 'PathParameter',
              'AgentStatus', 'Mission', 'CommGraph', 'SpeedPhase', 'FormationSlot']
 

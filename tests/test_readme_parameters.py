@@ -20,6 +20,8 @@ from rclpy.parameter import Parameter
 
 from cpf_core.params import TYPE_NAMES, readme_table, update_readme
 
+pytestmark = pytest.mark.system
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 NODES = {

@@ -5,6 +5,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.system
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS = ['setup.sh', 'launch.sh', 'test.sh', 'record.sh', 'set_graph.sh', 'inject_fault.sh', 'plot.py']
 

@@ -16,7 +16,11 @@ import sys
 import textwrap
 import time
 
+import pytest
+
 from cpf_core.ros import spin as spin_mod
+
+pytestmark = pytest.mark.system
 
 HANG = 'sum(range(10 ** 12))'   # minutes of C with the GIL held and no signal check
 

@@ -25,6 +25,8 @@ from cpf_core.graph import preset
 from cpf_core.ros.convert import graph_to_msg, mission_from_msg, mission_to_msg
 from cpf_core.scenario import load_scenario
 
+pytestmark = pytest.mark.system
+
 IDS = [1, 2, 3]
 DT = 0.01
 GAMMA_TIMEOUT = 0.5          # [s wall] of the agents, only waited for when agent 3 is dead

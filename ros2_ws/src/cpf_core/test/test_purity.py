@@ -15,6 +15,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.system
+
 PACKAGES = ('cpf_core', 'cpf_sim', 'cpf_agent', 'cpf_mission', 'cpf_tools')
 ROS = ('rclpy', 'rcl_interfaces', 'cpf_msgs', 'std_msgs', 'geometry_msgs', 'rosgraph_msgs',
        'visualization_msgs', 'builtin_interfaces')

@@ -17,6 +17,8 @@ from cpf_core.scenario import RESCALED_GAMMA_SPREAD
 from cpf_msgs.msg import CommGraph, Mission
 from cpf_msgs.srv import SetCommGraph
 
+pytestmark = pytest.mark.system
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 WS = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
 REPO = os.path.dirname(WS)

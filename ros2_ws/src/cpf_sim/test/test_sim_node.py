@@ -24,6 +24,8 @@ from cpf_core.ros.qos import CMD_SUB_DEPTH, STREAM_PUB_QOS
 from cpf_msgs.msg import ForceCommand, SystemState
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+pytestmark = pytest.mark.system
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 WS = os.path.abspath(os.path.join(HERE, '..', '..', '..'))
 SIM_EXE = os.path.join(WS, 'install', 'cpf_sim', 'lib', 'cpf_sim', 'sim')

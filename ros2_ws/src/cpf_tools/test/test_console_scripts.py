@@ -9,6 +9,8 @@ import pytest
 
 from cpf_testutil import ROOT, tool
 
+pytestmark = pytest.mark.system
+
 SETUP = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'setup.py')
 
 

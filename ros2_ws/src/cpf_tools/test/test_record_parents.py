@@ -3,7 +3,11 @@ directory itself must still be new."""
 import os
 import subprocess
 
+import pytest
+
 from cpf_testutil import ROOT, tool
+
+pytestmark = pytest.mark.system
 
 
 def _run(cmd, **kw):
