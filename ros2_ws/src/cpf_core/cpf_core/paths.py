@@ -115,7 +115,7 @@ class Circle(Path):
     kind = 'circle'
     periodic = True
 
-    def __init__(self, center, radius: float, start_angle: float = 0.0, direction: int = 1):
+    def __init__(self, center, radius: float, start_angle: float, direction: int):
         self.center = _vec3(center, 'circle center')
         self._c = self.center.tolist()
         self.radius = _pos(radius, 'circle radius')
@@ -150,7 +150,7 @@ class Line(Path):
 
     kind = 'line'
 
-    def __init__(self, start, heading: float = 0.0, length: float = math.inf):
+    def __init__(self, start, heading: float, length: float = math.inf):
         self.start = _vec3(start, 'line start')
         self.heading = float(heading)
         if not math.isfinite(self.heading):
@@ -360,7 +360,7 @@ class Lemniscate(ReparamCurve):
     kind = 'lemniscate'
     periodic = True
 
-    def __init__(self, center, a: float, heading: float = 0.0):
+    def __init__(self, center, a: float, heading: float):
         self.center = _vec3(center, 'lemniscate center')
         self.a = _pos(a, 'lemniscate a (half-width)')
         self.heading = float(heading)
