@@ -5,7 +5,7 @@ scripts/test.sh --quick deselects ``system`` and ``slow``, so a file that starts
 marker would slow the quick run down, and could flake in it. The check reads the sources (ast), it
 starts nothing itself. What starts a process or a node:
 
-* a call of subprocess, multiprocessing, os.system / os.fork / os.exec* / os.spawn*, pty.spawn,
+* a call of subprocess, multiprocessing, os.system / os.popen / os.fork / os.exec* / os.spawn*, pty.spawn,
   asyncio.create_subprocess_*, or rclpy.init;
 * a name of a helper module (tests/, the packages' test/ folders) or a fixture of a conftest.py
   whose code does, used by the test file (launchutil.Launch, cpf_testutil.Procs, the ``procs``
@@ -22,7 +22,8 @@ TEST_DIRS = ['tests', 'bench', 'analysis'] + sorted(
     os.path.relpath(d, ROOT) for d in glob.glob(os.path.join(ROOT, 'ros2_ws', 'src', '*', 'test')))
 
 STARTING_MODULES = {'subprocess', 'multiprocessing'}
-STARTING_CALLS = {('os', 'system'), ('os', 'fork'), ('os', 'forkpty'), ('os', 'posix_spawn'), ('os', 'posix_spawnp'),
+STARTING_CALLS = {('os', 'system'), ('os', 'popen'), ('os', 'fork'), ('os', 'forkpty'), ('os', 'posix_spawn'),
+                  ('os', 'posix_spawnp'),
                   ('pty', 'spawn'), ('asyncio', 'create_subprocess_exec'), ('asyncio', 'create_subprocess_shell'),
                   ('rclpy', 'init')}
 
@@ -150,6 +151,16 @@ def test_the_scan_finds_the_helpers_that_start_processes():
     assert 'Procs' in helpers['cpf_testutil'] and 'tool' not in helpers['cpf_testutil']
     assert 'procs' in _starting_fixtures()
     assert helpers['agent_refs'] == set()
+
+
+def test_the_scan_reads_a_file_that_starts_a_node(tmp_path):
+    f = tmp_path / 'test_x.py'
+    f.write_text('import pytest\nimport rclpy\nfrom launchutil import Launch as L\n\n'
+                 'pytestmark = [pytest.mark.slow]\n\n\ndef test_a(procs):\n    rclpy.init()\n    L()\n')
+    assert why_it_starts(str(f), _helpers(), _starting_fixtures()) == ['L', 'fixture procs', 'rclpy.init']
+    assert file_markers(str(f)) == {'slow'}
+    f.write_text('import subprocess\n\n\ndef test_a():\n    """subprocess.run(launch.sh)"""\n')
+    assert why_it_starts(str(f), _helpers(), _starting_fixtures()) == []      # an import or a word starts nothing
 
 
 def test_every_file_that_starts_processes_or_nodes_is_marked_system():
