@@ -22,7 +22,7 @@ from launchutil import Launch, Listener
 
 import rogue
 
-pytestmark = pytest.mark.system
+pytestmark = [pytest.mark.system, pytest.mark.slow]
 IDS = (1, 2, 3)
 
 
