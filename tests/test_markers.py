@@ -14,6 +14,7 @@ starts nothing itself. What starts a process or a node:
 from __future__ import annotations
 
 import ast
+import functools
 import glob
 import os
 
@@ -28,6 +29,7 @@ STARTING_CALLS = {('os', 'system'), ('os', 'popen'), ('os', 'fork'), ('os', 'for
                   ('rclpy', 'init')}
 
 
+@functools.lru_cache(maxsize=None)
 def _parse(path: str) -> ast.Module:
     with open(path, encoding='utf-8') as f:
         return ast.parse(f.read(), path)
@@ -79,6 +81,7 @@ def _starting_names(tree) -> set:
     return starting
 
 
+@functools.lru_cache(maxsize=1)
 def _helpers() -> dict:
     """Helper module name -> its starting names (the non-test modules of the test folders)."""
     out = {}
@@ -90,6 +93,7 @@ def _helpers() -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=1)
 def _starting_fixtures() -> set:
     """Fixtures of the conftest.py files whose code starts a process or a node (through a helper too)."""
     helpers = _helpers()
@@ -159,8 +163,9 @@ def test_the_scan_reads_a_file_that_starts_a_node(tmp_path):
                  'pytestmark = [pytest.mark.slow]\n\n\ndef test_a(procs):\n    rclpy.init()\n    L()\n')
     assert why_it_starts(str(f), _helpers(), _starting_fixtures()) == ['L', 'fixture procs', 'rclpy.init']
     assert file_markers(str(f)) == {'slow'}
-    f.write_text('import subprocess\n\n\ndef test_a():\n    """subprocess.run(launch.sh)"""\n')
-    assert why_it_starts(str(f), _helpers(), _starting_fixtures()) == []      # an import or a word starts nothing
+    g = tmp_path / 'test_y.py'
+    g.write_text('import subprocess\n\n\ndef test_a():\n    """subprocess.run(launch.sh)"""\n')
+    assert why_it_starts(str(g), _helpers(), _starting_fixtures()) == []      # an import or a word starts nothing
 
 
 def test_every_file_that_starts_processes_or_nodes_is_marked_system():
