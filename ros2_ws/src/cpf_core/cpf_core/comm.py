@@ -76,8 +76,8 @@ class CommSettings:
 
     @classmethod
     def paper(cls) -> 'CommSettings':
-        """The built-in paper scenario's settings (the ``comm:`` section of paper.yaml, which has
-        no per-link entries: they are the paper scenario's for any team)."""
+        """The built-in paper scenario's settings: the ``comm:`` section of paper.yaml (it names no
+        UAV, so it is the paper scenario's for a team of any size; cpf_core.builtin reads it)."""
         return comm_from_dict(paper_document()['comm'])
 
     def own(self, sender: int, receiver: int) -> Link:
