@@ -11,6 +11,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.system       # runs each script's --help as a process
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # the scripts that write blocks, and the blocks each writes
 SCRIPTS = {

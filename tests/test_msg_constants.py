@@ -28,13 +28,12 @@ COPIES = [
     ('cpf_core.phases', 'AgentStatus', 'PHASE_', lambda name: name[len('PHASE_'):], True),
     ('cpf_core.faults', 'UavState', 'FAULT_', lambda name: name, True),
     ('cpf_core.cdr', 'SystemState', 'MODE_', lambda name: name, True),
-    # bagmetrics judges a run by the agents' last states: it needs no STATE_WAITING_FOR_MISSION
-    ('cpf_tools.bagmetrics', 'AgentStatus', 'STATE_', lambda name: name, False),
+    ('cpf_core.status', 'AgentStatus', 'STATE_', lambda name: name, True),
 ]
 # module-level mappings {value: name} of an enum: (module, attribute, message, prefix, the mapped name)
 MAPPINGS = [
     ('cpf_core.phases', 'PHASE_NAMES', 'AgentStatus', 'PHASE_', lambda name: name[len('PHASE_'):]),
-    ('cpf_tools.bagmetrics', '_PATH_KINDS', 'Mission', 'PATH_', lambda name: name[len('PATH_'):].lower()),
+    ('cpf_core.mission_msg', 'PATH_KINDS', 'Mission', 'PATH_', lambda name: name[len('PATH_'):].lower()),
 ]
 
 _CONSTANT = re.compile(r'^\s*([a-z][a-z0-9_]*(?:/[A-Za-z0-9_]+)?(?:\[\d*\])?)\s+([A-Z][A-Z0-9_]*)\s*=\s*(.*)$')
@@ -143,4 +142,4 @@ def test_every_copy_of_a_msg_constant_is_checked_here():
     assert untied == [], f'copies of .msg constants that COPIES does not tie to their .msg: {untied}'
     # the scan sees the copies it must (a scan that finds nothing would pass the line above)
     assert {('cpf_core.phases', 'TAKEOFF'), ('cpf_core.faults', 'FAULT_RELEASE'), ('cpf_core.cdr', 'MODE_REALTIME'),
-            ('cpf_tools.bagmetrics', 'STATE_LEFT_TEAM')} <= found
+            ('cpf_core.status', 'STATE_LEFT_TEAM')} <= found

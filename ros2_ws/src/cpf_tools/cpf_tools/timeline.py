@@ -5,11 +5,11 @@ import numpy as np
 
 from cpf_core.faults import FAULT_AGENT_DIES, FAULT_FAILSAFE, FAULT_NONE, FAULT_RELEASE  # UavState.FAULT_*
 from cpf_core.phases import PHASE_NAMES, TRANSPORT as PHASE_TRANSPORT  # AgentStatus.PHASE_*
+from cpf_core.status import STATE_FINISHED, STATE_LEFT_TEAM, STATE_RUNNING  # noqa: F401 (AgentStatus.STATE_*)
 
 
 # ------------------------------------------------------------------ losing a vehicle
 FAULT_KINDS = {FAULT_RELEASE: 'release', FAULT_AGENT_DIES: 'agent_dies', FAULT_FAILSAFE: 'failsafe'}
-STATE_RUNNING, STATE_FINISHED, STATE_LEFT_TEAM = 1, 2, 3                    # AgentStatus.STATE_*
 
 
 def has_faults(data):
