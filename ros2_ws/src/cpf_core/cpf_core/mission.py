@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .comm import CommError, CommSettings, make_settings
+from .comm import CommError, CommSettings, apply_overrides, make_settings, outages_from_text
 
 __all__ = ['MissionSpec', 'MissionSpecError']
 
@@ -194,3 +194,14 @@ def _resolved_phases(scn):
     from .phases import set_down_point
     p = set_down_point(scn, scn.ground, scn.phases)
     return replace(scn.phases, set_down=(float(p[0]), float(p[1])))
+
+
+def broadcast_mission(scn, comm_overrides: dict | None = None, outages: str = '', revision: int = 0) -> MissionSpec:
+    """The mission the mission node broadcasts for scenario ``scn``: its comm: with the nodes'
+    ``comm_*`` overrides (cpf_core.comm.apply_overrides; launch.sh --comm-*) and ``outages`` (the
+    text of --comm-outage; '' the scenario's). CommError with the reason if they are invalid."""
+    from dataclasses import replace
+    comm = apply_overrides(scn.comm, dict(comm_overrides or {}))
+    if outages.strip():
+        comm = comm.replace(outages=outages_from_text(outages, scn.ids))
+    return replace(MissionSpec.from_scenario(scn, revision), comm=comm)

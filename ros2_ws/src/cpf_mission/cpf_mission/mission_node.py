@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import sys
-from dataclasses import replace
 
 from rclpy.node import Node
 
@@ -23,9 +22,9 @@ from cpf_msgs.msg import CommGraph as CommGraphMsg
 from cpf_msgs.msg import Mission
 from cpf_msgs.srv import SetCommGraph
 
-from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError, apply_overrides, outages_from_text
+from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError
 from cpf_core.graph import CommGraph, GraphError, graph_from_spec
-from cpf_core.mission import MissionSpec
+from cpf_core.mission import broadcast_mission
 from cpf_core.params import Param, ParameterError, ParamTable
 from cpf_core.ros.convert import graph_to_msg, mission_to_msg
 from cpf_core.ros.params import NodeParameters
@@ -90,10 +89,9 @@ class MissionNode(Node):
         self._mission_pub = self.create_publisher(Mission, 'mission', LATCHED_QOS)
         self._graph_pub = self.create_publisher(CommGraphMsg, 'comm_graph', LATCHED_QOS)
         self._srv = self.create_service(SetCommGraph, 'set_comm_graph', self._on_set_graph)
-        comm = apply_overrides(scn.comm, {key: par[f'comm_{key}'] for key, *_ in COMM_PARAMETERS})  # CommError: exit 2
-        if par['comm_outages'].strip():
-            comm = comm.replace(outages=outages_from_text(par['comm_outages'], scn.ids))
-        self.mission = replace(MissionSpec.from_scenario(scn, self.mission_revision), comm=comm)
+        self.mission = broadcast_mission(scn, {key: par[f'comm_{key}'] for key, *_ in COMM_PARAMETERS},
+                                         par['comm_outages'], self.mission_revision)    # CommError: exit 2
+        comm = self.mission.comm
         self._mission_msg = mission_to_msg(self.mission, revision=self.mission_revision)
         # the mission and the first graph hold from the start of the run: stamped t = 0 (the node
         # takes no /clock; docs/interfaces.md), so that two lockstep runs record the same messages

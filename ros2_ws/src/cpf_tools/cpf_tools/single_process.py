@@ -1,34 +1,27 @@
 """The closed loop of ``scripts/launch.sh`` (lockstep) in ONE process, no ROS: the sim engine and N
-agent runtimes wired by direct calls, with the same link model, so that it gives the same states,
-byte for byte (tests/test_digests.py, tests/test_single_process_equals_lockstep.py). A broadcast
-gamma reaches every agent that listens to its sender at once (a new listener gets the sender's
-newest GAMMA_SUB_DEPTH, as DDS's transient_local history); the link model in each agent's protocol
-decides when it may use it. Timing, metrics and the benchmark: cpf_tools.measured_loop."""
-from __future__ import annotations
-
-from dataclasses import replace
-
+agent runtimes wired by direct calls, so that it gives the same states, byte for byte
+(tests/test_digests.py). A gamma reaches every agent that listens to its sender at once (a new
+listener gets the sender's newest GAMMA_SUB_DEPTH, as DDS's transient_local history); each agent's
+link model decides when it may use it. Timing and the benchmark: cpf_tools.measured_loop."""
 from cpf_agent.agent_mission import agent_mission_from_spec
 from cpf_agent.params import defaults as agent_defaults
 from cpf_agent.runtime import INFO, AgentRuntime
 from cpf_core import cdr
-from cpf_core.comm import GAMMA_SUB_DEPTH, apply_overrides, outages_from_text
+from cpf_core.comm import GAMMA_SUB_DEPTH
 from cpf_core.graph import graph_from_spec
-from cpf_core.mission import MissionSpec
+from cpf_core.mission import broadcast_mission
 from cpf_core.scenario import load_scenario
 from cpf_sim.engine import SimEngine
 from cpf_sim.protocol import RunSettings
 
 
 class LoopError(RuntimeError):
-    """The in-process protocol did something the lockstep cannot (a rejected command, an answer to a gamma)."""
+    """The protocol did what a lockstep cannot (a rejected command, an answer to a gamma)."""
 
 
 class ClosedLoop:
-    """Sim + N agents in lockstep. ``comm``: overrides of the scenario's comm: (cpf_core.comm.
-    apply_overrides, as launch.sh --comm-* gives the mission; key ``outages``: the text of
-    --comm-outage); ``duration`` [s sim] (None: the scenario's); ``faults``: cpf_core.faults.Fault
-    tuple instead of the scenario's (as the sim's ``faults`` parameter)."""
+    """``comm``: launch.sh's --comm-* over the scenario's comm: (``outages``: --comm-outage's text);
+    ``duration`` [s sim] (None: the scenario's); ``faults``: Fault tuple instead of the scenario's."""
 
     def __init__(self, n=None, scenario=None, comm=None, duration=None, faults=None):
         self.scn = scn = load_scenario(scenario, uav_count=n)
@@ -37,10 +30,7 @@ class ClosedLoop:
                                        scn.startup_timeout, 0.0))
         self.n, self.dt, self.end_step = self.sim.n, self.sim.dt, self.sim.proto.end_step
         comm = dict(comm or {})
-        outages = comm.pop('outages', '')
-        spec = MissionSpec.from_scenario(scn)          # what the Mission message carries, launch.sh's --comm-* in
-        c = apply_overrides(spec.comm, comm)
-        self.spec = replace(spec, comm=c.replace(outages=outages_from_text(outages, scn.ids)) if outages else c)
+        self.spec = broadcast_mission(scn, comm, comm.pop('outages', ''))   # what /cpf/mission carries
         graph = graph_from_spec(scn.graph, scn.ids)
         self.agents = [AgentRuntime(int(i), **agent_defaults()) for i in self.spec.ids]
         self.by_id = {a.uid: a for a in self.agents}
@@ -49,13 +39,9 @@ class ClosedLoop:
             self._carry(a, a.on_mission(scn.name, 0, lambda w, i=a.uid: agent_mission_from_spec(self.spec, i, w)))
             self._carry(a, a.on_graph(scn.name, 0, lambda: graph))
 
-    state = property(lambda self: self.sim.state)
-    info = property(lambda self: self.sim.info)
-    gate = property(lambda self: self.sim.gate)
-    faults = property(lambda self: self.sim.faults)
-
-    def state_bytes(self) -> bytes:
-        return self.sim.state_bytes()
+    state, info = property(lambda self: self.sim.state), property(lambda self: self.sim.info)
+    gate, faults = property(lambda self: self.sim.gate), property(lambda self: self.sim.faults)
+    state_bytes = property(lambda self: self.sim.state_bytes)
 
     def _carry(self, a: AgentRuntime, out, quiet=False) -> None:
         """What agent a sent: its commands to the sim, its gamma to those who listen to it."""
@@ -90,6 +76,4 @@ class ClosedLoop:
         if not r.ok or r.diverged:
             raise LoopError(f'step {self.sim.state.step}: {r.error or "the physics diverged"}')
 
-    def finish(self) -> None:
-        """The agents answer the last state of the run (hover, a last broadcast), as the nodes do."""
-        self.answer_all()
+    finish = answer_all       # the agents answer the run's last state (hover, a last broadcast), as the nodes do
