@@ -35,9 +35,13 @@ from .initial import initial_state
 from .protocol import RunSettings, SimProtocol, command_topic_problem, state_message
 
 
+INFO, WARNING, ERROR = 'info', 'warning', 'error'
+
+
 @dataclass(frozen=True)
 class Offered:
-    """What became of one command's bytes (``SimEngine.offer_command``)."""
+    """What became of one command's bytes (``SimEngine.offer_command``); ``log``: (severity, key,
+    text) to log (throttled by key), or None."""
     accepted: bool
     reason: str                      # why it was rejected ('' if accepted)
     uid: int = 0                     # the command's uav_id (0: undecodable)
@@ -46,17 +50,19 @@ class Offered:
     saturated: bool = False          # accepted, but clipped to a limit
     error: str = ''                  # the decoder's message of a malformed command
     topic_problem: bool = False      # rejected for naming another UAV than its topic's
+    log: tuple | None = None
 
 
 @dataclass(frozen=True)
 class Advanced:
-    """What one step did (``SimEngine.advance``), for the node's logs."""
+    """What one step did (``SimEngine.advance``); ``logs``: [(severity, key or None, text)]."""
     ok: bool                         # False: the physics refused the commands (nothing changed)
     error: str = ''
     diverged: bool = False           # the new state is not finite: the run must stop
     stale_begins: list = field(default_factory=list)   # ids 1..N whose episode of held commands begins
     stale_ends: list = field(default_factory=list)     # ids 1..N that answer again
     fault_lines: list = field(default_factory=list)    # what the faults did (FaultKeeper.take_log)
+    logs: list = field(default_factory=list)
 
 
 class SimEngine:
@@ -115,14 +121,23 @@ class SimEngine:
             _, (_, _, uid, step, fx, fy, fz, yaw_rate, gamma_step) = cdr.FORCE_COMMAND_CODEC.decode(raw)
         except cdr.CdrError as e:
             self.gate.reject('malformed')
-            return Offered(False, 'malformed', error=str(e))
+            return Offered(False, 'malformed', error=str(e), log=(WARNING, ('reject', 'malformed'),
+                                                                    f'rejected command on /uav{topic_id}/cmd: {e}'))
         values = (fx, fy, fz, yaw_rate)
         reason = command_topic_problem(uid, topic_id, self.n)
         if reason:
             self.gate.reject(reason)
-            return Offered(False, reason, uid, step, values, topic_problem=True)
+            return Offered(False, reason, uid, step, values, topic_problem=True, log=(
+                WARNING, ('reject', reason), f'rejected command on /uav{topic_id}/cmd (uav_id {uid}, step {step}): {reason}'))
+        expected = self.gate.expected_step
         v = self.gate.offer(uid, step, (fx, fy, fz), yaw_rate, gamma_step)
-        return Offered(v.accepted, v.reason, uid, step, values, saturated=bool(v.accepted and v.saturated))
+        if not v.accepted:
+            return Offered(False, v.reason, uid, step, values, log=(
+                WARNING, ('reject', v.reason), f'rejected command of UAV {uid} for step {step} (waiting for step '
+                                               f'{expected}): {v.reason}'))
+        log = None if not v.saturated else (INFO, ('saturated', uid), f'command of UAV {uid} saturated (thrust, '
+                                            f'yaw-rate or tilt limit): {fx:.3g}, {fy:.3g}, {fz:.3g} N, r {yaw_rate:.3g}')
+        return Offered(True, '', uid, step, values, saturated=bool(v.saturated), log=log)
 
     # ------------------------------------------------------------------ stepping
     def advance(self) -> Advanced:
@@ -136,7 +151,7 @@ class SimEngine:
             state, info = self.dyn.step(self.state, commands, external=self.external)
             self.state, self.info = self.faults.apply(self.dyn, state, info, commands, self.external)
         except ValueError as e:                     # cannot happen: the gate checked every command
-            return Advanced(False, str(e), stale_begins=begins, stale_ends=ends)
+            return Advanced(False, str(e), stale_begins=begins, stale_ends=ends, logs=self._stale_logs(k, begins, ends))
         self.saturated = self.info.saturated | gate.saturated_now
         self.counted = (gate.rejected, gate.saturated, gate.late)
         self.age = gate.age.copy()
@@ -144,11 +159,46 @@ class SimEngine:
         self.external = self.disturbance.forces(self.state.t)
         lines = self.faults.take_log()
         if not np.all(np.isfinite(self.state.x)):
-            return Advanced(True, diverged=True, stale_begins=begins, stale_ends=ends, fault_lines=lines)
+            return Advanced(True, diverged=True, stale_begins=begins, stale_ends=ends, fault_lines=lines,
+                            logs=self._stale_logs(k, begins, ends))
         gate.advance(self.state.step)
         self.gamma_step = gate.gamma_step.copy()
         self.finished = self.proto.is_last(self.state.step)
-        return Advanced(True, stale_begins=begins, stale_ends=ends, fault_lines=lines)
+        return Advanced(True, stale_begins=begins, stale_ends=ends, fault_lines=lines,
+                        logs=self._step_logs(k, begins, ends, lines))
+
+    def _stale_logs(self, k: int, begins, ends) -> list:
+        logs = [(WARNING, None, f'UAV {i}: no command for step {k} within {self.proto.timeout_of(k):g} s; holding '
+                                f'its last command (marked stale until it answers again)') for i in begins]
+        return logs + [(INFO, None, f'UAV {i} answers again (step {k})') for i in ends]
+
+    def _step_logs(self, k: int, begins, ends, fault_lines) -> list:
+        s, info = self.state, self.info
+        logs = self._stale_logs(k, begins, ends)
+        logs += [(INFO, ('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at t = {t:.4f} s '
+                                     f'(transitions so far: {s.slack_transitions})') for (t, i, taut) in info.transitions]
+        if info.model_break:
+            logs.append((WARNING, 'model_break', f'step {s.step} (t = {s.t:.3f} s) is outside the model: '
+                                                 f'{info.model_break} ({s.model_breaks} such steps so far; '
+                                                 f'SystemState.model_breaks)'))
+        return logs + [(ERROR, None, line) for line in fault_lines]
+
+    def duration_text(self) -> str:
+        p = self.proto
+        return 'forever' if p.end_step == 0 else f'{p.duration:g} s ({p.end_step} steps)'
+
+    def start_log(self) -> list:
+        """What the sim says when it comes up: its run, and a first pose that cannot hold the load at rest."""
+        scn, P = self.scenario, self.params
+        logs = [(INFO, None, f'sim {scn.name!r}: {self.n} UAVs, dt {P.dt:g} s, '
+                             f'{"realtime" if self.realtime else "lockstep"}, duration {self.duration_text()}, '
+                             f'lockstep_timeout {self.proto.lockstep_timeout:g} s; hover tensions '
+                             f'{np.round(self.info.tension, 4).tolist()} N (scenario {scn.source or "built-in"})')]
+        if self.imbalance > 1e-9:
+            logs.insert(0, (WARNING, None, f'the first pose cannot hold the load exactly at rest: {self.imbalance:.3g} N '
+                                           f'unbalanced (least-squares tensions); the load starts with '
+                                           f'{self.imbalance / scn.load_mass:.3g} m/s^2'))
+        return logs
 
     def request_fault(self, uav, kind: str, at: float) -> tuple[str, str]:
         """/cpf/inject_fault: schedule a fault, or refuse it (counted); (why refused or '', the log line)."""

@@ -1,16 +1,10 @@
 """ROS 2 node ``/cpf/sim``: the physics of the UAV-wire-load system and the owner of sim time.
 
-An I/O wrapper: the physics is ``cpf_sim.dynamics`` (pure numpy), the validation and holding of
-the commands is ``cpf_sim.commands.CommandGate``, and when to start and to step (the lockstep
-protocol: start-up, advance, stale commands) is the pure state machine ``cpf_sim.protocol``.
-The per-step messages are written and read as CDR bytes by ``cpf_core.cdr``. The protocol and
-the QoS are explained in docs/architecture.md; parameters, topics and the rejection reasons of
-commands are listed in cpf_sim/README.md.
-
-Every command it cannot use is rejected with a reason, logged (throttled), counted in
-SystemState.rejected_commands and never integrated. An invalid scenario ends the process at
-start-up with exit code 2 and the reason on stderr; a diverged state with exit code 3; a late
-command under ``realtime_policy: stop`` with exit code 4.
+The I/O shell of ``cpf_sim.engine.SimEngine`` (the step, the gate, the faults; pure), whose
+protocol (``cpf_sim.protocol``) says when to start and to step; docs/architecture.md explains it,
+cpf_sim/README.md lists the parameters, topics and reasons a command is rejected. Every command
+it cannot use is rejected, logged (throttled), counted and never integrated. Exit codes: 2 an
+invalid scenario, 3 a diverged state, 4 a late command under ``realtime_policy: stop``.
 """
 from __future__ import annotations
 
@@ -38,7 +32,7 @@ from cpf_core.ros.spin import run_node
 from cpf_core.throttle import Throttle
 from cpf_core.scenario import ScenarioError, load_scenario
 
-from .engine import SimEngine
+from .engine import ERROR, INFO, WARNING, SimEngine
 from .protocol import (ADVANCE, LATE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
                        run_settings)
 from .initial import SetupError
@@ -68,10 +62,6 @@ class SimNode(Node):
                                       faults=par['faults'] or None, policy=par['realtime_policy'],
                                       failsafe_timeout=None if par['failsafe_timeout'] < 0 else par['failsafe_timeout'],
                                       min_subscribers=self.min_subscribers, t_start=time.monotonic())
-        if eng.imbalance > 1e-9:
-            self.get_logger().warning(
-                f'the first pose cannot hold the load exactly at rest: {eng.imbalance:.3g} N unbalanced '
-                f'(least-squares tensions); the load starts with {eng.imbalance / scn.load_mass:.3g} m/s^2')
         self.params, self.n, self.gate, self.proto, self.faults = eng.params, eng.n, eng.gate, eng.proto, eng.faults
         self.nominal_tension = float(np.mean(eng.info.tension)) if eng.n else 1.0
         self._apply_settings()
@@ -91,19 +81,16 @@ class SimNode(Node):
             ForceCommand, f'/uav{i}/cmd', lambda raw, i=i: self._on_cmd(raw, i), CMD_SUB_QOS, raw=True,
             event_callbacks=SubscriptionEventCallbacks(
                 liveliness=lambda info, i=i: self.alive.__setitem__(i - 1, info.alive_count > 0),
-                incompatible_qos=lambda info, i=i: self._warn_throttled(
-                    ('qos', i), f'a publisher on /uav{i}/cmd offers an incompatible QoS (policy {info.last_policy_kind}): '
-                                f'its commands cannot reach the sim; publish with cpf_core.ros.qos.CMD_PUB_QOS')))
+                incompatible_qos=lambda info, i=i: self._log_all([(
+                    WARNING, ('qos', i), f'a publisher on /uav{i}/cmd offers an incompatible QoS (policy {info.last_policy_kind}): '
+                                f'its commands cannot reach the sim; publish with cpf_core.ros.qos.CMD_PUB_QOS')])))
             for i in range(1, self.n + 1)]
         self.srv_fault = self.create_service(InjectFault, '/cpf/inject_fault', self._on_inject_fault)
         self.wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.t_published = self.proto.t_start
         self.housekeeping = self.create_timer(HOUSEKEEPING_PERIOD, self._on_housekeeping, clock=self.wall)
         self.rt_timer = None
-        self.get_logger().info(
-            f'sim {scn.name!r}: {self.n} UAVs, dt {self.params.dt:g} s, {"realtime" if self.realtime else "lockstep"}, '
-            f'duration {self._duration_text()}, lockstep_timeout {self.proto.lockstep_timeout:g} s; hover tensions '
-            f'{np.round(eng.info.tension, 4).tolist()} N (scenario {scn.source or "built-in"})')
+        self._log_all(eng.start_log())
         self._publish()
 
     # ------------------------------------------------------------------ parameters
@@ -116,24 +103,23 @@ class SimNode(Node):
 
     def _on_change(self, changed):
         self._apply_settings()
-        self.get_logger().info(f'settings: duration {self._duration_text()}, lockstep_timeout '
+        self.get_logger().info(f'settings: duration {self.engine.duration_text()}, lockstep_timeout '
                                f'{self.proto.lockstep_timeout:g} s, markers {"on" if self.publish_markers else "off"}')
 
-    def _duration_text(self):
-        p = self.proto
-        return 'forever' if p.end_step == 0 else f'{p.duration:g} s ({p.end_step} steps)'
-
     # ------------------------------------------------------------------ logging
-    # One severity per call site (rclpy's rule); cpf_core.throttle decides what to log.
-    def _warn_throttled(self, key, text):
-        line = self.throttle(key, text)
-        if line:
-            self.get_logger().warning(line)
-
-    def _info_throttled(self, key, text):
-        line = self.throttle(key, text)
-        if line:
-            self.get_logger().info(line)
+    def _log_all(self, logs):
+        """(severity, key or None, text) lines; a key is throttled (cpf_core.throttle), and each
+        severity has its own call site (rclpy's rule)."""
+        for level, key, text in logs:
+            line = text if key is None else self.throttle(key, text)
+            if line is None:
+                continue
+            if level == ERROR:
+                self.get_logger().error(line)
+            elif level == WARNING:
+                self.get_logger().warning(line)
+            else:
+                self.get_logger().info(line)
 
     # ------------------------------------------------------------------ commands
     def _on_cmd(self, raw: bytes, topic_id: int):
@@ -141,22 +127,10 @@ class SimNode(Node):
         if self.done:
             return
         o = self.engine.offer_command(raw, topic_id)
-        if o.error:
-            self._warn_throttled(('reject', o.reason), f'rejected command on /uav{topic_id}/cmd: {o.error}')
-            return
-        if o.topic_problem:
-            self._warn_throttled(('reject', o.reason), f'rejected command on /uav{topic_id}/cmd (uav_id {o.uid}, '
-                                                       f'step {o.step}): {o.reason}')
-            return
-        if not o.accepted:
-            self._warn_throttled(('reject', o.reason), f'rejected command of UAV {o.uid} for step {o.step} (waiting '
-                                                       f'for step {self.gate.expected_step}): {o.reason}')
-            return
-        if o.saturated:
-            fx, fy, fz, r = o.values
-            self._info_throttled(('saturated', o.uid), f'command of UAV {o.uid} saturated (thrust, yaw-rate or tilt '
-                                                       f'limit): {fx:.3g}, {fy:.3g}, {fz:.3g} N, r {r:.3g}')
-        self._do(self.proto.on_command(self.gate, self.pub_state.get_subscription_count()))
+        if o.log:
+            self._log_all([o.log])
+        if o.accepted:
+            self._do(self.proto.on_command(self.gate, self.pub_state.get_subscription_count()))
 
     # ------------------------------------------------------------------ faults
     def _on_inject_fault(self, req, resp):
@@ -180,9 +154,9 @@ class SimNode(Node):
             self._stop_late()
         elif action == LATE:
             k, late = self.engine.state.step, self.proto.late_alive(self.gate, self.engine.gone(self.alive))
-            self._warn_throttled('late', f'step {k}: no command yet from UAV(s) {late} after '
-                                         f'{time.monotonic() - self.t_published:.1f} s; waiting for them (their agents '
-                                         f'are alive: a late agent slows the run, it is never held)')
+            self._log_all([(WARNING, 'late', f'step {k}: no command yet from UAV(s) {late} after '
+                                             f'{time.monotonic() - self.t_published:.1f} s; waiting for them (their '
+                                             f'agents are alive: a late agent slows the run, it is never held)')])
 
     def _stop_late(self):
         """realtime_policy stop: a command is late; end the run with the reason (exit code 4)."""
@@ -203,7 +177,7 @@ class SimNode(Node):
                 f'start-up: /cpf/state has {self.pub_state.get_subscription_count()} subscriptions, '
                 f'fewer than min_subscribers = {self.min_subscribers}; starting anyway')
         else:
-            self.get_logger().info(f'every UAV has answered: running ({self._duration_text()})')
+            self.get_logger().info(f'every UAV has answered: running ({self.engine.duration_text()})')
         advance_now = self.proto.start(self.gate, timed_out)
         if self.min_subscribers > 0:
             # once more, for subscribers matched since the last republish (the recorder): the bag
@@ -219,33 +193,19 @@ class SimNode(Node):
         eng, k = self.engine, self.engine.state.step
         waited = self.proto.waiting_since
         if waited is not None:
-            self._info_throttled('paced', f'step {k} started {1e3 * (time.monotonic() - waited):.0f} ms '
+            self._log_all([(INFO, 'paced', f'step {k} started {1e3 * (time.monotonic() - waited):.0f} ms '
                                           f'late, waiting for a command due for it: realtime is paced below 1x '
-                                          f'(paced steps so far: {self.proto.paced_steps})')
+                                          f'(paced steps so far: {self.proto.paced_steps})')])
         a = eng.advance()
-        for i in a.stale_begins:
-            self.get_logger().warning(f'UAV {i}: no command for step {k} within {self.proto.timeout_of(k):g} s; '
-                                      f'holding its last command (marked stale until it answers again)')
-        for i in a.stale_ends:
-            self.get_logger().info(f'UAV {i} answers again (step {k})')
         if not a.ok:
             self.get_logger().error(f'step {k} failed: {a.error}; holding the previous commands')
             return
+        self._log_all(a.logs)
         if a.diverged:
             self.get_logger().fatal(f'the physics diverged at step {k} (non-finite state); stopping')
             self.exit_code = 3
             self.done = True
             return
-        s, info = eng.state, eng.info
-        for (t, i, taut) in info.transitions:
-            self._info_throttled(('wire', i), f'wire of UAV {i + 1} {"taut again" if taut else "slack"} at '
-                                              f't = {t:.4f} s (transitions so far: {s.slack_transitions})')
-        if info.model_break:
-            self._warn_throttled('model_break', f'step {s.step} (t = {s.t:.3f} s) is outside the model: '
-                                                f'{info.model_break} ({s.model_breaks} such steps so far; '
-                                                f'SystemState.model_breaks)')
-        for line in a.fault_lines:
-            self.get_logger().error(line)
         self._publish()
         if eng.finished:
             self.get_logger().info(eng.end_report())
