@@ -26,12 +26,12 @@ from cpf_core.ros.spin import run_node
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
 from cpf_core.ros.convert import graph_from_msg
-from cpf_core.throttle import Throttle
+from cpf_core.throttle import Throttle, log_lines
 
 from .agent_mission import build_agent_mission
 from .params import PARAMETERS, comm_overrides
 from .protocol import paper_comm
-from .runtime import ERROR, STATE_WAITING_FOR_MISSION, WARNING, AgentRuntime, check_comm
+from .runtime import STATE_WAITING_FOR_MISSION, AgentRuntime, check_comm
 
 
 LOG_THROTTLE = 5.0          # [s wall]
@@ -152,16 +152,7 @@ class AgentNode(Node):
             self._disarm_timeout()
         elif out.timer is not None:
             self._arm_timeout(out.timer)
-        for level, key, text in out.logs:
-            line = text if key is None else self.throttle((level, key), text)
-            if line is None:
-                continue
-            if level == ERROR:
-                self.get_logger().error(line)
-            elif level == WARNING:
-                self.get_logger().warning(line)
-            else:
-                self.get_logger().info(line)
+        log_lines(self.get_logger(), self.throttle, out.logs)
         for raw in out.cmd:
             self.pub_cmd.publish(raw)
         for raw in out.gamma:

@@ -22,6 +22,7 @@ import numpy as np
 from cpf_core import cdr
 from cpf_core.comm import CommError, CommSettings, apply_overrides
 from cpf_core.graph import GraphError
+from cpf_core.throttle import ERROR, INFO, WARNING
 from cpf_core.status import STATE_FINISHED, STATE_LEFT_TEAM, STATE_RUNNING, STATE_WAITING_FOR_MISSION
 
 from .agent_core import AgentCore
@@ -30,7 +31,6 @@ from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, answe
     phase_fields
 from .team import DIES, LEFT, REPLAN, TeamWatch
 
-INFO, WARNING, ERROR = 'info', 'warning', 'error'
 NAN = float('nan')
 
 

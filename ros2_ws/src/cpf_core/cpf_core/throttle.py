@@ -36,3 +36,23 @@ class Throttle:
         self._last[key] = now
         self._count[key] = 0
         return text + (f' (+{extra} more since the last report)' if extra > 0 else '')
+
+
+# the severities of the (severity, key, text) lines that the pure engines return for their nodes to log
+INFO, WARNING, ERROR = 'info', 'warning', 'error'
+
+
+def log_lines(logger, throttle: Throttle, lines) -> None:
+    """Log (severity, key or None, text) lines on ``logger`` (an rclpy logger: ``info``,
+    ``warning``, ``error``); a line with a key is throttled by (severity, key). Each severity has
+    its own call site here, as rclpy requires."""
+    for level, key, text in lines:
+        line = text if key is None else throttle((level, key), text)
+        if line is None:
+            continue
+        if level == ERROR:
+            logger.error(line)
+        elif level == WARNING:
+            logger.warning(line)
+        else:
+            logger.info(line)

@@ -27,15 +27,13 @@ import numpy as np
 from cpf_core import cdr
 from cpf_core.disturbance import no_disturbance
 from cpf_core.faults import FAULT_AGENT_DIES, faults_from_text
+from cpf_core.throttle import ERROR, INFO, WARNING
 
 from .commands import CommandGate
 from .dynamics import Dynamics
 from .faults import FaultKeeper
 from .initial import initial_state
 from .protocol import RunSettings, SimProtocol, command_topic_problem, state_message
-
-
-INFO, WARNING, ERROR = 'info', 'warning', 'error'
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ from cpf_core.params import ParameterError
 from cpf_core.ros.params import NodeParameters
 from cpf_core.ros.qos import CMD_SUB_QOS, MARKER_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
-from cpf_core.throttle import Throttle
+from cpf_core.throttle import INFO, WARNING, Throttle, log_lines
 from cpf_core.scenario import ScenarioError, load_scenario
 
-from .engine import ERROR, INFO, WARNING, SimEngine
+from .engine import SimEngine
 from .protocol import (ADVANCE, LATE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
                        run_settings)
 from .initial import SetupError
@@ -108,18 +108,7 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ logging
     def _log_all(self, logs):
-        """(severity, key or None, text) lines; a key is throttled (cpf_core.throttle), and each
-        severity has its own call site (rclpy's rule)."""
-        for level, key, text in logs:
-            line = text if key is None else self.throttle(key, text)
-            if line is None:
-                continue
-            if level == ERROR:
-                self.get_logger().error(line)
-            elif level == WARNING:
-                self.get_logger().warning(line)
-            else:
-                self.get_logger().info(line)
+        log_lines(self.get_logger(), self.throttle, logs)
 
     # ------------------------------------------------------------------ commands
     def _on_cmd(self, raw: bytes, topic_id: int):
