@@ -44,6 +44,11 @@ def check_comm(base: CommSettings, overrides: dict) -> None:
         apply_overrides(base, overrides)
 
 
+def _rejected(out: Out, what: str, name: str, revision: int, keeping: str, e, count: int) -> Out:
+    out.log(ERROR, f'{what} "{name}" rev {revision} rejected, keeping {keeping}: {e} ({count} rejected so far)', what)
+    return out
+
+
 def _u32(n: int) -> int:
     return min(int(n), 2 ** 32 - 1)
 
@@ -93,17 +98,9 @@ class AgentRuntime:
         self._join_republish = False   # a mid-run start's re-tagged gamma is published when it answers
         self.state_codec = cdr.SystemStateCodec()
 
-    @property
-    def uid(self) -> int:
-        return self.uav_id
-
-    @property
-    def gamma(self) -> float:
-        return self.core.gamma
-
-    @property
-    def gamma_dot(self) -> float:
-        return self.core.gamma_dot
+    uid = property(lambda self: self.uav_id)
+    gamma = property(lambda self: self.core.gamma)                # [m] its own path parameter
+    gamma_dot = property(lambda self: self.core.gamma_dot)        # [m/s]
 
     # ------------------------------------------------------------------ communication settings
     def comm_base(self) -> CommSettings:
@@ -140,10 +137,8 @@ class AgentRuntime:
                 raise AgentMissionError(problem)
         except AgentMissionError as e:
             self.rejected_missions += 1
-            out.log(ERROR, f'mission "{name}" rev {revision} rejected, keeping '
-                           f'{"the one in force" if self.model else "none"}: {e} ({self.rejected_missions} rejected '
-                           f'so far)', 'mission')
-            return out
+            return _rejected(out, 'mission', name, revision, 'the one in force' if self.model else 'none', e,
+                             self.rejected_missions)
         if model.same_content(self.base_model):
             return out                               # e.g. a restarted mission node republished it
         self.base_model = model
@@ -180,10 +175,8 @@ class AgentRuntime:
             nbrs = sorted(int(j) for j in self.team.graph(base).neighbors(self.uav_id))   # without the lost
         except GraphError as e:
             self.rejected_graphs += 1
-            out.log(ERROR, f'comm graph "{name}" rev {revision} rejected, keeping '
-                           f'{"neighbours " + str(self.proto.neighbors) if self.graph_ok else "none"}: {e} '
-                           f'({self.rejected_graphs} rejected so far)', 'graph')
-            return out
+            return _rejected(out, 'comm graph', name, revision,
+                             'neighbours ' + str(self.proto.neighbors) if self.graph_ok else 'none', e, self.rejected_graphs)
         self.graph_ok = True
         if nbrs != self.proto.neighbors:
             self._set_neighbors(nbrs, out)
