@@ -31,11 +31,11 @@ pytestmark = pytest.mark.system
 
 HOSTS = 4                           # host 1: sim, mission, recorder; hosts 2..4: uav1..uav3
 HOSTS_SH = os.path.join(ROOT, 'scripts', 'hosts.sh')
-# the radio-like rate of the limited run, and its (short) sim duration. 1 Mbit/s is the lowest
-# rate tried at which the lockstep stays correct: at 500 and 250 kbit/s a step after start-up
-# waited longer than lockstep_timeout, the UAV was held stale and never rejoined (README,
-# "Running on several machines"). At 1 Mbit/s the link, not the CPU, sets the pace.
-LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '1mbit')
+# the radio-like rate of the limited run, and its (short) sim duration. The link, not the CPU, sets
+# the pace: a step can wait longer than lockstep_timeout for a command that the link delays, and
+# the sim waits for it (the agent is alive: cpf_sim.protocol), so the states are the lockstep
+# states of an unlimited link, those of the in-process loop.
+LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '250kbit')
 RUNS = {  # id: (extra launch.sh args of the sim host, sim duration [s], tbf rate or None)
     'lockstep': ((), 20.0, None),
     'realtime': (('--realtime',), 15.0, None),
@@ -182,6 +182,19 @@ class Sampler(threading.Thread):
         return b[0] - a[0], b[1] - a[1]
 
 
+def _same_states_as_the_loop(data, duration):
+    from cpf_core import cdr
+    from cpf_tools.single_process import ClosedLoop
+    loop, codec = ClosedLoop(duration=duration), cdr.SystemStateCodec()
+    for k in range(loop.end_step + 1):
+        s = codec.decode(loop.state_bytes())
+        for key, got in (('uav_pos', s.p), ('uav_vel', s.v), ('tension', s.tension), ('load_pos', s.load_p),
+                         ('load_vel', s.load_v), ('commanded_force', s.commanded_force)):
+            assert np.array_equal(data[key][k], got), f'{key} differs at step {k}'
+        if k < loop.end_step:
+            loop.step()
+
+
 def _kb(x):
     return f'{x / 1000:.1f}'
 
@@ -252,6 +265,10 @@ def test_system_over_hosts(hosts, tmp_path, run):
     if m['cruise_samples'] > 0:                             # the run reached the cruise
         assert 2.95 < m['load_speed_cruise_min'] <= m['load_speed_cruise_max'] < 3.05, summary
         assert m['tension_spread_cruise_max'] < 0.02, summary
+    if '--realtime' not in extra:
+        # lockstep, whatever the link: every state is the in-process loop's (no command held)
+        assert m['stale_commands'] == 0, summary
+        _same_states_as_the_loop(data, duration)
 
     # measured, not asserted: bytes/s per host while the sim stepped, the real-time factor
     t0, t1 = data['recv_ns'][0] * 1e-9, data['recv_ns'][-1] * 1e-9

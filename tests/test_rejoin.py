@@ -3,7 +3,8 @@
 The default scenario, as the issue reproduces it: launch.sh starts the sim, the mission and
 agents 1 and 2 (`--nodes sim,mission,uav1,uav2`); agent 3 is started by hand with the command
 line launch.sh uses, killed with SIGKILL mid-run and started again RESTART_AFTER s (wall) later.
-It must join within JOIN_WITHIN s of sim time of its restart, and from SETTLE s after it joined
+It must join within JOIN_WITHIN s of sim time of its readiness line (`agent of UAV 3 up`: no bound
+is measured from a process's spawn), and from SETTLE s after it joined
 on, its gamma must be within GAP_BOUND of each neighbour's at the same step, as the agents
 report it in /uav<i>/status. (The join is timed apart: a new process and its DDS discovery take
 seconds of wall time, which a lockstep sim running at 3x real time turns into 10 s and more of
@@ -30,7 +31,7 @@ pytestmark = pytest.mark.system
 
 GAP_BOUND = 0.01          # [m] issue 19's target, 10 s after the restart
 SETTLE = 10.0             # [s sim] after the join
-JOIN_WITHIN = {False: 25.0, True: 10.0}   # [s sim] from the restart to the join: lockstep, realtime
+JOIN_WITHIN = {False: 25.0, True: 10.0}   # [s sim] from the readiness line to the join: lockstep, realtime
 KILL_AT = 6.0             # [s sim]
 RESTART_AFTER = 3.0       # [s wall] between the SIGKILL and the restart
 DT = 0.01                 # [s sim] the scenario's step
@@ -109,11 +110,14 @@ def _run(tmp_path, realtime, duration):
         t_restart = lis.t()
         del sent[:]
         agents.append(_start_agent(run, 3, tmp_path / 'agent3-restarted.log'))
+        lis.spin_until(lambda: 'agent of UAV 3 up' in open(tmp_path / 'agent3-restarted.log').read(), 120,
+                       'the restarted agent\'s readiness line')
+        t_ready = lis.t()
         lis.spin_until(lambda: run.shell.poll() is not None, duration + 120, 'the end of the run')
         log = open(tmp_path / 'agent3-restarted.log').read()
         assert run.wait(10) == 0, run.output()[-3000:] + log[-3000:]
         assert 'mission complete' in run.output()
-        return t_restart, lis, sent, log
+        return t_restart, t_ready, lis, sent, log
     finally:
         for p in reversed(agents):
             _stop(p)
@@ -123,7 +127,7 @@ def _run(tmp_path, realtime, duration):
 
 
 def _check(tmp_path, realtime, duration):
-    t_restart, lis, sent, log = _run(tmp_path, realtime, duration)
+    t_restart, t_ready, lis, sent, log = _run(tmp_path, realtime, duration)
     mode = 'realtime' if realtime else 'lockstep'
     restart_step = int(round(t_restart / DT))
     for k in [k for k in lis.status[3] if k <= restart_step]:
@@ -133,7 +137,8 @@ def _check(tmp_path, realtime, duration):
     join_step = int(joined.group(1))
     print(f'{mode}: restarted at t = {t_restart:.2f} s, joined at step {join_step} ({join_step * DT - t_restart:.2f} s '
           f'of sim time later)')
-    assert restart_step < join_step <= restart_step + JOIN_WITHIN[realtime] / DT, (join_step, log[-3000:])
+    ready_step = int(round(t_ready / DT))
+    assert restart_step < join_step <= ready_step + JOIN_WITHIN[realtime] / DT, (join_step, ready_step, log[-3000:])
     # what it broadcast since its restart (its transient_local history, so every one): the team's gamma
     after = sorted((k, g) for k, g in sent if k > restart_step)
     assert after, (sent, log[-3000:])
