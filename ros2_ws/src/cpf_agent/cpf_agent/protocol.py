@@ -13,7 +13,11 @@ Inputs and what they return:
   (kept pending: arm the timer ``timeout``), or ``ANSWER`` (compute now, ``stale`` lists the
   neighbours whose gamma for the step is missing; ``joining``: a realtime late joiner waits for a
   neighbour's gamma first, see ``_join_waits``). ``republish`` asks the node to publish its
-  gamma again (start-up republish of step 0, or a re-tag after a gap).
+  gamma again (start-up republish of step 0, or a re-tag after a gap). Realtime: the states are
+  answered in order, each with the gammas lockstep would use (``realtime_decided``): a state
+  that comes while an older one waits is queued (IGNORE), and each input answers the oldest
+  state once it can be; the run's last state is answered at once (docs/architecture.md,
+  "Latency, and realtime mode").
 * ``offer_gamma(j, uid, step, gamma, gamma_dot, t)`` -> ``(reason, decision)``: reason '' if the
   gamma was taken, else why it was ignored (counted in ``ignored_gammas``); decision ANSWER if
   it completed the pending step.
@@ -155,6 +159,11 @@ class AgentProtocol:
     rejected_states: int = 0         # states it could not answer (undecodable, no row for it, ...)
     phases: Any = None               # cpf_core.phases.PhaseRunner of the mission with a ground (phase_runner)
     held_until: int | None = None    # every gamma is held up to this step (hold_gamma); None: never held
+    queue: list = field(default_factory=list)     # realtime: states received after ``pending``, oldest first
+    heard: dict = field(default_factory=dict)     # j -> newest tag DDS has delivered from j (losses of the link model too)
+    decided: dict = field(default_factory=dict)   # realtime: j -> ([bound], [gamma_step]), ascending (_note_decided)
+    sim_holds: set = field(default_factory=set)   # realtime: UAVs the newest state flags held (stale) or released
+    end_gap: int = 0                 # realtime: steps dropped before the run's last state (answer coasts over them)
 
     # ------------------------------------------------------------------ phases
     def phase_runner(self, model, state=None, transport_ref=None):
@@ -253,14 +262,54 @@ class AgentProtocol:
         re-plan after a loss) has its history, and its gamma that exists for a step over a delayed
         link is known at once (not its gamma0)."""
         for j, tag in zip(state.ids.tolist(), state.gamma_step.tolist()):
-            if j == self.uav_id:
+            if j != self.uav_id:
+                self._note_tag(j, tag)
+
+    def _note_tag(self, j: int, tag: int) -> None:
+        known = self.tags.setdefault(j, [])
+        if not known or tag > known[-1]:
+            known.append(tag)
+            del known[:-self.history]
+        elif tag not in known and tag > known[0]:     # an older tag seen late (start-up states)
+            bisect.insort(known, tag)
+
+    def _note_decided(self, state) -> None:
+        """Realtime: what a state proves of each UAV's broadcasts (see realtime_decided). The
+        paced sim made state k only once each UAV not flagged stale (nor released) had answered
+        state k - 1 - d (d: its command_latency): its broadcasts tagged <= k - d are all decided
+        then, and the newest of them is at most its gamma_step in the state."""
+        k, ids = int(state.step), state.ids.tolist()
+        held = np.asarray(state.stale, dtype=bool)
+        if state.released is not None:
+            held = held | np.asarray(state.released, dtype=bool)
+        self.sim_holds = {int(ids[r]) for r in np.nonzero(held)[0]}
+        lat = state.latency.tolist() if state.latency is not None else [0] * len(ids)
+        for r, (j, g) in enumerate(zip(ids, state.gamma_step.tolist())):
+            if j == self.uav_id or held[r]:
                 continue
-            known = self.tags.setdefault(j, [])
-            if not known or tag > known[-1]:
-                known.append(tag)
-                del known[:-self.history]
-            elif tag not in known and tag > known[0]:     # an older tag seen late (start-up states)
-                bisect.insort(known, tag)
+            bounds, gs = self.decided.setdefault(j, ([], []))
+            bound = k - int(lat[r])
+            if bounds and bound <= bounds[-1]:
+                continue
+            bounds.append(bound)
+            gs.append(int(g))
+            if len(bounds) > self.history:
+                del bounds[0], gs[0]
+
+    def realtime_decided(self, j: int, step: int) -> bool:
+        """Realtime: whether this agent knows every broadcast of neighbour j that lockstep could
+        use for ``step`` (the one that exists for it, required_tag, is then among the tags known).
+        Those are the tags <= B = step - delay / dt (the link's least delay): known once j has
+        answered state B - 1 (a state proves it: _note_decided) and DDS has delivered j's
+        broadcasts up to the newest j had then (one writer delivers in order). Lockstep knows it
+        from the state itself: the sim made state k only once every command for k - 1 was in.
+        True for a UAV the sim holds (it answers no more) and before any broadcast can count."""
+        b = int(math.floor(step - self._link(j).delay / self.dt + 1e-9))
+        if b <= 0 or j in self.sim_holds or self.heard.get(j, -1) >= b:
+            return True                              # (a broadcast tagged >= B: j has answered B - 1)
+        bounds, gs = self.decided.get(j, ((), ()))
+        i = bisect.bisect_left(bounds, b)
+        return i < len(bounds) and self.heard.get(j, -1) >= gs[i]
 
     def required_tag(self, j: int, step: int) -> int | None:
         """The tag of neighbour j's gamma that exists for ``step`` on the link j -> this agent:
@@ -297,6 +346,8 @@ class AgentProtocol:
             self.unbooked.pop(j, None)
             self.booked_lost.pop(j, None)
             self.seen.pop(j, None)
+            self.heard.pop(j, None)
+            self.decided.pop(j, None)
         for j in added:
             self.buffers[j] = NeighborBuffer(keep=self.history)
             if self.last_answered >= 0 and self.tags.get(j):   # mid-run: its broadcasts from before
@@ -315,12 +366,23 @@ class AgentProtocol:
             if self.speed is not None:
                 self.set_model(self.speed, self.gamma0, *self._gains, from_start=self.from_start)
         self._note_tags(state)
+        if state.realtime:
+            self._note_decided(state)
         republish = k == 0 and self.own_step == 0 and self.pending is not None
         if k <= self.last_answered:
             return Decision(IGNORE, republish=republish)
         if self.pending is not None and k <= self.pending.step:
             return Decision(IGNORE, republish=republish)
+        if self.queue and k <= self.queue[-1].step:
+            return Decision(IGNORE)
+        if self.ready and state.realtime and not state.finished and (
+                self.queue or (self.pending is not None and self.waiting_for_gamma)):
+            self.queue.append(state)          # realtime: answered in order, after the ones before it
+            return self._next()
         superseded = self.pending.step if (self.pending is not None and self.ready) else -1
+        if state.realtime and state.finished and self.ready:
+            self.queue.clear()                # the run's last state: no command for those before it can act
+            superseded = -1
         self.pending = None
         self.waiting_for_gamma = False
         if not self.ready:
@@ -337,13 +399,19 @@ class AgentProtocol:
         if reason:
             self.ignored_gammas += 1
             return reason, Decision(IGNORE)
+        if int(step) > self.heard.get(j, -1):     # delivered in order: every older one has been too
+            self.heard[j] = int(step)
+        if self.realtime:
+            self._note_tag(j, int(step))         # a tag no state has shown yet (realtime_decided)
         if lost(self.comm.seed, j, self.uav_id, int(step), self._link(j), self.dt):
-            return '', Decision(IGNORE)          # the link model lost it: as if it never came
+            return '', self._next() if self.realtime else Decision(IGNORE)  # as if it never came
         if int(step) > self.seen.get(j, -1):     # a republished or replayed gamma is not a new one
             self.seen[j] = int(step)
             self.unbooked.setdefault(j, []).append(int(step))
         self.buffers[j].add(NeighborGamma(float(gamma), float(gamma_dot), float(t), int(step)))
         self.silent.discard(j)
+        if self.realtime:
+            return '', self._next()
         if self.pending is not None and self.ready and self.waiting_for_gamma \
                 and not self.missing(self.pending.step):
             return '', self._answer(self.pending, self.lacking(self.pending.step))
@@ -442,39 +510,36 @@ class AgentProtocol:
         held = self.buffers[j].by_step
         return tag is not None and tag not in held and (not held or tag > max(held))
 
+    def _unknown(self, j: int, step: int) -> bool:
+        """The gamma of j that exists for ``step`` is not held, or (realtime) not known yet."""
+        return self._awaited(j, step) or (self.realtime and not self.realtime_decided(j, step))
+
     def missing(self, step: int) -> list:
-        """Neighbours (not silent) whose gamma that exists for ``step`` has not arrived yet."""
-        return [j for j in self.neighbors if j not in self.silent and self._awaited(j, step)]
+        """Neighbours (not silent) whose gamma that exists for ``step`` has not arrived yet (in
+        realtime: or is not known yet, realtime_decided)."""
+        return [j for j in self.neighbors if j not in self.silent and self._unknown(j, step)]
 
     def lacking(self, step: int) -> tuple:
         """Neighbours, silent ones included, of which no gamma that exists for ``step`` is held:
         the newest one held stands in for it, and they are flagged stale for the step."""
-        return tuple(j for j in self.neighbors if self._awaited(j, step))
+        return tuple(j for j in self.neighbors if self._unknown(j, step))
 
     def sample_in_force(self, j: int, state) -> tuple[int, float] | None:
         """The broadcast (tag, gamma) of neighbour j that answers ``state``. Lockstep: the one that
         exists for the step (required_tag), else (it never came: a timeout) the newest held
         before it; before any of j's broadcasts can have arrived (the first steps of a delayed
         link), j's initial gamma from the mission, which is what j broadcasts at step 0.
-        Realtime: the newest held that has arrived by the state's time by the link model."""
+        Realtime: the same (the state is answered once that broadcast is known and held:
+        realtime_decided), so that a paced realtime run computes what lockstep does."""
         k = int(state.step)
         buf = self.buffers[j]
         buf.keep = self.history
-        if state.realtime:
-            link, t = self._link(j), k * self.dt
-            nb = None
-            for s in sorted(buf.by_step, reverse=True):       # the newest that has arrived
-                a = arrival(self.comm.seed, j, self.uav_id, s, link, self.dt)
-                if a is not None and a <= t + 1e-9:
-                    nb = buf.by_step[s]
-                    break
-        else:
-            tag = self.required_tag(j, k)
-            if tag is None and j in self.gamma0:
-                return 0, self.gamma0[j]
-            nb = buf.by_step.get(tag) if tag is not None else None
-            if nb is None:
-                nb = buf.best_for(k if tag is None else tag)
+        tag = self.required_tag(j, k)
+        if tag is None and j in self.gamma0:
+            return 0, self.gamma0[j]
+        nb = buf.by_step.get(tag) if tag is not None else None
+        if nb is None:
+            nb = buf.best_for(k if tag is None else tag)
         if nb is None:
             return (0, self.gamma0[j]) if j in self.gamma0 and k * self.dt < self.comm.max_delay + 1e-9 else None
         return nb.step, nb.gamma
@@ -563,6 +628,12 @@ class AgentProtocol:
         self.realtime = bool(state.realtime)
         if self._join_waits(state):
             return Decision(IGNORE, state=state, joining=True)
+        if state.realtime and state.finished and self.last_answered >= 0:
+            # the run's last state: answered at once (hover); the states between the last one
+            # answered and it were dropped (offer_state): no command for them could act. Not a
+            # skip: its gamma is carried over them (answer) and tagged with this step
+            self.end_gap, self.own_step = k - self.own_step, k
+            return self._answer(state, self.lacking(k))
         retagged_from = -1
         if k != self.own_step:
             retagged_from = self.own_step
@@ -570,7 +641,8 @@ class AgentProtocol:
                 self.states_skipped += k - self.own_step
             self.own_step = k
         republish = retagged_from >= 0 or k == 0
-        if state.realtime:
+        if state.realtime and self.last_answered < 0:
+            # the first answer: at the start (every gamma is gamma0 then) or a mid-run join (_join_waits)
             stale = tuple(j for j in self.neighbors if self.buffers[j].newest is None)
             return replace(self._answer(state, stale), republish=republish, retagged_from=retagged_from)
         if not self.missing(k):
@@ -591,6 +663,25 @@ class AgentProtocol:
         if self.join_wait_since is None:
             self.join_wait_since = float(state.stamp)
         return float(state.stamp) - self.join_wait_since < JOIN_WAIT
+
+    def poll(self) -> Decision:
+        """What to do now, without a new input: ANSWER the oldest state not answered yet if it
+        can be (realtime: after an answer, the next queued state may be complete already),
+        else IGNORE (or WAIT once). The node need not call it: every state and gamma that comes
+        gives the next answer (the paced sim needs one answer per state it makes); a caller that
+        answers as early as it can calls it after each answer until it is not ANSWER."""
+        return self._next() if self.realtime else Decision(IGNORE)
+
+    def _next(self) -> Decision:
+        """Realtime: the oldest state not answered yet, answered if every gamma it needs is
+        known and held; else it waits (WAIT once: the node arms the timeout)."""
+        if self.pending is not None:
+            if not self.waiting_for_gamma or self.missing(self.pending.step):
+                return Decision(IGNORE)
+            return self._answer(self.pending, self.lacking(self.pending.step))
+        if not self.queue or not self.ready:
+            return Decision(IGNORE)
+        return self._begin(self.queue.pop(0))
 
     def _answer(self, state, stale) -> Decision:
         self.pending = None
@@ -630,6 +721,9 @@ def answer(proto: AgentProtocol, core, model, state, stale) -> Answer:
     rejoined = proto.rejoin_gamma(state) if phase == TRANSPORT else None
     if rejoined is not None:
         core.gamma, core.gamma_dot = rejoined
+    if proto.end_gap > 0 and phase == TRANSPORT:    # realtime: the run ended a few states ahead
+        core.coast(proto.end_gap * state.dt)
+    proto.end_gap = 0
     me = state.index_of(proto.uav_id)
     latency = int(state.latency[me]) if state.latency is not None else 0
     args = (state.stamp, state.dt, state.p[me], state.v[me], yaw_from_quaternion(state.q[me]), state.cable_force[me])

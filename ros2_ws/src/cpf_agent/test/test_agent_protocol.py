@@ -162,14 +162,114 @@ def test_a_late_start_is_retagged():
     assert p.own_step == 500
 
 
-def test_realtime_never_waits():
+def rt_state(k, tags, latency=3, stale=(), finished=False):
+    """A realtime state of the paced sim: every UAV's command_latency, gamma_step (tags: id ->
+    tag) and the UAVs whose command it holds (stale)."""
+    s = state(k, realtime=True, tags=tags, finished=finished)
+    s.latency = np.full(len(IDS), latency, dtype=np.uint32)
+    s.stale = np.array([i in stale for i in IDS])
+    return s
+
+
+def rt_agent_waiting_for_step_1():
+    """Agent 1 (neighbours 2, 3) that answered realtime state 0 and waits with state 1."""
     p = ready_agent()
+    gamma(p, 2, 0)
+    gamma(p, 3, 0)
+    assert p.offer_state(rt_state(0, {2: 0, 3: 0})).action == ANSWER
     answer(p, 0)
-    d = p.offer_state(state(1, realtime=True))
-    assert d.action == ANSWER and d.stale == (2, 3)      # never heard: flagged stale
-    gamma(p, 2, 1, g=1.0)
-    nbs = p.neighbor_gammas(state(5, realtime=True))
-    assert list(nbs) == [2] and nbs[2].gamma == pytest.approx(1.0 + 4 * DT * V, abs=1e-12)
+    d = p.offer_state(rt_state(1, {2: 0, 3: 0}))
+    assert d.action == WAIT and d.timeout == 'gamma_timeout' and p.missing(1) == [2, 3]
+    assert not p.realtime_decided(2, 1)                      # 2 may yet broadcast the gamma of step 1
+    return p
+
+
+def test_realtime_answers_a_state_once_the_gamma_lockstep_uses_for_it_is_known_and_held():
+    """Latency 3: the paced sim makes state k + 3 only once every command for k - 1 is in, so
+    state k is answered when state k + 3 (or a broadcast tagged k) proves which gamma each
+    neighbour has broadcast for step k, and that one is held: the one lockstep uses."""
+    p = rt_agent_waiting_for_step_1()
+    for k in (2, 3):                                         # queued behind it, not superseding it
+        d = p.offer_state(rt_state(k, {2: 0, 3: 0}))
+        assert d.action == IGNORE and d.superseded == -1
+    d = p.offer_state(rt_state(4, {2: 1, 3: 0}))             # 2 broadcast after answering 0, 3 did not
+    assert d.action == IGNORE and p.missing(1) == [2]        # 2's gamma of step 1 is on its way
+    reason, d = gamma(p, 2, 1, g=0.5)
+    assert reason == '' and d.action == ANSWER and d.state.step == 1 and d.stale == ()
+    nbs = p.neighbor_gammas(d.state)
+    assert (nbs[2].step, nbs[3].step) == (1, 0) and nbs[2].gamma == pytest.approx(0.5)
+    answer(p, 1)
+    d = p.offer_state(rt_state(5, {2: 1, 3: 0}))             # proves step 2: 2 and 3 did not broadcast
+    assert d.action == ANSWER and d.state.step == 2
+    answer(p, 2)
+    # a broadcast of 3 tagged 3 proves its part of step 3 at once; 2's needs state 6
+    reason, d = gamma(p, 3, 3, g=0.2)
+    assert d.action == WAIT and d.state.step == 3 and p.missing(3) == [2]
+    d = p.offer_state(rt_state(6, {2: 1, 3: 3}))
+    assert d.action == ANSWER and d.state.step == 3 and p.states_skipped == 0
+
+
+def test_realtime_poll_answers_the_queued_states_that_one_input_completed():
+    p = rt_agent_waiting_for_step_1()
+    for k in (2, 3):
+        assert p.offer_state(rt_state(k, {2: 0, 3: 0})).action == IGNORE
+    assert gamma(p, 2, 3, g=0.3)[1].action == IGNORE          # 3 may still broadcast for step 1
+    reason, d = gamma(p, 3, 3, g=0.4)                         # both answered state 2: 1..3 are known
+    steps = []
+    while d.action == ANSWER:
+        steps.append((d.state.step, p.neighbor_gammas(d.state)[3].step))
+        answer(p, d.state.step)
+        d = p.poll()
+    assert steps == [(1, 0), (2, 0), (3, 3)] and d.action == IGNORE and p.queue == []
+
+
+def test_realtime_finds_a_broadcast_no_state_has_shown():
+    """2 broadcast tags 1 and 2 before the sim made a state: the state that proves step 1 shows
+    only tag 2, and tag 1, the one that exists for step 1, comes from the broadcasts (delivered
+    in order; tag 1 itself proves that 2 has answered state 0): it is used."""
+    p = ready_agent(nbrs=[2])
+    gamma(p, 2, 0)
+    assert p.offer_state(rt_state(0, {2: 0})).action == ANSWER
+    answer(p, 0)
+    assert p.offer_state(rt_state(1, {2: 0})).action == WAIT
+    p.offer_state(rt_state(2, {2: 0}))
+    p.offer_state(rt_state(3, {2: 0}))
+    assert p.offer_state(rt_state(4, {2: 2})).action == IGNORE     # neither tag 1 nor 2 delivered yet
+    reason, d = gamma(p, 2, 1, g=0.3)
+    assert d.action == ANSWER and d.state.step == 1
+    assert p.required_tag(2, 1) == 1 and p.neighbor_gammas(d.state)[2].gamma == pytest.approx(0.3)
+    answer(p, 1)
+    # step 2: the state that proves it (5) shows tag 2, which is awaited
+    assert p.offer_state(rt_state(5, {2: 2})).action == WAIT and p.missing(2) == [2]
+    reason, d = gamma(p, 2, 2, g=0.7)
+    assert d.action == ANSWER and d.state.step == 2 and p.neighbor_gammas(d.state)[2].step == 2
+
+
+def test_realtime_does_not_wait_for_a_neighbour_the_sim_holds_and_a_timeout_answers():
+    p = rt_agent_waiting_for_step_1()
+    p.offer_state(rt_state(2, {2: 0, 3: 0}))
+    p.offer_state(rt_state(3, {2: 0, 3: 0}))
+    d = p.offer_state(rt_state(4, {2: 0, 3: 0}, stale=(3,)))       # 3 is silent: the sim holds its command
+    assert d.action == ANSWER and d.state.step == 1 and d.stale == ()
+    answer(p, 1)
+    d = p.offer_state(rt_state(5, {2: 2, 3: 0}))                   # 3 answers again; 2's tag 2 is not here
+    assert d.action == WAIT and d.state.step == 2 and p.missing(2) == [2]
+    assert p.offer_state(rt_state(6, {2: 2, 3: 0}, stale=(2,))).action == IGNORE   # held tag 2 may exist
+    d = p.timeout()                                                # the gamma_timeout ran out
+    assert d.action == ANSWER and d.state.step == 2 and d.stale == (2,) and p.silent == {2}
+
+
+def test_realtime_last_state_is_answered_at_once_over_the_ones_that_cannot_act():
+    """The run's last state E: the commands for the states from E - 3 on could not act any
+    more; they are dropped (not counted as skipped) and E is answered at once, its gamma
+    carried over them (end_gap) and tagged E."""
+    p = rt_agent_waiting_for_step_1()
+    p.offer_state(rt_state(2, {2: 0, 3: 0}))
+    d = p.offer_state(rt_state(3, {2: 0, 3: 0}, finished=True))
+    assert d.action == ANSWER and d.state.step == 3 and d.superseded == -1 and d.retagged_from == -1
+    assert p.queue == [] and p.end_gap == 2 and p.own_step == 3
+    r = p.reply(d.state, d.stale, 0.0)
+    assert r.done and r.hover and r.broadcast and r.gamma_tag == 4 and p.states_skipped == 0
 
 
 def test_lockstep_uses_the_broadcast_that_exists_for_the_step_carried_along_the_profile():
@@ -471,9 +571,10 @@ def test_a_blind_start_joins_the_team_at_the_first_answer_that_holds_a_neighbour
     answer(p, k, d.stale)
     d = p.offer_state(state(k + 1, realtime=True))
     assert p.rejoin_gamma(d.state) is None                # still nobody heard
+    p.timeout()                                           # (2 was not heard within gamma_timeout)
     answer(p, k + 1, d.stale)
     gamma(p, 2, k + 1, g=40.0, gd=3.0)
-    d = p.offer_state(state(k + 2, realtime=True))
+    d = p.offer_state(state(k + 2, realtime=True, tags={2: k + 1}))
     assert d.action == ANSWER and d.stale == ()
     first = p.rejoin_gamma(d.state)
     assert first == pytest.approx((40.0 + 0.01 * V, V))   # carried one step along the profile
