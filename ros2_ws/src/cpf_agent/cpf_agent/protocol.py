@@ -62,6 +62,7 @@ FUTURE_MARGIN_LOCKSTEP = 2  # [steps] a neighbour's gamma k+1 may arrive before 
 FUTURE_MARGIN_REALTIME = 10
 TAG_HISTORY = 64           # broadcast tags remembered per neighbour, at least (history(): more for long delays)
 JOIN_WAIT = 2.0            # [s sim] realtime: how long a (re)started agent waits for a neighbour's gamma
+QUEUE_LIMIT = 256          # [states] realtime: queued at most (pace keeps latency + 1; `hold` does not wait)
 
 IGNORE = 'ignore'
 WAIT_MISSION = 'wait_mission'
@@ -160,7 +161,7 @@ class AgentProtocol:
     phases: Any = None               # cpf_core.phases.PhaseRunner of the mission with a ground (phase_runner)
     held_until: int | None = None    # every gamma is held up to this step (hold_gamma); None: never held
     queue: list = field(default_factory=list)     # realtime: states received after ``pending``, oldest first
-    heard: dict = field(default_factory=dict)     # j -> newest tag DDS has delivered from j (losses of the link model too)
+    heard: dict = field(default_factory=dict)     # j -> newest tag delivered from j (link-model losses too)
     decided: dict = field(default_factory=dict)   # realtime: j -> ([bound], [gamma_step]), ascending (_note_decided)
     sim_holds: set = field(default_factory=set)   # realtime: UAVs the newest state flags held (stale) or released
     end_gap: int = 0                 # realtime: steps dropped before the run's last state (answer coasts over them)
@@ -378,6 +379,8 @@ class AgentProtocol:
         if self.ready and state.realtime and not state.finished and (
                 self.queue or (self.pending is not None and self.waiting_for_gamma)):
             self.queue.append(state)          # realtime: answered in order, after the ones before it
+            if len(self.queue) > QUEUE_LIMIT:
+                del self.queue[:-1]           # far behind a sim that does not wait (hold): skip to the newest
             return self._next()
         superseded = self.pending.step if (self.pending is not None and self.ready) else -1
         if state.realtime and state.finished and self.ready:

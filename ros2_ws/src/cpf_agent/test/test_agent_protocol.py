@@ -8,8 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, JOIN_WAIT, WAIT, WAIT_MISSION,
-                                AgentProtocol, Reply, graph_neighbors, status_due)
+from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, JOIN_WAIT, QUEUE_LIMIT, WAIT,
+                                WAIT_MISSION, AgentProtocol, Reply, graph_neighbors, status_due)
 from cpf_core.cdr import MODE_LOCKSTEP, MODE_REALTIME, StateArrays
 from cpf_core.graph import CommGraph, GraphError
 from cpf_core.ros.convert import graph_from_msg
@@ -221,6 +221,19 @@ def test_realtime_poll_answers_the_queued_states_that_one_input_completed():
         answer(p, d.state.step)
         d = p.poll()
     assert steps == [(1, 0), (2, 0), (3, 3)] and d.action == IGNORE and p.queue == []
+
+
+def test_realtime_an_agent_far_behind_a_sim_that_does_not_wait_skips_to_the_newest_state():
+    p = rt_agent_waiting_for_step_1()                         # waits for ever: 2 and 3 never heard again
+    for k in range(2, QUEUE_LIMIT + 3):
+        assert p.offer_state(rt_state(k, {2: 0, 3: 0}, latency=10 ** 6)).action == IGNORE
+    assert [s.step for s in p.queue] == [QUEUE_LIMIT + 2]
+    d = p.timeout()
+    assert d.action == ANSWER and d.state.step == 1
+    answer(p, 1, d.stale)
+    d = p.poll()                                              # 2 and 3 are silent now
+    assert d.action == ANSWER and d.state.step == QUEUE_LIMIT + 2 and d.retagged_from == 2
+    assert p.states_skipped == QUEUE_LIMIT
 
 
 def test_realtime_finds_a_broadcast_no_state_has_shown():

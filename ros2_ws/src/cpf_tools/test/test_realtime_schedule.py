@@ -12,7 +12,8 @@ may on a loaded machine. Every such run must give the states of the lockstep loo
 from what says how the run was clocked: the mode, ``paced_steps``, and what counts the commands
 the sim had accepted when it made the state (``gamma_step``, the newest tag of each UAV, and
 ``rejected`` and ``saturated``): in realtime that depends on when the commands came, within the
-latency, and is checked to lie within it. No timeout may be needed: the loop fails if it ever has nothing to do before the end.
+latency, and is checked to lie within it. No timeout may be needed: the loop fails if it ever has
+nothing to do before the end.
 """
 import dataclasses
 import random
