@@ -296,6 +296,8 @@ class AgentRuntime:
         elif d.action == ANSWER:
             out.timer = ''
             self._answer(d.state, d.stale, out)
+            if self.proto.realtime:            # the next queued state may be complete already
+                return self._act(self.proto.poll(), out)
         return out
 
     def _republish(self, d: Decision, out: Out) -> None:

@@ -16,16 +16,25 @@ latency, and is checked to lie within it. No timeout may be needed: the loop fai
 nothing to do before the end.
 """
 import dataclasses
+import math
 import random
 
 import numpy as np
 import pytest
 
-from cpf_agent.protocol import ANSWER, WAIT, answer
-from cpf_sim.protocol import ADVANCE, SimProtocol, state_message
+from cpf_agent.agent_mission import agent_mission_from_spec
+from cpf_agent.params import defaults
+from cpf_agent.runtime import AgentRuntime
+from cpf_core import cdr
+from cpf_core.graph import graph_from_spec
+from cpf_core.mission import broadcast_mission
+from cpf_core.scenario import load_scenario
+from cpf_sim.engine import SimEngine
+from cpf_sim.protocol import ADVANCE, RunSettings
 from cpf_tools.single_process import ClosedLoop
 
 CLOCK_FIELDS = ('mode', 'gamma_step', 'frame_id')
+CODEC = cdr.SystemStateCodec()
 
 
 def _lockstep_states(n, latency, duration, comm):
@@ -33,7 +42,7 @@ def _lockstep_states(n, latency, duration, comm):
     loop.gate.latency[:] = latency
     states = []
     while True:
-        states.append(loop.codec.decode(loop.state_bytes()))
+        states.append(CODEC.decode(loop.state_bytes()))
         if loop.state.step >= loop.end_step:
             loop.finish()
             return states
@@ -41,109 +50,79 @@ def _lockstep_states(n, latency, duration, comm):
 
 
 class RealtimeLoop:
-    """The realtime system as events on FIFO channels (module doc)."""
+    """The realtime system as events on FIFO channels (module doc): the sim engine in realtime
+    (pace, never holding a command) and N agent runtimes, as the nodes run them."""
 
-    def __init__(self, n, latency, duration, comm, seed, sim_weight, drain=False):
-        self.drain = drain                             # after an answer, AgentProtocol.poll (an early caller)
-        self.lk = lk = ClosedLoop(n, comm=comm, duration=duration)
-        lk.gate.latency[:] = latency
-        lk.gate.realtime = True
-        lk.proto = SimProtocol(lk.n, True, lk.dt)      # pace; lockstep_timeout inf: never held
-        lk.answer_all = lambda: 0.0                    # the agents answer through the channels here
+    def __init__(self, n, latency, duration, comm, seed, sim_weight):
+        scn = load_scenario(None, uav_count=n)
+        self.sim = sim = SimEngine(scn, realtime=True, latency=(latency,) * n)
+        sim.configure(RunSettings(duration, math.inf, math.inf, 0.0))
+        spec, graph = broadcast_mission(scn, comm), graph_from_spec(scn.graph, scn.ids)
+        self.agents = {int(i): AgentRuntime(int(i), **defaults()) for i in spec.ids}
         self.rng = random.Random(seed)
         self.sim_weight = sim_weight
-        self.channels = {}                             # (writer, reader) -> [message, ...] in order
+        self.channels = {}                             # (writer, reader) -> [bytes, ...] in order
         self.states = []                               # as published
         self.now = 0.0                                 # [s wall], a fake clock for the sim's pace
-        self.started = False
-        self.done = False
-        self.last_state = {a.uid: None for a in lk.agents}
+        self.started = self.done = False
+        for uid, a in self.agents.items():
+            self._sent(uid, a.on_mission(scn.name, 0, lambda w, i=uid: agent_mission_from_spec(spec, i, w)))
+            self._sent(uid, a.on_graph(scn.name, 0, lambda: graph))
         self._publish()
 
-    # ------------------------------------------------------------------ sim
     def _publish(self):
-        lk = self.lk
-        s = lk.state
-        raw = state_message(lk.codec, stamp_ns=s.step * lk.dt_ns, state=s, info=lk.info,
-                            gamma_step=lk.gate.gamma_step.copy(), dt=lk.dt, realtime=True, ids=lk.ids,
-                            stale=lk.proto.stale, saturated=lk.saturated, counted=lk.counted,
-                            stale_commands=lk.proto.stale_commands, finished=s.step >= lk.end_step,
-                            external=lk.external, latency=lk.gate.latency, age=lk.age,
-                            paced_steps=lk.proto.paced_steps, faults=lk.faults.fields(),
-                            rejected_faults=lk.faults.rejected)
-        self.states.append(lk.codec.decode(raw))
-        self.done = s.step >= lk.end_step
-        for a in lk.agents:
-            self.channels.setdefault(('sim', a.uid), []).append(('state', raw))
+        raw = self.sim.state_bytes()
+        self.states.append(CODEC.decode(raw))
+        self.done = self.sim.finished
+        for uid in self.agents:
+            self.channels.setdefault(('sim', uid), []).append(raw)
 
     def _advance(self):
-        self.lk.step()                                 # ClosedLoop.step: the sim's step, as sim_node._advance
+        assert self.sim.advance().ok
         self._publish()
 
     def _tick(self):
-        if self.started and not self.done and self.lk.proto.on_realtime_tick(self.lk.gate, self.now) == ADVANCE:
+        if self.sim.proto.on_realtime_tick(self.sim.gate, self.now) == ADVANCE:
             self._advance()
 
-    def _command(self, uid, cmd):
-        lk = self.lk
-        v = lk.gate.offer(uid, *cmd)
-        assert v.accepted, (uid, cmd[0], v.reason)
+    def _command(self, uid, raw):
+        sim = self.sim
+        assert sim.offer_command(raw, uid).accepted
         if not self.started:
-            if lk.gate.all_ever():
+            if sim.gate.all_ever():
                 self.started = True
-                lk.proto.start(lk.gate, False)
-        elif not self.done and lk.proto.on_command(lk.gate, 0) == ADVANCE:
+                sim.proto.start(sim.gate, False)
+        elif not self.done and sim.proto.on_command(sim.gate, 0) == ADVANCE:
             self._advance()
 
-    # ------------------------------------------------------------------ agents (as agent_node)
-    def _broadcast(self, a, stamp_ns):
-        g, gd, tag = float(a.core.gamma), float(a.core.gamma_dot), a.proto.own_step
-        a.proto.broadcast(stamp_ns * 1e-9, g, gd, tag)
-        for j in a.proto.neighbors:
-            self.channels.setdefault((a.uid, j), []).append(('gamma', (a.uid, tag, g, gd, stamp_ns)))
-
-    def _act(self, a, d):
-        if d.retagged_from >= 0 and a.proto.last_answered >= 0 and d.state.step > d.retagged_from:
-            a.core.coast((d.state.step - d.retagged_from) * d.state.dt)
-        if d.republish:
-            self._broadcast(a, self.last_state[a.uid].stamp_ns)
-        if d.action == ANSWER:
-            msg = d.state
-            ans = answer(a.proto, a.core, a.model, msg, d.stale)
-            self.channels.setdefault((a.uid, 'sim'), []).append(
-                ('cmd', (msg.step, ans.force, ans.yaw_rate, ans.reply.gamma_tag)))
-            if ans.reply.broadcast:
-                self._broadcast(a, ans.reply.next_ns)
-            if self.drain:
-                self._act(a, a.proto.poll())
-        else:
-            assert d.action in (WAIT, 'ignore'), d.action
+    def _sent(self, uid, out):
+        """What agent uid sent: commands to the sim, gamma to whoever listens to it (a listener
+        that joins later gets what was sent: the channel keeps it, as transient_local). A wait it
+        arms (out.timer) never fires: run() fails if it is ever all that is left."""
+        for raw in out.cmd:
+            self.channels.setdefault((uid, 'sim'), []).append(raw)
+        for raw in out.gamma:
+            for j in self.agents:
+                if j != uid:
+                    self.channels.setdefault((uid, j), []).append(raw)
 
     def _deliver(self, writer, reader):
-        kind, body = self.channels[(writer, reader)].pop(0)
-        if kind == 'cmd':
-            self._command(writer, body)
-            return
-        a = self.lk.by_id[reader]
-        if kind == 'state':
-            msg = self.lk.codec.decode(body)
-            assert a.proto.check_state(msg) == ''
-            self.last_state[reader] = msg
-            self._act(a, a.proto.offer_state(msg))
-        else:
-            uid, tag, g, gd, stamp_ns = body
-            reason, d = a.proto.offer_gamma(uid, uid, tag, g, gd, stamp_ns * 1e-9)
-            assert reason == '', reason
-            self._act(a, d)
+        raw = self.channels[(writer, reader)].pop(0)
+        if reader == 'sim':
+            self._command(writer, raw)
+        elif writer == 'sim':
+            self._sent(reader, self.agents[reader].on_state(raw))
+        elif writer in self.agents[reader].proto.neighbors:
+            self._sent(reader, self.agents[reader].on_gamma(writer, raw))
 
     def run(self):
-        end = self.lk.end_step
-        while not all(a.proto.last_answered >= end for a in self.lk.agents):
+        end = self.sim.proto.end_step
+        while not all(a.proto.last_answered >= end for a in self.agents.values()):
             ready = [c for c, q in self.channels.items() if q]
             can_tick = self.started and not self.done          # a tick may find a command missing: it waits
-            assert ready or (can_tick and self.lk.proto._all_due(self.lk.gate)), (
-                f'nothing to do at step {self.lk.state.step}: an agent waits for a timeout; '
-                f'answered {[a.proto.last_answered for a in self.lk.agents]}')
+            assert ready or (can_tick and self.sim.proto._all_due(self.sim.gate)), (
+                f'nothing to do at step {self.sim.state.step}: an agent waits for a timeout; '
+                f'answered {[a.proto.last_answered for a in self.agents.values()]}')
             self.now += 1e-4
             if can_tick and (not ready or self.rng.random() < self.sim_weight):
                 self._tick()
@@ -172,12 +151,12 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize('seed,sim_weight,drain', [(1, 0.9, False), (2, 0.5, True), (3, 0.1, False)])
+@pytest.mark.parametrize('seed,sim_weight', [(1, 0.9), (2, 0.5), (3, 0.1)])
 @pytest.mark.parametrize('name', list(CASES))
-def test_paced_realtime_gives_the_lockstep_states_whatever_the_timing(name, seed, sim_weight, drain):
+def test_paced_realtime_gives_the_lockstep_states_whatever_the_timing(name, seed, sim_weight):
     n, latency, duration = 4, 3, 1.0
     want = _lockstep_states(n, latency, duration, CASES[name])
-    got = RealtimeLoop(n, latency, duration, CASES[name], seed, sim_weight, drain).run()
+    got = RealtimeLoop(n, latency, duration, CASES[name], seed, sim_weight).run()
     assert [s.step for s in got] == [s.step for s in want] == list(range(len(want)))
     for a, b in zip(got, want):
         diff = _differences(a, b)
