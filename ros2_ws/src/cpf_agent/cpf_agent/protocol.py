@@ -54,7 +54,7 @@ from cpf_core.geometry import yaw_from_quaternion
 from cpf_core.phases import DONE, TRANSPORT
 
 from .agent_core import NeighborBuffer, NeighborGamma, hover_force
-from .estimate import FILTER_FACTOR, NeighborEstimate, NominalTrack, Trigger
+from .estimate import NeighborEstimate, NominalTrack, Trigger, filter_time_constant
 
 GAMMA_LIMIT = 1e6          # [m] |gamma| beyond this is no path parameter of any mission
 GAMMA_DOT_LIMIT = 1e3      # [m/s]
@@ -140,11 +140,11 @@ class AgentProtocol:
     speed: Any = None                # gamma -> v_L(gamma), the mission's speed profile (set_model)
     gamma0: dict = field(default_factory=dict)      # j -> the mission's gamma0 of neighbour j [m]
     from_start: bool = True          # the team's gamma follows the profile from step 0 (no ground: set_model)
-    filter_T: float = 0.04           # [s] of the neighbour filter (set_model)
+    filter_T: float | None = None    # [s] of the neighbour filter, from the mission's gains (set_model)
     estimates: dict = field(default_factory=dict)   # j -> NeighborEstimate
     broadcast_reason: str = ''       # why the last reply broadcast
     _own_tag: int = -1               # tag of the newest own broadcast
-    _gains: tuple = (20.0, 30.0)     # (k_eta, K2) of the filter, from the mission (set_model)
+    _gains: tuple | None = None      # (k_eta, K2) of the filter, from the mission (set_model)
     _links_of: Any = None            # the CommSettings that _links was built from
     _links: dict = field(default_factory=dict)   # j -> LinkModel j -> this agent
     tags: dict = field(default_factory=dict)   # j -> sorted tags j has broadcast (from the states)
@@ -203,7 +203,7 @@ class AgentProtocol:
 
     def set_model(self, speed, gamma0: dict, k_eta: float, k2: float, *, from_start: bool) -> None:
         """What the mission says about every agent's gamma: its speed profile (gamma -> v_L), the
-        initial gamma of each UAV and the gains of the neighbour filter (T = FILTER_FACTOR /
+        initial gamma of each UAV and the gains of the neighbour filter (T = estimate.FILTER_FACTOR /
         (k_eta + K2)); ``from_start``: gamma moves along the profile from step 0 (False for a
         mission from the ground, whose gamma is held until TRANSPORT). A new one starts the
         estimates and the trigger afresh (on the step of the states, ``dt``; a state with another
@@ -211,7 +211,7 @@ class AgentProtocol:
         self.speed, self.gamma0 = speed, {int(j): float(g) for j, g in gamma0.items()}
         self.from_start = bool(from_start)
         self._gains = (float(k_eta), float(k2))
-        self.filter_T = FILTER_FACTOR / (float(k_eta) + float(k2))
+        self.filter_T = filter_time_constant(k_eta, k2)
         c = self.comm
         force = self.trigger is None or self.trigger.force
         self.trigger = Trigger(speed, self.dt, c.threshold, c.heartbeat, c.repeat, c.repeat_interval, force=force)
