@@ -31,9 +31,12 @@ import sys
 from pathlib import Path
 
 from cpf_tools import bagmetrics, targets
-# summary.md is written by cpf_tools.run_summary; its writers stay importable from here
-from cpf_tools.run_summary import fault_summary_lines, ground_summary_lines, summary_markdown  # noqa: F401
-from cpf_tools.run_summary import fmt as _fmt
+# the text of summary.md is cpf_tools.run_summary's; its writers stay importable from here
+from cpf_tools.run_summary import fault_summary_lines, fmt as _fmt, ground_summary_lines, summary_markdown
+
+__all__ = ['COLORS', 'PHASE_COLORS', 'fault_instants', 'fault_summary_lines', 'fig_coordination', 'fig_fault',
+           'fig_formation', 'fig_gamma', 'fig_path_error', 'fig_phases', 'fig_speed', 'fig_tension',
+           'ground_summary_lines', 'log', 'main', 'summary_markdown']
 
 COLORS = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown',
           'tab:pink', 'tab:gray', 'tab:olive', 'tab:cyan']
