@@ -27,8 +27,8 @@ from cpf_core.status import STATE_FINISHED, STATE_LEFT_TEAM, STATE_RUNNING, STAT
 
 from .agent_core import AgentCore
 from .agent_mission import AgentMissionError, replacement_problem
-from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, answer, graph_neighbors, paper_comm, \
-    phase_fields
+from .answer import answer, graph_neighbors, phase_fields
+from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, paper_comm
 from .team import DIES, LEFT, REPLAN, TeamWatch
 
 NAN = float('nan')

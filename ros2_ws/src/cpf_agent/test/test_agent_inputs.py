@@ -3,7 +3,7 @@ its reason, whichever UAV receives it; the mission node rejects every bad graph 
 import pytest
 
 from cpf_agent.agent_mission import AgentMissionError, build_agent_mission, replacement_problem
-from cpf_agent.protocol import graph_neighbors
+from cpf_agent.answer import graph_neighbors
 from cpf_core.graph import GraphError
 from cpf_core.ros.convert import graph_from_msg, mission_to_msg
 from cpf_mission.mission_node import resolve_graph_request

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from cpf_agent.protocol import (ANSWER, FUTURE_MARGIN_LOCKSTEP, GAMMA_LIMIT, IGNORE, JOIN_WAIT, QUEUE_LIMIT, WAIT,
-                                WAIT_MISSION, AgentProtocol, Reply, graph_neighbors, status_due)
+                                WAIT_MISSION, AgentProtocol, Reply, status_due)
+from cpf_agent.answer import graph_neighbors
 from cpf_core.cdr import MODE_LOCKSTEP, MODE_REALTIME, StateArrays
 from cpf_core.graph import CommGraph, GraphError
 from cpf_core.ros.convert import graph_from_msg

@@ -143,7 +143,8 @@ def test_a_loss_in_a_mission_from_the_ground_holds_the_team_with_the_reason():
     from types import SimpleNamespace
     import numpy as np
     from cpf_agent.agent_mission import agent_mission_from_spec
-    from cpf_agent.protocol import AgentProtocol, phase_fields
+    from cpf_agent.answer import phase_fields
+    from cpf_agent.protocol import AgentProtocol
     from cpf_core.mission import MissionSpec
     from cpf_core.phases import HOLD, TAKEOFF
     from cpf_core.replan import replan_spec
