@@ -18,6 +18,7 @@ import sys
 import time
 
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
 from cpf_core.ros.params import NodeParameters
@@ -144,10 +145,12 @@ class AgentNode(Node):
         """Carry out what the runtime returned: subscriptions, the timer, logs, messages."""
         for j in out.unlisten:
             self.destroy_subscription(self.nb_subs.pop(j))
+            self.rt.set_alive(j, False)
         for j in out.listen:
             self.nb_subs[j] = self.create_subscription(
                 PathParameter, gamma_topic(j), lambda m, j=j: self._emit(self.rt.on_gamma(j, m)), GAMMA_SUB_QOS,
-                raw=True)
+                raw=True, event_callbacks=SubscriptionEventCallbacks(
+                    liveliness=lambda info, j=j: self.rt.set_alive(j, info.alive_count > 0)))
         if out.timer == '':
             self._disarm_timeout()
         elif out.timer is not None:

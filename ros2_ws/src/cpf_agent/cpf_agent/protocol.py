@@ -685,9 +685,9 @@ class AgentProtocol:
     def _answer(self, state, stale) -> Decision:
         self.pending = None
         self.waiting_for_gamma = False
-        return Decision(ANSWER, state=state, stale=tuple(sorted(set(stale) | self._held_by_sim(state))))
+        return Decision(ANSWER, state=state, stale=tuple(sorted(set(stale) | self.held_by_sim(state))))
 
-    def _held_by_sim(self, state) -> set:
+    def held_by_sim(self, state) -> set:
         """Neighbours whose command the sim holds (UavState.command_stale: a dead or silent
         agent): its gamma is no longer being broadcast, so it is stale too."""
         ids = state.ids

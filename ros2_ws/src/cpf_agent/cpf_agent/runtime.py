@@ -96,6 +96,7 @@ class AgentRuntime:
         self.done = False            # the run has ended (SystemState.finished)
         self.compute_time = 0.0      # [s wall] of the last answer (AgentStatus.compute_time)
         self._join_republish = False   # a mid-run start's re-tagged gamma is published when it answers
+        self.alive = set()             # neighbours whose gamma publisher is alive (DDS liveliness, the node's)
         self.state_codec = cdr.SystemStateCodec()
 
     uid = property(lambda self: self.uav_id)
@@ -254,10 +255,24 @@ class AgentRuntime:
             return out
         return self._act(self.proto.offer_state(msg), out)
 
+    def set_alive(self, j: int, alive: bool) -> None:
+        """Whether neighbour j's gamma publisher is alive (DDS liveliness)."""
+        (self.alive.add if alive else self.alive.discard)(int(j))
+
     def on_timeout(self, name: str, seconds: float) -> Out:
-        """The one-shot wait ``name`` (of ``seconds`` [s wall]) that the last Out armed has passed."""
+        """The one-shot wait ``name`` (of ``seconds`` [s wall]) that the last Out armed has passed. In
+        lockstep a missing gamma of a neighbour that is alive (and whose command the sim does not
+        hold) is waited for again, with a warning: a late neighbour slows the run, never changes it."""
         out = Out(timer='')
         pending = self.proto.pending
+        if pending is not None and not self.proto.realtime and self.proto.waiting_for_gamma:
+            late = self.proto.missing(pending.step)
+            held = self.proto.held_by_sim(pending)
+            if late and all(j in self.alive and j not in held for j in late):
+                out.timer = name
+                out.log(WARNING, f'step {pending.step}: no gamma yet from {late} within {seconds:.3f} s ({name}); '
+                                 f'waiting for it (they are alive: a late neighbour is never taken as stale)', 'late')
+                return out
         decision = self.proto.timeout()
         if decision.action == ANSWER:
             out.log(WARNING, f'step {pending.step}: no gamma that exists for it from {list(decision.stale)} within '

@@ -23,6 +23,7 @@ from cpf_msgs.msg import AgentStatus, ForceCommand, PathParameter, SystemState, 
 from cpf_core.formation import formation_paths
 from cpf_core.graph import preset
 from cpf_core.ros.convert import graph_to_msg, mission_from_msg, mission_to_msg
+from cpf_core.ros.qos import GAMMA_PUB_QOS
 from cpf_core.scenario import load_scenario
 
 pytestmark = pytest.mark.system
@@ -293,7 +294,7 @@ def test_malformed_gamma_is_ignored_and_counted(rig):
     sim.spin_for(0.3)
     k = sim.step()
     before = sim.status[1][k].ignored_gammas
-    rogue = sim.node.create_publisher(PathParameter, '/uav3/gamma', LATCHED10)  # transient_local: as the agents'
+    rogue = sim.node.create_publisher(PathParameter, '/uav3/gamma', GAMMA_PUB_QOS)  # as the agents'
     try:
         sim.spin_until(lambda: rogue.get_subscription_count() >= 3, what='the rogue publisher to match')
         nan = PathParameter(uav_id=3, step=k + 1, gamma=float('nan'), gamma_dot=1.0)

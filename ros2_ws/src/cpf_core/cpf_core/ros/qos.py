@@ -16,10 +16,11 @@ def _qos(depth, durability, lease=None):
                       durability=durability, **live)
 
 
-# /uav<i>/cmd: an agent's publisher asserts its liveliness (DDS, automatic) within this lease, and
-# the sim's subscription asks for it, so that the sim knows a late agent (alive: waited for) from
-# a gone one (its process died or its node left: held after lockstep_timeout). A command publisher
-# must offer a lease at most this long (CMD_PUB_QOS), or it does not match the sim.
+# /uav<i>/cmd and /uav<i>/gamma: an agent's publishers assert their liveliness (DDS, automatic)
+# within this lease, and the sim's and the neighbours' subscriptions ask for it, so that they know
+# a late agent (alive: waited for, in lockstep) from a gone one (its process died or its node left:
+# held after lockstep_timeout, flagged stale after gamma_timeout). A publisher on these topics must
+# offer a lease at most this long (CMD_PUB_QOS, GAMMA_PUB_QOS), or it does not match them.
 LIVELINESS_LEASE = 2.0      # [s wall]
 
 
@@ -34,8 +35,9 @@ STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
 # /cpf/mission, /cpf/comm_graph
 LATCHED_QOS = _qos(1, DurabilityPolicy.TRANSIENT_LOCAL)
 # /uav<i>/gamma: publisher and the agents' subscriptions
-GAMMA_PUB_QOS = _qos(1000, DurabilityPolicy.TRANSIENT_LOCAL)
-GAMMA_SUB_QOS = _qos(GAMMA_SUB_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL)
+# (with the liveliness of /uav<i>/cmd: an agent waits in lockstep for a late gamma of a neighbour that is alive)
+GAMMA_PUB_QOS = _qos(1000, DurabilityPolicy.TRANSIENT_LOCAL, LIVELINESS_LEASE)
+GAMMA_SUB_QOS = _qos(GAMMA_SUB_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL, LIVELINESS_LEASE)
 # /cpf/markers
 MARKER_QOS = _qos(1, DurabilityPolicy.VOLATILE)
 
