@@ -1,0 +1,108 @@
+"""The in-process loop's data (cpf_tools.loop_data.run) is the data of a lockstep bag of the
+multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_bag), field by
+field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets.py check
+every whole-mission target on the loop.
+
+Four short runs: the default scenario (6 s); a delayed, jittered, lossy, bursty radio with an
+outage (6 s: the statuses' gamma counters); four UAVs through two vehicle faults (an agent that dies
+at 2 s, then its failsafe release, and a hook released at 4 s: the re-plans, the silent dead agent
+and the LEFT status); and 25 s of config/pickup.yaml (the phases from the pads to TRANSPORT).
+Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
+but for what only wall time gives (loop_data's doc): recv_ns, compute_time, a graph's t_recv, the
+wall-clock metrics (bagmetrics.WALL_CLOCK_KEYS) and the topics' message counts (a bag holds the
+republished start-up messages too; the loop's counts are what the bag holds once per step or tag).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from cpf_tools import bagmetrics, loop_data
+from launchutil import Launch
+
+pytestmark = pytest.mark.system
+RADIO = {'delay': 0.05, 'jitter': 0.1, 'loss': 0.3, 'burst': 0.1, 'seed': 5, 'outages': '2:3:4'}
+FAULTS = '2:agent_dies:2,4:release:4'
+# name -> (launch.sh arguments, loop_data.run keyword arguments)
+CASES = {
+    'default': ([], {'duration': 6.0}),
+    'radio': ([a for k, v in RADIO.items() for a in (f'--comm-{"outage" if k == "outages" else k}', f'{v}')],
+              {'duration': 6.0, 'comm': RADIO}),
+    'faults': (['--uavs', '4', '--graph', 'complete', *[a for f in FAULTS.split(',') for a in ('--fault', f)]],
+               {'duration': 6.0, 'n': 4, 'faults': FAULTS}),
+    'pickup': (['--config', 'config/pickup.yaml'], {'duration': 25.0, 'scenario': 'config/pickup.yaml'}),
+}
+WALL = ('recv_ns', 'compute_time', 't_recv', 'topics')      # compared on their own (below)
+
+
+def diff(a, b, path=''):
+    """Where two values differ ([paths]): dicts by key, lists by item, arrays by dtype, shape and
+    value (NaN == NaN), floats bit for bit (NaN == NaN); WALL keys are left out."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return [f'{path}: keys {sorted(map(str, a.keys() ^ b.keys()))} in one only']
+        return [d for k in a if k not in WALL for d in diff(a[k], b[k], f'{path}.{k}')]
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)):
+            return [f'{path}: {type(a).__name__} vs {type(b).__name__}']
+        if a.dtype != b.dtype or a.shape != b.shape:
+            return [f'{path}: {a.dtype}{a.shape} vs {b.dtype}{b.shape}']
+        if not np.array_equal(a, b, equal_nan=a.dtype.kind == 'f'):
+            bad = np.argwhere(~((a == b) | ((a != a) & (b != b))))
+            return [f'{path}: differs first at {tuple(bad[0])}: {a[tuple(bad[0])]!r} vs {b[tuple(bad[0])]!r}']
+        return []
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            return [f'{path}: {len(a)} vs {len(b)} items']
+        return [d for k, (x, y) in enumerate(zip(a, b)) for d in diff(x, y, f'{path}[{k}]')]
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return []
+    return [] if type(a) is type(b) and a == b else [f'{path}: {a!r} vs {b!r}']
+
+
+def _bag(tmp_path, name):
+    args, kw = CASES[name]
+    bag = tmp_path / name / 'bag'
+    run = Launch(tmp_path / name, ['--duration', f'{kw["duration"]:g}', '--record', str(bag), *args])
+    try:
+        assert run.wait(600) == 0, run.output()[-3000:]
+    finally:
+        run.close()
+    return bagmetrics.load_bag(str(bag), read_commands=True)
+
+
+@pytest.mark.parametrize('name', sorted(CASES))
+def test_the_loops_data_and_metrics_are_the_lockstep_bags(tmp_path, name):
+    bag = _bag(tmp_path, name)
+    kw = dict(CASES[name][1])
+    if 'faults' in kw:
+        from cpf_core.faults import faults_from_text
+        kw['faults'] = faults_from_text(kw['faults'], kw['n'])
+    loop = loop_data.run(read_commands=True, **kw)
+    assert bag['step'].tolist() == list(range(int(round(kw['duration'] * 100)) + 1))
+    assert diff(bag, loop) == []
+    # the wall-clock fields: the loop's sim time stands for the receive time; graphs as recorded
+    assert loop['recv_ns'].tolist() == [10_000_000 * k for k in loop['step']]
+    assert np.all(np.diff(bag['recv_ns']) >= 0)
+    assert all(np.isnan(s['compute_time']).all() for s in loop['status'].values())
+    assert all(s['compute_time'].shape == s['step'].shape for s in bag['status'].values())
+    assert [g['t_recv'] for g in loop['graphs']] == [0.0]
+    assert len(bag['graphs']) == 1 and 0.0 <= bag['graphs'][0]['t_recv'] <= 0.01
+    # every topic the loop gives is the bag's, of the same type, recorded at least as often
+    # (a bag also holds the republished step 0, tag 0 and start-up statuses); the bag's own
+    # besides are the clock and the markers
+    for topic, (msgtype, count) in loop['topics'].items():
+        assert bag['topics'][topic][0] == msgtype, topic
+        assert bag['topics'][topic][1] >= count, (topic, bag['topics'][topic], count)
+    assert set(bag['topics']) - set(loop['topics']) <= {'/clock', '/cpf/markers'}
+    # and what the targets are checked on: every metric
+    mb, ml = bagmetrics.compute_metrics(bag), bagmetrics.compute_metrics(loop)
+    for key in bagmetrics.WALL_CLOCK_KEYS:
+        mb.pop(key), ml.pop(key)
+    assert diff(mb, ml) == []
+    assert ml.get('fault') is not None if name == 'faults' else 'fault' not in ml
+    assert ml.get('ground') is not None if name == 'pickup' else 'ground' not in ml
+    if name == 'faults':   # the dead agent is silent from 2 s on; UAV 4 says once that it left
+        st = loop['status']
+        assert st[2]['step'][-1] < 200 and st[4]['state'][-1] == bagmetrics.STATE_LEFT_TEAM
+        assert st[4]['step'][-1] == 400 and np.isnan(st[4]['path_error'][-1])
