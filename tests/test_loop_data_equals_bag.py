@@ -3,8 +3,9 @@ multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_
 field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets.py check
 every whole-mission target on the loop.
 
-Four short runs: the default scenario (6 s); a delayed, jittered, lossy, bursty radio with an
-outage (6 s: the statuses' gamma counters); four UAVs through two vehicle faults (an agent that dies
+Five short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
+`--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
+gamma counters); four UAVs through two vehicle faults (an agent that dies
 at 2 s, then its failsafe release, and a hook released at 4 s: the re-plans, the silent dead agent
 and the LEFT status); and 25 s of config/pickup.yaml (the phases from the pads to TRANSPORT).
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
@@ -31,6 +32,7 @@ CASES = {
     'faults': (['--uavs', '4', '--graph', 'complete', *[a for f in FAULTS.split(',') for a in ('--fault', f)]],
                {'duration': 6.0, 'n': 4, 'faults': FAULTS}),
     'pickup': (['--config', 'config/pickup.yaml'], {'duration': 25.0, 'scenario': 'config/pickup.yaml'}),
+    'latency': (['--latency', '3'], {'duration': 6.0, 'scenario': 'uavs:\n  latency_steps: 3\n'}),
 }
 WALL = ('recv_ns', 'compute_time', 't_recv', 'topics')      # compared on their own (below)
 
@@ -75,6 +77,9 @@ def _bag(tmp_path, name):
 def test_the_loops_data_and_metrics_are_the_lockstep_bags(tmp_path, name):
     bag = _bag(tmp_path, name)
     kw = dict(CASES[name][1])
+    if kw.get('scenario', '').startswith('uavs:'):      # the sim's latency_steps, as a scenario gives it
+        (tmp_path / 'latency.yaml').write_text(kw['scenario'])
+        kw['scenario'] = str(tmp_path / 'latency.yaml')
     if 'faults' in kw:
         from cpf_core.faults import faults_from_text
         kw['faults'] = faults_from_text(kw['faults'], kw['n'])
