@@ -50,8 +50,8 @@ def diff(a, b, path=''):
         if a.dtype != b.dtype or a.shape != b.shape:
             return [f'{path}: {a.dtype}{a.shape} vs {b.dtype}{b.shape}']
         if not np.array_equal(a, b, equal_nan=a.dtype.kind == 'f'):
-            bad = np.argwhere(~((a == b) | ((a != a) & (b != b))))
-            return [f'{path}: differs first at {tuple(bad[0])}: {a[tuple(bad[0])]!r} vs {b[tuple(bad[0])]!r}']
+            i = tuple(int(x) for x in np.argwhere(~((a == b) | ((a != a) & (b != b))))[0])
+            return [f'{path}: differs first at {i}: {a[i].item()!r} vs {b[i].item()!r}']
         return []
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         if len(a) != len(b):
@@ -111,3 +111,15 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(tmp_path, name):
         st = loop['status']
         assert st[2]['step'][-1] < 200 and st[4]['state'][-1] == bagmetrics.STATE_LEFT_TEAM
         assert st[4]['step'][-1] == 400 and np.isnan(st[4]['path_error'][-1])
+
+
+def test_diff_finds_every_kind_of_difference():
+    a = {'x': np.array([1.0, np.nan]), 'k': np.array([1, 2]), 's': {1: {'t': 0.5, 'l': [1, 2]}}, 'recv_ns': 1}
+    assert diff(a, {**a, 'recv_ns': 2}) == []                                # a WALL key
+    assert diff(a, {**a, 'x': np.array([np.nextafter(1.0, 2.0), np.nan])}) == [
+        '.x: differs first at (0,): 1.0 vs 1.0000000000000002']
+    assert diff(a, {**a, 'x': np.array([1.0, 0.0])}) == ['.x: differs first at (1,): nan vs 0.0']
+    assert diff(a, {**a, 'k': np.array([1.0, 2.0])}) == ['.k: int64(2,) vs float64(2,)']
+    assert diff(a, {**a, 's': {1: {'t': 0.5, 'l': [1, 3]}}}) == ['.s.1.l[1]: 2 vs 3']
+    assert diff(a, {**a, 'y': 1}) == [": keys ['y'] in one only"]
+    assert diff(a, {**a, 's': {1: {'t': 0.5, 'l': (1, 2.0)}}}) == ['.s.1.l[1]: 2 vs 2.0']

@@ -278,3 +278,25 @@ def test_a_load_too_heavy_to_lift_holds_the_team_with_the_reason():
     # the safe state: backed off to the pick-up pose, wires slack, hovering
     assert not data['taut'][-1].any() and data['tension'][-1].max() == 0.0
     assert abs(data['uav_vel'][-1]).max() < 0.01 and m['model_breaks'] == 0
+
+
+def test_the_monitor_reports_the_whole_pickup_ending_in_done():
+    """What launch.sh printed at the end of a whole pickup ('DONE' in its output): the monitor's
+    phases (cpf_tools.monitor.RunWatch, fed the agents' statuses in step order, as they arrive in
+    lockstep) name every phase and end landed (tests/test_pickup.py shows a live monitor's summary)."""
+    from types import SimpleNamespace
+
+    from cpf_tools import monitor
+    data, m = run('pickup3')
+    w = monitor.RunWatch(3, True, emit=[].append)
+    rows = sorted((int(k), i, j) for i, s in data['status'].items() for j, k in enumerate(s['step']))
+    for _, i, j in rows:
+        s = data['status'][i]
+        sec, nsec = divmod(int(round(s['t'][j] * 1e9)), 10 ** 9)
+        w.on_status(SimpleNamespace(
+            uav_id=i, step=int(s['step'][j]), state=int(s['state'][j]), path_error=s['path_error'][j],
+            gamma=s['gamma'][j], phase=int(s['phase'][j]), phase_time=s['phase_time'][j],
+            phase_reason=s['phase_reason'][j], header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nsec))))
+    t_done = m['ground']['phases'][-1][0]
+    assert [p for _, p, _ in w.phases] == [p for _, p, _ in m['ground']['phases']]
+    assert w.phases_text().startswith('TAKEOFF ') and w.phases_text().endswith(f', DONE from {t_done:.2f} s')
