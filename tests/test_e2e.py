@@ -1,32 +1,32 @@
-"""The paper's Sec. VIII scenario end to end, measured from recorded bags (issue 6).
-
-Each run is the real multi-process system started by scripts/launch.sh (sim, mission, 3 agents,
-recorder), in lockstep. The metrics come from the bag alone (cpf_tools.bagmetrics reads it with
-rosbags, given only the bag).
+"""The paper's scenario through the real multi-process system (scripts/launch.sh: sim, mission,
+3 agents, recorder, monitor), lockstep, short runs: the launch, the record, the monitor's end of
+mission and the exit code; a bag every topic of which decodes without ROS; a graph swapped by the
+service during a run. The paper's bounds over the whole mission are checked on the in-process loop
+(tests/test_targets.py), which gives a lockstep bag's data field by field
+(tests/test_loop_data_equals_bag.py).
 """
-import json
 import os
 import signal
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from cpf_tools import bagmetrics
+from test_targets import TARGETS, failed
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-DURATION = 45.0  # [s] the paper mission: accelerate, cruise, decelerate
+DURATION = 6.0   # [s sim] a short run: the start, the transient of coordination, past the 5 s mark
 RUN_TIMEOUT = 900.0  # [s wall] far above a normal run; a deadline, not a timing assertion
 
 
-def _launch(tmp, name, extra=(), during=None):
+def _launch(tmp, name, extra=(), during=None, duration=DURATION):
     """Run launch.sh to the end of the mission; `during(proc)` runs while it goes. Returns the bag."""
     bag = os.path.join(tmp, f'{name}_bag')
     logdir = os.path.join(tmp, f'{name}_logs')
     args = ['bash', 'scripts/launch.sh', '--record', bag, '--log-dir', logdir,
-            '--duration', str(DURATION), *extra]
+            '--duration', str(duration), *extra]
     out = open(os.path.join(tmp, f'{name}_launch.log'), 'w')
     p = subprocess.Popen(args, cwd=ROOT, stdout=out, stderr=subprocess.STDOUT,
                          stdin=subprocess.DEVNULL, start_new_session=True)
@@ -50,65 +50,22 @@ def _launch(tmp, name, extra=(), during=None):
 
 
 @pytest.fixture(scope='module')
-def paper_runs(tmp_path_factory):
-    tmp = str(tmp_path_factory.mktemp('e2e'))
-    runs = {}
-    for name in ('run_a', 'run_b'):
-        bag, log = _launch(tmp, name)
-        data = bagmetrics.load_bag(bag)
-        runs[name] = (bag, data, bagmetrics.compute_metrics(data), log)
-    return runs
+def paper_run(tmp_path_factory):
+    bag, log = _launch(str(tmp_path_factory.mktemp('e2e')), 'run_a')
+    return bag, bagmetrics.load_bag(bag), log
 
 
-def test_paper_acceptance(paper_runs):
-    bag, data, m, log = paper_runs['run_a']
-    # the run covered the mission: accelerate, cruise, decelerate
+def test_a_short_paper_run_completes_and_is_recorded(paper_run):
+    _, data, log = paper_run
     assert data['t'][-1] == pytest.approx(DURATION, abs=0.011)
-    assert len(data['ids']) == 3
-    failed = bagmetrics.check_acceptance(m)
-    report = json.dumps(bagmetrics.to_jsonable(m), indent=1)[:4000]
-    assert not failed, f'acceptance failed: {failed}\n{report}'
-    # the figures the issue names, explicitly
-    assert m['coordination_error_max'] < 0.01
-    assert m['path_error_max'] < 0.05
-    assert 2.95 < m['load_speed_cruise_min'] <= m['load_speed_cruise_max'] < 3.05
-    assert m['tension_spread_cruise_max'] < 0.02
-    assert m['tension_spread_accel_max'] < 0.05
-    assert m['wire_residual_max'] < 1e-6
-    # mean cruise tension against the analytic m_l |g e3 - a| / (3 sin 60 deg) = 3.79 N
-    g, v, R = 9.81, 3.0, 10.0
-    analytic = 1.0 * np.hypot(g, v * v / R) / (3 * np.sin(np.radians(60)))
-    assert m['tension_mean_cruise'] == pytest.approx(analytic, rel=0.01)
-    # coordination actually had work to do: the agents started 0.5 m apart (the mission says so),
-    # and the first recorded error is orders of magnitude above the settled one. (The very first
-    # gammas may predate the recorder's discovery of an agent on a loaded machine.)
-    g0 = [slot['gamma0'] for slot in data['mission']['formation']]
-    assert max(g0) - min(g0) == pytest.approx(1.0)
-    assert m['series']['coordination_error'][0] > 100 * m['coordination_error_max']
+    assert data['step'].tolist() == list(range(int(DURATION * 100) + 1))
+    assert len(data['ids']) == 3 and bool(data['finished'][-1])
+    assert 'mission complete' in log
 
 
-def test_lockstep_runs_are_deterministic(paper_runs):
-    _, da, ma, _ = paper_runs['run_a']
-    _, db, mb, _ = paper_runs['run_b']
-    # Every metric but the wall-clock ones (real-time factor, wall duration) and those over the
-    # whole run including start-up (*_all), which a recorder that discovered an agent late on a
-    # loaded machine would see from a later first step. Everything judged after t_settle must agree.
-    def physics(m):
-        return {k: v for k, v in bagmetrics.to_jsonable(m).items()
-                if k not in bagmetrics.WALL_CLOCK_KEYS and not k.endswith('_all')}
-    ja, jb = physics(ma), physics(mb)
-    assert ja == jb
-    # and not only the summary: the whole state trajectory, field by field after decoding, on the
-    # steps both bags hold (a recorder that discovers the sim late can miss the first states)
-    common, ia, ib = np.intersect1d(da['step'], db['step'], return_indices=True)
-    assert len(common) >= 0.95 * DURATION * 100 and common[-1] == int(DURATION * 100)
-    for key in ('uav_pos', 'tension', 'load_pos', 'load_vel'):
-        assert np.array_equal(da[key][ia], db[key][ib]), key
-
-
-def test_bag_decodes_without_msg_files(paper_runs):
+def test_bag_decodes_without_msg_files(paper_run):
     """Every recorded topic decodes in a process that has neither ROS nor cpf_msgs."""
-    bag = paper_runs['run_a'][0]
+    bag = paper_run[0]
     code = (
         'import sys\n'
         'from pathlib import Path\n'
@@ -148,9 +105,13 @@ def _swap_at(t_swap, preset):
     return during
 
 
+T_SWAP = 4.0           # [s sim] the graph is swapped to a line ...
+SWAP_DURATION = 10.0   # [s sim] ... and the team stays coordinated after t_settle = 5 s, to the end
+
+
 def test_graph_swap_during_run(tmp_path):
-    during = _swap_at(10.0, 'line')
-    bag, log = _launch(str(tmp_path), 'swap', during=during)
+    during = _swap_at(T_SWAP, 'line')
+    bag, log = _launch(str(tmp_path), 'swap', during=during, duration=SWAP_DURATION)
     r = during.result
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'accepted' in r.stdout
@@ -161,7 +122,6 @@ def test_graph_swap_during_run(tmp_path):
     line = graphs[-1]
     assert sorted(map(sorted, line['edges'])) == [[1, 2], [2, 3]]
     # t_recv is the newest sim time the recorder had seen when the swap arrived: it may trail a step
-    assert 9.9 <= line['t_recv'] < 12.0
+    assert T_SWAP - 0.1 <= line['t_recv'] < T_SWAP + 2.0
     m = bagmetrics.compute_metrics(data)
-    assert m['coordination_error_max'] < 0.01
-    assert m['path_error_max'] < 0.05
+    assert failed(m, {k: TARGETS['coordinated'][k] for k in ('coordination_error_max', 'path_error_max')}) == []
