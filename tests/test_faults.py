@@ -1,23 +1,24 @@
 """Losing a vehicle in flight (issue 21), from recorded bags of the real system.
 
-* The targets, lockstep, whole missions (config/fault_ring6.yaml: a ring of 6, UAV 3's hook
-  releases at 20 s; config/fault_complete4.yaml: 4 UAVs, every one talking to every other, UAV 2's
-  agent dies at 20 s and its failsafe releases the hook 0.5 s later): the load's path error stays
-  < 0.5 m and is < 0.05 m from 10 s after the loss, no wire goes slack, the cruise tension spread
-  from 10 s after is < 2 %, and the team completes the mission with N - 1.
-* Two lockstep runs with the same fault are identical field by field.
+* The targets over whole missions (config/fault_ring6.yaml, config/fault_complete4.yaml: the load's
+  path error, no wire slack, the cruise tension spread, the team completing with N - 1) are
+  checked on the in-process loop (tests/test_targets.py). Here a short run with a dead agent: the
+  fault given on the command line, the failsafe's release, the monitor's warning, and a bag that
+  is the in-process loop's data field by field.
 * Bad fault requests to /cpf/inject_fault (scripts/inject_fault.sh) are refused with the reason
   and counted; a good one releases the hook at the time it asked for.
 """
+import os
 import re
 import subprocess
 
 import numpy as np
 import pytest
 
-from cpf_tools import bagmetrics
-from cpf_testutil import assert_identical_runs
+from cpf_core.faults import faults_from_text
+from cpf_tools import bagmetrics, loop_data
 from launchutil import ROOT, Launch, Listener, recorded_run
+from test_loop_data_equals_bag import diff
 
 pytestmark = pytest.mark.system
 
@@ -26,45 +27,17 @@ def _run(tmp_path, name, args, timeout=900):
     return recorded_run(tmp_path, name, ['--compose-agents', *args], timeout)
 
 
-def _check_target(m, n, lost, kind, t_loss):
-    f = m['fault']
-    print(f'{n} -> {n - 1}: load path error peak {f["load_path_error_peak"]:.3g} m, from 10 s after '
-          f'{f["load_path_error_after"]:.3g} m, slack {f["slack_transitions_after_2s"]}, cruise spread after '
-          f'{f["tension_spread_cruise_after"]:.3g}, peak tension {f["tension_peak_transition"]:.3g} N '
-          f'(share {f["tension_share_after"]:.3g} N), coordination after {f["coordination_error_after"]:.3g} m')
-    assert [(x['uav'], x['kind']) for x in f['losses']] == [(lost, kind)]
-    assert f['losses'][0]['t'] == pytest.approx(t_loss, abs=1e-9)
-    assert f['survivors'] == n - 1 and f['completed']
-    assert f['load_path_error_peak'] < 0.5 and f['load_path_error_after'] < 0.05
-    assert f['slack_transitions_after_2s'] == 0 and m['slack_transitions'] == 0
-    assert f['tension_spread_cruise_after'] < 0.02
-    assert f['coordination_error_after'] < 0.01
-    assert f['tension_peak_ratio'] < bagmetrics.FAULT_TENSION_BOUND
-    assert m['wire_residual_max'] < 1e-6 and m['model_breaks'] == 0
-    assert m['rejected_commands'] == 0 and f['rejected_faults'] == 0
-
-
-def test_a_ring_of_six_loses_uav_3_and_five_complete_the_mission(tmp_path):
-    data, m, out = _run(tmp_path, 'ring6', ['--config', 'config/fault_ring6.yaml'])
-    _check_target(m, 6, 3, 'release', 20.0)
-    assert data['released'][-1].tolist() == [False, False, True, False, False, False]
-    assert 'LOST: UAV 3' in out
-
-
-def test_four_lose_uav_2_to_a_dead_agent_and_three_complete_the_mission(tmp_path):
-    data, m, out = _run(tmp_path, 'complete4', ['--config', 'config/fault_complete4.yaml'])
-    _check_target(m, 4, 2, 'failsafe', 20.5)            # agent dead at 20 s, held 0.5 s, released
-    assert m['stale_commands'] == 50                    # the 50 steps its command was held
-
-
-def test_two_lockstep_runs_with_the_same_fault_are_identical(tmp_path):
-    args = ['--config', 'config/fault_complete4.yaml', '--fault', '2:agent_dies:3', '--duration', '7']
-    a, ma, _ = _run(tmp_path, 'a', args)
-    b, _, _ = _run(tmp_path, 'b', args)
-    assert ma['fault']['losses'] == [{'uav': 2, 't': pytest.approx(3.5), 'kind': 'failsafe'}]
-    assert_identical_runs(a, b)
-    for key in ('released', 'fault', 'released_at'):
-        assert np.array_equal(a[key], b[key]), key
+def test_a_dead_agent_is_lost_to_its_failsafe_as_the_in_process_loop_has_it(tmp_path):
+    """config/fault_complete4.yaml with `--fault 2:agent_dies:3` (instead of the scenario's), 7 s:
+    UAV 2's agent dies at 3 s, its failsafe releases the hook 0.5 s later, the monitor warns of the
+    loss at once, and the bag is the in-process loop's data of the same run, field by field."""
+    data, m, out = _run(tmp_path, 'dies', ['--config', 'config/fault_complete4.yaml', '--fault', '2:agent_dies:3',
+                                           '--duration', '7'])
+    assert m['fault']['losses'] == [{'uav': 2, 't': pytest.approx(3.5), 'kind': 'failsafe'}]
+    assert re.search(r'\[monitor\] WARNING at t = 3\.50 s: LOST: UAV 2 ', out), out[-3000:]
+    loop = loop_data.run(scenario=os.path.join(ROOT, 'config', 'fault_complete4.yaml'), duration=7.0,
+                         faults=faults_from_text('2:agent_dies:3', 4))
+    assert diff(data, loop) == []
 
 
 def _inject(*args):
