@@ -222,7 +222,7 @@ def _read(reader, read_commands):
     if read_commands:
         data['cmd'] = {i: series(d, _CMD_SERIES) for i, d in sorted(cmds.items())}
 
-    data['mission'] = _mission(missions[-1]) if missions else None
+    data['mission'] = mission_dict(missions[-1]) if missions else None
     # sim time at which each graph was received: interpolate the bag times of the states
     glist = []
     for rev in sorted(graphs):
@@ -234,7 +234,7 @@ def _read(reader, read_commands):
     return data
 
 
-def _mission(m):
+def mission_dict(m):
     """The mission dict of a Mission message (an older bag: no ground, zeros)."""
     return {
         'name': m.name, 'revision': int(m.revision), 'path_kind': int(m.path_kind),

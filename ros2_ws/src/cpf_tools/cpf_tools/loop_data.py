@@ -14,11 +14,8 @@ of the same run (``scripts/launch.sh ... --record``), with the same keys, shapes
   (the bytes the sim publishes: the loop gives a lockstep bag's states byte for byte), into the
   fields the bag reader takes, times from the header stamps as the bag reader computes them;
 * ``gamma``: every agent's broadcasts (``loop.broadcasts``, the first of each tag, as the reader);
-* ``status``: what agent_node publishes on /uav<i>/status (``_status``/``_publish_status``): on the
-  first answered step at or after each multiple of ``STATUS_PERIOD`` (0.1 s sim), on a step answered
-  with a stale neighbour and on the last state, from the Answer's result and the protocol's counters;
-  STATE_LEFT_TEAM (errors NaN) on the state at which its own hook shows released; a dead agent is
-  silent;
+* ``status``: what each agent's runtime sends on /uav<i>/status (``loop.statuses``: the fields
+  cpf_agent.runtime.AgentRuntime gives its node, with the node's default status_period);
 * ``cmd`` (``read_commands``): every answered command (the Answer's force and yaw rate);
 * ``mission`` and ``graphs``: the Mission and CommGraph messages the mission node publishes at the
   start of the run (revision 1, stamped 0), converted as the bag reader converts them;
@@ -36,15 +33,11 @@ import math
 
 import numpy as np
 
-from cpf_agent.protocol import phase_fields, status_due
-from cpf_agent.team import LEFT
 from cpf_core import cdr
 from cpf_core.graph import graph_from_spec
 from cpf_core.mission import MissionSpec
-from cpf_tools import bagmetrics
+from cpf_tools import bag_read
 from cpf_tools.single_process import ClosedLoop
-
-STATUS_PERIOD = 0.1          # [s sim] agent_node's default status_period (cpf_agent.agent_node.STATUS_PERIOD)
 
 # the status series of load_bag, in its order
 STATUS_FIELDS = ('t', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps', 'ignored_gammas', 'state',
@@ -80,55 +73,37 @@ class _Recorder:
         self.loop, self.read_commands = loop, read_commands
         self.codec = cdr.SystemStateCodec()
         self.states = []
-        self.status = {a.uid: {} for a in loop.agents}
         self.cmd = {a.uid: {} for a in loop.agents}
         self.seen = {a.uid: None for a in loop.agents}        # the Answer last recorded
-        self.status_ns = {a.uid: None for a in loop.agents}   # agent_node's AgentProtocol.last_status_ns
-        self.stale_steps = {a.uid: 0 for a in loop.agents}
-        self.left = set()
 
     def state(self) -> None:
         self.states.append(self.codec.decode(self.loop.state_bytes()))
 
     def answers(self, k: int) -> None:
-        """What each agent published for state k (the loop has just answered it)."""
+        """The command each agent sent for state k (the loop has just answered it)."""
         msg = self.states[k]
         for a in self.loop.agents:
-            if a.team.gone == LEFT and a.uid not in self.left:
-                self.left.add(a.uid)                 # agent_node._on_team: LEFT, before no answer
-                self._status(a, msg, bagmetrics.STATE_LEFT_TEAM, None)
             ans = a.last
             if ans is None or ans is self.seen[a.uid]:
                 continue                             # silent: dead or left the team
             self.seen[a.uid] = ans
             if self.read_commands:
                 self.cmd[a.uid][k] = (stamp_s(msg.stamp_ns), *ans.force, ans.yaw_rate)
-            stale = a.proto.stale_steps > self.stale_steps[a.uid]
-            self.stale_steps[a.uid] = a.proto.stale_steps
-            if msg.finished or stale or status_due(self.status_ns[a.uid], msg.stamp_ns, STATUS_PERIOD):
-                self.status_ns[a.uid] = int(msg.stamp_ns)
-                res = ans.result
-                finished = msg.finished or res.gamma >= a.model.gamma_end
-                self._status(a, msg, bagmetrics.STATE_FINISHED if finished else bagmetrics.STATE_RUNNING, res)
 
-    def _status(self, a, msg, state: int, res) -> None:
-        """agent_node._status and _publish_status (res None: a LEFT status, errors NaN)."""
-        p = a.proto
-        nan = math.nan
-        if res is None:
-            errors, gamma = (nan, nan, nan, nan), float(a.core.gamma)
-        else:
-            out = res.output
-            errors = (float(np.linalg.norm(out.z1)), float(out.z_psi), float(out.eta), float(res.v_tilde))
-            gamma = float(res.gamma)
-        phase, phase_time, reason = phase_fields(p.phases, msg.stamp)
-        self.status[a.uid][int(msg.step)] = (
-            stamp_s(msg.stamp_ns), *errors, p.stale_steps, p.ignored_gammas, state, gamma, p.gammas_sent,
-            p.gammas_received, p.gammas_dropped, p.states_skipped, nan, a.team.progress(a.model, a.core.gamma),
-            phase, phase_time, [int(j) for j in a.team.lost], str(reason))
+    def statuses(self) -> dict:
+        """{uid: {step: row}} of the runtimes' statuses (a later one of a step replaces it, as in a
+        bag read by step); compute_time is wall time, NaN here."""
+        out = {}
+        for uid, sent in self.loop.statuses.items():
+            rows = out[uid] = {}
+            for s in sent:
+                rows[int(s['step'])] = (stamp_s(s['stamp_ns']), *(s[f] for f in STATUS_FIELDS[1:13]), math.nan,
+                                        *(s[f] for f in STATUS_FIELDS[14:]), list(s['lost']), str(s['phase_reason']))
+        return out
 
     def data(self) -> dict:
         loop, rows = self.loop, self.states
+        self.status = self.statuses()
         n = loop.n
 
         def col(f, dtype=float, shape=()):
@@ -170,7 +145,7 @@ class _Recorder:
         }
         d['topics'] = self._topics()
         d['attached'] = ~d['released']
-        d['gamma'] = {i: _series({tag: (stamp_s(ns_), g, gd) for tag, (ns_, g, gd) in sent.items()},
+        d['gamma'] = {i: _series({tag: (stamp_s(ns_), g, gd) for tag, (ns_, g, gd, _) in sent.items()},
                                  ('t', 'gamma', 'gamma_dot'))
                       for i, sent in sorted(loop.broadcasts.items()) if sent}
         d['status'] = {}
@@ -211,7 +186,7 @@ def start_messages(scn) -> tuple:
     run of scenario ``scn``: its Mission (revision 1, stamped 0) through cpf_core.ros.convert, read
     as the bag reader reads it, and its CommGraph (revision 1, stamped 0; a preset keeps its name)."""
     from cpf_core.ros.convert import graph_to_msg, mission_to_msg     # cpf_msgs: the messages themselves
-    mission = bagmetrics._mission(mission_to_msg(MissionSpec.from_scenario(scn, 1), revision=1))
+    mission = bag_read.mission_dict(mission_to_msg(MissionSpec.from_scenario(scn, 1), revision=1))
     graph = graph_from_spec(scn.graph, scn.ids)
     if isinstance(scn.graph, str) and scn.graph.lower() in ('complete', 'line', 'ring', 'star'):
         graph.name = scn.graph.lower()                             # as mission_node

@@ -34,7 +34,7 @@ class ClosedLoop:
         graph = graph_from_spec(scn.graph, scn.ids)
         self.agents = [AgentRuntime(int(i), **agent_defaults()) for i in self.spec.ids]
         self.by_id = {a.uid: a for a in self.agents}
-        self.broadcasts = {a.uid: {} for a in self.agents}   # uid -> {tag: (stamp_ns, gamma, gamma_dot)}
+        self.broadcasts, self.statuses = {a.uid: {} for a in self.agents}, {a.uid: [] for a in self.agents}
         for a in self.agents:
             self._carry(a, a.on_mission(scn.name, 0, lambda w, i=a.uid: agent_mission_from_spec(self.spec, i, w)))
             self._carry(a, a.on_graph(scn.name, 0, lambda: graph))
@@ -47,6 +47,7 @@ class ClosedLoop:
         """What agent a sent: its commands to the sim, its gamma to those who listen to it."""
         if quiet and (out.cmd or [line for line in out.logs if line[0] != INFO]):
             raise LoopError(f'UAV {a.uid} answered a gamma or refused one: {out.logs}')
+        self.statuses[a.uid] += out.status         # what /uav<i>/status carries (AgentRuntime._status)
         for j in out.listen:                      # a new neighbour: its newest broadcasts
             for tag in sorted(self.broadcasts[j])[-GAMMA_SUB_DEPTH:]:
                 self._carry(a, a.on_gamma(j, self.broadcasts[j][tag][3]), quiet=True)
