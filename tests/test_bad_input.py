@@ -12,6 +12,8 @@ import os
 import numpy as np
 import pytest
 
+from cpf_tools import targets
+
 from cpf_core.ros.convert import mission_to_msg
 from cpf_core.ros.qos import CMD_PUB_QOS, GAMMA_PUB_QOS, LATCHED_QOS, STATE_QOS
 from cpf_core.scenario import load_scenario
@@ -148,4 +150,4 @@ def _attack_and_check(run, lis, realtime):
           f'{len(missions)} missions, {len(graphs)} graphs, {k} requests rejected; steps {attack_start}-'
           f'{attack_end}; after 5 s: coordination error {coord:.2e} m over {samples} steps, path error {path:.4f} m')
     assert samples > 100
-    assert coord < 0.01 and path < 0.05
+    assert targets.check({'coordination_error_max': coord, 'path_error_max': path}, targets.COORDINATED) == []

@@ -13,7 +13,7 @@ import sys
 import pytest
 
 from cpf_tools import bagmetrics
-from test_targets import TARGETS, failed
+from cpf_tools import targets
 
 pytestmark = [pytest.mark.system, pytest.mark.slow]
 
@@ -126,4 +126,4 @@ def test_graph_swap_during_run(tmp_path):
     # t_recv is the newest sim time the recorder had seen when the swap arrived: it may trail a step
     assert T_SWAP - 0.1 <= line['t_recv'] < T_SWAP + 2.0
     m = bagmetrics.compute_metrics(data)
-    assert failed(m, {k: TARGETS['coordinated'][k] for k in ('coordination_error_max', 'path_error_max')}) == []
+    assert targets.check(m, targets.COORDINATED) == []

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from cpf_testutil import ROOT
-from cpf_tools import bagmetrics
+from cpf_tools import bagmetrics, targets
 from launchutil import kill_marked
 
 pytestmark = pytest.mark.system
@@ -257,14 +257,9 @@ def test_system_over_hosts(hosts, tmp_path, run):
     assert data['t'][-1] == pytest.approx(duration, abs=0.011), summary
     assert [int(i) for i in data['ids']] == [1, 2, 3]
     assert sorted(int(i) for i in data['status']) == [1, 2, 3], 'a UAV is missing from the bag'
-    assert m['coordination_error_max'] < 0.01, summary      # after 5 s
-    assert m['path_error_max'] < 0.05, summary              # after 5 s
-    assert m['wire_residual_max'] < 1e-6, summary
-    if m['accel_samples'] > 0:                              # acceleration after 5 s in the run
-        assert m['tension_spread_accel_max'] < 0.05, summary
-    if m['cruise_samples'] > 0:                             # the run reached the cruise
-        assert 2.95 < m['load_speed_cruise_min'] <= m['load_speed_cruise_max'] < 3.05, summary
-        assert m['tension_spread_cruise_max'] < 0.02, summary
+    # the paper's bounds that a run of this length reaches (acceleration after 5 s, the cruise)
+    reached = [t for t in targets.PAPER if m['cruise_samples'] > 0 or 'cruise' not in t.key]
+    assert targets.check(m, [t for t in reached if m['accel_samples'] > 0 or 'accel' not in t.key]) == [], summary
     if '--realtime' not in extra:
         # lockstep, whatever the link: every state is the in-process loop's (no command held)
         assert m['stale_commands'] == 0, summary

@@ -15,6 +15,8 @@ import re
 
 import pytest
 
+from cpf_tools import targets
+
 from launchutil import Launch, recorded_run
 
 pytestmark = pytest.mark.system
@@ -30,10 +32,9 @@ def test_a_slow_agent_in_realtime_is_waited_for_and_reported(tmp_path):
     steps = int(data['step'][-1])
     assert steps == 400
     # every step from the first one waited for the slow agent's command: none acted late
-    assert m['paced_steps'] >= 0.9 * steps and m['late_commands'] == 0 and m['stale_commands'] == 0
-    assert m['command_age_max'] == 0
-    assert m['real_time_factor'] < 0.9                  # 20 ms per answer cannot keep 10 ms steps
-    assert m['slack_transitions'] == 0 and m['wire_residual_max'] < 1e-6
+    assert m['paced_steps'] >= 0.9 * steps
+    # none late, stale or aged; below 1x (20 ms per answer cannot keep 10 ms steps); no slack
+    assert targets.check(m, targets.PACED) == []
     assert m['agent_compute_time_max'][2] >= 0.02
     # live (launch.sh --quiet: the monitor's one warning) and in the summary
     assert re.search(r'\[monitor\] WARNING at t = [0-9.]+ s: LATE: 0 commands, \d+ paced steps', out), out[-2000:]

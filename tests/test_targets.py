@@ -9,8 +9,8 @@ where it is cheapest to check it. No process is started.
 * losing a vehicle (issue 21): a ring of 6 loses UAV 3's hook, 4 lose UAV 2 to a dead agent;
 * from the ground and back (issue 22): N = 3 and a ring of 6, and a load too heavy to lift.
 
-The bounds are written once, in TARGETS (bagmetrics' where it has them); ``failed`` judges a set
-of them. The multi-process suite keeps one short run per feature (the shells carry the bytes).
+The bounds are written once, in cpf_tools.targets, whose ``check`` judges them (a test restates
+none). The multi-process suite keeps one short run per feature (the shells carry the bytes).
 """
 import functools
 import math
@@ -23,69 +23,14 @@ import pytest
 from cpf_core.faults import faults_from_text
 from cpf_core.phases import PHASE_NAMES
 from cpf_core.scenario import RESCALED_GAMMA_SPREAD
-from cpf_tools import bagmetrics, loop_data
+from cpf_tools import bagmetrics, loop_data, targets
 from cpf_testutil import ROOT
 
 pytestmark = pytest.mark.slow
-A = bagmetrics.ACCEPTANCE
-
-
-def _take(*keys):
-    return {k: A[k][:2] for k in keys}
-
-
-# key of compute_metrics (dotted: into m['fault'], m['ground']...) -> (op, bound); a dict value
-# (one per UAV) meets it in every entry
-TARGETS = {
-    'paper': {k: v[:2] for k, v in A.items()},                                  # issue 6, README
-    'coordinated': _take('coordination_error_max', 'path_error_max', 'wire_residual_max'),
-    'large_team': {**_take('tension_spread_cruise_max', 'tension_spread_accel_max', 'wire_residual_max'),
-                   'slack_transitions_after_2s': ('==', 0)},                    # issue 14
-    'large_team_samples': {'cruise_samples': ('>', 50), 'accel_samples': ('>', 500)},
-    'event_triggered': {'gamma_messages_per_s_cruise': ('<=', 10.0), 'gamma_messages_per_s': ('<=', 10.0),
-                        'coordination_error_max': ('<=', 2e-3), **_take('path_error_max', 'wire_residual_max')},
-    'latency': {'late_commands': ('==', 0), **_take('coordination_error_max', 'path_error_max',
-                                                    'tension_spread_cruise_max', 'tension_spread_accel_max',
-                                                    'wire_residual_max'),
-                'slack_transitions_after_2s': ('==', 0)},                       # issue 20
-    'fault': {'fault.completed': ('==', True), 'fault.load_path_error_peak': ('<', 0.5),   # issue 21
-              'fault.load_path_error_after': ('<', 0.05), 'fault.slack_transitions_after_2s': ('==', 0),
-              'slack_transitions': ('==', 0), 'fault.tension_spread_cruise_after': ('<', 0.02),
-              'fault.coordination_error_after': ('<', 0.01),
-              'fault.tension_peak_ratio': ('<', bagmetrics.FAULT_TENSION_BOUND),
-              'wire_residual_max': A['wire_residual_max'][:2], 'model_breaks': ('==', 0),
-              'rejected_commands': ('==', 0), 'fault.rejected_faults': ('==', 0)},
-    'ground_extra': {'ground.hold_reason': ('==', ''), 'ground.model_breaks': ('==', 0),
-                     'rejected_commands': ('==', 0)},                           # issue 22, with GROUND_TARGETS
-    'ground_large_team': {'ground.transport.tension_spread_cruise_max': A['tension_spread_cruise_max'][:2],
-                          'ground.transport.tension_spread_accel_max': A['tension_spread_accel_max'][:2],
-                          'ground.transport.slack_transitions_after_2s': ('==', 0)},
-    'analytic_tension_rel': 0.01,        # mean cruise tension vs m_l |g e3 - a| / (N sin mu)
-    'loss_sigmas': 4.0,                  # dropped gammas vs the loss rate: binomial bound
-    'loss_samples_min': 1000,
-}
-_OPS = {'<': lambda v, b: v < b, '<=': lambda v, b: v <= b, '>': lambda v, b: v > b, '>=': lambda v, b: v >= b,
-        '==': lambda v, b: v == b}
-
-
-def failed(m, targets):
-    """[(key, value, op, bound)] of the targets that m does not meet (NaN and missing fail)."""
-    out = []
-    for key, (op, bound) in targets.items():
-        v = m
-        for part in key.split('.'):
-            v = v.get(part) if isinstance(v, dict) else None
-        values = list(v.values()) if isinstance(v, dict) else [v]
-        if not values or any(x is None or not _OPS[op](x, bound) for x in values):
-            out.append((key, v, op, bound))
-    return out
-
-
-def test_failed_names_what_misses_its_bound():
-    t = {'a': ('<', 1.0), 'b.c': ('==', 0), 'd': ('<=', 10.0)}
-    assert failed({'a': 0.5, 'b': {'c': 0}, 'd': {1: 9.0, 2: 10.0}}, t) == []
-    assert [k for k, *_ in failed({'a': math.nan, 'b': {'c': 1}, 'd': {1: 9.0, 2: 11.0}}, t)] == ['a', 'b.c', 'd']
-    assert [k for k, *_ in failed({'a': None}, t)] == ['a', 'b.c', 'd']
+# the statistical test of the loss rate (not a target of a run): dropped gammas within this many
+# standard deviations of the binomial count, over at least this many gammas per agent
+LOSS_SIGMAS = 4.0
+LOSS_SAMPLES_MIN = 1000
 
 
 # ------------------------------------------------------------------ the runs
@@ -138,8 +83,8 @@ def _analytic_tension(n):
 def test_the_papers_mission_meets_every_bound():
     data, m = run('paper')
     assert data['t'][-1] == pytest.approx(45.0, abs=0.011) and len(data['ids']) == 3
-    assert failed(m, TARGETS['paper']) == []
-    assert m['tension_mean_cruise'] == pytest.approx(_analytic_tension(3), rel=TARGETS['analytic_tension_rel'])
+    assert targets.check(m, targets.PAPER) == []
+    assert targets.check(m, targets.tension_share(_analytic_tension(3))) == []
 
 
 def test_coordination_had_work_to_do():
@@ -163,33 +108,33 @@ def test_a_larger_team_starts_a_quarter_metre_apart(n):
 @pytest.mark.parametrize('n', [6, 12])
 def test_every_wire_of_a_larger_team_carries_its_share_and_none_goes_slack_after_2_s(n):
     data, m = run(f'ring{n}')
-    assert failed(m, TARGETS['large_team_samples']) == []
-    assert failed(m, TARGETS['large_team']) == []
+    assert targets.check(m, targets.LARGE_TEAM_WINDOW) == []
+    assert targets.check(m, targets.LARGE_TEAM) == []
     t, slack = data['t'], data['slack_transitions']
     assert int(slack[-1] - slack[t <= 2.0][-1]) == 0
     if n == 12:
-        assert m['tension_mean_cruise'] == pytest.approx(_analytic_tension(12), rel=TARGETS['analytic_tension_rel'])
+        assert targets.check(m, targets.tension_share(_analytic_tension(12))) == []
 
 
 # ------------------------------------------------------------------ the radio (was test_comm.py)
 def test_event_triggered_broadcasting_is_sparse_and_coordinated():
     _, m = run('event')
     assert len(m['gamma_messages_per_s_cruise']) == 3
-    assert failed(m, TARGETS['event_triggered']) == []
+    assert targets.check(m, targets.COMM_EVENT) == []
 
 
 def test_delay_and_loss_with_the_papers_gains_stays_coordinated():
     """0.1 s of delay and 30 % loss on every link, the default scenario (K1 = K2 = 30): the
     neighbour estimate of cpf_agent.estimate is stable for every delay."""
     _, m = run('delay_loss')
-    assert failed(m, TARGETS['coordinated']) == []
+    assert targets.check(m, targets.COMM) == []
     assert sum(m['agent_gammas_dropped'].values()) > 0
 
 
 def test_jitter_bursts_and_an_outage_are_recovered_from():
     data, m = run('radio')
     _, after = run('radio', t_settle=OUTAGE_END + 5.0)
-    assert failed(m, TARGETS['coordinated']) == [] and failed(after, TARGETS['coordinated']) == []
+    assert targets.check(m, targets.COMM) == [] and targets.check(after, targets.COMM) == []
     # the outage of UAV 2 took every broadcast it made in [4, 6) s: its neighbours booked them dropped
     tags = data['gamma'][2]['step']
     n_out = int(np.sum((tags >= 400) & (tags < 600)))
@@ -206,22 +151,22 @@ def test_link_loss_drops_gammas_at_the_loss_rate():
     for i in (1, 2, 3):
         dropped, received = m['agent_gammas_dropped'][i], m['agent_gammas_received'][i]
         n = dropped + received
-        assert n > TARGETS['loss_samples_min']
-        assert abs(dropped - loss * n) < TARGETS['loss_sigmas'] * math.sqrt(n * loss * (1 - loss)), (i, dropped, n)
-    assert failed(m, _take('coordination_error_max', 'wire_residual_max')) == []
+        assert n > LOSS_SAMPLES_MIN
+        assert abs(dropped - loss * n) < LOSS_SIGMAS * math.sqrt(n * loss * (1 - loss)), (i, dropped, n)
+    assert targets.check(m, (targets.COORDINATION, targets.RESIDUAL)) == []
 
 
 # ------------------------------------------------------------------ latency (was test_latency.py, lockstep)
 def test_three_steps_of_latency_n3_holds_the_papers_bounds():
     _, m = run('latency3')
     assert m['command_latency'] == {1: 3, 2: 3, 3: 3} and m['command_age_max'] == 3
-    assert failed(m, TARGETS['latency']) == []
+    assert targets.check(m, targets.LATENCY) == []
 
 
 def test_three_steps_of_latency_n6_ring_holds_the_large_team_bounds():
     _, m = run('latency6')
     assert set(m['command_latency'].values()) == {3} and len(m['command_latency']) == 6
-    assert failed(m, TARGETS['latency']) == []
+    assert targets.check(m, targets.LATENCY) == []
 
 
 # ------------------------------------------------------------------ losing a vehicle (was test_faults.py)
@@ -230,7 +175,7 @@ def _check_loss(m, n, lost, kind, t_loss):
     assert [(x['uav'], x['kind']) for x in f['losses']] == [(lost, kind)]
     assert f['losses'][0]['t'] == pytest.approx(t_loss, abs=1e-9)
     assert f['survivors'] == n - 1
-    assert failed(m, TARGETS['fault']) == []
+    assert targets.check(m, targets.FAULT) == []
 
 
 def test_a_ring_of_six_loses_uav_3_and_five_complete_the_mission():
@@ -260,12 +205,9 @@ def test_the_team_lifts_the_load_flies_the_circle_sets_it_down_and_lands(n):
     _, m = run(f'pickup{n}')
     g = m['ground']
     assert [PHASE_NAMES[p] for _, p, _ in g['phases']] == ORDER
-    # GROUND_TARGETS (agents_agree, final_phase DONE, snatch, drag, swing, touchdown, set-down,
-    # landing, residual) and the issue-6 bounds of TRANSPORT
-    assert [row for row in bagmetrics.ground_acceptance_table(g) if not row[4]] == []
-    assert failed(m, TARGETS['ground_extra']) == []
-    if n == 6:                                   # issue 14 (the larger teams)
-        assert failed(m, TARGETS['ground_large_team']) == []
+    # the ground's targets (agents agree, DONE, snatch, drag, swing, touchdown, set-down, landing,
+    # residual), the issue-6 bounds of TRANSPORT and, for a ring of 6, the larger teams' (issue 14)
+    assert targets.check(m, targets.PICKUP if n == 3 else targets.PICKUP_LARGE) == []
 
 
 def test_a_load_too_heavy_to_lift_holds_the_team_with_the_reason():

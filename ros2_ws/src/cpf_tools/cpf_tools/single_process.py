@@ -48,9 +48,9 @@ class ClosedLoop:
         if quiet and (out.cmd or [line for line in out.logs if line[0] != INFO]):
             raise LoopError(f'UAV {a.uid} answered a gamma or refused one: {out.logs}')
         self.statuses[a.uid] += out.status         # what /uav<i>/status carries (AgentRuntime._status)
-        for j in out.listen:                      # a new neighbour: its newest broadcasts
-            for tag in sorted(self.broadcasts[j])[-GAMMA_SUB_DEPTH:]:
-                self._carry(a, a.on_gamma(j, self.broadcasts[j][tag][3]), quiet=True)
+        for j in out.listen:                      # a new neighbour (a re-plan): its newest broadcasts, which
+            for tag in sorted(self.broadcasts[j])[-GAMMA_SUB_DEPTH:]:      # may complete a state waiting for it
+                self._carry(a, a.on_gamma(j, self.broadcasts[j][tag][3]))
         for raw in out.cmd:
             o = self.sim.offer_command(raw, a.uid)
             if not o.accepted:
