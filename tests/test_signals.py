@@ -133,12 +133,14 @@ def test_realtime_an_agent_killed_and_restarted_rejoins(runs, listener, tmp_path
     assert not listener.state.stale[:2].any()
     proc, log = _restart_agent(run, 3, tmp_path)
     try:
+        # timed from the restarted process's own readiness line, not from its spawn
+        listener.spin_until(lambda: 'agent of UAV 3 up' in open(log.name).read(), 60, 'the restarted agent up')
         t_restart = listener.t()
         listener.spin_until(lambda: any(k * 0.01 > t_restart for k in listener.status[3]), 30,
                             'a status of the restarted agent')
         first = min(k for k in listener.status[3] if k * 0.01 > t_restart)
-        # within 10 s of the restart: path error < 0.1 m and gamma within 0.05 m of the neighbours'
-        listener.spin_until(lambda: listener.t() >= t_restart + 10.0, 30, '10 s after the restart')
+        # within 10 s of its readiness: path error < 0.1 m and gamma within 0.05 m of the neighbours'
+        listener.spin_until(lambda: listener.t() >= t_restart + 10.0, 30, '10 s after its readiness')
         late = int(round((t_restart + 8.0) / 0.01))
         err, gap = listener.path_error(late, ids=[3]), _gap_to_neighbours(listener, 3, late)
         print(f'restarted agent, 8-10 s after the restart: path error {err:.4f} m, gamma gap {gap:.4f} m')

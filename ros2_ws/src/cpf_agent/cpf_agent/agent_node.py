@@ -18,6 +18,7 @@ import sys
 import time
 
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
@@ -83,6 +84,10 @@ class AgentNode(Node):
     def done(self) -> bool:
         """The run has ended (SystemState.finished): run_node stops."""
         return self.rt.done
+
+    def delivered(self) -> bool:
+        """Every reader has acknowledged what it sent (the last command, gamma and status), over any link."""
+        return all(p.wait_for_all_acked(Duration(seconds=0)) for p in (self.pub_cmd, self.pub_gamma, self.pub_status))
 
     def _extra_compute(self) -> None:
         extra = self.par['extra_compute']

@@ -16,6 +16,7 @@ import time
 import numpy as np
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -222,6 +223,10 @@ class SimNode(Node):
         if markers and self.publish_markers and self.t_published - self._marker_last >= self.marker_period:
             self._marker_last = self.t_published
             self.pub_markers.publish(self.marker_msg(_time_msg(ns)))
+
+    def delivered(self) -> bool:
+        """Every reader has acknowledged the states (the last one: the run's end), over any link."""
+        return self.pub_state.wait_for_all_acked(Duration(seconds=0))
 
     def marker_msg(self, stamp) -> MarkerArray:
         eng = self.engine

@@ -139,8 +139,9 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
     types the factory may raise (an invalid scenario, a bad parameter) to the words that
     introduce the reason on stderr; any of them gives exit code 2. A node with a ``done``
     attribute is spun until it is true (every node's, for several), then for ``linger`` s more (so that its last reliable
-    messages are delivered), and its ``exit_code`` (default 0) is returned. The process exits
-    with launch.sh (exit_with_parent)."""
+    messages are delivered) and, for a node with a ``delivered()`` method, until it says its last
+    messages were acknowledged by every reader (a slow link), for DELIVER_LIMIT s at most; its
+    ``exit_code`` (default 0) is returned. The process exits with launch.sh (exit_with_parent)."""
     from rclpy.exceptions import InvalidParameterTypeException, ParameterException
     exit_with_parent()
     known = dict(errors or {})
@@ -165,7 +166,9 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
             code = max(int(getattr(n, 'exit_code', 0)) for n in nodes)
             import time
             t_end = time.monotonic() + linger
-            spin(ex, nodes[0].context, until=lambda: time.monotonic() >= t_end, timeout=0.05)
+            acked = lambda: all(n.delivered() for n in nodes if hasattr(n, 'delivered'))  # noqa: E731
+            spin(ex, nodes[0].context, until=lambda: time.monotonic() >= t_end and (
+                acked() or time.monotonic() >= t_end + DELIVER_LIMIT), timeout=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -174,6 +177,7 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
 
 
 TEARDOWN_LIMIT = 5.0        # [s wall]
+DELIVER_LIMIT = 10.0        # [s wall] after linger, at most, for a node's last messages to be acknowledged
 NATIVE_EXIT_AFTER = 0.5     # [s wall] after the traceback: the native exit (exit_later)
 
 
