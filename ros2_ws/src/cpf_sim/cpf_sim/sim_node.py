@@ -28,7 +28,7 @@ from cpf_msgs.srv import InjectFault
 from cpf_core import cdr
 from cpf_core.params import ParameterError
 from cpf_core.ros.params import NodeParameters
-from cpf_core.ros.qos import CMD_SUB_QOS, MARKER_QOS, STREAM_PUB_QOS
+from cpf_core.ros.qos import CMD_SUB_QOS, LIVELINESS_LEASE, MARKER_QOS, STREAM_PUB_QOS
 from cpf_core.ros.spin import run_node
 from cpf_core.throttle import INFO, WARNING, Throttle, log_lines
 from cpf_core.scenario import ScenarioError, load_scenario
@@ -78,6 +78,7 @@ class SimNode(Node):
         self.pub_state = self.create_publisher(SystemState, '/cpf/state', STREAM_PUB_QOS)
         self.pub_markers = self.create_publisher(MarkerArray, '/cpf/markers', MARKER_QOS)
         self.alive = np.zeros(self.n, dtype=bool)       # an agent's command publisher is alive (DDS liveliness)
+        self.heard = np.full(self.n, -math.inf)         # [s wall] its newest command (alive, whatever DDS says yet)
         self.subs = [self.create_subscription(
             ForceCommand, f'/uav{i}/cmd', lambda raw, i=i: self._on_cmd(raw, i), CMD_SUB_QOS, raw=True,
             event_callbacks=SubscriptionEventCallbacks(
@@ -116,6 +117,7 @@ class SimNode(Node):
         """A serialised ForceCommand from /uav<topic_id>/cmd (raw subscription): the engine's to check."""
         if self.done:
             return
+        self.heard[topic_id - 1] = time.monotonic()
         o = self.engine.offer_command(raw, topic_id)
         if o.log:
             self._log_all([o.log])
@@ -143,7 +145,7 @@ class SimNode(Node):
         elif action == STOP_LATE:
             self._stop_late()
         elif action == LATE:
-            k, late = self.engine.state.step, self.proto.late_alive(self.gate, self.engine.gone(self.alive))
+            k, late = self.engine.state.step, self.proto.late_alive(self.gate, self._gone())
             self._log_all([(WARNING, 'late', f'step {k}: no command yet from UAV(s) {late} after '
                                              f'{time.monotonic() - self.t_published:.1f} s; waiting for them (their '
                                              f'agents are alive: a late agent slows the run, it is never held)')])
@@ -204,7 +206,7 @@ class SimNode(Node):
     def _on_housekeeping(self):
         if not self.done:
             self._do(self.proto.on_tick(self.gate, time.monotonic(), self.t_published,
-                                        self.pub_state.get_subscription_count(), self.engine.gone(self.alive)))
+                                        self.pub_state.get_subscription_count(), self._gone()))
 
     def _on_realtime_tick(self):
         if not self.done:
@@ -223,6 +225,11 @@ class SimNode(Node):
         if markers and self.publish_markers and self.t_published - self._marker_last >= self.marker_period:
             self._marker_last = self.t_published
             self.pub_markers.publish(self.marker_msg(_time_msg(ns)))
+
+    def _gone(self):
+        """(N,) bool: whose agent is gone (SimEngine.gone): no live command publisher (DDS liveliness) and
+        no command within LIVELINESS_LEASE."""
+        return self.engine.gone(self.alive | (time.monotonic() - self.heard < LIVELINESS_LEASE))
 
     def delivered(self) -> bool:
         """Every reader has acknowledged the states (the last one: the run's end), over any link."""

@@ -85,7 +85,7 @@ def test_an_rclpy_and_a_rosbags_message_give_the_same_spec_field_by_field(typest
 @pytest.mark.parametrize('name', sorted(SCENARIOS))
 def test_the_mission_dict_of_a_bag_gives_the_agents_load_path(typestore, name):
     msg = mission_to_msg(SCENARIOS[name]())
-    mission = bag_read._mission(as_from_a_bag(typestore, msg))
+    mission = bag_read.mission_dict(as_from_a_bag(typestore, msg))
     assert bag_read.load_path_spec(mission) == spec_from_mission(msg).path
     if name == 'line':
         assert mission['path']['length'] == math.inf and bag_read.load_path_spec(mission)['length'] == math.inf
@@ -96,7 +96,7 @@ def test_an_unknown_path_kind_is_refused_and_reads_as_no_path(typestore):
     msg.path_kind = 9
     with pytest.raises(MissionSpecError, match='unknown path_kind 9'):
         spec_from_mission(as_from_a_bag(typestore, msg))
-    mission = bag_read._mission(as_from_a_bag(typestore, msg))
+    mission = bag_read.mission_dict(as_from_a_bag(typestore, msg))
     assert bag_read.load_path_spec(mission) is None and bag_read.load_path(mission) is None
 
 

@@ -21,7 +21,7 @@ def _qos(depth, durability, lease=None):
 # a late agent (alive: waited for, in lockstep) from a gone one (its process died or its node left:
 # held after lockstep_timeout, flagged stale after gamma_timeout). A publisher on these topics must
 # offer a lease at most this long (CMD_PUB_QOS, GAMMA_PUB_QOS), or it does not match them.
-LIVELINESS_LEASE = 2.0      # [s wall]
+LIVELINESS_LEASE = 5.0      # [s wall]
 
 
 # /cpf/state, /clock, /uav<i>/status: subscribers
