@@ -28,7 +28,7 @@ from cpf_core.ros.spin import run_node
 from cpf_msgs.msg import AgentStatus, CommGraph, ForceCommand, Mission, PathParameter, SystemState
 
 from cpf_core.ros.convert import graph_from_msg
-from cpf_core.throttle import Throttle, log_lines
+from cpf_core.throttle import WARNING, Throttle, log_lines
 
 from .agent_mission import build_agent_mission
 from .params import PARAMETERS, comm_overrides
@@ -68,8 +68,7 @@ class AgentNode(Node):
         self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', CMD_PUB_QOS)
         self.pub_gamma = self.create_publisher(PathParameter, gamma_topic(i), GAMMA_PUB_QOS)
         self.pub_status = self.create_publisher(AgentStatus, f'/uav{i}/status', STREAM_PUB_QOS)
-        self.create_subscription(SystemState, '/cpf/state', lambda raw: self._emit(self.rt.on_state(raw)),
-                                 STATE_QOS, raw=True)
+        self.create_subscription(SystemState, '/cpf/state', self._on_state, STATE_QOS, raw=True)
         self.create_subscription(Mission, '/cpf/mission', self._on_mission, LATCHED_QOS)
         self.create_subscription(CommGraph, '/cpf/comm_graph', self._on_graph, LATCHED_QOS)
         self.nb_subs = {}            # j -> Subscription of /uav<j>/gamma
@@ -88,6 +87,16 @@ class AgentNode(Node):
     def delivered(self) -> bool:
         """Every reader has acknowledged what it sent (the last command, gamma and status), over any link."""
         return all(p.wait_for_all_acked(Duration(seconds=0)) for p in (self.pub_cmd, self.pub_gamma, self.pub_status))
+
+    def _on_state(self, raw) -> None:
+        """A state goes to the runtime once /uav<i>/cmd has a reader: an answer published to none is lost
+        for good (the step counts as answered), e.g. while discovery over a slow link is half done; the
+        sim republishes step 0 until every UAV has answered."""
+        if self.pub_cmd.get_subscription_count() == 0:
+            log_lines(self.get_logger(), self.throttle, [(WARNING, 'no_cmd_reader', f'a state came, but /uav{self.uav_id}'
+                                                          f'/cmd has no reader yet (the sim): not answered')])
+            return
+        self._emit(self.rt.on_state(raw))
 
     def _extra_compute(self) -> None:
         extra = self.par['extra_compute']

@@ -5,9 +5,12 @@ The protocol is described in docs/architecture.md ("Lockstep protocol"). The nod
 housekeeping tick with the wall time) and does what it answers:
 
 * ``START``: every UAV has answered step 0 once (and, with ``min_subscribers``, /cpf/state has
-  that many subscriptions): leave step 0. ``START_TIMED_OUT``: startup_timeout passed first;
-  the silent UAVs are held with their hover command. ``START_UNSUBSCRIBED``: every UAV answered
-  but the subscriptions did not come within startup_timeout; start anyway.
+  that many subscriptions): leave step 0. ``START_TIMED_OUT``: startup_timeout passed first and
+  every silent UAV's agent is *gone* (below): the silent UAVs are held with their hover command.
+  ``START_LATE``: startup_timeout has passed, but a silent UAV's agent is alive (its first command
+  is only late, e.g. over a slow link): keep waiting for it, as a step waits (the node warns,
+  naming it). ``START_UNSUBSCRIBED``: every UAV answered but the subscriptions did not come
+  within startup_timeout; start anyway.
 * ``REPUBLISH``: before the start, republish step 0 every STARTUP_REPUBLISH s, so that a node
   that missed it (late discovery) gets it.
 * ``ADVANCE``: integrate one step with the commands in force. In lockstep, as soon as every
@@ -51,6 +54,8 @@ import math
 
 import numpy as np
 
+from cpf_core.throttle import WARNING
+
 STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication
 
 NOTHING = ''
@@ -61,6 +66,7 @@ REPUBLISH = 'republish'
 ADVANCE = 'advance'
 STOP_LATE = 'stop_late'
 LATE = 'late'                 # lockstep: lockstep_timeout has passed, and a UAV that is not gone is still missing
+START_LATE = 'start_late'     # startup_timeout has passed, and a UAV that is not gone has not answered step 0
 
 REALTIME_POLICIES = ('pace', 'stop', 'hold')
 
@@ -180,6 +186,13 @@ class SimProtocol:
             waiting &= ~np.asarray(gone, dtype=bool)
         return [int(i) + 1 for i in np.nonzero(waiting)[0]]
 
+    def silent_alive(self, gate, gone) -> list:
+        """Before the start: ids (1..N) of the UAVs that have never answered and are not gone."""
+        waiting = ~gate.ever
+        if gone is not None:
+            waiting &= ~np.asarray(gone, dtype=bool)
+        return [int(i) + 1 for i in np.nonzero(waiting)[0]]
+
     def on_tick(self, gate, now: float, t_published: float, subscriptions: int, gone=None) -> str:
         """A housekeeping tick at wall time ``now``; the current state was published at t_published.
         ``gone`` (N,) bool: whose agent is gone (the module doc); None: every missing one is."""
@@ -189,13 +202,29 @@ class SimProtocol:
             if gate.all_ever() and self._subscribed(subscriptions):
                 return START
             if now - self.t_start > self.startup_timeout:
-                return START_UNSUBSCRIBED if gate.all_ever() else START_TIMED_OUT
+                if gate.all_ever():
+                    return START_UNSUBSCRIBED
+                if gone is None or not self.silent_alive(gate, gone):
+                    return START_TIMED_OUT
             if now - t_published >= STARTUP_REPUBLISH:
                 return REPUBLISH
+            if now - self.t_start > self.startup_timeout:
+                return START_LATE
             return NOTHING
         if now - t_published > self.lockstep_timeout and not gate.all_answered():
             return LATE if gone is not None and self.late_alive(gate, gone) else ADVANCE
         return NOTHING
+
+    def late_line(self, action: str, gate, gone, step: int, now: float, t_published: float) -> tuple:
+        """The warning for LATE or START_LATE: (severity, throttle key, text), naming whom the sim waits for."""
+        if action == START_LATE:
+            return (WARNING, 'start_late', f'start-up: no command yet from UAV(s) {self.silent_alive(gate, gone)} '
+                                           f'after {now - self.t_start:.1f} s (startup_timeout '
+                                           f'{self.startup_timeout:g} s); waiting for them (their agents are '
+                                           f'alive: a late agent is never held)')
+        return (WARNING, 'late', f'step {step}: no command yet from UAV(s) {self.late_alive(gate, gone)} after '
+                                 f'{now - t_published:.1f} s; waiting for them (their agents are alive: a late '
+                                 f'agent slows the run, it is never held)')
 
     def start(self, gate, timed_out: bool) -> bool:
         """The node starts the run; returns whether it advances at once (lockstep, with every

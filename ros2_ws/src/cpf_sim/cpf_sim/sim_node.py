@@ -34,7 +34,7 @@ from cpf_core.throttle import INFO, WARNING, Throttle, log_lines
 from cpf_core.scenario import ScenarioError, load_scenario
 
 from .engine import SimEngine
-from .protocol import (ADVANCE, LATE, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
+from .protocol import (ADVANCE, LATE, REPUBLISH, START, START_LATE, START_TIMED_OUT, START_UNSUBSCRIBED, STOP_LATE,
                        run_settings)
 from .initial import SetupError
 from .markers import marker_array
@@ -144,11 +144,9 @@ class SimNode(Node):
             self._start(action)
         elif action == STOP_LATE:
             self._stop_late()
-        elif action == LATE:
-            k, late = self.engine.state.step, self.proto.late_alive(self.gate, self._gone())
-            self._log_all([(WARNING, 'late', f'step {k}: no command yet from UAV(s) {late} after '
-                                             f'{time.monotonic() - self.t_published:.1f} s; waiting for them (their '
-                                             f'agents are alive: a late agent slows the run, it is never held)')])
+        elif action in (LATE, START_LATE):
+            self._log_all([self.proto.late_line(action, self.gate, self._gone(), self.engine.state.step,
+                                                time.monotonic(), self.t_published)])
 
     def _stop_late(self):
         """realtime_policy stop: a command is late; end the run with the reason (exit code 4)."""

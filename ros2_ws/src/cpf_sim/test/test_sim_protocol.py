@@ -2,7 +2,7 @@
 import numpy as np
 
 from cpf_sim.commands import CommandGate
-from cpf_sim.protocol import (ADVANCE, LATE, NOTHING, REPUBLISH, START, START_TIMED_OUT, START_UNSUBSCRIBED,
+from cpf_sim.protocol import (ADVANCE, LATE, NOTHING, REPUBLISH, START, START_LATE, START_TIMED_OUT, START_UNSUBSCRIBED,
                               STARTUP_REPUBLISH, STOP_LATE, RunSettings, SimProtocol, command_topic_problem,
                               run_settings)
 
@@ -55,6 +55,30 @@ def test_startup_republishes_step_0_until_everyone_answers():
     assert proto.on_tick(gate, now=61.0, t_published=60.9, subscriptions=0) == START_TIMED_OUT
     assert proto.start(gate, timed_out=True) is True
     assert advance(gate, proto, 0) == ([2, 3], [])     # the silent UAVs are held (stale)
+
+
+def test_startup_waits_past_its_timeout_for_a_silent_uav_whose_agent_is_alive():
+    """A first command that is only late (its agent's node is alive, e.g. over a slow link) is
+    waited for past startup_timeout, as a step is (START_LATE, with step 0 still republished);
+    its answer then starts the run with nothing held. A gone agent's UAV is held at the timeout."""
+    gate, proto = rig()
+    answer(gate, proto, 1, 0)
+    answer(gate, proto, 2, 0)
+    none_gone = np.array([False, False, False])
+    assert proto.on_tick(gate, now=61.0, t_published=60.9, subscriptions=0, gone=none_gone) == START_LATE
+    assert proto.silent_alive(gate, none_gone) == [3]
+    assert proto.on_tick(gate, now=200.0, t_published=199.0, subscriptions=0, gone=none_gone) == REPUBLISH
+    line = proto.late_line(START_LATE, gate, none_gone, 0, 200.0, 199.0)
+    assert line[:2] == ('warning', 'start_late') and '[3]' in line[2] and '200.0 s' in line[2]
+    assert answer(gate, proto, 3, 0) == START
+    assert proto.start(gate, timed_out=False) is True
+    assert advance(gate, proto, 0) == ([], []) and proto.stale_commands == 0
+    gate2, proto2 = rig()
+    answer(gate2, proto2, 1, 0)
+    answer(gate2, proto2, 2, 0)
+    third_gone = np.array([False, False, True])
+    assert proto2.on_tick(gate2, now=59.0, t_published=58.9, subscriptions=0, gone=third_gone) == NOTHING
+    assert proto2.on_tick(gate2, now=61.0, t_published=60.9, subscriptions=0, gone=third_gone) == START_TIMED_OUT
 
 
 def test_min_subscribers_holds_step_0_until_the_recorder_listens():
