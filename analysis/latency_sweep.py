@@ -4,7 +4,7 @@
 
 Runs the single-process loop (cpf_tools.single_process.ClosedLoop: the same protocol and
 modules as the nodes in lockstep, and the same states, field by field, as a recorded lockstep
-run: tests/test_single_process_equals_lockstep.py), with ``uavs.latency_steps: d`` on every UAV
+run: tests/test_loop_data_equals_bag.py), with ``uavs.latency_steps: d`` on every UAV
 (the command for state k acts from step k + d, cpf_sim.commands), for
 
 * N = 3 (the paper's scenario, 25 s: the start, the acceleration and 7 s of cruise),

@@ -52,9 +52,9 @@ if [[ "$want_env" != "$have_env" ]]; then
         set +u; source "$ROS_DIR/setup.bash"; set -u
         python3 -m venv --system-site-packages "$VENV" || fail "venv" "python3 -m venv failed (apt install python3-venv?)"
         # numpy/scipy/yaml come with ROS (Debian/Ubuntu packages); only install what is missing.
-        "$VENV/bin/python" - <<'EOF' || "$VENV/bin/pip" install -q rosbags matplotlib pytest || fail "pip" "installing the extras failed"
+        "$VENV/bin/python" - <<'EOF' || "$VENV/bin/pip" install -q rosbags matplotlib pytest pytest-xdist || fail "pip" "installing the extras failed"
 import importlib, sys
-missing = [m for m in ("numpy", "scipy", "yaml", "rosbags", "matplotlib", "pytest") if importlib.util.find_spec(m) is None]
+missing = [m for m in ("numpy", "scipy", "yaml", "rosbags", "matplotlib", "pytest", "xdist") if importlib.util.find_spec(m) is None]
 sys.exit(1 if missing else 0)
 EOF
     else

@@ -9,14 +9,16 @@
 #   scripts/test.sh -k consensus    extra arguments go to pytest (with --quick too)
 #   scripts/test.sh --help
 #
-# Each run uses its own ROS_DOMAIN_ID (override with CPF_TEST_DOMAIN_ID) and keeps DDS on
+# The tests run on every core (pytest-xdist; CPF_TEST_WORKERS=N for N workers, 0 for one process),
+# a file's tests together and in order on one worker. Each run uses its own ROS_DOMAIN_ID (override
+# with CPF_TEST_DOMAIN_ID), each worker a domain of its own (conftest.py), and DDS stays on
 # localhost. The exit code is pytest's.
 set -euo pipefail
 quick=()
 args=()
 for a in "$@"; do
     case "$a" in
-        -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         --quick) quick=(-m 'not system and not slow') ;;
         *) args+=("$a") ;;
     esac
@@ -33,6 +35,10 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST
 export ROS_DOMAIN_ID="${CPF_TEST_DOMAIN_ID:-$(( 20 + $$ % 80 ))}"
 export PYTHONDONTWRITEBYTECODE=1
 echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE${quick:+ (quick: the pure tests)}"
-mapfile -t dirs < <(ls -d ros2_ws/src/*/test tests bench analysis 2>/dev/null)
+workers="${CPF_TEST_WORKERS:-$(nproc)}"
+[[ "$workers" =~ ^[0-9]+$ ]] || { echo "[test] CPF_TEST_WORKERS must be a number of workers (0: one process), got '$workers'" >&2; exit 2; }
+# tests/ first: its files are the longest, so the workers start on them and end on short ones
+dirs=()
+for d in tests ros2_ws/src/*/test bench analysis; do [[ -d "$d" ]] && dirs+=("$d"); done
 exec python -m pytest -p no:cacheprovider --import-mode=importlib -q -rfEs --durations=20 \
-    "${quick[@]}" "${dirs[@]}" "${args[@]}"
+    -n "$workers" --dist loadfile "${quick[@]}" "${dirs[@]}" "${args[@]}"

@@ -3,7 +3,7 @@ the digests of whole lockstep bags of the multi-process system recorded before t
 written once (tests/data/digests.json, `python tests/digests.py record`): the paper's run, a
 delayed, jittered, lossy, bursty radio with an outage, a vehicle loss (an agent that dies and its
 failsafe), a pickup from the ground and back, and a ring of 12. The bag == loop equality itself is
-checked on a live system by tests/test_single_process_equals_lockstep.py."""
+checked on a live system by tests/test_loop_data_equals_bag.py."""
 import json
 
 import pytest

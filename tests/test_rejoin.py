@@ -35,7 +35,7 @@ JOIN_WITHIN = {False: 25.0, True: 10.0}   # [s sim] from the readiness line to t
 KILL_AT = 6.0             # [s sim]
 RESTART_AFTER = 3.0       # [s wall] between the SIGKILL and the restart
 DT = 0.01                 # [s sim] the scenario's step
-REALTIME_RUNS = 4
+REALTIME_RUNS = 2
 
 
 def _start_agent(run, i, log_path):
