@@ -32,12 +32,12 @@ pytestmark = pytest.mark.system
 HOSTS = 4                           # host 1: sim, mission, recorder; hosts 2..4: uav1..uav3
 HOSTS_SH = os.path.join(ROOT, 'scripts', 'hosts.sh')
 # the radio-like rate of the limited run, and its (short) sim duration. The link, not the CPU, sets
-# the pace: a step can wait longer than lockstep_timeout for a command that the link delays, and
-# the sim waits for it (the agent is alive: cpf_sim.protocol), so the states are the lockstep
-# states of an unlimited link, those of the in-process loop. At 250 kbit/s (CPF_HOSTS_TEST_RATE)
-# that holds once running, but DDS discovery over the link can outlast startup_timeout (60 s),
-# which then holds the silent UAV at step 0 (a fresh-clone run here); the start-up does not yet
-# wait for a live agent as the steps do.
+# the pace: a step, and the start-up, can wait longer than lockstep_timeout (startup_timeout) for a
+# command that the link delays, and the sim waits for it (the agent is alive: cpf_sim.protocol),
+# so the states are the lockstep states of an unlimited link, those of the in-process loop. At
+# 250 kbit/s (CPF_HOSTS_TEST_RATE) a run here started in 35 s and gave those states, but another
+# never started: one agent never answered step 0 in 10 min, with its mission and graph received
+# (docs/multi_host.md); so the suite runs 1 Mbit/s.
 LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '1mbit')
 RUNS = {  # id: (extra launch.sh args of the sim host, sim duration [s], tbf rate or None)
     'lockstep': ((), 20.0, None),

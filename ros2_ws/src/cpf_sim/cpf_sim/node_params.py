@@ -50,7 +50,8 @@ PARAMETERS = ParamTable(
           "< 0: the scenario's `sim.lockstep_timeout`; 0 is refused. Realtime: how long a paced step waits for a "
           "late command before holding the last one (stale); `hold`: a command older than this is stale", range=(-1.0, 3600.0), unit='s wall', check=_not_zero('lockstep_timeout')),
     Param('startup_timeout', float, -1.0, "to wait for every UAV's first command (and `min_subscribers`) "
-          "before starting anyway; < 0: the scenario's `sim.startup_timeout`; 0 is refused",
+          "before starting anyway, with the UAVs of gone agents held (one whose agent is alive is waited "
+          "for); < 0: the scenario's `sim.startup_timeout`; 0 is refused",
           range=(-1.0, 86400.0), unit='s wall', check=_not_zero('startup_timeout')),
     Param('publish_markers', bool, True, 'publish `/cpf/markers`'),
     Param('marker_rate', float, 10.0, 'maximum rate of `/cpf/markers`', range=(0.1, 100.0), unit='Hz wall'),

@@ -12,7 +12,10 @@ housekeeping tick with the wall time) and does what it answers:
   naming it). ``START_UNSUBSCRIBED``: every UAV answered but the subscriptions did not come
   within startup_timeout; start anyway.
 * ``REPUBLISH``: before the start, republish step 0 every STARTUP_REPUBLISH s, so that a node
-  that missed it (late discovery) gets it.
+  that missed it (late discovery) gets it; but only once every reader has acknowledged the last
+  copy (``acked``): on a slow link a reliable writer resends every unacknowledged copy, and copies
+  piled up faster than the link drains them (a 250 kbit/s link, discovery still half done) were
+  resent thousands of times a second and never got through.
 * ``ADVANCE``: integrate one step with the commands in force. In lockstep, as soon as every
   UAV has answered the step (a UAV already in a stale episode is not waited for again), or when
   lockstep_timeout has passed since the step was published and every UAV still missing is
@@ -193,9 +196,10 @@ class SimProtocol:
             waiting &= ~np.asarray(gone, dtype=bool)
         return [int(i) + 1 for i in np.nonzero(waiting)[0]]
 
-    def on_tick(self, gate, now: float, t_published: float, subscriptions: int, gone=None) -> str:
+    def on_tick(self, gate, now: float, t_published: float, subscriptions: int, gone=None, acked=True) -> str:
         """A housekeeping tick at wall time ``now``; the current state was published at t_published.
-        ``gone`` (N,) bool: whose agent is gone (the module doc); None: every missing one is."""
+        ``gone`` (N,) bool: whose agent is gone (the module doc); None: every missing one is.
+        ``acked``: every reader of the states has acknowledged the last one (REPUBLISH, module doc)."""
         if self.started and self.realtime:
             return NOTHING
         if not self.started:
@@ -206,7 +210,7 @@ class SimProtocol:
                     return START_UNSUBSCRIBED
                 if gone is None or not self.silent_alive(gate, gone):
                     return START_TIMED_OUT
-            if now - t_published >= STARTUP_REPUBLISH:
+            if now - t_published >= STARTUP_REPUBLISH and acked:
                 return REPUBLISH
             if now - self.t_start > self.startup_timeout:
                 return START_LATE

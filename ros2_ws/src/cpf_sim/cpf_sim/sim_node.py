@@ -204,7 +204,7 @@ class SimNode(Node):
     def _on_housekeeping(self):
         if not self.done:
             self._do(self.proto.on_tick(self.gate, time.monotonic(), self.t_published,
-                                        self.pub_state.get_subscription_count(), self._gone()))
+                                        self.pub_state.get_subscription_count(), self._gone(), self.delivered()))
 
     def _on_realtime_tick(self):
         if not self.done:

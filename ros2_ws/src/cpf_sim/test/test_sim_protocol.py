@@ -52,6 +52,8 @@ def test_startup_republishes_step_0_until_everyone_answers():
     answer(gate, proto, 1, 0)
     assert proto.on_tick(gate, now=0.1, t_published=0.0, subscriptions=0) == NOTHING
     assert proto.on_tick(gate, now=STARTUP_REPUBLISH, t_published=0.0, subscriptions=0) == REPUBLISH
+    # not while a reader has yet to acknowledge the last copy (a slow link): no copies pile up
+    assert proto.on_tick(gate, now=STARTUP_REPUBLISH, t_published=0.0, subscriptions=0, acked=False) == NOTHING
     assert proto.on_tick(gate, now=61.0, t_published=60.9, subscriptions=0) == START_TIMED_OUT
     assert proto.start(gate, timed_out=True) is True
     assert advance(gate, proto, 0) == ([2, 3], [])     # the silent UAVs are held (stale)
