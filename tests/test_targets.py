@@ -7,12 +7,16 @@ where it is cheapest to check it. No process is started.
 * the radio: event-triggered broadcasting, delay + loss, jitter + bursts + an outage, the loss rate;
 * latency (issue 20): 3 steps, N = 3 (the paper's bounds) and a ring of 6 (the large-team bounds);
 * losing a vehicle (issue 21): a ring of 6 loses UAV 3's hook, 4 lose UAV 2 to a dead agent;
-* from the ground and back (issue 22): N = 3 and a ring of 6, and a load too heavy to lift.
+* from the ground and back (issue 22): N = 3 and a ring of 6, and a load too heavy to lift;
+* nothing changes in what the loop computes (issue 28): five of these runs reproduce, bit for bit,
+  the digests of whole lockstep bags of the multi-process system (tests/digests.py), checked on
+  the same runs as the targets.
 
 The bounds are written once, in cpf_tools.targets, whose ``check`` judges them (a test restates
 none). The multi-process suite keeps one short run per feature (the shells carry the bytes).
 """
 import functools
+import json
 import math
 import os
 import tempfile
@@ -25,6 +29,7 @@ from cpf_core.phases import PHASE_NAMES
 from cpf_core.scenario import RESCALED_GAMMA_SPREAD
 from cpf_tools import bagmetrics, loop_data, targets
 from cpf_testutil import ROOT
+import digests
 
 pytestmark = pytest.mark.slow
 # the statistical test of the loss rate (not a target of a run): dropped gammas within this many
@@ -54,7 +59,13 @@ RUNS = {
     'pickup3': (PICKUP, {}),
     'pickup6': (PICKUP, {'n': 6}),
     'heavy': (open(PICKUP).read() + '\nload:\n  mass: 30.0\n', {'duration': 40.0}),   # 30 kg: cannot be lifted
+    'digest_radio': (None, {'comm': digests.RADIO}),
+    'digest_ring12': ('graph: ring\n', {'n': 12}),
 }
+# tests/digests.py's cases -> the run above that is that case (its ClosedLoop arguments)
+DIGEST_RUNS = {'paper': 'paper', 'radio': 'digest_radio', 'fault': 'fault_complete4', 'pickup': 'pickup3',
+               'ring12': 'digest_ring12'}
+DIGESTS = {}                     # run name -> the digest of its states (tests/digests.py), filled by run()
 
 
 @functools.lru_cache(maxsize=None)
@@ -70,8 +81,23 @@ def run(name, t_settle=5.0):
             with open(path, 'w') as f:
                 f.write(scenario)
             scenario = path
-        data = loop_data.run(scenario=scenario, **kw)
+        digest = digests.Digest()
+        data = loop_data.run(scenario=scenario, on_state=digest.add, **kw)
+    DIGESTS[name] = digest.result()
     return data, bagmetrics.compute_metrics(data)
+
+
+# ------------------------------------------------------------------ the same results (issue 28)
+def test_every_digest_case_is_one_of_these_runs():
+    assert sorted(DIGEST_RUNS) == sorted(digests.CASES)
+
+
+@pytest.mark.parametrize('case', sorted(DIGEST_RUNS))
+def test_the_in_process_loop_reproduces_the_bags_digest(case):
+    want = json.load(open(digests.DATA))['cases'][case]
+    run(DIGEST_RUNS[case])
+    why = digests.first_difference(want, DIGESTS[DIGEST_RUNS[case]])
+    assert why == '', f'{case}: {why}'
 
 
 def _analytic_tension(n):

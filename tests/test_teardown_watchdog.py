@@ -91,9 +91,11 @@ def test_exit_later_ends_the_process_with_its_code_and_can_be_disarmed():
 
 def test_a_node_that_hangs_after_its_launch_is_killed_is_gone_after_the_grace():
     child = textwrap.dedent(f'''
-        import signal, sys
+        import signal
         from cpf_core.ros.spin import exit_with_parent
-        signal.signal(signal.SIGTERM, lambda *a: sys.exit(0))      # a Python handler: never runs
+        # SIGTERM is ignored, whether its Python handler runs before the hang begins (a busy machine
+        # can pause the child between 'armed' and the sum) or never (inside it)
+        signal.signal(signal.SIGTERM, lambda *a: None)
         assert exit_with_parent()
         print('armed', flush=True)
         {HANG}

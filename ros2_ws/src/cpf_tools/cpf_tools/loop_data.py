@@ -54,10 +54,11 @@ def stamp_s(ns: int) -> float:
     return sec + 1e-9 * nsec
 
 
-def run(read_commands: bool = False, **kw) -> dict:
-    """The bag data (module doc) of ``ClosedLoop(**kw)`` run to its end."""
+def run(read_commands: bool = False, on_state=None, **kw) -> dict:
+    """The bag data (module doc) of ``ClosedLoop(**kw)`` run to its end. ``on_state(raw)``, if
+    given, is called with each step's state bytes, in step order (e.g. a digest of the run)."""
     loop = ClosedLoop(**kw)
-    rec = _Recorder(loop, read_commands)
+    rec = _Recorder(loop, read_commands, on_state)
     rec.state()
     while loop.state.step < loop.end_step:
         loop.step()
@@ -69,15 +70,18 @@ def run(read_commands: bool = False, **kw) -> dict:
 
 
 class _Recorder:
-    def __init__(self, loop: ClosedLoop, read_commands: bool):
-        self.loop, self.read_commands = loop, read_commands
+    def __init__(self, loop: ClosedLoop, read_commands: bool, on_state=None):
+        self.loop, self.read_commands, self.on_state = loop, read_commands, on_state
         self.codec = cdr.SystemStateCodec()
         self.states = []
         self.cmd = {a.uid: {} for a in loop.agents}
         self.seen = {a.uid: None for a in loop.agents}        # the Answer last recorded
 
     def state(self) -> None:
-        self.states.append(self.codec.decode(self.loop.state_bytes()))
+        raw = self.loop.state_bytes()
+        if self.on_state is not None:
+            self.on_state(raw)
+        self.states.append(self.codec.decode(raw))
 
     def answers(self, k: int) -> None:
         """The command each agent sent for state k (the loop has just answered it)."""
