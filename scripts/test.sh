@@ -37,8 +37,13 @@ export PYTHONDONTWRITEBYTECODE=1
 echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE${quick:+ (quick: the pure tests)}"
 workers="${CPF_TEST_WORKERS:-$(nproc)}"
 [[ "$workers" =~ ^[0-9]+$ ]] || { echo "[test] CPF_TEST_WORKERS must be a number of workers (0: one process), got '$workers'" >&2; exit 2; }
-# tests/ first: its files are the longest, so the workers start on them and end on short ones
+# The longest files first (a fresh-clone run's durations), then tests/, then the packages' many
+# short ones: the workers start on the long ones and end together on short ones. pytest collects
+# a file named twice once, where it is first named; a file no longer here is skipped.
+longest=(tests/test_targets.py tests/test_loop_data_equals_bag.py tests/test_rejoin.py tests/test_hosts.py
+         tests/test_faults.py tests/test_bad_input.py tests/test_signals.py tests/test_inspect.py
+         ros2_ws/src/cpf_sim/test/test_sim_node.py ros2_ws/src/cpf_tools/test/test_fault_metrics.py)
 dirs=()
-for d in tests ros2_ws/src/*/test bench analysis; do [[ -d "$d" ]] && dirs+=("$d"); done
+for d in "${longest[@]}" tests ros2_ws/src/*/test bench analysis; do [[ -e "$d" ]] && dirs+=("$d"); done
 exec python -m pytest -p no:cacheprovider --import-mode=importlib -q -rfEs --durations=20 \
-    -n "$workers" --dist loadfile "${quick[@]}" "${dirs[@]}" "${args[@]}"
+    -n "$workers" --dist loadfile --no-loadscope-reorder "${quick[@]}" "${dirs[@]}" "${args[@]}"
