@@ -251,7 +251,6 @@ STOPPED=false
 stop_all() {
     $STOPPED && return 0
     STOPPED=true
-    [[ -n "${tick:-}" ]] && kill "$tick" 2>/dev/null   # the wait's ticker (below)
     # the monitor first, so that it prints its summary, then the nodes, the recorder last
     [[ -n "$MONITOR_PID" ]] && stop_pid "$MONITOR_PID" 5
     for pid in "${PIDS[@]}"; do
@@ -368,16 +367,10 @@ forget() {  # PID: no longer waited for (it ended as it may)
     PIDS=("${keep[@]+"${keep[@]}"}")
 }
 rc=0
-# A ticker (a `sleep 1` child) wakes the wait at least once a second: a signal that came just
-# before `wait -n` blocked was seen to wait for the next child to end (60 s, a fresh-clone run
-# under load), and its trap runs as soon as the wait returns.
-tick=""
-while (( ${#PIDS[@]} )); do
-    if [[ -z "$tick" ]]; then sleep 1 & tick=$!; fi
+while :; do
     dead=""
-    wait -n -p dead "${PIDS[@]}" "$tick" 2>/dev/null
+    wait -n -p dead "${PIDS[@]}" 2>/dev/null
     code=$?
-    if [[ -n "$tick" && "$dead" == "$tick" ]]; then tick=""; continue; fi
     [[ -z "$dead" ]] && break
     name="${NAME_OF[$dead]}"
     if [[ "$dead" == "$SIM_PID" && $code -eq 0 ]]; then

@@ -40,6 +40,13 @@ def kill_marked(marker):
             pass
 
 
+def _hup_default():
+    """In the child before exec: SIGHUP as a terminal session has it. A suite started under nohup
+    (or a runner that ignores SIGHUP) passes the ignored SIGHUP on to launch.sh, and a shell cannot
+    trap a signal ignored when it started: the SIGHUP case of test_signals then waited 60 s."""
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
 class Launch:
     """One scripts/launch.sh run with its own marker, log dir and output file.
 
@@ -54,16 +61,17 @@ class Launch:
         self.out = open(self.out_path, 'w')
         env = dict(os.environ, CPF_TEST_MARKER=self.marker)
         cmd = ['bash', 'scripts/launch.sh', '--quiet', '--log-dir', self.logs, *args]
+        hup = dict(preexec_fn=_hup_default)
         if shell:
             pidfile = os.path.join(str(tmp_path), 'launch.pid')
             script = ' '.join(f"'{a}'" for a in cmd) + f' & echo $! > {pidfile}; wait $!'
             self.shell = subprocess.Popen(['bash', '-c', script], cwd=ROOT, stdout=self.out,
-                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env, **hup)
             assert wait_until(lambda: os.path.exists(pidfile) and open(pidfile).read().strip(), 10)
             self.pid = int(open(pidfile).read())
         else:
             self.shell = subprocess.Popen(cmd, cwd=ROOT, stdout=self.out, stderr=subprocess.STDOUT,
-                                          stdin=subprocess.DEVNULL, env=env)
+                                          stdin=subprocess.DEVNULL, env=env, **hup)
             self.pid = self.shell.pid
 
     def log(self, name):
