@@ -80,28 +80,3 @@ def tool(name, package='cpf_tools'):
 # keys of a loaded bag (cpf_tools.bagmetrics.load_bag) that hold wall-clock quantities: two
 # lockstep runs differ in them and only in them
 WALL_CLOCK_FIELDS = ('recv_ns', 'topics', 'compute_time')
-
-
-def bag_fields(data, prefix=''):
-    """{name: array} of every field of a loaded bag, nested series included, but the wall-clock
-    ones (WALL_CLOCK_FIELDS): what two lockstep runs must have equal."""
-    import numpy as np
-    out = {}
-    for k, v in data.items():
-        if k in WALL_CLOCK_FIELDS:
-            continue
-        if isinstance(v, dict):
-            out.update(bag_fields(v, f'{prefix}{k}.'))
-        elif isinstance(v, np.ndarray):
-            out[prefix + k] = v
-    return out
-
-
-def assert_identical_runs(a, b):
-    """Two loaded bags hold the same run, field by field (bag_fields)."""
-    import numpy as np
-    fa, fb = bag_fields(a), bag_fields(b)
-    assert fa.keys() == fb.keys()
-    assert len(fa) > 20
-    for k in fa:
-        assert np.array_equal(fa[k], fb[k], equal_nan=True), f'{k} differs between the two runs'

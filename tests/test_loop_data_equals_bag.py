@@ -5,7 +5,8 @@ every whole-mission target on the loop.
 
 Five short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
 `--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
-gamma counters); four UAVs through two vehicle faults (an agent that dies
+gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
+reproducible, since it is the loop's run); four UAVs through two vehicle faults (an agent that dies
 at 2 s, then its failsafe release, and a hook released at 4 s: the re-plans, the silent dead agent
 and the LEFT status); and 25 s of config/pickup.yaml (the phases from the pads to TRANSPORT).
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
@@ -22,7 +23,9 @@ from cpf_tools import bagmetrics, loop_data
 from launchutil import Launch
 
 pytestmark = pytest.mark.system
-RADIO = {'delay': 0.05, 'jitter': 0.1, 'loss': 0.3, 'burst': 0.1, 'seed': 5, 'outages': '2:3:4'}
+# the radio of a lockstep run that was not reproducible (it differed from step 2 on when a delayed
+# lost gamma left the choice to DDS timing): delay, jitter, loss, Gilbert-Elliott bursts, an outage of UAV 2
+RADIO = {'delay': 0.05, 'jitter': 0.15, 'loss': 0.3, 'burst': 0.2, 'seed': 7, 'outages': '2:4:6'}
 FAULTS = '2:agent_dies:2,4:release:4'
 # name -> (launch.sh arguments, loop_data.run keyword arguments)
 CASES = {
@@ -107,6 +110,8 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(tmp_path, name):
     assert diff(mb, ml) == []
     assert ml.get('fault') is not None if name == 'faults' else 'fault' not in ml
     assert ml.get('ground') is not None if name == 'pickup' else 'ground' not in ml
+    if name == 'radio':
+        assert all(n > 0 for n in ml['agent_gammas_dropped'].values()) and len(ml['agent_gammas_dropped']) == 3
     if name == 'faults':   # the dead agent is silent from 2 s on; UAV 4 says once that it left
         st = loop['status']
         assert st[2]['step'][-1] < 200 and st[4]['state'][-1] == bagmetrics.STATE_LEFT_TEAM

@@ -1,17 +1,19 @@
-"""A SIGKILLed agent restarted by hand rejoins the team (issue 19, item 6).
+"""A SIGKILLed agent restarted by hand rejoins the team (issue 19, item 6; and launch.sh's
+--keep-going, issue: reliability).
 
-The default scenario, as the issue reproduces it: launch.sh starts the sim, the mission and
-agents 1 and 2 (`--nodes sim,mission,uav1,uav2`); agent 3 is started by hand with the command
-line launch.sh uses, killed with SIGKILL mid-run and started again RESTART_AFTER s (wall) later.
-It must join within JOIN_WITHIN s of sim time of its readiness line (`agent of UAV 3 up`: no bound
+The default scenario, as a user runs it: `launch.sh --keep-going --failsafe-timeout 0` starts every
+node; launch.sh's agent 3 is killed with SIGKILL mid-run. The run goes on (launch.sh says why),
+the sim flags UAV 3 stale and its teammates not, and agent 3 is started again by hand, with the
+command line launch.sh uses, RESTART_AFTER s (wall) later. It must join within JOIN_WITHIN s of sim time of its readiness line (`agent of UAV 3 up`: no bound
 is measured from a process's spawn), and from SETTLE s after it joined
 on, its gamma must be within GAP_BOUND of each neighbour's at the same step, as the agents
-report it in /uav<i>/status. (The join is timed apart: a new process and its DDS discovery take
+report it in /uav<i>/status, its path error below PATH_BOUND, and the sim must say that it
+answers again. (The join is timed apart: a new process and its DDS discovery take
 seconds of wall time, which a lockstep sim running at 3x real time turns into 10 s and more of
 sim time; a fresh-clone CI run of 0073f31 joined 13.6 s after the restart.) What it broadcasts
 on /uav3/gamma from its restart on must be the team's gamma, not the mission's gamma0 (in
 realtime the neighbours use the newest gamma that has arrived: gamma0 tagged with the join step
-jerked them back by metres). Lockstep once;
+jerked them back by metres). The mission then runs to its end and launch.sh exits 0. Lockstep once;
 realtime REALTIME_RUNS times, since a realtime rejoin depends on the timing of discovery and of
 the first states the new process sees (it is no luck if it holds every time).
 
@@ -22,6 +24,7 @@ import re
 import signal
 import subprocess
 
+import numpy as np
 import pytest
 
 from cpf_testutil import wait_until
@@ -30,6 +33,7 @@ from launchutil import Launch, Listener, agent_command
 pytestmark = pytest.mark.system
 
 GAP_BOUND = 0.01          # [m] issue 19's target, 10 s after the restart
+PATH_BOUND = 0.1          # [m] the restarted agent's path error, from SETTLE s after the join
 SETTLE = 10.0             # [s sim] after the join
 JOIN_WITHIN = {False: 25.0, True: 10.0}   # [s sim] from the readiness line to the join: lockstep, realtime
 KILL_AT = 6.0             # [s sim]
@@ -60,6 +64,24 @@ def _stop(p):
     p.log_file.close()
 
 
+def _kill_agent(run, i):
+    """SIGKILL launch.sh's agent i, and wait until it is gone."""
+    pids = run.pids('cpf_agent/agent', f'uav_id:={i}')
+    assert pids, run.alive()
+    for pid in pids:
+        os.kill(pid, signal.SIGKILL)
+    assert wait_until(lambda: not any(_alive(p) for p in pids), 5)
+
+
+def _alive(pid):
+    """pid is a process that has not ended (a zombie has)."""
+    try:
+        with open(f'/proc/{pid}/stat', 'rb') as f:
+            return f.read().rsplit(b')', 1)[1].split()[0] != b'Z'
+    except OSError:
+        return False
+
+
 def _gaps(lis, i, since_step):
     """{step: max over i's neighbours of |gamma_i - gamma_j|} at the steps >= since_step at which
     i and every one of its neighbours reported (the status is due on the same grid for all)."""
@@ -88,14 +110,11 @@ def _run(tmp_path, realtime, duration):
     [(step, gamma)] and its log."""
     # no failsafe: the silent vehicle holds its last command until its agent is back (it would
     # release its hook after uavs.failsafe_timeout otherwise, and the team re-plan without it)
-    args = ['--duration', f'{duration:g}', '--nodes', 'sim,mission,uav1,uav2', '--failsafe-timeout', '0']
+    args = ['--duration', f'{duration:g}', '--keep-going', '--failsafe-timeout', '0']
     run = Launch(tmp_path, (['--realtime'] if realtime else []) + args)
     lis = None
     agents = []
     try:
-        # launch.sh builds the workspace first if a source changed: start agent 3 once it is built
-        assert wait_until(lambda: 'launch.sh: 3 UAVs' in run.output(), 300), run.output()[-3000:]
-        agents.append(_start_agent(run, 3, tmp_path / 'agent3.log'))
         run.wait_running()
         from cpf_core.ros.qos import GAMMA_SUB_QOS
         from cpf_msgs.msg import PathParameter
@@ -104,9 +123,12 @@ def _run(tmp_path, realtime, duration):
         lis.node.create_subscription(PathParameter, '/uav3/gamma', lambda m: sent.append((m.step, m.gamma)),
                                      GAMMA_SUB_QOS)
         lis.spin_until(lambda: lis.t() >= KILL_AT, 60, f'sim time {KILL_AT} s')
-        agents[0].send_signal(signal.SIGKILL)
-        agents[0].wait(10)
+        _kill_agent(run, 3)
+        lis.spin_until(lambda: lis.state.stale[2], 20, 'UAV 3 flagged stale')
         lis.spin_for(RESTART_AFTER)
+        assert run.shell.poll() is None, run.output()[-3000:]   # --keep-going: the team flies on
+        assert '--keep-going: the rest of the team flies on' in run.output()
+        assert lis.state.stale[2] and not lis.state.stale[:2].any()
         t_restart = lis.t()
         del sent[:]
         agents.append(_start_agent(run, 3, tmp_path / 'agent3-restarted.log'))
@@ -117,6 +139,8 @@ def _run(tmp_path, realtime, duration):
         log = open(tmp_path / 'agent3-restarted.log').read()
         assert run.wait(10) == 0, run.output()[-3000:] + log[-3000:]
         assert 'mission complete' in run.output()
+        if not realtime:
+            assert 'answers again' in run.log('sim'), run.log('sim')[-3000:]
         return t_restart, t_ready, lis, sent, log
     finally:
         for p in reversed(agents):
@@ -157,6 +181,10 @@ def _check(tmp_path, realtime, duration):
     assert len(gaps) >= 15, (len(gaps), log[-3000:])
     assert min(gaps) < settled + 50
     assert max(gaps.values()) < GAP_BOUND, (gaps, log[-3000:])
+    err = lis.path_error(settled, ids=[3])
+    print(f'{mode}: the restarted agent\'s path error from {SETTLE:g} s after the join: {err:.4f} m')
+    assert err < PATH_BOUND
+    assert not lis.state.stale.any() and np.isfinite(lis.state.p).all()
 
 
 def _duration(realtime):
