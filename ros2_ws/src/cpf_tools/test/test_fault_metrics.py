@@ -1,19 +1,22 @@
 """cpf_tools.bagmetrics.fault_metrics and the fault figure of cpf_tools.plot on a real run that loses
-a vehicle: scripts/launch.sh --config config/fault_ring6.yaml (six UAVs in a ring) for 24 s with
-UAV 3's hook released at t = 8 s (--fault 3:release:8, in place of the scenario's fault at 20 s),
-recorded once and read by every test of this module. The synthetic cases (exact values) are in
-tests/test_bagmetrics.py."""
+a vehicle: config/fault_ring6.yaml (six UAVs in a ring) for 24 s with UAV 3's hook released at
+t = 8 s (`--fault 3:release:8`, in place of the scenario's fault at 20 s), run once on the
+in-process loop (cpf_tools.loop_data: the data a lockstep bag of `scripts/launch.sh --config
+config/fault_ring6.yaml --duration 24 --fault 3:release:8 --record BAG` gives, field by field, as
+tests/test_loop_data_equals_bag.py shows) and read by every test of this module. The synthetic
+cases (exact values) are in tests/test_bagmetrics.py, and plot's command line on a recorded bag
+with a loss as well."""
 import json
-import subprocess
+import os
 
 import numpy as np
 import pytest
 
-from cpf_testutil import tool
-from cpf_tools import bagmetrics
-from launchutil import Launch
+from cpf_core.faults import faults_from_text
+from cpf_testutil import ROOT
+from cpf_tools import bagmetrics, loop_data, plot
 
-pytestmark = pytest.mark.system
+pytestmark = pytest.mark.slow
 DURATION = '24'          # [s sim]: the loss at 8 s, the move over transition_time (6 s), 10 s after
 T_LOSS = 8.0
 LOST = 3                 # UAV id; column 2
@@ -21,22 +24,14 @@ K_LOSS = 800             # its step (dt = 0.01 s)
 
 
 @pytest.fixture(scope='module')
-def run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp('fault_ring6')
-    bag = tmp / 'bag'
-    launch = Launch(tmp, ['--config', 'config/fault_ring6.yaml', '--duration', DURATION,
-                          '--fault', f'{LOST}:release:{T_LOSS:g}', '--compose-agents', '--record', str(bag)])
-    try:
-        rc = launch.wait(600)
-    finally:
-        launch.close()       # stops whatever is left, also when the wait failed
-    assert rc == 0, launch.output()[-3000:]
-    data = bagmetrics.load_bag(str(bag))
-    return bag, data, bagmetrics.compute_metrics(data)
+def run():
+    data = loop_data.run(scenario=os.path.join(ROOT, 'config', 'fault_ring6.yaml'), duration=float(DURATION),
+                         faults=faults_from_text(f'{LOST}:release:{T_LOSS:g}', 6))
+    return data, bagmetrics.compute_metrics(data)
 
 
 def test_the_loss_and_the_survivors(run):
-    _, data, m = run
+    data, m = run
     f = m['fault']
     print(json.dumps(bagmetrics.to_jsonable(f), indent=1))
     assert [(x['uav'], x['t'], x['kind']) for x in f['losses']] == [(LOST, T_LOSS, 'release')]
@@ -56,7 +51,7 @@ def test_the_loss_and_the_survivors(run):
 
 
 def test_the_released_wire_holds_nothing_and_the_spread_is_over_the_five_others(run):
-    _, data, m = run
+    data, m = run
     f = m['fault']
     t = data['t']
     gone = t >= T_LOSS
@@ -78,7 +73,7 @@ def test_the_released_wire_holds_nothing_and_the_spread_is_over_the_five_others(
 
 
 def test_the_lost_agent_counts_no_more_in_the_coordination_and_the_load_gamma(run):
-    _, data, m = run
+    data, m = run
     steps, tg, G = bagmetrics.gamma_matrix(data)
     ids = sorted(data['status'])
     col = ids.index(LOST)
@@ -95,15 +90,14 @@ def test_the_lost_agent_counts_no_more_in_the_coordination_and_the_load_gamma(ru
     assert m['fault']['load_path_error_peak'] == lpe[data['t'] >= T_LOSS].max()
 
 
-def test_the_fault_figure_and_summary(run, tmp_path):
-    bag, _, _ = run
+def test_the_fault_figure_and_summary(run, tmp_path, monkeypatch):
+    """plot's main on this run's data (what load_bag gives for its bag), as `plot BAG` runs it."""
+    data, _ = run
+    monkeypatch.setattr(bagmetrics, 'load_bag', lambda bag: data)
     out = tmp_path / 'figures'
-    r = subprocess.run([tool('plot'), str(bag), '--out', str(out), '--dpi', '50', '--snapshots', '3'],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    assert plot.main([str(tmp_path / 'bag'), '--out', str(out), '--dpi', '50', '--snapshots', '3']) == 0
     png = out / 'fault.png'
     assert png.stat().st_size > 0 and png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    assert f'wrote {png}' in r.stderr
     m = json.loads((out / 'metrics.json').read_text())
     assert [(x['uav'], x['t'], x['kind']) for x in m['fault']['losses']] == [(LOST, T_LOSS, 'release')]
     assert m['fault']['survivors'] == 5
