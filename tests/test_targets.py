@@ -40,17 +40,17 @@ LOSS_SAMPLES_MIN = 1000
 
 # ------------------------------------------------------------------ the runs
 PICKUP = os.path.join(ROOT, 'config', 'pickup.yaml')
-COMM_RADIO = {'delay': 0.05, 'jitter': 0.15, 'loss': 0.3, 'burst': 0.2, 'outages': '2:4:6', 'seed': 7}
-OUTAGE_END = 6.0
+# the radio (tests/digests.py's: delay, jitter, loss, bursts) with an outage of UAV 2
+OUTAGE_UAV, OUTAGE_START, OUTAGE_END = (float(x) for x in digests.RADIO['outages'].split(':'))
 LATENCY = 'uavs:\n  latency_steps: 3\n'
 # name -> (scenario text (None: none) or file, loop_data.run keyword arguments)
 RUNS = {
     'paper': (None, {'duration': 45.0}),
     'ring6': ('graph: ring\n', {'n': 6, 'duration': 21.0}),
-    'ring12': ('graph: ring\n', {'n': 12, 'duration': 21.0}),
+    'ring12': ('graph: ring\n', {'n': 12}),                       # the whole mission: a digest too
     'event': (None, {'duration': 30.0}),
     'delay_loss': (None, {'duration': 15.0, 'comm': {'delay': 0.1, 'loss': 0.3, 'seed': 7}}),
-    'radio': (None, {'duration': 15.0, 'comm': COMM_RADIO}),
+    'radio': (None, {'comm': digests.RADIO}),                       # the whole mission: a digest too
     'loss_rate': (None, {'duration': 30.0, 'comm': {'threshold': 0, 'loss': 0.3, 'delay': 0.02, 'seed': 7}}),
     'latency3': (LATENCY, {'duration': 25.0}),
     'latency6': ('graph: ring\n' + LATENCY, {'n': 6, 'duration': 21.0}),
@@ -59,12 +59,10 @@ RUNS = {
     'pickup3': (PICKUP, {}),
     'pickup6': (PICKUP, {'n': 6}),
     'heavy': (open(PICKUP).read() + '\nload:\n  mass: 30.0\n', {'duration': 40.0}),   # 30 kg: cannot be lifted
-    'digest_radio': (None, {'comm': digests.RADIO}),
-    'digest_ring12': ('graph: ring\n', {'n': 12}),
 }
 # tests/digests.py's cases -> the run above that is that case (its ClosedLoop arguments)
-DIGEST_RUNS = {'paper': 'paper', 'radio': 'digest_radio', 'fault': 'fault_complete4', 'pickup': 'pickup3',
-               'ring12': 'digest_ring12'}
+DIGEST_RUNS = {'paper': 'paper', 'radio': 'radio', 'fault': 'fault_complete4', 'pickup': 'pickup3',
+               'ring12': 'ring12'}
 DIGESTS = {}                     # run name -> the digest of its states (tests/digests.py), filled by run()
 
 
@@ -161,14 +159,15 @@ def test_jitter_bursts_and_an_outage_are_recovered_from():
     data, m = run('radio')
     _, after = run('radio', t_settle=OUTAGE_END + 5.0)
     assert targets.check(m, targets.COMM) == [] and targets.check(after, targets.COMM) == []
-    # the outage of UAV 2 took every broadcast it made in [4, 6) s: its neighbours booked them dropped
+    # the outage of UAV 2 took every broadcast it made in [3, 4) s: its neighbours booked them dropped
+    assert OUTAGE_UAV == 2
     tags = data['gamma'][2]['step']
-    n_out = int(np.sum((tags >= 400) & (tags < 600)))
-    assert n_out >= 4                                       # at least the heartbeats
+    n_out = int(np.sum((tags >= OUTAGE_START * 100) & (tags < OUTAGE_END * 100)))
+    assert n_out >= 2                                       # at least the heartbeats
     for i in (1, 3):
         st = data['status'][i]
         at = lambda t: st['gammas_dropped'][np.searchsorted(st['t'], t, side='right') - 1]  # noqa: E731
-        assert at(7.0) - at(4.0) >= n_out, (i, at(4.0), at(7.0), n_out)
+        assert at(OUTAGE_END + 1.0) - at(OUTAGE_START) >= n_out, (i, at(OUTAGE_START), at(OUTAGE_END + 1.0), n_out)
 
 
 def test_link_loss_drops_gammas_at_the_loss_rate():
