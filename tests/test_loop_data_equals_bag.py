@@ -8,7 +8,8 @@ Five short runs: the default scenario (6 s); 3 steps of state-to-command latency
 gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
 reproducible, since it is the loop's run); four UAVs through two vehicle faults (an agent that dies
 at 2 s, then its failsafe release, and a hook released at 4 s: the re-plans, the silent dead agent
-and the LEFT status); and 25 s of config/pickup.yaml (the phases from the pads to TRANSPORT).
+and the LEFT status); and 15 s of config/pickup.yaml (TAKEOFF from the pads, PRETENSION, the wires
+going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s).
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
 but for what only wall time gives (loop_data's doc): recv_ns, compute_time, a graph's t_recv, the
 wall-clock metrics (bagmetrics.WALL_CLOCK_KEYS) and the topics' message counts (a bag holds the
@@ -34,7 +35,7 @@ CASES = {
               {'duration': 6.0, 'comm': RADIO}),
     'faults': (['--uavs', '4', '--graph', 'complete', *[a for f in FAULTS.split(',') for a in ('--fault', f)]],
                {'duration': 6.0, 'n': 4, 'faults': FAULTS}),
-    'pickup': (['--config', 'config/pickup.yaml'], {'duration': 25.0, 'scenario': 'config/pickup.yaml'}),
+    'pickup': (['--config', 'config/pickup.yaml'], {'duration': 15.0, 'scenario': 'config/pickup.yaml'}),
     'latency': (['--latency', '3'], {'duration': 6.0, 'scenario': 'uavs:\n  latency_steps: 3\n'}),
 }
 WALL = ('recv_ns', 'compute_time', 't_recv', 'topics')      # compared on their own (below)
@@ -110,6 +111,9 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(tmp_path, name):
     assert diff(mb, ml) == []
     assert ml.get('fault') is not None if name == 'faults' else 'fault' not in ml
     assert ml.get('ground') is not None if name == 'pickup' else 'ground' not in ml
+    if name == 'pickup':   # what the run covers: the phases to LIFT, the load off the ground
+        assert [p for _, p, _ in ml['ground']['phases']][-1] == bagmetrics.PHASE_LIFT
+        assert loop['load_on_ground'][0] and not loop['load_on_ground'][-1] and loop['taut'][-1].all()
     if name == 'radio':
         assert all(n > 0 for n in ml['agent_gammas_dropped'].values()) and len(ml['agent_gammas_dropped']) == 3
     if name == 'faults':   # the dead agent is silent from 2 s on; UAV 4 says once that it left
