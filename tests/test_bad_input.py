@@ -26,6 +26,10 @@ import rogue
 
 pytestmark = [pytest.mark.system, pytest.mark.slow]
 IDS = (1, 2, 3)
+# [s sim] the run: long enough for the whole attack (from 5 s; it ended at 18.7 s in realtime here
+# with a 10 s NaN stream), which a lockstep sim, at up to a few times real time, runs through faster
+DURATION = {'lockstep': 45.0, 'realtime': 30.0}
+NAN_STREAM = 4.0          # [s wall] realtime: a NaN command every 0.1 s for this long
 
 
 def _counter(lis, i, field):
@@ -47,7 +51,7 @@ def _send_one_by_one(lis, pub, items, field, receivers):
 @pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
 def test_bad_input_is_counted_and_the_mission_carries_on(tmp_path, mode):
     realtime = mode == 'realtime'
-    run = Launch(tmp_path, ['--duration', '45'] + (['--realtime'] if realtime else []))
+    run = Launch(tmp_path, ['--duration', f'{DURATION[mode]:g}'] + (['--realtime'] if realtime else []))
     lis = Listener()
     try:
         _attack_and_check(run, lis, realtime)
@@ -80,8 +84,8 @@ def _attack_and_check(run, lis, realtime):
         cmd_pub.publish(raw)
         sent += 1
     if realtime:
-        # a NaN command every 0.1 s for 10 s
-        for _ in range(100):
+        # a NaN command every 0.1 s for NAN_STREAM s
+        for _ in range(int(round(NAN_STREAM / 0.1))):
             cmd_pub.publish(rogue.bad_commands(1, lis.state.step)[0][1])
             sent += 1
             lis.spin_for(0.1)

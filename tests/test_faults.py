@@ -46,25 +46,45 @@ def _inject(*args):
     return r.returncode, r.stdout + r.stderr
 
 
+def _inject_together(calls):
+    """The calls of inject_fault.sh, all at once (each takes seconds): [(exit code, output)] in order."""
+    procs = [subprocess.Popen(['bash', 'scripts/inject_fault.sh', *args], cwd=ROOT, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL) for args in calls]
+    try:
+        return [(p.wait(60), p.stdout.read()) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait(10)
+            p.stdout.close()
+
+
+REFUSED = [(('7', 'release'), 'unknown UAV 7: the team has UAVs 1..3'),
+           (('1', 'explode'), "unknown kind 'explode': one of release, agent_dies"),
+           (('1', 'release', '--at', '0.5'), '0.5 s is in the past'),
+           (('2', 'agent_dies', '--at', '1000'), 'UAV 2 already has a fault: one per UAV'),
+           (('3', 'agent_dies', '--at', '1000'), 'a fault on UAV 3 would leave one UAV to carry the load')]
+
+
 def test_bad_fault_requests_are_refused_and_counted_and_a_good_one_is_carried_out(tmp_path):
+    """A good request first (12 s ahead), then five bad ones at once: each is refused with its
+    reason, the sim counts each once (the replies say 1 to 5 refused so far, one each), and the
+    hook is released at the time asked for."""
     bag = tmp_path / 'req' / 'bag'
-    run = Launch(tmp_path / 'req', ['--realtime', '--duration', '36', '--record', str(bag)])
+    run = Launch(tmp_path / 'req', ['--realtime', '--duration', '26', '--record', str(bag)])
     lis = Listener()
     try:
         run.wait_running()
         lis.spin_until(lambda: lis.t() >= 2.0, 120, 'sim time 2 s')
-        t_rel = float(int(lis.t()) + 20)                   # a whole number of steps ahead
+        t_rel = float(int(lis.t()) + 12)                   # a whole number of steps ahead
         rc, text = _inject('2', 'release', '--at', f'{t_rel:g}')      # a good one first: each call takes seconds
         assert rc == 0 and 'accepted: UAV 2 release' in text, text
-        refused = [(('7', 'release'), 'unknown UAV 7: the team has UAVs 1..3'),
-                   (('1', 'explode'), "unknown kind 'explode': one of release, agent_dies"),
-                   (('1', 'release', '--at', '0.5'), '0.5 s is in the past'),
-                   (('2', 'agent_dies', '--at', '1000'), 'UAV 2 already has a fault: one per UAV'),
-                   (('3', 'agent_dies', '--at', '1000'), 'a fault on UAV 3 would leave one UAV to carry the load')]
-        for args, reason in refused:
-            rc, text = _inject(*args)
-            assert rc == 1 and f'refused: {reason}' in text, text
-        assert '(5 requests refused so far)' in text
+        answers = _inject_together([args for args, _ in REFUSED])
+        for (args, reason), (rc, text) in zip(REFUSED, answers):
+            assert rc == 1 and f'refused: {reason}' in text, (args, text)
+        counts = sorted(int(re.search(r'\((\d+) requests? refused so far\)', text).group(1)) for _, text in answers)
+        assert counts == [1, 2, 3, 4, 5], answers
         assert run.wait(180) == 0, run.output()[-3000:]
     finally:
         lis.close()
