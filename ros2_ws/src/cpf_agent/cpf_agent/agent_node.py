@@ -89,9 +89,11 @@ class AgentNode(Node):
         return all(p.wait_for_all_acked(Duration(seconds=0)) for p in (self.pub_cmd, self.pub_gamma, self.pub_status))
 
     def _on_state(self, raw) -> None:
-        """A state goes to the runtime once /uav<i>/cmd has a reader: an answer published to none is lost
-        for good (the step counts as answered), e.g. while discovery over a slow link is half done; the
-        sim republishes step 0 until every UAV has answered."""
+        """A state goes to the runtime once /uav<i>/cmd has a reader (discovery over a slow link may be
+        half done; the sim republishes step 0 until every UAV has answered). That reader may be another
+        than the sim's (the recorder's): /uav<i>/cmd is transient_local (cpf_core.ros.qos), so an answer
+        published before the writer matched the sim's reader still reaches the sim, and the step,
+        answered once, is not lost."""
         if self.pub_cmd.get_subscription_count() == 0:
             log_lines(self.get_logger(), self.throttle, [(WARNING, 'no_cmd_reader', f'a state came, but /uav{self.uav_id}'
                                                           f'/cmd has no reader yet (the sim): not answered')])

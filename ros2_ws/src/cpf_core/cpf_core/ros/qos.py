@@ -26,10 +26,15 @@ LIVELINESS_LEASE = 5.0      # [s wall]
 
 # /cpf/state, /clock, /uav<i>/status: subscribers
 STATE_QOS = _qos(10, DurabilityPolicy.VOLATILE)
-# /uav<i>/cmd: the sim's subscriptions (deeper: every command is counted, none pushed out)
+# /uav<i>/cmd: the sim's subscriptions (deeper: every command is counted, none pushed out), and the
+# agents' publishers. Transient_local: a command published before the agent's writer matched the
+# sim's reader still reaches the sim. An agent answers each step once, and over a slow link its
+# writer can match another reader first (the recorder, started before the sim) and answer step 0
+# before it matches the sim's: volatile, that answer went to the recorder only and the sim waited
+# for it for ever (docs/multi_host.md).
 CMD_SUB_DEPTH = 100
-CMD_SUB_QOS = _qos(CMD_SUB_DEPTH, DurabilityPolicy.VOLATILE, LIVELINESS_LEASE)
-CMD_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE, LIVELINESS_LEASE)
+CMD_SUB_QOS = _qos(CMD_SUB_DEPTH, DurabilityPolicy.TRANSIENT_LOCAL, LIVELINESS_LEASE)
+CMD_PUB_QOS = _qos(1000, DurabilityPolicy.TRANSIENT_LOCAL, LIVELINESS_LEASE)
 # the publishers of all these streams (deep, for a slow recorder)
 STREAM_PUB_QOS = _qos(1000, DurabilityPolicy.VOLATILE)
 # /cpf/mission, /cpf/comm_graph
