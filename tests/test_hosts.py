@@ -34,15 +34,17 @@ HOSTS_SH = os.path.join(ROOT, 'scripts', 'hosts.sh')
 # the radio-like rate of the limited run, and its (short) sim duration. The link, not the CPU, sets
 # the pace: a step, and the start-up, can wait longer than lockstep_timeout (startup_timeout) for a
 # command that the link delays, and the sim waits for it (the agent is alive: cpf_sim.protocol),
-# so the states are the lockstep states of an unlimited link, those of the in-process loop. At
-# 250 kbit/s (CPF_HOSTS_TEST_RATE) a run here started in 35 s and gave those states, but another
-# never started: one agent never answered step 0 in 10 min, with its mission and graph received
-# (docs/multi_host.md); so the suite runs 1 Mbit/s.
-LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '1mbit')
+# so the states are the lockstep states of an unlimited link, those of the in-process loop (issue
+# 28: the same states at 250 kbit/s as at full rate). At 250 kbit/s a start-up takes about 40 s and
+# a step 0.2 s (0.05x real time), so the run is 1.5 s of sim time: it reaches no bound judged after
+# t_settle (the full-rate runs do, and the in-process loop's whole missions), and its states are
+# compared. (A start-up at that rate used to hang for ever now and then, before /uav<i>/cmd was
+# transient_local: docs/multi_host.md.)
+LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '250kbit')
 RUNS = {  # id: (extra launch.sh args of the sim host, sim duration [s], tbf rate or None)
     'lockstep': ((), 20.0, None),
     'realtime': (('--realtime',), 15.0, None),
-    'lockstep-tbf': ((), float(os.environ.get('CPF_HOSTS_TEST_LIMITED_DURATION', '6')), LIMIT_RATE),
+    'lockstep-tbf': ((), float(os.environ.get('CPF_HOSTS_TEST_LIMITED_DURATION', '1.5')), LIMIT_RATE),
 }
 DEADLINE = 600.0                    # [s wall] per run; a deadline against a hang, not a timing assertion
 
@@ -264,9 +266,11 @@ def test_system_over_hosts(hosts, tmp_path, run):
     assert data['t'][-1] == pytest.approx(duration, abs=0.011), summary
     assert [int(i) for i in data['ids']] == [1, 2, 3]
     assert sorted(int(i) for i in data['status']) == [1, 2, 3], 'a UAV is missing from the bag'
-    # the paper's bounds that a run of this length reaches (acceleration after 5 s, the cruise)
+    # the paper's bounds that a run of this length reaches (acceleration after 5 s, the cruise); a run
+    # no longer than t_settle reaches none (lockstep-tbf: its states are the loop's, below)
     reached = [t for t in targets.PAPER if m['cruise_samples'] > 0 or 'cruise' not in t.key]
-    assert targets.check(m, [t for t in reached if m['accel_samples'] > 0 or 'accel' not in t.key]) == [], summary
+    if duration > m['t_settle']:
+        assert targets.check(m, [t for t in reached if m['accel_samples'] > 0 or 'accel' not in t.key]) == [], summary
     if '--realtime' not in extra:
         # lockstep, whatever the link: every state is the in-process loop's (no command held)
         assert m['stale_commands'] == 0, summary
