@@ -40,9 +40,10 @@ workers="${CPF_TEST_WORKERS:-$(nproc)}"
 # The longest files first (a fresh-clone run's durations), then tests/, then the packages' many
 # short ones: the workers start on the long ones and end together on short ones. pytest collects
 # a file named twice once, where it is first named; a file no longer here is skipped.
-longest=(tests/test_targets.py tests/test_rejoin.py tests/test_loop_data_equals_bag.py tests/test_hosts.py
-         tests/test_bad_input.py tests/test_faults.py ros2_ws/src/cpf_sim/test/test_sim_node.py tests/test_inspect.py
-         tests/test_realtime_equals_lockstep.py tests/test_e2e.py tests/test_latency.py tests/test_signals.py)
+longest=(tests/test_hosts.py tests/test_loop_data_equals_bag.py tests/test_targets_pickup.py tests/test_rejoin.py
+         ros2_ws/src/cpf_sim/test/test_sim_node.py tests/test_bad_input.py tests/test_targets_teams.py
+         tests/test_inspect.py tests/test_faults.py tests/test_targets_faults.py tests/test_realtime_equals_lockstep.py
+         tests/test_targets_radio.py tests/test_latency.py tests/test_signals.py)
 dirs=()
 for d in "${longest[@]}" tests ros2_ws/src/*/test bench analysis; do [[ -e "$d" ]] && dirs+=("$d"); done
 exec python -m pytest -p no:cacheprovider --import-mode=importlib -q -rfEs --durations=20 \

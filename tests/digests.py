@@ -8,7 +8,7 @@ order, as the CDR bytes the sim published, padded to 4 bytes as the middleware d
 once), plus a checkpoint every CHECKPOINT steps so that a mismatch says where a run first
 differs. ``record`` runs each case as a user does (``scripts/launch.sh ... --record``, every node
 its own process, lockstep), digests the bag, and checks that the in-process loop
-(cpf_tools.single_process) gives the same bytes before it writes the file; tests/test_targets.py
+(cpf_tools.single_process) gives the same bytes before it writes the file; tests/test_targets_*.py
 then holds every later tree to the committed digests through the in-process loop, where it is
 cheapest to check (the multi-process suite keeps the lockstep-bag == loop equality).
 """

@@ -1,6 +1,6 @@
 """The digests that hold "nothing changes in what the closed loop computes" (tests/digests.py):
 every case has one committed, and a digest says where two runs first differ. The in-process loop
-is held to them in tests/test_targets.py, on the runs that check the targets (a whole mission is
+is held to them in tests/test_targets_*.py, on the runs that check the targets (a whole mission is
 run once for both); a lockstep bag equals the loop on a live system in
 tests/test_loop_data_equals_bag.py."""
 import json

@@ -2,7 +2,7 @@
 
 * The targets over whole missions (config/fault_ring6.yaml, config/fault_complete4.yaml: the load's
   path error, no wire slack, the cruise tension spread, the team completing with N - 1) are
-  checked on the in-process loop (tests/test_targets.py). Here a short run with a dead agent: the
+  checked on the in-process loop (tests/test_targets_*.py). Here a short run with a dead agent: the
   fault given on the command line, the failsafe's release, the monitor's warning, and a bag that
   is the in-process loop's data field by field.
 * Bad fault requests to /cpf/inject_fault (scripts/inject_fault.sh) are refused with the reason

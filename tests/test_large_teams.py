@@ -3,7 +3,7 @@
 composed in one process) and its bag is the in-process loop's data of the same run, field by field
 (cpf_tools.loop_data; tests/test_loop_data_equals_bag.py). The targets of the rings of 6 and 12
 over 21 s (every wire its share, none slack after 2 s, the quarter-metre start) are checked on the
-in-process loop (tests/test_targets.py).
+in-process loop (tests/test_targets_*.py).
 """
 import os
 

@@ -3,7 +3,7 @@
 * Lockstep with a state-to-command latency of 3 steps (30 ms) on every UAV (``--latency 3``): the
   command for state k acts from step k + 3 (cpf_sim.commands), the agents predict their UAV over
   those steps (cpf_agent.latency). Its targets (N = 3: the paper scenario's bounds; N = 6 on a
-  ring: the large-team bounds) are checked on the in-process loop (tests/test_targets.py), whose
+  ring: the large-team bounds) are checked on the in-process loop (tests/test_targets_*.py), whose
   data a lockstep bag with ``--latency 3`` gives field by field (tests/test_loop_data_equals_bag.py).
 * Realtime with an agent slowed on purpose (``--slow-agent 2:0.02``: 20 ms more per answer, twice
   the physics step): under the default policy (pace) the sim waits for the late commands, so

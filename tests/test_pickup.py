@@ -3,7 +3,7 @@
 The targets of config/pickup.yaml over whole missions, N = 3 and N = 6 (a ring): the snatch, the
 drag before lift-off, the swing in LIFT, the touchdown, the set-down, the landing, TRANSPORT's
 bounds, every agent reporting the same phases, and a load too heavy to lift holding the team with
-the tensions ramped to 0, are checked on the in-process loop (tests/test_targets.py), whose data a
+the tensions ramped to 0, are checked on the in-process loop (tests/test_targets_*.py), whose data a
 lockstep bag of the pickup gives field by field (tests/test_loop_data_equals_bag.py, 15 s).
 
 Here: a short run with a load too heavy to lift (the HOLD, as the monitor reports it) and bad

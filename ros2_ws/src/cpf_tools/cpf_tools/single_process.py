@@ -1,6 +1,6 @@
 """The closed loop of ``scripts/launch.sh`` (lockstep) in ONE process, no ROS: the sim engine and N
 agent runtimes wired by direct calls, so that it gives the same states, byte for byte (held to
-digests of bags in tests/test_targets.py). A gamma reaches every agent that listens to its sender at once (a new
+digests of bags in tests/test_targets_*.py). A gamma reaches every agent that listens to its sender at once (a new
 listener gets the sender's newest GAMMA_SUB_DEPTH, as DDS's transient_local history); each agent's
 link model decides when it may use it. Timing and the benchmark: cpf_tools.measured_loop."""
 from cpf_agent.agent_mission import agent_mission_from_spec

@@ -108,7 +108,7 @@ PACED = (NO_LATE,
          RESIDUAL,
          Target('real_time_factor', '<', 0.9, 'real-time factor: below 1x to keep every command on time'))
 
-# gamma over a radio (tests/test_targets.py)
+# gamma over a radio (tests/test_targets_radio.py)
 COMM = COORDINATED + (RESIDUAL,)
 COMM_EVENT = (Target('coordination_error_max', '<=', 2e-3,
                      'coordination error after t_settle, event-triggered broadcast [m]'),

@@ -1,0 +1,43 @@
+"""Losing a vehicle (issue 21): a ring of six loses a hook, four lose an agent; their targets over
+whole missions, on the in-process loop's runs (tests/target_runs.py). The bounds are
+cpf_tools.targets'; a test restates none."""
+import pytest
+
+from cpf_core.faults import faults_from_text
+from cpf_tools import bagmetrics, loop_data, targets
+from target_runs import RUNS, digest_cases, digest_difference, run
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize('case', digest_cases('faults'))
+def test_the_in_process_loop_reproduces_the_bags_digest(case):
+    why = digest_difference(case)
+    assert why == '', f'{case}: {why}'
+
+
+# ------------------------------------------------------------------ losing a vehicle (was test_faults.py)
+def _check_loss(m, n, lost, kind, t_loss):
+    f = m['fault']
+    assert [(x['uav'], x['kind']) for x in f['losses']] == [(lost, kind)]
+    assert f['losses'][0]['t'] == pytest.approx(t_loss, abs=1e-9)
+    assert f['survivors'] == n - 1
+    assert targets.check(m, targets.FAULT) == []
+
+
+def test_a_ring_of_six_loses_uav_3_and_five_complete_the_mission():
+    data, m = run('fault_ring6')
+    _check_loss(m, 6, 3, 'release', 20.0)
+    assert data['released'][-1].tolist() == [False, False, True, False, False, False]
+
+
+def test_four_lose_uav_2_to_a_dead_agent_and_three_complete_the_mission():
+    _, m = run('fault_complete4')
+    _check_loss(m, 4, 2, 'failsafe', 20.5)              # agent dead at 20 s, held 0.5 s, released
+    assert m['stale_commands'] == 50                    # the 50 steps its command was held
+
+
+def test_a_fault_given_to_the_loop_replaces_the_scenarios():
+    """What `--fault 2:agent_dies:3` gives the sim (tests/test_faults.py launches it): the loss at 3.5 s."""
+    data = loop_data.run(scenario=RUNS['fault_complete4'][0], duration=7.0, faults=faults_from_text('2:agent_dies:3', 4))
+    assert bagmetrics.losses(data) == [{'uav': 2, 't': pytest.approx(3.5), 'kind': 'failsafe'}]

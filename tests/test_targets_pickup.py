@@ -1,0 +1,64 @@
+"""From the ground and back (issue 22): N = 3 and a ring of six, and a load too heavy to lift;
+their targets over whole missions, on the in-process loop's runs (tests/target_runs.py). The bounds
+are cpf_tools.targets'; a test restates none."""
+import pytest
+
+from cpf_core.phases import PHASE_NAMES
+from cpf_tools import targets
+from target_runs import digest_cases, digest_difference, run
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize('case', digest_cases('pickup'))
+def test_the_in_process_loop_reproduces_the_bags_digest(case):
+    why = digest_difference(case)
+    assert why == '', f'{case}: {why}'
+
+
+# ------------------------------------------------------------------ from the ground and back (was test_pickup.py)
+ORDER = ['TAKEOFF', 'PRETENSION', 'LIFT', 'TRANSPORT', 'LOWER', 'RELEASE', 'LAND', 'DONE']
+
+
+@pytest.mark.parametrize('n', [3, 6])
+def test_the_team_lifts_the_load_flies_the_circle_sets_it_down_and_lands(n):
+    _, m = run(f'pickup{n}')
+    g = m['ground']
+    assert [PHASE_NAMES[p] for _, p, _ in g['phases']] == ORDER
+    # the ground's targets (agents agree, DONE, snatch, drag, swing, touchdown, set-down, landing,
+    # residual), the issue-6 bounds of TRANSPORT and, for a ring of 6, the larger teams' (issue 14)
+    assert targets.check(m, targets.PICKUP if n == 3 else targets.PICKUP_LARGE) == []
+
+
+def test_a_load_too_heavy_to_lift_holds_the_team_with_the_reason():
+    # 30 kg: three 4 kg UAVs with 120 N of thrust each cannot lift it (3 x 120 N < (12 + 30) g)
+    data, m = run('heavy')
+    g = m['ground']
+    assert g['final_phase'] == 'HOLD'
+    assert g['hold_reason'].startswith('LIFT stopped: the load is still on the ground')
+    assert bool(data['load_on_ground'][-1]) and not data['uav_on_ground'][-1].any()
+    # the safe state: backed off to the pick-up pose, wires slack, hovering
+    assert not data['taut'][-1].any() and data['tension'][-1].max() == 0.0
+    assert abs(data['uav_vel'][-1]).max() < 0.01 and m['model_breaks'] == 0
+
+
+def test_the_monitor_reports_the_whole_pickup_ending_in_done():
+    """What launch.sh printed at the end of a whole pickup ('DONE' in its output): the monitor's
+    phases (cpf_tools.monitor.RunWatch, fed the agents' statuses in step order, as they arrive in
+    lockstep) name every phase and end landed (tests/test_pickup.py shows a live monitor's summary)."""
+    from types import SimpleNamespace
+
+    from cpf_tools import monitor
+    data, m = run('pickup3')
+    w = monitor.RunWatch(3, True, emit=[].append)
+    rows = sorted((int(k), i, j) for i, s in data['status'].items() for j, k in enumerate(s['step']))
+    for _, i, j in rows:
+        s = data['status'][i]
+        sec, nsec = divmod(int(round(s['t'][j] * 1e9)), 10 ** 9)
+        w.on_status(SimpleNamespace(
+            uav_id=i, step=int(s['step'][j]), state=int(s['state'][j]), path_error=s['path_error'][j],
+            gamma=s['gamma'][j], phase=int(s['phase'][j]), phase_time=s['phase_time'][j],
+            phase_reason=s['phase_reason'][j], header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nsec))))
+    t_done = m['ground']['phases'][-1][0]
+    assert [p for _, p, _ in w.phases] == [p for _, p, _ in m['ground']['phases']]
+    assert w.phases_text().startswith('TAKEOFF ') and w.phases_text().endswith(f', DONE from {t_done:.2f} s')
