@@ -1,14 +1,13 @@
 """The paper's scenario through the real multi-process system (scripts/launch.sh: sim, mission,
-3 agents, recorder, monitor), lockstep, short runs: the launch, the record, the monitor's end of
-mission and the exit code; a bag every topic of which decodes without ROS; a graph swapped by the
-service during a run. The paper's bounds over the whole mission are checked on the in-process loop
-(tests/test_targets.py), which gives a lockstep bag's data field by field
+3 agents, recorder, monitor), lockstep, short runs: a graph swapped by the service during a run,
+the launch to the monitor's end of mission and the exit code. The short paper run, recorded, and
+its bag decoded without ROS: tests/test_loop_data_equals_bag.py. The paper's bounds over the whole mission are checked on the in-process loop
+(tests/test_targets_*.py), which gives a lockstep bag's data field by field
 (tests/test_loop_data_equals_bag.py).
 """
 import os
 import signal
 import subprocess
-import sys
 
 import pytest
 
@@ -19,11 +18,10 @@ pytestmark = [pytest.mark.system, pytest.mark.slow]
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-DURATION = 6.0   # [s sim] a short run: the start, the transient of coordination, past the 5 s mark
 RUN_TIMEOUT = 900.0  # [s wall] far above a normal run; a deadline, not a timing assertion
 
 
-def _launch(tmp, name, extra=(), during=None, duration=DURATION):
+def _launch(tmp, name, duration, extra=(), during=None):
     """Run launch.sh to the end of the mission; `during(proc)` runs while it goes. Returns the bag."""
     bag = os.path.join(tmp, f'{name}_bag')
     logdir = os.path.join(tmp, f'{name}_logs')
@@ -51,53 +49,6 @@ def _launch(tmp, name, extra=(), during=None, duration=DURATION):
     return bag, log
 
 
-@pytest.fixture(scope='module')
-def paper_run(tmp_path_factory):
-    bag, log = _launch(str(tmp_path_factory.mktemp('e2e')), 'run_a')
-    return bag, bagmetrics.load_bag(bag), log
-
-
-def test_a_short_paper_run_completes_and_is_recorded(paper_run):
-    _, data, log = paper_run
-    assert data['t'][-1] == pytest.approx(DURATION, abs=0.011)
-    assert data['step'].tolist() == list(range(int(DURATION * 100) + 1))
-    assert len(data['ids']) == 3 and bool(data['finished'][-1])
-    assert 'mission complete' in log
-
-
-def test_bag_decodes_without_msg_files(paper_run):
-    """Every recorded topic decodes in a process that has neither ROS nor cpf_msgs."""
-    bag = paper_run[0]
-    code = (
-        'import sys\n'
-        'from pathlib import Path\n'
-        'from rosbags.highlevel import AnyReader\n'
-        'n = {}\n'
-        'with AnyReader([Path(sys.argv[1])]) as r:\n'
-        '    for c, t, raw in r.messages():\n'
-        '        r.deserialize(raw, c.msgtype)\n'
-        '        n[c.topic] = n.get(c.topic, 0) + 1\n'
-        'print(sorted(n.items()))\n'
-        'import importlib.util\n'
-        'assert importlib.util.find_spec("cpf_msgs") is None\n'
-    )
-    env = {k: v for k, v in os.environ.items()
-           if k not in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'LD_LIBRARY_PATH', 'CMAKE_PREFIX_PATH')}
-    # without the workspace overlay, cpf_msgs cannot be imported: the types come from the bag
-    r = subprocess.run([sys.executable, '-c', code, bag], capture_output=True, text=True, env=env,
-                       timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
-    topics = dict(eval(r.stdout.strip()))  # noqa: S307 - our own printout
-    for t in ['/clock', '/cpf/state', '/cpf/mission', '/cpf/comm_graph'] + \
-             [f'/uav{i}/{k}' for i in (1, 2, 3) for k in ('cmd', 'gamma', 'status')]:
-        assert topics.get(t, 0) > 0, t
-    assert topics['/cpf/state'] >= int(DURATION * 100)
-    for i in (1, 2, 3):     # nothing of the agents is lost either (the recorder matches them first)
-        assert topics[f'/uav{i}/cmd'] >= int(DURATION * 100), i
-        assert topics[f'/uav{i}/gamma'] >= int(DURATION * 2), i     # event-triggered: at least every heartbeat (0.5 s)
-        assert int(DURATION * 10) <= topics[f'/uav{i}/status'] <= int(DURATION * 10) + 5, i   # every 0.1 s
-
-
 def _swap_at(t_swap, preset):
     def during(proc):
         r = subprocess.run(['bash', 'scripts/set_graph.sh', preset, '--at-time', str(t_swap),
@@ -113,7 +64,7 @@ SWAP_DURATION = 10.0   # [s sim] ... and the team stays coordinated after t_sett
 
 def test_graph_swap_during_run(tmp_path):
     during = _swap_at(T_SWAP, 'line')
-    bag, log = _launch(str(tmp_path), 'swap', during=during, duration=SWAP_DURATION)
+    bag, log = _launch(str(tmp_path), 'swap', SWAP_DURATION, during=during)
     r = during.result
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'accepted' in r.stdout

@@ -1,6 +1,6 @@
 """The in-process loop's data (cpf_tools.loop_data.run) is the data of a lockstep bag of the
 multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_bag), field by
-field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets.py check
+field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets_*.py check
 every whole-mission target on the loop.
 
 Five short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
@@ -14,8 +14,15 @@ Equal means equal: the same keys, dtypes and shapes, and the same values bit for
 but for what only wall time gives (loop_data's doc): recv_ns, compute_time, a graph's t_recv, the
 wall-clock metrics (bagmetrics.WALL_CLOCK_KEYS) and the topics' message counts (a bag holds the
 republished start-up messages too; the loop's counts are what the bag holds once per step or tag).
+
+Each case is launched and recorded once (the ``bags`` fixture). The default bag is also the short
+paper run as a user records it: launch.sh exits 0 with 'mission complete', every step and the
+final state are in the bag, and every topic decodes in a process without ROS or cpf_msgs.
 """
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -66,20 +73,30 @@ def diff(a, b, path=''):
     return [] if type(a) is type(b) and a == b else [f'{path}: {a!r} vs {b!r}']
 
 
-def _bag(tmp_path, name):
-    args, kw = CASES[name]
-    bag = tmp_path / name / 'bag'
-    run = Launch(tmp_path / name, ['--duration', f'{kw["duration"]:g}', '--record', str(bag), *args])
-    try:
-        assert run.wait(600) == 0, run.output()[-3000:]
-    finally:
-        run.close()
-    return bagmetrics.load_bag(str(bag), read_commands=True)
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    """name -> (bag directory, its data): each case launched and recorded once for the module."""
+    made = {}
+
+    def get(name):
+        if name not in made:
+            args, kw = CASES[name]
+            tmp = tmp_path_factory.mktemp(name)
+            bag = tmp / 'bag'
+            run = Launch(tmp, ['--duration', f'{kw["duration"]:g}', '--record', str(bag), *args])
+            try:
+                assert run.wait(600) == 0, run.output()[-3000:]
+            finally:
+                run.close()
+            assert 'mission complete' in run.output()
+            made[name] = bag, bagmetrics.load_bag(str(bag), read_commands=True)
+        return made[name]
+    return get
 
 
 @pytest.mark.parametrize('name', sorted(CASES))
-def test_the_loops_data_and_metrics_are_the_lockstep_bags(tmp_path, name):
-    bag = _bag(tmp_path, name)
+def test_the_loops_data_and_metrics_are_the_lockstep_bags(bags, tmp_path, name):
+    _, bag = bags(name)
     kw = dict(CASES[name][1])
     if kw.get('scenario', '').startswith('uavs:'):      # the sim's latency_steps, as a scenario gives it
         (tmp_path / 'latency.yaml').write_text(kw['scenario'])
@@ -132,3 +149,46 @@ def test_diff_finds_every_kind_of_difference():
     assert diff(a, {**a, 's': {1: {'t': 0.5, 'l': [1, 3]}}}) == ['.s.1.l[1]: 2 vs 3']
     assert diff(a, {**a, 'y': 1}) == [": keys ['y'] in one only"]
     assert diff(a, {**a, 's': {1: {'t': 0.5, 'l': (1, 2.0)}}}) == ['.s.1.l[1]: 2 vs 2.0']
+
+
+# ------------------------------------------------------------------ the default bag as a user records it (was test_e2e.py)
+def test_a_short_paper_run_completes_and_is_recorded(bags):
+    _, data = bags('default')
+    duration = CASES['default'][1]['duration']
+    assert data['t'][-1] == pytest.approx(duration, abs=0.011)
+    assert data['step'].tolist() == list(range(int(duration * 100) + 1))
+    assert len(data['ids']) == 3 and bool(data['finished'][-1])
+
+
+def test_bag_decodes_without_msg_files(bags):
+    """Every recorded topic decodes in a process that has neither ROS nor cpf_msgs."""
+    bag, _ = bags('default')
+    duration = CASES['default'][1]['duration']
+    code = (
+        'import sys\n'
+        'from pathlib import Path\n'
+        'from rosbags.highlevel import AnyReader\n'
+        'n = {}\n'
+        'with AnyReader([Path(sys.argv[1])]) as r:\n'
+        '    for c, t, raw in r.messages():\n'
+        '        r.deserialize(raw, c.msgtype)\n'
+        '        n[c.topic] = n.get(c.topic, 0) + 1\n'
+        'print(sorted(n.items()))\n'
+        'import importlib.util\n'
+        'assert importlib.util.find_spec("cpf_msgs") is None\n'
+    )
+    env = {k: v for k, v in os.environ.items()
+           if k not in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'LD_LIBRARY_PATH', 'CMAKE_PREFIX_PATH')}
+    # without the workspace overlay, cpf_msgs cannot be imported: the types come from the bag
+    r = subprocess.run([sys.executable, '-c', code, str(bag)], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    topics = dict(eval(r.stdout.strip()))  # noqa: S307 - our own printout
+    for t in ['/clock', '/cpf/state', '/cpf/mission', '/cpf/comm_graph'] + \
+             [f'/uav{i}/{k}' for i in (1, 2, 3) for k in ('cmd', 'gamma', 'status')]:
+        assert topics.get(t, 0) > 0, t
+    assert topics['/cpf/state'] >= int(duration * 100)
+    for i in (1, 2, 3):     # nothing of the agents is lost either (the recorder matches them first)
+        assert topics[f'/uav{i}/cmd'] >= int(duration * 100), i
+        assert topics[f'/uav{i}/gamma'] >= int(duration * 2), i     # event-triggered: at least every heartbeat (0.5 s)
+        assert int(duration * 10) <= topics[f'/uav{i}/status'] <= int(duration * 10) + 5, i   # every 0.1 s
