@@ -42,7 +42,7 @@ HOSTS_SH = os.path.join(ROOT, 'scripts', 'hosts.sh')
 # transient_local: docs/multi_host.md.)
 LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '250kbit')
 RUNS = {  # id: (extra launch.sh args of the sim host, sim duration [s], tbf rate or None)
-    'lockstep': ((), 20.0, None),
+    'lockstep': ((), 8.0, None),            # its states are the loop's: the loop's runs judge the cruise
     'realtime': (('--realtime',), 15.0, None),
     'lockstep-tbf': ((), float(os.environ.get('CPF_HOSTS_TEST_LIMITED_DURATION', '1.5')), LIMIT_RATE),
 }

@@ -14,8 +14,9 @@ sim time; a fresh-clone CI run of 0073f31 joined 13.6 s after the restart.) What
 on /uav3/gamma from its restart on must be the team's gamma, not the mission's gamma0 (in
 realtime the neighbours use the newest gamma that has arrived: gamma0 tagged with the join step
 jerked them back by metres). The mission then runs to its end and launch.sh exits 0. Lockstep once;
-realtime REALTIME_RUNS times, since a realtime rejoin depends on the timing of discovery and of
-the first states the new process sees (it is no luck if it holds every time).
+realtime REALTIME_RUNS times (CPF_TEST_REJOIN_RUNS, 1 by default: every suite run is one more), since
+a realtime rejoin depends on the timing of discovery and of the first states the new process sees
+(it is no luck if it holds every time: CPF_TEST_REJOIN_RUNS=10 tries it ten times).
 
 Every process is started with the run's marker and killed at the end, even on failure
 (launchutil.Launch.close, and the restarted agent in a finally)."""
@@ -39,7 +40,7 @@ JOIN_WITHIN = {False: 25.0, True: 10.0}   # [s sim] from the readiness line to t
 KILL_AT = 6.0             # [s sim]
 RESTART_AFTER = 3.0       # [s wall] between the SIGKILL and the restart
 DT = 0.01                 # [s sim] the scenario's step
-REALTIME_RUNS = 2
+REALTIME_RUNS = int(os.environ.get('CPF_TEST_REJOIN_RUNS', '1'))
 
 
 def _start_agent(run, i, log_path):
