@@ -1,6 +1,8 @@
 """From the ground and back (issue 22): N = 3 and a ring of six, and a load too heavy to lift;
 their targets over whole missions, on the in-process loop's runs (tests/target_runs.py). The bounds
 are cpf_tools.targets'; a test restates none."""
+from types import SimpleNamespace
+
 import pytest
 
 from cpf_core.phases import PHASE_NAMES
@@ -42,15 +44,12 @@ def test_a_load_too_heavy_to_lift_holds_the_team_with_the_reason():
     assert abs(data['uav_vel'][-1]).max() < 0.01 and m['model_breaks'] == 0
 
 
-def test_the_monitor_reports_the_whole_pickup_ending_in_done():
-    """What launch.sh printed at the end of a whole pickup ('DONE' in its output): the monitor's
-    phases (cpf_tools.monitor.RunWatch, fed the agents' statuses in step order, as they arrive in
-    lockstep) name every phase and end landed (tests/test_pickup.py shows a live monitor's summary)."""
-    from types import SimpleNamespace
-
+def _watched(data):
+    """cpf_tools.monitor.RunWatch fed a run's statuses in step order, as they arrive in lockstep:
+    (the RunWatch, the lines it printed)."""
     from cpf_tools import monitor
-    data, m = run('pickup3')
-    w = monitor.RunWatch(3, True, emit=[].append)
+    lines = []
+    w = monitor.RunWatch(len(data['ids']), True, emit=lines.append)
     rows = sorted((int(k), i, j) for i, s in data['status'].items() for j, k in enumerate(s['step']))
     for _, i, j in rows:
         s = data['status'][i]
@@ -59,6 +58,26 @@ def test_the_monitor_reports_the_whole_pickup_ending_in_done():
             uav_id=i, step=int(s['step'][j]), state=int(s['state'][j]), path_error=s['path_error'][j],
             gamma=s['gamma'][j], phase=int(s['phase'][j]), phase_time=s['phase_time'][j],
             phase_reason=s['phase_reason'][j], header=SimpleNamespace(stamp=SimpleNamespace(sec=sec, nanosec=nsec))))
+    return w, lines
+
+
+def test_the_monitor_reports_the_whole_pickup_ending_in_done():
+    """What launch.sh printed at the end of a whole pickup ('DONE' in its output): the monitor's
+    phases name every phase and end landed."""
+    data, m = run('pickup3')
+    w, _ = _watched(data)
     t_done = m['ground']['phases'][-1][0]
     assert [p for _, p, _ in w.phases] == [p for _, p, _ in m['ground']['phases']]
     assert w.phases_text().startswith('TAKEOFF ') and w.phases_text().endswith(f', DONE from {t_done:.2f} s')
+
+
+def test_the_monitor_warns_of_the_hold_at_once_with_its_reason_and_lists_it():
+    """A load too heavy to lift: the monitor warns of the HOLD at the step it began, with its
+    reason, and its list of the phases ends with it."""
+    data, m = run('heavy')
+    w, lines = _watched(data)
+    t_hold, _, reason = m['ground']['phases'][-1]
+    assert [PHASE_NAMES[p] for _, p, _ in m['ground']['phases']] == ['TAKEOFF', 'PRETENSION', 'LIFT', 'HOLD']
+    assert reason.startswith('LIFT stopped: the load is still on the ground')
+    assert lines.count(f'[monitor] WARNING at t = {t_hold:.2f} s: HOLD: {reason}') == 1, lines
+    assert w.phases_text().endswith(f'HOLD from {t_hold:.2f} s: {reason}')
