@@ -2,42 +2,22 @@
 
 * The targets over whole missions (config/fault_ring6.yaml, config/fault_complete4.yaml: the load's
   path error, no wire slack, the cruise tension spread, the team completing with N - 1) are
-  checked on the in-process loop (tests/test_targets_*.py). Here a short run with a dead agent: the
-  fault given on the command line, the failsafe's release, the monitor's warning, and a bag that
-  is the in-process loop's data field by field.
+  checked on the in-process loop (tests/test_targets_*.py); a short launch with faults given on the
+  command line (a dead agent, its failsafe's release, a released hook, the monitor's warnings) is
+  the in-process loop's data field by field (tests/test_loop_data_equals_bag.py).
 * Bad fault requests to /cpf/inject_fault (scripts/inject_fault.sh) are refused with the reason
   and counted; a good one releases the hook at the time it asked for.
 """
-import os
 import re
 import subprocess
 
 import numpy as np
 import pytest
 
-from cpf_core.faults import faults_from_text
-from cpf_tools import bagmetrics, loop_data
-from launchutil import ROOT, Launch, Listener, recorded_run
-from test_loop_data_equals_bag import diff
+from cpf_tools import bagmetrics
+from launchutil import ROOT, Launch, Listener
 
 pytestmark = pytest.mark.system
-
-
-def _run(tmp_path, name, args, timeout=900):
-    return recorded_run(tmp_path, name, ['--compose-agents', *args], timeout)
-
-
-def test_a_dead_agent_is_lost_to_its_failsafe_as_the_in_process_loop_has_it(tmp_path):
-    """config/fault_complete4.yaml with `--fault 2:agent_dies:3` (instead of the scenario's), 7 s:
-    UAV 2's agent dies at 3 s, its failsafe releases the hook 0.5 s later, the monitor warns of the
-    loss at once, and the bag is the in-process loop's data of the same run, field by field."""
-    data, m, out = _run(tmp_path, 'dies', ['--config', 'config/fault_complete4.yaml', '--fault', '2:agent_dies:3',
-                                           '--duration', '7'])
-    assert m['fault']['losses'] == [{'uav': 2, 't': pytest.approx(3.5), 'kind': 'failsafe'}]
-    assert re.search(r'\[monitor\] WARNING at t = 3\.50 s: LOST: UAV 2 ', out), out[-3000:]
-    loop = loop_data.run(scenario=os.path.join(ROOT, 'config', 'fault_complete4.yaml'), duration=7.0,
-                         faults=faults_from_text('2:agent_dies:3', 4))
-    assert diff(data, loop) == []
 
 
 def _inject(*args):

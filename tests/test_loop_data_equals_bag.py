@@ -6,9 +6,10 @@ every whole-mission target on the loop.
 Five short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
 `--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
 gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
-reproducible, since it is the loop's run); four UAVs through two vehicle faults (an agent that dies
-at 2 s, then its failsafe release, and a hook released at 4 s: the re-plans, the silent dead agent
-and the LEFT status); and 15 s of config/pickup.yaml (TAKEOFF from the pads, PRETENSION, the wires
+reproducible, since it is the loop's run); config/fault_complete4.yaml with the faults given on
+the command line in place of its own (an agent that dies at 2 s, then its failsafe release, and a
+hook released at 4 s: the re-plans, the silent dead agent, the LEFT status, and the monitor's
+warning of each loss at once); and 15 s of config/pickup.yaml (TAKEOFF from the pads, PRETENSION, the wires
 going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s).
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
 but for what only wall time gives (loop_data's doc): recv_ns, compute_time, a graph's t_recv, the
@@ -21,6 +22,7 @@ final state are in the bag, and every topic decodes in a process without ROS or 
 """
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -40,8 +42,9 @@ CASES = {
     'default': ([], {'duration': 6.0}),
     'radio': ([a for k, v in RADIO.items() for a in (f'--comm-{"outage" if k == "outages" else k}', f'{v}')],
               {'duration': 6.0, 'comm': RADIO}),
-    'faults': (['--uavs', '4', '--graph', 'complete', *[a for f in FAULTS.split(',') for a in ('--fault', f)]],
-               {'duration': 6.0, 'n': 4, 'faults': FAULTS}),
+    # the scenario's fault (at 20 s) replaced by those given on the command line
+    'faults': (['--config', 'config/fault_complete4.yaml', *[a for f in FAULTS.split(',') for a in ('--fault', f)]],
+               {'duration': 6.0, 'n': 4, 'scenario': 'config/fault_complete4.yaml', 'faults': FAULTS}),
     'pickup': (['--config', 'config/pickup.yaml'], {'duration': 15.0, 'scenario': 'config/pickup.yaml'}),
     'latency': (['--latency', '3'], {'duration': 6.0, 'scenario': 'uavs:\n  latency_steps: 3\n'}),
 }
@@ -89,14 +92,14 @@ def bags(tmp_path_factory):
             finally:
                 run.close()
             assert 'mission complete' in run.output()
-            made[name] = bag, bagmetrics.load_bag(str(bag), read_commands=True)
+            made[name] = bag, bagmetrics.load_bag(str(bag), read_commands=True), run.output()
         return made[name]
     return get
 
 
 @pytest.mark.parametrize('name', sorted(CASES))
 def test_the_loops_data_and_metrics_are_the_lockstep_bags(bags, tmp_path, name):
-    _, bag = bags(name)
+    _, bag, out = bags(name)
     kw = dict(CASES[name][1])
     if kw.get('scenario', '').startswith('uavs:'):      # the sim's latency_steps, as a scenario gives it
         (tmp_path / 'latency.yaml').write_text(kw['scenario'])
@@ -133,6 +136,10 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(bags, tmp_path, name):
         assert loop['load_on_ground'][0] and not loop['load_on_ground'][-1] and loop['taut'][-1].all()
     if name == 'radio':
         assert all(n > 0 for n in ml['agent_gammas_dropped'].values()) and len(ml['agent_gammas_dropped']) == 3
+    if name == 'faults':   # the monitor warned of each loss at once, at its sim time
+        assert [x['t'] for x in ml['fault']['losses']] == [2.5, 4.0], ml['fault']['losses']
+        assert re.search(r'\[monitor\] WARNING at t = 2\.50 s: LOST: UAV 2 ', out), out[-3000:]
+        assert re.search(r'\[monitor\] WARNING at t = 4\.00 s: LOST: UAV 4 ', out), out[-3000:]
     if name == 'faults':   # the dead agent is silent from 2 s on; UAV 4 says once that it left
         st = loop['status']
         assert st[2]['step'][-1] < 200 and st[4]['state'][-1] == bagmetrics.STATE_LEFT_TEAM
@@ -153,7 +160,7 @@ def test_diff_finds_every_kind_of_difference():
 
 # ------------------------------------------------------------------ the default bag as a user records it (was test_e2e.py)
 def test_a_short_paper_run_completes_and_is_recorded(bags):
-    _, data = bags('default')
+    _, data, _ = bags('default')
     duration = CASES['default'][1]['duration']
     assert data['t'][-1] == pytest.approx(duration, abs=0.011)
     assert data['step'].tolist() == list(range(int(duration * 100) + 1))
@@ -162,7 +169,7 @@ def test_a_short_paper_run_completes_and_is_recorded(bags):
 
 def test_bag_decodes_without_msg_files(bags):
     """Every recorded topic decodes in a process that has neither ROS nor cpf_msgs."""
-    bag, _ = bags('default')
+    bag, _, _ = bags('default')
     duration = CASES['default'][1]['duration']
     code = (
         'import sys\n'
