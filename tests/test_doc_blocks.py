@@ -22,6 +22,8 @@ SCRIPTS = {
     'analysis/comm_theory.py': ('comm_theory',),
     'analysis/latency_sweep.py': ('latency_margins',),
     'analysis/latency_theory.py': ('latency_theory',),
+    'analysis/paper_run.py': ('paper_run',),
+    'analysis/large_teams.py': ('large_teams',),
     'bench/make_readme.py': ('bench_headline',),
 }
 
