@@ -54,6 +54,15 @@ class Procs:
             self.stop(p)
 
 
+def alive(pid):
+    """pid is a process that has not ended (a zombie has)."""
+    try:
+        with open(f'/proc/{pid}/stat', 'rb') as f:
+            return f.read().rsplit(b')', 1)[1].split()[0] != b'Z'
+    except OSError:
+        return False
+
+
 def wait_until(pred, timeout, step=0.05):
     """Deadline loop: poll pred() until true or the deadline passes; returns the last value."""
     deadline = time.monotonic() + timeout

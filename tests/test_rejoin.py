@@ -28,7 +28,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from cpf_testutil import wait_until
+from cpf_testutil import alive, wait_until
 from launchutil import Launch, Listener, agent_command
 
 pytestmark = pytest.mark.system
@@ -71,16 +71,8 @@ def _kill_agent(run, i):
     assert pids, run.alive()
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
-    assert wait_until(lambda: not any(_alive(p) for p in pids), 5)
+    assert wait_until(lambda: not any(alive(p) for p in pids), 5)
 
-
-def _alive(pid):
-    """pid is a process that has not ended (a zombie has)."""
-    try:
-        with open(f'/proc/{pid}/stat', 'rb') as f:
-            return f.read().rsplit(b')', 1)[1].split()[0] != b'Z'
-    except OSError:
-        return False
 
 
 def _gaps(lis, i, since_step):

@@ -8,7 +8,7 @@ import signal
 
 import pytest
 
-from cpf_testutil import wait_until
+from cpf_testutil import alive, wait_until
 from launchutil import Launch
 
 pytestmark = pytest.mark.system
@@ -28,13 +28,6 @@ def runs(tmp_path):
         for r in made:
             r.close()
 
-
-def _alive(pid):
-    try:
-        with open(f'/proc/{pid}/stat', 'rb') as f:
-            return f.read().rsplit(b')', 1)[1].split()[0] != b'Z'
-    except OSError:
-        return False
 
 
 @pytest.mark.parametrize('sig, code', [(signal.SIGTERM, 143), (signal.SIGINT, 130), (signal.SIGHUP, 129)])
@@ -58,7 +51,7 @@ def test_sigkill_of_launch_leaves_no_node_alive(runs, tmp_path):
     children = [pid for pid, _ in run.alive() if pid != run.pid]
     assert len(children) >= 6, run.alive()              # sim, mission, 3 agents, monitor
     os.kill(run.pid, signal.SIGKILL)
-    survivors = lambda: [pid for pid in children if _alive(pid)]  # noqa: E731
+    survivors = lambda: [pid for pid in children if alive(pid)]  # noqa: E731
     # each node's guardian SIGKILLs it PARENT_GRACE s after launch.sh died, and polls launch.sh every
     # 0.5 s: a node slow to tear down (a loaded machine) may take that long, and no longer
     from cpf_core.ros.spin import PARENT_GRACE
