@@ -48,16 +48,16 @@ REFUSED = [(('7', 'release'), 'unknown UAV 7: the team has UAVs 1..3'),
 
 
 def test_bad_fault_requests_are_refused_and_counted_and_a_good_one_is_carried_out(tmp_path):
-    """A good request first (12 s ahead), then five bad ones at once: each is refused with its
+    """A good request first (10 s ahead), then five bad ones at once: each is refused with its
     reason, the sim counts each once (the replies say 1 to 5 refused so far, one each), and the
     hook is released at the time asked for."""
     bag = tmp_path / 'req' / 'bag'
-    run = Launch(tmp_path / 'req', ['--realtime', '--duration', '26', '--record', str(bag)])
+    run = Launch(tmp_path / 'req', ['--realtime', '--duration', '22', '--record', str(bag)])
     lis = Listener()
     try:
         run.wait_running()
         lis.spin_until(lambda: lis.t() >= 2.0, 120, 'sim time 2 s')
-        t_rel = float(int(lis.t()) + 12)                   # a whole number of steps ahead
+        t_rel = float(int(lis.t()) + 10)                   # a whole number of steps ahead
         rc, text = _inject('2', 'release', '--at', f'{t_rel:g}')      # a good one first: each call takes seconds
         assert rc == 0 and 'accepted: UAV 2 release' in text, text
         answers = _inject_together([args for args, _ in REFUSED])

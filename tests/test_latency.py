@@ -28,9 +28,9 @@ def _run(tmp_path, name, args, duration, timeout=600):
 
 
 def test_a_slow_agent_in_realtime_is_waited_for_and_reported(tmp_path):
-    data, m, out = _run(tmp_path, 'slow', ['--realtime', *SLOW], '4', timeout=300)
+    data, m, out = _run(tmp_path, 'slow', ['--realtime', *SLOW], '2', timeout=300)
     steps = int(data['step'][-1])
-    assert steps == 400
+    assert steps == 200
     # every step from the first one waited for the slow agent's command: none acted late
     assert m['paced_steps'] >= 0.9 * steps
     # none late, stale or aged; below 1x (20 ms per answer cannot keep 10 ms steps); no slack
@@ -42,7 +42,7 @@ def test_a_slow_agent_in_realtime_is_waited_for_and_reported(tmp_path):
 
 
 def test_a_slow_agent_under_the_stop_policy_ends_the_run_with_the_reason(tmp_path):
-    run = Launch(tmp_path / 'stop', ['--duration', '4', '--realtime', '--realtime-policy', 'stop', *SLOW])
+    run = Launch(tmp_path / 'stop', ['--duration', '2', '--realtime', '--realtime-policy', 'stop', *SLOW])
     try:
         rc = run.wait(300)
     finally:

@@ -296,6 +296,11 @@ class _StateLayout:
 class SystemStateCodec:
     """cpf_msgs/SystemState <-> bytes, with layouts cached per (frame_id length, N, byte order)."""
 
+    # (bytes, StateArrays) of the newest decode in this process, shared by every codec: the
+    # in-process loop hands one state's bytes object to every agent, which then decodes it once
+    # (a node's messages are new objects each, which this never matches)
+    _newest = (None, None)
+
     def __init__(self):
         self._layouts = {}
 
@@ -361,7 +366,18 @@ class SystemStateCodec:
         return buf[:4 + lay.size].tobytes()
 
     def decode(self, raw) -> StateArrays:
-        """StateArrays of a serialised SystemState; CdrError if the bytes cannot be one."""
+        """StateArrays of a serialised SystemState; CdrError if the bytes cannot be one. The same
+        ``bytes`` object as the newest decode's gives that decode's StateArrays (``_newest``):
+        bytes cannot change, and no reader writes into a decoded state."""
+        newest_raw, newest = SystemStateCodec._newest
+        if raw is newest_raw:
+            return newest
+        out = self._decode(raw)
+        if type(raw) is bytes:
+            SystemStateCodec._newest = (raw, out)
+        return out
+
+    def _decode(self, raw) -> StateArrays:
         e, flen, frame = _split(raw)
         pre = self._layout(flen, 0, e)
         if len(raw) < pre.count_at + 4:
