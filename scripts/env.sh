@@ -23,7 +23,7 @@ if [[ -f "$_cpf_root/ros2_ws/install/setup.bash" ]]; then
 fi
 # Keep DDS on this machine unless the user chose otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-# Fast DDS: the project's profile (config/fastdds.xml: a reliable writer's heartbeat every 0.2 s,
+# Fast DDS: the project's profile (config/fastdds.xml: a reliable writer's heartbeat every 0.5 s,
 # not 3 s, so that a node's last messages are acknowledged at once), unless the user has one.
 if [[ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}${FASTDDS_DEFAULT_PROFILES_FILE:-}" ]]; then
     export FASTRTPS_DEFAULT_PROFILES_FILE="$_cpf_root/config/fastdds.xml"
