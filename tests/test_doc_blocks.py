@@ -24,6 +24,7 @@ SCRIPTS = {
     'analysis/latency_theory.py': ('latency_theory',),
     'analysis/paper_run.py': ('paper_run',),
     'analysis/large_teams.py': ('large_teams',),
+    'analysis/multi_host.py': ('multi_host',),
     'bench/make_readme.py': ('bench_headline',),
 }
 

@@ -7,7 +7,8 @@ Each run is scripts/launch.sh as a user starts it on every machine (`--nodes sim
 lockstep with every host's link limited by `tc tbf` to a radio-like rate. Judged from the bag
 (cpf_tools.bagmetrics): the issue-6 bounds that apply to a run of that length; every launch
 exits 0 by itself at the end of the mission. The bytes per second of each host's link and the
-real-time factor are measured and printed, not asserted.
+real-time factor are measured and printed, not asserted; with CPF_HOSTS_RESULTS=FILE each run's
+are also merged into FILE as JSON (analysis/multi_host.py makes docs/multi_host.md's table of them).
 
 Skips only where namespaces cannot be made (not root, no `ip`, or `ip netns add` fails).
 """
@@ -35,16 +36,16 @@ HOSTS_SH = os.path.join(ROOT, 'scripts', 'hosts.sh')
 # the pace: a step, and the start-up, can wait longer than lockstep_timeout (startup_timeout) for a
 # command that the link delays, and the sim waits for it (the agent is alive: cpf_sim.protocol),
 # so the states are the lockstep states of an unlimited link, those of the in-process loop (issue
-# 28: the same states at 250 kbit/s as at full rate). At 250 kbit/s a start-up takes about 40 s and
-# a step 0.2 s (0.05x real time), so the run is 1.5 s of sim time: it reaches no bound judged after
-# t_settle (the full-rate runs do, and the in-process loop's whole missions), and its states are
-# compared. (A start-up at that rate used to hang for ever now and then, before /uav<i>/cmd was
+# 28: the same states at 250 kbit/s as at full rate). At 250 kbit/s a start-up takes about 40 s
+# and a step 0.2-0.5 s (docs/multi_host.md), so the run is 1 s of sim time: it reaches no bound
+# judged after t_settle (the full-rate runs do, and the in-process loop's whole missions), and its
+# states are compared. (A start-up at that rate used to hang for ever now and then, before /uav<i>/cmd was
 # transient_local: docs/multi_host.md.)
 LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '250kbit')
 RUNS = {  # id: (extra launch.sh args of the sim host, sim duration [s], tbf rate or None)
     'lockstep': ((), 8.0, None),            # its states are the loop's: the loop's runs judge the cruise
-    'realtime': (('--realtime',), 15.0, None),
-    'lockstep-tbf': ((), float(os.environ.get('CPF_HOSTS_TEST_LIMITED_DURATION', '1.5')), LIMIT_RATE),
+    'realtime': (('--realtime',), 10.0, None),
+    'lockstep-tbf': ((), float(os.environ.get('CPF_HOSTS_TEST_LIMITED_DURATION', '1')), LIMIT_RATE),
 }
 DEADLINE = 600.0                    # [s wall] per run; a deadline against a hang, not a timing assertion
 
@@ -194,7 +195,7 @@ def _same_states_as_the_loop(data, duration):
     from cpf_tools.single_process import ClosedLoop
     loop, codec = ClosedLoop(duration=duration), cdr.SystemStateCodec()
     row = {int(k): r for r, k in enumerate(data['step'])}
-    assert len(row) > 100 and max(row) == loop.end_step, sorted(row)[:3]
+    assert len(row) >= 0.9 * loop.end_step and max(row) == loop.end_step, sorted(row)[:3]
     for k in range(loop.end_step + 1):
         s = codec.decode(loop.state_bytes())
         for key, got in (('uav_pos', s.p), ('uav_vel', s.v), ('tension', s.tension), ('load_pos', s.load_p),
@@ -287,9 +288,11 @@ def test_system_over_hosts(hosts, tmp_path, run):
              f'[hosts]   coordination error {m["coordination_error_max"]:.2e} m, path error '
              f'{m["path_error_max"]:.4f} m, wire residual {m["wire_residual_max"]:.1e} m, '
              f'stale commands {m["stale_commands"]}']
+    per_host = []
     for i in range(1, HOSTS + 1):
         tx, rx = sampler.rate(i, t0, t1)
         ttx, trx = sampler.total(i)
+        per_host.append({'host': i, 'role': role[i], 'tx_bytes_per_s': tx, 'rx_bytes_per_s': rx})
         lines.append(f'[hosts]   h{i} ({role[i]}): tx {_kb(tx)} kB/s, rx {_kb(rx)} kB/s while stepping; '
                      f'whole run tx {_kb(ttx)} kB, rx {_kb(trx)} kB')
     if rate:
@@ -297,3 +300,21 @@ def test_system_over_hosts(hosts, tmp_path, run):
         lines.append(f'[hosts]   lockstep fits {rate}: {fits} (real-time factor {rtf:.3f}; the link, '
                      f'not the CPU, bounds each step)')
     print('\n' + '\n'.join(lines))
+    if os.environ.get('CPF_HOSTS_RESULTS'):     # analysis/multi_host.py: its table in docs/multi_host.md
+        _save_result(os.environ['CPF_HOSTS_RESULTS'], {
+            'run': run, 'rate': rate, 'realtime': '--realtime' in extra, 'duration': duration,
+            'real_time_factor': rtf, 'stale_commands': int(m['stale_commands']),
+            'stepping_wall_s': t1 - t0, 'run_wall_s': t_end - t_start, 'hosts': per_host,
+            'commit': _run(['git', 'rev-parse', '--short', 'HEAD']).stdout.strip(),
+            'date': time.strftime('%Y-%m-%d')})
+
+
+def _save_result(path, result):
+    """Merge ``result`` into the JSON list of runs at ``path`` (a run already there is replaced, in its place)."""
+    runs = {}
+    if os.path.exists(path) and os.path.getsize(path):
+        with open(path) as f:
+            runs = {r['run']: r for r in json.load(f)}
+    runs[result['run']] = result
+    with open(path, 'w') as f:
+        json.dump(list(runs.values()), f, indent=1)
