@@ -12,10 +12,17 @@ housekeeping tick with the wall time) and does what it answers:
   naming it). ``START_UNSUBSCRIBED``: every UAV answered but the subscriptions did not come
   within startup_timeout; start anyway.
 * ``REPUBLISH``: before the start, republish step 0 every STARTUP_REPUBLISH s, so that a node
-  that missed it (late discovery) gets it; but only once every reader has acknowledged the last
-  copy (``acked``): on a slow link a reliable writer resends every unacknowledged copy, and copies
+  that missed it (late discovery) gets it, once every reader has acknowledged the last copy
+  (``acked``): on a slow link a reliable writer resends every unacknowledged copy, and copies
   piled up faster than the link drains them (a 250 kbit/s link, discovery still half done) were
-  resent thousands of times a second and never got through.
+  resent thousands of times a second and never got through. A reader that has not acknowledged
+  does not stop the republication for good, though: a /cpf/state reader that the writer matched
+  after the last copy gets no copy (volatile), so whenever more readers are matched than at the
+  last copy (``subscriptions``) step 0 goes out again after STARTUP_REPUBLISH, acknowledged or
+  not; and every STARTUP_REPUBLISH_UNACKED s it goes out while fewer than MAX_UNACKED_COPIES
+  copies have gone out since everything was last acknowledged. So the unacknowledged copies stay
+  bounded (MAX_UNACKED_COPIES, plus one per newly matched reader), and a reader that never
+  acknowledges (its side of discovery still half done) cannot keep step 0 from the others.
 * ``ADVANCE``: integrate one step with the commands in force. In lockstep, as soon as every
   UAV has answered the step (a UAV already in a stale episode is not waited for again), or when
   lockstep_timeout has passed since the step was published and every UAV still missing is
@@ -59,7 +66,9 @@ import numpy as np
 
 from cpf_core.throttle import WARNING
 
-STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication
+STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication (every copy acknowledged, or a new reader)
+STARTUP_REPUBLISH_UNACKED = 2.0  # [s wall] its period while a reader has not acknowledged the last copy
+MAX_UNACKED_COPIES = 3        # [count] copies republished, without a new reader, since everything was acknowledged
 
 NOTHING = ''
 START = 'start'
@@ -120,6 +129,8 @@ class SimProtocol:
     duration: float = 0.0            # [s sim] of the run; 0: forever (configure)
     end_step: int = 0                # the last step of the run; 0: none (configure)
     clock_every: int = 1             # /clock on every clock_every-th step (configure)
+    copy_readers: int = 0            # start-up: /cpf/state's matched readers at the last copy of step 0 (fewest since)
+    unacked_copies: int = 0          # start-up: copies republished since every reader last acknowledged
 
     def __post_init__(self):
         self.stale = np.zeros(self.n, dtype=bool) if self.stale is None else self.stale
@@ -199,7 +210,8 @@ class SimProtocol:
     def on_tick(self, gate, now: float, t_published: float, subscriptions: int, gone=None, acked=True) -> str:
         """A housekeeping tick at wall time ``now``; the current state was published at t_published.
         ``gone`` (N,) bool: whose agent is gone (the module doc); None: every missing one is.
-        ``acked``: every reader of the states has acknowledged the last one (REPUBLISH, module doc)."""
+        ``acked``: every reader of the states has acknowledged the last one; ``subscriptions``: the
+        matched readers of the states (START, REPUBLISH: the module doc)."""
         if self.started and self.realtime:
             return NOTHING
         if not self.started:
@@ -210,7 +222,7 @@ class SimProtocol:
                     return START_UNSUBSCRIBED
                 if gone is None or not self.silent_alive(gate, gone):
                     return START_TIMED_OUT
-            if now - t_published >= STARTUP_REPUBLISH and acked:
+            if self._republish_due(now - t_published, subscriptions, acked):
                 return REPUBLISH
             if now - self.t_start > self.startup_timeout:
                 return START_LATE
@@ -218,6 +230,23 @@ class SimProtocol:
         if now - t_published > self.lockstep_timeout and not gate.all_answered():
             return LATE if gone is not None and self.late_alive(gate, gone) else ADVANCE
         return NOTHING
+
+    def _republish_due(self, since: float, subscriptions: int, acked: bool) -> bool:
+        """Before the start: whether step 0 goes out again, ``since`` s after the last copy (the
+        module doc, REPUBLISH); books the copy if it does."""
+        if acked:
+            self.unacked_copies = 0
+        self.copy_readers = min(self.copy_readers, subscriptions)     # a reader left: one that comes is new
+        if since < STARTUP_REPUBLISH:
+            return False
+        new_reader = subscriptions > self.copy_readers
+        if not (acked or new_reader or (since >= STARTUP_REPUBLISH_UNACKED
+                                        and self.unacked_copies < MAX_UNACKED_COPIES)):
+            return False
+        if not (acked or new_reader):
+            self.unacked_copies += 1
+        self.copy_readers = subscriptions
+        return True
 
     def late_line(self, action: str, gate, gone, step: int, now: float, t_published: float) -> tuple:
         """The warning for LATE or START_LATE: (severity, throttle key, text), naming whom the sim waits for."""

@@ -2,9 +2,9 @@
 import numpy as np
 
 from cpf_sim.commands import CommandGate
-from cpf_sim.protocol import (ADVANCE, LATE, NOTHING, REPUBLISH, START, START_LATE, START_TIMED_OUT, START_UNSUBSCRIBED,
-                              STARTUP_REPUBLISH, STOP_LATE, RunSettings, SimProtocol, command_topic_problem,
-                              run_settings)
+from cpf_sim.protocol import (ADVANCE, LATE, MAX_UNACKED_COPIES, NOTHING, REPUBLISH, START, START_LATE, START_TIMED_OUT,
+                              START_UNSUBSCRIBED, STARTUP_REPUBLISH, STARTUP_REPUBLISH_UNACKED, STOP_LATE, RunSettings,
+                              SimProtocol, command_topic_problem, run_settings)
 
 HOVER = (0.0, 0.0, -40.0)
 
@@ -57,6 +57,41 @@ def test_startup_republishes_step_0_until_everyone_answers():
     assert proto.on_tick(gate, now=61.0, t_published=60.9, subscriptions=0) == START_TIMED_OUT
     assert proto.start(gate, timed_out=True) is True
     assert advance(gate, proto, 0) == ([2, 3], [])     # the silent UAVs are held (stale)
+
+
+def test_startup_republishes_unacknowledged_step_0_for_a_new_reader_and_a_bounded_number_of_times():
+    """A reader that does not acknowledge (its side of discovery half done) does not stop step 0
+    for good: a reader matched since the last copy gets one (the writer is volatile: it has none
+    for it), and every STARTUP_REPUBLISH_UNACKED s a copy goes out while fewer than
+    MAX_UNACKED_COPIES are unacknowledged; acknowledged, the 0.5 s period is back."""
+    gate, proto = rig()
+
+    def tick(now, t_pub, subs, acked):
+        return proto.on_tick(gate, now=now, t_published=t_pub, subscriptions=subs, acked=acked)
+
+    # two readers matched after the first copy (published at 0): a copy for them, acknowledged or not
+    assert tick(0.2, 0.0, 2, False) == NOTHING                      # not before STARTUP_REPUBLISH
+    assert tick(STARTUP_REPUBLISH, 0.0, 2, False) == REPUBLISH
+    t = STARTUP_REPUBLISH
+    assert tick(t + 1.0, t, 2, False) == NOTHING                    # unacknowledged, no new reader
+    for _ in range(MAX_UNACKED_COPIES):                             # the slow period, a bounded number of times
+        assert tick(t + STARTUP_REPUBLISH_UNACKED - 0.1, t, 2, False) == NOTHING
+        assert tick(t + STARTUP_REPUBLISH_UNACKED, t, 2, False) == REPUBLISH
+        t += STARTUP_REPUBLISH_UNACKED
+    assert proto.unacked_copies == MAX_UNACKED_COPIES
+    assert tick(t + 20.0, t, 2, False) == NOTHING                   # no more copies pile up
+    # a new reader gets its copy, past the bound
+    t += 20.0
+    assert tick(t, t - 20.0, 3, False) == REPUBLISH
+    assert tick(t + 10.0, t, 3, False) == NOTHING
+    # a reader leaves and another is matched: a copy for the new one
+    assert tick(t + 10.1, t, 2, False) == NOTHING
+    assert tick(t + 10.2, t, 3, False) == REPUBLISH
+    t += 10.2
+    # every copy acknowledged: republished every STARTUP_REPUBLISH again, and the bound starts over
+    assert tick(t + STARTUP_REPUBLISH, t, 3, True) == REPUBLISH and proto.unacked_copies == 0
+    t += STARTUP_REPUBLISH
+    assert tick(t + STARTUP_REPUBLISH_UNACKED, t, 3, False) == REPUBLISH and proto.unacked_copies == 1
 
 
 def test_startup_waits_past_its_timeout_for_a_silent_uav_whose_agent_is_alive():
