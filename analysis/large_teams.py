@@ -31,6 +31,14 @@ CASES = {   # name: (N, graph, extra launch.sh options)
     'complete12': (12, 'complete', ['--uavs', '12', '--graph', 'complete']),
 }
 
+TITLE = '# Larger teams: N = 3, 6, 12, complete and ring (commit {commit}, {date})'
+INTRO = ('Each row is one whole mission of config/paper.yaml (45 s), lockstep, with the default '
+         '`comm:` (event-triggered γ, 1 mm threshold), recorded with `scripts/launch.sh [--uavs N '
+         '--graph G] --compose-agents --record` and measured from its bag alone '
+         '(cpf_tools.bagmetrics.compute_metrics); `python analysis/large_teams.py` makes them. '
+         'N = 3 is the paper\'s team (γ₀ = 0, 0.5, 1.0 m), N = 6 and 12 the rescaled teams '
+         '(γ₀ = 0, 0.25, 0, … m).')
+
 
 def run_case(name: str, work: str) -> dict:
     from paper_run import CONFIG, measure
@@ -91,17 +99,11 @@ def blocks(path=None) -> dict:
     return results_blocks('large_teams', table, path)
 
 
+
 def main(argv=None) -> int:
     from _runs import main as run_main
-    return run_main(argv, name='large_teams', doc=__doc__, cases=CASES, run_case=run_case, table=table,
-                    title='# Larger teams: N = 3, 6, 12, complete and ring (commit {commit}, {date})',
-                    intro='Each row is one whole mission of config/paper.yaml (45 s), lockstep, with the default '
-                          '`comm:` (event-triggered γ, 1 mm threshold), recorded with `scripts/launch.sh [--uavs N '
-                          '--graph G] --compose-agents --record` and measured from its bag alone '
-                          '(cpf_tools.bagmetrics.compute_metrics); `python analysis/large_teams.py` makes them. '
-                          'N = 3 is the paper\'s team (γ₀ = 0, 0.5, 1.0 m), N = 6 and 12 the rescaled teams '
-                          '(γ₀ = 0, 0.25, 0, … m).',
-                    verdict=verdict)
+    return run_main(argv, name='large_teams', doc=__doc__, cases=CASES, run_case=run_case, table=table, title=TITLE,
+                    intro=INTRO, verdict=verdict)
 
 
 if __name__ == '__main__':

@@ -157,16 +157,17 @@ def blocks(path=None) -> dict:
     return results_blocks('paper_run', table, path)
 
 
+TITLE = '# The paper\'s mission: default and γ every step (commit {commit}, {date})'
+INTRO = ("Each column is one whole mission of config/paper.yaml (45 s: the paper's Sec. VIII, γ₀ = 0, 0.5, 1.0 m), "
+         "lockstep, recorded with `scripts/launch.sh --compose-agents --record` (the second with `--comm-threshold 0`: "
+         "γ on every step) and measured from its bag alone (cpf_tools.bagmetrics.compute_metrics; per-agent rates "
+         "averaged over the agents); `python analysis/paper_run.py` makes them.")
+
+
 def main(argv=None) -> int:
     from _runs import main as run_main
-    return run_main(argv, name='paper_run', doc=__doc__, cases=CASES, run_case=run_case, table=table,
-                    title='# The paper\'s mission: default and γ every step (commit {commit}, {date})',
-                    intro='Each column is one whole mission of config/paper.yaml (45 s: the paper\'s Sec. VIII, '
-                          'γ₀ = 0, 0.5, 1.0 m), lockstep, recorded with `scripts/launch.sh --compose-agents --record` '
-                          '(the second with `--comm-threshold 0`: γ on every step) and measured from its bag alone '
-                          '(cpf_tools.bagmetrics.compute_metrics; per-agent rates averaged over the agents); '
-                          '`python analysis/paper_run.py` makes them.',
-                    verdict=verdict)
+    return run_main(argv, name='paper_run', doc=__doc__, cases=CASES, run_case=run_case, table=table, title=TITLE,
+                    intro=INTRO, verdict=verdict)
 
 
 if __name__ == '__main__':

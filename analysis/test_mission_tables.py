@@ -2,7 +2,7 @@
 bounds from cpf_tools.targets, the analytic tension, and their blocks in docs/paper_run.md and
 docs/large_teams.md equal to what they write from the committed results. Pure and fast."""
 import copy
-import importlib.util
+import importlib
 import math
 import os
 import sys
@@ -15,17 +15,9 @@ if HERE not in sys.path:
     sys.path.insert(0, HERE)        # the scripts import _runs, _blocks and paper_run by name
 
 
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, os.path.join(HERE, f'{name}.py'))
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-paper_run = _load('paper_run')
-large_teams = _load('large_teams')
-_blocks = _load('_blocks')
+paper_run = importlib.import_module('paper_run')
+large_teams = importlib.import_module('large_teams')
+_blocks = importlib.import_module('_blocks')
 from cpf_tools import targets  # noqa: E402
 
 

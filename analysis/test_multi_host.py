@@ -1,6 +1,6 @@
 """analysis/multi_host.py: its table from hand-made results (no run), and its block in
 docs/multi_host.md equal to what it writes from the committed results. Pure and fast."""
-import importlib.util
+import importlib
 import json
 import os
 import sys
@@ -13,16 +13,8 @@ if HERE not in sys.path:
     sys.path.insert(0, HERE)        # the script imports _runs and _blocks by name
 
 
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, os.path.join(HERE, f'{name}.py'))
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-multi_host = _load('multi_host')
-_blocks = _load('_blocks')
+multi_host = importlib.import_module('multi_host')
+_blocks = importlib.import_module('_blocks')
 
 
 def _result(run, rate, realtime, duration, rtf, sim, agents):

@@ -96,6 +96,17 @@ def digest_cases(group: str) -> list:
     return sorted(c for c, r in DIGEST_RUNS.items() if r in GROUPS[group])
 
 
+def digest_test(group: str):
+    """The test of tests/test_targets_<group>.py that its runs reproduce their bags' digests."""
+    import pytest
+
+    @pytest.mark.parametrize('case', digest_cases(group))
+    def test_the_in_process_loop_reproduces_the_bags_digest(case):
+        why = digest_difference(case)
+        assert why == '', f'{case}: {why}'
+    return test_the_in_process_loop_reproduces_the_bags_digest
+
+
 def analytic_tension(n):
     """m_l |g e3 - a| / (N sin mu): the mean wire tension in cruise at 3 m/s on R = 10 m."""
     return 1.0 * math.hypot(9.81, 3.0 ** 2 / 10.0) / (n * math.sin(math.radians(60.0)))

@@ -5,15 +5,12 @@ import pytest
 
 from cpf_core.faults import faults_from_text
 from cpf_tools import bagmetrics, loop_data, targets
-from target_runs import RUNS, digest_cases, digest_difference, run
+from target_runs import RUNS, digest_test, run
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize('case', digest_cases('faults'))
-def test_the_in_process_loop_reproduces_the_bags_digest(case):
-    why = digest_difference(case)
-    assert why == '', f'{case}: {why}'
+test_the_in_process_loop_reproduces_the_bags_digest = digest_test('faults')
 
 
 # ------------------------------------------------------------------ losing a vehicle (was test_faults.py)

@@ -7,15 +7,12 @@ import pytest
 
 from cpf_core.phases import PHASE_NAMES
 from cpf_tools import targets
-from target_runs import digest_cases, digest_difference, run
+from target_runs import digest_test, run
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize('case', digest_cases('pickup'))
-def test_the_in_process_loop_reproduces_the_bags_digest(case):
-    why = digest_difference(case)
-    assert why == '', f'{case}: {why}'
+test_the_in_process_loop_reproduces_the_bags_digest = digest_test('pickup')
 
 
 # ------------------------------------------------------------------ from the ground and back (was test_pickup.py)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cpf_tools import targets
-from target_runs import OUTAGE_END, OUTAGE_START, OUTAGE_UAV, RUNS, digest_cases, digest_difference, run
+from target_runs import OUTAGE_END, OUTAGE_START, OUTAGE_UAV, RUNS, digest_test, run
 
 pytestmark = pytest.mark.slow
 # the statistical test of the loss rate (not a target of a run): dropped gammas within this many
@@ -16,10 +16,7 @@ LOSS_SIGMAS = 4.0
 LOSS_SAMPLES_MIN = 1000
 
 
-@pytest.mark.parametrize('case', digest_cases('radio'))
-def test_the_in_process_loop_reproduces_the_bags_digest(case):
-    why = digest_difference(case)
-    assert why == '', f'{case}: {why}'
+test_the_in_process_loop_reproduces_the_bags_digest = digest_test('radio')
 
 
 # ------------------------------------------------------------------ the radio (was test_comm.py)

@@ -8,15 +8,12 @@ import pytest
 from cpf_core.scenario import RESCALED_GAMMA_SPREAD
 from cpf_tools import targets
 import digests
-from target_runs import DIGEST_RUNS, GROUPS, RUNS, analytic_tension, digest_cases, digest_difference, run
+from target_runs import DIGEST_RUNS, GROUPS, RUNS, analytic_tension, digest_cases, digest_test, run
 
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize('case', digest_cases('teams'))
-def test_the_in_process_loop_reproduces_the_bags_digest(case):
-    why = digest_difference(case)
-    assert why == '', f'{case}: {why}'
+test_the_in_process_loop_reproduces_the_bags_digest = digest_test('teams')
 
 
 def test_every_run_is_in_one_group_of_its_own_file_and_every_digest_case_is_checked():
