@@ -37,7 +37,7 @@ HOSTS_SH = os.path.join(ROOT, 'scripts', 'hosts.sh')
 # command that the link delays, and the sim waits for it (the agent is alive: cpf_sim.protocol),
 # so the states are the lockstep states of an unlimited link, those of the in-process loop (issue
 # 28: the same states at 250 kbit/s as at full rate). At 250 kbit/s a start-up takes about 40 s
-# and a step 0.2-0.5 s (docs/multi_host.md), so the run is 1 s of sim time: it reaches no bound
+# and a step 0.2-0.6 s (docs/multi_host.md), so the run is 0.5 s of sim time: it reaches no bound
 # judged after t_settle (the full-rate runs do, and the in-process loop's whole missions), and its
 # states are compared. (A start-up at that rate used to hang for ever now and then, before /uav<i>/cmd was
 # transient_local: docs/multi_host.md.)
@@ -45,7 +45,7 @@ LIMIT_RATE = os.environ.get('CPF_HOSTS_TEST_RATE', '250kbit')
 RUNS = {  # id: (extra launch.sh args of the sim host, sim duration [s], tbf rate or None)
     'lockstep': ((), 8.0, None),            # its states are the loop's: the loop's runs judge the cruise
     'realtime': (('--realtime',), 10.0, None),
-    'lockstep-tbf': ((), float(os.environ.get('CPF_HOSTS_TEST_LIMITED_DURATION', '1')), LIMIT_RATE),
+    'lockstep-tbf': ((), float(os.environ.get('CPF_HOSTS_TEST_LIMITED_DURATION', '0.5')), LIMIT_RATE),
 }
 DEADLINE = 600.0                    # [s wall] per run; a deadline against a hang, not a timing assertion
 

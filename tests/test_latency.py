@@ -49,4 +49,6 @@ def test_a_slow_agent_under_the_stop_policy_ends_the_run_with_the_reason(tmp_pat
         run.close()
     out = run.output()
     assert rc == 4, out[-3000:]
-    assert re.search(r'realtime is late at step \d+ .*no command yet from UAV\(s\) 2 for state \d+', out), out[-3000:]
+    # UAV 2 is among the late (on a busy machine the others may be late at the first steps too)
+    assert re.search(r'realtime is late at step \d+ .*no command yet from UAV\(s\) (\d+ for state \d+ \(newest: '
+                     r'state \d+\), )*2 for state \d+', out), out[-3000:]
