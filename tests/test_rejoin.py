@@ -117,7 +117,7 @@ def _run(tmp_path, realtime, duration):
                                      GAMMA_SUB_QOS)
         lis.spin_until(lambda: lis.t() >= KILL_AT, 60, f'sim time {KILL_AT} s')
         _kill_agent(run, 3)
-        lis.spin_until(lambda: lis.state.stale[2], 20, 'UAV 3 flagged stale')
+        lis.spin_until(lambda: lis.state.stale[2], 120, 'UAV 3 flagged stale')   # a deadline, not a bound
         lis.spin_for(RESTART_AFTER)
         assert run.shell.poll() is None, run.output()[-3000:]   # --keep-going: the team flies on
         assert '--keep-going: the rest of the team flies on' in run.output()

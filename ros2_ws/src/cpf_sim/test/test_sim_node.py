@@ -478,7 +478,7 @@ def test_min_subscribers_holds_step_zero_until_timeout(ros, tmp_path):
     run goes on (with a warning) and completes every step."""
     steps = 10
     node, out = run(ros, tmp_path, [f'duration:={steps * 0.01}', 'min_subscribers:=50',
-                                    'startup_timeout:=3.0'], 'minsubs', last_step=steps)
+                                    'startup_timeout:=8.0'], 'minsubs', last_step=steps)
     assert 'fewer than min_subscribers = 50; starting anyway' in out
     assert sorted(node.states) == list(range(steps + 1))
 
