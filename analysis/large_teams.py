@@ -40,8 +40,16 @@ INTRO = ('Each row is one whole mission of config/paper.yaml (45 s), lockstep, w
          '(γ₀ = 0, 0.25, 0, … m).')
 
 
+def _paper_run():
+    """analysis/paper_run.py, the sibling whose measurements these are (by path: also when this
+    script is loaded by a test, not run from its directory)."""
+    from cpf_tools.doc_blocks import load_script
+    return load_script('analysis/paper_run.py')
+
+
 def run_case(name: str, work: str) -> dict:
-    from paper_run import CONFIG, measure
+    pr = _paper_run()
+    CONFIG, measure = pr.CONFIG, pr.measure
     n, graph, extra = CASES[name]
     out, fig = measure(name, work, ['--config', CONFIG, *extra])
     if out['n'] != n or out['graph'] != graph:
@@ -70,7 +78,7 @@ def verdict(r: dict) -> str:
 
 def table(results: list) -> str:
     from cpf_tools import targets
-    from paper_run import _num, sci
+    _num, sci = _paper_run()._num, _paper_run().sci
     rows = ['| N | graph | spread cruise (max) | spread accel/decel (max) | slack after 2 s (all) | '
             'T̄ cruise / formula | coordination err. after 5 s | path err. after 5 s |',
             '|---|---|---|---|---|---|---|---|']

@@ -80,7 +80,8 @@ def _random_state(rng, n, frame='ned'):
               contact_events=rng.integers(0, 2 ** 32, n).astype(np.uint32), load_on_ground=bool(rng.random() < 0.5),
               load_sliding=bool(rng.random() < 0.5), load_normal_force=float(rng.uniform(0, 10)),
               load_friction_force=rng.normal(size=3), load_contact_events=int(rng.integers(0, 2 ** 32)),
-              frame_id=frame)
+              wind=rng.normal(size=(n, 3)), drag_force=rng.normal(size=(n, 3)), load_wind=rng.normal(size=3),
+              load_drag_force=rng.normal(size=3), frame_id=frame)
     m = SystemState()
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(kw['stamp_ns'], 1_000_000_000)
     m.header.frame_id = frame
@@ -91,7 +92,8 @@ def _random_state(rng, n, frame='ned'):
         pos.x, pos.y, pos.z = kw['p'][i]
         ori.x, ori.y, ori.z, ori.w = kw['q'][i]
         for name, key in (('velocity', 'v'), ('angular_velocity', 'w'), ('cable_force', 'cable_force'),
-                          ('commanded_force', 'commanded_force'), ('external_force', 'external_force')):
+                          ('commanded_force', 'commanded_force'), ('external_force', 'external_force'),
+                          ('wind', 'wind'), ('drag_force', 'drag_force')):
             vec = getattr(u, name)
             vec.x, vec.y, vec.z = kw[key][i]
         u.tension, u.constraint_residual, u.thrust = (float(kw[k][i]) for k in ('tension', 'residual', 'thrust'))
@@ -103,7 +105,8 @@ def _random_state(rng, n, frame='ned'):
         u.contact_events = int(kw['contact_events'][i])
         m.uavs.append(u)
     for name, key in (('position', 'load_p'), ('velocity', 'load_v'), ('acceleration', 'load_a'),
-                      ('external_force', 'load_external_force')):
+                      ('external_force', 'load_external_force'), ('wind', 'load_wind'),
+                      ('drag_force', 'load_drag_force')):
         vec = getattr(m.load, name)
         vec.x, vec.y, vec.z = kw[key]
     m.load.on_ground, m.load.sliding = kw['load_on_ground'], kw['load_sliding']
@@ -141,7 +144,8 @@ def test_system_state_decode_matches_rclpy(n, frame):
                 'commanded_force', 'taut', 'stale', 'saturated', 'load_p', 'load_v', 'load_a',
                 'external_force', 'load_external_force', 'gamma_step', 'latency', 'age', 'fault', 'released',
                 'released_at', 'on_ground', 'normal_force', 'contact_events', 'load_on_ground', 'load_sliding',
-                'load_normal_force', 'load_friction_force', 'load_contact_events'):
+                'load_normal_force', 'load_friction_force', 'load_contact_events', 'wind', 'drag_force',
+                'load_wind', 'load_drag_force'):
         np.testing.assert_array_equal(getattr(s, key), np.asarray(kw[key]).reshape(np.shape(getattr(s, key))),
                                       err_msg=key)
     assert s.counters == kw['counters'] and s.max_residual == kw['max_residual']

@@ -52,7 +52,8 @@ UAV_STATE = ([('id', 'u32')] + _vec('pose.position') + _vec('pose.orientation', 
              + _vec('external_force') + [('gamma_step', 'u64'), ('command_latency', 'u32'),
                                          ('command_age', 'u32'), ('fault', 'u8'), ('released', 'bool'),
                                          ('released_at', 'f64'), ('on_ground', 'bool'),
-                                         ('normal_force', 'f64'), ('contact_events', 'u32')])
+                                         ('normal_force', 'f64'), ('contact_events', 'u32')]
+             + _vec('wind') + _vec('drag_force'))
 
 # cpf_msgs/SystemState (the sequence of UavState is expanded to the count given to the layout)
 SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs', ('seq', UAV_STATE))]
@@ -60,6 +61,7 @@ SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs
                 + _vec('load.external_force')
                 + [('load.on_ground', 'bool'), ('load.sliding', 'bool'), ('load.normal_force', 'f64')]
                 + _vec('load.friction_force') + [('load.contact_events', 'u32')]
+                + _vec('load.wind') + _vec('load.drag_force')
                 + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
                    ('saturated_commands', 'u32'), ('stale_commands', 'u32'), ('late_commands', 'u32'),
                    ('paced_steps', 'u32'), ('model_breaks', 'u32'), ('rejected_faults', 'u32'),
@@ -178,7 +180,7 @@ def stamp_ns(sec: int, nanosec: int) -> int:
 
 # ---------------------------------------------------------------------------- SystemState
 # per-UAV columns of StateArrays, in the order of UAV_F64_FIELDS
-UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 27 doubles
+UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 33 doubles
 UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated, released, on_ground
 LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.') and k == 'f64']
 MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
@@ -212,8 +214,8 @@ class StateArrays:
     load_a: np.ndarray            # (3,) [m/s^2, ned]
     counters: tuple               # slack_transitions, rejected, saturated, stale, late, paced, model_breaks, rejected_faults, contact_events [count]
     max_residual: float           # [m]
-    external_force: np.ndarray = None       # (N, 3) disturbance on each UAV [N, ned]
-    load_external_force: np.ndarray = None  # (3,) disturbance on the load [N, ned]
+    external_force: np.ndarray = None       # (N, 3) push on each UAV [N, ned] (scenario disturbance:)
+    load_external_force: np.ndarray = None  # (3,) push on the load [N, ned]
     gamma_step: np.ndarray = None           # (N,) uint64: newest gamma tag of each UAV
     latency: np.ndarray = None              # (N,) uint32 command_latency [steps]
     age: np.ndarray = None                  # (N,) uint32 command_age [steps]
@@ -229,6 +231,10 @@ class StateArrays:
     load_normal_force: float = 0.0          # [N]
     load_friction_force: np.ndarray = None  # (3,) [N, ned]
     load_contact_events: int = 0            # touchdowns and lift-offs of the load
+    wind: np.ndarray = None                 # (N, 3) the air's velocity at each UAV [m/s, ned] (scenario wind:)
+    drag_force: np.ndarray = None           # (N, 3) the air's force on each UAV [N, ned]
+    load_wind: np.ndarray = None            # (3,) the air's velocity at the load [m/s, ned]
+    load_drag_force: np.ndarray = None      # (3,) the air's force on the load [N, ned]
 
     @property
     def n(self) -> int:
@@ -319,9 +325,10 @@ class SystemStateCodec:
                gamma_step=None, latency=None, age=None, fault=None, released=None, released_at=None,
                finished: bool = False, frame_id: str = 'ned', on_ground=None, normal_force=None,
                contact_events=None, load_on_ground: bool = False, load_sliding: bool = False,
-               load_normal_force: float = 0.0, load_friction_force=None, load_contact_events: int = 0) -> bytes:
+               load_normal_force: float = 0.0, load_friction_force=None, load_contact_events: int = 0,
+               wind=None, drag_force=None, load_wind=None, load_drag_force=None) -> bytes:
         """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to
-        uint32 (missing trailing ones: 0); the disturbance forces default to zero, gamma_step,
+        uint32 (missing trailing ones: 0); the pushes, the wind and the drag default to zero, gamma_step,
         latency, age and fault to 0, released to false and released_at to -1, the ground contact
         fields to false and 0."""
         n = len(ids)
@@ -334,8 +341,10 @@ class SystemStateCodec:
         if n:
             ext = np.zeros((n, 3)) if external_force is None else external_force
             rel_at = np.full(n, -1.0) if released_at is None else released_at
+            z3 = np.zeros((n, 3))
             f64[lay.f64] = np.column_stack((p, q, v, w, cable_force, tension, residual, thrust, commanded_force,
-                                            ext, rel_at, np.zeros(n) if normal_force is None else normal_force))
+                                            ext, rel_at, np.zeros(n) if normal_force is None else normal_force,
+                                            z3 if wind is None else wind, z3 if drag_force is None else drag_force))
             no = np.zeros(n, dtype=bool)
             buf[lay.bools] = np.column_stack((taut, stale, saturated, no if released is None else released,
                                               no if on_ground is None else on_ground))
@@ -353,7 +362,9 @@ class SystemStateCodec:
         f64[lay.load] = np.concatenate((load_p, load_v, load_a,
                                         np.zeros(3) if load_external_force is None else load_external_force,
                                         (float(load_normal_force),),
-                                        np.zeros(3) if load_friction_force is None else load_friction_force))
+                                        np.zeros(3) if load_friction_force is None else load_friction_force,
+                                        np.zeros(3) if load_wind is None else load_wind,
+                                        np.zeros(3) if load_drag_force is None else load_drag_force))
         buf[lay.load_flags] = (bool(load_on_ground), bool(load_sliding))
         body.view('<u4')[lay.load_events] = min(int(load_contact_events), 0xFFFFFFFF)
         buf[lay.finished] = bool(finished)
@@ -412,7 +423,8 @@ class SystemStateCodec:
             finished=bool(u1[lay.finished]), on_ground=flags[:, 4], normal_force=cols[:, 26],
             contact_events=u4[lay.uav_events].astype(np.uint32), load_on_ground=bool(u1[lay.load_flags[0]]),
             load_sliding=bool(u1[lay.load_flags[1]]), load_normal_force=float(load[12]),
-            load_friction_force=load[13:16], load_contact_events=int(u4[lay.load_events]))
+            load_friction_force=load[13:16], load_contact_events=int(u4[lay.load_events]),
+            wind=cols[:, 27:30], drag_force=cols[:, 30:33], load_wind=load[16:19], load_drag_force=load[19:22])
 
     def peek(self, raw) -> tuple[int, int]:
         """(stamp_ns, step) only, for observers that sample the stream."""

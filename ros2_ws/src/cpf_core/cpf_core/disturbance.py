@@ -1,37 +1,26 @@
-"""External forces on the load and the UAVs: the scenario's ``disturbance:`` section (pure module).
+"""Pushes: outside forces stated in newtons, the scenario's ``disturbance:`` section (pure module).
 
-The simulator applies these forces in the physics (cpf_sim.dynamics, an external force term in the
-UAV and load dynamics, held over each step) and publishes them in the state
-(``UavState.external_force``, ``LoadState.external_force``); the controller does not know them.
+The air is not here: wind, turbulence and gusts are velocities of the air, the ``wind:`` section
+(cpf_core.wind), and act through each body's drag. This section holds what is not air: a push on
+a body, such as a hand, a tether or a test rig would give, of the 1 - cos form in newtons.
 
     disturbance:
-      wind:                          # constant forces [N, ned]
-        load: [0.0, 0.5, 0.0]
-        uavs: [0.3, 0.0, 0.0]        # one 3-vector for all UAVs, or a list of N
-      gusts:                         # discrete gusts of the 1 - cos form
+      pushes:                        # pushes of the 1 - cos form
         - target: load               # load | uavs | all, or a list of UAV ids
           amplitude: 2.0             # [N] peak force
           direction: [0.0, 1.0, 0.0] # [ned], normalised
           start: 20.0                # [s]
           duration: 2.0              # [s]
-      turbulence:                    # seeded: a sum of sinusoids per body and axis
-        target: all                  # load | uavs | all
-        intensity: 0.2               # [N] rms per axis; 0: none
-        seed: 1
-        bandwidth: 1.0               # [Hz] highest component frequency
 
-In a scenario the section is merged over paper.yaml's (calm air: no wind, no gust, turbulence of
-intensity 0, with the seed, bandwidth and target a turbulence of the user's takes unless given);
-this module has no defaults: a left-out wind is zero, and a gust or a turbulence names all its keys.
+A push adds F(t) = A/2 (1 - cos(2 pi (t - t0) / T)) d for t0 <= t <= t0 + T (zero outside; its
+peak A is at t0 + T/2). The simulator holds the forces over each step from its start
+(cpf_sim.outside) and publishes them in ``UavState.external_force`` and
+``LoadState.external_force``; the controller does not know them.
 
-A gust adds F(t) = A/2 (1 - cos(2 pi (t - t0) / T)) d for t0 <= t <= t0 + T (zero outside; its
-peak A is at t0 + T/2). The turbulence is a pure function of t: for every body and axis,
-sqrt(2/K) sigma sum_k cos(2 pi f_k t + phi_k), with K = TURBULENCE_COMPONENTS frequencies f_k
-uniform in [0.05, bandwidth] Hz and phases phi_k uniform, both drawn once from numpy's PCG64
-generator with ``seed``; its rms over a long time is sigma.
-
-``disturbance_from_dict(d, n)`` validates the section (None: calm air) and raises DisturbanceError naming the key;
-``Disturbance.forces(t)`` returns (uav_forces (N,3), load_force (3,)) [N, ned].
+``disturbance_from_dict(d, n)`` validates the section (None: no push) and raises DisturbanceError
+naming the key; ``Disturbance.forces(t)`` returns (uav_forces (N,3), load_force (3,)) [N, ned].
+The section's old ``wind`` (constant forces) and ``turbulence`` (forces of sinusoids) keys are
+retired: they are refused with the ``wind:`` section named (docs/wind.md).
 """
 from __future__ import annotations
 
@@ -40,16 +29,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['Disturbance', 'Gust', 'Turbulence', 'DisturbanceError', 'disturbance_from_dict', 'no_disturbance',
-           'TURBULENCE_COMPONENTS']
+__all__ = ['Disturbance', 'Push', 'DisturbanceError', 'disturbance_from_dict', 'no_disturbance']
 
-TURBULENCE_COMPONENTS = 16       # sinusoids per body and axis
-_TURB_FMIN = 0.05                # [Hz] lowest turbulence component
-
-_TOP = {'wind', 'gusts', 'turbulence'}
-_WIND = {'load', 'uavs'}
-_GUST = {'target', 'amplitude', 'direction', 'start', 'duration'}
-_TURB = {'target', 'intensity', 'seed', 'bandwidth'}
+_TOP = {'pushes'}
+_RETIRED = {'wind': 'wind is air now: the scenario\'s wind: section, in m/s, acting through drag (docs/wind.md)',
+            'turbulence': 'turbulence is air now: wind.turbulence, Dryden, in m/s (docs/wind.md)',
+            'gusts': 'a gust is air now: wind.gusts, in m/s; a push stated in newtons is disturbance.pushes'}
+_PUSH = {'target', 'amplitude', 'direction', 'start', 'duration'}
 
 
 class DisturbanceError(ValueError):
@@ -108,8 +94,8 @@ def _targets(v, key: str, n: int, allow_ids: bool) -> tuple:
 
 
 @dataclass(frozen=True, eq=False)
-class Gust:
-    """A 1 - cos gust: peak ``amplitude`` [N] along the unit ``direction`` [ned], from ``start`` [s]
+class Push:
+    """A 1 - cos push: peak ``amplitude`` [N] along the unit ``direction`` [ned], from ``start`` [s]
     for ``duration`` [s], on the load (``on_load``) and/or the UAVs of ``uav_mask`` (N,) bool."""
     amplitude: float
     direction: np.ndarray
@@ -119,7 +105,7 @@ class Gust:
     uav_mask: np.ndarray
 
     def magnitude(self, t: float) -> float:
-        """The gust's force magnitude [N] at time t [s]."""
+        """The push's force magnitude [N] at time t [s]."""
         s = (float(t) - self.start) / self.duration
         if not 0.0 <= s <= 1.0:
             return 0.0
@@ -131,89 +117,52 @@ class Gust:
 
 
 @dataclass(frozen=True, eq=False)
-class Turbulence:
-    """Seeded turbulence: rms ``intensity`` [N] per axis on the load and/or all UAVs;
-    ``freqs`` [Hz] and ``phases`` [rad] have shape (N + 1, 3, K) (row N: the load)."""
-    intensity: float
-    seed: int
-    bandwidth: float
-    on_load: bool
-    on_uavs: bool
-    freqs: np.ndarray
-    phases: np.ndarray
-
-    def forces(self, t: float) -> np.ndarray:
-        """(N + 1, 3) [N]: the turbulence on every UAV and (last row) on the load at time t [s]."""
-        k = self.freqs.shape[-1]
-        c = np.cos(2.0 * math.pi * self.freqs * float(t) + self.phases).sum(axis=-1)
-        return c * (math.sqrt(2.0 / k) * self.intensity)
-
-
-@dataclass(frozen=True, eq=False)
 class Disturbance:
-    """External forces of a scenario: constant wind on the UAVs (N,3) and on the load (3,) [N, ned],
-    gusts and optional turbulence. ``forces(t)`` is pure."""
+    """The pushes of a scenario on a team of ``n``; ``forces(t)`` is pure."""
     n: int
-    uav_wind: np.ndarray
-    load_wind: np.ndarray
-    gusts: tuple = ()
-    turbulence: Turbulence | None = None
+    pushes: tuple = ()
 
     @property
     def active(self) -> bool:
         """False if every force is zero at all times."""
-        return bool(np.any(self.uav_wind) or np.any(self.load_wind) or self.gusts
-                    or (self.turbulence is not None and self.turbulence.intensity > 0))
+        return bool(self.pushes)
 
     def forces(self, t: float) -> tuple:
         """(uav_forces (N,3), load_force (3,)) [N, ned] acting at time t [s] (new arrays)."""
-        fu = self.uav_wind.copy()
-        fl = self.load_wind.copy()
-        for g in self.gusts:
+        fu = np.zeros((self.n, 3))
+        fl = np.zeros(3)
+        for g in self.pushes:
             m = g.magnitude(t)
             if m:
                 f = m * g.direction
                 if g.on_load:
                     fl += f
                 fu[g.uav_mask] += f
-        tb = self.turbulence
-        if tb is not None:
-            ft = tb.forces(t)
-            if tb.on_uavs:
-                fu += ft[:-1]
-            if tb.on_load:
-                fl += ft[-1]
         return fu, fl
 
 
 def no_disturbance(n: int) -> Disturbance:
-    """Calm air for n UAVs."""
-    return disturbance_from_dict(None, n)
+    """No push, for n UAVs."""
+    return Disturbance(n=n)
 
 
 def disturbance_from_dict(d, n: int) -> Disturbance:
-    """Validate a ``disturbance:`` mapping (None: calm air) for a team of n UAVs."""
+    """Validate a ``disturbance:`` mapping (None: no push) for a team of n UAVs."""
+    if isinstance(d, dict):
+        for k in sorted(set(d) & set(_RETIRED)):
+            if d[k] not in (None, [], {}):
+                raise _err(f'disturbance.{k}', f'is retired: {_RETIRED[k]}')
+        d = {k: v for k, v in d.items() if k not in _RETIRED}
     d = _mapping(d, 'disturbance', _TOP)
-    wind = _mapping(d.get('wind'), 'disturbance.wind', _WIND)
-    load_wind = np.zeros(3) if wind.get('load') is None else _vec3(wind['load'], 'disturbance.wind.load')
-    uw = wind.get('uavs')
-    if uw is None:
-        uav_wind = np.zeros((n, 3))
-    elif isinstance(uw, (list, tuple)) and uw and all(isinstance(x, (list, tuple)) for x in uw):
-        if len(uw) != n:
-            raise _err('disturbance.wind.uavs', f'must be a 3-vector or a list of {n} 3-vectors, got {len(uw)}')
-        uav_wind = np.array([_vec3(x, f'disturbance.wind.uavs[{k}]') for k, x in enumerate(uw)])
-    else:
-        uav_wind = np.tile(_vec3(uw, 'disturbance.wind.uavs'), (n, 1))
-    gl = d.get('gusts')
+    gl = d.get('pushes')
     if gl is None:
         gl = []
     if not isinstance(gl, (list, tuple)):
-        raise _err('disturbance.gusts', f'must be a list of gusts, got {gl!r}')
-    gusts = []
+        raise _err('disturbance.pushes', f'must be a list of pushes, got {gl!r}')
+    pushes = []
     for j, g in enumerate(gl):
-        key = f'disturbance.gusts[{j}]'
-        g = _mapping(g, key, _GUST)
+        key = f'disturbance.pushes[{j}]'
+        g = _mapping(g, key, _PUSH)
         for req in ('amplitude', 'direction', 'start', 'duration'):     # target: after the values
             if req not in g:
                 raise _err(f'{key}.{req}', 'is required')
@@ -227,30 +176,6 @@ def disturbance_from_dict(d, n: int) -> Disturbance:
         if 'target' not in g:
             raise _err(f'{key}.target', 'is required (load, uavs, all or a list of UAV ids)')
         on_load, mask = _targets(g['target'], f'{key}.target', n, True)
-        gusts.append(Gust(amplitude=amp, direction=dv / nd, start=start, duration=duration,
-                          on_load=on_load, uav_mask=mask))
-    turb = None
-    if d.get('turbulence') is not None:
-        key = 'disturbance.turbulence'
-        tb = _mapping(d['turbulence'], key, _TURB)
-        sigma = _number(tb.get('intensity'), f'{key}.intensity', nonneg=True)
-        for req in ('seed', 'bandwidth', 'target'):
-            if req not in tb:
-                raise _err(f'{key}.{req}', 'is required')
-        seed = tb['seed']
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise _err(f'{key}.seed', f'must be an integer >= 0, got {seed!r}')
-        bw = _number(tb['bandwidth'], f'{key}.bandwidth', positive=True)
-        if bw <= _TURB_FMIN:
-            raise _err(f'{key}.bandwidth', f'must be > {_TURB_FMIN} Hz, got {bw!r}')
-        on_load, mask = _targets(tb['target'], f'{key}.target', n, False)
-        rng = np.random.Generator(np.random.PCG64(seed))
-        shape = (n + 1, 3, TURBULENCE_COMPONENTS)
-        freqs = rng.uniform(_TURB_FMIN, bw, size=shape)
-        phases = rng.uniform(0.0, 2.0 * math.pi, size=shape)
-        if sigma > 0.0:                             # 0: none (calm air costs nothing per step)
-            turb = Turbulence(intensity=sigma, seed=seed, bandwidth=bw, on_load=on_load,
-                              on_uavs=bool(mask.any()), freqs=freqs, phases=phases)
-    for a in (uav_wind, load_wind):
-        a.setflags(write=False)
-    return Disturbance(n=n, uav_wind=uav_wind, load_wind=load_wind, gusts=tuple(gusts), turbulence=turb)
+        pushes.append(Push(amplitude=amp, direction=dv / nd, start=start, duration=duration,
+                           on_load=on_load, uav_mask=mask))
+    return Disturbance(n=n, pushes=tuple(pushes))

@@ -1,7 +1,7 @@
 """Scenario files: loading and validation (pure module, no rclpy).
 
 A scenario YAML describes the team, the load, the wires, the formation, the load path, the speed
-profile, the gains, the initial graph, the communication, the disturbances and the simulation
+profile, the gains, the initial graph, the communication, the wind, the pushes and the simulation
 settings. The built-in ``cpf_core/scenarios/paper.yaml`` (linked as ``config/paper.yaml``) is
 the paper's Sec. VIII and THE base: it lists every key with the paper's value, and this module
 holds no default of its own (only validation limits and the rules below).
@@ -50,6 +50,7 @@ import yaml
 from .builtin import builtin_scenario_path, paper_document
 from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
+from .wind import WindError, wind_from_dict
 from .faults import FaultError, faults_from_list
 from .graph import GraphError, graph_from_spec
 from .phases import Ground, PhaseError, PhaseSettings, ground_from_dict, ground_problem, phases_from_dict
@@ -72,7 +73,8 @@ class UavParams:
     id: int
     mass: float                      # [kg]
     inertia: np.ndarray              # (3,) diagonal [kg m^2], body FRD
-    drag: np.ndarray                 # (3,) diagonal of D [N s/m]
+    drag: np.ndarray                 # (3,) diagonal of D [N s/m]: the controller's, and the plant's in calm air
+    drag_area: np.ndarray            # (3,) C_d A per world axis [m^2]: the quadratic drag in air (wind:)
     max_tilt: float                  # [rad]
     max_thrust: float                # [N]
     att_natural_frequency: float     # [rad/s]
@@ -102,12 +104,15 @@ class Scenario:
     load_position: np.ndarray | None  # (3,) or None
     rate: float
     gravity: float
+    air_density: float               # [kg/m^3] sim.air_density (the drag in wind:)
     baumgarte_omega: float
     baumgarte_zeta: float
     lockstep_timeout: float
     startup_timeout: float
     comm: CommSettings               # the ``comm:`` section (cpf_core.comm)
-    disturbance: Any                 # cpf_core.disturbance.Disturbance (the ``disturbance:`` section)
+    disturbance: Any                 # cpf_core.disturbance.Disturbance (the ``disturbance:`` section: pushes [N])
+    wind: Any                        # cpf_core.wind.WindField (the ``wind:`` section), or None: calm air, linear D v
+    load_drag_area: np.ndarray       # (3,) C_d A of the load per world axis [m^2], in air
     uav_velocities: np.ndarray | None  # (N, 3) [m/s, ned] or None (at rest)
     load_velocity: np.ndarray | None   # (3,) [m/s, ned] or None (at rest)
     transition_time: float           # [s] formation.transition_time: the survivors' move to re-planned slots
@@ -180,19 +185,19 @@ def _merged_over_paper(d: dict) -> dict:
 
 # ---------------------------------------------------------------------------- schema
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
-        'graph', 'initial', 'sim', 'comm', 'disturbance', 'faults', 'ground', 'phases'}
-_UAVS = {'count', 'mass', 'inertia', 'drag', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
+        'graph', 'initial', 'sim', 'comm', 'wind', 'disturbance', 'faults', 'ground', 'phases'}
+_UAVS = {'count', 'mass', 'inertia', 'drag', 'drag_area', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
          'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
 MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (docs/latency.md)
 _ATT = {'natural_frequency', 'damping_ratio'}
-_LOAD = {'mass'}
+_LOAD = {'mass', 'drag_area'}
 _WIRES = {'length'}
 _FORM = {'mu_deg', 'mu', 'l_deg', 'l', 'tilt', 'transition_time'}
 _PHASE = ('gamma_start', 'gamma_end', 'v_start', 'v_end')
 _GAINS = ('kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2')
 _COORDINATION_GAINS = ('k1', 'k2')          # >= 0 (0: no coordination); the others > 0
 _INIT = {'gamma', 'uav_positions', 'load_position', 'uav_velocities', 'load_velocity'}
-_SIM = ('rate', 'gravity', 'baumgarte_omega', 'baumgarte_zeta', 'lockstep_timeout', 'startup_timeout')
+_SIM = ('rate', 'gravity', 'air_density', 'baumgarte_omega', 'baumgarte_zeta', 'lockstep_timeout', 'startup_timeout')
 _SIM_NONNEG = ('baumgarte_omega', 'baumgarte_zeta')
 _PATH = {
     'circle': {'kind', 'center', 'radius', 'start_angle_deg', 'start_angle', 'direction'},
@@ -213,6 +218,7 @@ def _parse_uavs(d: dict, team: _Team) -> tuple:
     masses = team.scalars(uavs.get('mass'), 'uavs.mass', positive=True)
     inertias = team.vectors(uavs.get('inertia'), 'uavs.inertia', positive=True)
     drags = team.vectors(uavs.get('drag'), 'uavs.drag', nonneg=True)
+    areas = team.vectors(_per_axis(uavs.get('drag_area')), 'uavs.drag_area', nonneg=True)
     max_tilt, tkey = _angle(uavs, 'max_tilt', 'uavs.')
     if not 0.0 < max_tilt < math.pi / 2:
         raise _err(tkey, f'must be in (0, 90) degrees, got {math.degrees(max_tilt):g} deg')
@@ -228,11 +234,33 @@ def _parse_uavs(d: dict, team: _Team) -> tuple:
     failsafe = _num(uavs, 'failsafe_timeout', 'uavs.', nonneg=True)
     climb = _num(uavs, 'failsafe_climb', 'uavs.', nonneg=True)
     out = tuple(UavParams(id=k + 1, mass=masses[k], inertia=_ro(inertias[k]), drag=_ro(drags[k]),
+                          drag_area=_ro(areas[k]),
                           max_tilt=max_tilt, max_thrust=max_thrust, att_natural_frequency=wn,
                           att_damping_ratio=zeta, max_yaw_rate=max_yaw_rate, latency_steps=latency[k],
                           failsafe_timeout=failsafe, failsafe_climb=climb)
                 for k in range(team.n))
     return out
+
+
+def _per_axis(v):
+    """A C_d A given as one number: the same on every axis."""
+    return [v] * 3 if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
+
+def _parse_load(m: dict) -> tuple:
+    """(mass [kg], C_d A (3,) [m^2]) of the ``load:`` section."""
+    load = _mapping(m, 'load', '', _LOAD)
+    area = _vec(_per_axis(load.get('drag_area')), 'load.drag_area')
+    for j in range(3):
+        _check(area[j], f'load.drag_area[{j}]', nonneg=True)
+    return _num(load, 'mass', 'load.', positive=True), _ro(area)
+
+
+def _parse_wind(m: dict, duration: float, sim: dict):
+    try:
+        return wind_from_dict(m.get('wind'), duration, density=sim['air_density'], dt=1.0 / sim['rate'])
+    except WindError as e:
+        raise ScenarioError(str(e)) from None
 
 
 def _latency(x: float, key: str) -> int:
@@ -517,12 +545,14 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     initial = _parse_initial(m, team)
     _check_path_fits(path, profile, initial['gamma0'])
     ground, phases = _parse_ground(m, lengths)
-    scn = Scenario(name=_parse_name(m['name']), duration=_num(m, 'duration', '', positive=True), uavs=uavs,
-                    load_mass=_num(_mapping(m, 'load', '', _LOAD), 'mass', 'load.', positive=True),
+    duration, sim = _num(m, 'duration', '', positive=True), _parse_sim(m)
+    load_mass, load_area = _parse_load(m)
+    scn = Scenario(name=_parse_name(m['name']), duration=duration, uavs=uavs, load_mass=load_mass,
+                    load_drag_area=load_area,
                     wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,
                     profile=profile, gains=_parse_gains(m), graph=_parse_graph(m['graph'], team, source),
-                    **initial, **_parse_sim(m), comm=_parse_comm(m['comm'], team.n),
-                    disturbance=_parse_disturbance(m['disturbance'], team.n),
+                    **initial, **sim, comm=_parse_comm(m['comm'], team.n),
+                    disturbance=_parse_disturbance(m['disturbance'], team.n), wind=_parse_wind(m, duration, sim),
                     transition_time=_num(_mapping(m, 'formation', '', _FORM), 'transition_time', 'formation.',
                                          positive=True),
                     faults=_parse_faults(m.get('faults'), team.n), ground=ground, phases=phases,

@@ -11,7 +11,8 @@ model, its sources and its assumptions are in docs/wind.md; in short, in m/s, wo
   gusts at xi = U t - e . p (``WindField.at``);
 * the drag 1/2 rho C_dA |w - v| (w - v), C_dA per world axis (``drag``, ``drag_area``).
 
-``wind_from_dict(d, duration)`` validates a ``wind:`` section (None: calm air, returns None) and
+``wind_from_dict(d, duration, density=rho)`` validates a ``wind:`` section (None: calm air, returns
+None; {}: still air, which drags) and
 raises WindError naming the key; ``WindField.at(p, t)`` gives the wind [m/s] at positions p (M, 3).
 """
 from __future__ import annotations
@@ -28,7 +29,7 @@ __all__ = ['WindError', 'MeanWind', 'DrydenParams', 'Gust', 'FrozenTurbulence', 
 
 FT = 0.3048                      # [m] a foot
 _H_MIN_FT, _H_MAX_FT = 10.0, 1000.0     # the low-altitude model's range of heights [ft]
-_TOP = {'mean', 'turbulence', 'gusts', 'density'}
+_TOP = {'mean', 'turbulence', 'gusts'}
 _MEAN = {'speed', 'direction', 'height', 'shear', 'exponent', 'roughness'}
 _TURB = {'seed', 'height', 'w20', 'sigma', 'scale', 'step'}
 _GUST = {'amplitude', 'direction', 'start', 'duration', 'length'}
@@ -266,14 +267,16 @@ class WindField:
 
 
 # ------------------------------------------------------------------ the scenario section
-def wind_from_dict(d, duration: float, *, extent: float = 200.0, dt: float = 0.01) -> WindField | None:
-    """Validate a ``wind:`` mapping (None or empty: calm air, None) for a mission of ``duration``
-    [s]. ``extent`` [m]: how far upwind of the origin a body may be (the pattern starts there);
-    ``dt`` [s]: the default sampling of the pattern (every U dt metres)."""
-    d = _mapping(d, 'wind', _TOP)
-    if not d:
+def wind_from_dict(d, duration: float, *, density: float, extent: float = 200.0,
+                   dt: float = 0.01) -> WindField | None:
+    """Validate a ``wind:`` mapping (None: calm air, None; {}: still air) for a mission of
+    ``duration`` [s] in air of ``density`` [kg/m^3] (the scenario's sim.air_density). ``extent``
+    [m]: how far upwind of the origin a body may be (the pattern starts there); ``dt`` [s]: the
+    default sampling of the pattern (every U dt metres)."""
+    if d is None:
         return None
-    rho = _number(d.get('density', 1.225), 'wind.density', positive=True)
+    d = _mapping(d, 'wind', _TOP)
+    rho = _number(density, 'sim.air_density', positive=True)
     mean = None
     if d.get('mean') is not None:
         m = _mapping(d['mean'], 'wind.mean', _MEAN)

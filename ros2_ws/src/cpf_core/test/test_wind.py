@@ -15,11 +15,12 @@ EAST = [0.0, 1.0, 0.0]      # a wind from the west blows east
 
 
 def _field(**sections):
-    return wind_from_dict(sections, duration=60.0)
+    return wind_from_dict(sections, duration=60.0, density=1.225)
 
 
 def test_calm_air_is_no_field():
-    assert wind_from_dict(None, 60.0) is None and wind_from_dict({}, 60.0) is None
+    assert wind_from_dict(None, 60.0, density=1.225) is None
+    assert wind_from_dict({}, 60.0, density=1.225).at([[0, 0, -5]], 3.0).tolist() == [[0, 0, 0]]
 
 
 def test_the_low_altitude_parameters_at_20_ft():
@@ -164,12 +165,12 @@ def test_the_shear_laws():
     ({'turbulence': {'sigma': 1.0}, 'mean': {'speed': 5.0, 'direction': EAST, 'height': 6.0}}, 'wind.turbulence.seed'),
     ({'mean': {'speed': 5.0, 'direction': EAST, 'height': 6.0, 'shear': 'log'}}, 'wind.mean.roughness'),
     ({'mean': {'speed': 5.0, 'direction': EAST, 'height': 6.0, 'shear': 'cubic'}}, 'wind.mean.shear'),
-    ({'density': 0.0}, 'wind.density'),
+    ({'_density': 0.0}, 'sim.air_density'),
     ({'breeze': 1.0}, 'wind.breeze: unknown key'),
 ])
 def test_a_bad_setting_is_refused_with_its_key(section, key):
     with pytest.raises(WindError, match=key):
-        wind_from_dict(section, duration=60.0)
+        wind_from_dict(section, duration=60.0, density=section.pop('_density', 1.225))
 
 
 def test_a_negative_drag_area_is_refused_with_its_key():

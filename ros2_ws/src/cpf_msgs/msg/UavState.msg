@@ -21,7 +21,7 @@ float64 thrust                             # applied collective thrust [N], alon
 geometry_msgs/Vector3 commanded_force      # desired force being applied [N, ned], after saturation
 bool command_stale                         # true if the command for this step timed out (last one held)
 bool command_saturated                     # true if the command was saturated (thrust or tilt limit)
-geometry_msgs/Vector3 external_force       # disturbance force acting on this UAV at this step (wind, gust) [N, ned]; the controller does not see it
+geometry_msgs/Vector3 external_force       # push acting on this UAV over the step from this state (scenario disturbance:) [N, ned]; the air's force is drag_force; the controller sees neither
 uint64 gamma_step                          # gamma_step of the newest accepted command (ForceCommand.gamma_step): the newest gamma of this UAV that exists
 uint32 command_latency                     # state-to-command latency [steps]: a command answering this state acts from step + command_latency (scenario uavs.latency_steps)
 uint32 command_age                         # [steps] from the state the command in force (the one that made this state) answered to the step it acted on: command_latency when on time, more while held or late
@@ -31,3 +31,5 @@ float64 released_at                        # [s sim] when its hook released; -1 
 bool on_ground                             # resting on the ground (scenario ground:): in the contact constraint set; always false without a ground
 float64 normal_force                       # [N] the ground's normal force on it, >= 0; 0 off the ground
 uint32 contact_events                      # touchdowns and lift-offs of this UAV so far [count]
+geometry_msgs/Vector3 wind                 # [m/s, ned] the air's velocity at this UAV (scenario wind:; docs/wind.md); 0 in calm air (no wind: section)
+geometry_msgs/Vector3 drag_force           # [N, ned] the air's force on this UAV: in air 1/2 rho C_dA |wind - velocity| (wind - velocity), held over the step from this state; in calm air the plant's linear -D velocity at this state

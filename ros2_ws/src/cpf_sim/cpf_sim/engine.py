@@ -1,8 +1,8 @@
 """The sim's closed-loop step, written once (pure: no rclpy, no DDS).
 
 ``SimEngine`` owns what a step of the sim is: the command gate (cpf_sim.commands), the physics
-(cpf_sim.dynamics), the vehicle faults (cpf_sim.faults), the outside forces (the scenario's
-``disturbance:``), the counters, and the lockstep/realtime protocol (cpf_sim.protocol). It takes
+(cpf_sim.dynamics), the vehicle faults (cpf_sim.faults), the outside forces (pushes and the
+air's drag, cpf_sim.outside), the counters, and the lockstep/realtime protocol (cpf_sim.protocol). It takes
 command bytes (``offer_command``), advances one step (``advance``) and gives state bytes
 (``state_bytes``). The node (sim_node.py) is its I/O shell: subscriptions, timers, the service,
 logs and markers; the single-process loop (cpf_tools.single_process) wires it to the agents by
@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpf_core import cdr
-from cpf_core.disturbance import no_disturbance
 from cpf_core.faults import FAULT_AGENT_DIES, faults_from_text
 from cpf_core.throttle import ERROR, INFO, WARNING
 
@@ -33,6 +32,7 @@ from .commands import CommandGate
 from .dynamics import Dynamics
 from .faults import FaultKeeper
 from .initial import initial_state
+from .outside import OutsideForces
 from .protocol import RunSettings, SimProtocol, command_topic_problem, state_message
 
 
@@ -90,11 +90,13 @@ class SimEngine:
         self.faults = FaultKeeper(n, P.dt, timeout, [u.failsafe_climb for u in scn.uavs], P.mass, P.gravity,
                                   scn.faults if faults is None else faults)
         self.gate.released = self.faults.released      # released hooks: not waited for (cpf_sim.faults)
-        # outside forces (the scenario's disturbance: section), held over each step from its start
-        self.disturbance = scn.disturbance if scn.disturbance is not None else no_disturbance(n)
-        self.external = self.disturbance.forces(state.t)
-        self.info = self.dyn.evaluate(state, self.gate.commands(), self.external)
-        self.state, self.info = self.faults.apply(self.dyn, state, self.info, self.gate.commands(), self.external)
+        # the outside forces (cpf_sim.outside), held over each step from its start
+        self.air = OutsideForces(scn, P)
+        self.outside = self.air.at(state)
+        self.info = self.dyn.evaluate(state, self.gate.commands(), self.outside.forces)
+        self.state, self.info = self.faults.apply(self.dyn, state, self.info, self.gate.commands(),
+                                                  self.outside.forces)
+        self.outside = self.air.at(self.state)
         # what the current state was made with (none for step 0), so that a republished state is the
         # same message whatever commands came in meanwhile
         self.saturated = np.zeros(len(self.info.saturated), dtype=bool)
@@ -146,15 +148,15 @@ class SimEngine:
         self.faults.note_stale(stale)
         try:
             commands = self.faults.override(self.state, gate.in_force(k))
-            state, info = self.dyn.step(self.state, commands, external=self.external)
-            self.state, self.info = self.faults.apply(self.dyn, state, info, commands, self.external)
+            state, info = self.dyn.step(self.state, commands, external=self.outside.forces)
+            self.state, self.info = self.faults.apply(self.dyn, state, info, commands, self.outside.forces)
         except ValueError as e:                     # cannot happen: the gate checked every command
             return Advanced(False, str(e), stale_begins=begins, stale_ends=ends, logs=self._stale_logs(k, begins, ends))
         self.saturated = self.info.saturated | gate.saturated_now
         self.counted = (gate.rejected, gate.saturated, gate.late)
         self.age = gate.age.copy()
         self.paced = self.proto.paced_steps
-        self.external = self.disturbance.forces(self.state.t)
+        self.outside = self.air.at(self.state)
         lines = self.faults.take_log()
         if not np.all(np.isfinite(self.state.x)):
             return Advanced(True, diverged=True, stale_begins=begins, stale_ends=ends, fault_lines=lines,
@@ -247,5 +249,5 @@ class SimEngine:
                              gamma_step=self.gamma_step, dt=self.dt, realtime=self.realtime, ids=self.ids,
                              stale=self.proto.stale, saturated=self.saturated, counted=self.counted,
                              stale_commands=self.proto.stale_commands, finished=self.finished,
-                             external=self.external, latency=self.gate.latency, age=self.age,
+                             outside=self.outside, latency=self.gate.latency, age=self.age,
                              paced_steps=self.paced, faults=self.faults.fields(), rejected_faults=self.faults.rejected)

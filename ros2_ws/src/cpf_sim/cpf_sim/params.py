@@ -156,7 +156,7 @@ class SimParams:
     @classmethod
     def from_scenario(cls, scenario, **overrides) -> 'SimParams':
         """Build from a ``cpf_core.scenario.Scenario`` (duck-typed: uavs[i].mass, .inertia,
-        .drag, .max_tilt, .max_thrust, .att_natural_frequency, .att_damping_ratio,
+        .drag (zero in air: a ``wind`` not None), .max_tilt, .max_thrust, .att_natural_frequency, .att_damping_ratio,
         .max_yaw_rate; load_mass, wire_lengths, rate, gravity, baumgarte_omega, baumgarte_zeta;
         optional ``ground``: None or an object with .height [m above the world origin, so
         ground_z = -height] and .friction [-]). ``overrides``: fields to replace (e.g.
@@ -166,7 +166,9 @@ class SimParams:
             n_uav=len(uavs),
             mass=[u.mass for u in uavs],
             inertia=[list(u.inertia) for u in uavs],
-            drag=[list(u.drag) for u in uavs],
+            # the plant's linear D v: the paper's in calm air; in air (wind:) the quadratic drag of
+            # cpf_sim.outside takes its place
+            drag=[list(u.drag) if getattr(scenario, 'wind', None) is None else [0.0] * 3 for u in uavs],
             max_tilt=[u.max_tilt for u in uavs],
             max_thrust=[u.max_thrust for u in uavs],
             att_natural_frequency=[u.att_natural_frequency for u in uavs],

@@ -296,13 +296,14 @@ class SimProtocol:
 
 
 def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, realtime: bool, ids, stale,
-                  saturated, counted, stale_commands: int, finished: bool, external, latency, age,
+                  saturated, counted, stale_commands: int, finished: bool, outside, latency, age,
                   paced_steps: int = 0, faults=None, rejected_faults: int = 0) -> bytes:
     """The serialised cpf_msgs/SystemState of a sim state (cpf_core.cdr.SystemStateCodec): what
     the sim node publishes, and what the single-process loop hands its agents, byte for byte.
     ``gamma_step``, ``age`` (each UAV's command_age) and ``counted`` ((rejected, saturated, late)
     commands) are as they were when the state was made, so that a republished state is the same message whatever commands came in since;
-    ``external``: the (UAV forces, load force) [N, ned] acting over the step from it; ``faults``:
+    ``outside``: its outside forces (cpf_sim.outside.Outside: the pushes, the wind and the drag at
+    each body); ``faults``:
     (fault, released, released_at) per UAV (cpf_sim.faults.FaultKeeper.fields), None: none."""
     from cpf_core.cdr import MODE_LOCKSTEP, MODE_REALTIME
     from .state import rotation_to_quaternion
@@ -324,5 +325,6 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
         counters=(s.slack_transitions, counted[0], counted[1], stale_commands, counted[2], paced_steps,
                   s.model_breaks, rejected_faults, int(events.sum())),
         max_residual=info.max_residual, gamma_step=gamma_step, latency=latency, age=age, fault=fault,
-        released=released, released_at=released_at, finished=finished, external_force=external[0],
-        load_external_force=external[1], **ground)
+        released=released, released_at=released_at, finished=finished, external_force=outside.pushes[0],
+        load_external_force=outside.pushes[1], wind=outside.uav_wind, drag_force=outside.uav_drag,
+        load_wind=outside.load_wind, load_drag_force=outside.load_drag, **ground)

@@ -440,14 +440,16 @@ def state_msg(node, stamp) -> SystemState:
         constraint_residual=float(info.residual[i]), thrust=float(info.thrust[i]),
         commanded_force=v3(info.commanded_force[i].tolist()), command_stale=bool(node.proto.stale[i]),
         command_saturated=bool(node.saturated[i]), gamma_step=int(gate.gamma_step[i]),
-        external_force=v3(node.external[0][i].tolist()), fault=int(node.faults.fault[i]),
+        external_force=v3(node.outside.pushes[0][i].tolist()), wind=v3(node.outside.uav_wind[i].tolist()),
+        drag_force=v3(node.outside.uav_drag[i].tolist()), fault=int(node.faults.fault[i]),
         released=bool(node.faults.released[i]), released_at=float(node.faults.released_at[i])) for i in range(node.n)]
     return SystemState(
         header=Header(stamp=stamp, frame_id='ned'), step=s.step, dt=node.params.dt,
         mode=SystemState.MODE_REALTIME if node.realtime else SystemState.MODE_LOCKSTEP, uavs=uavs,
         load=LoadState(position=Point(x=s.pl[0], y=s.pl[1], z=s.pl[2]), velocity=v3(s.vl.tolist()),
                        acceleration=v3(info.load_acceleration.tolist()),
-                       external_force=v3(node.external[1].tolist())),
+                       external_force=v3(node.outside.pushes[1].tolist()),
+                       wind=v3(node.outside.load_wind.tolist()), drag_force=v3(node.outside.load_drag.tolist())),
         slack_transitions=s.slack_transitions, rejected_commands=node.counted[0],
         saturated_commands=node.counted[1], stale_commands=node.proto.stale_commands,
         rejected_faults=node.faults.rejected, max_constraint_residual=info.max_residual, finished=node.finished)

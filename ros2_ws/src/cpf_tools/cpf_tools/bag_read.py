@@ -79,6 +79,13 @@ _STATE_FIELDS = {
                       else (0.0, 0.0, 0.0)),
     'load_contact_events': (_I, (), lambda s: getattr(s.load, 'contact_events', 0)),
     'contact_events': (_I, (), lambda s: getattr(s, 'contact_events', 0)),
+    # outside forces: the pushes (disturbance:) and the air (wind:)
+    'uav_push': (_F, ('n', 3), lambda x: _v3(x.external_force)),
+    'uav_wind': (_F, ('n', 3), lambda x: _v3(x.wind) if hasattr(x, 'wind') else (0.0, 0.0, 0.0)),
+    'uav_drag': (_F, ('n', 3), lambda x: _v3(x.drag_force) if hasattr(x, 'drag_force') else (0.0, 0.0, 0.0)),
+    'load_push': (_F, (3,), lambda s: _v3(s.load.external_force)),
+    'load_wind': (_F, (3,), lambda s: _v3(s.load.wind) if hasattr(s.load, 'wind') else (0.0, 0.0, 0.0)),
+    'load_drag': (_F, (3,), lambda s: _v3(s.load.drag_force) if hasattr(s.load, 'drag_force') else (0.0, 0.0, 0.0)),
 }
 # the numeric series of an agent's statuses, in the data dict's order (then 'lost', 'phase_reason')
 _STATUS_SERIES = ('t', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps', 'ignored_gammas', 'state',

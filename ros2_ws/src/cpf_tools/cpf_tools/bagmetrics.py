@@ -38,6 +38,10 @@ steps dropped), N UAVs (ids ordered as in the state):
   ``uav_contact_events`` (K, N) [count]; ``load_on_ground``, ``load_sliding`` (K,) bool,
   ``load_normal_force`` (K,) [N], ``load_friction`` (K, 3) [N, ned], ``load_contact_events`` (K,);
   ``contact_events`` (K,) [count] every body's, the sim's total. An older bag: False / 0.
+- outside forces: ``uav_push`` (K, N, 3), ``load_push`` (K, 3) [N, ned] the pushes (scenario
+  disturbance:); ``uav_wind`` (K, N, 3), ``load_wind`` (K, 3) [m/s, ned] the air's velocity at each
+  body and ``uav_drag`` (K, N, 3), ``load_drag`` (K, 3) [N, ned] its force on it (scenario wind:;
+  calm air: no wind, the UAVs' -D v, none on the load). An older bag: 0.
 - ``gamma``: {id: {'step', 't', 'gamma', 'gamma_dot'}} from /uav<i>/gamma, by step
 - ``status``: {id: {'step', 't', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
   'ignored_gammas', 'state' (AgentStatus.STATE_*, 3 = left the team), 'transition' (0..1, 1 when

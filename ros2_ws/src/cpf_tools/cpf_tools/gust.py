@@ -2,10 +2,10 @@
 
     gust [--scenario config/gust.yaml] [--uavs N] [--out docs/figures] [--duration S]
 
-Runs the scenario (default config/gust.yaml: the paper's mission with a 2 N, 2 s gust on the load
-in cruise) in the single-process closed loop (cpf_tools.single_process: the sim's physics,
+Runs the scenario (default config/gust.yaml: the paper's mission with a 2 N, 2 s push on the load
+in cruise, a force of the 1 - cos form stated in newtons: cpf_core.disturbance) in the single-process closed loop (cpf_tools.single_process: the sim's physics,
 CommandGate and initial state, and the agents' AgentCore, stepped in lockstep exactly as the ROS
-nodes do, with the disturbance applied in the physics as sim_node applies it), and plots the
+nodes do, with the push applied in the physics as sim_node applies it), and plots the
 path-following error max_i |p_i - p_d,i|, the coordination error max|gamma_i - gamma_j| and the
 tension spread (max - min) / mean against time, with the gusts shaded. Writes gust.png and
 gust_summary.json / gust_summary.md to --out: per quantity the value just before the first gust,
@@ -52,8 +52,8 @@ def run(scenario: str, uavs: int | None = None, duration: float | None = None) -
         coord.append(loop.coord_now)
         spread.append(float((T.max() - T.min()) / T.mean()) if T.mean() > 0 else math.nan)
         resid.append(loop.info.max_residual)
-        fl.append(float(np.linalg.norm(loop.sim.external[1])))
-    gusts = [(g.start, g.end, g.amplitude) for g in loop.sim.disturbance.gusts]
+        fl.append(float(np.linalg.norm(loop.sim.outside.pushes[1])))
+    gusts = [(g.start, g.end, g.amplitude) for g in loop.sim.air.pushes.pushes]
     return {'t': np.array(t), 'path': np.array(path), 'coord': np.array(coord), 'spread': np.array(spread),
             'residual': np.array(resid), 'load_force': np.array(fl), 'gusts': gusts,
             'slack_transitions': int(loop.state.slack_transitions), 'n': loop.n, 'scenario': loop.scn.name}
@@ -63,7 +63,7 @@ def summarize(r: dict, recovered: float = RECOVERED) -> dict:
     """Before/peak per quantity and the path error's recovery time after the last gust [s]."""
     t = r['t']
     if not r['gusts']:
-        raise ValueError('the scenario has no gust (disturbance.gusts)')
+        raise ValueError('the scenario has no push (disturbance.pushes)')
     g0 = min(g[0] for g in r['gusts'])
     g1 = max(g[1] for g in r['gusts'])
     before = (t >= g0 - 1.0) & (t < g0)
@@ -132,7 +132,7 @@ def markdown(s: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='gust', description=__doc__.splitlines()[0])
-    ap.add_argument('--scenario', default=None, help='scenario YAML with a disturbance.gusts entry '
+    ap.add_argument('--scenario', default=None, help='scenario YAML with a disturbance.pushes entry '
                     '(default: config/gust.yaml)')
     ap.add_argument('--uavs', type=int, default=None, help='rescale the scenario to N UAVs')
     ap.add_argument('--duration', type=float, default=None, help='simulated seconds (default: the scenario\'s)')

@@ -146,6 +146,10 @@ class _Recorder:
             'load_friction': col(lambda s: s.load_friction_force, shape=(3,)),
             'load_contact_events': col(lambda s: s.load_contact_events, np.int64).reshape(-1),
             'contact_events': counters['contact_events'],
+            'uav_push': col(lambda s: s.external_force, shape=(n, 3)),
+            'uav_wind': col(lambda s: s.wind, shape=(n, 3)), 'uav_drag': col(lambda s: s.drag_force, shape=(n, 3)),
+            'load_push': col(lambda s: s.load_external_force, shape=(3,)),
+            'load_wind': col(lambda s: s.load_wind, shape=(3,)), 'load_drag': col(lambda s: s.load_drag_force, shape=(3,)),
         }
         d['topics'] = self._topics()
         d['attached'] = ~d['released']

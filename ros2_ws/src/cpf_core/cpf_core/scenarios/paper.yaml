@@ -10,7 +10,10 @@ uavs:
   count: 3
   mass: 4.0                 # [kg] (scalar: same for all, or a list of N)
   inertia: [0.08, 0.08, 0.14]   # diagonal [kg m^2], body FRD
-  drag: [0.3, 0.3, 0.3]     # diagonal of D [N s/m]; known to the controller, as in the paper
+  drag: [0.3, 0.3, 0.3]     # diagonal of D [N s/m]; known to the controller, as in the paper; the sim's
+                            # plant drag in calm air (no wind: section)
+  drag_area: 0.163          # [m^2] C_d A per world axis (a number or 3): the quadratic drag in air (wind:),
+                            # in place of D v; 2 D / (rho 3 m/s), the paper's D at its cruise speed (docs/wind.md)
   max_tilt_deg: 30.0        # roll/pitch limit of the low-level controller
   max_thrust: 120.0         # [N] commands above this are saturated
   max_yaw_rate_deg: 180.0   # [deg/s] commanded yaw rates are clipped to this (the paper gives none)
@@ -28,6 +31,7 @@ uavs:
 
 load:
   mass: 1.0                 # [kg]
+  drag_area: 0.0945         # [m^2] C_d A per world axis, in air (wind:): a 0.3 m box, C_d 1.05 (docs/wind.md)
 
 wires:
   length: 3.0               # [m] (scalar or list of N). The paper gives none; see README.
@@ -76,16 +80,17 @@ comm:                       # how gamma crosses the network (cpf_core.comm; docs
   links: []                 # per directed link: [{from: i, to: j, delay, jitter, loss, burst}, ...]
   outages: []               # [{uav: i, start: s, end: s} or {from: i, to: j, start: s, end: s}, ...]
 
-disturbance:                # none in the paper: calm air (cpf_core.disturbance; config/gust.yaml has a gust)
-  wind:                     # constant forces [N, ned]
-    load: [0.0, 0.0, 0.0]
-    uavs: [0.0, 0.0, 0.0]   # one 3-vector for all UAVs, or a list of N
-  gusts: []                 # 1 - cos gusts: [{target, amplitude, direction, start, duration}, ...]
-  turbulence:               # seeded sum of sinusoids per body and axis
-    target: all             # load | uavs | all
-    intensity: 0.0          # [N] rms per axis; 0: none
-    seed: 0                 # of the component frequencies and phases
-    bandwidth: 1.0          # [Hz] highest component frequency
+wind: null                  # the air (cpf_core.wind; docs/wind.md). null: the paper's calm air, with the UAVs'
+                            # linear drag D v in the plant and none on the load. A mapping: the air, acting
+                            # on each body through its quadratic drag (uavs.drag_area, load.drag_area) in place
+                            # of D v; every part optional (config/wind.yaml has all of them):
+                            #   mean: {speed [m/s], direction [ned, where the air goes], height [m], shear:
+                            #          none | power (exponent) | log (roughness [m])}
+                            #   turbulence: {seed, sigma [m/s] | w20 [m/s at 20 ft], height [m], scale [m] x3,
+                            #                step [m]}   (Dryden, MIL-F-8785C low altitude; frozen, Taylor)
+                            #   gusts: [{amplitude [m/s], direction [ned], start [s], duration [s] | length [m]}]
+disturbance:                # pushes stated in newtons, not air (cpf_core.disturbance; config/gust.yaml has one)
+  pushes: []                # 1 - cos pushes: [{target, amplitude [N], direction, start [s], duration [s]}, ...]
 
 faults: []                  # vehicles that fail in flight: [{uav: k, at: t [s sim], kind: release | agent_dies}, ...]
                             # (cpf_core.faults; docs/faults.md). None in the paper.
@@ -117,6 +122,7 @@ initial:
 sim:
   rate: 100.0               # [Hz] RK4 physics rate
   gravity: 9.81             # [m/s^2]
+  air_density: 1.225        # [kg/m^3] ISA at sea level, 15 degC (the drag in wind:)
   baumgarte_omega: 20.0     # [rad/s] constraint drift stabilisation
   baumgarte_zeta: 1.0
   lockstep_timeout: 2.0     # [s wall] per step, after start-up, before a missing command is held stale

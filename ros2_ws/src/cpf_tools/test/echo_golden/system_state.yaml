@@ -53,6 +53,14 @@ uavs:
   on_ground: false
   normal_force: 0.0
   contact_events: 0
+  wind:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  drag_force:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 - id: 2
   pose:
     position:
@@ -99,6 +107,14 @@ uavs:
   on_ground: false
   normal_force: 0.0
   contact_events: 0
+  wind:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  drag_force:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 load:
   position:
     x: 0.0
@@ -124,6 +140,14 @@ load:
     y: 0.0
     z: 0.0
   contact_events: 0
+  wind:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  drag_force:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 slack_transitions: 0
 rejected_commands: 0
 saturated_commands: 0

@@ -32,6 +32,14 @@ load:
     y: 0.0
     z: 0.0
   contact_events: 0
+  wind:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+  drag_force:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 slack_transitions: 0
 rejected_commands: 0
 saturated_commands: 0
