@@ -26,6 +26,7 @@ SCRIPTS = {
     'analysis/paper_run.py': ('paper_run',),
     'analysis/large_teams.py': ('large_teams',),
     'analysis/multi_host.py': ('multi_host',),
+    'analysis/wind_runs.py': ('wind_runs',),
     'bench/make_readme.py': ('bench_headline',),
 }
 
