@@ -3,14 +3,16 @@ multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_
 field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets_*.py check
 every whole-mission target on the loop.
 
-Five short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
+Six short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
 `--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
 gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
 reproducible, since it is the loop's run); config/fault_complete4.yaml with the faults given on
 the command line in place of its own (an agent that dies at 2 s, then its failsafe release, and a
 hook released at 4 s: the re-plans, the silent dead agent, the LEFT status, and the monitor's
 warning of each loss at once); and 15 s of config/pickup.yaml (TAKEOFF from the pads, PRETENSION, the wires
-going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s).
+going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s); and 6 s of config/wind.yaml (a
+5 m/s wind with seeded Dryden turbulence: the wind and the drag at every body, the same in the bag
+as in the loop).
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
 but for what only wall time gives (loop_data's doc): recv_ns, compute_time, a graph's t_recv, the
 wall-clock metrics (bagmetrics.WALL_CLOCK_KEYS) and the topics' message counts (a bag holds the
@@ -47,6 +49,7 @@ CASES = {
                {'duration': 6.0, 'n': 4, 'scenario': 'config/fault_complete4.yaml', 'faults': FAULTS}),
     'pickup': (['--config', 'config/pickup.yaml'], {'duration': 15.0, 'scenario': 'config/pickup.yaml'}),
     'latency': (['--latency', '3'], {'duration': 6.0, 'scenario': 'uavs:\n  latency_steps: 3\n'}),
+    'wind': (['--config', 'config/wind.yaml'], {'duration': 6.0, 'scenario': 'config/wind.yaml'}),
 }
 WALL = ('recv_ns', 'compute_time', 't_recv', 'topics')      # compared on their own (below)
 
@@ -110,6 +113,9 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(bags, tmp_path, name):
     loop = loop_data.run(read_commands=True, **kw)
     assert bag['step'].tolist() == list(range(int(round(kw['duration'] * 100)) + 1))
     assert diff(bag, loop) == []
+    if name == 'wind':          # the air is in both: 5 m/s with turbulence at the load, drag on every body
+        assert 3.0 < np.linalg.norm(bag['load_wind'], axis=1).mean() < 8.0
+        assert np.linalg.norm(bag['uav_drag'], axis=2).min() > 0.5 and np.linalg.norm(bag['load_drag'], axis=1).min() > 0.3
     # the wall-clock fields: the loop's sim time stands for the receive time; graphs as recorded
     assert loop['recv_ns'].tolist() == [10_000_000 * k for k in loop['step']]
     assert np.all(np.diff(bag['recv_ns']) >= 0)

@@ -21,6 +21,9 @@ Writes into DIR (default: BAG/../figures):
                            with each wire's hover share, the load's swing from the vertical of the
                            UAVs' centroid, the ground's normal force on the load, the phases as
                            shaded, labelled bands (HOLD with its reason in the title)
+  wind.png                 only for a run in air (scenario wind:, any nonzero wind): the wind at
+                           the load (north, east, up, speed), the drag on the load and on each
+                           UAV, the load path error, the wire tensions; the cruise shaded
   metrics.json, summary.md (with the fault metrics, metrics.json 'fault', after a loss; with the
                            ground metrics and targets, metrics.json 'ground', for a ground mission)
 Plots use east/north/up axes (up = -z_ned). Progress lines go to stderr.
@@ -36,7 +39,7 @@ from cpf_tools.run_summary import fault_summary_lines, fmt as _fmt, ground_summa
 
 __all__ = ['COLORS', 'PHASE_COLORS', 'fault_instants', 'fault_summary_lines', 'fig_coordination', 'fig_fault',
            'fig_formation', 'fig_gamma', 'fig_path_error', 'fig_phases', 'fig_speed', 'fig_tension',
-           'ground_summary_lines', 'log', 'main', 'summary_markdown']
+           'fig_wind', 'ground_summary_lines', 'has_wind', 'log', 'main', 'summary_markdown']
 
 COLORS = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown',
           'tab:pink', 'tab:gray', 'tab:olive', 'tab:cyan']
@@ -538,6 +541,65 @@ def fig_phases(plt, data, m, out):
     plt.close(fig)
 
 
+def has_wind(data):
+    """The run was in air (scenario wind:): the wind at the load or at any UAV is nonzero somewhere
+    (calm air, and an older bag without the fields, give zeros)."""
+    import numpy as np
+    return any(np.any(np.asarray(data[k]) != 0) for k in ('load_wind', 'uav_wind') if data.get(k) is not None)
+
+
+def fig_wind(plt, data, m, out):
+    """A run in wind, over time: (a) the wind at the load, north, east, up and its speed; (b) the
+    drag magnitude on the load and on each UAV; (c) the load path error ||p_L - p_L(gamma_bar)||
+    (metrics_wind.load_error); (d) the wire tensions; the cruise shaded on every panel."""
+    import numpy as np
+    from cpf_tools import metrics_wind
+    from cpf_tools.series import phase_masks
+    t = data['t']
+    w = metrics_wind.wind_metrics(data)
+    cruise = phase_masks(data)['cruise']
+    fig, axs = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
+    a1, a2, a3, a4 = axs
+    e, n, u = _enu(np.asarray(data['load_wind'], dtype=float))
+    a1.plot(t, n, color='tab:blue', lw=0.9, label='north')
+    a1.plot(t, e, color='tab:orange', lw=0.9, label='east')
+    a1.plot(t, u, color='tab:green', lw=0.9, label='up')
+    a1.plot(t, np.sqrt(e ** 2 + n ** 2 + u ** 2), color='k', lw=1.3, label='speed')
+    a1.set_ylabel('wind at the load [m/s]')
+    a1.set_title(f"(a) the wind at the load: rms speed in cruise {_fmt(w['load_wind_rms'], '.3g')} m/s", fontsize=9)
+    a2.plot(t, np.linalg.norm(data['load_drag'], axis=-1), color='k', lw=1.3, label='load')
+    ud = np.linalg.norm(data['uav_drag'], axis=-1)
+    for k, i in enumerate(data['ids']):
+        a2.plot(t, ud[:, k], color=_color(k), lw=0.9, label=f'UAV {i}')
+    a2.set_ylabel('drag [N]')
+    a2.set_title(f"(b) drag magnitude: max {_fmt(w['load_drag_max'], '.3g')} N on the load, "
+                 f"{_fmt(w['uav_drag_max'], '.3g')} N on a UAV", fontsize=9)
+    a3.plot(t, metrics_wind.load_error(data), color='tab:purple', lw=1.0, label='load path error')
+    a3.set_ylabel('load path error [m]')
+    a3.set_title(r"(c) load path error $\|p_L - p_L(\bar\gamma)\|$: cruise rms "
+                 f"{_fmt(w['load_error_rmse'])} m, max {_fmt(w['load_error_max'])} m", fontsize=9)
+    T = bagmetrics.attached_tension(data)
+    for k, i in enumerate(data['ids']):
+        a4.plot(t, T[:, k], color=_color(k), lw=1.0, label=f'UAV {i}')
+    a4.set_ylabel('wire tension [N]')
+    a4.set_xlabel('t [s]')
+    a4.set_title(f"(d) wire tensions: spread in cruise mean {_fmt(w['tension_spread_mean'], '.2%')}, "
+                 f"max {_fmt(w['tension_spread_max'], '.2%')}", fontsize=9)
+    for ax in axs:
+        for j, (a, b) in enumerate(bagmetrics._segments(cruise)):
+            ax.axvspan(t[a], t[b - 1], color='#d9f0d9', lw=0, zorder=0, label='cruise (trimmed)' if j == 0 else None)
+        _mark_losses(ax, m)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='center left', bbox_to_anchor=(1.005, 0.5), fontsize=7)
+    if len(t):
+        a4.set_xlim(float(t[0]), float(t[-1]))
+    fig.suptitle(f"In wind: {m.get('mission') or 'mission'}, {data['n_uavs']} UAVs (wind components: up = -z_ned)",
+                 fontsize=11)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='plot', description=__doc__.split('\n\n')[0],
                                  epilog=__doc__.split('\n\n', 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -579,6 +641,8 @@ def main(argv=None):
         jobs.append(('fault.png', lambda p: fig_fault(plt, data, m, p)))
     if m.get('ground'):  # only a mission from the ground and back
         jobs.append(('phases.png', lambda p: fig_phases(plt, data, m, p)))
+    if has_wind(data):  # only a run in air (scenario wind:)
+        jobs.append(('wind.png', lambda p: fig_wind(plt, data, m, p)))
     for name, fn in jobs:
         fn(out / name)
         log(f'wrote {out / name}')

@@ -70,6 +70,24 @@ def _team_gamma_matrix(data, sources):
     return ref['step'], t, np.column_stack(cols)
 
 
+def _merged(sources):
+    """One source of each agent's gamma at every step at which either source has it: a broadcast's
+    tag step and a status's step both give the agent's own gamma at that step. The statuses put a
+    step in common every status period; event-triggered broadcasts alone can leave long gaps with
+    no step in common (a wind run had none from 0.5 s to 15 s), which would be interpolated over."""
+    out = {}
+    for i in sorted(set().union(*(set(s) for s in sources))):
+        parts = [s[i] for s in sources if i in s and len(s[i]['step'])]
+        if not parts:
+            out[i] = sources[0].get(i) or next(s[i] for s in sources if i in s)
+            continue
+        st = np.concatenate([np.asarray(p['step'], dtype=np.int64) for p in parts])
+        steps, first = np.unique(st, return_index=True)
+        out[i] = {'step': steps, 't': np.concatenate([np.asarray(p['t'], dtype=float) for p in parts])[first],
+                  'gamma': np.concatenate([np.asarray(p['gamma'], dtype=float) for p in parts])[first]}
+    return out
+
+
 def gamma_matrix(data):
     """(steps, t, G) with G (M, N) the agents' gammas at the steps every agent published.
     Falls back to interpolation in time onto the first agent's samples when the agents' steps
@@ -82,12 +100,13 @@ def gamma_matrix(data):
         for i in ids[1:]:
             c = np.intersect1d(c, src[i]['step'])
         return c
-    # the gammas as broadcast, or the agents' own gamma in their statuses (the same steps for
-    # every agent): whichever has more steps in common. With event-triggered broadcasting the
-    # gammas are sparse, and a broadcast gamma is not the agent's gamma in between.
+    # the gammas as broadcast and the agents' own gamma in their statuses (the same steps for every
+    # agent), merged (_merged). With event-triggered broadcasting the gammas are sparse, and a
+    # broadcast gamma is not the agent's gamma in between.
     sources = [s for s in (data.get('gamma') or {}, data.get('status') or {}) if s]
     if not sources:
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 0))
+    sources = [_merged(sources)]
     if has_faults(data):
         return _team_gamma_matrix(data, sources)
     common, g = max(((common_steps(s), s) for s in sources), key=lambda cs: len(cs[0]))
