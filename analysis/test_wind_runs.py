@@ -64,8 +64,8 @@ def test_the_summary_is_the_mean_and_the_worst_and_the_table_says_both():
     saved = {'summary': summary, 'bags': [{'case': 'circle3_breeze', 'equal': False, 'differ': ['tension']},
                                           {'case': 'circle3_calm', 'equal': True, 'differ': []}]}
     lines = wind_runs.table(saved).splitlines()
-    assert len(lines) == 4
-    assert '| calm (still air) (1 run) | 0.003 |' in lines[2] and lines[2].endswith('| yes |')
-    assert '| 0.250 (0.400) |' in lines[3] and lines[3].endswith('| NO: tension |')
+    assert len(lines) == 6 and lines[0].startswith('Each cell: the mean over the seeds')
+    assert '| calm (still air) (1 run) | 0.003 |' in lines[4] and lines[4].endswith('| yes |')
+    assert '| 0.250 (0.400) |' in lines[5] and lines[5].endswith('| NO: tension |')
     assert not math.isnan(breeze['load_error_max']['mean'])
 

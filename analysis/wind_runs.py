@@ -151,7 +151,10 @@ def _mw(c: dict, scale: float = 1.0, fmt: str = '.3f') -> str:
 
 
 def table(saved: dict) -> str:
-    rows = ['| configuration | wind | load error RMSE [m] | load error max [m] | UAV path error RMSE [m] | '
+    """The results' table (``saved``: the results file's 'results', with 'summary' and 'bags')."""
+    rows = ['Each cell: the mean over the seeds, and in brackets the worst. The load error is the load\'s '
+            'distance from the load path at the team\'s mean gamma, in cruise.', '',
+            '| configuration | wind | load error RMSE [m] | load error max [m] | UAV path error RMSE [m] | '
             'tension spread, cruise mean [%] | slack transitions | time at a limit [s] | largest tilt [deg] | '
             'wind at the load, rms [m/s] | bag = loop |',
             '|---|---|---|---|---|---|---|---|---|---|---|']
@@ -170,13 +173,8 @@ def table(saved: dict) -> str:
 
 def blocks(path=None) -> dict:
     """The docs' block ``wind_runs`` from the committed results (or ``path``): nothing is run."""
-    path = path or os.path.join(_root(), 'analysis', 'results', 'wind_runs.json')
-    with open(path, encoding='utf-8') as f:
-        saved = json.load(f)
-    return {'wind_runs': (f'Measured on commit `{saved["commit"]}` ({saved["date"]}) by `python analysis/wind_runs.py` '
-                          f'(`analysis/results/wind_runs.json`, `.md`); this table is written by '
-                          f'`python analysis/wind_runs.py --tables-only`. Each cell: the mean over the seeds, '
-                          f'and in brackets the worst.\n\n' + table(saved))}
+    from cpf_tools.analysis_runs import blocks as results_blocks
+    return results_blocks('wind_runs', table, path)
 
 
 def _root() -> str:
@@ -184,7 +182,7 @@ def _root() -> str:
     return ROOT
 
 
-def figure(saved: dict, out: str) -> None:
+def figure(saved: dict, commit: str, out: str) -> None:
     """wind_baseline.png: the load error (RMSE bars, max markers) of every configuration and wind."""
     import matplotlib
     matplotlib.use('Agg')
@@ -207,7 +205,7 @@ def figure(saved: dict, out: str) -> None:
     ax.set_xticks(np.arange(len(winds)), [WINDS[w][3].split(':')[0] for w in winds])
     ax.set_yscale('log')
     ax.set_ylabel('load error in cruise [m]  |p_L - p_L(γ̄)|')
-    ax.set_title(f"The paper's law in wind: the load's distance from its path (commit {saved['commit']})")
+    ax.set_title(f"The paper's law in wind: the load's distance from its path (commit {commit})")
     ax.grid(True, which='both', axis='y', alpha=0.3)
     ax.legend(fontsize=7, loc='upper left')
     fig.savefig(out, dpi=120)
@@ -265,15 +263,15 @@ def main(argv=None) -> int:
             shutil.rmtree(work, ignore_errors=True)
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=_root(), capture_output=True,
                             text=True).stdout.strip()
-    saved = {'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'seeds': a.seeds, 'runs': runs,
-             'summary': summarise(runs), 'bags': bags}
+    results = {'seeds': a.seeds, 'runs': runs, 'summary': summarise(runs), 'bags': bags}
+    saved = {'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'results': results}
     with open(os.path.join(a.out, 'wind_runs.json'), 'w') as f:
         json.dump(saved, f, indent=1)
         f.write('\n')
     with open(os.path.join(a.out, 'wind_runs.md'), 'w') as f:
-        f.write(f'# The paper\'s law in wind (commit {commit}, {saved["date"]})\n\n{table(saved)}\n')
-    figure(saved, os.path.join(a.out, 'wind_baseline.png'))
-    print(table(saved))
+        f.write(f'# The paper\'s law in wind (commit {commit}, {saved["date"]})\n\n{table(results)}\n')
+    figure(results, commit, os.path.join(a.out, 'wind_baseline.png'))
+    print(table(results))
     doc_blocks.after_run(a.out, lambda path: blocks(path))
     return 0 if all(b['equal'] for b in bags) else 1
 
