@@ -20,9 +20,11 @@ housekeeping tick with the wall time) and does what it answers:
   after the last copy gets no copy (volatile), so whenever more readers are matched than at the
   last copy (``subscriptions``) step 0 goes out again after STARTUP_REPUBLISH, acknowledged or
   not; and every STARTUP_REPUBLISH_UNACKED s it goes out while fewer than MAX_UNACKED_COPIES
-  copies have gone out since everything was last acknowledged. So the unacknowledged copies stay
-  bounded (MAX_UNACKED_COPIES, plus one per newly matched reader), and a reader that never
-  acknowledges (its side of discovery still half done) cannot keep step 0 from the others.
+  copies have gone out since everything was last acknowledged, then every
+  STARTUP_REPUBLISH_BACKOFF s. So the unacknowledged copies pile up slowly (MAX_UNACKED_COPIES,
+  then one per STARTUP_REPUBLISH_BACKOFF, plus one per newly matched reader), a reader that never
+  acknowledges (its side of discovery still half done) cannot keep step 0 from the others, and
+  a reader that missed every copy (matched and unmatched between two ticks) still gets one.
 * ``ADVANCE``: integrate one step with the commands in force. In lockstep, as soon as every
   UAV has answered the step (a UAV already in a stale episode is not waited for again), or when
   lockstep_timeout has passed since the step was published and every UAV still missing is
@@ -68,7 +70,8 @@ from cpf_core.throttle import WARNING
 
 STARTUP_REPUBLISH = 0.5       # [s wall] period of the step-0 republication (every copy acknowledged, or a new reader)
 STARTUP_REPUBLISH_UNACKED = 2.0  # [s wall] its period while a reader has not acknowledged the last copy
-MAX_UNACKED_COPIES = 3        # [count] copies republished, without a new reader, since everything was acknowledged
+MAX_UNACKED_COPIES = 3        # [count] copies republished at that period, without a new reader, since everything was acknowledged
+STARTUP_REPUBLISH_BACKOFF = 10.0  # [s wall] ... and then the period, for good: a start-up is never left without a copy
 
 NOTHING = ''
 START = 'start'
@@ -240,8 +243,8 @@ class SimProtocol:
         if since < STARTUP_REPUBLISH:
             return False
         new_reader = subscriptions > self.copy_readers
-        if not (acked or new_reader or (since >= STARTUP_REPUBLISH_UNACKED
-                                        and self.unacked_copies < MAX_UNACKED_COPIES)):
+        period = STARTUP_REPUBLISH_UNACKED if self.unacked_copies < MAX_UNACKED_COPIES else STARTUP_REPUBLISH_BACKOFF
+        if not (acked or new_reader or since >= period):
             return False
         if not (acked or new_reader):
             self.unacked_copies += 1

@@ -3,7 +3,7 @@ import numpy as np
 
 from cpf_sim.commands import CommandGate
 from cpf_sim.protocol import (ADVANCE, LATE, MAX_UNACKED_COPIES, NOTHING, REPUBLISH, START, START_LATE, START_TIMED_OUT,
-                              START_UNSUBSCRIBED, STARTUP_REPUBLISH, STARTUP_REPUBLISH_UNACKED, STOP_LATE, RunSettings,
+                              START_UNSUBSCRIBED, STARTUP_REPUBLISH, STARTUP_REPUBLISH_BACKOFF, STARTUP_REPUBLISH_UNACKED, STOP_LATE, RunSettings,
                               SimProtocol, command_topic_problem, run_settings)
 
 HOVER = (0.0, 0.0, -40.0)
@@ -59,11 +59,12 @@ def test_startup_republishes_step_0_until_everyone_answers():
     assert advance(gate, proto, 0) == ([2, 3], [])     # the silent UAVs are held (stale)
 
 
-def test_startup_republishes_unacknowledged_step_0_for_a_new_reader_and_a_bounded_number_of_times():
+def test_startup_republishes_unacknowledged_step_0_for_a_new_reader_and_then_ever_more_slowly():
     """A reader that does not acknowledge (its side of discovery half done) does not stop step 0
     for good: a reader matched since the last copy gets one (the writer is volatile: it has none
     for it), and every STARTUP_REPUBLISH_UNACKED s a copy goes out while fewer than
-    MAX_UNACKED_COPIES are unacknowledged; acknowledged, the 0.5 s period is back."""
+    MAX_UNACKED_COPIES are unacknowledged, then every STARTUP_REPUBLISH_BACKOFF s (a reader that missed
+    every copy still gets one, and copies pile up slowly); acknowledged, the 0.5 s period is back."""
     gate, proto = rig()
 
     def tick(now, t_pub, subs, acked):
@@ -79,15 +80,19 @@ def test_startup_republishes_unacknowledged_step_0_for_a_new_reader_and_a_bounde
         assert tick(t + STARTUP_REPUBLISH_UNACKED, t, 2, False) == REPUBLISH
         t += STARTUP_REPUBLISH_UNACKED
     assert proto.unacked_copies == MAX_UNACKED_COPIES
-    assert tick(t + 20.0, t, 2, False) == NOTHING                   # no more copies pile up
-    # a new reader gets its copy, past the bound
-    t += 20.0
-    assert tick(t, t - 20.0, 3, False) == REPUBLISH
-    assert tick(t + 10.0, t, 3, False) == NOTHING
+    for _ in range(2):                                              # then the back-off period, for good
+        assert tick(t + STARTUP_REPUBLISH_BACKOFF - 0.1, t, 2, False) == NOTHING
+        assert tick(t + STARTUP_REPUBLISH_BACKOFF, t, 2, False) == REPUBLISH
+        t += STARTUP_REPUBLISH_BACKOFF
+    assert proto.unacked_copies == MAX_UNACKED_COPIES + 2
+    # a new reader gets its copy at once, past the bound
+    assert tick(t + 1.0, t, 3, False) == REPUBLISH
+    t += 1.0
+    assert tick(t + 9.0, t, 3, False) == NOTHING                    # (within the back-off period)
     # a reader leaves and another is matched: a copy for the new one
-    assert tick(t + 10.1, t, 2, False) == NOTHING
-    assert tick(t + 10.2, t, 3, False) == REPUBLISH
-    t += 10.2
+    assert tick(t + 9.1, t, 2, False) == NOTHING
+    assert tick(t + 9.2, t, 3, False) == REPUBLISH
+    t += 9.2
     # every copy acknowledged: republished every STARTUP_REPUBLISH again, and the bound starts over
     assert tick(t + STARTUP_REPUBLISH, t, 3, True) == REPUBLISH and proto.unacked_copies == 0
     t += STARTUP_REPUBLISH
