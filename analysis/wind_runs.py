@@ -11,7 +11,8 @@ cpf_tools.metrics_wind; then one lockstep bag per configuration and wind (seed 1
 same seed, field by field. Writes ``wind_runs.json``, ``wind_runs.md`` and the figures
 ``wind_baseline.png`` (load error per case) and ``wind_strong_circle3.png`` (the wind figure of the
 strong wind's bag, cpf_tools.plot) to --out; progress on stderr; the tables into docs/wind.md
-(blocks ``wind_runs``; ``--tables-only`` does only that, from the committed wind_runs.json).
+(blocks ``wind_runs``; ``--tables-only`` does only that and redraws wind_baseline.png, from the
+committed wind_runs.json).
 About 25 minutes on the project's 2-core machine (8 with --no-bags). Use a ROS_DOMAIN_ID of your own.
 
 The winds (every one blows east, across the circle's centre; 1/7 power-law shear about 10 m, the
@@ -60,6 +61,8 @@ WINDS = {   # name: (mean [m/s], sigma [m/s], gust amplitude [m/s] or 0, what it
     'strong': (8.0, 2.5, 4.0, 'strong: 8 m/s, σ 2.5 m/s, a 4 m/s gust of 2 s'),
     'paper': (None, None, None, "the paper's plant (no wind: section)"),
 }
+SHORT = {'calm': 'calm (still air)', 'tether': "Tether_Lift's\n1.2 m/s, σ 0.5", 'breeze': 'fresh breeze\n5 m/s, σ 1.5',
+         'strong': 'strong\n8 m/s, σ 2.5, gust 4', 'paper': "the paper's plant\n(no wind: section)"}
 METRICS = ('load_error_rmse', 'load_error_max', 'path_error_rmse', 'path_error_max', 'tension_spread_mean',
            'tension_spread_max', 'slack_transitions', 'limit_time', 'tilt_max_deg', 'load_wind_rms',
            'load_drag_max', 'uav_drag_max')
@@ -202,9 +205,9 @@ def figure(saved: dict, commit: str, out: str) -> None:
         ax.errorbar(x, rm, yerr=[np.zeros(len(rm)), np.array(rw) - np.array(rm)], fmt='none', ecolor='k', lw=0.8)
         ax.plot(x, mx, 'v', color=f'C{j}', mec='k', ms=6)
     ax.plot([], [], 'v', color='0.6', mec='k', label='max (worst seed)')
-    ax.set_xticks(np.arange(len(winds)), [WINDS[w][3].split(':')[0] for w in winds])
+    ax.set_xticks(np.arange(len(winds)), [SHORT[w] for w in winds])
     ax.set_yscale('log')
-    ax.set_ylabel('load error in cruise [m]  |p_L - p_L(γ̄)|')
+    ax.set_ylabel('load error in cruise [m]: |p_load - p_L(γ̄)|')
     ax.set_title(f"The paper's law in wind: the load's distance from its path (commit {commit})")
     ax.grid(True, which='both', axis='y', alpha=0.3)
     ax.legend(fontsize=7, loc='upper left')
@@ -223,15 +226,20 @@ def main(argv=None) -> int:
     ap.add_argument('--out', default=os.path.join(_root(), 'analysis', 'results'), help='output directory')
     ap.add_argument('--keep', metavar='DIR', help='keep the scenarios, bags and logs in DIR')
     ap.add_argument('--tables-only', action='store_true',
-                    help='run nothing: rewrite the tables in docs/*.md from --out/wind_runs.json')
+                    help='run nothing: rewrite the tables in docs/*.md and wind_baseline.png from --out/wind_runs.json')
     a = ap.parse_args(argv)
     from cpf_tools import doc_blocks
     if a.tables_only:
+        from cpf_tools.analysis_runs import load
+        saved = load(os.path.join(a.out, 'wind_runs.json'))
+        figure(saved['results'], saved['commit'], os.path.join(a.out, 'wind_baseline.png'))
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'wind_runs.json')))
     configs, winds = [c for c in a.configs.split(',') if c], [w for w in a.winds.split(',') if w]
     bad = [c for c in configs if c not in CONFIGS] + [w for w in winds if w not in WINDS]
     if bad or a.seeds < 1 or a.jobs < 1:
         ap.error(f'unknown configuration or wind {bad}' if bad else '--seeds and --jobs must be >= 1')
+    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=_root(), capture_output=True,
+                            text=True).stdout.strip()           # the tree the runs start from
     work = a.keep or tempfile.mkdtemp(prefix='wind_runs_')
     os.makedirs(work, exist_ok=True)
     os.makedirs(a.out, exist_ok=True)
@@ -261,8 +269,6 @@ def main(argv=None) -> int:
     finally:
         if not a.keep:
             shutil.rmtree(work, ignore_errors=True)
-    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=_root(), capture_output=True,
-                            text=True).stdout.strip()
     results = {'seeds': a.seeds, 'runs': runs, 'summary': summarise(runs), 'bags': bags}
     saved = {'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'results': results}
     with open(os.path.join(a.out, 'wind_runs.json'), 'w') as f:
