@@ -65,8 +65,8 @@ This module is the front of the bag tools; each part lives in a module of its ow
 - ``cpf_tools.timeline``: who was in the team when (losses, faults) and the phases of the team;
 - ``cpf_tools.series``: the derived series (gamma matrix, coordination error, load gamma, load path
   error, tension spread, phase masks, swing) and slice_window;
-- ``cpf_tools.metrics_run``, ``metrics_fault``, ``metrics_ground``: the metrics per feature (a run
-  in the air, losing a vehicle, from the ground and back);
+- ``cpf_tools.metrics_run``, ``metrics_fault``, ``metrics_ground``, ``metrics_wind``: the metrics
+  per feature (a run in the air, losing a vehicle, from the ground and back, in wind);
 - ``cpf_tools.targets``: every target table and the one ``check(metrics, table)``.
 """
 import argparse
@@ -84,6 +84,7 @@ from .bag_read import MISSION_PHASE_KEYS, BagError, load_bag, load_path, load_pa
 from .metrics_fault import fault_metrics
 from .metrics_ground import ground_metrics, hover_shares
 from .metrics_run import WALL_CLOCK_KEYS, run_metrics, to_jsonable
+from .metrics_wind import has_wind, wind_metrics
 from .series import (_segments, attached_tension, coordination_error, gamma_matrix, load_gamma,
                      load_path_error, phase_index, phase_masks, slice_window, swing_angle, tension_spread)
 from .targets import FAULT_TENSION_BOUND
@@ -100,16 +101,19 @@ __all__ = [
     'PHASE_TRANSPORT', 'STATE_FINISHED', 'STATE_LEFT_TEAM', 'STATE_RUNNING', 'WALL_CLOCK_KEYS', '_segments',
     'acceptance_table', 'agent_timelines', 'attached_tension', 'check_acceptance', 'compute_metrics',
     'coordination_error', 'fault_metrics', 'fault_onsets', 'gamma_matrix', 'ground_acceptance_table',
-    'ground_metrics', 'has_faults', 'has_ground', 'has_losses', 'hover_shares', 'in_team', 'load_bag',
+    'ground_metrics', 'has_faults', 'has_ground', 'has_losses', 'has_wind', 'hover_shares', 'in_team', 'load_bag',
     'load_gamma', 'load_path', 'load_path_error', 'load_path_spec', 'losses', 'main', 'phase_check',
     'phase_index', 'phase_masks', 'phase_name', 'phase_series', 'phase_timeline', 'phase_windows',
-    'run_metrics', 'slice_window', 'swing_angle', 'team_exits', 'tension_spread', 'to_jsonable']
+    'run_metrics', 'slice_window', 'swing_angle', 'team_exits', 'tension_spread', 'to_jsonable', 'wind_metrics']
 
 
 def compute_metrics(data, t_settle=targets.T_SETTLE, trim=targets.CRUISE_TRIM, settle_after=targets.SETTLE_AFTER_LOSS):
-    """The metrics of a run: run_metrics (its keys there; with 'fault', fault_metrics, after a loss)
-    and, for a mission from the ground and back (has_ground), 'ground': ground_metrics."""
+    """The metrics of a run: run_metrics (its keys there; with 'fault', fault_metrics, after a loss),
+    for a run in air (has_wind) 'wind': metrics_wind.wind_metrics, and for a mission from the
+    ground and back (has_ground), 'ground': ground_metrics."""
     m = run_metrics(data, t_settle, trim, settle_after)
+    if has_wind(data):
+        m['wind'] = wind_metrics(data, trim)
     if has_ground(data):
         m['ground'] = ground_metrics(data, t_settle=t_settle, trim=trim)
     return m

@@ -26,7 +26,7 @@ import numpy as np
 from .series import load_path_error, phase_masks, tension_spread
 from .targets import CRUISE_TRIM
 
-__all__ = ['wind_metrics', 'load_error']
+__all__ = ['wind_metrics', 'load_error', 'has_wind']
 
 
 def _rms(x) -> float:
@@ -39,6 +39,12 @@ def _max(x) -> float:
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]
     return float(x.max()) if x.size else math.nan
+
+
+def has_wind(data) -> bool:
+    """The run was in air (scenario wind:): the wind at the load or at any UAV is nonzero somewhere
+    (calm air, and an older bag without the fields, give zeros)."""
+    return any(np.any(np.asarray(data[k]) != 0) for k in ('load_wind', 'uav_wind') if data.get(k) is not None)
 
 
 def load_error(data) -> np.ndarray:

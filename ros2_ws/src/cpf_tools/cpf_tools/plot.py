@@ -34,6 +34,7 @@ import sys
 from pathlib import Path
 
 from cpf_tools import bagmetrics, targets
+from cpf_tools.metrics_wind import has_wind
 # the text of summary.md is cpf_tools.run_summary's; its writers stay importable from here
 from cpf_tools.run_summary import fault_summary_lines, fmt as _fmt, ground_summary_lines, summary_markdown
 
@@ -539,13 +540,6 @@ def fig_phases(plt, data, m, out):
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
-
-
-def has_wind(data):
-    """The run was in air (scenario wind:): the wind at the load or at any UAV is nonzero somewhere
-    (calm air, and an older bag without the fields, give zeros)."""
-    import numpy as np
-    return any(np.any(np.asarray(data[k]) != 0) for k in ('load_wind', 'uav_wind') if data.get(k) is not None)
 
 
 def fig_wind(plt, data, m, out):
