@@ -11,6 +11,7 @@ duration: 28.0              # [s] covers the gust and 7 s of recovery
 disturbance:
   pushes:
     - target: load          # load | uavs | all | [ids]
+      shape: one_minus_cos  # one_minus_cos | constant
       amplitude: 2.0        # [N] peak of the 1 - cos push
       direction: [0.0, 1.0, 0.0]   # [ned] east
       start: 19.0           # [s] in cruise (3 m/s from t ~ 18 s to t ~ 25 s)

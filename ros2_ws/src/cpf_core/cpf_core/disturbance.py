@@ -2,18 +2,19 @@
 
 The air is not here: wind, turbulence and gusts are velocities of the air, the ``wind:`` section
 (cpf_core.wind), and act through each body's drag. This section holds what is not air: a push on
-a body, such as a hand, a tether or a test rig would give, of the 1 - cos form in newtons.
+a body, such as a hand, a tether or a test rig would give, stated in newtons.
 
     disturbance:
-      pushes:                        # pushes of the 1 - cos form
+      pushes:
         - target: load               # load | uavs | all, or a list of UAV ids
-          amplitude: 2.0             # [N] peak force
+          shape: one_minus_cos       # one_minus_cos | constant
+          amplitude: 2.0             # [N] peak force (constant: the force)
           direction: [0.0, 1.0, 0.0] # [ned], normalised
           start: 20.0                # [s]
           duration: 2.0              # [s]
 
-A push adds F(t) = A/2 (1 - cos(2 pi (t - t0) / T)) d for t0 <= t <= t0 + T (zero outside; its
-peak A is at t0 + T/2). The simulator holds the forces over each step from its start
+A push adds F(t) = A/2 (1 - cos(2 pi (t - t0) / T)) d (one_minus_cos; its peak A is at t0 + T/2)
+or F(t) = A d (constant) for t0 <= t <= t0 + T, and zero outside. The simulator holds the forces over each step from its start
 (cpf_sim.outside) and publishes them in ``UavState.external_force`` and
 ``LoadState.external_force``; the controller does not know them.
 
@@ -35,7 +36,8 @@ _TOP = {'pushes'}
 _RETIRED = {'wind': 'wind is air now: the scenario\'s wind: section, in m/s, acting through drag (docs/wind.md)',
             'turbulence': 'turbulence is air now: wind.turbulence, Dryden, in m/s (docs/wind.md)',
             'gusts': 'a gust is air now: wind.gusts, in m/s; a push stated in newtons is disturbance.pushes'}
-_PUSH = {'target', 'amplitude', 'direction', 'start', 'duration'}
+_PUSH = {'target', 'shape', 'amplitude', 'direction', 'start', 'duration'}
+SHAPES = ('one_minus_cos', 'constant')
 
 
 class DisturbanceError(ValueError):
@@ -95,20 +97,23 @@ def _targets(v, key: str, n: int, allow_ids: bool) -> tuple:
 
 @dataclass(frozen=True, eq=False)
 class Push:
-    """A 1 - cos push: peak ``amplitude`` [N] along the unit ``direction`` [ned], from ``start`` [s]
-    for ``duration`` [s], on the load (``on_load``) and/or the UAVs of ``uav_mask`` (N,) bool."""
+    """A push of ``shape`` (SHAPES): peak ``amplitude`` [N] along the unit ``direction`` [ned], from
+    ``start`` [s] for ``duration`` [s], on the load (``on_load``) and/or the UAVs of ``uav_mask`` (N,) bool."""
     amplitude: float
     direction: np.ndarray
     start: float
     duration: float
     on_load: bool
     uav_mask: np.ndarray
+    shape: str = 'one_minus_cos'
 
     def magnitude(self, t: float) -> float:
         """The push's force magnitude [N] at time t [s]."""
         s = (float(t) - self.start) / self.duration
         if not 0.0 <= s <= 1.0:
             return 0.0
+        if self.shape == 'constant':
+            return self.amplitude
         return 0.5 * self.amplitude * (1.0 - math.cos(2.0 * math.pi * s))
 
     @property
@@ -163,9 +168,11 @@ def disturbance_from_dict(d, n: int) -> Disturbance:
     for j, g in enumerate(gl):
         key = f'disturbance.pushes[{j}]'
         g = _mapping(g, key, _PUSH)
-        for req in ('amplitude', 'direction', 'start', 'duration'):     # target: after the values
+        for req in ('shape', 'amplitude', 'direction', 'start', 'duration'):     # target: after the values
             if req not in g:
                 raise _err(f'{key}.{req}', 'is required')
+        if g['shape'] not in SHAPES:
+            raise _err(f'{key}.shape', f'must be one of {", ".join(SHAPES)}, got {g["shape"]!r}')
         amp = _number(g['amplitude'], f'{key}.amplitude', nonneg=True)
         dv = _vec3(g['direction'], f'{key}.direction')
         nd = float(np.linalg.norm(dv))
@@ -177,5 +184,5 @@ def disturbance_from_dict(d, n: int) -> Disturbance:
             raise _err(f'{key}.target', 'is required (load, uavs, all or a list of UAV ids)')
         on_load, mask = _targets(g['target'], f'{key}.target', n, True)
         pushes.append(Push(amplitude=amp, direction=dv / nd, start=start, duration=duration,
-                           on_load=on_load, uav_mask=mask))
+                           on_load=on_load, uav_mask=mask, shape=g['shape']))
     return Disturbance(n=n, pushes=tuple(pushes))

@@ -87,8 +87,17 @@ class LoadFrame:
             raise ValueError(f'gravity must be a finite number > 0, got {gravity!r}')
         self.gravity = g
         self.tilt = bool(tilt)
+        self.bias = None          # [m/s^2, ned] added to w (set_bias); None: the paper's frame
         self._last_gamma = None
         self._last = None
+
+    def set_bias(self, b) -> None:
+        """Tilt the frame for an outside force on the load too: w = g e3 - a_load + b, b = F / m_l
+        [m/s^2, world] (a load-aware law's estimate, held constant in gamma: its derivatives are
+        not in the frame's). None or zero: the paper's frame, the same numbers as without."""
+        b = None if b is None or not any(b) else tuple(float(x) for x in b)
+        if b != self.bias:
+            self.bias, self._last_gamma = b, None
 
     def state(self, gamma: float):
         """(P, (v, v1, v2, v3), (psi, psi1, psi2), (phi, phi1, phi2), (th, th1, th2)) at gamma.
@@ -136,6 +145,8 @@ class LoadFrame:
             # w = g e3 - a in the tangent frame Rz(psi)
             c, s = math.cos(psi), math.sin(psi)
             WX, WY, WZ = -a0x, -a0y, g - a0z
+            if self.bias is not None:
+                WX, WY, WZ = WX + self.bias[0], WY + self.bias[1], WZ + self.bias[2]
             wx = c * WX + s * WY
             wy = -s * WX + c * WY
             wz = WZ
@@ -272,6 +283,9 @@ class FormationPath:
             Wx = -(p2x * vv + p1x * vv1)
             Wy = -(p2y * vv + p1y * vv1)
             Wz = self.frame.gravity - (p2z * vv + p1z * vv1)
+            bias = self.frame.bias
+            if bias is not None:
+                Wx, Wy, Wz = Wx + bias[0], Wy + bias[1], Wz + bias[2]
             tx, ty = cz * Wx + sz * Wy, -sz * Wx + cz * Wy                 # Rz^T w
             ty, tz = cx * ty + sx * Wz, -sx * ty + cx * Wz                  # Rx^T
             tx, tz = cy * tx - sy * tz, sy * tx + cy * tz                   # Ry^T

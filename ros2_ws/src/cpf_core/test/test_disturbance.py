@@ -15,7 +15,7 @@ def test_no_push_is_zero_everywhere():
 
 
 def test_one_minus_cosine_push_shape():
-    d = disturbance_from_dict({'pushes': [{'target': 'load', 'amplitude': 2.0, 'direction': [0, 3, 0],
+    d = disturbance_from_dict({'pushes': [{'target': 'load', 'shape': 'one_minus_cos', 'amplitude': 2.0, 'direction': [0, 3, 0],
                                            'start': 10.0, 'duration': 2.0}]}, 2)
     assert not d.forces(9.999)[1].any() and not d.forces(12.001)[1].any()
     assert d.forces(11.0)[1] == pytest.approx([0, 2.0, 0])                 # peak at mid-push
@@ -23,20 +23,32 @@ def test_one_minus_cosine_push_shape():
     assert not d.forces(11.0)[0].any()                                     # not on the UAVs
 
 
+def test_a_constant_push_is_its_amplitude_over_its_span():
+    d = disturbance_from_dict({'pushes': [{'target': 'all', 'shape': 'constant', 'amplitude': 0.5, 'direction': [0, 2, 0],
+                                           'start': 1.0, 'duration': 3.0}]}, 2)
+    assert not d.forces(0.999)[1].any() and not d.forces(4.001)[1].any()
+    for t in (1.0, 2.5, 4.0):
+        fu, fl = d.forces(t)
+        assert fl.tolist() == [0, 0.5, 0] and fu.tolist() == [[0, 0.5, 0]] * 2
+
+
 def test_push_on_listed_uavs_only():
-    d = disturbance_from_dict({'pushes': [{'target': [2], 'amplitude': 1.0, 'direction': [1, 0, 0],
+    d = disturbance_from_dict({'pushes': [{'target': [2], 'shape': 'one_minus_cos', 'amplitude': 1.0, 'direction': [1, 0, 0],
                                            'start': 0.0, 'duration': 1.0}]}, 3)
     fu, fl = d.forces(0.5)
     assert fu.tolist() == [[0, 0, 0], [1, 0, 0], [0, 0, 0]] and not fl.any()
 
 
 @pytest.mark.parametrize('spec, key', [
-    ({'pushes': [{'amplitude': 1, 'direction': [0, 0, 0], 'start': 0, 'duration': 1}]}, 'disturbance.pushes[0].direction'),
-    ({'pushes': [{'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 0}]}, 'disturbance.pushes[0].duration'),
-    ({'pushes': [{'amplitude': 1, 'direction': [1, 0, 0], 'start': 0}]}, 'disturbance.pushes[0].duration'),
-    ({'pushes': [{'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1, 'target': [4]}]},
+    ({'pushes': [{'shape': 'constant', 'amplitude': 1, 'direction': [0, 0, 0], 'start': 0, 'duration': 1}]}, 'disturbance.pushes[0].direction'),
+    ({'pushes': [{'shape': 'constant', 'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 0}]}, 'disturbance.pushes[0].duration'),
+    ({'pushes': [{'shape': 'constant', 'amplitude': 1, 'direction': [1, 0, 0], 'start': 0}]}, 'disturbance.pushes[0].duration'),
+    ({'pushes': [{'shape': 'constant', 'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1, 'target': [4]}]},
      'disturbance.pushes[0].target[0]'),
-    ({'pushes': [{'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1}]}, 'disturbance.pushes[0].target'),
+    ({'pushes': [{'shape': 'constant', 'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1}]}, 'disturbance.pushes[0].target'),
+    ({'pushes': [{'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1, 'target': 'load'}]}, 'disturbance.pushes[0].shape: is required'),
+    ({'pushes': [{'shape': 'step', 'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1, 'target': 'load'}]},
+     'disturbance.pushes[0].shape: must be one of one_minus_cos, constant'),
     ({'storm': 1}, 'disturbance.storm'),
     # the retired force-based air, refused with where it went
     ({'wind': {'load': [0, 1, 0]}}, r"disturbance.wind: is retired: wind is air now: the scenario's wind: section"),
@@ -49,7 +61,7 @@ def test_bad_sections_name_the_key(spec, key):
 
 
 def test_the_scenario_carries_its_pushes():
-    push = {'target': 'load', 'amplitude': 0.5, 'direction': [1, 0, 0], 'start': 1.0, 'duration': 2.0}
+    push = {'target': 'load', 'shape': 'one_minus_cos', 'amplitude': 0.5, 'direction': [1, 0, 0], 'start': 1.0, 'duration': 2.0}
     scn = scenario_from_dict({'disturbance': {'pushes': [push]}})
     assert scn.disturbance.forces(2.0)[1].tolist() == [0.5, 0, 0]
     with pytest.raises(ScenarioError, match=r'^disturbance.pushes\[0\].amplitude'):

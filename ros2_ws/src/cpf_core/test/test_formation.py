@@ -214,3 +214,38 @@ def test_designed_tension_of_each_slot_is_tensions_along_path(n):
         w = np.linalg.norm(np.array([0, 0, scn.gravity]) - fps[0].load_acceleration(30.0))
         assert fps[0].eval(30.0).tension_per_kg == pytest.approx(w / (n * math.sin(scn.mu[0])), rel=1e-12)
 
+
+
+# --------------------------------------------------------------- a frame tilted for an outside force (issue 30)
+@pytest.mark.parametrize('n', [3, 6])
+def test_a_bias_tilts_the_formation_to_carry_a_steady_push_with_equal_tensions(n):
+    """LoadFrame.set_bias(F / m_l): the wires' resultant balances the weight, the load's acceleration
+    and the push F together, every wire with the same tension m_l |g e3 - a + F/m_l| / (N sin mu),
+    and the UAVs turned about the load point by the lean atan(|F| / m_l g) (in hover)."""
+    scn = load_scenario(None, uav_count=n)
+    fps = formation_paths(scn)
+    m, F = scn.load_mass, np.array([0.0, 0.5, 0.0])             # 0.5 N east
+    for gamma in (0.0, 30.0):
+        before = [f.eval(gamma) for f in fps]
+        fps[0].frame.set_bias(F / m)
+        refs = [f.eval(gamma) for f in fps]
+        T = m * np.array([r.tension_per_kg for r in refs])
+        U = (np.array([r.p for r in refs]) - fps[0].load_position(gamma)) / scn.wire_lengths[:, None]
+        a = fps[0].load_acceleration(gamma)
+        np.testing.assert_allclose(U.T @ T, m * (a - [0.0, 0.0, scn.gravity]) - F, atol=1e-12)   # the balance
+        w = np.array([0.0, 0.0, scn.gravity]) - a + F / m
+        assert T == pytest.approx(np.full(n, m * np.linalg.norm(w) / (n * math.sin(scn.mu[0]))), rel=1e-12)
+        assert tension_spread(T) < 1e-12
+        assert np.linalg.norm(refs[0].p - fps[0].load_position(gamma)) == pytest.approx(scn.wire_lengths[0], rel=1e-12)
+        fps[0].frame.set_bias(None)                               # None: the paper's frame again, the same numbers
+        again = [f.eval(gamma) for f in fps]
+        for r0, r1 in zip(before, again):
+            assert np.array_equal(r0.p, r1.p) and r0.tension_per_kg == r1.tension_per_kg
+    # the formation leans along w: its centroid is above the load point along -w / |w| (by
+    # atan(|F| / m_l g) from the vertical for a load at rest)
+    fps[0].frame.set_bias(F / m)
+    for gamma in (0.0, 30.0):
+        c = np.mean([f.eval(gamma).p for f in fps], axis=0) - fps[0].load_position(gamma)
+        w = np.array([0.0, 0.0, scn.gravity]) - fps[0].load_acceleration(gamma) + F / m
+        np.testing.assert_allclose(c / np.linalg.norm(c), -w / np.linalg.norm(w), atol=1e-12)
+    fps[0].frame.set_bias(None)

@@ -193,7 +193,7 @@ def test_team_size_and_the_papers_per_uav_lists():
     ({'gains': {'k1': 'x'}}, r"^gains\.k1: must be a number, got str 'x'"),
     ({'gains': {'kp': 0}}, r'^gains\.kp: must be > 0'),
     ({'sim': {'gravity': -9.81}}, r'^sim\.gravity: must be > 0'),
-    ({'disturbance': {'pushes': [{'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1}]}},
+    ({'disturbance': {'pushes': [{'shape': 'constant', 'amplitude': 1, 'direction': [1, 0, 0], 'start': 0, 'duration': 1}]}},
      r'^disturbance\.pushes\[0\]\.target: is required'),
     ({'disturbance': {'turbulence': {'intensity': 0.1}}}, r'^disturbance\.turbulence: is retired'),
     # the wind: section's bad settings (issue 29), refused with the key named

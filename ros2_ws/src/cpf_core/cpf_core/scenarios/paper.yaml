@@ -90,7 +90,7 @@ wind: null                  # the air (cpf_core.wind; docs/wind.md). null: the p
                             #                step [m]}   (Dryden, MIL-F-8785C low altitude; frozen, Taylor)
                             #   gusts: [{amplitude [m/s], direction [ned], start [s], duration [s] | length [m]}]
 disturbance:                # pushes stated in newtons, not air (cpf_core.disturbance; config/gust.yaml has one)
-  pushes: []                # 1 - cos pushes: [{target, amplitude [N], direction, start [s], duration [s]}, ...]
+  pushes: []                # [{target, shape: one_minus_cos | constant, amplitude [N], direction, start [s], duration [s]}, ...]
 
 faults: []                  # vehicles that fail in flight: [{uav: k, at: t [s sim], kind: release | agent_dies}, ...]
                             # (cpf_core.faults; docs/faults.md). None in the paper.
