@@ -93,7 +93,7 @@ class AgentCore:
     """
 
     def __init__(self, ref_fn: Callable[[float], Any], mass: float, drag: Any, gains: Gains,
-                 gravity: float, gamma0: float, gamma_dot0: float | None = None):
+                 gravity: float, gamma0: float, gamma_dot0: float | None = None, load_law=None):
         if not math.isfinite(float(gamma0)):
             raise ValueError(f'gamma0 must be finite, got {gamma0!r}')
         self.ref_fn = ref_fn
@@ -105,6 +105,7 @@ class AgentCore:
             raise ValueError(f'gamma_dot0 must be finite, got {self.gamma_dot!r}')
         self.predictor = SelfPredictor(mass, self.follower.drag, self.follower.gravity)
         self.compensate = True     # False: the law at the state as measured, whatever the latency (analysis only)
+        self.load_law = load_law   # cpf_agent.load_law.TiltLaw, or None: the paper's law
 
     def coast(self, duration: float) -> None:
         """Dead-reckon gamma over ``duration`` [s] of skipped steps: gamma += gamma_dot * duration."""
@@ -126,6 +127,8 @@ class AgentCore:
         ng = [nb.gamma for nb in neighbors.values()]
         ngd = [nb.gamma_dot for nb in neighbors.values()]
         gamma, gamma_dot = self.gamma, self.gamma_dot
+        if self.load_law is not None:              # tilts the frame of ref_fn by the load's error
+            self.load_law.update(t, p, tau_L, gamma, self.ref_fn)
         ref = self.ref_fn(gamma)
         vl, dvl = float(ref.v), float(ref.dv)
         g = self.gains
@@ -153,6 +156,8 @@ class AgentCore:
         v = 1), with gamma held (no coordination: the phase rule keeps the team together). With a
         latency of d steps the law is evaluated at the state predicted d steps ahead and the
         reference there (as ``step``). Raises ValueError (state unchanged) if not finite."""
+        if self.load_law is not None:              # outside TRANSPORT: the paper's frame
+            self.load_law.off()
         p, v, tau_L, psi = _measured(p, v, tau_L, psi)
         self.follower.observe_load(tau_L, self.ref_fn)
         if latency > 0 and self.compensate:

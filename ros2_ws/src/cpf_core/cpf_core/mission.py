@@ -55,6 +55,7 @@ class MissionSpec:
     lost: tuple = ()              # ids of the UAVs lost so far, in the order lost (cpf_core.replan); () before any loss
     ground: Any = None            # cpf_core.phases.Ground, or None: the mission is in the air (the paper's)
     phases: Any = None            # cpf_core.phases.PhaseSettings (with a ground; set_down resolved to (x, y))
+    load_control: Any = None      # cpf_core.load_control.LoadControl: the law the agents fly; None: the paper's
     revision: int = field(default=0, compare=False)
 
     @property
@@ -77,6 +78,7 @@ class MissionSpec:
                           gamma0=scn.gamma0, tilt=bool(scn.tilt), gravity=float(scn.gravity),
                           gains=dict(scn.gains), comm=scn.comm, load_mass=float(scn.load_mass),
                           transition_time=float(scn.transition_time), revision=revision,
+                          load_control=getattr(scn, 'load_control', None),
                           ground=scn.ground, phases=_resolved_phases(scn))
 
     @classmethod
@@ -153,7 +155,8 @@ class MissionSpec:
                    wire_lengths=arrays['wire_lengths'], masses=arrays['masses'],
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
                    gravity=g, gains=gains, comm=comm, load_mass=load_mass, transition_time=tt, lost=lost,
-                   revision=int(kw.get('revision', 0)), ground=ground, phases=phases if ground is not None else None)
+                   revision=int(kw.get('revision', 0)), ground=ground, phases=phases if ground is not None else None,
+                   load_control=kw.get('load_control'))
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -171,7 +174,7 @@ class MissionSpec:
                 abs(self.gains[k] - other.gains[k]) > 1e-12 for k in self.gains):
             return False
         if self.comm != other.comm or abs(self.load_mass - other.load_mass) > 1e-12 or self.lost != other.lost \
-                or abs(self.transition_time - other.transition_time) > 1e-12:
+                or abs(self.transition_time - other.transition_time) > 1e-12 or self.load_control != other.load_control:
             return False
         for k in set(self.path) | set(other.path):
             a, b = self.path.get(k), other.path.get(k)

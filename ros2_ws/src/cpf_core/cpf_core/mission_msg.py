@@ -86,7 +86,24 @@ def spec_from_mission(m) -> MissionSpec:
         gamma0=[s.gamma0 for s in slots], tilt=bool(m.tilt_enabled), gravity=float(m.gravity),
         gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
         comm=comm, load_mass=float(m.load_mass), transition_time=float(m.transition_time),
+        load_control=_load_control_from_mission(m),
         lost=tuple(int(i) for i in m.lost), revision=int(m.revision), **_ground_from_mission(m))
+
+
+def _load_control_from_mission(m):
+    """The law of a Mission (cpf_core.load_control.LoadControl); None, the paper's, for one without
+    the law's fields (load_filter 0). LoadControlError (a ValueError) for a bad law or gain."""
+    from .load_control import LAWS, LoadControlError, load_control_from_dict
+    law = int(getattr(m, 'law', 0))
+    if not 0 <= law < len(LAWS):
+        raise LoadControlError(f'law: {law} is not one of 0..{len(LAWS) - 1} ({", ".join(LAWS)})')
+    if not getattr(m, 'load_filter', 0.0):
+        if law != 0:
+            raise LoadControlError(f'law: {LAWS[law]} without its gains (load_filter 0)')
+        return None
+    return load_control_from_dict({'law': LAWS[law], 'kp': m.load_kp, 'kd': m.load_kd, 'ki': m.load_ki,
+                                   'filter': m.load_filter, 'max_bias': m.load_max_bias,
+                                   'min_tension': m.load_min_tension})
 
 
 def _ground_from_mission(m) -> dict:

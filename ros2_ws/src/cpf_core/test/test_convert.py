@@ -49,6 +49,21 @@ def test_round_trip(name):
             assert ra.psi == pytest.approx(rb.psi, abs=1e-12)
 
 
+def test_the_law_and_its_gains_cross_the_mission():
+    scn = scenario_from_dict({'load_control': {'law': 'tilt', 'kp': 1.5, 'ki': 0.25}})
+    msg = mission_to_msg(scn)
+    assert (msg.law, msg.load_kp, msg.load_kd, msg.load_ki) == (Mission.LAW_TILT, 1.5, 3.5, 0.25)
+    assert mission_from_msg(msg).load_control == scn.load_control
+    paper = mission_to_msg(load_scenario())
+    assert paper.law == Mission.LAW_PAPER and mission_from_msg(paper).load_control == load_scenario().load_control
+    old = mission_to_msg(load_scenario())             # a Mission from before the law's fields: the paper's
+    old.law, old.load_filter = 0, 0.0
+    assert mission_from_msg(old).load_control is None
+    old.law = 1
+    with pytest.raises(ValueError, match='law: tilt without its gains'):
+        mission_from_msg(old)
+
+
 def test_ground_fields():
     msg = mission_to_msg(SCENARIOS['pickup_set_down']())
     assert msg.ground and (msg.ground_height, msg.ground_friction) == (-1.0, 0.3)

@@ -206,6 +206,11 @@ def test_team_size_and_the_papers_per_uav_lists():
     ({'uavs': {'drag_area': -0.1}}, r'^uavs\.drag_area\[0\]: must be >= 0'),
     ({'load': {'drag_area': [0.1, -0.1, 0.1]}}, r'^load\.drag_area\[1\]: must be >= 0'),
     ({'sim': {'air_density': 0.0}}, r'^sim\.air_density: must be > 0'),
+    # the law (issue 30)
+    ({'load_control': {'law': 'pid'}}, r'^load_control\.law: must be one of paper, tilt'),
+    ({'load_control': {'kd': -1.0}}, r'^load_control\.kd: must be >= 0'),
+    ({'load_control': {'filter': 0.0}}, r'^load_control\.filter: must be > 0'),
+    ({'load_control': {'gain': 1.0}}, r'^load_control\.gain: unknown key'),
     ({'path': {'kind': 'lemniscate'}}, r'^path\.a: is required'),
     ({'formation': {'mu': 1.0, 'mu_deg': 60.0}}, r'^formation\.mu: give either'),
     ({'load': 3.0}, r'^load: must be a mapping'),

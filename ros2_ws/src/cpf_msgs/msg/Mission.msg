@@ -49,6 +49,17 @@ float64 lift_check                         # [m] LIFT holds if the load is still
 float64 phase_timeout                      # [s] a phase whose gate is still closed this long after its nominal duration times out (PHASE_HOLD)
 geometry_msgs/Point set_down               # [m, ned] where the load is set down (z: the ground)
 
+# The law the agents fly (scenario load_control:; cpf_core.load_control; docs/load_control.md; issue 30)
+uint8 LAW_PAPER = 0                        # each UAV tracks its own path, the load follows (the paper's law, tension sharing)
+uint8 LAW_TILT = 1                         # ... and the formation tilts by the load's error and the outside force on it
+uint8 law                                  # LAW_*
+float64 load_kp                            # [1/s^2] tilt b = load_kp e + load_kd de/dt + load_ki int e [m/s^2], e [m] the load's error from its path point (LAW_TILT)
+float64 load_kd                            # [1/s]
+float64 load_ki                            # [1/s^3]
+float64 load_filter                        # [s] time constant of the error's derivative filter (> 0; 0: a Mission without the law's fields)
+float64 load_max_bias                      # [m/s^2] bound on |b|
+float64 load_min_tension                   # [N] a wire below it is slack and measures nothing
+
 # Gains (paper Sec. VIII defaults)
 float64 kp                                 # K_p = kp I [1/s]
 float64 kd                                 # K_d = kd I [N s/m]

@@ -84,6 +84,12 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
         for k, field in PHASE_FIELDS.items():
             setattr(m, field, float(getattr(ph, k)))
         m.set_down = _point((ph.set_down[0], ph.set_down[1], spec.ground.z))
+    lc = spec.load_control
+    if lc is not None:
+        from cpf_core.load_control import LAWS
+        m.law = LAWS.index(lc.law)
+        m.load_kp, m.load_kd, m.load_ki = float(lc.kp), float(lc.kd), float(lc.ki)
+        m.load_filter, m.load_max_bias, m.load_min_tension = float(lc.filter), float(lc.max_bias), float(lc.min_tension)
     g = spec.gains
     m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
                                                 float(g['k_eta']), float(g['k1']), float(g['k2']))

@@ -63,6 +63,17 @@ gains:                      # paper Sec. VIII
   k1: 30.0
   k2: 30.0
 
+load_control:               # which law the agents fly (cpf_core.load_control; docs/load_control.md, issue 30)
+  law: paper                # paper: each UAV tracks its own path, the load follows (the paper's law, with the
+                            # tension sharing); tilt: the formation also tilts by the load's error and the
+                            # outside force on it, measured from each UAV's own wire (p_i + L u_i)
+  kp: 0.0                   # [1/s^2] tilt b = kp e + kd de/dt + ki int e [m/s^2], e [m] the load's error
+  kd: 3.5                   # [1/s]   from its path point
+  ki: 2.0                   # [1/s^3]
+  filter: 0.05              # [s] time constant of the error's derivative
+  max_bias: 4.0             # [m/s^2] |b| is bounded by it (a tilt of 22 deg)
+  min_tension: 0.5          # [N] a wire below it is slack and measures nothing (the law then holds its b)
+
 graph: complete             # complete | line | ring | star | {ids: [...], edges: [[i, j], ...]}
 
 comm:                       # how gamma crosses the network (cpf_core.comm; docs/comm.md)

@@ -66,6 +66,13 @@ set_down:
   x: 0.0
   y: 0.0
   z: 0.0
+law: 0
+load_kp: 0.0
+load_kd: 0.0
+load_ki: 0.0
+load_filter: 0.0
+load_max_bias: 0.0
+load_min_tension: 0.0
 kp: 0.0
 kd: 0.0
 k_psi: 0.0

@@ -1,0 +1,85 @@
+"""The load-aware tilt law (issue 30; docs/load_control.md), pure: what one agent adds to the
+paper's law when the scenario's ``load_control.law`` is ``tilt``.
+
+It reads this UAV's own position p_i and its own wire's force tau_L,i only (a load cell and a
+cable-angle sensor on a real vehicle). While the wire is taut (|tau_L,i| >= min_tension) the load
+is at p_i + L_i u_i, u_i = tau_L,i / |tau_L,i| (the wire pulls the UAV towards the load), and its
+error from its path point is e = p_i + L_i u_i - p_L(gamma_i). The law forms
+
+    b = kp e + kd de/dt + ki int e        [m/s^2, world]
+
+(de/dt through a first-order filter of time constant ``filter``; |b| <= max_bias, the integral
+held while b is at the bound) and tilts the agent's load frame by it
+(cpf_core.formation.LoadFrame.set_bias): the formation leans so that the wires' resultant
+balances the weight, the load's acceleration and the force m_l b together, with equal tensions.
+A steady outside force F on the load is carried with e -> 0 and b -> F / m_l. Every agent
+measures the same load through its own wire, so the agents form the same b without a message.
+A slack wire measures nothing: b is held. Outside TRANSPORT (the phases) the frame is the paper's.
+"""
+from __future__ import annotations
+
+import math
+
+__all__ = ['TiltLaw', 'load_law_of']
+
+
+class TiltLaw:
+    """One agent's tilt law (cpf_core.load_control.LoadControl ``gains``, its wire's ``length`` [m])."""
+
+    def __init__(self, gains, length: float):
+        self.g = gains
+        self.length = float(length)
+        self.integral = [0.0, 0.0, 0.0]       # [m s] int e dt
+        self.rate = [0.0, 0.0, 0.0]           # [m/s] de/dt, filtered
+        self.prev = None                      # (t [s], e [m]) of the last measurement
+        self.bias = (0.0, 0.0, 0.0)           # [m/s^2] b in force
+        self.frame = None
+
+    def update(self, t: float, p, tau_L, gamma: float, ref_fn) -> tuple:
+        """b at time t [s] from the own position p [m] and wire force tau_L [N] at gamma [m]; sets
+        it on the frame of ``ref_fn`` (cpf_agent.agent_mission.agent_reference's ``frame``)."""
+        frame = getattr(ref_fn, 'frame', None)
+        if frame is not None and frame is not self.frame:
+            if self.frame is not None:
+                self.frame.set_bias(None)
+            self.frame = frame
+        tx, ty, tz = (float(x) for x in tau_L)
+        T = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if frame is None or not T >= self.g.min_tension:
+            return self._apply()                               # slack: b held
+        k = self.length / T
+        pl = frame.path.jet_list(float(gamma))[0]
+        e = [float(p[j]) + k * (tx, ty, tz)[j] - pl[j] for j in range(3)]
+        if self.prev is not None and t > self.prev[0]:
+            dt = t - self.prev[0]
+            a = dt / (self.g.filter + dt)
+            self.rate = [r + a * ((x - x0) / dt - r) for r, x, x0 in zip(self.rate, e, self.prev[1])]
+            b = [self.g.kp * x + self.g.kd * r + self.g.ki * (i + dt * x)
+                 for x, r, i in zip(e, self.rate, self.integral)]
+            n = math.sqrt(sum(x * x for x in b))
+            if n > self.g.max_bias:                            # at the bound: scaled, the integral held
+                b = [x * self.g.max_bias / n for x in b]
+            else:
+                self.integral = [i + dt * x for i, x in zip(self.integral, e)]
+            self.bias = tuple(b)
+        self.prev = (float(t), e)
+        return self._apply()
+
+    def _apply(self) -> tuple:
+        if self.frame is not None:
+            self.frame.set_bias(self.bias)
+        return self.bias
+
+    def off(self) -> None:
+        """The paper's frame (outside TRANSPORT): no bias; the law's state is kept."""
+        if self.frame is not None:
+            self.frame.set_bias(None)
+
+
+def load_law_of(model):
+    """A fresh TiltLaw for an agent's model (cpf_agent.agent_mission.AgentMission) whose mission
+    flies the tilt law, else None (the paper's law)."""
+    lc = getattr(model.spec, 'load_control', None) if model.spec is not None else None
+    if lc is None or not lc.tilt:
+        return None
+    return TiltLaw(lc, float(model.spec.wire_lengths[model.spec.index(model.uav_id)]))

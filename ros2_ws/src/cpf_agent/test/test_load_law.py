@@ -1,0 +1,103 @@
+"""The tilt law (cpf_agent.load_law, issue 30): its measurement of the load through the own wire,
+its PID against analytic answers, and what it reads: nothing but the UAV's own position and wire."""
+import copy
+import math
+import tempfile
+
+import numpy as np
+import pytest
+
+from cpf_core import cdr
+from cpf_core.formation import LoadFrame
+from cpf_core.load_control import load_control_from_dict
+from cpf_agent.load_law import TiltLaw
+
+GAINS = load_control_from_dict({'law': 'tilt', 'kp': 2.0, 'kd': 3.0, 'ki': 0.5, 'filter': 0.05, 'max_bias': 4.0,
+                                'min_tension': 0.5})
+PATH = {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 100.0}
+
+
+def _ref(frame):
+    def ref(gamma):
+        return None
+    ref.frame = frame
+    return ref
+
+
+def _law(**kw):
+    g = GAINS if not kw else load_control_from_dict(dict(GAINS.__dict__, **kw))
+    frame = LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81)
+    return TiltLaw(g, 3.0), frame, _ref(frame)
+
+
+def _wire(load, uav):
+    """The wire force on a UAV at ``uav`` [m] from a load at ``load`` [m], 4 N."""
+    d = np.asarray(load, float) - np.asarray(uav, float)
+    return 4.0 * d / np.linalg.norm(d)
+
+
+def test_the_load_is_measured_through_the_own_wire_and_a_steady_error_is_integrated():
+    """The load 5 cm east of its path point p_L(gamma) = (gamma, 0, -10), the wire taut: e = 0.05 m
+    east; the filtered rate decays, so b -> kp e + ki e t (no bound reached), east."""
+    law, frame, ref = _law()
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])      # 3 m up the wire, west
+    for k in range(201):                                                   # 2 s at 100 Hz
+        b = law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+    assert b[1] == pytest.approx(2.0 * 0.05 + 0.5 * 0.05 * 2.0, rel=1e-9)   # kp e + ki e t
+    assert abs(b[0]) < 1e-12 and abs(b[2]) < 1e-12
+    assert frame.bias == pytest.approx(b)                                   # the frame is tilted by it
+
+
+def test_the_rate_term_is_kd_times_the_filtered_speed_of_the_load():
+    """The load moving east at 0.2 m/s from its path point: after many filter time constants the
+    rate term is kd 0.2 m/s (a first-order filter of a ramp's slope), plus kp e and ki int e."""
+    law, frame, ref = _law(ki=0.0)
+    for k in range(101):
+        t = 0.01 * k
+        load = np.array([2.0, 0.2 * t, -10.0])
+        uav = load + [0.0, 0.0, -3.0]
+        b = law.update(t, uav, _wire(load, uav), 2.0, ref)
+    assert b[1] == pytest.approx(2.0 * 0.2 + 3.0 * 0.2, rel=1e-6)       # kp e(1 s) + kd v
+
+
+def test_a_slack_wire_measures_nothing_and_the_bias_is_bounded():
+    law, frame, ref = _law(ki=100.0, max_bias=1.0)
+    load, uav = np.array([2.0, 0.5, -10.0]), np.array([2.0, 0.5, -13.0])
+    for k in range(50):
+        b = law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+    assert math.hypot(*b) == pytest.approx(1.0, rel=1e-12)                  # at the bound
+    integral = list(law.integral)
+    held = law.update(0.6, uav, (0.0, 0.0, 0.1), 2.0, ref)                   # 0.1 N: slack
+    assert held == b and law.integral == integral
+    law.off()
+    assert frame.bias is None
+
+
+def test_the_law_reads_no_other_uavs_state_and_no_load_state():
+    """Agent 1's command for a state (tilt law on) is the same when every other UAV's row and the
+    load's fields of that state are poisoned with NaN: the law sees only its own row."""
+    from cpf_tools.single_process import ClosedLoop
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        f.write('load_control: {law: tilt}\n')
+    loop = ClosedLoop(scenario=f.name)
+    for _ in range(120):
+        loop.step()
+    raw = loop.state_bytes()
+    codec = cdr.SystemStateCodec()
+    s = codec._decode(raw)
+    kw = {k: getattr(s, k) for k in ('ids', 'p', 'q', 'v', 'w', 'cable_force', 'tension', 'residual', 'thrust',
+                                     'commanded_force', 'taut', 'stale', 'saturated', 'counters', 'max_residual',
+                                     'external_force', 'gamma_step', 'latency', 'age', 'fault', 'released',
+                                     'released_at', 'finished', 'on_ground', 'normal_force', 'contact_events')}
+    kw = {k: (np.array(v, copy=True) if isinstance(v, np.ndarray) else v) for k, v in kw.items()}
+    for k in ('p', 'q', 'v', 'w', 'cable_force', 'tension', 'thrust', 'commanded_force'):
+        kw[k][1:] = np.nan                                                 # every other UAV
+    poisoned = codec.encode(stamp_ns=s.stamp_ns, step=s.step, dt=s.dt, mode=s.mode, load_p=[np.nan] * 3,
+                            load_v=[np.nan] * 3, load_a=[np.nan] * 3, **kw)
+    a = loop.agents[0]
+    assert a.uid == 1
+    b = copy.deepcopy(a)
+    out_a, out_b = a.on_state(raw), b.on_state(poisoned)
+    assert out_a.cmd and out_a.cmd == out_b.cmd                            # the same command, byte for byte
+    assert a.core.load_law.bias == b.core.load_law.bias and any(a.core.load_law.bias)

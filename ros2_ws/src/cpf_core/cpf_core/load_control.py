@@ -1,0 +1,61 @@
+"""The scenario's ``load_control:`` section: which law the agents fly, and the load-aware law's gains
+(pure module; issue 30, docs/load_control.md).
+
+    load_control:
+      law: paper        # paper: each UAV tracks its own path (the paper's law with the tension sharing)
+                        # tilt: ... and the formation tilts to carry the load's error and outside force
+      kp: 0.0           # [1/s^2]  b = kp e + kd de/dt + ki int e  [m/s^2], e [m] the load's error from
+      kd: 3.5           # [1/s]    its path point, measured from the UAV's own wire
+      ki: 2.0           # [1/s^3]
+      filter: 0.05      # [s] time constant of the error's derivative
+      max_bias: 4.0     # [m/s^2] |b| is bounded by it
+      min_tension: 0.5  # [N] a wire below it is slack: it measures nothing
+
+paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
+merged section and raises LoadControlError naming the key.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .disturbance import _mapping, _number
+
+__all__ = ['LoadControl', 'LoadControlError', 'load_control_from_dict', 'LAWS', 'LAW_PAPER', 'LAW_TILT']
+
+LAW_PAPER, LAW_TILT = 'paper', 'tilt'
+LAWS = (LAW_PAPER, LAW_TILT)             # Mission.law is the index: LAW_PAPER 0, LAW_TILT 1
+_KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension'}
+
+
+class LoadControlError(ValueError):
+    """An invalid ``load_control:`` section: the message names the key and the reason."""
+
+
+@dataclass(frozen=True)
+class LoadControl:
+    law: str                 # LAWS
+    kp: float                # [1/s^2]
+    kd: float                # [1/s]
+    ki: float                # [1/s^3]
+    filter: float            # [s]
+    max_bias: float          # [m/s^2]
+    min_tension: float       # [N]
+
+    @property
+    def tilt(self) -> bool:
+        return self.law == LAW_TILT
+
+
+def load_control_from_dict(d) -> LoadControl:
+    """Validate a (merged) ``load_control:`` mapping: every key is required."""
+    d = _mapping(d, 'load_control', _KEYS, error=LoadControlError)
+    for k in sorted(_KEYS):
+        if k not in d:
+            raise LoadControlError(f'load_control.{k}: is required')
+    if d['law'] not in LAWS:
+        raise LoadControlError(f'load_control.law: must be one of {", ".join(LAWS)}, got {d["law"]!r}')
+    num = {k: _number(d[k], f'load_control.{k}', nonneg=True, error=LoadControlError)
+           for k in ('kp', 'kd', 'ki', 'min_tension')}
+    for k in ('filter', 'max_bias'):
+        num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)
+    return LoadControl(law=d['law'], **num)
