@@ -3,7 +3,7 @@ multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_
 field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets_*.py check
 every whole-mission target on the loop.
 
-Six short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
+Seven short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
 `--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
 gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
 reproducible, since it is the loop's run); config/fault_complete4.yaml with the faults given on
@@ -12,7 +12,8 @@ hook released at 4 s: the re-plans, the silent dead agent, the LEFT status, and 
 warning of each loss at once); and 15 s of config/pickup.yaml (TAKEOFF from the pads, PRETENSION, the wires
 going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s); and 6 s of config/wind.yaml (a
 5 m/s wind with seeded Dryden turbulence: the wind and the drag at every body, the same in the bag
-as in the loop).
+as in the loop); and 6 s of config/load_tilt.yaml (the tilt law of issue 30 under a steady push:
+every agent's Mission carries the law, and its tilted formation is the same in the nodes).
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
 but for what only wall time gives (loop_data's doc): recv_ns, compute_time, a graph's t_recv, the
 wall-clock metrics (bagmetrics.WALL_CLOCK_KEYS) and the topics' message counts (a bag holds the
@@ -50,6 +51,7 @@ CASES = {
     'pickup': (['--config', 'config/pickup.yaml'], {'duration': 15.0, 'scenario': 'config/pickup.yaml'}),
     'latency': (['--latency', '3'], {'duration': 6.0, 'scenario': 'uavs:\n  latency_steps: 3\n'}),
     'wind': (['--config', 'config/wind.yaml'], {'duration': 6.0, 'scenario': 'config/wind.yaml'}),
+    'tilt': (['--config', 'config/load_tilt.yaml'], {'duration': 6.0, 'scenario': 'config/load_tilt.yaml'}),
 }
 WALL = ('recv_ns', 'compute_time', 't_recv', 'topics')      # compared on their own (below)
 
@@ -113,6 +115,8 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(bags, tmp_path, name):
     loop = loop_data.run(read_commands=True, **kw)
     assert bag['step'].tolist() == list(range(int(round(kw['duration'] * 100)) + 1))
     assert diff(bag, loop) == []
+    if name == 'tilt':          # every agent flew the tilt law: the bag's Mission says so (its states are the loop's)
+        assert bag['mission']['law'] == loop['mission']['law'] == 1
     if name == 'wind':          # the air is in both: 5 m/s with turbulence at the load, drag on every body
         assert 3.0 < np.linalg.norm(bag['load_wind'], axis=1).mean() < 8.0
         assert np.linalg.norm(bag['uav_drag'], axis=2).min() > 0.5 and np.linalg.norm(bag['load_drag'], axis=1).min() > 0.3

@@ -15,7 +15,8 @@ The node (agent_node.py) only converts messages and decides when to call `step`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+import numpy as np
 from typing import Any, Callable, Mapping
 
 from .controller import ControlOutput, Gains, PathFollower, xyz
@@ -93,7 +94,8 @@ class AgentCore:
     """
 
     def __init__(self, ref_fn: Callable[[float], Any], mass: float, drag: Any, gains: Gains,
-                 gravity: float, gamma0: float, gamma_dot0: float | None = None, load_law=None):
+                 gravity: float, gamma0: float, gamma_dot0: float | None = None, load_law=None,
+                 force_observer=None):
         if not math.isfinite(float(gamma0)):
             raise ValueError(f'gamma0 must be finite, got {gamma0!r}')
         self.ref_fn = ref_fn
@@ -106,6 +108,7 @@ class AgentCore:
         self.predictor = SelfPredictor(mass, self.follower.drag, self.follower.gravity)
         self.compensate = True     # False: the law at the state as measured, whatever the latency (analysis only)
         self.load_law = load_law   # cpf_agent.load_law.TiltLaw, or None: the paper's law
+        self.force_observer = force_observer   # cpf_agent.load_law.ForceObserver, or None
 
     def coast(self, duration: float) -> None:
         """Dead-reckon gamma over ``duration`` [s] of skipped steps: gamma += gamma_dot * duration."""
@@ -140,6 +143,10 @@ class AgentCore:
             out = self.follower.compute(p, v, psi, tau_L, gamma_c, gamma_dot, self.ref_fn(gamma_c), vt)
         else:
             out = self.follower.compute(p, v, psi, tau_L, gamma, gamma_dot, ref, vt)
+        if self.force_observer is not None:        # the outside force on this UAV, taken off its command
+            d = self.force_observer.update(step, t, v, tau_L, latency)
+            out = replace(out, force=out.force - np.asarray(d))
+            self.force_observer.record(step, out.force)
         g_next, gd_next = propagate_gamma(gamma, gamma_dot, dt, vl, dvl, out.h3, ng, ngd, g)
         if not (all(map(math.isfinite, out.force.tolist())) and math.isfinite(out.yaw_rate)
                 and math.isfinite(g_next) and math.isfinite(gd_next)):

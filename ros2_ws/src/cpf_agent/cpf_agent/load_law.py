@@ -9,7 +9,9 @@ error from its path point is e = p_i + L_i u_i - p_L(gamma_i). The law forms
     b = kp e + kd de/dt + ki int e        [m/s^2, world]
 
 (de/dt through a first-order filter of time constant ``filter``; |b| <= max_bias, the integral
-held while b is at the bound) and tilts the agent's load frame by it
+held while b is at the bound), faded in from ``delay`` to ``delay + rise`` seconds after the law's
+first measurement (the paper's mission starts with the gammas 0.5 m apart: until the team agrees,
+the load is far from every agent's path point, and the paper's law takes care of that) and tilts the agent's load frame by it
 (cpf_core.formation.LoadFrame.set_bias): the formation leans so that the wires' resultant
 balances the weight, the load's acceleration and the force m_l b together, with equal tensions.
 A steady outside force F on the load is carried with e -> 0 and b -> F / m_l. Every agent
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ['TiltLaw', 'load_law_of']
+__all__ = ['TiltLaw', 'ForceObserver', 'load_law_of', 'force_observer_of']
 
 
 class TiltLaw:
@@ -34,6 +36,7 @@ class TiltLaw:
         self.prev = None                      # (t [s], e [m]) of the last measurement
         self.bias = (0.0, 0.0, 0.0)           # [m/s^2] b in force
         self.frame = None
+        self.t0 = None                        # [s] the first measurement
 
     def update(self, t: float, p, tau_L, gamma: float, ref_fn) -> tuple:
         """b at time t [s] from the own position p [m] and wire force tau_L [N] at gamma [m]; sets
@@ -50,17 +53,22 @@ class TiltLaw:
         k = self.length / T
         pl = frame.path.jet_list(float(gamma))[0]
         e = [float(p[j]) + k * (tx, ty, tz)[j] - pl[j] for j in range(3)]
+        if self.t0 is None:
+            self.t0 = float(t)
+        fade = min(1.0, max(0.0, (float(t) - self.t0 - self.g.delay) / self.g.rise)) if self.g.rise > 0 else \
+            float(float(t) - self.t0 >= self.g.delay)
         if self.prev is not None and t > self.prev[0]:
             dt = t - self.prev[0]
             a = dt / (self.g.filter + dt)
             self.rate = [r + a * ((x - x0) / dt - r) for r, x, x0 in zip(self.rate, e, self.prev[1])]
-            b = [self.g.kp * x + self.g.kd * r + self.g.ki * (i + dt * x)
+            grow = dt if fade > 0.0 else 0.0                   # the integral starts with the fade
+            b = [fade * (self.g.kp * x + self.g.kd * r + self.g.ki * (i + grow * x))
                  for x, r, i in zip(e, self.rate, self.integral)]
             n = math.sqrt(sum(x * x for x in b))
             if n > self.g.max_bias:                            # at the bound: scaled, the integral held
                 b = [x * self.g.max_bias / n for x in b]
             else:
-                self.integral = [i + dt * x for i, x in zip(self.integral, e)]
+                self.integral = [i + grow * x for i, x in zip(self.integral, e)]
             self.bias = tuple(b)
         self.prev = (float(t), e)
         return self._apply()
@@ -76,6 +84,15 @@ class TiltLaw:
             self.frame.set_bias(None)
 
 
+def force_observer_of(model):
+    """A fresh ForceObserver for an agent's model whose mission flies the tilt law with a ``dob``
+    bandwidth > 0, else None."""
+    lc = getattr(model.spec, 'load_control', None) if model.spec is not None else None
+    if lc is None or not lc.tilt or not lc.dob > 0.0:
+        return None
+    return ForceObserver(lc.dob, model.mass, model.drag, model.gravity)
+
+
 def load_law_of(model):
     """A fresh TiltLaw for an agent's model (cpf_agent.agent_mission.AgentMission) whose mission
     flies the tilt law, else None (the paper's law)."""
@@ -83,3 +100,41 @@ def load_law_of(model):
     if lc is None or not lc.tilt:
         return None
     return TiltLaw(lc, float(model.spec.wire_lengths[model.spec.index(model.uav_id)]))
+
+
+class ForceObserver:
+    """The tilt law's second part: the outside force on this UAV itself (its drag in the wind beyond
+    the model's D v), from its own velocity, its own wire and its own commands, and taken off its
+    command. The plant the controller is designed for is m dv/dt = tau + tau_L - D v + m g e3 + d;
+    over each step the observer compares m dv/dt with the model's forces, the command that acted
+    over the step included (the one sent ``latency`` states before), and filters the residual with
+    the bandwidth ``dob`` [1/s]: d_hat' = dob (residual - d_hat)."""
+
+    def __init__(self, bandwidth: float, mass: float, drag, gravity: float):
+        self.k, self.m, self.g = float(bandwidth), float(mass), float(gravity)
+        self.drag = tuple(float(x) for x in drag)
+        self.d_hat = (0.0, 0.0, 0.0)          # [N, world]
+        self.prev = None                      # (step, t, v, tau_L) of the last state
+        self.sent = []                        # [(state step, force)] the commands sent, oldest first
+
+    def update(self, step: int, t: float, v, tau_L, latency: int) -> tuple:
+        """d_hat [N] at state ``step`` (time t [s]) from the own velocity v and wire force tau_L."""
+        v, tau_L = tuple(float(x) for x in v), tuple(float(x) for x in tau_L)
+        if self.prev is not None and step == self.prev[0] + 1 and t > self.prev[1]:
+            k0, t0, v0, l0 = self.prev
+            acting = [f for s, f in self.sent if s <= k0 - latency]
+            if acting:
+                u = acting[-1]
+                dt = t - t0
+                a = min(1.0, self.k * dt)
+                res = [self.m * (v[j] - v0[j]) / dt - (u[j] + l0[j] - self.drag[j] * v0[j] + (self.m * self.g if j == 2 else 0.0))
+                       for j in range(3)]
+                self.d_hat = tuple(d + a * (r - d) for d, r in zip(self.d_hat, res))
+        self.prev = (int(step), float(t), v, tau_L)
+        return self.d_hat
+
+    def record(self, step: int, force) -> None:
+        """The command sent for state ``step`` (after the observer's correction)."""
+        self.sent.append((int(step), tuple(float(x) for x in force)))
+        if len(self.sent) > 64:
+            del self.sent[:-32]

@@ -28,7 +28,7 @@ from cpf_core.status import STATE_FINISHED, STATE_LEFT_TEAM, STATE_RUNNING, STAT
 from .agent_core import AgentCore
 from .agent_mission import AgentMissionError, replacement_problem
 from .answer import answer, graph_neighbors, phase_fields
-from .load_law import load_law_of
+from .load_law import force_observer_of, load_law_of
 from .protocol import ANSWER, WAIT, WAIT_MISSION, AgentProtocol, Decision, paper_comm
 from .team import DIES, LEFT, REPLAN, TeamWatch
 
@@ -151,7 +151,7 @@ class AgentRuntime:
                              model.gains.k_eta, model.gains.k2, from_start=model.spec.ground is None)
         if self.core is None or self.proto.last_answered < 0:
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity, model.gamma0,
-                                  load_law=load_law_of(model))
+                                  load_law=load_law_of(model), force_observer=force_observer_of(model))
             self.proto.own_step = 0
             out.log(INFO, f'mission "{name}" rev {revision}: gamma0 = {model.gamma0:.3f} m, {model.n} UAVs')
             self._send_gamma(out)
@@ -159,7 +159,7 @@ class AgentRuntime:
             # mission content changed while running: new reference and model, continuous gamma
             g, gd = self.core.gamma, self.core.gamma_dot
             self.core = AgentCore(model.ref_fn, model.mass, model.drag, model.gains, model.gravity, g, gd,
-                                  load_law=load_law_of(model))
+                                  load_law=load_law_of(model), force_observer=force_observer_of(model))
             out.log(WARNING, f'mission changed while running (now "{name}" rev {revision}); keeping gamma = {g:.3f} m')
         held = self.proto.pending            # a state that waited for the mission: what it says of the team first
         if held is not None:

@@ -13,7 +13,7 @@ from cpf_core.load_control import load_control_from_dict
 from cpf_agent.load_law import TiltLaw
 
 GAINS = load_control_from_dict({'law': 'tilt', 'kp': 2.0, 'kd': 3.0, 'ki': 0.5, 'filter': 0.05, 'max_bias': 4.0,
-                                'min_tension': 0.5})
+                                'min_tension': 0.5, 'delay': 0.0, 'rise': 0.0, 'dob': 0.0})
 PATH = {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 100.0}
 
 
@@ -61,6 +61,16 @@ def test_the_rate_term_is_kd_times_the_filtered_speed_of_the_load():
     assert b[1] == pytest.approx(2.0 * 0.2 + 3.0 * 0.2, rel=1e-6)       # kp e(1 s) + kd v
 
 
+def test_the_law_fades_in_from_delay_over_rise():
+    law, frame, ref = _law(ki=0.0, kd=0.0, delay=1.0, rise=2.0)
+    load = np.array([2.0, 0.1, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    got = {k: law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)[1] for k in range(0, 401)}
+    assert got[50] == 0.0 and got[100] == 0.0                                # before the delay
+    assert got[200] == pytest.approx(0.5 * 2.0 * 0.1, rel=1e-9)              # half way: kp e / 2
+    assert got[300] == got[400] == pytest.approx(2.0 * 0.1, rel=1e-9)        # faded in
+
+
 def test_a_slack_wire_measures_nothing_and_the_bias_is_bounded():
     law, frame, ref = _law(ki=100.0, max_bias=1.0)
     load, uav = np.array([2.0, 0.5, -10.0]), np.array([2.0, 0.5, -13.0])
@@ -101,3 +111,22 @@ def test_the_law_reads_no_other_uavs_state_and_no_load_state():
     out_a, out_b = a.on_state(raw), b.on_state(poisoned)
     assert out_a.cmd and out_a.cmd == out_b.cmd                            # the same command, byte for byte
     assert a.core.load_law.bias == b.core.load_law.bias and any(a.core.load_law.bias)
+
+
+def test_the_force_observer_finds_a_steady_outside_force_with_its_bandwidth():
+    """A 4 kg UAV with D = 0.3 N s/m under a steady unknown 1.2 N east: its velocity, stepped with
+    the model (Euler, 10 ms) and the commands the observer records, gives d_hat_k = d (1 - (1 - k dt)^k)."""
+    from cpf_agent.load_law import ForceObserver
+    m, D, g, dt, bw = 4.0, 0.3, 9.81, 0.01, 2.0
+    obs = ForceObserver(bw, m, (D, D, D), g)
+    d = np.array([0.0, 1.2, 0.0])
+    tau_L = np.array([0.0, 0.0, 10.0])
+    v = np.zeros(3)
+    for k in range(300):
+        est = obs.update(k, k * dt, v, tau_L, latency=0)
+        if k:
+            assert est[1] == pytest.approx(1.2 * (1.0 - (1.0 - bw * dt) ** k), rel=1e-9)
+        u = np.array([0.5, -0.2, -m * g - 10.0])               # whatever the law commands
+        obs.record(k, u)
+        v = v + dt * (u + tau_L - D * v + [0.0, 0.0, m * g] + d) / m
+    assert est[1] == pytest.approx(1.2, rel=3e-3) and abs(est[0]) < 1e-9 and abs(est[2]) < 1e-9

@@ -10,6 +10,9 @@
       filter: 0.05      # [s] time constant of the error's derivative
       max_bias: 4.0     # [m/s^2] |b| is bounded by it
       min_tension: 0.5  # [N] a wire below it is slack: it measures nothing
+      delay: 1.0        # [s] after its first measurement the law fades in, from delay
+      rise: 2.0         # [s] ... over rise (0: at once)
+      dob: 2.0          # [1/s] bandwidth of each UAV's observer of the outside force on itself (0: none)
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
 merged section and raises LoadControlError naming the key.
@@ -24,7 +27,7 @@ __all__ = ['LoadControl', 'LoadControlError', 'load_control_from_dict', 'LAWS', 
 
 LAW_PAPER, LAW_TILT = 'paper', 'tilt'
 LAWS = (LAW_PAPER, LAW_TILT)             # Mission.law is the index: LAW_PAPER 0, LAW_TILT 1
-_KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension'}
+_KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension', 'delay', 'rise', 'dob'}
 
 
 class LoadControlError(ValueError):
@@ -40,6 +43,9 @@ class LoadControl:
     filter: float            # [s]
     max_bias: float          # [m/s^2]
     min_tension: float       # [N]
+    delay: float             # [s]
+    rise: float              # [s]
+    dob: float               # [1/s]
 
     @property
     def tilt(self) -> bool:
@@ -55,7 +61,7 @@ def load_control_from_dict(d) -> LoadControl:
     if d['law'] not in LAWS:
         raise LoadControlError(f'load_control.law: must be one of {", ".join(LAWS)}, got {d["law"]!r}')
     num = {k: _number(d[k], f'load_control.{k}', nonneg=True, error=LoadControlError)
-           for k in ('kp', 'kd', 'ki', 'min_tension')}
+           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob')}
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)
     return LoadControl(law=d['law'], **num)

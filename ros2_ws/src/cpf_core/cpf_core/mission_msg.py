@@ -103,7 +103,8 @@ def _load_control_from_mission(m):
         return None
     return load_control_from_dict({'law': LAWS[law], 'kp': m.load_kp, 'kd': m.load_kd, 'ki': m.load_ki,
                                    'filter': m.load_filter, 'max_bias': m.load_max_bias,
-                                   'min_tension': m.load_min_tension})
+                                   'min_tension': m.load_min_tension, 'delay': m.load_delay, 'rise': m.load_rise,
+                                   'dob': m.load_dob})
 
 
 def _ground_from_mission(m) -> dict:

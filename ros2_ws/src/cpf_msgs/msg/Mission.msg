@@ -59,6 +59,9 @@ float64 load_ki                            # [1/s^3]
 float64 load_filter                        # [s] time constant of the error's derivative filter (> 0; 0: a Mission without the law's fields)
 float64 load_max_bias                      # [m/s^2] bound on |b|
 float64 load_min_tension                   # [N] a wire below it is slack and measures nothing
+float64 load_delay                         # [s] the law fades in after its first measurement from this ...
+float64 load_rise                          # [s] ... over this
+float64 load_dob                           # [1/s] bandwidth of each UAV's observer of the outside force on itself (0: none)
 
 # Gains (paper Sec. VIII defaults)
 float64 kp                                 # K_p = kp I [1/s]

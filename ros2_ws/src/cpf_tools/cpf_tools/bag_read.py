@@ -257,6 +257,7 @@ def mission_dict(m):
         'load_mass': float(getattr(m, 'load_mass', 0.0)),
         'transition_time': float(getattr(m, 'transition_time', 0.0)),
         'lost': [int(i) for i in getattr(m, 'lost', ())],
+        'law': int(getattr(m, 'law', 0)),       # Mission.LAW_* (0, the paper's, in an older bag)
         # from the ground and back (absent from older bags: no ground)
         'ground': bool(getattr(m, 'ground', False)),
         'ground_height': float(getattr(m, 'ground_height', 0.0)),

@@ -27,6 +27,7 @@ The tables, what judges them, and where each comes from (README / docs):
 - GROUND: a mission from the ground and back (issue 22), on its 'ground' section alone
   (ground_metrics); PICKUP / PICKUP_LARGE: on compute_metrics, with TRANSPORT's bounds;
 - MONITOR: what the live monitor judges (cpf_tools.monitor);
+- LOAD_CALM, LOAD_PUSH: the tilt law of issue 30, in calm air and under a steady push on the load;
 - tension_share(expected): the mean cruise tension against an analytic share the caller computes.
 """
 from __future__ import annotations
@@ -156,6 +157,15 @@ PICKUP_LARGE = merge(PICKUP, within('ground.transport', LARGE_TEAM))
 
 # the live monitor's verdict (cpf_tools.monitor: DIVERGED, PHYSICS LEFT ITS MODEL)
 MONITOR = (COORDINATION, RESIDUAL)
+
+# ------------------------------------------------------------------ the load-aware law (issue 30)
+# on compute_metrics plus 'load': cpf_tools.metrics_wind.wind_metrics of the run (the load's error
+# from p_L(gamma_bar) in cruise); in-process, the tilt law (load_control.law: tilt), no sensor noise
+LOAD_CALM = (COORDINATION, PATH_ERROR, NO_SLACK)       # and the load error at most the paper's law's (the test's)
+LOAD_PUSH = (Target('load.load_error_rmse', '<', 0.01, "a steady 0.5 N on the load: its error's RMSE in cruise [m]"),
+             Target('load.load_error_max', '<', 0.02, "... its largest error in cruise [m]"),
+             Target('load.tension_spread_max', '<', 0.05, '... the cruise tension spread (max−min)/mean'),
+             COORDINATION, NO_SLACK)
 
 # the mean wire tension in cruise against its analytic share (the caller's m_l |g e3 - a| / (N sin mu))
 TENSION_SHARE_REL = 0.01

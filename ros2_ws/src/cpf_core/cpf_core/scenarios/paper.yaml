@@ -67,12 +67,16 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
   law: paper                # paper: each UAV tracks its own path, the load follows (the paper's law, with the
                             # tension sharing); tilt: the formation also tilts by the load's error and the
                             # outside force on it, measured from each UAV's own wire (p_i + L u_i)
-  kp: 0.0                   # [1/s^2] tilt b = kp e + kd de/dt + ki int e [m/s^2], e [m] the load's error
-  kd: 3.5                   # [1/s]   from its path point
-  ki: 2.0                   # [1/s^3]
+  kp: 20.0                  # [1/s^2] tilt b = kp e + kd de/dt + ki int e [m/s^2], e [m] the load's error
+  kd: 3.0                   # [1/s]   from its path point (in-process runs, docs/load_control.md; inside the
+  ki: 20.0                  # [1/s^3] stability bounds derived there)
   filter: 0.05              # [s] time constant of the error's derivative
   max_bias: 4.0             # [m/s^2] |b| is bounded by it (a tilt of 22 deg)
   min_tension: 0.5          # [N] a wire below it is slack and measures nothing (the law then holds its b)
+  delay: 1.0                # [s] the law fades in after its first measurement, from delay ... (the paper's
+  rise: 2.0                 # [s] ... over rise: mission starts with the gammas spread, which the team settles first)
+  dob: 2.0                  # [1/s] each UAV also observes the outside force on itself (its drag beyond the model's
+                            # D v: the wind) from its own velocity, wire and commands, and takes it off (0: none)
 
 graph: complete             # complete | line | ring | star | {ids: [...], edges: [[i, j], ...]}
 

@@ -73,6 +73,9 @@ load_ki: 0.0
 load_filter: 0.0
 load_max_bias: 0.0
 load_min_tension: 0.0
+load_delay: 0.0
+load_rise: 0.0
+load_dob: 0.0
 kp: 0.0
 kd: 0.0
 k_psi: 0.0

@@ -1,0 +1,44 @@
+"""The load-aware tilt law (issue 30, load_control.law: tilt) over whole missions of the paper, on
+the in-process loop (the same states as the nodes: tests/test_loop_data_equals_bag.py's 'tilt'
+case): in calm air it loses nothing against the paper's law, and under a steady 0.5 N push on the
+load (config/load_tilt.yaml) it holds the load on its path with equal tensions, where the paper's
+law lets it lean 4.7 cm with a 20 % spread. The bounds are cpf_tools.targets' (LOAD_CALM,
+LOAD_PUSH). No sensor noise yet."""
+import os
+import tempfile
+
+import pytest
+
+from cpf_testutil import ROOT
+from cpf_tools import bagmetrics, loop_data, targets
+from cpf_tools.metrics_wind import wind_metrics
+
+pytestmark = pytest.mark.slow
+PUSH = os.path.join(ROOT, 'config', 'load_tilt.yaml')
+
+
+def _run(text: str) -> dict:
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        f.write(text)
+    try:
+        data = loop_data.run(scenario=f.name)
+    finally:
+        os.unlink(f.name)
+    m = bagmetrics.compute_metrics(data)
+    m['load'] = wind_metrics(data)
+    return m
+
+
+def test_in_calm_air_the_tilt_law_holds_the_load_at_least_as_close_as_the_papers():
+    tilt, paper = _run('load_control: {law: tilt}\n'), _run('load_control: {law: paper}\n')
+    assert targets.check(tilt, targets.LOAD_CALM) == []
+    assert tilt['load']['load_error_rmse'] <= paper['load']['load_error_rmse']
+    assert tilt['load']['load_error_max'] <= paper['load']['load_error_max']
+
+
+def test_a_steady_push_on_the_load_is_carried_with_equal_tensions():
+    with open(PUSH, encoding='utf-8') as f:
+        text = f.read()
+    tilt, paper = _run(text), _run(text.replace('law: tilt', 'law: paper'))
+    assert targets.check(tilt, targets.LOAD_PUSH) == []
+    assert paper['load']['load_error_rmse'] > 0.04 and paper['load']['tension_spread_max'] > 0.15   # the lean it takes away
