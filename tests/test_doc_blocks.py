@@ -27,6 +27,7 @@ SCRIPTS = {
     'analysis/large_teams.py': ('large_teams',),
     'analysis/multi_host.py': ('multi_host',),
     'analysis/wind_runs.py': ('wind_runs',),
+    'analysis/load_law_runs.py': ('load_law_runs',),
     'bench/make_readme.py': ('bench_headline',),
 }
 

@@ -67,9 +67,9 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
   law: paper                # paper: each UAV tracks its own path, the load follows (the paper's law, with the
                             # tension sharing); tilt: the formation also tilts by the load's error and the
                             # outside force on it, measured from each UAV's own wire (p_i + L u_i)
-  kp: 20.0                  # [1/s^2] tilt b = kp e + kd de/dt + ki int e [m/s^2], e [m] the load's error
-  kd: 3.0                   # [1/s]   from its path point (in-process runs, docs/load_control.md; inside the
-  ki: 20.0                  # [1/s^3] stability bounds derived there)
+  kp: 15.0                  # [1/s^2] tilt b = kp e + kd de/dt + ki int e [m/s^2], e [m] the load's error
+  kd: 3.0                   # [1/s]   from its path point; chosen on the linear model of docs/load_control.md
+  ki: 10.0                  # [1/s^3] (phase margin 58 deg, gain margin 3.6, delay margin 0.73 s)
   filter: 0.05              # [s] time constant of the error's derivative
   max_bias: 4.0             # [m/s^2] |b| is bounded by it (a tilt of 22 deg)
   min_tension: 0.5          # [N] a wire below it is slack and measures nothing (the law then holds its b)

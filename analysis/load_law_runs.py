@@ -1,0 +1,125 @@
+"""The tilt law against the paper's law (issue 30): the same missions flown by both, on the
+in-process loop (the same states as the nodes), one seed, no sensor noise.
+
+    python analysis/load_law_runs.py [--cases calm,push,gust,tether,breeze,tether_figure8] [--jobs 2]
+                                     [--out analysis/results] [--tables-only]
+
+Each case is flown with ``load_control.law: paper`` and ``tilt`` (paper.yaml's gains) and measured
+with cpf_tools.metrics_wind (the load's distance from p_L(gamma_bar) in cruise, the UAVs' path
+error, the cruise tension spread, the slack transitions after 2 s). Writes ``load_law_runs.json``
+and ``.md`` to --out, and the table into docs/load_control.md (block ``load_law_runs``;
+``--tables-only`` does only that, from the committed json). About 2 minutes on 2 cores.
+The winds are analysis/wind_runs.py's (seed 1).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+# case: (what it is, the scenario YAML over paper.yaml without its law)
+PUSH = ('disturbance: {pushes: [{target: load, shape: constant, amplitude: 0.5, direction: [0.0, 1.0, 0.0], '
+        'start: 0.0, duration: 45.0}]}\n')
+GUST = ('disturbance: {pushes: [{target: load, shape: one_minus_cos, amplitude: 2.0, direction: [0.0, 1.0, 0.0], '
+        'start: 19.0, duration: 2.0}]}\n')
+
+
+def _wind_runs():
+    from cpf_tools.doc_blocks import load_script
+    return load_script('analysis/wind_runs.py')
+
+
+def cases() -> dict:
+    w = _wind_runs()
+    return {
+        'calm': ("the paper's mission, calm", ''),
+        'push': ('... a steady 0.5 N push on the load, east', PUSH),
+        'gust': ('... the 2 N, 2 s push of config/gust.yaml', GUST),
+        'tether': ("... Tether_Lift's wind (1.2 m/s, σ 0.5 m/s)", w.scenario_text('circle3', 'tether', 1)),
+        'breeze': ('... a fresh breeze (5 m/s, σ 1.5 m/s)', w.scenario_text('circle3', 'breeze', 1)),
+        'tether_figure8': ("a figure-8 at 1 m/s in Tether_Lift's wind", w.scenario_text('figure8', 'tether', 1)),
+    }
+
+
+KEYS = ('load_error_rmse', 'load_error_max', 'path_error_rmse', 'tension_spread_mean', 'tension_spread_max')
+
+
+def run_one(args) -> dict:
+    case, law, text = args
+    from cpf_tools import bagmetrics, loop_data
+    from cpf_tools.metrics_wind import wind_metrics
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        f.write(text + f'load_control: {{law: {law}}}\n')
+    t0 = time.monotonic()
+    try:
+        data = loop_data.run(scenario=f.name)
+    finally:
+        os.unlink(f.name)
+    w, m = wind_metrics(data), bagmetrics.compute_metrics(data)
+    return {'case': case, 'law': law, 'wall_s': round(time.monotonic() - t0, 1), **{k: w[k] for k in KEYS},
+            'slack_after_2s': int(m['slack_transitions_after_2s']), 'coordination_error_max': m['coordination_error_max']}
+
+
+def table(results: list) -> str:
+    rows = ['| case | law | load error RMSE [cm] | load error max [cm] | UAV path error RMSE [cm] | '
+            'cruise tension spread, mean / max [%] | slack after 2 s |', '|---|---|---|---|---|---|---|']
+    names = cases()
+    for r in results:
+        rows.append(f'| {names[r["case"]][0]} | {r["law"]} | {100 * r["load_error_rmse"]:.2f} | '
+                    f'{100 * r["load_error_max"]:.2f} | {100 * r["path_error_rmse"]:.2f} | '
+                    f'{100 * r["tension_spread_mean"]:.1f} / {100 * r["tension_spread_max"]:.1f} | '
+                    f'{r["slack_after_2s"]} |')
+    return '\n'.join(rows)
+
+
+def blocks(path=None) -> dict:
+    """The docs' block ``load_law_runs`` from the committed results (or ``path``): nothing is run."""
+    from cpf_tools.analysis_runs import blocks as results_blocks
+    return results_blocks('load_law_runs', table, path)
+
+
+def main(argv=None) -> int:
+    from cpf_tools import doc_blocks
+    names = cases()
+    ap = argparse.ArgumentParser(prog='load_law_runs', description=__doc__.splitlines()[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    ap.add_argument('--cases', default=','.join(names), help=f'comma-separated from {", ".join(names)}')
+    ap.add_argument('--jobs', type=int, default=2, help='runs at once (default 2)')
+    ap.add_argument('--out', default=os.path.join(doc_blocks.ROOT, 'analysis', 'results'), help='output directory')
+    ap.add_argument('--tables-only', action='store_true',
+                    help='run nothing: rewrite the table in docs/load_control.md from --out/load_law_runs.json')
+    a = ap.parse_args(argv)
+    if a.tables_only:
+        return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'load_law_runs.json')))
+    chosen = [c for c in a.cases.split(',') if c]
+    bad = [c for c in chosen if c not in names]
+    if bad or a.jobs < 1:
+        ap.error(f'unknown case(s) {bad}' if bad else '--jobs must be >= 1')
+    import json
+    import multiprocessing
+    import subprocess
+    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=doc_blocks.ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    jobs = [(c, law, names[c][1]) for c in chosen for law in ('paper', 'tilt')]
+    results = []
+    with multiprocessing.get_context('spawn').Pool(a.jobs) as pool:
+        for k, r in enumerate(pool.imap(run_one, jobs)):
+            results.append(r)
+            print(f'[load_law_runs] {k + 1}/{len(jobs)} {r["case"]} {r["law"]}: load error RMSE '
+                  f'{100 * r["load_error_rmse"]:.2f} cm, max {100 * r["load_error_max"]:.2f} cm ({r["wall_s"]:.0f} s)',
+                  file=sys.stderr, flush=True)
+    os.makedirs(a.out, exist_ok=True)
+    with open(os.path.join(a.out, 'load_law_runs.json'), 'w') as f:
+        json.dump({'commit': commit, 'date': time.strftime('%Y-%m-%d'), 'results': results}, f, indent=1)
+        f.write('\n')
+    with open(os.path.join(a.out, 'load_law_runs.md'), 'w') as f:
+        f.write(f'# The tilt law against the paper\'s law (commit {commit})\n\n{table(results)}\n')
+    print(table(results))
+    doc_blocks.after_run(a.out, lambda path: blocks(path))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

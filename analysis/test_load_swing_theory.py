@@ -1,0 +1,188 @@
+"""analysis/load_swing_theory.py against analytic answers (docs/load_control.md): the reduced model
+is the 3-D model's axis, a rigid pair swings at sqrt(g / L_eff), a steady push leans the load by the
+force balance, Routh-Hurwitz bounds equal the eigenvalues' crossing, the delay margin is PM / wc and a
+delay of it destabilises, the design meets its rule. Pure and fast, in the style of python-control's
+margin_test.py. The numbers are the scenario's (cpf_core.scenario.load_scenario)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import tf2ss
+
+from cpf_core.scenario import load_scenario
+from cpf_tools import doc_blocks
+
+lst = doc_blocks.load_script('analysis/load_swing_theory.py')
+GAINS = [(0.0, 0.0, 0.0), (2.0, 0.3, 0.0), (1.0, 0.2, 0.8), (5.0, 0.75, 5.0)]
+
+
+@pytest.fixture(scope='module')
+def P():
+    return lst.model_params(load_scenario())
+
+
+@pytest.fixture(scope='module')
+def design(P):
+    return lst.design(P)
+
+
+def sorted_modes(ev):
+    return np.array(sorted(ev, key=lambda z: (round(z.real, 6), round(z.imag, 6))))
+
+
+@pytest.mark.parametrize('channel', ['shift', 'tilt', 'mixed'])
+@pytest.mark.parametrize('gains', GAINS)
+def test_the_reduced_model_is_the_axis_of_the_3d_model(P, channel, gains):
+    """Two derivations of the same closed loop (rigid attitude loop): the reduced model's modes are
+    the modes of the 3-D model that a push along the axis excites and the load's position shows."""
+    red = lst.modes(*lst.closed_loop(P, gains, channel, 'reduced'))
+    A, bF, cx = lst.closed_loop(P, gains, channel, 'full', lag=False)
+    axis = np.unique(np.round(lst.modes(A, bF, cx), 8))          # a mode of both axes shows twice
+    assert sorted_modes(red) == pytest.approx(sorted_modes(axis), abs=1e-6)
+    if not gains[2]:                                              # and the same steady lean
+        lean = lambda A, b, c: -c @ np.linalg.solve(A, b)
+        assert lean(A, bF, cx) == pytest.approx(lean(*lst.closed_loop(P, gains, channel)), rel=1e-9)
+
+
+def test_uavs_held_rigid_the_pair_swings_as_a_pendulum_of_the_height(P):
+    """N = 2 (l = 0, 180 deg), the axis across the pair: with the UAVs held (stiff, heavily damped
+    references) the load is a pendulum of length L sin mu, omega = sqrt(g / (L sin mu))."""
+    P2 = lst.model_params(load_scenario(None, uav_count=2), axis=P['axis'])
+    rigid = lst.derived({**P2, 'kp': 1e6})
+    w, zeta, _ = lst.swing(*lst.closed_loop(rigid, channel='none'))
+    assert w == pytest.approx(math.sqrt(P2['g'] / (P2['L'] * math.sin(P2['mu']))), rel=1e-4)
+    assert zeta < 1e-3
+    w, zeta, _ = lst.swing(*lst.closed_loop(P2, channel='none', model='full', lag=True))    # today's law
+    assert w == pytest.approx(math.sqrt(P2['g'] / P2['h']), rel=0.01) and zeta < 0.05
+
+
+def test_a_steady_push_leans_the_load_by_the_force_balance(P):
+    """F = K x with K = Ks + Kg k / (k + kw); the load's forces balance (tensions along the wires,
+    gravity through their angles), and the same lean comes out of the 3-D model with the attitude lag."""
+    F = lst.STEADY_PUSH
+    A, bF, cx = lst.closed_loop(P, channel='none')
+    x, _, y, _ = -np.linalg.solve(A, bF) * F
+    assert x == pytest.approx(F / P['K'], rel=1e-12)
+    assert P['L_eff'] == pytest.approx(x * P['ml'] * P['g'] / F, rel=1e-12)
+    dT = lst.tensions(P, x, 0.0, 0.0)
+    assert F + dT @ P['a'] + P['Kg'] * (y - x) == pytest.approx(0.0, abs=1e-12)
+    assert P['K'] == pytest.approx(P['Ks'] + (P['N'] - P['S']) * P['kw'] * P['k'] / (P['k'] + P['kw']))
+    Af, bFf, cxf = lst.closed_loop(P, channel='none', model='full', lag=True)
+    assert -cxf @ np.linalg.solve(Af, bFf) * F == pytest.approx(x, rel=1e-9)
+    # issue 30 measured 4.9 cm RMSE (paper mission, 0.5 N east); the model is within 3 %
+    assert x == pytest.approx(0.049, rel=0.03)
+
+
+def test_the_swing_of_todays_law_against_the_one_mass_answer(P):
+    """Without the UAVs' motion across the wires the swing is Mx s^2 + Cx s + Ks + Kg: the coupled
+    model's swing has that damping ratio within 1 % and that frequency within 3 %."""
+    w, zeta, _ = lst.swing(*lst.closed_loop(P, channel='none'))
+    K = P['Ks'] + P['Kg']
+    assert zeta == pytest.approx(P['Cx'] / (2 * math.sqrt(P['Mx'] * K)), rel=0.01)
+    assert w == pytest.approx(math.sqrt(K / P['Mx']), rel=0.03)
+
+
+def test_routh_hurwitz_equals_the_eigenvalue_crossing(P):
+    """The tilt's P-only limit three ways: the closed-form quartic condition, Routh-Hurwitz on the
+    closed loop's polynomial, the eigenvalues; and at that gain a pair sits on the imaginary axis."""
+    k_formula = lst.p_limit_tilt_formula(P)
+    assert lst.p_limit(P, 'tilt', how='routh') == pytest.approx(k_formula, rel=1e-6)
+    assert lst.p_limit(P, 'tilt', how='eig') == pytest.approx(k_formula, rel=1e-6)
+    ev = lst.modes(lst.closed_loop(P, (k_formula, 0.0, 0.0), 'tilt')[0])
+    assert abs(ev[0].real) < 1e-6 and abs(ev[0].imag) > 0.1
+    assert lst.p_limit(P, 'shift') == math.inf                 # the shift: no limit without the lag
+
+
+@pytest.mark.parametrize('kP, kD', [(0.0, 0.0), (1.0, 0.2), (5.0, 0.75)])
+def test_the_integral_bound_two_ways(P, kP, kD):
+    stable = lambda how: (lambda v: how(lst.closed_loop(P, (kP, kD, v), 'mixed')[0]))
+    r, e = (lst.bound(stable(how), 1e-9, 1e3) for how in (lst.routh, lst.eig_stable))
+    assert math.isfinite(r) and r == pytest.approx(e, rel=1e-6)
+
+
+@pytest.mark.parametrize('channel', ['shift', 'tilt'])
+def test_the_p_limit_from_the_frequency_response(P, channel):
+    """With the attitude lag: the gain where the eigenvalues cross equals 1 / |P(j w180)|."""
+    assert lst.p_limit(P, channel, 'full', True) == pytest.approx(lst.p_limit_freq(P, channel, 'full', True),
+                                                                  rel=2e-3)
+
+
+@pytest.mark.parametrize('channel', ['shift', 'tilt'])
+def test_small_gain_a_p_loop_below_one_over_the_dc_gain_holds_any_delay(P, channel):
+    w = np.logspace(-3, 3, 2000)
+    p = lst.plant_tf(P, channel, 'full', True)
+    mag = np.abs([p(1j * v) for v in w])
+    assert mag.max() <= abs(p(1e-9)) * (1 + 1e-9)
+    assert lst.p_limit_freq(P, channel, 'full', True, tau=5.0) >= 1.0 / abs(p(1e-9))
+
+
+def pade(tau, n=8):
+    """The (n, n) Pade approximant of exp(-s tau) as (A, B, C, D)."""
+    c = [math.factorial(2 * n - k) * math.factorial(n) / (math.factorial(2 * n) * math.factorial(k)
+                                                          * math.factorial(n - k)) for k in range(n + 1)]
+    num = [(-1) ** k * c[k] * tau ** k for k in range(n, -1, -1)]
+    den = [c[k] * tau ** k for k in range(n, -1, -1)]
+    return tf2ss(num, den)
+
+
+def delayed_loop(P, gains, tau):
+    """The mixed loop of the 3-D model with the attitude lag, its measurement delayed by tau (Pade)."""
+    A, _, _, cx, cv = lst.full(P, 'none', True)
+    bs, bt = lst.full(P, 'shift', True)[1], lst.full(P, 'tilt', True)[1]
+    Ap, Bp, Cp, Dp = pade(tau)
+    Bp, Cp, Dp = Bp[:, 0], Cp[0], Dp[0, 0]
+    n, m = len(A), len(Ap)
+    kP, kD, kI = gains
+    e = np.concatenate([Dp * cx, Cp, [0.0]])                     # the delayed error and its rate
+    ed = np.concatenate([Cp @ Bp * cx + Dp * cv, Cp @ Ap, [0.0]])
+    M = np.zeros((n + m + 1,) * 2)
+    M[:n, :n] = A
+    M[n:n + m, :n] = np.outer(Bp, cx)
+    M[n:n + m, n:n + m] = Ap
+    M[-1] = e
+    M[:n] -= np.outer(bs, kP * e + kD * ed)
+    M[:n, -1] -= kI * bt
+    return M
+
+
+def test_the_delay_margin_is_the_phase_margin_over_the_crossover_and_destabilises(P, design):
+    pm, wc, dm, gm = lst.margins(lst.loop_tf(P, design, 'mixed', 'full', True))
+    assert dm == pytest.approx(math.radians(pm) / wc, rel=1e-12)
+    assert max(np.linalg.eigvals(delayed_loop(P, design, 0.95 * dm)).real) < 0
+    assert max(np.linalg.eigvals(delayed_loop(P, design, 1.05 * dm)).real) > 0
+
+
+def test_the_gain_margin_scales_the_design_to_the_boundary(P, design):
+    gm = lst.margins(lst.loop_tf(P, design, 'mixed', 'full', True))[3]
+    at = lambda s: max(np.linalg.eigvals(lst.closed_loop(P, tuple(s * np.array(design)), 'mixed', 'full',
+                                                         True)[0]).real)
+    assert at(0.98 * gm) < 0 < at(1.02 * gm)
+
+
+def test_the_design_meets_its_rule_and_holds_a_steady_push_level(P, design):
+    """|L| = 1 with the phase margin at the crossover, kI = kP wc / INTEGRAL_FACTOR; a steady push:
+    no error, equal tensions, the formation tilted by F / (m_l g), its UAVs moved by h F / (m_l g)."""
+    kP, kD, kI = design
+    wc = lst.CROSSOVER_FRACTION * P['wn']
+    L = lst.loop_tf(P, design, 'mixed', 'full', True)(1j * wc)
+    assert abs(L) == pytest.approx(1.0, rel=1e-9)
+    assert math.degrees(math.pi + np.angle(L)) == pytest.approx(lst.PHASE_MARGIN_DEG, rel=1e-9)
+    assert kI == pytest.approx(kP * wc / lst.INTEGRAL_FACTOR) and kP > 0 and kD > 0
+    F = lst.STEADY_PUSH
+    for model, lag in (('reduced', False), ('full', True)):
+        A, bF, cx = lst.closed_loop(P, design, 'mixed', model, lag)
+        assert max(np.linalg.eigvals(A).real) < 0
+        X = -np.linalg.solve(A, bF) * F
+        assert cx @ X == pytest.approx(0.0, abs=1e-12)
+        assert -kI * X[-1] == pytest.approx(-P['h'] * F / (P['ml'] * P['g']), rel=1e-9)
+        if model == 'reduced':                                    # the wires' tensions: all the hover's
+            assert lst.tensions(P, X[0], 0.0, 0.0, -kP * X[0]) == pytest.approx(np.zeros(P['N']), abs=1e-12)
+
+
+def test_main_prints_the_table(capsys):
+    assert lst.main([]) == 0
+    out = capsys.readouterr().out
+    assert '| quantity | today\'s law | outer loop (design) |' in out and 'delay' in out
+    with pytest.raises(SystemExit) as e:
+        lst.main(['--help'])
+    assert e.value.code == 0
