@@ -17,6 +17,8 @@ balances the weight, the load's acceleration and the force m_l b together, with 
 A steady outside force F on the load is carried with e -> 0 and b -> F / m_l. Every agent
 measures the same load through its own wire, so the agents form the same b without a message.
 A slack wire measures nothing: b is held. Outside TRANSPORT (the phases) the frame is the paper's.
+After a loss (the re-planned reference has a frame of its own) the law hands over to the paper's for
+good: it is not yet designed for the survivors' move (docs/load_control.md, "What is left").
 """
 from __future__ import annotations
 
@@ -37,14 +39,19 @@ class TiltLaw:
         self.bias = (0.0, 0.0, 0.0)           # [m/s^2] b in force
         self.frame = None
         self.t0 = None                        # [s] the first measurement
+        self.handed_over = False              # after a loss: the paper's law for good
 
     def update(self, t: float, p, tau_L, gamma: float, ref_fn) -> tuple:
         """b at time t [s] from the own position p [m] and wire force tau_L [N] at gamma [m]; sets
         it on the frame of ``ref_fn`` (cpf_agent.agent_mission.agent_reference's ``frame``)."""
         frame = getattr(ref_fn, 'frame', None)
-        if frame is not None and frame is not self.frame:
-            if self.frame is not None:
-                self.frame.set_bias(None)
+        if self.handed_over:
+            return (0.0, 0.0, 0.0)
+        if frame is not self.frame:
+            if self.frame is not None:                         # a re-planned reference: hand over
+                self.off()
+                self.handed_over, self.bias = True, (0.0, 0.0, 0.0)
+                return self.bias
             self.frame = frame
         tx, ty, tz = (float(x) for x in tau_L)
         T = math.sqrt(tx * tx + ty * ty + tz * tz)

@@ -1,6 +1,5 @@
 """The tilt law (cpf_agent.load_law, issue 30): its measurement of the load through the own wire,
 its PID against analytic answers, and what it reads: nothing but the UAV's own position and wire."""
-import copy
 import math
 import tempfile
 
@@ -90,10 +89,12 @@ def test_the_law_reads_no_other_uavs_state_and_no_load_state():
     from cpf_tools.single_process import ClosedLoop
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
         f.write('load_control: {law: tilt}\n')
-    loop = ClosedLoop(scenario=f.name)
+    loop, twin = ClosedLoop(scenario=f.name), ClosedLoop(scenario=f.name)     # deterministic: the same runs
     for _ in range(120):
         loop.step()
+        twin.step()
     raw = loop.state_bytes()
+    assert raw == twin.state_bytes()
     codec = cdr.SystemStateCodec()
     s = codec._decode(raw)
     kw = {k: getattr(s, k) for k in ('ids', 'p', 'q', 'v', 'w', 'cable_force', 'tension', 'residual', 'thrust',
@@ -105,9 +106,8 @@ def test_the_law_reads_no_other_uavs_state_and_no_load_state():
         kw[k][1:] = np.nan                                                 # every other UAV
     poisoned = codec.encode(stamp_ns=s.stamp_ns, step=s.step, dt=s.dt, mode=s.mode, load_p=[np.nan] * 3,
                             load_v=[np.nan] * 3, load_a=[np.nan] * 3, **kw)
-    a = loop.agents[0]
-    assert a.uid == 1
-    b = copy.deepcopy(a)
+    a, b = loop.agents[0], twin.agents[0]
+    assert a.uid == b.uid == 1
     out_a, out_b = a.on_state(raw), b.on_state(poisoned)
     assert out_a.cmd and out_a.cmd == out_b.cmd                            # the same command, byte for byte
     assert a.core.load_law.bias == b.core.load_law.bias and any(a.core.load_law.bias)
@@ -130,3 +130,16 @@ def test_the_force_observer_finds_a_steady_outside_force_with_its_bandwidth():
         obs.record(k, u)
         v = v + dt * (u + tau_L - D * v + [0.0, 0.0, m * g] + d) / m
     assert est[1] == pytest.approx(1.2, rel=3e-3) and abs(est[0]) < 1e-9 and abs(est[2]) < 1e-9
+
+
+def test_after_a_loss_the_law_hands_over_to_the_papers_for_good():
+    law, frame, ref = _law()
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    for k in range(20):
+        b = law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+    assert any(b) and frame.bias is not None
+    replanned = _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81))   # a reference with a frame of its own
+    assert law.update(0.2, uav, _wire(load, uav), 2.0, replanned) == (0.0, 0.0, 0.0)
+    assert frame.bias is None and replanned.frame.bias is None
+    assert law.update(0.3, uav, _wire(load, uav), 2.0, ref) == (0.0, 0.0, 0.0) and frame.bias is None
