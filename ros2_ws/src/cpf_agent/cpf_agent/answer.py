@@ -9,6 +9,7 @@ from typing import Any
 from cpf_core.geometry import yaw_from_quaternion
 from cpf_core.graph import CommGraph, GraphError
 from cpf_core.phases import DONE, TRANSPORT
+from cpf_core.sensors import measure
 
 from .agent_core import hover_force
 from .protocol import AgentProtocol, Reply
@@ -45,7 +46,9 @@ def answer(proto: AgentProtocol, core, model, state, stale) -> Answer:
     proto.end_gap = 0
     me = state.index_of(proto.uav_id)
     latency = int(state.latency[me]) if state.latency is not None else 0
-    args = (state.stamp, state.dt, state.p[me], state.v[me], yaw_from_quaternion(state.q[me]), state.cable_force[me])
+    p, v, cable_force = measure(getattr(model.spec, 'sensors', None), proto.uav_id, int(state.step),
+                                state.p[me], state.v[me], state.cable_force[me])     # its own sensors
+    args = (state.stamp, state.dt, p, v, yaw_from_quaternion(state.q[me]), cable_force)
     nbrs = proto.neighbor_gammas(state)         # every answered state: the neighbour filters advance
     if phase == TRANSPORT:
         res = core.step(*args, nbrs, step=state.step, latency=latency)

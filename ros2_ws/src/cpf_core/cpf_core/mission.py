@@ -56,6 +56,7 @@ class MissionSpec:
     ground: Any = None            # cpf_core.phases.Ground, or None: the mission is in the air (the paper's)
     phases: Any = None            # cpf_core.phases.PhaseSettings (with a ground; set_down resolved to (x, y))
     load_control: Any = None      # cpf_core.load_control.LoadControl: the law the agents fly; None: the paper's
+    sensors: Any = None           # cpf_core.sensors.Sensors: the agents' sensing; None: perfect
     revision: int = field(default=0, compare=False)
 
     @property
@@ -78,7 +79,7 @@ class MissionSpec:
                           gamma0=scn.gamma0, tilt=bool(scn.tilt), gravity=float(scn.gravity),
                           gains=dict(scn.gains), comm=scn.comm, load_mass=float(scn.load_mass),
                           transition_time=float(scn.transition_time), revision=revision,
-                          load_control=getattr(scn, 'load_control', None),
+                          load_control=getattr(scn, 'load_control', None), sensors=getattr(scn, 'sensors', None),
                           ground=scn.ground, phases=_resolved_phases(scn))
 
     @classmethod
@@ -156,7 +157,7 @@ class MissionSpec:
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
                    gravity=g, gains=gains, comm=comm, load_mass=load_mass, transition_time=tt, lost=lost,
                    revision=int(kw.get('revision', 0)), ground=ground, phases=phases if ground is not None else None,
-                   load_control=kw.get('load_control'))
+                   load_control=kw.get('load_control'), sensors=kw.get('sensors'))
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -174,7 +175,8 @@ class MissionSpec:
                 abs(self.gains[k] - other.gains[k]) > 1e-12 for k in self.gains):
             return False
         if self.comm != other.comm or abs(self.load_mass - other.load_mass) > 1e-12 or self.lost != other.lost \
-                or abs(self.transition_time - other.transition_time) > 1e-12 or self.load_control != other.load_control:
+                or abs(self.transition_time - other.transition_time) > 1e-12 or self.load_control != other.load_control \
+                or self.sensors != other.sensors:
             return False
         for k in set(self.path) | set(other.path):
             a, b = self.path.get(k), other.path.get(k)

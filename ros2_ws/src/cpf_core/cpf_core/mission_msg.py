@@ -86,8 +86,16 @@ def spec_from_mission(m) -> MissionSpec:
         gamma0=[s.gamma0 for s in slots], tilt=bool(m.tilt_enabled), gravity=float(m.gravity),
         gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
         comm=comm, load_mass=float(m.load_mass), transition_time=float(m.transition_time),
-        load_control=_load_control_from_mission(m),
+        load_control=_load_control_from_mission(m), sensors=_sensors_from_mission(m),
         lost=tuple(int(i) for i in m.lost), revision=int(m.revision), **_ground_from_mission(m))
+
+
+def _sensors_from_mission(m):
+    """The agents' sensing of a Mission (cpf_core.sensors.Sensors; an older Mission: perfect)."""
+    from .sensors import sensors_from_dict
+    return sensors_from_dict({'seed': int(getattr(m, 'sensor_seed', 1)),
+                              **{k: float(getattr(m, 'sensor_' + k, 0.0))
+                                 for k in ('position', 'velocity', 'tension', 'tension_bias', 'angle', 'angle_bias')}})
 
 
 def _load_control_from_mission(m):

@@ -51,6 +51,7 @@ from .builtin import builtin_scenario_path, paper_document
 from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
 from .load_control import LoadControlError, load_control_from_dict
+from .sensors import SensorError, sensors_from_dict
 from .wind import WindError, wind_from_dict
 from .faults import FaultError, faults_from_list
 from .graph import GraphError, graph_from_spec
@@ -100,6 +101,7 @@ class Scenario:
     profile: tuple                   # ((gamma_start, gamma_end, v_start, v_end), ...)
     gains: dict                      # kp, kd, k_psi, k_eta, k1, k2
     load_control: Any                # cpf_core.load_control.LoadControl: the law the agents fly
+    sensors: Any                     # cpf_core.sensors.Sensors: what the agents measure of their own UAV and wire
     graph: Any                       # preset name (str) or {'ids': [...], 'edges': [[i, j], ...]}
     gamma0: np.ndarray               # (N,)
     uav_positions: np.ndarray | None  # (N, 3) or None (the formation's pose at gamma = 0)
@@ -187,7 +189,8 @@ def _merged_over_paper(d: dict) -> dict:
 
 # ---------------------------------------------------------------------------- schema
 _TOP = {'name', 'duration', 'uavs', 'load', 'wires', 'formation', 'path', 'profile', 'gains',
-        'graph', 'initial', 'sim', 'comm', 'wind', 'disturbance', 'faults', 'ground', 'phases', 'load_control'}
+        'graph', 'initial', 'sim', 'comm', 'wind', 'disturbance', 'faults', 'ground', 'phases', 'load_control',
+        'sensors'}
 _UAVS = {'count', 'mass', 'inertia', 'drag', 'drag_area', 'max_tilt_deg', 'max_tilt', 'max_thrust', 'max_yaw_rate_deg',
          'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
 MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (docs/latency.md)
@@ -262,6 +265,13 @@ def _parse_wind(m: dict, duration: float, sim: dict):
     try:
         return wind_from_dict(m.get('wind'), duration, density=sim['air_density'], dt=1.0 / sim['rate'])
     except WindError as e:
+        raise ScenarioError(str(e)) from None
+
+
+def _parse_sensors(m: dict):
+    try:
+        return sensors_from_dict(m.get('sensors'))
+    except SensorError as e:
         raise ScenarioError(str(e)) from None
 
 
@@ -559,7 +569,8 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     scn = Scenario(name=_parse_name(m['name']), duration=duration, uavs=uavs, load_mass=load_mass,
                     load_drag_area=load_area,
                     wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,
-                    profile=profile, gains=_parse_gains(m), load_control=_parse_load_control(m), graph=_parse_graph(m['graph'], team, source),
+                    profile=profile, gains=_parse_gains(m), load_control=_parse_load_control(m),
+                    sensors=_parse_sensors(m), graph=_parse_graph(m['graph'], team, source),
                     **initial, **sim, comm=_parse_comm(m['comm'], team.n),
                     disturbance=_parse_disturbance(m['disturbance'], team.n), wind=_parse_wind(m, duration, sim),
                     transition_time=_num(_mapping(m, 'formation', '', _FORM), 'transition_time', 'formation.',

@@ -63,6 +63,15 @@ float64 load_delay                         # [s] the law fades in after its firs
 float64 load_rise                          # [s] ... over this
 float64 load_dob                           # [1/s] bandwidth of each UAV's observer of the outside force on itself (0: none)
 
+# The agents' sensing of their own UAV and wire (scenario sensors:; cpf_core.sensors): all 0, perfect
+uint32 sensor_seed                         # the noise of UAV i at step k is drawn with (seed, i, k)
+float64 sensor_position                    # [m] white noise on each axis of the position
+float64 sensor_velocity                    # [m/s] ... of the velocity
+float64 sensor_tension                     # [N] white noise on the wire's tension
+float64 sensor_tension_bias                # [N] its constant offset per UAV
+float64 sensor_angle                       # [deg] white noise on the wire's direction
+float64 sensor_angle_bias                  # [deg] its constant misalignment per UAV
+
 # Gains (paper Sec. VIII defaults)
 float64 kp                                 # K_p = kp I [1/s]
 float64 kd                                 # K_d = kd I [N s/m]

@@ -84,6 +84,11 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
         for k, field in PHASE_FIELDS.items():
             setattr(m, field, float(getattr(ph, k)))
         m.set_down = _point((ph.set_down[0], ph.set_down[1], spec.ground.z))
+    sn = spec.sensors
+    if sn is not None:
+        m.sensor_seed = int(sn.seed)
+        for k in ('position', 'velocity', 'tension', 'tension_bias', 'angle', 'angle_bias'):
+            setattr(m, 'sensor_' + k, float(getattr(sn, k)))
     lc = spec.load_control
     if lc is not None:
         from cpf_core.load_control import LAWS

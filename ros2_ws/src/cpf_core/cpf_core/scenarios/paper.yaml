@@ -78,6 +78,15 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
   dob: 2.0                  # [1/s] each UAV also observes the outside force on itself (its drag beyond the model's
                             # D v: the wind) from its own velocity, wire and commands, and takes it off (0: none)
 
+sensors:                    # what each agent measures of its own UAV and wire (cpf_core.sensors; docs/load_control.md):
+  seed: 1                   # perfect in the paper (every level 0). Seeded noise per UAV and step:
+  position: 0.0             # [m] on each axis of the UAV's position (GNSS/INS)
+  velocity: 0.0             # [m/s] ... of its velocity
+  tension: 0.0              # [N] on the wire's tension (load cell) ...
+  tension_bias: 0.0         # [N] ... and its constant offset per UAV
+  angle: 0.0                # [deg] on the wire's direction (cable-angle encoder) ...
+  angle_bias: 0.0           # [deg] ... and its constant misalignment per UAV
+
 graph: complete             # complete | line | ring | star | {ids: [...], edges: [[i, j], ...]}
 
 comm:                       # how gamma crosses the network (cpf_core.comm; docs/comm.md)
