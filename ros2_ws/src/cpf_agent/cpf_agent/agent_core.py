@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-import numpy as np
 from typing import Any, Callable, Mapping
+
+import numpy as np
 
 from .controller import ControlOutput, Gains, PathFollower, xyz
 from .coordination import propagate_gamma, v_tilde_row

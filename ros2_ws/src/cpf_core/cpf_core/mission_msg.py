@@ -92,10 +92,9 @@ def spec_from_mission(m) -> MissionSpec:
 
 def _sensors_from_mission(m):
     """The agents' sensing of a Mission (cpf_core.sensors.Sensors; an older Mission: perfect)."""
-    from .sensors import sensors_from_dict
+    from .sensors import LEVELS, sensors_from_dict
     return sensors_from_dict({'seed': int(getattr(m, 'sensor_seed', 1)),
-                              **{k: float(getattr(m, 'sensor_' + k, 0.0))
-                                 for k in ('position', 'velocity', 'tension', 'tension_bias', 'angle', 'angle_bias')}})
+                              **{k: float(getattr(m, 'sensor_' + k, 0.0)) for k in LEVELS}})
 
 
 def _load_control_from_mission(m):

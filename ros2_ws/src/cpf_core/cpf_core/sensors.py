@@ -24,9 +24,9 @@ import numpy as np
 
 from .disturbance import _mapping, _number
 
-__all__ = ['Sensors', 'SensorError', 'sensors_from_dict', 'measure']
+__all__ = ['Sensors', 'SensorError', 'sensors_from_dict', 'measure', 'LEVELS']
 
-_LEVELS = ('position', 'velocity', 'tension', 'tension_bias', 'angle', 'angle_bias')
+LEVELS = ('position', 'velocity', 'tension', 'tension_bias', 'angle', 'angle_bias')   # Mission.sensor_<level>
 
 
 class SensorError(ValueError):
@@ -45,19 +45,19 @@ class Sensors:
 
     @property
     def perfect(self) -> bool:
-        return not any(getattr(self, k) for k in _LEVELS)
+        return not any(getattr(self, k) for k in LEVELS)
 
 
 def sensors_from_dict(d) -> Sensors:
     """Validate a (merged) ``sensors:`` mapping: every key is required, every level >= 0."""
-    d = _mapping(d, 'sensors', set(_LEVELS) | {'seed'}, error=SensorError)
-    for k in ('seed',) + _LEVELS:
+    d = _mapping(d, 'sensors', set(LEVELS) | {'seed'}, error=SensorError)
+    for k in ('seed',) + LEVELS:
         if k not in d:
             raise SensorError(f'sensors.{k}: is required')
     seed = d['seed']
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SensorError(f'sensors.seed: must be an integer >= 0, got {seed!r}')
-    return Sensors(seed=seed, **{k: _number(d[k], f'sensors.{k}', nonneg=True, error=SensorError) for k in _LEVELS})
+    return Sensors(seed=seed, **{k: _number(d[k], f'sensors.{k}', nonneg=True, error=SensorError) for k in LEVELS})
 
 
 def _unit_perpendicular(u: np.ndarray, r: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from .series import load_path_error, phase_masks, tension_spread
+from .series import finite_max as _max, finite_mean, load_path_error, phase_masks, tension_spread
 from .targets import CRUISE_TRIM
 
 __all__ = ['wind_metrics', 'load_error', 'has_wind']
@@ -33,12 +33,6 @@ def _rms(x) -> float:
     x = np.asarray(x, dtype=float)
     x = x[np.isfinite(x)]
     return float(np.sqrt(np.mean(x ** 2))) if x.size else math.nan
-
-
-def _max(x) -> float:
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    return float(x.max()) if x.size else math.nan
 
 
 def has_wind(data) -> bool:
@@ -68,9 +62,7 @@ def wind_metrics(data, trim: float = CRUISE_TRIM) -> dict:
     pe = np.concatenate(pe) if pe else np.zeros(0)
     m['path_error_rmse'], m['path_error_max'] = _rms(pe), _max(pe)
     spread = tension_spread(data)[cruise]
-    spread = spread[np.isfinite(spread)]
-    m['tension_spread_mean'] = float(spread.mean()) if spread.size else math.nan
-    m['tension_spread_max'] = _max(spread)
+    m['tension_spread_mean'], m['tension_spread_max'] = finite_mean(spread), _max(spread)
     m['slack_transitions'] = int(data['slack_transitions'][-1])
     dt = float(data['dt'])
     m['limit_time'] = float(np.asarray(data['command_saturated']).sum(axis=0).max() * dt)

@@ -87,7 +87,8 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
     sn = spec.sensors
     if sn is not None:
         m.sensor_seed = int(sn.seed)
-        for k in ('position', 'velocity', 'tension', 'tension_bias', 'angle', 'angle_bias'):
+        from cpf_core.sensors import LEVELS
+        for k in LEVELS:
             setattr(m, 'sensor_' + k, float(getattr(sn, k)))
     lc = spec.load_control
     if lc is not None:
