@@ -4,16 +4,16 @@
     load_control:
       law: paper        # paper: each UAV tracks its own path (the paper's law with the tension sharing)
                         # tilt: ... and the formation tilts to carry the load's error and outside force
-      kp: 0.0           # [1/s^2]  b = kp e + kd de/dt + ki int e  [m/s^2], e [m] the load's error from
-      kd: 3.5           # [1/s]    its path point, measured from the UAV's own wire
-      ki: 2.0           # [1/s^3]
-      filter: 0.05      # [s] 1 / natural frequency of the observer of the error's rate
-      max_bias: 4.0     # [m/s^2] |b| is bounded by it
-      min_tension: 0.5  # [N] a wire below it is slack: it measures nothing
-      delay: 1.0        # [s] after its first measurement the law fades in, from delay
-      rise: 2.0         # [s] ... over rise (0: at once)
-      dob: 2.0          # [1/s] bandwidth of each UAV's observer of the outside force on itself (0: none)
-      share: 2.0        # [s] the slow part of e (this low-pass) is averaged with the neighbours' over the
+      kp:               # [1/s^2]  b = kp e + kd de/dt + ki int e  [m/s^2], e [m] the load's error from
+      kd:               # [1/s]    its path point, measured from the UAV's own wire
+      ki:               # [1/s^3]
+      filter:           # [s] 1 / natural frequency of the observer of the error's rate
+      max_bias:         # [m/s^2] |b| is bounded by it
+      min_tension:      # [N] a wire below it is slack: it measures nothing
+      delay:            # [s] after its first measurement the law fades in, from delay
+      rise:             # [s] ... over rise (0: at once)
+      dob:              # [1/s] bandwidth of each UAV's observer of the outside force on itself (0: none)
+      share:            # [s] the slow part of e (this low-pass) is averaged with the neighbours' over the
                         # links, riding on the gamma broadcasts (0: not shared)
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a

@@ -71,7 +71,8 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
   kd: 3.0                   # [1/s]   from its path point; chosen on the linear model of docs/load_control.md
   ki: 10.0                  # [1/s^3] (phase margin 58 deg, gain margin 3.6, delay margin 0.73 s)
   filter: 0.05              # [s] 1 / the natural frequency of the observer of the error's rate (damping 0.7)
-  max_bias: 4.0             # [m/s^2] |b| is bounded by it (a tilt of 22 deg)
+  max_bias: 8.0             # [m/s^2] |b| is bounded by it (a tilt of 39 deg): above the load's drag per kg in the
+                            # fresh breeze and its gust (up to 6 N on 1 kg: docs/load_control.md, "The bound")
   min_tension: 0.5          # [N] a wire below it is slack and measures nothing (the law then holds its b)
   delay: 1.0                # [s] the law fades in after its first measurement, from delay ... (the paper's
   rise: 2.0                 # [s] ... over rise: mission starts with the gammas spread, which the team settles first)
