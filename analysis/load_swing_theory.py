@@ -276,6 +276,55 @@ def settle(t, x, frac=0.05):
     return abs(x[i]), t[i], t[out[-1] + 1] if len(out) else 0.0
 
 
+# The pair after a loss (docs/load_control.md, "Two after a loss"): the agents' b = pair_kp e [m/s^2] on
+# the pair's frame is the tilt channel with kP = (h / g) pair_kp. Its rule: the most negative pair_kp
+# on a grid of PAIR_STEP whose slowest mode decays at least at ln(LOSS_PEAK / LOSS_BOUND) / LOSS_AFTER,
+# the rate that takes the first swing of a loss within the issue's bound 10 s after it.
+LOSS_PEAK, LOSS_BOUND, LOSS_AFTER = 1.5, 0.05, 10.0   # [m] the first swing, [m] the bound, [s] after
+PAIR_STEP = 0.5                                         # [1/s^2]
+
+
+def pair_decays(P2, pair_kp: float) -> tuple:
+    """(the swing mode's decay rate, the slowest mode's) [1/s] of the pair P2 (model_params with
+    uav_count=2, the axis across the pair) under the agents' b = pair_kp e, attitude lag in."""
+    A, b, c = closed_loop(P2, (pair_kp * P2['h'] / P2['g'], 0.0, 0.0), 'tilt', 'full', True)
+    ev = modes(A, b, c)
+    return -max(z.real for z in ev if abs(z.imag) > 1e-9), -max(ev.real)
+
+
+def pair_design(P2) -> tuple:
+    """(pair_kp [1/s^2], pair_delay [s], the required decay [1/s]): the rule above, and half the
+    open pair's swing period (the law waits out the first swing, which a negative gain would widen)."""
+    rate = math.log(LOSS_PEAK / LOSS_BOUND) / LOSS_AFTER
+    grid = -PAIR_STEP * np.arange(1, math.floor(P2['K'] / P2['ml'] / PAIR_STEP) + 1)   # down to the static limit
+    kp = float(min((k for k in grid if pair_decays(P2, k)[1] >= rate), default=0.0))
+    w, _, period = swing(*closed_loop(P2, channel='none', model='full', lag=True))
+    return kp, round(period / 2.0, 1), rate
+
+
+def release_swing(P2, offset: float, move_time: float, accel: float | None = None, dt: float = 1e-3) -> float:
+    """[m] the largest distance of the load from its path point after a loss, in the pendulum of the
+    pair (its open swing frequency w, P2): at the loss the pair's vertical plane is ``offset`` [m]
+    from the load (the lost wire pulled it back there), and the pair moves it onto the load's path
+    point over ``move_time`` [s], by the re-plan's quintic smoothstep, or with ``accel`` [m/s^2] by
+    the fastest move at that acceleration (bang-bang; move_time is then that move's). The load:
+    x'' = -w^2 (x - x_s(t)), from rest at 0 with x_s(0) = -offset, over 20 s."""
+    w = swing(*closed_loop(P2, channel='none', model='full', lag=True))[0]
+    if accel is not None:
+        move_time = 2.0 * math.sqrt(offset / accel)
+    x = v = peak = 0.0
+    for k in range(int(20.0 / dt)):
+        u = min(1.0, k * dt / move_time) if move_time > 0 else 1.0
+        if accel is None:
+            s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+        else:
+            s = 2.0 * u * u if u < 0.5 else 1.0 - 2.0 * (1.0 - u) ** 2
+        v += -w * w * (x + offset * (1.0 - s)) * dt
+        x += v * dt
+        peak = max(peak, abs(x))
+    return peak
+
+
 def results(P, scenario=None) -> dict:
     """Every number of the table: today's law (gains 0) and the design, per model."""
     from cpf_core.scenario import load_scenario
@@ -310,6 +359,14 @@ def results(P, scenario=None) -> dict:
     P2 = model_params(scenario, axis=P['axis'], uav_count=2)
     out['pair'] = (swing(*closed_loop(P2, channel='none', model='full', lag=True)),
                    math.sqrt(P['g'] / P2['h']))
+    kp2, delay2, rate = pair_design(P2)
+    lc = load_scenario(scenario).load_control                # the team's gains, on the pair
+    team = (lc.kp, lc.kd, lc.ki)
+    r = P2['h'] / P2['g']
+    out['pair_law'] = dict(kp=kp2, delay=delay2, rate=rate, decays=pair_decays(P2, kp2), team=team,
+                           team_gains=max(np.linalg.eigvals(closed_loop(P2, tuple(r * np.asarray(team)),
+                                                                        'tilt', 'full', True)[0]).real),
+                           static_limit=-P2['K'] / P2['ml'])
     return out
 
 
@@ -340,8 +397,14 @@ def table(R) -> str:
         f'attitude lag + {1500 * P["dt"]:.0f} ms |', '|---|---|---|---|']
     lines += [f'| {ch} | {a:.2f} | {b:.2f} | {c:.2f} |' for ch, (a, b, c) in R['plimit'].items()]
     (w, z, per), w0 = R['pair']
+    q = R['pair_law']
     return '\n'.join(lines + ['', f'Two UAVs (N = 2, the survivors of one loss): the swing across the pair is '
-                              f'{w:.2f} rad/s (sqrt(g / (L sin mu)) = {w0:.2f}), ζ {z:.3f}, period {per:.2f} s.'])
+                              f'{w:.2f} rad/s (sqrt(g / (L sin mu)) = {w0:.2f}), ζ {z:.3f}, period {per:.2f} s. '
+                              f'The team\'s gains (kp, kd, ki = {", ".join(f"{v:g}" for v in q["team"])}) on the pair: '
+                              f'unstable (a mode at {q["team_gains"]:+.2f} /s). The pair\'s law b = pair_kp e: '
+                              f'pair_kp {q["kp"]:g} 1/s² (decay {q["decays"][1]:.2f} /s, the swing\'s {q["decays"][0]:.2f} /s, '
+                              f'needed {q["rate"]:.2f} /s; statically unstable below {q["static_limit"]:.2f}), '
+                              f'pair_delay {q["delay"]:g} s.'])
 
 
 def figure(P, R, path) -> None:

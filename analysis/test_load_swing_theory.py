@@ -4,6 +4,7 @@ force balance, Routh-Hurwitz bounds equal the eigenvalues' crossing, the delay m
 delay of it destabilises, the design meets its rule. Pure and fast, in the style of python-control's
 margin_test.py. The numbers are the scenario's (cpf_core.scenario.load_scenario)."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -186,3 +187,46 @@ def test_main_prints_the_table(capsys):
     with pytest.raises(SystemExit) as e:
         lst.main(['--help'])
     assert e.value.code == 0
+
+
+def test_the_pair_after_a_loss_needs_its_own_gain_and_paper_yaml_flies_the_designed_one():
+    """The survivors of a loss to two: the team's tilt gains destabilise their swing (the earlier
+    failure: the law handed over to the paper's); b = pair_kp e with a negative gain damps it, the
+    UAVs' own position loop lagging the push by about a quarter of the swing's period. The rule's
+    gain decays at the rate the issue's bound needs, and the next step of the grid does not; below
+    -K / m_l the load has no static stiffness left. paper.yaml's pair_kp and pair_delay are the rule's."""
+    P2 = lst.model_params(load_scenario(None, uav_count=2), axis=lst.EAST)
+    r, lc = P2['h'] / P2['g'], load_scenario().load_control
+    A = lst.closed_loop(P2, (lc.kp * r, lc.kd * r, lc.ki * r), 'tilt', 'full', True)[0]
+    assert max(np.linalg.eigvals(A).real) > 0.5                           # the team's gains: unstable
+    kp, delay, rate = lst.pair_design(P2)
+    assert rate == pytest.approx(math.log(1.5 / 0.05) / 10.0)
+    assert lst.pair_decays(P2, 0.0)[1] == pytest.approx(0.018 * 1.93, rel=0.05)   # the bare pair: zeta 0.018
+    assert lst.pair_decays(P2, kp)[1] >= rate > lst.pair_decays(P2, kp - lst.PAIR_STEP)[1]
+    assert lst.pair_decays(P2, kp)[0] > 10 * lst.pair_decays(P2, 0.0)[0]          # the swing damped 10x
+    assert -P2['K'] / P2['ml'] < kp < 0.0
+    stat = lambda k: max(np.linalg.eigvals(lst.closed_loop(P2, (k * r, 0, 0), 'tilt', 'full', True)[0]).real)
+    assert stat(-P2['K'] / P2['ml'] + 0.05) < 0 < stat(-P2['K'] / P2['ml'] - 0.05)   # the static limit
+    assert (lc.pair_kp, lc.pair_delay) == (kp, delay) == (-2.5, 1.6)
+    w = lst.swing(*lst.closed_loop(P2, channel='none', model='full', lag=True))[0]
+    assert delay == pytest.approx(math.pi / w, abs=0.05)                  # half the swing's period
+
+
+def test_the_first_swing_after_a_loss_is_the_pairs_pendulum_and_no_flyable_move_keeps_it_under_half_a_metre():
+    """The lost wire pulled the load back: at the loss the pair's plane is L cos(mu) cos(60 deg) =
+    0.75 m from it. Moved onto it at once the load stays (peak 0); moved slowly, it swings out to
+    twice the offset; over the re-plan's 6 s it reaches what the bag of config/fault_three.yaml
+    shows (analysis/results/fault_runs.json, within 2 %). The fastest move a 30 deg tilt allows
+    (g tan 30 deg, bang-bang) still leaves more than the issue's 0.5 m."""
+    import json
+    scn = load_scenario()
+    P2 = lst.model_params(load_scenario(None, uav_count=2), axis=lst.EAST)
+    off = scn.wire_lengths[0] * math.cos(scn.mu[0]) * math.cos(math.radians(60.0))
+    assert off == pytest.approx(0.75)
+    assert lst.release_swing(P2, off, 0.0) == pytest.approx(0.0, abs=1e-12)
+    assert lst.release_swing(P2, off, 1000.0) == pytest.approx(2.0 * off, rel=0.01)
+    with open(os.path.join(doc_blocks.ROOT, 'analysis', 'results', 'fault_runs.json')) as f:
+        bag = {r['case']: r for r in json.load(f)['results']}['three']['fault']['load_path_error_peak']
+    assert lst.release_swing(P2, off, scn.transition_time) == pytest.approx(bag, rel=0.02)
+    a = scn.gravity * math.tan(scn.uavs[0].max_tilt)                    # [rad]
+    assert lst.release_swing(P2, off, 0.0, accel=a) > 0.5

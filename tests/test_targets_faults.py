@@ -38,3 +38,17 @@ def test_a_fault_given_to_the_loop_replaces_the_scenarios():
     """What `--fault 2:agent_dies:3` gives the sim (tests/test_faults.py launches it): the loss at 3.5 s."""
     data = loop_data.run(scenario=RUNS['fault_complete4'][0], duration=7.0, faults=faults_from_text('2:agent_dies:3', 4))
     assert bagmetrics.losses(data) == [{'uav': 2, 't': pytest.approx(3.5), 'kind': 'failsafe'}]
+
+
+def test_three_lose_uav_1_and_the_pair_law_damps_the_survivors_swing():
+    """config/fault_three_tilt.yaml: the tilt law, and after the loss the pair's law (b = pair_kp e on
+    the survivors' frame). The swing that the paper's law leaves at 0.44 m 10 s after the loss is
+    damped within issue 21's 5 cm, and every bound of the loss holds but the first swing's peak,
+    which no move of the pair that the UAVs can fly keeps under 0.5 m (docs/load_control.md, "Two
+    after a loss": 1.46 m for the 6 s move, as the paper's law)."""
+    data, m = run('fault_three_tilt')
+    f = m['fault']
+    assert [(x['uav'], x['kind']) for x in f['losses']] == [(1, 'release')] and f['survivors'] == 2
+    missed = [key for key, value, op, bound, ok, _ in targets.rows(m, targets.FAULT) if not ok]
+    assert missed == ['fault.load_path_error_peak']
+    assert 1.3 < f['load_path_error_peak'] < 1.6

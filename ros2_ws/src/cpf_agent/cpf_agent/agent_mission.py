@@ -73,6 +73,7 @@ def agent_reference(fpath: Any, window: float = DDP_WINDOW, load_mass: float | N
     ref.load_mass = None if load_mass is None else float(load_mass)
     ref.start_tension_per_kg = fpath.rest_tension_per_kg(0.0)
     ref.frame = fpath.frame                     # the load frame a load-aware law tilts (cpf_agent.load_law)
+    ref.uav_count = getattr(fpath, 'uav_count', None)   # a re-planned transition's survivors (else None)
     return ref
 
 

@@ -19,7 +19,11 @@ A steady outside force F on the load is carried with e -> 0 and b -> F / m_l. Ev
 measures the same load through its own wire, so the agents form the same b without a message.
 A slack wire measures nothing: b is held. Outside TRANSPORT (the phases) the frame is the paper's.
 After a loss (the re-planned reference has a frame of its own) the law hands over to the paper's for
-good: it is not yet designed for the survivors' move (docs/load_control.md, "What is left").
+good, unless two survive and ``pair_kp`` is not 0: it then restarts on the pair's frame as
+b = pair_kp e, faded in from ``pair_delay`` after the re-plan over ``rise`` (no rate, no integral,
+nothing shared). The pair's swing is a 2.6 m pendulum at 1.9 rad/s, where the UAVs' own position
+loop lags the tilt by about a quarter period: a negative pair_kp then damps it (docs/load_control.md,
+"Two after a loss").
 """
 from __future__ import annotations
 
@@ -48,6 +52,7 @@ class TiltLaw:
         self.frame = None
         self.t0 = None                        # [s] the first measurement
         self.handed_over = False              # after a loss: the paper's law for good
+        self.pair = False                     # after a loss to two: b = pair_kp e (_restart_pair)
 
     @property
     def shared(self) -> tuple:
@@ -88,10 +93,13 @@ class TiltLaw:
         if self.handed_over:
             return (0.0, 0.0, 0.0)
         if frame is not self.frame:
-            if self.frame is not None:                         # a re-planned reference: hand over
+            if self.frame is not None:                         # a re-planned reference
                 self.off()
-                self.handed_over, self.bias = True, (0.0, 0.0, 0.0)
-                return self.bias
+                if getattr(ref_fn, 'uav_count', None) == 2 and self.g.pair_kp != 0.0 and not self.pair:
+                    self._restart_pair(t)                      # two survive: the pair's law
+                else:                                          # else the paper's, for good
+                    self.handed_over, self.bias = True, (0.0, 0.0, 0.0)
+                    return self.bias
             self.frame = frame
         tx, ty, tz = (float(x) for x in tau_L)
         T = math.sqrt(tx * tx + ty * ty + tz * tz)
@@ -102,8 +110,15 @@ class TiltLaw:
         e = [float(p[j]) + k * (tx, ty, tz)[j] - pl[j] for j in range(3)]
         if self.t0 is None:
             self.t0 = float(t)
-        fade = min(1.0, max(0.0, (float(t) - self.t0 - self.g.delay) / self.g.rise)) if self.g.rise > 0 else \
-            float(float(t) - self.t0 >= self.g.delay)
+        delay = self.g.pair_delay if self.pair else self.g.delay
+        fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
+            float(float(t) - self.t0 >= delay)
+        if self.pair:
+            b = [fade * self.g.pair_kp * x for x in e]
+            n = math.sqrt(sum(x * x for x in b))
+            self.bias = tuple(x * self.g.max_bias / n for x in b) if n > self.g.max_bias else tuple(b)
+            self.prev = (float(t), e)
+            return self._apply()
         if self.prev is not None and t > self.prev[0]:
             dt = t - self.prev[0]
             self._observe(e, dt)
@@ -123,6 +138,12 @@ class TiltLaw:
             self.bias = tuple(b)
         self.prev = (float(t), e)
         return self._apply()
+
+    def _restart_pair(self, t: float) -> None:
+        """The pair's law from the re-plan at time t [s] on: the state of the team's law is dropped."""
+        self.integral, self.rate = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        self.prev = self.est = self.slow = self.slow_bias = None
+        self.bias, self.t0, self.pair = (0.0, 0.0, 0.0), float(t), True
 
     def _observe(self, e, dt: float) -> None:
         """The error's rate from a second-order observer of e (natural frequency 1 / filter, damping

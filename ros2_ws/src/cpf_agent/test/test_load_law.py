@@ -12,14 +12,16 @@ from cpf_core.load_control import load_control_from_dict
 from cpf_agent.load_law import TiltLaw
 
 GAINS = load_control_from_dict({'law': 'tilt', 'kp': 2.0, 'kd': 3.0, 'ki': 0.5, 'filter': 0.05, 'max_bias': 4.0,
-                                'min_tension': 0.5, 'delay': 0.0, 'rise': 0.0, 'dob': 0.0, 'share': 0.0})
+                                'min_tension': 0.5, 'delay': 0.0, 'rise': 0.0, 'dob': 0.0, 'share': 0.0,
+                                'pair_kp': 0.0, 'pair_delay': 0.0})
 PATH = {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 100.0}
 
 
-def _ref(frame):
+def _ref(frame, uav_count=None):
     def ref(gamma):
         return None
     ref.frame = frame
+    ref.uav_count = uav_count               # a re-planned transition's survivors (agent_reference's)
     return ref
 
 
@@ -144,6 +146,39 @@ def test_after_a_loss_the_law_hands_over_to_the_papers_for_good():
     assert law.update(0.2, uav, _wire(load, uav), 2.0, replanned) == (0.0, 0.0, 0.0)
     assert frame.bias is None and replanned.frame.bias is None
     assert law.update(0.3, uav, _wire(load, uav), 2.0, ref) == (0.0, 0.0, 0.0) and frame.bias is None
+
+
+@pytest.mark.parametrize('pair_kp, survivors', [(0.0, 2), (-2.5, 3)])
+def test_after_a_loss_to_more_than_two_or_without_pair_gain_the_papers_law_takes_over(pair_kp, survivors):
+    law, frame, ref = _law(pair_kp=pair_kp)
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    for k in range(20):
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+    replanned = _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=survivors)
+    for k in range(20, 400):
+        assert law.update(0.01 * k, uav, _wire(load, uav), 2.0, replanned) == (0.0, 0.0, 0.0)
+    assert replanned.frame.bias is None and law.handed_over
+
+
+def test_after_a_loss_to_two_the_pair_law_is_pair_kp_e_faded_in_after_pair_delay():
+    """Two survive: the team's law (its integral, its rate) is dropped, the old frame untilted, and on
+    the pair's frame b = pair_kp e, 0 until pair_delay after the re-plan, then faded in over rise."""
+    law, frame, ref = _law(pair_kp=-2.5, pair_delay=0.5, rise=1.0)
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    for k in range(100):
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+    assert law.integral[1] > 0.0 and frame.bias is not None
+    pair = _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=2)
+    got = {k: law.update(1.0 + 0.01 * k, uav, _wire(load, uav), 2.0, pair) for k in range(0, 301)}
+    assert frame.bias is None and not law.handed_over and law.integral == [0.0, 0.0, 0.0]
+    assert got[0] == got[50] == (0.0, 0.0, 0.0)                               # until pair_delay
+    assert got[100][1] == pytest.approx(0.5 * -2.5 * 0.05, rel=1e-9)          # half faded in
+    for k in (150, 300):                                                       # pair_kp e, no rate, no integral
+        assert got[k] == pytest.approx((0.0, -2.5 * 0.05, 0.0), abs=1e-12)
+    assert pair.frame.bias == pytest.approx(got[300])
+    assert law.shared == (law.shared[0],) * 3 and math.isnan(law.shared[0])  # nothing shared
 
 
 def _pair(bias_of_two, share=2.0, steps=2000):

@@ -15,6 +15,9 @@
       dob:              # [1/s] bandwidth of each UAV's observer of the outside force on itself (0: none)
       share:            # [s] the slow part of e (this low-pass) is averaged with the neighbours' over the
                         # links, riding on the gamma broadcasts (0: not shared)
+      pair_kp:          # [1/s^2] after a loss that leaves two, b = pair_kp e on the survivors' frame (any
+                        # sign; 0: the paper's law after any loss)
+      pair_delay:       # [s] ... faded in from this long after the re-plan, over rise
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
 merged section and raises LoadControlError naming the key.
@@ -29,7 +32,8 @@ __all__ = ['LoadControl', 'LoadControlError', 'load_control_from_dict', 'LAWS', 
 
 LAW_PAPER, LAW_TILT = 'paper', 'tilt'
 LAWS = (LAW_PAPER, LAW_TILT)             # Mission.law is the index: LAW_PAPER 0, LAW_TILT 1
-_KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension', 'delay', 'rise', 'dob', 'share'}
+_KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension', 'delay', 'rise', 'dob', 'share',
+         'pair_kp', 'pair_delay'}
 
 
 class LoadControlError(ValueError):
@@ -49,6 +53,8 @@ class LoadControl:
     rise: float              # [s]
     dob: float               # [1/s]
     share: float = 0.0       # [s]
+    pair_kp: float = 0.0     # [1/s^2] any sign; 0: after a loss to two the paper's law, as for more
+    pair_delay: float = 0.0  # [s]
 
     @property
     def tilt(self) -> bool:
@@ -64,7 +70,8 @@ def load_control_from_dict(d) -> LoadControl:
     if d['law'] not in LAWS:
         raise LoadControlError(f'load_control.law: must be one of {", ".join(LAWS)}, got {d["law"]!r}')
     num = {k: _number(d[k], f'load_control.{k}', nonneg=True, error=LoadControlError)
-           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share')}
+           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share', 'pair_delay')}
+    num['pair_kp'] = _number(d['pair_kp'], 'load_control.pair_kp', error=LoadControlError)
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)
     return LoadControl(law=d['law'], **num)

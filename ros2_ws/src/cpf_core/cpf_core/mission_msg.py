@@ -111,7 +111,9 @@ def _load_control_from_mission(m):
     return load_control_from_dict({'law': LAWS[law], 'kp': m.load_kp, 'kd': m.load_kd, 'ki': m.load_ki,
                                    'filter': m.load_filter, 'max_bias': m.load_max_bias,
                                    'min_tension': m.load_min_tension, 'delay': m.load_delay, 'rise': m.load_rise,
-                                   'dob': m.load_dob, 'share': float(getattr(m, 'load_share', 0.0))})
+                                   'dob': m.load_dob, 'share': float(getattr(m, 'load_share', 0.0)),
+                                   'pair_kp': float(getattr(m, 'load_pair_kp', 0.0)),
+                                   'pair_delay': float(getattr(m, 'load_pair_delay', 0.0))})
 
 
 def _ground_from_mission(m) -> dict:

@@ -345,6 +345,11 @@ class TransitionPath:
         self.wire_length = float(tr.lengths[i])                        # [m]
         self.target: FormationPath = tr.targets[i]
 
+    @property
+    def uav_count(self) -> int:
+        """M, the survivors that fly this transition."""
+        return len(self._tr.targets)
+
     # the FormationPath interface
     @property
     def frame(self) -> LoadFrame:

@@ -63,6 +63,8 @@ float64 load_delay                         # [s] the law fades in after its firs
 float64 load_rise                          # [s] ... over this
 float64 load_dob                           # [1/s] bandwidth of each UAV's observer of the outside force on itself (0: none)
 float64 load_share                         # [s] the slow part of the tilt is agreed with the neighbours over this (PathParameter.load_bias_*; 0: not shared)
+float64 load_pair_kp                       # [1/s^2] after a loss that leaves two: b = load_pair_kp e on the survivors' frame (any sign; 0: the paper's law after a loss)
+float64 load_pair_delay                    # [s] ... faded in from this long after the re-plan, over load_rise
 
 # The agents' sensing of their own UAV and wire (scenario sensors:; cpf_core.sensors): all 0, perfect
 uint32 sensor_seed                         # the white noise of UAV i at step k is drawn with (seed, i, k)

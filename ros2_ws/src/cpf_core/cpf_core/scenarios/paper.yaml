@@ -80,6 +80,10 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
                             # D v: the wind) from its own velocity, wire and commands, and takes it off (0: none)
   share: 2.0                # [s] the slow part of each agent's e (this low-pass) is averaged with its neighbours',
                             # riding on the gamma broadcasts: their sensors' biases then do not part their tilts (0: not shared)
+  pair_kp: -2.5              # [1/s^2] after a loss that leaves two, b = pair_kp e on the survivors' re-planned frame:
+                            # negative, a lagging push that damps the pair's swing (docs/load_control.md, "Two
+                            # after a loss"); 0: the paper's law after a loss. With three or more survivors: the paper's
+  pair_delay: 1.6           # [s] ... faded in from this long after the re-plan (half the pair's swing period), over rise
 
 sensors:                    # what each agent measures of its own UAV and wire (cpf_core.sensors; docs/load_control.md):
   seed: 1                   # perfect in the paper (every level 0). Seeded noise per UAV and step:

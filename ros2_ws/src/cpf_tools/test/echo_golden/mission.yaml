@@ -77,6 +77,8 @@ load_delay: 0.0
 load_rise: 0.0
 load_dob: 0.0
 load_share: 0.0
+load_pair_kp: 0.0
+load_pair_delay: 0.0
 sensor_seed: 0
 sensor_position: 0.0
 sensor_velocity: 0.0
