@@ -1,6 +1,6 @@
 """From the ground and back: the issue-22 cases, each a whole mission recorded from the real system.
 
-    python analysis/pickup_runs.py [--cases three,ring6] [--out analysis/results] [--keep DIR]
+    python analysis/pickup_runs.py [--cases three,ring6,three_tilt,ring6_tilt] [--out analysis/results] [--keep DIR]
 
 Runs ``scripts/launch.sh --config config/pickup.yaml --compose-agents --record`` for each case
 (lockstep; ``ring6`` adds ``--uavs 6``: the rescaled team in a ring), reads each bag with
@@ -24,6 +24,8 @@ import sys
 CASES = {   # name: (extra launch.sh options, label)
     'three': ([], 'N = 3 (the paper\'s team)'),
     'ring6': (['--uavs', '6'], 'N = 6, ring'),
+    'three_tilt': (['--law', 'tilt'], 'N = 3, the tilt law (`--law tilt`)'),
+    'ring6_tilt': (['--uavs', '6', '--law', 'tilt'], 'N = 6, ring, the tilt law'),
 }
 ISSUE14 = (('tension_spread_cruise_max', 0.02), ('tension_spread_accel_max', 0.05))
 

@@ -7,6 +7,8 @@
 #   --uavs N             number of UAVs (default: as in the scenario, 3 for the paper's)
 #   --graph G            initial communication graph: complete|line|ring|star|FILE.yaml
 #                        (default: as in the scenario)
+#   --law L              the agents' law: paper|tilt (docs/load_control.md; default: the
+#                        scenario's load_control.law, paper in paper.yaml)
 #   --duration S         simulated seconds to run (default: the scenario's duration; 0 = until Ctrl-C)
 #   --realtime           pace the sim by the wall clock at 100 Hz (default: lockstep, as fast as
 #                        the machine allows, and deterministic). A command that has not arrived
@@ -79,12 +81,13 @@
 # realtime run that fell behind (--realtime-policy stop).
 set -uo pipefail
 
-usage() { sed -n '2,68p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,70p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { printf 'launch.sh: %s\n' "$*" >&2; exit 2; }
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 UAVS=""
 GRAPH=""
+LAW=""
 DURATION=""
 REALTIME=false
 RECORD=""
@@ -108,6 +111,7 @@ while [[ $# -gt 0 ]]; do
         -h|--help) usage; exit 0 ;;
         --uavs) [[ $# -ge 2 ]] || die "--uavs needs a number"; UAVS="$2"; shift 2 ;;
         --graph) [[ $# -ge 2 ]] || die "--graph needs complete|line|ring|star|FILE.yaml"; GRAPH="$2"; shift 2 ;;
+        --law) [[ $# -ge 2 ]] || die "--law needs paper|tilt"; LAW="$2"; shift 2 ;;
         --duration) [[ $# -ge 2 ]] || die "--duration needs seconds"; DURATION="$2"; shift 2 ;;
         --realtime) REALTIME=true; shift ;;
         --record) [[ $# -ge 2 ]] || die "--record needs a directory"; RECORD="$2"; shift 2 ;;
@@ -157,6 +161,10 @@ fi
 if [[ -n "$CLOCK_RATE" ]] && ! [[ "$CLOCK_RATE" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
     die "--clock-rate must be a non-negative number of Hz, got '$CLOCK_RATE'"
 fi
+case "$LAW" in
+    ""|paper|tilt) ;;
+    *) die "--law: '$LAW' is not paper|tilt" ;;
+esac
 case "$GRAPH" in
     ""|complete|line|ring|star) ;;
     *) [[ -f "$GRAPH" ]] || die "--graph: '$GRAPH' is neither complete|line|ring|star nor an existing YAML file"
@@ -310,6 +318,7 @@ common=(-p "scenario:=$CONFIG")
 if $want_mission; then
     margs=("${common[@]}" "${COMM_ARGS[@]+"${COMM_ARGS[@]}"}")
     [[ -n "$GRAPH" ]] && margs+=(-p "graph:=$GRAPH")
+    [[ -n "$LAW" ]] && margs+=(-p "law:=$LAW")
     [[ -n "$OUTAGES" ]] && margs+=(-p "comm_outages:=$OUTAGES")
     start mission "$LOGDIR/mission.log" "$INSTALL/cpf_mission/lib/cpf_mission/mission" --ros-args "${margs[@]}"
 fi

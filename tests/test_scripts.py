@@ -59,6 +59,8 @@ def test_clock_rate_is_justified_by_the_tools_that_take_clock():
     (['--fault'], '--fault needs UAV:KIND:TIME'),
     (['--fault', '9:release:20'], '--fault 9:release:20: no UAV 9 (UAVs 1..3)'),
     (['--failsafe-timeout', '-1'], '--failsafe-timeout must be seconds >= 0'),
+    (['--law', 'pid'], "--law: 'pid' is not paper|tilt"),
+    (['--law'], '--law needs paper|tilt'),
 ])
 def test_launch_rejects_bad_options(args, message):
     r = run(['bash', 'scripts/launch.sh'] + args)

@@ -52,3 +52,15 @@ def test_three_lose_uav_1_and_the_pair_law_damps_the_survivors_swing():
     missed = [key for key, value, op, bound, ok, _ in targets.rows(m, targets.FAULT) if not ok]
     assert missed == ['fault.load_path_error_peak']
     assert 1.3 < f['load_path_error_peak'] < 1.6
+
+
+def test_the_loops_law_override_is_the_scenarios_law():
+    """ClosedLoop(law='tilt') over config/fault_three.yaml flies what config/fault_three_tilt.yaml
+    flies (launch.sh --law's path through broadcast_mission): the same states, field by field."""
+    import numpy as np
+    a = loop_data.run(scenario=RUNS['fault_three_tilt'][0], duration=3.0)
+    b = loop_data.run(scenario=RUNS['fault_three_tilt'][0].replace('fault_three_tilt', 'fault_three'), duration=3.0,
+                      law='tilt')
+    for key in ('uav_pos', 'uav_vel', 'load_pos', 'tension', 'commanded_force'):
+        assert np.array_equal(a[key], b[key]), key
+    assert a['mission']['law'] == b['mission']['law'] == 1

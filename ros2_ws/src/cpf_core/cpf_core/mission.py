@@ -201,12 +201,19 @@ def _resolved_phases(scn):
     return replace(scn.phases, set_down=(float(p[0]), float(p[1])))
 
 
-def broadcast_mission(scn, comm_overrides: dict | None = None, outages: str = '', revision: int = 0) -> MissionSpec:
+def broadcast_mission(scn, comm_overrides: dict | None = None, outages: str = '', revision: int = 0,
+                      law: str = '') -> MissionSpec:
     """The mission the mission node broadcasts for scenario ``scn``: its comm: with the nodes'
     ``comm_*`` overrides (cpf_core.comm.apply_overrides; launch.sh --comm-*) and ``outages`` (the
-    text of --comm-outage; '' the scenario's). CommError with the reason if they are invalid."""
+    text of --comm-outage; '' the scenario's), and its load_control.law replaced by ``law``
+    (launch.sh --law; '' the scenario's). CommError, or LoadControlError, with the reason if they
+    are invalid."""
     from dataclasses import replace
     comm = apply_overrides(scn.comm, dict(comm_overrides or {}))
     if outages.strip():
         comm = comm.replace(outages=outages_from_text(outages, scn.ids))
-    return replace(MissionSpec.from_scenario(scn, revision), comm=comm)
+    spec = replace(MissionSpec.from_scenario(scn, revision), comm=comm)
+    if law.strip():
+        from .load_control import load_control_from_dict
+        spec = replace(spec, load_control=load_control_from_dict(dict(vars(scn.load_control), law=law.strip())))
+    return spec

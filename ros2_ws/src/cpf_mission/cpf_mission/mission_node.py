@@ -24,6 +24,7 @@ from cpf_msgs.srv import SetCommGraph
 
 from cpf_core.comm import PARAMETERS as COMM_PARAMETERS, CommError
 from cpf_core.graph import CommGraph, GraphError, graph_from_spec
+from cpf_core.load_control import LoadControlError
 from cpf_core.mission import broadcast_mission
 from cpf_core.params import Param, ParameterError, ParamTable
 from cpf_core.ros.convert import graph_to_msg, mission_to_msg
@@ -44,6 +45,8 @@ PARAMETERS = ParamTable(
           "empty: the scenario's. Swap it at runtime with `/cpf/set_comm_graph`", read_only=True),
     *(Param(f'comm_{key}', float, -1.0, f"{what}; sent in the mission to every agent; -1: the scenario's "
             f"`comm:`", range=(-1.0, hi), unit=unit, read_only=True) for key, unit, hi, what in COMM_PARAMETERS),
+    Param('law', str, '', "the agents' law, over the scenario's `load_control.law`: `paper` or `tilt` "
+          "(docs/load_control.md); empty: the scenario's", read_only=True),
     Param('comm_outages', str, '', 'links down: comma-separated `UAV:START:END` (every link of that UAV) or '
           '`FROM>TO:START:END` (one directed link), for the broadcasts tagged in [START, END) s of sim time; '
           "`none`: no outage; empty: the scenario's `comm.outages`", read_only=True),
@@ -90,7 +93,8 @@ class MissionNode(Node):
         self._graph_pub = self.create_publisher(CommGraphMsg, 'comm_graph', LATCHED_QOS)
         self._srv = self.create_service(SetCommGraph, 'set_comm_graph', self._on_set_graph)
         self.mission = broadcast_mission(scn, {key: par[f'comm_{key}'] for key, *_ in COMM_PARAMETERS},
-                                         par['comm_outages'], self.mission_revision)    # CommError: exit 2
+                                         par['comm_outages'], self.mission_revision,
+                                         law=par['law'])    # CommError, LoadControlError: exit 2
         comm = self.mission.comm
         self._mission_msg = mission_to_msg(self.mission, revision=self.mission_revision)
         # the mission and the first graph hold from the start of the run: stamped t = 0 (the node
@@ -149,7 +153,7 @@ class MissionNode(Node):
 
 def main(args=None):
     # CPF_MISSION_EXECUTOR=single selects the SingleThreadedExecutor (docs/architecture.md, "Executors")
-    return run_node(MissionNode, 'mission', {(ScenarioError, GraphError, CommError): 'invalid scenario',
+    return run_node(MissionNode, 'mission', {(ScenarioError, GraphError, CommError, LoadControlError): 'invalid scenario',
                                                 ParameterError: 'invalid parameter'}, args=args,
                     executor='single' if os.environ.get('CPF_MISSION_EXECUTOR', '') == 'single' else 'events')
 

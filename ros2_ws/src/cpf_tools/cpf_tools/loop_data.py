@@ -166,7 +166,7 @@ class _Recorder:
             s['phase_reason'] = [st[k][-1] for k in sorted(st)]
         if self.read_commands:
             d['cmd'] = {i: _series(c, ('t', 'fx', 'fy', 'fz', 'yaw_rate')) for i, c in sorted(self.cmd.items()) if c}
-        d['mission'], d['graphs'] = start_messages(loop.scn)
+        d['mission'], d['graphs'] = start_messages(loop.scn, loop.spec)
         return d
 
     def _topics(self) -> dict:
@@ -189,12 +189,14 @@ def _series(d: dict, names) -> dict:
     return out
 
 
-def start_messages(scn) -> tuple:
+def start_messages(scn, spec=None) -> tuple:
     """(mission, graphs) of load_bag for the messages the mission node publishes at the start of a
-    run of scenario ``scn``: its Mission (revision 1, stamped 0) through cpf_core.ros.convert, read
+    run of scenario ``scn``: its Mission (revision 1, stamped 0; ``spec``, the MissionSpec it
+    broadcasts with the run's overrides, else the scenario's) through cpf_core.ros.convert, read
     as the bag reader reads it, and its CommGraph (revision 1, stamped 0; a preset keeps its name)."""
     from cpf_core.ros.convert import graph_to_msg, mission_to_msg     # cpf_msgs: the messages themselves
-    mission = bag_read.mission_dict(mission_to_msg(MissionSpec.from_scenario(scn, 1), revision=1))
+    mission = bag_read.mission_dict(mission_to_msg(spec if spec is not None else MissionSpec.from_scenario(scn, 1),
+                                                   revision=1))
     graph = graph_from_spec(scn.graph, scn.ids)
     if isinstance(scn.graph, str) and scn.graph.lower() in ('complete', 'line', 'ring', 'star'):
         graph.name = scn.graph.lower()                             # as mission_node

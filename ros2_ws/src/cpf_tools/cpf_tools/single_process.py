@@ -20,16 +20,17 @@ class LoopError(RuntimeError):
 
 class ClosedLoop:
     """``comm``: launch.sh's --comm-* over the scenario's comm: (``outages``: --comm-outage's text);
-    ``duration`` [s sim] (None: the scenario's); ``faults``: Fault tuple instead of the scenario's."""
+    ``duration`` [s sim] (None: the scenario's); ``faults``: Fault tuple instead of the scenario's;
+    ``law``: launch.sh's --law over the scenario's load_control.law (None: the scenario's)."""
 
-    def __init__(self, n=None, scenario=None, comm=None, duration=None, faults=None):
+    def __init__(self, n=None, scenario=None, comm=None, duration=None, faults=None, law=None):
         self.scn = scn = load_scenario(scenario, uav_count=n)
         self.sim = SimEngine(scn, faults=faults)
         self.sim.configure(RunSettings(scn.duration if duration is None else float(duration), scn.lockstep_timeout,
                                        scn.startup_timeout, 0.0))
         self.n, self.dt, self.end_step = self.sim.n, self.sim.dt, self.sim.proto.end_step
         comm = dict(comm or {})
-        self.spec = broadcast_mission(scn, comm, comm.pop('outages', ''))   # what /cpf/mission carries
+        self.spec = broadcast_mission(scn, comm, comm.pop('outages', ''), law=law or '')   # what /cpf/mission carries
         graph = graph_from_spec(scn.graph, scn.ids)
         self.agents = [AgentRuntime(int(i), **agent_defaults()) for i in self.spec.ids]
         self.broadcasts, self.statuses = {a.uid: {} for a in self.agents}, {a.uid: [] for a in self.agents}
