@@ -26,7 +26,7 @@ CASES = {   # name: (config, extra launch.sh options, what the issue asks)
     'complete4': ('fault_complete4', [], 'N = 4 complete, UAV 2 `agent_dies` at 20 s'),
     'ring12': ('fault_ring12', [], 'N = 12 ring, UAVs 4 and 9 `release` at 15 s and 25 s'),
     'three': ('fault_three', [], 'N = 3 complete, UAV 1 `release` at 20 s'),
-    'three_tilt': ('fault_three_tilt', [], 'N = 3 complete, UAV 1 `release` at 20 s, the tilt law (the pair\'s law after it)'),
+    'three_tilt': ('fault_three', ['--law', 'tilt'], 'N = 3 complete, UAV 1 `release` at 20 s, the tilt law (the pair\'s law after it)'),
     'ring6_realtime': ('fault_ring6', ['--realtime'], 'N = 6 ring, UAV 3 `release` at 20 s, **realtime**'),
 }
 

@@ -36,7 +36,8 @@ CASES = {
     'fault': (['--config', 'config/fault_complete4.yaml'], {'scenario': 'config/fault_complete4.yaml'}),
     'pickup': (['--config', 'config/pickup.yaml'], {'scenario': 'config/pickup.yaml'}),
     'ring12': (['--uavs', '12', '--graph', 'ring'], {'n': 12, 'graph': 'ring'}),   # graph: as a scenario key
-    'fault_tilt': (['--config', 'config/fault_three_tilt.yaml'], {'scenario': 'config/fault_three_tilt.yaml'}),
+    'fault_tilt': (['--config', 'config/fault_three.yaml', '--law', 'tilt'],
+                   {'scenario': 'config/fault_three.yaml', 'law': 'tilt'}),
 }
 
 

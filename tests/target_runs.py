@@ -47,7 +47,7 @@ RUNS = {
     'latency6': ('graph: ring\n' + LATENCY, {'n': 6, 'duration': 21.0}),
     'fault_ring6': (os.path.join(ROOT, 'config', 'fault_ring6.yaml'), {}),
     'fault_complete4': (os.path.join(ROOT, 'config', 'fault_complete4.yaml'), {}),
-    'fault_three_tilt': (os.path.join(ROOT, 'config', 'fault_three_tilt.yaml'), {}),   # the tilt law: a digest too
+    'fault_three_tilt': (os.path.join(ROOT, 'config', 'fault_three.yaml'), {'law': 'tilt'}),   # --law tilt: a digest too
     'pickup3': (PICKUP, {}),
     'pickup6': (PICKUP, {'n': 6}),
     'heavy': (open(PICKUP).read() + '\nload:\n  mass: 30.0\n', {'duration': 40.0}),   # 30 kg: cannot be lifted

@@ -41,7 +41,7 @@ def test_a_fault_given_to_the_loop_replaces_the_scenarios():
 
 
 def test_three_lose_uav_1_and_the_pair_law_damps_the_survivors_swing():
-    """config/fault_three_tilt.yaml: the tilt law, and after the loss the pair's law (b = pair_kp e on
+    """config/fault_three.yaml with --law tilt: the tilt law, and after the loss the pair's law (b = pair_kp e on
     the survivors' frame). The swing that the paper's law leaves at 0.44 m 10 s after the loss is
     damped within issue 21's 5 cm, and every bound of the loss holds but the first swing's peak,
     which no move of the pair that the UAVs can fly keeps under 0.5 m (docs/load_control.md, "Two
@@ -54,13 +54,16 @@ def test_three_lose_uav_1_and_the_pair_law_damps_the_survivors_swing():
     assert 1.3 < f['load_path_error_peak'] < 1.6
 
 
-def test_the_loops_law_override_is_the_scenarios_law():
-    """ClosedLoop(law='tilt') over config/fault_three.yaml flies what config/fault_three_tilt.yaml
-    flies (launch.sh --law's path through broadcast_mission): the same states, field by field."""
+def test_the_loops_law_override_is_the_scenarios_law(tmp_path):
+    """ClosedLoop(law='tilt') over config/fault_three.yaml (launch.sh --law's path through
+    broadcast_mission) flies what the scenario's own load_control.law: tilt flies: the same states,
+    field by field."""
     import numpy as np
-    a = loop_data.run(scenario=RUNS['fault_three_tilt'][0], duration=3.0)
-    b = loop_data.run(scenario=RUNS['fault_three_tilt'][0].replace('fault_three_tilt', 'fault_three'), duration=3.0,
-                      law='tilt')
+    scenario = RUNS['fault_three_tilt'][0]
+    own = tmp_path / 'fault_three_tilt.yaml'
+    own.write_text(open(scenario).read() + '\nload_control:\n  law: tilt\n')
+    a = loop_data.run(scenario=str(own), duration=3.0)
+    b = loop_data.run(scenario=scenario, duration=3.0, law='tilt')
     for key in ('uav_pos', 'uav_vel', 'load_pos', 'tension', 'commanded_force'):
         assert np.array_equal(a[key], b[key]), key
     assert a['mission']['law'] == b['mission']['law'] == 1

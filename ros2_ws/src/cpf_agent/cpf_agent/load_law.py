@@ -113,13 +113,9 @@ class TiltLaw:
         delay = self.g.pair_delay if self.pair else self.g.delay
         fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
             float(float(t) - self.t0 >= delay)
-        if self.pair:
-            b = [fade * self.g.pair_kp * x for x in e]
-            n = math.sqrt(sum(x * x for x in b))
-            self.bias = tuple(x * self.g.max_bias / n for x in b) if n > self.g.max_bias else tuple(b)
-            self.prev = (float(t), e)
-            return self._apply()
-        if self.prev is not None and t > self.prev[0]:
+        if self.pair:                                          # the pair's law: no rate, no integral
+            self.bias = self._bounded([fade * self.g.pair_kp * x for x in e])[0]
+        elif self.prev is not None and t > self.prev[0]:
             dt = t - self.prev[0]
             self._observe(e, dt)
             g = self.g
@@ -130,14 +126,18 @@ class TiltLaw:
             else:
                 pull = (0.0, 0.0, 0.0)
                 b = [fade * (g.kp * x + g.kd * r + g.ki * (i + grow * x)) for x, r, i in zip(e, self.rate, self.integral)]
-            n = math.sqrt(sum(x * x for x in b))
-            if n > g.max_bias:                                 # at the bound: scaled, the integral held
-                b = [x * g.max_bias / n for x in b]
-            else:
+            self.bias, at_bound = self._bounded(b)
+            if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
-            self.bias = tuple(b)
         self.prev = (float(t), e)
         return self._apply()
+
+    def _bounded(self, b: list) -> tuple:
+        """(b scaled to |b| <= max_bias as a tuple, whether it was at the bound)."""
+        n = math.sqrt(sum(x * x for x in b))
+        if n > self.g.max_bias:
+            return tuple(x * self.g.max_bias / n for x in b), True
+        return tuple(b), False
 
     def _restart_pair(self, t: float) -> None:
         """The pair's law from the re-plan at time t [s] on: the state of the team's law is dropped."""

@@ -35,7 +35,6 @@ import numpy as np
 
 from cpf_core import cdr
 from cpf_core.graph import graph_from_spec
-from cpf_core.mission import MissionSpec
 from cpf_tools import bag_read
 from cpf_tools.single_process import ClosedLoop
 
@@ -189,14 +188,13 @@ def _series(d: dict, names) -> dict:
     return out
 
 
-def start_messages(scn, spec=None) -> tuple:
+def start_messages(scn, spec) -> tuple:
     """(mission, graphs) of load_bag for the messages the mission node publishes at the start of a
     run of scenario ``scn``: its Mission (revision 1, stamped 0; ``spec``, the MissionSpec it
-    broadcasts with the run's overrides, else the scenario's) through cpf_core.ros.convert, read
+    broadcasts, with the run's overrides) through cpf_core.ros.convert, read
     as the bag reader reads it, and its CommGraph (revision 1, stamped 0; a preset keeps its name)."""
     from cpf_core.ros.convert import graph_to_msg, mission_to_msg     # cpf_msgs: the messages themselves
-    mission = bag_read.mission_dict(mission_to_msg(spec if spec is not None else MissionSpec.from_scenario(scn, 1),
-                                                   revision=1))
+    mission = bag_read.mission_dict(mission_to_msg(spec, revision=1))
     graph = graph_from_spec(scn.graph, scn.ids)
     if isinstance(scn.graph, str) and scn.graph.lower() in ('complete', 'line', 'ring', 'star'):
         graph.name = scn.graph.lower()                             # as mission_node
