@@ -15,7 +15,7 @@ predicted over d steps) and off (the law at the state as measured). Per run: sla
 after 2 s, the largest wire residual, the coordination and path errors after 5 s, and the
 largest tension spread (max - min) / mean after 5 s. Writes ``latency_sweep.json`` and
 ``latency_sweep.md`` to --out; progress on stderr. About 15 minutes on the project's 2-core
-machine with --jobs 2 (--quick: N = 3 and 6, d in {0, 3, 5}). A run into the default --out also
+machine with --workers 2 (--quick: N = 3 and 6, d in {0, 3, 5}). A run into the default --out also
 rewrites the block ``latency_margins`` of docs/latency.md (cpf_tools.doc_blocks: the largest
 latency holding the bounds per team); --tables-only does only that, from the committed
 latency_sweep.json.
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import os
 import subprocess
 import sys
@@ -157,7 +156,8 @@ def blocks(path: str | None = None) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='latency_sweep', description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='N = 3 and 6, latency 0, 3, 5 steps')
-    ap.add_argument('--jobs', type=int, default=2, help='runs in parallel (default 2: the project machine\'s cores)')
+    from cpf_tools.tasks import add_arguments
+    add_arguments(ap)
     ap.add_argument('--out', default=os.path.join(ROOT, 'analysis', 'results'), help='output directory')
     ap.add_argument('--tables-only', action='store_true',
                     help='run nothing: rewrite the tables in README.md and docs/*.md from --out/latency_sweep.json')
@@ -170,18 +170,13 @@ def main(argv=None) -> int:
         for d in (QUICK if a.quick else LATENCIES).get(n, ()):
             for comp in ((True, False) if d > 0 else (True,)):
                 plan.append((n, graph, dur, d, comp))
-    rows = []
-    # the runs are independent and deterministic: one per core
+    # the runs are independent and deterministic: Dask tasks (cpf_tools.tasks)
     plan.sort(key=lambda x: -x[0])                   # the long N = 12 runs first
-    with multiprocessing.Pool(a.jobs) as pool:
-        results = pool.imap_unordered(_run_item, plan)
-        for i, r in enumerate(results, 1):
-            rows.append(r)
-            n, d, comp = r['n'], r['latency_steps'], r['compensate']
-            print(f'[{i}/{len(plan)}] N={n} {r["graph"]} latency {d} compensation {"on" if comp else "off"}: '
-                  f'slack after 2 s {r["slack_after_2s"]}, residual {r["residual_max"]:.2g} m, coordination '
-                  f'{r["coordination_error_after_5s"]:.2g} m, path {r["path_error_after_5s"]:.3f} m '
-                  f'({r["wall_s"]:.0f} s)', file=sys.stderr, flush=True)
+    from cpf_tools.tasks import run_tasks
+    rows = run_tasks(_run_item, plan, workers=a.workers, scheduler=a.scheduler, label='latency_sweep', line=lambda r: (
+        f'N={r["n"]} {r["graph"]} latency {r["latency_steps"]} compensation {"on" if r["compensate"] else "off"}: '
+        f'slack after 2 s {r["slack_after_2s"]}, residual {r["residual_max"]:.2g} m, coordination '
+        f'{r["coordination_error_after_5s"]:.2g} m, path {r["path_error_after_5s"]:.3f} m ({r["wall_s"]:.0f} s)'))
     rows.sort(key=lambda r: (r['n'], r['latency_steps'], not r['compensate']))
     from cpf_tools import report
     info = report.machine_info()

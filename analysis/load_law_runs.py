@@ -3,7 +3,7 @@ in-process loop (the same states as the nodes), with perfect sensing and with co
 
     python analysis/load_law_runs.py [--cases calm,push,gust,tether,breeze,tether_figure8,breeze_radio,
                                       tether_ring6,breeze_ring6,strong_ring6] [--seeds 5]
-                                     [--jobs 2] [--out analysis/results] [--tables-only]
+                                     [--workers 2 | --scheduler ADDRESS] [--out analysis/results] [--tables-only]
 
 Each case is flown with ``load_control.law: paper`` and ``tilt`` (paper.yaml's gains): once with
 perfect sensing (seed 1 of the wind), and with the sensors of config/sensors.yaml for seeds 1 ..
@@ -127,33 +127,31 @@ def blocks(path=None) -> dict:
 
 
 def command_line(name: str, doc: str, add=None):
-    """The parser both load-law scripts share: --jobs, --out, --tables-only (and ``add(ap)``'s)."""
+    """The parser both load-law scripts share: --workers, --scheduler, --out, --tables-only (and ``add(ap)``'s)."""
     from cpf_tools import doc_blocks
     ap = argparse.ArgumentParser(prog=name, description=doc.splitlines()[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=doc)
     if add is not None:
         add(ap)
-    ap.add_argument('--jobs', type=int, default=2, help='runs at once (default 2)')
+    from cpf_tools.tasks import add_arguments
+    add_arguments(ap)
     ap.add_argument('--out', default=os.path.join(doc_blocks.ROOT, 'analysis', 'results'), help='output directory')
     ap.add_argument('--tables-only', action='store_true',
                     help=f'run nothing: rewrite the table in docs/load_control.md from --out/{name}.json')
     return ap
 
 
-def fly(name: str, todo: list, run, jobs: int, line) -> tuple:
-    """(commit, results): ``run`` over ``todo`` on ``jobs`` processes, in order, a progress line
+def fly(name: str, todo: list, run, a, line) -> tuple:
+    """(commit, results): ``run`` over ``todo`` as Dask tasks (cpf_tools.tasks: ``a.workers``
+    processes of a LocalCluster, or ``a.scheduler``'s cluster), in order, with a progress bar and
     ``line(result)`` on stderr for each."""
-    import multiprocessing
     import subprocess
     from cpf_tools import doc_blocks
+    from cpf_tools.tasks import run_tasks
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=doc_blocks.ROOT, capture_output=True,
                             text=True).stdout.strip()
-    results = []
-    with multiprocessing.get_context('spawn').Pool(jobs) as pool:
-        for k, r in enumerate(pool.imap(run, todo)):
-            results.append(r)
-            print(f'[{name}] {k + 1}/{len(todo)} {line(r)} ({r["wall_s"]:.0f} s)', file=sys.stderr, flush=True)
-    return commit, results
+    return commit, run_tasks(run, todo, workers=a.workers, scheduler=a.scheduler, label=name,
+                             line=lambda r: f'{line(r)} ({r["wall_s"]:.0f} s)')
 
 
 def save(name: str, out: str, commit: str, results: list, title: str, table_fn, blocks_fn) -> None:
@@ -184,13 +182,13 @@ def main(argv=None) -> int:
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'load_law_runs.json')))
     chosen = [c for c in a.cases.split(',') if c]
     bad = [c for c in chosen if c not in names]
-    if bad or a.jobs < 1 or a.seeds < 0:
+    if bad or a.workers < 0 or a.seeds < 0:
         command_line('load_law_runs', __doc__, add).error(
-            f'unknown case(s) {bad}' if bad else '--jobs must be >= 1 and --seeds >= 0')
+            f'unknown case(s) {bad}' if bad else '--workers and --seeds must be >= 0')
     jobs = [(c, law, names[c][1](1), 'perfect', 1) for c in chosen for law in ('paper', 'tilt')]
     jobs += [(c, law, names[c][1](seed) + sensors_text(seed) + '\n', 'real', seed)
              for c in chosen for law in ('paper', 'tilt') for seed in range(1, a.seeds + 1)]
-    commit, results = fly('load_law_runs', jobs, run_one, a.jobs, lambda r: (
+    commit, results = fly('load_law_runs', jobs, run_one, a, lambda r: (
         f'{r["case"]} {r["law"]} {r["sensing"]} seed {r["seed"]}: load error RMSE {100 * r["load_error_rmse"]:.2f} cm, '
         f'max {100 * r["load_error_max"]:.2f} cm'))
     save('load_law_runs', a.out, commit, results, "The tilt law against the paper's law", table, blocks)

@@ -1,7 +1,7 @@
 """The figure nobody publishes (issue 30): the load's error against the wind's level and against the
 radio's delay x loss, for the paper's law and the tilt law on the same axes.
 
-    python analysis/load_law_sweeps.py [--jobs 2] [--out analysis/results] [--tables-only]
+    python analysis/load_law_sweeps.py [--workers 2 | --scheduler ADDRESS] [--out analysis/results] [--tables-only]
 
 Every run is the paper's mission (N = 3 complete, the circle at 3 m/s) on the in-process loop (the
 same states as the nodes), with config/sensors.yaml's sensors (seed 1):
@@ -116,9 +116,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.tables_only:
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'load_law_sweeps.json')))
-    if a.jobs < 1:
-        ap.error('--jobs must be >= 1')
-    commit, results = runs.fly('load_law_sweeps', jobs(), run_one, a.jobs, lambda r: (
+    if a.workers < 0:
+        ap.error('--workers must be >= 0')
+    commit, results = runs.fly('load_law_sweeps', jobs(), run_one, a, lambda r: (
         f'{r["sweep"]} {r["x"]:g} loss {r["loss"]:g} {r["law"]}: load error RMSE {100 * r["load_error_rmse"]:.2f} cm'))
     os.makedirs(a.out, exist_ok=True)
     figure(results, os.path.join(a.out, 'load_law_sweeps.png'))

@@ -2,7 +2,7 @@
 issue's four winds, the baseline that a controller that looks at the load (issue 30) must beat.
 
     python analysis/wind_runs.py [--configs circle3,ring6,figure8] [--winds calm,tether,breeze,strong]
-                                 [--seeds 5] [--jobs 2] [--no-bags] [--out analysis/results] [--tables-only]
+                                 [--seeds 5] [--workers 2 | --scheduler ADDRESS] [--no-bags] [--out analysis/results] [--tables-only]
 
 For each configuration and wind, five seeds of the turbulence (1..5; calm air has none, so one run)
 on the in-process loop (cpf_tools.loop_data.run: the same states as the nodes), measured with
@@ -221,7 +221,8 @@ def main(argv=None) -> int:
     ap.add_argument('--configs', default=','.join(CONFIGS), help=f'comma-separated from {", ".join(CONFIGS)}')
     ap.add_argument('--winds', default=','.join(WINDS), help=f'comma-separated from {", ".join(WINDS)}')
     ap.add_argument('--seeds', type=int, default=5, help='turbulence seeds 1..K per windy case (default 5)')
-    ap.add_argument('--jobs', type=int, default=2, help='in-process runs at once (default 2)')
+    from cpf_tools.tasks import add_arguments, run_tasks
+    add_arguments(ap)
     ap.add_argument('--no-bags', action='store_true', help='no lockstep bags (the loop only)')
     ap.add_argument('--out', default=os.path.join(_root(), 'analysis', 'results'), help='output directory')
     ap.add_argument('--keep', metavar='DIR', help='keep the scenarios, bags and logs in DIR')
@@ -236,8 +237,8 @@ def main(argv=None) -> int:
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'wind_runs.json')))
     configs, winds = [c for c in a.configs.split(',') if c], [w for w in a.winds.split(',') if w]
     bad = [c for c in configs if c not in CONFIGS] + [w for w in winds if w not in WINDS]
-    if bad or a.seeds < 1 or a.jobs < 1:
-        ap.error(f'unknown configuration or wind {bad}' if bad else '--seeds and --jobs must be >= 1')
+    if bad or a.seeds < 1 or a.workers < 0:
+        ap.error(f'unknown configuration or wind {bad}' if bad else '--seeds must be >= 1 and --workers >= 0')
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=_root(), capture_output=True,
                             text=True).stdout.strip()           # the tree the runs start from
     work = a.keep or tempfile.mkdtemp(prefix='wind_runs_')
@@ -245,15 +246,10 @@ def main(argv=None) -> int:
     os.makedirs(a.out, exist_ok=True)
     jobs = [(work, c, w, s, s == 1 and not a.no_bags and w != 'paper') for c in configs for w in winds
             for s in seeds_of(w, a.seeds)]
-    runs = []
     try:
-        import multiprocessing
-        with multiprocessing.get_context('spawn').Pool(a.jobs) as pool:
-            for k, r in enumerate(pool.imap(loop_run, jobs)):
-                runs.append(r)
-                print(f'[wind_runs] loop {k + 1}/{len(jobs)} {r["config"]} {r["wind"]} seed {r["seed"]}: load error '
-                      f'RMSE {r["load_error_rmse"]:.3f} m, max {r["load_error_max"]:.3f} m, slack '
-                      f'{r["slack_transitions"]} ({r["wall_s"]:.0f} s)', file=sys.stderr, flush=True)
+        runs = run_tasks(loop_run, jobs, workers=a.workers, scheduler=a.scheduler, label='wind_runs loop', line=lambda r: (
+            f'{r["config"]} {r["wind"]} seed {r["seed"]}: load error RMSE {r["load_error_rmse"]:.3f} m, max '
+            f'{r["load_error_max"]:.3f} m, slack {r["slack_transitions"]} ({r["wall_s"]:.0f} s)'))
         bags = []
         if not a.no_bags:
             todo = [(c, w) for c in configs for w in winds if w != 'paper']

@@ -36,7 +36,7 @@ from _common import HERE, ROOT, table, verdict
 from cpf_tools import doc_blocks as _blocks  # the pages' generated blocks
 
 FILES = ('physics.json', 'single_process.json', 'lockstep.json', 'critical_path.json', 'realtime.json',
-         'realtime_n12_composed.json', 'sizing.json', 'messages.json', 'profile.json', 'run_all.json')
+         'realtime_n12_composed.json', 'sizing.json', 'messages.json', 'profile.json', 'sweep.json', 'run_all.json')
 RED = '🔴'
 HEADLINE = 'bench_headline'        # the pages' block that quotes the headline
 
@@ -408,6 +408,15 @@ def build(D, stale) -> tuple[str, list]:
         out.append(prof['table'])
         out.append(f'\nlockstep N={prof["uavs"]}, {prof["seconds"]} s sampled at {prof["rate"]} Hz.\n')
         out.append(stamp('profile.json', prof, stale))
+    sw = D.get('sweep.json')
+    if sw:
+        out.append('## A sweep on Dask (sweep.py)\n')
+        out.append(table(['how', 'cases', 'wall [s]', 'speed-up', 'identical results'],
+                         [[r['how'], r['cases'], r['wall_s'], r['speedup'], r['identical']] for r in sw['rows']]))
+        out.append(f'\nEach case {sw["duration"]:g} s of the paper\'s mission against the radio '
+                   '(cpf_tools.sweep); the LocalCluster\'s start-up and shut-down included. Issue 31\'s target: '
+                   '40 cases on 2 workers >= 1.7x faster than one process, identical results.\n')
+        out.append(stamp('sweep.json', sw, stale))
     missing = [f for f in FILES if f not in D]
     if missing:
         out.append('## Not measured\n')

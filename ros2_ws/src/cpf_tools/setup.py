@@ -28,6 +28,7 @@ setup(
             'echo = cpf_tools.echo:main',
             'topics = cpf_tools.topics:main',
             'gust = cpf_tools.gust:main',
+            'sweep = cpf_tools.sweep:main',
         ],
     },
 )

@@ -25,7 +25,7 @@ def test_the_declared_tools():
         'record': 'cpf_tools.record:main', 'monitor': 'cpf_tools.monitor:main',
         'bagmetrics': 'cpf_tools.bagmetrics:main', 'plot': 'cpf_tools.plot:main',
         'single_process': 'cpf_tools.measured_loop:main', 'echo': 'cpf_tools.echo:main',
-        'gust': 'cpf_tools.gust:main',
+        'gust': 'cpf_tools.gust:main', 'sweep': 'cpf_tools.sweep:main',
         'topics': 'cpf_tools.topics:main'}
 
 
@@ -49,7 +49,8 @@ def test_python_m_runs_the_same_main(name):
 @pytest.mark.parametrize('wrapper, name', [(['python', 'scripts/plot.py'], 'plot'),
                                            (['bash', 'scripts/plot.sh'], 'plot'),
                                            (['bash', 'scripts/echo.sh'], 'echo'),
-                                           (['bash', 'scripts/topics.sh'], 'topics')])
+                                           (['bash', 'scripts/topics.sh'], 'topics'),
+                                           (['bash', 'scripts/sweep.sh'], 'sweep')])
 def test_scripts_wrappers(wrapper, name):
     cmd = [sys.executable if wrapper[0] == 'python' else wrapper[0], os.path.join(ROOT, wrapper[1])]
     r = subprocess.run(cmd + ['--help'], capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
