@@ -29,6 +29,7 @@ SCRIPTS = {
     'analysis/wind_runs.py': ('wind_runs',),
     'analysis/load_law_runs.py': ('load_law_runs',),
     'analysis/load_law_sweeps.py': ('load_law_sweeps',),
+    'analysis/gust_oracle.py': ('gust_oracle',),
     'bench/make_readme.py': ('bench_headline',),
 }
 
