@@ -256,7 +256,40 @@ class StepInfo:
 
 
 def rotation_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """(N,3,3) rotation matrices -> (N,4) unit quaternions (x, y, z, w), w >= 0 (vectorised)."""
+    """(N,3,3) rotation matrices -> (N,4) unit quaternions (x, y, z, w), w >= 0.
+
+    On Python floats, one matrix at a time: for a team's few matrices numpy's per-call cost is
+    most of the work. The arithmetic is ``rotation_to_quaternion_numpy``'s, operation for
+    operation (the same sums in the same order, the first largest component on a tie), so the two
+    give the same floats (``test_state.py`` compares them bit for bit on seeded random rotations)."""
+    R = np.asarray(R, dtype=float)
+    single = R.ndim == 2
+    rows = R.reshape(-1, 9).tolist()
+    q = np.empty((len(rows), 4))
+    sqrt = math.sqrt
+    for i, (m00, m01, m02, m10, m11, m12, m20, m21, m22) in enumerate(rows):
+        q2 = ((1 + m00 - m11 - m22) / 4.0, (1 - m00 + m11 - m22) / 4.0, (1 - m00 - m11 + m22) / 4.0,
+              (1 + m00 + m11 + m22) / 4.0)
+        k = q2.index(max(q2))
+        big = sqrt(max(q2[k], TINY))
+        f = 0.25 / big
+        if k == 0:
+            x, y, z, w = big, (m10 + m01) * f, (m02 + m20) * f, (m21 - m12) * f
+        elif k == 1:
+            x, y, z, w = (m10 + m01) * f, big, (m21 + m12) * f, (m02 - m20) * f
+        elif k == 2:
+            x, y, z, w = (m02 + m20) * f, (m21 + m12) * f, big, (m10 - m01) * f
+        else:
+            x, y, z, w = (m21 - m12) * f, (m02 - m20) * f, (m10 - m01) * f, big
+        if w < 0:
+            x, y, z, w = x * -1.0, y * -1.0, z * -1.0, w * -1.0
+        n = sqrt(x * x + y * y + z * z + w * w)
+        q[i] = (x / n, y / n, z / n, w / n)
+    return q[0] if single else q
+
+
+def rotation_to_quaternion_numpy(R: np.ndarray) -> np.ndarray:
+    """rotation_to_quaternion, vectorised: the straightforward form its floats are tested against."""
     R = np.asarray(R, dtype=float)
     single = R.ndim == 2
     R = R.reshape(-1, 3, 3)
