@@ -36,7 +36,8 @@ from _common import HERE, ROOT, table, verdict
 from cpf_tools import doc_blocks as _blocks  # the pages' generated blocks
 
 FILES = ('physics.json', 'single_process.json', 'lockstep.json', 'critical_path.json', 'realtime.json',
-         'realtime_n12_composed.json', 'sizing.json', 'messages.json', 'profile.json', 'sweep.json', 'run_all.json')
+         'realtime_n12_composed.json', 'sizing.json', 'messages.json', 'profile.json', 'sweep.json', 'versus.json',
+         'run_all.json')
 RED = '🔴'
 HEADLINE = 'bench_headline'        # the pages' block that quotes the headline
 
@@ -417,6 +418,22 @@ def build(D, stale) -> tuple[str, list]:
                    '(cpf_tools.sweep); the LocalCluster\'s start-up and shut-down included. Issue 31\'s target: '
                    '40 cases on 2 workers >= 1.7x faster than one process, identical results.\n')
         out.append(stamp('sweep.json', sw, stale))
+    vs = D.get('versus.json')
+    if vs:
+        base = vs['base']['commit'][:7]
+        out.append(f'## The current commit against {base} (versus.py)\n')
+        out.append(table(['what', f'{base} [ms]', 'current [ms]', 'speed-up', 'issue-31 target', 'met?'],
+                         [[r['what'], fmt(r['base_ms']), fmt(r['current_ms']), f'{r["speedup"]:.2f}x',
+                           f'>= {r["target_speedup"]:g}x', 'yes' if r['met'] else 'no'] for r in vs['rows']]))
+        rtf = vs.get('rtf') or {}
+        out.append(f'\nBoth trees in one run: {base} checked out in a worktree and built beside this one (same venv), '
+                   'each measured in child processes in its own environment, the trees alternating, best of '
+                   f'{vs["settings"]["repeats"]} runs each. Speed-up = {base}\'s time / the current time. Agent step: '
+                   'ClosedLoop.answer_all without the state\'s serialisation, per agent and step; loop: ms per 10 ms '
+                   f'step of ClosedLoop(n=N) (RTF N = 3: {fmt((rtf.get("base") or {}).get("loop_n3"))} against '
+                   f'{fmt((rtf.get("current") or {}).get("loop_n3"))}; N = 12 ring: '
+                   f'{fmt((rtf.get("base") or {}).get("loop_n12"))} against {fmt((rtf.get("current") or {}).get("loop_n12"))}).\n')
+        out.append(stamp('versus.json', vs, stale))
     missing = [f for f in FILES if f not in D]
     if missing:
         out.append('## Not measured\n')
