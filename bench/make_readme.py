@@ -73,6 +73,8 @@ the last full run is in "Run" below: the one place that states it.
 | `sizing.py` | `launch.sh --realtime` for N = 3, 6, 12, 24 with each launch option (one process per agent or `--compose-agents`, `--latency 0` or `3`): agent CPU per agent-step beside the single-process loop's, and the largest N that keeps realtime |
 | `messages.py` | messages received per lockstep step (from the bag and the live ROS graph) |
 | `profile.py` | py-spy profile of the sim and one agent during a lockstep run |
+| `sweep.py` | 40 single-process cases as Dask tasks on a 2-worker LocalCluster against the same cases in one process, and whether the results are identical |
+| `versus.py` | the physics step, one agent step and the single-process loop of this commit against 5483629 (or `--base`), built side by side in a worktree |
 
 They run from the repository root or from `bench/`, in the project's environment (`source
 scripts/env.sh`); `ROS_DOMAIN_ID` from the environment, `CPF_BENCH_WORKDIR` (default
