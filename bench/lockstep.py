@@ -33,7 +33,7 @@ import time
 
 import _common
 from _system import probe_rtf, run_system
-from cpf_tools.single_process import run_baseline
+from cpf_tools.measured_loop import run_baseline
 
 FULL = {'sizes': '3,6,12,24', 'durations': '45,10,6,3', 'repeats': '2,2,2,1', 'record_durations': '45,10'}
 QUICK = {'sizes': '3,6,12,24', 'durations': '10,2,1,1', 'repeats': '1,1,1,1', 'record_durations': '10,2'}

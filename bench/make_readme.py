@@ -37,7 +37,7 @@ from cpf_tools import doc_blocks as _blocks  # the pages' generated blocks
 
 FILES = ('physics.json', 'single_process.json', 'lockstep.json', 'critical_path.json', 'realtime.json',
          'realtime_n12_composed.json', 'sizing.json', 'messages.json', 'profile.json', 'sweep.json', 'versus.json',
-         'run_all.json')
+         'transport.json', 'run_all.json')
 RED = '🔴'
 HEADLINE = 'bench_headline'        # the pages' block that quotes the headline
 
@@ -74,6 +74,7 @@ the last full run is in "Run" below: the one place that states it.
 | `messages.py` | messages received per lockstep step (from the bag and the live ROS graph) |
 | `profile.py` | py-spy profile of the sim and one agent during a lockstep run |
 | `sweep.py` | 40 single-process cases as Dask tasks on a 2-worker LocalCluster against the same cases in one process, and whether the results are identical |
+| `transport.py` | the lockstep transport limit: a ping-pong of one lockstep step's messages with no compute (`transport_peer.py`), beside the real lockstep step and the compute per step, N = 3 and 12, one process per agent and composed |
 | `versus.py` | the physics step, one agent step and the single-process loop of this commit against 5483629 (or `--base`), built side by side in a worktree |
 
 They run from the repository root or from `bench/`, in the project's environment (`source
@@ -436,6 +437,15 @@ def build(D, stale) -> tuple[str, list]:
                    f'{fmt((rtf.get("current") or {}).get("loop_n3"))}; N = 12 ring: '
                    f'{fmt((rtf.get("base") or {}).get("loop_n12"))} against {fmt((rtf.get("current") or {}).get("loop_n12"))}).\n')
         out.append(stamp('versus.json', vs, stale))
+    tr = D.get('transport.json')
+    if tr:
+        out.append('## The lockstep transport limit (transport.py)\n')
+        out.append(tr['table'])
+        out.append('\nPing-pong: the lockstep step\'s messages (the real state bytes, the commands, the gammas and '
+                   'statuses at their measured rates, two readers of the state) with no compute, through the same '
+                   'topics, QoS and executors as the nodes. Ratio = lockstep step / (ping-pong mean + the '
+                   'single-process loop\'s compute per step); issue 31\'s target: <= 1.5 for N = 3 and N = 12.\n')
+        out.append(stamp('transport.json', tr, stale))
     missing = [f for f in FILES if f not in D]
     if missing:
         out.append('## Not measured\n')

@@ -9,7 +9,7 @@
 #                  where it is); bench/results and bench/README.md are left alone. A dirty tree is allowed.
 #   --no-profile   skip the py-spy profile (otherwise py-spy is pip-installed into .venv if missing)
 #   --only LIST    comma-separated subset of: physics,single,lockstep,critical,realtime,messages,
-#                  realtime12,sizing,sweep,versus,profile (the report is regenerated from whatever results exist)
+#                  realtime12,sizing,sweep,versus,transport,profile (the report is regenerated from whatever results exist)
 #   -h, --help     this help
 #
 # A full run refuses to start on a dirty tree (changes outside bench/results and bench/README.md):
@@ -23,7 +23,7 @@ set -uo pipefail
 usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 QUICK=false
 PROFILE=true
-ALL="physics,single,lockstep,critical,realtime,messages,realtime12,sizing,sweep,versus,profile"
+ALL="physics,single,lockstep,critical,realtime,messages,realtime12,sizing,sweep,versus,transport,profile"
 ONLY="$ALL"
 ARGS=("$@")
 while [[ $# -gt 0 ]]; do
@@ -104,6 +104,7 @@ if $QUICK; then
     want sizing && stage sizing python "$HERE/sizing.py" --quick --out sizing.json
     want sweep && stage sweep python "$HERE/sweep.py" --cases 8 --duration 6
     want versus && stage versus python "$HERE/versus.py" --quick
+    want transport && stage transport python "$HERE/transport.py" --quick
     PROFILE_ARGS=(--duration 10 --seconds 2)
 else
     want physics && stage physics python "$HERE/bench_physics.py"
@@ -117,6 +118,7 @@ else
     want sizing && stage sizing python "$HERE/sizing.py" --out sizing.json
     want sweep && stage sweep python "$HERE/sweep.py"
     want versus && stage versus python "$HERE/versus.py"
+    want transport && stage transport python "$HERE/transport.py"
     PROFILE_ARGS=(--duration 30 --seconds 8)
 fi
 if want profile && $PROFILE; then
