@@ -155,6 +155,21 @@ def test_system_state_decode_matches_rclpy(n, frame):
         assert s.index_of(n) == n - 1 and s.index_of(n + 1) == -1
 
 
+def test_a_state_is_decoded_once_for_every_copy_of_its_bytes():
+    """The composed agents' nodes each receive their own copy of a state: equal bytes share the
+    newest decode; other bytes are decoded anew."""
+    rng = np.random.default_rng(4)
+    raws = [serialize_message(_random_state(rng, 3)[1]) for _ in range(2)]
+    codec = cdr.SystemStateCodec()
+    first = codec.decode(raws[0])
+    copy = bytes(bytearray(raws[0]))
+    assert copy is not raws[0] and cdr.SystemStateCodec().decode(copy) is first
+    other = codec.decode(raws[1])
+    assert other is not first and other.step == deserialize_message(raws[1], SystemState).step
+    again = codec.decode(copy)                     # no longer the newest: decoded anew, the same values
+    assert again is not first and again.step == first.step and np.array_equal(again.p, first.p)
+
+
 def test_system_state_decode_rejects_bad_bytes():
     codec = cdr.SystemStateCodec()
     _, m = _random_state(np.random.default_rng(3), 3)

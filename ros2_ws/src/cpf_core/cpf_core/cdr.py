@@ -379,10 +379,12 @@ class SystemStateCodec:
 
     def decode(self, raw) -> StateArrays:
         """StateArrays of a serialised SystemState; CdrError if the bytes cannot be one. The same
-        ``bytes`` object as the newest decode's gives that decode's StateArrays (``_newest``):
-        bytes cannot change, and no reader writes into a decoded state."""
+        bytes as the newest decode's give that decode's StateArrays (``_newest``): the same object
+        (the single-process loop hands every agent one), or equal bytes in another object (the
+        composed agents' nodes each receive their own copy of a state): a decode is a function of
+        the bytes, bytes cannot change, and no reader writes into a decoded state."""
         newest_raw, newest = SystemStateCodec._newest
-        if raw is newest_raw:
+        if raw is newest_raw or (type(raw) is bytes and raw == newest_raw):
             return newest
         out = self._decode(raw)
         if type(raw) is bytes:
