@@ -155,6 +155,14 @@ def test_bad_cases_are_counted_before_anything_runs(tmp_path):
     assert not (tmp_path / 'out').exists()
 
 
-def test_the_shipped_grid_is_valid():
-    g = sweep.load_grid(os.path.join(ROOT, 'config', 'sweeps', 'radio.yaml'))
-    assert len(sweep.cases(g)) == 36 and sweep.check(g) == []
+@pytest.mark.parametrize('name, count', [('radio', 36), ('wind', 24)])
+def test_the_shipped_grids_are_valid(name, count):
+    g = sweep.load_grid(os.path.join(ROOT, 'config', 'sweeps', f'{name}.yaml'))
+    assert len(sweep.cases(g)) == count and sweep.check(g) == []
+
+
+def test_a_case_the_scenario_refuses_is_named_with_its_reason():
+    g = sweep.load_grid(os.path.join(ROOT, 'config', 'sweeps', 'wind.yaml'))
+    bad = sweep.check(g._replace(values=((0.0, 5.0), ('paper',))))     # turbulence needs a mean wind
+    assert [case for case, _ in bad] == [({'wind.mean.speed': 0.0, 'load_control.law': 'paper'}, s) for s in (1, 2, 3)]
+    assert all('wind.turbulence' in why for _, why in bad)
