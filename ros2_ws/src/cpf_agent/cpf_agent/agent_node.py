@@ -55,7 +55,9 @@ class AgentNode(Node):
     shell of one cpf_agent.runtime.AgentRuntime: every input goes to it, and what it returns is
     published, logged and timed here."""
 
-    def __init__(self, namespace: str | None = None, **kwargs):
+    def __init__(self, namespace: str | None = None, state_subscription: bool = True, **kwargs):
+        """``state_subscription`` False: the node takes no /cpf/state of its own, and its host hands
+        it every state (_on_state; cpf_agent.agents_host: one subscription for all its agents)."""
         super().__init__('agent', namespace=namespace, **kwargs)
         self.rt = None
         self.par = NodeParameters(self, PARAMETERS, on_change=self._on_change, check=self._check_comm)
@@ -68,7 +70,8 @@ class AgentNode(Node):
         self.pub_cmd = self.create_publisher(ForceCommand, f'/uav{i}/cmd', CMD_PUB_QOS)
         self.pub_gamma = self.create_publisher(PathParameter, gamma_topic(i), GAMMA_PUB_QOS)
         self.pub_status = self.create_publisher(AgentStatus, f'/uav{i}/status', STREAM_PUB_QOS)
-        self.create_subscription(SystemState, '/cpf/state', self._on_state, STATE_QOS, raw=True)
+        if state_subscription:
+            self.create_subscription(SystemState, '/cpf/state', self._on_state, STATE_QOS, raw=True)
         self.create_subscription(Mission, '/cpf/mission', self._on_mission, LATCHED_QOS)
         self.create_subscription(CommGraph, '/cpf/comm_graph', self._on_graph, LATCHED_QOS)
         self.nb_subs = {}            # j -> Subscription of /uav<j>/gamma

@@ -3,13 +3,16 @@
     ros2 run cpf_agent composed_agents --ids 1,2,3 [--ros-args -p gamma_timeout:=2.0 ...]
     ros2 run cpf_agent composed_agents --ids 1-12  (ranges allowed)
 
-Each UAV still gets its own, unchanged node /uav<i>/agent (cpf_agent.agent_node.AgentNode) with
-its own topics and parameters, so the sim, the mission and `ros2 node list` see the same system
-as with one process per agent (the default of scripts/launch.sh, and the deployment model: agents
-on separate computers). Only the process boundary goes: on one machine this saves the memory of
+Each UAV still gets its own node /uav<i>/agent (cpf_agent.agent_node.AgentNode) with its own
+topics and parameters, so the sim, the mission and `ros2 node list` see the same system as with
+one process per agent (the default of scripts/launch.sh, and the deployment model: agents on
+separate computers). Only the process boundary goes: on one machine this saves the memory of
 N - 1 processes and the CPU of the wake-ups (every message a process receives costs CPU, and the
 neighbours' gammas of a complete graph are N(N-1) messages per step; bench/profile_notes.md,
-"Composing agents in one process"). The agents then run one after the other on one core.
+"Composing agents in one process"). The agents then run one after the other on one core. The
+state, which every agent reads, is received once: the first node holds the process's one
+/cpf/state subscription and hands each state to every hosted node in turn (their decodes are one,
+cpf_core.cdr.SystemStateCodec.decode), N - 1 receptions fewer per step.
 
 Parameters given with --ros-args apply to every hosted node (gamma_timeout, status_period, ...);
 uav_id is set per node from --ids. Like the `agent` process, it exits with 2 on bad arguments.
@@ -22,7 +25,9 @@ import sys
 
 from rclpy.parameter import Parameter
 
+from cpf_core.ros.qos import STATE_QOS
 from cpf_core.ros.spin import run_node
+from cpf_msgs.msg import SystemState
 
 from .agent_node import LINGER, AgentNode
 
@@ -59,6 +64,15 @@ def parse_slow(text: str) -> dict:
     return out
 
 
+def fan_out(nodes):
+    """The callback of the process's one /cpf/state subscription: each state to every hosted node,
+    in the order of --ids."""
+    def on_state(raw) -> None:
+        for node in nodes:
+            node._on_state(raw)
+    return on_state
+
+
 def main(args=None):
     argv = list(sys.argv if args is None else args)
     ros_at = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
@@ -81,7 +95,8 @@ def main(args=None):
                 over = [Parameter('uav_id', value=i)]
                 if i in slow:
                     over.append(Parameter('extra_compute', value=slow[i]))
-                nodes.append(AgentNode(namespace=f'/uav{i}', parameter_overrides=over))
+                nodes.append(AgentNode(namespace=f'/uav{i}', state_subscription=False, parameter_overrides=over))
+            nodes[0].create_subscription(SystemState, '/cpf/state', fan_out(nodes), STATE_QOS, raw=True)
         except Exception:
             for n in nodes:
                 n.destroy_node()
