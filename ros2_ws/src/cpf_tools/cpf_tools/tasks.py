@@ -93,8 +93,9 @@ def run_tasks(fn, items, workers: int = 2, scheduler: str | None = None, label: 
     _by_value(fn)
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+        # on this machine only; the scheduler's HTTP server on a free port (8787 may be another cluster's)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host='127.0.0.1',
+                               dashboard_address='127.0.0.1:0', silence_logs=logging.ERROR)
     try:
         with Client(scheduler if cluster is None else cluster) as client:
             futures = client.map(_call, [fn] * len(items), items, pure=False)
