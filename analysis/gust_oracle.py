@@ -31,7 +31,6 @@ STEP = 0.01                            # [s] the central differences' step
 
 
 def _runs():
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from cpf_tools.doc_blocks import load_script
     return load_script('analysis/load_law_runs.py')
 
