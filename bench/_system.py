@@ -41,6 +41,24 @@ def env(domain=None):
     return e
 
 
+def clean_env(base=None):
+    """``base`` (default: this process's environment) without this checkout's overlay: its ros2_ws
+    off PYTHONPATH, AMENT_PREFIX_PATH, CMAKE_PREFIX_PATH, COLCON_PREFIX_PATH, LD_LIBRARY_PATH and
+    PATH, and no CPF_ROOT or FASTRTPS_DEFAULT_PROFILES_FILE. The venv stays: another checkout built
+    beside this one (bench/versus.py) shares it."""
+    e = dict(os.environ if base is None else base)
+    ws = os.path.realpath(os.path.join(ROOT, 'ros2_ws'))
+
+    def ours(p):
+        p = os.path.realpath(p)
+        return p == ws or p.startswith(ws + os.sep)
+    for k in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'LD_LIBRARY_PATH', 'PATH'):
+        e[k] = ':'.join(p for p in e.get(k, '').split(':') if p and not ours(p))
+    for k in ('CPF_ROOT', 'FASTRTPS_DEFAULT_PROFILES_FILE'):
+        e.pop(k, None)
+    return e
+
+
 def _stop(proc, sig=signal.SIGINT, grace=15.0):
     """Signal a process started with start_new_session=True (its group), wait, escalate."""
     if proc.poll() is not None:
@@ -126,11 +144,14 @@ def probe_rtf(states):
 
 
 def run_system(n, duration, tag, realtime=False, record=False, cmds=False, keep_states=False,
-               domain=None, timeout=600.0, sample_period=0.25, extra_args=(), probe=True, latency=None):
+               domain=None, timeout=600.0, sample_period=0.25, extra_args=(), probe=True, latency=None,
+               tree=None):
     """One launch.sh run. ``tag`` names the work directory (under $CPF_BENCH_WORKDIR);
     ``latency``: launch.sh --latency (steps, or 'D1,...,DN'; None: the scenario's); ``extra_args``:
     more launch.sh options; ``probe=False``: no probe process (the stepping window and the RTF
-    then come from the sim's log stamps)."""
+    then come from the sim's log stamps); ``tree``: another checkout whose scripts/launch.sh runs,
+    in an environment without this checkout's overlay (``clean_env``); the probe stays this
+    checkout's."""
     base = os.path.join(WORK, tag)
     shutil.rmtree(base, ignore_errors=True)
     os.makedirs(base)
@@ -158,7 +179,10 @@ def run_system(n, duration, tag, realtime=False, record=False, cmds=False, keep_
             if pr.poll() is not None:
                 break
             time.sleep(0.1)
-    args = [LAUNCH, '--uavs', str(n), '--duration', f'{duration:g}', '--quiet', '--log-dir', logdir]
+    launch, cwd, le = LAUNCH, ROOT, e
+    if tree is not None:
+        launch, cwd, le = os.path.join(tree, 'scripts', 'launch.sh'), tree, clean_env(e)
+    args = [launch, '--uavs', str(n), '--duration', f'{duration:g}', '--quiet', '--log-dir', logdir]
     if realtime:
         args.append('--realtime')
     bag = None
@@ -170,7 +194,7 @@ def run_system(n, duration, tag, realtime=False, record=False, cmds=False, keep_
     args += list(extra_args)
     t0 = time.monotonic()
     with open(os.path.join(base, 'launch.out'), 'w') as lo:
-        lp = subprocess.Popen(args, stdout=lo, stderr=subprocess.STDOUT, env=e, start_new_session=True, cwd=ROOT)
+        lp = subprocess.Popen(args, stdout=lo, stderr=subprocess.STDOUT, env=le, start_new_session=True, cwd=cwd)
         sampler = TreeSampler(lp.pid, period=sample_period).start()
         try:
             rc = lp.wait(timeout=timeout)

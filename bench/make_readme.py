@@ -75,7 +75,7 @@ the last full run is in "Run" below: the one place that states it.
 | `profile.py` | py-spy profile of the sim and one agent during a lockstep run |
 | `sweep.py` | 40 single-process cases as Dask tasks on a 2-worker LocalCluster against the same cases in one process, and whether the results are identical |
 | `transport.py` | the lockstep transport limit: a ping-pong of one lockstep step's messages with no compute (`transport_peer.py`), beside the real lockstep step and the compute per step, N = 3 and 12, one process per agent and composed |
-| `versus.py` | the physics step, one agent step and the single-process loop of this commit against 5483629 (or `--base`), built side by side in a worktree |
+| `versus.py` | the physics step, one agent step, the single-process loop and lockstep with recording (N = 3) of this commit against 5483629 (or `--base`), built side by side in a worktree |
 
 They run from the repository root or from `bench/`, in the project's environment (`source
 scripts/env.sh`); `ROS_DOMAIN_ID` from the environment, `CPF_BENCH_WORKDIR` (default
@@ -381,7 +381,10 @@ def build(D, stale) -> tuple[str, list]:
                    f'{100 * crit.get("paced_fraction_max", 0.05):g} % of the steps paced, a normal end), with every '
                    'smaller N measured keeping it too:\n')
         out.append(t2)
-        out.append('\nEach run is `launch.sh --realtime --latency D` (policy `pace`: a step whose command has not '
+        out.append('\nEach run is `launch.sh --realtime --latency D` '
+                   + ('beside a busy loop that holds one core (issue 31\'s condition; the single-process runs too) '
+                      if sz.get('busy_core') else '') +
+                   '(policy `pace`: a step whose command has not '
                    'arrived waits for it, and counts as paced), the ring graph for N > 3, no probe. RTF: the sim\'s '
                    'log stamps of the stepping phase. Agent CPU per agent-step: the CPU of the agent processes (or '
                    'of the one `--compose-agents` process) over the stepping phase, per simulated step, over N; sim '
@@ -425,9 +428,13 @@ def build(D, stale) -> tuple[str, list]:
     if vs:
         base = vs['base']['commit'][:7]
         out.append(f'## The current commit against {base} (versus.py)\n')
-        out.append(table(['what', f'{base} [ms]', 'current [ms]', 'speed-up', 'issue-31 target', 'met?'],
-                         [[r['what'], fmt(r['base_ms']), fmt(r['current_ms']), f'{r["speedup"]:.2f}x',
-                           f'>= {r["target_speedup"]:g}x', 'yes' if r['met'] else 'no'] for r in vs['rows']]))
+        def cells(r):                        # a time row [ms], or the lockstep row (an RTF)
+            b, c = (r['base_ms'], r['current_ms']) if 'base_ms' in r else (r['base_rtf'], r['current_rtf'])
+            unit = ' ms' if 'base_ms' in r else 'x real time'
+            return [r['what'], f'{fmt(b)}{unit}' if b else 'failed', f'{fmt(c)}{unit}' if c else 'failed',
+                    f'{r["speedup"]:.2f}x' if r['speedup'] else '', f'>= {r["target_speedup"]:g}x',
+                    'yes' if r['met'] else 'no']
+        out.append(table(['what', base, 'current', 'speed-up', 'issue-31 target', 'met?'], [cells(r) for r in vs['rows']]))
         rtf = vs.get('rtf') or {}
         out.append(f'\nBoth trees in one run: {base} checked out in a worktree and built beside this one (same venv), '
                    'each measured in child processes in its own environment, the trees alternating, best of '
@@ -435,7 +442,11 @@ def build(D, stale) -> tuple[str, list]:
                    'ClosedLoop.answer_all without the state\'s serialisation, per agent and step; loop: ms per 10 ms '
                    f'step of ClosedLoop(n=N) (RTF N = 3: {fmt((rtf.get("base") or {}).get("loop_n3"))} against '
                    f'{fmt((rtf.get("current") or {}).get("loop_n3"))}; N = 12 ring: '
-                   f'{fmt((rtf.get("base") or {}).get("loop_n12"))} against {fmt((rtf.get("current") or {}).get("loop_n12"))}).\n')
+                   f'{fmt((rtf.get("base") or {}).get("loop_n12"))} against {fmt((rtf.get("current") or {}).get("loop_n12"))}).'
+                   + (f' Lockstep: each tree\'s own `scripts/launch.sh --uavs 3 --record`, '
+                      f'{vs["settings"]["lockstep_duration"]:g} s simulated, best RTF of {vs["settings"]["lockstep_repeats"]} '
+                      'runs each (the probe\'s stamps over receive times); speed-up = current RTF / base RTF.'
+                      if vs['settings'].get('lockstep_repeats') else '') + '\n')
         out.append(stamp('versus.json', vs, stale))
     tr = D.get('transport.json')
     if tr:

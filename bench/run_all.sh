@@ -115,7 +115,7 @@ else
     want messages && stage messages python "$HERE/messages.py"
     want realtime12 && stage realtime12 python "$HERE/realtime.py" --sizes 12 --durations 20 \
         --launch-args=--compose-agents --out realtime_n12_composed.json
-    want sizing && stage sizing python "$HERE/sizing.py" --out sizing.json
+    want sizing && stage sizing python "$HERE/sizing.py" --busy-core --out sizing.json
     want sweep && stage sweep python "$HERE/sweep.py"
     want versus && stage versus python "$HERE/versus.py"
     want transport && stage transport python "$HERE/transport.py"

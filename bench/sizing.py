@@ -3,7 +3,7 @@
 
 Both beside the single-process loop measured in the same run.
 
-    python bench/sizing.py [--quick] [--sizes 3,6,12,24] [--duration 6] [--out sizing.json]
+    python bench/sizing.py [--quick] [--sizes 3,6,12,24] [--duration 6] [--busy-core] [--out sizing.json]
 
 For every N (3, 6, 12 and 24; 3, 6, 12 with --quick; the ring graph for N > 3) and every launch
 option -- one process per agent (the default) or all agents in one (``--compose-agents``), each
@@ -28,6 +28,9 @@ the distributed system's CPU seconds do not); best of --repeats runs. ratio = di
 CPU per agent-step / baseline's: what ROS (serialisation, executor, DDS) adds to an agent's step.
 
 Per option, the largest N that keeps realtime (with every smaller N measured keeping it too).
+``--busy-core``: every run, the baselines included, beside a busy loop that holds one core (a
+``python3 -c 'while True: pass'`` process started first and stopped at the end, also on a
+failure), as issue 31's target is stated; bench/run_all.sh measures so.
 To size another computer: run the single-process loop there (``python -m cpf_tools.measured_loop
 --sizes N``), multiply its 'agent ms (each)' by this ratio: that is one agent's CPU per 10 ms step
 there (an onboard computer runs one agent: it needs that well under 10 ms, and an answer within
@@ -47,11 +50,13 @@ import argparse
 import os
 import statistics
 import sys
+import signal
+import subprocess
 import tempfile
 import time
 
 import _common
-from _system import run_system
+from _system import _stop, run_system
 
 OPTIONS = [('separate, latency 0', False, 0), ('separate, latency 3', False, 3),
            ('composed, latency 0', True, 0), ('composed, latency 3', True, 3)]
@@ -217,8 +222,22 @@ def main(argv=None) -> int:
     ap.add_argument('--repeats', type=int, help='single-process runs per N and latency (best is used)')
     ap.add_argument('--options', default=None,
                     help='comma-separated subset of ' + ','.join(KEYS) + ' (default: all four)')
+    ap.add_argument('--busy-core', action='store_true',
+                    help='run everything beside a busy loop that holds one core (issue 31)')
     ap.add_argument('--out', metavar='FILE', help='write the results as JSON (a bare name: into bench/results)')
     a = ap.parse_args(argv)
+    busy = None
+    if a.busy_core:
+        busy = subprocess.Popen([sys.executable, '-c', 'while True: pass'], start_new_session=True)
+        log(f'a busy loop holds one core beside every run (pid {busy.pid})')
+    try:
+        return _main(ap, a)
+    finally:
+        if busy is not None:
+            _stop(busy, signal.SIGKILL, 5.0)
+
+
+def _main(ap, a) -> int:
     d = QUICK if a.quick else FULL
     for k in ('sizes', 'duration', 'min_duration', 'wall_cap', 'baseline_duration', 'repeats'):
         if getattr(a, k) is None:
@@ -273,7 +292,8 @@ def main(argv=None) -> int:
     largest = largest_realtime(rows)
     t1, t2 = tables(rows, largest)
     total = time.monotonic() - t0
-    print('Sizing: CPU per agent per step and the largest realtime N (launch.sh --realtime, policy pace)\n' + t1)
+    print('Sizing: CPU per agent per step and the largest realtime N (launch.sh --realtime, policy pace'
+          + (', beside a busy loop that holds one core' if a.busy_core else '') + ')\n' + t1)
     print(f'\nLargest N that keeps realtime (RTF >= {RTF_OK}, <= {PACED_OK:.0%} paced steps), per option\n' + t2)
     print(f'\n{len(rows)} runs in {total:.0f} s; load average {_common.loadavg()} (at the start: '
           f'{run["load_start"]}); commit {run["commit"]}{" (dirty tree)" if run["dirty"] else ""}; '
@@ -282,7 +302,7 @@ def main(argv=None) -> int:
         path = _common.write_json(a.out, {
             'benchmark': 'sizing: CPU per agent per step and the largest N that keeps realtime, per launch option, '
                          'beside the single-process loop',
-            'quick': a.quick, 'sizes': sizes, 'options': [o[0] for o in options],
+            'quick': a.quick, 'sizes': sizes, 'options': [o[0] for o in options], 'busy_core': a.busy_core,
             'criterion': {'rtf_min': RTF_OK, 'paced_fraction_max': PACED_OK, 'rc': 0},
             'cores': os.cpu_count(), 'wall_s': round(total, 1),
             'rows': rows, 'baselines': baselines, 'largest_realtime_n': largest,

@@ -35,14 +35,34 @@ def test_speed_up_is_base_time_over_current_time():
     assert headers[1] == 'abc1234' and len(table) == len(versus.ROWS) + 2
 
 
+def test_the_lockstep_row_is_current_rtf_over_base_rtf():
+    base = {k: 2.0 for k, *_ in versus.ROWS}
+    _, table, data = versus.rows_from({'base': base, 'current': base}, 'abc1234', {'base': 1.5, 'current': 3.3})
+    row = next(r for r in data if r['key'] == 'lockstep_record_n3')
+    assert row['speedup'] == 2.2 and row['met'] and len(table) == len(versus.ROWS) + 3
+    _, _, data = versus.rows_from({'base': base, 'current': base}, 'abc1234', {'base': 1.5, 'current': None})
+    row = next(r for r in data if r['key'] == 'lockstep_record_n3')
+    assert row['speedup'] is None and not row['met']
+
+
+def test_the_best_lockstep_run_counts_only_runs_that_ended_normally():
+    runs = [{'rtf': 4.0, 'rc': 1}, {'rtf': 2.5, 'rc': 0}, {'rtf': None, 'rc': 0}, {'rtf': 2.0, 'rc': 0}]
+    assert versus.lockstep_best(runs) == 2.5
+    assert versus.lockstep_best([{'rtf': 3.0, 'rc': 'timeout'}]) is None
+
+
 def test_make_readme_renders_versus_json():
     make_readme = _load('make_readme')
     base = {k: 2.0 for k, *_ in versus.ROWS}
-    _, _, rows = versus.rows_from({'base': base, 'current': dict(base, loop_n12=0.5)}, 'abc1234')
+    _, _, rows = versus.rows_from({'base': base, 'current': dict(base, loop_n12=0.5)}, 'abc1234',
+                                  {'base': 2.0, 'current': 3.0})
     vs = {'run': {'commit': 'f' * 40, 'script': 'versus.py', 'argv': []}, 'base': {'commit': 'abc1234' + '0' * 33},
-          'settings': {'repeats': 5}, 'rows': rows, 'rtf': {'base': {'loop_n3': 5.0, 'loop_n12': 5.0},
+          'settings': {'repeats': 5, 'lockstep_repeats': 3, 'lockstep_duration': 30.0}, 'rows': rows, 'rtf': {'base': {'loop_n3': 5.0, 'loop_n12': 5.0},
                                                            'current': {'loop_n3': 5.0, 'loop_n12': 20.0}}}
     text, _ = make_readme.build({'versus.json': vs}, {})
     assert '## The current commit against abc1234 (versus.py)' in text
     row = next(line for line in text.splitlines() if 'single-process loop, N = 12 ring' in line)
     assert '4.00x' in row and '>= 3x' in row and 'yes' in row
+    row = next(line for line in text.splitlines() if 'lockstep RTF, N = 3 with recording' in line)
+    assert '2x real time' in row and '3x real time' in row and '1.50x' in row and '>= 2x' in row and 'no' in row
+    assert 'best RTF of 3' in text

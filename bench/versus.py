@@ -18,10 +18,15 @@ that both see the same load, and the best of the repeats counts for each tree:
   ClosedLoop.state_bytes (the sim's serialisation), after a warm-up, per agent and step [ms];
 * single-process loop: cpf_tools.single_process.ClosedLoop(n=N) stepped for a fixed simulated
   time after its construction [ms per 10 ms step, and RTF]; N = 12 on the ring graph (a copy of
-  the paper's scenario with graph: ring, as lockstep.py's baseline_scenario makes it).
+  the paper's scenario with graph: ring, as lockstep.py's baseline_scenario makes it);
+* lockstep with recording, N = 3: each tree's own ``scripts/launch.sh --uavs 3 --duration D
+  --record BAG`` (its sim, mission, agents and recorder, in its environment), with this
+  checkout's bench/probe.py on /cpf/state (lockstep.py's RTF: the states' stamps over their receive
+  times); ``--lockstep-repeats`` runs per tree, alternating, after the child runs; the best RTF.
 
-Speed-up = base time / current time. Prints a table and writes bench/results/versus.json. A
-benchmark, not a test: it asserts nothing. Targets (issue 31): physics and agent step >= 4x, loop >= 3x.
+Speed-up = base time / current time (for the lockstep RTF: current RTF / base RTF). Prints a table
+and writes bench/results/versus.json. A benchmark, not a test: it asserts nothing. Targets (issue
+31): physics and agent step >= 4x, loop >= 3x, lockstep RTF >= 2x.
 """
 from __future__ import annotations
 
@@ -36,6 +41,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.realpath(os.path.dirname(HERE))
 MARK = 'VERSUS-JSON '
+LOCKSTEP_TARGET = 2.0       # issue 31: lockstep RTF, N = 3 with recording, >= 2x the base's
 # (key, what, issue-31 target speed-up)
 ROWS = (('physics_n3', 'physics step, N = 3 [ms]', 4.0), ('physics_n12', 'physics step, N = 12 [ms]', 4.0),
         ('agent_n3', 'one agent step (protocol + law), N = 3 [ms]', 4.0),
@@ -131,18 +137,6 @@ def sh(*cmd, **kw):
     return subprocess.run(cmd, capture_output=True, text=True, check=True, **kw).stdout.strip()
 
 
-def clean_env():
-    """This process's environment without this checkout's overlay (the venv stays: both trees share it)."""
-    env = dict(os.environ)
-    ws = os.path.join(ROOT, 'ros2_ws')
-    for k in ('PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'COLCON_PREFIX_PATH', 'LD_LIBRARY_PATH', 'PATH'):
-        keep = [p for p in env.get(k, '').split(':') if p and not os.path.realpath(p).startswith(ws)]
-        env[k] = ':'.join(keep)
-    for k in ('CPF_ROOT', 'FASTRTPS_DEFAULT_PROFILES_FILE'):
-        env.pop(k, None)
-    return env
-
-
 def ensure_base(rev, log):
     """The base worktree at ``rev``, built (reused when its stamp names the commit); returns (sha, tree)."""
     sha = sh('git', '-C', ROOT, 'rev-parse', '--verify', f'{rev}^{{commit}}')
@@ -170,6 +164,7 @@ def ensure_base(rev, log):
             if f.read().strip() == sha:
                 return sha, tree
     log(f'[versus] building {ws} with colcon (log: {top}/colcon.log)')
+    from _system import clean_env
     env = clean_env()
     env.update(VIRTUAL_ENV=venv, PATH=f'{venv}/bin:{env["PATH"]}', CMAKE_PREFIX_PATH=venv, AMENT_PREFIX_PATH=venv)
     t0 = time.monotonic()
@@ -188,6 +183,7 @@ def ensure_base(rev, log):
 
 def measure(tree, cfg):
     """One child run in ``tree``'s environment; checks that it imported that tree's packages."""
+    from _system import clean_env
     code = 'source "$1/scripts/env.sh" >/dev/null 2>&1; shift; exec python3 "$@"'
     r = subprocess.run(['bash', '-c', code, 'versus', tree, os.path.abspath(__file__), '--child', json.dumps(cfg)],
                        env=clean_env(), capture_output=True, text=True)
@@ -201,8 +197,26 @@ def measure(tree, cfg):
     return out
 
 
-def rows_from(best, base_label):
-    """Table rows and JSON rows from the best times [ms] of each tree ({'base': {...}, 'current': {...}})."""
+def lockstep(who, tree, r, duration, log):
+    """One recording run of ``tree``'s launch.sh (None: this checkout), N = 3: its probe RTF and rc."""
+    from _system import probe_rtf, run_system
+    t0 = time.monotonic()
+    run = run_system(3, duration, f'versus_record_{who}_{r}', record=True, tree=tree)
+    rtf = probe_rtf(run['probe']['states'])['rtf'] if run.get('probe') else None
+    log(f'[versus] lockstep N=3 --record {who} run {r + 1}: RTF {rtf if rtf is None else round(rtf, 3)}, '
+        f'rc {run["rc"]}, bag {run.get("bag_mb")} MB ({time.monotonic() - t0:.0f} s)')
+    return {'rtf': rtf, 'rc': run['rc'], 'bag_mb': run.get('bag_mb'), 'wall_total_s': run['wall_total_s']}
+
+
+def lockstep_best(runs):
+    """The best RTF of the runs that ended normally (rc 0 and an RTF), else None."""
+    ok = [x['rtf'] for x in runs if x['rc'] == 0 and x['rtf']]
+    return max(ok) if ok else None
+
+
+def rows_from(best, base_label, rtf=None):
+    """Table rows and JSON rows from the best times [ms] of each tree ({'base': {...}, 'current': {...}})
+    and the best lockstep RTFs (``rtf``: {'base': x, 'current': y}; None: not measured)."""
     table, data = [], []
     for key, what, target in ROWS:
         b, c = best['base'][key], best['current'][key]
@@ -211,6 +225,16 @@ def rows_from(best, base_label):
         data.append({'key': key, 'what': what, 'base_ms': round(b, 4), 'current_ms': round(c, 4),
                      'speedup': round(up, 2), 'target_speedup': target, 'met': met})
         table.append([what, f'{b:.4g}', f'{c:.4g}', f'{up:.2f}x', f'>= {target:g}x', 'yes' if met else 'NO'])
+    if rtf is not None:
+        what = 'lockstep RTF, N = 3 with recording'
+        b, c = rtf['base'], rtf['current']
+        up = c / b if b and c else None
+        met = up is not None and up >= LOCKSTEP_TARGET
+        data.append({'key': 'lockstep_record_n3', 'what': what, 'base_rtf': b and round(b, 3),
+                     'current_rtf': c and round(c, 3), 'speedup': up and round(up, 2),
+                     'target_speedup': LOCKSTEP_TARGET, 'met': met})
+        table.append([what, f'{b:.3g}' if b else 'failed', f'{c:.3g}' if c else 'failed',
+                      f'{up:.2f}x' if up else '', f'>= {LOCKSTEP_TARGET:g}x', 'yes' if met else 'NO'])
     for key, n in (('loop_n3', 3), ('loop_n12', 12)):
         table.append([f'single-process loop, N = {n}: RTF', f'{10.0 / best["base"][key]:.3g}',
                       f'{10.0 / best["current"][key]:.3g}', '', '', ''])
@@ -226,6 +250,8 @@ def main(argv=None):
     ap.add_argument('--base', default='5483629', help='the commit to compare with (default 5483629)')
     ap.add_argument('--repeats', type=int, default=None,
                     help='child runs per tree, alternating (default 5; 2 with --quick)')
+    ap.add_argument('--lockstep-repeats', type=int, default=None,
+                    help='lockstep recording runs per tree, alternating (default 3; 1 with --quick; 0: none)')
     ap.add_argument('--quick', action='store_true', help='a rehearsal: 2 repeats, short runs')
     ap.add_argument('--out', default='versus.json', help='file name in bench/results (or a path)')
     a = ap.parse_args(argv)
@@ -235,6 +261,8 @@ def main(argv=None):
     repeats = a.repeats or (2 if a.quick else 5)
     cfg = ({'steps': 100, 'blocks': 3, 'dur3': 2.0, 'dur12': 1.0, 'warmup': 0.5} if a.quick else
            {'steps': 100, 'blocks': 10, 'dur3': 10.0, 'dur12': 3.0, 'warmup': 1.0})   # durations [s sim]
+    lrep = a.lockstep_repeats if a.lockstep_repeats is not None else (1 if a.quick else 3)
+    ldur = 10.0 if a.quick else 30.0                    # [s sim] of a lockstep recording run
     sha, tree = ensure_base(a.base, log)
     trees = {'base': tree, 'current': ROOT}
     runs = {'base': [], 'current': []}
@@ -245,12 +273,19 @@ def main(argv=None):
             log(f'[versus] repeat {r + 1}/{repeats} {who}: loop N=3 {runs[who][-1]["loop_n3"]:.3f} ms/step '
                 f'({time.monotonic() - t0:.0f} s)')
     best = {w: {k: min(x[k] for x in v) for k, *_ in ROWS} for w, v in runs.items()}
-    headers, table, data = rows_from(best, sha[:7])
+    record = {'base': [], 'current': []}
+    for r in range(lrep):
+        for who in (('base', 'current') if r % 2 == 0 else ('current', 'base')):
+            record[who].append(lockstep(who, tree if who == 'base' else None, r, ldur, log))
+    rtf = {w: lockstep_best(v) for w, v in record.items()} if lrep else None
+    headers, table, data = rows_from(best, sha[:7], rtf)
     print(_common.table(headers, table))
-    print(f'best of {repeats} child runs per tree; times in ms (a step = 10 ms simulated); RTF = 10 ms / ms per step')
+    print(f'best of {repeats} child runs per tree; times in ms (a step = 10 ms simulated); RTF = 10 ms / ms per step; '
+          f'lockstep: best of {lrep} recording runs per tree, {ldur:g} s simulated each')
     result = {'benchmark': f'the current commit against {sha[:10]}, built side by side (issue 31)',
               'base': {'commit': sha, 'tree': tree}, 'current': {'commit': info['commit'], 'tree': ROOT},
-              'settings': dict(cfg, repeats=repeats), 'rows': data,
+              'settings': dict(cfg, repeats=repeats, lockstep_repeats=lrep, lockstep_duration=ldur), 'rows': data,
+              'lockstep_record_n3': record,
               'rtf': {w: {k: round(10.0 / best[w][k], 3) for k in ('loop_n3', 'loop_n12')} for w in best},
               'runs': runs, 'table': _common.table(headers, table)}
     print('wrote', _common.write_json(a.out, result, info))
