@@ -112,3 +112,92 @@ def digest_test(group: str):
 def analytic_tension(n):
     """m_l |g e3 - a| / (N sin mu): the mean wire tension in cruise at 3 m/s on R = 10 m."""
     return 1.0 * math.hypot(9.81, 3.0 ** 2 / 10.0) / (n * math.sin(math.radians(60.0)))
+
+
+# ------------------------------------------------------------------ every figure, before and after a change
+def _flat(prefix, v, out):
+    """The numbers of a metrics tree as {'a.b.c': float} (bools and ints as floats; text dropped)."""
+    if isinstance(v, dict):
+        for k, x in v.items():
+            _flat(f'{prefix}.{k}' if prefix else str(k), x, out)
+    elif isinstance(v, (list, tuple)):
+        for i, x in enumerate(v):
+            _flat(f'{prefix}[{i}]', x, out)
+    elif isinstance(v, (bool, int, float)) and not isinstance(v, str):
+        out[prefix] = float(v)
+    elif hasattr(v, 'tolist'):
+        _flat(prefix, v.tolist(), out)
+    return out
+
+
+def figures(names=None) -> dict:
+    """{run: {metric: value}} of the runs ``names`` (default: all of RUNS), and their digests."""
+    out = {}
+    for name in names or RUNS:
+        _, m = run(name)
+        out[name] = {'metrics': _flat('', m, {}), 'digest': DIGESTS[name]['sha256']}
+    return out
+
+
+def compare(before: dict, after: dict, rel=1e-6):
+    """[(run, metric, before, after)] of every figure that differs by more than ``rel`` (relative to
+    max(1, |before|)), and the largest relative difference of each run."""
+    diffs, worst = [], {}
+    for name, b in before.items():
+        a = after.get(name, {}).get('metrics', {})
+        w = 0.0
+        for key, x in b['metrics'].items():
+            y = a.get(key)
+            if y is None:
+                diffs.append((name, key, x, None))
+                continue
+            if math.isnan(x) and math.isnan(y):
+                continue
+            d = abs(y - x) / max(1.0, abs(x)) if math.isfinite(x) and math.isfinite(y) else (0.0 if x == y else math.inf)
+            w = max(w, d)
+            if d > rel:
+                diffs.append((name, key, x, y))
+        worst[name] = w
+    return diffs, worst
+
+
+def main(argv=None) -> int:
+    import argparse
+    import sys
+    ap = argparse.ArgumentParser(description='Every figure of the target runs (tests/test_targets_*.py), to hold a '
+                                             'change that alters the last bits of the physics to "the same within rounding".')
+    sub = ap.add_subparsers(dest='cmd', required=True)
+    d = sub.add_parser('dump', help='run the target runs in-process and write their metrics and digests as JSON')
+    d.add_argument('out')
+    d.add_argument('--runs', help='comma-separated subset of ' + ','.join(RUNS))
+    c = sub.add_parser('compare', help='the figures of two dumps that differ, and the largest difference per run')
+    c.add_argument('before')
+    c.add_argument('after')
+    c.add_argument('--rel', type=float, default=1e-6, help='report differences above this (relative; default 1e-6)')
+    a = ap.parse_args(argv)
+    if a.cmd == 'dump':
+        names = [x for x in (a.runs or '').split(',') if x] or list(RUNS)
+        bad = [x for x in names if x not in RUNS]
+        if bad:
+            ap.error(f'unknown run(s) {bad}')
+        res = {}
+        for i, name in enumerate(names):
+            print(f'[{i + 1}/{len(names)}] {name}', file=sys.stderr, flush=True)
+            res.update(figures([name]))
+        with open(a.out, 'w') as f:
+            json.dump(res, f, indent=1, sort_keys=True)
+        print(f'wrote {a.out}: {len(res)} runs')
+        return 0
+    before, after = json.load(open(a.before)), json.load(open(a.after))
+    diffs, worst = compare(before, after, a.rel)
+    for name, w in worst.items():
+        same = before[name]['digest'] == after.get(name, {}).get('digest')
+        print(f'{name:18s} digest {"same" if same else "differs"}; largest relative difference {w:.3g}')
+    for name, key, x, y in diffs:
+        print(f'  {name}: {key}: {x!r} -> {y!r}')
+    print(f'{len(diffs)} figures differ by more than {a.rel:g} (relative to max(1, |before|))')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
