@@ -241,6 +241,15 @@ def _largest_text(v):
     return str(v['n'])
 
 
+def _bag_states_text(vs, base) -> str:
+    """' States in the best run's bag: ...' from versus.json's lockstep row ('' if not recorded)."""
+    row = next((r for r in vs['rows'] if r.get('key') == 'lockstep_record_n3'), None)
+    got = (row or {}).get('bag_states') or {}
+    parts = [f'{who} {v[0]} of {v[1]}' for who, v in ((base, got.get('base')), ('current', got.get('current'))) if v]
+    return (' States in the best run\'s bag, of the steps it ran: ' + ', '.join(parts) +
+            ' (a recorder that falls behind loses states).') if parts else ''
+
+
 def sizing_tables(sz) -> tuple[str, str]:
     """The two tables of the sizing section, from sizing.json's rows and largest_realtime_n."""
     def f(x, form='{:.2f}'):
@@ -446,6 +455,7 @@ def build(D, stale) -> tuple[str, list]:
                    + (f' Lockstep: each tree\'s own `scripts/launch.sh --uavs 3 --record`, '
                       f'{vs["settings"]["lockstep_duration"]:g} s simulated, best RTF of {vs["settings"]["lockstep_repeats"]} '
                       'runs each (the probe\'s stamps over receive times); speed-up = current RTF / base RTF.'
+                      + _bag_states_text(vs, base)
                       if vs['settings'].get('lockstep_repeats') else '') + '\n')
         out.append(stamp('versus.json', vs, stale))
     tr = D.get('transport.json')

@@ -47,15 +47,17 @@ def test_the_lockstep_row_is_current_rtf_over_base_rtf():
 
 def test_the_best_lockstep_run_counts_only_runs_that_ended_normally():
     runs = [{'rtf': 4.0, 'rc': 1}, {'rtf': 2.5, 'rc': 0}, {'rtf': None, 'rc': 0}, {'rtf': 2.0, 'rc': 0}]
-    assert versus.lockstep_best(runs) == 2.5
+    assert versus.lockstep_best(runs) is runs[1]
     assert versus.lockstep_best([{'rtf': 3.0, 'rc': 'timeout'}]) is None
 
 
 def test_make_readme_renders_versus_json():
+    _load('_common')                     # make_readme imports it by name (bench/ is not on sys.path)
     make_readme = _load('make_readme')
     base = {k: 2.0 for k, *_ in versus.ROWS}
     _, _, rows = versus.rows_from({'base': base, 'current': dict(base, loop_n12=0.5)}, 'abc1234',
                                   {'base': 2.0, 'current': 3.0})
+    next(r for r in rows if r['key'] == 'lockstep_record_n3')['bag_states'] = {'base': [684, 1001], 'current': [1002, 1002]}
     vs = {'run': {'commit': 'f' * 40, 'script': 'versus.py', 'argv': []}, 'base': {'commit': 'abc1234' + '0' * 33},
           'settings': {'repeats': 5, 'lockstep_repeats': 3, 'lockstep_duration': 30.0}, 'rows': rows, 'rtf': {'base': {'loop_n3': 5.0, 'loop_n12': 5.0},
                                                            'current': {'loop_n3': 5.0, 'loop_n12': 20.0}}}
@@ -65,4 +67,4 @@ def test_make_readme_renders_versus_json():
     assert '4.00x' in row and '>= 3x' in row and 'yes' in row
     row = next(line for line in text.splitlines() if 'lockstep RTF, N = 3 with recording' in line)
     assert '2x real time' in row and '3x real time' in row and '1.50x' in row and '>= 2x' in row and 'no' in row
-    assert 'best RTF of 3' in text
+    assert 'best RTF of 3' in text and "States in the best run's bag, of the steps it ran: abc1234 684 of 1001, current 1002 of 1002" in text

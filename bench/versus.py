@@ -197,21 +197,37 @@ def measure(tree, cfg):
     return out
 
 
+def bag_states(bag):
+    """The /cpf/state messages in a rosbag2 directory (None if it cannot be read)."""
+    from pathlib import Path
+    try:
+        from rosbags.highlevel import AnyReader
+        with AnyReader([Path(bag)]) as r:
+            return sum(c.msgcount for c in r.connections if c.topic == '/cpf/state')
+    except Exception:                    # noqa: BLE001 (a bag that cannot be read counts as none)
+        return None
+
+
 def lockstep(who, tree, r, duration, log):
-    """One recording run of ``tree``'s launch.sh (None: this checkout), N = 3: its probe RTF and rc."""
-    from _system import probe_rtf, run_system
+    """One recording run of ``tree``'s launch.sh (None: this checkout), N = 3: its probe RTF, rc,
+    and how many of the run's states its bag holds (a recorder that falls behind loses some)."""
+    from _system import WORK, probe_rtf, run_system
     t0 = time.monotonic()
-    run = run_system(3, duration, f'versus_record_{who}_{r}', record=True, tree=tree)
+    tag = f'versus_record_{who}_{r}'
+    run = run_system(3, duration, tag, record=True, tree=tree)
     rtf = probe_rtf(run['probe']['states'])['rtf'] if run.get('probe') else None
+    states, steps = bag_states(os.path.join(WORK, tag, 'bag')), run['sim_log'].get('steps_end')
     log(f'[versus] lockstep N=3 --record {who} run {r + 1}: RTF {rtf if rtf is None else round(rtf, 3)}, '
-        f'rc {run["rc"]}, bag {run.get("bag_mb")} MB ({time.monotonic() - t0:.0f} s)')
-    return {'rtf': rtf, 'rc': run['rc'], 'bag_mb': run.get('bag_mb'), 'wall_total_s': run['wall_total_s']}
+        f'rc {run["rc"]}, bag {run.get("bag_mb")} MB with {states} states of {steps} steps '
+        f'({time.monotonic() - t0:.0f} s)')
+    return {'rtf': rtf, 'rc': run['rc'], 'bag_mb': run.get('bag_mb'), 'wall_total_s': run['wall_total_s'],
+            'bag_states': states, 'steps': steps}
 
 
 def lockstep_best(runs):
-    """The best RTF of the runs that ended normally (rc 0 and an RTF), else None."""
-    ok = [x['rtf'] for x in runs if x['rc'] == 0 and x['rtf']]
-    return max(ok) if ok else None
+    """The run with the best RTF of those that ended normally (rc 0 and an RTF), else None."""
+    ok = [x for x in runs if x['rc'] == 0 and x['rtf']]
+    return max(ok, key=lambda x: x['rtf']) if ok else None
 
 
 def rows_from(best, base_label, rtf=None):
@@ -277,8 +293,12 @@ def main(argv=None):
     for r in range(lrep):
         for who in (('base', 'current') if r % 2 == 0 else ('current', 'base')):
             record[who].append(lockstep(who, tree if who == 'base' else None, r, ldur, log))
-    rtf = {w: lockstep_best(v) for w, v in record.items()} if lrep else None
+    chosen = {w: lockstep_best(v) for w, v in record.items()}
+    rtf = {w: x and x['rtf'] for w, x in chosen.items()} if lrep else None
     headers, table, data = rows_from(best, sha[:7], rtf)
+    for row in data:
+        if row['key'] == 'lockstep_record_n3':
+            row['bag_states'] = {w: x and [x['bag_states'], x['steps']] for w, x in chosen.items()}
     print(_common.table(headers, table))
     print(f'best of {repeats} child runs per tree; times in ms (a step = 10 ms simulated); RTF = 10 ms / ms per step; '
           f'lockstep: best of {lrep} recording runs per tree, {ldur:g} s simulated each')
