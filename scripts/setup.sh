@@ -52,9 +52,9 @@ if [[ "$want_env" != "$have_env" ]]; then
         set +u; source "$ROS_DIR/setup.bash"; set -u
         python3 -m venv --system-site-packages "$VENV" || fail "venv" "python3 -m venv failed (apt install python3-venv?)"
         # numpy/scipy/yaml come with ROS (Debian/Ubuntu packages); only install what is missing.
-        "$VENV/bin/python" - <<'EOF' || "$VENV/bin/pip" install -q rosbags matplotlib pytest pytest-xdist || fail "pip" "installing the extras failed"
+        "$VENV/bin/python" - <<'EOF' || "$VENV/bin/pip" install -q -c "$ROOT/requirements.lock.txt" numba rosbags matplotlib pytest pytest-xdist dask distributed || fail "pip" "installing the extras failed"
 import importlib, sys
-missing = [m for m in ("numpy", "scipy", "yaml", "rosbags", "matplotlib", "pytest", "xdist") if importlib.util.find_spec(m) is None]
+missing = [m for m in ("numpy", "scipy", "numba", "yaml", "rosbags", "matplotlib", "pytest", "xdist", "dask", "distributed") if importlib.util.find_spec(m) is None]
 sys.exit(1 if missing else 0)
 EOF
     else
@@ -103,8 +103,8 @@ for d, _, files in os.walk(os.path.join(venv, "share")):
             n += 1
 print(f"[setup] rewrote {n} CMake files", file=sys.stderr)
 EOF
-        "$VENV/bin/python" -c 'import rclpy, rosbags, numpy, scipy, yaml' 2>"$ROOT/.cache/import.log" \
-            || { cat "$ROOT/.cache/import.log" >&2; fail "import" "the venv does not import rclpy/rosbags/numpy/scipy/yaml"; }
+        "$VENV/bin/python" -c 'import rclpy, rosbags, numpy, scipy, numba, yaml' 2>"$ROOT/.cache/import.log" \
+            || { cat "$ROOT/.cache/import.log" >&2; fail "import" "the venv does not import rclpy/rosbags/numpy/scipy/numba/yaml"; }
     fi
     mkdir -p "$STAMPS"
     echo "$want_env" >"$STAMPS/env"
@@ -143,5 +143,10 @@ if [[ "$want_build" != "$(cat "$BUILD_STAMP" 2>/dev/null || true)" || ! -f "$WS/
     fi
     echo "$want_build" >"$BUILD_STAMP"
     log "build done"
+    # the physics' compiled kernels (cpf_sim.kernels): compiled once here and cached beside their
+    # source, so that no node or test pays the compilation (about 3 s) later
+    log "compiling the physics kernels (numba)"
+    (set +u; source "$WS/install/setup.bash" >/dev/null 2>&1; "$VENV/bin/python" -c 'import cpf_sim.kernels') \
+        >"$ROOT/.cache/kernels.log" 2>&1 || { cat "$ROOT/.cache/kernels.log" >&2; fail "kernels" "compiling cpf_sim.kernels failed"; }
 fi
 echo "$MODE" >"$STAMPS/mode"

@@ -1,4 +1,4 @@
-"""The low-level controller inside each simulated UAV (paper Sec. IV), pure numpy: the force
+"""The low-level controller inside each simulated UAV (paper Sec. IV), numpy: the force
 limits, the desired attitude, and the attitude loop (PD on SO(3)) of ``Dynamics``.
 
 Input: a desired force f_d [N, world NED] and a yaw rate r [rad/s] (eqs. 16-18: f_d is tau).
@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels import feasible_forces
 from .params import SimParams
 from .state import TINY
 
@@ -47,7 +48,12 @@ def limit_forces(params: SimParams, force: np.ndarray):
     """Low-level controller steps 1-2 (module docstring): desired forces (N,3) ->
     (f_lim (N,3), b3_d (N,3) desired body z axis, magnitude_saturated (N,), tilt_limited (N,)).
     tilt_limited is also true for a non-zero force without an upward component."""
-    f = np.asarray(force, dtype=float)
+    f = np.ascontiguousarray(force, dtype=float)
+    if f.ndim == 2 and f.shape[1] == 3 and f.shape[0] == params.n_uav:   # the compiled fast path
+        fl, b3d = np.empty_like(f), np.empty_like(f)
+        mag, tilt = np.empty(f.shape[0], dtype=bool), np.empty(f.shape[0], dtype=bool)
+        if feasible_forces(f, params._max_thrust2, params._tan_tilt2, fl, b3d, mag, tilt):
+            return fl, b3d, mag, tilt
     up = -f[:, 2]
     with np.errstate(over='ignore'):        # absurd (finite) values: inf here means saturated
         sq = f * f

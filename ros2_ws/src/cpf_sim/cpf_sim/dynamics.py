@@ -1,4 +1,4 @@
-"""Physics of N multirotors carrying a point-mass load on N wires (paper Sec. III), pure numpy:
+"""Physics of N multirotors carrying a point-mass load on N wires (paper Sec. III), numpy with a compiled hot path:
 ``Dynamics``, the integrator (RK4 with the commands held, sub-steps cut at events, error control
 on the wires) and its public API. The model, its sources, assumptions, equations and
 parameters are described in docs/physics.md.
@@ -6,8 +6,9 @@ parameters are described in docs/physics.md.
 The parts it is made of are modules of their own: the parameters (``cpf_sim.params``), the state
 and its flat layout (``cpf_sim.state``), the low-level controller and attitude loop
 (``cpf_sim.attitude``), the wires (``cpf_sim.wires``), the ground contact (``cpf_sim.ground``),
-the events inside a step and their location (``cpf_sim.events``), and the initial and rest
-states (``cpf_sim.initial``).
+the events inside a step and their location (``cpf_sim.events``), the initial and rest
+states (``cpf_sim.initial``), and the compiled kernels of the step with no body on the ground
+(``cpf_sim.kernels``; docs/physics.md, "The compiled step").
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import numpy as np
 from .attitude import AttitudeLoop, limit_forces
 from .events import GROUND, WIRE, locate, record, transitions
 from .ground import STICK_SPEED, Ground, Resting
+from .kernels import constants, rk4_free, wire_outputs, wires_free
 from .params import SimParams
 from .state import E3, SimState, StateViews, StepInfo, layout
 from .wires import REL_TOL, RETAUT_TOL, STRETCH_TOL, TENSION_TOL, Wires
@@ -77,13 +79,35 @@ class Dynamics:
         self._gz = P.ground_z
         self._nb = n + 1
         self._max_events = 2 * n + 4 + (0 if P.ground_z is None else 3 * self._nb)
+        lay = self._lay                                  # the compiled step's fixed offsets
+        if (lay.pl.start, lay.v.start, lay.vl.start, lay.R.start, lay.w.start) != (
+                3 * n, 3 * n + 3, 6 * n + 3, 6 * n + 6, 15 * n + 6):
+            raise AssertionError('BLOCKS: cpf_sim.kernels needs p, pl, v, vl, R, w in this order')
+        self._U, self._S = constants(P)
+        self._no_ext_u, self._no_ext_l = np.zeros((n, 3)), np.zeros(3)
+        self._mu0 = np.empty(n)
+        self._no_release = np.zeros(n, dtype=bool)
+        self._Lw_k = np.array(P.wire_length, dtype=float)   # a writable copy: the kernels' type
 
     # -- forces and the right-hand side --------------------------------------------------
     def _wires(self, X, flm, mact, gc, held):
         """Translational part at buffer X, flm = f_lim / m, mact = m * taut (N,1), ``gc`` the
-        ground's Configuration (None: no body on the ground). Returns (a_c, mu, Lv, L2, -T/m,
-        GroundForces or None), per-UAV scalars as (N,1) columns (``Wires.targets``); mu the wire
-        multipliers (force on UAV i = mu_i L_i)."""
+        ground's Configuration (None: no body on the ground: the compiled ``kernels.wires_free``,
+        else ``_wires_numpy``). Returns (a_c, mu, Lv, L2, -T/m, GroundForces or None), per-UAV
+        scalars as (N,1) columns (``Wires.targets``); mu the wire multipliers (force on UAV i =
+        mu_i L_i)."""
+        if gc is not None:
+            return self._wires_numpy(X, flm, mact, gc, held)
+        n = self.n
+        a_c, Lv, mu, L2, Tm = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 1)), np.empty((n, 1)), np.empty((n, 1))
+        has_ext = held.ext_l is not None
+        wires_free(X.a, flm, mact[:, 0], self._U, self._S, held.ext_u if has_ext else self._no_ext_u,
+                   held.ext_l if has_ext else self._no_ext_l, has_ext, Lv, a_c, mu[:, 0], L2[:, 0], Tm[:, 0])
+        return a_c, mu, Lv, L2, Tm, None
+
+    def _wires_numpy(self, X, flm, mact, gc, held):
+        """``_wires`` in numpy: ``Wires.targets``, then ``Ground.solve`` with a body on the ground,
+        else ``Wires.woodbury`` (the reference of the compiled ``wires_free``)."""
         a_c, Lv, L2, rhs, Tm = self.wires.targets(X, flm, held.ext_u, held.ext_l)
         if gc is not None:                               # some body on the ground
             mu, gf = self.ground.solve(X, gc, a_c, Lv, rhs, mact, held.ext_l)
@@ -93,7 +117,7 @@ class Dynamics:
     def _rhs(self, X, K, flm, mact, RdT, Mt, gc, held):
         """dx/dt at buffer X into buffer K. Returns (mu (N,1), a new array, GroundForces or None).
         RdT: R_d^T (N,3,3); Mt (N,3,9): Mt @ vec(R_d^T R) = -kR e_R + kW R^T R_d w_d."""
-        a_c, mu, Lv, _, _, gf = self._wires(X, flm, mact, gc, held)
+        a_c, mu, Lv, _, _, gf = self._wires_numpy(X, flm, mact, gc, held)
         np.copyto(K.pos, X.vel)
         vel = K.vel
         np.matmul(self._gsum, mu * Lv, out=vel)          # wire forces on UAVs and load
@@ -110,7 +134,23 @@ class Dynamics:
     def _rk4(self, x, act, yaw0, h, gc, held):
         """One RK4 step of length h from flat x with a fixed constraint set (``act``, ``gc``).
         Returns (x_new (new array), mu (N,1) at x: the wire multipliers of the first stage, the
-        GroundForces of the last stage or None)."""
+        GroundForces of the last stage or None). With no body on the ground (gc None) it is the
+        compiled ``cpf_sim.kernels.rk4_free``; else the numpy stages (``_rk4_numpy``)."""
+        if gc is not None:
+            return self._rk4_numpy(x, act, yaw0, h, gc, held)
+        x = np.ascontiguousarray(x, dtype=float)
+        xn = np.empty_like(x)
+        mu = self._mu0
+        has_ext = held.ext_l is not None
+        rk4_free(x, float(h), held.fl * self._inv_m_col, np.ascontiguousarray(held.b3d), np.ascontiguousarray(yaw0),
+                 np.ascontiguousarray(held.r), self._m * act, self._U, self._S,
+                 held.ext_u if has_ext else self._no_ext_u, held.ext_l if has_ext else self._no_ext_l,
+                 has_ext, xn, mu)
+        return xn, mu[:, None].copy(), None
+
+    def _rk4_numpy(self, x, act, yaw0, h, gc, held):
+        """``_rk4`` with the numpy stages (``_rhs``): the reference of the compiled step, and the
+        path with a body on the ground."""
         RdT, Mt = self._att.targets(held.b3d, yaw0, held.r, h)
         mact = self._m_col * act[:, None]
         fl = held.fl * self._inv_m_col
@@ -593,24 +633,11 @@ class Dynamics:
             friction = gf.force.copy()
             friction[:, 2] = 0.0
             sliding = gc[3].copy()
-        tau = mu * Lv
-        d = np.sqrt(L2[:, 0])
-        tension = -mu[:, 0] * d
-        np.maximum(tension, 0.0, out=tension)
-        if released is not None:
-            tau[released] = 0.0
-            tension[released] = 0.0
-        load_force = -tau.sum(axis=0)
-        off = d - self.params.wire_length
-        residual = np.abs(off)
-        if np.count_nonzero(taut) != self.n:             # a slack wire violates d <= L only
-            residual = np.where(taut, residual, np.maximum(off, 0.0))
-            slack = np.where(taut, 0.0, np.maximum(-off, 0.0))
-            if released is not None:
-                residual[released] = 0.0
-                slack[released] = 0.0
-        else:
-            slack = np.zeros(self.n)
+        n = self.n
+        tau, tension, residual, slack, load_force = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n), np.empty(3)
+        wire_outputs(np.ascontiguousarray(mu[:, 0]), Lv, np.ascontiguousarray(L2[:, 0]), self._Lw_k, taut,
+                     self._no_release if released is None else released, released is not None,
+                     tau, tension, residual, slack, load_force)
         acc = self._ge3 + load_force * self._inv_ml + (0.0 if held.ext_l is None else held.ext_l)
         if gc is not None:
             acc += gf.force[self.n] * self._inv_ml       # the ground's force on the load

@@ -1,4 +1,4 @@
-"""The wires of the physics (docs/physics.md, "Wires" and "Slack wires"), pure numpy: the
+"""The wires of the physics (docs/physics.md, "Wires" and "Slack wires"), numpy: the
 right-hand side of their constraints, the Udwadia-Kalaba multipliers solved through a 3 x 3
 Woodbury system, the release of wires that would push, and the re-tightening impact.
 
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 from .params import SimParams
 from .state import TINY, layout
 
@@ -102,11 +103,10 @@ class Wires:
         return y
 
     def distances(self, x):
-        """||p_i - p_l|| (N,) at flat x."""
-        n3 = self._n3
-        L = x[:n3].reshape(self.n, 3) - x[n3:n3 + 3]
-        L *= L
-        return np.sqrt(L.sum(axis=1))
+        """||p_i - p_l|| (N,) at flat x (a new array; the compiled ``kernels.distances``)."""
+        out = np.empty(self.n)
+        kernels.distances(np.ascontiguousarray(x, dtype=float), out)
+        return out
 
     def rel_speed(self, x):
         """d/dt ||L_i|| (N,) at flat x."""

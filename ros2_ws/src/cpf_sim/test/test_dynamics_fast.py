@@ -10,7 +10,7 @@ from cpf_core.geometry import formation_offsets
 from cpf_sim.attitude import desired_attitude, limit_forces
 from cpf_sim.dynamics import Dynamics
 from cpf_sim.initial import hover_state
-from sim_testutil import paper_params
+from sim_testutil import paper_params, random_params
 
 LOAD0 = np.array([0.0, 0.0, -10.0])
 
@@ -92,9 +92,7 @@ def reference_step(P, state, force, yaw_rate):
 @pytest.mark.parametrize('n,seed', [(1, 0), (3, 1), (3, 2), (5, 3), (12, 4)])
 def test_step_matches_reference_implementation(n, seed):
     rng = np.random.default_rng(seed)
-    P = paper_params(n, mass=rng.uniform(3.0, 5.0, n), inertia=rng.uniform(0.06, 0.15, (n, 3)),
-                     drag=rng.uniform(0.0, 0.5, (n, 3)), att_natural_frequency=rng.uniform(20, 30, n),
-                     att_damping_ratio=rng.uniform(0.7, 1.0, n), load_mass=rng.uniform(1.0, 2.0))
+    P = random_params(n, rng)
     assert P.substeps == 1
     mu_el = np.full(n, math.radians(60.0)) if n > 1 else np.array([math.pi / 2])
     rho = formation_offsets(mu_el, 2 * np.pi * np.arange(n) / n, P.wire_length)

@@ -1,0 +1,150 @@
+"""The compiled kernels of the physics (cpf_sim.kernels) against the numpy code they replace, on
+seeded random states: to 1e-12 relative where a sum is reordered, bit for bit where it is not."""
+import math
+
+import numpy as np
+import pytest
+
+from cpf_core.geometry import formation_offsets
+from cpf_sim import kernels
+from cpf_sim.attitude import limit_forces
+from cpf_sim.dynamics import Dynamics, _Held
+from cpf_sim.initial import hover_state
+from sim_testutil import paper_params, random_params
+
+LOAD0 = np.array([0.0, 0.0, -10.0])
+TOL = 1e-12                      # relative to max(1, |value|)
+
+
+def _rel(a, b):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b)))) if a.size else 0.0
+
+
+def _case(n, seed):
+    """(Dynamics, a state flown off the hover, limited forces, thrust axes, yaw rates, external
+    accelerations) of n UAVs with seeded random parameters."""
+    rng = np.random.default_rng(seed)
+    P = random_params(n, rng, wire_length=rng.uniform(1.5, 2.5, n))
+    el = np.full(n, math.radians(60.0)) if n > 1 else np.array([math.pi / 2])
+    rho = formation_offsets(el, 2 * np.pi * np.arange(n) / n, P.wire_length)
+    state, f = hover_state(P, LOAD0 + rho, LOAD0, yaw=rng.uniform(-3, 3, n), max_imbalance=1e-6)
+    dyn = Dynamics(P)
+    s = state
+    for _ in range(30):
+        s, _ = dyn.step(s, (f + rng.normal(0, 0.3, (n, 3)), rng.normal(0, 0.5, n)))
+    fl, b3d, _, _ = limit_forces(P, f + rng.normal(0, 0.3, (n, 3)))
+    ext = (rng.normal(0, 0.2, (n, 3)), rng.normal(0, 0.3, 3))
+    return dyn, s, fl, b3d, rng.normal(0, 0.5, n), ext, rng
+
+
+CASES = [(1, 0), (3, 1), (3, 2), (5, 3), (12, 4), (24, 5)]
+
+
+@pytest.mark.parametrize('n,seed', CASES)
+@pytest.mark.parametrize('wind', [False, True])
+def test_the_compiled_rk4_step_equals_the_numpy_stages(n, seed, wind):
+    dyn, s, fl, b3d, r, (eu, el), rng = _case(n, seed)
+    held = _Held(fl, b3d, r, eu if wind else None, el if wind else None)
+    for k in range(4):
+        act = rng.random(n) > (0.0 if k == 0 else 0.3)          # all taut, then some slack
+        h = (0.01, 0.005, 0.0025, 1e-4)[k]
+        x_fast, mu_fast, gf_fast = dyn._rk4(s.x, act, s.yaw_sp, h, None, held)
+        x_ref, mu_ref, gf_ref = dyn._rk4_numpy(s.x, act, s.yaw_sp, h, None, held)
+        assert gf_fast is None and gf_ref is None
+        assert _rel(x_fast, x_ref) < TOL
+        assert _rel(mu_fast, mu_ref) < TOL and mu_fast.shape == mu_ref.shape == (n, 1)
+        assert np.all(mu_fast[~act] == 0.0)
+        assert mu_fast.base is None                                     # not the kernel's buffer
+
+
+@pytest.mark.parametrize('n,seed', CASES)
+def test_the_compiled_wires_equal_targets_and_woodbury(n, seed):
+    dyn, s, fl, b3d, r, (eu, el), rng = _case(n, seed)
+    flm = fl * dyn._inv_m_col
+    for ext in (None, (eu, el)):
+        act = rng.random(n) > 0.3
+        mact = dyn._m_col * act[:, None]
+        X = dyn._XE
+        np.copyto(X.a, s.x)
+        a_c, Lv, L2, rhs, Tm = dyn.wires.targets(X, flm, *(ext or (None, None)))
+        mu = dyn.wires.woodbury(Lv, L2, rhs, mact)
+        got = [np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)]   # Lv, ac, mu, L2, tm
+        kernels.wires_free(s.x, flm, mact[:, 0], dyn._U, dyn._S, *(ext or (dyn._no_ext_u, dyn._no_ext_l)),
+                           ext is not None, *got)
+        assert np.array_equal(got[0], Lv)                               # differences: the same bits
+        for g, want in zip(got[1:], (a_c, mu[:, 0], L2[:, 0], Tm[:, 0])):
+            assert _rel(g, want) < TOL
+
+
+def _outputs_numpy(mu, Lv, L2, Lw, taut, released):
+    """StepInfo's wire fields as the numpy code computed them (before cpf_sim.kernels.wire_outputs)."""
+    tau = mu[:, None] * Lv
+    d = np.sqrt(L2)
+    tension = np.maximum(-mu * d, 0.0)
+    tau[released] = 0.0
+    tension[released] = 0.0
+    off = d - Lw
+    residual = np.where(taut, np.abs(off), np.maximum(off, 0.0))
+    slack = np.where(taut, 0.0, np.maximum(-off, 0.0))
+    residual[released] = 0.0
+    slack[released] = 0.0
+    return tau, tension, residual, slack, -tau.sum(axis=0)
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_the_compiled_wire_outputs_equal_the_numpy_formulas(seed):
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(1, 30))
+    mu, Lv, Lw = rng.normal(0, 5, n), rng.normal(0, 1.5, (n, 3)), rng.uniform(1.0, 3.0, n)
+    L2 = np.einsum('ij,ij->i', Lv, Lv)
+    taut, released = rng.random(n) > 0.3, rng.random(n) > 0.8
+    taut &= ~released
+    out = [np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n), np.empty(3)]
+    kernels.wire_outputs(mu, Lv, L2, Lw, taut, released, bool(released.any()), *out)
+    want = _outputs_numpy(mu, Lv, L2, Lw, taut, released)
+    for g, w in zip(out[:4], want[:4]):
+        assert np.array_equal(g, w)                                     # elementwise: the same bits
+    assert _rel(out[4], want[4]) < TOL                                  # a sum, reordered
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_the_compiled_force_limits_are_the_numpy_ones_bit_for_bit(seed):
+    """Feasible forces: the fast path gives the same bits as the numpy expression; any limit
+    active: the kernel declines and limit_forces takes the numpy path."""
+    rng = np.random.default_rng(200 + seed)
+    n = 7
+    P = paper_params(n)
+    f = np.column_stack([rng.normal(0, 5, n), rng.normal(0, 5, n), -rng.uniform(20, 50, n)])
+    fl, b3d, mag, tilt = limit_forces(P, f)
+    sq = f * f
+    n2 = (sq[:, 0] + sq[:, 1]) + sq[:, 2]
+    assert not mag.any() and not tilt.any()
+    assert np.array_equal(fl, f) and np.array_equal(b3d, f / -np.sqrt(n2)[:, None])
+    g = f.copy()
+    g[2] = [40.0, 0.0, -10.0]                                           # beyond the tilt limit
+    g[4] = [0.0, 0.0, -10.0 * P.max_thrust[4]]                          # beyond the thrust
+    out = [np.empty((n, 3)), np.empty((n, 3)), np.empty(n, bool), np.empty(n, bool)]
+    assert not kernels.feasible_forces(g, P._max_thrust2, P._tan_tilt2, *out)
+    assert out[2].tolist() == [i == 4 for i in range(n)] and out[3].tolist() == [i == 2 for i in range(n)]
+    fl, b3d, mag, tilt = limit_forces(P, g)
+    assert mag[4] and tilt[2] and np.linalg.norm(fl[4]) == pytest.approx(P.max_thrust[4], rel=1e-12)
+
+
+def test_the_compiled_distances_are_the_norms():
+    rng = np.random.default_rng(7)
+    dyn, s, *_ = _case(5, 7)
+    x = s.x + rng.normal(0, 0.1, s.x.size)
+    L = x[:15].reshape(5, 3) - x[15:18]
+    assert np.array_equal(dyn.wires.distances(x), np.sqrt((L * L).sum(axis=1)))
+
+
+def test_each_kernel_has_its_one_signature_and_refuses_another_layout():
+    """Compiled once (explicit signatures, cached on disk): an argument of another layout is a
+    TypeError, never a second compilation at run time."""
+    for k in (kernels.rk4_free, kernels.wires_free, kernels.wire_outputs, kernels.feasible_forces, kernels.distances):
+        assert len(k.signatures) == 1, k
+    x = np.zeros(2 * 3 * 2)
+    with pytest.raises(TypeError):
+        kernels.distances(x[::2], np.empty(2))                          # a strided view
+    assert len(kernels.distances.signatures) == 1
