@@ -55,11 +55,14 @@ def main(argv=None) -> int:
     same = [{k: v for k, v in r.items() if k != 'wall_s'} for r in one] == \
         [{k: v for k, v in r.items() if k != 'wall_s'} for r in dask]
     base = times['one process']
+    # the cases' own wall times (run_case's wall_s): what is left of the wall time is the cluster's
+    # start-up, shut-down and hand-offs, and the workers' idle tail
     rows = [{'how': k, 'cases': len(items), 'wall_s': round(t, 2), 'speedup': round(base / t, 3),
-             'identical': same} for k, t in times.items()]
-    print(_common.table(['how', 'cases', 'wall [s]', 'speed-up', 'identical results'],
-                        [[r['how'], r['cases'], f'{r["wall_s"]:.1f}', f'{r["speedup"]:.2f}', r['identical']]
-                         for r in rows]))
+             'identical': same, 'case_wall_sum_s': round(sum(r['wall_s'] for r in results[k]), 2)}
+            for k, t in times.items()]
+    print(_common.table(['how', 'cases', 'wall [s]', 'the cases\' own wall [s], summed', 'speed-up', 'identical results'],
+                        [[r['how'], r['cases'], f'{r["wall_s"]:.1f}', f'{r["case_wall_sum_s"]:.1f}', f'{r["speedup"]:.2f}',
+                          r['identical']] for r in rows]))
     print(f'per case (one process): {base / len(items):.2f} s; target: >= 1.7x with 2 workers, identical')
     path = _common.write_json(a.out, {'rows': rows, 'duration': a.duration}, info)
     print(f'wrote {path}')
