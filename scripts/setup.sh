@@ -51,8 +51,9 @@ if [[ "$want_env" != "$have_env" ]]; then
         # shellcheck disable=SC1091
         set +u; source "$ROS_DIR/setup.bash"; set -u
         python3 -m venv --system-site-packages "$VENV" || fail "venv" "python3 -m venv failed (apt install python3-venv?)"
-        # numpy/scipy/yaml come with ROS (Debian/Ubuntu packages); only install what is missing.
-        "$VENV/bin/python" - <<'EOF' || "$VENV/bin/pip" install -q -c "$ROOT/requirements.lock.txt" numba rosbags matplotlib pytest pytest-xdist dask distributed || fail "pip" "installing the extras failed"
+        # numpy/scipy/yaml come with ROS (Debian/Ubuntu packages); only install what is missing,
+        # pinned as requirements.lock.txt but for numpy and scipy (the system's stay).
+        "$VENV/bin/python" - <<'EOF' || { grep -v -E '^(numpy|scipy)==' "$ROOT/requirements.lock.txt" >"$ROOT/.cache/constraints-system.txt"; "$VENV/bin/pip" install -q -c "$ROOT/.cache/constraints-system.txt" numba rosbags matplotlib pytest pytest-xdist dask distributed; } || fail "pip" "installing the extras failed"
 import importlib, sys
 missing = [m for m in ("numpy", "scipy", "numba", "yaml", "rosbags", "matplotlib", "pytest", "xdist", "dask", "distributed") if importlib.util.find_spec(m) is None]
 sys.exit(1 if missing else 0)
@@ -143,10 +144,22 @@ if [[ "$want_build" != "$(cat "$BUILD_STAMP" 2>/dev/null || true)" || ! -f "$WS/
     fi
     echo "$want_build" >"$BUILD_STAMP"
     log "build done"
-    # the physics' compiled kernels (cpf_sim.kernels): compiled once here and cached beside their
-    # source, so that no node or test pays the compilation (about 3 s) later
+fi
+
+# ---------------------------------------------------------------- step 3: the physics' compiled kernels
+# cpf_sim.kernels (numba) is compiled at its first import and cached beside its source; numba's
+# cache is keyed on the file's time and size, so it is compiled here whenever those changed, and
+# no node or test pays the compilation (about 4 s) later. A failure leaves no stamp.
+KERNELS="$WS/src/cpf_sim/cpf_sim/kernels.py"
+KERNEL_STAMP="$WS/install/.cpf-kernels-stamp"
+want_kernels="$(stat -c '%Y %s' "$KERNELS")"
+if [[ "$want_kernels" != "$(cat "$KERNEL_STAMP" 2>/dev/null || true)" ]]; then
     log "compiling the physics kernels (numba)"
-    (set +u; source "$WS/install/setup.bash" >/dev/null 2>&1; "$VENV/bin/python" -c 'import cpf_sim.kernels') \
-        >"$ROOT/.cache/kernels.log" 2>&1 || { cat "$ROOT/.cache/kernels.log" >&2; fail "kernels" "compiling cpf_sim.kernels failed"; }
+    if ! (set +u; source "$WS/install/setup.bash" >/dev/null 2>&1; "$VENV/bin/python" -c 'import cpf_sim.kernels') \
+            >"$ROOT/.cache/kernels.log" 2>&1; then
+        cat "$ROOT/.cache/kernels.log" >&2
+        fail "kernels" "compiling cpf_sim.kernels failed; full log in .cache/kernels.log"
+    fi
+    echo "$want_kernels" >"$KERNEL_STAMP"
 fi
 echo "$MODE" >"$STAMPS/mode"

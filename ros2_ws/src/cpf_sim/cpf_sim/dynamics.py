@@ -87,7 +87,6 @@ class Dynamics:
         self._no_ext_u, self._no_ext_l = np.zeros((n, 3)), np.zeros(3)
         self._mu0 = np.empty(n)
         self._no_release = np.zeros(n, dtype=bool)
-        self._Lw_k = np.array(P.wire_length, dtype=float)   # a writable copy: the kernels' type
 
     # -- forces and the right-hand side --------------------------------------------------
     def _wires(self, X, flm, mact, gc, held):
@@ -139,11 +138,14 @@ class Dynamics:
         if gc is not None:
             return self._rk4_numpy(x, act, yaw0, h, gc, held)
         x = np.ascontiguousarray(x, dtype=float)
-        xn = np.empty_like(x)
+        if x.shape != (self._lay.size,):
+            raise ValueError(f'state: expected a flat state of {self._lay.size} values, got shape {x.shape}')
+        xn = np.empty(x.shape)
         mu = self._mu0
         has_ext = held.ext_l is not None
-        rk4_free(x, float(h), held.fl * self._inv_m_col, np.ascontiguousarray(held.b3d), np.ascontiguousarray(yaw0),
-                 np.ascontiguousarray(held.r), self._m * act, self._U, self._S,
+        rk4_free(x, float(h), held.fl * self._inv_m_col, np.ascontiguousarray(held.b3d, dtype=float),
+                 np.ascontiguousarray(yaw0, dtype=float), np.ascontiguousarray(held.r, dtype=float), self._m * act,
+                 self._U, self._S,
                  held.ext_u if has_ext else self._no_ext_u, held.ext_l if has_ext else self._no_ext_l,
                  has_ext, xn, mu)
         return xn, mu[:, None].copy(), None
@@ -635,8 +637,10 @@ class Dynamics:
             sliding = gc[3].copy()
         n = self.n
         tau, tension, residual, slack, load_force = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n), np.empty(3)
-        wire_outputs(np.ascontiguousarray(mu[:, 0]), Lv, np.ascontiguousarray(L2[:, 0]), self._Lw_k, taut,
-                     self._no_release if released is None else released, released is not None,
+        wire_outputs(np.ascontiguousarray(mu[:, 0]), Lv, np.ascontiguousarray(L2[:, 0]), self._Lw,
+                     np.ascontiguousarray(taut, dtype=bool),
+                     self._no_release if released is None else np.ascontiguousarray(released, dtype=bool),
+                     released is not None,
                      tau, tension, residual, slack, load_force)
         acc = self._ge3 + load_force * self._inv_ml + (0.0 if held.ext_l is None else held.ext_l)
         if gc is not None:

@@ -19,13 +19,27 @@ step", says what they cost and why numba.
 
 Compiled once per machine: ``cache=True`` keeps the machine code beside this file (``__pycache__``),
 so a process after the first loads it (about 0.5 s) instead of compiling it (about 4 s);
-scripts/setup.sh compiles it after the build. Every signature is explicit: an argument of another
-type or layout is a TypeError, never a second compilation.
+scripts/setup.sh compiles it whenever this file changed. Every signature is explicit, its inputs
+read-only (a writable array is taken too): an argument of another type or layout is a TypeError,
+never a second compilation.
 """
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit as _njit
+
+
+def njit(sig, **kw):
+    """numba.njit(sig, cache=True, nogil=True), compiled now; where numba finds nowhere to keep
+    its cache (this directory and ~/.cache both read-only) it compiles without one."""
+    def deco(fn):
+        try:
+            return _njit(sig, cache=True, nogil=True, **kw)(fn)
+        except RuntimeError as e:        # 'cannot cache function ...: no locator available'
+            if 'cannot cache' not in str(e):
+                raise
+            return _njit(sig, nogil=True, **kw)(fn)
+    return deco
 
 __all__ = ['rk4_free', 'wires_free', 'distances', 'wire_outputs', 'feasible_forces', 'constants', 'U_INV_M', 'U_DM', 'U_C0L2', 'U_KR', 'U_KW', 'U_J', 'NU']
 
@@ -53,25 +67,27 @@ def constants(params):
     return U, S
 
 
+# Input arrays are declared read-only: a writable array converts to that, so both are taken.
+_RO1 = 'Array(float64, 1, "C", readonly=True)'
+_RO2 = 'Array(float64, 2, "C", readonly=True)'
+_ROB = 'Array(boolean, 1, "C", readonly=True)'
 # wire_outputs(mu, Lv, L2, Lw, taut, released, any_released, tau, tension, residual, slack, load_force)
-_OUT_SIG = ('void(float64[::1], float64[:, ::1], float64[::1], float64[::1], boolean[::1], boolean[::1], boolean, '
+_OUT_SIG = (f'void({_RO1}, {_RO2}, {_RO1}, {_RO1}, {_ROB}, {_ROB}, boolean, '
             'float64[:, ::1], float64[::1], float64[::1], float64[::1], float64[::1])')
 # feasible_forces(f, max_thrust2, tan_tilt2, fl, b3d, mag, tilt) -> bool
-_RO = 'Array(float64, 1, "C", readonly=True)'
-_FEAS_SIG = (f'boolean(float64[:, ::1], {_RO}, {_RO}, float64[:, ::1], float64[:, ::1], boolean[::1], '
+_FEAS_SIG = (f'boolean({_RO2}, {_RO1}, {_RO1}, float64[:, ::1], float64[:, ::1], boolean[::1], '
              'boolean[::1])')
 # distances(x, out)
-_DIST_SIG = 'void(float64[::1], float64[::1])'
+_DIST_SIG = f'void({_RO1}, float64[::1])'
 # wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm)
-_WIRES_SIG = ('void(float64[::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], float64[:, ::1], '
-              'float64[::1], boolean, float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1])')
+_WIRES_SIG = (f'void({_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, boolean, '
+              'float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1])')
 # rk4_free(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, xn, mu0)
-_RK4_SIG = ('void(float64[::1], float64, float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], '
-            'float64[::1], float64[:, ::1], float64[::1], float64[:, ::1], float64[::1], boolean, '
-            'float64[::1], float64[::1])')
+_RK4_SIG = (f'void({_RO1}, float64, {_RO2}, {_RO2}, {_RO1}, {_RO1}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, '
+            'boolean, float64[::1], float64[::1])')
 
 
-@njit(_OUT_SIG, cache=True, nogil=True)
+@njit(_OUT_SIG)
 def wire_outputs(mu, Lv, L2, Lw, taut, released, any_released, tau, tension, residual, slack, load_force):
     """StepInfo's wire fields from the multipliers mu (N,), L (N,3) [m], |L|^2 (N,) [m^2] and the
     wires' lengths Lw (N,) [m]: tau = mu L [N] (the wire's force on its UAV), tension =
@@ -92,21 +108,20 @@ def wire_outputs(mu, Lv, L2, Lw, taut, released, any_released, tau, tension, res
         fy += ty
         fz += tz
         d = math.sqrt(L2[i])
-        t = -m * d
-        if t < 0.0:
-            t = 0.0
-        tension[i] = t
+        t = -m * d                       # 'x <= 0: 0' is np.maximum(x, 0.0): -0.0 -> 0.0, NaN kept
+        tension[i] = 0.0 if t <= 0.0 else t
         off = d - Lw[i]
         if taut[i]:
             residual[i] = abs(off)
             slack[i] = 0.0
         else:
-            residual[i] = off if off > 0.0 else 0.0
-            slack[i] = -off if off < 0.0 else 0.0
+            residual[i] = 0.0 if off <= 0.0 else off
+            s = -off
+            slack[i] = 0.0 if s <= 0.0 else s
     load_force[0], load_force[1], load_force[2] = -fx, -fy, -fz
 
 
-@njit(_FEAS_SIG, cache=True, nogil=True)
+@njit(_FEAS_SIG)
 def feasible_forces(f, max_thrust2, tan_tilt2, fl, b3d, mag, tilt):
     """The fast path of ``attitude.limit_forces``: mag (N,) = |f|^2 > max_thrust^2, tilt (N,) =
     the horizontal part beyond up tan(max_tilt), or no upward part. Returns True if no limit is
@@ -132,7 +147,7 @@ def feasible_forces(f, max_thrust2, tan_tilt2, fl, b3d, mag, tilt):
     return ok
 
 
-@njit(_DIST_SIG, cache=True, nogil=True)
+@njit(_DIST_SIG)
 def distances(x, out):
     """out (N,) = ||p_i - p_l|| [m] at flat x (``Wires.distances``)."""
     n = out.shape[0]
@@ -144,7 +159,7 @@ def distances(x, out):
         out[i] = math.sqrt(lx * lx + ly * ly + lz * lz)
 
 
-@njit(_WIRES_SIG, cache=True, nogil=True)
+@njit(_WIRES_SIG)
 def wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm):
     """The wires at flat x with no body on the ground (``Wires.targets`` and ``Wires.woodbury``):
     fills Lv (N,3) = p_i - p_l [m], ac (N,3) the UAVs' accelerations from thrust, drag and the
@@ -221,7 +236,7 @@ def wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm):
         mu[i] -= dinv[i] * (Lv[i, 0] * z0 + Lv[i, 1] * z1 + Lv[i, 2] * z2)
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _stage(x, K, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt, wdk, mu_out):
     """dx/dt at flat x into K with no body on the ground (``Dynamics._rhs``); rdt (N,3,3): R_d^T
     at the stage's time; wdk (N,): kW w_d,z [1/s^2]; mu_out (N,): the multipliers."""
@@ -281,7 +296,7 @@ def _stage(x, K, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt, wdk, mu_out):
         K[iw + 3 * i + 2] = -kR * 0.5 * (E[1, 0] - E[0, 1]) + wd * E[2, 2] - (w0 * J1 * w1 - w1 * J0 * w0) / J2 - kW * w2
 
 
-@njit(_RK4_SIG, cache=True, nogil=True)
+@njit(_RK4_SIG)
 def rk4_free(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, xn, mu0):
     """One RK4 step of length h [s] from the flat state x into xn (no body on the ground, the taut set
     fixed: mact = m * taut (N,) [kg]), the commands held: flm = f_lim / m (N,3) [m/s^2], b3d (N,3)

@@ -104,8 +104,11 @@ class Wires:
 
     def distances(self, x):
         """||p_i - p_l|| (N,) at flat x (a new array; the compiled ``kernels.distances``)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape[0] < self._n3 + 3:
+            raise ValueError(f'state: expected the positions of {self.n} UAVs and the load, got shape {x.shape}')
         out = np.empty(self.n)
-        kernels.distances(np.ascontiguousarray(x, dtype=float), out)
+        kernels.distances(x, out)
         return out
 
     def rel_speed(self, x):

@@ -16,6 +16,14 @@ LOAD0 = np.array([0.0, 0.0, -10.0])
 TOL = 1e-12                      # relative to max(1, |value|)
 
 
+def _same_bits(a, b):
+    """Equal bit for bit: the sign of a zero counts, NaN where the other has NaN."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    nan = np.isnan(a)
+    return (a.shape == b.shape and np.array_equal(nan, np.isnan(b))
+            and np.array_equal(a[~nan].view(np.int64), b[~nan].view(np.int64)))
+
+
 def _rel(a, b):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b)))) if a.size else 0.0
@@ -45,6 +53,8 @@ CASES = [(1, 0), (3, 1), (3, 2), (5, 3), (12, 4), (24, 5)]
 @pytest.mark.parametrize('wind', [False, True])
 def test_the_compiled_rk4_step_equals_the_numpy_stages(n, seed, wind):
     dyn, s, fl, b3d, r, (eu, el), rng = _case(n, seed)
+    fl = fl.copy()
+    fl[0] *= -1.0                                                  # UAV 1: f . b3 > 0, its thrust clipped to 0
     held = _Held(fl, b3d, r, eu if wind else None, el if wind else None)
     for k in range(4):
         act = rng.random(n) > (0.0 if k == 0 else 0.3)          # all taut, then some slack
@@ -72,8 +82,8 @@ def test_the_compiled_wires_equal_targets_and_woodbury(n, seed):
         got = [np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n)]   # Lv, ac, mu, L2, tm
         kernels.wires_free(s.x, flm, mact[:, 0], dyn._U, dyn._S, *(ext or (dyn._no_ext_u, dyn._no_ext_l)),
                            ext is not None, *got)
-        assert np.array_equal(got[0], Lv)                               # differences: the same bits
-        for g, want in zip(got[1:], (a_c, mu[:, 0], L2[:, 0], Tm[:, 0])):
+        assert _same_bits(got[0], Lv) and _same_bits(got[3], L2[:, 0])  # no sum reordered: the same bits
+        for g, want in ((got[1], a_c), (got[2], mu[:, 0]), (got[4], Tm[:, 0])):
             assert _rel(g, want) < TOL
 
 
@@ -93,19 +103,25 @@ def _outputs_numpy(mu, Lv, L2, Lw, taut, released):
 
 
 @pytest.mark.parametrize('seed', range(6))
-def test_the_compiled_wire_outputs_equal_the_numpy_formulas(seed):
+def test_the_compiled_wire_outputs_are_the_numpy_formulas_bit_for_bit(seed):
+    """Elementwise, and the load force a sum in numpy's order: the same bits, the signs of zeros
+    and NaN included. A slack wire's multiplier is +-0 (its mact is 0), one UAV's position NaN."""
     rng = np.random.default_rng(100 + seed)
-    n = int(rng.integers(1, 30))
+    n = int(rng.integers(2, 30))
     mu, Lv, Lw = rng.normal(0, 5, n), rng.normal(0, 1.5, (n, 3)), rng.uniform(1.0, 3.0, n)
-    L2 = np.einsum('ij,ij->i', Lv, Lv)
     taut, released = rng.random(n) > 0.3, rng.random(n) > 0.8
     taut &= ~released
+    mu[~taut] = np.where(rng.random(np.count_nonzero(~taut)) > 0.5, 0.0, -0.0)
+    Lv[~taut] *= 0.9                                                # slack: shorter than its wire
+    if seed % 2:
+        Lv[int(np.flatnonzero(~taut)[0]) if (~taut).any() else 0] = np.nan
+    L2 = np.einsum('ij,ij->i', Lv, Lv)
     out = [np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n), np.empty(3)]
     kernels.wire_outputs(mu, Lv, L2, Lw, taut, released, bool(released.any()), *out)
     want = _outputs_numpy(mu, Lv, L2, Lw, taut, released)
-    for g, w in zip(out[:4], want[:4]):
-        assert np.array_equal(g, w)                                     # elementwise: the same bits
-    assert _rel(out[4], want[4]) < TOL                                  # a sum, reordered
+    for g, w in zip(out, want):
+        assert _same_bits(g, w)
+    assert np.all(np.signbit(out[1]) == False)                     # noqa: E712 (no tension of -0.0)
 
 
 @pytest.mark.parametrize('seed', range(4))
@@ -116,11 +132,14 @@ def test_the_compiled_force_limits_are_the_numpy_ones_bit_for_bit(seed):
     n = 7
     P = paper_params(n)
     f = np.column_stack([rng.normal(0, 5, n), rng.normal(0, 5, n), -rng.uniform(20, 50, n)])
-    fl, b3d, mag, tilt = limit_forces(P, f)
     sq = f * f
     n2 = (sq[:, 0] + sq[:, 1]) + sq[:, 2]
-    assert not mag.any() and not tilt.any()
-    assert np.array_equal(fl, f) and np.array_equal(b3d, f / -np.sqrt(n2)[:, None])
+    got = [np.full((n, 3), np.nan), np.full((n, 3), np.nan), np.ones(n, bool), np.ones(n, bool)]
+    assert kernels.feasible_forces(f, P._max_thrust2, P._tan_tilt2, *got)
+    assert _same_bits(got[0], f) and _same_bits(got[1], f / -np.sqrt(n2)[:, None])
+    assert not got[2].any() and not got[3].any()
+    fl, b3d, mag, tilt = limit_forces(P, f)                         # through limit_forces: the same
+    assert _same_bits(fl, got[0]) and _same_bits(b3d, got[1]) and not mag.any() and not tilt.any()
     g = f.copy()
     g[2] = [40.0, 0.0, -10.0]                                           # beyond the tilt limit
     g[4] = [0.0, 0.0, -10.0 * P.max_thrust[4]]                          # beyond the thrust
@@ -136,7 +155,9 @@ def test_the_compiled_distances_are_the_norms():
     dyn, s, *_ = _case(5, 7)
     x = s.x + rng.normal(0, 0.1, s.x.size)
     L = x[:15].reshape(5, 3) - x[15:18]
-    assert np.array_equal(dyn.wires.distances(x), np.sqrt((L * L).sum(axis=1)))
+    assert _same_bits(dyn.wires.distances(x), np.sqrt((L * L).sum(axis=1)))
+    with pytest.raises(ValueError):
+        dyn.wires.distances(x[:6])                                  # too short: refused, not read past
 
 
 def test_each_kernel_has_its_one_signature_and_refuses_another_layout():
@@ -148,3 +169,27 @@ def test_each_kernel_has_its_one_signature_and_refuses_another_layout():
     with pytest.raises(TypeError):
         kernels.distances(x[::2], np.empty(2))                          # a strided view
     assert len(kernels.distances.signatures) == 1
+
+
+def test_the_step_takes_read_only_and_other_dtype_inputs_as_the_numpy_code_did():
+    """Read-only arrays, an int yaw setpoint, a strided taut mask: the kernels' inputs are
+    read-only and converted, so what the numpy code took, the step takes."""
+    dyn, s, fl, b3d, r, _, rng = _case(3, 11)
+    f = -dyn.params.mass[:, None] * 9.81 * np.array([0.0, 0.0, 1.0]) / 1.2
+    want, _ = dyn.step(s, (f, np.zeros(3)))
+    ro = s.copy()
+    for a in (ro.x, ro.yaw_sp):
+        a.flags.writeable = False
+    fr, yr = f.copy(), np.zeros(3)
+    fr.flags.writeable = yr.flags.writeable = False
+    got, info = dyn.step(ro, (fr, yr))
+    assert _same_bits(got.x, want.x)
+    s_int = s.copy()
+    s_int.yaw_sp = np.round(s.yaw_sp).astype(int)
+    dyn.step(s_int, (f, np.zeros(3)))
+    strided = s.copy()
+    strided.taut = np.repeat(s.taut, 2)[::2]
+    assert not strided.taut.flags.c_contiguous
+    assert _same_bits(dyn.evaluate(strided, (f, np.zeros(3))).tension, dyn.evaluate(s, (f, np.zeros(3))).tension)
+    with pytest.raises(ValueError):
+        dyn._rk4(s.x[:-1], s.taut, s.yaw_sp, 0.01, None, _Held(fl, b3d, r, None, None))
