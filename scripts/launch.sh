@@ -357,8 +357,10 @@ if $want_sim; then
     # the sim leaves step 0 only once the agents, the monitor and, with a recording, the recorder
     # subscribe to /cpf/state, so that the monitor's summary and the bag hold every step (a short
     # lockstep run on a busy machine was over before the monitor, at nice 10, had matched: its
-    # summary said "no state received"); startup_timeout bounds the wait
-    subs=$(( ${#agents[@]} + 1 )); [[ -n "$RECORD" ]] && subs=$(( subs + 1 ))
+    # summary said "no state received"); startup_timeout bounds the wait. The composed agents
+    # share one subscription (composed_agents fans each state out to its nodes).
+    nagent_subs=${#agents[@]}; $COMPOSE && (( nagent_subs > 0 )) && nagent_subs=1
+    subs=$(( nagent_subs + 1 )); [[ -n "$RECORD" ]] && subs=$(( subs + 1 ))
     sargs+=(-p "min_subscribers:=$subs")
     start sim "$LOGDIR/sim.log" "$INSTALL/cpf_sim/lib/cpf_sim/sim" --ros-args "${sargs[@]}"; SIM_PID=$LAST_PID
 fi

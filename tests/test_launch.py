@@ -93,6 +93,10 @@ def test_compose_agents_runs_the_same_mission_in_one_agent_process(tmp_path):
     assert len(seen) == 1 and 'cpf_agent/composed_agents --ids 1,2,3' in seen.pop()
     assert '3 agents in one process: UAVs [1, 2, 3]' in (logs / 'agents.log').read_text()
     assert not (logs / 'agent1.log').exists()
+    sim_log = (logs / 'sim.log').read_text()
+    # the composed agents share one /cpf/state subscription: the sim's min_subscribers counts one
+    # for them (it waited its whole startup_timeout for 3 when it counted one per agent)
+    assert 'min_subscribers' not in sim_log and 'every UAV has answered' in sim_log, sim_log[-2000:]
     summary = (logs / 'summary.txt').read_text()
     worst = float(summary.split('worst after 5 s')[1].split()[0])
     assert worst < 1e-3, summary
