@@ -29,16 +29,17 @@ import numpy as np
 from numba import njit as _njit
 
 
-def njit(sig, **kw):
-    """numba.njit(sig, cache=True, nogil=True), compiled now; where numba finds nowhere to keep
-    its cache (this directory and ~/.cache both read-only) it compiles without one."""
+def njit(*sig):
+    """numba.njit(sig, cache=True, nogil=True) (compiled now with a signature, at its first call
+    without); where numba finds nowhere to keep its cache (this directory and ~/.cache both
+    read-only) it compiles without one."""
     def deco(fn):
         try:
-            return _njit(sig, cache=True, nogil=True, **kw)(fn)
+            return _njit(*sig, cache=True, nogil=True)(fn)
         except RuntimeError as e:        # 'cannot cache function ...: no locator available'
             if 'cannot cache' not in str(e):
                 raise
-            return _njit(sig, nogil=True, **kw)(fn)
+            return _njit(*sig, nogil=True)(fn)
     return deco
 
 __all__ = ['rk4_free', 'wires_free', 'distances', 'wire_outputs', 'feasible_forces', 'constants', 'U_INV_M', 'U_DM', 'U_C0L2', 'U_KR', 'U_KW', 'U_J', 'NU']
@@ -236,7 +237,7 @@ def wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm):
         mu[i] -= dinv[i] * (Lv[i, 0] * z0 + Lv[i, 1] * z1 + Lv[i, 2] * z2)
 
 
-@_njit(cache=True, nogil=True)
+@njit()
 def _stage(x, K, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt, wdk, mu_out):
     """dx/dt at flat x into K with no body on the ground (``Dynamics._rhs``); rdt (N,3,3): R_d^T
     at the stage's time; wdk (N,): kW w_d,z [1/s^2]; mu_out (N,): the multipliers."""
