@@ -61,7 +61,8 @@ PARAMETERS = ParamTable(
           'rviz2 or rqt with `use_sim_time`, `set_graph --at-time`. A lower rate costs them less, and '
           'their ROS time then advances in ticks', range=(0.0, 1e6), unit='Hz of sim time'),
     Param('min_subscribers', int, 0, 'lockstep: do not leave step 0 before `/cpf/state` has this many '
-          'matched subscriptions (launch.sh sets agents + monitor, + the recorder with `--record`); bounded by '
+          'matched subscriptions (launch.sh sets agents + monitor, + the recorder with `--record`; the agents of '
+          '`--compose-agents` count one: they share a subscription); bounded by '
           '`startup_timeout`', range=(0, 10000), unit='subscriptions', read_only=True),
 )
 
