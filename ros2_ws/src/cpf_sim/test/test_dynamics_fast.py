@@ -10,7 +10,7 @@ from cpf_core.geometry import formation_offsets
 from cpf_sim.attitude import desired_attitude, limit_forces
 from cpf_sim.dynamics import Dynamics
 from cpf_sim.initial import hover_state
-from sim_testutil import paper_params, random_params
+from sim_testutil import flown_state, paper_params, random_params
 
 LOAD0 = np.array([0.0, 0.0, -10.0])
 
@@ -94,15 +94,9 @@ def test_step_matches_reference_implementation(n, seed):
     rng = np.random.default_rng(seed)
     P = random_params(n, rng)
     assert P.substeps == 1
-    mu_el = np.full(n, math.radians(60.0)) if n > 1 else np.array([math.pi / 2])
-    rho = formation_offsets(mu_el, 2 * np.pi * np.arange(n) / n, P.wire_length)
-    state, f = hover_state(P, LOAD0 + rho, LOAD0, yaw=rng.uniform(-3, 3, n), max_imbalance=1e-6)
-    dyn = Dynamics(P)
     # perturb the state off the hover (velocities, rates, small attitude error) to exercise
     # every term, keeping the wires taut
-    s = state
-    for _ in range(20):
-        s, _ = dyn.step(s, (f + rng.normal(0, 0.2, (n, 3)), rng.normal(0, 0.5, n)))
+    dyn, s, f = flown_state(P, rng, 20, 0.2)
     assert s.taut.all() and s.slack_transitions == 0
     for _ in range(5):
         cmd = (f + rng.normal(0, 0.2, (n, 3)), rng.normal(0, 0.5, n))

@@ -1,18 +1,13 @@
 """The compiled kernels of the physics (cpf_sim.kernels) against the numpy code they replace, on
 seeded random states: to 1e-12 relative where a sum is reordered, bit for bit where it is not."""
-import math
-
 import numpy as np
 import pytest
 
-from cpf_core.geometry import formation_offsets
 from cpf_sim import kernels
 from cpf_sim.attitude import limit_forces
-from cpf_sim.dynamics import Dynamics, _Held
-from cpf_sim.initial import hover_state
-from sim_testutil import paper_params, random_params
+from cpf_sim.dynamics import _Held
+from sim_testutil import flown_state, paper_params, random_params
 
-LOAD0 = np.array([0.0, 0.0, -10.0])
 TOL = 1e-12                      # relative to max(1, |value|)
 
 
@@ -34,13 +29,7 @@ def _case(n, seed):
     accelerations) of n UAVs with seeded random parameters."""
     rng = np.random.default_rng(seed)
     P = random_params(n, rng, wire_length=rng.uniform(1.5, 2.5, n))
-    el = np.full(n, math.radians(60.0)) if n > 1 else np.array([math.pi / 2])
-    rho = formation_offsets(el, 2 * np.pi * np.arange(n) / n, P.wire_length)
-    state, f = hover_state(P, LOAD0 + rho, LOAD0, yaw=rng.uniform(-3, 3, n), max_imbalance=1e-6)
-    dyn = Dynamics(P)
-    s = state
-    for _ in range(30):
-        s, _ = dyn.step(s, (f + rng.normal(0, 0.3, (n, 3)), rng.normal(0, 0.5, n)))
+    dyn, s, f = flown_state(P, rng, 30, 0.3)
     fl, b3d, _, _ = limit_forces(P, f + rng.normal(0, 0.3, (n, 3)))
     ext = (rng.normal(0, 0.2, (n, 3)), rng.normal(0, 0.3, 3))
     return dyn, s, fl, b3d, rng.normal(0, 0.5, n), ext, rng
