@@ -4,19 +4,27 @@
 The default scenario, as a user runs it: `launch.sh --keep-going --failsafe-timeout 0` starts every
 node; launch.sh's agent 3 is killed with SIGKILL mid-run. The run goes on (launch.sh says why),
 the sim flags UAV 3 stale and its teammates not, and agent 3 is started again by hand, with the
-command line launch.sh uses, RESTART_AFTER s (wall) later. It must join within JOIN_WITHIN s of sim time of its readiness line (`agent of UAV 3 up`: no bound
-is measured from a process's spawn), and from SETTLE s after it joined
-on, its gamma must be within GAP_BOUND of each neighbour's at the same step, as the agents
-report it in /uav<i>/status, its path error below PATH_BOUND, and the sim must say that it
-answers again. (The join is timed apart: a new process and its DDS discovery take
-seconds of wall time, which a lockstep sim running at 3x real time turns into 10 s and more of
-sim time; a fresh-clone CI run of 0073f31 joined 13.6 s after the restart.) What it broadcasts
-on /uav3/gamma from its restart on must be the team's gamma, not the mission's gamma0 (in
-realtime the neighbours use the newest gamma that has arrived: gamma0 tagged with the join step
-jerked them back by metres). The mission then runs to its end and launch.sh exits 0. Lockstep once;
-realtime REALTIME_RUNS times (CPF_TEST_REJOIN_RUNS, 1 by default: every suite run is one more), since
-a realtime rejoin depends on the timing of discovery and of the first states the new process sees
-(it is no luck if it holds every time: CPF_TEST_REJOIN_RUNS=10 tries it ten times).
+command line launch.sh uses, RESTART_AFTER s (wall) later. It must join within JOIN_WITHIN s of
+sim time of its readiness line (`agent of UAV 3 up`: no bound is measured from a process's
+spawn). Its first broadcast must be the team's gamma (within JOIN_GAP), not the mission's
+gamma0 (in realtime the neighbours use the newest gamma that has arrived: gamma0 tagged with
+the join step jerked them back by metres), and what it broadcasts after that must follow on
+without a jump (STEP_SPEED). From SETTLE s after it joined on, its gamma must be within
+GAP_BOUND of each neighbour's at the same step, as the agents report it in /uav<i>/status, its
+path error below PATH_BOUND, and the sim must say that it answers again. The mission then runs
+to its end and launch.sh exits 0. Lockstep once; realtime REALTIME_RUNS times
+(CPF_TEST_REJOIN_RUNS, 1 by default: every suite run is one more), since a realtime rejoin
+depends on the timing of discovery and of the first states the new process sees (it is no luck
+if it holds every time: CPF_TEST_REJOIN_RUNS=10 tries it ten times).
+
+The outage is wall time: the kill, RESTART_AFTER s, and a new process's start-up and DDS
+discovery (seconds). A lockstep sim that waits for nobody while agent 3 is down turns each wall
+second into as many seconds of sim time as the machine's speed allows: 7 to 17 s of outage on
+this machine, and the held vehicle drifts off the team's path for as long. So the lockstep run
+is paced (LOCKSTEP_PACE: agent 1 takes that much more wall time for every answer, launch.sh's
+--slow-agent), which bounds its sim time to about the wall time on any machine: the outage is
+then as long as in realtime (a slower machine only shortens it), and the run stays
+deterministic but for it.
 
 Every process is started with the run's marker and killed at the end, even on failure
 (launchutil.Launch.close, and the restarted agent in a finally)."""
@@ -34,9 +42,13 @@ from launchutil import Launch, Listener, agent_command
 pytestmark = pytest.mark.system
 
 GAP_BOUND = 0.01          # [m] issue 19's target, 10 s after the restart
+JOIN_GAP = 0.1            # [m] the first broadcast after the restart, from the neighbours' gamma
+STEP_SPEED = 6.0          # [m/s] between two of its broadcasts, gamma moves no faster than this (twice
+                          # the profile's cruise speed, 3 m/s; gamma0 instead would jump back by metres)
 PATH_BOUND = 0.1          # [m] the restarted agent's path error, from SETTLE s after the join
 SETTLE = 10.0             # [s sim] after the join
-JOIN_WITHIN = {False: 15.0, True: 10.0}   # [s sim] from the readiness line to the join: lockstep, realtime
+JOIN_WITHIN = 10.0        # [s sim] from the readiness line to the join
+LOCKSTEP_PACE = 0.01      # [s wall] added to agent 1's every answer in lockstep: at most 100 steps per wall second
 KILL_AT = 6.0             # [s sim]
 RESTART_AFTER = 3.0       # [s wall] between the SIGKILL and the restart
 DT = 0.01                 # [s sim] the scenario's step
@@ -104,7 +116,8 @@ def _run(tmp_path, realtime, duration):
     # no failsafe: the silent vehicle holds its last command until its agent is back (it would
     # release its hook after uavs.failsafe_timeout otherwise, and the team re-plan without it)
     args = ['--duration', f'{duration:g}', '--keep-going', '--failsafe-timeout', '0']
-    run = Launch(tmp_path, (['--realtime'] if realtime else []) + args)
+    pace = ['--realtime'] if realtime else ['--slow-agent', f'1:{LOCKSTEP_PACE:g}']
+    run = Launch(tmp_path, pace + args)
     lis = None
     agents = []
     try:
@@ -155,15 +168,22 @@ def _check(tmp_path, realtime, duration):
     print(f'{mode}: restarted at t = {t_restart:.2f} s, joined at step {join_step} ({join_step * DT - t_restart:.2f} s '
           f'of sim time later)')
     ready_step = int(round(t_ready / DT))
-    assert restart_step < join_step <= ready_step + JOIN_WITHIN[realtime] / DT, (join_step, ready_step, log[-3000:])
-    # what it broadcast since its restart (its transient_local history, so every one): the team's gamma
+    assert restart_step < join_step <= ready_step + JOIN_WITHIN / DT, (join_step, ready_step, log[-3000:])
+    # what it broadcast since its restart (its transient_local history, so every one): the team's
+    # gamma at its first, and no jump from one to the next. (It may fall behind the team after
+    # that: its vehicle held its last command while it was down, and the law slows the gamma of
+    # a vehicle that is off its path, eq. 44's h3; SETTLE s later it must have caught up.)
     after = sorted((k, g) for k, g in sent if k > restart_step)
     assert after, (sent, log[-3000:])
-    jumps = [(k, g, _team_gamma(lis, k)) for k, g in after]
-    worst_jump = max(jumps, key=lambda x: abs(x[1] - x[2]))
-    print(f'{mode}: the restarted agent broadcast {len(after)} gammas from step {after[0][0]} on; the farthest '
-          f'from the neighbours: step {worst_jump[0]}, {worst_jump[1]:.3f} m against {worst_jump[2]:.3f} m')
-    assert abs(worst_jump[1] - worst_jump[2]) < 1.0, (jumps[:5], log[-3000:])
+    k0, g0 = after[0]
+    team0 = _team_gamma(lis, k0)
+    print(f'{mode}: the restarted agent broadcast {len(after)} gammas from step {k0} on, the first '
+          f'{g0:.3f} m against the neighbours\' {team0:.3f} m')
+    assert k0 >= join_step and abs(g0 - team0) < JOIN_GAP, (after[:5], team0, log[-3000:])
+    speeds = [(k2, abs(g2 - g1) / ((k2 - k1) * DT)) for (k1, g1), (k2, g2) in zip(after, after[1:])]
+    fastest = max(speeds, key=lambda x: x[1], default=(k0, 0.0))
+    print(f'{mode}: its gamma moved at most {fastest[1]:.2f} m/s between two broadcasts (step {fastest[0]})')
+    assert fastest[1] < STEP_SPEED, (after[:20], log[-3000:])
     # from SETTLE s after the join to the end: within GAP_BOUND of each neighbour, on every
     # common status step (status_period 0.1 s: 30 and more)
     settled = join_step + int(round(SETTLE / DT))
@@ -180,18 +200,17 @@ def _check(tmp_path, realtime, duration):
     assert not lis.state.stale.any() and np.isfinite(lis.state.p).all()
 
 
-def _duration(realtime):
-    """[s sim] long enough for a join as late as JOIN_WITHIN, SETTLE, and 3 s of statuses (the
-    restart comes RESTART_AFTER s of wall time after KILL_AT: as much sim time in realtime, and
-    up to four times that in lockstep, whose sim waits for nobody while agent 3 is down: 18.7 s
-    here)."""
-    return KILL_AT + RESTART_AFTER * (1.0 if realtime else 4.0) + JOIN_WITHIN[realtime] + SETTLE + 3.0
+def _duration():
+    """[s sim] long enough for a join as late as JOIN_WITHIN, SETTLE, and 3 s of statuses. The
+    restart comes RESTART_AFTER s of wall time after KILL_AT: as much sim time in realtime and
+    in the paced lockstep (LOCKSTEP_PACE), or less on a slower machine."""
+    return KILL_AT + RESTART_AFTER + JOIN_WITHIN + SETTLE + 3.0
 
 
 def test_lockstep_a_sigkilled_agent_restarted_by_hand_rejoins(tmp_path):
-    _check(tmp_path, realtime=False, duration=_duration(False))
+    _check(tmp_path, realtime=False, duration=_duration())
 
 
 @pytest.mark.parametrize('attempt', range(REALTIME_RUNS))
 def test_realtime_a_sigkilled_agent_restarted_by_hand_rejoins_every_time(tmp_path, attempt):
-    _check(tmp_path, realtime=True, duration=_duration(True))
+    _check(tmp_path, realtime=True, duration=_duration())
