@@ -1,0 +1,209 @@
+"""A rigid-body load on N wires (issue 32, its physics' first part), numpy: the load's
+parameters, checked with the scenario key named; the wires' multipliers by Udwadia-Kalaba on the
+body's six degrees of freedom; and the body's equations of motion with a unit quaternion.
+
+The model and its derivation: docs/rigid_load.md. In short, wire i runs from UAV i at p_i to the
+attachment point p_l + s_i of the load, s_i = R r_i (r_i fixed in the body). While it is taut it
+holds g_i = (|L_i|^2 - d_i^2) / 2 = 0, L_i = p_i - p_l - s_i, and pulls UAV i with mu_i L_i and
+the load with -mu_i L_i at s_i (mu_i = -T_i / |L_i| <= 0). The multipliers solve
+
+    (diag(b_i |L_i|^2) + L L^T / m_l + C J_w^-1 C^T) mu = rhs,     C_i = s_i x L_i,
+
+b_i = 1 / m_i (0: a UAV held where it is), J_w = R J R^T, rhs the constraints' second derivative
+with Baumgarte's terms (``solve``). Where the wires are redundant (anchored ends only: a UAV's
+mass makes the matrix positive definite) the solve takes the minimum-norm multipliers. With every r_i = 0 the last term vanishes and this is the
+point-mass system of ``cpf_sim.wires.Wires.woodbury``: test_rigid.py checks that they agree.
+
+Not yet here (issue 32's other parts): slack events and impacts, ground contact for a box, and
+the wiring into ``cpf_sim.dynamics.Dynamics`` and the scenario. Frames: world NED, body axes x
+forward, y right, z down; quaternions (x, y, z, w), body to world, as in cpf_msgs.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ['RigidLoad', 'RigidLoadError', 'Accelerations', 'solve', 'quat_to_matrix', 'quat_rate',
+           'box_inertia', 'ATTACH_TOL']
+
+ATTACH_TOL = 1e-9           # [m] an attachment point may lie this far outside the box (on its surface)
+
+
+class RigidLoadError(ValueError):
+    """A rigid load's setting that cannot be simulated; the message names its scenario key."""
+
+
+def box_inertia(mass: float, sides) -> np.ndarray:
+    """(3,3) [kg m^2] of a solid box of uniform density about its centre, body axes along its sides."""
+    a, b, c = (float(x) for x in sides)
+    return float(mass) / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+@dataclass(frozen=True, eq=False)
+class RigidLoad:
+    """The load as a rigid body: ``mass`` [kg]; ``inertia`` (3,3) [kg m^2] about its centre of mass,
+    body frame; ``sides`` (3,) [m] of the box that is its shape (contact and drag), centred on the
+    centre of mass; ``attach`` (N,3) [m] each wire's attachment point, body frame. ``key`` is the
+    scenario section the values came from, for the error messages."""
+    mass: float
+    inertia: np.ndarray
+    sides: np.ndarray
+    attach: np.ndarray
+    key: str = 'load'
+
+    def __post_init__(self):
+        k = self.key
+        m = float(self.mass)
+        if not (math.isfinite(m) and m > 0.0):
+            raise RigidLoadError(f'{k}.mass: must be a finite mass > 0 kg, got {self.mass!r}')
+        sides = np.asarray(self.sides, dtype=float)
+        if sides.shape != (3,) or not np.all(np.isfinite(sides)) or not np.all(sides > 0.0):
+            raise RigidLoadError(f'{k}.sides: must be 3 finite lengths > 0 m, got {self.sides!r}')
+        J = np.asarray(self.inertia, dtype=float)
+        if J.shape == (3,):
+            J = np.diag(J)
+        if J.shape != (3, 3) or not np.all(np.isfinite(J)):
+            raise RigidLoadError(f'{k}.inertia: must be 3 principal moments or a 3 x 3 matrix [kg m^2], '
+                                 f'got {self.inertia!r}')
+        if not np.allclose(J, J.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.max(np.abs(J))))):
+            raise RigidLoadError(f'{k}.inertia: must be symmetric, got {J.tolist()}')
+        J = 0.5 * (J + J.T)
+        eig = np.linalg.eigvalsh(J)
+        if not eig[0] > 0.0:
+            raise RigidLoadError(f'{k}.inertia: must be positive definite (its eigenvalues are '
+                                 f'{", ".join(f"{e:.6g}" for e in eig)} kg m^2)')
+        # a body's principal moments obey the triangle inequality (each <= the sum of the others)
+        if eig[2] > eig[0] + eig[1] + 1e-12 * eig[2]:
+            raise RigidLoadError(f'{k}.inertia: no body has these principal moments ({", ".join(f"{e:.6g}" for e in eig)}'
+                                 f' kg m^2): the largest exceeds the sum of the other two')
+        att = np.asarray(self.attach, dtype=float)
+        if att.ndim != 2 or att.shape[1] != 3 or att.shape[0] < 1 or not np.all(np.isfinite(att)):
+            raise RigidLoadError(f'{k}.attach: must be one point [x, y, z] (m, body frame) per wire, '
+                                 f'got {self.attach!r}')
+        half = 0.5 * sides
+        for i, r in enumerate(att):
+            if np.any(np.abs(r) > half + ATTACH_TOL):
+                raise RigidLoadError(f'{k}.attach[{i}]: {r.tolist()} m is outside the box of sides '
+                                     f'{sides.tolist()} m (its centre at the centre of mass)')
+        object.__setattr__(self, 'mass', m)
+        object.__setattr__(self, 'sides', sides)
+        object.__setattr__(self, 'inertia', J)
+        object.__setattr__(self, 'attach', att)
+        object.__setattr__(self, '_inv_inertia', np.linalg.inv(J))
+
+    @classmethod
+    def box(cls, mass: float, sides, attach, key: str = 'load') -> 'RigidLoad':
+        """A solid box of uniform density (``box_inertia``)."""
+        sides = np.asarray(sides, dtype=float)
+        if sides.shape != (3,):
+            raise RigidLoadError(f'{key}.sides: must be 3 lengths [m], got {sides.tolist()!r}')
+        return cls(mass, box_inertia(mass, sides), sides, attach, key)
+
+    @property
+    def n(self) -> int:
+        return self.attach.shape[0]
+
+    @property
+    def inv_inertia(self) -> np.ndarray:
+        return self._inv_inertia
+
+    def corners(self) -> np.ndarray:
+        """(8,3) [m] the box's corners, body frame."""
+        h = 0.5 * self.sides
+        return np.array([[sx * h[0], sy * h[1], sz * h[2]]
+                         for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+    def top_corners(self) -> np.ndarray:
+        """(4,3) [m] the corners of its top face (z = -c/2: NED, z down), counter-clockwise seen
+        from above from the front-left: (+, -), (+, +), (-, +), (-, -) in (x, y)."""
+        a, b, c = 0.5 * self.sides
+        return np.array([[a, -b, -c], [a, b, -c], [-a, b, -c], [-a, -b, -c]])
+
+
+class Accelerations(NamedTuple):
+    """What ``solve`` returns: ``mu`` (N,) the multipliers (0 on a slack wire; force on UAV i =
+    mu_i L_i); ``tension`` (N,) [N] = -mu_i |L_i|; ``a_uav`` (N,3) [m/s^2] and ``a_load`` (3,)
+    the translational accelerations with the wires; ``omega_dot`` (3,) [rad/s^2] the load's body
+    angular acceleration; ``L`` (N,3) [m] the wire vectors p_i - (p_l + s_i)."""
+    mu: np.ndarray
+    tension: np.ndarray
+    a_uav: np.ndarray
+    a_load: np.ndarray
+    omega_dot: np.ndarray
+    L: np.ndarray
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """(3,3) body-to-world rotation of the unit quaternion q = (x, y, z, w)."""
+    x, y, z, w = (float(c) for c in q)
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
+
+
+def quat_rate(q, omega) -> np.ndarray:
+    """dq/dt = q (x) (omega, 0) / 2 for q = (x, y, z, w) and the body angular velocity omega [rad/s]."""
+    x, y, z, w = (float(c) for c in q)
+    p, r_, s = (float(c) for c in omega)
+    return 0.5 * np.array([w * p + y * s - z * r_,
+                           w * r_ + z * p - x * s,
+                           w * s + x * r_ - y * p,
+                           -x * p - y * r_ - z * s])
+
+
+def solve(load: RigidLoad, p_uav, v_uav, a_uav, inv_mass, p_load, v_load, a_load, q, omega, taut,
+          lengths, c1: float, c0: float, torque=None) -> Accelerations:
+    """The wires' multipliers and every body's acceleration at one instant.
+
+    p_uav, v_uav (N,3): the UAVs' positions [m] and velocities [m/s], world; a_uav (N,3) their
+    accelerations without the wires (thrust, drag, gravity, outside forces) [m/s^2]; inv_mass
+    (N,) 1 / m_i [1/kg] (0: a UAV held where it is, an anchor); p_load, v_load (3,) the centre
+    of mass's position and velocity; a_load (3,) its acceleration without the wires (gravity,
+    outside forces); q the load's attitude (x, y, z, w), omega (3,) its body angular velocity
+    [rad/s]; torque (3,) an outside torque on it [N m], body frame (None: none); taut (N,) bool,
+    the wires held at their length; lengths (N,) [m]; c1 = 2 zeta w [1/s], c0 = w^2 / 2 [1/s^2]
+    Baumgarte's constants (cpf_sim.wires.Wires: the same)."""
+    n = load.n
+    pu = np.asarray(p_uav, dtype=float).reshape(n, 3)
+    vu = np.asarray(v_uav, dtype=float).reshape(n, 3)
+    au = np.asarray(a_uav, dtype=float).reshape(n, 3)
+    bi = np.asarray(inv_mass, dtype=float).reshape(n)
+    pl = np.asarray(p_load, dtype=float).reshape(3)
+    vl = np.asarray(v_load, dtype=float).reshape(3)
+    al = np.asarray(a_load, dtype=float).reshape(3)
+    W = np.asarray(omega, dtype=float).reshape(3)
+    act = np.asarray(taut, dtype=bool).reshape(n)
+    d = np.asarray(lengths, dtype=float).reshape(n)
+    R = quat_to_matrix(q)
+    J, Ji = load.inertia, load.inv_inertia
+    tau = np.zeros(3) if torque is None else np.asarray(torque, dtype=float).reshape(3)
+    s = load.attach @ R.T                                # s_i = R r_i, world
+    w = R @ W                                            # angular velocity, world
+    Lv = pu - pl - s
+    Ld = vu - vl - np.cross(w, s)
+    Wd_free = Ji @ (tau - np.cross(W, J @ W))            # Euler's equations without the wires
+    alpha_free = R @ Wd_free
+    a_att = al + np.cross(alpha_free, s) + np.cross(w, np.cross(w, s))   # attachment points, free
+    C = np.cross(s, Lv)
+    L2 = np.einsum('ij,ij->i', Lv, Lv)
+    rhs = (-np.einsum('ij,ij->i', Ld, Ld) - np.einsum('ij,ij->i', Lv, au - a_att)
+           - c1 * np.einsum('ij,ij->i', Lv, Ld) - c0 * (L2 - d * d))
+    mu = np.zeros(n)
+    if act.any():
+        Jw_inv = R @ Ji @ R.T
+        La, Ca = Lv[act], C[act]
+        K = np.diag(bi[act] * L2[act]) + (La @ La.T) / load.mass + Ca @ Jw_inv @ Ca.T
+        # positive definite when every taut wire's UAV has a mass; with anchors (b_i = 0) the
+        # wires can be redundant (a self-stress: four wires symmetric about the centre) and K
+        # singular: the minimum-norm multipliers are then the even share among them
+        mu[act] = np.linalg.lstsq(K, rhs[act], rcond=None)[0]
+    F = mu[:, None] * Lv                                 # the wires' forces on the UAVs, world
+    a_u = au + bi[:, None] * F
+    a_l = al - F.sum(axis=0) / load.mass
+    torque_w = -(mu[:, None] * C).sum(axis=0)            # sum of s_i x (-mu_i L_i)
+    Wd = Ji @ (tau + R.T @ torque_w - np.cross(W, J @ W))
+    return Accelerations(mu=mu, tension=-mu * np.sqrt(L2), a_uav=a_u, a_load=a_l, omega_dot=Wd, L=Lv)
