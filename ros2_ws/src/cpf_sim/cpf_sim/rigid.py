@@ -14,8 +14,11 @@ with Baumgarte's terms (``solve``). Where the wires are redundant (anchored ends
 mass makes the matrix positive definite) the solve takes the minimum-norm multipliers. With every r_i = 0 the last term vanishes and this is the
 point-mass system of ``cpf_sim.wires.Wires.woodbury``: test_rigid.py checks that they agree.
 
-Not yet here (issue 32's other parts): slack events and impacts, ground contact for a box, and
-the wiring into ``cpf_sim.dynamics.Dynamics`` and the scenario. Frames: world NED, body axes x
+A slack wire that comes taut again is an impact (``retighten``): the positions are projected back
+onto the wires' lengths and an inelastic impulse stops the taut wires' stretching, both through
+the same matrix K. Not yet here (issue 32's other parts): the location of those events inside a
+step, ground contact for a box, and the wiring into ``cpf_sim.dynamics.Dynamics`` and the
+scenario. Frames: world NED, body axes x
 forward, y right, z down; quaternions (x, y, z, w), body to world, as in cpf_msgs.
 """
 from __future__ import annotations
@@ -26,8 +29,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ['RigidLoad', 'RigidLoadError', 'Accelerations', 'solve', 'quat_to_matrix', 'quat_rate',
-           'box_inertia', 'ATTACH_TOL']
+from .wires import REST_SPEED, STRETCH_TOL
+
+__all__ = ['RigidLoad', 'RigidLoadError', 'Accelerations', 'Bodies', 'solve', 'retighten', 'quat_to_matrix',
+           'quat_rate', 'quat_turn', 'box_inertia', 'ATTACH_TOL']
 
 ATTACH_TOL = 1e-9           # [m] an attachment point may lie this far outside the box (on its surface)
 
@@ -155,6 +160,20 @@ def quat_rate(q, omega) -> np.ndarray:
                            -x * p - y * r_ - z * s])
 
 
+def _solve_set(load, R, Lv, C, L2, bi, act, rhs) -> np.ndarray:
+    """mu (N,): K mu = rhs on the wires of ``act`` (K of the module's docstring), 0 on the others."""
+    mu = np.zeros(len(act))
+    if act.any():
+        Jw_inv = R @ load.inv_inertia @ R.T
+        La, Ca = Lv[act], C[act]
+        K = np.diag(bi[act] * L2[act]) + (La @ La.T) / load.mass + Ca @ Jw_inv @ Ca.T
+        # positive definite when every taut wire's UAV has a mass; with anchors (b_i = 0) the
+        # wires can be redundant (a self-stress: four wires symmetric about the centre) and K
+        # singular: the minimum-norm multipliers are then the even share among them
+        mu[act] = np.linalg.lstsq(K, rhs[act], rcond=None)[0]
+    return mu
+
+
 def solve(load: RigidLoad, p_uav, v_uav, a_uav, inv_mass, p_load, v_load, a_load, q, omega, taut,
           lengths, c1: float, c0: float, torque=None) -> Accelerations:
     """The wires' multipliers and every body's acceleration at one instant.
@@ -192,18 +211,100 @@ def solve(load: RigidLoad, p_uav, v_uav, a_uav, inv_mass, p_load, v_load, a_load
     L2 = np.einsum('ij,ij->i', Lv, Lv)
     rhs = (-np.einsum('ij,ij->i', Ld, Ld) - np.einsum('ij,ij->i', Lv, au - a_att)
            - c1 * np.einsum('ij,ij->i', Lv, Ld) - c0 * (L2 - d * d))
-    mu = np.zeros(n)
-    if act.any():
-        Jw_inv = R @ Ji @ R.T
-        La, Ca = Lv[act], C[act]
-        K = np.diag(bi[act] * L2[act]) + (La @ La.T) / load.mass + Ca @ Jw_inv @ Ca.T
-        # positive definite when every taut wire's UAV has a mass; with anchors (b_i = 0) the
-        # wires can be redundant (a self-stress: four wires symmetric about the centre) and K
-        # singular: the minimum-norm multipliers are then the even share among them
-        mu[act] = np.linalg.lstsq(K, rhs[act], rcond=None)[0]
+    mu = _solve_set(load, R, Lv, C, L2, bi, act, rhs)
     F = mu[:, None] * Lv                                 # the wires' forces on the UAVs, world
     a_u = au + bi[:, None] * F
     a_l = al - F.sum(axis=0) / load.mass
     torque_w = -(mu[:, None] * C).sum(axis=0)            # sum of s_i x (-mu_i L_i)
     Wd = Ji @ (tau + R.T @ torque_w - np.cross(W, J @ W))
     return Accelerations(mu=mu, tension=-mu * np.sqrt(L2), a_uav=a_u, a_load=a_l, omega_dot=Wd, L=Lv)
+
+
+def quat_turn(q, rotvec) -> np.ndarray:
+    """q turned by the rotation vector ``rotvec`` [rad] about world axes: exp(rotvec) (x) q, unit."""
+    x, y, z, w = (float(c) for c in q)
+    a = np.asarray(rotvec, dtype=float).reshape(3)
+    angle = float(np.linalg.norm(a))
+    if angle < 1e-300:
+        return np.array([x, y, z, w])
+    u = a * (math.sin(0.5 * angle) / angle)
+    c = math.cos(0.5 * angle)
+    ux, uy, uz = (float(v) for v in u)
+    out = np.array([c * x + ux * w + uy * z - uz * y,
+                    c * y + uy * w + uz * x - ux * z,
+                    c * z + uz * w + ux * y - uy * x,
+                    c * w - ux * x - uy * y - uz * z])
+    return out / np.linalg.norm(out)
+
+
+class Bodies(NamedTuple):
+    """The positions and velocities of the UAVs as the wires see them and of the load: p_uav,
+    v_uav (N,3) [m, m/s, world]; p_load, v_load (3,); q (4,) (x, y, z, w); omega (3,) [rad/s, body]."""
+    p_uav: np.ndarray
+    v_uav: np.ndarray
+    p_load: np.ndarray
+    v_load: np.ndarray
+    q: np.ndarray
+    omega: np.ndarray
+
+
+def _geometry(load, b):
+    R = quat_to_matrix(b.q)
+    s = load.attach @ R.T
+    Lv = b.p_uav - b.p_load - s
+    return R, s, Lv, np.cross(s, Lv), np.einsum('ij,ij->i', Lv, Lv)
+
+
+def retighten(load: RigidLoad, bodies: Bodies, inv_mass, taut, lengths, released=None):
+    """The re-tightening impact of the rigid load, as ``cpf_sim.wires.Wires.retighten`` is the point
+    mass's: the positions are projected onto the lengths of the wires in the set (mass-weighted
+    Gauss-Newton through K: the UAVs and the load move and the load turns, the centre of mass of
+    the whole does not move), a slack wire left longer than its length joins the set; then an
+    inelastic impulse along the wires makes d/dt |L_i| = 0 on every wire of the set. A wire whose
+    impulse would push is released, most-pushing first, unless the push changes its relative
+    speed by less than REST_SPEED (resting contact, kept taut). The impulses are internal: the
+    linear momentum and the angular momentum are unchanged, and the kinetic energy does not grow.
+    ``released`` (N,) bool or None: wires never to join. Returns (the new Bodies, the set)."""
+    n = load.n
+    bi = np.asarray(inv_mass, dtype=float).reshape(n)
+    d = np.asarray(lengths, dtype=float).reshape(n)
+    act = np.array(taut, dtype=bool).reshape(n)
+    attached = None if released is None else ~np.asarray(released, dtype=bool).reshape(n)
+    if attached is not None:
+        act &= attached
+    b = Bodies(*(np.array(a, dtype=float) for a in bodies))
+    stretched = (d + STRETCH_TOL) ** 2
+    for _ in range(8):                                   # positions: g_i = (|L_i|^2 - d_i^2) / 2 = 0
+        R, s, Lv, C, L2 = _geometry(load, b)
+        over = L2 > stretched
+        act |= over if attached is None else over & attached
+        g = 0.5 * (L2 - d * d) * act
+        if np.max(np.abs(g)) < 1e-14:
+            break
+        nu = _solve_set(load, R, Lv, C, L2, bi, act, -g)
+        dp = nu[:, None] * Lv
+        turn = -(R @ load.inv_inertia @ R.T) @ (nu[:, None] * C).sum(axis=0)
+        b = b._replace(p_uav=b.p_uav + bi[:, None] * dp, p_load=b.p_load - dp.sum(axis=0) / load.mass,
+                       q=quat_turn(b.q, turn))
+    R, s, Lv, C, L2 = _geometry(load, b)
+    w = R @ b.omega
+    Ld = b.v_uav - b.v_load - np.cross(w, s)
+    rhs = -np.einsum('ij,ij->i', Lv, Ld)
+    Jw_inv = R @ load.inv_inertia @ R.T
+    # the push that changes wire i's relative speed by REST_SPEED on its own: K_ii nu / |L_i|
+    K_ii = bi * L2 + L2 / load.mass + np.einsum('ij,jk,ik->i', C, Jw_inv, C)
+    nu_tol = REST_SPEED * np.sqrt(L2) / K_ii
+    nu = np.zeros(n)
+    while act.any():
+        nu = _solve_set(load, R, Lv, C, L2, bi, act, rhs)
+        pushing = np.where(act, nu - nu_tol, -np.inf)
+        i = int(np.argmax(pushing))
+        if pushing[i] <= 0.0:
+            break
+        act[i] = False
+        nu = np.zeros(n)
+    imp = nu[:, None] * Lv                               # impulse on UAV i [N s], world
+    w = w - Jw_inv @ (nu[:, None] * C).sum(axis=0)
+    b = b._replace(v_uav=b.v_uav + bi[:, None] * imp, v_load=b.v_load - imp.sum(axis=0) / load.mass,
+                   omega=R.T @ w)
+    return b, act

@@ -337,3 +337,82 @@ def test_the_quaternion_is_the_projects_convention_and_its_rate_is_r_times_the_b
         dR = (quat_to_matrix(q + eps * qd) - quat_to_matrix(q - eps * qd)) / (2 * eps)
         Wx = np.array([[0.0, -W[2], W[1]], [W[2], 0.0, -W[0]], [-W[1], W[0], 0.0]])
         np.testing.assert_allclose(dR, R @ Wx, atol=1e-9)
+
+
+# ------------------------------------------------------------------ re-tightening
+
+def _momenta(load, b, m_u):
+    """(linear momentum, angular momentum about the origin, kinetic energy) of the UAVs and the load."""
+    R = quat_to_matrix(b.q)
+    w = R @ b.omega
+    Jw = R @ load.inertia @ R.T
+    P = m_u * b.v_uav.sum(axis=0) + load.mass * b.v_load
+    H = (m_u * np.cross(b.p_uav, b.v_uav)).sum(axis=0) + load.mass * np.cross(b.p_load, b.v_load) + Jw @ w
+    E = 0.5 * m_u * np.sum(b.v_uav ** 2) + 0.5 * load.mass * b.v_load @ b.v_load + 0.5 * w @ Jw @ w
+    return P, H, E
+
+
+def _box_on_four(rng, stretch=0.0):
+    """Four 4 kg UAVs on a 2 kg box at its top corners, 30 deg off the vertical, every wire at
+    its length (plus ``stretch`` [m] on wire 0: its UAV moved out along it), with seeded random
+    velocities of the UAVs and the load and a random spin: (load, Bodies, lengths, m_u)."""
+    from cpf_sim.rigid import Bodies
+    m_u, d = 4.0, 3.0
+    load = RigidLoad.box(2.0, (0.8, 0.6, 0.3), RigidLoad.box(2.0, (0.8, 0.6, 0.3), np.zeros((1, 3))).top_corners())
+    out = np.array([[1, -1, 0], [1, 1, 0], [-1, 1, 0], [-1, -1, 0]]) / math.sqrt(2.0)
+    u = out * 0.5 - E3 * math.cos(math.radians(30.0))
+    q = _quat_axis(rng.normal(size=3), 0.2)
+    s = load.attach @ quat_to_matrix(q).T
+    pl = np.array([0.5, -0.3, -10.0])
+    pu = pl + s + d * u
+    pu[0] += stretch * u[0]
+    b = Bodies(pu, rng.normal(0, 0.5, (4, 3)), pl, rng.normal(0, 0.5, 3) + [0.0, 0.0, 1.0], q,
+               rng.normal(0, 1.0, 3))
+    return load, b, np.full(4, d), m_u
+
+
+def test_an_impact_keeps_both_momenta_takes_energy_and_stops_every_taut_wire_stretching():
+    """Every wire at its length and the bodies moving apart (the box falling 1 m/s into the wires,
+    seeded random velocities and spin): after the impact no taut wire stretches or shortens,
+    the linear and angular momentum are what they were (the impulses are internal), and the
+    kinetic energy did not grow; a wire whose ends approach is released, not pushed on."""
+    from cpf_sim.rigid import retighten
+    from cpf_sim.wires import REST_SPEED
+    rng = np.random.default_rng(321)
+    released = 0
+    for trial in range(10):
+        load, b, d, m_u = _box_on_four(rng)
+        P0, H0, E0 = _momenta(load, b, m_u)
+        after, act = retighten(load, b, np.full(4, 1.0 / m_u), np.ones(4, dtype=bool), d)
+        P1, H1, E1 = _momenta(load, after, m_u)
+        np.testing.assert_allclose(P1, P0, atol=1e-12)
+        np.testing.assert_allclose(H1, H0, atol=1e-11)
+        assert E1 <= E0 + 1e-12
+        R = quat_to_matrix(after.q)
+        s = load.attach @ R.T
+        L = after.p_uav - after.p_load - s
+        Ld = after.v_uav - after.v_load - np.cross(R @ after.omega, s)
+        rate = np.einsum('ij,ij->i', L, Ld) / np.linalg.norm(L, axis=1)
+        np.testing.assert_allclose(rate[act], 0.0, atol=1e-12)
+        assert np.all(rate[~act] < -REST_SPEED * 0.999)           # released: its ends approach
+        assert act.any()
+        released += int(np.count_nonzero(~act))
+    print(f'impacts: {released} of 40 wires released')
+    assert 0 < released < 40                                    # both branches taken
+
+
+def test_a_stretched_wire_is_projected_back_to_its_length_without_moving_the_centre_of_mass():
+    """Wire 0 1 mm too long: the projection brings every wire of the set to its length (1e-12 m)
+    and the mass-weighted centre of the UAVs and the load stays where it was."""
+    from cpf_sim.rigid import retighten
+    rng = np.random.default_rng(5)
+    load, b, d, m_u = _box_on_four(rng, stretch=1e-3)
+    b = b._replace(v_uav=np.zeros((4, 3)), v_load=np.zeros(3), omega=np.zeros(3))
+    centre0 = (m_u * b.p_uav.sum(axis=0) + load.mass * b.p_load) / (4 * m_u + load.mass)
+    after, act = retighten(load, b, np.full(4, 1.0 / m_u), np.zeros(4, dtype=bool), d)   # all slack before
+    assert act[0]
+    centre1 = (m_u * after.p_uav.sum(axis=0) + load.mass * after.p_load) / (4 * m_u + load.mass)
+    np.testing.assert_allclose(centre1, centre0, atol=1e-12)
+    res = np.linalg.norm(after.p_uav - after.p_load - load.attach @ quat_to_matrix(after.q).T, axis=1) - d
+    assert abs(res[0]) < 1e-12
+    assert abs(np.linalg.norm(after.q) - 1.0) < 1e-15
