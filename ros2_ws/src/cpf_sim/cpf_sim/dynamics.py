@@ -22,6 +22,7 @@ from .events import GROUND, WIRE, locate, record, transitions
 from .ground import STICK_SPEED, Ground, Resting
 from .kernels import constants, rk4_free, wire_outputs, wires_free
 from .params import SimParams
+from .rigid import RigidWires, quat_rate
 from .state import E3, SimState, StateViews, StepInfo, layout
 from .wires import REL_TOL, RETAUT_TOL, STRETCH_TOL, TENSION_TOL, Wires
 
@@ -56,7 +57,8 @@ class Dynamics:
     def __init__(self, params: SimParams):
         self.params = P = params
         self.n = n = P.n_uav
-        self.wires = Wires(P)
+        self._rigid = rigid = P.rigid_load is not None   # a rigid-body load (cpf_sim.rigid): numpy stages
+        self.wires = RigidWires(P) if rigid else Wires(P)
         self.ground = None if P.ground_z is None else Ground(P)
         self._m = P.mass
         self._m_col = P.mass[:, None]
@@ -65,14 +67,14 @@ class Dynamics:
         self._inv_ml = 1.0 / P.load_mass
         self._mu_tol = (TENSION_TOL / P.wire_length)[:, None]   # push test on mu, taut wires
         self._att = AttitudeLoop(P)
-        self._lay = layout(n)
+        self._lay = layout(n, rigid)
         # wire forces on all bodies: [mu_i L_i; -sum mu_i L_i] = gsum @ (mu L)
         self._gsum = np.vstack([np.eye(n), -np.ones((1, n))])
         self._inv_mall = np.concatenate([1.0 / P.mass, [1.0 / P.load_mass]])[:, None]
-        self._X0 = StateViews(n)
-        self._XS = StateViews(n)
-        self._K = [StateViews(n) for _ in range(4)]
-        self._XE = StateViews(n)
+        self._X0 = StateViews(n, rigid=rigid)
+        self._XS = StateViews(n, rigid=rigid)
+        self._K = [StateViews(n, rigid=rigid) for _ in range(4)]
+        self._XE = StateViews(n, rigid=rigid)
         self._contact = CONTACT_FRACTION * P.wire_length
         self._Lw = P.wire_length
         self._n3 = 3 * n
@@ -94,7 +96,9 @@ class Dynamics:
         ground's Configuration (None: no body on the ground: the compiled ``kernels.wires_free``,
         else ``_wires_numpy``). Returns (a_c, mu, Lv, L2, -T/m, GroundForces or None), per-UAV
         scalars as (N,1) columns (``Wires.targets``); mu the wire multipliers (force on UAV i =
-        mu_i L_i)."""
+        mu_i L_i). With a rigid load, ``_wires_rigid``."""
+        if self._rigid:
+            return self._wires_rigid(X, flm, mact, held)[:6]
         if gc is not None:
             return self._wires_numpy(X, flm, mact, gc, held)
         n = self.n
@@ -113,10 +117,23 @@ class Dynamics:
             return a_c, mu, Lv, L2, Tm, gf
         return a_c, self.wires.woodbury(Lv, L2, rhs, mact), Lv, L2, Tm, None
 
+    def _wires_rigid(self, X, flm, mact, held):
+        """``_wires`` with a rigid load (``RigidWires.solve_at``; no ground): (a_c, mu, Lv, L2, -T/m,
+        None, the cpf_sim.rigid.Accelerations)."""
+        a_c, Tm, acc = self.wires.solve_at(X, flm, mact[:, 0] > 0.0, held.ext_u, held.ext_l)
+        Lv = acc.L
+        return a_c, acc.mu[:, None], Lv, np.einsum('ij,ij->i', Lv, Lv)[:, None], Tm, None, acc
+
     def _rhs(self, X, K, flm, mact, RdT, Mt, gc, held):
         """dx/dt at buffer X into buffer K. Returns (mu (N,1), a new array, GroundForces or None).
-        RdT: R_d^T (N,3,3); Mt (N,3,9): Mt @ vec(R_d^T R) = -kR e_R + kW R^T R_d w_d."""
-        a_c, mu, Lv, _, _, gf = self._wires_numpy(X, flm, mact, gc, held)
+        RdT: R_d^T (N,3,3); Mt (N,3,9): Mt @ vec(R_d^T R) = -kR e_R + kW R^T R_d w_d. A rigid
+        load's attitude and body rates too (cpf_sim.rigid: the quaternion's rate, Euler's equations)."""
+        if self._rigid:
+            a_c, mu, Lv, _, _, gf, acc = self._wires_rigid(X, flm, mact, held)
+            K.ql[:] = quat_rate(X.ql, X.wl)
+            K.wl[:] = acc.omega_dot
+        else:
+            a_c, mu, Lv, _, _, gf = self._wires_numpy(X, flm, mact, gc, held)
         np.copyto(K.pos, X.vel)
         vel = K.vel
         np.matmul(self._gsum, mu * Lv, out=vel)          # wire forces on UAVs and load
@@ -134,8 +151,9 @@ class Dynamics:
         """One RK4 step of length h from flat x with a fixed constraint set (``act``, ``gc``).
         Returns (x_new (new array), mu (N,1) at x: the wire multipliers of the first stage, the
         GroundForces of the last stage or None). With no body on the ground (gc None) it is the
-        compiled ``cpf_sim.kernels.rk4_free``; else the numpy stages (``_rk4_numpy``)."""
-        if gc is not None:
+        compiled ``cpf_sim.kernels.rk4_free``; else, and with a rigid load, the numpy stages
+        (``_rk4_numpy``)."""
+        if gc is not None or self._rigid:
             return self._rk4_numpy(x, act, yaw0, h, gc, held)
         x = np.ascontiguousarray(x, dtype=float)
         if x.shape != (self._lay.size,):
@@ -181,6 +199,9 @@ class Dynamics:
         R *= 1.5
         R2 *= 0.5
         R -= R2
+        if self._rigid:                                  # the load's quaternion back to unit length
+            q = self._lay.view(xn, 'ql')
+            q /= np.sqrt(q @ q)
         return xn, mu, gf
 
     def _mu_at(self, x, act, held):
@@ -522,6 +543,9 @@ class Dynamics:
         lift-offs (``info.contact_transitions``; docs/physics.md, "Ground")."""
         f, r = self._check_commands(commands)
         ext_u, ext_l = self._external(external)
+        if state.x.shape != (self._lay.size,):
+            raise ValueError(f'state: {state.x.shape[0]} values, the dynamics\' layout has {self._lay.size} '
+                             f'({"a rigid" if self._rigid else "a point-mass"} load)')
         if dt is None:
             dt = self.params.dt
         elif not (dt > 0 and math.isfinite(dt)):

@@ -6,7 +6,8 @@ by the single-process baseline in bench/.
 ``make_state`` assembles and checks a state, ``hover_state`` is the state at rest with the load
 hanging under static thrust, and ``tensions_at_rest`` its static wire tensions.
 ``ground_state`` is the state at rest on the ground (``SimParams.ground_z``): bodies on the plane
-in contact, wires taut only where they are at their length.
+in contact, wires taut only where they are at their length. ``rigid_hover_state`` is the state
+at rest of a rigid-body load (``SimParams.rigid_load``), its tensions from the wrench allocation.
 """
 import numpy as np
 
@@ -198,15 +199,22 @@ def hover_state(params: SimParams, uav_positions, load_position, yaw=0.0, max_im
     T = tensions_at_rest(params, p, pl, max_imbalance=max_imbalance)
     L = p - pl
     u = L / np.linalg.norm(L, axis=1, keepdims=True)
+    f, R = _hover_forces(params, T, u, yaw)
+    state = make_state(params, p, pl, rotations=R, yaw_sp=yaw)
+    return state, f
+
+
+def _hover_forces(params, T, u, yaw):
+    """(f (N,3) [N], R (N,3,3)): the hover forces f_i = -m_i g e3 + T_i u_i of wires pulling the
+    UAVs with the tensions T (N,) along -u (N,3), and the attitudes whose thrust axes give them
+    (yaw ``yaw`` (N,)). Raises SetupError if one exceeds max_thrust or max_tilt."""
     f = -params.mass[:, None] * params.gravity * E3 + T[:, None] * u
     fl, b3d, mag, tilt = limit_forces(params, f)
     if np.any(mag | tilt):
         i = int(np.nonzero(mag | tilt)[0][0])
-        raise ValueError(f'initial state: UAV {i + 1} cannot hover here: hover force '
+        raise SetupError(f'initial state: UAV {i + 1} cannot hover here: hover force '
                          f'{np.round(f[i], 4).tolist()} N exceeds max_thrust or max_tilt')
-    R = desired_attitude(b3d, yaw)
-    state = make_state(params, p, pl, rotations=R, yaw_sp=yaw)
-    return state, f
+    return f, desired_attitude(b3d, yaw)
 
 
 def ground_state(params: SimParams, uav_positions, load_position, yaw=0.0) -> SimState:
@@ -246,3 +254,35 @@ def ground_state(params: SimParams, uav_positions, load_position, yaw=0.0) -> Si
         raise SetupError(f'ground_state: {e}') from None
     state.contact = on
     return state
+
+
+def rigid_hover_state(params: SimParams, directions, load_position, load_attitude=(0.0, 0.0, 0.0, 1.0), yaw=0.0):
+    """State at rest with a rigid load (``params.rigid_load``) hanging from its wires, and the hover
+    commands (issue 32; docs/rigid_load.md). ``directions`` (N,3): each wire's direction from its
+    attachment point up to its UAV, world (normalised here); UAV i sits at p_l + R r_i + L_i u_i.
+    The tensions hold the load's weight with no moment about its centre of mass, the minimum-norm
+    share (``cpf_core.wrench.allocate``; SetupError naming ``load.attach`` if the wires cannot carry
+    it); f_i = -m_i g e3 + T_i u_i and each UAV's thrust axis along f_i, yaw ``yaw``. Returns
+    (state, hover_forces (N,3) [N, world], tensions (N,) [N])."""
+    from cpf_core.wrench import WrenchError, allocate
+    from .rigid import quat_to_matrix
+    body = params.rigid_load
+    if body is None:
+        raise SetupError('rigid_hover_state: the parameters have a point-mass load (rigid_load is None)')
+    n = params.n_uav
+    u = per_uav('directions', directions, n, (3,))
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    pl = np.array(load_position, dtype=float).reshape(3)
+    q = np.array(load_attitude, dtype=float).reshape(4)
+    q = q / np.linalg.norm(q)
+    s = body.attach @ quat_to_matrix(q).T
+    try:
+        T = allocate(u, s, -params.load_mass * params.gravity * E3, key=f'{body.key}.attach', min_tension=1e-9)
+    except WrenchError as e:
+        raise SetupError(str(e)) from None
+    p = pl + s + params.wire_length[:, None] * u
+    f, R = _hover_forces(params, T, u, per_uav('yaw', yaw, n))
+    yaw = per_uav('yaw', yaw, n)
+    x = layout(n, True).pack(p=p, pl=pl, v=np.zeros((n, 3)), vl=np.zeros(3), R=R, w=np.zeros((n, 3)),
+                             ql=q, wl=np.zeros(3))
+    return SimState(x=x, yaw_sp=yaw.copy(), taut=np.ones(n, dtype=bool)), f, T

@@ -60,6 +60,9 @@ class SimParams:
     ground_z [m, world NED] or None: the horizontal ground plane z = ground_z (a body is above the
     ground while z < ground_z; docs/physics.md, "Ground"); None: no ground. friction [-]:
     Coulomb coefficient of the ground (static = kinetic), finite and >= 0; required with a ground.
+    rigid_load: None (the point-mass load, the paper's) or a ``cpf_sim.rigid.RigidLoad`` with one
+    attachment point per UAV, whose mass is load_mass (issue 32: in the air only, for now; the
+    state then carries its attitude, ``cpf_sim.state.RIGID_BLOCKS``).
     """
     n_uav: int
     mass: np.ndarray
@@ -79,6 +82,7 @@ class SimParams:
     substeps: int = 0
     ground_z: float | None = None
     friction: float | None = None
+    rigid_load: object = None
 
     def __post_init__(self):
         n = self.n_uav
@@ -139,6 +143,18 @@ class SimParams:
             if not (math.isfinite(mu) and mu >= 0.0):
                 raise ValueError(f'friction: must be finite and non-negative, got {mu}')
             s(self, 'friction', mu)
+        body = self.rigid_load
+        if body is not None:
+            from .rigid import RigidLoad
+            if not isinstance(body, RigidLoad):
+                raise ValueError(f'rigid_load: must be a cpf_sim.rigid.RigidLoad or None, got {type(body).__name__}')
+            if body.n != n:
+                raise ValueError(f'rigid_load: {body.n} attachment points for {n} UAVs ({body.key}.attach: one per wire)')
+            if body.mass != self.load_mass:
+                raise ValueError(f'rigid_load: its mass {body.mass:g} kg is not load_mass {self.load_mass:g} kg')
+            if self.ground_z is not None:
+                raise ValueError('rigid_load: a rigid load with a ground (ground_z) is not simulated yet '
+                                 '(issue 32, item 2: a box on the ground)')
         sub = self.substeps
         if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 0:
             raise ValueError(f'substeps: must be an integer >= 0, got {sub!r}')

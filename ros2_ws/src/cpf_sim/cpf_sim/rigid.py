@@ -29,9 +29,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .wires import REST_SPEED, STRETCH_TOL
+from .state import layout
+from .wires import REST_SPEED, STRETCH_TOL, Wires
 
-__all__ = ['RigidLoad', 'RigidLoadError', 'Accelerations', 'Bodies', 'solve', 'retighten', 'quat_to_matrix',
+__all__ = ['RigidLoad', 'RigidLoadError', 'Accelerations', 'Bodies', 'RigidWires', 'solve', 'retighten', 'quat_to_matrix',
            'quat_rate', 'quat_turn', 'box_inertia', 'ATTACH_TOL']
 
 ATTACH_TOL = 1e-9           # [m] an attachment point may lie this far outside the box (on its surface)
@@ -308,3 +309,59 @@ def retighten(load: RigidLoad, bodies: Bodies, inv_mass, taut, lengths, released
     b = b._replace(v_uav=b.v_uav + bi[:, None] * imp, v_load=b.v_load - imp.sum(axis=0) / load.mass,
                    omega=R.T @ w)
     return b, act
+
+
+class RigidWires(Wires):
+    """``cpf_sim.wires.Wires``' interface for a SimParams with a rigid load (``params.rigid_load``),
+    on the flat state of ``layout(n, rigid=True)``: the distances and rates to the attachment
+    points, the multipliers (``solve_at``) and the impact (``retighten``); the candidates, the
+    slack overshoot and the release of pushing wires are Wires' own, on these distances."""
+
+    def __init__(self, params):
+        super().__init__(params)
+        self.body = params.rigid_load
+        self._lay = lay = layout(self.n, True)
+        self._inv_m = 1.0 / params.mass
+        self._ge3 = params.gravity * np.array([0.0, 0.0, 1.0])
+        self._sl = tuple(lay.blocks[k][0] for k in ('p', 'v', 'pl', 'vl', 'ql', 'wl'))
+
+    def bodies(self, x) -> Bodies:
+        """The Bodies of flat x (copies)."""
+        sp, sv, spl, svl, sq, sw = self._sl
+        n = self.n
+        return Bodies(x[sp].reshape(n, 3).copy(), x[sv].reshape(n, 3).copy(), x[spl].copy(), x[svl].copy(),
+                      x[sq].copy(), x[sw].copy())
+
+    def _wires_at(self, x):
+        b = self.bodies(np.asarray(x, dtype=float))
+        R = quat_to_matrix(b.q)
+        s = self.body.attach @ R.T
+        Lv = b.p_uav - b.p_load - s
+        Ld = b.v_uav - b.v_load - np.cross(R @ b.omega, s)
+        return Lv, Ld
+
+    def distances(self, x):
+        """|p_i - p_l - s_i| (N,) at flat x: to each attachment point (a new array)."""
+        Lv, _ = self._wires_at(x)
+        return np.sqrt(np.einsum('ij,ij->i', Lv, Lv))
+
+    def rel_speed(self, x):
+        """d/dt |L_i| (N,) at flat x."""
+        Lv, Ld = self._wires_at(x)
+        return np.einsum('ij,ij->i', Lv, Ld) / np.maximum(np.sqrt(np.einsum('ij,ij->i', Lv, Lv)), 1e-12)
+
+    def solve_at(self, X, flm, act, ext_u, ext_l) -> tuple:
+        """At buffer X (a rigid StateViews), flm = f_lim / m, the taut set ``act`` (N,) bool and the
+        external forces / mass (or None): (a_c (N,3) as Wires.accel, -T/m (N,1), Accelerations)."""
+        a_c, Tm = self.accel(X, flm, ext_u)
+        a_l = self._ge3 if ext_l is None else self._ge3 + ext_l
+        acc = solve(self.body, X.p, X.v, a_c + self._ge3, self._inv_m, X.pl, X.vl, a_l, X.ql, X.wl, act,
+                    self._Lw, self._c1, self._c0)
+        return a_c, Tm, acc
+
+    def retighten(self, x, act, released=None):
+        """The impact (module function ``retighten``) on flat x, in place; returns the set."""
+        b, act = retighten(self.body, self.bodies(x), self._inv_m, act, self._Lw, released)
+        for sl, val in zip(self._sl, b):
+            x[sl] = np.asarray(val).reshape(-1)
+        return act

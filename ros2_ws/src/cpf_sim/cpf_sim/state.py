@@ -21,6 +21,10 @@ x[6N+6 : 15N+6]           (N,3,3)  R_i, attitude body FRD -> world NED, row-majo
 x[15N+6 : 18N+6]          (N, 3)   w_i, body rates p, q, r [rad/s, body FRD]
 ========================  =======  ==================================================
 
+With a rigid-body load (``SimParams.rigid_load``, issue 32) two blocks follow, ``RIGID_BLOCKS``
+(``layout(n, rigid=True)``, length 18 N + 13): x[18N+6 : 18N+10] q_l, the load's attitude (x, y,
+z, w), body FRD -> world NED, and x[18N+10 : 18N+13] w_l, its body rates [rad/s, body FRD].
+
 The integrator relies on the translational blocks coming first, in this order: then
 [p_1 .. p_N, p_l] and [v_1 .. v_N, v_l] are (N+1, 3) views, and both together a (2, N+1, 3) view
 (``Layout.pos``, ``Layout.vel``, ``Layout.trans``; checked when a layout is made).
@@ -46,7 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ['BLOCKS', 'Layout', 'layout', 'SimState', 'StepInfo', 'StateViews', 'rotation_to_quaternion',
+__all__ = ['BLOCKS', 'RIGID_BLOCKS', 'Layout', 'layout', 'layout_of', 'SimState', 'StepInfo', 'StateViews', 'rotation_to_quaternion',
            'E3', 'TINY']
 
 E3 = np.array([0.0, 0.0, 1.0])          # NED down
@@ -61,18 +65,26 @@ BLOCKS = (
     ('R', True, (3, 3), 'UAV attitudes (N,3,3), body FRD -> world NED'),
     ('w', True, (3,), 'UAV body rates p, q, r (N,3) [rad/s, body FRD]'),
 )
+# ... and, after them, a rigid-body load's attitude and rate (cpf_sim.rigid; issue 32): the point
+# mass's layout is the prefix of the rigid load's
+RIGID_BLOCKS = (
+    ('ql', False, (4,), 'load attitude (4,), unit quaternion (x, y, z, w), body FRD -> world NED'),
+    ('wl', False, (3,), 'load body rates (3,) [rad/s, body FRD]'),
+)
 
 
 class Layout:
     """Where each block of ``BLOCKS`` lives in the flat state of n UAVs: a slice per block name
     (``lay.p``), ``blocks[name]`` = (slice, shape), ``size``, and the joint translational slices
-    ``pos`` ([p; p_l]), ``vel`` ([v; v_l]) and ``trans`` (all four)."""
+    ``pos`` ([p; p_l]), ``vel`` ([v; v_l]) and ``trans`` (all four). ``rigid``: the load is a
+    rigid body, and ``RIGID_BLOCKS`` follow."""
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, rigid: bool = False):
         self.n = n
+        self.rigid = bool(rigid)
         self.blocks = {}
         off = 0
-        for name, per_uav, row, _ in BLOCKS:
+        for name, per_uav, row, _ in BLOCKS + (RIGID_BLOCKS if rigid else ()):
             shape = ((n,) if per_uav else ()) + row
             size = math.prod(shape)
             setattr(self, name, slice(off, off + size))
@@ -100,9 +112,22 @@ class Layout:
 
 
 @functools.lru_cache(maxsize=None)
-def layout(n: int) -> Layout:
-    """The Layout of the flat state of n UAVs (one shared, read-only instance per n)."""
-    return Layout(n)
+def layout(n: int, rigid: bool = False) -> Layout:
+    """The Layout of the flat state of n UAVs (one shared, read-only instance per n), with a
+    rigid-body load's blocks if ``rigid``."""
+    return Layout(n, rigid)
+
+
+def layout_of(n: int, size: int) -> Layout:
+    """The Layout of a flat state of n UAVs and ``size`` values: the point mass's or the rigid load's."""
+    lay = layout(n)
+    if size == lay.size:
+        return lay
+    rig = layout(n, True)
+    if size == rig.size:
+        return rig
+    raise ValueError(f'state: {size} values fit no layout of {n} UAVs ({lay.size} with a point load, '
+                     f'{rig.size} with a rigid one)')
 
 
 class StateViews:
@@ -110,10 +135,10 @@ class StateViews:
     (BLOCKS), b3 (the body z axes, column 2 of R), wc (w as (N,3,1) columns), pos, vel, velu
     (= v), PVu ([p; v] of the UAVs, (2,N,3)) and PVl ([p_l; v_l], (2,1,3)). The integrator's work
     buffers."""
-    __slots__ = ('a', 'p', 'v', 'R', 'w', 'pl', 'vl', 'b3', 'wc', 'pos', 'vel', 'PVu', 'PVl', 'velu')
+    __slots__ = ('a', 'p', 'v', 'R', 'w', 'pl', 'vl', 'b3', 'wc', 'pos', 'vel', 'PVu', 'PVl', 'velu', 'ql', 'wl')
 
-    def __init__(self, n, a=None):
-        lay = layout(n)
+    def __init__(self, n, a=None, rigid=False):
+        lay = layout(n, rigid)
         self.a = a = np.zeros(lay.size) if a is None else a
         self.pos = a[lay.pos].reshape(n + 1, 3)         # [p_1 .. p_N, p_l]
         self.vel = a[lay.vel].reshape(n + 1, 3)         # [v_1 .. v_N, v_l]
@@ -129,6 +154,8 @@ class StateViews:
         PV = a[lay.trans].reshape(2, n + 1, 3)
         self.PVu = PV[:, :n]                             # [p; v] of the UAVs
         self.PVl = PV[:, n:]                             # [p_l; v_l]
+        self.ql = lay.view(a, 'ql') if rigid else None   # a rigid load's attitude and body rates
+        self.wl = lay.view(a, 'wl') if rigid else None
 
 
 @dataclass(eq=False)
@@ -193,12 +220,15 @@ class SimState:
 
 def _block_view(name, doc):
     def get(self):
-        sl, shape = layout(self.yaw_sp.shape[0]).blocks[name]
+        blocks = layout_of(self.yaw_sp.shape[0], self.x.shape[0]).blocks
+        if name not in blocks:
+            raise AttributeError(f'{name}: the state has a point-mass load (no attitude)')
+        sl, shape = blocks[name]
         return self.x[sl].reshape(shape)
     return property(get, doc=f'{doc}, a view into x')
 
 
-for _name, _, _, _doc in BLOCKS:
+for _name, _, _, _doc in BLOCKS + RIGID_BLOCKS:
     setattr(SimState, _name, _block_view(_name, _doc))
 del _name, _doc
 

@@ -51,14 +51,8 @@ class Wires:
         per-UAV scalars as (N,1) columns: a_c (N,3) UAV accelerations from thrust, drag and the
         external force (no gravity, no wire), L_i = p_i - p_l, L2 = |L_i|^2, rhs = (b - A a_u)/2
         of the wire constraints with Baumgarte's terms, T the thrust."""
-        b3 = X.b3
+        a_c, Tm = self.accel(X, flm, ext_u)
         ones = self._ones31
-        Tm = (flm * b3) @ ones
-        np.minimum(Tm, 0.0, out=Tm)                      # -T/m (T = max(0, -f_lim . b3))
-        a_c = Tm * b3
-        a_c -= self._Dm * X.v
-        if ext_u is not None:
-            a_c += ext_u                                 # external force on the UAVs
         Lv, Ld = X.PVu - X.PVl                           # L, L'
         L2 = (Lv * Lv) @ ones
         # (b - A a_u)/2 = -|L'|^2 - 2 zeta w L.L' - w^2/2 (|L|^2 - d^2) - L.(a_u - g e3)
@@ -70,6 +64,18 @@ class Wires:
         t += Ld * Ld
         rhs = self._c0L2 - self._c0 * L2 - t @ ones
         return a_c, Lv, L2, rhs, Tm
+
+    def accel(self, X, flm, ext_u):
+        """(a_c (N,3), -T/m (N,1)): the UAVs' accelerations from thrust, drag and the external force
+        (no gravity, no wire) at buffer X, flm = f_lim / m, ext_u (N,3) [m/s^2] or None; T the thrust."""
+        b3 = X.b3
+        Tm = (flm * b3) @ self._ones31
+        np.minimum(Tm, 0.0, out=Tm)                      # -T/m (T = max(0, -f_lim . b3))
+        a_c = Tm * b3
+        a_c -= self._Dm * X.v
+        if ext_u is not None:
+            a_c += ext_u                                 # external force on the UAVs
+        return a_c, Tm
 
     def woodbury(self, Lv, L2, rhs, mact):
         """mu (N,1) solving (diag(|L|^2/m) + L L^T/m_l) mu = rhs on the active wires, 0 on the
