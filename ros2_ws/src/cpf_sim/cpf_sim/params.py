@@ -60,7 +60,7 @@ class SimParams:
     ground_z [m, world NED] or None: the horizontal ground plane z = ground_z (a body is above the
     ground while z < ground_z; docs/physics.md, "Ground"); None: no ground. friction [-]:
     Coulomb coefficient of the ground (static = kinetic), finite and >= 0; required with a ground.
-    rigid_load: None (the point-mass load, the paper's) or a ``cpf_sim.rigid.RigidLoad`` with one
+    rigid_load: None (the point-mass load, the paper's) or a ``cpf_core.payload.RigidLoad`` with one
     attachment point per UAV, whose mass is load_mass (issue 32: in the air only, for now; the
     state then carries its attitude, ``cpf_sim.state.RIGID_BLOCKS``).
     """
@@ -145,9 +145,9 @@ class SimParams:
             s(self, 'friction', mu)
         body = self.rigid_load
         if body is not None:
-            from .rigid import RigidLoad
+            from cpf_core.payload import RigidLoad
             if not isinstance(body, RigidLoad):
-                raise ValueError(f'rigid_load: must be a cpf_sim.rigid.RigidLoad or None, got {type(body).__name__}')
+                raise ValueError(f'rigid_load: must be a cpf_core.payload.RigidLoad or None, got {type(body).__name__}')
             if body.n != n:
                 raise ValueError(f'rigid_load: {body.n} attachment points for {n} UAVs ({body.key}.attach: one per wire)')
             if body.mass != self.load_mass:

@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from cpf_sim.rigid import RigidLoad, RigidLoadError, box_inertia, quat_rate, quat_to_matrix, solve
+from cpf_core.payload import RigidLoad, RigidLoadError, box_inertia
+from cpf_sim.rigid import quat_rate, quat_to_matrix, solve
 
 G = 9.81                    # [m/s^2]
 E3 = np.array([0.0, 0.0, 1.0])

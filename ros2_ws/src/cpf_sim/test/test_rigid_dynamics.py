@@ -11,7 +11,8 @@ import pytest
 from sim_testutil import paper_params
 from cpf_sim.dynamics import Dynamics
 from cpf_sim.initial import SetupError, rigid_hover_state
-from cpf_sim.rigid import RigidLoad, quat_to_matrix
+from cpf_core.payload import RigidLoad
+from cpf_sim.rigid import quat_to_matrix
 from cpf_sim.state import SimState, layout
 
 E3 = np.array([0.0, 0.0, 1.0])
