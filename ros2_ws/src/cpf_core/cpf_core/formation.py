@@ -213,7 +213,8 @@ class FormationPath:
     """
 
     def __init__(self, path, profile, mu: float, l: float, wire_length: float,
-                 gravity: float | None = None, tilt: bool = True, frame: LoadFrame | None = None):
+                 gravity: float | None = None, tilt: bool = True, frame: LoadFrame | None = None,
+                 attach=None):
         if frame is None and gravity is None:
             raise ValueError('gravity [m/s^2] is required without a shared LoadFrame')
         self.frame = frame if frame is not None else LoadFrame(path, profile, gravity, tilt)
@@ -224,7 +225,11 @@ class FormationPath:
         if not self.wire_length > 0:
             raise ValueError(f'wire_length must be > 0, got {self.wire_length!r}')
         self.rho = formation_offsets(self.mu, self.l, self.wire_length)[0]
-        self._rho = self.rho.tolist()
+        # a rigid load (docs/rigid_load.md): the wire starts at its attachment point r_i, fixed in
+        # the load frame, and the UAV flies at r_i + rho_i; None (or 0): the point mass
+        a = None if attach is None else np.asarray(attach, dtype=float).reshape(3)
+        self.attach = None if a is None or not np.any(a) else a
+        self._rho = self.rho.tolist() if self.attach is None else (self.rho + self.attach).tolist()
         # k_i: row i of -C^+ (C = [rho_1/L_1 .. rho_N/L_N], load frame), so that the designed
         # tension is T_i = m_l k_i . (R_l^n^T w); None until formation_paths sets it
         self.share: tuple | None = None
@@ -291,12 +296,26 @@ class FormationPath:
             tx, tz = cy * tx - sy * tz, sy * tx + cy * tz                   # Ry^T
             tension = k[0] * tx + k[1] * ty + k[2] * tz
             il = 1.0 / self.wire_length
-            wire_dir = (ox * il, oy * il, b0z * il)
+            if self.attach is None:
+                wire_dir = (ox * il, oy * il, b0z * il)
+            else:                                        # R (rho + r) - R r
+                ax, ay, az = self._rotated_attach(psi, phi, th)
+                wire_dir = ((ox - ax) * il, (oy - ay) * il, (b0z - az) * il)
         return FormationRef(
             np.array((p0x + ox, p0y + oy, p0z + b0z)),
             np.array((p1x + cz * x1 - sz * y1, p1y + sz * x1 + cz * y1, p1z + b1z)),
             np.array((p2x + cz * x2 - sz * y2, p2y + sz * x2 + cz * y2, p2z + b2z)),
             psi, s1, v, v1, s2, v2, wire_dir, tension)
+
+    def _rotated_attach(self, psi: float, phi: float, th: float) -> tuple:
+        """R_l^n r_i, R_l^n = Rz(psi) Rx(phi) Ry(theta) (52), as 3 floats."""
+        rx, ry, rz = (float(v) for v in self.attach)
+        cy, sy = math.cos(th), math.sin(th)
+        x, y, z = cy * rx + sy * rz, ry, -sy * rx + cy * rz
+        cx, sx = math.cos(phi), math.sin(phi)
+        y, z = cx * y - sx * z, sx * y + cx * z
+        cz, sz = math.cos(psi), math.sin(psi)
+        return cz * x - sz * y, sz * x + cz * y, z
 
     def eval_dp(self, gamma: float) -> tuple[float, float, float]:
         """p_d,i'(gamma) only, as 3 floats: the dp of ``eval`` (the same operations on the same
@@ -352,9 +371,14 @@ def _get(obj, name):
     return getattr(obj, name)
 
 
+def _has(obj, name) -> bool:
+    return name in obj if isinstance(obj, dict) else hasattr(obj, name)
+
+
 def formation_paths(scenario_or_spec, tilt: bool | None = None) -> list:
     """One FormationPath per UAV (ordered by id) from a Scenario, a MissionSpec or a dict with
-    path, profile, mu, l, wire_lengths, gravity, tilt. They share one LoadFrame.
+    path, profile, mu, l, wire_lengths, gravity, tilt (and attach, (N,3) on a rigid load: a
+    MissionSpec's attach, a Scenario's load_body). They share one LoadFrame.
     ``tilt`` overrides the scenario's setting (for comparisons)."""
     s = scenario_or_spec
     path = _get(s, 'path')
@@ -367,7 +391,11 @@ def formation_paths(scenario_or_spec, tilt: bool | None = None) -> list:
     g = float(_get(s, 'gravity'))
     t = bool(_get(s, 'tilt')) if tilt is None else bool(tilt)
     frame = LoadFrame(path, profile, g, t)
-    fpaths = [FormationPath(None, None, mu[k], ll[k], L[k], frame=frame) for k in range(len(mu))]
+    attach = _get(s, 'attach') if _has(s, 'attach') else None
+    if attach is None and _has(s, 'load_body') and _get(s, 'load_body') is not None:
+        attach = _get(s, 'load_body').attach              # a Scenario with a rigid load
+    fpaths = [FormationPath(None, None, mu[k], ll[k], L[k], frame=frame,
+                            attach=None if attach is None else attach[k]) for k in range(len(mu))]
     set_tension_shares(fpaths)
     return fpaths
 

@@ -57,6 +57,7 @@ class MissionSpec:
     phases: Any = None            # cpf_core.phases.PhaseSettings (with a ground; set_down resolved to (x, y))
     load_control: Any = None      # cpf_core.load_control.LoadControl: the law the agents fly; None: the paper's
     sensors: Any = None           # cpf_core.sensors.Sensors: the agents' sensing; None: perfect
+    attach: Any = None            # (N, 3) [m, load body frame] where each wire is attached to a rigid load; None: a point mass
     revision: int = field(default=0, compare=False)
 
     @property
@@ -80,7 +81,8 @@ class MissionSpec:
                           gains=dict(scn.gains), comm=scn.comm, load_mass=float(scn.load_mass),
                           transition_time=float(scn.transition_time), revision=revision,
                           load_control=getattr(scn, 'load_control', None), sensors=getattr(scn, 'sensors', None),
-                          ground=scn.ground, phases=_resolved_phases(scn))
+                          ground=scn.ground, phases=_resolved_phases(scn),
+                          attach=None if getattr(scn, 'load_body', None) is None else scn.load_body.attach)
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
@@ -148,6 +150,12 @@ class MissionSpec:
             raise MissionSpecError(f'a comm link names a UAV that is not in the mission {list(ids)}')
         if any(u is not None and u not in ids for o in comm.outages for u in (o.uav, o.sender, o.receiver)):
             raise MissionSpecError(f'a comm outage names a UAV that is not in the mission {list(ids)}')
+        attach = kw.get('attach')
+        if attach is not None:
+            attach = np.asarray(attach, dtype=float)
+            if attach.shape != (n, 3) or not np.all(np.isfinite(attach)):
+                raise MissionSpecError(f'attach must be {n} finite points [x, y, z] (a rigid load), got {attach.tolist()}')
+            attach = _ro(attach)
         ground, phases = kw.get('ground'), kw.get('phases')
         if ground is not None and phases is None:
             raise MissionSpecError('a mission with a ground needs its phase settings')
@@ -157,7 +165,7 @@ class MissionSpec:
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
                    gravity=g, gains=gains, comm=comm, load_mass=load_mass, transition_time=tt, lost=lost,
                    revision=int(kw.get('revision', 0)), ground=ground, phases=phases if ground is not None else None,
-                   load_control=kw.get('load_control'), sensors=kw.get('sensors'))
+                   load_control=kw.get('load_control'), sensors=kw.get('sensors'), attach=attach)
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -187,6 +195,9 @@ class MissionSpec:
             if not np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=0, atol=1e-12):
                 return False
         if self.ground != other.ground or self.phases != other.phases:
+            return False
+        if (self.attach is None) != (other.attach is None) or (
+                self.attach is not None and not np.allclose(self.attach, other.attach, rtol=0, atol=1e-12)):
             return False
         return abs(self.gravity - other.gravity) < 1e-12 and abs(self.gamma_end - other.gamma_end) < 1e-12
 

@@ -87,7 +87,17 @@ def spec_from_mission(m) -> MissionSpec:
         gains={'kp': m.kp, 'kd': m.kd, 'k_psi': m.k_psi, 'k_eta': m.k_eta, 'k1': m.k1, 'k2': m.k2},
         comm=comm, load_mass=float(m.load_mass), transition_time=float(m.transition_time),
         load_control=_load_control_from_mission(m), sensors=_sensors_from_mission(m),
-        lost=tuple(int(i) for i in m.lost), revision=int(m.revision), **_ground_from_mission(m))
+        lost=tuple(int(i) for i in m.lost), revision=int(m.revision), attach=_attach_from_slots(slots),
+        **_ground_from_mission(m))
+
+
+def _attach_from_slots(slots):
+    """(N, 3) [m] the slots' attachment points on a rigid load, or None: all at the centre (a point
+    mass, or a Mission older than the field)."""
+    pts = [[float(a.x), float(a.y), float(a.z)] for a in (getattr(s, 'attach', None) for s in slots) if a is not None]
+    if len(pts) != len(slots) or not any(any(c != 0.0 for c in p) for p in pts):
+        return None
+    return pts
 
 
 def _sensors_from_mission(m):

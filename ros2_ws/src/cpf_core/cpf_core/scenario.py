@@ -117,6 +117,7 @@ class Scenario:
     disturbance: Any                 # cpf_core.disturbance.Disturbance (the ``disturbance:`` section: pushes [N])
     wind: Any                        # cpf_core.wind.WindField (the ``wind:`` section), or None: calm air, linear D v
     load_drag_area: np.ndarray       # (3,) C_d A of the load per world axis [m^2], in air
+    load_body: Any                   # cpf_core.payload.RigidLoad (load.kind: rigid; docs/rigid_load.md), or None: a point mass
     uav_velocities: np.ndarray | None  # (N, 3) [m/s, ned] or None (at rest)
     load_velocity: np.ndarray | None   # (3,) [m/s, ned] or None (at rest)
     transition_time: float           # [s] formation.transition_time: the survivors' move to re-planned slots
@@ -195,7 +196,8 @@ _UAVS = {'count', 'mass', 'inertia', 'drag', 'drag_area', 'max_tilt_deg', 'max_t
          'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
 MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (docs/latency.md)
 _ATT = {'natural_frequency', 'damping_ratio'}
-_LOAD = {'mass', 'drag_area'}
+_LOAD = {'mass', 'drag_area', 'kind', 'sides', 'inertia', 'attach'}
+LOAD_KINDS = ('point', 'rigid')
 _WIRES = {'length'}
 _FORM = {'mu_deg', 'mu', 'l_deg', 'l', 'tilt', 'transition_time'}
 _PHASE = ('gamma_start', 'gamma_end', 'v_start', 'v_end')
@@ -252,13 +254,47 @@ def _per_axis(v):
     return [v] * 3 if isinstance(v, (int, float)) and not isinstance(v, bool) else v
 
 
-def _parse_load(m: dict) -> tuple:
-    """(mass [kg], C_d A (3,) [m^2]) of the ``load:`` section."""
+def _parse_load(m: dict, n: int) -> tuple:
+    """(mass [kg], C_d A (3,) [m^2], the body: a cpf_core.payload.RigidLoad or None for the point
+    mass) of the ``load:`` section (docs/rigid_load.md)."""
     load = _mapping(m, 'load', '', _LOAD)
     area = _vec(_per_axis(load.get('drag_area')), 'load.drag_area')
     for j in range(3):
         _check(area[j], f'load.drag_area[{j}]', nonneg=True)
-    return _num(load, 'mass', 'load.', positive=True), _ro(area)
+    mass = _num(load, 'mass', 'load.', positive=True)
+    kind = load.get('kind')
+    if kind not in LOAD_KINDS:
+        raise _err('load.kind', f'must be one of {", ".join(LOAD_KINDS)}, got {kind!r}')
+    if kind == 'point':
+        for k in ('sides', 'inertia', 'attach'):
+            if load.get(k) is not None:
+                raise _err(f'load.{k}', 'is a rigid load\'s (load.kind: rigid); the point mass has none')
+        return mass, _ro(area), None
+    return mass, _ro(area), _parse_body(load, mass, n)
+
+
+def _parse_body(load: dict, mass: float, n: int):
+    """The RigidLoad of a ``load:`` section with kind rigid: sides (a box [m]), inertia (3
+    principal moments or a 3 x 3 matrix [kg m^2]; default: the solid box's) and attach (one body
+    point [m] per UAV, or top_corners for 4 UAVs)."""
+    from .payload import RigidLoad, RigidLoadError, box_inertia
+    sides = _vec(load.get('sides'), 'load.sides')
+    att = load.get('attach')
+    if att == 'top_corners':
+        if n != 4:
+            raise _err('load.attach', f'top_corners needs 4 UAVs, the team has {n}')
+        a, b, c = 0.5 * sides
+        att = [[a, -b, -c], [a, b, -c], [-a, b, -c], [-a, -b, -c]]
+    if not isinstance(att, (list, tuple)) or len(att) != n:
+        raise _err('load.attach', f'must be one point [x, y, z] (m, body frame) per UAV ({n}), or top_corners, '
+                   f'got {att!r}')
+    points = [_vec(p, f'load.attach[{i}]') for i, p in enumerate(att)]
+    inertia = load.get('inertia')
+    try:
+        J = box_inertia(mass, sides) if inertia is None else np.asarray(inertia, dtype=float)
+        return RigidLoad(mass, J, sides, np.array(points), key='load')
+    except (RigidLoadError, ValueError, TypeError) as e:
+        raise _err('', str(e) if isinstance(e, RigidLoadError) else f'load.inertia: {e}') from None
 
 
 def _parse_wind(m: dict, duration: float, sim: dict):
@@ -565,9 +601,11 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     _check_path_fits(path, profile, initial['gamma0'])
     ground, phases = _parse_ground(m, lengths)
     duration, sim = _num(m, 'duration', '', positive=True), _parse_sim(m)
-    load_mass, load_area = _parse_load(m)
+    load_mass, load_area, body = _parse_load(m, team.n)
+    if body is not None:
+        l_list = _rigid_formation(body, l_list, team, ground, m.get('faults'))
     scn = Scenario(name=_parse_name(m['name']), duration=duration, uavs=uavs, load_mass=load_mass,
-                    load_drag_area=load_area,
+                    load_drag_area=load_area, load_body=body,
                     wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,
                     profile=profile, gains=_parse_gains(m), load_control=_parse_load_control(m),
                     sensors=_parse_sensors(m), graph=_parse_graph(m['graph'], team, source),
@@ -581,6 +619,23 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     if why:
         raise ScenarioError(why)
     return scn
+
+
+def _rigid_formation(body, l_list, team: _Team, ground, faults) -> list:
+    """The azimuths l of a rigid load's formation: the user's, else each wire's attachment
+    point's (its wire leans out radially, so that wires at one elevation from points at one
+    distance from the centre meet on the vertical through it: docs/rigid_load.md). What a rigid
+    load cannot do yet is refused, the key named."""
+    if ground is not None:
+        raise _err('load.kind', 'a rigid load with a ground is not simulated yet (issue 32: a box on the ground)')
+    if faults:
+        raise _err('faults', 'a vehicle loss with a rigid load is not re-planned yet (issue 32)')
+    if 'formation.l' in team.given and not team.rescale:
+        return l_list
+    r = body.attach
+    if np.any(np.hypot(r[:, 0], r[:, 1]) < 1e-9):
+        raise _err('formation.l', 'is required with a rigid load attached on its vertical axis (no radial direction)')
+    return [math.atan2(float(y), float(x)) for x, y in r[:, :2]]
 
 
 def load_scenario(path: str | None = None, uav_count: int | None = None) -> Scenario:

@@ -40,17 +40,19 @@ def wrench_matrix(directions, arms) -> np.ndarray:
 
 
 def allocate(directions, arms, force, moment=(0.0, 0.0, 0.0), min_tension: float = 0.0,
-             key: str = 'formation') -> np.ndarray:
+             key: str = 'formation', tol: float = RESIDUAL_TOL) -> np.ndarray:
     """Tensions T (N,) [N] with sum T_i u_i = ``force`` [N] and sum T_i r_i x u_i = ``moment``
     [N m] (all in one frame; ``wrench_matrix``), the minimum-norm solution where the wires are
-    redundant. Raises WrenchError naming ``key`` if no tensions supply the wrench (with the
-    part of it they leave out) or if some T_i < ``min_tension`` (the wire and its tension)."""
+    redundant. Raises WrenchError naming ``key`` if no tensions supply the wrench (the nearest
+    leave more than ``tol`` of it, relative: the message says how much) or if some T_i <
+    ``min_tension`` (the wire and its tension). With a ``tol`` above RESIDUAL_TOL the nearest
+    (least-squares) tensions are returned when they leave less than that."""
     A = wrench_matrix(directions, arms)
     w = np.concatenate([np.asarray(force, dtype=float).reshape(3), np.asarray(moment, dtype=float).reshape(3)])
     T = np.linalg.pinv(A) @ w
     miss = A @ T - w
     scale = max(float(np.linalg.norm(w)), 1.0)
-    if float(np.linalg.norm(miss)) > RESIDUAL_TOL * scale:
+    if float(np.linalg.norm(miss)) > tol * scale:
         f, m = miss[:3], miss[3:]
         raise WrenchError(f'{key}: the {A.shape[1]} wires cannot carry the load: the nearest tensions leave '
                           f'a force of {np.linalg.norm(f):.3g} N and a moment of {np.linalg.norm(m):.3g} N m '

@@ -1,5 +1,6 @@
 """Scenario -> cpf_msgs/Mission -> MissionSpec round trip (needs the generated messages)."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from cpf_core.mission import MissionSpec, MissionSpecError
 from cpf_core.scenario import load_scenario, scenario_from_dict
 from cpf_msgs.msg import Mission
 
+BOX = os.path.join(os.path.dirname(__file__), '..', '..', '..', '..', 'config', 'box.yaml')
 PROFILE = [{'gamma_start': 0.0, 'gamma_end': 10.0, 'v_start': 0.5, 'v_end': 2.0},
            {'gamma_start': 10.0, 'gamma_end': 20.0, 'v_start': 2.0, 'v_end': 0.0}]
 SCENARIOS = {
@@ -29,6 +31,7 @@ SCENARIOS = {
     'spline': lambda: scenario_from_dict({'path': {'kind': 'spline', 'waypoints': [[0, 0, -5], [10, 4, -6],
                                                                                   [20, 0, -5], [30, 3, -5]]},
                                           'profile': PROFILE, 'formation': {'tilt': False}}),
+    'box': lambda: load_scenario(BOX),        # a rigid load: the attachment points cross in the slots
 }
 
 
@@ -47,6 +50,17 @@ def test_round_trip(name):
             ra, rb = fa.eval(g), fb.eval(g)
             assert np.allclose(ra.p, rb.p, atol=1e-12) and np.allclose(ra.ddp, rb.ddp, atol=1e-12)
             assert ra.psi == pytest.approx(rb.psi, abs=1e-12)
+
+
+def test_a_rigid_loads_attachment_points_cross_the_mission_and_a_point_mass_has_none():
+    box = load_scenario(BOX)
+    msg = mission_to_msg(box)
+    got = [(s.attach.x, s.attach.y, s.attach.z) for s in msg.formation]
+    assert got == [tuple(a) for a in box.load_body.attach.tolist()]
+    np.testing.assert_array_equal(mission_from_msg(msg).attach, box.load_body.attach)
+    paper = mission_to_msg(load_scenario())
+    assert all((s.attach.x, s.attach.y, s.attach.z) == (0.0, 0.0, 0.0) for s in paper.formation)
+    assert mission_from_msg(paper).attach is None and MissionSpec.from_scenario(load_scenario()).attach is None
 
 
 def test_the_law_and_its_gains_cross_the_mission():

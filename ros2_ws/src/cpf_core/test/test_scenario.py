@@ -216,6 +216,24 @@ def test_team_size_and_the_papers_per_uav_lists():
     ({'path': {'kind': 'lemniscate'}}, r'^path\.a: is required'),
     ({'formation': {'mu': 1.0, 'mu_deg': 60.0}}, r'^formation\.mu: give either'),
     ({'load': 3.0}, r'^load: must be a mapping'),
+    # a rigid load (issue 32)
+    ({'load': {'kind': 'box'}}, r'^load\.kind: must be one of point, rigid'),
+    ({'load': {'sides': [1, 1, 1]}}, r'^load\.sides: is a rigid load'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0}}, r'^load\.sides: must be a list of 3 numbers'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': 'top_corners'}}, r'^load\.attach: top_corners needs 4 UAVs, the team has 3'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.4, 0.3, -0.15]] * 2}}, r'^load\.attach: must be one point .* per UAV \(3\)'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.5, 0.0, 0.0]]}},
+     r'^load\.attach\[2\]: \[0\.5, 0\.0, 0\.0\] m is outside the box'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'inertia': [0.1, 0.1, -0.1],
+               'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]}}, r'^load\.inertia: must be positive definite'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'inertia': 'heavy',
+               'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]}}, r'^load\.inertia: '),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]},
+      'ground': {'height': 0.0, 'friction': 0.5}, 'initial': {'gamma': 0.0}}, r'^load\.kind: a rigid load with a ground is not simulated yet'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]},
+      'faults': [{'uav': 1, 'at': 20.0, 'kind': 'release'}]}, r'^faults: a vehicle loss with a rigid load'),
+    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.0, 0.0, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]}},
+     r'^formation\.l: is required with a rigid load attached on its vertical axis'),
 ])
 def test_a_sparse_file_with_a_bad_value_names_the_key(d, match):
     with pytest.raises(ScenarioError, match=match):

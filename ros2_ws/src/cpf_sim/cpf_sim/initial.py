@@ -56,6 +56,8 @@ def initial_state(scn):
         paths = formation_paths(scn)
         refs = [fp.eval(0.0) for fp in paths]
         yaw = np.array([r.psi for r in refs])
+        if params.rigid_load is not None:
+            return (params,) + _rigid_start(params, paths, scn, yaw)
         if scn.uav_positions is None:
             p = np.array([r.p for r in refs])
             pl = paths[0].load_position(0.0)
@@ -70,6 +72,23 @@ def initial_state(scn):
     except ValueError as e:
         raise SetupError(str(e)) from None
     return params, state, hover, imbalance
+
+
+def _rigid_start(params, paths, scn, yaw):
+    """(state, hover forces, imbalance [N]) of a rigid load at rest in the formation's first pose:
+    the load's attitude the load frame's, R_l^n(0), and each wire along R_l^n(0) rho_i (the
+    tensions of rigid_hover_state, the least-squares ones if the tilted first pose leaves less than
+    MAX_IMBALANCE m_l g unbalanced; the imbalance returned is the force they leave)."""
+    from .state import rotation_to_quaternion
+    if scn.uav_positions is not None:
+        raise SetupError('initial.uav_positions: not with a rigid load yet (issue 32); it starts in the formation\'s pose')
+    R0 = paths[0].frame.matrix(0.0)
+    u = np.array([R0 @ fp.rho / fp.wire_length for fp in paths])
+    pl = paths[0].load_position(0.0)
+    q0 = rotation_to_quaternion(R0)
+    state, hover, T = rigid_hover_state(params, u, pl, q0, yaw=yaw, max_imbalance=MAX_IMBALANCE)
+    miss = (T[:, None] * u).sum(axis=0) + params.load_mass * params.gravity * E3   # the force left [N]
+    return state, hover, float(np.linalg.norm(miss))
 
 
 def free_state(params: SimParams, uav_positions, load_position, uav_velocities=None,
@@ -256,13 +275,15 @@ def ground_state(params: SimParams, uav_positions, load_position, yaw=0.0) -> Si
     return state
 
 
-def rigid_hover_state(params: SimParams, directions, load_position, load_attitude=(0.0, 0.0, 0.0, 1.0), yaw=0.0):
+def rigid_hover_state(params: SimParams, directions, load_position, load_attitude=(0.0, 0.0, 0.0, 1.0), yaw=0.0,
+                      max_imbalance: float = 1e-9):
     """State at rest with a rigid load (``params.rigid_load``) hanging from its wires, and the hover
     commands (issue 32; docs/rigid_load.md). ``directions`` (N,3): each wire's direction from its
     attachment point up to its UAV, world (normalised here); UAV i sits at p_l + R r_i + L_i u_i.
     The tensions hold the load's weight with no moment about its centre of mass, the minimum-norm
     share (``cpf_core.wrench.allocate``; SetupError naming ``load.attach`` if the wires cannot carry
-    it); f_i = -m_i g e3 + T_i u_i and each UAV's thrust axis along f_i, yaw ``yaw``. Returns
+    it: the nearest tensions leave more than ``max_imbalance`` of m_l g unbalanced, force and
+    moment); f_i = -m_i g e3 + T_i u_i and each UAV's thrust axis along f_i, yaw ``yaw``. Returns
     (state, hover_forces (N,3) [N, world], tensions (N,) [N])."""
     from cpf_core.wrench import WrenchError, allocate
     from .rigid import quat_to_matrix
@@ -277,7 +298,8 @@ def rigid_hover_state(params: SimParams, directions, load_position, load_attitud
     q = q / np.linalg.norm(q)
     s = body.attach @ quat_to_matrix(q).T
     try:
-        T = allocate(u, s, -params.load_mass * params.gravity * E3, key=f'{body.key}.attach', min_tension=1e-9)
+        T = allocate(u, s, -params.load_mass * params.gravity * E3, key=f'{body.key}.attach', min_tension=1e-9,
+                     tol=max(float(max_imbalance), 1e-9))
     except WrenchError as e:
         raise SetupError(str(e)) from None
     p = pl + s + params.wire_length[:, None] * u

@@ -196,6 +196,7 @@ class SimParams:
             dt=1.0 / float(scenario.rate),
             baumgarte_omega=scenario.baumgarte_omega,
             baumgarte_zeta=scenario.baumgarte_zeta,
+            rigid_load=getattr(scenario, 'load_body', None),
         )
         ground = getattr(scenario, 'ground', None)
         if ground is not None:

@@ -70,7 +70,8 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
                                  wire_length=float(spec.wire_lengths[k]), mass=float(spec.masses[k]),
                                  drag=Vector3(x=float(spec.drags[k][0]), y=float(spec.drags[k][1]),
                                               z=float(spec.drags[k][2])),
-                                 gamma0=float(spec.gamma0[k]))
+                                 gamma0=float(spec.gamma0[k]),
+                                 attach=Point() if spec.attach is None else _point(spec.attach[k]))
                    for k in range(spec.n)]
     m.tilt_enabled = bool(spec.tilt)
     m.load_mass = float(spec.load_mass)

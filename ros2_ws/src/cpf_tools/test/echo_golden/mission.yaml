@@ -32,6 +32,10 @@ formation:
     y: 0.0
     z: 0.0
   gamma0: 0.0
+  attach:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 - uav_id: 0
   mu: 0.0
   l: 0.0
@@ -42,6 +46,10 @@ formation:
     y: 0.0
     z: 0.0
   gamma0: 0.0
+  attach:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 tilt_enabled: false
 load_mass: 1.0
 gravity: 9.81
