@@ -324,8 +324,9 @@ def _latency(x: float, key: str) -> int:
     return int(x)
 
 
-def _parse_formation(d: dict, team: _Team, lengths: list) -> tuple:
-    """(mu, l, tilt) with distinct slots."""
+def _parse_formation(d: dict, team: _Team, lengths: list, body=None) -> tuple:
+    """(mu, l, tilt) with distinct slots (on a rigid load ``body``, checked with its attachment
+    points once its azimuths are known: scenario_from_dict)."""
     form = _mapping(d, 'formation', '', _FORM)
     n = team.n
     mu, mukey, mu_misfit = team.angles(form, 'mu', 'formation.')
@@ -345,16 +346,24 @@ def _parse_formation(d: dict, team: _Team, lengths: list) -> tuple:
     tilt = form.get('tilt')
     if not isinstance(tilt, bool):
         raise _err('formation.tilt', f'must be true or false, got {tilt!r}')
-    # distinct slots: two UAVs in the same place would collide
+    if body is None:
+        _distinct_slots(mu, l_list, lengths)
+    return mu, l_list, tilt
+
+
+def _distinct_slots(mu, l_list, lengths, attach=None) -> None:
+    """Two UAVs in the same place would collide: refuse equal slots (mu, l, wire length, and the
+    attachment point on a rigid load)."""
+    n = len(mu)
     slots = [(round(lengths[k] * math.cos(mu[k]), 9), round(mu[k], 9),
               round(math.remainder(l_list[k], 2 * math.pi), 9) if mu[k] < math.pi / 2 - 1e-12 else 0.0,
-              round(lengths[k], 9)) for k in range(n)]
+              round(lengths[k], 9)) + (() if attach is None else tuple(round(float(c), 9) for c in attach[k]))
+             for k in range(n)]
     for a in range(n):
         for b in range(a + 1, n):
             if slots[a] == slots[b]:
                 raise _err('formation', f'UAV {a + 1} and UAV {b + 1} have the same formation slot '
-                           '(mu, l, wire length): they would collide')
-    return mu, l_list, tilt
+                           f'(mu, l, wire length{"" if attach is None else ", attachment point"}): they would collide')
 
 
 def _parse_path(p) -> dict:
@@ -595,15 +604,16 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     m = _merged_over_paper(d)
     uavs = _parse_uavs(m, team)
     lengths = team.scalars(_mapping(m, 'wires', '', _WIRES).get('length'), 'wires.length', positive=True)
-    mu, l_list, tilt = _parse_formation(m, team, lengths)
+    load_mass, load_area, body = _parse_load(m, team.n)
+    mu, l_list, tilt = _parse_formation(m, team, lengths, body)
     path, profile = _parse_path(m['path']), _parse_profile(m['profile'])
     initial = _parse_initial(m, team)
     _check_path_fits(path, profile, initial['gamma0'])
     ground, phases = _parse_ground(m, lengths)
     duration, sim = _num(m, 'duration', '', positive=True), _parse_sim(m)
-    load_mass, load_area, body = _parse_load(m, team.n)
     if body is not None:
         l_list = _rigid_formation(body, l_list, team, ground, m.get('faults'))
+        _distinct_slots(mu, l_list, lengths, body.attach)
     scn = Scenario(name=_parse_name(m['name']), duration=duration, uavs=uavs, load_mass=load_mass,
                     load_drag_area=load_area, load_body=body,
                     wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,

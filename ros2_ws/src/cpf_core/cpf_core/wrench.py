@@ -9,9 +9,10 @@ supply the force f and the moment about the centre of mass M that the load's mot
 
 with f = m_l (a - g e3) and M = J alpha + omega x J omega (0 for a load held level and still).
 With more wires than the wrench needs, the tensions are the minimum-norm solution (the even share
-between redundant wires, T = A^+ w). The allocation refuses, naming the key, a wrench the wires
-cannot supply (A T = w has no solution: too few wires, or lines that cannot make the moment) or
-one that would need a wire to push (T_i below ``min_tension``).
+between redundant wires, T = A^+ w); where that asks a wire to push, the least-norm tensions of at
+least ``min_tension`` (a small quadratic programme). The allocation refuses, naming the key, a
+wrench the wires cannot supply (A T = w has no solution: too few wires, or lines that cannot make
+the moment) or one that only pushing wires would supply.
 """
 from __future__ import annotations
 
@@ -58,8 +59,30 @@ def allocate(directions, arms, force, moment=(0.0, 0.0, 0.0), min_tension: float
                           f'a force of {np.linalg.norm(f):.3g} N and a moment of {np.linalg.norm(m):.3g} N m '
                           f'about its centre of mass unbalanced (their lines must be able to make the '
                           f'moment the load needs)')
-    low = int(np.argmin(T))
-    if T[low] < min_tension:
-        raise WrenchError(f'{key}: wire {low + 1} would need a tension of {T[low]:.3g} N (at least '
-                          f'{min_tension:.3g} N): it would push; the wires cannot carry the load this way')
+    if T.min() < min_tension:
+        T = _least_norm_bounded(A, A @ T, T, min_tension)     # the same wrench (A T of the nearest)
+        if T is None:
+            low = int(np.argmin(np.linalg.pinv(A) @ w))
+            raise WrenchError(f'{key}: no tensions of at least {min_tension:.3g} N carry the load (the '
+                              f'minimum-norm ones ask wire {low + 1} to push): the wires cannot carry it this way')
+    return T
+
+
+def _least_norm_bounded(A, w, T0, t_min):
+    """The least-norm T with A T = w and T >= t_min (a small quadratic programme: scipy's SLSQP from
+    T0 clipped), or None if there is none (within RESIDUAL_TOL). Only when the minimum-norm
+    tensions would push: the even share is kept wherever it is feasible."""
+    from scipy.optimize import minimize
+    n = A.shape[1]
+    scale = max(float(np.linalg.norm(w)), 1.0)
+    U, sv, _ = np.linalg.svd(A, full_matrices=False)
+    Ur = U[:, sv > 1e-12 * sv[0]]                       # A's independent rows (a rank-deficient A: SLSQP needs them)
+    Ar, wr = Ur.T @ A, Ur.T @ w
+    res = minimize(lambda T: 0.5 * float(T @ T), np.maximum(T0, t_min), jac=lambda T: T, method='SLSQP',
+                   bounds=[(t_min, None)] * n, constraints=[{'type': 'eq', 'fun': lambda T: Ar @ T - wr,
+                                                            'jac': lambda T: Ar}],
+                   options={'ftol': 1e-15, 'maxiter': 500})
+    T = np.maximum(res.x, t_min)
+    if float(np.linalg.norm(A @ T - w)) > 1e3 * RESIDUAL_TOL * scale:
+        return None
     return T

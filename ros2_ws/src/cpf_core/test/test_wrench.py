@@ -94,5 +94,21 @@ def test_lines_that_meet_beside_the_centre_of_mass_cannot_carry_the_load_and_the
 def test_vertical_wires_all_on_one_side_would_push_and_the_wire_is_named():
     corners = np.array([[0.1, -0.2, 0.0], [0.3, 0.2, 0.0], [0.4, -0.1, 0.0], [0.2, 0.1, 0.0]])
     u = np.tile(-E3, (4, 1))
-    with pytest.raises(WrenchError, match=r'^formation: wire \d would need a tension of -'):
+    with pytest.raises(WrenchError, match=r'^formation: no tensions of at least 0 N carry the load \(the minimum-norm ones ask wire \d to push\)'):
         allocate(u, corners, -2.0 * G * E3)
+
+
+def test_where_the_minimum_norm_tensions_would_push_the_least_norm_pulling_ones_are_found():
+    """Four vertical wires spread unevenly about the centre: the minimum-norm tensions ask one wire to
+    push (-2.10 N), yet pulling tensions exist (4.845, 13.935, 0.42, 0.42 N carry it too). The
+    allocation returns pulling tensions that carry the load exactly, with no larger a norm."""
+    arms = np.array([[-0.315, 0.092, -0.15], [0.107, -0.041, -0.15], [-0.096, 0.22, -0.15], [0.18, 0.079, -0.15]])
+    u = np.tile(-E3, (4, 1))
+    A, w = wrench_matrix(u, arms), np.concatenate([-2.0 * G * E3, np.zeros(3)])
+    assert (np.linalg.pinv(A) @ w).min() < -2.0
+    other = np.array([4.845, 13.935, 0.42, 0.42])
+    np.testing.assert_allclose(A @ other, w, atol=1e-2)
+    T = allocate(u, arms, -2.0 * G * E3, min_tension=1e-9)
+    assert T.min() >= 1e-9
+    np.testing.assert_allclose(A @ T, w, atol=1e-8)
+    assert np.linalg.norm(T) <= np.linalg.norm(other)

@@ -228,7 +228,8 @@ class Dynamics:
 
     # -- impacts and events ------------------------------------------------------------
     def retighten(self, x, act, released=None):
-        """Re-tightening: first the positions are projected onto the constraints of ``act``
+        """Re-tightening (a rigid load's: cpf_sim.rigid.retighten, the same at its attachment points):
+        first the positions are projected onto the constraints of ``act``
         (mass-weighted Gauss-Newton; the centre of mass does not move), then an inelastic
         impulse along the wires makes L_i . (v_i - v_l) = 0 on every wire of the returned
         constraint set; the impulses on the UAVs and on the load cancel, so the total momentum
@@ -515,6 +516,11 @@ class Dynamics:
             raise ValueError('commands: non-finite value')
         return f, r
 
+    def _check_state(self, state):
+        if state.x.shape != (self._lay.size,):
+            raise ValueError(f'state: {state.x.shape[0]} values, the dynamics\' layout has {self._lay.size} '
+                             f'({"a rigid" if self._rigid else "a point-mass"} load)')
+
     def _external(self, external):
         """The external forces (uav_forces (N,3), load_force (3,)) [N, world] (None: none) as
         accelerations (ext_u (N,3), ext_l (3,)) [m/s^2], or (None, None)."""
@@ -543,9 +549,7 @@ class Dynamics:
         lift-offs (``info.contact_transitions``; docs/physics.md, "Ground")."""
         f, r = self._check_commands(commands)
         ext_u, ext_l = self._external(external)
-        if state.x.shape != (self._lay.size,):
-            raise ValueError(f'state: {state.x.shape[0]} values, the dynamics\' layout has {self._lay.size} '
-                             f'({"a rigid" if self._rigid else "a point-mass"} load)')
+        self._check_state(state)
         if dt is None:
             dt = self.params.dt
         elif not (dt > 0 and math.isfinite(dt)):
@@ -614,6 +618,13 @@ class Dynamics:
             why.append(f'contact: UAV {i + 1} is {d[i]:.3g} m from the load (less than '
                        f'{CONTACT_FRACTION:g} of its {Lw[i]:.3g} m wire); bodies are points here '
                        f'and do not collide')
+        if self._rigid:                                  # a UAV inside the rigid load's box
+            inside = self.wires.inside_box(x)
+            if attached is not None:
+                inside &= attached
+            if np.count_nonzero(inside):
+                i = int(np.nonzero(inside)[0][0])
+                why.append(f'contact: UAV {i + 1} is inside the load\'s box; the bodies do not collide here')
         if refine_failed:
             res = np.where(taut, np.abs(d - Lw), np.maximum(d - Lw, 0.0))
             if attached is not None:
@@ -632,6 +643,7 @@ class Dynamics:
         stick or slide decided as at a step start)."""
         f, _ = self._check_commands(commands)
         ext_u, ext_l = self._external(external)
+        self._check_state(state)
         fl, b3d, mag, tilt = limit_forces(self.params, f)
         return self._info(state, fl, mag, tilt, [], _Held(fl, b3d, None, ext_u, ext_l))
 

@@ -171,7 +171,9 @@ def make_state(params: SimParams, uav_positions, load_position, *, uav_velocitie
                tol=1e-3, allow_slack=False) -> SimState:
     """Assemble a state. Wire i is taut if | ||p_i - p_l|| - L_i | <= tol. A wire longer than
     L_i + tol is always an error; a shorter one is an error unless ``allow_slack`` (then slack).
-    rotations default to level with yaw_sp (default 0)."""
+    rotations default to level with yaw_sp (default 0). A point-mass load's (a rigid load:
+    rigid_hover_state)."""
+    _point_only(params, 'make_state')
     n = params.n_uav
     p = per_uav('uav_positions', uav_positions, n, (3,))
     pl = np.array(load_position, dtype=float).reshape(-1)
@@ -210,7 +212,8 @@ def hover_state(params: SimParams, uav_positions, load_position, yaw=0.0, max_im
     (so the thrust reproduces f_i exactly) and its yaw is ``yaw``. Raises ValueError if the
     formation cannot hold the load (within ``max_imbalance`` of m_l g, see tensions_at_rest; the
     least-squares tensions are used, so the load may start with a small acceleration), or if
-    hovering exceeds max_thrust or max_tilt."""
+    hovering exceeds max_thrust or max_tilt. A point-mass load's (a rigid load: rigid_hover_state)."""
+    _point_only(params, 'hover_state')
     n = params.n_uav
     p = per_uav('uav_positions', uav_positions, n, (3,))
     pl = np.asarray(load_position, dtype=float).reshape(3)
@@ -221,6 +224,12 @@ def hover_state(params: SimParams, uav_positions, load_position, yaw=0.0, max_im
     f, R = _hover_forces(params, T, u, yaw)
     state = make_state(params, p, pl, rotations=R, yaw_sp=yaw)
     return state, f
+
+
+def _point_only(params, what):
+    if params.rigid_load is not None:
+        raise SetupError(f'{what}: the parameters have a rigid load, whose wires end at its attachment '
+                         f'points; its state at rest is rigid_hover_state\'s')
 
 
 def _hover_forces(params, T, u, yaw):

@@ -266,6 +266,12 @@ class RigidWires(Wires):
                     self._Lw, self._c1, self._c0)
         return a_c, Tm, acc
 
+    def inside_box(self, x) -> np.ndarray:
+        """(N,) bool: UAV i is inside the load's box at flat x."""
+        b = self.bodies(np.asarray(x, dtype=float))
+        local = (b.p_uav - b.p_load) @ quat_to_matrix(b.q)     # body-frame positions
+        return np.all(np.abs(local) < 0.5 * self.body.sides, axis=1)
+
     def retighten(self, x, act, released=None):
         """The impact (module function ``retighten``) on flat x, in place; returns the set."""
         b, act = retighten(self.body, self.bodies(x), self._inv_m, act, self._Lw, released)

@@ -213,7 +213,8 @@ class SimState:
                         self.contact.copy(), self.contact_events.copy())
 
     def distances(self) -> np.ndarray:
-        """||p_i - p_l|| [m], (N,)."""
+        """||p_i - p_l|| [m], (N,): to the load's centre (a rigid load's wires end at its attachment
+        points: ``cpf_sim.rigid.RigidWires.distances``)."""
         d = self.p - self.pl
         return np.sqrt(np.einsum('ij,ij->i', d, d))
 
@@ -238,7 +239,8 @@ class StepInfo:
     """Outputs of a step, evaluated at the new state with the command held during the step.
 
     cable_force (N,3) [N, world NED]: force of wire i on UAV i (tau_L,i). tension (N,) [N] >= 0.
-    taut (N,) bool. residual (N,) [m]: how far the state violates wire i's constraint
+    taut (N,) bool. residual (N,) [m]: how far the state violates wire i's constraint (p_l: a rigid
+    load's attachment point p_l + R r_i, here and below)
     ||p_i - p_l|| <= L_i: | ||p_i - p_l|| - L_i | on a taut wire (its length is L_i), and
     max(0, ||p_i - p_l|| - L_i) on a slack one (a slack wire shorter than its length is a state of
     the model, not a violation). slack (N,) [m]: L_i - ||p_i - p_l|| on a slack wire, 0 on a taut

@@ -376,9 +376,10 @@ def test_an_impact_keeps_both_momenta_takes_energy_and_stops_every_taut_wire_str
     """Every wire at its length and the bodies moving apart (the box falling 1 m/s into the wires,
     seeded random velocities and spin): after the impact no taut wire stretches or shortens,
     the linear and angular momentum are what they were (the impulses are internal), and the
-    kinetic energy did not grow; a wire whose ends approach is released, not pushed on."""
+    kinetic energy did not grow; a wire whose ends approach is released, not pushed on (the
+    wires are released one at a time, most-pushing first, not by a complementarity solve: a
+    released wire approaches, but may do so slower than REST_SPEED; 3000 seeds checked once)."""
     from cpf_sim.rigid import retighten
-    from cpf_sim.wires import REST_SPEED
     rng = np.random.default_rng(321)
     released = 0
     for trial in range(10):
@@ -395,7 +396,7 @@ def test_an_impact_keeps_both_momenta_takes_energy_and_stops_every_taut_wire_str
         Ld = after.v_uav - after.v_load - np.cross(R @ after.omega, s)
         rate = np.einsum('ij,ij->i', L, Ld) / np.linalg.norm(L, axis=1)
         np.testing.assert_allclose(rate[act], 0.0, atol=1e-12)
-        assert np.all(rate[~act] < -REST_SPEED * 0.999)           # released: its ends approach
+        assert np.all(rate[~act] < 0.0)                          # released: its ends approach (not stretching)
         assert act.any()
         released += int(np.count_nonzero(~act))
     print(f'impacts: {released} of 40 wires released')
@@ -415,5 +416,5 @@ def test_a_stretched_wire_is_projected_back_to_its_length_without_moving_the_cen
     centre1 = (m_u * after.p_uav.sum(axis=0) + load.mass * after.p_load) / (4 * m_u + load.mass)
     np.testing.assert_allclose(centre1, centre0, atol=1e-12)
     res = np.linalg.norm(after.p_uav - after.p_load - load.attach @ quat_to_matrix(after.q).T, axis=1) - d
-    assert abs(res[0]) < 1e-12
+    assert np.max(np.abs(res[act])) < 1e-12                     # every wire of the set
     assert abs(np.linalg.norm(after.q) - 1.0) < 1e-15

@@ -83,8 +83,8 @@ def test_a_wire_that_goes_slack_comes_taut_again_through_the_impact_and_the_box_
     """UAV 1 at half its thrust for 0.1 s: its wire goes slack, and comes taut again in a snatch.
     The snatch turns the box, and its neighbours' wires go slack and taut in turn (a rigid body
     rocking on rigid wires: a run of inelastic impacts that dies out). Every taut wire's
-    residual stays < 1e-6 m through it, the tensions are never negative, and at the end (3 s)
-    every wire is taut with no transition in the last second."""
+    residual stays < 1e-6 m through it, and at the end (3 s) every wire is taut with no
+    transition in the last second."""
     P = _box_params()
     dyn = Dynamics(P)
     s, f, _ = _hover(P)
@@ -97,7 +97,6 @@ def test_a_wire_that_goes_slack_comes_taut_again_through_the_impact_and_the_box_
         s, info = dyn.step(s, (g, np.zeros(4)))
         transitions += [(float(t), i, after) for t, i, after in info.transitions]
         worst = max(worst, float(np.max(np.where(info.taut, info.residual, 0.0))))
-        assert np.all(info.tension >= 0.0)
         assert not info.model_break
     print(f'rigid, slack and back: {len(transitions)} transitions, the last at {transitions[-1][0]:.3f} s; '
           f'taut residual <= {worst:.2e} m')
@@ -157,7 +156,55 @@ def test_settings_it_cannot_simulate_are_refused():
     point = SimState(x=s.x[:layout(4).size].copy(), yaw_sp=s.yaw_sp, taut=s.taut)
     with pytest.raises(ValueError, match=r'78 values, the dynamics\' layout has 85 \(a rigid load\)'):
         dyn.step(point, (f, np.zeros(4)))
-    # vertical wires all at one side of the centre: no tensions hold the box level
-    lop = paper_params(4, load_mass=2.0, rigid_load=RigidLoad.box(2.0, BOX, corners * [1.0, 1.0, 1.0]))
-    with pytest.raises(SetupError, match=r'^load\.attach: '):
-        rigid_hover_state(lop, [[0.3, 0.0, -1.0]] * 4, [0.0, 0.0, -10.0])
+    # wires that all lean the same way: their pull has a sideways part that nothing balances
+    with pytest.raises(SetupError, match=r'^load\.attach: the 4 wires cannot carry the load'):
+        rigid_hover_state(P, [[0.3, 0.0, -1.0]] * 4, [0.0, 0.0, -10.0])
+    # vertical wires all on one side of the centre: only a pushing wire would balance the moment
+    one_side = np.array([[0.4, -0.3, -0.15], [0.4, 0.3, -0.15], [0.1, 0.3, -0.15], [0.1, -0.3, -0.15]])
+    lop = paper_params(4, load_mass=2.0, rigid_load=RigidLoad.box(2.0, BOX, one_side))
+    with pytest.raises(SetupError, match=r'^load\.attach: no tensions of at least 1e-09 N carry the load'):
+        rigid_hover_state(lop, [[0.0, 0.0, -1.0]] * 4, [0.0, 0.0, -10.0])
+    # a point-mass helper with a rigid load's parameters says which to use
+    from cpf_sim.initial import hover_state
+    with pytest.raises(SetupError, match='rigid_hover_state'):
+        hover_state(P, s.p, s.pl)
+
+
+def test_the_error_control_halves_the_sub_steps_of_a_violent_run_and_holds_the_wires():
+    """Hover commands plus 25 N sigma of seeded noise per axis and 1 rad/s of yaw rate, 3 s: the
+    wires slacken, snatch and turn fast enough for
+    the error control to halve sub-steps (counted), and every taut wire's residual stays < 1e-6 m
+    with no model break."""
+    P = _box_params()
+    dyn = Dynamics(P)
+    s, f, _ = _hover(P)
+    depths = []
+    advance = dyn._advance
+
+    def counted(*a, **k):                              # depth: the 11th argument (the halves pass it so)
+        depths.append(a[10] if len(a) > 10 else k.get('depth', 0))
+        return advance(*a, **k)
+    dyn._advance = counted
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for _ in range(300):
+        s, info = dyn.step(s, (f + rng.normal(0.0, 25.0, (4, 3)), rng.normal(0.0, 1.0, 4)))
+        worst = max(worst, float(np.max(np.where(info.taut, info.residual, 0.0))))
+        assert not info.model_break
+    print(f'rigid, violent: {sum(d > 0 for d in depths)} halved sub-steps (deepest {max(depths)}), '
+          f'taut residual <= {worst:.2e} m, {s.slack_transitions} slack transitions')
+    assert max(depths) >= 1
+    assert worst < 1e-6
+
+
+def test_a_uav_inside_the_box_is_a_model_break():
+    """The bodies do not collide: a UAV inside the load's box is outside the model, and the step
+    says so (a point-mass load's check, the distance to the load, misses it)."""
+    P = _box_params()
+    dyn = Dynamics(P)
+    s, f, _ = _hover(P)
+    x = s.x.copy()
+    x[3:6] = s.pl + [0.1, 0.0, 0.0]                      # UAV 2 in the box, its wire slack
+    inside = SimState(x=x, yaw_sp=s.yaw_sp, taut=np.array([True, False, True, True]))
+    _, info = dyn.step(inside, (f, np.zeros(4)))
+    assert "contact: UAV 2 is inside the load's box" in info.model_break

@@ -1,0 +1,21 @@
+# Issue 32's third row: a ring of six UAVs carries a 3 kg bar, 2 m long, on three wires at each end,
+# along the paper's circle at 3 m/s (docs/rigid_load.md). At each end one wire leans out along the
+# bar and two across it, so that no two UAVs come closer than 2.1 m; the even share of the six
+# makes no moment about the centre (the two ends mirror each other).
+name: bar
+uavs:
+  count: 6
+graph: ring
+load:
+  kind: rigid
+  mass: 3.0                          # [kg]
+  sides: [2.0, 0.05, 0.05]           # [m]; inertia: the solid bar's
+  attach:                            # [m] three at each end, on its top
+    - [1.0, 0.0, -0.025]
+    - [1.0, 0.0, -0.025]
+    - [1.0, 0.0, -0.025]
+    - [-1.0, 0.0, -0.025]
+    - [-1.0, 0.0, -0.025]
+    - [-1.0, 0.0, -0.025]
+formation:
+  l_deg: [0.0, 90.0, 270.0, 180.0, 90.0, 270.0]
