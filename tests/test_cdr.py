@@ -81,7 +81,8 @@ def _random_state(rng, n, frame='ned'):
               load_sliding=bool(rng.random() < 0.5), load_normal_force=float(rng.uniform(0, 10)),
               load_friction_force=rng.normal(size=3), load_contact_events=int(rng.integers(0, 2 ** 32)),
               wind=rng.normal(size=(n, 3)), drag_force=rng.normal(size=(n, 3)), load_wind=rng.normal(size=3),
-              load_drag_force=rng.normal(size=3), frame_id=frame)
+              load_drag_force=rng.normal(size=3), load_q=rng.normal(size=4), load_w=rng.normal(size=3),
+              frame_id=frame)
     m = SystemState()
     m.header.stamp.sec, m.header.stamp.nanosec = divmod(kw['stamp_ns'], 1_000_000_000)
     m.header.frame_id = frame
@@ -109,6 +110,10 @@ def _random_state(rng, n, frame='ned'):
                       ('drag_force', 'load_drag_force')):
         vec = getattr(m.load, name)
         vec.x, vec.y, vec.z = kw[key]
+    o = m.load.orientation
+    o.x, o.y, o.z, o.w = kw['load_q']
+    w = m.load.angular_velocity
+    w.x, w.y, w.z = kw['load_w']
     m.load.on_ground, m.load.sliding = kw['load_on_ground'], kw['load_sliding']
     m.load.normal_force, m.load.contact_events = kw['load_normal_force'], kw['load_contact_events']
     f = m.load.friction_force
@@ -145,7 +150,7 @@ def test_system_state_decode_matches_rclpy(n, frame):
                 'external_force', 'load_external_force', 'gamma_step', 'latency', 'age', 'fault', 'released',
                 'released_at', 'on_ground', 'normal_force', 'contact_events', 'load_on_ground', 'load_sliding',
                 'load_normal_force', 'load_friction_force', 'load_contact_events', 'wind', 'drag_force',
-                'load_wind', 'load_drag_force'):
+                'load_wind', 'load_drag_force', 'load_q', 'load_w'):
         np.testing.assert_array_equal(getattr(s, key), np.asarray(kw[key]).reshape(np.shape(getattr(s, key))),
                                       err_msg=key)
     assert s.counters == kw['counters'] and s.max_residual == kw['max_residual']
@@ -168,6 +173,16 @@ def test_a_state_is_decoded_once_for_every_copy_of_its_bytes():
     assert other is not first and other.step == deserialize_message(raws[1], SystemState).step
     again = codec.decode(copy)                     # no longer the newest: decoded anew, the same values
     assert again is not first and again.step == first.step and np.array_equal(again.p, first.p)
+
+
+def test_a_point_mass_state_carries_the_identity_attitude():
+    """LoadState.orientation of a state encoded without a load attitude (a point mass): the
+    identity, as rclpy's default Quaternion; angular_velocity 0."""
+    kw, _ = _random_state(np.random.default_rng(5), 3, 'ned')
+    del kw['load_q'], kw['load_w']
+    back = deserialize_message(cdr.SystemStateCodec().encode(**kw), SystemState)
+    o, w = back.load.orientation, back.load.angular_velocity
+    assert (o.x, o.y, o.z, o.w, w.x, w.y, w.z) == (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 
 
 def test_system_state_decode_rejects_bad_bytes():

@@ -62,6 +62,7 @@ SYSTEM_STATE = (HEADER + [('step', 'u64'), ('dt', 'f64'), ('mode', 'u8'), ('uavs
                 + [('load.on_ground', 'bool'), ('load.sliding', 'bool'), ('load.normal_force', 'f64')]
                 + _vec('load.friction_force') + [('load.contact_events', 'u32')]
                 + _vec('load.wind') + _vec('load.drag_force')
+                + _vec('load.orientation', 'xyzw') + _vec('load.angular_velocity')
                 + [('slack_transitions', 'u32'), ('rejected_commands', 'u32'),
                    ('saturated_commands', 'u32'), ('stale_commands', 'u32'), ('late_commands', 'u32'),
                    ('paced_steps', 'u32'), ('model_breaks', 'u32'), ('rejected_faults', 'u32'),
@@ -184,6 +185,7 @@ def stamp_ns(sec: int, nanosec: int) -> int:
 UAV_F64_FIELDS = [n for n, k in UAV_STATE if k == 'f64']          # 33 doubles
 UAV_BOOL_FIELDS = [n for n, k in UAV_STATE if k == 'bool']        # taut, command_stale, command_saturated, released, on_ground
 LOAD_FIELDS = [n for n, k in SYSTEM_STATE if n.startswith('load.') and k == 'f64']
+_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])   # LoadState.orientation of a point mass
 MODE_LOCKSTEP, MODE_REALTIME = 0, 1        # SystemState.MODE_*
 COUNTER_FIELDS = ['slack_transitions', 'rejected_commands', 'saturated_commands', 'stale_commands',
                   'late_commands', 'paced_steps', 'model_breaks', 'rejected_faults', 'contact_events']
@@ -236,6 +238,8 @@ class StateArrays:
     drag_force: np.ndarray = None           # (N, 3) the air's force on each UAV [N, ned]
     load_wind: np.ndarray = None            # (3,) the air's velocity at the load [m/s, ned]
     load_drag_force: np.ndarray = None      # (3,) the air's force on the load [N, ned]
+    load_q: np.ndarray = None               # (4,) a rigid load's attitude body(FRD) -> ned, x y z w (identity: a point mass)
+    load_w: np.ndarray = None               # (3,) its body rates [rad/s, FRD]
 
     @property
     def n(self) -> int:
@@ -327,7 +331,8 @@ class SystemStateCodec:
                finished: bool = False, frame_id: str = 'ned', on_ground=None, normal_force=None,
                contact_events=None, load_on_ground: bool = False, load_sliding: bool = False,
                load_normal_force: float = 0.0, load_friction_force=None, load_contact_events: int = 0,
-               wind=None, drag_force=None, load_wind=None, load_drag_force=None) -> bytes:
+               wind=None, drag_force=None, load_wind=None, load_drag_force=None, load_q=None,
+               load_w=None) -> bytes:
         """The serialised SystemState (little endian); arrays as in StateArrays, counters clipped to
         uint32 (missing trailing ones: 0); the pushes, the wind and the drag default to zero, gamma_step,
         latency, age and fault to 0, released to false and released_at to -1, the ground contact
@@ -365,7 +370,9 @@ class SystemStateCodec:
                                         (float(load_normal_force),),
                                         np.zeros(3) if load_friction_force is None else load_friction_force,
                                         np.zeros(3) if load_wind is None else load_wind,
-                                        np.zeros(3) if load_drag_force is None else load_drag_force))
+                                        np.zeros(3) if load_drag_force is None else load_drag_force,
+                                        _IDENTITY if load_q is None else load_q,
+                                        np.zeros(3) if load_w is None else load_w))
         buf[lay.load_flags] = (bool(load_on_ground), bool(load_sliding))
         body.view('<u4')[lay.load_events] = min(int(load_contact_events), 0xFFFFFFFF)
         buf[lay.finished] = bool(finished)
@@ -427,7 +434,8 @@ class SystemStateCodec:
             contact_events=u4[lay.uav_events].astype(np.uint32), load_on_ground=bool(u1[lay.load_flags[0]]),
             load_sliding=bool(u1[lay.load_flags[1]]), load_normal_force=float(load[12]),
             load_friction_force=load[13:16], load_contact_events=int(u4[lay.load_events]),
-            wind=cols[:, 27:30], drag_force=cols[:, 30:33], load_wind=load[16:19], load_drag_force=load[19:22])
+            wind=cols[:, 27:30], drag_force=cols[:, 30:33], load_wind=load[16:19], load_drag_force=load[19:22],
+            load_q=load[22:26], load_w=load[26:29])
 
     def peek(self, raw) -> tuple[int, int]:
         """(stamp_ns, step) only, for observers that sample the stream."""

@@ -1,4 +1,4 @@
-# State of the point-mass payload.
+# State of the payload: a point mass (the paper's) or a rigid body (load.kind: rigid; docs/rigid_load.md).
 geometry_msgs/Point position               # [m, ned]
 geometry_msgs/Vector3 velocity             # [m/s, ned]
 geometry_msgs/Vector3 acceleration         # [m/s^2, ned], from the last physics step
@@ -14,3 +14,7 @@ uint32 contact_events                      # touchdowns and lift-offs of the loa
 # The air (scenario wind:; docs/wind.md): 0 in calm air (no wind: section)
 geometry_msgs/Vector3 wind                 # [m/s, ned] the air's velocity at the load
 geometry_msgs/Vector3 drag_force           # [N, ned] the air's force on the load, 1/2 rho C_dA |wind - velocity| (wind - velocity), held over the step from this state
+
+# A rigid-body load (load.kind: rigid; docs/rigid_load.md): identity and 0 for the point mass
+geometry_msgs/Quaternion orientation       # attitude, body FRD -> ned (x y z w); position is its centre of mass
+geometry_msgs/Vector3 angular_velocity     # body rates p, q, r [rad/s, body FRD]

@@ -330,4 +330,13 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
         max_residual=info.max_residual, gamma_step=gamma_step, latency=latency, age=age, fault=fault,
         released=released, released_at=released_at, finished=finished, external_force=outside.pushes[0],
         load_external_force=outside.pushes[1], wind=outside.uav_wind, drag_force=outside.uav_drag,
-        load_wind=outside.load_wind, load_drag_force=outside.load_drag, **ground)
+        load_wind=outside.load_wind, load_drag_force=outside.load_drag, **_attitude(s), **ground)
+
+
+def _attitude(state) -> dict:
+    """LoadState.orientation and angular_velocity of a rigid load (cpf_sim.rigid); {} for a point
+    mass (the codec's identity and 0)."""
+    from .state import layout
+    if state.x.shape[0] == layout(state.n).size:
+        return {}
+    return {'load_q': state.ql, 'load_w': state.wl}

@@ -34,6 +34,10 @@ def _v3(v):
     return (v.x, v.y, v.z)
 
 
+def _q4(q):
+    return (q.x, q.y, q.z, q.w)
+
+
 _F, _I, _B = float, np.int64, bool
 # The per-state series of the data dict, in its order: key -> (dtype, shape of one state's value
 # ('n': one per UAV), read). A per-UAV series reads each UavState, the others the SystemState;
@@ -86,6 +90,8 @@ _STATE_FIELDS = {
     'load_push': (_F, (3,), lambda s: _v3(s.load.external_force)),
     'load_wind': (_F, (3,), lambda s: _v3(s.load.wind) if hasattr(s.load, 'wind') else (0.0, 0.0, 0.0)),
     'load_drag': (_F, (3,), lambda s: _v3(s.load.drag_force) if hasattr(s.load, 'drag_force') else (0.0, 0.0, 0.0)),
+    'load_quat': (_F, (4,), lambda s: _q4(s.load.orientation) if hasattr(s.load, 'orientation') else (0.0, 0.0, 0.0, 1.0)),
+    'load_rate': (_F, (3,), lambda s: _v3(s.load.angular_velocity) if hasattr(s.load, 'angular_velocity') else (0.0, 0.0, 0.0)),
 }
 # the numeric series of an agent's statuses, in the data dict's order (then 'lost', 'phase_reason')
 _STATUS_SERIES = ('t', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps', 'ignored_gammas', 'state',

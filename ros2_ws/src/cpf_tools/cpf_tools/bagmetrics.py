@@ -42,6 +42,9 @@ steps dropped), N UAVs (ids ordered as in the state):
   disturbance:); ``uav_wind`` (K, N, 3), ``load_wind`` (K, 3) [m/s, ned] the air's velocity at each
   body and ``uav_drag`` (K, N, 3), ``load_drag`` (K, 3) [N, ned] its force on it (scenario wind:;
   calm air: no wind, the UAVs' -D v, none on the load). An older bag: 0.
+- a rigid load (load.kind: rigid; docs/rigid_load.md): ``load_quat`` (K, 4) its attitude body(FRD)
+  -> ned (x, y, z, w), ``load_rate`` (K, 3) its body rates [rad/s]. A point mass, or an older bag:
+  the identity and 0.
 - ``gamma``: {id: {'step', 't', 'gamma', 'gamma_dot'}} from /uav<i>/gamma, by step
 - ``status``: {id: {'step', 't', 'path_error', 'yaw_error', 'eta', 'v_tilde', 'stale_steps',
   'ignored_gammas', 'state' (AgentStatus.STATE_*, 3 = left the team), 'transition' (0..1, 1 when

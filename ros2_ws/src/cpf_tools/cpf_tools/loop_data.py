@@ -149,6 +149,7 @@ class _Recorder:
             'uav_wind': col(lambda s: s.wind, shape=(n, 3)), 'uav_drag': col(lambda s: s.drag_force, shape=(n, 3)),
             'load_push': col(lambda s: s.load_external_force, shape=(3,)),
             'load_wind': col(lambda s: s.load_wind, shape=(3,)), 'load_drag': col(lambda s: s.load_drag_force, shape=(3,)),
+            'load_quat': col(lambda s: s.load_q, shape=(4,)), 'load_rate': col(lambda s: s.load_w, shape=(3,)),
         }
         d['topics'] = self._topics()
         d['attached'] = ~d['released']

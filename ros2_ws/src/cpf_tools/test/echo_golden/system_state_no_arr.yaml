@@ -40,6 +40,15 @@ load:
     x: 0.0
     y: 0.0
     z: 0.0
+  orientation:
+    x: 0.0
+    y: 0.0
+    z: 0.0
+    w: 1.0
+  angular_velocity:
+    x: 0.0
+    y: 0.0
+    z: 0.0
 slack_transitions: 0
 rejected_commands: 0
 saturated_commands: 0
