@@ -86,6 +86,7 @@ from . import targets
 from .bag_read import MISSION_PHASE_KEYS, BagError, load_bag, load_path, load_path_spec
 from .metrics_fault import fault_metrics
 from .metrics_ground import ground_metrics, hover_shares
+from .metrics_rigid import has_rigid, rigid_metrics
 from .metrics_run import WALL_CLOCK_KEYS, run_metrics, to_jsonable
 from .metrics_wind import has_wind, wind_metrics
 from .series import (_segments, attached_tension, coordination_error, gamma_matrix, load_gamma,
@@ -113,12 +114,15 @@ __all__ = [
 def compute_metrics(data, t_settle=targets.T_SETTLE, trim=targets.CRUISE_TRIM, settle_after=targets.SETTLE_AFTER_LOSS):
     """The metrics of a run: run_metrics (its keys there; with 'fault', fault_metrics, after a loss),
     for a run in air (has_wind) 'wind': metrics_wind.wind_metrics, and for a mission from the
-    ground and back (has_ground), 'ground': ground_metrics."""
+    ground and back (has_ground), 'ground': ground_metrics; with a rigid-body load (has_rigid),
+    'rigid': metrics_rigid.rigid_metrics."""
     m = run_metrics(data, t_settle, trim, settle_after)
     if has_wind(data):
         m['wind'] = wind_metrics(data, trim)
     if has_ground(data):
         m['ground'] = ground_metrics(data, t_settle=t_settle, trim=trim)
+    if has_rigid(data):
+        m['rigid'] = rigid_metrics(data, trim)
     return m
 
 
