@@ -51,6 +51,8 @@ def _sample(name):
             cur.orientation.x = 0.5
         elif typ in ('geometry_msgs/Vector3', 'geometry_msgs/Point'):
             cur.x, cur.y, cur.z = 0.1, 0.2, 0.3
+        elif typ == 'geometry_msgs/Quaternion':
+            cur.x, cur.y, cur.z, cur.w = 0.5, -0.5, 0.5, 0.5
         elif typ == 'sequence<geometry_msgs/Point>':
             from geometry_msgs.msg import Point
             setattr(msg, field, [Point(x=1.0, y=2.0, z=-3.0)])
