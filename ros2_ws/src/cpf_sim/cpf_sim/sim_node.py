@@ -235,7 +235,8 @@ class SimNode(Node):
 
     def marker_msg(self, stamp) -> MarkerArray:
         eng = self.engine
-        return marker_array(eng.state, eng.info, self.faults.released, self.trail, self.nominal_tension, stamp)
+        return marker_array(eng.state, eng.info, self.faults.released, self.trail, self.nominal_tension, stamp,
+                            body=eng.params.rigid_load)
 
 
 def main(args=None):
