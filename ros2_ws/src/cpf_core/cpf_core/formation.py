@@ -299,7 +299,7 @@ class FormationPath:
             if self.attach is None:
                 wire_dir = (ox * il, oy * il, b0z * il)
             else:                                        # R (rho + r) - R r
-                ax, ay, az = self._rotated_attach(psi, phi, th)
+                ax, ay, az = self._rotated_attach(cz, sz, cx, sx, cy, sy)
                 wire_dir = ((ox - ax) * il, (oy - ay) * il, (b0z - az) * il)
         return FormationRef(
             np.array((p0x + ox, p0y + oy, p0z + b0z)),
@@ -307,14 +307,12 @@ class FormationPath:
             np.array((p2x + cz * x2 - sz * y2, p2y + sz * x2 + cz * y2, p2z + b2z)),
             psi, s1, v, v1, s2, v2, wire_dir, tension)
 
-    def _rotated_attach(self, psi: float, phi: float, th: float) -> tuple:
-        """R_l^n r_i, R_l^n = Rz(psi) Rx(phi) Ry(theta) (52), as 3 floats."""
+    def _rotated_attach(self, cz: float, sz: float, cx: float, sx: float, cy: float, sy: float) -> tuple:
+        """R_l^n r_i, R_l^n = Rz(psi) Rx(phi) Ry(theta) (52), from eval's cosines and sines of psi,
+        phi and theta, as 3 floats."""
         rx, ry, rz = (float(v) for v in self.attach)
-        cy, sy = math.cos(th), math.sin(th)
         x, y, z = cy * rx + sy * rz, ry, -sy * rx + cy * rz
-        cx, sx = math.cos(phi), math.sin(phi)
         y, z = cx * y - sx * z, sx * y + cx * z
-        cz, sz = math.cos(psi), math.sin(psi)
         return cz * x - sz * y, sz * x + cz * y, z
 
     def eval_dp(self, gamma: float) -> tuple[float, float, float]:

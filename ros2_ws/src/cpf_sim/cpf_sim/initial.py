@@ -312,8 +312,8 @@ def rigid_hover_state(params: SimParams, directions, load_position, load_attitud
     except WrenchError as e:
         raise SetupError(str(e)) from None
     p = pl + s + params.wire_length[:, None] * u
-    f, R = _hover_forces(params, T, u, per_uav('yaw', yaw, n))
     yaw = per_uav('yaw', yaw, n)
+    f, R = _hover_forces(params, T, u, yaw)
     x = layout(n, True).pack(p=p, pl=pl, v=np.zeros((n, 3)), vl=np.zeros(3), R=R, w=np.zeros((n, 3)),
                              ql=q, wl=np.zeros(3))
     return SimState(x=x, yaw_sp=yaw.copy(), taut=np.ones(n, dtype=bool)), f, T

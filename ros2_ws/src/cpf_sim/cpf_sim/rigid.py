@@ -32,7 +32,7 @@ import numpy as np
 from cpf_core.payload import RigidLoad
 
 from .state import layout
-from .wires import REST_SPEED, STRETCH_TOL, Wires
+from .wires import REST_SPEED, STRETCH_TOL, Wires, pulling_set
 
 __all__ = ['Accelerations', 'Bodies', 'RigidWires', 'solve', 'retighten', 'quat_to_matrix', 'quat_rate', 'quat_turn']
 
@@ -202,15 +202,7 @@ def retighten(load: RigidLoad, bodies: Bodies, inv_mass, taut, lengths, released
     # the push that changes wire i's relative speed by REST_SPEED on its own: K_ii nu / |L_i|
     K_ii = bi * L2 + L2 / load.mass + np.einsum('ij,jk,ik->i', C, Jw_inv, C)
     nu_tol = REST_SPEED * np.sqrt(L2) / K_ii
-    nu = np.zeros(n)
-    while act.any():
-        nu = _solve_set(load, R, Lv, C, L2, bi, act, rhs)
-        pushing = np.where(act, nu - nu_tol, -np.inf)
-        i = int(np.argmax(pushing))
-        if pushing[i] <= 0.0:
-            break
-        act[i] = False
-        nu = np.zeros(n)
+    nu = pulling_set(lambda a: _solve_set(load, R, Lv, C, L2, bi, a, rhs), act, nu_tol)
     imp = nu[:, None] * Lv                               # impulse on UAV i [N s], world
     w = w - Jw_inv @ (nu[:, None] * C).sum(axis=0)
     b = b._replace(v_uav=b.v_uav + bi[:, None] * imp, v_load=b.v_load - imp.sum(axis=0) / load.mass,

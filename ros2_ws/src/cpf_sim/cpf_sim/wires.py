@@ -23,6 +23,24 @@ REST_SPEED = 1e-3           # [m/s] re-tightening: a wire whose impulse would pu
 STRETCH_TOL = 1e-12         # [m] a slack wire longer than its length by more than this is taut
 
 
+def pulling_set(solve, act, tol) -> np.ndarray:
+    """The impulse's multipliers (N,) on the wires of ``act`` that pull: ``solve(act)`` gives them
+    for a set; the wire pushing most (mu_i > tol_i) is released from ``act`` (modified in place)
+    and the set solved again, until none pushes; zeros once the set is empty. The active-set loop
+    of the re-tightening impact, the point mass's (Wires.retighten) and the rigid load's
+    (cpf_sim.rigid.retighten)."""
+    mu = np.zeros(len(act))
+    while act.any():
+        mu = solve(act)
+        pushing = np.where(act, mu - tol, -np.inf)
+        i = int(np.argmax(pushing))
+        if pushing[i] <= 0.0:
+            break
+        act[i] = False
+        mu = np.zeros(len(act))
+    return mu
+
+
 class Wires:
     """The N wires of one SimParams: lengths d_i, masses, Baumgarte constants, and the solves
     on them. Not thread-safe (a 3 x 3 work buffer)."""
@@ -198,15 +216,8 @@ class Wires:
         rhs = -np.einsum('ij,ij->i', Lv, Ld)
         # the push (mu > 0) that changes wire i's relative speed by REST_SPEED on its own
         mu_tol = REST_SPEED / (np.sqrt(L2) * (1.0 / self._m + self._inv_ml))
-        mu = np.zeros(n)
-        while act.any():
-            mu = self.woodbury(Lv, L2[:, None], rhs[:, None], self._m_col * act[:, None])[:, 0]
-            pushing = np.where(act, mu - mu_tol, -np.inf)
-            i = int(np.argmax(pushing))
-            if pushing[i] <= 0.0:
-                break
-            act[i] = False
-            mu = np.zeros(n)
+        mu = pulling_set(lambda a: self.woodbury(Lv, L2[:, None], rhs[:, None], self._m_col * a[:, None])[:, 0],
+                         act, mu_tol)
         imp = mu[:, None] * Lv                          # impulse on UAV i [N s], world
         x[sv] = (v + imp / self._m_col).ravel()
         x[svl] = x[svl] - imp.sum(axis=0) / self._ml
