@@ -10,6 +10,9 @@ load:
   kind: rigid
   mass: 3.0                          # [kg]
   sides: [2.0, 0.05, 0.05]           # [m]; inertia: the solid bar's
+  heading: path                      # held level, across the track: all its wires are attached on one line, which
+  heading_angle_deg: 90.0            # cannot make a moment about the bar's axis, so the path's centripetal
+                                     # force must lie along it (docs/rigid_load.md, "Holding the load level")
   attach:                            # [m] three at each end, on its top
     - [1.0, 0.0, -0.025]
     - [1.0, 0.0, -0.025]

@@ -28,31 +28,16 @@ and is cheaper than ``eval``.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
+from .formation_ref import FormationRef
 from .geometry import formation_offsets
 from .paths import Path, make_path
 from .profile import SpeedProfile
 
 __all__ = ['FormationRef', 'FormationPath', 'LoadFrame', 'formation_paths', 'set_tension_shares',
            'tensions_along_path', 'tension_spread']
-
-
-class FormationRef(NamedTuple):
-    p: np.ndarray        # p_d,i(gamma) [m, ned]
-    dp: np.ndarray       # p_d,i'(gamma)
-    ddp: np.ndarray      # p_d,i''(gamma)
-    psi: float           # psi_d(gamma) [rad], in (-pi, pi]
-    dpsi: float          # psi_d'(gamma) [rad/m]
-    v: float             # v_L(gamma) [m/s]
-    dv: float            # v_L'(gamma) [1/s]
-    ddpsi: float = 0.0   # psi_d''(gamma)
-    ddv: float = 0.0     # v_L''(gamma)
-    # the designed wire of this slot (formation_paths sets the shares; None for a lone path):
-    wire_dir: tuple | None = None          # u_i, unit vector from the load to UAV i at p_d,i [ned]
-    tension_per_kg: float | None = None    # designed tension T_i / m_l [N/kg] (docs/tension_sharing.md)
 
 
 def _atan2_jet(Y, Y1, Y2, X, X1, X2):
@@ -376,7 +361,8 @@ def _has(obj, name) -> bool:
 def formation_paths(scenario_or_spec, tilt: bool | None = None) -> list:
     """One FormationPath per UAV (ordered by id) from a Scenario, a MissionSpec or a dict with
     path, profile, mu, l, wire_lengths, gravity, tilt (and attach, (N,3) on a rigid load: a
-    MissionSpec's attach, a Scenario's load_body). They share one LoadFrame.
+    MissionSpec's attach, a Scenario's load_body; and its load_heading_fixed and load_heading). They
+    share one LoadFrame. On a rigid load they are cpf_core.level_formation's, which hold it level.
     ``tilt`` overrides the scenario's setting (for comparisons)."""
     s = scenario_or_spec
     path = _get(s, 'path')
@@ -395,6 +381,11 @@ def formation_paths(scenario_or_spec, tilt: bool | None = None) -> list:
     fpaths = [FormationPath(None, None, mu[k], ll[k], L[k], frame=frame,
                             attach=None if attach is None else attach[k]) for k in range(len(mu))]
     set_tension_shares(fpaths)
+    if any(f.attach is not None for f in fpaths):         # a rigid load: held level (level_formation)
+        from .level_formation import level_paths
+        fixed = bool(_get(s, 'load_heading_fixed')) if _has(s, 'load_heading_fixed') else False
+        heading = float(_get(s, 'load_heading')) if _has(s, 'load_heading') else 0.0
+        return level_paths(fpaths, fixed, heading)
     return fpaths
 
 

@@ -75,3 +75,13 @@ def load_control_from_dict(d) -> LoadControl:
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)
     return LoadControl(law=d['law'], **num)
+
+
+def check_rigid(lc) -> None:
+    """Raise LoadControlError if the law ``lc`` (a LoadControl or None) cannot fly a rigid load: the
+    tilt law takes the load to be at the end of each UAV's wire, which on a rigid load is its
+    attachment point, and that moves with the load's turn (each agent then sees another error,
+    and their frames part: measured on the box, 93 deg from level; docs/rigid_load.md)."""
+    if lc is not None and lc.law != LAW_PAPER:
+        raise LoadControlError(f'load_control.law: {lc.law} is not for a rigid load yet (it takes the load to be '
+                               f'at each wire\'s end; issue 32): fly it with {LAW_PAPER}')

@@ -58,6 +58,8 @@ class MissionSpec:
     load_control: Any = None      # cpf_core.load_control.LoadControl: the law the agents fly; None: the paper's
     sensors: Any = None           # cpf_core.sensors.Sensors: the agents' sensing; None: perfect
     attach: Any = None            # (N, 3) [m, load body frame] where each wire is attached to a rigid load; None: a point mass
+    load_heading_fixed: bool = False  # a rigid load's desired heading: load_heading (True), or the path's tangent plus it
+    load_heading: float = 0.0     # [rad] from north (fixed) or from the path's tangent (cpf_core.level_formation)
     revision: int = field(default=0, compare=False)
 
     @property
@@ -82,7 +84,8 @@ class MissionSpec:
                           transition_time=float(scn.transition_time), revision=revision,
                           load_control=getattr(scn, 'load_control', None), sensors=getattr(scn, 'sensors', None),
                           ground=scn.ground, phases=_resolved_phases(scn),
-                          attach=None if getattr(scn, 'load_body', None) is None else scn.load_body.attach)
+                          attach=None if getattr(scn, 'load_body', None) is None else scn.load_body.attach,
+                          load_heading_fixed=scn.load_heading_fixed, load_heading=scn.load_heading)
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
@@ -156,6 +159,9 @@ class MissionSpec:
             if attach.shape != (n, 3) or not np.all(np.isfinite(attach)):
                 raise MissionSpecError(f'attach must be {n} finite points [x, y, z] (a rigid load), got {attach.tolist()}')
             attach = _ro(attach)
+        heading = float(kw.get('load_heading', 0.0))
+        if not math.isfinite(heading):
+            raise MissionSpecError(f'load_heading must be finite [rad], got {kw.get("load_heading")!r}')
         ground, phases = kw.get('ground'), kw.get('phases')
         if ground is not None and phases is None:
             raise MissionSpecError('a mission with a ground needs its phase settings')
@@ -165,7 +171,8 @@ class MissionSpec:
                    drags=_ro(drags), gamma0=arrays['gamma0'], tilt=bool(kw['tilt']),
                    gravity=g, gains=gains, comm=comm, load_mass=load_mass, transition_time=tt, lost=lost,
                    revision=int(kw.get('revision', 0)), ground=ground, phases=phases if ground is not None else None,
-                   load_control=kw.get('load_control'), sensors=kw.get('sensors'), attach=attach)
+                   load_control=kw.get('load_control'), sensors=kw.get('sensors'), attach=attach,
+                   load_heading_fixed=bool(kw.get('load_heading_fixed', False)), load_heading=heading)
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -199,6 +206,8 @@ class MissionSpec:
         if (self.attach is None) != (other.attach is None) or (
                 self.attach is not None and not np.allclose(self.attach, other.attach, rtol=0, atol=1e-12)):
             return False
+        if self.load_heading_fixed != other.load_heading_fixed or abs(self.load_heading - other.load_heading) > 1e-12:
+            return False
         return abs(self.gravity - other.gravity) < 1e-12 and abs(self.gamma_end - other.gamma_end) < 1e-12
 
 
@@ -218,7 +227,7 @@ def broadcast_mission(scn, comm_overrides: dict | None = None, outages: str = ''
     ``comm_*`` overrides (cpf_core.comm.apply_overrides; launch.sh --comm-*) and ``outages`` (the
     text of --comm-outage; '' the scenario's), and its load_control.law replaced by ``law``
     (launch.sh --law; '' the scenario's). CommError, or LoadControlError, with the reason if they
-    are invalid."""
+    are invalid (a law that cannot fly a rigid load among them: load_control.check_rigid)."""
     from dataclasses import replace
     comm = apply_overrides(scn.comm, dict(comm_overrides or {}))
     if outages.strip():
@@ -227,4 +236,7 @@ def broadcast_mission(scn, comm_overrides: dict | None = None, outages: str = ''
     if law.strip():
         from .load_control import load_control_from_dict
         spec = replace(spec, load_control=load_control_from_dict(dict(vars(scn.load_control), law=law.strip())))
+    if spec.attach is not None:
+        from .load_control import check_rigid
+        check_rigid(spec.load_control)
     return spec

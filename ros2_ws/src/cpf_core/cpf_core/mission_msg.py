@@ -88,6 +88,8 @@ def spec_from_mission(m) -> MissionSpec:
         comm=comm, load_mass=float(m.load_mass), transition_time=float(m.transition_time),
         load_control=_load_control_from_mission(m), sensors=_sensors_from_mission(m),
         lost=tuple(int(i) for i in m.lost), revision=int(m.revision), attach=_attach_from_slots(slots),
+        load_heading_fixed=bool(getattr(m, 'load_heading_fixed', False)),
+        load_heading=float(getattr(m, 'load_heading', 0.0)),
         **_ground_from_mission(m))
 
 

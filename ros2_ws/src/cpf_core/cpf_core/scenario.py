@@ -50,7 +50,7 @@ import yaml
 from .builtin import builtin_scenario_path, paper_document
 from .comm import CommError, CommSettings, comm_from_dict
 from .disturbance import DisturbanceError, disturbance_from_dict
-from .load_control import LoadControlError, load_control_from_dict
+from .load_control import LoadControlError, check_rigid, load_control_from_dict
 from .sensors import SensorError, sensors_from_dict
 from .wind import WindError, wind_from_dict
 from .faults import FaultError, faults_from_list
@@ -118,6 +118,8 @@ class Scenario:
     wind: Any                        # cpf_core.wind.WindField (the ``wind:`` section), or None: calm air, linear D v
     load_drag_area: np.ndarray       # (3,) C_d A of the load per world axis [m^2], in air
     load_body: Any                   # cpf_core.payload.RigidLoad (load.kind: rigid; docs/rigid_load.md), or None: a point mass
+    load_heading_fixed: bool         # load.heading: fixed (True) or path (False): a rigid load's desired heading is load_heading, or the path's tangent plus it
+    load_heading: float              # [rad] load.heading_angle: from north (fixed) or from the path's tangent (path)
     uav_velocities: np.ndarray | None  # (N, 3) [m/s, ned] or None (at rest)
     load_velocity: np.ndarray | None   # (3,) [m/s, ned] or None (at rest)
     transition_time: float           # [s] formation.transition_time: the survivors' move to re-planned slots
@@ -196,7 +198,8 @@ _UAVS = {'count', 'mass', 'inertia', 'drag', 'drag_area', 'max_tilt_deg', 'max_t
          'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
 MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (docs/latency.md)
 _ATT = {'natural_frequency', 'damping_ratio'}
-_LOAD = {'mass', 'drag_area', 'kind', 'sides', 'inertia', 'attach'}
+_LOAD = {'mass', 'drag_area', 'kind', 'sides', 'inertia', 'attach', 'heading', 'heading_angle_deg', 'heading_angle'}
+LOAD_HEADINGS = ('path', 'fixed')     # load.heading: a rigid load's desired heading (cpf_core.level_formation)
 LOAD_KINDS = ('point', 'rigid')
 _WIRES = {'length'}
 _FORM = {'mu_deg', 'mu', 'l_deg', 'l', 'tilt', 'transition_time'}
@@ -271,6 +274,15 @@ def _parse_load(m: dict, n: int) -> tuple:
                 raise _err(f'load.{k}', 'is a rigid load\'s (load.kind: rigid); the point mass has none')
         return mass, _ro(area), None
     return mass, _ro(area), _parse_body(load, mass, n)
+
+
+def _parse_load_heading(load: dict) -> tuple:
+    """(fixed, angle [rad]) of load.heading (path | fixed) and load.heading_angle: a rigid load's
+    desired heading, held by cpf_core.level_formation (the point mass has no attitude)."""
+    kind = load.get('heading')
+    if kind not in LOAD_HEADINGS:
+        raise _err('load.heading', f'must be one of {", ".join(LOAD_HEADINGS)}, got {kind!r}')
+    return kind == 'fixed', _angle(load, 'heading_angle', 'load.')[0]
 
 
 def _parse_body(load: dict, mass: float, n: int):
@@ -605,19 +617,25 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     uavs = _parse_uavs(m, team)
     lengths = team.scalars(_mapping(m, 'wires', '', _WIRES).get('length'), 'wires.length', positive=True)
     load_mass, load_area, body = _parse_load(m, team.n)
+    heading_fixed, heading = _parse_load_heading(m['load'])
     mu, l_list, tilt = _parse_formation(m, team, lengths, body)
     path, profile = _parse_path(m['path']), _parse_profile(m['profile'])
     initial = _parse_initial(m, team)
     _check_path_fits(path, profile, initial['gamma0'])
     ground, phases = _parse_ground(m, lengths)
     duration, sim = _num(m, 'duration', '', positive=True), _parse_sim(m)
+    load_control = _parse_load_control(m)
     if body is not None:
         l_list = _rigid_formation(body, l_list, team, ground, m.get('faults'))
+        try:
+            check_rigid(load_control)
+        except LoadControlError as e:
+            raise ScenarioError(str(e)) from None
         _distinct_slots(mu, l_list, lengths, body.attach)
     scn = Scenario(name=_parse_name(m['name']), duration=duration, uavs=uavs, load_mass=load_mass,
-                    load_drag_area=load_area, load_body=body,
+                    load_drag_area=load_area, load_body=body, load_heading_fixed=heading_fixed, load_heading=heading,
                     wire_lengths=_ro(lengths), mu=_ro(mu), l=_ro(l_list), tilt=tilt, path=path,
-                    profile=profile, gains=_parse_gains(m), load_control=_parse_load_control(m),
+                    profile=profile, gains=_parse_gains(m), load_control=load_control,
                     sensors=_parse_sensors(m), graph=_parse_graph(m['graph'], team, source),
                     **initial, **sim, comm=_parse_comm(m['comm'], team.n),
                     disturbance=_parse_disturbance(m['disturbance'], team.n), wind=_parse_wind(m, duration, sim),

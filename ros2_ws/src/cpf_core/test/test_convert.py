@@ -1,4 +1,5 @@
 """Scenario -> cpf_msgs/Mission -> MissionSpec round trip (needs the generated messages)."""
+import dataclasses
 import math
 import os
 
@@ -61,6 +62,18 @@ def test_a_rigid_loads_attachment_points_cross_the_mission_and_a_point_mass_has_
     paper = mission_to_msg(load_scenario())
     assert all((s.attach.x, s.attach.y, s.attach.z) == (0.0, 0.0, 0.0) for s in paper.formation)
     assert mission_from_msg(paper).attach is None and MissionSpec.from_scenario(load_scenario()).attach is None
+
+
+def test_a_rigid_loads_heading_crosses_the_mission():
+    box = load_scenario(BOX)
+    assert (box.load_heading_fixed, box.load_heading) == (False, 0.0)           # paper.yaml's: along the path
+    for fixed, angle in ((True, -0.7), (False, math.pi / 2)):
+        spec = MissionSpec.from_scenario(dataclasses.replace(box, load_heading_fixed=fixed, load_heading=angle))
+        msg = mission_to_msg(spec)
+        assert (msg.load_heading_fixed, msg.load_heading) == (fixed, angle)
+        back = mission_from_msg(msg)
+        assert (back.load_heading_fixed, back.load_heading) == (fixed, angle) and back.same_content(spec)
+        assert not back.same_content(MissionSpec.from_scenario(box))
 
 
 def test_the_law_and_its_gains_cross_the_mission():

@@ -26,6 +26,8 @@ FormationSlot[] formation                  # one per UAV, ordered by id
 bool tilt_enabled                          # load-frame tilt of Sec. VI (eqs. 54-55); true by default
 float64 load_mass                          # m_l [kg] of the payload (the designed wire tensions, docs/tension_sharing.md); 0: unknown
 float64 gravity                            # g [m/s^2]
+bool load_heading_fixed                    # a rigid load's desired heading, held level (cpf_core.level_formation): true, load_heading; false, the path's tangent plus load_heading
+float64 load_heading                       # [rad] from north (fixed) or from the path's tangent; unused with a point mass
 
 # Losing a vehicle (cpf_core.replan; README "Losing a vehicle")
 float64 transition_time                    # [s] after a loss the survivors move to their re-planned slots over this time (scenario formation.transition_time)

@@ -76,14 +76,14 @@ def initial_state(scn):
 
 def _rigid_start(params, paths, scn, yaw):
     """(state, hover forces, imbalance [N]) of a rigid load at rest in the formation's first pose:
-    the load's attitude the load frame's, R_l^n(0), and each wire along R_l^n(0) rho_i (the
-    tensions of rigid_hover_state, the least-squares ones if the tilted first pose leaves less than
+    the load level with its heading, R_d(0), and each wire along its slot's u_i(0)
+    (cpf_core.level_formation; the tensions of rigid_hover_state, the least-squares ones if the first pose leaves less than
     MAX_IMBALANCE m_l g unbalanced; the imbalance returned is the force they leave)."""
     from .state import rotation_to_quaternion
     if scn.uav_positions is not None:
         raise SetupError('initial.uav_positions: not with a rigid load yet (issue 32); it starts in the formation\'s pose')
-    R0 = paths[0].frame.matrix(0.0)
-    u = np.array([R0 @ fp.rho / fp.wire_length for fp in paths])
+    R0 = paths[0].load_attitude(0.0)
+    u = np.array([fp.eval(0.0).wire_dir for fp in paths])
     pl = paths[0].load_position(0.0)
     q0 = rotation_to_quaternion(R0)
     state, hover, T = rigid_hover_state(params, u, pl, q0, yaw=yaw, max_imbalance=MAX_IMBALANCE)

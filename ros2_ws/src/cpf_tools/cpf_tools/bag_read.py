@@ -261,6 +261,8 @@ def mission_dict(m):
                        'attach': _v3(f.attach) if hasattr(f, 'attach') else (0.0, 0.0, 0.0)} for f in m.formation],
         'gains': {k: getattr(m, k) for k in ('kp', 'kd', 'k_psi', 'k_eta', 'k1', 'k2')},
         'gravity': m.gravity, 'tilt_enabled': bool(m.tilt_enabled),
+        'load_heading_fixed': bool(getattr(m, 'load_heading_fixed', False)),     # a rigid load's (older bags: the path's)
+        'load_heading': float(getattr(m, 'load_heading', 0.0)),
         'load_mass': float(getattr(m, 'load_mass', 0.0)),
         'transition_time': float(getattr(m, 'transition_time', 0.0)),
         'lost': [int(i) for i in getattr(m, 'lost', ())],

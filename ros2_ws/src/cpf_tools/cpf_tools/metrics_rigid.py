@@ -6,10 +6,11 @@ are the same dict.
 trimmed by CRUISE_TRIM at both ends):
 
 - ``attitude_error_rms_deg``, ``attitude_error_max_deg``: the angle of the rotation between the
-  load's attitude (``load_quat``) and the mission's load frame R_l^n(gamma_bar) (eq. 52, the frame
-  the formation flies: cpf_core.formation.LoadFrame), gamma_bar the team's mean gamma;
-- ``tilt_rms_deg``, ``tilt_max_deg``: the angle between the load's attitude and level with the
-  path's heading, Rz(psi_L(gamma_bar)) (the issue's "held level");
+  load's attitude (``load_quat``) and its desired one, level with the mission's heading
+  R_d(gamma_bar) = Rz(psi_h) (cpf_core.level_formation: the path's tangent plus load_heading, or
+  load_heading fixed), gamma_bar the team's mean gamma;
+- ``tilt_rms_deg``, ``tilt_max_deg``: the angle between the load's body z axis and the vertical
+  (its tilt from level, whatever its heading);
 - ``cruise_samples``.
 
 A run is one with a rigid load (``has_rigid``) when its Mission's slots carry attachment points.
@@ -49,22 +50,24 @@ def _angle(Ra, Rb) -> np.ndarray:
 
 
 def load_attitude_errors(data):
-    """((K,) attitude error against R_l^n(gamma_bar), (K,) tilt from level with the heading) [deg];
-    NaN where the team has no gamma."""
-    from cpf_core.formation import LoadFrame
+    """((K,) attitude error against R_d(gamma_bar), (K,) tilt from level) [deg]; the error is NaN
+    where the team has no gamma."""
+    from cpf_core.level_formation import desired_heading
+    from cpf_core.paths import make_path
     from .bag_read import load_path_spec
     mi = data['mission']
-    frame = LoadFrame(load_path_spec(mi), mi['phases'], mi['gravity'], mi['tilt_enabled'])
+    path = make_path(load_path_spec(mi))
+    fixed, angle = bool(mi.get('load_heading_fixed', False)), float(mi.get('load_heading', 0.0))
     R = _quat_matrix(data['load_quat'])
     k = len(data['t'])
-    ref, level = np.full((k, 3, 3), np.nan), np.full((k, 3, 3), np.nan)
+    desired = np.full((k, 3, 3), np.nan)
     for j, g in enumerate(load_gamma(data)):
         if np.isfinite(g):
-            ref[j] = frame.matrix(float(g))
-            psi = frame.angles(float(g))[0]
+            psi = desired_heading(path.jet_list_third_order(float(g))[1], fixed, angle)
             c, s = math.cos(psi), math.sin(psi)
-            level[j] = ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
-    return _angle(ref, R), _angle(level, R)
+            desired[j] = ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+    tilt = np.degrees(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
+    return _angle(desired, R), tilt
 
 
 def rigid_metrics(data, trim: float = CRUISE_TRIM) -> dict:

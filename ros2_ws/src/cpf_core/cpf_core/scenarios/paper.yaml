@@ -33,6 +33,8 @@ load:
   kind: point               # point (the paper's) | rigid: a box with sides [m], inertia (3 principal moments
                             # or 3 x 3 [kg m^2]; default the solid box's) and attach (a body point [m] per UAV,
                             # or top_corners for 4): docs/rigid_load.md
+  heading: path             # a rigid load's desired heading, held level: path (the tangent's plus heading_angle)
+  heading_angle_deg: 0.0    # | fixed (heading_angle from north) [deg] (cpf_core.level_formation)
   mass: 1.0                 # [kg]
   drag_area: 0.0945         # [m^2] C_d A per world axis, in air (wind:): a 0.3 m box, C_d 1.05 (docs/wind.md)
 

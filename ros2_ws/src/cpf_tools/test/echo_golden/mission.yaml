@@ -53,6 +53,8 @@ formation:
 tilt_enabled: false
 load_mass: 1.0
 gravity: 9.81
+load_heading_fixed: false
+load_heading: 0.0
 transition_time: 0.0
 lost: []
 ground: false

@@ -1,0 +1,207 @@
+"""The formation that holds a rigid load level (issue 32, item 3; docs/rigid_load.md, "Holding the
+load level"), pure Python and numpy.
+
+The point mass's formation (cpf_core.formation, eqs. 51-56) turns the whole formation, attachment
+points included, with the load frame R_l^n, which tilts with the load's acceleration: a rigid load
+flown that way tilts with it (5.2 deg on the paper's circle at 3 m/s). Here the load's desired
+attitude is level, R_d = Rz(psi_h), psi_h its heading (the path's tangent), and each UAV's slot
+comes from a wrench allocation at gamma, per kilogram of load, all in the world frame:
+
+1. the point mass's designed wire tensions t0_i = T_i R_l^n rho_i / L_i (the formation's shares,
+   docs/tension_sharing.md): they carry the force, sum t0_i = -w with w = g e3 - a_L (+ the load
+   law's bias), but about the level load's centre of mass their moment sum a_i x t0_i, a_i = R_d r_i
+   the attachment points, is not zero;
+2. the smallest correction dt (N x 3) that makes the wrench the load needs, with the change of
+   each wire's tension weighted WEIGHT times more than a turn of its direction (so the even
+   share is kept where the wires are redundant):
+
+       min sum_i dt_i^T W_i dt_i,  W_i = I + WEIGHT u0_i u0_i^T,
+       subject to  sum_i dt_i = -w - sum_i t0_i,   sum_i a_i x dt_i = -sum_i a_i x t0_i,
+
+   whose solution is dt_i = Q_i A_i^T lam, Q_i = W_i^-1, (A Q A^T) lam = b (A the 6 x 3N wrench
+   matrix of the attachment points; a 6 x 6 solve);
+3. t_i = t0_i + dt_i; the wire's direction u_i = t_i / |t_i|, its designed tension per kg |t_i|;
+   the UAV's path p_d,i = p_L + a_i + L_i u_i.
+
+The moment the load needs is zero: level and with its body z axis (a principal axis of a box)
+vertical, J alpha + omega x J omega = J_zz psi_h'' e3, which is left out (it is a heading change's
+and small). p_d,i' and p_d,i'' are central differences of a_i + L_i u_i in gamma, step FD_STEP,
+added to p_L's exact derivatives; the UAV's yaw and the speed are the point mass's (the path's).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .formation_ref import FormationRef
+
+__all__ = ['LevelSlots', 'LevelFormationPath', 'level_paths', 'desired_heading', 'WEIGHT', 'FD_STEP']
+
+WEIGHT = 1.0e2      # [-] a change of tension costs this much more than a turn of the wire (step 2)
+FD_STEP = 1.0e-2    # [m of gamma] the central differences' step for p_d' and p_d''
+
+
+MOMENT_WEIGHT = 1.0e-4   # [-] a moment the wires cannot make is left before a force (step 2)
+_ROWS = np.array([1.0, 1.0, 1.0, MOMENT_WEIGHT, MOMENT_WEIGHT, MOMENT_WEIGHT])
+
+
+def desired_heading(tangent, fixed: bool, angle: float) -> float:
+    """psi_h [rad]: ``angle`` if ``fixed``, else the heading of the path's ``tangent`` p_L' plus it."""
+    return float(angle) if fixed else math.atan2(tangent[1], tangent[0]) + float(angle)
+
+
+def _rz(psi: float) -> np.ndarray:
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+
+
+def _skew(v) -> np.ndarray:
+    x, y, z = v
+    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
+
+
+class LevelSlots:
+    """The N slots of a level rigid load at gamma (the module doc), shared by the N paths of one
+    formation: ``slots(gamma)`` -> (offsets (N,3) [m] a_i + L_i u_i from p_L, u (N,3), tensions
+    (N,) [N/kg]), the last few gammas cached."""
+
+    def __init__(self, fpaths, heading_fixed: bool = False, heading: float = 0.0):
+        self.frame = fpaths[0].frame
+        self.heading_fixed = bool(heading_fixed)    # True: psi_h = heading; False: the tangent's + heading
+        self.heading_angle = float(heading)         # [rad]
+        if not math.isfinite(self.heading_angle):
+            raise ValueError(f'the load heading must be finite, got {heading!r}')
+        self.rho_hat = np.array([f.rho / f.wire_length for f in fpaths])      # (N,3) load frame
+        self.lengths = np.array([f.wire_length for f in fpaths])
+        self.attach = np.array([np.zeros(3) if f.attach is None else f.attach for f in fpaths])
+        self.share = np.array([f.share for f in fpaths])                       # (N,3) k_i
+        self._cache: dict = {}
+
+    def heading(self, gamma: float) -> float:
+        """psi_h(gamma) [rad]: the load's desired heading, fixed or the path tangent's plus an angle."""
+        return self._heading(self.frame.path.jet_list_third_order(float(gamma))[1])
+
+    def _heading(self, p1) -> float:
+        return desired_heading(p1, self.heading_fixed, self.heading_angle)
+
+    def attitude(self, gamma: float) -> np.ndarray:
+        """R_d(gamma) = Rz(psi_h): the load's desired attitude, body -> world."""
+        return _rz(self.heading(gamma))
+
+    def slots(self, gamma: float, w=None):
+        """(offsets, u, tensions per kg) at gamma; ``w`` [m/s^2] overrides the load's effective
+        gravity g e3 - a_L + bias (rest_tension_per_kg's: g e3)."""
+        gamma = float(gamma)
+        key = (gamma, None if w is None else tuple(w), self.frame.bias)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        fr = self.frame
+        P = fr.path.jet_list_third_order(gamma)
+        if w is None:
+            v, v1, _, _ = fr.profile.eval_third_order(gamma)
+            w = np.array([-(P[2][i] * v * v + P[1][i] * v * v1) for i in range(3)])
+            w[2] += fr.gravity
+            if fr.bias is not None:
+                w = w + np.asarray(fr.bias)
+        else:
+            w = np.asarray(w, dtype=float)
+        Rd = _rz(self._heading(P[1]))
+        Rw = Rd @ _tilt(Rd.T @ w) if fr.tilt else Rd           # the point mass's R_l^n
+        t0 = (self.share @ (Rw.T @ w))[:, None] * (self.rho_hat @ Rw.T)   # step 1
+        u0 = t0 / np.linalg.norm(t0, axis=1, keepdims=True)
+        arms = self.attach @ Rd.T
+        n = len(t0)
+        A = np.zeros((6, 3 * n))
+        Q = np.zeros((3 * n, 3 * n))
+        c = WEIGHT / (1.0 + WEIGHT)
+        for i in range(n):
+            A[:3, 3 * i:3 * i + 3] = np.eye(3)
+            A[3:, 3 * i:3 * i + 3] = _skew(arms[i])
+            Q[3 * i:3 * i + 3, 3 * i:3 * i + 3] = np.eye(3) - c * np.outer(u0[i], u0[i])
+        b = np.concatenate([-w - t0.sum(axis=0), -np.cross(arms, t0).sum(axis=0)])
+        AQ = A @ Q
+        # step 2; least squares where the wires cannot make every moment (attachment points on one
+        # line): the moment's rows weighted MOMENT_WEIGHT, so the force is kept and the moment gives
+        lam = np.linalg.lstsq(_ROWS[:, None] * (AQ @ A.T), _ROWS * b, rcond=1e-14)[0]
+        t = t0 + (AQ.T @ lam).reshape(n, 3)
+        T = np.linalg.norm(t, axis=1)
+        u = t / T[:, None]                                        # step 3
+        out = (arms + self.lengths[:, None] * u, u, T)
+        if len(self._cache) > 16:
+            self._cache.clear()
+        self._cache[key] = out
+        return out
+
+
+def _tilt(wt) -> np.ndarray:
+    """Rx(phi) Ry(theta) turning e3 onto w (in the heading frame), eqs. (54)-(55) exact form
+    (cpf_core.formation's module doc)."""
+    wx, wy, wz = (float(x) for x in wt)
+    if wz <= 0.0:
+        raise ValueError('the load would need a downward acceleration beyond g: the wires cannot carry it')
+    phi, th = math.atan2(-wy, wz), math.atan2(wx, math.hypot(wy, wz))
+    cx, sx, cy, sy = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
+    Rx = np.array(((1.0, 0.0, 0.0), (0.0, cx, -sx), (0.0, sx, cx)))
+    Ry = np.array(((cy, 0.0, sy), (0.0, 1.0, 0.0), (-sy, 0.0, cy)))
+    return Rx @ Ry
+
+
+class LevelFormationPath:
+    """UAV ``index``'s path on a level rigid load: a cpf_core.formation.FormationPath's interface
+    (what it does not define is its ``base``'s: frame, mu, l, wire_length, rho, attach, share, ...),
+    its p_d,i from the shared LevelSlots (the module doc)."""
+
+    def __init__(self, base, index: int, slots: LevelSlots):
+        self.base = base
+        self.index = int(index)
+        self.level = slots
+
+    def __getattr__(self, name):
+        if name == 'base':
+            raise AttributeError(name)
+        return getattr(self.base, name)
+
+    def __call__(self, gamma: float) -> FormationRef:
+        return self.eval(gamma)
+
+    def position(self, gamma: float) -> np.ndarray:
+        return self.eval(gamma).p
+
+    def _offset(self, gamma: float) -> np.ndarray:
+        return self.level.slots(gamma)[0][self.index]
+
+    def eval(self, gamma: float) -> FormationRef:
+        gamma = float(gamma)
+        P, (v, v1, v2, _), (psi, s1, s2), _, _ = self.frame.state(gamma)
+        off, u, T = self.level.slots(gamma)
+        o, u, T = off[self.index], u[self.index], float(T[self.index])
+        h = FD_STEP
+        op, om = self._offset(gamma + h), self._offset(gamma - h)
+        d1 = (op - om) / (2.0 * h)
+        d2 = (op - 2.0 * o + om) / (h * h)
+        return FormationRef(np.array(P[0]) + o, np.array(P[1]) + d1, np.array(P[2]) + d2,
+                            psi, s1, v, v1, s2, v2, tuple(float(x) for x in u), T)
+
+    def eval_dp(self, gamma: float) -> tuple[float, float, float]:
+        gamma = float(gamma)
+        h = FD_STEP
+        d1 = (self._offset(gamma + h) - self._offset(gamma - h)) / (2.0 * h)
+        p1 = self.frame.path.jet_list_third_order(gamma)[1]
+        return p1[0] + float(d1[0]), p1[1] + float(d1[1]), p1[2] + float(d1[2])
+
+    def rest_tension_per_kg(self, gamma: float) -> float:
+        """T_i / m_l [N/kg] with the load hanging level at rest in gamma's heading."""
+        return float(self.level.slots(gamma, w=(0.0, 0.0, self.frame.gravity))[2][self.index])
+
+    def load_attitude(self, gamma: float) -> np.ndarray:
+        """R_d(gamma): the load's desired attitude, level with the path's heading."""
+        return self.level.attitude(gamma)
+
+
+def level_paths(fpaths, heading_fixed: bool = False, heading: float = 0.0) -> list:
+    """The LevelFormationPaths of formation_paths' FormationPaths (with their shares set); the
+    load's heading as LevelSlots takes it."""
+    slots = LevelSlots(fpaths, heading_fixed, heading)
+    return [LevelFormationPath(f, k, slots) for k, f in enumerate(fpaths)]

@@ -1,0 +1,126 @@
+"""The formation that holds a rigid load level (cpf_core.level_formation; issue 32, item 3;
+docs/rigid_load.md, "Holding the load level"), against the equilibrium it is designed for: at
+every gamma the wires' forces per kg of load carry its effective gravity w = g e3 - a_L exactly
+and make no moment about the centre of the level load (the bar's: exactly the roll moment that
+forces on its line of attachments cannot cancel), each UAV sits at its wire's length from its
+attachment point, and at rest the slots are the point mass's frame's."""
+import math
+import os
+
+import numpy as np
+import pytest
+
+from cpf_core.formation import FormationPath, formation_paths
+from cpf_core.level_formation import FD_STEP, LevelFormationPath
+from cpf_core.scenario import load_scenario, scenario_from_dict
+
+CONFIG = os.path.join(os.path.dirname(__file__), '..', '..', '..', '..', 'config')
+GAMMAS = (2.0, 10.0, 30.0, 50.0, 60.0)      # [m] accelerating, cruising at 3 m/s and braking
+
+
+def _paths(name, **load):
+    if not load:
+        return formation_paths(load_scenario(os.path.join(CONFIG, f'{name}.yaml')))
+    import yaml
+    with open(os.path.join(CONFIG, f'{name}.yaml')) as f:
+        d = yaml.safe_load(f)
+    d['load'].update(load)
+    return formation_paths(scenario_from_dict(d))
+
+
+def _wrench(fps, gamma):
+    """(sum t_i + w, sum a_i x t_i in the load's body frame, t (N,3), u, T) per kg at gamma."""
+    lv = fps[0].level
+    off, u, T = lv.slots(gamma)
+    t = T[:, None] * u
+    Rd = lv.attitude(gamma)
+    arms = lv.attach @ Rd.T
+    w = np.array([0.0, 0.0, fps[0].gravity]) - fps[0].frame.load_acceleration(gamma)
+    return t.sum(axis=0) + w, Rd.T @ np.cross(arms, t).sum(axis=0), t, u, T, w, Rd
+
+
+@pytest.mark.parametrize('name', ['box', 'plate'])
+def test_the_wires_carry_the_load_with_no_moment_about_its_centre(name):
+    fps = _paths(name)
+    assert all(isinstance(f, LevelFormationPath) for f in fps)
+    for g in GAMMAS:
+        force, moment, t, u, T, w, Rd = _wrench(fps, g)
+        assert np.abs(force).max() < 1e-12 and np.abs(moment).max() < 1e-12
+        assert T.min() > 0.0
+        np.testing.assert_allclose(np.linalg.norm(u, axis=1), 1.0, atol=1e-14)
+        for k, f in enumerate(fps):                     # each UAV at its wire's length from its attachment point
+            r = f.eval(g)
+            a = fps[0].load_position(g) + Rd @ f.attach
+            assert np.linalg.norm(r.p - a) == pytest.approx(f.wire_length, abs=1e-12)
+            np.testing.assert_allclose(r.wire_dir, u[k], atol=1e-15)
+            assert r.tension_per_kg == pytest.approx(T[k], abs=1e-15)
+
+
+def test_the_boxs_redundant_wires_share_it_evenly():
+    fps = _paths('box')
+    for g in GAMMAS:
+        T = _wrench(fps, g)[4]
+        assert (T.max() - T.min()) / T.mean() < 0.015        # cruise: 0.26 %; braking: 1.3 %
+
+
+def test_the_bars_line_of_attachments_leaves_only_its_roll_moment():
+    # held across the track (config/bar.yaml): the wires end on a line 0.025 m above the bar's axis,
+    # so a force F_y across the bar makes a roll moment 0.025 F_y that no tension cancels; the
+    # force is carried exactly and every other moment is zero
+    fps = _paths('bar')
+    for g in GAMMAS:
+        force, moment, t, u, T, w, Rd = _wrench(fps, g)
+        assert np.abs(force).max() < 1e-11
+        assert moment[0] == pytest.approx(0.025 * (Rd.T @ -w)[1], abs=1e-12)
+        assert abs(moment[1]) < 1e-12 and abs(moment[2]) < 1e-12
+    assert abs(_wrench(fps, 30.0)[1][0]) < 1e-12          # the cruise's force lies along the bar
+
+
+@pytest.mark.parametrize('name, tol', [('box', 1e-12), ('bar', 1e-12),
+                                       ('plate', 5e-7)])   # its corners are given to 7 digits: 1e-7 off one circle
+def test_at_rest_the_slots_are_the_point_mass_frames_and_its_tensions(name, tol):
+    fps = _paths(name)
+    lv = fps[0].level
+    off, u, T = lv.slots(30.0, w=(0.0, 0.0, fps[0].gravity))
+    Rd = lv.attitude(30.0)
+    for k, f in enumerate(fps):
+        np.testing.assert_allclose(off[k], Rd @ (f.attach + f.rho), atol=tol)
+        assert f.rest_tension_per_kg(30.0) == pytest.approx(fps[0].gravity * f.share[2], abs=tol)
+
+
+def test_the_derivatives_are_those_of_the_path_to_the_differences_accuracy():
+    fps = _paths('box')
+    for g in GAMMAS:
+        for f in fps:
+            r = f.eval(g)
+            h = 0.05                                       # a five-point stencil, another step
+            p = [f.eval(g + j * h).p for j in (-2, -1, 1, 2)]
+            dp = (p[0] - 8.0 * p[1] + 8.0 * p[2] - p[3]) / (12.0 * h)
+            ddp = (-p[0] + 16.0 * p[1] - 30.0 * r.p + 16.0 * p[2] - p[3]) / (12.0 * h * h)
+            np.testing.assert_allclose(r.dp, dp, atol=1e-6)     # h^2 p''' / 6 of FD_STEP
+            np.testing.assert_allclose(r.ddp, ddp, atol=1e-5)
+            assert f.eval_dp(g) == tuple(float(x) for x in r.dp)    # the same numbers
+    assert FD_STEP == 1e-2
+
+
+def test_the_heading_is_the_paths_plus_an_angle_or_fixed():
+    tangent = [f.level.attitude(g) for f in _paths('box')[:1] for g in GAMMAS]
+    turned = _paths('box', heading_angle_deg=30.0)
+    fixed = _paths('box', heading='fixed', heading_angle_deg=-45.0)
+    c, s = math.cos(math.radians(30.0)), math.sin(math.radians(30.0))
+    Rz30 = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    c, s = math.cos(math.radians(-45.0)), math.sin(math.radians(-45.0))
+    Rz45 = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    for k, g in enumerate(GAMMAS):
+        np.testing.assert_allclose(turned[0].load_attitude(g), tangent[k] @ Rz30, atol=1e-12)
+        np.testing.assert_allclose(fixed[0].load_attitude(g), Rz45, atol=1e-15)
+        for fps in (turned, fixed):
+            force, moment = _wrench(fps, g)[:2]
+            assert np.abs(force).max() < 1e-12 and np.abs(moment).max() < 1e-12
+
+
+def test_a_point_mass_keeps_the_papers_formation():
+    fps = formation_paths(load_scenario())
+    assert all(type(f) is FormationPath for f in fps)
+    box = _paths('box')
+    assert box[1].mu == box[1].base.mu and box[1].share == box[1].base.share and box[1].frame is box[0].frame
