@@ -24,6 +24,9 @@ Writes into DIR (default: BAG/../figures):
   wind.png                 only for a run in air (scenario wind:, any nonzero wind): the wind at
                            the load (north, east, up, speed), the drag on the load and on each
                            UAV, the load path error, the wire tensions; the cruise shaded
+  rigid.png                only for a rigid-body load (scenario load.kind: rigid): its attitude
+                           error against level with the mission's heading and its tilt from level,
+                           its body rates, the load path error, the wire tensions; the cruise shaded
   metrics.json, summary.md (with the fault metrics, metrics.json 'fault', after a loss; with the
                            ground metrics and targets, metrics.json 'ground', for a ground mission)
 Plots use east/north/up axes (up = -z_ned). Progress lines go to stderr.
@@ -34,13 +37,14 @@ import sys
 from pathlib import Path
 
 from cpf_tools import bagmetrics, targets
+from cpf_tools.metrics_rigid import has_rigid
 from cpf_tools.metrics_wind import has_wind
 # the text of summary.md is cpf_tools.run_summary's; its writers stay importable from here
 from cpf_tools.run_summary import fault_summary_lines, fmt as _fmt, ground_summary_lines, summary_markdown
 
 __all__ = ['COLORS', 'PHASE_COLORS', 'fault_instants', 'fault_summary_lines', 'fig_coordination', 'fig_fault',
            'fig_formation', 'fig_gamma', 'fig_path_error', 'fig_phases', 'fig_speed', 'fig_tension',
-           'fig_wind', 'ground_summary_lines', 'has_wind', 'log', 'main', 'summary_markdown']
+           'fig_rigid', 'fig_wind', 'ground_summary_lines', 'has_rigid', 'has_wind', 'log', 'main', 'summary_markdown']
 
 COLORS = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red', 'tab:purple', 'tab:brown',
           'tab:pink', 'tab:gray', 'tab:olive', 'tab:cyan']
@@ -542,6 +546,27 @@ def fig_phases(plt, data, m, out):
     plt.close(fig)
 
 
+def _tensions_and_cruise(data, m, axs, cruise, title):
+    """The last panel of axs: each attached wire's tension, titled ``title``; on every panel the
+    cruise shaded, the losses marked, a grid and a legend; the time axis the run's."""
+    t = data['t']
+    T = bagmetrics.attached_tension(data)
+    last = axs[-1]
+    for k, i in enumerate(data['ids']):
+        last.plot(t, T[:, k], color=_color(k), lw=1.0, label=f'UAV {i}')
+    last.set_ylabel('wire tension [N]')
+    last.set_xlabel('t [s]')
+    last.set_title(title, fontsize=9)
+    for ax in axs:
+        for j, (a, b) in enumerate(bagmetrics._segments(cruise)):
+            ax.axvspan(t[a], t[b - 1], color='#d9f0d9', lw=0, zorder=0, label='cruise (trimmed)' if j == 0 else None)
+        _mark_losses(ax, m)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc='center left', bbox_to_anchor=(1.005, 0.5), fontsize=7)
+    if len(t):
+        last.set_xlim(float(t[0]), float(t[-1]))
+
+
 def fig_wind(plt, data, m, out):
     """A run in wind, over time: (a) the wind at the load, north, east, up and its speed; (b) the
     drag magnitude on the load and on each UAV; (c) the load path error ||p_L - p_L(gamma_bar)||
@@ -553,7 +578,7 @@ def fig_wind(plt, data, m, out):
     w = metrics_wind.wind_metrics(data)
     cruise = phase_masks(data)['cruise']
     fig, axs = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
-    a1, a2, a3, a4 = axs
+    a1, a2, a3 = axs[:3]
     e, n, u = _enu(np.asarray(data['load_wind'], dtype=float))
     a1.plot(t, n, color='tab:blue', lw=0.9, label='north')
     a1.plot(t, e, color='tab:orange', lw=0.9, label='east')
@@ -572,23 +597,47 @@ def fig_wind(plt, data, m, out):
     a3.set_ylabel('load path error [m]')
     a3.set_title(r"(c) load path error $\|p_L - p_L(\bar\gamma)\|$: cruise rms "
                  f"{_fmt(w['load_error_rmse'])} m, max {_fmt(w['load_error_max'])} m", fontsize=9)
-    T = bagmetrics.attached_tension(data)
-    for k, i in enumerate(data['ids']):
-        a4.plot(t, T[:, k], color=_color(k), lw=1.0, label=f'UAV {i}')
-    a4.set_ylabel('wire tension [N]')
-    a4.set_xlabel('t [s]')
-    a4.set_title(f"(d) wire tensions: spread in cruise mean {_fmt(w['tension_spread_mean'], '.2%')}, "
-                 f"max {_fmt(w['tension_spread_max'], '.2%')}", fontsize=9)
-    for ax in axs:
-        for j, (a, b) in enumerate(bagmetrics._segments(cruise)):
-            ax.axvspan(t[a], t[b - 1], color='#d9f0d9', lw=0, zorder=0, label='cruise (trimmed)' if j == 0 else None)
-        _mark_losses(ax, m)
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc='center left', bbox_to_anchor=(1.005, 0.5), fontsize=7)
-    if len(t):
-        a4.set_xlim(float(t[0]), float(t[-1]))
+    _tensions_and_cruise(data, m, axs, cruise, f"(d) wire tensions: spread in cruise mean "
+                         f"{_fmt(w['tension_spread_mean'], '.2%')}, max {_fmt(w['tension_spread_max'], '.2%')}")
     fig.suptitle(f"In wind: {m.get('mission') or 'mission'}, {data['n_uavs']} UAVs (wind components: up = -z_ned)",
                  fontsize=11)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def fig_rigid(plt, data, m, out):
+    """A run with a rigid-body load, over time: (a) its attitude error against level with the
+    mission's heading and its tilt from level [deg] (metrics_rigid); (b) its body rates [rad/s];
+    (c) the load path error ||p_L - p_L(gamma_bar)||; (d) the wire tensions; the cruise shaded."""
+    import numpy as np
+    from cpf_tools import metrics_rigid
+    from cpf_tools.series import load_path_error, phase_masks
+    t = data['t']
+    r = m.get('rigid') or metrics_rigid.rigid_metrics(data)
+    att, tilt = metrics_rigid.load_attitude_errors(data)
+    cruise = phase_masks(data)['cruise']
+    fig, axs = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
+    a1, a2, a3 = axs[:3]
+    a1.plot(t, att, color='k', lw=1.2, label='attitude error')
+    a1.plot(t, tilt, color='tab:red', lw=0.9, label='tilt from level')
+    a1.set_ylabel('[deg]')
+    a1.set_title(f"(a) the load's attitude against level with its heading: cruise rms "
+                 f"{_fmt(r.get('attitude_error_rms_deg'), '.3g')} deg, max {_fmt(r.get('attitude_error_max_deg'), '.3g')} deg; "
+                 f"tilt rms {_fmt(r.get('tilt_rms_deg'), '.3g')} deg", fontsize=9)
+    w = np.asarray(data['load_rate'], dtype=float)
+    for j, (name, color) in enumerate((('roll rate', 'tab:blue'), ('pitch rate', 'tab:orange'), ('yaw rate', 'tab:green'))):
+        a2.plot(t, w[:, j], color=color, lw=0.9, label=name)
+    a2.set_ylabel('body rates [rad/s]')
+    a2.set_title('(b) the load\'s body rates (FRD)', fontsize=9)
+    err = load_path_error(data)
+    a3.plot(t, err, color='tab:purple', lw=1.0, label='load path error')
+    a3.set_ylabel('load path error [m]')
+    ce = err[cruise & np.isfinite(err)]
+    a3.set_title(r"(c) load path error $\|p_L - p_L(\bar\gamma)\|$: cruise rms "
+                 f"{_fmt(float(np.sqrt(np.mean(ce ** 2))) if ce.size else None)} m", fontsize=9)
+    _tensions_and_cruise(data, m, axs, cruise, '(d) wire tensions')
+    fig.suptitle(f"A rigid load: {m.get('mission') or 'mission'}, {data['n_uavs']} UAVs", fontsize=11)
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)
@@ -637,6 +686,8 @@ def main(argv=None):
         jobs.append(('phases.png', lambda p: fig_phases(plt, data, m, p)))
     if has_wind(data):  # only a run in air (scenario wind:)
         jobs.append(('wind.png', lambda p: fig_wind(plt, data, m, p)))
+    if has_rigid(data):  # only a rigid-body load
+        jobs.append(('rigid.png', lambda p: fig_rigid(plt, data, m, p)))
     for name, fn in jobs:
         fn(out / name)
         log(f'wrote {out / name}')
