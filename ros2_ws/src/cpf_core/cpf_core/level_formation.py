@@ -44,6 +44,11 @@ FD_STEP = 1.0e-2    # [m of gamma] the central differences' step for p_d' and p_
 
 MOMENT_WEIGHT = 1.0e-4   # [-] a moment the wires cannot make is left before a force (step 2)
 _ROWS = np.array([1.0, 1.0, 1.0, MOMENT_WEIGHT, MOMENT_WEIGHT, MOMENT_WEIGHT])
+_EYE = np.eye(3)
+_EPS = np.zeros((3, 3, 3))      # Levi-Civita: (a x x)_j = eps_jlk a_l x_k
+for _j, _l, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _EPS[_j, _l, _k], _EPS[_j, _k, _l] = 1.0, -1.0
+_EPS_L = _EPS.transpose(1, 0, 2).reshape(3, 9)     # a @ _EPS_L, reshaped (3, 3): the matrix of a x
 
 
 def desired_heading(tangent, fixed: bool, angle: float) -> float:
@@ -54,11 +59,6 @@ def desired_heading(tangent, fixed: bool, angle: float) -> float:
 def _rz(psi: float) -> np.ndarray:
     c, s = math.cos(psi), math.sin(psi)
     return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
-
-
-def _skew(v) -> np.ndarray:
-    x, y, z = v
-    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
 
 
 class LevelSlots:
@@ -76,6 +76,9 @@ class LevelSlots:
         self.lengths = np.array([f.wire_length for f in fpaths])
         self.attach = np.array([np.zeros(3) if f.attach is None else f.attach for f in fpaths])
         self.share = np.array([f.share for f in fpaths])                       # (N,3) k_i
+        c = self.attach - self.attach.mean(axis=0)
+        # attachment points on one line (the bar's): A Q A^T is singular, step 2 by least squares
+        self.collinear = bool(np.linalg.matrix_rank(c, tol=1e-9) < 2)
         self._cache: dict = {}
 
     def heading(self, gamma: float) -> float:
@@ -112,20 +115,19 @@ class LevelSlots:
         t0 = (self.share @ (Rw.T @ w))[:, None] * (self.rho_hat @ Rw.T)   # step 1
         u0 = t0 / np.linalg.norm(t0, axis=1, keepdims=True)
         arms = self.attach @ Rd.T
-        n = len(t0)
-        A = np.zeros((6, 3 * n))
-        Q = np.zeros((3 * n, 3 * n))
-        c = WEIGHT / (1.0 + WEIGHT)
-        for i in range(n):
-            A[:3, 3 * i:3 * i + 3] = np.eye(3)
-            A[3:, 3 * i:3 * i + 3] = _skew(arms[i])
-            Q[3 * i:3 * i + 3, 3 * i:3 * i + 3] = np.eye(3) - c * np.outer(u0[i], u0[i])
-        b = np.concatenate([-w - t0.sum(axis=0), -np.cross(arms, t0).sum(axis=0)])
-        AQ = A @ Q
-        # step 2; least squares where the wires cannot make every moment (attachment points on one
-        # line): the moment's rows weighted MOMENT_WEIGHT, so the force is kept and the moment gives
-        lam = np.linalg.lstsq(_ROWS[:, None] * (AQ @ A.T), _ROWS * b, rcond=1e-14)[0]
-        t = t0 + (AQ.T @ lam).reshape(n, 3)
+        # A_i Q_i = [Q_i; S_i Q_i] (6 x 3 per wire, S_i x = a_i x x), A Q A^T = sum_i A_i Q_i [I, S_i^T]
+        S = (arms @ _EPS_L).reshape(-1, 3, 3)
+        Qs = _EYE - (WEIGHT / (1.0 + WEIGHT)) * (u0[:, :, None] * u0[:, None, :])
+        AQ = np.concatenate([Qs, S @ Qs], axis=1)
+        M = np.concatenate([AQ.sum(axis=0), (AQ @ S.transpose(0, 2, 1)).sum(axis=0)], axis=1)
+        b = np.concatenate([-w - t0.sum(axis=0), -np.einsum('nij,nj->i', S, t0)])
+        if self.collinear:
+            # step 2 by least squares: forces at points on one line make no moment about it. The
+            # moment's rows weighted MOMENT_WEIGHT, so the force is kept and the moment gives
+            lam = np.linalg.lstsq(_ROWS[:, None] * M, _ROWS * b, rcond=1e-14)[0]
+        else:
+            lam = np.linalg.solve(M, b)                           # step 2
+        t = t0 + np.einsum('nkj,k->nj', AQ, lam)
         T = np.linalg.norm(t, axis=1)
         u = t / T[:, None]                                        # step 3
         out = (arms + self.lengths[:, None] * u, u, T)
