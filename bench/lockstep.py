@@ -17,8 +17,9 @@ The baseline is cpf_tools.single_process's closed loop for the same N and durati
 after each distributed run; overhead = baseline RTF / distributed RTF (best of each).
 
 Recording on (``launch.sh --record``): the cases of RECORD_CASES (N = 3 with the defaults; N = 12
-with the defaults, with --compose-agents, and on the ring graph with --compose-agents), each
-followed by the baseline for the same N, graph and duration. The ratio distributed / baseline
+with the defaults, with --compose-agents, and on the ring graph with --compose-agents; N = 6 on
+the ring, a point mass, beside N = 6 carrying config/bar.yaml's rigid bar, issue 32's speed row),
+each followed by the baseline for the same N, scenario and duration. The ratio distributed / baseline
 with recording on, N = 3 and N = 12, is the report's headline (bench/make_readme.py).
 CPU per process is over the stepping phase only. Prints tables and writes
 bench/results/lockstep.json. Asserts nothing.
@@ -37,12 +38,14 @@ from cpf_tools.measured_loop import run_baseline
 
 FULL = {'sizes': '3,6,12,24', 'durations': '45,10,6,3', 'repeats': '2,2,2,1', 'record_durations': '45,10'}
 QUICK = {'sizes': '3,6,12,24', 'durations': '10,2,1,1', 'repeats': '1,1,1,1', 'record_durations': '10,2'}
-# (key, N, launch.sh options, graph of the baseline); the duration is --record-durations' value
-# for N = 3 (first) or N = 12 (second)
+# (key, N, launch.sh options, the baseline's graph or scenario file); the duration is
+# --record-durations' value for N = 3 (first) or any other N (second)
 RECORD_CASES = [('n3', 3, [], None),
                 ('n12', 12, [], None),
                 ('n12_composed', 12, ['--compose-agents'], None),
-                ('n12_ring_composed', 12, ['--compose-agents', '--graph', 'ring'], 'ring')]
+                ('n12_ring_composed', 12, ['--compose-agents', '--graph', 'ring'], 'ring'),
+                ('n6_ring', 6, ['--graph', 'ring'], 'ring'),
+                ('n6_bar', 6, ['--config', 'config/bar.yaml'], 'config/bar.yaml')]
 
 
 def _ints(s):
@@ -94,9 +97,12 @@ def summarize_run(r):
 
 
 def baseline_scenario(graph):
-    """None (the built-in paper scenario), or a temporary copy of it on another graph."""
+    """None (the built-in paper scenario), a scenario file of the repository (``graph`` ends in
+    .yaml), or a temporary copy of the paper scenario on another graph."""
     if not graph:
         return None
+    if graph.endswith('.yaml'):
+        return os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', graph)
     import tempfile
     import yaml
     from cpf_core.scenario import builtin_scenario_path
@@ -158,7 +164,8 @@ def bench(sizes, durations, repeats, record_durations, do_record, log=print, bud
         log(f'[lockstep]   recording RTF {r["rtf_probe"]} (bag {r["bag_mb"]} MB, rc {r["rc"]}); '
             f'baseline RTF {b["rtf_best"]}')
         same = next((x for x in rows if x['n'] == n and not args), None)
-        rec = {'case': key, 'n': n, 'duration': d, 'launch_args': args, 'graph': graph or 'complete',
+        rec = {'case': key, 'n': n, 'duration': d, 'launch_args': args,
+               'graph': 'ring' if graph and graph.endswith('.yaml') else graph or 'complete',
                'run': r, 'rtf': r['rtf_probe'], 'baseline_rtf': b['rtf_best'],
                'baseline_rtf_all': b['rtf_all'], 'baseline_closed_loop': b['closed_loop'],
                'ratio': (r['rtf_probe'] / b['rtf_best']) if r['rtf_probe'] and b['rtf_best'] else None,

@@ -146,19 +146,20 @@ if [[ "$want_build" != "$(cat "$BUILD_STAMP" 2>/dev/null || true)" || ! -f "$WS/
     log "build done"
 fi
 
-# ---------------------------------------------------------------- step 3: the physics' compiled kernels
-# cpf_sim.kernels (numba) is compiled at its first import and cached beside its source; numba's
+# ---------------------------------------------------------------- step 3: the compiled kernels
+# cpf_sim.kernels (the physics') and cpf_core.level_kernel (the level formation's; numba) are
+# compiled at their first import and cached beside their sources; numba's
 # cache is keyed on the file's time and size, so it is compiled here whenever those changed, and
 # no node or test pays the compilation (about 4 s) later. A failure leaves no stamp.
-KERNELS="$WS/src/cpf_sim/cpf_sim/kernels.py"
+KERNELS=("$WS/src/cpf_sim/cpf_sim/kernels.py" "$WS/src/cpf_core/cpf_core/level_kernel.py")
 KERNEL_STAMP="$WS/install/.cpf-kernels-stamp"
-want_kernels="$(stat -c '%Y %s' "$KERNELS")"
+want_kernels="$(stat -c '%Y %s' "${KERNELS[@]}" | tr '\n' ' ')"
 if [[ "$want_kernels" != "$(cat "$KERNEL_STAMP" 2>/dev/null || true)" ]]; then
-    log "compiling the physics kernels (numba)"
-    if ! (set +u; source "$WS/install/setup.bash" >/dev/null 2>&1; "$VENV/bin/python" -c 'import cpf_sim.kernels') \
+    log "compiling the kernels (numba)"
+    if ! (set +u; source "$WS/install/setup.bash" >/dev/null 2>&1; "$VENV/bin/python" -c 'import cpf_sim.kernels, cpf_core.level_kernel') \
             >"$ROOT/.cache/kernels.log" 2>&1; then
         cat "$ROOT/.cache/kernels.log" >&2
-        fail "kernels" "compiling cpf_sim.kernels failed; full log in .cache/kernels.log"
+        fail "kernels" "compiling cpf_sim.kernels or cpf_core.level_kernel failed; full log in .cache/kernels.log"
     fi
     echo "$want_kernels" >"$KERNEL_STAMP"
 fi

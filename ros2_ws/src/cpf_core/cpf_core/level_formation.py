@@ -34,21 +34,13 @@ import math
 
 import numpy as np
 
+from . import level_kernel
 from .formation_ref import FormationRef
 
 __all__ = ['LevelSlots', 'LevelFormationPath', 'level_paths', 'desired_heading', 'WEIGHT', 'FD_STEP']
 
 WEIGHT = 1.0e2      # [-] a change of tension costs this much more than a turn of the wire (step 2)
 FD_STEP = 1.0e-2    # [m of gamma] the central differences' step for p_d' and p_d''
-
-
-MOMENT_WEIGHT = 1.0e-4   # [-] a moment the wires cannot make is left before a force (step 2)
-_ROWS = np.array([1.0, 1.0, 1.0, MOMENT_WEIGHT, MOMENT_WEIGHT, MOMENT_WEIGHT])
-_EYE = np.eye(3)
-_EPS = np.zeros((3, 3, 3))      # Levi-Civita: (a x x)_j = eps_jlk a_l x_k
-for _j, _l, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _EPS[_j, _l, _k], _EPS[_j, _k, _l] = 1.0, -1.0
-_EPS_L = _EPS.transpose(1, 0, 2).reshape(3, 9)     # a @ _EPS_L, reshaped (3, 3): the matrix of a x
 
 
 def desired_heading(tangent, fixed: bool, angle: float) -> float:
@@ -72,13 +64,18 @@ class LevelSlots:
         self.heading_angle = float(heading)         # [rad]
         if not math.isfinite(self.heading_angle):
             raise ValueError(f'the load heading must be finite, got {heading!r}')
-        self.rho_hat = np.array([f.rho / f.wire_length for f in fpaths])      # (N,3) load frame
-        self.lengths = np.array([f.wire_length for f in fpaths])
-        self.attach = np.array([np.zeros(3) if f.attach is None else f.attach for f in fpaths])
-        self.share = np.array([f.share for f in fpaths])                       # (N,3) k_i
-        c = self.attach - self.attach.mean(axis=0)
-        # attachment points on one line (the bar's): A Q A^T is singular, step 2 by least squares
-        self.collinear = bool(np.linalg.matrix_rank(c, tol=1e-9) < 2)
+        c = np.ascontiguousarray
+        self.rho_hat = c([f.rho / f.wire_length for f in fpaths], dtype=float)     # (N,3) load frame
+        self.lengths = c([f.wire_length for f in fpaths], dtype=float)
+        self.attach = c([np.zeros(3) if f.attach is None else f.attach for f in fpaths], dtype=float)
+        self.share = c([f.share for f in fpaths], dtype=float)                     # (N,3) k_i
+        # attachment points on one line (the bar's): its direction and a point (level_kernel), else 0
+        spread = self.attach - self.attach.mean(axis=0)
+        self.collinear = bool(np.linalg.matrix_rank(spread, tol=1e-9) < 2)
+        self.line_dir = np.zeros(3)
+        self.line_point = np.ascontiguousarray(self.attach.mean(axis=0))
+        if self.collinear and np.any(spread):
+            self.line_dir = np.ascontiguousarray(np.linalg.svd(spread)[2][0])
         self._cache: dict = {}
 
     def heading(self, gamma: float) -> float:
@@ -110,44 +107,13 @@ class LevelSlots:
                 w = w + np.asarray(fr.bias)
         else:
             w = np.asarray(w, dtype=float)
-        Rd = _rz(self._heading(P[1]))
-        Rw = Rd @ _tilt(Rd.T @ w) if fr.tilt else Rd           # the point mass's R_l^n
-        t0 = (self.share @ (Rw.T @ w))[:, None] * (self.rho_hat @ Rw.T)   # step 1
-        u0 = t0 / np.linalg.norm(t0, axis=1, keepdims=True)
-        arms = self.attach @ Rd.T
-        # A_i Q_i = [Q_i; S_i Q_i] (6 x 3 per wire, S_i x = a_i x x), A Q A^T = sum_i A_i Q_i [I, S_i^T]
-        S = (arms @ _EPS_L).reshape(-1, 3, 3)
-        Qs = _EYE - (WEIGHT / (1.0 + WEIGHT)) * (u0[:, :, None] * u0[:, None, :])
-        AQ = np.concatenate([Qs, S @ Qs], axis=1)
-        M = np.concatenate([AQ.sum(axis=0), (AQ @ S.transpose(0, 2, 1)).sum(axis=0)], axis=1)
-        b = np.concatenate([-w - t0.sum(axis=0), -np.einsum('nij,nj->i', S, t0)])
-        if self.collinear:
-            # step 2 by least squares: forces at points on one line make no moment about it. The
-            # moment's rows weighted MOMENT_WEIGHT, so the force is kept and the moment gives
-            lam = np.linalg.lstsq(_ROWS[:, None] * M, _ROWS * b, rcond=1e-14)[0]
-        else:
-            lam = np.linalg.solve(M, b)                           # step 2
-        t = t0 + np.einsum('nkj,k->nj', AQ, lam)
-        T = np.linalg.norm(t, axis=1)
-        u = t / T[:, None]                                        # step 3
-        out = (arms + self.lengths[:, None] * u, u, T)
+        out = level_kernel.slots(self.share, self.rho_hat, self.attach, self.lengths,   # steps 1-3, compiled
+                                 np.ascontiguousarray(w, dtype=float), self._heading(P[1]), bool(fr.tilt),
+                                 self.line_dir, self.line_point, WEIGHT)
         if len(self._cache) > 16:
             self._cache.clear()
         self._cache[key] = out
         return out
-
-
-def _tilt(wt) -> np.ndarray:
-    """Rx(phi) Ry(theta) turning e3 onto w (in the heading frame), eqs. (54)-(55) exact form
-    (cpf_core.formation's module doc)."""
-    wx, wy, wz = (float(x) for x in wt)
-    if wz <= 0.0:
-        raise ValueError('the load would need a downward acceleration beyond g: the wires cannot carry it')
-    phi, th = math.atan2(-wy, wz), math.atan2(wx, math.hypot(wy, wz))
-    cx, sx, cy, sy = math.cos(phi), math.sin(phi), math.cos(th), math.sin(th)
-    Rx = np.array(((1.0, 0.0, 0.0), (0.0, cx, -sx), (0.0, sx, cx)))
-    Ry = np.array(((cy, 0.0, sy), (0.0, 1.0, 0.0), (-sy, 0.0, cy)))
-    return Rx @ Ry
 
 
 class LevelFormationPath:

@@ -124,3 +124,16 @@ def test_a_point_mass_keeps_the_papers_formation():
     assert all(type(f) is FormationPath for f in fps)
     box = _paths('box')
     assert box[1].mu == box[1].base.mu and box[1].share == box[1].base.share and box[1].frame is box[0].frame
+
+
+def test_the_kernels_solver_is_numpys_and_takes_a_singular_consistent_system():
+    from cpf_core.level_kernel import _solve_full_pivot
+    rng = np.random.default_rng(32)
+    M = rng.normal(size=(6, 6))
+    b = rng.normal(size=6)
+    np.testing.assert_allclose(_solve_full_pivot(M, b), np.linalg.solve(M, b), rtol=1e-12, atol=1e-12)
+    B = rng.normal(size=(6, 5))
+    S = B @ B.T                                    # symmetric, rank 5, as the bar's A Q A^T
+    c = S @ rng.normal(size=6)                     # in its range: consistent
+    x = _solve_full_pivot(S, c)
+    np.testing.assert_allclose(S @ x, c, atol=1e-11)

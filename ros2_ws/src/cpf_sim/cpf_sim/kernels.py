@@ -26,21 +26,7 @@ never a second compilation.
 import math
 
 import numpy as np
-from numba import njit as _njit
-
-
-def njit(*sig):
-    """numba.njit(sig, cache=True, nogil=True) (compiled now with a signature, at its first call
-    without); where numba finds nowhere to keep its cache (this directory and ~/.cache both
-    read-only) it compiles without one."""
-    def deco(fn):
-        try:
-            return _njit(*sig, cache=True, nogil=True)(fn)
-        except RuntimeError as e:        # 'cannot cache function ...: no locator available'
-            if 'cannot cache' not in str(e):
-                raise
-            return _njit(*sig, nogil=True)(fn)
-    return deco
+from cpf_core.jit import njit
 
 __all__ = ['rk4_free', 'wires_free', 'distances', 'wire_outputs', 'feasible_forces', 'constants', 'U_INV_M', 'U_DM', 'U_C0L2', 'U_KR', 'U_KW', 'U_J', 'NU']
 
