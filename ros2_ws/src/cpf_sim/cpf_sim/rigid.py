@@ -68,6 +68,14 @@ def quat_rate(q, omega) -> np.ndarray:
                            -x * p - y * r_ - z * s])
 
 
+def _cross(a, b) -> np.ndarray:
+    """a x b over the last axis, broadcast: np.cross's arithmetic (the same products and
+    differences), without its axis handling, which cost a quarter of a rigid step."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def _solve_set(load, R, Lv, C, L2, bi, act, rhs) -> np.ndarray:
     """mu (N,): K mu = rhs on the wires of ``act`` (K of the module's docstring), 0 on the others."""
     mu = np.zeros(len(act))
@@ -78,7 +86,10 @@ def _solve_set(load, R, Lv, C, L2, bi, act, rhs) -> np.ndarray:
         # positive definite when every taut wire's UAV has a mass; with anchors (b_i = 0) the
         # wires can be redundant (a self-stress: four wires symmetric about the centre) and K
         # singular: the minimum-norm multipliers are then the even share among them
-        mu[act] = np.linalg.lstsq(K, rhs[act], rcond=None)[0]
+        if np.all(bi[act] > 0.0):
+            mu[act] = np.linalg.solve(K, rhs[act])
+        else:
+            mu[act] = np.linalg.lstsq(K, rhs[act], rcond=None)[0]
     return mu
 
 
@@ -111,11 +122,11 @@ def solve(load: RigidLoad, p_uav, v_uav, a_uav, inv_mass, p_load, v_load, a_load
     s = load.attach @ R.T                                # s_i = R r_i, world
     w = R @ W                                            # angular velocity, world
     Lv = pu - pl - s
-    Ld = vu - vl - np.cross(w, s)
-    Wd_free = Ji @ (tau - np.cross(W, J @ W))            # Euler's equations without the wires
+    Ld = vu - vl - _cross(w, s)
+    Wd_free = Ji @ (tau - _cross(W, J @ W))            # Euler's equations without the wires
     alpha_free = R @ Wd_free
-    a_att = al + np.cross(alpha_free, s) + np.cross(w, np.cross(w, s))   # attachment points, free
-    C = np.cross(s, Lv)
+    a_att = al + _cross(alpha_free, s) + _cross(w, _cross(w, s))   # attachment points, free
+    C = _cross(s, Lv)
     L2 = np.einsum('ij,ij->i', Lv, Lv)
     rhs = (-np.einsum('ij,ij->i', Ld, Ld) - np.einsum('ij,ij->i', Lv, au - a_att)
            - c1 * np.einsum('ij,ij->i', Lv, Ld) - c0 * (L2 - d * d))
@@ -124,7 +135,7 @@ def solve(load: RigidLoad, p_uav, v_uav, a_uav, inv_mass, p_load, v_load, a_load
     a_u = au + bi[:, None] * F
     a_l = al - F.sum(axis=0) / load.mass
     torque_w = -(mu[:, None] * C).sum(axis=0)            # sum of s_i x (-mu_i L_i)
-    Wd = Ji @ (tau + R.T @ torque_w - np.cross(W, J @ W))
+    Wd = Ji @ (tau + R.T @ torque_w - _cross(W, J @ W))
     return Accelerations(mu=mu, tension=-mu * np.sqrt(L2), a_uav=a_u, a_load=a_l, omega_dot=Wd, L=Lv)
 
 
@@ -160,7 +171,7 @@ def _geometry(load, b):
     R = quat_to_matrix(b.q)
     s = load.attach @ R.T
     Lv = b.p_uav - b.p_load - s
-    return R, s, Lv, np.cross(s, Lv), np.einsum('ij,ij->i', Lv, Lv)
+    return R, s, Lv, _cross(s, Lv), np.einsum('ij,ij->i', Lv, Lv)
 
 
 def retighten(load: RigidLoad, bodies: Bodies, inv_mass, taut, lengths, released=None):
@@ -196,7 +207,7 @@ def retighten(load: RigidLoad, bodies: Bodies, inv_mass, taut, lengths, released
                        q=quat_turn(b.q, turn))
     R, s, Lv, C, L2 = _geometry(load, b)
     w = R @ b.omega
-    Ld = b.v_uav - b.v_load - np.cross(w, s)
+    Ld = b.v_uav - b.v_load - _cross(w, s)
     rhs = -np.einsum('ij,ij->i', Lv, Ld)
     Jw_inv = R @ load.inv_inertia @ R.T
     # the push that changes wire i's relative speed by REST_SPEED on its own: K_ii nu / |L_i|
@@ -236,7 +247,7 @@ class RigidWires(Wires):
         R = quat_to_matrix(b.q)
         s = self.body.attach @ R.T
         Lv = b.p_uav - b.p_load - s
-        Ld = b.v_uav - b.v_load - np.cross(R @ b.omega, s)
+        Ld = b.v_uav - b.v_load - _cross(R @ b.omega, s)
         return Lv, Ld
 
     def distances(self, x):
