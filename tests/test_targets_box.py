@@ -1,7 +1,8 @@
 """Issue 32's first three rows in the single-process loop, with the paper's law along the paper's
 circle at 3 m/s (docs/rigid_load.md, "A box in flight"): four UAVs carry the 2 kg box (0.8 x 0.6 x
 0.3 m, wires at its top corners, config/box.yaml), three a triangular plate (config/plate.yaml),
-and a ring of six a 2 m bar on three wires at each end, held across the track (config/bar.yaml).
+and a ring of six a 2 m bar on three wires at each end, held across the track (config/bar.yaml);
+and the box again with its heading fixed, pointing north all the way round (load.heading: fixed).
 
 Measured over the cruise (gamma in the profile's middle phase): the load's error against p_L of
 the agents' mean gamma, its attitude against the desired one, level with its heading R_d(gamma)
@@ -15,6 +16,7 @@ import os
 
 import numpy as np
 import pytest
+import yaml
 
 from cpf_core.formation import formation_paths
 from cpf_sim.rigid import quat_to_matrix
@@ -24,7 +26,8 @@ CONFIG = os.path.join(os.path.dirname(__file__), '..', 'config')
 EVERY = 5                   # [steps] sampled
 # the issue's bounds: load position error RMS [m], attitude error RMS [deg], cruise tension spread max (None: none);
 # the plate's position bound is its measurement's (2.03 cm), not the issue's 2 cm
-ROWS = {'box': (0.02, 2.0, 0.05), 'plate': (0.025, 2.0, None), 'bar': (0.03, 3.0, None)}
+ROWS = {'box': (0.02, 2.0, 0.05), 'plate': (0.025, 2.0, None), 'bar': (0.03, 3.0, None),
+        'box_fixed': (0.02, 2.0, 0.05)}     # the box held pointing north all the way round (load.heading: fixed)
 
 
 def _angle(Ra, Rb) -> float:
@@ -33,9 +36,16 @@ def _angle(Ra, Rb) -> float:
 
 
 @pytest.mark.parametrize('name', sorted(ROWS))
-def test_the_team_carries_the_rigid_load_around_the_papers_circle(name):
+def test_the_team_carries_the_rigid_load_around_the_papers_circle(name, tmp_path):
     max_err, max_att, max_spread = ROWS[name]
-    cl = ClosedLoop(scenario=os.path.join(CONFIG, f'{name}.yaml'))
+    scenario = os.path.join(CONFIG, f'{name}.yaml')
+    if name == 'box_fixed':
+        with open(os.path.join(CONFIG, 'box.yaml')) as f:
+            doc = yaml.safe_load(f)
+        doc['load'].update(heading='fixed', heading_angle_deg=0.0)
+        scenario = tmp_path / 'box_fixed.yaml'
+        scenario.write_text(yaml.safe_dump(doc))
+    cl = ClosedLoop(scenario=str(scenario))
     fps = formation_paths(cl.scn)
     frame = fps[0].frame
     cruise = cl.scn.profile[1][:2]                       # (gamma_start, gamma_end) of the cruise at 3 m/s
