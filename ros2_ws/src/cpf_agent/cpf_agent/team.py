@@ -121,6 +121,12 @@ class TeamWatch:
             before = spec
             spec = replan_spec(before, ids)
             keep = [before.ids.index(j) for j in spec.ids]
+            if spec.attach is not None:     # a rigid load: from the path in force to the survivors' level slots
+                from cpf_core.level_formation import LevelTransition
+                old = formation_paths(before) if paths is None else paths
+                paths = [LevelTransition(old[k], new, gamma, transition_length(before, gamma), spec.n)
+                         for k, new in zip(keep, formation_paths(spec))]
+                continue
             if paths is None:         # from the slots of the mission in force ...
                 mu_a, l_a = np.asarray(before.mu)[keep], np.asarray(before.l)[keep]
                 shares = start_shares([formation_paths(before)[k].share for k in keep], mu_a, l_a,

@@ -7,10 +7,12 @@ flown that way tilts with it (5.2 deg on the paper's circle at 3 m/s). Here the 
 attitude is level, R_d = Rz(psi_h), psi_h its heading (the path's tangent), and each UAV's slot
 comes from a wrench allocation at gamma, per kilogram of load, all in the world frame:
 
-1. the point mass's designed wire tensions t0_i = T_i R_l^n rho_i / L_i (the formation's shares,
-   docs/tension_sharing.md): they carry the force, sum t0_i = -w with w = g e3 - a_L (+ the load
-   law's bias), but about the level load's centre of mass their moment sum a_i x t0_i, a_i = R_d r_i
-   the attachment points, is not zero;
+1. the even share along the point mass's designed wires: t0_i = T R_l^n rho_i / L_i, T the mean of
+   the formation's designed tensions T_i (its shares, docs/tension_sharing.md). Where the T_i are
+   even (a symmetric formation) these carry the force, sum t0_i = -w with w = g e3 - a_L (+ the
+   load law's bias); but about the level load's centre of mass their moment sum a_i x t0_i,
+   a_i = R_d r_i the attachment points, is not zero. Where they are not (three corners of a box,
+   after a loss: the one off the diagonal would carry nothing), the force is not carried either;
 2. the smallest correction dt (N x 3) that makes the wrench the load needs, with the change of
    each wire's tension weighted WEIGHT times more than a turn of its direction (so the even
    share is kept where the wires are redundant):
@@ -37,7 +39,8 @@ import numpy as np
 from . import level_kernel
 from .formation_ref import FormationRef
 
-__all__ = ['LevelSlots', 'LevelFormationPath', 'level_paths', 'desired_heading', 'WEIGHT', 'FD_STEP']
+__all__ = ['LevelSlots', 'LevelFormationPath', 'LevelTransition', 'level_paths', 'desired_heading', 'WEIGHT',
+           'FD_STEP']
 
 WEIGHT = 1.0e2      # [-] a change of tension costs this much more than a turn of the wire (step 2)
 FD_STEP = 1.0e-2    # [m of gamma] the central differences' step for p_d' and p_d''
@@ -173,3 +176,67 @@ def level_paths(fpaths, heading_fixed: bool = False, heading: float = 0.0) -> li
     load's heading as LevelSlots takes it."""
     slots = LevelSlots(fpaths, heading_fixed, heading)
     return [LevelFormationPath(f, k, slots) for k, f in enumerate(fpaths)]
+
+
+def _smooth(x: float):
+    """(s, s', s'') of the quintic smoothstep s = 10 x^3 - 15 x^4 + 6 x^5 on [0, 1], held outside."""
+    if x <= 0.0:
+        return 0.0, 0.0, 0.0
+    if x >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (x ** 3 * (10.0 - 15.0 * x + 6.0 * x * x), 30.0 * x * x * (1.0 - x) ** 2,
+            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x))
+
+
+class LevelTransition:
+    """A survivor's path on a rigid load after a loss (cpf_agent.team): from ``before`` (its path
+    in the formation before the loss) to ``after`` (its LevelFormationPath of the survivors'),
+    p_d = (1 - s) p_a + s p_b with s the quintic smoothstep of (gamma - gamma_start) /
+    gamma_length, and its gamma-derivatives by the product rule; the designed tension per kg
+    blended alike, the wire's direction the blend's, normalised. From gamma_start + gamma_length
+    on it is ``after``."""
+
+    def __init__(self, before, after, gamma_start: float, gamma_length: float, uav_count: int):
+        self.before, self.after = before, after
+        self.gamma_start, self.gamma_length = float(gamma_start), max(float(gamma_length), 1e-9)
+        self.uav_count = int(uav_count)
+
+    def __getattr__(self, name):
+        if name in ('before', 'after'):
+            raise AttributeError(name)
+        return getattr(self.after, name)
+
+    def blend(self, gamma: float):
+        """(s, s', s'') at gamma: s [-] how far the move has got, its gamma-derivatives [1/m, 1/m^2]."""
+        s, s1, s2 = _smooth((float(gamma) - self.gamma_start) / self.gamma_length)
+        return s, s1 / self.gamma_length, s2 / self.gamma_length ** 2
+
+    def eval(self, gamma: float) -> FormationRef:
+        s, s1, s2 = self.blend(gamma)
+        b = self.after.eval(gamma)
+        if s >= 1.0:
+            return b
+        a = self.before.eval(gamma)
+        d0, d1 = b.p - a.p, b.dp - a.dp
+        u = (1.0 - s) * np.asarray(a.wire_dir) + s * np.asarray(b.wire_dir)
+        u = tuple(float(x) for x in u / np.linalg.norm(u))
+        return b._replace(p=a.p + s * d0, dp=a.dp + s * d1 + s1 * d0,
+                          ddp=a.ddp + s * (b.ddp - a.ddp) + 2.0 * s1 * d1 + s2 * d0, wire_dir=u,
+                          tension_per_kg=(1.0 - s) * a.tension_per_kg + s * b.tension_per_kg)
+
+    def eval_dp(self, gamma: float) -> tuple[float, float, float]:
+        s, s1, _ = self.blend(gamma)
+        if s >= 1.0:
+            return self.after.eval_dp(gamma)
+        pa, pb = self.before.eval(gamma).p, self.after.eval(gamma).p
+        da, db = np.asarray(self.before.eval_dp(gamma)), np.asarray(self.after.eval_dp(gamma))
+        return tuple(float(x) for x in da + s * (db - da) + s1 * (pb - pa))
+
+    def rest_tension_per_kg(self, gamma: float) -> float:
+        return self.after.rest_tension_per_kg(gamma)
+
+    def __call__(self, gamma: float) -> FormationRef:
+        return self.eval(gamma)
+
+    def position(self, gamma: float) -> np.ndarray:
+        return self.eval(gamma).p

@@ -109,8 +109,10 @@ def slots(share, rho_hat, attach, lengths, w, psi, tilt, line_dir, line_point, w
     AQ = np.empty((n, 6, 3))                     # A_i Q_i = [Q_i; S_i Q_i], S_i x = a_i x x
     M = np.zeros((6, 6))
     b = np.zeros(6)
+    tau = 0.0                                    # the even share: the mean designed tension
     for i in range(n):
-        tau = share[i, 0] * q[0] + share[i, 1] * q[1] + share[i, 2] * q[2]
+        tau += (share[i, 0] * q[0] + share[i, 1] * q[1] + share[i, 2] * q[2]) / n
+    for i in range(n):
         for j in range(3):                       # step 1: t0 = tau Rw rho_hat, the arm Rd r
             t0[i, j] = tau * (Rw[j, 0] * rho_hat[i, 0] + Rw[j, 1] * rho_hat[i, 1] + Rw[j, 2] * rho_hat[i, 2])
             arms[i, j] = Rd[j, 0] * attach[i, 0] + Rd[j, 1] * attach[i, 1] + Rd[j, 2] * attach[i, 2]

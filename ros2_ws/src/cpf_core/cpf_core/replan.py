@@ -174,7 +174,8 @@ def _comm_without(comm: CommSettings, lost: tuple) -> CommSettings:
 def replan_spec(spec: MissionSpec, lost) -> MissionSpec:
     """The MissionSpec of the survivors (MissionSpec.create validates it).
 
-    ids: spec.ids without the lost ones (in their order); mu, l: replan_slots; wire_lengths,
+    ids: spec.ids without the lost ones (in their order); mu, l: replan_slots (on a rigid load the
+    survivors' own, with their attachment points: cpf_core.level_formation); wire_lengths,
     masses, drags, gamma0: the survivors' rows; comm: without the per-link settings and outages
     that name a lost UAV; revision: spec.revision + 1; if the spec records the ids lost so far
     (a ``lost`` field), the new ones (sorted) are appended to it. Every other field is copied.
@@ -186,8 +187,12 @@ def replan_spec(spec: MissionSpec, lost) -> MissionSpec:
     keep = [k for k, v in enumerate(spec.ids) if v not in lost]
     if not keep:
         raise MissionSpecError(f'no UAV survives: the mission {list(spec.ids)} loses {list(lost)}')
-    mu, l = replan_slots(spec.mu, spec.l, keep)
     kw = {f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)}
+    if spec.attach is None:
+        mu, l = replan_slots(spec.mu, spec.l, keep)
+    else:                   # a rigid load: each wire stays at its attachment point, and its slot
+        mu, l = spec.mu[keep], spec.l[keep]          # (cpf_core.level_formation allocates anew)
+        kw['attach'] = spec.attach[keep]
     kw.update(ids=tuple(spec.ids[k] for k in keep), mu=mu, l=l,
               wire_lengths=spec.wire_lengths[keep], masses=spec.masses[keep],
               drags=spec.drags[keep], gamma0=spec.gamma0[keep],

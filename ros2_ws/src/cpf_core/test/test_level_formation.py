@@ -137,3 +137,39 @@ def test_the_kernels_solver_is_numpys_and_takes_a_singular_consistent_system():
     c = S @ rng.normal(size=6)                     # in its range: consistent
     x = _solve_full_pivot(S, c)
     np.testing.assert_allclose(S @ x, c, atol=1e-11)
+
+
+def test_a_transition_blends_the_two_paths_with_exact_derivatives():
+    from cpf_core.level_formation import LevelTransition
+    a, b = _paths('box')[0], _paths('box', heading_angle_deg=20.0)[0]
+    tr = LevelTransition(a, b, 25.0, 5.0, 4)
+    assert tr.blend(24.0) == (0.0, 0.0, 0.0) and tr.blend(31.0) == (1.0, 0.0, 0.0)
+    np.testing.assert_array_equal(tr.eval(24.0).p, a.eval(24.0).p)
+    np.testing.assert_array_equal(tr.eval(30.5).p, b.eval(30.5).p)
+    for g in (25.5, 27.5, 29.0):
+        r = tr.eval(g)
+        h = 0.05
+        p = [tr.eval(g + j * h).p for j in (-2, -1, 1, 2)]
+        np.testing.assert_allclose(r.dp, (p[0] - 8.0 * p[1] + 8.0 * p[2] - p[3]) / (12.0 * h), atol=1e-6)
+        np.testing.assert_allclose(r.ddp, (-p[0] + 16.0 * p[1] - 30.0 * r.p + 16.0 * p[2] - p[3]) / (12.0 * h * h),
+                                   atol=1e-4)
+        np.testing.assert_allclose(tr.eval_dp(g), r.dp, atol=1e-15)
+        assert np.linalg.norm(r.wire_dir) == pytest.approx(1.0, abs=1e-15)
+    assert tr.uav_count == 4 and tr.frame is b.frame
+
+
+def test_three_corners_of_the_box_share_it_evenly_where_the_point_mass_share_would_not():
+    # the box after losing UAV 2: corners 1, 3, 4; the point mass's minimum-norm shares along the
+    # radial wires give corner 4, off the diagonal 1-3 through the centre, a quarter of corner 1's
+    from cpf_core.mission import MissionSpec
+    from cpf_core.replan import replan_spec
+    spec = replan_spec(MissionSpec.from_scenario(load_scenario(os.path.join(CONFIG, 'box.yaml'))), [2])
+    assert spec.ids == (1, 3, 4) and spec.attach.shape == (3, 3)
+    fps = formation_paths(spec)
+    point = [f.base.rest_tension_per_kg(30.0) for f in fps]
+    level = [f.rest_tension_per_kg(30.0) for f in fps]
+    assert min(point) < 0.3 * max(point) and min(level) > 0.7 * max(level)
+    for g in GAMMAS:
+        force, moment, t, u, T, w, Rd = _wrench(fps, g)
+        assert np.abs(force).max() < 1e-12 and np.abs(moment).max() < 1e-12
+        assert T.min() > 0.7 * T.max()

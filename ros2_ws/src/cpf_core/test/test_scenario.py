@@ -230,8 +230,6 @@ def test_team_size_and_the_papers_per_uav_lists():
                'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]}}, r'^load\.inertia: '),
     ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]},
       'ground': {'height': 0.0, 'friction': 0.5}, 'initial': {'gamma': 0.0}}, r'^load\.kind: a rigid load with a ground is not simulated yet'),
-    ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]},
-      'faults': [{'uav': 1, 'at': 20.0, 'kind': 'release'}]}, r'^faults: a vehicle loss with a rigid load'),
     ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.0, 0.0, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]}},
      r'^formation\.l: is required with a rigid load attached on its vertical axis'),
     ({'load': {'heading': 'north'}}, r'^load\.heading: must be one of path, fixed'),
