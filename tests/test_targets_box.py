@@ -112,7 +112,8 @@ def test_the_box_survives_the_loss_of_a_corner():
           f'attitude max {att[late].max():.2f} deg; slack transitions {cl.sim.state.slack_transitions}')
     assert cl.sim.state.released.tolist() == [False, True, False, False]
     assert err[after].max() < 0.5                        # the issue's peak
-    assert err[late].max() < 0.06                        # measured 0.052 m: over the issue's 0.05 m
+    assert err[late].max() < 0.06                        # measured 0.052 m at 30.0 s: over the issue's 0.05 m
+    assert err[t >= 30.5].max() < 0.05                   # ... 0.035 m from 30.5 s on
     assert att[late].max() < 5.0                         # the issue's attitude from 10 s after
     assert cl.sim.state.slack_transitions == 0
     survivors = [a.gamma for a, gone in zip(cl.agents, cl.sim.state.released) if not gone]
