@@ -73,12 +73,10 @@ class LevelSlots:
         self.attach = c([np.zeros(3) if f.attach is None else f.attach for f in fpaths], dtype=float)
         self.share = c([f.share for f in fpaths], dtype=float)                     # (N,3) k_i
         # attachment points on one line (the bar's): its direction and a point (level_kernel), else 0
-        spread = self.attach - self.attach.mean(axis=0)
-        self.collinear = bool(np.linalg.matrix_rank(spread, tol=1e-9) < 2)
-        self.line_dir = np.zeros(3)
-        self.line_point = np.ascontiguousarray(self.attach.mean(axis=0))
-        if self.collinear and np.any(spread):
-            self.line_dir = np.ascontiguousarray(np.linalg.svd(spread)[2][0])
+        self.line_point = c(self.attach.mean(axis=0))
+        spread = self.attach - self.line_point
+        collinear = np.any(spread) and np.linalg.matrix_rank(spread, tol=1e-9) < 2
+        self.line_dir = c(np.linalg.svd(spread)[2][0]) if collinear else np.zeros(3)
         self._cache: dict = {}
 
     def heading(self, gamma: float) -> float:
