@@ -10,11 +10,18 @@ per step is the best block mean over ``repeats`` blocks of ``steps`` steps (the 
 the minimum is the least noisy estimate); the median is reported too. Prints a table and writes
 bench/results/physics.json. A benchmark, not a test: it asserts nothing.
 Target (issue 3): <= 0.3 ms per step for N = 3, growing no worse than linearly in N up to 24.
+
+With a rigid load (issue 32, ``--rigid``, default config/box.yaml and config/bar.yaml): the same
+blocks from each scenario's start state, under its hover forces plus the same perturbation, with
+the compiled step (``kernels.rk4_rigid``) and with the numpy stages it replaced
+(``Dynamics._rk4_numpy``, forced), alternating; the ratio is the numpy stages' time over the
+compiled step's, measured in the same run.
 """
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import platform
 import statistics
 import time
@@ -41,8 +48,14 @@ def setup(n):
 
 def prepare(n, steps):
     P, state, f = setup(n)
-    dyn = Dynamics(P)
-    rng = np.random.default_rng(n)
+    return warmed(Dynamics(P), state, f, n, steps)
+
+
+def warmed(dyn, state, f, seed, steps):
+    """(dyn, state, the block's commands): the hover forces f plus seeded small perturbations and yaw
+    rates, dyn warmed up on the first 50."""
+    n = dyn.n
+    rng = np.random.default_rng(seed)
     pert = rng.normal(0.0, 0.05, (steps, n, 3))         # small force perturbations [N]
     yaw = rng.normal(0.0, 0.2, (steps, n))
     cmds = [(f + pert[k], yaw[k]) for k in range(steps)]
@@ -60,6 +73,32 @@ def block(dyn, state, cmds):
         s, info = dyn.step(s, c)
     dt = (time.perf_counter() - t0) / len(cmds)
     return dt, bool(s.taut.all() and s.slack_transitions == 0)
+
+
+def prepare_rigid(config, steps, numpy_stages):
+    """(Dynamics, start state, commands) of a rigid-load scenario at its start state (the load at rest
+    in the formation's first pose), hover forces plus the block's perturbation; ``numpy_stages``: the
+    Dynamics integrates with its numpy stages (the compiled step's reference)."""
+    from cpf_sim.initial import initial_state
+    P, state, f, _ = initial_state(load_scenario(config))
+    dyn = Dynamics(P)
+    if numpy_stages:
+        dyn._rk4 = dyn._rk4_numpy
+    return warmed(dyn, state, f, 100 + dyn.n, steps)
+
+
+def bench_rigid(configs, steps, repeats):
+    """{config: (compiled best ms, numpy best ms, taut)}: the two paths alternating block by block."""
+    cases = {(c, k): prepare_rigid(c, steps, k) for c in configs for k in (False, True)}
+    times = {key: [] for key in cases}
+    taut = {key: True for key in cases}
+    for _ in range(repeats):
+        for key, case in cases.items():
+            dt, ok = block(*case)
+            times[key].append(dt)
+            taut[key] &= ok
+    return {c: (min(times[(c, False)]) * 1e3, min(times[(c, True)]) * 1e3, taut[(c, False)] and taut[(c, True)])
+            for c in configs}
 
 
 def bench_all(sizes, steps, repeats):
@@ -83,6 +122,8 @@ def main(argv=None):
     ap.add_argument('--steps', type=int, default=100)
     ap.add_argument('--repeats', type=int, default=15)
     ap.add_argument('--sizes', default='1,3,6,12,24,48')
+    ap.add_argument('--rigid', default='config/box.yaml,config/bar.yaml',
+                    help='rigid-load scenarios to time, compiled against numpy stages ("" for none)')
     ap.add_argument('--out', default='physics.json', help='file name in bench/results (or a path)')
     a = ap.parse_args(argv)
     run = _common.run_info(a)
@@ -96,11 +137,23 @@ def main(argv=None):
                      'realtime_factor': round(10.0 / best, 1)})
         print(f'{n:>4} {best:>15.3f} {med:>17.3f} {10.0 / best:>12.1f} {best / n:>13.4f}', flush=True)
     by_n = {r['n']: r['ms_per_step_best'] for r in rows}
+    rigid = []
+    configs = [c for c in a.rigid.split(',') if c]
+    if configs:
+        print(f'\n{"rigid load":>18} {"N":>3} {"compiled ms/step":>17} {"numpy stages ms/step":>21} {"ratio":>6}')
+        for c, (fast, slow, ok) in bench_rigid([c if os.path.isabs(c) else os.path.join(_common.ROOT, c) for c in configs], a.steps, a.repeats).items():
+            name = os.path.basename(c)
+            n = len(load_scenario(c).uavs)
+            rigid.append({'scenario': name, 'n': n, 'ms_per_step_compiled': round(fast, 4),
+                          'ms_per_step_numpy': round(slow, 4), 'ratio': round(slow / fast, 2), 'taut': ok})
+            print(f'{name:>18} {n:>3} {fast:>17.3f} {slow:>21.3f} {slow / fast:>6.2f}' + ('' if ok else '  (left the taut regime)'),
+                  flush=True)
     result = {
         'benchmark': 'cpf_sim.dynamics.Dynamics.step, one 10 ms step (RK4 at 100 Hz, taut wires, incl. StepInfo)',
         'steps_per_block': a.steps, 'repeats': a.repeats,
         'numpy': np.__version__, 'arch': platform.machine(),
         'results': rows,
+        'rigid': rigid,
         'target': {'n3_ms_per_step_max': 0.3,
                    'n3_ms_per_step': by_n.get(3),
                    'n24_over_n3': round(by_n[24] / by_n[3], 2) if 3 in by_n and 24 in by_n else None,

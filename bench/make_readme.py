@@ -345,6 +345,13 @@ def build(D, stale) -> tuple[str, list]:
                          [[r['n'], r['ms_per_step_best'], r['ms_per_step_median'], r['realtime_factor']]
                           for r in ph['results']]))
         out.append('\nTaut wires, hover forces plus noise (the production path of `Dynamics.step`).\n')
+        if ph.get('rigid'):
+            out.append(table(['rigid load', 'N', 'compiled ms/step', 'numpy stages ms/step', 'ratio'],
+                             [[r['scenario'], r['n'], r['ms_per_step_compiled'], r['ms_per_step_numpy'], r['ratio']]
+                              for r in ph['rigid']]))
+            out.append('\nA rigid load (issue 32) from its scenario\'s start state, the same perturbation: the compiled '
+                       'step (`kernels.rk4_rigid`) against the numpy stages it replaced, alternating in the same run; '
+                       'ratio = numpy / compiled.\n')
         out.append(stamp('physics.json', ph, stale))
     sp = D.get('single_process.json')
     if sp:

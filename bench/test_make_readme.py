@@ -35,6 +35,8 @@ def fake_physics(commit, dirty=False):
                     'date': '2026-12-20T10:00:00Z', 'machine': {'cpu_model': 'fake', 'cores': 2, 'memory_gb': 4.0},
                     'load_start': [0.5, 0.4, 0.3], 'load_end': [0.6, 0.5, 0.4]},
             'results': [{'n': 3, 'ms_per_step_best': 0.25, 'ms_per_step_median': 0.3, 'realtime_factor': 40.0}],
+            'rigid': [{'scenario': 'box.yaml', 'n': 4, 'ms_per_step_compiled': 0.17, 'ms_per_step_numpy': 1.19,
+                       'ratio': 7.0, 'taut': True}],
             'target': {'n3_ms_per_step': 0.25}}
 
 
@@ -105,6 +107,8 @@ def test_a_current_report_carries_the_commit_under_every_table(tmp_path):
     assert 'load average 0.5 0.4 0.3 at the start' in text and '`bench_physics.py --repeats 1`' in text
     row = next(line for line in text.splitlines() if line.startswith('|') and 'physics step, N = 3' in line)
     assert HEAD[:7] in row and 'pass' in row
+    rigid = next(line for line in text.splitlines() if line.startswith('|') and 'box.yaml' in line)
+    assert [c.strip() for c in rigid.strip('|').split('|')] == ['box.yaml', '4', '0.17', '1.19', '7']
 
 
 def test_the_headline_block_of_a_page_is_replaced_between_its_markers(tmp_path):

@@ -20,7 +20,7 @@ import numpy as np
 from .attitude import AttitudeLoop, limit_forces
 from .events import GROUND, WIRE, locate, record, transitions
 from .ground import STICK_SPEED, Ground, Resting
-from .kernels import constants, rk4_free, wire_outputs, wires_free
+from .kernels import constants, rigid_wires, rk4_free, rk4_rigid, wire_outputs, wires_free
 from .params import SimParams
 from .rigid import RigidWires, quat_rate
 from .state import E3, SimState, StateViews, StepInfo, layout
@@ -89,23 +89,29 @@ class Dynamics:
         self._no_ext_u, self._no_ext_l = np.zeros((n, 3)), np.zeros(3)
         self._mu0 = np.empty(n)
         self._no_release = np.zeros(n, dtype=bool)
+        if rigid:                                        # the compiled rigid step's constants (kernels.rk4_rigid)
+            body = P.rigid_load
+            self._body = tuple(np.ascontiguousarray(a, dtype=float) for a in
+                               (body.attach, body.inertia, body.inv_inertia, P.wire_length))
 
     # -- forces and the right-hand side --------------------------------------------------
     def _wires(self, X, flm, mact, gc, held):
         """Translational part at buffer X, flm = f_lim / m, mact = m * taut (N,1), ``gc`` the
-        ground's Configuration (None: no body on the ground: the compiled ``kernels.wires_free``,
-        else ``_wires_numpy``). Returns (a_c, mu, Lv, L2, -T/m, GroundForces or None), per-UAV
-        scalars as (N,1) columns (``Wires.targets``); mu the wire multipliers (force on UAV i =
-        mu_i L_i). With a rigid load, ``_wires_rigid``."""
-        if self._rigid:
-            return self._wires_rigid(X, flm, mact, held)[:6]
+        ground's Configuration (None: no body on the ground: the compiled ``kernels.wires_free``, with
+        a rigid load ``kernels.rigid_wires``; else ``_wires_numpy``). Returns (a_c, mu, Lv, L2, -T/m,
+        GroundForces or None), per-UAV scalars as (N,1) columns (``Wires.targets``); mu the wire
+        multipliers (force on UAV i = mu_i L_i)."""
         if gc is not None:
             return self._wires_numpy(X, flm, mact, gc, held)
         n = self.n
         a_c, Lv, mu, L2, Tm = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 1)), np.empty((n, 1)), np.empty((n, 1))
         has_ext = held.ext_l is not None
-        wires_free(X.a, flm, mact[:, 0], self._U, self._S, held.ext_u if has_ext else self._no_ext_u,
-                   held.ext_l if has_ext else self._no_ext_l, has_ext, Lv, a_c, mu[:, 0], L2[:, 0], Tm[:, 0])
+        ext = (held.ext_u, held.ext_l) if has_ext else (self._no_ext_u, self._no_ext_l)
+        if self._rigid:                                  # the compiled rigid_wires (rigid.solve's)
+            rigid_wires(X.a, flm, mact[:, 0], self._U, self._S, *ext, has_ext, *self._body, Lv, a_c, mu[:, 0],
+                        L2[:, 0], Tm[:, 0], np.empty(3))
+        else:
+            wires_free(X.a, flm, mact[:, 0], self._U, self._S, *ext, has_ext, Lv, a_c, mu[:, 0], L2[:, 0], Tm[:, 0])
         return a_c, mu, Lv, L2, Tm, None
 
     def _wires_numpy(self, X, flm, mact, gc, held):
@@ -118,8 +124,9 @@ class Dynamics:
         return a_c, self.wires.woodbury(Lv, L2, rhs, mact), Lv, L2, Tm, None
 
     def _wires_rigid(self, X, flm, mact, held):
-        """``_wires`` with a rigid load (``RigidWires.solve_at``; no ground): (a_c, mu, Lv, L2, -T/m,
-        None, the cpf_sim.rigid.Accelerations)."""
+        """``_wires`` with a rigid load in numpy (``RigidWires.solve_at``; no ground), the numpy stages'
+        (the reference of ``kernels.rigid_wires``): (a_c, mu, Lv, L2, -T/m, None, the
+        cpf_sim.rigid.Accelerations)."""
         a_c, Tm, acc = self.wires.solve_at(X, flm, mact[:, 0] > 0.0, held.ext_u, held.ext_l)
         Lv = acc.L
         return a_c, acc.mu[:, None], Lv, np.einsum('ij,ij->i', Lv, Lv)[:, None], Tm, None, acc
@@ -151,9 +158,9 @@ class Dynamics:
         """One RK4 step of length h from flat x with a fixed constraint set (``act``, ``gc``).
         Returns (x_new (new array), mu (N,1) at x: the wire multipliers of the first stage, the
         GroundForces of the last stage or None). With no body on the ground (gc None) it is the
-        compiled ``cpf_sim.kernels.rk4_free``; else, and with a rigid load, the numpy stages
-        (``_rk4_numpy``)."""
-        if gc is not None or self._rigid:
+        compiled ``cpf_sim.kernels.rk4_free`` (with a rigid load ``rk4_rigid``); else the numpy
+        stages (``_rk4_numpy``)."""
+        if gc is not None:
             return self._rk4_numpy(x, act, yaw0, h, gc, held)
         x = np.ascontiguousarray(x, dtype=float)
         if x.shape != (self._lay.size,):
@@ -161,11 +168,14 @@ class Dynamics:
         xn = np.empty(x.shape)
         mu = self._mu0
         has_ext = held.ext_l is not None
-        rk4_free(x, float(h), held.fl * self._inv_m_col, np.ascontiguousarray(held.b3d, dtype=float),
-                 np.ascontiguousarray(yaw0, dtype=float), np.ascontiguousarray(held.r, dtype=float), self._m * act,
-                 self._U, self._S,
-                 held.ext_u if has_ext else self._no_ext_u, held.ext_l if has_ext else self._no_ext_l,
-                 has_ext, xn, mu)
+        args = (x, float(h), held.fl * self._inv_m_col, np.ascontiguousarray(held.b3d, dtype=float),
+                np.ascontiguousarray(yaw0, dtype=float), np.ascontiguousarray(held.r, dtype=float), self._m * act,
+                self._U, self._S, held.ext_u if has_ext else self._no_ext_u, held.ext_l if has_ext else self._no_ext_l,
+                has_ext)
+        if self._rigid:
+            rk4_rigid(*args, *self._body, xn, mu)
+        else:
+            rk4_free(*args, xn, mu)
         return xn, mu[:, None].copy(), None
 
     def _rk4_numpy(self, x, act, yaw0, h, gc, held):

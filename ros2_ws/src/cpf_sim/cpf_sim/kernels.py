@@ -4,8 +4,10 @@ numba, on the flat state of ``cpf_sim.state``:
 * ``rk4_free``: one RK4 step with no body on the ground: what ``Dynamics._rk4_numpy`` computes
   (the stages of ``Dynamics._rhs``: ``Wires.targets``, ``Wires.woodbury``,
   ``AttitudeLoop.targets`` and ``AttitudeLoop.rates``, and the re-orthonormalisation of R);
+* ``rk4_rigid``: the same with a rigid load (``cpf_sim.rigid.solve``'s stages: its K by Cholesky,
+  the quaternion's rate and Euler's equations), sharing the UAVs' part;
 * ``wires_free``: ``Wires.targets`` and ``Wires.woodbury`` (the multipliers StepInfo and the push
-  test take);
+  test take); ``rigid_wires``, ``cpf_sim.rigid.solve``'s;
 * ``wire_outputs``: StepInfo's tensions, wire forces, residuals and slack;
 * ``feasible_forces``: ``attitude.limit_forces`` when no limit is active;
 * ``distances``: ``Wires.distances``.
@@ -28,7 +30,7 @@ import math
 import numpy as np
 from cpf_core.jit import njit
 
-__all__ = ['rk4_free', 'wires_free', 'distances', 'wire_outputs', 'feasible_forces', 'constants', 'U_INV_M', 'U_DM', 'U_C0L2', 'U_KR', 'U_KW', 'U_J', 'NU']
+__all__ = ['rk4_free', 'rk4_rigid', 'wires_free', 'rigid_wires', 'distances', 'wire_outputs', 'feasible_forces', 'constants', 'U_INV_M', 'U_DM', 'U_C0L2', 'U_KR', 'U_KW', 'U_J', 'NU']
 
 # the per-UAV constants, columns of U (N, NU): 1/m [1/kg], D/m (3) [1/s], c0 d^2 [m^2/s^2],
 # kR = omega_n^2 [1/s^2], kW = 2 zeta omega_n [1/s], J (3) [kg m^2]
@@ -72,6 +74,12 @@ _WIRES_SIG = (f'void({_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, boo
 # rk4_free(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, xn, mu0)
 _RK4_SIG = (f'void({_RO1}, float64, {_RO2}, {_RO2}, {_RO1}, {_RO1}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, '
             'boolean, float64[::1], float64[::1])')
+# rigid_wires(x, flm, mact, U, S, ext_u, ext_l, has_ext, attach, J, Ji, Lw, Lv, ac, mu, L2, tm, wdot)
+_RIGID_SIG = (f'void({_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, boolean, {_RO2}, {_RO2}, {_RO2}, {_RO1}, '
+              'float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1], float64[::1])')
+# rk4_rigid(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, attach, J, Ji, Lw, xn, mu0)
+_RK4_RIGID_SIG = (f'void({_RO1}, float64, {_RO2}, {_RO2}, {_RO1}, {_RO1}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, '
+                  f'boolean, {_RO2}, {_RO2}, {_RO2}, {_RO1}, float64[::1], float64[::1])')
 
 
 @njit(_OUT_SIG)
@@ -146,6 +154,29 @@ def distances(x, out):
         out[i] = math.sqrt(lx * lx + ly * ly + lz * lz)
 
 
+@njit()
+def _uav_accel(x, i, iR, flm, U, ext_u, has_ext, ac, tm):
+    """UAV i's acceleration from its thrust, drag and the external force at flat x (``Wires.accel``):
+    -T/m into tm[i], the acceleration into ac[i] and returned as (ax, ay, az) [m/s^2]."""
+    b0 = x[iR + 9 * i + 2]
+    b1 = x[iR + 9 * i + 5]
+    b2 = x[iR + 9 * i + 8]
+    t = flm[i, 0] * b0 + flm[i, 1] * b1 + flm[i, 2] * b2
+    if t > 0.0:
+        t = 0.0
+    tm[i] = t
+    iv = 3 * flm.shape[0] + 3
+    ax = t * b0 - U[i, U_DM] * x[iv + 3 * i]
+    ay = t * b1 - U[i, U_DM + 1] * x[iv + 3 * i + 1]
+    az = t * b2 - U[i, U_DM + 2] * x[iv + 3 * i + 2]
+    if has_ext:
+        ax += ext_u[i, 0]
+        ay += ext_u[i, 1]
+        az += ext_u[i, 2]
+    ac[i, 0], ac[i, 1], ac[i, 2] = ax, ay, az
+    return ax, ay, az
+
+
 @njit(_WIRES_SIG)
 def wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm):
     """The wires at flat x with no body on the ground (``Wires.targets`` and ``Wires.woodbury``):
@@ -168,22 +199,8 @@ def wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm):
     w00 = w01 = w02 = w11 = w12 = w22 = 0.0
     r0 = r1 = r2 = 0.0
     for i in range(n):
-        b0 = x[iR + 9 * i + 2]
-        b1 = x[iR + 9 * i + 5]
-        b2 = x[iR + 9 * i + 8]
-        t = flm[i, 0] * b0 + flm[i, 1] * b1 + flm[i, 2] * b2
-        if t > 0.0:
-            t = 0.0
-        tm[i] = t
         vx, vy, vz = x[iv + 3 * i], x[iv + 3 * i + 1], x[iv + 3 * i + 2]
-        ax = t * b0 - U[i, U_DM] * vx
-        ay = t * b1 - U[i, U_DM + 1] * vy
-        az = t * b2 - U[i, U_DM + 2] * vz
-        if has_ext:
-            ax += ext_u[i, 0]
-            ay += ext_u[i, 1]
-            az += ext_u[i, 2]
-        ac[i, 0], ac[i, 1], ac[i, 2] = ax, ay, az
+        ax, ay, az = _uav_accel(x, i, iR, flm, U, ext_u, has_ext, ac, tm)
         lx = x[ip + 3 * i] - plx
         ly = x[ip + 3 * i + 1] - ply
         lz = x[ip + 3 * i + 2] - plz
@@ -223,46 +240,123 @@ def wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm):
         mu[i] -= dinv[i] * (Lv[i, 0] * z0 + Lv[i, 1] * z1 + Lv[i, 2] * z2)
 
 
-@njit()
-def _stage(x, K, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt, wdk, mu_out):
-    """dx/dt at flat x into K with no body on the ground (``Dynamics._rhs``); rdt (N,3,3): R_d^T
-    at the stage's time; wdk (N,): kW w_d,z [1/s^2]; mu_out (N,): the multipliers."""
-    ip = 0
+@njit(_RIGID_SIG)
+def rigid_wires(x, flm, mact, U, S, ext_u, ext_l, has_ext, attach, J, Ji, Lw, Lv, ac, mu, L2, tm, wdot):
+    """``wires_free`` with a rigid load (``cpf_sim.rigid.solve``, no outside torque): fills Lv (N,3)
+    = p_i - p_l - R r_i [m], ac, tm and L2 as ``wires_free`` does, mu (N,) the multipliers of the
+    taut wires (mact > 0; every UAV with a mass: K is then positive definite, solved by Cholesky)
+    and wdot (3,) the load's body angular acceleration [rad/s^2]. attach (N,3) [m] r_i in the body
+    frame, J and Ji (3,3) the inertia [kg m^2] and its inverse, Lw (N,) the wires' lengths [m]."""
+    n = flm.shape[0]
     il = 3 * n
     iv = 3 * n + 3
     ivl = 6 * n + 3
     iR = 6 * n + 6
-    iw = iR + 9 * n
-    inv_ml, g = S[3], S[4]
-    vlx, vly, vlz = x[ivl], x[ivl + 1], x[ivl + 2]
-    elx, ely, elz = 0.0, 0.0, 0.0
+    iq = 18 * n + 6
+    c1, c0, ml, g = S[0], S[1], S[2], S[4]
+    qx, qy, qz, qw = x[iq], x[iq + 1], x[iq + 2], x[iq + 3]
+    R = np.empty((3, 3))                                 # body -> world (rigid.quat_to_matrix)
+    R[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+    R[0, 1] = 2.0 * (qx * qy - qz * qw)
+    R[0, 2] = 2.0 * (qx * qz + qy * qw)
+    R[1, 0] = 2.0 * (qx * qy + qz * qw)
+    R[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+    R[1, 2] = 2.0 * (qy * qz - qx * qw)
+    R[2, 0] = 2.0 * (qx * qz - qy * qw)
+    R[2, 1] = 2.0 * (qy * qz + qx * qw)
+    R[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    W = np.empty(3)
+    for j in range(3):
+        W[j] = x[iq + 4 + j]
+    JW = J @ W
+    cw = np.array((W[1] * JW[2] - W[2] * JW[1], W[2] * JW[0] - W[0] * JW[2], W[0] * JW[1] - W[1] * JW[0]))
+    alpha = R @ (Ji @ -cw)                               # the body's angular acceleration without the wires, world
+    w = R @ W                                            # its angular velocity, world
+    pl = np.array((x[il], x[il + 1], x[il + 2]))
+    vl = np.array((x[ivl], x[ivl + 1], x[ivl + 2]))
+    al = np.array((0.0, 0.0, g))                         # the load's acceleration without the wires
     if has_ext:
-        elx, ely, elz = ext_l[0], ext_l[1], ext_l[2]
-    Lv = np.empty((n, 3))
-    ac = np.empty((n, 3))
-    L2 = np.empty(n)
-    tm = np.empty(n)
-    wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu_out, L2, tm)
-    fx = fy = fz = 0.0                                   # sum of mu_i L_i
+        for j in range(3):
+            al[j] += ext_l[j]
+    C = np.empty((n, 3))
+    rhs = np.empty(n)
     for i in range(n):
-        lx, ly, lz = Lv[i, 0], Lv[i, 1], Lv[i, 2]
-        mu = mu_out[i]
-        tx, ty, tz = mu * lx, mu * ly, mu * lz
-        fx += tx
-        fy += ty
-        fz += tz
-        im = U[i, U_INV_M]
-        K[ip + 3 * i] = x[iv + 3 * i]
-        K[ip + 3 * i + 1] = x[iv + 3 * i + 1]
-        K[ip + 3 * i + 2] = x[iv + 3 * i + 2]
-        K[iv + 3 * i] = tx * im + ac[i, 0]
-        K[iv + 3 * i + 1] = ty * im + ac[i, 1]
-        K[iv + 3 * i + 2] = tz * im + g + ac[i, 2]
-    K[il], K[il + 1], K[il + 2] = vlx, vly, vlz
-    K[ivl] = -fx * inv_ml + elx
-    K[ivl + 1] = -fy * inv_ml + ely
-    K[ivl + 2] = -fz * inv_ml + g + elz
-    # attitude: R' = R S(w); w' = -kR e_R + wdk E[2,:] - (w x Jw)/J - kW w
+        v = np.array((x[iv + 3 * i], x[iv + 3 * i + 1], x[iv + 3 * i + 2]))
+        ax, ay, az = _uav_accel(x, i, iR, flm, U, ext_u, has_ext, ac, tm)
+        a = np.array((ax, ay, az + g))                   # the UAV's acceleration without its wire
+        sv = R @ attach[i]                               # s_i = R r_i
+        ws = np.array((w[1] * sv[2] - w[2] * sv[1], w[2] * sv[0] - w[0] * sv[2], w[0] * sv[1] - w[1] * sv[0]))
+        aw = np.array((alpha[1] * sv[2] - alpha[2] * sv[1], alpha[2] * sv[0] - alpha[0] * sv[2],
+                       alpha[0] * sv[1] - alpha[1] * sv[0]))
+        wws = np.array((w[1] * ws[2] - w[2] * ws[1], w[2] * ws[0] - w[0] * ws[2], w[0] * ws[1] - w[1] * ws[0]))
+        dd = vv = va = ll = 0.0
+        for j in range(3):
+            lj = x[3 * i + j] - pl[j] - sv[j]
+            dj = v[j] - vl[j] - ws[j]
+            Lv[i, j] = lj
+            dd += dj * dj
+            va += lj * (a[j] - (al[j] + aw[j] + wws[j]))
+            vv += lj * dj
+            ll += lj * lj
+        C[i, 0] = sv[1] * Lv[i, 2] - sv[2] * Lv[i, 1]
+        C[i, 1] = sv[2] * Lv[i, 0] - sv[0] * Lv[i, 2]
+        C[i, 2] = sv[0] * Lv[i, 1] - sv[1] * Lv[i, 0]
+        L2[i] = ll
+        rhs[i] = -dd - va - c1 * vv - c0 * (ll - Lw[i] * Lw[i])
+    Jwi = R @ Ji @ R.T
+    idx = np.empty(n, dtype=np.int64)
+    na = 0
+    for i in range(n):
+        mu[i] = 0.0
+        if mact[i] > 0.0:
+            idx[na] = i
+            na += 1
+    if na > 0:                                           # K mu = rhs on the taut wires (rigid.solve's K)
+        K = np.empty((na, na))
+        for a_ in range(na):
+            i = idx[a_]
+            Ci = Jwi @ C[i]
+            for b_ in range(a_ + 1):
+                k = idx[b_]
+                v = (Lv[i, 0] * Lv[k, 0] + Lv[i, 1] * Lv[k, 1] + Lv[i, 2] * Lv[k, 2]) / ml \
+                    + Ci[0] * C[k, 0] + Ci[1] * C[k, 1] + Ci[2] * C[k, 2]
+                if a_ == b_:
+                    v += U[i, U_INV_M] * L2[i]
+                K[a_, b_] = v
+        for a_ in range(na):                             # Cholesky, K = G G^T in the lower triangle
+            for b_ in range(a_ + 1):
+                v = K[a_, b_]
+                for c_ in range(b_):
+                    v -= K[a_, c_] * K[b_, c_]
+                K[a_, b_] = math.sqrt(v) if a_ == b_ else v / K[b_, b_]
+        y = np.empty(na)
+        for a_ in range(na):
+            v = rhs[idx[a_]]
+            for c_ in range(a_):
+                v -= K[a_, c_] * y[c_]
+            y[a_] = v / K[a_, a_]
+        for a_ in range(na - 1, -1, -1):
+            v = y[a_]
+            for c_ in range(a_ + 1, na):
+                v -= K[c_, a_] * y[c_]
+            y[a_] = v / K[a_, a_]
+        for a_ in range(na):
+            mu[idx[a_]] = y[a_]
+    tw = np.zeros(3)                                     # the wires' torque, world: -sum mu_i C_i
+    for i in range(n):
+        for j in range(3):
+            tw[j] -= mu[i] * C[i, j]
+    wd = Ji @ (R.T @ tw - cw)
+    for j in range(3):
+        wdot[j] = wd[j]
+
+
+@njit()
+def _attitude_rates(x, K, n, U, rdt, wdk):
+    """The UAVs' attitude rates at flat x into K (``AttitudeLoop.rates``): R' = R S(w);
+    w' = -kR e_R + wdk E[2,:] - (w x Jw)/J - kW w, rdt (N,3,3) R_d^T, wdk (N,) kW w_d,z [1/s^2]."""
+    iR = 6 * n + 6
+    iw = iR + 9 * n
     for i in range(n):
         o = iR + 9 * i
         w0, w1, w2 = x[iw + 3 * i], x[iw + 3 * i + 1], x[iw + 3 * i + 2]
@@ -283,15 +377,67 @@ def _stage(x, K, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt, wdk, mu_out):
         K[iw + 3 * i + 2] = -kR * 0.5 * (E[1, 0] - E[0, 1]) + wd * E[2, 2] - (w0 * J1 * w1 - w1 * J0 * w0) / J2 - kW * w2
 
 
-@njit(_RK4_SIG)
-def rk4_free(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, xn, mu0):
-    """One RK4 step of length h [s] from the flat state x into xn (no body on the ground, the taut set
-    fixed: mact = m * taut (N,) [kg]), the commands held: flm = f_lim / m (N,3) [m/s^2], b3d (N,3)
-    the desired thrust axes, yaw0 (N,) [rad] the yaw setpoints at the start, r (N,) [rad/s] their
-    rates; ext_u (N,3), ext_l (3,) [m/s^2] the external forces / mass (read only if has_ext). mu0
-    (N,) receives the wire multipliers of the first stage (the force on UAV i is mu_i L_i)."""
+@njit()
+def _stage(x, K, n, flm, mact, U, S, ext_u, ext_l, has_ext, rigid, attach, J, Ji, Lw, rdt, wdk, mu_out):
+    """dx/dt at flat x into K with no body on the ground (``Dynamics._rhs``); rdt (N,3,3): R_d^T
+    at the stage's time; wdk (N,): kW w_d,z [1/s^2]; mu_out (N,): the multipliers. ``rigid``: the
+    load is a rigid body (``rigid_wires``: attach (N,3) [m], J and J^-1 (3,3), the wires' lengths Lw
+    (N,) [m]), and its quaternion's rate and Euler's equations follow the UAVs'."""
+    wdl = np.zeros(3)
+    ip = 0
+    il = 3 * n
+    iv = 3 * n + 3
+    ivl = 6 * n + 3
+    inv_ml, g = S[3], S[4]
+    vlx, vly, vlz = x[ivl], x[ivl + 1], x[ivl + 2]
+    elx, ely, elz = 0.0, 0.0, 0.0
+    if has_ext:
+        elx, ely, elz = ext_l[0], ext_l[1], ext_l[2]
+    Lv = np.empty((n, 3))
+    ac = np.empty((n, 3))
+    L2 = np.empty(n)
+    tm = np.empty(n)
+    if rigid:
+        rigid_wires(x, flm, mact, U, S, ext_u, ext_l, has_ext, attach, J, Ji, Lw, Lv, ac, mu_out, L2, tm, wdl)
+    else:
+        wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu_out, L2, tm)
+    fx = fy = fz = 0.0                                   # sum of mu_i L_i
+    for i in range(n):
+        lx, ly, lz = Lv[i, 0], Lv[i, 1], Lv[i, 2]
+        mu = mu_out[i]
+        tx, ty, tz = mu * lx, mu * ly, mu * lz
+        fx += tx
+        fy += ty
+        fz += tz
+        im = U[i, U_INV_M]
+        K[ip + 3 * i] = x[iv + 3 * i]
+        K[ip + 3 * i + 1] = x[iv + 3 * i + 1]
+        K[ip + 3 * i + 2] = x[iv + 3 * i + 2]
+        K[iv + 3 * i] = tx * im + ac[i, 0]
+        K[iv + 3 * i + 1] = ty * im + ac[i, 1]
+        K[iv + 3 * i + 2] = tz * im + g + ac[i, 2]
+    K[il], K[il + 1], K[il + 2] = vlx, vly, vlz
+    K[ivl] = -fx * inv_ml + elx
+    K[ivl + 1] = -fy * inv_ml + ely
+    K[ivl + 2] = -fz * inv_ml + g + elz
+    _attitude_rates(x, K, n, U, rdt, wdk)
+    if rigid:                                            # dq/dt = q (x) (W, 0) / 2; W' (rigid_wires)
+        iq = 18 * n + 6
+        qx, qy, qz, qw = x[iq], x[iq + 1], x[iq + 2], x[iq + 3]
+        p, r_, s = x[iq + 4], x[iq + 5], x[iq + 6]
+        K[iq] = 0.5 * (qw * p + qy * s - qz * r_)
+        K[iq + 1] = 0.5 * (qw * r_ + qz * p - qx * s)
+        K[iq + 2] = 0.5 * (qw * s + qx * r_ - qy * p)
+        K[iq + 3] = 0.5 * (-qx * p - qy * r_ - qz * s)
+        K[iq + 4], K[iq + 5], K[iq + 6] = wdl[0], wdl[1], wdl[2]
+
+
+@njit()
+def _attitude_targets(h, b3d, yaw0, r, U):
+    """(rdt (3,N,3,3), wdk (3,N)): R_d^T and kW w_d,z at the RK4 step's start, middle and end
+    (``AttitudeLoop.targets``) for the desired thrust axes b3d (N,3), the yaw setpoints yaw0 (N,)
+    [rad] and their rates r (N,) [rad/s] over a step of h [s]."""
     n = b3d.shape[0]
-    m = x.shape[0]
     rdt = np.empty((3, n, 3, 3))
     wdk = np.empty((3, n))
     for i in range(n):
@@ -313,25 +459,12 @@ def rk4_free(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, xn, mu0
             rdt[st, i, 2, 1] = by
             rdt[st, i, 2, 2] = bz
             wdk[st, i] = nu2 * U[i, U_KW] * r[i] * bz
-    K1 = np.empty(m)
-    K2 = np.empty(m)
-    K3 = np.empty(m)
-    K4 = np.empty(m)
-    xs = np.empty(m)
-    mu = np.empty(n)
-    _stage(x, K1, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt[0], wdk[0], mu0)
-    for k in range(m):
-        xs[k] = x[k] + K1[k] * (0.5 * h)
-    _stage(xs, K2, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt[1], wdk[1], mu)
-    for k in range(m):
-        xs[k] = x[k] + K2[k] * (0.5 * h)
-    _stage(xs, K3, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt[1], wdk[1], mu)
-    for k in range(m):
-        xs[k] = x[k] + K3[k] * h
-    _stage(xs, K4, n, flm, mact, U, S, ext_u, ext_l, has_ext, rdt[2], wdk[2], mu)
-    h6 = h / 6.0
-    for k in range(m):
-        xn[k] = ((K1[k] + K4[k]) + 2.0 * (K2[k] + K3[k])) * h6 + x[k]
+    return rdt, wdk
+
+
+@njit()
+def _orthonormalise(xn, n):
+    """The UAVs' R in flat xn back to a rotation: one Newton step of the polar decomposition."""
     iR = 6 * n + 6
     for i in range(n):                                   # R <- 1.5 R - 0.5 R R^T R
         o = iR + 9 * i
@@ -347,3 +480,56 @@ def rk4_free(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, xn, mu0
         for j in range(3):
             for k in range(3):
                 xn[o + 3 * j + k] = Rn[j, k]
+
+
+@njit()
+def _rk4(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, rigid, attach, J, Ji, Lw, xn, mu0):
+    """One RK4 step from flat x into xn: ``rk4_free``'s, and with ``rigid`` ``rk4_rigid``'s."""
+    n = b3d.shape[0]
+    m = x.shape[0]
+    rdt, wdk = _attitude_targets(h, b3d, yaw0, r, U)
+    K1 = np.empty(m)
+    K2 = np.empty(m)
+    K3 = np.empty(m)
+    K4 = np.empty(m)
+    xs = np.empty(m)
+    mu = np.empty(n)
+    _stage(x, K1, n, flm, mact, U, S, ext_u, ext_l, has_ext, rigid, attach, J, Ji, Lw, rdt[0], wdk[0], mu0)
+    for k in range(m):
+        xs[k] = x[k] + K1[k] * (0.5 * h)
+    _stage(xs, K2, n, flm, mact, U, S, ext_u, ext_l, has_ext, rigid, attach, J, Ji, Lw, rdt[1], wdk[1], mu)
+    for k in range(m):
+        xs[k] = x[k] + K2[k] * (0.5 * h)
+    _stage(xs, K3, n, flm, mact, U, S, ext_u, ext_l, has_ext, rigid, attach, J, Ji, Lw, rdt[1], wdk[1], mu)
+    for k in range(m):
+        xs[k] = x[k] + K3[k] * h
+    _stage(xs, K4, n, flm, mact, U, S, ext_u, ext_l, has_ext, rigid, attach, J, Ji, Lw, rdt[2], wdk[2], mu)
+    h6 = h / 6.0
+    for k in range(m):
+        xn[k] = ((K1[k] + K4[k]) + 2.0 * (K2[k] + K3[k])) * h6 + x[k]
+    _orthonormalise(xn, n)
+    if rigid:                                            # the load's quaternion back to unit length
+        iq = 18 * n + 6
+        qn = math.sqrt(xn[iq] * xn[iq] + xn[iq + 1] * xn[iq + 1] + xn[iq + 2] * xn[iq + 2] + xn[iq + 3] * xn[iq + 3])
+        for k in range(4):
+            xn[iq + k] /= qn
+
+
+@njit(_RK4_SIG)
+def rk4_free(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, xn, mu0):
+    """One RK4 step of length h [s] from the flat state x into xn (no body on the ground, the taut set
+    fixed: mact = m * taut (N,) [kg]), the commands held: flm = f_lim / m (N,3) [m/s^2], b3d (N,3)
+    the desired thrust axes, yaw0 (N,) [rad] the yaw setpoints at the start, r (N,) [rad/s] their
+    rates; ext_u (N,3), ext_l (3,) [m/s^2] the external forces / mass (read only if has_ext). mu0
+    (N,) receives the wire multipliers of the first stage (the force on UAV i is mu_i L_i)."""
+    no = np.zeros((1, 3))
+    _rk4(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, False, no, no, no, no[0], xn, mu0)
+
+
+@njit(_RK4_RIGID_SIG)
+def rk4_rigid(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, attach, J, Ji, Lw, xn, mu0):
+    """``rk4_free`` with a rigid load (``cpf_sim.rigid``; no body on the ground, every UAV with a
+    mass): attach (N,3) [m] the attachment points in the body frame, J and J^-1 (3,3) [kg m^2] the
+    load's inertia about its centre of mass and its inverse, Lw (N,) [m] the wires' lengths; the
+    flat state has the load's quaternion and body rates after the UAVs' (``state.RIGID_BLOCKS``)."""
+    _rk4(x, h, flm, b3d, yaw0, r, mact, U, S, ext_u, ext_l, has_ext, True, attach, J, Ji, Lw, xn, mu0)

@@ -17,9 +17,9 @@ point-mass system of ``cpf_sim.wires.Wires.woodbury``: test_rigid.py checks that
 
 A slack wire that comes taut again is an impact (``retighten``): the positions are projected back
 onto the wires' lengths and an inelastic impulse stops the taut wires' stretching, both through
-the same matrix K. Not yet here (issue 32's other parts): the location of those events inside a
-step, ground contact for a box, and the wiring into ``cpf_sim.dynamics.Dynamics`` and the
-scenario. Frames: world NED, body axes x
+the same matrix K. ``Dynamics`` integrates with the compiled ``cpf_sim.kernels.rk4_rigid``, whose
+reference ``solve`` is. Not yet here (issue 32's other parts): ground contact for a box. Frames:
+world NED, body axes x
 forward, y right, z down; quaternions (x, y, z, w), body to world, as in cpf_msgs.
 """
 from __future__ import annotations

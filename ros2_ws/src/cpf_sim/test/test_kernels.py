@@ -182,3 +182,70 @@ def test_the_step_takes_read_only_and_other_dtype_inputs_as_the_numpy_code_did()
     assert _same_bits(dyn.evaluate(strided, (f, np.zeros(3))).tension, dyn.evaluate(s, (f, np.zeros(3))).tension)
     with pytest.raises(ValueError):
         dyn._rk4(s.x[:-1], s.taut, s.yaw_sp, 0.01, None, _Held(fl, b3d, r, None, None))
+
+
+def _rigid_case(n, seed):
+    """(Dynamics, a state flown off the hover, limited forces, thrust axes, yaw rates, external
+    accelerations, rng) of n UAVs with seeded random masses carrying a rigid box (0.8 x 0.6 x 0.3 m,
+    seeded random mass) on wires at n points of a circle on its top face, 60 deg up and out."""
+    from cpf_core.payload import RigidLoad
+    from cpf_sim.dynamics import Dynamics
+    from cpf_sim.initial import rigid_hover_state
+    rng = np.random.default_rng(seed)
+    ang = 2.0 * np.pi * np.arange(n) / n + rng.uniform(0.0, 1.0)
+    attach = np.stack((0.35 * np.cos(ang), 0.25 * np.sin(ang), np.full(n, -0.15)), axis=1)
+    mass = rng.uniform(1.0, 3.0)
+    P = paper_params(n, mass=rng.uniform(3.0, 5.0, n), drag=rng.uniform(0.0, 0.5, (n, 3)), load_mass=mass,
+                     rigid_load=RigidLoad.box(mass, (0.8, 0.6, 0.3), attach))
+    up = np.stack((np.cos(ang) * 0.5, np.sin(ang) * 0.5, np.full(n, -np.sqrt(0.75))), axis=1)
+    s, f, _ = rigid_hover_state(P, up, [0.0, 0.0, -10.0], yaw=rng.uniform(-3, 3, n))
+    dyn = Dynamics(P)
+    for _ in range(30):
+        s, _ = dyn.step(s, (f + rng.normal(0, 1.0, (n, 3)), rng.normal(0, 0.5, n)))
+    fl, b3d, _, _ = limit_forces(P, f + rng.normal(0, 0.3, (n, 3)))
+    ext = (rng.normal(0, 0.2, (n, 3)), rng.normal(0, 0.3, 3))
+    return dyn, s, fl, b3d, rng.normal(0, 0.5, n), ext, rng
+
+
+RIGID_CASES = [(3, 11), (4, 12), (6, 13)]
+
+
+@pytest.mark.parametrize('n,seed', RIGID_CASES)
+@pytest.mark.parametrize('wind', [False, True])
+def test_the_compiled_rigid_rk4_step_equals_the_numpy_stages(n, seed, wind):
+    """kernels.rk4_rigid against Dynamics._rk4_numpy's stages (cpf_sim.rigid.solve, numpy) on a flown
+    rigid box: every wire taut, then seeded slack sets, four step lengths."""
+    dyn, s, fl, b3d, r, (eu, el), rng = _rigid_case(n, seed)
+    assert s.taut.all() and np.linalg.norm(s.wl) > 1e-3          # the box turns: its terms are exercised
+    held = _Held(fl, b3d, r, eu if wind else None, el if wind else None)
+    for k in range(4):
+        act = rng.random(n) > (0.0 if k == 0 else 0.3)
+        h = (0.01, 0.005, 0.0025, 1e-4)[k]
+        x_fast, mu_fast, _ = dyn._rk4(s.x, act, s.yaw_sp, h, None, held)
+        x_ref, mu_ref, _ = dyn._rk4_numpy(s.x, act, s.yaw_sp, h, None, held)
+        assert _rel(x_fast, x_ref) < TOL
+        assert _rel(mu_fast, mu_ref) < TOL and mu_fast.shape == (n, 1)
+        assert np.all(mu_fast[~act] == 0.0) and np.all(mu_fast[act] < 0.0)      # taut wires pull
+        q = dyn._lay.view(x_fast, 'ql')
+        assert abs(q @ q - 1.0) < 1e-15
+
+
+@pytest.mark.parametrize('n,seed', RIGID_CASES)
+def test_the_compiled_rigid_wires_equal_the_numpy_solve(n, seed):
+    """kernels.rigid_wires against RigidWires.solve_at (cpf_sim.rigid.solve): the wire vectors,
+    the UAVs' own accelerations, the multipliers and the load's angular acceleration."""
+    dyn, s, fl, b3d, r, (eu, el), rng = _rigid_case(n, seed)
+    flm = fl * dyn._inv_m_col
+    for ext in (None, (eu, el)):
+        act = rng.random(n) > 0.3
+        X = dyn._XE
+        np.copyto(X.a, s.x)
+        a_c, Tm, acc = dyn.wires.solve_at(X, flm, act, *(ext or (None, None)))
+        got = [np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n), np.empty(n), np.empty(3)]
+        kernels.rigid_wires(s.x, flm, dyn._m * act, dyn._U, dyn._S, *(ext or (dyn._no_ext_u, dyn._no_ext_l)),
+                            ext is not None, *dyn._body, *got)
+        Lv, ac, mu, L2, tm, wdot = got
+        for g, want in ((Lv, acc.L), (ac, a_c), (mu, acc.mu), (L2, np.einsum('ij,ij->i', acc.L, acc.L)),
+                        (tm, Tm[:, 0]), (wdot, acc.omega_dot)):
+            assert _rel(g, want) < TOL
+        assert np.all(mu[~act] == 0.0)
