@@ -54,3 +54,20 @@ def test_the_sweeps_grid_and_its_table():
             for s, x, lo, law, _ in jobs]
     t = sweeps.table(rows)
     assert t.count('1.20 / 3.0') == n and '| tilt, loss 0.5 |' in t
+
+
+def test_the_rigid_dampers_sweep_sets_the_gain_in_the_scenario_and_tables_each_figure():
+    """analysis/rigid_damper.py without a run: gain 0 is the paper's law, any other the tilt law with
+    that pair_kp, on config/plate.yaml's and config/box_loss.yaml's text; the table has a column per gain."""
+    import yaml
+    from cpf_core.scenario import scenario_from_dict
+    damper = _blocks.load_script('analysis/rigid_damper.py')
+    paper = scenario_from_dict(yaml.safe_load(damper.scenario_text('plate', 0.0)))
+    tilt = scenario_from_dict(yaml.safe_load(damper.scenario_text('box_loss', -3.0)))
+    assert paper.load_control.law == 'paper' and paper.load_body is not None
+    assert tilt.load_control.tilt and tilt.load_control.pair_kp == -3.0 and tilt.faults
+    r = {'plate': {'cruise_rmse': 0.001, 'slack': 0}, 'box_loss': {'peak': 0.45, 'after_max': 0.011,
+                                                                  'after_attitude_max': 3.16, 'slack': 0}}
+    lines = damper.table([dict(r, pair_kp=0.0), dict(r, pair_kp=-2.5)]).splitlines()
+    assert lines[0] == "| pair_kp [1/s²] | 0 (the paper's law) | -2.5 |"
+    assert lines[2] == '| the plate, cruise load error RMS [cm] | 0.10 | 0.10 |' and len(lines) == 7

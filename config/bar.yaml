@@ -22,3 +22,5 @@ load:
     - [-1.0, 0.0, -0.025]
 formation:
   l_deg: [0.0, 90.0, 270.0, 180.0, 90.0, 270.0]
+load_control:                        # the tilt law on a rigid load: the swing damper b = pair_kp e on each
+  law: tilt                          # wire's attachment point (docs/rigid_load.md, "Damping the swing")

@@ -9,3 +9,5 @@ load:
   mass: 2.0                 # [kg]
   sides: [0.8, 0.6, 0.3]    # [m] along the body's x, y, z; inertia: the solid box's
   attach: top_corners
+load_control:                        # the tilt law on a rigid load: the swing damper b = pair_kp e on each
+  law: tilt                          # wire's attachment point (docs/rigid_load.md, "Damping the swing")

@@ -12,3 +12,5 @@ load:
   attach: top_corners
 faults:
   - {uav: 2, at: 20.0, kind: release}
+load_control:                        # the tilt law on a rigid load: the swing damper b = pair_kp e on each
+  law: tilt                          # wire's attachment point (docs/rigid_load.md, "Damping the swing")

@@ -15,3 +15,5 @@ load:
     - [0.5773503, 0.0, -0.01]
     - [-0.2886751, 0.5, -0.01]
     - [-0.2886751, -0.5, -0.01]
+load_control:                        # the tilt law on a rigid load: the swing damper b = pair_kp e on each
+  law: tilt                          # wire's attachment point (docs/rigid_load.md, "Damping the swing")

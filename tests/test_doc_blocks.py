@@ -30,6 +30,7 @@ SCRIPTS = {
     'analysis/load_law_runs.py': ('load_law_runs',),
     'analysis/load_law_sweeps.py': ('load_law_sweeps',),
     'analysis/gust_oracle.py': ('gust_oracle',),
+    'analysis/rigid_damper.py': ('rigid_damper',),
     'bench/make_readme.py': ('bench_headline',),
 }
 

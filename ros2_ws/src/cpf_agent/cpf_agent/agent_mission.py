@@ -74,6 +74,7 @@ def agent_reference(fpath: Any, window: float = DDP_WINDOW, load_mass: float | N
     ref.start_tension_per_kg = fpath.rest_tension_per_kg(0.0)
     ref.frame = fpath.frame                     # the load frame a load-aware law tilts (cpf_agent.load_law)
     ref.uav_count = getattr(fpath, 'uav_count', None)   # a re-planned transition's survivors (else None)
+    ref.attach_offset = getattr(fpath, 'attach_offset', None)   # a rigid load's: gamma -> R_d r_i [m] (else None)
     return ref
 
 

@@ -24,6 +24,13 @@ b = pair_kp e, faded in from ``pair_delay`` after the re-plan over ``rise`` (no 
 nothing shared). The pair's swing is a 2.6 m pendulum at 1.9 rad/s, where the UAVs' own position
 loop lags the tilt by about a quarter period: a negative pair_kp then damps it (docs/load_control.md,
 "Two after a loss").
+
+A rigid load (the reference has ``attach_offset``: cpf_core.level_formation) is flown by that same
+proportional law from the start, b = pair_kp e faded in from ``pair_delay``, and restarted on every
+re-plan: the wire ends at its attachment point, so e is the attachment point's error,
+e = p_i + L_i u_i - (p_L(gamma_i) + R_d(gamma_i) r_i). Wires at separate points of a body do not
+hold it under fixed UAVs: it sways on them, as the load sways under a pair, and the negative gain
+damps that sway (docs/rigid_load.md, "Damping the swing"). The team's PID on e would excite it.
 """
 from __future__ import annotations
 
@@ -52,7 +59,7 @@ class TiltLaw:
         self.frame = None
         self.t0 = None                        # [s] the first measurement
         self.handed_over = False              # after a loss: the paper's law for good
-        self.pair = False                     # after a loss to two: b = pair_kp e (_restart_pair)
+        self.pair = False                     # after a loss to two, or a rigid load: b = pair_kp e
 
     @property
     def shared(self) -> tuple:
@@ -92,10 +99,13 @@ class TiltLaw:
         frame = getattr(ref_fn, 'frame', None)
         if self.handed_over:
             return (0.0, 0.0, 0.0)
+        attach = getattr(ref_fn, 'attach_offset', None)        # a rigid load's (else None)
         if frame is not self.frame:
             if self.frame is not None:                         # a re-planned reference
                 self.off()
-                if getattr(ref_fn, 'uav_count', None) == 2 and self.g.pair_kp != 0.0 and not self.pair:
+                if attach is not None and self.g.pair_kp != 0.0:
+                    self._restart_pair(t)                      # a rigid load: the damper on the new frame
+                elif getattr(ref_fn, 'uav_count', None) == 2 and self.g.pair_kp != 0.0 and not self.pair:
                     self._restart_pair(t)                      # two survive: the pair's law
                 else:                                          # else the paper's, for good
                     self.handed_over, self.bias = True, (0.0, 0.0, 0.0)
@@ -108,12 +118,16 @@ class TiltLaw:
         k = self.length / T
         pl = frame.path.jet_list(float(gamma))[0]
         e = [float(p[j]) + k * (tx, ty, tz)[j] - pl[j] for j in range(3)]
+        if attach is not None:                                 # a rigid load: the wire ends at its attachment
+            a = attach(float(gamma))                           # point, which should be at p_L + R_d r_i
+            e = [x - float(y) for x, y in zip(e, a)]
         if self.t0 is None:
             self.t0 = float(t)
+            self.pair = self.pair or (attach is not None and self.g.pair_kp != 0.0)   # a rigid load: the damper
         delay = self.g.pair_delay if self.pair else self.g.delay
         fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
             float(float(t) - self.t0 >= delay)
-        if self.pair:                                          # the pair's law: no rate, no integral
+        if self.pair:                                          # the pair's law, a rigid load's: no rate, no integral
             self.bias = self._bounded([fade * self.g.pair_kp * x for x in e])[0]
         elif self.prev is not None and t > self.prev[0]:
             dt = t - self.prev[0]

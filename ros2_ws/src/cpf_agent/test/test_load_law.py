@@ -225,3 +225,58 @@ def test_sharing_keeps_biased_agents_from_parting():
     assert gap[-1] < 1e-3 and gap[1000:].max() < 0.01 * apart[-1]            # agreed
     mean = shared[-1, :, 1].mean()                                             # the team carries the mean error
     assert mean == pytest.approx(2.0 * 0.06 + 0.5 * 0.06 * 19.99, rel=0.05)
+
+
+def _rigid_ref(frame, attach):
+    """A rigid load's reference (agent_reference's): its attachment point at ``attach`` [m] from p_L."""
+    ref = _ref(frame)
+    ref.attach_offset = lambda gamma: np.asarray(attach, float)
+    return ref
+
+
+def test_on_a_rigid_load_the_error_is_the_attachment_points_and_the_law_is_pair_kp_e_from_the_start():
+    """A rigid load: the wire ends at the attachment point, wanted at p_L(gamma) + R_d r_i = (2, 0, -10)
+    + (0.4, 0.3, -0.15); it is 3 cm south of there. From the first measurement the law is the
+    proportional damper b = pair_kp e (no rate, no integral, nothing shared), 0 until pair_delay,
+    then faded in over rise; the team's gains play no part."""
+    law, frame, _ = _law(pair_kp=-2.5, pair_delay=0.5, rise=1.0)
+    attach = np.array([0.4, 0.3, -0.15])
+    ref = _rigid_ref(frame, attach)
+    point = np.array([2.0, 0.0, -10.0]) + attach + [-0.03, 0.0, 0.0]       # the wire's end
+    uav = point + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])
+    got = {k: law.update(0.01 * k, uav, _wire(point, uav), 2.0, ref) for k in range(301)}
+    assert got[0] == got[50] == (0.0, 0.0, 0.0)                               # until pair_delay
+    assert got[100][0] == pytest.approx(0.5 * -2.5 * -0.03, rel=1e-9)         # half faded in
+    for k in (150, 300):
+        assert got[k] == pytest.approx((-2.5 * -0.03, 0.0, 0.0), abs=1e-12)
+    assert law.integral == [0.0, 0.0, 0.0] and frame.bias == pytest.approx(got[300])
+    assert math.isnan(law.shared[0])                                           # nothing shared
+    plain, _, plain_ref = _law(pair_kp=-2.5, pair_delay=0.5, rise=1.0)         # the same wire on a point mass:
+    assert plain.update(0.0, uav, _wire(point, uav), 2.0, plain_ref) == (0.0, 0.0, 0.0)   # the team's law,
+    assert plain.update(0.01, uav, _wire(point, uav), 2.0, plain_ref)[1] == pytest.approx(   # its error the
+        0.01 * (2.0 * 0.3 + 0.5 * 0.3 * 0.01), rel=1e-6)                       # wire's end against p_L, 1 % faded in
+
+
+def test_on_a_rigid_load_the_damper_restarts_on_every_replan_whatever_the_survivors():
+    """After a loss on a rigid load (three survive) the damper restarts on the survivors' frame, faded
+    in again from pair_delay after the re-plan; the old frame is untilted."""
+    law, frame, _ = _law(pair_kp=-2.5, pair_delay=0.5, rise=1.0)
+    attach = np.array([0.4, 0.3, -0.15])
+    point = np.array([2.0, 0.0, -10.0]) + attach + [0.0, 0.02, 0.0]
+    uav = point + [0.0, 0.0, -3.0]
+    for k in range(300):
+        b = law.update(0.01 * k, uav, _wire(point, uav), 2.0, _rigid_ref(frame, attach))
+    assert b == pytest.approx((0.0, -0.05, 0.0), abs=1e-12)
+    after = _rigid_ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), attach)
+    after.uav_count = 3
+    got = {k: law.update(3.0 + 0.01 * k, uav, _wire(point, uav), 2.0, after) for k in range(201)}
+    assert frame.bias is None and not law.handed_over
+    assert got[0] == got[50] == (0.0, 0.0, 0.0) and got[200] == pytest.approx((0.0, -0.05, 0.0), abs=1e-12)
+
+
+def test_a_rigid_load_with_the_tilt_law_and_no_pair_gain_is_refused():
+    from cpf_core.load_control import LoadControlError, check_rigid
+    check_rigid(load_control_from_dict(dict(GAINS.__dict__, pair_kp=-2.5)))
+    check_rigid(load_control_from_dict(dict(GAINS.__dict__, law='paper')))
+    with pytest.raises(LoadControlError, match=r'^load_control\.pair_kp: must not be 0 with a rigid load'):
+        check_rigid(GAINS)

@@ -168,6 +168,10 @@ class LevelFormationPath:
         """R_d(gamma): the load's desired attitude, level with the path's heading."""
         return self.level.attitude(gamma)
 
+    def attach_offset(self, gamma: float) -> np.ndarray:
+        """[m] R_d(gamma) r_i: where this UAV's wire should meet the load, from its centre p_L(gamma)."""
+        return self.level.attitude(gamma) @ self.level.attach[self.index]
+
 
 def level_paths(fpaths, heading_fixed: bool = False, heading: float = 0.0) -> list:
     """The LevelFormationPaths of formation_paths' FormationPaths (with their shares set); the

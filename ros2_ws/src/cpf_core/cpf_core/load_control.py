@@ -78,10 +78,11 @@ def load_control_from_dict(d) -> LoadControl:
 
 
 def check_rigid(lc) -> None:
-    """Raise LoadControlError if the law ``lc`` (a LoadControl or None) cannot fly a rigid load: the
-    tilt law takes the load to be at the end of each UAV's wire, which on a rigid load is its
-    attachment point, and that moves with the load's turn (each agent then sees another error,
-    and their frames part: measured on the box, 93 deg from level; docs/rigid_load.md)."""
-    if lc is not None and lc.law != LAW_PAPER:
-        raise LoadControlError(f'load_control.law: {lc.law} is not for a rigid load yet (it takes the load to be '
-                               f'at each wire\'s end; issue 32): fly it with {LAW_PAPER}')
+    """Raise LoadControlError if the law ``lc`` (a LoadControl or None) cannot fly a rigid load. The
+    tilt law flies a rigid load as the proportional damper b = pair_kp e on each wire's attachment
+    point (cpf_agent.load_law; docs/rigid_load.md, "Damping the swing"); with pair_kp 0 it would be
+    the team's PID on the attachment points, which excites the swing the wires do not hold (measured
+    on the plate: the load metres off its path)."""
+    if lc is not None and lc.tilt and lc.pair_kp == 0.0:
+        raise LoadControlError('load_control.pair_kp: must not be 0 with a rigid load: the tilt law flies it as '
+                               'the damper b = pair_kp e on the attachment points (docs/rigid_load.md)')

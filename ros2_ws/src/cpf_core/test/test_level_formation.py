@@ -173,3 +173,20 @@ def test_three_corners_of_the_box_share_it_evenly_where_the_point_mass_share_wou
         force, moment, t, u, T, w, Rd = _wrench(fps, g)
         assert np.abs(force).max() < 1e-12 and np.abs(moment).max() < 1e-12
         assert T.min() > 0.7 * T.max()
+
+
+@pytest.mark.parametrize('name', ['box', 'plate', 'bar'])
+def test_the_attachment_offset_is_where_the_slot_puts_the_wires_end(name):
+    """attach_offset(gamma) = R_d(gamma) r_i, the slot's offset from p_L less its wire L_i u_i: the
+    point the tilt law on a rigid load measures its wire's end against (cpf_agent.load_law). A
+    transition's is the survivors' path's."""
+    from cpf_core.level_formation import LevelTransition
+    fps = _paths(name)
+    for g in GAMMAS:
+        off, u, _ = fps[0].level.slots(g)
+        for i, f in enumerate(fps):
+            a = f.attach_offset(g)
+            np.testing.assert_allclose(a, fps[0].load_attitude(g) @ f.level.attach[i], atol=1e-15)
+            np.testing.assert_allclose(a, off[i] - f.wire_length * u[i], atol=1e-12)
+    tr = LevelTransition(fps[0], fps[1], 25.0, 5.0, len(fps) - 1)
+    np.testing.assert_array_equal(tr.attach_offset(27.0), fps[1].attach_offset(27.0))

@@ -236,7 +236,7 @@ def test_team_size_and_the_papers_per_uav_lists():
     ({'load': {'heading_angle_deg': 'east'}}, r'^load\.heading_angle_deg: must be a number'),
     ({'load': {'heading_angle': 0.1, 'heading_angle_deg': 5.0}}, r'^load\.heading_angle: give either'),
     ({'load': {'kind': 'rigid', 'mass': 1.0, 'sides': [0.8, 0.6, 0.3], 'attach': [[0.4, 0.3, -0.15], [-0.4, 0.3, -0.15], [0.0, -0.3, -0.15]]},
-      'load_control': {'law': 'tilt'}}, r'^load_control\.law: tilt is not for a rigid load yet'),
+      'load_control': {'law': 'tilt', 'pair_kp': 0.0}}, r'^load_control\.pair_kp: must not be 0 with a rigid load'),
 ])
 def test_a_sparse_file_with_a_bad_value_names_the_key(d, match):
     with pytest.raises(ScenarioError, match=match):
