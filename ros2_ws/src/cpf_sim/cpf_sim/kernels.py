@@ -10,7 +10,7 @@ numba, on the flat state of ``cpf_sim.state``:
   test take); ``rigid_wires``, ``cpf_sim.rigid.solve``'s;
 * ``wire_outputs``: StepInfo's tensions, wire forces, residuals and slack;
 * ``feasible_forces``: ``attitude.limit_forces`` when no limit is active;
-* ``distances``: ``Wires.distances``.
+* ``distances``: ``Wires.distances``; ``rigid_geometry``, ``RigidWires.distances`` and ``inside_box``.
 
 Each is written out per UAV on floats: the same equations in the same order, except that the
 sums numpy leaves to BLAS (3-term dot products and 3 x 3 matmuls, with fused multiply-adds) are
@@ -30,7 +30,7 @@ import math
 import numpy as np
 from cpf_core.jit import njit
 
-__all__ = ['rk4_free', 'rk4_rigid', 'wires_free', 'rigid_wires', 'distances', 'wire_outputs', 'feasible_forces', 'constants', 'U_INV_M', 'U_DM', 'U_C0L2', 'U_KR', 'U_KW', 'U_J', 'NU']
+__all__ = ['rk4_free', 'rk4_rigid', 'wires_free', 'rigid_wires', 'rigid_geometry', 'distances', 'wire_outputs', 'feasible_forces', 'constants', 'U_INV_M', 'U_DM', 'U_C0L2', 'U_KR', 'U_KW', 'U_J', 'NU']
 
 # the per-UAV constants, columns of U (N, NU): 1/m [1/kg], D/m (3) [1/s], c0 d^2 [m^2/s^2],
 # kR = omega_n^2 [1/s^2], kW = 2 zeta omega_n [1/s], J (3) [kg m^2]
@@ -68,6 +68,8 @@ _FEAS_SIG = (f'boolean({_RO2}, {_RO1}, {_RO1}, float64[:, ::1], float64[:, ::1],
              'boolean[::1])')
 # distances(x, out)
 _DIST_SIG = f'void({_RO1}, float64[::1])'
+# rigid_geometry(x, attach, half, dist, inside)
+_RGEO_SIG = f'void({_RO1}, {_RO2}, {_RO1}, float64[::1], boolean[::1])'
 # wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm)
 _WIRES_SIG = (f'void({_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, boolean, '
               'float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1])')
@@ -175,6 +177,39 @@ def _uav_accel(x, i, iR, flm, U, ext_u, has_ext, ac, tm):
         az += ext_u[i, 2]
     ac[i, 0], ac[i, 1], ac[i, 2] = ax, ay, az
     return ax, ay, az
+
+
+@njit(_RGEO_SIG)
+def rigid_geometry(x, attach, half, dist, inside):
+    """With a rigid load at flat x: dist (N,) = |p_i - p_l - R r_i| [m], each wire's length to its
+    attachment point r_i (attach (N,3), body frame), and inside (N,) UAV i inside the load's box
+    of half sides ``half`` (3,) [m] (``RigidWires.distances``, ``inside_box``)."""
+    n = dist.shape[0]
+    il = 3 * n
+    iq = 18 * n + 6
+    qx, qy, qz, qw = x[iq], x[iq + 1], x[iq + 2], x[iq + 3]
+    R = np.empty((3, 3))
+    R[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
+    R[0, 1] = 2.0 * (qx * qy - qz * qw)
+    R[0, 2] = 2.0 * (qx * qz + qy * qw)
+    R[1, 0] = 2.0 * (qx * qy + qz * qw)
+    R[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
+    R[1, 2] = 2.0 * (qy * qz - qx * qw)
+    R[2, 0] = 2.0 * (qx * qz - qy * qw)
+    R[2, 1] = 2.0 * (qy * qz + qx * qw)
+    R[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    for i in range(n):
+        d2 = 0.0
+        ins = True
+        for j in range(3):
+            rel = x[3 * i + j] - x[il + j]
+            l = rel - (R[j, 0] * attach[i, 0] + R[j, 1] * attach[i, 1] + R[j, 2] * attach[i, 2])
+            d2 += l * l
+            local = R[0, j] * (x[3 * i] - x[il]) + R[1, j] * (x[3 * i + 1] - x[il + 1]) + R[2, j] * (x[3 * i + 2] - x[il + 2])
+            if not abs(local) < half[j]:
+                ins = False
+        dist[i] = math.sqrt(d2)
+        inside[i] = ins
 
 
 @njit(_WIRES_SIG)

@@ -31,6 +31,7 @@ import numpy as np
 
 from cpf_core.payload import RigidLoad
 
+from . import kernels
 from .state import layout
 from .wires import REST_SPEED, STRETCH_TOL, Wires, pulling_set
 
@@ -234,6 +235,8 @@ class RigidWires(Wires):
         self._inv_m = 1.0 / params.mass
         self._ge3 = params.gravity * np.array([0.0, 0.0, 1.0])
         self._sl = tuple(lay.blocks[k][0] for k in ('p', 'v', 'pl', 'vl', 'ql', 'wl'))
+        self._attach = np.ascontiguousarray(self.body.attach, dtype=float)
+        self._half = np.ascontiguousarray(0.5 * np.asarray(self.body.sides, dtype=float))
 
     def bodies(self, x) -> Bodies:
         """The Bodies of flat x (copies)."""
@@ -250,8 +253,21 @@ class RigidWires(Wires):
         Ld = b.v_uav - b.v_load - _cross(R @ b.omega, s)
         return Lv, Ld
 
+    def _geometry(self, x):
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (self._lay.size,):
+            raise ValueError(f'state: expected a flat rigid-load state of {self._lay.size} values, got shape {x.shape}')
+        dist, inside = np.empty(self.n), np.empty(self.n, dtype=bool)
+        kernels.rigid_geometry(x, self._attach, self._half, dist, inside)
+        return dist, inside
+
     def distances(self, x):
-        """|p_i - p_l - s_i| (N,) at flat x: to each attachment point (a new array)."""
+        """|p_i - p_l - s_i| (N,) at flat x: to each attachment point (a new array; the compiled
+        ``kernels.rigid_geometry``, ``distances_numpy`` its reference)."""
+        return self._geometry(x)[0]
+
+    def distances_numpy(self, x):
+        """``distances`` in numpy."""
         Lv, _ = self._wires_at(x)
         return np.sqrt(np.einsum('ij,ij->i', Lv, Lv))
 
@@ -270,7 +286,11 @@ class RigidWires(Wires):
         return a_c, Tm, acc
 
     def inside_box(self, x) -> np.ndarray:
-        """(N,) bool: UAV i is inside the load's box at flat x."""
+        """(N,) bool: UAV i is inside the load's box at flat x (``kernels.rigid_geometry``)."""
+        return self._geometry(x)[1]
+
+    def inside_box_numpy(self, x) -> np.ndarray:
+        """``inside_box`` in numpy."""
         b = self.bodies(np.asarray(x, dtype=float))
         local = (b.p_uav - b.p_load) @ quat_to_matrix(b.q)     # body-frame positions
         return np.all(np.abs(local) < 0.5 * self.body.sides, axis=1)

@@ -249,3 +249,23 @@ def test_the_compiled_rigid_wires_equal_the_numpy_solve(n, seed):
                         (tm, Tm[:, 0]), (wdot, acc.omega_dot)):
             assert _rel(g, want) < TOL
         assert np.all(mu[~act] == 0.0)
+
+
+@pytest.mark.parametrize('n,seed', RIGID_CASES)
+def test_the_compiled_rigid_geometry_equals_the_numpy_distances_and_box_test(n, seed):
+    """kernels.rigid_geometry (RigidWires.distances, inside_box) against their numpy references on a
+    flown box, and with UAV 1 moved into the box (inside), then just outside one face (not)."""
+    dyn, s, *_ = _rigid_case(n, seed)
+    w = dyn.wires
+    x = s.x.copy()
+    assert _rel(w.distances(x), w.distances_numpy(x)) < TOL
+    assert not w.inside_box(x).any() and np.array_equal(w.inside_box(x), w.inside_box_numpy(x))
+    lay = dyn._lay
+    R = lay.view(x, 'ql')
+    from cpf_sim.rigid import quat_to_matrix
+    Rm = quat_to_matrix(R)
+    for local, inside in (((0.3, 0.2, 0.1), True), ((0.3, 0.31, 0.1), False)):    # the box's half sides 0.4, 0.3, 0.15
+        lay.view(x, 'p')[0] = x[lay.pl] + Rm @ np.array(local)
+        got = w.inside_box(x)
+        assert got[0] == inside and np.array_equal(got, w.inside_box_numpy(x))
+        assert _rel(w.distances(x), w.distances_numpy(x)) < TOL
