@@ -18,7 +18,8 @@ after each distributed run; overhead = baseline RTF / distributed RTF (best of e
 
 Recording on (``launch.sh --record``): the cases of RECORD_CASES (N = 3 with the defaults; N = 12
 with the defaults, with --compose-agents, and on the ring graph with --compose-agents; N = 6 on
-the ring, a point mass, beside N = 6 carrying config/bar.yaml's rigid bar, issue 32's speed row),
+the ring, a point mass, beside N = 6 carrying config/bar.yaml's rigid bar, issue 32's speed row, one
+process per agent and with --compose-agents),
 each followed by the baseline for the same N, scenario and duration. The ratio distributed / baseline
 with recording on, N = 3 and N = 12, is the report's headline (bench/make_readme.py).
 CPU per process is over the stepping phase only. Prints tables and writes
@@ -45,7 +46,9 @@ RECORD_CASES = [('n3', 3, [], None),
                 ('n12_composed', 12, ['--compose-agents'], None),
                 ('n12_ring_composed', 12, ['--compose-agents', '--graph', 'ring'], 'ring'),
                 ('n6_ring', 6, ['--graph', 'ring'], 'ring'),
-                ('n6_bar', 6, ['--config', 'config/bar.yaml'], 'config/bar.yaml')]
+                ('n6_bar', 6, ['--config', 'config/bar.yaml'], 'config/bar.yaml'),
+                ('n6_ring_composed', 6, ['--compose-agents', '--graph', 'ring'], 'ring'),
+                ('n6_bar_composed', 6, ['--compose-agents', '--config', 'config/bar.yaml'], 'config/bar.yaml')]
 
 
 def _ints(s):

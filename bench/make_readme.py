@@ -170,14 +170,18 @@ def _target_rows(D):
                                ('n12_composed', 'lockstep N = 12, recording on, `--compose-agents`', 1.5),
                                ('n12_ring_composed', 'lockstep N = 12 ring, recording on, `--compose-agents`', 2.0),
                                ('n6_ring', 'lockstep N = 6 ring, recording on, a point mass (beside the bar)', None),
-                               ('n6_bar', 'lockstep N = 6 ring, recording on, the rigid bar (`config/bar.yaml`)', 2.0)):
+                               ('n6_bar', 'lockstep N = 6 ring, recording on, the rigid bar (`config/bar.yaml`)', 2.0),
+                               ('n6_ring_composed', 'lockstep N = 6 ring, recording on, `--compose-agents`, a point mass '
+                                '(beside the bar)', None),
+                               ('n6_bar_composed', 'lockstep N = 6 ring, recording on, `--compose-agents`, the rigid bar',
+                                2.0)):
         r = rec.get(case)
         if r is None and case.startswith('n6'):
             continue                  # lockstep.json from before issue 32's rows
         v = verdict(r['rtf'] if r else None, target, 'min') if target else None
         head = case in ('n3', 'n12')
         issue = 'issue 32' if case.startswith('n6') else 'issue 13'
-        none = '- (beside the bar: the same N and graph)' if case == 'n6_ring' else \
+        none = '- (beside the bar: the same N and graph)' if case.startswith('n6_ring') else \
             '- (issue 13 grades N = 12 with `--compose-agents`)'
         row = [('**headline**: ' if head else '') + what, fmt(r and r['rtf']), fmt(r and r['baseline_rtf']),
                ('**' + fmt(r and r['ratio']) + '**') if head else fmt(r and r['ratio']),
