@@ -13,9 +13,10 @@ Target (issue 3): <= 0.3 ms per step for N = 3, growing no worse than linearly i
 
 With a rigid load (issue 32, ``--rigid``, default config/box.yaml and config/bar.yaml): the same
 blocks from each scenario's start state, under its hover forces plus the same perturbation, with
-the compiled step (``kernels.rk4_rigid``) and with the numpy stages it replaced
-(``Dynamics._rk4_numpy``, forced), alternating; the ratio is the numpy stages' time over the
-compiled step's, measured in the same run.
+the compiled RK4 step (``kernels.rk4_rigid``) and with the numpy RK4 stages it replaced
+(``Dynamics._rk4_numpy``, forced), alternating; the rest of the step (the wires' lengths, the
+box test, StepInfo) is the same compiled code in both. The ratio is the numpy stages' time over
+the compiled step's, measured in the same run.
 """
 from __future__ import annotations
 

@@ -354,8 +354,8 @@ def build(D, stale) -> tuple[str, list]:
                              [[r['scenario'], r['n'], r['ms_per_step_compiled'], r['ms_per_step_numpy'], r['ratio']]
                               for r in ph['rigid']]))
             out.append('\nA rigid load (issue 32) from its scenario\'s start state, the same perturbation: the compiled '
-                       'step (`kernels.rk4_rigid`) against the numpy stages it replaced, alternating in the same run; '
-                       'ratio = numpy / compiled.\n')
+                       'RK4 step (`kernels.rk4_rigid`) against the numpy RK4 stages it replaced (the rest of the step the '
+                       'same compiled code in both), alternating in the same run; ratio = numpy / compiled.\n')
         out.append(stamp('physics.json', ph, stale))
     sp = D.get('single_process.json')
     if sp:

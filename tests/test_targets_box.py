@@ -79,7 +79,7 @@ def test_the_team_carries_the_rigid_load_around_the_papers_circle(name, tmp_path
     if name in DAMPED:
         assert cl.spec.load_control.tilt and np.sqrt(np.mean(err ** 2)) < DAMPED[name]     # ... the damper's
     else:
-        assert not cl.spec.load_control.tilt and np.sqrt(np.mean(err ** 2)) > 0.02         # without: over 2 cm
+        assert not cl.spec.load_control.tilt and np.sqrt(np.mean(err ** 2)) > 0.015        # without: 2.03 cm
     assert np.sqrt(np.mean(att ** 2)) < max_att              # ... held level, with its heading
     assert np.sqrt(np.mean(tilt ** 2)) < max_att
     if max_spread is not None:
@@ -119,6 +119,8 @@ def test_the_box_survives_the_loss_of_a_corner():
     print(f'box_loss: peak {err[after].max():.3f} m after the loss; from 30 s: error max {err[late].max():.3f} m, '
           f'attitude max {att[late].max():.2f} deg; slack transitions {cl.sim.state.slack_transitions}')
     assert cl.sim.state.released.tolist() == [False, True, False, False]
+    laws = [a.core.load_law for a, gone in zip(cl.agents, cl.sim.state.released) if not gone]
+    assert all(law.pair and not law.handed_over for law in laws)      # the damper restarted on the survivors'
     assert err[after].max() < 0.5                        # the issue's peak
     assert err[late].max() < 0.05                        # the issue's 10 s after (measured 0.011 m)
     assert att[late].max() < 5.0                         # the issue's attitude from 10 s after

@@ -100,10 +100,11 @@ class TiltLaw:
         if self.handed_over:
             return (0.0, 0.0, 0.0)
         attach = getattr(ref_fn, 'attach_offset', None)        # a rigid load's (else None)
+        damper = attach is not None and self.g.pair_kp != 0.0  # a rigid load's law (check_rigid: pair_kp != 0)
         if frame is not self.frame:
             if self.frame is not None:                         # a re-planned reference
                 self.off()
-                if attach is not None and self.g.pair_kp != 0.0:
+                if damper:
                     self._restart_pair(t)                      # a rigid load: the damper on the new frame
                 elif getattr(ref_fn, 'uav_count', None) == 2 and self.g.pair_kp != 0.0 and not self.pair:
                     self._restart_pair(t)                      # two survive: the pair's law
@@ -123,7 +124,7 @@ class TiltLaw:
             e = [x - float(y) for x, y in zip(e, a)]
         if self.t0 is None:
             self.t0 = float(t)
-            self.pair = self.pair or (attach is not None and self.g.pair_kp != 0.0)   # a rigid load: the damper
+            self.pair = self.pair or damper                    # a rigid load: the damper from the start
         delay = self.g.pair_delay if self.pair else self.g.delay
         fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
             float(float(t) - self.t0 >= delay)

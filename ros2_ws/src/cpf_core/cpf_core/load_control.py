@@ -16,7 +16,8 @@
       share:            # [s] the slow part of e (this low-pass) is averaged with the neighbours' over the
                         # links, riding on the gamma broadcasts (0: not shared)
       pair_kp:          # [1/s^2] after a loss that leaves two, b = pair_kp e on the survivors' frame (any
-                        # sign; 0: the paper's law after any loss)
+                        # sign; 0: the paper's law after any loss); on a rigid load the law itself,
+                        # from the start and after any re-plan, on the attachment points (0 refused)
       pair_delay:       # [s] ... faded in from this long after the re-plan, over rise
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
@@ -53,7 +54,7 @@ class LoadControl:
     rise: float              # [s]
     dob: float               # [1/s]
     share: float = 0.0       # [s]
-    pair_kp: float = 0.0     # [1/s^2] any sign; 0: after a loss to two the paper's law, as for more
+    pair_kp: float = 0.0     # [1/s^2] any sign; 0: after a loss to two the paper's law, as for more (a rigid load: refused)
     pair_delay: float = 0.0  # [s]
 
     @property

@@ -185,8 +185,15 @@ def test_the_attachment_offset_is_where_the_slot_puts_the_wires_end(name):
     for g in GAMMAS:
         off, u, _ = fps[0].level.slots(g)
         for i, f in enumerate(fps):
-            a = f.attach_offset(g)
-            np.testing.assert_allclose(a, fps[0].load_attitude(g) @ f.level.attach[i], atol=1e-15)
-            np.testing.assert_allclose(a, off[i] - f.wire_length * u[i], atol=1e-12)
-    tr = LevelTransition(fps[0], fps[1], 25.0, 5.0, len(fps) - 1)
-    np.testing.assert_array_equal(tr.attach_offset(27.0), fps[1].attach_offset(27.0))
+            np.testing.assert_allclose(f.attach_offset(g), off[i] - f.wire_length * u[i], atol=1e-12)
+    if name == 'box':                                    # level, along the tangent: the corner's r_i turned by psi_h
+        psi = math.atan2(*fps[0].frame.path.jet_list_third_order(GAMMAS[1])[1][1::-1])
+        c, s = math.cos(psi), math.sin(psi)
+        r = fps[0].level.attach[0]
+        np.testing.assert_allclose(fps[0].attach_offset(GAMMAS[1]), [c * r[0] - s * r[1], s * r[0] + c * r[1], r[2]],
+                                   atol=1e-15)
+        turned = _paths('box', heading_angle_deg=20.0)[0]           # a transition's is its target's, not its start's
+        tr = LevelTransition(fps[0], turned, 25.0, 5.0, 4)
+        for g in (24.0, 27.0, 31.0):
+            np.testing.assert_array_equal(tr.attach_offset(g), turned.attach_offset(g))
+        assert np.linalg.norm(turned.attach_offset(27.0) - fps[0].attach_offset(27.0)) > 0.1

@@ -100,8 +100,9 @@ class Dynamics:
         ground's Configuration (None: no body on the ground: the compiled ``kernels.wires_free``, with
         a rigid load ``kernels.rigid_wires``; else ``_wires_numpy``). Returns (a_c, mu, Lv, L2, -T/m,
         GroundForces or None), per-UAV scalars as (N,1) columns (``Wires.targets``); mu the wire
-        multipliers (force on UAV i = mu_i L_i)."""
-        if gc is not None:
+        multipliers (force on UAV i = mu_i L_i). A rigid load with a ground is refused (SimParams):
+        no body of it is ever on the ground here."""
+        if gc is not None and not self._rigid:
             return self._wires_numpy(X, flm, mact, gc, held)
         n = self.n
         a_c, Lv, mu, L2, Tm = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 1)), np.empty((n, 1)), np.empty((n, 1))

@@ -179,14 +179,10 @@ def _uav_accel(x, i, iR, flm, U, ext_u, has_ext, ac, tm):
     return ax, ay, az
 
 
-@njit(_RGEO_SIG)
-def rigid_geometry(x, attach, half, dist, inside):
-    """With a rigid load at flat x: dist (N,) = |p_i - p_l - R r_i| [m], each wire's length to its
-    attachment point r_i (attach (N,3), body frame), and inside (N,) UAV i inside the load's box
-    of half sides ``half`` (3,) [m] (``RigidWires.distances``, ``inside_box``)."""
-    n = dist.shape[0]
-    il = 3 * n
-    iq = 18 * n + 6
+@njit()
+def _quat_matrix(x, iq):
+    """(3,3) body-to-world rotation of the unit quaternion (x, y, z, w) at x[iq:iq + 4]
+    (``rigid.quat_to_matrix``'s arithmetic)."""
     qx, qy, qz, qw = x[iq], x[iq + 1], x[iq + 2], x[iq + 3]
     R = np.empty((3, 3))
     R[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
@@ -198,6 +194,18 @@ def rigid_geometry(x, attach, half, dist, inside):
     R[2, 0] = 2.0 * (qx * qz - qy * qw)
     R[2, 1] = 2.0 * (qy * qz + qx * qw)
     R[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    return R
+
+
+@njit(_RGEO_SIG)
+def rigid_geometry(x, attach, half, dist, inside):
+    """With a rigid load at flat x: dist (N,) = |p_i - p_l - R r_i| [m], each wire's length to its
+    attachment point r_i (attach (N,3), body frame), and inside (N,) UAV i inside the load's box
+    of half sides ``half`` (3,) [m] (``RigidWires.distances``, ``inside_box``)."""
+    n = dist.shape[0]
+    il = 3 * n
+    iq = 18 * n + 6
+    R = _quat_matrix(x, iq)
     for i in range(n):
         d2 = 0.0
         ins = True
@@ -289,17 +297,7 @@ def rigid_wires(x, flm, mact, U, S, ext_u, ext_l, has_ext, attach, J, Ji, Lw, Lv
     iR = 6 * n + 6
     iq = 18 * n + 6
     c1, c0, ml, g = S[0], S[1], S[2], S[4]
-    qx, qy, qz, qw = x[iq], x[iq + 1], x[iq + 2], x[iq + 3]
-    R = np.empty((3, 3))                                 # body -> world (rigid.quat_to_matrix)
-    R[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
-    R[0, 1] = 2.0 * (qx * qy - qz * qw)
-    R[0, 2] = 2.0 * (qx * qz + qy * qw)
-    R[1, 0] = 2.0 * (qx * qy + qz * qw)
-    R[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
-    R[1, 2] = 2.0 * (qy * qz - qx * qw)
-    R[2, 0] = 2.0 * (qx * qz - qy * qw)
-    R[2, 1] = 2.0 * (qy * qz + qx * qw)
-    R[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+    R = _quat_matrix(x, iq)                              # body -> world (rigid.quat_to_matrix)
     W = np.empty(3)
     for j in range(3):
         W[j] = x[iq + 4 + j]

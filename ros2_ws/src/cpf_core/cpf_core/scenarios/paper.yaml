@@ -87,7 +87,9 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
                             # riding on the gamma broadcasts: their sensors' biases then do not part their tilts (0: not shared)
   pair_kp: -2.5              # [1/s^2] after a loss that leaves two, b = pair_kp e on the survivors' re-planned frame:
                             # negative, a lagging push that damps the pair's swing (docs/load_control.md, "Two
-                            # after a loss"); 0: the paper's law after a loss. With three or more survivors: the paper's
+                            # after a loss"); 0: the paper's law after a loss. With three or more survivors: the paper's.
+                            # On a rigid load, the law itself: b = pair_kp e on each wire's attachment point, from
+                            # the start and after any re-plan (docs/rigid_load.md, "Damping the swing"; 0 refused)
   pair_delay: 1.6           # [s] ... faded in from this long after the re-plan (half the pair's swing period), over rise
 
 sensors:                    # what each agent measures of its own UAV and wire (cpf_core.sensors; docs/load_control.md):
