@@ -3,7 +3,7 @@ multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_
 field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets_*.py check
 every whole-mission target on the loop.
 
-Nine short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
+Eight short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
 `--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
 gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
 reproducible, since it is the loop's run); config/fault_complete4.yaml with the faults given on
@@ -15,8 +15,9 @@ going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s); and 6 s 
 as in the loop); and 6 s of config/load_tilt.yaml (the tilt law of issue 30 under a steady push:
 every agent's Mission carries the law, and its tilted formation is the same in the nodes); and 6 s
 of config/box.yaml (a rigid box on four UAVs, issue 32: the attachment points cross in the
-Mission's slots, and the sim's rigid body is the same in the nodes); and 4 s of the box losing UAV
-2's hook at 2 s (the survivors' re-plan to the level formation of three is the loop's).
+Mission's slots, and the sim's rigid body is the same in the nodes). A rigid load's loss is checked
+in-process (tests/test_targets_box.py): its re-plan is the agents' pure code, which the nodes run as
+the loop does, and a loss in the nodes is the faults case's.
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
 but for what only wall time gives (loop_data's doc): recv_ns, compute_time, a graph's t_recv, the
 wall-clock metrics (bagmetrics.WALL_CLOCK_KEYS) and the topics' message counts (a bag holds the
@@ -56,9 +57,6 @@ CASES = {
     'wind': (['--config', 'config/wind.yaml'], {'duration': 6.0, 'scenario': 'config/wind.yaml'}),
     'tilt': (['--config', 'config/load_tilt.yaml'], {'duration': 6.0, 'scenario': 'config/load_tilt.yaml'}),
     'box': (['--config', 'config/box.yaml'], {'duration': 6.0, 'scenario': 'config/box.yaml'}),
-    # the box losing UAV 2's hook at 2 s (config/box_loss.yaml's loss, earlier)
-    'box_loss': (['--config', 'config/box.yaml', '--fault', '2:release:2'],
-                 {'duration': 4.0, 'n': 4, 'scenario': 'config/box.yaml', 'faults': '2:release:2'}),
 }
 WALL = ('recv_ns', 'compute_time', 't_recv', 'topics')      # compared on their own (below)
 
@@ -146,7 +144,7 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(bags, tmp_path, name):
     for key in bagmetrics.WALL_CLOCK_KEYS:
         mb.pop(key), ml.pop(key)
     assert diff(mb, ml) == []
-    assert ml.get('fault') is not None if name in ('faults', 'box_loss') else 'fault' not in ml
+    assert ml.get('fault') is not None if name == 'faults' else 'fault' not in ml
     assert ml.get('ground') is not None if name == 'pickup' else 'ground' not in ml
     if name == 'pickup':   # what the run covers: the phases to LIFT, the load off the ground
         assert [p for _, p, _ in ml['ground']['phases']][-1] == bagmetrics.PHASE_LIFT
