@@ -23,6 +23,7 @@ from .ground import STICK_SPEED, Ground, Resting
 from .kernels import constants, rigid_wires, rk4_free, rk4_rigid, wire_outputs, wires_free
 from .params import SimParams
 from .rigid import RigidWires, quat_rate
+from .rigid_ground import RigidGround
 from .state import E3, SimState, StateViews, StepInfo, layout
 from .wires import REL_TOL, RETAUT_TOL, STRETCH_TOL, TENSION_TOL, Wires
 
@@ -59,7 +60,7 @@ class Dynamics:
         self.n = n = P.n_uav
         self._rigid = rigid = P.rigid_load is not None   # a rigid-body load (cpf_sim.rigid): numpy stages
         self.wires = RigidWires(P) if rigid else Wires(P)
-        self.ground = None if P.ground_z is None else Ground(P)
+        self.ground = None if P.ground_z is None else RigidGround(P) if rigid else Ground(P)
         self._m = P.mass
         self._m_col = P.mass[:, None]
         self._inv_m_col = 1.0 / P.mass[:, None]
@@ -79,7 +80,7 @@ class Dynamics:
         self._Lw = P.wire_length
         self._n3 = 3 * n
         self._gz = P.ground_z
-        self._nb = n + 1
+        self._nb = n + 1 if self.ground is None else self.ground.nb   # the ground's items
         self._max_events = 2 * n + 4 + (0 if P.ground_z is None else 3 * self._nb)
         lay = self._lay                                  # the compiled step's fixed offsets
         if (lay.pl.start, lay.v.start, lay.vl.start, lay.R.start, lay.w.start) != (
@@ -100,9 +101,11 @@ class Dynamics:
         ground's Configuration (None: no body on the ground: the compiled ``kernels.wires_free``, with
         a rigid load ``kernels.rigid_wires``; else ``_wires_numpy``). Returns (a_c, mu, Lv, L2, -T/m,
         GroundForces or None), per-UAV scalars as (N,1) columns (``Wires.targets``); mu the wire
-        multipliers (force on UAV i = mu_i L_i). A rigid load with a ground is refused (SimParams):
-        no body of it is ever on the ground here."""
-        if gc is not None and not self._rigid:
+        multipliers (force on UAV i = mu_i L_i). A rigid load with an item on the ground:
+        ``_wires_rigid_ground``."""
+        if gc is not None:
+            if self._rigid:
+                return self._wires_rigid_ground(X, flm, mact, gc, held)[:6]
             return self._wires_numpy(X, flm, mact, gc, held)
         n = self.n
         a_c, Lv, mu, L2, Tm = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 1)), np.empty((n, 1)), np.empty((n, 1))
@@ -132,11 +135,28 @@ class Dynamics:
         Lv = acc.L
         return a_c, acc.mu[:, None], Lv, np.einsum('ij,ij->i', Lv, Lv)[:, None], Tm, None, acc
 
+    def _wires_rigid_ground(self, X, flm, mact, gc, held):
+        """``_wires`` with a rigid load and some item on the ground (``cpf_sim.rigid_ground``,
+        numpy): (a_c, mu, Lv, L2, -T/m, RigidGroundForces, the cpf_sim.rigid.Accelerations)."""
+        a_c, Tm = self.wires.accel(X, flm, held.ext_u)
+        mu, gf, acc = self.ground.solve(X.a, gc, a_c, mact[:, 0] > 0.0, held.ext_l)
+        Lv = acc.L
+        return a_c, mu, Lv, np.einsum('ij,ij->i', Lv, Lv)[:, None], Tm, gf, acc
+
     def _rhs(self, X, K, flm, mact, RdT, Mt, gc, held):
         """dx/dt at buffer X into buffer K. Returns (mu (N,1), a new array, GroundForces or None).
         RdT: R_d^T (N,3,3); Mt (N,3,9): Mt @ vec(R_d^T R) = -kR e_R + kW R^T R_d w_d. A rigid
         load's attitude and body rates too (cpf_sim.rigid: the quaternion's rate, Euler's equations)."""
         if self._rigid:
+            if gc is not None:                           # an item on the ground: every acceleration
+                _, mu, _, _, _, gf, acc = self._wires_rigid_ground(X, flm, mact, gc, held)
+                np.copyto(K.pos, X.vel)
+                K.velu[:] = acc.a_uav
+                K.vl[:] = acc.a_load
+                K.ql[:] = quat_rate(X.ql, X.wl)
+                K.wl[:] = acc.omega_dot
+                self._att.rates(X, K, RdT, Mt)
+                return mu, gf
             a_c, mu, Lv, _, _, gf, acc = self._wires_rigid(X, flm, mact, held)
             K.ql[:] = quat_rate(X.ql, X.wl)
             K.wl[:] = acc.omega_dot
@@ -235,7 +255,7 @@ class Dynamics:
         def forces(gc, a):
             got = self._wires(X, flm, self._m_col * a[:, None], gc, held)
             return got[1][:, 0], got[5]
-        return self.ground.contact_set(X.vel, self.wires.distances(x), act, con, forces, drop)
+        return self.ground.contact_set(self.ground.velocities(X), self.wires.distances(x), act, con, forces, drop)
 
     # -- impacts and events ------------------------------------------------------------
     def retighten(self, x, act, released=None):
@@ -378,7 +398,7 @@ class Dynamics:
         if held.attached is not None:
             over &= held.attached
         gz = self._gz
-        below = None if gz is None else ~con & (x1[2:self._n3 + 3:3] > gz + STRETCH_TOL)
+        below = None if gz is None else ~con & (self.ground.heights(x1) > gz + STRETCH_TOL)
         if over.any() or (below is not None and below.any()):
             after, cafter = self._impulse(x1, act | over, con if below is None else con | below,
                                           held.rel, resting, h)
@@ -691,7 +711,7 @@ class Dynamics:
                      tau, tension, residual, slack, load_force)
         acc = self._ge3 + load_force * self._inv_ml + (0.0 if held.ext_l is None else held.ext_l)
         if gc is not None:
-            acc += gf.force[self.n] * self._inv_ml       # the ground's force on the load
+            acc += gf.force[self.n:].sum(axis=0) * self._inv_ml   # the ground's force on the load (its corners')
         return StepInfo(
             cable_force=tau, tension=tension, taut=taut.copy(), residual=residual, slack=slack,
             thrust=-Tm[:, 0] * self._m,

@@ -17,7 +17,7 @@ from .params import SimParams
 from .state import E3, layout
 from .wires import REL_TOL, REST_SPEED, RETAUT_TOL, STRETCH_TOL, TENSION_TOL
 
-__all__ = ['Ground', 'Configuration', 'GroundForces', 'Resting', 'STICK_SPEED']
+__all__ = ['Ground', 'Configuration', 'GroundForces', 'Resting', 'STICK_SPEED', 'leave_first']
 
 STICK_SPEED = 1e-6          # [m/s] a body on the ground slower than this (tangentially) may stick
 
@@ -53,6 +53,35 @@ class Resting(NamedTuple):
         return self if forces is None else Resting(self.config, forces.normal)
 
 
+def leave_first(imp, w, c, s, per_w, per_c, per_t, hold, fric, act, con, stick) -> bool:
+    """An impact's active set (``Ground.impact``): of the impulses ``imp`` on the rows of taut
+    wires ``w``, contact items ``c`` and stick items ``s`` (``Ground.rows``' order), the one that
+    breaks its rule most leaves its set (``act``, ``con`` or ``stick``, in place): a wire's that
+    pushes by more than REST_SPEED, a contact's that pulls its item down by more than its ``hold``
+    [m/s], a stick pair's beyond friction. ``per_w``, ``per_c``, ``per_t``: the speed change per
+    unit impulse of each wire, and of each item normally and tangentially. Returns whether one
+    left (False: the impulse is the impact's)."""
+    nw, nc = len(w), len(c)
+    dvn = imp[nw:nw + nc] * per_c[c]                     # > 0: the ground pulls the item down
+    bad = [imp[:nw] * per_w[w] - REST_SPEED, dvn - hold[c]]
+    if len(s):
+        dvn_s = np.zeros(len(con))
+        dvn_s[c] = dvn
+        dvt = np.hypot(*imp[nw + nc:].reshape(-1, 2).T) * per_t[s]
+        bad.append(dvt - fric * (hold[s] - dvn_s[s]))
+    bad = np.concatenate(bad)
+    i = int(np.argmax(bad))
+    if bad[i] <= 0.0:
+        return False
+    if i < nw:
+        act[w[i]] = False
+    elif i < nw + nc:
+        con[c[i - nw]] = False
+    else:
+        stick[s[i - nw - nc]] = False
+    return True
+
+
 class Ground:
     """The plane z = ground_z under every body, with Coulomb friction. Keeps one cache: the
     system of the last dense solve (``_cache``: the configuration, the taut wires, and the parts of
@@ -81,6 +110,27 @@ class Ground:
         self._nostick = np.zeros(nb, dtype=bool)
         self._zL = np.zeros((n, 3))
         self._cache = None         # (config, act, _system(config, act)) of the last dense solve
+
+    # -- the items' geometry (RigidGround's are a rigid load's corners) -----------------
+    def heights(self, x):
+        """The bodies' z (N+1,) [m] at flat x (a view)."""
+        return x[2:3 * self.nb:3]
+
+    def _rates(self, x):
+        """The bodies' dz/dt (N+1,) [m/s] at flat x (a view)."""
+        return x[self._lay.vel.start + 2:self._lay.vel.stop:3]
+
+    def item_velocities(self, x):
+        """The bodies' velocities (N+1,3) [m/s] at flat x (a view)."""
+        return x[self._lay.vel].reshape(self.nb, 3)
+
+    def velocities(self, X):
+        """The bodies' velocities (N+1,3) at buffer X (a view; for ``contact_set``)."""
+        return X.vel
+
+    def _halt(self, x, stop):
+        """The tangential velocity of the bodies in ``stop`` (N+1,) bool set to 0 in flat x."""
+        self.item_velocities(x)[stop, :2] = 0.0
 
     # -- the dense solve ---------------------------------------------------------------
     def rows(self, Lv, act, con, stick):
@@ -247,11 +297,11 @@ class Ground:
         plane or moving into it: an impact), or (None, False) if no body is near it. A body at
         the plane but leaving it is in flight: joined, Baumgarte would hold it down."""
         gz = self.gz
-        z = x[2:self._n3 + 3:3]
+        z = self.heights(x)
         near = ~con & (z >= gz - RETAUT_TOL)
         if not np.count_nonzero(near):
             return None, False
-        vz = x[self._lay.vel.start + 2:self._lay.vel.stop:3]
+        vz = self._rates(x)
         near &= (z > gz + STRETCH_TOL) | (vz >= -REL_TOL)
         return near, bool(np.count_nonzero(near & ((z > gz + STRETCH_TOL) | (vz > REL_TOL))))
 
@@ -315,25 +365,9 @@ class Ground:
             stick &= con
             A, w, c, s = self.rows(Lv, act, con, stick)
             imp = np.linalg.lstsq((A * minv3) @ A.T, -(A @ vel.ravel()), rcond=None)[0]
-            nw, nc = len(w), len(c)
-            dvn = imp[nw:nw + nc] * per_c[c]             # > 0: the ground pulls the body down
-            bad = [imp[:nw] * per_w[w] - REST_SPEED, dvn - hold[c]]
-            if len(s):
-                dvn_s = np.zeros(nb)
-                dvn_s[c] = dvn
-                dvt = np.hypot(*imp[nw + nc:].reshape(-1, 2).T) * per_c[s]
-                bad.append(dvt - self.fric * (hold[s] - dvn_s[s]))
-            bad = np.concatenate(bad)
-            i = int(np.argmax(bad))
-            if bad[i] <= 0.0:
+            if not leave_first(imp, w, c, s, per_w, per_c, per_c, hold, self.fric, act, con, stick):
                 vel += (minv3 * (imp @ A)).reshape(nb, 3)
                 break
-            if i < nw:
-                act[w[i]] = False
-            elif i < nw + nc:
-                con[c[i - nw]] = False
-            else:
-                stick[s[i - nw - nc]] = False
         return act, con
 
     # -- event measures ----------------------------------------------------------------
@@ -342,7 +376,7 @@ class Ground:
         ground (> 0: below the plane, a touchdown; item N + k for body k) and -(v_k . D_k) of a
         body sliding in ``gc`` ([m/s] > 0: it has stopped and turns back; item 2N + 1 + k)."""
         n, nb = self.n, self.nb
-        g = x[2:3 * nb:3] - self.gz
+        g = self.heights(x) - self.gz
         if gc is None:                                   # no body on the ground (the common case)
             k = int(np.argmax(g))
             return float(g[k]), n + k
@@ -350,7 +384,7 @@ class Ground:
         k = int(np.argmax(g))
         best, item = float(g[k]), n + k
         if np.count_nonzero(gc[3]):
-            v = x[self._lay.vel].reshape(nb, 3)
+            v = self.item_velocities(x)
             st = np.where(gc[3], -np.einsum('ij,ij->i', v, gc[2]), -np.inf)
             k = int(np.argmax(st))
             if st[k] > best:
@@ -361,9 +395,9 @@ class Ground:
         """(value, rate or None) of ground event item N + k at flat x (items as in ``over``)."""
         nb = self.nb
         if k < nb:
-            return x[3 * k + 2] - self.gz, x[self._lay.vel.start + 3 * k + 2]
+            return self.heights(x)[k] - self.gz, self._rates(x)[k]
         k -= nb
-        v = x[self._lay.vel].reshape(nb, 3)[k]
+        v = self.item_velocities(x)[k]
         return -float(v @ gc[2][k]), None
 
     def event(self, xs, con, j, gc):
@@ -375,16 +409,16 @@ class Ground:
         next piece's start); else it has turned by 90 degrees within the step, and the next piece
         only starts with its new direction."""
         n, nb = self.n, self.nb
-        newc = ~con & (xs[2:self._n3 + 3:3] >= self.gz - RETAUT_TOL)
-        newc &= xs[self._lay.vel.start + 2:self._lay.vel.stop:3] >= -REL_TOL   # not leaving it
+        newc = ~con & (self.heights(xs) >= self.gz - RETAUT_TOL)
+        newc &= self._rates(xs) >= -REL_TOL              # not leaving it
         if n <= j < n + nb:
             newc[j - n] = True
         if gc is not None and np.count_nonzero(gc[3]):
-            v = xs[self._lay.vel].reshape(nb, 3)
+            v = self.item_velocities(xs)
             along = np.einsum('ij,ij->i', v, gc[2])
             stop = gc[3] & (along <= LOCATE_TOL)
             if j >= n + nb:
                 stop[j - n - nb] = True
             stop &= np.hypot(v[:, 0], v[:, 1]) <= STICK_SPEED
-            v[stop, :2] = 0.0
+            self._halt(xs, stop)
         return newc

@@ -152,9 +152,6 @@ class SimParams:
                 raise ValueError(f'rigid_load: {body.n} attachment points for {n} UAVs ({body.key}.attach: one per wire)')
             if body.mass != self.load_mass:
                 raise ValueError(f'rigid_load: its mass {body.mass:g} kg is not load_mass {self.load_mass:g} kg')
-            if self.ground_z is not None:
-                raise ValueError('rigid_load: a rigid load with a ground (ground_z) is not simulated yet '
-                                 '(issue 32, item 2: a box on the ground)')
         sub = self.substeps
         if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 0:
             raise ValueError(f'substeps: must be an integer >= 0, got {sub!r}')

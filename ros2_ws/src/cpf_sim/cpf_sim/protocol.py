@@ -313,12 +313,15 @@ def state_message(codec, *, stamp_ns: int, state, info, gamma_step, dt: float, r
     s = state
     fault, released, released_at = faults if faults is not None else (None, None, None)
     n = len(ids)
-    # ground contact: rows 0..N-1 the UAVs, row N the load (all False / 0 without a ground)
+    # ground contact: rows 0..N-1 the UAVs, row N the load (all False / 0 without a ground); a
+    # rigid load's rows N.. are its box's corners: on the ground if one is, the forces and
+    # events summed (a point mass has the one row N: the same numbers)
     events = s.contact_events
     ground = dict(on_ground=s.contact[:n], normal_force=info.normal_force[:n], contact_events=events[:n],
-                  load_on_ground=bool(s.contact[n]), load_sliding=bool(info.sliding[n]),
-                  load_normal_force=float(info.normal_force[n]), load_friction_force=info.friction_force[n],
-                  load_contact_events=int(events[n]))
+                  load_on_ground=bool(s.contact[n:].any()), load_sliding=bool(info.sliding[n:].any()),
+                  load_normal_force=float(info.normal_force[n:].sum()),
+                  load_friction_force=info.friction_force[n:].sum(axis=0),
+                  load_contact_events=int(events[n:].sum()))
     return codec.encode(
         stamp_ns=stamp_ns, step=s.step, dt=dt, mode=MODE_REALTIME if realtime else MODE_LOCKSTEP,
         ids=ids, p=s.p, q=rotation_to_quaternion(s.R), v=s.v, w=s.w, cable_force=info.cable_force,

@@ -54,6 +54,7 @@ __all__ = ['BLOCKS', 'RIGID_BLOCKS', 'Layout', 'layout', 'layout_of', 'SimState'
            'E3', 'TINY']
 
 E3 = np.array([0.0, 0.0, 1.0])          # NED down
+RIGID_GROUND_ITEMS = 8                  # a rigid load's contact items: its box's corners (cpf_sim.rigid_ground)
 TINY = 1e-12                            # guard of divisions by a norm that can vanish
 
 # (name, per UAV (N rows) or of the load (one row), shape of a row, meaning)
@@ -166,7 +167,9 @@ class SimState:
     ``released`` (N,) bool: hooks released (wires detached from the load for good; module
     docstring). None (the default) means none released: it becomes ``zeros(N, bool)``.
     ``contact`` (N+1,) bool: bodies (UAVs 0..N-1, load N) resting on the ground; ``contact_events``
-    (N+1,) int: touchdowns + lift-offs per body. None (the default): zeros."""
+    (N+1,) int: touchdowns + lift-offs per body. With a rigid load (the rigid layout) both have
+    N + RIGID_GROUND_ITEMS rows: rows N.. are its box's corners (cpf_sim.rigid_ground). None (the
+    default): zeros."""
     x: np.ndarray
     yaw_sp: np.ndarray
     taut: np.ndarray
@@ -179,7 +182,8 @@ class SimState:
     contact_events: np.ndarray | None = None
 
     def __post_init__(self):
-        nb = self.yaw_sp.shape[0] + 1
+        n = self.yaw_sp.shape[0]
+        nb = n + (1 if self.x.shape[0] == layout(n).size else RIGID_GROUND_ITEMS)
         c = self.contact
         if c is None:
             self.contact = np.zeros(nb, dtype=bool)

@@ -148,8 +148,6 @@ def test_settings_it_cannot_simulate_are_refused():
         paper_params(3, load_mass=2.0, rigid_load=RigidLoad.box(2.0, BOX, corners))
     with pytest.raises(ValueError, match='rigid_load: its mass 2 kg is not load_mass 1 kg'):
         paper_params(4, load_mass=1.0, rigid_load=RigidLoad.box(2.0, BOX, corners))
-    with pytest.raises(ValueError, match='a rigid load with a ground'):
-        paper_params(4, load_mass=2.0, rigid_load=RigidLoad.box(2.0, BOX, corners), ground_z=0.0)
     P = _box_params()
     dyn = Dynamics(P)
     s, f, _ = _hover(P)
