@@ -7,7 +7,8 @@ tests/test_loop_data_equals_bag.py), where it is cheapest to check it. No proces
 * the radio: event-triggered broadcasting, delay + loss, jitter + bursts + an outage, the loss rate;
 * latency (issue 20): 3 steps, N = 3 (the paper's bounds) and a ring of 6 (the large-team bounds);
 * losing a vehicle (issue 21): a ring of 6 loses UAV 3's hook, 4 lose UAV 2 to a dead agent;
-* from the ground and back (issue 22): N = 3 and a ring of 6, and a load too heavy to lift;
+* from the ground and back (issue 22): N = 3 and a ring of 6, and a load too heavy to lift; and
+  a rigid box on four (issue 32);
 * nothing changes in what the loop computes (issue 28): six of these runs reproduce, bit for bit,
   the digests of whole lockstep bags of the multi-process system (tests/digests.py), checked on
   the same runs as the targets.
@@ -51,6 +52,7 @@ RUNS = {
     'pickup3': (PICKUP, {}),
     'pickup6': (PICKUP, {'n': 6}),
     'heavy': (open(PICKUP).read() + '\nload:\n  mass: 30.0\n', {'duration': 40.0}),   # 30 kg: cannot be lifted
+    'pickup_box': (os.path.join(ROOT, 'config', 'pickup_box.yaml'), {}),   # issue 32: a rigid box, the whole mission
 }
 # tests/digests.py's cases -> the run above that is that case (its ClosedLoop arguments)
 DIGEST_RUNS = {'paper': 'paper', 'radio': 'radio', 'fault': 'fault_complete4', 'pickup': 'pickup3',
@@ -62,7 +64,7 @@ GROUPS = {   # tests/test_targets_<group>.py -> the runs whose targets it checks
     'teams': ('paper', 'ring6', 'ring12', 'ring24', 'latency3', 'latency6'),
     'radio': ('event', 'delay_loss', 'radio', 'loss_rate'),
     'faults': ('fault_ring6', 'fault_complete4', 'fault_three_tilt'),
-    'pickup': ('pickup3', 'pickup6', 'heavy'),
+    'pickup': ('pickup3', 'pickup6', 'heavy', 'pickup_box'),
 }
 
 

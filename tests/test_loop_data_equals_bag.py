@@ -3,7 +3,7 @@ multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_
 field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets_*.py check
 every whole-mission target on the loop.
 
-Eight short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
+Nine short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
 `--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
 gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
 reproducible, since it is the loop's run); config/fault_complete4.yaml with the faults given on
@@ -15,7 +15,9 @@ going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s); and 6 s 
 as in the loop); and 6 s of config/load_tilt.yaml (the tilt law of issue 30 under a steady push:
 every agent's Mission carries the law, and its tilted formation is the same in the nodes); and 6 s
 of config/box.yaml (a rigid box on four UAVs, issue 32: the attachment points cross in the
-Mission's slots, and the sim's rigid body is the same in the nodes). A rigid load's loss is checked
+Mission's slots, and the sim's rigid body is the same in the nodes); and 15 s of
+config/pickup_box.yaml (the box on the ground: its corners' contacts, the phases of a box, and its
+lift-off at 12.0 s). A rigid load's loss is checked
 in-process (tests/test_targets_box.py): its re-plan is the agents' pure code, which the nodes run as
 the loop does, and a loss in the nodes is the faults case's.
 Equal means equal: the same keys, dtypes and shapes, and the same values bit for bit (NaN == NaN),
@@ -57,6 +59,8 @@ CASES = {
     'wind': (['--config', 'config/wind.yaml'], {'duration': 6.0, 'scenario': 'config/wind.yaml'}),
     'tilt': (['--config', 'config/load_tilt.yaml'], {'duration': 6.0, 'scenario': 'config/load_tilt.yaml'}),
     'box': (['--config', 'config/box.yaml'], {'duration': 6.0, 'scenario': 'config/box.yaml'}),
+    # a box from the ground (issue 32): through TAKEOFF, PRETENSION and the lift-off (12.04 s) into LIFT
+    'pickup_box': (['--config', 'config/pickup_box.yaml'], {'duration': 15.0, 'scenario': 'config/pickup_box.yaml'}),
 }
 WALL = ('recv_ns', 'compute_time', 't_recv', 'topics')      # compared on their own (below)
 
@@ -145,15 +149,19 @@ def test_the_loops_data_and_metrics_are_the_lockstep_bags(bags, tmp_path, name):
         mb.pop(key), ml.pop(key)
     assert diff(mb, ml) == []
     assert ml.get('fault') is not None if name == 'faults' else 'fault' not in ml
-    assert ml.get('ground') is not None if name == 'pickup' else 'ground' not in ml
-    if name == 'pickup':   # what the run covers: the phases to LIFT, the load off the ground
+    assert ml.get('ground') is not None if name.startswith('pickup') else 'ground' not in ml
+    if name.startswith('pickup'):   # what the run covers: the phases to LIFT, the load off the ground
         assert [p for _, p, _ in ml['ground']['phases']][-1] == bagmetrics.PHASE_LIFT
         assert loop['load_on_ground'][0] and not loop['load_on_ground'][-1] and loop['taut'][-1].all()
         assert loop['uav_on_ground'][0].all() and not loop['uav_on_ground'][-1].any()   # from the pads, and off
-        assert loop['load_normal_force'][0] == pytest.approx(1.0 * 9.81, rel=1e-12)      # m_l g, the wires slack
+        m_l = 2.0 if name == 'pickup_box' else 1.0       # [kg] the box's, the paper's load's
+        assert loop['load_normal_force'][0] == pytest.approx(m_l * 9.81, rel=1e-12)      # m_l g, the wires slack
         # gamma is held on the ground and in the lift: the agents broadcast heartbeats only (0.5 s)
         assert all(len(g['step']) <= kw['duration'] / 0.5 + 2 for g in loop['gamma'].values()), \
             {i: len(g['step']) for i, g in loop['gamma'].items()}
+    if name == 'pickup_box':   # the box lay flat on its four bottom corners, which left the ground together
+        assert loop['load_contact_events'][0] == 0 and loop['load_contact_events'][-1] == 4
+        assert np.allclose(loop['load_quat'][0][:2], 0.0, atol=1e-15) and np.allclose(loop['load_pos'][0][2], -0.15)
     if name == 'radio':
         assert all(n > 0 for n in ml['agent_gammas_dropped'].values()) and len(ml['agent_gammas_dropped']) == 3
     if name == 'faults':   # the monitor warned of each loss at once, at its sim time

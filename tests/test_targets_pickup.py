@@ -1,4 +1,5 @@
-"""From the ground and back (issue 22): N = 3 and a ring of six, and a load too heavy to lift;
+"""From the ground and back (issue 22): N = 3 and a ring of six, a load too heavy to lift, and a
+rigid box on four (issue 32's fifth row);
 their targets over whole missions, on the in-process loop's runs (tests/target_runs.py). The bounds
 are cpf_tools.targets'; a test restates none."""
 from types import SimpleNamespace
@@ -27,6 +28,21 @@ def test_the_team_lifts_the_load_flies_the_circle_sets_it_down_and_lands(n):
     # the ground's targets (agents agree, DONE, snatch, drag, swing, touchdown, set-down, landing,
     # residual), the issue-6 bounds of TRANSPORT and, for a ring of 6, the larger teams' (issue 14)
     assert targets.check(m, targets.PICKUP if n == 3 else targets.PICKUP_LARGE) == []
+
+
+def test_a_box_is_lifted_flat_carried_round_the_circle_and_set_down_flat_and_the_team_lands():
+    """Issue 32's fifth row (config/pickup_box.yaml): four UAVs lift a 2 kg box lying flat on the
+    ground by its top corners, fly the circle, set it down flat at its end and land. GROUND_BOX's
+    bounds hold (the snatch, the touchdown, the set-down and the box flat there, every landing);
+    the box's touchdown is on an edge first, and the whole mission's peak tension, which
+    GROUND_BOX does not bound, comes there."""
+    data, m = run('pickup_box')
+    g = m['ground']
+    assert [PHASE_NAMES[p] for _, p, _ in g['phases']] == ORDER
+    assert targets.check(m, targets.PICKUP_BOX) == []
+    k = int(data['tension'].max(axis=1).argmax())
+    assert abs(data['t'][k] - g['touchdown_time']) < 0.05           # the peak: the box landing on an edge
+    assert m['rigid']['tilt_max_deg'] < 2.0 and m['rigid']['cruise_samples'] > 0
 
 
 def test_a_load_too_heavy_to_lift_holds_the_team_with_the_reason():

@@ -60,6 +60,7 @@ class MissionSpec:
     attach: Any = None            # (N, 3) [m, load body frame] where each wire is attached to a rigid load; None: a point mass
     load_heading_fixed: bool = False  # a rigid load's desired heading: load_heading (True), or the path's tangent plus it
     load_heading: float = 0.0     # [rad] from north (fixed) or from the path's tangent (cpf_core.level_formation)
+    load_rest_height: float = 0.0  # [m] a rigid load's centre above the ground when it rests level on it (half its box's height); 0: a point mass
     revision: int = field(default=0, compare=False)
 
     @property
@@ -85,7 +86,9 @@ class MissionSpec:
                           load_control=getattr(scn, 'load_control', None), sensors=getattr(scn, 'sensors', None),
                           ground=scn.ground, phases=_resolved_phases(scn),
                           attach=None if getattr(scn, 'load_body', None) is None else scn.load_body.attach,
-                          load_heading_fixed=scn.load_heading_fixed, load_heading=scn.load_heading)
+                          load_heading_fixed=scn.load_heading_fixed, load_heading=scn.load_heading,
+                          load_rest_height=0.0 if getattr(scn, 'load_body', None) is None
+                          else 0.5 * float(scn.load_body.sides[2]))
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':
@@ -162,6 +165,9 @@ class MissionSpec:
         heading = float(kw.get('load_heading', 0.0))
         if not math.isfinite(heading):
             raise MissionSpecError(f'load_heading must be finite [rad], got {kw.get("load_heading")!r}')
+        rest = float(kw.get('load_rest_height', 0.0))
+        if not (math.isfinite(rest) and rest >= 0.0):
+            raise MissionSpecError(f'load_rest_height must be finite and >= 0 [m], got {kw.get("load_rest_height")!r}')
         ground, phases = kw.get('ground'), kw.get('phases')
         if ground is not None and phases is None:
             raise MissionSpecError('a mission with a ground needs its phase settings')
@@ -172,7 +178,8 @@ class MissionSpec:
                    gravity=g, gains=gains, comm=comm, load_mass=load_mass, transition_time=tt, lost=lost,
                    revision=int(kw.get('revision', 0)), ground=ground, phases=phases if ground is not None else None,
                    load_control=kw.get('load_control'), sensors=kw.get('sensors'), attach=attach,
-                   load_heading_fixed=bool(kw.get('load_heading_fixed', False)), load_heading=heading)
+                   load_heading_fixed=bool(kw.get('load_heading_fixed', False)), load_heading=heading,
+                   load_rest_height=rest)
 
     def same_content(self, other: 'MissionSpec') -> bool:
         """Equal up to the revision number (floating tolerance 1e-12)."""
@@ -207,6 +214,8 @@ class MissionSpec:
                 self.attach is not None and not np.allclose(self.attach, other.attach, rtol=0, atol=1e-12)):
             return False
         if self.load_heading_fixed != other.load_heading_fixed or abs(self.load_heading - other.load_heading) > 1e-12:
+            return False
+        if abs(self.load_rest_height - other.load_rest_height) > 1e-12:
             return False
         return abs(self.gravity - other.gravity) < 1e-12 and abs(self.gamma_end - other.gamma_end) < 1e-12
 

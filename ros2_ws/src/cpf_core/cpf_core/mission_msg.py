@@ -90,6 +90,7 @@ def spec_from_mission(m) -> MissionSpec:
         lost=tuple(int(i) for i in m.lost), revision=int(m.revision), attach=_attach_from_slots(slots),
         load_heading_fixed=bool(getattr(m, 'load_heading_fixed', False)),
         load_heading=float(getattr(m, 'load_heading', 0.0)),
+        load_rest_height=float(getattr(m, 'load_rest_height', 0.0)),
         **_ground_from_mission(m))
 
 

@@ -90,6 +90,7 @@ TIGHT_GAP = 0.001                 # [m] with the load on the ground (PRETENSION'
 
 
 PAD_FRACTION = 0.2                # a pad is at least this fraction of the shortest wire from the load
+PAD_CLEARANCE = 0.5               # [m] a pad is at least this far outside a rigid load's box (its corners' circle)
 MIN_SLACK = 0.01                  # [m] pickup_slack at least (the slack pose is well inside TIGHT_GAP's)
 MAX_MOVE_SPEED = 3.0              # [m/s] LIFT and LOWER move the load no faster than this (the paper's cruise)
 BLEND_PEAK = 1.875                # the peak of blend'(tau): a move of d over T peaks at 1.875 d / T
@@ -281,16 +282,39 @@ def pickup_poses(spec, ground: Ground, settings: PhaseSettings) -> Poses:
     refs = [fp.eval(float(g)) for fp, g in zip(fps, g0)]
     start = np.array([np.asarray(r.p, dtype=float) for r in refs])
     load0 = np.asarray(fps[0].load_position(float(g0[0])), dtype=float)
-    pickup = np.array([load0[0], load0[1], ground.z])
+    pickup = np.array([load0[0], load0[1], ground.z - rest_height(spec)])
     off = start - load0
     L = np.asarray(spec.wire_lengths, dtype=float)
-    taut = pickup + off * ((L - TIGHT_GAP) / L)[:, None]
-    slack = pickup + off * ((L - settings.pickup_slack) / L)[:, None]
+    att = attach_offsets(fps, g0)
+    if att is None:                                  # a point mass: the slot's offset is its wire
+        taut = pickup + off * ((L - TIGHT_GAP) / L)[:, None]
+        slack = pickup + off * ((L - settings.pickup_slack) / L)[:, None]
+    else:                                            # a rigid load: its attachment point, then the wire
+        taut = pickup + att + (off - att) * ((L - TIGHT_GAP) / L)[:, None]
+        slack = pickup + att + (off - att) * ((L - settings.pickup_slack) / L)[:, None]
     pads = pads_around(pickup, off, settings.pad_radius, ground.z)
     wire = np.array([r.wire_dir if r.wire_dir is not None else (0.0, 0.0, -1.0) for r in refs], dtype=float)
     tpk = np.array([r.tension_per_kg if r.tension_per_kg is not None else 0.0 for r in refs], dtype=float)
     return Poses(pickup=pickup, pads=pads, slack=slack, taut=taut, start=start,
                  yaw=np.array([float(r.psi) for r in refs]), wire_dir=wire, tension_per_kg=tpk)
+
+
+def rest_height(spec) -> float:
+    """[m] the load's centre above the ground when it rests level on it: a MissionSpec's
+    ``load_rest_height``, a Scenario's rigid load's half height, 0 for a point mass."""
+    h = getattr(spec, 'load_rest_height', None)
+    if h is not None:
+        return float(h)
+    body = getattr(spec, 'load_body', None)
+    return 0.0 if body is None else 0.5 * float(body.sides[2])
+
+
+def attach_offsets(fps, gammas):
+    """(N, 3) [m, ned] each slot's attachment point from the load's centre, R_d(gamma) r_i, at the
+    slots' gammas (cpf_core.level_formation's ``attach_offset``), or None for a point mass."""
+    if not hasattr(fps[0], 'attach_offset'):
+        return None
+    return np.array([np.asarray(fp.attach_offset(float(g)), dtype=float) for fp, g in zip(fps, gammas)])
 
 
 def ground_problem(scn) -> str:
@@ -311,6 +335,10 @@ def ground_problem(scn) -> str:
             return (f'initial.{key}: not with ground: (the team starts at rest, the UAVs on their pads '
                     f'(phases.pad_radius) and the load below the start of the path)')
     s, L = scn.phases, float(np.min(scn.wire_lengths))
+    body = getattr(scn, 'load_body', None)
+    if body is not None and s.pad_radius <= 0.5 * math.hypot(float(body.sides[0]), float(body.sides[1])) + PAD_CLEARANCE:
+        return (f'phases.pad_radius: {s.pad_radius:g} m puts a pad within {PAD_CLEARANCE:g} m of the load\'s box '
+                f'(its corners are {0.5 * math.hypot(float(body.sides[0]), float(body.sides[1])):g} m from its centre)')
     if s.pad_radius < PAD_FRACTION * L:
         return (f'phases.pad_radius: {s.pad_radius:g} m puts each UAV closer to the load than {PAD_FRACTION:g} of its '
                 f'wire ({PAD_FRACTION * L:g} m)')
@@ -376,13 +404,15 @@ class Sample:
     load_height: float = math.inf
 
     @classmethod
-    def of_state(cls, state, ground_z: float) -> 'Sample':
-        """From a cpf_core.cdr.StateArrays; ground_z [m, ned] of the plane."""
+    def of_state(cls, state, ground_z: float, rest_height: float = 0.0) -> 'Sample':
+        """From a cpf_core.cdr.StateArrays; ground_z [m, ned] of the plane; ``rest_height`` [m] the
+        load's centre above the ground when it rests level on it (``load_rest_height``: a box's half
+        height; 0 for a point mass): ``load_height`` is its bottom's."""
         v = state.load_v
         return cls(t=float(state.stamp), uav_on_ground=tuple(bool(x) for x in state.on_ground),
                    taut=tuple(bool(x) for x in state.taut), load_on_ground=bool(state.load_on_ground),
                    load_speed=math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2),
-                   load_height=float(ground_z) - float(state.load_p[2]))
+                   load_height=float(ground_z) - float(state.load_p[2]) - float(rest_height))
 
 
 class PhaseMachine:
@@ -516,6 +546,7 @@ class PhaseRunner:
         self.ground = ground
         self.k = k = list(spec.ids).index(int(uav_id))
         self.P = P = pickup_poses(spec, ground, settings)
+        self.rest = rest_height(spec)                # [m] the load's centre above the ground at rest
         self.machine = machine_for(spec, ground, settings, speed)
         self.yaw = float(P.yaw[k])
         self.wire = tuple(float(x) for x in P.wire_dir[k])
@@ -570,9 +601,12 @@ class PhaseRunner:
             load = self._transport_load()
             off = p0 - load
             sd = self._set_down(load)
-            L = float(np.linalg.norm(off))
-            end = sd + off * ((L - TIGHT_GAP) / L)
+            att = self._transport_attach()               # a rigid load's attachment point (None: a point mass)
+            wire = off if att is None else off - att
+            L = float(np.linalg.norm(wire))
+            end = (sd if att is None else sd + att) + wire * ((L - TIGHT_GAP) / L)
             self.lower_offset = off
+            self.lower_att, self.lower_wire = att, wire
             self.set_down = sd
             self.yaw = float(r.psi)
             if r.wire_dir is not None:
@@ -583,8 +617,9 @@ class PhaseRunner:
             self.factor = (1.0, 1.0, t, 0.0)
         elif phase == RELEASE:
             half = 0.5 * s.release_time
-            L = float(np.linalg.norm(self.lower_offset))
-            inside = self.set_down + self.lower_offset * ((L - s.pickup_slack) / L)
+            wire, att = self.lower_wire, self.lower_att
+            L = float(np.linalg.norm(wire))
+            inside = (self.set_down if att is None else self.set_down + att) + wire * ((L - s.pickup_slack) / L)
             self.move = Move(tuple(ref_now), tuple(inside), t + half, half)
             self.factor = (f_now, 0.0, t, half)
         elif phase == LAND:
@@ -603,7 +638,11 @@ class PhaseRunner:
                 self.factor = (f_now, f_now, t, 0.0)
 
     def _set_down(self, load) -> np.ndarray:
-        return set_down_point(self.spec, self.ground, self.s)
+        """Where the load's centre is set down: set_down_point, raised by its rest height."""
+        sd = set_down_point(self.spec, self.ground, self.s)
+        if self.rest:
+            sd[2] = self.ground.z - self.rest
+        return sd
 
     def update(self, state, transport_ref, gamma: float | None = None) -> int:
         """The phase of this state (a cpf_core.cdr.StateArrays), advancing the rule once per step;
@@ -613,7 +652,7 @@ class PhaseRunner:
         if k <= self.checked:
             return self.machine.phase
         self.checked = k
-        x = Sample.of_state(state, self.ground.z)
+        x = Sample.of_state(state, self.ground.z, self.rest)
         self._load_on_ground = x.load_on_ground
         self._gamma = gamma
         if self.first is None:
@@ -648,6 +687,15 @@ class PhaseRunner:
         from .formation import formation_paths
         g = self._gamma if self._gamma is not None else float(self.spec.gamma0[self.k])
         return np.asarray(formation_paths(self.spec)[self.k].load_position(float(g)), dtype=float)
+
+    def _transport_attach(self) -> np.ndarray:
+        """This slot's attachment point from the load's centre at this agent's gamma (None: a point mass)."""
+        from .formation import formation_paths
+        fp = formation_paths(self.spec)[self.k]
+        if not hasattr(fp, 'attach_offset'):
+            return None
+        g = self._gamma if self._gamma is not None else float(self.spec.gamma0[self.k])
+        return np.asarray(fp.attach_offset(float(g)), dtype=float)
 
     def reference(self, t: float) -> PhaseRef:
         """The reference [m, ned] to fly at sim time t outside TRANSPORT."""

@@ -626,7 +626,7 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     duration, sim = _num(m, 'duration', '', positive=True), _parse_sim(m)
     load_control = _parse_load_control(m)
     if body is not None:
-        l_list = _rigid_formation(body, l_list, team, ground)
+        l_list = _rigid_formation(body, l_list, team)
         try:
             check_rigid(load_control)
         except LoadControlError as e:
@@ -649,13 +649,11 @@ def scenario_from_dict(d, uav_count: int | None = None, source: str = '') -> Sce
     return scn
 
 
-def _rigid_formation(body, l_list, team: _Team, ground) -> list:
+def _rigid_formation(body, l_list, team: _Team) -> list:
     """The azimuths l of a rigid load's formation: the user's, else each wire's attachment
     point's (its wire leans out radially, so that wires at one elevation from points at one
     distance from the centre meet on the vertical through it: docs/rigid_load.md). What a rigid
     load cannot do yet is refused, the key named."""
-    if ground is not None:
-        raise _err('load.kind', 'a rigid load with a ground is not simulated yet (issue 32: a box on the ground)')
     if 'formation.l' in team.given and not team.rescale:
         return l_list
     r = body.attach

@@ -261,3 +261,57 @@ def test_hold_from_transport_holds_transport_s_reference_not_lift_s():
     ref = r.reference(95.0)
     assert np.allclose(ref.p, here.p) and not ref.dp.any() and ref.factor == 1.0
     assert ref.psi == pytest.approx(here.psi) and ref.tension_per_kg == pytest.approx(here.tension_per_kg)
+
+
+# ------------------------------------------------------------------ a rigid box (issue 32, config/pickup_box.yaml)
+BOX = {'uavs': {'count': 4}, 'load': {'kind': 'rigid', 'mass': 2.0, 'sides': [0.8, 0.6, 0.3], 'attach': 'top_corners'},
+       'load_control': {'law': 'tilt'}}
+
+
+def test_the_poses_of_a_box_put_each_wire_at_its_length_from_its_corner_with_the_box_flat_on_the_ground():
+    """The box's centre rests half its height (0.15 m) above the ground below the start of the
+    path; each UAV's pick-up poses are its wire's length less the slack (TIGHT_GAP, pickup_slack)
+    from its attachment point on the box lying there level, along the first pose's wire; LIFT
+    raises the whole formation straight up to the first pose, the box's centre from 0.15 to 10 m."""
+    from cpf_core.formation import formation_paths
+    scn = pickup(**BOX)
+    spec = MissionSpec.from_scenario(scn)
+    assert spec.load_rest_height == pytest.approx(0.15, abs=1e-15)
+    for src in (scn, spec):
+        P = pickup_poses(src, src.ground, src.phases)
+        L = scn.wire_lengths
+        assert np.allclose(P.pickup, [10.0, 0.0, -0.15], atol=1e-12)
+        fps = formation_paths(src)
+        att = np.array([fp.attach_offset(0.0) for fp in fps])
+        corner = P.pickup + att                              # the attachment points of the box on the ground
+        assert np.allclose(corner[:, 2], -0.3, atol=1e-12)    # the top corners, 0.3 m up
+        assert np.allclose(np.linalg.norm(P.taut - corner, axis=1), L - TIGHT_GAP, atol=1e-12)
+        assert np.allclose(np.linalg.norm(P.slack - corner, axis=1), L - scn.phases.pickup_slack, atol=1e-12)
+        u = np.array([fp.eval(0.0).wire_dir for fp in fps])
+        assert np.allclose((P.taut - corner) / (L - TIGHT_GAP)[:, None], u, atol=1e-12)
+        at_length = corner + u * L[:, None]
+        assert np.allclose(P.start - at_length, [0.0, 0.0, -9.85], atol=1e-9)   # the centre from 0.15 to 10 m
+        assert np.allclose(np.linalg.norm(P.pads[:, :2] - P.pickup[:2], axis=1), scn.phases.pad_radius)
+
+
+def test_a_box_at_rest_on_the_ground_is_at_zero_height_and_is_set_down_with_its_centre_half_its_height_up():
+    from cpf_core.formation import formation_paths
+    scn = pickup(**BOX)
+    spec = MissionSpec.from_scenario(scn)
+    s = _State(0, np.zeros((4, 3)))
+    s.load_p = np.array([10.0, 0.0, -0.15])
+    assert Sample.of_state(s, 0.0, spec.load_rest_height).load_height == pytest.approx(0.0, abs=1e-15)
+    assert Sample.of_state(s, 0.0).load_height == pytest.approx(0.15)          # a point mass's
+    r = PhaseRunner(spec, 3, spec.ground, spec.phases, SpeedProfile(spec.profile))
+    fp = formation_paths(spec)[2]
+    r._gamma = 62.0
+    r.machine._go(100.0, LOWER)
+    r._entered(LOWER, 100.0, lambda: fp.eval(62.0))
+    assert np.allclose(r.set_down, [10.0, 0.0, -0.15], atol=1e-6)              # the circle's end, the centre up
+    corner = r.set_down + fp.attach_offset(62.0)
+    end = r.reference(114.0).p
+    assert np.linalg.norm(end - corner) == pytest.approx(scn.wire_lengths[2] - TIGHT_GAP, abs=1e-12)
+    r.machine._go(114.0, RELEASE)
+    r._entered(RELEASE, 114.0, None)
+    assert np.linalg.norm(r.reference(118.0).p - corner) == pytest.approx(scn.wire_lengths[2] - scn.phases.pickup_slack,
+                                                                          abs=1e-12)

@@ -38,6 +38,7 @@ bool ground                                # true: the mission starts with the l
 float64 ground_height                      # [m] height of the ground plane above the origin: the plane z = -ground_height [ned]
 float64 ground_friction                    # Coulomb coefficient of the ground [-] (the sim's; for the record)
 float64 pad_radius                         # [m] horizontal distance of each UAV's pad from the load, at its slot's azimuth
+float64 load_rest_height                   # [m] a rigid load's centre of mass above the ground when it rests level on it (its box's half height); 0: a point mass
 float64 pickup_slack                       # [m] TAKEOFF ends this far inside each wire's length (wires slack)
 float64 takeoff_time                       # [s] nominal duration of TAKEOFF
 float64 pretension_time                    # [s] of PRETENSION: the wires tightened in the first half, the tensions ramped in the second

@@ -17,6 +17,7 @@ from cpf_core.scenario import ScenarioError
 from .attitude import desired_attitude, limit_forces
 from .dynamics import Dynamics
 from .params import SimParams, per_uav
+from .rigid import RigidWires
 from .state import E3, SimState, layout
 
 MAX_IMBALANCE = 0.02          # [fraction of m_l g] unbalanced start accepted (see initial_state)
@@ -52,6 +53,11 @@ def initial_state(scn):
             # point, all at rest, motors idle (a zero command) until the agents take off
             from cpf_core.phases import pickup_poses
             P = pickup_poses(scn, scn.ground, scn.phases)
+            if params.rigid_load is not None:        # the box level with the first pose's heading
+                from .state import rotation_to_quaternion
+                R0 = formation_paths(scn)[0].load_attitude(float(scn.gamma0[0]))
+                state = rigid_ground_state(params, P.pads, P.pickup, rotation_to_quaternion(R0), yaw=P.yaw)
+                return params, state, np.zeros((params.n_uav, 3)), 0.0
             return params, ground_state(params, P.pads, P.pickup, yaw=P.yaw), np.zeros((params.n_uav, 3)), 0.0
         paths = formation_paths(scn)
         refs = [fp.eval(0.0) for fp in paths]
@@ -282,6 +288,51 @@ def ground_state(params: SimParams, uav_positions, load_position, yaw=0.0) -> Si
         raise SetupError(f'ground_state: {e}') from None
     state.contact = on
     return state
+
+
+def rigid_ground_state(params: SimParams, uav_positions, load_position, load_attitude=(0.0, 0.0, 0.0, 1.0),
+                       yaw=0.0) -> SimState:
+    """``ground_state`` for a rigid load (``params.rigid_load``): every body at rest, each UAV level
+    with yaw ``yaw``, the load's centre at ``load_position`` with attitude ``load_attitude`` (x, y,
+    z, w); the UAVs and the box's corners at the plane (within GROUND_TOL) in contact
+    (``SimState.contact``'s rows N.. are the corners: cpf_sim.rigid_ground), a wire taut if its
+    length to its attachment point is within GROUND_TOL of L_i. Raises SetupError if the params
+    have no ground or no rigid load, a value is not finite, a UAV or a corner is below the ground,
+    or a wire is stretched beyond its length."""
+    from .rigid_ground import RigidGround
+    gz = params.ground_z
+    if gz is None or params.rigid_load is None:
+        raise SetupError('rigid_ground_state: the parameters need a ground (ground_z) and a rigid load (rigid_load)')
+    n = params.n_uav
+    try:
+        p = per_uav('uav_positions', uav_positions, n, (3,))
+        yaw = per_uav('yaw', yaw, n)
+    except ValueError as e:
+        raise SetupError(f'rigid_ground_state: {e}') from None
+    pl = np.array(load_position, dtype=float).reshape(-1)
+    q = np.array(load_attitude, dtype=float).reshape(-1)
+    if pl.shape != (3,) or q.shape != (4,) or not (np.all(np.isfinite(pl)) and np.all(np.isfinite(q))):
+        raise SetupError(f'rigid_ground_state: load_position must be 3 and load_attitude 4 finite numbers, '
+                         f'got {pl.tolist()} and {q.tolist()}')
+    q = q / np.linalg.norm(q)
+    on = np.abs(p[:, 2] - gz) <= GROUND_TOL
+    p[on, 2] = gz
+    R = desired_attitude(np.broadcast_to(E3, (n, 3)), yaw)
+    lay = layout(n, True)
+    x = lay.pack(p=p, pl=pl, v=np.zeros((n, 3)), vl=np.zeros(3), R=R, w=np.zeros((n, 3)), ql=q, wl=np.zeros(3))
+    ground = RigidGround(params)
+    z = ground.heights(x)
+    if np.any(z > gz + GROUND_TOL):
+        k = int(np.argmax(z - gz))
+        who = f'corner {k - n} of the load\'s box' if k >= n else f'UAV {k + 1}'
+        raise SetupError(f'rigid_ground_state: {who} is {z[k] - gz:.6g} m below the ground (ground_z = {gz:.6g} m, '
+                         f'NED: z down)')
+    d = RigidWires(params).distances(x)
+    err = d - params.wire_length
+    if np.any(err > GROUND_TOL):
+        i = int(np.argmax(err))
+        raise SetupError(f'rigid_ground_state: wire {i + 1} is {err[i]:.6g} m longer than its {params.wire_length[i]:g} m')
+    return SimState(x=x, yaw_sp=yaw.copy(), taut=np.abs(err) <= GROUND_TOL, contact=np.abs(z - gz) <= GROUND_TOL)
 
 
 def rigid_hover_state(params: SimParams, directions, load_position, load_attitude=(0.0, 0.0, 0.0, 1.0), yaw=0.0,

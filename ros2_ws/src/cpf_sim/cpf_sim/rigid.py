@@ -18,9 +18,8 @@ point-mass system of ``cpf_sim.wires.Wires.woodbury``: test_rigid.py checks that
 A slack wire that comes taut again is an impact (``retighten``): the positions are projected back
 onto the wires' lengths and an inelastic impulse stops the taut wires' stretching, both through
 the same matrix K. ``Dynamics`` integrates with the compiled ``cpf_sim.kernels.rk4_rigid``, whose
-reference ``solve`` is. Not yet here (issue 32's other parts): ground contact for a box. Frames:
-world NED, body axes x
-forward, y right, z down; quaternions (x, y, z, w), body to world, as in cpf_msgs.
+reference ``solve`` is. A box on the ground is ``cpf_sim.rigid_ground``. Frames: world NED, body
+axes x forward, y right, z down; quaternions (x, y, z, w), body to world, as in cpf_msgs.
 """
 from __future__ import annotations
 

@@ -150,3 +150,36 @@ def test_a_box_on_the_ground_bears_what_its_wires_do_not_carry():
         pl0 = s.pl.copy() if pl0 is None else pl0
         assert np.max(np.abs(s.pl - pl0)) < 1e-9
     assert 0.4 < np.sum(info.normal_force) / (MASS * P.gravity) < 0.6
+
+
+def test_the_pickup_starts_with_the_box_flat_on_the_ground_and_the_uavs_on_their_pads():
+    """config/pickup_box.yaml's start (cpf_sim.initial.initial_state): the UAVs on their pads, the
+    box's four bottom corners on the ground with its centre 0.15 m up, level with the first pose's
+    heading, every wire slack, nothing moving, and no hover force."""
+    import os
+    from cpf_core.scenario import load_scenario
+    from cpf_sim.initial import initial_state
+    root = os.path.join(os.path.dirname(__file__), '..', '..', '..', '..')
+    scn = load_scenario(os.path.join(root, 'config', 'pickup_box.yaml'))
+    P, s, hover, imbalance = initial_state(scn)
+    assert P.rigid_load is not None and P.ground_z == 0.0
+    assert s.contact[:N].all() and np.flatnonzero(s.contact[N:]).tolist() == [b - N for b in BOTTOM]
+    assert np.allclose(s.pl, [10.0, 0.0, -0.15], atol=1e-12) and np.all(s.p[:, 2] == 0.0)
+    assert quat_to_matrix(s.ql)[2, 2] == pytest.approx(1.0, abs=1e-15)
+    assert not s.taut.any() and not hover.any() and imbalance == 0.0
+    assert not s.v.any() and not s.vl.any() and not s.wl.any()
+
+
+def test_a_start_with_the_box_through_the_ground_is_refused_naming_its_corner():
+    from cpf_sim.initial import SetupError, rigid_ground_state
+    P, dyn, s, f = _setup(height=0.15)
+    pads = s.p.copy()
+    pads[:, 2] = 0.0
+    with pytest.raises(SetupError, match=r"^rigid_ground_state: corner \d of the load's box is 0\.05 m below the ground"):
+        rigid_ground_state(P, pads, [0.0, 0.0, -0.1])
+    with pytest.raises(SetupError, match=r'^rigid_ground_state: UAV 2 is 0\.5 m below the ground'):
+        bad = pads.copy()
+        bad[1, 2] = 0.5
+        rigid_ground_state(P, bad, [0.0, 0.0, -0.15])
+    st = rigid_ground_state(P, pads, [0.0, 0.0, -0.15])
+    assert st.contact[:N].all() and np.flatnonzero(st.contact).tolist()[N:] == BOTTOM

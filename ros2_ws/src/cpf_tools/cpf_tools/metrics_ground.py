@@ -9,6 +9,7 @@ from cpf_core.phases import (HOLD as PHASE_HOLD, LAND as PHASE_LAND, LIFT as PHA
                              TRANSPORT as PHASE_TRANSPORT)
 
 from .bag_read import load_path_spec
+from .metrics_rigid import has_rigid, load_attitude_errors
 from .metrics_run import run_metrics
 from .series import finite_max as _max, slice_window, swing_angle
 from .targets import CRUISE_TRIM, T_SETTLE
@@ -89,6 +90,8 @@ def ground_metrics(data, t_settle=T_SETTLE, trim=CRUISE_TRIM):
     (target < 0.3); set_down [x, y, z] [m, ned] the mission's
     set-down point; set_down_error [m] the load's horizontal distance from it at the end of
     RELEASE (its last state), or at the end of the run when RELEASE did not end (target < 0.2);
+    set_down_tilt_deg [deg] with a rigid load (metrics_rigid.has_rigid) only: its tilt from level
+    in that state (target < 2: it lies flat);
     uav_touchdown_time {id: [s]} each UAV's first touchdown in LAND (as the load's);
     uav_landing_speed {id: [m/s]} its |v_z| in the state before (NaN: it did not touch down in
     LAND); uav_landing_speed_max [m/s] their max (NaN if one did not land; target < 0.5);
@@ -172,6 +175,8 @@ def ground_metrics(data, t_settle=T_SETTLE, trim=CRUISE_TRIM):
     rel = np.flatnonzero(ph == PHASE_RELEASE)
     end = int(rel[-1]) if rel.size and (rel[-1] + 1 < k) else k - 1
     g['set_down_error'] = float(math.hypot(lp[end, 0] - sd[0], lp[end, 1] - sd[1])) if k else float('nan')
+    if k and has_rigid(data):                            # a rigid load: does it lie flat where it was set down?
+        g['set_down_tilt_deg'] = float(load_attitude_errors(data)[1][end])
 
     # landing
     uon = data.get('uav_on_ground', np.zeros((k, len(ids)), bool))

@@ -26,6 +26,7 @@ The tables, what judges them, and where each comes from (README / docs):
 - FAULT: losing a vehicle in flight (issue 21), on compute_metrics with its 'fault' section;
 - GROUND: a mission from the ground and back (issue 22), on its 'ground' section alone
   (ground_metrics); PICKUP / PICKUP_LARGE: on compute_metrics, with TRANSPORT's bounds;
+  GROUND_BOX / PICKUP_BOX: the same for a rigid box (issue 32), which must also lie flat;
 - MONITOR: what the live monitor judges (cpf_tools.monitor);
 - LOAD_CALM, LOAD_PUSH: the tilt law of issue 30, in calm air and under a steady push on the load;
 - tension_share(expected): the mean cruise tension against an analytic share the caller computes.
@@ -150,11 +151,18 @@ GROUND = (
     Target('agents_agree', '==', True, 'every agent reported the same phases with the same start times'),
     Target('final_phase', '==', 'DONE', 'the mission ended landed (DONE), not in HOLD'),
 )
+# a rigid box from the ground and back (issue 32's fifth row, config/pickup_box.yaml): GROUND's bounds,
+# the box set down flat, and not the whole mission's peak: a box lands on an edge first and rocks onto its
+# face, and for those 20-30 ms one wire holds up to half its weight (docs/rigid_load.md, "From the
+# ground and back"); the issue bounds the snatch
+GROUND_BOX = tuple(t for t in GROUND if t.key != 'peak_ratio') + (
+    Target('set_down_tilt_deg', '<', 2.0, 'the box\'s tilt from level where it was set down [deg]'),)
 _PICKUP_RUN = (Target('hold_reason', '==', '', 'no HOLD'),
                Target('model_breaks', '==', 0, 'steps at which the physics left its model'))
 _NO_REJECTED = Target('rejected_commands', '==', 0, 'commands refused by the sim')
 PICKUP = within('ground', GROUND + _PICKUP_RUN + within('transport', PAPER)) + (_NO_REJECTED,)
 PICKUP_LARGE = merge(PICKUP, within('ground.transport', LARGE_TEAM))
+PICKUP_BOX = within('ground', GROUND_BOX + _PICKUP_RUN + within('transport', PAPER)) + (_NO_REJECTED,)
 
 # the live monitor's verdict (cpf_tools.monitor: DIVERGED, PHYSICS LEFT ITS MODEL)
 MONITOR = (COORDINATION, RESIDUAL)

@@ -75,6 +75,7 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
                    for k in range(spec.n)]
     m.tilt_enabled = bool(spec.tilt)
     m.load_heading_fixed, m.load_heading = bool(spec.load_heading_fixed), float(spec.load_heading)
+    m.load_rest_height = float(spec.load_rest_height)
     m.load_mass = float(spec.load_mass)
     m.transition_time = float(spec.transition_time)
     m.lost = [int(i) for i in spec.lost]

@@ -61,6 +61,7 @@ ground: false
 ground_height: 0.0
 ground_friction: 0.0
 pad_radius: 0.0
+load_rest_height: 0.0
 pickup_slack: 0.0
 takeoff_time: 0.0
 pretension_time: 0.0
