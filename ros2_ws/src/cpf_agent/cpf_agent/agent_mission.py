@@ -33,7 +33,9 @@ def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callab
 
     When eval_fn is the ``eval`` method of an object that also has ``eval_dp(gamma)`` (p_d' alone
     as 3 floats: cpf_core.formation.FormationPath), the two side points use eval_dp instead
-    of a full evaluation; the numbers are the same.
+    of a full evaluation; the numbers are the same. When it also has ``eval_smoothed(gamma,
+    window)`` (cpf_core.level_formation.LevelFormationPath), that gives the whole reference, the
+    same numbers again.
     """
     w = float(window)
     if not (math.isfinite(w) and w >= 0.0):
@@ -42,6 +44,15 @@ def smoothed_reference(eval_fn: Callable[[float], Any], window: float) -> Callab
         return eval_fn
     two_w = 2.0 * w
     owner = getattr(eval_fn, '__self__', None)
+    is_eval = getattr(eval_fn, '__func__', None) is getattr(type(owner), 'eval', None)
+    # a level rigid load's path: the same numbers, in one call (its own method, not one that a
+    # wrapper such as cpf_core.level_formation.LevelTransition hands on from the path it blends to)
+    if is_eval and getattr(type(owner), 'eval_smoothed', None) is not None:
+        smoothed = owner.eval_smoothed
+
+        def ref_smoothed(gamma: float):
+            return smoothed(gamma, w)
+        return ref_smoothed
     dp_fn = getattr(owner, 'eval_dp', None)
     if dp_fn is not None and getattr(eval_fn, '__func__', None) is getattr(type(owner), 'eval', None):
 

@@ -117,6 +117,28 @@ class LevelSlots:
         return out
 
 
+    def slots_at(self, gammas):
+        """``slots`` at several gammas in one compiled call (``level_kernel.slots_many``), uncached,
+        the same numbers: (offsets (K,N,3), u (K,N,3), tensions (K,N))."""
+        fr = self.frame
+        K = len(gammas)
+        W = np.empty((K, 3))
+        psi = np.empty(K)
+        g, bias = fr.gravity, fr.bias
+        for k, gamma in enumerate(gammas):
+            P = fr.path.jet_list_third_order(gamma)
+            v, v1, _, _ = fr.profile.eval_third_order(gamma)
+            p1, p2 = P[1], P[2]
+            w0, w1, w2 = (-(p2[0] * v * v + p1[0] * v * v1), -(p2[1] * v * v + p1[1] * v * v1),
+                          -(p2[2] * v * v + p1[2] * v * v1) + g)
+            if bias is not None:
+                w0, w1, w2 = w0 + float(bias[0]), w1 + float(bias[1]), w2 + float(bias[2])
+            W[k, 0], W[k, 1], W[k, 2] = w0, w1, w2
+            psi[k] = self._heading(p1)
+        return level_kernel.slots_many(self.share, self.rho_hat, self.attach, self.lengths, W, psi, bool(fr.tilt),
+                                       self.line_dir, self.line_point, WEIGHT)
+
+
 class LevelFormationPath:
     """UAV ``index``'s path on a level rigid load: a cpf_core.formation.FormationPath's interface
     (what it does not define is its ``base``'s: frame, mu, l, wire_length, rho, attach, share, ...),
@@ -152,6 +174,29 @@ class LevelFormationPath:
         d2 = (op - 2.0 * o + om) / (h * h)
         return FormationRef(np.array(P[0]) + o, np.array(P[1]) + d1, np.array(P[2]) + d2,
                             psi, s1, v, v1, s2, v2, tuple(float(x) for x in u), T)
+
+    def eval_smoothed(self, gamma: float, window: float) -> FormationRef:
+        """``eval`` with p_d'' averaged over +-``window`` [m of gamma], (eval_dp(gamma + window) -
+        eval_dp(gamma - window)) / (2 window), as cpf_agent.agent_mission.smoothed_reference takes
+        it: the same numbers, its seven allocations in one compiled call (LevelSlots.slots_at)."""
+        gamma = float(gamma)
+        h, w = FD_STEP, float(window)
+        gp, gm = gamma + w, gamma - w
+        off, u, T = self.level.slots_at((gamma, gamma + h, gamma - h, gp + h, gp - h, gm + h, gm - h))
+        i = self.index
+        o = off[:, i]
+        P, (v, v1, v2, _), (psi, s1, s2), _, _ = self.frame.state(gamma)
+        d1 = (o[1] - o[2]) / (2.0 * h)
+        dp_p = (o[3] - o[4]) / (2.0 * h)                 # eval_dp's at gamma + window and - window
+        dp_m = (o[5] - o[6]) / (2.0 * h)
+        jets = self.frame.path.jet_list_third_order
+        a, b = jets(gp)[1], jets(gm)[1]
+        two_w = 2.0 * w
+        ax, ay, az = a[0] + float(dp_p[0]), a[1] + float(dp_p[1]), a[2] + float(dp_p[2])
+        bx, by, bz = b[0] + float(dp_m[0]), b[1] + float(dp_m[1]), b[2] + float(dp_m[2])
+        ddp = np.array(((ax - bx) / two_w, (ay - by) / two_w, (az - bz) / two_w))
+        return FormationRef(np.array(P[0]) + o[0], np.array(P[1]) + d1, ddp, psi, s1, v, v1, s2, v2,
+                            tuple(float(x) for x in u[0, i]), float(T[0, i]))
 
     def eval_dp(self, gamma: float) -> tuple[float, float, float]:
         gamma = float(gamma)

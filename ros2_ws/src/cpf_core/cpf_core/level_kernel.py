@@ -1,7 +1,8 @@
 """The level formation's allocation at one gamma (cpf_core.level_formation, steps 1-3 of its module
 doc; docs/rigid_load.md, "Holding the load level"), compiled with numba: an agent evaluates it
-seven times a step (its reference, p_d' and p_d'' by differences, and p_d'' averaged), which in
-numpy cost about 30 times the point mass's whole reference.
+at seven gammas a step (its reference, p_d' and p_d'' by differences, and p_d'' averaged), which in
+numpy cost about 30 times the point mass's whole reference; ``slots_many`` takes the seven in one
+call (``LevelFormationPath.eval_smoothed``).
 
 ``slots(share, rho_hat, attach, lengths, w, psi, tilt, line_dir, line_point, weight)``: share
 (N,3) the formation's k_i, rho_hat (N,3) its unit wire directions in the load frame, attach (N,3)
@@ -24,12 +25,14 @@ import numpy as np
 
 from .jit import njit
 
-__all__ = ['slots']
+__all__ = ['slots', 'slots_many']
 
 _A2 = 'float64[:, ::1]'
 _V = 'float64[::1]'
 _SIG = (f'Tuple((float64[:, ::1], float64[:, ::1], float64[::1]))({_A2}, {_A2}, {_A2}, {_V}, {_V}, float64, boolean, '
         f'{_V}, {_V}, float64)')
+_A3 = 'float64[:, :, ::1]'
+_SIG_MANY = (f'Tuple(({_A3}, {_A3}, {_A2}))({_A2}, {_A2}, {_A2}, {_V}, {_A2}, {_V}, boolean, {_V}, {_V}, float64)')
 PIVOT_TOL = 1e-12       # [-] a pivot below this times the largest: a free component (lam's null direction)
 
 
@@ -168,4 +171,20 @@ def slots(share, rho_hat, attach, lengths, w, psi, tilt, line_dir, line_point, w
         for k in range(3):
             u[i, k] = t[k] / Ti
             off[i, k] = arms[i, k] + lengths[i] * u[i, k]
+    return off, u, T
+
+
+@njit(_SIG_MANY)
+def slots_many(share, rho_hat, attach, lengths, W, psi, tilt, line_dir, line_point, weight):
+    """``slots`` at K gammas in one call: W (K,3) their w, psi (K,) their headings; returns (offsets
+    (K,N,3), u (K,N,3), tensions (K,N)), row k ``slots``' result for W[k], psi[k], the same numbers."""
+    K, n = W.shape[0], share.shape[0]
+    off = np.empty((K, n, 3))
+    u = np.empty((K, n, 3))
+    T = np.empty((K, n))
+    for k in range(K):
+        o, uk, tk = slots(share, rho_hat, attach, lengths, W[k], psi[k], tilt, line_dir, line_point, weight)
+        off[k] = o
+        u[k] = uk
+        T[k] = tk
     return off, u, T

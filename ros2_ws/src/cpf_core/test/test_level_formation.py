@@ -197,3 +197,26 @@ def test_the_attachment_offset_is_where_the_slot_puts_the_wires_end(name):
         for g in (24.0, 27.0, 31.0):
             np.testing.assert_array_equal(tr.attach_offset(g), turned.attach_offset(g))
         assert np.linalg.norm(turned.attach_offset(27.0) - fps[0].attach_offset(27.0)) > 0.1
+
+
+@pytest.mark.parametrize('name', ['box', 'plate', 'bar'])
+def test_the_smoothed_reference_in_one_call_is_the_straightforward_one_bit_for_bit(name):
+    """LevelFormationPath.eval_smoothed (its seven allocations in one compiled call,
+    level_kernel.slots_many) against eval with p_d'' replaced by (eval_dp(gamma + w) - eval_dp(gamma
+    - w)) / (2 w), what cpf_agent.agent_mission.smoothed_reference computed from them: every field
+    equal, at 50 seeded gammas over the mission, with and without a load law's bias."""
+    fps = _paths(name)
+    rng = np.random.default_rng(32)
+    w = 0.5
+    for bias in (None, (0.3, -0.2, 0.1)):
+        for fp in fps:
+            fp.frame.set_bias(bias)
+            for g in rng.uniform(0.0, 62.8, 50):
+                r = fp.eval(g)
+                ax, ay, az = fp.eval_dp(g + w)
+                bx, by, bz = fp.eval_dp(g - w)
+                want = r._replace(ddp=np.array(((ax - bx) / (2 * w), (ay - by) / (2 * w), (az - bz) / (2 * w))))
+                got = fp.eval_smoothed(g, w)
+                for a, b in zip(got, want):
+                    assert np.array_equal(np.asarray(a), np.asarray(b)), (name, bias, g, a, b)
+            fp.frame.set_bias(None)
