@@ -168,6 +168,9 @@ class MissionSpec:
         rest = float(kw.get('load_rest_height', 0.0))
         if not (math.isfinite(rest) and rest >= 0.0):
             raise MissionSpecError(f'load_rest_height must be finite and >= 0 [m], got {kw.get("load_rest_height")!r}')
+        if rest > 0.0 and attach is None:
+            raise MissionSpecError(f'load_rest_height {rest:g} m is a rigid load\'s, and the mission has a point mass '
+                                   f'(no attachment points)')
         ground, phases = kw.get('ground'), kw.get('phases')
         if ground is not None and phases is None:
             raise MissionSpecError('a mission with a ground needs its phase settings')

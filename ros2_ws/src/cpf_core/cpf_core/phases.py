@@ -336,6 +336,9 @@ def ground_problem(scn) -> str:
                     f'(phases.pad_radius) and the load below the start of the path)')
     s, L = scn.phases, float(np.min(scn.wire_lengths))
     body = getattr(scn, 'load_body', None)
+    if body is not None and np.ptp(np.asarray(scn.gamma0, dtype=float)) > 0.0:
+        return ('initial.gamma: a rigid load starts lying level on the ground with one heading, the first pose\'s '
+                'at one gamma: every UAV must start at the same gamma')
     if body is not None and s.pad_radius <= 0.5 * math.hypot(float(body.sides[0]), float(body.sides[1])) + PAD_CLEARANCE:
         return (f'phases.pad_radius: {s.pad_radius:g} m puts a pad within {PAD_CLEARANCE:g} m of the load\'s box '
                 f'(its corners are {0.5 * math.hypot(float(body.sides[0]), float(body.sides[1])):g} m from its centre)')

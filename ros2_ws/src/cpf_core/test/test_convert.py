@@ -148,3 +148,21 @@ def test_graph_round_trip():
     msg.edges_to = msg.edges_to[:-1]
     with pytest.raises(GraphError, match='differ in length'):
         graph_from_msg(msg)
+
+
+def test_a_rigid_loads_rest_height_crosses_the_mission_and_a_point_mass_cannot_have_one():
+    """Mission.load_rest_height: the box's half height from config/pickup_box.yaml, 0 for the paper's
+    point mass, through the message and back; a point-mass mission with one is refused."""
+    pickup_box = load_scenario(os.path.join(os.path.dirname(BOX), 'pickup_box.yaml'))
+    spec = MissionSpec.from_scenario(pickup_box)
+    msg = mission_to_msg(spec)
+    assert msg.load_rest_height == 0.15 and mission_from_msg(msg).load_rest_height == 0.15
+    back = mission_from_msg(msg)
+    assert back.same_content(spec)
+    msg.load_rest_height = 0.2
+    assert not mission_from_msg(msg).same_content(spec)
+    assert mission_to_msg(load_scenario()).load_rest_height == 0.0
+    point = mission_to_msg(load_scenario())
+    point.load_rest_height = 0.15
+    with pytest.raises(MissionSpecError, match=r"^load_rest_height 0\.15 m is a rigid load's, and the mission has a point mass"):
+        mission_from_msg(point)

@@ -220,3 +220,21 @@ def test_the_smoothed_reference_in_one_call_is_the_straightforward_one_bit_for_b
                 for a, b in zip(got, want):
                     assert np.array_equal(np.asarray(a), np.asarray(b)), (name, bias, g, a, b)
             fp.frame.set_bias(None)
+
+
+def test_the_agents_reference_takes_the_one_call_path_of_a_level_path_only():
+    """cpf_agent.agent_mission.smoothed_reference: a LevelFormationPath's eval goes to its own
+    eval_smoothed; a LevelTransition's (which hands unknown attributes on to the path it blends
+    to) does not, and blends."""
+    from unittest import mock
+    from cpf_agent.agent_mission import smoothed_reference
+    from cpf_core.level_formation import LevelTransition
+    fps = _paths('box')
+    with mock.patch.object(LevelFormationPath, 'eval_smoothed', autospec=True,
+                           side_effect=LevelFormationPath.eval_smoothed) as spy:
+        r = smoothed_reference(fps[0].eval, 0.5)(10.0)
+        assert spy.call_count == 1 and np.array_equal(r.p, fps[0].eval(10.0).p)
+        tr = LevelTransition(fps[1], fps[0], 9.0, 4.0, 4)
+        got = smoothed_reference(tr.eval, 0.5)(10.0)
+        assert spy.call_count == 1                          # the transition's own eval, not its target's
+        assert not np.allclose(got.p, fps[0].eval(10.0).p)  # blended, a quarter of the way

@@ -315,3 +315,10 @@ def test_a_box_at_rest_on_the_ground_is_at_zero_height_and_is_set_down_with_its_
     r._entered(RELEASE, 114.0, None)
     assert np.linalg.norm(r.reference(118.0).p - corner) == pytest.approx(scn.wire_lengths[2] - scn.phases.pickup_slack,
                                                                           abs=1e-12)
+
+
+def test_a_box_on_the_ground_needs_one_start_gamma_and_pads_clear_of_it():
+    with pytest.raises(ScenarioError, match=r'^initial\.gamma: a rigid load starts lying level on the ground'):
+        pickup(**dict(BOX, initial={'gamma': [0.0, 0.1, 0.0, 0.0]}))
+    with pytest.raises(ScenarioError, match=r"^phases\.pad_radius: 0\.8 m puts a pad within 0\.5 m of the load's box"):
+        pickup(**dict(BOX, phases={'pad_radius': 0.8}))

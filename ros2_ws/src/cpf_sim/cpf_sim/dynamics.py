@@ -24,7 +24,7 @@ from .kernels import constants, rigid_wires, rk4_free, rk4_rigid, wire_outputs, 
 from .params import SimParams
 from .rigid import RigidWires, quat_rate
 from .rigid_ground import RigidGround
-from .state import E3, SimState, StateViews, StepInfo, layout
+from .state import E3, RIGID_GROUND_ITEMS, SimState, StateViews, StepInfo, layout
 from .wires import REL_TOL, RETAUT_TOL, STRETCH_TOL, TENSION_TOL, Wires
 
 __all__ = ['Dynamics', 'TENSION_TOL', 'RETAUT_TOL', 'RESIDUAL_TOL', 'CONTACT_FRACTION', 'STICK_SPEED']
@@ -80,7 +80,7 @@ class Dynamics:
         self._Lw = P.wire_length
         self._n3 = 3 * n
         self._gz = P.ground_z
-        self._nb = n + 1 if self.ground is None else self.ground.nb   # the ground's items
+        self._nb = n + (RIGID_GROUND_ITEMS if rigid else 1)   # the ground's items: the UAVs, the load or its corners
         self._max_events = 2 * n + 4 + (0 if P.ground_z is None else 3 * self._nb)
         lay = self._lay                                  # the compiled step's fixed offsets
         if (lay.pl.start, lay.v.start, lay.vl.start, lay.R.start, lay.w.start) != (
@@ -649,13 +649,19 @@ class Dynamics:
             why.append(f'contact: UAV {i + 1} is {d[i]:.3g} m from the load (less than '
                        f'{CONTACT_FRACTION:g} of its {Lw[i]:.3g} m wire); bodies are points here '
                        f'and do not collide')
-        if self._rigid:                                  # a UAV inside the rigid load's box
-            inside = self.wires.inside_box(x)
+        if self._rigid:                                  # a UAV inside the rigid load's box, a wire through it
+            inside, through = self.wires.box_contacts(x)
+            through &= taut                              # a slack wire's shape is not modelled: it may drape
             if attached is not None:
                 inside &= attached
+                through &= attached
             if np.count_nonzero(inside):
                 i = int(np.nonzero(inside)[0][0])
                 why.append(f'contact: UAV {i + 1} is inside the load\'s box; the bodies do not collide here')
+            if np.count_nonzero(through):
+                i = int(np.nonzero(through)[0][0])
+                why.append(f'contact: the wire of UAV {i + 1} passes through the load\'s box; wires are straight '
+                           f'and do not wrap around it here')
         if refine_failed:
             res = np.where(taut, np.abs(d - Lw), np.maximum(d - Lw, 0.0))
             if attached is not None:

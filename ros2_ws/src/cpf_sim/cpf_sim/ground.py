@@ -59,7 +59,8 @@ def leave_first(imp, w, c, s, per_w, per_c, per_t, hold, fric, act, con, stick) 
     breaks its rule most leaves its set (``act``, ``con`` or ``stick``, in place): a wire's that
     pushes by more than REST_SPEED, a contact's that pulls its item down by more than its ``hold``
     [m/s], a stick pair's beyond friction. ``per_w``, ``per_c``, ``per_t``: the speed change per
-    unit impulse of each wire, and of each item normally and tangentially. Returns whether one
+    unit impulse of each wire, and of each item normally and tangentially ((nb,): the same along
+    both tangents, a point's; (nb, 2): along e1 and e2, a rigid body's corner). Returns whether one
     left (False: the impulse is the impact's)."""
     nw, nc = len(w), len(c)
     dvn = imp[nw:nw + nc] * per_c[c]                     # > 0: the ground pulls the item down
@@ -67,7 +68,11 @@ def leave_first(imp, w, c, s, per_w, per_c, per_t, hold, fric, act, con, stick) 
     if len(s):
         dvn_s = np.zeros(len(con))
         dvn_s[c] = dvn
-        dvt = np.hypot(*imp[nw + nc:].reshape(-1, 2).T) * per_t[s]
+        it = imp[nw + nc:].reshape(-1, 2)
+        if per_t.ndim == 1:
+            dvt = np.hypot(*it.T) * per_t[s]
+        else:
+            dvt = np.hypot(it[:, 0] * per_t[s, 0], it[:, 1] * per_t[s, 1])
         bad.append(dvt - fric * (hold[s] - dvn_s[s]))
     bad = np.concatenate(bad)
     i = int(np.argmax(bad))
@@ -374,7 +379,8 @@ class Ground:
     def over(self, x, con, gc):
         """The largest ground event measure at flat x and its item: z - ground_z of a body off the
         ground (> 0: below the plane, a touchdown; item N + k for body k) and -(v_k . D_k) of a
-        body sliding in ``gc`` ([m/s] > 0: it has stopped and turns back; item 2N + 1 + k)."""
+        body sliding in ``gc`` ([m/s] > 0: it has stopped and turns back; item N + nb + k, nb the
+        number of items: N + 1 here, N + 8 for a rigid load's corners)."""
         n, nb = self.n, self.nb
         g = self.heights(x) - self.gz
         if gc is None:                                   # no body on the ground (the common case)

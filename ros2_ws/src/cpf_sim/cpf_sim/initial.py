@@ -314,6 +314,8 @@ def rigid_ground_state(params: SimParams, uav_positions, load_position, load_att
     if pl.shape != (3,) or q.shape != (4,) or not (np.all(np.isfinite(pl)) and np.all(np.isfinite(q))):
         raise SetupError(f'rigid_ground_state: load_position must be 3 and load_attitude 4 finite numbers, '
                          f'got {pl.tolist()} and {q.tolist()}')
+    if not np.linalg.norm(q) > 0.0:
+        raise SetupError(f'rigid_ground_state: load_attitude must be a quaternion of non-zero length, got {q.tolist()}')
     q = q / np.linalg.norm(q)
     on = np.abs(p[:, 2] - gz) <= GROUND_TOL
     p[on, 2] = gz
@@ -322,6 +324,10 @@ def rigid_ground_state(params: SimParams, uav_positions, load_position, load_att
     x = lay.pack(p=p, pl=pl, v=np.zeros((n, 3)), vl=np.zeros(3), R=R, w=np.zeros((n, 3)), ql=q, wl=np.zeros(3))
     ground = RigidGround(params)
     z = ground.heights(x)
+    low = float(np.max(z[n:]))                           # the box's lowest corner
+    if abs(low - gz) <= GROUND_TOL:                      # at the plane: snapped onto it
+        x[lay.pl.start + 2] -= low - gz
+        z = ground.heights(x)
     if np.any(z > gz + GROUND_TOL):
         k = int(np.argmax(z - gz))
         who = f'corner {k - n} of the load\'s box' if k >= n else f'UAV {k + 1}'

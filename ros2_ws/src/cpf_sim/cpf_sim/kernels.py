@@ -69,7 +69,9 @@ _FEAS_SIG = (f'boolean({_RO2}, {_RO1}, {_RO1}, float64[:, ::1], float64[:, ::1],
 # distances(x, out)
 _DIST_SIG = f'void({_RO1}, float64[::1])'
 # rigid_geometry(x, attach, half, dist, inside)
-_RGEO_SIG = f'void({_RO1}, {_RO2}, {_RO1}, float64[::1], boolean[::1])'
+_RGEO_SIG = f'void({_RO1}, {_RO2}, {_RO1}, float64[::1], boolean[::1], boolean[::1])'
+THROUGH_TOL = 1e-3          # [m] a wire with more than this of its length inside the load's box passes through it
+SURFACE_TOL = 1e-9          # [m] an attachment point this close to a face is on the box's surface
 # wires_free(x, flm, mact, U, S, ext_u, ext_l, has_ext, Lv, ac, mu, L2, tm)
 _WIRES_SIG = (f'void({_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, {_RO2}, {_RO1}, boolean, '
               'float64[:, ::1], float64[:, ::1], float64[::1], float64[::1], float64[::1])')
@@ -198,14 +200,18 @@ def _quat_matrix(x, iq):
 
 
 @njit(_RGEO_SIG)
-def rigid_geometry(x, attach, half, dist, inside):
+def rigid_geometry(x, attach, half, dist, inside, through):
     """With a rigid load at flat x: dist (N,) = |p_i - p_l - R r_i| [m], each wire's length to its
-    attachment point r_i (attach (N,3), body frame), and inside (N,) UAV i inside the load's box
-    of half sides ``half`` (3,) [m] (``RigidWires.distances``, ``inside_box``)."""
+    attachment point r_i (attach (N,3), body frame), inside (N,) UAV i inside the load's box of
+    half sides ``half`` (3,) [m], and through (N,) wire i, straight from its attachment point on
+    the box's surface to its UAV, has more than THROUGH_TOL of its length inside the box (the
+    segment clipped to the box's slabs; an attachment point inside the box is never counted)
+    (``RigidWires.distances``, ``inside_box``, ``through_box``)."""
     n = dist.shape[0]
     il = 3 * n
     iq = 18 * n + 6
     R = _quat_matrix(x, iq)
+    b = np.empty(3)
     for i in range(n):
         d2 = 0.0
         ins = True
@@ -216,8 +222,26 @@ def rigid_geometry(x, attach, half, dist, inside):
             local = R[0, j] * (x[3 * i] - x[il]) + R[1, j] * (x[3 * i + 1] - x[il + 1]) + R[2, j] * (x[3 * i + 2] - x[il + 2])
             if not abs(local) < half[j]:
                 ins = False
+            b[j] = local
         dist[i] = math.sqrt(d2)
         inside[i] = ins
+        surface = False
+        t0, t1, ab2 = 0.0, 1.0, 0.0
+        for j in range(3):                               # the segment r_i -> b clipped to |c_j| < half_j
+            a = attach[i, j]
+            if abs(a) >= half[j] - SURFACE_TOL:
+                surface = True
+            d = b[j] - a
+            ab2 += d * d
+            if d == 0.0:
+                if not abs(a) < half[j]:
+                    t1 = -1.0
+            else:
+                lo, hi = (-half[j] - a) / d, (half[j] - a) / d
+                if lo > hi:
+                    lo, hi = hi, lo
+                t0, t1 = max(t0, lo), min(t1, hi)
+        through[i] = surface and (t1 - t0) * math.sqrt(ab2) > THROUGH_TOL
 
 
 @njit(_WIRES_SIG)

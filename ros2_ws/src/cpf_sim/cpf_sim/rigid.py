@@ -256,9 +256,9 @@ class RigidWires(Wires):
         x = np.ascontiguousarray(x, dtype=float)
         if x.shape != (self._lay.size,):
             raise ValueError(f'state: expected a flat rigid-load state of {self._lay.size} values, got shape {x.shape}')
-        dist, inside = np.empty(self.n), np.empty(self.n, dtype=bool)
-        kernels.rigid_geometry(x, self._attach, self._half, dist, inside)
-        return dist, inside
+        dist, inside, through = np.empty(self.n), np.empty(self.n, dtype=bool), np.empty(self.n, dtype=bool)
+        kernels.rigid_geometry(x, self._attach, self._half, dist, inside, through)
+        return dist, inside, through
 
     def distances(self, x):
         """|p_i - p_l - s_i| (N,) at flat x: to each attachment point (a new array; the compiled
@@ -293,6 +293,27 @@ class RigidWires(Wires):
         b = self.bodies(np.asarray(x, dtype=float))
         local = (b.p_uav - b.p_load) @ quat_to_matrix(b.q)     # body-frame positions
         return np.all(np.abs(local) < 0.5 * self.body.sides, axis=1)
+
+    def box_contacts(self, x):
+        """(inside_box, through_box) at flat x, from one call of ``kernels.rigid_geometry``."""
+        _, inside, through = self._geometry(x)
+        return inside, through
+
+    def through_box(self, x) -> np.ndarray:
+        """(N,) bool: wire i passes through the load's box at flat x (``kernels.rigid_geometry``)."""
+        return self._geometry(x)[2]
+
+    def through_box_numpy(self, x) -> np.ndarray:
+        """``through_box`` in numpy: the length of each wire inside the box, sampled finely."""
+        b = self.bodies(np.asarray(x, dtype=float))
+        B = (b.p_uav - b.p_load) @ quat_to_matrix(b.q)       # body-frame UAV positions
+        A = self.body.attach
+        half = 0.5 * self.body.sides
+        t = (np.arange(20000) + 0.5) / 20000
+        pts = A[:, None, :] + t[None, :, None] * (B - A)[:, None, :]
+        inner = np.all(np.abs(pts) < half, axis=2).mean(axis=1) * np.linalg.norm(B - A, axis=1)
+        surface = np.any(np.abs(A) >= half - kernels.SURFACE_TOL, axis=1)
+        return surface & (inner > kernels.THROUGH_TOL)
 
     def retighten(self, x, act, released=None):
         """The impact (module function ``retighten``) on flat x, in place; returns the set."""

@@ -32,6 +32,8 @@ from .wires import REST_SPEED, STRETCH_TOL
 __all__ = ['RigidGround', 'RigidGroundForces']
 
 _AXES = np.eye(3)
+RCOND = 1e-10       # [-] the least-squares solves' cutoff: a box lying flat is an exactly redundant set,
+                    # whose smallest singular values are rounding; below this times the largest: none
 
 
 class RigidGroundForces(NamedTuple):
@@ -228,7 +230,7 @@ class RigidGround(Ground):
         bs = -self._omega * f.V[s, :2].reshape(-1) - self._spin(f, sitems, sdirs)
         b = np.concatenate([bw, bn, bs])
         S = A @ Mi @ G
-        lam = np.linalg.lstsq(S, b - A @ au, rcond=None)[0]
+        lam = np.linalg.lstsq(S, b - A @ au, rcond=RCOND)[0]
         acc = au + Mi @ (G @ lam)
         mu = np.zeros((n, 1))
         mu[w, 0] = lam[:nw]
@@ -299,7 +301,7 @@ class RigidGround(Ground):
                 break
             A = self.rows(f, act, con, self._nostick)[0]
             Mi = self._minv(f.R)
-            nu = np.linalg.lstsq(A @ Mi @ A.T, -g, rcond=None)[0]
+            nu = np.linalg.lstsq(A @ Mi @ A.T, -g, rcond=RCOND)[0]
             self._apply(x, Mi @ (A.T @ nu), True)
         f = self.frame(x)
         Mi = self._minv(f.R)
@@ -308,8 +310,10 @@ class RigidGround(Ground):
         per_w = np.einsum('ij,jk,ik->i', Aw_all, Mi, Aw_all) / np.maximum(L, 1e-12)
         An = self._item_rows(range(nb), [_AXES[2]] * nb, f.rho)
         per_c = np.einsum('ij,jk,ik->i', An, Mi, An)
-        At = self._item_rows(range(nb), [_AXES[0]] * nb, f.rho)
-        per_t = np.einsum('ij,jk,ik->i', At, Mi, At)
+        per_t = np.empty((nb, 2))                        # along e1 and e2: a corner turns the box unevenly
+        for j in range(2):
+            At = self._item_rows(range(nb), [_AXES[j]] * nb, f.rho)
+            per_t[:, j] = np.einsum('ij,jk,ik->i', At, Mi, At)
         hold = np.zeros(nb)
         if resting is not None and resting.config is not None and resting.normal is not None:
             hold = np.where(resting.config.contact, np.maximum(resting.normal, 0.0), 0.0) * h
@@ -321,7 +325,7 @@ class RigidGround(Ground):
         while np.count_nonzero(act) + np.count_nonzero(con):
             stick &= con
             A, w, c, s = self.rows(f, act, con, stick)
-            imp = np.linalg.lstsq(A @ Mi @ A.T, -(A @ u), rcond=None)[0]
+            imp = np.linalg.lstsq(A @ Mi @ A.T, -(A @ u), rcond=RCOND)[0]
             if not leave_first(imp, w, c, s, per_w, per_c, per_t, hold, self.fric, act, con, stick):
                 self._apply(x, Mi @ (A.T @ imp), False)
                 break

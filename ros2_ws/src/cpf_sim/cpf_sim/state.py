@@ -38,7 +38,8 @@ is detached from the load for good, never taut again and exerts no force; the UA
 free rigid body. Optional (default all False). With a ground (``SimParams.ground_z``):
 ``contact`` (N+1,) bool, rows 0..N-1 the UAVs and row N the load: True while that body rests on
 the ground (it is in the contact constraint set), and ``contact_events`` (N+1,) int: per body,
-the touchdowns and lift-offs so far (docs/physics.md, "Ground"). Optional (default all
+the touchdowns and lift-offs so far (docs/physics.md, "Ground"). With a rigid load both have
+N + RIGID_GROUND_ITEMS rows, rows N.. its box's corners (cpf_sim.rigid_ground). Optional (default all
 False / 0). Its properties ``p, pl, v, vl, R, w`` are views
 into ``x``.
 """
@@ -258,7 +259,8 @@ class StepInfo:
     model_break: '' while the step is a state of the modelled system; otherwise the reason the
     model's assumptions broke during the step (docs/physics.md, "Where the model ends").
     max_residual [m].
-    Ground (docs/physics.md, "Ground"; rows 0..N-1 the UAVs, row N the load): normal_force
+    Ground (docs/physics.md, "Ground"; rows 0..N-1 the UAVs, row N the load; with a rigid load rows
+    N..N+7 its box's corners, cpf_sim.rigid_ground): normal_force
     (N+1,) [N] >= 0, the ground's reaction along the plane's normal (up) on each body, 0 off the
     ground; friction_force (N+1,3) [N, world NED], the ground's tangential force on each body;
     contact (N+1,) bool, the body rests on the ground; sliding (N+1,) bool, in contact and

@@ -269,3 +269,28 @@ def test_the_compiled_rigid_geometry_equals_the_numpy_distances_and_box_test(n, 
         got = w.inside_box(x)
         assert got[0] == inside and np.array_equal(got, w.inside_box_numpy(x))
         assert _rel(w.distances(x), w.distances_numpy(x)) < TOL
+
+
+@pytest.mark.parametrize('n,seed', RIGID_CASES)
+def test_the_compiled_wire_through_the_box_test_equals_the_sampled_one(n, seed):
+    """kernels.rigid_geometry's through (RigidWires.through_box) against a sampled numpy reference
+    (20000 points along each wire): none on a flown box; UAV 1 moved under the box (its wire from
+    the top face through the middle), down and out (through a part of it), up and out, and across
+    just over the top face (not)."""
+    dyn, s, *_ = _rigid_case(n, seed)
+    w = dyn.wires
+    x = s.x.copy()
+    assert not w.through_box(x).any() and np.array_equal(w.through_box(x), w.through_box_numpy(x))
+    lay = dyn._lay
+    from cpf_sim.rigid import quat_to_matrix
+    Rm = quat_to_matrix(lay.view(x, 'ql'))
+    r0 = w.body.attach[0]
+    for local, through in (((0.0, 0.0, 2.5), True),                       # under the box: through its middle
+                           ((r0[0] * 3.0, r0[1] * 3.0, 2.5), True),       # down and out: through a part of it
+                           ((r0[0] * 3.0, r0[1] * 3.0, -1.0), False),     # up and out: the hanging wire
+                           ((-r0[0], -r0[1], r0[2] - 0.01), False)):      # across, 1 cm over the top face
+        lay.view(x, 'p')[0] = x[lay.pl] + Rm @ np.array(local)
+        got = w.through_box(x)
+        assert got[0] == through and np.array_equal(got, w.through_box_numpy(x)), local
+        assert np.array_equal(w.box_contacts(x)[1], got)
+

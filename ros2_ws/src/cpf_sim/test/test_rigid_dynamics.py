@@ -206,3 +206,23 @@ def test_a_uav_inside_the_box_is_a_model_break():
     inside = SimState(x=x, yaw_sp=s.yaw_sp, taut=np.array([True, False, True, True]))
     _, info = dyn.step(inside, (f, np.zeros(4)))
     assert "contact: UAV 2 is inside the load's box" in info.model_break
+
+
+def test_a_taut_wire_through_the_box_is_a_model_break_and_a_slack_one_is_not():
+    """UAV 1 put under the box with its wire at its length from its top corner, taut: its wire
+    passes through the box, a model break naming it; the same wire slack (its shape not modelled)
+    is none."""
+    P = _box_params()
+    dyn = Dynamics(P)
+    s, f, _ = _hover(P)
+    lay = layout(4, True)
+    R = quat_to_matrix(s.ql)
+    corner = s.pl + R @ P.rigid_load.attach[0]
+    r0 = P.rigid_load.attach[0]
+    down = R @ np.array([-r0[0], -r0[1], 0.3])             # from the corner through the box, out below it
+    s.x[lay.p.start:lay.p.start + 3] = corner + P.wire_length[0] * down / np.linalg.norm(down)
+    assert dyn.wires.through_box(s.x)[0] and not dyn.wires.through_box(s.x)[1:].any()
+    assert 'contact: the wire of UAV 1 passes through the load\'s box' in dyn._model_break(s.x, s.taut, None, False)
+    slack = s.taut.copy()
+    slack[0] = False
+    assert 'passes through' not in dyn._model_break(s.x, slack, None, False)

@@ -57,15 +57,9 @@ def _free_drop(q, steps, height=0.6, v0=(0.0, 0.0, 0.0)):
     return P, states, infos
 
 
-def test_the_state_has_a_row_per_corner_of_the_box():
-    P, dyn, s, f = _setup()
-    assert s.contact.shape == (N + RIGID_GROUND_ITEMS,) and s.contact_events.shape == (N + RIGID_GROUND_ITEMS,)
-    assert len(BOTTOM) == 4
-
-
 def test_a_box_dropped_flat_lands_on_its_four_bottom_corners_and_rests_with_its_weight():
     """From 0.45 m of fall (centre 0.6 m up, half-height 0.15 m): the four bottom corners touch
-    at once, the impact is inelastic (the energy left is the potential m g h/2 of the centre at
+    at once, the impact is inelastic (the energy left is the potential m g c/2 of the centre at
     rest), the ground then bears m g, and nothing moves by more than 1e-9 m over 2 s."""
     P, states, infos = _free_drop([0.0, 0.0, 0.0, 1.0], 300)
     g = P.gravity
@@ -183,3 +177,38 @@ def test_a_start_with_the_box_through_the_ground_is_refused_naming_its_corner():
         rigid_ground_state(P, bad, [0.0, 0.0, -0.15])
     st = rigid_ground_state(P, pads, [0.0, 0.0, -0.15])
     assert st.contact[:N].all() and np.flatnonzero(st.contact).tolist()[N:] == BOTTOM
+
+
+def test_the_state_message_carries_the_box_as_one_load_the_sum_of_its_corners():
+    """/cpf/state at config/pickup_box.yaml's start (cpf_sim.engine.SimEngine.state_bytes): the
+    load on the ground with the four bottom corners' normal forces summed, m g (the wires slack),
+    no contact event yet; each UAV on its pad."""
+    import os
+    from cpf_core import cdr
+    from cpf_core.scenario import load_scenario
+    from cpf_sim.engine import SimEngine
+    root = os.path.join(os.path.dirname(__file__), '..', '..', '..', '..')
+    eng = SimEngine(load_scenario(os.path.join(root, 'config', 'pickup_box.yaml')))
+    info = eng.info
+    assert info.normal_force.shape == (N + RIGID_GROUND_ITEMS,)
+    assert np.count_nonzero(info.normal_force[N:] > 0.0) == 4
+    s = cdr.SystemStateCodec().decode(eng.state_bytes())
+    assert s.load_on_ground and not s.load_sliding and s.load_contact_events == 0
+    assert s.load_normal_force == pytest.approx(MASS * 9.81, rel=1e-12)
+    assert s.load_normal_force == float(info.normal_force[N:].sum())
+    assert s.on_ground.all() and np.allclose(s.load_friction_force, 0.0)
+
+
+def test_a_rigid_load_in_the_air_has_a_row_per_corner_too():
+    """Without a ground the ground's rows of a rigid load's state and step info are its corners'
+    as well (all zero): one shape for a layout."""
+    corners = RigidLoad.box(MASS, BOX, np.zeros((1, 3))).top_corners()
+    P = paper_params(N, load_mass=MASS, rigid_load=RigidLoad.box(MASS, BOX, corners))
+    dyn = Dynamics(P)
+    out = corners * np.array([1.0, 1.0, 0.0])
+    out /= np.linalg.norm(out, axis=1)[:, None]
+    s, f, _ = rigid_hover_state(P, out * math.cos(1.0) - E3 * math.sin(1.0), [0.0, 0.0, -10.0])
+    s, info = dyn.step(s, (f, np.zeros(N)))
+    for a in (s.contact, s.contact_events, info.normal_force, info.contact, info.sliding):
+        assert a.shape == (N + RIGID_GROUND_ITEMS,) and not a.any()
+    assert info.friction_force.shape == (N + RIGID_GROUND_ITEMS, 3) and not info.friction_force.any()

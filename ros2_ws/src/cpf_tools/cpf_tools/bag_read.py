@@ -263,6 +263,7 @@ def mission_dict(m):
         'gravity': m.gravity, 'tilt_enabled': bool(m.tilt_enabled),
         'load_heading_fixed': bool(getattr(m, 'load_heading_fixed', False)),     # a rigid load's (older bags: the path's)
         'load_heading': float(getattr(m, 'load_heading', 0.0)),
+        'load_rest_height': float(getattr(m, 'load_rest_height', 0.0)),   # [m] a rigid load's (older bags: 0)
         'load_mass': float(getattr(m, 'load_mass', 0.0)),
         'transition_time': float(getattr(m, 'transition_time', 0.0)),
         'lost': [int(i) for i in getattr(m, 'lost', ())],
