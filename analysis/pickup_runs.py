@@ -1,9 +1,11 @@
 """From the ground and back: the issue-22 cases, each a whole mission recorded from the real system.
 
-    python analysis/pickup_runs.py [--cases three,ring6,three_tilt,ring6_tilt] [--out analysis/results] [--keep DIR]
+    python analysis/pickup_runs.py [--cases three,ring6,three_tilt,ring6_tilt,box] [--out analysis/results] [--keep DIR]
 
 Runs ``scripts/launch.sh --config config/pickup.yaml --compose-agents --record`` for each case
-(lockstep; ``ring6`` adds ``--uavs 6``: the rescaled team in a ring), reads each bag with
+(lockstep; ``ring6`` adds ``--uavs 6``: the rescaled team in a ring; ``box`` flies
+config/pickup_box.yaml instead, issue 32's rigid box on four, judged by targets.GROUND_BOX: the
+box set down flat, and not the whole mission's peak), reads each bag with
 cpf_tools.bagmetrics (``compute_metrics(...)['ground']``: nothing but the bag) and draws its
 ``phases`` figure (cpf_tools.plot). Writes ``pickup_runs.json``, ``pickup_runs.md``
 (its table) and ``pickup_<case>.png`` to --out; progress on stderr, and the
@@ -21,11 +23,12 @@ from __future__ import annotations
 import os
 import sys
 
-CASES = {   # name: (extra launch.sh options, label)
-    'three': ([], 'N = 3 (the paper\'s team)'),
-    'ring6': (['--uavs', '6'], 'N = 6, ring'),
-    'three_tilt': (['--law', 'tilt'], 'N = 3, the tilt law (`--law tilt`)'),
-    'ring6_tilt': (['--uavs', '6', '--law', 'tilt'], 'N = 6, ring, the tilt law'),
+CASES = {   # name: (launch.sh options, label)
+    'three': (['--config', 'config/pickup.yaml'], 'N = 3 (the paper\'s team)'),
+    'ring6': (['--config', 'config/pickup.yaml', '--uavs', '6'], 'N = 6, ring'),
+    'three_tilt': (['--config', 'config/pickup.yaml', '--law', 'tilt'], 'N = 3, the tilt law (`--law tilt`)'),
+    'ring6_tilt': (['--config', 'config/pickup.yaml', '--uavs', '6', '--law', 'tilt'], 'N = 6, ring, the tilt law'),
+    'box': (['--config', 'config/pickup_box.yaml'], 'N = 4, a rigid box (`config/pickup_box.yaml`, issue 32)'),
 }
 ISSUE14 = (('tension_spread_cruise_max', 0.02), ('tension_spread_accel_max', 0.05))
 
@@ -34,7 +37,7 @@ def run_case(name: str, work: str) -> dict:
     from cpf_tools.analysis_runs import record
     from cpf_tools import bagmetrics
     extra, _ = CASES[name]
-    m, fig, wall = record(name, work, ['--config', 'config/pickup.yaml', *extra])
+    m, fig, wall = record(name, work, extra)
     g = m['ground']
     tr = g['transport']
     if int(m['n_uavs']) == 3:
@@ -61,17 +64,18 @@ def run_case(name: str, work: str) -> dict:
 
 def table(results: list) -> str:
     rows = ['| case | snatch: peak / hover share | whole mission: peak / hover share | drag before lift-off | swing in LIFT | touchdown | '
-            'set-down error | UAVs land at | TRANSPORT | slack transitions (PRETENSION, LOWER, RELEASE; '
-            'TRANSPORT) | ground contacts | mission |',
-            '|---|---|---|---|---|---|---|---|---|---|---|---|']
+            'set-down error | set down flat (a box) | UAVs land at | TRANSPORT | slack transitions (PRETENSION, LOWER, '
+            'RELEASE; TRANSPORT) | ground contacts | mission |',
+            '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in results:
         g = r['ground']
         sl = g['slack_transitions']
         mission = 'ends landed (DONE)' if g['final_phase'] == 'DONE' else f'{g["final_phase"]}: {g["hold_reason"]}'
         peak = f'{g["peak_ratio"]:.3f}' if 'peak_ratio' in g else '–'
+        flat = f'{g["set_down_tilt_deg"]:.2f}°' if 'set_down_tilt_deg' in g else '–'
         rows.append(f'| {CASES[r["case"]][1]} | {g["snatch_ratio"]:.3f} | {peak} | {1000 * g["liftoff_drag"]:.2g} mm | '
                     f'{g["lift_swing_max_deg"]:.2f}° | {g["touchdown_speed"]:.3f} m/s | '
-                    f'{1000 * g["set_down_error"]:.2g} mm | {g["uav_landing_speed_max"]:.2g} m/s | '
+                    f'{1000 * g["set_down_error"]:.2g} mm | {flat} | {g["uav_landing_speed_max"]:.2g} m/s | '
                     f'{r["transport_text"]} | {sl.get("PRETENSION", 0)}, {sl.get("LOWER", 0)}, '
                     f'{sl.get("RELEASE", 0)}; {sl.get("TRANSPORT", 0)} | {g["contact_events"]} | {mission} |')
     return '\n'.join(rows)

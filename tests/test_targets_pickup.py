@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import pytest
 
 from cpf_core.phases import PHASE_NAMES
-from cpf_tools import targets
+from cpf_tools import bagmetrics, targets
 from target_runs import digest_test, run
 
 pytestmark = pytest.mark.slow
@@ -40,6 +40,10 @@ def test_a_box_is_lifted_flat_carried_round_the_circle_and_set_down_flat_and_the
     g = m['ground']
     assert [PHASE_NAMES[p] for _, p, _ in g['phases']] == ORDER
     assert targets.check(m, targets.PICKUP_BOX) == []
+    # the summary a user sees at the end of the run judges the box by GROUND_BOX, TRANSPORT by the paper's
+    rows = bagmetrics.ground_acceptance_table(m)
+    assert {r[0] for r in rows} >= {'set_down_tilt_deg', 'snatch_ratio'} and 'peak_ratio' not in {r[0] for r in rows}
+    assert all(r[4] for r in rows), [r for r in rows if not r[4]]
     k = int(data['tension'].max(axis=1).argmax())
     assert abs(data['t'][k] - g['touchdown_time']) < 0.5            # the peak: the box landing on an edge
     assert m['rigid']['tilt_max_deg'] < 2.0 and m['rigid']['cruise_samples'] > 0

@@ -144,14 +144,14 @@ def check_acceptance(metrics):
 
 
 def ground_acceptance_table(metrics, transport=True):
-    """[(key, value, op, bound, ok, description)] for every target of targets.GROUND (NaN/None fails)
-    and, with transport, every issue-6 bound of TRANSPORT (key 'transport.<key>', acceptance_table of
+    """[(key, value, op, bound, ok, description)] for every target of targets.GROUND (a rigid box's
+    mission, whose metrics have ``set_down_tilt_deg``: targets.GROUND_BOX) (NaN/None fails) and, with transport, every issue-6 bound of TRANSPORT (key 'transport.<key>', acceptance_table of
     metrics['transport']). metrics: ground_metrics(data) or compute_metrics(data) (its 'ground');
     [] for a mission without a ground."""
     g = metrics if 'snatch_ratio' in metrics else metrics.get('ground')
     if not g:
         return []
-    out = targets.rows(g, targets.GROUND)
+    out = targets.rows(g, targets.GROUND_BOX if 'set_down_tilt_deg' in g else targets.GROUND)
     if transport:
         tm = g.get('transport')
         if tm:
