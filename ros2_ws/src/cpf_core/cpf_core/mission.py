@@ -76,6 +76,7 @@ class MissionSpec:
 
     @classmethod
     def from_scenario(cls, scn, revision: int = 0) -> 'MissionSpec':
+        from .phases import rest_height
         return cls.create(name=scn.name, path=dict(scn.path), profile=tuple(scn.profile),
                           gamma_end=float(scn.profile[-1][1]), ids=tuple(u.id for u in scn.uavs),
                           mu=scn.mu, l=scn.l, wire_lengths=scn.wire_lengths,
@@ -87,8 +88,7 @@ class MissionSpec:
                           ground=scn.ground, phases=_resolved_phases(scn),
                           attach=None if getattr(scn, 'load_body', None) is None else scn.load_body.attach,
                           load_heading_fixed=scn.load_heading_fixed, load_heading=scn.load_heading,
-                          load_rest_height=0.0 if getattr(scn, 'load_body', None) is None
-                          else 0.5 * float(scn.load_body.sides[2]))
+                          load_rest_height=rest_height(scn))
 
     @classmethod
     def create(cls, **kw) -> 'MissionSpec':

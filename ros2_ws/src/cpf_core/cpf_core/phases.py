@@ -694,11 +694,9 @@ class PhaseRunner:
     def _transport_attach(self) -> np.ndarray:
         """This slot's attachment point from the load's centre at this agent's gamma (None: a point mass)."""
         from .formation import formation_paths
-        fp = formation_paths(self.spec)[self.k]
-        if not hasattr(fp, 'attach_offset'):
-            return None
         g = self._gamma if self._gamma is not None else float(self.spec.gamma0[self.k])
-        return np.asarray(fp.attach_offset(float(g)), dtype=float)
+        att = attach_offsets([formation_paths(self.spec)[self.k]], [g])
+        return None if att is None else att[0]
 
     def reference(self, t: float) -> PhaseRef:
         """The reference [m, ned] to fly at sim time t outside TRANSPORT."""

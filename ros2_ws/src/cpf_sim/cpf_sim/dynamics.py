@@ -137,7 +137,7 @@ class Dynamics:
 
     def _wires_rigid_ground(self, X, flm, mact, gc, held):
         """``_wires`` with a rigid load and some item on the ground (``cpf_sim.rigid_ground``,
-        numpy): (a_c, mu, Lv, L2, -T/m, RigidGroundForces, the cpf_sim.rigid.Accelerations)."""
+        numpy): (a_c, mu, Lv, L2, -T/m, GroundForces per item, the cpf_sim.rigid.Accelerations)."""
         a_c, Tm = self.wires.accel(X, flm, held.ext_u)
         mu, gf, acc = self.ground.solve(X.a, gc, a_c, mact[:, 0] > 0.0, held.ext_l)
         Lv = acc.L

@@ -17,7 +17,7 @@ from .params import SimParams
 from .state import E3, layout
 from .wires import REL_TOL, REST_SPEED, RETAUT_TOL, STRETCH_TOL, TENSION_TOL
 
-__all__ = ['Ground', 'Configuration', 'GroundForces', 'Resting', 'STICK_SPEED', 'leave_first']
+__all__ = ['Ground', 'Configuration', 'GroundForces', 'Resting', 'STICK_SPEED', 'impact_sets', 'leave_first']
 
 STICK_SPEED = 1e-6          # [m/s] a body on the ground slower than this (tangentially) may stick
 
@@ -85,6 +85,18 @@ def leave_first(imp, w, c, s, per_w, per_c, per_t, hold, fric, act, con, stick) 
     else:
         stick[s[i - nw - nc]] = False
     return True
+
+
+def impact_sets(act, con, released):
+    """An impact's starting sets: (act, con) copied, a released wire out of act, and attached =
+    ~released (None: none released; released wires never join)."""
+    act = act.copy()
+    con = con.copy()
+    attached = None
+    if released is not None and np.count_nonzero(released):
+        attached = ~np.asarray(released, dtype=bool)
+        act &= attached
+    return act, con, attached
 
 
 class Ground:
@@ -329,12 +341,7 @@ class Ground:
         hooks never join. Modifies x in place; returns (act, con), new arrays."""
         n, nb = self.n, self.nb
         lay = self._lay
-        act = act.copy()
-        con = con.copy()
-        attached = None
-        if released is not None and np.count_nonzero(released):
-            attached = ~np.asarray(released, dtype=bool)
-            act &= attached
+        act, con, attached = impact_sets(act, con, released)
         gz, minv3 = self.gz, self._minv3
         Lstr2 = self._Lstr2
         pos = x[lay.pos].reshape(nb, 3)                  # views into x

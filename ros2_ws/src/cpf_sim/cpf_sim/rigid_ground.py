@@ -24,28 +24,16 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .ground import STICK_SPEED, Ground, leave_first
+from .ground import STICK_SPEED, Ground, GroundForces, impact_sets, leave_first
 from .rigid import Accelerations, _cross, quat_to_matrix, quat_turn
 from .state import E3, RIGID_GROUND_ITEMS, layout
 from .wires import REST_SPEED, STRETCH_TOL
 
-__all__ = ['RigidGround', 'RigidGroundForces']
+__all__ = ['RigidGround']
 
 _AXES = np.eye(3)
 RCOND = 1e-10       # [-] the least-squares solves' cutoff: a box lying flat is an exactly redundant set,
                     # whose smallest singular values are rounding; below this times the largest: none
-
-
-class RigidGroundForces(NamedTuple):
-    """``cpf_sim.ground.GroundForces`` of a rigid load: per item (N + 8 rows) ``force`` (,3) [N]
-    the ground's force at the item (normal and friction), ``normal`` [N] and ``stick`` (,2) [N];
-    and ``body`` (N+1,3) [N] the ground's force on each body (UAVs, the load's total), ``torque``
-    (3,) [N m, world] its moment about the load's centre of mass."""
-    force: np.ndarray
-    normal: np.ndarray
-    stick: np.ndarray
-    body: np.ndarray
-    torque: np.ndarray
 
 
 class _Frame(NamedTuple):
@@ -89,10 +77,9 @@ class RigidGround(Ground):
         self._L2 = P.wire_length ** 2
         self._Lstr2 = (P.wire_length + STRETCH_TOL) ** 2
         self._g = P.gravity
-        self._c1 = 2.0 * P.baumgarte_zeta * P.baumgarte_omega       # the ground's rows (Ground's)
+        self._c1 = 2.0 * P.baumgarte_zeta * P.baumgarte_omega       # the ground's rows and the wires' (Ground's, Wires')
         self._w2 = P.baumgarte_omega ** 2
         self._omega = P.baumgarte_omega
-        self._wc1 = 2.0 * P.baumgarte_zeta * P.baumgarte_omega      # the wires' rows (Wires')
         self._wc0 = 0.5 * P.baumgarte_omega ** 2
         self._lay = lay = layout(n, True)
         self._sl = tuple(lay.blocks[b][0] for b in ('p', 'v', 'pl', 'vl', 'ql', 'wl'))
@@ -191,7 +178,7 @@ class RigidGround(Ground):
     # -- the dense solve ---------------------------------------------------------------
     def solve(self, x, gc, a_c, act, ext_l):
         """The wires and the ground together at flat x with some item on the ground (``gc``):
-        (mu (N,1), RigidGroundForces, cpf_sim.rigid.Accelerations). ``Ground.solve``'s system on
+        (mu (N,1), GroundForces (per item, N + 8 rows), cpf_sim.rigid.Accelerations). ``Ground.solve``'s system on
         the rows of the module's docstring: (A M^-1 G) lam = b - A a_u, G = A^T except a sliding
         item's normal column, which carries its kinetic friction (its force at the corner lam (e3 +
         mu d), d the corner's tangential direction of motion, or D while it has stopped); solved
@@ -222,7 +209,7 @@ class RigidGround(Ground):
         au[3 * n + 3:] = f.R @ (self._Ji @ -np.cross(W, self._J @ W))
         L2 = np.einsum('ij,ij->i', f.Lv, f.Lv)
         bw = (-np.einsum('ij,ij->i', f.Ld, f.Ld) + np.einsum('ij,ij->i', f.Lv, _cross(f.w, _cross(f.w, f.s)))
-              - self._wc1 * np.einsum('ij,ij->i', f.Lv, f.Ld) - self._wc0 * (L2 - self._L2))[w]
+              - self._c1 * np.einsum('ij,ij->i', f.Lv, f.Ld) - self._wc0 * (L2 - self._L2))[w]
         citems, cdirs = list(c), [_AXES[2]] * nc
         sitems = [k for k in s for _ in range(2)]
         sdirs = [_AXES[j] for _ in s for j in range(2)]
@@ -235,7 +222,6 @@ class RigidGround(Ground):
         mu = np.zeros((n, 1))
         mu[w, 0] = lam[:nw]
         Q = G[:, nw:] @ lam[nw:]                         # the ground's generalised force
-        body = Q[:3 * n + 3].reshape(n + 1, 3)
         force = np.zeros((self.nb, 3))
         for j, k in enumerate(c):
             col = G[:, nw + j]
@@ -250,7 +236,7 @@ class RigidGround(Ground):
         Wd = f.R.T @ acc[3 * n + 3:]
         a = acc[:3 * n + 3].reshape(n + 1, 3)
         ten = -mu[:, 0] * np.sqrt(L2)
-        return mu, RigidGroundForces(force, nrm, tang, body, Q[3 * n + 3:]), \
+        return mu, GroundForces(force, nrm, tang), \
             Accelerations(mu[:, 0], ten, a[:n], a[n], Wd, f.Lv)
 
     # -- impacts -----------------------------------------------------------------------
@@ -281,12 +267,7 @@ class RigidGround(Ground):
         speed change per unit impulse is its row's diagonal of A M^-1 A^T. Modifies x in place;
         returns (act, con), new arrays."""
         n, nb = self.n, self.nb
-        act = act.copy()
-        con = con.copy()
-        attached = None
-        if released is not None and np.count_nonzero(released):
-            attached = ~np.asarray(released, dtype=bool)
-            act &= attached
+        act, con, attached = impact_sets(act, con, released)
         gz = self.gz
         for _ in range(8):
             f = self.frame(x)

@@ -9,7 +9,7 @@ from cpf_core.phases import (HOLD as PHASE_HOLD, LAND as PHASE_LAND, LIFT as PHA
                              TRANSPORT as PHASE_TRANSPORT)
 
 from .bag_read import load_path_spec
-from .metrics_rigid import has_rigid, load_attitude_errors
+from .metrics_rigid import has_rigid, tilt_deg
 from .metrics_run import run_metrics
 from .series import finite_max as _max, slice_window, swing_angle
 from .targets import CRUISE_TRIM, T_SETTLE
@@ -176,7 +176,7 @@ def ground_metrics(data, t_settle=T_SETTLE, trim=CRUISE_TRIM):
     end = int(rel[-1]) if rel.size and (rel[-1] + 1 < k) else k - 1
     g['set_down_error'] = float(math.hypot(lp[end, 0] - sd[0], lp[end, 1] - sd[1])) if k else float('nan')
     if k and has_rigid(data):                            # a rigid load: does it lie flat where it was set down?
-        g['set_down_tilt_deg'] = float(load_attitude_errors(data)[1][end])
+        g['set_down_tilt_deg'] = float(tilt_deg(data['load_quat'][end:end + 1])[0])
 
     # landing
     uon = data.get('uav_on_ground', np.zeros((k, len(ids)), bool))

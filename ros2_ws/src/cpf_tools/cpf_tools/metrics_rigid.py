@@ -24,7 +24,7 @@ import numpy as np
 from .series import load_gamma, phase_masks
 from .targets import CRUISE_TRIM
 
-__all__ = ['has_rigid', 'load_attitude_errors', 'rigid_metrics']
+__all__ = ['has_rigid', 'load_attitude_errors', 'rigid_metrics', 'tilt_deg']
 
 
 def has_rigid(data) -> bool:
@@ -49,6 +49,12 @@ def _angle(Ra, Rb) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
+def tilt_deg(q) -> np.ndarray:
+    """[deg] (K,) the tilt from level of (K,4) attitudes (x, y, z, w): the angle between the body z
+    axis and the vertical, arccos of R_zz = 1 - 2 (x^2 + y^2)."""
+    return np.degrees(np.arccos(np.clip(_quat_matrix(q)[:, 2, 2], -1.0, 1.0)))
+
+
 def load_attitude_errors(data):
     """((K,) attitude error against R_d(gamma_bar), (K,) tilt from level) [deg]; the error is NaN
     where the team has no gamma."""
@@ -66,8 +72,7 @@ def load_attitude_errors(data):
             psi = desired_heading(path.jet_list_third_order(float(g))[1], fixed, angle)
             c, s = math.cos(psi), math.sin(psi)
             desired[j] = ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
-    tilt = np.degrees(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
-    return _angle(desired, R), tilt
+    return _angle(desired, R), tilt_deg(data['load_quat'])
 
 
 def rigid_metrics(data, trim: float = CRUISE_TRIM) -> dict:
