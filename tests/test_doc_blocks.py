@@ -31,6 +31,7 @@ SCRIPTS = {
     'analysis/load_law_sweeps.py': ('load_law_sweeps',),
     'analysis/gust_oracle.py': ('gust_oracle',),
     'analysis/rigid_damper.py': ('rigid_damper',),
+    'analysis/box_wind.py': ('box_wind',),
     'bench/make_readme.py': ('bench_headline',),
 }
 

@@ -92,6 +92,11 @@ class RigidLoad:
     def inv_inertia(self) -> np.ndarray:
         return self._inv_inertia
 
+    def face_areas(self) -> np.ndarray:
+        """(3,) [m^2] the area of the box's faces normal to its body x, y and z: (b c, a c, a b)."""
+        a, b, c = self.sides
+        return np.array([b * c, a * c, a * b])
+
     def corners(self) -> np.ndarray:
         """(8,3) [m] the box's corners, body frame."""
         h = 0.5 * self.sides

@@ -116,7 +116,7 @@ class Scenario:
     comm: CommSettings               # the ``comm:`` section (cpf_core.comm)
     disturbance: Any                 # cpf_core.disturbance.Disturbance (the ``disturbance:`` section: pushes [N])
     wind: Any                        # cpf_core.wind.WindField (the ``wind:`` section), or None: calm air, linear D v
-    load_drag_area: np.ndarray       # (3,) C_d A of the load per world axis [m^2], in air
+    load_drag_area: np.ndarray       # (3,) C_d A of the load [m^2], in air: per world axis (a point mass), per body axis (rigid)
     load_body: Any                   # cpf_core.payload.RigidLoad (load.kind: rigid; docs/rigid_load.md), or None: a point mass
     load_heading_fixed: bool         # load.heading: fixed (True) or path (False): a rigid load's desired heading is load_heading, or the path's tangent plus it
     load_heading: float              # [rad] load.heading_angle: from north (fixed) or from the path's tangent (path)
@@ -198,7 +198,7 @@ _UAVS = {'count', 'mass', 'inertia', 'drag', 'drag_area', 'max_tilt_deg', 'max_t
          'max_yaw_rate', 'attitude', 'latency_steps', 'failsafe_timeout', 'failsafe_climb'}
 MAX_LATENCY_STEPS = 100         # [steps] 1 s at the paper's rate: far beyond any margin (docs/latency.md)
 _ATT = {'natural_frequency', 'damping_ratio'}
-_LOAD = {'mass', 'drag_area', 'kind', 'sides', 'inertia', 'attach', 'heading', 'heading_angle_deg', 'heading_angle'}
+_LOAD = {'mass', 'drag_area', 'drag_coefficient', 'kind', 'sides', 'inertia', 'attach', 'heading', 'heading_angle_deg', 'heading_angle'}
 LOAD_HEADINGS = ('path', 'fixed')     # load.heading: a rigid load's desired heading (cpf_core.level_formation)
 LOAD_KINDS = ('point', 'rigid')
 _WIRES = {'length'}
@@ -259,11 +259,15 @@ def _per_axis(v):
 
 def _parse_load(m: dict, n: int) -> tuple:
     """(mass [kg], C_d A (3,) [m^2], the body: a cpf_core.payload.RigidLoad or None for the point
-    mass) of the ``load:`` section (docs/rigid_load.md)."""
+    mass) of the ``load:`` section (docs/rigid_load.md). The point mass's C_d A is load.drag_area,
+    per world axis; a rigid load's is per body axis, load.drag_coefficient times the face of its
+    box normal to each axis (RigidLoad.face_areas). Both keys are checked; each kind uses its own
+    (as load.heading is a rigid load's), so that a copy of paper.yaml serves both."""
     load = _mapping(m, 'load', '', _LOAD)
     area = _vec(_per_axis(load.get('drag_area')), 'load.drag_area')
     for j in range(3):
         _check(area[j], f'load.drag_area[{j}]', nonneg=True)
+    cd = _num(load, 'drag_coefficient', 'load.', nonneg=True)
     mass = _num(load, 'mass', 'load.', positive=True)
     kind = load.get('kind')
     if kind not in LOAD_KINDS:
@@ -273,7 +277,8 @@ def _parse_load(m: dict, n: int) -> tuple:
             if load.get(k) is not None:
                 raise _err(f'load.{k}', 'is a rigid load\'s (load.kind: rigid); the point mass has none')
         return mass, _ro(area), None
-    return mass, _ro(area), _parse_body(load, mass, n)
+    body = _parse_body(load, mass, n)
+    return mass, _ro(cd * body.face_areas()), body
 
 
 def _parse_load_heading(load: dict) -> tuple:

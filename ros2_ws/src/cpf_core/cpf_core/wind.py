@@ -25,7 +25,7 @@ import numpy as np
 from . import disturbance
 
 __all__ = ['WindError', 'MeanWind', 'DrydenParams', 'Gust', 'FrozenTurbulence', 'WindField', 'drag',
-           'dryden_low_altitude', 'dryden_psd', 'drag_area', 'wind_from_dict', 'FT']
+           'dryden_low_altitude', 'dryden_psd', 'drag_area', 'body_drag', 'wind_from_dict', 'FT']
 
 FT = 0.3048                      # [m] a foot
 _H_MIN_FT, _H_MAX_FT = 10.0, 1000.0     # the low-altitude model's range of heights [ft]
@@ -78,6 +78,17 @@ def drag(rho: float, cda, w, v) -> np.ndarray:
     rel = np.asarray(w, dtype=float) - np.asarray(v, dtype=float)
     speed = np.linalg.norm(rel, axis=-1, keepdims=True)
     return 0.5 * rho * np.asarray(cda, dtype=float) * speed * rel
+
+
+def body_drag(rho: float, cda_body, R, w, v) -> np.ndarray:
+    """[N, world] the drag 1/2 rho |w - v| R (C_dA * R^T (w - v)) on a body whose C_dA [m^2] is
+    per BODY axis (3,) (a rigid load's box: C_d times the face normal to each axis), at attitude
+    R (3,3, body to world), velocity v (3,) in air at w (3,) [m/s]: each face meets the component
+    of the relative air normal to it. With R = I it is ``drag``; it never adds energy, since
+    (w - v) . F = 1/2 rho |w - v| sum_k C_dA_k u_k^2 >= 0 (u = R^T (w - v))."""
+    R = np.asarray(R, dtype=float)
+    rel = np.asarray(w, dtype=float) - np.asarray(v, dtype=float)
+    return 0.5 * rho * float(np.linalg.norm(rel)) * (R @ (np.asarray(cda_body, dtype=float) * (R.T @ rel)))
 
 
 # ------------------------------------------------------------------ the mean wind

@@ -6,7 +6,9 @@
   world axis (``uavs.drag_area``, ``load.drag_area``) and rho ``sim.air_density``. The quadratic
   law then takes the place of the UAVs' linear D v in the plant (SimParams.from_scenario sets the
   plant's D to zero); the controller keeps the paper's D v, so the difference is a model error
-  it meets (docs/wind.md).
+  it meets (docs/wind.md). A rigid load's C_dA is per body axis (its box's faces, load.drag_coefficient),
+  turned with it: ``cpf_core.wind.body_drag`` at the state's attitude, acting at its centre of
+  mass (no moment: docs/rigid_load.md, "The air").
 
 ``OutsideForces.at(state)`` evaluates both at the start of a step; the physics holds the sum over
 the step (cpf_sim.dynamics' external force, as the pushes always were). Holding the drag is an
@@ -24,7 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpf_core.disturbance import no_disturbance
-from cpf_core.wind import drag
+from cpf_core.wind import body_drag, drag
+
+from .rigid import quat_to_matrix
 
 __all__ = ['Outside', 'OutsideForces']
 
@@ -49,6 +53,7 @@ class OutsideForces:
         self.pushes = scn.disturbance if scn.disturbance is not None else no_disturbance(n)
         self.wind = getattr(scn, 'wind', None)
         self.linear = np.asarray(params.drag, dtype=float)                 # (N,3) [N s/m]
+        self.rigid = getattr(scn, 'load_body', None) is not None      # the load's areas: per body axis
         if self.wind is not None:
             self.areas = np.vstack([[u.drag_area for u in scn.uavs], [scn.load_drag_area]])   # (N+1,3) [m^2]
         self._zero_u, self._zero_l = np.zeros((n, 3)), np.zeros(3)
@@ -65,4 +70,6 @@ class OutsideForces:
             return Outside((fu, fl), (fu, fl), self._zero_u, self._zero_l, -self.linear * state.v, self._zero_l)
         w = self.wind.at(np.vstack([state.p, state.pl]), state.t)
         d = drag(self.wind.density, self.areas, w, np.vstack([state.v, state.vl]))
+        if self.rigid:
+            d[-1] = body_drag(self.wind.density, self.areas[-1], quat_to_matrix(state.ql), w[-1], state.vl)
         return Outside((fu + d[:-1], fl + d[-1]), (fu, fl), w[:-1], w[-1], d[:-1], d[-1])

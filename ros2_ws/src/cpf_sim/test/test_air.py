@@ -118,3 +118,104 @@ def test_one_seed_gives_the_same_states_byte_for_byte_and_another_seed_other_air
     assert a == b
     codec = cdr.SystemStateCodec()
     assert not np.array_equal(codec.decode(a[-1]).load_wind, codec.decode(c[-1]).load_wind)
+
+
+# ------------------------------------------------------------------ a rigid load: its box's faces
+BOX = {'kind': 'rigid', 'mass': 2.0, 'sides': [0.8, 0.6, 0.3], 'attach': 'top_corners'}   # config/box.yaml's
+CD = 1.05                        # paper.yaml's load.drag_coefficient
+
+
+def _box_scenario(direction, speed=5.0, heavy=False):
+    uavs = {'count': 4}
+    if heavy:                    # held in place: the box hangs from four fixed points
+        uavs.update(mass=1.0e5, max_thrust=1.0e8, drag_area=0.0)
+    return scenario_from_dict({'uavs': uavs, 'load': dict(BOX), 'duration': 60.0,
+                               'wind': {'mean': {'speed': speed, 'direction': direction, 'height': 10.0}}})
+
+
+def test_a_rigid_loads_drag_area_is_its_boxs_faces_per_body_axis():
+    scn = _box_scenario(EAST)
+    np.testing.assert_allclose(scn.load_drag_area, CD * np.array([0.6 * 0.3, 0.8 * 0.3, 0.8 * 0.6]), rtol=1e-15)
+    assert scenario_from_dict({}).load_drag_area.tolist() == [0.0945] * 3       # the point mass's, per world axis
+
+
+def test_a_box_meets_the_drag_of_the_faces_the_air_blows_on_turned_with_it():
+    """cpf_core.wind.body_drag against the faces written out: each face k (normal e_k = R[:, k])
+    meets 1/2 rho C_d A_k |u| (u . e_k) e_k, u the relative air; level and north-facing, air from the
+    side blows on the 0.8 x 0.3 m face; turned 90 deg, on the 0.6 x 0.3 m one; at seeded attitudes
+    the force is the faces' sum, leans off the air unless the faces are equal, and never adds energy."""
+    from cpf_core.wind import body_drag
+    from cpf_sim.rigid import quat_to_matrix
+    A = CD * np.array([0.18, 0.24, 0.48])
+    U = np.array([0.0, 5.0, 0.0])
+    q = 0.5 * RHO * 25.0
+    np.testing.assert_allclose(body_drag(RHO, A, np.eye(3), U, np.zeros(3)), [0.0, q * A[1], 0.0], rtol=1e-15)
+    yaw = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])          # body x east
+    np.testing.assert_allclose(body_drag(RHO, A, yaw, U, np.zeros(3)), [0.0, q * A[0], 0.0], atol=1e-15)
+    np.testing.assert_allclose(body_drag(RHO, [0.0945] * 3, np.eye(3), U, [1.0, 0.0, 0.5]),
+                               drag(RHO, [0.0945] * 3, U, [1.0, 0.0, 0.5]), rtol=1e-15)   # R = I: the point mass's
+    rng = np.random.Generator(np.random.PCG64(32))
+    leans = 0
+    for _ in range(50):
+        qv = rng.normal(size=4)
+        R = quat_to_matrix(qv / np.linalg.norm(qv))
+        w, v = rng.normal(scale=4.0, size=3), rng.normal(scale=2.0, size=3)
+        u = w - v
+        faces = sum(0.5 * RHO * A[k] * np.linalg.norm(u) * (u @ R[:, k]) * R[:, k] for k in range(3))
+        F = body_drag(RHO, A, R, w, v)
+        np.testing.assert_allclose(F, faces, rtol=1e-12, atol=1e-12)
+        assert u @ F >= 0.0                                                      # dissipative
+        cube = np.linalg.norm(u) ** 3                                            # between the smallest face and the largest
+        assert 0.5 * RHO * A[0] * cube * (1 - 1e-12) <= u @ F <= 0.5 * RHO * A[2] * cube * (1 + 1e-12)
+        leans += np.linalg.norm(np.cross(F, u)) > 1e-6 * np.linalg.norm(F) * np.linalg.norm(u)
+    assert leans == 50
+
+
+def test_the_state_reports_a_boxs_drag_at_its_attitude():
+    from cpf_core.wind import body_drag
+    from cpf_sim.rigid import quat_to_matrix
+    scn = _box_scenario(EAST)
+    eng, codec = SimEngine(scn), cdr.SystemStateCodec()
+    hover = eng.gate.commands()[0]
+    for k in range(100):
+        for i in range(1, 5):
+            assert eng.gate.offer(i, k, hover[i - 1], 0.0).accepted
+        assert eng.advance().ok
+    s = codec.decode(eng.state_bytes())
+    R = quat_to_matrix(s.load_q)
+    np.testing.assert_allclose(s.load_drag_force, body_drag(RHO, scn.load_drag_area, R, s.load_wind, s.load_v),
+                               rtol=1e-12)
+    assert np.linalg.norm(s.load_v) > 0.05                            # blown along: the drag is not the still box's
+
+
+@pytest.mark.parametrize('direction, face', [(EAST, 0.6 * 0.3), ([1.0, 0.0, 0.0], 0.8 * 0.3)])
+def test_a_box_hung_from_fixed_points_in_a_steady_wind_settles_tilted_meeting_its_faces_drag(direction, face):
+    """Four UAVs of 1e5 kg held at hover thrust, the box (heading east, the path's tangent) on their
+    wires in 5 m/s of wind from the east (on its 0.6 x 0.3 m end) or the north (its 0.8 x 0.3 m side).
+    It settles: the wires, its weight and the drag balance. The air pushes at its centre of mass,
+    below the wires' attachment points, so it tilts about the axis across the wind, as a pendulum
+    leans, by about atan(F / (m g - lift)); tilted by theta it meets the face and, projected, its
+    0.8 x 0.6 m bottom: the drag downwind is 1/2 rho U^2 (C_d A_face cos^2 theta + C_d A_bottom sin^2 theta)."""
+    from cpf_sim.rigid import quat_to_matrix
+    scn = _box_scenario(direction, heavy=True)
+    eng = SimEngine(scn)
+    hover = eng.gate.commands()[0]
+    for k in range(4000):                                             # 40 s: the swing decays in the air
+        for i in range(1, 5):
+            assert eng.gate.offer(i, k, hover[i - 1], 0.0).accepted
+        assert eng.advance().ok
+    s, info, body = eng.state, eng.info, scn.load_body
+    R = quat_to_matrix(s.ql)
+    L = s.p - s.pl - (R @ body.attach.T).T                            # attachment point -> UAV
+    pull = (info.tension[:, None] * L / np.linalg.norm(L, axis=1)[:, None]).sum(axis=0)
+    d = eng.air.at(s).load_drag
+    weight = np.array([0.0, 0.0, scn.load_mass * scn.gravity])
+    assert np.linalg.norm(s.vl) < 1e-2 and np.linalg.norm(s.wl) < 2e-2          # still, to what is left of the swing
+    assert np.linalg.norm(pull + d + weight) < 1e-2                   # of 19.6 N of weight and ~3-4 N of drag
+    theta = math.acos(R[2, 2])                                        # the tilt
+    along = float(d @ direction)
+    lift = -d[2]
+    assert abs(theta - math.atan(along / (weight[2] - lift))) < 0.1 * theta     # 8.7 deg against 9.0; 13.0 against 12.2
+    want = 0.5 * RHO * 25.0 * CD * (face * math.cos(theta) ** 2 + 0.8 * 0.6 * math.sin(theta) ** 2)
+    assert along == pytest.approx(want, rel=2e-3)                     # 3.00 N and 4.05 N
+    assert lift > 0.0                                                 # the tilted bottom lifts it

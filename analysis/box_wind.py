@@ -1,0 +1,114 @@
+"""The box in the air (issue 32's box, issue 29's air; docs/rigid_load.md, "The air").
+
+    python analysis/box_wind.py [--workers 2] [--out analysis/results] [--tables-only]
+
+Flies config/box.yaml (four UAVs, the 2 kg box 0.8 x 0.6 x 0.3 m on its top corners, the swing
+damper) around the paper's circle at 3 m/s in the in-process loop (cpf_tools.single_process), in
+each air of AIRS: calm, config/wind.yaml's mean wind alone (5 m/s from the west, 1/7 power-law
+shear), and its whole fresh breeze (the mean wind, Dryden turbulence of sigma 1.5 m/s and a 4 m/s
+gust). The box meets the drag of its faces, turned with it (cpf_core.wind.body_drag; C_d 1.05).
+Measured every 5 steps over the cruise (gamma in the profile's middle phase), as
+tests/test_targets_box.py measures issue 32's first row: the load's error against p_L of the
+agents' mean gamma, its attitude against level with its heading, its tilt, the smallest tension,
+and the slack transitions of the whole run. Writes ``box_wind.json`` and ``.md`` to --out and the
+table into docs/rigid_load.md (block ``box_wind``; --tables-only does only that). About a minute
+on 2 cores.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+
+AIRS = ('calm', 'mean', 'breeze')      # no wind: section; wind.yaml's mean wind; wind.yaml's whole wind:
+EVERY = 5                              # [steps] sampled
+LABEL = {'calm': 'calm air', 'mean': 'the mean wind alone: 5 m/s, 1/7 shear',
+         'breeze': 'the fresh breeze (config/wind.yaml): 5 m/s, σ 1.5 m/s, a 4 m/s gust'}
+
+
+def _runs():
+    from cpf_tools.doc_blocks import load_script
+    return load_script('analysis/load_law_runs.py')
+
+
+def scenario_text(air: str) -> str:
+    """config/box.yaml in ``air``: with none, the mean or the whole of config/wind.yaml's wind: section."""
+    import yaml
+    from cpf_tools.doc_blocks import ROOT
+    with open(os.path.join(ROOT, 'config', 'box.yaml')) as f:
+        d = yaml.safe_load(f)
+    with open(os.path.join(ROOT, 'config', 'wind.yaml')) as f:
+        wind = yaml.safe_load(f)['wind']
+    if air != 'calm':
+        d['wind'] = wind if air == 'breeze' else {'mean': wind['mean']}
+    return yaml.safe_dump(d)
+
+
+def fly(air: str) -> dict:
+    """The figures of box.yaml's mission in ``air``, in the in-process loop."""
+    import tempfile
+    import numpy as np
+    from cpf_core.formation import formation_paths
+    from cpf_sim.rigid import quat_to_matrix
+    from cpf_tools.single_process import ClosedLoop
+    t0 = time.perf_counter()
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        f.write(scenario_text(air))
+    try:
+        cl = ClosedLoop(scenario=f.name)
+    finally:
+        os.unlink(f.name)
+    fps = formation_paths(cl.scn)
+    cruise = cl.scn.profile[1][:2]
+    rows = []
+    for k in range(cl.end_step):
+        cl.step()
+        if k % EVERY:
+            continue
+        st, info = cl.sim.state, cl.sim.info
+        g = float(np.mean([a.gamma for a in cl.agents]))
+        if not cruise[0] <= g <= cruise[1]:
+            continue
+        Rd, R = fps[0].load_attitude(g), quat_to_matrix(st.ql)
+        rows.append((float(np.linalg.norm(st.pl - fps[0].load_position(g))),
+                     math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(Rd.T @ R) - 1.0) / 2.0)))),
+                     math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2])))), float(info.tension.min())))
+    cl.finish()
+    err, att, tilt, tmin = (np.array(c) for c in zip(*rows))
+    return {'air': air, 'samples': len(rows), 'rmse': float(np.sqrt(np.mean(err ** 2))), 'max': float(err.max()),
+            'attitude_rms': float(np.sqrt(np.mean(att ** 2))), 'attitude_max': float(att.max()),
+            'tilt_rms': float(np.sqrt(np.mean(tilt ** 2))), 'tension_min': float(tmin.min()),
+            'slack': int(cl.sim.state.slack_transitions), 'finished': bool(cl.sim.finished),
+            'wall_s': time.perf_counter() - t0}
+
+
+def table(results: list) -> str:
+    lines = ['| the air | load error RMS (max) [cm] | attitude error RMS (max) [deg] | tilt RMS [deg] | '
+             'smallest tension [N] | slack transitions | completes |', '|---|---|---|---|---|---|---|']
+    for r in results:
+        lines.append(f"| {LABEL[r['air']]} | {100 * r['rmse']:.2f} ({100 * r['max']:.2f}) | "
+                     f"{r['attitude_rms']:.2f} ({r['attitude_max']:.2f}) | {r['tilt_rms']:.2f} | "
+                     f"{r['tension_min']:.2f} | {r['slack']} | {'yes' if r['finished'] else 'no'} |")
+    return '\n'.join(lines)
+
+
+def blocks(path=None) -> dict:
+    from cpf_tools.analysis_runs import blocks as results_blocks
+    return results_blocks('box_wind', table, path)
+
+
+def main(argv=None) -> int:
+    runs = _runs()
+    a = runs.command_line('box_wind', __doc__).parse_args(argv)
+    from cpf_tools import doc_blocks
+    if a.tables_only:
+        return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'box_wind.json')))
+    commit, results = runs.fly('box_wind', list(AIRS), fly, a, lambda r: (
+        f"{r['air']}: {100 * r['rmse']:.2f} cm, {r['attitude_rms']:.2f} deg, slack {r['slack']}"))
+    runs.save('box_wind', a.out, commit, results, 'The box in the air (analysis/box_wind.py)', table, blocks)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
