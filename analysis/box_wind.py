@@ -1,4 +1,4 @@
-"""The box in the air (issue 32's box, issue 29's air; docs/rigid_load.md, "The air").
+"""The box in the air (issue 32's box, issue 29's air; docs/rigid_load.md, "In the air").
 
     python analysis/box_wind.py [--workers 2] [--out analysis/results] [--tables-only]
 
@@ -6,13 +6,14 @@ Flies config/box.yaml (four UAVs, the 2 kg box 0.8 x 0.6 x 0.3 m on its top corn
 damper) around the paper's circle at 3 m/s in the in-process loop (cpf_tools.single_process), in
 each air of AIRS: calm, config/wind.yaml's mean wind alone (5 m/s from the west, 1/7 power-law
 shear), and its whole fresh breeze (the mean wind, Dryden turbulence of sigma 1.5 m/s and a 4 m/s
-gust). The box meets the drag of its faces, turned with it (cpf_core.wind.body_drag; C_d 1.05).
-Measured every 5 steps over the cruise (gamma in the profile's middle phase), as
-tests/test_targets_box.py measures issue 32's first row: the load's error against p_L of the
-agents' mean gamma, its attitude against level with its heading, its tilt, the smallest tension,
-and the slack transitions of the whole run. Writes ``box_wind.json`` and ``.md`` to --out and the
-table into docs/rigid_load.md (block ``box_wind``; --tables-only does only that). About a minute
-on 2 cores.
+gust), with the damper as paper.yaml has it (load_control.pair_ki 0) and with its integral
+(pair_ki = KI); and config/plate.yaml in calm air with both, the integral's cost. The box meets
+the drag of its faces, turned with it (cpf_core.wind.body_drag; C_d 1.05). Measured every 5 steps
+over the cruise (gamma in the profile's middle phase), as tests/test_targets_box.py measures
+issue 32's first rows: the load's error against p_L of the agents' mean gamma, its attitude
+against level with its heading, its tilt, the smallest tension, and the slack transitions of the
+whole run. Writes ``box_wind.json`` and ``.md`` to --out and the table into docs/rigid_load.md
+(block ``box_wind``; --tables-only does only that). About a minute on 2 cores.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ import sys
 import time
 
 AIRS = ('calm', 'mean', 'breeze')      # no wind: section; wind.yaml's mean wind; wind.yaml's whole wind:
+KI = 3.0                               # [1/s^3] load_control.pair_ki of the integral's runs
+CASES = [('box', air, ki) for air in AIRS for ki in (0.0, KI)] + [('plate', 'calm', ki) for ki in (0.0, KI)]
 EVERY = 5                              # [steps] sampled
 LABEL = {'calm': 'calm air', 'mean': 'the mean wind alone: 5 m/s, 1/7 shear',
          'breeze': 'the fresh breeze (config/wind.yaml): 5 m/s, σ 1.5 m/s, a 4 m/s gust'}
@@ -32,29 +35,32 @@ def _runs():
     return load_script('analysis/load_law_runs.py')
 
 
-def scenario_text(air: str) -> str:
-    """config/box.yaml in ``air``: with none, the mean or the whole of config/wind.yaml's wind: section."""
+def scenario_text(load: str, air: str, ki: float) -> str:
+    """config/``load``.yaml in ``air`` (with none, the mean or the whole of config/wind.yaml's wind:
+    section) with load_control.pair_ki = ki."""
     import yaml
     from cpf_tools.doc_blocks import ROOT
-    with open(os.path.join(ROOT, 'config', 'box.yaml')) as f:
+    with open(os.path.join(ROOT, 'config', f'{load}.yaml')) as f:
         d = yaml.safe_load(f)
     with open(os.path.join(ROOT, 'config', 'wind.yaml')) as f:
         wind = yaml.safe_load(f)['wind']
     if air != 'calm':
         d['wind'] = wind if air == 'breeze' else {'mean': wind['mean']}
+    d.setdefault('load_control', {})['pair_ki'] = float(ki)
     return yaml.safe_dump(d)
 
 
-def fly(air: str) -> dict:
-    """The figures of box.yaml's mission in ``air``, in the in-process loop."""
+def fly(case) -> dict:
+    """The figures of one case (load, air, pair_ki) of CASES, in the in-process loop."""
     import tempfile
     import numpy as np
     from cpf_core.formation import formation_paths
     from cpf_sim.rigid import quat_to_matrix
     from cpf_tools.single_process import ClosedLoop
+    load, air, ki = case
     t0 = time.perf_counter()
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-        f.write(scenario_text(air))
+        f.write(scenario_text(load, air, ki))
     try:
         cl = ClosedLoop(scenario=f.name)
     finally:
@@ -76,7 +82,7 @@ def fly(air: str) -> dict:
                      math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2])))), float(info.tension.min())))
     cl.finish()
     err, att, tilt, tmin = (np.array(c) for c in zip(*rows))
-    return {'air': air, 'samples': len(rows), 'rmse': float(np.sqrt(np.mean(err ** 2))), 'max': float(err.max()),
+    return {'load': load, 'air': air, 'pair_ki': ki, 'samples': len(rows), 'rmse': float(np.sqrt(np.mean(err ** 2))), 'max': float(err.max()),
             'attitude_rms': float(np.sqrt(np.mean(att ** 2))), 'attitude_max': float(att.max()),
             'tilt_rms': float(np.sqrt(np.mean(tilt ** 2))), 'tension_min': float(tmin.min()),
             'slack': int(cl.sim.state.slack_transitions), 'finished': bool(cl.sim.finished),
@@ -84,10 +90,12 @@ def fly(air: str) -> dict:
 
 
 def table(results: list) -> str:
-    lines = ['| the air | load error RMS (max) [cm] | attitude error RMS (max) [deg] | tilt RMS [deg] | '
-             'smallest tension [N] | slack transitions | completes |', '|---|---|---|---|---|---|---|']
+    lines = ['| the load, the air | the damper | load error RMS (max) [cm] | attitude error RMS (max) [deg] | '
+             'tilt RMS [deg] | smallest tension [N] | slack transitions | completes |',
+             '|---|---|---|---|---|---|---|---|']
     for r in results:
-        lines.append(f"| {LABEL[r['air']]} | {100 * r['rmse']:.2f} ({100 * r['max']:.2f}) | "
+        law = 'pair_kp e' if r['pair_ki'] == 0.0 else f"+ {r['pair_ki']:g} ∫e"
+        lines.append(f"| {r['load']}, {LABEL[r['air']]} | {law} | {100 * r['rmse']:.2f} ({100 * r['max']:.2f}) | "
                      f"{r['attitude_rms']:.2f} ({r['attitude_max']:.2f}) | {r['tilt_rms']:.2f} | "
                      f"{r['tension_min']:.2f} | {r['slack']} | {'yes' if r['finished'] else 'no'} |")
     return '\n'.join(lines)
@@ -104,8 +112,9 @@ def main(argv=None) -> int:
     from cpf_tools import doc_blocks
     if a.tables_only:
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'box_wind.json')))
-    commit, results = runs.fly('box_wind', list(AIRS), fly, a, lambda r: (
-        f"{r['air']}: {100 * r['rmse']:.2f} cm, {r['attitude_rms']:.2f} deg, slack {r['slack']}"))
+    commit, results = runs.fly('box_wind', CASES, fly, a, lambda r: (
+        f"{r['load']}, {r['air']}, pair_ki {r['pair_ki']:g}: {100 * r['rmse']:.2f} cm, {r['attitude_rms']:.2f} deg, "
+        f"slack {r['slack']}"))
     runs.save('box_wind', a.out, commit, results, 'The box in the air (analysis/box_wind.py)', table, blocks)
     return 0
 

@@ -128,8 +128,16 @@ class TiltLaw:
         delay = self.g.pair_delay if self.pair else self.g.delay
         fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
             float(float(t) - self.t0 >= delay)
-        if self.pair:                                          # the pair's law, a rigid load's: no rate, no integral
-            self.bias = self._bounded([fade * self.g.pair_kp * x for x in e])[0]
+        if self.pair:                                          # the pair's law, a rigid load's: no rate
+            ki = self.g.pair_ki if damper else 0.0             # the integral: a rigid load's only
+            if ki == 0.0:
+                self.bias = self._bounded([fade * self.g.pair_kp * x for x in e])[0]
+            else:                                              # ... and an integral, grown with the fade
+                grow = float(t) - self.prev[0] if self.prev is not None and fade > 0.0 else 0.0
+                self.bias, at_bound = self._bounded([fade * (self.g.pair_kp * x + ki * (i + grow * x))
+                                                     for x, i in zip(e, self.integral)])
+                if not at_bound:                               # at the bound: the integral held
+                    self.integral = [i + grow * x for i, x in zip(self.integral, e)]
         elif self.prev is not None and t > self.prev[0]:
             dt = t - self.prev[0]
             self._observe(e, dt)

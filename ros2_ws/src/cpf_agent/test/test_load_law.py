@@ -13,7 +13,7 @@ from cpf_agent.load_law import TiltLaw
 
 GAINS = load_control_from_dict({'law': 'tilt', 'kp': 2.0, 'kd': 3.0, 'ki': 0.5, 'filter': 0.05, 'max_bias': 4.0,
                                 'min_tension': 0.5, 'delay': 0.0, 'rise': 0.0, 'dob': 0.0, 'share': 0.0,
-                                'pair_kp': 0.0, 'pair_delay': 0.0})
+                                'pair_kp': 0.0, 'pair_delay': 0.0, 'pair_ki': 0.0})
 PATH = {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 100.0}
 
 
@@ -272,6 +272,39 @@ def test_on_a_rigid_load_the_damper_restarts_on_every_replan_whatever_the_surviv
     got = {k: law.update(3.0 + 0.01 * k, uav, _wire(point, uav), 2.0, after) for k in range(201)}
     assert frame.bias is None and not law.handed_over
     assert got[0] == got[50] == (0.0, 0.0, 0.0) and got[200] == pytest.approx((0.0, -0.05, 0.0), abs=1e-12)
+
+
+def test_on_a_rigid_load_pair_ki_adds_the_integral_of_the_error_grown_with_the_fade():
+    """pair_ki > 0 on a rigid load: b = fade (pair_kp e + pair_ki int e), the integral growing by e dt
+    from the step the fade starts. A constant error of 3 cm south (e = -0.03 m on x), pair_delay 0.5 s,
+    rise 1 s, steps of 10 ms: the integral at step k >= 51 is -0.03 (k - 50) 0.01 m s, and once faded
+    in b = pair_kp e + pair_ki int e, exactly. Held at the bound, and none on the point mass's pair."""
+    law, frame, _ = _law(pair_kp=-2.5, pair_delay=0.5, rise=1.0, pair_ki=3.0)
+    attach = np.array([0.4, 0.3, -0.15])
+    ref = _rigid_ref(frame, attach)
+    point = np.array([2.0, 0.0, -10.0]) + attach + [-0.03, 0.0, 0.0]
+    uav = point + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])
+    got = {k: law.update(0.01 * k, uav, _wire(point, uav), 2.0, ref) for k in range(301)}
+    assert got[0] == got[50] == (0.0, 0.0, 0.0)                               # until pair_delay
+    for k in (150, 300):                                                       # faded in: kp e + ki int e
+        want = -2.5 * -0.03 + 3.0 * -0.03 * (k - 50) * 0.01
+        assert got[k] == pytest.approx((want, 0.0, 0.0), abs=1e-9)
+    assert law.integral[0] == pytest.approx(-0.03 * 250 * 0.01, rel=1e-9)
+    bounded, bframe, _ = _law(pair_kp=-2.5, pair_delay=0.0, rise=0.0, pair_ki=3.0, max_bias=0.1)
+    ref_b = _rigid_ref(bframe, attach)
+    for k in range(2000):                                                      # 20 s: |b| reaches 0.1
+        b = bounded.update(0.01 * k, uav, _wire(point, uav), 2.0, ref_b)
+    assert math.hypot(*b) == pytest.approx(0.1, rel=1e-12)
+    held = bounded.integral[0]
+    bounded.update(20.0, uav, _wire(point, uav), 2.0, ref_b)
+    assert bounded.integral[0] == held                                         # held at the bound
+    pair, pframe, _ = _law(pair_kp=-2.5, pair_delay=0.0, rise=0.0, pair_ki=3.0)     # a point mass's pair
+    law_ref = _ref(pframe)
+    pair.update(0.0, uav, _wire(point, uav), 2.0, law_ref)
+    after = _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=2)
+    for k in range(100):
+        b = pair.update(1.0 + 0.01 * k, uav, _wire(point, uav), 2.0, after)
+    assert pair.integral == [0.0, 0.0, 0.0] and pair.pair                    # no integral: pair_kp e alone
 
 
 def test_a_rigid_load_with_the_tilt_law_and_no_pair_gain_is_refused():

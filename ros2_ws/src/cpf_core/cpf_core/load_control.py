@@ -19,6 +19,8 @@
                         # sign; 0: the paper's law after any loss); on a rigid load the law itself,
                         # from the start and after any re-plan, on the attachment points (0 refused)
       pair_delay:       # [s] ... faded in from this long after the re-plan, over rise
+      pair_ki:          # [1/s^3] ... plus pair_ki int e (0: none), which carries a steady outside force
+                        # with e -> 0
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
 merged section and raises LoadControlError naming the key.
@@ -34,7 +36,7 @@ __all__ = ['LoadControl', 'LoadControlError', 'load_control_from_dict', 'LAWS', 
 LAW_PAPER, LAW_TILT = 'paper', 'tilt'
 LAWS = (LAW_PAPER, LAW_TILT)             # Mission.law is the index: LAW_PAPER 0, LAW_TILT 1
 _KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension', 'delay', 'rise', 'dob', 'share',
-         'pair_kp', 'pair_delay'}
+         'pair_kp', 'pair_delay', 'pair_ki'}
 
 
 class LoadControlError(ValueError):
@@ -56,6 +58,7 @@ class LoadControl:
     share: float = 0.0       # [s]
     pair_kp: float = 0.0     # [1/s^2] any sign; 0: after a loss to two the paper's law, as for more (a rigid load: refused)
     pair_delay: float = 0.0  # [s]
+    pair_ki: float = 0.0     # [1/s^3] the pair's or the rigid load's integral gain (0: a proportional law)
 
     @property
     def tilt(self) -> bool:
@@ -71,7 +74,7 @@ def load_control_from_dict(d) -> LoadControl:
     if d['law'] not in LAWS:
         raise LoadControlError(f'load_control.law: must be one of {", ".join(LAWS)}, got {d["law"]!r}')
     num = {k: _number(d[k], f'load_control.{k}', nonneg=True, error=LoadControlError)
-           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share', 'pair_delay')}
+           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share', 'pair_delay', 'pair_ki')}
     num['pair_kp'] = _number(d['pair_kp'], 'load_control.pair_kp', error=LoadControlError)
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)

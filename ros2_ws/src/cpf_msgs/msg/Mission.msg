@@ -68,6 +68,7 @@ float64 load_dob                           # [1/s] bandwidth of each UAV's obser
 float64 load_share                         # [s] the slow part of the tilt is agreed with the neighbours over this (PathParameter.load_bias_*; 0: not shared)
 float64 load_pair_kp                       # [1/s^2] after a loss that leaves two: b = load_pair_kp e on the survivors' frame (any sign; 0: the paper's law after a loss)
 float64 load_pair_delay                    # [s] ... faded in from this long after the re-plan, over load_rise
+float64 load_pair_ki                       # [1/s^3] on a rigid load, the damper's integral: b = load_pair_kp e + load_pair_ki int e (0: none; the pair after a loss has none)
 
 # The agents' sensing of their own UAV and wire (scenario sensors:; cpf_core.sensors): all 0, perfect
 uint32 sensor_seed                         # the white noise of UAV i at step k is drawn with (seed, i, k)

@@ -94,6 +94,10 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
                             # On a rigid load, the law itself: b = pair_kp e on each wire's attachment point, from
                             # the start and after any re-plan (docs/rigid_load.md, "Damping the swing"; 0 refused)
   pair_delay: 1.6           # [s] ... faded in from this long after the re-plan (half the pair's swing period), over rise
+  pair_ki: 0.0              # [1/s^3] on a rigid load, the damper's integral: b = pair_kp e + pair_ki int e, which
+                            # carries a steady outside force (the wind's drag) with e -> 0; 0: none. 3 takes a box's
+                            # error in a 5 m/s wind from 76 to 9 cm, at a cost in calm air (docs/rigid_load.md, "In
+                            # the air"). The pair after a loss has none.
 
 sensors:                    # what each agent measures of its own UAV and wire (cpf_core.sensors; docs/load_control.md):
   seed: 1                   # perfect in the paper (every level 0). Seeded noise per UAV and step:
