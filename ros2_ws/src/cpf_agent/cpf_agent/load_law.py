@@ -31,6 +31,9 @@ re-plan: the wire ends at its attachment point, so e is the attachment point's e
 e = p_i + L_i u_i - (p_L(gamma_i) + R_d(gamma_i) r_i). Wires at separate points of a body do not
 hold it under fixed UAVs: it sways on them, as the load sways under a pair, and the negative gain
 damps that sway (docs/rigid_load.md, "Damping the swing"). The team's PID on e would excite it.
+With ``pair_ki`` > 0 a rigid load's law is b = pair_kp e + pair_ki int e, the integral grown from
+the fade, held at max_bias, and not grown over a time the law measured nothing (slack, outside
+TRANSPORT); it carries a steady outside force with e -> 0 (docs/rigid_load.md, "In the air").
 """
 from __future__ import annotations
 
@@ -60,6 +63,7 @@ class TiltLaw:
         self.t0 = None                        # [s] the first measurement
         self.handed_over = False              # after a loss: the paper's law for good
         self.pair = False                     # after a loss to two, or a rigid load: b = pair_kp e
+        self.held = False                     # slack or off since the last measurement: the rigid integral skips it
 
     @property
     def shared(self) -> tuple:
@@ -115,6 +119,7 @@ class TiltLaw:
         tx, ty, tz = (float(x) for x in tau_L)
         T = math.sqrt(tx * tx + ty * ty + tz * tz)
         if frame is None or not T >= self.g.min_tension:
+            self.held = True
             return self._apply()                               # slack: b held
         k = self.length / T
         pl = frame.path.jet_list(float(gamma))[0]
@@ -133,7 +138,7 @@ class TiltLaw:
             if ki == 0.0:
                 self.bias = self._bounded([fade * self.g.pair_kp * x for x in e])[0]
             else:                                              # ... and an integral, grown with the fade
-                grow = float(t) - self.prev[0] if self.prev is not None and fade > 0.0 else 0.0
+                grow = float(t) - self.prev[0] if self.prev is not None and fade > 0.0 and not self.held else 0.0
                 self.bias, at_bound = self._bounded([fade * (self.g.pair_kp * x + ki * (i + grow * x))
                                                      for x, i in zip(e, self.integral)])
                 if not at_bound:                               # at the bound: the integral held
@@ -153,6 +158,7 @@ class TiltLaw:
             if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
         self.prev = (float(t), e)
+        self.held = False
         return self._apply()
 
     def _bounded(self, b: list) -> tuple:
@@ -187,6 +193,7 @@ class TiltLaw:
 
     def off(self) -> None:
         """The paper's frame (outside TRANSPORT): no bias; the law's state is kept."""
+        self.held = True
         if self.frame is not None:
             self.frame.set_bias(None)
 

@@ -304,7 +304,33 @@ def test_on_a_rigid_load_pair_ki_adds_the_integral_of_the_error_grown_with_the_f
     after = _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=2)
     for k in range(100):
         b = pair.update(1.0 + 0.01 * k, uav, _wire(point, uav), 2.0, after)
+    e = point - np.array([2.0, 0.0, -10.0])                                    # the wire's end against p_L
     assert pair.integral == [0.0, 0.0, 0.0] and pair.pair                    # no integral: pair_kp e alone
+    assert b == pytest.approx(tuple(-2.5 * e), abs=1e-12)
+
+
+def test_the_rigid_integral_does_not_grow_over_a_slack_spell():
+    """A rigid load with pair_ki 3: 1 s taut, 1 s slack (the wire below min_tension: b held), then
+    taut again. The integral is the same after the spell as before it (the first taut step grows
+    nothing), then grows by e dt again: the spell's second is not counted."""
+    law, frame, _ = _law(pair_kp=-2.5, pair_delay=0.0, rise=0.0, pair_ki=3.0)
+    attach = np.array([0.4, 0.3, -0.15])
+    ref = _rigid_ref(frame, attach)
+    point = np.array([2.0, 0.0, -10.0]) + attach + [-0.03, 0.0, 0.0]
+    uav = point + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])
+    taut, slack = _wire(point, uav), 0.1 * _wire(point, uav) / 4.0        # 4 N and 0.1 N (below 0.5 N)
+    for k in range(101):
+        law.update(0.01 * k, uav, taut, 2.0, ref)
+    before = law.integral[0]
+    assert before == pytest.approx(-0.03 * 1.0, rel=1e-9)
+    held = [law.update(0.01 * k, uav, slack, 2.0, ref) for k in range(101, 201)]
+    assert law.integral[0] == before and all(b == held[0] for b in held)
+    law.update(2.01, uav, taut, 2.0, ref)
+    assert law.integral[0] == before                                           # no jump for the spell
+    for k in range(202, 302):
+        b = law.update(0.01 * k, uav, taut, 2.0, ref)
+    assert law.integral[0] == pytest.approx(before - 0.03 * 1.0, rel=1e-9)
+    assert b[0] == pytest.approx(-2.5 * -0.03 + 3.0 * law.integral[0], rel=1e-12)
 
 
 def test_a_rigid_load_with_the_tilt_law_and_no_pair_gain_is_refused():

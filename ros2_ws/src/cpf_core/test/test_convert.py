@@ -81,6 +81,9 @@ def test_the_law_and_its_gains_cross_the_mission():
     msg = mission_to_msg(scn)
     assert (msg.law, msg.load_kp, msg.load_kd, msg.load_ki, msg.load_dob) == (Mission.LAW_TILT, 1.5, 3.0, 0.25, 2.0)
     assert (msg.load_pair_kp, msg.load_pair_delay, msg.load_pair_ki) == (-2.0, 1.6, 3.0)
+    from types import SimpleNamespace                 # a Mission from before load_pair_ki: 0
+    older = SimpleNamespace(**{f: getattr(msg, f) for f in msg.get_fields_and_field_types() if f != 'load_pair_ki'})
+    assert mission_from_msg(older).load_control.pair_ki == 0.0
     assert mission_from_msg(msg).load_control == scn.load_control
     paper = mission_to_msg(load_scenario())
     assert paper.law == Mission.LAW_PAPER and mission_from_msg(paper).load_control == load_scenario().load_control
