@@ -191,11 +191,13 @@ def test_the_state_reports_a_boxs_drag_at_its_attitude():
 @pytest.mark.parametrize('direction, face', [(EAST, 0.6 * 0.3), ([1.0, 0.0, 0.0], 0.8 * 0.3)])
 def test_a_box_hung_from_fixed_points_in_a_steady_wind_settles_tilted_meeting_its_faces_drag(direction, face):
     """Four UAVs of 1e5 kg held at hover thrust, the box (heading east, the path's tangent) on their
-    wires in 5 m/s of wind from the east (on its 0.6 x 0.3 m end) or the north (its 0.8 x 0.3 m side).
-    It settles: the wires, its weight and the drag balance. The air pushes at its centre of mass,
-    below the wires' attachment points, so it tilts about the axis across the wind, as a pendulum
-    leans, by about atan(F / (m g - lift)); tilted by theta it meets the face and, projected, its
-    0.8 x 0.6 m bottom: the drag downwind is 1/2 rho U^2 (C_d A_face cos^2 theta + C_d A_bottom sin^2 theta)."""
+    wires in 5 m/s of air blowing east, from behind it (on its 0.6 x 0.3 m end), or north, from its
+    right (its 0.8 x 0.3 m side). It settles: the wires, its weight and the drag balance. The air
+    pushes at its centre of mass, below the wires' attachment points, and the wires lean outward, so
+    it turns about a point below it, about the axis across the wind: its top downwind, its bottom
+    upwind, by about atan(F / (m g - lift)) (an observation, within 10 %). Tilted by theta it meets
+    the face and, projected, its 0.8 x 0.6 m bottom, which lifts it: the drag downwind is
+    1/2 rho U^2 (C_d A_face cos^2 theta + C_d A_bottom sin^2 theta)."""
     from cpf_sim.rigid import quat_to_matrix
     scn = _box_scenario(direction, heavy=True)
     eng = SimEngine(scn)
@@ -213,6 +215,9 @@ def test_a_box_hung_from_fixed_points_in_a_steady_wind_settles_tilted_meeting_it
     assert np.linalg.norm(s.vl) < 1e-2 and np.linalg.norm(s.wl) < 2e-2          # still, to what is left of the swing
     assert np.linalg.norm(pull + d + weight) < 1e-2                   # of 19.6 N of weight and ~3-4 N of drag
     theta = math.acos(R[2, 2])                                        # the tilt
+    down = R[:, 2]                                                    # the body's z (its bottom's normal), world
+    across = np.cross([0.0, 0.0, 1.0], direction)
+    assert down @ np.asarray(direction) < -0.1 and abs(down @ across) < 1e-2    # bottom upwind; about the cross axis to 0.22 deg
     along = float(d @ direction)
     lift = -d[2]
     assert abs(theta - math.atan(along / (weight[2] - lift))) < 0.1 * theta     # 8.7 deg against 9.0; 13.0 against 12.2
