@@ -7,12 +7,15 @@ damper) around the paper's circle at 3 m/s in the in-process loop (cpf_tools.sin
 each air of AIRS: calm, config/wind.yaml's mean wind alone (5 m/s from the west, 1/7 power-law
 shear), and its whole fresh breeze (the mean wind, Dryden turbulence of sigma 1.5 m/s and a 4 m/s
 gust), with the damper as paper.yaml has it (load_control.pair_ki 0) and with its integral
-(pair_ki = KI); and config/plate.yaml in calm air with both, the integral's cost. The box meets
+(pair_ki = KI); the box in the mean wind at each gain of SWEEP; config/plate.yaml in calm air with
+both (the integral's cost on issue 32's row 2), and config/box_loss.yaml (its row 4: UAV 2 released
+at 20 s; the peak after, and the error and attitude from 10 s after, as analysis/rigid_damper.py
+measures them) with both. The box meets
 the drag of its faces, turned with it (cpf_core.wind.body_drag; C_d 1.05). Measured every 5 steps
 over the cruise (gamma in the profile's middle phase), as tests/test_targets_box.py measures
 issue 32's first rows: the load's error against p_L of the agents' mean gamma, its attitude
 against level with its heading, its tilt, the smallest tension, and the slack transitions of the
-whole run. Writes ``box_wind.json`` and ``.md`` to --out and the table into docs/rigid_load.md
+whole run, and its largest body rate. Writes ``box_wind.json`` and ``.md`` to --out and the table into docs/rigid_load.md
 (block ``box_wind``; --tables-only does only that). About a minute on 2 cores.
 """
 from __future__ import annotations
@@ -24,7 +27,9 @@ import time
 
 AIRS = ('calm', 'mean', 'breeze')      # no wind: section; wind.yaml's mean wind; wind.yaml's whole wind:
 KI = 3.0                               # [1/s^3] load_control.pair_ki of the integral's runs
-CASES = [('box', air, ki) for air in AIRS for ki in (0.0, KI)] + [('plate', 'calm', ki) for ki in (0.0, KI)]
+SWEEP = (0.1, 0.3, 1.0, 6.0, 10.0, 20.0)   # [1/s^3] further gains of the box in the mean wind
+CASES = ([('box', air, ki) for air in AIRS for ki in (0.0, KI)] + [('box', 'mean', ki) for ki in SWEEP]
+         + [('plate', 'calm', ki) for ki in (0.0, KI)] + [('box_loss', 'calm', ki) for ki in (0.0, KI)])
 EVERY = 5                              # [steps] sampled
 LABEL = {'calm': 'calm air', 'mean': 'the mean wind alone: 5 m/s, 1/7 shear',
          'breeze': 'the fresh breeze (config/wind.yaml): 5 m/s, σ 1.5 m/s, a 4 m/s gust'}
@@ -59,6 +64,10 @@ def fly(case) -> dict:
     from cpf_tools.single_process import ClosedLoop
     load, air, ki = case
     t0 = time.perf_counter()
+    if load == 'box_loss':                     # issue 32's row 4, measured as analysis/rigid_damper.py does
+        from cpf_tools.doc_blocks import load_script
+        r = load_script('analysis/rigid_damper.py').fly(scenario_text(load, air, ki))
+        return dict(r, load=load, air=air, pair_ki=ki, wall_s=time.perf_counter() - t0)
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
         f.write(scenario_text(load, air, ki))
     try:
@@ -79,25 +88,39 @@ def fly(case) -> dict:
         Rd, R = fps[0].load_attitude(g), quat_to_matrix(st.ql)
         rows.append((float(np.linalg.norm(st.pl - fps[0].load_position(g))),
                      math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(Rd.T @ R) - 1.0) / 2.0)))),
-                     math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2])))), float(info.tension.min())))
+                     math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2])))), float(info.tension.min()),
+                     float(np.linalg.norm(st.wl))))
     cl.finish()
-    err, att, tilt, tmin = (np.array(c) for c in zip(*rows))
+    err, att, tilt, tmin, rate = (np.array(c) for c in zip(*rows))
     return {'load': load, 'air': air, 'pair_ki': ki, 'samples': len(rows), 'rmse': float(np.sqrt(np.mean(err ** 2))), 'max': float(err.max()),
             'attitude_rms': float(np.sqrt(np.mean(att ** 2))), 'attitude_max': float(att.max()),
             'tilt_rms': float(np.sqrt(np.mean(tilt ** 2))), 'tension_min': float(tmin.min()),
+            'rate_max': float(rate.max()),
             'slack': int(cl.sim.state.slack_transitions), 'finished': bool(cl.sim.finished),
             'wall_s': time.perf_counter() - t0}
 
 
+def _law(ki: float) -> str:
+    return 'pair_kp e' if ki == 0.0 else f'+ {ki:g} ∫e'
+
+
 def table(results: list) -> str:
+    order = {'calm': 0, 'mean': 1, 'breeze': 2}
+    flown = sorted((r for r in results if r['load'] != 'box_loss'),
+                   key=lambda r: (r['load'] != 'box', order[r['air']], r['pair_ki']))
     lines = ['| the load, the air | the damper | load error RMS (max) [cm] | attitude error RMS (max) [deg] | '
-             'tilt RMS [deg] | smallest tension [N] | slack transitions | completes |',
-             '|---|---|---|---|---|---|---|---|']
-    for r in results:
-        law = 'pair_kp e' if r['pair_ki'] == 0.0 else f"+ {r['pair_ki']:g} ∫e"
-        lines.append(f"| {r['load']}, {LABEL[r['air']]} | {law} | {100 * r['rmse']:.2f} ({100 * r['max']:.2f}) | "
-                     f"{r['attitude_rms']:.2f} ({r['attitude_max']:.2f}) | {r['tilt_rms']:.2f} | "
-                     f"{r['tension_min']:.2f} | {r['slack']} | {'yes' if r['finished'] else 'no'} |")
+             'tilt RMS [deg] | body rate max [rad/s] | smallest tension [N] | slack transitions | completes |',
+             '|---|---|---|---|---|---|---|---|---|']
+    for r in flown:
+        lines.append(f"| {r['load']}, {LABEL[r['air']]} | {_law(r['pair_ki'])} | {100 * r['rmse']:.2f} "
+                     f"({100 * r['max']:.2f}) | {r['attitude_rms']:.2f} ({r['attitude_max']:.2f}) | {r['tilt_rms']:.2f} | "
+                     f"{r['rate_max']:.2f} | {r['tension_min']:.2f} | {r['slack']} | {'yes' if r['finished'] else 'no'} |")
+    lines += ['', '| config/box_loss.yaml, calm air | the damper | peak after the loss [m] (< 0.5) | '
+              'load error from 10 s after, max [m] (< 0.05) | attitude from 10 s after, max [deg] (< 5) | '
+              'slack transitions | completes |', '|---|---|---|---|---|---|---|']
+    for r in sorted((r for r in results if r['load'] == 'box_loss'), key=lambda r: r['pair_ki']):
+        lines.append(f"| UAV 2 released at 20 s | {_law(r['pair_ki'])} | {r['peak']:.3f} | {r['after_max']:.3f} | "
+                     f"{r['after_attitude_max']:.2f} | {r['slack']} | {'yes' if r['finished'] else 'no'} |")
     return '\n'.join(lines)
 
 
@@ -113,8 +136,7 @@ def main(argv=None) -> int:
     if a.tables_only:
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'box_wind.json')))
     commit, results = runs.fly('box_wind', CASES, fly, a, lambda r: (
-        f"{r['load']}, {r['air']}, pair_ki {r['pair_ki']:g}: {100 * r['rmse']:.2f} cm, {r['attitude_rms']:.2f} deg, "
-        f"slack {r['slack']}"))
+        f"{r['load']}, {r['air']}, pair_ki {r['pair_ki']:g}: slack {r['slack']}"))
     runs.save('box_wind', a.out, commit, results, 'The box in the air (analysis/box_wind.py)', table, blocks)
     return 0
 
