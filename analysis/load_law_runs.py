@@ -126,8 +126,9 @@ def blocks(path=None) -> dict:
     return results_blocks('load_law_runs', table, path)
 
 
-def command_line(name: str, doc: str, add=None):
-    """The parser both load-law scripts share: --workers, --scheduler, --out, --tables-only (and ``add(ap)``'s)."""
+def command_line(name: str, doc: str, add=None, page: str = 'docs/load_control.md'):
+    """The parser the load-law scripts share: --workers, --scheduler, --out, --tables-only (and
+    ``add(ap)``'s); ``page`` is the doc page the script's table is written into."""
     from cpf_tools import doc_blocks
     ap = argparse.ArgumentParser(prog=name, description=doc.splitlines()[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=doc)
@@ -137,7 +138,7 @@ def command_line(name: str, doc: str, add=None):
     add_arguments(ap)
     ap.add_argument('--out', default=os.path.join(doc_blocks.ROOT, 'analysis', 'results'), help='output directory')
     ap.add_argument('--tables-only', action='store_true',
-                    help=f'run nothing: rewrite the table in docs/load_control.md from --out/{name}.json')
+                    help=f'run nothing: rewrite the table in {page} from --out/{name}.json')
     return ap
 
 

@@ -103,7 +103,7 @@ def blocks(path=None) -> dict:
 
 def main(argv=None) -> int:
     runs = _runs()
-    a = runs.command_line('rigid_damper', __doc__).parse_args(argv)
+    a = runs.command_line('rigid_damper', __doc__, page='docs/rigid_load.md').parse_args(argv)
     from cpf_tools import doc_blocks
     if a.tables_only:
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'rigid_damper.json')))
