@@ -236,9 +236,8 @@ class ForceObserver:
         v, tau_L = tuple(float(x) for x in v), tuple(float(x) for x in tau_L)
         if self.prev is not None and step == self.prev[0] + 1 and t > self.prev[1]:
             k0, t0, v0, l0 = self.prev
-            acting = [f for s, f in self.sent if s <= k0 - latency]
-            if acting:
-                u = acting[-1]
+            u = next((f for s, f in reversed(self.sent) if s <= k0 - latency), None)   # the newest acting
+            if u is not None:
                 dt = t - t0
                 a = min(1.0, self.k * dt)
                 res = [self.m * (v[j] - v0[j]) / dt - (u[j] + l0[j] - self.drag[j] * v0[j] + (self.m * self.g if j == 2 else 0.0))

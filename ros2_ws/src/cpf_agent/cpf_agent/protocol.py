@@ -264,6 +264,8 @@ class AgentProtocol:
 
     def _note_tag(self, j: int, tag: int) -> None:
         known = self.tags.setdefault(j, [])
+        if known and tag == known[-1]:               # the newest again (most states: gammas are event-triggered)
+            return
         if not known or tag > known[-1]:
             known.append(tag)
             del known[:-self.history]
