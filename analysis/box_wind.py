@@ -20,7 +20,6 @@ whole run, and its largest body rate. Writes ``box_wind.json`` and ``.md`` to --
 """
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
@@ -30,7 +29,6 @@ KI = 3.0                               # [1/s^3] load_control.pair_ki of the int
 SWEEP = (0.1, 0.3, 1.0, 6.0, 10.0, 20.0)   # [1/s^3] further gains of the box in the mean wind
 CASES = ([('box', air, ki) for air in AIRS for ki in (0.0, KI)] + [('box', 'mean', ki) for ki in SWEEP]
          + [('plate', 'calm', ki) for ki in (0.0, KI)] + [('box_loss', 'calm', ki) for ki in (0.0, KI)])
-EVERY = 5                              # [steps] sampled
 LABEL = {'calm': 'calm air', 'mean': 'the mean wind alone: 5 m/s, 1/7 shear',
          'breeze': 'the fresh breeze (config/wind.yaml): 5 m/s, σ 1.5 m/s, a 4 m/s gust'}
 
@@ -56,46 +54,23 @@ def scenario_text(load: str, air: str, ki: float) -> str:
 
 
 def fly(case) -> dict:
-    """The figures of one case (load, air, pair_ki) of CASES, in the in-process loop."""
-    import tempfile
+    """The figures of one case (load, air, pair_ki) of CASES, in the in-process loop, sampled as
+    analysis/rigid_damper.py samples its runs (its ``samples``), over the cruise."""
     import numpy as np
-    from cpf_core.formation import formation_paths
-    from cpf_sim.rigid import quat_to_matrix
-    from cpf_tools.single_process import ClosedLoop
+    from cpf_tools.doc_blocks import load_script
+    damper = load_script('analysis/rigid_damper.py')
     load, air, ki = case
     t0 = time.perf_counter()
     if load == 'box_loss':                     # issue 32's row 4, measured as analysis/rigid_damper.py does
-        from cpf_tools.doc_blocks import load_script
-        r = load_script('analysis/rigid_damper.py').fly(scenario_text(load, air, ki))
+        r = damper.fly(scenario_text(load, air, ki))
         return dict(r, load=load, air=air, pair_ki=ki, wall_s=time.perf_counter() - t0)
-    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-        f.write(scenario_text(load, air, ki))
-    try:
-        cl = ClosedLoop(scenario=f.name)
-    finally:
-        os.unlink(f.name)
-    fps = formation_paths(cl.scn)
-    cruise = cl.scn.profile[1][:2]
-    rows = []
-    for k in range(cl.end_step):
-        cl.step()
-        if k % EVERY:
-            continue
-        st, info = cl.sim.state, cl.sim.info
-        g = float(np.mean([a.gamma for a in cl.agents]))
-        if not cruise[0] <= g <= cruise[1]:
-            continue
-        Rd, R = fps[0].load_attitude(g), quat_to_matrix(st.ql)
-        rows.append((float(np.linalg.norm(st.pl - fps[0].load_position(g))),
-                     math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(Rd.T @ R) - 1.0) / 2.0)))),
-                     math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2])))), float(info.tension.min()),
-                     float(np.linalg.norm(st.wl))))
-    cl.finish()
-    err, att, tilt, tmin, rate = (np.array(c) for c in zip(*rows))
-    return {'load': load, 'air': air, 'pair_ki': ki, 'samples': len(rows), 'rmse': float(np.sqrt(np.mean(err ** 2))), 'max': float(err.max()),
-            'attitude_rms': float(np.sqrt(np.mean(att ** 2))), 'attitude_max': float(att.max()),
-            'tilt_rms': float(np.sqrt(np.mean(tilt ** 2))), 'tension_min': float(tmin.min()),
-            'rate_max': float(rate.max()),
+    cl, c = damper.samples(scenario_text(load, air, ki))
+    m = c['cruise']
+    err, att, tilt = c['error'][m], c['attitude'][m], c['tilt'][m]
+    return {'load': load, 'air': air, 'pair_ki': ki, 'samples': int(m.sum()), 'rmse': float(np.sqrt(np.mean(err ** 2))),
+            'max': float(err.max()), 'attitude_rms': float(np.sqrt(np.mean(att ** 2))), 'attitude_max': float(att.max()),
+            'tilt_rms': float(np.sqrt(np.mean(tilt ** 2))), 'tension_min': float(c['tension'][m].min()),
+            'rate_max': float(c['rate'][m].max()),
             'slack': int(cl.sim.state.slack_transitions), 'finished': bool(cl.sim.finished),
             'wall_s': time.perf_counter() - t0}
 
@@ -130,16 +105,9 @@ def blocks(path=None) -> dict:
 
 
 def main(argv=None) -> int:
-    runs = _runs()
-    a = runs.command_line('box_wind', __doc__, page='docs/rigid_load.md').parse_args(argv)
-    from cpf_tools import doc_blocks
-    if a.tables_only:
-        return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'box_wind.json')))
-    commit, results = runs.fly('box_wind', CASES, fly, a, lambda r: (
-        f"{r['load']}, {r['air']}, pair_ki {r['pair_ki']:g}: slack {r['slack']}"))
-    runs.save('box_wind', a.out, commit, results, 'The box in the air (analysis/box_wind.py)', table, blocks)
-    return 0
-
+    return _runs().study('box_wind', __doc__, argv, CASES, fly, lambda r: (
+        f"{r['load']}, {r['air']}, pair_ki {r['pair_ki']:g}: slack {r['slack']}"),
+        'The box in the air (analysis/box_wind.py)', table, blocks, page='docs/rigid_load.md')
 
 if __name__ == '__main__':
     sys.exit(main())

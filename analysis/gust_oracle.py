@@ -116,19 +116,11 @@ def blocks(path=None) -> dict:
 
 
 def main(argv=None) -> int:
-    runs = _runs()
-    a = runs.command_line('gust_oracle', __doc__).parse_args(argv)
-    from cpf_tools import doc_blocks
-    if a.tables_only:
-        return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'gust_oracle.json')))
     todo = [(None, 0.0)] + [(acc, lead) for acc in ACCS for lead in LEADS]
-    commit, results = runs.fly('gust_oracle', todo, run_one, a, lambda r: (
+    return _runs().study('gust_oracle', __doc__, argv, todo, run_one, lambda r: (
         f"acc {r['acc']} lead {r['lead']}: max {100 * r['load_error_max']:.2f} cm, spread "
-        f"{100 * r['tension_spread_max']:.0f} %"))
-    runs.save('gust_oracle', a.out, commit, results, 'The gust with the push known (analysis/gust_oracle.py)',
-              table, blocks)
-    return 0
-
+        f"{100 * r['tension_spread_max']:.0f} %"),
+        'The gust with the push known (analysis/gust_oracle.py)', table, blocks)
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -170,6 +170,26 @@ def save(name: str, out: str, commit: str, results: list, title: str, table_fn, 
     doc_blocks.after_run(out, lambda path: blocks_fn(path))
 
 
+def study(name: str, doc: str, argv, todo, run, line, title: str, table_fn, blocks_fn,
+          page: str = 'docs/load_control.md', after=None) -> int:
+    """The main() of a study script: its command line (``page``: the doc page of its table);
+    with --tables-only, its table rewritten from --out/``name``.json; else ``run`` over ``todo``
+    (fly), ``after(out, results)`` (a figure), and the results saved (save)."""
+    from cpf_tools import doc_blocks
+    ap = command_line(name, doc, page=page)
+    a = ap.parse_args(argv)
+    if a.tables_only:
+        return doc_blocks.write_and_report(blocks_fn(os.path.join(a.out, f'{name}.json')))
+    if a.workers < 0:
+        ap.error('--workers must be >= 0')
+    commit, results = fly(name, todo, run, a, line)
+    if after is not None:
+        os.makedirs(a.out, exist_ok=True)
+        after(a.out, results)
+    save(name, a.out, commit, results, title, table_fn, blocks_fn)
+    return 0
+
+
 def main(argv=None) -> int:
     from cpf_tools import doc_blocks
     names = cases()

@@ -112,20 +112,10 @@ def blocks(path=None) -> dict:
 def main(argv=None) -> int:
     from cpf_tools import doc_blocks
     runs = doc_blocks.load_script('analysis/load_law_runs.py')
-    ap = runs.command_line('load_law_sweeps', __doc__)
-    a = ap.parse_args(argv)
-    if a.tables_only:
-        return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'load_law_sweeps.json')))
-    if a.workers < 0:
-        ap.error('--workers must be >= 0')
-    commit, results = runs.fly('load_law_sweeps', jobs(), run_one, a, lambda r: (
-        f'{r["sweep"]} {r["x"]:g} loss {r["loss"]:g} {r["law"]}: load error RMSE {100 * r["load_error_rmse"]:.2f} cm'))
-    os.makedirs(a.out, exist_ok=True)
-    figure(results, os.path.join(a.out, 'load_law_sweeps.png'))
-    runs.save('load_law_sweeps', a.out, commit, results, 'The load against the wind and the radio, both laws',
-              table, blocks)
-    return 0
-
+    return runs.study('load_law_sweeps', __doc__, argv, jobs(), run_one, lambda r: (
+        f'{r["sweep"]} {r["x"]:g} loss {r["loss"]:g} {r["law"]}: load error RMSE {100 * r["load_error_rmse"]:.2f} cm'),
+        'The load against the wind and the radio, both laws', table, blocks,
+        after=lambda out, results: figure(results, os.path.join(out, 'load_law_sweeps.png')))
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -38,8 +38,12 @@ def scenario_text(name: str, gain: float) -> str:
     return yaml.safe_dump(d)
 
 
-def fly(text: str) -> dict:
-    """The figures of one run of the scenario ``text`` in the in-process loop."""
+def samples(text: str) -> tuple:
+    """(loop, columns): the scenario ``text`` flown in the in-process loop, sampled every EVERY
+    steps; columns of numpy arrays: t [s], gamma [m] (the mean of the UAVs not released), error [m]
+    (the load from p_L(gamma)), attitude [deg] (from R_d(gamma)), tilt [deg] (from level), tension
+    [N] (the smallest), rate [rad/s] (|the load's body rate|), cruise (gamma in the profile's
+    cruise, no UAV released)."""
     import tempfile
     import numpy as np
     from cpf_core.formation import formation_paths
@@ -58,14 +62,24 @@ def fly(text: str) -> dict:
         cl.step()
         if k % EVERY:
             continue
-        st = cl.sim.state
+        st, info = cl.sim.state, cl.sim.info
         g = float(np.mean([a.gamma for a, gone in zip(cl.agents, st.released) if not gone]))
         Rd, R = fps[0].load_attitude(g), quat_to_matrix(st.ql)
-        att = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(Rd.T @ R) - 1.0) / 2.0))))
-        rows.append(((k + 1) * cl.dt, float(np.linalg.norm(st.pl - fps[0].load_position(g))), att,
-                     cruise[0] <= g <= cruise[1] and not st.released.any()))
+        rows.append(((k + 1) * cl.dt, g, float(np.linalg.norm(st.pl - fps[0].load_position(g))),
+                     math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(Rd.T @ R) - 1.0) / 2.0)))),
+                     math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2])))), float(info.tension.min()),
+                     float(np.linalg.norm(st.wl)), cruise[0] <= g <= cruise[1] and not st.released.any()))
     cl.finish()
-    t, err, att, in_cruise = (np.array(c) for c in zip(*rows))
+    names = ('t', 'gamma', 'error', 'attitude', 'tilt', 'tension', 'rate', 'cruise')
+    return cl, dict(zip(names, (np.array(c) for c in zip(*rows))))
+
+
+def fly(text: str) -> dict:
+    """The figures of one run of the scenario ``text`` (samples): the cruise's RMS load error; after
+    a loss, the peak after it and the largest error and attitude from AFTER s after it."""
+    import numpy as np
+    cl, c = samples(text)
+    t, err, att, in_cruise = c['t'], c['error'], c['attitude'], c['cruise']
     out = {'slack': int(cl.sim.state.slack_transitions), 'finished': bool(cl.sim.finished)}
     if in_cruise.any():
         out['cruise_rmse'] = float(np.sqrt(np.mean(err[in_cruise] ** 2)))
@@ -102,18 +116,10 @@ def blocks(path=None) -> dict:
 
 
 def main(argv=None) -> int:
-    runs = _runs()
-    a = runs.command_line('rigid_damper', __doc__, page='docs/rigid_load.md').parse_args(argv)
-    from cpf_tools import doc_blocks
-    if a.tables_only:
-        return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'rigid_damper.json')))
-    commit, results = runs.fly('rigid_damper', list(GAINS), run_one, a, lambda r: (
+    return _runs().study('rigid_damper', __doc__, argv, list(GAINS), run_one, lambda r: (
         f"pair_kp {r['pair_kp']:g}: plate {100 * r['plate']['cruise_rmse']:.2f} cm, loss after "
-        f"{r['box_loss']['after_max']:.3f} m"))
-    runs.save('rigid_damper', a.out, commit, results, 'The swing damper of a rigid load (analysis/rigid_damper.py)',
-              table, blocks)
-    return 0
-
+        f"{r['box_loss']['after_max']:.3f} m"),
+        'The swing damper of a rigid load (analysis/rigid_damper.py)', table, blocks, page='docs/rigid_load.md')
 
 if __name__ == '__main__':
     sys.exit(main())

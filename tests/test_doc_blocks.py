@@ -109,3 +109,20 @@ def test_each_script_has_help_and_a_tables_only_mode(script):
                        timeout=60, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert ('--headline-only' if script.startswith('bench') else '--tables-only') in r.stdout
+
+
+STUDIES = {'analysis/box_wind.py': 'docs/rigid_load.md', 'analysis/rigid_damper.py': 'docs/rigid_load.md',
+           'analysis/gust_oracle.py': 'docs/load_control.md', 'analysis/load_law_sweeps.py': 'docs/load_control.md'}
+
+
+@pytest.mark.parametrize('script', sorted(STUDIES))
+def test_each_study_names_its_page_and_refuses_a_negative_worker_count(script):
+    """The studies' one main (load_law_runs.study): --tables-only's help names the page the script
+    writes, and --workers -1 is refused (exit 2, the flag named) before anything runs."""
+    import subprocess
+    run = lambda *a: subprocess.run([sys.executable, os.path.join(ROOT, script), *a], capture_output=True,
+                                    text=True, timeout=60, cwd=ROOT)
+    assert STUDIES[script] in ' '.join(run('--help').stdout.split())
+    r = run('--workers', '-1')
+    assert r.returncode == 2 and '--workers must be >= 0' in r.stderr, r.stderr
+    assert '|' not in r.stdout                                  # no table: nothing ran
