@@ -147,21 +147,19 @@ if [[ "$want_build" != "$(cat "$BUILD_STAMP" 2>/dev/null || true)" || ! -f "$WS/
 fi
 
 # ---------------------------------------------------------------- step 3: the compiled kernels
-# cpf_sim.kernels (the physics'), cpf_core.level_kernel (the level formation's) and
-# cpf_agent.coordination's gamma exponential (numba) are
+# cpf_sim.kernels (the physics') and cpf_core.level_kernel (the level formation's; numba) are
 # compiled at their first import and cached beside their sources; numba's
 # cache is keyed on the file's time and size, so it is compiled here whenever those changed, and
 # no node or test pays the compilation (about 4 s) later. A failure leaves no stamp.
-KERNELS=("$WS/src/cpf_sim/cpf_sim/kernels.py" "$WS/src/cpf_core/cpf_core/level_kernel.py"
-         "$WS/src/cpf_agent/cpf_agent/coordination.py")
+KERNELS=("$WS/src/cpf_sim/cpf_sim/kernels.py" "$WS/src/cpf_core/cpf_core/level_kernel.py")
 KERNEL_STAMP="$WS/install/.cpf-kernels-stamp"
 want_kernels="$(stat -c '%Y %s' "${KERNELS[@]}" | tr '\n' ' ')"
 if [[ "$want_kernels" != "$(cat "$KERNEL_STAMP" 2>/dev/null || true)" ]]; then
     log "compiling the kernels (numba)"
-    if ! (set +u; source "$WS/install/setup.bash" >/dev/null 2>&1; "$VENV/bin/python" -c 'import cpf_sim.kernels, cpf_core.level_kernel, cpf_agent.coordination') \
+    if ! (set +u; source "$WS/install/setup.bash" >/dev/null 2>&1; "$VENV/bin/python" -c 'import cpf_sim.kernels, cpf_core.level_kernel') \
             >"$ROOT/.cache/kernels.log" 2>&1; then
         cat "$ROOT/.cache/kernels.log" >&2
-        fail "kernels" "compiling cpf_sim.kernels, cpf_core.level_kernel or cpf_agent.coordination failed; full log in .cache/kernels.log"
+        fail "kernels" "compiling cpf_sim.kernels or cpf_core.level_kernel failed; full log in .cache/kernels.log"
     fi
     echo "$want_kernels" >"$KERNEL_STAMP"
 fi

@@ -42,3 +42,13 @@ def test_every_module_imports_first_in_a_fresh_interpreter():
               'cpf_mission.mission_node', 'cpf_tools.single_process'):
         assert m in out['imported'], m
     assert len(out['imported']) > 50
+
+
+def test_a_point_mass_agent_process_does_not_load_the_compiler():
+    """One process per agent is the default: an agent node's imports leave numba out (it costs each
+    process about 0.6 s and 127 MB, measured on d97cec6, whose compiled gamma exponential loaded it
+    for 6 us a step); only a rigid load's level formation (cpf_core.level_kernel) needs it."""
+    code = 'import sys, cpf_agent.agent_node, cpf_agent.agent_mission; print(sorted(m for m in sys.modules if m.split(".")[0] in ("numba", "llvmlite")))'
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.strip() == '[]', r.stdout[:500]

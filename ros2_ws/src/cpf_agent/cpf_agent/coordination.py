@@ -23,9 +23,7 @@ a 4x4 affine system) with:
     of about -0.5 m/s; the first-order hold has an O(gamma_ddot dt^2) error that cancels once
     the agents are synchronised).
 The resulting distributed map is stable on every graph (its spectrum matches exp(s dt) of the
-continuous coupled system, see the tests for the complete graph of 12). The exponential's entries
-are written out on floats (``_expm_step_matrix_py``) and compiled with numba
-(``_expm_step_matrix``, cpf_core.jit): the same bits, a twentieth of the time.
+continuous coupled system, see the tests for the complete graph of 12).
 """
 from __future__ import annotations
 
@@ -33,7 +31,6 @@ import math
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
-from cpf_core.jit import njit
 
 from .controller import Gains
 
@@ -121,8 +118,8 @@ def expm_small(z: np.ndarray) -> np.ndarray:
     return out
 
 
-def _expm_step_matrix_py(z10: float, z11: float, z12: float, z13: float,
-                         dt: float) -> tuple[float, float, float, float]:
+def _expm_step_matrix(z10: float, z11: float, z12: float, z13: float,
+                      dt: float) -> tuple[float, float, float, float]:
     """Entries (0, 1), (0, 3), (1, 1), (1, 3) of expm_small(z) for the matrix of propagate_gamma,
 
         z = [[0, dt, 0, 0], [z10, z11, z12, z13], [0, 0, 0, dt], [0, 0, 0, 0]],
@@ -160,11 +157,6 @@ def _expm_step_matrix_py(z10: float, z11: float, z12: float, z13: float,
             e10 * e02 + e11 * e12 + e12, e10 * e03 + e11 * e13 + e12 * b + e13)
         b = b + b
     return e01, e03, e11, e13
-
-
-# the same function compiled (numba: IEEE arithmetic in the written order, no fast-math): the same
-# bits as on CPython's floats (test_agent_fast_path), 0.4 us a call against 6.5 us
-_expm_step_matrix = njit('UniTuple(float64, 4)(float64, float64, float64, float64, float64)')(_expm_step_matrix_py)
 
 
 def _floats(values) -> list:

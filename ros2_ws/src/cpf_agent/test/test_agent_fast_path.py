@@ -12,7 +12,7 @@ import pytest
 
 from cpf_agent.agent_core import AgentCore, NeighborGamma
 from cpf_agent.controller import E3, Gains, PathFollower, wrap_angle
-from cpf_agent.coordination import _expm_step_matrix, _expm_step_matrix_py, expm_small, propagate_gamma
+from cpf_agent.coordination import _expm_step_matrix, expm_small, propagate_gamma
 from cpf_agent.agent_mission import DDP_WINDOW, smoothed_reference
 from cpf_core.formation import formation_paths
 from cpf_core.scenario import load_scenario, scenario_from_dict
@@ -106,21 +106,6 @@ def test_expm_step_matrix_matches_expm_small(scale):
         # both compute the same series; they differ only in the rounding order of the 4x4 products
         norm = np.abs(e).max()
         assert np.allclose(got, want, rtol=1e-12, atol=1e-13 * norm), (z10, z11, z12, z13, dt)
-
-
-def test_compiled_expm_step_matrix_is_the_python_one_bit_for_bit():
-    """The numba-compiled exponential (the one propagate_gamma calls) gives the float code's bits,
-    on seeded inputs from tiny to the stiff 24-UAV case, each a different number of squarings."""
-    rng = np.random.default_rng(31)
-    squarings = set()
-    for _ in range(5000):
-        scale = 10.0 ** rng.uniform(-4.0, 2.5)
-        z = (rng.standard_normal(4) * scale).tolist()
-        dt = float(rng.uniform(0.001, 0.05))
-        assert _expm_step_matrix(*z, dt) == _expm_step_matrix_py(*z, dt), (z, dt)
-        norm = max(dt, sum(abs(x) for x in z))
-        squarings.add(max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0)
-    assert len(squarings) > 5
 
 
 def _propagate_numpy(gamma, gamma_dot, dt, v_L, dv_L, h3, ng, ngd, gains):
