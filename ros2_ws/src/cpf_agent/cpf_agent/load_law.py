@@ -138,7 +138,7 @@ class TiltLaw:
             if ki == 0.0:
                 self.bias = self._bounded([fade * self.g.pair_kp * x for x in e])[0]
             else:                                              # ... and an integral, grown with the fade
-                grow = float(t) - self.prev[0] if self.prev is not None and fade > 0.0 and not self.held else 0.0
+                grow = max(0.0, float(t) - self.prev[0]) if self.prev is not None and fade > 0.0 and not self.held else 0.0
                 self.bias, at_bound = self._bounded([fade * (self.g.pair_kp * x + ki * (i + grow * x))
                                                      for x, i in zip(e, self.integral)])
                 if not at_bound:                               # at the bound: the integral held

@@ -333,6 +333,31 @@ def test_the_rigid_integral_does_not_grow_over_a_slack_spell():
     assert b[0] == pytest.approx(-2.5 * -0.03 + 3.0 * law.integral[0], rel=1e-12)
 
 
+def test_the_rigid_integral_does_not_grow_outside_transport_nor_backwards_in_time():
+    """pair_ki 3: 1 s taut, then off() (outside TRANSPORT: the frame untilted) for 1 s of no
+    measurement, then taut again: the first step after grows nothing, the next grow by e dt. A
+    state older than the last one (time going back) grows nothing either."""
+    law, frame, _ = _law(pair_kp=-2.5, pair_delay=0.0, rise=0.0, pair_ki=3.0)
+    attach = np.array([0.4, 0.3, -0.15])
+    ref = _rigid_ref(frame, attach)
+    point = np.array([2.0, 0.0, -10.0]) + attach + [-0.03, 0.0, 0.0]
+    uav = point + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])
+    taut = _wire(point, uav)
+    for k in range(101):
+        law.update(0.01 * k, uav, taut, 2.0, ref)
+    before = law.integral[0]
+    assert before == pytest.approx(-0.03 * 1.0, rel=1e-9)
+    law.off()
+    assert frame.bias is None and law.integral[0] == before
+    law.update(2.01, uav, taut, 2.0, ref)
+    assert law.integral[0] == before                                           # the second off not counted
+    law.update(2.02, uav, taut, 2.0, ref)
+    assert law.integral[0] == pytest.approx(before - 0.03 * 0.01, rel=1e-9)
+    now = law.integral[0]
+    law.update(1.50, uav, taut, 2.0, ref)                                      # back in time
+    assert law.integral[0] == now
+
+
 def test_a_rigid_load_with_the_tilt_law_and_no_pair_gain_is_refused():
     from cpf_core.load_control import LoadControlError, check_rigid
     check_rigid(load_control_from_dict(dict(GAINS.__dict__, pair_kp=-2.5)))
