@@ -19,7 +19,7 @@ wind:
   turbulence:
     seed: 1                 # the same air in every run
     sigma: 1.5              # [m/s] every component's intensity; scale lengths from the height
-    height: 10.0            # [m] for the scale lengths (L_u = L_v = 61 m, L_w = 10 m here)
+    height: 10.0            # [m] for the scale lengths (L_u = L_v = 67 m, L_w = 10 m here)
   gusts:
     - amplitude: 4.0        # [m/s] peak of the 1 - cos gust, at the reference point (the origin)
       direction: [0.0, 1.0, 0.0]   # [ned] with the mean wind

@@ -58,7 +58,7 @@ class LoadControl:
     share: float = 0.0       # [s]
     pair_kp: float = 0.0     # [1/s^2] any sign; 0: after a loss to two the paper's law, as for more (a rigid load: refused)
     pair_delay: float = 0.0  # [s]
-    pair_ki: float = 0.0     # [1/s^3] the pair's or the rigid load's integral gain (0: a proportional law)
+    pair_ki: float = 0.0     # [1/s^3] a rigid load's damper's integral gain (0: none; the pair after a loss has none)
 
     @property
     def tilt(self) -> bool:

@@ -8,7 +8,7 @@
   plant's D to zero); the controller keeps the paper's D v, so the difference is a model error
   it meets (docs/wind.md). A rigid load's C_dA is per body axis (its box's faces, load.drag_coefficient),
   turned with it: ``cpf_core.wind.body_drag`` at the state's attitude, acting at its centre of
-  mass (no moment: docs/rigid_load.md, "The air").
+  mass (no moment: docs/rigid_load.md, "In the air").
 
 ``OutsideForces.at(state)`` evaluates both at the start of a step; the physics holds the sum over
 the step (cpf_sim.dynamics' external force, as the pushes always were). Holding the drag is an

@@ -39,7 +39,7 @@ load:
   drag_area: 0.0945         # [m^2] the point mass's C_d A per world axis, in air (wind:): a 0.3 m box, C_d 1.05
                             # (docs/wind.md)
   drag_coefficient: 1.05    # [-] a rigid load's C_d: its C_d A per body axis is it times its box's face normal
-                            # to that axis (docs/rigid_load.md, "The air"); the point mass's is drag_area
+                            # to that axis (docs/rigid_load.md, "In the air"); the point mass's is drag_area
 
 wires:
   length: 3.0               # [m] (scalar or list of N). The paper gives none; see README.
