@@ -22,7 +22,6 @@ does only that). About 2 minutes on 2 cores.
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
 
 ACCS = (0.0, 0.25, 0.5, 0.75, 1.0)     # the share of the reference's acceleration fed forward

@@ -126,7 +126,10 @@ def blocks(path=None) -> dict:
     return results_blocks('load_law_runs', table, path)
 
 
-def command_line(name: str, doc: str, add=None, page: str = 'docs/load_control.md'):
+PAGE = 'docs/load_control.md'        # the page a study's table goes into unless it names another
+
+
+def command_line(name: str, doc: str, add=None, page: str = PAGE):
     """The parser the load-law scripts share: --workers, --scheduler, --out, --tables-only (and
     ``add(ap)``'s); ``page`` is the doc page the script's table is written into."""
     from cpf_tools import doc_blocks
@@ -171,7 +174,7 @@ def save(name: str, out: str, commit: str, results: list, title: str, table_fn, 
 
 
 def study(name: str, doc: str, argv, todo, run, line, title: str, table_fn, blocks_fn,
-          page: str = 'docs/load_control.md', after=None) -> int:
+          page: str = PAGE, after=None) -> int:
     """The main() of a study script: its command line (``page``: the doc page of its table);
     with --tables-only, its table rewritten from --out/``name``.json; else ``run`` over ``todo``
     (fly), ``after(out, results)`` (a figure), and the results saved (save)."""
@@ -198,13 +201,14 @@ def main(argv=None) -> int:
         ap.add_argument('--cases', default=','.join(names), help=f'comma-separated from {", ".join(names)}')
         ap.add_argument('--seeds', type=int, default=5,
                         help='seeds of the sensors and the wind with real sensing (default 5)')
-    a = command_line('load_law_runs', __doc__, add).parse_args(argv)
+    ap = command_line('load_law_runs', __doc__, add)
+    a = ap.parse_args(argv)
     if a.tables_only:
         return doc_blocks.write_and_report(blocks(os.path.join(a.out, 'load_law_runs.json')))
     chosen = [c for c in a.cases.split(',') if c]
     bad = [c for c in chosen if c not in names]
     if bad or a.workers < 0 or a.seeds < 0:
-        command_line('load_law_runs', __doc__, add).error(
+        ap.error(
             f'unknown case(s) {bad}' if bad else '--workers and --seeds must be >= 0')
     jobs = [(c, law, names[c][1](1), 'perfect', 1) for c in chosen for law in ('paper', 'tilt')]
     jobs += [(c, law, names[c][1](seed) + sensors_text(seed) + '\n', 'real', seed)

@@ -116,13 +116,15 @@ STUDIES = {'analysis/box_wind.py': 'docs/rigid_load.md', 'analysis/rigid_damper.
 
 
 @pytest.mark.parametrize('script', sorted(STUDIES))
-def test_each_study_names_its_page_and_refuses_a_negative_worker_count(script):
+def test_each_study_names_its_page_and_refuses_a_negative_worker_count(script, tmp_path):
     """The studies' one main (load_law_runs.study): --tables-only's help names the page the script
-    writes, and --workers -1 is refused (exit 2, the flag named) before anything runs."""
+    writes, and --workers -1 is refused (exit 2, the flag named) before anything runs: its --out
+    is not even made."""
     import subprocess
     run = lambda *a: subprocess.run([sys.executable, os.path.join(ROOT, script), *a], capture_output=True,
                                     text=True, timeout=60, cwd=ROOT)
     assert STUDIES[script] in ' '.join(run('--help').stdout.split())
-    r = run('--workers', '-1')
+    out = tmp_path / 'out'
+    r = run('--workers', '-1', '--out', str(out))
     assert r.returncode == 2 and '--workers must be >= 0' in r.stderr, r.stderr
-    assert '|' not in r.stdout                                  # no table: nothing ran
+    assert not out.exists() and '[' + os.path.basename(script)[:-3] + ']' not in r.stderr   # no progress bar
