@@ -17,7 +17,8 @@ the load is far from every agent's path point, and the paper's law takes care of
 balances the weight, the load's acceleration and the force m_l b together, with equal tensions.
 A steady outside force F on the load is carried with e -> 0 and b -> F / m_l. Every agent
 measures the same load through its own wire, so the agents form the same b without a message.
-A slack wire measures nothing: b is held. Outside TRANSPORT (the phases) the frame is the paper's.
+A slack wire measures nothing: b is held, and at the next measurement the error's rate observer
+restarts at e and no integral counts the spell. Outside TRANSPORT (the phases) the frame is the paper's.
 After a loss (the re-planned reference has a frame of its own) the law hands over to the paper's for
 good, unless two survive and ``pair_kp`` is not 0: it then restarts on the pair's frame as
 b = pair_kp e, faded in from ``pair_delay`` after the re-plan over ``rise`` (no rate, no integral,
@@ -63,7 +64,7 @@ class TiltLaw:
         self.t0 = None                        # [s] the first measurement
         self.handed_over = False              # after a loss: the paper's law for good
         self.pair = False                     # after a loss to two, or a rigid load: b = pair_kp e
-        self.held = False                     # slack or off since the last measurement: the rigid integral skips it
+        self.held = False                     # slack or off since the last measurement: the integrals skip the time, the rate observer restarts
 
     @property
     def shared(self) -> tuple:
@@ -145,9 +146,12 @@ class TiltLaw:
                     self.integral = [i + grow * x for i, x in zip(self.integral, e)]
         elif self.prev is not None and t > self.prev[0]:
             dt = t - self.prev[0]
-            self._observe(e, dt)
+            if self.held:                                      # nothing measured since prev (slack, off): the
+                self.est, self.rate = list(e), [0.0, 0.0, 0.0]  # observer restarts at e, the integral waits
+            else:
+                self._observe(e, dt)
             g = self.g
-            grow = dt if fade > 0.0 else 0.0                   # the integral starts with the fade
+            grow = dt if fade > 0.0 and not self.held else 0.0   # the integral starts with the fade
             if g.share > 0.0:                                  # the slow part agreed over the links
                 slow, pull = self._slow(e, grow, dt, neighbors, fade)
                 b = [fade * (g.kp * (x - x0) + g.kd * r + s0) for x, x0, r, s0 in zip(e, self.slow, self.rate, slow)]
