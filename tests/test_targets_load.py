@@ -3,7 +3,8 @@ the in-process loop (the same states as the nodes: tests/test_loop_data_equals_b
 case): in calm air it loses nothing against the paper's law, and under a steady 0.5 N push on the
 load (config/load_tilt.yaml) it holds the load on its path with equal tensions, where the paper's
 law lets it lean 4.7 cm with a 20 % spread. The bounds are cpf_tools.targets' (LOAD_CALM,
-LOAD_PUSH), and with real sensors (config/sensors.yaml) the push is still carried (LOAD_PUSH_REAL)."""
+LOAD_PUSH), and with real sensors (config/sensors.yaml) the push is still carried (LOAD_PUSH_REAL). On
+the ring of 6 in the fresh breeze (LOAD_BREEZE) it meets the largest error and misses the rest."""
 import os
 import tempfile
 
@@ -56,3 +57,18 @@ def test_with_real_sensors_the_push_is_still_carried_and_the_papers_law_leans():
     tilt, paper = _run(text + sensors), _run(text.replace('law: tilt', 'law: paper') + sensors)
     assert targets.check(tilt, targets.LOAD_PUSH_REAL) == []
     assert paper['load']['load_error_rmse'] > 0.04 > 3 * tilt['load']['load_error_rmse']
+
+
+def test_the_ring_of_six_in_the_fresh_breeze_is_held_under_the_issues_largest_error():
+    """analysis/load_law_runs.py's case breeze_ring6 with perfect sensing (its five seeds of real
+    sensors are in docs/load_control.md's table): the tilt law keeps the load under LOAD_BREEZE's
+    15 cm at most, a seventh of the paper's law's RMSE, and misses exactly the RMSE, the spread and
+    the slack (266 transitions: each slack spell now restarts the law's rate observer; before,
+    the spell's one Euler step sent b to max_bias and the load to 9.8 cm, 26.6 cm at most)."""
+    from cpf_tools.doc_blocks import load_script
+    text = load_script('analysis/load_law_runs.py').cases()['breeze_ring6'][1](1)
+    tilt, paper = _run(text + 'load_control: {law: tilt}\n'), _run(text + 'load_control: {law: paper}\n')
+    missed = [key for key, value, op, bound, ok, _ in targets.rows(tilt, targets.LOAD_BREEZE) if not ok]
+    assert missed == ['load.load_error_rmse', 'load.tension_spread_max', 'slack_transitions_after_2s']
+    assert paper['load']['load_error_rmse'] > 5 * tilt['load']['load_error_rmse']
+    assert tilt['load']['load_error_max'] < 0.10 and tilt['load']['load_error_rmse'] < 0.07

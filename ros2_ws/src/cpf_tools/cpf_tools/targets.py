@@ -181,6 +181,13 @@ LOAD_PUSH = (Target('load.load_error_rmse', '<', 0.01, "a steady 0.5 N on the lo
 LOAD_PUSH_REAL = (Target('load.load_error_rmse', '<', 0.015, "a steady 0.5 N on the load, real sensors: RMSE [m]"),
                   Target('load.load_error_max', '<', 0.02, "... its largest error in cruise [m]"),
                   COORDINATION, NO_SLACK)
+# issue 30's fresh-breeze row on the ring of 6 (5 m/s, σ 1.5 m/s, the paper's circle at 3 m/s); the tilt
+# law meets only the largest error (docs/load_control.md: 6.4 cm RMSE, 8.4 cm max, a 600 % spread at its
+# worst step, 266 slack transitions with perfect sensing), and the test names the three it misses
+LOAD_BREEZE = (Target('load.load_error_rmse', '<', 0.05, 'the fresh breeze: the load error RMSE in cruise [m]'),
+               Target('load.load_error_max', '<', 0.15, '... its largest error in cruise [m]'),
+               Target('load.tension_spread_max', '<', 0.20, '... the cruise tension spread (max−min)/mean'),
+               NO_SLACK)
 
 # the mean wire tension in cruise against its analytic share (the caller's m_l |g e3 - a| / (N sin mu))
 TENSION_SHARE_REL = 0.01
