@@ -161,8 +161,9 @@ class TiltLaw:
             self.bias, at_bound = self._bounded(b)
             if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
+        if self.prev is None or t > self.prev[0]:              # a state back in time: the spell is not over
+            self.held = False
         self.prev = (float(t), e)
-        self.held = False
         return self._apply()
 
     def _bounded(self, b: list) -> tuple:
@@ -196,7 +197,8 @@ class TiltLaw:
         return self.bias
 
     def off(self) -> None:
-        """The paper's frame (outside TRANSPORT): no bias; the law's state is kept."""
+        """The paper's frame (outside TRANSPORT): no bias. The integral and the slow part are kept;
+        the rate observer restarts at the next measurement, and the integral skips the time off."""
         self.held = True
         if self.frame is not None:
             self.frame.set_bias(None)

@@ -73,13 +73,15 @@ def test_the_law_fades_in_from_delay_over_rise():
     assert got[300] == got[400] == pytest.approx(2.0 * 0.1, rel=1e-9)        # faded in
 
 
-def test_after_a_slack_spell_the_rate_observer_restarts_and_the_integral_skips_the_spell():
+@pytest.mark.parametrize('share', [0.0, 2.0])
+def test_after_a_slack_spell_the_rate_observer_restarts_and_the_integral_skips_the_spell(share):
     """The point mass's law: the load 5 cm east of its path point for 1 s, the wire slack for 1 s
     (b held), then taut with the load 6 cm east. The first taut step restarts the rate observer at
     e with no rate and grows no integral: b = kp e + ki int e of the first second, exactly. Before,
     the observer's step spanned the whole spell (dt w = 20: its rate jumped to metres a second)
-    and b went to max_bias."""
-    law, frame, ref = _law()
+    and b went to max_bias. A taut state older than the last measurement, in the spell, does not end
+    it. With ``share`` and no neighbours the slow part adds back what it takes: the same b."""
+    law, frame, ref = _law(share=share)
     uav_at = lambda load: load + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])
     load = np.array([2.0, 0.05, -10.0])
     for k in range(101):
@@ -88,6 +90,7 @@ def test_after_a_slack_spell_the_rate_observer_restarts_and_the_integral_skips_t
     assert integral == pytest.approx(0.05 * 1.0, rel=1e-9)
     for k in range(101, 201):
         law.update(0.01 * k, uav_at(load), 0.1 * _wire(load, uav_at(load)) / 4.0, 2.0, ref)   # 0.1 N: slack
+    law.update(0.995, uav_at(load), _wire(load, uav_at(load)), 2.0, ref)          # back in time: still held
     load = np.array([2.0, 0.06, -10.0])
     b = law.update(2.01, uav_at(load), _wire(load, uav_at(load)), 2.0, ref)
     assert law.integral[1] == integral and law.rate == [0.0, 0.0, 0.0]
