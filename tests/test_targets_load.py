@@ -62,7 +62,8 @@ def test_with_real_sensors_the_push_is_still_carried_and_the_papers_law_leans():
 def test_the_ring_of_six_in_the_fresh_breeze_is_held_under_the_issues_largest_error():
     """analysis/load_law_runs.py's case breeze_ring6 with perfect sensing (its five seeds of real
     sensors are in docs/load_control.md's table): the tilt law keeps the load under LOAD_BREEZE's
-    15 cm at most, a seventh of the paper's law's RMSE, and misses exactly the RMSE, the spread and
+    15 cm at most and LOAD_BREEZE_HELD's 10 cm, an RMSE under a fifth of the paper's law's
+    (measured: a seventh), and misses exactly the RMSE, the spread and
     the slack (266 transitions: each slack spell now restarts the law's rate observer; before,
     the spell's one Euler step sent b to max_bias and the load to 9.8 cm, 26.6 cm at most)."""
     from cpf_tools.doc_blocks import load_script
@@ -70,5 +71,5 @@ def test_the_ring_of_six_in_the_fresh_breeze_is_held_under_the_issues_largest_er
     tilt, paper = _run(text + 'load_control: {law: tilt}\n'), _run(text + 'load_control: {law: paper}\n')
     missed = [key for key, value, op, bound, ok, _ in targets.rows(tilt, targets.LOAD_BREEZE) if not ok]
     assert missed == ['load.load_error_rmse', 'load.tension_spread_max', 'slack_transitions_after_2s']
-    assert paper['load']['load_error_rmse'] > 5 * tilt['load']['load_error_rmse']
-    assert tilt['load']['load_error_max'] < 0.10 and tilt['load']['load_error_rmse'] < 0.07
+    assert targets.check(tilt, targets.LOAD_BREEZE_HELD) == []
+    assert paper['load']['load_error_rmse'] > targets.LOAD_BREEZE_GAIN * tilt['load']['load_error_rmse']

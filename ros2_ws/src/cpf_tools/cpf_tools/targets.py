@@ -28,7 +28,9 @@ The tables, what judges them, and where each comes from (README / docs):
   (ground_metrics); PICKUP / PICKUP_LARGE: on compute_metrics, with TRANSPORT's bounds;
   GROUND_BOX / PICKUP_BOX: the same for a rigid box (issue 32), which must also lie flat;
 - MONITOR: what the live monitor judges (cpf_tools.monitor);
-- LOAD_CALM, LOAD_PUSH: the tilt law of issue 30, in calm air and under a steady push on the load;
+- LOAD_CALM, LOAD_PUSH, LOAD_PUSH_REAL, LOAD_BREEZE (LOAD_BREEZE_HELD): the tilt law of issue 30,
+  in calm air, under a steady push on the load (with perfect and with real sensors), and on the ring
+  of 6 in the fresh breeze;
 - tension_share(expected): the mean cruise tension against an analytic share the caller computes.
 """
 from __future__ import annotations
@@ -188,6 +190,11 @@ LOAD_BREEZE = (Target('load.load_error_rmse', '<', 0.05, 'the fresh breeze: the 
                Target('load.load_error_max', '<', 0.15, '... its largest error in cruise [m]'),
                Target('load.tension_spread_max', '<', 0.20, '... the cruise tension spread (max−min)/mean'),
                NO_SLACK)
+# ... what the tilt law holds there (measured 6.4 cm, 8.4 cm at most: a margin for another machine's
+# rounding, not a target of the issue's), and the paper's law's RMSE over the tilt law's (measured 7.3)
+LOAD_BREEZE_HELD = (Target('load.load_error_rmse', '<', 0.07, 'the fresh breeze, tilt law: the load error RMSE [m]'),
+                    Target('load.load_error_max', '<', 0.10, '... its largest error in cruise [m]'))
+LOAD_BREEZE_GAIN = 5.0
 
 # the mean wire tension in cruise against its analytic share (the caller's m_l |g e3 - a| / (N sin mu))
 TENSION_SHARE_REL = 0.01
