@@ -70,11 +70,10 @@ def sensors_text(seed: int) -> str:
 KEYS = ('load_error_rmse', 'load_error_max', 'path_error_rmse', 'tension_spread_mean', 'tension_spread_max')
 
 
-def measure(text: str) -> tuple:
-    """(cpf_tools.metrics_wind's, bagmetrics' metrics, wall [s]) of the in-process loop's run of the
-    scenario YAML ``text`` (over paper.yaml)."""
-    from cpf_tools import bagmetrics, loop_data
-    from cpf_tools.metrics_wind import wind_metrics
+def fly_text(text: str) -> tuple:
+    """(the in-process loop's data of the scenario YAML ``text`` over paper.yaml, as
+    cpf_tools.loop_data.run gives it, wall [s])."""
+    from cpf_tools import loop_data
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
         f.write(text)
     t0 = time.monotonic()
@@ -82,7 +81,16 @@ def measure(text: str) -> tuple:
         data = loop_data.run(scenario=f.name)
     finally:
         os.unlink(f.name)
-    return wind_metrics(data), bagmetrics.compute_metrics(data), round(time.monotonic() - t0, 1)
+    return data, round(time.monotonic() - t0, 1)
+
+
+def measure(text: str) -> tuple:
+    """(cpf_tools.metrics_wind's, bagmetrics' metrics, wall [s]) of the in-process loop's run of the
+    scenario YAML ``text`` (over paper.yaml)."""
+    from cpf_tools import bagmetrics
+    from cpf_tools.metrics_wind import wind_metrics
+    data, wall = fly_text(text)
+    return wind_metrics(data), bagmetrics.compute_metrics(data), wall
 
 
 def run_one(args) -> dict:

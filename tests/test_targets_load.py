@@ -5,9 +5,11 @@ load (config/load_tilt.yaml) it holds the load on its path with equal tensions, 
 law lets it lean 4.7 cm with a 20 % spread. The bounds are cpf_tools.targets' (LOAD_CALM,
 LOAD_PUSH), and with real sensors (config/sensors.yaml) the push is still carried (LOAD_PUSH_REAL). On
 the ring of 6 in the fresh breeze (LOAD_BREEZE) it meets the largest error and misses the rest."""
+import math
 import os
 import tempfile
 
+import numpy as np
 import pytest
 
 from cpf_testutil import ROOT
@@ -73,3 +75,25 @@ def test_the_ring_of_six_in_the_fresh_breeze_is_held_under_the_issues_largest_er
     assert missed == ['load.load_error_rmse', 'load.tension_spread_max', 'slack_transitions_after_2s']
     assert targets.check(tilt, targets.LOAD_BREEZE_HELD) == []
     assert paper['load']['load_error_rmse'] > targets.LOAD_BREEZE_GAIN * tilt['load']['load_error_rmse']
+
+
+def test_the_strong_winds_authority_speed_and_the_tilt_each_balance_needs():
+    """analysis/strong_authority.py: U* against a hand calculation of paper.yaml's UAV on the ring of
+    6 (4 kg, 30 deg, C_dA 0.163 m^2 and the load's 0.0945 / 6; the 1 kg load on wires at 60 deg:
+    T = 9.81 / (6 sin 60) N), 14.38 m/s; and a UAV whose drag is exactly at its tilt limit counts
+    as holding, one a newton past it does not."""
+    from cpf_tools.doc_blocks import load_script
+    study = load_script('analysis/strong_authority.py')
+    s = study.scenario_of(load_script('analysis/load_law_runs.py').cases()['strong_ring6'][1](1))
+    T = 9.81 / (6 * math.sin(math.pi / 3))
+    hold = (4.0 * 9.81 + T * math.sin(math.pi / 3)) * math.tan(math.pi / 6) - T * math.cos(math.pi / 3)
+    assert study.authority_speed(s) == pytest.approx(math.sqrt(2 * hold / (1.225 * (0.163 + 0.0945 / 6))), rel=1e-12)
+    assert study.authority_speed(s) == pytest.approx(14.385, abs=1e-3)
+    limit = 4.0 * 9.81 * math.tan(math.pi / 6)                # no wire: the drag a 30 deg tilt holds
+    drag = np.zeros((3, 2, 3))
+    drag[1, 0, 1] = limit - 1e-9                             # step 1, UAV 1: just within
+    drag[2, 1, 1] = limit + 1.0                              # step 2, UAV 2: past it
+    data = {'t': [0.0, 0.01, 0.02], 'uav_drag': drag, 'cable_force': np.zeros((3, 2, 3)),
+            'uav_wind': np.zeros((3, 2, 3)), 'uav_vel': np.full((3, 2, 3), 2.0)}
+    air, steps, first = study.beyond(data, [4.0, 4.0], math.pi / 6, 9.81)
+    assert (air, steps, first) == (pytest.approx(2.0 * math.sqrt(3.0)), 1, 0.02)
