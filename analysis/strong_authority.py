@@ -20,7 +20,7 @@ share of the load's, 1/2 rho (C_dA + C_dA_L / N) U^2, the horizontal air speed i
 
 (``authority_speed``; the scenario's values). Each run reports the largest air speed at a UAV
 (|w - v|), and the time and the first moment any UAV's balance needed more than max_tilt, from the
-loop's drag and wire forces. Writes ``strong_authority.json`` and ``.md`` to --out and the table
+loop's drag and wire forces, and the lowest a UAV flew (whether the team kept its height). Writes ``strong_authority.json`` and ``.md`` to --out and the table
 into docs/load_control.md (block ``strong_authority``; --tables-only does only that). About 4
 minutes on 2 cores.
 """
@@ -96,13 +96,13 @@ def table(results: list) -> str:
     u = results[0]['authority_speed'] if results else float('nan')
     lines = [f'U* = {u:.1f} m/s of air at a UAV (the module doc).', '',
              '| wind seed | law | load error RMSE [cm] | load error max [cm] | slack after 2 s | largest air speed at a '
-             'UAV [m/s] | time any UAV is past its tilt to hold [s] | first [s] | lowest UAV at the end [m below the datum] |',
+             'UAV [m/s] | time any UAV is past its tilt to hold [s] | first [s] | the lowest a UAV flew [m above z = 0; cruise 12.6] |',
              '|---|---|---|---|---|---|---|---|---|']
     for r in sorted(results, key=lambda r: (r['seed'], r['law'])):
         first = '-' if r['beyond_first'] is None else f"{r['beyond_first']:.2f}"
         lines.append(f"| {r['seed']} | {r['law']} | {100 * r['load_error_rmse']:.1f} | {100 * r['load_error_max']:.1f} | "
                      f"{r['slack_after_2s']} | {r['air_max']:.1f} | {r['beyond_s']:.2f} | {first} | "
-                     f"{r['uav_z_max']:.1f} |")
+                     f"{-r['uav_z_max']:.1f} |")
     return '\n'.join(lines)
 
 
