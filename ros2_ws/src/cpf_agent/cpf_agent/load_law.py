@@ -161,9 +161,9 @@ class TiltLaw:
             self.bias, at_bound = self._bounded(b)
             if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
-        if self.prev is None or t > self.prev[0]:              # a state back in time: the spell is not over
-            self.held = False
-        self.prev = (float(t), e)
+        if self.prev is None or t > self.prev[0]:              # a state back in time: not the last measurement,
+            self.held = False                                  # and the spell is not over
+            self.prev = (float(t), e)
         return self._apply()
 
     def _bounded(self, b: list) -> tuple:

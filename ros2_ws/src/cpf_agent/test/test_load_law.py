@@ -100,6 +100,20 @@ def test_after_a_slack_spell_the_rate_observer_restarts_and_the_integral_skips_t
     assert abs(b[1]) < 1.0                                                     # max_bias 4: far from it
 
 
+def test_a_state_back_in_time_does_not_move_the_last_measurement():
+    """The load 5 cm east for 1 s, then a taut state stamped 0.5 s (older than the last, 1 s), then
+    one at 1.01 s: the integral grows by e over 0.01 s, not over the 0.51 s since the older stamp."""
+    law, frame, ref = _law()
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    for k in range(101):
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+    law.update(0.5, uav, _wire(load, uav), 2.0, ref)
+    assert law.prev[0] == 1.0
+    law.update(1.01, uav, _wire(load, uav), 2.0, ref)
+    assert law.integral[1] == pytest.approx(0.05 * 1.01, rel=1e-9)
+
+
 def test_a_slack_wire_measures_nothing_and_the_bias_is_bounded():
     law, frame, ref = _law(ki=100.0, max_bias=1.0)
     load, uav = np.array([2.0, 0.5, -10.0]), np.array([2.0, 0.5, -13.0])
