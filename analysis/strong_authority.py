@@ -7,7 +7,7 @@ cannot hold itself, and how long each seed's wind holds the team past it.
 The case is analysis/load_law_runs.py's ``strong_ring6`` (the ring of 6 on the paper's circle at
 3 m/s; 8 m/s of mean wind, σ 2.5 m/s, a 4 m/s gust from 20 s), flown by both laws with perfect
 sensing for wind seeds 1 to 5 (load_law_runs' default; the real-sensor rows of docs/load_control.md use the same
-winds, and seed 1 gives 7.2 and 7.9 cm with and without sensor noise: the wind decides).
+winds, and seed 1 gives 7.2 and 7.9 cm without and with sensor noise: the wind decides).
 
 A UAV of mass m holds its position when its thrust f balances its weight, its drag and its wire:
 f = -(m g e3 + tau_drag + tau_L) (NED, a = 0). Its attitude loop tilts it at most ``max_tilt``
@@ -18,8 +18,8 @@ share of the load's, 1/2 rho (C_dA + C_dA_L / N) U^2, the horizontal air speed i
 
     U* = sqrt(2 [(m g + T sin mu) tan(max_tilt) - T cos mu] / (rho (C_dA + C_dA_L / N)))
 
-(``authority_speed``; the scenario's values). Each run reports the largest air speed at a UAV
-(|w - v|), and the time and the first moment any UAV's balance needed more than max_tilt, from the
+(``authority_speed``; the scenario's values). Each run reports the largest horizontal air speed
+at a UAV (|w - v| in the horizontal), and the time and the first moment any UAV's balance needed more than max_tilt, from the
 loop's drag and wire forces, and the lowest a UAV flew (whether the team kept its height). Writes ``strong_authority.json`` and ``.md`` to --out and the table
 into docs/load_control.md (block ``strong_authority``; --tables-only does only that). About 4
 minutes on 2 cores.
@@ -61,8 +61,8 @@ def authority_speed(s) -> float:
 
 
 def beyond(data, masses, max_tilt: float, g: float) -> tuple:
-    """(the largest air speed at a UAV [m/s], the steps at which any UAV's balance needs more than
-    max_tilt [rad], the first such time [s] or None), from the loop's data."""
+    """(the largest horizontal air speed at a UAV [m/s], the number of steps at which any UAV's
+    balance needs more than max_tilt [rad], the first such time [s] or None), from the loop's data."""
     import numpy as np
     t = np.asarray(data['t'], dtype=float)
     drag, wire = np.asarray(data['uav_drag'], dtype=float), np.asarray(data['cable_force'], dtype=float)
@@ -70,7 +70,8 @@ def beyond(data, masses, max_tilt: float, g: float) -> tuple:
     weight[..., 2] = np.asarray(masses, dtype=float)[None, :] * g
     f = -(weight + drag + wire)
     tilt = np.arctan2(np.hypot(f[..., 0], f[..., 1]), -f[..., 2])
-    air = np.linalg.norm(np.asarray(data['uav_wind'], dtype=float) - np.asarray(data['uav_vel'], dtype=float), axis=-1)
+    rel = np.asarray(data['uav_wind'], dtype=float) - np.asarray(data['uav_vel'], dtype=float)
+    air = np.hypot(rel[..., 0], rel[..., 1])
     over = (tilt > max_tilt).any(axis=1)
     return float(air.max()), int(over.sum()), (float(t[over][0]) if over.any() else None)
 
@@ -95,8 +96,8 @@ def run_one(item) -> dict:
 def table(results: list) -> str:
     u = results[0]['authority_speed'] if results else float('nan')
     lines = [f'U* = {u:.1f} m/s of air at a UAV (the module doc).', '',
-             '| wind seed | law | load error RMSE [cm] | load error max [cm] | slack after 2 s | largest air speed at a '
-             'UAV [m/s] | time any UAV is past its tilt to hold [s] | first [s] | the lowest a UAV flew [m above z = 0; cruise 12.6] |',
+             '| wind seed | law | load error RMSE [cm] | load error max [cm] | slack after 2 s | largest horizontal air '
+             'speed at a UAV [m/s] | time any UAV is past its tilt to hold [s] | first [s] | the lowest a UAV flew [m above z = 0; cruise 12.6] |',
              '|---|---|---|---|---|---|---|---|---|']
     for r in sorted(results, key=lambda r: (r['seed'], r['law'])):
         first = '-' if r['beyond_first'] is None else f"{r['beyond_first']:.2f}"

@@ -80,20 +80,30 @@ def test_the_ring_of_six_in_the_fresh_breeze_is_held_under_the_issues_largest_er
 def test_the_strong_winds_authority_speed_and_the_tilt_each_balance_needs():
     """analysis/strong_authority.py: U* against a hand calculation of paper.yaml's UAV on the ring of
     6 (4 kg, 30 deg, C_dA 0.163 m^2 and the load's 0.0945 / 6; the 1 kg load on wires at 60 deg:
-    T = 9.81 / (6 sin 60) N), 14.38 m/s; and a UAV whose drag is exactly at its tilt limit counts
-    as holding, one a newton past it does not."""
+    T = 9.81 / (6 sin 60) N), 14.38 m/s. Then beyond() against U*: a UAV whose wire pulls it
+    downwind (T cos mu along the air) and whose horizontal force is the drag at U* needs exactly its
+    30 deg; 1e-6 below U* it holds, 1e-6 above it does not; with the wire's pull against the air
+    it holds to 1.04 U* (3 % past it here). The air speed is the horizontal |w - v|."""
     from cpf_tools.doc_blocks import load_script
     study = load_script('analysis/strong_authority.py')
     s = study.scenario_of(load_script('analysis/load_law_runs.py').cases()['strong_ring6'][1](1))
-    T = 9.81 / (6 * math.sin(math.pi / 3))
-    hold = (4.0 * 9.81 + T * math.sin(math.pi / 3)) * math.tan(math.pi / 6) - T * math.cos(math.pi / 3)
-    assert study.authority_speed(s) == pytest.approx(math.sqrt(2 * hold / (1.225 * (0.163 + 0.0945 / 6))), rel=1e-12)
-    assert study.authority_speed(s) == pytest.approx(14.385, abs=1e-3)
-    limit = 4.0 * 9.81 * math.tan(math.pi / 6)                # no wire: the drag a 30 deg tilt holds
-    drag = np.zeros((3, 2, 3))
-    drag[1, 0, 1] = limit - 1e-9                             # step 1, UAV 1: just within
-    drag[2, 1, 1] = limit + 1.0                              # step 2, UAV 2: past it
-    data = {'t': [0.0, 0.01, 0.02], 'uav_drag': drag, 'cable_force': np.zeros((3, 2, 3)),
-            'uav_wind': np.zeros((3, 2, 3)), 'uav_vel': np.full((3, 2, 3), 2.0)}
-    air, steps, first = study.beyond(data, [4.0, 4.0], math.pi / 6, 9.81)
-    assert (air, steps, first) == (pytest.approx(2.0 * math.sqrt(3.0)), 1, 0.02)
+    mu, tilt, m, g = math.pi / 3, math.pi / 6, 4.0, 9.81
+    T = 1.0 * g / (6 * math.sin(mu))
+    hold = (m * g + T * math.sin(mu)) * math.tan(tilt) - T * math.cos(mu)
+    u_star = math.sqrt(2 * hold / (1.225 * (0.163 + 0.0945 / 6)))
+    assert study.authority_speed(s) == pytest.approx(u_star, rel=1e-12) and 14.38 < u_star < 14.39
+
+    def drag_at(u):
+        return 0.5 * 1.225 * (0.163 + 0.0945 / 6) * u * u
+    steps = np.zeros((4, 1, 3))
+    wire = np.zeros((4, 1, 3))
+    for k, (u, side) in enumerate([(0.0, 1.0), (u_star * (1 - 1e-6), 1.0), (u_star * (1 + 1e-6), 1.0),
+                                   (u_star * 1.03, -1.0)]):             # against: holds to 1.04 U*
+        steps[k, 0, 1] = drag_at(u)                               # the drag along +y (east)
+        wire[k, 0] = (0.0, side * T * math.cos(mu), T * math.sin(mu))  # down, and with (+1) or against the air
+    wind = np.zeros((4, 1, 3))
+    wind[:, 0] = (3.0, 4.0, -9.0)                                # the vertical part is not counted
+    data = {'t': [0.0, 0.01, 0.02, 0.03], 'uav_drag': steps, 'cable_force': wire, 'uav_wind': wind,
+            'uav_vel': np.tile([1.0, 1.0, 0.5], (4, 1, 1))}
+    air, count, first = study.beyond(data, [m], tilt, g)
+    assert (air, count, first) == (pytest.approx(math.sqrt(2.0 ** 2 + 3.0 ** 2), rel=1e-12), 1, 0.02)
