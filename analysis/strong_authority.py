@@ -7,7 +7,7 @@ cannot hold itself, and how long each seed's wind holds the team past it.
 The case is analysis/load_law_runs.py's ``strong_ring6`` (the ring of 6 on the paper's circle at
 3 m/s; 8 m/s of mean wind, σ 2.5 m/s, a 4 m/s gust from 20 s), flown by both laws with perfect
 sensing for wind seeds 1 to 5 (load_law_runs' default; the real-sensor rows of docs/load_control.md use the same
-winds, and seed 1 gives 7.2 and 7.9 cm without and with sensor noise: the wind decides).
+winds, and seed 1 gives 7.4 and 7.9 cm without and with sensor noise: the wind decides).
 
 A UAV of mass m holds its position when its thrust f balances its weight, its drag and its wire:
 f = -(m g e3 + tau_drag + tau_L) (NED, a = 0). Its attitude loop tilts it at most ``max_tilt``
