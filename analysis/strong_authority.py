@@ -27,9 +27,7 @@ minutes on 2 cores.
 from __future__ import annotations
 
 import math
-import os
 import sys
-import tempfile
 
 SEEDS = (1, 2, 3, 4, 5)                 # the wind's seeds (load_law_runs' --seeds 5)
 
@@ -41,13 +39,9 @@ def _runs():
 
 def scenario_of(text: str):
     """The cpf_core Scenario of the YAML ``text`` over paper.yaml."""
-    from cpf_core.scenario import load_scenario
-    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-        f.write(text)
-    try:
-        return load_scenario(f.name)
-    finally:
-        os.unlink(f.name)
+    import yaml
+    from cpf_core.scenario import scenario_from_dict
+    return scenario_from_dict(yaml.safe_load(text) or {})
 
 
 def authority_speed(s) -> float:
