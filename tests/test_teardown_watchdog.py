@@ -128,3 +128,41 @@ def test_a_node_that_hangs_after_its_launch_is_killed_is_gone_after_the_grace():
             p.kill()
         if pid is not None and _alive(pid):
             os.kill(pid, signal.SIGKILL)
+
+
+def test_a_node_that_is_done_ends_with_its_code_its_output_flushed_and_no_finalisation():
+    # run_node ends the process after its teardown (end_process): the node's exit code, what it
+    # printed without a flush, and no interpreter finalisation (an atexit handler does not run:
+    # Fast DDS's destructors there have segfaulted after complete runs, ros2/rmw_fastrtps#761)
+    code = textwrap.dedent('''
+        import atexit, sys
+        from rclpy.node import Node
+        from cpf_core.ros.spin import run_node
+        class Done(Node):
+            def __init__(self):
+                super().__init__('cpf_end_process_test')
+                self.done, self.exit_code = True, 3
+                print('built')                       # no flush: end_process flushes it
+                sys.stderr.write('err line\\n')
+        atexit.register(lambda: print('finalised', flush=True))
+        run_node(Done, 'test')
+        print('returned', flush=True)
+    ''')
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120, env=env)
+    assert p.returncode == 3, (p.returncode, p.stdout, p.stderr[-2000:])
+    assert p.stdout.split() == ['built'], (p.stdout, p.stderr[-2000:])
+    assert 'err line' in p.stderr and 'Timeout' not in p.stderr and 'destroying' not in p.stderr, p.stderr[-2000:]
+
+
+def test_a_factory_error_returns_its_code_to_an_in_process_caller():
+    code = textwrap.dedent('''
+        from cpf_core.ros.spin import run_node
+        def bad():
+            raise ValueError('no such thing')
+        print('code', run_node(bad, 'test', {ValueError: 'invalid settings'}), flush=True)
+    ''')
+    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
+    assert p.returncode == 0 and p.stdout.split() == ['code', '2'], (p.returncode, p.stdout, p.stderr[-2000:])
+    assert '[cpf test] invalid settings: no such thing' in p.stderr

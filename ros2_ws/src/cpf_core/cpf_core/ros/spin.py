@@ -16,6 +16,7 @@ import traceback
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.utilities import get_default_context
 
 from ..throttle import Throttle
 
@@ -141,7 +142,13 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
     attribute is spun until it is true (every node's, for several), then for ``linger`` s more (so that its last reliable
     messages are delivered) and, for a node with a ``delivered()`` method, until it says its last
     messages were acknowledged by every reader (a slow link), for DELIVER_LIMIT s at most; its
-    ``exit_code`` (default 0) is returned. The process exits with launch.sh (exit_with_parent)."""
+    ``exit_code`` (default 0) is the process's exit code. The process exits with launch.sh
+    (exit_with_parent).
+
+    After a complete teardown the process ends at once (end_process), without the interpreter's
+    finalisation: Fast DDS has been seen to segfault in its destructors there after a complete run
+    (exit 139, no Python frame; ros2/rmw_fastrtps#761, whose workaround is quick_exit). Only a
+    factory error returns (code 2), so that an in-process caller, a test, gets it."""
     from rclpy.exceptions import InvalidParameterTypeException, ParameterException
     exit_with_parent()
     known = dict(errors or {})
@@ -173,7 +180,27 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
         pass
     finally:
         teardown(ex, nodes, code)
-    return code
+    end_process(code, nodes[0].context)
+
+
+def end_process(code: int, context=None, limit: float | None = None):
+    """End the process with ``code`` now, skipping the interpreter's finalisation: destroy the
+    rclpy context (rcl_context_fini: the DDS participant is deleted and its peers are told, as at
+    a normal exit), flush stdout and stderr, then os._exit. The destruction runs under
+    exit_later's native timer (``limit``, TEARDOWN_LIMIT s), for a destructor that hangs."""
+    import os
+    limit = TEARDOWN_LIMIT if limit is None else float(limit)
+    exit_later(limit, code)
+    try:
+        (context or get_default_context()).destroy()
+    except Exception as e:                          # noqa: BLE001 - the process ends anyway
+        print(f'[cpf] destroying the rclpy context: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:                           # noqa: BLE001 - a closed pipe
+            pass
+    os._exit(int(code) & 0xFF)
 
 
 TEARDOWN_LIMIT = 5.0        # [s wall]
