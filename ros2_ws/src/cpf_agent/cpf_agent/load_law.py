@@ -18,7 +18,10 @@ balances the weight, the load's acceleration and the force m_l b together, with 
 A steady outside force F on the load is carried with e -> 0 and b -> F / m_l. Every agent
 measures the same load through its own wire, so the agents form the same b without a message.
 A slack wire measures nothing: b is held, and at the next measurement the error's rate observer
-restarts at e and no integral counts the spell. Outside TRANSPORT (the phases) the frame is the paper's.
+restarts at e and no integral counts the spell. While the agent's own |e| is beyond ``swing_limit``
+(> 0), a swing outside the small angles the law is designed on, it applies no b and holds its
+integral; the rate observer and the slow part go on (docs/load_control.md, "The swing limit").
+Outside TRANSPORT (the phases) the frame is the paper's.
 After a loss (the re-planned reference has a frame of its own) the law hands over to the paper's for
 good, unless two survive and ``pair_kp`` is not 0: it then restarts on the pair's frame as
 b = pair_kp e, faded in from ``pair_delay`` after the re-plan over ``rise`` (no rate, no integral,
@@ -158,7 +161,10 @@ class TiltLaw:
             else:
                 pull = (0.0, 0.0, 0.0)
                 b = [fade * (g.kp * x + g.kd * r + g.ki * (i + grow * x)) for x, r, i in zip(e, self.rate, self.integral)]
-            self.bias, at_bound = self._bounded(b)
+            if g.swing_limit > 0.0 and math.sqrt(sum(x * x for x in e)) > g.swing_limit:
+                self.bias, at_bound = (0.0, 0.0, 0.0), True    # beyond the small angles: no b, the integral held
+            else:
+                self.bias, at_bound = self._bounded(b)
             if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
         if self.prev is None or t > self.prev[0]:              # a state back in time: not the last measurement,

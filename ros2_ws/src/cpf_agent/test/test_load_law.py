@@ -13,7 +13,7 @@ from cpf_agent.load_law import TiltLaw
 
 GAINS = load_control_from_dict({'law': 'tilt', 'kp': 2.0, 'kd': 3.0, 'ki': 0.5, 'filter': 0.05, 'max_bias': 4.0,
                                 'min_tension': 0.5, 'delay': 0.0, 'rise': 0.0, 'dob': 0.0, 'share': 0.0,
-                                'pair_kp': 0.0, 'pair_delay': 0.0, 'pair_ki': 0.0})
+                                'pair_kp': 0.0, 'pair_delay': 0.0, 'pair_ki': 0.0, 'swing_limit': 0.0})
 PATH = {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 100.0}
 
 
@@ -405,3 +405,43 @@ def test_a_rigid_load_with_the_tilt_law_and_no_pair_gain_is_refused():
     check_rigid(load_control_from_dict(dict(GAINS.__dict__, law='paper')))
     with pytest.raises(LoadControlError, match=r'^load_control\.pair_kp: must not be 0 with a rigid load'):
         check_rigid(GAINS)
+
+
+def test_beyond_the_swing_limit_the_law_applies_no_b_and_its_integral_waits():
+    """swing_limit 1 m, no rate term: 1 s with the load 5 cm east of its path point (b = kp e + ki e t),
+    1 s with it 1.2 m east (beyond the limit: b = 0, the integral held), then back at 5 cm: b is
+    kp e + ki int e with the integral of the first second and one step, exactly. Without the limit
+    the same 1.2 m gives the PID's b, its integral growing."""
+    def fly(limit):
+        law, frame, ref = _law(kd=0.0, swing_limit=limit)
+        out = []
+        for k in range(301):
+            t = 0.01 * k
+            east = 1.2 if 100 < k <= 200 else 0.05
+            load = np.array([2.0, east, -10.0])
+            uav = load + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])
+            out.append(law.update(t, uav, _wire(load, uav), 2.0, ref))
+        return out, frame
+    b, frame = fly(1.0)
+    assert b[100][1] == pytest.approx(2.0 * 0.05 + 0.5 * 0.05 * 1.0, rel=1e-9)
+    assert all(x == (0.0, 0.0, 0.0) for x in b[101:201])
+    assert b[201][1] == pytest.approx(2.0 * 0.05 + 0.5 * 0.05 * 1.01, rel=1e-9)    # the integral waited
+    assert abs(b[201][0]) < 1e-12 and abs(b[201][2]) < 1e-12
+    assert frame.bias == pytest.approx(b[300])
+    free, _ = fly(0.0)
+    assert free[100] == b[100]
+    assert free[150][1] == pytest.approx(2.0 * 1.2 + 0.5 * (0.05 + 1.2 * 0.5), rel=1e-9)   # its PID at 1.2 m
+
+
+def test_the_swing_limit_leaves_the_law_alone_within_it():
+    """A limit above every error the run reaches changes nothing, bit for bit."""
+    def fly(limit):
+        law, _, ref = _law(swing_limit=limit)
+        out = []
+        for k in range(201):
+            t = 0.01 * k
+            load = np.array([2.0, 0.05 + 0.3 * math.sin(3.0 * t), -10.0 + 0.1 * t])
+            uav = load + 3.0 * np.array([0.0, -math.sin(0.3), -math.cos(0.3)])
+            out.append(law.update(t, uav, _wire(load, uav), 2.0, ref))
+        return out
+    assert fly(1.0) == fly(0.0)

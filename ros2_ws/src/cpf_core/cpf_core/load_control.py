@@ -21,6 +21,8 @@
       pair_delay:       # [s] ... faded in from this long after the re-plan, over rise
       pair_ki:          # [1/s^3] ... plus pair_ki int e (0: none), which carries a steady outside force
                         # with e -> 0
+      swing_limit:      # [m] the team's law (not the pair's, not a rigid load's) applies no b while the
+                        # agent's own |e| is beyond it, and holds its integral (0: no limit)
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
 merged section and raises LoadControlError naming the key.
@@ -36,7 +38,7 @@ __all__ = ['LoadControl', 'LoadControlError', 'load_control_from_dict', 'LAWS', 
 LAW_PAPER, LAW_TILT = 'paper', 'tilt'
 LAWS = (LAW_PAPER, LAW_TILT)             # Mission.law is the index: LAW_PAPER 0, LAW_TILT 1
 _KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension', 'delay', 'rise', 'dob', 'share',
-         'pair_kp', 'pair_delay', 'pair_ki'}
+         'pair_kp', 'pair_delay', 'pair_ki', 'swing_limit'}
 
 
 class LoadControlError(ValueError):
@@ -59,6 +61,7 @@ class LoadControl:
     pair_kp: float = 0.0     # [1/s^2] any sign; 0: after a loss to two the paper's law, as for more (a rigid load: refused)
     pair_delay: float = 0.0  # [s]
     pair_ki: float = 0.0     # [1/s^3] a rigid load's damper's integral gain (0: none; the pair after a loss has none)
+    swing_limit: float = 0.0  # [m] no b from the team's law while the agent's own |e| is beyond it (0: no limit)
 
     @property
     def tilt(self) -> bool:
@@ -74,7 +77,7 @@ def load_control_from_dict(d) -> LoadControl:
     if d['law'] not in LAWS:
         raise LoadControlError(f'load_control.law: must be one of {", ".join(LAWS)}, got {d["law"]!r}')
     num = {k: _number(d[k], f'load_control.{k}', nonneg=True, error=LoadControlError)
-           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share', 'pair_delay', 'pair_ki')}
+           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share', 'pair_delay', 'pair_ki', 'swing_limit')}
     num['pair_kp'] = _number(d['pair_kp'], 'load_control.pair_kp', error=LoadControlError)
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)

@@ -127,7 +127,8 @@ def _load_control_from_mission(m):
                                    'dob': m.load_dob, 'share': float(getattr(m, 'load_share', 0.0)),
                                    'pair_kp': float(getattr(m, 'load_pair_kp', 0.0)),
                                    'pair_delay': float(getattr(m, 'load_pair_delay', 0.0)),
-                                   'pair_ki': float(getattr(m, 'load_pair_ki', 0.0))})
+                                   'pair_ki': float(getattr(m, 'load_pair_ki', 0.0)),
+                                   'swing_limit': float(getattr(m, 'load_swing_limit', 0.0))})
 
 
 def _ground_from_mission(m) -> dict:

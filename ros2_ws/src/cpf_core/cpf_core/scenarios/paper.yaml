@@ -98,6 +98,10 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
                             # carries a steady outside force (the wind's drag) with e -> 0; 0: none. 3 takes a box's
                             # error in a 5 m/s wind from 76 to 9 cm, at a cost in calm air (docs/rigid_load.md, "In
                             # the air"). The pair after a loss has none.
+  swing_limit: 1.0          # [m] the team's tilt law applies no b while the agent's own |e| is beyond this (a 19 deg
+                            # swing on 3 m wires, outside the small angles the law is designed on), and holds its
+                            # integral: in the strong wind's worst seed the team otherwise tilts into the ground
+                            # (docs/load_control.md, "The swing limit"); 0: no limit
 
 sensors:                    # what each agent measures of its own UAV and wire (cpf_core.sensors; docs/load_control.md):
   seed: 1                   # perfect in the paper (every level 0). Seeded noise per UAV and step:
