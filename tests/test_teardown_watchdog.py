@@ -149,6 +149,7 @@ def test_a_node_that_is_done_ends_with_its_code_its_output_flushed_and_no_finali
         print('returned', flush=True)
     ''')
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.pop('PYTHONUNBUFFERED', None)                   # stdout block-buffered into the pipe: the flush is tested
     p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120, env=env)
     assert p.returncode == 3, (p.returncode, p.stdout, p.stderr[-2000:])
     assert p.stdout.split() == ['built'], (p.stdout, p.stderr[-2000:])
@@ -166,3 +167,28 @@ def test_a_factory_error_returns_its_code_to_an_in_process_caller():
                        env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
     assert p.returncode == 0 and p.stdout.split() == ['code', '2'], (p.returncode, p.stdout, p.stderr[-2000:])
     assert '[cpf test] invalid settings: no such thing' in p.stderr
+
+
+def test_a_second_sigint_during_the_teardown_does_not_break_it_off():
+    # launch.sh sends SIGINT, then again to a node that still runs: the teardown ignores it and the
+    # process still ends through end_process (its code, no finalisation)
+    code = textwrap.dedent('''
+        import atexit, os, signal, time
+        from rclpy.node import Node
+        from cpf_core.ros import spin
+        class Done(Node):
+            def __init__(self):
+                super().__init__('cpf_second_sigint_test')
+                self.done, self.exit_code = True, 4
+            def destroy_node(self):
+                os.kill(os.getpid(), signal.SIGINT)    # the second SIGINT, inside the teardown
+                time.sleep(0.2)                        # (a handler would run here)
+                print('destroyed', flush=True)
+                super().destroy_node()
+        atexit.register(lambda: print('finalised', flush=True))
+        spin.run_node(Done, 'test')
+    ''')
+    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
+    assert p.returncode == 4, (p.returncode, p.stdout, p.stderr[-2000:])
+    assert p.stdout.split() == ['destroyed'] and 'KeyboardInterrupt' not in p.stderr, (p.stdout, p.stderr[-2000:])

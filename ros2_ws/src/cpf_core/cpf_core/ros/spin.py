@@ -179,27 +179,48 @@ def run_node(factory: Callable[[], object], name: str, errors: dict | None = Non
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        ignore_stop_signals()        # launch.sh's second SIGINT must not break off the teardown
         teardown(ex, nodes, code)
     end_process(code, nodes[0].context)
 
 
+def ignore_stop_signals() -> None:
+    """SIGINT and SIGTERM ignored from here on (the main thread only: elsewhere, nothing). launch.sh
+    stops a node with SIGINT, and again if it still runs: rclpy's handlers stay installed after
+    its shutdown, and a second SIGINT raised KeyboardInterrupt inside the teardown, which then
+    went on into the interpreter's finalisation. The teardown has its own time limit."""
+    import signal
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def end_process(code: int, context=None, limit: float | None = None):
-    """End the process with ``code`` now, skipping the interpreter's finalisation: destroy the
-    rclpy context (rcl_context_fini: the DDS participant is deleted and its peers are told, as at
-    a normal exit), flush stdout and stderr, then os._exit. The destruction runs under
-    exit_later's native timer (``limit``, TEARDOWN_LIMIT s), for a destructor that hangs."""
+    """End the process with ``code`` now, skipping the interpreter's finalisation: drop the rclpy
+    context (Context.destroy: rcl_context_fini once nothing holds it; the nodes' DDS entities went
+    with teardown), flush Python's stdout and stderr and C's stdio, then os._exit. It runs under
+    exit_later's native timer (``limit``, TEARDOWN_LIMIT s; where that is unavailable,
+    faulthandler's exit, code 1), for a destructor that hangs."""
+    import faulthandler
     import os
     limit = TEARDOWN_LIMIT if limit is None else float(limit)
-    exit_later(limit, code)
+    if exit_later(limit, code) is None:
+        faulthandler.dump_traceback_later(limit, exit=True)
     try:
         (context or get_default_context()).destroy()
-    except Exception as e:                          # noqa: BLE001 - the process ends anyway
+    except BaseException as e:                      # noqa: BLE001 - the process ends anyway
         print(f'[cpf] destroying the rclpy context: {type(e).__name__}: {e}', file=sys.stderr, flush=True)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except Exception:                           # noqa: BLE001 - a closed pipe
+        except BaseException:                       # noqa: BLE001 - a closed pipe
             pass
+    try:
+        ctypes.CDLL(None).fflush(None)              # C's stdio (rcutils' console output, if on stdout)
+    except BaseException:                           # noqa: BLE001
+        pass
     os._exit(int(code) & 0xFF)
 
 
