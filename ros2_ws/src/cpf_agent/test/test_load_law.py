@@ -407,13 +407,14 @@ def test_a_rigid_load_with_the_tilt_law_and_no_pair_gain_is_refused():
         check_rigid(GAINS)
 
 
-def test_beyond_the_swing_limit_the_law_applies_no_b_and_its_integral_waits():
+@pytest.mark.parametrize('share', [0.0, 2.0])          # 2: paper.yaml's, with no neighbour the same b
+def test_beyond_the_swing_limit_the_law_applies_no_b_and_its_integral_waits(share):
     """swing_limit 1 m, no rate term: 1 s with the load 5 cm east of its path point (b = kp e + ki e t),
     1 s with it 1.2 m east (beyond the limit: b = 0, the integral held), then back at 5 cm: b is
     kp e + ki int e with the integral of the first second and one step, exactly. Without the limit
     the same 1.2 m gives the PID's b, its integral growing."""
     def fly(limit):
-        law, frame, ref = _law(kd=0.0, swing_limit=limit)
+        law, frame, ref = _law(kd=0.0, swing_limit=limit, share=share)
         out = []
         for k in range(301):
             t = 0.01 * k
@@ -433,10 +434,11 @@ def test_beyond_the_swing_limit_the_law_applies_no_b_and_its_integral_waits():
     assert free[150][1] == pytest.approx(2.0 * 1.2 + 0.5 * (0.05 + 1.2 * 0.5), rel=1e-9)   # its PID at 1.2 m
 
 
-def test_the_swing_limit_leaves_the_law_alone_within_it():
+@pytest.mark.parametrize('share', [0.0, 2.0])
+def test_the_swing_limit_leaves_the_law_alone_within_it(share):
     """A limit above every error the run reaches changes nothing, bit for bit."""
     def fly(limit):
-        law, _, ref = _law(swing_limit=limit)
+        law, _, ref = _law(swing_limit=limit, share=share)
         out = []
         for k in range(201):
             t = 0.01 * k
