@@ -6,8 +6,9 @@ cannot hold itself, and how long each seed's wind holds the team past it.
 
 The case is analysis/load_law_runs.py's ``strong_ring6`` (the ring of 6 on the paper's circle at
 3 m/s; 8 m/s of mean wind, σ 2.5 m/s, a 4 m/s gust from 20 s), flown by both laws with perfect
-sensing for wind seeds 1 to 5 (load_law_runs' default; the real-sensor rows of docs/load_control.md use the same
-winds, and seed 1 gives 7.4 and 7.9 cm without and with sensor noise: the wind decides).
+sensing for wind seeds 1 to 5 (load_law_runs' default; the real-sensor rows of docs/load_control.md
+use the same winds, and seed 1 gives 7.4 and 7.9 cm without and with sensor noise: the wind
+decides), and by the tilt law without its swing limit (load_control.swing_limit 0: LAWS).
 
 A UAV of mass m holds its position when its thrust f balances its weight, its drag and its wire:
 f = -(m g e3 + tau_drag + tau_L) (NED, a = 0). Its attitude loop tilts it at most ``max_tilt``
@@ -30,6 +31,9 @@ import math
 import sys
 
 SEEDS = (1, 2, 3, 4, 5)                 # the wind's seeds (load_law_runs' --seeds 5)
+LAWS = {'paper': '{law: paper}',        # the table's rows per seed: label -> load_control
+        'tilt': '{law: tilt}',
+        'tilt, no swing limit': '{law: tilt, swing_limit: 0}'}
 
 
 def _runs():
@@ -75,7 +79,7 @@ def run_one(item) -> dict:
     runs = _runs()
     from cpf_tools import bagmetrics
     from cpf_tools.metrics_wind import wind_metrics
-    text = runs.cases()['strong_ring6'][1](seed) + f'load_control: {{law: {law}}}\n'
+    text = runs.cases()['strong_ring6'][1](seed) + f'load_control: {LAWS[law]}\n'
     s = scenario_of(text)
     data, wall = runs.fly_text(text)
     w, m = wind_metrics(data), bagmetrics.compute_metrics(data)
@@ -93,7 +97,8 @@ def table(results: list) -> str:
              '| wind seed | law | load error RMSE [cm] | load error max [cm] | slack after 2 s | largest horizontal air '
              'speed at a UAV [m/s] | time any UAV is past its tilt to hold [s] | first [s] | the lowest a UAV flew [m above z = 0; cruise 12.6] |',
              '|---|---|---|---|---|---|---|---|---|']
-    for r in sorted(results, key=lambda r: (r['seed'], r['law'])):
+    order = list(LAWS)
+    for r in sorted(results, key=lambda r: (r['seed'], order.index(r['law']))):
         first = '-' if r['beyond_first'] is None else f"{r['beyond_first']:.2f}"
         lines.append(f"| {r['seed']} | {r['law']} | {100 * r['load_error_rmse']:.1f} | {100 * r['load_error_max']:.1f} | "
                      f"{r['slack_after_2s']} | {r['air_max']:.1f} | {r['beyond_s']:.2f} | {first} | "
@@ -107,7 +112,7 @@ def blocks(path=None) -> dict:
 
 
 def main(argv=None) -> int:
-    todo = [(law, seed) for seed in SEEDS for law in ('paper', 'tilt')]
+    todo = [(law, seed) for seed in SEEDS for law in LAWS]
     return _runs().study('strong_authority', __doc__, argv, todo, run_one, lambda r: (
         f"seed {r['seed']} {r['law']}: {100 * r['load_error_rmse']:.1f} cm, air {r['air_max']:.1f} m/s, "
         f"past the tilt {r['beyond_s']:.2f} s"),
