@@ -4,7 +4,8 @@ case): in calm air it loses nothing against the paper's law, and under a steady 
 load (config/load_tilt.yaml) it holds the load on its path with equal tensions, where the paper's
 law lets it lean 4.7 cm with a 20 % spread. The bounds are cpf_tools.targets' (LOAD_CALM,
 LOAD_PUSH), and with real sensors (config/sensors.yaml) the push is still carried (LOAD_PUSH_REAL). On
-the ring of 6 in the fresh breeze (LOAD_BREEZE) it meets the largest error and misses the rest."""
+the ring of 6 in the fresh breeze (LOAD_BREEZE) it meets the largest error and misses the rest. In
+the strong wind's worst seed its swing limit keeps the team in the air (LOAD_STRONG_ALOFT)."""
 import math
 import os
 import tempfile
@@ -107,3 +108,22 @@ def test_the_strong_winds_authority_speed_and_the_tilt_each_balance_needs():
             'uav_vel': np.tile([1.0, 1.0, 0.5], (4, 1, 1))}
     air, count, first = study.beyond(data, [m], tilt, g)
     assert (air, count, first) == (pytest.approx(math.sqrt(2.0 ** 2 + 3.0 ** 2), rel=1e-12), 1, 0.02)
+
+
+def test_in_the_strong_winds_worst_seed_the_swing_limit_keeps_the_team_in_the_air():
+    """Seed 2 of the strong wind on the ring of 6 (analysis/strong_authority.py's table, perfect
+    sensing): the air holds the UAVs past their tilt for seconds, and the tilt law's team, with
+    paper.yaml's swing limit of 1 m, keeps every UAV at least LOAD_STRONG_ALOFT above z = 0 (7.9 m
+    measured). Without the limit it was driven to 11.7 m below z = 0 (the table's 'no swing limit'
+    row; that run is chaotic, so only the case with the limit is held here). The load's error is
+    the row's (< 15 cm is beyond these vehicles: docs/load_control.md)."""
+    from cpf_tools.doc_blocks import load_script
+    text = load_script('analysis/load_law_runs.py').cases()['strong_ring6'][1](2) + 'load_control: {law: tilt}\n'
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
+        f.write(text)
+    try:
+        data = loop_data.run(scenario=f.name)
+    finally:
+        os.unlink(f.name)
+    lowest = -float(np.max(np.asarray(data['uav_pos'], dtype=float)[..., 2]))
+    assert lowest > targets.LOAD_STRONG_ALOFT, f'the lowest UAV flew {lowest:.2f} m above z = 0'

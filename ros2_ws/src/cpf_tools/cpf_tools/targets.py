@@ -28,9 +28,9 @@ The tables, what judges them, and where each comes from (README / docs):
   (ground_metrics); PICKUP / PICKUP_LARGE: on compute_metrics, with TRANSPORT's bounds;
   GROUND_BOX / PICKUP_BOX: the same for a rigid box (issue 32), which must also lie flat;
 - MONITOR: what the live monitor judges (cpf_tools.monitor);
-- LOAD_CALM, LOAD_PUSH, LOAD_PUSH_REAL, LOAD_BREEZE (LOAD_BREEZE_HELD): the tilt law of issue 30,
-  in calm air, under a steady push on the load (with perfect and with real sensors), and on the ring
-  of 6 in the fresh breeze;
+- LOAD_CALM, LOAD_PUSH, LOAD_PUSH_REAL, LOAD_BREEZE (LOAD_BREEZE_HELD), LOAD_STRONG_ALOFT: the tilt
+  law of issue 30, in calm air, under a steady push on the load (with perfect and with real
+  sensors), on the ring of 6 in the fresh breeze, and in the strong wind's worst seed;
 - tension_share(expected): the mean cruise tension against an analytic share the caller computes.
 """
 from __future__ import annotations
@@ -195,6 +195,9 @@ LOAD_BREEZE = (Target('load.load_error_rmse', '<', 0.05, 'the fresh breeze: the 
 LOAD_BREEZE_HELD = (Target('load.load_error_rmse', '<', 0.07, 'the fresh breeze, tilt law: the load error RMSE [m]'),
                     Target('load.load_error_max', '<', 0.10, '... its largest error in cruise [m]'))
 LOAD_BREEZE_GAIN = 5.0
+# the strong wind's worst seed (2) on the ring of 6, tilt law: the lowest a UAV flies [m above z = 0]
+# with the swing limit (measured 7.9 m; without it the team was driven to 11.7 m below z = 0)
+LOAD_STRONG_ALOFT = 3.0
 
 # the mean wire tension in cruise against its analytic share (the caller's m_l |g e3 - a| / (N sin mu))
 TENSION_SHARE_REL = 0.01
