@@ -22,13 +22,18 @@ PUSH = os.path.join(ROOT, 'config', 'load_tilt.yaml')
 SENSORS = os.path.join(ROOT, 'config', 'sensors.yaml')
 
 
-def _run(text: str) -> dict:
+def _fly(text: str) -> dict:
+    """The in-process loop's data of the scenario YAML ``text`` (over paper.yaml)."""
     with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
         f.write(text)
     try:
-        data = loop_data.run(scenario=f.name)
+        return loop_data.run(scenario=f.name)
     finally:
         os.unlink(f.name)
+
+
+def _run(text: str) -> dict:
+    data = _fly(text)
     m = bagmetrics.compute_metrics(data)
     m['load'] = wind_metrics(data)
     return m
@@ -119,11 +124,6 @@ def test_in_the_strong_winds_worst_seed_the_swing_limit_keeps_the_team_in_the_ai
     the row's (< 15 cm is beyond these vehicles: docs/load_control.md)."""
     from cpf_tools.doc_blocks import load_script
     text = load_script('analysis/load_law_runs.py').cases()['strong_ring6'][1](2) + 'load_control: {law: tilt}\n'
-    with tempfile.NamedTemporaryFile('w', suffix='.yaml', delete=False) as f:
-        f.write(text)
-    try:
-        data = loop_data.run(scenario=f.name)
-    finally:
-        os.unlink(f.name)
+    data = _fly(text)
     lowest = -float(np.max(np.asarray(data['uav_pos'], dtype=float)[..., 2]))
     assert lowest > targets.LOAD_STRONG_ALOFT, f'the lowest UAV flew {lowest:.2f} m above z = 0'

@@ -130,11 +130,21 @@ def test_a_node_that_hangs_after_its_launch_is_killed_is_gone_after_the_grace():
             os.kill(pid, signal.SIGKILL)
 
 
+def _python(code: str, unbuffered: bool = True) -> subprocess.CompletedProcess:
+    """Run ``code`` in a fresh interpreter, DDS on this machine; ``unbuffered`` False: without
+    PYTHONUNBUFFERED, so that its stdout into the pipe is block-buffered."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    if not unbuffered:
+        env.pop('PYTHONUNBUFFERED', None)
+    return subprocess.run([sys.executable, '-c', textwrap.dedent(code)], capture_output=True, text=True,
+                          timeout=120, env=env)
+
+
 def test_a_node_that_is_done_ends_with_its_code_its_output_flushed_and_no_finalisation():
     # run_node ends the process after its teardown (end_process): the node's exit code, what it
     # printed without a flush, and no interpreter finalisation (an atexit handler does not run:
     # Fast DDS's destructors there have segfaulted after complete runs, ros2/rmw_fastrtps#761)
-    code = textwrap.dedent('''
+    p = _python('''
         import atexit, sys
         from rclpy.node import Node
         from cpf_core.ros.spin import run_node
@@ -147,24 +157,19 @@ def test_a_node_that_is_done_ends_with_its_code_its_output_flushed_and_no_finali
         atexit.register(lambda: print('finalised', flush=True))
         run_node(Done, 'test')
         print('returned', flush=True)
-    ''')
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    env.pop('PYTHONUNBUFFERED', None)                   # stdout block-buffered into the pipe: the flush is tested
-    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120, env=env)
+    ''', unbuffered=False)                                # stdout block-buffered: the flush is tested
     assert p.returncode == 3, (p.returncode, p.stdout, p.stderr[-2000:])
     assert p.stdout.split() == ['built'], (p.stdout, p.stderr[-2000:])
     assert 'err line' in p.stderr and 'Timeout' not in p.stderr and 'destroying' not in p.stderr, p.stderr[-2000:]
 
 
 def test_a_factory_error_returns_its_code_to_an_in_process_caller():
-    code = textwrap.dedent('''
+    p = _python('''
         from cpf_core.ros.spin import run_node
         def bad():
             raise ValueError('no such thing')
         print('code', run_node(bad, 'test', {ValueError: 'invalid settings'}), flush=True)
     ''')
-    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
     assert p.returncode == 0 and p.stdout.split() == ['code', '2'], (p.returncode, p.stdout, p.stderr[-2000:])
     assert '[cpf test] invalid settings: no such thing' in p.stderr
 
@@ -172,7 +177,7 @@ def test_a_factory_error_returns_its_code_to_an_in_process_caller():
 def test_a_second_sigint_during_the_teardown_does_not_break_it_off():
     # launch.sh sends SIGINT, then again to a node that still runs: the teardown ignores it and the
     # process still ends through end_process (its code, no finalisation)
-    code = textwrap.dedent('''
+    p = _python('''
         import atexit, os, signal, time
         from rclpy.node import Node
         from cpf_core.ros import spin
@@ -188,7 +193,5 @@ def test_a_second_sigint_during_the_teardown_does_not_break_it_off():
         atexit.register(lambda: print('finalised', flush=True))
         spin.run_node(Done, 'test')
     ''')
-    p = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
     assert p.returncode == 4, (p.returncode, p.stdout, p.stderr[-2000:])
     assert p.stdout.split() == ['destroyed'] and 'KeyboardInterrupt' not in p.stderr, (p.stdout, p.stderr[-2000:])
