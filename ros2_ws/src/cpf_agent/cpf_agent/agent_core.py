@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .controller import ControlOutput, Gains, PathFollower, xyz
+from .controller import TENSION_YIELD, ControlOutput, Gains, PathFollower, xyz
 from .coordination import propagate_gamma, v_tilde_row
 from .latency import SelfPredictor
 
@@ -146,6 +146,8 @@ class AgentCore:
         gamma, gamma_dot = self.gamma, self.gamma_dot
         if self.load_law is not None:              # tilts the frame of ref_fn by the load's error
             self.load_law.update(t, p, tau_L, gamma, self.ref_fn, neighbors)
+            ky = self.load_law.tension_yield
+            self.follower.tension_yield = TENSION_YIELD if ky is None else ky
         ref = self.ref_fn(gamma)
         vl, dvl = float(ref.v), float(ref.dv)
         g = self.gains
@@ -177,8 +179,9 @@ class AgentCore:
         v = 1), with gamma held (no coordination: the phase rule keeps the team together). With a
         latency of d steps the law is evaluated at the state predicted d steps ahead and the
         reference there (as ``step``). Raises ValueError (state unchanged) if not finite."""
-        if self.load_law is not None:              # outside TRANSPORT: the paper's frame
+        if self.load_law is not None:              # outside TRANSPORT: the paper's frame and tension sharing
             self.load_law.off()
+            self.follower.tension_yield = TENSION_YIELD
         p, v, tau_L, psi = _measured(p, v, tau_L, psi)
         self.follower.observe_load(tau_L, self.ref_fn)
         if latency > 0 and self.compensate:

@@ -146,8 +146,10 @@ def xyz(value: Any) -> tuple[float, float, float]:
 
 # Tension sharing (docs/tension_sharing.md): the controller cancels the designed cable force of its
 # slot, tau_L,d = -T_i u_i, plus TENSION_YIELD times the measured excess tension along its wire:
-#     tau_c = tau_L,d - TENSION_YIELD (T_meas - T_i) u_i      (dimensionless gain, >= 0)
-# 0: pure feed-forward; > 0: the UAV yields more along its wire to an excess tension.
+#     tau_c = tau_L,d - TENSION_YIELD (T_meas - T_i) u_i      (dimensionless gain)
+# 0: pure feed-forward; > 0: the UAV yields more along its wire to an excess tension; < 0 (the tilt
+# law's load_control.tension_yield, docs/load_control.md "Stiff or yielding"): it holds against it,
+# -1 cancelling the measured force along u_i. PathFollower.tension_yield is the value in use.
 TENSION_YIELD = 0.5
 
 

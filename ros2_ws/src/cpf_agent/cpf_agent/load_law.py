@@ -70,6 +70,13 @@ class TiltLaw:
         self.held = False                     # slack or off since the last measurement: the integrals skip the time, the rate observer restarts
 
     @property
+    def tension_yield(self):
+        """The tension sharing's yield kappa [-] while the team's law flies, from its first measurement
+        (``tension_yield``), else None: the sharing's own, before it, after a loss (handed over, or the
+        pair's law) and on a rigid load."""
+        return None if self.t0 is None or self.handed_over or self.pair else self.g.tension_yield
+
+    @property
     def shared(self) -> tuple:
         """[m/s^2] what this agent shares over its links (PathParameter.load_bias_*): its slow bias
         s_i = kp slow(e_i) + ki int e_i (NaN before its second measurement, or with ``share`` 0)."""

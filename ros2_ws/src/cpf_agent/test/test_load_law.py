@@ -13,7 +13,8 @@ from cpf_agent.load_law import TiltLaw
 
 GAINS = load_control_from_dict({'law': 'tilt', 'kp': 2.0, 'kd': 3.0, 'ki': 0.5, 'filter': 0.05, 'max_bias': 4.0,
                                 'min_tension': 0.5, 'delay': 0.0, 'rise': 0.0, 'dob': 0.0, 'share': 0.0,
-                                'pair_kp': 0.0, 'pair_delay': 0.0, 'pair_ki': 0.0, 'swing_limit': 0.0})
+                                'pair_kp': 0.0, 'pair_delay': 0.0, 'pair_ki': 0.0, 'swing_limit': 0.0,
+                                'tension_yield': None})
 PATH = {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 100.0}
 
 
@@ -447,3 +448,57 @@ def test_the_swing_limit_leaves_the_law_alone_within_it(share):
             out.append(law.update(t, uav, _wire(load, uav), 2.0, ref))
         return out
     assert fly(1.0) == fly(0.0)
+
+
+def test_the_tension_yield_is_the_teams_from_the_first_measurement_until_a_loss():
+    """tension_yield: None (the sharing's own) before the first measurement, the gains' kappa while the
+    team's law flies (off() outside TRANSPORT keeps it: the agent restores the sharing's there), None
+    after a hand-over, under the pair's law, and on a rigid load; a section without it gives None."""
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    for replan, survivors in (('handed over', 3), ('pair', 2)):
+        law, _, ref = _law(tension_yield=-0.5, pair_kp=-2.5)
+        assert law.tension_yield is None
+        law.update(0.0, uav, _wire(load, uav), 2.0, ref)
+        assert law.tension_yield == -0.5
+        law.off()
+        assert law.tension_yield == -0.5
+        law.update(0.01, uav, _wire(load, uav), 2.0, _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81),
+                                                          uav_count=survivors))
+        assert law.tension_yield is None and (law.handed_over, law.pair) == (survivors == 3, survivors == 2), replan
+    law, frame, _ = _law(tension_yield=-0.5, pair_kp=-2.5)
+    point = np.array([2.0, 0.0, -10.0])
+    law.update(0.0, point + [0.0, 0.0, -3.0], _wire(point, point + [0.0, 0.0, -3.0]), 2.0,
+               _rigid_ref(frame, np.zeros(3)))
+    assert law.pair and law.tension_yield is None                           # a rigid load: the damper's
+    plain, _, plain_ref = _law()
+    plain.update(0.0, uav, _wire(load, uav), 2.0, plain_ref)
+    assert plain.tension_yield is None                                      # GAINS has none: the sharing's
+
+
+def test_the_agent_hands_the_teams_tension_yield_to_its_controller_and_restores_it_outside_transport():
+    """AgentCore.step sets the follower's kappa from the law's tension_yield (TENSION_YIELD for None);
+    step_phase restores TENSION_YIELD."""
+    from agent_refs import circle_ref, paper_gains
+    from cpf_agent.agent_core import AgentCore
+
+    from cpf_agent.controller import TENSION_YIELD
+
+    class Law:                                   # the law's interface as AgentCore uses it
+        tension_yield = -0.8
+        def update(self, *a):
+            return (0.0, 0.0, 0.0)
+        def off(self):
+            pass
+    law = Law()
+    ref = circle_ref(speed=2.0)
+    core = AgentCore(ref, 4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81, gamma0=1.0, load_law=law)
+    r = ref(1.0)
+    assert core.follower.tension_yield == TENSION_YIELD
+    core.step(0.0, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8], {}, step=0, latency=0)
+    assert core.follower.tension_yield == -0.8
+    core.step_phase(0.01, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8], lambda t: r, step=1, latency=0)
+    assert core.follower.tension_yield == TENSION_YIELD
+    law.tension_yield = None
+    core.step(0.02, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8], {}, step=2, latency=0)
+    assert core.follower.tension_yield == TENSION_YIELD

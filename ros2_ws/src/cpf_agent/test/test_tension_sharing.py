@@ -24,11 +24,14 @@ def _follower():
     return PathFollower(4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81)
 
 
-def test_the_designed_force_replaces_the_measured_one(slot):
+@pytest.mark.parametrize('kappa', [TENSION_YIELD, 0.0, -0.5, -1.0])
+def test_the_designed_force_replaces_the_measured_one(slot, kappa):
+    """kappa: the controller's tension_yield (TENSION_YIELD, or the tilt law's load_control.tension_yield)."""
     scn, fp, ref_fn = slot
     ref = ref_fn(30.0)
     f = _follower()
     f.load_mass = scn.load_mass
+    f.tension_yield = kappa
     u = np.array(ref.wire_dir)
     t_d = scn.load_mass * ref.tension_per_kg
     tau_d = -t_d * u
@@ -37,15 +40,20 @@ def test_the_designed_force_replaces_the_measured_one(slot):
     paper = _follower().compute(p, v, ref.psi + 0.01, tau_d, 30.0, ref.v, ref._replace(wire_dir=None, tension_per_kg=None))
     assert out.force == pytest.approx(paper.force, abs=1e-12)      # measured == designed: the same law
     # a transverse error of the measurement changes nothing; an excess tension d along u_i makes the
-    # UAV yield: the force changes by -TENSION_YIELD d u_i
+    # UAV yield: the force changes by -kappa d u_i
     w = np.cross(u, [0.0, 0.0, 1.0])
     assert f.compute(p, v, ref.psi, tau_d + 0.7 * w, 30.0, ref.v, ref).force == \
         pytest.approx(f.compute(p, v, ref.psi, tau_d, 30.0, ref.v, ref).force, abs=1e-12)
     d = 0.3
     diff = f.compute(p, v, ref.psi, tau_d - d * u, 30.0, ref.v, ref).force - \
         f.compute(p, v, ref.psi, tau_d, 30.0, ref.v, ref).force
-    assert diff == pytest.approx(-TENSION_YIELD * d * u, abs=1e-12)
+    assert diff == pytest.approx(-kappa * d * u, abs=1e-12)
     assert 0.0 < TENSION_YIELD < 1.5      # stable range of the discrete loop (docs/tension_sharing.md)
+    if kappa == -1.0:                     # cancels the measured tension along u_i: the paper's law there
+        tau_m = tau_d - d * u
+        assert f.compute(p, v, ref.psi, tau_m, 30.0, ref.v, ref).force == pytest.approx(
+            _follower().compute(p, v, ref.psi, tau_m, 30.0, ref.v, ref._replace(wire_dir=None, tension_per_kg=None)).force,
+            abs=1e-12)
 
 
 def test_without_the_load_mass_the_paper_law_is_used(slot):

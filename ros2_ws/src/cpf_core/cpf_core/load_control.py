@@ -23,6 +23,9 @@
                         # with e -> 0
       swing_limit:      # [m] the team's law (not the pair's, not a rigid load's) applies no b while the
                         # agent's own |e| is beyond it, and holds its integral (0: no limit)
+      tension_yield:    # [-] the tension sharing's yield kappa while the team's law flies, in [-1, 1]
+                        # (docs/tension_sharing.md; -1 cancels the measured cable force): lower holds the
+                        # load stiffer, at the cost of a wider tension spread (null: the sharing's own)
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
 merged section and raises LoadControlError naming the key.
@@ -38,7 +41,7 @@ __all__ = ['LoadControl', 'LoadControlError', 'load_control_from_dict', 'LAWS', 
 LAW_PAPER, LAW_TILT = 'paper', 'tilt'
 LAWS = (LAW_PAPER, LAW_TILT)             # Mission.law is the index: LAW_PAPER 0, LAW_TILT 1
 _KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension', 'delay', 'rise', 'dob', 'share',
-         'pair_kp', 'pair_delay', 'pair_ki', 'swing_limit'}
+         'pair_kp', 'pair_delay', 'pair_ki', 'swing_limit', 'tension_yield'}
 
 
 class LoadControlError(ValueError):
@@ -62,6 +65,8 @@ class LoadControl:
     pair_delay: float = 0.0  # [s]
     pair_ki: float = 0.0     # [1/s^3] a rigid load's damper's integral gain (0: none; the pair after a loss has none)
     swing_limit: float = 0.0  # [m] no b from the team's law while the agent's own |e| is beyond it (0: no limit)
+    tension_yield: float | None = None  # [-] kappa while the team's law flies; None (an older Mission): the
+    #                                     tension sharing's own (cpf_agent.controller.TENSION_YIELD)
 
     @property
     def tilt(self) -> bool:
@@ -81,6 +86,11 @@ def load_control_from_dict(d) -> LoadControl:
     num['pair_kp'] = _number(d['pair_kp'], 'load_control.pair_kp', error=LoadControlError)
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)
+    ky = d['tension_yield']                  # None: the tension sharing's own (an older Mission reads so)
+    num['tension_yield'] = None if ky is None else _number(ky, 'load_control.tension_yield', error=LoadControlError)
+    if ky is not None and not -1.0 <= num['tension_yield'] <= 1.0:
+        raise LoadControlError(f'load_control.tension_yield: must be in [-1, 1] (docs/tension_sharing.md: the '
+                               f'wires chatter from about 1.5), got {d["tension_yield"]!r}')
     return LoadControl(law=d['law'], **num)
 
 

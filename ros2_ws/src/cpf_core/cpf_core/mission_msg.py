@@ -128,7 +128,15 @@ def _load_control_from_mission(m):
                                    'pair_kp': float(getattr(m, 'load_pair_kp', 0.0)),
                                    'pair_delay': float(getattr(m, 'load_pair_delay', 0.0)),
                                    'pair_ki': float(getattr(m, 'load_pair_ki', 0.0)),
-                                   'swing_limit': float(getattr(m, 'load_swing_limit', 0.0))})
+                                   'swing_limit': float(getattr(m, 'load_swing_limit', 0.0)),
+                                   'tension_yield': _tension_yield(m)})
+
+
+def _tension_yield(m):
+    """A Mission's load_tension_yield; None (the tension sharing's own) for an older Mission without
+    it, or NaN, which mission_to_msg writes for None."""
+    k = getattr(m, 'load_tension_yield', None)
+    return None if k is None or not math.isfinite(float(k)) else float(k)
 
 
 def _ground_from_mission(m) -> dict:

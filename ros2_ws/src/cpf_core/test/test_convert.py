@@ -78,15 +78,20 @@ def test_a_rigid_loads_heading_crosses_the_mission():
 
 def test_the_law_and_its_gains_cross_the_mission():
     scn = scenario_from_dict({'load_control': {'law': 'tilt', 'kp': 1.5, 'ki': 0.25, 'pair_kp': -2.0, 'pair_ki': 3.0,
-                                               'swing_limit': 0.75}})
+                                               'swing_limit': 0.75, 'tension_yield': -0.5}})
     msg = mission_to_msg(scn)
     assert (msg.law, msg.load_kp, msg.load_kd, msg.load_ki, msg.load_dob) == (Mission.LAW_TILT, 1.5, 3.0, 0.25, 2.0)
     assert (msg.load_pair_kp, msg.load_pair_delay, msg.load_pair_ki) == (-2.0, 1.6, 3.0)
-    assert msg.load_swing_limit == 0.75
+    assert msg.load_swing_limit == 0.75 and msg.load_tension_yield == -0.5
     from types import SimpleNamespace                 # a Mission from before load_pair_ki (load_swing_limit): 0
     for field, key in (('load_pair_ki', 'pair_ki'), ('load_swing_limit', 'swing_limit')):
         older = SimpleNamespace(**{f: getattr(msg, f) for f in msg.get_fields_and_field_types() if f != field})
         assert getattr(mission_from_msg(older).load_control, key) == 0.0
+    older = SimpleNamespace(**{f: getattr(msg, f) for f in msg.get_fields_and_field_types() if f != 'load_tension_yield'})
+    assert mission_from_msg(older).load_control.tension_yield is None     # before it: the sharing's own
+    unset = dataclasses.replace(scn, load_control=dataclasses.replace(scn.load_control, tension_yield=None))
+    assert math.isnan(mission_to_msg(unset).load_tension_yield)             # None crosses as NaN, and back
+    assert mission_from_msg(mission_to_msg(unset)).load_control == unset.load_control
     assert mission_from_msg(msg).load_control == scn.load_control
     paper = mission_to_msg(load_scenario())
     assert paper.law == Mission.LAW_PAPER and mission_from_msg(paper).load_control == load_scenario().load_control

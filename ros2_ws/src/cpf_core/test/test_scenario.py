@@ -215,6 +215,8 @@ def test_team_size_and_the_papers_per_uav_lists():
     ({'load_control': {'pair_delay': -1.0}}, r'^load_control\.pair_delay: must be >= 0'),
     ({'load_control': {'pair_ki': -1.0}}, r'^load_control\.pair_ki: must be >= 0'),
     ({'load_control': {'swing_limit': -0.5}}, r'^load_control\.swing_limit: must be >= 0'),
+    ({'load_control': {'tension_yield': -1.5}}, r'^load_control\.tension_yield: must be in \[-1, 1\]'),
+    ({'load_control': {'tension_yield': 'stiff'}}, r'^load_control\.tension_yield: must be a number'),
     ({'path': {'kind': 'lemniscate'}}, r'^path\.a: is required'),
     ({'formation': {'mu': 1.0, 'mu_deg': 60.0}}, r'^formation\.mu: give either'),
     ({'load': 3.0}, r'^load: must be a mapping'),

@@ -103,6 +103,7 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
         m.load_share = float(lc.share)
         m.load_pair_kp, m.load_pair_delay, m.load_pair_ki = float(lc.pair_kp), float(lc.pair_delay), float(lc.pair_ki)
         m.load_swing_limit = float(lc.swing_limit)
+        m.load_tension_yield = math.nan if lc.tension_yield is None else float(lc.tension_yield)   # None: NaN
     g = spec.gains
     m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
                                                 float(g['k_eta']), float(g['k1']), float(g['k2']))
