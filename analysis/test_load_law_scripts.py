@@ -71,3 +71,25 @@ def test_the_rigid_dampers_sweep_sets_the_gain_in_the_scenario_and_tables_each_f
     lines = damper.table([dict(r, pair_kp=0.0), dict(r, pair_kp=-2.5)]).splitlines()
     assert lines[0] == "| pair_kp [1/s²] | 0 (the paper's law) | -2.5 |"
     assert lines[2] == '| the plate, cruise load error RMS [cm] | 0.10 | 0.10 |' and len(lines) == 7
+
+
+def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row():
+    """analysis/tension_yield.py without a run: every job is the tilt law with its kappa on its case's
+    text (the real ones with config/sensors.yaml's sensors); a cell is met only where every bound of its
+    row holds."""
+    study = _blocks.load_script('analysis/tension_yield.py')
+    jobs = study.jobs()
+    assert len(jobs) == len(study.KAPPAS) * (len(study.CASES) + len(study.REAL))
+    for case, kappa, sensing, text in jobs:
+        scn = scenario_from_dict(yaml.safe_load(text))
+        assert scn.load_control.tilt and scn.load_control.tension_yield == kappa
+        assert scn.sensors.perfect == (sensing == 'perfect') and scn.n == (6 if case.endswith('ring6') else 3)
+    base = dict(case='push', kappa=-0.5, sensing='perfect', load_error_rmse=0.009, load_error_max=0.019,
+                path_error_rmse=0.01, tension_spread_mean=0.02, tension_spread_max=0.049, slack_after_2s=0)
+    assert study.meets(base) and not study.meets(dict(base, tension_spread_max=0.05))
+    assert not study.meets(dict(base, case='tether', slack_after_2s=1)) and study.meets(dict(base, case='tether'))
+    assert study.meets(dict(base, case='gust', load_error_rmse=1.0, load_error_max=0.029))   # gust: RMSE reported
+    lines = study.table([base, dict(base, kappa=0.5, load_error_rmse=0.03)]).splitlines()
+    assert lines[2].startswith('| case | sensing | κ = 0.5 (paper.yaml) | κ = -0.5 |')
+    assert lines[4] == ('| ... a steady 0.5 N push on the load, east | perfect | 3.00 / 1.90; 2 / 5; 0 | '
+                        '0.90 / 1.90; 2 / 5; 0 **met** | 1 / 2 cm; 5 % |')

@@ -1,0 +1,150 @@
+"""The tension sharing's yield κ under the tilt law (issue 30, load_control.tension_yield): how stiffly
+each UAV holds against its wire, against the load's error and the tension spread.
+
+    python analysis/tension_yield.py [--workers 2 | --scheduler ADDRESS] [--out analysis/results]
+                                     [--tables-only]
+
+Each of analysis/load_law_runs.py's cases but the strong wind is flown by the tilt law (paper.yaml's
+gains) with κ in KAPPAS: perfect sensing and wind seed 1 (load_law_runs' perfect rows at κ = 0.5),
+and the cases in REAL also with config/sensors.yaml's sensors, seed 1. Along its wire a UAV gives
+way to an excess tension by (1 + κ) / k_s (k_s = 27.5 N/m, docs/tension_sharing.md): lower κ holds
+the load stiffer and makes the tensions carry what the air does to it. Each run is measured as in
+load_law_runs (cpf_tools.metrics_wind in cruise; slack transitions after 2 s), and each cell is
+marked where it meets all of the issue's bounds of its row (TARGETS; the issue asks them with noise
+on, worst of 5 seeds). Writes ``tension_yield.json``, ``.md`` and ``tension_yield.png`` (the load's
+RMSE against the tension spread, a line per case through κ) to --out, and the table into
+docs/load_control.md (block ``tension_yield``; --tables-only does only that). About 8 minutes on
+2 cores.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+KAPPAS = (0.5, 0.0, -0.5, -0.8, -1.0)    # paper.yaml's 0.5 first; -1 cancels the measured force along the wire
+CASES = ('calm', 'push', 'gust', 'tether', 'tether_figure8', 'tether_ring6', 'breeze', 'breeze_ring6', 'breeze_radio')
+REAL = ('push', 'tether', 'breeze')      # also with config/sensors.yaml's sensors (seed 1)
+# the issue's bounds of each case's row: load RMSE [m], load max [m], cruise tension spread max [-],
+# no slack after 2 s (None: none asked). calm: today's law's (0.2 cm, 0.4 cm)
+TARGETS = {'calm': (0.002, 0.004, None, False), 'push': (0.01, 0.02, 0.05, False),
+           'gust': (None, 0.03, 0.25, False), 'tether': (0.02, 0.06, 0.10, True),
+           'tether_figure8': (0.02, 0.06, None, False), 'tether_ring6': (0.02, 0.06, 0.10, True),
+           'breeze': (0.05, 0.15, 0.20, True), 'breeze_ring6': (0.05, 0.15, 0.20, True),
+           'breeze_radio': (0.08, 0.25, None, True)}
+
+
+def _runs():
+    from cpf_tools.doc_blocks import load_script
+    return load_script('analysis/load_law_runs.py')
+
+
+def law_text(kappa: float) -> str:
+    """The load_control: section of the tilt law with the yield ``kappa``."""
+    return f'load_control: {{law: tilt, tension_yield: {kappa!r}}}\n'
+
+
+def jobs() -> list:
+    """(case, kappa, sensing, the scenario YAML over paper.yaml) of every run."""
+    runs = _runs()
+    cases = runs.cases()
+    out = [(c, k, 'perfect', cases[c][1](1) + law_text(k)) for c in CASES for k in KAPPAS]
+    out += [(c, k, 'real', cases[c][1](1) + runs.sensors_text(1) + '\n' + law_text(k)) for c in REAL for k in KAPPAS]
+    return out
+
+
+def run_one(job) -> dict:
+    case, kappa, sensing, text = job
+    runs = _runs()
+    w, m, wall = runs.measure(text)
+    return {'case': case, 'kappa': kappa, 'sensing': sensing, 'wall_s': wall, **{k: w[k] for k in runs.KEYS},
+            'slack_after_2s': int(m['slack_transitions_after_2s'])}
+
+
+def meets(r: dict) -> bool:
+    """Whether the run ``r`` meets every bound of its case's row (TARGETS)."""
+    rmse, peak, spread, no_slack = TARGETS[r['case']]
+    return ((rmse is None or r['load_error_rmse'] < rmse) and (peak is None or r['load_error_max'] < peak)
+            and (spread is None or r['tension_spread_max'] < spread) and not (no_slack and r['slack_after_2s']))
+
+
+def _target(case: str) -> str:
+    rmse, peak, spread, no_slack = TARGETS[case]
+    parts = ['-' if rmse is None else f'{100 * rmse:g}', '-' if peak is None else f'{100 * peak:g}']
+    text = ' / '.join(parts) + ' cm'
+    if spread is not None:
+        text += f'; {100 * spread:g} %'
+    return text + ('; no slack' if no_slack else '')
+
+
+def table(results: list) -> str:
+    kappas = sorted({r['kappa'] for r in results}, key=lambda k: KAPPAS.index(k) if k in KAPPAS else len(KAPPAS))
+    names = _runs().cases()
+    head = ' | '.join(f'κ = {k:g}' + (' (paper.yaml)' if k == KAPPAS[0] else '') for k in kappas)
+    rows = ['Each cell: load error RMSE / max [cm]; cruise tension spread mean / max [%]; slack transitions after 2 s; '
+            '**met** where every bound of the issue\'s row holds (its last column, which the issue asks with noise on, '
+            'worst of 5 seeds).', '',
+            f'| case | sensing | {head} | the issue\'s bounds: RMSE / max; spread max |',
+            '|---|---|' + '---|' * len(kappas) + '---|']
+    by = {(r['case'], r['sensing'], r['kappa']): r for r in results}
+    for sensing in ('perfect', 'real'):
+        for case in CASES:
+            if not any((case, sensing, k) in by for k in kappas):
+                continue
+            cells = []
+            for k in kappas:
+                r = by.get((case, sensing, k))
+                cells.append('' if r is None else
+                             f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
+                             f"{100 * r['tension_spread_mean']:.0f} / {100 * r['tension_spread_max']:.0f}; "
+                             f"{r['slack_after_2s']}" + (' **met**' if meets(r) else ''))
+            label = 'perfect' if sensing == 'perfect' else 'real, seed 1'
+            rows.append(f'| {names[case][0]} | {label} | ' + ' | '.join(cells) + f' | {_target(case)} |')
+    return '\n'.join(rows)
+
+
+def figure(results: list, path: str) -> None:
+    """The load's RMSE against the cruise tension spread's max, a line per case through κ (perfect
+    sensing), each κ's point marked by its own symbol."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(9, 6))
+    marks = dict(zip(KAPPAS, ('o', 's', '^', 'D', 'v')))
+    for i, case in enumerate(CASES):
+        rs = sorted((r for r in results if r['case'] == case and r['sensing'] == 'perfect'),
+                    key=lambda r: -r['kappa'])
+        if not rs:
+            continue
+        color = f'C{i}'
+        ax.plot([100 * r['tension_spread_max'] for r in rs], [100 * r['load_error_rmse'] for r in rs],
+                color=color, label=case)
+        for r in rs:
+            ax.plot(100 * r['tension_spread_max'], 100 * r['load_error_rmse'], marks.get(r['kappa'], 'x'),
+                    color=color)
+    for k, m in marks.items():
+        ax.plot([], [], m, color='k', label=f'κ = {k:g}')
+    ax.set(xlabel='cruise tension spread, max [%]', ylabel='load error RMSE in cruise [cm]', xscale='log',
+           yscale='log', title="The tilt law's tension yield κ: the load's error against the tension spread "
+                               '(perfect sensing, wind seed 1)')
+    ax.grid(True, which='both', alpha=0.3)
+    ax.legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def blocks(path=None) -> dict:
+    from cpf_tools.analysis_runs import blocks as results_blocks
+    return results_blocks('tension_yield', table, path)
+
+
+def main(argv=None) -> int:
+    return _runs().study('tension_yield', __doc__, argv, jobs(), run_one, lambda r: (
+        f"{r['case']} {r['sensing']} κ {r['kappa']:g}: {100 * r['load_error_rmse']:.2f} cm, spread max "
+        f"{100 * r['tension_spread_max']:.0f} %, slack {r['slack_after_2s']}"),
+        "The tilt law's tension yield κ (analysis/tension_yield.py)", table, blocks,
+        after=lambda out, results: figure(results, os.path.join(out, 'tension_yield.png')))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
