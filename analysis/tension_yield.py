@@ -95,7 +95,7 @@ def table(results: list) -> str:
                 r = by.get((case, sensing, k))
                 cells.append('' if r is None else
                              f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
-                             f"{100 * r['tension_spread_mean']:.0f} / {100 * r['tension_spread_max']:.0f}; "
+                             f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
                              f"{r['slack_after_2s']}" + (' **met**' if meets(r) else ''))
             label = 'perfect' if sensing == 'perfect' else 'real, seed 1'
             rows.append(f'| {names[case][0]} | {label} | ' + ' | '.join(cells) + f' | {_target(case)} |')
