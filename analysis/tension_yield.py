@@ -99,6 +99,42 @@ def table(results: list) -> str:
                              f"{r['slack_after_2s']}" + (' **met**' if meets(r) else ''))
             label = 'perfect' if sensing == 'perfect' else 'real, seed 1'
             rows.append(f'| {names[case][0]} | {label} | ' + ' | '.join(cells) + f' | {_target(case)} |')
+    return '\n'.join(rows) + ('\n\nThe spring network against the measurements, as ratios to κ = 0.5\'s (`model`; κ = −1 '
+                               'taken as −0.999):\n\n' + model_table(results))
+
+
+def model(kappas=KAPPAS) -> list:
+    """The spring network of docs/load_control.md ("The load on its wires", analysis/load_swing_theory.py,
+    paper.yaml's numbers) for each kappa: (kappa, K [N/m], the static lean under a force on the load,
+    the tension spread it costs, and the spread a UAV's own displacement costs), the last three as
+    ratios to KAPPAS[0]'s. Along its wire a UAV is a spring k / (1 + kappa): K = S k / (1 + kappa)
+    + K_g k / (k + k_w); a force F on the load leans it by F / K and changes the tensions by
+    a_i k x / (1 + kappa), so in proportion to 1 / (K (1 + kappa)); a UAV pushed by delta off its wire's
+    length changes its tension by k delta / (1 + kappa). kappa = -1 is taken as -0.999 (K is infinite there)."""
+    from cpf_tools.doc_blocks import load_script
+    lst = load_script('analysis/load_swing_theory.py')
+    P = lst.model_params()
+    at = {k: lst.derived(dict(P, kappa=max(k, -0.999))) for k in kappas}
+    k0 = kappas[0]
+    y = lambda k: 1.0 + max(k, -0.999)
+    return [(k, at[k]['K'], at[k0]['K'] / at[k]['K'], at[k0]['K'] * y(k0) / (at[k]['K'] * y(k)), y(k0) / y(k))
+            for k in kappas]
+
+
+def model_table(results: list) -> str:
+    """model() beside the measured ratios to kappa 0.5's: the gust's (a force on the load only) largest
+    error and spread, and Tether_Lift's wind's spread (the air on the UAVs as well)."""
+    by = {(r['case'], r['kappa']): r for r in results if r['sensing'] == 'perfect'}
+    k0 = KAPPAS[0]
+    rows = ['| κ | K [N/m] | lean, model | the gust\'s max, measured | spread from a force on the load, model | '
+            'the gust\'s spread max, measured | spread from a UAV\'s own motion, model | Tether_Lift\'s wind\'s spread max '
+            '(circle, N = 3), measured |', '|---|---|---|---|---|---|---|---|']
+    for k, K, lean, load_spread, uav_spread in model():
+        g, g0, t, t0 = by.get(('gust', k)), by.get(('gust', k0)), by.get(('tether', k)), by.get(('tether', k0))
+        ratio = lambda a, b, key: '' if a is None or b is None else f'{a[key] / b[key]:.2f}'
+        rows.append(f'| {k:g} | {"∞" if K > 1e3 else f"{K:.1f}"} | {lean:.2f} | {ratio(g, g0, "load_error_max")} | '
+                    f'{load_spread:.2f} | {ratio(g, g0, "tension_spread_max")} | {"∞" if uav_spread > 1e2 else f"{uav_spread:.2f}"} | '
+                    f'{ratio(t, t0, "tension_spread_max")} |')
     return '\n'.join(rows)
 
 

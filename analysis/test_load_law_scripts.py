@@ -93,3 +93,14 @@ def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row(
     assert lines[2].startswith('| case | sensing | κ = 0.5 (paper.yaml) | κ = -0.5 |')
     assert lines[4] == ('| ... a steady 0.5 N push on the load, east | perfect | 3.00 / 1.90; 2.0 / 4.9; 0 | '
                         '0.90 / 1.90; 2.0 / 4.9; 0 **met** | 1 / 2 cm; 5 % |')
+
+
+def test_the_tension_yields_model_is_the_spring_network_in_ratios_to_paper_yamls():
+    """analysis/tension_yield.py's model(): at kappa 0.5 every ratio is 1; the lean goes as 1 / K, the
+    spread from a force on the load as 1 / (K (1 + kappa)), from a UAV's own motion as 1 / (1 + kappa)."""
+    study = _blocks.load_script('analysis/tension_yield.py')
+    rows = {row[0]: row[1:] for row in study.model()}
+    assert rows[0.5][1:] == (1.0, 1.0, 1.0)
+    K0, (K, lean, load_spread, uav_spread) = rows[0.5][0], rows[-0.5]
+    assert (lean, load_spread, uav_spread) == pytest.approx((K0 / K, K0 * 1.5 / (K * 0.5), 3.0), rel=1e-12)
+    assert rows[-1.0][3] == pytest.approx(1.5 / 0.001) and rows[-1.0][0] > 1e3        # -1 as -0.999
