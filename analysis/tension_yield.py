@@ -24,6 +24,12 @@ import sys
 KAPPAS = (0.5, 0.0, -0.5, -0.8, -1.0)    # paper.yaml's 0.5 first; -1 cancels the measured force along the wire
 CASES = ('calm', 'push', 'gust', 'tether', 'tether_figure8', 'tether_ring6', 'breeze', 'breeze_ring6', 'breeze_radio')
 REAL = ('push', 'tether', 'breeze')      # also with config/sensors.yaml's sensors (seed 1)
+LABELS = {'calm': "calm, the paper's mission, N = 3", 'push': 'a steady 0.5 N push on the load, east, N = 3',
+          'gust': "config/gust.yaml's 2 N, 2 s push, N = 3", 'tether': "Tether_Lift's wind, the circle, N = 3",
+          'tether_figure8': "Tether_Lift's wind, a figure-8 at 1 m/s, N = 3",
+          'tether_ring6': "Tether_Lift's wind, the circle, N = 6 ring", 'breeze': 'the fresh breeze, the circle, N = 3',
+          'breeze_ring6': 'the fresh breeze, the circle, N = 6 ring',
+          'breeze_radio': 'the fresh breeze, the circle, N = 3, comm delay 0.1 s, loss 0.3, latency 3 steps'}
 # the issue's bounds of each case's row: load RMSE [m], load max [m], cruise tension spread max [-],
 # no slack after 2 s (None: none asked). calm: today's law's (0.2 cm, 0.4 cm)
 TARGETS = {'calm': (0.002, 0.004, None, False), 'push': (0.01, 0.02, 0.05, False),
@@ -78,7 +84,6 @@ def _target(case: str) -> str:
 
 def table(results: list) -> str:
     kappas = sorted({r['kappa'] for r in results}, key=lambda k: KAPPAS.index(k) if k in KAPPAS else len(KAPPAS))
-    names = _runs().cases()
     head = ' | '.join(f'κ = {k:g}' + (' (paper.yaml)' if k == KAPPAS[0] else '') for k in kappas)
     rows = ['Each cell: load error RMSE / max [cm]; cruise tension spread mean / max [%]; slack transitions after 2 s; '
             '**met** where every bound of the issue\'s row holds (its last column, which the issue asks with noise on, '
@@ -98,7 +103,7 @@ def table(results: list) -> str:
                              f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
                              f"{r['slack_after_2s']}" + (' **met**' if meets(r) else ''))
             label = 'perfect' if sensing == 'perfect' else 'real, seed 1'
-            rows.append(f'| {names[case][0]} | {label} | ' + ' | '.join(cells) + f' | {_target(case)} |')
+            rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_target(case)} |')
     return '\n'.join(rows) + ('\n\nThe spring network against the measurements, as ratios to κ = 0.5\'s (`model`; κ = −1 '
                                'taken as −0.999):\n\n' + model_table(results))
 

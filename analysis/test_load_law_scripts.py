@@ -91,7 +91,8 @@ def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row(
     assert study.meets(dict(base, case='gust', load_error_rmse=1.0, load_error_max=0.029))   # gust: RMSE reported
     lines = study.table([base, dict(base, kappa=0.5, load_error_rmse=0.03)]).splitlines()
     assert lines[2].startswith('| case | sensing | κ = 0.5 (paper.yaml) | κ = -0.5 |')
-    assert lines[4] == ('| ... a steady 0.5 N push on the load, east | perfect | 3.00 / 1.90; 2.0 / 4.9; 0 | '
+    assert set(study.LABELS) == set(study.CASES)
+    assert lines[4] == ('| a steady 0.5 N push on the load, east, N = 3 | perfect | 3.00 / 1.90; 2.0 / 4.9; 0 | '
                         '0.90 / 1.90; 2.0 / 4.9; 0 **met** | 1 / 2 cm; 5 % |')
 
 
