@@ -6,15 +6,16 @@ each UAV holds against its wire, against the load's error and the tension spread
 
 Each of analysis/load_law_runs.py's cases but the strong wind is flown by the tilt law (paper.yaml's
 gains) with κ in KAPPAS: perfect sensing and wind seed 1 (load_law_runs' perfect rows at κ = 0.5),
-and the cases in REAL also with config/sensors.yaml's sensors, seed 1. Along its wire a UAV gives
+and at REAL_KAPPAS also with config/sensors.yaml's sensors for seeds 1 to SEEDS (the seed of the
+sensors and of the wind, as load_law_runs; a real row is the worst seed of each figure). Along its wire a UAV gives
 way to an excess tension by (1 + κ) / k_s (k_s = 27.5 N/m, docs/tension_sharing.md): lower κ holds
 the load stiffer and makes the tensions carry what the air does to it. Each run is measured as in
 load_law_runs (cpf_tools.metrics_wind in cruise; slack transitions after 2 s), and each cell is
 marked where it meets all of the issue's bounds of its row (TARGETS; the issue asks them with noise
 on, worst of 5 seeds). Writes ``tension_yield.json``, ``.md`` and ``tension_yield.png`` (the load's
 RMSE against the tension spread, a line per case through κ) to --out, and the table into
-docs/load_control.md (block ``tension_yield``; --tables-only does only that). About 8 minutes on
-2 cores.
+docs/load_control.md (block ``tension_yield``; --tables-only does only that). About 10 minutes
+on 2 cores.
 """
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ import sys
 
 KAPPAS = (0.5, 0.0, -0.5, -0.8, -1.0)    # paper.yaml's 0.5 first; -1 cancels the measured force along the wire
 CASES = ('calm', 'push', 'gust', 'tether', 'tether_figure8', 'tether_ring6', 'breeze', 'breeze_ring6', 'breeze_radio')
-REAL = ('push', 'tether', 'breeze')      # also with config/sensors.yaml's sensors (seed 1)
+REAL_KAPPAS = (0.5, -0.5)              # also with config/sensors.yaml's sensors, for seeds 1 .. SEEDS
+SEEDS = 5
 LABELS = {'calm': "calm, the paper's mission, N = 3", 'push': 'a steady 0.5 N push on the load, east, N = 3',
           'gust': "config/gust.yaml's 2 N, 2 s push, N = 3", 'tether': "Tether_Lift's wind, the circle, N = 3",
           'tether_figure8': "Tether_Lift's wind, a figure-8 at 1 m/s, N = 3",
@@ -50,20 +52,34 @@ def law_text(kappa: float) -> str:
 
 
 def jobs() -> list:
-    """(case, kappa, sensing, the scenario YAML over paper.yaml) of every run."""
+    """(case, kappa, sensing, seed, the scenario YAML over paper.yaml) of every run."""
     runs = _runs()
     cases = runs.cases()
-    out = [(c, k, 'perfect', cases[c][1](1) + law_text(k)) for c in CASES for k in KAPPAS]
-    out += [(c, k, 'real', cases[c][1](1) + runs.sensors_text(1) + '\n' + law_text(k)) for c in REAL for k in KAPPAS]
+    out = [(c, k, 'perfect', 1, cases[c][1](1) + law_text(k)) for c in CASES for k in KAPPAS]
+    out += [(c, k, 'real', seed, cases[c][1](seed) + runs.sensors_text(seed) + '\n' + law_text(k))
+            for c in CASES for k in REAL_KAPPAS for seed in range(1, SEEDS + 1)]
     return out
 
 
 def run_one(job) -> dict:
-    case, kappa, sensing, text = job
+    case, kappa, sensing, seed, text = job
     runs = _runs()
     w, m, wall = runs.measure(text)
-    return {'case': case, 'kappa': kappa, 'sensing': sensing, 'wall_s': wall, **{k: w[k] for k in runs.KEYS},
+    return {'case': case, 'kappa': kappa, 'sensing': sensing, 'seed': seed, 'wall_s': wall, **{k: w[k] for k in runs.KEYS},
             'slack_after_2s': int(m['slack_transitions_after_2s'])}
+
+
+def worst(results: list) -> dict:
+    """{(case, sensing, kappa): the row of its runs}, the worst seed of each figure, with 'seeds'."""
+    rows = {}
+    for r in results:
+        k = (r['case'], r['sensing'], r['kappa'])
+        w = rows.setdefault(k, dict(r, seeds=0))
+        w['seeds'] += 1
+        for key in ('load_error_rmse', 'load_error_max', 'path_error_rmse', 'tension_spread_mean',
+                    'tension_spread_max', 'slack_after_2s'):
+            w[key] = max(w[key], r[key])
+    return rows
 
 
 def meets(r: dict) -> bool:
@@ -90,7 +106,7 @@ def table(results: list) -> str:
             'worst of 5 seeds).', '',
             f'| case | sensing | {head} | the issue\'s bounds: RMSE / max; spread max |',
             '|---|---|' + '---|' * len(kappas) + '---|']
-    by = {(r['case'], r['sensing'], r['kappa']): r for r in results}
+    by = worst(results)
     for sensing in ('perfect', 'real'):
         for case in CASES:
             if not any((case, sensing, k) in by for k in kappas):
@@ -102,7 +118,8 @@ def table(results: list) -> str:
                              f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
                              f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
                              f"{r['slack_after_2s']}" + (' **met**' if meets(r) else ''))
-            label = 'perfect' if sensing == 'perfect' else 'real, seed 1'
+            seeds = max(by[(case, sensing, k)]['seeds'] for k in kappas if (case, sensing, k) in by)
+            label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
             rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_target(case)} |')
     return '\n'.join(rows) + ('\n\nThe spring network against the measurements, as ratios to κ = 0.5\'s (`model`; κ = −1 '
                                'taken as −0.999):\n\n' + model_table(results))

@@ -79,16 +79,21 @@ def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row(
     row holds."""
     study = _blocks.load_script('analysis/tension_yield.py')
     jobs = study.jobs()
-    assert len(jobs) == len(study.KAPPAS) * (len(study.CASES) + len(study.REAL))
-    for case, kappa, sensing, text in jobs:
+    assert len(jobs) == len(study.CASES) * (len(study.KAPPAS) + len(study.REAL_KAPPAS) * study.SEEDS)
+    for case, kappa, sensing, seed, text in jobs:
         scn = scenario_from_dict(yaml.safe_load(text))
         assert scn.load_control.tilt and scn.load_control.tension_yield == kappa
         assert scn.sensors.perfect == (sensing == 'perfect') and scn.n == (6 if case.endswith('ring6') else 3)
+        assert sensing == 'perfect' and seed == 1 or scn.sensors.seed == seed
     base = dict(case='push', kappa=-0.5, sensing='perfect', load_error_rmse=0.009, load_error_max=0.019,
                 path_error_rmse=0.01, tension_spread_mean=0.02, tension_spread_max=0.049, slack_after_2s=0)
     assert study.meets(base) and not study.meets(dict(base, tension_spread_max=0.05))
     assert not study.meets(dict(base, case='tether', slack_after_2s=1)) and study.meets(dict(base, case='tether'))
     assert study.meets(dict(base, case='gust', load_error_rmse=1.0, load_error_max=0.029))   # gust: RMSE reported
+    real = [dict(base, sensing='real', seed=1), dict(base, sensing='real', seed=2, load_error_max=0.05)]
+    (w,) = study.worst(real).values()                                      # the worst seed of each figure
+    assert (w['seeds'], w['load_error_rmse'], w['load_error_max']) == (2, 0.009, 0.05) and not study.meets(w)
+    assert '| a steady 0.5 N push on the load, east, N = 3 | real, worst of 2 | 0.90 / 5.00;' in study.table(real)
     lines = study.table([base, dict(base, kappa=0.5, load_error_rmse=0.03)]).splitlines()
     assert lines[2].startswith('| case | sensing | κ = 0.5 (paper.yaml) | κ = -0.5 |')
     assert set(study.LABELS) == set(study.CASES)
