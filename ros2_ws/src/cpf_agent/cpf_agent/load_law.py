@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 
 from .agent_core import NO_LOAD
+from .controller import TENSION_YIELD
 
 RATE_DAMPING = 0.7                         # the rate observer's damping ratio
 
@@ -68,13 +69,19 @@ class TiltLaw:
         self.handed_over = False              # after a loss: the paper's law for good
         self.pair = False                     # after a loss to two, or a rigid load: b = pair_kp e
         self.held = False                     # slack or off since the last measurement: the integrals skip the time, the rate observer restarts
+        self.fade = 0.0                       # [-] the team's law's fade-in at the last measurement (0 .. 1)
 
     @property
     def tension_yield(self):
-        """The tension sharing's yield kappa [-] while the team's law flies, from its first measurement
-        (``tension_yield``), else None: the sharing's own, before it, after a loss (handed over, or the
-        pair's law) and on a rigid load."""
-        return None if self.t0 is None or self.handed_over or self.pair else self.g.tension_yield
+        """The tension sharing's yield kappa [-] for the agent's controller while the team's law flies:
+        ``tension_yield`` faded in from the sharing's own with b (from ``delay`` over ``rise``), else
+        None, the sharing's own: before the first measurement, while the wire is slack or the law off
+        (``held``), after a loss (handed over, or the pair's law) and on a rigid load
+        (docs/load_control.md, "Stiff or yielding")."""
+        k = self.g.tension_yield
+        if k is None or self.t0 is None or self.held or self.handed_over or self.pair:
+            return None
+        return TENSION_YIELD + self.fade * (k - TENSION_YIELD)
 
     @property
     def shared(self) -> tuple:
@@ -144,6 +151,7 @@ class TiltLaw:
         delay = self.g.pair_delay if self.pair else self.g.delay
         fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
             float(float(t) - self.t0 >= delay)
+        self.fade = fade
         if self.pair:                                          # the pair's law, a rigid load's: no rate
             ki = self.g.pair_ki if damper else 0.0             # the integral: a rigid load's only
             if ki == 0.0:
@@ -228,11 +236,21 @@ def force_observer_of(model):
 
 def load_law_of(model):
     """A fresh TiltLaw for an agent's model (cpf_agent.agent_mission.AgentMission) whose mission
-    flies the tilt law, else None (the paper's law)."""
+    flies the tilt law, else None (the paper's law). A model already re-planned for losses (a
+    mission changed after one: its reference's ``uav_count``) gets the law a re-plan leaves: the
+    pair's for two survivors with pair_kp, else the paper's for good; a rigid load's damper starts
+    on it as on any frame."""
     lc = getattr(model.spec, 'load_control', None) if model.spec is not None else None
     if lc is None or not lc.tilt:
         return None
-    return TiltLaw(lc, float(model.spec.wire_lengths[model.spec.index(model.uav_id)]))
+    law = TiltLaw(lc, float(model.spec.wire_lengths[model.spec.index(model.uav_id)]))
+    survivors = getattr(model.ref_fn, 'uav_count', None)
+    if survivors is not None and getattr(model.ref_fn, 'attach_offset', None) is None:
+        if survivors == 2 and lc.pair_kp != 0.0:
+            law.pair = True                   # its fade starts at the first measurement, as after a re-plan
+        else:
+            law.handed_over = True
+    return law
 
 
 class ForceObserver:

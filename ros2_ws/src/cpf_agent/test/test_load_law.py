@@ -452,8 +452,8 @@ def test_the_swing_limit_leaves_the_law_alone_within_it(share):
 
 def test_the_tension_yield_is_the_teams_from_the_first_measurement_until_a_loss():
     """tension_yield: None (the sharing's own) before the first measurement, the gains' kappa while the
-    team's law flies (off() outside TRANSPORT keeps it: the agent restores the sharing's there), None
-    after a hand-over, under the pair's law, and on a rigid load; a section without it gives None."""
+    team's law flies (no delay, no rise here), None while the law is off (outside TRANSPORT), after a
+    hand-over, under the pair's law, and on a rigid load; a section without it gives None."""
     load = np.array([2.0, 0.05, -10.0])
     uav = load + [0.0, 0.0, -3.0]
     for replan, survivors in (('handed over', 3), ('pair', 2)):
@@ -462,8 +462,10 @@ def test_the_tension_yield_is_the_teams_from_the_first_measurement_until_a_loss(
         law.update(0.0, uav, _wire(load, uav), 2.0, ref)
         assert law.tension_yield == -0.5
         law.off()
+        assert law.tension_yield is None
+        law.update(0.01, uav, _wire(load, uav), 2.0, ref)
         assert law.tension_yield == -0.5
-        law.update(0.01, uav, _wire(load, uav), 2.0, _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81),
+        law.update(0.02, uav, _wire(load, uav), 2.0, _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81),
                                                           uav_count=survivors))
         assert law.tension_yield is None and (law.handed_over, law.pair) == (survivors == 3, survivors == 2), replan
     law, frame, _ = _law(tension_yield=-0.5, pair_kp=-2.5)
@@ -474,6 +476,59 @@ def test_the_tension_yield_is_the_teams_from_the_first_measurement_until_a_loss(
     plain, _, plain_ref = _law()
     plain.update(0.0, uav, _wire(load, uav), 2.0, plain_ref)
     assert plain.tension_yield is None                                      # GAINS has none: the sharing's
+
+
+def test_the_tension_yield_fades_in_with_b_and_is_the_sharings_own_while_the_wire_is_slack():
+    """delay 1 s, rise 2 s: kappa = 0.5 + fade (-0.5 - 0.5), fade = (t - t0 - 1) / 2 in [0, 1], as b's;
+    a slack wire (below min_tension) gives None for that step, and the next taut one kappa again."""
+    from cpf_agent.controller import TENSION_YIELD
+    law, _, ref = _law(tension_yield=-0.5, delay=1.0, rise=2.0)
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    got = {}
+    for k in range(0, 401):
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+        got[k] = law.tension_yield
+    assert got[0] == got[100] == TENSION_YIELD
+    assert got[200] == pytest.approx(TENSION_YIELD + 0.5 * (-0.5 - TENSION_YIELD), rel=1e-12)
+    assert got[300] == got[400] == -0.5
+    law.update(4.01, uav, 0.1 * _wire(load, uav), 2.0, ref)                 # 0.4 N < min_tension 0.5 N
+    assert law.held and law.tension_yield is None
+    law.update(4.02, uav, _wire(load, uav), 2.0, ref)
+    assert law.tension_yield == -0.5
+
+
+def test_a_mission_changed_after_a_loss_starts_the_law_a_replan_leaves():
+    """load_law_of on a model already re-planned for losses (its reference's uav_count): the pair's law
+    for two survivors with pair_kp, else the paper's (handed over); a rigid load's damper as on any
+    frame; an unplanned model the team's law."""
+    from types import SimpleNamespace
+    from cpf_agent.load_law import load_law_of
+
+    def model(uav_count, pair_kp=-2.5, attach=None):
+        lc = load_control_from_dict(dict(GAINS.__dict__, pair_kp=pair_kp, tension_yield=-0.5))
+        ref = _ref(None, uav_count)
+        ref.attach_offset = attach
+        spec = SimpleNamespace(load_control=lc, wire_lengths=(3.0, 3.0, 3.0), index=lambda i: i - 1)
+        return SimpleNamespace(spec=spec, uav_id=1, ref_fn=ref)
+    fresh = load_law_of(model(None))
+    assert not (fresh.pair or fresh.handed_over)
+    assert load_law_of(model(2)).pair and not load_law_of(model(2)).handed_over
+    assert load_law_of(model(2, pair_kp=0.0)).handed_over and load_law_of(model(3)).handed_over
+    rigid = load_law_of(model(3, attach=lambda gamma: np.zeros(3)))
+    assert not (rigid.pair or rigid.handed_over)                            # its first update starts the damper
+
+
+def test_kappa_crosses_the_mission_to_the_agents_law():
+    """scenario -> Mission -> MissionSpec -> the agent's model -> load_law_of: the law's kappa is the
+    scenario's."""
+    from cpf_agent.agent_mission import agent_mission_from_spec
+    from cpf_agent.load_law import load_law_of
+    from cpf_core.ros.convert import mission_from_msg, mission_to_msg
+    from cpf_core.scenario import scenario_from_dict
+    spec = mission_from_msg(mission_to_msg(scenario_from_dict({'load_control': {'law': 'tilt', 'tension_yield': -0.3}})))
+    for uid in spec.ids:
+        assert load_law_of(agent_mission_from_spec(spec, int(uid))).g.tension_yield == -0.3
 
 
 def test_the_agent_hands_the_teams_tension_yield_to_its_controller_and_restores_it_outside_transport():
@@ -499,6 +554,33 @@ def test_the_agent_hands_the_teams_tension_yield_to_its_controller_and_restores_
     assert core.follower.tension_yield == -0.8
     core.step_phase(0.01, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8], lambda t: r, step=1, latency=0)
     assert core.follower.tension_yield == TENSION_YIELD
-    law.tension_yield = None
+    law.tension_yield = 0.0                      # 0 is a value (pure feed-forward), not None
     core.step(0.02, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8], {}, step=2, latency=0)
+    assert core.follower.tension_yield == 0.0
+    law.tension_yield = None
+    core.step(0.03, 0.01, r.p, r.dp * r.v, r.psi, [0.0, 0.0, 3.8], {}, step=3, latency=0)
     assert core.follower.tension_yield == TENSION_YIELD
+
+
+def test_at_a_replan_the_controller_has_the_sharings_yield_in_the_same_step():
+    """A real TiltLaw in AgentCore: kappa from the first step; at a re-plan to three survivors the law
+    hands over in that step's update, and the controller has TENSION_YIELD in that same step."""
+    from agent_refs import circle_ref, paper_gains
+    from cpf_agent.agent_core import AgentCore
+    from cpf_agent.controller import TENSION_YIELD
+
+    def with_frame(ref, uav_count=None):
+        def f(gamma):
+            return ref(gamma)
+        f.frame, f.uav_count = LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count
+        return f
+    law = _law(tension_yield=-0.5)[0]
+    circle = circle_ref(speed=2.0)
+    core = AgentCore(with_frame(circle), 4.0, [0.3, 0.3, 0.3], paper_gains(), 9.81, gamma0=1.0, load_law=law)
+    r = circle(1.0)
+    wire = [0.0, 0.0, 3.8]
+    core.step(0.0, 0.01, r.p, r.dp * r.v, r.psi, wire, {}, step=0, latency=0)
+    assert core.follower.tension_yield == -0.5
+    core.ref_fn = with_frame(circle, uav_count=3)
+    core.step(0.01, 0.01, r.p, r.dp * r.v, r.psi, wire, {}, step=1, latency=0)
+    assert law.handed_over and core.follower.tension_yield == TENSION_YIELD

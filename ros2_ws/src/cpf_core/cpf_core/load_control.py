@@ -24,8 +24,8 @@
       swing_limit:      # [m] the team's law (not the pair's, not a rigid load's) applies no b while the
                         # agent's own |e| is beyond it, and holds its integral (0: no limit)
       tension_yield:    # [-] the tension sharing's yield kappa while the team's law flies, in [-1, 1]
-                        # (docs/tension_sharing.md; -1 cancels the measured cable force): lower holds the
-                        # load stiffer, at the cost of a wider tension spread (null: the sharing's own)
+                        # (docs/tension_sharing.md; -1 cancels the measured force along the wire): lower
+                        # holds the load stiffer, at the cost of a wider tension spread
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
 merged section and raises LoadControlError naming the key.
@@ -65,8 +65,8 @@ class LoadControl:
     pair_delay: float = 0.0  # [s]
     pair_ki: float = 0.0     # [1/s^3] a rigid load's damper's integral gain (0: none; the pair after a loss has none)
     swing_limit: float = 0.0  # [m] no b from the team's law while the agent's own |e| is beyond it (0: no limit)
-    tension_yield: float | None = None  # [-] kappa while the team's law flies; None (an older Mission): the
-    #                                     tension sharing's own (cpf_agent.controller.TENSION_YIELD)
+    tension_yield: float | None = None  # [-] kappa while the team's law flies; None (a Mission from before the
+    #                                     field): the tension sharing's own (cpf_agent.controller.TENSION_YIELD)
 
     @property
     def tilt(self) -> bool:
@@ -86,7 +86,7 @@ def load_control_from_dict(d) -> LoadControl:
     num['pair_kp'] = _number(d['pair_kp'], 'load_control.pair_kp', error=LoadControlError)
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)
-    ky = d['tension_yield']                  # None: the tension sharing's own (an older Mission reads so)
+    ky = d['tension_yield']                  # None: the tension sharing's own (a Mission from before the field)
     num['tension_yield'] = None if ky is None else _number(ky, 'load_control.tension_yield', error=LoadControlError)
     if ky is not None and not -1.0 <= num['tension_yield'] <= 1.0:
         raise LoadControlError(f'load_control.tension_yield: must be in [-1, 1] (docs/tension_sharing.md: the '

@@ -134,9 +134,9 @@ def _load_control_from_mission(m):
 
 def _tension_yield(m):
     """A Mission's load_tension_yield; None (the tension sharing's own) for an older Mission without
-    it, or NaN, which mission_to_msg writes for None."""
+    it, or NaN, which mission_to_msg writes for None (an infinity is handed on, and refused)."""
     k = getattr(m, 'load_tension_yield', None)
-    return None if k is None or not math.isfinite(float(k)) else float(k)
+    return None if k is None or math.isnan(float(k)) else float(k)
 
 
 def _ground_from_mission(m) -> dict:

@@ -92,6 +92,11 @@ def test_the_law_and_its_gains_cross_the_mission():
     unset = dataclasses.replace(scn, load_control=dataclasses.replace(scn.load_control, tension_yield=None))
     assert math.isnan(mission_to_msg(unset).load_tension_yield)             # None crosses as NaN, and back
     assert mission_from_msg(mission_to_msg(unset)).load_control == unset.load_control
+    for inf in (math.inf, -math.inf):                 # only NaN means none: an infinity is refused
+        bad = mission_to_msg(scn)
+        bad.load_tension_yield = inf
+        with pytest.raises(ValueError, match='load_control.tension_yield: must be finite'):
+            mission_from_msg(bad)
     assert mission_from_msg(msg).load_control == scn.load_control
     paper = mission_to_msg(load_scenario())
     assert paper.law == Mission.LAW_PAPER and mission_from_msg(paper).load_control == load_scenario().load_control

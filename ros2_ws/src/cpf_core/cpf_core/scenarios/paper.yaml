@@ -103,9 +103,10 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
                             # integral: in the strong wind's worst seed the team otherwise tilts into the ground
                             # (docs/load_control.md, "The swing limit"); 0: no limit
   tension_yield: 0.5        # [-] the tension sharing's yield kappa (docs/tension_sharing.md) while the team's tilt law
-                            # flies: its UAV gives way along its wire by kappa times an excess tension. The sharing's
-                            # 0.5 here; lower holds the load stiffer in the wind at the cost of a wider tension spread,
-                            # -1 cancels the measured cable force (docs/load_control.md, "Stiff or yielding")
+                            # flies: each UAV's command yields kappa times an excess tension along its wire, so it gives
+                            # way by (1 + kappa) dT / k_s. The sharing's 0.5 here; lower holds the load stiffer in the
+                            # wind at the cost of a wider tension spread, and -1 cancels the measured force along the
+                            # wire (docs/load_control.md, "Stiff or yielding")
 
 sensors:                    # what each agent measures of its own UAV and wire (cpf_core.sensors; docs/load_control.md):
   seed: 1                   # perfect in the paper (every level 0). Seeded noise per UAV and step:
