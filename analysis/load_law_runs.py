@@ -100,18 +100,20 @@ def run_one(args) -> dict:
             'slack_after_2s': int(m['slack_transitions_after_2s']), 'coordination_error_max': m['coordination_error_max']}
 
 
-def worst(results: list) -> list:
-    """One row per (case, law, sensing): a noisy one is the worst seed of each figure."""
+def worst(results: list, key=lambda r: (r['case'], r['law'], r.get('sensing', 'perfect')),
+          fields=KEYS + ('slack_after_2s', 'coordination_error_max')) -> list:
+    """One row per ``key`` (here (case, law, sensing)), with 'seeds': a noisy one is the worst seed of
+    each of ``fields``."""
     rows = {}
     for r in results:
-        k = (r['case'], r['law'], r.get('sensing', 'perfect'))
+        k = key(r)
         if k not in rows:
             rows[k] = dict(r, seeds=1)
         else:
             w = rows[k]
             w['seeds'] += 1
-            for key in KEYS + ('slack_after_2s', 'coordination_error_max'):
-                w[key] = max(w[key], r[key])
+            for f in fields:
+                w[f] = max(w[f], r[f])
     return list(rows.values())
 
 

@@ -5,17 +5,18 @@ each UAV holds against its wire, against the load's error and the tension spread
                                      [--tables-only]
 
 Each of analysis/load_law_runs.py's cases but the strong wind is flown by the tilt law (paper.yaml's
-gains) with κ in KAPPAS: perfect sensing and wind seed 1 (load_law_runs' perfect rows at κ = 0.5),
-and at REAL_KAPPAS also with config/sensors.yaml's sensors for seeds 1 to SEEDS (the seed of the
-sensors and of the wind, as load_law_runs; a real row is the worst seed of each figure). Along its wire a UAV gives
-way to an excess tension by (1 + κ) / k_s (k_s = 27.5 N/m, docs/tension_sharing.md): lower κ holds
-the load stiffer and makes the tensions carry what the air does to it. Each run is measured as in
-load_law_runs (cpf_tools.metrics_wind in cruise; slack transitions after 2 s), and each cell is
-marked where it meets all of the issue's bounds of its row (TARGETS; the issue asks them with noise
-on, worst of 5 seeds). Writes ``tension_yield.json``, ``.md`` and ``tension_yield.png`` (the load's
-RMSE against the tension spread, a line per case through κ) to --out, and the table into
-docs/load_control.md (block ``tension_yield``; --tables-only does only that). About 10 minutes
-on 2 cores.
+gains) with κ in KAPPAS, with perfect sensing and wind seed 1 (load_law_runs' perfect rows at
+κ = 0.5), and at REAL_KAPPAS also with config/sensors.yaml's sensors for seeds 1 to SEEDS (the seed
+of the sensors and of the wind, as load_law_runs; a real row is the worst seed of each figure).
+Along its wire a UAV gives way to an excess tension by (1 + κ) / k_s (k_s = 27.5 N/m,
+docs/tension_sharing.md): lower κ holds the load stiffer and makes the tensions carry what the air
+does to it. Each run is measured as in load_law_runs (cpf_tools.metrics_wind in cruise; slack
+transitions after 2 s), and each cell is marked where it meets every bound of the issue's row
+(``bounds``: cpf_tools.targets; the issue asks them with noise on, worst of 5 seeds; calm: at most
+the paper's law's errors with the same sensing, flown here too). Writes ``tension_yield.json``,
+``.md`` and ``tension_yield.png`` (the load's RMSE against the tension spread, a line per case
+through κ) to --out, and the table into docs/load_control.md (block ``tension_yield``;
+--tables-only does only that). About 10 minutes on 2 cores.
 """
 from __future__ import annotations
 
@@ -32,13 +33,16 @@ LABELS = {'calm': "calm, the paper's mission, N = 3", 'push': 'a steady 0.5 N pu
           'tether_ring6': "Tether_Lift's wind, the circle, N = 6 ring", 'breeze': 'the fresh breeze, the circle, N = 3',
           'breeze_ring6': 'the fresh breeze, the circle, N = 6 ring',
           'breeze_radio': 'the fresh breeze, the circle, N = 3, comm delay 0.1 s, loss 0.3, latency 3 steps'}
-# the issue's bounds of each case's row: load RMSE [m], load max [m], cruise tension spread max [-],
-# no slack after 2 s (None: none asked). calm: today's law's (0.2 cm, 0.4 cm)
-TARGETS = {'calm': (0.002, 0.004, None, False), 'push': (0.01, 0.02, 0.05, False),
-           'gust': (None, 0.03, 0.25, False), 'tether': (0.02, 0.06, 0.10, True),
-           'tether_figure8': (0.02, 0.06, None, False), 'tether_ring6': (0.02, 0.06, 0.10, True),
-           'breeze': (0.05, 0.15, 0.20, True), 'breeze_ring6': (0.05, 0.15, 0.20, True),
-           'breeze_radio': (0.08, 0.25, None, True)}
+# the issue's bounds of each case's row (cpf_tools.targets); calm: at most the paper's law's errors with the same
+# sensing, flown in the same study (PAPER_CASES)
+PAPER_CASES = ('calm',)
+
+
+def targets() -> dict:
+    from cpf_tools import targets as T
+    return {'push': T.LOAD_PUSH, 'gust': T.LOAD_GUST, 'tether': T.LOAD_TETHER, 'tether_ring6': T.LOAD_TETHER,
+            'tether_figure8': T.LOAD_FIGURE8, 'breeze': T.LOAD_BREEZE, 'breeze_ring6': T.LOAD_BREEZE,
+            'breeze_radio': T.LOAD_RADIO}
 
 
 def _runs():
@@ -52,13 +56,22 @@ def law_text(kappa: float) -> str:
 
 
 def jobs() -> list:
-    """(case, kappa, sensing, seed, the scenario YAML over paper.yaml) of every run."""
+    """(case, kappa, sensing, seed, the scenario YAML over paper.yaml) of every run; kappa None: the
+    paper's law (PAPER_CASES, the calm row's bound)."""
     runs = _runs()
     cases = runs.cases()
+    real = lambda c, seed: cases[c][1](seed) + runs.sensors_text(seed) + '\n'
     out = [(c, k, 'perfect', 1, cases[c][1](1) + law_text(k)) for c in CASES for k in KAPPAS]
-    out += [(c, k, 'real', seed, cases[c][1](seed) + runs.sensors_text(seed) + '\n' + law_text(k))
+    out += [(c, k, 'real', seed, real(c, seed) + law_text(k))
             for c in CASES for k in REAL_KAPPAS for seed in range(1, SEEDS + 1)]
+    out += [(c, None, 'perfect', 1, cases[c][1](1) + PAPER_LAW) for c in PAPER_CASES]
+    out += [(c, None, 'real', seed, real(c, seed) + PAPER_LAW) for c in PAPER_CASES for seed in range(1, SEEDS + 1)]
     return out
+
+
+PAPER_LAW = 'load_control: {law: paper}\n'
+FIELDS = ('load_error_rmse', 'load_error_max', 'path_error_rmse', 'path_error_max', 'tension_spread_mean',
+          'tension_spread_max', 'slack_after_2s', 'coordination_error_max')
 
 
 def run_one(job) -> dict:
@@ -66,61 +79,76 @@ def run_one(job) -> dict:
     runs = _runs()
     w, m, wall = runs.measure(text)
     return {'case': case, 'kappa': kappa, 'sensing': sensing, 'seed': seed, 'wall_s': wall, **{k: w[k] for k in runs.KEYS},
-            'slack_after_2s': int(m['slack_transitions_after_2s'])}
+            'slack_after_2s': int(m['slack_transitions_after_2s']), 'path_error_max': m['path_error_max'],
+            'coordination_error_max': m['coordination_error_max']}
 
 
 def worst(results: list) -> dict:
-    """{(case, sensing, kappa): the row of its runs}, the worst seed of each figure, with 'seeds'."""
-    rows = {}
-    for r in results:
-        k = (r['case'], r['sensing'], r['kappa'])
-        w = rows.setdefault(k, dict(r, seeds=0))
-        w['seeds'] += 1
-        for key in ('load_error_rmse', 'load_error_max', 'path_error_rmse', 'tension_spread_mean',
-                    'tension_spread_max', 'slack_after_2s'):
-            w[key] = max(w[key], r[key])
-    return rows
+    """{(case, sensing, kappa): the worst seed of each figure of its runs, with 'seeds'}
+    (load_law_runs.worst)."""
+    key = lambda r: (r['case'], r['sensing'], r['kappa'])
+    return {key(r): r for r in _runs().worst(results, key, FIELDS)}
 
 
-def meets(r: dict) -> bool:
-    """Whether the run ``r`` meets every bound of its case's row (TARGETS)."""
-    rmse, peak, spread, no_slack = TARGETS[r['case']]
-    return ((rmse is None or r['load_error_rmse'] < rmse) and (peak is None or r['load_error_max'] < peak)
-            and (spread is None or r['tension_spread_max'] < spread) and not (no_slack and r['slack_after_2s']))
+def bounds(case: str, sensing: str, by: dict) -> tuple:
+    """The cpf_tools.targets table of the issue's row of ``case``; calm: LOAD_CALM and the paper's law's
+    load error with the same sensing (``by``: worst()'s; () when it was not flown)."""
+    from cpf_tools import targets as T
+    if case != 'calm':
+        return targets()[case]
+    paper = by.get((case, sensing, None))
+    if paper is None:
+        return ()
+    return (T.Target('load.load_error_rmse', '<=', paper['load_error_rmse'], "calm: at most the paper's law's RMSE [m]"),
+            T.Target('load.load_error_max', '<=', paper['load_error_max'], "... and its largest error [m]")) + T.LOAD_CALM
 
 
-def _target(case: str) -> str:
-    rmse, peak, spread, no_slack = TARGETS[case]
-    parts = ['-' if rmse is None else f'{100 * rmse:g}', '-' if peak is None else f'{100 * peak:g}']
-    text = ' / '.join(parts) + ' cm'
-    if spread is not None:
-        text += f'; {100 * spread:g} %'
-    return text + ('; no slack' if no_slack else '')
+def meets(r: dict, table) -> bool:
+    """Whether the row ``r`` meets every target of ``table`` (cpf_tools.targets; a table that is empty: no)."""
+    from cpf_tools import targets as T
+    metrics = dict(r, load=r, slack_transitions_after_2s=r['slack_after_2s'])
+    return bool(table) and not T.check(metrics, table)
+
+
+def _bounds_text(table) -> str:
+    """The targets in the table's last column: the load's in cm and %, the rest by name."""
+    names = {'load.load_error_rmse': ('RMSE', 100, ' cm'), 'load.load_error_max': ('max', 100, ' cm'),
+             'load.tension_spread_max': ('spread', 100, ' %'), 'coordination_error_max': ('coordination', 100, ' cm'),
+             'path_error_max': ('UAV path error', 100, ' cm')}
+    parts = []
+    for t in table:
+        if t.key == 'slack_transitions_after_2s':
+            parts.append('no slack')
+        else:
+            name, scale, unit = names[t.key]
+            parts.append(f'{name} {t.op.replace("<=", "≤")} {scale * t.bound:.3g}{unit}')
+    return ', '.join(parts) if parts else '-'
 
 
 def table(results: list) -> str:
-    kappas = sorted({r['kappa'] for r in results}, key=lambda k: KAPPAS.index(k) if k in KAPPAS else len(KAPPAS))
+    kappas = sorted({r['kappa'] for r in results if r['kappa'] is not None},
+                    key=lambda k: KAPPAS.index(k) if k in KAPPAS else len(KAPPAS))
     head = ' | '.join(f'κ = {k:g}' + (' (paper.yaml)' if k == KAPPAS[0] else '') for k in kappas)
     rows = ['Each cell: load error RMSE / max [cm]; cruise tension spread mean / max [%]; slack transitions after 2 s; '
-            '**met** where every bound of the issue\'s row holds (its last column, which the issue asks with noise on, '
-            'worst of 5 seeds).', '',
-            f'| case | sensing | {head} | the issue\'s bounds: RMSE / max; spread max |',
+            '**met** where every bound of the issue\'s row holds (its last column, `cpf_tools.targets`; the issue asks '
+            'them with noise on, worst of 5 seeds; calm: at most the paper\'s law\'s errors with the same sensing).', '',
+            f'| case | sensing | {head} | the issue\'s bounds |',
             '|---|---|' + '---|' * len(kappas) + '---|']
     by = worst(results)
     for sensing in ('perfect', 'real'):
         for case in CASES:
             if not any((case, sensing, k) in by for k in kappas):
                 continue
-            cells = []
+            cells, table = [], bounds(case, sensing, by)
             for k in kappas:
                 r = by.get((case, sensing, k))
                 cells.append('' if r is None else
                              f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
                              f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
-                             f"{r['slack_after_2s']}" + (' **met**' if meets(r) else ''))
+                             f"{r['slack_after_2s']}" + (' **met**' if meets(r, table) else ''))
             seeds = max(by[(case, sensing, k)]['seeds'] for k in kappas if (case, sensing, k) in by)
             label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
-            rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_target(case)} |')
+            rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_bounds_text(table)} |')
     return '\n'.join(rows) + ('\n\nThe spring network against the measurements, as ratios to κ = 0.5\'s (`model`; κ = −1 '
                                'taken as −0.999):\n\n' + model_table(results))
 
@@ -169,7 +197,7 @@ def figure(results: list, path: str) -> None:
     fig, ax = plt.subplots(figsize=(9, 6))
     marks = dict(zip(KAPPAS, ('o', 's', '^', 'D', 'v')))
     for i, case in enumerate(CASES):
-        rs = sorted((r for r in results if r['case'] == case and r['sensing'] == 'perfect'),
+        rs = sorted((r for r in results if r['case'] == case and r['sensing'] == 'perfect' and r['kappa'] is not None),
                     key=lambda r: -r['kappa'])
         if not rs:
             continue

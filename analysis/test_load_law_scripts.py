@@ -1,6 +1,7 @@
 """analysis/load_law_runs.py and load_law_sweeps.py without a run: every case is a valid scenario with
 the sensors, wind and radio it names; a noisy row is the worst seed of each figure; the sweeps' grid
 and table. Pure and fast (their blocks in docs/load_control.md: tests/test_doc_blocks.py)."""
+import numpy as np
 import pytest
 import yaml
 
@@ -75,38 +76,57 @@ def test_the_rigid_dampers_sweep_sets_the_gain_in_the_scenario_and_tables_each_f
 
 def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row():
     """analysis/tension_yield.py without a run: every job is the tilt law with its kappa on its case's
-    text (the real ones with config/sensors.yaml's sensors); a cell is met only where every bound of its
-    row holds."""
+    text (the real ones with config/sensors.yaml's sensors and the run's seed), or the paper's law for
+    the calm row's bound; a cell is met only where every target of its row holds (cpf_tools.targets;
+    calm: the paper's law's errors with the same sensing)."""
     study = _blocks.load_script('analysis/tension_yield.py')
     jobs = study.jobs()
-    assert len(jobs) == len(study.CASES) * (len(study.KAPPAS) + len(study.REAL_KAPPAS) * study.SEEDS)
+    papers = len(study.PAPER_CASES) * (1 + study.SEEDS)
+    assert len(jobs) == len(study.CASES) * (len(study.KAPPAS) + len(study.REAL_KAPPAS) * study.SEEDS) + papers
     for case, kappa, sensing, seed, text in jobs:
         scn = scenario_from_dict(yaml.safe_load(text))
-        assert scn.load_control.tilt and scn.load_control.tension_yield == kappa
+        assert scn.load_control.tilt == (kappa is not None)
+        assert kappa is None or scn.load_control.tension_yield == kappa
         assert scn.sensors.perfect == (sensing == 'perfect') and scn.n == (6 if case.endswith('ring6') else 3)
         assert sensing == 'perfect' and seed == 1 or scn.sensors.seed == seed
-    base = dict(case='push', kappa=-0.5, sensing='perfect', load_error_rmse=0.009, load_error_max=0.019,
-                path_error_rmse=0.01, tension_spread_mean=0.02, tension_spread_max=0.049, slack_after_2s=0)
-    assert study.meets(base) and not study.meets(dict(base, tension_spread_max=0.05))
-    assert not study.meets(dict(base, case='tether', slack_after_2s=1)) and study.meets(dict(base, case='tether'))
-    assert study.meets(dict(base, case='gust', load_error_rmse=1.0, load_error_max=0.029))   # gust: RMSE reported
+    base = dict(case='push', kappa=-0.5, sensing='perfect', seed=1, load_error_rmse=0.009, load_error_max=0.019,
+                path_error_rmse=0.01, path_error_max=0.02, tension_spread_mean=0.02, tension_spread_max=0.049,
+                slack_after_2s=0, coordination_error_max=1e-3)
+    push = study.bounds('push', 'perfect', {})
+    assert study.meets(base, push) and not study.meets(dict(base, tension_spread_max=0.05), push)
+    assert not study.meets(dict(base, coordination_error_max=0.02), push)
+    tether = study.bounds('tether', 'perfect', {})
+    assert not study.meets(dict(base, slack_after_2s=1), tether) and study.meets(base, tether)
+    assert study.meets(dict(base, load_error_rmse=1.0, load_error_max=0.029), study.bounds('gust', 'perfect', {}))
+    calm = dict(base, case='calm')
+    by = study.worst([dict(calm, kappa=None, seed=s, load_error_rmse=0.01 * s) for s in (1, 2)])
+    assert study.bounds('calm', 'perfect', {}) == () and not study.meets(calm, ())          # no paper run: not met
+    assert study.meets(dict(calm, load_error_rmse=0.02), study.bounds('calm', 'perfect', by))     # <= the worst paper seed's
+    assert not study.meets(dict(calm, load_error_rmse=0.0201), study.bounds('calm', 'perfect', by))
     real = [dict(base, sensing='real', seed=1), dict(base, sensing='real', seed=2, load_error_max=0.05)]
     (w,) = study.worst(real).values()                                      # the worst seed of each figure
-    assert (w['seeds'], w['load_error_rmse'], w['load_error_max']) == (2, 0.009, 0.05) and not study.meets(w)
+    assert (w['seeds'], w['load_error_rmse'], w['load_error_max']) == (2, 0.009, 0.05) and not study.meets(w, push)
     assert '| a steady 0.5 N push on the load, east, N = 3 | real, worst of 2 | 0.90 / 5.00;' in study.table(real)
+    assert set(study.LABELS) == set(study.CASES)
     lines = study.table([base, dict(base, kappa=0.5, load_error_rmse=0.03)]).splitlines()
     assert lines[2].startswith('| case | sensing | κ = 0.5 (paper.yaml) | κ = -0.5 |')
-    assert set(study.LABELS) == set(study.CASES)
     assert lines[4] == ('| a steady 0.5 N push on the load, east, N = 3 | perfect | 3.00 / 1.90; 2.0 / 4.9; 0 | '
-                        '0.90 / 1.90; 2.0 / 4.9; 0 **met** | 1 / 2 cm; 5 % |')
+                        '0.90 / 1.90; 2.0 / 4.9; 0 **met** | RMSE < 1 cm, max < 2 cm, spread < 5 %, '
+                        'coordination < 1 cm, no slack |')
 
 
-def test_the_tension_yields_model_is_the_spring_network_in_ratios_to_paper_yamls():
-    """analysis/tension_yield.py's model(): at kappa 0.5 every ratio is 1; the lean goes as 1 / K, the
-    spread from a force on the load as 1 / (K (1 + kappa)), from a UAV's own motion as 1 / (1 + kappa)."""
+def test_the_tension_yields_model_leans_the_load_as_the_3d_model_does():
+    """analysis/tension_yield.py's model(): its lean ratio is the steady lean of analysis/load_swing_theory.py's
+    3-D model with the attitude lag (another derivation) at kappa over that at paper.yaml's 0.5, for every
+    kappa of the study but -1, which it takes as -0.999 (K finite, and large)."""
     study = _blocks.load_script('analysis/tension_yield.py')
+    lst = _blocks.load_script('analysis/load_swing_theory.py')
+    P = lst.model_params()
+
+    def lean(kappa):
+        A, bF, cx = lst.closed_loop(lst.derived(dict(P, kappa=kappa)), channel='none', model='full', lag=True)
+        return -cx @ np.linalg.solve(A, bF)
     rows = {row[0]: row[1:] for row in study.model()}
-    assert rows[0.5][1:] == (1.0, 1.0, 1.0)
-    K0, (K, lean, load_spread, uav_spread) = rows[0.5][0], rows[-0.5]
-    assert (lean, load_spread, uav_spread) == pytest.approx((K0 / K, K0 * 1.5 / (K * 0.5), 3.0), rel=1e-12)
-    assert rows[-1.0][3] == pytest.approx(1.5 / 0.001) and rows[-1.0][0] > 1e3        # -1 as -0.999
+    for kappa in (0.0, -0.5, -0.8):
+        assert rows[kappa][1] == pytest.approx(lean(kappa) / lean(0.5), rel=1e-9)
+    assert 1e3 < rows[-1.0][0] < 1e5

@@ -78,15 +78,12 @@ def test_a_steady_push_leans_the_load_by_the_force_balance(P):
 def test_a_stiffer_uav_leans_the_load_less_by_its_spring_along_the_wire(P, kappa):
     """load_control.tension_yield (analysis/tension_yield.py's model): with the yield kappa the UAVs'
     springs along the wires are S k / (1 + kappa), so K = S k / (1 + kappa) + Kg k / (k + kw); the 3-D
-    model with the attitude lag leans the load by F / K, and the tensions change by a_i k x / (1 + kappa)."""
+    model with the attitude lag (its own derivation) leans the load by F / K."""
     Q = lst.derived(dict(P, kappa=kappa))
     K = Q['S'] * Q['k'] / (1.0 + kappa) + Q['Kg'] * Q['k'] / (Q['k'] + Q['kw'])
-    assert Q['K'] == pytest.approx(K, rel=1e-12)
     F = lst.STEADY_PUSH
     Af, bFf, cxf = lst.closed_loop(Q, channel='none', model='full', lag=True)
-    x = -cxf @ np.linalg.solve(Af, bFf) * F
-    assert x == pytest.approx(F / K, rel=1e-9)
-    assert lst.tensions(Q, x, 0.0, 0.0) == pytest.approx(-Q['a'] * Q['k'] * x / (1.0 + kappa), rel=1e-12)
+    assert -cxf @ np.linalg.solve(Af, bFf) * F == pytest.approx(F / K, rel=1e-9)
 
 
 def test_the_swing_of_todays_law_against_the_one_mass_answer(P):

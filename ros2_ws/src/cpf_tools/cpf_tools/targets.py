@@ -195,6 +195,19 @@ LOAD_BREEZE = (Target('load.load_error_rmse', '<', 0.05, 'the fresh breeze: the 
 LOAD_BREEZE_HELD = (Target('load.load_error_rmse', '<', 0.07, 'the fresh breeze, tilt law: the load error RMSE [m]'),
                     Target('load.load_error_max', '<', 0.10, '... its largest error in cruise [m]'))
 LOAD_BREEZE_GAIN = 5.0
+# the issue's other wind and push rows, as analysis/tension_yield.py judges its cells (the issue asks them with
+# noise on, worst of 5 seeds): the 2 N gust of config/gust.yaml (its RMSE reported, no bound), Tether_Lift's wind
+# on the paper's circle (N = 3 and the ring of 6) and on the figure-8, the fresh breeze with the radio
+LOAD_GUST = (Target('load.load_error_max', '<', 0.03, 'the 2 N gust: the load error in cruise, max [m]'),
+             Target('load.tension_spread_max', '<', 0.25, '... the cruise tension spread (max−min)/mean'))
+LOAD_TETHER = (Target('load.load_error_rmse', '<', 0.02, "Tether_Lift's wind: the load error RMSE in cruise [m]"),
+               Target('load.load_error_max', '<', 0.06, '... its largest error in cruise [m]'),
+               Target('load.tension_spread_max', '<', 0.10, '... the cruise tension spread (max−min)/mean'),
+               NO_SLACK)
+LOAD_FIGURE8 = LOAD_TETHER[:2]                        # the figure-8 at 1 m/s: the errors only
+LOAD_RADIO = (Target('load.load_error_rmse', '<', 0.08, 'the fresh breeze over the radio: the load error RMSE [m]'),
+              Target('load.load_error_max', '<', 0.25, '... its largest error in cruise [m]'),
+              NO_SLACK)
 # the strong wind's worst seed (2) on the ring of 6, tilt law: the lowest a UAV flies [m above z = 0]
 # with the swing limit (measured 7.9 m; without it the team was driven to 11.7 m below z = 0)
 LOAD_STRONG_ALOFT = 3.0
