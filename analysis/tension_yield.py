@@ -224,12 +224,17 @@ def blocks(path=None) -> dict:
     return results_blocks('tension_yield', table, path)
 
 
+def progress(r: dict) -> str:
+    """The progress line of one run (the paper's law's: kappa None)."""
+    law = "the paper's law" if r['kappa'] is None else f"κ {r['kappa']:g}"
+    return (f"{r['case']} {r['sensing']} seed {r['seed']} {law}: {100 * r['load_error_rmse']:.2f} cm, spread max "
+            f"{100 * r['tension_spread_max']:.0f} %, slack {r['slack_after_2s']}")
+
+
 def main(argv=None) -> int:
-    return _runs().study('tension_yield', __doc__, argv, jobs(), run_one, lambda r: (
-        f"{r['case']} {r['sensing']} κ {r['kappa']:g}: {100 * r['load_error_rmse']:.2f} cm, spread max "
-        f"{100 * r['tension_spread_max']:.0f} %, slack {r['slack_after_2s']}"),
-        "The tilt law's tension yield κ (analysis/tension_yield.py)", table, blocks,
-        after=lambda out, results: figure(results, os.path.join(out, 'tension_yield.png')))
+    return _runs().study('tension_yield', __doc__, argv, jobs(), run_one, progress,
+                         "The tilt law's tension yield κ (analysis/tension_yield.py)", table, blocks,
+                         after=lambda out, results: figure(results, os.path.join(out, 'tension_yield.png')))
 
 
 if __name__ == '__main__':

@@ -74,7 +74,7 @@ def test_the_rigid_dampers_sweep_sets_the_gain_in_the_scenario_and_tables_each_f
     assert lines[2] == '| the plate, cruise load error RMS [cm] | 0.10 | 0.10 |' and len(lines) == 7
 
 
-def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row():
+def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row(tmp_path):
     """analysis/tension_yield.py without a run: every job is the tilt law with its kappa on its case's
     text (the real ones with config/sensors.yaml's sensors and the run's seed), or the paper's law for
     the calm row's bound; a cell is met only where every target of its row holds (cpf_tools.targets;
@@ -108,6 +108,10 @@ def test_the_tension_yield_study_sets_kappa_in_the_scenario_and_marks_a_met_row(
     assert (w['seeds'], w['load_error_rmse'], w['load_error_max']) == (2, 0.009, 0.05) and not study.meets(w, push)
     assert '| a steady 0.5 N push on the load, east, N = 3 | real, worst of 2 | 0.90 / 5.00;' in study.table(real)
     assert set(study.LABELS) == set(study.CASES)
+    assert study.progress(dict(calm, kappa=None)) == "calm perfect seed 1 the paper's law: 0.90 cm, spread max 5 %, slack 0"
+    assert study.progress(base) == 'push perfect seed 1 κ -0.5: 0.90 cm, spread max 5 %, slack 0'
+    study.figure([base, dict(calm, kappa=None)], str(tmp_path / 'f.png'))      # the paper's rows are not drawn
+    assert (tmp_path / 'f.png').stat().st_size > 0
     lines = study.table([base, dict(base, kappa=0.5, load_error_rmse=0.03)]).splitlines()
     assert lines[2].startswith('| case | sensing | κ = 0.5 (paper.yaml) | κ = -0.5 |')
     assert lines[4] == ('| a steady 0.5 N push on the load, east, N = 3 | perfect | 3.00 / 1.90; 2.0 / 4.9; 0 | '
