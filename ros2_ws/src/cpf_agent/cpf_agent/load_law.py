@@ -70,18 +70,20 @@ class TiltLaw:
         self.pair = False                     # after a loss to two, or a rigid load: b = pair_kp e
         self.held = False                     # slack or off since the last measurement: the integrals skip the time, the rate observer restarts
         self.fade = 0.0                       # [-] the team's law's fade-in at the last measurement (0 .. 1)
+        self.beyond = False                   # the own |e| beyond swing_limit at the last measurement: no b
 
     @property
     def tension_yield(self):
         """The tension sharing's yield kappa [-] for the agent's controller while the team's law flies:
         ``tension_yield`` faded in from the sharing's own with b (from ``delay`` over ``rise``), else
         None, the sharing's own: before the first measurement, while the wire is slack or the law off
-        (``held``), after a loss (handed over, or the pair's law) and on a rigid load
-        (docs/load_control.md, "Stiff or yielding")."""
+        (``held``), while the own |e| is beyond ``swing_limit`` (``beyond``: no b either), after a loss
+        (handed over, or the pair's law) and on a rigid load (docs/load_control.md, "Stiff or
+        yielding")."""
         k = self.g.tension_yield
-        if k is None or self.t0 is None or self.held or self.handed_over or self.pair:
+        if k is None or self.t0 is None or self.held or self.beyond or self.handed_over or self.pair:
             return None
-        return TENSION_YIELD + self.fade * (k - TENSION_YIELD)
+        return k if self.fade >= 1.0 else TENSION_YIELD + self.fade * (k - TENSION_YIELD)
 
     @property
     def shared(self) -> tuple:
@@ -128,7 +130,7 @@ class TiltLaw:
                 self.off()
                 if damper:
                     self._restart_pair(t)                      # a rigid load: the damper on the new frame
-                elif getattr(ref_fn, 'uav_count', None) == 2 and self.g.pair_kp != 0.0 and not self.pair:
+                elif _pair_after(ref_fn, self.g) and not self.pair:
                     self._restart_pair(t)                      # two survive: the pair's law
                 else:                                          # else the paper's, for good
                     self.handed_over, self.bias = True, (0.0, 0.0, 0.0)
@@ -148,6 +150,7 @@ class TiltLaw:
         if self.t0 is None:
             self.t0 = float(t)
             self.pair = self.pair or damper                    # a rigid load: the damper from the start
+        self.beyond = not self.pair and self.g.swing_limit > 0.0 and math.sqrt(sum(x * x for x in e)) > self.g.swing_limit
         delay = self.g.pair_delay if self.pair else self.g.delay
         fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
             float(float(t) - self.t0 >= delay)
@@ -176,7 +179,7 @@ class TiltLaw:
             else:
                 pull = (0.0, 0.0, 0.0)
                 b = [fade * (g.kp * x + g.kd * r + g.ki * (i + grow * x)) for x, r, i in zip(e, self.rate, self.integral)]
-            if g.swing_limit > 0.0 and math.sqrt(sum(x * x for x in e)) > g.swing_limit:
+            if self.beyond:
                 self.bias, at_bound = (0.0, 0.0, 0.0), True    # beyond the small angles: no b, the integral held
             else:
                 self.bias, at_bound = self._bounded(b)
@@ -198,7 +201,7 @@ class TiltLaw:
         """The pair's law from the re-plan at time t [s] on: the state of the team's law is dropped."""
         self.integral, self.rate = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
         self.prev = self.est = self.slow = self.slow_bias = None
-        self.bias, self.t0, self.pair = (0.0, 0.0, 0.0), float(t), True
+        self.bias, self.t0, self.pair, self.beyond = (0.0, 0.0, 0.0), float(t), True, False
 
     def _observe(self, e, dt: float) -> None:
         """The error's rate from a second-order observer of e (natural frequency 1 / filter, damping
@@ -225,6 +228,12 @@ class TiltLaw:
             self.frame.set_bias(None)
 
 
+def _pair_after(ref_fn, g) -> bool:
+    """Whether a reference re-planned for losses leaves the pair's law (two survivors, and the
+    gains ``g`` have a pair_kp), not the paper's for good."""
+    return getattr(ref_fn, 'uav_count', None) == 2 and g.pair_kp != 0.0
+
+
 def force_observer_of(model):
     """A fresh ForceObserver for an agent's model whose mission flies the tilt law with a ``dob``
     bandwidth > 0, else None."""
@@ -246,7 +255,7 @@ def load_law_of(model):
     law = TiltLaw(lc, float(model.spec.wire_lengths[model.spec.index(model.uav_id)]))
     survivors = getattr(model.ref_fn, 'uav_count', None)
     if survivors is not None and getattr(model.ref_fn, 'attach_offset', None) is None:
-        if survivors == 2 and lc.pair_kp != 0.0:
+        if _pair_after(model.ref_fn, lc):
             law.pair = True                   # its fade starts at the first measurement, as after a re-plan
         else:
             law.handed_over = True

@@ -498,6 +498,39 @@ def test_the_tension_yield_fades_in_with_b_and_is_the_sharings_own_while_the_wir
     assert law.tension_yield == -0.5
 
 
+def test_the_tension_yields_fade_is_bs():
+    """kappa's fade is the one b is scaled by: with kp only (no rate, no integral), b = fade kp e, so
+    kappa - 0.5 = (b / (kp e)) (kappa_team - 0.5) at every step of the rise; at the full fade kappa is
+    the team's exactly (-0.3, not 0.5 + 1.0 (-0.3 - 0.5))."""
+    from cpf_agent.controller import TENSION_YIELD
+    law, _, ref = _law(tension_yield=-0.3, kd=0.0, ki=0.0, delay=0.5, rise=1.0)
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    seen = 0
+    for k in range(0, 201):
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+        if k > 0:
+            fade_b = law.bias[1] / (2.0 * 0.05)                          # kp 2, e_y 0.05 m
+            assert law.tension_yield - TENSION_YIELD == pytest.approx(fade_b * (-0.3 - TENSION_YIELD), abs=1e-12), k
+            seen += 0.0 < fade_b < 1.0
+    assert seen == 99 and law.tension_yield == -0.3
+
+
+def test_the_tension_yield_is_the_sharings_own_beyond_the_swing_limit():
+    """Where the own |e| passes swing_limit the team's law applies no b, and kappa is the sharing's
+    own (None) with it; back within the limit both return."""
+    law, _, ref = _law(tension_yield=-0.5, swing_limit=0.5, kd=0.0, ki=0.0)
+    uav = np.array([2.0, 0.0, -13.0])
+    near, far = np.array([2.0, 0.1, -10.0]), np.array([2.0, 0.8, -10.0])
+    law.update(0.0, uav, _wire(near, uav), 2.0, ref)
+    law.update(0.01, uav, _wire(near, uav), 2.0, ref)
+    assert law.bias != (0.0, 0.0, 0.0) and law.tension_yield == -0.5
+    law.update(0.02, uav, _wire(far, uav), 2.0, ref)                       # |e| about 0.8 m > 0.5 m
+    assert law.beyond and law.bias == (0.0, 0.0, 0.0) and law.tension_yield is None
+    law.update(0.03, uav, _wire(near, uav), 2.0, ref)
+    assert not law.beyond and law.bias != (0.0, 0.0, 0.0) and law.tension_yield == -0.5
+
+
 def test_a_mission_changed_after_a_loss_starts_the_law_a_replan_leaves():
     """load_law_of on a model already re-planned for losses (its reference's uav_count): the pair's law
     for two survivors with pair_kp, else the paper's (handed over); a rigid load's damper as on any
@@ -517,6 +550,18 @@ def test_a_mission_changed_after_a_loss_starts_the_law_a_replan_leaves():
     assert load_law_of(model(2, pair_kp=0.0)).handed_over and load_law_of(model(3)).handed_over
     rigid = load_law_of(model(3, attach=lambda gamma: np.zeros(3)))
     assert not (rigid.pair or rigid.handed_over)                            # its first update starts the damper
+    frame = LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81)
+    point = np.array([2.0, 0.0, -10.0])
+    rigid.update(0.0, point + [0.0, 0.0, -3.0], _wire(point, point + [0.0, 0.0, -3.0]), 2.0,
+                 _rigid_ref(frame, np.zeros(3)))
+    assert rigid.pair and rigid.tension_yield is None
+    load = np.array([2.0, 0.05, -10.0])
+    uav = load + [0.0, 0.0, -3.0]
+    pair, paper = load_law_of(model(2)), load_law_of(model(3))
+    for law in (pair, paper, fresh):
+        law.update(0.0, uav, _wire(load, uav), 2.0, _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81)))
+    assert fresh.tension_yield == -0.5                                      # the team's law: its kappa
+    assert pair.tension_yield is None and paper.tension_yield is None       # the law a re-plan leaves: the sharing's
 
 
 def test_kappa_crosses_the_mission_to_the_agents_law():

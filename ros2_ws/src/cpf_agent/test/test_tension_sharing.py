@@ -48,12 +48,19 @@ def test_the_designed_force_replaces_the_measured_one(slot, kappa):
     diff = f.compute(p, v, ref.psi, tau_d - d * u, 30.0, ref.v, ref).force - \
         f.compute(p, v, ref.psi, tau_d, 30.0, ref.v, ref).force
     assert diff == pytest.approx(-kappa * d * u, abs=1e-12)
-    assert 0.0 < TENSION_YIELD < 1.5      # stable range of the discrete loop (docs/tension_sharing.md)
     if kappa == -1.0:                     # cancels the measured tension along u_i: the paper's law there
         tau_m = tau_d - d * u
         assert f.compute(p, v, ref.psi, tau_m, 30.0, ref.v, ref).force == pytest.approx(
             _follower().compute(p, v, ref.psi, tau_m, 30.0, ref.v, ref._replace(wire_dir=None, tension_per_kg=None)).force,
             abs=1e-12)
+
+
+def test_paper_yaml_flies_the_sharings_own_yield():
+    """paper.yaml's load_control.tension_yield is TENSION_YIELD, the sharing's own: so the tilt law flies
+    the yield that every other phase and the paper's law fly, and every digest stays the same. The
+    value lies in the discrete loop's stable range (docs/tension_sharing.md: below 1.5)."""
+    assert load_scenario(None).load_control.tension_yield == TENSION_YIELD
+    assert 0.0 < TENSION_YIELD < 1.5
 
 
 def test_without_the_load_mass_the_paper_law_is_used(slot):

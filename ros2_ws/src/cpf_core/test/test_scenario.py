@@ -255,6 +255,12 @@ def test_a_sparse_file_with_a_bad_value_names_the_key(d, match):
         scenario_from_dict(d)
 
 
+@pytest.mark.parametrize('kappa', [-1.0, 1.0, 0, -0.5])
+def test_the_tension_yields_range_is_closed(kappa):
+    """load_control.tension_yield in [-1, 1], both ends included (-1 the paper's law along the wire)."""
+    assert scenario_from_dict({'load_control': {'tension_yield': kappa}}).load_control.tension_yield == kappa
+
+
 def test_other_path_kinds_angles_in_radians():
     scn = scenario_from_dict({'path': {'kind': 'line', 'start': [0, 0, -5], 'heading_deg': 90.0}})
     assert scn.path == {'kind': 'line', 'start': [0.0, 0.0, -5.0], 'heading': pytest.approx(math.pi / 2),
