@@ -93,11 +93,18 @@ def measure(text: str) -> tuple:
     return wind_metrics(data), bagmetrics.compute_metrics(data), wall
 
 
+def measured(text: str, extra=()) -> dict:
+    """A row's figures from ``measure(text)``: the wall time [s], KEYS, the slack transitions after 2 s,
+    the coordination error's max [m], and bagmetrics' ``extra`` keys."""
+    w, m, wall = measure(text)
+    return {'wall_s': wall, **{k: w[k] for k in KEYS}, 'slack_after_2s': int(m['slack_transitions_after_2s']),
+            'coordination_error_max': m['coordination_error_max'], **{k: m[k] for k in extra}}
+
+
 def run_one(args) -> dict:
     case, law, text, sensing, seed = args
-    w, m, wall = measure(text + f'load_control: {{law: {law}}}\n')
-    return {'case': case, 'law': law, 'sensing': sensing, 'seed': seed, 'wall_s': wall, **{k: w[k] for k in KEYS},
-            'slack_after_2s': int(m['slack_transitions_after_2s']), 'coordination_error_max': m['coordination_error_max']}
+    return {'case': case, 'law': law, 'sensing': sensing, 'seed': seed,
+            **measured(text + f'load_control: {{law: {law}}}\n')}
 
 
 def worst(results: list, key=lambda r: (r['case'], r['law'], r.get('sensing', 'perfect')),

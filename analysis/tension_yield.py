@@ -76,11 +76,8 @@ FIELDS = ('load_error_rmse', 'load_error_max', 'path_error_rmse', 'path_error_ma
 
 def run_one(job) -> dict:
     case, kappa, sensing, seed, text = job
-    runs = _runs()
-    w, m, wall = runs.measure(text)
-    return {'case': case, 'kappa': kappa, 'sensing': sensing, 'seed': seed, 'wall_s': wall, **{k: w[k] for k in runs.KEYS},
-            'slack_after_2s': int(m['slack_transitions_after_2s']), 'path_error_max': m['path_error_max'],
-            'coordination_error_max': m['coordination_error_max']}
+    return {'case': case, 'kappa': kappa, 'sensing': sensing, 'seed': seed,
+            **_runs().measured(text, extra=('path_error_max',))}
 
 
 def worst(results: list) -> dict:
@@ -139,16 +136,16 @@ def table(results: list) -> str:
         for case in CASES:
             if not any((case, sensing, k) in by for k in kappas):
                 continue
-            cells, table = [], bounds(case, sensing, by)
+            cells, row_bounds = [], bounds(case, sensing, by)
             for k in kappas:
                 r = by.get((case, sensing, k))
                 cells.append('' if r is None else
                              f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
                              f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
-                             f"{r['slack_after_2s']}" + (' **met**' if meets(r, table) else ''))
+                             f"{r['slack_after_2s']}" + (' **met**' if meets(r, row_bounds) else ''))
             seeds = max(by[(case, sensing, k)]['seeds'] for k in kappas if (case, sensing, k) in by)
             label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
-            rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_bounds_text(table)} |')
+            rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_bounds_text(row_bounds)} |')
     return '\n'.join(rows) + ('\n\nThe spring network against the measurements, as ratios to κ = 0.5\'s (`model`; κ = −1 '
                                'taken as −0.999):\n\n' + model_table(results))
 
