@@ -148,6 +148,7 @@ class AgentCore:
             self.load_law.update(t, p, tau_L, gamma, self.ref_fn, neighbors)
             ky = self.load_law.tension_yield
             self.follower.tension_yield = TENSION_YIELD if ky is None else ky
+        shift = self.load_law.shift if self.load_law is not None else None
         ref = self.ref_fn(gamma)
         vl, dvl = float(ref.v), float(ref.dv)
         g = self.gains
@@ -156,9 +157,9 @@ class AgentCore:
         if latency > 0 and self.compensate:
             p, v = self.predictor.predict(p, v, tau_L, dt, self.predictor.pending(step, latency))
             gamma_c = gamma + gamma_dot * latency * dt
-            out = self.follower.compute(p, v, psi, tau_L, gamma_c, gamma_dot, self.ref_fn(gamma_c), vt)
+            out = self.follower.compute(p, v, psi, tau_L, gamma_c, gamma_dot, self.ref_fn(gamma_c), vt, shift)
         else:
-            out = self.follower.compute(p, v, psi, tau_L, gamma, gamma_dot, ref, vt)
+            out = self.follower.compute(p, v, psi, tau_L, gamma, gamma_dot, ref, vt, shift)
         if self.force_observer is not None:        # the outside force on this UAV, taken off its command
             d = self.force_observer.update(step, t, v, tau_L, latency)
             out = replace(out, force=out.force - np.asarray(d))

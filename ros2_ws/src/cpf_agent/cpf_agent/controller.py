@@ -207,13 +207,15 @@ class PathFollower:
             self.load_mass = t / float(s)
 
     def compute(self, p: Any, v: Any, psi: float, tau_L: Any, gamma: float, gamma_dot: float,
-                ref: Any, v_tilde: float = 0.0) -> ControlOutput:
+                ref: Any, v_tilde: float = 0.0, shift: Any = None) -> ControlOutput:
         """Evaluate the control law.
 
         p, v: UAV position [m] and velocity [m/s], world (NED); psi: yaw [rad];
         tau_L: measured cable force on the UAV [N, world]; gamma, gamma_dot: the agent's path
         parameter state; ref: FormationRef at gamma (fields p, dp, ddp, psi, dpsi, v, dv);
-        v_tilde: coordination input of eq. (50) [m/s^2].
+        v_tilde: coordination input of eq. (50) [m/s^2]; shift: None, or a move s [m, world] of the
+        reference that the force tracks, p_d + s, while gamma's h1 and h3 and every reported error stay
+        on p_d (the tilt law's shift, cpf_agent.load_law.TiltLaw.shift).
         """
         g = self.gains
         m = self.mass
@@ -263,9 +265,16 @@ class PathFollower:
         h3 = h1 - m * (z2x * h2x + z2y * h2y + z2z * h2z)                             # (41)
         dx, dy, dz = self._drag
         kd = g.kd
-        force = np.array((-tx - z1x + dx * ax + m * hx - kd * z2x,                    # (39); e3 = z
-                          -ty - z1y + dy * ay + m * hy - kd * z2y,
-                          -tz - z1z + dz * az - self._mg + m * hz - kd * z2z))
+        fz1, fa, fz2, fh = (z1x, z1y, z1z), (ax, ay, az), (z2x, z2y, z2z), (hx, hy, hz)
+        if shift is not None:                      # the force tracks p_d + s: (39) on its z1, alpha, z2, alpha_hat_dot
+            sx, sy, sz = shift
+            fz1 = (z1x - sx, z1y - sy, z1z - sz)
+            fa = tuple(-kp * e + d * vl for e, d in zip(fz1, (dpx, dpy, dpz)))
+            fz2 = (vx - fa[0], vy - fa[1], vz - fa[2])
+            fh = tuple(-kp * e2 + kp2 * e1 + c * vl for e2, e1, c in zip(fz2, fz1, (cx, cy, cz)))
+        force = np.array((-tx - fz1[0] + dx * fa[0] + m * fh[0] - kd * fz2[0],        # (39); e3 = z
+                          -ty - fz1[1] + dy * fa[1] + m * fh[1] - kd * fz2[1],
+                          -tz - fz1[2] + dz * fa[2] - self._mg + m * fh[2] - kd * fz2[2]))
         gamma_ddot = -g.k_eta * eta - h3 + dvl * gamma_dot + v_tilde                 # (44)
         V3 = (0.5 * (z1x * z1x + z1y * z1y + z1z * z1z) + 0.5 * z_psi * z_psi         # (42)
               + 0.5 * m * (z2x * z2x + z2y * z2y + z2z * z2z) + 0.5 * eta * eta)

@@ -22,6 +22,10 @@ restarts at e and no integral counts the spell. While the agent's own |e| is bey
 (> 0), a swing outside the small angles the law is designed on, it applies no b and holds its
 integral; the rate observer and the slow part go on (docs/load_control.md, "The swing limit").
 Outside TRANSPORT (the phases) the frame is the paper's.
+With ``shift_kp`` or ``shift_kd`` > 0 the law also moves the UAV's reference by
+s = -fade (shift_kp e + shift_kd de/dt), horizontal (TiltLaw.shift): the controller's force tracks
+p_d + s, gamma's dynamics do not; the load answers a shift at once, through its wires, where the
+tilt acts through their angles (docs/load_control.md, "The shift").
 After a loss (the re-planned reference has a frame of its own) the law hands over to the paper's for
 good, unless two survive and ``pair_kp`` is not 0: it then restarts on the pair's frame as
 b = pair_kp e, faded in from ``pair_delay`` after the re-plan over ``rise`` (no rate, no integral,
@@ -71,6 +75,7 @@ class TiltLaw:
         self.held = False                     # slack or off since the last measurement: the integrals skip the time, the rate observer restarts
         self.fade = 0.0                       # [-] the team's law's fade-in at the last measurement (0 .. 1)
         self.beyond = False                   # the own |e| beyond swing_limit at the last measurement: no b
+        self._shift = None                    # [m] the reference's shift in force (``shift``), None: none
 
     @property
     def tension_yield(self):
@@ -84,6 +89,15 @@ class TiltLaw:
         if k is None or self.t0 is None or self.held or self.beyond or self.handed_over or self.pair:
             return None
         return k if self.fade >= 1.0 else TENSION_YIELD + self.fade * (k - TENSION_YIELD)
+
+    @property
+    def shift(self):
+        """[m, world] the move of the UAV's reference that the controller's force tracks (PathFollower.compute's
+        ``shift``), or None: s = -fade (shift_kp e + shift_kd de/dt), horizontal, formed with b and held with it
+        while the wire is slack; None with shift_kp and shift_kd 0, before the rate is observed, beyond
+        ``swing_limit``, outside TRANSPORT, after a loss (hand-over, the pair's law) and on a rigid load
+        (docs/load_control.md, "The shift")."""
+        return self._shift
 
     @property
     def shared(self) -> tuple:
@@ -183,6 +197,9 @@ class TiltLaw:
                 self.bias, at_bound = (0.0, 0.0, 0.0), True    # beyond the small angles: no b, the integral held
             else:
                 self.bias, at_bound = self._bounded(b)
+            if g.shift_kp or g.shift_kd:                       # the shift: own, fast, horizontal
+                self._shift = None if self.beyond else \
+                    tuple(-fade * (g.shift_kp * x + g.shift_kd * r) for x, r in zip(e[:2], self.rate[:2])) + (0.0,)
             if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
         if self.prev is None or t > self.prev[0]:              # a state back in time: not the last measurement,
@@ -201,7 +218,7 @@ class TiltLaw:
         """The pair's law from the re-plan at time t [s] on: the state of the team's law is dropped."""
         self.integral, self.rate = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
         self.prev = self.est = self.slow = self.slow_bias = None
-        self.bias, self.t0, self.pair, self.beyond = (0.0, 0.0, 0.0), float(t), True, False
+        self.bias, self.t0, self.pair, self.beyond, self._shift = (0.0, 0.0, 0.0), float(t), True, False, None
 
     def _observe(self, e, dt: float) -> None:
         """The error's rate from a second-order observer of e (natural frequency 1 / filter, damping
@@ -223,7 +240,7 @@ class TiltLaw:
     def off(self) -> None:
         """The paper's frame (outside TRANSPORT): no bias. The integral and the slow part are kept;
         the rate observer restarts at the next measurement, and the integral skips the time off."""
-        self.held = True
+        self.held, self._shift = True, None
         if self.frame is not None:
             self.frame.set_bias(None)
 

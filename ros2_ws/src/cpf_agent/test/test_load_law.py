@@ -14,7 +14,7 @@ from cpf_agent.load_law import TiltLaw
 GAINS = load_control_from_dict({'law': 'tilt', 'kp': 2.0, 'kd': 3.0, 'ki': 0.5, 'filter': 0.05, 'max_bias': 4.0,
                                 'min_tension': 0.5, 'delay': 0.0, 'rise': 0.0, 'dob': 0.0, 'share': 0.0,
                                 'pair_kp': 0.0, 'pair_delay': 0.0, 'pair_ki': 0.0, 'swing_limit': 0.0,
-                                'tension_yield': None})
+                                'tension_yield': None, 'shift_kp': 0.0, 'shift_kd': 0.0})
 PATH = {'kind': 'line', 'start': [0.0, 0.0, -10.0], 'heading': 0.0, 'length': 100.0}
 
 
@@ -586,6 +586,7 @@ def test_the_agent_hands_the_teams_tension_yield_to_its_controller_and_restores_
 
     class Law:                                   # the law's interface as AgentCore uses it
         tension_yield = -0.8
+        shift = None
         def update(self, *a):
             return (0.0, 0.0, 0.0)
         def off(self):
@@ -629,3 +630,62 @@ def test_at_a_replan_the_controller_has_the_sharings_yield_in_the_same_step():
     core.ref_fn = with_frame(circle, uav_count=3)
     core.step(0.01, 0.01, r.p, r.dp * r.v, r.psi, wire, {}, step=1, latency=0)
     assert law.handed_over and core.follower.tension_yield == TENSION_YIELD
+
+
+def test_the_shift_is_minus_kp_e_minus_kd_rate_horizontal_and_held_while_slack():
+    """shift_kp 3 m/m, shift_kd 0.5 s, the load moving east at 0.2 m/s from 5 cm east of its path point
+    and 1 cm below it: after the rate observer has settled the shift is -(3 e + 0.5 de/dt) east, 0 north
+    and 0 down (horizontal), while b is the law's as without the shift; a slack step holds it; none
+    without its gains, and none after the law is switched off (outside TRANSPORT)."""
+    def fly(**kw):
+        law, frame, ref = _law(ki=0.0, **kw)
+        out = []
+        for k in range(101):
+            t = 0.01 * k
+            load = np.array([2.0, 0.05 + 0.2 * t, -9.99])
+            uav = load + [0.0, 0.0, -3.0]
+            out.append((law.update(t, uav, _wire(load, uav), 2.0, ref), law.shift))
+        return law, ref, out
+    law, ref, out = fly(shift_kp=3.0, shift_kd=0.5)
+    assert out[0][1] is None                                            # the first measurement: no rate yet
+    b, s = out[-1]
+    assert s[1] == pytest.approx(-(3.0 * 0.25 + 0.5 * 0.2), rel=1e-5) and s[0] == 0.0 and s[2] == 0.0
+    _, _, plain = fly()
+    assert [x[0] for x in plain] == [x[0] for x in out]                   # b is the same, bit for bit
+    assert all(x[1] is None for x in plain)                              # no gains: no shift
+    law.update(1.01, [2.0, 0.0, -13.0], [0.0, 0.0, 0.1], 2.0, ref)        # a slack wire: held
+    assert law.shift == s
+    law.off()
+    assert law.shift is None
+
+
+def test_beyond_the_swing_limit_and_after_a_loss_there_is_no_shift():
+    law, frame, ref = _law(shift_kp=3.0, shift_kd=0.5, swing_limit=1.0)
+    for k, east in enumerate((0.05, 0.05, 1.2, 0.05, 0.05)):
+        load = np.array([2.0, east, -10.0])
+        uav = load + [0.0, 0.0, -3.0]
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+        assert (law.shift is None) == (k == 0 or east > 1.0)
+    law.update(0.06, uav, _wire(load, uav), 2.0, _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=2))
+    assert law.handed_over and law.shift is None                          # the paper's law after a loss
+
+
+def test_the_controller_tracks_the_shifted_reference_and_gamma_does_not():
+    """PathFollower.compute with a shift s: the force is the one for the reference p_d + s (within
+    rounding: z1 - s against p - (p_d + s)); gamma_ddot, h3 and the reported z1 are the unshifted law's."""
+    from cpf_agent.controller import Gains, PathFollower
+    from cpf_core.scenario import load_scenario
+    from cpf_core.formation_ref import FormationRef
+    rng = np.random.default_rng(7)
+    f = PathFollower(4.0, (0.3, 0.3, 0.3), Gains.from_scenario(load_scenario(None)), 9.81)
+    for _ in range(20):
+        ref = FormationRef(p=rng.normal(size=3), dp=rng.normal(size=3), ddp=rng.normal(size=3), psi=0.3,
+                           dpsi=0.01, v=2.0, dv=0.1)
+        args = (rng.normal(size=3), rng.normal(size=3), 0.2, rng.normal(size=3), 5.0, 1.9)
+        s = tuple(rng.normal(scale=0.2, size=2)) + (0.0,)
+        shifted, plain = f.compute(*args, ref, 0.05, s), f.compute(*args, ref, 0.05)
+        moved = f.compute(*args, ref._replace(p=ref.p + np.array(s)), 0.05)
+        np.testing.assert_allclose(shifted.force, moved.force, rtol=0, atol=1e-12)
+        assert not np.allclose(shifted.force, plain.force)
+        assert (shifted.gamma_ddot, shifted.h3, tuple(shifted.z1)) == (plain.gamma_ddot, plain.h3, tuple(plain.z1))
+        assert f.compute(*args, ref, 0.05, None).force.tolist() == plain.force.tolist()

@@ -26,6 +26,9 @@
       tension_yield:    # [-] the tension sharing's yield kappa while the team's law flies, in [-1, 1]
                         # (docs/tension_sharing.md; -1 cancels the measured force along the wire): lower
                         # holds the load stiffer, at the cost of a wider tension spread
+      shift_kp:         # [m/m] the team's law also moves its UAV's reference by
+      shift_kd:         # [s]   s = -(shift_kp e + shift_kd de/dt), horizontal, out of gamma's
+                        # dynamics: the load answers a shift at once, through its wires (0, 0: none)
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a
 merged section and raises LoadControlError naming the key.
@@ -41,7 +44,7 @@ __all__ = ['LoadControl', 'LoadControlError', 'load_control_from_dict', 'LAWS', 
 LAW_PAPER, LAW_TILT = 'paper', 'tilt'
 LAWS = (LAW_PAPER, LAW_TILT)             # Mission.law is the index: LAW_PAPER 0, LAW_TILT 1
 _KEYS = {'law', 'kp', 'kd', 'ki', 'filter', 'max_bias', 'min_tension', 'delay', 'rise', 'dob', 'share',
-         'pair_kp', 'pair_delay', 'pair_ki', 'swing_limit', 'tension_yield'}
+         'pair_kp', 'pair_delay', 'pair_ki', 'swing_limit', 'tension_yield', 'shift_kp', 'shift_kd'}
 
 
 class LoadControlError(ValueError):
@@ -67,6 +70,8 @@ class LoadControl:
     swing_limit: float = 0.0  # [m] no b from the team's law while the agent's own |e| is beyond it (0: no limit)
     tension_yield: float | None = None  # [-] kappa while the team's law flies; None (a Mission from before the
     #                                     field): the tension sharing's own (cpf_agent.controller.TENSION_YIELD)
+    shift_kp: float = 0.0    # [m/m] the team's law's shift of its UAV's reference, s = -(shift_kp e + shift_kd de/dt)
+    shift_kd: float = 0.0    # [s]   (0, 0: none; an older Mission: none)
 
     @property
     def tilt(self) -> bool:
@@ -82,7 +87,8 @@ def load_control_from_dict(d) -> LoadControl:
     if d['law'] not in LAWS:
         raise LoadControlError(f'load_control.law: must be one of {", ".join(LAWS)}, got {d["law"]!r}')
     num = {k: _number(d[k], f'load_control.{k}', nonneg=True, error=LoadControlError)
-           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share', 'pair_delay', 'pair_ki', 'swing_limit')}
+           for k in ('kp', 'kd', 'ki', 'min_tension', 'delay', 'rise', 'dob', 'share', 'pair_delay', 'pair_ki', 'swing_limit',
+                     'shift_kp', 'shift_kd')}
     num['pair_kp'] = _number(d['pair_kp'], 'load_control.pair_kp', error=LoadControlError)
     for k in ('filter', 'max_bias'):
         num[k] = _number(d[k], f'load_control.{k}', positive=True, error=LoadControlError)

@@ -129,7 +129,9 @@ def _load_control_from_mission(m):
                                    'pair_delay': float(getattr(m, 'load_pair_delay', 0.0)),
                                    'pair_ki': float(getattr(m, 'load_pair_ki', 0.0)),
                                    'swing_limit': float(getattr(m, 'load_swing_limit', 0.0)),
-                                   'tension_yield': _tension_yield(m)})
+                                   'tension_yield': _tension_yield(m),
+                                   'shift_kp': float(getattr(m, 'load_shift_kp', 0.0)),
+                                   'shift_kd': float(getattr(m, 'load_shift_kd', 0.0))})
 
 
 def _tension_yield(m):

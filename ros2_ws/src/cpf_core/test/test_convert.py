@@ -78,13 +78,16 @@ def test_a_rigid_loads_heading_crosses_the_mission():
 
 def test_the_law_and_its_gains_cross_the_mission():
     scn = scenario_from_dict({'load_control': {'law': 'tilt', 'kp': 1.5, 'ki': 0.25, 'pair_kp': -2.0, 'pair_ki': 3.0,
-                                               'swing_limit': 0.75, 'tension_yield': -0.5}})
+                                               'swing_limit': 0.75, 'tension_yield': -0.5, 'shift_kp': 3.0,
+                                               'shift_kd': 0.5}})
     msg = mission_to_msg(scn)
     assert (msg.law, msg.load_kp, msg.load_kd, msg.load_ki, msg.load_dob) == (Mission.LAW_TILT, 1.5, 3.0, 0.25, 2.0)
     assert (msg.load_pair_kp, msg.load_pair_delay, msg.load_pair_ki) == (-2.0, 1.6, 3.0)
     assert msg.load_swing_limit == 0.75 and msg.load_tension_yield == -0.5
+    assert (msg.load_shift_kp, msg.load_shift_kd) == (3.0, 0.5)
     from types import SimpleNamespace                 # a Mission from before load_pair_ki (load_swing_limit): 0
-    for field, key in (('load_pair_ki', 'pair_ki'), ('load_swing_limit', 'swing_limit')):
+    for field, key in (('load_pair_ki', 'pair_ki'), ('load_swing_limit', 'swing_limit'), ('load_shift_kp', 'shift_kp'),
+                       ('load_shift_kd', 'shift_kd')):
         older = SimpleNamespace(**{f: getattr(msg, f) for f in msg.get_fields_and_field_types() if f != field})
         assert getattr(mission_from_msg(older).load_control, key) == 0.0
     older = SimpleNamespace(**{f: getattr(msg, f) for f in msg.get_fields_and_field_types() if f != 'load_tension_yield'})

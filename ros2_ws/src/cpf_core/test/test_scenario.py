@@ -217,6 +217,8 @@ def test_team_size_and_the_papers_per_uav_lists():
     ({'load_control': {'swing_limit': -0.5}}, r'^load_control\.swing_limit: must be >= 0'),
     ({'load_control': {'tension_yield': -1.5}}, r'^load_control\.tension_yield: must be in \[-1, 1\]'),
     ({'load_control': {'tension_yield': 'stiff'}}, r'^load_control\.tension_yield: must be a number'),
+    ({'load_control': {'shift_kp': -3.0}}, r'^load_control\.shift_kp: must be >= 0'),
+    ({'load_control': {'shift_kd': math.inf}}, r'^load_control\.shift_kd: must be finite'),
     ({'load_control': {'tension_yield': 1.5}}, r'^load_control\.tension_yield: must be in \[-1, 1\]'),
     ({'load_control': {'tension_yield': True}}, r'^load_control\.tension_yield: must be a number'),
     ({'load_control': {'tension_yield': float('nan')}}, r'^load_control\.tension_yield: must be finite'),

@@ -104,6 +104,7 @@ def mission_to_msg(src, revision: int = 0, stamp=None) -> Mission:
         m.load_pair_kp, m.load_pair_delay, m.load_pair_ki = float(lc.pair_kp), float(lc.pair_delay), float(lc.pair_ki)
         m.load_swing_limit = float(lc.swing_limit)
         m.load_tension_yield = math.nan if lc.tension_yield is None else float(lc.tension_yield)   # None: NaN
+        m.load_shift_kp, m.load_shift_kd = float(lc.shift_kp), float(lc.shift_kd)
     g = spec.gains
     m.kp, m.kd, m.k_psi, m.k_eta, m.k1, m.k2 = (float(g['kp']), float(g['kd']), float(g['k_psi']),
                                                 float(g['k_eta']), float(g['k1']), float(g['k2']))

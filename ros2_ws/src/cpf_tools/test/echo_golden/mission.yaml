@@ -93,6 +93,8 @@ load_pair_delay: 0.0
 load_pair_ki: 0.0
 load_swing_limit: 0.0
 load_tension_yield: 0.0
+load_shift_kp: 0.0
+load_shift_kd: 0.0
 sensor_seed: 0
 sensor_position: 0.0
 sensor_velocity: 0.0

@@ -1,0 +1,111 @@
+"""The tilt law with and without its shift (issue 30, load_control.shift_kp and shift_kd): each UAV's
+reference moved by the load's error, s = -(shift_kp e + shift_kd de/dt), beside the tilt.
+
+    python analysis/load_shift.py [--workers 2 | --scheduler ADDRESS] [--out analysis/results]
+                                  [--tables-only]
+
+analysis/tension_yield.py's cases (load_law_runs' but the strong wind) are flown by each law of
+LAWS: the tilt law as paper.yaml has it (no shift), the shift added with paper.yaml's integral, and
+the shift with the integral SHIFT_KI that its phase margin allows (docs/load_control.md, "The
+shift"), with perfect sensing (wind seed 1) and, but for the middle one, with config/sensors.yaml's
+sensors for seeds 1 to SEEDS (the seed of the sensors and of the wind; a real row is the worst seed
+of each figure). The paper's law flies the calm case, whose bound it is. Each run is measured as in
+load_law_runs and judged against the issue's row as in tension_yield (cpf_tools.targets). Writes
+``load_shift.json`` and ``.md`` to --out, and the table into docs/load_control.md (block
+``load_shift``; --tables-only does only that). About 15 minutes on 2 cores.
+"""
+from __future__ import annotations
+
+import sys
+
+SHIFT_KP, SHIFT_KD, SHIFT_KI = 3.0, 0.5, 30.0      # [m/m], [s], [1/s^3]: docs/load_control.md, "The shift"
+# name: (what it is, its load_control: section over paper.yaml's, flown with real sensors)
+LAWS = {'tilt': ("the tilt law (paper.yaml's)", 'law: tilt', True),
+        'shift': (f'+ the shift ({SHIFT_KP:g} m/m, {SHIFT_KD:g} s)', f'law: tilt, shift_kp: {SHIFT_KP!r}, '
+                  f'shift_kd: {SHIFT_KD!r}', False),
+        'shift_ki': (f'+ the shift and ki {SHIFT_KI:g} /s³', f'law: tilt, shift_kp: {SHIFT_KP!r}, '
+                     f'shift_kd: {SHIFT_KD!r}, ki: {SHIFT_KI!r}', True)}
+PAPER = 'paper'                                    # the paper's law: the calm row's bound
+SEEDS = 5
+
+
+def _script(name: str):
+    from cpf_tools.doc_blocks import load_script
+    return load_script(f'analysis/{name}.py')
+
+
+def jobs() -> list:
+    """(case, law, sensing, seed, the scenario YAML over paper.yaml) of every run."""
+    runs, ty = _script('load_law_runs'), _script('tension_yield')
+    cases = runs.cases()
+    real = lambda c, seed: cases[c][1](seed) + runs.sensors_text(seed) + '\n'
+    section = lambda law: 'load_control: {' + (LAWS[law][1] if law != PAPER else 'law: paper') + '}\n'
+    out = [(c, law, 'perfect', 1, cases[c][1](1) + section(law)) for c in ty.CASES for law in LAWS]
+    out += [(c, law, 'real', seed, real(c, seed) + section(law))
+            for c in ty.CASES for law in LAWS if LAWS[law][2] for seed in range(1, SEEDS + 1)]
+    out += [(c, PAPER, 'perfect', 1, cases[c][1](1) + section(PAPER)) for c in ty.PAPER_CASES]
+    out += [(c, PAPER, 'real', seed, real(c, seed) + section(PAPER)) for c in ty.PAPER_CASES
+            for seed in range(1, SEEDS + 1)]
+    return out
+
+
+def run_one(job) -> dict:
+    case, law, sensing, seed, text = job
+    return {'case': case, 'law': law, 'sensing': sensing, 'seed': seed,
+            **_script('load_law_runs').measured(text, extra=('path_error_max',))}
+
+
+def worst(results: list) -> dict:
+    """{(case, sensing, law): the worst seed of each figure of its runs, with 'seeds'}."""
+    key = lambda r: (r['case'], r['sensing'], r['law'])
+    return {key(r): r for r in _script('load_law_runs').worst(results, key, _script('tension_yield').FIELDS)}
+
+
+def table(results: list) -> str:
+    ty = _script('tension_yield')
+    by = worst(results)
+    # tension_yield.bounds reads the paper's law's row under the key (case, sensing, None)
+    paper = {(c, s, None): r for (c, s, law), r in by.items() if law == PAPER}
+    rows = ['Each cell: load error RMSE / max [cm]; UAV path error RMSE [cm]; cruise tension spread mean / max [%]; '
+            'slack transitions after 2 s; **met** where every bound of the issue\'s row holds (its last column, '
+            '`cpf_tools.targets`; the issue asks them with noise on, worst of 5 seeds; calm: at most the paper\'s '
+            'law\'s errors with the same sensing).', '',
+            '| case | sensing | ' + ' | '.join(LAWS[law][0] for law in LAWS) + ' | the issue\'s bounds |',
+            '|---|---|' + '---|' * len(LAWS) + '---|']
+    for sensing in ('perfect', 'real'):
+        for case in ty.CASES:
+            if not any((case, sensing, law) in by for law in LAWS):
+                continue
+            row_bounds = ty.bounds(case, sensing, paper)
+            cells = []
+            for law in LAWS:
+                r = by.get((case, sensing, law))
+                cells.append('–' if r is None else
+                             f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
+                             f"{100 * r['path_error_rmse']:.1f}; "
+                             f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
+                             f"{r['slack_after_2s']}" + (' **met**' if ty.meets(r, row_bounds) else ''))
+            seeds = max(by[(case, sensing, law)]['seeds'] for law in LAWS if (case, sensing, law) in by)
+            label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
+            rows.append(f'| {ty.LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {ty._bounds_text(row_bounds)} |')
+    return '\n'.join(rows)
+
+
+def blocks(path=None) -> dict:
+    from cpf_tools.analysis_runs import blocks as results_blocks
+    return results_blocks('load_shift', table, path)
+
+
+def progress(r: dict) -> str:
+    return (f"{r['case']} {r['sensing']} seed {r['seed']} {r['law']}: {100 * r['load_error_rmse']:.2f} cm, spread max "
+            f"{100 * r['tension_spread_max']:.0f} %, slack {r['slack_after_2s']}")
+
+
+def main(argv=None) -> int:
+    return _script('load_law_runs').study('load_shift', __doc__, argv, jobs(), run_one, progress,
+                                          'The tilt law with and without its shift (analysis/load_shift.py)',
+                                          table, blocks)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
