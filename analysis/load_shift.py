@@ -88,6 +88,43 @@ def table(results: list) -> str:
             seeds = max(by[(case, sensing, law)]['seeds'] for law in LAWS if (case, sensing, law) in by)
             label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
             rows.append(f'| {ty.LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {ty._bounds_text(row_bounds)} |')
+    return '\n'.join(rows) + ('\n\nThe linear model of one axis (analysis/load_swing_theory.py: the 3-D model with the attitude '
+                               'lag, paper.yaml\'s numbers) under each law, `model`:\n\n' + model_table())
+
+
+TURN = 0.3          # [rad/s] the paper's circle's turn rate at cruise, 3 m/s on 10 m: a force steady along the track turns at it
+
+
+def model() -> list:
+    """analysis/load_swing_theory.py's axis (the 3-D model with the attitude lag, paper.yaml's numbers) under
+    each law of LAWS and under paper.yaml's tilt law with SHIFT_KI but no shift, the shift's kP on e less its
+    low-pass of time constant ``share`` as the agents' (high_pass): (name, phase margin [deg],
+    crossover [rad/s], delay margin [s], gain margin, |S(j TURN)|, the slowest mode's decay rate [1/s])."""
+    import yaml
+    lst = _script('load_swing_theory')
+    P = lst.model_params()
+    lc = load_control_of(None)
+    out = []
+    for name, (_, text, _) in list(LAWS.items()) + [('ki_alone', ('', f'law: tilt, ki: {SHIFT_KI!r}', False))]:
+        g = dict(vars(lc), **yaml.safe_load('{' + text + '}'))
+        gains = lst.agent_gains(P, g['kp'], g['kd'], g['ki'], g['shift_kp'], g['shift_kd'])
+        L = lst.loop_tf(P, gains, 'both', 'full', True, high_pass=g['share'])
+        A, b, c = lst.closed_loop(P, gains, 'both', 'full', True, high_pass=g['share'])
+        out.append((name, *lst.margins(L), lst.sensitivity(L, TURN), -max(lst.modes(A, b, c).real)))
+    return out
+
+
+def load_control_of(scenario):
+    from cpf_core.scenario import load_scenario
+    return load_scenario(scenario).load_control
+
+
+def model_table() -> str:
+    names = dict({k: v[0] for k, v in LAWS.items()}, ki_alone=f"the tilt law with ki {SHIFT_KI:g} /s³, no shift")
+    rows = ['| law | phase margin | crossover [rad/s] | delay margin [s] | gain margin | |S| at the turn rate '
+            f'{TURN:g} rad/s | slowest decay [1/s] |', '|---|---|---|---|---|---|---|']
+    for name, pm, wc, dm, gm, s, decay in model():
+        rows.append(f'| {names[name]} | {pm:.0f}° | {wc:.2f} | {dm:.3f} | {gm:.1f} | {s:.3f} | {decay:.2f} |')
     return '\n'.join(rows)
 
 

@@ -11,7 +11,8 @@ the UAVs' y across their wires, rigid attitude loop (ds: the references' shift, 
 as a 2nd-order lag on its horizontal force (without it, its e-axis modes are the reduced model's).
 The outer loop: delta = -(kP e + kD e' + kI int e) [m of UAV motion], e the load's error along e, routed
 ('channel') to the shift, the tilt (every UAV moves delta horizontally, its designed wire direction
-turns with it), or 'mixed' (the design: P and D shift, I tilts). Prints the table of the doc.
+turns with it), 'mixed' (the design: P and D shift, I tilts), or 'both' (gains a pair of (kP, kD, kI),
+the shift's and the tilt's: the agents' tilt law with its shift, agent_gains). Prints the table of the doc.
 """
 from __future__ import annotations
 
@@ -132,23 +133,33 @@ def full(P: dict, channel: str = 'shift', lag: bool = False):
 def split(gains, channel):
     """((kP, kD, kI) on the shift, on the tilt) for the channel."""
     z = (0.0, 0.0, 0.0)
+    if channel == 'both':
+        return tuple(gains[0]), tuple(gains[1])
     return {'shift': (tuple(gains), z), 'tilt': (z, tuple(gains)), 'none': (z, z),
             'mixed': ((gains[0], gains[1], 0.0), (0.0, 0.0, gains[2]))}[channel]
 
 
-def closed_loop(P, gains=(0.0, 0.0, 0.0), channel='mixed', model='reduced', lag=False):
-    """(A, b_F, c_x) of the closed loop on [plant state, int e] (int e only with kI)."""
+def closed_loop(P, gains=(0.0, 0.0, 0.0), channel='mixed', model='reduced', lag=False, high_pass=0.0):
+    """(A, b_F, c_x) of the closed loop on [plant state, int e, slow(e)] (int e only with kI; slow(e), a
+    low-pass of time constant ``high_pass`` [s], only with high_pass > 0: the shift's kP then acts on
+    e - slow(e), as the agents' shift does with ``share``)."""
     mk = (lambda ch: reduced(P, ch)) if model == 'reduced' else (lambda ch: full(P, ch, lag))
     A, _, bF, cx, cv = mk('none')
-    Acl = np.zeros((len(A) + 1,) * 2)
-    Acl[:-1, :-1], Acl[-1, :-1] = A, cx
+    n = len(A)
+    Acl = np.zeros((n + 2,) * 2)
+    Acl[:n, :n], Acl[n, :n] = A, cx
+    if high_pass > 0.0:
+        Acl[n + 1, :n], Acl[n + 1, n + 1] = cx / high_pass, -1.0 / high_pass
     for ch, (kP, kD, kI) in zip(('shift', 'tilt'), split(gains, channel)):
         b = mk(ch)[1]
-        Acl[:-1, :-1] -= np.outer(b, kP * cx + kD * cv)
-        Acl[:-1, -1] -= kI * b
-    if not gains[2]:
-        return Acl[:-1, :-1], bF, cx
-    return Acl, np.append(bF, 0.0), np.append(cx, 0.0)
+        Acl[:n, :n] -= np.outer(b, kP * cx + kD * cv)
+        Acl[:n, n] -= kI * b
+        if ch == 'shift' and high_pass > 0.0:
+            Acl[:n, n + 1] += kP * b
+    keep = list(range(n)) + ([n] if any(g[2] for g in split(gains, channel)) else []) + \
+        ([n + 1] if high_pass > 0.0 else [])
+    extra = [0.0] * (len(keep) - n)
+    return Acl[np.ix_(keep, keep)], np.append(bF, extra), np.append(cx, extra)
 
 
 def modes(A, b=None, c=None, tol=1e-7):
@@ -179,10 +190,13 @@ def plant_tf(P, channel, model='reduced', lag=False):
     return lambda s: complex(cx @ np.linalg.solve(s * np.eye(len(A)) - A, b))
 
 
-def loop_tf(P, gains, channel='mixed', model='reduced', lag=False):
-    """s -> L(s): the sum over the channels of C(s) P(s), C = kP + kD s + kI / s."""
-    parts = [(plant_tf(P, ch, model, lag), g) for ch, g in zip(('shift', 'tilt'), split(gains, channel)) if any(g)]
-    return lambda s: sum((g[0] + g[1] * s + g[2] / s) * p(s) for p, g in parts)
+def loop_tf(P, gains, channel='mixed', model='reduced', lag=False, high_pass=0.0):
+    """s -> L(s): the sum over the channels of C(s) P(s), C = kP + kD s + kI / s; with ``high_pass`` T > 0
+    the shift's kP is kP T s / (1 + T s) (closed_loop's)."""
+    parts = [(plant_tf(P, ch, model, lag), g, ch == 'shift' and high_pass > 0.0)
+             for ch, g in zip(('shift', 'tilt'), split(gains, channel)) if any(g)]
+    hp = lambda s, on: high_pass * s / (1.0 + high_pass * s) if on else 1.0
+    return lambda s: sum((g[0] * hp(s, on) + g[1] * s + g[2] / s) * p(s) for p, g, on in parts)
 
 
 def margins(L, w=np.logspace(-3, 3, 4000)):
@@ -246,6 +260,19 @@ def p_limit_tilt_formula(P) -> float:
     D[-1] -= P['Kg'] * P['kw']
     b4, b3, b2, b1, b0 = D
     return ((b3 * b2 * b1 - b1 ** 2 * b4) / b3 ** 2 - b0) / (P['N'] * P['kw'] * (P['k'] + P['kw']))
+
+
+def agent_gains(P, kp, kd, ki, shift_kp=0.0, shift_kd=0.0) -> tuple:
+    """The 'both' channel's gains of the agents' tilt law (load_control's kp [1/s^2], kd [1/s], ki [1/s^3],
+    b = kp e + kd e' + ki int e, a tilt b / g: k = (h / g) x each) with its shift (shift_kp [m/m] and
+    shift_kd [s] move the references by -(shift_kp e + shift_kd e'): the shift channel's kP and kD)."""
+    r = P['h'] / P['g']
+    return (float(shift_kp), float(shift_kd), 0.0), (r * kp, r * kd, r * ki)
+
+
+def sensitivity(L, w: float) -> float:
+    """|1 / (1 + L(j w))|: how much of an outside force at w [rad/s] the loop leaves of the load's open-loop lean."""
+    return abs(1.0 / (1.0 + L(1j * w)))
 
 
 def design(P, channel='mixed', model='full', lag=True):

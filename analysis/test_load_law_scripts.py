@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cpf_core.scenario import scenario_from_dict
+from cpf_core.scenario import load_scenario, scenario_from_dict
 from cpf_tools import doc_blocks as _blocks
 
 runs = _blocks.load_script('analysis/load_law_runs.py')
@@ -134,3 +134,32 @@ def test_the_tension_yields_model_leans_the_load_as_the_3d_model_does():
     for kappa in (0.0, -0.5, -0.8):
         assert rows[kappa][1] == pytest.approx(lean(kappa) / lean(0.5), rel=1e-9)
     assert 1e3 < rows[-1.0][0] < 1e5
+
+
+def test_the_shift_study_sets_each_laws_gains_and_judges_a_row_as_tension_yield_does():
+    """analysis/load_shift.py without a run: every job is its law's section over its case's text (the
+    shift's gains, and ki where the law names it; real sensors with the run's seed for the laws flown
+    with them; the paper's law for the calm row's bound), and its table marks a row met by
+    tension_yield's bounds."""
+    study = _blocks.load_script('analysis/load_shift.py')
+    ty = _blocks.load_script('analysis/tension_yield.py')
+    jobs = study.jobs()
+    real = sum(1 for v in study.LAWS.values() if v[2])
+    assert len(jobs) == len(ty.CASES) * (len(study.LAWS) + real * study.SEEDS) + len(ty.PAPER_CASES) * (1 + study.SEEDS)
+    paper = load_scenario().load_control
+    for case, law, sensing, seed, text in jobs:
+        lc = scenario_from_dict(yaml.safe_load(text)).load_control
+        assert lc.tilt == (law != study.PAPER)
+        assert (lc.shift_kp, lc.shift_kd) == ((study.SHIFT_KP, study.SHIFT_KD) if law.startswith('shift') else (0.0, 0.0))
+        assert lc.ki == (study.SHIFT_KI if law == 'shift_ki' else paper.ki)
+        assert sensing == 'perfect' or study.LAWS.get(law, (0, 0, True))[2]
+    base = dict(case='push', sensing='perfect', seed=1, load_error_rmse=0.009, load_error_max=0.019,
+                path_error_rmse=0.01, path_error_max=0.02, tension_spread_mean=0.02, tension_spread_max=0.049,
+                slack_after_2s=0, coordination_error_max=1e-3)
+    rows = [dict(base, law='tilt', load_error_rmse=0.02), dict(base, law='shift_ki')]
+    line = [x for x in study.table(rows).splitlines() if x.startswith('| a steady 0.5 N push')][0]
+    assert line == ('| a steady 0.5 N push on the load, east, N = 3 | perfect | 2.00 / 1.90; 1.0; 2.0 / 4.9; 0 | – | '
+                    '0.90 / 1.90; 1.0; 2.0 / 4.9; 0 **met** | RMSE < 1 cm, max < 2 cm, spread < 5 %, '
+                    'coordination < 1 cm, no slack |')
+    names = [m[0] for m in study.model()]
+    assert names == list(study.LAWS) + ['ki_alone']

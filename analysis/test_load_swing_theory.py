@@ -242,3 +242,32 @@ def test_the_first_swing_after_a_loss_is_the_pairs_pendulum_and_no_flyable_move_
     assert lst.release_swing(P2, off, scn.transition_time) == pytest.approx(bag, rel=0.02)
     a = scn.gravity * math.tan(scn.uavs[0].max_tilt)                    # [rad]
     assert lst.release_swing(P2, off, 0.0, accel=a) > 0.5
+
+
+def test_the_agents_tilt_law_with_its_shift_in_the_model(P):
+    """The 'both' channel: with no shift it is the tilt channel with (h / g) x the agents' gains, mode for
+    mode; the shift's gains go to the shift channel as they are. The shift of analysis/load_shift.py
+    (3 m/m, 0.5 s) with ki 30 keeps the phase margin (59 against 58 degrees) where ki 30 alone leaves 8,
+    and its gain margin, scaled onto all five gains, is where the closed loop's modes cross."""
+    r = P['h'] / P['g']
+    both = lst.agent_gains(P, 15.0, 3.0, 10.0)
+    assert both == ((0.0, 0.0, 0.0), (r * 15.0, r * 3.0, r * 10.0))
+    ev = lambda g, ch: sorted_modes(np.linalg.eigvals(lst.closed_loop(P, g, ch, 'full', True)[0]))
+    np.testing.assert_allclose(ev(both, 'both'), ev(both[1], 'tilt'), atol=1e-9)
+    shift = lst.agent_gains(P, 15.0, 3.0, 30.0, 3.0, 0.5)
+    assert shift[0] == (3.0, 0.5, 0.0)
+    pm, wc, dm, gm = lst.margins(lst.loop_tf(P, shift, 'both', 'full', True))
+    alone = lst.margins(lst.loop_tf(P, lst.agent_gains(P, 15.0, 3.0, 30.0), 'both', 'full', True))
+    assert pm > 55.0 > 10.0 > alone[0] and 3.5 < wc < 4.5 and dm == pytest.approx(math.radians(pm) / wc)
+    for T in (0.0, 2.0):                      # 2: the shift's kP on e less its low-pass (the agents' share)
+        gm = lst.margins(lst.loop_tf(P, shift, 'both', 'full', True, high_pass=T))[3]
+        at = lambda s: max(np.linalg.eigvals(lst.closed_loop(P, tuple(tuple(s * np.array(g)) for g in shift), 'both',
+                                                             'full', True, high_pass=T)[0]).real)
+        assert at(0.98 * gm) < 0 < at(1.02 * gm)
+    L, H = (lst.loop_tf(P, shift, 'both', 'full', True, high_pass=T) for T in (0.0, 2.0))
+    hp = lambda s: 2.0 * s / (1.0 + 2.0 * s)
+    ps = lst.plant_tf(P, 'shift', 'full', True)
+    assert H(0.7j) - L(0.7j) == pytest.approx(3.0 * (hp(0.7j) - 1.0) * ps(0.7j), rel=1e-9)
+    L = lst.loop_tf(P, shift, 'both', 'full', True)
+    assert lst.sensitivity(L, 0.3) == pytest.approx(abs(1 / (1 + L(0.3j))))
+    assert lst.sensitivity(L, 0.3) < 0.5 * lst.sensitivity(lst.loop_tf(P, both, 'both', 'full', True), 0.3)

@@ -34,6 +34,7 @@ SCRIPTS = {
     'analysis/box_wind.py': ('box_wind',),
     'analysis/strong_authority.py': ('strong_authority',),
     'analysis/tension_yield.py': ('tension_yield',),
+    'analysis/load_shift.py': ('load_shift',),
     'bench/make_readme.py': ('bench_headline',),
 }
 
@@ -115,7 +116,8 @@ def test_each_script_has_help_and_a_tables_only_mode(script):
 
 STUDIES = {'analysis/box_wind.py': 'docs/rigid_load.md', 'analysis/rigid_damper.py': 'docs/rigid_load.md',
            'analysis/gust_oracle.py': 'docs/load_control.md', 'analysis/load_law_sweeps.py': 'docs/load_control.md',
-           'analysis/strong_authority.py': 'docs/load_control.md', 'analysis/tension_yield.py': 'docs/load_control.md'}
+           'analysis/strong_authority.py': 'docs/load_control.md', 'analysis/tension_yield.py': 'docs/load_control.md',
+           'analysis/load_shift.py': 'docs/load_control.md'}
 
 
 @pytest.mark.parametrize('script', sorted(STUDIES))

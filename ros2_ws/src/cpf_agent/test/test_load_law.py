@@ -689,3 +689,21 @@ def test_the_controller_tracks_the_shifted_reference_and_gamma_does_not():
         assert not np.allclose(shifted.force, plain.force)
         assert (shifted.gamma_ddot, shifted.h3, tuple(shifted.z1)) == (plain.gamma_ddot, plain.h3, tuple(plain.z1))
         assert f.compute(*args, ref, 0.05, None).force.tolist() == plain.force.tolist()
+
+
+def test_with_share_the_shifts_p_acts_on_the_error_less_its_slow_part():
+    """share 2 s (paper.yaml's), no rate gain: a steady 5 cm east gives no shift (e less its low-pass is 0
+    from the start), and a step to 6 cm a shift of -3 x 1 cm that decays with the low-pass,
+    (1 - dt / (share + dt))^k after k steps: an agent's steady bias moves no reference."""
+    law, frame, ref = _law(share=2.0, shift_kp=3.0, shift_kd=0.0)
+    out = []
+    for k in range(401):
+        east = 0.05 if k <= 100 else 0.06
+        load = np.array([2.0, east, -10.0])
+        uav = load + [0.0, 0.0, -3.0]
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+        out.append(law.shift)
+    assert out[0] is None and all(abs(s[1]) < 1e-15 for s in out[1:101])
+    a = 0.01 / 2.01
+    for k in (101, 201, 400):
+        assert out[k][1] == pytest.approx(-3.0 * 0.01 * (1.0 - a) ** (k - 100), rel=1e-6)

@@ -108,8 +108,9 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
                             # wind at the cost of a wider tension spread, and -1 cancels the measured force along the
                             # wire (docs/load_control.md, "Stiff or yielding")
   shift_kp: 0.0             # [m/m] the team's tilt law also moves its UAV's reference by s = -(shift_kp e + shift_kd de/dt),
-  shift_kd: 0.0             # [s]   horizontal, outside gamma's dynamics: the load answers a shift at once, through its wires,
-                            # where a tilt acts through the wires' angles. 0, 0: none (docs/load_control.md, "The shift")
+  shift_kd: 0.0             # [s]   horizontal, e less its slow part (share), outside gamma's dynamics: the load answers a
+                            # shift at once, through its wires, where a tilt acts through the wires' angles. 0, 0: none
+                            # (docs/load_control.md, "The shift")
 
 sensors:                    # what each agent measures of its own UAV and wire (cpf_core.sensors; docs/load_control.md):
   seed: 1                   # perfect in the paper (every level 0). Seeded noise per UAV and step:
