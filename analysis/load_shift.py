@@ -55,6 +55,32 @@ def run_one(job) -> dict:
             **_script('load_law_runs').measured(text, extra=('path_error_max',))}
 
 
+def split(data) -> dict:
+    """The load's error p_load - p_L(gamma_bar) over the cruise (cpf_tools.metrics_wind's window) split along the
+    load path's tangent, across it (horizontal, to the right of the track) and down: {part: (mean, RMS)} [m]."""
+    import numpy as np
+    from cpf_tools.series import load_gamma, load_path, phase_masks
+    from cpf_tools.targets import CRUISE_TRIM
+    path, lg = load_path(data['mission']), load_gamma(data)
+    cruise = phase_masks(data, CRUISE_TRIM)['cruise']
+    parts = []
+    for p, g in zip(data['load_pos'][cruise], lg[cruise]):
+        pl, d = (np.asarray(x, float) for x in path.jet_list(float(g))[:2])
+        tx, ty = d[:2] / np.hypot(d[0], d[1])
+        e = p - pl
+        parts.append((e[0] * tx + e[1] * ty, -e[0] * ty + e[1] * tx, e[2]))
+    parts = np.array(parts)
+    return {name: (float(parts[:, j].mean()), float(np.sqrt(np.mean(parts[:, j] ** 2))))
+            for j, name in enumerate(('along', 'across', 'down'))}
+
+
+def error_split(case: str = 'breeze', law: str = 'tilt', seed: int = 1) -> dict:
+    """split() of ``case`` flown in-process by ``law`` (LAWS) with perfect sensing and wind seed ``seed``."""
+    runs = _script('load_law_runs')
+    data, _ = runs.fly_text(runs.cases()[case][1](seed) + 'load_control: {' + LAWS[law][1] + '}\n')
+    return split(data)
+
+
 def worst(results: list) -> dict:
     """{(case, sensing, law): the worst seed of each figure of its runs, with 'seeds'}."""
     key = lambda r: (r['case'], r['sensing'], r['law'])

@@ -23,8 +23,8 @@ restarts at e and no integral counts the spell. While the agent's own |e| is bey
 integral; the rate observer and the slow part go on (docs/load_control.md, "The swing limit").
 Outside TRANSPORT (the phases) the frame is the paper's.
 With ``shift_kp`` or ``shift_kd`` > 0 the law also moves the UAV's reference by
-s = -fade (shift_kp e + shift_kd de/dt), horizontal, e less its slow part with ``share`` > 0
-(TiltLaw.shift): the controller's force tracks
+s = -fade (shift_kp e + shift_kd de/dt), e less its slow part with ``share`` > 0 (TiltLaw.shift):
+the controller's force tracks
 p_d + s, gamma's dynamics do not; the load answers a shift at once, through its wires, where the
 tilt acts through their angles (docs/load_control.md, "The shift").
 After a loss (the re-planned reference has a frame of its own) the law hands over to the paper's for
@@ -94,7 +94,7 @@ class TiltLaw:
     @property
     def shift(self):
         """[m, world] the move of the UAV's reference that the controller's force tracks (PathFollower.compute's
-        ``shift``), or None: s = -fade (shift_kp e + shift_kd de/dt), horizontal, with share > 0 on the fast part
+        ``shift``), or None: s = -fade (shift_kp e + shift_kd de/dt), in 3-D, with share > 0 on the fast part
         e - slow(e) (b's own part: an agent's steady sensor bias moves no reference), formed with b and held with it
         while the wire is slack; None with shift_kp and shift_kd 0, before the rate is observed, beyond
         ``swing_limit``, outside TRANSPORT, after a loss (hand-over, the pair's law) and on a rigid load
@@ -199,10 +199,10 @@ class TiltLaw:
                 self.bias, at_bound = (0.0, 0.0, 0.0), True    # beyond the small angles: no b, the integral held
             else:
                 self.bias, at_bound = self._bounded(b)
-            if g.shift_kp or g.shift_kd:                       # the shift: own, fast (e less its slow part), horizontal
+            if g.shift_kp or g.shift_kd:                       # the shift: own, fast (e less its slow part)
                 fast = [x - x0 for x, x0 in zip(e, self.slow)] if g.share > 0.0 else e
                 self._shift = None if self.beyond else \
-                    tuple(-fade * (g.shift_kp * x + g.shift_kd * r) for x, r in zip(fast[:2], self.rate[:2])) + (0.0,)
+                    tuple(-fade * (g.shift_kp * x + g.shift_kd * r) for x, r in zip(fast, self.rate))
             if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
         if self.prev is None or t > self.prev[0]:              # a state back in time: not the last measurement,

@@ -635,7 +635,7 @@ def test_at_a_replan_the_controller_has_the_sharings_yield_in_the_same_step():
 def test_the_shift_is_minus_kp_e_minus_kd_rate_horizontal_and_held_while_slack():
     """shift_kp 3 m/m, shift_kd 0.5 s, the load moving east at 0.2 m/s from 5 cm east of its path point
     and 1 cm below it: after the rate observer has settled the shift is -(3 e + 0.5 de/dt) east, 0 north
-    and 0 down (horizontal), while b is the law's as without the shift; a slack step holds it; none
+    and -3 cm down (no share here: the whole e), while b is the law's as without the shift; a slack step holds it; none
     without its gains, and none after the law is switched off (outside TRANSPORT)."""
     def fly(**kw):
         law, frame, ref = _law(ki=0.0, **kw)
@@ -649,7 +649,8 @@ def test_the_shift_is_minus_kp_e_minus_kd_rate_horizontal_and_held_while_slack()
     law, ref, out = fly(shift_kp=3.0, shift_kd=0.5)
     assert out[0][1] is None                                            # the first measurement: no rate yet
     b, s = out[-1]
-    assert s[1] == pytest.approx(-(3.0 * 0.25 + 0.5 * 0.2), rel=1e-5) and s[0] == 0.0 and s[2] == 0.0
+    assert s[1] == pytest.approx(-(3.0 * 0.25 + 0.5 * 0.2), rel=1e-5) and abs(s[0]) < 1e-15
+    assert s[2] == pytest.approx(-3.0 * 0.01, rel=1e-9)
     _, _, plain = fly()
     assert [x[0] for x in plain] == [x[0] for x in out]                   # b is the same, bit for bit
     assert all(x[1] is None for x in plain)                              # no gains: no shift

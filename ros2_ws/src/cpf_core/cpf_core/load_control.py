@@ -27,7 +27,7 @@
                         # (docs/tension_sharing.md; -1 cancels the measured force along the wire): lower
                         # holds the load stiffer, at the cost of a wider tension spread
       shift_kp:         # [m/m] the team's law also moves its UAV's reference by
-      shift_kd:         # [s]   s = -(shift_kp e + shift_kd de/dt), horizontal, out of gamma's
+      shift_kd:         # [s]   s = -(shift_kp e + shift_kd de/dt), e less its slow part, out of gamma's
                         # dynamics: the load answers a shift at once, through its wires (0, 0: none)
 
 paper.yaml holds the values (this module has no defaults); ``load_control_from_dict`` validates a

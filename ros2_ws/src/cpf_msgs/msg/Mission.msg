@@ -71,7 +71,7 @@ float64 load_pair_delay                    # [s] ... faded in from this long aft
 float64 load_pair_ki                       # [1/s^3] on a rigid load, the damper's integral: b = load_pair_kp e + load_pair_ki int e (0: none; the pair after a loss has none)
 float64 load_swing_limit                   # [m] the team's tilt law applies no b while the agent's own load error is beyond it, and holds its integral (0: no limit; the pair's and a rigid load's law: none)
 float64 load_tension_yield                 # [-] the tension sharing's yield kappa while the team's tilt law flies, in [-1, 1]: each UAV's command yields kappa times an excess tension along its wire, -1 cancelling the measured force along it (docs/load_control.md, "Stiff or yielding"); NaN: the sharing's own (docs/tension_sharing.md), as an older Mission without this field reads; the field's default 0.0 is kappa 0, not the sharing's own
-float64 load_shift_kp                      # [m/m] the team's tilt law also moves its UAV's reference by s = -(load_shift_kp e + load_shift_kd de/dt), horizontal, outside gamma's dynamics (docs/load_control.md, "The shift"); 0 and 0: none, as an older Mission without these fields reads
+float64 load_shift_kp                      # [m/m] the team's tilt law also moves its UAV's reference by s = -(load_shift_kp e + load_shift_kd de/dt), e less its slow part (load_share), outside gamma's dynamics (docs/load_control.md, "The shift"); 0 and 0: none, as an older Mission without these fields reads
 float64 load_shift_kd                      # [s] ... the rate's gain of that shift
 
 # The agents' sensing of their own UAV and wire (scenario sensors:; cpf_core.sensors): all 0, perfect

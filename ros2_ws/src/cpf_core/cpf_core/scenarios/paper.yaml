@@ -108,7 +108,7 @@ load_control:               # which law the agents fly (cpf_core.load_control; d
                             # wind at the cost of a wider tension spread, and -1 cancels the measured force along the
                             # wire (docs/load_control.md, "Stiff or yielding")
   shift_kp: 0.0             # [m/m] the team's tilt law also moves its UAV's reference by s = -(shift_kp e + shift_kd de/dt),
-  shift_kd: 0.0             # [s]   horizontal, e less its slow part (share), outside gamma's dynamics: the load answers a
+  shift_kd: 0.0             # [s]   e less its slow part (share), outside gamma's dynamics: the load answers a
                             # shift at once, through its wires, where a tilt acts through the wires' angles. 0, 0: none
                             # (docs/load_control.md, "The shift")
 
