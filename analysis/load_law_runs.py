@@ -87,18 +87,24 @@ def fly_text(text: str) -> tuple:
 def measure(text: str) -> tuple:
     """(cpf_tools.metrics_wind's, bagmetrics' metrics, wall [s]) of the in-process loop's run of the
     scenario YAML ``text`` (over paper.yaml)."""
+    return _flown(text)[:3]
+
+
+def _flown(text: str) -> tuple:
+    """measure(text) and the run's data."""
     from cpf_tools import bagmetrics
     from cpf_tools.metrics_wind import wind_metrics
     data, wall = fly_text(text)
-    return wind_metrics(data), bagmetrics.compute_metrics(data), wall
+    return wind_metrics(data), bagmetrics.compute_metrics(data), wall, data
 
 
-def measured(text: str, extra=()) -> dict:
+def measured(text: str, extra=(), also=None) -> dict:
     """A row's figures from ``measure(text)``: the wall time [s], KEYS, the slack transitions after 2 s,
-    the coordination error's max [m], and bagmetrics' ``extra`` keys."""
-    w, m, wall = measure(text)
+    the coordination error's max [m], bagmetrics' ``extra`` keys, and what ``also(the run's data)`` gives."""
+    w, m, wall, data = _flown(text)
     return {'wall_s': wall, **{k: w[k] for k in KEYS}, 'slack_after_2s': int(m['slack_transitions_after_2s']),
-            'coordination_error_max': m['coordination_error_max'], **{k: m[k] for k in extra}}
+            'coordination_error_max': m['coordination_error_max'], **{k: m[k] for k in extra},
+            **({} if also is None else also(data))}
 
 
 def run_one(args) -> dict:

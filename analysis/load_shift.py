@@ -52,7 +52,7 @@ def jobs() -> list:
 def run_one(job) -> dict:
     case, law, sensing, seed, text = job
     return {'case': case, 'law': law, 'sensing': sensing, 'seed': seed,
-            **_script('load_law_runs').measured(text, extra=('path_error_max',))}
+            **_script('load_law_runs').measured(text, extra=('path_error_max',), also=lambda d: {'split': split(d)})}
 
 
 def split(data) -> dict:
@@ -154,9 +154,24 @@ def model_table() -> str:
     return '\n'.join(rows)
 
 
+def split_table(results: list, case: str = 'breeze') -> str:
+    """split() of ``case``'s perfect-sensing run under each law: mean / RMS [cm] along, across and down."""
+    rows = ['| law | along the track, mean / RMS [cm] | across (to its right) | down | load error RMSE [cm] |',
+            '|---|---|---|---|---|']
+    for law in LAWS:
+        r = next((r for r in results if (r['case'], r['sensing'], r['law']) == (case, 'perfect', law)), None)
+        if r is not None:
+            rows.append(f'| {LAWS[law][0]} | ' + ' | '.join(f"{100 * r['split'][k][0]:.2f} / {100 * r['split'][k][1]:.2f}"
+                                                           for k in ('along', 'across', 'down'))
+                        + f" | {100 * r['load_error_rmse']:.2f} |")
+    return '\n'.join(rows)
+
+
 def blocks(path=None) -> dict:
+    """The docs' blocks ``load_shift`` (table) and ``load_shift_split`` (split_table) from the results."""
     from cpf_tools.analysis_runs import blocks as results_blocks
-    return results_blocks('load_shift', table, path)
+    return {**results_blocks('load_shift', table, path),
+            'load_shift_split': results_blocks('load_shift', split_table, path)['load_shift']}
 
 
 def progress(r: dict) -> str:

@@ -163,3 +163,19 @@ def test_the_shift_study_sets_each_laws_gains_and_judges_a_row_as_tension_yield_
                     'coordination < 1 cm, no slack |')
     names = [m[0] for m in study.model()]
     assert names == list(study.LAWS) + ['ki_alone']
+
+
+def test_the_shift_studys_split_of_the_error_is_an_orthonormal_one():
+    """load_shift.split of the paper's law under the steady 0.5 N push (in-process): along, across and down
+    are the components of p_load - p_L(gamma_bar) in an orthonormal frame, so their mean squares add up
+    to metrics_wind's RMSE squared; the push leans the load by about 4.7 cm (docs/load_control.md), which
+    is horizontal (the mean down is under a tenth of it)."""
+    from cpf_tools.metrics_wind import wind_metrics
+    study = _blocks.load_script('analysis/load_shift.py')
+    runs = _blocks.load_script('analysis/load_law_runs.py')
+    data, _ = runs.fly_text(runs.cases()['push'][1](1) + 'load_control: {law: paper}\n')
+    s = study.split(data)
+    rmse = wind_metrics(data)['load_error_rmse']
+    assert sum(rms ** 2 for _, rms in s.values()) == pytest.approx(rmse ** 2, rel=1e-9)
+    lean = np.hypot(s['along'][0], s['across'][0])
+    assert 0.04 < lean < 0.055 and abs(s['down'][0]) < 0.1 * lean

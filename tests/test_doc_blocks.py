@@ -34,7 +34,7 @@ SCRIPTS = {
     'analysis/box_wind.py': ('box_wind',),
     'analysis/strong_authority.py': ('strong_authority',),
     'analysis/tension_yield.py': ('tension_yield',),
-    'analysis/load_shift.py': ('load_shift',),
+    'analysis/load_shift.py': ('load_shift', 'load_shift_split'),
     'bench/make_readme.py': ('bench_headline',),
 }
 
