@@ -24,9 +24,8 @@ integral; the rate observer and the slow part go on (docs/load_control.md, "The 
 Outside TRANSPORT (the phases) the frame is the paper's.
 With ``shift_kp`` or ``shift_kd`` > 0 the law also moves the UAV's reference by
 s = -fade (shift_kp e + shift_kd de/dt), e less its slow part with ``share`` > 0 (TiltLaw.shift):
-the controller's force tracks
-p_d + s, gamma's dynamics do not; the load answers a shift at once, through its wires, where the
-tilt acts through their angles (docs/load_control.md, "The shift").
+the controller's force tracks p_d + s, gamma's dynamics do not. The load answers a shift at once,
+through its wires, where the tilt acts through their angles (docs/load_control.md, "The shift").
 After a loss (the re-planned reference has a frame of its own) the law hands over to the paper's for
 good, unless two survive and ``pair_kp`` is not 0: it then restarts on the pair's frame as
 b = pair_kp e, faded in from ``pair_delay`` after the re-plan over ``rise`` (no rate, no integral,
