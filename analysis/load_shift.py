@@ -10,9 +10,10 @@ the shift with the integral SHIFT_KI that its phase margin allows (docs/load_con
 shift"), with perfect sensing (wind seed 1) and, but for the middle one, with config/sensors.yaml's
 sensors for seeds 1 to SEEDS (the seed of the sensors and of the wind; a real row is the worst seed
 of each figure). The paper's law flies the calm case, whose bound it is. Each run is measured as in
-load_law_runs and judged against the issue's row as in tension_yield (cpf_tools.targets). Writes
-``load_shift.json`` and ``.md`` to --out, and the table into docs/load_control.md (block
-``load_shift``; --tables-only does only that). About 15 minutes on 2 cores.
+load_law_runs and judged against the issue's row as in tension_yield (cpf_tools.targets), with the
+load's error split along, across and down the track (split). Writes ``load_shift.json`` and ``.md``
+to --out, and the tables into docs/load_control.md (blocks ``load_shift`` and ``load_shift_split``;
+--tables-only does only that). About 11 minutes on 2 cores.
 """
 from __future__ import annotations
 
@@ -129,7 +130,8 @@ def model() -> list:
     import yaml
     lst = _script('load_swing_theory')
     P = lst.model_params()
-    lc = load_control_of(None)
+    from cpf_core.scenario import load_scenario
+    lc = load_scenario(None).load_control
     out = []
     for name, (_, text, _) in list(LAWS.items()) + [('ki_alone', ('', f'law: tilt, ki: {SHIFT_KI!r}', False))]:
         g = dict(vars(lc), **yaml.safe_load('{' + text + '}'))
@@ -138,11 +140,6 @@ def model() -> list:
         A, b, c = lst.closed_loop(P, gains, 'both', 'full', True, high_pass=g['share'])
         out.append((name, *lst.margins(L), lst.sensitivity(L, TURN), -max(lst.modes(A, b, c).real)))
     return out
-
-
-def load_control_of(scenario):
-    from cpf_core.scenario import load_scenario
-    return load_scenario(scenario).load_control
 
 
 def model_table() -> str:
