@@ -3,7 +3,7 @@ multi-process system (scripts/launch.sh ... --record, cpf_tools.bagmetrics.load_
 field, and so are their metrics (bagmetrics.compute_metrics): what lets tests/test_targets_*.py check
 every whole-mission target on the loop.
 
-Nine short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
+Ten short runs: the default scenario (6 s); 3 steps of state-to-command latency (6 s,
 `--latency 3`); a delayed, jittered, lossy, bursty radio with an outage (6 s: the statuses'
 gamma counters; the link drops gammas of every agent, and a lockstep launch over it is
 reproducible, since it is the loop's run); config/fault_complete4.yaml with the faults given on
@@ -14,6 +14,8 @@ going taut at 9.7 s, and LIFT, whose load leaves the ground at 12.0 s); and 6 s 
 5 m/s wind with seeded Dryden turbulence: the wind and the drag at every body, the same in the bag
 as in the loop); and 6 s of config/load_tilt.yaml (the tilt law of issue 30 under a steady push:
 every agent's Mission carries the law, and its tilted formation is the same in the nodes); and 6 s
+of config/load_shift.yaml (the tilt law with its shift: the Mission carries the shift's gains, and
+every UAV's shifted reference is the same in the nodes); and 6 s
 of config/box.yaml (a rigid box on four UAVs, issue 32: the attachment points cross in the
 Mission's slots, and the sim's rigid body is the same in the nodes); and 15 s of
 config/pickup_box.yaml (the box on the ground: its corners' contacts, the phases of a box, and its
@@ -58,6 +60,7 @@ CASES = {
     'latency': (['--latency', '3'], {'duration': 6.0, 'scenario': 'uavs:\n  latency_steps: 3\n'}),
     'wind': (['--config', 'config/wind.yaml'], {'duration': 6.0, 'scenario': 'config/wind.yaml'}),
     'tilt': (['--config', 'config/load_tilt.yaml'], {'duration': 6.0, 'scenario': 'config/load_tilt.yaml'}),
+    'shift': (['--config', 'config/load_shift.yaml'], {'duration': 6.0, 'scenario': 'config/load_shift.yaml'}),
     'box': (['--config', 'config/box.yaml'], {'duration': 6.0, 'scenario': 'config/box.yaml'}),
     # a box from the ground (issue 32): through TAKEOFF, PRETENSION and the lift-off (12.04 s) into LIFT
     'pickup_box': (['--config', 'config/pickup_box.yaml'], {'duration': 15.0, 'scenario': 'config/pickup_box.yaml'}),
