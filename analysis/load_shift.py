@@ -1,13 +1,14 @@
 """The tilt law with and without its shift (issue 30, load_control.shift_kp and shift_kd): each UAV's
-reference moved by the load's error, s = -(shift_kp e + shift_kd de/dt), beside the tilt.
+reference moved by the load's error, s = -fade (shift_kp e_f + shift_kd de/dt) with e_f the error less
+its slow part, beside the tilt.
 
     python analysis/load_shift.py [--workers 2 | --scheduler ADDRESS] [--out analysis/results]
                                   [--tables-only]
 
 analysis/tension_yield.py's cases (load_law_runs' but the strong wind) are flown by each law of
 LAWS: the tilt law as paper.yaml has it (no shift), the shift added with paper.yaml's integral, and
-the shift with the integral SHIFT_KI that its phase margin allows (docs/load_control.md, "The
-shift"), with perfect sensing (wind seed 1) and, but for the middle one, with config/sensors.yaml's
+the shift with the integral SHIFT_KI that its phase margin allows (the gains of config/load_shift.yaml;
+docs/load_control.md, "The shift"), with perfect sensing (wind seed 1) and, but for the middle one, with config/sensors.yaml's
 sensors for seeds 1 to SEEDS (the seed of the sensors and of the wind; a real row is the worst seed
 of each figure). The paper's law flies the calm case, whose bound it is. Each run is measured as in
 load_law_runs and judged against the issue's row as in tension_yield (cpf_tools.targets), with the
@@ -17,9 +18,19 @@ to --out, and the tables into docs/load_control.md (blocks ``load_shift`` and ``
 """
 from __future__ import annotations
 
+import os
 import sys
 
-SHIFT_KP, SHIFT_KD, SHIFT_KI = 3.0, 0.5, 30.0      # [m/m], [s], [1/s^3]: docs/load_control.md, "The shift"
+
+def _gains() -> dict:
+    """config/load_shift.yaml's load_control: section, the one place the shift's gains are written."""
+    import yaml
+    with open(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config',
+                           'load_shift.yaml')) as f:
+        return yaml.safe_load(f)['load_control']
+
+
+SHIFT_KP, SHIFT_KD, SHIFT_KI = (float(_gains()[k]) for k in ('shift_kp', 'shift_kd', 'ki'))   # [m/m], [s], [1/s^3]
 # name: (what it is, its load_control: section over paper.yaml's, flown with real sensors)
 LAWS = {'tilt': ("the tilt law (paper.yaml's)", 'law: tilt', True),
         'shift': (f'+ the shift ({SHIFT_KP:g} m/m, {SHIFT_KD:g} s)', f'law: tilt, shift_kp: {SHIFT_KP!r}, '

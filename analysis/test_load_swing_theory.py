@@ -269,5 +269,5 @@ def test_the_agents_tilt_law_with_its_shift_in_the_model(P):
     ps = lst.plant_tf(P, 'shift', 'full', True)
     assert H(0.7j) - L(0.7j) == pytest.approx(3.0 * (hp(0.7j) - 1.0) * ps(0.7j), rel=1e-9)
     L = lst.loop_tf(P, shift, 'both', 'full', True)
-    assert lst.sensitivity(L, 0.3) == pytest.approx(abs(1 / (1 + L(0.3j))))
+    assert lst.sensitivity(L, 1e4) == pytest.approx(1.0, abs=1e-3)      # far above the loop: nothing rejected
     assert lst.sensitivity(L, 0.3) < 0.5 * lst.sensitivity(lst.loop_tf(P, both, 'both', 'full', True), 0.3)

@@ -98,7 +98,9 @@ class ControlOutput:
     gamma_ddot: second derivative of the path parameter [m/s^2], eq. (44) with -h3;
     z1 (3,) [m], z_psi [rad], z2 (3,) [m/s], eta [m/s], h3, V3: backstepping errors and Lyapunov value.
     alpha (3,) [m/s], alpha_hat_dot (3,) [m/s^2], h2 (3,) [m/s^2 per m/s]: intermediate terms, so that
-    alpha_dot = alpha_hat_dot + h2 * eta.
+    alpha_dot = alpha_hat_dot + h2 * eta. With a shift (PathFollower.compute's ``shift``) every field
+    but ``force`` is the unshifted law's, on p_d: the force tracks p_d + s, as if s were held (no
+    feed-forward of its rate), and V3, v3_dot are not the Lyapunov function of that force.
     """
 
     force: np.ndarray

@@ -51,6 +51,8 @@ from .agent_core import NO_LOAD
 from .controller import TENSION_YIELD
 
 RATE_DAMPING = 0.7                         # the rate observer's damping ratio
+MAX_SHIFT = 1.0                            # [m] |s| is bounded by it, paper.yaml's swing_limit: beyond it the law's
+#                                            small angles are gone (docs/load_control.md, "The shift")
 
 __all__ = ['TiltLaw', 'ForceObserver', 'load_law_of', 'force_observer_of']
 
@@ -94,10 +96,11 @@ class TiltLaw:
     def shift(self):
         """[m, world] the move of the UAV's reference that the controller's force tracks (PathFollower.compute's
         ``shift``), or None: s = -fade (shift_kp e + shift_kd de/dt), in 3-D, with share > 0 on the fast part
-        e - slow(e) (b's own part: an agent's steady sensor bias moves no reference), formed with b and held with it
-        while the wire is slack; None with shift_kp and shift_kd 0, before the rate is observed, beyond
-        ``swing_limit``, outside TRANSPORT, after a loss (hand-over, the pair's law) and on a rigid load
-        (docs/load_control.md, "The shift")."""
+        e - slow(e) (b's own part: an agent's steady sensor bias moves no reference), |s| <= MAX_SHIFT, formed
+        with b and held with it while the wire is slack (after a spell, or outside TRANSPORT, formed again at
+        the next measurement with the rate restarted at 0); None with shift_kp and shift_kd 0, at the law's
+        first measurement, beyond ``swing_limit`` (dropped at once, as b is), outside TRANSPORT, after a loss
+        (hand-over, the pair's law) and on a rigid load (docs/load_control.md, "The shift")."""
         return self._shift
 
     @property
@@ -166,6 +169,8 @@ class TiltLaw:
             self.t0 = float(t)
             self.pair = self.pair or damper                    # a rigid load: the damper from the start
         self.beyond = not self.pair and self.g.swing_limit > 0.0 and math.sqrt(sum(x * x for x in e)) > self.g.swing_limit
+        if self.beyond:
+            self._shift = None                                 # beyond the small angles: no shift either
         delay = self.g.pair_delay if self.pair else self.g.delay
         fade = min(1.0, max(0.0, (float(t) - self.t0 - delay) / self.g.rise)) if self.g.rise > 0 else \
             float(float(t) - self.t0 >= delay)
@@ -200,8 +205,10 @@ class TiltLaw:
                 self.bias, at_bound = self._bounded(b)
             if g.shift_kp or g.shift_kd:                       # the shift: own, fast (e less its slow part)
                 fast = [x - x0 for x, x0 in zip(e, self.slow)] if g.share > 0.0 else e
-                self._shift = None if self.beyond else \
-                    tuple(-fade * (g.shift_kp * x + g.shift_kd * r) for x, r in zip(fast, self.rate))
+                if not self.beyond:
+                    s = [-fade * (g.shift_kp * x + g.shift_kd * r) for x, r in zip(fast, self.rate)]
+                    n = math.sqrt(sum(x * x for x in s))
+                    self._shift = tuple(x * MAX_SHIFT / n for x in s) if n > MAX_SHIFT else tuple(s)
             if not at_bound:                                   # at the bound: the integral held
                 self.integral = [i + grow * (x + q) for i, x, q in zip(self.integral, e, pull)]
         if self.prev is None or t > self.prev[0]:              # a state back in time: not the last measurement,
@@ -220,7 +227,7 @@ class TiltLaw:
         """The pair's law from the re-plan at time t [s] on: the state of the team's law is dropped."""
         self.integral, self.rate = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
         self.prev = self.est = self.slow = self.slow_bias = None
-        self.bias, self.t0, self.pair, self.beyond, self._shift = (0.0, 0.0, 0.0), float(t), True, False, None
+        self.bias, self.t0, self.pair, self.beyond = (0.0, 0.0, 0.0), float(t), True, False
 
     def _observe(self, e, dt: float) -> None:
         """The error's rate from a second-order observer of e (natural frequency 1 / filter, damping

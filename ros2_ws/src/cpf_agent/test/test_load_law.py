@@ -632,7 +632,7 @@ def test_at_a_replan_the_controller_has_the_sharings_yield_in_the_same_step():
     assert law.handed_over and core.follower.tension_yield == TENSION_YIELD
 
 
-def test_the_shift_is_minus_kp_e_minus_kd_rate_horizontal_and_held_while_slack():
+def test_the_shift_is_minus_kp_e_minus_kd_rate_in_3d_and_held_while_slack():
     """shift_kp 3 m/m, shift_kd 0.5 s, the load moving east at 0.2 m/s from 5 cm east of its path point
     and 1 cm below it: after the rate observer has settled the shift is -(3 e + 0.5 de/dt) east, 0 north
     and -3 cm down (no share here: the whole e), while b is the law's as without the shift; a slack step holds it; none
@@ -661,14 +661,41 @@ def test_the_shift_is_minus_kp_e_minus_kd_rate_horizontal_and_held_while_slack()
 
 
 def test_beyond_the_swing_limit_and_after_a_loss_there_is_no_shift():
-    law, frame, ref = _law(shift_kp=3.0, shift_kd=0.5, swing_limit=1.0)
-    for k, east in enumerate((0.05, 0.05, 1.2, 0.05, 0.05)):
+    """None at the first measurement and beyond the swing limit (also for a state back in time), none after
+    a hand-over to the paper's law, none from the pair's law after a loss to two, none on a rigid load."""
+    def at(law, ref, t, east):
         load = np.array([2.0, east, -10.0])
         uav = load + [0.0, 0.0, -3.0]
-        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
-        assert (law.shift is None) == (k == 0 or east > 1.0)
-    law.update(0.06, uav, _wire(load, uav), 2.0, _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=2))
+        law.update(t, uav, _wire(load, uav), 2.0, ref)
+        return law.shift
+    law, frame, ref = _law(shift_kp=3.0, shift_kd=0.5, swing_limit=1.0)
+    for k, east in enumerate((0.05, 0.05, 1.2, 0.05, 0.05)):
+        assert (at(law, ref, 0.01 * k, east) is None) == (k == 0 or east > 1.0)
+    assert at(law, ref, 0.02, 1.2) is None                                # a state back in time, beyond: none
+    at(law, _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=3), 0.06, 0.05)
     assert law.handed_over and law.shift is None                          # the paper's law after a loss
+    pair, frame, ref = _law(shift_kp=3.0, shift_kd=0.5, pair_kp=-2.5)
+    for k in range(3):
+        at(pair, ref, 0.01 * k, 0.05)
+    assert pair.shift is not None
+    two = _ref(LoadFrame(PATH, [(0.0, 100.0, 1.0, 1.0)], 9.81), uav_count=2)
+    assert all(at(pair, two, 0.03 + 0.01 * k, 0.05) is None for k in range(200)) and pair.pair
+    rigid, frame, _ = _law(shift_kp=3.0, shift_kd=0.5, pair_kp=-2.5)
+    ref = _rigid_ref(frame, [0.0, 0.0, 0.0])
+    assert all(at(rigid, ref, 0.01 * k, 0.05) is None for k in range(200)) and rigid.pair
+
+
+def test_the_shift_is_bounded_by_max_shift_in_its_direction():
+    """The load 2 m off (no swing limit): the shift, -3 x 2 m, is MAX_SHIFT long, pointing against e."""
+    from cpf_agent.load_law import MAX_SHIFT
+    law, frame, ref = _law(shift_kp=3.0, shift_kd=0.0)
+    for k in range(3):
+        load = np.array([2.0, 1.2, -10.0 + 1.6])
+        uav = load + [0.0, 0.0, -3.0]
+        law.update(0.01 * k, uav, _wire(load, uav), 2.0, ref)
+    s = np.array(law.shift)
+    assert np.linalg.norm(s) == pytest.approx(MAX_SHIFT, rel=1e-12)
+    np.testing.assert_allclose(s / MAX_SHIFT, -np.array([0.0, 1.2, 1.6]) / 2.0, atol=1e-12)
 
 
 def test_the_controller_tracks_the_shifted_reference_and_gamma_does_not():
@@ -683,13 +710,12 @@ def test_the_controller_tracks_the_shifted_reference_and_gamma_does_not():
         ref = FormationRef(p=rng.normal(size=3), dp=rng.normal(size=3), ddp=rng.normal(size=3), psi=0.3,
                            dpsi=0.01, v=2.0, dv=0.1)
         args = (rng.normal(size=3), rng.normal(size=3), 0.2, rng.normal(size=3), 5.0, 1.9)
-        s = tuple(rng.normal(scale=0.2, size=2)) + (0.0,)
+        s = tuple(rng.normal(scale=0.2, size=3))
         shifted, plain = f.compute(*args, ref, 0.05, s), f.compute(*args, ref, 0.05)
         moved = f.compute(*args, ref._replace(p=ref.p + np.array(s)), 0.05)
         np.testing.assert_allclose(shifted.force, moved.force, rtol=0, atol=1e-12)
         assert not np.allclose(shifted.force, plain.force)
         assert (shifted.gamma_ddot, shifted.h3, tuple(shifted.z1)) == (plain.gamma_ddot, plain.h3, tuple(plain.z1))
-        assert f.compute(*args, ref, 0.05, None).force.tolist() == plain.force.tolist()
 
 
 def test_with_share_the_shifts_p_acts_on_the_error_less_its_slow_part():
