@@ -30,7 +30,8 @@ def _gains() -> dict:
         return yaml.safe_load(f)['load_control']
 
 
-SHIFT_KP, SHIFT_KD, SHIFT_KI = (float(_gains()[k]) for k in ('shift_kp', 'shift_kd', 'ki'))   # [m/m], [s], [1/s^3]
+_GAINS = _gains()
+SHIFT_KP, SHIFT_KD, SHIFT_KI = (float(_GAINS[k]) for k in ('shift_kp', 'shift_kd', 'ki'))   # [m/m], [s], [1/s^3]
 # name: (what it is, its load_control: section over paper.yaml's, flown with real sensors)
 LAWS = {'tilt': ("the tilt law (paper.yaml's)", 'law: tilt', True),
         'shift': (f'+ the shift ({SHIFT_KP:g} m/m, {SHIFT_KD:g} s)', f'law: tilt, shift_kp: {SHIFT_KP!r}, '
@@ -110,22 +111,10 @@ def table(results: list) -> str:
             'law\'s errors with the same sensing).', '',
             '| case | sensing | ' + ' | '.join(LAWS[law][0] for law in LAWS) + ' | the issue\'s bounds |',
             '|---|---|' + '---|' * len(LAWS) + '---|']
-    for sensing in ('perfect', 'real'):
-        for case in ty.CASES:
-            if not any((case, sensing, law) in by for law in LAWS):
-                continue
-            row_bounds = ty.bounds(case, sensing, paper)
-            cells = []
-            for law in LAWS:
-                r = by.get((case, sensing, law))
-                cells.append('–' if r is None else
-                             f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
-                             f"{100 * r['path_error_rmse']:.1f}; "
-                             f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
-                             f"{r['slack_after_2s']}" + (' **met**' if ty.meets(r, row_bounds) else ''))
-            seeds = max(by[(case, sensing, law)]['seeds'] for law in LAWS if (case, sensing, law) in by)
-            label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
-            rows.append(f'| {ty.LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {ty._bounds_text(row_bounds)} |')
+    cell = lambda r: (f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
+                      f"{100 * r['path_error_rmse']:.1f}; "
+                      f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; {r['slack_after_2s']}")
+    rows += ty.judged_rows(by, list(LAWS), cell, '–', paper)
     return '\n'.join(rows) + ('\n\nThe linear model of one axis (analysis/load_swing_theory.py: the 3-D model with the attitude '
                                'lag, paper.yaml\'s numbers) under each law, `model`:\n\n' + model_table())
 

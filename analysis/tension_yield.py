@@ -122,6 +122,25 @@ def _bounds_text(table) -> str:
     return ', '.join(parts) if parts else '-'
 
 
+def judged_rows(by: dict, variants, cell, missing: str, paper: dict) -> list:
+    """The table rows of each case of CASES and sensing: ``cell(r)`` of each variant's row ``by[(case, sensing,
+    variant)]`` (``missing`` where there is none) marked **met** where it meets its case's bounds (bounds, with
+    the paper's law's rows ``paper`` keyed (case, sensing, None)), and the bounds in the last column."""
+    rows = []
+    for sensing in ('perfect', 'real'):
+        for case in CASES:
+            if not any((case, sensing, v) in by for v in variants):
+                continue
+            row_bounds = bounds(case, sensing, paper)
+            cells = [missing if (case, sensing, v) not in by else
+                     cell(by[(case, sensing, v)]) + (' **met**' if meets(by[(case, sensing, v)], row_bounds) else '')
+                     for v in variants]
+            seeds = max(by[(case, sensing, v)]['seeds'] for v in variants if (case, sensing, v) in by)
+            label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
+            rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_bounds_text(row_bounds)} |')
+    return rows
+
+
 def table(results: list) -> str:
     kappas = sorted({r['kappa'] for r in results if r['kappa'] is not None},
                     key=lambda k: KAPPAS.index(k) if k in KAPPAS else len(KAPPAS))
@@ -132,20 +151,9 @@ def table(results: list) -> str:
             f'| case | sensing | {head} | the issue\'s bounds |',
             '|---|---|' + '---|' * len(kappas) + '---|']
     by = worst(results)
-    for sensing in ('perfect', 'real'):
-        for case in CASES:
-            if not any((case, sensing, k) in by for k in kappas):
-                continue
-            cells, row_bounds = [], bounds(case, sensing, by)
-            for k in kappas:
-                r = by.get((case, sensing, k))
-                cells.append('' if r is None else
-                             f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
-                             f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; "
-                             f"{r['slack_after_2s']}" + (' **met**' if meets(r, row_bounds) else ''))
-            seeds = max(by[(case, sensing, k)]['seeds'] for k in kappas if (case, sensing, k) in by)
-            label = 'perfect' if sensing == 'perfect' else f'real, worst of {seeds}'
-            rows.append(f'| {LABELS[case]} | {label} | ' + ' | '.join(cells) + f' | {_bounds_text(row_bounds)} |')
+    cell = lambda r: (f"{100 * r['load_error_rmse']:.2f} / {100 * r['load_error_max']:.2f}; "
+                      f"{100 * r['tension_spread_mean']:.1f} / {100 * r['tension_spread_max']:.1f}; {r['slack_after_2s']}")
+    rows += judged_rows(by, kappas, cell, '', by)
     return '\n'.join(rows) + ('\n\nThe spring network against the measurements, as ratios to κ = 0.5\'s (`model`; κ = −1 '
                                'taken as −0.999):\n\n' + model_table(results))
 

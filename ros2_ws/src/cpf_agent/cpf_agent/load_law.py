@@ -204,8 +204,8 @@ class TiltLaw:
             else:
                 self.bias, at_bound = self._bounded(b)
             if g.shift_kp or g.shift_kd:                       # the shift: own, fast (e less its slow part)
-                fast = [x - x0 for x, x0 in zip(e, self.slow)] if g.share > 0.0 else e
                 if not self.beyond:
+                    fast = [x - x0 for x, x0 in zip(e, self.slow)] if g.share > 0.0 else e
                     s = [-fade * (g.shift_kp * x + g.shift_kd * r) for x, r in zip(fast, self.rate)]
                     n = math.sqrt(sum(x * x for x in s))
                     self._shift = tuple(x * MAX_SHIFT / n for x in s) if n > MAX_SHIFT else tuple(s)
